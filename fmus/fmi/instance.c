@@ -1,0 +1,228 @@
+/* Shared FMI layer: state machine and checked variable access (see instance.h). */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "model.h"
+
+const VarInfo VARIABLES[N_VARIABLES] = VARIABLE_TABLE;
+
+static const char *state_name(State s) {
+    switch (s) {
+    case ST_INSTANTIATED: return "Instantiated";
+    case ST_INITIALIZATION: return "Initialization Mode";
+    case ST_STEP: return "Step Mode";
+    case ST_TERMINATED: return "Terminated";
+    case ST_ERROR: return "Error";
+    }
+    return "?";
+}
+
+void inst_log(Instance *inst, Status status, const char *fmt, ...) {
+    char message[512];
+    va_list args;
+    if (!inst || !inst->log) return;
+    if (status < STATUS_ERROR && !inst->logging_on) return;
+    va_start(args, fmt);
+    vsnprintf(message, sizeof message, fmt, args);
+    va_end(args);
+    /* FMI 2 loggers treat the message as a printf format: never pass a '%' through. */
+    for (char *c = message; *c; c++)
+        if (*c == '%') *c = '#';
+    inst->log(inst, status, status >= STATUS_ERROR ? "logStatusError" : "logStatusWarning", message);
+}
+
+void inst_init(Instance *inst) {
+    for (size_t i = 0; i < N_VARIABLES; i++) inst->v[i] = VARIABLES[i].start;
+    inst->time = 0.0;
+    inst->state = ST_INSTANTIATED;
+    inst->outputs_stale = 1;
+    inst->initialized = 0;
+}
+
+Status inst_fail(Instance *inst, Status status) {
+    if (status >= STATUS_ERROR) inst->state = ST_ERROR;
+    return status;
+}
+
+Status inst_check_state(Instance *inst, const char *function, unsigned allowed) {
+    if (inst->state & allowed) return STATUS_OK;
+    inst_log(inst, STATUS_ERROR, "%s must not be called in state %s.", function, state_name(inst->state));
+    return inst_fail(inst, STATUS_ERROR);
+}
+
+Status inst_unsupported(Instance *inst, const char *function) {
+    inst_log(inst, STATUS_ERROR, "%s is not supported by %s.", function, MODEL_NAME);
+    return inst_fail(inst, STATUS_ERROR);
+}
+
+/* Validate the parameters and set the states once per parameter set. */
+static Status ensure_initialized(Instance *inst) {
+    if (inst->initialized) return STATUS_OK;
+    if (model_validate(inst) || model_initialize(inst)) return inst_fail(inst, STATUS_ERROR);
+    inst->initialized = 1;
+    inst->outputs_stale = 1;
+    return STATUS_OK;
+}
+
+static Status ensure_outputs(Instance *inst) {
+    Status s = ensure_initialized(inst);
+    if (s != STATUS_OK) return s;
+    if (!inst->outputs_stale) return STATUS_OK;
+    if (model_update_outputs(inst)) return inst_fail(inst, STATUS_ERROR);
+    inst->outputs_stale = 0;
+    return STATUS_OK;
+}
+
+Status inst_enter_initialization(Instance *inst, double start_time) {
+    if (!isfinite(start_time)) {
+        inst_log(inst, STATUS_ERROR, "startTime must be finite, got %g.", start_time);
+        return inst_fail(inst, STATUS_ERROR);
+    }
+    inst->time = start_time;
+    inst->state = ST_INITIALIZATION;
+    inst->outputs_stale = 1;
+    return STATUS_OK;
+}
+
+Status inst_exit_initialization(Instance *inst) {
+    Status s = ensure_outputs(inst);
+    if (s != STATUS_OK) return s;
+    inst->state = ST_STEP;
+    return STATUS_OK;
+}
+
+Status inst_do_step(Instance *inst, const char *function, double t, double h) {
+    Status s;
+    if (!(h > 0.0) || !isfinite(h)) {
+        inst_log(inst, STATUS_ERROR, "%s: communicationStepSize must be a finite number > 0, got %g.", function, h);
+        return inst_fail(inst, STATUS_ERROR);
+    }
+    if (!isfinite(t) || fabs(t - inst->time) > 1e-9 * fmax(1.0, fabs(t)) + 1e-6 * h) {
+        inst_log(inst, STATUS_ERROR,
+                 "%s: currentCommunicationPoint %.17g does not match the instance time %.17g.",
+                 function, t, inst->time);
+        return inst_fail(inst, STATUS_ERROR);
+    }
+    inst->time = t;
+    s = ensure_outputs(inst); /* the step uses the outputs computed from the inputs at t */
+    if (s != STATUS_OK) return s;
+    if (model_do_step(inst, h)) return inst_fail(inst, STATUS_ERROR);
+    inst->time = t + h;
+    inst->outputs_stale = 1;
+    return STATUS_OK;
+}
+
+Status inst_terminate(Instance *inst) {
+    inst->state = ST_TERMINATED;
+    return STATUS_OK;
+}
+
+static const char *type_name(VarType t) { return t == VT_REAL ? "Real/Float64" : "Integer/Int32"; }
+
+static Status check_vr(Instance *inst, const char *function, VarType type, unsigned vr) {
+    if (vr >= N_VARIABLES) {
+        inst_log(inst, STATUS_ERROR, "%s: unknown value reference %u (%s has %d variables).",
+                 function, vr, MODEL_NAME, N_VARIABLES);
+        return STATUS_ERROR;
+    }
+    if (VARIABLES[vr].type != type) {
+        inst_log(inst, STATUS_ERROR, "%s: variable '%s' (value reference %u) is not of type %s.",
+                 function, VARIABLES[vr].name, vr, type_name(type));
+        return STATUS_ERROR;
+    }
+    return STATUS_OK;
+}
+
+static Status check_arrays(Instance *inst, const char *function, const void *vr, size_t nvr, const void *values) {
+    if (nvr > 0 && (!vr || !values)) {
+        inst_log(inst, STATUS_ERROR, "%s: NULL array for %zu values.", function, nvr);
+        return STATUS_ERROR;
+    }
+    return STATUS_OK;
+}
+
+/* May variable `info` be set in the current state? */
+static int settable(const Instance *inst, const VarInfo *info) {
+    switch (info->causality) {
+    case VC_INPUT:
+        return (inst->state & (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP)) != 0;
+    case VC_PARAMETER:
+        if (info->variability == VV_TUNABLE)
+            return (inst->state & (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP)) != 0;
+        return (inst->state & (ST_INSTANTIATED | ST_INITIALIZATION)) != 0;
+    default:
+        return 0;
+    }
+}
+
+static Status check_value(Instance *inst, const char *function, const VarInfo *info, double x) {
+    int below, above;
+    if (!isfinite(x)) {
+        inst_log(inst, STATUS_ERROR, "%s: '%s' must be a finite number, got %g.", function, info->name, x);
+        return STATUS_ERROR;
+    }
+    below = info->min_open ? !(x > info->min) : !(x >= info->min);
+    above = info->max_open ? !(x < info->max) : !(x <= info->max);
+    if (below || above) {
+        inst_log(inst, STATUS_ERROR, "%s: '%s' = %.17g is out of range, allowed %c%g, %g%c.", function,
+                 info->name, x, info->min_open ? '(' : '[', info->min, info->max, info->max_open ? ')' : ']');
+        return STATUS_ERROR;
+    }
+    return STATUS_OK;
+}
+
+Status inst_set(Instance *inst, const char *function, VarType type, const unsigned *vr, size_t nvr,
+                const double *real_values, const int32_t *int_values) {
+    const void *values = type == VT_REAL ? (const void *)real_values : (const void *)int_values;
+    if (inst_check_state(inst, function, ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP) != STATUS_OK)
+        return STATUS_ERROR;
+    if (check_arrays(inst, function, vr, nvr, values) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
+    for (size_t i = 0; i < nvr; i++) {
+        const VarInfo *info;
+        double x;
+        if (check_vr(inst, function, type, vr[i]) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
+        info = &VARIABLES[vr[i]];
+        if (!settable(inst, info)) {
+            inst_log(inst, STATUS_ERROR, "%s: variable '%s' (causality %s) cannot be set in state %s.", function,
+                     info->name, info->causality == VC_PARAMETER ? "parameter" : info->causality == VC_INPUT ? "input" : "output/local/independent",
+                     state_name(inst->state));
+            return inst_fail(inst, STATUS_ERROR);
+        }
+        x = type == VT_REAL ? real_values[i] : (double)int_values[i];
+        if (check_value(inst, function, info, x) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
+        inst->v[vr[i]] = x;
+        if (info->causality == VC_PARAMETER && info->variability != VV_TUNABLE) inst->initialized = 0;
+    }
+    if (nvr > 0) inst->outputs_stale = 1;
+    return STATUS_OK;
+}
+
+Status inst_get(Instance *inst, const char *function, VarType type, const unsigned *vr, size_t nvr,
+                double *real_values, int32_t *int_values) {
+    void *values = type == VT_REAL ? (void *)real_values : (void *)int_values;
+    if (inst_check_state(inst, function, ST_INITIALIZATION | ST_STEP | ST_TERMINATED | ST_ERROR) != STATUS_OK)
+        return STATUS_ERROR;
+    if (check_arrays(inst, function, vr, nvr, values) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
+    if (inst->state != ST_ERROR && ensure_outputs(inst) != STATUS_OK) return STATUS_ERROR;
+    for (size_t i = 0; i < nvr; i++) {
+        if (check_vr(inst, function, type, vr[i]) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
+        if (vr[i] == VR_time) inst->v[VR_time] = inst->time;
+        if (type == VT_REAL)
+            real_values[i] = inst->v[vr[i]];
+        else
+            int_values[i] = (int32_t)inst->v[vr[i]];
+    }
+    return STATUS_OK;
+}
+
+Status inst_no_such_type(Instance *inst, const char *function, const char *type, const unsigned *vr, size_t nvr) {
+    if (nvr == 0) return STATUS_OK;
+    if (!vr) {
+        inst_log(inst, STATUS_ERROR, "%s: NULL value reference array.", function);
+    } else {
+        inst_log(inst, STATUS_ERROR, "%s: %s has no %s variable (value reference %u).", function, MODEL_NAME, type, vr[0]);
+    }
+    return inst_fail(inst, STATUS_ERROR);
+}

@@ -1,0 +1,90 @@
+/* Shared FMI layer: one instance type, one state machine, one set of checked
+ * accessors, used by both fmi2Functions.c and fmi3Functions.c.
+ *
+ * Every model stores its variables in the array `v`, indexed by value reference
+ * (the generated config.h gives the VR_* names and the variable table). Integer
+ * variables are stored as exact doubles. */
+#ifndef PSMC_INSTANCE_H
+#define PSMC_INSTANCE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "config.h"
+
+typedef enum { STATUS_OK = 0, STATUS_WARNING = 1, STATUS_DISCARD = 2, STATUS_ERROR = 3, STATUS_FATAL = 4 } Status;
+
+/* States of the co-simulation state machine (FMI 2: instantiated, initializationMode,
+ * stepComplete, terminated, error; FMI 3: the same with Step Mode). Bit flags so that a
+ * function can name the set of states it is allowed in. */
+typedef enum {
+    ST_INSTANTIATED = 1 << 0,
+    ST_INITIALIZATION = 1 << 1,
+    ST_STEP = 1 << 2,
+    ST_TERMINATED = 1 << 3,
+    ST_ERROR = 1 << 4
+} State;
+
+typedef enum { VT_REAL, VT_INTEGER } VarType;
+typedef enum { VC_INDEPENDENT, VC_PARAMETER, VC_INPUT, VC_OUTPUT, VC_LOCAL } VarCausality;
+typedef enum { VV_CONSTANT, VV_FIXED, VV_TUNABLE, VV_DISCRETE, VV_CONTINUOUS } VarVariability;
+
+typedef struct {
+    const char *name;
+    VarType type;
+    VarCausality causality;
+    VarVariability variability;
+    double start;
+    double min, max;        /* allowed range, min/max excluded when *_open is set */
+    int min_open, max_open;
+} VarInfo;
+
+extern const VarInfo VARIABLES[N_VARIABLES];
+
+struct Instance;
+typedef void (*LogFunction)(struct Instance *inst, Status status, const char *category, const char *message);
+
+typedef struct Instance {
+    char *name;
+    double v[N_VARIABLES];
+    double time;
+    State state;
+    int logging_on;
+    int outputs_stale;    /* inputs, parameters or states changed since outputs were computed */
+    int initialized;      /* model_initialize has run for the current parameters */
+    LogFunction log;      /* set by the FMI 2 or FMI 3 adaptor */
+    const void *host;     /* the adaptor's callback data (callbacks struct, environment) */
+    void *host_env;
+} Instance;
+
+#define V(name) (inst->v[VR_##name])
+
+/* Logging: errors are always reported, other messages only with debug logging on. */
+#if defined(__GNUC__)
+#define PRINTF_FORMAT __attribute__((format(printf, 3, 4)))
+#else
+#define PRINTF_FORMAT
+#endif
+void inst_log(Instance *inst, Status status, const char *fmt, ...) PRINTF_FORMAT;
+
+/* Lifecycle */
+void inst_init(Instance *inst);                      /* start values, state Instantiated */
+Status inst_check_state(Instance *inst, const char *function, unsigned allowed);
+Status inst_fail(Instance *inst, Status status);     /* enter Error for status >= Error */
+
+Status inst_enter_initialization(Instance *inst, double start_time);
+Status inst_exit_initialization(Instance *inst);
+Status inst_do_step(Instance *inst, const char *function, double t, double h);
+Status inst_terminate(Instance *inst);
+
+/* Checked access: value references, types, causality/variability against the state,
+ * finiteness and declared ranges. */
+Status inst_set(Instance *inst, const char *function, VarType type, const unsigned *vr, size_t nvr,
+                const double *real_values, const int32_t *int_values);
+Status inst_get(Instance *inst, const char *function, VarType type, const unsigned *vr, size_t nvr,
+                double *real_values, int32_t *int_values);
+/* Called for the variable types a model does not have (Boolean, String, ...): n = 0 is fine. */
+Status inst_no_such_type(Instance *inst, const char *function, const char *type_name, const unsigned *vr, size_t nvr);
+Status inst_unsupported(Instance *inst, const char *function);
+
+#endif

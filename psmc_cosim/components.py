@@ -1,0 +1,144 @@
+"""The component declarations (``fmus/<Name>/component.toml``) as Python objects.
+
+One declaration per FMU is the single source of its interface: value references,
+names, causality, variability, types, units, start values, allowed ranges and output
+dependencies. The build generates both modelDescription.xml files and the C table
+from it; the co-simulation master and the CLI read parameter ranges from it.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+import uuid
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+from .errors import ParameterError
+
+FMUS_DIR = Path(__file__).resolve().parent.parent / "fmus"
+COMPONENTS = ("Reference", "Plant", "PSMC")
+
+_CAUSALITIES = ("parameter", "input", "output", "local", "independent")
+_DEFAULT_VARIABILITY = {"parameter": "fixed", "input": "continuous", "output": "continuous",
+                        "local": "continuous", "independent": "continuous"}
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    vr: int
+    causality: str
+    variability: str
+    type: str = "Real"            # "Real" (FMI 3: Float64) or "Integer" (FMI 3: Int32)
+    start: float | None = None
+    unit: str | None = None
+    min: float = -math.inf
+    max: float = math.inf
+    min_exclusive: bool = False
+    max_exclusive: bool = False
+    depends: tuple[str, ...] = ()
+    description: str = ""
+
+    @property
+    def has_start(self):
+        return self.causality in ("parameter", "input")
+
+    def range_text(self):
+        lo = "(" if self.min_exclusive else "["
+        hi = ")" if self.max_exclusive else "]"
+        return f"{lo}{_fmt(self.min)}, {_fmt(self.max)}{hi}"
+
+    def check(self, value, where=""):
+        """Return ``value`` converted to this variable's type, or raise ParameterError."""
+        label = f"{where}{self.name}"
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{label} must be a number, got {value!r}") from None
+        if not math.isfinite(x):
+            raise ParameterError(f"{label} must be a finite number, got {value!r}")
+        if self.type == "Integer":
+            if x != int(x):
+                raise ParameterError(f"{label} must be an integer, got {value!r}")
+            x = int(x)
+        below = x <= self.min if self.min_exclusive else x < self.min
+        above = x >= self.max if self.max_exclusive else x > self.max
+        if below or above:
+            raise ParameterError(f"{label} = {value} is out of range, allowed {self.range_text()}")
+        return x
+
+
+def _fmt(x):
+    if x == math.inf:
+        return "inf"
+    if x == -math.inf:
+        return "-inf"
+    return repr(float(x)) if x != int(x) else str(int(x))
+
+
+@dataclass(frozen=True)
+class Component:
+    name: str
+    description: str
+    directory: Path
+    sources: tuple[Path, ...]
+    variables: tuple[Variable, ...]
+    token: str = field(default="")
+    choices: dict = field(default_factory=dict)  # integer parameters with named values
+
+    def variable(self, name):
+        for v in self.variables:
+            if v.name == name:
+                return v
+        raise ParameterError(f"{self.name} has no variable {name!r}; it has: "
+                             + ", ".join(v.name for v in self.variables if v.name != "time"))
+
+    def of(self, causality):
+        return [v for v in self.variables if v.causality == causality]
+
+    @property
+    def units(self):
+        return sorted({v.unit for v in self.variables if v.unit})
+
+
+def _parse(path: Path) -> Component:
+    data = tomllib.loads(path.read_text())
+    variables = [Variable(name="time", vr=0, causality="independent", variability="continuous",
+                          unit="s", description="Simulation time")]
+    for i, d in enumerate(data["variables"], start=1):
+        causality = d["causality"]
+        if causality not in _CAUSALITIES:
+            raise ValueError(f"{path}: variable {d['name']}: unknown causality {causality!r}")
+        variables.append(Variable(
+            name=d["name"], vr=i, causality=causality,
+            variability=d.get("variability", _DEFAULT_VARIABILITY[causality]),
+            type=d.get("type", "Real"),
+            start=d.get("start", 0.0 if causality in ("parameter", "input") else None),
+            unit=d.get("unit"),
+            min=float(d.get("min", -math.inf)), max=float(d.get("max", math.inf)),
+            min_exclusive=d.get("min_exclusive", False), max_exclusive=d.get("max_exclusive", False),
+            depends=tuple(d.get("depends", ())), description=d.get("description", ""),
+        ))
+    names = [v.name for v in variables]
+    for v in variables:
+        missing = set(v.depends) - set(names)
+        if missing:
+            raise ValueError(f"{path}: {v.name} depends on unknown {sorted(missing)}")
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"psmc-cosim/{data['name']}/{digest}")) + "}"
+    return Component(name=data["name"], description=data.get("description", ""),
+                     directory=path.parent,
+                     sources=tuple((path.parent / s).resolve() for s in data["sources"]),
+                     variables=tuple(variables), token=token,
+                     choices={k: tuple(v) for k, v in data.get("choices", {}).items()})
+
+
+@lru_cache(maxsize=None)
+def load(name: str) -> Component:
+    """The declaration of component ``name`` (one of COMPONENTS)."""
+    path = FMUS_DIR / name / "component.toml"
+    if not path.is_file():
+        raise ParameterError(f"unknown component {name!r}; known: {', '.join(COMPONENTS)}")
+    return _parse(path)

@@ -1,0 +1,628 @@
+"""Stability and bound analysis of the sliding-surface error dynamics, eq. (11).
+
+Once the state is near the sliding surface (7), ``s = c1 e1 + c2 e2 + e3 = γ`` with
+``|γ| <= κ``, and the tracking errors ``E = [e1, e2]`` obey eq. (11)::
+
+    Ė = M E + [0, γ]ᵀ,        M = [[0, 1], [-c1, -c2]],
+
+that is ``ë1 + c2 ė1 + c1 e1 = γ``.  Seen as a system driven by γ, the error dynamics have
+the transfer functions (σ the Laplace variable)::
+
+    e1 / γ = G1(σ) = 1 / (σ² + c2 σ + c1),      e2 / γ = G2(σ) = σ / (σ² + c2 σ + c1),
+
+with impulse responses ``g`` and ``g₂ = ġ``.  For a Hurwitz M (c1 > 0 and c2 > 0) every
+bounded γ gives bounded errors, and by Young's inequality for convolutions the ultimate
+bounds are::
+
+    |e1| <= κ ‖g‖₁,     |e2| <= κ ‖g₂‖₁,      ‖g‖₁ = ∫₀^∞ |g(t)| dt.
+
+Everything below is computed with python-control (`control`): the poles, `control.damp`,
+`control.step_info`, `control.lyap`, `control.norm` and `control.impulse_response` /
+`control.initial_response` on explicit time grids.  `analyze` collects it into a
+`StabilityResult`; `format_table` renders that for ``psmc check``.
+
+Optionally the reaching condition of the surface and the sampling condition of the
+PD coupling are checked as well, see `reaching_condition` and `sampling_condition`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import numbers
+import warnings
+from typing import Optional
+
+import numpy as np
+
+import control
+
+from .errors import ParameterError
+
+__all__ = [
+    "StabilityResult", "ReachingCheck", "SamplingCheck", "analyze", "error_dynamics",
+    "surface_transfer_function", "is_hurwitz", "lyapunov_matrix", "impulse_l1_norm",
+    "hinf_norm", "ultimate_bounds", "reaching_condition", "sampling_condition",
+    "format_table", "check_number", "DEFAULT_M_HAT", "DEFAULT_C_HAT",
+]
+
+DEFAULT_M_HAT = math.sqrt(5.0)   # controller's nominal mass m̂ (DESIGN.md, PSMC FMU)
+DEFAULT_C_HAT = 1.0              # controller's nominal drag coefficient ĉ
+SETTLING_THRESHOLD = 0.02        # step_info band for the settling time (2 %)
+
+# Numerical settings of the L1-norm quadrature (see `impulse_l1_norm`).
+_STEPS_PER_RADIAN = 32     # grid step 1/(32 |p|max): quadrature error ~1e-8 relative
+_HORIZON = 30.0            # time constants of the slowest mode: e^-30 ~ 1e-13 left out
+_MAX_STEPS = 40_000        # per segment; keeps one call near 50 ms
+_STEP_INFO_STEPS_PER_RADIAN = 100
+_STEP_INFO_HORIZON = 12.0  # time constants; the 2 % settling time is < 6 of them
+_STEP_INFO_MAX_STEPS = 50_000
+
+
+# ---------------------------------------------------------------- validation
+def check_number(name, value, *, minimum=None, strict=True):
+    """Return ``value`` as a float, or raise `ParameterError` naming ``name``.
+
+    The value must be a real number (not a bool) and finite.  With ``minimum`` it must
+    also be ``> minimum`` (``strict=True``) or ``>= minimum`` (``strict=False``).  The
+    message states the allowed range, e.g. ``"k must be a finite number > 0, got -1.0"``.
+    """
+    rule = "a finite number"
+    if minimum is not None:
+        rule += f" {'>' if strict else '>='} {minimum:g}"
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(f"{name} must be {rule}, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number) or (
+            minimum is not None and (number <= minimum if strict else number < minimum)):
+        raise ParameterError(f"{name} must be {rule}, got {number!r}")
+    return number
+
+
+def _surface_parameters(c1, c2):
+    return check_number("c1", c1), check_number("c2", c2)
+
+
+# ---------------------------------------------------------------- systems
+def error_dynamics(c1, c2):
+    """The error dynamics (11) as a `control.StateSpace`.
+
+    ``A = M = [[0, 1], [-c1, -c2]]``, ``B = [0, 1]ᵀ`` (input γ), ``C = I`` (outputs e1
+    and e2), ``D = 0``.  c1 and c2 must be finite; they may be <= 0 (then M is not
+    Hurwitz).
+    """
+    c1, c2 = _surface_parameters(c1, c2)
+    return control.ss([[0.0, 1.0], [-c1, -c2]], [[0.0], [1.0]], np.eye(2), [[0.0], [0.0]],
+                      inputs=["gamma"], outputs=["e1", "e2"], states=["e1", "e2"],
+                      name="error_dynamics")
+
+
+def surface_transfer_function(c1, c2, output="e1"):
+    """``G1 = 1/(σ² + c2σ + c1)`` (``output='e1'``) or ``G2 = σ/(σ² + c2σ + c1)`` ('e2')."""
+    c1, c2 = _surface_parameters(c1, c2)
+    numerator = {"e1": [1.0], "e2": [1.0, 0.0]}.get(output)
+    if numerator is None:
+        raise ParameterError(f"output must be 'e1' or 'e2', got {output!r}")
+    return control.tf(numerator, [1.0, c2, c1])
+
+
+def is_hurwitz(c1, c2):
+    """True when both eigenvalues of M have negative real part.
+
+    For the characteristic polynomial ``σ² + c2σ + c1`` this is exactly ``c1 > 0 and
+    c2 > 0`` (Routh–Hurwitz; the condition the paper states under (11)).  The exact test
+    decides, so that computed poles rounding onto the imaginary axis (c2 → 0, or a slow
+    pole ``c1/c2`` below machine precision of the fast one) cannot flip the verdict.
+    """
+    c1, c2 = _surface_parameters(c1, c2)
+    return c1 > 0.0 and c2 > 0.0
+
+
+def _pole_rates(c1, c2, poles):
+    """Decay rates and the fastest frequency of a Hurwitz M, robust to stiffness.
+
+    Returns ``(sigma_fast, sigma_slow, omega_max, omega_d)``: for a complex pair
+    ``σ = -Re p`` (both), ``|p|``, ``|Im p|``; for real poles the fast rate ``max |p|``
+    and the slow one from the product of the roots, ``c1 / max |p|`` (the directly
+    computed small root loses its digits when c1 << c2²), and ``omega_d = 0``.
+    """
+    p = poles[np.argmax(np.abs(poles))]
+    if p.imag != 0.0:
+        sigma = -p.real
+        return sigma, sigma, abs(p), abs(p.imag)
+    fast = abs(p)
+    return fast, c1 / fast, fast, 0.0
+
+
+# ---------------------------------------------------------------- Lyapunov
+def lyapunov_matrix(c1, c2):
+    """The solution P of ``MᵀP + PM = -I``, or None when it is not unique.
+
+    `control.lyap(A, Q)` solves ``A X + X Aᵀ + Q = 0``, so it is called with ``A = Mᵀ``
+    and ``Q = I``.  The solution is unique unless two eigenvalues of M add up to zero,
+    which for (11) happens exactly when ``c1 = 0`` (a zero eigenvalue) or ``c2 = 0``
+    (eigenvalues ``±j√c1``, or ``±√-c1``); then None is returned.  In closed form::
+
+        P11 = (c2² + c1 + c1²) / (2 c1 c2),  P12 = 1 / (2 c1),  P22 = (1 + c1) / (2 c1 c2).
+
+    P is positive definite if and only if M is Hurwitz (Lyapunov's theorem).
+    """
+    c1, c2 = _surface_parameters(c1, c2)
+    if c1 == 0.0 or c2 == 0.0:
+        return None
+    m = np.array([[0.0, 1.0], [-c1, -c2]])
+    p = np.asarray(control.lyap(m.T, np.eye(2)), dtype=float)
+    return 0.5 * (p + p.T)     # symmetric up to rounding; make it exactly so
+
+
+def _lyapunov_summary(c1, c2):
+    p = lyapunov_matrix(c1, c2)
+    if p is None or not np.all(np.isfinite(p)):
+        return None
+    m = np.array([[0.0, 1.0], [-c1, -c2]])
+    residual = float(np.max(np.abs(m.T @ p + p @ m + np.eye(2))))
+    eig = np.linalg.eigvalsh(p)
+    return (tuple(tuple(float(v) for v in row) for row in p), tuple(float(v) for v in eig),
+            residual, bool(eig[0] > 0.0))
+
+
+# ---------------------------------------------------------------- norms
+def _abs_trapezoid(y, dt):
+    """∫|y| dt by the trapezoid rule, each sign change split at its linear zero.
+
+    On an interval whose ends ``a, b`` have opposite signs the linear interpolant has
+    area ``dt (a² + b²) / (2 (|a| + |b|))`` under its absolute value.
+    """
+    a, b = y[..., :-1], y[..., 1:]
+    size = np.abs(a) + np.abs(b)
+    crossing = a * b < 0.0
+    area = np.where(crossing, (a * a + b * b) / np.where(crossing, size, 1.0), size)
+    return 0.5 * dt * area.sum(axis=-1)
+
+
+def _abs_integral(y, dt):
+    """Richardson-extrapolated `_abs_trapezoid`: ``(4 I(dt) - I(2dt)) / 3``.
+
+    The trapezoid error is ``-(dt²/12) Σ (f'(b) - f'(a))`` over the pieces where |y| is
+    smooth, plus O(dt³) at each sign change; the extrapolation removes the dt² term.
+    Needs an even number of intervals.
+    """
+    fine = _abs_trapezoid(y, dt)
+    coarse = _abs_trapezoid(y[..., ::2], 2.0 * dt)
+    return fine + (fine - coarse) / 3.0
+
+
+def _even_steps(duration, dt):
+    n = int(math.ceil(duration / dt - 1e-9))
+    n = min(max(n, 2), _MAX_STEPS)
+    return n + (n % 2)
+
+
+@functools.lru_cache(maxsize=1024)
+def _l1_norms(c1, c2):
+    """(‖g‖₁, ‖g₂‖₁) for a Hurwitz M, by quadrature of python-control impulse responses.
+
+    The grid step is ``1/(32 |p|max)`` and the quadrature `_abs_integral`.
+    *Complex poles* ``-σ ± jω_d``: both outputs obey ``y(t + π/ω_d) = -q y(t)``,
+    ``q = exp(-σπ/ω_d)``, so integrating over m whole half periods (covering 30 time
+    constants 1/σ when the step budget allows, fewer for very light damping) and dividing
+    by ``1 - q^m`` gives the integral to infinity without truncation error.
+    *Real poles* (or a half period longer than 30 time constants): the impulse response
+    on ``[0, 30/σ_fast]`` at the fast step, continued as an initial-condition response at
+    the slow step up to ``30/σ_slow``; what is left out is below ``e^-30``.
+    """
+    sys = error_dynamics(c1, c2)
+    sigma_fast, sigma_slow, omega_max, omega_d = _pole_rates(c1, c2, sys.poles())
+    dt_fast = 1.0 / (_STEPS_PER_RADIAN * omega_max)
+    horizon = _HORIZON / sigma_slow
+
+    if omega_d > 0.0 and math.pi / omega_d < horizon:
+        half_period = math.pi / omega_d
+        per_half = _even_steps(half_period, dt_fast)
+        halves = max(1, min(math.ceil(horizon / half_period), _MAX_STEPS // per_half))
+        dt = half_period / per_half
+        resp = control.impulse_response(sys, np.arange(halves * per_half + 1) * dt)
+        q_m = math.exp(-sigma_slow * halves * half_period)
+        total = _abs_integral(resp.outputs[:, 0, :], dt) / (1.0 - q_m)
+        return float(total[0]), float(total[1])
+
+    # Segment 1: everything, resolved on the fast time scale.
+    first = min(_HORIZON / sigma_fast, horizon)
+    n = _even_steps(first, dt_fast)
+    dt = first / n
+    resp = control.impulse_response(sys, np.arange(n + 1) * dt)
+    total = _abs_integral(resp.outputs[:, 0, :], dt)
+    # Segment 2: only the slow mode is left; continue from the state reached.
+    rest = horizon - first
+    if rest > 0.0:
+        n = _even_steps(rest, 1.0 / (_STEPS_PER_RADIAN * sigma_slow))
+        dt = rest / n
+        tail = control.initial_response(sys, np.arange(n + 1) * dt, X0=resp.states[:, 0, -1])
+        total = total + _abs_integral(np.asarray(tail.outputs), dt)
+    return float(total[0]), float(total[1])
+
+
+def impulse_l1_norm(c1, c2, output="e1"):
+    """L1 norm ``‖g‖₁ = ∫₀^∞ |g(t)| dt`` of the impulse response of G1 (``'e1'``) or G2.
+
+    None when M is not Hurwitz (the integral diverges).  Computed numerically (see
+    `_l1_norms`, accurate to about 1e-8 relative) and cached per (c1, c2).  Closed forms
+    for checking, with ``ωn = √c1``, ``ζ = c2/(2√c1)``:
+
+    * ζ >= 1: ``g >= 0``, so ``‖g‖₁ = G1(0) = 1/c1``; g rises to one maximum and decays,
+      so ``‖g₂‖₁ = ‖ġ‖₁ = 2 max g`` (``2/(e ωn)`` at ζ = 1).
+    * ζ < 1: ``‖g‖₁ = coth(πζ / (2√(1-ζ²))) / c1``.
+
+    Always ``‖G1‖∞ <= ‖g‖₁``.
+    """
+    c1, c2 = _surface_parameters(c1, c2)
+    if output not in ("e1", "e2"):
+        raise ParameterError(f"output must be 'e1' or 'e2', got {output!r}")
+    if not is_hurwitz(c1, c2):
+        return None
+    return _l1_norms(c1, c2)[0 if output == "e1" else 1]
+
+
+def hinf_norm(c1, c2):
+    """H∞ norm ``sup_ω |G1(jω)|`` of ``G1 = 1/(σ² + c2σ + c1)``, None if not Hurwitz.
+
+    `control.norm(G1, p='inf')`.  Closed form: ``1/(c2 √(c1 - c2²/4))`` for
+    ``ζ < 1/√2`` (resonance peak), else ``1/c1``.
+    """
+    c1, c2 = _surface_parameters(c1, c2)
+    if not is_hurwitz(c1, c2):
+        return None
+    return _hinf_norm(c1, c2)
+
+
+@functools.lru_cache(maxsize=1024)
+def _hinf_norm(c1, c2):
+    return float(control.norm(surface_transfer_function(c1, c2), p="inf", tol=1e-10,
+                              print_warning=False))
+
+
+def ultimate_bounds(c1, c2, kappa):
+    """Ultimate bounds ``(κ‖g‖₁, κ‖g₂‖₁)`` on ``(|e1|, |e2|)`` for ``|γ| <= κ``.
+
+    From (11): ``e1 = g * γ`` and ``e2 = g₂ * γ`` (convolutions, after the transient of
+    the initial error), so ``|e1| <= ‖g‖₁ sup|γ|``.  None when M is not Hurwitz.  Cheap
+    to call repeatedly (the norms are cached per (c1, c2)).
+    """
+    c1, c2 = _surface_parameters(c1, c2)
+    kappa = check_number("kappa", kappa, minimum=0.0, strict=False)
+    if not is_hurwitz(c1, c2):
+        return None
+    n1, n2 = _l1_norms(c1, c2)
+    return kappa * n1, kappa * n2
+
+
+# ---------------------------------------------------------------- time response
+@functools.lru_cache(maxsize=1024)
+def _step_metrics(c1, c2):
+    """(settling time, overshoot %) of the step response of G1 via `control.step_info`.
+
+    Settling time: last time outside ±2 % of the final value ``1/c1``.  Overshoot:
+    ``100 (max y - 1/c1) / (1/c1)``; closed form ``100 exp(-πζ/√(1-ζ²))`` for ζ < 1.
+    Explicit grid: 12 time constants of the slowest mode, step ``1/(100 |p|max)`` (at
+    most 1e5 steps; the sampled response is exact, only the peak location is gridded).
+    """
+    g1 = surface_transfer_function(c1, c2)
+    _, sigma_slow, omega_max, _ = _pole_rates(c1, c2, g1.poles())
+    horizon = _STEP_INFO_HORIZON / sigma_slow
+    n = int(min(math.ceil(horizon * _STEP_INFO_STEPS_PER_RADIAN * omega_max),
+                _STEP_INFO_MAX_STEPS))
+    info = control.step_info(g1, timepts=np.linspace(0.0, horizon, n + 1),
+                             SettlingTimeThreshold=SETTLING_THRESHOLD)
+    return float(info["SettlingTime"]), float(info["Overshoot"])
+
+
+def _natural_frequency_damping(sys):
+    """(ωn, ζ) of M from python-control, None where undefined.
+
+    For a complex pair `control.damp` gives the system's ωn and ζ directly.  For real
+    poles damp reports each pole as its own first-order mode (ζ = ±1), so the
+    second-order values ``ωn = √(p1 p2)``, ``ζ = -(p1 + p2)/(2ωn)`` are used instead (they
+    equal √c1 and c2/(2√c1)); both undefined when ``p1 p2 <= 0``, i.e. c1 <= 0.
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        wn, zeta, poles = control.damp(sys, doprint=False)
+    if poles[0].imag != 0.0:
+        return float(wn[0]), float(zeta[0]) + 0.0     # + 0.0 turns -0.0 into 0.0
+    product = float(np.real(poles[0] * poles[1]))
+    if product <= 0.0:
+        return (0.0 if product == 0.0 else None), None
+    omega_n = math.sqrt(product)
+    return omega_n, float(-np.real(poles[0] + poles[1]) / (2.0 * omega_n))
+
+
+# ---------------------------------------------------------------- controller checks
+@dataclasses.dataclass(frozen=True)
+class ReachingCheck:
+    """Reaching condition ``k > |c2 + ∂f̂1/∂x2| dmax`` of the surface, see `reaching_condition`."""
+
+    k: float
+    dmax: float
+    D: float
+    m_hat: float
+    factor: float                      # |c2 - D/m̂|
+    required_k: float                  # factor * dmax
+    margin: float                      # k - required_k
+    holds: bool                        # k > required_k
+    lam: Optional[float] = None
+    s_bound: Optional[float] = None    # max(0, required_k - k) / λ
+    worst_case_speed: Optional[float] = None   # x2 = 0 is the worst case for |x2| <= this
+
+
+def reaching_condition(c2, k, D, dmax, *, lam=None, m_hat=DEFAULT_M_HAT, c_hat=DEFAULT_C_HAT):
+    """Check ``k > |c2 + ∂f̂1/∂x2| dmax`` (DESIGN.md section 4 (ii)).
+
+    With the working surface ``ṡ = -k sgn s - λ s + (c2 + ∂f̂1/∂x2) d``, where
+    ``d = q̈ - f̂1`` is the lumped disturbance and ``|d| <= dmax``, the Lyapunov function
+    ``V = s²/2`` gives ``V̇ <= -|s| (k - a dmax) - λ s²`` with ``a = |c2 + ∂f̂1/∂x2|``.  So
+    s reaches 0 in finite time when ``k > a dmax``; otherwise |s| is ultimately bounded
+    by ``(a dmax - k)/λ`` (``s_bound``, reported when λ is given).
+
+    The factor is evaluated at ``x2 = 0``: ``∂f̂1/∂x2 = -2(ĉ/m̂)|x2| - D/m̂`` there is
+    ``-D/m̂``, so ``a = |c2 - D/m̂|``.  This is the worst case as long as ``c2 > D/m̂`` and
+    ``|x2| <= (c2 m̂ - D)/ĉ`` (``worst_case_speed``): in that range
+    ``0 <= ... <= c2 - D/m̂`` shrinks as |x2| grows.  For ``c2 <= D/m̂`` the factor grows with
+    |x2| and the x2 = 0 value is not an upper bound (``worst_case_speed`` is None).
+    """
+    c2 = check_number("c2", c2)
+    k = check_number("k", k, minimum=0.0)
+    D = check_number("D", D, minimum=0.0)
+    dmax = check_number("dmax", dmax, minimum=0.0, strict=False)
+    m_hat = check_number("m_hat", m_hat, minimum=0.0)
+    c_hat = check_number("c_hat", c_hat, minimum=0.0)
+    if lam is not None:
+        lam = check_number("lambda", lam, minimum=0.0)
+    factor = abs(c2 - D / m_hat)
+    required = factor * dmax
+    speed = (c2 * m_hat - D) / c_hat if c2 * m_hat > D else None
+    s_bound = None if lam is None else max(0.0, required - k) / lam
+    return ReachingCheck(k=k, dmax=dmax, D=D, m_hat=m_hat, factor=factor, required_k=required,
+                         margin=k - required, holds=k > required, lam=lam, s_bound=s_bound,
+                         worst_case_speed=speed)
+
+
+@dataclasses.dataclass(frozen=True)
+class SamplingCheck:
+    """Sampling condition ``h <= D/P``, see `sampling_condition`."""
+
+    step: float
+    P: float
+    D: float
+    limit: float      # D/P
+    ratio: float      # h P / D
+    holds: bool       # ratio <= 1
+
+
+def sampling_condition(step, P, D):
+    """Check the rule of thumb ``h ≲ D/P`` for the sample time h of the controller.
+
+    The PD coupling ``f_PD = P(x3 - x1) + D(x4 - x2)`` has the time constant D/P (its zero
+    at ``-P/D``); K of (13) contains the terms ``∓(P/m̂) x2`` and ``(D/m̂) x4`` that change
+    on that scale.  Sampled and held over h, K drifts by about ``k h² P/D`` per step and
+    beyond ``h ~ D/P`` the held control no longer follows the coupling (DESIGN.md
+    section 4 (iii)).  Reported as the ratio ``h P/D``; the condition holds for ratio <= 1.
+    """
+    step = check_number("step", step, minimum=0.0)
+    P = check_number("P", P, minimum=0.0)
+    D = check_number("D", D, minimum=0.0)
+    ratio = step * P / D
+    return SamplingCheck(step=step, P=P, D=D, limit=D / P, ratio=ratio, holds=ratio <= 1.0)
+
+
+# ---------------------------------------------------------------- analysis
+@dataclasses.dataclass(frozen=True)
+class StabilityResult:
+    """Everything `analyze` found; plain floats, tuples and None (JSON via `to_dict`).
+
+    Eigenvalues are ``(re, im)`` pairs.  Quantities that do not exist for a non-Hurwitz M
+    (norms, bounds, step metrics) are None.  ``ok`` is the exit verdict of ``psmc check``:
+    M Hurwitz and every condition that was checked holds.
+    """
+
+    c1: float
+    c2: float
+    hurwitz: bool
+    ok: bool
+    verdict: str
+    eigenvalues: tuple
+    unstable_eigenvalues: tuple
+    omega_n: Optional[float]
+    zeta: Optional[float]
+    damping: str
+    settling_time: Optional[float]
+    overshoot_percent: Optional[float]
+    lyapunov_P: Optional[tuple]
+    lyapunov_eigenvalues: Optional[tuple]
+    lyapunov_residual: Optional[float]
+    lyapunov_positive_definite: Optional[bool]
+    l1_norm_e1: Optional[float]
+    l1_norm_e2: Optional[float]
+    hinf_norm: Optional[float]
+    kappa: Optional[float] = None
+    bound_e1: Optional[float] = None
+    bound_e2: Optional[float] = None
+    reaching: Optional[ReachingCheck] = None
+    sampling: Optional[SamplingCheck] = None
+    warnings: tuple = ()
+    notes: tuple = ()
+
+    def to_dict(self):
+        """A JSON-ready dict (tuples become lists when serialised; no NaN/inf values)."""
+        return dataclasses.asdict(self)
+
+
+def _damping_class(hurwitz, c1, c2, zeta):
+    if not hurwitz:
+        if c1 > 0.0:
+            return "undamped" if c2 == 0.0 else "negatively damped"
+        return "unstable"
+    if abs(zeta - 1.0) <= 1e-9:
+        return "critically damped"
+    return "underdamped" if zeta < 1.0 else "overdamped"
+
+
+def _pair(z):
+    return (float(np.real(z)), float(np.imag(z)))
+
+
+def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, dmax=None,
+            m_hat=DEFAULT_M_HAT, c_hat=DEFAULT_C_HAT):
+    """Stability and bound analysis of the error dynamics (11) for the surface (c1, c2).
+
+    Reports the poles of M, the Hurwitz verdict (`is_hurwitz`), ωn and ζ (`control.damp`),
+    settling time and overshoot of the step response of G1 (`control.step_info`), the
+    Lyapunov matrix of ``MᵀP + PM = -I`` (`lyapunov_matrix`) with its eigenvalues and the
+    residual ``max |MᵀP + PM + I|``, ``‖g‖₁``, ``‖g₂‖₁`` (`impulse_l1_norm`) and ``‖G1‖∞``
+    (`hinf_norm`); with ``kappa`` the ultimate bounds (`ultimate_bounds`).
+
+    The reaching condition is checked when k, D and dmax are given (`reaching_condition`,
+    λ adds the bound on s), the sampling condition when step, P and D are given
+    (`sampling_condition`).  c1 and c2 must be finite (<= 0 is allowed and reported as
+    not Hurwitz); k, lam, P, D, step, m_hat must be finite and > 0, kappa and dmax
+    finite and >= 0; otherwise `ParameterError` names the parameter.
+    """
+    c1, c2 = _surface_parameters(c1, c2)
+    given = {}
+    for name, value, strict in (("kappa", kappa, False), ("k", k, True), ("lambda", lam, True),
+                                ("P", P, True), ("D", D, True), ("step", step, True),
+                                ("dmax", dmax, False)):
+        if value is not None:
+            given[name] = check_number(name, value, minimum=0.0, strict=strict)
+    m_hat = check_number("m_hat", m_hat, minimum=0.0)
+    c_hat = check_number("c_hat", c_hat, minimum=0.0)
+
+    sys = error_dynamics(c1, c2)
+    poles = sys.poles()
+    hurwitz = is_hurwitz(c1, c2)
+    unstable = [p for p in poles if p.real >= 0.0]
+    if not hurwitz and not unstable:          # rounding put an axis pole just left of it
+        unstable = [p for p in poles if p.real == max(poles.real)]
+    omega_n, zeta = _natural_frequency_damping(sys)
+    lyap = _lyapunov_summary(c1, c2)
+    settling = overshoot = l1_e1 = l1_e2 = hinf = None
+    if hurwitz:
+        settling, overshoot = _step_metrics(c1, c2)
+        l1_e1, l1_e2 = _l1_norms(c1, c2)
+        hinf = _hinf_norm(c1, c2)
+
+    kappa = given.get("kappa")
+    bounds = ultimate_bounds(c1, c2, kappa) if kappa is not None else None
+
+    notes, failures, failed, checked = [], [], [], []
+    reaching = sampling = None
+    if all(name in given for name in ("k", "D", "dmax")):
+        reaching = reaching_condition(c2, given["k"], given["D"], given["dmax"],
+                                      lam=given.get("lambda"), m_hat=m_hat, c_hat=c_hat)
+        checked.append("reaching")
+        if not reaching.holds:
+            failed.append("reaching")
+            failures.append(
+                f"reaching condition fails: k = {reaching.k:.6g} <= |c2 - D/m_hat|*dmax = "
+                f"{reaching.factor:.6g}*{reaching.dmax:.6g} = {reaching.required_k:.6g}")
+        if reaching.worst_case_speed is None:
+            notes.append("c2 <= D/m_hat: |c2 + df1/dx2| grows with |x2|, the x2 = 0 value "
+                         "used for the reaching condition is not an upper bound")
+    elif any(name in given for name in ("k", "dmax", "lambda")):
+        missing = [n for n in ("k", "D", "dmax") if n not in given]
+        notes.append(f"reaching condition not checked: needs {', '.join(missing)} as well")
+    if all(name in given for name in ("step", "P", "D")):
+        sampling = sampling_condition(given["step"], given["P"], given["D"])
+        checked.append("sampling")
+        if not sampling.holds:
+            failed.append("sampling")
+            failures.append(
+                f"sampling condition fails: step h = {sampling.step:.6g} > D/P = "
+                f"{sampling.limit:.6g} (h*P/D = {sampling.ratio:.6g})")
+    elif any(name in given for name in ("step", "P")):
+        missing = [n for n in ("step", "P", "D") if n not in given]
+        notes.append(f"sampling condition not checked: needs {', '.join(missing)} as well")
+
+    damping = _damping_class(hurwitz, c1, c2, zeta)
+    if hurwitz:
+        verdict = f"M is Hurwitz: {damping}, zeta = {zeta:.6g}, wn = {omega_n:.6g} rad/s"
+        if failed:
+            verdict = (f"FAIL: {verdict}; but the {' and '.join(failed)} condition"
+                       + ("s fail" if len(failed) > 1 else " fails"))
+        elif checked:
+            verdict = (f"OK: {verdict}; the {' and '.join(checked)} condition"
+                       + ("s hold" if len(checked) > 1 else " holds"))
+        else:
+            verdict = f"OK: {verdict}"
+    else:
+        offending = ("eigenvalues " if len(unstable) > 1 else "eigenvalue ") + \
+            _format_eigenvalues([_pair(p) for p in unstable])
+        verdict = (f"NOT HURWITZ: {offending} with Re >= 0, so the error dynamics (11) are "
+                   f"not asymptotically stable (Hurwitz needs c1 > 0 and c2 > 0)")
+        failures.insert(0, f"M is not Hurwitz: {offending} with Re >= 0")
+
+    return StabilityResult(
+        c1=c1, c2=c2, hurwitz=hurwitz, ok=hurwitz and not failures, verdict=verdict,
+        eigenvalues=tuple(_pair(p) for p in poles),
+        unstable_eigenvalues=tuple(_pair(p) for p in unstable),
+        omega_n=omega_n, zeta=zeta, damping=damping,
+        settling_time=settling, overshoot_percent=overshoot,
+        lyapunov_P=lyap[0] if lyap else None, lyapunov_eigenvalues=lyap[1] if lyap else None,
+        lyapunov_residual=lyap[2] if lyap else None,
+        lyapunov_positive_definite=lyap[3] if lyap else None,
+        l1_norm_e1=l1_e1, l1_norm_e2=l1_e2, hinf_norm=hinf,
+        kappa=kappa, bound_e1=bounds[0] if bounds else None,
+        bound_e2=bounds[1] if bounds else None,
+        reaching=reaching, sampling=sampling, warnings=tuple(failures), notes=tuple(notes))
+
+
+# ---------------------------------------------------------------- human output
+def _g(x):
+    return "-" if x is None else f"{x:.6g}"
+
+
+def _format_eigenvalues(values):
+    values = [complex(*v) if isinstance(v, tuple) else complex(v) for v in values]
+    if len(values) == 2 and values[0].imag != 0.0 and values[0] == values[1].conjugate():
+        return f"{_g(values[0].real)} +/- {_g(abs(values[0].imag))}j"
+    return ", ".join(_g(v.real) if v.imag == 0.0 else f"{_g(v.real)}{v.imag:+.6g}j"
+                     for v in values)
+
+
+def format_table(result):
+    """The human output of ``psmc check``: the one-line verdict, then an aligned table."""
+    r = result
+    rows = [("eigenvalues of M", _format_eigenvalues(r.eigenvalues)),
+            ("natural frequency wn", "-" if r.omega_n is None else f"{r.omega_n:.6g} rad/s"),
+            ("damping ratio zeta", f"{_g(r.zeta)} ({r.damping})"),
+            ("settling time (2 %)", "-" if r.settling_time is None else f"{r.settling_time:.6g} s"),
+            ("overshoot", "-" if r.overshoot_percent is None else f"{r.overshoot_percent:.6g} %")]
+    if r.lyapunov_P is None:
+        rows.append(("Lyapunov P, M'P+PM=-I", "no unique solution (c1 = 0 or c2 = 0)"))
+    else:
+        (p11, p12), (_, p22) = r.lyapunov_P
+        definite = "positive definite" if r.lyapunov_positive_definite else "NOT positive definite"
+        rows += [("Lyapunov P, M'P+PM=-I", f"P11 = {p11:.6g}, P12 = {p12:.6g}, P22 = {p22:.6g}"),
+                 ("eig(P)", ", ".join(_g(v) for v in r.lyapunov_eigenvalues) + f" ({definite})"),
+                 ("lyap residual", f"{r.lyapunov_residual:.3g}")]
+    rows += [("||g||_1, G1 = 1/(s^2+c2 s+c1)", _g(r.l1_norm_e1)),
+             ("||g2||_1, G2 = s/(s^2+c2 s+c1)", _g(r.l1_norm_e2)),
+             ("H-inf norm of G1", _g(r.hinf_norm))]
+    if r.kappa is not None:
+        rows += [("kappa = sup|gamma|", _g(r.kappa)),
+                 ("bound |e1| <= kappa ||g||_1", _g(r.bound_e1)),
+                 ("bound |e2| <= kappa ||g2||_1", _g(r.bound_e2))]
+    if r.reaching is not None:
+        c = r.reaching
+        rows.append(("reaching k > |c2-D/m_hat| dmax",
+                     f"{c.k:.6g} {'>' if c.holds else '<='} {c.factor:.6g} * {c.dmax:.6g} = "
+                     f"{c.required_k:.6g}: {'holds' if c.holds else 'FAILS'}"))
+        if c.s_bound is not None:
+            rows.append(("bound |s| (continuous time)", _g(c.s_bound)))
+    if r.sampling is not None:
+        c = r.sampling
+        rows.append(("sampling h <= D/P",
+                     f"{c.step:.6g} {'<=' if c.holds else '>'} {c.limit:.6g} (h P/D = "
+                     f"{c.ratio:.6g}): {'holds' if c.holds else 'FAILS'}"))
+    width = max(len(label) for label, _ in rows)
+    lines = [r.verdict] + [f"  {label:<{width}}  {value}" for label, value in rows]
+    lines += [f"  note: {note}" for note in r.notes]
+    return "\n".join(lines)

@@ -1,0 +1,89 @@
+"""A co-simulation system declared once: instances of components, their connections
+and parameter values. The fmpy master runs it (and, later, the SSP export and the
+container FMU read the same object)."""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+from .components import load
+from .errors import ParameterError
+
+
+@dataclass
+class System:
+    """``instances`` maps instance name to component name, in Gauss–Seidel order;
+    ``connections`` are (``"src.output"``, ``"dst.input"``) pairs; ``parameters`` maps
+    instance name to {parameter: value} (only values that differ from the start)."""
+
+    instances: dict[str, str]
+    connections: list[tuple[str, str]]
+    parameters: dict[str, dict[str, float]] = field(default_factory=dict)
+
+    def __post_init__(self):
+        for src, dst in self.connections:
+            s, d = self.variable(src), self.variable(dst)
+            if s.causality != "output" or d.causality != "input":
+                raise ParameterError(f"connection {src} -> {dst} must go from an output to an input")
+        inputs = [dst for _, dst in self.connections]
+        if len(inputs) != len(set(inputs)):
+            raise ParameterError("an input is connected twice")
+        params, self.parameters = self.parameters, {}
+        for inst, values in params.items():
+            for name, value in values.items():
+                self.set(f"{inst}.{name}", value)
+
+    def component(self, instance):
+        try:
+            return load(self.instances[instance])
+        except KeyError:
+            raise ParameterError(f"unknown instance {instance!r}; instances: {', '.join(self.instances)}") from None
+
+    def variable(self, key):
+        inst, _, name = key.partition(".")
+        if not name:
+            raise ParameterError(f"expected instance.variable, got {key!r}")
+        return self.component(inst).variable(name)
+
+    def set(self, key, value):
+        """Set parameter ``instance.name`` after checking it against the declaration.
+        Integer parameters with named choices also accept the name."""
+        inst, _, name = key.partition(".")
+        var = self.variable(key)
+        if var.causality != "parameter":
+            raise ParameterError(f"{key} is not a parameter (it is an {var.causality})")
+        choices = self.component(inst).choices.get(name)
+        if choices and isinstance(value, str) and value in choices:
+            value = choices.index(value)
+        elif choices and isinstance(value, str) and not _is_number(value):
+            raise ParameterError(f"{key} must be one of {', '.join(choices)}, got {value!r}")
+        self.parameters.setdefault(inst, {})[name] = var.check(value, where=f"{inst}.")
+        return self
+
+    def get(self, key):
+        inst, _, name = key.partition(".")
+        var = self.variable(key)
+        return self.parameters.get(inst, {}).get(name, var.start)
+
+    def with_parameters(self, **values):
+        """A copy with parameters set: ``with_parameters(**{"controller.k": 1.0})``."""
+        other = copy.deepcopy(self)
+        for key, value in values.items():
+            other.set(key, value)
+        return other
+
+
+def _is_number(text):
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
+
+
+def closed_loop(controller="PSMC", parameters=None):
+    """The paper's loop: reference -> controller -> plant, plant feeding back q and qd."""
+    connections = [(f"reference.{v}", f"controller.{v}") for v in ("q_d", "qd_d", "qdd_d", "qddd_d")]
+    connections += [("plant.q", "controller.q"), ("plant.qd", "controller.qd"), ("controller.u", "plant.u")]
+    return System(instances={"reference": "Reference", "controller": controller, "plant": "Plant"},
+                  connections=connections, parameters=parameters or {})
