@@ -46,8 +46,8 @@ class Variable:
         return self.causality in ("parameter", "input")
 
     def range_text(self):
-        lo = "(" if self.min_exclusive else "["
-        hi = ")" if self.max_exclusive else "]"
+        lo = "(" if self.min_exclusive or self.min == -math.inf else "["
+        hi = ")" if self.max_exclusive or self.max == math.inf else "]"
         return f"{lo}{_fmt(self.min)}, {_fmt(self.max)}{hi}"
 
     def check(self, value, where=""):

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import shutil
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,106 +39,112 @@ class FMUError(PsmcError):
     """An FMU returned fmi2Error / fmi3Error (its log message is in the text)."""
 
 
+class Slave:
+    """An instantiated fmpy FMU2Slave / FMU3Slave whose log messages are collected in
+    ``messages``; calls that fail raise FMUError with the FMU's own message."""
+
+    def __init__(self, fmu_path, instance_name, start=0.0):
+        md = read_model_description(fmu_path)
+        self.version = int(md.fmiVersion[0])
+        self.name = instance_name
+        self.messages = []
+        self._unzipdir = extract(fmu_path)
+        cls = FMU2Slave if self.version == 2 else FMU3Slave
+        self.fmu = cls(guid=md.guid, unzipDirectory=self._unzipdir,
+                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+        if self.version == 2:
+            cb = fmi2CallbackFunctions()
+            cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, cat, msg: self._log(msg))
+            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            addLoggerProxy(ctypes.byref(cb))  # fmpy's C proxy formats the variadic message
+            self._callbacks = cb
+            self.call("instantiate", callbacks=cb)
+            self.call("setupExperiment", startTime=start)
+        else:
+            self.call("instantiate", logMessage=lambda env, status, cat, msg: self._log(msg))
+
+    def _log(self, message):
+        self.messages.append(message.decode(errors="replace"))
+
+    def call(self, method, *args, **kwargs):
+        """Call fmpy's method ``method``; an error status becomes FMUError."""
+        try:
+            return getattr(self.fmu, method)(*args, **kwargs)
+        except Exception as exc:  # fmpy raises FMICallException or a plain Exception
+            detail = self.messages[-1] if self.messages else str(exc)
+            raise FMUError(f"{self.name}: {detail}") from None
+
+    def set_parameters(self, component, params):
+        reals = [(component.variable(n).vr, float(v)) for n, v in params.items()
+                 if component.variable(n).type == "Real"]
+        ints = [(component.variable(n).vr, int(v)) for n, v in params.items()
+                if component.variable(n).type == "Integer"]
+        if reals:
+            self.call("setReal" if self.version == 2 else "setFloat64", [r[0] for r in reals], [r[1] for r in reals])
+        if ints:
+            self.call("setInteger" if self.version == 2 else "setInt32", [i[0] for i in ints], [i[1] for i in ints])
+
+    def initialize(self, start=0.0):
+        if self.version == 2:
+            self.call("enterInitializationMode")
+        else:
+            self.call("enterInitializationMode", startTime=start)
+
+    def free(self):
+        try:
+            self.fmu.freeInstance()
+        except Exception:
+            pass
+        shutil.rmtree(self._unzipdir, ignore_errors=True)
+
+
 @dataclass
 class _Port:
-    """One instance in the loop: fmpy slave, raw FMI calls and preallocated buffers."""
+    """One instance in the loop: its slave and the preallocated exchange buffers."""
     name: str
-    slave: object
-    version: int
+    slave: Slave
     out_vr: ctypes.Array
     out_buf: ctypes.Array
     in_vr: ctypes.Array
     in_buf: ctypes.Array
     copies: list          # (input index, source port index, source output index)
-    messages: list
 
 
 def _vr_array(vrs):
     return (ctypes.c_uint32 * len(vrs))(*vrs)
 
 
-class _Loop:
-    def __init__(self, system, fmi_version, fmu_dir, messages):
-        self.ports = []
-        names = list(system.instances)
-        out_names = {inst: [v.name for v in system.component(inst).of("output")] for inst in names}
+def _open_ports(system, fmi_version, fmu_dir, start):
+    names = list(system.instances)
+    out_names = {inst: [v.name for v in system.component(inst).of("output")] for inst in names}
+    ports = []
+    try:
         for inst in names:
             comp = system.component(inst)
-            path = ensure_fmu(comp.name, fmi_version, fmu_dir)
-            md = read_model_description(path)
-            unzipdir = extract(path)
-            log = []
-            slave = (FMU2Slave if fmi_version == 2 else FMU3Slave)(
-                guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
-                instanceName=inst)
-            slave.unzip_dir_for_cleanup = unzipdir
-            inputs = [(dst.partition(".")[2], src) for src, dst in system.connections
-                      if dst.partition(".")[0] == inst]
+            slave = Slave(ensure_fmu(comp.name, fmi_version, fmu_dir), inst, start)
+            ports.append(None)  # so that free() sees it even if set_parameters fails
+            inputs = [(dst.partition(".")[2], src) for src, dst in system.connections if dst.partition(".")[0] == inst]
             copies = []
             for i, (_, src) in enumerate(inputs):
                 s_inst, _, s_var = src.partition(".")
                 copies.append((i, names.index(s_inst), out_names[s_inst].index(s_var)))
             outs = comp.of("output")
-            self.ports.append(_Port(
-                name=inst, slave=slave, version=fmi_version,
-                out_vr=_vr_array([v.vr for v in outs]), out_buf=(ctypes.c_double * len(outs))(),
-                in_vr=_vr_array([comp.variable(n).vr for n, _ in inputs]),
-                in_buf=(ctypes.c_double * len(inputs))(), copies=copies, messages=log))
-            self._instantiate(self.ports[-1], comp, system.parameters.get(inst, {}), messages)
-
-    def _instantiate(self, port, comp, params, messages):
-        slave = port.slave
-
-        def logger(message):
-            messages.append(f"{port.name}: {message}")
-
-        if port.version == 2:
-            def log2(env, instance, status, category, message):
-                logger(message.decode(errors="replace"))
-
-            cb = fmi2CallbackFunctions()
-            cb.logger = fmi2CallbackLoggerTYPE(log2)
-            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            addLoggerProxy(ctypes.byref(cb))  # fmpy's C proxy formats the variadic message
-            port.callbacks = cb
-            self._call(port, "instantiate", callbacks=cb)
-            self._call(port, "setupExperiment", startTime=0.0)
-        else:
-            def log3(env, status, category, message):
-                logger(message.decode(errors="replace"))
-
-            self._call(port, "instantiate", logMessage=log3)
-        reals = [(comp.variable(n).vr, v) for n, v in params.items() if comp.variable(n).type == "Real"]
-        ints = [(comp.variable(n).vr, int(v)) for n, v in params.items() if comp.variable(n).type == "Integer"]
-        if reals:
-            self._call(port, "setReal" if port.version == 2 else "setFloat64", [r[0] for r in reals], [r[1] for r in reals])
-        if ints:
-            self._call(port, "setInteger" if port.version == 2 else "setInt32", [i[0] for i in ints], [i[1] for i in ints])
-
-    def _call(self, port, method, *args, **kwargs):
-        try:
-            return getattr(port.slave, method)(*args, **kwargs)
-        except Exception as exc:  # fmpy raises FMICallException or a plain Exception
-            raise FMUError(f"{port.name}.{method} failed: {exc}") from None
-
-    def initialize(self, start):
-        for port in self.ports:
-            if port.version == 2:
-                self._call(port, "enterInitializationMode")
-            else:
-                self._call(port, "enterInitializationMode", startTime=start)
-        for port in self.ports:
-            self._call(port, "exitInitializationMode")
-
-    def free(self):
-        import shutil
-        for port in self.ports:
-            try:
-                port.slave.freeInstance()
-            except Exception:
-                pass
-            shutil.rmtree(port.slave.unzip_dir_for_cleanup, ignore_errors=True)
+            ports[-1] = _Port(name=inst, slave=slave,
+                              out_vr=_vr_array([v.vr for v in outs]), out_buf=(ctypes.c_double * len(outs))(),
+                              in_vr=_vr_array([comp.variable(n).vr for n, _ in inputs]),
+                              in_buf=(ctypes.c_double * len(inputs))(), copies=copies)
+            slave.set_parameters(comp, system.parameters.get(inst, {}))
+        for port in ports:
+            port.slave.initialize(start)
+        for port in ports:
+            port.slave.call("exitInitializationMode")
+    except BaseException:
+        for port in ports:
+            if port is not None:
+                port.slave.free()
+        raise
+    return ports
 
 
 def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_every=1, q_limit=1e3,
@@ -162,17 +169,15 @@ def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_ev
     if n < 1 or abs(start + n * step - stop) > 1e-9 * max(1.0, abs(stop)):
         raise ParameterError(f"stop - start = {stop - start} must be a whole number (>= 1) of steps {step}")
 
-    messages = []
-    loop = _Loop(system, fmi_version, fmu_dir, messages)
+    ports = _open_ports(system, fmi_version, fmu_dir, start)
     try:
-        return _run(loop, system, start, step, n, master, record_every, q_limit, messages)
+        return _run(ports, system, start, step, n, master, record_every, q_limit)
     finally:
-        loop.free()
+        for port in ports:
+            port.slave.free()
 
 
-def _run(loop, system, start, step, n, master, record_every, q_limit, messages):
-    ports = loop.ports
-    loop.initialize(start)
+def _run(ports, system, start, step, n, master, record_every, q_limit):
     columns = [f"{p.name}.{v.name}" for p in ports for v in system.component(p.name).of("output")]
     n_rows = n // record_every + 1 + (1 if n % record_every else 0)
     rec = np.empty((n_rows, len(columns)))
@@ -182,11 +187,11 @@ def _run(loop, system, start, step, n, master, record_every, q_limit, messages):
     q_port = next((i for i, p in enumerate(ports) if p.name == "plant"), None)
     q_index = [v.name for v in system.component("plant").of("output")].index("q") if q_port is not None else None
 
-    fmi2 = ports[0].version == 2
-    get = [p.slave._functions["fmi2GetReal" if fmi2 else "fmi3GetFloat64"] for p in ports]
-    set_ = [p.slave._functions["fmi2SetReal" if fmi2 else "fmi3SetFloat64"] for p in ports]
-    do = [p.slave._functions["fmi2DoStep" if fmi2 else "fmi3DoStep"] for p in ports]
-    comps = [p.slave.component for p in ports]
+    fmi2 = ports[0].slave.version == 2
+    get = [p.slave.fmu._functions["fmi2GetReal" if fmi2 else "fmi3GetFloat64"] for p in ports]
+    set_ = [p.slave.fmu._functions["fmi2SetReal" if fmi2 else "fmi3SetFloat64"] for p in ports]
+    do = [p.slave.fmu._functions["fmi2DoStep" if fmi2 else "fmi3DoStep"] for p in ports]
+    comps = [p.slave.fmu.component for p in ports]
     outs = [p.out_buf for p in ports]
     flags = [ctypes.c_bool() for _ in range(3)]
     last = ctypes.c_double()
@@ -201,8 +206,8 @@ def _run(loop, system, start, step, n, master, record_every, q_limit, messages):
     feeds_earlier = {src for dst, port in enumerate(ports) for _, src, _ in port.copies if src > dst}
     backward = [plan[i] for i in sorted(feeds_earlier)]
 
-    def fail(what, t):
-        detail = "; ".join(messages[-3:]) or "no message from the FMU"
+    def fail(what, t, port):
+        detail = port.slave.messages[-1] if port.slave.messages else "no message from the FMU"
         raise FMUError(f"{what} at t = {t:.6g}: {detail}")
 
     row = 0
@@ -212,25 +217,25 @@ def _run(loop, system, start, step, n, master, record_every, q_limit, messages):
         if gs:
             for i, p, c, g, s, ovr, no, ob, ivr, ni, ib, cps in backward:
                 if (g(c, ovr, no, ob) if fmi2 else g(c, ovr, no, ob, no)) > 1:
-                    fail(f"{p.name}: getting outputs failed", t)
+                    fail(f"{p.name}: getting outputs failed", t, p)
             for i, p, c, g, s, ovr, no, ob, ivr, ni, ib, cps in plan:
                 if ni:
                     for d, src, j in cps:
                         ib[d] = src[j]
                     if s(c, ivr, ni, ib) if fmi2 else s(c, ivr, ni, ib, ni):
-                        fail(f"{p.name}: setting inputs failed", t)
+                        fail(f"{p.name}: setting inputs failed", t, p)
                 if (g(c, ovr, no, ob) if fmi2 else g(c, ovr, no, ob, no)) > 1:
-                    fail(f"{p.name}: getting outputs failed", t)
+                    fail(f"{p.name}: getting outputs failed", t, p)
         else:
             for i, p, c, g, s, ovr, no, ob, ivr, ni, ib, cps in plan:
                 if (g(c, ovr, no, ob) if fmi2 else g(c, ovr, no, ob, no)) > 1:
-                    fail(f"{p.name}: getting outputs failed", t)
+                    fail(f"{p.name}: getting outputs failed", t, p)
             for i, p, c, g, s, ovr, no, ob, ivr, ni, ib, cps in plan:
                 if ni:
                     for d, src, j in cps:
                         ib[d] = src[j]
                     if s(c, ivr, ni, ib) if fmi2 else s(c, ivr, ni, ib, ni):
-                        fail(f"{p.name}: setting inputs failed", t)
+                        fail(f"{p.name}: setting inputs failed", t, p)
         if k % record_every == 0 or k == n:
             for i in range(len(ports)):
                 rec[row, offsets[i]:offsets[i + 1]] = views[i]
@@ -244,7 +249,8 @@ def _run(loop, system, start, step, n, master, record_every, q_limit, messages):
             break
         for i in range(len(ports)):
             if do[i](comps[i], t, step, 1, *step_extra) > 1:
-                detail = "; ".join(messages[-2:]) or "no message from the FMU"
+                msgs = ports[i].slave.messages
+                detail = msgs[-1] if msgs else "no message from the FMU"
                 _diverged(rec, times, row, columns, t, f"{ports[i].name}.doStep failed: {detail}")
     if not np.isfinite(rec[:row]).all():
         bad = np.argwhere(~np.isfinite(rec[:row]))[0]

@@ -10,19 +10,28 @@ the transfer functions (σ the Laplace variable)::
 
     e1 / γ = G1(σ) = 1 / (σ² + c2 σ + c1),      e2 / γ = G2(σ) = σ / (σ² + c2 σ + c1),
 
-with impulse responses ``g`` and ``g₂ = ġ``.  For a Hurwitz M (c1 > 0 and c2 > 0) every
-bounded γ gives bounded errors, and by Young's inequality for convolutions the ultimate
-bounds are::
+with impulse responses ``g`` and ``g₂ = ġ``.  M is Hurwitz exactly when c1 > 0 and c2 > 0;
+then every bounded γ gives bounded errors, and since ``e1 = g * γ``, ``e2 = g₂ * γ``
+(convolutions, once the initial error has died out) the ultimate bounds are::
 
     |e1| <= κ ‖g‖₁,     |e2| <= κ ‖g₂‖₁,      ‖g‖₁ = ∫₀^∞ |g(t)| dt.
 
-Everything below is computed with python-control (`control`): the poles, `control.damp`,
-`control.step_info`, `control.lyap`, `control.norm` and `control.impulse_response` /
-`control.initial_response` on explicit time grids.  `analyze` collects it into a
-`StabilityResult`; `format_table` renders that for ``psmc check``.
+Everything is computed with python-control (`control`): poles, `control.damp`,
+`control.lyap`, and on explicit time grids `control.impulse_response`,
+`control.initial_response`, `control.step_info`, plus `control.norm`.  `analyze` collects
+it into a `StabilityResult`; `format_table` renders that for ``psmc check``.
 
-Optionally the reaching condition of the surface and the sampling condition of the
-PD coupling are checked as well, see `reaching_condition` and `sampling_condition`.
+Numerics in normalised time.  With ``ωn = √c1``, ``ζ = c2/(2√c1)`` and ``τ = ωn t``,
+``G1(σ) = Gn(σ/ωn)/c1`` and ``G2(σ) = G2n(σ/ωn)/ωn`` where ``Gn = 1/(σ² + 2ζσ + 1)``,
+``G2n = σ/(σ² + 2ζσ + 1)``.  Hence ``‖g‖₁ = ‖gn‖₁/c1``, ``‖g₂‖₁ = ‖g2n‖₁/ωn``,
+``‖G1‖∞ = ‖Gn‖∞/c1``, settling times scale by ``1/ωn`` and the overshoot is unchanged.
+The time responses and norms are computed for the normalised system (poles of modulus
+one), because python-control's tests for poles on the imaginary axis use an absolute
+tolerance (1e-8) that would otherwise depend on ωn.  Supported: ``1e-5 <= ζ <= 1e5``
+for a Hurwitz M (outside that `ParameterError`), ``|c1|, |c2| <= 1e12``.
+
+The reaching condition of the surface and the sampling condition of the PD coupling are
+checked on request, see `reaching_condition` and `sampling_condition`.
 """
 from __future__ import annotations
 
@@ -49,14 +58,17 @@ __all__ = [
 DEFAULT_M_HAT = math.sqrt(5.0)   # controller's nominal mass m̂ (DESIGN.md, PSMC FMU)
 DEFAULT_C_HAT = 1.0              # controller's nominal drag coefficient ĉ
 SETTLING_THRESHOLD = 0.02        # step_info band for the settling time (2 %)
+COEFFICIENT_LIMIT = 1e12         # |c1|, |c2| at most this
+ZETA_RANGE = (1e-5, 1e5)         # damping ratios a Hurwitz M may have here
+LYAP_RESIDUAL_LIMIT = 1e-8       # max |MᵀP + PM + I| above which P is flagged inaccurate
 
-# Numerical settings of the L1-norm quadrature (see `impulse_l1_norm`).
+# Quadrature of the L1 norms (normalised time, see `_normalised_l1_norms`).
 _STEPS_PER_RADIAN = 32     # grid step 1/(32 |p|max): quadrature error ~1e-8 relative
 _HORIZON = 30.0            # time constants of the slowest mode: e^-30 ~ 1e-13 left out
-_MAX_STEPS = 40_000        # per segment; keeps one call near 50 ms
-_STEP_INFO_STEPS_PER_RADIAN = 100
+_MAX_STEPS = 40_000        # per segment
+_STEP_INFO_STEPS_PER_RADIAN = 50
 _STEP_INFO_HORIZON = 12.0  # time constants; the 2 % settling time is < 6 of them
-_STEP_INFO_MAX_STEPS = 50_000
+_STEP_INFO_MAX_STEPS = 20_000
 
 
 # ---------------------------------------------------------------- validation
@@ -79,8 +91,25 @@ def check_number(name, value, *, minimum=None, strict=True):
     return number
 
 
+@functools.lru_cache(maxsize=4096)
+def _checked_surface(c1, c2):
+    for name, value in (("c1", c1), ("c2", c2)):
+        if abs(value) > COEFFICIENT_LIMIT:
+            raise ParameterError(f"{name} must be a finite number with |{name}| <= "
+                                 f"{COEFFICIENT_LIMIT:g}, got {value!r}")
+    if c1 > 0.0 and c2 > 0.0:
+        zeta = c2 / (2.0 * math.sqrt(c1))
+        low, high = ZETA_RANGE
+        if not low <= zeta <= high:
+            raise ParameterError(
+                f"c1 = {c1:g}, c2 = {c2:g} give the damping ratio zeta = c2/(2 sqrt(c1)) = "
+                f"{zeta:.3g}; supported is {low:g} <= zeta <= {high:g}")
+    return c1, c2
+
+
 def _surface_parameters(c1, c2):
-    return check_number("c1", c1), check_number("c2", c2)
+    """Validated (c1, c2): finite, ``|c| <= 1e12``, and ζ in range when Hurwitz."""
+    return _checked_surface(check_number("c1", c1), check_number("c2", c2))
 
 
 # ---------------------------------------------------------------- systems
@@ -92,14 +121,21 @@ def error_dynamics(c1, c2):
     Hurwitz).
     """
     c1, c2 = _surface_parameters(c1, c2)
+    return _state_space(c1, c2)
+
+
+def _state_space(c1, c2, name="error_dynamics"):
     return control.ss([[0.0, 1.0], [-c1, -c2]], [[0.0], [1.0]], np.eye(2), [[0.0], [0.0]],
-                      inputs=["gamma"], outputs=["e1", "e2"], states=["e1", "e2"],
-                      name="error_dynamics")
+                      inputs=["gamma"], outputs=["e1", "e2"], states=["e1", "e2"], name=name)
 
 
 def surface_transfer_function(c1, c2, output="e1"):
     """``G1 = 1/(σ² + c2σ + c1)`` (``output='e1'``) or ``G2 = σ/(σ² + c2σ + c1)`` ('e2')."""
     c1, c2 = _surface_parameters(c1, c2)
+    return _transfer_function(c1, c2, output)
+
+
+def _transfer_function(c1, c2, output="e1"):
     numerator = {"e1": [1.0], "e2": [1.0, 0.0]}.get(output)
     if numerator is None:
         raise ParameterError(f"output must be 'e1' or 'e2', got {output!r}")
@@ -114,24 +150,30 @@ def is_hurwitz(c1, c2):
     decides, so that computed poles rounding onto the imaginary axis (c2 → 0, or a slow
     pole ``c1/c2`` below machine precision of the fast one) cannot flip the verdict.
     """
-    c1, c2 = _surface_parameters(c1, c2)
+    c1, c2 = check_number("c1", c1), check_number("c2", c2)
     return c1 > 0.0 and c2 > 0.0
 
 
-def _pole_rates(c1, c2, poles):
-    """Decay rates and the fastest frequency of a Hurwitz M, robust to stiffness.
+def _normalise(c1, c2):
+    """(ωn, ζ) = (√c1, c2/(2√c1)) of a Hurwitz M, the time scale of the numerics."""
+    omega_n = math.sqrt(c1)
+    return omega_n, c2 / (2.0 * omega_n)
+
+
+def _pole_rates(poles):
+    """Decay rates and fastest frequency of a Hurwitz M_n = [[0, 1], [-1, -2ζ]].
 
     Returns ``(sigma_fast, sigma_slow, omega_max, omega_d)``: for a complex pair
     ``σ = -Re p`` (both), ``|p|``, ``|Im p|``; for real poles the fast rate ``max |p|``
-    and the slow one from the product of the roots, ``c1 / max |p|`` (the directly
-    computed small root loses its digits when c1 << c2²), and ``omega_d = 0``.
+    and the slow one from the product of the roots, ``1 / max |p|`` (the directly
+    computed small root loses digits when ζ >> 1), and ``omega_d = 0``.
     """
     p = poles[np.argmax(np.abs(poles))]
     if p.imag != 0.0:
         sigma = -p.real
         return sigma, sigma, abs(p), abs(p.imag)
     fast = abs(p)
-    return fast, c1 / fast, fast, 0.0
+    return fast, 1.0 / fast, fast, 0.0
 
 
 # ---------------------------------------------------------------- Lyapunov
@@ -145,13 +187,17 @@ def lyapunov_matrix(c1, c2):
 
         P11 = (c2² + c1 + c1²) / (2 c1 c2),  P12 = 1 / (2 c1),  P22 = (1 + c1) / (2 c1 c2).
 
-    P is positive definite if and only if M is Hurwitz (Lyapunov's theorem).
+    P is positive definite if and only if M is Hurwitz (Lyapunov's theorem).  The
+    equation is ill-conditioned for extreme ζ or very large c1; `analyze` reports the
+    residual and flags it above 1e-8.
     """
     c1, c2 = _surface_parameters(c1, c2)
     if c1 == 0.0 or c2 == 0.0:
         return None
     m = np.array([[0.0, 1.0], [-c1, -c2]])
-    p = np.asarray(control.lyap(m.T, np.eye(2)), dtype=float)
+    with warnings.catch_warnings():   # scipy warns when it has to perturb a near-singular
+        warnings.simplefilter("ignore", RuntimeWarning)   # case; the residual shows it
+        p = np.asarray(control.lyap(m.T, np.eye(2)), dtype=float)
     return 0.5 * (p + p.T)     # symmetric up to rounding; make it exactly so
 
 
@@ -199,20 +245,22 @@ def _even_steps(duration, dt):
 
 
 @functools.lru_cache(maxsize=1024)
-def _l1_norms(c1, c2):
-    """(‖g‖₁, ‖g₂‖₁) for a Hurwitz M, by quadrature of python-control impulse responses.
+def _normalised_l1_norms(zeta):
+    """(‖gn‖₁, ‖g2n‖₁) of ``M_n = [[0, 1], [-1, -2ζ]]`` by quadrature of its impulse response.
 
-    The grid step is ``1/(32 |p|max)`` and the quadrature `_abs_integral`.
-    *Complex poles* ``-σ ± jω_d``: both outputs obey ``y(t + π/ω_d) = -q y(t)``,
-    ``q = exp(-σπ/ω_d)``, so integrating over m whole half periods (covering 30 time
-    constants 1/σ when the step budget allows, fewer for very light damping) and dividing
-    by ``1 - q^m`` gives the integral to infinity without truncation error.
-    *Real poles* (or a half period longer than 30 time constants): the impulse response
-    on ``[0, 30/σ_fast]`` at the fast step, continued as an initial-condition response at
-    the slow step up to ``30/σ_slow``; what is left out is below ``e^-30``.
+    python-control's `impulse_response` / `initial_response` give exact samples on a
+    uniform grid of step ``1/(32 |p|max)``, integrated by `_abs_integral`.
+
+    * Complex poles ``-σ ± jω_d``: both outputs obey ``y(τ + π/ω_d) = -q y(τ)`` with
+      ``q = exp(-σπ/ω_d)``.  Integrating over m whole half periods (covering 30 time
+      constants 1/σ when at most 4e4 steps allow it, fewer for very light damping) and
+      dividing by ``1 - q^m`` gives the integral to infinity with no truncation error.
+    * Real poles (or a half period longer than 30 time constants): the impulse response
+      on ``[0, 30/σ_fast]`` at the fast step, continued as an initial-condition response
+      from the state reached at the slow step up to ``30/σ_slow``; left out: ``< e^-30``.
     """
-    sys = error_dynamics(c1, c2)
-    sigma_fast, sigma_slow, omega_max, omega_d = _pole_rates(c1, c2, sys.poles())
+    sys = _state_space(1.0, 2.0 * zeta, name="normalised_error_dynamics")
+    sigma_fast, sigma_slow, omega_max, omega_d = _pole_rates(sys.poles())
     dt_fast = 1.0 / (_STEPS_PER_RADIAN * omega_max)
     horizon = _HORIZON / sigma_slow
 
@@ -242,12 +290,19 @@ def _l1_norms(c1, c2):
     return float(total[0]), float(total[1])
 
 
+def _l1_norms(c1, c2):
+    omega_n, zeta = _normalise(c1, c2)
+    n1, n2 = _normalised_l1_norms(zeta)
+    return n1 / c1, n2 / omega_n
+
+
 def impulse_l1_norm(c1, c2, output="e1"):
     """L1 norm ``‖g‖₁ = ∫₀^∞ |g(t)| dt`` of the impulse response of G1 (``'e1'``) or G2.
 
-    None when M is not Hurwitz (the integral diverges).  Computed numerically (see
-    `_l1_norms`, accurate to about 1e-8 relative) and cached per (c1, c2).  Closed forms
-    for checking, with ``ωn = √c1``, ``ζ = c2/(2√c1)``:
+    None when M is not Hurwitz (the integral diverges).  Computed by quadrature of the
+    python-control impulse response in normalised time (see `_normalised_l1_norms`;
+    accurate to about 1e-8 relative), cached.  Closed forms for checking, with
+    ``ωn = √c1``, ``ζ = c2/(2√c1)``:
 
     * ζ >= 1: ``g >= 0``, so ``‖g‖₁ = G1(0) = 1/c1``; g rises to one maximum and decays,
       so ``‖g₂‖₁ = ‖ġ‖₁ = 2 max g`` (``2/(e ωn)`` at ζ = 1).
@@ -266,18 +321,18 @@ def impulse_l1_norm(c1, c2, output="e1"):
 def hinf_norm(c1, c2):
     """H∞ norm ``sup_ω |G1(jω)|`` of ``G1 = 1/(σ² + c2σ + c1)``, None if not Hurwitz.
 
-    `control.norm(G1, p='inf')`.  Closed form: ``1/(c2 √(c1 - c2²/4))`` for
-    ``ζ < 1/√2`` (resonance peak), else ``1/c1``.
+    ``control.norm(Gn, p='inf') / c1`` (normalised time, see the module docstring).
+    Closed form: ``1/(c2 √(c1 - c2²/4))`` for ``ζ < 1/√2`` (resonance peak), else ``1/c1``.
     """
     c1, c2 = _surface_parameters(c1, c2)
     if not is_hurwitz(c1, c2):
         return None
-    return _hinf_norm(c1, c2)
+    return _normalised_hinf_norm(_normalise(c1, c2)[1]) / c1
 
 
 @functools.lru_cache(maxsize=1024)
-def _hinf_norm(c1, c2):
-    return float(control.norm(surface_transfer_function(c1, c2), p="inf", tol=1e-10,
+def _normalised_hinf_norm(zeta):
+    return float(control.norm(_transfer_function(1.0, 2.0 * zeta), p="inf", tol=1e-10,
                               print_warning=False))
 
 
@@ -286,7 +341,7 @@ def ultimate_bounds(c1, c2, kappa):
 
     From (11): ``e1 = g * γ`` and ``e2 = g₂ * γ`` (convolutions, after the transient of
     the initial error), so ``|e1| <= ‖g‖₁ sup|γ|``.  None when M is not Hurwitz.  Cheap
-    to call repeatedly (the norms are cached per (c1, c2)).
+    to call repeatedly (the norms are cached).
     """
     c1, c2 = _surface_parameters(c1, c2)
     kappa = check_number("kappa", kappa, minimum=0.0, strict=False)
@@ -298,41 +353,51 @@ def ultimate_bounds(c1, c2, kappa):
 
 # ---------------------------------------------------------------- time response
 @functools.lru_cache(maxsize=1024)
-def _step_metrics(c1, c2):
-    """(settling time, overshoot %) of the step response of G1 via `control.step_info`.
+def _normalised_step_metrics(zeta):
+    """(settling time, overshoot %) of the step response of Gn via `control.step_info`.
 
-    Settling time: last time outside ±2 % of the final value ``1/c1``.  Overshoot:
-    ``100 (max y - 1/c1) / (1/c1)``; closed form ``100 exp(-πζ/√(1-ζ²))`` for ζ < 1.
-    Explicit grid: 12 time constants of the slowest mode, step ``1/(100 |p|max)`` (at
-    most 1e5 steps; the sampled response is exact, only the peak location is gridded).
+    Settling time: last time outside ±2 % of the final value.  Overshoot: ``100 (max y -
+    y∞)/y∞``; closed form ``100 exp(-πζ/√(1-ζ²))`` for ζ < 1.  Explicit grid: 12 time
+    constants of the slowest mode, step ``1/(50 |p|max)`` (at most 2e4 steps; the samples
+    are exact, only the instant of the peak is gridded).
     """
-    g1 = surface_transfer_function(c1, c2)
-    _, sigma_slow, omega_max, _ = _pole_rates(c1, c2, g1.poles())
+    gn = _transfer_function(1.0, 2.0 * zeta)
+    _, sigma_slow, omega_max, _ = _pole_rates(gn.poles())
     horizon = _STEP_INFO_HORIZON / sigma_slow
     n = int(min(math.ceil(horizon * _STEP_INFO_STEPS_PER_RADIAN * omega_max),
                 _STEP_INFO_MAX_STEPS))
-    info = control.step_info(g1, timepts=np.linspace(0.0, horizon, n + 1),
+    info = control.step_info(gn, timepts=np.linspace(0.0, horizon, n + 1),
                              SettlingTimeThreshold=SETTLING_THRESHOLD)
     return float(info["SettlingTime"]), float(info["Overshoot"])
 
 
-def _natural_frequency_damping(sys):
-    """(ωn, ζ) of M from python-control, None where undefined.
+def _step_metrics(c1, c2):
+    """(settling time, overshoot %) of the step response of G1: ``Ts = Ts_n/ωn``."""
+    omega_n, zeta = _normalise(c1, c2)
+    settling, overshoot = _normalised_step_metrics(zeta)
+    return settling / omega_n, overshoot
 
-    For a complex pair `control.damp` gives the system's ωn and ζ directly.  For real
-    poles damp reports each pole as its own first-order mode (ζ = ±1), so the
-    second-order values ``ωn = √(p1 p2)``, ``ζ = -(p1 + p2)/(2ωn)`` are used instead (they
-    equal √c1 and c2/(2√c1)); both undefined when ``p1 p2 <= 0``, i.e. c1 <= 0.
+
+def _natural_frequency_damping(sys, c1, c2):
+    """(ωn, ζ) of M, None where undefined.
+
+    For a complex pair ``-σ ± jω_d`` they come from `control.damp`: ``ωn = |p|``,
+    ``ζ = -Re p / |p|``.  For real poles damp describes each pole as its own first-order
+    mode (``ζ = ±1``), so the second-order values of ``σ² + 2ζωn σ + ωn²`` are used:
+    ``ωn = √c1 = √(p1 p2)`` and ``ζ = c2/(2√c1) = -(p1 + p2)/(2ωn)``, taken from the
+    polynomial because the small root of a stiff M (c1 << c2²) loses its digits.
+    Undefined for ``c1 < 0`` (a saddle); ``ζ`` undefined for ``c1 = 0``.
     """
     with np.errstate(invalid="ignore", divide="ignore"):
         wn, zeta, poles = control.damp(sys, doprint=False)
     if poles[0].imag != 0.0:
         return float(wn[0]), float(zeta[0]) + 0.0     # + 0.0 turns -0.0 into 0.0
-    product = float(np.real(poles[0] * poles[1]))
-    if product <= 0.0:
-        return (0.0 if product == 0.0 else None), None
-    omega_n = math.sqrt(product)
-    return omega_n, float(-np.real(poles[0] + poles[1]) / (2.0 * omega_n))
+    if c1 < 0.0:
+        return None, None
+    if c1 == 0.0:
+        return 0.0, None
+    omega_n = math.sqrt(c1)
+    return omega_n, c2 / (2.0 * omega_n)
 
 
 # ---------------------------------------------------------------- controller checks
@@ -501,13 +566,13 @@ def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, 
     unstable = [p for p in poles if p.real >= 0.0]
     if not hurwitz and not unstable:          # rounding put an axis pole just left of it
         unstable = [p for p in poles if p.real == max(poles.real)]
-    omega_n, zeta = _natural_frequency_damping(sys)
+    omega_n, zeta = _natural_frequency_damping(sys, c1, c2)
     lyap = _lyapunov_summary(c1, c2)
     settling = overshoot = l1_e1 = l1_e2 = hinf = None
     if hurwitz:
         settling, overshoot = _step_metrics(c1, c2)
         l1_e1, l1_e2 = _l1_norms(c1, c2)
-        hinf = _hinf_norm(c1, c2)
+        hinf = _normalised_hinf_norm(_normalise(c1, c2)[1]) / c1
 
     kappa = given.get("kappa")
     bounds = ultimate_bounds(c1, c2, kappa) if kappa is not None else None

@@ -167,7 +167,8 @@ static Status check_value(Instance *inst, const char *function, const VarInfo *i
     above = info->max_open ? !(x < info->max) : !(x <= info->max);
     if (below || above) {
         inst_log(inst, STATUS_ERROR, "%s: '%s' = %.17g is out of range, allowed %c%g, %g%c.", function,
-                 info->name, x, info->min_open ? '(' : '[', info->min, info->max, info->max_open ? ')' : ']');
+                 info->name, x, info->min_open || isinf(info->min) ? '(' : '[', info->min, info->max,
+                 info->max_open || isinf(info->max) ? ')' : ']');
         return STATUS_ERROR;
     }
     return STATUS_OK;

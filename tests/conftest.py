@@ -1,0 +1,22 @@
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))  # the oracle
+
+from psmc_cosim.build import build_all  # noqa: E402
+from psmc_cosim.components import COMPONENTS  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory):
+    """Every FMU, both FMI versions, built once for the session from the repo's sources."""
+    out = tmp_path_factory.mktemp("fmus")
+    build_all(out)
+    return out
+
+
+@pytest.fixture(scope="session")
+def fmu_paths(fmu_dir):
+    return {(name, v): fmu_dir / f"fmi{v}" / f"{name}.fmu" for name in COMPONENTS for v in (2, 3)}

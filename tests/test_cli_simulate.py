@@ -1,0 +1,90 @@
+"""``psmc build`` and ``psmc simulate`` from the command line."""
+import csv
+import os
+import subprocess
+import zipfile
+
+import numpy as np
+import pytest
+
+from psmc_cosim.cli import main
+from psmc_cosim.results import read_csv
+
+
+@pytest.fixture(autouse=True)
+def _use_session_fmus(fmu_dir, monkeypatch):
+    monkeypatch.setattr("psmc_cosim.build.DEFAULT_BUILD_DIR", fmu_dir)
+
+
+def test_build_writes_every_fmu(tmp_path, capsys):
+    assert main(["build", "--out", str(tmp_path), "--fmi", "3"]) == 0
+    for name in ("Reference", "Plant", "PSMC"):
+        assert zipfile.is_zipfile(tmp_path / "fmi3" / f"{name}.fmu")
+    assert not (tmp_path / "fmi2").exists()
+
+
+def test_simulate_writes_cross_check_csv(tmp_path):
+    out = tmp_path / "sine.csv"
+    assert main(["simulate", "sine", "--step", "1e-5", "--stop", "0.01", "--fmi", "2", "--out", str(out)]) == 0
+    with open(out) as f:
+        header = f.readline().strip()
+    assert header.startswith('"time","reference.q_d"')
+    assert next(csv.reader([header])) [0] == "time"
+    df = read_csv(out)
+    assert len(df) == 1001 and df.index[-1] == pytest.approx(0.01)
+    assert "controller.u" in df and "plant.q" in df
+
+
+def test_set_changes_the_run(tmp_path):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    main(["simulate", "sine", "--step", "1e-5", "--stop", "0.01", "--out", str(a)])
+    main(["simulate", "sine", "--step", "1e-5", "--stop", "0.01", "--set", "controller.k=1", "--out", str(b)])
+    assert not np.allclose(read_csv(a)["controller.p"], read_csv(b)["controller.p"])
+
+
+def test_literal_surface_exits_3_and_keeps_what_ran(tmp_path, capsys):
+    out = tmp_path / "lit.csv"
+    code = main(["simulate", "sine", "--step", "1e-5", "--stop", "2", "--set", "controller.surface=literal",
+                 "--record-every", "100", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 3
+    assert "diverged at t =" in err and err.count("\n") == 1
+    df = read_csv(out)
+    assert 0.1 < df.index[-1] < 2.0
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--step", "abc"], "--step must be a number, got 'abc'"),
+    (["--step", "0"], "step must be > 0"),
+    (["--set", "controller.D=0"], "controller.D = 0 is out of range, allowed (0, inf)"),
+    (["--set", "controller.m_hat=nan"], "controller.m_hat must be a finite number"),
+    (["--set", "controller.surface=exact"], "must be one of reference_acceleration, literal"),
+    (["--set", "controller.Q=1"], "PSMC has no variable 'Q'"),
+    (["--set", "k=1"], "expected instance.variable"),
+    (["--set", "controller.k"], "--set expects INSTANCE.PARAM=VALUE"),
+    (["--fmi", "4"], "invalid choice: '4'"),
+])
+def test_bad_input_exits_2_with_one_line(tmp_path, capsys, args, message):
+    base = ["simulate", "sine", "--step", "1e-5", "--stop", "0.01", "--out", str(tmp_path / "x.csv")]
+    with pytest.raises(SystemExit) if "invalid choice" in message else _no_raise():
+        code = main(base + args)
+        assert code == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+class _no_raise:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def test_console_script_runs(tmp_path, fmu_dir):
+    out = tmp_path / "s.csv"
+    proc = subprocess.run(["psmc", "simulate", "gap", "--step", "1e-4", "--stop", "0.01", "--out", str(out)],
+                          capture_output=True, text=True, env=os.environ | {"PSMC_BUILD_DIR": str(fmu_dir)})
+    assert proc.returncode == 0, proc.stderr
+    assert read_csv(out).shape[0] == 101
