@@ -98,12 +98,107 @@ def _run_simulate(args):
 
 # ---------------------------------------------------------------- check (issue 3)
 def _add_check(sub):
-    p = sub.add_parser("check", help="stability and bound analysis of the sliding surface")
+    import re
+
+    p = sub.add_parser(
+        "check", help="stability and bound analysis of the sliding surface",
+        description="Stability of the error dynamics (11), dE/dt = M E + [0, gamma], "
+                    "M = [[0, 1], [-c1, -c2]], and the bounds the theory promises, with "
+                    "python-control. Exit 0: M is Hurwitz and every checked condition holds; "
+                    "1: it is not or one fails; 2: bad input.")
+    # Let values such as -1e4, -inf or -nan reach the validation in _run_check instead of
+    # being taken for options (argparse itself only knows -1 and -.5 as negative numbers).
+    p._negative_number_matcher = re.compile(r"^-(?:\d|\.\d|inf|nan)", re.IGNORECASE)
+    p.add_argument("--c1", required=True, metavar="X", help="surface gain c1 [1/s^2]")
+    p.add_argument("--c2", required=True, metavar="Y", help="surface gain c2 [1/s]")
+    p.add_argument("--kappa", metavar="K",
+                   help="bound on |gamma| near the surface (>= 0): report the ultimate bounds "
+                        "|e1| <= kappa ||g||_1 and |e2| <= kappa ||g2||_1")
+    p.add_argument("--k", metavar="K", help="switching gain k > 0 (reaching condition)")
+    p.add_argument("--lambda", dest="lam", metavar="L",
+                   help="linear gain lambda > 0 (adds the continuous-time bound on |s|)")
+    p.add_argument("--P", metavar="P", help="PD coupling stiffness P > 0 (sampling condition)")
+    p.add_argument("--D", metavar="D", help="PD coupling damping D > 0 (reaching, sampling)")
+    p.add_argument("--step", metavar="H", help="controller sample time h > 0 [s]: check h <= D/P")
+    p.add_argument("--dmax", metavar="DMAX",
+                   help="bound >= 0 on the lumped disturbance |d| = |qdd - fhat1|: check "
+                        "k > |c2 - D/m_hat| * dmax (needs --k and --D)")
+    p.add_argument("--m-hat", dest="m_hat", metavar="M",
+                   help="controller's nominal mass m_hat > 0 (default sqrt(5))")
+    p.add_argument("--json", action="store_true", help="print the same numbers as JSON")
     p.set_defaults(func=_run_check)
 
 
 def _run_check(args):
-    raise PsmcError("psmc check is not implemented yet")
+    import json
+    import math
+
+    from . import stability
+    from .errors import ParameterError
+
+    def number(option, text, minimum=None, strict=True, limit=None):
+        """The option's value as a float; ParameterError naming it and its range if bad."""
+        if text is None:
+            return None
+        rule = "a finite number"
+        if minimum is not None:
+            rule += f" {'>' if strict else '>='} {minimum:g}"
+        if limit is not None:
+            rule += f" with |{option.lstrip('-')}| <= {limit:g}"
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if (not math.isfinite(value)
+                or (minimum is not None and (value <= minimum if strict else value < minimum))
+                or (limit is not None and abs(value) > limit)):
+            raise ParameterError(f"{option} must be {rule}, got {text!r}")
+        return value
+
+    try:
+        c1 = number("--c1", args.c1, limit=stability.COEFFICIENT_LIMIT)
+        c2 = number("--c2", args.c2, limit=stability.COEFFICIENT_LIMIT)
+        options = dict(
+            kappa=number("--kappa", args.kappa, 0.0, strict=False),
+            k=number("--k", args.k, 0.0), lam=number("--lambda", args.lam, 0.0),
+            P=number("--P", args.P, 0.0), D=number("--D", args.D, 0.0),
+            step=number("--step", args.step, 0.0),
+            dmax=number("--dmax", args.dmax, 0.0, strict=False))
+        m_hat = number("--m-hat", args.m_hat, 0.0)
+        if m_hat is not None:
+            options["m_hat"] = m_hat
+        result = stability.analyze(c1, c2, **options)
+    except ParameterError as exc:
+        print(f"psmc check: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
+    else:
+        print(stability.format_table(result))
+    for warning in result.warnings:
+        print(f"psmc check: warning: {warning}", file=sys.stderr)
+    return EXIT_OK if result.ok else EXIT_FAILED
+
+
+# ---------------------------------------------------------------- report
+def _add_report(sub):
+    p = sub.add_parser("report", help="co-simulate every scenario and write the HTML validation report")
+    p.add_argument("--out", default="reports/validation.html", help="HTML file (default reports/validation.html)")
+    p.add_argument("--quick", action="store_true", help="short runs: a smoke test, not the full report")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run_report)
+
+
+def _run_report(args):
+    from .report import write_report
+
+    out, claims = write_report(args.out, quick=args.quick, progress=not args.no_progress,
+                               command="psmc " + " ".join(sys.argv[1:]) if sys.argv[1:] else "psmc report")
+    for c in claims:
+        print(f"{c.verdict:30s} {c.where:22s} {c.claim}")
+    print(f"report: {out}")
+    return EXIT_OK
 
 
 # ---------------------------------------------------------------- main
@@ -113,6 +208,7 @@ def build_parser():
     _add_build(sub)
     _add_simulate(sub)
     _add_check(sub)
+    _add_report(sub)
     return parser
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 from .errors import ParameterError
 
 FMUS_DIR = Path(__file__).resolve().parent.parent / "fmus"
-COMPONENTS = ("Reference", "Plant", "PSMC")
+COMPONENTS = ("Reference", "Plant", "PSMC", "PID", "SMC")
 
 _CAUSALITIES = ("parameter", "input", "output", "local", "independent")
 _DEFAULT_VARIABILITY = {"parameter": "fixed", "input": "continuous", "output": "continuous",

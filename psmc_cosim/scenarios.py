@@ -39,3 +39,55 @@ def get(name) -> Scenario:
         return SCENARIOS[name]
     except KeyError:
         raise ParameterError(f"unknown scenario {name!r}; choose one of: {', '.join(SCENARIOS)}") from None
+
+
+@dataclass(frozen=True)
+class Run:
+    """One co-simulation of the validation report: a scenario with a controller, its
+    parameter overrides, and the horizon of the full and of the ``--quick`` report."""
+    key: str
+    scenario: str
+    stop: float
+    quick_stop: float
+    controller: str = "PSMC"
+    overrides: dict = field(default_factory=dict)
+    quick_overrides: dict = field(default_factory=dict)
+    step: float = 1e-5
+
+    def system(self, quick=False):
+        sc = SCENARIOS[self.scenario]
+        from dataclasses import replace
+        over = dict(self.overrides) | (dict(self.quick_overrides) if quick else {})
+        return replace(sc, controller=self.controller).system(over)
+
+
+# In --quick, the gap of eq. (18) is moved to 1 <= t < 1.5 so that both jumps fit a short run.
+_QUICK_GAP = {"reference.gap_start": 1.0, "reference.gap_end": 1.5}
+PID_SMALL = {"controller.P": 500.0, "controller.I": 0.0, "controller.D": 100.0}
+SWEEP_STEPS = (1e-5, 2e-5, 5e-5)
+SWEEP_GAINS = (1.0, 1e2, 1e4, 1e5)
+QUICK_SWEEP_STEPS = (1e-5, 5e-5)
+QUICK_SWEEP_GAINS = (1.0, 1e5)
+
+REPORT_RUNS = (
+    Run("sine", "sine", 10.0, 1.5),
+    Run("sine_k1", "sine", 4.0, 1.5, overrides={"controller.k": 1.0}),
+    Run("sine_large_k", "sine", 3.0, 1.0, overrides={"controller.k": 1e6}),
+    Run("gap_psmc", "gap", 8.0, 2.5, quick_overrides=_QUICK_GAP),
+    Run("gap_pid", "gap", 8.0, 2.5, controller="PID", quick_overrides=_QUICK_GAP),
+    Run("gap_psmc_c2_200", "gap", 8.0, 2.5, overrides={"controller.c2": 200.0}, quick_overrides=_QUICK_GAP),
+    Run("square_psmc", "square", 10.0, 2.5),
+    Run("square_pid_large", "square", 10.0, 2.5, controller="PID"),
+    Run("square_pid_small", "square", 10.0, 2.5, controller="PID", overrides=PID_SMALL),
+    Run("sine_smc", "sine", 4.0, 1.5, controller="SMC"),
+    Run("sine_mp_small", "sine", 2.0, 0.5, overrides={"controller.m_p": 1e-3}),
+    Run("sine_mp_large", "sine", 2.0, 0.5, overrides={"controller.m_p": 1e3}),
+    Run("sine_literal", "sine", 2.0, 2.0, overrides={"controller.surface": "literal"}),
+)
+
+
+def sweep_runs(quick=False):
+    """The bound check's grid: the sine at several sample times h and switching gains k."""
+    steps, gains = (QUICK_SWEEP_STEPS, QUICK_SWEEP_GAINS) if quick else (SWEEP_STEPS, SWEEP_GAINS)
+    return tuple(Run(f"sweep_h{h:g}_k{k:g}", "sine", 2.0, 1.2, overrides={"controller.k": k}, step=h)
+                 for h in steps for k in gains)

@@ -27,7 +27,7 @@ Numerics in normalised time.  With ``ωn = √c1``, ``ζ = c2/(2√c1)`` and ``�
 ``‖G1‖∞ = ‖Gn‖∞/c1``, settling times scale by ``1/ωn`` and the overshoot is unchanged.
 The time responses and norms are computed for the normalised system (poles of modulus
 one), because python-control's tests for poles on the imaginary axis use an absolute
-tolerance (1e-8) that would otherwise depend on ωn.  Supported: ``1e-5 <= ζ <= 1e5``
+tolerance (1e-8) that would otherwise depend on ωn.  Supported: ``1e-5 <= ζ <= 1e4``
 for a Hurwitz M (outside that `ParameterError`), ``|c1|, |c2| <= 1e12``.
 
 The reaching condition of the surface and the sampling condition of the PD coupling are
@@ -59,16 +59,16 @@ DEFAULT_M_HAT = math.sqrt(5.0)   # controller's nominal mass m̂ (DESIGN.md, PSM
 DEFAULT_C_HAT = 1.0              # controller's nominal drag coefficient ĉ
 SETTLING_THRESHOLD = 0.02        # step_info band for the settling time (2 %)
 COEFFICIENT_LIMIT = 1e12         # |c1|, |c2| at most this
-ZETA_RANGE = (1e-5, 1e5)         # damping ratios a Hurwitz M may have here
+ZETA_RANGE = (1e-5, 1e4)         # damping ratios a Hurwitz M may have here
 LYAP_RESIDUAL_LIMIT = 1e-8       # max |MᵀP + PM + I| above which P is flagged inaccurate
 
 # Quadrature of the L1 norms (normalised time, see `_normalised_l1_norms`).
-_STEPS_PER_RADIAN = 32     # grid step 1/(32 |p|max): quadrature error ~1e-8 relative
+_STEPS_PER_RADIAN = 64     # grid step 1/(64 |p|max): quadrature error <~ 2e-7 relative
 _HORIZON = 30.0            # time constants of the slowest mode: e^-30 ~ 1e-13 left out
 _MAX_STEPS = 40_000        # per segment
-_STEP_INFO_STEPS_PER_RADIAN = 50
-_STEP_INFO_HORIZON = 12.0  # time constants; the 2 % settling time is < 6 of them
-_STEP_INFO_MAX_STEPS = 20_000
+_STEP_INFO_STEPS_PER_RADIAN = 100
+_STEP_INFO_HORIZON = 10.0  # time constants; the 2 % settling time is < 6 of them
+_STEP_INFO_MAX_STEPS = 40_000
 
 
 # ---------------------------------------------------------------- validation
@@ -202,11 +202,19 @@ def lyapunov_matrix(c1, c2):
 
 
 def _lyapunov_summary(c1, c2):
+    """(P, eig P, residual, P > 0), None when there is no unique P.
+
+    P and its eigenvalues are None (residual kept) when ``max |MᵀP + PM + I| > 1e-8``:
+    then lyap's answer is not accurate enough to judge definiteness by.
+    """
     p = lyapunov_matrix(c1, c2)
-    if p is None or not np.all(np.isfinite(p)):
+    if p is None:
         return None
     m = np.array([[0.0, 1.0], [-c1, -c2]])
-    residual = float(np.max(np.abs(m.T @ p + p @ m + np.eye(2))))
+    with np.errstate(all="ignore"):
+        residual = float(np.max(np.abs(m.T @ p + p @ m + np.eye(2))))
+    if not residual <= LYAP_RESIDUAL_LIMIT:
+        return None, None, residual if math.isfinite(residual) else None, None
     eig = np.linalg.eigvalsh(p)
     return (tuple(tuple(float(v) for v in row) for row in p), tuple(float(v) for v in eig),
             residual, bool(eig[0] > 0.0))
@@ -249,7 +257,7 @@ def _normalised_l1_norms(zeta):
     """(‖gn‖₁, ‖g2n‖₁) of ``M_n = [[0, 1], [-1, -2ζ]]`` by quadrature of its impulse response.
 
     python-control's `impulse_response` / `initial_response` give exact samples on a
-    uniform grid of step ``1/(32 |p|max)``, integrated by `_abs_integral`.
+    uniform grid of step ``1/(64 |p|max)``, integrated by `_abs_integral`.
 
     * Complex poles ``-σ ± jω_d``: both outputs obey ``y(τ + π/ω_d) = -q y(τ)`` with
       ``q = exp(-σπ/ω_d)``.  Integrating over m whole half periods (covering 30 time
@@ -259,8 +267,8 @@ def _normalised_l1_norms(zeta):
       on ``[0, 30/σ_fast]`` at the fast step, continued as an initial-condition response
       from the state reached at the slow step up to ``30/σ_slow``; left out: ``< e^-30``.
     """
-    sys = _state_space(1.0, 2.0 * zeta, name="normalised_error_dynamics")
-    sigma_fast, sigma_slow, omega_max, omega_d = _pole_rates(sys.poles())
+    system = _state_space(1.0, 2.0 * zeta, name="normalised_error_dynamics")
+    sigma_fast, sigma_slow, omega_max, omega_d = _pole_rates(system.poles())
     dt_fast = 1.0 / (_STEPS_PER_RADIAN * omega_max)
     horizon = _HORIZON / sigma_slow
 
@@ -269,7 +277,7 @@ def _normalised_l1_norms(zeta):
         per_half = _even_steps(half_period, dt_fast)
         halves = max(1, min(math.ceil(horizon / half_period), _MAX_STEPS // per_half))
         dt = half_period / per_half
-        resp = control.impulse_response(sys, np.arange(halves * per_half + 1) * dt)
+        resp = control.impulse_response(system, np.arange(halves * per_half + 1) * dt)
         q_m = math.exp(-sigma_slow * halves * half_period)
         total = _abs_integral(resp.outputs[:, 0, :], dt) / (1.0 - q_m)
         return float(total[0]), float(total[1])
@@ -278,14 +286,15 @@ def _normalised_l1_norms(zeta):
     first = min(_HORIZON / sigma_fast, horizon)
     n = _even_steps(first, dt_fast)
     dt = first / n
-    resp = control.impulse_response(sys, np.arange(n + 1) * dt)
+    resp = control.impulse_response(system, np.arange(n + 1) * dt)
     total = _abs_integral(resp.outputs[:, 0, :], dt)
     # Segment 2: only the slow mode is left; continue from the state reached.
     rest = horizon - first
     if rest > 0.0:
         n = _even_steps(rest, 1.0 / (_STEPS_PER_RADIAN * sigma_slow))
         dt = rest / n
-        tail = control.initial_response(sys, np.arange(n + 1) * dt, X0=resp.states[:, 0, -1])
+        tail = control.initial_response(system, np.arange(n + 1) * dt,
+                                        X0=resp.states[:, 0, -1])
         total = total + _abs_integral(np.asarray(tail.outputs), dt)
     return float(total[0]), float(total[1])
 
@@ -301,7 +310,7 @@ def impulse_l1_norm(c1, c2, output="e1"):
 
     None when M is not Hurwitz (the integral diverges).  Computed by quadrature of the
     python-control impulse response in normalised time (see `_normalised_l1_norms`;
-    accurate to about 1e-8 relative), cached.  Closed forms for checking, with
+    accurate to about 1e-7 relative), cached.  Closed forms for checking, with
     ``ωn = √c1``, ``ζ = c2/(2√c1)``:
 
     * ζ >= 1: ``g >= 0``, so ``‖g‖₁ = G1(0) = 1/c1``; g rises to one maximum and decays,
@@ -327,6 +336,10 @@ def hinf_norm(c1, c2):
     c1, c2 = _surface_parameters(c1, c2)
     if not is_hurwitz(c1, c2):
         return None
+    return _hinf(c1, c2)
+
+
+def _hinf(c1, c2):
     return _normalised_hinf_norm(_normalise(c1, c2)[1]) / c1
 
 
@@ -356,19 +369,27 @@ def ultimate_bounds(c1, c2, kappa):
 def _normalised_step_metrics(zeta):
     """(settling time, overshoot %) of the step response of Gn via `control.step_info`.
 
-    Settling time: last time outside ±2 % of the final value.  Overshoot: ``100 (max y -
-    y∞)/y∞``; closed form ``100 exp(-πζ/√(1-ζ²))`` for ζ < 1.  Explicit grid: 12 time
-    constants of the slowest mode, step ``1/(50 |p|max)`` (at most 2e4 steps; the samples
-    are exact, only the instant of the peak is gridded).
+    Settling time: the end of the last excursion outside ±2 % of the final value, from a
+    grid over 10 time constants of the slowest mode (at most 4e4 steps, so to within one
+    step; the samples themselves are exact).  Overshoot: ``100 (max y - y∞)/y∞``, closed
+    form ``100 exp(-πζ/√(1-ζ²))`` for ζ < 1; for a complex pair it comes from a second,
+    fine grid (step ``1/(100 |p|)``) up to 1.5 times the first peak at ``π/ω_d``.
     """
     gn = _transfer_function(1.0, 2.0 * zeta)
-    _, sigma_slow, omega_max, _ = _pole_rates(gn.poles())
+    _, sigma_slow, omega_max, omega_d = _pole_rates(gn.poles())
     horizon = _STEP_INFO_HORIZON / sigma_slow
-    n = int(min(math.ceil(horizon * _STEP_INFO_STEPS_PER_RADIAN * omega_max),
-                _STEP_INFO_MAX_STEPS))
-    info = control.step_info(gn, timepts=np.linspace(0.0, horizon, n + 1),
-                             SettlingTimeThreshold=SETTLING_THRESHOLD)
-    return float(info["SettlingTime"]), float(info["Overshoot"])
+
+    def info(duration):
+        n = int(min(math.ceil(duration * _STEP_INFO_STEPS_PER_RADIAN * omega_max),
+                    _STEP_INFO_MAX_STEPS))
+        return control.step_info(gn, timepts=np.linspace(0.0, duration, max(n, 2) + 1),
+                                 SettlingTimeThreshold=SETTLING_THRESHOLD)
+
+    long = info(horizon)
+    overshoot = long["Overshoot"]
+    if omega_d > 0.0:
+        overshoot = info(min(horizon, 1.5 * math.pi / omega_d))["Overshoot"]
+    return float(long["SettlingTime"]), float(overshoot)
 
 
 def _step_metrics(c1, c2):
@@ -378,7 +399,7 @@ def _step_metrics(c1, c2):
     return settling / omega_n, overshoot
 
 
-def _natural_frequency_damping(sys, c1, c2):
+def _natural_frequency_damping(system, c1, c2):
     """(ωn, ζ) of M, None where undefined.
 
     For a complex pair ``-σ ± jω_d`` they come from `control.damp`: ``ωn = |p|``,
@@ -389,7 +410,7 @@ def _natural_frequency_damping(sys, c1, c2):
     Undefined for ``c1 < 0`` (a saddle); ``ζ`` undefined for ``c1 = 0``.
     """
     with np.errstate(invalid="ignore", divide="ignore"):
-        wn, zeta, poles = control.damp(sys, doprint=False)
+        wn, zeta, poles = control.damp(system, doprint=False)
     if poles[0].imag != 0.0:
         return float(wn[0]), float(zeta[0]) + 0.0     # + 0.0 turns -0.0 into 0.0
     if c1 < 0.0:
@@ -427,11 +448,12 @@ def reaching_condition(c2, k, D, dmax, *, lam=None, m_hat=DEFAULT_M_HAT, c_hat=D
     s reaches 0 in finite time when ``k > a dmax``; otherwise |s| is ultimately bounded
     by ``(a dmax - k)/λ`` (``s_bound``, reported when λ is given).
 
-    The factor is evaluated at ``x2 = 0``: ``∂f̂1/∂x2 = -2(ĉ/m̂)|x2| - D/m̂`` there is
-    ``-D/m̂``, so ``a = |c2 - D/m̂|``.  This is the worst case as long as ``c2 > D/m̂`` and
-    ``|x2| <= (c2 m̂ - D)/ĉ`` (``worst_case_speed``): in that range
-    ``0 <= ... <= c2 - D/m̂`` shrinks as |x2| grows.  For ``c2 <= D/m̂`` the factor grows with
-    |x2| and the x2 = 0 value is not an upper bound (``worst_case_speed`` is None).
+    The factor is evaluated at ``x2 = 0``, where ``∂f̂1/∂x2 = -2(ĉ/m̂)|x2| - D/m̂`` is
+    ``-D/m̂``, so ``a = |c2 - D/m̂|``.  That is the worst case when ``c2 > D/m̂``: for
+    ``|x2| <= (c2 m̂ - D)/ĉ`` (``worst_case_speed``, 21.4 m/s for the paper's c2 = 10,
+    D = 1) ``c2 - D/m̂ - 2(ĉ/m̂)|x2|`` stays within ``±(c2 - D/m̂)``.  For ``c2 <= D/m̂``
+    the modulus grows with |x2|, the x2 = 0 value is no upper bound and
+    ``worst_case_speed`` is None (`analyze` adds a note).
     """
     c2 = check_number("c2", c2)
     k = check_number("k", k, minimum=0.0)
@@ -465,11 +487,11 @@ class SamplingCheck:
 def sampling_condition(step, P, D):
     """Check the rule of thumb ``h ≲ D/P`` for the sample time h of the controller.
 
-    The PD coupling ``f_PD = P(x3 - x1) + D(x4 - x2)`` has the time constant D/P (its zero
-    at ``-P/D``); K of (13) contains the terms ``∓(P/m̂) x2`` and ``(D/m̂) x4`` that change
-    on that scale.  Sampled and held over h, K drifts by about ``k h² P/D`` per step and
-    beyond ``h ~ D/P`` the held control no longer follows the coupling (DESIGN.md
-    section 4 (iii)).  Reported as the ratio ``h P/D``; the condition holds for ratio <= 1.
+    The PD coupling ``f_PD = P(x3 - x1) + D(x4 - x2)`` acts on the time scale D/P (its
+    zero is at ``-P/D``).  Sampled and held over h, after reaching |s| stays of order
+    ``k h`` and K of (13) drifts within a step by about ``k h² P/D`` (DESIGN.md section 4
+    (iii)); ``h <= D/P`` is where that drift is no larger than the ``k h`` band itself.
+    Reported as the ratio ``h P/D``; the condition holds for ratio <= 1.
     """
     step = check_number("step", step, minimum=0.0)
     P = check_number("P", P, minimum=0.0)
@@ -516,8 +538,16 @@ class StabilityResult:
     notes: tuple = ()
 
     def to_dict(self):
-        """A JSON-ready dict (tuples become lists when serialised; no NaN/inf values)."""
-        return dataclasses.asdict(self)
+        """A JSON-ready dict: tuples become lists, a non-finite float (never expected) None."""
+        def plain(value):
+            if isinstance(value, float):
+                return value if math.isfinite(value) else None
+            if isinstance(value, (tuple, list)):
+                return [plain(v) for v in value]
+            if isinstance(value, dict):
+                return {k: plain(v) for k, v in value.items()}
+            return value
+        return plain(dataclasses.asdict(self))
 
 
 def _damping_class(hurwitz, c1, c2, zeta):
@@ -531,7 +561,7 @@ def _damping_class(hurwitz, c1, c2, zeta):
 
 
 def _pair(z):
-    return (float(np.real(z)), float(np.imag(z)))
+    return (float(np.real(z)) + 0.0, float(np.imag(z)) + 0.0)   # no -0.0
 
 
 def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, dmax=None,
@@ -560,24 +590,29 @@ def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, 
     m_hat = check_number("m_hat", m_hat, minimum=0.0)
     c_hat = check_number("c_hat", c_hat, minimum=0.0)
 
-    sys = error_dynamics(c1, c2)
-    poles = sys.poles()
+    system = error_dynamics(c1, c2)
+    poles = system.poles()
     hurwitz = is_hurwitz(c1, c2)
     unstable = [p for p in poles if p.real >= 0.0]
     if not hurwitz and not unstable:          # rounding put an axis pole just left of it
         unstable = [p for p in poles if p.real == max(poles.real)]
-    omega_n, zeta = _natural_frequency_damping(sys, c1, c2)
+    omega_n, zeta = _natural_frequency_damping(system, c1, c2)
     lyap = _lyapunov_summary(c1, c2)
+    notes = []
+    if lyap is not None and lyap[0] is None:
+        notes.append("control.lyap is inaccurate here (residual max|M'P+PM+I| = "
+                     f"{_g(lyap[2])} > {LYAP_RESIDUAL_LIMIT:g}): the Lyapunov equation is "
+                     "ill-conditioned for these c1, c2; P is not reported")
     settling = overshoot = l1_e1 = l1_e2 = hinf = None
     if hurwitz:
         settling, overshoot = _step_metrics(c1, c2)
         l1_e1, l1_e2 = _l1_norms(c1, c2)
-        hinf = _normalised_hinf_norm(_normalise(c1, c2)[1]) / c1
+        hinf = _hinf(c1, c2)
 
     kappa = given.get("kappa")
     bounds = ultimate_bounds(c1, c2, kappa) if kappa is not None else None
 
-    notes, failures, failed, checked = [], [], [], []
+    failures, failed, checked = [], [], []
     reaching = sampling = None
     if all(name in given for name in ("k", "D", "dmax")):
         reaching = reaching_condition(c2, given["k"], given["D"], given["dmax"],
@@ -661,7 +696,9 @@ def format_table(result):
             ("settling time (2 %)", "-" if r.settling_time is None else f"{r.settling_time:.6g} s"),
             ("overshoot", "-" if r.overshoot_percent is None else f"{r.overshoot_percent:.6g} %")]
     if r.lyapunov_P is None:
-        rows.append(("Lyapunov P, M'P+PM=-I", "no unique solution (c1 = 0 or c2 = 0)"))
+        rows.append(("Lyapunov P, M'P+PM=-I", "no unique solution (c1 = 0 or c2 = 0)"
+                     if r.lyapunov_residual is None else
+                     f"inaccurate, residual {r.lyapunov_residual:.3g} (see note)"))
     else:
         (p11, p12), (_, p22) = r.lyapunov_P
         definite = "positive definite" if r.lyapunov_positive_definite else "NOT positive definite"

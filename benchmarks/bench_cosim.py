@@ -1,0 +1,166 @@
+"""Cost of one communication step of the sine scenario (h = 1e-5 s, default parameters),
+measured side by side in one run:
+
+* ``C floor, FMI 3`` / ``FMI 2`` (``floor_us``, ``floor_fmi2_us``): benchmarks/floor.c, a C
+  master making the same FMI calls per step as psmc_cosim.master's Gauss-Seidel loop on
+  the same FMU binaries. The time of its stepping loop only, divided by the step count:
+  what the FMUs themselves cost, the lower bound for any master.
+* ``Python master, FMI 3`` / ``FMI 2`` (``python_master_fmi3_us``, ``python_master_fmi2_us``):
+  psmc_cosim.master.simulate through fmpy, record_every=1. Wall time of simulate() for N
+  steps minus that for 1 step, divided by N - 1: everything that grows with N (the FMI
+  calls via ctypes, the recording, building the DataFrame), without the fixed cost of
+  extracting and instantiating the FMUs.
+* ``plain-Python oracle`` (``numpy_us``): tests/oracle.py, the same closed loop in plain
+  Python (numpy arrays for the output), no FMU; same subtraction.
+
+Every number is in µs per communication step, the median of R runs; the ratio column is
+relative to the FMI 3 C floor. The floor's final plant q (t = N h) must equal the Python
+master's to 1e-12 relative, for both FMI versions, or the script exits with status 1.
+
+    python benchmarks/bench_cosim.py [--steps N] [--repeat R] [--quick] [--json]
+
+--quick: N = 20000, R = 1. --json prints one JSON object instead of the table
+(``container_us`` and ``report_s`` are null: placeholders for later measurements).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+from psmc_cosim import scenarios
+from psmc_cosim.build import FMI_HEADERS, build_all, compiler
+from psmc_cosim.master import simulate
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))
+import oracle  # noqa: E402
+
+H = 1e-5
+MODELS = ("Reference", "PSMC", "Plant")
+Q_TOLERANCE = 1e-12
+FLOOR_KEY = {3: "floor_us", 2: "floor_fmi2_us"}
+
+
+def prepare(tmp):
+    """Build and extract the FMUs, compile floor.c; returns (floor executable, FMU dir, extracted dir)."""
+    fmu_dir, xdir = tmp / "fmus", tmp / "extracted"
+    build_all(fmu_dir, names=MODELS)
+    for v in (2, 3):
+        for name in MODELS:
+            with zipfile.ZipFile(fmu_dir / f"fmi{v}" / f"{name}.fmu") as zf:
+                zf.extractall(xdir / f"fmi{v}" / name)
+    exe = tmp / "floor"
+    cmd = [compiler(), "-O2", "-Wall", "-Wextra", "-Werror", f"-I{FMI_HEADERS}", str(HERE / "floor.c"),
+           "-o", str(exe), "-ldl"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode:
+        sys.exit(f"compiling floor.c failed:\n{proc.stderr}")
+    return exe, fmu_dir, xdir
+
+
+def run_floor(exe, xdir, version, n):
+    proc = subprocess.run([str(exe), str(version), str(xdir / f"fmi{version}"), str(n)],
+                          capture_output=True, text=True)
+    if proc.returncode:
+        sys.exit(f"floor (FMI {version}) failed:\n{proc.stderr}")
+    out = dict(line.split(None, 1) for line in proc.stdout.splitlines())
+    return float(out["us_per_step"]), float(out["q"])
+
+
+def stepping_time(run, n):
+    """µs per step of run(n) with the fixed cost (run(1)) subtracted, and run(n)'s final q."""
+    t0 = time.perf_counter()
+    run(1)
+    t1 = time.perf_counter()
+    q = run(n)
+    t2 = time.perf_counter()
+    return ((t2 - t1) - (t1 - t0)) / (n - 1) * 1e6, q
+
+
+def master_run(system, version, fmu_dir):
+    return lambda n: simulate(system, n * H, H, fmi_version=version, fmu_dir=fmu_dir)["plant.q"].iloc[-1]
+
+
+def oracle_run(n):
+    return oracle.simulate(n * H, H)["q"][-1]
+
+
+def rel_diff(a, b):
+    return abs(a - b) / max(abs(b), 1e-300)
+
+
+def measure(steps, repeat):
+    system = scenarios.get("sine").system()
+    with tempfile.TemporaryDirectory(prefix="bench_cosim_") as tmp:
+        exe, fmu_dir, xdir = prepare(Path(tmp))
+        paths = {
+            "floor_us": lambda: run_floor(exe, xdir, 3, steps),
+            "floor_fmi2_us": lambda: run_floor(exe, xdir, 2, steps),
+            "python_master_fmi3_us": lambda: stepping_time(master_run(system, 3, fmu_dir), steps),
+            "python_master_fmi2_us": lambda: stepping_time(master_run(system, 2, fmu_dir), steps),
+            "numpy_us": lambda: stepping_time(oracle_run, steps),
+        }
+        times = {key: [] for key in paths}
+        q = {}
+        for _ in range(repeat):  # interleaved, so that a slow spell hits every path alike
+            for key, run in paths.items():
+                us, q[key] = run()
+                times[key].append(us)
+    return {key: statistics.median(v) for key, v in times.items()}, q
+
+
+LABELS = {
+    "floor_us": "C floor, FMI 3",
+    "floor_fmi2_us": "C floor, FMI 2",
+    "python_master_fmi3_us": "Python master (fmpy), FMI 3",
+    "python_master_fmi2_us": "Python master (fmpy), FMI 2",
+    "numpy_us": "plain-Python oracle (tests/oracle.py)",
+}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--steps", type=int, help="communication steps per run (default 100000; --quick 20000)")
+    ap.add_argument("--repeat", type=int, help="runs per path, the median is reported (default 3; --quick 1)")
+    ap.add_argument("--quick", action="store_true", help="N = 20000, R = 1")
+    ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    args = ap.parse_args(argv)
+    steps = args.steps or (20000 if args.quick else 100000)
+    repeat = args.repeat or (1 if args.quick else 3)
+    if steps < 2 or repeat < 1:
+        ap.error("--steps must be >= 2 and --repeat >= 1")
+
+    us, q = measure(steps, repeat)
+    diffs = {v: rel_diff(q[FLOOR_KEY[v]], q[f"python_master_fmi{v}_us"]) for v in (3, 2)}
+    ok = all(d <= Q_TOLERANCE for d in diffs.values())
+
+    if args.json:
+        print(json.dumps({**us, "steps": steps, "container_us": None, "report_s": None}))
+    else:
+        print(f"sine scenario, h = {H:g} s, {steps} steps (t = {steps * H:g} s), median of {repeat} run(s)\n")
+        width = max(map(len, LABELS.values()))
+        print(f"{'path':<{width}}  {'µs/step':>9}  {'× floor':>8}")
+        for key, label in LABELS.items():
+            print(f"{label:<{width}}  {us[key]:9.3f}  {us[key] / us['floor_us']:8.2f}")
+        print()
+        for v, d in diffs.items():
+            print(f"final plant.q, FMI {v}: floor {q[FLOOR_KEY[v]]:.17g}, "
+                  f"Python master {q[f'python_master_fmi{v}_us']:.17g}, relative difference {d:.3g}")
+        print(f"final plant.q, oracle: {q['numpy_us']:.17g} "
+              f"(relative difference to the FMI 3 master {rel_diff(q['numpy_us'], q['python_master_fmi3_us']):.3g})")
+    if not ok:
+        print(f"error: the C floor and the Python master disagree on the final q (> {Q_TOLERANCE:g} relative)",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""Bounds on the sliding variable s: the paper's eq. (16), the continuous-time bound,
+and the sampled-data bound this toolkit derives (shown in the report).
+
+With the working surface e3 = fhat1 - qdd_d and the law (12), in continuous time
+
+    ds/dt = -k sgn(s) - lambda s + g d,     g = c2 + dfhat1/dx2,  d = qdd - fhat1,
+
+so s reaches 0 where k > |g| |d| (bound max(0, |g| sup|d| - k) / lambda otherwise).
+
+Sampled at h with u, f_smc and the proxy acceleration held over a step, integrating
+ds/dt over [t_k, t_k + h) gives exactly
+
+    s_{k+1} = (1 - lambda h) s_k - k h sgn(s_k) + w_k,
+
+where w_k collects the disturbance over the step, int g d dt, and what drifts within
+the step because f_smc and u are held: the terms of K through the proxy,
+(P/m_hat) dx4/dt, the coupling force the plant does not see, g bhat (u_k - f_PD(t)),
+and the terms through the plant acceleration. To first order in h,
+
+    |w_k| <= W = h sup|g d| + (h^2/2) [ (P/m_hat + |g| D/m_hat) sup|dx4/dt|
+                                       + |g| (P/m_hat) sup|x4 - x2| + (c1 + P/m_hat) sup|qdd| ],
+
+with sup|dx4/dt| ~ (m_hat/D) k when k dominates, so W ~ h |g| sup|d| + (k h^2/2)(P/D + |g|).
+
+Lemma: the band |s| <= B = max(k h + W, (W - k h) / (lambda h)) is invariant, and
+outside it |s| shrinks by at least k h - W per step when W < k h. (For |s_k| <= k h,
+|(1 - lambda h) s_k - k h sgn s_k| <= k h; for k h < |s_k| <= B it is
+(1 - lambda h)|s_k| - k h <= B - W when W - k h <= lambda h B.)
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def literal_bound_16(dfhat1_dx2, dmax, k):
+    """The right-hand side of the paper's (16), (dfhat1/dx2) ||D|| - k, taken as printed."""
+    return float(dfhat1_dx2 * dmax - k)
+
+
+def continuous_bound(g_max, dmax, k, lam):
+    """Ultimate bound on |s| in continuous time: max(0, |g| sup|d| - k) / lambda."""
+    excess = max(0.0, g_max * dmax - k)
+    if excess == 0.0:
+        return 0.0
+    return math.inf if lam <= 0 else excess / lam
+
+
+def step_perturbation(h, sup_gd, g_max, P, D, c1, m_hat, sup_proxy_acc, sup_slip, sup_qdd):
+    """W: first-order bound on |w_k| per step (see the module docstring)."""
+    return h * sup_gd + 0.5 * h * h * ((P / m_hat + g_max * D / m_hat) * sup_proxy_acc
+                                       + g_max * (P / m_hat) * sup_slip + (c1 + P / m_hat) * sup_qdd)
+
+
+def sampled_bound(h, k, lam, W):
+    """B = max(k h + W, (W - k h) / (lambda h)): the invariant band of the sampled loop."""
+    if W <= k * h:
+        return k * h + W
+    return math.inf if lam <= 0 else max(k * h + W, (W - k * h) / (lam * h))
+
+
+def measured_w(s, h, k, lam):
+    """w_k = s_{k+1} - (1 - lambda h) s_k + k h sgn(s_k), from s recorded at every step."""
+    s = np.asarray(s, dtype=float)
+    return s[1:] - (1.0 - lam * h) * s[:-1] + k * h * np.sign(s[:-1])

@@ -1,0 +1,105 @@
+"""Performance metrics, each defined once; the report prints each ``FORMULAS`` entry.
+
+All functions take plain numpy arrays (time ``t`` in seconds, uniformly sampled or not)
+and return plain floats.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+FORMULAS = {
+    "max_tracking_error": "E_max = max_{t >= t0} |q(t) - q_d(t)|",
+    "overshoot": "OS = 100 % * max(0, max_{t_j <= t < t_j + W} sgn(dq_d) (q - q_d)) / |dq_d|, dq_d the jump of q_d at t_j",
+    "settling_time": "T_s = (last t in [t_j, t_j + W) with |q - q_d| > 2 % |dq_d|) - t_j",
+    "reaching_time": "t_r = first t >= t_j at which s changes sign",
+    "sup_s": "S = max_{t >= t_r} |s(t)|",
+    "chattering_index": "C = (1/T) sum_k |r_{k+1} - r_k|, r = x - MA_W(x) (x minus its centred moving average over W = 1 ms)",
+    "lumped_disturbance": "d = plant.qdd - controller.fhat1 (true acceleration minus the controller's model of it)",
+}
+
+
+def _arrays(*xs):
+    return [np.asarray(x, dtype=float) for x in xs]
+
+
+def max_tracking_error(t, q, q_d, t0=0.0):
+    t, q, q_d = _arrays(t, q, q_d)
+    mask = t >= t0
+    if not mask.any():
+        raise ValueError(f"no samples at t >= {t0}")
+    return float(np.max(np.abs(q - q_d)[mask]))
+
+
+def _window(t, t_jump, width):
+    return (t >= t_jump) & (t < t_jump + width)
+
+
+def overshoot(t, q, q_d, t_jump, jump, width):
+    """Percent overshoot of q past the reference after a jump ``jump`` of q_d at ``t_jump``."""
+    t, q, q_d = _arrays(t, q, q_d)
+    if jump == 0:
+        raise ValueError("jump must be non-zero")
+    w = _window(t, t_jump, width)
+    past = np.sign(jump) * (q - q_d)[w]
+    return float(100.0 * max(0.0, past.max()) / abs(jump))
+
+
+def settling_time(t, q, q_d, t_jump, jump, width, band=0.02):
+    """Time after ``t_jump`` until |q - q_d| stays within ``band`` * |jump| (within the window)."""
+    t, q, q_d = _arrays(t, q, q_d)
+    w = _window(t, t_jump, width)
+    tw, err = t[w], np.abs(q - q_d)[w]
+    outside = np.nonzero(err > band * abs(jump))[0]
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] == err.size - 1:
+        return float("inf")  # never settled inside the window
+    return float(tw[outside[-1] + 1] - t_jump)
+
+
+def reaching_time(t, s, t_start=0.0):
+    """First time at or after ``t_start`` where s changes sign (or is exactly 0); inf if never."""
+    t, s = _arrays(t, s)
+    idx = np.nonzero(t >= t_start)[0]
+    if idx.size == 0:
+        return float("inf")
+    sign = np.sign(s[idx])
+    first = sign[0]
+    if first == 0:
+        return float(t[idx[0]])
+    changed = np.nonzero(sign != first)[0]
+    return float(t[idx[changed[0]]]) if changed.size else float("inf")
+
+
+def sup_after(t, x, t_from, t_to=np.inf):
+    t, x = _arrays(t, x)
+    mask = (t >= t_from) & (t < t_to)
+    return float(np.max(np.abs(x[mask]))) if mask.any() else float("nan")
+
+
+def chattering_index(t, x, window=1e-3):
+    """Total variation per second of x minus its centred moving average over ``window``.
+
+    A smooth signal (slow against ``window``) scores near 0; a component that
+    alternates within ``window`` scores its own total variation rate, e.g.
+    4 A f for a sinusoid A sin(2 pi f t) with f >> 1/window.
+    """
+    t, x = _arrays(t, x)
+    if t.size < 3:
+        raise ValueError("need at least 3 samples")
+    h = float(np.median(np.diff(t)))
+    n = max(1, int(round(window / h)))
+    if n % 2 == 0:
+        n += 1
+    if x.size <= n:
+        raise ValueError(f"signal shorter than the {window} s window")
+    kernel = np.ones(n) / n
+    smooth = np.convolve(x, kernel, mode="valid")
+    r = x[n // 2: x.size - n // 2] - smooth
+    span = t[x.size - n // 2 - 1] - t[n // 2]
+    return float(np.sum(np.abs(np.diff(r))) / span)
+
+
+def lumped_disturbance(qdd, fhat1):
+    qdd, fhat1 = _arrays(qdd, fhat1)
+    return qdd - fhat1

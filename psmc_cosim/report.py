@@ -1,0 +1,422 @@
+"""The validation report: every claim of the paper checked against the co-simulation.
+
+``write_report`` runs every ``scenarios.REPORT_RUNS`` entry and the bound sweep through
+the fmpy master (the FMUs, never a Python model), measures each claim with
+``metrics`` / ``bounds`` / ``stability``, and renders one self-contained HTML file.
+"""
+from __future__ import annotations
+
+import datetime
+import hashlib
+import io
+import math
+import platform
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, bounds, metrics, scenarios, stability
+from .build import DEFAULT_BUILD_DIR, ensure_fmu
+from .components import load
+from .errors import DivergenceError
+from .master import simulate
+
+KEEP = ("reference.q_d", "plant.q", "plant.qd", "plant.qdd", "controller.u", "controller.s", "controller.p",
+        "controller.pd", "controller.f_smc", "controller.fhat1", "controller.dfhat1_dx2", "controller.e1")
+HOLDS, CHANGED, FAILS = "holds", "holds after a stated change", "does not hold"
+
+
+@dataclass
+class Outcome:
+    run: scenarios.Run
+    frame: object | None           # pandas DataFrame of the kept columns
+    diverged_at: float | None = None
+    message: str = ""
+
+    @property
+    def t(self):
+        return self.frame.index.to_numpy()
+
+    def col(self, name):
+        return self.frame[name].to_numpy() if name in self.frame else None
+
+
+@dataclass
+class Claim:
+    claim: str
+    where: str
+    how: str
+    number: str
+    verdict: str
+
+
+@dataclass
+class Section:
+    title: str
+    claim: str
+    svg: str
+    rows: list = field(default_factory=list)   # (quantity, value)
+    text: str = ""
+
+
+def run_one(run, quick, fmu_dir):
+    stop = run.quick_stop if quick else run.stop
+    try:
+        df = simulate(run.system(quick), stop=stop, step=run.step, fmu_dir=fmu_dir)
+        return Outcome(run, df[[c for c in KEEP if c in df]])
+    except DivergenceError as exc:
+        df = exc.result
+        return Outcome(run, df[[c for c in KEEP if c in df]], diverged_at=exc.time, message=str(exc))
+
+
+def measure(quick=False, fmu_dir=None, progress=True, only=None):
+    """Co-simulate every report run; returns {key: Outcome}."""
+    runs = [r for r in (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick)) if only is None or r.key in only]
+    try:
+        from tqdm import tqdm
+        iterator = tqdm(runs, desc="psmc report", unit="run", disable=not progress, file=sys.stderr)
+    except ImportError:  # pragma: no cover
+        iterator = runs
+    out = {}
+    for run in iterator:
+        if progress and hasattr(iterator, "set_postfix_str"):
+            iterator.set_postfix_str(run.key)
+        out[run.key] = run_one(run, quick, fmu_dir)
+    return out
+
+
+# ------------------------------------------------------------------ plotting
+def downsample(t, x, n=2000):
+    """Keep at most ~2n points: per bucket the min and the max, in time order, so that
+    chattering stays visible."""
+    t, x = np.asarray(t), np.asarray(x)
+    if t.size <= 2 * n:
+        return t, x
+    edges = np.linspace(0, t.size, n + 1).astype(int)
+    ts, xs = [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        seg = x[a:b]
+        i, j = a + int(np.argmin(seg)), a + int(np.argmax(seg))
+        for k in sorted((i, j)):
+            ts.append(t[k])
+            xs.append(x[k])
+    return np.array(ts), np.array(xs)
+
+
+def _svg(series, ylabel, title, logy=False):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 3.0), dpi=100)
+    for label, t, x in series:
+        ts, xs = downsample(t, x)
+        ax.plot(ts, xs, label=label, linewidth=0.9)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    if logy:
+        ax.set_yscale("log")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    plt.close(fig)
+    text = buf.getvalue()
+    return text[text.index("<svg"):]
+
+
+# ------------------------------------------------------------------ evaluation
+def _fmt(x, unit=""):
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "n/a"
+    if isinstance(x, float) and math.isinf(x):
+        return "inf"
+    return f"{x:.3g}{(' ' + unit) if unit else ''}"
+
+
+def _param(run, quick, key):
+    return run.system(quick).get(key)
+
+
+def _jumps(o, quick):
+    """(time, size) of the reference discontinuities inside the run."""
+    t, qd = o.t, o.col("reference.q_d")
+    dq = np.diff(qd)
+    h = o.run.step
+    smooth = 0.015 * 0.5 * math.pi * h * 1.5 + 1e-12
+    idx = np.nonzero(np.abs(dq) > max(smooth, 1e-6))[0]
+    return [(float(t[i + 1]), float(dq[i])) for i in idx]
+
+
+def s_bound_rows(o, quick):
+    """Bound check on s for one PSMC run: literal (16), continuous, sampled, measured."""
+    run = o.run
+    t, s = o.t, o.col("controller.s")
+    if s is None or o.diverged_at is not None:
+        return None
+    k, lam = _param(run, quick, "controller.k"), _param(run, quick, "controller.lambda")
+    P, D = _param(run, quick, "controller.P"), _param(run, quick, "controller.D")
+    c1, c2 = _param(run, quick, "controller.c1"), _param(run, quick, "controller.c2")
+    m_p, m_hat = _param(run, quick, "controller.m_p"), _param(run, quick, "controller.m_hat")
+    h = run.step
+    acc = (o.col("controller.f_smc") - o.col("controller.u")) / m_p
+    slip = np.abs(o.col("controller.pd") - o.col("plant.qd"))
+    qdd = np.abs(o.col("plant.qdd"))
+    starts = [0.0] + [tj for tj, _ in _jumps(o, quick)]
+    ends = starts[1:] + [np.inf]
+    d = metrics.lumped_disturbance(o.col("plant.qdd"), o.col("controller.fhat1"))
+    g = np.abs(c2 + o.col("controller.dfhat1_dx2"))
+    sup_s = sup_d = sup_gd = g_max = sup_w = sup_acc = sup_slip = sup_qdd = 0.0
+    t_reach = None
+    w = bounds.measured_w(s, h, k, lam)
+    for a, b in zip(starts, ends):
+        tr = metrics.reaching_time(t, s, a)
+        if not tr < b:
+            continue
+        t_reach = tr if t_reach is None else t_reach
+        mask = (t >= tr) & (t < b)
+        sup_s = max(sup_s, float(np.max(np.abs(s[mask]))))
+        sup_d = max(sup_d, float(np.max(np.abs(d[mask]))))
+        g_max = max(g_max, float(np.max(g[mask])))
+        sup_gd = max(sup_gd, float(np.max(np.abs(g * d)[mask])))
+        sup_acc = max(sup_acc, float(np.max(np.abs(acc[mask]))))
+        sup_slip = max(sup_slip, float(np.max(slip[mask])))
+        sup_qdd = max(sup_qdd, float(np.max(qdd[mask])))
+        wm = mask[:-1] & mask[1:]
+        if wm.any():
+            sup_w = max(sup_w, float(np.max(np.abs(w[wm]))))
+    if t_reach is None:
+        return None
+    W = bounds.step_perturbation(h, sup_gd, g_max, P, D, c1, m_hat, sup_acc, sup_slip, sup_qdd)
+    B = bounds.sampled_bound(h, k, lam, W)
+    dfdx2_max = float(np.max(o.col("controller.dfhat1_dx2")))
+    return dict(key=run.key, h=h, k=k, reach=t_reach, sup_s=sup_s, sup_d=sup_d, g_max=g_max,
+                literal=bounds.literal_bound_16(dfdx2_max, sup_d, k),
+                continuous=bounds.continuous_bound(g_max, sup_d, k, lam), W=W, sup_w=sup_w,
+                sampled=B, holds=sup_s <= B, lemma=(sup_s <= k * h + sup_w) if sup_w <= k * h else None)
+
+
+def e_bound_row(o, quick, settle=1.0):
+    """Error-dynamics bound |e1| <= kappa ||g||_1 with kappa = sup |s + d| after reaching."""
+    run = o.run
+    if run.controller != "PSMC" or o.diverged_at is not None:
+        return None
+    t, s = o.t, o.col("controller.s")
+    c1, c2 = _param(run, quick, "controller.c1"), _param(run, quick, "controller.c2")
+    tr = metrics.reaching_time(t, s, 0.0)
+    if _jumps(o, quick) or not tr < t[-1] - settle:
+        return None
+    d = metrics.lumped_disturbance(o.col("plant.qdd"), o.col("controller.fhat1"))
+    kappa = metrics.sup_after(t, s + d, tr)
+    bound_e1, _ = stability.ultimate_bounds(c1, c2, kappa)
+    sup_e1 = metrics.sup_after(t, o.col("controller.e1"), tr + settle)
+    return dict(key=run.key, kappa=kappa, l1=stability.impulse_l1_norm(c1, c2), bound=bound_e1,
+                sup_e1=sup_e1, holds=sup_e1 <= bound_e1)
+
+
+def evaluate(res, quick):
+    """Claims table, figure sections and bound tables from the measured outcomes."""
+    claims, sections = [], []
+    c1, c2 = (load("PSMC").variable(n).start for n in ("c1", "c2"))
+    stab = stability.analyze(c1, c2)
+    claims.append(Claim("M of (11) is Hurwitz for c1, c2 > 0", "eq. (11)",
+                        "python-control poles and damping of M for the paper's c1, c2",
+                        f"poles {', '.join(_fmt_complex(p) for p in stab.eigenvalues)}; zeta = {stab.zeta:.3g}",
+                        HOLDS if stab.hurwitz else FAILS))
+
+    sine = res["sine"]
+    t0 = 1.0
+    e_max = metrics.max_tracking_error(sine.t, sine.col("plant.q"), sine.col("reference.q_d"), t0)
+    k1 = res["sine_k1"]
+    e_k1 = metrics.max_tracking_error(k1.t, k1.col("plant.q"), k1.col("reference.q_d"), t0)
+    claims.append(Claim("PSMC tracks the sine closely (error too small to see)", "Figs. 2-3",
+                        f"{metrics.FORMULAS['max_tracking_error']}, t0 = {t0} s",
+                        f"{_fmt(e_max, 'm')} ({100 * e_max / 0.015:.2g} % of the amplitude); with k = 1: {_fmt(e_k1, 'm')}",
+                        HOLDS if e_max < 0.01 * 0.015 else FAILS))
+    sections.append(Section(
+        "Figs. 2-3: sinusoidal tracking", "the PSMC tracking error is small",
+        _svg([("q_d", sine.t, sine.col("reference.q_d")), ("q (PSMC)", sine.t, sine.col("plant.q"))], "m",
+             "Fig. 2: position") +
+        _svg([("q - q_d, k = 1e5", sine.t, sine.col("plant.q") - sine.col("reference.q_d")),
+              ("q - q_d, k = 1", k1.t, k1.col("plant.q") - k1.col("reference.q_d"))], "m", "Fig. 3: tracking error"),
+        [("max |e1| after 1 s, k = 1e5", _fmt(e_max, "m")), ("max |e1| after 1 s, k = 1", _fmt(e_k1, "m")),
+         ("ratio k = 1e5 / k = 1", _fmt(e_max / e_k1))]))
+
+    big = res["sine_large_k"]
+    if big.diverged_at is None:
+        ci_p = metrics.chattering_index(big.t, big.col("controller.p"))
+        ci_q = metrics.chattering_index(big.t, big.col("plant.q"))
+        e_big = metrics.max_tracking_error(big.t, big.col("plant.q"), big.col("reference.q_d"), min(t0, big.t[-1] / 2))
+        verdict = HOLDS if ci_p > 10 * ci_q else FAILS
+        number = f"C(p) = {_fmt(ci_p, 'm/s')}, C(q) = {_fmt(ci_q, 'm/s')}, max |e1| = {_fmt(e_big, 'm')}"
+    else:
+        verdict, number, ci_p, ci_q = FAILS, f"diverged at t = {big.diverged_at:.3g} s", math.nan, math.nan
+    k_big = _param(big.run, quick, "controller.k")
+    claims.append(Claim("With an excessive k the proxy p chatters while q is almost unaffected", "Fig. 4",
+                        metrics.FORMULAS["chattering_index"] + f"; k = {k_big:g}", number, verdict))
+    sections.append(Section("Fig. 4: proxy vs plant at large k", "p chatters, q does not",
+                            _svg([("p (proxy)", big.t, big.col("controller.p")), ("q (plant)", big.t, big.col("plant.q"))],
+                                 "m", f"k = {k_big:g}"),
+                            [("chattering index of p", _fmt(ci_p, "m/s")), ("chattering index of q", _fmt(ci_q, "m/s"))]))
+
+    gap_rows, gap_series = [], []
+    os_values = {}
+    for key, label in (("gap_psmc", "PSMC"), ("gap_pid", "PID (P=5e4, I=50, D=100)"), ("gap_psmc_c2_200", "PSMC, c2 = 200")):
+        o = res[key]
+        jumps = _jumps(o, quick)
+        up = [j for j in jumps if j[1] > 0]
+        if not up:
+            continue
+        tj, dj = up[-1]
+        width = min(1.0, o.t[-1] - tj)
+        ov = metrics.overshoot(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
+        ts = metrics.settling_time(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
+        os_values[key] = ov
+        gap_rows += [(f"{label}: overshoot after the jump at t = {tj:g} s", f"{ov:.3g} %"),
+                     (f"{label}: 2 % settling time", _fmt(ts, "s"))]
+        gap_series.append((label, o.t, o.col("plant.q")))
+    if "gap_psmc" in os_values:
+        g = res["gap_psmc"]
+        gap_series.insert(0, ("q_d (eq. 18)", g.t, g.col("reference.q_d")))
+        claims.append(Claim("PSMC recovers from the jump of eq. (18) overdamped (no overshoot), PID overshoots",
+                            "Fig. 5", metrics.FORMULAS["overshoot"],
+                            f"PSMC {os_values['gap_psmc']:.3g} %, PID {os_values.get('gap_pid', math.nan):.3g} %, "
+                            f"PSMC with c2 = 200: {os_values.get('gap_psmc_c2_200', math.nan):.3g} %",
+                            HOLDS if os_values["gap_psmc"] < 5 else (CHANGED if os_values.get("gap_psmc_c2_200", 99) < 5 else FAILS)))
+        sections.append(Section("Fig. 5: discontinuous reference, eq. (18)", "PSMC overdamped, PID overshoots",
+                                _svg(gap_series, "m", "eq. (18): q_d = 0 on the gap"), gap_rows,
+                                "The paper's c2 = 10 gives the surface a damping ratio of 0.05 (see the claims "
+                                "table), so the recovery oscillates; c2 = 200 (zeta = 1, critically damped) "
+                                "removes the overshoot."))
+
+    sq_rows, sq_series, sq = [], [], {}
+    for key, label in (("square_psmc", "PSMC"), ("square_pid_large", "PID large gain"),
+                       ("square_pid_small", "PID small gain (P=500, I=0, D=100)")):
+        o = res[key]
+        up = [j for j in _jumps(o, quick) if j[1] > 0]
+        if not up:
+            continue
+        tj, dj = up[0]
+        width = min(2.0, o.t[-1] - tj)
+        ov = metrics.overshoot(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
+        ts = metrics.settling_time(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
+        ci = metrics.chattering_index(o.t, o.col("plant.q"))
+        sq[key] = (ov, ts, ci)
+        sq_rows += [(f"{label}: overshoot", f"{ov:.3g} %"), (f"{label}: 2 % settling time", _fmt(ts, "s")),
+                    (f"{label}: chattering index of q", _fmt(ci, "m/s"))]
+        sq_series.append((label, o.t, o.col("plant.q")))
+    if len(sq) == 3:
+        o = res["square_psmc"]
+        sq_series.insert(0, ("q_d", o.t, o.col("reference.q_d")))
+        (ov_p, ts_p, _), (ov_l, _, _), (ov_s, ts_s, _) = sq["square_psmc"], sq["square_pid_large"], sq["square_pid_small"]
+        claims.append(Claim("On the 4 m square wave PSMC shows no chattering and less overshoot than PID (large gain)",
+                            "Fig. 6", metrics.FORMULAS["overshoot"],
+                            f"overshoot PSMC {ov_p:.3g} %, PID large {ov_l:.3g} %", HOLDS if ov_p < ov_l else FAILS))
+        claims.append(Claim("An overdamped (small gain) PID settles much later than PSMC", "Fig. 7",
+                            metrics.FORMULAS["settling_time"],
+                            f"settling PSMC {_fmt(ts_p, 's')}, PID small {_fmt(ts_s, 's')} (overshoot {ov_s:.3g} %)",
+                            HOLDS if ts_s > 2 * ts_p else FAILS))
+        sections.append(Section("Figs. 6-7: square wave, 4 m / 4 s", "PSMC vs PID, large and small gains",
+                                _svg(sq_series, "m", "square wave tracking"), sq_rows))
+
+    smc = res["sine_smc"]
+    ci_smc = metrics.chattering_index(smc.t, smc.col("controller.u"))
+    ci_psmc = metrics.chattering_index(sine.t, sine.col("controller.u"))
+    ci_psmc_k1 = metrics.chattering_index(k1.t, k1.col("controller.u"))
+    m_hat = load("PSMC").variable("m_hat").start
+    claims.append(Claim("SMC's control signal chatters, PSMC's is chattering-free", "Figs. 8-9",
+                        metrics.FORMULAS["chattering_index"] + " of u",
+                        f"C(u): SMC {_fmt(ci_smc, 'N/s')}, PSMC k = 1e5 {_fmt(ci_psmc, 'N/s')}, PSMC k = 1 {_fmt(ci_psmc_k1, 'N/s')}"
+                        f" (m_hat k h = {m_hat * 1e5 * 1e-5:.3g} N)",
+                        HOLDS if ci_psmc < 0.01 * ci_smc else (CHANGED if ci_psmc_k1 < 0.01 * ci_smc else FAILS)))
+    sections.append(Section("Figs. 8-9: control signals", "SMC chatters, PSMC does not",
+                            _svg([("u, SMC (c = 100, k = 1)", smc.t, smc.col("controller.u")),
+                                  ("u, PSMC k = 1e5", sine.t[sine.t <= smc.t[-1]], sine.col("controller.u")[sine.t <= smc.t[-1]]),
+                                  ("u, PSMC k = 1", k1.t, k1.col("controller.u"))], "N", "control force u"),
+                            [("chattering index of u, SMC", _fmt(ci_smc, "N/s")),
+                             ("chattering index of u, PSMC k = 1e5", _fmt(ci_psmc, "N/s")),
+                             ("chattering index of u, PSMC k = 1", _fmt(ci_psmc_k1, "N/s"))]))
+
+    q1 = sine.col("plant.q")
+    diffs = []
+    for key in ("sine_mp_small", "sine_mp_large"):
+        o = res[key]
+        n = len(o.t)
+        diffs.append(float(np.max(np.abs(o.col("plant.q") - q1[:n])) / np.max(np.abs(q1[:n]))))
+    claims.append(Claim("The proxy mass m_p can be set arbitrarily", "Section III, eq. (2)",
+                        "max |q(m_p) - q(m_p = 1)| / max |q| for m_p = 1e-3 and 1e3",
+                        ", ".join(f"{d:.2g}" for d in diffs), HOLDS if max(diffs) < 1e-9 else FAILS))
+
+    lit = res["sine_literal"]
+    claims.append(Claim("eq. (8): de2/dt = e3 with e3 = fhat1 - fhat1(x1d, x2d, x3, x4)", "eq. (7)-(8)",
+                        "co-simulation with surface = literal vs reference_acceleration",
+                        (f"literal diverges at t = {lit.diverged_at:.3g} s" if lit.diverged_at is not None
+                         else "literal did not diverge") + f"; e3 = fhat1 - qdd_d tracks to {_fmt(e_max, 'm')}",
+                        CHANGED if lit.diverged_at is not None else HOLDS))
+
+    psmc_runs = [o for o in res.values() if o.run.controller == "PSMC"]
+    s_rows = [r for r in (s_bound_rows(o, quick) for o in psmc_runs) if r]
+    e_rows = [r for r in (e_bound_row(o, quick) for o in psmc_runs) if r]
+    claims.append(Claim("Theorem 1: |s| <= (dfhat1/dx2) ||D|| - k after a long time", "eq. (16)",
+                        "literal (16) evaluated with the measured sup |d|, vs measured sup |s| after reaching",
+                        f"(16) is negative in all {len(s_rows)} runs (min {min(r['literal'] for r in s_rows):.3g})",
+                        FAILS if all(r["literal"] < 0 for r in s_rows) else HOLDS))
+    n_ok = sum(r["holds"] for r in s_rows)
+    claims.append(Claim("s is uniformly ultimately bounded (sampled-data bound B, derived below)", "Theorem 1, eq. (16)",
+                        "measured sup |s| after reaching <= B = max(k h + W, (W - k h)/(lambda h))",
+                        f"{n_ok} of {len(s_rows)} runs within B", CHANGED if n_ok == len(s_rows) else FAILS))
+    n_e = sum(r["holds"] for r in e_rows)
+    claims.append(Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
+                        "measured sup |e1| (1 s after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
+                        f"{n_e} of {len(e_rows)} runs within the bound", HOLDS if n_e == len(e_rows) and e_rows else FAILS))
+    return claims, sections, s_rows, e_rows
+
+
+def _fmt_complex(z):
+    z = complex(*z) if isinstance(z, (tuple, list)) else complex(z)
+    return f"{z.real:.3g}{z.imag:+.3g}j" if z.imag else f"{z.real:.3g}"
+
+
+# ------------------------------------------------------------------ rendering
+def _sha256(path):
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command):
+    import jinja2
+
+    env = jinja2.Environment(loader=jinja2.PackageLoader("psmc_cosim", "templates"), autoescape=True)
+    env.filters["g"] = lambda x: _fmt(float(x)) if x is not None else "n/a"
+    import control
+    import fmpy
+    import pandas
+    versions = {"psmc-cosim": __version__, "python": platform.python_version(), "fmpy": fmpy.__version__,
+                "python-control": control.__version__, "numpy": np.__version__, "pandas": pandas.__version__}
+    fmus = [(f"fmi{v}/{n}.fmu", _sha256(ensure_fmu(n, v, fmu_dir))) for v in (3, 2)
+            for n in ("Reference", "Plant", "PSMC", "PID", "SMC")]
+    params = {name: [(v.name, v.start, v.unit or "") for v in load(name).of("parameter")]
+              for name in ("PSMC", "Plant", "PID", "SMC", "Reference")}
+    runs = [dict(key=r.key, scenario=r.scenario, controller=r.controller, step=r.step,
+                 stop=r.quick_stop if quick else r.stop,
+                 overrides=", ".join(f"{k}={v}" for k, v in (r.overrides | (r.quick_overrides if quick else {})).items()))
+            for r in (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick))]
+    return env.get_template("report.html.j2").render(
+        claims=claims, sections=sections, s_rows=s_rows, e_rows=e_rows, quick=quick, versions=versions,
+        fmus=fmus, params=params, runs=runs, command=command, formulas=metrics.FORMULAS,
+        bounds_doc=bounds.__doc__, date=datetime.datetime.now().isoformat(timespec="seconds"),
+        verdicts=(HOLDS, CHANGED, FAILS))
+
+
+def write_report(out, quick=False, fmu_dir=None, progress=True, command=None):
+    fmu_dir = Path(fmu_dir or DEFAULT_BUILD_DIR)
+    res = measure(quick=quick, fmu_dir=fmu_dir, progress=progress)
+    claims, sections, s_rows, e_rows = evaluate(res, quick)
+    html = render(claims, sections, s_rows, e_rows, quick, fmu_dir, command or " ".join(sys.argv))
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(html)
+    return out, claims
