@@ -15,10 +15,13 @@ fmpy loaded, with ctypes buffers preallocated once.
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
 import math
 import shutil
 from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -32,7 +35,6 @@ from .build import ensure_fmu
 from .errors import DivergenceError, ParameterError, PsmcError
 
 MASTERS = ("gauss-seidel", "jacobi")
-_c_double_p = ctypes.POINTER(ctypes.c_double)
 
 
 class FMUError(PsmcError):
@@ -48,7 +50,7 @@ class Slave:
         self.version = int(md.fmiVersion[0])
         self.name = instance_name
         self.messages = []
-        self._unzipdir = extract(fmu_path)
+        self._unzipdir = _extracted(fmu_path)
         cls = FMU2Slave if self.version == 2 else FMU3Slave
         self.fmu = cls(guid=md.guid, unzipDirectory=self._unzipdir,
                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
@@ -91,24 +93,69 @@ class Slave:
         else:
             self.call("enterInitializationMode", startTime=start)
 
+    def raw(self, name):
+        """The FMI function ``name`` without ctypes argument conversion (the fast path:
+        every argument is passed as a prepared ctypes object)."""
+        return getattr(_raw_library(self.fmu.dll._name), name)
+
     def free(self):
         try:
             self.fmu.freeInstance()
         except Exception:
             pass
-        shutil.rmtree(self._unzipdir, ignore_errors=True)
+
+
+_EXTRACTED = {}
+
+
+def _extracted(fmu_path):
+    """Extract each FMU file once per process (keyed by path, size and mtime)."""
+    st = Path(fmu_path).stat()
+    key = (str(Path(fmu_path).resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _EXTRACTED:
+        _EXTRACTED[key] = extract(fmu_path)
+    return _EXTRACTED[key]
+
+
+@atexit.register
+def _remove_extracted():
+    for path in _EXTRACTED.values():
+        shutil.rmtree(path, ignore_errors=True)
+
+
+@lru_cache(maxsize=None)
+def _raw_library(path):
+    return ctypes.CDLL(path)
 
 
 @dataclass
 class _Port:
-    """One instance in the loop: its slave and the preallocated exchange buffers."""
+    """One instance in the loop: its slave, its outputs (a view into the shared row of
+    all outputs) and its inputs as runs of consecutive source outputs."""
     name: str
     slave: Slave
+    offset: int           # first column of its outputs in the row
     out_vr: ctypes.Array
     out_buf: ctypes.Array
-    in_vr: ctypes.Array
-    in_buf: ctypes.Array
-    copies: list          # (input index, source port index, source output index)
+    runs: list            # (input value references, view into the row of the source outputs)
+    sources: set          # indices of the ports it reads
+
+
+def _row_layout(system, outputs):
+    """Order of the instances' outputs in the shared row. Any order is correct; this one
+    puts the sources of the instance with the most inputs side by side, those whose
+    used outputs end their block first, so that its inputs are one contiguous run
+    (one set call instead of several)."""
+    names = list(system.instances)
+    used = {}
+    for src, dst in system.connections:
+        used.setdefault(dst.partition(".")[0], {}).setdefault(src.partition(".")[0], set()).add(
+            outputs[src.partition(".")[0]].index(src.partition(".")[2]))
+    if not used:
+        return names
+    consumer = max(used, key=lambda inst: len(used[inst]))
+    sources = sorted(used[consumer], key=lambda src: (max(used[consumer][src]) != len(outputs[src]) - 1, src))
+    return [n for n in names if n not in sources] + sources
 
 
 def _vr_array(vrs):
@@ -117,23 +164,33 @@ def _vr_array(vrs):
 
 def _open_ports(system, fmi_version, fmu_dir, start):
     names = list(system.instances)
-    out_names = {inst: [v.name for v in system.component(inst).of("output")] for inst in names}
+    outputs = {inst: [v.name for v in system.component(inst).of("output")] for inst in names}
+    layout = _row_layout(system, outputs)
+    offsets = dict(zip(layout, np.cumsum([0] + [len(outputs[i]) for i in layout]).tolist()))
+    row = (ctypes.c_double * sum(len(o) for o in outputs.values()))()
     ports = []
     try:
         for inst in names:
             comp = system.component(inst)
             slave = Slave(ensure_fmu(comp.name, fmi_version, fmu_dir), inst, start)
-            ports.append(None)  # so that free() sees it even if set_parameters fails
-            inputs = [(dst.partition(".")[2], src) for src, dst in system.connections if dst.partition(".")[0] == inst]
-            copies = []
-            for i, (_, src) in enumerate(inputs):
-                s_inst, _, s_var = src.partition(".")
-                copies.append((i, names.index(s_inst), out_names[s_inst].index(s_var)))
-            outs = comp.of("output")
-            ports[-1] = _Port(name=inst, slave=slave,
-                              out_vr=_vr_array([v.vr for v in outs]), out_buf=(ctypes.c_double * len(outs))(),
-                              in_vr=_vr_array([comp.variable(n).vr for n, _ in inputs]),
-                              in_buf=(ctypes.c_double * len(inputs))(), copies=copies)
+            wires = sorted((offsets[src.partition(".")[0]] + outputs[src.partition(".")[0]].index(src.partition(".")[2]),
+                            comp.variable(dst.partition(".")[2]).vr, names.index(src.partition(".")[0]))
+                           for src, dst in system.connections if dst.partition(".")[0] == inst)
+            runs, group = [], []
+            for col, vr, src in wires:  # group inputs fed by consecutive columns: one set call each
+                if group and col != group[-1][0] + 1:
+                    runs.append(group)
+                    group = []
+                group.append((col, vr, src))
+            if group:
+                runs.append(group)
+            n_out = len(outputs[inst])
+            ports.append(_Port(
+                name=inst, slave=slave, offset=offsets[inst], out_vr=_vr_array([v.vr for v in comp.of("output")]),
+                out_buf=(ctypes.c_double * n_out).from_buffer(row, 8 * offsets[inst]),
+                runs=[(_vr_array([vr for _, vr, _ in g]), (ctypes.c_double * len(g)).from_buffer(row, 8 * g[0][0]))
+                      for g in runs],
+                sources={src for _, _, src in wires}))
             slave.set_parameters(comp, system.parameters.get(inst, {}))
         for port in ports:
             port.slave.initialize(start)
@@ -141,10 +198,9 @@ def _open_ports(system, fmi_version, fmu_dir, start):
             port.slave.call("exitInitializationMode")
     except BaseException:
         for port in ports:
-            if port is not None:
-                port.slave.free()
+            port.slave.free()
         raise
-    return ports
+    return ports, row
 
 
 def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_every=1, q_limit=1e3,
@@ -169,93 +225,122 @@ def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_ev
     if n < 1 or abs(start + n * step - stop) > 1e-9 * max(1.0, abs(stop)):
         raise ParameterError(f"stop - start = {stop - start} must be a whole number (>= 1) of steps {step}")
 
-    ports = _open_ports(system, fmi_version, fmu_dir, start)
+    ports, row = _open_ports(system, fmi_version, fmu_dir, start)
     try:
-        return _run(ports, system, start, step, n, master, record_every, q_limit)
+        return _run(ports, row, system, start, step, n, master, record_every, q_limit)
     finally:
         for port in ports:
             port.slave.free()
 
 
-def _run(ports, system, start, step, n, master, record_every, q_limit):
+def _exchange_ops(ports, master, fmi2, recording):
+    """The FMI calls of one exchange at t_k, in order: (function, arguments, port)."""
+    def get(p):
+        n = len(p.out_vr)
+        return (p.slave.raw("fmi2GetReal" if fmi2 else "fmi3GetFloat64"),
+                (p.c, p.out_vr, n, p.out_buf) if fmi2 else (p.c, p.out_vr, n, p.out_buf, n), p)
+
+    def sets(p):
+        f = p.slave.raw("fmi2SetReal" if fmi2 else "fmi3SetFloat64")
+        return [(f, (p.c, vr, len(vr), buf) if fmi2 else (p.c, vr, len(vr), buf, len(vr)), p) for vr, buf in p.runs]
+
+    if master == "jacobi":
+        return [get(p) for p in ports] + [op for p in ports for op in sets(p)]
+    # Gauss-Seidel: outputs that feed an earlier instance (the plant's q, qd) are read
+    # first, at t_k; then each instance in order gets its inputs, then its outputs are
+    # read if a later instance needs them or the row is recorded.
+    index = {p.name: i for i, p in enumerate(ports)}
+    backward = sorted({s for p in ports for s in p.sources if s > index[p.name]})
+    needed_later = {s for p in ports for s in p.sources if s < index[p.name]}
+    ops = [get(ports[i]) for i in backward]
+    for i, p in enumerate(ports):
+        ops += sets(p)
+        if recording or i in needed_later:
+            ops.append(get(p))
+    return ops
+
+
+def _compile_loop(record_ops, plain_ops, steps):
+    """Generate the stepping loop as straight-line code: one ctypes call per FMI call,
+    every function and argument bound as a local, statuses OR-ed (any status > 1, i.e.
+    Discard, Error or Fatal, sets a bit above 1). Generated once per run."""
+    env, names = {}, {}
+
+    def call(op):
+        f, args, _ = op
+        key = id(op)
+        if key not in names:
+            i = len(names)
+            names[key] = f"F{i}(" + ", ".join(f"A{i}_{j}" for j in range(len(args))) + ")"
+            env[f"F{i}"] = f
+            env.update({f"A{i}_{j}": a for j, a in enumerate(args)})
+        return names[key]
+
+    rec_calls = " | ".join(call(op) for op in record_ops)
+    plain_calls = " | ".join(call(op) for op in plain_ops)
+    step_calls = " | ".join(call(op) for op in steps)
+    src = f"""
+def loop(n, start, step, record_every, rec, times, row, row_view, t_c, q_col, q_limit, {", ".join(f"{k}={k}" for k in env)}):
+    r = 0
+    for k in range(n + 1):
+        t = start + k * step
+        if k % record_every == 0 or k == n:
+            if ({rec_calls}) > 1:
+                return r, t, "exchange"
+            rec[r] = row_view
+            times[r] = t
+            r += 1
+        elif ({plain_calls}) > 1:
+            return r, t, "exchange"
+        if q_col >= 0 and not (-q_limit <= row[q_col] <= q_limit):
+            return r, t, "limit"
+        if k == n:
+            return r, t, None
+        t_c.value = t
+        if ({step_calls}) > 1:
+            return r, t, "step"
+"""
+    namespace = dict(env)
+    exec(compile(src, "<psmc master loop>", "exec"), namespace)
+    return namespace["loop"]
+
+
+def _run(ports, row, system, start, step, n, master, record_every, q_limit):
+    fmi2 = ports[0].slave.version == 2
+    for p in ports:
+        p.c = ctypes.c_void_p(p.slave.fmu.component)
+    # the row is in layout order; the result's columns are in the System's order
+    by_offset = sorted(ports, key=lambda p: p.offset)
+    layout_columns = [f"{p.name}.{v.name}" for p in by_offset for v in system.component(p.name).of("output")]
     columns = [f"{p.name}.{v.name}" for p in ports for v in system.component(p.name).of("output")]
+    perm = np.array([layout_columns.index(c) for c in columns])
     n_rows = n // record_every + 1 + (1 if n % record_every else 0)
     rec = np.empty((n_rows, len(columns)))
     times = np.empty(n_rows)
-    offsets = np.cumsum([0] + [len(p.out_buf) for p in ports])
-    views = [np.frombuffer(p.out_buf, dtype=np.float64) for p in ports]
-    q_port = next((i for i, p in enumerate(ports) if p.name == "plant"), None)
-    q_index = [v.name for v in system.component("plant").of("output")].index("q") if q_port is not None else None
+    q_col = layout_columns.index("plant.q") if "plant.q" in layout_columns else -1
 
-    fmi2 = ports[0].slave.version == 2
-    get = [p.slave.fmu._functions["fmi2GetReal" if fmi2 else "fmi3GetFloat64"] for p in ports]
-    set_ = [p.slave.fmu._functions["fmi2SetReal" if fmi2 else "fmi3SetFloat64"] for p in ports]
-    do = [p.slave.fmu._functions["fmi2DoStep" if fmi2 else "fmi3DoStep"] for p in ports]
-    comps = [p.slave.fmu.component for p in ports]
-    outs = [p.out_buf for p in ports]
+    t_c, h_c = ctypes.c_double(start), ctypes.c_double(step)
     flags = [ctypes.c_bool() for _ in range(3)]
     last = ctypes.c_double()
-    step_extra = () if fmi2 else (ctypes.byref(flags[0]), ctypes.byref(flags[1]), ctypes.byref(flags[2]),
-                                  ctypes.byref(last))
-    gs = master == "gauss-seidel"
-    plan = [(i, p, comps[i], get[i], set_[i], p.out_vr, len(p.out_vr), p.out_buf, p.in_vr, len(p.in_vr), p.in_buf,
-             [(d, outs[s], j) for d, s, j in p.copies]) for i, p in enumerate(ports)]
-
-    # Gauss-Seidel: outputs of an instance that feeds an earlier one (the plant) are read
-    # first, at t_k, before the ordered pass (they must not depend on that later input).
-    feeds_earlier = {src for dst, port in enumerate(ports) for _, src, _ in port.copies if src > dst}
-    backward = [plan[i] for i in sorted(feeds_earlier)]
-
-    def fail(what, t, port):
-        detail = port.slave.messages[-1] if port.slave.messages else "no message from the FMU"
-        raise FMUError(f"{what} at t = {t:.6g}: {detail}")
-
-    row = 0
-    t = start
-    for k in range(n + 1):
-        t = start + k * step
-        if gs:
-            for i, p, c, g, s, ovr, no, ob, ivr, ni, ib, cps in backward:
-                if (g(c, ovr, no, ob) if fmi2 else g(c, ovr, no, ob, no)) > 1:
-                    fail(f"{p.name}: getting outputs failed", t, p)
-            for i, p, c, g, s, ovr, no, ob, ivr, ni, ib, cps in plan:
-                if ni:
-                    for d, src, j in cps:
-                        ib[d] = src[j]
-                    if s(c, ivr, ni, ib) if fmi2 else s(c, ivr, ni, ib, ni):
-                        fail(f"{p.name}: setting inputs failed", t, p)
-                if (g(c, ovr, no, ob) if fmi2 else g(c, ovr, no, ob, no)) > 1:
-                    fail(f"{p.name}: getting outputs failed", t, p)
-        else:
-            for i, p, c, g, s, ovr, no, ob, ivr, ni, ib, cps in plan:
-                if (g(c, ovr, no, ob) if fmi2 else g(c, ovr, no, ob, no)) > 1:
-                    fail(f"{p.name}: getting outputs failed", t, p)
-            for i, p, c, g, s, ovr, no, ob, ivr, ni, ib, cps in plan:
-                if ni:
-                    for d, src, j in cps:
-                        ib[d] = src[j]
-                    if s(c, ivr, ni, ib) if fmi2 else s(c, ivr, ni, ib, ni):
-                        fail(f"{p.name}: setting inputs failed", t, p)
-        if k % record_every == 0 or k == n:
-            for i in range(len(ports)):
-                rec[row, offsets[i]:offsets[i + 1]] = views[i]
-            times[row] = t
-            row += 1
-        if q_port is not None:
-            q = outs[q_port][q_index]
-            if not (-q_limit <= q <= q_limit):
-                _diverged(rec, times, row, columns, t, f"plant.q = {q:.6g} left [-{q_limit:g}, {q_limit:g}]")
-        if k == n:
-            break
-        for i in range(len(ports)):
-            if do[i](comps[i], t, step, 1, *step_extra) > 1:
-                msgs = ports[i].slave.messages
-                detail = msgs[-1] if msgs else "no message from the FMU"
-                _diverged(rec, times, row, columns, t, f"{ports[i].name}.doStep failed: {detail}")
-    if not np.isfinite(rec[:row]).all():
-        bad = np.argwhere(~np.isfinite(rec[:row]))[0]
+    extra = () if fmi2 else tuple(ctypes.byref(x) for x in (*flags, last))
+    steps = [(p.slave.raw("fmi2DoStep" if fmi2 else "fmi3DoStep"), (p.c, t_c, h_c, 1, *extra), p) for p in ports]
+    loop = _compile_loop(_exchange_ops(ports, master, fmi2, recording=True),
+                         _exchange_ops(ports, master, fmi2, recording=False), steps)
+    r, t, failure = loop(n, start, step, record_every, rec, times, row, np.frombuffer(row, dtype=np.float64),
+                         t_c, q_col, q_limit)
+    rec = rec[:r, perm]  # what ran, in the System's column order
+    if failure is not None:
+        detail = "; ".join(f"{p.name}: {p.slave.messages[-1]}" for p in ports if p.slave.messages)
+        if failure == "limit":
+            q = row[q_col]
+            _diverged(rec, times, r, columns, t, f"plant.q = {q:.6g} left [-{q_limit:g}, {q_limit:g}]")
+        if failure == "step":
+            _diverged(rec, times, r, columns, t, f"doStep failed: {detail or 'no message from the FMUs'}")
+        raise FMUError(f"an FMI call failed at t = {t:.6g}: {detail or 'no message from the FMUs'}")
+    if not np.isfinite(rec[:r]).all():
+        bad = np.argwhere(~np.isfinite(rec[:r]))[0]
         _diverged(rec, times, bad[0], columns, times[bad[0]], f"{columns[bad[1]]} became non-finite")
-    return _frame(rec, times, row, columns)
+    return _frame(rec, times, r, columns)
 
 
 def _frame(rec, times, rows, columns):
