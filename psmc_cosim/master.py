@@ -10,7 +10,9 @@ At each communication point t_k = t0 + k h:
   output therefore reaches its consumer one step late.
 
 Then every instance steps from t_k to t_k + h. The recorded row at t_k holds each
-instance's outputs as read in the exchange. The loop calls the FMI functions that
+instance's outputs after the exchange at t_k (with the Jacobi master, the controller's
+recorded u is the one its new inputs give, not the one-step-old u the plant received),
+which is also what fmpy's container FMU reports. The loop calls the FMI functions that
 fmpy loaded, with ctypes buffers preallocated once.
 """
 from __future__ import annotations
@@ -244,8 +246,9 @@ def _exchange_ops(ports, master, fmi2, recording):
         f = p.slave.raw("fmi2SetReal" if fmi2 else "fmi3SetFloat64")
         return [(f, (p.c, vr, len(vr), buf) if fmi2 else (p.c, vr, len(vr), buf, len(vr)), p) for vr, buf in p.runs]
 
-    if master == "jacobi":
-        return [get(p) for p in ports] + [op for p in ports for op in sets(p)]
+    if master == "jacobi":  # every output first, then every input; a recorded row is read after the sets
+        ops = [get(p) for p in ports] + [op for p in ports for op in sets(p)]
+        return ops + [get(p) for p in ports] if recording else ops
     # Gauss-Seidel: outputs that feed an earlier instance (the plant's q, qd) are read
     # first, at t_k; then each instance in order gets its inputs, then its outputs are
     # read if a later instance needs them or the row is recorded.

@@ -80,13 +80,25 @@ def test_proxy_mass_does_not_change_the_plant_trajectory(fmu_dir):
     assert rel(acc[1e3], acc[1e-3]) < 1e-9
 
 
-def test_jacobi_delays_the_controller_by_one_step(fmu_dir):
+def _applied_force(df):
+    """The force the plant integrated, from its own outputs: u = m qdd + c qd |qd| - d1."""
+    t = df.index.to_numpy()
+    qd = df["plant.qd"].to_numpy()
+    return df["plant.m"] * df["plant.qdd"] + df["plant.c"] * qd * np.abs(qd) - 0.1 * np.sin(t)
+
+
+def test_jacobi_feeds_the_plant_a_one_step_old_controller_input(fmu_dir):
     gs = run(fmu_dir, 0.05, k=0.0)
     jac = run(fmu_dir, 0.05, master="jacobi", k=0.0)
-    assert not np.allclose(gs["controller.u"], jac["controller.u"], rtol=1e-9, atol=0)
-    # Jacobi: u at t_k was computed from the inputs of t_(k-1); at t_1 they are still the start values
-    assert jac["controller.u"].iloc[0] == 0.0 and jac["controller.e1"].iloc[1] == 0.0
-    assert gs["controller.e1"].iloc[1] != 0.0
+    scale = np.max(np.abs(gs["controller.u"]))
+    # Gauss-Seidel: the plant gets the u computed from its output at the same t_k
+    assert np.max(np.abs(_applied_force(gs) - gs["controller.u"])) < 1e-9 * scale
+    # Jacobi: the plant gets u computed from the proxy at t_k but the plant output at t_(k-1)
+    p, pd = jac["controller.p"].to_numpy(), jac["controller.pd"].to_numpy()
+    q, qd = jac["plant.q"].to_numpy(), jac["plant.qd"].to_numpy()
+    stale = 1e4 * (p[1:] - q[:-1]) + 1.0 * (pd[1:] - qd[:-1])
+    assert np.max(np.abs(_applied_force(jac).to_numpy()[1:] - stale)) < 1e-9 * scale
+    assert np.max(np.abs(_applied_force(jac) - jac["controller.u"])) > 1e-6 * scale
 
 
 def test_record_every_decimates_without_changing_values(fmu_dir):

@@ -1,0 +1,103 @@
+"""The same System as one fmpy container FMU (``fmpy.container_fmu``): every component
+runs inside the container's native loop, the fast path for long runs.
+
+The container steps every component, then applies the connections in their listed
+order, each as a get from the source and a set on the destination. Listing the
+connections into the controller before the one out of it makes the controller's u
+at t_(k+1) see the plant output at t_(k+1): the Gauss–Seidel master's semantics.
+The reverse order reads u before its inputs change: the Jacobi master's one-step delay.
+Container variables are named ``instance.variable`` (outputs and the System's
+parameter values); only Float64/Real variables are exposed.
+"""
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import attrs
+import numpy as np
+import pandas as pd
+from fmpy import read_model_description, simulate_fmu
+from fmpy.container_fmu.cli import create_container_fmu
+from fmpy.container_fmu.config import Component, Configuration, Connection
+from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
+
+from .build import ensure_fmu
+from .errors import ParameterError
+from .master import MASTERS
+
+
+def _connection_order(system, master):
+    """Connections in the order that gives the master's semantics (module docstring)."""
+    feedthrough_out = [c for c in system.connections if c[0].startswith("controller.")]
+    into = [c for c in system.connections if c not in feedthrough_out]
+    return into + feedthrough_out if master == "gauss-seidel" else feedthrough_out + into
+
+
+def build_container(system, step, out, fmi_version=3, master="gauss-seidel", fmu_dir=None):
+    """Write the System as a container FMU with internal step ``step``; returns its path."""
+    if master not in MASTERS:
+        raise ParameterError(f"master must be one of {', '.join(MASTERS)}, got {master!r}")
+    real = "Real" if fmi_version == 2 else "Float64"
+    components, md_of, variables_of = {}, {}, {}
+    for inst, comp_name in system.instances.items():
+        path = ensure_fmu(comp_name, fmi_version, fmu_dir)
+        md = read_model_description(path)
+        md_of[inst] = md
+        variables_of[inst] = {v.name: v for v in md.modelVariables}
+        components[inst] = Component(name=inst, filename=Path(path), modelDescription=md)
+
+    container_vars = [ModelVariable(type=real, variability="continuous", causality="independent", name="time")]
+    mappings = {}
+    for inst in system.instances:
+        comp = system.component(inst)
+        for name, value in system.parameters.get(inst, {}).items():
+            var = comp.variable(name)
+            if var.type != "Real":
+                raise ParameterError(f"the container exposes Float64 variables only; {inst}.{name} is an Integer "
+                                     "parameter: set it in the FMU's start value instead")
+            cv = ModelVariable(type=real, variability="fixed", causality="parameter", initial="exact",
+                               name=f"{inst}.{name}", start=repr(float(value)))
+            container_vars.append(cv)
+            mappings[cv] = [(components[inst], variables_of[inst][name])]
+        for var in comp.of("output"):
+            cv = ModelVariable(type=real, variability="continuous", causality="output", initial="calculated",
+                               name=f"{inst}.{var.name}")
+            container_vars.append(cv)
+            mappings[cv] = [(components[inst], variables_of[inst][var.name])]
+
+    def connector(inst, name):
+        # the container's configuration names FMI 3 types even for FMI 2 components
+        v = variables_of[inst][name]
+        return attrs.evolve(v, type="Float64") if v.type == "Real" else v
+
+    connections = []
+    for src, dst in _connection_order(system, master):
+        (s_inst, _, s_var), (d_inst, _, d_var) = src.partition("."), dst.partition(".")
+        connections.append(Connection(components[s_inst], [connector(s_inst, s_var)],
+                                      components[d_inst], [connector(d_inst, d_var)]))
+    md = ModelDescription(fmiVersion=f"{fmi_version}.0", modelName="PSMCLoop", instantiationToken="",
+                          description="psmc-cosim closed loop as a container FMU",
+                          defaultExperiment=DefaultExperiment(stepSize=str(step)),
+                          coSimulation=CoSimulation(fixedInternalStepSize=step),
+                          modelVariables=container_vars)
+    config = Configuration(parallelDoStep=False, modelDescription=md, components=list(components.values()),
+                           connections=connections, variableMappings=mappings)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as work:
+        create_container_fmu(config, Path(work), out)
+    return out
+
+
+def simulate_container(system, stop, step, output_interval=None, fmi_version=3, master="gauss-seidel",
+                       fmu_dir=None):
+    """Run the System as a container FMU through ``fmpy.simulate_fmu``; the same
+    DataFrame layout as ``master.simulate`` (one row per ``output_interval``)."""
+    with tempfile.TemporaryDirectory() as work:
+        path = build_container(system, step, Path(work) / "loop.fmu", fmi_version, master, fmu_dir)
+        res = simulate_fmu(str(path), stop_time=stop, step_size=output_interval or step,
+                           output_interval=output_interval or step, fmi_call_logger=None)
+    names = [n for n in res.dtype.names if n != "time"]
+    return pd.DataFrame(np.column_stack([res[n] for n in names]) if names else np.empty((len(res), 0)),
+                        index=pd.Index(res["time"], name="time"), columns=names)
