@@ -10,8 +10,15 @@ measured side by side in one run:
   steps minus that for 1 step, divided by N - 1: everything that grows with N (the FMI
   calls via ctypes, the recording, building the DataFrame), without the fixed cost of
   extracting and instantiating the FMUs.
+* ``Python master, FMI 3, every 10th`` (``python_master_fmi3_every10_us``): the same with
+  record_every=10, to show what recording costs.
+* ``container`` (``container_us``): the same FMUs inside fmpy's container FMU
+  (psmc_cosim.container, Gauss-Seidel connection order, internal step h) run by
+  fmpy.simulate_fmu with an output interval of 100 h; the same subtraction (against a
+  100-step run).
 * ``plain-Python oracle`` (``numpy_us``): tests/oracle.py, the same closed loop in plain
   Python (numpy arrays for the output), no FMU; same subtraction.
+* ``report_s``: wall time of ``psmc report`` (``psmc report --quick`` with --quick), one run.
 
 Every number is in µs per communication step, the median of R runs; the ratio column is
 relative to the FMI 3 C floor. The floor's final plant q (t = N h) must equal the Python
@@ -19,8 +26,8 @@ master's to 1e-12 relative, for both FMI versions, or the script exits with stat
 
     python benchmarks/bench_cosim.py [--steps N] [--repeat R] [--quick] [--json]
 
---quick: N = 20000, R = 1. --json prints one JSON object instead of the table
-(``container_us`` and ``report_s`` are null: placeholders for later measurements).
+--quick: N = 20000, R = 1. --no-report skips the report timing. --json prints one JSON
+object instead of the table.
 """
 from __future__ import annotations
 
@@ -35,7 +42,10 @@ import zipfile
 from pathlib import Path
 
 from psmc_cosim import scenarios
+from fmpy import simulate_fmu
+
 from psmc_cosim.build import FMI_HEADERS, build_all, compiler
+from psmc_cosim.container import build_container
 from psmc_cosim.master import simulate
 
 HERE = Path(__file__).resolve().parent
@@ -74,18 +84,37 @@ def run_floor(exe, xdir, version, n):
     return float(out["us_per_step"]), float(out["q"])
 
 
-def stepping_time(run, n):
-    """µs per step of run(n) with the fixed cost (run(1)) subtracted, and run(n)'s final q."""
+def stepping_time(run, n, n0=1):
+    """µs per step of run(n) with the fixed cost (run(n0)) subtracted, and run(n)'s final q."""
     t0 = time.perf_counter()
-    run(1)
+    run(n0)
     t1 = time.perf_counter()
     q = run(n)
     t2 = time.perf_counter()
-    return ((t2 - t1) - (t1 - t0)) / (n - 1) * 1e6, q
+    return ((t2 - t1) - (t1 - t0)) / (n - n0) * 1e6, q
 
 
-def master_run(system, version, fmu_dir):
-    return lambda n: simulate(system, n * H, H, fmi_version=version, fmu_dir=fmu_dir)["plant.q"].iloc[-1]
+def master_run(system, version, fmu_dir, record_every=1):
+    return lambda n: simulate(system, n * H, H, fmi_version=version, fmu_dir=fmu_dir,
+                              record_every=record_every)["plant.q"].iloc[-1]
+
+
+CONTAINER_OUTPUT_STEPS = 100
+
+
+def container_run(path):
+    def run(n):
+        res = simulate_fmu(str(path), stop_time=n * H, step_size=CONTAINER_OUTPUT_STEPS * H,
+                           output_interval=CONTAINER_OUTPUT_STEPS * H)
+        return float(res["plant.q"][-1])
+    return run
+
+
+def report_time(quick):
+    cmd = ["psmc", "report", "--no-progress", "--out", str(Path(tempfile.gettempdir()) / "bench_report.html")]
+    t0 = time.perf_counter()
+    subprocess.run(cmd + (["--quick"] if quick else []), check=True, capture_output=True)
+    return time.perf_counter() - t0
 
 
 def oracle_run(n):
@@ -100,11 +129,14 @@ def measure(steps, repeat):
     system = scenarios.get("sine").system()
     with tempfile.TemporaryDirectory(prefix="bench_cosim_") as tmp:
         exe, fmu_dir, xdir = prepare(Path(tmp))
+        loop = build_container(system, H, Path(tmp) / "loop.fmu", fmi_version=3, fmu_dir=fmu_dir)
         paths = {
             "floor_us": lambda: run_floor(exe, xdir, 3, steps),
             "floor_fmi2_us": lambda: run_floor(exe, xdir, 2, steps),
             "python_master_fmi3_us": lambda: stepping_time(master_run(system, 3, fmu_dir), steps),
             "python_master_fmi2_us": lambda: stepping_time(master_run(system, 2, fmu_dir), steps),
+            "python_master_fmi3_every10_us": lambda: stepping_time(master_run(system, 3, fmu_dir, 10), steps),
+            "container_us": lambda: stepping_time(container_run(loop), steps, CONTAINER_OUTPUT_STEPS),
             "numpy_us": lambda: stepping_time(oracle_run, steps),
         }
         times = {key: [] for key in paths}
@@ -121,6 +153,8 @@ LABELS = {
     "floor_fmi2_us": "C floor, FMI 2",
     "python_master_fmi3_us": "Python master (fmpy), FMI 3",
     "python_master_fmi2_us": "Python master (fmpy), FMI 2",
+    "python_master_fmi3_every10_us": "Python master (fmpy), FMI 3, every 10th",
+    "container_us": "fmpy container FMU, FMI 3",
     "numpy_us": "plain-Python oracle (tests/oracle.py)",
 }
 
@@ -131,18 +165,22 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, help="runs per path, the median is reported (default 3; --quick 1)")
     ap.add_argument("--quick", action="store_true", help="N = 20000, R = 1")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    ap.add_argument("--no-report", action="store_true", help="do not time psmc report")
     args = ap.parse_args(argv)
     steps = args.steps or (20000 if args.quick else 100000)
     repeat = args.repeat or (1 if args.quick else 3)
-    if steps < 2 or repeat < 1:
-        ap.error("--steps must be >= 2 and --repeat >= 1")
+    if steps < 2 * CONTAINER_OUTPUT_STEPS or steps % CONTAINER_OUTPUT_STEPS or repeat < 1:
+        ap.error(f"--steps must be a multiple of {CONTAINER_OUTPUT_STEPS} (>= {2 * CONTAINER_OUTPUT_STEPS}) "
+                 "and --repeat >= 1")
 
     us, q = measure(steps, repeat)
     diffs = {v: rel_diff(q[FLOOR_KEY[v]], q[f"python_master_fmi{v}_us"]) for v in (3, 2)}
+    diffs["container"] = rel_diff(q["floor_us"], q["container_us"])
     ok = all(d <= Q_TOLERANCE for d in diffs.values())
+    report_s = None if args.no_report else report_time(args.quick)
 
     if args.json:
-        print(json.dumps({**us, "steps": steps, "container_us": None, "report_s": None}))
+        print(json.dumps({**us, "steps": steps, "report_s": report_s, "report_quick": args.quick}))
     else:
         print(f"sine scenario, h = {H:g} s, {steps} steps (t = {steps * H:g} s), median of {repeat} run(s)\n")
         width = max(map(len, LABELS.values()))
@@ -150,11 +188,15 @@ def main(argv=None):
         for key, label in LABELS.items():
             print(f"{label:<{width}}  {us[key]:9.3f}  {us[key] / us['floor_us']:8.2f}")
         print()
-        for v, d in diffs.items():
+        for v in (3, 2):
             print(f"final plant.q, FMI {v}: floor {q[FLOOR_KEY[v]]:.17g}, "
-                  f"Python master {q[f'python_master_fmi{v}_us']:.17g}, relative difference {d:.3g}")
+                  f"Python master {q[f'python_master_fmi{v}_us']:.17g}, relative difference {diffs[v]:.3g}")
+        print(f"final plant.q, container: {q['container_us']:.17g}, relative difference to the floor "
+              f"{diffs['container']:.3g}")
         print(f"final plant.q, oracle: {q['numpy_us']:.17g} "
               f"(relative difference to the FMI 3 master {rel_diff(q['numpy_us'], q['python_master_fmi3_us']):.3g})")
+        if report_s is not None:
+            print(f"psmc report{' --quick' if args.quick else ''}: {report_s:.1f} s wall")
     if not ok:
         print(f"error: the C floor and the Python master disagree on the final q (> {Q_TOLERANCE:g} relative)",
               file=sys.stderr)

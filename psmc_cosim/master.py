@@ -20,6 +20,7 @@ from __future__ import annotations
 import atexit
 import ctypes
 import math
+import os
 import shutil
 from dataclasses import dataclass
 from functools import lru_cache
@@ -115,14 +116,15 @@ def _extracted(fmu_path):
     st = Path(fmu_path).stat()
     key = (str(Path(fmu_path).resolve()), st.st_size, st.st_mtime_ns)
     if key not in _EXTRACTED:
-        _EXTRACTED[key] = extract(fmu_path)
-    return _EXTRACTED[key]
+        _EXTRACTED[key] = (extract(fmu_path), os.getpid())
+    return _EXTRACTED[key][0]
 
 
 @atexit.register
 def _remove_extracted():
-    for path in _EXTRACTED.values():
-        shutil.rmtree(path, ignore_errors=True)
+    for path, pid in _EXTRACTED.values():
+        if pid == os.getpid():  # a forked worker leaves its parent's folders alone
+            shutil.rmtree(path, ignore_errors=True)
 
 
 @lru_cache(maxsize=None)

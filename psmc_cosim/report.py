@@ -10,6 +10,7 @@ import datetime
 import hashlib
 import io
 import math
+import os
 import platform
 import sys
 from dataclasses import dataclass, field
@@ -71,20 +72,35 @@ def run_one(run, quick, fmu_dir):
         return Outcome(run, df[[c for c in KEEP if c in df]], diverged_at=exc.time, message=str(exc))
 
 
-def measure(quick=False, fmu_dir=None, progress=True, only=None):
-    """Co-simulate every report run; returns {key: Outcome}."""
+def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None):
+    """Co-simulate every report run, ``jobs`` processes at a time (default: one per
+    core); returns {key: Outcome} in the order of the runs."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    from tqdm import tqdm
+
     runs = [r for r in (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick)) if only is None or r.key in only]
-    try:
-        from tqdm import tqdm
-        iterator = tqdm(runs, desc="psmc report", unit="run", disable=not progress, file=sys.stderr)
-    except ImportError:  # pragma: no cover
-        iterator = runs
+    for name in ("Reference", "Plant", "PSMC", "PID", "SMC"):  # build once, before the workers start
+        for version in (2, 3):
+            ensure_fmu(name, version, fmu_dir)
+    jobs = jobs or os.cpu_count() or 1
+    cost = {r.key: (r.quick_stop if quick else r.stop) / r.step for r in runs}
+    bar = tqdm(total=len(runs), desc="psmc report", unit="run", disable=not progress, file=sys.stderr)
     out = {}
-    for run in iterator:
-        if progress and hasattr(iterator, "set_postfix_str"):
-            iterator.set_postfix_str(run.key)
-        out[run.key] = run_one(run, quick, fmu_dir)
-    return out
+    if jobs == 1:
+        for run in runs:
+            out[run.key] = run_one(run, quick, fmu_dir)
+            bar.update()
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:  # longest runs first: balanced cores
+            futures = {pool.submit(run_one, r, quick, fmu_dir): r.key
+                       for r in sorted(runs, key=lambda r: -cost[r.key])}
+            for future in as_completed(futures):
+                out[futures[future]] = future.result()
+                bar.set_postfix_str(futures[future])
+                bar.update()
+    bar.close()
+    return {r.key: out[r.key] for r in runs}
 
 
 # ------------------------------------------------------------------ plotting
