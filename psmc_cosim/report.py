@@ -126,7 +126,7 @@ def _svg(series, ylabel, title, logy=False):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 3.0), dpi=100)
+    fig, ax = plt.subplots(figsize=(9.5, 3.0), dpi=100)
     for label, t, x in series:
         ts, xs = downsample(t, x)
         ax.plot(ts, xs, label=label, linewidth=0.9)
@@ -136,7 +136,7 @@ def _svg(series, ylabel, title, logy=False):
     if logy:
         ax.set_yscale("log")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     fig.tight_layout()
     buf = io.StringIO()
     fig.savefig(buf, format="svg")
@@ -152,6 +152,10 @@ def _fmt(x, unit=""):
     if isinstance(x, float) and math.isinf(x):
         return "inf"
     return f"{x:.3g}{(' ' + unit) if unit else ''}"
+
+
+def _settling(ts, width):
+    return f"> {width:g} s (not settled in the window)" if math.isinf(ts) else _fmt(ts, "s")
 
 
 def _param(run, quick, key):
@@ -288,12 +292,12 @@ def evaluate(res, quick):
         if not up:
             continue
         tj, dj = up[-1]
-        width = min(1.0, o.t[-1] - tj)
+        width = min(2.0, o.t[-1] - tj)
         ov = metrics.overshoot(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
         ts = metrics.settling_time(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
         os_values[key] = ov
         gap_rows += [(f"{label}: overshoot after the jump at t = {tj:g} s", f"{ov:.3g} %"),
-                     (f"{label}: 2 % settling time", _fmt(ts, "s"))]
+                     (f"{label}: 2 % settling time", _settling(ts, width))]
         gap_series.append((label, o.t, o.col("plant.q")))
     if "gap_psmc" in os_values:
         g = res["gap_psmc"]
@@ -322,7 +326,7 @@ def evaluate(res, quick):
         ts = metrics.settling_time(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
         ci = metrics.chattering_index(o.t, o.col("plant.q"))
         sq[key] = (ov, ts, ci)
-        sq_rows += [(f"{label}: overshoot", f"{ov:.3g} %"), (f"{label}: 2 % settling time", _fmt(ts, "s")),
+        sq_rows += [(f"{label}: overshoot", f"{ov:.3g} %"), (f"{label}: 2 % settling time", _settling(ts, width)),
                     (f"{label}: chattering index of q", _fmt(ci, "m/s"))]
         sq_series.append((label, o.t, o.col("plant.q")))
     if len(sq) == 3:

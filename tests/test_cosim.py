@@ -4,6 +4,7 @@ import pytest
 
 import oracle
 from psmc_cosim import scenarios
+from psmc_cosim.container import simulate_container
 from psmc_cosim.errors import DivergenceError, ParameterError
 from psmc_cosim.master import simulate
 
@@ -29,9 +30,13 @@ def oracle_paper():
     return oracle.simulate(2.0, H)
 
 
-@pytest.mark.parametrize("version", (2, 3))
-def test_matches_oracle_without_switching(fmu_dir, oracle_k0, version):
-    df = run(fmu_dir, 1.0, version, k=0.0)
+@pytest.mark.parametrize("version,path", [(2, "master"), (3, "master"), (3, "container"), (2, "container")])
+def test_matches_oracle_without_switching(fmu_dir, oracle_k0, version, path):
+    if path == "master":
+        df = run(fmu_dir, 1.0, version, k=0.0)
+    else:
+        df = simulate_container(scenarios.get("sine").system({"controller.k": 0.0}), 1.0, H,
+                                fmi_version=version, fmu_dir=fmu_dir)
     assert np.allclose(df.index, oracle_k0["time"], rtol=0, atol=1e-12)
     for col, key in (("plant.q", "q"), ("controller.p", "p"), ("controller.s", "s"), ("controller.u", "u")):
         assert rel(df[col], oracle_k0[key]) < 1e-9, col
