@@ -12,10 +12,10 @@ measured side by side in one run:
   extracting and instantiating the FMUs.
 * ``Python master, FMI 3, every 10th`` (``python_master_fmi3_every10_us``): the same with
   record_every=10, to show what recording costs.
-* ``container`` (``container_us``): the same FMUs inside fmpy's container FMU
-  (psmc_cosim.container, Gauss-Seidel connection order, internal step h) run by
-  fmpy.simulate_fmu with an output interval of 100 h; the same subtraction (against a
-  100-step run).
+* ``container`` (``container_us`` FMI 2, ``container_fmi3_us`` FMI 3): the same FMUs
+  inside fmpy's container FMU (psmc_cosim.container, Gauss-Seidel connection order,
+  internal step h) run by fmpy.simulate_fmu with an output interval of 100 h; the same
+  subtraction (against a 100-step run).
 * ``plain-Python oracle`` (``numpy_us``): tests/oracle.py, the same closed loop in plain
   Python (numpy arrays for the output), no FMU; same subtraction.
 * ``report_s``: wall time of ``psmc report`` (``psmc report --quick`` with --quick), one run.
@@ -129,14 +129,16 @@ def measure(steps, repeat):
     system = scenarios.get("sine").system()
     with tempfile.TemporaryDirectory(prefix="bench_cosim_") as tmp:
         exe, fmu_dir, xdir = prepare(Path(tmp))
-        loop = build_container(system, H, Path(tmp) / "loop.fmu", fmi_version=3, fmu_dir=fmu_dir)
+        loops = {v: build_container(system, H, Path(tmp) / f"loop{v}.fmu", fmi_version=v, fmu_dir=fmu_dir)
+                 for v in (2, 3)}
         paths = {
             "floor_us": lambda: run_floor(exe, xdir, 3, steps),
             "floor_fmi2_us": lambda: run_floor(exe, xdir, 2, steps),
             "python_master_fmi3_us": lambda: stepping_time(master_run(system, 3, fmu_dir), steps),
             "python_master_fmi2_us": lambda: stepping_time(master_run(system, 2, fmu_dir), steps),
             "python_master_fmi3_every10_us": lambda: stepping_time(master_run(system, 3, fmu_dir, 10), steps),
-            "container_us": lambda: stepping_time(container_run(loop), steps, CONTAINER_OUTPUT_STEPS),
+            "container_us": lambda: stepping_time(container_run(loops[2]), steps, CONTAINER_OUTPUT_STEPS),
+            "container_fmi3_us": lambda: stepping_time(container_run(loops[3]), steps, CONTAINER_OUTPUT_STEPS),
             "numpy_us": lambda: stepping_time(oracle_run, steps),
         }
         times = {key: [] for key in paths}
@@ -154,7 +156,8 @@ LABELS = {
     "python_master_fmi3_us": "Python master (fmpy), FMI 3",
     "python_master_fmi2_us": "Python master (fmpy), FMI 2",
     "python_master_fmi3_every10_us": "Python master (fmpy), FMI 3, every 10th",
-    "container_us": "fmpy container FMU, FMI 3",
+    "container_us": "fmpy container FMU, FMI 2",
+    "container_fmi3_us": "fmpy container FMU, FMI 3",
     "numpy_us": "plain-Python oracle (tests/oracle.py)",
 }
 
@@ -175,7 +178,7 @@ def main(argv=None):
 
     us, q = measure(steps, repeat)
     diffs = {v: rel_diff(q[FLOOR_KEY[v]], q[f"python_master_fmi{v}_us"]) for v in (3, 2)}
-    diffs["container"] = rel_diff(q["floor_us"], q["container_us"])
+    diffs["container"] = max(rel_diff(q["floor_us"], q[k]) for k in ("container_us", "container_fmi3_us"))
     ok = all(d <= Q_TOLERANCE for d in diffs.values())
     report_s = None if args.no_report else report_time(args.quick)
 
@@ -191,8 +194,8 @@ def main(argv=None):
         for v in (3, 2):
             print(f"final plant.q, FMI {v}: floor {q[FLOOR_KEY[v]]:.17g}, "
                   f"Python master {q[f'python_master_fmi{v}_us']:.17g}, relative difference {diffs[v]:.3g}")
-        print(f"final plant.q, container: {q['container_us']:.17g}, relative difference to the floor "
-              f"{diffs['container']:.3g}")
+        print(f"final plant.q, containers: FMI 2 {q['container_us']:.17g}, FMI 3 {q['container_fmi3_us']:.17g}, "
+              f"largest relative difference to the floor {diffs['container']:.3g}")
         print(f"final plant.q, oracle: {q['numpy_us']:.17g} "
               f"(relative difference to the FMI 3 master {rel_diff(q['numpy_us'], q['python_master_fmi3_us']):.3g})")
         if report_s is not None:

@@ -341,7 +341,10 @@ def evaluate(res, quick):
                             f"settling PSMC {_fmt(ts_p, 's')}, PID small {_fmt(ts_s, 's')} (overshoot {ov_s:.3g} %)",
                             HOLDS if ts_s > 2 * ts_p else FAILS))
         sections.append(Section("Figs. 6-7: square wave, 4 m / 4 s", "PSMC vs PID, large and small gains",
-                                _svg(sq_series, "m", "square wave tracking"), sq_rows))
+                                _svg(sq_series, "m", "square wave tracking"), sq_rows,
+                                "The paper gives no small-gain PID; this one (P = 500, I = 0, D = 100) is "
+                                "overdamped for the vehicle's mass range. 'Much longer' is taken as more than "
+                                "twice the PSMC's settling time: how much longer depends on that choice of gains."))
 
     smc = res["sine_smc"]
     ci_smc = metrics.chattering_index(smc.t, smc.col("controller.u"))
