@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import itertools
 import math
 import os
 import shutil
@@ -31,7 +32,6 @@ import pandas as pd
 from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.logging import addLoggerProxy
 from fmpy.fmi3 import FMU3Slave
 
 from .build import ensure_fmu
@@ -58,11 +58,13 @@ class Slave:
         self.fmu = cls(guid=md.guid, unzipDirectory=self._unzipdir,
                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
         if self.version == 2:
+            self._key = next(_FMI2_KEYS)
+            _FMI2_MESSAGES[self._key] = self.messages
             cb = fmi2CallbackFunctions()
-            cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, cat, msg: self._log(msg))
+            cb.logger = _FMI2_LOGGER
             cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            addLoggerProxy(ctypes.byref(cb))  # fmpy's C proxy formats the variadic message
+            cb.componentEnvironment = self._key
             self._callbacks = cb
             self.call("instantiate", callbacks=cb)
             self.call("setupExperiment", startTime=start)
@@ -106,6 +108,24 @@ class Slave:
             self.fmu.freeInstance()
         except Exception:
             pass
+        _FMI2_MESSAGES.pop(getattr(self, "_key", None), None)
+
+
+# FMI 2 log messages reach one logger that lives as long as the process and files each
+# message under the instance's componentEnvironment key. (fmpy's addLoggerProxy keeps a
+# single global Python callback, which a freed instance would leave dangling.) Our FMUs
+# pass the message fully formatted, with no '%' in it, so no variadic formatting is needed.
+_FMI2_MESSAGES = {}
+_FMI2_KEYS = itertools.count(1)
+
+
+def _fmi2_log(env, instance_name, status, category, message):
+    target = _FMI2_MESSAGES.get(env)
+    if target is not None:
+        target.append(message.decode(errors="replace"))
+
+
+_FMI2_LOGGER = fmi2CallbackLoggerTYPE(_fmi2_log)
 
 
 _EXTRACTED = {}
