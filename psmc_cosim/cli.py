@@ -1,4 +1,4 @@
-"""Command-line interface: ``psmc build | simulate | check``.
+"""Command-line interface: ``psmc build | simulate | check | report | export``.
 
 Exit codes: 0 success, 1 a check did not hold, 2 bad input, 3 the run diverged.
 Every user error is one line on stderr, never a traceback.
@@ -201,6 +201,40 @@ def _run_report(args):
     return EXIT_OK
 
 
+# ---------------------------------------------------------------- export (issue 5)
+def _add_export(sub):
+    from .scenarios import SCENARIOS
+
+    p = sub.add_parser("export", help="write a scenario for other tools: SSP, container FMU, FMI cross-check files",
+                       description="Writes DIR/SCENARIO.ssp (SSP 1.0, FMUs in resources/), "
+                                   "DIR/SCENARIO_container.fmu (fmpy container FMU, Jacobi semantics) and "
+                                   "DIR/crosscheck/fmus/... (each FMU with _ref.csv, _in.csv, _ref.opt).")
+    p.add_argument("scenario", choices=sorted(SCENARIOS), help="scenario name")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--fmi", choices=("2", "3"), default="2",
+                   help="FMI version of every FMU (default 2: libcosim and the cross-check rules read FMI 2.0)")
+    p.add_argument("--step", default="1e-5", metavar="H", help="communication step [s] (default 1e-5)")
+    p.add_argument("--stop", default=None, metavar="T",
+                   help="stop time of the SSP's DefaultExperiment [s] (default: the scenario's)")
+    p.add_argument("--crosscheck-stop", default="0.02", metavar="T",
+                   help="length of the cross-check runs [s] (default 0.02: every file stays under 1 MB)")
+    p.set_defaults(func=_run_export)
+
+
+def _run_export(args):
+    from .export import export_scenario
+
+    paths = export_scenario(args.scenario, args.out, fmi_version=int(args.fmi),
+                            step=_number_option("--step", args.step),
+                            stop=None if args.stop is None else _number_option("--stop", args.stop),
+                            crosscheck_stop=_number_option("--crosscheck-stop", args.crosscheck_stop))
+    print(paths["ssp"])
+    print(paths["container"])
+    for folder in paths["crosscheck"].values():
+        print(folder)
+    return EXIT_OK
+
+
 # ---------------------------------------------------------------- main
 def build_parser():
     parser = _Parser(prog="psmc", description=__doc__.splitlines()[0])
@@ -209,6 +243,7 @@ def build_parser():
     _add_simulate(sub)
     _add_check(sub)
     _add_report(sub)
+    _add_export(sub)
     return parser
 
 

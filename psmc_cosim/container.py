@@ -6,8 +6,8 @@ order, each as a get from the source and a set on the destination. Listing the
 connections into the controller before the one out of it makes the controller's u
 at t_(k+1) see the plant output at t_(k+1): the Gauss–Seidel master's semantics.
 The reverse order reads u before its inputs change: the Jacobi master's one-step delay.
-Container variables are named ``instance.variable`` (outputs and the System's
-parameter values); only Float64/Real variables are exposed.
+Container variables are named ``instance.variable``: every output, and the System's
+parameter values as parameters.
 """
 from __future__ import annotations
 
@@ -52,12 +52,10 @@ def build_container(system, step, out, fmi_version=3, master="gauss-seidel", fmu
     for inst in system.instances:
         comp = system.component(inst)
         for name, value in system.parameters.get(inst, {}).items():
-            var = comp.variable(name)
-            if var.type != "Real":
-                raise ParameterError(f"the container exposes Float64 variables only; {inst}.{name} is an Integer "
-                                     "parameter: set it in the FMU's start value instead")
-            cv = ModelVariable(type=real, variability="fixed", causality="parameter", initial="exact",
-                               name=f"{inst}.{name}", start=repr(float(value)))
+            is_real = comp.variable(name).type == "Real"
+            cv = ModelVariable(type=real if is_real else ("Integer" if fmi_version == 2 else "Int32"),
+                               variability="fixed", causality="parameter", initial="exact", name=f"{inst}.{name}",
+                               start=repr(float(value)) if is_real else str(int(value)))
             container_vars.append(cv)
             mappings[cv] = [(components[inst], variables_of[inst][name])]
         for var in comp.of("output"):

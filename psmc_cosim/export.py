@@ -1,0 +1,324 @@
+"""Files for other co-simulation tools: the System as an SSP archive, as a container
+FMU, and every component FMU with FMI cross-check files.
+
+* ``export_ssp``: ``SystemStructure.ssd`` (SSP 1.0: components with their connectors,
+  connections, the System's parameter values as ``ssv:ParameterSet`` -- inline or in
+  ``.ssv`` files -- and a DefaultExperiment) plus the FMUs in ``resources/``. The
+  communication step goes into the DefaultExperiment as the Open Simulation Platform's
+  annotation (``osp:FixedStepAlgorithm baseStepSize``): SSP 1.0 has no field for it.
+* ``export_container``: the System as one fmpy container FMU (``container.build_container``).
+* ``export_crosscheck``: for each component, ``Model.fmu``, ``Model_ref.csv``,
+  ``Model_in.csv`` (if it has connected inputs), ``Model_ref.opt`` and ``README.md`` in the
+  FMI cross-check layout ``fmus/<2.0|3.0>/cs/<platform>/psmc-cosim/<version>/<Model>/``.
+  The inputs are the System's signals from a master run; the reference result is the FMU
+  alone, simulated by ``fmpy.simulate_fmu`` with those inputs and its default parameters
+  (the cross-check rules have no way to pass other start values).
+
+The SSD uses the prefixes ``ssd``, ``ssc`` and ``ssv`` for the SSP namespaces: some
+importers (libcosim) match the prefixed names literally.
+"""
+from __future__ import annotations
+
+import io
+import math
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+from lxml import etree
+
+from . import __version__
+from .build import PLATFORM_DIR, ensure_fmu
+from .errors import ParameterError
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+OSP_ANNOTATION = "com.opensimulationplatform"
+TOOL = "psmc-cosim"
+CROSSCHECK_STOP = 0.02     # default cross-check horizon [s]: 2001 rows at h = 1e-5, every file < 1 MB
+CROSSCHECK_MAX_BYTES = 1_000_000
+CONNECTOR_KINDS = ("parameter", "input", "output")  # causalities that become SSD connectors (same names)
+
+
+def _q(prefix, tag):
+    return f"{{{NS[prefix]}}}{tag}"
+
+
+def _check_version(fmi_version):
+    if fmi_version not in (2, 3):
+        raise ParameterError(f"fmi version must be 2 or 3, got {fmi_version!r}")
+
+
+def _time(name, value, positive=False):
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x) or (positive and x <= 0):
+        raise ParameterError(f"{name} must be a finite number{' > 0' if positive else ''}, got {value!r}")
+    return x
+
+
+def _number(x):
+    """A double as the shortest text that reads back to the same value."""
+    return repr(float(x))
+
+
+def _write_zip(target, members):
+    """Write {name in archive: bytes or Path} to ``target`` atomically."""
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    partial = target.with_name(target.name + ".part")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, data in members.items():
+            if isinstance(data, Path):
+                zf.write(data, name, compress_type=zipfile.ZIP_STORED)  # an FMU is a zip already
+            else:
+                zf.writestr(name, data)
+    partial.replace(target)
+    return target
+
+
+# ---------------------------------------------------------------- SSP
+def _parameter_set(system, inst):
+    comp = system.component(inst)
+    pset = etree.Element(_q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"]}, version="1.0", name=inst)
+    params = etree.SubElement(pset, _q("ssv", "Parameters"))
+    for name, value in system.parameters.get(inst, {}).items():
+        var = comp.variable(name)
+        p = etree.SubElement(params, _q("ssv", "Parameter"), name=name)
+        if var.type == "Integer":
+            etree.SubElement(p, _q("ssv", "Integer"), value=str(int(value)))
+        else:
+            etree.SubElement(p, _q("ssv", "Real"), value=_number(value))
+    return pset
+
+
+def system_structure(system, fmu_names, step, stop, start=0.0, name="psmc_loop", parameter_files=False):
+    """The SSD of ``system`` as bytes, and the ``.ssv`` files {name in the archive: bytes}
+    when ``parameter_files``. ``fmu_names`` maps instance to the FMU's file name."""
+    # every namespace declared on the root: libcosim takes an xmlns attribute on
+    # osp:Algorithm for an algorithm ("Unknown algorithm: <xmlattr>")
+    root = etree.Element(_q("ssd", "SystemStructureDescription"), nsmap=NS,
+                         version="1.0", name=name, generationTool=f"{TOOL} {__version__}")
+    sys_el = etree.SubElement(root, _q("ssd", "System"), name=name,
+                              description="psmc-cosim closed loop: reference -> controller -> plant")
+    elements = etree.SubElement(sys_el, _q("ssd", "Elements"))
+    ssv_files = {}
+    for inst in system.instances:
+        comp = system.component(inst)
+        el = etree.SubElement(elements, _q("ssd", "Component"), name=inst, type="application/x-fmu-sharedlibrary",
+                              source=f"resources/{fmu_names[inst]}", implementation="CoSimulation")
+        connectors = etree.SubElement(el, _q("ssd", "Connectors"))
+        for var in comp.variables:
+            if var.causality not in CONNECTOR_KINDS:
+                continue
+            c = etree.SubElement(connectors, _q("ssd", "Connector"), name=var.name, kind=var.causality)
+            if var.description:
+                c.set("description", var.description)
+            etree.SubElement(c, _q("ssc", "Integer" if var.type == "Integer" else "Real"))
+        if system.parameters.get(inst):
+            bindings = etree.SubElement(el, _q("ssd", "ParameterBindings"))
+            pset = _parameter_set(system, inst)
+            if parameter_files:
+                fname = f"resources/{inst}.ssv"
+                etree.SubElement(bindings, _q("ssd", "ParameterBinding"), source=fname)
+                ssv_files[fname] = etree.tostring(pset, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+            else:
+                binding = etree.SubElement(bindings, _q("ssd", "ParameterBinding"))
+                etree.SubElement(binding, _q("ssd", "ParameterValues")).append(pset)
+    connections = etree.SubElement(sys_el, _q("ssd", "Connections"))
+    for src, dst in system.connections:
+        (s_inst, _, s_var), (d_inst, _, d_var) = src.partition("."), dst.partition(".")
+        etree.SubElement(connections, _q("ssd", "Connection"), startElement=s_inst, startConnector=s_var,
+                         endElement=d_inst, endConnector=d_var)
+    experiment = etree.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=_number(start),
+                                  stopTime=_number(stop))
+    annotations = etree.SubElement(experiment, _q("ssd", "Annotations"))
+    annotation = etree.SubElement(annotations, _q("ssc", "Annotation"), type=OSP_ANNOTATION)
+    algorithm = etree.SubElement(annotation, _q("osp", "Algorithm"))
+    etree.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"), baseStepSize=_number(step))
+    ssd = etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+    return ssd, ssv_files
+
+
+def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_dir=None, name="psmc_loop",
+               parameter_files=False):
+    """Write ``system`` as the SSP archive ``path`` (FMI ``fmi_version`` FMUs in
+    ``resources/``); the DefaultExperiment runs from ``start`` to ``stop`` with
+    communication step ``step``. Returns the path."""
+    _check_version(fmi_version)
+    step, stop, start = _time("step", step, positive=True), _time("stop", stop), _time("start", start)
+    if stop <= start:
+        raise ParameterError(f"stop must be > start ({start:g}), got {stop:g}")
+    fmus = {inst: ensure_fmu(system.instances[inst], fmi_version, fmu_dir) for inst in system.instances}
+    fmu_names = {inst: p.name for inst, p in fmus.items()}
+    ssd, ssv_files = system_structure(system, fmu_names, step, stop, start, name, parameter_files)
+    members = {"SystemStructure.ssd": ssd, **ssv_files}
+    members.update({f"resources/{p.name}": Path(p) for p in fmus.values()})
+    return _write_zip(path, members)
+
+
+# ---------------------------------------------------------------- container FMU
+def export_container(system, path, step, fmi_version=3, master="jacobi", fmu_dir=None):
+    """Write ``system`` as one container FMU (fmpy's container_fmu) with internal step
+    ``step`` and the semantics of ``master``; returns the path."""
+    from .container import build_container
+
+    _check_version(fmi_version)
+    return build_container(system, _time("step", step, positive=True), path, fmi_version=fmi_version,
+                           master=master, fmu_dir=fmu_dir)
+
+
+# ---------------------------------------------------------------- FMI cross-check
+def crosscheck_model_dir(out_dir, fmi_version, model):
+    """``out_dir/fmus/<FMI version>/cs/<platform>/psmc-cosim/<version>/<model>`` (the cross-check layout)."""
+    return (Path(out_dir) / "fmus" / f"{fmi_version}.0" / "cs" / PLATFORM_DIR[fmi_version] / TOOL / __version__
+            / model)
+
+
+def _csv_text(time, columns):
+    """CSV in the cross-check style: quoted header, ``time`` first, full double precision."""
+    out = io.StringIO()
+    out.write(",".join(f'"{n}"' for n in ["time", *columns]) + "\n")
+    data = np.column_stack([time, *columns.values()])
+    np.savetxt(out, data, delimiter=",", fmt="%.17g")
+    return out.getvalue()
+
+
+def _opt_text(start, stop, step, rel_tol=1e-6):
+    """The ``_ref.opt`` file; RelTol is required by the rules, unused by these fixed-step FMUs."""
+    return "".join(f"{key}, {_number(value)}\n" for key, value in
+                   (("StartTime", start), ("StopTime", stop), ("StepSize", step), ("RelTol", rel_tol)))
+
+
+def _inputs(system, inst, frame):
+    """{input name: column of ``frame``} for each connected input of ``inst``."""
+    into = {dst.partition(".")[2]: src for src, dst in system.connections if dst.partition(".")[0] == inst}
+    return {v.name: frame[into[v.name]].to_numpy() for v in system.component(inst).of("input") if v.name in into}
+
+
+def _structured(time, columns):
+    arr = np.zeros(len(time), dtype=[("time", np.float64)] + [(n, np.float64) for n in columns])
+    arr["time"] = time
+    for n, values in columns.items():
+        arr[n] = values
+    return arr
+
+
+def export_crosscheck(system, out_dir, fmi_version=2, step=1e-5, stop=CROSSCHECK_STOP, master="gauss-seidel",
+                      fmu_dir=None, source="the System"):
+    """Write the cross-check files of every component of ``system`` under ``out_dir``
+    (see the module docstring); returns {model name: its folder}.
+
+    The inputs of each FMU are the columns of a ``master`` run of ``system`` from 0 to
+    ``stop`` at step ``step`` (e.g. the plant's ``u`` is ``controller.u``); each
+    ``_ref.csv`` is ``fmpy.simulate_fmu`` of the FMU alone, with its default parameters,
+    with those inputs, output every step. Nothing is written, and ParameterError is
+    raised, if a file would exceed the rules' 1 MB."""
+    from fmpy import simulate_fmu
+
+    from .master import simulate
+
+    _check_version(fmi_version)
+    step, stop = _time("step", step, positive=True), _time("stop", stop, positive=True)
+    models = list(system.instances.values())
+    if len(set(models)) != len(models):
+        raise ParameterError("two instances of one component: the cross-check has one folder per FMU")
+    frame = simulate(system, stop=stop, step=step, fmi_version=fmi_version, master=master, fmu_dir=fmu_dir)
+    time = frame.index.to_numpy()
+    texts, fmus = {}, {}
+    for inst, model in system.instances.items():
+        comp = system.component(inst)
+        fmus[model] = ensure_fmu(model, fmi_version, fmu_dir)
+        inputs = _inputs(system, inst, frame)
+        result = simulate_fmu(str(fmus[model]), start_time=0.0, stop_time=stop, step_size=step,
+                              output_interval=step, input=_structured(time, inputs) if inputs else None,
+                              fmi_call_logger=None)
+        files = {f"{model}_ref.csv": _csv_text(result["time"], {v.name: result[v.name] for v in comp.of("output")}),
+                 f"{model}_ref.opt": _opt_text(0.0, stop, step)}
+        if inputs:
+            files[f"{model}_in.csv"] = _csv_text(time, inputs)
+        files["README.md"] = _readme(system, inst, fmi_version, step, stop, master, source, inputs)
+        for fname, text in files.items():
+            if len(text) > CROSSCHECK_MAX_BYTES:
+                raise ParameterError(f"{model}/{fname} would be {len(text) / 1e6:.2f} MB, over the cross-check "
+                                     f"rules' 1 MB: shorten the run (stop = {stop:g} s at step {step:g} s)")
+        texts[model] = files
+    dirs = {}
+    for model, files in texts.items():
+        d = crosscheck_model_dir(out_dir, fmi_version, model)
+        d.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(fmus[model], d / f"{model}.fmu")
+        for fname, text in files.items():
+            (d / fname).write_text(text)
+        dirs[model] = d
+    return dirs
+
+
+def _readme(system, inst, fmi_version, step, stop, master, source, inputs):
+    comp = system.component(inst)
+    model = comp.name
+    into = {dst.partition(".")[2]: src for src, dst in system.connections if dst.partition(".")[0] == inst}
+    lines = [f"# {model}: FMI {fmi_version}.0 co-simulation FMU exported by {TOOL} {__version__}", "",
+             f"{comp.description}.", "",
+             f"`{model}_ref.csv`: `fmpy.simulate_fmu` of `{model}.fmu` alone with its default start values, "
+             f"from 0 to {stop:g} s, communication step = output interval = {step:g} s (`{model}_ref.opt`), "
+             "every output."]
+    if inputs:
+        lines += ["", f"`{model}_in.csv`: its inputs, taken from a {master} co-simulation of {source} "
+                      f"(instance `{inst}`) at the same step; at each communication point the FMU gets "
+                      "the value at that time:", ""]
+        lines += [f"- `{name}` = `{into[name]}`" for name in inputs]
+        inputs_of = {v.name for v in comp.of("input")}
+        feedthrough = [v.name for v in comp.of("output") if inputs_of & set(v.depends)]
+        if feedthrough:
+            lines += ["", "fmpy records each row right after the step that ends at its time, before the inputs of "
+                          "that time are set: the outputs with direct feedthrough ("
+                          + ", ".join(f"`{n}`" for n in feedthrough)
+                          + ") at t_k are computed from the inputs at t_(k-1) (the first row from those at 0)."]
+    else:
+        lines += ["", "The FMU has no inputs."]
+    changed = {n: v for n, v in system.parameters.get(inst, {}).items() if v != comp.variable(n).start}
+    if changed:
+        lines += ["", f"In that co-simulation `{inst}` had the parameters "
+                      + ", ".join(f"{n} = {v!r}" for n, v in changed.items())
+                      + "; the reference result uses the FMU's defaults (the cross-check rules set no start values)."]
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------- everything for one scenario
+def export_scenario(scenario, out_dir, fmi_version=2, step=1e-5, stop=None, crosscheck_stop=CROSSCHECK_STOP,
+                    fmu_dir=None):
+    """For scenario ``scenario``: ``out_dir/<scenario>_container.fmu`` (Jacobi semantics, as
+    libcosim runs the SSP), ``out_dir/<scenario>.ssp`` (DefaultExperiment to ``stop``,
+    default the scenario's) and ``out_dir/crosscheck/fmus/...`` (runs of ``crosscheck_stop``).
+    Everything is built in a temporary folder first, so a failure writes nothing.
+    Returns {"container": path, "ssp": path, "crosscheck": {model: folder}}."""
+    from . import scenarios
+
+    sc = scenarios.get(scenario)
+    system = sc.system()
+    stop = sc.stop if stop is None else _time("stop", stop, positive=True)
+    out_dir = Path(out_dir)
+    with tempfile.TemporaryDirectory() as work:
+        work = Path(work)
+        built = {
+            "container": export_container(system, work / f"{scenario}_container.fmu", step, fmi_version, "jacobi",
+                                          fmu_dir),
+            "ssp": export_ssp(system, work / f"{scenario}.ssp", fmi_version, step, stop, fmu_dir=fmu_dir,
+                              name=scenario),
+        }
+        xc = export_crosscheck(system, work / "crosscheck", fmi_version, step, crosscheck_stop, fmu_dir=fmu_dir,
+                               source=f"the `{scenario}` scenario")
+        out_dir.mkdir(parents=True, exist_ok=True)
+        paths = {key: Path(shutil.move(str(path), str(out_dir / path.name))) for key, path in built.items()}
+        shutil.copytree(work / "crosscheck", out_dir / "crosscheck", dirs_exist_ok=True)
+        paths["crosscheck"] = {m: out_dir / "crosscheck" / d.relative_to(work / "crosscheck") for m, d in xc.items()}
+    return paths
