@@ -1,4 +1,7 @@
-"""Exceptions shared by the library and the CLI."""
+"""Exceptions shared by the library and the CLI, and the one check of a number argument."""
+
+import math
+import numbers
 
 
 class PsmcError(Exception):
@@ -25,3 +28,22 @@ class DivergenceError(PsmcError):
         self.time = time
         self.where = where
         self.result = result
+
+
+def check_number(name, value, *, minimum=None, strict=True):
+    """Return ``value`` as a float, or raise `ParameterError` naming ``name``.
+
+    The value must be a real number (not a bool) and finite.  With ``minimum`` it must
+    also be ``> minimum`` (``strict=True``) or ``>= minimum`` (``strict=False``).  The
+    message states the allowed range, e.g. ``"k must be a finite number > 0, got -1.0"``.
+    """
+    rule = "a finite number"
+    if minimum is not None:
+        rule += f" {'>' if strict else '>='} {minimum:g}"
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(f"{name} must be {rule}, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number) or (
+            minimum is not None and (number <= minimum if strict else number < minimum)):
+        raise ParameterError(f"{name} must be {rule}, got {number!r}")
+    return number

@@ -35,7 +35,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.fmi3 import FMU3Slave
 
 from .build import ensure_fmu
-from .errors import DivergenceError, ParameterError, PsmcError
+from .errors import DivergenceError, ParameterError, PsmcError, check_number
 
 MASTERS = ("gauss-seidel", "jacobi")
 
@@ -236,7 +236,8 @@ def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_ev
     DivergenceError (with the DataFrame of what ran) when a recorded value becomes
     non-finite or |plant.q| exceeds ``q_limit``.
     """
-    step, stop, start = _positive("step", step), _finite("stop", stop), _finite("start", start)
+    step = check_number("step", step, minimum=0.0)
+    stop, start = check_number("stop", stop), check_number("start", start)
     if stop <= start:
         raise ParameterError(f"stop must be > start ({start}), got {stop}")
     if fmi_version not in (2, 3):
@@ -375,20 +376,3 @@ def _frame(rec, times, rows, columns):
 def _diverged(rec, times, rows, columns, t, where):
     raise DivergenceError(f"run diverged at t = {t:.6g} s: {where}", time=t, where=where,
                           result=_frame(rec, times, rows, columns))
-
-
-def _finite(name, x):
-    try:
-        x = float(x)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {x!r}") from None
-    if not math.isfinite(x):
-        raise ParameterError(f"{name} must be a finite number, got {x}")
-    return x
-
-
-def _positive(name, x):
-    x = _finite(name, x)
-    if x <= 0:
-        raise ParameterError(f"{name} must be > 0, got {x}")
-    return x

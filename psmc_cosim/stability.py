@@ -38,7 +38,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import numbers
 import warnings
 from typing import Optional
 
@@ -46,7 +45,7 @@ import numpy as np
 
 import control
 
-from .errors import ParameterError
+from .errors import ParameterError, check_number
 
 __all__ = [
     "StabilityResult", "ReachingCheck", "SamplingCheck", "analyze", "error_dynamics",
@@ -72,25 +71,6 @@ _STEP_INFO_MAX_STEPS = 40_000
 
 
 # ---------------------------------------------------------------- validation
-def check_number(name, value, *, minimum=None, strict=True):
-    """Return ``value`` as a float, or raise `ParameterError` naming ``name``.
-
-    The value must be a real number (not a bool) and finite.  With ``minimum`` it must
-    also be ``> minimum`` (``strict=True``) or ``>= minimum`` (``strict=False``).  The
-    message states the allowed range, e.g. ``"k must be a finite number > 0, got -1.0"``.
-    """
-    rule = "a finite number"
-    if minimum is not None:
-        rule += f" {'>' if strict else '>='} {minimum:g}"
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ParameterError(f"{name} must be {rule}, got {value!r}")
-    number = float(value)
-    if not math.isfinite(number) or (
-            minimum is not None and (number <= minimum if strict else number < minimum)):
-        raise ParameterError(f"{name} must be {rule}, got {number!r}")
-    return number
-
-
 @functools.lru_cache(maxsize=4096)
 def _checked_surface(c1, c2):
     for name, value in (("c1", c1), ("c2", c2)):

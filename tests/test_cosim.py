@@ -116,7 +116,7 @@ def test_record_every_decimates_without_changing_values(fmu_dir):
 
 
 @pytest.mark.parametrize("kwargs,message", [
-    ({"step": 0.0}, "step must be > 0"), ({"step": float("nan")}, "step must be a finite number"),
+    ({"step": 0.0}, "step must be a finite number > 0, got 0.0"), ({"step": float("nan")}, "step must be a finite number"),
     ({"stop": 0.0}, "stop must be > start"), ({"stop": 1e-5 * 10.5}, "whole number"),
     ({"master": "newton"}, "master must be one of"), ({"fmi_version": 1}, "fmi version must be 2 or 3"),
 ])
