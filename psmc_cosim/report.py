@@ -24,7 +24,7 @@ from .components import load
 from .errors import DivergenceError
 from .master import simulate
 
-KEEP = ("reference.q_d", "plant.q", "plant.qd", "plant.qdd", "controller.u", "controller.s", "controller.p",
+KEEP = ("reference.q_d", "reference.qd_d", "plant.q", "plant.qd", "plant.qdd", "controller.u", "controller.s", "controller.p",
         "controller.pd", "controller.f_smc", "controller.fhat1", "controller.dfhat1_dx2", "controller.e1")
 HOLDS, CHANGED, FAILS = "holds", "holds after a stated change", "does not hold"
 
@@ -163,12 +163,12 @@ def _param(run, quick, key):
 
 
 def _jumps(o, quick):
-    """(time, size) of the reference discontinuities inside the run."""
+    """(time, size) of the reference's discontinuities: steps of q_d larger than ten
+    times what its own velocity could move it in one step."""
     t, qd = o.t, o.col("reference.q_d")
     dq = np.diff(qd)
-    h = o.run.step
-    smooth = 0.015 * 0.5 * math.pi * h * 1.5 + 1e-12
-    idx = np.nonzero(np.abs(dq) > max(smooth, 1e-6))[0]
+    smooth = 10.0 * o.run.step * float(np.max(np.abs(o.col("reference.qd_d"))))
+    idx = np.nonzero(np.abs(dq) > max(smooth, 1e-9))[0]
     return [(float(t[i + 1]), float(dq[i])) for i in idx]
 
 
@@ -220,13 +220,17 @@ def s_bound_rows(o, quick):
                 sampled=B, holds=sup_s <= B, lemma=(sup_s <= k * h + sup_w) if sup_w <= k * h else None)
 
 
-def e_bound_row(o, quick, settle=1.0):
-    """Error-dynamics bound |e1| <= kappa ||g||_1 with kappa = sup |s + d| after reaching."""
+def e_bound_row(o, quick):
+    """Error-dynamics bound |e1| <= kappa ||g||_1 with kappa = sup |s + d| after reaching,
+    compared with sup |e1| once the initial error has decayed: 5 time constants of the
+    slowest pole, 5 / (zeta wn) = 10 / c2 for an underdamped surface."""
     run = o.run
     if run.controller != "PSMC" or o.diverged_at is not None:
         return None
     t, s = o.t, o.col("controller.s")
     c1, c2 = _param(run, quick, "controller.c1"), _param(run, quick, "controller.c2")
+    slowest = min(-p[0] for p in stability.analyze(c1, c2).eigenvalues)
+    settle = 5.0 / slowest
     tr = metrics.reaching_time(t, s, 0.0)
     if _jumps(o, quick) or not tr < t[-1] - settle:
         return None
@@ -394,7 +398,7 @@ def evaluate(res, quick):
                         f"{n_ok} of {len(s_rows)} runs within B", CHANGED if n_ok == len(s_rows) else FAILS))
     n_e = sum(r["holds"] for r in e_rows)
     claims.append(Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
-                        "measured sup |e1| (1 s after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
+                        "measured sup |e1| (5 time constants after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
                         f"{n_e} of {len(e_rows)} runs within the bound", HOLDS if n_e == len(e_rows) and e_rows else FAILS))
     return claims, sections, s_rows, e_rows
 

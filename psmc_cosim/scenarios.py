@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from .errors import ParameterError
 from .system import closed_loop
@@ -55,10 +55,8 @@ class Run:
     step: float = 1e-5
 
     def system(self, quick=False):
-        sc = SCENARIOS[self.scenario]
-        from dataclasses import replace
         over = dict(self.overrides) | (dict(self.quick_overrides) if quick else {})
-        return replace(sc, controller=self.controller).system(over)
+        return replace(SCENARIOS[self.scenario], controller=self.controller).system(over)
 
 
 # In --quick, the gap of eq. (18) is moved to 1 <= t < 1.5 so that both jumps fit a short run.
