@@ -20,7 +20,6 @@ from __future__ import annotations
 import atexit
 import ctypes
 import itertools
-import math
 import os
 import shutil
 from dataclasses import dataclass

@@ -1,5 +1,4 @@
 """``psmc report --quick``: a self-contained HTML file whose numbers come from the co-simulation."""
-import json
 import re
 import shutil
 import subprocess
@@ -17,13 +16,9 @@ BROWSER_SERVICES = re.compile(r"^https?://[^/]*(google\.com|googleapis\.com|gsta
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory, fmu_dir):
     out = tmp_path_factory.mktemp("report") / "validation.html"
-    import psmc_cosim.build
-    saved = psmc_cosim.build.DEFAULT_BUILD_DIR
-    report.DEFAULT_BUILD_DIR = fmu_dir
-    try:
+    with pytest.MonkeyPatch.context() as mp:  # the session's FMUs, not the repo's build/
+        mp.setattr(report, "DEFAULT_BUILD_DIR", fmu_dir)
         assert main(["report", "--quick", "--no-progress", "--out", str(out)]) == 0
-    finally:
-        report.DEFAULT_BUILD_DIR = saved
     return out
 
 
