@@ -124,8 +124,9 @@ def test_bad_variable_access(open_slave, version):
 @pytest.mark.parametrize("version", VERSIONS)
 def test_unsupported_functions_return_errors(open_slave, version):
     slave = open_slave("PSMC", version)
-    with pytest.raises(FMUError, match="not supported"):
-        slave.call("getFMUstate" if version == 2 else "getFMUState")
+    slave.initialize()
+    with pytest.raises(FMUError, match="GetDirectionalDerivative is not supported by PSMC"):
+        slave.call("getDirectionalDerivative", [_vr("PSMC", "u")], [_vr("PSMC", "q")], [1.0])
 
 
 @pytest.mark.parametrize("version", VERSIONS)

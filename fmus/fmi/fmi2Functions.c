@@ -152,18 +152,37 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return (fmi2Status)inst_no_such_type(INST, "fmi2SetString", "String", vr, nvr);
 }
 
-/* Not supported (canGetAndSetFMUstate, providesDirectionalDerivative, model exchange,
- * input derivatives and asynchronous steps are all false in modelDescription.xml). */
+/* Not supported (providesDirectionalDerivative, model exchange, input derivatives and
+ * asynchronous steps are all false in modelDescription.xml). */
 #define UNSUPPORTED(function)                                  \
     if (!c) return fmi2Error;                                  \
     return (fmi2Status)inst_unsupported(INST, function)
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; UNSUPPORTED("fmi2GetFMUstate"); }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)s; UNSUPPORTED("fmi2SetFMUstate"); }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; UNSUPPORTED("fmi2FreeFMUstate"); }
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) { (void)s; (void)n; UNSUPPORTED("fmi2SerializedFMUstateSize"); }
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { (void)s; (void)b; (void)n; UNSUPPORTED("fmi2SerializeFMUstate"); }
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) { (void)b; (void)n; (void)s; UNSUPPORTED("fmi2DeSerializeFMUstate"); }
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    if (!c) return fmi2Error;
+    return (fmi2Status)inst_get_fmu_state(INST, "fmi2GetFMUstate", s);
+}
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
+    if (!c) return fmi2Error;
+    return (fmi2Status)inst_set_fmu_state(INST, "fmi2SetFMUstate", s);
+}
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    if (!c) return fmi2Error;
+    return (fmi2Status)inst_free_fmu_state(INST, "fmi2FreeFMUstate", s);
+}
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) {
+    (void)s;
+    if (!c) return fmi2Error;
+    return (fmi2Status)inst_fmu_state_size(INST, "fmi2SerializedFMUstateSize", n);
+}
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) {
+    if (!c) return fmi2Error;
+    return (fmi2Status)inst_serialize_fmu_state(INST, "fmi2SerializeFMUstate", s, (unsigned char *)b, n);
+}
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) {
+    if (!c) return fmi2Error;
+    return (fmi2Status)inst_deserialize_fmu_state(INST, "fmi2DeSerializeFMUstate", (const unsigned char *)b, n, s);
+}
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz, const fmi2Real du[], fmi2Real dz[]) {
     (void)u; (void)nu; (void)z; (void)nz; (void)du; (void)dz;
     UNSUPPORTED("fmi2GetDirectionalDerivative");

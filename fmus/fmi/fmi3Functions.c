@@ -260,12 +260,31 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
     (void)dependencyKinds; (void)nDependencies;
     UNSUPPORTED("fmi3GetVariableDependencies");
 }
-fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *s) { (void)s; UNSUPPORTED("fmi3GetFMUState"); }
-fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState s) { (void)s; UNSUPPORTED("fmi3SetFMUState"); }
-fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *s) { (void)s; UNSUPPORTED("fmi3FreeFMUState"); }
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState s, size_t *n) { (void)s; (void)n; UNSUPPORTED("fmi3SerializedFMUStateSize"); }
-fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState s, fmi3Byte b[], size_t n) { (void)s; (void)b; (void)n; UNSUPPORTED("fmi3SerializeFMUState"); }
-fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte b[], size_t n, fmi3FMUState *s) { (void)b; (void)n; (void)s; UNSUPPORTED("fmi3DeserializeFMUState"); }
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *s) {
+    if (!instance) return fmi3Error;
+    return (fmi3Status)inst_get_fmu_state(INST, "fmi3GetFMUState", s);
+}
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState s) {
+    if (!instance) return fmi3Error;
+    return (fmi3Status)inst_set_fmu_state(INST, "fmi3SetFMUState", s);
+}
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *s) {
+    if (!instance) return fmi3Error;
+    return (fmi3Status)inst_free_fmu_state(INST, "fmi3FreeFMUState", s);
+}
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState s, size_t *n) {
+    (void)s;
+    if (!instance) return fmi3Error;
+    return (fmi3Status)inst_fmu_state_size(INST, "fmi3SerializedFMUStateSize", n);
+}
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState s, fmi3Byte b[], size_t n) {
+    if (!instance) return fmi3Error;
+    return (fmi3Status)inst_serialize_fmu_state(INST, "fmi3SerializeFMUState", s, (unsigned char *)b, n);
+}
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte b[], size_t n, fmi3FMUState *s) {
+    if (!instance) return fmi3Error;
+    return (fmi3Status)inst_deserialize_fmu_state(INST, "fmi3DeserializeFMUState", (const unsigned char *)b, n, s);
+}
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference u[], size_t nu, const fmi3ValueReference k[], size_t nk,
                                         const fmi3Float64 seed[], size_t ns, fmi3Float64 sens[], size_t nsens) {
     (void)u; (void)nu; (void)k; (void)nk; (void)seed; (void)ns; (void)sens; (void)nsens;

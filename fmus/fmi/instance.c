@@ -2,6 +2,7 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "model.h"
@@ -226,4 +227,100 @@ Status inst_no_such_type(Instance *inst, const char *function, const char *type,
         inst_log(inst, STATUS_ERROR, "%s: %s has no %s variable (value reference %u).", function, MODEL_NAME, type, vr[0]);
     }
     return inst_fail(inst, STATUS_ERROR);
+}
+
+/* ---------------------------------------------------------------- FMU state */
+typedef struct {
+    char token[sizeof INSTANTIATION_TOKEN];
+    double v[N_VARIABLES];
+    double time;
+    int outputs_stale, initialized;
+} Snapshot;
+
+static const unsigned int SNAPSHOT_STATES = ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_TERMINATED;
+
+static Status check_state_pointer(Instance *inst, const char *function, const void *p) {
+    if (p) return STATUS_OK;
+    inst_log(inst, STATUS_ERROR, "%s: NULL FMU state.", function);
+    return inst_fail(inst, STATUS_ERROR);
+}
+
+static void take(const Instance *inst, Snapshot *snap) {
+    memcpy(snap->token, INSTANTIATION_TOKEN, sizeof snap->token);
+    memcpy(snap->v, inst->v, sizeof snap->v);
+    snap->time = inst->time;
+    snap->outputs_stale = inst->outputs_stale;
+    snap->initialized = inst->initialized;
+}
+
+Status inst_get_fmu_state(Instance *inst, const char *function, void **state) {
+    Snapshot *snap;
+    if (inst_check_state(inst, function, SNAPSHOT_STATES) != STATUS_OK) return STATUS_ERROR;
+    if (check_state_pointer(inst, function, state) != STATUS_OK) return STATUS_ERROR;
+    snap = *state ? (Snapshot *)*state : malloc(sizeof *snap);
+    if (!snap) {
+        inst_log(inst, STATUS_ERROR, "%s: out of memory.", function);
+        return inst_fail(inst, STATUS_ERROR);
+    }
+    take(inst, snap);
+    *state = snap;
+    return STATUS_OK;
+}
+
+Status inst_set_fmu_state(Instance *inst, const char *function, const void *state) {
+    const Snapshot *snap = state;
+    if (inst_check_state(inst, function, SNAPSHOT_STATES) != STATUS_OK) return STATUS_ERROR;
+    if (check_state_pointer(inst, function, state) != STATUS_OK) return STATUS_ERROR;
+    memcpy(inst->v, snap->v, sizeof inst->v);
+    inst->time = snap->time;
+    inst->outputs_stale = snap->outputs_stale;
+    inst->initialized = snap->initialized;
+    return STATUS_OK;
+}
+
+Status inst_free_fmu_state(Instance *inst, const char *function, void **state) {
+    if (inst_check_state(inst, function, SNAPSHOT_STATES | ST_ERROR) != STATUS_OK) return STATUS_ERROR;
+    if (check_state_pointer(inst, function, state) != STATUS_OK) return STATUS_ERROR;
+    free(*state);
+    *state = NULL;
+    return STATUS_OK;
+}
+
+Status inst_fmu_state_size(Instance *inst, const char *function, size_t *size) {
+    if (inst_check_state(inst, function, SNAPSHOT_STATES) != STATUS_OK) return STATUS_ERROR;
+    if (check_state_pointer(inst, function, size) != STATUS_OK) return STATUS_ERROR;
+    *size = sizeof(Snapshot);
+    return STATUS_OK;
+}
+
+Status inst_serialize_fmu_state(Instance *inst, const char *function, const void *state, unsigned char *bytes, size_t size) {
+    if (inst_check_state(inst, function, SNAPSHOT_STATES) != STATUS_OK) return STATUS_ERROR;
+    if (check_state_pointer(inst, function, state) != STATUS_OK || check_state_pointer(inst, function, bytes) != STATUS_OK)
+        return STATUS_ERROR;
+    if (size != sizeof(Snapshot)) {
+        inst_log(inst, STATUS_ERROR, "%s: size must be %zu bytes, got %zu.", function, sizeof(Snapshot), size);
+        return inst_fail(inst, STATUS_ERROR);
+    }
+    memcpy(bytes, state, sizeof(Snapshot));
+    return STATUS_OK;
+}
+
+Status inst_deserialize_fmu_state(Instance *inst, const char *function, const unsigned char *bytes, size_t size,
+                                  void **state) {
+    Snapshot *snap;
+    if (inst_check_state(inst, function, SNAPSHOT_STATES) != STATUS_OK) return STATUS_ERROR;
+    if (check_state_pointer(inst, function, bytes) != STATUS_OK || check_state_pointer(inst, function, state) != STATUS_OK)
+        return STATUS_ERROR;
+    if (size != sizeof(Snapshot) || memcmp(bytes, INSTANTIATION_TOKEN, sizeof INSTANTIATION_TOKEN) != 0) {
+        inst_log(inst, STATUS_ERROR, "%s: these %zu bytes are not a serialized %s state.", function, size, MODEL_NAME);
+        return inst_fail(inst, STATUS_ERROR);
+    }
+    snap = *state ? (Snapshot *)*state : malloc(sizeof *snap);
+    if (!snap) {
+        inst_log(inst, STATUS_ERROR, "%s: out of memory.", function);
+        return inst_fail(inst, STATUS_ERROR);
+    }
+    memcpy(snap, bytes, sizeof *snap);
+    *state = snap;
+    return STATUS_OK;
 }

@@ -83,6 +83,17 @@ Status inst_set(Instance *inst, const char *function, VarType type, const unsign
                 const double *real_values, const int32_t *int_values);
 Status inst_get(Instance *inst, const char *function, VarType type, const unsigned *vr, size_t nvr,
                 double *real_values, int32_t *int_values);
+/* FMU state: a snapshot of every variable and the time (the state machine's state is
+ * not part of it). get reuses *state when it is not NULL; serialized snapshots carry the
+ * instantiation token, so that only the same model accepts them. */
+Status inst_get_fmu_state(Instance *inst, const char *function, void **state);
+Status inst_set_fmu_state(Instance *inst, const char *function, const void *state);
+Status inst_free_fmu_state(Instance *inst, const char *function, void **state);
+Status inst_fmu_state_size(Instance *inst, const char *function, size_t *size);
+Status inst_serialize_fmu_state(Instance *inst, const char *function, const void *state, unsigned char *bytes, size_t size);
+Status inst_deserialize_fmu_state(Instance *inst, const char *function, const unsigned char *bytes, size_t size,
+                                  void **state);
+
 /* Called for the variable types a model does not have (Boolean, String, ...): n = 0 is fine. */
 Status inst_no_such_type(Instance *inst, const char *function, const char *type_name, const unsigned *vr, size_t nvr);
 Status inst_unsupported(Instance *inst, const char *function);
