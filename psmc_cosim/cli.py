@@ -50,6 +50,9 @@ def _add_simulate(sub):
     p.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE",
                    help="set a parameter, e.g. controller.k=1 or controller.surface=literal (repeatable)")
     p.add_argument("--record-every", default="1", help="record every N-th communication point (default 1)")
+    p.add_argument("--engine", choices=("master", "container"), default="master",
+                   help="master: the fmpy master loop (default); container: the same FMUs inside one fmpy "
+                        "container FMU, run by fmpy.simulate_fmu (fast for long runs with --record-every)")
     p.add_argument("--out", required=True, help="CSV file (FMI cross-check style)")
     p.set_defaults(func=_run_simulate)
 
@@ -85,9 +88,17 @@ def _run_simulate(args):
         record_every = int(args.record_every)
     except ValueError:
         raise ParameterError(f"--record-every must be an integer >= 1, got {args.record_every!r}") from None
+    if record_every < 1:
+        raise ParameterError(f"--record-every must be an integer >= 1, got {args.record_every!r}")
+    stop, step = _number_option("--stop", args.stop), _number_option("--step", args.step)
     try:
-        frame = simulate(system, stop=_number_option("--stop", args.stop), step=_number_option("--step", args.step),
-                         fmi_version=int(args.fmi), master=args.master, record_every=record_every)
+        if args.engine == "container":
+            from .container import simulate_container
+            frame = simulate_container(system, stop, step, output_interval=step * record_every,
+                                       fmi_version=int(args.fmi), master=args.master)
+        else:
+            frame = simulate(system, stop=stop, step=step, fmi_version=int(args.fmi), master=args.master,
+                             record_every=record_every)
     except DivergenceError as exc:
         write_csv(exc.result, args.out)
         raise

@@ -23,8 +23,8 @@ from fmpy.container_fmu.config import Component, Configuration, Connection
 from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
 
 from .build import ensure_fmu
-from .errors import ParameterError
-from .master import MASTERS
+from .errors import ParameterError, check_number
+from .master import MASTERS, FMUError
 
 
 def _connection_order(system, master):
@@ -91,11 +91,22 @@ def build_container(system, step, out, fmi_version=3, master="gauss-seidel", fmu
 def simulate_container(system, stop, step, output_interval=None, fmi_version=3, master="gauss-seidel",
                        fmu_dir=None):
     """Run the System as a container FMU through ``fmpy.simulate_fmu``; the same
-    DataFrame layout as ``master.simulate`` (one row per ``output_interval``)."""
+    DataFrame layout as ``master.simulate`` (one row per ``output_interval``, a whole
+    number of steps). There is no divergence check inside the container: an FMU that
+    fails (the plant's state becoming non-finite) ends the run with FMUError."""
+    step = check_number("step", step, minimum=0.0)
+    stop = check_number("stop", stop, minimum=0.0)
+    interval = step if output_interval is None else check_number("output_interval", output_interval, minimum=0.0)
+    ratio = interval / step
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ParameterError(f"output_interval must be a whole number (>= 1) of steps {step}, got {interval}")
     with tempfile.TemporaryDirectory() as work:
         path = build_container(system, step, Path(work) / "loop.fmu", fmi_version, master, fmu_dir)
-        res = simulate_fmu(str(path), stop_time=stop, step_size=output_interval or step,
-                           output_interval=output_interval or step, fmi_call_logger=None)
+        try:
+            res = simulate_fmu(str(path), stop_time=stop, step_size=interval, output_interval=interval,
+                               fmi_call_logger=None)
+        except Exception as exc:  # fmpy raises FMICallException or a plain Exception
+            raise FMUError(f"the container run failed: {exc}") from None
     names = [n for n in res.dtype.names if n != "time"]
     return pd.DataFrame(np.column_stack([res[n] for n in names]) if names else np.empty((len(res), 0)),
                         index=pd.Index(res["time"], name="time"), columns=names)

@@ -88,3 +88,21 @@ def test_console_script_runs(tmp_path, fmu_dir):
                           capture_output=True, text=True, env=os.environ | {"PSMC_BUILD_DIR": str(fmu_dir)})
     assert proc.returncode == 0, proc.stderr
     assert read_csv(out).shape[0] == 101
+
+
+def test_container_engine_writes_the_same_rows(tmp_path):
+    a, b = tmp_path / "master.csv", tmp_path / "container.csv"
+    common = ["simulate", "sine", "--step", "1e-5", "--stop", "0.01", "--record-every", "10"]
+    assert main(common + ["--out", str(a)]) == 0
+    assert main(common + ["--engine", "container", "--out", str(b)]) == 0
+    ma, mb = read_csv(a), read_csv(b)
+    assert list(ma.columns) == list(mb.columns) and len(ma) == len(mb) == 101
+    np.testing.assert_allclose(mb.to_numpy(), ma.to_numpy(), rtol=1e-12, atol=0)
+
+
+def test_container_engine_refuses_a_partial_output_interval(tmp_path, capsys):
+    from psmc_cosim import scenarios
+    from psmc_cosim.container import simulate_container
+    from psmc_cosim.errors import ParameterError
+    with pytest.raises(ParameterError, match="output_interval must be a whole number"):
+        simulate_container(scenarios.get("sine").system(), 0.01, 1e-5, output_interval=1.5e-5)
