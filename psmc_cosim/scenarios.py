@@ -85,7 +85,12 @@ REPORT_RUNS = (
 
 
 def sweep_runs(quick=False):
-    """The bound check's grid: the sine at several sample times h and switching gains k."""
+    """The bound check's grid: the sine at several sample times h and switching gains k,
+    and the gap and square scenarios at the coarser sample times (paper's k)."""
     steps, gains = (QUICK_SWEEP_STEPS, QUICK_SWEEP_GAINS) if quick else (SWEEP_STEPS, SWEEP_GAINS)
-    return tuple(Run(f"sweep_h{h:g}_k{k:g}", "sine", 2.0, 1.2, overrides={"controller.k": k}, step=h)
+    sine = tuple(Run(f"sweep_h{h:g}_k{k:g}", "sine", 2.0, 1.2, overrides={"controller.k": k}, step=h)
                  for h in steps for k in gains)
+    others = tuple(Run(f"sweep_{name}_h{h:g}", name, stop, 2.5, step=h,
+                       quick_overrides=_QUICK_GAP if name == "gap" else {})
+                   for name, stop in (("gap", 6.0), ("square", 4.0)) for h in steps[1:])
+    return sine + others
