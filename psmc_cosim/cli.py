@@ -4,9 +4,10 @@ Exit codes: 0 success, 1 a check did not hold, 2 bad input, 3 the run diverged.
 Every user error is one line on stderr, never a traceback.
 """
 import argparse
+import math
 import sys
 
-from .errors import DivergenceError, PsmcError
+from .errors import DivergenceError, ParameterError, PsmcError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
 
@@ -16,6 +17,27 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def _number(option, text, minimum=None, strict=True, limit=None):
+    """The option's text as a float; ParameterError naming the option and its range if bad
+    (``None`` stays ``None``: the option was not given)."""
+    if text is None:
+        return None
+    rule = "a finite number"
+    if minimum is not None:
+        rule += f" {'>' if strict else '>='} {minimum:g}"
+    if limit is not None:
+        rule += f" with |{option.lstrip('-')}| <= {limit:g}"
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if (not math.isfinite(value)
+            or (minimum is not None and (value <= minimum if strict else value < minimum))
+            or (limit is not None and abs(value) > limit)):
+        raise ParameterError(f"{option} must be {rule}, got {text!r}")
+    return value
 
 
 # ---------------------------------------------------------------- build
@@ -57,15 +79,6 @@ def _add_simulate(sub):
     p.set_defaults(func=_run_simulate)
 
 
-def _number_option(name, text):
-    from .errors import ParameterError
-
-    try:
-        return float(text)
-    except ValueError:
-        raise ParameterError(f"{name} must be a number, got {text!r}") from None
-
-
 def _run_simulate(args):
     from dataclasses import replace
 
@@ -90,7 +103,7 @@ def _run_simulate(args):
         raise ParameterError(f"--record-every must be an integer >= 1, got {args.record_every!r}") from None
     if record_every < 1:
         raise ParameterError(f"--record-every must be an integer >= 1, got {args.record_every!r}")
-    stop, step = _number_option("--stop", args.stop), _number_option("--step", args.step)
+    stop, step = _number("--stop", args.stop), _number("--step", args.step)
     try:
         if args.engine == "container":
             from .container import simulate_container
@@ -142,40 +155,20 @@ def _add_check(sub):
 
 def _run_check(args):
     import json
-    import math
 
     from . import stability
     from .errors import ParameterError
 
-    def number(option, text, minimum=None, strict=True, limit=None):
-        """The option's value as a float; ParameterError naming it and its range if bad."""
-        if text is None:
-            return None
-        rule = "a finite number"
-        if minimum is not None:
-            rule += f" {'>' if strict else '>='} {minimum:g}"
-        if limit is not None:
-            rule += f" with |{option.lstrip('-')}| <= {limit:g}"
-        try:
-            value = float(text)
-        except ValueError:
-            value = math.nan
-        if (not math.isfinite(value)
-                or (minimum is not None and (value <= minimum if strict else value < minimum))
-                or (limit is not None and abs(value) > limit)):
-            raise ParameterError(f"{option} must be {rule}, got {text!r}")
-        return value
-
     try:
-        c1 = number("--c1", args.c1, limit=stability.COEFFICIENT_LIMIT)
-        c2 = number("--c2", args.c2, limit=stability.COEFFICIENT_LIMIT)
+        c1 = _number("--c1", args.c1, limit=stability.COEFFICIENT_LIMIT)
+        c2 = _number("--c2", args.c2, limit=stability.COEFFICIENT_LIMIT)
         options = dict(
-            kappa=number("--kappa", args.kappa, 0.0, strict=False),
-            k=number("--k", args.k, 0.0), lam=number("--lambda", args.lam, 0.0),
-            P=number("--P", args.P, 0.0), D=number("--D", args.D, 0.0),
-            step=number("--step", args.step, 0.0),
-            dmax=number("--dmax", args.dmax, 0.0, strict=False))
-        m_hat = number("--m-hat", args.m_hat, 0.0)
+            kappa=_number("--kappa", args.kappa, 0.0, strict=False),
+            k=_number("--k", args.k, 0.0), lam=_number("--lambda", args.lam, 0.0),
+            P=_number("--P", args.P, 0.0), D=_number("--D", args.D, 0.0),
+            step=_number("--step", args.step, 0.0),
+            dmax=_number("--dmax", args.dmax, 0.0, strict=False))
+        m_hat = _number("--m-hat", args.m_hat, 0.0)
         if m_hat is not None:
             options["m_hat"] = m_hat
         result = stability.analyze(c1, c2, **options)
@@ -236,9 +229,9 @@ def _run_export(args):
     from .export import export_scenario
 
     paths = export_scenario(args.scenario, args.out, fmi_version=int(args.fmi),
-                            step=_number_option("--step", args.step),
-                            stop=None if args.stop is None else _number_option("--stop", args.stop),
-                            crosscheck_stop=_number_option("--crosscheck-stop", args.crosscheck_stop))
+                            step=_number("--step", args.step),
+                            stop=None if args.stop is None else _number("--stop", args.stop),
+                            crosscheck_stop=_number("--crosscheck-stop", args.crosscheck_stop))
     print(paths["ssp"])
     print(paths["container"])
     for folder in paths["crosscheck"].values():

@@ -54,7 +54,7 @@ def test_literal_surface_exits_3_and_keeps_what_ran(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("args,message", [
-    (["--step", "abc"], "--step must be a number, got 'abc'"),
+    (["--step", "abc"], "--step must be a finite number, got 'abc'"),
     (["--step", "0"], "step must be a finite number > 0, got 0.0"),
     (["--set", "controller.D=0"], "controller.D = 0 is out of range, allowed (0, inf)"),
     (["--set", "controller.m_hat=nan"], "controller.m_hat must be a finite number"),
