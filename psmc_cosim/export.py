@@ -20,7 +20,6 @@ importers (libcosim) match the prefixed names literally.
 from __future__ import annotations
 
 import io
-import math
 import shutil
 import tempfile
 import zipfile
@@ -31,7 +30,7 @@ from lxml import etree
 
 from . import __version__
 from .build import PLATFORM_DIR, ensure_fmu
-from .errors import ParameterError
+from .errors import ParameterError, check_number
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -53,16 +52,6 @@ def _q(prefix, tag):
 def _check_version(fmi_version):
     if fmi_version not in (2, 3):
         raise ParameterError(f"fmi version must be 2 or 3, got {fmi_version!r}")
-
-
-def _time(name, value, positive=False):
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x) or (positive and x <= 0):
-        raise ParameterError(f"{name} must be a finite number{' > 0' if positive else ''}, got {value!r}")
-    return x
 
 
 def _number(x):
@@ -154,7 +143,7 @@ def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_
     ``resources/``); the DefaultExperiment runs from ``start`` to ``stop`` with
     communication step ``step``. Returns the path."""
     _check_version(fmi_version)
-    step, stop, start = _time("step", step, positive=True), _time("stop", stop), _time("start", start)
+    step, stop, start = check_number("step", step, minimum=0.0), check_number("stop", stop), check_number("start", start)
     if stop <= start:
         raise ParameterError(f"stop must be > start ({start:g}), got {stop:g}")
     fmus = {inst: ensure_fmu(system.instances[inst], fmi_version, fmu_dir) for inst in system.instances}
@@ -172,7 +161,7 @@ def export_container(system, path, step, fmi_version=3, master="jacobi", fmu_dir
     from .container import build_container
 
     _check_version(fmi_version)
-    return build_container(system, _time("step", step, positive=True), path, fmi_version=fmi_version,
+    return build_container(system, check_number("step", step, minimum=0.0), path, fmi_version=fmi_version,
                            master=master, fmu_dir=fmu_dir)
 
 
@@ -227,7 +216,7 @@ def export_crosscheck(system, out_dir, fmi_version=2, step=1e-5, stop=CROSSCHECK
     from .master import simulate
 
     _check_version(fmi_version)
-    step, stop = _time("step", step, positive=True), _time("stop", stop, positive=True)
+    step, stop = check_number("step", step, minimum=0.0), check_number("stop", stop, minimum=0.0)
     models = list(system.instances.values())
     if len(set(models)) != len(models):
         raise ParameterError("two instances of one component: the cross-check has one folder per FMU")
@@ -305,7 +294,7 @@ def export_scenario(scenario, out_dir, fmi_version=2, step=1e-5, stop=None, cros
 
     sc = scenarios.get(scenario)
     system = sc.system()
-    stop = sc.stop if stop is None else _time("stop", stop, positive=True)
+    stop = sc.stop if stop is None else check_number("stop", stop, minimum=0.0)
     out_dir = Path(out_dir)
     with tempfile.TemporaryDirectory() as work:
         work = Path(work)
