@@ -128,11 +128,10 @@ def build_fmu(name, version, out_dir):
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise BuildError(f"compiling {name} (FMI {version}) failed:\n{proc.stderr.strip()}")
-        (root / "fingerprint.txt").write_text(fingerprint(name, version))
         partial = target.with_suffix(".fmu.part")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
             for path in sorted(root.rglob("*")):
-                if path.is_file() and path.name != "fingerprint.txt":
+                if path.is_file():
                     zf.write(path, path.relative_to(root).as_posix())
         partial.replace(target)
         target.with_suffix(".sha").write_text(fingerprint(name, version))

@@ -28,8 +28,10 @@ from .master import MASTERS, FMUError
 
 
 def _connection_order(system, master):
-    """Connections in the order that gives the master's semantics (module docstring)."""
-    feedthrough_out = [c for c in system.connections if c[0].startswith("controller.")]
+    """Connections in the order that gives the master's semantics (module docstring):
+    those leaving a direct-feedthrough output (one that depends on inputs) go last for
+    Gauss–Seidel, first for Jacobi."""
+    feedthrough_out = [c for c in system.connections if system.variable(c[0]).depends]
     into = [c for c in system.connections if c not in feedthrough_out]
     return into + feedthrough_out if master == "gauss-seidel" else feedthrough_out + into
 
@@ -39,11 +41,10 @@ def build_container(system, step, out, fmi_version=3, master="gauss-seidel", fmu
     if master not in MASTERS:
         raise ParameterError(f"master must be one of {', '.join(MASTERS)}, got {master!r}")
     real = "Real" if fmi_version == 2 else "Float64"
-    components, md_of, variables_of = {}, {}, {}
+    components, variables_of = {}, {}
     for inst, comp_name in system.instances.items():
         path = ensure_fmu(comp_name, fmi_version, fmu_dir)
         md = read_model_description(path)
-        md_of[inst] = md
         variables_of[inst] = {v.name: v for v in md.modelVariables}
         components[inst] = Component(name=inst, filename=Path(path), modelDescription=md)
 
