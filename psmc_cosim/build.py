@@ -21,7 +21,7 @@ import fmpy
 import jinja2
 
 from . import __version__
-from .components import COMPONENTS, FMUS_DIR, load
+from .components import COMPONENTS, FMUS_DIR, format_number, load
 from .errors import BuildError
 
 FMI_LAYER = FMUS_DIR / "fmi"
@@ -37,11 +37,6 @@ _ENV = jinja2.Environment(
 )
 
 
-def _number(x):
-    x = float(x)
-    return str(int(x)) if x.is_integer() and abs(x) < 1e15 else repr(x)
-
-
 def _c_double(x):
     if x is None:
         return "0.0"
@@ -51,7 +46,7 @@ def _c_double(x):
     return repr(x)
 
 
-_ENV.filters.update(xml_number=_number, c_double=_c_double)
+_ENV.filters.update(xml_number=format_number, c_double=_c_double)
 
 
 def _source_files(component, version):

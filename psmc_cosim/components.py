@@ -48,7 +48,7 @@ class Variable:
     def range_text(self):
         lo = "(" if self.min_exclusive or self.min == -math.inf else "["
         hi = ")" if self.max_exclusive or self.max == math.inf else "]"
-        return f"{lo}{_fmt(self.min)}, {_fmt(self.max)}{hi}"
+        return f"{lo}{format_number(self.min)}, {format_number(self.max)}{hi}"
 
     def check(self, value, where=""):
         """Return ``value`` converted to this variable's type, or raise ParameterError."""
@@ -70,12 +70,13 @@ class Variable:
         return x
 
 
-def _fmt(x):
-    if x == math.inf:
-        return "inf"
-    if x == -math.inf:
-        return "-inf"
-    return repr(float(x)) if x != int(x) else str(int(x))
+def format_number(x):
+    """A declared value as text: integral values without a decimal point, others as the
+    shortest text that reads back to the same double, infinities as inf / -inf."""
+    x = float(x)
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return str(int(x)) if x.is_integer() and abs(x) < 1e15 else repr(x)
 
 
 @dataclass(frozen=True)
