@@ -10,11 +10,13 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import platform
 import shutil
 import subprocess
 import sys
 import tempfile
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import fmpy
@@ -26,9 +28,100 @@ from .errors import BuildError
 
 FMI_LAYER = FMUS_DIR / "fmi"
 FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
-PLATFORM_DIR = {2: "linux64", 3: "x86_64-linux"}
-CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror"]
-DEFAULT_BUILD_DIR = Path(os.environ.get("PSMC_BUILD_DIR", FMUS_DIR.parent / "build" / "fmus"))
+# -ffp-contract=off: no fused multiply-adds (gcc fuses them on aarch64 by default), so that
+# every platform's binary computes the same doubles.
+CFLAGS = ["-std=c99", "-O2", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
+          "-Wall", "-Wextra", "-Werror"]
+
+
+@dataclass(frozen=True)
+class Platform:
+    """A binary platform of the FMUs: its FMI 3 name, FMI 2 folder (None: FMI 2 defines
+    none), the compilers that target it, the shared-library suffix and the extra flags."""
+    name: str
+    fmi2_dir: str | None
+    compilers: tuple[str, ...]
+    suffix: str
+    flags: tuple[str, ...]
+    debian_package: str
+
+    def binary_dir(self, version):
+        return self.name if version == 3 else self.fmi2_dir
+
+    def supports(self, version):
+        return self.binary_dir(version) is not None
+
+    def compiler(self):
+        """The compiler's path, or None when none of this platform's compilers is installed."""
+        native = native_platform() == self.name
+        candidates = ([os.environ["CC"]] if native and os.environ.get("CC") else []) + list(self.compilers)
+        if native:
+            candidates += ["cc", "gcc"]
+        return next((shutil.which(c) for c in candidates if shutil.which(c)), None)
+
+
+PLATFORMS = {p.name: p for p in (
+    Platform("x86_64-linux", "linux64", ("x86_64-linux-gnu-gcc",), ".so", ("-fPIC",), "build-essential"),
+    # static libgcc: the DLL needs only Windows' own DLLs (KERNEL32, msvcrt).
+    Platform("x86_64-windows", "win64", ("x86_64-w64-mingw32-gcc",), ".dll", ("-static-libgcc",),
+             "gcc-mingw-w64-x86-64"),
+    Platform("aarch64-linux", None, ("aarch64-linux-gnu-gcc",), ".so", ("-fPIC",), "gcc-aarch64-linux-gnu"),
+)}
+
+
+def native_platform():
+    """This machine's platform in FMI 3 notation, e.g. x86_64-linux."""
+    machine = {"amd64": "x86_64", "arm64": "aarch64"}.get(platform.machine().lower(), platform.machine().lower())
+    return f"{machine}-{'windows' if sys.platform == 'win32' else sys.platform}"
+
+
+def available_platforms():
+    """The platforms whose compiler is on this machine, in PLATFORMS order."""
+    return tuple(name for name, p in PLATFORMS.items() if p.compiler())
+
+
+def select_platforms(names=None):
+    """Check a requested list of platform names (None: every available one) and return it
+    as a tuple in PLATFORMS order. Unknown names, or a requested platform whose compiler
+    is missing, raise BuildError naming the allowed names or the Debian package."""
+    if names is None:
+        chosen = available_platforms()
+        if not chosen:
+            raise BuildError("no C compiler found: install gcc (Debian package build-essential) or set CC")
+        return chosen
+    names = [n.strip() for n in names if n.strip()]
+    unknown = [n for n in names if n not in PLATFORMS]
+    if unknown or not names:
+        raise BuildError(f"unknown platform {', '.join(unknown) or '(none given)'}; "
+                         f"allowed: {', '.join(PLATFORMS)}")
+    for n in names:
+        if not PLATFORMS[n].compiler():
+            raise BuildError(f"platform {n}: no compiler ({' or '.join(PLATFORMS[n].compilers)}) found; "
+                             f"install the Debian package {PLATFORMS[n].debian_package}")
+    return tuple(n for n in PLATFORMS if n in names)
+
+
+def _user_cache_dir():
+    if sys.platform == "win32":
+        base = Path(os.environ.get("LOCALAPPDATA", Path.home() / "AppData" / "Local"))
+    else:
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "psmc-cosim" / __version__ / "fmus"
+
+
+def default_build_dir():
+    """Where FMUs are built when no folder is given: ``$PSMC_BUILD_DIR`` if set; else
+    ``build/fmus`` beside ``fmus/`` (the checkout, or the installed package) when that
+    folder is writable; else a per-user cache folder."""
+    if os.environ.get("PSMC_BUILD_DIR"):
+        return Path(os.environ["PSMC_BUILD_DIR"])
+    root = FMUS_DIR.parent
+    local = root / "build" / "fmus"
+    writable = local if local.is_dir() else root
+    return local if os.access(writable, os.W_OK | os.X_OK) else _user_cache_dir()
+
+
+DEFAULT_BUILD_DIR = default_build_dir()
 
 _ENV = jinja2.Environment(
     loader=jinja2.PackageLoader("psmc_cosim", "templates"),
@@ -79,11 +172,12 @@ def render(component, version):
     return texts
 
 
-def fingerprint(name, version):
+def fingerprint(name, version, platforms):
     """SHA-256 of everything an FMU is built from, to know when a rebuild is due."""
     component = load(name)
     _, files = _source_files(component, version)
-    h = hashlib.sha256(f"{__version__}|{version}|{' '.join(CFLAGS)}".encode())
+    flags = " ".join(CFLAGS + [f for p in platforms for f in (p, *PLATFORMS[p].flags)])
+    h = hashlib.sha256(f"{__version__}|{version}|{flags}".encode())
     for fname in sorted(files):
         h.update(fname.encode() + files[fname].read_bytes())
     for key, text in sorted(render(component, version).items()):
@@ -92,21 +186,51 @@ def fingerprint(name, version):
 
 
 def compiler():
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    """The native C compiler (for hosts such as the benchmark's C floor)."""
+    cc = PLATFORMS[native_platform()].compiler() if native_platform() in PLATFORMS else None
     if not cc:
         raise BuildError("no C compiler found: install gcc (Debian package build-essential) or set CC")
     return cc
 
 
-def build_fmu(name, version, out_dir):
-    """Build ``out_dir/fmi{version}/{name}.fmu`` and return its path."""
+def _compile(name, version, platform_name, root, c_names):
+    """Compile the FMU's sources/ in ``root`` into its binaries/ folder for one platform."""
+    target = PLATFORMS[platform_name]
+    binary = root / "binaries" / target.binary_dir(version) / f"{name}{target.suffix}"
+    binary.parent.mkdir(parents=True)
+    cmd = [target.compiler(), *CFLAGS, *target.flags, f"-I{FMI_HEADERS}", f"-I{root / 'sources'}",
+           *(str(root / "sources" / f) for f in c_names), "-o", str(binary), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BuildError(f"compiling {name} (FMI {version}, {platform_name}) failed:\n{proc.stderr.strip()}")
+
+
+def _zip(root, target):
+    """Zip ``root`` into ``target``, replacing it only once the new archive is complete."""
+    partial = target.with_suffix(".fmu.part")
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+            for path in sorted(root.rglob("*")):
+                if path.is_file():
+                    zf.write(path, path.relative_to(root).as_posix())
+        partial.replace(target)
+    finally:
+        partial.unlink(missing_ok=True)
+
+
+def build_fmu(name, version, out_dir, platforms=None):
+    """Build ``out_dir/fmi{version}/{name}.fmu`` with a binary for each of ``platforms``
+    (names of PLATFORMS; None: every platform whose compiler is installed) that the FMI
+    version defines, and return its path."""
     if version not in (2, 3):
         raise BuildError(f"FMI version must be 2 or 3, got {version!r}")
     if sys.platform != "linux":
-        raise BuildError("building FMUs is implemented for Linux x86_64 only")
+        raise BuildError("building FMUs is implemented on Linux hosts only")
+    platforms = [p for p in select_platforms(platforms) if PLATFORMS[p].supports(version)]
+    if not platforms:
+        raise BuildError(f"none of the chosen platforms has an FMI {version} binary folder")
     component = load(name)
     c_names, files = _source_files(component, version)
-    texts = render(component, version)
     target = Path(out_dir) / f"fmi{version}" / f"{name}.fmu"
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -114,34 +238,26 @@ def build_fmu(name, version, out_dir):
         (root / "sources").mkdir()
         for fname, path in files.items():
             shutil.copyfile(path, root / "sources" / fname)
-        for key, text in texts.items():
+        for key, text in render(component, version).items():
+            (root / key).parent.mkdir(parents=True, exist_ok=True)
             (root / key).write_text(text)
-        binary = root / "binaries" / PLATFORM_DIR[version] / f"{name}.so"
-        binary.parent.mkdir(parents=True)
-        cmd = [compiler(), *CFLAGS, f"-I{FMI_HEADERS}", f"-I{root / 'sources'}",
-               *(str(root / "sources" / f) for f in c_names), "-o", str(binary), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise BuildError(f"compiling {name} (FMI {version}) failed:\n{proc.stderr.strip()}")
-        partial = target.with_suffix(".fmu.part")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-            for path in sorted(root.rglob("*")):
-                if path.is_file():
-                    zf.write(path, path.relative_to(root).as_posix())
-        partial.replace(target)
-        target.with_suffix(".sha").write_text(fingerprint(name, version))
+        for p in platforms:
+            _compile(name, version, p, root, c_names)
+        _zip(root, target)
+        target.with_suffix(".sha").write_text(fingerprint(name, version, platforms))
     return target
 
 
-def ensure_fmu(name, version, out_dir=None):
+def ensure_fmu(name, version, out_dir=None, platforms=None):
     """Path of an up-to-date FMU, building it only when its sources changed."""
     out_dir = Path(out_dir or DEFAULT_BUILD_DIR)
+    chosen = [p for p in select_platforms(platforms) if PLATFORMS[p].supports(version)]
     target = out_dir / f"fmi{version}" / f"{name}.fmu"
     stamp = target.with_suffix(".sha")
-    if target.is_file() and stamp.is_file() and stamp.read_text() == fingerprint(name, version):
+    if target.is_file() and stamp.is_file() and stamp.read_text() == fingerprint(name, version, chosen):
         return target
-    return build_fmu(name, version, out_dir)
+    return build_fmu(name, version, out_dir, platforms)
 
 
-def build_all(out_dir, versions=(2, 3), names=COMPONENTS):
-    return [build_fmu(n, v, out_dir) for v in versions for n in names]
+def build_all(out_dir, versions=(2, 3), names=COMPONENTS, platforms=None):
+    return [build_fmu(n, v, out_dir, platforms) for v in versions for n in names]

@@ -17,7 +17,16 @@ from pathlib import Path
 
 from .errors import ParameterError
 
-FMUS_DIR = Path(__file__).resolve().parent.parent / "fmus"
+
+def _fmus_dir():
+    """The FMU sources: ``fmus/`` inside the installed package (wheel), else the checkout's
+    top-level ``fmus/`` beside the package (editable install, or run from the source tree)."""
+    package = Path(__file__).resolve().parent
+    installed = package / "fmus"
+    return installed if installed.is_dir() else package.parent / "fmus"
+
+
+FMUS_DIR = _fmus_dir()
 COMPONENTS = ("Reference", "Plant", "PSMC", "PID", "SMC")
 
 _CAUSALITIES = ("parameter", "input", "output", "local", "independent")

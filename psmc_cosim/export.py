@@ -29,7 +29,7 @@ import numpy as np
 from lxml import etree
 
 from . import __version__
-from .build import PLATFORM_DIR, ensure_fmu
+from .build import PLATFORMS, ensure_fmu, native_platform
 from .errors import ParameterError, check_number
 
 NS = {
@@ -168,7 +168,7 @@ def export_container(system, path, step, fmi_version=3, master="jacobi", fmu_dir
 # ---------------------------------------------------------------- FMI cross-check
 def crosscheck_model_dir(out_dir, fmi_version, model):
     """``out_dir/fmus/<FMI version>/cs/<platform>/psmc-cosim/<version>/<model>`` (the cross-check layout)."""
-    return (Path(out_dir) / "fmus" / f"{fmi_version}.0" / "cs" / PLATFORM_DIR[fmi_version] / TOOL / __version__
+    return (Path(out_dir) / "fmus" / f"{fmi_version}.0" / "cs" / PLATFORMS[native_platform()].binary_dir(fmi_version) / TOOL / __version__
             / model)
 
 

@@ -1,4 +1,7 @@
 /* Shared FMI layer: state machine and checked variable access (see instance.h). */
+#if defined(__MINGW32__) && !defined(__USE_MINGW_ANSI_STDIO)
+#define __USE_MINGW_ANSI_STDIO 1 /* C99 printf family (%zu) instead of msvcrt's */
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>

@@ -60,7 +60,9 @@ typedef struct Instance {
 #define V(name) (inst->v[VR_##name])
 
 /* Logging: errors are always reported, other messages only with debug logging on. */
-#if defined(__GNUC__)
+#if defined(__MINGW32__)
+#define PRINTF_FORMAT __attribute__((format(gnu_printf, 3, 4)))
+#elif defined(__GNUC__)
 #define PRINTF_FORMAT __attribute__((format(printf, 3, 4)))
 #else
 #define PRINTF_FORMAT
