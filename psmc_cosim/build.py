@@ -125,7 +125,7 @@ DEFAULT_BUILD_DIR = default_build_dir()
 
 _ENV = jinja2.Environment(
     loader=jinja2.PackageLoader("psmc_cosim", "templates"),
-    autoescape=lambda name: bool(name) and name.endswith(".xml.j2"),
+    autoescape=lambda name: bool(name) and name.endswith((".xml.j2", ".html.j2")),
     keep_trailing_newline=True, undefined=jinja2.StrictUndefined,
 )
 
@@ -156,19 +156,23 @@ def _source_files(component, version):
 
 
 def render(component, version):
-    """The generated texts of one FMU: {name in sources/ or the FMU root: text}."""
+    """The generated texts of one FMU: {path inside the FMU: text}. The documentation page is
+    pure ASCII (other characters as character references), whatever the locale writes files in."""
     c_names, _ = _source_files(component, version)
     index = {v.name: i for i, v in enumerate(component.variables, start=1)}
     env = _ENV.overlay()
     env.filters["index_of"] = lambda name: index[name]
     env.filters["vr_of"] = lambda name: component.variable(name).vr
-    ctx = dict(c=component, version=__version__, c_sources=c_names, index=index,
+    ctx = dict(c=component, version=__version__, fmi_version=version, c_sources=c_names, index=index,
                outputs=component.of("output"), inf=math.inf,
                fmi3_type={"Real": "Float64", "Integer": "Int32"})
     texts = {"sources/config.h": env.get_template("config.h.j2").render(ctx),
              "modelDescription.xml": env.get_template(f"fmi{version}.xml.j2").render(ctx)}
     if version == 3:
         texts["sources/buildDescription.xml"] = env.get_template("buildDescription.xml.j2").render(ctx)
+    page = env.get_template("documentation.html.j2").render(ctx)
+    doc = "documentation/index.html" if version == 3 else "documentation/_main.html"
+    texts[doc] = page.encode("ascii", "xmlcharrefreplace").decode("ascii")
     return texts
 
 
@@ -226,9 +230,11 @@ def build_fmu(name, version, out_dir, platforms=None):
         raise BuildError(f"FMI version must be 2 or 3, got {version!r}")
     if sys.platform != "linux":
         raise BuildError("building FMUs is implemented on Linux hosts only")
-    platforms = [p for p in select_platforms(platforms) if PLATFORMS[p].supports(version)]
+    chosen = select_platforms(platforms)
+    platforms = [p for p in chosen if PLATFORMS[p].supports(version)]
     if not platforms:
-        raise BuildError(f"none of the chosen platforms has an FMI {version} binary folder")
+        raise BuildError(f"FMI {version} defines no binary folder for {', '.join(chosen)}; "
+                         f"choose FMI 3 (--fmi 3) or another platform")
     component = load(name)
     c_names, files = _source_files(component, version)
     target = Path(out_dir) / f"fmi{version}" / f"{name}.fmu"

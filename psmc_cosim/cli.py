@@ -45,15 +45,25 @@ def _add_build(sub):
     p = sub.add_parser("build", help="compile the FMUs (FMI 2.0 and 3.0 co-simulation)")
     p.add_argument("--out", required=True, help="output folder: DIR/fmi2/*.fmu and DIR/fmi3/*.fmu")
     p.add_argument("--fmi", choices=("2", "3"), action="append", help="only this FMI version (repeatable)")
+    p.add_argument("--platforms", metavar="P[,P...]",
+                   help="binary platforms: x86_64-linux, x86_64-windows, aarch64-linux (comma-separated; "
+                        "default: every platform whose compiler is installed)")
     p.set_defaults(func=_run_build)
 
 
 def _run_build(args):
-    from .build import build_all
+    from .build import PLATFORMS, available_platforms, build_all, select_platforms
 
     versions = tuple(int(v) for v in args.fmi) if args.fmi else (2, 3)
-    for path in build_all(args.out, versions=versions):
+    platforms = select_platforms(None if args.platforms is None else args.platforms.split(","))
+    skipped = [p for p in PLATFORMS if p not in available_platforms()]
+    if args.platforms is None and skipped:
+        print("psmc build: skipped " + "; ".join(
+            f"{p} (no {PLATFORMS[p].compilers[0]}: Debian package {PLATFORMS[p].debian_package})" for p in skipped),
+            file=sys.stderr)
+    for path in build_all(args.out, versions=versions, platforms=platforms):
         print(path)
+    print(f"platforms: {', '.join(platforms)}")
     return EXIT_OK
 
 

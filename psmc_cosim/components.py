@@ -2,7 +2,8 @@
 
 One declaration per FMU is the single source of its interface: value references,
 names, causality, variability, types, units, start values, allowed ranges and output
-dependencies. The build generates both modelDescription.xml files and the C table
+dependencies, plus the equations and default experiment its documentation shows. The
+build generates both modelDescription.xml files, the C table and the documentation page
 from it; the co-simulation master and the CLI read parameter ranges from it.
 """
 from __future__ import annotations
@@ -15,7 +16,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from .errors import ParameterError
+from .errors import ParameterError, PsmcError
 
 
 def _fmus_dir():
@@ -89,6 +90,14 @@ def format_number(x):
 
 
 @dataclass(frozen=True)
+class Experiment:
+    """The FMU's DefaultExperiment: start and stop time and communication step [s]."""
+    start_time: float
+    stop_time: float
+    step_size: float
+
+
+@dataclass(frozen=True)
 class Component:
     name: str
     description: str
@@ -97,6 +106,8 @@ class Component:
     variables: tuple[Variable, ...]
     token: str = field(default="")
     choices: dict = field(default_factory=dict)  # integer parameters with named values
+    equations: tuple[str, ...] = ()  # for the FMU's documentation, as model.c computes them
+    default_experiment: Experiment | None = None
 
     def variable(self, name):
         for v in self.variables:
@@ -113,8 +124,38 @@ class Component:
         return sorted({v.unit for v in self.variables if v.unit})
 
 
+def _equations(path, data):
+    equations = data.get("equations", [])
+    if not isinstance(equations, list) or not all(isinstance(e, str) and e.strip() for e in equations):
+        raise ValueError(f"{path}: equations must be a list of non-empty strings, got {equations!r}")
+    return tuple(equations)
+
+
+_EXPERIMENT_KEYS = ("start_time", "stop_time", "step_size")
+
+
+def _experiment_number(path, table, key):
+    x = table.get(key)
+    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+        raise ValueError(f"{path}: default_experiment.{key} must be a finite number, got {x!r}")
+    return float(x)
+
+
+def _default_experiment(path, data):
+    table = data.get("default_experiment")
+    if table is None:
+        return None
+    if not isinstance(table, dict) or set(table) - set(_EXPERIMENT_KEYS):
+        raise ValueError(f"{path}: default_experiment must be a table of {', '.join(_EXPERIMENT_KEYS)}, "
+                         f"got {table!r}")
+    e = Experiment(*(_experiment_number(path, table, key) for key in _EXPERIMENT_KEYS))
+    if not 0 < e.step_size <= e.stop_time - e.start_time:
+        raise ValueError(f"{path}: default_experiment needs 0 < step_size <= stop_time - start_time, got {e}")
+    return e
+
+
 def _parse(path: Path) -> Component:
-    data = tomllib.loads(path.read_text())
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
     variables = [Variable(name="time", vr=0, causality="independent", variability="continuous",
                           unit="s", description="Simulation time")]
     for i, d in enumerate(data["variables"], start=1):
@@ -142,13 +183,16 @@ def _parse(path: Path) -> Component:
                      directory=path.parent,
                      sources=tuple((path.parent / s).resolve() for s in data["sources"]),
                      variables=tuple(variables), token=token,
-                     choices={k: tuple(v) for k, v in data.get("choices", {}).items()})
+                     choices={k: tuple(v) for k, v in data.get("choices", {}).items()},
+                     equations=_equations(path, data), default_experiment=_default_experiment(path, data))
 
 
 @lru_cache(maxsize=None)
 def load(name: str) -> Component:
     """The declaration of component ``name`` (one of COMPONENTS)."""
+    if name not in COMPONENTS:
+        raise ParameterError(f"unknown component {name!r}; known: {', '.join(COMPONENTS)}")
     path = FMUS_DIR / name / "component.toml"
     if not path.is_file():
-        raise ParameterError(f"unknown component {name!r}; known: {', '.join(COMPONENTS)}")
+        raise PsmcError(f"the FMU sources are missing: no {path} (reinstall psmc-cosim)")
     return _parse(path)

@@ -300,8 +300,10 @@ def test_to_dict_is_strict_json_with_eigenvalue_pairs():
     data = json.loads(json.dumps(r.to_dict(), allow_nan=False))
     assert data["hurwitz"] is True and data["ok"] is False
     assert data["zeta"] == pytest.approx(0.05)
-    assert sorted(map(tuple, data["eigenvalues"])) == pytest.approx(
-        sorted((v.real, v.imag) for v in char_roots(*PAPER)), rel=1e-12)
+    pairs = sorted(map(tuple, data["eigenvalues"]))
+    expected = sorted((v.real, v.imag) for v in char_roots(*PAPER))
+    assert all(len(pair) == 2 for pair in pairs)
+    np.testing.assert_allclose(np.array(pairs), np.array(expected), rtol=1e-12)
     assert data["sampling"]["holds"] is False and data["reaching"]["holds"] is True
     bad = json.loads(json.dumps(stability.analyze(-1.0, 2.0, kappa=1.0).to_dict(),
                                 allow_nan=False))

@@ -1,0 +1,109 @@
+"""The package as a user installs it: a wheel, a throwaway virtual environment, an empty folder.
+
+The dependencies come from this environment's site-packages (a ``.pth`` file in the new
+environment points at them), so the test needs no network; the package itself comes from
+the wheel only: the checkout is not on the new environment's path.
+"""
+import os
+import site
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy.validation import validate_fmu
+
+from psmc_cosim.build import PLATFORMS, available_platforms
+from psmc_cosim.components import COMPONENTS
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _run(cmd, cwd, env=None, timeout=600):
+    proc = subprocess.run([str(c) for c in cmd], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, f"{cmd} exited {proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
+    return proc
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory):
+    out = tmp_path_factory.mktemp("dist")
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", out, ROOT], cwd=out)
+    (path,) = out.glob("psmc_cosim-*.whl")
+    return path
+
+
+@pytest.fixture(scope="module")
+def venv(tmp_path_factory, wheel):
+    """A virtual environment with the wheel installed, and a user environment for its commands
+    (HOME and the cache in temporary folders, no PSMC_BUILD_DIR, no PYTHONPATH)."""
+    root = tmp_path_factory.mktemp("venv")
+    _run([sys.executable, "-m", "venv", "--without-pip", root / "env"], cwd=root)
+    python = root / "env" / "bin" / "python"
+    purelib = Path(_run([python, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"], cwd=root)
+                   .stdout.strip())
+    (purelib / "outer_dependencies.pth").write_text("\n".join(site.getsitepackages()) + "\n")
+    _run([sys.executable, "-m", "pip", "--python", python, "install", "--no-deps", "-q", wheel], cwd=root)
+    env = {k: v for k, v in os.environ.items() if k not in ("PSMC_BUILD_DIR", "PYTHONPATH", "VIRTUAL_ENV")}
+    env.update(HOME=str(root / "home"), XDG_CACHE_HOME=str(root / "home" / ".cache"),
+               PATH=f"{python.parent}{os.pathsep}{env.get('PATH', '')}")
+    return python, env
+
+
+def test_wheel_carries_every_fmu_source_and_template(wheel):
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for name in COMPONENTS:
+        assert f"psmc_cosim/fmus/{name}/component.toml" in names
+        assert f"psmc_cosim/fmus/{name}/model.c" in names
+    for f in ("fmi/instance.c", "fmi/instance.h", "fmi/fmi2Functions.c", "fmi/fmi3Functions.c",
+              "plant_models/plant_model.h"):
+        assert f"psmc_cosim/fmus/{f}" in names
+    assert {"psmc_cosim/templates/fmi2.xml.j2", "psmc_cosim/templates/fmi3.xml.j2"} <= names
+    assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
+
+
+def test_installed_package_is_the_wheel_not_the_checkout(venv, tmp_path):
+    python, env = venv
+    out = _run([python, "-c", "import psmc_cosim.components as c; print(c.__file__); print(c.FMUS_DIR)"],
+               cwd=tmp_path, env=env).stdout.split()
+    assert not Path(out[0]).is_relative_to(ROOT), out
+    assert Path(out[1]) == Path(out[0]).parent / "fmus"
+
+
+def test_build_from_an_empty_folder_gives_valid_fmus_for_every_platform(venv, tmp_path):
+    python, env = venv
+    proc = _run(["psmc", "build", "--out", "fm"], cwd=tmp_path, env=env)
+    expected = available_platforms()
+    assert f"platforms: {', '.join(expected)}" in proc.stdout
+    for version in (2, 3):
+        for name in COMPONENTS:
+            fmu = tmp_path / "fm" / f"fmi{version}" / f"{name}.fmu"
+            names = zipfile.ZipFile(fmu).namelist()
+            for p in expected:
+                folder = PLATFORMS[p].binary_dir(version)
+                if folder:
+                    assert f"binaries/{folder}/{name}{PLATFORMS[p].suffix}" in names, (fmu, p)
+            assert validate_fmu(str(fmu)) == [], fmu
+            check = subprocess.run(["fmutool", "-input", str(fmu), "-check"], capture_output=True, text=True)
+            assert check.returncode == 0 and "No semantic error" in check.stdout + check.stderr, check.stdout
+
+
+def test_simulate_from_an_empty_folder_builds_into_the_package(venv, tmp_path):
+    python, env = venv
+    proc = _run(["psmc", "simulate", "sine", "--step", "1e-5", "--stop", "0.01", "--out", "sine.csv"],
+                cwd=tmp_path, env=env)
+    assert "1001 rows" in proc.stdout
+    lines = (tmp_path / "sine.csv").read_text().splitlines()
+    assert lines[0].startswith('"time",') and len(lines) == 1002
+    where = _run([python, "-c", "from psmc_cosim.build import DEFAULT_BUILD_DIR as d; print(d)"],
+                 cwd=tmp_path, env=env).stdout.strip()
+    assert (Path(where) / "fmi3" / "PSMC.fmu").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sine.csv"]
+
+
+def test_export_from_an_empty_folder(venv, tmp_path):
+    python, env = venv
+    _run(["psmc", "export", "sine", "--out", "exp", "--crosscheck-stop", "0.001"], cwd=tmp_path, env=env)
+    assert zipfile.is_zipfile(tmp_path / "exp" / "sine.ssp")
+    assert zipfile.is_zipfile(tmp_path / "exp" / "sine_container.fmu")
