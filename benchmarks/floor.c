@@ -206,12 +206,10 @@ static char *md_attr(const char *dir, int i, const char *anchor, const char *att
 /* FMI 2: a file URI of DIR/MODEL/resources; FMI 3: its native path with a trailing separator. */
 static void resource_location(int v, const char *dir, int i, char *buf, size_t size) {
 #ifdef _WIN32
-    if (v == 2)
-        snprintf(buf, size, "file:///%s/%s/resources", dir, MODEL[i]);
-    else
-        snprintf(buf, size, "%s\\%s\\resources\\", dir, MODEL[i]);
+    const char from = v == 2 ? '\\' : '/', to = v == 2 ? '/' : '\\'; /* URIs: '/'; native paths: '\\' */
+    snprintf(buf, size, v == 2 ? "file:///%s/%s/resources" : "%s/%s/resources/", dir, MODEL[i]);
     for (char *c = buf; *c; c++)
-        if (*c == (v == 2 ? '\\' : '/')) *c = v == 2 ? '/' : '\\';
+        if (*c == from) *c = to;
 #else
     snprintf(buf, size, v == 2 ? "file://%s/%s/resources" : "%s/%s/resources/", dir, MODEL[i]);
 #endif

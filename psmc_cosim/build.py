@@ -16,6 +16,7 @@ import subprocess
 import sys
 import tempfile
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -156,8 +157,7 @@ def _source_files(component, version):
 
 
 def render(component, version):
-    """The generated texts of one FMU: {path inside the FMU: text}. The documentation page is
-    pure ASCII (other characters as character references), whatever the locale writes files in."""
+    """The generated texts of one FMU: {path inside the FMU: text}, written as UTF-8."""
     c_names, _ = _source_files(component, version)
     index = {v.name: i for i, v in enumerate(component.variables, start=1)}
     env = _ENV.overlay()
@@ -172,7 +172,7 @@ def render(component, version):
         texts["sources/buildDescription.xml"] = env.get_template("buildDescription.xml.j2").render(ctx)
     page = env.get_template("documentation.html.j2").render(ctx)
     doc = "documentation/index.html" if version == 3 else "documentation/_main.html"
-    texts[doc] = page.encode("ascii", "xmlcharrefreplace").decode("ascii")
+    texts[doc] = page
     return texts
 
 
@@ -246,7 +246,7 @@ def build_fmu(name, version, out_dir, platforms=None):
             shutil.copyfile(path, root / "sources" / fname)
         for key, text in render(component, version).items():
             (root / key).parent.mkdir(parents=True, exist_ok=True)
-            (root / key).write_text(text)
+            (root / key).write_text(text, encoding="utf-8")
         for p in platforms:
             _compile(name, version, p, root, c_names)
         _zip(root, target)
@@ -266,4 +266,8 @@ def ensure_fmu(name, version, out_dir=None, platforms=None):
 
 
 def build_all(out_dir, versions=(2, 3), names=COMPONENTS, platforms=None):
-    return [build_fmu(n, v, out_dir, platforms) for v in versions for n in names]
+    """Build every named FMU in every FMI version, one compiler process per core; return the paths."""
+    platforms = select_platforms(platforms)
+    jobs = [(n, v) for v in versions for n in names]
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        return list(pool.map(lambda job: build_fmu(*job, out_dir, platforms), jobs))

@@ -13,7 +13,7 @@ import math
 import tomllib
 import uuid
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 from .errors import ParameterError, PsmcError
@@ -187,7 +187,7 @@ def _parse(path: Path) -> Component:
                      equations=_equations(path, data), default_experiment=_default_experiment(path, data))
 
 
-@lru_cache(maxsize=None)
+@cache
 def load(name: str) -> Component:
     """The declaration of component ``name`` (one of COMPONENTS)."""
     if name not in COMPONENTS:

@@ -23,7 +23,7 @@ import itertools
 import os
 import shutil
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -146,7 +146,7 @@ def _remove_extracted():
             shutil.rmtree(path, ignore_errors=True)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _raw_library(path):
     return ctypes.CDLL(path)
 

@@ -13,7 +13,8 @@ FORMULAS = {
     "settling_time": "T_s = (last t in [t_j, t_j + W) with |q - q_d| > 2 % |dq_d|) - t_j",
     "reaching_time": "t_r = first t >= t_j at which s changes sign",
     "sup_s": "S = max_{t >= t_r} |s(t)|",
-    "chattering_index": "C = (1/T) sum_k |r_{k+1} - r_k|, r = x - MA_W(x) (x minus its centred moving average over W = 1 ms, rounded to an odd number of samples)",
+    "chattering_index": "C = (1/T) sum_k |r_{k+1} - r_k|, r = x - MA_W(x) (x minus its centred moving average "
+                        "over W = 1 ms, rounded to an odd number of samples)",
     "lumped_disturbance": "d = plant.qdd - controller.fhat1 (true acceleration minus the controller's model of it)",
 }
 

@@ -39,7 +39,6 @@ import dataclasses
 import functools
 import math
 import warnings
-from typing import Optional
 
 import numpy as np
 
@@ -414,9 +413,9 @@ class ReachingCheck:
     required_k: float                  # factor * dmax
     margin: float                      # k - required_k
     holds: bool                        # k > required_k
-    lam: Optional[float] = None
-    s_bound: Optional[float] = None    # max(0, required_k - k) / λ
-    worst_case_speed: Optional[float] = None   # x2 = 0 is the worst case for |x2| <= this
+    lam: float | None = None
+    s_bound: float | None = None    # max(0, required_k - k) / λ
+    worst_case_speed: float | None = None   # x2 = 0 is the worst case for |x2| <= this
 
 
 def reaching_condition(c2, k, D, dmax, *, lam=None, m_hat=DEFAULT_M_HAT, c_hat=DEFAULT_C_HAT):
@@ -497,23 +496,23 @@ class StabilityResult:
     verdict: str
     eigenvalues: tuple
     unstable_eigenvalues: tuple
-    omega_n: Optional[float]
-    zeta: Optional[float]
+    omega_n: float | None
+    zeta: float | None
     damping: str
-    settling_time: Optional[float]
-    overshoot_percent: Optional[float]
-    lyapunov_P: Optional[tuple]
-    lyapunov_eigenvalues: Optional[tuple]
-    lyapunov_residual: Optional[float]
-    lyapunov_positive_definite: Optional[bool]
-    l1_norm_e1: Optional[float]
-    l1_norm_e2: Optional[float]
-    hinf_norm: Optional[float]
-    kappa: Optional[float] = None
-    bound_e1: Optional[float] = None
-    bound_e2: Optional[float] = None
-    reaching: Optional[ReachingCheck] = None
-    sampling: Optional[SamplingCheck] = None
+    settling_time: float | None
+    overshoot_percent: float | None
+    lyapunov_P: tuple | None
+    lyapunov_eigenvalues: tuple | None
+    lyapunov_residual: float | None
+    lyapunov_positive_definite: bool | None
+    l1_norm_e1: float | None
+    l1_norm_e2: float | None
+    hinf_norm: float | None
+    kappa: float | None = None
+    bound_e1: float | None = None
+    bound_e2: float | None = None
+    reaching: ReachingCheck | None = None
+    sampling: SamplingCheck | None = None
     warnings: tuple = ()
     notes: tuple = ()
 

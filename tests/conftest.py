@@ -20,3 +20,11 @@ def fmu_dir(tmp_path_factory):
 @pytest.fixture(scope="session")
 def fmu_paths(fmu_dir):
     return {(name, v): fmu_dir / f"fmi{v}" / f"{name}.fmu" for name in COMPONENTS for v in (2, 3)}
+
+
+def pytest_terminal_summary(terminalreporter):
+    """One line naming the versions this run resolved (CI makes a fresh environment each time)."""
+    from importlib.metadata import version
+
+    names = ("pytest", "numpy", "pandas", "fmpy", "control")
+    terminalreporter.write_line("versions: " + ", ".join(f"{n} {version(n)}" for n in names))

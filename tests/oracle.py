@@ -18,8 +18,11 @@ def sine_reference(t, amplitude=0.015, period=4.0, offset=0.015, phase=-math.pi 
             -amplitude * w * w * math.sin(a), -amplitude * w ** 3 * math.cos(a))
 
 
+M_HAT = math.sqrt(5)  # the controller's nominal mass, as in the PSMC FMU
+
+
 def simulate(stop, h, P=1e4, D=1.0, lam=1.0, c1=1e4, c2=10.0, k=1e5, m_p=1.0,
-             m_hat=math.sqrt(5), c_hat=1.0, n_sub=1, surface="reference_acceleration",
+             m_hat=M_HAT, c_hat=1.0, n_sub=1, surface="reference_acceleration",
              reference=sine_reference):
     n = int(round(stop / h))
     out = {name: np.empty(n + 1) for name in ("time", "q", "qd", "p", "pd", "u", "s", "q_d")}

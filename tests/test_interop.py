@@ -76,7 +76,7 @@ def test_ssp_validates_and_holds_the_system(tmp_path, fmu_dir, ssp_schema, fmi_v
         names = set(zf.namelist())
         ssd = zf.read("SystemStructure.ssd")
         ssv = {n: zf.read(n) for n in names if n.endswith(".ssv")}
-        for inst, comp in system.instances.items():
+        for comp in system.instances.values():
             assert zf.read(f"resources/{comp}.fmu") == ensure_fmu(comp, fmi_version, fmu_dir).read_bytes()
     _validate(ssp_schema, ssd)
     for text in ssv.values():
