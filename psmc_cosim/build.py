@@ -160,17 +160,18 @@ def render(component, version):
     """The generated texts of one FMU: {path inside the FMU: text}, written as UTF-8."""
     c_names, _ = _source_files(component, version)
     index = {v.name: i for i, v in enumerate(component.variables, start=1)}
-    env = _ENV.overlay()
-    env.filters["index_of"] = lambda name: index[name]
-    env.filters["vr_of"] = lambda name: component.variable(name).vr
+    # FMI 2 names dependencies by their index in ModelVariables, FMI 3 by value reference.
+    key = (lambda d: index[d]) if version == 2 else (lambda d: component.variable(d).vr)
+    dependencies = {v.name: " ".join(str(key(d)) for d in v.depends) for v in component.variables}
     ctx = dict(c=component, version=__version__, fmi_version=version, c_sources=c_names, index=index,
+               dependencies=dependencies,
                outputs=component.of("output"), inf=math.inf,
                fmi3_type={"Real": "Float64", "Integer": "Int32"})
-    texts = {"sources/config.h": env.get_template("config.h.j2").render(ctx),
-             "modelDescription.xml": env.get_template(f"fmi{version}.xml.j2").render(ctx)}
+    texts = {"sources/config.h": _ENV.get_template("config.h.j2").render(ctx),
+             "modelDescription.xml": _ENV.get_template(f"fmi{version}.xml.j2").render(ctx)}
     if version == 3:
-        texts["sources/buildDescription.xml"] = env.get_template("buildDescription.xml.j2").render(ctx)
-    page = env.get_template("documentation.html.j2").render(ctx)
+        texts["sources/buildDescription.xml"] = _ENV.get_template("buildDescription.xml.j2").render(ctx)
+    page = _ENV.get_template("documentation.html.j2").render(ctx)
     doc = "documentation/index.html" if version == 3 else "documentation/_main.html"
     texts[doc] = page
     return texts

@@ -1,15 +1,17 @@
 """Command-line interface: ``psmc build | simulate | check | report | export``.
 
-Exit codes: 0 success, 1 a check did not hold, 2 bad input, 3 the run diverged.
-Every user error is one line on stderr, never a traceback.
+Exit codes: 0 success, 1 a check did not hold (or an internal error), 2 bad input, 3 the run
+diverged, 130 interrupted (Ctrl-C or SIGTERM). Every error is one line on stderr, never a traceback.
 """
 import argparse
 import math
+import os
+import signal
 import sys
 
-from .errors import DivergenceError, ParameterError, PsmcError
+from .errors import DivergenceError, ParameterError, PsmcError, RunInterrupted
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -53,7 +55,9 @@ def _add_build(sub):
 
 def _run_build(args):
     from .build import PLATFORMS, available_platforms, build_all, select_platforms
+    from .paths import check_output_folder
 
+    check_output_folder(args.out)
     versions = tuple(int(v) for v in args.fmi) if args.fmi else (2, 3)
     platforms = select_platforms(None if args.platforms is None else args.platforms.split(","))
     skipped = [p for p in PLATFORMS if p not in available_platforms()]
@@ -89,44 +93,52 @@ def _add_simulate(sub):
     p.set_defaults(func=_run_simulate)
 
 
+def _overrides(items):
+    overrides = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ParameterError(f"--set expects INSTANCE.PARAM=VALUE, got {item!r}")
+        overrides[key.strip()] = value.strip()
+    return overrides
+
+
+def _record_every(text):
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise ParameterError(f"--record-every must be an integer >= 1, got {text!r}")
+    return value
+
+
 def _run_simulate(args):
     from dataclasses import replace
 
     from . import scenarios
-    from .errors import ParameterError
-    from .master import simulate
-    from .results import write_csv
+    from .master import check_file_run, simulate_to_file
+    from .paths import check_output_file
 
-    overrides = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise ParameterError(f"--set expects INSTANCE.PARAM=VALUE, got {item!r}")
-        overrides[key.strip()] = value.strip()
     scenario = scenarios.get(args.scenario)
     if args.controller:
         scenario = replace(scenario, controller=args.controller)
-    system = scenario.system(overrides)
-    try:
-        record_every = int(args.record_every)
-    except ValueError:
-        raise ParameterError(f"--record-every must be an integer >= 1, got {args.record_every!r}") from None
-    if record_every < 1:
-        raise ParameterError(f"--record-every must be an integer >= 1, got {args.record_every!r}")
+    system = scenario.system(_overrides(args.set))
+    record_every = _record_every(args.record_every)
     stop, step = _number("--stop", args.stop), _number("--step", args.step)
-    try:
-        if args.engine == "container":
-            from .container import simulate_container
-            frame = simulate_container(system, stop, step, output_interval=step * record_every,
-                                       fmi_version=int(args.fmi), master=args.master)
-        else:
-            frame = simulate(system, stop=stop, step=step, fmi_version=int(args.fmi), master=args.master,
-                             record_every=record_every)
-    except DivergenceError as exc:
-        write_csv(exc.result, args.out)
-        raise
-    write_csv(frame, args.out)
-    print(f"{args.scenario}: {len(frame)} rows, t = {frame.index[0]:g} .. {frame.index[-1]:g} s -> {args.out}")
+    fmi, master = int(args.fmi), args.master
+    out = check_output_file(args.out)
+    if args.engine == "container":
+        from .container import simulate_container
+        from .results import write_frame
+
+        check_file_run(system, out, stop, step, fmi, master, record_every)
+        frame = simulate_container(system, stop, step, output_interval=step * record_every, fmi_version=fmi, master=master)
+        write_frame(frame, out)
+        rows = len(frame)
+    else:
+        rows = simulate_to_file(system, out, stop, step, fmi_version=fmi, master=master, record_every=record_every)
+    print(f"{args.scenario}: {rows} rows, t = 0 .. {stop:g} s -> {out}")
     return EXIT_OK
 
 
@@ -205,8 +217,10 @@ def _add_report(sub):
 
 
 def _run_report(args):
+    from .paths import check_output_file
     from .report import write_report
 
+    check_output_file(args.out)
     out, claims = write_report(args.out, quick=args.quick, progress=not args.no_progress,
                                command="psmc " + " ".join(sys.argv[1:]) if sys.argv[1:] else "psmc report")
     for c in claims:
@@ -237,11 +251,14 @@ def _add_export(sub):
 
 def _run_export(args):
     from .export import export_scenario
+    from .paths import check_output_folder
 
-    paths = export_scenario(args.scenario, args.out, fmi_version=int(args.fmi),
-                            step=_number("--step", args.step),
-                            stop=None if args.stop is None else _number("--stop", args.stop),
-                            crosscheck_stop=_number("--crosscheck-stop", args.crosscheck_stop))
+    step = _number("--step", args.step)
+    stop = None if args.stop is None else _number("--stop", args.stop)
+    crosscheck_stop = _number("--crosscheck-stop", args.crosscheck_stop)
+    check_output_folder(args.out)
+    paths = export_scenario(args.scenario, args.out, fmi_version=int(args.fmi), step=step, stop=stop,
+                            crosscheck_stop=crosscheck_stop)
     print(paths["ssp"])
     print(paths["container"])
     for folder in paths["crosscheck"].values():
@@ -261,17 +278,57 @@ def build_parser():
     return parser
 
 
+def _one_line(text):
+    first, _, rest = str(text).strip().partition("\n")
+    return first + (" (PSMC_DEBUG=1 shows the rest)" if rest.strip() else "")
+
+
+def _stopped(kind, exc):
+    kept = f"; {exc.rows} rows computed so far are in {exc.path}" if getattr(exc, "path", None) else ""
+    print(f"psmc: {kind}: {_one_line(exc)}{kept}", file=sys.stderr)
+
+
+def _sigterm_as_interrupt():
+    """SIGTERM stops a run like Ctrl-C (the rows so far are kept); returns the old handler."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        return None
+
+
 def main(argv=None):
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """The one guard: a known error is one line and its exit code; anything else is one line
+    ``internal error: ...`` and exit 1 (PSMC_DEBUG=1 shows the traceback)."""
+    args = build_parser().parse_args(argv)
+    previous = _sigterm_as_interrupt()
     try:
         return args.func(args)
+    except RunInterrupted as exc:
+        _stopped("interrupted", exc)
+        return EXIT_INTERRUPTED
     except DivergenceError as exc:
-        print(f"psmc: diverged: {exc}", file=sys.stderr)
+        _stopped("diverged", exc)
         return EXIT_DIVERGED
     except PsmcError as exc:
-        print(f"psmc: error: {exc}", file=sys.stderr)
+        print(f"psmc: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("psmc: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:
+        if os.environ.get("PSMC_DEBUG") == "1":
+            raise
+        if isinstance(exc, OSError):
+            print(f"psmc: error: {exc.strerror or exc}{f': {exc.filename}' if exc.filename else ''}", file=sys.stderr)
+            return EXIT_FAILED
+        print(f"psmc: internal error: {type(exc).__name__}: {_one_line(exc)} "
+              "(set PSMC_DEBUG=1 to see the traceback)", file=sys.stderr)
+        return EXIT_FAILED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

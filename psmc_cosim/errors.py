@@ -16,11 +16,12 @@ class BuildError(PsmcError):
     """The C compiler failed or is missing."""
 
 
-class DivergenceError(PsmcError):
-    """A co-simulation stopped because a signal became non-finite or left its limit.
+class RunStopped(PsmcError):
+    """A co-simulation that ended before its stop time.
 
-    ``time`` is the communication point at which it was detected, ``where`` names the
-    signal, and ``result`` holds the DataFrame of what ran up to that point.
+    ``time`` is the communication point at which it stopped, ``where`` says why, and
+    ``result`` holds the DataFrame of what ran up to that point (None when the rows went to
+    a file, which then holds them).
     """
 
     def __init__(self, message, time, where, result=None):
@@ -28,6 +29,14 @@ class DivergenceError(PsmcError):
         self.time = time
         self.where = where
         self.result = result
+
+
+class DivergenceError(RunStopped):
+    """A recorded value became non-finite, |plant.q| left its limit, or a doStep failed."""
+
+
+class RunInterrupted(RunStopped):
+    """KeyboardInterrupt (Ctrl-C) or SIGTERM stopped the run."""
 
 
 def check_number(name, value, *, minimum=None, strict=True):

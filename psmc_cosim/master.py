@@ -27,16 +27,18 @@ from functools import cache
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.fmi3 import FMU3Slave
 
 from .build import ensure_fmu
-from .errors import DivergenceError, ParameterError, PsmcError, check_number
+from .errors import DivergenceError, ParameterError, PsmcError, RunInterrupted, RunStopped, check_number
+from .results import FrameSink, bytes_per_row, open_sink
 
 MASTERS = ("gauss-seidel", "jacobi")
+MAX_STEPS = 10**9        # communication steps of one run (about an hour of the master at 4 us a step)
+CHUNK_ROWS = 4096        # rows handed to a file sink at a time
 
 
 class FMUError(PsmcError):
@@ -226,15 +228,8 @@ def _open_ports(system, fmi_version, fmu_dir, start):
     return ports, row
 
 
-def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_every=1, q_limit=1e3,
-             start=0.0, fmu_dir=None):
-    """Co-simulate ``system`` from ``start`` to ``stop`` with communication step ``step``.
-
-    Returns a DataFrame indexed by time, one column ``instance.output`` per output of
-    every instance, one row every ``record_every`` steps (and the last one). Raises
-    DivergenceError (with the DataFrame of what ran) when a recorded value becomes
-    non-finite or |plant.q| exceeds ``q_limit``.
-    """
+def _check_run(stop, step, start, fmi_version, master, record_every):
+    """The run's arguments checked; returns (stop, step, start, number of steps)."""
     step = check_number("step", step, minimum=0.0)
     stop, start = check_number("stop", stop), check_number("start", start)
     if stop <= start:
@@ -243,15 +238,98 @@ def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_ev
         raise ParameterError(f"fmi version must be 2 or 3, got {fmi_version!r}")
     if master not in MASTERS:
         raise ParameterError(f"master must be one of {', '.join(MASTERS)}, got {master!r}")
-    if not (isinstance(record_every, int) and record_every >= 1):
+    if isinstance(record_every, bool) or not (isinstance(record_every, int) and record_every >= 1):
         raise ParameterError(f"record_every must be an integer >= 1, got {record_every!r}")
-    n = int(round((stop - start) / step))
+    steps = (stop - start) / step
+    if steps > MAX_STEPS:
+        raise ParameterError(f"(stop - start) / step = {steps:.3g} steps, more than the limit {MAX_STEPS:.0e}: "
+                             f"lower stop (--stop) or raise step (--step)")
+    n = int(round(steps))
     if n < 1 or abs(start + n * step - stop) > 1e-9 * max(1.0, abs(stop)):
         raise ParameterError(f"stop - start = {stop - start} must be a whole number (>= 1) of steps {step}")
+    return stop, step, start, n
 
+
+def recorded_rows(n, record_every):
+    """Rows a run of ``n`` steps records: every ``record_every``-th point and the last one."""
+    return n // record_every + 1 + (1 if n % record_every else 0)
+
+
+def check_recording(n_bytes, available, where):
+    """Raise ParameterError when a recording of ``n_bytes`` cannot fit in ``available`` bytes."""
+    if n_bytes > available:
+        raise ParameterError(f"the recording needs about {n_bytes / 1e9:.3g} GB, more than the {available / 1e9:.3g} GB "
+                             f"{where}: lower stop (--stop), or raise step (--step) or record_every (--record-every)")
+
+
+def available_memory():
+    """Bytes of memory available to a new allocation (MemAvailable), or None if unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            return next(int(line.split()[1]) * 1024 for line in f if line.startswith("MemAvailable:"))
+    except (OSError, StopIteration, ValueError):
+        return None
+
+
+def _columns(system):
+    return [f"{inst}.{v.name}" for inst in system.instances for v in system.component(inst).of("output")]
+
+
+def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_every=1, q_limit=1e3,
+             start=0.0, fmu_dir=None):
+    """Co-simulate ``system`` from ``start`` to ``stop`` with communication step ``step``.
+
+    Returns a DataFrame indexed by time, one column ``instance.output`` per output of
+    every instance, one row every ``record_every`` steps (and the last one). Raises
+    DivergenceError (with the DataFrame of what ran) when a recorded value becomes
+    non-finite or |plant.q| exceeds ``q_limit``, and RunInterrupted (with the same) on
+    KeyboardInterrupt. A recording that cannot fit in memory is refused before the run.
+    """
+    stop, step, start, n = _check_run(stop, step, start, fmi_version, master, record_every)
+    rows = recorded_rows(n, record_every)
+    memory = available_memory()
+    if memory is not None:
+        check_recording(2 * rows * (len(_columns(system)) + 1) * 8, memory, "of memory available")
+    sink = FrameSink(_columns(system))
+    _simulate_into(sink, system, start, step, n, fmi_version, master, record_every, q_limit, fmu_dir, cap=rows)
+    return sink.result()
+
+
+def check_file_run(system, path, stop, step, fmi_version=3, master="gauss-seidel", record_every=1, start=0.0):
+    """Check a run whose rows go to ``path`` before it starts: the arguments, and that the
+    recording fits in the free space of the file's folder. Returns (stop, step, start, steps)."""
+    stop, step, start, n = _check_run(stop, step, start, fmi_version, master, record_every)
+    folder = next(p for p in Path(path).resolve().parents if p.exists())
+    size = recorded_rows(n, record_every) * bytes_per_row(path, len(_columns(system)))
+    check_recording(size, shutil.disk_usage(folder).free, f"free in {folder}")
+    return stop, step, start, n
+
+
+def simulate_to_file(system, path, stop, step, fmi_version=3, master="gauss-seidel", record_every=1,
+                     q_limit=1e3, start=0.0, fmu_dir=None):
+    """Like `simulate`, but the rows stream to ``path`` (CSV, or Parquet when the name ends
+    in ``.parquet``) while the run goes, in chunks of CHUNK_ROWS: memory does not grow with
+    the run. On divergence or interruption the file holds every row computed so far.
+    Returns the number of rows written. The folder's free space is checked first."""
+    stop, step, start, n = check_file_run(system, path, stop, step, fmi_version, master, record_every, start)
+    rows, columns = recorded_rows(n, record_every), _columns(system)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    sink = open_sink(path, columns)
+    try:
+        _simulate_into(sink, system, start, step, n, fmi_version, master, record_every, q_limit, fmu_dir,
+                       cap=min(rows, CHUNK_ROWS))
+    except RunStopped as exc:
+        exc.rows, exc.path = sink.rows, path
+        raise
+    finally:
+        sink.close()
+    return sink.rows
+
+
+def _simulate_into(sink, system, start, step, n, fmi_version, master, record_every, q_limit, fmu_dir, cap):
     ports, row = _open_ports(system, fmi_version, fmu_dir, start)
     try:
-        return _run(ports, row, system, start, step, n, master, record_every, q_limit)
+        _run(ports, row, system, start, step, n, master, record_every, q_limit, sink, cap)
     finally:
         for port in ports:
             port.slave.free()
@@ -305,43 +383,48 @@ def _compile_loop(record_ops, plain_ops, steps):
     plain_calls = " | ".join(call(op) for op in plain_ops)
     step_calls = " | ".join(call(op) for op in steps)
     src = f"""
-def loop(n, start, step, record_every, rec, times, row, row_view, t_c, q_col, q_limit, {", ".join(f"{k}={k}" for k in env)}):
-    r = 0
-    for k in range(n + 1):
-        t = start + k * step
-        if k % record_every == 0 or k == n:
-            if ({rec_calls}) > 1:
-                return r, t, "exchange"
-            rec[r] = row_view
-            times[r] = t
-            r += 1
-        elif ({plain_calls}) > 1:
-            return r, t, "exchange"
-        if q_col >= 0 and not (-q_limit <= row[q_col] <= q_limit):
-            return r, t, "limit"
-        if k == n:
-            return r, t, None
-        t_c.value = t
-        if ({step_calls}) > 1:
-            return r, t, "step"
+def loop(k0, cap, n, start, step, record_every, rec, times, row, row_view, t_c, q_col, q_limit,
+         {", ".join(f"{k}={k}" for k in env)}):
+    r, k = 0, k0
+    try:
+        for k in range(k0, n + 1):
+            t = start + k * step
+            if k % record_every == 0 or k == n:
+                if r == cap:
+                    return r, k, t, "full"
+                if ({rec_calls}) > 1:
+                    return r, k, t, "exchange"
+                rec[r] = row_view
+                times[r] = t
+                r += 1
+            elif ({plain_calls}) > 1:
+                return r, k, t, "exchange"
+            if q_col >= 0 and not (-q_limit <= row[q_col] <= q_limit):
+                return r, k, t, "limit"
+            if k == n:
+                return r, k, t, None
+            t_c.value = t
+            if ({step_calls}) > 1:
+                return r, k, t, "step"
+    except KeyboardInterrupt:
+        return r, k, start + k * step, "interrupted"
 """
     namespace = dict(env)
     exec(compile(src, "<psmc master loop>", "exec"), namespace)
     return namespace["loop"]
 
 
-def _run(ports, row, system, start, step, n, master, record_every, q_limit):
+def _run(ports, row, system, start, step, n, master, record_every, q_limit, sink, cap):
+    """Step the loop, handing every ``cap`` recorded rows to ``sink``; raise on failure."""
     fmi2 = ports[0].slave.version == 2
     for p in ports:
         p.c = ctypes.c_void_p(p.slave.fmu.component)
     # the row is in layout order; the result's columns are in the System's order
     by_offset = sorted(ports, key=lambda p: p.offset)
     layout_columns = [f"{p.name}.{v.name}" for p in by_offset for v in system.component(p.name).of("output")]
-    columns = [f"{p.name}.{v.name}" for p in ports for v in system.component(p.name).of("output")]
+    columns = _columns(system)
     perm = np.array([layout_columns.index(c) for c in columns])
-    n_rows = n // record_every + 1 + (1 if n % record_every else 0)
-    rec = np.empty((n_rows, len(columns)))
-    times = np.empty(n_rows)
+    rec, times = np.empty((cap, len(columns))), np.empty(cap)
     q_col = layout_columns.index("plant.q") if "plant.q" in layout_columns else -1
 
     t_c, h_c = ctypes.c_double(start), ctypes.c_double(step)
@@ -351,27 +434,36 @@ def _run(ports, row, system, start, step, n, master, record_every, q_limit):
     steps = [(p.slave.raw("fmi2DoStep" if fmi2 else "fmi3DoStep"), (p.c, t_c, h_c, 1, *extra), p) for p in ports]
     loop = _compile_loop(_exchange_ops(ports, master, fmi2, recording=True),
                          _exchange_ops(ports, master, fmi2, recording=False), steps)
-    r, t, failure = loop(n, start, step, record_every, rec, times, row, np.frombuffer(row, dtype=np.float64),
-                         t_c, q_col, q_limit)
-    rec = rec[:r, perm]  # what ran, in the System's column order
-    if failure is not None:
-        detail = "; ".join(f"{p.name}: {p.slave.messages[-1]}" for p in ports if p.slave.messages)
-        if failure == "limit":
-            q = row[q_col]
-            _diverged(rec, times, r, columns, t, f"plant.q = {q:.6g} left [-{q_limit:g}, {q_limit:g}]")
-        if failure == "step":
-            _diverged(rec, times, r, columns, t, f"doStep failed: {detail or 'no message from the FMUs'}")
-        raise FMUError(f"an FMI call failed at t = {t:.6g}: {detail or 'no message from the FMUs'}")
-    if not np.isfinite(rec[:r]).all():
-        bad = np.argwhere(~np.isfinite(rec[:r]))[0]
-        _diverged(rec, times, bad[0], columns, times[bad[0]], f"{columns[bad[1]]} became non-finite")
-    return _frame(rec, times, r, columns)
+    row_view, k, status = np.frombuffer(row, dtype=np.float64), 0, "full"
+    while status == "full":
+        r, k, t, status = loop(k, cap, n, start, step, record_every, rec, times, row, row_view, t_c, q_col, q_limit)
+        _flush(sink, rec[:r, perm], times[:r], columns)
+    if status is not None:
+        _fail(status, sink, ports, t, row[q_col] if q_col >= 0 else None, q_limit)
 
 
-def _frame(rec, times, rows, columns):
-    return pd.DataFrame(rec[:rows], index=pd.Index(times[:rows], name="time"), columns=columns)
+def _flush(sink, chunk, times, columns):
+    """Hand the rows to the sink up to the first non-finite one, which ends the run."""
+    finite = np.isfinite(chunk).all(axis=1)
+    if finite.all():
+        sink.write(times, chunk)
+        return
+    bad = int(np.argmin(finite))
+    sink.write(times[:bad], chunk[:bad])
+    column = columns[int(np.argmin(np.isfinite(chunk[bad])))]
+    _diverged(sink, times[bad], f"{column} became non-finite")
 
 
-def _diverged(rec, times, rows, columns, t, where):
-    raise DivergenceError(f"run diverged at t = {t:.6g} s: {where}", time=t, where=where,
-                          result=_frame(rec, times, rows, columns))
+def _fail(status, sink, ports, t, q, q_limit):
+    detail = "; ".join(f"{p.name}: {p.slave.messages[-1]}" for p in ports if p.slave.messages)
+    if status == "interrupted":
+        raise RunInterrupted(f"interrupted at t = {t:.6g} s", time=t, where="interrupt", result=sink.result())
+    if status == "limit":
+        _diverged(sink, t, f"plant.q = {q:.6g} left [-{q_limit:g}, {q_limit:g}]")
+    if status == "step":
+        _diverged(sink, t, f"doStep failed: {detail or 'no message from the FMUs'}")
+    raise FMUError(f"an FMI call failed at t = {t:.6g}: {detail or 'no message from the FMUs'}")
+
+
+def _diverged(sink, t, where):
+    raise DivergenceError(f"run diverged at t = {t:.6g} s: {where}", time=t, where=where, result=sink.result())

@@ -1,17 +1,121 @@
-"""Results on disk: CSV in the FMI cross-check style (``time`` first, quoted names)."""
+"""Results: CSV in the FMI cross-check style (``time`` first, quoted names) or Parquet,
+written in chunks while a run goes, or collected into a DataFrame.
+
+A sink takes chunks of rows (``write(times, rows)``) and is closed once; whatever was
+written before a divergence or an interruption is a valid file.
+"""
 from __future__ import annotations
 
 import csv
+import io
 
+import numpy as np
 import pandas as pd
 
-
-def write_csv(frame: pd.DataFrame, path):
-    """Write ``frame`` (index time) with a quoted header and full double precision."""
-    with open(path, "w", newline="") as f:
-        csv.writer(f, quoting=csv.QUOTE_ALL).writerow(["time", *frame.columns])
-        frame.to_csv(f, header=False, index=True, float_format="%.17g")
+CSV_BYTES_PER_VALUE = 24  # "%.17g" and a comma, at most
+PARQUET_BYTES_PER_VALUE = 8
 
 
-def read_csv(path) -> pd.DataFrame:
+class CsvSink:
+    """CSV with a quoted header and full double precision; each chunk is formatted first
+    and written with one call, so an interruption never leaves half a line."""
+
+    def __init__(self, path, columns):
+        self.path, self.rows = path, 0
+        self._file = open(path, "w", newline="")
+        csv.writer(self._file, quoting=csv.QUOTE_ALL).writerow(["time", *columns])
+        self._file.flush()
+
+    def write(self, times, rows):
+        if len(times):
+            text = io.StringIO()
+            np.savetxt(text, np.column_stack([times, rows]), fmt="%.17g", delimiter=",")
+            self._file.write(text.getvalue())
+            self._file.flush()
+            self.rows += len(times)
+
+    def close(self):
+        self._file.close()
+
+    def result(self):
+        return None
+
+
+class ParquetSink:
+    """Parquet (one row group per chunk; the footer is written on close)."""
+
+    def __init__(self, path, columns):
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        self.path, self.rows, self._pa = path, 0, pa
+        self._names = ["time", *columns]
+        self._writer = pq.ParquetWriter(path, pa.schema([(c, pa.float64()) for c in self._names]))
+
+    def write(self, times, rows):
+        if len(times):
+            arrays = [self._pa.array(np.ascontiguousarray(times))]
+            arrays += [self._pa.array(np.ascontiguousarray(rows[:, j])) for j in range(rows.shape[1])]
+            self._writer.write_table(self._pa.Table.from_arrays(arrays, names=self._names))
+            self.rows += len(times)
+
+    def close(self):
+        self._writer.close()
+
+    def result(self):
+        return None
+
+
+class FrameSink:
+    """Collects the chunks; ``result()`` is the DataFrame indexed by time. The rows are kept
+    as given (the master hands over a fresh array per chunk), the times are copied."""
+
+    def __init__(self, columns):
+        self.columns, self.rows, self._chunks = list(columns), 0, []
+
+    def write(self, times, rows):
+        self._chunks.append((np.array(times), rows))
+        self.rows += len(times)
+
+    def close(self):
+        pass
+
+    def result(self):
+        if len(self._chunks) == 1:
+            times, rows = self._chunks[0]
+        elif self._chunks:
+            times, rows = (np.concatenate(part) for part in zip(*self._chunks))
+        else:
+            times, rows = np.empty(0), np.empty((0, len(self.columns)))
+        return pd.DataFrame(rows, index=pd.Index(times, name="time"), columns=self.columns, copy=False)
+
+
+def is_parquet(path):
+    return str(path).lower().endswith(".parquet")
+
+
+def open_sink(path, columns):
+    """A file sink for ``path``: Parquet when the name ends in ``.parquet``, else CSV."""
+    return ParquetSink(path, columns) if is_parquet(path) else CsvSink(path, columns)
+
+
+def bytes_per_row(path, n_columns):
+    """An upper estimate of the bytes one row of ``n_columns`` outputs (and time) takes on disk."""
+    per_value = PARQUET_BYTES_PER_VALUE if is_parquet(path) else CSV_BYTES_PER_VALUE
+    return per_value * (n_columns + 1)
+
+
+def write_frame(frame: pd.DataFrame, path):
+    """Write ``frame`` (index time) as CSV (or Parquet, by the name), in the sinks' format."""
+    sink = open_sink(path, frame.columns)
+    try:
+        sink.write(frame.index.to_numpy(dtype=float), frame.to_numpy(dtype=float))
+    finally:
+        sink.close()
+
+
+def read_result(path) -> pd.DataFrame:
+    """A result file (CSV or Parquet, by the name) as a DataFrame indexed by time."""
+    if is_parquet(path):
+        return pd.read_parquet(path).set_index("time")
     return pd.read_csv(path, index_col="time")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from psmc_cosim.cli import main
-from psmc_cosim.results import read_csv
+from psmc_cosim.results import read_result
 
 
 @pytest.fixture(autouse=True)
@@ -30,7 +30,7 @@ def test_simulate_writes_cross_check_csv(tmp_path):
         header = f.readline().strip()
     assert header.startswith('"time","reference.q_d"')
     assert next(csv.reader([header])) [0] == "time"
-    df = read_csv(out)
+    df = read_result(out)
     assert len(df) == 1001 and df.index[-1] == pytest.approx(0.01)
     assert "controller.u" in df and "plant.q" in df
 
@@ -39,7 +39,7 @@ def test_set_changes_the_run(tmp_path):
     a, b = tmp_path / "a.csv", tmp_path / "b.csv"
     main(["simulate", "sine", "--step", "1e-5", "--stop", "0.01", "--out", str(a)])
     main(["simulate", "sine", "--step", "1e-5", "--stop", "0.01", "--set", "controller.k=1", "--out", str(b)])
-    assert not np.allclose(read_csv(a)["controller.p"], read_csv(b)["controller.p"])
+    assert not np.allclose(read_result(a)["controller.p"], read_result(b)["controller.p"])
 
 
 def test_literal_surface_exits_3_and_keeps_what_ran(tmp_path, capsys):
@@ -49,7 +49,7 @@ def test_literal_surface_exits_3_and_keeps_what_ran(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 3
     assert "diverged at t =" in err and err.count("\n") == 1
-    df = read_csv(out)
+    df = read_result(out)
     assert 0.1 < df.index[-1] < 2.0
 
 
@@ -87,7 +87,7 @@ def test_console_script_runs(tmp_path, fmu_dir):
     proc = subprocess.run(["psmc", "simulate", "gap", "--step", "1e-4", "--stop", "0.01", "--out", str(out)],
                           capture_output=True, text=True, env=os.environ | {"PSMC_BUILD_DIR": str(fmu_dir)})
     assert proc.returncode == 0, proc.stderr
-    assert read_csv(out).shape[0] == 101
+    assert read_result(out).shape[0] == 101
 
 
 def test_container_engine_writes_the_same_rows(tmp_path):
@@ -95,7 +95,7 @@ def test_container_engine_writes_the_same_rows(tmp_path):
     common = ["simulate", "sine", "--step", "1e-5", "--stop", "0.01", "--record-every", "10"]
     assert main(common + ["--out", str(a)]) == 0
     assert main(common + ["--engine", "container", "--out", str(b)]) == 0
-    ma, mb = read_csv(a), read_csv(b)
+    ma, mb = read_result(a), read_result(b)
     assert list(ma.columns) == list(mb.columns) and len(ma) == len(mb) == 101
     np.testing.assert_allclose(mb.to_numpy(), ma.to_numpy(), rtol=1e-12, atol=0)
 
