@@ -6,6 +6,7 @@ diverged, 130 interrupted (Ctrl-C or SIGTERM). Every error is one line on stderr
 import argparse
 import math
 import os
+import re
 import signal
 import sys
 
@@ -15,7 +16,13 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2,
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse exits with 2 on bad usage already; keep its message to one line."""
+    """argparse exits with 2 on bad usage already; keep its message to one line. Values such
+    as -1e4, -inf or -nan are values, not options, so that they reach the range checks
+    (argparse itself only knows -1 and -.5 as negative numbers)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-(?:\d|\.\d|inf|nan)", re.IGNORECASE)
 
     def error(self, message):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
@@ -125,7 +132,7 @@ def _run_simulate(args):
         scenario = replace(scenario, controller=args.controller)
     system = scenario.system(_overrides(args.set))
     record_every = _record_every(args.record_every)
-    stop, step = _number("--stop", args.stop), _number("--step", args.step)
+    stop, step = _number("--stop", args.stop, 0.0), _number("--step", args.step, 0.0)
     fmi, master = int(args.fmi), args.master
     out = check_output_file(args.out)
     if args.engine == "container":
@@ -144,17 +151,12 @@ def _run_simulate(args):
 
 # ---------------------------------------------------------------- check (issue 3)
 def _add_check(sub):
-    import re
-
     p = sub.add_parser(
         "check", help="stability and bound analysis of the sliding surface",
         description="Stability of the error dynamics (11), dE/dt = M E + [0, gamma], "
                     "M = [[0, 1], [-c1, -c2]], and the bounds the theory promises, with "
                     "python-control. Exit 0: M is Hurwitz and every checked condition holds; "
                     "1: it is not or one fails; 2: bad input.")
-    # Let values such as -1e4, -inf or -nan reach the validation in _run_check instead of
-    # being taken for options (argparse itself only knows -1 and -.5 as negative numbers).
-    p._negative_number_matcher = re.compile(r"^-(?:\d|\.\d|inf|nan)", re.IGNORECASE)
     p.add_argument("--c1", required=True, metavar="X", help="surface gain c1 [1/s^2]")
     p.add_argument("--c2", required=True, metavar="Y", help="surface gain c2 [1/s]")
     p.add_argument("--kappa", metavar="K",
@@ -253,9 +255,9 @@ def _run_export(args):
     from .export import export_scenario
     from .paths import check_output_folder
 
-    step = _number("--step", args.step)
-    stop = None if args.stop is None else _number("--stop", args.stop)
-    crosscheck_stop = _number("--crosscheck-stop", args.crosscheck_stop)
+    step = _number("--step", args.step, 0.0)
+    stop = None if args.stop is None else _number("--stop", args.stop, 0.0)
+    crosscheck_stop = _number("--crosscheck-stop", args.crosscheck_stop, 0.0)
     check_output_folder(args.out)
     paths = export_scenario(args.scenario, args.out, fmi_version=int(args.fmi), step=step, stop=stop,
                             crosscheck_stop=crosscheck_stop)

@@ -434,10 +434,13 @@ def _run(ports, row, system, start, step, n, master, record_every, q_limit, sink
     steps = [(p.slave.raw("fmi2DoStep" if fmi2 else "fmi3DoStep"), (p.c, t_c, h_c, 1, *extra), p) for p in ports]
     loop = _compile_loop(_exchange_ops(ports, master, fmi2, recording=True),
                          _exchange_ops(ports, master, fmi2, recording=False), steps)
-    row_view, k, status = np.frombuffer(row, dtype=np.float64), 0, "full"
-    while status == "full":
-        r, k, t, status = loop(k, cap, n, start, step, record_every, rec, times, row, row_view, t_c, q_col, q_limit)
-        _flush(sink, rec[:r, perm], times[:r], columns)
+    row_view, k, t, status = np.frombuffer(row, dtype=np.float64), 0, start, "full"
+    try:
+        while status == "full":
+            r, k, t, status = loop(k, cap, n, start, step, record_every, rec, times, row, row_view, t_c, q_col, q_limit)
+            _flush(sink, rec[:r, perm], times[:r], columns)
+    except KeyboardInterrupt:  # while a chunk was handed over: the loop itself returns "interrupted"
+        status = "interrupted"
     if status is not None:
         _fail(status, sink, ports, t, row[q_col] if q_col >= 0 else None, q_limit)
 

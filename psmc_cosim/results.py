@@ -6,11 +6,29 @@ written before a divergence or an interruption is a valid file.
 """
 from __future__ import annotations
 
+import contextlib
 import csv
-import io
+import signal
 
 import numpy as np
 import pandas as pd
+
+_HELD = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """Ctrl-C and SIGTERM wait until a chunk is on disk (and counted): the file never ends
+    in half a row. Where signal masks do not exist (Windows) this does nothing."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
 
 CSV_BYTES_PER_VALUE = 24  # "%.17g" and a comma, at most
 PARQUET_BYTES_PER_VALUE = 8
@@ -22,17 +40,19 @@ class CsvSink:
 
     def __init__(self, path, columns):
         self.path, self.rows = path, 0
+        self._line = ",".join(["%.17g"] * (len(columns) + 1)) + "\n"
         self._file = open(path, "w", newline="")
         csv.writer(self._file, quoting=csv.QUOTE_ALL).writerow(["time", *columns])
         self._file.flush()
 
     def write(self, times, rows):
         if len(times):
-            text = io.StringIO()
-            np.savetxt(text, np.column_stack([times, rows]), fmt="%.17g", delimiter=",")
-            self._file.write(text.getvalue())
-            self._file.flush()
-            self.rows += len(times)
+            # one %-format over the whole chunk (np.savetxt leaves its buffers in reference cycles)
+            text = (self._line * len(times)) % tuple(np.column_stack([times, rows]).ravel().tolist())
+            with _signals_held():
+                self._file.write(text)
+                self._file.flush()
+                self.rows += len(times)
 
     def close(self):
         self._file.close()
@@ -56,8 +76,10 @@ class ParquetSink:
         if len(times):
             arrays = [self._pa.array(np.ascontiguousarray(times))]
             arrays += [self._pa.array(np.ascontiguousarray(rows[:, j])) for j in range(rows.shape[1])]
-            self._writer.write_table(self._pa.Table.from_arrays(arrays, names=self._names))
-            self.rows += len(times)
+            table = self._pa.Table.from_arrays(arrays, names=self._names)
+            with _signals_held():
+                self._writer.write_table(table)
+                self.rows += len(times)
 
     def close(self):
         self._writer.close()
@@ -118,4 +140,4 @@ def read_result(path) -> pd.DataFrame:
     """A result file (CSV or Parquet, by the name) as a DataFrame indexed by time."""
     if is_parquet(path):
         return pd.read_parquet(path).set_index("time")
-    return pd.read_csv(path, index_col="time")
+    return pd.read_csv(path, index_col="time", dtype=np.float64)

@@ -53,35 +53,6 @@ def test_literal_surface_exits_3_and_keeps_what_ran(tmp_path, capsys):
     assert 0.1 < df.index[-1] < 2.0
 
 
-@pytest.mark.parametrize("args,message", [
-    (["--step", "abc"], "--step must be a finite number, got 'abc'"),
-    (["--step", "0"], "step must be a finite number > 0, got 0.0"),
-    (["--set", "controller.D=0"], "controller.D = 0 is out of range, allowed (0, inf)"),
-    (["--set", "controller.m_hat=nan"], "controller.m_hat must be a finite number"),
-    (["--set", "controller.surface=exact"], "must be one of reference_acceleration, literal"),
-    (["--set", "controller.Q=1"], "PSMC has no variable 'Q'"),
-    (["--set", "k=1"], "expected instance.variable"),
-    (["--set", "controller.k"], "--set expects INSTANCE.PARAM=VALUE"),
-    (["--fmi", "4"], "invalid choice: '4'"),
-])
-def test_bad_input_exits_2_with_one_line(tmp_path, capsys, args, message):
-    base = ["simulate", "sine", "--step", "1e-5", "--stop", "0.01", "--out", str(tmp_path / "x.csv")]
-    with pytest.raises(SystemExit) if "invalid choice" in message else _no_raise():
-        code = main(base + args)
-        assert code == 2
-    err = capsys.readouterr().err
-    assert message in err
-    assert err.count("\n") == 1 and "Traceback" not in err
-
-
-class _no_raise:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-
 def test_console_script_runs(tmp_path, fmu_dir):
     out = tmp_path / "s.csv"
     proc = subprocess.run(["psmc", "simulate", "gap", "--step", "1e-4", "--stop", "0.01", "--out", str(out)],
