@@ -8,6 +8,7 @@ import os
 import site
 import subprocess
 import sys
+import tarfile
 import zipfile
 from pathlib import Path
 
@@ -107,3 +108,16 @@ def test_export_from_an_empty_folder(venv, tmp_path):
     _run(["psmc", "export", "sine", "--out", "exp", "--crosscheck-stop", "0.001"], cwd=tmp_path, env=env)
     assert zipfile.is_zipfile(tmp_path / "exp" / "sine.ssp")
     assert zipfile.is_zipfile(tmp_path / "exp" / "sine_container.fmu")
+
+
+def test_sdist_carries_the_sources_and_builds_the_same_wheel(tmp_path, wheel):
+    _run([sys.executable, "-m", "hatchling", "build", "-t", "sdist", "-d", tmp_path], cwd=ROOT)
+    (sdist,) = tmp_path.glob("psmc_cosim-*.tar.gz")
+    with tarfile.open(sdist) as tf:
+        names = {n.split("/", 1)[1] for n in tf.getnames() if "/" in n}
+    assert {"LICENSE", "README.md", "pyproject.toml", "psmc_cosim/templates/fmi3.xml.j2"} <= names
+    assert {f"fmus/{name}/component.toml" for name in COMPONENTS} <= names
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", tmp_path, sdist],
+         cwd=tmp_path)
+    (rebuilt,) = tmp_path.glob("psmc_cosim-*.whl")
+    assert sorted(zipfile.ZipFile(rebuilt).namelist()) == sorted(zipfile.ZipFile(wheel).namelist())
