@@ -1,0 +1,135 @@
+"""Plant specs: safe parsing, derived partials, clear errors naming the file and the key."""
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from psmc_cosim.plants import expressions, spec
+from psmc_cosim.plants.expressions import ExpressionError
+
+EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples" / "plants").glob("*.toml"))
+
+
+def test_every_example_is_there():
+    assert {p.stem for p in EXAMPLES} >= {"underwater", "maglev", "duffing"}
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_partials_match_central_differences_on_the_operating_range(path):
+    s = spec.load(path)
+    rng = np.random.default_rng(1)
+    q = rng.uniform(*s.q_range, 1000)
+    qd = rng.uniform(*s.qd_range, 1000)
+    hq, hqd = 1e-5 * np.diff(s.q_range)[0], 1e-5 * np.diff(s.qd_range)[0]
+    values = s.values("model")
+    partials = spec.model_partials(s)
+    for name, expr in (("f", s.f_hat), ("b", s.b_hat)):
+        def at(x1, x2, e=expr):
+            return spec.evaluate(e, values, x1, x2)
+        for var, fd in ((1, (at(q + hq, qd) - at(q - hq, qd)) / (2 * hq)),
+                        (2, (at(q, qd + hqd) - at(q, qd - hqd)) / (2 * hqd))):
+            exact = spec.evaluate(partials[f"d{name}_dx{var}"], values, q, qd)
+            scale = max(np.max(np.abs(exact)), np.max(np.abs(at(q, qd))), 1e-300)
+            np.testing.assert_allclose(fd, exact, rtol=1e-7, atol=1e-7 * scale,
+                                       err_msg=f"{path.stem}: d{name}hat/dx{var}")
+
+
+MALICIOUS = [
+    "__import__('os').system('touch PWNED')",
+    "q.__class__.__bases__[0].__subclasses__()",
+    "(lambda: __import__('os'))()",
+    "eval('1')",
+    "open('/etc/passwd')",
+    "q**10**10",
+    "(q**60)**60",
+    "9**99999",
+    "[c for c in 'ab']",
+    "q if q else 1",
+    "'text'",
+    "sin(q, key=1)",
+]
+
+
+@pytest.mark.parametrize("text", MALICIOUS)
+def test_malicious_expressions_are_refused_before_sympy_sees_them(text, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+
+    def must_not_run(*args):
+        raise AssertionError("the syntax tree reached sympy")
+
+    monkeypatch.setattr(expressions, "_build", must_not_run)
+    with pytest.raises(ExpressionError):
+        expressions.parse(text, {"q": spec.Q})
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_malicious_spec_file_is_refused_and_runs_nothing(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(_duffing_with("plant.f", "__import__('os').system('touch PWNED')"))
+    with pytest.raises(spec.SpecError, match=r"bad\.toml: plant\.f: calling attribute access is not allowed"):
+        spec.load(bad)
+    assert not (tmp_path / "PWNED").exists()
+
+
+def _duffing_with(key, value):
+    """duffing.toml with ``key`` ("table.name") removed, then, unless ``value`` is None, set to
+    ``value`` (TOML text of a table or list, or an expression string) right after the table's header."""
+    table, _, name = key.rpartition(".")
+    current, out = "", []
+    for line in EXAMPLES_BY_NAME["duffing"].read_text().splitlines():
+        header = re.match(r"^\[(.+)\]$", line.strip())
+        current = header.group(1) if header else current
+        if current == table and re.match(rf"^{re.escape(name)}\s*=", line):
+            continue
+        out.append(line)
+        if header and current == table and value is not None:
+            out.append(f"{name} = {value if value.startswith(('{', '[')) else repr_toml(value)}")
+    return "\n".join(out) + "\n"
+
+
+def repr_toml(value):
+    return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+EXAMPLES_BY_NAME = {p.stem: p for p in EXAMPLES}
+
+
+BAD = [
+    ("plant.f", "-delta*qd - alpha*q - beta*q**", "plant.f: syntax error"),
+    ("plant.f", "-delta*qd - x*q", "plant.f: unknown symbol 'x'"),
+    ("plant.f", "-delta*qd - alpha*q - beta*q**3 - m_hat", "plant.f: unknown symbol 'm_hat'"),
+    ("plant.f", "-delta*qd - gamma(q)", "plant.f: function 'gamma' is not allowed"),
+    ("plant.f", "-delta*qd - q.real", "plant.f: attribute access is not allowed"),
+    ("plant.b", None, "plant.b: missing"),
+    ("model.f", "-delta_hat*qd - sin(t)", "model.f: unknown symbol 't'"),
+    ("model.b", "q", "model.b: b̂ reaches 0"),
+    ("model.b", "1/q", "model.b: not finite"),
+    ("parameters.delta", "{ unit = \"1/s\" }", "parameters.delta.value: missing"),
+    ("parameters.delta", "{ value = nan }", "parameters.delta.value: must be a finite number"),
+    ("parameters.delta", "{ value = inf }", "parameters.delta.value: must be a finite number"),
+    ("parameters.delta", "{ value = -1, min = 0 }", "parameters.delta.value: -1 is outside its range"),
+    ("parameters.q0", "{ value = 1 }", "parameters.q0: is not a usable parameter name"),
+    ("model.parameters.lambda", "{ value = 1 }", "model.parameters.lambda: is not a usable parameter name"),
+    ("operating_range.q", "[1, -1]", "operating_range.q: low 1 must be < high -1"),
+    ("operating_range.qd", None, "operating_range.qd: must be [low, high]"),
+]
+
+
+@pytest.mark.parametrize("key,value,message", BAD, ids=[f"{k}={v}"[:40] for k, v, _ in BAD])
+def test_a_bad_spec_names_the_file_the_key_and_the_problem(tmp_path, key, value, message):
+    path = tmp_path / "plant.toml"
+    path.write_text(_duffing_with(key, value))
+    with pytest.raises(spec.SpecError) as err:
+        spec.load(path)
+    text = str(err.value)
+    assert text.startswith(f"{path}: ") and message in text, text
+    assert "\n" not in text
+
+
+def test_toml_syntax_error_names_the_file(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text("name = \n")
+    with pytest.raises(spec.SpecError, match=r"broken\.toml: TOML syntax error"):
+        spec.load(path)
