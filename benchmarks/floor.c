@@ -8,9 +8,9 @@
  * gain k when --k is given, start time 0) and runs the master's Gauss-Seidel loop with the
  * same FMI calls per communication step, in the same order and with the same buffer sizes:
  *
- *   get plant outputs (5); get reference outputs (4);
+ *   get plant outputs (9); get reference outputs (4);
  *   set controller inputs (6), get controller outputs (10);
- *   set plant input u (1), get plant outputs (5);
+ *   set plant input u (1), get plant outputs (9);
  *   doStep reference, controller, plant (t_k -> t_k + h).
  *
  * The exchange runs at t_0 .. t_N and the doSteps at t_0 .. t_{N-1}, as in the master.
@@ -58,9 +58,9 @@ static const char *const INSTANCE[N_FMUS] = {"reference", "controller", "plant"}
 static const fmi3ValueReference OUT_VR[N_FMUS][10] = {
     {8, 9, 10, 11},                           /* reference: q_d qd_d qdd_d qddd_d */
     {20, 21, 22, 23, 24, 25, 26, 27, 28, 29}, /* controller: u p pd f_smc s e1 e2 e3 fhat1 dfhat1_dx2 */
-    {11, 12, 13, 14, 15},                     /* plant: q qd qdd m c */
+    {11, 12, 13, 14, 15, 24, 25, 26, 27},     /* plant: q qd qdd m c q_meas qd_meas f_contact u_applied */
 };
-static const size_t N_OUT[N_FMUS] = {4, 10, 5};
+static const size_t N_OUT[N_FMUS] = {4, 10, 9};
 enum { OUT_P = 1, OUT_S = 4, OUT_E1 = 5 }; /* indices in the controller's OUT_VR */
 static const fmi3ValueReference IN_VR[N_FMUS][6] = {
     {0},
@@ -327,8 +327,8 @@ static void run(int v, long n, double t0) {
         get_outputs(v, PLANT, t);
         get_outputs(v, REF, t);
         for (int j = 0; j < 4; j++) ctrl->in[j] = ref->out[j];
-        ctrl->in[4] = plant->out[0];
-        ctrl->in[5] = plant->out[1];
+        ctrl->in[4] = plant->out[5]; /* the controller reads the measured q, qd */
+        ctrl->in[5] = plant->out[6];
         set_inputs(v, CTRL, t);
         get_outputs(v, CTRL, t);
         if (t >= t0) {

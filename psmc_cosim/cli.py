@@ -96,7 +96,7 @@ def _add_simulate(sub):
     p.add_argument("--engine", choices=("master", "container"), default="master",
                    help="master: the fmpy master loop (default); container: the same FMUs inside one fmpy "
                         "container FMU, run by fmpy.simulate_fmu (fast for long runs with --record-every)")
-    p.add_argument("--out", required=True, help="CSV file (FMI cross-check style)")
+    p.add_argument("--out", required=True, help="result file: CSV (FMI cross-check style), Parquet if it ends in .parquet")
     p.set_defaults(func=_run_simulate)
 
 

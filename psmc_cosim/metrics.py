@@ -104,3 +104,31 @@ def chattering_index(t, x, window=1e-3):
 def lumped_disturbance(qdd, fhat1):
     qdd, fhat1 = _arrays(qdd, fhat1)
     return qdd - fhat1
+
+
+def active_window(t, active):
+    """(first t where ``active``, first t after its last active sample) of a boolean mask
+    over the samples t, e.g. the contact of a run from f_contact < 0; None if never active."""
+    t, active = np.asarray(t, dtype=float), np.asarray(active, dtype=bool)
+    idx = np.nonzero(active)[0]
+    if idx.size == 0:
+        return None
+    last = idx[-1] + 1
+    return float(t[idx[0]]), float(t[last] if last < t.size else np.inf)
+
+
+def fault_recovery(t, q, q_d, t_start, t_end, width, band=0.02):
+    """Recovery after a fault acting on [t_start, t_end): E = the error q - q_d of largest
+    magnitude on that window, then ``overshoot`` and ``settling_time`` with t_j = t_end and
+    the jump dq_d = -E (the reference lies -E from where the fault left the plant).
+    Returns (E [m], OS [%], T_s [s]); OS and T_s are nan when nothing ran after t_end."""
+    t, q, q_d = _arrays(t, q, q_d)
+    during = (t >= t_start) & (t < t_end)
+    if not during.any() or not (t >= t_end).any() or width <= 0:
+        return float("nan"), float("nan"), float("nan")
+    err = (q - q_d)[during]
+    E = float(err[np.argmax(np.abs(err))])
+    if E == 0:
+        return E, float("nan"), float("nan")
+    return (E, overshoot(t, q, q_d, t_end, -E, width),
+            settling_time(t, q, q_d, t_end, -E, width, band))

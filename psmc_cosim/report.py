@@ -26,6 +26,7 @@ from .master import simulate
 
 KEEP = ("reference.q_d", "reference.qd_d", "plant.q", "plant.qd", "plant.qdd", "controller.u", "controller.s", "controller.p",
         "controller.pd", "controller.f_smc", "controller.fhat1", "controller.dfhat1_dx2", "controller.e1")
+FAULT_KEEP = ("plant.q_meas", "plant.qd_meas", "plant.f_contact", "plant.u_applied")  # kept for the fault runs only
 HOLDS, CHANGED, FAILS = "holds", "holds after a stated change", "does not hold"
 
 
@@ -60,16 +61,19 @@ class Section:
     svg: str
     rows: list = field(default_factory=list)   # (quantity, value)
     text: str = ""
+    table: tuple = ()                          # (header, rows): a comparison table, e.g. PSMC vs PID
+    anchor: str = ""                           # the heading's id
 
 
 def run_one(run, quick, fmu_dir):
     stop = run.quick_stop if quick else run.stop
+    keep = KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())
     try:
         df = simulate(run.system(quick), stop=stop, step=run.step, fmu_dir=fmu_dir)
-        return Outcome(run, df[[c for c in KEEP if c in df]])
+        return Outcome(run, df[[c for c in keep if c in df]])
     except DivergenceError as exc:
         df = exc.result
-        return Outcome(run, df[[c for c in KEEP if c in df]], diverged_at=exc.time, message=str(exc))
+        return Outcome(run, df[[c for c in keep if c in df]], diverged_at=exc.time, message=str(exc))
 
 
 def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None):
@@ -385,7 +389,7 @@ def evaluate(res, quick):
                          else "literal did not diverge") + f"; e3 = fhat1 - qdd_d tracks to {_fmt(e_max, 'm')}",
                         CHANGED if lit.diverged_at is not None else HOLDS))
 
-    psmc_runs = [o for o in res.values() if o.run.controller == "PSMC"]
+    psmc_runs = [o for o in res.values() if o.run.controller == "PSMC" and o.run.scenario not in scenarios.FAULTS]
     s_rows = [r for r in (s_bound_rows(o, quick) for o in psmc_runs) if r]
     e_rows = [r for r in (e_bound_row(o, quick) for o in psmc_runs) if r]
     claims.append(Claim("Theorem 1: |s| <= (dfhat1/dx2) ||D|| - k after a long time", "eq. (16)",
@@ -400,7 +404,136 @@ def evaluate(res, quick):
     claims.append(Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
                         "measured sup |e1| (5 time constants after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
                         f"{n_e} of {len(e_rows)} runs within the bound", HOLDS if n_e == len(e_rows) and e_rows else FAILS))
+    if all(r.key in res for r in scenarios.FAULT_RUNS):
+        fault_claim, fault_section = faults(res, quick)
+        claims.append(fault_claim)
+        sections.append(fault_section)
     return claims, sections, s_rows, e_rows
+
+
+# ------------------------------------------------------------------ faults
+FAULT_TITLES = {"actuator_loss": "actuator loss", "contact": "contact with a wall", "sensor_noise": "sensor noise"}
+FAULT_VARIANTS = (("psmc", "PSMC"), ("pid", "PID"), ("psmc_c2_200", "PSMC, c2 = 200"))
+RECOVERY_FORMULA = ("after a fault acting on [t_s, t_f): E = the error q - q_d of largest |.| on [t_s, t_f); "
+                    "overshoot and settling time as for a jump dq_d = -E at t_j = t_f, in the window [t_f, end of run)")
+
+
+def fault_window(o, quick):
+    """(t_s, t_f) of the run's fault: the actuator-loss window from its parameters, the
+    contact from the samples with f_contact < 0; None for sensor noise (always on)."""
+    if o.run.scenario == "actuator_loss":
+        return _param(o.run, quick, "plant.loss_start"), _param(o.run, quick, "plant.loss_end")
+    if o.run.scenario == "contact":
+        return metrics.active_window(o.t, o.col("plant.f_contact") < 0)
+    return None
+
+
+def fault_numbers(o, quick):
+    """The Faults table's numbers of one run (true q, not the measured one)."""
+    t, q, q_d = o.t, o.col("plant.q"), o.col("reference.q_d")
+    out = dict(peak_u=float(np.max(np.abs(o.col("controller.u")))),
+               peak_contact=float(np.max(np.abs(o.col("plant.f_contact")))), diverged_at=o.diverged_at)
+    window = fault_window(o, quick)
+    if window is not None:
+        E, ov, ts = metrics.fault_recovery(t, q, q_d, *window, t[-1] - window[1])
+        recovery = metrics.sup_after(t, o.col("plant.u_applied"), window[1])
+        out |= dict(window=window, error=E, overshoot=ov, settling=ts, width=t[-1] - window[1], recovery_force=recovery,
+                    force=out["peak_contact"] if o.run.scenario == "contact" else recovery)
+    else:
+        out |= dict(max_error=metrics.max_tracking_error(t, q, q_d, min(1.0, t[-1] / 2)),
+                    noise_q=float(np.std(o.col("plant.q_meas") - q)), noise_qd=float(np.std(o.col("plant.qd_meas") - o.col("plant.qd"))),
+                    chattering=metrics.chattering_index(t, o.col("controller.u")))
+    return out
+
+
+def _fault_quantities(name, n):
+    """(quantity, text) rows of one fault for one run's numbers ``n``."""
+    if n["diverged_at"] is not None:
+        return [("diverged", f"at t = {n['diverged_at']:.3g} s")]
+    rows = [("peak |u| (commanded, whole run)", _fmt(n["peak_u"], "N"))]
+    if name == "contact":
+        rows.append(("peak contact force |f_contact|", _fmt(n["peak_contact"], "N")))
+    if "window" in n:
+        t_s, t_f = n["window"]
+        rows += [("fault acts", f"{t_s:.4g} <= t < {t_f:.4g} s"), ("largest error E during the fault", _fmt(n["error"], "m")),
+                 ("peak applied force after the fault ends", _fmt(n["recovery_force"], "N")),
+                 ("overshoot after the fault ends", _fmt(n["overshoot"], "%")),
+                 ("2 % settling time after the fault ends", _settling(n["settling"], n["width"]))]
+    else:
+        rows += [("measured noise std on q / qd", f"{_fmt(n['noise_q'], 'm')} / {_fmt(n['noise_qd'], 'm/s')}"),
+                 ("max |q - q_d| after 1 s (true q)", _fmt(n["max_error"], "m")),
+                 ("chattering index of u", _fmt(n["chattering"], "N/s"))]
+    return rows
+
+
+def fault_table(nums):
+    """(header, rows) comparing PSMC, PID (and the PSMC with c2 = 200) on every fault."""
+    labels = [label for variant, label in FAULT_VARIANTS if any(f"{f}_{variant}" in nums for f in scenarios.FAULTS)]
+    rows = []
+    for name in scenarios.FAULTS:
+        runs = {label: dict(_fault_quantities(name, nums[f"{name}_{v}"])) for v, label in FAULT_VARIANTS
+                if f"{name}_{v}" in nums}
+        quantities = dict.fromkeys(q for r in runs.values() for q in r)
+        rows += [[FAULT_TITLES[name], q] + [runs.get(label, {}).get(q, "") for label in labels] for q in quantities]
+    return ["fault", "quantity"] + labels, rows
+
+
+def _fault_svgs(res, quick):
+    def e(o):
+        return o.col("plant.q") - o.col("reference.q_d")
+
+    runs = {f: [(label, res[f"{f}_{v}"]) for v, label in FAULT_VARIANTS if f"{f}_{v}" in res] for f in scenarios.FAULTS}
+    loss, contact, noise = (runs[f] for f in scenarios.FAULTS)
+    return (_svg([(f"q - q_d, {label}", o.t, e(o)) for label, o in loss], "m", "actuator loss: tracking error") +
+            _svg([(f"applied force, {label}", o.t, o.col("plant.u_applied")) for label, o in loss], "N", "actuator loss: u_applied") +
+            _svg([("q_d", contact[0][1].t, contact[0][1].col("reference.q_d"))] +
+                 [(f"q, {label}", o.t, o.col("plant.q")) for label, o in contact], "m",
+                 f"contact: position (wall at q = {_param(contact[0][1].run, quick, 'plant.q_wall'):g} m)") +
+            _svg([(f"f_contact, {label}", o.t, o.col("plant.f_contact")) for label, o in contact], "N", "contact: wall force") +
+            _svg([(f"q - q_d, {label}", o.t, e(o)) for label, o in noise], "m", "sensor noise: tracking error (true q)"))
+
+
+def fault_verdict(nums):
+    """Overdamped (overshoot < 5 %, as for Fig. 5) and a lower force than PID (the peak applied
+    force after an actuator loss, the peak force on the wall in contact) on each fault that
+    ends, with the paper's gains; else with c2 = 200 where it was run."""
+    ending = [f for f in scenarios.FAULTS if "window" in nums[f"{f}_pid"]]
+
+    def ok(key, pid):
+        n = nums[key]
+        return n["diverged_at"] is None and n["overshoot"] < 5 and n["force"] < nums[pid]["force"]
+
+    if all(ok(f"{f}_psmc", f"{f}_pid") for f in ending):
+        return HOLDS
+    changed = [f"{f}_psmc_c2_200" if f"{f}_psmc_c2_200" in nums else f"{f}_psmc" for f in ending]
+    return CHANGED if all(ok(k, f"{f}_pid") for k, f in zip(changed, ending)) else FAILS
+
+
+def _fault_number_text(nums):
+    parts = []
+    for f in (f for f in scenarios.FAULTS if "window" in nums[f"{f}_pid"]):
+        cells = [f"{label.replace(', ', ' with ')} {_fmt(nums[k]['overshoot'], '%')} / {_fmt(nums[k]['force'], 'N')}"
+                 for k, label in ((f"{f}_{v}", label) for v, label in FAULT_VARIANTS) if k in nums]
+        parts.append(f"{FAULT_TITLES[f]} ({', '.join(cells)})")
+    return "overshoot after the fault ends / force: " + "; ".join(parts)
+
+
+def faults(res, quick):
+    """The claim row and the Faults section from the fault runs (scenarios.FAULT_RUNS)."""
+    nums = {r.key: fault_numbers(res[r.key], quick) for r in scenarios.FAULT_RUNS}
+    claim = Claim("PSMC recovers overdamped and with low force after large errors", "Section I",
+                  f"{RECOVERY_FORMULA}; overdamped = overshoot < 5 %; low force = below the PID's: the peak applied "
+                  "force after the actuator loss ends, the peak force on the wall in contact", _fault_number_text(nums),
+                  fault_verdict(nums))
+    text = ("Faults are parameters of the Plant FMU (actuator loss window, one-sided spring-damper wall in its ODE, "
+            "seeded Gaussian noise on its outputs q_meas, qd_meas, which the controllers read); every metric uses the true "
+            f"q. Recovery: {RECOVERY_FORMULA}. With the paper's c2 = 10 the surface's error dynamics have a damping ratio "
+            "of 0.05 (claims table), so after a large error the PSMC swings past the reference as after the jump of eq. (18); "
+            "c2 = 200 (critically damped) makes the recovery overdamped at about the same force. These runs are not part "
+            "of the bound tables below: the bounds assume an acting actuator, no contact and exact measurements.")
+    section = Section("Faults", "PSMC recovers overdamped and with low force after large errors (Section I)",
+                      _fault_svgs(res, quick), text=text, table=fault_table(nums), anchor="faults")
+    return claim, section
 
 
 def _fmt_complex(z):

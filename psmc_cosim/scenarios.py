@@ -24,6 +24,13 @@ class Scenario:
         return system
 
 
+# The fault scenarios of the paper's motivation (Section I), on the sine; the faults are
+# parameters of the Plant FMU (every default disables its fault), so other tools run them too.
+LOSS = {"loss_start": 2.0, "loss_end": 2.5}
+WALL = {"q_wall": 0.025, "wall_stiffness": 1e5, "wall_damping": 100.0}
+NOISE = {"noise_q_std": 1e-5, "noise_qd_std": 1e-3, "noise_seed": 1}
+FAULTS = ("actuator_loss", "contact", "sensor_noise")
+
 SCENARIOS = {s.name: s for s in (
     Scenario("sine", "Figs. 2-3: sinusoidal tracking q_d = 0.015 sin(0.5 pi (t - 1)) + 0.015", 10.0),
     Scenario("gap", "Fig. 5: eq. (18), the sine with q_d = 0 for 3 <= t < 5", 10.0,
@@ -31,6 +38,12 @@ SCENARIOS = {s.name: s for s in (
     Scenario("square", "Figs. 6-7: square wave, 4 m steps, period 4 s", 10.0,
              {"reference": {"shape": "square", "amplitude": 2.0, "offset": 2.0, "period": 4.0,
                             "phase": -math.pi / 2}}),
+    Scenario("actuator_loss", "Fault on the sine: the actuator delivers no force for 2 <= t < 2.5 s, then recovers", 4.0,
+             {"plant": LOSS}),
+    Scenario("contact", "Fault on the sine: a stiff one-sided wall at q = 0.025 m (1e5 N/m, 100 N s/m); "
+             "q_d is beyond it for 1.46 < t < 2.54 s", 4.0, {"plant": WALL}),
+    Scenario("sensor_noise", "Fault on the sine: white Gaussian noise on the measured q (std 1e-5 m) and qd "
+             "(std 1e-3 m/s), seed 1", 4.0, {"plant": NOISE}),
 )}
 
 
@@ -61,11 +74,28 @@ class Run:
 
 # In --quick, the gap of eq. (18) is moved to 1 <= t < 1.5 so that both jumps fit a short run.
 _QUICK_GAP = {"reference.gap_start": 1.0, "reference.gap_end": 1.5}
+# In --quick, the actuator loss is moved to 0.4 <= t < 0.55 s and the sine's period made 1 s for the
+# contact (q_d beyond the wall for 0.37 < t < 0.63 s), so that each fault and its end fit 0.8 s.
+_QUICK_LOSS = {"plant.loss_start": 0.4, "plant.loss_end": 0.55}
+_QUICK_CONTACT = {"reference.period": 1.0}
 PID_SMALL = {"controller.P": 500.0, "controller.I": 0.0, "controller.D": 100.0}
 SWEEP_STEPS = (1e-5, 2e-5, 5e-5)
 SWEEP_GAINS = (1.0, 1e2, 1e4, 1e5)
 QUICK_SWEEP_STEPS = (1e-5, 5e-5)
 QUICK_SWEEP_GAINS = (1.0, 1e5)
+
+C2_200 = {"controller.c2": 200.0}
+# The report's Faults section: PSMC vs PID on each fault, and the PSMC with c2 = 200; each run
+# ends once its recovery has settled (the paper-gain PSMC settles ~1 s after the actuator loss).
+FAULT_RUNS = (
+    Run("actuator_loss_psmc", "actuator_loss", 4.0, 0.8, quick_overrides=_QUICK_LOSS),
+    Run("actuator_loss_pid", "actuator_loss", 3.0, 0.8, controller="PID", quick_overrides=_QUICK_LOSS),
+    Run("actuator_loss_psmc_c2_200", "actuator_loss", 3.0, 0.8, overrides=C2_200, quick_overrides=_QUICK_LOSS),
+    Run("contact_psmc", "contact", 3.0, 0.8, quick_overrides=_QUICK_CONTACT),
+    Run("contact_pid", "contact", 3.0, 0.8, controller="PID", quick_overrides=_QUICK_CONTACT),
+    Run("sensor_noise_psmc", "sensor_noise", 1.5, 0.3),
+    Run("sensor_noise_pid", "sensor_noise", 1.5, 0.3, controller="PID"),
+)
 
 REPORT_RUNS = (
     Run("sine", "sine", 10.0, 1.5),
@@ -81,6 +111,7 @@ REPORT_RUNS = (
     Run("sine_mp_small", "sine", 2.0, 0.5, overrides={"controller.m_p": 1e-3}),
     Run("sine_mp_large", "sine", 2.0, 0.5, overrides={"controller.m_p": 1e3}),
     Run("sine_literal", "sine", 2.0, 2.0, overrides={"controller.surface": "literal"}),
+    *FAULT_RUNS,
 )
 
 

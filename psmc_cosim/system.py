@@ -82,8 +82,9 @@ def _is_number(text):
 
 
 def closed_loop(controller="PSMC", parameters=None):
-    """The paper's loop: reference -> controller -> plant, plant feeding back q and qd."""
+    """The paper's loop: reference -> controller -> plant, plant feeding back its measured
+    q_meas and qd_meas (equal to q and qd bit for bit unless the plant's sensor noise is on)."""
     connections = [(f"reference.{v}", f"controller.{v}") for v in ("q_d", "qd_d", "qdd_d", "qddd_d")]
-    connections += [("plant.q", "controller.q"), ("plant.qd", "controller.qd"), ("controller.u", "plant.u")]
+    connections += [("plant.q_meas", "controller.q"), ("plant.qd_meas", "controller.qd"), ("controller.u", "plant.u")]
     return System(instances={"reference": "Reference", "controller": controller, "plant": "Plant"},
                   connections=connections, parameters=parameters or {})

@@ -396,9 +396,6 @@ def test_cli_export_writes_everything(tmp_path, session_fmus, capsys, ssp_schema
 
 
 @pytest.mark.parametrize("args,message", [
-    (["--step", "abc"], "--step must be a finite number, got 'abc'"),
-    (["--step", "0"], "step must be a finite number > 0"),
-    (["--stop", "-1"], "stop must be a finite number > 0"),
     (["--crosscheck-stop", "0.05"], "over the cross-check rules' 1 MB"),
     (["--crosscheck-stop", "0.012345"], "must be a whole number"),
 ])

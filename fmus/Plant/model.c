@@ -1,25 +1,77 @@
 /* Underwater vehicle, paper eq. (17):
  *   m(t) qdd + c(t) qd |qd| = u + d1(t),  m = m0 + m1 sin(|qd| t),  c = c0 + c1 sin(|qd| t),
  *   d1 = d_amp sin(d_omega t).
- * doStep integrates it with n_sub classical RK4 steps, u held over the step. */
+ * doStep integrates it with n_sub classical RK4 steps, u held over the step.
+ *
+ * Faults, each off by its defaults (see component.toml):
+ *   actuator loss  u_applied = 0 on [loss_start, loss_end), decided per RK4 sub-step;
+ *   contact        a one-sided spring-damper wall at q_wall, inside the ODE (RK4 stages);
+ *   sensor noise   q_meas, qd_meas = q, qd + counter-based Gaussian noise: a pure function
+ *                  of (noise_seed, noise_index), so it needs no hidden state and the FMU
+ *                  state (which saves noise_index) replays it exactly. */
 #include <math.h>
+#include <stdint.h>
 
 #include "model.h"
 
 typedef struct {
     double m0, m1, c0, c1, d_amp, d_omega;
+    double q_wall, k_wall, c_wall, loss_start, loss_end;
 } Params;
 
 static Params params(const Instance *inst) {
-    const Params p = {V(m0), V(m1), V(c0), V(c1), V(d_amp), V(d_omega)};
+    const Params p = {V(m0), V(m1), V(c0), V(c1), V(d_amp), V(d_omega),
+                      V(q_wall), V(wall_stiffness), V(wall_damping), V(loss_start), V(loss_end)};
     return p;
 }
 
 static double mass(const Params *p, double t, double qd) { return p->m0 + p->m1 * sin(fabs(qd) * t); }
 static double drag(const Params *p, double t, double qd) { return p->c0 + p->c1 * sin(fabs(qd) * t); }
 
-static double acceleration(const Params *p, double t, double qd, double u) {
-    return (u + p->d_amp * sin(p->d_omega * t) - drag(p, t, qd) * qd * fabs(qd)) / mass(p, t, qd);
+/* Force of the wall on the plant, positive in +q: pushes back (<= 0), never pulls. */
+static double contact(const Params *p, double q, double qd) {
+    if (!(q > p->q_wall) || (p->k_wall == 0.0 && p->c_wall == 0.0)) return 0.0;
+    return fmin(0.0, p->k_wall * (p->q_wall - q) - p->c_wall * qd);
+}
+
+/* Force the actuator delivers at time t: none inside the loss window. Edges within
+ * 1e-9 max(1, |t|) s count as reached, so that rounding of t_k = k h does not matter. */
+static double applied(const Params *p, double t, double u) {
+    const double tol = 1e-9 * fmax(1.0, fabs(t));
+    return (t >= p->loss_start - tol && t < p->loss_end - tol) ? 0.0 : u;
+}
+
+static double acceleration(const Params *p, double t, double q, double qd, double u) {
+    const double f = u + contact(p, q, qd);
+    return (f + p->d_amp * sin(p->d_omega * t) - drag(p, t, qd) * qd * fabs(qd)) / mass(p, t, qd);
+}
+
+/* ---- sensor noise: splitmix64 of (seed, sample index), Box-Muller */
+static uint64_t splitmix64(uint64_t x) {
+    uint64_t z = x + UINT64_C(0x9E3779B97F4A7C15);
+    z = (z ^ (z >> 30)) * UINT64_C(0xBF58476D1CE4E5B9);
+    z = (z ^ (z >> 27)) * UINT64_C(0x94D049BB133111EB);
+    return z ^ (z >> 31);
+}
+
+/* Two independent standard normals for sample n of the stream of `seed`. */
+static void normal_pair(uint64_t seed, uint64_t n, double *z0, double *z1) {
+    const double two_pi = 6.283185307179586, ulp = 1.0 / 9007199254740992.0; /* 2^-53 */
+    const uint64_t base = splitmix64(seed);
+    const uint64_t r0 = splitmix64(base + (2 * n) * UINT64_C(0x9E3779B97F4A7C15));
+    const uint64_t r1 = splitmix64(base + (2 * n + 1) * UINT64_C(0x9E3779B97F4A7C15));
+    const double u1 = ((double)(r0 >> 11) + 0.5) * ulp, u2 = (double)(r1 >> 11) * ulp;
+    const double radius = sqrt(-2.0 * log(u1));
+    *z0 = radius * cos(two_pi * u2);
+    *z1 = radius * sin(two_pi * u2);
+}
+
+static void measure(Instance *inst) {
+    double z0 = 0.0, z1 = 0.0;
+    if (V(noise_q_std) > 0.0 || V(noise_qd_std) > 0.0)
+        normal_pair((uint64_t)V(noise_seed), (uint64_t)V(noise_index), &z0, &z1);
+    V(q_meas) = V(noise_q_std) > 0.0 ? V(q) + V(noise_q_std) * z0 : V(q);
+    V(qd_meas) = V(noise_qd_std) > 0.0 ? V(qd) + V(noise_qd_std) * z1 : V(qd);
 }
 
 int model_validate(Instance *inst) {
@@ -33,36 +85,51 @@ int model_validate(Instance *inst) {
 int model_initialize(Instance *inst) {
     V(q) = V(q0);
     V(qd) = V(qd0);
+    V(noise_index) = 0.0;
     return 0;
 }
 
 int model_update_outputs(Instance *inst) {
     const Params p = params(inst);
-    V(m) = mass(&p, inst->time, V(qd));
-    V(c) = drag(&p, inst->time, V(qd));
-    V(qdd) = acceleration(&p, inst->time, V(qd), V(u));
+    const double t = inst->time;
+    V(m) = mass(&p, t, V(qd));
+    V(c) = drag(&p, t, V(qd));
+    V(u_applied) = applied(&p, t, V(u));
+    V(f_contact) = contact(&p, V(q), V(qd));
+    V(qdd) = acceleration(&p, t, V(q), V(qd), V(u_applied));
+    measure(inst);
     return 0;
+}
+
+/* One classical RK4 step of dt from (q, v) at t, actuator force u held. */
+static void rk4(const Params *p, double t, double dt, double u, double *q, double *v) {
+    const double x = *q, v1 = *v;
+    const double a1 = acceleration(p, t, x, v1, u);
+    const double v2 = v1 + 0.5 * dt * a1;
+    const double a2 = acceleration(p, t + 0.5 * dt, x + 0.5 * dt * v1, v2, u);
+    const double v3 = v1 + 0.5 * dt * a2;
+    const double a3 = acceleration(p, t + 0.5 * dt, x + 0.5 * dt * v2, v3, u);
+    const double v4 = v1 + dt * a3;
+    const double a4 = acceleration(p, t + dt, x + dt * v3, v4, u);
+    *q = x + dt / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4);
+    *v = v1 + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
 }
 
 int model_do_step(Instance *inst, double h) {
     const Params p = params(inst);
     const int n = (int)V(n_sub);
-    const double dt = h / n, u = V(u);
+    const double dt = h / n;
     double q = V(q), v = V(qd);
     for (int i = 0; i < n; i++) {
         const double t = inst->time + i * dt;
-        const double k1 = acceleration(&p, t, v, u);
-        const double k2 = acceleration(&p, t + 0.5 * dt, v + 0.5 * dt * k1, u);
-        const double k3 = acceleration(&p, t + 0.5 * dt, v + 0.5 * dt * k2, u);
-        const double k4 = acceleration(&p, t + dt, v + dt * k3, u);
-        q += dt / 6.0 * (v + 2.0 * (v + 0.5 * dt * k1) + 2.0 * (v + 0.5 * dt * k2) + (v + dt * k3));
-        v += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        rk4(&p, t, dt, applied(&p, t, V(u)), &q, &v);
     }
     if (!isfinite(q) || !isfinite(v)) {
-        inst_log(inst, STATUS_ERROR, "Plant: the state became non-finite in the step from t = %g (u = %g).", inst->time, u);
+        inst_log(inst, STATUS_ERROR, "Plant: the state became non-finite in the step from t = %g (u = %g).", inst->time, V(u));
         return 1;
     }
     V(q) = q;
     V(qd) = v;
+    V(noise_index) += 1.0;
     return 0;
 }
