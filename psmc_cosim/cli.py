@@ -49,6 +49,36 @@ def _number(option, text, minimum=None, strict=True, limit=None):
     return value
 
 
+def _add_plant(p):
+    p.add_argument("--plant", metavar="SPEC.toml",
+                   help="a plant of the paper's class (1) written as a spec (see examples/plants/): its own Plant, "
+                        "PSMC and SMC FMUs replace the underwater vehicle's")
+
+
+def _plant(args):
+    """The plant spec of ``--plant`` loaded and its components registered: (spec, names), or (None, None)."""
+    if getattr(args, "plant", None) is None:
+        return None, None
+    from .plants import generate, spec
+
+    loaded = spec.load(args.plant)
+    return loaded, generate.register(loaded)
+
+
+def _scenario(args):
+    """The scenario of ``args.scenario``, on the ``--plant`` spec's FMUs if given, with ``--controller``."""
+    from dataclasses import replace
+
+    from . import scenarios
+
+    loaded, names = _plant(args)
+    controller = getattr(args, "controller", None)
+    if loaded is not None:
+        return scenarios.for_plant(args.scenario, loaded, names, controller)
+    scenario = scenarios.get(args.scenario)
+    return replace(scenario, controller=controller) if controller else scenario
+
+
 # ---------------------------------------------------------------- build
 def _add_build(sub):
     p = sub.add_parser("build", help="compile the FMUs (FMI 2.0 and 3.0 co-simulation)")
@@ -57,11 +87,13 @@ def _add_build(sub):
     p.add_argument("--platforms", metavar="P[,P...]",
                    help="binary platforms: x86_64-linux, x86_64-windows, aarch64-linux (comma-separated; "
                         "default: every platform whose compiler is installed)")
+    _add_plant(p)
     p.set_defaults(func=_run_build)
 
 
 def _run_build(args):
     from .build import PLATFORMS, available_platforms, build_all, select_platforms
+    from .components import COMPONENTS
     from .paths import check_output_folder
 
     check_output_folder(args.out)
@@ -72,7 +104,9 @@ def _run_build(args):
         print("psmc build: skipped " + "; ".join(
             f"{p} (no {PLATFORMS[p].compilers[0]}: Debian package {PLATFORMS[p].debian_package})" for p in skipped),
             file=sys.stderr)
-    for path in build_all(args.out, versions=versions, platforms=platforms):
+    _, names = _plant(args)
+    components = COMPONENTS if names is None else ("Reference", *names.values(), "PID")
+    for path in build_all(args.out, versions=versions, names=components, platforms=platforms):
         print(path)
     print(f"platforms: {', '.join(platforms)}")
     return EXIT_OK
@@ -97,6 +131,7 @@ def _add_simulate(sub):
                    help="master: the fmpy master loop (default); container: the same FMUs inside one fmpy "
                         "container FMU, run by fmpy.simulate_fmu (fast for long runs with --record-every)")
     p.add_argument("--out", required=True, help="result file: CSV (FMI cross-check style), Parquet if it ends in .parquet")
+    _add_plant(p)
     p.set_defaults(func=_run_simulate)
 
 
@@ -121,16 +156,10 @@ def _record_every(text):
 
 
 def _run_simulate(args):
-    from dataclasses import replace
-
-    from . import scenarios
     from .master import check_file_run, simulate_to_file
     from .paths import check_output_file
 
-    scenario = scenarios.get(args.scenario)
-    if args.controller:
-        scenario = replace(scenario, controller=args.controller)
-    system = scenario.system(_overrides(args.set))
+    system = _scenario(args).system(_overrides(args.set))
     record_every = _record_every(args.record_every)
     stop, step = _number("--stop", args.stop, 0.0), _number("--step", args.step, 0.0)
     fmi, master = int(args.fmi), args.master

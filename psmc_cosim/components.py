@@ -50,6 +50,7 @@ class Variable:
     max_exclusive: bool = False
     depends: tuple[str, ...] = ()
     description: str = ""
+    plant_specific: bool = False  # the plant's own parameter/output: a plant spec replaces it
 
     @property
     def has_start(self):
@@ -154,6 +155,14 @@ def _default_experiment(path, data):
     return e
 
 
+def _flag(path, d, key):
+    """The optional boolean ``key`` of variable table ``d`` (default False)."""
+    x = d.get(key, False)
+    if not isinstance(x, bool):
+        raise ValueError(f"{path}: variable {d.get('name')!r}: {key} must be true or false, got {x!r}")
+    return x
+
+
 def _parse(path: Path) -> Component:
     data = tomllib.loads(path.read_text(encoding="utf-8"))
     variables = [Variable(name="time", vr=0, causality="independent", variability="continuous",
@@ -171,6 +180,7 @@ def _parse(path: Path) -> Component:
             min=float(d.get("min", -math.inf)), max=float(d.get("max", math.inf)),
             min_exclusive=d.get("min_exclusive", False), max_exclusive=d.get("max_exclusive", False),
             depends=tuple(d.get("depends", ())), description=d.get("description", ""),
+            plant_specific=_flag(path, d, "plant_specific"),
         ))
     names = [v.name for v in variables]
     for v in variables:
@@ -187,11 +197,26 @@ def _parse(path: Path) -> Component:
                      equations=_equations(path, data), default_experiment=_default_experiment(path, data))
 
 
-@cache
+_REGISTERED = {}
+
+
+def register(component: Component) -> None:
+    """Make a generated component (a plant spec's) known to `load` by its name."""
+    if component.name in COMPONENTS:
+        raise ParameterError(f"{component.name!r} is the name of a built-in component")
+    _REGISTERED[component.name] = component
+
+
 def load(name: str) -> Component:
-    """The declaration of component ``name`` (one of COMPONENTS)."""
+    """The declaration of component ``name``: a registered (generated) one, or one of COMPONENTS."""
+    return _REGISTERED[name] if name in _REGISTERED else _load_builtin(name)
+
+
+@cache
+def _load_builtin(name: str) -> Component:
     if name not in COMPONENTS:
-        raise ParameterError(f"unknown component {name!r}; known: {', '.join(COMPONENTS)}")
+        known = ", ".join((*COMPONENTS, *_REGISTERED))
+        raise ParameterError(f"unknown component {name!r}; known: {known}")
     path = FMUS_DIR / name / "component.toml"
     if not path.is_file():
         raise PsmcError(f"the FMU sources are missing: no {path} (reinstall psmc-cosim)")

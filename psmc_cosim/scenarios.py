@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from .components import load
 from .errors import ParameterError
 from .system import closed_loop
 
@@ -15,10 +16,11 @@ class Scenario:
     stop: float
     parameters: dict = field(default_factory=dict)  # {"instance": {"param": value}}
     controller: str = "PSMC"
+    plant: str = "Plant"
 
     def system(self, overrides=None):
         """The scenario's System, with ``overrides`` {"instance.param": value} applied."""
-        system = closed_loop(self.controller, {k: dict(v) for k, v in self.parameters.items()})
+        system = closed_loop(self.controller, {k: dict(v) for k, v in self.parameters.items()}, plant=self.plant)
         for key, value in (overrides or {}).items():
             system.set(key, value)
         return system
@@ -45,6 +47,27 @@ SCENARIOS = {s.name: s for s in (
     Scenario("sensor_noise", "Fault on the sine: white Gaussian noise on the measured q (std 1e-5 m) and qd "
              "(std 1e-3 m/s), seed 1", 4.0, {"plant": NOISE}),
 )}
+
+
+REFERENCE_SHAPES = ("sine", "gap", "square")
+
+
+def for_plant(name, spec, components, controller=None) -> Scenario:
+    """Scenario ``name`` on a plant spec's FMUs (``components`` from plants.generate.names):
+    the reference of the spec's [reference] table (its shape replaced by ``name`` when that is
+    sine, gap or square), its initial state (a proxy starts at the plant, p0 = q0) and
+    controller defaults, and the scenario's fault parameters. The controller is ``controller``
+    (default the scenario's); ``PSMC`` and ``SMC`` mean the spec's own."""
+    base = get(name)
+    controller = controller or base.controller
+    controller = components.get(controller, controller)
+    reference = dict(spec.reference) | ({"shape": name} if name in REFERENCE_SHAPES else {})
+    plant = dict(base.parameters.get("plant", {})) | spec.initial
+    gains = dict(spec.controller)
+    if any(v.name == "p0" for v in load(controller).variables):
+        gains = {"p0": plant.get("q0", 0.0)} | gains
+    return replace(base, description=f"{base.description} (plant {spec.name})", plant=components["Plant"],
+                   controller=controller, parameters={"reference": reference, "plant": plant, "controller": gains})
 
 
 def get(name) -> Scenario:

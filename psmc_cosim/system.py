@@ -81,10 +81,10 @@ def _is_number(text):
         return False
 
 
-def closed_loop(controller="PSMC", parameters=None):
+def closed_loop(controller="PSMC", parameters=None, plant="Plant"):
     """The paper's loop: reference -> controller -> plant, plant feeding back its measured
     q_meas and qd_meas (equal to q and qd bit for bit unless the plant's sensor noise is on)."""
     connections = [(f"reference.{v}", f"controller.{v}") for v in ("q_d", "qd_d", "qdd_d", "qddd_d")]
     connections += [("plant.q_meas", "controller.q"), ("plant.qd_meas", "controller.qd"), ("controller.u", "plant.u")]
-    return System(instances={"reference": "Reference", "controller": controller, "plant": "Plant"},
+    return System(instances={"reference": "Reference", "controller": controller, "plant": plant},
                   connections=connections, parameters=parameters or {})

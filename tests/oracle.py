@@ -75,16 +75,52 @@ class Faults:
         return (q + sq * z0 if sq > 0 else q), (qd + sv * z1 if sv > 0 else qd)
 
 
-# ------------------------------------------------------------------ plant (eq. 17 + faults)
-def _accel(faults, t, x1, x2, u):
-    m = 3.0 + 1.5 * math.sin(abs(x2) * t)
-    c = 1.2 + 0.2 * math.sin(abs(x2) * t)
-    f = u + faults.contact(x1, x2)
-    return (f + 0.1 * math.sin(t) - c * x2 * abs(x2)) / m
+# ------------------------------------------------------------------ plants
+class Underwater:
+    """Eq. 17 (the true plant) and the controller's model f = -(c_hat/m_hat) qd|qd|, b = 1/m_hat."""
+
+    def accel(self, faults, t, x1, x2, u):
+        m = 3.0 + 1.5 * math.sin(abs(x2) * t)
+        c = 1.2 + 0.2 * math.sin(abs(x2) * t)
+        f = u + faults.contact(x1, x2)
+        return (f + 0.1 * math.sin(t) - c * x2 * abs(x2)) / m
+
+    def model(self, g, x1, x2):
+        """f, df/dx1, df/dx2, b, db/dx1, db/dx2 of the controller's model."""
+        m_hat, c_hat = g["m_hat"], g["c_hat"]
+        return -(c_hat / m_hat) * x2 * abs(x2), 0.0, -2 * (c_hat / m_hat) * abs(x2), 1 / m_hat, 0.0, 0.0
 
 
-def plant_step(faults, t, h, n_sub, q, qd, u):
+class SpecPlant:
+    """A plant spec (psmc_cosim.plants.spec): its f, b, d and model f-hat, b-hat as plain-Python
+    functions of the spec's default parameter values (sympy's lambdify with the math module)."""
+
+    def __init__(self, spec):
+        import sympy
+
+        from psmc_cosim.plants.spec import QD, T, Q, model_partials
+
+        def fn(expr, values):
+            return sympy.lambdify((Q, QD, T), expr.subs(values), modules="math")
+
+        plant, model = spec.values("plant"), spec.values("model")
+        self.f, self.b, self.d = (fn(e, plant) for e in (spec.f, spec.b, spec.d))
+        partials = model_partials(spec)
+        self.partials = [fn(partials[k], model) for k in ("f", "df_dx1", "df_dx2", "b", "db_dx1", "db_dx2")]
+
+    def accel(self, faults, t, x1, x2, u):
+        return self.f(x1, x2, t) + self.b(x1, x2, t) * (u + faults.contact(x1, x2)) + self.d(x1, x2, t)
+
+    def model(self, g, x1, x2):
+        return tuple(float(p(x1, x2, 0.0)) for p in self.partials)
+
+
+UNDERWATER = Underwater()
+
+
+def plant_step(plant, faults, t, h, n_sub, q, qd, u):
     """RK4 with n_sub sub-steps, the applied force held over each sub-step."""
+    _accel = plant.accel
     dt = h / n_sub
     for j in range(n_sub):
         tj = t + j * dt
@@ -102,21 +138,25 @@ def plant_step(faults, t, h, n_sub, q, qd, u):
 
 
 # ------------------------------------------------------------------ controllers
-def psmc_law(g, q, qd, p, pd, ref):
-    """(u = f_PD, s, f_smc) of the PSMC for gains ``g`` (a dict) at measured q, qd."""
-    P, D, c1, c2, m_hat, c_hat, m_p = (g[n] for n in ("P", "D", "c1", "c2", "m_hat", "c_hat", "m_p"))
+def psmc_law(g, model, q, qd, p, pd, ref):
+    """(u = f_PD, s, f_smc) of the PSMC for gains ``g`` (a dict) at measured q, qd; ``model(g, x1, x2)``
+    gives the controller's f, df/dx1, df/dx2, b, db/dx1, db/dx2."""
+    P, D, c1, c2, m_p = (g[n] for n in ("P", "D", "c1", "c2", "m_p"))
     x1d, x2d, x2dd, x2ddd = ref
+
+    def coupled(x1, x2, force):  # f-hat1 = f + b force and its partials in x1..x4
+        f, f1, f2, b, b1, b2 = model(g, x1, x2)
+        return f + b * force, f1 + b1 * force - b * P, f2 + b2 * force - b * D, b * P, b * D
+
     fpd = P * (p - q) + D * (pd - qd)
-    fhat1 = -(c_hat / m_hat) * qd * abs(qd) + fpd / m_hat
-    a1, a3, a4 = -P / m_hat, P / m_hat, D / m_hat
-    a2 = -2 * (c_hat / m_hat) * abs(qd) - D / m_hat
+    fhat1, a1, a2, a3, a4 = coupled(q, qd, fpd)
     if g["surface"] == "reference_acceleration":
         e3 = fhat1 - x2dd
         dfhat1d = x2ddd
     else:
-        fpd_d = P * (p - x1d) + D * (pd - x2d)
-        e3 = fhat1 - (-(c_hat / m_hat) * x2d * abs(x2d) + fpd_d / m_hat)
-        dfhat1d = a1 * x2d + (-2 * (c_hat / m_hat) * abs(x2d) - D / m_hat) * x2dd
+        fhat1_d, a1d, a2d, _, _ = coupled(x1d, x2d, P * (p - x1d) + D * (pd - x2d))
+        e3 = fhat1 - fhat1_d
+        dfhat1d = a1d * x2d + a2d * x2dd
     s = c1 * (q - x1d) + c2 * (qd - x2d) + e3
     f2 = -fpd / m_p
     K = (c1 * qd + c2 * fhat1 + a1 * qd + a2 * fhat1 + a3 * pd + a4 * f2
@@ -136,22 +176,24 @@ COLUMNS = ("time", "q", "qd", "p", "pd", "u", "s", "q_d", "q_meas", "qd_meas", "
 
 def simulate(stop, h, P=1e4, D=1.0, lam=1.0, c1=1e4, c2=10.0, k=1e5, m_p=1.0,
              m_hat=M_HAT, c_hat=1.0, n_sub=1, surface="reference_acceleration",
-             reference=sine_reference, controller="PSMC", pid=None, **faults):
+             reference=sine_reference, controller="PSMC", pid=None, plant=UNDERWATER, model=None, q0=0.0, **faults):
     """The closed loop from t = 0 to ``stop`` at sample time ``h``: PSMC with the given gains,
     or ``controller="PID"`` with ``pid`` gains (default PID_GAINS); ``faults`` are Faults'
-    keyword arguments (the Plant FMU's parameter names)."""
+    keyword arguments (the Plant FMU's parameter names). ``plant`` is Underwater (eq. 17) or a
+    SpecPlant; ``model`` the controller's model parameters (default m_hat, c_hat)."""
     fault = Faults(**faults)
-    gains = dict(P=P, D=D, lam=lam, c1=c1, c2=c2, k=k, m_p=m_p, m_hat=m_hat, c_hat=c_hat, surface=surface)
+    gains = dict(P=P, D=D, lam=lam, c1=c1, c2=c2, k=k, m_p=m_p, m_hat=m_hat, c_hat=c_hat, surface=surface) | (model or {})
     pid = PID_GAINS | (pid or {})
     n = int(round(stop / h))
     out = {name: np.empty(n + 1) for name in COLUMNS}
-    q = qd = p = pd = integral = 0.0
+    qd = pd = integral = 0.0
+    q = p = q0
     for i in range(n + 1):
         t = i * h
         ref = reference(t)
         qm, qdm = fault.measured(q, qd, i)
         if controller == "PSMC":
-            u, s, fsmc = psmc_law(gains, qm, qdm, p, pd, ref)
+            u, s, fsmc = psmc_law(gains, plant.model, qm, qdm, p, pd, ref)
         else:
             u, s, fsmc = pid_law(pid, qm, qdm, integral, ref), math.nan, math.nan
         row = (t, q, qd, p, pd, u, s, ref[0], qm, qdm, fault.contact(q, qd), fault.applied(t, u))
@@ -159,7 +201,7 @@ def simulate(stop, h, P=1e4, D=1.0, lam=1.0, c1=1e4, c2=10.0, k=1e5, m_p=1.0,
             out[name][i] = val
         if i == n:
             break
-        q, qd = plant_step(fault, t, h, n_sub, q, qd, u)
+        q, qd = plant_step(plant, fault, t, h, n_sub, q, qd, u)
         if controller == "PSMC":  # proxy: constant acceleration over the step, integrated exactly
             a = (fsmc - u) / m_p
             p += pd * h + 0.5 * a * h * h

@@ -17,10 +17,9 @@ typedef struct {
 } Coupled;
 
 static Coupled coupled(const Instance *inst, double x1, double x2, double force) {
-    const double theta[PLANT_MODEL_N_THETA] = {V(m_hat), V(c_hat)};
     PlantModel pm;
     Coupled c;
-    plant_model_eval(theta, x1, x2, &pm);
+    plant_model_eval(inst, x1, x2, &pm);
     c.fhat1 = pm.f + pm.b * force;
     c.d1 = pm.df_dx1 + pm.db_dx1 * force - pm.b * V(P);
     c.d2 = pm.df_dx2 + pm.db_dx2 * force - pm.b * V(D);

@@ -1,11 +1,11 @@
-/* Underwater vehicle, paper eq. (17):
- *   m(t) qdd + c(t) qd |qd| = u + d1(t),  m = m0 + m1 sin(|qd| t),  c = c0 + c1 sin(|qd| t),
- *   d1 = d_amp sin(d_omega t).
+/* The plant of the paper's class (1), qdd = f + b u + d, behind plant_dynamics.h (built in:
+ * the underwater vehicle of eq. 17, underwater_plant.c; or a plant spec's generated C).
  * doStep integrates it with n_sub classical RK4 steps, u held over the step.
  *
  * Faults, each off by its defaults (see component.toml):
  *   actuator loss  u_applied = 0 on [loss_start, loss_end), decided per RK4 sub-step;
- *   contact        a one-sided spring-damper wall at q_wall, inside the ODE (RK4 stages);
+ *   contact        a one-sided spring-damper wall at q_wall, inside the ODE (RK4 stages):
+ *                  a force added to the input, qdd = f + b (u_applied + f_contact) + d;
  *   sensor noise   q_meas, qd_meas = q, qd + counter-based Gaussian noise: a pure function
  *                  of (noise_seed, noise_index), so it needs no hidden state and the FMU
  *                  state (which saves noise_index) replays it exactly. */
@@ -13,20 +13,17 @@
 #include <stdint.h>
 
 #include "model.h"
+#include "plant_dynamics.h"
 
 typedef struct {
-    double m0, m1, c0, c1, d_amp, d_omega;
+    const Instance *inst; /* the plant's own parameters, read by plant_dynamics */
     double q_wall, k_wall, c_wall, loss_start, loss_end;
 } Params;
 
 static Params params(const Instance *inst) {
-    const Params p = {V(m0), V(m1), V(c0), V(c1), V(d_amp), V(d_omega),
-                      V(q_wall), V(wall_stiffness), V(wall_damping), V(loss_start), V(loss_end)};
+    const Params p = {inst, V(q_wall), V(wall_stiffness), V(wall_damping), V(loss_start), V(loss_end)};
     return p;
 }
-
-static double mass(const Params *p, double t, double qd) { return p->m0 + p->m1 * sin(fabs(qd) * t); }
-static double drag(const Params *p, double t, double qd) { return p->c0 + p->c1 * sin(fabs(qd) * t); }
 
 /* Force of the wall on the plant, positive in +q: pushes back (<= 0), never pulls. */
 static double contact(const Params *p, double q, double qd) {
@@ -42,8 +39,9 @@ static double applied(const Params *p, double t, double u) {
 }
 
 static double acceleration(const Params *p, double t, double q, double qd, double u) {
-    const double f = u + contact(p, q, qd);
-    return (f + p->d_amp * sin(p->d_omega * t) - drag(p, t, qd) * qd * fabs(qd)) / mass(p, t, qd);
+    PlantDynamics dyn;
+    plant_dynamics(p->inst, t, q, qd, &dyn);
+    return dyn.f + dyn.b * (u + contact(p, q, qd)) + dyn.d;
 }
 
 /* ---- sensor noise: splitmix64 of (seed, sample index), Box-Muller */
@@ -74,13 +72,7 @@ static void measure(Instance *inst) {
     V(qd_meas) = V(noise_qd_std) > 0.0 ? V(qd) + V(noise_qd_std) * z1 : V(qd);
 }
 
-int model_validate(Instance *inst) {
-    if (!(V(m1) < V(m0))) {
-        inst_log(inst, STATUS_ERROR, "Plant: m1 (%g) must be < m0 (%g) so that the mass stays positive.", V(m1), V(m0));
-        return 1;
-    }
-    return 0;
-}
+int model_validate(Instance *inst) { return plant_validate(inst); }
 
 int model_initialize(Instance *inst) {
     V(q) = V(q0);
@@ -92,8 +84,7 @@ int model_initialize(Instance *inst) {
 int model_update_outputs(Instance *inst) {
     const Params p = params(inst);
     const double t = inst->time;
-    V(m) = mass(&p, t, V(qd));
-    V(c) = drag(&p, t, V(qd));
+    plant_outputs(inst, t, V(q), V(qd));
     V(u_applied) = applied(&p, t, V(u));
     V(f_contact) = contact(&p, V(q), V(qd));
     V(qdd) = acceleration(&p, t, V(q), V(qd), V(u_applied));

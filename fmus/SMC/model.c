@@ -18,12 +18,11 @@ int model_initialize(Instance *inst) {
 }
 
 int model_update_outputs(Instance *inst) {
-    const double theta[PLANT_MODEL_N_THETA] = {V(m_hat), V(c_hat)};
     const double e1 = V(q) - V(q_d), e2 = V(qd) - V(qd_d), s = e2 + V(c) * e1;
     const double sgn = (s > 0.0) - (s < 0.0);
     PlantModel pm;
     double u;
-    plant_model_eval(theta, V(q), V(qd), &pm);
+    plant_model_eval(inst, V(q), V(qd), &pm);
     if (!(pm.b != 0.0) || !isfinite(pm.b)) {
         inst_log(inst, STATUS_ERROR, "SMC: bhat = %g cannot be inverted (check m_hat).", pm.b);
         return 1;

@@ -4,8 +4,8 @@
 
 #include "plant_model.h"
 
-void plant_model_eval(const double theta[PLANT_MODEL_N_THETA], double x1, double x2, PlantModel *out) {
-    const double m_hat = theta[0], c_hat = theta[1];
+void plant_model_eval(const Instance *inst, double x1, double x2, PlantModel *out) {
+    const double m_hat = V(m_hat), c_hat = V(c_hat);
     (void)x1;
     out->f = -(c_hat / m_hat) * x2 * fabs(x2);
     out->df_dx1 = 0.0;

@@ -34,7 +34,8 @@ def _unused(used, names):
 
 
 def plant_dynamics_c(spec):
-    """The true plant: f, b, d of eq. (1) at (t, q, q̇), and the spec's extra outputs."""
+    """The true plant: f, b, d of eq. (1) at (t, q, q̇), the spec's extra outputs, and the
+    (empty) plant-specific parameter check of plant_dynamics.h."""
     lines, used = _body({"out->f": spec.f, "out->b": spec.b, "out->d": spec.d})
     out_lines, out_used = _body({f"V({o.name})": o.expr for o in spec.outputs})
     args = ((T, "t"), (Q, "q"), (QD, "qd"))
@@ -42,7 +43,9 @@ def plant_dynamics_c(spec):
             "void plant_dynamics(const Instance *inst, double t, double q, double qd, PlantDynamics *out) {\n"
             + "\n".join(["    (void)inst;"] + _unused(used, args) + lines) + "\n}\n\n"
             "void plant_outputs(Instance *inst, double t, double q, double qd) {\n"
-            + "\n".join(["    (void)inst;"] + _unused(out_used, args) + out_lines) + "\n}\n")
+            + "\n".join(["    (void)inst;"] + _unused(out_used, args) + out_lines) + "\n}\n\n"
+            "/* The spec's parameter ranges are checked by the shared layer; nothing else to check. */\n"
+            "int plant_validate(Instance *inst) {\n    (void)inst;\n    return 0;\n}\n")
 
 
 def plant_model_c(spec):

@@ -1,0 +1,115 @@
+"""A plant spec's FMU components: ``<Name>Plant``, ``<Name>PSMC`` and ``<Name>SMC``.
+
+Each is the built-in component's declaration with its plant-specific variables (those marked
+``plant_specific``: the underwater vehicle's parameters and outputs in the Plant, m_hat and
+c_hat in the controllers) replaced by the spec's, and the built-in model.c compiled with
+generated C in place of the hand-written plant files (codegen). The components are registered
+with `psmc_cosim.components`, so that everything that loads a component by name (the System,
+the master, the build, the export) works on them unchanged.
+"""
+from __future__ import annotations
+
+import atexit
+import hashlib
+import shutil
+import tempfile
+import uuid
+from dataclasses import replace
+from pathlib import Path
+
+from .. import components
+from ..components import FMUS_DIR, Variable
+from . import codegen
+from .spec import PlantSpec
+
+_WORK = []  # folders of generated C, removed at exit
+
+
+def names(spec: PlantSpec):
+    """{"Plant": ..., "PSMC": ..., "SMC": ...}: the component names of the spec's FMUs."""
+    return {base: f"{spec.name}{base}" for base in ("Plant", "PSMC", "SMC")}
+
+
+def register(spec: PlantSpec):
+    """Generate the spec's components and register them; returns `names(spec)`."""
+    folder = _work_folder(spec)
+    plant_c = folder / "plant_dynamics.c"
+    model_c = folder / "plant_model.c"
+    plant_c.write_text(codegen.plant_dynamics_c(spec), encoding="utf-8")
+    model_c.write_text(codegen.plant_model_c(spec), encoding="utf-8")
+    digest = hashlib.sha256(spec.path.read_bytes()).hexdigest()
+    components.register(_plant(spec, plant_c, digest))
+    for base in ("PSMC", "SMC"):
+        components.register(_controller(spec, base, model_c, digest))
+    return names(spec)
+
+
+def _work_folder(spec):
+    if not _WORK:
+        _WORK.append(Path(tempfile.mkdtemp(prefix="psmc-plants-")))
+        atexit.register(shutil.rmtree, _WORK[0], True)
+    folder = _WORK[0] / spec.name
+    folder.mkdir(exist_ok=True)
+    return folder
+
+
+def _parameter(p, plant_specific=True):
+    return Variable(name=p.name, vr=0, causality="parameter", variability="fixed", start=p.value, unit=p.unit,
+                    min=p.min, max=p.max, min_exclusive=p.min_exclusive, max_exclusive=p.max_exclusive,
+                    description=p.description, plant_specific=plant_specific)
+
+
+def _output(o):
+    return Variable(name=o.name, vr=0, causality="output", variability="continuous", unit=o.unit,
+                    description=o.description or f"{o.name} = {o.text}", plant_specific=True)
+
+
+def _replace_specific(variables, parameters, outputs):
+    """``variables`` with the plant-specific parameters replaced by ``parameters`` (where the
+    first of them stood) and the plant-specific outputs by ``outputs``; value references
+    renumbered in order, ``time`` keeping 0."""
+    out, placed = [], set()
+    for v in variables:
+        if not v.plant_specific:
+            out.append(v)
+        elif v.causality not in placed:
+            placed.add(v.causality)
+            out.extend(parameters if v.causality == "parameter" else outputs)
+    return tuple(replace(v, vr=i) for i, v in enumerate(out))
+
+
+def _token(name, digest):
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"psmc-cosim/{name}/{digest}")) + "}"
+
+
+def _plant(spec, plant_c, digest):
+    base = components.load("Plant")
+    name = names(spec)["Plant"]
+    variables = _replace_specific(base.variables, [_parameter(p) for p in spec.parameters.values()],
+                                  [_output(o) for o in spec.outputs])
+    equations = (f"{spec.name} (generated from {spec.path.name}): q̈ = f + b·(u_applied + f_contact) + d",
+                 f"f = {spec.texts['plant.f']}", f"b = {spec.texts['plant.b']}", f"d = {spec.texts['plant.d']}",
+                 *(f"{o.name} = {o.text}" for o in spec.outputs),
+                 *(e for e in base.equations if not _mentions(e, base)))
+    return replace(base, name=name, description=f"{spec.description or spec.name}: the plant (class (1) of the paper)",
+                   directory=FMUS_DIR / "plant_models", sources=(base.sources[0], plant_c), variables=variables,
+                   token=_token(name, digest), equations=equations)
+
+
+def _controller(spec, base_name, model_c, digest):
+    base = components.load(base_name)
+    name = names(spec)[base_name]
+    variables = _replace_specific(base.variables, [_parameter(p) for p in spec.model_parameters.values()], [])
+    equations = (f"The controller's model of {spec.name} (generated from {spec.path.name}): q̈ = f̂ + b̂·u",
+                 f"f̂ = {spec.texts['model.f']}", f"b̂ = {spec.texts['model.b']}",
+                 *(e for e in base.equations if not _mentions(e, base)))
+    return replace(base, name=name, description=f"{base.description}, for the plant {spec.name}",
+                   directory=FMUS_DIR / "plant_models", sources=(base.sources[0], model_c), variables=variables,
+                   token=_token(name, digest), equations=equations)
+
+
+def _mentions(equation, base):
+    """Whether an equation of the built-in declaration names one of its plant-specific variables."""
+    specific = {v.name for v in base.variables if v.plant_specific}
+    words = {w.strip("()·,=+−-*/|̂") for w in equation.replace("(", " ").replace("/", " ").split()}
+    return bool(specific & words) or "eq. 17" in equation or "eq. (17)" in equation
