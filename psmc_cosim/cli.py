@@ -277,6 +277,7 @@ def _add_export(sub):
                    help="stop time of the SSP's DefaultExperiment [s] (default: the scenario's)")
     p.add_argument("--crosscheck-stop", default="0.02", metavar="T",
                    help="length of the cross-check runs [s] (default 0.02: every file stays under 1 MB)")
+    _add_plant(p)
     p.set_defaults(func=_run_export)
 
 
@@ -287,8 +288,9 @@ def _run_export(args):
     step = _number("--step", args.step, 0.0)
     stop = None if args.stop is None else _number("--stop", args.stop, 0.0)
     crosscheck_stop = _number("--crosscheck-stop", args.crosscheck_stop, 0.0)
+    scenario = _scenario(args)
     check_output_folder(args.out)
-    paths = export_scenario(args.scenario, args.out, fmi_version=int(args.fmi), step=step, stop=stop,
+    paths = export_scenario(scenario, args.out, fmi_version=int(args.fmi), step=step, stop=stop,
                             crosscheck_stop=crosscheck_stop)
     print(paths["ssp"])
     print(paths["container"])

@@ -285,14 +285,15 @@ def _readme(system, inst, fmi_version, step, stop, master, source, inputs):
 # ---------------------------------------------------------------- everything for one scenario
 def export_scenario(scenario, out_dir, fmi_version=2, step=1e-5, stop=None, crosscheck_stop=CROSSCHECK_STOP,
                     fmu_dir=None):
-    """For scenario ``scenario``: ``out_dir/<scenario>_container.fmu`` (Jacobi semantics, as
+    """For scenario ``scenario`` (a name or a Scenario): ``out_dir/<scenario>_container.fmu`` (Jacobi semantics, as
     libcosim runs the SSP), ``out_dir/<scenario>.ssp`` (DefaultExperiment to ``stop``,
     default the scenario's) and ``out_dir/crosscheck/fmus/...`` (runs of ``crosscheck_stop``).
     Everything is built in a temporary folder first, so a failure writes nothing.
     Returns {"container": path, "ssp": path, "crosscheck": {model: folder}}."""
     from . import scenarios
 
-    sc = scenarios.get(scenario)
+    sc = scenarios.get(scenario) if isinstance(scenario, str) else scenario
+    scenario = sc.name
     system = sc.system()
     stop = sc.stop if stop is None else check_number("stop", stop, minimum=0.0)
     out_dir = Path(out_dir)
