@@ -203,6 +203,7 @@ def _add_check(sub):
     p.add_argument("--m-hat", dest="m_hat", metavar="M",
                    help="controller's nominal mass m_hat > 0 (default sqrt(5))")
     p.add_argument("--json", action="store_true", help="print the same numbers as JSON")
+    _add_plant(p)
     p.set_defaults(func=_run_check)
 
 
@@ -225,17 +226,38 @@ def _run_check(args):
         if m_hat is not None:
             options["m_hat"] = m_hat
         result = stability.analyze(c1, c2, **options)
+        plant_checks = _plant_checks(args, c2, options)
     except ParameterError as exc:
         print(f"psmc check: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
     if args.json:
-        print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
+        data = result.to_dict() | ({"plant_conditions": [c.to_dict() for c in plant_checks]} if plant_checks else {})
+        print(json.dumps(data, indent=2, allow_nan=False))
     else:
         print(stability.format_table(result))
+        if plant_checks:
+            from .plants.checks import format_lines
+            print(f"plant {args.plant}:", *format_lines(plant_checks), sep="\n")
     for warning in result.warnings:
         print(f"psmc check: warning: {warning}", file=sys.stderr)
-    return EXIT_OK if result.ok else EXIT_FAILED
+    return EXIT_OK if result.ok and all(c.holds is not False for c in plant_checks) else EXIT_FAILED
+
+
+def _plant_checks(args, c2, options):
+    """The --plant conditions, with the gains given or else the spec's PSMC defaults."""
+    loaded, names = _plant(args)
+    if loaded is None:
+        return []
+    from .components import load
+    from .plants.checks import evaluate_all
+
+    psmc = load(names["PSMC"])
+    gains = {v.name: v.start for v in psmc.variables if v.causality == "parameter"} | loaded.controller
+    given = {name: options.get(key) for name, key in (("k", "k"), ("D", "D"), ("P", "P"))}
+    gains |= {k: v for k, v in given.items() if v is not None}
+    step = options.get("step") or 1e-5
+    return evaluate_all(loaded, c2=c2, k=gains["k"], D=gains["D"], P=gains["P"], step=step)
 
 
 # ---------------------------------------------------------------- report

@@ -106,6 +106,7 @@ class PlantSpec:
     reference: dict = field(default_factory=dict)   # Reference parameter defaults
     initial: dict = field(default_factory=dict)     # Plant q0, qd0
     controller: dict = field(default_factory=dict)  # PSMC parameter defaults
+    u_range: tuple | None = None                    # operating range of the input (for psmc check)
 
     def symbols(self, which):
         """{name: sympy.Symbol} of the plant's (``"plant"``) or the model's (``"model"``) parameters."""
@@ -191,12 +192,13 @@ class _Reader:
         for k in ("f", "b"):
             exprs[f"model.{k}"] = self.expression(model, "model", k, model_symbols, texts, hint=(
                 "the controller's model depends on q, qd and its own parameters only (not on t or the plant's)"))
-        q_range, qd_range = self.ranges()
+        q_range, qd_range, u_range = self.ranges()
         spec = PlantSpec(
             name=name, description=str(self.data.get("description", "")), path=self.path,
             parameters=params, model_parameters=model_params,
             f=exprs["plant.f"], b=exprs["plant.b"], d=exprs["plant.d"],
-            f_hat=exprs["model.f"], b_hat=exprs["model.b"], q_range=q_range, qd_range=qd_range, texts=texts,
+            f_hat=exprs["model.f"], b_hat=exprs["model.b"], q_range=q_range, qd_range=qd_range, u_range=u_range,
+            texts=texts,
             outputs=self.outputs(plant, plant_symbols), units=self.units(),
             reference=self.numbers("reference"), initial=self.numbers("initial", allowed={"q0", "qd0"}),
             controller=self.numbers("controller"))
@@ -277,10 +279,13 @@ class _Reader:
 
     def ranges(self):
         table = self.table("operating_range")
-        self.only_keys(table, "operating_range", {"q", "qd"})
+        self.only_keys(table, "operating_range", {"q", "qd", "u"})
         ranges = []
-        for name in ("q", "qd"):
+        for name in ("q", "qd", "u"):
             value = table.get(name)
+            if name == "u" and value is None:  # optional: psmc check then skips the reaching condition
+                ranges.append(None)
+                continue
             where = f"operating_range.{name}"
             if not (isinstance(value, list) and len(value) == 2):
                 self.fail(where, f"must be [low, high], got {value!r}")

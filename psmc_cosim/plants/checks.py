@@ -1,0 +1,94 @@
+"""The conditions a plant spec adds to ``psmc check``, evaluated over its operating range.
+
+With x1 = q, x2 = q̇, f̂1 = f̂ + b̂·u and the working surface (DESIGN.md section 3):
+
+* b̂ bounded away from 0 with one sign on the range (the law (12) divides by ∂f̂1/∂x4);
+* ∂f̂1/∂x4 = b̂·D invertible: min |b̂|·D > 0;
+* reaching: ṡ = −k·sgn s − λs + g·d with g = c2 + ∂f̂1/∂x2 = c2 + ∂f̂/∂x2 + ∂b̂/∂x2·u − b̂·D and
+  the model error d = q̈ − f̂1 = (f − f̂) + (b − b̂)·u + d_true, so s reaches 0 where
+  k > sup|g|·sup|d|, both over q, q̇ in the range, u in operating_range.u and t in [0, T];
+* sampling: h ≤ D/P (as for the built-in plant).
+
+Each check is a small function returning a `PlantCheck`; `evaluate` runs them on a grid.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..stability import sampling_condition
+from .spec import evaluate, model_partials
+
+GRID = 41
+HORIZON = 10.0  # [s] of t over which f, b, d are sampled
+
+
+@dataclass(frozen=True)
+class PlantCheck:
+    name: str
+    holds: bool | None       # None: not checked (what is missing is in ``detail``)
+    value: float | None
+    detail: str
+
+    def to_dict(self):
+        return {"name": self.name, "holds": self.holds, "value": self.value, "detail": self.detail}
+
+
+def _grid(spec, with_u):
+    axes = [np.linspace(*spec.q_range, GRID), np.linspace(*spec.qd_range, GRID), np.linspace(0.0, HORIZON, 11)]
+    if with_u:
+        axes.append(np.linspace(*spec.u_range, 11))
+    return np.meshgrid(*axes, indexing="ij")
+
+
+def _on(spec, expr, which, q, qd, t=0.0):
+    return evaluate(expr, spec.values(which), q, qd, t)
+
+
+def b_hat_away_from_zero(spec):
+    q, qd, _ = _grid(spec, False)
+    b = _on(spec, spec.b_hat, "model", q, qd)
+    low = float(np.min(np.abs(b)))
+    one_sign = bool(np.all(b > 0) or np.all(b < 0))
+    return PlantCheck("b̂ bounded away from 0 on the operating range", one_sign and low > 0, low,
+                      f"min |b̂| = {low:.4g}, sign {'+' if np.all(b > 0) else '-' if np.all(b < 0) else 'changes'}")
+
+
+def dfhat1_dx4_invertible(spec, D):
+    q, qd, _ = _grid(spec, False)
+    low = float(np.min(np.abs(_on(spec, spec.b_hat, "model", q, qd)))) * D
+    return PlantCheck("∂f̂1/∂x4 = b̂·D invertible", low > 0, low, f"min |b̂·D| = {low:.4g} (D = {D:g})")
+
+
+def reaching(spec, c2, k, D):
+    if spec.u_range is None:
+        return PlantCheck("reaching: k > sup|g|·sup|d|", None, None,
+                          "not checked: the spec gives no operating_range.u to bound the input over")
+    q, qd, t, u = _grid(spec, True)
+    p = model_partials(spec)
+    g = c2 + _on(spec, p["df_dx2"], "model", q, qd) + _on(spec, p["db_dx2"], "model", q, qd) * u \
+        - _on(spec, p["b"], "model", q, qd) * D
+    true = _on(spec, spec.f, "plant", q, qd, t) + _on(spec, spec.b, "plant", q, qd, t) * u \
+        + _on(spec, spec.d, "plant", q, qd, t)
+    d = true - (_on(spec, p["f"], "model", q, qd) + _on(spec, p["b"], "model", q, qd) * u)
+    need = float(np.max(np.abs(g)) * np.max(np.abs(d)))
+    return PlantCheck("reaching: k > sup|g|·sup|d|", k > need, need,
+                      f"sup|g| = {np.max(np.abs(g)):.4g}, sup|d| = {np.max(np.abs(d)):.4g}, product {need:.4g}, "
+                      f"k = {k:g}")
+
+
+def sampling(step, P, D):
+    s = sampling_condition(step, P, D)
+    return PlantCheck("sampling: h <= D/P", bool(s.holds), float(step), f"h = {step:g}, D/P = {D / P:.4g}")
+
+
+def evaluate_all(spec, *, c2, k, D, P, step):
+    """Every plant condition for the gains given (the PSMC FMU's when the CLI has none)."""
+    return [b_hat_away_from_zero(spec), dfhat1_dx4_invertible(spec, D), reaching(spec, c2, k, D),
+            sampling(step, P, D)]
+
+
+def format_lines(checks):
+    mark = {True: "holds", False: "FAILS", None: "not checked"}
+    return [f"  {mark[c.holds]:12s} {c.name}: {c.detail}" for c in checks]
