@@ -27,7 +27,8 @@ def paths(tmp_path):
     a_file = tmp_path / "a_file"
     a_file.write_text("x")
     return {"FILE": str(a_file), "UNDER_FILE": str(a_file / "sub" / "x.csv"), "DIR": str(tmp_path / "out"),
-            "EXISTING_DIR": str(tmp_path), "PROC": "/proc/psmc/x.csv", "CSV": str(tmp_path / "out" / "x.csv")}
+            "EXISTING_DIR": str(tmp_path), "PROC": "/proc/psmc/x.csv", "CSV": str(tmp_path / "out" / "x.csv"),
+            "MISSING_SPEC": str(tmp_path / "missing.toml")}
 
 
 SIM = ["simulate", "sine", "--step", "1e-5", "--stop", "0.01"]
@@ -38,6 +39,7 @@ CASES = [
     (["build", "--out", "PROC"], "cannot write in /proc"),
     (["build", "--out", "DIR", "--fmi", "4"], "invalid choice"),
     (["build", "--out", "DIR", "--platforms", "vax-vms"], "allowed: x86_64-linux"),
+    (["build", "--out", "DIR", "--plant", "MISSING_SPEC"], "missing.toml: no such file"),
     # simulate
     (["simulate", "nowhere", "--step", "1e-5", "--stop", "1", "--out", "CSV"], "invalid choice"),
     (["simulate", "sine", "--stop", "1", "--out", "CSV"], "--step"),
@@ -69,11 +71,14 @@ CASES = [
     ([*SIM, "--out", "PROC"], "cannot write in /proc"),
     ([*SIM, "--engine", "container", "--out", "PROC"], "cannot write in /proc"),
     (SIM, "--out"),
+    ([*SIM, "--plant", "MISSING_SPEC", "--out", "CSV"], "missing.toml: no such file"),
+    ([*SIM, "--plant", "FILE", "--out", "CSV"], "a_file: TOML syntax error"),
     # check
     (["check", "--c1", "1e4"], "--c2"),
     (["check", "--c1", "abc", "--c2", "10"], "--c1 must be a finite number"),
     (["check", "--c1", "1e4", "--c2", "10", "--k", "-1"], "--k must be a finite number > 0"),
     (["check", "--c1", "1e4", "--c2", "10", "--step", "0"], "--step must be a finite number > 0"),
+    (["check", "--c1", "1e4", "--c2", "10", "--plant", "MISSING_SPEC"], "missing.toml: no such file"),
     # report
     (["report", "--out", "PROC"], "cannot write in /proc"),
     (["report", "--out", "EXISTING_DIR"], "is a folder, expected a file name"),
@@ -86,6 +91,7 @@ CASES = [
     (["export", "sine", "--out", "DIR", "--step", "0"], "--step must be a finite number > 0"),
     (["export", "sine", "--out", "DIR", "--stop", "x"], "--stop must be a finite number"),
     (["export", "sine", "--out", "DIR", "--fmi", "4"], "invalid choice"),
+    (["export", "sine", "--out", "DIR", "--plant", "MISSING_SPEC"], "missing.toml: no such file"),
     (["export", "sine", "--out", "DIR", "--crosscheck-stop", "-1"], "--crosscheck-stop must be a finite number > 0"),
 ]
 
