@@ -64,12 +64,20 @@ static void normal_pair(uint64_t seed, uint64_t n, double *z0, double *z1) {
     *z1 = radius * sin(two_pi * u2);
 }
 
-static void measure(Instance *inst) {
+/* noise_index counts doSteps: an integer in [0, 2^53]. Anything else came from a corrupted
+ * FMU state (the layer cannot range-check a local) and must not reach the uint64_t cast. */
+static int measure(Instance *inst) {
+    const double n = V(noise_index);
     double z0 = 0.0, z1 = 0.0;
+    if (!(n >= 0.0 && n <= 9007199254740992.0 && n == floor(n))) {
+        inst_log(inst, STATUS_ERROR, "Plant: noise_index = %g is not a step count (corrupted FMU state?).", n);
+        return 1;
+    }
     if (V(noise_q_std) > 0.0 || V(noise_qd_std) > 0.0)
-        normal_pair((uint64_t)V(noise_seed), (uint64_t)V(noise_index), &z0, &z1);
+        normal_pair((uint64_t)V(noise_seed), (uint64_t)n, &z0, &z1);
     V(q_meas) = V(noise_q_std) > 0.0 ? V(q) + V(noise_q_std) * z0 : V(q);
     V(qd_meas) = V(noise_qd_std) > 0.0 ? V(qd) + V(noise_qd_std) * z1 : V(qd);
+    return 0;
 }
 
 int model_validate(Instance *inst) { return plant_validate(inst); }
@@ -88,8 +96,7 @@ int model_update_outputs(Instance *inst) {
     V(u_applied) = applied(&p, t, V(u));
     V(f_contact) = contact(&p, V(q), V(qd));
     V(qdd) = acceleration(&p, t, V(q), V(qd), V(u_applied));
-    measure(inst);
-    return 0;
+    return measure(inst);
 }
 
 /* One classical RK4 step of dt from (q, v) at t, actuator force u held. */

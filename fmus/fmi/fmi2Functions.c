@@ -1,6 +1,7 @@
 /* FMI 2.0 co-simulation API over the shared instance (instance.h). Every function
  * of fmi2Functions.h is exported; the ones this layer does not support log an
  * error and return fmi2Error. */
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -79,6 +80,10 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     (void)toleranceDefined;
     (void)tolerance;
     BEGIN("fmi2SetupExperiment", ST_INSTANTIATED);
+    if (!isfinite(startTime)) { /* refused here, not only in fmi2EnterInitializationMode: no state holds it */
+        inst_log(INST, STATUS_ERROR, "fmi2SetupExperiment: startTime must be finite, got %g.", startTime);
+        return (fmi2Status)inst_fail(INST, STATUS_ERROR);
+    }
     if (stopTimeDefined && !(stopTime >= startTime)) {
         inst_log(INST, STATUS_ERROR, "fmi2SetupExperiment: stopTime %g is before startTime %g.", stopTime, startTime);
         return (fmi2Status)inst_fail(INST, STATUS_ERROR);

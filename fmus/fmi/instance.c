@@ -109,6 +109,10 @@ Status inst_do_step(Instance *inst, const char *function, double t, double h) {
                  function, t, inst->time);
         return inst_fail(inst, STATUS_ERROR);
     }
+    if (!isfinite(t + h)) { /* the instance time must stay finite */
+        inst_log(inst, STATUS_ERROR, "%s: the step from %g by %g ends past the largest time.", function, t, h);
+        return inst_fail(inst, STATUS_ERROR);
+    }
     inst->time = t;
     s = ensure_outputs(inst); /* the step uses the outputs computed from the inputs at t */
     if (s != STATUS_OK) return s;
@@ -249,6 +253,7 @@ static Status check_state_pointer(Instance *inst, const char *function, const vo
 }
 
 static void take(const Instance *inst, Snapshot *snap) {
+    memset(snap, 0, sizeof *snap); /* padding too: serialized bytes hold nothing but the state */
     memcpy(snap->token, INSTANTIATION_TOKEN, sizeof snap->token);
     memcpy(snap->v, inst->v, sizeof snap->v);
     snap->time = inst->time;
@@ -308,9 +313,31 @@ Status inst_serialize_fmu_state(Instance *inst, const char *function, const void
     return STATUS_OK;
 }
 
+/* Could an instance of this model have been in the state `snap`? Bytes that only carry the
+ * right token must not bring in what the checked setters refuse: a parameter or input out
+ * of its range or not finite, an Integer that is no int32 (converting it is undefined
+ * behaviour), a non-finite time or flags other than 0 and 1. */
+static Status check_snapshot(Instance *inst, const char *function, const Snapshot *snap) {
+    if (!isfinite(snap->time) || (snap->outputs_stale & ~1) || (snap->initialized & ~1)) {
+        inst_log(inst, STATUS_ERROR, "%s: the serialized state has a non-finite time or corrupted flags.", function);
+        return STATUS_ERROR;
+    }
+    for (size_t i = 0; i < N_VARIABLES; i++) {
+        const VarInfo *info = &VARIABLES[i];
+        const double x = snap->v[i];
+        if (info->type == VT_INTEGER && !(x == floor(x) && x >= -2147483648.0 && x <= 2147483647.0)) {
+            inst_log(inst, STATUS_ERROR, "%s: the serialized Integer '%s' = %g is not an int32.", function, info->name, x);
+            return STATUS_ERROR;
+        }
+        if ((info->causality == VC_PARAMETER || info->causality == VC_INPUT) && check_value(inst, function, info, x) != STATUS_OK)
+            return STATUS_ERROR;
+    }
+    return STATUS_OK;
+}
+
 Status inst_deserialize_fmu_state(Instance *inst, const char *function, const unsigned char *bytes, size_t size,
                                   void **state) {
-    Snapshot *snap;
+    Snapshot copy, *snap;
     if (inst_check_state(inst, function, SNAPSHOT_STATES) != STATUS_OK) return STATUS_ERROR;
     if (check_state_pointer(inst, function, bytes) != STATUS_OK || check_state_pointer(inst, function, state) != STATUS_OK)
         return STATUS_ERROR;
@@ -318,12 +345,14 @@ Status inst_deserialize_fmu_state(Instance *inst, const char *function, const un
         inst_log(inst, STATUS_ERROR, "%s: these %zu bytes are not a serialized %s state.", function, size, MODEL_NAME);
         return inst_fail(inst, STATUS_ERROR);
     }
+    memcpy(&copy, bytes, sizeof copy);
+    if (check_snapshot(inst, function, &copy) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
     snap = *state ? (Snapshot *)*state : malloc(sizeof *snap);
     if (!snap) {
         inst_log(inst, STATUS_ERROR, "%s: out of memory.", function);
         return inst_fail(inst, STATUS_ERROR);
     }
-    memcpy(snap, bytes, sizeof *snap);
+    *snap = copy;
     *state = snap;
     return STATUS_OK;
 }
