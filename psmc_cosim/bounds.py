@@ -14,13 +14,14 @@ ds/dt over [t_k, t_k + h) gives exactly
 
 where w_k collects the disturbance over the step, int g d dt, and what drifts within
 the step because f_smc and u are held: the terms of K through the proxy,
-(P/m_hat) dx4/dt, the coupling force the plant does not see, g bhat (u_k - f_PD(t)),
-and the terms through the plant acceleration. To first order in h,
+P bhat dx4/dt, the coupling force the plant does not see, g bhat (u_k - f_PD(t)),
+and the terms through the plant acceleration. With bhat = sup |bhat(q, qd)| over the run
+(1/m_hat for the underwater vehicle), to first order in h,
 
-    |w_k| <= W = h sup|g d| + (h^2/2) [ (P/m_hat + |g| D/m_hat) sup|dx4/dt|
-                                       + |g| (P/m_hat) sup|x4 - x2| + (c1 + P/m_hat) sup|qdd| ],
+    |w_k| <= W = h sup|g d| + (h^2/2) [ (P bhat + |g| D bhat) sup|dx4/dt|
+                                       + |g| P bhat sup|x4 - x2| + (c1 + P bhat) sup|qdd| ],
 
-with sup|dx4/dt| ~ (m_hat/D) k when k dominates, so W ~ h |g| sup|d| + (k h^2/2)(P/D + |g|).
+with sup|dx4/dt| ~ k / (bhat D) when k dominates, so W ~ h |g| sup|d| + (k h^2/2)(P/D + |g|).
 
 Lemma: the band |s| <= B = max(k h + W, (W - k h) / (lambda h)) is invariant, and
 outside it |s| shrinks by at least k h - W per step when W < k h. (For |s_k| <= k h,
@@ -32,6 +33,29 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+# The derivation above, for the report: paragraphs with their formulas as $LaTeX$ ($$...$$: on a line of its own).
+DERIVATION = (
+    r"With the working surface $e_3 = \hat{f}_1 - \ddot{q}_d$ and the law (12), in continuous time",
+    r"$$\dot{s} = -k\,\mathrm{sgn}(s) - \lambda s + g d, \qquad g = c_2 + \frac{\partial \hat{f}_1}{\partial x_2}, "
+    r"\quad d = \ddot{q} - \hat{f}_1,$$",
+    r"so $s$ reaches 0 where $k > |g|\,|d|$ (bound $\max(0, |g| \sup|d| - k) / \lambda$ otherwise).",
+    r"Sampled at $h$ with $u$, $f_{smc}$ and the proxy acceleration held over a step, integrating $\dot{s}$ over "
+    r"$[t_k, t_k + h)$ gives exactly",
+    r"$$s_{k+1} = (1 - \lambda h)\, s_k - k h\, \mathrm{sgn}(s_k) + w_k,$$",
+    r"where $w_k$ collects the disturbance over the step, $\int g d\, dt$, and what drifts within the step because "
+    r"$f_{smc}$ and $u$ are held: the terms of $K$ through the proxy, $P \hat{b}\, \dot{x}_4$, the coupling force the "
+    r"plant does not see, $g \hat{b}\,(u_k - f_{PD}(t))$, and the terms through the plant acceleration. With "
+    r"$\hat{b} = \sup |\hat{b}(q, \dot{q})|$ over the run ($1/\hat{m}$ for the underwater vehicle), to first order in $h$,",
+    r"$$|w_k| \le W = h \sup|g d| + \frac{h^2}{2} \left[ (P \hat{b} + |g| D \hat{b}) \sup|\dot{x}_4| "
+    r"+ |g| P \hat{b} \sup|x_4 - x_2| + (c_1 + P \hat{b}) \sup|\ddot{q}| \right],$$",
+    r"with $\sup|\dot{x}_4| \approx k / (\hat{b} D)$ when $k$ dominates, so "
+    r"$W \approx h |g| \sup|d| + \frac{k h^2}{2} \left(\frac{P}{D} + |g|\right)$.",
+    r"Lemma: the band $|s| \le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$ is invariant, and outside it "
+    r"$|s|$ shrinks by at least $k h - W$ per step when $W < k h$. (For $|s_k| \le k h$, "
+    r"$|(1 - \lambda h) s_k - k h\, \mathrm{sgn}\, s_k| \le k h$; for $k h < |s_k| \le B$ it is "
+    r"$(1 - \lambda h)|s_k| - k h \le B - W$ when $W - k h \le \lambda h B$.)",
+)
 
 
 def literal_bound_16(dfhat1_dx2, dmax, k):
@@ -47,10 +71,11 @@ def continuous_bound(g_max, dmax, k, lam):
     return math.inf if lam <= 0 else excess / lam
 
 
-def step_perturbation(h, sup_gd, g_max, P, D, c1, m_hat, sup_proxy_acc, sup_slip, sup_qdd):
-    """W: first-order bound on |w_k| per step (see the module docstring)."""
-    return h * sup_gd + 0.5 * h * h * ((P / m_hat + g_max * D / m_hat) * sup_proxy_acc
-                                       + g_max * (P / m_hat) * sup_slip + (c1 + P / m_hat) * sup_qdd)
+def step_perturbation(h, sup_gd, g_max, P, D, c1, b_hat, sup_proxy_acc, sup_slip, sup_qdd):
+    """W: first-order bound on |w_k| per step (see the module docstring); ``b_hat`` is
+    sup |b̂| over the run (1/m_hat for a constant-mass plant)."""
+    return h * sup_gd + 0.5 * h * h * ((P * b_hat + g_max * D * b_hat) * sup_proxy_acc
+                                       + g_max * (P * b_hat) * sup_slip + (c1 + P * b_hat) * sup_qdd)
 
 
 def sampled_bound(h, k, lam, W):

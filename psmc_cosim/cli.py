@@ -266,6 +266,7 @@ def _add_report(sub):
     p.add_argument("--out", default="reports/validation.html", help="HTML file (default reports/validation.html)")
     p.add_argument("--quick", action="store_true", help="short runs: a smoke test, not the full report")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_plant(p)
     p.set_defaults(func=_run_report)
 
 
@@ -274,7 +275,9 @@ def _run_report(args):
     from .report import write_report
 
     check_output_file(args.out)
-    out, claims = write_report(args.out, quick=args.quick, progress=not args.no_progress,
+    if args.plant is not None:  # a bad spec is bad input before any run
+        _plant(args)
+    out, claims = write_report(args.out, quick=args.quick, progress=not args.no_progress, plant=args.plant,
                                command="psmc " + " ".join(sys.argv[1:]) if sys.argv[1:] else "psmc report")
     for c in claims:
         print(f"{c.verdict:30s} {c.where:22s} {c.claim}")

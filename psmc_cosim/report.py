@@ -12,6 +12,7 @@ import io
 import math
 import os
 import platform
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,34 @@ KEEP = ("reference.q_d", "reference.qd_d", "plant.q", "plant.qd", "plant.qdd", "
         "controller.pd", "controller.f_smc", "controller.fhat1", "controller.dfhat1_dx2", "controller.e1")
 FAULT_KEEP = ("plant.q_meas", "plant.qd_meas", "plant.f_contact", "plant.u_applied")  # kept for the fault runs only
 HOLDS, CHANGED, FAILS = "holds", "holds after a stated change", "does not hold"
+# metrics.FORMULAS (the plain-text definitions) written once more as $LaTeX$, for the report's MathML.
+FORMULAS_TEX = {
+    "max_tracking_error": r"$E_{\max} = \max_{t \ge t_0} |q(t) - q_d(t)|$",
+    "overshoot": r"$\mathrm{OS} = 100\,\% \cdot \max\left(0, \max_{t_j \le t < t_j + W} \mathrm{sgn}(\Delta q_d)\,"
+                 r"(q - q_d)\right) / |\Delta q_d|$, $\Delta q_d$ the jump of $q_d$ at $t_j$",
+    "settling_time": r"$T_s = \left(\text{last } t \in [t_j, t_j + W) \text{ with } |q - q_d| > 2\,\%\,|\Delta q_d|\right)"
+                     r" - t_j$",
+    "reaching_time": r"$t_r$ = first $t \ge t_j$ at which $s$ changes sign",
+    "sup_s": r"$S = \max_{t \ge t_r} |s(t)|$",
+    "chattering_index": r"$C = \frac{1}{T} \sum_k |r_{k+1} - r_k|$, $r = x - \mathrm{MA}_W(x)$ ($x$ minus its centred "
+                        r"moving average over $W = 1$ ms, rounded to an odd number of samples)",
+    "lumped_disturbance": r"$d = \ddot{q} - \hat{f}_1$ (plant.qdd minus controller.fhat1: the true acceleration minus "
+                          r"the controller's model of it)",
+}
+_MATH = re.compile(r"\$\$(.+?)\$\$|\$(.+?)\$")
+
+
+def mathml(text):
+    """``text`` as HTML with each $LaTeX$ (inline) or $$LaTeX$$ (a block) converted to MathML."""
+    import markupsafe
+    from latex2mathml.converter import convert
+
+    out, end = [], 0
+    for m in _MATH.finditer(text):
+        out.append(str(markupsafe.escape(text[end:m.start()])))
+        out.append(convert(m.group(1), display="block") if m.group(1) else convert(m.group(2)))
+        end = m.end()
+    return markupsafe.Markup("".join(out) + str(markupsafe.escape(text[end:])))
 
 
 @dataclass
@@ -52,6 +81,7 @@ class Claim:
     how: str
     number: str
     verdict: str
+    tex: str = ""      # "how measured" with its formulas as $LaTeX$ (rendered as MathML); ``how`` is the plain text
 
 
 @dataclass
@@ -60,7 +90,7 @@ class Section:
     claim: str
     svg: str
     rows: list = field(default_factory=list)   # (quantity, value)
-    text: str = ""
+    text: str = ""                             # may hold $LaTeX$ formulas (rendered as MathML)
     table: tuple = ()                          # (header, rows): a comparison table, e.g. PSMC vs PID
     anchor: str = ""                           # the heading's id
 
@@ -76,35 +106,53 @@ def run_one(run, quick, fmu_dir):
         return Outcome(run, df[[c for c in keep if c in df]], diverged_at=exc.time, message=str(exc))
 
 
-def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None):
-    """Co-simulate every report run, ``jobs`` processes at a time (default: one per
-    core); returns {key: Outcome} in the order of the runs."""
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+BUILTIN = ("Reference", "Plant", "PSMC", "PID", "SMC")
 
+
+def _register_plant(path):
+    """Load the plant spec at ``path`` and register its components: (spec, names)."""
+    from .plants import generate
+    from .plants import spec as plant_spec
+
+    loaded = plant_spec.load(path)
+    return loaded, generate.register(loaded)
+
+
+def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs=None, plant=None):
+    """Co-simulate every report run (or ``runs``, on the ``plant`` spec's FMUs), ``jobs``
+    processes at a time (default: one per core); returns {key: Outcome} in the order of the runs."""
     from tqdm import tqdm
 
-    runs = [r for r in (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick)) if only is None or r.key in only]
-    for name in ("Reference", "Plant", "PSMC", "PID", "SMC"):  # build once, before the workers start
+    runs = (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick)) if runs is None else runs
+    runs = [r for r in runs if only is None or r.key in only]
+    names = BUILTIN if plant is None else ("Reference", *_register_plant(plant)[1].values())
+    for name in names:  # build once, before the workers start
         for version in (2, 3):
             ensure_fmu(name, version, fmu_dir)
-    jobs = jobs or os.cpu_count() or 1
-    cost = {r.key: (r.quick_stop if quick else r.stop) / r.step for r in runs}
     bar = tqdm(total=len(runs), desc="psmc report", unit="run", disable=not progress, file=sys.stderr)
+    out = _run_all(runs, quick, fmu_dir, jobs or os.cpu_count() or 1, bar, plant)
+    bar.close()
+    return {r.key: out[r.key] for r in runs}
+
+
+def _run_all(runs, quick, fmu_dir, jobs, bar, plant):
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
     out = {}
     if jobs == 1:
         for run in runs:
             out[run.key] = run_one(run, quick, fmu_dir)
             bar.update()
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:  # longest runs first: balanced cores
-            futures = {pool.submit(run_one, r, quick, fmu_dir): r.key
-                       for r in sorted(runs, key=lambda r: -cost[r.key])}
-            for future in as_completed(futures):
-                out[futures[future]] = future.result()
-                bar.set_postfix_str(futures[future])
-                bar.update()
-    bar.close()
-    return {r.key: out[r.key] for r in runs}
+        return out
+    cost = {r.key: (r.quick_stop if quick else r.stop) / r.step for r in runs}
+    init = {} if plant is None else {"initializer": _register_plant, "initargs": (plant,)}
+    with ProcessPoolExecutor(max_workers=jobs, **init) as pool:  # longest runs first: balanced cores
+        futures = {pool.submit(run_one, r, quick, fmu_dir): r.key for r in sorted(runs, key=lambda r: -cost[r.key])}
+        for future in as_completed(futures):
+            out[futures[future]] = future.result()
+            bar.set_postfix_str(futures[future])
+            bar.update()
+    return out
 
 
 # ------------------------------------------------------------------ plotting
@@ -176,46 +224,50 @@ def _jumps(o, quick):
     return [(float(t[i + 1]), float(dq[i])) for i in idx]
 
 
-def s_bound_rows(o, quick):
-    """Bound check on s for one PSMC run: literal (16), continuous, sampled, measured."""
-    run = o.run
+def _sups_after_reaching(o, quick, signals, w):
+    """(first reaching time, {name: sup of signal}) over the stretches between the reference's
+    jumps, each from its reaching time on; "w" is sup |w_k| on steps inside them. (None, ...)
+    when s never reaches 0."""
     t, s = o.t, o.col("controller.s")
-    if s is None or o.diverged_at is not None:
-        return None
-    k, lam = _param(run, quick, "controller.k"), _param(run, quick, "controller.lambda")
-    P, D = _param(run, quick, "controller.P"), _param(run, quick, "controller.D")
-    c1, c2 = _param(run, quick, "controller.c1"), _param(run, quick, "controller.c2")
-    m_p, m_hat = _param(run, quick, "controller.m_p"), _param(run, quick, "controller.m_hat")
-    h = run.step
-    acc = (o.col("controller.f_smc") - o.col("controller.u")) / m_p
-    slip = np.abs(o.col("controller.pd") - o.col("plant.qd"))
-    qdd = np.abs(o.col("plant.qdd"))
     starts = [0.0] + [tj for tj, _ in _jumps(o, quick)]
-    ends = starts[1:] + [np.inf]
-    d = metrics.lumped_disturbance(o.col("plant.qdd"), o.col("controller.fhat1"))
-    g = np.abs(c2 + o.col("controller.dfhat1_dx2"))
-    sup_s = sup_d = sup_gd = g_max = sup_w = sup_acc = sup_slip = sup_qdd = 0.0
-    t_reach = None
-    w = bounds.measured_w(s, h, k, lam)
-    for a, b in zip(starts, ends):
+    sup, t_reach = dict.fromkeys((*signals, "w"), 0.0), None
+    for a, b in zip(starts, starts[1:] + [np.inf]):
         tr = metrics.reaching_time(t, s, a)
         if not tr < b:
             continue
         t_reach = tr if t_reach is None else t_reach
         mask = (t >= tr) & (t < b)
-        sup_s = max(sup_s, float(np.max(np.abs(s[mask]))))
-        sup_d = max(sup_d, float(np.max(np.abs(d[mask]))))
-        g_max = max(g_max, float(np.max(g[mask])))
-        sup_gd = max(sup_gd, float(np.max(np.abs(g * d)[mask])))
-        sup_acc = max(sup_acc, float(np.max(np.abs(acc[mask]))))
-        sup_slip = max(sup_slip, float(np.max(slip[mask])))
-        sup_qdd = max(sup_qdd, float(np.max(qdd[mask])))
+        for name, x in signals.items():
+            sup[name] = max(sup[name], float(np.max(x[mask])))
         wm = mask[:-1] & mask[1:]
         if wm.any():
-            sup_w = max(sup_w, float(np.max(np.abs(w[wm]))))
+            sup["w"] = max(sup["w"], float(np.max(np.abs(w[wm]))))
+    return t_reach, sup
+
+
+def s_bound_rows(o, quick, b_hat=None):
+    """Bound check on s for one PSMC run: literal (16), continuous, sampled, measured; ``b_hat``
+    is sup |b̂| over the run (default 1/m_hat, the built-in plant's)."""
+    run = o.run
+    s = o.col("controller.s")
+    if s is None or o.diverged_at is not None:
+        return None
+    k, lam = _param(run, quick, "controller.k"), _param(run, quick, "controller.lambda")
+    P, D = _param(run, quick, "controller.P"), _param(run, quick, "controller.D")
+    c1, c2 = _param(run, quick, "controller.c1"), _param(run, quick, "controller.c2")
+    m_p = _param(run, quick, "controller.m_p")
+    b_hat = 1.0 / _param(run, quick, "controller.m_hat") if b_hat is None else b_hat
+    h = run.step
+    d = metrics.lumped_disturbance(o.col("plant.qdd"), o.col("controller.fhat1"))
+    g = np.abs(c2 + o.col("controller.dfhat1_dx2"))
+    signals = dict(s=np.abs(s), d=np.abs(d), g=g, gd=np.abs(g * d), qdd=np.abs(o.col("plant.qdd")),
+                   acc=np.abs((o.col("controller.f_smc") - o.col("controller.u")) / m_p),
+                   slip=np.abs(o.col("controller.pd") - o.col("plant.qd")))
+    t_reach, sup = _sups_after_reaching(o, quick, signals, bounds.measured_w(s, h, k, lam))
     if t_reach is None:
         return None
-    W = bounds.step_perturbation(h, sup_gd, g_max, P, D, c1, m_hat, sup_acc, sup_slip, sup_qdd)
+    sup_s, sup_d, g_max, sup_w = sup["s"], sup["d"], sup["g"], sup["w"]
+    W = bounds.step_perturbation(h, sup["gd"], g_max, P, D, c1, b_hat, sup["acc"], sup["slip"], sup["qdd"])
     B = bounds.sampled_bound(h, k, lam, W)
     dfdx2_max = float(np.max(o.col("controller.dfhat1_dx2")))
     return dict(key=run.key, h=h, k=k, reach=t_reach, sup_s=sup_s, sup_d=sup_d, g_max=g_max,
@@ -229,7 +281,7 @@ def e_bound_row(o, quick):
     compared with sup |e1| once the initial error has decayed: 5 time constants of the
     slowest pole, 5 / (zeta wn) = 10 / c2 for an underdamped surface."""
     run = o.run
-    if run.controller != "PSMC" or o.diverged_at is not None:
+    if not _is_psmc(run) or o.diverged_at is not None:
         return None
     t, s = o.t, o.col("controller.s")
     c1, c2 = _param(run, quick, "controller.c1"), _param(run, quick, "controller.c2")
@@ -246,168 +298,331 @@ def e_bound_row(o, quick):
                 sup_e1=sup_e1, holds=sup_e1 <= bound_e1)
 
 
-def evaluate(res, quick):
-    """Claims table, figure sections and bound tables from the measured outcomes."""
-    claims, sections = [], []
-    c1, c2 = (load("PSMC").variable(n).start for n in ("c1", "c2"))
+@dataclass
+class Context:
+    """What a check reads: the outcomes ``res`` ({key: Outcome}), quick mode, and the plant spec
+    with its component names (``spec`` None: the built-in underwater vehicle)."""
+    res: dict
+    quick: bool
+    spec: object = None
+    names: dict = field(default_factory=lambda: {"Plant": "Plant", "PSMC": "PSMC", "SMC": "SMC"})
+    cache: dict = field(default_factory=dict)
+
+    def memo(self, fn):
+        """fn(self), computed once per report (checks share e.g. the bound rows)."""
+        if fn not in self.cache:
+            self.cache[fn] = fn(self)
+        return self.cache[fn]
+
+    def default(self, name):
+        """The PSMC's default value of parameter ``name`` (the spec's [controller] table first)."""
+        value = load(self.names["PSMC"]).variable(name).start
+        return self.spec.controller.get(name, value) if self.spec is not None else value
+
+    def b_hat(self, o):
+        """sup |b̂| over the run's states: 1/m_hat for the built-in plant, else the spec's b̂(q, qd)."""
+        if self.spec is None:
+            return 1.0 / _param(o.run, self.quick, "controller.m_hat")
+        from .plants import spec as plant_spec
+
+        values = {sym: _param(o.run, self.quick, f"controller.{sym.name}") for sym in self.spec.values("model")}
+        b = plant_spec.evaluate(self.spec.b_hat, values, o.col("plant.q"), o.col("plant.qd"))
+        return float(np.max(np.abs(b)))
+
+
+def _tex_g(x):
+    """A number as LaTeX: 1e+05 -> 10^{5}, 2e-05 -> 2 \\cdot 10^{-5}, 200 -> 200."""
+    text = f"{x:g}"
+    if "e" not in text:
+        return text
+    mantissa, exp = text.split("e")
+    power = f"10^{{{int(exp)}}}"
+    return power if mantissa == "1" else f"{mantissa} \\cdot {power}"
+
+
+def _e_max(o, t0=1.0):
+    return metrics.max_tracking_error(o.t, o.col("plant.q"), o.col("reference.q_d"), t0)
+
+
+def hurwitz_m(ctx):
+    c1, c2 = ctx.default("c1"), ctx.default("c2")
     stab = stability.analyze(c1, c2)
-    claims.append(Claim("M of (11) is Hurwitz for c1, c2 > 0", "eq. (11)",
-                        "python-control poles and damping of M for the paper's c1, c2",
-                        f"poles {', '.join(_fmt_complex(p) for p in stab.eigenvalues)}; zeta = {stab.zeta:.3g}",
-                        HOLDS if stab.hurwitz else FAILS))
+    return Claim("M of (11) is Hurwitz for c1, c2 > 0", "eq. (11)",
+                 "python-control poles and damping of M for the paper's c1, c2",
+                 f"poles {', '.join(_fmt_complex(p) for p in stab.eigenvalues)}; zeta = {stab.zeta:.3g}",
+                 HOLDS if stab.hurwitz else FAILS,
+                 rf"python-control poles and damping $\zeta$ of $M$ for the {'paper' if ctx.spec is None else 'PSMC'}'s "
+                 r"$c_1, c_2$"), None
 
-    sine = res["sine"]
-    t0 = 1.0
-    e_max = metrics.max_tracking_error(sine.t, sine.col("plant.q"), sine.col("reference.q_d"), t0)
-    k1 = res["sine_k1"]
-    e_k1 = metrics.max_tracking_error(k1.t, k1.col("plant.q"), k1.col("reference.q_d"), t0)
-    claims.append(Claim("PSMC tracks the sine closely (error too small to see)", "Figs. 2-3",
-                        f"{metrics.FORMULAS['max_tracking_error']}, t0 = {t0} s",
-                        f"{_fmt(e_max, 'm')} ({100 * e_max / 0.015:.2g} % of the amplitude); with k = 1: {_fmt(e_k1, 'm')}",
-                        HOLDS if e_max < 0.01 * 0.015 else FAILS))
-    sections.append(Section(
-        "Figs. 2-3: sinusoidal tracking", "the PSMC tracking error is small",
+
+def fig_2_3_tracking(ctx):
+    sine, k1, t0 = ctx.res["sine"], ctx.res["sine_k1"], 1.0
+    e_max, e_k1 = _e_max(sine, t0), _e_max(k1, t0)
+    claim = Claim("PSMC tracks the sine closely (error too small to see)", "Figs. 2-3",
+                  f"{metrics.FORMULAS['max_tracking_error']}, t0 = {t0} s",
+                  f"{_fmt(e_max, 'm')} ({100 * e_max / 0.015:.2g} % of the amplitude); with k = 1: {_fmt(e_k1, 'm')}",
+                  HOLDS if e_max < 0.01 * 0.015 else FAILS, FORMULAS_TEX["max_tracking_error"] + f", $t_0 = {t0}$ s")
+    return claim, _tracking_section("Figs. 2-3: sinusoidal tracking", sine, k1, e_max, e_k1, ("Fig. 2: ", "Fig. 3: "))
+
+
+def _tracking_section(title, sine, k1, e_max, e_k1, prefixes=("", "")):
+    return Section(
+        title, "the PSMC tracking error is small",
         _svg([("q_d", sine.t, sine.col("reference.q_d")), ("q (PSMC)", sine.t, sine.col("plant.q"))], "m",
-             "Fig. 2: position") +
+             f"{prefixes[0]}position") +
         _svg([("q - q_d, k = 1e5", sine.t, sine.col("plant.q") - sine.col("reference.q_d")),
-              ("q - q_d, k = 1", k1.t, k1.col("plant.q") - k1.col("reference.q_d"))], "m", "Fig. 3: tracking error"),
+              ("q - q_d, k = 1", k1.t, k1.col("plant.q") - k1.col("reference.q_d"))], "m", f"{prefixes[1]}tracking error"),
         [("max |e1| after 1 s, k = 1e5", _fmt(e_max, "m")), ("max |e1| after 1 s, k = 1", _fmt(e_k1, "m")),
-         ("ratio k = 1e5 / k = 1", _fmt(e_max / e_k1))]))
+         ("ratio k = 1e5 / k = 1", _fmt(e_max / e_k1))])
 
-    big = res["sine_large_k"]
-    if big.diverged_at is None:
-        ci_p = metrics.chattering_index(big.t, big.col("controller.p"))
-        ci_q = metrics.chattering_index(big.t, big.col("plant.q"))
-        e_big = metrics.max_tracking_error(big.t, big.col("plant.q"), big.col("reference.q_d"), min(t0, big.t[-1] / 2))
-        verdict = HOLDS if ci_p > 10 * ci_q else FAILS
-        number = f"C(p) = {_fmt(ci_p, 'm/s')}, C(q) = {_fmt(ci_q, 'm/s')}, max |e1| = {_fmt(e_big, 'm')}"
-    else:
-        verdict, number, ci_p, ci_q = FAILS, f"diverged at t = {big.diverged_at:.3g} s", math.nan, math.nan
-    k_big = _param(big.run, quick, "controller.k")
-    claims.append(Claim("With an excessive k the proxy p chatters while q is almost unaffected", "Fig. 4",
-                        metrics.FORMULAS["chattering_index"] + f"; k = {k_big:g}", number, verdict))
-    sections.append(Section("Fig. 4: proxy vs plant at large k", "p chatters, q does not",
-                            _svg([("p (proxy)", big.t, big.col("controller.p")), ("q (plant)", big.t, big.col("plant.q"))],
-                                 "m", f"k = {k_big:g}"),
-                            [("chattering index of p", _fmt(ci_p, "m/s")), ("chattering index of q", _fmt(ci_q, "m/s"))]))
 
-    gap_rows, gap_series = [], []
-    os_values = {}
-    for key, label in (("gap_psmc", "PSMC"), ("gap_pid", "PID (P=5e4, I=50, D=100)"), ("gap_psmc_c2_200", "PSMC, c2 = 200")):
-        o = res[key]
-        jumps = _jumps(o, quick)
-        up = [j for j in jumps if j[1] > 0]
+def tracking(ctx):
+    """Generic: max |e1| after 1 s on the sine below 1 % of the reference's amplitude."""
+    sine, k1, t0 = ctx.res["sine"], ctx.res["sine_k1"], 1.0
+    e_max, e_k1 = _e_max(sine, t0), _e_max(k1, t0)
+    amp = abs(_param(sine.run, ctx.quick, "reference.amplitude"))
+    claim = Claim("PSMC tracks the sine: max |e1| below 1 % of the amplitude", "eqs. (11)-(12)",
+                  f"{metrics.FORMULAS['max_tracking_error']}, t0 = {t0} s",
+                  f"{_fmt(e_max, 'm')} ({100 * e_max / amp:.2g} % of the amplitude {amp:g}); with k = 1: {_fmt(e_k1, 'm')}",
+                  HOLDS if e_max < 0.01 * amp else FAILS, FORMULAS_TEX["max_tracking_error"] + f", $t_0 = {t0}$ s")
+    return claim, _tracking_section("Sinusoidal tracking", sine, k1, e_max, e_k1)
+
+
+def _proxy_vs_plant(o):
+    """(verdict, number, C(p), C(q)) on run ``o``: holds when the proxy chatters more than ten times the plant."""
+    if o.diverged_at is not None:
+        return FAILS, f"diverged at t = {o.diverged_at:.3g} s", math.nan, math.nan
+    ci_p, ci_q = metrics.chattering_index(o.t, o.col("controller.p")), metrics.chattering_index(o.t, o.col("plant.q"))
+    e = metrics.max_tracking_error(o.t, o.col("plant.q"), o.col("reference.q_d"), min(1.0, o.t[-1] / 2))
+    number = f"C(p) = {_fmt(ci_p, 'm/s')}, C(q) = {_fmt(ci_q, 'm/s')}, max |e1| = {_fmt(e, 'm')}"
+    return HOLDS if ci_p > 10 * ci_q else FAILS, number, ci_p, ci_q
+
+
+def _proxy_section(title, claim, o, k):
+    verdict, number, ci_p, ci_q = _proxy_vs_plant(o)
+    return Section(title, claim, _svg([("p (proxy)", o.t, o.col("controller.p")), ("q (plant)", o.t, o.col("plant.q"))],
+                                      "m", f"k = {k:g}"),
+                   [("chattering index of p", _fmt(ci_p, "m/s")), ("chattering index of q", _fmt(ci_q, "m/s"))])
+
+
+def fig_4_chattering(ctx):
+    big = ctx.res["sine_large_k"]
+    verdict, number, _, _ = _proxy_vs_plant(big)
+    k = _param(big.run, ctx.quick, "controller.k")
+    claim = Claim("With an excessive k the proxy p chatters while q is almost unaffected", "Fig. 4",
+                  metrics.FORMULAS["chattering_index"] + f"; k = {k:g}", number, verdict,
+                  FORMULAS_TEX["chattering_index"] + f"; $k = {_tex_g(k)}$")
+    return claim, _proxy_section("Fig. 4: proxy vs plant at large k", "p chatters, q does not", big, k)
+
+
+def proxy_vs_plant_chattering(ctx):
+    """Generic: on the sine with the paper's k, the proxy takes the switching, the plant does not."""
+    o = ctx.res["sine"]
+    verdict, number, _, _ = _proxy_vs_plant(o)
+    k = _param(o.run, ctx.quick, "controller.k")
+    claim = Claim("The proxy p chatters while q does not (C(p) > 10 C(q))", "Section III",
+                  metrics.FORMULAS["chattering_index"] + f"; k = {k:g}", number, verdict,
+                  FORMULAS_TEX["chattering_index"] + f"; $k = {_tex_g(k)}$")
+    return claim, _proxy_section("Proxy vs plant", "p chatters, q does not", o, k)
+
+
+def _after_jump(o, quick, jump):
+    """(t_j, overshoot, settling time, width) after ``jump`` (t_j, dq_d) of run ``o``."""
+    tj, dj = jump
+    width = min(2.0, o.t[-1] - tj)
+    ov = metrics.overshoot(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
+    ts = metrics.settling_time(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
+    return tj, ov, ts, width
+
+
+GAP_RUNS = (("gap_psmc", "PSMC"), ("gap_pid", "PID (P=5e4, I=50, D=100)"), ("gap_psmc_c2_200", "PSMC, c2 = 200"))
+
+
+def fig_5_gap(ctx):
+    rows, series, os_values = [], [], {}
+    for key, label in GAP_RUNS:
+        o = ctx.res[key]
+        up = [j for j in _jumps(o, ctx.quick) if j[1] > 0]
         if not up:
             continue
-        tj, dj = up[-1]
-        width = min(2.0, o.t[-1] - tj)
-        ov = metrics.overshoot(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
-        ts = metrics.settling_time(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
+        tj, ov, ts, width = _after_jump(o, ctx.quick, up[-1])
         os_values[key] = ov
-        gap_rows += [(f"{label}: overshoot after the jump at t = {tj:g} s", f"{ov:.3g} %"),
-                     (f"{label}: 2 % settling time", _settling(ts, width))]
-        gap_series.append((label, o.t, o.col("plant.q")))
-    if "gap_psmc" in os_values:
-        g = res["gap_psmc"]
-        gap_series.insert(0, ("q_d (eq. 18)", g.t, g.col("reference.q_d")))
-        claims.append(Claim("PSMC recovers from the jump of eq. (18) overdamped (no overshoot), PID overshoots",
-                            "Fig. 5", metrics.FORMULAS["overshoot"],
-                            f"PSMC {os_values['gap_psmc']:.3g} %, PID {os_values.get('gap_pid', math.nan):.3g} %, "
-                            f"PSMC with c2 = 200: {os_values.get('gap_psmc_c2_200', math.nan):.3g} %",
-                            HOLDS if os_values["gap_psmc"] < 5 else (CHANGED if os_values.get("gap_psmc_c2_200", 99) < 5 else FAILS)))
-        sections.append(Section("Fig. 5: discontinuous reference, eq. (18)", "PSMC overdamped, PID overshoots",
-                                _svg(gap_series, "m", "eq. (18): q_d = 0 on the gap"), gap_rows,
-                                "The paper's c2 = 10 gives the surface a damping ratio of 0.05 (see the claims "
-                                "table), so the recovery oscillates; c2 = 200 (zeta = 1, critically damped) "
-                                "removes the overshoot."))
+        rows += [(f"{label}: overshoot after the jump at t = {tj:g} s", f"{ov:.3g} %"),
+                 (f"{label}: 2 % settling time", _settling(ts, width))]
+        series.append((label, o.t, o.col("plant.q")))
+    if "gap_psmc" not in os_values:
+        return None, None
+    g = ctx.res["gap_psmc"]
+    series.insert(0, ("q_d (eq. 18)", g.t, g.col("reference.q_d")))
+    os_p, os_c2 = os_values["gap_psmc"], os_values.get("gap_psmc_c2_200", 99)
+    claim = Claim("PSMC recovers from the jump of eq. (18) overdamped (no overshoot), PID overshoots",
+                  "Fig. 5", metrics.FORMULAS["overshoot"],
+                  f"PSMC {os_p:.3g} %, PID {os_values.get('gap_pid', math.nan):.3g} %, "
+                  f"PSMC with c2 = 200: {os_values.get('gap_psmc_c2_200', math.nan):.3g} %",
+                  HOLDS if os_p < 5 else (CHANGED if os_c2 < 5 else FAILS), FORMULAS_TEX["overshoot"])
+    return claim, Section("Fig. 5: discontinuous reference, eq. (18)", "PSMC overdamped, PID overshoots",
+                          _svg(series, "m", "eq. (18): q_d = 0 on the gap"), rows,
+                          "The paper's c2 = 10 gives the surface a damping ratio of 0.05 (see the claims "
+                          "table), so the recovery oscillates; c2 = 200 (zeta = 1, critically damped) "
+                          "removes the overshoot.")
 
-    sq_rows, sq_series, sq = [], [], {}
-    for key, label in (("square_psmc", "PSMC"), ("square_pid_large", "PID large gain"),
-                       ("square_pid_small", "PID small gain (P=500, I=0, D=100)")):
-        o = res[key]
-        up = [j for j in _jumps(o, quick) if j[1] > 0]
+
+SQUARE_RUNS = (("square_psmc", "PSMC"), ("square_pid_large", "PID large gain"),
+               ("square_pid_small", "PID small gain (P=500, I=0, D=100)"))
+
+
+def _square(ctx):
+    """{key: (overshoot, settling time, C(q))}, rows and series of the square-wave runs."""
+    rows, series, sq = [], [], {}
+    for key, label in SQUARE_RUNS:
+        o = ctx.res[key]
+        up = [j for j in _jumps(o, ctx.quick) if j[1] > 0]
         if not up:
             continue
-        tj, dj = up[0]
-        width = min(2.0, o.t[-1] - tj)
-        ov = metrics.overshoot(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
-        ts = metrics.settling_time(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
+        _, ov, ts, width = _after_jump(o, ctx.quick, up[0])
         ci = metrics.chattering_index(o.t, o.col("plant.q"))
         sq[key] = (ov, ts, ci)
-        sq_rows += [(f"{label}: overshoot", f"{ov:.3g} %"), (f"{label}: 2 % settling time", _settling(ts, width)),
-                    (f"{label}: chattering index of q", _fmt(ci, "m/s"))]
-        sq_series.append((label, o.t, o.col("plant.q")))
-    if len(sq) == 3:
-        o = res["square_psmc"]
-        sq_series.insert(0, ("q_d", o.t, o.col("reference.q_d")))
-        (ov_p, ts_p, _), (ov_l, _, _), (ov_s, ts_s, _) = sq["square_psmc"], sq["square_pid_large"], sq["square_pid_small"]
-        claims.append(Claim("On the 4 m square wave PSMC shows no chattering and less overshoot than PID (large gain)",
-                            "Fig. 6", metrics.FORMULAS["overshoot"],
-                            f"overshoot PSMC {ov_p:.3g} %, PID large {ov_l:.3g} %", HOLDS if ov_p < ov_l else FAILS))
-        claims.append(Claim("An overdamped (small gain) PID settles much later than PSMC", "Fig. 7",
-                            metrics.FORMULAS["settling_time"],
-                            f"settling PSMC {_fmt(ts_p, 's')}, PID small {_fmt(ts_s, 's')} (overshoot {ov_s:.3g} %)",
-                            HOLDS if ts_s > 2 * ts_p else FAILS))
-        sections.append(Section("Figs. 6-7: square wave, 4 m / 4 s", "PSMC vs PID, large and small gains",
-                                _svg(sq_series, "m", "square wave tracking"), sq_rows,
-                                "The paper gives no small-gain PID; this one (P = 500, I = 0, D = 100) is "
-                                "overdamped for the vehicle's mass range. 'Much longer' is taken as more than "
-                                "twice the PSMC's settling time: how much longer depends on that choice of gains."))
+        rows += [(f"{label}: overshoot", f"{ov:.3g} %"), (f"{label}: 2 % settling time", _settling(ts, width)),
+                 (f"{label}: chattering index of q", _fmt(ci, "m/s"))]
+        series.append((label, o.t, o.col("plant.q")))
+    return sq, rows, series
 
-    smc = res["sine_smc"]
-    ci_smc = metrics.chattering_index(smc.t, smc.col("controller.u"))
-    ci_psmc = metrics.chattering_index(sine.t, sine.col("controller.u"))
-    ci_psmc_k1 = metrics.chattering_index(k1.t, k1.col("controller.u"))
+
+def fig_6_square_overshoot(ctx):
+    sq, rows, series = ctx.memo(_square)
+    if len(sq) != 3:
+        return None, None
+    o = ctx.res["square_psmc"]
+    (ov_p, _, _), (ov_l, _, _) = sq["square_psmc"], sq["square_pid_large"]
+    claim = Claim("On the 4 m square wave PSMC shows no chattering and less overshoot than PID (large gain)",
+                  "Fig. 6", metrics.FORMULAS["overshoot"],
+                  f"overshoot PSMC {ov_p:.3g} %, PID large {ov_l:.3g} %", HOLDS if ov_p < ov_l else FAILS,
+                  FORMULAS_TEX["overshoot"])
+    return claim, Section("Figs. 6-7: square wave, 4 m / 4 s", "PSMC vs PID, large and small gains",
+                          _svg([("q_d", o.t, o.col("reference.q_d"))] + series, "m", "square wave tracking"), rows,
+                          "The paper gives no small-gain PID; this one (P = 500, I = 0, D = 100) is "
+                          "overdamped for the vehicle's mass range. 'Much longer' is taken as more than "
+                          "twice the PSMC's settling time: how much longer depends on that choice of gains.")
+
+
+def fig_7_square_settling(ctx):
+    sq, _, _ = ctx.memo(_square)
+    if len(sq) != 3:
+        return None, None
+    (_, ts_p, _), (ov_s, ts_s, _) = sq["square_psmc"], sq["square_pid_small"]
+    return Claim("An overdamped (small gain) PID settles much later than PSMC", "Fig. 7",
+                 metrics.FORMULAS["settling_time"],
+                 f"settling PSMC {_fmt(ts_p, 's')}, PID small {_fmt(ts_s, 's')} (overshoot {ov_s:.3g} %)",
+                 HOLDS if ts_s > 2 * ts_p else FAILS, FORMULAS_TEX["settling_time"]), None
+
+
+def fig_8_9_control_chattering(ctx):
+    smc, sine, k1 = ctx.res["sine_smc"], ctx.res["sine"], ctx.res["sine_k1"]
+    ci_smc, ci_psmc, ci_k1 = (metrics.chattering_index(o.t, o.col("controller.u")) for o in (smc, sine, k1))
     m_hat = load("PSMC").variable("m_hat").start
-    claims.append(Claim("SMC's control signal chatters, PSMC's is chattering-free", "Figs. 8-9",
-                        metrics.FORMULAS["chattering_index"] + " of u",
-                        f"C(u): SMC {_fmt(ci_smc, 'N/s')}, PSMC k = 1e5 {_fmt(ci_psmc, 'N/s')}, PSMC k = 1 {_fmt(ci_psmc_k1, 'N/s')}"
-                        f" (m_hat k h = {m_hat * 1e5 * 1e-5:.3g} N)",
-                        HOLDS if ci_psmc < 0.01 * ci_smc else (CHANGED if ci_psmc_k1 < 0.01 * ci_smc else FAILS)))
-    sections.append(Section("Figs. 8-9: control signals", "SMC chatters, PSMC does not",
-                            _svg([("u, SMC (c = 100, k = 1)", smc.t, smc.col("controller.u")),
-                                  ("u, PSMC k = 1e5", sine.t[sine.t <= smc.t[-1]], sine.col("controller.u")[sine.t <= smc.t[-1]]),
-                                  ("u, PSMC k = 1", k1.t, k1.col("controller.u"))], "N", "control force u"),
-                            [("chattering index of u, SMC", _fmt(ci_smc, "N/s")),
-                             ("chattering index of u, PSMC k = 1e5", _fmt(ci_psmc, "N/s")),
-                             ("chattering index of u, PSMC k = 1", _fmt(ci_psmc_k1, "N/s"))]))
+    claim = Claim("SMC's control signal chatters, PSMC's is chattering-free", "Figs. 8-9",
+                  metrics.FORMULAS["chattering_index"] + " of u",
+                  f"C(u): SMC {_fmt(ci_smc, 'N/s')}, PSMC k = 1e5 {_fmt(ci_psmc, 'N/s')}, PSMC k = 1 {_fmt(ci_k1, 'N/s')}"
+                  f" (m_hat k h = {m_hat * 1e5 * 1e-5:.3g} N)",
+                  HOLDS if ci_psmc < 0.01 * ci_smc else (CHANGED if ci_k1 < 0.01 * ci_smc else FAILS),
+                  FORMULAS_TEX["chattering_index"] + " of $u$")
+    early = sine.t <= smc.t[-1]
+    return claim, Section("Figs. 8-9: control signals", "SMC chatters, PSMC does not",
+                          _svg([("u, SMC (c = 100, k = 1)", smc.t, smc.col("controller.u")),
+                                ("u, PSMC k = 1e5", sine.t[early], sine.col("controller.u")[early]),
+                                ("u, PSMC k = 1", k1.t, k1.col("controller.u"))], "N", "control force u"),
+                          [("chattering index of u, SMC", _fmt(ci_smc, "N/s")),
+                           ("chattering index of u, PSMC k = 1e5", _fmt(ci_psmc, "N/s")),
+                           ("chattering index of u, PSMC k = 1", _fmt(ci_k1, "N/s"))])
 
-    q1 = sine.col("plant.q")
+
+def proxy_mass_arbitrary(ctx):
+    q1 = ctx.res["sine"].col("plant.q")
     diffs = []
     for key in ("sine_mp_small", "sine_mp_large"):
-        o = res[key]
+        o = ctx.res[key]
         n = len(o.t)
         diffs.append(float(np.max(np.abs(o.col("plant.q") - q1[:n])) / np.max(np.abs(q1[:n]))))
-    claims.append(Claim("The proxy mass m_p can be set arbitrarily", "Section III, eq. (2)",
-                        "max |q(m_p) - q(m_p = 1)| / max |q| for m_p = 1e-3 and 1e3",
-                        ", ".join(f"{d:.2g}" for d in diffs), HOLDS if max(diffs) < 1e-9 else FAILS))
+    return Claim("The proxy mass m_p can be set arbitrarily", "Section III, eq. (2)",
+                 "max |q(m_p) - q(m_p = 1)| / max |q| for m_p = 1e-3 and 1e3",
+                 ", ".join(f"{d:.2g}" for d in diffs), HOLDS if max(diffs) < 1e-9 else FAILS,
+                 r"$\max |q(m_p) - q(m_p = 1)| \,/\, \max |q|$ for $m_p = 10^{-3}$ and $10^{3}$"), None
 
-    lit = res["sine_literal"]
-    claims.append(Claim("eq. (8): de2/dt = e3 with e3 = fhat1 - fhat1(x1d, x2d, x3, x4)", "eq. (7)-(8)",
-                        "co-simulation with surface = literal vs reference_acceleration",
-                        (f"literal diverges at t = {lit.diverged_at:.3g} s" if lit.diverged_at is not None
-                         else "literal did not diverge") + f"; e3 = fhat1 - qdd_d tracks to {_fmt(e_max, 'm')}",
-                        CHANGED if lit.diverged_at is not None else HOLDS))
 
-    psmc_runs = [o for o in res.values() if o.run.controller == "PSMC" and o.run.scenario not in scenarios.FAULTS]
-    s_rows = [r for r in (s_bound_rows(o, quick) for o in psmc_runs) if r]
-    e_rows = [r for r in (e_bound_row(o, quick) for o in psmc_runs) if r]
-    claims.append(Claim("Theorem 1: |s| <= (dfhat1/dx2) ||D|| - k after a long time", "eq. (16)",
-                        "literal (16) evaluated with the measured sup |d|, vs measured sup |s| after reaching",
-                        f"(16) is negative in all {len(s_rows)} runs (min {min(r['literal'] for r in s_rows):.3g})",
-                        FAILS if all(r["literal"] < 0 for r in s_rows) else HOLDS))
+def literal_vs_working_surface(ctx):
+    lit, e_max = ctx.res["sine_literal"], _e_max(ctx.res["sine"])
+    diverged = lit.diverged_at is not None
+    return Claim("eq. (8): de2/dt = e3 with e3 = fhat1 - fhat1(x1d, x2d, x3, x4)", "eq. (7)-(8)",
+                 "co-simulation with surface = literal vs reference_acceleration",
+                 (f"literal diverges at t = {lit.diverged_at:.3g} s" if diverged else "literal did not diverge")
+                 + f"; e3 = fhat1 - qdd_d tracks to {_fmt(e_max, 'm')}", CHANGED if diverged else HOLDS,
+                 r"co-simulation with surface = literal ($e_3 = \hat{f}_1 - \hat{f}_1(x_{1d}, x_{2d}, x_3, x_4)$) "
+                 r"vs reference_acceleration ($e_3 = \hat{f}_1 - \ddot{q}_d$)"), None
+
+
+def _is_psmc(run):
+    return run.controller.endswith("PSMC")
+
+
+def _bound_rows(ctx):
+    """(s_rows, e_rows): the bound tables over the PSMC runs (no fault runs)."""
+    runs = [o for o in ctx.res.values() if _is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS]
+    s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o) if o.diverged_at is None else None) for o in runs) if r]
+    return s_rows, [r for r in (e_bound_row(o, ctx.quick) for o in runs) if r]
+
+
+def theorem_1_literal(ctx):
+    s_rows, _ = ctx.memo(_bound_rows)
+    return Claim("Theorem 1: |s| <= (dfhat1/dx2) ||D|| - k after a long time", "eq. (16)",
+                 "literal (16) evaluated with the measured sup |d|, vs measured sup |s| after reaching",
+                 f"(16) is negative in all {len(s_rows)} runs (min {min(r['literal'] for r in s_rows):.3g})",
+                 FAILS if all(r["literal"] < 0 for r in s_rows) else HOLDS,
+                 r"literal (16) evaluated with the measured $\sup |d|$, vs measured $\sup |s|$ after reaching"), None
+
+
+def sampled_bound_s(ctx):
+    s_rows, _ = ctx.memo(_bound_rows)
     n_ok = sum(r["holds"] for r in s_rows)
-    claims.append(Claim("s is uniformly ultimately bounded (sampled-data bound B, derived below)", "Theorem 1, eq. (16)",
-                        "measured sup |s| after reaching <= B = max(k h + W, (W - k h)/(lambda h))",
-                        f"{n_ok} of {len(s_rows)} runs within B", CHANGED if n_ok == len(s_rows) else FAILS))
+    return Claim("s is uniformly ultimately bounded (sampled-data bound B, derived below)", "Theorem 1, eq. (16)",
+                 "measured sup |s| after reaching <= B = max(k h + W, (W - k h)/(lambda h))",
+                 f"{n_ok} of {len(s_rows)} runs within B", CHANGED if n_ok == len(s_rows) else FAILS,
+                 r"measured $\sup |s|$ after reaching $\le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$"), None
+
+
+def bound_e1(ctx):
+    _, e_rows = ctx.memo(_bound_rows)
     n_e = sum(r["holds"] for r in e_rows)
-    claims.append(Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
-                        "measured sup |e1| (5 time constants after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
-                        f"{n_e} of {len(e_rows)} runs within the bound", HOLDS if n_e == len(e_rows) and e_rows else FAILS))
-    if all(r.key in res for r in scenarios.FAULT_RUNS):
-        fault_claim, fault_section = faults(res, quick)
-        claims.append(fault_claim)
-        sections.append(fault_section)
+    return Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
+                 "measured sup |e1| (5 time constants after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
+                 f"{n_e} of {len(e_rows)} runs within the bound", HOLDS if n_e == len(e_rows) and e_rows else FAILS,
+                 r"measured $\sup |e_1|$ (5 time constants after reaching) $\le \kappa \|g\|_1$, $\kappa = \sup |s + d|$"), None
+
+
+def fault_check(ctx):
+    if not all(r.key in ctx.res for r in scenarios.FAULT_RUNS):
+        return None, None
+    return faults(ctx.res, ctx.quick)
+
+
+# The full report: the paper's claims, in the order of the claims table (with the generic checks
+# that measure the paper's own statements: M Hurwitz, the bounds on s and e1).
+PAPER_CHECKS = (hurwitz_m, fig_2_3_tracking, fig_4_chattering, fig_5_gap, fig_6_square_overshoot, fig_7_square_settling,
+                fig_8_9_control_chattering, proxy_mass_arbitrary, literal_vs_working_surface, theorem_1_literal,
+                sampled_bound_s, bound_e1, fault_check)
+# What holds for any plant of class (1): the report of `psmc report --plant` (runs: scenarios.plant_report_runs).
+GENERIC_CHECKS = (hurwitz_m, tracking, sampled_bound_s, bound_e1, proxy_vs_plant_chattering, literal_vs_working_surface,
+                  proxy_mass_arbitrary)
+
+
+def evaluate(res, quick, checks=PAPER_CHECKS, ctx=None):
+    """Claims, sections and the bound tables: every check's (claim, section), in order."""
+    ctx = ctx or Context(res, quick)
+    claims, sections = [], []
+    for check in checks:
+        claim, section = check(ctx)
+        claims += [claim] if claim else []
+        sections += [section] if section else []
+    s_rows, e_rows = ctx.memo(_bound_rows)
     return claims, sections, s_rows, e_rows
 
 
@@ -416,6 +631,9 @@ FAULT_TITLES = {"actuator_loss": "actuator loss", "contact": "contact with a wal
 FAULT_VARIANTS = (("psmc", "PSMC"), ("pid", "PID"), ("psmc_c2_200", "PSMC, c2 = 200"))
 RECOVERY_FORMULA = ("after a fault acting on [t_s, t_f): E = the error q - q_d of largest |.| on [t_s, t_f); "
                     "overshoot and settling time as for a jump dq_d = -E at t_j = t_f, in the window [t_f, end of run)")
+RECOVERY_TEX = (r"after a fault acting on $[t_s, t_f)$: $E$ = the error $q - q_d$ of largest $|\cdot|$ on $[t_s, t_f)$; "
+                r"overshoot and settling time as for a jump $\Delta q_d = -E$ at $t_j = t_f$, in the window "
+                r"$[t_f, t_{end})$")
 
 
 def fault_window(o, quick):
@@ -524,10 +742,11 @@ def faults(res, quick):
     claim = Claim("PSMC recovers overdamped and with low force after large errors", "Section I",
                   f"{RECOVERY_FORMULA}; overdamped = overshoot < 5 %; low force = below the PID's: the peak applied "
                   "force after the actuator loss ends, the peak force on the wall in contact", _fault_number_text(nums),
-                  fault_verdict(nums))
+                  fault_verdict(nums), f"{RECOVERY_TEX}; overdamped = overshoot $< 5\\,\\%$; low force = below the PID's: "
+                  "the peak applied force after the actuator loss ends, the peak force on the wall in contact")
     text = ("Faults are parameters of the Plant FMU (actuator loss window, one-sided spring-damper wall in its ODE, "
             "seeded Gaussian noise on its outputs q_meas, qd_meas, which the controllers read); every metric uses the true "
-            f"q. Recovery: {RECOVERY_FORMULA}. With the paper's c2 = 10 the surface's error dynamics have a damping ratio "
+            f"q. Recovery: {RECOVERY_TEX}. With the paper's c2 = 10 the surface's error dynamics have a damping ratio "
             "of 0.05 (claims table), so after a large error the PSMC swings past the reference as after the jump of eq. (18); "
             "c2 = 200 (critically damped) makes the recovery overdamped at about the same force. These runs are not part "
             "of the bound tables below: the bounds assume an acting actuator, no contact and exact measurements.")
@@ -546,36 +765,51 @@ def _sha256(path):
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command):
+def _versions():
+    import control
+    import fmpy
+    import pandas
+    return {"psmc-cosim": __version__, "python": platform.python_version(), "fmpy": fmpy.__version__,
+            "python-control": control.__version__, "numpy": np.__version__, "pandas": pandas.__version__}
+
+
+def _run_rows(runs, quick):
+    return [dict(key=r.key, scenario=r.scenario, controller=r.controller, step=r.step,
+                 stop=r.quick_stop if quick else r.stop,
+                 overrides=", ".join(f"{k}={v}" for k, v in (r.overrides | (r.quick_overrides if quick else {})).items()))
+            for r in runs]
+
+
+def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, runs=None):
+    """The HTML report; ``ctx`` with a plant spec titles it for that plant, ``runs`` lists its runs."""
     import jinja2
 
     env = jinja2.Environment(loader=jinja2.PackageLoader("psmc_cosim", "templates"), autoescape=True)
     env.filters["g"] = lambda x: _fmt(float(x)) if x is not None else "n/a"
-    import control
-    import fmpy
-    import pandas
-    versions = {"psmc-cosim": __version__, "python": platform.python_version(), "fmpy": fmpy.__version__,
-                "python-control": control.__version__, "numpy": np.__version__, "pandas": pandas.__version__}
-    fmus = [(f"fmi{v}/{n}.fmu", _sha256(ensure_fmu(n, v, fmu_dir))) for v in (3, 2)
-            for n in ("Reference", "Plant", "PSMC", "PID", "SMC")]
+    env.filters["math"] = mathml
+    spec = ctx.spec if ctx is not None else None
+    names = BUILTIN if spec is None else ("Reference", *ctx.names.values())
+    fmus = [(f"fmi{v}/{n}.fmu", _sha256(ensure_fmu(n, v, fmu_dir))) for v in (3, 2) for n in names]
     params = {name: [(v.name, v.start, v.unit or "") for v in load(name).of("parameter")]
-              for name in ("PSMC", "Plant", "PID", "SMC", "Reference")}
-    runs = [dict(key=r.key, scenario=r.scenario, controller=r.controller, step=r.step,
-                 stop=r.quick_stop if quick else r.stop,
-                 overrides=", ".join(f"{k}={v}" for k, v in (r.overrides | (r.quick_overrides if quick else {})).items()))
-            for r in (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick))]
+              for name in (("PSMC", "Plant", "PID", "SMC", "Reference") if spec is None else (*ctx.names.values(), "Reference"))}
+    runs = (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick)) if runs is None else runs
     return env.get_template("report.html.j2").render(
-        claims=claims, sections=sections, s_rows=s_rows, e_rows=e_rows, quick=quick, versions=versions,
-        fmus=fmus, params=params, runs=runs, command=command, formulas=metrics.FORMULAS,
-        bounds_doc=bounds.__doc__, date=datetime.datetime.now().isoformat(timespec="seconds"),
-        verdicts=(HOLDS, CHANGED, FAILS))
+        claims=claims, sections=sections, s_rows=s_rows, e_rows=e_rows, quick=quick, versions=_versions(),
+        fmus=fmus, params=params, runs=_run_rows(runs, quick), command=command, formulas=FORMULAS_TEX,
+        derivation=bounds.DERIVATION, date=datetime.datetime.now().isoformat(timespec="seconds"),
+        verdicts=(HOLDS, CHANGED, FAILS), spec=spec, components=names)
 
 
-def write_report(out, quick=False, fmu_dir=None, progress=True, command=None):
+def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, plant=None):
+    """Measure, evaluate and write the report: the paper's (PAPER_CHECKS), or with ``plant`` (a
+    spec's path) the generic checks (GENERIC_CHECKS) on that plant's FMUs. Returns (path, claims)."""
     fmu_dir = Path(fmu_dir or DEFAULT_BUILD_DIR)
-    res = measure(quick=quick, fmu_dir=fmu_dir, progress=progress)
-    claims, sections, s_rows, e_rows = evaluate(res, quick)
-    html = render(claims, sections, s_rows, e_rows, quick, fmu_dir, command or " ".join(sys.argv))
+    spec, names = _register_plant(plant) if plant is not None else (None, None)
+    runs = None if spec is None else scenarios.plant_report_runs(spec, names)
+    res = measure(quick=quick, fmu_dir=fmu_dir, progress=progress, runs=runs, plant=plant)
+    ctx = Context(res, quick) if spec is None else Context(res, quick, spec, names)
+    claims, sections, s_rows, e_rows = evaluate(res, quick, PAPER_CHECKS if spec is None else GENERIC_CHECKS, ctx)
+    html = render(claims, sections, s_rows, e_rows, quick, fmu_dir, command or " ".join(sys.argv), ctx, runs)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(html)

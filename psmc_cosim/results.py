@@ -8,26 +8,39 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import os
 import signal
+import threading
 
 import numpy as np
 import pandas as pd
 
-_HELD = {signal.SIGINT, signal.SIGTERM}
+_HELD = (signal.SIGINT, signal.SIGTERM)
 
 
 @contextlib.contextmanager
 def _signals_held():
     """Ctrl-C and SIGTERM wait until a chunk is on disk (and counted): the file never ends
-    in half a row. Where signal masks do not exist (Windows) this does nothing."""
-    if not hasattr(signal, "pthread_sigmask"):
+    in half a row and the count is the file's. Python runs signal handlers in the main thread
+    between bytecodes, so a handler that only records the signal holds it, whatever threads
+    the writer uses (a signal mask would not: pyarrow writes from its own threads); the
+    signal is delivered to the previous handler once the chunk is written."""
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    pending = []
+    previous = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in _HELD}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if pending:
+            handler = previous[pending[0]]
+            if callable(handler):
+                handler(pending[0], None)
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), pending[0])
 
 
 CSV_BYTES_PER_VALUE = 24  # "%.17g" and a comma, at most

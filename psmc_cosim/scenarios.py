@@ -148,3 +148,25 @@ def sweep_runs(quick=False):
                        quick_overrides=_QUICK_GAP if name == "gap" else {})
                    for name, stop in (("gap", 6.0), ("square", 4.0)) for h in steps[1:])
     return sine + others
+
+
+@dataclass(frozen=True)
+class PlantRun(Run):
+    """A report run on a plant spec's FMUs: ``base`` is its scenario from `for_plant`."""
+    base: Scenario | None = None
+
+    def system(self, quick=False):
+        return self.base.system(dict(self.overrides) | (dict(self.quick_overrides) if quick else {}))
+
+
+def plant_report_runs(spec, components):
+    """The runs of ``psmc report --plant``: the sine on the spec's FMUs with the paper's k = 1e5 and
+    with k = 1, the proxy mass varied, and the paper's literal surface (the keys of REPORT_RUNS)."""
+    sine = for_plant("sine", spec, components)
+
+    def run(key, stop, quick_stop, **over):
+        return PlantRun(key, "sine", stop, quick_stop, controller=sine.controller, base=sine,
+                        overrides={"controller.k": 1e5} | {f"controller.{k}": v for k, v in over.items()})
+
+    return (run("sine", 10.0, 1.5), run("sine_k1", 4.0, 1.5, k=1.0), run("sine_mp_small", 2.0, 0.5, m_p=1e-3),
+            run("sine_mp_large", 2.0, 0.5, m_p=1e3), run("sine_literal", 2.0, 1.0, surface="literal"))

@@ -2,15 +2,25 @@
 import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import pytest
 
-from psmc_cosim import report, scenarios
+from psmc_cosim import metrics, report, scenarios
 from psmc_cosim.cli import main
 
 CHROMIUM = shutil.which("chromium")
 # Chromium's own background services (time sync, updates, accounts): not requests of the page.
 BROWSER_SERVICES = re.compile(r"^https?://[^/]*(google\.com|googleapis\.com|gstatic\.com)/")
+DUFFING = Path(__file__).parents[1] / "examples" / "plants" / "duffing.toml"
+
+
+def _claim_rows(html):
+    """[(claim, where, how, number, verdict)] of the claims table (cells as HTML)."""
+    table = html[html.index('id="claims-table"'):]
+    table = table[:table.index("</table>")]
+    rows = re.findall(r"<tr>(.*?)</tr>", table, flags=re.S)[1:]
+    return [tuple(re.findall(r"<td[^>]*>(.*?)</td>", r, flags=re.S)) for r in rows]
 
 
 @pytest.fixture(scope="module")
@@ -76,3 +86,49 @@ def test_bound_check_marks_a_violated_bound(fmu_dir):
     from psmc_cosim import bounds
     wrong_B = bounds.sampled_bound(run.step, 1e3, 1.0, row["W"] / 100)  # the figures of a k = 1e3 design
     assert row["sup_s"] > wrong_B
+
+
+def test_report_writes_its_formulas_as_mathml(quick_report):
+    """Every formula cell (how measured, metrics, the bound's derivation) is MathML, none is left as ASCII."""
+    html = quick_report.read_text()
+    rows = _claim_rows(html)
+    assert len(rows) == len(report.PAPER_CHECKS)  # one claim per check, the faults included
+    assert all("<math" in how for _, _, how, _, _ in rows)
+    metrics_table = html[html.index('id="metrics-table"'):]
+    cells = re.findall(r'<td class="formula">(.*?)</td>', metrics_table[:metrics_table.index("</table>")], flags=re.S)
+    assert len(cells) == len(metrics.FORMULAS) and all(c.startswith("<math") for c in cells)
+    assert set(report.FORMULAS_TEX) == set(metrics.FORMULAS)
+    derivation = html[html.index('id="derivation"'):html.index('id="s-bounds"')]
+    assert derivation.count("<math") > 20 and "<pre>" not in derivation
+    ascii_formulas = [*metrics.FORMULAS.values(), report.RECOVERY_FORMULA, "B = max(k h + W, (W - k h)/(lambda h))",
+                      "kappa ||g||_1", "sup |d|, vs", "ds/dt = -k sgn(s)", "(P/m_hat) dx4/dt"]
+    from markupsafe import escape
+    assert [f for f in ascii_formulas if str(escape(f)) in html] == []
+
+
+def test_checks_are_two_lists_of_small_functions():
+    assert report.PAPER_CHECKS[0] is report.GENERIC_CHECKS[0] is report.hurwitz_m
+    assert {report.sampled_bound_s, report.bound_e1} <= set(report.PAPER_CHECKS) & set(report.GENERIC_CHECKS)
+    assert not any(c.__name__.startswith("fig") for c in report.GENERIC_CHECKS)
+    assert [c.__name__ for c in report.PAPER_CHECKS if c.__name__.startswith("fig")] == [
+        "fig_2_3_tracking", "fig_4_chattering", "fig_5_gap", "fig_6_square_overshoot", "fig_7_square_settling",
+        "fig_8_9_control_chattering"]
+
+
+def test_plant_report_has_the_generic_claims_only(tmp_path, fmu_dir, capsys):
+    """``report --plant duffing.toml --quick``: the generic checks on the spec's FMUs, no Fig. claims."""
+    out = tmp_path / "duffing.html"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(report, "DEFAULT_BUILD_DIR", fmu_dir)
+        assert main(["report", "--plant", str(DUFFING), "--quick", "--no-progress", "--out", str(out)]) == 0
+    html = out.read_text()
+    rows = _claim_rows(html)
+    assert len(rows) == len(report.GENERIC_CHECKS)
+    assert all(v in (report.HOLDS, report.CHANGED, report.FAILS) for *_, v in rows)
+    assert all("<math" in how for _, _, how, _, _ in rows)
+    assert not any("Fig." in where or "Fig." in claim for claim, where, *_ in rows)
+    assert "<h2>Fig" not in html and "Duffing" in html[:html.index('id="claims"')]
+    assert "no paper figure claims" in html
+    assert "DuffingPSMC" in html and re.search(r'(src|href)\s*=\s*"(https?:)?//', html) is None
+    printed = capsys.readouterr().out
+    assert printed.count("\n") == len(rows) + 1 and "Fig." not in printed
