@@ -17,6 +17,30 @@ def fmu_dir(tmp_path_factory):
     return out
 
 
+@pytest.fixture
+def open_plant(fmu_paths):
+    """``open_plant(version, parameters=None, initialize=True)``: an instantiated Plant slave with
+    ``parameters`` set and, unless told otherwise, through Initialization Mode; freed afterwards."""
+    from psmc_cosim.components import load
+    from psmc_cosim.master import Slave
+
+    opened = []
+
+    def make(version, parameters=None, initialize=True):
+        slave = Slave(fmu_paths["Plant", version], "plant")
+        opened.append(slave)
+        if parameters:
+            slave.set_parameters(load("Plant"), parameters)
+        if initialize:
+            slave.initialize()
+            slave.call("exitInitializationMode")
+        return slave
+
+    yield make
+    for slave in opened:
+        slave.free()
+
+
 @pytest.fixture(scope="session")
 def fmu_paths(fmu_dir):
     return {(name, v): fmu_dir / f"fmi{v}" / f"{name}.fmu" for name in COMPONENTS for v in (2, 3)}

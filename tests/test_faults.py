@@ -9,13 +9,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from fmu_calls import fmi_calls
 from fmpy import simulate_fmu
 
 import oracle
 from psmc_cosim import metrics, report, scenarios
 from psmc_cosim.cli import main
 from psmc_cosim.components import load
-from psmc_cosim.master import Slave, simulate
+from psmc_cosim.master import simulate
 from psmc_cosim.results import read_result
 from psmc_cosim.system import System
 
@@ -163,36 +164,16 @@ def test_same_seed_same_noise_another_seed_another(fmu_paths, version):
     assert abs(np.corrcoef(a[0], c[0])[0, 1]) < 0.15 and abs(np.corrcoef(a[1], c[1])[0, 1]) < 0.15
 
 
-def _state_calls(version):
-    if version == 2:
-        return dict(get="getFMUstate", set="setFMUstate", ser="serializeFMUstate", de="deSerializeFMUstate",
-                    get_real="getReal")
-    return dict(get="getFMUState", set="setFMUState", ser="serializeFMUState", de="deserializeFMUState",
-                get_real="getFloat64")
-
-
 @pytest.fixture
-def noisy_plant(fmu_paths):
-    opened = []
-
-    def make(version):
-        slave = Slave(fmu_paths["Plant", version], "plant")
-        opened.append(slave)
-        slave.set_parameters(load("Plant"), NOISY | {"noise_seed": 3})
-        slave.initialize()
-        slave.call("exitInitializationMode")
-        return slave
-
-    yield make
-    for s in opened:
-        s.free()
+def noisy_plant(open_plant):
+    return lambda version: open_plant(version, NOISY | {"noise_seed": 3})
 
 
 def _noise_sequence(slave, k0, n, h=1e-3):
     vrs = [load("Plant").variable(name).vr for name in ("q", "q_meas", "noise_index")]
     out = []
     for k in range(k0, k0 + n):
-        q, q_meas, index = slave.call(_state_calls(slave.version)["get_real"], vrs)
+        q, q_meas, index = slave.call(fmi_calls(slave.version)["get_real"], vrs)
         out.append((q_meas - q, index))
         slave.call("doStep", k * h, h)
     return out
@@ -200,7 +181,7 @@ def _noise_sequence(slave, k0, n, h=1e-3):
 
 @pytest.mark.parametrize("version", (2, 3))
 def test_fmu_state_replays_the_noise_sequence(noisy_plant, version):
-    f = _state_calls(version)
+    f = fmi_calls(version)
     a, b = noisy_plant(version), noisy_plant(version)
     _noise_sequence(a, 0, 20)
     state = a.call(f["get"])

@@ -1,36 +1,14 @@
 """FMU state: get, set, serialize and de-serialize, both FMI versions."""
 import pytest
+from fmu_calls import fmi_calls
 
 from psmc_cosim.components import load
-from psmc_cosim.master import FMUError, Slave
+from psmc_cosim.master import FMUError
 
-
-@pytest.fixture
-def plant(fmu_paths):
-    opened = []
-
-    def make(version):
-        slave = Slave(fmu_paths["Plant", version], "plant")
-        opened.append(slave)
-        slave.initialize()
-        slave.call("exitInitializationMode")
-        return slave
-
-    yield make
-    for s in opened:
-        s.free()
-
-
-def _names(version):
-    if version == 2:
-        return dict(get="getFMUstate", set="setFMUstate", free="freeFMUstate", ser="serializeFMUstate",
-                    de="deSerializeFMUstate", set_real="setReal", get_real="getReal")
-    return dict(get="getFMUState", set="setFMUState", free="freeFMUState", ser="serializeFMUState",
-                de="deserializeFMUState", set_real="setFloat64", get_real="getFloat64")
 
 
 def _advance(slave, n, t0, h=1e-3, force=1.0):
-    f = _names(slave.version)
+    f = fmi_calls(slave.version)
     u = load("Plant").variable("u").vr
     for i in range(n):
         slave.call(f["set_real"], [u], [force])
@@ -39,9 +17,9 @@ def _advance(slave, n, t0, h=1e-3, force=1.0):
 
 
 @pytest.mark.parametrize("version", (2, 3))
-def test_restoring_a_state_replays_the_same_trajectory(plant, version):
-    f = _names(version)
-    slave = plant(version)
+def test_restoring_a_state_replays_the_same_trajectory(open_plant, version):
+    f = fmi_calls(version)
+    slave = open_plant(version)
     _advance(slave, 50, 0.0)
     state = slave.call(f["get"])
     first = _advance(slave, 50, 0.05)
@@ -55,9 +33,9 @@ def test_restoring_a_state_replays_the_same_trajectory(plant, version):
 
 
 @pytest.mark.parametrize("version", (2, 3))
-def test_serialized_state_round_trips_into_another_instance(plant, version):
-    f = _names(version)
-    a, b = plant(version), plant(version)
+def test_serialized_state_round_trips_into_another_instance(open_plant, version):
+    f = fmi_calls(version)
+    a, b = open_plant(version), open_plant(version)
     _advance(a, 30, 0.0)
     data = a.call(f["ser"], a.call(f["get"]))
     expected = _advance(a, 20, 0.03)
@@ -66,9 +44,9 @@ def test_serialized_state_round_trips_into_another_instance(plant, version):
 
 
 @pytest.mark.parametrize("version", (2, 3))
-def test_foreign_bytes_are_refused(plant, fmu_paths, version):
-    f = _names(version)
-    slave = plant(version)
+def test_foreign_bytes_are_refused(open_plant, fmu_paths, version):
+    f = fmi_calls(version)
+    slave = open_plant(version)
     data = bytearray(slave.call(f["ser"], slave.call(f["get"])))
     data[0] ^= 0xFF  # not the Plant's instantiation token any more
     with pytest.raises(FMUError, match="not a serialized Plant state"):

@@ -14,9 +14,9 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from fmu_calls import fmi_calls
 
 from fmi_headers import header_functions
-from psmc_cosim.components import load
 from psmc_cosim.master import FMUError, Slave
 
 FUZZ = Path(__file__).parent / "fuzz"
@@ -74,30 +74,15 @@ def test_harness_calls_every_fmi_function(version):
 # the FMU then converted a non-integral or huge double to int (undefined behaviour; with
 # n_sub = 1e9 a doStep would also run a billion RK4 sub-steps).
 
-def _names(version):
-    if version == 2:
-        return dict(get="getFMUstate", ser="serializeFMUstate", de="deSerializeFMUstate", set_int="setInteger",
-                    set_real="setReal")
-    return dict(get="getFMUState", ser="serializeFMUState", de="deserializeFMUState", set_int="setInt32",
-                set_real="setFloat64")
-
-
 @pytest.fixture
-def plant_bytes(fmu_paths):
+def plant_bytes(open_plant):
     """(slave, serialized bytes) of an instantiated Plant with n_sub = 777 and m0 = 3.25."""
-    opened = []
-
     def make(version):
-        f = _names(version)
-        slave = Slave(fmu_paths["Plant", version], "plant")
-        opened.append(slave)
-        slave.call(f["set_int"], [load("Plant").variable("n_sub").vr], [777])
-        slave.call(f["set_real"], [load("Plant").variable("m0").vr], [3.25])
+        f = fmi_calls(version)
+        slave = open_plant(version, {"n_sub": 777, "m0": 3.25}, initialize=False)
         return slave, bytes(slave.call(f["ser"], slave.call(f["get"])))
 
-    yield make
-    for s in opened:
-        s.free()
+    return make
 
 
 def _replace_double(data, old, new):
@@ -111,7 +96,7 @@ def _replace_double(data, old, new):
 def test_corrupted_integer_in_serialized_state_is_refused(plant_bytes, version, value):
     slave, data = plant_bytes(version)
     with pytest.raises(FMUError, match="'n_sub' = .* is not an int32|'n_sub' = .* is out of range"):
-        slave.call(_names(version)["de"], _replace_double(data, 777.0, value))
+        slave.call(fmi_calls(version)["de"], _replace_double(data, 777.0, value))
 
 
 @pytest.mark.parametrize("version", (2, 3))
@@ -119,13 +104,13 @@ def test_corrupted_integer_in_serialized_state_is_refused(plant_bytes, version, 
 def test_corrupted_parameter_in_serialized_state_is_refused(plant_bytes, version, value):
     slave, data = plant_bytes(version)
     with pytest.raises(FMUError, match="'m0'"):
-        slave.call(_names(version)["de"], _replace_double(data, 3.25, value))
+        slave.call(fmi_calls(version)["de"], _replace_double(data, 3.25, value))
 
 
 @pytest.mark.parametrize("version", (2, 3))
 def test_uncorrupted_state_still_deserializes(plant_bytes, version):
     slave, data = plant_bytes(version)
-    slave.call(_names(version)["de"], data)
+    slave.call(fmi_calls(version)["de"], data)
 
 
 def test_fmi2_setup_experiment_refuses_a_non_finite_start(fmu_paths):
