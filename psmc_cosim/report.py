@@ -405,25 +405,25 @@ def _proxy_section(title, claim, o, k):
                    [("chattering index of p", _fmt(ci_p, "m/s")), ("chattering index of q", _fmt(ci_q, "m/s"))])
 
 
+def _chattering_check(ctx, key, claim, where, title):
+    """Proxy vs plant chattering on run ``key``: the claim and its section."""
+    o = ctx.res[key]
+    verdict, number, _, _ = _proxy_vs_plant(o)
+    k = _param(o.run, ctx.quick, "controller.k")
+    return (Claim(claim, where, metrics.FORMULAS["chattering_index"] + f"; k = {k:g}", number, verdict,
+                  FORMULAS_TEX["chattering_index"] + f"; $k = {_tex_g(k)}$"),
+            _proxy_section(title, "p chatters, q does not", o, k))
+
+
 def fig_4_chattering(ctx):
-    big = ctx.res["sine_large_k"]
-    verdict, number, _, _ = _proxy_vs_plant(big)
-    k = _param(big.run, ctx.quick, "controller.k")
-    claim = Claim("With an excessive k the proxy p chatters while q is almost unaffected", "Fig. 4",
-                  metrics.FORMULAS["chattering_index"] + f"; k = {k:g}", number, verdict,
-                  FORMULAS_TEX["chattering_index"] + f"; $k = {_tex_g(k)}$")
-    return claim, _proxy_section("Fig. 4: proxy vs plant at large k", "p chatters, q does not", big, k)
+    return _chattering_check(ctx, "sine_large_k", "With an excessive k the proxy p chatters while q is almost unaffected",
+                             "Fig. 4", "Fig. 4: proxy vs plant at large k")
 
 
 def proxy_vs_plant_chattering(ctx):
     """Generic: on the sine with the paper's k, the proxy takes the switching, the plant does not."""
-    o = ctx.res["sine"]
-    verdict, number, _, _ = _proxy_vs_plant(o)
-    k = _param(o.run, ctx.quick, "controller.k")
-    claim = Claim("The proxy p chatters while q does not (C(p) > 10 C(q))", "Section III",
-                  metrics.FORMULAS["chattering_index"] + f"; k = {k:g}", number, verdict,
-                  FORMULAS_TEX["chattering_index"] + f"; $k = {_tex_g(k)}$")
-    return claim, _proxy_section("Proxy vs plant", "p chatters, q does not", o, k)
+    return _chattering_check(ctx, "sine", "The proxy p chatters while q does not (C(p) > 10 C(q))", "Section III",
+                             "Proxy vs plant")
 
 
 def _after_jump(o, quick, jump):
