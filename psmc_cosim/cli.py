@@ -59,10 +59,9 @@ def _plant(args):
     """The plant spec of ``--plant`` loaded and its components registered: (spec, names), or (None, None)."""
     if getattr(args, "plant", None) is None:
         return None, None
-    from .plants import generate, spec
+    from .plants.generate import from_file
 
-    loaded = spec.load(args.plant)
-    return loaded, generate.register(loaded)
+    return from_file(args.plant)
 
 
 def _scenario(args):
@@ -275,8 +274,6 @@ def _run_report(args):
     from .report import write_report
 
     check_output_file(args.out)
-    if args.plant is not None:  # a bad spec is bad input before any run
-        _plant(args)
     out, claims = write_report(args.out, quick=args.quick, progress=not args.no_progress, plant=args.plant,
                                command="psmc " + " ".join(sys.argv[1:]) if sys.argv[1:] else "psmc report")
     for c in claims:

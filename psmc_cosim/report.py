@@ -110,22 +110,24 @@ BUILTIN = ("Reference", "Plant", "PSMC", "PID", "SMC")
 
 
 def _register_plant(path):
-    """Load the plant spec at ``path`` and register its components: (spec, names)."""
-    from .plants import generate
-    from .plants import spec as plant_spec
+    """plants.generate.from_file, imported only for a plant report (it imports sympy)."""
+    from .plants.generate import from_file
 
-    loaded = plant_spec.load(path)
-    return loaded, generate.register(loaded)
+    return from_file(path)
 
 
-def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs=None, plant=None):
+def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs=None, plant=None, components=None):
     """Co-simulate every report run (or ``runs``, on the ``plant`` spec's FMUs), ``jobs``
-    processes at a time (default: one per core); returns {key: Outcome} in the order of the runs."""
+    processes at a time (default: one per core); returns {key: Outcome} in the order of the runs.
+    ``components`` are the spec's registered component names when the caller registered it already
+    (the worker processes register it again from ``plant``)."""
     from tqdm import tqdm
 
     runs = (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick)) if runs is None else runs
     runs = [r for r in runs if only is None or r.key in only]
-    names = BUILTIN if plant is None else ("Reference", *_register_plant(plant)[1].values())
+    if plant is not None and components is None:
+        components = _register_plant(plant)[1]
+    names = BUILTIN if plant is None else ("Reference", *components.values())
     for name in names:  # build once, before the workers start
         for version in (2, 3):
             ensure_fmu(name, version, fmu_dir)
@@ -802,11 +804,12 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
 
 def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, plant=None):
     """Measure, evaluate and write the report: the paper's (PAPER_CHECKS), or with ``plant`` (a
-    spec's path) the generic checks (GENERIC_CHECKS) on that plant's FMUs. Returns (path, claims)."""
+    spec's path) the generic checks (GENERIC_CHECKS) on that plant's FMUs; a bad spec is refused
+    before any run. Returns (path, claims)."""
     fmu_dir = Path(fmu_dir or DEFAULT_BUILD_DIR)
     spec, names = _register_plant(plant) if plant is not None else (None, None)
     runs = None if spec is None else scenarios.plant_report_runs(spec, names)
-    res = measure(quick=quick, fmu_dir=fmu_dir, progress=progress, runs=runs, plant=plant)
+    res = measure(quick=quick, fmu_dir=fmu_dir, progress=progress, runs=runs, plant=plant, components=names)
     ctx = Context(res, quick) if spec is None else Context(res, quick, spec, names)
     claims, sections, s_rows, e_rows = evaluate(res, quick, PAPER_CHECKS if spec is None else GENERIC_CHECKS, ctx)
     html = render(claims, sections, s_rows, e_rows, quick, fmu_dir, command or " ".join(sys.argv), ctx, runs)

@@ -83,6 +83,7 @@ CASES = [
     (["report", "--out", "PROC"], "cannot write in /proc"),
     (["report", "--out", "EXISTING_DIR"], "is a folder, expected a file name"),
     (["report", "--out", "UNDER_FILE"], "is a file, not a folder"),
+    (["report", "--out", "CSV", "--plant", "MISSING_SPEC"], "missing.toml: no such file"),
     # export
     (["export", "nowhere", "--out", "DIR"], "invalid choice"),
     (["export", "sine"], "--out"),

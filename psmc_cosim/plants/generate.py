@@ -44,6 +44,14 @@ def register(spec: PlantSpec):
     return names(spec)
 
 
+def from_file(path):
+    """Load the spec at ``path`` and register its components: (spec, `names(spec)`)."""
+    from .spec import load
+
+    loaded = load(path)
+    return loaded, register(loaded)
+
+
 def _work_folder(spec):
     if not _WORK:
         _WORK.append(Path(tempfile.mkdtemp(prefix="psmc-plants-")))
