@@ -1,4 +1,4 @@
-"""Command-line interface: ``psmc build | simulate | check | report | export``.
+"""Command-line interface: ``psmc build | simulate | check | report | export | sweep``.
 
 Exit codes: 0 success, 1 a check did not hold (or an internal error), 2 bad input, 3 the run
 diverged, 130 interrupted (Ctrl-C or SIGTERM). Every error is one line on stderr, never a traceback.
@@ -321,6 +321,50 @@ def _run_export(args):
     return EXIT_OK
 
 
+# ---------------------------------------------------------------- sweep (issue 12)
+def _add_sweep(sub):
+    p = sub.add_parser("sweep", help="run a gain or uncertainty sweep on Dask, every step measured in C",
+                       description="Runs every run of SPEC.toml (see examples/sweep.toml) as a container FMU with "
+                                   "the Monitor FMU, on a local Dask cluster or an existing one, and appends one "
+                                   "row per run to the Parquet file --out as runs finish.")
+    p.add_argument("spec", metavar="SPEC.toml", help="the sweep spec")
+    p.add_argument("--out", required=True, metavar="RESULTS.parquet", help="Parquet file of the rows")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://10.0.0.5:8786 "
+                                                          "(default: a local cluster)")
+    p.add_argument("--workers", metavar="N", help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--resume", action="store_true", help="keep the rows already in --out and run only the rest")
+    p.add_argument("--html", metavar="FILE", help="also write heatmaps and distributions of the metrics")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run_sweep)
+
+
+def _count(option, text):
+    if text is None:
+        return None
+    if not re.fullmatch(r"\+?\d+", text.strip()) or int(text) < 1:
+        raise ParameterError(f"{option} must be a whole number >= 1, got {text!r}")
+    return int(text)
+
+
+def _run_sweep(args):
+    from .paths import check_output_file
+    from .sweep import execute, html, spec
+
+    workers = _count("--workers", args.workers)
+    if args.scheduler is not None and workers is not None:
+        raise ParameterError("--workers is for the local cluster: give --scheduler or --workers, not both")
+    sweep = spec.load(args.spec)
+    if args.html is not None:
+        check_output_file(args.html, "--html")
+    rows = execute.run(sweep, out=args.out, scheduler=args.scheduler, workers=workers, resume=args.resume,
+                       progress=not args.no_progress)
+    failed = int(rows["diverged"].sum())
+    print(f"sweep: {len(rows)} runs ({failed} diverged or failed) in {args.out}")
+    if args.html is not None:
+        print(f"sweep: {html.write(args.html, rows, sweep, 'psmc ' + ' '.join(sys.argv[1:]))}")
+    return EXIT_OK
+
+
 # ---------------------------------------------------------------- main
 def build_parser():
     parser = _Parser(prog="psmc", description=__doc__.splitlines()[0])
@@ -330,6 +374,7 @@ def build_parser():
     _add_check(sub)
     _add_report(sub)
     _add_export(sub)
+    _add_sweep(sub)
     return parser
 
 

@@ -28,7 +28,7 @@ def _fmus_dir():
 
 
 FMUS_DIR = _fmus_dir()
-COMPONENTS = ("Reference", "Plant", "PSMC", "PID", "SMC")
+COMPONENTS = ("Reference", "Plant", "PSMC", "PID", "SMC", "Monitor")
 
 _CAUSALITIES = ("parameter", "input", "output", "local", "independent")
 _DEFAULT_VARIABILITY = {"parameter": "fixed", "input": "continuous", "output": "continuous",
@@ -109,6 +109,7 @@ class Component:
     choices: dict = field(default_factory=dict)  # integer parameters with named values
     equations: tuple[str, ...] = ()  # for the FMU's documentation, as model.c computes them
     default_experiment: Experiment | None = None
+    memory: int = 0  # doubles of model state beyond the variables (instance.h: Instance.mem)
 
     def variable(self, name):
         for v in self.variables:
@@ -155,6 +156,13 @@ def _default_experiment(path, data):
     return e
 
 
+def _memory(path, data):
+    n = data.get("memory", 0)
+    if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 1 << 20:
+        raise ValueError(f"{path}: memory must be an integer number of doubles in [0, 1048576], got {n!r}")
+    return n
+
+
 def _flag(path, d, key):
     """The optional boolean ``key`` of variable table ``d`` (default False)."""
     x = d.get(key, False)
@@ -194,7 +202,8 @@ def _parse(path: Path) -> Component:
                      sources=tuple((path.parent / s).resolve() for s in data["sources"]),
                      variables=tuple(variables), token=token,
                      choices={k: tuple(v) for k, v in data.get("choices", {}).items()},
-                     equations=_equations(path, data), default_experiment=_default_experiment(path, data))
+                     equations=_equations(path, data), default_experiment=_default_experiment(path, data),
+                     memory=_memory(path, data))
 
 
 _REGISTERED = {}

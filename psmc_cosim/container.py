@@ -8,6 +8,12 @@ at t_(k+1) see the plant output at t_(k+1): the Gauss–Seidel master's semantic
 The reverse order reads u before its inputs change: the Jacobi master's one-step delay.
 Container variables are named ``instance.variable``: every output, and the System's
 parameter values as parameters.
+
+The components inside are their FMI 2 builds whatever the container's own version: fmpy's
+FMI 3 container formats a log message for every get and set it makes on an FMI 3 component
+even with logging off, about 0.2 us each, 14 per step of the closed loop (eight times the
+cost of the loop itself); on FMI 2 components it does not (benchmarks/container_fmi3/FINDINGS.md).
+The numbers are the same: both builds compile the same model code.
 """
 from __future__ import annotations
 
@@ -27,6 +33,9 @@ from .errors import ParameterError, check_number
 from .master import MASTERS, FMUError
 
 
+COMPONENT_FMI_VERSION = 2  # of the FMUs inside a container of either version (module docstring)
+
+
 def _connection_order(system, master):
     """Connections in the order that gives the master's semantics (module docstring):
     those leaving a direct-feedthrough output (one that depends on inputs) go last for
@@ -43,7 +52,7 @@ def build_container(system, step, out, fmi_version=3, master="gauss-seidel", fmu
     real = "Real" if fmi_version == 2 else "Float64"
     components, variables_of = {}, {}
     for inst, comp_name in system.instances.items():
-        path = ensure_fmu(comp_name, fmi_version, fmu_dir)
+        path = ensure_fmu(comp_name, COMPONENT_FMI_VERSION, fmu_dir)
         md = read_model_description(path)
         variables_of[inst] = {v.name: v for v in md.modelVariables}
         components[inst] = Component(name=inst, filename=Path(path), modelDescription=md)

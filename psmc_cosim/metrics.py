@@ -94,11 +94,12 @@ def chattering_index(t, x, window=1e-3):
         n += 1
     if x.size <= n:
         raise ValueError(f"signal shorter than the {window} s window")
-    kernel = np.ones(n) / n
-    smooth = np.convolve(x, kernel, mode="valid")
-    r = x[n // 2: x.size - n // 2] - smooth
-    span = t[x.size - n // 2 - 1] - t[n // 2]
-    return float(np.sum(np.abs(np.diff(r))) / span)
+    # r_(k+1) - r_k = (x_(k+1) - x_k) - (x_(k+m+1) - x_(k-m)) / n: the moving average's own
+    # difference, with no running sum to cancel (the Monitor FMU computes the same terms).
+    m = n // 2
+    dr = (x[m + 1: x.size - m] - x[m: x.size - m - 1]) - (x[2 * m + 1:] - x[: x.size - 2 * m - 1]) / n
+    span = t[x.size - m - 1] - t[m]
+    return float(np.sum(np.abs(dr)) / span)
 
 
 def lumped_disturbance(qdd, fhat1):

@@ -88,3 +88,20 @@ def closed_loop(controller="PSMC", parameters=None, plant="Plant"):
     connections += [("plant.q_meas", "controller.q"), ("plant.qd_meas", "controller.qd"), ("controller.u", "plant.u")]
     return System(instances={"reference": "Reference", "controller": controller, "plant": plant},
                   connections=connections, parameters=parameters or {})
+
+
+MONITOR_INPUTS = {"e1": ("e1", "e"), "s": ("s",), "u": ("u",), "p": ("p",)}
+
+
+def with_monitor(system, parameters=None):
+    """A copy of a closed loop with a Monitor FMU (instance ``monitor``) reading the
+    controller's e1 (a PID's e), s, u and p where it has them, the plant's true q and the
+    reference's q_d: the running metrics of every step, inside any master or container."""
+    controller = system.component("controller")
+    names = {v.name for v in controller.of("output")}
+    connections = [(f"controller.{next(n for n in sources if n in names)}", f"monitor.{port}")
+                   for port, sources in MONITOR_INPUTS.items() if names & set(sources)]
+    connections += [("plant.q", "monitor.q"), ("reference.q_d", "monitor.q_d")]
+    return System(instances={**system.instances, "monitor": "Monitor"},
+                  connections=[*system.connections, *connections],
+                  parameters={**copy.deepcopy(system.parameters), "monitor": dict(parameters or {})})

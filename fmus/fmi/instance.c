@@ -39,6 +39,9 @@ void inst_log(Instance *inst, Status status, const char *fmt, ...) {
 
 void inst_init(Instance *inst) {
     for (size_t i = 0; i < N_VARIABLES; i++) inst->v[i] = VARIABLES[i].start;
+#if MODEL_MEMORY > 0
+    memset(inst->mem, 0, sizeof inst->mem);
+#endif
     inst->time = 0.0;
     inst->state = ST_INSTANTIATED;
     inst->outputs_stale = 1;
@@ -240,6 +243,7 @@ Status inst_no_such_type(Instance *inst, const char *function, const char *type,
 typedef struct {
     char token[sizeof INSTANTIATION_TOKEN];
     double v[N_VARIABLES];
+    INSTANCE_MEMORY
     double time;
     int outputs_stale, initialized;
 } Snapshot;
@@ -256,6 +260,9 @@ static void take(const Instance *inst, Snapshot *snap) {
     memset(snap, 0, sizeof *snap); /* padding too: serialized bytes hold nothing but the state */
     memcpy(snap->token, INSTANTIATION_TOKEN, sizeof snap->token);
     memcpy(snap->v, inst->v, sizeof snap->v);
+#if MODEL_MEMORY > 0
+    memcpy(snap->mem, inst->mem, sizeof snap->mem);
+#endif
     snap->time = inst->time;
     snap->outputs_stale = inst->outputs_stale;
     snap->initialized = inst->initialized;
@@ -280,6 +287,9 @@ Status inst_set_fmu_state(Instance *inst, const char *function, const void *stat
     if (inst_check_state(inst, function, SNAPSHOT_STATES) != STATUS_OK) return STATUS_ERROR;
     if (check_state_pointer(inst, function, state) != STATUS_OK) return STATUS_ERROR;
     memcpy(inst->v, snap->v, sizeof inst->v);
+#if MODEL_MEMORY > 0
+    memcpy(inst->mem, snap->mem, sizeof inst->mem);
+#endif
     inst->time = snap->time;
     inst->outputs_stale = snap->outputs_stale;
     inst->initialized = snap->initialized;

@@ -44,9 +44,20 @@ extern const VarInfo VARIABLES[N_VARIABLES];
 struct Instance;
 typedef void (*LogFunction)(struct Instance *inst, Status status, const char *category, const char *message);
 
+/* A model that keeps more state than its variables (e.g. the Monitor's sample window)
+ * declares `memory = N` in component.toml: N doubles in `mem`, zeroed at instantiation and
+ * saved with the FMU state. The model must check what it reads from there before using it
+ * as a count or an index: a deserialized state may carry any bytes. */
+#if MODEL_MEMORY > 0
+#define INSTANCE_MEMORY double mem[MODEL_MEMORY];
+#else
+#define INSTANCE_MEMORY
+#endif
+
 typedef struct Instance {
     char *name;
     double v[N_VARIABLES];
+    INSTANCE_MEMORY
     double time;
     State state;
     int logging_on;
