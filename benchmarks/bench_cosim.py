@@ -16,15 +16,22 @@ measured side by side in one run:
   inside fmpy's container FMU (psmc_cosim.container, Gauss-Seidel connection order,
   internal step h) run by fmpy.simulate_fmu with an output interval of 100 h; the same
   subtraction (against a 100-step run).
+* ``sweep run`` (``sweep_us``): one run of psmc sweep (psmc_cosim.sweep.runner.run): the
+  loop and the Monitor FMU in one FMI 2 container FMU, stepped in chunks of 5000 steps, the
+  Monitor's metrics read at the end; the row's own step_us (stepping and metrics, without
+  extracting and instantiating the container).
 * ``plain-Python oracle`` (``numpy_us``): tests/oracle.py, the same closed loop in plain
   Python (numpy arrays for the output), no FMU; same subtraction.
 * ``report_s``: wall time of ``psmc report`` (``psmc report --quick`` with --quick), one run.
+* ``sweep_runs_per_s_1`` / ``_2``: runs per second of a sweep of SWEEP_RUNS runs of the sine
+  (SWEEP_STOP s each) on a local Dask cluster of 1 and of 2 worker processes, started before
+  the clock starts; ``sweep_speedup`` is their ratio. --no-sweep skips them.
 
 Every number is in µs per communication step, the median of R runs; the ratio column is
 relative to the FMI 3 C floor. The floor's final plant q (t = N h) must equal the Python
 master's to 1e-12 relative, for both FMI versions, or the script exits with status 1.
 
-    python benchmarks/bench_cosim.py [--steps N] [--repeat R] [--quick] [--json]
+    python benchmarks/bench_cosim.py [--steps N] [--repeat R] [--quick] [--json] [--no-report] [--no-sweep]
 
 --quick: N = 20000, R = 1. --no-report skips the report timing. --json prints one JSON
 object instead of the table.
@@ -117,6 +124,40 @@ def report_time(quick):
     return time.perf_counter() - t0
 
 
+def sweep_run(system, fmu_dir):
+    from psmc_cosim.sweep import runner, spec
+    from psmc_cosim.system import with_monitor
+
+    def run(n):
+        k = {"controller.k": system.get("controller.k")}
+        sweep = spec.Sweep(Path("bench"), with_monitor(system), n * H, H, spec.METRICS, tuple(k), runs=[k])
+        row = runner.run(runner.build_loop(sweep, sweep.step, fmu_dir), 0, k)
+        return row["step_us"], row["max_e1"]
+    return run
+
+
+SWEEP_RUNS, SWEEP_STOP = 32, 2.0
+
+
+def sweep_throughput(workers, fmu_dir):
+    """Runs per second of a SWEEP_RUNS-run sweep on a local cluster of ``workers`` processes."""
+    from distributed import Client, LocalCluster
+
+    from psmc_cosim.sweep import execute
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "sweep.toml"
+        gains = ", ".join(str(1e5 * (1 + i / SWEEP_RUNS)) for i in range(SWEEP_RUNS))
+        path.write_text(f'scenario = "sine"\nstop = {SWEEP_STOP}\n[grid]\n"controller.k" = [{gains}]\n')
+        with LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None) as cluster, \
+                Client(cluster):
+            t0 = time.perf_counter()
+            rows = execute.run(path, scheduler=cluster.scheduler_address, fmu_dir=fmu_dir)
+            elapsed = time.perf_counter() - t0
+    assert len(rows) == SWEEP_RUNS and not rows["diverged"].any()
+    return SWEEP_RUNS / elapsed
+
+
 def oracle_run(n):
     return oracle.simulate(n * H, H)["q"][-1]
 
@@ -125,7 +166,7 @@ def rel_diff(a, b):
     return abs(a - b) / max(abs(b), 1e-300)
 
 
-def measure(steps, repeat):
+def measure(steps, repeat, sweep=True):
     system = scenarios.get("sine").system()
     with tempfile.TemporaryDirectory(prefix="bench_cosim_") as tmp:
         exe, fmu_dir, xdir = prepare(Path(tmp))
@@ -139,15 +180,21 @@ def measure(steps, repeat):
             "python_master_fmi3_every10_us": lambda: stepping_time(master_run(system, 3, fmu_dir, 10), steps),
             "container_us": lambda: stepping_time(container_run(loops[2]), steps, CONTAINER_OUTPUT_STEPS),
             "container_fmi3_us": lambda: stepping_time(container_run(loops[3]), steps, CONTAINER_OUTPUT_STEPS),
+            "sweep_us": sweep_run(system, fmu_dir),
             "numpy_us": lambda: stepping_time(oracle_run, steps),
         }
         times = {key: [] for key in paths}
         q = {}
         for _ in range(repeat):  # interleaved, so that a slow spell hits every path alike
             for key, run in paths.items():
-                us, q[key] = run()
+                us, q[key] = run(steps) if key == "sweep_us" else run()
                 times[key].append(us)
-    return {key: statistics.median(v) for key, v in times.items()}, q
+        medians = {key: statistics.median(v) for key, v in times.items()}
+        if sweep:
+            for workers in (1, 2):
+                medians[f"sweep_runs_per_s_{workers}"] = sweep_throughput(workers, fmu_dir)
+            medians["sweep_speedup"] = medians["sweep_runs_per_s_2"] / medians["sweep_runs_per_s_1"]
+    return medians, q
 
 
 LABELS = {
@@ -158,6 +205,7 @@ LABELS = {
     "python_master_fmi3_every10_us": "Python master (fmpy), FMI 3, every 10th",
     "container_us": "fmpy container FMU, FMI 2",
     "container_fmi3_us": "fmpy container FMU, FMI 3",
+    "sweep_us": "psmc sweep run (container + Monitor, FMI 2)",
     "numpy_us": "plain-Python oracle (tests/oracle.py)",
 }
 
@@ -169,6 +217,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="N = 20000, R = 1")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     ap.add_argument("--no-report", action="store_true", help="do not time psmc report")
+    ap.add_argument("--no-sweep", action="store_true", help="do not time the 1- and 2-worker sweeps")
     args = ap.parse_args(argv)
     steps = args.steps or (20000 if args.quick else 100000)
     repeat = args.repeat or (1 if args.quick else 3)
@@ -176,7 +225,7 @@ def main(argv=None):
         ap.error(f"--steps must be a multiple of {CONTAINER_OUTPUT_STEPS} (>= {2 * CONTAINER_OUTPUT_STEPS}) "
                  "and --repeat >= 1")
 
-    us, q = measure(steps, repeat)
+    us, q = measure(steps, repeat, sweep=not args.no_sweep)
     diffs = {v: rel_diff(q[FLOOR_KEY[v]], q[f"python_master_fmi{v}_us"]) for v in (3, 2)}
     diffs["container"] = max(rel_diff(q["floor_us"], q[k]) for k in ("container_us", "container_fmi3_us"))
     ok = all(d <= Q_TOLERANCE for d in diffs.values())
@@ -198,6 +247,9 @@ def main(argv=None):
               f"largest relative difference to the floor {diffs['container']:.3g}")
         print(f"final plant.q, oracle: {q['numpy_us']:.17g} "
               f"(relative difference to the FMI 3 master {rel_diff(q['numpy_us'], q['python_master_fmi3_us']):.3g})")
+        if "sweep_speedup" in us:
+            print(f"sweep of {SWEEP_RUNS} runs of {SWEEP_STOP:g} s: {us['sweep_runs_per_s_1']:.2f} runs/s with 1 worker, "
+                  f"{us['sweep_runs_per_s_2']:.2f} with 2 ({us['sweep_speedup']:.2f}x)")
         if report_s is not None:
             print(f"psmc report{' --quick' if args.quick else ''}: {report_s:.1f} s wall")
     if not ok:
@@ -207,5 +259,5 @@ def main(argv=None):
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == "__main__":  # the guard also keeps Dask's worker processes from running main
     sys.exit(main())

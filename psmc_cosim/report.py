@@ -14,7 +14,7 @@ import os
 import platform
 import re
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -22,8 +22,10 @@ import numpy as np
 from . import __version__, bounds, metrics, scenarios, stability
 from .build import DEFAULT_BUILD_DIR, ensure_fmu
 from .components import load
-from .errors import DivergenceError
-from .master import simulate
+from .errors import PsmcError
+from .sweep import runner
+from .sweep.spec import steps
+from .system import with_monitor
 
 KEEP = ("reference.q_d", "reference.qd_d", "plant.q", "plant.qd", "plant.qdd", "controller.u", "controller.s", "controller.p",
         "controller.pd", "controller.f_smc", "controller.fhat1", "controller.dfhat1_dx2", "controller.e1")
@@ -65,6 +67,7 @@ class Outcome:
     frame: object | None           # pandas DataFrame of the kept columns
     diverged_at: float | None = None
     message: str = ""
+    monitor: dict = field(default_factory=dict)   # the Monitor FMU's outputs at the end of the run
 
     @property
     def t(self):
@@ -95,18 +98,77 @@ class Section:
     anchor: str = ""                           # the heading's id
 
 
-def run_one(run, quick, fmu_dir):
-    stop = run.quick_stop if quick else run.stop
-    keep = KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())
+# The report's runs take the sweep's path: the loop and its Monitor in one container FMU, the
+# numbers from the Monitor on every step, the plots (and the trace-level numbers) from a trace
+# recorded every RECORD_EVERY-th step.
+RECORD_EVERY = 20
+JUMP_THRESHOLD = 1e-4   # m: the reference's jumps (the sine moves at most ~2.4e-7 m a step)
+JUMP_WINDOW = 2.0       # s: overshoot and settling windows after a jump
+
+
+def _stop(run, quick):
+    return run.quick_stop if quick else run.stop
+
+
+def settle_time(system):
+    """5 time constants of the slowest pole of M (11) for the system's c1, c2: 5 / (zeta wn) =
+    10 / c2 for an underdamped surface; 0 for a controller without them."""
     try:
-        df = simulate(run.system(quick), stop=stop, step=run.step, fmu_dir=fmu_dir)
-        return Outcome(run, df[[c for c in keep if c in df]])
-    except DivergenceError as exc:
-        df = exc.result
-        return Outcome(run, df[[c for c in keep if c in df]], diverged_at=exc.time, message=str(exc))
+        c1, c2 = system.get("controller.c1"), system.get("controller.c2")
+    except PsmcError:
+        return 0.0
+    return 5.0 / min(-p[0] for p in stability.analyze(c1, c2).eigenvalues)
 
 
-BUILTIN = ("Reference", "Plant", "PSMC", "PID", "SMC")
+def monitored(run, quick):
+    """The run's System with its Monitor, set up for the report's checks."""
+    system = run.system(quick)
+    return with_monitor(system, {"t0": min(1.0, _stop(run, quick) / 2), "jump_threshold": JUMP_THRESHOLD,
+                                 "window": JUMP_WINDOW, "settle": settle_time(system)})
+
+
+@dataclass(frozen=True)
+class Job:
+    run: scenarios.Run
+    loop: object         # sweep.runner.Loop: the container of the run's group
+    params: dict
+    columns: tuple
+
+
+def plan(runs, quick, fmu_dir):
+    """One container per group of runs with the same instances and step, every parameter any of
+    them sets exposed; each run sets them all (its own values or the defaults). Returns [Job]."""
+    groups = {}
+    for run in runs:
+        system = monitored(run, quick)
+        groups.setdefault((tuple(system.instances.items()), run.step), []).append((run, system))
+    jobs = []
+    for (_, step), members in groups.items():
+        keys = sorted({f"{i}.{n}" for _, system in members for i, values in system.parameters.items() for n in values})
+        loop = runner.make_loop(members[0][1], max(_stop(r, quick) for r, _ in members), step, keys, fmu_dir=fmu_dir)
+        outputs = {f"{i}.{v.name}" for _, system in members[:1] for i in system.instances
+                   for v in system.component(i).of("output")}
+        for run, system in members:
+            keep = KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())
+            jobs.append(Job(run, replace(loop, n_steps=steps(_stop(run, quick), step)),
+                            {k: system.get(k) for k in keys}, tuple(c for c in keep if c in outputs)))
+    return jobs
+
+
+def run_one(job):
+    frame, monitor, reason = runner.trace(job.loop, job.params, job.columns, RECORD_EVERY)
+    diverged_at = None
+    if reason:
+        diverged_at = monitor["diverged_at"] if monitor.get("diverged") else float(frame.index[-1])
+    return Outcome(job.run, frame, diverged_at, reason, monitor)
+
+
+def outcome(run, quick=False, fmu_dir=None):
+    """One run's Outcome (in this process)."""
+    return run_one(plan([run], quick, fmu_dir)[0])
+
+
+BUILTIN = ("Reference", "Plant", "PSMC", "PID", "SMC", "Monitor")
 
 
 def _register_plant(path):
@@ -119,37 +181,30 @@ def _register_plant(path):
 def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs=None, plant=None, components=None):
     """Co-simulate every report run (or ``runs``, on the ``plant`` spec's FMUs), ``jobs``
     processes at a time (default: one per core); returns {key: Outcome} in the order of the runs.
-    ``components`` are the spec's registered component names when the caller registered it already
-    (the worker processes register it again from ``plant``)."""
+    ``components`` are the spec's registered component names when the caller registered it already."""
     from tqdm import tqdm
 
     runs = (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick)) if runs is None else runs
     runs = [r for r in runs if only is None or r.key in only]
     if plant is not None and components is None:
         components = _register_plant(plant)[1]
-    names = BUILTIN if plant is None else ("Reference", *components.values())
-    for name in names:  # build once, before the workers start
-        for version in (2, 3):
-            ensure_fmu(name, version, fmu_dir)
     bar = tqdm(total=len(runs), desc="psmc report", unit="run", disable=not progress, file=sys.stderr)
-    out = _run_all(runs, quick, fmu_dir, jobs or os.cpu_count() or 1, bar, plant)
+    out = _run_all(plan(runs, quick, fmu_dir), quick, jobs or os.cpu_count() or 1, bar)
     bar.close()
     return {r.key: out[r.key] for r in runs}
 
 
-def _run_all(runs, quick, fmu_dir, jobs, bar, plant):
+def _run_all(jobs, quick, workers, bar):
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     out = {}
-    if jobs == 1:
-        for run in runs:
-            out[run.key] = run_one(run, quick, fmu_dir)
+    if workers == 1:
+        for job in jobs:
+            out[job.run.key] = run_one(job)
             bar.update()
         return out
-    cost = {r.key: (r.quick_stop if quick else r.stop) / r.step for r in runs}
-    init = {} if plant is None else {"initializer": _register_plant, "initargs": (plant,)}
-    with ProcessPoolExecutor(max_workers=jobs, **init) as pool:  # longest runs first: balanced cores
-        futures = {pool.submit(run_one, r, quick, fmu_dir): r.key for r in sorted(runs, key=lambda r: -cost[r.key])}
+    with ProcessPoolExecutor(max_workers=workers) as pool:  # longest runs first: balanced cores
+        futures = {pool.submit(run_one, job): job.run.key for job in sorted(jobs, key=lambda j: -j.loop.n_steps)}
         for future in as_completed(futures):
             out[futures[future]] = future.result()
             bar.set_postfix_str(futures[future])
@@ -217,87 +272,47 @@ def _param(run, quick, key):
 
 
 def _jumps(o, quick):
-    """(time, size) of the reference's discontinuities: steps of q_d larger than ten
-    times what its own velocity could move it in one step."""
-    t, qd = o.t, o.col("reference.q_d")
-    dq = np.diff(qd)
-    smooth = 10.0 * o.run.step * float(np.max(np.abs(o.col("reference.qd_d"))))
-    idx = np.nonzero(np.abs(dq) > max(smooth, 1e-9))[0]
-    return [(float(t[i + 1]), float(dq[i])) for i in idx]
-
-
-def _sups_after_reaching(o, quick, signals, w):
-    """(first reaching time, {name: sup of signal}) over the stretches between the reference's
-    jumps, each from its reaching time on; "w" is sup |w_k| on steps inside them. (None, ...)
-    when s never reaches 0."""
-    t, s = o.t, o.col("controller.s")
-    starts = [0.0] + [tj for tj, _ in _jumps(o, quick)]
-    sup, t_reach = dict.fromkeys((*signals, "w"), 0.0), None
-    for a, b in zip(starts, starts[1:] + [np.inf]):
-        tr = metrics.reaching_time(t, s, a)
-        if not tr < b:
-            continue
-        t_reach = tr if t_reach is None else t_reach
-        mask = (t >= tr) & (t < b)
-        for name, x in signals.items():
-            sup[name] = max(sup[name], float(np.max(x[mask])))
-        wm = mask[:-1] & mask[1:]
-        if wm.any():
-            sup["w"] = max(sup["w"], float(np.max(np.abs(w[wm]))))
-    return t_reach, sup
+    """(time, size) of the reference's jumps the Monitor saw (its first four)."""
+    m = o.monitor
+    return [(m[f"jump{j}_time"], m[f"jump{j}_size"]) for j in range(1, min(int(m.get("jumps", 0)), 4) + 1)]
 
 
 def s_bound_rows(o, quick, b_hat=None):
     """Bound check on s for one PSMC run: literal (16), continuous, sampled, measured; ``b_hat``
-    is sup |b̂| over the run (default 1/m_hat, the built-in plant's)."""
-    run = o.run
-    s = o.col("controller.s")
-    if s is None or o.diverged_at is not None:
+    is sup |b̂| over the run (default 1/m_hat, the built-in plant's). The sups are the Monitor's,
+    over every step after each stretch's reaching time."""
+    run, m = o.run, o.monitor
+    if "controller.s" not in o.frame or o.diverged_at is not None or m["reaching_time"] < 0:
         return None
     k, lam = _param(run, quick, "controller.k"), _param(run, quick, "controller.lambda")
     P, D = _param(run, quick, "controller.P"), _param(run, quick, "controller.D")
-    c1, c2 = _param(run, quick, "controller.c1"), _param(run, quick, "controller.c2")
-    m_p = _param(run, quick, "controller.m_p")
+    c1 = _param(run, quick, "controller.c1")
     b_hat = 1.0 / _param(run, quick, "controller.m_hat") if b_hat is None else b_hat
     h = run.step
-    d = metrics.lumped_disturbance(o.col("plant.qdd"), o.col("controller.fhat1"))
-    g = np.abs(c2 + o.col("controller.dfhat1_dx2"))
-    signals = dict(s=np.abs(s), d=np.abs(d), g=g, gd=np.abs(g * d), qdd=np.abs(o.col("plant.qdd")),
-                   acc=np.abs((o.col("controller.f_smc") - o.col("controller.u")) / m_p),
-                   slip=np.abs(o.col("controller.pd") - o.col("plant.qd")))
-    t_reach, sup = _sups_after_reaching(o, quick, signals, bounds.measured_w(s, h, k, lam))
-    if t_reach is None:
-        return None
-    sup_s, sup_d, g_max, sup_w = sup["s"], sup["d"], sup["g"], sup["w"]
-    W = bounds.step_perturbation(h, sup["gd"], g_max, P, D, c1, b_hat, sup["acc"], sup["slip"], sup["qdd"])
+    W = bounds.step_perturbation(h, m["sup_gd"], m["sup_g"], P, D, c1, b_hat, m["sup_acc"], m["sup_slip"], m["sup_qdd"])
     B = bounds.sampled_bound(h, k, lam, W)
-    dfdx2_max = float(np.max(o.col("controller.dfhat1_dx2")))
-    return dict(key=run.key, h=h, k=k, reach=t_reach, sup_s=sup_s, sup_d=sup_d, g_max=g_max,
-                literal=bounds.literal_bound_16(dfdx2_max, sup_d, k),
-                continuous=bounds.continuous_bound(g_max, sup_d, k, lam), W=W, sup_w=sup_w,
+    sup_s, sup_w = m["sup_s"], m["sup_w"]
+    return dict(key=run.key, h=h, k=k, reach=m["reaching_time"], sup_s=sup_s, sup_d=m["sup_d"], g_max=m["sup_g"],
+                literal=bounds.literal_bound_16(m["max_dfhat1_dx2"], m["sup_d"], k),
+                continuous=bounds.continuous_bound(m["sup_g"], m["sup_d"], k, lam), W=W, sup_w=sup_w,
                 sampled=B, holds=sup_s <= B, lemma=(sup_s <= k * h + sup_w) if sup_w <= k * h else None)
 
 
 def e_bound_row(o, quick):
     """Error-dynamics bound |e1| <= kappa ||g||_1 with kappa = sup |s + d| after reaching,
     compared with sup |e1| once the initial error has decayed: 5 time constants of the
-    slowest pole, 5 / (zeta wn) = 10 / c2 for an underdamped surface."""
-    run = o.run
+    slowest pole, 5 / (zeta wn) = 10 / c2 for an underdamped surface (the Monitor's settle)."""
+    run, m = o.run, o.monitor
     if not _is_psmc(run) or o.diverged_at is not None:
         return None
-    t, s = o.t, o.col("controller.s")
     c1, c2 = _param(run, quick, "controller.c1"), _param(run, quick, "controller.c2")
-    slowest = min(-p[0] for p in stability.analyze(c1, c2).eigenvalues)
-    settle = 5.0 / slowest
-    tr = metrics.reaching_time(t, s, 0.0)
-    if _jumps(o, quick) or not tr < t[-1] - settle:
+    tr = m["reaching_time"]
+    if m["jumps"] or tr < 0 or not tr < o.t[-1] - settle_time(run.system(quick)):
         return None
-    d = metrics.lumped_disturbance(o.col("plant.qdd"), o.col("controller.fhat1"))
-    kappa = metrics.sup_after(t, s + d, tr)
+    kappa = m["kappa"]
     bound_e1, _ = stability.ultimate_bounds(c1, c2, kappa)
-    sup_e1 = metrics.sup_after(t, o.col("controller.e1"), tr + settle)
     return dict(key=run.key, kappa=kappa, l1=stability.impulse_l1_norm(c1, c2), bound=bound_e1,
-                sup_e1=sup_e1, holds=sup_e1 <= bound_e1)
+                sup_e1=m["sup_e1_settled"], holds=m["sup_e1_settled"] <= bound_e1)
 
 
 @dataclass
@@ -342,8 +357,9 @@ def _tex_g(x):
     return power if mantissa == "1" else f"{mantissa} \\cdot {power}"
 
 
-def _e_max(o, t0=1.0):
-    return metrics.max_tracking_error(o.t, o.col("plant.q"), o.col("reference.q_d"), t0)
+def _e_max(o):
+    """max |q - q_d| over every step from t0 = min(1 s, half the run) on (the Monitor's)."""
+    return o.monitor["max_error"]
 
 
 def hurwitz_m(ctx):
@@ -359,7 +375,7 @@ def hurwitz_m(ctx):
 
 def fig_2_3_tracking(ctx):
     sine, k1, t0 = ctx.res["sine"], ctx.res["sine_k1"], 1.0
-    e_max, e_k1 = _e_max(sine, t0), _e_max(k1, t0)
+    e_max, e_k1 = _e_max(sine), _e_max(k1)
     claim = Claim("PSMC tracks the sine closely (error too small to see)", "Figs. 2-3",
                   f"{metrics.FORMULAS['max_tracking_error']}, t0 = {t0} s",
                   f"{_fmt(e_max, 'm')} ({100 * e_max / 0.015:.2g} % of the amplitude); with k = 1: {_fmt(e_k1, 'm')}",
@@ -381,7 +397,7 @@ def _tracking_section(title, sine, k1, e_max, e_k1, prefixes=("", "")):
 def tracking(ctx):
     """Generic: max |e1| after 1 s on the sine below 1 % of the reference's amplitude."""
     sine, k1, t0 = ctx.res["sine"], ctx.res["sine_k1"], 1.0
-    e_max, e_k1 = _e_max(sine, t0), _e_max(k1, t0)
+    e_max, e_k1 = _e_max(sine), _e_max(k1)
     amp = abs(_param(sine.run, ctx.quick, "reference.amplitude"))
     claim = Claim("PSMC tracks the sine: max |e1| below 1 % of the amplitude", "eqs. (11)-(12)",
                   f"{metrics.FORMULAS['max_tracking_error']}, t0 = {t0} s",
@@ -394,8 +410,7 @@ def _proxy_vs_plant(o):
     """(verdict, number, C(p), C(q)) on run ``o``: holds when the proxy chatters more than ten times the plant."""
     if o.diverged_at is not None:
         return FAILS, f"diverged at t = {o.diverged_at:.3g} s", math.nan, math.nan
-    ci_p, ci_q = metrics.chattering_index(o.t, o.col("controller.p")), metrics.chattering_index(o.t, o.col("plant.q"))
-    e = metrics.max_tracking_error(o.t, o.col("plant.q"), o.col("reference.q_d"), min(1.0, o.t[-1] / 2))
+    ci_p, ci_q, e = o.monitor["chattering_p"], o.monitor["chattering_q"], _e_max(o)
     number = f"C(p) = {_fmt(ci_p, 'm/s')}, C(q) = {_fmt(ci_q, 'm/s')}, max |e1| = {_fmt(e, 'm')}"
     return HOLDS if ci_p > 10 * ci_q else FAILS, number, ci_p, ci_q
 
@@ -429,12 +444,12 @@ def proxy_vs_plant_chattering(ctx):
 
 
 def _after_jump(o, quick, jump):
-    """(t_j, overshoot, settling time, width) after ``jump`` (t_j, dq_d) of run ``o``."""
-    tj, dj = jump
-    width = min(2.0, o.t[-1] - tj)
-    ov = metrics.overshoot(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
-    ts = metrics.settling_time(o.t, o.col("plant.q"), o.col("reference.q_d"), tj, dj, width)
-    return tj, ov, ts, width
+    """(t_j, overshoot, settling time, width) after ``jump`` (t_j, dq_d) of run ``o``: the
+    Monitor's, on every step of [t_j, t_j + 2 s) up to the next jump or the end of the run."""
+    tj, _ = jump
+    j = next(i for i, (t, _) in enumerate(_jumps(o, quick), start=1) if t == tj)
+    ts = o.monitor[f"jump{j}_settling"]
+    return tj, o.monitor[f"jump{j}_overshoot"], (math.inf if ts < 0 else ts), min(JUMP_WINDOW, o.t[-1] - tj)
 
 
 GAP_RUNS = (("gap_psmc", "PSMC"), ("gap_pid", "PID (P=5e4, I=50, D=100)"), ("gap_psmc_c2_200", "PSMC, c2 = 200"))
@@ -482,7 +497,7 @@ def _square(ctx):
         if not up:
             continue
         _, ov, ts, width = _after_jump(o, ctx.quick, up[0])
-        ci = metrics.chattering_index(o.t, o.col("plant.q"))
+        ci = o.monitor["chattering_q"]
         sq[key] = (ov, ts, ci)
         rows += [(f"{label}: overshoot", f"{ov:.3g} %"), (f"{label}: 2 % settling time", _settling(ts, width)),
                  (f"{label}: chattering index of q", _fmt(ci, "m/s"))]
@@ -520,7 +535,7 @@ def fig_7_square_settling(ctx):
 
 def fig_8_9_control_chattering(ctx):
     smc, sine, k1 = ctx.res["sine_smc"], ctx.res["sine"], ctx.res["sine_k1"]
-    ci_smc, ci_psmc, ci_k1 = (metrics.chattering_index(o.t, o.col("controller.u")) for o in (smc, sine, k1))
+    ci_smc, ci_psmc, ci_k1 = (o.monitor["chattering_u"] for o in (smc, sine, k1))
     m_hat = load("PSMC").variable("m_hat").start
     claim = Claim("SMC's control signal chatters, PSMC's is chattering-free", "Figs. 8-9",
                   metrics.FORMULAS["chattering_index"] + " of u",
@@ -651,7 +666,7 @@ def fault_window(o, quick):
 def fault_numbers(o, quick):
     """The Faults table's numbers of one run (true q, not the measured one)."""
     t, q, q_d = o.t, o.col("plant.q"), o.col("reference.q_d")
-    out = dict(peak_u=float(np.max(np.abs(o.col("controller.u")))),
+    out = dict(peak_u=o.monitor["peak_u"],
                peak_contact=float(np.max(np.abs(o.col("plant.f_contact")))), diverged_at=o.diverged_at)
     window = fault_window(o, quick)
     if window is not None:
@@ -660,9 +675,9 @@ def fault_numbers(o, quick):
         out |= dict(window=window, error=E, overshoot=ov, settling=ts, width=t[-1] - window[1], recovery_force=recovery,
                     force=out["peak_contact"] if o.run.scenario == "contact" else recovery)
     else:
-        out |= dict(max_error=metrics.max_tracking_error(t, q, q_d, min(1.0, t[-1] / 2)),
+        out |= dict(max_error=_e_max(o),
                     noise_q=float(np.std(o.col("plant.q_meas") - q)), noise_qd=float(np.std(o.col("plant.qd_meas") - o.col("plant.qd"))),
-                    chattering=metrics.chattering_index(t, o.col("controller.u")))
+                    chattering=o.monitor["chattering_u"])
     return out
 
 
@@ -790,7 +805,7 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
     env.filters["g"] = lambda x: _fmt(float(x)) if x is not None else "n/a"
     env.filters["math"] = mathml
     spec = ctx.spec if ctx is not None else None
-    names = BUILTIN if spec is None else ("Reference", *ctx.names.values())
+    names = BUILTIN if spec is None else ("Reference", *ctx.names.values(), "Monitor")
     fmus = [(f"fmi{v}/{n}.fmu", _sha256(ensure_fmu(n, v, fmu_dir))) for v in (3, 2) for n in names]
     params = {name: [(v.name, v.start, v.unit or "") for v in load(name).of("parameter")]
               for name in (("PSMC", "Plant", "PID", "SMC", "Reference") if spec is None else (*ctx.names.values(), "Reference"))}

@@ -90,18 +90,26 @@ def closed_loop(controller="PSMC", parameters=None, plant="Plant"):
                   connections=connections, parameters=parameters or {})
 
 
-MONITOR_INPUTS = {"e1": ("e1", "e"), "s": ("s",), "u": ("u",), "p": ("p",)}
+# Monitor input: the first of these outputs the controller has (e1: a PID's is e), then the plant's.
+MONITOR_INPUTS = {"e1": ("e1", "e"), "s": ("s",), "u": ("u",), "p": ("p",), "fhat1": ("fhat1",),
+                  "dfhat1_dx2": ("dfhat1_dx2",), "f_smc": ("f_smc",), "pd": ("pd",)}
+PLANT_INPUTS = ("q", "qd", "qdd")
+# Controller parameters the Monitor's bound quantities use: the Monitor takes the controller's values.
+TIED = ("c2", "m_p", "k", "lambda")
 
 
 def with_monitor(system, parameters=None):
     """A copy of a closed loop with a Monitor FMU (instance ``monitor``) reading the
-    controller's e1 (a PID's e), s, u and p where it has them, the plant's true q and the
-    reference's q_d: the running metrics of every step, inside any master or container."""
+    controller's e1 (a PID's e), s, u, p and the PSMC's bound signals where it has them, the
+    plant's true q, qd, qdd and the reference's q_d: the running metrics of every step, inside
+    any master or container. The Monitor's c2, m_p, k and lambda are the controller's (TIED)."""
     controller = system.component("controller")
     names = {v.name for v in controller.of("output")}
     connections = [(f"controller.{next(n for n in sources if n in names)}", f"monitor.{port}")
                    for port, sources in MONITOR_INPUTS.items() if names & set(sources)]
-    connections += [("plant.q", "monitor.q"), ("reference.q_d", "monitor.q_d")]
+    connections += [(f"plant.{name}", f"monitor.{name}") for name in PLANT_INPUTS] + [("reference.q_d", "monitor.q_d")]
+    own = {v.name for v in controller.of("parameter")}
+    tied = {name: system.get(f"controller.{name}") for name in TIED if name in own}
     return System(instances={**system.instances, "monitor": "Monitor"},
                   connections=[*system.connections, *connections],
-                  parameters={**copy.deepcopy(system.parameters), "monitor": dict(parameters or {})})
+                  parameters={**copy.deepcopy(system.parameters), "monitor": tied | dict(parameters or {})})

@@ -70,7 +70,7 @@ def test_report_numbers_come_from_the_cosimulation(fmu_dir):
     rows = {}
     for k in (1.0, 1e5):
         run = scenarios.Run(f"k{k:g}", "sine", 0.3, 0.3, overrides={"controller.k": k})
-        outcome = report.run_one(run, quick=True, fmu_dir=fmu_dir)
+        outcome = report.outcome(run, quick=True, fmu_dir=fmu_dir)
         rows[k] = report.s_bound_rows(outcome, quick=True)
     assert rows[1e5]["sup_s"] > 1e3 * rows[1.0]["sup_s"]
     assert rows[1e5]["sup_s"] == pytest.approx(1e5 * 1e-5, rel=0.2)  # order k h after reaching
@@ -80,7 +80,7 @@ def test_report_numbers_come_from_the_cosimulation(fmu_dir):
 def test_bound_check_marks_a_violated_bound(fmu_dir):
     """With the sampled bound computed for a smaller k than the run used, the run exceeds B."""
     run = scenarios.Run("k1e5", "sine", 0.3, 0.3)
-    outcome = report.run_one(run, quick=True, fmu_dir=fmu_dir)
+    outcome = report.outcome(run, quick=True, fmu_dir=fmu_dir)
     row = report.s_bound_rows(outcome, quick=True)
     assert row["holds"]
     from psmc_cosim import bounds

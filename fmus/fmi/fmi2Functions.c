@@ -14,6 +14,13 @@
     if (!c) return fmi2Error;                                                          \
     if (inst_check_state(INST, function, allowed) != STATUS_OK) return fmi2Error
 
+/* The instance with its own copy of the host's callbacks (the Instance first: the
+ * fmi2Component is a pointer to both). */
+typedef struct {
+    Instance inst;
+    fmi2CallbackFunctions callbacks;
+} Fmi2Instance;
+
 static void log_fmi2(Instance *inst, Status status, const char *category, const char *message) {
     const fmi2CallbackFunctions *cb = (const fmi2CallbackFunctions *)inst->host;
     if (cb && cb->logger) cb->logger(cb->componentEnvironment, inst->name, (fmi2Status)status, category, message);
@@ -36,6 +43,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     Instance tmp = {0}, *inst;
+    Fmi2Instance *w;
     (void)fmuResourceLocation;
     (void)visible;
     if (!functions || !functions->logger) return NULL;
@@ -55,15 +63,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                  fmuGUID ? fmuGUID : "(null)", MODEL_NAME, INSTANTIATION_TOKEN);
         return NULL;
     }
-    inst = calloc(1, sizeof *inst);
+    /* A copy of the callbacks: a host may pass a struct that does not outlive this call
+     * (fmpy's container FMU does; a component logging later then called freed memory). */
+    w = calloc(1, sizeof *w);
+    inst = w ? &w->inst : NULL;
     if (!inst || !(inst->name = malloc(strlen(instanceName) + 1))) {
-        free(inst);
+        free(w);
         inst_log(&tmp, STATUS_ERROR, "fmi2Instantiate: out of memory.");
         return NULL;
     }
     strcpy(inst->name, instanceName);
+    w->callbacks = *functions;
     inst->log = log_fmi2;
-    inst->host = functions;
+    inst->host = &w->callbacks;
     inst->logging_on = loggingOn != fmi2False;
     inst_init(inst);
     return inst;

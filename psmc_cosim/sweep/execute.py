@@ -45,17 +45,17 @@ def check_workers(workers):
     return workers
 
 
-def _inline(loop, todo):
+def _inline(sweep, loops, todo):
     for index, params in todo:
-        yield runner.run(loop, index, params)
+        yield runner.run(loops[spec.step_of(sweep, params)], index, params)
 
 
-def _on_cluster(client, loop, todo):
+def _on_cluster(client, sweep, loops, todo):
     from distributed import as_completed
 
-    shared = client.scatter(loop, broadcast=True, hash=False)
-    futures = {client.submit(runner.run, shared, i, p, key=f"psmc-run-{loop.digest[:12]}-{i}", pure=False): (i, p)
-               for i, p in todo}
+    shared = {h: client.scatter(loop, broadcast=True, hash=False) for h, loop in loops.items()}
+    futures = {client.submit(runner.run, shared[spec.step_of(sweep, p)], i, p, key=f"psmc-run-{sweep.digest}-{i}",
+                             pure=False): (i, p) for i, p in todo}
     for future in as_completed(futures):
         try:
             yield future.result()
@@ -70,10 +70,12 @@ def _complete(row, sweep):
     return full | row
 
 
-def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=False, inline=False, fmu_dir=None):
+def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=False, inline=False, fmu_dir=None,
+        on_row=None):
     """Run every run of ``sweep`` (a spec.Sweep or the path of a spec) not yet in ``out``
     (with ``resume``); returns the rows as a DataFrame sorted by run. With ``out`` the rows
-    are appended to that Parquet file as they finish; an interruption keeps the finished ones."""
+    are appended to that Parquet file as they finish; an interruption keeps the finished ones.
+    ``on_row(row)`` is called in this process as each run finishes."""
     from tqdm import tqdm
 
     sweep = sweep if isinstance(sweep, spec.Sweep) else spec.load(sweep)
@@ -88,12 +90,14 @@ def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=Fa
     bar = tqdm(total=len(sweep.runs), initial=len(done), desc="psmc sweep", unit="run", disable=not progress,
                file=sys.stderr)
     try:
-        loop = runner.build_loop(sweep, fmu_dir)
-        for row in (_inline(loop, todo) if client is None else _on_cluster(client, loop, todo)):
+        loops = runner.build_loops(sweep, fmu_dir)
+        for row in (_inline(sweep, loops, todo) if client is None else _on_cluster(client, sweep, loops, todo)):
             row = _complete(row, sweep)
             rows.append(row)
             if sink is not None:
                 sink.append(row)
+            if on_row is not None:
+                on_row(row)
             bar.update()
     except KeyboardInterrupt:
         kept = f"; they are in {out}, and --resume runs the rest" if out is not None else ""

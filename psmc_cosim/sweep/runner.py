@@ -17,11 +17,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
 from fmpy import read_model_description
 
 from ..container import build_container
 from ..master import FMUError, Slave
-from .spec import METRICS, steps
+from ..system import TIED
+from .spec import METRICS, STEP, step_of, steps
 
 CHUNK_STEPS = 5000          # communication steps per doStep of the container
 MONITOR_OUTPUTS = (*METRICS, "diverged", "diverged_at", "samples")
@@ -38,16 +41,33 @@ class Loop:
     q_limit: float
 
 
-def build_loop(sweep, fmu_dir=None) -> Loop:
-    """The sweep's container FMU with every varied parameter exposed (set to run 0's values)."""
+def make_loop(system, stop, step, keys, metrics=METRICS, fmu_dir=None) -> Loop:
+    """The container FMU of ``system`` (with its Monitor) at communication step ``step``, with
+    the parameters ``keys`` exposed (at the system's values) for the runs to set."""
+    system = copy.deepcopy(system)
+    for key in keys:
+        system.set(key, system.get(key))
+    with tempfile.TemporaryDirectory(prefix="psmc-sweep-") as work:
+        path = build_container(system, step, Path(work) / "loop.fmu", fmi_version=2, fmu_dir=fmu_dir)
+        data = path.read_bytes()
+    return Loop(data, hashlib.sha256(data).hexdigest(), step, steps(stop, step), tuple(keys), tuple(metrics),
+                float(system.get("monitor.q_limit")))
+
+
+def build_loop(sweep, step, fmu_dir=None) -> Loop:
+    """The sweep's container FMU at communication step ``step`` (its varied parameters at
+    run 0's values)."""
     system = copy.deepcopy(sweep.system)
     for key, value in (sweep.runs[0] if sweep.runs else {}).items():
-        system.set(key, value)
-    with tempfile.TemporaryDirectory(prefix="psmc-sweep-") as work:
-        path = build_container(system, sweep.step, Path(work) / "loop.fmu", fmi_version=2, fmu_dir=fmu_dir)
-        data = path.read_bytes()
-    return Loop(data, hashlib.sha256(data).hexdigest(), sweep.step, steps(sweep), tuple(sweep.varied),
-                tuple(sweep.metrics), float(system.get("monitor.q_limit")))
+        if key != STEP:
+            system.set(key, value)
+    keys = [k for k in sweep.varied if k != STEP]
+    return make_loop(system, sweep.stop, step, keys, sweep.metrics, fmu_dir)
+
+
+def build_loops(sweep, fmu_dir=None):
+    """{step: Loop}: one container per communication step the runs use."""
+    return {h: build_loop(sweep, h, fmu_dir) for h in sorted({step_of(sweep, r) for r in sweep.runs})}
 
 
 class _Instance:
@@ -59,6 +79,8 @@ class _Instance:
         path.write_bytes(loop.fmu)
         md = read_model_description(str(path))
         self.vars = {v.name: v for v in md.modelVariables}
+        self.monitor_outputs = tuple(n.partition(".")[2] for n, v in self.vars.items()
+                                     if n.startswith("monitor.") and v.causality == "output")
         self.slave = Slave(str(path), "loop")
         self.fresh = True
 
@@ -71,6 +93,7 @@ class _Instance:
             self.slave.call("setupExperiment", startTime=0.0)
         self.fresh = False
         self.slave.messages.clear()
+        params = self._tied({k: v for k, v in params.items() if k != STEP})
         reals = [(self.vr(k), float(v)) for k, v in params.items() if self.vars[k].type == "Real"]
         ints = [(self.vr(k), int(v)) for k, v in params.items() if self.vars[k].type != "Real"]
         if reals:
@@ -79,6 +102,13 @@ class _Instance:
             self.slave.call("setInteger", [r for r, _ in ints], [v for _, v in ints])
         self.slave.call("enterInitializationMode")
         self.slave.call("exitInitializationMode")
+
+    def _tied(self, params):
+        """``params`` and, for each controller parameter the Monitor shares (system.TIED), the
+        Monitor's copy of it."""
+        tied = {f"monitor.{k.partition('.')[2]}": v for k, v in params.items()
+                if k.partition(".")[0] == "controller" and k.partition(".")[2] in TIED}
+        return params | {k: v for k, v in tied.items() if k in self.vars}
 
     def outputs(self, names):
         values = self.slave.call("getReal", [self.vr(f"monitor.{n}") for n in names])
@@ -98,6 +128,11 @@ def _instance(loop):
     return _INSTANCES[loop.digest]
 
 
+def cached_loops():
+    """The digests of the Loops this process has instantiated (one per sweep it ran)."""
+    return sorted(_INSTANCES)
+
+
 def _drop(loop):
     inst = _INSTANCES.pop(loop.digest, None)
     if inst is not None:
@@ -115,6 +150,12 @@ def metrics_row(values):
     return row
 
 
+def _diverged(inst, loop):
+    """The Monitor's divergence as a row's reason ("" while it has not diverged)."""
+    flags = inst.outputs(("diverged", "diverged_at"))
+    return f"diverged: |plant.q| > {loop.q_limit:g} m at t = {flags['diverged_at']:.6g} s" if flags["diverged"] else ""
+
+
 def _step_all(inst, loop):
     """Step the whole horizon; returns the reason it stopped early ("" when it did not)."""
     done = 0
@@ -122,9 +163,9 @@ def _step_all(inst, loop):
         n = min(CHUNK_STEPS, loop.n_steps - done)
         inst.slave.call("doStep", currentCommunicationPoint=done * loop.step, communicationStepSize=n * loop.step)
         done += n
-        flags = inst.outputs(("diverged", "diverged_at"))
-        if flags["diverged"]:
-            return f"diverged: |plant.q| > {loop.q_limit:g} m at t = {flags['diverged_at']:.6g} s"
+        reason = _diverged(inst, loop)
+        if reason:
+            return reason
     return ""
 
 
@@ -150,3 +191,30 @@ def run(loop, index, params):
     row["reason"] = reason
     row["seconds"] = time.perf_counter() - t0
     return row
+
+
+def trace(loop, params, columns, record_every):
+    """Run ``params`` and record the container outputs ``columns`` every ``record_every``
+    steps (and at the stop time): (DataFrame indexed by time, Monitor outputs, divergence
+    reason or ""). The report's runs: numbers from the Monitor, plots from the trace."""
+    inst = _instance(loop)
+    times, rows, monitor, reason = [], [], {}, ""
+    try:
+        inst.start(params)
+        vrs = [inst.vr(c) for c in columns]
+        times, rows, done = [0.0], [inst.slave.call("getReal", vrs)], 0
+        while done < loop.n_steps and not reason:
+            n = min(record_every, loop.n_steps - done)
+            inst.slave.call("doStep", currentCommunicationPoint=done * loop.step, communicationStepSize=n * loop.step)
+            done += n
+            times.append(done * loop.step)
+            rows.append(inst.slave.call("getReal", vrs))
+            if done % CHUNK_STEPS < n or done == loop.n_steps:
+                reason = _diverged(inst, loop)
+        monitor = inst.outputs(inst.monitor_outputs)
+    except FMUError as exc:
+        _drop(loop)
+        reason = f"FMU error after t = {times[-1] if times else 0.0:.6g} s: {exc}"
+    frame = pd.DataFrame(np.asarray(rows).reshape(len(rows), len(columns)), columns=list(columns),
+                         index=pd.Index(np.asarray(times, dtype=float), name="time"))
+    return frame, monitor, reason

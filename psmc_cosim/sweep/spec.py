@@ -14,6 +14,7 @@ Carlo draws over instance parameters, and the Monitor metrics to keep.
     t0 = 1.0
     [grid]                       # every combination
     "controller.c1" = [2500.0, 10000.0]
+    step = [1e-5, 5e-5]          # the communication step may be varied too
     [monte_carlo]                # draws per grid point, reproducible from the seed
     draws = 8
     seed = 1
@@ -41,8 +42,9 @@ from ..errors import ParameterError, PsmcError, check_number
 from ..system import with_monitor
 
 # The Monitor outputs a run keeps (row columns), in order.
-METRICS = ("max_e1", "reaching_time", "sup_s", "jumps", "overshoot", "settling_time", "unsettled",
-           "chattering_u", "chattering_q", "chattering_p")
+METRICS = ("max_e1", "max_error", "reaching_time", "sup_s", "jumps", "overshoot", "settling_time", "unsettled",
+           "chattering_u", "chattering_q", "chattering_p", "peak_u", "sup_d", "sup_g", "sup_gd", "sup_qdd", "sup_acc",
+           "sup_slip", "sup_w", "kappa", "sup_e1_settled", "max_dfhat1_dx2")
 CONTROLLERS = ("PSMC", "SMC", "PID")
 DISTRIBUTIONS = ("uniform", "scale")
 _KEYS = {"scenario", "plant", "controller", "stop", "step", "metrics", "parameters", "monitor", "grid", "monte_carlo"}
@@ -154,15 +156,29 @@ def _metrics(path, data):
     return tuple(metrics)
 
 
-def _check_runs(path, system, runs):
-    """Every value of every run against its declaration (a copy of the System takes them)."""
+STEP = "step"  # the one varied key that is not an instance parameter: the communication step [s]
+
+
+def _value(path, probe, key, value, stop):
+    if key == STEP:
+        h = _number(path, "grid.step", value, minimum=0.0)
+        if h > stop:
+            _fail(path, "grid.step", f"must be <= stop ({stop}), got {h}")
+        return h
+    return float(probe.set(key, value).get(key))
+
+
+def _checked(path, system, runs, stop):
+    """Every value of every run checked against its declaration (a copy of the System takes
+    them); returns the runs with the values as the FMUs take them (named choices as indices)."""
     probe = copy.deepcopy(system)
+    checked = []
     for run in runs:
-        for key, value in run.items():
-            try:
-                probe.set(key, value)
-            except PsmcError as exc:
-                raise ParameterError(f"{path}: {exc}") from None
+        try:
+            checked.append({key: _value(path, probe, key, value, stop) for key, value in run.items()})
+        except PsmcError as exc:
+            raise ParameterError(f"{path}: {exc}") from None
+    return checked
 
 
 def load(path) -> Sweep:
@@ -191,12 +207,17 @@ def load(path) -> Sweep:
     if not varied:
         _fail(path, "grid", "nothing to sweep: give a [grid] or a [monte_carlo] table")
     runs = [dict(zip(varied, (*point, *draw))) for point in itertools.product(*grid.values()) for draw in draws]
-    _check_runs(path, system, runs)
+    runs = _checked(path, system, runs, stop)
     digest = hashlib.sha256(json.dumps([repr(system.parameters), stop, step, runs], sort_keys=True,
                                        default=repr).encode()).hexdigest()[:16]
     return Sweep(path, system, stop, step, _metrics(path, data), varied, tuple(grid), runs, digest)
 
 
-def steps(sweep):
-    """Communication steps of one run."""
-    return int(math.floor(sweep.stop / sweep.step + 1e-9))
+def step_of(sweep, run):
+    """The communication step of one run: its grid's step, else the spec's."""
+    return run.get(STEP, sweep.step)
+
+
+def steps(stop, step):
+    """Communication steps of a run of ``stop`` seconds."""
+    return int(math.floor(stop / step + 1e-9))
