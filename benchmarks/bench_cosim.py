@@ -130,7 +130,8 @@ def sweep_run(system, fmu_dir):
 
     def run(n):
         k = {"controller.k": system.get("controller.k")}
-        sweep = spec.Sweep(Path("bench"), with_monitor(system), n * H, H, spec.METRICS, tuple(k), runs=[k])
+        metrics = spec.METRIC_GROUPS["tracking"]  # the default metrics of a sweep
+        sweep = spec.Sweep(Path("bench"), with_monitor(system, groups=()), n * H, H, metrics, tuple(k), runs=[k])
         row = runner.run(runner.build_loop(sweep, sweep.step, fmu_dir), 0, k)
         return row["step_us"], row["max_e1"]
     return run

@@ -14,6 +14,7 @@ import os
 import platform
 import re
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -27,9 +28,9 @@ from .sweep import runner
 from .sweep.spec import steps
 from .system import with_monitor
 
-KEEP = ("reference.q_d", "reference.qd_d", "plant.q", "plant.qd", "plant.qdd", "controller.u", "controller.s", "controller.p",
-        "controller.pd", "controller.f_smc", "controller.fhat1", "controller.dfhat1_dx2", "controller.e1")
-FAULT_KEEP = ("plant.q_meas", "plant.qd_meas", "plant.f_contact", "plant.u_applied")  # kept for the fault runs only
+# The traces' columns (the plots, and b̂(q, qd) of a plant spec); every other number is the Monitor's.
+KEEP = ("reference.q_d", "plant.q", "plant.qd", "controller.u", "controller.p")
+FAULT_KEEP = ("plant.f_contact", "plant.u_applied")  # kept for the fault runs only
 HOLDS, CHANGED, FAILS = "holds", "holds after a stated change", "does not hold"
 # metrics.FORMULAS (the plain-text definitions) written once more as $LaTeX$, for the report's MathML.
 FORMULAS_TEX = {
@@ -101,7 +102,7 @@ class Section:
 # The report's runs take the sweep's path: the loop and its Monitor in one container FMU, the
 # numbers from the Monitor on every step, the plots (and the trace-level numbers) from a trace
 # recorded every RECORD_EVERY-th step.
-RECORD_EVERY = 20
+RECORD_EVERY = 50
 JUMP_THRESHOLD = 1e-4   # m: the reference's jumps (the sine moves at most ~2.4e-7 m a step)
 JUMP_WINDOW = 2.0       # s: overshoot and settling windows after a jump
 
@@ -123,8 +124,9 @@ def settle_time(system):
 def monitored(run, quick):
     """The run's System with its Monitor, set up for the report's checks."""
     system = run.system(quick)
+    groups = ("fault",) if run.scenario in scenarios.FAULTS else ("bound",) if _is_psmc(run) else ()
     return with_monitor(system, {"t0": min(1.0, _stop(run, quick) / 2), "jump_threshold": JUMP_THRESHOLD,
-                                 "window": JUMP_WINDOW, "settle": settle_time(system)})
+                                 "window": JUMP_WINDOW, "settle": settle_time(system)}, groups)
 
 
 @dataclass(frozen=True)
@@ -136,22 +138,24 @@ class Job:
 
 
 def plan(runs, quick, fmu_dir):
-    """One container per group of runs with the same instances and step, every parameter any of
+    """One container per group of runs with the same instances, connections and step, every parameter any of
     them sets exposed; each run sets them all (its own values or the defaults). Returns [Job]."""
     groups = {}
     for run in runs:
         system = monitored(run, quick)
-        groups.setdefault((tuple(system.instances.items()), run.step), []).append((run, system))
+        groups.setdefault((tuple(system.instances.items()), tuple(system.connections), run.step), []).append((run, system))
+    keys = {g: sorted({f"{i}.{n}" for _, system in members for i, values in system.parameters.items() for n in values})
+            for g, members in groups.items()}
+    with ThreadPoolExecutor() as pool:  # zipping the containers: zlib releases the GIL
+        loops = dict(zip(groups, pool.map(lambda g: runner.make_loop(groups[g][0][1], 1.0, g[-1], keys[g], fmu_dir=fmu_dir),
+                                          groups)))
     jobs = []
-    for (_, step), members in groups.items():
-        keys = sorted({f"{i}.{n}" for _, system in members for i, values in system.parameters.items() for n in values})
-        loop = runner.make_loop(members[0][1], max(_stop(r, quick) for r, _ in members), step, keys, fmu_dir=fmu_dir)
-        outputs = {f"{i}.{v.name}" for _, system in members[:1] for i in system.instances
-                   for v in system.component(i).of("output")}
+    for g, members in groups.items():
+        outputs = {f"{i}.{v.name}" for i in members[0][1].instances for v in members[0][1].component(i).of("output")}
         for run, system in members:
             keep = KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())
-            jobs.append(Job(run, replace(loop, n_steps=steps(_stop(run, quick), step)),
-                            {k: system.get(k) for k in keys}, tuple(c for c in keep if c in outputs)))
+            jobs.append(Job(run, replace(loops[g], n_steps=steps(_stop(run, quick), g[-1])),
+                            {k: system.get(k) for k in keys[g]}, tuple(c for c in keep if c in outputs)))
     return jobs
 
 
@@ -282,7 +286,7 @@ def s_bound_rows(o, quick, b_hat=None):
     is sup |b̂| over the run (default 1/m_hat, the built-in plant's). The sups are the Monitor's,
     over every step after each stretch's reaching time."""
     run, m = o.run, o.monitor
-    if "controller.s" not in o.frame or o.diverged_at is not None or m["reaching_time"] < 0:
+    if o.diverged_at is not None or m["reaching_time"] < 0:
         return None
     k, lam = _param(run, quick, "controller.k"), _param(run, quick, "controller.lambda")
     P, D = _param(run, quick, "controller.P"), _param(run, quick, "controller.D")
@@ -647,37 +651,27 @@ def evaluate(res, quick, checks=PAPER_CHECKS, ctx=None):
 FAULT_TITLES = {"actuator_loss": "actuator loss", "contact": "contact with a wall", "sensor_noise": "sensor noise"}
 FAULT_VARIANTS = (("psmc", "PSMC"), ("pid", "PID"), ("psmc_c2_200", "PSMC, c2 = 200"))
 RECOVERY_FORMULA = ("after a fault acting on [t_s, t_f): E = the error q - q_d of largest |.| on [t_s, t_f); "
-                    "overshoot and settling time as for a jump dq_d = -E at t_j = t_f, in the window [t_f, end of run)")
+                    "overshoot and settling time as for a jump dq_d = -E at t_j = t_f, in the window [t_f, end of run]")
 RECOVERY_TEX = (r"after a fault acting on $[t_s, t_f)$: $E$ = the error $q - q_d$ of largest $|\cdot|$ on $[t_s, t_f)$; "
                 r"overshoot and settling time as for a jump $\Delta q_d = -E$ at $t_j = t_f$, in the window "
-                r"$[t_f, t_{end})$")
-
-
-def fault_window(o, quick):
-    """(t_s, t_f) of the run's fault: the actuator-loss window from its parameters, the
-    contact from the samples with f_contact < 0; None for sensor noise (always on)."""
-    if o.run.scenario == "actuator_loss":
-        return _param(o.run, quick, "plant.loss_start"), _param(o.run, quick, "plant.loss_end")
-    if o.run.scenario == "contact":
-        return metrics.active_window(o.t, o.col("plant.f_contact") < 0)
-    return None
+                r"$[t_f, t_{end}]$")
 
 
 def fault_numbers(o, quick):
-    """The Faults table's numbers of one run (true q, not the measured one)."""
-    t, q, q_d = o.t, o.col("plant.q"), o.col("reference.q_d")
-    out = dict(peak_u=o.monitor["peak_u"],
-               peak_contact=float(np.max(np.abs(o.col("plant.f_contact")))), diverged_at=o.diverged_at)
-    window = fault_window(o, quick)
-    if window is not None:
-        E, ov, ts = metrics.fault_recovery(t, q, q_d, *window, t[-1] - window[1])
-        recovery = metrics.sup_after(t, o.col("plant.u_applied"), window[1])
-        out |= dict(window=window, error=E, overshoot=ov, settling=ts, width=t[-1] - window[1], recovery_force=recovery,
+    """The Faults table's numbers of one run (true q, not the measured one), the Monitor's: the
+    fault window (the actuator loss's parameters, the contact's samples with f_contact != 0)."""
+    m = o.monitor
+    out = dict(peak_u=m["peak_u"], peak_contact=m["peak_contact"], diverged_at=o.diverged_at)
+    if m["fault_end_time"] >= 0:
+        window = (m["fault_start_time"], m["fault_end_time"])
+        ts = m["recovery_settling"]
+        recovery = m["recovery_force"]
+        out |= dict(window=window, error=m["fault_error"], overshoot=m["recovery_overshoot"],
+                    settling=math.inf if ts < 0 else ts, width=o.t[-1] - window[1], recovery_force=recovery,
                     force=out["peak_contact"] if o.run.scenario == "contact" else recovery)
     else:
-        out |= dict(max_error=_e_max(o),
-                    noise_q=float(np.std(o.col("plant.q_meas") - q)), noise_qd=float(np.std(o.col("plant.qd_meas") - o.col("plant.qd"))),
-                    chattering=o.monitor["chattering_u"])
+        out |= dict(max_error=_e_max(o), noise_q=m["noise_q_std"], noise_qd=m["noise_qd_std"],
+                    chattering=m["chattering_u"])
     return out
 
 

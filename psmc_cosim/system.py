@@ -90,26 +90,40 @@ def closed_loop(controller="PSMC", parameters=None, plant="Plant"):
                   connections=connections, parameters=parameters or {})
 
 
-# Monitor input: the first of these outputs the controller has (e1: a PID's is e), then the plant's.
-MONITOR_INPUTS = {"e1": ("e1", "e"), "s": ("s",), "u": ("u",), "p": ("p",), "fhat1": ("fhat1",),
-                  "dfhat1_dx2": ("dfhat1_dx2",), "f_smc": ("f_smc",), "pd": ("pd",)}
-PLANT_INPUTS = ("q", "qd", "qdd")
-# Controller parameters the Monitor's bound quantities use: the Monitor takes the controller's values.
-TIED = ("c2", "m_p", "k", "lambda")
+# The Monitor's inputs by group: each is (Monitor input, the loop's outputs it may come from, the
+# first one the loop has; e1: a PID's is e). Every connection costs a get and a set per step, so a
+# loop connects only the groups its metrics need.
+MONITOR_GROUPS = {
+    "tracking": {"e1": ("controller.e1", "controller.e"), "s": ("controller.s",), "u": ("controller.u",),
+                 "p": ("controller.p",), "q": ("plant.q",), "q_d": ("reference.q_d",)},
+    "bound": {"qdd": ("plant.qdd",), "qd": ("plant.qd",), "fhat1": ("controller.fhat1",),
+              "dfhat1_dx2": ("controller.dfhat1_dx2",), "f_smc": ("controller.f_smc",), "pd": ("controller.pd",)},
+    "fault": {"f_contact": ("plant.f_contact",), "u_applied": ("plant.u_applied",), "q_meas": ("plant.q_meas",),
+              "qd_meas": ("plant.qd_meas",), "qd": ("plant.qd",)},
+}
+# Parameters the Monitor takes from the loop: the controller's for its bound quantities, the
+# plant's actuator-loss window as its known fault window.
+TIED = {"controller.c2": "monitor.c2", "controller.m_p": "monitor.m_p", "controller.k": "monitor.k",
+        "controller.lambda": "monitor.lambda", "plant.loss_start": "monitor.fault_start",
+        "plant.loss_end": "monitor.fault_end"}
 
 
-def with_monitor(system, parameters=None):
-    """A copy of a closed loop with a Monitor FMU (instance ``monitor``) reading the
-    controller's e1 (a PID's e), s, u, p and the PSMC's bound signals where it has them, the
-    plant's true q, qd, qdd and the reference's q_d: the running metrics of every step, inside
-    any master or container. The Monitor's c2, m_p, k and lambda are the controller's (TIED)."""
-    controller = system.component("controller")
-    names = {v.name for v in controller.of("output")}
-    connections = [(f"controller.{next(n for n in sources if n in names)}", f"monitor.{port}")
-                   for port, sources in MONITOR_INPUTS.items() if names & set(sources)]
-    connections += [(f"plant.{name}", f"monitor.{name}") for name in PLANT_INPUTS] + [("reference.q_d", "monitor.q_d")]
-    own = {v.name for v in controller.of("parameter")}
-    tied = {name: system.get(f"controller.{name}") for name in TIED if name in own}
+def _outputs(system):
+    return {f"{i}.{v.name}" for i in system.instances for v in system.component(i).of("output")}
+
+
+def with_monitor(system, parameters=None, groups=tuple(MONITOR_GROUPS)):
+    """A copy of a closed loop with a Monitor FMU (instance ``monitor``) fed by the loop's
+    outputs of MONITOR_GROUPS ``groups`` (tracking: e1, s, u, p, q, q_d; bound: the PSMC's
+    sampled-bound signals; fault: the plant's fault and measured outputs) where the loop has
+    them: the running metrics of every step, inside any master or container. Inputs left
+    unconnected stay 0. Parameters in TIED are copied from the loop."""
+    outputs = _outputs(system)
+    ports = {port: sources for g in ("tracking", *groups) for port, sources in MONITOR_GROUPS[g].items()}
+    connections = [(next(s for s in sources if s in outputs), f"monitor.{port}")
+                   for port, sources in ports.items() if outputs & set(sources)]
+    own = {f"{i}.{v.name}" for i in ("controller", "plant") for v in system.component(i).of("parameter")}
+    tied = {target.partition(".")[2]: system.get(source) for source, target in TIED.items() if source in own}
     return System(instances={**system.instances, "monitor": "Monitor"},
                   connections=[*system.connections, *connections],
                   parameters={**copy.deepcopy(system.parameters), "monitor": tied | dict(parameters or {})})

@@ -149,7 +149,9 @@ def test_interrupted_sweep_keeps_its_rows_and_resume_runs_only_the_rest(tmp_path
     path, out = write_spec(tmp_path), tmp_path / "rows.parquet"
     full = execute.run(path, inline=True, fmu_dir=fmu_dir)
 
-    def stop_after_three(row, seen=[]):
+    seen = []
+
+    def stop_after_three(row):
         seen.append(row["run"])
         if len(seen) == 3:
             raise KeyboardInterrupt

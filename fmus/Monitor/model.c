@@ -3,9 +3,10 @@
  * without a recording.
  *
  * A sample is the inputs at a communication point. Outputs cover the committed samples and
- * the current one (fold without committing); doStep commits the current sample. All running
- * state lives in inst->mem: the accumulator A_* below, then the chattering window's ring
- * buffer of the last n + 1 samples of t, u, q and p. */
+ * the current one: computing them folds the current sample into a copy of the accumulator, the
+ * pending one, which doStep commits (inst_do_step computes the outputs just before the step).
+ * All running state lives in inst->mem: the accumulator A_* below, the pending accumulator,
+ * then the chattering window's ring buffer of the last n + 1 samples of t, u, q and p. */
 #include <float.h>
 #include <math.h>
 #include <string.h>
@@ -24,41 +25,50 @@ enum {
     A_ST_STARTED, A_ST_SIGN, A_ST_REACH, A_PREV_IN, A_S_PREV,
     A_SUP_S, A_SUP_D, A_SUP_G, A_SUP_GD, A_SUP_QDD, A_SUP_ACC, A_SUP_SLIP, A_SUP_W,
     A_KAPPA, A_SUP_E1_SETTLED,
-    A_JUMPS, A_T_JUMP, A_JUMP, A_WIN_OS, A_WIN_OUTSIDE, A_WIN_SETTLE, A_OS_MAX, A_TS_MAX, A_UNSETTLED,
-    A_JUMP_LOG,     /* MAX_JUMPS x (time, size, overshoot, settling or -1) */
-    A_N = A_JUMP_LOG + 4 * MAX_JUMPS, /* chattering window in samples (odd; 0 until the first step) */
+    A_JUMPS, A_OS_MAX, A_TS_MAX, A_UNSETTLED,
+    A_WIN,          /* the open jump window (W_SIZE doubles, W_* below) */
+    A_JUMP_LOG = A_WIN + 5, /* MAX_JUMPS x (time, size, overshoot, settling or -1) */
+    /* Faults: the first and last active sample, the error E, the recovery window after it. */
+    A_F_START = A_JUMP_LOG + 4 * MAX_JUMPS, A_F_END, A_F_IN, A_F_E_ALL, A_F_E, A_F_FORCE, A_PEAK_CONTACT,
+    A_REC,          /* the recovery window (W_SIZE doubles) */
+    A_NQ_N = A_REC + 5, A_NQ_MEAN, A_NQ_M2, A_NQD_MEAN, A_NQD_M2, /* Welford sums of the sensor noise */
+    A_N,            /* chattering window in samples (odd; 0 until the first step) */
     A_T_MID,        /* t of sample m = (n - 1) / 2 */
     A_TV_U, A_TV_Q, A_TV_P,
     A_DIVERGED_AT,
+    A_SAMPLE_T,     /* in the pending accumulator: the time of the sample folded in */
     ACC_USED
 };
 #define ACC_SIZE 96
 enum { SIG_T, SIG_U, SIG_Q, SIG_P, N_SIGNALS };
-#define RING_MAX 4104 /* (MODEL_MEMORY - ACC_SIZE) / N_SIGNALS: n + 1 <= RING_MAX */
-#define RING(sig) (inst->mem + ACC_SIZE + (sig) * RING_MAX)
+#define RING_MAX 4104 /* (MODEL_MEMORY - 2 ACC_SIZE) / N_SIGNALS: n + 1 <= RING_MAX */
+#define COMMITTED (inst->mem)
+#define PENDING (inst->mem + ACC_SIZE)
+#define RING(sig) (inst->mem + 2 * ACC_SIZE + (sig) * RING_MAX)
 
 _Static_assert(ACC_USED <= ACC_SIZE, "Monitor: ACC_SIZE too small");
-_Static_assert(ACC_SIZE + N_SIGNALS * RING_MAX == MODEL_MEMORY,
-               "Monitor: memory in component.toml must be ACC_SIZE + N_SIGNALS * RING_MAX");
+_Static_assert(2 * ACC_SIZE + N_SIGNALS * RING_MAX == MODEL_MEMORY,
+               "Monitor: memory in component.toml must be 2 ACC_SIZE + N_SIGNALS * RING_MAX");
 
 typedef struct {
     double t, e1, s, u, q, q_d, p;
     double qdd, qd, fhat1, dfhat1_dx2, f_smc, pd;
+    double f_contact, u_applied, q_meas, qd_meas;
 } Sample;
 
-/* The running state, loaded from mem and checked: a deserialized FMU state may hold any
- * bytes, and counts become indices. */
+/* An accumulator in mem (the committed or the pending one) with its counts, checked: a
+ * deserialized FMU state may hold any bytes, and counts become indices. */
 typedef struct {
-    double a[ACC_SIZE];
+    double *a;
     long count, n;
 } Acc;
 
 static int is_count(double x, double max) { return isfinite(x) && x >= 0.0 && x <= max && x == floor(x); }
 
-static int load(const Instance *inst, Acc *acc) {
-    memcpy(acc->a, inst->mem, sizeof acc->a);
+static int load(const Instance *inst, double *at, Acc *acc) {
+    acc->a = at;
     if (!is_count(acc->a[A_COUNT], 9e15) || !is_count(acc->a[A_N], RING_MAX - 1) ||
-        (acc->a[A_N] > 0 && fmod(acc->a[A_N], 2.0) != 1.0) || !is_count(acc->a[A_JUMPS], 9e15)) {
+        (acc->a[A_N] > 0 && ((long)acc->a[A_N] & 1) == 0) || !is_count(acc->a[A_JUMPS], 9e15)) {
         inst_log((Instance *)inst, STATUS_ERROR, "Monitor: corrupted running state (counts out of range).");
         return 1;
     }
@@ -69,7 +79,8 @@ static int load(const Instance *inst, Acc *acc) {
 
 static Sample current(const Instance *inst) {
     Sample x = {inst->time, V(e1), V(s), V(u), V(q), V(q_d), V(p),
-                V(qdd), V(qd), V(fhat1), V(dfhat1_dx2), V(f_smc), V(pd)};
+                V(qdd), V(qd), V(fhat1), V(dfhat1_dx2), V(f_smc), V(pd),
+                V(f_contact), V(u_applied), V(q_meas), V(qd_meas)};
     return x;
 }
 
@@ -77,61 +88,134 @@ static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
 static void max_into(double *a, int i, double x) { a[i] = fmax(a[i], x); }
 
-/* ---------------------------------------------------------------- jumps of q_d */
-static double window_overshoot(const double *a) { return 100.0 * fmax(0.0, a[A_WIN_OS]) / fabs(a[A_JUMP]); }
+/* ---------------------------------------------------------------- windows after a jump */
+/* A window after a jump J of q_d at T (a reference jump, or the virtual jump -E at the end of a
+ * fault): overshoot and settling time as metrics.overshoot / settling_time. J = 0: closed. */
+enum { W_T, W_J, W_OS, W_OUT, W_SET, W_SIZE };
 
-static void close_window(double *a) {
-    const long j = (long)a[A_JUMPS] - 1;
-    const double os = window_overshoot(a), ts = a[A_WIN_OUTSIDE] ? -1.0 : a[A_WIN_SETTLE];
-    max_into(a, A_OS_MAX, os);
-    if (ts < 0.0)
-        a[A_UNSETTLED] += 1.0;
-    else
-        max_into(a, A_TS_MAX, ts);
-    if (j >= 0 && j < MAX_JUMPS) {
-        a[A_JUMP_LOG + 4 * j + 2] = os;
-        a[A_JUMP_LOG + 4 * j + 3] = ts;
-    }
-    a[A_JUMP] = 0.0;
+static void window_open(double *w, double t, double jump) {
+    w[W_T] = t;
+    w[W_J] = jump;
+    w[W_OS] = -INFINITY;
+    w[W_OUT] = w[W_SET] = 0.0;
 }
 
-static void open_window(double *a, double t, double jump) {
+static void window_sample(double *w, double t, double err, double band) {
+    if (w[W_J] == 0.0) return;
+    w[W_OS] = fmax(w[W_OS], sgn(w[W_J]) * err);
+    if (fabs(err) > band * fabs(w[W_J])) {
+        w[W_OUT] = 1.0;
+    } else if (w[W_OUT]) {
+        w[W_OUT] = 0.0;
+        w[W_SET] = t - w[W_T];
+    }
+}
+
+static double window_overshoot(const double *w) {
+    return w[W_J] == 0.0 ? 0.0 : 100.0 * fmax(0.0, w[W_OS]) / fabs(w[W_J]);
+}
+
+/* The settling time, -1 while the window's last sample is outside the band. */
+static double window_settling(const double *w) { return w[W_OUT] ? -1.0 : w[W_SET]; }
+
+/* ---------------------------------------------------------------- jumps of q_d */
+/* The jump totals (largest overshoot, largest settling time, unsettled count) with the open
+ * window's result folded in, and its log entry; `log` NULL when the jump has none. */
+typedef struct {
+    double os_max, ts_max, unsettled, os, ts;
+    long j;
+} JumpTotals;
+
+static JumpTotals jump_totals(const double *a) {
+    JumpTotals r = {a[A_OS_MAX], a[A_TS_MAX], a[A_UNSETTLED], 0.0, 0.0, -1};
+    if (a[A_WIN + W_J] == 0.0) return r;
+    r.os = window_overshoot(a + A_WIN);
+    r.ts = window_settling(a + A_WIN);
+    r.os_max = fmax(r.os_max, r.os);
+    if (r.ts < 0.0)
+        r.unsettled += 1.0;
+    else
+        r.ts_max = fmax(r.ts_max, r.ts);
+    r.j = (long)a[A_JUMPS] - 1;
+    return r;
+}
+
+static void close_jump(double *a) {
+    const JumpTotals r = jump_totals(a);
+    a[A_OS_MAX] = r.os_max;
+    a[A_TS_MAX] = r.ts_max;
+    a[A_UNSETTLED] = r.unsettled;
+    if (r.j >= 0 && r.j < MAX_JUMPS) {
+        a[A_JUMP_LOG + 4 * r.j + 2] = r.os;
+        a[A_JUMP_LOG + 4 * r.j + 3] = r.ts;
+    }
+    a[A_WIN + W_J] = 0.0;
+}
+
+static void open_jump(double *a, double t, double jump) {
     const long j = (long)a[A_JUMPS];
     if (j < MAX_JUMPS) {
         a[A_JUMP_LOG + 4 * j] = t;
         a[A_JUMP_LOG + 4 * j + 1] = jump;
     }
     a[A_JUMPS] += 1.0;
-    a[A_T_JUMP] = t;
-    a[A_JUMP] = jump;
-    a[A_WIN_OS] = -INFINITY;
-    a[A_WIN_OUTSIDE] = 0.0;
-    a[A_WIN_SETTLE] = 0.0;
+    window_open(a + A_WIN, t, jump);
     /* a new stretch of the surface begins at the jump */
     a[A_ST_STARTED] = 0.0;
     a[A_ST_REACH] = INFINITY;
     a[A_PREV_IN] = 0.0;
 }
 
-/* Overshoot and settling of the open window, as metrics.overshoot / settling_time. */
+/* A jump opens a window, closed by the next jump or after `window` seconds. */
 static void fold_jumps(const Instance *inst, double *a, long count, const Sample *x) {
-    const double err = x->q - x->q_d;
     if (count > 0 && fabs(x->q_d - a[A_QD_LAST]) > V(jump_threshold)) {
-        if (a[A_JUMP] != 0.0) close_window(a);
-        open_window(a, x->t, x->q_d - a[A_QD_LAST]);
+        if (a[A_WIN + W_J] != 0.0) close_jump(a);
+        open_jump(a, x->t, x->q_d - a[A_QD_LAST]);
     }
-    if (a[A_JUMP] == 0.0) return;
-    if (x->t >= a[A_T_JUMP] + V(window)) {
-        close_window(a);
+    if (a[A_WIN + W_J] == 0.0) return;
+    if (x->t >= a[A_WIN + W_T] + V(window)) {
+        close_jump(a);
         return;
     }
-    max_into(a, A_WIN_OS, sgn(a[A_JUMP]) * err);
-    if (fabs(err) > V(band) * fabs(a[A_JUMP])) {
-        a[A_WIN_OUTSIDE] = 1.0;
-    } else if (a[A_WIN_OUTSIDE]) {
-        a[A_WIN_OUTSIDE] = 0.0;
-        a[A_WIN_SETTLE] = x->t - a[A_T_JUMP];
+    window_sample(a + A_WIN, x->t, x->q - x->q_d, V(band));
+}
+
+/* ---------------------------------------------------------------- faults */
+/* The fault acts on [fault_start, fault_end) and while f_contact != 0. From its first active
+ * sample t_s to the first inactive sample t_f after its last active one: E = the error q - q_d
+ * of largest magnitude on [t_s, t_f); the recovery is the window of a jump -E at t_f, to the
+ * end of the run, with sup |u_applied| after t_f (metrics.fault_recovery). */
+static void fold_fault(const Instance *inst, double *a, const Sample *x) {
+    const int active = x->f_contact != 0.0 || (x->t >= V(fault_start) && x->t < V(fault_end));
+    const double err = x->q - x->q_d;
+    max_into(a, A_PEAK_CONTACT, fabs(x->f_contact));
+    if (active && a[A_F_START] < 0.0) a[A_F_START] = x->t;
+    if (a[A_F_START] < 0.0) return;
+    if (!active && a[A_F_IN]) { /* the fault ended: a recovery window opens at this sample */
+        a[A_F_END] = x->t;
+        a[A_F_E] = a[A_F_E_ALL];
+        a[A_F_FORCE] = 0.0;
+        window_open(a + A_REC, x->t, -a[A_F_E]);
     }
+    a[A_F_IN] = active;
+    if (fabs(err) > fabs(a[A_F_E_ALL])) a[A_F_E_ALL] = err;
+    if (a[A_F_END] >= 0.0 && !active) {
+        window_sample(a + A_REC, x->t, err, V(band));
+        max_into(a, A_F_FORCE, fabs(x->u_applied));
+    }
+}
+
+/* Running mean and sum of squared deviations of x (Welford): the population std is sqrt(M2 / n). */
+static void welford(double *a, int n_index, int mean, int m2, double x) {
+    const double n = a[n_index], delta = x - a[mean];
+    a[mean] += delta / n;
+    a[m2] += delta * (x - a[mean]);
+}
+
+static void fold_noise(double *a, const Sample *x) {
+    a[A_NQ_N] += 1.0;
+    welford(a, A_NQ_N, A_NQ_MEAN, A_NQ_M2, x->q_meas - x->q);
+    welford(a, A_NQ_N, A_NQD_MEAN, A_NQD_M2, x->qd_meas - x->qd);
 }
 
 /* ---------------------------------------------------------------- the surface after reaching */
@@ -173,24 +257,33 @@ static void fold_surface(const Instance *inst, double *a, const Sample *x) {
 }
 
 /* ---------------------------------------------------------------- chattering */
-/* x[i] of signal sig from the ring (i a committed sample within the last n + 1). */
-static double past(const Instance *inst, const Acc *acc, int sig, long i) { return RING(sig)[i % (acc->n + 1)]; }
-
-/* r_(k+1) - r_k for the newest k, with x_i the current sample (i = count): k = i - m - 1. */
-static double chatter_step(const Instance *inst, const Acc *acc, int sig, double xi) {
-    const long i = acc->count, m = (acc->n - 1) / 2;
-    return (past(inst, acc, sig, i - m) - past(inst, acc, sig, i - m - 1)) -
-           (xi - past(inst, acc, sig, i - 2 * m - 1)) / (double)acc->n;
-}
-
 /* With n = 1 the average is the signal itself and r = 0: the index stays 0. */
 static int chatter_ready(const Acc *acc) { return acc->n >= 3 && acc->count >= acc->n; }
 
+/* Ring slots of samples i - m, i - m - 1 and i - 2m - 1, i = count the current sample. */
+typedef struct {
+    long mid, before, far;
+} Slots;
+
+static Slots slots(const Acc *acc) {
+    const long i = acc->count, m = (acc->n - 1) / 2, len = acc->n + 1;
+    Slots sl = {(i - m) % len, (i - m - 1) % len, (i - 2 * m - 1) % len};
+    return sl;
+}
+
+/* r_(k+1) - r_k for the newest k = i - m - 1, with x_i the current sample. */
+static double chatter_step(const Instance *inst, const Acc *acc, const Slots *sl, int sig, double xi) {
+    const double *r = RING(sig);
+    return (r[sl->mid] - r[sl->before]) - (xi - r[sl->far]) / (double)acc->n;
+}
+
 static void fold_chattering(const Instance *inst, Acc *acc, const Sample *x) {
+    Slots sl;
     if (!chatter_ready(acc)) return;
-    acc->a[A_TV_U] += fabs(chatter_step(inst, acc, SIG_U, x->u));
-    acc->a[A_TV_Q] += fabs(chatter_step(inst, acc, SIG_Q, x->q));
-    acc->a[A_TV_P] += fabs(chatter_step(inst, acc, SIG_P, x->p));
+    sl = slots(acc);
+    acc->a[A_TV_U] += fabs(chatter_step(inst, acc, &sl, SIG_U, x->u));
+    acc->a[A_TV_Q] += fabs(chatter_step(inst, acc, &sl, SIG_Q, x->q));
+    acc->a[A_TV_P] += fabs(chatter_step(inst, acc, &sl, SIG_P, x->p));
 }
 
 /* Fold sample x into acc->a (not committed: the ring is untouched). */
@@ -206,6 +299,8 @@ static void fold(const Instance *inst, Acc *acc, const Sample *x) {
     fold_reaching(inst, a, x);
     fold_surface(inst, a, x);
     fold_chattering(inst, acc, x);
+    fold_fault(inst, a, x);
+    fold_noise(a, x);
     if (a[A_DIVERGED_AT] < 0.0 && fabs(x->q) > V(q_limit)) a[A_DIVERGED_AT] = x->t;
     a[A_QD_LAST] = x->q_d;
 }
@@ -220,18 +315,30 @@ int model_initialize(Instance *inst) {
     memset(inst->mem, 0, sizeof inst->mem);
     a[A_T_REACH] = a[A_ST_REACH] = INFINITY;
     a[A_MAX_DFDX2] = -DBL_MAX;
-    a[A_DIVERGED_AT] = -1.0;
+    a[A_DIVERGED_AT] = a[A_F_START] = a[A_F_END] = -1.0;
+    a[A_SAMPLE_T] = NAN; /* the pending accumulator holds no sample yet */
+    memcpy(PENDING, COMMITTED, ACC_SIZE * sizeof(double));
     return 0;
 }
 
+/* The jump outputs, the open window's result included (as if it ended at the current sample). */
 static void jump_outputs(Instance *inst, const double *a) {
     static const int vr[MAX_JUMPS][4] = {
         {VR_jump1_time, VR_jump1_size, VR_jump1_overshoot, VR_jump1_settling},
         {VR_jump2_time, VR_jump2_size, VR_jump2_overshoot, VR_jump2_settling},
         {VR_jump3_time, VR_jump3_size, VR_jump3_overshoot, VR_jump3_settling},
         {VR_jump4_time, VR_jump4_size, VR_jump4_overshoot, VR_jump4_settling}};
+    const JumpTotals r = jump_totals(a);
     for (int j = 0; j < MAX_JUMPS; j++)
         for (int f = 0; f < 4; f++) inst->v[vr[j][f]] = a[A_JUMP_LOG + 4 * j + f];
+    if (r.j >= 0 && r.j < MAX_JUMPS) {
+        inst->v[vr[r.j][2]] = r.os;
+        inst->v[vr[r.j][3]] = r.ts;
+    }
+    V(jumps) = a[A_JUMPS];
+    V(overshoot) = r.os_max;
+    V(settling_time) = r.ts_max;
+    V(unsettled) = r.unsettled;
 }
 
 static void surface_outputs(Instance *inst, const double *a) {
@@ -249,29 +356,43 @@ static void surface_outputs(Instance *inst, const double *a) {
     V(max_dfhat1_dx2) = a[A_MAX_DFDX2];
 }
 
+static void fault_outputs(Instance *inst, const double *a) {
+    const double n = a[A_NQ_N];
+    V(fault_start_time) = a[A_F_START];
+    V(fault_end_time) = a[A_F_END];
+    V(fault_error) = a[A_F_E];
+    V(recovery_overshoot) = window_overshoot(a + A_REC);
+    V(recovery_settling) = window_settling(a + A_REC);
+    V(recovery_force) = a[A_F_FORCE];
+    V(peak_contact) = a[A_PEAK_CONTACT];
+    V(noise_q_std) = n > 0.0 ? sqrt(a[A_NQ_M2] / n) : 0.0;
+    V(noise_qd_std) = n > 0.0 ? sqrt(a[A_NQD_M2] / n) : 0.0;
+}
+
+/* Fold the current sample into the pending accumulator (a copy of the committed one) and
+ * write the outputs from it. */
 int model_update_outputs(Instance *inst) {
     Acc acc;
     const Sample x = current(inst);
-    double *a = acc.a;
-    if (load(inst, &acc)) return 1;
+    const double *a;
+    memcpy(PENDING, COMMITTED, ACC_SIZE * sizeof(double));
+    if (load(inst, PENDING, &acc)) return 1;
     fold(inst, &acc, &x);
+    a = acc.a;
+    acc.a[A_SAMPLE_T] = x.t;
     V(max_e1) = a[A_MAX_E1];
     V(max_error) = a[A_MAX_ERROR];
     V(peak_u) = a[A_PEAK_U];
     surface_outputs(inst, a);
     if (chatter_ready(&acc)) {
-        const double span = past(inst, &acc, SIG_T, acc.count - (acc.n - 1) / 2) - a[A_T_MID];
+        const double span = RING(SIG_T)[slots(&acc).mid] - a[A_T_MID];
         V(chattering_u) = a[A_TV_U] / span;
         V(chattering_q) = a[A_TV_Q] / span;
         V(chattering_p) = a[A_TV_P] / span;
     } else {
         V(chattering_u) = V(chattering_q) = V(chattering_p) = 0.0;
     }
-    if (a[A_JUMP] != 0.0) close_window(a); /* the open window as if it ended here */
-    V(jumps) = a[A_JUMPS];
-    V(overshoot) = a[A_OS_MAX];
-    V(settling_time) = a[A_TS_MAX];
-    V(unsettled) = a[A_UNSETTLED];
+    fault_outputs(inst, a);
     jump_outputs(inst, a);
     V(diverged) = a[A_DIVERGED_AT] >= 0.0;
     V(diverged_at) = a[A_DIVERGED_AT];
@@ -295,11 +416,20 @@ static int set_window(Instance *inst, Acc *acc, double h) {
     return 0;
 }
 
+/* Commit the pending accumulator (the current sample folded in) and put the sample in the ring;
+ * fold anew when the step's time is not the pending sample's (a host's time, within the
+ * layer's tolerance, replaced the instance's after the outputs were computed). */
 int model_do_step(Instance *inst, double h) {
     Acc acc;
     const Sample x = current(inst);
-    if (load(inst, &acc) || (acc.n == 0 && set_window(inst, &acc, h))) return 1;
-    fold(inst, &acc, &x);
+    if (PENDING[A_SAMPLE_T] != x.t) {
+        memcpy(PENDING, COMMITTED, ACC_SIZE * sizeof(double));
+        if (load(inst, PENDING, &acc)) return 1;
+        fold(inst, &acc, &x);
+    } else if (load(inst, PENDING, &acc)) {
+        return 1;
+    }
+    if (acc.n == 0 && set_window(inst, &acc, h)) return 1;
     if (acc.count == (acc.n - 1) / 2) acc.a[A_T_MID] = x.t;
     {
         const long slot = acc.count % (acc.n + 1);
@@ -309,6 +439,7 @@ int model_do_step(Instance *inst, double h) {
         RING(SIG_P)[slot] = x.p;
     }
     acc.a[A_COUNT] = (double)(acc.count + 1);
-    memcpy(inst->mem, acc.a, sizeof acc.a);
+    acc.a[A_SAMPLE_T] = NAN; /* committed: the next outputs fold the next sample */
+    memcpy(COMMITTED, PENDING, ACC_SIZE * sizeof(double));
     return 0;
 }

@@ -104,11 +104,8 @@ class _Instance:
         self.slave.call("exitInitializationMode")
 
     def _tied(self, params):
-        """``params`` and, for each controller parameter the Monitor shares (system.TIED), the
-        Monitor's copy of it."""
-        tied = {f"monitor.{k.partition('.')[2]}": v for k, v in params.items()
-                if k.partition(".")[0] == "controller" and k.partition(".")[2] in TIED}
-        return params | {k: v for k, v in tied.items() if k in self.vars}
+        """``params`` and, for each parameter the Monitor shares (system.TIED), its copy."""
+        return params | {TIED[k]: v for k, v in params.items() if TIED.get(k) in self.vars}
 
     def outputs(self, names):
         values = self.slave.call("getReal", [self.vr(f"monitor.{n}") for n in names])
@@ -140,13 +137,16 @@ def _drop(loop):
 
 
 def metrics_row(values):
-    """Monitor outputs as metrics.py reports them: inf for a reaching time never reached (-1)
-    and for the settling time when a jump never settled in its window."""
+    """Monitor outputs as metrics.py reports them: inf for a reaching time never reached (-1),
+    for the settling time when a jump never settled in its window and for a recovery that never
+    settled."""
     row = dict(values)
     if row.get("reaching_time", 0.0) < 0:
         row["reaching_time"] = math.inf
     if row.get("unsettled", 0.0) > 0:
         row["settling_time"] = math.inf
+    if row.get("recovery_settling", 0.0) < 0:
+        row["recovery_settling"] = math.inf
     return row
 
 

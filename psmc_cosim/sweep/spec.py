@@ -6,7 +6,7 @@ Carlo draws over instance parameters, and the Monitor metrics to keep.
     controller = "PSMC"          # PSMC, SMC or PID
     stop = 2.0                   # s
     step = 1e-5                  # s
-    metrics = ["max_e1", "sup_s"]  # default: every metric
+    metrics = ["max_e1", "sup_s"]  # default: the tracking metrics (spec.METRIC_GROUPS)
 
     [parameters]                 # the same for every run
     "controller.k" = 1e5
@@ -41,10 +41,17 @@ from .. import scenarios
 from ..errors import ParameterError, PsmcError, check_number
 from ..system import with_monitor
 
-# The Monitor outputs a run keeps (row columns), in order.
-METRICS = ("max_e1", "max_error", "reaching_time", "sup_s", "jumps", "overshoot", "settling_time", "unsettled",
-           "chattering_u", "chattering_q", "chattering_p", "peak_u", "sup_d", "sup_g", "sup_gd", "sup_qdd", "sup_acc",
-           "sup_slip", "sup_w", "kappa", "sup_e1_settled", "max_dfhat1_dx2")
+# The Monitor outputs a run can keep (row columns), by the Monitor input group they need
+# (system.MONITOR_GROUPS): a sweep connects only the groups of its metrics.
+METRIC_GROUPS = {
+    "tracking": ("max_e1", "max_error", "reaching_time", "sup_s", "jumps", "overshoot", "settling_time", "unsettled",
+                 "chattering_u", "chattering_q", "chattering_p", "peak_u"),
+    "bound": ("sup_d", "sup_g", "sup_gd", "sup_qdd", "sup_acc", "sup_slip", "sup_w", "kappa", "sup_e1_settled",
+              "max_dfhat1_dx2"),
+    "fault": ("fault_error", "recovery_overshoot", "recovery_settling", "recovery_force", "peak_contact", "noise_q_std",
+              "noise_qd_std"),
+}
+METRICS = tuple(m for names in METRIC_GROUPS.values() for m in names)
 CONTROLLERS = ("PSMC", "SMC", "PID")
 DISTRIBUTIONS = ("uniform", "scale")
 _KEYS = {"scenario", "plant", "controller", "stop", "step", "metrics", "parameters", "monitor", "grid", "monte_carlo"}
@@ -89,7 +96,11 @@ def _table(path, data, key):
     return table
 
 
-def _base_system(path, data):
+def _groups(metrics):
+    return tuple(g for g, names in METRIC_GROUPS.items() if g != "tracking" and set(names) & set(metrics))
+
+
+def _base_system(path, data, metrics):
     name = data.get("scenario", "sine")
     controller = data.get("controller", "PSMC")
     if controller not in CONTROLLERS:
@@ -105,7 +116,7 @@ def _base_system(path, data):
         system = scenario.system()
         for key, value in _table(path, data, "parameters").items():
             system.set(key, value)
-        return with_monitor(system, _table(path, data, "monitor")), scenario.stop
+        return with_monitor(system, _table(path, data, "monitor"), _groups(metrics)), scenario.stop
     except PsmcError as exc:
         raise ParameterError(f"{path}: {exc}") from None
 
@@ -147,7 +158,7 @@ def _draws(path, data, system):
 
 
 def _metrics(path, data):
-    metrics = data.get("metrics", list(METRICS))
+    metrics = data.get("metrics", list(METRIC_GROUPS["tracking"]))
     if not isinstance(metrics, list) or not metrics:
         _fail(path, "metrics", f"must be a non-empty list of {', '.join(METRICS)}")
     unknown = [m for m in metrics if m not in METRICS]
@@ -193,7 +204,8 @@ def load(path) -> Sweep:
     unknown = set(data) - _KEYS
     if unknown:
         _fail(path, ", ".join(sorted(unknown)), f"unknown key; the keys are {', '.join(sorted(_KEYS))}")
-    system, default_stop = _base_system(path, data)
+    metrics = _metrics(path, data)
+    system, default_stop = _base_system(path, data, metrics)
     stop = _number(path, "stop", data.get("stop", default_stop), minimum=0.0)
     step = _number(path, "step", data.get("step", 1e-5), minimum=0.0)
     if step > stop:
@@ -210,7 +222,7 @@ def load(path) -> Sweep:
     runs = _checked(path, system, runs, stop)
     digest = hashlib.sha256(json.dumps([repr(system.parameters), stop, step, runs], sort_keys=True,
                                        default=repr).encode()).hexdigest()[:16]
-    return Sweep(path, system, stop, step, _metrics(path, data), varied, tuple(grid), runs, digest)
+    return Sweep(path, system, stop, step, metrics, varied, tuple(grid), runs, digest)
 
 
 def step_of(sweep, run):
