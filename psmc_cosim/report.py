@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, bounds, metrics, scenarios, stability
+from . import __version__, bounds, metrics, robustness, scenarios, stability
 from .build import DEFAULT_BUILD_DIR, ensure_fmu
 from .components import load
 from .errors import PsmcError
@@ -102,7 +102,7 @@ class Section:
 # The report's runs take the sweep's path: the loop and its Monitor in one container FMU, the
 # numbers from the Monitor on every step, the plots (and the trace-level numbers) from a trace
 # recorded every RECORD_EVERY-th step.
-RECORD_EVERY = 50
+RECORD_EVERY = 100
 JUMP_THRESHOLD = 1e-4   # m: the reference's jumps (the sine moves at most ~2.4e-7 m a step)
 JUMP_WINDOW = 2.0       # s: overshoot and settling windows after a jump
 
@@ -126,7 +126,7 @@ def monitored(run, quick):
     system = run.system(quick)
     groups = ("fault",) if run.scenario in scenarios.FAULTS else ("bound",) if _is_psmc(run) else ()
     return with_monitor(system, {"t0": min(1.0, _stop(run, quick) / 2), "jump_threshold": JUMP_THRESHOLD,
-                                 "window": JUMP_WINDOW, "settle": settle_time(system)}, groups)
+                                 "window": JUMP_WINDOW, "settle": settle_time(system)} | run.monitor, groups)
 
 
 @dataclass(frozen=True)
@@ -167,6 +167,11 @@ def run_one(job):
     return Outcome(job.run, frame, diverged_at, reason, monitor)
 
 
+def all_runs(quick=False):
+    """The paper report's runs: the scenarios, the bound check's grid and the robustness sweeps."""
+    return (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick), *robustness.runs(quick))
+
+
 def outcome(run, quick=False, fmu_dir=None):
     """One run's Outcome (in this process)."""
     return run_one(plan([run], quick, fmu_dir)[0])
@@ -188,7 +193,7 @@ def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs
     ``components`` are the spec's registered component names when the caller registered it already."""
     from tqdm import tqdm
 
-    runs = (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick)) if runs is None else runs
+    runs = all_runs(quick) if runs is None else runs
     runs = [r for r in runs if only is None or r.key in only]
     if plant is not None and components is None:
         components = _register_plant(plant)[1]
@@ -587,7 +592,8 @@ def _is_psmc(run):
 
 def _bound_rows(ctx):
     """(s_rows, e_rows): the bound tables over the PSMC runs (no fault runs)."""
-    runs = [o for o in ctx.res.values() if _is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS]
+    runs = [o for o in ctx.res.values() if _is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS
+            and not robustness.is_robustness(o.run.key)]
     s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o) if o.diverged_at is None else None) for o in runs) if r]
     return s_rows, [r for r in (e_bound_row(o, ctx.quick) for o in runs) if r]
 
@@ -619,6 +625,35 @@ def bound_e1(ctx):
                  r"measured $\sup |e_1|$ (5 time constants after reaching) $\le \kappa \|g\|_1$, $\kappa = \sup |s + d|$"), None
 
 
+def robustness_check(ctx):
+    """The Monte Carlo of plant uncertainty against the bounds on s and e1, and the section of
+    every robustness sweep (psmc_cosim/robustness.py)."""
+    mc = list(robustness.of_spec(ctx.res, "uncertainty").values())
+    if not mc:
+        return None, None
+    s_rows = [s_bound_rows(o, ctx.quick) for o in mc]
+    e_rows = [e_bound_row(o, ctx.quick) for o in mc]
+    n, n_s, n_e = len(mc), sum(bool(r and r["holds"]) for r in s_rows), sum(bool(r and r["holds"]) for r in e_rows)
+    ranges = ", ".join(f"{k} {v}" for k, v in robustness.uncertainty_ranges())
+    claim = Claim("The bounds on s and e1 hold under plant uncertainty", "Theorem 1, eq. (11)",
+                  f"Monte Carlo ({ranges}) against the controller's fixed model: sup |s| after reaching <= B "
+                  "and sup |e1| <= kappa ||g||_1 on each run", f"{n_s} of {n} runs within B, {n_e} of {n} within "
+                  "κ‖g‖₁", CHANGED if n_s == n_e == n else FAILS,
+                  rf"Monte Carlo ({ranges}) against the controller's fixed model: $\sup |s| \le B$ after reaching and "
+                  r"$\sup |e_1| \le \kappa \|g\|_1$ on each run")
+    bound_rows, _ = ctx.memo(_bound_rows)
+    ok = [r for r in s_rows if r]
+    rows = [("Monte Carlo runs", str(n)), ("within B", f"{n_s} of {n}"), ("within κ‖g‖₁", f"{n_e} of {n}"),
+            ("largest sup |s| / B", _fmt(max((r["sup_s"] / r["sampled"] for r in ok), default=math.nan)))]
+    text = ("Small sweeps on the report's path (each run a container FMU with the Monitor, every step measured): "
+            "max |q - q_d| on the sine and the overshoot after the gap's jumps over (c1, c2); sup |s| / B over (k, h) "
+            "(the bound table's sine grid); the Monte Carlo's distribution of sup |s| / B. The specs are "
+            "psmc_cosim/sweeps/gains_tracking.toml, gains_gap.toml and uncertainty.toml: "
+            "psmc sweep SPEC --out rows.parquet --html page.html runs each of them again.")
+    return claim, Section("Robustness", "gains and plant uncertainty", robustness.section_svgs(ctx.res, bound_rows, ok),
+                          rows, text, anchor="robustness")
+
+
 def fault_check(ctx):
     if not all(r.key in ctx.res for r in scenarios.FAULT_RUNS):
         return None, None
@@ -629,7 +664,7 @@ def fault_check(ctx):
 # that measure the paper's own statements: M Hurwitz, the bounds on s and e1).
 PAPER_CHECKS = (hurwitz_m, fig_2_3_tracking, fig_4_chattering, fig_5_gap, fig_6_square_overshoot, fig_7_square_settling,
                 fig_8_9_control_chattering, proxy_mass_arbitrary, literal_vs_working_surface, theorem_1_literal,
-                sampled_bound_s, bound_e1, fault_check)
+                sampled_bound_s, bound_e1, robustness_check, fault_check)
 # What holds for any plant of class (1): the report of `psmc report --plant` (runs: scenarios.plant_report_runs).
 GENERIC_CHECKS = (hurwitz_m, tracking, sampled_bound_s, bound_e1, proxy_vs_plant_chattering, literal_vs_working_surface,
                   proxy_mass_arbitrary)
@@ -803,7 +838,7 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
     fmus = [(f"fmi{v}/{n}.fmu", _sha256(ensure_fmu(n, v, fmu_dir))) for v in (3, 2) for n in names]
     params = {name: [(v.name, v.start, v.unit or "") for v in load(name).of("parameter")]
               for name in (("PSMC", "Plant", "PID", "SMC", "Reference") if spec is None else (*ctx.names.values(), "Reference"))}
-    runs = (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick)) if runs is None else runs
+    runs = all_runs(quick) if runs is None else runs
     return env.get_template("report.html.j2").render(
         claims=claims, sections=sections, s_rows=s_rows, e_rows=e_rows, quick=quick, versions=_versions(),
         fmus=fmus, params=params, runs=_run_rows(runs, quick), command=command, formulas=FORMULAS_TEX,

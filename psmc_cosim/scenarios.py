@@ -89,6 +89,7 @@ class Run:
     overrides: dict = field(default_factory=dict)
     quick_overrides: dict = field(default_factory=dict)
     step: float = 1e-5
+    monitor: dict = field(default_factory=dict)  # Monitor parameters beyond the report's own
 
     def system(self, quick=False):
         over = dict(self.overrides) | (dict(self.quick_overrides) if quick else {})

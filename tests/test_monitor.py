@@ -97,3 +97,77 @@ def test_monitor_fmi_versions_agree(fmu_dir):
     _, _, b = _trajectory(fmu_dir, run, 1.2, 3)
     names = [c for c in a.index if c.startswith("monitor.")]
     assert [a[c] for c in names] == [b[c] for c in names]
+
+
+# ---------------------------------------------------------------- the report's bound and fault quantities
+def _stretch_sups(t, s, jumps, signals, w):
+    """The report's definition: over the stretches between the reference's jumps, each from its
+    own reaching time, the sup of each signal; "w" over consecutive samples both inside."""
+    starts = [0.0] + [tj for tj, _ in jumps]
+    sup, first = dict.fromkeys((*signals, "w"), 0.0), None
+    for a, b in zip(starts, starts[1:] + [np.inf]):
+        tr = metrics.reaching_time(t, s, a)
+        if not tr < b:
+            continue
+        first = tr if first is None else first
+        mask = (t >= tr) & (t < b)
+        for name, x in signals.items():
+            sup[name] = max(sup[name], float(np.max(x[mask])))
+        both = mask[:-1] & mask[1:]
+        if both.any():
+            sup["w"] = max(sup["w"], float(np.max(np.abs(w[both]))))
+    return first, sup
+
+
+@pytest.mark.parametrize("key", ["sine", "square_psmc", "gap_psmc_c2_200", "sine_mp_small"])
+def test_monitor_bound_quantities_equal_their_definitions(fmu_dir, key):
+    from psmc_cosim import bounds
+
+    run = RUNS[key]
+    system = run.system(quick=True)
+    df = simulate(with_monitor(system, MONITOR | {"settle": 0.2}), stop=run.quick_stop, step=run.step, fmu_dir=fmu_dir)
+    t, last, col = df.index.to_numpy(), df.iloc[-1], lambda c: df[c].to_numpy()
+    s, d = col("controller.s"), metrics.lumped_disturbance(col("plant.qdd"), col("controller.fhat1"))
+    g = np.abs(system.get("controller.c2") + col("controller.dfhat1_dx2"))
+    signals = dict(s=np.abs(s), d=np.abs(d), g=g, gd=np.abs(g * d), qdd=np.abs(col("plant.qdd")),
+                   acc=np.abs((col("controller.f_smc") - col("controller.u")) / system.get("controller.m_p")),
+                   slip=np.abs(col("controller.pd") - col("plant.qd")))
+    w = bounds.measured_w(s, run.step, system.get("controller.k"), system.get("controller.lambda"))
+    first, sup = _stretch_sups(t, s, _jumps(t, col("reference.q_d")), signals, w)
+    assert last["monitor.reaching_time"] == first
+    for name, column in (("s", "sup_s"), ("d", "sup_d"), ("g", "sup_g"), ("gd", "sup_gd"), ("qdd", "sup_qdd"),
+                         ("acc", "sup_acc"), ("slip", "sup_slip"), ("w", "sup_w")):
+        _close(last[f"monitor.{column}"], sup[name], RTOL)
+    _close(last["monitor.max_dfhat1_dx2"], float(np.max(col("controller.dfhat1_dx2"))), RTOL)
+    _close(last["monitor.kappa"], metrics.sup_after(t, s + d, first), RTOL)
+    _close(last["monitor.sup_e1_settled"], metrics.sup_after(t, col("controller.e1"), first + 0.2), RTOL)
+
+
+@pytest.mark.parametrize("key", ["actuator_loss_psmc", "contact_psmc", "contact_pid"])
+def test_monitor_fault_recovery_equals_metrics(fmu_dir, key):
+    run = RUNS[key]
+    system = run.system(quick=True)
+    df = simulate(with_monitor(system, MONITOR), stop=run.quick_stop, step=run.step, fmu_dir=fmu_dir)
+    t, last, col = df.index.to_numpy(), df.iloc[-1], lambda c: df[c].to_numpy()
+    if run.scenario == "contact":
+        window = metrics.active_window(t, col("plant.f_contact") != 0)
+    else:
+        window = (system.get("plant.loss_start"), system.get("plant.loss_end"))
+    assert (last["monitor.fault_start_time"], last["monitor.fault_end_time"]) == pytest.approx(window, rel=0, abs=1e-12)
+    # the Monitor's recovery window runs to the end of the run, its last sample included
+    E, os_, ts = metrics.fault_recovery(t, col("plant.q"), col("reference.q_d"), *window, np.inf)
+    _close(last["monitor.fault_error"], E, RTOL)
+    _close(last["monitor.recovery_overshoot"], os_, RTOL)
+    assert last["monitor.recovery_settling"] == (ts if math.isfinite(ts) else -1.0)
+    _close(last["monitor.recovery_force"], metrics.sup_after(t, col("plant.u_applied"), window[1]), RTOL)
+    _close(last["monitor.peak_contact"], float(np.max(np.abs(col("plant.f_contact")))), RTOL)
+    _close(last["monitor.peak_u"], float(np.max(np.abs(col("controller.u")))), RTOL)
+
+
+def test_monitor_sensor_noise_std_equals_numpy(fmu_dir):
+    run = RUNS["sensor_noise_psmc"]
+    df = simulate(with_monitor(run.system(quick=True), MONITOR), stop=0.2, step=run.step, fmu_dir=fmu_dir)
+    last, col = df.iloc[-1], lambda c: df[c].to_numpy()
+    assert last["monitor.noise_q_std"] == pytest.approx(np.std(col("plant.q_meas") - col("plant.q")), rel=1e-9)
+    assert last["monitor.noise_qd_std"] == pytest.approx(np.std(col("plant.qd_meas") - col("plant.qd")), rel=1e-9)
+    assert last["monitor.noise_q_std"] > 0

@@ -42,6 +42,19 @@ def test_report_contains_the_claims_table_and_every_figure(quick_report):
     assert re.search(r'(src|href)\s*=\s*"(https?:)?//', html) is None  # nothing to fetch
 
 
+def test_report_has_the_robustness_section_from_the_sweep_specs(quick_report):
+    """--quick: the first runs of each spec in psmc_cosim/sweeps/, two gain heatmaps, (k, h), the Monte Carlo."""
+    from psmc_cosim import robustness
+
+    html = quick_report.read_text()
+    section = html[html.index('id="robustness"'):html.index('id="faults"')]
+    assert section.count("<svg") == 4  # the (c1, c2) maps of both gain specs, (k, h), the Monte Carlo histogram
+    n = robustness.QUICK_RUNS
+    rows = dict(re.findall(r"<tr><td>(.*?)</td><td>(.*?)</td></tr>", section))
+    assert rows["Monte Carlo runs"] == str(n) and rows["within B"].endswith(f"of {n}")
+    assert all(robustness.spec_path(name).exists() for name in robustness.SPECS)
+
+
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian chromium is not installed (.ci/run installs it)")
 def test_chromium_opens_the_report_offline(quick_report, tmp_path):
     shot, netlog = tmp_path / "shot.png", tmp_path / "net.json"

@@ -70,6 +70,9 @@ class Sweep:
     grid: tuple = ()                  # those of them on the grid (the rest are Monte Carlo draws)
     runs: list = field(default_factory=list)
     digest: str = ""                  # identifies the runs: --resume refuses another sweep's file
+    scenario: str = "sine"
+    parameters: dict = field(default_factory=dict)   # the [parameters] table
+    monitor: dict = field(default_factory=dict)      # the [monitor] table
 
 
 def _fail(path, key, problem):
@@ -222,7 +225,8 @@ def load(path) -> Sweep:
     runs = _checked(path, system, runs, stop)
     digest = hashlib.sha256(json.dumps([repr(system.parameters), stop, step, runs], sort_keys=True,
                                        default=repr).encode()).hexdigest()[:16]
-    return Sweep(path, system, stop, step, metrics, varied, tuple(grid), runs, digest)
+    return Sweep(path, system, stop, step, metrics, varied, tuple(grid), runs, digest, data.get("scenario", "sine"),
+                 dict(_table(path, data, "parameters")), dict(_table(path, data, "monitor")))
 
 
 def step_of(sweep, run):
