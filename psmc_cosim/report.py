@@ -8,19 +8,17 @@ from __future__ import annotations
 
 import datetime
 import hashlib
-import io
 import math
 import os
 import platform
 import re
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
-from . import __version__, bounds, metrics, robustness, scenarios, stability
+from . import __version__, bounds, figures, metrics, robustness, scenarios, stability
 from .build import DEFAULT_BUILD_DIR, ensure_fmu
 from .components import load
 from .errors import PsmcError
@@ -125,6 +123,7 @@ def monitored(run, quick):
     """The run's System with its Monitor, set up for the report's checks."""
     system = run.system(quick)
     groups = ("fault",) if run.scenario in scenarios.FAULTS else ("bound",) if _is_psmc(run) else ()
+    groups = groups if run.monitor_groups is None else run.monitor_groups
     return with_monitor(system, {"t0": min(1.0, _stop(run, quick) / 2), "jump_threshold": JUMP_THRESHOLD,
                                  "window": JUMP_WINDOW, "settle": settle_time(system)} | run.monitor, groups)
 
@@ -137,26 +136,35 @@ class Job:
     columns: tuple
 
 
-def plan(runs, quick, fmu_dir):
-    """One container per group of runs with the same instances, connections and step, every parameter any of
-    them sets exposed; each run sets them all (its own values or the defaults). Returns [Job]."""
+def _groups(runs, quick):
+    """{(instances, connections, step): [(run, its System)]}: the runs one container can take."""
     groups = {}
     for run in runs:
         system = monitored(run, quick)
         groups.setdefault((tuple(system.instances.items()), tuple(system.connections), run.step), []).append((run, system))
-    keys = {g: sorted({f"{i}.{n}" for _, system in members for i, values in system.parameters.items() for n in values})
-            for g, members in groups.items()}
-    with ThreadPoolExecutor() as pool:  # zipping the containers: zlib releases the GIL
-        loops = dict(zip(groups, pool.map(lambda g: runner.make_loop(groups[g][0][1], 1.0, g[-1], keys[g], fmu_dir=fmu_dir),
-                                          groups)))
+    return groups
+
+
+def group_jobs(key, members, quick, fmu_dir):
+    """The Jobs of one group: its container (every parameter any of the runs sets exposed; each run
+    sets them all, its own values or the defaults) and each run's parameters and trace columns."""
+    keys = sorted({f"{i}.{n}" for _, system in members for i, values in system.parameters.items() for n in values})
+    loop = runner.make_loop(members[0][1], 1.0, key[-1], keys, fmu_dir=fmu_dir)
+    outputs = {f"{i}.{v.name}" for i in members[0][1].instances for v in members[0][1].component(i).of("output")}
     jobs = []
-    for g, members in groups.items():
-        outputs = {f"{i}.{v.name}" for i in members[0][1].instances for v in members[0][1].component(i).of("output")}
-        for run, system in members:
-            keep = KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())
-            jobs.append(Job(run, replace(loops[g], n_steps=steps(_stop(run, quick), g[-1])),
-                            {k: system.get(k) for k in keys[g]}, tuple(c for c in keep if c in outputs)))
+    for run, system in members:
+        keep = (KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())) if run.traced else ()
+        jobs.append(Job(run, replace(loop, n_steps=steps(_stop(run, quick), key[-1])), {k: system.get(k) for k in keys},
+                        tuple(c for c in keep if c in outputs)))
     return jobs
+
+
+def plan(runs, quick, fmu_dir):
+    """Every run's Job, group by group, the groups with the most steps first."""
+    groups = _groups(runs, quick)
+    order = sorted(groups, key=lambda g: -sum(_stop(r, quick) / g[-1] for r, _ in groups[g]))
+    for key in order:
+        yield group_jobs(key, groups[key], quick, fmu_dir)
 
 
 def run_one(job):
@@ -174,7 +182,7 @@ def all_runs(quick=False):
 
 def outcome(run, quick=False, fmu_dir=None):
     """One run's Outcome (in this process)."""
-    return run_one(plan([run], quick, fmu_dir)[0])
+    return run_one(next(plan([run], quick, fmu_dir))[0])
 
 
 BUILTIN = ("Reference", "Plant", "PSMC", "PID", "SMC", "Monitor")
@@ -203,17 +211,21 @@ def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs
     return {r.key: out[r.key] for r in runs}
 
 
-def _run_all(jobs, quick, workers, bar):
+def _run_all(groups, quick, workers, bar):
+    """Run the Jobs of ``groups`` (an iterable of Job lists), ``workers`` processes at a time: each
+    group's runs start while the next group's container is being built."""
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     out = {}
     if workers == 1:
-        for job in jobs:
+        for job in (j for jobs in groups for j in jobs):
             out[job.run.key] = run_one(job)
             bar.update()
         return out
-    with ProcessPoolExecutor(max_workers=workers) as pool:  # longest runs first: balanced cores
-        futures = {pool.submit(run_one, job): job.run.key for job in sorted(jobs, key=lambda j: -j.loop.n_steps)}
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {}
+        for jobs in groups:  # within a group, longest runs first: balanced cores
+            futures |= {pool.submit(run_one, job): job.run.key for job in sorted(jobs, key=lambda j: -j.loop.n_steps)}
         for future in as_completed(futures):
             out[futures[future]] = future.result()
             bar.set_postfix_str(futures[future])
@@ -222,45 +234,10 @@ def _run_all(jobs, quick, workers, bar):
 
 
 # ------------------------------------------------------------------ plotting
-def downsample(t, x, n=2000):
-    """Keep at most ~2n points: per bucket the min and the max, in time order, so that
-    chattering stays visible."""
-    t, x = np.asarray(t), np.asarray(x)
-    if t.size <= 2 * n:
-        return t, x
-    edges = np.linspace(0, t.size, n + 1).astype(int)
-    ts, xs = [], []
-    for a, b in zip(edges[:-1], edges[1:]):
-        seg = x[a:b]
-        i, j = a + int(np.argmin(seg)), a + int(np.argmax(seg))
-        for k in sorted((i, j)):
-            ts.append(t[k])
-            xs.append(x[k])
-    return np.array(ts), np.array(xs)
-
-
 def _svg(series, ylabel, title, logy=False):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(9.5, 3.0), dpi=100)
-    for label, t, x in series:
-        ts, xs = downsample(t, x)
-        ax.plot(ts, xs, label=label, linewidth=0.9)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=10)
-    if logy:
-        ax.set_yscale("log")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
-    fig.tight_layout()
-    buf = io.StringIO()
-    fig.savefig(buf, format="svg")
-    plt.close(fig)
-    text = buf.getvalue()
-    return text[text.index("<svg"):]
+    """[(label, t, x)] against time (figures.time_series), drawn now or deferred (write_report)."""
+    series = [(label, *figures.downsample(t, x)) for label, t, x in series]
+    return figures.draw(figures.time_series, series, ylabel, title, logy)
 
 
 # ------------------------------------------------------------------ evaluation
@@ -855,8 +832,10 @@ def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, pl
     runs = None if spec is None else scenarios.plant_report_runs(spec, names)
     res = measure(quick=quick, fmu_dir=fmu_dir, progress=progress, runs=runs, plant=plant, components=names)
     ctx = Context(res, quick) if spec is None else Context(res, quick, spec, names)
-    claims, sections, s_rows, e_rows = evaluate(res, quick, PAPER_CHECKS if spec is None else GENERIC_CHECKS, ctx)
-    html = render(claims, sections, s_rows, e_rows, quick, fmu_dir, command or " ".join(sys.argv), ctx, runs)
+    with figures.deferring() as calls:  # the figures are drawn at the end, in parallel
+        claims, sections, s_rows, e_rows = evaluate(res, quick, PAPER_CHECKS if spec is None else GENERIC_CHECKS, ctx)
+        html = render(claims, sections, s_rows, e_rows, quick, fmu_dir, command or " ".join(sys.argv), ctx, runs)
+    html = figures.fill(html, calls, os.cpu_count() or 1)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(html)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import scenarios
+from . import figures, scenarios
 from .sweep import html as plots
 from .sweep import spec
 
@@ -36,7 +36,8 @@ def runs(quick=False):
         sweep = spec.load(spec_path(name))
         for i, params in enumerate(sweep.runs[:QUICK_RUNS] if quick else sweep.runs):
             out.append(scenarios.Run(f"{PREFIX}{name}_{i}", sweep.scenario, sweep.stop, sweep.stop,
-                                     overrides=sweep.parameters | params, monitor=sweep.monitor))
+                                     overrides=sweep.parameters | params, monitor=sweep.monitor,
+                                     monitor_groups=spec.monitor_groups(sweep.metrics), traced=False))
     return tuple(out)
 
 
@@ -65,7 +66,7 @@ def kh_frame(s_rows):
 def _map(frame, x, y, value):
     if frame.empty or frame[x].nunique() < 2 or frame[y].nunique() < 2:
         return ""
-    return plots.heatmap(frame, x, y, value)
+    return figures.draw(plots.heatmap, frame, x, y, value)
 
 
 def section_svgs(res, s_rows, mc_rows):
@@ -74,7 +75,7 @@ def section_svgs(res, s_rows, mc_rows):
     mc = pd.DataFrame([dict(ratio=r["sup_s"] / r["sampled"]) for r in mc_rows], columns=["ratio"])
     return (_map(gain_frame(res, "gains_tracking", "max_error"), "c1", "c2", "max_error") +
             _map(gain_frame(res, "gains_gap", "overshoot"), "c1", "c2", "overshoot") +
-            _map(kh_frame(s_rows), "k", "h", "ratio") + (plots.histogram(mc, "ratio") if len(mc) else ""))
+            _map(kh_frame(s_rows), "k", "h", "ratio") + (figures.draw(plots.histogram, mc, "ratio") if len(mc) else ""))
 
 
 def uncertainty_ranges():

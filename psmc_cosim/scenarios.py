@@ -90,6 +90,8 @@ class Run:
     quick_overrides: dict = field(default_factory=dict)
     step: float = 1e-5
     monitor: dict = field(default_factory=dict)  # Monitor parameters beyond the report's own
+    monitor_groups: tuple | None = None          # Monitor input groups (None: the report's choice)
+    traced: bool = True                          # the report plots it: record a trace
 
     def system(self, quick=False):
         over = dict(self.overrides) | (dict(self.quick_overrides) if quick else {})
@@ -143,9 +145,9 @@ def sweep_runs(quick=False):
     """The bound check's grid: the sine at several sample times h and switching gains k,
     and the gap and square scenarios at the coarser sample times (paper's k)."""
     steps, gains = (QUICK_SWEEP_STEPS, QUICK_SWEEP_GAINS) if quick else (SWEEP_STEPS, SWEEP_GAINS)
-    sine = tuple(Run(f"sweep_h{h:g}_k{k:g}", "sine", 2.0, 1.2, overrides={"controller.k": k}, step=h)
+    sine = tuple(Run(f"sweep_h{h:g}_k{k:g}", "sine", 2.0, 1.2, overrides={"controller.k": k}, step=h, traced=False)
                  for h in steps for k in gains)
-    others = tuple(Run(f"sweep_{name}_h{h:g}", name, stop, 2.5, step=h,
+    others = tuple(Run(f"sweep_{name}_h{h:g}", name, stop, 2.5, step=h, traced=False,
                        quick_overrides=_QUICK_GAP if name == "gap" else {})
                    for name, stop in (("gap", 6.0), ("square", 4.0)) for h in steps[1:])
     return sine + others

@@ -3,34 +3,22 @@ median over the other parameters and the draws) or a curve over a single one, an
 distribution over every run that finished; diverged and failed runs are listed with reasons."""
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import jinja2
 import numpy as np
 
+from ..figures import pyplot, svg_of
+
 
 def _figure():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt, *plt.subplots(figsize=(4.6, 3.4), dpi=100)
-
-
-def _svg(plt, fig):
-    fig.tight_layout()
-    buf = io.StringIO()
-    fig.savefig(buf, format="svg")
-    plt.close(fig)
-    text = buf.getvalue()
-    return text[text.index("<svg"):]
+    return pyplot().subplots(figsize=(4.6, 3.4), dpi=100)
 
 
 def heatmap(ok, x, y, metric):
     """Median of ``metric`` over the runs at each (x, y) grid point, as an SVG."""
     table = ok.pivot_table(index=y, columns=x, values=metric, aggfunc="median")
-    plt, fig, ax = _figure()
+    fig, ax = _figure()
     image = ax.imshow(table.to_numpy(), origin="lower", aspect="auto", cmap="viridis")
     ax.set_xticks(range(table.shape[1]), [f"{v:.3g}" for v in table.columns])
     ax.set_yticks(range(table.shape[0]), [f"{v:.3g}" for v in table.index])
@@ -39,30 +27,30 @@ def heatmap(ok, x, y, metric):
     ax.set_xlabel(x)
     ax.set_ylabel(y)
     fig.colorbar(image, ax=ax, label=metric)
-    return _svg(plt, fig)
+    return svg_of(fig)
 
 
 def curve(ok, x, metric):
     """Median and range of ``metric`` over the runs at each value of ``x``."""
     g = ok.groupby(x)[metric]
-    plt, fig, ax = _figure()
+    fig, ax = _figure()
     ax.plot(g.median().index, g.median().to_numpy(), "o-", label="median")
     ax.fill_between(g.min().index, g.min().to_numpy(), g.max().to_numpy(), alpha=0.25, label="range")
     ax.set_xlabel(x)
     ax.set_ylabel(metric)
     ax.legend(fontsize=8)
-    return _svg(plt, fig)
+    return svg_of(fig)
 
 
 def histogram(ok, metric):
     values = ok[metric].to_numpy(dtype=float)
     values = values[np.isfinite(values)]
-    plt, fig, ax = _figure()
+    fig, ax = _figure()
     ax.hist(values, bins=min(30, max(5, values.size // 3)))
     ax.set_xlabel(metric)
     ax.set_ylabel("runs")
     ax.tick_params(axis="x", labelrotation=30)
-    return _svg(plt, fig)
+    return svg_of(fig)
 
 
 def _plots(ok, grid_keys, metric):

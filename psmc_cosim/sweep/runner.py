@@ -195,10 +195,11 @@ def run(loop, index, params):
 
 def trace(loop, params, columns, record_every):
     """Run ``params`` and record the container outputs ``columns`` every ``record_every``
-    steps (and at the stop time): (DataFrame indexed by time, Monitor outputs, divergence
+    steps (every CHUNK_STEPS without columns) and at the stop time: (DataFrame indexed by time, Monitor outputs, divergence
     reason or ""). The report's runs: numbers from the Monitor, plots from the trace."""
     inst = _instance(loop)
     times, rows, monitor, reason = [], [], {}, ""
+    record_every = record_every if columns else CHUNK_STEPS
     try:
         inst.start(params)
         vrs = [inst.vr(c) for c in columns]

@@ -99,7 +99,8 @@ def _table(path, data, key):
     return table
 
 
-def _groups(metrics):
+def monitor_groups(metrics):
+    """The Monitor input groups (system.MONITOR_GROUPS) beyond tracking that ``metrics`` need."""
     return tuple(g for g, names in METRIC_GROUPS.items() if g != "tracking" and set(names) & set(metrics))
 
 
@@ -119,7 +120,7 @@ def _base_system(path, data, metrics):
         system = scenario.system()
         for key, value in _table(path, data, "parameters").items():
             system.set(key, value)
-        return with_monitor(system, _table(path, data, "monitor"), _groups(metrics)), scenario.stop
+        return with_monitor(system, _table(path, data, "monitor"), monitor_groups(metrics)), scenario.stop
     except PsmcError as exc:
         raise ParameterError(f"{path}: {exc}") from None
 

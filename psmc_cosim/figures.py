@@ -1,0 +1,99 @@
+"""Figures as inline SVG, drawn now or deferred: inside ``deferring()``, ``draw(fn, *args)``
+returns a placeholder and ``fill`` draws every deferred figure at once in worker processes
+(matplotlib is single-threaded; the report's figures are independent)."""
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+_PLACEHOLDER = re.compile(r"<!--figure (\d+)-->")
+_DEFERRED = []   # the active deferral: a list of (fn, args), or none
+
+
+def pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def svg_of(fig):
+    """The figure as an inline <svg> element (the figure is closed)."""
+    fig.tight_layout()
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    pyplot().close(fig)
+    text = buf.getvalue()
+    return text[text.index("<svg"):]
+
+
+def downsample(t, x, n=2000):
+    """Keep at most ~2n points: per bucket the min and the max, in time order, so that
+    chattering stays visible."""
+    t, x = np.asarray(t), np.asarray(x)
+    if t.size <= 2 * n:
+        return t, x
+    edges = np.linspace(0, t.size, n + 1).astype(int)
+    ts, xs = [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        seg = x[a:b]
+        i, j = a + int(np.argmin(seg)), a + int(np.argmax(seg))
+        for k in sorted((i, j)):
+            ts.append(t[k])
+            xs.append(x[k])
+    return np.array(ts), np.array(xs)
+
+
+def time_series(series, ylabel, title, logy=False):
+    """[(label, t, x)] against time, one figure."""
+    fig, ax = pyplot().subplots(figsize=(9.5, 3.0), dpi=100)
+    for label, t, x in series:
+        ax.plot(*downsample(t, x), label=label, linewidth=0.9)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    if logy:
+        ax.set_yscale("log")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    return svg_of(fig)
+
+
+def draw(fn, *args):
+    """fn(*args) (an SVG string) now, or a placeholder for it inside ``deferring()``."""
+    if not _DEFERRED:
+        return fn(*args)
+    calls = _DEFERRED[-1]
+    calls.append((fn, args))
+    return f"<!--figure {len(calls) - 1}-->"
+
+
+@contextlib.contextmanager
+def deferring():
+    """Defer every ``draw`` in the block; yields the list of calls for ``fill``."""
+    calls = []
+    _DEFERRED.append(calls)
+    try:
+        yield calls
+    finally:
+        _DEFERRED.remove(calls)
+
+
+def _call(call):
+    fn, args = call
+    return fn(*args)
+
+
+def fill(text, calls, workers):
+    """``text`` with each placeholder replaced by its figure, drawn ``workers`` processes at a time."""
+    if workers > 1 and len(calls) > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            svgs = list(pool.map(_call, calls))
+    else:
+        svgs = [_call(c) for c in calls]
+    return _PLACEHOLDER.sub(lambda m: svgs[int(m.group(1))], text)
