@@ -272,3 +272,15 @@ def test_api_rejects_bad_workers_and_missing_spec(tmp_path):
         execute.run(write_spec(tmp_path), workers=-2)
     with pytest.raises(ParameterError, match="cannot read the sweep spec"):
         spec.load(tmp_path / "missing.toml")
+
+
+def test_sweep_of_a_plant_spec(tmp_path, fmu_dir):
+    """`plant = ...` sweeps a plant of class (1) from its spec: its own Plant and PSMC FMUs."""
+    plants = Path(__file__).resolve().parents[1] / "examples" / "plants"
+    text = (f'scenario = "sine"\nplant = "{plants / "maglev.toml"}"\nstop = 0.2\nmetrics = ["max_error", "sup_s"]\n'
+            '[grid]\n"controller.k" = [1.0, 1e5]\n')
+    sweep = spec.load(write_spec(tmp_path, text))
+    assert sweep.system.instances["plant"].endswith("Plant") and sweep.system.instances["plant"] != "Plant"
+    rows = execute.run(sweep, inline=True, fmu_dir=fmu_dir)
+    assert list(rows["run"]) == [0, 1] and not rows["diverged"].any()
+    assert rows["sup_s"][1] > 100 * rows["sup_s"][0]  # the switching gain shows in sup |s|
