@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, bounds, figures, metrics, robustness, scenarios, stability
+from . import __version__, bounds, figures, metrics, robustness, scenarios
 from .build import DEFAULT_BUILD_DIR, ensure_fmu
 from .components import load
 from .errors import PsmcError
@@ -110,13 +110,15 @@ def _stop(run, quick):
 
 
 def settle_time(system):
-    """5 time constants of the slowest pole of M (11) for the system's c1, c2: 5 / (zeta wn) =
-    10 / c2 for an underdamped surface; 0 for a controller without them."""
+    """5 time constants of the slowest pole of M (11), s^2 + c2 s + c1, for the system's c1, c2
+    (c1, c2 > 0): 5 / (zeta wn) = 10 / c2 for an underdamped surface, 10 / (c2 - sqrt(c2^2 - 4 c1))
+    for an overdamped one; 0 for a controller without them."""
     try:
         c1, c2 = system.get("controller.c1"), system.get("controller.c2")
     except PsmcError:
         return 0.0
-    return 5.0 / min(-p[0] for p in stability.analyze(c1, c2).eigenvalues)
+    disc = c2 * c2 - 4.0 * c1
+    return 5.0 / (c2 / 2.0 if disc < 0 else (c2 - math.sqrt(disc)) / 2.0)
 
 
 def monitored(run, quick):
@@ -211,6 +213,14 @@ def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs
     return {r.key: out[r.key] for r in runs}
 
 
+def _warm_up():
+    """Import what the checks and the figures need (python-control, matplotlib: about a second)
+    while the workers run; the workers exist already, so no fork copies a half-done import."""
+    from . import stability  # noqa: F401
+
+    figures.pyplot()
+
+
 def _run_all(groups, quick, workers, bar):
     """Run the Jobs of ``groups`` (an iterable of Job lists), ``workers`` processes at a time: each
     group's runs start while the next group's container is being built."""
@@ -226,6 +236,7 @@ def _run_all(groups, quick, workers, bar):
         futures = {}
         for jobs in groups:  # within a group, longest runs first: balanced cores
             futures |= {pool.submit(run_one, job): job.run.key for job in sorted(jobs, key=lambda j: -j.loop.n_steps)}
+        _warm_up()
         for future in as_completed(futures):
             out[futures[future]] = future.result()
             bar.set_postfix_str(futures[future])
@@ -296,6 +307,8 @@ def e_bound_row(o, quick):
     if m["jumps"] or tr < 0 or not tr < o.t[-1] - settle_time(run.system(quick)):
         return None
     kappa = m["kappa"]
+    from . import stability
+
     bound_e1, _ = stability.ultimate_bounds(c1, c2, kappa)
     return dict(key=run.key, kappa=kappa, l1=stability.impulse_l1_norm(c1, c2), bound=bound_e1,
                 sup_e1=m["sup_e1_settled"], holds=m["sup_e1_settled"] <= bound_e1)
@@ -350,6 +363,8 @@ def _e_max(o):
 
 def hurwitz_m(ctx):
     c1, c2 = ctx.default("c1"), ctx.default("c2")
+    from . import stability
+
     stab = stability.analyze(c1, c2)
     return Claim("M of (11) is Hurwitz for c1, c2 > 0", "eq. (11)",
                  "python-control poles and damping of M for the paper's c1, c2",
