@@ -60,7 +60,7 @@ typedef struct {
  * deserialized FMU state may hold any bytes, and counts become indices. */
 typedef struct {
     double *a;
-    long count, n;
+    int64_t count, n;
 } Acc;
 
 static int is_count(double x, double max) { return isfinite(x) && x >= 0.0 && x <= max && x == floor(x); }
@@ -68,12 +68,12 @@ static int is_count(double x, double max) { return isfinite(x) && x >= 0.0 && x 
 static int load(const Instance *inst, double *at, Acc *acc) {
     acc->a = at;
     if (!is_count(acc->a[A_COUNT], 9e15) || !is_count(acc->a[A_N], RING_MAX - 1) ||
-        (acc->a[A_N] > 0 && ((long)acc->a[A_N] & 1) == 0) || !is_count(acc->a[A_JUMPS], 9e15)) {
+        (acc->a[A_N] > 0 && ((int64_t)acc->a[A_N] & 1) == 0) || !is_count(acc->a[A_JUMPS], 9e15)) {
         inst_log((Instance *)inst, STATUS_ERROR, "Monitor: corrupted running state (counts out of range).");
         return 1;
     }
-    acc->count = (long)acc->a[A_COUNT];
-    acc->n = (long)acc->a[A_N];
+    acc->count = (int64_t)acc->a[A_COUNT];
+    acc->n = (int64_t)acc->a[A_N];
     return 0;
 }
 
@@ -123,7 +123,7 @@ static double window_settling(const double *w) { return w[W_OUT] ? -1.0 : w[W_SE
  * window's result folded in, and its log entry; `log` NULL when the jump has none. */
 typedef struct {
     double os_max, ts_max, unsettled, os, ts;
-    long j;
+    int64_t j;
 } JumpTotals;
 
 static JumpTotals jump_totals(const double *a) {
@@ -136,7 +136,7 @@ static JumpTotals jump_totals(const double *a) {
         r.unsettled += 1.0;
     else
         r.ts_max = fmax(r.ts_max, r.ts);
-    r.j = (long)a[A_JUMPS] - 1;
+    r.j = (int64_t)a[A_JUMPS] - 1;
     return r;
 }
 
@@ -153,7 +153,7 @@ static void close_jump(double *a) {
 }
 
 static void open_jump(double *a, double t, double jump) {
-    const long j = (long)a[A_JUMPS];
+    const int64_t j = (int64_t)a[A_JUMPS];
     if (j < MAX_JUMPS) {
         a[A_JUMP_LOG + 4 * j] = t;
         a[A_JUMP_LOG + 4 * j + 1] = jump;
@@ -167,7 +167,7 @@ static void open_jump(double *a, double t, double jump) {
 }
 
 /* A jump opens a window, closed by the next jump or after `window` seconds. */
-static void fold_jumps(const Instance *inst, double *a, long count, const Sample *x) {
+static void fold_jumps(const Instance *inst, double *a, int64_t count, const Sample *x) {
     if (count > 0 && fabs(x->q_d - a[A_QD_LAST]) > V(jump_threshold)) {
         if (a[A_WIN + W_J] != 0.0) close_jump(a);
         open_jump(a, x->t, x->q_d - a[A_QD_LAST]);
@@ -262,11 +262,11 @@ static int chatter_ready(const Acc *acc) { return acc->n >= 3 && acc->count >= a
 
 /* Ring slots of samples i - m, i - m - 1 and i - 2m - 1, i = count the current sample. */
 typedef struct {
-    long mid, before, far;
+    int64_t mid, before, far;
 } Slots;
 
 static Slots slots(const Acc *acc) {
-    const long i = acc->count, m = (acc->n - 1) / 2, len = acc->n + 1;
+    const int64_t i = acc->count, m = (acc->n - 1) / 2, len = acc->n + 1;
     Slots sl = {(i - m) % len, (i - m - 1) % len, (i - 2 * m - 1) % len};
     return sl;
 }
@@ -312,7 +312,7 @@ int model_validate(Instance *inst) {
 
 int model_initialize(Instance *inst) {
     double *a = inst->mem;
-    memset(inst->mem, 0, sizeof inst->mem);
+    memset(inst->mem, 0, MODEL_MEMORY * sizeof(double));
     a[A_T_REACH] = a[A_ST_REACH] = INFINITY;
     a[A_MAX_DFDX2] = -DBL_MAX;
     a[A_DIVERGED_AT] = a[A_F_START] = a[A_F_END] = -1.0;
@@ -410,7 +410,7 @@ static int set_window(Instance *inst, Acc *acc, double h) {
                  "or take a larger step).", odd, RING_MAX - 1);
         return 1;
     }
-    acc->n = (long)odd;
+    acc->n = (int64_t)odd;
     acc->a[A_N] = odd;
     acc->a[A_H] = h;
     return 0;
@@ -432,7 +432,7 @@ int model_do_step(Instance *inst, double h) {
     if (acc.n == 0 && set_window(inst, &acc, h)) return 1;
     if (acc.count == (acc.n - 1) / 2) acc.a[A_T_MID] = x.t;
     {
-        const long slot = acc.count % (acc.n + 1);
+        const int64_t slot = acc.count % (acc.n + 1);
         RING(SIG_T)[slot] = x.t;
         RING(SIG_U)[slot] = x.u;
         RING(SIG_Q)[slot] = x.q;

@@ -67,7 +67,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
      * (fmpy's container FMU does; a component logging later then called freed memory). */
     w = calloc(1, sizeof *w);
     inst = w ? &w->inst : NULL;
-    if (!inst || !(inst->name = malloc(strlen(instanceName) + 1))) {
+    if (!inst || !(inst->name = malloc(strlen(instanceName) + 1)) || inst_alloc(inst)) {
+        if (inst) free(inst->name);
         free(w);
         inst_log(&tmp, STATUS_ERROR, "fmi2Instantiate: out of memory.");
         return NULL;
@@ -83,6 +84,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 void fmi2FreeInstance(fmi2Component c) {
     if (!c) return;
+    inst_release(INST);
     free(INST->name);
     free(c);
 }

@@ -78,7 +78,8 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     }
     inst = calloc(1, sizeof *inst);
     host = malloc(sizeof *host);
-    if (!inst || !host || !(inst->name = malloc(strlen(instanceName) + 1))) {
+    if (!inst || !host || !(inst->name = malloc(strlen(instanceName) + 1)) || inst_alloc(inst)) {
+        if (inst) free(inst->name);
         free(inst);
         free(host);
         inst_log(&tmp, STATUS_ERROR, "fmi3InstantiateCoSimulation: out of memory.");
@@ -122,6 +123,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
 
 void fmi3FreeInstance(fmi3Instance instance) {
     if (!instance) return;
+    inst_release(INST);
     free(INST->name);
     free((void *)INST->host);
     free(instance);

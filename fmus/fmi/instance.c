@@ -40,12 +40,31 @@ void inst_log(Instance *inst, Status status, const char *fmt, ...) {
 void inst_init(Instance *inst) {
     for (size_t i = 0; i < N_VARIABLES; i++) inst->v[i] = VARIABLES[i].start;
 #if MODEL_MEMORY > 0
-    memset(inst->mem, 0, sizeof inst->mem);
+    memset(inst->mem, 0, MODEL_MEMORY * sizeof(double));
 #endif
     inst->time = 0.0;
     inst->state = ST_INSTANTIATED;
     inst->outputs_stale = 1;
     inst->initialized = 0;
+}
+
+int inst_alloc(Instance *inst) {
+#if MODEL_MEMORY > 0
+    inst->mem = calloc(MODEL_MEMORY, sizeof(double));
+    return inst->mem == NULL;
+#else
+    (void)inst;
+    return 0;
+#endif
+}
+
+void inst_release(Instance *inst) {
+#if MODEL_MEMORY > 0
+    free(inst->mem);
+    inst->mem = NULL;
+#else
+    (void)inst;
+#endif
 }
 
 Status inst_fail(Instance *inst, Status status) {
@@ -243,7 +262,9 @@ Status inst_no_such_type(Instance *inst, const char *function, const char *type,
 typedef struct {
     char token[sizeof INSTANTIATION_TOKEN];
     double v[N_VARIABLES];
-    INSTANCE_MEMORY
+#if MODEL_MEMORY > 0
+    double mem[MODEL_MEMORY];
+#endif
     double time;
     int outputs_stale, initialized;
 } Snapshot;
@@ -288,7 +309,7 @@ Status inst_set_fmu_state(Instance *inst, const char *function, const void *stat
     if (check_state_pointer(inst, function, state) != STATUS_OK) return STATUS_ERROR;
     memcpy(inst->v, snap->v, sizeof inst->v);
 #if MODEL_MEMORY > 0
-    memcpy(inst->mem, snap->mem, sizeof inst->mem);
+    memcpy(inst->mem, snap->mem, sizeof snap->mem);
 #endif
     inst->time = snap->time;
     inst->outputs_stale = snap->outputs_stale;
@@ -347,7 +368,7 @@ static Status check_snapshot(Instance *inst, const char *function, const Snapsho
 
 Status inst_deserialize_fmu_state(Instance *inst, const char *function, const unsigned char *bytes, size_t size,
                                   void **state) {
-    Snapshot copy, *snap;
+    Snapshot *copy;
     if (inst_check_state(inst, function, SNAPSHOT_STATES) != STATUS_OK) return STATUS_ERROR;
     if (check_state_pointer(inst, function, bytes) != STATUS_OK || check_state_pointer(inst, function, state) != STATUS_OK)
         return STATUS_ERROR;
@@ -355,14 +376,22 @@ Status inst_deserialize_fmu_state(Instance *inst, const char *function, const un
         inst_log(inst, STATUS_ERROR, "%s: these %zu bytes are not a serialized %s state.", function, size, MODEL_NAME);
         return inst_fail(inst, STATUS_ERROR);
     }
-    memcpy(&copy, bytes, sizeof copy);
-    if (check_snapshot(inst, function, &copy) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
-    snap = *state ? (Snapshot *)*state : malloc(sizeof *snap);
-    if (!snap) {
+    /* checked in a heap copy: with a model memory block a snapshot can be too large for the stack */
+    copy = malloc(sizeof *copy);
+    if (!copy) {
         inst_log(inst, STATUS_ERROR, "%s: out of memory.", function);
         return inst_fail(inst, STATUS_ERROR);
     }
-    *snap = copy;
-    *state = snap;
+    memcpy(copy, bytes, sizeof *copy);
+    if (check_snapshot(inst, function, copy) != STATUS_OK) {
+        free(copy);
+        return inst_fail(inst, STATUS_ERROR);
+    }
+    if (*state) {
+        memcpy(*state, copy, sizeof *copy);
+        free(copy);
+    } else {
+        *state = copy;
+    }
     return STATUS_OK;
 }

@@ -45,11 +45,12 @@ struct Instance;
 typedef void (*LogFunction)(struct Instance *inst, Status status, const char *category, const char *message);
 
 /* A model that keeps more state than its variables (e.g. the Monitor's sample window)
- * declares `memory = N` in component.toml: N doubles in `mem`, zeroed at instantiation and
- * saved with the FMU state. The model must check what it reads from there before using it
- * as a count or an index: a deserialized state may carry any bytes. */
+ * declares `memory = N` in component.toml: N doubles at `mem` (on the heap, so that an
+ * Instance stays small), zeroed at instantiation and saved with the FMU state. The model
+ * must check what it reads from there before using it as a count or an index: a
+ * deserialized state may carry any bytes. */
 #if MODEL_MEMORY > 0
-#define INSTANCE_MEMORY double mem[MODEL_MEMORY];
+#define INSTANCE_MEMORY double *mem;
 #else
 #define INSTANCE_MEMORY
 #endif
@@ -82,6 +83,8 @@ void inst_log(Instance *inst, Status status, const char *fmt, ...) PRINTF_FORMAT
 
 /* Lifecycle */
 void inst_init(Instance *inst);                      /* start values, state Instantiated */
+int inst_alloc(Instance *inst);                      /* the model memory block: 0 on success */
+void inst_release(Instance *inst);                   /* frees what inst_alloc allocated */
 Status inst_check_state(Instance *inst, const char *function, unsigned allowed);
 Status inst_fail(Instance *inst, Status status);     /* enter Error for status >= Error */
 

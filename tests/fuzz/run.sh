@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Coverage-guided fuzzing of the FMUs with libFuzzer (Debian's clang and libclang-rt-N-dev).
 #
-#   tests/fuzz/run.sh RUNS     build every target (5 FMUs x FMI 2 and 3), replay the inputs in
+#   tests/fuzz/run.sh RUNS     build every target (each FMU of COMPONENTS x FMI 2 and 3), replay the inputs in
 #                              regressions/<target>/, run each target for RUNS executions on its
 #                              corpus, end with "fuzz: T targets, E executions, C crashes";
 #                              exit 0 only when C is 0
