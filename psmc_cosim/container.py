@@ -28,7 +28,7 @@ from fmpy.container_fmu.cli import create_container_fmu
 from fmpy.container_fmu.config import Component, Configuration, Connection
 from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
 
-from .build import ensure_fmu
+from .build import DEFAULT_BUILD_DIR, ensure_fmu
 from .errors import ParameterError, check_number
 from .master import MASTERS, FMUError
 
@@ -96,6 +96,32 @@ def build_container(system, step, out, fmi_version=3, master="gauss-seidel", fmu
     with tempfile.TemporaryDirectory() as work:
         create_container_fmu(config, Path(work), out)
     return out
+
+
+def cached_container(system, step, fmi_version=3, master="gauss-seidel", fmu_dir=None):
+    """``build_container`` once per content: the container FMU in ``containers/`` beside the
+    FMUs, named by the SHA-256 of everything it is made of (the component FMUs' bytes, the
+    System, the step, the fmpy and psmc-cosim versions). Returns its path."""
+    import hashlib
+    import json
+    import os
+
+    import fmpy
+
+    from . import __version__
+
+    folder = Path(fmu_dir or DEFAULT_BUILD_DIR) / "containers"
+    h = hashlib.sha256(json.dumps([system.instances, system.connections, system.parameters, repr(float(step)),
+                                   fmi_version, master, fmpy.__version__, __version__], sort_keys=True).encode())
+    for name in sorted(set(system.instances.values())):
+        h.update(Path(ensure_fmu(name, COMPONENT_FMI_VERSION, fmu_dir)).read_bytes())
+    path = folder / f"{h.hexdigest()[:32]}.fmu"
+    if not path.exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(f"{path.name}.{os.getpid()}.partial")
+        build_container(system, step, partial, fmi_version, master, fmu_dir)
+        os.replace(partial, path)  # whole, or not there
+    return path
 
 
 def simulate_container(system, stop, step, output_interval=None, fmi_version=3, master="gauss-seidel",

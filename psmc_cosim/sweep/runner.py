@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 from fmpy import read_model_description
 
-from ..container import build_container
+from ..container import cached_container
 from ..master import FMUError, Slave
 from ..system import TIED
 from .spec import METRICS, STEP, step_of, steps
@@ -47,9 +47,7 @@ def make_loop(system, stop, step, keys, metrics=METRICS, fmu_dir=None) -> Loop:
     system = copy.deepcopy(system)
     for key in keys:
         system.set(key, system.get(key))
-    with tempfile.TemporaryDirectory(prefix="psmc-sweep-") as work:
-        path = build_container(system, step, Path(work) / "loop.fmu", fmi_version=2, fmu_dir=fmu_dir)
-        data = path.read_bytes()
+    data = cached_container(system, step, fmi_version=2, fmu_dir=fmu_dir).read_bytes()
     return Loop(data, hashlib.sha256(data).hexdigest(), step, steps(stop, step), tuple(keys), tuple(metrics),
                 float(system.get("monitor.q_limit")))
 
