@@ -25,7 +25,7 @@ measured side by side in one run:
 * ``report_s``: wall time of ``psmc report`` (``psmc report --quick`` with --quick), one run.
 * ``sweep_runs_per_s_1`` / ``_2``: runs per second of a sweep of SWEEP_RUNS runs of the sine
   (SWEEP_STOP s each) on a local Dask cluster of 1 and of 2 worker processes, started before
-  the clock starts; ``sweep_speedup`` is their ratio. --no-sweep skips them.
+  the clock starts (median of R); ``sweep_speedup`` is their ratio. --no-sweep skips them.
 
 Every number is in µs per communication step, the median of R runs; the ratio column is
 relative to the FMI 3 C floor. The floor's final plant q (t = N h) must equal the Python
@@ -137,7 +137,7 @@ def sweep_run(system, fmu_dir):
     return run
 
 
-SWEEP_RUNS, SWEEP_STOP = 32, 2.0
+SWEEP_RUNS, SWEEP_STOP = 32, 5.0  # runs of 5 s: the paper's scenarios run 4 to 10 s
 
 
 def sweep_throughput(workers, fmu_dir):
@@ -193,7 +193,8 @@ def measure(steps, repeat, sweep=True):
         medians = {key: statistics.median(v) for key, v in times.items()}
         if sweep:
             for workers in (1, 2):
-                medians[f"sweep_runs_per_s_{workers}"] = sweep_throughput(workers, fmu_dir)
+                medians[f"sweep_runs_per_s_{workers}"] = statistics.median(
+                    sweep_throughput(workers, fmu_dir) for _ in range(repeat))
             medians["sweep_speedup"] = medians["sweep_runs_per_s_2"] / medians["sweep_runs_per_s_1"]
     return medians, q
 
