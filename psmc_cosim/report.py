@@ -1,8 +1,9 @@
 """The validation report: every claim of the paper checked against the co-simulation.
 
-``write_report`` runs every ``scenarios.REPORT_RUNS`` entry and the bound sweep through
-the fmpy master (the FMUs, never a Python model), measures each claim with
-``metrics`` / ``bounds`` / ``stability``, and renders one self-contained HTML file.
+``write_report`` runs every ``scenarios.REPORT_RUNS`` entry, the bound grid and the
+robustness sweeps on the sweep's path (the FMUs in one fmpy container FMU per run, with the
+Monitor FMU measuring every step; never a Python model), measures each claim from the
+Monitor's numbers with ``bounds`` / ``stability``, and renders one self-contained HTML file.
 """
 from __future__ import annotations
 
@@ -835,7 +836,7 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
         claims=claims, sections=sections, s_rows=s_rows, e_rows=e_rows, quick=quick, versions=_versions(),
         fmus=fmus, params=params, runs=_run_rows(runs, quick), command=command, formulas=FORMULAS_TEX,
         derivation=bounds.DERIVATION, date=datetime.datetime.now().isoformat(timespec="seconds"),
-        verdicts=(HOLDS, CHANGED, FAILS), spec=spec, components=names)
+        verdicts=(HOLDS, CHANGED, FAILS), spec=spec, components=names, record_every=RECORD_EVERY)
 
 
 def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, plant=None):

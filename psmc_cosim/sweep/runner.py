@@ -1,6 +1,6 @@
 """One sweep run at C speed: the closed loop and its Monitor inside one fmpy container FMU
-(FMI 2: fmpy's FMI 3 container is far slower, see benchmarks/container_fmi3/), stepped in
-chunks of CHUNK_STEPS communication steps; Python only sets the run's parameters, checks
+(FMI 2, of the components' FMI 2 builds: psmc_cosim.container), stepped in chunks of
+CHUNK_STEPS communication steps; Python only sets the run's parameters, checks
 the Monitor's divergence flag between chunks and reads the metrics at the end.
 
 A `Loop` is what a worker needs: the container FMU's bytes and how to run it. Each worker
@@ -36,8 +36,7 @@ class Loop:
     digest: str             # sha256 of ``fmu``: the workers' cache key
     step: float
     n_steps: int
-    keys: tuple             # the varied parameters, container variables "instance.name"
-    metrics: tuple
+    metrics: tuple          # the Monitor outputs a row keeps
     q_limit: float
 
 
@@ -48,7 +47,7 @@ def make_loop(system, stop, step, keys, metrics=METRICS, fmu_dir=None) -> Loop:
     for key in keys:
         system.set(key, system.get(key))
     data = cached_container(system, step, fmi_version=2, fmu_dir=fmu_dir).read_bytes()
-    return Loop(data, hashlib.sha256(data).hexdigest(), step, steps(stop, step), tuple(keys), tuple(metrics),
+    return Loop(data, hashlib.sha256(data).hexdigest(), step, steps(stop, step), tuple(metrics),
                 float(system.get("monitor.q_limit")))
 
 
@@ -193,8 +192,9 @@ def run(loop, index, params):
 
 def trace(loop, params, columns, record_every):
     """Run ``params`` and record the container outputs ``columns`` every ``record_every``
-    steps (every CHUNK_STEPS without columns) and at the stop time: (DataFrame indexed by time, Monitor outputs, divergence
-    reason or ""). The report's runs: numbers from the Monitor, plots from the trace."""
+    steps (every CHUNK_STEPS without columns) and at the stop time: (DataFrame indexed by
+    time, Monitor outputs, divergence reason or ""). The report's runs: numbers from the
+    Monitor, plots from the trace."""
     inst = _instance(loop)
     times, rows, monitor, reason = [], [], {}, ""
     record_every = record_every if columns else CHUNK_STEPS
