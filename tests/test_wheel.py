@@ -110,6 +110,20 @@ def test_export_from_an_empty_folder(venv, tmp_path):
     assert zipfile.is_zipfile(tmp_path / "exp" / "sine_container.fmu")
 
 
+def test_sweep_of_a_shipped_spec_from_an_empty_folder(venv, tmp_path):
+    """The robustness specs travel in the wheel, and psmc sweep runs one on a local Dask cluster."""
+    python, env = venv
+    where = _run([python, "-c", "from psmc_cosim import robustness as r; print(r.spec_path('gains_tracking'))"],
+                 cwd=tmp_path, env=env).stdout.strip()
+    assert not Path(where).is_relative_to(ROOT) and Path(where).is_file()
+    text = Path(where).read_text().replace("stop = 1.2", "stop = 0.05")
+    (tmp_path / "small.toml").write_text(text)
+    proc = _run(["psmc", "sweep", "small.toml", "--out", "rows.parquet", "--workers", "1", "--no-progress"],
+                cwd=tmp_path, env=env)
+    assert "sweep: 9 runs (0 diverged or failed)" in proc.stdout
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rows.parquet", "small.toml"]
+
+
 def test_sdist_carries_the_sources_and_builds_the_same_wheel(tmp_path, wheel):
     _run([sys.executable, "-m", "hatchling", "build", "-t", "sdist", "-d", tmp_path], cwd=ROOT)
     (sdist,) = tmp_path.glob("psmc_cosim-*.tar.gz")
