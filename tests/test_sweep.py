@@ -284,3 +284,25 @@ def test_sweep_of_a_plant_spec(tmp_path, fmu_dir):
     rows = execute.run(sweep, inline=True, fmu_dir=fmu_dir)
     assert list(rows["run"]) == [0, 1] and not rows["diverged"].any()
     assert rows["sup_s"][1] > 100 * rows["sup_s"][0]  # the switching gain shows in sup |s|
+
+
+def test_sweep_killed_outright_resumes_from_its_journal(tmp_path, fmu_dir):
+    """SIGKILL leaves no Parquet footer: the rows written so far are in RESULTS.parquet.journal,
+    and --resume takes them and runs only the rest."""
+    path, out = write_spec(tmp_path, stop=2.0, draws=2), tmp_path / "rows.parquet"
+    journal = out.with_name(out.name + ".journal")
+    env = {**os.environ, "PSMC_BUILD_DIR": str(fmu_dir)}
+    proc = subprocess.Popen([sys.executable, "-m", "psmc_cosim.cli", "sweep", str(path), "--out", str(out),
+                             "--workers", "1", "--no-progress"], env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and (not journal.exists() or journal.read_text().count("\n") < 3):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    kept = journal.read_text().count("\n") - 1
+    assert 2 <= kept < 8 and not out.exists()
+    ran = []
+    rows = execute.run(path, out=out, resume=True, inline=True, fmu_dir=fmu_dir, on_row=lambda r: ran.append(r["run"]))
+    assert len(ran) == 8 - kept and sorted(rows["run"]) == list(range(8)) and not journal.exists()
+    pd.testing.assert_frame_equal(values(execute.read(out)), values(execute.run(path, inline=True, fmu_dir=fmu_dir)))

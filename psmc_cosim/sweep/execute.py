@@ -81,7 +81,7 @@ def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=Fa
     sweep = sweep if isinstance(sweep, spec.Sweep) else spec.load(sweep)
     check_workers(workers)
     out = None if out is None else check_output_file(out)
-    previous = store.read_done(out, sweep.digest) if (out is not None and resume) else None
+    previous = store.read_done(out, sweep) if (out is not None and resume) else None
     done = set() if previous is None else set(previous.column("run").to_pylist())
     todo = [(i, p) for i, p in enumerate(sweep.runs) if i not in done]
     client = None if inline else connect(scheduler, workers)

@@ -4,9 +4,14 @@ Rows go to ``FILE.partial`` (the rows of an earlier session first, with --resume
 groups of at most FLUSH_ROWS rows or FLUSH_SECONDS; closing the store (normal end, an error,
 Ctrl-C or SIGTERM) writes the Parquet footer and renames it to FILE. The file's metadata
 holds the sweep's digest, so that --resume refuses the rows of another sweep.
+
+Each row is also written at once to ``FILE.journal`` (JSON lines after a header with the
+digest), removed when the store closes: a process killed outright (SIGKILL, a lost machine)
+leaves its rows there, and --resume takes them.
 """
 from __future__ import annotations
 
+import json
 import os
 import time
 from pathlib import Path
@@ -28,12 +33,43 @@ def schema(varied, metrics):
     return pa.schema(fields)
 
 
-def read_done(path, digest):
-    """The table of a finished or interrupted sweep at ``path`` for --resume (None if none);
-    ParameterError when the file is not this sweep's."""
+def journal_of(path):
     path = Path(path)
-    if not path.exists():
-        return None
+    return path.with_name(path.name + ".journal")
+
+
+def _journal_rows(path, digest):
+    """The rows of a killed session's journal (none without one); ParameterError for another sweep's."""
+    journal = journal_of(path)
+    if not journal.exists():
+        return []
+    records = []
+    for line in journal.read_text(encoding="utf-8").splitlines():
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:  # the last line of a killed writer may be cut short
+            break
+    header, rows = (records[0], records[1:]) if records else ({}, [])
+    if header.get("digest") != digest:
+        raise ParameterError(f"--resume: {journal} holds the rows of another sweep; give a new --out or drop --resume")
+    return rows
+
+
+def read_done(path, sweep):
+    """The rows of a finished, interrupted or killed sweep at ``path`` for --resume: the
+    Parquet file's and its journal's (None if neither exists); ParameterError when they are
+    not this sweep's."""
+    path = Path(path)
+    table = _parquet(path, sweep.digest) if path.exists() else None
+    extra = _journal_rows(path, sweep.digest)
+    if not extra:
+        return table
+    rows = {} if table is None else {r["run"]: r for r in table.to_pylist()}
+    rows |= {r["run"]: r for r in extra}
+    return pa.Table.from_pylist(list(rows.values()), schema=schema(sweep.varied, sweep.metrics))
+
+
+def _parquet(path, digest):
     try:
         table = pq.read_table(path)
     except (OSError, pa.ArrowInvalid) as exc:
@@ -51,12 +87,21 @@ class RowStore:
         self.partial = self.path.with_name(self.path.name + ".partial")
         self.schema = schema(sweep.varied, sweep.metrics).with_metadata({_DIGEST_KEY: sweep.digest.encode()})
         self.writer = pq.ParquetWriter(self.partial, self.schema)
+        self.journal = open(journal_of(path), "w", encoding="utf-8")  # closed in close()
+        self._journal({"digest": sweep.digest})
         self.rows, self.written, self.last = [], 0, time.monotonic()
         if previous is not None and previous.num_rows:
             self.writer.write_table(previous.cast(self.schema))
             self.written = previous.num_rows
+            for row in previous.to_pylist():
+                self._journal(row)
+
+    def _journal(self, record):
+        self.journal.write(json.dumps(record) + "\n")
+        self.journal.flush()
 
     def append(self, row):
+        self._journal(row)
         self.rows.append(row)
         if len(self.rows) >= FLUSH_ROWS or time.monotonic() - self.last >= FLUSH_SECONDS:
             self.flush()
@@ -74,4 +119,6 @@ class RowStore:
         self.flush()
         self.writer.close()
         os.replace(self.partial, self.path)
+        self.journal.close()
+        os.remove(self.journal.name)
         return self.written
