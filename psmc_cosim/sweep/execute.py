@@ -82,23 +82,17 @@ def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=Fa
     check_workers(workers)
     out = None if out is None else check_output_file(out)
     previous = store.read_done(out, sweep) if (out is not None and resume) else None
-    done = set() if previous is None else set(previous.column("run").to_pylist())
-    todo = [(i, p) for i, p in enumerate(sweep.runs) if i not in done]
-    client = None if inline else connect(scheduler, workers)
     rows = [] if previous is None else previous.to_pylist()
+    done = {r["run"] for r in rows}
+    todo = [(i, p) for i, p in enumerate(sweep.runs) if i not in done]
+    client = None if inline else connect(scheduler, workers)  # before any file is made
     sink = None if out is None else store.RowStore(out, sweep, previous)
     bar = tqdm(total=len(sweep.runs), initial=len(done), desc="psmc sweep", unit="run", disable=not progress,
                file=sys.stderr)
     try:
         loops = runner.build_loops(sweep, fmu_dir)
-        for row in (_inline(sweep, loops, todo) if client is None else _on_cluster(client, sweep, loops, todo)):
-            row = _complete(row, sweep)
-            rows.append(row)
-            if sink is not None:
-                sink.append(row)
-            if on_row is not None:
-                on_row(row)
-            bar.update()
+        finished = _inline(sweep, loops, todo) if client is None else _on_cluster(client, sweep, loops, todo)
+        _collect(finished, sweep, rows, sink, on_row, bar)
     except KeyboardInterrupt:
         kept = f"; they are in {out}, and --resume runs the rest" if out is not None else ""
         raise RunInterrupted(f"{len(rows)} of {len(sweep.runs)} runs finished{kept}", time=math.nan,
@@ -110,6 +104,18 @@ def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=Fa
         if client is not None:
             _close(client, scheduler)
     return frame(rows, sweep)
+
+
+def _collect(finished, sweep, rows, sink, on_row, bar):
+    """Each finished run's row, completed, into ``rows``, the store and ``on_row``."""
+    for row in finished:
+        row = _complete(row, sweep)
+        rows.append(row)
+        if sink is not None:
+            sink.append(row)
+        if on_row is not None:
+            on_row(row)
+        bar.update()
 
 
 def _close(client, scheduler):
