@@ -44,7 +44,7 @@ def test_report_contains_the_claims_table_and_every_figure(quick_report):
 
 def test_report_has_the_robustness_section_from_the_sweep_specs(quick_report):
     """--quick: the first runs of each spec in psmc_cosim/sweeps/, two gain heatmaps, (k, h), the Monte Carlo."""
-    from psmc_cosim import robustness
+    from psmc_cosim.report import robustness
 
     html = quick_report.read_text()
     section = html[html.index('id="robustness"'):html.index('id="faults"')]

@@ -113,7 +113,7 @@ def test_export_from_an_empty_folder(venv, tmp_path):
 def test_sweep_of_a_shipped_spec_from_an_empty_folder(venv, tmp_path):
     """The robustness specs travel in the wheel, and psmc sweep runs one on a local Dask cluster."""
     python, env = venv
-    where = _run([python, "-c", "from psmc_cosim import robustness as r; print(r.spec_path('gains_tracking'))"],
+    where = _run([python, "-c", "from psmc_cosim.report import robustness as r; print(r.spec_path('gains_tracking'))"],
                  cwd=tmp_path, env=env).stdout.strip()
     assert not Path(where).is_relative_to(ROOT) and Path(where).is_file()
     text = Path(where).read_text().replace("stop = 1.2", "stop = 0.05")

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import figures, scenarios
-from .sweep import html as plots
-from .sweep import spec
+from .. import figures, scenarios
+from ..sweep import html as plots
+from ..sweep import spec
 
 SPECS = ("gains_tracking", "gains_gap", "uncertainty")
 QUICK_RUNS = 4          # of each spec, in --quick
@@ -26,7 +26,7 @@ PREFIX = "robust_"
 
 
 def spec_path(name):
-    return Path(__file__).resolve().parent / "sweeps" / f"{name}.toml"
+    return Path(__file__).resolve().parents[1] / "sweeps" / f"{name}.toml"
 
 
 def runs(quick=False):

@@ -1,0 +1,412 @@
+"""The report's claims: each check(ctx) is a small function returning (Claim, Section)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import bounds, metrics, scenarios
+from ..components import load
+from . import robustness
+from .common import (CHANGED, FAILS, FORMULAS_TEX, HOLDS, Claim, Section, _e_max, _fmt, _fmt_complex, _is_psmc,
+                     _param, _settling, _svg)
+from .faults import faults
+from .measure import JUMP_WINDOW, settle_time
+
+def _jumps(o, quick):
+    """(time, size) of the reference's jumps the Monitor saw (its first four)."""
+    m = o.monitor
+    return [(m[f"jump{j}_time"], m[f"jump{j}_size"]) for j in range(1, min(int(m.get("jumps", 0)), 4) + 1)]
+
+
+def s_bound_rows(o, quick, b_hat=None):
+    """Bound check on s for one PSMC run: literal (16), continuous, sampled, measured; ``b_hat``
+    is sup |b̂| over the run (default 1/m_hat, the built-in plant's). The sups are the Monitor's,
+    over every step after each stretch's reaching time."""
+    run, m = o.run, o.monitor
+    if o.diverged_at is not None or m["reaching_time"] < 0:
+        return None
+    k, lam = _param(run, quick, "controller.k"), _param(run, quick, "controller.lambda")
+    P, D = _param(run, quick, "controller.P"), _param(run, quick, "controller.D")
+    c1 = _param(run, quick, "controller.c1")
+    b_hat = 1.0 / _param(run, quick, "controller.m_hat") if b_hat is None else b_hat
+    h = run.step
+    W = bounds.step_perturbation(h, m["sup_gd"], m["sup_g"], P, D, c1, b_hat, m["sup_acc"], m["sup_slip"], m["sup_qdd"])
+    B = bounds.sampled_bound(h, k, lam, W)
+    sup_s, sup_w = m["sup_s"], m["sup_w"]
+    return dict(key=run.key, h=h, k=k, reach=m["reaching_time"], sup_s=sup_s, sup_d=m["sup_d"], g_max=m["sup_g"],
+                literal=bounds.literal_bound_16(m["max_dfhat1_dx2"], m["sup_d"], k),
+                continuous=bounds.continuous_bound(m["sup_g"], m["sup_d"], k, lam), W=W, sup_w=sup_w,
+                sampled=B, holds=sup_s <= B, lemma=(sup_s <= k * h + sup_w) if sup_w <= k * h else None)
+
+
+def e_bound_row(o, quick):
+    """Error-dynamics bound |e1| <= kappa ||g||_1 with kappa = sup |s + d| after reaching,
+    compared with sup |e1| once the initial error has decayed: 5 time constants of the
+    slowest pole, 5 / (zeta wn) = 10 / c2 for an underdamped surface (the Monitor's settle)."""
+    run, m = o.run, o.monitor
+    if not _is_psmc(run) or o.diverged_at is not None:
+        return None
+    c1, c2 = _param(run, quick, "controller.c1"), _param(run, quick, "controller.c2")
+    tr = m["reaching_time"]
+    if m["jumps"] or tr < 0 or not tr < o.t[-1] - settle_time(run.system(quick)):
+        return None
+    kappa = m["kappa"]
+    from .. import stability
+
+    bound_e1, _ = stability.ultimate_bounds(c1, c2, kappa)
+    return dict(key=run.key, kappa=kappa, l1=stability.impulse_l1_norm(c1, c2), bound=bound_e1,
+                sup_e1=m["sup_e1_settled"], holds=m["sup_e1_settled"] <= bound_e1)
+
+
+@dataclass
+class Context:
+    """What a check reads: the outcomes ``res`` ({key: Outcome}), quick mode, and the plant spec
+    with its component names (``spec`` None: the built-in underwater vehicle)."""
+    res: dict
+    quick: bool
+    spec: object = None
+    names: dict = field(default_factory=lambda: {"Plant": "Plant", "PSMC": "PSMC", "SMC": "SMC"})
+    cache: dict = field(default_factory=dict)
+
+    def memo(self, fn):
+        """fn(self), computed once per report (checks share e.g. the bound rows)."""
+        if fn not in self.cache:
+            self.cache[fn] = fn(self)
+        return self.cache[fn]
+
+    def default(self, name):
+        """The PSMC's default value of parameter ``name`` (the spec's [controller] table first)."""
+        value = load(self.names["PSMC"]).variable(name).start
+        return self.spec.controller.get(name, value) if self.spec is not None else value
+
+    def b_hat(self, o):
+        """sup |b̂| over the run's states: 1/m_hat for the built-in plant, else the spec's b̂(q, qd)."""
+        if self.spec is None:
+            return 1.0 / _param(o.run, self.quick, "controller.m_hat")
+        from ..plants import spec as plant_spec
+
+        values = {sym: _param(o.run, self.quick, f"controller.{sym.name}") for sym in self.spec.values("model")}
+        b = plant_spec.evaluate(self.spec.b_hat, values, o.col("plant.q"), o.col("plant.qd"))
+        return float(np.max(np.abs(b)))
+
+
+def _tex_g(x):
+    """A number as LaTeX: 1e+05 -> 10^{5}, 2e-05 -> 2 \\cdot 10^{-5}, 200 -> 200."""
+    text = f"{x:g}"
+    if "e" not in text:
+        return text
+    mantissa, exp = text.split("e")
+    power = f"10^{{{int(exp)}}}"
+    return power if mantissa == "1" else f"{mantissa} \\cdot {power}"
+
+
+def hurwitz_m(ctx):
+    c1, c2 = ctx.default("c1"), ctx.default("c2")
+    from .. import stability
+
+    stab = stability.analyze(c1, c2)
+    return Claim("M of (11) is Hurwitz for c1, c2 > 0", "eq. (11)",
+                 "python-control poles and damping of M for the paper's c1, c2",
+                 f"poles {', '.join(_fmt_complex(p) for p in stab.eigenvalues)}; zeta = {stab.zeta:.3g}",
+                 HOLDS if stab.hurwitz else FAILS,
+                 rf"python-control poles and damping $\zeta$ of $M$ for the {'paper' if ctx.spec is None else 'PSMC'}'s "
+                 r"$c_1, c_2$"), None
+
+
+def fig_2_3_tracking(ctx):
+    sine, k1, t0 = ctx.res["sine"], ctx.res["sine_k1"], 1.0
+    e_max, e_k1 = _e_max(sine), _e_max(k1)
+    claim = Claim("PSMC tracks the sine closely (error too small to see)", "Figs. 2-3",
+                  f"{metrics.FORMULAS['max_tracking_error']}, t0 = {t0} s",
+                  f"{_fmt(e_max, 'm')} ({100 * e_max / 0.015:.2g} % of the amplitude); with k = 1: {_fmt(e_k1, 'm')}",
+                  HOLDS if e_max < 0.01 * 0.015 else FAILS, FORMULAS_TEX["max_tracking_error"] + f", $t_0 = {t0}$ s")
+    return claim, _tracking_section("Figs. 2-3: sinusoidal tracking", sine, k1, e_max, e_k1, ("Fig. 2: ", "Fig. 3: "))
+
+
+def _tracking_section(title, sine, k1, e_max, e_k1, prefixes=("", "")):
+    return Section(
+        title, "the PSMC tracking error is small",
+        _svg([("q_d", sine.t, sine.col("reference.q_d")), ("q (PSMC)", sine.t, sine.col("plant.q"))], "m",
+             f"{prefixes[0]}position") +
+        _svg([("q - q_d, k = 1e5", sine.t, sine.col("plant.q") - sine.col("reference.q_d")),
+              ("q - q_d, k = 1", k1.t, k1.col("plant.q") - k1.col("reference.q_d"))], "m", f"{prefixes[1]}tracking error"),
+        [("max |e1| after 1 s, k = 1e5", _fmt(e_max, "m")), ("max |e1| after 1 s, k = 1", _fmt(e_k1, "m")),
+         ("ratio k = 1e5 / k = 1", _fmt(e_max / e_k1))])
+
+
+def tracking(ctx):
+    """Generic: max |e1| after 1 s on the sine below 1 % of the reference's amplitude."""
+    sine, k1, t0 = ctx.res["sine"], ctx.res["sine_k1"], 1.0
+    e_max, e_k1 = _e_max(sine), _e_max(k1)
+    amp = abs(_param(sine.run, ctx.quick, "reference.amplitude"))
+    claim = Claim("PSMC tracks the sine: max |e1| below 1 % of the amplitude", "eqs. (11)-(12)",
+                  f"{metrics.FORMULAS['max_tracking_error']}, t0 = {t0} s",
+                  f"{_fmt(e_max, 'm')} ({100 * e_max / amp:.2g} % of the amplitude {amp:g}); with k = 1: {_fmt(e_k1, 'm')}",
+                  HOLDS if e_max < 0.01 * amp else FAILS, FORMULAS_TEX["max_tracking_error"] + f", $t_0 = {t0}$ s")
+    return claim, _tracking_section("Sinusoidal tracking", sine, k1, e_max, e_k1)
+
+
+def _proxy_vs_plant(o):
+    """(verdict, number, C(p), C(q)) on run ``o``: holds when the proxy chatters more than ten times the plant."""
+    if o.diverged_at is not None:
+        return FAILS, f"diverged at t = {o.diverged_at:.3g} s", math.nan, math.nan
+    ci_p, ci_q, e = o.monitor["chattering_p"], o.monitor["chattering_q"], _e_max(o)
+    number = f"C(p) = {_fmt(ci_p, 'm/s')}, C(q) = {_fmt(ci_q, 'm/s')}, max |e1| = {_fmt(e, 'm')}"
+    return HOLDS if ci_p > 10 * ci_q else FAILS, number, ci_p, ci_q
+
+
+def _proxy_section(title, claim, o, k):
+    verdict, number, ci_p, ci_q = _proxy_vs_plant(o)
+    return Section(title, claim, _svg([("p (proxy)", o.t, o.col("controller.p")), ("q (plant)", o.t, o.col("plant.q"))],
+                                      "m", f"k = {k:g}"),
+                   [("chattering index of p", _fmt(ci_p, "m/s")), ("chattering index of q", _fmt(ci_q, "m/s"))])
+
+
+def _chattering_check(ctx, key, claim, where, title):
+    """Proxy vs plant chattering on run ``key``: the claim and its section."""
+    o = ctx.res[key]
+    verdict, number, _, _ = _proxy_vs_plant(o)
+    k = _param(o.run, ctx.quick, "controller.k")
+    return (Claim(claim, where, metrics.FORMULAS["chattering_index"] + f"; k = {k:g}", number, verdict,
+                  FORMULAS_TEX["chattering_index"] + f"; $k = {_tex_g(k)}$"),
+            _proxy_section(title, "p chatters, q does not", o, k))
+
+
+def fig_4_chattering(ctx):
+    return _chattering_check(ctx, "sine_large_k", "With an excessive k the proxy p chatters while q is almost unaffected",
+                             "Fig. 4", "Fig. 4: proxy vs plant at large k")
+
+
+def proxy_vs_plant_chattering(ctx):
+    """Generic: on the sine with the paper's k, the proxy takes the switching, the plant does not."""
+    return _chattering_check(ctx, "sine", "The proxy p chatters while q does not (C(p) > 10 C(q))", "Section III",
+                             "Proxy vs plant")
+
+
+def _after_jump(o, quick, jump):
+    """(t_j, overshoot, settling time, width) after ``jump`` (t_j, dq_d) of run ``o``: the
+    Monitor's, on every step of [t_j, t_j + 2 s) up to the next jump or the end of the run."""
+    tj, _ = jump
+    j = next(i for i, (t, _) in enumerate(_jumps(o, quick), start=1) if t == tj)
+    ts = o.monitor[f"jump{j}_settling"]
+    return tj, o.monitor[f"jump{j}_overshoot"], (math.inf if ts < 0 else ts), min(JUMP_WINDOW, o.t[-1] - tj)
+
+
+GAP_RUNS = (("gap_psmc", "PSMC"), ("gap_pid", "PID (P=5e4, I=50, D=100)"), ("gap_psmc_c2_200", "PSMC, c2 = 200"))
+
+
+def fig_5_gap(ctx):
+    rows, series, os_values = [], [], {}
+    for key, label in GAP_RUNS:
+        o = ctx.res[key]
+        up = [j for j in _jumps(o, ctx.quick) if j[1] > 0]
+        if not up:
+            continue
+        tj, ov, ts, width = _after_jump(o, ctx.quick, up[-1])
+        os_values[key] = ov
+        rows += [(f"{label}: overshoot after the jump at t = {tj:g} s", f"{ov:.3g} %"),
+                 (f"{label}: 2 % settling time", _settling(ts, width))]
+        series.append((label, o.t, o.col("plant.q")))
+    if "gap_psmc" not in os_values:
+        return None, None
+    g = ctx.res["gap_psmc"]
+    series.insert(0, ("q_d (eq. 18)", g.t, g.col("reference.q_d")))
+    os_p, os_c2 = os_values["gap_psmc"], os_values.get("gap_psmc_c2_200", 99)
+    claim = Claim("PSMC recovers from the jump of eq. (18) overdamped (no overshoot), PID overshoots",
+                  "Fig. 5", metrics.FORMULAS["overshoot"],
+                  f"PSMC {os_p:.3g} %, PID {os_values.get('gap_pid', math.nan):.3g} %, "
+                  f"PSMC with c2 = 200: {os_values.get('gap_psmc_c2_200', math.nan):.3g} %",
+                  HOLDS if os_p < 5 else (CHANGED if os_c2 < 5 else FAILS), FORMULAS_TEX["overshoot"])
+    return claim, Section("Fig. 5: discontinuous reference, eq. (18)", "PSMC overdamped, PID overshoots",
+                          _svg(series, "m", "eq. (18): q_d = 0 on the gap"), rows,
+                          "The paper's c2 = 10 gives the surface a damping ratio of 0.05 (see the claims "
+                          "table), so the recovery oscillates; c2 = 200 (zeta = 1, critically damped) "
+                          "removes the overshoot.")
+
+
+SQUARE_RUNS = (("square_psmc", "PSMC"), ("square_pid_large", "PID large gain"),
+               ("square_pid_small", "PID small gain (P=500, I=0, D=100)"))
+
+
+def _square(ctx):
+    """{key: (overshoot, settling time, C(q))}, rows and series of the square-wave runs."""
+    rows, series, sq = [], [], {}
+    for key, label in SQUARE_RUNS:
+        o = ctx.res[key]
+        up = [j for j in _jumps(o, ctx.quick) if j[1] > 0]
+        if not up:
+            continue
+        _, ov, ts, width = _after_jump(o, ctx.quick, up[0])
+        ci = o.monitor["chattering_q"]
+        sq[key] = (ov, ts, ci)
+        rows += [(f"{label}: overshoot", f"{ov:.3g} %"), (f"{label}: 2 % settling time", _settling(ts, width)),
+                 (f"{label}: chattering index of q", _fmt(ci, "m/s"))]
+        series.append((label, o.t, o.col("plant.q")))
+    return sq, rows, series
+
+
+def fig_6_square_overshoot(ctx):
+    sq, rows, series = ctx.memo(_square)
+    if len(sq) != 3:
+        return None, None
+    o = ctx.res["square_psmc"]
+    (ov_p, _, _), (ov_l, _, _) = sq["square_psmc"], sq["square_pid_large"]
+    claim = Claim("On the 4 m square wave PSMC shows no chattering and less overshoot than PID (large gain)",
+                  "Fig. 6", metrics.FORMULAS["overshoot"],
+                  f"overshoot PSMC {ov_p:.3g} %, PID large {ov_l:.3g} %", HOLDS if ov_p < ov_l else FAILS,
+                  FORMULAS_TEX["overshoot"])
+    return claim, Section("Figs. 6-7: square wave, 4 m / 4 s", "PSMC vs PID, large and small gains",
+                          _svg([("q_d", o.t, o.col("reference.q_d"))] + series, "m", "square wave tracking"), rows,
+                          "The paper gives no small-gain PID; this one (P = 500, I = 0, D = 100) is "
+                          "overdamped for the vehicle's mass range. 'Much longer' is taken as more than "
+                          "twice the PSMC's settling time: how much longer depends on that choice of gains.")
+
+
+def fig_7_square_settling(ctx):
+    sq, _, _ = ctx.memo(_square)
+    if len(sq) != 3:
+        return None, None
+    (_, ts_p, _), (ov_s, ts_s, _) = sq["square_psmc"], sq["square_pid_small"]
+    return Claim("An overdamped (small gain) PID settles much later than PSMC", "Fig. 7",
+                 metrics.FORMULAS["settling_time"],
+                 f"settling PSMC {_fmt(ts_p, 's')}, PID small {_fmt(ts_s, 's')} (overshoot {ov_s:.3g} %)",
+                 HOLDS if ts_s > 2 * ts_p else FAILS, FORMULAS_TEX["settling_time"]), None
+
+
+def fig_8_9_control_chattering(ctx):
+    smc, sine, k1 = ctx.res["sine_smc"], ctx.res["sine"], ctx.res["sine_k1"]
+    ci_smc, ci_psmc, ci_k1 = (o.monitor["chattering_u"] for o in (smc, sine, k1))
+    m_hat = load("PSMC").variable("m_hat").start
+    claim = Claim("SMC's control signal chatters, PSMC's is chattering-free", "Figs. 8-9",
+                  metrics.FORMULAS["chattering_index"] + " of u",
+                  f"C(u): SMC {_fmt(ci_smc, 'N/s')}, PSMC k = 1e5 {_fmt(ci_psmc, 'N/s')}, PSMC k = 1 {_fmt(ci_k1, 'N/s')}"
+                  f" (m_hat k h = {m_hat * 1e5 * 1e-5:.3g} N)",
+                  HOLDS if ci_psmc < 0.01 * ci_smc else (CHANGED if ci_k1 < 0.01 * ci_smc else FAILS),
+                  FORMULAS_TEX["chattering_index"] + " of $u$")
+    early = sine.t <= smc.t[-1]
+    return claim, Section("Figs. 8-9: control signals", "SMC chatters, PSMC does not",
+                          _svg([("u, SMC (c = 100, k = 1)", smc.t, smc.col("controller.u")),
+                                ("u, PSMC k = 1e5", sine.t[early], sine.col("controller.u")[early]),
+                                ("u, PSMC k = 1", k1.t, k1.col("controller.u"))], "N", "control force u"),
+                          [("chattering index of u, SMC", _fmt(ci_smc, "N/s")),
+                           ("chattering index of u, PSMC k = 1e5", _fmt(ci_psmc, "N/s")),
+                           ("chattering index of u, PSMC k = 1", _fmt(ci_k1, "N/s"))])
+
+
+def proxy_mass_arbitrary(ctx):
+    q1 = ctx.res["sine"].col("plant.q")
+    diffs = []
+    for key in ("sine_mp_small", "sine_mp_large"):
+        o = ctx.res[key]
+        n = len(o.t)
+        diffs.append(float(np.max(np.abs(o.col("plant.q") - q1[:n])) / np.max(np.abs(q1[:n]))))
+    return Claim("The proxy mass m_p can be set arbitrarily", "Section III, eq. (2)",
+                 "max |q(m_p) - q(m_p = 1)| / max |q| for m_p = 1e-3 and 1e3",
+                 ", ".join(f"{d:.2g}" for d in diffs), HOLDS if max(diffs) < 1e-9 else FAILS,
+                 r"$\max |q(m_p) - q(m_p = 1)| \,/\, \max |q|$ for $m_p = 10^{-3}$ and $10^{3}$"), None
+
+
+def literal_vs_working_surface(ctx):
+    lit, e_max = ctx.res["sine_literal"], _e_max(ctx.res["sine"])
+    diverged = lit.diverged_at is not None
+    return Claim("eq. (8): de2/dt = e3 with e3 = fhat1 - fhat1(x1d, x2d, x3, x4)", "eq. (7)-(8)",
+                 "co-simulation with surface = literal vs reference_acceleration",
+                 (f"literal diverges at t = {lit.diverged_at:.3g} s" if diverged else "literal did not diverge")
+                 + f"; e3 = fhat1 - qdd_d tracks to {_fmt(e_max, 'm')}", CHANGED if diverged else HOLDS,
+                 r"co-simulation with surface = literal ($e_3 = \hat{f}_1 - \hat{f}_1(x_{1d}, x_{2d}, x_3, x_4)$) "
+                 r"vs reference_acceleration ($e_3 = \hat{f}_1 - \ddot{q}_d$)"), None
+
+
+
+def _bound_rows(ctx):
+    """(s_rows, e_rows): the bound tables over the PSMC runs (no fault runs)."""
+    runs = [o for o in ctx.res.values() if _is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS
+            and not robustness.is_robustness(o.run.key)]
+    s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o) if o.diverged_at is None else None) for o in runs) if r]
+    return s_rows, [r for r in (e_bound_row(o, ctx.quick) for o in runs) if r]
+
+
+def theorem_1_literal(ctx):
+    s_rows, _ = ctx.memo(_bound_rows)
+    return Claim("Theorem 1: |s| <= (dfhat1/dx2) ||D|| - k after a long time", "eq. (16)",
+                 "literal (16) evaluated with the measured sup |d|, vs measured sup |s| after reaching",
+                 f"(16) is negative in all {len(s_rows)} runs (min {min(r['literal'] for r in s_rows):.3g})",
+                 FAILS if all(r["literal"] < 0 for r in s_rows) else HOLDS,
+                 r"literal (16) evaluated with the measured $\sup |d|$, vs measured $\sup |s|$ after reaching"), None
+
+
+def sampled_bound_s(ctx):
+    s_rows, _ = ctx.memo(_bound_rows)
+    n_ok = sum(r["holds"] for r in s_rows)
+    return Claim("s is uniformly ultimately bounded (sampled-data bound B, derived below)", "Theorem 1, eq. (16)",
+                 "measured sup |s| after reaching <= B = max(k h + W, (W - k h)/(lambda h))",
+                 f"{n_ok} of {len(s_rows)} runs within B", CHANGED if n_ok == len(s_rows) else FAILS,
+                 r"measured $\sup |s|$ after reaching $\le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$"), None
+
+
+def bound_e1(ctx):
+    _, e_rows = ctx.memo(_bound_rows)
+    n_e = sum(r["holds"] for r in e_rows)
+    return Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
+                 "measured sup |e1| (5 time constants after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
+                 f"{n_e} of {len(e_rows)} runs within the bound", HOLDS if n_e == len(e_rows) and e_rows else FAILS,
+                 r"measured $\sup |e_1|$ (5 time constants after reaching) $\le \kappa \|g\|_1$, $\kappa = \sup |s + d|$"), None
+
+
+def robustness_check(ctx):
+    """The Monte Carlo of plant uncertainty against the bounds on s and e1, and the section of
+    every robustness sweep (report/robustness.py)."""
+    mc = list(robustness.of_spec(ctx.res, "uncertainty").values())
+    if not mc:
+        return None, None
+    s_rows = [s_bound_rows(o, ctx.quick) for o in mc]
+    e_rows = [e_bound_row(o, ctx.quick) for o in mc]
+    n, n_s, n_e = len(mc), sum(bool(r and r["holds"]) for r in s_rows), sum(bool(r and r["holds"]) for r in e_rows)
+    ranges = ", ".join(f"{k} {v}" for k, v in robustness.uncertainty_ranges())
+    claim = Claim("The bounds on s and e1 hold under plant uncertainty", "Theorem 1, eq. (11)",
+                  f"Monte Carlo ({ranges}) against the controller's fixed model: sup |s| after reaching <= B "
+                  "and sup |e1| <= kappa ||g||_1 on each run", f"{n_s} of {n} runs within B, {n_e} of {n} within "
+                  "κ‖g‖₁", CHANGED if n_s == n_e == n else FAILS,
+                  rf"Monte Carlo ({ranges}) against the controller's fixed model: $\sup |s| \le B$ after reaching and "
+                  r"$\sup |e_1| \le \kappa \|g\|_1$ on each run")
+    bound_rows, _ = ctx.memo(_bound_rows)
+    ok = [r for r in s_rows if r]
+    rows = [("Monte Carlo runs", str(n)), ("within B", f"{n_s} of {n}"), ("within κ‖g‖₁", f"{n_e} of {n}"),
+            ("largest sup |s| / B", _fmt(max((r["sup_s"] / r["sampled"] for r in ok), default=math.nan)))]
+    text = ("Small sweeps on the report's path (each run a container FMU with the Monitor, every step measured): "
+            "max |q - q_d| on the sine and the overshoot after the gap's jumps over (c1, c2); sup |s| / B over (k, h) "
+            "(the bound table's sine grid); the Monte Carlo's distribution of sup |s| / B. The specs are "
+            "psmc_cosim/sweeps/gains_tracking.toml, gains_gap.toml and uncertainty.toml: "
+            "psmc sweep SPEC --out rows.parquet --html page.html runs each of them again.")
+    return claim, Section("Robustness", "gains and plant uncertainty", robustness.section_svgs(ctx.res, bound_rows, ok),
+                          rows, text, anchor="robustness")
+
+
+def fault_check(ctx):
+    if not all(r.key in ctx.res for r in scenarios.FAULT_RUNS):
+        return None, None
+    return faults(ctx.res, ctx.quick)
+
+
+# The full report: the paper's claims, in the order of the claims table (with the generic checks
+# that measure the paper's own statements: M Hurwitz, the bounds on s and e1).
+PAPER_CHECKS = (hurwitz_m, fig_2_3_tracking, fig_4_chattering, fig_5_gap, fig_6_square_overshoot, fig_7_square_settling,
+                fig_8_9_control_chattering, proxy_mass_arbitrary, literal_vs_working_surface, theorem_1_literal,
+                sampled_bound_s, bound_e1, robustness_check, fault_check)
+# What holds for any plant of class (1): the report of `psmc report --plant` (runs: scenarios.plant_report_runs).
+GENERIC_CHECKS = (hurwitz_m, tracking, sampled_bound_s, bound_e1, proxy_vs_plant_chattering, literal_vs_working_surface,
+                  proxy_mass_arbitrary)
+
+
+def evaluate(res, quick, checks=PAPER_CHECKS, ctx=None):
+    """Claims, sections and the bound tables: every check's (claim, section), in order."""
+    ctx = ctx or Context(res, quick)
+    claims, sections = [], []
+    for check in checks:
+        claim, section = check(ctx)
+        claims += [claim] if claim else []
+        sections += [section] if section else []
+    s_rows, e_rows = ctx.memo(_bound_rows)
+    return claims, sections, s_rows, e_rows
