@@ -271,10 +271,6 @@ def available_memory():
         return None
 
 
-def _columns(system):
-    return [f"{inst}.{v.name}" for inst in system.instances for v in system.component(inst).of("output")]
-
-
 def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_every=1, q_limit=1e3,
              start=0.0, fmu_dir=None):
     """Co-simulate ``system`` from ``start`` to ``stop`` with communication step ``step``.
@@ -289,8 +285,8 @@ def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_ev
     rows = recorded_rows(n, record_every)
     memory = available_memory()
     if memory is not None:
-        check_recording(2 * rows * (len(_columns(system)) + 1) * 8, memory, "of memory available")
-    sink = FrameSink(_columns(system))
+        check_recording(2 * rows * (len(system.outputs()) + 1) * 8, memory, "of memory available")
+    sink = FrameSink(system.outputs())
     _simulate_into(sink, system, start, step, n, fmi_version, master, record_every, q_limit, fmu_dir, cap=rows)
     return sink.result()
 
@@ -300,7 +296,7 @@ def check_file_run(system, path, stop, step, fmi_version=3, master="gauss-seidel
     recording fits in the free space of the file's folder. Returns (stop, step, start, steps)."""
     stop, step, start, n = _check_run(stop, step, start, fmi_version, master, record_every)
     folder = next(p for p in Path(path).resolve().parents if p.exists())
-    size = recorded_rows(n, record_every) * bytes_per_row(path, len(_columns(system)))
+    size = recorded_rows(n, record_every) * bytes_per_row(path, len(system.outputs()))
     check_recording(size, shutil.disk_usage(folder).free, f"free in {folder}")
     return stop, step, start, n
 
@@ -312,7 +308,7 @@ def simulate_to_file(system, path, stop, step, fmi_version=3, master="gauss-seid
     the run. On divergence or interruption the file holds every row computed so far.
     Returns the number of rows written. The folder's free space is checked first."""
     stop, step, start, n = check_file_run(system, path, stop, step, fmi_version, master, record_every, start)
-    rows, columns = recorded_rows(n, record_every), _columns(system)
+    rows, columns = recorded_rows(n, record_every), system.outputs()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     sink = open_sink(path, columns)
     try:
@@ -422,7 +418,7 @@ def _run(ports, row, system, start, step, n, master, record_every, q_limit, sink
     # the row is in layout order; the result's columns are in the System's order
     by_offset = sorted(ports, key=lambda p: p.offset)
     layout_columns = [f"{p.name}.{v.name}" for p in by_offset for v in system.component(p.name).of("output")]
-    columns = _columns(system)
+    columns = system.outputs()
     perm = np.array([layout_columns.index(c) for c in columns])
     rec, times = np.empty((cap, len(columns))), np.empty(cap)
     q_col = layout_columns.index("plant.q") if "plant.q" in layout_columns else -1

@@ -65,6 +65,10 @@ class System:
         var = self.variable(key)
         return self.parameters.get(inst, {}).get(name, var.start)
 
+    def outputs(self):
+        """Every instance's outputs as ``instance.output``, in instance order (the recorded columns)."""
+        return [f"{inst}.{v.name}" for inst in self.instances for v in self.component(inst).of("output")]
+
     def with_parameters(self, **values):
         """A copy with parameters set: ``with_parameters(**{"controller.k": 1.0})``."""
         other = copy.deepcopy(self)
@@ -108,17 +112,13 @@ TIED = {"controller.c2": "monitor.c2", "controller.m_p": "monitor.m_p", "control
         "plant.loss_end": "monitor.fault_end"}
 
 
-def _outputs(system):
-    return {f"{i}.{v.name}" for i in system.instances for v in system.component(i).of("output")}
-
-
 def with_monitor(system, parameters=None, groups=tuple(MONITOR_GROUPS)):
     """A copy of a closed loop with a Monitor FMU (instance ``monitor``) fed by the loop's
     outputs of MONITOR_GROUPS ``groups`` (tracking: e1, s, u, p, q, q_d; bound: the PSMC's
     sampled-bound signals; fault: the plant's fault and measured outputs) where the loop has
     them: the running metrics of every step, inside any master or container. Inputs left
     unconnected stay 0. Parameters in TIED are copied from the loop."""
-    outputs = _outputs(system)
+    outputs = set(system.outputs())
     ports = {port: sources for g in ("tracking", *groups) for port, sources in MONITOR_GROUPS[g].items()}
     connections = [(next(s for s in sources if s in outputs), f"monitor.{port}")
                    for port, sources in ports.items() if outputs & set(sources)]

@@ -74,7 +74,7 @@ def group_jobs(key, members, quick, fmu_dir):
     sets them all, its own values or the defaults) and each run's parameters and trace columns."""
     keys = sorted({f"{i}.{n}" for _, system in members for i, values in system.parameters.items() for n in values})
     loop = runner.make_loop(members[0][1], 1.0, key[-1], keys, fmu_dir=fmu_dir)
-    outputs = {f"{i}.{v.name}" for i in members[0][1].instances for v in members[0][1].component(i).of("output")}
+    outputs = set(members[0][1].outputs())
     jobs = []
     for run, system in members:
         keep = (KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())) if run.traced else ()
