@@ -25,7 +25,7 @@ def s_bound_rows(o, quick, b_hat=None):
     is sup |b̂| over the run (default 1/m_hat, the built-in plant's). The sups are the Monitor's,
     over every step after each stretch's reaching time."""
     run, m = o.run, o.monitor
-    if o.diverged_at is not None or m["reaching_time"] < 0:
+    if o.diverged_at is not None or not math.isfinite(m["reaching_time"]):
         return None
     k, lam = _param(run, quick, "controller.k"), _param(run, quick, "controller.lambda")
     P, D = _param(run, quick, "controller.P"), _param(run, quick, "controller.D")
@@ -50,7 +50,7 @@ def e_bound_row(o, quick):
         return None
     c1, c2 = _param(run, quick, "controller.c1"), _param(run, quick, "controller.c2")
     tr = m["reaching_time"]
-    if m["jumps"] or tr < 0 or not tr < o.t[-1] - settle_time(run.system(quick)):
+    if m["jumps"] or not tr < o.t[-1] - settle_time(run.system(quick)):
         return None
     kappa = m["kappa"]
     from .. import stability
@@ -190,8 +190,7 @@ def _after_jump(o, quick, jump):
     Monitor's, on every step of [t_j, t_j + 2 s) up to the next jump or the end of the run."""
     tj, _ = jump
     j = next(i for i, (t, _) in enumerate(_jumps(o, quick), start=1) if t == tj)
-    ts = o.monitor[f"jump{j}_settling"]
-    return tj, o.monitor[f"jump{j}_overshoot"], (math.inf if ts < 0 else ts), min(JUMP_WINDOW, o.t[-1] - tj)
+    return tj, o.monitor[f"jump{j}_overshoot"], o.monitor[f"jump{j}_settling"], min(JUMP_WINDOW, o.t[-1] - tj)
 
 
 GAP_RUNS = (("gap_psmc", "PSMC"), ("gap_pid", "PID (P=5e4, I=50, D=100)"), ("gap_psmc_c2_200", "PSMC, c2 = 200"))

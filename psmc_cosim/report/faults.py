@@ -2,7 +2,6 @@
 fault numbers."""
 from __future__ import annotations
 
-import math
 
 from .. import scenarios
 from .common import CHANGED, FAILS, HOLDS, Claim, Section, _e_max, _fmt, _param, _settling, _svg
@@ -23,10 +22,9 @@ def fault_numbers(o, quick):
     out = dict(peak_u=m["peak_u"], peak_contact=m["peak_contact"], diverged_at=o.diverged_at)
     if m["fault_end_time"] >= 0:
         window = (m["fault_start_time"], m["fault_end_time"])
-        ts = m["recovery_settling"]
         recovery = m["recovery_force"]
         out |= dict(window=window, error=m["fault_error"], overshoot=m["recovery_overshoot"],
-                    settling=math.inf if ts < 0 else ts, width=o.t[-1] - window[1], recovery_force=recovery,
+                    settling=m["recovery_settling"], width=o.t[-1] - window[1], recovery_force=recovery,
                     force=out["peak_contact"] if o.run.scenario == "contact" else recovery)
     else:
         out |= dict(max_error=_e_max(o), noise_q=m["noise_q_std"], noise_qd=m["noise_qd_std"],

@@ -133,17 +133,17 @@ def _drop(loop):
         inst.close()
 
 
+NOT_YET = ("reaching_time", "recovery_settling", *(f"jump{j}_settling" for j in range(1, 5)))
+
+
 def metrics_row(values):
-    """Monitor outputs as metrics.py reports them: inf for a reaching time never reached (-1),
-    for the settling time when a jump never settled in its window and for a recovery that never
-    settled."""
+    """Monitor outputs as metrics.py reports them: inf where the Monitor says -1 (a reaching
+    time never reached, a jump or a recovery that never settled), and for the largest settling
+    time when any jump never settled in its window."""
     row = dict(values)
-    if row.get("reaching_time", 0.0) < 0:
-        row["reaching_time"] = math.inf
+    row |= {k: math.inf for k in NOT_YET if row.get(k, 0.0) < 0}
     if row.get("unsettled", 0.0) > 0:
         row["settling_time"] = math.inf
-    if row.get("recovery_settling", 0.0) < 0:
-        row["recovery_settling"] = math.inf
     return row
 
 
@@ -153,17 +153,24 @@ def _diverged(inst, loop):
     return f"diverged: |plant.q| > {loop.q_limit:g} m at t = {flags['diverged_at']:.6g} s" if flags["diverged"] else ""
 
 
-def _step_all(inst, loop):
-    """Step the whole horizon; returns the reason it stopped early ("" when it did not)."""
-    done = 0
-    while done < loop.n_steps:
-        n = min(CHUNK_STEPS, loop.n_steps - done)
+def _advance(inst, loop, every, vrs=(), times=None, rows=None):
+    """Step the whole horizon ``every`` steps at a time, the Monitor's divergence checked at least
+    every CHUNK_STEPS, appending each communication point to ``times`` and the outputs ``vrs`` there
+    to ``rows`` (kept when an FMU fails); returns the reason it stopped early ("" when it did not)."""
+    times, rows, done, reason = [] if times is None else times, [] if rows is None else rows, 0, ""
+    times.append(0.0)
+    if vrs:
+        rows.append(inst.slave.call("getReal", vrs))
+    while done < loop.n_steps and not reason:
+        n = min(every, loop.n_steps - done)
         inst.slave.call("doStep", currentCommunicationPoint=done * loop.step, communicationStepSize=n * loop.step)
         done += n
-        reason = _diverged(inst, loop)
-        if reason:
-            return reason
-    return ""
+        times.append(done * loop.step)
+        if vrs:
+            rows.append(inst.slave.call("getReal", vrs))
+        if done % CHUNK_STEPS < n or done == loop.n_steps:
+            reason = _diverged(inst, loop)
+    return reason
 
 
 def run(loop, index, params):
@@ -175,7 +182,7 @@ def run(loop, index, params):
         inst = _instance(loop)
         inst.start(params)
         t1 = time.perf_counter()
-        reason = _step_all(inst, loop)
+        reason = _advance(inst, loop, CHUNK_STEPS)
         values = metrics_row(inst.outputs(MONITOR_OUTPUTS))
         row["step_us"] = (time.perf_counter() - t1) / loop.n_steps * 1e6
     except Exception as exc:  # FMUError, or anything else: the row says what happened
@@ -193,27 +200,19 @@ def run(loop, index, params):
 def trace(loop, params, columns, record_every):
     """Run ``params`` and record the container outputs ``columns`` every ``record_every``
     steps (every CHUNK_STEPS without columns) and at the stop time: (DataFrame indexed by
-    time, Monitor outputs, divergence reason or ""). The report's runs: numbers from the
-    Monitor, plots from the trace."""
+    time, Monitor outputs as ``metrics_row`` reads them, divergence reason or ""). The report's
+    runs: numbers from the Monitor, plots from the trace."""
     inst = _instance(loop)
     times, rows, monitor, reason = [], [], {}, ""
-    record_every = record_every if columns else CHUNK_STEPS
     try:
         inst.start(params)
-        vrs = [inst.vr(c) for c in columns]
-        times, rows, done = [0.0], [inst.slave.call("getReal", vrs)], 0
-        while done < loop.n_steps and not reason:
-            n = min(record_every, loop.n_steps - done)
-            inst.slave.call("doStep", currentCommunicationPoint=done * loop.step, communicationStepSize=n * loop.step)
-            done += n
-            times.append(done * loop.step)
-            rows.append(inst.slave.call("getReal", vrs))
-            if done % CHUNK_STEPS < n or done == loop.n_steps:
-                reason = _diverged(inst, loop)
-        monitor = inst.outputs(inst.monitor_outputs)
+        reason = _advance(inst, loop, record_every if columns else CHUNK_STEPS, [inst.vr(c) for c in columns],
+                          times, rows)
+        monitor = metrics_row(inst.outputs(inst.monitor_outputs))
     except FMUError as exc:
         _drop(loop)
         reason = f"FMU error after t = {times[-1] if times else 0.0:.6g} s: {exc}"
+    rows = rows if columns else [[]] * len(times)
     frame = pd.DataFrame(np.asarray(rows).reshape(len(rows), len(columns)), columns=list(columns),
                          index=pd.Index(np.asarray(times, dtype=float), name="time"))
     return frame, monitor, reason
