@@ -17,10 +17,14 @@ The numbers are the same: both builds compile the same model code.
 """
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 import tempfile
 from pathlib import Path
 
 import attrs
+import fmpy
 import numpy as np
 import pandas as pd
 from fmpy import read_model_description, simulate_fmu
@@ -28,6 +32,7 @@ from fmpy.container_fmu.cli import create_container_fmu
 from fmpy.container_fmu.config import Component, Configuration, Connection
 from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
 
+from . import __version__
 from .build import DEFAULT_BUILD_DIR, ensure_fmu
 from .errors import ParameterError, check_number
 from .master import MASTERS, FMUError
@@ -102,14 +107,6 @@ def cached_container(system, step, fmi_version=3, master="gauss-seidel", fmu_dir
     """``build_container`` once per content: the container FMU in ``containers/`` beside the
     FMUs, named by the SHA-256 of everything it is made of (the component FMUs' bytes, the
     System, the step, the fmpy and psmc-cosim versions). Returns its path."""
-    import hashlib
-    import json
-    import os
-
-    import fmpy
-
-    from . import __version__
-
     folder = Path(fmu_dir or DEFAULT_BUILD_DIR) / "containers"
     h = hashlib.sha256(json.dumps([system.instances, system.connections, system.parameters, repr(float(step)),
                                    fmi_version, master, fmpy.__version__, __version__], sort_keys=True).encode())
