@@ -2,18 +2,18 @@
 measured side by side in one run:
 
 * ``C floor, FMI 3`` / ``FMI 2`` (``floor_us``, ``floor_fmi2_us``): benchmarks/floor.c, a C
-  master making the same FMI calls per step as psmc_cosim.master's Gauss-Seidel loop on
+  master making the same FMI calls per step as psmc_cosim.cosim.master's Gauss-Seidel loop on
   the same FMU binaries. The time of its stepping loop only, divided by the step count:
   what the FMUs themselves cost, the lower bound for any master.
 * ``Python master, FMI 3`` / ``FMI 2`` (``python_master_fmi3_us``, ``python_master_fmi2_us``):
-  psmc_cosim.master.simulate through fmpy, record_every=1. Wall time of simulate() for N
+  psmc_cosim.cosim.master.simulate through fmpy, record_every=1. Wall time of simulate() for N
   steps minus that for 1 step, divided by N - 1: everything that grows with N (the FMI
   calls via ctypes, the recording, building the DataFrame), without the fixed cost of
   extracting and instantiating the FMUs.
 * ``Python master, FMI 3, every 10th`` (``python_master_fmi3_every10_us``): the same with
   record_every=10, to show what recording costs.
 * ``container`` (``container_us`` FMI 2, ``container_fmi3_us`` FMI 3): the same FMUs
-  inside fmpy's container FMU (psmc_cosim.container, Gauss-Seidel connection order,
+  inside fmpy's container FMU (psmc_cosim.cosim.container, Gauss-Seidel connection order,
   internal step h) run by fmpy.simulate_fmu with an output interval of 100 h; the same
   subtraction (against a 100-step run).
 * ``sweep run`` (``sweep_us``): one run of psmc sweep (psmc_cosim.sweep.runner.run): the
@@ -48,12 +48,12 @@ import time
 import zipfile
 from pathlib import Path
 
-from psmc_cosim import scenarios
+from psmc_cosim.cosim import scenarios
 from fmpy import simulate_fmu
 
-from psmc_cosim.build import FMI_HEADERS, build_all, compiler
-from psmc_cosim.container import build_container
-from psmc_cosim.master import simulate
+from psmc_cosim.building.build import FMI_HEADERS, build_all, compiler
+from psmc_cosim.cosim.container import build_container
+from psmc_cosim.cosim.master import simulate
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
@@ -126,7 +126,7 @@ def report_time(quick):
 
 def sweep_run(system, fmu_dir):
     from psmc_cosim.sweep import runner, spec
-    from psmc_cosim.system import with_monitor
+    from psmc_cosim.cosim.system import with_monitor
 
     def run(n):
         k = {"controller.k": system.get("controller.k")}

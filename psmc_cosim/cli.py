@@ -68,7 +68,7 @@ def _scenario(args):
     """The scenario of ``args.scenario``, on the ``--plant`` spec's FMUs if given, with ``--controller``."""
     from dataclasses import replace
 
-    from . import scenarios
+    from .cosim import scenarios
 
     loaded, names = _plant(args)
     controller = getattr(args, "controller", None)
@@ -91,9 +91,9 @@ def _add_build(sub):
 
 
 def _run_build(args):
-    from .build import PLATFORMS, available_platforms, build_all, select_platforms
-    from .components import COMPONENTS
-    from .paths import check_output_folder
+    from .building.build import PLATFORMS, available_platforms, build_all, select_platforms
+    from .building.components import COMPONENTS
+    from .building.paths import check_output_folder
 
     check_output_folder(args.out)
     versions = tuple(int(v) for v in args.fmi) if args.fmi else (2, 3)
@@ -113,8 +113,8 @@ def _run_build(args):
 
 # ---------------------------------------------------------------- simulate
 def _add_simulate(sub):
-    from .master import MASTERS
-    from .scenarios import SCENARIOS
+    from .cosim.master import MASTERS
+    from .cosim.scenarios import SCENARIOS
 
     p = sub.add_parser("simulate", help="co-simulate a scenario of the paper through fmpy")
     p.add_argument("scenario", choices=sorted(SCENARIOS), help="scenario name")
@@ -155,8 +155,8 @@ def _record_every(text):
 
 
 def _run_simulate(args):
-    from .master import check_file_run, simulate_to_file
-    from .paths import check_output_file
+    from .cosim.master import check_file_run, simulate_to_file
+    from .building.paths import check_output_file
 
     system = _scenario(args).system(_overrides(args.set))
     record_every = _record_every(args.record_every)
@@ -164,8 +164,8 @@ def _run_simulate(args):
     fmi, master = int(args.fmi), args.master
     out = check_output_file(args.out)
     if args.engine == "container":
-        from .container import simulate_container
-        from .results import write_frame
+        from .cosim.container import simulate_container
+        from .cosim.results import write_frame
 
         check_file_run(system, out, stop, step, fmi, master, record_every)
         frame = simulate_container(system, stop, step, output_interval=step * record_every, fmi_version=fmi, master=master)
@@ -209,7 +209,7 @@ def _add_check(sub):
 def _run_check(args):
     import json
 
-    from . import stability
+    from .analysis import stability
     from .errors import ParameterError
 
     try:
@@ -248,7 +248,7 @@ def _plant_checks(args, c2, options):
     loaded, names = _plant(args)
     if loaded is None:
         return []
-    from .components import load
+    from .building.components import load
     from .plants.checks import evaluate_all
 
     psmc = load(names["PSMC"])
@@ -270,7 +270,7 @@ def _add_report(sub):
 
 
 def _run_report(args):
-    from .paths import check_output_file
+    from .building.paths import check_output_file
     from .report import write_report
 
     check_output_file(args.out)
@@ -284,7 +284,7 @@ def _run_report(args):
 
 # ---------------------------------------------------------------- export (issue 5)
 def _add_export(sub):
-    from .scenarios import SCENARIOS
+    from .cosim.scenarios import SCENARIOS
 
     p = sub.add_parser("export", help="write a scenario for other tools: SSP, container FMU, FMI cross-check files",
                        description="Writes DIR/SCENARIO.ssp (SSP 1.0, FMUs in resources/), "
@@ -305,7 +305,7 @@ def _add_export(sub):
 
 def _run_export(args):
     from .export import export_scenario
-    from .paths import check_output_folder
+    from .building.paths import check_output_folder
 
     step = _number("--step", args.step, 0.0)
     stop = None if args.stop is None else _number("--stop", args.stop, 0.0)
@@ -347,7 +347,7 @@ def _count(option, text):
 
 
 def _run_sweep(args):
-    from .paths import check_output_file
+    from .building.paths import check_output_file
     from .sweep import execute, html, spec
 
     workers = _count("--workers", args.workers)

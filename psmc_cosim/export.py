@@ -29,7 +29,7 @@ import numpy as np
 from lxml import etree
 
 from . import __version__
-from .build import PLATFORMS, ensure_fmu, native_platform
+from .building.build import PLATFORMS, ensure_fmu, native_platform
 from .errors import ParameterError, check_number
 
 NS = {
@@ -158,7 +158,7 @@ def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_
 def export_container(system, path, step, fmi_version=3, master="jacobi", fmu_dir=None):
     """Write ``system`` as one container FMU (fmpy's container_fmu) with internal step
     ``step`` and the semantics of ``master``; returns the path."""
-    from .container import build_container
+    from .cosim.container import build_container
 
     _check_version(fmi_version)
     return build_container(system, check_number("step", step, minimum=0.0), path, fmi_version=fmi_version,
@@ -213,7 +213,7 @@ def export_crosscheck(system, out_dir, fmi_version=2, step=1e-5, stop=CROSSCHECK
     raised, if a file would exceed the rules' 1 MB."""
     from fmpy import simulate_fmu
 
-    from .master import simulate
+    from .cosim.master import simulate
 
     _check_version(fmi_version)
     step, stop = check_number("step", step, minimum=0.0), check_number("stop", stop, minimum=0.0)
@@ -290,7 +290,7 @@ def export_scenario(scenario, out_dir, fmi_version=2, step=1e-5, stop=None, cros
     default the scenario's) and ``out_dir/crosscheck/fmus/...`` (runs of ``crosscheck_stop``).
     Everything is built in a temporary folder first, so a failure writes nothing.
     Returns {"container": path, "ssp": path, "crosscheck": {model: folder}}."""
-    from . import scenarios
+    from .cosim import scenarios
 
     sc = scenarios.get(scenario) if isinstance(scenario, str) else scenario
     scenario = sc.name

@@ -5,8 +5,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))  # the oracle
 
-from psmc_cosim.build import build_all  # noqa: E402
-from psmc_cosim.components import COMPONENTS  # noqa: E402
+from psmc_cosim.building.build import build_all  # noqa: E402
+from psmc_cosim.building.components import COMPONENTS  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -21,8 +21,8 @@ def fmu_dir(tmp_path_factory):
 def open_plant(fmu_paths):
     """``open_plant(version, parameters=None, initialize=True)``: an instantiated Plant slave with
     ``parameters`` set and, unless told otherwise, through Initialization Mode; freed afterwards."""
-    from psmc_cosim.components import load
-    from psmc_cosim.master import Slave
+    from psmc_cosim.building.components import load
+    from psmc_cosim.cosim.master import Slave
 
     opened = []
 

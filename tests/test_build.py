@@ -3,7 +3,7 @@ import zipfile
 
 import pytest
 
-from psmc_cosim import build
+from psmc_cosim.building import build
 from psmc_cosim.cli import main
 from psmc_cosim.errors import BuildError
 

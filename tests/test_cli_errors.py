@@ -11,7 +11,7 @@ from psmc_cosim.cli import main
 
 @pytest.fixture(autouse=True)
 def _use_session_fmus(fmu_dir, monkeypatch):
-    monkeypatch.setattr("psmc_cosim.build.DEFAULT_BUILD_DIR", fmu_dir)
+    monkeypatch.setattr("psmc_cosim.building.build.DEFAULT_BUILD_DIR", fmu_dir)
 
 
 def _cli(argv):
@@ -111,7 +111,7 @@ def test_unexpected_error_is_one_line_internal_error(monkeypatch, tmp_path, caps
     def broken(*args, **kwargs):
         raise RuntimeError("something nobody expected")
 
-    monkeypatch.setattr("psmc_cosim.master.simulate_to_file", broken)
+    monkeypatch.setattr("psmc_cosim.cosim.master.simulate_to_file", broken)
     monkeypatch.delenv("PSMC_DEBUG", raising=False)
     assert main([*SIM, "--out", str(tmp_path / "x.csv")]) == 1
     err = capsys.readouterr().err

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from psmc_cosim.cli import main
-from psmc_cosim.results import read_result
+from psmc_cosim.cosim.results import read_result
 
 
 @pytest.fixture(autouse=True)
 def _use_session_fmus(fmu_dir, monkeypatch):
-    monkeypatch.setattr("psmc_cosim.build.DEFAULT_BUILD_DIR", fmu_dir)
+    monkeypatch.setattr("psmc_cosim.building.build.DEFAULT_BUILD_DIR", fmu_dir)
 
 
 def test_build_writes_every_fmu(tmp_path, capsys):
@@ -72,8 +72,8 @@ def test_container_engine_writes_the_same_rows(tmp_path):
 
 
 def test_container_engine_refuses_a_partial_output_interval(tmp_path, capsys):
-    from psmc_cosim import scenarios
-    from psmc_cosim.container import simulate_container
+    from psmc_cosim.cosim import scenarios
+    from psmc_cosim.cosim.container import simulate_container
     from psmc_cosim.errors import ParameterError
     with pytest.raises(ParameterError, match="output_interval must be a whole number"):
         simulate_container(scenarios.get("sine").system(), 0.01, 1e-5, output_interval=1.5e-5)

@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 
 import oracle
-from psmc_cosim import scenarios
-from psmc_cosim.container import simulate_container
+from psmc_cosim.cosim import scenarios
+from psmc_cosim.cosim.container import simulate_container
 from psmc_cosim.errors import DivergenceError, ParameterError
-from psmc_cosim.master import simulate
+from psmc_cosim.cosim.master import simulate
 
 H = 1e-5
 

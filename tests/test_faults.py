@@ -13,12 +13,14 @@ from fmu_calls import fmi_calls
 from fmpy import simulate_fmu
 
 import oracle
-from psmc_cosim import metrics, report, scenarios
+from psmc_cosim.analysis import metrics
+from psmc_cosim import report
+from psmc_cosim.cosim import scenarios
 from psmc_cosim.cli import main
-from psmc_cosim.components import load
-from psmc_cosim.master import simulate
-from psmc_cosim.results import read_result
-from psmc_cosim.system import System
+from psmc_cosim.building.components import load
+from psmc_cosim.cosim.master import simulate
+from psmc_cosim.cosim.results import read_result
+from psmc_cosim.cosim.system import System
 
 H = 1e-5
 HORIZON = {"actuator_loss": 3.0, "contact": 3.0, "sensor_noise": 1.0}  # each fault, its end and some recovery
@@ -258,7 +260,7 @@ def test_actuator_loss_window_edges_are_communication_points(fmu_paths, version)
 # ---------------------------------------------------------------- the command line
 @pytest.mark.parametrize("name", FAULTS)
 def test_psmc_simulate_runs_each_fault_with_pid(fmu_dir, monkeypatch, tmp_path, name):
-    monkeypatch.setattr("psmc_cosim.build.DEFAULT_BUILD_DIR", fmu_dir)
+    monkeypatch.setattr("psmc_cosim.building.build.DEFAULT_BUILD_DIR", fmu_dir)
     out = tmp_path / f"{name}.csv"
     assert main(["simulate", name, "--controller", "PID", "--step", "1e-5", "--stop", "0.01", "--out", str(out)]) == 0
     df = read_result(out)

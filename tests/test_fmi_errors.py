@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from psmc_cosim.components import load
-from psmc_cosim.master import FMUError, Slave
+from psmc_cosim.building.components import load
+from psmc_cosim.cosim.master import FMUError, Slave
 
 VERSIONS = (2, 3)
 

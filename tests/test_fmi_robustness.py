@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from psmc_cosim.components import COMPONENTS
+from psmc_cosim.building.components import COMPONENTS
 
 FUZZ = Path(__file__).with_name("fmi_fuzz.py")
 

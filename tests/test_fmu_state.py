@@ -2,8 +2,8 @@
 import pytest
 from fmu_calls import fmi_calls
 
-from psmc_cosim.components import load
-from psmc_cosim.master import FMUError
+from psmc_cosim.building.components import load
+from psmc_cosim.cosim.master import FMUError
 
 
 

@@ -10,8 +10,8 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from psmc_cosim import components
-from psmc_cosim.components import COMPONENTS, format_number, load
+from psmc_cosim.building import components
+from psmc_cosim.building.components import COMPONENTS, format_number, load
 
 from fmi_headers import header_functions as _header_functions
 

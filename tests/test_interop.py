@@ -23,13 +23,13 @@ from fmpy import extract, read_csv, simulate_fmu
 from fmpy.util import read_ref_opt_file
 from lxml import etree
 
-from psmc_cosim import scenarios
-from psmc_cosim.build import ensure_fmu
+from psmc_cosim.cosim import scenarios
+from psmc_cosim.building.build import ensure_fmu
 from psmc_cosim.cli import main
-from psmc_cosim.container import simulate_container
+from psmc_cosim.cosim.container import simulate_container
 from psmc_cosim.errors import ParameterError
 from psmc_cosim.export import NS, export_container, export_crosscheck, export_ssp
-from psmc_cosim.master import simulate
+from psmc_cosim.cosim.master import simulate
 
 H = 1e-5
 H_NS = 10_000
@@ -376,7 +376,7 @@ def test_crosscheck_refuses_files_over_1_mb(tmp_path, fmu_dir):
 # ---------------------------------------------------------------- psmc export
 @pytest.fixture
 def session_fmus(fmu_dir, monkeypatch):
-    monkeypatch.setattr("psmc_cosim.build.DEFAULT_BUILD_DIR", fmu_dir)
+    monkeypatch.setattr("psmc_cosim.building.build.DEFAULT_BUILD_DIR", fmu_dir)
 
 
 def test_cli_export_writes_everything(tmp_path, session_fmus, capsys, ssp_schema):

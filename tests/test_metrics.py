@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from psmc_cosim import bounds, metrics
+from psmc_cosim.analysis import bounds, metrics
 
 
 def second_order_step(zeta, wn, t):

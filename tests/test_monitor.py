@@ -1,4 +1,4 @@
-"""The Monitor FMU against psmc_cosim.metrics on the same trajectory: every report run (its
+"""The Monitor FMU against psmc_cosim.analysis.metrics on the same trajectory: every report run (its
 first 0.25 s) and the report's runs with jumps of the reference (their --quick horizon),
 through the Python master with the Monitor as a fourth instance. The Monitor's outputs at the
 last recorded row cover every sample of the run; metrics.py gets the recorded columns."""
@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from psmc_cosim import metrics, scenarios
-from psmc_cosim.master import simulate
-from psmc_cosim.system import with_monitor
+from psmc_cosim.analysis import metrics
+from psmc_cosim.cosim import scenarios
+from psmc_cosim.cosim.master import simulate
+from psmc_cosim.cosim.system import with_monitor
 
 MONITOR = {"t0": 0.1, "reach_start": 0.0, "jump_threshold": 1e-3, "window": 1.0, "band": 0.02}
 RTOL, RTOL_CHATTER = 1e-12, 1e-9
@@ -121,7 +122,7 @@ def _stretch_sups(t, s, jumps, signals, w):
 
 @pytest.mark.parametrize("key", ["sine", "square_psmc", "gap_psmc_c2_200", "sine_mp_small"])
 def test_monitor_bound_quantities_equal_their_definitions(fmu_dir, key):
-    from psmc_cosim import bounds
+    from psmc_cosim.analysis import bounds
 
     run = RUNS[key]
     system = run.system(quick=True)

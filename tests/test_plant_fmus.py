@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from psmc_cosim import scenarios
-from psmc_cosim.build import build_fmu, native_platform
-from psmc_cosim.master import simulate
+from psmc_cosim.cosim import scenarios
+from psmc_cosim.building.build import build_fmu, native_platform
+from psmc_cosim.cosim.master import simulate
 from psmc_cosim.plants import generate, spec
 
 import oracle
@@ -92,9 +92,9 @@ def test_examples_track_their_reference_with_the_paper_gain(plant_fmus, name):
 
 def test_cli_simulates_a_spec_plant(tmp_path, plant_fmus, monkeypatch, capsys):
     from psmc_cosim.cli import main
-    from psmc_cosim.results import read_result
+    from psmc_cosim.cosim.results import read_result
 
-    monkeypatch.setattr("psmc_cosim.build.DEFAULT_BUILD_DIR", plant_fmus)
+    monkeypatch.setattr("psmc_cosim.building.build.DEFAULT_BUILD_DIR", plant_fmus)
     out = tmp_path / "maglev.csv"
     argv = ["simulate", "sine", "--plant", str(EXAMPLES / "maglev.toml"), "--step", "1e-5", "--stop", "0.01"]
     assert main([*argv, "--out", str(out)]) == 0

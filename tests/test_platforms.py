@@ -23,8 +23,8 @@ from pathlib import Path
 
 import pytest
 
-from psmc_cosim.build import FMI_HEADERS, PLATFORMS
-from psmc_cosim.components import COMPONENTS
+from psmc_cosim.building.build import FMI_HEADERS, PLATFORMS
+from psmc_cosim.building.components import COMPONENTS
 
 from fmi_headers import header_functions
 

@@ -6,7 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from psmc_cosim import metrics, report, scenarios
+from psmc_cosim.analysis import metrics
+from psmc_cosim import report
+from psmc_cosim.cosim import scenarios
 from psmc_cosim.cli import main
 
 CHROMIUM = shutil.which("chromium")
@@ -96,7 +98,7 @@ def test_bound_check_marks_a_violated_bound(fmu_dir):
     outcome = report.outcome(run, quick=True, fmu_dir=fmu_dir)
     row = report.s_bound_rows(outcome, quick=True)
     assert row["holds"]
-    from psmc_cosim import bounds
+    from psmc_cosim.analysis import bounds
     wrong_B = bounds.sampled_bound(run.step, 1e3, 1.0, row["W"] / 100)  # the figures of a k = 1e3 design
     assert row["sup_s"] > wrong_B
 

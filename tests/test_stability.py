@@ -1,4 +1,4 @@
-"""psmc_cosim.stability against closed forms of the second-order error dynamics (11).
+"""psmc_cosim.analysis.stability against closed forms of the second-order error dynamics (11).
 
 Every expected number is derived here from the formulas for σ² + c2σ + c1, independently
 of the python-control computation in the library.
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from psmc_cosim import stability
+from psmc_cosim.analysis import stability
 from psmc_cosim.errors import ParameterError
 
 PAPER = (1e4, 10.0)           # the paper's surface gains

@@ -14,16 +14,16 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from psmc_cosim import master, scenarios
+from psmc_cosim.cosim import master, scenarios
 from psmc_cosim.errors import DivergenceError, RunInterrupted
-from psmc_cosim.results import read_result
+from psmc_cosim.cosim.results import read_result
 
 SINE = scenarios.get("sine")
 
 
 @pytest.fixture(autouse=True)
 def _use_session_fmus(fmu_dir, monkeypatch):
-    monkeypatch.setattr("psmc_cosim.build.DEFAULT_BUILD_DIR", fmu_dir)
+    monkeypatch.setattr("psmc_cosim.building.build.DEFAULT_BUILD_DIR", fmu_dir)
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".parquet"])

@@ -15,10 +15,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from psmc_cosim import metrics
+from psmc_cosim.analysis import metrics
 from psmc_cosim.cli import main
 from psmc_cosim.errors import ParameterError, RunInterrupted
-from psmc_cosim.master import simulate
+from psmc_cosim.cosim.master import simulate
 from psmc_cosim.sweep import execute, runner, spec
 
 TIMING = ["step_us", "seconds"]  # the only columns that differ between two runs of a sweep

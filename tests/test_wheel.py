@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 from fmpy.validation import validate_fmu
 
-from psmc_cosim.build import PLATFORMS, available_platforms
-from psmc_cosim.components import COMPONENTS
+from psmc_cosim.building.build import PLATFORMS, available_platforms
+from psmc_cosim.building.components import COMPONENTS
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -66,10 +66,10 @@ def test_wheel_carries_every_fmu_source_and_template(wheel):
 
 def test_installed_package_is_the_wheel_not_the_checkout(venv, tmp_path):
     python, env = venv
-    out = _run([python, "-c", "import psmc_cosim.components as c; print(c.__file__); print(c.FMUS_DIR)"],
+    out = _run([python, "-c", "import psmc_cosim.building.components as c; print(c.__file__); print(c.FMUS_DIR)"],
                cwd=tmp_path, env=env).stdout.split()
     assert not Path(out[0]).is_relative_to(ROOT), out
-    assert Path(out[1]) == Path(out[0]).parent / "fmus"
+    assert Path(out[1]) == Path(out[0]).parents[1] / "fmus"
 
 
 def test_build_from_an_empty_folder_gives_valid_fmus_for_every_platform(venv, tmp_path):
@@ -97,7 +97,7 @@ def test_simulate_from_an_empty_folder_builds_into_the_package(venv, tmp_path):
     assert "1001 rows" in proc.stdout
     lines = (tmp_path / "sine.csv").read_text().splitlines()
     assert lines[0].startswith('"time",') and len(lines) == 1002
-    where = _run([python, "-c", "from psmc_cosim.build import DEFAULT_BUILD_DIR as d; print(d)"],
+    where = _run([python, "-c", "from psmc_cosim.building.build import DEFAULT_BUILD_DIR as d; print(d)"],
                  cwd=tmp_path, env=env).stdout.strip()
     assert (Path(where) / "fmi3" / "PSMC.fmu").is_file()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sine.csv"]

@@ -1,6 +1,6 @@
 """Why fmpy's container FMU costs ~10x more per internal step as FMI 3 than as FMI 2.
 
-Builds containers of this project's FMUs (psmc_cosim.container.build_container), runs
+Builds containers of this project's FMUs (psmc_cosim.cosim.container.build_container), runs
 each through fmpy.simulate_fmu with an output interval of 100 internal steps (as
 benchmarks/bench_cosim.py does) and prints µs per internal step (run(N) - run(100),
 divided by N - 100; median of R runs):
@@ -35,10 +35,10 @@ from unittest import mock
 
 from fmpy import simulate_fmu
 
-import psmc_cosim.container as container
-from psmc_cosim import scenarios
-from psmc_cosim.build import ensure_fmu
-from psmc_cosim.system import System
+import psmc_cosim.cosim.container as container
+from psmc_cosim.cosim import scenarios
+from psmc_cosim.building.build import ensure_fmu
+from psmc_cosim.cosim.system import System
 
 H = 1e-5
 OUTPUT_STEPS = 100

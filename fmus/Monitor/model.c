@@ -1,5 +1,5 @@
 /* Monitor: running metrics of a tracking loop (component.toml's equations), the same
- * definitions as psmc_cosim/metrics.py and the report's bound quantities, on every step and
+ * definitions as psmc_cosim/analysis/metrics.py and the report's bound quantities, on every step and
  * without a recording.
  *
  * A sample is the inputs at a communication point. Outputs cover the committed samples and

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..stability import sampling_condition
+from ..analysis.stability import sampling_condition
 from .spec import evaluate, model_partials
 
 GRID = 41

@@ -4,7 +4,7 @@ Each is the built-in component's declaration with its plant-specific variables (
 ``plant_specific``: the underwater vehicle's parameters and outputs in the Plant, m_hat and
 c_hat in the controllers) replaced by the spec's, and the built-in model.c compiled with
 generated C in place of the hand-written plant files (codegen). The components are registered
-with `psmc_cosim.components`, so that everything that loads a component by name (the System,
+with `psmc_cosim.building.components`, so that everything that loads a component by name (the System,
 the master, the build, the export) works on them unchanged.
 """
 from __future__ import annotations
@@ -17,8 +17,8 @@ import uuid
 from dataclasses import replace
 from pathlib import Path
 
-from .. import components
-from ..components import FMUS_DIR, Variable
+from ..building import components
+from ..building.components import FMUS_DIR, Variable
 from . import codegen
 from .spec import PlantSpec
 

@@ -16,9 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__, bounds, figures, scenarios
-from ..build import DEFAULT_BUILD_DIR, ensure_fmu
-from ..components import load
+from .. import __version__, figures
+from ..analysis import bounds
+from ..cosim import scenarios
+from ..building.build import DEFAULT_BUILD_DIR, ensure_fmu
+from ..building.components import load
 from .checks import (GENERIC_CHECKS, PAPER_CHECKS, Context, bound_e1, e_bound_row, evaluate, hurwitz_m,  # noqa: F401
                      s_bound_rows, sampled_bound_s)
 from .common import CHANGED, FAILS, FORMULAS_TEX, HOLDS, Claim, Outcome, Section, _fmt, mathml  # noqa: F401

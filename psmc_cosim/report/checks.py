@@ -6,11 +6,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import bounds, metrics, scenarios
-from ..components import load
+from ..analysis import bounds, metrics
+from ..cosim import scenarios
+from ..building.components import load
 from . import robustness
-from .common import (CHANGED, FAILS, FORMULAS_TEX, HOLDS, Claim, Section, _e_max, _fmt, _fmt_complex, _is_psmc,
-                     _param, _settling, _svg)
+from .common import CHANGED, FAILS, FORMULAS_TEX, HOLDS, Claim, Section, _e_max, _fmt, _fmt_complex, _is_psmc, _param, _settling, _svg
 from .faults import faults
 from .measure import JUMP_WINDOW, settle_time
 
@@ -53,7 +53,7 @@ def e_bound_row(o, quick):
     if m["jumps"] or not tr < o.t[-1] - settle_time(run.system(quick)):
         return None
     kappa = m["kappa"]
-    from .. import stability
+    from ..analysis import stability
 
     bound_e1, _ = stability.ultimate_bounds(c1, c2, kappa)
     return dict(key=run.key, kappa=kappa, l1=stability.impulse_l1_norm(c1, c2), bound=bound_e1,
@@ -104,7 +104,7 @@ def _tex_g(x):
 
 def hurwitz_m(ctx):
     c1, c2 = ctx.default("c1"), ctx.default("c2")
-    from .. import stability
+    from ..analysis import stability
 
     stab = stability.analyze(c1, c2)
     return Claim("M of (11) is Hurwitz for c1, c2 > 0", "eq. (11)",

@@ -6,7 +6,8 @@ import math
 import re
 from dataclasses import dataclass, field
 
-from .. import figures, scenarios
+from .. import figures
+from ..cosim import scenarios
 
 HOLDS, CHANGED, FAILS = "holds", "holds after a stated change", "does not hold"
 # metrics.FORMULAS (the plain-text definitions) written once more as $LaTeX$, for the report's MathML.

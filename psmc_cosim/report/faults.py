@@ -3,7 +3,7 @@ fault numbers."""
 from __future__ import annotations
 
 
-from .. import scenarios
+from ..cosim import scenarios
 from .common import CHANGED, FAILS, HOLDS, Claim, Section, _e_max, _fmt, _param, _settling, _svg
 
 FAULT_TITLES = {"actuator_loss": "actuator loss", "contact": "contact with a wall", "sensor_noise": "sensor noise"}

@@ -7,11 +7,12 @@ import os
 import sys
 from dataclasses import dataclass, replace
 
-from .. import figures, scenarios
+from .. import figures
+from ..cosim import scenarios
 from ..errors import PsmcError
 from ..sweep import runner
 from ..sweep.spec import steps
-from ..system import with_monitor
+from ..cosim.system import with_monitor
 from . import robustness
 from .common import Outcome, _is_psmc
 
@@ -138,7 +139,7 @@ def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs
 def _warm_up():
     """Import what the checks and the figures need (python-control, matplotlib: about a second)
     while the workers run; the workers exist already, so no fork copies a half-done import."""
-    from .. import stability  # noqa: F401
+    from ..analysis import stability  # noqa: F401
 
     figures.pyplot()
 

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from .. import figures, scenarios
+from .. import figures
+from ..cosim import scenarios
 from ..sweep import html as plots
 from ..sweep import spec
 

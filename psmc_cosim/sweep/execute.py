@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..errors import ParameterError, RunInterrupted
-from ..paths import check_output_file
+from ..building.paths import check_output_file
 from . import runner, spec, store
 
 CONNECT_TIMEOUT = "10s"

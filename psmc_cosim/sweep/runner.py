@@ -1,5 +1,5 @@
 """One sweep run at C speed: the closed loop and its Monitor inside one fmpy container FMU
-(FMI 2, of the components' FMI 2 builds: psmc_cosim.container), stepped in chunks of
+(FMI 2, of the components' FMI 2 builds: psmc_cosim.cosim.container), stepped in chunks of
 CHUNK_STEPS communication steps; Python only sets the run's parameters, checks
 the Monitor's divergence flag between chunks and reads the metrics at the end.
 
@@ -21,9 +21,9 @@ import numpy as np
 import pandas as pd
 from fmpy import read_model_description
 
-from ..container import cached_container
-from ..master import FMUError, Slave
-from ..system import TIED
+from ..cosim.container import cached_container
+from ..cosim.master import FMUError, Slave
+from ..cosim.system import TIED
 from .spec import METRICS, STEP, step_of, steps
 
 CHUNK_STEPS = 5000          # communication steps per doStep of the container

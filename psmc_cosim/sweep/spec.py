@@ -1,7 +1,7 @@
 """A sweep spec (TOML) and its runs: a scenario's closed loop, a grid and/or seeded Monte
 Carlo draws over instance parameters, and the Monitor metrics to keep.
 
-    scenario = "sine"            # psmc_cosim.scenarios (sine, gap, square, faults)
+    scenario = "sine"            # psmc_cosim.cosim.scenarios (sine, gap, square, faults)
     plant = "plants/maglev.toml" # optional: a plant spec (relative to this file)
     controller = "PSMC"          # PSMC, SMC or PID
     stop = 2.0                   # s
@@ -37,9 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import scenarios
+from ..cosim import scenarios
 from ..errors import ParameterError, PsmcError, check_number
-from ..system import with_monitor
+from ..cosim.system import with_monitor
 
 # The Monitor outputs a run can keep (row columns), by the Monitor input group they need
 # (system.MONITOR_GROUPS): a sweep connects only the groups of its metrics.

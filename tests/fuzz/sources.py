@@ -13,8 +13,8 @@ import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from psmc_cosim.build import ensure_fmu
-from psmc_cosim.components import COMPONENTS
+from psmc_cosim.building.build import ensure_fmu
+from psmc_cosim.building.components import COMPONENTS
 
 VERSIONS = (2, 3)
 

@@ -44,7 +44,7 @@ import numpy as np
 
 import control
 
-from .errors import ParameterError, check_number
+from ..errors import ParameterError, check_number
 
 __all__ = [
     "StabilityResult", "ReachingCheck", "SamplingCheck", "analyze", "error_dynamics",

@@ -12,7 +12,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from .errors import PsmcError
+from ..errors import PsmcError
 
 
 class OutputPathError(PsmcError):

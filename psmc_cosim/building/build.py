@@ -23,9 +23,9 @@ from pathlib import Path
 import fmpy
 import jinja2
 
-from . import __version__
+from .. import __version__
 from .components import COMPONENTS, FMUS_DIR, format_number, load
-from .errors import BuildError
+from ..errors import BuildError
 
 FMI_LAYER = FMUS_DIR / "fmi"
 FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"

@@ -4,8 +4,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-from .components import load
-from .errors import ParameterError
+from ..building.components import load
+from ..errors import ParameterError
 from .system import closed_loop
 
 

@@ -32,9 +32,9 @@ from fmpy.container_fmu.cli import create_container_fmu
 from fmpy.container_fmu.config import Component, Configuration, Connection
 from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
 
-from . import __version__
-from .build import DEFAULT_BUILD_DIR, ensure_fmu
-from .errors import ParameterError, check_number
+from .. import __version__
+from ..building.build import DEFAULT_BUILD_DIR, ensure_fmu
+from ..errors import ParameterError, check_number
 from .master import MASTERS, FMUError
 
 

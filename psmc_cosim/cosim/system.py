@@ -6,8 +6,8 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass, field
 
-from .components import load
-from .errors import ParameterError
+from ..building.components import load
+from ..errors import ParameterError
 
 
 @dataclass

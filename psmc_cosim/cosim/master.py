@@ -32,8 +32,8 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.fmi3 import FMU3Slave
 
-from .build import ensure_fmu
-from .errors import DivergenceError, ParameterError, PsmcError, RunInterrupted, RunStopped, check_number
+from ..building.build import ensure_fmu
+from ..errors import DivergenceError, ParameterError, PsmcError, RunInterrupted, RunStopped, check_number
 from .results import FrameSink, bytes_per_row, open_sink
 
 MASTERS = ("gauss-seidel", "jacobi")

@@ -16,13 +16,13 @@ from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 
-from .errors import ParameterError, PsmcError
+from ..errors import ParameterError, PsmcError
 
 
 def _fmus_dir():
     """The FMU sources: ``fmus/`` inside the installed package (wheel), else the checkout's
     top-level ``fmus/`` beside the package (editable install, or run from the source tree)."""
-    package = Path(__file__).resolve().parent
+    package = Path(__file__).resolve().parents[1]
     installed = package / "fmus"
     return installed if installed.is_dir() else package.parent / "fmus"
 

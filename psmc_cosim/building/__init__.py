@@ -1,0 +1,1 @@
+"""Building the FMUs: component declarations, compilation, output paths."""

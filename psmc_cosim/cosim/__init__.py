@@ -1,0 +1,1 @@
+"""Co-simulation: systems, scenarios, the fmpy master, container FMUs, results."""
