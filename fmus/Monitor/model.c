@@ -14,6 +14,7 @@
 #include "model.h"
 
 #define MAX_JUMPS 4 /* jumps with outputs of their own (jump1_* .. jump4_*) */
+#define N_BOX_SIGNALS 3 /* box_exit_signal: 0 none, 1 q, 2 qd, 3 u */
 
 enum {
     A_COUNT,        /* committed samples */
@@ -37,6 +38,9 @@ enum {
     A_TV_U, A_TV_Q, A_TV_P,
     A_DIVERGED_AT,
     A_SAMPLE_T,     /* in the pending accumulator: the time of the sample folded in */
+    A_RANGE,        /* min and max of q, qd and u over every sample (2 N_RANGE doubles: R_* below) */
+    A_BOX_T = A_RANGE + 6, /* the first sample outside the box (-1 while none) */
+    A_BOX_SIG,      /* which signal left it first: 0 none, 1 q, 2 qd, 3 u */
     ACC_USED
 };
 #define ACC_SIZE 96
@@ -68,7 +72,8 @@ static int is_count(double x, double max) { return isfinite(x) && x >= 0.0 && x 
 static int load(const Instance *inst, double *at, Acc *acc) {
     acc->a = at;
     if (!is_count(acc->a[A_COUNT], 9e15) || !is_count(acc->a[A_N], RING_MAX - 1) ||
-        (acc->a[A_N] > 0 && ((int64_t)acc->a[A_N] & 1) == 0) || !is_count(acc->a[A_JUMPS], 9e15)) {
+        (acc->a[A_N] > 0 && ((int64_t)acc->a[A_N] & 1) == 0) || !is_count(acc->a[A_JUMPS], 9e15) ||
+        !is_count(acc->a[A_BOX_SIG], N_BOX_SIGNALS)) {
         inst_log((Instance *)inst, STATUS_ERROR, "Monitor: corrupted running state (counts out of range).");
         return 1;
     }
@@ -218,6 +223,31 @@ static void fold_noise(double *a, const Sample *x) {
     welford(a, A_NQ_N, A_NQD_MEAN, A_NQD_M2, x->qd_meas - x->qd);
 }
 
+/* ---------------------------------------------------------------- the operating box */
+/* min/max of q, qd, u over every sample, and the first sample where one of them leaves the box
+ * [box_q_low, box_q_high] x [box_qd_low, box_qd_high] x [box_u_low, box_u_high] (the closed box:
+ * a sample on its face is inside), with the first signal outside in the order q, qd, u. */
+enum { R_Q, R_QD, R_U, N_RANGE };
+
+/* Inputs are finite (the layer refuses others); written so that a NaN would count as outside. */
+static int outside(double x, double low, double high) { return !(x >= low && x <= high); }
+
+static void fold_range(const Instance *inst, double *a, const Sample *x) {
+    const double v[N_RANGE] = {x->q, x->qd, x->u};
+    const int out[N_RANGE] = {outside(x->q, V(box_q_low), V(box_q_high)), outside(x->qd, V(box_qd_low), V(box_qd_high)),
+                              outside(x->u, V(box_u_low), V(box_u_high))};
+    for (int i = 0; i < N_RANGE; i++) {
+        a[A_RANGE + 2 * i] = fmin(a[A_RANGE + 2 * i], v[i]);
+        a[A_RANGE + 2 * i + 1] = fmax(a[A_RANGE + 2 * i + 1], v[i]);
+    }
+    for (int i = 0; i < N_RANGE && a[A_BOX_T] < 0.0; i++) {
+        if (out[i]) {
+            a[A_BOX_T] = x->t;
+            a[A_BOX_SIG] = i + 1;
+        }
+    }
+}
+
 /* ---------------------------------------------------------------- the surface after reaching */
 /* The stretch's reaching time: its first sample's sign of s, then the first change of it (the
  * first sample itself when s = 0 there), as metrics.reaching_time from the stretch's start. */
@@ -301,6 +331,7 @@ static void fold(const Instance *inst, Acc *acc, const Sample *x) {
     fold_chattering(inst, acc, x);
     fold_fault(inst, a, x);
     fold_noise(a, x);
+    fold_range(inst, a, x);
     if (a[A_DIVERGED_AT] < 0.0 && fabs(x->q) > V(q_limit)) a[A_DIVERGED_AT] = x->t;
     a[A_QD_LAST] = x->q_d;
 }
@@ -315,7 +346,11 @@ int model_initialize(Instance *inst) {
     memset(inst->mem, 0, MODEL_MEMORY * sizeof(double));
     a[A_T_REACH] = a[A_ST_REACH] = INFINITY;
     a[A_MAX_DFDX2] = -DBL_MAX;
-    a[A_DIVERGED_AT] = a[A_F_START] = a[A_F_END] = -1.0;
+    a[A_DIVERGED_AT] = a[A_F_START] = a[A_F_END] = a[A_BOX_T] = -1.0;
+    for (int i = 0; i < N_RANGE; i++) {
+        a[A_RANGE + 2 * i] = INFINITY;
+        a[A_RANGE + 2 * i + 1] = -INFINITY;
+    }
     a[A_SAMPLE_T] = NAN; /* the pending accumulator holds no sample yet */
     memcpy(PENDING, COMMITTED, ACC_SIZE * sizeof(double));
     return 0;
@@ -356,6 +391,18 @@ static void surface_outputs(Instance *inst, const double *a) {
     V(max_dfhat1_dx2) = a[A_MAX_DFDX2];
 }
 
+/* Before the first sample min/max are +inf/-inf internally; the outputs stay finite (0). */
+static void range_outputs(Instance *inst, const double *a) {
+    static const int vr[N_RANGE][2] = {{VR_min_q, VR_max_q}, {VR_min_qd, VR_max_qd}, {VR_min_u, VR_max_u}};
+    for (int i = 0; i < N_RANGE; i++)
+        for (int j = 0; j < 2; j++) {
+            const double x = a[A_RANGE + 2 * i + j];
+            inst->v[vr[i][j]] = isinf(x) ? 0.0 : x;
+        }
+    V(box_exit_time) = a[A_BOX_T];
+    V(box_exit_signal) = a[A_BOX_SIG];
+}
+
 static void fault_outputs(Instance *inst, const double *a) {
     const double n = a[A_NQ_N];
     V(fault_start_time) = a[A_F_START];
@@ -393,6 +440,7 @@ int model_update_outputs(Instance *inst) {
         V(chattering_u) = V(chattering_q) = V(chattering_p) = 0.0;
     }
     fault_outputs(inst, a);
+    range_outputs(inst, a);
     jump_outputs(inst, a);
     V(diverged) = a[A_DIVERGED_AT] >= 0.0;
     V(diverged_at) = a[A_DIVERGED_AT];

@@ -104,6 +104,7 @@ MONITOR_GROUPS = {
               "dfhat1_dx2": ("controller.dfhat1_dx2",), "f_smc": ("controller.f_smc",), "pd": ("controller.pd",)},
     "fault": {"f_contact": ("plant.f_contact",), "u_applied": ("plant.u_applied",), "q_meas": ("plant.q_meas",),
               "qd_meas": ("plant.qd_meas",), "qd": ("plant.qd",)},
+    "range": {"qd": ("plant.qd",)},  # with tracking's q and u: the box of the operating range
 }
 # Parameters the Monitor takes from the loop: the controller's for its bound quantities, the
 # plant's actuator-loss window as its known fault window.
@@ -115,7 +116,8 @@ TIED = {"controller.c2": "monitor.c2", "controller.m_p": "monitor.m_p", "control
 def with_monitor(system, parameters=None, groups=tuple(MONITOR_GROUPS)):
     """A copy of a closed loop with a Monitor FMU (instance ``monitor``) fed by the loop's
     outputs of MONITOR_GROUPS ``groups`` (tracking: e1, s, u, p, q, q_d; bound: the PSMC's
-    sampled-bound signals; fault: the plant's fault and measured outputs) where the loop has
+    sampled-bound signals; fault: the plant's fault and measured outputs; range: q̇ for the
+    range of q, q̇, u) where the loop has
     them: the running metrics of every step, inside any master or container. Inputs left
     unconnected stay 0. Parameters in TIED are copied from the loop."""
     outputs = set(system.outputs())
