@@ -203,6 +203,13 @@ def _add_check(sub):
                    help="controller's nominal mass m_hat > 0 (default sqrt(5))")
     p.add_argument("--json", action="store_true", help="print the same numbers as JSON")
     _add_plant(p)
+    p.add_argument("--horizon", metavar="T",
+                   help="with --plant: length T > 0 [s] of the premise run, the spec's reference loop run once "
+                        "(container FMU + Monitor) to verify that q, qd, u stay in the operating range, sup|s| "
+                        "stays within the sampled bound and the run does not diverge; also the t range of the "
+                        "plant conditions (default 10 s)")
+    p.add_argument("--no-run", action="store_true",
+                   help="with --plant: the analysis alone, without the premise run (the premises are then not verified)")
     p.set_defaults(func=_run_check)
 
 
@@ -225,38 +232,58 @@ def _run_check(args):
         if m_hat is not None:
             options["m_hat"] = m_hat
         result = stability.analyze(c1, c2, **options)
-        plant_checks = _plant_checks(args, c2, options)
+        horizon = _number("--horizon", args.horizon, 0.0)
+        plant_checks, premises, on_run = _plant_checks(args, c1, c2, options, horizon)
     except ParameterError as exc:
         print(f"psmc check: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
     if args.json:
-        data = result.to_dict() | ({"plant_conditions": [c.to_dict() for c in plant_checks]} if plant_checks else {})
+        data = result.to_dict() | ({"plant_conditions": [c.to_dict() for c in plant_checks],
+                                    "premise_run": not args.no_run,
+                                    "premises": [p.to_dict() for p in premises],
+                                    "conditions_on_run": [{"key": c.key, "premises_held": held, "detail": text}
+                                                          for c, held, text in on_run]}
+                                   if plant_checks else {})
         print(json.dumps(data, indent=2, allow_nan=False))
     else:
         print(stability.format_table(result))
         if plant_checks:
-            from .plants.checks import format_lines
-            print(f"plant {args.plant}:", *format_lines(plant_checks), sep="\n")
+            _print_plant(args, plant_checks, premises, on_run, horizon)
     for warning in result.warnings:
         print(f"psmc check: warning: {warning}", file=sys.stderr)
-    return EXIT_OK if result.ok and all(c.holds is not False for c in plant_checks) else EXIT_FAILED
+    failed = any(c.holds is False for c in (*plant_checks, *premises))
+    return EXIT_OK if result.ok and not failed else EXIT_FAILED
 
 
-def _plant_checks(args, c2, options):
-    """The --plant conditions, with the gains given or else the spec's PSMC defaults."""
+def _plant_checks(args, c1, c2, options, horizon):
+    """The --plant conditions and, unless --no-run, their premises on one run of the spec's
+    reference loop, with the gains given or else the spec's PSMC defaults: (conditions,
+    premises, premises.on_run rows)."""
     loaded, names = _plant(args)
     if loaded is None:
-        return []
-    from .building.components import load
-    from .plants.checks import evaluate_all
+        return [], [], []
+    from .plants import premises
 
-    psmc = load(names["PSMC"])
-    gains = {v.name: v.start for v in psmc.variables if v.causality == "parameter"} | loaded.controller
-    given = {name: options.get(key) for name, key in (("k", "k"), ("D", "D"), ("P", "P"))}
-    gains |= {k: v for k, v in given.items() if v is not None}
+    given = {"c1": c1, "c2": c2} | {name: options.get(key) for name, key in
+                                    (("k", "k"), ("D", "D"), ("P", "P"), ("lambda", "lam"))}
+    gains = {k: v for k, v in given.items() if v is not None}
     step = options.get("step") or 1e-5
-    return evaluate_all(loaded, c2=c2, k=gains["k"], D=gains["D"], P=gains["P"], step=step)
+    return premises.verdicts(loaded, names, gains, step, horizon or premises.DEFAULT_HORIZON, run=not args.no_run)
+
+
+def _print_plant(args, conditions, premise_checks, on_run, horizon):
+    from .plants.checks import format_lines
+    from .plants.premises import DEFAULT_HORIZON
+
+    print(f"plant {args.plant}:", *format_lines(conditions), sep="\n")
+    if premise_checks:
+        print(f"premise run: the spec's reference loop for T = {horizon or DEFAULT_HORIZON:g} s "
+              "(container FMU + Monitor):", *format_lines(premise_checks), sep="\n")
+    print("conditions on that run:" if premise_checks else "conditions (no run):")
+    mark = {True: "premise held", False: "PREMISE FAILED", None: "not verified"}
+    for c, held, text in on_run:
+        print(f"  {mark[held]:15s} {c.name}: {text}")
 
 
 # ---------------------------------------------------------------- report

@@ -28,9 +28,11 @@ static Coupled coupled(const Instance *inst, double x1, double x2, double force)
     return c;
 }
 
+/* The force the plant receives: f clipped to [-u_max, u_max] (u_max > 0), then to the actuator's
+ * physical limits (plant_model_actuator); the proxy feels the same force. */
 static double limit(const Instance *inst, double f) {
     const double m = V(u_max);
-    return m > 0.0 ? fmax(-m, fmin(m, f)) : f;
+    return plant_model_actuator(m > 0.0 ? fmax(-m, fmin(m, f)) : f);
 }
 
 int model_validate(Instance *inst) {

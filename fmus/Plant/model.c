@@ -31,11 +31,12 @@ static double contact(const Params *p, double q, double qd) {
     return fmin(0.0, p->k_wall * (p->q_wall - q) - p->c_wall * qd);
 }
 
-/* Force the actuator delivers at time t: none inside the loss window. Edges within
- * 1e-9 max(1, |t|) s count as reached, so that rounding of t_k = k h does not matter. */
+/* Force the actuator delivers at time t: none inside the loss window, else u within the plant's
+ * physical limits (plant_actuator). Edges within 1e-9 max(1, |t|) s count as reached, so that
+ * rounding of t_k = k h does not matter. */
 static double applied(const Params *p, double t, double u) {
     const double tol = 1e-9 * fmax(1.0, fabs(t));
-    return (t >= p->loss_start - tol && t < p->loss_end - tol) ? 0.0 : u;
+    return (t >= p->loss_start - tol && t < p->loss_end - tol) ? 0.0 : plant_actuator(u);
 }
 
 static double acceleration(const Params *p, double t, double q, double qd, double u) {

@@ -28,7 +28,7 @@ int model_update_outputs(Instance *inst) {
         return 1;
     }
     u = (V(qdd_d) - pm.f - V(c) * e2 - V(k) * sgn - V(lambda) * s) / pm.b;
-    V(u) = V(u_max) > 0.0 ? fmax(-V(u_max), fmin(V(u_max), u)) : u;
+    V(u) = plant_model_actuator(V(u_max) > 0.0 ? fmax(-V(u_max), fmin(V(u_max), u)) : u);
     V(s) = s;
     V(e1) = e1;
     V(e2) = e2;

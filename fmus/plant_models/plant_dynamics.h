@@ -18,6 +18,10 @@ void plant_dynamics(const Instance *inst, double t, double q, double qd, PlantDy
 /* The plant's extra outputs (e.g. the underwater vehicle's true m, c) at (t, q, qd). */
 void plant_outputs(Instance *inst, double t, double q, double qd);
 
+/* The force the actuator delivers for the command u: u within the plant's physical limits
+ * [u_min, u_max] (a plant spec's [actuator] table; none for the built-in plant). */
+double plant_actuator(double u);
+
 /* Cross-parameter checks of the plant: 0, or logs with inst_log and returns 1. */
 int plant_validate(Instance *inst);
 

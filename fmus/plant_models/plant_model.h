@@ -16,4 +16,8 @@ typedef struct {
 
 void plant_model_eval(const Instance *inst, double x1, double x2, PlantModel *out);
 
+/* The force the actuator delivers for the command u, as the controller knows it: the same
+ * physical limits [u_min, u_max] as the plant's plant_actuator (one spec generates both). */
+double plant_model_actuator(double u);
+
 #endif

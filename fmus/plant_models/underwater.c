@@ -14,3 +14,6 @@ void plant_model_eval(const Instance *inst, double x1, double x2, PlantModel *ou
     out->db_dx1 = 0.0;
     out->db_dx2 = 0.0;
 }
+
+/* No physical limit of its own (the PSMC's u_max is the controller's). */
+double plant_model_actuator(double u) { return u; }

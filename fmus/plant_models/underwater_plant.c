@@ -23,6 +23,9 @@ void plant_outputs(Instance *inst, double t, double q, double qd) {
     V(c) = drag(inst, t, qd);
 }
 
+/* The thruster of eq. (17) has no limit of its own (the PSMC's u_max is the controller's). */
+double plant_actuator(double u) { return u; }
+
 int plant_validate(Instance *inst) {
     if (!(V(m1) < V(m0))) {
         inst_log(inst, STATUS_ERROR, "Plant: m1 (%g) must be < m0 (%g) so that the mass stays positive.", V(m1), V(m0));

@@ -8,6 +8,8 @@ compiles under ``-Wall -Wextra -Werror``.
 """
 from __future__ import annotations
 
+import math
+
 import sympy
 
 from .spec import Q, QD, T, model_partials
@@ -44,8 +46,18 @@ def plant_dynamics_c(spec):
             + "\n".join(["    (void)inst;"] + _unused(used, args) + lines) + "\n}\n\n"
             "void plant_outputs(Instance *inst, double t, double q, double qd) {\n"
             + "\n".join(["    (void)inst;"] + _unused(out_used, args) + out_lines) + "\n}\n\n"
+            + _actuator("plant_actuator", spec) + "\n"
             "/* The spec's parameter ranges are checked by the shared layer; nothing else to check. */\n"
             "int plant_validate(Instance *inst) {\n    (void)inst;\n    return 0;\n}\n")
+
+
+def _actuator(name, spec):
+    """``double name(double u)``: u clipped to the spec's [actuator] limits (a NaN stays NaN)."""
+    lo, hi = spec.actuator
+    terms = ([f"u < {lo!r} ? {lo!r} : "] if math.isfinite(lo) else []) + \
+            ([f"u > {hi!r} ? {hi!r} : "] if math.isfinite(hi) else [])
+    return (f"/* The actuator's physical limits [u_min, u_max] = [{lo:g}, {hi:g}] ([actuator] of the spec). */\n"
+            f"double {name}(double u) {{\n    return {''.join(terms)}u;\n}}\n")
 
 
 def plant_model_c(spec):
@@ -58,4 +70,4 @@ def plant_model_c(spec):
     unused = [f"    (void){n};" for n in ("x1", "x2") if n not in names]
     return (_HEADER.format(path=spec.path.name) + '#include "plant_model.h"\n\n'
             "void plant_model_eval(const Instance *inst, double x1, double x2, PlantModel *out) {\n"
-            + "\n".join(["    (void)inst;"] + unused + lines) + "\n}\n")
+            + "\n".join(["    (void)inst;"] + unused + lines) + "\n}\n\n" + _actuator("plant_model_actuator", spec))

@@ -97,7 +97,7 @@ def _plant(spec, plant_c, digest):
                                   [_output(o) for o in spec.outputs])
     equations = (f"{spec.name} (generated from {spec.path.name}): q̈ = f + b·(u_applied + f_contact) + d",
                  f"f = {spec.texts['plant.f']}", f"b = {spec.texts['plant.b']}", f"d = {spec.texts['plant.d']}",
-                 *(f"{o.name} = {o.text}" for o in spec.outputs),
+                 *(f"{o.name} = {o.text}" for o in spec.outputs), *_limits(spec, "u_applied"),
                  *(e for e in base.equations if not _mentions(e, base)))
     return replace(base, name=name, description=f"{spec.description or spec.name}: the plant (class (1) of the paper)",
                    directory=FMUS_DIR / "plant_models", sources=(base.sources[0], plant_c), variables=variables,
@@ -109,11 +109,21 @@ def _controller(spec, base_name, model_c, digest):
     name = names(spec)[base_name]
     variables = _replace_specific(base.variables, [_parameter(p) for p in spec.model_parameters.values()], [])
     equations = (f"The controller's model of {spec.name} (generated from {spec.path.name}): q̈ = f̂ + b̂·u",
-                 f"f̂ = {spec.texts['model.f']}", f"b̂ = {spec.texts['model.b']}",
+                 f"f̂ = {spec.texts['model.f']}", f"b̂ = {spec.texts['model.b']}", *_limits(spec, "u"),
                  *(e for e in base.equations if not _mentions(e, base)))
     return replace(base, name=name, description=f"{base.description}, for the plant {spec.name}",
                    directory=FMUS_DIR / "plant_models", sources=(base.sources[0], model_c), variables=variables,
                    token=_token(name, digest), equations=equations)
+
+
+def _limits(spec, what):
+    """The actuator's limits as an equation (none when the spec declares none)."""
+    if not spec.limited:
+        return ()
+    lo, hi = spec.actuator
+    return (f"Actuator limits (physics, [actuator] of the spec): {what} is the force clipped to [{lo:g}, {hi:g}]"
+            + (", after the u_max clip; the proxy feels the same force" if what == "u" else
+               " (the spec's PSMC and SMC apply the same limits to their u)"),)
 
 
 def _mentions(equation, base):

@@ -13,7 +13,8 @@ checks, from the Monitor's outputs:
   `analysis.bounds` (B = sampled_bound(h, k, λ, W), W = step_perturbation(...) from the
   Monitor's sup_gd, sup_g, sup_acc, sup_slip, sup_qdd, and b̂ = sup |b̂| over the box
   [min_q, max_q] x [min_qd, max_qd] the run visited), as the report's s_bound_rows;
-* ``no_divergence``: the Monitor's |q| <= q_limit held and no FMU failed.
+* ``no_divergence``: |q| <= q_limit (ten widths of operating_range.q past its farther end,
+  `divergence_limit`) held and no FMU failed.
 
 Python API (for ``psmc check --plant`` and ``psmc tune``)::
 
@@ -54,7 +55,7 @@ CONDITION_PREMISES = {
     "b_hat": ("range_q", "range_qd", "no_divergence"),
     "dfhat1_dx4": ("range_q", "range_qd", "no_divergence"),
     "reaching": ("range_q", "range_qd", "range_u", "no_divergence"),
-    "sampling": ("range_q", "range_qd", "range_u", "sampled_bound", "no_divergence"),
+    "sampling": ("sampled_bound", "no_divergence"),
 }
 _SHAPES = ("sine", "gap", "square")
 
@@ -78,7 +79,14 @@ def loop_system(spec, names, gains):
     psmc = {v.name: system.get(f"controller.{v.name}") for v in load(names["PSMC"]).of("parameter")}
     box = {f"box_{x}_{side}": r[i] for x, r in (("q", spec.q_range), ("qd", spec.qd_range), ("u", spec.u_range))
            if r is not None for i, side in enumerate(("low", "high"))}
-    return with_monitor(system, box), psmc
+    return with_monitor(system, box | {"q_limit": divergence_limit(spec)}), psmc
+
+
+def divergence_limit(spec):
+    """|q| beyond which the run counts as diverged: ten widths of operating_range.q past its
+    farther end (the Monitor's q_limit; the run stops there)."""
+    lo, hi = spec.q_range
+    return max(abs(lo), abs(hi)) + 10.0 * (hi - lo)
 
 
 def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None):
@@ -148,8 +156,9 @@ def _sup_b_hat(spec, psmc, row, n=21):
 def sampled_bound_premise(spec, row, psmc, step, failed=False):
     """s reached 0 and sup |s| after reaching <= B (analysis.bounds), as the report's s_bound_rows."""
     name, key = "premise: sup|s| after reaching <= sampled bound B", "sampled_bound"
-    if failed:
-        return PlantCheck(name, None, None, f"not measured: the run failed ({row.get('reason', '')})", key)
+    if failed or row.get("reason"):
+        return PlantCheck(name, None, None, f"not measured: the run did not reach its horizon ({row.get('reason')})",
+                          key)
     t_r = row["reaching_time"]
     if not math.isfinite(t_r):
         return PlantCheck(name, False, None, "s never reached 0 on the run (no sign change of s)", key)
@@ -192,7 +201,7 @@ def on_run(conditions, premises):
 
 
 def _short(p):
-    return f"{p.key} ({p.detail})"
+    return p.key + (f" at t = {p.value:.6g} s" if p.value is not None else "")
 
 
 def not_verified(conditions):

@@ -23,6 +23,8 @@ Example (examples/plants/maglev.toml, shortened)::
     [operating_range]
     q = [0.005, 0.03]
     qd = [-1, 1]
+    [actuator]          # optional: the input's physical limits, applied by the Plant FMU and known to the PSMC
+    u_min = 0           # u is a coil current squared
 """
 from __future__ import annotations
 
@@ -107,6 +109,12 @@ class PlantSpec:
     initial: dict = field(default_factory=dict)     # Plant q0, qd0
     controller: dict = field(default_factory=dict)  # PSMC parameter defaults
     u_range: tuple | None = None                    # operating range of the input (for psmc check)
+    actuator: tuple = (-math.inf, math.inf)         # the actuator's physical limits [u_min, u_max]
+
+    @property
+    def limited(self):
+        """Whether the spec declares an actuator limit (either side finite)."""
+        return any(math.isfinite(x) for x in self.actuator)
 
     def symbols(self, which):
         """{name: sympy.Symbol} of the plant's (``"plant"``) or the model's (``"model"``) parameters."""
@@ -152,7 +160,7 @@ class _Reader:
     """Reads one spec's tables, raising SpecError(file: key: problem) at the first problem."""
 
     TOP = {"name", "description", "parameters", "plant", "model", "operating_range", "units", "reference",
-           "initial", "controller"}
+           "initial", "controller", "actuator"}
 
     def __init__(self, path, data):
         self.path, self.data = path, data
@@ -198,6 +206,7 @@ class _Reader:
             parameters=params, model_parameters=model_params,
             f=exprs["plant.f"], b=exprs["plant.b"], d=exprs["plant.d"],
             f_hat=exprs["model.f"], b_hat=exprs["model.b"], q_range=q_range, qd_range=qd_range, u_range=u_range,
+            actuator=self.actuator(),
             texts=texts,
             outputs=self.outputs(plant, plant_symbols), units=self.units(),
             reference=self.numbers("reference"), initial=self.numbers("initial", allowed={"q0", "qd0"}),
@@ -294,6 +303,16 @@ class _Reader:
                 self.fail(where, f"low {lo:g} must be < high {hi:g}")
             ranges.append((lo, hi))
         return tuple(ranges)
+
+    def actuator(self):
+        """[actuator] u_min, u_max: the physical limits of the input (each optional, finite, u_min < u_max)."""
+        table = self.table("actuator", required=False)
+        self.only_keys(table, "actuator", {"u_min", "u_max"})
+        lo = self.number("actuator.u_min", table["u_min"]) if "u_min" in table else -math.inf
+        hi = self.number("actuator.u_max", table["u_max"]) if "u_max" in table else math.inf
+        if not lo < hi:
+            self.fail("actuator.u_min", f"{lo:g} must be < actuator.u_max {hi:g}")
+        return lo, hi
 
     def units(self):
         table = self.table("units", required=False)
