@@ -172,3 +172,28 @@ def test_monitor_sensor_noise_std_equals_numpy(fmu_dir):
     assert last["monitor.noise_q_std"] == pytest.approx(np.std(col("plant.q_meas") - col("plant.q")), rel=1e-9)
     assert last["monitor.noise_qd_std"] == pytest.approx(np.std(col("plant.qd_meas") - col("plant.qd")), rel=1e-9)
     assert last["monitor.noise_q_std"] > 0
+
+
+# ---------------------------------------------------------------- the operating box (psmc check --plant's premises)
+@pytest.mark.parametrize("version", (2, 3))
+def test_monitor_range_and_box_exit_equal_metrics(fmu_dir, version):
+    """min/max of q, qd, u and the first exit from a box that q leaves part-way (qd's and u's
+    bounds wide), then one that u leaves first: the Monitor equals metrics.signal_range / box_exit."""
+    run = RUNS["sine"]
+    system = run.system(quick=True)
+    df = simulate(with_monitor(system), stop=0.2, step=run.step, fmi_version=version, fmu_dir=fmu_dir)
+    signals = {"q": df["plant.q"].to_numpy(), "qd": df["plant.qd"].to_numpy(), "u": df["controller.u"].to_numpy()}
+    last = df.iloc[-1]
+    for name, x in signals.items():
+        assert (last[f"monitor.min_{name}"], last[f"monitor.max_{name}"]) == metrics.signal_range(x)
+    assert last["monitor.box_exit_time"] == -1.0 and last["monitor.box_exit_signal"] == 0
+    q_high = 0.5 * float(signals["q"].max())
+    u_high = 0.5 * float(signals["u"].max())
+    for box in ({"q": (-1.0, q_high), "qd": (-10.0, 10.0), "u": (-1e3, 1e3)},
+                {"q": (-1.0, 1.0), "qd": (-10.0, 10.0), "u": (-1e3, u_high)}):
+        params = {f"box_{n}_{side}": b[i] for n, b in box.items() for i, side in enumerate(("low", "high"))}
+        df = simulate(with_monitor(system, params), stop=0.2, step=run.step, fmi_version=version, fmu_dir=fmu_dir)
+        t_exit, which = metrics.box_exit(df.index.to_numpy(), signals, box)
+        assert 0 < t_exit and which == (1 if box["q"][1] == q_high else 3)
+        last = df.iloc[-1]
+        assert last["monitor.box_exit_time"] == t_exit and last["monitor.box_exit_signal"] == which

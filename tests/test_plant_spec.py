@@ -141,11 +141,12 @@ def test_check_plant_reports_the_plant_conditions(path, capsys):
 
     from psmc_cosim.cli import main
 
-    assert main(["check", "--c1", "1e4", "--c2", "10", "--plant", str(path), "--json"]) == 0
+    assert main(["check", "--c1", "1e4", "--c2", "10", "--plant", str(path), "--json", "--no-run"]) == 0
     conditions = {c["name"]: c for c in json.loads(capsys.readouterr().out)["plant_conditions"]}
     assert all(c["holds"] for c in conditions.values()), conditions
     reaching = conditions["reaching: k > sup|g|·sup|d|"]
     assert 0 < reaching["value"] < 1e5
     # a switching gain below sup|g| sup|d| fails the reaching condition: exit 1
-    assert main(["check", "--c1", "1e4", "--c2", "10", "--plant", str(path), "--k", f"{reaching['value'] / 2:g}"]) == 1
+    assert main(["check", "--c1", "1e4", "--c2", "10", "--plant", str(path), "--k", f"{reaching['value'] / 2:g}",
+                 "--no-run"]) == 1
     assert "FAILS        reaching" in capsys.readouterr().out

@@ -133,3 +133,24 @@ def fault_recovery(t, q, q_d, t_start, t_end, width, band=0.02):
         return E, float("nan"), float("nan")
     return (E, overshoot(t, q, q_d, t_end, -E, width),
             settling_time(t, q, q_d, t_end, -E, width, band))
+
+
+def signal_range(x):
+    """(min x, max x) over every sample: the Monitor's min_q / max_q (and of qd, u)."""
+    (x,) = _arrays(x)
+    return float(np.min(x)), float(np.max(x))
+
+
+def box_exit(t, signals, box):
+    """The first sample outside a box: ``signals`` {name: array} in order, ``box`` {name: (low,
+    high)} closed intervals; returns (time of the first sample with any signal outside, the
+    1-based position of the first such signal in ``signals``), or (-1.0, 0) when none leaves
+    it: the Monitor's box_exit_time and box_exit_signal (order q, qd, u)."""
+    t = np.asarray(t, dtype=float)
+    outside = np.stack([~((x >= box[n][0]) & (x <= box[n][1])) for n, x in
+                        ((n, np.asarray(v, dtype=float)) for n, v in signals.items())])
+    hits = np.nonzero(outside.any(axis=0))[0]
+    if hits.size == 0:
+        return -1.0, 0
+    k = hits[0]
+    return float(t[k]), int(np.argmax(outside[:, k])) + 1

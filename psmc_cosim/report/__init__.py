@@ -26,6 +26,7 @@ from .checks import (GENERIC_CHECKS, PAPER_CHECKS, Context, bound_e1, e_bound_ro
 from .common import CHANGED, FAILS, FORMULAS_TEX, HOLDS, Claim, Outcome, Section, _fmt, mathml  # noqa: F401
 from .faults import FAULT_TITLES, RECOVERY_FORMULA, fault_verdict, faults  # noqa: F401
 from .measure import BUILTIN, RECORD_EVERY, _register_plant, all_runs, measure, outcome  # noqa: F401
+from . import premise_table
 
 # ------------------------------------------------------------------ rendering
 def _sha256(path):
@@ -47,7 +48,7 @@ def _run_rows(runs, quick):
             for r in runs]
 
 
-def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, runs=None):
+def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, runs=None, premise_table=None):
     """The HTML report; ``ctx`` with a plant spec titles it for that plant, ``runs`` lists its runs."""
     import jinja2
 
@@ -64,7 +65,8 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
         claims=claims, sections=sections, s_rows=s_rows, e_rows=e_rows, quick=quick, versions=_versions(),
         fmus=fmus, params=params, runs=_run_rows(runs, quick), command=command, formulas=FORMULAS_TEX,
         derivation=bounds.DERIVATION, date=datetime.datetime.now().isoformat(timespec="seconds"),
-        verdicts=(HOLDS, CHANGED, FAILS), spec=spec, components=names, record_every=RECORD_EVERY)
+        verdicts=(HOLDS, CHANGED, FAILS), spec=spec, components=names, record_every=RECORD_EVERY,
+        premise_table=premise_table)
 
 
 def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, plant=None):
@@ -78,7 +80,8 @@ def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, pl
     ctx = Context(res, quick) if spec is None else Context(res, quick, spec, names)
     with figures.deferring() as calls:  # the figures are drawn at the end, in parallel
         claims, sections, s_rows, e_rows = evaluate(res, quick, PAPER_CHECKS if spec is None else GENERIC_CHECKS, ctx)
-        html = render(claims, sections, s_rows, e_rows, quick, fmu_dir, command or " ".join(sys.argv), ctx, runs)
+        table = None if spec is None else premise_table.rows(spec, names, quick, fmu_dir)
+        html = render(claims, sections, s_rows, e_rows, quick, fmu_dir, command or " ".join(sys.argv), ctx, runs, table)
     html = figures.fill(html, calls, os.cpu_count() or 1)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
