@@ -78,7 +78,7 @@ def test_a_run_inside_its_ranges_exits_0_with_every_premise_held(capsys):
 
 
 def test_a_reference_beyond_the_range_exits_1_naming_the_premise_and_the_time(tmp_path, capsys):
-    """q_d = 0.8 - 0.3 cos(pi t) crosses q = 1 at t = acos(-2/3)/pi = 0.7677 s: q leaves there."""
+    """q_d = 0.8 - 0.3 cos(pi t) crosses q = 1 at t = acos(-2/3)/pi = 0.7323 s: q leaves there."""
     path = variant(tmp_path, "Wide", ("offset = 0.0", "offset = 0.8"), ("q0 = -0.3", "q0 = 0.5"))
     code, out = check(capsys, path, "--horizon", "1.0", "--json")
     assert code == 1
@@ -86,7 +86,7 @@ def test_a_reference_beyond_the_range_exits_1_naming_the_premise_and_the_time(tm
     assert set(failed) == {"range_q"}
     assert failed["range_q"]["value"] == pytest.approx(math.acos(-2 / 3) / math.pi, abs=0.01)
     code, out = check(capsys, path, "--horizon", "1.0")
-    assert "FAILS        premise: q stayed in operating_range.q: q left [-1, 1] first at t = 0.76" in out.out
+    assert "FAILS        premise: q stayed in operating_range.q: q left [-1, 1] first at t = 0.73" in out.out
     assert "PREMISE FAILED  reaching" in out.out
 
 
@@ -114,7 +114,7 @@ def test_a_sign_flipped_run_diverges_and_fails_the_divergence_premise(tmp_path, 
 def test_no_run_says_the_premises_were_not_verified(tmp_path, capsys):
     code, out = check(capsys, variant(tmp_path, "Wide", ("offset = 0.0", "offset = 0.8")), "--no-run")
     assert code == 0 and "premise run" not in out.out
-    assert out.out.count("not verified") == len(checks.evaluate_all(spec.load(PENDULUM), c2=10, k=1e5, D=1, P=1e4,
+    assert out.out.count("\n  not verified ") == len(checks.evaluate_all(spec.load(PENDULUM), c2=10, k=1e5, D=1, P=1e4,
                                                                     step=1e-5))
 
 
@@ -176,7 +176,8 @@ def test_on_run_names_the_failed_premise_of_each_condition():
 # ---------------------------------------------------------------- actuator limits
 def test_actuator_limits_are_applied_by_the_plant_and_known_to_the_psmc(tmp_path, fmu_dir):
     """With [actuator] = [-0.5, 0.5] the u the PSMC sends never leaves it and hits both ends
-    exactly (it asks for about ±0.87 N m); the Plant FMU clips any u it is given."""
+    exactly (it asks for about ±0.87 N m); saturated, the loop no longer tracks and sup|s| leaves
+    the sampled bound (the premise run says so); the Plant FMU clips any u it is given."""
     from psmc_cosim.building.build import ensure_fmu
     from psmc_cosim.cosim.master import Slave
 
@@ -185,10 +186,11 @@ def test_actuator_limits_are_applied_by_the_plant_and_known_to_the_psmc(tmp_path
     loaded = spec.load(path)
     assert loaded.actuator == (-0.5, 0.5)
     names = generate.register(loaded)
-    row, psmc = premises.run_premise_loop(loaded, names, GAINS, 1e-5, 0.3, fmu_dir)
+    row, psmc = premises.run_premise_loop(loaded, names, GAINS, 1e-5, 1.0, fmu_dir)
     assert (row["min_u"], row["max_u"]) == (-0.5, 0.5)
     found = by_key(premises.premise_checks(loaded, row, psmc, 1e-5))
     assert found["range_u"].holds is True and found["range_q"].holds is True
+    assert found["sampled_bound"].holds is False
     plant = Slave(str(ensure_fmu(names["Plant"], 2, fmu_dir)), "plant")
     try:
         plant.initialize()

@@ -48,7 +48,7 @@ DEFAULT_HORIZON = 10.0  # [s]: the scenarios' horizon and the t range the condit
 PREMISES = ("range_q", "range_qd", "range_u", "sampled_bound", "no_divergence")
 SIGNALS = {1: "q", 2: "qd", 3: "u"}  # the Monitor's box_exit_signal
 NEEDED = ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal",
-          "reaching_time", "sup_s", "sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd")
+          "reaching_time", "sup_s", "sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd", "diverged_at")
 # The premises each condition of checks.evaluate_all rests on (by the condition's key).
 CONDITION_PREMISES = {
     "sign": ("range_q", "range_qd", "no_divergence"),

@@ -71,7 +71,7 @@ double in_real(Input *in, unsigned vr) {
 static int32_t int_near_bounds(const VarInfo *info, uint8_t b) {
     const double lo = fmax(info->min, -2147483648.0), hi = fmin(info->max, 2147483647.0);
     switch (b % 5) {
-    case 0: return (int32_t)fmin(info->start, MAX_IN_RANGE_INT);
+    case 0: return (int32_t)fmax(-2147483648.0, fmin(info->start, MAX_IN_RANGE_INT)); /* a Real's start may be -DBL_MAX */
     case 1: return (int32_t)lo;
     case 2: return hi <= MAX_IN_RANGE_INT ? (int32_t)hi : (int32_t)lo + 1;
     case 3: return lo > -2147483648.0 ? (int32_t)lo - 1 : INT32_MIN;
