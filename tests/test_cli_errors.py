@@ -26,9 +26,12 @@ def paths(tmp_path):
     """{name: path} for the table: a plain file, a path under it, and /proc."""
     a_file = tmp_path / "a_file"
     a_file.write_text("x")
+    bad_limit = tmp_path / "bad_limit.toml"
+    pendulum = (Path(__file__).resolve().parent / "plants" / "pendulum.toml").read_text()
+    bad_limit.write_text(pendulum.replace("u_min = -20.0", "u_min = 30.0"))
     return {"FILE": str(a_file), "UNDER_FILE": str(a_file / "sub" / "x.csv"), "DIR": str(tmp_path / "out"),
             "EXISTING_DIR": str(tmp_path), "PROC": "/proc/psmc/x.csv", "CSV": str(tmp_path / "out" / "x.csv"),
-            "MISSING_SPEC": str(tmp_path / "missing.toml")}
+            "MISSING_SPEC": str(tmp_path / "missing.toml"), "BAD_LIMIT_SPEC": str(bad_limit)}
 
 
 SIM = ["simulate", "sine", "--step", "1e-5", "--stop", "0.01"]
@@ -79,6 +82,9 @@ CASES = [
     (["check", "--c1", "1e4", "--c2", "10", "--k", "-1"], "--k must be a finite number > 0"),
     (["check", "--c1", "1e4", "--c2", "10", "--step", "0"], "--step must be a finite number > 0"),
     (["check", "--c1", "1e4", "--c2", "10", "--plant", "MISSING_SPEC"], "missing.toml: no such file"),
+    (["check", "--c1", "1e4", "--c2", "10", "--horizon", "0"], "--horizon must be a finite number > 0"),
+    (["check", "--c1", "1e4", "--c2", "10", "--horizon", "nan"], "--horizon must be a finite number > 0"),
+    (["check", "--c1", "1e4", "--c2", "10", "--plant", "BAD_LIMIT_SPEC"], "actuator.u_min: 30 must be < actuator.u_max 20"),
     # report
     (["report", "--out", "PROC"], "cannot write in /proc"),
     (["report", "--out", "EXISTING_DIR"], "is a folder, expected a file name"),
