@@ -254,3 +254,19 @@ def test_the_shipped_specs_as_they_were_fail_their_premises(tmp_path, capsys, na
     code, out = check(capsys, path, "--horizon", "0.5", "--json")
     failed = {p["key"] for p in json.loads(out.out)["premises"] if p["holds"] is False}
     assert code == 1 and signal in failed, failed
+
+
+def test_the_report_premise_table_has_the_check_verdicts(tmp_path, fmu_dir):
+    """report/premise_table.rows and its template block: the same verdicts as psmc check --plant."""
+    import jinja2
+
+    from psmc_cosim.report import premise_table
+
+    loaded = spec.load(variant(tmp_path, "WideReport", ("offset = 0.0", "offset = 0.8"), ("q0 = -0.3", "q0 = 0.5")))
+    table = premise_table.rows(loaded, generate.register(loaded), quick=True, fmu_dir=fmu_dir)
+    assert [r["verdict"] for r in table["premises"]] == ["fails", "holds", "holds", "holds", "holds"]
+    assert {r["premise"] for r in table["conditions"]} == {"FAILED", "held"}
+    env = jinja2.Environment(loader=jinja2.PackageLoader("psmc_cosim", "templates"), autoescape=True)
+    env.filters["g"] = lambda x: f"{x:g}"
+    html = env.get_template("premises.html.j2").render(premise_table=table)
+    assert 'id="premise-run"' in html and html.count('class="fails">fails') == 1
