@@ -197,3 +197,19 @@ def test_monitor_range_and_box_exit_equal_metrics(fmu_dir, version):
         assert 0 < t_exit and which == (1 if box["q"][1] == q_high else 3)
         last = df.iloc[-1]
         assert last["monitor.box_exit_time"] == t_exit and last["monitor.box_exit_signal"] == which
+        for name, x in signals.items():  # each signal's own first exit
+            assert last[f"monitor.box_exit_{name}"] == metrics.box_exit(df.index.to_numpy(), {name: x},
+                                                                        {name: box[name]})[0]
+
+
+def test_monitor_s_exit_time_is_the_first_sample_after_reaching_past_s_limit(fmu_dir):
+    run = RUNS["sine"]
+    df = simulate(with_monitor(run.system(quick=True)), stop=0.1, step=run.step, fmu_dir=fmu_dir)
+    t, s = df.index.to_numpy(), df["controller.s"].to_numpy()
+    tr = metrics.reaching_time(t, s)
+    limit = 0.5 * metrics.sup_after(t, s, tr)
+    df = simulate(with_monitor(run.system(quick=True), {"s_limit": limit}), stop=0.1, step=run.step, fmu_dir=fmu_dir)
+    after = (t >= tr) & (np.abs(s) > limit)
+    assert df.iloc[-1]["monitor.s_exit_time"] == t[after][0] >= tr
+    df = simulate(with_monitor(run.system(quick=True), {"s_limit": 2 * limit}), stop=0.1, step=run.step, fmu_dir=fmu_dir)
+    assert df.iloc[-1]["monitor.s_exit_time"] == -1.0

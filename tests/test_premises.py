@@ -84,9 +84,9 @@ def test_a_reference_beyond_the_range_exits_1_naming_the_premise_and_the_time(tm
     assert code == 1
     failed = {p["key"]: p for p in json.loads(out.out)["premises"] if p["holds"] is False}
     assert set(failed) == {"range_q"}
-    assert failed["range_q"]["value"] == pytest.approx(math.acos(-2 / 3) / math.pi, abs=0.01)
+    assert failed["range_q"]["at"] == pytest.approx(math.acos(-2 / 3) / math.pi, abs=0.01)
     code, out = check(capsys, path, "--horizon", "1.0")
-    assert "FAILS        premise: q stayed in operating_range.q: q left [-1, 1] first at t = 0.73" in out.out
+    assert "FAILS        premise: q stayed in operating_range.q: q left [-1, 1] at t = 0.73" in out.out
     assert "PREMISE FAILED  reaching" in out.out
 
 
@@ -96,10 +96,10 @@ def test_qd_and_u_outside_their_ranges_fail_their_premises(tmp_path, fmu_dir):
     narrow = spec.load(variant(tmp_path, "NarrowQd", ("qd = [-3.0, 3.0]", "qd = [-0.5, 0.5]")))
     found = by_key(premises.verify(narrow, generate.register(narrow), GAINS, 1e-5, 0.3, fmu_dir))
     assert found["range_qd"].holds is False and found["range_q"].holds is True
-    assert found["range_qd"].value == pytest.approx(math.asin(0.5 / (0.3 * math.pi)) / math.pi, abs=0.005)
+    assert found["range_qd"].at == pytest.approx(math.asin(0.5 / (0.3 * math.pi)) / math.pi, abs=0.005)
     narrow_u = spec.load(variant(tmp_path, "NarrowU", ("u = [-20.0, 20.0]", "u = [-0.5, 0.5]")))
     found = by_key(premises.verify(narrow_u, generate.register(narrow_u), GAINS, 1e-5, 0.3, fmu_dir))
-    assert found["range_u"].holds is False and 0 < found["range_u"].value < 0.3
+    assert found["range_u"].holds is False and 0 < found["range_u"].at < 0.3
     assert found["range_q"].holds is True and found["range_qd"].holds is True
 
 
@@ -107,7 +107,7 @@ def test_a_sign_flipped_run_diverges_and_fails_the_divergence_premise(tmp_path, 
     flipped = spec.load(variant(tmp_path, "Flipped", FLIPPED))
     found = by_key(premises.verify(flipped, generate.register(flipped), GAINS, 1e-5, 1.0, fmu_dir))
     assert found["no_divergence"].holds is False and "diverged" in found["no_divergence"].detail
-    assert 0 < found["no_divergence"].value < 1.0
+    assert 0 < found["no_divergence"].at < 1.0
     assert found["sampled_bound"].holds is None  # not meaningful on a run that stopped
 
 
@@ -120,7 +120,8 @@ def test_no_run_says_the_premises_were_not_verified(tmp_path, capsys):
 
 # ---------------------------------------------------------------- the premises as functions of a run's row
 ROW = {"min_q": -0.3, "max_q": 0.3, "min_qd": 0.0, "max_qd": 0.9, "min_u": -0.9, "max_u": 0.9, "box_exit_time": -1.0,
-       "box_exit_signal": 0.0, "reaching_time": 1e-4, "sup_s": 1.0, "sup_gd": 50.0, "sup_g": 6.0, "sup_acc": 1e4,
+       "box_exit_signal": 0.0, "box_exit_q": -1.0, "box_exit_qd": -1.0, "box_exit_u": -1.0, "s_exit_time": -1.0,
+       "reaching_time": 1e-4, "sup_s": 1.0, "sup_gd": 50.0, "sup_g": 6.0, "sup_acc": 1e4,
        "sup_slip": 0.1, "sup_qdd": 10.0, "reason": ""}
 PSMC = {"P": 1e4, "D": 1.0, "c1": 1e4, "k": 1e5, "lambda": 1.0}
 
@@ -152,11 +153,14 @@ def test_range_premise_on_the_face_holds_and_past_it_fails(signal, code, low, hi
     loaded = spec.load(PENDULUM)
     on_face = ROW | {f"min_{signal}": low, f"max_{signal}": high}
     assert premises.range_premise(loaded, on_face, signal, code).holds is True
-    past = on_face | {f"max_{signal}": high * 1.001, "box_exit_time": 0.25, "box_exit_signal": float(code)}
+    past = on_face | {f"max_{signal}": high * 1.001, "box_exit_time": 0.25, "box_exit_signal": float(code),
+                      f"box_exit_{signal}": 0.25}
     p = premises.range_premise(loaded, past, signal, code)
-    assert p.holds is False and p.value == 0.25 and "t = 0.25 s" in p.detail
-    below = on_face | {f"min_{signal}": low * 1.001, "box_exit_time": 0.5, "box_exit_signal": float(code % 3 + 1)}
-    assert premises.range_premise(loaded, below, signal, code).holds is False   # after another signal left
+    assert p.holds is False and p.value == p.at == 0.25 and "t = 0.25 s, first" in p.detail
+    below = on_face | {f"min_{signal}": low * 1.001, "box_exit_time": 0.125, "box_exit_signal": float(code % 3 + 1),
+                       f"box_exit_{signal}": 0.5}
+    p = premises.range_premise(loaded, below, signal, code)
+    assert p.holds is False and p.at == 0.5 and "after" in p.detail    # after another signal left
 
 
 def test_divergence_premise():
@@ -191,6 +195,9 @@ def test_actuator_limits_are_applied_by_the_plant_and_known_to_the_psmc(tmp_path
     found = by_key(premises.premise_checks(loaded, row, psmc, 1e-5))
     assert found["range_u"].holds is True and found["range_q"].holds is True
     assert found["sampled_bound"].holds is False
+    # verify() finds when |s| first exceeded B: after the reaching time, before the horizon
+    again = by_key(premises.verify(loaded, names, GAINS, 1e-5, 1.0, fmu_dir))["sampled_bound"]
+    assert again.holds is False and row["reaching_time"] < again.at < 1.0 and f"first at t = {again.at:.6g} s" in again.detail
     plant = Slave(str(ensure_fmu(names["Plant"], 2, fmu_dir)), "plant")
     try:
         plant.initialize()

@@ -41,6 +41,8 @@ enum {
     A_RANGE,        /* min and max of q, qd and u over every sample (2 N_RANGE doubles: R_* below) */
     A_BOX_T = A_RANGE + 6, /* the first sample outside the box (-1 while none) */
     A_BOX_SIG,      /* which signal left it first: 0 none, 1 q, 2 qd, 3 u */
+    A_EXIT,         /* each signal's first sample outside its interval (N_RANGE doubles, -1 while none) */
+    A_S_EXIT = A_EXIT + 3, /* the first sample after reaching with |s| > s_limit (-1 while none) */
     ACC_USED
 };
 #define ACC_SIZE 96
@@ -226,7 +228,8 @@ static void fold_noise(double *a, const Sample *x) {
 /* ---------------------------------------------------------------- the operating box */
 /* min/max of q, qd, u over every sample, and the first sample where one of them leaves the box
  * [box_q_low, box_q_high] x [box_qd_low, box_qd_high] x [box_u_low, box_u_high] (the closed box:
- * a sample on its face is inside), with the first signal outside in the order q, qd, u. */
+ * a sample on its face is inside), with the first signal outside in the order q, qd, u, and each
+ * signal's own first sample outside its interval. */
 enum { R_Q, R_QD, R_U, N_RANGE };
 
 /* Inputs are finite (the layer refuses others); written so that a NaN would count as outside. */
@@ -240,8 +243,10 @@ static void fold_range(const Instance *inst, double *a, const Sample *x) {
         a[A_RANGE + 2 * i] = fmin(a[A_RANGE + 2 * i], v[i]);
         a[A_RANGE + 2 * i + 1] = fmax(a[A_RANGE + 2 * i + 1], v[i]);
     }
-    for (int i = 0; i < N_RANGE && a[A_BOX_T] < 0.0; i++) {
-        if (out[i]) {
+    for (int i = 0; i < N_RANGE; i++) {
+        if (!out[i] || a[A_EXIT + i] >= 0.0) continue;
+        a[A_EXIT + i] = x->t;
+        if (a[A_BOX_T] < 0.0) {
             a[A_BOX_T] = x->t;
             a[A_BOX_SIG] = i + 1;
         }
@@ -271,6 +276,7 @@ static void fold_surface(const Instance *inst, double *a, const Sample *x) {
     const double d = x->qdd - x->fhat1, g = fabs(V(c2) + x->dfhat1_dx2), h = a[A_H];
     if (in) {
         max_into(a, A_SUP_S, fabs(x->s));
+        if (a[A_S_EXIT] < 0.0 && fabs(x->s) > V(s_limit)) a[A_S_EXIT] = x->t;
         max_into(a, A_SUP_D, fabs(d));
         max_into(a, A_SUP_G, g);
         max_into(a, A_SUP_GD, fabs(g * d));
@@ -346,8 +352,9 @@ int model_initialize(Instance *inst) {
     memset(inst->mem, 0, MODEL_MEMORY * sizeof(double));
     a[A_T_REACH] = a[A_ST_REACH] = INFINITY;
     a[A_MAX_DFDX2] = -DBL_MAX;
-    a[A_DIVERGED_AT] = a[A_F_START] = a[A_F_END] = a[A_BOX_T] = -1.0;
+    a[A_DIVERGED_AT] = a[A_F_START] = a[A_F_END] = a[A_BOX_T] = a[A_S_EXIT] = -1.0;
     for (int i = 0; i < N_RANGE; i++) {
+        a[A_EXIT + i] = -1.0;
         a[A_RANGE + 2 * i] = INFINITY;
         a[A_RANGE + 2 * i + 1] = -INFINITY;
     }
@@ -393,12 +400,16 @@ static void surface_outputs(Instance *inst, const double *a) {
 
 /* Before the first sample min/max are +inf/-inf internally; the outputs stay finite (0). */
 static void range_outputs(Instance *inst, const double *a) {
-    static const int vr[N_RANGE][2] = {{VR_min_q, VR_max_q}, {VR_min_qd, VR_max_qd}, {VR_min_u, VR_max_u}};
-    for (int i = 0; i < N_RANGE; i++)
+    static const int vr[N_RANGE][3] = {{VR_min_q, VR_max_q, VR_box_exit_q}, {VR_min_qd, VR_max_qd, VR_box_exit_qd},
+                                       {VR_min_u, VR_max_u, VR_box_exit_u}};
+    for (int i = 0; i < N_RANGE; i++) {
         for (int j = 0; j < 2; j++) {
             const double x = a[A_RANGE + 2 * i + j];
             inst->v[vr[i][j]] = isinf(x) ? 0.0 : x;
         }
+        inst->v[vr[i][2]] = a[A_EXIT + i];
+    }
+    V(s_exit_time) = a[A_S_EXIT];
     V(box_exit_time) = a[A_BOX_T];
     V(box_exit_signal) = a[A_BOX_SIG];
 }

@@ -34,9 +34,11 @@ class PlantCheck:
     value: float | None
     detail: str
     key: str = ""            # short id: the condition's (premises.CONDITION_PREMISES) or the premise's
+    at: float | None = None  # a premise: the time [s] it first failed (None: it held, or no time known)
 
     def to_dict(self):
-        return {"name": self.name, "key": self.key, "holds": self.holds, "value": self.value, "detail": self.detail}
+        return {"name": self.name, "key": self.key, "holds": self.holds, "value": self.value, "detail": self.detail,
+                "at": self.at}
 
 
 def _grid(spec, with_u, horizon=HORIZON):

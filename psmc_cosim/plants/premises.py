@@ -27,9 +27,10 @@ Python API (for ``psmc check --plant`` and ``psmc tune``)::
 spec's [controller] defaults, then the FMU's); ``step`` the communication step h [s];
 ``horizon`` the run's length T [s]; ``fmu_dir`` where the FMUs are built (default the build
 folder). Returns one `PlantCheck` per premise, in PREMISES order, each with ``key`` the
-premise's key, ``holds`` True / False / None (not measured: e.g. no operating_range.u), ``value``
-the time [s] it first failed (None when it held or no time is known) and ``detail`` naming the
-signal and the time. ``on_run(conditions, premises)`` says for each condition whether the
+premise's key, ``holds`` True / False / None (not measured: e.g. no operating_range.u),
+``value`` the time [s] it first failed for the range and divergence premises (None when it held
+or no time is known) and B for the sampled bound, ``at`` the time [s] it first failed (None when
+it held) and ``detail`` naming the signal and the time. ``on_run(conditions, premises)`` says for each condition whether the
 premises it rests on (CONDITION_PREMISES) held; ``verdicts(...)`` is conditions and premises
 in one call. Bad gains, step or horizon raise ParameterError before any run.
 """
@@ -47,7 +48,8 @@ from .spec import evaluate
 DEFAULT_HORIZON = 10.0  # [s]: the scenarios' horizon and the t range the conditions sample
 PREMISES = ("range_q", "range_qd", "range_u", "sampled_bound", "no_divergence")
 SIGNALS = {1: "q", 2: "qd", 3: "u"}  # the Monitor's box_exit_signal
-NEEDED = ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal",
+NEEDED = ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal", "box_exit_q",
+          "box_exit_qd", "box_exit_u", "s_exit_time",
           "reaching_time", "sup_s", "sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd", "diverged_at")
 # The premises each condition of checks.evaluate_all rests on (by the condition's key).
 CONDITION_PREMISES = {
@@ -66,9 +68,9 @@ def _positive(name, value):
     return float(value)
 
 
-def loop_system(spec, names, gains):
-    """The spec's reference loop with its PSMC and the Monitor's box on the operating range:
-    (system, the PSMC's parameter values in effect)."""
+def loop_system(spec, names, gains, monitor=None):
+    """The spec's reference loop with its PSMC and the Monitor's box on the operating range
+    (and the Monitor parameters ``monitor``): (system, the PSMC's parameter values in effect)."""
     from ..building.components import load
     from ..cosim import scenarios
     from ..cosim.system import with_monitor
@@ -79,7 +81,7 @@ def loop_system(spec, names, gains):
     psmc = {v.name: system.get(f"controller.{v.name}") for v in load(names["PSMC"]).of("parameter")}
     box = {f"box_{x}_{side}": r[i] for x, r in (("q", spec.q_range), ("qd", spec.qd_range), ("u", spec.u_range))
            if r is not None for i, side in enumerate(("low", "high"))}
-    return with_monitor(system, box | {"q_limit": divergence_limit(spec)}), psmc
+    return with_monitor(system, box | {"q_limit": divergence_limit(spec)} | dict(monitor or {})), psmc
 
 
 def divergence_limit(spec):
@@ -89,22 +91,29 @@ def divergence_limit(spec):
     return max(abs(lo), abs(hi)) + 10.0 * (hi - lo)
 
 
-def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None):
+def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=None):
     """One run of the loop: (the runner's row: the Monitor's NEEDED outputs, reason; PSMC values)."""
     from ..sweep import runner
 
     step, horizon = _positive("step", step), _positive("horizon", horizon)
     if step > horizon:
         raise ParameterError(f"step {step:g} s must be <= the horizon {horizon:g} s")
-    system, psmc = loop_system(spec, names, gains)
+    system, psmc = loop_system(spec, names, gains, monitor)
     loop = runner.make_loop(system, horizon, step, (), NEEDED, fmu_dir)
     return runner.run(loop, 0, {}), psmc
 
 
 def verify(spec, names, gains, step, horizon, fmu_dir=None):
-    """The premise checks (PREMISES order) on one run of the spec's reference loop."""
+    """The premise checks (PREMISES order) on one run of the spec's reference loop; when sup |s|
+    exceeds B, a second run with the Monitor's s_limit = B finds the first time it did."""
     row, psmc = run_premise_loop(spec, names, gains, step, horizon, fmu_dir)
-    return premise_checks(spec, row, psmc, step)
+    found = premise_checks(spec, row, psmc, step)
+    bound = found[PREMISES.index("sampled_bound")]
+    if bound.holds is False and bound.value is not None and bound.key == "sampled_bound":
+        again, _ = run_premise_loop(spec, names, gains, step, horizon, fmu_dir, {"s_limit": bound.value})
+        found[PREMISES.index("sampled_bound")] = sampled_bound_premise(spec, row | {"s_exit_time": again["s_exit_time"]},
+                                                                       psmc, step)
+    return found
 
 
 # ---------------------------------------------------------------- the checks, from a run's row
@@ -122,8 +131,8 @@ def _range(spec, signal):
 
 def range_premise(spec, row, signal, code, failed=False):
     """``signal`` stayed inside operating_range.<signal> on every sample of the run: the Monitor's
-    first exit from the box and which signal left it; only the first exit is known, so a later
-    signal's exit after another's counts as unknown (None) rather than as held."""
+    box_exit_<signal> (its first sample outside, -1 while none) and min/max of it; the detail says
+    whether it was the first signal to leave the box."""
     name = f"premise: {signal} stayed in operating_range.{signal}"
     key = f"range_{signal}"
     r = _range(spec, signal)
@@ -133,14 +142,13 @@ def range_premise(spec, row, signal, code, failed=False):
         return PlantCheck(name, None, None, f"not measured: the run failed ({row.get('reason', '')})", key)
     lo, hi = row[f"min_{signal}"], row[f"max_{signal}"]
     seen = f"{signal} in [{lo:.6g}, {hi:.6g}] on the run, range [{r[0]:g}, {r[1]:g}]"
-    exit_t, first = row["box_exit_time"], SIGNALS.get(int(row["box_exit_signal"]))
-    inside = r[0] <= lo and hi <= r[1]
-    if first == signal:
-        return PlantCheck(name, False, exit_t, f"{signal} left [{r[0]:g}, {r[1]:g}] first at t = {exit_t:.6g} s; {seen}",
-                          key)
-    if not inside:
-        return PlantCheck(name, False, None, f"{signal} left [{r[0]:g}, {r[1]:g}] after {first} did (at t = "
-                                             f"{exit_t:.6g} s); {seen}", key)
+    exit_t = row[f"box_exit_{signal}"]
+    if exit_t >= 0.0 or not (r[0] <= lo and hi <= r[1]):
+        first = SIGNALS.get(int(row["box_exit_signal"]))
+        order = "first" if first == signal else f"after {first} did (at t = {row['box_exit_time']:.6g} s)"
+        at = exit_t if exit_t >= 0.0 else None
+        return PlantCheck(name, False, at, f"{signal} left [{r[0]:g}, {r[1]:g}] at t = {exit_t:.6g} s, {order}; {seen}",
+                          key, at)
     return PlantCheck(name, True, None, seen, key)
 
 
@@ -168,8 +176,11 @@ def sampled_bound_premise(spec, row, psmc, step, failed=False):
     B = bounds.sampled_bound(step, psmc["k"], psmc["lambda"], W)
     detail = f"sup|s| = {row['sup_s']:.4g} over t >= t_r = {t_r:.6g} s, B = {B:.4g} (W = {W:.4g}, sup|b̂| = {b_hat:.4g})"
     if row["sup_s"] <= B:
-        return PlantCheck(name, True, None, detail, key)
-    return PlantCheck(name, False, t_r, f"s exceeded B after reaching at t_r = {t_r:.6g} s: {detail}", key)
+        return PlantCheck(name, True, B, detail, key)
+    at = row.get("s_exit_time", -1.0)
+    if at is None or not at >= 0.0:  # the time needs a run with s_limit = B (verify makes it)
+        return PlantCheck(name, False, B, f"|s| exceeded B after reaching (t_r = {t_r:.6g} s): {detail}", key)
+    return PlantCheck(name, False, B, f"|s| exceeded B first at t = {at:.6g} s: {detail}", key, at)
 
 
 def divergence_premise(row):
@@ -178,7 +189,8 @@ def divergence_premise(row):
     if not reason:
         return PlantCheck(name, True, None, "the run reached its horizon", "no_divergence")
     at = row.get("diverged_at", math.nan)
-    return PlantCheck(name, False, at if isinstance(at, float) and at >= 0 else None, reason, "no_divergence")
+    at = at if isinstance(at, float) and at >= 0 else None
+    return PlantCheck(name, False, at, reason, "no_divergence", at)
 
 
 # ---------------------------------------------------------------- conditions on the run
@@ -201,7 +213,7 @@ def on_run(conditions, premises):
 
 
 def _short(p):
-    return p.key + (f" at t = {p.value:.6g} s" if p.value is not None else "")
+    return p.key + (f" at t = {p.at:.6g} s" if p.at is not None else "")
 
 
 def not_verified(conditions):

@@ -50,7 +50,8 @@ METRIC_GROUPS = {
               "max_dfhat1_dx2"),
     "fault": ("fault_error", "recovery_overshoot", "recovery_settling", "recovery_force", "peak_contact", "noise_q_std",
               "noise_qd_std"),
-    "range": ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal"),
+    "range": ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal", "box_exit_q",
+              "box_exit_qd", "box_exit_u", "s_exit_time"),
 }
 METRICS = tuple(m for names in METRIC_GROUPS.values() for m in names)
 CONTROLLERS = ("PSMC", "SMC", "PID")
