@@ -233,6 +233,8 @@ def _run_check(args):
             options["m_hat"] = m_hat
         result = stability.analyze(c1, c2, **options)
         horizon = _number("--horizon", args.horizon, 0.0)
+        if args.plant is None and (horizon is not None or args.no_run):
+            raise ParameterError("--horizon and --no-run apply to --plant SPEC only (the premise run of a spec)")
         plant_checks, premises, on_run = _plant_checks(args, c1, c2, options, horizon)
     except ParameterError as exc:
         print(f"psmc check: error: {exc}", file=sys.stderr)

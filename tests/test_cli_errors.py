@@ -83,6 +83,7 @@ CASES = [
     (["check", "--c1", "1e4", "--c2", "10", "--step", "0"], "--step must be a finite number > 0"),
     (["check", "--c1", "1e4", "--c2", "10", "--plant", "MISSING_SPEC"], "missing.toml: no such file"),
     (["check", "--c1", "1e4", "--c2", "10", "--horizon", "0"], "--horizon must be a finite number > 0"),
+    (["check", "--c1", "1e4", "--c2", "10", "--horizon", "1"], "--horizon and --no-run apply to --plant SPEC only"),
     (["check", "--c1", "1e4", "--c2", "10", "--horizon", "nan"], "--horizon must be a finite number > 0"),
     (["check", "--c1", "1e4", "--c2", "10", "--plant", "BAD_LIMIT_SPEC"], "actuator.u_min: 30 must be < actuator.u_max 20"),
     # report
