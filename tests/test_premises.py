@@ -152,14 +152,14 @@ def test_sampled_bound_premise_fails_when_s_never_reached_0():
 def test_range_premise_on_the_face_holds_and_past_it_fails(signal, code, low, high):
     loaded = spec.load(PENDULUM)
     on_face = ROW | {f"min_{signal}": low, f"max_{signal}": high}
-    assert premises.range_premise(loaded, on_face, signal, code).holds is True
+    assert premises.range_premise(loaded, on_face, signal).holds is True
     past = on_face | {f"max_{signal}": high * 1.001, "box_exit_time": 0.25, "box_exit_signal": float(code),
                       f"box_exit_{signal}": 0.25}
-    p = premises.range_premise(loaded, past, signal, code)
+    p = premises.range_premise(loaded, past, signal)
     assert p.holds is False and p.value == p.at == 0.25 and "t = 0.25 s, first" in p.detail
     below = on_face | {f"min_{signal}": low * 1.001, "box_exit_time": 0.125, "box_exit_signal": float(code % 3 + 1),
                        f"box_exit_{signal}": 0.5}
-    p = premises.range_premise(loaded, below, signal, code)
+    p = premises.range_premise(loaded, below, signal)
     assert p.holds is False and p.at == 0.5 and "after" in p.detail    # after another signal left
 
 

@@ -120,16 +120,15 @@ def verify(spec, names, gains, step, horizon, fmu_dir=None):
 def premise_checks(spec, row, psmc, step):
     """PREMISES from a runner row (the Monitor's NEEDED outputs and ``reason``)."""
     failed = not all(math.isfinite(row.get(m, math.nan)) for m in ("min_q", "max_q", "box_exit_time"))
-    return [range_premise(spec, row, "q", 1, failed), range_premise(spec, row, "qd", 2, failed),
-            range_premise(spec, row, "u", 3, failed), sampled_bound_premise(spec, row, psmc, step, failed),
-            divergence_premise(row)]
+    return [*(range_premise(spec, row, signal, failed) for signal in ("q", "qd", "u")),
+            sampled_bound_premise(spec, row, psmc, step, failed), divergence_premise(row)]
 
 
 def _range(spec, signal):
     return {"q": spec.q_range, "qd": spec.qd_range, "u": spec.u_range}[signal]
 
 
-def range_premise(spec, row, signal, code, failed=False):
+def range_premise(spec, row, signal, failed=False):
     """``signal`` stayed inside operating_range.<signal> on every sample of the run: the Monitor's
     box_exit_<signal> (its first sample outside, -1 while none) and min/max of it; the detail says
     whether it was the first signal to leave the box."""
