@@ -51,3 +51,49 @@ def test_foreign_bytes_are_refused(open_plant, fmu_paths, version):
     data[0] ^= 0xFF  # not the Plant's instantiation token any more
     with pytest.raises(FMUError, match="not a serialized Plant state"):
         slave.call(f["de"], bytes(data))
+
+
+# ---------------------------------------------------------------- the Monitor's box in its state
+def _monitor(fmu_paths, version, parameters):
+    from psmc_cosim.cosim.master import Slave
+
+    slave = Slave(str(fmu_paths["Monitor", version]), "monitor")
+    slave.set_parameters(load("Monitor"), parameters)
+    slave.initialize()
+    slave.call("exitInitializationMode")
+    return slave
+
+
+def _feed(slave, qds, t0, h=0.125):
+    """Feed qd = each of ``qds`` (other inputs 0), one step each; the box outputs after the last."""
+    f, monitor = fmi_calls(slave.version), load("Monitor")
+    for i, qd in enumerate(qds):
+        slave.call(f["set_real"], [monitor.variable("qd").vr], [qd])
+        slave.call("doStep", t0 + i * h, h)
+    names = ("box_exit_time", "box_exit_signal", "box_exit_qd", "min_qd", "max_qd")
+    return dict(zip(names, slave.call(f["get_real"], [monitor.variable(n).vr for n in names])))
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_the_monitor_state_keeps_the_box_and_refuses_a_corrupted_exit_signal(fmu_paths, version):
+    import struct
+
+    f = fmi_calls(version)
+    a = _monitor(fmu_paths, version, {"box_qd_low": -1.0, "box_qd_high": 1.0})
+    b = _monitor(fmu_paths, version, {"box_qd_low": -1.0, "box_qd_high": 1.0})
+    try:
+        _feed(a, [0.5, 0.75, 1.5], 0.0)                 # qd leaves at the third sample, t = 0.25
+        data = a.call(f["ser"], a.call(f["get"]))
+        expected = _feed(a, [-2.0, 0.0], 0.375)
+        assert expected == {"box_exit_time": 0.25, "box_exit_signal": 2.0, "box_exit_qd": 0.25, "min_qd": -2.0,
+                            "max_qd": 1.5}
+        b.call(f["set"], b.call(f["de"], data))
+        assert _feed(b, [-2.0, 0.0], 0.375) == expected
+        pattern = struct.pack("=dd", 0.25, 2.0)       # box_exit_time, box_exit_signal: state and outputs
+        assert pattern in data
+        b.call(f["set"], b.call(f["de"], data.replace(pattern, struct.pack("=dd", 0.25, 7.5))))
+        with pytest.raises(FMUError, match="corrupted running state"):
+            _feed(b, [0.0], 0.375)
+    finally:
+        a.free()
+        b.free()

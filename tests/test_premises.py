@@ -277,3 +277,17 @@ def test_the_report_premise_table_has_the_check_verdicts(tmp_path, fmu_dir):
     env.filters["g"] = lambda x: f"{x:g}"
     html = env.get_template("premises.html.j2").render(premise_table=table)
     assert 'id="premise-run"' in html and html.count('class="fails">fails') == 1
+
+
+def test_a_sweep_of_a_range_metric_connects_the_monitor_qd():
+    """min_qd and box_exit_qd need the Monitor's qd: their group connects plant.qd (else qd = 0)."""
+    from psmc_cosim.cosim import scenarios
+    from psmc_cosim.cosim.system import with_monitor
+    from psmc_cosim.sweep.spec import METRICS, monitor_groups
+
+    assert {"min_q", "max_u", "box_exit_time", "box_exit_signal", "box_exit_qd", "s_exit_time"} <= set(METRICS)
+    groups = monitor_groups(["max_e1", "min_qd", "box_exit_qd"])
+    assert groups == ("range",)
+    system = with_monitor(scenarios.get("sine").system(), groups=groups)
+    assert ("plant.qd", "monitor.qd") in system.connections
+    assert ("plant.qd", "monitor.qd") not in with_monitor(scenarios.get("sine").system(), groups=()).connections
