@@ -90,17 +90,17 @@ def test_a_reference_beyond_the_range_exits_1_naming_the_premise_and_the_time(tm
     assert "PREMISE FAILED  reaching" in out.out
 
 
-def test_qd_and_u_outside_their_ranges_fail_their_premises(tmp_path, fmu_dir):
+def test_qd_and_u_outside_their_ranges_fail_their_premises_each_at_its_time(tmp_path, fmu_dir):
     """q̇_d = 0.3 pi sin(pi t) passes 0.5 rad/s at t = asin(0.5/(0.3 pi))/pi = 0.178 s; u peaks at
-    about 0.87 N m, outside [-0.5, 0.5]; the pendulum's own ranges hold."""
-    narrow = spec.load(variant(tmp_path, "NarrowQd", ("qd = [-3.0, 3.0]", "qd = [-0.5, 0.5]")))
+    about 0.87 N m, outside [-0.5, 0.5] (u leaves first); q stays in its range."""
+    narrow = spec.load(variant(tmp_path, "Narrow", ("qd = [-3.0, 3.0]", "qd = [-0.5, 0.5]"),
+                               ("u = [-20.0, 20.0]", "u = [-0.5, 0.5]")))
     found = by_key(premises.verify(narrow, generate.register(narrow), GAINS, 1e-5, 0.3, fmu_dir))
-    assert found["range_qd"].holds is False and found["range_q"].holds is True
+    assert found["range_q"].holds is True
+    assert found["range_qd"].holds is False and "after u did" in found["range_qd"].detail
     assert found["range_qd"].at == pytest.approx(math.asin(0.5 / (0.3 * math.pi)) / math.pi, abs=0.005)
-    narrow_u = spec.load(variant(tmp_path, "NarrowU", ("u = [-20.0, 20.0]", "u = [-0.5, 0.5]")))
-    found = by_key(premises.verify(narrow_u, generate.register(narrow_u), GAINS, 1e-5, 0.3, fmu_dir))
-    assert found["range_u"].holds is False and 0 < found["range_u"].at < 0.3
-    assert found["range_q"].holds is True and found["range_qd"].holds is True
+    assert found["range_u"].holds is False and 0 < found["range_u"].at < found["range_qd"].at
+    assert "first" in found["range_u"].detail
 
 
 def test_a_sign_flipped_run_diverges_and_fails_the_divergence_premise(tmp_path, fmu_dir):
