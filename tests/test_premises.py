@@ -291,3 +291,18 @@ def test_a_sweep_of_a_range_metric_connects_the_monitor_qd():
     system = with_monitor(scenarios.get("sine").system(), groups=groups)
     assert ("plant.qd", "monitor.qd") in system.connections
     assert ("plant.qd", "monitor.qd") not in with_monitor(scenarios.get("sine").system(), groups=()).connections
+
+
+def test_a_non_finite_value_is_null_in_json():
+    """An infinite B (lambda = 0 and W > k h) must not break --json (allow_nan=False)."""
+    data = checks.PlantCheck("premise: sup|s|", False, math.inf, "B = inf", "sampled_bound", 0.5).to_dict()
+    assert json.loads(json.dumps(data, allow_nan=False)) == {"name": "premise: sup|s|", "key": "sampled_bound",
+                                                             "holds": False, "value": None, "detail": "B = inf",
+                                                             "at": 0.5}
+
+
+def test_an_infinite_sampled_bound_is_not_a_verified_premise():
+    loaded = spec.load(PENDULUM)
+    estimates = {"m_hat": 1.1, "l_hat": 0.5, "g_hat": 9.81}
+    p = premises.sampled_bound_premise(loaded, ROW | {"sup_gd": 1e9}, estimates | PSMC | {"lambda": 0.0}, 1e-5)
+    assert p.holds is None and p.value == math.inf and "infinite" in p.detail

@@ -16,6 +16,7 @@ They hold on a run only while it stays in the range: `premises` verifies that on
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,8 +38,13 @@ class PlantCheck:
     at: float | None = None  # a premise: the time [s] it first failed (None: it held, or no time known)
 
     def to_dict(self):
-        return {"name": self.name, "key": self.key, "holds": self.holds, "value": self.value, "detail": self.detail,
-                "at": self.at}
+        """As JSON allows: a non-finite value (an infinite bound B, say) is null; the detail names it."""
+        return {"name": self.name, "key": self.key, "holds": self.holds, "value": _finite(self.value),
+                "detail": self.detail, "at": _finite(self.at)}
+
+
+def _finite(x):
+    return x if x is None or math.isfinite(x) else None
 
 
 def _grid(spec, with_u, horizon=HORIZON):

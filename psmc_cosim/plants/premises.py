@@ -174,6 +174,8 @@ def sampled_bound_premise(spec, row, psmc, step, failed=False):
                                  row["sup_acc"], row["sup_slip"], row["sup_qdd"])
     B = bounds.sampled_bound(step, psmc["k"], psmc["lambda"], W)
     detail = f"sup|s| = {row['sup_s']:.4g} over t >= t_r = {t_r:.6g} s, B = {B:.4g} (W = {W:.4g}, sup|b̂| = {b_hat:.4g})"
+    if not math.isfinite(B):
+        return PlantCheck(name, None, B, f"not verified: B is infinite (lambda = 0 and W > k h): {detail}", key)
     if row["sup_s"] <= B:
         return PlantCheck(name, True, B, detail, key)
     at = row.get("s_exit_time", -1.0)
