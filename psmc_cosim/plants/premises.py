@@ -8,11 +8,13 @@ controller, plant and Monitor, on `sweep.runner`'s make_loop/run path; no Python
 checks, from the Monitor's outputs:
 
 * ``range_q``, ``range_qd``, ``range_u``: q, q̇, u stayed inside operating_range.{q, qd, u}
-  on every sample (the Monitor's box: box_exit_time, box_exit_signal, min_x, max_x);
+  on every sample (the Monitor's box: box_exit_<x> each signal's first sample outside,
+  box_exit_time/box_exit_signal the first to leave, min_<x>, max_<x>);
 * ``sampled_bound``: s reached 0 and sup |s| after reaching <= B, the sampled-data band of
   `analysis.bounds` (B = sampled_bound(h, k, λ, W), W = step_perturbation(...) from the
   Monitor's sup_gd, sup_g, sup_acc, sup_slip, sup_qdd, and b̂ = sup |b̂| over the box
-  [min_q, max_q] x [min_qd, max_qd] the run visited), as the report's s_bound_rows;
+  [min_q, max_q] x [min_qd, max_qd] the run visited), as the report's s_bound_rows; when it
+  fails, a second run with the Monitor's s_limit = B gives the first time |s| > B (s_exit_time);
 * ``no_divergence``: |q| <= q_limit (ten widths of operating_range.q past its farther end,
   `divergence_limit`) held and no FMU failed.
 
@@ -26,13 +28,16 @@ Python API (for ``psmc check --plant`` and ``psmc tune``)::
 (c1, c2, k, lambda, P, D, m_p, u_max, surface, p0, the model's estimates ...; the rest are the
 spec's [controller] defaults, then the FMU's); ``step`` the communication step h [s];
 ``horizon`` the run's length T [s]; ``fmu_dir`` where the FMUs are built (default the build
-folder). Returns one `PlantCheck` per premise, in PREMISES order, each with ``key`` the
-premise's key, ``holds`` True / False / None (not measured: e.g. no operating_range.u),
-``value`` the time [s] it first failed for the range and divergence premises (None when it held
-or no time is known) and B for the sampled bound, ``at`` the time [s] it first failed (None when
-it held) and ``detail`` naming the signal and the time. ``on_run(conditions, premises)`` says for each condition whether the
-premises it rests on (CONDITION_PREMISES) held; ``verdicts(...)`` is conditions and premises
-in one call. Bad gains, step or horizon raise ParameterError before any run.
+folder). Returns one `PlantCheck` per premise, in PREMISES order, each with ``key`` the premise's key,
+``holds`` True / False / None (not measured: e.g. no operating_range.u, or a run that stopped
+early for the sampled bound), ``at`` the time [s] it first failed (None when it held or no time
+is known), ``value`` (the exit or divergence time; B for the sampled bound) and ``detail`` naming
+the signal and the time. ``on_run(conditions, premises)`` says for each condition whether the
+premises it rests on (CONDITION_PREMISES) held; ``verdicts(spec, names, gains, step, horizon,
+fmu_dir=None, run=True) -> (conditions, premises, on_run rows)`` is `checks.evaluate_all` (t over
+[0, horizon]) and `verify` in one call, ``ok(conditions, premises)`` whether none failed. Bad
+gains, step or horizon raise ParameterError before any run; a run that diverges or whose FMU
+fails is a failed ``no_divergence`` premise, never an exception.
 """
 from __future__ import annotations
 
