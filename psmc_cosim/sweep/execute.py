@@ -8,6 +8,7 @@ again elsewhere.
 """
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import os
@@ -18,7 +19,7 @@ import pandas as pd
 
 from ..errors import ParameterError, RunInterrupted
 from ..building.paths import check_output_file
-from . import runner, spec, store
+from . import runner, sizes, spec, store
 
 CONNECT_TIMEOUT = "10s"
 
@@ -50,18 +51,68 @@ def _inline(sweep, loops, todo):
         yield runner.run(loops[spec.step_of(sweep, params)], index, params)
 
 
-def _on_cluster(client, sweep, loops, todo):
+BATCH_SECONDS = 0.2   # a task's runs take about this long at the estimated speed (sizes.py)
+BATCH_MAX = 1000      # runs in one task
+IN_FLIGHT = 4         # tasks submitted and not yet finished, per worker thread
+
+
+def batch_size(sweep, n_todo, workers):
+    """Runs per Dask task: one for runs of BATCH_SECONDS or more, more for short runs (a task
+    costs the scheduler about a millisecond), never so many that a worker gets fewer than
+    IN_FLIGHT tasks."""
+    longest = max(spec.steps(sweep.stop, h) for h in spec.step_counts(sweep))
+    per_run = sizes.estimate(longest, 1)
+    return max(1, min(BATCH_MAX, int(BATCH_SECONDS / per_run), math.ceil(n_todo / (IN_FLIGHT * max(workers, 1)))))
+
+
+def _batches(sweep, todo, size):
+    """``todo``'s (index, params) in lists of at most ``size`` consecutive runs of one step."""
+    batch = []
+    for item in todo:
+        if batch and (len(batch) >= size or spec.step_of(sweep, item[1]) != spec.step_of(sweep, batch[0][1])):
+            yield batch
+            batch = []
+        batch.append(item)
+    if batch:
+        yield batch
+
+
+def run_batch(loop, batch):
+    """The rows of ``batch`` ([(index, params)]) on one worker, in order."""
+    return [runner.run(loop, i, p) for i, p in batch]
+
+
+def _on_cluster(client, sweep, loops, todo, n_todo=None):
+    """Rows of ``todo`` as their tasks finish, with at most IN_FLIGHT tasks per worker thread
+    submitted at a time (a task is one batch of runs), so that neither this process nor the
+    scheduler holds more than a window of the runs."""
     from distributed import as_completed
 
+    threads = max(sum(client.nthreads().values()), 1)
+    n_todo = len(todo) if n_todo is None else n_todo
+    size = batch_size(sweep, n_todo, threads)
     shared = {h: client.scatter(loop, broadcast=True, hash=False) for h, loop in loops.items()}
-    futures = {client.submit(runner.run, shared[spec.step_of(sweep, p)], i, p, key=f"psmc-run-{sweep.digest}-{i}",
-                             pure=False): (i, p) for i, p in todo}
-    for future in as_completed(futures):
+    batches = _batches(sweep, todo, size)
+    pending, queue = {}, as_completed()
+
+    def submit():
+        for batch in itertools.islice(batches, IN_FLIGHT * threads - len(pending)):
+            future = client.submit(run_batch, shared[spec.step_of(sweep, batch[0][1])], batch,
+                                   key=f"psmc-run-{sweep.digest}-{batch[0][0]}", pure=False)
+            pending[future.key] = batch
+            queue.add(future)
+
+    submit()
+    for future in queue:
+        batch = pending.pop(future.key)
         try:
-            yield future.result()
+            rows = future.result()
         except Exception as exc:  # e.g. KilledWorker: the run's worker died too often
-            i, p = futures[future]
-            yield {"run": i, **p, "diverged": True, "reason": f"failed on the cluster: {type(exc).__name__}: {exc}"}
+            why = f"failed on the cluster: {type(exc).__name__}: {exc}"
+            rows = [{"run": i, **p, "diverged": True, "reason": why} for i, p in batch]
+        future.release()
+        submit()
+        yield from rows
 
 
 def _complete(row, sweep):
@@ -71,31 +122,39 @@ def _complete(row, sweep):
 
 
 def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=False, inline=False, fmu_dir=None,
-        on_row=None):
+        on_row=None, max_runs=None, max_steps=None, announce=None):
     """Run every run of ``sweep`` (a spec.Sweep or the path of a spec) not yet in ``out``
     (with ``resume``); returns the rows as a DataFrame sorted by run. With ``out`` the rows
-    are appended to that Parquet file as they finish; an interruption keeps the finished ones.
-    ``on_row(row)`` is called in this process as each run finishes."""
+    are appended to that Parquet file as they finish (and not kept in memory: the result is
+    read back from the file); an interruption keeps the finished ones. ``on_row(row)`` is
+    called in this process as each run finishes. Before anything starts the runs and steps
+    are counted (spec.size: ParameterError beyond ``max_runs`` / ``max_steps``, default
+    sizes.MAX_RUNS / MAX_STEPS), and ``announce(line)`` gets the time estimate (sizes.describe)."""
     from tqdm import tqdm
 
     sweep = sweep if isinstance(sweep, spec.Sweep) else spec.load(sweep)
+    size = spec.size(sweep, max_runs, max_steps)
     check_workers(workers)
     out = None if out is None else check_output_file(out)
     previous = store.read_done(out, sweep) if (out is not None and resume) else None
-    rows = [] if previous is None else previous.to_pylist()
-    done = {r["run"] for r in rows}
-    todo = [(i, p) for i, p in enumerate(sweep.runs) if i not in done]
+    rows = [] if previous is None or out is not None else previous.to_pylist()
+    done = set() if previous is None else set(previous.column("run").to_pylist())
+    n_todo = len(sweep.runs) - len(done)
+    todo = ((i, p) for i, p in enumerate(sweep.runs) if i not in done)
     client = None if inline else connect(scheduler, workers)  # before any file is made
+    if announce is not None:
+        announce(sizes.describe(size, 1 if client is None else sum(client.nthreads().values())))
     sink = None if out is None else store.RowStore(out, sweep, previous)
     bar = tqdm(total=len(sweep.runs), initial=len(done), desc="psmc sweep", unit="run", disable=not progress,
                file=sys.stderr)
+    count = [len(done)]
     try:
         loops = runner.build_loops(sweep, fmu_dir)
-        finished = _inline(sweep, loops, todo) if client is None else _on_cluster(client, sweep, loops, todo)
-        _collect(finished, sweep, rows, sink, on_row, bar)
+        finished = _inline(sweep, loops, todo) if client is None else _on_cluster(client, sweep, loops, todo, n_todo)
+        _collect(finished, sweep, rows if out is None else None, sink, on_row, bar, count)
     except KeyboardInterrupt:
         kept = f"; they are in {out}, and --resume runs the rest" if out is not None else ""
-        raise RunInterrupted(f"{len(rows)} of {len(sweep.runs)} runs finished{kept}", time=math.nan,
+        raise RunInterrupted(f"{count[0]} of {len(sweep.runs)} runs finished{kept}", time=math.nan,
                              where="sweep") from None
     finally:
         bar.close()
@@ -103,16 +162,18 @@ def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=Fa
             sink.close()
         if client is not None:
             _close(client, scheduler)
-    return frame(rows, sweep)
+    return frame(rows, sweep) if out is None else read(out)
 
 
-def _collect(finished, sweep, rows, sink, on_row, bar):
-    """Each finished run's row, completed, into ``rows``, the store and ``on_row``."""
+def _collect(finished, sweep, rows, sink, on_row, bar, count):
+    """Each finished run's row, completed, into ``rows`` (unless None), the store and ``on_row``."""
     for row in finished:
         row = _complete(row, sweep)
-        rows.append(row)
+        if rows is not None:
+            rows.append(row)
         if sink is not None:
             sink.append(row)
+        count[0] += 1
         if on_row is not None:
             on_row(row)
         bar.update()

@@ -24,7 +24,7 @@ from fmpy import read_model_description
 from ..cosim.container import cached_container
 from ..cosim.master import FMUError, Slave
 from ..cosim.system import TIED
-from .spec import METRICS, STEP, step_of, steps
+from .spec import METRICS, STEP, step_counts, steps
 
 CHUNK_STEPS = 5000          # communication steps per doStep of the container
 MONITOR_OUTPUTS = (*METRICS, "diverged", "diverged_at", "samples")
@@ -64,7 +64,7 @@ def build_loop(sweep, step, fmu_dir=None) -> Loop:
 
 def build_loops(sweep, fmu_dir=None):
     """{step: Loop}: one container per communication step the runs use."""
-    return {h: build_loop(sweep, h, fmu_dir) for h in sorted({step_of(sweep, r) for r in sweep.runs})}
+    return {h: build_loop(sweep, h, fmu_dir) for h in sorted(step_counts(sweep))}
 
 
 class _Instance:

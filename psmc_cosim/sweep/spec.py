@@ -22,7 +22,9 @@ Carlo draws over instance parameters, and the Monitor metrics to keep.
     "plant.d_amp" = {uniform = [0, 5]}   # U(0, 5)
 
 Every value of every run is checked against the parameter's declaration before any run
-starts; a problem is a ParameterError naming the file and the key.
+starts, per axis (each grid value; each Monte Carlo range's ends); a problem is a
+ParameterError naming the file and the key. The runs are made when asked for (``Runs``), so
+that a spec's size costs no memory; sizes.py counts and limits them.
 """
 from __future__ import annotations
 
@@ -32,6 +34,7 @@ import itertools
 import json
 import math
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -68,7 +71,7 @@ class Sweep:
     metrics: tuple
     varied: tuple                     # the parameter keys the runs vary (row columns)
     grid: tuple = ()                  # those of them on the grid (the rest are Monte Carlo draws)
-    runs: list = field(default_factory=list)
+    runs: Sequence = field(default_factory=list)  # Runs: made when asked for
     digest: str = ""                  # identifies the runs: --resume refuses another sweep's file
     scenario: str = "sine"
     parameters: dict = field(default_factory=dict)   # the [parameters] table
@@ -133,11 +136,44 @@ def _grid(path, data):
     return grid
 
 
+class Draws:
+    """Seeded Monte Carlo draws, made when asked for: draw j is row j of
+    ``default_rng(seed).random((n, len(keys)))`` scaled to [lo, hi) per key, the same numbers
+    as drawing them all at once (PCG64 advanced to the row: one 64-bit word a double), in
+    blocks of BLOCK rows, so that memory does not grow with ``n``."""
+    BLOCK = 4096
+
+    def __init__(self, keys=(), lows=(), highs=(), n=1, seed=0):
+        self.keys, self.n, self.seed = tuple(keys), int(n), int(seed)
+        self.lows, self.highs = np.asarray(lows, dtype=float), np.asarray(highs, dtype=float)
+        self._state = np.random.PCG64(self.seed).state if self.keys else None
+        self._block = (None, None)
+
+    def __len__(self):
+        return self.n
+
+    def _rows(self, b):
+        if self._block[0] != b:
+            bits = np.random.PCG64()
+            bits.state = self._state
+            bits.advance(b * self.BLOCK * len(self.keys))
+            u = np.random.Generator(bits).random((min(self.BLOCK, self.n - b * self.BLOCK), len(self.keys)))
+            self._block = (b, [tuple(float(x) for x in row) for row in self.lows + u * (self.highs - self.lows)])
+        return self._block[1]
+
+    def __getitem__(self, j):
+        """The values of draw ``j`` (0 <= j < n), in the order of ``keys``."""
+        return self._rows(j // self.BLOCK)[j % self.BLOCK] if self.keys else ()
+
+    def describe(self):
+        return [list(self.keys), self.lows.tolist(), self.highs.tolist(), self.n, self.seed]
+
+
 def _draws(path, data, system):
-    """(keys, rows): the Monte Carlo values, one row per draw."""
+    """The Monte Carlo draws of the spec (one empty draw without a [monte_carlo] table)."""
     mc = dict(_table(path, data, "monte_carlo"))
     if not mc:
-        return (), [()]
+        return Draws()
     n = _count(path, "monte_carlo.draws", mc.pop("draws", None))
     seed = _count(path, "monte_carlo.seed", mc.pop("seed", 0))
     if n == 0 or not mc:
@@ -147,6 +183,8 @@ def _draws(path, data, system):
         if not isinstance(dist, dict) or len(dist) != 1 or next(iter(dist)) not in DISTRIBUTIONS:
             _fail(path, f"monte_carlo.{key}", f"must be {{uniform = [lo, hi]}} or {{scale = [lo, hi]}}, got {dist!r}")
         (kind, bounds), = dist.items()
+        if key == STEP:
+            _fail(path, f"monte_carlo.{key}", "the communication step can be varied on the [grid], not drawn")
         if not isinstance(bounds, list) or len(bounds) != 2:
             _fail(path, f"monte_carlo.{key}.{kind}", f"must be [lo, hi], got {bounds!r}")
         lo, hi = (_number(path, f"monte_carlo.{key}.{kind}", b) for b in bounds)
@@ -156,9 +194,7 @@ def _draws(path, data, system):
         keys.append(key)
         lows.append(lo * nominal)
         highs.append(hi * nominal)
-    u = np.random.default_rng(seed).random((n, len(keys)))
-    values = np.asarray(lows) + u * (np.asarray(highs) - np.asarray(lows))
-    return tuple(keys), [tuple(float(x) for x in row) for row in values]
+    return Draws(keys, lows, highs, n, seed)
 
 
 def _metrics(path, data):
@@ -183,17 +219,86 @@ def _value(path, probe, key, value, stop):
     return float(probe.set(key, value).get(key))
 
 
-def _checked(path, system, runs, stop):
-    """Every value of every run checked against its declaration (a copy of the System takes
-    them); returns the runs with the values as the FMUs take them (named choices as indices)."""
+def _checked_grid(path, system, grid, stop):
+    """Every value of every grid axis checked against its declaration (a copy of the System
+    takes them): {key: the values as the FMUs take them (named choices as indices)}."""
     probe = copy.deepcopy(system)
-    checked = []
-    for run in runs:
-        try:
-            checked.append({key: _value(path, probe, key, value, stop) for key, value in run.items()})
-        except PsmcError as exc:
-            raise ParameterError(f"{path}: {exc}") from None
-    return checked
+    try:
+        return {key: tuple(_value(path, probe, key, v, stop) for v in values) for key, values in grid.items()}
+    except PsmcError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+
+
+def _check_draws(path, system, draws):
+    """The Monte Carlo ranges checked against the declarations: a draw lies in [lo, hi] of its
+    key (a convex set in the declared interval when both ends are), and one draw in between
+    (an integer parameter refuses a fractional draw)."""
+    probe = copy.deepcopy(system)
+    inner = draws[0] if draws.keys else ()
+    try:
+        for key, lo, hi, mid in zip(draws.keys, draws.lows, draws.highs, inner):
+            for x in (lo, hi, mid):
+                probe.set(key, float(x))
+    except PsmcError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+
+
+class Runs(Sequence):
+    """The runs of a sweep, made when asked for: run i is grid point i // len(draws) (the
+    grid's axes as a mixed-radix number, the last key fastest, as itertools.product) and draw
+    i % len(draws). Indexable (also by slice: a list) and iterable in run order, in memory
+    of the axes and one block of draws, whatever the number of runs."""
+
+    def __init__(self, grid, draws):
+        self.grid, self.draws = dict(grid), draws
+        self.keys = (*self.grid, *draws.keys)
+        self.points = math.prod(len(v) for v in self.grid.values())
+
+    def __len__(self):
+        return self.points * len(self.draws)
+
+    def point(self, p):
+        """The grid values of grid point ``p``."""
+        values = []
+        for axis in reversed(self.grid.values()):
+            p, r = divmod(p, len(axis))
+            values.append(axis[r])
+        return tuple(reversed(values))
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        i = i + len(self) if i < 0 else i
+        if not 0 <= i < len(self):
+            raise IndexError(f"run {i} of {len(self)}")
+        p, d = divmod(i, len(self.draws))
+        return dict(zip(self.keys, (*self.point(p), *self.draws[d])))
+
+    def __iter__(self):
+        n = len(self.draws)
+        for point in itertools.product(*self.grid.values()):
+            for d in range(n):
+                yield dict(zip(self.keys, (*point, *self.draws[d])))
+
+    def __eq__(self, other):
+        return isinstance(other, Sequence) and len(self) == len(other) and all(a == b for a, b in zip(self, other))
+
+    __hash__ = None
+
+    def steps(self, default):
+        """{communication step: number of runs at it}: the grid's step axis, else ``default``."""
+        axis = self.grid.get(STEP)
+        if axis is None:
+            return {default: len(self)}
+        per = len(self) // len(axis)
+        out = {}
+        for h in axis:
+            out[h] = out.get(h, 0) + per
+        return out
+
+    def describe(self):
+        """What identifies the runs (for the digest), without making them."""
+        return [{k: list(v) for k, v in self.grid.items()}, self.draws.describe()]
 
 
 def load(path) -> Sweep:
@@ -215,16 +320,16 @@ def load(path) -> Sweep:
     if step > stop:
         _fail(path, "step", f"must be <= stop ({stop}), got {step}")
     grid = _grid(path, data)
-    mc_keys, draws = _draws(path, data, system)
-    overlap = set(grid) & set(mc_keys)
+    draws = _draws(path, data, system)
+    overlap = set(grid) & set(draws.keys)
     if overlap:
         _fail(path, ", ".join(sorted(overlap)), "is both in [grid] and in [monte_carlo]")
-    varied = (*grid, *mc_keys)
+    varied = (*grid, *draws.keys)
     if not varied:
         _fail(path, "grid", "nothing to sweep: give a [grid] or a [monte_carlo] table")
-    runs = [dict(zip(varied, (*point, *draw))) for point in itertools.product(*grid.values()) for draw in draws]
-    runs = _checked(path, system, runs, stop)
-    digest = hashlib.sha256(json.dumps([repr(system.parameters), stop, step, runs], sort_keys=True,
+    _check_draws(path, system, draws)
+    runs = Runs(_checked_grid(path, system, grid, stop), draws)
+    digest = hashlib.sha256(json.dumps([repr(system.parameters), stop, step, runs.describe()], sort_keys=True,
                                        default=repr).encode()).hexdigest()[:16]
     return Sweep(path, system, stop, step, metrics, varied, tuple(grid), runs, digest, data.get("scenario", "sine"),
                  dict(_table(path, data, "parameters")), dict(_table(path, data, "monitor")))
@@ -238,3 +343,26 @@ def step_of(sweep, run):
 def steps(stop, step):
     """Communication steps of a run of ``stop`` seconds."""
     return int(math.floor(stop / step + 1e-9))
+
+
+def step_counts(sweep):
+    """{communication step: number of runs at it}, from the axes (a list of runs is counted)."""
+    if isinstance(sweep.runs, Runs):
+        return sweep.runs.steps(sweep.step)
+    out = {}
+    for run in sweep.runs:
+        out[step_of(sweep, run)] = out.get(step_of(sweep, run), 0) + 1
+    return out
+
+
+def size(sweep, max_runs=None, max_steps=None):
+    """The sweep's runs and steps counted (sizes.check), from its axes: ParameterError beyond
+    a limit (default sizes.MAX_RUNS, sizes.MAX_STEPS)."""
+    from . import sizes
+
+    runs = sweep.runs
+    per_step = step_counts(sweep)
+    counts = {h: steps(sweep.stop, h) for h in per_step}
+    return sizes.check(len(runs), max(counts.values(), default=0), sum(counts[h] * n for h, n in per_step.items()),
+                       max_runs=sizes.MAX_RUNS if max_runs is None else max_runs,
+                       max_steps=sizes.MAX_STEPS if max_steps is None else max_steps, what=str(sweep.path))
