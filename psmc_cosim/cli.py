@@ -335,6 +335,9 @@ def _add_sweep(sub):
     p.add_argument("--resume", action="store_true", help="keep the rows already in --out and run only the rest")
     p.add_argument("--html", metavar="FILE", help="also write heatmaps and distributions of the metrics")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--max-runs", metavar="N", help="refuse a sweep of more runs than N (default 1e6)")
+    p.add_argument("--max-steps", metavar="N", help="refuse a sweep of more communication steps in all than N "
+                                                    "(default 1e11, about 16 h of one worker)")
     p.set_defaults(func=_run_sweep)
 
 
@@ -348,16 +351,19 @@ def _count(option, text):
 
 def _run_sweep(args):
     from .building.paths import check_output_file
-    from .sweep import execute, html, spec
+    from .sweep import execute, html, sizes, spec
 
     workers = _count("--workers", args.workers)
+    max_runs, max_steps = sizes.limit(args.max_runs, "--max-runs"), sizes.limit(args.max_steps, "--max-steps")
     if args.scheduler is not None and workers is not None:
         raise ParameterError("--workers is for the local cluster: give --scheduler or --workers, not both")
     sweep = spec.load(args.spec)
+    spec.size(sweep, max_runs, max_steps)
     if args.html is not None:
         check_output_file(args.html, "--html")
     rows = execute.run(sweep, out=args.out, scheduler=args.scheduler, workers=workers, resume=args.resume,
-                       progress=not args.no_progress)
+                       progress=not args.no_progress, max_runs=max_runs, max_steps=max_steps,
+                       announce=lambda line: print(line, file=sys.stderr, flush=True))
     failed = int(rows["diverged"].sum())
     print(f"sweep: {len(rows)} runs ({failed} diverged or failed) in {args.out}")
     if args.html is not None:

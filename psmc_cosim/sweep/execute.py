@@ -77,27 +77,36 @@ def _batches(sweep, todo, size):
         yield batch
 
 
-def run_batch(loop, batch):
-    """The rows of ``batch`` ([(index, params)]) on one worker, in order."""
-    return [runner.run(loop, i, p) for i, p in batch]
+def run_batch(loop, runs, indices):
+    """The rows of runs ``indices`` of ``runs`` (spec.Runs, made here) on one worker, in order."""
+    return [runner.run(loop, i, runs[i]) for i in indices]
+
+
+def _indices(batch):
+    """The run indices of ``batch``: a range when they follow each other (a task's message
+    then costs the same whatever the batch's size)."""
+    first, last = batch[0][0], batch[-1][0]
+    return range(first, last + 1) if last - first + 1 == len(batch) else [i for i, _ in batch]
 
 
 def _on_cluster(client, sweep, loops, todo, n_todo=None):
     """Rows of ``todo`` as their tasks finish, with at most IN_FLIGHT tasks per worker thread
-    submitted at a time (a task is one batch of runs), so that neither this process nor the
-    scheduler holds more than a window of the runs."""
+    submitted at a time (a task is one batch of runs, sent as run indices: the workers make
+    the runs from the broadcast spec.Runs), so that neither this process nor the scheduler
+    holds more than a window of the runs."""
     from distributed import as_completed
 
     threads = max(sum(client.nthreads().values()), 1)
     n_todo = len(todo) if n_todo is None else n_todo
     size = batch_size(sweep, n_todo, threads)
     shared = {h: client.scatter(loop, broadcast=True, hash=False) for h, loop in loops.items()}
+    runs, = client.scatter([sweep.runs], broadcast=True, hash=False)
     batches = _batches(sweep, todo, size)
     pending, queue = {}, as_completed()
 
     def submit():
         for batch in itertools.islice(batches, IN_FLIGHT * threads - len(pending)):
-            future = client.submit(run_batch, shared[spec.step_of(sweep, batch[0][1])], batch,
+            future = client.submit(run_batch, shared[spec.step_of(sweep, batch[0][1])], runs, _indices(batch),
                                    key=f"psmc-run-{sweep.digest}-{batch[0][0]}", pure=False)
             pending[future.key] = batch
             queue.add(future)

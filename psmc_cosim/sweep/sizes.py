@@ -31,7 +31,7 @@ API (``psmc sweep`` and ``psmc tune`` both use it):
 * ``estimate(total_steps, n_runs, workers=1, us_per_step=US_PER_STEP, s_per_run=S_PER_RUN)``
   -> seconds, the formula above.
 * ``describe(size, workers=1, what="sweep")`` -> the one line to print, e.g.
-  ``psmc sweep: 8 runs, 1.6e+06 steps: about 0.5 s on 2 workers (0.59 us a step, 1.5 ms a
+  ``psmc sweep: 8 runs, 1.6e+06 steps: about 0.47 s on 2 workers (0.59 us a step, 0.3 ms a
   run, measured by benchmarks/bench_cosim.py and bench_sizes.py)``.
 * ``limit(text, option)`` -> int: a command-line limit ("1e6", "2000000") read as a whole
   number >= 1, else ParameterError naming ``option``.
@@ -47,7 +47,7 @@ from ..errors import ParameterError
 MAX_RUNS = 10**6
 MAX_STEPS = 10**11
 US_PER_STEP = 0.59     # us: sweep_us, `python benchmarks/bench_cosim.py --json` (README, Performance)
-S_PER_RUN = 1.5e-3     # s: `python benchmarks/bench_sizes.py` (README, Sizes), runs of 10 steps on 1 worker
+S_PER_RUN = 3e-4       # s: `python benchmarks/bench_sizes.py` (README, Sizes): 0.17-0.33 ms a run of 10 steps, 1 worker
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,9 @@
 """The sweep's rows in one Parquet file, appended as runs finish.
 
 Rows go to ``FILE.partial`` (the rows of an earlier session first, with --resume) in row
-groups of at most FLUSH_ROWS rows or FLUSH_SECONDS; closing the store (normal end, an error,
-Ctrl-C or SIGTERM) writes the Parquet footer and renames it to FILE. The file's metadata
+groups of FLUSH_SECONDS of rows (at most FLUSH_ROWS rows: a group's metadata stays in the
+writer until the footer, so a group per few rows would grow memory with the number of
+runs); closing the store (normal end, an error, Ctrl-C or SIGTERM) writes the Parquet footer and renames it to FILE. The file's metadata
 holds the sweep's digest, so that --resume refuses the rows of another sweep.
 
 Each row is also written at once to ``FILE.journal`` (JSON lines after a header with the
@@ -21,7 +22,7 @@ import pyarrow.parquet as pq
 
 from ..errors import ParameterError
 
-FLUSH_ROWS = 64
+FLUSH_ROWS = 65536
 FLUSH_SECONDS = 2.0
 _DIGEST_KEY = b"psmc_sweep_digest"
 
