@@ -109,7 +109,7 @@ def hurwitz_m(ctx):
     stab = stability.analyze(c1, c2)
     return Claim("M of (11) is Hurwitz for c1, c2 > 0", "eq. (11)",
                  "python-control poles and damping of M for the paper's c1, c2",
-                 f"poles {', '.join(_fmt_complex(p) for p in stab.eigenvalues)}; zeta = {stab.zeta:.3g}",
+                 f"poles {', '.join(_fmt_complex(p) for p in stab.eigenvalues)}; zeta = {_fmt(stab.zeta)}",
                  HOLDS if stab.hurwitz else FAILS,
                  rf"python-control poles and damping $\zeta$ of $M$ for the {'paper' if ctx.spec is None else 'PSMC'}'s "
                  r"$c_1, c_2$"), None
