@@ -38,10 +38,13 @@ def _require_tools():
 @pytest.fixture(scope="module")
 def fuzz_run(tmp_path_factory):
     _require_tools()
-    env = dict(os.environ, FUZZ_BUILD_DIR=str(tmp_path_factory.mktemp("fuzz")))
+    build = tmp_path_factory.mktemp("fuzz")
+    env = dict(os.environ, FUZZ_BUILD_DIR=str(build))
     env.pop("FUZZ_TARGETS", None)
-    return subprocess.run(["bash", str(FUZZ / "run.sh"), str(RUNS)], capture_output=True, text=True, env=env,
+    proc = subprocess.run(["bash", str(FUZZ / "run.sh"), str(RUNS)], capture_output=True, text=True, env=env,
                           cwd=tmp_path_factory.getbasetemp(), timeout=600)
+    proc.build_dir = build  # the targets' binaries are in build/bin/<target>
+    return proc
 
 
 def test_every_target_runs_without_a_crash(fuzz_run):
@@ -60,6 +63,18 @@ def test_regression_inputs_are_replayed(fuzz_run):
     names = {line.split(":")[1].strip() for line in fuzz_run.stdout.splitlines()[:-1]}
     folders = [p for p in (FUZZ / "regressions").iterdir() if p.is_dir()]
     assert folders and all(p.name in names and any(p.iterdir()) for p in folders)
+
+
+def test_each_regression_input_runs_clean_on_its_target(fuzz_run):
+    """Each committed crash input given to its target's binary (libFuzzer runs each file it is
+    given once): every one is executed, and the target exits 0 without a sanitizer report, so
+    each finding stays fixed."""
+    for folder in (p for p in (FUZZ / "regressions").iterdir() if p.is_dir()):
+        files = sorted(str(f) for f in folder.iterdir())
+        proc = subprocess.run([str(fuzz_run.build_dir / "bin" / folder.name), *files], capture_output=True, text=True,
+                              timeout=120)
+        assert proc.returncode == 0 and "ERROR" not in proc.stderr, proc.stderr[-4000:]
+        assert [f for f in files if f"Executed {f}" not in proc.stderr] == [], proc.stderr[-4000:]
 
 
 @pytest.mark.parametrize("version", (2, 3))

@@ -40,8 +40,8 @@ def outcome(key, scenario="sine", controller="PSMC", monitor=None, diverged_at=N
 @pytest.fixture(autouse=True)
 def no_drawing():
     """Sections' figures are deferred, never drawn: the checks' verdicts only."""
-    with figures.deferring():
-        yield
+    with figures.deferring() as calls:
+        yield calls
 
 
 def verdict(result):
@@ -222,6 +222,17 @@ def test_fig_8_9_psmc_control_chatters_below_1_percent_of_smc(ci_psmc, ci_k1, ex
     runs = (outcome("sine_smc", controller="SMC", monitor=dict(chattering_u=100.0)),
             outcome("sine", monitor=dict(chattering_u=ci_psmc)), outcome("sine_k1", monitor=dict(chattering_u=ci_k1)))
     assert verdict(checks.fig_8_9_control_chattering(ctx_of(*runs))) == expected
+
+
+def test_fig_8_9_draws_the_psmc_over_the_smc_runs_span(no_drawing):
+    """The figure's one comparison: the PSMC's u up to the end of the (shorter) SMC run."""
+    short = np.linspace(0.0, 1.0, 101)
+    runs = (outcome("sine_smc", controller="SMC", monitor=dict(chattering_u=100.0), t=short),
+            outcome("sine", monitor=dict(chattering_u=0.5)), outcome("sine_k1", monitor=dict(chattering_u=0.5)))
+    checks.fig_8_9_control_chattering(ctx_of(*runs))
+    (series, *_), = [args for _, args in no_drawing]
+    t = {label: t for label, t, _ in series}["u, PSMC k = 1e5"]
+    assert t[0] == 0.0 and t[-1] == 1.0
 
 
 @pytest.mark.parametrize("gap_small,gap_large,expected", [(0.0, 0.0, HOLDS), (0.5e-9, 0.0, HOLDS),
@@ -433,3 +444,41 @@ def test_plant_reaching_k_above_sup_g_times_sup_d(tmp_path, k, holds):
 
 def test_plant_reaching_unchecked_without_an_input_range(tmp_path):
     assert plant_checks.reaching(toy(tmp_path, u=""), 10.0, 1e9, 1.0).holds is None
+
+
+# ---------------------------------------------------------------- what the verdicts are made of
+def test_bound_tables_take_the_psmc_runs_without_faults_or_robustness():
+    e = dict(jumps=0, kappa=0.01, sup_e1_settled=0.0)
+    res = [outcome("sine", monitor=S_MONITOR | e), outcome("sine_pid", controller="PID", monitor=S_MONITOR | e),
+           outcome("loss", "actuator_loss", monitor=S_MONITOR | e),
+           outcome(f"{robustness.PREFIX}uncertainty_0", monitor=S_MONITOR | e)]
+    s_rows, e_rows = checks._bound_rows(ctx_of(*res))
+    assert [r["key"] for r in s_rows] == ["sine"] and [r["key"] for r in e_rows] == ["sine"]
+
+
+def test_evaluate_gives_each_checks_verdict_with_or_without_a_context():
+    for ctx in (None, ctx_of()):
+        claims, sections, s_rows, e_rows = checks.evaluate({}, False, checks=(checks.hurwitz_m,), ctx=ctx)
+        assert [c.verdict for c in claims] == [HOLDS] and sections == [] and s_rows == e_rows == []
+
+
+@pytest.mark.parametrize("k,step,tail", [
+    (10.0, 1e-3, "; the reaching and sampling conditions hold"), (4.0, 1e-3, "; but the reaching condition fails"),
+    (10.0, 1.0, "; but the sampling condition fails"), (4.0, 1.0, "; but the reaching and sampling conditions fail")])
+def test_analyze_verdict_names_the_conditions(k, step, tail):
+    r = stability.analyze(1e4, 10.0, k=k, D=1.0, dmax=0.5, m_hat=0.5, P=10.0, step=step)
+    assert r.verdict.endswith(tail)
+
+
+def test_analyze_verdict_with_one_condition_checked():
+    assert stability.analyze(1e4, 10.0, k=10.0, D=1.0, dmax=0.5, m_hat=0.5).verdict.endswith(
+        "; the reaching condition holds")
+    assert stability.analyze(1e4, 10.0).verdict.startswith("OK: M is Hurwitz")
+
+
+@pytest.mark.parametrize("c1,c2,n_unstable", [(1.0, 1.0, 0), (-1.0, 1.0, 1), (1.0, -1.0, 2), (-1.0, -1.0, 1)])
+def test_analyze_names_the_eigenvalues_with_nonnegative_real_part(c1, c2, n_unstable):
+    r = stability.analyze(c1, c2)
+    assert len(r.unstable_eigenvalues) == n_unstable and all(re >= 0.0 for re, _ in r.unstable_eigenvalues)
+    if n_unstable:
+        assert r.verdict.startswith("NOT HURWITZ: " + ("eigenvalues " if n_unstable > 1 else "eigenvalue "))

@@ -1,0 +1,142 @@
+"""Mutation test of the verdicts: flip each comparison of the checks, one at a time, and see
+whether tests/test_verdicts.py notices.
+
+For every comparison ``<``, ``<=``, ``>``, ``>=`` in the functions of MODULES, two mutants:
+the boundary moved (``<`` <-> ``<=``, ``>`` <-> ``>=``) and the direction reversed (``<`` ->
+``>``, ``<=`` -> ``>=``, ...); for every ``and`` / ``or``, the other one. Each mutant is
+written over the module's file, the verdict tests run (``pytest -x``), and the file is put
+back; a mutant that every test passes is a survivor, printed with its line. Slow (one pytest
+per mutant, a few seconds each): not part of the test suite.
+
+    python benchmarks/mutate_checks.py [--tests tests/test_verdicts.py] [--only FILE] [--list]
+"""
+from __future__ import annotations
+
+import argparse
+import ast
+import io
+import subprocess
+import sys
+import time
+import tokenize
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# module: the functions whose comparisons decide a verdict (None: every function of the module)
+MODULES = {
+    "psmc_cosim/report/checks.py": None,
+    "psmc_cosim/report/faults.py": None,
+    "psmc_cosim/analysis/stability.py": {"is_hurwitz", "reaching_condition", "sampling_condition", "analyze"},
+    "psmc_cosim/plants/checks.py": {"b_hat_away_from_zero", "dfhat1_dx4_invertible", "reaching", "sampling"},
+}
+BOUNDARY = {"<": "<=", "<=": "<", ">": ">=", ">=": ">"}
+REVERSE = {"<": ">", "<=": ">=", ">": "<", ">=": "<="}
+COMPARE = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">="}
+
+
+def _functions(tree, names):
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and (names is None or node.name in names):
+            yield node
+
+
+def _tokens(source):
+    return [t for t in tokenize.generate_tokens(io.StringIO(source).readline)
+            if t.type in (tokenize.OP, tokenize.NAME)]
+
+
+def _between(tokens, start, end, texts):
+    """The first token of ``texts`` after position ``start`` and before ``end`` (None inside an
+    f-string, one token for Python 3.11's tokenize: text of a message, not a verdict)."""
+    return next((t for t in tokens if t.string in texts and start <= t.start and t.end <= end), None)
+
+
+def sites(source, names):
+    """[(line, col, text, replacement, kind)] of every mutant of ``source``'s functions ``names``."""
+    tree, tokens, found = ast.parse(source), _tokens(source), set()
+    rows = source.splitlines()
+
+    def at(line, byte):  # ast's columns count UTF-8 bytes, tokenize's characters
+        return line, len(rows[line - 1].encode("utf-8")[:byte].decode("utf-8"))
+
+    for fn in _functions(tree, names):
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Compare):
+                operands = [node.left, *node.comparators]
+                for i, op in enumerate(node.ops):
+                    if type(op) not in COMPARE:
+                        continue
+                    left, right = operands[i], operands[i + 1]
+                    tok = _between(tokens, at(left.end_lineno, left.end_col_offset), at(right.lineno, right.col_offset),
+                                   {COMPARE[type(op)]})
+                    if tok is None:
+                        continue
+                    found |= {(*tok.start, tok.string, BOUNDARY[tok.string], "boundary"),
+                              (*tok.start, tok.string, REVERSE[tok.string], "reversed")}
+            elif isinstance(node, ast.BoolOp):
+                word = "and" if isinstance(node.op, ast.And) else "or"
+                for left, right in zip(node.values, node.values[1:]):
+                    tok = _between(tokens, at(left.end_lineno, left.end_col_offset), at(right.lineno, right.col_offset),
+                                   {word})
+                    if tok is None:
+                        continue
+                    found.add((*tok.start, word, "or" if word == "and" else "and", "and/or"))
+    return sorted(found)
+
+
+def mutate(source, line, col, text, replacement):
+    lines = source.splitlines(keepends=True)
+    row = lines[line - 1]
+    assert row[col:col + len(text)] == text, (line, col, text, row)
+    lines[line - 1] = row[:col] + replacement + row[col + len(text):]
+    return "".join(lines)
+
+
+def killed(tests):
+    """True when the tests fail (or error) on the mutant in place."""
+    cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests]
+    try:
+        return subprocess.run(cmd, cwd=ROOT, capture_output=True, timeout=300).returncode != 0
+    except subprocess.TimeoutExpired:
+        return True
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tests", nargs="+", default=["tests/test_verdicts.py"])
+    parser.add_argument("--only", help="one of the modules (path as in MODULES)")
+    parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
+    args = parser.parse_args(argv)
+    modules = {args.only: MODULES[args.only]} if args.only else MODULES
+    if not args.list and killed(args.tests):
+        print("the tests fail before any mutation", file=sys.stderr)
+        return 2
+    total, survivors, t0 = 0, [], time.monotonic()
+    for rel, names in modules.items():
+        path = ROOT / rel
+        original = path.read_text(encoding="utf-8")
+        mutants = sites(original, names)
+        print(f"{rel}: {len(mutants)} mutants", flush=True)
+        try:
+            for line, col, text, replacement, kind in mutants:
+                total += 1
+                where = f"{rel}:{line}:{col + 1}: {text} -> {replacement} ({kind}): {original.splitlines()[line - 1].strip()}"
+                if args.list:
+                    print("  " + where)
+                    continue
+                path.write_text(mutate(original, line, col, text, replacement), encoding="utf-8")
+                if not killed(args.tests):
+                    survivors.append(where)
+                    print("  SURVIVED " + where, flush=True)
+        finally:
+            path.write_text(original, encoding="utf-8")
+    if not args.list:
+        print(f"mutate_checks: {total} mutants, {total - len(survivors)} killed, {len(survivors)} survived "
+              f"({time.monotonic() - t0:.0f} s)")
+        for where in survivors:
+            print("  " + where)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
