@@ -84,28 +84,28 @@ def _add_build(sub):
     p.add_argument("--out", required=True, help="output folder: DIR/fmi2/*.fmu and DIR/fmi3/*.fmu")
     p.add_argument("--fmi", choices=("2", "3"), action="append", help="only this FMI version (repeatable)")
     p.add_argument("--platforms", metavar="P[,P...]",
-                   help="binary platforms: x86_64-linux, x86_64-windows, aarch64-linux (comma-separated; "
-                        "default: every platform whose compiler is installed)")
+                   help="binary platforms: x86_64-linux, aarch64-linux, x86_64-windows, x86_64-darwin, "
+                        "aarch64-darwin (comma-separated; default: all five with zig, this machine's with "
+                        "--compiler system)")
+    p.add_argument("--compiler", choices=("zig", "system"), default="zig",
+                   help="zig: PyPI's ziglang cross-compiles every platform (default); system: $CC, else cc, gcc "
+                        "or clang, for this machine's platform only")
     _add_plant(p)
     p.set_defaults(func=_run_build)
 
 
 def _run_build(args):
-    from .building.build import PLATFORMS, available_platforms, build_all, select_platforms
+    from .building.build import build_all, select_platforms
     from .building.components import COMPONENTS
     from .building.paths import check_output_folder
 
     check_output_folder(args.out)
     versions = tuple(int(v) for v in args.fmi) if args.fmi else (2, 3)
-    platforms = select_platforms(None if args.platforms is None else args.platforms.split(","))
-    skipped = [p for p in PLATFORMS if p not in available_platforms()]
-    if args.platforms is None and skipped:
-        print("psmc build: skipped " + "; ".join(
-            f"{p} (no {PLATFORMS[p].compilers[0]}: Debian package {PLATFORMS[p].debian_package})" for p in skipped),
-            file=sys.stderr)
+    platforms = select_platforms(None if args.platforms is None else args.platforms.split(","), args.compiler)
     _, names = _plant(args)
     components = COMPONENTS if names is None else ("Reference", *names.values(), "PID")
-    for path in build_all(args.out, versions=versions, names=components, platforms=platforms):
+    for path in build_all(args.out, versions=versions, names=components, platforms=platforms,
+                          compiler=args.compiler):
         print(path)
     print(f"platforms: {', '.join(platforms)}")
     return EXIT_OK

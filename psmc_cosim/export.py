@@ -146,7 +146,8 @@ def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_
     step, stop, start = check_number("step", step, minimum=0.0), check_number("stop", stop), check_number("start", start)
     if stop <= start:
         raise ParameterError(f"stop must be > start ({start:g}), got {stop:g}")
-    fmus = {inst: ensure_fmu(system.instances[inst], fmi_version, fmu_dir) for inst in system.instances}
+    fmus = {inst: ensure_fmu(system.instances[inst], fmi_version, fmu_dir, platforms=tuple(PLATFORMS))
+            for inst in system.instances}  # every platform: the archive is for other tools
     fmu_names = {inst: p.name for inst, p in fmus.items()}
     ssd, ssv_files = system_structure(system, fmu_names, step, stop, start, name, parameter_files)
     members = {"SystemStructure.ssd": ssd, **ssv_files}
@@ -162,7 +163,7 @@ def export_container(system, path, step, fmi_version=3, master="jacobi", fmu_dir
 
     _check_version(fmi_version)
     return build_container(system, check_number("step", step, minimum=0.0), path, fmi_version=fmi_version,
-                           master=master, fmu_dir=fmu_dir)
+                           master=master, fmu_dir=fmu_dir, platforms=tuple(PLATFORMS))
 
 
 # ---------------------------------------------------------------- FMI cross-check

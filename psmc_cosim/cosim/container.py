@@ -27,6 +27,7 @@ import attrs
 import fmpy
 import numpy as np
 import pandas as pd
+from filelock import FileLock
 from fmpy import read_model_description, simulate_fmu
 from fmpy.container_fmu.cli import create_container_fmu
 from fmpy.container_fmu.config import Component, Configuration, Connection
@@ -50,14 +51,15 @@ def _connection_order(system, master):
     return into + feedthrough_out if master == "gauss-seidel" else feedthrough_out + into
 
 
-def build_container(system, step, out, fmi_version=3, master="gauss-seidel", fmu_dir=None):
-    """Write the System as a container FMU with internal step ``step``; returns its path."""
+def build_container(system, step, out, fmi_version=3, master="gauss-seidel", fmu_dir=None, platforms=None):
+    """Write the System as a container FMU with internal step ``step``, its components built
+    for ``platforms`` (None: this machine's, building.build.ensure_fmu); returns its path."""
     if master not in MASTERS:
         raise ParameterError(f"master must be one of {', '.join(MASTERS)}, got {master!r}")
     real = "Real" if fmi_version == 2 else "Float64"
     components, variables_of = {}, {}
     for inst, comp_name in system.instances.items():
-        path = ensure_fmu(comp_name, COMPONENT_FMI_VERSION, fmu_dir)
+        path = ensure_fmu(comp_name, COMPONENT_FMI_VERSION, fmu_dir, platforms)
         md = read_model_description(path)
         variables_of[inst] = {v.name: v for v in md.modelVariables}
         components[inst] = Component(name=inst, filename=Path(path), modelDescription=md)
@@ -106,18 +108,29 @@ def build_container(system, step, out, fmi_version=3, master="gauss-seidel", fmu
 def cached_container(system, step, fmi_version=3, master="gauss-seidel", fmu_dir=None):
     """``build_container`` once per content: the container FMU in ``containers/`` beside the
     FMUs, named by the SHA-256 of everything it is made of (the component FMUs' bytes, the
-    System, the step, the fmpy and psmc-cosim versions). Returns its path."""
+    System, the step, the fmpy and psmc-cosim versions). Returns its path.
+
+    Many processes may ask at once: one builds it (under ``NAME.lock``) while the others
+    wait, and it is written under a name unique to the process and renamed into place whole."""
     folder = Path(fmu_dir or DEFAULT_BUILD_DIR) / "containers"
     h = hashlib.sha256(json.dumps([system.instances, system.connections, system.parameters, repr(float(step)),
                                    fmi_version, master, fmpy.__version__, __version__], sort_keys=True).encode())
     for name in sorted(set(system.instances.values())):
         h.update(Path(ensure_fmu(name, COMPONENT_FMI_VERSION, fmu_dir)).read_bytes())
     path = folder / f"{h.hexdigest()[:32]}.fmu"
-    if not path.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(f"{path.name}.{os.getpid()}.partial")
-        build_container(system, step, partial, fmi_version, master, fmu_dir)
-        os.replace(partial, path)  # whole, or not there
+    if path.exists():
+        return path
+    folder.mkdir(parents=True, exist_ok=True)
+    with FileLock(path.with_suffix(".lock")):
+        if not path.exists():
+            fd, partial = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".partial.fmu", dir=folder)
+            os.close(fd)
+            try:
+                build_container(system, step, partial, fmi_version, master, fmu_dir)
+                os.chmod(partial, 0o644)
+                os.replace(partial, path)  # whole, or not there
+            finally:
+                Path(partial).unlink(missing_ok=True)
     return path
 
 
