@@ -1,6 +1,6 @@
 /* floor.c: the cheapest master for the sine scenario, as a lower bound for
  * benchmarks/bench_cosim.py, and the portable C host of tests/test_platforms.py, which
- * compiles it for Windows (mingw, run under wine) and aarch64 (run under qemu-aarch64).
+ * compiles it with zig for Windows (run under wine) and aarch64 (run under qemu-aarch64).
  *
  * It loads the Reference, PSMC and Plant FMUs (already extracted) with dlopen/dlsym
  * (Windows: LoadLibraryA/GetProcAddress), instantiates them as psmc_cosim.master does
@@ -26,8 +26,8 @@
  *     --suffix:   shared-library suffix (default .dll for win* and *-windows, else .so)
  *     --k:        PSMC switching gain k, set before initialization (default: the FMU's)
  *     --t0:       start of the max_e1 / sup_s window in s (default 0.5)
- *   build: cc -O2 -Wall -Wextra -Werror -I<fmpy>/c-code floor.c -o floor -ldl
- *          x86_64-w64-mingw32-gcc -O2 -Wall -Wextra -Werror -I<fmpy>/c-code floor.c -o floor.exe -static-libgcc
+ *   build: python -m ziglang cc -target x86_64-linux-gnu.2.17 -std=c99 -O2 -Wall -Wextra -Werror -I<fmpy>/c-code floor.c -o floor -ldl
+ *          (or cc ... for the native platform; -target x86_64-windows-gnu ... -o floor.exe for Windows)
  */
 #ifdef _WIN32
 #include <windows.h>
@@ -78,6 +78,9 @@ typedef struct {
     double k, t0;
 } Options;
 
+#ifdef __GNUC__
+__attribute__((noreturn))  /* for clang's -Wsometimes-uninitialized (zig's cc) */
+#endif
 static void die(const char *fmt, ...) {
     va_list ap;
     fputs("floor: ", stderr);
