@@ -2,9 +2,14 @@
 
 The dependencies come from this environment's site-packages (a ``.pth`` file in the new
 environment points at them), so the test needs no network; the package itself comes from
-the wheel only: the checkout is not on the new environment's path.
+the wheel only: the checkout is not on the new environment's path. The commands run with a
+PATH that holds no C compiler (the new environment's bin and a folder of a few basic tools)
+and a read-only HOME (nothing but matplotlib's cache lands there): zig from the ziglang wheel is the only compiler. The builds share this
+session's warm zig cache (ZIG_GLOBAL_CACHE_DIR, as CI would) but for the first simulate,
+whose zig cache starts empty inside the package's build folder.
 """
 import os
+import shutil
 import site
 import subprocess
 import sys
@@ -15,10 +20,12 @@ from pathlib import Path
 import pytest
 from fmpy.validation import validate_fmu
 
-from psmc_cosim.building.build import PLATFORMS, available_platforms
+from psmc_cosim.building.build import PLATFORMS, zig_cache_dir
 from psmc_cosim.building.components import COMPONENTS
 
 ROOT = Path(__file__).resolve().parent.parent
+BASIC_TOOLS = ("sh", "env", "cat", "ls", "rm", "mkdir", "uname")  # no cc, gcc, clang
+COMPILERS = ("cc", "gcc", "clang", "c99", "x86_64-linux-gnu-gcc", "x86_64-w64-mingw32-gcc", "aarch64-linux-gnu-gcc")
 
 
 def _run(cmd, cwd, env=None, timeout=600):
@@ -46,10 +53,21 @@ def venv(tmp_path_factory, wheel):
                    .stdout.strip())
     (purelib / "outer_dependencies.pth").write_text("\n".join(site.getsitepackages()) + "\n")
     _run([sys.executable, "-m", "pip", "--python", python, "install", "--no-deps", "-q", wheel], cwd=root)
-    env = {k: v for k, v in os.environ.items() if k not in ("PSMC_BUILD_DIR", "PYTHONPATH", "VIRTUAL_ENV")}
-    env.update(HOME=str(root / "home"), XDG_CACHE_HOME=str(root / "home" / ".cache"),
-               PATH=f"{python.parent}{os.pathsep}{env.get('PATH', '')}")
-    return python, env
+    tools = root / "tools"
+    tools.mkdir()
+    for name in BASIC_TOOLS:
+        if shutil.which(name):
+            (tools / name).symlink_to(shutil.which(name))
+    home = root / "home"
+    home.mkdir(mode=0o555)  # read-only (for anyone but root: the test checks it stays empty)
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PSMC_BUILD_DIR", "PYTHONPATH", "VIRTUAL_ENV", "CC", "ZIG_LOCAL_CACHE_DIR")}
+    env.update(HOME=str(home), XDG_CACHE_HOME=str(home / ".cache"), ZIG_GLOBAL_CACHE_DIR=str(zig_cache_dir()),
+               PATH=f"{python.parent}{os.pathsep}{tools}")
+    assert [c for c in COMPILERS if shutil.which(c, path=env["PATH"])] == []
+    yield python, env
+    # nothing of zig or psmc-cosim in HOME (matplotlib keeps its font cache there when it may)
+    assert [f for f in home.rglob("*") if f.is_file() and "matplotlib" not in f.parts] == []
 
 
 def test_wheel_carries_every_fmu_source_and_template(wheel):
@@ -75,7 +93,7 @@ def test_installed_package_is_the_wheel_not_the_checkout(venv, tmp_path):
 def test_build_from_an_empty_folder_gives_valid_fmus_for_every_platform(venv, tmp_path):
     python, env = venv
     proc = _run(["psmc", "build", "--out", "fm"], cwd=tmp_path, env=env)
-    expected = available_platforms()
+    expected = tuple(PLATFORMS)
     assert f"platforms: {', '.join(expected)}" in proc.stdout
     for version in (2, 3):
         for name in COMPONENTS:
@@ -86,21 +104,33 @@ def test_build_from_an_empty_folder_gives_valid_fmus_for_every_platform(venv, tm
                 if folder:
                     assert f"binaries/{folder}/{name}{PLATFORMS[p].suffix}" in names, (fmu, p)
             assert validate_fmu(str(fmu)) == [], fmu
-            check = subprocess.run(["fmutool", "-input", str(fmu), "-check"], capture_output=True, text=True)
+            check = subprocess.run([Path(sys.executable).parent / "fmutool", "-input", str(fmu), "-check"], capture_output=True, text=True)
             assert check.returncode == 0 and "No semantic error" in check.stdout + check.stderr, check.stdout
 
 
-def test_simulate_from_an_empty_folder_builds_into_the_package(venv, tmp_path):
+def test_simulate_from_an_empty_folder_builds_the_host_platform_into_the_package(venv, tmp_path):
     python, env = venv
+    env = {k: v for k, v in env.items() if k != "ZIG_GLOBAL_CACHE_DIR"}  # zig's cache starts empty
     proc = _run(["psmc", "simulate", "sine", "--step", "1e-5", "--stop", "0.01", "--out", "sine.csv"],
                 cwd=tmp_path, env=env)
     assert "1001 rows" in proc.stdout
     lines = (tmp_path / "sine.csv").read_text().splitlines()
     assert lines[0].startswith('"time",') and len(lines) == 1002
-    where = _run([python, "-c", "from psmc_cosim.building.build import DEFAULT_BUILD_DIR as d; print(d)"],
-                 cwd=tmp_path, env=env).stdout.strip()
-    assert (Path(where) / "fmi3" / "PSMC.fmu").is_file()
+    where = Path(_run([python, "-c", "from psmc_cosim.building.build import DEFAULT_BUILD_DIR as d; print(d)"],
+                      cwd=tmp_path, env=env).stdout.strip())
+    assert not where.is_relative_to(env["HOME"])
+    binaries = [n for n in zipfile.ZipFile(where / "fmi3" / "PSMC.fmu").namelist() if n.startswith("binaries/")]
+    assert binaries == ["binaries/x86_64-linux/PSMC.so"]  # the host's alone: no wait for the others
+    assert (where / "zig-cache").is_dir()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sine.csv"]
+
+
+def test_quick_report_from_an_empty_folder(venv, tmp_path):
+    python, env = venv
+    proc = _run(["psmc", "report", "--quick", "--no-progress", "--out", "page.html"], cwd=tmp_path, env=env)
+    assert "report: " in proc.stdout and "page.html" in proc.stdout
+    html = (tmp_path / "page.html").read_text()
+    assert html.lstrip().lower().startswith("<!doctype html") and "</html>" in html
 
 
 def test_export_from_an_empty_folder(venv, tmp_path):
