@@ -20,6 +20,10 @@ measured side by side in one run:
   loop and the Monitor FMU in one FMI 2 container FMU, stepped in chunks of 5000 steps, the
   Monitor's metrics read at the end; the row's own step_us (stepping and metrics, without
   extracting and instantiating the container).
+* ``... gcc-built`` (``floor_gcc_us``, ``container_gcc_us``): the C floor (FMI 3) and the FMI 2
+  container on FMUs whose binaries the system compiler (``--compiler system``: $CC, cc, gcc
+  or clang) built, beside the same paths on the default zig-built ones; ``zig_vs_gcc_*`` are
+  the ratios zig / gcc (the target: within 5 %). Skipped when there is no system compiler.
 * ``plain-Python oracle`` (``numpy_us``): tests/oracle.py, the same closed loop in plain
   Python (numpy arrays for the output), no FMU; same subtraction.
 * ``report_s``: wall time of ``psmc report`` (``psmc report --quick`` with --quick), one run.
@@ -29,7 +33,9 @@ measured side by side in one run:
 
 Every number is in µs per communication step, the median of R runs; the ratio column is
 relative to the FMI 3 C floor. The floor's final plant q (t = N h) must equal the Python
-master's to 1e-12 relative, for both FMI versions, or the script exits with status 1.
+master's to 1e-12 relative, for both FMI versions (and the gcc-built floor's the zig-built
+one's), or the script exits with status 1. The FMUs are built for this machine's platform by
+zig (the default), the floor host too.
 
     python benchmarks/bench_cosim.py [--steps N] [--repeat R] [--quick] [--json] [--no-report] [--no-sweep]
 
@@ -51,7 +57,7 @@ from pathlib import Path
 from psmc_cosim.cosim import scenarios
 from fmpy import simulate_fmu
 
-from psmc_cosim.building.build import FMI_HEADERS, build_all, compiler
+from psmc_cosim.building.build import build_all, compile_program, native_platform, system_compiler
 from psmc_cosim.cosim.container import build_container
 from psmc_cosim.cosim.master import simulate
 
@@ -65,21 +71,28 @@ Q_TOLERANCE = 1e-12
 FLOOR_KEY = {3: "floor_us", 2: "floor_fmi2_us"}
 
 
-def prepare(tmp):
-    """Build and extract the FMUs, compile floor.c; returns (floor executable, FMU dir, extracted dir)."""
-    fmu_dir, xdir = tmp / "fmus", tmp / "extracted"
-    build_all(fmu_dir, names=MODELS)
-    for v in (2, 3):
+def _extract(fmu_dir, xdir, versions=(2, 3)):
+    for v in versions:
         for name in MODELS:
             with zipfile.ZipFile(fmu_dir / f"fmi{v}" / f"{name}.fmu") as zf:
                 zf.extractall(xdir / f"fmi{v}" / name)
-    exe = tmp / "floor"
-    cmd = [compiler(), "-O2", "-Wall", "-Wextra", "-Werror", f"-I{FMI_HEADERS}", str(HERE / "floor.c"),
-           "-o", str(exe), "-ldl"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode:
-        sys.exit(f"compiling floor.c failed:\n{proc.stderr}")
-    return exe, fmu_dir, xdir
+
+
+def prepare(tmp):
+    """Build and extract the FMUs (zig; and with the system compiler when there is one),
+    compile floor.c; returns (floor executable, FMU dir, extracted dir, gcc FMU dir or None,
+    gcc extracted dir or None)."""
+    native = (native_platform(),)
+    fmu_dir, xdir = tmp / "fmus", tmp / "extracted"
+    build_all(fmu_dir, names=MODELS, platforms=native)
+    _extract(fmu_dir, xdir)
+    gcc_dir = gcc_xdir = None
+    if system_compiler():
+        gcc_dir, gcc_xdir = tmp / "fmus-gcc", tmp / "extracted-gcc"
+        build_all(gcc_dir, names=MODELS, platforms=native, compiler="system")
+        _extract(gcc_dir, gcc_xdir)
+    exe = compile_program([HERE / "floor.c"], tmp / "floor", native[0])
+    return exe, fmu_dir, xdir, gcc_dir, gcc_xdir
 
 
 def run_floor(exe, xdir, version, n):
@@ -170,9 +183,15 @@ def rel_diff(a, b):
 def measure(steps, repeat, sweep=True):
     system = scenarios.get("sine").system()
     with tempfile.TemporaryDirectory(prefix="bench_cosim_") as tmp:
-        exe, fmu_dir, xdir = prepare(Path(tmp))
+        exe, fmu_dir, xdir, gcc_dir, gcc_xdir = prepare(Path(tmp))
         loops = {v: build_container(system, H, Path(tmp) / f"loop{v}.fmu", fmi_version=v, fmu_dir=fmu_dir)
                  for v in (2, 3)}
+        gcc_paths = {} if gcc_dir is None else {
+            "floor_gcc_us": lambda: run_floor(exe, gcc_xdir, 3, steps),
+            "container_gcc_us": lambda: stepping_time(container_run(
+                build_container(system, H, Path(tmp) / "loop2-gcc.fmu", fmi_version=2, fmu_dir=gcc_dir)),
+                steps, CONTAINER_OUTPUT_STEPS),
+        }
         paths = {
             "floor_us": lambda: run_floor(exe, xdir, 3, steps),
             "floor_fmi2_us": lambda: run_floor(exe, xdir, 2, steps),
@@ -183,6 +202,7 @@ def measure(steps, repeat, sweep=True):
             "container_fmi3_us": lambda: stepping_time(container_run(loops[3]), steps, CONTAINER_OUTPUT_STEPS),
             "sweep_us": sweep_run(system, fmu_dir),
             "numpy_us": lambda: stepping_time(oracle_run, steps),
+            **gcc_paths,
         }
         times = {key: [] for key in paths}
         q = {}
@@ -191,6 +211,9 @@ def measure(steps, repeat, sweep=True):
                 us, q[key] = run(steps) if key == "sweep_us" else run()
                 times[key].append(us)
         medians = {key: statistics.median(v) for key, v in times.items()}
+        if gcc_paths:
+            medians["zig_vs_gcc_floor"] = medians["floor_us"] / medians["floor_gcc_us"]
+            medians["zig_vs_gcc_container"] = medians["container_us"] / medians["container_gcc_us"]
         if sweep:
             for workers in (1, 2):
                 medians[f"sweep_runs_per_s_{workers}"] = statistics.median(
@@ -209,6 +232,8 @@ LABELS = {
     "container_fmi3_us": "fmpy container FMU, FMI 3",
     "sweep_us": "psmc sweep run (container + Monitor, FMI 2)",
     "numpy_us": "plain-Python oracle (tests/oracle.py)",
+    "floor_gcc_us": "C floor, FMI 3, gcc-built FMUs",
+    "container_gcc_us": "fmpy container FMU, FMI 2, gcc-built FMUs",
 }
 
 
@@ -230,6 +255,8 @@ def main(argv=None):
     us, q = measure(steps, repeat, sweep=not args.no_sweep)
     diffs = {v: rel_diff(q[FLOOR_KEY[v]], q[f"python_master_fmi{v}_us"]) for v in (3, 2)}
     diffs["container"] = max(rel_diff(q["floor_us"], q[k]) for k in ("container_us", "container_fmi3_us"))
+    if "floor_gcc_us" in q:
+        diffs["gcc"] = max(rel_diff(q["floor_us"], q[k]) for k in ("floor_gcc_us", "container_gcc_us"))
     ok = all(d <= Q_TOLERANCE for d in diffs.values())
     report_s = None if args.no_report else report_time(args.quick)
 
@@ -239,7 +266,7 @@ def main(argv=None):
         print(f"sine scenario, h = {H:g} s, {steps} steps (t = {steps * H:g} s), median of {repeat} run(s)\n")
         width = max(map(len, LABELS.values()))
         print(f"{'path':<{width}}  {'µs/step':>9}  {'× floor':>8}")
-        for key, label in LABELS.items():
+        for key, label in ((k, v) for k, v in LABELS.items() if k in us):
             print(f"{label:<{width}}  {us[key]:9.3f}  {us[key] / us['floor_us']:8.2f}")
         print()
         for v in (3, 2):
@@ -249,6 +276,11 @@ def main(argv=None):
               f"largest relative difference to the floor {diffs['container']:.3g}")
         print(f"final plant.q, oracle: {q['numpy_us']:.17g} "
               f"(relative difference to the FMI 3 master {rel_diff(q['numpy_us'], q['python_master_fmi3_us']):.3g})")
+        if "gcc" in diffs:
+            print(f"zig-built / gcc-built binaries: C floor {us['zig_vs_gcc_floor']:.3f}, container "
+                  f"{us['zig_vs_gcc_container']:.3f} (final q: largest relative difference {diffs['gcc']:.3g})")
+        else:
+            print("no system C compiler: the gcc-built comparison is skipped")
         if "sweep_speedup" in us:
             print(f"sweep of {SWEEP_RUNS} runs of {SWEEP_STOP:g} s: {us['sweep_runs_per_s_1']:.2f} runs/s with 1 worker, "
                   f"{us['sweep_runs_per_s_2']:.2f} with 2 ({us['sweep_speedup']:.2f}x)")

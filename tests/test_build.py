@@ -162,7 +162,7 @@ def test_ensure_for_a_missing_platform_keeps_the_ones_there(tmp_path):
 
 
 def _build_plant(out):
-    return [build.build_fmu("Plant", v, out).read_bytes() for v in (2, 3)]
+    return [p.read_bytes() for p in build.build_all(out, names=("Plant",))]
 
 
 def test_two_builds_in_different_folders_at_different_times_are_byte_identical(tmp_path, monkeypatch):

@@ -276,6 +276,8 @@ def loop_inputs(fmu_dir):
 
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="fmpy's build needs cmake (pip install cmake)")
+@pytest.mark.skipif(not any(shutil.which(c) for c in ("cc", "gcc", "clang")),
+                    reason="fmpy's build from sources/ needs a system C compiler (cc, gcc or clang)")
 @pytest.mark.parametrize("fmi_version", [2, 3])
 @pytest.mark.parametrize("name", ["PSMC", "Plant", "Reference"])
 def test_fmpy_rebuilds_the_fmu_from_its_sources(tmp_path, fmu_dir, loop_inputs, name, fmi_version):
