@@ -6,8 +6,15 @@ compiler, measured in one run:
   runtimes it links (glibc stubs, the mingw-w64 CRT, which is most of the time) once.
 * ``cold_host_s``: what a new user's first ``psmc simulate`` builds (the Reference, PSMC and
   Plant FMI 3 FMUs, this machine's platform alone) with an empty zig cache.
+* ``fresh_all_s``: the 12 FMUs x all platforms into an empty folder with zig's C runtimes
+  cached but every object compiled anew (an extra -D flag no cache entry has seen): what a
+  build costs after the sources changed (median of R).
 * ``warm_all_s``: the 12 FMUs x all platforms again into an empty folder, the zig cache
-  warm (median of R).
+  warm: same sources, so zig finds every compilation in its cache (median of R).
+* ``previous_s`` (with ``--previous CHECKOUT``): ``build_all`` of another checkout of this
+  project (e.g. the previous round's gcc + mingw + aarch64-gcc build), run in a subprocess
+  paired with a subprocess running this one's warm zig build (``paired_zig_s``), alternately,
+  R times each, so that both see the same load.
 * ``warm_host_s``: the 12 FMUs for this machine's platform alone, zig, warm (median of R).
 * ``system_host_s``: the same with the system compiler (``--compiler system``), median of R;
   skipped when there is none.
@@ -16,7 +23,7 @@ The builds run as ``psmc build`` does (building.build.build_all: one compiler pr
 core). Every zig cache is a fresh temporary folder (ZIG_GLOBAL_CACHE_DIR), so nothing of the
 user's cache is used or changed.
 
-    python benchmarks/bench_build.py [--repeat R] [--no-cold] [--json]
+    python benchmarks/bench_build.py [--repeat R] [--no-cold] [--previous CHECKOUT] [--json]
 """
 from __future__ import annotations
 
@@ -24,10 +31,13 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
+from psmc_cosim.building import build
 from psmc_cosim.building.build import build_all, native_platform, system_compiler
 
 HOST_MODELS = ("Reference", "PSMC", "Plant")
@@ -37,6 +47,35 @@ def timed(out, **kwargs):
     t0 = time.perf_counter()
     build_all(out, **kwargs)
     return time.perf_counter() - t0
+
+
+def fresh(out, i):
+    """timed() with a flag no earlier compilation had: zig compiles every object again."""
+    flags = build.CFLAGS
+    build.CFLAGS = [*flags, f"-DPSMC_BENCH_BUILD_{os.getpid()}_{i}_{time.time_ns()}"]
+    try:
+        return timed(out)
+    finally:
+        build.CFLAGS = flags
+
+
+BUILD_CODE = "import sys; from psmc_cosim.building.build import build_all; build_all(sys.argv[1])"
+
+
+def paired(previous, repeat):
+    """Wall times of ``build_all`` in a subprocess: the checkout ``previous``, and this one (zig, warm)."""
+    times = {"previous_s": [], "paired_zig_s": []}
+    with tempfile.TemporaryDirectory(prefix="bench_build_pair_") as tmp:
+        for i in range(repeat):
+            for key in times:
+                env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+                if key == "previous_s":
+                    env["PYTHONPATH"] = str(Path(previous).resolve())
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-c", BUILD_CODE, str(Path(tmp) / f"{key}-{i}")], env=env,
+                               check=True, cwd=tmp)
+                times[key].append(time.perf_counter() - t0)
+    return {key: statistics.median(v) for key, v in times.items()}
 
 
 def measure(repeat, cold=True):
@@ -51,6 +90,7 @@ def measure(repeat, cold=True):
         first = timed(tmp / "cold-all")
         if cold:
             result["cold_all_s"] = first
+        result["fresh_all_s"] = statistics.median(fresh(tmp / f"fresh-all-{i}", i) for i in range(repeat))
         result["warm_all_s"] = statistics.median(timed(tmp / f"warm-all-{i}") for i in range(repeat))
         result["warm_host_s"] = statistics.median(timed(tmp / f"warm-host-{i}", platforms=native)
                                                   for i in range(repeat))
@@ -63,9 +103,12 @@ def measure(repeat, cold=True):
 LABELS = {
     "cold_all_s": "12 FMUs x 5 platforms, zig, empty cache",
     "cold_host_s": "first psmc simulate: 3 FMUs, host platform, zig, empty cache",
+    "fresh_all_s": "12 FMUs x 5 platforms, zig, runtimes cached, objects anew",
     "warm_all_s": "12 FMUs x 5 platforms, zig, warm cache",
     "warm_host_s": "12 FMUs, host platform, zig, warm cache",
     "system_host_s": "12 FMUs, host platform, system compiler",
+    "previous_s": "--previous checkout's build_all (subprocess)",
+    "paired_zig_s": "this checkout's build_all, zig, warm (subprocess, paired)",
 }
 
 
@@ -73,9 +116,12 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=3, help="warm builds per row, the median is reported (default 3)")
     ap.add_argument("--no-cold", action="store_true", help="skip the empty-cache builds (about 2 min)")
+    ap.add_argument("--previous", metavar="CHECKOUT", help="also time this other checkout's build_all, paired")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     args = ap.parse_args(argv)
     result = measure(max(args.repeat, 1), cold=not args.no_cold)
+    if args.previous:
+        result.update(paired(args.previous, max(args.repeat, 1)))
     if args.json:
         print(json.dumps(result))
         return 0

@@ -194,15 +194,16 @@ def measure(steps, repeat, sweep=True):
         }
         paths = {
             "floor_us": lambda: run_floor(exe, xdir, 3, steps),
+            **{k: v for k, v in gcc_paths.items() if k == "floor_gcc_us"},  # beside its zig twin
             "floor_fmi2_us": lambda: run_floor(exe, xdir, 2, steps),
             "python_master_fmi3_us": lambda: stepping_time(master_run(system, 3, fmu_dir), steps),
             "python_master_fmi2_us": lambda: stepping_time(master_run(system, 2, fmu_dir), steps),
             "python_master_fmi3_every10_us": lambda: stepping_time(master_run(system, 3, fmu_dir, 10), steps),
             "container_us": lambda: stepping_time(container_run(loops[2]), steps, CONTAINER_OUTPUT_STEPS),
+            **{k: v for k, v in gcc_paths.items() if k == "container_gcc_us"},
             "container_fmi3_us": lambda: stepping_time(container_run(loops[3]), steps, CONTAINER_OUTPUT_STEPS),
             "sweep_us": sweep_run(system, fmu_dir),
             "numpy_us": lambda: stepping_time(oracle_run, steps),
-            **gcc_paths,
         }
         times = {key: [] for key in paths}
         q = {}

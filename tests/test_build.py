@@ -184,6 +184,15 @@ def test_two_builds_in_different_folders_at_different_times_are_byte_identical(t
         assert str(tmp_path).encode() not in blob
 
 
+def test_a_plant_spec_builds_for_every_platform_the_same_way(tmp_path):
+    from psmc_cosim.plants.generate import from_file
+
+    _, names = from_file(Path(__file__).resolve().parent.parent / "examples" / "plants" / "maglev.toml")
+    fmu = build.build_fmu(names["Plant"], 3, tmp_path)
+    binaries = sorted(n for n in _members(fmu) if n.startswith("binaries/"))
+    assert binaries == sorted(f"binaries/{p}/{names['Plant']}{build.PLATFORMS[p].suffix}" for p in ALL)
+
+
 def _simulate(build_dir, out, cache):
     env = {**os.environ, "PSMC_BUILD_DIR": str(build_dir), "ZIG_GLOBAL_CACHE_DIR": str(cache)}
     return subprocess.Popen([sys.executable, "-m", "psmc_cosim.cli", "simulate", "sine", "--step", "1e-4",

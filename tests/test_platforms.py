@@ -227,6 +227,8 @@ def test_dylib_is_a_macos_11_library_of_its_architecture_named_by_rpath(tmp_path
     build_version = re.search(r"cmd LC_BUILD_VERSION\n.*?platform (\w+)\n.*?minos ([\d.]+)", commands, re.S)
     assert build_version and build_version.groups() == ("macos", "11.0"), commands
     assert _llvm(OBJDUMP, "--macho", "--dylib-id", dylib).split()[-1] == f"@rpath/{name}.dylib"
+    if platform == "aarch64-darwin":  # Apple silicon loads only signed code: zig signs ad hoc
+        assert "cmd LC_CODE_SIGNATURE" in commands
 
 
 @pytest.mark.parametrize("name,version,platform", _darwin_cases())

@@ -168,15 +168,20 @@ def select_platforms(names=None, compiler="zig"):
     raise BuildError naming the allowed ones."""
     if compiler not in COMPILERS:
         raise BuildError(f"unknown compiler {compiler!r}; allowed: {', '.join(COMPILERS)}")
-    if names is None:
-        names = tuple(PLATFORMS) if compiler == "zig" else host_platforms()
+    chosen = platform_names(tuple(PLATFORMS) if compiler == "zig" else host_platforms()) if names is None \
+        else platform_names(names)
+    for n in chosen:
+        compiler_command(n, compiler)  # fails now, before any work, if the compiler cannot build it
+    return chosen
+
+
+def platform_names(names):
+    """``names`` checked against PLATFORMS, as a tuple in PLATFORMS order; BuildError naming the allowed ones."""
     names = [n.strip() for n in names if n.strip()]
     unknown = [n for n in names if n not in PLATFORMS]
     if unknown or not names:
         raise BuildError(f"unknown platform {', '.join(unknown) or '(none given)'}; "
                          f"allowed: {', '.join(PLATFORMS)}")
-    for n in names:
-        compiler_command(n, compiler)  # fails now, before any work, if the compiler cannot build it
     return tuple(n for n in PLATFORMS if n in names)
 
 
@@ -299,10 +304,34 @@ def compile_program(sources, out, platform_name, compiler="zig", flags=()):
     return Path(out)
 
 
-def _compile(name, version, platform_name, root, c_names, compiler="zig"):
-    """Compile the FMU's sources/ in ``root`` into its binaries/ folder for one platform. The
-    compiler runs in ``root`` on relative paths and writes into a scratch folder (zig puts an
-    import library beside a DLL); only the binary is copied into the FMU."""
+def _stable_sources(root):
+    """A copy of ``root``/sources in zig's cache, in a folder named by the SHA-256 of its files:
+    zig's cache knows a compilation by its source paths, so compiling the same sources from the
+    same folder again is a cache hit (about 0.05 s instead of 1 s). Made once, renamed into place
+    whole; the binaries do not depend on the folder (the builds are reproducible)."""
+    h = hashlib.sha256()
+    for path in sorted((root / "sources").iterdir()):
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    folder = zig_cache_dir() / "psmc-sources" / h.hexdigest()[:32]
+    if not folder.is_dir():
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        partial = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+        try:
+            shutil.copytree(root / "sources", partial / "sources")
+            os.replace(partial, folder)
+        except OSError:
+            if not folder.is_dir():  # another process put it there first: fine; else a real failure
+                raise
+        finally:
+            shutil.rmtree(partial, ignore_errors=True)
+    return folder
+
+
+def _compile(name, version, platform_name, root, c_names, compiler="zig", cwd=None):
+    """Compile the FMU's sources/ into ``root``'s binaries/ folder for one platform. The
+    compiler runs in ``cwd`` (default ``root``: a folder with the same sources/) on relative
+    paths and writes into a scratch folder (zig puts an import library beside a DLL); only the
+    binary is copied into the FMU."""
     target = PLATFORMS[platform_name]
     binary = root / "binaries" / target.binary_dir(version) / f"{name}{target.suffix}"
     binary.parent.mkdir(parents=True)
@@ -311,7 +340,7 @@ def _compile(name, version, platform_name, root, c_names, compiler="zig"):
         out = Path(scratch) / binary.name
         cmd = [*command, *CFLAGS, *target.link_flags(name, compiler), f"-I{FMI_HEADERS}", "-Isources",
                *(f"sources/{f}" for f in c_names), "-o", str(out), "-lm"]
-        _run_compiler(cmd, compiler, root, f"compiling {name} (FMI {version}, {platform_name})")
+        _run_compiler(cmd, compiler, cwd or root, f"compiling {name} (FMI {version}, {platform_name})")
         shutil.copyfile(out, binary)
 
 
@@ -379,8 +408,9 @@ def _build_unlocked(name, version, target, platforms, compiler):
         for key, text in render(component, version).items():
             (root / key).parent.mkdir(parents=True, exist_ok=True)
             (root / key).write_text(text, encoding="utf-8")
+        cwd = _stable_sources(root) if compiler == "zig" else root
         for p in platforms:
-            _compile(name, version, p, root, c_names, compiler)
+            _compile(name, version, p, root, c_names, compiler, cwd)
         _zip(root, target)
     stamp = dict(sources=fingerprint(name, version), fmu=_sha256(target), platforms=labels)
     _write_whole(_stamp_path(target), lambda path: path.write_text(json.dumps(stamp, indent=1, sort_keys=True)))
@@ -416,17 +446,29 @@ def ensure_fmu(name, version, out_dir=None, platforms=None, compiler="zig"):
     it is; a rebuild for a missing platform keeps the platforms the FMU had."""
     if version not in (2, 3):
         raise BuildError(f"FMI version must be 2 or 3, got {version!r}")
-    needed = _version_platforms(version, host_platforms() if platforms is None
-                                else select_platforms(platforms, compiler))
+    needed = _version_platforms(version, host_platforms() if platforms is None else platform_names(platforms))
     target = Path(out_dir or DEFAULT_BUILD_DIR) / f"fmi{version}" / f"{name}.fmu"
+    if _covers(target, name, version, needed) is not None:
+        return target  # a whole archive (renamed into place) that matches its stamp: no lock needed
     with _locked(target):
-        stamp = read_stamp(target)
-        fresh = stamp is not None and stamp.get("sources") == fingerprint(name, version)
-        had = set(stamp["platforms"]) if fresh else set()
-        if fresh and set(needed) <= had:
-            return target
-        keep = had & set(PLATFORMS) if compiler == "zig" else set()
+        if _covers(target, name, version, needed) is not None:
+            return target  # another process built it while this one waited
+        keep = _platforms_of(target, name, version) if compiler == "zig" else set()
         return _build_unlocked(name, version, target, [p for p in PLATFORMS if p in keep | set(needed)], compiler)
+
+
+def _platforms_of(target, name, version):
+    """The platforms of the FMU at ``target`` if it is whole and built from today's sources, else none."""
+    stamp = read_stamp(target)
+    if stamp is None or stamp.get("sources") != fingerprint(name, version):
+        return set()
+    return set(stamp["platforms"]) & set(PLATFORMS)
+
+
+def _covers(target, name, version, needed):
+    """The FMU's platforms when they include ``needed`` (it is up to date), else None."""
+    had = _platforms_of(target, name, version)
+    return had if had and set(needed) <= had else None
 
 
 def build_all(out_dir, versions=(2, 3), names=COMPONENTS, platforms=None, compiler="zig"):
