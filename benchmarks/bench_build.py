@@ -60,15 +60,18 @@ def fresh(out, i):
 
 
 BUILD_CODE = "import sys; from psmc_cosim.building.build import build_all; build_all(sys.argv[1])"
+USER_ZIG_CACHE = build.zig_cache_dir()  # before measure() points ZIG_GLOBAL_CACHE_DIR at its own
 
 
 def paired(previous, repeat):
     """Wall times of ``build_all`` in a subprocess: the checkout ``previous``, and this one (zig, warm)."""
     times = {"previous_s": [], "paired_zig_s": []}
+    base = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", ZIG_GLOBAL_CACHE_DIR=str(USER_ZIG_CACHE))
     with tempfile.TemporaryDirectory(prefix="bench_build_pair_") as tmp:
+        subprocess.run([sys.executable, "-c", BUILD_CODE, str(Path(tmp) / "warm-up")], env=base, check=True, cwd=tmp)
         for i in range(repeat):
             for key in times:
-                env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+                env = dict(base)
                 if key == "previous_s":
                     env["PYTHONPATH"] = str(Path(previous).resolve())
                 t0 = time.perf_counter()
