@@ -100,6 +100,14 @@ def test_compile_error_exits_2_naming_the_component_and_the_first_error(tmp_path
     assert "error: psmc test: this model does not compile" in err
 
 
+def test_unwritable_zig_cache_exits_2_naming_the_variable(tmp_path, monkeypatch, capsys):
+    (tmp_path / "a-file").write_text("")
+    monkeypatch.setenv("ZIG_GLOBAL_CACHE_DIR", str(tmp_path / "a-file" / "cache"))
+    assert main(["build", "--out", str(tmp_path / "out"), "--fmi", "3", "--platforms", "x86_64-linux"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot write zig's cache" in err and "ZIG_GLOBAL_CACHE_DIR" in err and err.count("\n") == 1
+
+
 def test_fmi2_has_no_aarch64_folder(tmp_path):
     with pytest.raises(BuildError, match="FMI 2"):
         build.build_fmu("Plant", 2, tmp_path, platforms=["aarch64-linux"])

@@ -314,7 +314,11 @@ def _stable_sources(root):
         h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     folder = zig_cache_dir() / "psmc-sources" / h.hexdigest()[:32]
     if not folder.is_dir():
-        folder.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            folder.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BuildError(f"cannot write zig's cache {zig_cache_dir()}: {exc.strerror or exc}; "
+                             f"set ZIG_GLOBAL_CACHE_DIR (or PSMC_BUILD_DIR) to a writable folder") from None
         partial = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
         try:
             shutil.copytree(root / "sources", partial / "sources")
