@@ -1,7 +1,7 @@
 """Fuzzing the FMUs with libFuzzer (tests/fuzz/): a short run of every target, the harnesses'
 reach, and the fuzzer's findings replayed as plain FMI calls.
 
-The short run builds all twelve targets (six FMUs, FMI 2 and 3) from the FMUs' shipped
+The short run builds all fourteen targets (seven FMUs, FMI 2 and 3) from the FMUs' shipped
 sources/, replays tests/fuzz/regressions/ and runs each target a few thousand times on its
 committed corpus. It is skipped when clang or its fuzzer runtime is missing, except on CI
 (CI=true), where that fails.
@@ -21,7 +21,7 @@ from psmc_cosim.cosim.master import FMUError, Slave
 
 FUZZ = Path(__file__).parent / "fuzz"
 RUNS = 2000
-TARGETS = 12  # the six FMUs of COMPONENTS, FMI 2 and 3
+TARGETS = 14  # the seven FMUs of COMPONENTS, FMI 2 and 3
 LAST_LINE = re.compile(r"fuzz: (\d+) targets, (\d+) executions, (\d+) crashes")
 
 

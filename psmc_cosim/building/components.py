@@ -28,7 +28,7 @@ def _fmus_dir():
 
 
 FMUS_DIR = _fmus_dir()
-COMPONENTS = ("Reference", "Plant", "PSMC", "PID", "SMC", "Monitor")
+COMPONENTS = ("Reference", "Plant", "PSMC", "PID", "SMC", "Monitor", "Envelope")
 
 _CAUSALITIES = ("parameter", "input", "output", "local", "independent")
 _DEFAULT_VARIABILITY = {"parameter": "fixed", "input": "continuous", "output": "continuous",

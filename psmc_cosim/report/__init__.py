@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__, figures
+from .. import __version__, figures, interactive
 from ..analysis import bounds
 from ..cosim import scenarios
 from ..building.build import DEFAULT_BUILD_DIR, ensure_fmu
@@ -55,7 +55,7 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
     env.filters["g"] = lambda x: _fmt(float(x)) if x is not None else "n/a"
     env.filters["math"] = mathml
     spec = ctx.spec if ctx is not None else None
-    names = BUILTIN if spec is None else ("Reference", *ctx.names.values(), "Monitor")
+    names = BUILTIN if spec is None else ("Reference", *ctx.names.values(), "Monitor", "Envelope")
     fmus = [(f"fmi{v}/{n}.fmu", _sha256(ensure_fmu(n, v, fmu_dir))) for v in (3, 2) for n in names]
     params = {name: [(v.name, v.start, v.unit or "") for v in load(name).of("parameter")]
               for name in (("PSMC", "Plant", "PID", "SMC", "Reference") if spec is None else (*ctx.names.values(), "Reference"))}
@@ -64,7 +64,8 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
         claims=claims, sections=sections, s_rows=s_rows, e_rows=e_rows, quick=quick, versions=_versions(),
         fmus=fmus, params=params, runs=_run_rows(runs, quick), command=command, formulas=FORMULAS_TEX,
         derivation=bounds.DERIVATION, date=datetime.datetime.now().isoformat(timespec="seconds"),
-        verdicts=(HOLDS, CHANGED, FAILS), spec=spec, components=names, record_every=RECORD_EVERY)
+        verdicts=(HOLDS, CHANGED, FAILS), spec=spec, components=names, record_every=RECORD_EVERY,
+        plot_assets=interactive.assets())
 
 
 def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, plant=None):

@@ -128,10 +128,10 @@ def fig_2_3_tracking(ctx):
 def _tracking_section(title, sine, k1, e_max, e_k1, prefixes=("", "")):
     return Section(
         title, "the PSMC tracking error is small",
-        _svg([("q_d", sine.t, sine.col("reference.q_d")), ("q (PSMC)", sine.t, sine.col("plant.q"))], "m",
+        _svg([sine.signal("q_d", "reference.q_d"), sine.signal("q (PSMC)", "plant.q")], "m",
              f"{prefixes[0]}position") +
-        _svg([("q - q_d, k = 1e5", sine.t, sine.col("plant.q") - sine.col("reference.q_d")),
-              ("q - q_d, k = 1", k1.t, k1.col("plant.q") - k1.col("reference.q_d"))], "m", f"{prefixes[1]}tracking error"),
+        _svg([sine.signal("q - q_d, k = 1e5", "plant.q", "reference.q_d"),
+              k1.signal("q - q_d, k = 1", "plant.q", "reference.q_d")], "m", f"{prefixes[1]}tracking error"),
         [("max |e1| after 1 s, k = 1e5", _fmt(e_max, "m")), ("max |e1| after 1 s, k = 1", _fmt(e_k1, "m")),
          ("ratio k = 1e5 / k = 1", _fmt(e_max / e_k1))])
 
@@ -159,7 +159,7 @@ def _proxy_vs_plant(o):
 
 def _proxy_section(title, claim, o, k):
     verdict, number, ci_p, ci_q = _proxy_vs_plant(o)
-    return Section(title, claim, _svg([("p (proxy)", o.t, o.col("controller.p")), ("q (plant)", o.t, o.col("plant.q"))],
+    return Section(title, claim, _svg([o.signal("p (proxy)", "controller.p"), o.signal("q (plant)", "plant.q")],
                                       "m", f"k = {k:g}"),
                    [("chattering index of p", _fmt(ci_p, "m/s")), ("chattering index of q", _fmt(ci_q, "m/s"))])
 
@@ -207,11 +207,11 @@ def fig_5_gap(ctx):
         os_values[key] = ov
         rows += [(f"{label}: overshoot after the jump at t = {tj:g} s", f"{ov:.3g} %"),
                  (f"{label}: 2 % settling time", _settling(ts, width))]
-        series.append((label, o.t, o.col("plant.q")))
+        series.append(o.signal(label, "plant.q"))
     if "gap_psmc" not in os_values:
         return None, None
     g = ctx.res["gap_psmc"]
-    series.insert(0, ("q_d (eq. 18)", g.t, g.col("reference.q_d")))
+    series.insert(0, g.signal("q_d (eq. 18)", "reference.q_d"))
     os_p, os_c2 = os_values["gap_psmc"], os_values.get("gap_psmc_c2_200", 99)
     claim = Claim("PSMC recovers from the jump of eq. (18) overdamped (no overshoot), PID overshoots",
                   "Fig. 5", metrics.FORMULAS["overshoot"],
@@ -242,7 +242,7 @@ def _square(ctx):
         sq[key] = (ov, ts, ci)
         rows += [(f"{label}: overshoot", f"{ov:.3g} %"), (f"{label}: 2 % settling time", _settling(ts, width)),
                  (f"{label}: chattering index of q", _fmt(ci, "m/s"))]
-        series.append((label, o.t, o.col("plant.q")))
+        series.append(o.signal(label, "plant.q"))
     return sq, rows, series
 
 
@@ -257,7 +257,7 @@ def fig_6_square_overshoot(ctx):
                   f"overshoot PSMC {ov_p:.3g} %, PID large {ov_l:.3g} %", HOLDS if ov_p < ov_l else FAILS,
                   FORMULAS_TEX["overshoot"])
     return claim, Section("Figs. 6-7: square wave, 4 m / 4 s", "PSMC vs PID, large and small gains",
-                          _svg([("q_d", o.t, o.col("reference.q_d"))] + series, "m", "square wave tracking"), rows,
+                          _svg([o.signal("q_d", "reference.q_d")] + series, "m", "square wave tracking"), rows,
                           "The paper gives no small-gain PID; this one (P = 500, I = 0, D = 100) is "
                           "overdamped for the vehicle's mass range. 'Much longer' is taken as more than "
                           "twice the PSMC's settling time: how much longer depends on that choice of gains.")
@@ -284,11 +284,10 @@ def fig_8_9_control_chattering(ctx):
                   f" (m_hat k h = {m_hat * 1e5 * 1e-5:.3g} N)",
                   HOLDS if ci_psmc < 0.01 * ci_smc else (CHANGED if ci_k1 < 0.01 * ci_smc else FAILS),
                   FORMULAS_TEX["chattering_index"] + " of $u$")
-    early = sine.t <= smc.t[-1]
     return claim, Section("Figs. 8-9: control signals", "SMC chatters, PSMC does not",
-                          _svg([("u, SMC (c = 100, k = 1)", smc.t, smc.col("controller.u")),
-                                ("u, PSMC k = 1e5", sine.t[early], sine.col("controller.u")[early]),
-                                ("u, PSMC k = 1", k1.t, k1.col("controller.u"))], "N", "control force u"),
+                          _svg([smc.signal("u, SMC (c = 100, k = 1)", "controller.u"),
+                                sine.signal("u, PSMC k = 1e5", "controller.u", until=smc.t[-1]),
+                                k1.signal("u, PSMC k = 1", "controller.u")], "N", "control force u"),
                           [("chattering index of u, SMC", _fmt(ci_smc, "N/s")),
                            ("chattering index of u, PSMC k = 1e5", _fmt(ci_psmc, "N/s")),
                            ("chattering index of u, PSMC k = 1", _fmt(ci_k1, "N/s"))])

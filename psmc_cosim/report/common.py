@@ -6,7 +6,7 @@ import math
 import re
 from dataclasses import dataclass, field
 
-from .. import figures
+from .. import figures, interactive
 from ..cosim import scenarios
 
 HOLDS, CHANGED, FAILS = "holds", "holds after a stated change", "does not hold"
@@ -48,6 +48,9 @@ class Outcome:
     diverged_at: float | None = None
     message: str = ""
     monitor: dict = field(default_factory=dict)   # the Monitor FMU's outputs at the end of the run
+    envelope: dict = field(default_factory=dict)  # {channel: DataFrame(lo, hi)}: min/max of every step per bucket
+    windows: list = field(default_factory=list)   # [(label, DataFrame of the kept columns at every step)]
+    step: float = 0.0
 
     @property
     def t(self):
@@ -55,6 +58,29 @@ class Outcome:
 
     def col(self, name):
         return self.frame[name].to_numpy() if name in self.frame else None
+
+    def _values(self, frame, name, minus):
+        return frame[name].to_numpy() - (frame[minus].to_numpy() if minus else 0.0)
+
+    def signal(self, label, name, minus=None, until=None):
+        """``name`` (minus ``minus``) of this run up to ``until`` s as a plotted Signal: its trace
+        (the static SVG), the exact min/max of every step per pixel column (measure.CHANNELS, the
+        Envelope FMU's) and its windows of every step (the interactive plot)."""
+        until = math.inf if until is None else until
+        keep = self.t <= until
+        t, x = self.t[keep], self._values(self.frame, name, minus)[keep]
+        env = self.envelope.get(name if minus is None else f"{name}-{minus}")
+        if env is not None and len(env):
+            env = env[env.index.to_numpy() < until]
+            lo, hi = env["lo"].to_numpy().copy(), env["hi"].to_numpy().copy()
+            lo[-1], hi[-1] = min(lo[-1], x[-1]), max(hi[-1], x[-1])   # the last sample, after the last bucket
+            dt = float(env.index[1] - env.index[0]) if len(env) > 1 else float(t[-1] - t[0]) or 1.0
+            envelope = interactive.fold(float(env.index[0]), dt, lo, hi)
+        else:
+            envelope = interactive.envelope_of(t, x)
+        wins = tuple(interactive.Window(float(w.index[0]), self.step, self._values(w, name, minus)[w.index.to_numpy() <= until],
+                                        label) for label, w in self.windows if w.index[0] <= until and name in w)
+        return Signal(label, t, x, interactive.Series(label, envelope=envelope, windows=wins))
 
 
 @dataclass
@@ -78,10 +104,22 @@ class Section:
     anchor: str = ""                           # the heading's id
 
 
+@dataclass(frozen=True)
+class Signal:
+    """A plotted signal: ``t``, ``x`` the trace (the static SVG), ``series`` the interactive plot's."""
+    label: str
+    t: object
+    x: object
+    series: interactive.Series
+
+
 def _svg(series, ylabel, title, logy=False):
-    """[(label, t, x)] against time (figures.time_series), drawn now or deferred (write_report)."""
-    series = [(label, *figures.downsample(t, x)) for label, t, x in series]
-    return figures.draw(figures.time_series, series, ylabel, title, logy)
+    """[Signal or (label, t, x)] against time: an interactive plot (interactive.plot) with its static
+    SVG (figures.time_series, drawn now or deferred: write_report)."""
+    signals = [s if isinstance(s, Signal) else
+               Signal(s[0], s[1], s[2], interactive.Series(s[0], envelope=interactive.envelope_of(s[1], s[2]))) for s in series]
+    svg = figures.draw(figures.time_series, [(s.label, *figures.downsample(s.t, s.x)) for s in signals], ylabel, title, logy)
+    return str(interactive.plot([s.series for s in signals], title, ylabel, svg=svg, logy=logy))
 
 
 

@@ -65,18 +65,16 @@ def fault_table(nums):
 
 
 def _fault_svgs(res, quick):
-    def e(o):
-        return o.col("plant.q") - o.col("reference.q_d")
-
     runs = {f: [(label, res[f"{f}_{v}"]) for v, label in FAULT_VARIANTS if f"{f}_{v}" in res] for f in scenarios.FAULTS}
     loss, contact, noise = (runs[f] for f in scenarios.FAULTS)
-    return (_svg([(f"q - q_d, {label}", o.t, e(o)) for label, o in loss], "m", "actuator loss: tracking error") +
-            _svg([(f"applied force, {label}", o.t, o.col("plant.u_applied")) for label, o in loss], "N", "actuator loss: u_applied") +
-            _svg([("q_d", contact[0][1].t, contact[0][1].col("reference.q_d"))] +
-                 [(f"q, {label}", o.t, o.col("plant.q")) for label, o in contact], "m",
+    return (_svg([o.signal(f"q - q_d, {label}", "plant.q", "reference.q_d") for label, o in loss], "m", "actuator loss: tracking error") +
+            _svg([o.signal(f"applied force, {label}", "plant.u_applied") for label, o in loss], "N", "actuator loss: u_applied") +
+            _svg([contact[0][1].signal("q_d", "reference.q_d")] +
+                 [o.signal(f"q, {label}", "plant.q") for label, o in contact], "m",
                  f"contact: position (wall at q = {_param(contact[0][1].run, quick, 'plant.q_wall'):g} m)") +
-            _svg([(f"f_contact, {label}", o.t, o.col("plant.f_contact")) for label, o in contact], "N", "contact: wall force") +
-            _svg([(f"q - q_d, {label}", o.t, e(o)) for label, o in noise], "m", "sensor noise: tracking error (true q)"))
+            _svg([o.signal(f"f_contact, {label}", "plant.f_contact") for label, o in contact], "N", "contact: wall force") +
+            _svg([o.signal(f"q - q_d, {label}", "plant.q", "reference.q_d") for label, o in noise], "m",
+                 "sensor noise: tracking error (true q)"))
 
 
 def fault_verdict(nums):

@@ -2,17 +2,20 @@
 loop and step, the Monitor measuring every step, a trace every RECORD_EVERY-th step for the plots."""
 from __future__ import annotations
 
+import copy
 import math
 import os
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+
+import pandas as pd
 
 from .. import figures
 from ..cosim import scenarios
 from ..errors import PsmcError
 from ..sweep import runner
 from ..sweep.spec import steps
-from ..cosim.system import with_monitor
+from ..cosim.system import System, with_monitor
 from . import robustness
 from .common import Outcome, _is_psmc
 
@@ -26,6 +29,93 @@ FAULT_KEEP = ("plant.f_contact", "plant.u_applied")  # kept for the fault runs o
 RECORD_EVERY = 100
 JUMP_THRESHOLD = 1e-4   # m: the reference's jumps (the sine moves at most ~2.4e-7 m a step)
 JUMP_WINDOW = 2.0       # s: overshoot and settling windows after a jump
+
+
+# The plots' exact envelopes: an Envelope FMU (instance "envelope") in each traced run's container
+# takes these channels (x_i, or x_i - y_i) and gives their min and max over every step of each
+# RECORD_EVERY-step bucket; the trace reads them with its rows.
+CHANNELS = (("reference.q_d", None), ("plant.q", None), ("controller.u", None), ("controller.p", None),
+            ("plant.q", "reference.q_d"), ("plant.f_contact", None), ("plant.u_applied", None))
+WINDOW_STEPS = 500      # steps of each full-rate window (5 ms at h = 1e-5 s)
+WINDOW_LEAD = 50        # steps of a window before the event it is about
+
+
+def channel_name(x, y=None):
+    """A channel's (and an Outcome.envelope column's) name: ``x`` or ``x-y``."""
+    return x if y is None else f"{x}-{y}"
+
+
+def _channels(system):
+    """The CHANNELS the loop has: [(x, y or None)], in the order of the Envelope's inputs."""
+    outputs = set(system.outputs())
+    return [(x, y) for x, y in CHANNELS if x in outputs and (y is None or y in outputs)]
+
+
+def envelope_channels(system):
+    """{channel name: its Envelope index 1..8} of a system with_envelope made."""
+    return {channel_name(x, y): i for i, (x, y) in enumerate(_channels(system), start=1)}
+
+
+def with_envelope(system):
+    """A copy of ``system`` with an Envelope FMU (instance "envelope") fed by the CHANNELS the
+    loop has."""
+    channels = _channels(system)
+    connections = [(x, f"envelope.x{i}") for i, (x, _) in enumerate(channels, start=1)]
+    connections += [(y, f"envelope.y{i}") for i, (_, y) in enumerate(channels, start=1) if y is not None]
+    out = System(instances={**system.instances, "envelope": "Envelope"}, connections=[*system.connections, *connections],
+                 parameters={**copy.deepcopy(system.parameters), "envelope": {"bucket": RECORD_EVERY}})
+    return out
+
+
+def _first_crossing(system, level, stop):
+    """The first t in (0, stop) at which the sine reference offset + A sin(2 pi t / T + phase) reaches ``level``."""
+    A, T = system.get("reference.amplitude"), system.get("reference.period")
+    off, phase = system.get("reference.offset"), system.get("reference.phase")
+    r = (level - off) / A if A else math.inf
+    if not -1.0 <= r <= 1.0:
+        return None
+    w, a = 2 * math.pi / T, math.asin(r)
+    times = [(b + 2 * math.pi * n - phase) / w for b in (a, math.pi - a) for n in range(-2, 3)]
+    times = [t for t in times if 0.0 < t < stop]
+    return min(times) if times else None
+
+
+def events(system, stop):
+    """[(t, label)]: what the claims are about, each the start of a full-rate window: the reaching
+    phase at t = 0; the reference's jumps (eq. 18's gap start and end, the square wave's first four
+    sign changes); the faults' start and end (the actuator loss window; the sine's first reach of the
+    wall); and the stretch of Figs. 8-9 at min(1 s, stop / 2) (the Monitor's t0)."""
+    out = [(0.0, "start: reaching")]
+    shape = int(system.get("reference.shape"))
+    if shape == 1:
+        out += [(system.get("reference.gap_start"), "jump: gap start"), (system.get("reference.gap_end"), "jump: gap end")]
+    elif shape == 2:
+        w, phase = 2 * math.pi / system.get("reference.period"), system.get("reference.phase")
+        jumps = [t for t in ((n * math.pi - phase) / w for n in range(-2, 12)) if 0.0 < t < stop][:4]
+        out += [(t, f"jump at {t:.4g} s") for t in jumps]
+    params = system.parameters.get("plant", {})
+    if params.get("loss_end", 0.0) > params.get("loss_start", 0.0):
+        out += [(params["loss_start"], "fault: actuator loss"), (params["loss_end"], "fault: actuator back")]
+    if params.get("wall_stiffness", 0.0) > 0 or params.get("wall_damping", 0.0) > 0:
+        t = _first_crossing(system, params.get("q_wall", math.inf), stop) if shape == 0 else None
+        out += [(t, "fault: q_d reaches the wall")] if t is not None else []
+    out.append((min(1.0, stop / 2), "steady stretch (Figs. 8-9)"))
+    return [(t, label) for t, label in out if 0.0 <= t < stop]
+
+
+def windows(system, stop, step, n_steps):
+    """The full-rate windows [k0, k1] (step indices, multiples of RECORD_EVERY, merged where they
+    overlap) around ``events``, each WINDOW_STEPS long from WINDOW_LEAD steps before its event,
+    with their labels: [(k0, k1, label)]."""
+    spans = []
+    for t, label in sorted(events(system, stop)):
+        k0 = max(0, (round(t / step) - WINDOW_LEAD) // RECORD_EVERY * RECORD_EVERY)
+        k1 = min(n_steps, k0 + WINDOW_STEPS)
+        if spans and k0 <= spans[-1][1]:
+            spans[-1] = (spans[-1][0], max(k1, spans[-1][1]), f"{spans[-1][2]}; {label}")
+        elif k1 > k0:
+            spans.append((k0, k1, label))
+    return spans
 
 
 def _stop(run, quick):
@@ -59,6 +149,8 @@ class Job:
     loop: object         # sweep.runner.Loop: the container of the run's group
     params: dict
     columns: tuple
+    channels: dict = field(default_factory=dict)   # {channel name: Envelope index}: with_envelope
+    windows: tuple = ()                            # (k0, k1, label): the full-rate windows
 
 
 def _groups(runs, quick):
@@ -66,6 +158,8 @@ def _groups(runs, quick):
     groups = {}
     for run in runs:
         system = monitored(run, quick)
+        if run.traced:
+            system = with_envelope(system)
         groups.setdefault((tuple(system.instances.items()), tuple(system.connections), run.step), []).append((run, system))
     return groups
 
@@ -79,8 +173,11 @@ def group_jobs(key, members, quick, fmu_dir):
     jobs = []
     for run, system in members:
         keep = (KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())) if run.traced else ()
-        jobs.append(Job(run, replace(loop, n_steps=steps(_stop(run, quick), key[-1])), {k: system.get(k) for k in keys},
-                        tuple(c for c in keep if c in outputs)))
+        n_steps = steps(_stop(run, quick), key[-1])
+        channels = envelope_channels(system) if "envelope" in system.instances else {}
+        spans = tuple(windows(system, _stop(run, quick), key[-1], n_steps)) if run.traced else ()
+        jobs.append(Job(run, replace(loop, n_steps=n_steps), {k: system.get(k) for k in keys},
+                        tuple(c for c in keep if c in outputs), channels, spans))
     return jobs
 
 
@@ -92,12 +189,27 @@ def plan(runs, quick, fmu_dir):
         yield group_jobs(key, groups[key], quick, fmu_dir)
 
 
+def _envelope_frame(extras, channels):
+    """{channel: DataFrame(lo, hi)} indexed by each bucket's start time, from the trace's reads
+    (a read at t_j holds the bucket of the steps since the previous read)."""
+    env = extras["envelope"]
+    out = {}
+    for name, i in channels.items():
+        lo, hi = env[f"envelope.lo{i}"].to_numpy()[1:], env[f"envelope.hi{i}"].to_numpy()[1:]
+        out[name] = pd.DataFrame({"lo": lo, "hi": hi}, index=pd.Index(env.index.to_numpy()[:-1], name="time"))
+    return out
+
+
 def run_one(job):
-    frame, monitor, reason = runner.trace(job.loop, job.params, job.columns, RECORD_EVERY)
+    env_cols = tuple(f"envelope.{k}{i}" for i in job.channels.values() for k in ("lo", "hi"))
+    frame, monitor, reason, extras = runner.trace(job.loop, job.params, job.columns, RECORD_EVERY, env_cols,
+                                                  [(a, b) for a, b, _ in job.windows])
     diverged_at = None
     if reason:
         diverged_at = monitor["diverged_at"] if monitor.get("diverged") else float(frame.index[-1])
-    return Outcome(job.run, frame, diverged_at, reason, monitor)
+    labels = {a: label for a, _, label in job.windows}
+    return Outcome(job.run, frame, diverged_at, reason, monitor, envelope=_envelope_frame(extras, job.channels),
+                   windows=[(labels.get(k0, ""), w) for k0, w in extras["windows"]], step=job.loop.step)
 
 
 def all_runs(quick=False):
@@ -110,7 +222,7 @@ def outcome(run, quick=False, fmu_dir=None):
     return run_one(next(plan([run], quick, fmu_dir))[0])
 
 
-BUILTIN = ("Reference", "Plant", "PSMC", "PID", "SMC", "Monitor")
+BUILTIN = ("Reference", "Plant", "PSMC", "PID", "SMC", "Monitor", "Envelope")
 
 
 def _register_plant(path):

@@ -197,22 +197,74 @@ def run(loop, index, params):
     return row
 
 
-def trace(loop, params, columns, record_every):
+def _advance_traced(inst, loop, every, vrs, env_vrs, windows, rec):
+    """Step the whole horizon as ``_advance`` does, ``every`` steps at a time, but one step at a time
+    on each window [k0, k1] of ``windows`` (step indices, multiples of ``every``): ``rec`` gets the
+    communication points on the grid of ``every`` (and the stop) with the outputs ``vrs`` and
+    ``env_vrs`` there, and every step of each window with the outputs ``vrs``. Returns the reason
+    it stopped early ("" when it did not)."""
+    done, reason, w = 0, "", 0
+
+    def read(on_grid, in_window):
+        values = inst.slave.call("getReal", vrs + env_vrs) if (vrs or env_vrs) else []
+        if on_grid:
+            rec["times"].append(done * loop.step)
+            rec["rows"].append(values[:len(vrs)])
+            rec["env"].append(values[len(vrs):])
+        if in_window:
+            rec["windows"][-1][1].append(values[:len(vrs)])
+
+    def window_at(k):
+        return next(((a, b) for a, b in windows if a <= k <= b), None)
+
+    if window_at(0):
+        rec["windows"].append((0, []))
+    read(True, bool(window_at(0)))
+    while done < loop.n_steps and not reason:
+        win = window_at(done)
+        if win and win[1] > done:
+            n = 1
+        else:
+            nxt = min((a for a, _ in windows if a > done), default=loop.n_steps)
+            n = min(every, loop.n_steps - done, nxt - done)
+        inst.slave.call("doStep", currentCommunicationPoint=done * loop.step, communicationStepSize=n * loop.step)
+        done += n
+        w = window_at(done)
+        if w and w[0] == done:
+            rec["windows"].append((done, []))
+        read(done % every == 0 or done == loop.n_steps, bool(w))
+        if done % CHUNK_STEPS < n or done == loop.n_steps:
+            reason = _diverged(inst, loop)
+    return reason
+
+
+def trace(loop, params, columns, record_every, envelope=(), windows=()):
     """Run ``params`` and record the container outputs ``columns`` every ``record_every``
     steps (every CHUNK_STEPS without columns) and at the stop time: (DataFrame indexed by
-    time, Monitor outputs as ``metrics_row`` reads them, divergence reason or ""). The report's
-    runs: numbers from the Monitor, plots from the trace."""
+    time, Monitor outputs as ``metrics_row`` reads them, divergence reason or "", extras). The
+    report's runs: numbers from the Monitor, plots from the trace.
+
+    ``envelope`` names container outputs read at the same points (an Envelope FMU's lo/hi with
+    bucket = ``record_every``: the extremes of every step since the previous point); ``windows``
+    are step ranges [k0, k1] (multiples of ``record_every``) recorded at every step. extras:
+    {"envelope": DataFrame of the ``envelope`` outputs indexed by time, "windows": [(k0, DataFrame
+    of ``columns`` at steps k0, k0 + 1, ...)]}."""
     inst = _instance(loop)
-    times, rows, monitor, reason = [], [], {}, ""
+    rec = {"times": [], "rows": [], "env": [], "windows": []}
+    monitor, reason = {}, ""
+    every = record_every if columns or envelope else CHUNK_STEPS
     try:
         inst.start(params)
-        reason = _advance(inst, loop, record_every if columns else CHUNK_STEPS, [inst.vr(c) for c in columns],
-                          times, rows)
+        reason = _advance_traced(inst, loop, every, [inst.vr(c) for c in columns], [inst.vr(c) for c in envelope],
+                                 [w for w in windows if w[0] < loop.n_steps], rec)
         monitor = metrics_row(inst.outputs(inst.monitor_outputs))
     except FMUError as exc:
         _drop(loop)
-        reason = f"FMU error after t = {times[-1] if times else 0.0:.6g} s: {exc}"
-    rows = rows if columns else [[]] * len(times)
-    frame = pd.DataFrame(np.asarray(rows).reshape(len(rows), len(columns)), columns=list(columns),
-                         index=pd.Index(np.asarray(times, dtype=float), name="time"))
-    return frame, monitor, reason
+        reason = f"FMU error after t = {rec['times'][-1] if rec['times'] else 0.0:.6g} s: {exc}"
+    index = pd.Index(np.asarray(rec["times"], dtype=float), name="time")
+    frame = pd.DataFrame(np.asarray(rec["rows"]).reshape(len(index), len(columns)), columns=list(columns), index=index)
+    env = pd.DataFrame(np.asarray(rec["env"]).reshape(len(index), len(envelope)), columns=list(envelope), index=index)
+    wins = [(k0, pd.DataFrame(np.asarray(rows).reshape(len(rows), len(columns)), columns=list(columns),
+                              index=pd.Index((k0 + np.arange(len(rows))) * loop.step, name="time")))
+            for k0, rows in rec["windows"] if rows]
+    return frame, monitor, reason, {"envelope": env, "windows": wins}

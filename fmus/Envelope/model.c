@@ -1,0 +1,70 @@
+/* Envelope: the exact min and max of every step of up to N_CH signals d_i = x_i - y_i, per bucket
+ * of `bucket` communication points (component.toml's equations). A host that reads the outputs
+ * after every bucket-th step gets the extremes of every step it did not read.
+ *
+ * State in inst->mem: [0] the samples folded into the current bucket, [1 .. N_CH] the lows,
+ * [N_CH + 1 .. 2 N_CH] the highs. */
+#include <math.h>
+#include <string.h>
+
+#include "model.h"
+
+#define N_CH 8
+#define COUNT (inst->mem[0])
+#define LO(i) (inst->mem[1 + (i)])
+#define HI(i) (inst->mem[1 + N_CH + (i)])
+
+_Static_assert(1 + 2 * N_CH == MODEL_MEMORY, "Envelope: memory in component.toml must be 1 + 2 N_CH");
+
+static const int VR_X[N_CH] = {VR_x1, VR_x2, VR_x3, VR_x4, VR_x5, VR_x6, VR_x7, VR_x8};
+static const int VR_Y[N_CH] = {VR_y1, VR_y2, VR_y3, VR_y4, VR_y5, VR_y6, VR_y7, VR_y8};
+static const int VR_LO[N_CH] = {VR_lo1, VR_lo2, VR_lo3, VR_lo4, VR_lo5, VR_lo6, VR_lo7, VR_lo8};
+static const int VR_HI[N_CH] = {VR_hi1, VR_hi2, VR_hi3, VR_hi4, VR_hi5, VR_hi6, VR_hi7, VR_hi8};
+
+int model_validate(Instance *inst) {
+    (void)inst;
+    return 0;
+}
+
+int model_initialize(Instance *inst) {
+    memset(inst->mem, 0, MODEL_MEMORY * sizeof(double));
+    return 0;
+}
+
+/* The count in mem, checked: a deserialized FMU state may hold any bytes. */
+static int count_ok(Instance *inst) {
+    const double n = COUNT;
+    if (!(n >= 0.0 && n <= V(bucket) && n == floor(n))) {
+        inst_log(inst, STATUS_ERROR, "Envelope: corrupt state (bucket count %g, bucket %g).", n, V(bucket));
+        return 0;
+    }
+    return 1;
+}
+
+int model_update_outputs(Instance *inst) {
+    if (!count_ok(inst)) return 1;
+    for (int i = 0; i < N_CH; i++) {
+        inst->v[VR_LO[i]] = COUNT > 0.0 ? LO(i) : 0.0;
+        inst->v[VR_HI[i]] = COUNT > 0.0 ? HI(i) : 0.0;
+    }
+    V(samples) = COUNT;
+    return 0;
+}
+
+/* Fold the current sample into the bucket; a full bucket is replaced by a new one. */
+int model_do_step(Instance *inst, double h) {
+    (void)h;
+    if (!count_ok(inst)) return 1;
+    if (COUNT >= V(bucket)) COUNT = 0.0;
+    for (int i = 0; i < N_CH; i++) {
+        const double d = inst->v[VR_X[i]] - inst->v[VR_Y[i]];
+        if (!isfinite(d)) {
+            inst_log(inst, STATUS_ERROR, "Envelope: x%d - y%d = %g is not finite at t = %g.", i + 1, i + 1, d, inst->time);
+            return 1;
+        }
+        LO(i) = COUNT > 0.0 ? fmin(LO(i), d) : d;
+        HI(i) = COUNT > 0.0 ? fmax(HI(i), d) : d;
+    }
+    COUNT += 1.0;
+    return 0;
+}
