@@ -366,8 +366,27 @@ def _run_sweep(args):
 
 
 # ---------------------------------------------------------------- main
+def _plain(text):
+    """A docstring as plain text for --help: without reStructuredText's ``literal`` markup."""
+    return re.sub(r"``(.+?)``", r"\1", text).strip()
+
+
+def _description():
+    """--help's text: what the package is (its one-line summary), then this module's docstring."""
+    from importlib import metadata
+
+    try:
+        summary = metadata.metadata("psmc-cosim")["Summary"]
+    except metadata.PackageNotFoundError:
+        summary = None
+    return (f"psmc-cosim: {summary}.\n\n" if summary else "") + _plain(__doc__)
+
+
 def build_parser():
-    parser = _Parser(prog="psmc", description=__doc__.splitlines()[0])
+    from . import __version__
+
+    parser = _Parser(prog="psmc", description=_description(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"psmc-cosim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_build(sub)
     _add_simulate(sub)

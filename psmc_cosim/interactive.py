@@ -126,7 +126,8 @@ def _extent(series):
         for w in s.windows:
             lo.append(w.t0)
             hi.append(w.t1)
-    return (min(lo), max(hi)) if lo else (0.0, 1.0)
+    a, b = (min(lo), max(hi)) if lo else (0.0, 1.0)
+    return (a, b) if b > a else (a - 0.5 * (abs(a) or 1.0), b + 0.5 * (abs(b) or 1.0))
 
 
 def _marks(series):
@@ -138,12 +139,13 @@ def _marks(series):
     return [{"t0": a, "t1": b, "label": label} for (a, b), label in sorted(seen.items())]
 
 
-def plot(series, title, ylabel, xlabel="t [s]", svg="", logy=False, plot_id=None):
+def plot(series, title, ylabel, xlabel="t [s]", svg="", logy=False, logx=False, plot_id=None):
     """The HTML fragment of one interactive plot of ``series`` (a list of Series) with the static
-    ``svg`` (an inline <svg>, or a figures.draw placeholder) shown in print and without JavaScript."""
+    ``svg`` (an inline <svg>, or a figures.draw placeholder) shown in print and without JavaScript;
+    ``logy``, ``logx``: logarithmic axes (for positive values)."""
     plot_id = plot_id or f"psmc-plot-{next(_IDS)}"
     xmin, xmax = _extent(series)
-    data = {"title": title, "xlabel": xlabel, "ylabel": ylabel, "logy": bool(logy), "xmin": xmin, "xmax": xmax,
+    data = {"title": title, "xlabel": xlabel, "ylabel": ylabel, "logy": bool(logy), "logx": bool(logx), "xmin": xmin, "xmax": xmax,
             "series": [_series_data(s) for s in series], "marks": _marks(series)}
     text = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
     return markupsafe.Markup(

@@ -1,6 +1,9 @@
 """The sweep's HTML page: per metric, a heatmap over the first two grid parameters (the
 median over the other parameters and the draws) or a curve over a single one, and the
-distribution over every run that finished; diverged and failed runs are listed with reasons."""
+distribution over every run that finished; diverged and failed runs are listed with reasons.
+Each metric also has an interactive plot (psmc_cosim/interactive.py): its median against the first
+grid parameter, one series per value of the second (or the median and range over a single one, or
+every run's value against its number without a grid)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,6 +11,7 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
+from .. import interactive
 from ..figures import pyplot, svg_of
 
 
@@ -15,18 +19,43 @@ def _figure():
     return pyplot().subplots(figsize=(4.6, 3.4), dpi=100)
 
 
+def luminance(rgb):
+    """WCAG 2 relative luminance of an sRGB colour (components in [0, 1]):
+    L = 0.2126 R + 0.7152 G + 0.0722 B of the linearised components c / 12.92 (c <= 0.04045)
+    or ((c + 0.055) / 1.055)^2.4."""
+    c = np.asarray(rgb[:3], dtype=float)
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return float(lin @ np.array([0.2126, 0.7152, 0.0722]))
+
+
+def contrast(a, b):
+    """WCAG 2 contrast ratio (L1 + 0.05) / (L2 + 0.05) of two colours, L1 the lighter."""
+    la, lb = sorted((luminance(a), luminance(b)), reverse=True)
+    return (la + 0.05) / (lb + 0.05)
+
+
+def label_colour(cell):
+    """Black or white, whichever contrasts more with ``cell`` (always >= 4.58:1, WCAG AA's 4.5:1)."""
+    return "k" if contrast(cell, (0, 0, 0)) >= contrast(cell, (1, 1, 1)) else "w"
+
+
 def heatmap(ok, x, y, metric):
-    """Median of ``metric`` over the runs at each (x, y) grid point, as an SVG."""
+    """Median of ``metric`` over the runs at each (x, y) grid point, as an SVG (vector cells; each
+    label black or white by contrast with its cell, an SVG group with id heatmap-label-I-J)."""
     table = ok.pivot_table(index=y, columns=x, values=metric, aggfunc="median")
     fig, ax = _figure()
-    image = ax.imshow(table.to_numpy(), origin="lower", aspect="auto", cmap="viridis")
-    ax.set_xticks(range(table.shape[1]), [f"{v:.3g}" for v in table.columns])
-    ax.set_yticks(range(table.shape[0]), [f"{v:.3g}" for v in table.index])
-    for (i, j), value in np.ndenumerate(table.to_numpy()):
-        ax.text(j, i, f"{value:.3g}", ha="center", va="center", color="w", fontsize=7)
+    values = table.to_numpy(dtype=float)
+    image = ax.pcolormesh(np.ma.masked_invalid(values), cmap="viridis")
+    ax.set_xticks(np.arange(table.shape[1]) + 0.5, [f"{v:.3g}" for v in table.columns])
+    ax.set_yticks(np.arange(table.shape[0]) + 0.5, [f"{v:.3g}" for v in table.index])
+    for (i, j), value in np.ndenumerate(values):
+        cell = image.cmap(image.norm(value)) if np.isfinite(value) else ax.get_facecolor()
+        ax.text(j + 0.5, i + 0.5, f"{value:.3g}", ha="center", va="center", color=label_colour(cell), fontsize=7,
+                gid=f"heatmap-label-{i}-{j}")
     ax.set_xlabel(x)
     ax.set_ylabel(y)
-    fig.colorbar(image, ax=ax, label=metric)
+    bar = fig.colorbar(image, ax=ax, label=metric)
+    bar.solids.set_rasterized(False)  # vector, as the cells: no embedded image
     return svg_of(fig)
 
 
@@ -62,13 +91,41 @@ def _plots(ok, grid_keys, metric):
     return plots
 
 
+def _finite(v):
+    v = np.asarray(v, dtype=float)
+    return np.where(np.isfinite(v), v, np.nan)
+
+
+def explorable(ok, grid_keys, metric):
+    """The interactive plot of ``metric`` (module docstring); x on a log axis when the grid spans
+    more than two decades of positive values."""
+    if len(grid_keys) >= 2:
+        x, y = grid_keys[0], grid_keys[1]
+        table = ok.pivot_table(index=y, columns=x, values=metric, aggfunc="median")
+        xs = table.columns.to_numpy(dtype=float)
+        series = [interactive.Series(f"{y} = {v:.3g}", x=xs, y=_finite(row)) for v, row in zip(table.index, table.to_numpy())]
+    elif len(grid_keys) == 1:
+        x = grid_keys[0]
+        g = ok.groupby(x)[metric]
+        xs = g.median().index.to_numpy(dtype=float)
+        series = [interactive.Series(f"{name} over the draws", x=xs, y=_finite(getattr(g, name)().to_numpy()))
+                  for name in ("median", "min", "max")]
+    else:
+        x, xs = "run", ok["run"].to_numpy(dtype=float)
+        series = [interactive.Series(metric, x=xs, y=_finite(ok[metric].to_numpy()), points=True)]
+    logx = bool(xs.size and np.all(xs > 0) and xs.max() / xs.min() > 100)
+    return interactive.plot(series, f"{metric} against {x}", metric, xlabel=x, logx=logx)
+
+
 def write(path, rows, sweep, command):
     """Write the page for ``rows`` (execute.frame) to ``path``; returns the path."""
     ok = rows[~rows["diverged"]]
-    sections = [(m, _plots(ok, sweep.grid, m) if len(ok) else []) for m in sweep.metrics]
+    sections = [(m, _plots(ok, sweep.grid, m) if len(ok) else [], explorable(ok, sweep.grid, m) if len(ok) else "")
+                for m in sweep.metrics]
     env = jinja2.Environment(loader=jinja2.PackageLoader("psmc_cosim", "templates"), autoescape=True)
     html = env.get_template("sweep.html.j2").render(
-        sweep=sweep, rows=rows, failed=rows[rows["diverged"]], sections=sections, command=command)
+        sweep=sweep, rows=rows, failed=rows[rows["diverged"]], sections=sections, command=command,
+        plot_assets=interactive.assets())
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(html, encoding="utf-8")

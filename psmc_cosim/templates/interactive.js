@@ -126,7 +126,7 @@
 
     var opts = {
       title: d.title, width: cols, height: 300,
-      scales: { x: { time: false, auto: false }, y: { auto: false, distr: d.logy ? 3 : 1 } },
+      scales: { x: { time: false, auto: false, distr: d.logx ? 3 : 1 }, y: { auto: false, distr: d.logy ? 3 : 1 } },
       series: [{ label: d.xlabel, value: function (u, v) { return v == null ? "-" : v.toPrecision(7); } }].concat(series.map(function (s, k) {
         var o = { label: s.label, stroke: COLORS[k % COLORS.length], width: 1, spanGaps: true,
                   value: function (u, v) { return v == null ? "-" : v.toPrecision(5); } };
@@ -209,7 +209,7 @@
 
     /* for a reader's console and the browser tests */
     el.psmc = {
-      uplot: u, view: view, marks: d.marks, xmin: d.xmin, xmax: d.xmax, labels: series.map(function (s) { return s.label; }),
+      uplot: u, view: view, marks: d.marks, series: series, xmin: d.xmin, xmax: d.xmax, labels: series.map(function (s) { return s.label; }),
       count: function (k) {
         var xs = u.data[0], ys = u.data[k + 1], a = u.scales.x.min, b = u.scales.x.max, n = 0;
         for (var i = 0; i < xs.length; i++) if (ys[i] !== null && xs[i] >= a && xs[i] <= b) n++;
