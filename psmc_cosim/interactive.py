@@ -76,6 +76,7 @@ class Series:
     envelope: Envelope | None = None
     windows: tuple = field(default=())
     points: bool = False           # markers only, no line (a scatter)
+    exact: bool = True             # False: the envelope is of a sampled trace, not of every step
 
 
 def fold(t0, dt, lo, hi, columns=COLUMNS):
@@ -103,7 +104,7 @@ def _b64(a, dtype):
 
 
 def _series_data(s):
-    d = {"label": s.label, "points": s.points}
+    d = {"label": s.label, "points": s.points, "exact": s.exact}
     if s.x is not None:
         d |= {"x": _b64(s.x, "<f8"), "y": _b64(s.y, "<f4")}
     if s.envelope is not None:

@@ -17,9 +17,10 @@ import pytest
 
 from psmc_cosim import report
 from psmc_cosim.cli import main
-measure = importlib.import_module("psmc_cosim.report.measure")  # (report.measure is also a function)
 from psmc_cosim.sweep import html as sweep_html
 from psmc_cosim.sweep import spec
+
+measure = importlib.import_module("psmc_cosim.report.measure")  # (report.measure is also a function)
 
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 pytestmark = pytest.mark.skipif(CHROMIUM is None or DRIVER is None,
@@ -87,6 +88,9 @@ def test_report_loads_offline_with_every_plot_drawn(browser, quick_report, opene
     assert urls == [quick_report.as_uri()]  # the page itself, nothing else: no script, style, font or image fetched
     states = _states(browser)
     assert len(states) >= 10 and set(states) == {"true"}
+    exact = browser.execute_script(
+        "return Array.prototype.map.call(document.querySelectorAll('.psmc-plot'), e => e.psmc.series.map(s => s.exact)).flat();")
+    assert len(exact) >= 25 and all(exact)  # every time series' overview is of every step (measure.PLOTTED)
     assert quick_report.stat().st_size <= MAX_BYTES
 
 

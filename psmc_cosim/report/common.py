@@ -76,11 +76,11 @@ class Outcome:
             lo[-1], hi[-1] = min(lo[-1], x[-1]), max(hi[-1], x[-1])   # the last sample, after the last bucket
             dt = float(env.index[1] - env.index[0]) if len(env) > 1 else float(t[-1] - t[0]) or 1.0
             envelope = interactive.fold(float(env.index[0]), dt, lo, hi)
-        else:
+        else:  # not recorded at every step (measure.PLOTTED): the trace's samples
             envelope = interactive.envelope_of(t, x)
         wins = tuple(interactive.Window(float(w.index[0]), self.step, self._values(w, name, minus)[w.index.to_numpy() <= until],
                                         label) for label, w in self.windows if w.index[0] <= until and name in w)
-        return Signal(label, t, x, interactive.Series(label, envelope=envelope, windows=wins))
+        return Signal(label, t, x, interactive.Series(label, envelope=envelope, windows=wins, exact=env is not None and len(env) > 0))
 
 
 @dataclass
@@ -117,7 +117,8 @@ def _svg(series, ylabel, title, logy=False):
     """[Signal or (label, t, x)] against time: an interactive plot (interactive.plot) with its static
     SVG (figures.time_series, drawn now or deferred: write_report)."""
     signals = [s if isinstance(s, Signal) else
-               Signal(s[0], s[1], s[2], interactive.Series(s[0], envelope=interactive.envelope_of(s[1], s[2]))) for s in series]
+               Signal(s[0], s[1], s[2], interactive.Series(s[0], envelope=interactive.envelope_of(s[1], s[2]), exact=False))
+               for s in series]
     svg = figures.draw(figures.time_series, [(s.label, *figures.downsample(s.t, s.x)) for s in signals], ylabel, title, logy)
     return str(interactive.plot([s.series for s in signals], title, ylabel, svg=svg, logy=logy))
 

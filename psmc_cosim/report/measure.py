@@ -35,7 +35,29 @@ JUMP_WINDOW = 2.0       # s: overshoot and settling windows after a jump
 # takes these channels (x_i, or x_i - y_i) and gives their min and max over every step of each
 # RECORD_EVERY-step bucket; the trace reads them with its rows.
 CHANNELS = (("reference.q_d", None), ("plant.q", None), ("controller.u", None), ("controller.p", None),
-            ("plant.q", "reference.q_d"), ("plant.f_contact", None), ("plant.u_applied", None))
+            ("plant.q", "reference.q_d"))   # every channel a run not in PLOTTED gets
+FAULT_CHANNELS = (("plant.f_contact", None), ("plant.u_applied", None))   # the fault runs' only
+# What the report plots of each run (checks.py, faults.py): only those channels go into its Envelope
+# (each costs the container about 0.04 us a step). A run not listed gets every channel it has; a run
+# listed with none (traced for its numbers alone: the proxy mass claim compares traces, the literal
+# surface diverges) gets no Envelope and no full-rate windows. A plotted signal without its channel
+# is drawn from the trace (Outcome.signal) and marked not exact (tests/test_browser.py checks).
+_E = ("plant.q", "reference.q_d")
+PLOTTED = {
+    "sine": (("reference.q_d", None), ("plant.q", None), _E, ("controller.u", None), ("controller.p", None)),
+    "sine_k1": (_E, ("controller.u", None)),
+    "sine_large_k": (("controller.p", None), ("plant.q", None)),
+    "gap_psmc": (("reference.q_d", None), ("plant.q", None)),
+    "gap_pid": (("plant.q", None),), "gap_psmc_c2_200": (("plant.q", None),),
+    "square_psmc": (("reference.q_d", None), ("plant.q", None)),
+    "square_pid_large": (("plant.q", None),), "square_pid_small": (("plant.q", None),),
+    "sine_smc": (("controller.u", None),),
+    **dict.fromkeys(("actuator_loss_psmc", "actuator_loss_pid", "actuator_loss_psmc_c2_200"), (_E, ("plant.u_applied", None))),
+    "contact_psmc": (("reference.q_d", None), ("plant.q", None), ("plant.f_contact", None)),
+    "contact_pid": (("plant.q", None), ("plant.f_contact", None)),
+    "sensor_noise_psmc": (_E,), "sensor_noise_pid": (_E,),
+    "sine_mp_small": (), "sine_mp_large": (), "sine_literal": (),
+}
 WINDOW_STEPS = 500      # steps of each full-rate window (5 ms at h = 1e-5 s)
 WINDOW_LEAD = 50        # steps of a window before the event it is about
 
@@ -45,21 +67,27 @@ def channel_name(x, y=None):
     return x if y is None else f"{x}-{y}"
 
 
-def _channels(system):
-    """The CHANNELS the loop has: [(x, y or None)], in the order of the Envelope's inputs."""
+def _channels(system, run):
+    """The channels of ``run`` (PLOTTED; else CHANNELS, and FAULT_CHANNELS for a fault scenario)
+    that the loop has: [(x, y or None)], in the order of the Envelope's inputs."""
     outputs = set(system.outputs())
-    return [(x, y) for x, y in CHANNELS if x in outputs and (y is None or y in outputs)]
+    wanted = PLOTTED.get(run.key, CHANNELS + (FAULT_CHANNELS if run.scenario in scenarios.FAULTS else ()))
+    return [(x, y) for x, y in wanted if x in outputs and (y is None or y in outputs)]
 
 
-def envelope_channels(system):
-    """{channel name: its Envelope index 1..8} of a system with_envelope made."""
-    return {channel_name(x, y): i for i, (x, y) in enumerate(_channels(system), start=1)}
+def plotted(run, system):
+    """Whether the report plots ``run``: traced, with a channel to record."""
+    return run.traced and bool(_channels(system, run))
 
 
-def with_envelope(system):
-    """A copy of ``system`` with an Envelope FMU (instance "envelope") fed by the CHANNELS the
-    loop has."""
-    channels = _channels(system)
+def envelope_channels(system, run):
+    """{channel name: its Envelope index 1..8} of ``run``'s system (with_envelope's)."""
+    return {channel_name(x, y): i for i, (x, y) in enumerate(_channels(system, run), start=1)}
+
+
+def with_envelope(system, run):
+    """A copy of ``run``'s ``system`` with an Envelope FMU (instance "envelope") fed by its channels."""
+    channels = _channels(system, run)
     connections = [(x, f"envelope.x{i}") for i, (x, _) in enumerate(channels, start=1)]
     connections += [(y, f"envelope.y{i}") for i, (_, y) in enumerate(channels, start=1) if y is not None]
     out = System(instances={**system.instances, "envelope": "Envelope"}, connections=[*system.connections, *connections],
@@ -158,8 +186,8 @@ def _groups(runs, quick):
     groups = {}
     for run in runs:
         system = monitored(run, quick)
-        if run.traced:
-            system = with_envelope(system)
+        if plotted(run, system):
+            system = with_envelope(system, run)
         groups.setdefault((tuple(system.instances.items()), tuple(system.connections), run.step), []).append((run, system))
     return groups
 
@@ -174,8 +202,8 @@ def group_jobs(key, members, quick, fmu_dir):
     for run, system in members:
         keep = (KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())) if run.traced else ()
         n_steps = steps(_stop(run, quick), key[-1])
-        channels = envelope_channels(system) if "envelope" in system.instances else {}
-        spans = tuple(windows(system, _stop(run, quick), key[-1], n_steps)) if run.traced else ()
+        channels = envelope_channels(system, run) if "envelope" in system.instances else {}
+        spans = tuple(windows(system, _stop(run, quick), key[-1], n_steps)) if channels else ()
         jobs.append(Job(run, replace(loop, n_steps=n_steps), {k: system.get(k) for k in keys},
                         tuple(c for c in keep if c in outputs), channels, spans))
     return jobs

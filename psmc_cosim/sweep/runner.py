@@ -206,7 +206,8 @@ def _advance_traced(inst, loop, every, vrs, env_vrs, windows, rec):
     done, reason, w = 0, "", 0
 
     def read(on_grid, in_window):
-        values = inst.slave.call("getReal", vrs + env_vrs) if (vrs or env_vrs) else []
+        wanted = vrs + env_vrs if on_grid else vrs
+        values = inst.slave.call("getReal", wanted) if wanted else []
         if on_grid:
             rec["times"].append(done * loop.step)
             rec["rows"].append(values[:len(vrs)])

@@ -15,7 +15,7 @@
   function f64(b64) { return new Float64Array(bytes(b64)); }
 
   function decode(d) {
-    var s = { label: d.label, points: d.points, windows: [] };
+    var s = { label: d.label, points: d.points, exact: d.exact, windows: [] };
     if (d.x) { s.x = f64(d.x); s.y = f32(d.y); }
     if (d.env) s.env = { t0: d.env.t0, dt: d.env.dt, lo: f32(d.env.lo), hi: f32(d.env.hi) };
     d.windows.forEach(function (w) {
