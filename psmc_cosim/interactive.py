@@ -136,8 +136,8 @@ def _marks(series):
     seen = {}
     for s in series:
         for w in s.windows:
-            seen.setdefault((round(w.t0, 12), round(w.t1, 12)), w.label)
-    return [{"t0": a, "t1": b, "label": label} for (a, b), label in sorted(seen.items())]
+            seen.setdefault((round(w.t0, 12), round(w.t1, 12)), (w.t0, w.t1, w.label))
+    return [{"t0": a, "t1": b, "label": label} for _, (a, b, label) in sorted(seen.items())]
 
 
 def plot(series, title, ylabel, xlabel="t [s]", svg="", logy=False, logx=False, plot_id=None):

@@ -75,24 +75,20 @@ def _channels(system, run):
     return [(x, y) for x, y in wanted if x in outputs and (y is None or y in outputs)]
 
 
-def plotted(run, system):
-    """Whether the report plots ``run``: traced, with a channel to record."""
-    return run.traced and bool(_channels(system, run))
+def envelope_channels(system):
+    """{channel name: its Envelope index 1..8} of a system with_envelope made (none without)."""
+    xs = {int(d[len("envelope.x"):]): src for src, d in system.connections if d.startswith("envelope.x")}
+    ys = {int(d[len("envelope.y"):]): src for src, d in system.connections if d.startswith("envelope.y")}
+    return {channel_name(x, ys.get(i)): i for i, x in sorted(xs.items())}
 
 
-def envelope_channels(system, run):
-    """{channel name: its Envelope index 1..8} of ``run``'s system (with_envelope's)."""
-    return {channel_name(x, y): i for i, (x, y) in enumerate(_channels(system, run), start=1)}
-
-
-def with_envelope(system, run):
-    """A copy of ``run``'s ``system`` with an Envelope FMU (instance "envelope") fed by its channels."""
-    channels = _channels(system, run)
+def with_envelope(system, channels):
+    """A copy of ``system`` with an Envelope FMU (instance "envelope") fed by ``channels``
+    [(x, y or None)]: channel i is x_i - y_i."""
     connections = [(x, f"envelope.x{i}") for i, (x, _) in enumerate(channels, start=1)]
     connections += [(y, f"envelope.y{i}") for i, (_, y) in enumerate(channels, start=1) if y is not None]
-    out = System(instances={**system.instances, "envelope": "Envelope"}, connections=[*system.connections, *connections],
-                 parameters={**copy.deepcopy(system.parameters), "envelope": {"bucket": RECORD_EVERY}})
-    return out
+    return System(instances={**system.instances, "envelope": "Envelope"}, connections=[*system.connections, *connections],
+                  parameters={**copy.deepcopy(system.parameters), "envelope": {"bucket": RECORD_EVERY}})
 
 
 def _first_crossing(system, level, stop):
@@ -186,10 +182,19 @@ def _groups(runs, quick):
     groups = {}
     for run in runs:
         system = monitored(run, quick)
-        if plotted(run, system):
-            system = with_envelope(system, run)
         groups.setdefault((tuple(system.instances.items()), tuple(system.connections), run.step), []).append((run, system))
-    return groups
+    return dict(_with_envelope(members, key[-1]) for key, members in groups.items())
+
+
+def _with_envelope(members, step):
+    """(key, members) of a group, with one Envelope fed by every channel any of its traced runs
+    plots (one container for the group: an instantiation costs ~50 ms, a channel ~0.03 us a step)."""
+    wanted = [c for r, s in members if r.traced for c in _channels(s, r)]
+    channels = list(dict.fromkeys(c for c in CHANNELS + FAULT_CHANNELS if c in wanted))
+    if channels:
+        members = [(r, with_envelope(s, channels)) for r, s in members]
+    system = members[0][1]
+    return (tuple(system.instances.items()), tuple(system.connections), step), members
 
 
 def group_jobs(key, members, quick, fmu_dir):
@@ -202,7 +207,7 @@ def group_jobs(key, members, quick, fmu_dir):
     for run, system in members:
         keep = (KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())) if run.traced else ()
         n_steps = steps(_stop(run, quick), key[-1])
-        channels = envelope_channels(system, run) if "envelope" in system.instances else {}
+        channels = envelope_channels(system) if run.traced and _channels(system, run) else {}
         spans = tuple(windows(system, _stop(run, quick), key[-1], n_steps)) if channels else ()
         jobs.append(Job(run, replace(loop, n_steps=n_steps), {k: system.get(k) for k in keys},
                         tuple(c for c in keep if c in outputs), channels, spans))
