@@ -92,6 +92,16 @@ def fold(t0, dt, lo, hi, columns=COLUMNS):
     return Envelope(float(t0), float(dt) * per, lo, hi)
 
 
+def zigzag(envelope):
+    """The Envelope as a line (t, x) for a static plot: per column, its min and its max at the
+    column's centre, alternately min first and max first (as the page draws it)."""
+    e = envelope
+    t = np.repeat(e.t0 + (np.arange(len(e.lo)) + 0.5) * e.dt, 2)
+    up = np.arange(len(e.lo)) % 2 == 0
+    x = np.column_stack([np.where(up, e.lo, e.hi), np.where(up, e.hi, e.lo)]).ravel()
+    return t, x
+
+
 def envelope_of(t, x, columns=COLUMNS):
     """The Envelope of samples ``x`` at uniformly spaced times ``t`` (each sample its own bucket)."""
     t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)

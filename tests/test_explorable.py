@@ -74,6 +74,9 @@ def test_fold_is_exact_over_whole_buckets():
     for c in (0, 1, 350, len(env.lo) - 1):
         chunk = x[c * per:(c + 1) * per]
         assert (env.lo[c], env.hi[c]) == (chunk.min(), chunk.max())
+    t, line = interactive.zigzag(env)   # the static SVG's line: each column's min and max at its centre
+    assert np.array_equal(t[::2], t[1::2]) and np.all(np.diff(t[::2]) > 0)
+    assert np.array_equal(np.minimum(line[::2], line[1::2]), env.lo) and np.array_equal(np.maximum(line[::2], line[1::2]), env.hi)
 
 
 def test_plot_fragment_carries_its_data_inline():

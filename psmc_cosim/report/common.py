@@ -115,11 +115,14 @@ class Signal:
 
 def _svg(series, ylabel, title, logy=False):
     """[Signal or (label, t, x)] against time: an interactive plot (interactive.plot) with its static
-    SVG (figures.time_series, drawn now or deferred: write_report)."""
+    SVG (figures.time_series, drawn now or deferred: write_report), both of the exact min/max of
+    every step per column where the run recorded it."""
     signals = [s if isinstance(s, Signal) else
                Signal(s[0], s[1], s[2], interactive.Series(s[0], envelope=interactive.envelope_of(s[1], s[2]), exact=False))
                for s in series]
-    svg = figures.draw(figures.time_series, [(s.label, *figures.downsample(s.t, s.x)) for s in signals], ylabel, title, logy)
+    lines = [(s.label, *(interactive.zigzag(s.series.envelope) if s.series.exact else figures.downsample(s.t, s.x)))
+             for s in signals]   # the exact envelope of every step where there is one, else the trace
+    svg = figures.draw(figures.time_series, lines, ylabel, title, logy)
     return str(interactive.plot([s.series for s in signals], title, ylabel, svg=svg, logy=logy))
 
 

@@ -182,19 +182,22 @@ def _groups(runs, quick):
     groups = {}
     for run in runs:
         system = monitored(run, quick)
-        groups.setdefault((tuple(system.instances.items()), tuple(system.connections), run.step), []).append((run, system))
-    return dict(_with_envelope(members, key[-1]) for key, members in groups.items())
+        plots = bool(run.traced and _channels(system, run))
+        groups.setdefault((tuple(system.instances.items()), tuple(system.connections), run.step, plots), []).append((run, system))
+    return dict(_with_envelope(members, key) for key, members in groups.items())
 
 
-def _with_envelope(members, step):
-    """(key, members) of a group, with one Envelope fed by every channel any of its traced runs
-    plots (one container for the group: an instantiation costs ~50 ms, a channel ~0.03 us a step)."""
-    wanted = [c for r, s in members if r.traced for c in _channels(s, r)]
-    channels = list(dict.fromkeys(c for c in CHANNELS + FAULT_CHANNELS if c in wanted))
-    if channels:
-        members = [(r, with_envelope(s, channels)) for r, s in members]
+def _with_envelope(members, key):
+    """(key, members) of a group; a group of runs the report plots gets one Envelope fed by every
+    channel any of them plots (one container for them: an instantiation costs ~50 ms, the Envelope
+    ~0.1 us a step and each channel ~0.03 us more; the runs not plotted keep a container without)."""
+    if not key[-1]:
+        return key[:-1], members
+    wanted = [c for r, s in members for c in _channels(s, r)]
+    channels = [c for c in CHANNELS + FAULT_CHANNELS if c in wanted]
+    members = [(r, with_envelope(s, channels)) for r, s in members]
     system = members[0][1]
-    return (tuple(system.instances.items()), tuple(system.connections), step), members
+    return (tuple(system.instances.items()), tuple(system.connections), key[2]), members
 
 
 def group_jobs(key, members, quick, fmu_dir):

@@ -199,41 +199,40 @@ def run(loop, index, params):
 
 def _advance_traced(inst, loop, every, vrs, env_vrs, windows, rec):
     """Step the whole horizon as ``_advance`` does, ``every`` steps at a time, but one step at a time
-    on each window [k0, k1] of ``windows`` (step indices, multiples of ``every``): ``rec`` gets the
-    communication points on the grid of ``every`` (and the stop) with the outputs ``vrs`` and
-    ``env_vrs`` there, and every step of each window with the outputs ``vrs``. Returns the reason
-    it stopped early ("" when it did not)."""
-    done, reason, w = 0, "", 0
+    on each window [k0, k1] of ``windows`` (step indices, multiples of ``every``, sorted, disjoint):
+    ``rec`` gets the communication points on the grid of ``every`` (and the stop) with the outputs
+    ``vrs`` and ``env_vrs`` there, and every step of each window with the outputs ``vrs``. Returns
+    the reason it stopped early ("" when it did not)."""
+    done, reason, w, n_vrs, both = 0, "", 0, len(vrs), vrs + env_vrs
 
     def read(on_grid, in_window):
-        wanted = vrs + env_vrs if on_grid else vrs
+        wanted = both if on_grid else vrs
         values = inst.slave.call("getReal", wanted) if wanted else []
         if on_grid:
             rec["times"].append(done * loop.step)
-            rec["rows"].append(values[:len(vrs)])
-            rec["env"].append(values[len(vrs):])
+            rec["rows"].append(values[:n_vrs])
+            rec["env"].append(values[n_vrs:])
         if in_window:
-            rec["windows"][-1][1].append(values[:len(vrs)])
+            rec["windows"][-1][1].append(values[:n_vrs])
 
-    def window_at(k):
-        return next(((a, b) for a, b in windows if a <= k <= b), None)
+    def inside():  # the current window holds step ``done`` (opening its record at its first step)
+        if w < len(windows) and windows[w][0] <= done <= windows[w][1]:
+            if done == windows[w][0]:
+                rec["windows"].append((done, []))
+            return True
+        return False
 
-    if window_at(0):
-        rec["windows"].append((0, []))
-    read(True, bool(window_at(0)))
+    read(True, inside())
     while done < loop.n_steps and not reason:
-        win = window_at(done)
-        if win and win[1] > done:
+        while w < len(windows) and windows[w][1] <= done:
+            w += 1
+        if w < len(windows) and windows[w][0] <= done:
             n = 1
         else:
-            nxt = min((a for a, _ in windows if a > done), default=loop.n_steps)
-            n = min(every, loop.n_steps - done, nxt - done)
+            n = min(every, loop.n_steps - done, (windows[w][0] if w < len(windows) else loop.n_steps) - done)
         inst.slave.call("doStep", currentCommunicationPoint=done * loop.step, communicationStepSize=n * loop.step)
         done += n
-        w = window_at(done)
-        if w and w[0] == done:
-            rec["windows"].append((done, []))
-        read(done % every == 0 or done == loop.n_steps, bool(w))
+        read(done % every == 0 or done == loop.n_steps, inside())
         if done % CHUNK_STEPS < n or done == loop.n_steps:
             reason = _diverged(inst, loop)
     return reason
@@ -257,7 +256,7 @@ def trace(loop, params, columns, record_every, envelope=(), windows=()):
     try:
         inst.start(params)
         reason = _advance_traced(inst, loop, every, [inst.vr(c) for c in columns], [inst.vr(c) for c in envelope],
-                                 [w for w in windows if w[0] < loop.n_steps], rec)
+                                 sorted(w for w in windows if w[0] < loop.n_steps), rec)
         monitor = metrics_row(inst.outputs(inst.monitor_outputs))
     except FMUError as exc:
         _drop(loop)

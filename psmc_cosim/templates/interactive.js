@@ -27,6 +27,20 @@
 
   function num(v) { return isFinite(v) ? v : null; }
 
+  /* Tick labels with as many decimals as the tick spacing needs (exponents for tiny or huge values). */
+  function ticks(log) {
+    return function (u, splits, ax, space, incr) {
+      if (log) return splits.map(function (v) { return v == null ? "" : String(Number(v.toPrecision(3))); });
+      var big = Math.max.apply(null, splits.map(function (v) { return Math.abs(v || 0); })) || 1;
+      var dec = Math.max(0, Math.ceil(-Math.log10(incr) - 1e-9));
+      if (dec > 4 || big >= 1e6) {
+        var digits = Math.max(1, Math.ceil(Math.log10(big / incr) - 1e-9));
+        return splits.map(function (v) { return v == null ? "" : v.toExponential(Math.min(digits, 8)); });
+      }
+      return splits.map(function (v) { return v == null ? "" : v.toFixed(dec); });
+    };
+  }
+
   /* xs, ys folded to at most `cols` columns of [a, b]: per column its min and max, in x order. */
   function foldPoints(xs, ys, a, b, cols) {
     var ox = [], oy = [], w = (b - a) / cols, i = 0, n = xs.length;
@@ -134,7 +148,7 @@
         else o.points = { show: false };
         return o;
       })),
-      axes: [{ label: d.xlabel }, { label: d.ylabel, size: 80 }],
+      axes: [{ label: d.xlabel, values: ticks(d.logx) }, { label: d.ylabel, size: 80, values: ticks(d.logy) }],
       cursor: { drag: { x: true, y: false, setScale: true }, bind: { dblclick: function () { return null; } } },
       hooks: {
         setScale: [function (u, key) { if (key === "x" && !busy) view(u.scales.x.min, u.scales.x.max); }],
