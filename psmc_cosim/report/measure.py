@@ -1,5 +1,7 @@
 """The report's runs on the sweep's path: one container FMU per group of runs with the same
-loop and step, the Monitor measuring every step, a trace every RECORD_EVERY-th step for the plots."""
+loop and step, the Monitor measuring every step, a trace every RECORD_EVERY-th step for the plots;
+for the plotted runs also an Envelope FMU (the min and max of every step per RECORD_EVERY-step
+bucket of the plotted signals) and full-rate windows around the events the claims are about."""
 from __future__ import annotations
 
 import copy
@@ -31,14 +33,14 @@ JUMP_THRESHOLD = 1e-4   # m: the reference's jumps (the sine moves at most ~2.4e
 JUMP_WINDOW = 2.0       # s: overshoot and settling windows after a jump
 
 
-# The plots' exact envelopes: an Envelope FMU (instance "envelope") in each traced run's container
+# The plots' exact envelopes: an Envelope FMU (instance "envelope") in each plotted run's container
 # takes these channels (x_i, or x_i - y_i) and gives their min and max over every step of each
 # RECORD_EVERY-step bucket; the trace reads them with its rows.
 CHANNELS = (("reference.q_d", None), ("plant.q", None), ("controller.u", None), ("controller.p", None),
             ("plant.q", "reference.q_d"))   # every channel a run not in PLOTTED gets
 FAULT_CHANNELS = (("plant.f_contact", None), ("plant.u_applied", None))   # the fault runs' only
 # What the report plots of each run (checks.py, faults.py): only those channels go into its Envelope
-# (each costs the container about 0.04 us a step). A run not listed gets every channel it has; a run
+# (each costs the container about 0.03 us a step). A run not listed gets every channel it has; a run
 # listed with none (traced for its numbers alone: the proxy mass claim compares traces, the literal
 # surface diverges) gets no Envelope and no full-rate windows. A plotted signal without its channel
 # is drawn from the trace (Outcome.signal) and marked not exact (tests/test_browser.py checks).

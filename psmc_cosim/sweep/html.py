@@ -56,6 +56,7 @@ def heatmap(ok, x, y, metric):
     ax.set_ylabel(y)
     bar = fig.colorbar(image, ax=ax, label=metric)
     bar.solids.set_rasterized(False)  # vector, as the cells: no embedded image
+    bar.solids.set_edgecolor("face")
     return svg_of(fig)
 
 

@@ -33,11 +33,11 @@
       if (log) return splits.map(function (v) { return v == null ? "" : String(Number(v.toPrecision(3))); });
       var big = Math.max.apply(null, splits.map(function (v) { return Math.abs(v || 0); })) || 1;
       var dec = Math.max(0, Math.ceil(-Math.log10(incr) - 1e-9));
-      if (dec > 4 || big >= 1e6) {
+      if (big >= 1e6 || (big < 1e-3 && dec > 4)) {
         var digits = Math.max(1, Math.ceil(Math.log10(big / incr) - 1e-9));
         return splits.map(function (v) { return v == null ? "" : v.toExponential(Math.min(digits, 8)); });
       }
-      return splits.map(function (v) { return v == null ? "" : v.toFixed(dec); });
+      return splits.map(function (v) { return v == null ? "" : v.toFixed(Math.min(dec, 12)); });
     };
   }
 
@@ -145,7 +145,7 @@
         var o = { label: s.label, stroke: COLORS[k % COLORS.length], width: 1, spanGaps: true,
                   value: function (u, v) { return v == null ? "-" : v.toPrecision(5); } };
         if (s.points) { o.paths = function () { return null; }; o.points = { show: true, size: 5, fill: COLORS[k % COLORS.length] }; }
-        else o.points = { show: false };
+        else o.points = { show: !!s.x && s.x.length <= 60, size: 5 };   /* a few explicit points: marked */
         return o;
       })),
       axes: [{ label: d.xlabel, values: ticks(d.logx) }, { label: d.ylabel, size: 80, values: ticks(d.logy) }],
@@ -207,7 +207,7 @@
       btn.addEventListener("click", function () { view(a, b); });
       bar.appendChild(btn);
     }
-    button("whole run", d.xmin, d.xmax);
+    button(d.marks.length ? "whole run" : "whole range", d.xmin, d.xmax);
     d.marks.forEach(function (m) { button(m.label || (m.t0.toPrecision(4) + " s"), m.t0, m.t1); });
     var hint = document.createElement("span");
     hint.className = "psmc-hint";
