@@ -4,7 +4,7 @@
  *
  * State in inst->mem: [0] the samples folded into the current bucket, [1 .. N_CH] the lows,
  * [N_CH + 1 .. 2 N_CH] the highs. */
-#include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #include "model.h"
@@ -28,13 +28,21 @@ int model_validate(Instance *inst) {
 
 int model_initialize(Instance *inst) {
     memset(inst->mem, 0, MODEL_MEMORY * sizeof(double));
+    for (int i = 0; i < N_CH; i++) inst->v[VR_LO[i]] = inst->v[VR_HI[i]] = 0.0;
     return 0;
 }
 
-/* The count in mem, checked: a deserialized FMU state may hold any bytes. */
+/* The channels in use: the parameter's range [1, N_CH] is checked by the FMI layer. */
+static int used(const Instance *inst) {
+    const int n = (int)inst->v[VR_channels];
+    return n < 1 ? 1 : n > N_CH ? N_CH : n;
+}
+
+/* The count in mem, checked: a deserialized FMU state may hold any bytes (an integer in
+ * [0, bucket]; the cast is safe once the range is known). */
 static int count_ok(Instance *inst) {
     const double n = COUNT;
-    if (!(n >= 0.0 && n <= V(bucket) && n == floor(n))) {
+    if (!(n >= 0.0 && n <= V(bucket) && (double)(int64_t)n == n)) {
         inst_log(inst, STATUS_ERROR, "Envelope: corrupt state (bucket count %g, bucket %g).", n, V(bucket));
         return 0;
     }
@@ -42,28 +50,34 @@ static int count_ok(Instance *inst) {
 }
 
 int model_update_outputs(Instance *inst) {
+    const int any = COUNT > 0.0, n = used(inst);
     if (!count_ok(inst)) return 1;
-    for (int i = 0; i < N_CH; i++) {
-        inst->v[VR_LO[i]] = COUNT > 0.0 ? LO(i) : 0.0;
-        inst->v[VR_HI[i]] = COUNT > 0.0 ? HI(i) : 0.0;
+    for (int i = 0; i < n; i++) {
+        inst->v[VR_LO[i]] = any ? LO(i) : 0.0;
+        inst->v[VR_HI[i]] = any ? HI(i) : 0.0;
     }
     V(samples) = COUNT;
     return 0;
 }
 
-/* Fold the current sample into the bucket; a full bucket is replaced by a new one. */
+/* Fold the current sample into the bucket; a full bucket is replaced by a new one. (Plain
+ * comparisons, not fmin/fmax: the inputs are finite, checked by the FMI layer, and so is each
+ * difference, checked here.) */
 int model_do_step(Instance *inst, double h) {
+    const int n = used(inst);
+    int fresh;
     (void)h;
     if (!count_ok(inst)) return 1;
     if (COUNT >= V(bucket)) COUNT = 0.0;
-    for (int i = 0; i < N_CH; i++) {
+    fresh = COUNT == 0.0;
+    for (int i = 0; i < n; i++) {
         const double d = inst->v[VR_X[i]] - inst->v[VR_Y[i]];
-        if (!isfinite(d)) {
+        if (!(d - d == 0.0)) { /* inf - inf or inf: not finite */
             inst_log(inst, STATUS_ERROR, "Envelope: x%d - y%d = %g is not finite at t = %g.", i + 1, i + 1, d, inst->time);
             return 1;
         }
-        LO(i) = COUNT > 0.0 ? fmin(LO(i), d) : d;
-        HI(i) = COUNT > 0.0 ? fmax(HI(i), d) : d;
+        if (fresh || d < LO(i)) LO(i) = d;
+        if (fresh || d > HI(i)) HI(i) = d;
     }
     COUNT += 1.0;
     return 0;

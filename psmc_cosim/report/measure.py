@@ -90,7 +90,7 @@ def with_envelope(system, channels):
     connections = [(x, f"envelope.x{i}") for i, (x, _) in enumerate(channels, start=1)]
     connections += [(y, f"envelope.y{i}") for i, (_, y) in enumerate(channels, start=1) if y is not None]
     return System(instances={**system.instances, "envelope": "Envelope"}, connections=[*system.connections, *connections],
-                  parameters={**copy.deepcopy(system.parameters), "envelope": {"bucket": RECORD_EVERY}})
+                  parameters={**copy.deepcopy(system.parameters), "envelope": {"bucket": RECORD_EVERY, "channels": len(channels)}})
 
 
 def _first_crossing(system, level, stop):
