@@ -1,18 +1,23 @@
 """The report's runs on the sweep's path: one container FMU per group of runs with the same
-loop and step, the Monitor measuring every step, a trace every RECORD_EVERY-th step for the plots."""
+loop and step, the Monitor measuring every step, a trace every RECORD_EVERY-th step for the plots;
+for the plotted runs also an Envelope FMU (the min and max of every step per RECORD_EVERY-step
+bucket of the plotted signals) and full-rate windows around the events the claims are about."""
 from __future__ import annotations
 
+import copy
 import math
 import os
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+
+import pandas as pd
 
 from .. import figures
 from ..cosim import scenarios
 from ..errors import PsmcError
 from ..sweep import runner
 from ..sweep.spec import steps
-from ..cosim.system import with_monitor
+from ..cosim.system import System, with_monitor
 from . import robustness
 from .common import Outcome, _is_psmc
 
@@ -26,6 +31,117 @@ FAULT_KEEP = ("plant.f_contact", "plant.u_applied")  # kept for the fault runs o
 RECORD_EVERY = 100
 JUMP_THRESHOLD = 1e-4   # m: the reference's jumps (the sine moves at most ~2.4e-7 m a step)
 JUMP_WINDOW = 2.0       # s: overshoot and settling windows after a jump
+
+
+# The plots' exact envelopes: an Envelope FMU (instance "envelope") in each plotted run's container
+# takes these channels (x_i, or x_i - y_i) and gives their min and max over every step of each
+# RECORD_EVERY-step bucket; the trace reads them with its rows.
+CHANNELS = (("reference.q_d", None), ("plant.q", None), ("controller.u", None), ("controller.p", None),
+            ("plant.q", "reference.q_d"))   # every channel a run not in PLOTTED gets
+FAULT_CHANNELS = (("plant.f_contact", None), ("plant.u_applied", None))   # the fault runs' only
+# What the report plots of each run (checks.py, faults.py): only those channels go into its Envelope
+# (each costs the container about 0.03 us a step). A run not listed gets every channel it has; a run
+# listed with none (traced for its numbers alone: the proxy mass claim compares traces, the literal
+# surface diverges) gets no Envelope and no full-rate windows. A plotted signal without its channel
+# is drawn from the trace (Outcome.signal) and marked not exact (tests/test_browser.py checks).
+_E = ("plant.q", "reference.q_d")
+PLOTTED = {
+    "sine": (("reference.q_d", None), ("plant.q", None), _E, ("controller.u", None), ("controller.p", None)),
+    "sine_k1": (_E, ("controller.u", None)),
+    "sine_large_k": (("controller.p", None), ("plant.q", None)),
+    "gap_psmc": (("reference.q_d", None), ("plant.q", None)),
+    "gap_pid": (("plant.q", None),), "gap_psmc_c2_200": (("plant.q", None),),
+    "square_psmc": (("reference.q_d", None), ("plant.q", None)),
+    "square_pid_large": (("plant.q", None),), "square_pid_small": (("plant.q", None),),
+    "sine_smc": (("controller.u", None),),
+    **dict.fromkeys(("actuator_loss_psmc", "actuator_loss_pid", "actuator_loss_psmc_c2_200"), (_E, ("plant.u_applied", None))),
+    "contact_psmc": (("reference.q_d", None), ("plant.q", None), ("plant.f_contact", None)),
+    "contact_pid": (("plant.q", None), ("plant.f_contact", None)),
+    "sensor_noise_psmc": (_E,), "sensor_noise_pid": (_E,),
+    "sine_mp_small": (), "sine_mp_large": (), "sine_literal": (),
+}
+WINDOW_STEPS = 500      # steps of each full-rate window (5 ms at h = 1e-5 s)
+WINDOW_LEAD = 50        # steps of a window before the event it is about
+
+
+def channel_name(x, y=None):
+    """A channel's (and an Outcome.envelope column's) name: ``x`` or ``x-y``."""
+    return x if y is None else f"{x}-{y}"
+
+
+def _channels(system, run):
+    """The channels of ``run`` (PLOTTED; else CHANNELS, and FAULT_CHANNELS for a fault scenario)
+    that the loop has: [(x, y or None)], in the order of the Envelope's inputs."""
+    outputs = set(system.outputs())
+    wanted = PLOTTED.get(run.key, CHANNELS + (FAULT_CHANNELS if run.scenario in scenarios.FAULTS else ()))
+    return [(x, y) for x, y in wanted if x in outputs and (y is None or y in outputs)]
+
+
+def envelope_channels(system):
+    """{channel name: its Envelope index 1..8} of a system with_envelope made (none without)."""
+    xs = {int(d[len("envelope.x"):]): src for src, d in system.connections if d.startswith("envelope.x")}
+    ys = {int(d[len("envelope.y"):]): src for src, d in system.connections if d.startswith("envelope.y")}
+    return {channel_name(x, ys.get(i)): i for i, x in sorted(xs.items())}
+
+
+def with_envelope(system, channels):
+    """A copy of ``system`` with an Envelope FMU (instance "envelope") fed by ``channels``
+    [(x, y or None)]: channel i is x_i - y_i."""
+    connections = [(x, f"envelope.x{i}") for i, (x, _) in enumerate(channels, start=1)]
+    connections += [(y, f"envelope.y{i}") for i, (_, y) in enumerate(channels, start=1) if y is not None]
+    return System(instances={**system.instances, "envelope": "Envelope"}, connections=[*system.connections, *connections],
+                  parameters={**copy.deepcopy(system.parameters), "envelope": {"bucket": RECORD_EVERY, "channels": len(channels)}})
+
+
+def _first_crossing(system, level, stop):
+    """The first t in (0, stop) at which the sine reference offset + A sin(2 pi t / T + phase) reaches ``level``."""
+    A, T = system.get("reference.amplitude"), system.get("reference.period")
+    off, phase = system.get("reference.offset"), system.get("reference.phase")
+    r = (level - off) / A if A else math.inf
+    if not -1.0 <= r <= 1.0:
+        return None
+    w, a = 2 * math.pi / T, math.asin(r)
+    times = [(b + 2 * math.pi * n - phase) / w for b in (a, math.pi - a) for n in range(-2, 3)]
+    times = [t for t in times if 0.0 < t < stop]
+    return min(times) if times else None
+
+
+def events(system, stop):
+    """[(t, label)]: what the claims are about, each the start of a full-rate window: the reaching
+    phase at t = 0; the reference's jumps (eq. 18's gap start and end, the square wave's first four
+    sign changes); the faults' start and end (the actuator loss window; the sine's first reach of the
+    wall); and the stretch of Figs. 8-9 at min(1 s, stop / 2) (the Monitor's t0)."""
+    out = [(0.0, "start: reaching")]
+    shape = int(system.get("reference.shape"))
+    if shape == 1:
+        out += [(system.get("reference.gap_start"), "jump: gap start"), (system.get("reference.gap_end"), "jump: gap end")]
+    elif shape == 2:
+        w, phase = 2 * math.pi / system.get("reference.period"), system.get("reference.phase")
+        jumps = [t for t in ((n * math.pi - phase) / w for n in range(-2, 12)) if 0.0 < t < stop][:4]
+        out += [(t, f"jump at {t:.4g} s") for t in jumps]
+    params = system.parameters.get("plant", {})
+    if params.get("loss_end", 0.0) > params.get("loss_start", 0.0):
+        out += [(params["loss_start"], "fault: actuator loss"), (params["loss_end"], "fault: actuator back")]
+    if params.get("wall_stiffness", 0.0) > 0 or params.get("wall_damping", 0.0) > 0:
+        t = _first_crossing(system, params.get("q_wall", math.inf), stop) if shape == 0 else None
+        out += [(t, "fault: q_d reaches the wall")] if t is not None else []
+    out.append((min(1.0, stop / 2), "steady stretch (Figs. 8-9)"))
+    return [(t, label) for t, label in out if 0.0 <= t < stop]
+
+
+def windows(system, stop, step, n_steps):
+    """The full-rate windows [k0, k1] (step indices, multiples of RECORD_EVERY, merged where they
+    overlap) around ``events``, each WINDOW_STEPS long from WINDOW_LEAD steps before its event,
+    with their labels: [(k0, k1, label)]."""
+    spans = []
+    for t, label in sorted(events(system, stop)):
+        k0 = max(0, (round(t / step) - WINDOW_LEAD) // RECORD_EVERY * RECORD_EVERY)
+        k1 = min(n_steps, k0 + WINDOW_STEPS)
+        if spans and k0 <= spans[-1][1]:
+            spans[-1] = (spans[-1][0], max(k1, spans[-1][1]), f"{spans[-1][2]}; {label}")
+        elif k1 > k0:
+            spans.append((k0, k1, label))
+    return spans
 
 
 def _stop(run, quick):
@@ -59,6 +175,8 @@ class Job:
     loop: object         # sweep.runner.Loop: the container of the run's group
     params: dict
     columns: tuple
+    channels: dict = field(default_factory=dict)   # {channel name: Envelope index}: with_envelope
+    windows: tuple = ()                            # (k0, k1, label): the full-rate windows
 
 
 def _groups(runs, quick):
@@ -66,8 +184,22 @@ def _groups(runs, quick):
     groups = {}
     for run in runs:
         system = monitored(run, quick)
-        groups.setdefault((tuple(system.instances.items()), tuple(system.connections), run.step), []).append((run, system))
-    return groups
+        plots = bool(run.traced and _channels(system, run))
+        groups.setdefault((tuple(system.instances.items()), tuple(system.connections), run.step, plots), []).append((run, system))
+    return dict(_with_envelope(members, key) for key, members in groups.items())
+
+
+def _with_envelope(members, key):
+    """(key, members) of a group; a group of runs the report plots gets one Envelope fed by every
+    channel any of them plots (one container for them: an instantiation costs ~50 ms, the Envelope
+    ~0.1 us a step and each channel ~0.03 us more; the runs not plotted keep a container without)."""
+    if not key[-1]:
+        return key[:-1], members
+    wanted = [c for r, s in members for c in _channels(s, r)]
+    channels = [c for c in CHANNELS + FAULT_CHANNELS if c in wanted]
+    members = [(r, with_envelope(s, channels)) for r, s in members]
+    system = members[0][1]
+    return (tuple(system.instances.items()), tuple(system.connections), key[2]), members
 
 
 def group_jobs(key, members, quick, fmu_dir):
@@ -79,8 +211,11 @@ def group_jobs(key, members, quick, fmu_dir):
     jobs = []
     for run, system in members:
         keep = (KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())) if run.traced else ()
-        jobs.append(Job(run, replace(loop, n_steps=steps(_stop(run, quick), key[-1])), {k: system.get(k) for k in keys},
-                        tuple(c for c in keep if c in outputs)))
+        n_steps = steps(_stop(run, quick), key[-1])
+        channels = envelope_channels(system) if run.traced and _channels(system, run) else {}
+        spans = tuple(windows(system, _stop(run, quick), key[-1], n_steps)) if channels else ()
+        jobs.append(Job(run, replace(loop, n_steps=n_steps), {k: system.get(k) for k in keys},
+                        tuple(c for c in keep if c in outputs), channels, spans))
     return jobs
 
 
@@ -92,12 +227,27 @@ def plan(runs, quick, fmu_dir):
         yield group_jobs(key, groups[key], quick, fmu_dir)
 
 
+def _envelope_frame(extras, channels):
+    """{channel: DataFrame(lo, hi)} indexed by each bucket's start time, from the trace's reads
+    (a read at t_j holds the bucket of the steps since the previous read)."""
+    env = extras["envelope"]
+    out = {}
+    for name, i in channels.items():
+        lo, hi = env[f"envelope.lo{i}"].to_numpy()[1:], env[f"envelope.hi{i}"].to_numpy()[1:]
+        out[name] = pd.DataFrame({"lo": lo, "hi": hi}, index=pd.Index(env.index.to_numpy()[:-1], name="time"))
+    return out
+
+
 def run_one(job):
-    frame, monitor, reason = runner.trace(job.loop, job.params, job.columns, RECORD_EVERY)
+    env_cols = tuple(f"envelope.{k}{i}" for i in job.channels.values() for k in ("lo", "hi"))
+    frame, monitor, reason, extras = runner.trace(job.loop, job.params, job.columns, RECORD_EVERY, env_cols,
+                                                  [(a, b) for a, b, _ in job.windows])
     diverged_at = None
     if reason:
         diverged_at = monitor["diverged_at"] if monitor.get("diverged") else float(frame.index[-1])
-    return Outcome(job.run, frame, diverged_at, reason, monitor)
+    labels = {a: label for a, _, label in job.windows}
+    return Outcome(job.run, frame, diverged_at, reason, monitor, envelope=_envelope_frame(extras, job.channels),
+                   windows=[(labels.get(k0, ""), w) for k0, w in extras["windows"]], step=job.loop.step)
 
 
 def all_runs(quick=False):
@@ -110,7 +260,7 @@ def outcome(run, quick=False, fmu_dir=None):
     return run_one(next(plan([run], quick, fmu_dir))[0])
 
 
-BUILTIN = ("Reference", "Plant", "PSMC", "PID", "SMC", "Monitor")
+BUILTIN = ("Reference", "Plant", "PSMC", "PID", "SMC", "Monitor", "Envelope")
 
 
 def _register_plant(path):
