@@ -17,6 +17,19 @@ def fmu_dir(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="session")
+def quick_report(tmp_path_factory, fmu_dir):
+    """``psmc report --quick`` on the session's FMUs, written once (the report and browser tests read it)."""
+    from psmc_cosim import report
+    from psmc_cosim.cli import main
+
+    out = tmp_path_factory.mktemp("report") / "validation.html"
+    with pytest.MonkeyPatch.context() as mp:  # the session's FMUs, not the repo's build/
+        mp.setattr(report, "DEFAULT_BUILD_DIR", fmu_dir)
+        assert main(["report", "--quick", "--no-progress", "--out", str(out)]) == 0
+    return out
+
+
 @pytest.fixture
 def open_plant(fmu_paths):
     """``open_plant(version, parameters=None, initialize=True)``: an instantiated Plant slave with

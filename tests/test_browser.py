@@ -15,8 +15,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from psmc_cosim import report
-from psmc_cosim.cli import main
 from psmc_cosim.sweep import html as sweep_html
 from psmc_cosim.sweep import spec
 
@@ -66,15 +64,6 @@ def _open(driver, path):
 
 def _states(driver):
     return driver.execute_script("return Array.prototype.map.call(document.querySelectorAll('.psmc-plot'), e => e.dataset.ready);")
-
-
-@pytest.fixture(scope="module")
-def quick_report(tmp_path_factory, fmu_dir):
-    out = tmp_path_factory.mktemp("report") / "validation.html"
-    with pytest.MonkeyPatch.context() as mp:  # the session's FMUs, not the repo's build/
-        mp.setattr(report, "DEFAULT_BUILD_DIR", fmu_dir)
-        assert main(["report", "--quick", "--no-progress", "--out", str(out)]) == 0
-    return out
 
 
 @pytest.fixture(scope="module")

@@ -25,15 +25,6 @@ def _claim_rows(html):
     return [tuple(re.findall(r"<td[^>]*>(.*?)</td>", r, flags=re.S)) for r in rows]
 
 
-@pytest.fixture(scope="module")
-def quick_report(tmp_path_factory, fmu_dir):
-    out = tmp_path_factory.mktemp("report") / "validation.html"
-    with pytest.MonkeyPatch.context() as mp:  # the session's FMUs, not the repo's build/
-        mp.setattr(report, "DEFAULT_BUILD_DIR", fmu_dir)
-        assert main(["report", "--quick", "--no-progress", "--out", str(out)]) == 0
-    return out
-
-
 def test_report_contains_the_claims_table_and_every_figure(quick_report):
     html = quick_report.read_text()
     assert 'id="claims-table"' in html
