@@ -26,10 +26,12 @@ FLUSH_SECONDS = 2.0
 _DIGEST_KEY = b"psmc_sweep_digest"
 
 
-def schema(varied, metrics):
+def schema(varied, metrics, extra=()):
+    """The rows' columns; ``extra`` (pyarrow fields) for the rows of other tools (psmc tune's trials)."""
     fields = [pa.field("run", pa.int64()), *(pa.field(k, pa.float64()) for k in varied),
               *(pa.field(m, pa.float64()) for m in metrics), pa.field("diverged", pa.bool_()),
-              pa.field("reason", pa.string()), pa.field("step_us", pa.float64()), pa.field("seconds", pa.float64())]
+              pa.field("reason", pa.string()), pa.field("step_us", pa.float64()), pa.field("seconds", pa.float64()),
+              *extra]
     return pa.schema(fields)
 
 
@@ -85,7 +87,8 @@ class RowStore:
     def __init__(self, path, sweep, previous=None):
         self.path = Path(path)
         self.partial = self.path.with_name(self.path.name + ".partial")
-        self.schema = schema(sweep.varied, sweep.metrics).with_metadata({_DIGEST_KEY: sweep.digest.encode()})
+        self.schema = schema(sweep.varied, sweep.metrics, getattr(sweep, "extra", ())).with_metadata(
+            {_DIGEST_KEY: sweep.digest.encode()})
         self.writer = pq.ParquetWriter(self.partial, self.schema)
         self.journal = open(journal_of(path), "w", encoding="utf-8")  # closed in close()
         self._journal({"digest": sweep.digest})

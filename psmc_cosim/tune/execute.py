@@ -1,0 +1,238 @@
+"""Run a tune: Optuna's ask-and-tell in this process, the trials on Dask (the sweep's cluster
+code, sweep.execute.connect) or in this process (``inline``), asynchronously: as many trials in
+flight as the cluster has worker threads, and a worker that finishes gets the next trial at once.
+
+A trial runs every scenario of the spec as one sweep run each (sweep.runner.run: the container
+FMU of the loop and its Monitor, no Python per step). A trial the analytic conditions reject
+never runs. Every finished trial is told to the study (its journal file) and appended to the
+trials' Parquet file by the sweep's row store (sweep.store.RowStore), one row per trial.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import pandas as pd
+import pyarrow as pa
+
+from ..building.paths import check_output_file
+from ..errors import ParameterError, RunInterrupted
+from ..sweep import runner, store
+from ..sweep.execute import _close, check_workers, connect
+from . import objective, sizes, spec, study as studies
+
+EXTRA = (pa.field("feasible", pa.bool_()), pa.field("state", pa.string()))
+
+
+@dataclass(frozen=True)
+class Columns:
+    """The trials' row layout for the row store: the parameters, every metric of every scenario
+    (``scenario.metric``), the constraint values (<= 0 holds), then feasible and state."""
+    varied: tuple
+    metrics: tuple
+    digest: str
+    extra: tuple = EXTRA
+
+
+def metric_columns(tune):
+    return tuple(f"{r.name}.{m}" for r in tune.runs for m in r.metrics)
+
+
+def constraint_column(goal):
+    return str(goal)
+
+
+def columns(tune):
+    return Columns(tune.keys, (*metric_columns(tune), *(constraint_column(g) for g in tune.constraints)), tune.digest)
+
+
+def build_loops(tune, fmu_dir=None):
+    """{scenario name: sweep Loop} with the searched parameters exposed."""
+    return {r.name: runner.make_loop(r.system, r.stop, tune.step, tune.keys, r.metrics, fmu_dir) for r in tune.runs}
+
+
+def run_trial(names, number, params, *loops):
+    """One trial on a worker: every scenario run; {"metrics": {scenario.metric: value}, "reason":
+    why a scenario stopped early ("" when none did), "seconds", "step_us"}."""
+    metrics, reasons, seconds, busy, total = {}, [], 0.0, 0.0, 0
+    for name, loop in zip(names, loops):
+        row = runner.run(loop, number, params)
+        metrics |= {f"{name}.{m}": row[m] for m in loop.metrics}
+        if row["reason"]:
+            reasons.append(f"{name}: {row['reason']}")
+        seconds += row["seconds"]
+        if math.isfinite(row["step_us"]):
+            busy, total = busy + row["step_us"] * loop.n_steps, total + loop.n_steps
+    return {"metrics": metrics, "reason": "; ".join(reasons), "seconds": seconds,
+            "step_us": busy / total if total else math.nan}
+
+
+def suggest(tune, trial):
+    """The trial's parameters {key: value} from Optuna's sampler."""
+    return {p.key: (trial.suggest_int(p.key, int(p.low), int(p.high), log=p.log) if p.integer
+                    else trial.suggest_float(p.key, p.low, p.high, log=p.log)) for p in tune.search}
+
+
+def tell(study, tune, trial, result, rejected=False):
+    """Tell Optuna the trial's outcome and keep its numbers in its user attrs; returns the
+    FrozenTrial. COMPLETE when every objective value is finite (infeasible ones included: the
+    sampler learns from their constraint values), FAIL otherwise (rejected, or an FMU failed)."""
+    from optuna.trial import TrialState
+
+    metrics, reason = result["metrics"], result["reason"]
+    values = objective.objective_values(tune, metrics)
+    true = objective.constraint_values(tune, metrics, bool(reason))
+    told = [c if math.isfinite(c) else objective.PENALTY for c in true]
+    attrs = {"metrics": metrics, "reason": reason, "seconds": result["seconds"], "step_us": result["step_us"],
+             "constraints": told, "feasible": not rejected and objective.feasible(true),
+             "diverged": bool(reason) and not rejected}
+    for key, value in attrs.items():
+        trial.set_user_attr(key, value)
+    for key, value in zip([*map(constraint_column, tune.constraints), objective.DIVERGED], told):
+        trial.set_constraint(key, value)
+    if rejected or not all(math.isfinite(v) for v in values):
+        return study.tell(trial, state=TrialState.FAIL)
+    if tune.sampler == "cmaes":
+        return study.tell(trial, objective.penalised(tune, values, true))
+    return study.tell(trial, values)
+
+
+def row_of(tune, trial):
+    """A trial's row (a FrozenTrial of the study)."""
+    a = trial.user_attrs
+    metrics = a.get("metrics", {})
+    row = {"run": trial.number, **{k: float(trial.params.get(k, math.nan)) for k in tune.keys}}
+    row |= {c: float(metrics.get(c, math.nan)) for c in metric_columns(tune)}
+    row |= {constraint_column(g): g.violation(objective.value(metrics, g)) for g in tune.constraints}
+    row |= {"diverged": bool(a.get("diverged", False)), "reason": a.get("reason", ""),
+            "step_us": float(a.get("step_us", math.nan)), "seconds": float(a.get("seconds", math.nan)),
+            "feasible": bool(a.get("feasible", False)), "state": trial.state.name}
+    return row
+
+
+def frame(tune, rows):
+    df = pd.DataFrame(rows, columns=store.schema(*_layout(tune)).names)
+    return df.sort_values("run", kind="stable").reset_index(drop=True)
+
+
+def _layout(tune):
+    c = columns(tune)
+    return c.varied, c.metrics, c.extra
+
+
+class _Inline:
+    """Trials in this process, one at a time."""
+    slots = 1
+
+    def __init__(self, loops):
+        self.names, self.loops, self.queue = tuple(loops), tuple(loops.values()), []
+
+    def submit(self, number, params):
+        self.queue.append((number, params))
+        return number
+
+    def next(self):
+        number, params = self.queue.pop(0)
+        return number, run_trial(self.names, number, params, *self.loops)
+
+
+class _Cluster:
+    """Trials on a Dask cluster: the Loops broadcast once, one task per trial."""
+
+    def __init__(self, client, loops, digest):
+        from distributed import as_completed
+
+        self.client, self.names, self.digest = client, tuple(loops), digest
+        self.shared = [client.scatter(loop, broadcast=True, hash=False) for loop in loops.values()]
+        self.slots = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()))
+        self.done = as_completed()
+
+    def submit(self, number, params):
+        future = self.client.submit(run_trial, self.names, number, params, *self.shared, pure=False,
+                                    key=f"psmc-trial-{self.digest}-{number}")
+        self.done.add(future)
+        return future
+
+    def next(self):
+        future = next(self.done)
+        try:
+            return future, future.result()
+        except Exception as exc:  # e.g. KilledWorker: the trial's worker died too often
+            return future, {"metrics": {}, "reason": f"failed on the cluster: {type(exc).__name__}: {exc}",
+                            "seconds": math.nan, "step_us": math.nan}
+
+
+REJECTED = {"metrics": {}, "seconds": 0.0, "step_us": math.nan}
+
+
+def _drive(study, tune, todo, pool, record):
+    """Ask, run and tell ``todo`` trials with at most ``pool.slots`` in flight."""
+    in_flight, asked = {}, 0
+    while True:
+        while len(in_flight) < pool.slots and asked < todo:
+            trial = study.ask()
+            asked += 1
+            params = suggest(tune, trial)
+            reason = objective.rejection(tune, params)
+            if reason:
+                record(tell(study, tune, trial, REJECTED | {"reason": reason}, rejected=True))
+                continue
+            in_flight[pool.submit(trial.number, params)] = trial
+        if not in_flight:
+            return
+        handle, result = pool.next()
+        record(tell(study, tune, in_flight.pop(handle), result))
+
+
+def check_resume(tune, out, resume):
+    """The checks of `studies.open_study` before anything is made: exit 2 early."""
+    path = studies.study_path(out)
+    if path.exists() and not resume:
+        raise ParameterError(f"--out: {path} already holds a tune's study; give --resume to continue it or a new --out")
+
+
+def run(tune, out, trials=None, scheduler=None, workers=None, resume=False, inline=False, fmu_dir=None,
+        on_trial=None, progress=False):
+    """Run the tune ``tune`` (a spec.Tune or a spec's path) until its study holds ``trials``
+    finished trials (default the spec's); returns (rows as a DataFrame sorted by trial, study).
+    ``on_trial(row)`` is called in this process as each trial finishes."""
+    import sys
+
+    from tqdm import tqdm
+
+    tune = tune if isinstance(tune, spec.Tune) else spec.load(tune)
+    n = spec.check_trials(tune.trials if trials is None else trials)
+    check_workers(workers)
+    out = check_output_file(out)
+    sizes.check_total_steps(tune.total_steps(n), n)
+    check_resume(tune, out, resume)
+    study, _ = studies.open_study(tune, out, resume)
+    studies.recover(study)
+    todo = max(0, n - len(studies.finished(study)))
+    client = None if inline else connect(scheduler, workers)
+    rows = [row_of(tune, t) for t in study.get_trials(deepcopy=False) if t.state.is_finished()]
+    previous = pa.Table.from_pylist(rows, schema=store.schema(*_layout(tune))) if rows else None
+    sink = store.RowStore(out, columns(tune), previous)
+    bar = tqdm(total=n, initial=n - todo, desc="psmc tune", unit="trial", disable=not progress, file=sys.stderr)
+
+    def record(trial):
+        row = row_of(tune, trial)
+        rows.append(row)
+        sink.append(row)
+        bar.update()
+        if on_trial is not None:
+            on_trial(row)
+
+    try:
+        loops = build_loops(tune, fmu_dir)
+        pool = _Inline(loops) if client is None else _Cluster(client, loops, tune.digest)
+        _drive(study, tune, todo, pool, record)
+    except KeyboardInterrupt:
+        raise RunInterrupted(f"{len(studies.finished(study))} of {n} trials finished; they are in {out} and its "
+                             "study, and --resume runs the rest", time=math.nan, where="tune") from None
+    finally:
+        bar.close()
+        sink.close()
+        if client is not None:
+            _close(client, scheduler)
+    return frame(tune, rows), study

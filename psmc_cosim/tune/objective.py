@@ -1,0 +1,101 @@
+"""What a trial's numbers mean: the analytic conditions of ``psmc check`` that reject a trial
+before it runs, and, from a trial's Monitor metrics, its objective values, its constraint values
+(Optuna's convention: c <= 0 where the constraint holds) and its feasibility.
+
+Rejection (DESIGN.md section 4), with the trial's gains (searched, else the spec's values):
+* M = [[0, 1], [-c1, -c2]] Hurwitz, i.e. c1 > 0 and c2 > 0 (`stability.is_hurwitz`);
+* sampling h <= D/P (`stability.sampling_condition`);
+* reaching k > |c2 - D/m̂|·dmax when the spec gives ``dmax`` (`stability.reaching_condition`);
+  for a plant spec every condition of `plants.checks.evaluate_all` (reaching over its operating range).
+A trial is feasible when it was not rejected, no scenario diverged or failed, and every
+constraint holds.
+"""
+from __future__ import annotations
+
+import functools
+import math
+
+from ..analysis import stability
+from ..errors import PsmcError
+
+DIVERGED = "diverged"   # the extra constraint of every trial: 1 when a scenario diverged, else 0
+GAINS = ("c1", "c2", "k", "lambda", "P", "D", "m_hat", "c_hat")
+
+
+def gains(tune, params):
+    """{name: value} of the controller's gains in a trial: the searched value, else the spec's."""
+    system = tune.runs[0].system
+    out = {}
+    for name in GAINS:
+        key = f"controller.{name}"
+        try:
+            out[name] = float(params[key]) if key in params else float(system.get(key))
+        except PsmcError:  # this controller has no such gain (e.g. PID)
+            continue
+    return out
+
+
+@functools.lru_cache(maxsize=8)
+def plant_spec(path):
+    """(spec, component names) of a plant spec file."""
+    from ..plants.generate import from_file
+
+    return from_file(path)
+
+
+def rejection(tune, params):
+    """Why the analytic conditions reject ``params`` ("" when they do not)."""
+    g = gains(tune, params)
+    if "c1" in g and "c2" in g and not stability.is_hurwitz(g["c1"], g["c2"]):
+        return f"rejected: M is not Hurwitz (c1 = {g['c1']:.6g}, c2 = {g['c2']:.6g}; needs c1 > 0 and c2 > 0)"
+    if {"P", "D"} <= set(g) and min(g["P"], g["D"]) > 0:
+        s = stability.sampling_condition(tune.step, g["P"], g["D"])
+        if not s.holds:
+            return f"rejected: sampling condition fails: h = {s.step:.6g} > D/P = {s.limit:.6g}"
+    if tune.plant is not None and {"c2", "k", "P", "D"} <= set(g):
+        from ..plants.checks import evaluate_all
+
+        spec, _ = plant_spec(tune.plant)
+        for check in evaluate_all(spec, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=tune.step):
+            if check.holds is False:
+                return f"rejected: {check.name}: {check.detail}"
+    elif tune.dmax is not None and {"c2", "k", "D"} <= set(g):
+        r = stability.reaching_condition(g["c2"], g["k"], g["D"], tune.dmax, lam=g.get("lambda"),
+                                         m_hat=g.get("m_hat", stability.DEFAULT_M_HAT))
+        if not r.holds:
+            return f"rejected: reaching condition fails: k = {r.k:.6g} <= |c2 - D/m_hat|*dmax = {r.required_k:.6g}"
+    return ""
+
+
+def value(metrics, goal):
+    """The metric of ``goal`` in a trial's {column: value} (nan when that scenario did not run)."""
+    return float(metrics.get(goal.column, math.nan))
+
+
+def constraint_values(tune, metrics, diverged):
+    """Optuna's constraint values: one per spec constraint (nan when its metric is missing), and
+    the divergence constraint (1 when a scenario diverged or failed, else 0)."""
+    return [*(g.violation(value(metrics, g)) for g in tune.constraints), 1.0 if diverged else 0.0]
+
+
+def feasible(constraints):
+    """Every constraint value known and <= 0."""
+    return all(math.isfinite(c) and c <= 0 for c in constraints)
+
+
+def objective_values(tune, metrics):
+    return [value(metrics, g) for g in tune.objectives]
+
+
+PENALTY = 1e12
+
+
+def penalised(tune, values, constraints):
+    """The single value CMA-ES is told (it has no constraint handling): the objective when
+    feasible, else PENALTY plus the total violation (worse than any feasible value, and ranked
+    by how far from feasible), with the sign of the direction."""
+    if feasible(constraints):
+        return values[0]
+    excess = sum(max(c, 0.0) if math.isfinite(c) else PENALTY for c in constraints)
+    sign = 1.0 if tune.objectives[0].sense == "minimize" else -1.0
+    return sign * (PENALTY + excess)

@@ -1,0 +1,309 @@
+"""A tune spec (TOML): the loop, the parameters to search, the scenarios one trial runs, the
+objectives and the constraints, each a Monitor metric on a named scenario.
+
+    controller = "PSMC"              # PSMC, SMC or PID
+    plant = "plants/maglev.toml"     # optional: a plant spec (relative to this file)
+    step = 1e-5                      # s, the communication step of every scenario
+    trials = 100                     # default of --trials
+    sampler = "tpe"                  # tpe, cmaes (one objective) or nsga2
+    seed = 1                         # the sampler's seed
+    dmax = 50.0                      # optional: |d| bound for the reaching condition (built-in plant)
+    [parameters]                     # the same in every scenario
+    "controller.k" = 1e5
+    [search]                         # the parameters a trial sets: any instance parameter
+    "controller.c1" = {low = 1e3, high = 1e6, log = true}
+    "controller.c2" = {low = 10.0, high = 1e4, log = true}
+    [scenarios.gap]                  # a named run of a trial; `scenario` defaults to its name
+    stop = 7.0
+    parameters = {"reference.gap_start" = 3.0}
+    monitor = {window = 2.0}         # Monitor FMU parameters
+    [[objectives]]
+    scenario = "gap"
+    metric = "overshoot"             # a Monitor metric (sweep.spec.METRICS)
+    direction = "minimize"           # or "maximize"
+    [[constraints]]
+    scenario = "sine"
+    metric = "max_e1"
+    at_most = 1e-4                   # or at_least = ...
+
+Everything is checked before any trial runs; a problem is a ParameterError naming the file
+and the key. The digest identifies what a trial measures (not the trial count): --resume
+refuses a study made from another spec.
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from ..cosim import scenarios
+from ..errors import ParameterError, PsmcError, check_number
+from ..cosim.system import with_monitor
+from ..sweep.spec import CONTROLLERS, METRIC_GROUPS, METRICS, monitor_groups, steps
+
+SAMPLERS = ("tpe", "cmaes", "nsga2")
+DIRECTIONS = ("minimize", "maximize")
+BOUNDS = ("at_most", "at_least")
+_KEYS = {"controller", "plant", "step", "trials", "sampler", "seed", "dmax", "parameters", "search", "scenarios",
+         "objectives", "constraints"}
+_SCENARIO_KEYS = {"scenario", "stop", "parameters", "monitor"}
+
+
+@dataclass(frozen=True)
+class Param:
+    """A searched parameter: ``low <= x <= high``, sampled in log x when ``log``."""
+    key: str
+    low: float
+    high: float
+    log: bool = False
+    integer: bool = False
+
+
+@dataclass(frozen=True)
+class Run:
+    """One scenario of a trial: its System (with its Monitor), horizon and the metrics it keeps."""
+    name: str
+    scenario: str
+    system: object
+    stop: float
+    metrics: tuple
+    parameters: dict          # the fixed parameters of this run (spec-wide and its own): --set of the command
+
+
+@dataclass(frozen=True)
+class Goal:
+    """An objective (``bound`` None, ``sense`` minimize/maximize) or a constraint (``sense``
+    at_most/at_least ``bound``) on a metric of a run."""
+    scenario: str
+    metric: str
+    sense: str
+    bound: float | None = None
+
+    @property
+    def column(self):
+        return f"{self.scenario}.{self.metric}"
+
+    def violation(self, value):
+        """Optuna's constraint value: <= 0 where the constraint holds (metric - bound for at_most)."""
+        return value - self.bound if self.sense == "at_most" else self.bound - value
+
+    def __str__(self):
+        if self.bound is None:
+            return f"{self.sense} {self.column}"
+        return f"{self.column} {'<=' if self.sense == 'at_most' else '>='} {self.bound:g}"
+
+
+@dataclass(frozen=True)
+class Tune:
+    path: Path
+    controller: str
+    plant: Path | None
+    step: float
+    trials: int
+    sampler: str
+    seed: int
+    dmax: float | None
+    search: tuple             # Params
+    runs: tuple               # Runs, in the order a trial runs them
+    objectives: tuple         # Goals
+    constraints: tuple        # Goals
+    digest: str
+
+    @property
+    def keys(self):
+        return tuple(p.key for p in self.search)
+
+    def run(self, name):
+        return next(r for r in self.runs if r.name == name)
+
+    def total_steps(self, trials):
+        """Communication steps of ``trials`` trials: each runs every scenario once."""
+        return trials * sum(steps(r.stop, self.step) for r in self.runs)
+
+
+def _fail(path, key, problem):
+    raise ParameterError(f"{path}: {key}: {problem}")
+
+
+def _number(path, key, value, minimum=None, strict=True):
+    try:
+        return check_number(key, value, minimum=minimum, strict=strict)
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+
+
+def _table(path, data, key):
+    table = data.get(key, {})
+    if not isinstance(table, dict):
+        _fail(path, key, f"must be a table, got {table!r}")
+    return table
+
+
+def _count(path, key, value, minimum=1):
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        _fail(path, key, f"must be a whole number >= {minimum}, got {value!r}")
+    return value
+
+
+def _choice(path, key, value, allowed):
+    if value not in allowed:
+        _fail(path, key, f"must be one of {', '.join(allowed)}, got {value!r}")
+    return value
+
+
+def _read(path):
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ParameterError(f"cannot read the tune spec {path}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+
+
+def _scenario(path, data, name, controller):
+    """The Scenario object of ``name`` with the spec's controller (on the plant spec's FMUs if given)."""
+    if "plant" in data:
+        from ..plants.generate import from_file
+
+        spec, components = from_file(path.parent / str(data["plant"]))
+        return scenarios.for_plant(name, spec, components, controller)
+    return replace(scenarios.get(name), controller=controller)
+
+
+def _goals_of(data):
+    return [*(g for g in data.get("objectives", []) if isinstance(g, dict)),
+            *(g for g in data.get("constraints", []) if isinstance(g, dict))]
+
+
+def _run(path, data, name, table, controller):
+    """One [scenarios.NAME] table as a Run, its metrics those of the tracking group and any group
+    an objective or constraint on it needs."""
+    key = f"scenarios.{name}"
+    if not isinstance(table, dict):
+        _fail(path, key, f"must be a table, got {table!r}")
+    unknown = set(table) - _SCENARIO_KEYS
+    if unknown:
+        _fail(path, f"{key}.{sorted(unknown)[0]}", f"unknown key; the keys are {', '.join(sorted(_SCENARIO_KEYS))}")
+    wanted = {g.get("metric") for g in _goals_of(data) if g.get("scenario") == name} & set(METRICS)
+    metrics = METRIC_GROUPS["tracking"] + tuple(m for g in monitor_groups(wanted) for m in METRIC_GROUPS[g])
+    fixed = dict(_table(path, data, "parameters")) | dict(_table(path, table, "parameters"))
+    try:
+        scenario = _scenario(path, data, str(table.get("scenario", name)), controller)
+        system = scenario.system()
+        for k, v in fixed.items():
+            system.set(k, v)
+        system = with_monitor(system, _table(path, table, "monitor"), monitor_groups(metrics))
+    except PsmcError as exc:
+        raise ParameterError(f"{path}: {key}: {exc}") from None
+    stop = _number(path, f"{key}.stop", table.get("stop", scenario.stop), minimum=0.0)
+    return Run(name, scenario.name, system, stop, metrics, fixed)
+
+
+def _param(path, key, entry, probe):
+    """A [search] entry, its bounds checked against the parameter's declaration (``probe`` takes them)."""
+    where = f"search.{key}"
+    if not isinstance(entry, dict) or not {"low", "high"} <= set(entry) or set(entry) - {"low", "high", "log"}:
+        _fail(path, where, f"must be {{low = L, high = H}} with an optional log = true, got {entry!r}")
+    low, high = (_number(path, f"{where}.{b}", entry[b]) for b in ("low", "high"))
+    log = entry.get("log", False)
+    if not isinstance(log, bool):
+        _fail(path, f"{where}.log", f"must be true or false, got {log!r}")
+    if low >= high:
+        _fail(path, where, f"needs low < high, got low = {low:g}, high = {high:g}")
+    if log and low <= 0:
+        _fail(path, where, f"log = true needs low > 0, got low = {low:g}")
+    try:
+        integer = probe.variable(key).type != "Real"
+        for bound in (low, high):
+            probe.set(key, int(bound) if integer else bound)
+    except PsmcError as exc:
+        raise ParameterError(f"{path}: {where}: {exc}") from None
+    return Param(key, low, high, log, integer)
+
+
+def _goal(path, where, entry, runs, objective):
+    allowed = {"scenario", "metric", "direction"} if objective else {"scenario", "metric", *BOUNDS}
+    if not isinstance(entry, dict) or set(entry) - allowed or not {"scenario", "metric"} <= set(entry):
+        _fail(path, where, f"must be a table of {', '.join(sorted(allowed))}, got {entry!r}")
+    name, metric = entry["scenario"], entry["metric"]
+    if name not in runs:
+        _fail(path, f"{where}.scenario", f"unknown scenario {name!r}; the spec's scenarios: {', '.join(runs)}")
+    if metric not in METRICS:
+        _fail(path, f"{where}.metric", f"unknown metric {metric!r}; choose from {', '.join(METRICS)}")
+    if objective:
+        return Goal(name, metric, _choice(path, f"{where}.direction", entry.get("direction", "minimize"), DIRECTIONS))
+    senses = [b for b in BOUNDS if b in entry]
+    if len(senses) != 1:
+        _fail(path, where, "needs exactly one of at_most = V or at_least = V")
+    return Goal(name, metric, senses[0], _number(path, f"{where}.{senses[0]}", entry[senses[0]]))
+
+
+def _goals(path, data, key, runs, objective):
+    entries = data.get(key, [])
+    if not isinstance(entries, list):
+        _fail(path, key, f"must be an array of tables ([[{key}]]), got {entries!r}")
+    return tuple(_goal(path, f"{key}[{i}]", e, runs, objective) for i, e in enumerate(entries))
+
+
+def _digest(data, plant, runs, step, search, objectives, constraints, sampler, seed, dmax):
+    """What a trial measures: the loops (their parameters), horizons, searched ranges, goals and sampler."""
+    loops = [(r.name, r.scenario, repr(r.system.instances), repr(r.system.parameters), r.stop) for r in runs]
+    plant_text = plant.read_text(encoding="utf-8") if plant is not None else None
+    text = json.dumps([loops, plant_text, step, [repr(p) for p in search], [repr(g) for g in objectives],
+                       [repr(g) for g in constraints], sampler, seed, dmax], sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def load(path) -> Tune:
+    """Load and check the tune spec at ``path``."""
+    path = Path(path)
+    data = _read(path)
+    unknown = set(data) - _KEYS
+    if unknown:
+        _fail(path, ", ".join(sorted(unknown)), f"unknown key; the keys are {', '.join(sorted(_KEYS))}")
+    controller = _choice(path, "controller", data.get("controller", "PSMC"), CONTROLLERS)
+    step = _number(path, "step", data.get("step", 1e-5), minimum=0.0)
+    tables = _table(path, data, "scenarios")
+    if not tables:
+        _fail(path, "scenarios", "no scenario: give at least one [scenarios.NAME] table")
+    runs = {name: _run(path, data, name, table, controller) for name, table in tables.items()}
+    for run in runs.values():
+        if step > run.stop:
+            _fail(path, "step", f"must be <= the stop time of scenario {run.name!r} ({run.stop:g}), got {step:g}")
+    search_table = _table(path, data, "search")
+    if not search_table:
+        _fail(path, "search", "nothing to tune: give a [search] table of parameters")
+    probe = copy.deepcopy(next(iter(runs.values())).system)
+    search = tuple(_param(path, k, v, probe) for k, v in search_table.items())
+    objectives = _goals(path, data, "objectives", runs, True)
+    if not objectives:
+        _fail(path, "objectives", "no objective: give at least one [[objectives]] table")
+    constraints = _goals(path, data, "constraints", runs, False)
+    sampler = _choice(path, "sampler", data.get("sampler", "tpe"), SAMPLERS)
+    if sampler == "cmaes" and len(objectives) > 1:
+        _fail(path, "sampler", f"cmaes optimises one objective, the spec has {len(objectives)}: use tpe or nsga2")
+    if sampler == "cmaes" and (len(search) < 2 or any(p.integer for p in search)):
+        _fail(path, "sampler", "cmaes needs at least two real parameters in [search]")
+    seed = _count(path, "seed", data.get("seed", 0), minimum=0)
+    trials = _count(path, "trials", data.get("trials", 100))
+    dmax = None if "dmax" not in data else _number(path, "dmax", data["dmax"], minimum=0.0, strict=False)
+    plant = None if "plant" not in data else (path.parent / str(data["plant"])).resolve()
+    digest = _digest(data, plant, runs.values(), step, search, objectives, constraints, sampler, seed, dmax)
+    return Tune(path, controller, plant, step, trials, sampler, seed, dmax, search, tuple(runs.values()), objectives,
+                constraints, digest)
+
+
+def check_trials(value, option="--trials"):
+    """A trial count: a whole number >= 1 (text from the command line, or an int)."""
+    text = str(value).strip()
+    if isinstance(value, bool) or not text.lstrip("+").isdigit() or int(text) < 1:
+        raise ParameterError(f"{option} must be a whole number >= 1, got {value!r}")
+    return int(text)
+
+
+def is_finite(x):
+    return isinstance(x, (int, float)) and math.isfinite(x)
