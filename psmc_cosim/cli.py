@@ -1,4 +1,4 @@
-"""Command-line interface: ``psmc build | simulate | check | report | export | sweep``.
+"""Command-line interface: ``psmc build | simulate | check | report | export | sweep | tune``.
 
 Exit codes: 0 success, 1 a check did not hold (or an internal error), 2 bad input, 3 the run
 diverged, 130 interrupted (Ctrl-C or SIGTERM). Every error is one line on stderr, never a traceback.
@@ -365,6 +365,52 @@ def _run_sweep(args):
     return EXIT_OK
 
 
+# ---------------------------------------------------------------- tune (issue 16)
+def _add_tune(sub):
+    p = sub.add_parser("tune", help="find gains with Optuna: trials on Dask, every step measured in C",
+                       description="Optuna proposes the parameters of SPEC.toml's [search] (see examples/tune.toml); "
+                                   "each trial runs the spec's scenarios as container FMUs with the Monitor FMU on a "
+                                   "local Dask cluster or an existing one; the study lives in OUT.study, one row per "
+                                   "trial in the Parquet file --out.")
+    p.add_argument("spec", metavar="SPEC.toml", help="the tune spec")
+    p.add_argument("--out", required=True, metavar="TRIALS.parquet", help="Parquet file of the trials")
+    p.add_argument("--trials", metavar="N", help="finished trials the study ends with (default: the spec's trials)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (default: a local cluster)")
+    p.add_argument("--workers", metavar="N", help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--resume", action="store_true", help="continue the study beside --out (a tune killed or stopped)")
+    p.add_argument("--html", metavar="FILE", help="also write the history, Pareto front, importances and best traces")
+    p.add_argument("--json", action="store_true", help="end with one JSON line: best.params, best.metrics, trials")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run_tune)
+
+
+def _run_tune(args):
+    import json
+
+    from .building.paths import check_output_file
+    from .tune import execute, html, report, spec
+    from .tune.study import study_path
+
+    workers = _count("--workers", args.workers)
+    if args.scheduler is not None and workers is not None:
+        raise ParameterError("--workers is for the local cluster: give --scheduler or --workers, not both")
+    tune = spec.load(args.spec)
+    trials = tune.trials if args.trials is None else spec.check_trials(args.trials)
+    check_output_file(args.out)
+    if args.html is not None:
+        check_output_file(args.html, "--html")
+    rows, study = execute.run(tune, args.out, trials=trials, scheduler=args.scheduler, workers=workers,
+                              resume=args.resume, progress=not args.no_progress)
+    lines = report.summary_lines(tune, rows, args.out, study_path(args.out))
+    print(*lines, sep="\n")
+    if args.html is not None:
+        page = html.write(args.html, tune, rows, study, "psmc " + " ".join(sys.argv[1:]), lines)
+        print(f"tune: {page}")
+    if args.json:
+        print(json.dumps(report.summary(tune, rows, args.out, study_path(args.out)), allow_nan=False))
+    return EXIT_OK
+
+
 # ---------------------------------------------------------------- main
 def build_parser():
     parser = _Parser(prog="psmc", description=__doc__.splitlines()[0])
@@ -375,6 +421,7 @@ def build_parser():
     _add_report(sub)
     _add_export(sub)
     _add_sweep(sub)
+    _add_tune(sub)
     return parser
 
 

@@ -83,9 +83,12 @@ def tell(study, tune, trial, result, rejected=False):
     values = objective.objective_values(tune, metrics)
     true = objective.constraint_values(tune, metrics, bool(reason))
     told = [c if math.isfinite(c) else objective.PENALTY for c in true]
+    ok = not rejected and objective.feasible(true)
+    if not ok and not reason:
+        reason = "; ".join(f"{g} fails: {objective.value(metrics, g):.6g}" for g, c in zip(tune.constraints, true)
+                           if not objective.feasible([c]))
     attrs = {"metrics": metrics, "reason": reason, "seconds": result["seconds"], "step_us": result["step_us"],
-             "constraints": told, "feasible": not rejected and objective.feasible(true),
-             "diverged": bool(reason) and not rejected}
+             "constraints": told, "feasible": ok, "diverged": bool(result["reason"]) and not rejected}
     for key, value in attrs.items():
         trial.set_user_attr(key, value)
     for key, value in zip([*map(constraint_column, tune.constraints), objective.DIVERGED], told):

@@ -1,0 +1,187 @@
+"""A tune's answer: the best trial (or, for several objectives, the Pareto set of the feasible
+trials), the `psmc simulate` commands that reproduce each of its scenarios, and its `psmc check`
+verdicts: the analytic ones (stability.analyze) and, for a plant spec, the premise run
+(plants.premises.verify, when present).
+
+Best: among the feasible trials, the least (minimize) or largest (maximize) objective. Pareto:
+the feasible trials no other feasible trial dominates (no worse in every objective, better in one).
+"""
+from __future__ import annotations
+
+import math
+import shlex
+
+import numpy as np
+
+from ..analysis import stability
+from ..errors import PsmcError
+from . import objective
+
+
+def _signed(tune, df):
+    """The objective columns of ``df`` as an array to minimise (maximised ones negated)."""
+    cols = [df[g.column].to_numpy(dtype=float) * (1.0 if g.sense == "minimize" else -1.0) for g in tune.objectives]
+    return np.column_stack(cols) if cols else np.empty((len(df), 0))
+
+
+def feasible_rows(df):
+    return df[df["feasible"] & (df["state"] == "COMPLETE")]
+
+
+def pareto(tune, df):
+    """The rows of the Pareto set of the feasible trials (one row for one objective: the best)."""
+    rows = feasible_rows(df)
+    if rows.empty:
+        return rows
+    y = _signed(tune, rows)
+    if y.shape[1] == 1:
+        return rows.iloc[[int(np.argmin(y[:, 0]))]]
+    keep = [i for i in range(len(y)) if not any(np.all(y[j] <= y[i]) and np.any(y[j] < y[i]) for j in range(len(y)))]
+    return rows.iloc[keep]
+
+
+def best(tune, df):
+    """The best feasible row (the first objective decides within a Pareto set), or None."""
+    front = pareto(tune, df)
+    if front.empty:
+        return None
+    return front.iloc[int(np.argmin(_signed(tune, front)[:, 0]))]
+
+
+def params_of(tune, row):
+    """{key: value} of a row's searched parameters (whole numbers for integer parameters)."""
+    return {p.key: (int(row[p.key]) if p.integer else float(row[p.key])) for p in tune.search}
+
+
+def _text(value):
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def command(tune, run, params):
+    """The `psmc simulate` command of one scenario of a trial: its fixed parameters and the
+    trial's, every value in full (repr: the float itself)."""
+    words = ["psmc", "simulate", run.scenario, "--step", repr(tune.step), "--stop", repr(run.stop),
+             "--controller", tune.controller]
+    if tune.plant is not None:
+        words += ["--plant", str(tune.plant)]
+    for key, value in (dict(run.parameters) | params).items():
+        words += ["--set", f"{key}={_text(value)}"]
+    words += ["--out", f"{run.name}.parquet"]
+    return " ".join(shlex.quote(w) for w in words)
+
+
+def metrics_of(tune, row):
+    """{scenario: {metric: value}} of a row (Monitor metric names)."""
+    return {r.name: {m: _plain(row[f"{r.name}.{m}"]) for m in r.metrics} for r in tune.runs}
+
+
+def _plain(x):
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def analytic(tune, params):
+    """stability.analyze of the trial's gains (with the sampling and, given dmax, the reaching
+    condition), or None for a controller without a surface (PID)."""
+    g = objective.gains(tune, params)
+    if not {"c1", "c2"} <= set(g):
+        return None
+    try:
+        return stability.analyze(g["c1"], g["c2"], k=g.get("k"), lam=g.get("lambda"), P=g.get("P"), D=g.get("D"),
+                                 step=tune.step, dmax=tune.dmax, m_hat=g.get("m_hat", stability.DEFAULT_M_HAT))
+    except PsmcError:
+        return None
+
+
+def plant_conditions(tune, params):
+    """plants.checks.evaluate_all of a plant spec for the trial's gains ([] without a plant spec)."""
+    if tune.plant is None:
+        return []
+    from ..plants.checks import evaluate_all
+
+    g = objective.gains(tune, params)
+    spec, _ = objective.plant_spec(tune.plant)
+    return evaluate_all(spec, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=tune.step)
+
+
+def premises(tune, params, fmu_dir=None):
+    """The premise run of a plant spec (plants.premises.verify): a list of PlantCheck, or a line
+    saying why the premises were not verified."""
+    if tune.plant is None:
+        return "premises: the built-in plant has no premise run"
+    try:
+        from ..plants.premises import verify
+    except ImportError:
+        return "premises not verified: psmc_cosim.plants.premises is not available in this version"
+    spec, names = objective.plant_spec(tune.plant)
+    horizon = max(r.stop for r in tune.runs)
+    return verify(spec, names, objective.gains(tune, params), tune.step, horizon, fmu_dir=fmu_dir)
+
+
+def verdict_lines(tune, params, fmu_dir=None):
+    """The `psmc check` verdicts of a trial as lines."""
+    lines = []
+    result = analytic(tune, params)
+    if result is not None:
+        lines.append(f"check: {result.verdict}")
+        lines += [f"check: note: {n}" for n in result.notes]
+    checks = plant_conditions(tune, params)
+    found = premises(tune, params, fmu_dir) if tune.plant is not None else None
+    if checks or found is not None:
+        from ..plants.checks import format_lines
+
+        lines += [f"check: plant {tune.plant.name}:", *format_lines(checks)]
+        lines += [found] if isinstance(found, str) else ["check: premises (a run):", *format_lines(found)]
+    return lines
+
+
+def _goal_lines(tune, row):
+    lines = [f"  {g.column} = {row[g.column]:.6g} ({g.sense})" for g in tune.objectives]
+    for g in tune.constraints:
+        v = row[g.column]
+        lines.append(f"  {g}: {v:.6g} {'holds' if objective.feasible([g.violation(v)]) else 'FAILS'}")
+    return lines
+
+
+def counts(df):
+    reasons = df["reason"].fillna("")
+    return {"trials": int(len(df)), "feasible": int(len(feasible_rows(df))),
+            "rejected": int(reasons.str.startswith("rejected").sum()),
+            "failed": int(((df["state"] == "FAIL") & ~reasons.str.startswith("rejected")).sum())}
+
+
+def summary_lines(tune, df, out, study_file, fmu_dir=None):
+    """The human report: counts, the best trial (or the Pareto set), its commands and verdicts."""
+    c = counts(df)
+    lines = [f"tune: {c['trials']} trials ({c['feasible']} feasible, {c['rejected']} rejected by the analytic "
+             f"conditions, {c['failed']} failed) in {out} (study {study_file})"]
+    top = best(tune, df)
+    if top is None:
+        return lines + ["tune: no feasible trial: no trial held every constraint (see the reason and constraint "
+                        "columns); widen the search or loosen the constraints"]
+    front = pareto(tune, df)
+    if len(tune.objectives) > 1:
+        lines.append(f"pareto: {len(front)} feasible trials no other dominates: "
+                     + ", ".join(str(int(n)) for n in front["run"]))
+    params = params_of(tune, top)
+    lines.append(f"best: trial {int(top['run'])}: " + ", ".join(f"{k} = {_text(v)}" for k, v in params.items()))
+    lines += _goal_lines(tune, top)
+    lines.append("reproduce (metrics.py on each run's trace gives the metrics above):")
+    lines += [f"  {command(tune, r, params)}" for r in tune.runs]
+    return lines + verdict_lines(tune, params, fmu_dir)
+
+
+def summary(tune, df, out, study_file):
+    """The --json object: best (params as --set keys, metrics per scenario), the Pareto set, counts."""
+    top = best(tune, df)
+    data = {"spec": str(tune.path), "out": str(out), "study": str(study_file), **counts(df), "best": None, "pareto": []}
+    if top is None:
+        return data
+    params = params_of(tune, top)
+    data["best"] = {"trial": int(top["run"]), "params": params, "metrics": metrics_of(tune, top),
+                    "commands": {r.name: command(tune, r, params) for r in tune.runs}}
+    if len(tune.objectives) > 1:
+        data["pareto"] = [{"trial": int(r["run"]), "params": params_of(tune, r),
+                           "objectives": {g.column: _plain(r[g.column]) for g in tune.objectives}}
+                          for _, r in pareto(tune, df).iterrows()]
+    return data
