@@ -91,8 +91,9 @@ def tell(study, tune, trial, result, rejected=False):
              "constraints": told, "feasible": ok, "diverged": bool(result["reason"]) and not rejected}
     for key, value in attrs.items():
         trial.set_user_attr(key, value)
-    for key, value in zip([*map(constraint_column, tune.constraints), objective.DIVERGED], told):
-        trial.set_constraint(key, value)
+    if tune.sampler != "cmaes":  # CMA-ES ignores constraints: it is told a penalised value instead
+        for key, value in zip([*map(constraint_column, tune.constraints), objective.DIVERGED], told):
+            trial.set_constraint(key, value)
     if rejected or not all(math.isfinite(v) for v in values):
         return study.tell(trial, state=TrialState.FAIL)
     if tune.sampler == "cmaes":
