@@ -224,7 +224,7 @@ def test_rejected_and_diverged_trials_are_rows_with_their_reason(tmp_path, fmu_d
             .replace('monitor = {t0 = 0.1}', 'monitor = {t0 = 0.1, q_limit = 0.001}'))
     rows, _ = execute.run(write_spec(tmp_path, text), tmp_path / "t.parquet", trials=8, inline=True, fmu_dir=fmu_dir)
     rejected = rows[rows["controller.c1"] <= 0]
-    assert len(rejected) and (rejected["state"] == "FAIL").all() and not rejected["feasible"].any()
+    assert len(rejected) and (rejected["state"] == "PRUNED").all() and not rejected["feasible"].any()
     assert rejected["reason"].str.startswith("rejected: M is not Hurwitz").all() and (rejected["seconds"] == 0).all()
     ran = rows[rows["controller.c1"] > 0]
     assert ran["reason"].str.contains("sine: diverged: |plant.q| > 0.001 m at t = ", regex=False).all()

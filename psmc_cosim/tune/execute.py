@@ -75,29 +75,33 @@ def suggest(tune, trial):
 
 def tell(study, tune, trial, result, rejected=False):
     """Tell Optuna the trial's outcome and keep its numbers in its user attrs; returns the
-    FrozenTrial. COMPLETE when every objective value is finite (infeasible ones included: the
-    sampler learns from their constraint values), FAIL otherwise (rejected, or an FMU failed)."""
+    FrozenTrial. A trial that ran with finite objective values is COMPLETE (an infeasible one too:
+    TPE and NSGA-II learn from its constraint values); one the analytic conditions rejected is
+    PRUNED with its analytic constraint violated (TPE counts it among the bad trials without a
+    value); one whose objective is not finite (an FMU failed) is FAIL. CMA-ES is told penalised
+    values instead (objective.penalised), a rejected trial included."""
     from optuna.trial import TrialState
 
     metrics, reason = result["metrics"], result["reason"]
     values = objective.objective_values(tune, metrics)
     true = objective.constraint_values(tune, metrics, bool(reason))
-    told = [c if math.isfinite(c) else objective.PENALTY for c in true]
+    told = objective.told_constraints(tune, true, rejected)
     ok = not rejected and objective.feasible(true)
     if not ok and not reason:
         reason = "; ".join(f"{g} fails: {objective.value(metrics, g):.6g}" for g, c in zip(tune.constraints, true)
                            if not objective.feasible([c]))
     attrs = {"metrics": metrics, "reason": reason, "seconds": result["seconds"], "step_us": result["step_us"],
-             "constraints": told, "feasible": ok, "diverged": bool(result["reason"]) and not rejected}
+             "feasible": ok, "diverged": bool(result["reason"]) and not rejected}
     for key, value in attrs.items():
         trial.set_user_attr(key, value)
-    if tune.sampler != "cmaes":  # CMA-ES ignores constraints: it is told a penalised value instead
-        for key, value in zip([*map(constraint_column, tune.constraints), objective.DIVERGED], told):
-            trial.set_constraint(key, value)
-    if rejected or not all(math.isfinite(v) for v in values):
-        return study.tell(trial, state=TrialState.FAIL)
     if tune.sampler == "cmaes":
-        return study.tell(trial, objective.penalised(tune, values, true))
+        return study.tell(trial, objective.penalised(tune, values, told))
+    for key, value in told.items():
+        trial.set_constraint(key, value)
+    if rejected:
+        return study.tell(trial, state=TrialState.PRUNED)
+    if not all(math.isfinite(v) for v in values):
+        return study.tell(trial, state=TrialState.FAIL)
     return study.tell(trial, values)
 
 

@@ -73,9 +73,24 @@ def value(metrics, goal):
 
 
 def constraint_values(tune, metrics, diverged):
-    """Optuna's constraint values: one per spec constraint (nan when its metric is missing), and
-    the divergence constraint (1 when a scenario diverged or failed, else 0)."""
+    """The constraint values of a trial's row: metric - bound (at_most) or bound - metric (at_least),
+    nan when its metric is missing, and the divergence constraint (1 when a scenario diverged or
+    failed, else 0)."""
     return [*(g.violation(value(metrics, g)) for g in tune.constraints), 1.0 if diverged else 0.0]
+
+
+ANALYTIC = "analytic"   # the constraint of a rejected trial (1) or one that ran (0)
+
+
+def told_constraints(tune, true, rejected):
+    """{name: value} Optuna is told (Trial.set_constraint): each spec constraint relative to its
+    bound, violation/|bound| (so that violations in N and in m add up), 1 where unknown; the
+    divergence one; and the analytic one (1 when the conditions rejected the trial)."""
+    out = {}
+    for g, c in zip(tune.constraints, true):
+        scale = abs(g.bound) if g.bound else 1.0
+        out[str(g)] = 0.0 if rejected else (c / scale if math.isfinite(c) else 1.0)
+    return out | {DIVERGED: 0.0 if rejected else true[-1], ANALYTIC: 1.0 if rejected else 0.0}
 
 
 def feasible(constraints):
@@ -90,12 +105,12 @@ def objective_values(tune, metrics):
 PENALTY = 1e12
 
 
-def penalised(tune, values, constraints):
-    """The single value CMA-ES is told (it has no constraint handling): the objective when
-    feasible, else PENALTY plus the total violation (worse than any feasible value, and ranked
-    by how far from feasible), with the sign of the direction."""
-    if feasible(constraints):
+def penalised(tune, values, told):
+    """The single value CMA-ES is told (it has no constraint handling): the objective when every
+    told constraint holds, else PENALTY plus the total relative violation (worse than any feasible
+    value, ranked by how far from feasible), with the sign of the direction."""
+    excess = sum(max(c, 0.0) for c in told.values())
+    if excess == 0 and all(math.isfinite(v) for v in values):
         return values[0]
-    excess = sum(max(c, 0.0) if math.isfinite(c) else PENALTY for c in constraints)
     sign = 1.0 if tune.objectives[0].sense == "minimize" else -1.0
     return sign * (PENALTY + excess)
