@@ -76,6 +76,7 @@ BAD_SPECS = [
     (_edit('metric = "max_e1"', 'metric = "max_e2"'), "constraints[0].metric: unknown metric 'max_e2'"),
     (_edit('"controller.c2" = {low = 10.0, high = 1e4, log = true}', '"controller.k" = {low = -10.0, high = 1e4}'),
      "search.controller.k: controller.k = -10.0 is out of range"),
+    (_edit('"controller.c2" =', '"monitor.t0" ='), "search.monitor.t0: is a Monitor parameter"),
     (_edit('{low = 1e3, high = 1e6, log = true}', '{low = 1e6, high = 1e3}'), "needs low < high"),
     (_edit('{low = 1e3, high = 1e6, log = true}', '{low = 1e3, high = 1e3}'), "needs low < high"),
     (_edit('{low = 1e3, high = 1e6, log = true}', '{low = 0.0, high = 1e6, log = true}'), "log = true needs low > 0"),
@@ -310,3 +311,37 @@ def test_dask_cluster_runs_a_small_tune(tmp_path, fmu_dir, cluster):  # noqa: F8
     inline = execute.run_trial(("gap",), 0, report.params_of(tune, rows.iloc[0]), *execute.build_loops(tune, fmu_dir).values())
     assert inline["metrics"]["gap.overshoot"] == rows.iloc[0]["gap.overshoot"]
     assert math.isfinite(rows["seconds"].sum())
+
+
+# ---------------------------------------------------------------- the analytic rejections, each both ways
+def test_each_analytic_condition_rejects_and_passes(tmp_path):
+    from psmc_cosim.tune import objective
+
+    text = SPEC.format(sampler="tpe", gap_stop=0.9, more="").replace("seed = 3", "seed = 3\ndmax = 50.0")
+    tune = spec.load(write_spec(tmp_path, text))
+    assert objective.rejection(tune, {"controller.c1": 1e4, "controller.c2": 200.0}) == ""
+    assert objective.rejection(tune, {"controller.c1": -1.0}).startswith("rejected: M is not Hurwitz")
+    assert objective.rejection(tune, {"controller.c2": -1.0}).startswith("rejected: M is not Hurwitz")
+    assert objective.rejection(tune, {"controller.D": 1e-3}).startswith("rejected: sampling condition fails: h = 1e-05")
+    assert objective.rejection(tune, {"controller.D": 0.1}) == ""          # D/P = 1e-5 = h: holds
+    # reaching: k > |c2 - D/m_hat| * dmax = (200 - 1/sqrt 5) * 50 = 9977.6
+    assert objective.rejection(tune, {"controller.c2": 200.0, "controller.k": 9.9e3}).startswith(
+        "rejected: reaching condition fails: k = 9900")
+    assert objective.rejection(tune, {"controller.c2": 200.0, "controller.k": 1.0e4}) == ""
+
+
+def test_plant_spec_tune_rejects_by_its_reaching_condition_and_says_premises_not_verified(tmp_path, monkeypatch):
+    from psmc_cosim.tune import objective
+
+    text = (f'plant = "{EXAMPLES / "plants" / "maglev.toml"}"\n[search]\n'
+            '"controller.c2" = {low = 1.0, high = 1e4, log = true}\n[scenarios.sine]\nstop = 0.2\n'
+            '[[objectives]]\nscenario = "sine"\nmetric = "max_error"\n')
+    tune = spec.load(write_spec(tmp_path, text))
+    assert objective.rejection(tune, {"controller.c2": 200.0}) == ""         # the defaults of `psmc check --plant`
+    assert objective.rejection(tune, {"controller.c2": 1e3}).startswith("rejected: reaching: k > sup|g|·sup|d|")
+    monkeypatch.setitem(sys.modules, "psmc_cosim.plants.premises", None)    # as before the premise run exists
+    lines = report.verdict_lines(tune, {"controller.c2": 200.0})
+    assert lines[0].startswith("check: OK: M is Hurwitz") and "premises not verified" in lines[-1]
+    assert any(line.strip().startswith("holds        reaching: k > sup|g|·sup|d|") for line in lines)
+    words = report.command(tune, tune.runs[0], {"controller.c2": 200.0}).split()
+    assert words[words.index("--plant") + 1] == str(EXAMPLES / "plants" / "maglev.toml")

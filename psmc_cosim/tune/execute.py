@@ -21,6 +21,7 @@ from ..sweep import runner, store
 from ..sweep.execute import _close, check_workers, connect
 from . import objective, sizes, spec, study as studies
 
+ATTR = studies.ATTR
 EXTRA = (pa.field("feasible", pa.bool_()), pa.field("state", pa.string()))
 
 
@@ -92,12 +93,10 @@ def tell(study, tune, trial, result, rejected=False):
                            if not objective.feasible([c]))
     attrs = {"metrics": metrics, "reason": reason, "seconds": result["seconds"], "step_us": result["step_us"],
              "feasible": ok, "diverged": bool(result["reason"]) and not rejected}
-    for key, value in attrs.items():
-        trial.set_user_attr(key, value)
+    trial.set_user_attr(ATTR, attrs | {"constraints": told})   # one journal line (each is written and synced)
     if tune.sampler == "cmaes":
         return study.tell(trial, objective.penalised(tune, values, told))
-    for key, value in told.items():
-        trial.set_constraint(key, value)
+    trial.set_constraint(objective.TOTAL, sum(max(c, 0.0) for c in told.values()))  # TPE and NSGA-II sum them anyway
     if rejected:
         return study.tell(trial, state=TrialState.PRUNED)
     if not all(math.isfinite(v) for v in values):
@@ -107,7 +106,7 @@ def tell(study, tune, trial, result, rejected=False):
 
 def row_of(tune, trial):
     """A trial's row (a FrozenTrial of the study)."""
-    a = trial.user_attrs
+    a = trial.user_attrs.get(ATTR, {})
     metrics = a.get("metrics", {})
     row = {"run": trial.number, **{k: float(trial.params.get(k, math.nan)) for k in tune.keys}}
     row |= {c: float(metrics.get(c, math.nan)) for c in metric_columns(tune)}

@@ -80,12 +80,14 @@ def constraint_values(tune, metrics, diverged):
 
 
 ANALYTIC = "analytic"   # the constraint of a rejected trial (1) or one that ran (0)
+TOTAL = "violation"     # the one constraint Optuna is told: the sum of the positive told values
 
 
 def told_constraints(tune, true, rejected):
-    """{name: value} Optuna is told (Trial.set_constraint): each spec constraint relative to its
-    bound, violation/|bound| (so that violations in N and in m add up), 1 where unknown; the
-    divergence one; and the analytic one (1 when the conditions rejected the trial)."""
+    """{name: value} of the constraints as the sampler sees them: each spec constraint relative to
+    its bound, violation/|bound| (so that violations in N and in m add up), 1 where unknown; the
+    divergence one; and the analytic one (1 when the conditions rejected the trial). Optuna is told
+    their positive sum (TOTAL): TPE and NSGA-II rank infeasible trials by that sum."""
     out = {}
     for g, c in zip(tune.constraints, true):
         scale = abs(g.bound) if g.bound else 1.0

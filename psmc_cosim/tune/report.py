@@ -124,7 +124,8 @@ def verdict_lines(tune, params, fmu_dir=None):
     result = analytic(tune, params)
     if result is not None:
         lines.append(f"check: {result.verdict}")
-        lines += [f"check: note: {n}" for n in result.notes]
+        lines += [f"check: note: {n}" for n in result.notes
+                  if tune.plant is None or not n.startswith("reaching condition not checked")]  # the spec's own below
     checks = plant_conditions(tune, params)
     found = premises(tune, params, fmu_dir) if tune.plant is not None else None
     if checks or found is not None:

@@ -206,6 +206,9 @@ def _run(path, data, name, table, controller):
 def _param(path, key, entry, probe):
     """A [search] entry, its bounds checked against the parameter's declaration (``probe`` takes them)."""
     where = f"search.{key}"
+    if key.startswith("monitor."):
+        _fail(path, where, "is a Monitor parameter (how a run is measured), not one of the loop's; set it in "
+                           "[scenarios.NAME] monitor = {...}")
     if not isinstance(entry, dict) or not {"low", "high"} <= set(entry) or set(entry) - {"low", "high", "log"}:
         _fail(path, where, f"must be {{low = L, high = H}} with an optional log = true, got {entry!r}")
     low, high = (_number(path, f"{where}.{b}", entry[b]) for b in ("low", "high"))

@@ -16,6 +16,7 @@ from ..errors import ParameterError
 STUDY_NAME = "psmc-tune"
 DIGEST_ATTR = "psmc_spec_digest"
 KILLED = "killed while running; its parameters run again as a later trial"
+ATTR = "psmc"   # the user attr of a trial's numbers: metrics, reason, constraints, feasible, ...
 
 
 def study_path(out):
@@ -98,15 +99,14 @@ def recover(study):
 
     killed = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.RUNNING]
     for t in killed:
-        study._storage.set_trial_user_attr(t._trial_id, "reason", KILLED)
+        study._storage.set_trial_user_attr(t._trial_id, ATTR, {"reason": KILLED})
         study.tell(t.number, state=TrialState.FAIL)
         study.enqueue_trial(t.params, user_attrs={"reasked_from": t.number})
     return [t.number for t in killed]
 
 
 def finished(study):
-    """The trials that count toward --trials: every COMPLETE or FAIL trial except those a kill left."""
-    from optuna.trial import TrialState
+    """The trials that count toward --trials: every finished trial except those a kill left RUNNING."""
 
     return [t for t in study.get_trials(deepcopy=False)
-            if t.state in (TrialState.COMPLETE, TrialState.FAIL) and t.user_attrs.get("reason") != KILLED]
+            if t.state.is_finished() and t.user_attrs.get(ATTR, {}).get("reason") != KILLED]

@@ -1,0 +1,188 @@
+"""psmc tune's targets on examples/tune.toml (prints figures; not a timed test):
+
+* ``overshoot``: a tune of --trials trials (default 100) on a local cluster of 2 workers: the best
+  feasible overshoot after the jumps of eq. (18)'s gap, and the first trial at which a feasible
+  trial (every constraint held) has an overshoot <= 0.5 % (target: within 100 trials).
+* ``sample efficiency``: the same (c1, c2) ranges as a 10 x 10 log grid (100 runs of each
+  scenario, by psmc sweep): its best feasible overshoot, and the trials each of --seeds tunes
+  (sampler seeds 1, 2, 3) takes to match it (<= the grid's best); the median (target: <= 30).
+* ``overhead``: the tune's wall time against psmc sweep's for exactly the same runs (the trials'
+  parameters as the runs of a sweep of each scenario) on the same 2 workers: 1 - sweep/tune is
+  what Optuna, its journal storage and the one-trial-at-a-time scheduling cost (target <= 10 %);
+  also the workers' busy fraction (sum of the trials' run seconds / (2 x wall)).
+* ``scaling``: trials per second of a tune of --scaling-trials trials on 1 worker and on 2
+  (target: 2 workers >= 1.7x).
+
+Each cluster is started before its clock starts (LocalCluster, one thread per worker); every
+tune and sweep connects to it by address. The machine may be shared: say so with the figures.
+
+    python benchmarks/bench_tune.py [--trials 100] [--seeds 3] [--efficiency-trials 30] [--scaling-trials 20]
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import math
+import statistics
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from psmc_cosim.sweep import execute as sweep_execute, spec as sweep_spec
+from psmc_cosim.tune import execute, report, spec
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "tune.toml"
+TARGET = 0.5   # % overshoot
+
+
+def cluster(n):
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                        silence_logs=logging.ERROR)
+
+
+def tune_once(tune, folder, trials, address, seed=None):
+    """(rows, wall seconds) of one tune on the cluster at ``address``."""
+    tune = tune if seed is None else dataclasses.replace(tune, seed=seed)
+    out = Path(tempfile.mkdtemp(dir=folder)) / "trials.parquet"
+    t0 = time.perf_counter()
+    rows, _ = execute.run(tune, out, trials=trials, scheduler=address)
+    return rows, time.perf_counter() - t0
+
+
+def objective_column(tune):
+    return tune.objectives[0].column
+
+
+def reached(tune, rows, level):
+    """The first trial number (1-based count) at which a feasible trial has the objective <= level."""
+    ok = report.feasible_rows(rows).sort_values("run")
+    hit = ok[ok[objective_column(tune)] <= level]
+    return int(hit["run"].iloc[0]) + 1 if len(hit) else math.inf
+
+
+def _toml_value(v):
+    return json.dumps(v) if isinstance(v, str) else repr(float(v)) if isinstance(v, float) else repr(v)
+
+
+def sweep_of(tune, run, raw, folder):
+    """A psmc sweep (a sweep.spec.Sweep) of one of the tune's scenarios, with its parameters,
+    Monitor parameters and metrics, over the 10 x 10 log grid of the searched ranges."""
+    table = raw["scenarios"][run.name]
+    lines = [f'scenario = "{run.scenario}"', f'controller = "{tune.controller}"', f"stop = {run.stop!r}",
+             f"step = {tune.step!r}", f"metrics = {json.dumps(list(run.metrics))}"]
+    if tune.plant is not None:
+        lines.append(f'plant = "{tune.plant}"')
+    lines.append("[parameters]")
+    lines += [f'"{k}" = {_toml_value(v)}' for k, v in run.parameters.items()]
+    lines.append("[monitor]")
+    lines += [f'"{k}" = {_toml_value(v)}' for k, v in table.get("monitor", {}).items()]
+    lines.append("[grid]")
+    for p in tune.search:
+        values = np.geomspace(p.low, p.high, 10) if p.log else np.linspace(p.low, p.high, 10)
+        lines.append(f'"{p.key}" = {json.dumps([float(v) for v in values])}')
+    path = Path(folder) / f"grid_{run.name}.toml"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return sweep_spec.load(path)
+
+
+def run_sweeps(sweeps, address):
+    """{scenario: rows} and the wall seconds of the sweeps, one after the other on the cluster."""
+    t0 = time.perf_counter()
+    rows = {name: sweep_execute.run(s, scheduler=address) for name, s in sweeps.items()}
+    return rows, time.perf_counter() - t0
+
+
+def grid_best(tune, grid):
+    """The best feasible objective of the grid (the constraints as the tune's), and its point."""
+    keys = list(tune.keys)
+    merged = None
+    for name, rows in grid.items():
+        part = rows[keys + [m for m in rows.columns if m in sweep_spec.METRICS] + ["diverged"]]
+        part = part.rename(columns={m: f"{name}.{m}" for m in part.columns if m in sweep_spec.METRICS}
+                           | {"diverged": f"{name}.diverged"})
+        merged = part if merged is None else merged.merge(part, on=keys)
+    ok = ~merged[[c for c in merged.columns if c.endswith(".diverged")]].any(axis=1)
+    for g in tune.constraints:
+        ok &= merged[g.column].apply(lambda v, g=g: g.violation(v) <= 0)
+    feasible = merged[ok]
+    col = objective_column(tune)
+    best = feasible.loc[feasible[col].idxmin()] if tune.objectives[0].sense == "minimize" else \
+        feasible.loc[feasible[col].idxmax()]
+    return float(best[col]), {k: float(best[k]) for k in keys}, int(ok.sum())
+
+
+def same_runs(tune, rows, sweeps):
+    """The sweeps with exactly the runs of the tune's trials (their parameters)."""
+    params = [report.params_of(tune, r) for _, r in rows.sort_values("run").iterrows()]
+    return {name: dataclasses.replace(s, runs=[dict(p) for p in params]) for name, s in sweeps.items()}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=100)
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--efficiency-trials", type=int, default=30)
+    parser.add_argument("--scaling-trials", type=int, default=20)
+    args = parser.parse_args()
+    tune = spec.load(EXAMPLE)
+    raw = tomllib.loads(EXAMPLE.read_text(encoding="utf-8"))
+    figures = {}
+    with tempfile.TemporaryDirectory() as folder:
+        with cluster(2) as two:
+            address = two.scheduler_address
+            tune_once(tune, folder, 2, address)                         # warm: containers built, workers loaded
+            rows, wall = tune_once(tune, folder, args.trials, address)
+            best = report.best(tune, rows)
+            figures["overshoot"] = {
+                "trials": len(rows), "feasible": int(rows["feasible"].sum()),
+                "best_overshoot_percent": None if best is None else float(best[objective_column(tune)]),
+                "best_params": None if best is None else report.params_of(tune, best),
+                "first_trial_at_or_below_0.5_percent": reached(tune, rows, TARGET), "wall_s": wall}
+            print(f"overshoot: best feasible {figures['overshoot']['best_overshoot_percent']:.4g} % after "
+                  f"{len(rows)} trials ({figures['overshoot']['feasible']} feasible); <= {TARGET} % with every "
+                  f"constraint held first at trial {figures['overshoot']['first_trial_at_or_below_0.5_percent']}")
+
+            sweeps = {r.name: sweep_of(tune, r, raw, folder) for r in tune.runs}
+            same, sweep_wall = run_sweeps(same_runs(tune, rows, sweeps), address)
+            busy = float(rows["seconds"].sum()) / (2 * wall)
+            figures["overhead"] = {"tune_trials_per_s": len(rows) / wall, "sweep_trials_per_s": len(rows) / sweep_wall,
+                                   "overhead": 1 - sweep_wall / wall, "workers_busy": busy}
+            print(f"overhead: tune {len(rows) / wall:.3f} trials/s, sweep of the same runs {len(rows) / sweep_wall:.3f} "
+                  f"trials/s ({sum(len(s) for s in same.values())} runs): overhead {100 * (1 - sweep_wall / wall):.1f} %; "
+                  f"workers busy {100 * busy:.1f} % of the tune's wall time")
+
+            grid, grid_wall = run_sweeps(sweeps, address)
+            level, point, n_ok = grid_best(tune, grid)
+            needed = []
+            for seed in range(1, args.seeds + 1):
+                seeded, _ = tune_once(tune, folder, args.efficiency_trials, address, seed=seed)
+                needed.append(reached(tune, seeded, level))
+            median = statistics.median(needed)
+            figures["sample_efficiency"] = {"grid_best": level, "grid_point": point, "grid_feasible": n_ok,
+                                            "grid_runs": sum(len(g) for g in grid.values()), "grid_wall_s": grid_wall,
+                                            "trials_to_match": needed, "median": median}
+            print(f"sample efficiency: 10 x 10 log grid ({n_ok} of 100 points feasible) best {level:.4g} % at {point}; "
+                  f"trials to match it (seeds 1..{args.seeds}, {args.efficiency_trials} trials each): {needed}, "
+                  f"median {median}")
+        rates = {}
+        for n in (1, 2):
+            with cluster(n) as c:
+                tune_once(tune, folder, n, c.scheduler_address)
+                got, wall = tune_once(tune, folder, args.scaling_trials, c.scheduler_address)
+                rates[n] = len(got) / wall
+        figures["scaling"] = {"trials_per_s_1": rates[1], "trials_per_s_2": rates[2], "speedup": rates[2] / rates[1]}
+        print(f"scaling: {rates[1]:.3f} trials/s on 1 worker, {rates[2]:.3f} on 2: {rates[2] / rates[1]:.2f}x")
+    print(json.dumps(figures, default=float))
+
+
+if __name__ == "__main__":
+    pd.set_option("display.width", 200)
+    main()
