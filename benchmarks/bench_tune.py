@@ -6,6 +6,9 @@
 * ``sample efficiency``: the same (c1, c2) ranges as a 10 x 10 log grid (100 runs of each
   scenario, by psmc sweep): its best feasible overshoot, and the trials each of --seeds tunes
   (sampler seeds 1, 2, 3) takes to match it (<= the grid's best); the median (target: <= 30).
+* ``sample efficiency (settling)``: the same with the gap's settling time as the objective and
+  the overshoot <= 0.5 % as one more constraint (the overshoot is exactly 0 on a large part of
+  the ranges, where q never crosses q_d: a plateau any sampler finds at once).
 * ``overhead``: the tune's wall time against psmc sweep's for exactly the same runs (the trials'
   parameters as the runs of a sweep of each scenario) on the same 2 workers: 1 - sweep/tune is
   what Optuna, its journal storage and the one-trial-at-a-time scheduling cost (target <= 10 %);
@@ -36,6 +39,7 @@ import pandas as pd
 
 from psmc_cosim.sweep import execute as sweep_execute, spec as sweep_spec
 from psmc_cosim.tune import execute, report, spec
+from psmc_cosim.tune.spec import Goal
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "tune.toml"
 TARGET = 0.5   # % overshoot
@@ -119,6 +123,13 @@ def grid_best(tune, grid):
     return float(best[col]), {k: float(best[k]) for k in keys}, int(ok.sum())
 
 
+def settling(tune):
+    """A variant whose objective is not flat: the gap's settling time, with the overshoot <= 0.5 %
+    as one more constraint (the overshoot itself is 0 wherever q never crosses q_d: a plateau)."""
+    return dataclasses.replace(tune, objectives=(Goal("gap", "settling_time", "minimize"),),
+                               constraints=(*tune.constraints, Goal("gap", "overshoot", "at_most", TARGET)))
+
+
 def same_runs(tune, rows, sweeps):
     """The sweeps with exactly the runs of the tune's trials (their parameters)."""
     params = [report.params_of(tune, r) for _, r in rows.sort_values("run").iterrows()]
@@ -160,18 +171,19 @@ def main():
                   f"workers busy {100 * busy:.1f} % of the tune's wall time")
 
             grid, grid_wall = run_sweeps(sweeps, address)
-            level, point, n_ok = grid_best(tune, grid)
-            needed = []
-            for seed in range(1, args.seeds + 1):
-                seeded, _ = tune_once(tune, folder, args.efficiency_trials, address, seed=seed)
-                needed.append(reached(tune, seeded, level))
-            median = statistics.median(needed)
-            figures["sample_efficiency"] = {"grid_best": level, "grid_point": point, "grid_feasible": n_ok,
-                                            "grid_runs": sum(len(g) for g in grid.values()), "grid_wall_s": grid_wall,
-                                            "trials_to_match": needed, "median": median}
-            print(f"sample efficiency: 10 x 10 log grid ({n_ok} of 100 points feasible) best {level:.4g} % at {point}; "
-                  f"trials to match it (seeds 1..{args.seeds}, {args.efficiency_trials} trials each): {needed}, "
-                  f"median {median}")
+            figures["grid"] = {"runs": sum(len(g) for g in grid.values()), "wall_s": grid_wall}
+            for name, variant in (("sample_efficiency", tune), ("sample_efficiency_settling", settling(tune))):
+                level, point, n_ok = grid_best(variant, grid)
+                needed = []
+                for seed in range(1, args.seeds + 1):
+                    seeded, _ = tune_once(variant, folder, args.efficiency_trials, address, seed=seed)
+                    needed.append(reached(variant, seeded, level))
+                median = statistics.median(needed)
+                figures[name] = {"objective": str(variant.objectives[0]), "grid_best": level, "grid_point": point,
+                                 "grid_feasible": n_ok, "trials_to_match": needed, "median": median}
+                print(f"{name}: {variant.objectives[0]} subject to {', '.join(map(str, variant.constraints))}: the "
+                      f"10 x 10 log grid ({n_ok} of 100 points feasible) best {level:.4g} at {point}; trials to match "
+                      f"it (seeds 1..{args.seeds}, {args.efficiency_trials} trials each): {needed}, median {median}")
         rates = {}
         for n in (1, 2):
             with cluster(n) as c:
