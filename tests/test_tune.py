@@ -295,7 +295,7 @@ def test_tune_killed_outright_resumes_keeping_every_finished_trial(tmp_path, fmu
     assert all(after[n] == v for n, v in before.items())           # every finished trial kept
     assert len(studies.finished(study)) == 12                       # and the rest run
     killed = rows[rows["reason"] == studies.KILLED]
-    assert len(rows) == 12 + len(killed) and len(killed) <= 1       # one trial was in flight, at most
+    assert len(rows) == 12 + len(killed) and len(killed) <= 2       # in flight on the 1 worker and asked ahead
     for _, k in killed.iterrows():                                  # and ran again
         again = [t for t in study.trials if t.user_attrs.get("reasked_from") == k["run"]]
         assert len(again) == 1 and again[0].params["controller.c1"] == k["controller.c1"]

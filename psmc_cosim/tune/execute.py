@@ -1,6 +1,7 @@
 """Run a tune: Optuna's ask-and-tell in this process, the trials on Dask (the sweep's cluster
 code, sweep.execute.connect) or in this process (``inline``), asynchronously: as many trials in
-flight as the cluster has worker threads, and a worker that finishes gets the next trial at once.
+flight as the cluster has worker threads, and a worker that finishes gets the next trial at once
+(one trial more is asked ahead in this process, so that the worker does not wait for Optuna).
 
 A trial runs every scenario of the spec as one sweep run each (sweep.runner.run: the container
 FMU of the loop and its Monitor, no Python per step). A trial the analytic conditions reject
@@ -129,7 +130,7 @@ def _layout(tune):
 
 class _Inline:
     """Trials in this process, one at a time."""
-    slots = 1
+    slots, ahead = 1, False
 
     def __init__(self, loops):
         self.names, self.loops, self.queue = tuple(loops), tuple(loops.values()), []
@@ -145,6 +146,7 @@ class _Inline:
 
 class _Cluster:
     """Trials on a Dask cluster: the Loops broadcast once, one task per trial."""
+    ahead = True
 
     def __init__(self, client, loops, digest):
         from distributed import as_completed
@@ -173,22 +175,44 @@ REJECTED = {"metrics": {}, "seconds": 0.0, "step_us": math.nan}
 
 
 def _drive(study, tune, todo, pool, record):
-    """Ask, run and tell ``todo`` trials with at most ``pool.slots`` in flight."""
-    in_flight, asked = {}, 0
-    while True:
-        while len(in_flight) < pool.slots and asked < todo:
+    """Ask, run and tell ``todo`` trials with ``pool.slots`` of them in flight. On a cluster one more
+    trial is asked ahead while the workers are busy, so that a worker that finishes gets the next
+    trial before this process tells Optuna the finished one (the sampler's constant liar counts the
+    trial asked ahead as running); a trial the analytic conditions reject is told at once."""
+    asked, in_flight, ahead = 0, {}, None
+
+    def ask():
+        nonlocal asked
+        while asked < todo:
             trial = study.ask()
             asked += 1
             params = suggest(tune, trial)
             reason = objective.rejection(tune, params)
-            if reason:
-                record(tell(study, tune, trial, REJECTED | {"reason": reason}, rejected=True))
-                continue
-            in_flight[pool.submit(trial.number, params)] = trial
+            if not reason:
+                return trial, params
+            record(tell(study, tune, trial, REJECTED | {"reason": reason}, rejected=True))
+        return None
+
+    def submit(item):
+        trial, params = item
+        in_flight[pool.submit(trial.number, params)] = trial
+
+    while True:
+        while len(in_flight) < pool.slots:
+            item, ahead = ahead or ask(), None
+            if item is None:
+                break
+            submit(item)
         if not in_flight:
             return
+        if ahead is None and pool.ahead:
+            ahead = ask()
         handle, result = pool.next()
-        record(tell(study, tune, in_flight.pop(handle), result))
+        trial = in_flight.pop(handle)
+        if ahead is not None:
+            submit(ahead)
+            ahead = None
+        record(tell(study, tune, trial, result))
 
 
 def check_resume(tune, out, resume):
