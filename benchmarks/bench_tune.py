@@ -2,7 +2,9 @@
 
 * ``overshoot``: a tune of --trials trials (default 100) on a local cluster of 2 workers: the best
   feasible overshoot after the jumps of eq. (18)'s gap, and the first trial at which a feasible
-  trial (every constraint held) has an overshoot <= 0.5 % (target: within 100 trials).
+  trial (every constraint held) has an overshoot <= 0.5 % (target: within 100 trials); the best
+  trial's `psmc simulate` commands re-run through the CLI and measured by metrics.py against its
+  metrics (the largest relative difference).
 * ``sample efficiency``: the same (c1, c2) ranges as a 10 x 10 log grid (100 runs of each
   scenario, by psmc sweep): its best feasible overshoot, and the trials each of --seeds tunes
   (sampler seeds 1, 2, 3) takes to match it (<= the grid's best); the median (target: <= 30).
@@ -37,6 +39,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from psmc_cosim.analysis import metrics
 from psmc_cosim.sweep import execute as sweep_execute, spec as sweep_spec
 from psmc_cosim.tune import execute, report, spec
 from psmc_cosim.tune.spec import Goal
@@ -130,6 +133,33 @@ def settling(tune):
                                constraints=(*tune.constraints, Goal("gap", "overshoot", "at_most", TARGET)))
 
 
+def measured(df, monitor):
+    """metrics.py on a `psmc simulate` trajectory with a run's Monitor parameters (t0, window)."""
+    t, q, q_d = df["time"].to_numpy(), df["plant.q"].to_numpy(), df["reference.q_d"].to_numpy()
+    i = np.nonzero(np.abs(np.diff(q_d)) > monitor.get("jump_threshold", 1e-3))[0]
+    jumps = [(t[k + 1], q_d[k + 1] - q_d[k]) for k in i]
+    window = monitor.get("window", 2.0)
+    return {"max_e1": metrics.max_tracking_error(t, df["controller.e1"], 0 * t, monitor.get("t0", 0.0)),
+            "peak_u": float(np.max(np.abs(df["controller.u"]))),
+            "overshoot": max([metrics.overshoot(t, q, q_d, tj, dj, window) for tj, dj in jumps], default=0.0)}
+
+
+def reproduce(tune, raw, best, folder):
+    """The largest relative difference between the best trial's metrics and metrics.py on the
+    trajectories of its `psmc simulate` commands (run through the CLI, Parquet out)."""
+    from psmc_cosim.cli import main as psmc
+
+    params, worst = report.params_of(tune, best), 0.0
+    for run in tune.runs:
+        words = report.command(tune, run, params).split()
+        out = Path(folder) / f"reproduce_{run.name}.parquet"
+        assert psmc(words[1:-1] + [str(out)]) == 0
+        for name, value in measured(pd.read_parquet(out), raw["scenarios"][run.name].get("monitor", {})).items():
+            trial = float(best[f"{run.name}.{name}"])
+            worst = max(worst, abs(trial - value) / max(abs(value), 1e-300) if value or trial else 0.0)
+    return worst
+
+
 def same_runs(tune, rows, sweeps):
     """The sweeps with exactly the runs of the tune's trials (their parameters)."""
     params = [report.params_of(tune, r) for _, r in rows.sort_values("run").iterrows()]
@@ -157,9 +187,13 @@ def main():
                 "best_overshoot_percent": None if best is None else float(best[objective_column(tune)]),
                 "best_params": None if best is None else report.params_of(tune, best),
                 "first_trial_at_or_below_0.5_percent": reached(tune, rows, TARGET), "wall_s": wall}
+            if best is not None:
+                figures["overshoot"]["reproduced_max_rel_diff"] = reproduce(tune, raw, best, folder)
             print(f"overshoot: best feasible {figures['overshoot']['best_overshoot_percent']:.4g} % after "
                   f"{len(rows)} trials ({figures['overshoot']['feasible']} feasible); <= {TARGET} % with every "
-                  f"constraint held first at trial {figures['overshoot']['first_trial_at_or_below_0.5_percent']}")
+                  f"constraint held first at trial {figures['overshoot']['first_trial_at_or_below_0.5_percent']}; "
+                  f"its psmc simulate commands, measured by metrics.py, differ from its metrics by at most "
+                  f"{figures['overshoot'].get('reproduced_max_rel_diff', math.nan):.2g} (relative)")
 
             sweeps = {r.name: sweep_of(tune, r, raw, folder) for r in tune.runs}
             same, sweep_wall = run_sweeps(same_runs(tune, rows, sweeps), address)

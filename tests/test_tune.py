@@ -296,7 +296,7 @@ def test_tune_killed_outright_resumes_keeping_every_finished_trial(tmp_path, fmu
     assert len(studies.finished(study)) == 12                       # and the rest run
     killed = rows[rows["reason"] == studies.KILLED]
     assert len(rows) == 12 + len(killed) and len(killed) <= 2       # in flight on the 1 worker and asked ahead
-    for _, k in killed.iterrows():                                  # and ran again
+    for _, k in killed[killed["controller.c1"].notna()].iterrows():  # and ran again (if drawn before the kill)
         again = [t for t in study.trials if t.user_attrs.get("reasked_from") == k["run"]]
         assert len(again) == 1 and again[0].params["controller.c1"] == k["controller.c1"]
     assert sorted(pd.read_parquet(out)["run"]) == list(rows["run"])

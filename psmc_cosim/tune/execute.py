@@ -238,7 +238,7 @@ def run(tune, out, trials=None, scheduler=None, workers=None, resume=False, inli
     sizes.check_total_steps(tune.total_steps(n), n)
     check_resume(tune, out, resume)
     study, _ = studies.open_study(tune, out, resume)
-    studies.recover(study)
+    studies.recover(study, tune.keys)
     todo = max(0, n - len(studies.finished(study)))
     client = None if inline else connect(scheduler, workers)
     rows = [row_of(tune, t) for t in study.get_trials(deepcopy=False) if t.state.is_finished()]

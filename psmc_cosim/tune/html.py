@@ -126,7 +126,8 @@ def write(path, tune, df, study, command, lines, fmu_dir=None):
                        for _, r in failed.iterrows())
         parts.append(f"<h2>Infeasible trials</h2><table><tr><th>trial</th><th>state</th><th>reason</th></tr>{rows}</table>")
     page = ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>psmc tune</title>"
-            "<style>body{font-family:sans-serif;max-width:1000px;margin:auto}td,th{padding:2px 8px}</style>"
+            "<style>body{font-family:sans-serif;max-width:1000px;margin:auto}td,th{padding:2px 8px}"
+            "pre,code{white-space:pre-wrap;word-break:break-all}</style>"
             f"</head><body>{''.join(parts)}</body></html>")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

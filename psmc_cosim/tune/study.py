@@ -93,15 +93,17 @@ def open_study(tune, out, resume):
     return study, 0
 
 
-def recover(study):
-    """Tell FAIL every trial a kill left RUNNING and enqueue its parameters; returns their numbers."""
+def recover(study, keys):
+    """Tell FAIL every trial a kill left RUNNING and enqueue its parameters (unless the kill came
+    before all of ``keys`` were drawn); returns their numbers."""
     from optuna.trial import TrialState
 
     killed = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.RUNNING]
     for t in killed:
         study._storage.set_trial_user_attr(t._trial_id, ATTR, {"reason": KILLED})
         study.tell(t.number, state=TrialState.FAIL)
-        study.enqueue_trial(t.params, user_attrs={"reasked_from": t.number})
+        if set(keys) <= set(t.params):
+            study.enqueue_trial(t.params, user_attrs={"reasked_from": t.number})
     return [t.number for t in killed]
 
 
