@@ -15,7 +15,7 @@ from ..errors import ParameterError
 
 STUDY_NAME = "psmc-tune"
 DIGEST_ATTR = "psmc_spec_digest"
-KILLED = "killed while running; its parameters run again as a later trial"
+KILLED = "killed while running; its parameters (if drawn) run again as a later trial"
 ATTR = "psmc"   # the user attr of a trial's numbers: metrics, reason, constraints, feasible, ...
 
 
