@@ -103,6 +103,8 @@ BAD_OPTIONS = [
     (["--trials", "two"], "--trials must be a whole number >= 1"),
     (["--trials", "1.5"], "--trials must be a whole number >= 1"),
     (["--workers", "0"], "--workers must be a whole number >= 1"),
+    (["--scheduler", "tcp://127.0.0.1:9"], "--scheduler: cannot reach a Dask scheduler"),
+    (["--scheduler", "tcp://127.0.0.1:9", "--workers", "2"], "give --scheduler or --workers, not both"),
     (["--out", "/proc/version/t.parquet"], "--out"),
     (["--html", "/proc/version/t.html"], "--html"),
 ]

@@ -237,10 +237,18 @@ def run(tune, out, trials=None, scheduler=None, workers=None, resume=False, inli
     out = check_output_file(out)
     sizes.check_total_steps(tune.total_steps(n), n)
     check_resume(tune, out, resume)
-    study, _ = studies.open_study(tune, out, resume)
+    existing = resume and studies.study_path(out).exists()
+    study = studies.open_study(tune, out, resume)[0] if existing else None   # another spec's: refused here
+    client = None if inline else connect(scheduler, workers)                 # before a new study is made
+    if study is None:
+        try:
+            study = studies.open_study(tune, out, resume)[0]
+        except BaseException:
+            if client is not None:
+                _close(client, scheduler)
+            raise
     studies.recover(study, tune.keys)
     todo = max(0, n - len(studies.finished(study)))
-    client = None if inline else connect(scheduler, workers)
     rows = [row_of(tune, t) for t in study.get_trials(deepcopy=False) if t.state.is_finished()]
     previous = pa.Table.from_pylist(rows, schema=store.schema(*_layout(tune))) if rows else None
     sink = store.RowStore(out, columns(tune), previous)
