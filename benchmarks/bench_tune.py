@@ -208,16 +208,19 @@ def main():
             figures["grid"] = {"runs": sum(len(g) for g in grid.values()), "wall_s": grid_wall}
             for name, variant in (("sample_efficiency", tune), ("sample_efficiency_settling", settling(tune))):
                 level, point, n_ok = grid_best(variant, grid)
-                needed = []
+                needed, found = [], []
                 for seed in range(1, args.seeds + 1):
                     seeded, _ = tune_once(variant, folder, args.efficiency_trials, address, seed=seed)
                     needed.append(reached(variant, seeded, level))
+                    top = report.best(variant, seeded)
+                    found.append(None if top is None else float(top[objective_column(variant)]))
                 median = statistics.median(needed)
                 figures[name] = {"objective": str(variant.objectives[0]), "grid_best": level, "grid_point": point,
-                                 "grid_feasible": n_ok, "trials_to_match": needed, "median": median}
+                                 "grid_feasible": n_ok, "trials_to_match": needed, "median": median, "tuner_best": found}
                 print(f"{name}: {variant.objectives[0]} subject to {', '.join(map(str, variant.constraints))}: the "
                       f"10 x 10 log grid ({n_ok} of 100 points feasible) best {level:.4g} at {point}; trials to match "
-                      f"it (seeds 1..{args.seeds}, {args.efficiency_trials} trials each): {needed}, median {median}")
+                      f"it (seeds 1..{args.seeds}, {args.efficiency_trials} trials each): {needed}, median {median}; "
+                      f"best found {found}")
         rates = {}
         for n in (1, 2):
             with cluster(n) as c:
