@@ -22,6 +22,7 @@ Each cluster is started before its clock starts (LocalCluster, one thread per wo
 tune and sweep connects to it by address. The machine may be shared: say so with the figures.
 
     python benchmarks/bench_tune.py [--trials 100] [--seeds 3] [--efficiency-trials 30] [--scaling-trials 20]
+                                    [--parts overshoot,efficiency,scaling]
 """
 from __future__ import annotations
 
@@ -166,69 +167,91 @@ def same_runs(tune, rows, sweeps):
     return {name: dataclasses.replace(s, runs=[dict(p) for p in params]) for name, s in sweeps.items()}
 
 
+def part_overshoot(tune, raw, folder, address, args, figures):
+    """The 100-trial tune, its best trial reproduced, and the overhead against the sweep of its runs."""
+    tune_once(tune, folder, 2, address)                         # warm: containers built, workers loaded
+    rows, wall = tune_once(tune, folder, args.trials, address)
+    best = report.best(tune, rows)
+    figures["overshoot"] = {
+        "trials": len(rows), "feasible": int(rows["feasible"].sum()),
+        "best_overshoot_percent": None if best is None else float(best[objective_column(tune)]),
+        "best_params": None if best is None else report.params_of(tune, best),
+        "first_trial_at_or_below_0.5_percent": reached(tune, rows, TARGET), "wall_s": wall}
+    if best is not None:
+        figures["overshoot"]["reproduced_max_rel_diff"] = reproduce(tune, raw, best, folder)
+    print(f"overshoot: best feasible {figures['overshoot']['best_overshoot_percent']:.4g} % after "
+          f"{len(rows)} trials ({figures['overshoot']['feasible']} feasible); <= {TARGET} % with every "
+          f"constraint held first at trial {figures['overshoot']['first_trial_at_or_below_0.5_percent']}; "
+          f"its psmc simulate commands, measured by metrics.py, differ from its metrics by at most "
+          f"{figures['overshoot'].get('reproduced_max_rel_diff', math.nan):.2g} (relative)")
+    sweeps = {r.name: sweep_of(tune, r, raw, folder) for r in tune.runs}
+    same, sweep_wall = run_sweeps(same_runs(tune, rows, sweeps), address)
+    busy = float(rows["seconds"].sum()) / (2 * wall)
+    figures["overhead"] = {"tune_trials_per_s": len(rows) / wall, "sweep_trials_per_s": len(rows) / sweep_wall,
+                           "overhead": 1 - sweep_wall / wall, "workers_busy": busy}
+    print(f"overhead: tune {len(rows) / wall:.3f} trials/s, sweep of the same runs {len(rows) / sweep_wall:.3f} "
+          f"trials/s ({sum(len(s) for s in same.values())} runs): overhead {100 * (1 - sweep_wall / wall):.1f} %; "
+          f"workers busy {100 * busy:.1f} % of the tune's wall time")
+
+
+def part_efficiency(tune, raw, folder, address, args, figures):
+    """The 10 x 10 grid by psmc sweep, and the trials each seeded tune takes to match its best."""
+    sweeps = {r.name: sweep_of(tune, r, raw, folder) for r in tune.runs}
+    grid, grid_wall = run_sweeps(sweeps, address)
+    figures["grid"] = {"runs": sum(len(g) for g in grid.values()), "wall_s": grid_wall}
+    for name, variant in (("sample_efficiency", tune), ("sample_efficiency_settling", settling(tune))):
+        level, point, n_ok = grid_best(variant, grid)
+        needed, found = [], []
+        for seed in range(1, args.seeds + 1):
+            seeded, _ = tune_once(variant, folder, args.efficiency_trials, address, seed=seed)
+            needed.append(reached(variant, seeded, level))
+            top = report.best(variant, seeded)
+            found.append(None if top is None else float(top[objective_column(variant)]))
+        median = statistics.median(needed)
+        figures[name] = {"objective": str(variant.objectives[0]), "grid_best": level, "grid_point": point,
+                         "grid_feasible": n_ok, "trials_to_match": needed, "median": median, "tuner_best": found}
+        print(f"{name}: {variant.objectives[0]} subject to {', '.join(map(str, variant.constraints))}: the "
+              f"10 x 10 log grid ({n_ok} of 100 points feasible) best {level:.4g} at {point}; trials to match "
+              f"it (seeds 1..{args.seeds}, {args.efficiency_trials} trials each): {needed}, median {median}; "
+              f"best found {found}")
+
+
+def part_scaling(tune, folder, args, figures):
+    """Trials per second on a local cluster of 1 and of 2 workers."""
+    rates = {}
+    for n in (1, 2):
+        with cluster(n) as c:
+            tune_once(tune, folder, n, c.scheduler_address)
+            got, wall = tune_once(tune, folder, args.scaling_trials, c.scheduler_address)
+            rates[n] = len(got) / wall
+    figures["scaling"] = {"trials_per_s_1": rates[1], "trials_per_s_2": rates[2], "speedup": rates[2] / rates[1]}
+    print(f"scaling: {rates[1]:.3f} trials/s on 1 worker, {rates[2]:.3f} on 2: {rates[2] / rates[1]:.2f}x")
+
+
+PARTS = ("overshoot", "efficiency", "scaling")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=100)
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--efficiency-trials", type=int, default=30)
     parser.add_argument("--scaling-trials", type=int, default=20)
+    parser.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated: {', '.join(PARTS)}")
     args = parser.parse_args()
+    parts = args.parts.split(",")
     tune = spec.load(EXAMPLE)
     raw = tomllib.loads(EXAMPLE.read_text(encoding="utf-8"))
     figures = {}
     with tempfile.TemporaryDirectory() as folder:
-        with cluster(2) as two:
-            address = two.scheduler_address
-            tune_once(tune, folder, 2, address)                         # warm: containers built, workers loaded
-            rows, wall = tune_once(tune, folder, args.trials, address)
-            best = report.best(tune, rows)
-            figures["overshoot"] = {
-                "trials": len(rows), "feasible": int(rows["feasible"].sum()),
-                "best_overshoot_percent": None if best is None else float(best[objective_column(tune)]),
-                "best_params": None if best is None else report.params_of(tune, best),
-                "first_trial_at_or_below_0.5_percent": reached(tune, rows, TARGET), "wall_s": wall}
-            if best is not None:
-                figures["overshoot"]["reproduced_max_rel_diff"] = reproduce(tune, raw, best, folder)
-            print(f"overshoot: best feasible {figures['overshoot']['best_overshoot_percent']:.4g} % after "
-                  f"{len(rows)} trials ({figures['overshoot']['feasible']} feasible); <= {TARGET} % with every "
-                  f"constraint held first at trial {figures['overshoot']['first_trial_at_or_below_0.5_percent']}; "
-                  f"its psmc simulate commands, measured by metrics.py, differ from its metrics by at most "
-                  f"{figures['overshoot'].get('reproduced_max_rel_diff', math.nan):.2g} (relative)")
-
-            sweeps = {r.name: sweep_of(tune, r, raw, folder) for r in tune.runs}
-            same, sweep_wall = run_sweeps(same_runs(tune, rows, sweeps), address)
-            busy = float(rows["seconds"].sum()) / (2 * wall)
-            figures["overhead"] = {"tune_trials_per_s": len(rows) / wall, "sweep_trials_per_s": len(rows) / sweep_wall,
-                                   "overhead": 1 - sweep_wall / wall, "workers_busy": busy}
-            print(f"overhead: tune {len(rows) / wall:.3f} trials/s, sweep of the same runs {len(rows) / sweep_wall:.3f} "
-                  f"trials/s ({sum(len(s) for s in same.values())} runs): overhead {100 * (1 - sweep_wall / wall):.1f} %; "
-                  f"workers busy {100 * busy:.1f} % of the tune's wall time")
-
-            grid, grid_wall = run_sweeps(sweeps, address)
-            figures["grid"] = {"runs": sum(len(g) for g in grid.values()), "wall_s": grid_wall}
-            for name, variant in (("sample_efficiency", tune), ("sample_efficiency_settling", settling(tune))):
-                level, point, n_ok = grid_best(variant, grid)
-                needed, found = [], []
-                for seed in range(1, args.seeds + 1):
-                    seeded, _ = tune_once(variant, folder, args.efficiency_trials, address, seed=seed)
-                    needed.append(reached(variant, seeded, level))
-                    top = report.best(variant, seeded)
-                    found.append(None if top is None else float(top[objective_column(variant)]))
-                median = statistics.median(needed)
-                figures[name] = {"objective": str(variant.objectives[0]), "grid_best": level, "grid_point": point,
-                                 "grid_feasible": n_ok, "trials_to_match": needed, "median": median, "tuner_best": found}
-                print(f"{name}: {variant.objectives[0]} subject to {', '.join(map(str, variant.constraints))}: the "
-                      f"10 x 10 log grid ({n_ok} of 100 points feasible) best {level:.4g} at {point}; trials to match "
-                      f"it (seeds 1..{args.seeds}, {args.efficiency_trials} trials each): {needed}, median {median}; "
-                      f"best found {found}")
-        rates = {}
-        for n in (1, 2):
-            with cluster(n) as c:
-                tune_once(tune, folder, n, c.scheduler_address)
-                got, wall = tune_once(tune, folder, args.scaling_trials, c.scheduler_address)
-                rates[n] = len(got) / wall
-        figures["scaling"] = {"trials_per_s_1": rates[1], "trials_per_s_2": rates[2], "speedup": rates[2] / rates[1]}
-        print(f"scaling: {rates[1]:.3f} trials/s on 1 worker, {rates[2]:.3f} on 2: {rates[2] / rates[1]:.2f}x")
+        if "overshoot" in parts or "efficiency" in parts:
+            with cluster(2) as two:
+                if "overshoot" in parts:
+                    part_overshoot(tune, raw, folder, two.scheduler_address, args, figures)
+                if "efficiency" in parts:
+                    part_efficiency(tune, raw, folder, two.scheduler_address, args, figures)
+        if "scaling" in parts:
+            part_scaling(tune, folder, args, figures)
     print(json.dumps(figures, default=float))
 
 
