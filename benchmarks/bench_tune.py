@@ -10,7 +10,7 @@
   (sampler seeds 1, 2, 3) takes to match it (<= the grid's best); the median (target: <= 30).
 * ``sample efficiency (settling)``: the same with the gap's settling time as the objective and
   the overshoot <= 0.5 % as one more constraint (the overshoot is exactly 0 on a large part of
-  the ranges, where q never crosses q_d: a plateau any sampler finds at once).
+  the ranges, where q never crosses q_d: a plateau any sampler finds at once), by TPE and by CMA-ES.
 * ``overhead``: the tune's wall time against psmc sweep's for exactly the same runs (the trials'
   parameters as the runs of a sweep of each scenario) on the same 2 workers: 1 - sweep/tune is
   what Optuna, its journal storage and the one-trial-at-a-time scheduling cost (target <= 10 %);
@@ -199,7 +199,9 @@ def part_efficiency(tune, raw, folder, address, args, figures):
     sweeps = {r.name: sweep_of(tune, r, raw, folder) for r in tune.runs}
     grid, grid_wall = run_sweeps(sweeps, address)
     figures["grid"] = {"runs": sum(len(g) for g in grid.values()), "wall_s": grid_wall}
-    for name, variant in (("sample_efficiency", tune), ("sample_efficiency_settling", settling(tune))):
+    variants = (("sample_efficiency", tune), ("sample_efficiency_settling", settling(tune)),
+                ("sample_efficiency_settling_cmaes", dataclasses.replace(settling(tune), sampler="cmaes")))
+    for name, variant in variants:
         level, point, n_ok = grid_best(variant, grid)
         needed, found = [], []
         for seed in range(1, args.seeds + 1):
@@ -210,7 +212,7 @@ def part_efficiency(tune, raw, folder, address, args, figures):
         median = statistics.median(needed)
         figures[name] = {"objective": str(variant.objectives[0]), "grid_best": level, "grid_point": point,
                          "grid_feasible": n_ok, "trials_to_match": needed, "median": median, "tuner_best": found}
-        print(f"{name}: {variant.objectives[0]} subject to {', '.join(map(str, variant.constraints))}: the "
+        print(f"{name} ({variant.sampler}): {variant.objectives[0]} subject to {', '.join(map(str, variant.constraints))}: the "
               f"10 x 10 log grid ({n_ok} of 100 points feasible) best {level:.4g} at {point}; trials to match "
               f"it (seeds 1..{args.seeds}, {args.efficiency_trials} trials each): {needed}, median {median}; "
               f"best found {found}")
