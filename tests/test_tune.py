@@ -347,3 +347,12 @@ def test_plant_spec_tune_rejects_by_its_reaching_condition_and_says_premises_not
     assert any(line.strip().startswith("holds        reaching: k > sup|g|·sup|d|") for line in lines)
     words = report.command(tune, tune.runs[0], {"controller.c2": 200.0}).split()
     assert words[words.index("--plant") + 1] == str(EXAMPLES / "plants" / "maglev.toml")
+
+
+def test_shipped_examples_load():
+    paper = spec.load(EXAMPLES / "tune.toml")
+    assert paper.keys == ("controller.c1", "controller.c2") and all(p.log for p in paper.search)
+    assert [str(g) for g in paper.objectives] == ["minimize gap.overshoot"]
+    assert "sine.max_e1 <= 0.0001" in [str(g) for g in paper.constraints]
+    maglev = spec.load(EXAMPLES / "tune_maglev.toml")
+    assert maglev.plant == (EXAMPLES / "plants" / "maglev.toml").resolve() and "controller.k" in maglev.keys
