@@ -84,28 +84,28 @@ def _add_build(sub):
     p.add_argument("--out", required=True, help="output folder: DIR/fmi2/*.fmu and DIR/fmi3/*.fmu")
     p.add_argument("--fmi", choices=("2", "3"), action="append", help="only this FMI version (repeatable)")
     p.add_argument("--platforms", metavar="P[,P...]",
-                   help="binary platforms: x86_64-linux, x86_64-windows, aarch64-linux (comma-separated; "
-                        "default: every platform whose compiler is installed)")
+                   help="binary platforms: x86_64-linux, aarch64-linux, x86_64-windows, x86_64-darwin, "
+                        "aarch64-darwin (comma-separated; default: all five with zig, this machine's with "
+                        "--compiler system)")
+    p.add_argument("--compiler", choices=("zig", "system"), default="zig",
+                   help="zig: PyPI's ziglang cross-compiles every platform (default); system: $CC, else cc, gcc "
+                        "or clang, for this machine's platform only")
     _add_plant(p)
     p.set_defaults(func=_run_build)
 
 
 def _run_build(args):
-    from .building.build import PLATFORMS, available_platforms, build_all, select_platforms
+    from .building.build import build_all, select_platforms
     from .building.components import COMPONENTS
     from .building.paths import check_output_folder
 
     check_output_folder(args.out)
     versions = tuple(int(v) for v in args.fmi) if args.fmi else (2, 3)
-    platforms = select_platforms(None if args.platforms is None else args.platforms.split(","))
-    skipped = [p for p in PLATFORMS if p not in available_platforms()]
-    if args.platforms is None and skipped:
-        print("psmc build: skipped " + "; ".join(
-            f"{p} (no {PLATFORMS[p].compilers[0]}: Debian package {PLATFORMS[p].debian_package})" for p in skipped),
-            file=sys.stderr)
+    platforms = select_platforms(None if args.platforms is None else args.platforms.split(","), args.compiler)
     _, names = _plant(args)
     components = COMPONENTS if names is None else ("Reference", *names.values(), "PID")
-    for path in build_all(args.out, versions=versions, names=components, platforms=platforms):
+    for path in build_all(args.out, versions=versions, names=components, platforms=platforms,
+                          compiler=args.compiler):
         print(path)
     print(f"platforms: {', '.join(platforms)}")
     return EXIT_OK
@@ -203,6 +203,13 @@ def _add_check(sub):
                    help="controller's nominal mass m_hat > 0 (default sqrt(5))")
     p.add_argument("--json", action="store_true", help="print the same numbers as JSON")
     _add_plant(p)
+    p.add_argument("--horizon", metavar="T",
+                   help="with --plant: length T > 0 [s] of the premise run, the spec's reference loop run once "
+                        "(container FMU + Monitor) to verify that q, qd, u stay in the operating range, sup|s| "
+                        "stays within the sampled bound and the run does not diverge; also the t range of the "
+                        "plant conditions (default 10 s)")
+    p.add_argument("--no-run", action="store_true",
+                   help="with --plant: the analysis alone, without the premise run (the premises are then not verified)")
     p.set_defaults(func=_run_check)
 
 
@@ -225,38 +232,60 @@ def _run_check(args):
         if m_hat is not None:
             options["m_hat"] = m_hat
         result = stability.analyze(c1, c2, **options)
-        plant_checks = _plant_checks(args, c2, options)
+        horizon = _number("--horizon", args.horizon, 0.0)
+        if args.plant is None and (horizon is not None or args.no_run):
+            raise ParameterError("--horizon and --no-run apply to --plant SPEC only (the premise run of a spec)")
+        plant_checks, premises, on_run = _plant_checks(args, c1, c2, options, horizon)
     except ParameterError as exc:
         print(f"psmc check: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
     if args.json:
-        data = result.to_dict() | ({"plant_conditions": [c.to_dict() for c in plant_checks]} if plant_checks else {})
+        data = result.to_dict() | ({"plant_conditions": [c.to_dict() for c in plant_checks],
+                                    "premise_run": not args.no_run,
+                                    "premises": [p.to_dict() for p in premises],
+                                    "conditions_on_run": [{"key": c.key, "premises_held": held, "detail": text}
+                                                          for c, held, text in on_run]}
+                                   if plant_checks else {})
         print(json.dumps(data, indent=2, allow_nan=False))
     else:
         print(stability.format_table(result))
         if plant_checks:
-            from .plants.checks import format_lines
-            print(f"plant {args.plant}:", *format_lines(plant_checks), sep="\n")
+            _print_plant(args, plant_checks, premises, on_run, horizon)
     for warning in result.warnings:
         print(f"psmc check: warning: {warning}", file=sys.stderr)
-    return EXIT_OK if result.ok and all(c.holds is not False for c in plant_checks) else EXIT_FAILED
+    failed = any(c.holds is False for c in (*plant_checks, *premises))
+    return EXIT_OK if result.ok and not failed else EXIT_FAILED
 
 
-def _plant_checks(args, c2, options):
-    """The --plant conditions, with the gains given or else the spec's PSMC defaults."""
+def _plant_checks(args, c1, c2, options, horizon):
+    """The --plant conditions and, unless --no-run, their premises on one run of the spec's
+    reference loop, with the gains given or else the spec's PSMC defaults: (conditions,
+    premises, premises.on_run rows)."""
     loaded, names = _plant(args)
     if loaded is None:
-        return []
-    from .building.components import load
-    from .plants.checks import evaluate_all
+        return [], [], []
+    from .plants import premises
 
-    psmc = load(names["PSMC"])
-    gains = {v.name: v.start for v in psmc.variables if v.causality == "parameter"} | loaded.controller
-    given = {name: options.get(key) for name, key in (("k", "k"), ("D", "D"), ("P", "P"))}
-    gains |= {k: v for k, v in given.items() if v is not None}
+    given = {"c1": c1, "c2": c2} | {name: options.get(key) for name, key in
+                                    (("k", "k"), ("D", "D"), ("P", "P"), ("lambda", "lam"))}
+    gains = {k: v for k, v in given.items() if v is not None}
     step = options.get("step") or 1e-5
-    return evaluate_all(loaded, c2=c2, k=gains["k"], D=gains["D"], P=gains["P"], step=step)
+    return premises.verdicts(loaded, names, gains, step, horizon or premises.DEFAULT_HORIZON, run=not args.no_run)
+
+
+def _print_plant(args, conditions, premise_checks, on_run, horizon):
+    from .plants.checks import format_lines
+    from .plants.premises import DEFAULT_HORIZON
+
+    print(f"plant {args.plant}:", *format_lines(conditions), sep="\n")
+    if premise_checks:
+        print(f"premise run: the spec's reference loop for T = {horizon or DEFAULT_HORIZON:g} s "
+              "(container FMU + Monitor):", *format_lines(premise_checks), sep="\n")
+    print("conditions on that run:" if premise_checks else "conditions (no run):")
+    mark = {True: "premise held", False: "PREMISE FAILED", None: "not verified"}
+    for c, held, text in on_run:
+        print(f"  {mark[held]:15s} {c.name}: {text}")
 
 
 # ---------------------------------------------------------------- report
@@ -335,6 +364,9 @@ def _add_sweep(sub):
     p.add_argument("--resume", action="store_true", help="keep the rows already in --out and run only the rest")
     p.add_argument("--html", metavar="FILE", help="also write heatmaps and distributions of the metrics")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--max-runs", metavar="N", help="refuse a sweep of more runs than N (default 1e6)")
+    p.add_argument("--max-steps", metavar="N", help="refuse a sweep of more communication steps in all than N "
+                                                    "(default 1e11, about 16 h of one worker)")
     p.set_defaults(func=_run_sweep)
 
 
@@ -348,16 +380,19 @@ def _count(option, text):
 
 def _run_sweep(args):
     from .building.paths import check_output_file
-    from .sweep import execute, html, spec
+    from .sweep import execute, html, sizes, spec
 
     workers = _count("--workers", args.workers)
+    max_runs, max_steps = sizes.limit(args.max_runs, "--max-runs"), sizes.limit(args.max_steps, "--max-steps")
     if args.scheduler is not None and workers is not None:
         raise ParameterError("--workers is for the local cluster: give --scheduler or --workers, not both")
     sweep = spec.load(args.spec)
+    spec.size(sweep, max_runs, max_steps)
     if args.html is not None:
         check_output_file(args.html, "--html")
     rows = execute.run(sweep, out=args.out, scheduler=args.scheduler, workers=workers, resume=args.resume,
-                       progress=not args.no_progress)
+                       progress=not args.no_progress, max_runs=max_runs, max_steps=max_steps,
+                       announce=lambda line: print(line, file=sys.stderr, flush=True))
     failed = int(rows["diverged"].sum())
     print(f"sweep: {len(rows)} runs ({failed} diverged or failed) in {args.out}")
     if args.html is not None:
