@@ -415,6 +415,8 @@ def _add_tune(sub):
     p.add_argument("--resume", action="store_true", help="continue the study beside --out (a tune killed or stopped)")
     p.add_argument("--html", metavar="FILE", help="also write the history, Pareto front, importances and best traces")
     p.add_argument("--json", action="store_true", help="end with one JSON line: best.params, best.metrics, trials")
+    p.add_argument("--max-steps", metavar="N", help="refuse a tune of more communication steps in all (trials x "
+                                                    "scenarios x steps) than N (default 1e11)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run_tune)
 
@@ -434,8 +436,12 @@ def _run_tune(args):
     check_output_file(args.out)
     if args.html is not None:
         check_output_file(args.html, "--html")
+    from .sweep import sizes
+
+    max_steps = sizes.MAX_STEPS if args.max_steps is None else sizes.limit(args.max_steps, "--max-steps")
     rows, study = execute.run(tune, args.out, trials=trials, scheduler=args.scheduler, workers=workers,
-                              resume=args.resume, progress=not args.no_progress)
+                              resume=args.resume, progress=not args.no_progress, max_steps=max_steps,
+                              announce=lambda line: print(line, file=sys.stderr, flush=True))
     lines = report.summary_lines(tune, rows, args.out, study_path(args.out))
     print(*lines, sep="\n")
     if args.html is not None:

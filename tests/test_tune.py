@@ -119,10 +119,16 @@ def test_bad_options_exit_2_before_any_trial(tmp_path, capsys, args, message):
     assert message in err and err.count("\n") == 1 and not studies.study_path(out).exists()
 
 
-def test_sizes_are_checked_before_any_trial(tmp_path, capsys):
+@pytest.mark.parametrize("args,message", [
+    (["--trials", str(10 ** 9)], "psmc tune: 1.2e+14 communication steps in all, more than the limit 1e+11; --max-steps"),
+    (["--trials", "10", "--max-steps", "1e6"], "psmc tune: 1200000 communication steps in all, more than the limit 1000000"),
+    (["--max-steps", "0"], "--max-steps must be a whole number >= 1"),
+])
+def test_sizes_are_checked_before_any_trial(tmp_path, capsys, args, message):
     out = tmp_path / "trials.parquet"
-    assert main(["tune", str(write_spec(tmp_path)), "--out", str(out), "--trials", str(10 ** 9)]) == 2
-    assert "communication steps" in capsys.readouterr().err and not studies.study_path(out).exists()
+    assert main(["tune", str(write_spec(tmp_path)), "--out", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and not studies.study_path(out).exists()
 
 
 # ---------------------------------------------------------------- a small tune, its best trial re-run

@@ -18,9 +18,9 @@ import pyarrow as pa
 
 from ..building.paths import check_output_file
 from ..errors import ParameterError, RunInterrupted
-from ..sweep import runner, store
+from ..sweep import runner, sizes, store
 from ..sweep.execute import _close, check_workers, connect
-from . import objective, sizes, spec, study as studies
+from . import objective, spec, study as studies
 
 ATTR = studies.ATTR
 EXTRA = (pa.field("feasible", pa.bool_()), pa.field("state", pa.string()))
@@ -222,11 +222,21 @@ def check_resume(tune, out, resume):
         raise ParameterError(f"--out: {path} already holds a tune's study; give --resume to continue it or a new --out")
 
 
+def size(tune, trials, max_steps=sizes.MAX_STEPS):
+    """The tune's size for the shared limits (sweep.sizes): trials x scenarios runs, the longest
+    scenario's steps, trials x the steps of every scenario in all; ParameterError beyond them."""
+    longest = max(spec.steps(r.stop, tune.step) for r in tune.runs)
+    return sizes.check(trials * len(tune.runs), longest, tune.total_steps(trials), max_runs=None, max_steps=max_steps,
+                       what="psmc tune", run_hint="lower the scenario's stop or raise step")
+
+
 def run(tune, out, trials=None, scheduler=None, workers=None, resume=False, inline=False, fmu_dir=None,
-        on_trial=None, progress=False):
+        on_trial=None, progress=False, max_steps=sizes.MAX_STEPS, announce=None):
     """Run the tune ``tune`` (a spec.Tune or a spec's path) until its study holds ``trials``
     finished trials (default the spec's); returns (rows as a DataFrame sorted by trial, study).
-    ``on_trial(row)`` is called in this process as each trial finishes."""
+    ``on_trial(row)`` is called in this process as each trial finishes. The size is checked
+    first (`size`, ``max_steps`` communication steps in all) and ``announce(line)`` gets the time
+    estimate (sweep.sizes.describe)."""
     import sys
 
     from tqdm import tqdm
@@ -235,7 +245,7 @@ def run(tune, out, trials=None, scheduler=None, workers=None, resume=False, inli
     n = spec.check_trials(tune.trials if trials is None else trials)
     check_workers(workers)
     out = check_output_file(out)
-    sizes.check_total_steps(tune.total_steps(n), n)
+    measure = size(tune, n, max_steps)
     check_resume(tune, out, resume)
     existing = resume and studies.study_path(out).exists()
     study = studies.open_study(tune, out, resume)[0] if existing else None   # another spec's: refused here
@@ -249,6 +259,8 @@ def run(tune, out, trials=None, scheduler=None, workers=None, resume=False, inli
             raise
     studies.recover(study, tune.keys)
     todo = max(0, n - len(studies.finished(study)))
+    if announce is not None:
+        announce(sizes.describe(measure, 1 if client is None else sum(client.nthreads().values()), "tune"))
     rows = [row_of(tune, t) for t in study.get_trials(deepcopy=False) if t.state.is_finished()]
     previous = pa.Table.from_pylist(rows, schema=store.schema(*_layout(tune))) if rows else None
     sink = store.RowStore(out, columns(tune), previous)
