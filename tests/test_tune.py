@@ -224,6 +224,7 @@ def test_cli_json_last_line(tmp_path, capsys, fmu_dir, monkeypatch):
     assert any(line.startswith("check: OK: M is Hurwitz") for line in lines)
     page = (tmp_path / "tune.html").read_text()
     assert page.count("<svg") >= 1 + 2 * 2 and "Optimization history" in page
+    assert page.count('class="psmc-plot"') == 2 * 2 and "uPlot" in page    # q and u of each scenario, offline
 
 
 # ---------------------------------------------------------------- infeasible trials are recorded
@@ -338,7 +339,7 @@ def test_each_analytic_condition_rejects_and_passes(tmp_path):
     assert objective.rejection(tune, {"controller.c2": 200.0, "controller.k": 1.0e4}) == ""
 
 
-def test_plant_spec_tune_rejects_by_its_reaching_condition_and_says_premises_not_verified(tmp_path, monkeypatch):
+def test_plant_spec_tune_rejects_by_its_reaching_condition_and_verifies_the_premises_on_a_run(tmp_path):
     from psmc_cosim.tune import objective
 
     text = (f'plant = "{EXAMPLES / "plants" / "maglev.toml"}"\n[search]\n'
@@ -347,9 +348,10 @@ def test_plant_spec_tune_rejects_by_its_reaching_condition_and_says_premises_not
     tune = spec.load(write_spec(tmp_path, text))
     assert objective.rejection(tune, {"controller.c2": 200.0}) == ""         # the defaults of `psmc check --plant`
     assert objective.rejection(tune, {"controller.c2": 1e3}).startswith("rejected: reaching: k > sup|g|·sup|d|")
-    monkeypatch.setitem(sys.modules, "psmc_cosim.plants.premises", None)    # as before the premise run exists
     lines = report.verdict_lines(tune, {"controller.c2": 200.0})
-    assert lines[0].startswith("check: OK: M is Hurwitz") and "premises not verified" in lines[-1]
+    assert lines[0].startswith("check: OK: M is Hurwitz")
+    run = lines[lines.index("check: premises (a run):") + 1:]
+    assert [line.split()[0] for line in run] == ["holds"] * 5, run          # the maglev's 0.2 s run stays in its ranges
     assert any(line.strip().startswith("holds        reaching: k > sup|g|·sup|d|") for line in lines)
     words = report.command(tune, tune.runs[0], {"controller.c2": 200.0}).split()
     assert words[words.index("--plant") + 1] == str(EXAMPLES / "plants" / "maglev.toml")

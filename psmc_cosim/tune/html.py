@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import interactive
 from ..figures import pyplot, svg_of, time_series
 from ..sweep import runner
 from . import execute, report
@@ -84,19 +85,26 @@ def importance_figure(values):
 
 
 def traces(tune, params, fmu_dir=None):
-    """[(run name, SVG of q and q_d, SVG of u)] of the best trial, re-run in this process."""
+    """[(run name, plot of q and q_d, plot of u)] of the best trial, re-run in this process: each
+    an interactive plot (every ``every``-th step) over its static SVG."""
     loops = execute.build_loops(tune, fmu_dir)
     out = []
     for run in tune.runs:
         loop = loops[run.name]
         every = max(1, loop.n_steps // TRACE_POINTS)
-        frame, _, reason = runner.trace(loop, params, ["plant.q", "reference.q_d", "controller.u"], every)
+        frame, _, reason, _ = runner.trace(loop, params, ["plant.q", "reference.q_d", "controller.u"], every)
         t = frame.index.to_numpy()
-        q = time_series([("q", t, frame["plant.q"]), ("q_d", t, frame["reference.q_d"])], "position",
-                        f"{run.name}: q and q_d{' (' + reason + ')' if reason else ''}")
-        u = time_series([("u", t, frame["controller.u"])], "u", f"{run.name}: control input u")
-        out.append((run.name, q, u))
+        title = f"{run.name}: q and q_d{' (' + reason + ')' if reason else ''}"
+        q = [("q", t, frame["plant.q"]), ("q_d", t, frame["reference.q_d"])]
+        u = [("u", t, frame["controller.u"])]
+        out.append((run.name, _plot(q, "position", title), _plot(u, "u", f"{run.name}: control input u")))
     return out
+
+
+def _plot(series, ylabel, title):
+    """An interactive plot of [(label, t, x)] sampled series with their static SVG."""
+    lines = [interactive.Series(label, x=np.asarray(t), y=np.asarray(x, dtype=float)) for label, t, x in series]
+    return interactive.plot(lines, title, ylabel, svg=time_series(series, ylabel, title))
 
 
 def write(path, tune, df, study, command, lines, fmu_dir=None):
@@ -128,7 +136,7 @@ def write(path, tune, df, study, command, lines, fmu_dir=None):
     page = ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>psmc tune</title>"
             "<style>body{font-family:sans-serif;max-width:1000px;margin:auto}td,th{padding:2px 8px}"
             "pre,code{white-space:pre-wrap;word-break:break-all}</style>"
-            f"</head><body>{''.join(parts)}</body></html>")
+            f"{interactive.assets()}</head><body>{''.join(parts)}</body></html>")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(page, encoding="utf-8")

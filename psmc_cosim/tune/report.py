@@ -1,7 +1,7 @@
 """A tune's answer: the best trial (or, for several objectives, the Pareto set of the feasible
 trials), the `psmc simulate` commands that reproduce each of its scenarios, and its `psmc check`
 verdicts: the analytic ones (stability.analyze) and, for a plant spec, the premise run
-(plants.premises.verify, when present).
+(plants.premises.verify).
 
 Best: among the feasible trials, the least (minimize) or largest (maximize) objective. Pareto:
 the feasible trials no other feasible trial dominates (no worse in every objective, better in one).
@@ -109,10 +109,8 @@ def premises(tune, params, fmu_dir=None):
     saying why the premises were not verified."""
     if tune.plant is None:
         return "premises: the built-in plant has no premise run"
-    try:
-        from ..plants.premises import verify
-    except ImportError:
-        return "premises not verified: psmc_cosim.plants.premises is not available in this version"
+    from ..plants.premises import verify
+
     spec, names = objective.plant_spec(tune.plant)
     horizon = max(r.stop for r in tune.runs)
     return verify(spec, names, objective.gains(tune, params), tune.step, horizon, fmu_dir=fmu_dir)
