@@ -219,15 +219,23 @@ def part_efficiency(tune, raw, folder, address, args, figures):
 
 
 def part_scaling(tune, folder, args, figures):
-    """Trials per second on a local cluster of 1 and of 2 workers."""
-    rates = {}
+    """Trials per second on a local cluster of 1 and of 2 workers, with what the workers did: the
+    trial seconds they spent per second of the tune (busy: 1 and 2 when no worker ever waits) and
+    the mean seconds of a trial that ran."""
+    out = {}
     for n in (1, 2):
         with cluster(n) as c:
             tune_once(tune, folder, n, c.scheduler_address)
             got, wall = tune_once(tune, folder, args.scaling_trials, c.scheduler_address)
-            rates[n] = len(got) / wall
-    figures["scaling"] = {"trials_per_s_1": rates[1], "trials_per_s_2": rates[2], "speedup": rates[2] / rates[1]}
-    print(f"scaling: {rates[1]:.3f} trials/s on 1 worker, {rates[2]:.3f} on 2: {rates[2] / rates[1]:.2f}x")
+            ran = got[got["seconds"] > 0]
+            out[n] = {"trials_per_s": len(got) / wall, "busy": float(ran["seconds"].sum()) / wall,
+                      "mean_trial_s": float(ran["seconds"].mean())}
+    figures["scaling"] = {"trials_per_s_1": out[1]["trials_per_s"], "trials_per_s_2": out[2]["trials_per_s"],
+                          "speedup": out[2]["trials_per_s"] / out[1]["trials_per_s"], "workers": out}
+    for n, f in out.items():
+        print(f"scaling: {n} worker(s): {f['trials_per_s']:.3f} trials/s, workers busy {f['busy']:.3f} "
+              f"(of {n}), mean trial {f['mean_trial_s']:.3f} s")
+    print(f"scaling: {figures['scaling']['speedup']:.2f}x")
 
 
 PARTS = ("overshoot", "efficiency", "scaling")
