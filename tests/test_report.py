@@ -2,6 +2,7 @@
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -138,3 +139,11 @@ def test_plant_report_has_the_generic_claims_only(tmp_path, fmu_dir, capsys):
     assert "DuffingPSMC" in html and re.search(r'(src|href)\s*=\s*"(https?:)?//', html) is None
     printed = capsys.readouterr().out
     assert printed.count("\n") == len(rows) + 1 and "Fig." not in printed
+
+
+def test_the_report_imports_neither_python_control_nor_matplotlib_before_its_runs():
+    """They take about a second to import: measure._warm_up imports them while the workers run
+    (a plant spec's premise table imports plants.premises, and so python-control, only then)."""
+    code = "import sys, psmc_cosim.report; print(sorted({'control', 'matplotlib'} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

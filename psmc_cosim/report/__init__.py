@@ -26,7 +26,6 @@ from .checks import (GENERIC_CHECKS, PAPER_CHECKS, Context, bound_e1, e_bound_ro
 from .common import CHANGED, FAILS, FORMULAS_TEX, HOLDS, Claim, Outcome, Section, _fmt, mathml  # noqa: F401
 from .faults import FAULT_TITLES, RECOVERY_FORMULA, fault_verdict, faults  # noqa: F401
 from .measure import BUILTIN, RECORD_EVERY, _register_plant, all_runs, measure, outcome  # noqa: F401
-from . import premise_table
 
 # ------------------------------------------------------------------ rendering
 def _sha256(path):
@@ -69,6 +68,14 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
         premise_table=premise_table, plot_assets=interactive.assets())
 
 
+def _premise_rows(spec, names, quick, fmu_dir):
+    """The premise table of a plant report; imported here, since plants.premises imports
+    python-control (about a second), which the built-in report imports only while its runs go."""
+    from . import premise_table
+
+    return premise_table.rows(spec, names, quick, fmu_dir)
+
+
 def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, plant=None):
     """Measure, evaluate and write the report: the paper's (PAPER_CHECKS), or with ``plant`` (a
     spec's path) the generic checks (GENERIC_CHECKS) on that plant's FMUs; a bad spec is refused
@@ -80,7 +87,7 @@ def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, pl
     ctx = Context(res, quick) if spec is None else Context(res, quick, spec, names)
     with figures.deferring() as calls:  # the figures are drawn at the end, in parallel
         claims, sections, s_rows, e_rows = evaluate(res, quick, PAPER_CHECKS if spec is None else GENERIC_CHECKS, ctx)
-        table = None if spec is None else premise_table.rows(spec, names, quick, fmu_dir)
+        table = None if spec is None else _premise_rows(spec, names, quick, fmu_dir)
         html = render(claims, sections, s_rows, e_rows, quick, fmu_dir, command or " ".join(sys.argv), ctx, runs, table)
     html = figures.fill(html, calls, os.cpu_count() or 1)
     out = Path(out)
