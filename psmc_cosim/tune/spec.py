@@ -41,9 +41,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..cosim import scenarios
-from ..errors import ParameterError, PsmcError, check_number
+from ..errors import ParameterError, PsmcError
 from ..cosim.system import with_monitor
-from ..sweep.spec import CONTROLLERS, METRIC_GROUPS, METRICS, monitor_groups, steps
+from ..sweep.spec import CONTROLLERS, METRIC_GROUPS, METRICS, _fail, _number, _table, monitor_groups, steps
 
 SAMPLERS = ("tpe", "cmaes", "nsga2")
 DIRECTIONS = ("minimize", "maximize")
@@ -123,24 +123,6 @@ class Tune:
     def total_steps(self, trials):
         """Communication steps of ``trials`` trials: each runs every scenario once."""
         return trials * sum(steps(r.stop, self.step) for r in self.runs)
-
-
-def _fail(path, key, problem):
-    raise ParameterError(f"{path}: {key}: {problem}")
-
-
-def _number(path, key, value, minimum=None, strict=True):
-    try:
-        return check_number(key, value, minimum=minimum, strict=strict)
-    except ParameterError as exc:
-        raise ParameterError(f"{path}: {exc}") from None
-
-
-def _table(path, data, key):
-    table = data.get(key, {})
-    if not isinstance(table, dict):
-        _fail(path, key, f"must be a table, got {table!r}")
-    return table
 
 
 def _count(path, key, value, minimum=1):
