@@ -378,14 +378,20 @@ def _count(option, text):
     return int(text)
 
 
+def _workers(args):
+    """``--workers`` of psmc sweep and psmc tune (None: one per core), which only a local cluster takes."""
+    workers = _count("--workers", args.workers)
+    if args.scheduler is not None and workers is not None:
+        raise ParameterError("--workers is for the local cluster: give --scheduler or --workers, not both")
+    return workers
+
+
 def _run_sweep(args):
     from .building.paths import check_output_file
     from .sweep import execute, html, sizes, spec
 
-    workers = _count("--workers", args.workers)
+    workers = _workers(args)
     max_runs, max_steps = sizes.limit(args.max_runs, "--max-runs"), sizes.limit(args.max_steps, "--max-steps")
-    if args.scheduler is not None and workers is not None:
-        raise ParameterError("--workers is for the local cluster: give --scheduler or --workers, not both")
     sweep = spec.load(args.spec)
     spec.size(sweep, max_runs, max_steps)
     if args.html is not None:
@@ -428,9 +434,7 @@ def _run_tune(args):
     from .tune import execute, html, report, spec
     from .tune.study import study_path
 
-    workers = _count("--workers", args.workers)
-    if args.scheduler is not None and workers is not None:
-        raise ParameterError("--workers is for the local cluster: give --scheduler or --workers, not both")
+    workers = _workers(args)
     tune = spec.load(args.spec)
     trials = tune.trials if args.trials is None else spec.check_trials(args.trials)
     check_output_file(args.out)
