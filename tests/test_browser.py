@@ -8,6 +8,7 @@ import importlib
 import io
 import json
 import math
+import os
 import shutil
 from pathlib import Path
 
@@ -21,10 +22,19 @@ from psmc_cosim.sweep import spec
 measure = importlib.import_module("psmc_cosim.report.measure")  # (report.measure is also a function)
 
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
-pytestmark = pytest.mark.skipif(CHROMIUM is None or DRIVER is None,
-                                reason="Debian's chromium and chromium-driver are not installed (.ci/run installs them)")
+MISSING = "Debian's chromium and chromium-driver are not installed (.ci/run installs them)"
+UNDER_CI = os.environ.get("CI") == "true"
+pytestmark = pytest.mark.skipif((CHROMIUM is None or DRIVER is None) and not UNDER_CI, reason=MISSING)
 MAX_BYTES = 5 * 1024 * 1024
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "sweep.toml"
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _browser_installed():
+    """A missing chromium or chromium-driver skips (pytestmark), but fails under CI=true: CI must
+    run these. Session scope: this runs before the session's quick report is built."""
+    if CHROMIUM is None or DRIVER is None:
+        pytest.fail(f"CI must run the browser tests: {MISSING}")
 
 
 @pytest.fixture(scope="module")
