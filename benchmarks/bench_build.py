@@ -37,8 +37,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from psmc_cosim.building import build
-from psmc_cosim.building.build import build_all, native_platform, system_compiler
+from psmc_cosim.building import build, toolchain
+from psmc_cosim.building.build import build_all
+from psmc_cosim.building.toolchain import native_platform, system_compiler
 
 HOST_MODELS = ("Reference", "PSMC", "Plant")
 
@@ -60,7 +61,7 @@ def fresh(out, i):
 
 
 BUILD_CODE = "import sys; from psmc_cosim.building.build import build_all; build_all(sys.argv[1])"
-USER_ZIG_CACHE = build.zig_cache_dir()  # before measure() points ZIG_GLOBAL_CACHE_DIR at its own
+USER_ZIG_CACHE = toolchain.zig_cache_dir()  # before measure() points ZIG_GLOBAL_CACHE_DIR at its own
 
 
 def paired(previous, repeat):

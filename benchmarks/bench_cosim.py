@@ -57,7 +57,8 @@ from pathlib import Path
 from psmc_cosim.cosim import scenarios
 from fmpy import simulate_fmu
 
-from psmc_cosim.building.build import build_all, compile_program, native_platform, system_compiler
+from psmc_cosim.building.build import build_all
+from psmc_cosim.building.toolchain import compile_program, native_platform, system_compiler
 from psmc_cosim.cosim.container import build_container
 from psmc_cosim.cosim.master import simulate
 

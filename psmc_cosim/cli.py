@@ -95,7 +95,8 @@ def _add_build(sub):
 
 
 def _run_build(args):
-    from .building.build import build_all, select_platforms
+    from .building.build import build_all
+    from .building.toolchain import select_platforms
     from .building.components import COMPONENTS
     from .building.paths import check_output_folder
 

@@ -29,7 +29,8 @@ import numpy as np
 from lxml import etree
 
 from . import __version__
-from .building.build import PLATFORMS, ensure_fmu, native_platform
+from .building.build import ensure_fmu
+from .building.toolchain import PLATFORMS, native_platform
 from .errors import ParameterError, check_number
 
 NS = {

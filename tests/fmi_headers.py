@@ -2,7 +2,7 @@
 binary's exported symbols against (tests/test_fmus.py, tests/test_platforms.py)."""
 import re
 
-from psmc_cosim.building.build import FMI_HEADERS
+from psmc_cosim.building.toolchain import FMI_HEADERS
 
 
 def header_functions(version):

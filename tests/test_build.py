@@ -11,11 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from psmc_cosim.building import build
+from psmc_cosim.building import build, toolchain
 from psmc_cosim.cli import main
 from psmc_cosim.errors import BuildError
 
-ALL = tuple(build.PLATFORMS)
+ALL = tuple(toolchain.PLATFORMS)
 
 
 def _members(path):
@@ -32,8 +32,8 @@ def test_unknown_platform_exits_2_naming_the_allowed_ones(tmp_path, capsys):
 
 def test_the_five_platforms_and_their_folders():
     assert ALL == ("x86_64-linux", "aarch64-linux", "x86_64-windows", "x86_64-darwin", "aarch64-darwin")
-    assert [build.PLATFORMS[p].binary_dir(2) for p in ALL] == ["linux64", None, "win64", "darwin64", None]
-    assert [build.PLATFORMS[p].binary_dir(3) for p in ALL] == list(ALL)
+    assert [toolchain.PLATFORMS[p].binary_dir(2) for p in ALL] == ["linux64", None, "win64", "darwin64", None]
+    assert [toolchain.PLATFORMS[p].binary_dir(3) for p in ALL] == list(ALL)
 
 
 def test_system_compiler_without_one_exits_2_naming_the_fix(tmp_path, monkeypatch, capsys):
@@ -62,10 +62,10 @@ def test_system_compiler_builds_only_the_native_platform(tmp_path, capsys):
 def zig_module(monkeypatch):
     """Point the build at another ``python -m`` module standing for ziglang."""
     def use(module):
-        monkeypatch.setattr(build, "ZIG_MODULE", module)
-        build.zig_version.cache_clear()
+        monkeypatch.setattr(toolchain, "ZIG_MODULE", module)
+        toolchain.zig_version.cache_clear()
     yield use
-    build.zig_version.cache_clear()
+    toolchain.zig_version.cache_clear()
 
 
 def test_missing_ziglang_exits_2_naming_the_fix(tmp_path, zig_module, capsys):
@@ -185,7 +185,7 @@ def test_two_builds_in_different_folders_at_different_times_are_byte_identical(t
     assert first == second
     members = _members(tmp_path / "b" / "fmi3" / "Plant.fmu")
     assert list(members) == sorted(members)
-    assert {f"binaries/{p}/Plant{build.PLATFORMS[p].suffix}" for p in ALL} <= set(members)
+    assert {f"binaries/{p}/Plant{toolchain.PLATFORMS[p].suffix}" for p in ALL} <= set(members)
     assert {i.date_time for i in members.values()} == {build.ZIP_DATE}
     assert {i.external_attr >> 16 for i in members.values()} == {0o100644}
     for blob in first:
@@ -198,7 +198,7 @@ def test_a_plant_spec_builds_for_every_platform_the_same_way(tmp_path):
     _, names = from_file(Path(__file__).resolve().parent.parent / "examples" / "plants" / "maglev.toml")
     fmu = build.build_fmu(names["Plant"], 3, tmp_path)
     binaries = sorted(n for n in _members(fmu) if n.startswith("binaries/"))
-    assert binaries == sorted(f"binaries/{p}/{names['Plant']}{build.PLATFORMS[p].suffix}" for p in ALL)
+    assert binaries == sorted(f"binaries/{p}/{names['Plant']}{toolchain.PLATFORMS[p].suffix}" for p in ALL)
 
 
 def _simulate(build_dir, out, cache):
@@ -210,7 +210,7 @@ def _simulate(build_dir, out, cache):
 
 def test_eight_simulations_at_once_on_an_empty_build_folder(tmp_path):
     build_dir = tmp_path / "shared"
-    procs = [_simulate(build_dir, tmp_path / f"run{i}.csv", build.zig_cache_dir()) for i in range(8)]
+    procs = [_simulate(build_dir, tmp_path / f"run{i}.csv", toolchain.zig_cache_dir()) for i in range(8)]
     outcomes = [(p.wait(timeout=600), p.stderr.read()) for p in procs]
     assert [rc for rc, _ in outcomes] == [0] * 8, outcomes
     results = {(tmp_path / f"run{i}.csv").read_bytes() for i in range(8)}
@@ -227,7 +227,7 @@ def _container(build_dir):
 
 
 def test_four_processes_asking_for_one_container_get_one_whole_file(tmp_path, monkeypatch):
-    monkeypatch.setenv("ZIG_GLOBAL_CACHE_DIR", str(build.zig_cache_dir()))  # the warm cache, for the workers
+    monkeypatch.setenv("ZIG_GLOBAL_CACHE_DIR", str(toolchain.zig_cache_dir()))  # the warm cache, for the workers
     with ProcessPoolExecutor(4, mp_context=get_context("spawn")) as pool:
         got = list(pool.map(_container, [tmp_path] * 4))
     assert len(set(got)) == 1
@@ -239,25 +239,25 @@ def test_zig_caches_are_set_for_the_compiler(monkeypatch, tmp_path):
     monkeypatch.delenv("ZIG_GLOBAL_CACHE_DIR", raising=False)
     monkeypatch.delenv("ZIG_LOCAL_CACHE_DIR", raising=False)
     monkeypatch.setenv("PSMC_BUILD_DIR", str(tmp_path / "b"))
-    env = build.zig_env()
+    env = toolchain.zig_env()
     assert env["ZIG_GLOBAL_CACHE_DIR"] == env["ZIG_LOCAL_CACHE_DIR"] == str(tmp_path / "b" / "zig-cache")
     monkeypatch.setenv("ZIG_GLOBAL_CACHE_DIR", str(tmp_path / "mine"))
-    assert build.zig_env()["ZIG_GLOBAL_CACHE_DIR"] == str(tmp_path / "mine")
+    assert toolchain.zig_env()["ZIG_GLOBAL_CACHE_DIR"] == str(tmp_path / "mine")
 
 
 def test_build_dir_env_variable_wins(monkeypatch, tmp_path):
     monkeypatch.setenv("PSMC_BUILD_DIR", str(tmp_path / "mine"))
-    assert build.default_build_dir() == tmp_path / "mine"
+    assert toolchain.default_build_dir() == tmp_path / "mine"
 
 
 def test_build_dir_is_beside_the_sources_when_writable(monkeypatch):
     monkeypatch.delenv("PSMC_BUILD_DIR", raising=False)
-    monkeypatch.setattr(build.os, "access", lambda path, mode: True)
-    assert build.default_build_dir() == build.FMUS_DIR.parent / "build" / "fmus"
+    monkeypatch.setattr(toolchain.os, "access", lambda path, mode: True)
+    assert toolchain.default_build_dir() == toolchain.FMUS_DIR.parent / "build" / "fmus"
 
 
 def test_build_dir_falls_back_to_the_user_cache_when_read_only(monkeypatch, tmp_path):
     monkeypatch.delenv("PSMC_BUILD_DIR", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setattr(build.os, "access", lambda path, mode: False)
-    assert build.default_build_dir() == tmp_path / "cache" / "psmc-cosim" / build.__version__ / "fmus"
+    monkeypatch.setattr(toolchain.os, "access", lambda path, mode: False)
+    assert toolchain.default_build_dir() == tmp_path / "cache" / "psmc-cosim" / toolchain.__version__ / "fmus"

@@ -6,7 +6,7 @@ import ctypes
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
-from psmc_cosim.building.build import native_platform
+from psmc_cosim.building.toolchain import native_platform
 
 SUFFIX = {"x86_64-linux": ("linux64", ".so")}
 

@@ -11,7 +11,8 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from psmc_cosim.cosim import scenarios
-from psmc_cosim.building.build import build_fmu, native_platform
+from psmc_cosim.building.build import build_fmu
+from psmc_cosim.building.toolchain import native_platform
 from psmc_cosim.cosim.master import simulate
 from psmc_cosim.plants import generate, spec
 

@@ -29,7 +29,8 @@ from pathlib import Path
 
 import pytest
 
-from psmc_cosim.building.build import PLATFORMS, build_fmu, compile_program
+from psmc_cosim.building.build import build_fmu
+from psmc_cosim.building.toolchain import PLATFORMS, compile_program
 from psmc_cosim.building.components import COMPONENTS
 
 from fmi_headers import header_functions

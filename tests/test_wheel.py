@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 from fmpy.validation import validate_fmu
 
-from psmc_cosim.building.build import PLATFORMS, zig_cache_dir
+from psmc_cosim.building.toolchain import PLATFORMS, zig_cache_dir
 from psmc_cosim.building.components import COMPONENTS
 
 ROOT = Path(__file__).resolve().parent.parent
