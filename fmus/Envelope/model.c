@@ -1,9 +1,10 @@
-/* Envelope: the exact min and max of every step of up to N_CH signals d_i = x_i - y_i, per bucket
- * of `bucket` communication points (component.toml's equations). A host that reads the outputs
- * after every bucket-th step gets the extremes of every step it did not read.
+/* Envelope: the exact min and max of every step of up to N_CH signals d_c = x_c - y_c per
+ * coordinate (each x_c, y_c, lo_c, hi_c an array of N_DOF), per bucket of `bucket` communication
+ * points (component.toml's equations). A host that reads the outputs after every bucket-th step
+ * gets the extremes of every step it did not read. Channel k = c N_DOF + i is x_c[i] - y_c[i].
  *
- * State in inst->mem: [0] the samples folded into the current bucket, [1 .. N_CH] the lows,
- * [N_CH + 1 .. 2 N_CH] the highs. */
+ * State in inst->mem: [0] the samples folded into the current bucket, [1 .. N_CH N_DOF] the lows,
+ * [N_CH N_DOF + 1 .. 2 N_CH N_DOF] the highs (channel k at 1 + k and 1 + N_CH N_DOF + k). */
 #include <stdint.h>
 #include <string.h>
 
@@ -11,10 +12,11 @@
 
 #define N_CH 8
 #define COUNT (inst->mem[0])
-#define LO(i) (inst->mem[1 + (i)])
-#define HI(i) (inst->mem[1 + N_CH + (i)])
+#define LO(k) (inst->mem[1 + (k)])
+#define HI(k) (inst->mem[1 + N_CH * N_DOF + (k)])
 
-_Static_assert(1 + 2 * N_CH == MODEL_MEMORY, "Envelope: memory in component.toml must be 1 + 2 N_CH");
+_Static_assert(1 + 2 * N_CH * N_DOF == MODEL_MEMORY,
+               "Envelope: memory (+ memory_per_dof) in component.toml must be 1 + 2 N_CH N_DOF");
 
 static const int VR_X[N_CH] = {VR_x1, VR_x2, VR_x3, VR_x4, VR_x5, VR_x6, VR_x7, VR_x8};
 static const int VR_Y[N_CH] = {VR_y1, VR_y2, VR_y3, VR_y4, VR_y5, VR_y6, VR_y7, VR_y8};
@@ -28,11 +30,12 @@ int model_validate(Instance *inst) {
 
 int model_initialize(Instance *inst) {
     memset(inst->mem, 0, MODEL_MEMORY * sizeof(double));
-    for (int i = 0; i < N_CH; i++) inst->v[VR_LO[i]] = inst->v[VR_HI[i]] = 0.0;
+    for (int c = 0; c < N_CH; c++)
+        for (int i = 0; i < N_DOF; i++) inst->v[VR_LO[c] + i] = inst->v[VR_HI[c] + i] = 0.0;
     return 0;
 }
 
-/* The channels in use: the parameter's range [1, N_CH] is checked by the FMI layer. */
+/* The channels in use per coordinate: the parameter's range [1, N_CH] is checked by the FMI layer. */
 static int used(const Instance *inst) {
     const int n = (int)inst->v[VR_channels];
     return n < 1 ? 1 : n > N_CH ? N_CH : n;
@@ -52,9 +55,11 @@ static int count_ok(Instance *inst) {
 int model_update_outputs(Instance *inst) {
     const int any = COUNT > 0.0, n = used(inst);
     if (!count_ok(inst)) return 1;
-    for (int i = 0; i < n; i++) {
-        inst->v[VR_LO[i]] = any ? LO(i) : 0.0;
-        inst->v[VR_HI[i]] = any ? HI(i) : 0.0;
+    for (int c = 0; c < n; c++) {
+        for (int i = 0; i < N_DOF; i++) {
+            inst->v[VR_LO[c] + i] = any ? LO(c * N_DOF + i) : 0.0;
+            inst->v[VR_HI[c] + i] = any ? HI(c * N_DOF + i) : 0.0;
+        }
     }
     V(samples) = COUNT;
     return 0;
@@ -70,14 +75,21 @@ int model_do_step(Instance *inst, double h) {
     if (!count_ok(inst)) return 1;
     if (COUNT >= V(bucket)) COUNT = 0.0;
     fresh = COUNT == 0.0;
-    for (int i = 0; i < n; i++) {
-        const double d = inst->v[VR_X[i]] - inst->v[VR_Y[i]];
-        if (!(d - d == 0.0)) { /* inf - inf or inf: not finite */
-            inst_log(inst, STATUS_ERROR, "Envelope: x%d - y%d = %g is not finite at t = %g.", i + 1, i + 1, d, inst->time);
-            return 1;
+    for (int c = 0; c < n; c++) {
+        for (int i = 0; i < N_DOF; i++) {
+            const int k = c * N_DOF + i;
+            const double d = inst->v[VR_X[c] + i] - inst->v[VR_Y[c] + i];
+            if (!(d - d == 0.0)) { /* inf - inf or inf: not finite */
+                if (N_DOF == 1)
+                    inst_log(inst, STATUS_ERROR, "Envelope: x%d - y%d = %g is not finite at t = %g.", c + 1, c + 1, d, inst->time);
+                else
+                    inst_log(inst, STATUS_ERROR, "Envelope: x%d[%d] - y%d[%d] = %g is not finite at t = %g.", c + 1, i + 1,
+                             c + 1, i + 1, d, inst->time);
+                return 1;
+            }
+            if (fresh || d < LO(k)) LO(k) = d;
+            if (fresh || d > HI(k)) HI(k) = d;
         }
-        if (fresh || d < LO(i)) LO(i) = d;
-        if (fresh || d > HI(i)) HI(i) = d;
     }
     COUNT += 1.0;
     return 0;

@@ -1,5 +1,6 @@
-/* PID baseline: u = P e + I integral(e) + D (qd_d - qd), e = q_d - q, held over the
- * communication step; the integral advances by e h (forward Euler) in doStep. */
+/* PID baseline, per coordinate i = 0..N_DOF-1 (its own gains and limit):
+ * u_i = P_i e_i + I_i integral_i + D_i (qd_d_i - qd_i), e_i = q_d_i - q_i, held over the
+ * communication step; each integral advances by e_i h (forward Euler) in doStep. */
 #include <math.h>
 
 #include "model.h"
@@ -10,18 +11,21 @@ int model_validate(Instance *inst) {
 }
 
 int model_initialize(Instance *inst) {
-    V(integral) = 0.0;
+    for (int i = 0; i < N_DOF; i++) VA(integral)[i] = 0.0;
     return 0;
 }
 
 int model_update_outputs(Instance *inst) {
-    const double u = V(P) * (V(q_d) - V(q)) + V(I) * V(integral) + V(D) * (V(qd_d) - V(qd));
-    V(e) = V(q_d) - V(q);
-    V(u) = V(u_max) > 0.0 ? fmax(-V(u_max), fmin(V(u_max), u)) : u;
+    for (int i = 0; i < N_DOF; i++) {
+        const double u = VA(P)[i] * (VA(q_d)[i] - VA(q)[i]) + VA(I)[i] * VA(integral)[i] + VA(D)[i] * (VA(qd_d)[i] - VA(qd)[i]);
+        const double u_max = VA(u_max)[i];
+        VA(e)[i] = VA(q_d)[i] - VA(q)[i];
+        VA(u)[i] = u_max > 0.0 ? fmax(-u_max, fmin(u_max, u)) : u;
+    }
     return 0;
 }
 
 int model_do_step(Instance *inst, double h) {
-    V(integral) += V(e) * h;
+    for (int i = 0; i < N_DOF; i++) VA(integral)[i] += VA(e)[i] * h;
     return 0;
 }

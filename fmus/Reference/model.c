@@ -1,5 +1,6 @@
-/* Reference trajectory: sine, the paper's eq. (18) gap, or square wave. Stateless:
- * the outputs are functions of time; the jumps of gap and square carry no impulse
+/* Reference trajectory, per coordinate i = 0..N_DOF-1: sine, the paper's eq. (18) gap, or
+ * square wave, each with its own shape, amplitude, period, offset, phase and gap times.
+ * Stateless: the outputs are functions of time; the jumps of gap and square carry no impulse
  * in the derivatives (they are zero between jumps). */
 #include <math.h>
 
@@ -9,9 +10,15 @@ enum { SHAPE_SINE = 0, SHAPE_GAP = 1, SHAPE_SQUARE = 2 };
 static const double PI = 3.14159265358979323846;
 
 int model_validate(Instance *inst) {
-    if (V(gap_end) < V(gap_start)) {
-        inst_log(inst, STATUS_ERROR, "Reference: gap_end (%g) must be >= gap_start (%g).", V(gap_end), V(gap_start));
-        return 1;
+    for (int i = 0; i < N_DOF; i++) {
+        if (VA(gap_end)[i] < VA(gap_start)[i]) {
+            if (N_DOF == 1)
+                inst_log(inst, STATUS_ERROR, "Reference: gap_end (%g) must be >= gap_start (%g).", VA(gap_end)[i], VA(gap_start)[i]);
+            else
+                inst_log(inst, STATUS_ERROR, "Reference: gap_end[%d] (%g) must be >= gap_start[%d] (%g).", i + 1,
+                         VA(gap_end)[i], i + 1, VA(gap_start)[i]);
+            return 1;
+        }
     }
     return 0;
 }
@@ -21,20 +28,26 @@ int model_initialize(Instance *inst) {
     return 0;
 }
 
-int model_update_outputs(Instance *inst) {
-    const double t = inst->time, w = 2.0 * PI / V(period), a = w * t + V(phase), A = V(amplitude);
-    const int shape = (int)V(shape);
+/* Coordinate i's q_d, qd_d, qdd_d, qddd_d at time t. */
+static void coordinate(Instance *inst, int i, double t) {
+    const double w = 2.0 * PI / VA(period)[i], a = w * t + VA(phase)[i], A = VA(amplitude)[i];
+    const int shape = (int)VA(shape)[i];
+    double *q = &VA(q_d)[i], *qd = &VA(qd_d)[i], *qdd = &VA(qdd_d)[i], *qddd = &VA(qddd_d)[i];
     if (shape == SHAPE_SQUARE) {
-        V(q_d) = V(offset) + (sin(a) >= 0.0 ? A : -A);
-        V(qd_d) = V(qdd_d) = V(qddd_d) = 0.0;
-    } else if (shape == SHAPE_GAP && t >= V(gap_start) && t < V(gap_end)) {
-        V(q_d) = V(qd_d) = V(qdd_d) = V(qddd_d) = 0.0;
+        *q = VA(offset)[i] + (sin(a) >= 0.0 ? A : -A);
+        *qd = *qdd = *qddd = 0.0;
+    } else if (shape == SHAPE_GAP && t >= VA(gap_start)[i] && t < VA(gap_end)[i]) {
+        *q = *qd = *qdd = *qddd = 0.0;
     } else {
-        V(q_d) = V(offset) + A * sin(a);
-        V(qd_d) = A * w * cos(a);
-        V(qdd_d) = -A * w * w * sin(a);
-        V(qddd_d) = -A * w * w * w * cos(a);
+        *q = VA(offset)[i] + A * sin(a);
+        *qd = A * w * cos(a);
+        *qdd = -A * w * w * sin(a);
+        *qddd = -A * w * w * w * cos(a);
     }
+}
+
+int model_update_outputs(Instance *inst) {
+    for (int i = 0; i < N_DOF; i++) coordinate(inst, i, inst->time);
     return 0;
 }
 

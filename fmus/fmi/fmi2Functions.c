@@ -129,12 +129,12 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     if (!c) return fmi2Error;
-    return (fmi2Status)inst_get(INST, "fmi2GetReal", VT_REAL, vr, nvr, value, NULL);
+    return (fmi2Status)inst_get(INST, "fmi2GetReal", VT_REAL, vr, nvr, value, NULL, nvr, 0);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
     if (!c) return fmi2Error;
-    return (fmi2Status)inst_get(INST, "fmi2GetInteger", VT_INTEGER, vr, nvr, NULL, value);
+    return (fmi2Status)inst_get(INST, "fmi2GetInteger", VT_INTEGER, vr, nvr, NULL, value, nvr, 0);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
@@ -151,12 +151,12 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     if (!c) return fmi2Error;
-    return (fmi2Status)inst_set(INST, "fmi2SetReal", VT_REAL, vr, nvr, value, NULL);
+    return (fmi2Status)inst_set(INST, "fmi2SetReal", VT_REAL, vr, nvr, value, NULL, nvr, 0);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
     if (!c) return fmi2Error;
-    return (fmi2Status)inst_set(INST, "fmi2SetInteger", VT_INTEGER, vr, nvr, NULL, value);
+    return (fmi2Status)inst_set(INST, "fmi2SetInteger", VT_INTEGER, vr, nvr, NULL, value, nvr, 0);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {

@@ -25,12 +25,6 @@ static void log_fmi3(Instance *inst, Status status, const char *category, const 
     if (host && host->log_message) host->log_message(inst->host_env, (fmi3Status)status, category, message);
 }
 
-static Status check_counts(Instance *inst, const char *function, size_t nvr, size_t nvalues) {
-    if (nvr == nvalues) return STATUS_OK;
-    inst_log(inst, STATUS_ERROR, "%s: %zu value references but %zu values (all variables are scalars).", function, nvr, nvalues);
-    return inst_fail(inst, STATUS_ERROR);
-}
-
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories, const fmi3String categories[]) {
@@ -159,26 +153,22 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 values[], size_t nValues) {
     if (!instance) return fmi3Error;
-    if (check_counts(INST, "fmi3GetFloat64", nvr, nValues) != STATUS_OK) return fmi3Error;
-    return (fmi3Status)inst_get(INST, "fmi3GetFloat64", VT_REAL, vr, nvr, values, NULL);
+    return (fmi3Status)inst_get(INST, "fmi3GetFloat64", VT_REAL, vr, nvr, values, NULL, nValues, 1);
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 values[], size_t nValues) {
     if (!instance) return fmi3Error;
-    if (check_counts(INST, "fmi3SetFloat64", nvr, nValues) != STATUS_OK) return fmi3Error;
-    return (fmi3Status)inst_set(INST, "fmi3SetFloat64", VT_REAL, vr, nvr, values, NULL);
+    return (fmi3Status)inst_set(INST, "fmi3SetFloat64", VT_REAL, vr, nvr, values, NULL, nValues, 1);
 }
 
 fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Int32 values[], size_t nValues) {
     if (!instance) return fmi3Error;
-    if (check_counts(INST, "fmi3GetInt32", nvr, nValues) != STATUS_OK) return fmi3Error;
-    return (fmi3Status)inst_get(INST, "fmi3GetInt32", VT_INTEGER, vr, nvr, NULL, values);
+    return (fmi3Status)inst_get(INST, "fmi3GetInt32", VT_INTEGER, vr, nvr, NULL, values, nValues, 1);
 }
 
 fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 values[], size_t nValues) {
     if (!instance) return fmi3Error;
-    if (check_counts(INST, "fmi3SetInt32", nvr, nValues) != STATUS_OK) return fmi3Error;
-    return (fmi3Status)inst_set(INST, "fmi3SetInt32", VT_INTEGER, vr, nvr, NULL, values);
+    return (fmi3Status)inst_set(INST, "fmi3SetInt32", VT_INTEGER, vr, nvr, NULL, values, nValues, 1);
 }
 
 /* The variable types no model here declares: n = 0 succeeds, anything else is an error. */

@@ -1,9 +1,11 @@
 /* Shared FMI layer: one instance type, one state machine, one set of checked
  * accessors, used by both fmi2Functions.c and fmi3Functions.c.
  *
- * Every model stores its variables in the array `v`, indexed by value reference
- * (the generated config.h gives the VR_* names and the variable table). Integer
- * variables are stored as exact doubles. */
+ * Every model stores its variables in the array `v`, indexed by slot: one slot per scalar
+ * and per array element (an array's elements consecutive, row-major). The generated config.h
+ * gives N_DOF, the VR_* first slots and the variable table. FMI 2 value references are the
+ * slots; FMI 3 addresses an array by its first slot. Integer variables are stored as exact
+ * doubles. */
 #ifndef PSMC_INSTANCE_H
 #define PSMC_INSTANCE_H
 
@@ -37,6 +39,7 @@ typedef struct {
     double start;
     double min, max;        /* allowed range, min/max excluded when *_open is set */
     int min_open, max_open;
+    unsigned length;        /* an array's first slot: its elements; a scalar: 1; other elements: 0 */
 } VarInfo;
 
 extern const VarInfo VARIABLES[N_VARIABLES];
@@ -69,7 +72,8 @@ typedef struct Instance {
     void *host_env;
 } Instance;
 
-#define V(name) (inst->v[VR_##name])
+#define V(name) (inst->v[VR_##name])  /* a scalar, or an array's first element */
+#define VA(name) (&inst->v[VR_##name]) /* an array's elements (row-major: VA(J)[i * N_DOF + j]) */
 
 /* Logging: errors are always reported, other messages only with debug logging on. */
 #if defined(__MINGW32__)
@@ -94,11 +98,13 @@ Status inst_do_step(Instance *inst, const char *function, double t, double h);
 Status inst_terminate(Instance *inst);
 
 /* Checked access: value references, types, causality/variability against the state,
- * finiteness and declared ranges. */
+ * finiteness and declared ranges. With `arrays` 0 (FMI 2) every vr is one slot and nvalues
+ * must be nvr; with `arrays` 1 (FMI 3) every vr must be a variable's first slot, it stands
+ * for its `length` slots, and nvalues must be the sum of the lengths. */
 Status inst_set(Instance *inst, const char *function, VarType type, const unsigned *vr, size_t nvr,
-                const double *real_values, const int32_t *int_values);
+                const double *real_values, const int32_t *int_values, size_t nvalues, int arrays);
 Status inst_get(Instance *inst, const char *function, VarType type, const unsigned *vr, size_t nvr,
-                double *real_values, int32_t *int_values);
+                double *real_values, int32_t *int_values, size_t nvalues, int arrays);
 /* FMU state: a snapshot of every variable and the time (the state machine's state is
  * not part of it). get reuses *state when it is not NULL; serialized snapshots carry the
  * instantiation token, so that only the same model accepts them. */

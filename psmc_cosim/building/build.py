@@ -25,6 +25,7 @@ import tempfile
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 import jinja2
@@ -32,7 +33,7 @@ from filelock import FileLock
 
 from .. import __version__
 from ..errors import BuildError
-from .components import COMPONENTS, FMUS_DIR, format_number, load
+from .components import COMPONENTS, FMUS_DIR, Variable, format_number, load
 from .toolchain import (FMI_HEADERS, PLATFORMS, compiler_command, default_build_dir, host_platforms, platform_names,
                         run_compiler, select_platforms, stable_sources)
 
@@ -78,17 +79,54 @@ def _source_files(component, version):
     return [p.name for p in c_files], files
 
 
+@dataclass(frozen=True)
+class Fmi3Variable:
+    """One variable of an FMI 3 modelDescription.xml: a scalar, or an array (its elements are
+    consecutive slots; value reference the first). FMI 3 gives an array one min and one max:
+    the loosest of its elements' (each element's own range is checked in the C table)."""
+    first: Variable
+    dims: tuple
+    start: str
+    min: float
+    max: float
+
+    @property
+    def causality(self):
+        return self.first.causality
+
+
+def fmi3_variables(component):
+    """The FMI 3 variables of ``component``, in value-reference order."""
+    out = []
+    for v in component.variables:
+        if v.index and any(i != 1 for i in v.index):
+            continue
+        elements = component.array(v.base) if v.index else [v]
+        start = " ".join(format_number(e.start) for e in elements) if v.has_start else ""
+        out.append(Fmi3Variable(v, v.dims, start, min(e.min for e in elements), max(e.max for e in elements)))
+    return out
+
+
+def _lengths(component):
+    """{slot name: the C table's length}: an array's first slot its element count, a scalar 1,
+    every other element 0."""
+    return {v.name: 1 if not v.index else math.prod(v.dims) if all(i == 1 for i in v.index) else 0
+            for v in component.variables}
+
+
 def render(component, version):
     """The generated texts of one FMU: {path inside the FMU: text}, written as UTF-8."""
     c_names, _ = _source_files(component, version)
     index = {v.name: i for i, v in enumerate(component.variables, start=1)}
-    # FMI 2 names dependencies by their index in ModelVariables, FMI 3 by value reference.
-    key = (lambda d: index[d]) if version == 2 else (lambda d: component.variable(d).vr)
-    dependencies = {v.name: " ".join(str(key(d)) for d in v.depends) for v in component.variables}
+    # FMI 2 names dependencies by their index in ModelVariables (every element), FMI 3 by value
+    # reference (an array by its first element's).
+    key = (lambda d: index[d]) if version == 2 else (lambda d: component.array(component.variable(d).base)[0].vr)
+    dependencies = {v.name: " ".join(map(str, dict.fromkeys(key(d) for d in v.depends))) for v in component.variables}
+    arrays = fmi3_variables(component)
     ctx = dict(c=component, version=__version__, fmi_version=version, c_sources=c_names, index=index,
-               dependencies=dependencies,
-               outputs=component.of("output"), inf=math.inf,
-               fmi3_type={"Real": "Float64", "Integer": "Int32"})
+               dependencies=dependencies, fmi3_variables=arrays, length=_lengths(component),
+               outputs=component.of("output") if version == 2 else [a.first for a in arrays if a.causality == "output"],
+               inf=math.inf, fmi3_type={"Real": "Float64", "Integer": "Int32"})
     texts = {"sources/config.h": _ENV.get_template("config.h.j2").render(ctx),
              "modelDescription.xml": _ENV.get_template(f"fmi{version}.xml.j2").render(ctx)}
     if version == 3:

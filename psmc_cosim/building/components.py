@@ -222,6 +222,17 @@ def _limits(path, d, shape, causality):
     return values["start"], values["min"], values["max"], tuple(lists)
 
 
+_SIZING_LINE = re.compile(rb"^[ \t]*(dims|memory_per_dof)[ \t]*=.*(\r?\n|$)", re.M)
+
+
+def _unsized_text(data: bytes) -> bytes:
+    """A declaration's bytes without its sizing lines (``dims = ...``, ``memory_per_dof = ...``):
+    what the n = 1 FMU's instantiation token is made from, since at n = 1 they change nothing
+    (the n = 1 modelDescription.xml stays what it was before they were written). A sized
+    component's token is made from its whole declaration and n (`sized`)."""
+    return _SIZING_LINE.sub(b"", data)
+
+
 def _parse(path: Path) -> Component:
     data = tomllib.loads(path.read_text(encoding="utf-8"))
     variables = [Variable(name="time", vr=0, causality="independent", variability="continuous",
@@ -245,7 +256,7 @@ def _parse(path: Path) -> Component:
         missing = set(v.depends) - set(names)
         if missing:
             raise ValueError(f"{path}: {v.name} depends on unknown {sorted(missing)}")
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    digest = hashlib.sha256(_unsized_text(path.read_bytes())).hexdigest()
     token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"psmc-cosim/{data['name']}/{digest}")) + "}"
     component = Component(name=data["name"], description=data.get("description", ""),
                           directory=path.parent,
@@ -316,7 +327,8 @@ def sized(component: Component, n: int, name: str | None = None) -> Component:
         return component
     memory = component.memory - (component.n - 1) * component.memory_per_dof + (n - 1) * component.memory_per_dof
     unsized = component.family_token or component.token
-    token = unsized if n == 1 else "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"psmc-cosim/{unsized}/n={n}")) + "}"
+    digest = hashlib.sha256(repr((declaration, memory)).encode()).hexdigest()
+    token = unsized if n == 1 else "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"psmc-cosim/{unsized}/n={n}/{digest}")) + "}"
     return replace(component, name=name or (family if n == 1 else f"{family}{n}"), n=n,
                    family="" if n == 1 else family, family_token="" if n == 1 else unsized, token=token, memory=memory,
                    declaration=() if n == 1 else declaration, variables=_expand(declaration, n))
