@@ -34,6 +34,7 @@ from fmpy.fmi3 import FMU3Slave
 
 from ..building.build import ensure_fmu
 from ..errors import DivergenceError, ParameterError, PsmcError, RunInterrupted, RunStopped, check_number
+from . import wiring
 from .results import FrameSink, bytes_per_row, open_sink
 
 MASTERS = ("gauss-seidel", "jacobi")
@@ -84,14 +85,16 @@ class Slave:
             raise FMUError(f"{self.name}: {detail}") from None
 
     def set_parameters(self, component, params):
-        reals = [(component.variable(n).vr, float(v)) for n, v in params.items()
-                 if component.variable(n).type == "Real"]
-        ints = [(component.variable(n).vr, int(v)) for n, v in params.items()
-                if component.variable(n).type == "Integer"]
-        if reals:
-            self.call("setReal" if self.version == 2 else "setFloat64", [r[0] for r in reals], [r[1] for r in reals])
-        if ints:
-            self.call("setInteger" if self.version == 2 else "setInt32", [i[0] for i in ints], [i[1] for i in ints])
+        """Set ``params`` {element name: value}: reals in one call, integers in another; in FMI 3
+        an array whole (its other elements at their start values)."""
+        sets = ([(component.variable(n).vr, [v], component.variable(n).type) for n, v in params.items()]
+                if self.version == 2 else wiring.array_values(component, params))
+        methods = {"Real": ("setReal", "setFloat64", float), "Integer": ("setInteger", "setInt32", int)}
+        for kind, (fmi2, fmi3, cast) in methods.items():
+            chosen = [(vr, values) for vr, values, t in sets if t == kind]
+            if chosen:
+                self.call(fmi2 if self.version == 2 else fmi3, [vr for vr, _ in chosen],
+                          [cast(x) for _, values in chosen for x in values])
 
     def initialize(self, start=0.0):
         if self.version == 2:
@@ -160,9 +163,9 @@ class _Port:
     name: str
     slave: Slave
     offset: int           # first column of its outputs in the row
-    out_vr: ctypes.Array
+    out_vr: ctypes.Array  # FMI 3: an output array's first element's only
     out_buf: ctypes.Array
-    runs: list            # (input value references, view into the row of the source outputs)
+    runs: list            # wiring.Run: the set calls of its inputs
     sources: set          # indices of the ports it reads
 
 
@@ -183,10 +186,6 @@ def _row_layout(system, outputs):
     return [n for n in names if n not in sources] + sources
 
 
-def _vr_array(vrs):
-    return (ctypes.c_uint32 * len(vrs))(*vrs)
-
-
 def _open_ports(system, fmi_version, fmu_dir, start):
     names = list(system.instances)
     outputs = {inst: [v.name for v in system.component(inst).of("output")] for inst in names}
@@ -198,24 +197,15 @@ def _open_ports(system, fmi_version, fmu_dir, start):
         for inst in names:
             comp = system.component(inst)
             slave = Slave(ensure_fmu(comp.name, fmi_version, fmu_dir), inst, start)
-            wires = sorted((offsets[src.partition(".")[0]] + outputs[src.partition(".")[0]].index(src.partition(".")[2]),
-                            comp.variable(dst.partition(".")[2]).vr, names.index(src.partition(".")[0]))
-                           for src, dst in system.connections if dst.partition(".")[0] == inst)
-            runs, group = [], []
-            for col, vr, src in wires:  # group inputs fed by consecutive columns: one set call each
-                if group and col != group[-1][0] + 1:
-                    runs.append(group)
-                    group = []
-                group.append((col, vr, src))
-            if group:
-                runs.append(group)
-            n_out = len(outputs[inst])
+            mine = [(src.partition(".")[0], src.partition(".")[2], dst.partition(".")[2])
+                    for src, dst in system.connections if dst.partition(".")[0] == inst]
+            wires = sorted((offsets[s] + outputs[s].index(out), comp.variable(name)) for s, out, name in mine)
+            out_vr, n_out = wiring.output_refs(comp, fmi_version)
             ports.append(_Port(
-                name=inst, slave=slave, offset=offsets[inst], out_vr=_vr_array([v.vr for v in comp.of("output")]),
+                name=inst, slave=slave, offset=offsets[inst], out_vr=out_vr,
                 out_buf=(ctypes.c_double * n_out).from_buffer(row, 8 * offsets[inst]),
-                runs=[(_vr_array([vr for _, vr, _ in g]), (ctypes.c_double * len(g)).from_buffer(row, 8 * g[0][0]))
-                      for g in runs],
-                sources={src for _, _, src in wires}))
+                runs=wiring.input_runs(comp, wires, row, fmi_version),
+                sources={names.index(s) for s, _, _ in mine}))
             slave.set_parameters(comp, system.parameters.get(inst, {}))
         for port in ports:
             port.slave.initialize(start)
@@ -331,16 +321,22 @@ def _simulate_into(sink, system, start, step, n, fmi_version, master, record_eve
             port.slave.free()
 
 
-def _exchange_ops(ports, master, fmi2, recording):
+def _exchange_ops(ports, master, fmi2, recording, row_view):
     """The FMI calls of one exchange at t_k, in order: (function, arguments, port)."""
     def get(p):
         n = len(p.out_vr)
         return (p.slave.raw("fmi2GetReal" if fmi2 else "fmi3GetFloat64"),
-                (p.c, p.out_vr, n, p.out_buf) if fmi2 else (p.c, p.out_vr, n, p.out_buf, n), p)
+                (p.c, p.out_vr, n, p.out_buf) if fmi2 else (p.c, p.out_vr, n, p.out_buf, len(p.out_buf)), p)
 
     def sets(p):
         f = p.slave.raw("fmi2SetReal" if fmi2 else "fmi3SetFloat64")
-        return [(f, (p.c, vr, len(vr), buf) if fmi2 else (p.c, vr, len(vr), buf, len(vr)), p) for vr, buf in p.runs]
+        ops = []
+        for r in p.runs:
+            if r.gather is not None:
+                buffer, index, source = r.gather
+                ops.append((wiring.gather, (buffer, index, row_view, source), p))
+            ops.append((f, (p.c, r.vr, len(r.vr), r.buf) if fmi2 else (p.c, r.vr, len(r.vr), r.buf, r.n_values), p))
+        return ops
 
     if master == "jacobi":  # every output first, then every input; a recorded row is read after the sets
         ops = [get(p) for p in ports] + [op for p in ports for op in sets(p)]
@@ -428,9 +424,9 @@ def _run(ports, row, system, start, step, n, master, record_every, q_limit, sink
     last = ctypes.c_double()
     extra = () if fmi2 else tuple(ctypes.byref(x) for x in (*flags, last))
     steps = [(p.slave.raw("fmi2DoStep" if fmi2 else "fmi3DoStep"), (p.c, t_c, h_c, 1, *extra), p) for p in ports]
-    loop = _compile_loop(_exchange_ops(ports, master, fmi2, recording=True),
-                         _exchange_ops(ports, master, fmi2, recording=False), steps)
     row_view, k, t, status = np.frombuffer(row, dtype=np.float64), 0, start, "full"
+    loop = _compile_loop(_exchange_ops(ports, master, fmi2, True, row_view),
+                         _exchange_ops(ports, master, fmi2, False, row_view), steps)
     try:
         while status == "full":
             r, k, t, status = loop(k, cap, n, start, step, record_every, rec, times, row, row_view, t_c, q_col, q_limit)

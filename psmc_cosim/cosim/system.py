@@ -21,6 +21,7 @@ class System:
     parameters: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def __post_init__(self):
+        self.connections = [pair for src, dst in self.connections for pair in self._expand(src, dst)]
         for src, dst in self.connections:
             s, d = self.variable(src), self.variable(dst)
             if s.causality != "output" or d.causality != "input":
@@ -40,19 +41,56 @@ class System:
             raise ParameterError(f"unknown instance {instance!r}; instances: {', '.join(self.instances)}") from None
 
     def variable(self, key):
+        """The Variable ``instance.name`` (a scalar, or an element ``q[2]``); ParameterError
+        naming the allowed indices for an element that is not there."""
         inst, _, name = key.partition(".")
         if not name:
             raise ParameterError(f"expected instance.variable, got {key!r}")
-        return self.component(inst).variable(name)
+        comp = self.component(inst)
+        base, bracket, _ = name.partition("[")
+        if bracket and name not in {v.name for v in comp.variables}:
+            elements = comp.array(base)
+            allowed = (f"allowed: {elements[0].base}[1] .. {elements[-1].name}" if elements[0].index
+                       else f"{base} is a scalar (no index)")
+            raise ParameterError(f"{key}: no such element of {inst}.{base}; {allowed}")
+        return comp.variable(name)
+
+    def elements(self, key):
+        """The keys of the elements of ``instance.name``: an array's ``instance.q[1]``, ...; a
+        scalar's or an element's own key."""
+        inst, _, name = key.partition(".")
+        comp = self.component(inst)
+        if name in {v.name for v in comp.variables} or "[" in name:
+            self.variable(key)
+            return [key]
+        return [f"{inst}.{v.name}" for v in comp.array(name)]
+
+    def _expand(self, src, dst):
+        """A connection as element connections: two arrays of equal size element by element."""
+        sources, targets = self.elements(src), self.elements(dst)
+        if len(sources) != len(targets):
+            raise ParameterError(f"connection {src} -> {dst}: {len(sources)} element(s) to {len(targets)}; "
+                                 f"connect arrays of equal size, or single elements such as {targets[0]}")
+        return list(zip(sources, targets))
 
     def set(self, key, value):
-        """Set parameter ``instance.name`` after checking it against the declaration.
-        Integer parameters with named choices also accept the name."""
+        """Set parameter ``instance.name`` after checking it against the declaration. On an
+        array (``controller.c1`` of an n-DOF controller), ``value`` sets every element, or a
+        list of n values one each; ``controller.c1[2]`` sets one. Integer parameters with
+        named choices also accept the name."""
+        keys = self.elements(key)
+        if len(keys) > 1 or keys[0] != key:
+            values = list(value) if isinstance(value, list | tuple) else [value] * len(keys)
+            if len(values) != len(keys):
+                raise ParameterError(f"{key} takes one value or {len(keys)} (one per element), got {len(values)}")
+            for k, x in zip(keys, values):
+                self.set(k, x)
+            return self
         inst, _, name = key.partition(".")
         var = self.variable(key)
         if var.causality != "parameter":
             raise ParameterError(f"{key} is not a parameter (it is an {var.causality})")
-        choices = self.component(inst).choices.get(name)
+        choices = self.component(inst).choices.get(var.base)
         if choices and isinstance(value, str) and value in choices:
             value = choices.index(value)
         elif choices and isinstance(value, str) and not _is_number(value):
@@ -61,6 +99,10 @@ class System:
         return self
 
     def get(self, key):
+        """A parameter's value (its start unless set); an array's as a list of its elements'."""
+        keys = self.elements(key)
+        if len(keys) > 1 or keys[0] != key:
+            return [self.get(k) for k in keys]
         inst, _, name = key.partition(".")
         var = self.variable(key)
         return self.parameters.get(inst, {}).get(name, var.start)
@@ -85,12 +127,18 @@ def _is_number(text):
         return False
 
 
-def closed_loop(controller="PSMC", parameters=None, plant="Plant"):
+def closed_loop(controller="PSMC", parameters=None, plant="Plant", reference=None):
     """The paper's loop: reference -> controller -> plant, plant feeding back its measured
-    q_meas and qd_meas (equal to q and qd bit for bit unless the plant's sensor noise is on)."""
+    q_meas and qd_meas (equal to q and qd bit for bit unless the plant's sensor noise is on).
+    Components by name, connections by base name: for an n-DOF loop (e.g. "PID2" and a 2-DOF
+    plant) every connection joins whole arrays. ``reference``: the Reference of the
+    controller's n ("Reference", "Reference2", ...) unless given."""
+    if reference is None:
+        n = load(controller).n
+        reference = "Reference" if n == 1 else f"Reference{n}"
     connections = [(f"reference.{v}", f"controller.{v}") for v in ("q_d", "qd_d", "qdd_d", "qddd_d")]
     connections += [("plant.q_meas", "controller.q"), ("plant.qd_meas", "controller.qd"), ("controller.u", "plant.u")]
-    return System(instances={"reference": "Reference", "controller": controller, "plant": plant},
+    return System(instances={"reference": reference, "controller": controller, "plant": plant},
                   connections=connections, parameters=parameters or {})
 
 
