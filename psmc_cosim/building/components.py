@@ -352,7 +352,7 @@ def load(name: str, n: int = 1) -> Component:
     if name in _REGISTERED:
         component = _REGISTERED[name]
     elif name in COMPONENTS:
-        component = _load_builtin(name)
+        return _load_builtin(name) if n == 1 else _load_builtin_sized(name, n)
     else:
         component = _load_sized_name(name)
     return component if n == 1 else sized(component, n)
