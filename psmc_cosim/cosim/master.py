@@ -199,7 +199,8 @@ def _open_ports(system, fmi_version, fmu_dir, start):
             slave = Slave(ensure_fmu(comp.name, fmi_version, fmu_dir), inst, start)
             mine = [(src.partition(".")[0], src.partition(".")[2], dst.partition(".")[2])
                     for src, dst in system.connections if dst.partition(".")[0] == inst]
-            wires = sorted((offsets[s] + outputs[s].index(out), comp.variable(name)) for s, out, name in mine)
+            wires = sorted(((offsets[s] + outputs[s].index(out), comp.variable(name)) for s, out, name in mine),
+                           key=lambda w: (w[0], w[1].vr))
             out_vr, n_out = wiring.output_refs(comp, fmi_version)
             ports.append(_Port(
                 name=inst, slave=slave, offset=offsets[inst], out_vr=out_vr,
