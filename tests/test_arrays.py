@@ -289,3 +289,29 @@ def test_envelope2_folds_each_coordinate(sized_dir):
                     assert r[f"envelope.lo{c}[{i}]"].iloc[k] == d[first:k].min()
                     assert r[f"envelope.hi{c}[{i}]"].iloc[k] == d[first:k].max()
         assert (r["envelope.lo3[1]"] == 0).all()  # channel 3 unused
+
+
+# ---------------------------------------------------------------- container and SSP of a sized loop
+def test_container_runs_the_2dof_loop_like_the_master(sized_dir):
+    from psmc_cosim.cosim.container import simulate_container
+    loop = two_plant_loop(parameters=LOOP_PARAMETERS)
+    a = simulate_container(loop, 0.02, 1e-4, fmi_version=3, master="gauss-seidel", fmu_dir=sized_dir)
+    b = simulate(loop, 0.02, 1e-4, fmi_version=3, fmu_dir=sized_dir)
+    assert list(a.columns) == list(b.columns) and "controller.u[2]" in a.columns
+    np.testing.assert_allclose(a.to_numpy(), b.to_numpy(), rtol=1e-9, atol=0)
+
+
+def test_ssp_of_the_2dof_loop_runs_in_libcosim_like_the_jacobi_master(tmp_path, sized_dir):
+    pytest.importorskip("libcosimpy")
+    from psmc_cosim.export import export_ssp
+    from test_interop import run_libcosim
+
+    loop = two_plant_loop(parameters=LOOP_PARAMETERS)
+    ssp = export_ssp(loop, tmp_path / "loop2.ssp", fmi_version=2, step=1e-4, stop=0.01, fmu_dir=sized_dir)
+    keys = ["plant1.q", "plant2.q", "controller.u[1]", "controller.u[2]", "reference.q_d[2]", "controller.P[2]"]
+    lib = run_libcosim(ssp, 0.01, 100_000, keys)
+    df = simulate(loop, 0.01, 1e-4, fmi_version=2, master="jacobi", fmu_dir=sized_dir)
+    assert np.all(lib["controller.P[2]"] == 20000.0)  # the SSP's parameter value reached element 2
+    for key in ("plant1.q", "plant2.q", "reference.q_d[2]"):  # libcosim after k steps == the master's row at t_k
+        np.testing.assert_allclose(lib[key], df[key].to_numpy()[1:], rtol=1e-9, atol=0, err_msg=key)
+    assert np.max(np.abs(lib["plant2.q"])) > 0  # it moved
