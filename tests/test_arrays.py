@@ -240,7 +240,9 @@ def two_plant_loop(controller="PID2", reference="Reference2", parameters=None):
                   connections=connections, parameters=parameters or {})
 
 
-LOOP_PARAMETERS = {"reference": {"amplitude": [0.015, 0.03], "period": [4.0, 2.0]},
+# offset = amplitude: q_d(0) = 0 (phase -pi/2), so that u(0) = 0 and libcosim's initial exchange
+# of the connections (test_interop) changes nothing
+LOOP_PARAMETERS = {"reference": {"amplitude": [0.015, 0.03], "offset": [0.015, 0.03], "period": [4.0, 2.0]},
                    "controller": {"P": [50000.0, 20000.0], "D": [100.0, 150.0]}, "plant2": {"m0": 2.0}}
 
 
