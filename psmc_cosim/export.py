@@ -147,6 +147,11 @@ def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_
     step, stop, start = check_number("step", step, minimum=0.0), check_number("stop", stop), check_number("start", start)
     if stop <= start:
         raise ParameterError(f"stop must be > start ({start:g}), got {stop:g}")
+    sized = [inst for inst in system.instances if system.component(inst).n > 1]
+    if fmi_version == 3 and sized:
+        raise ParameterError(f"fmi version 3: SSP 1.0 connectors are scalars and FMI 3 arrays are not "
+                             f"({', '.join(sized)} has arrays): export this loop with FMI 2 (--fmi 2), whose "
+                             f"FMUs have one variable per element")
     fmus = {inst: ensure_fmu(system.instances[inst], fmi_version, fmu_dir, platforms=tuple(PLATFORMS))
             for inst in system.instances}  # every platform: the archive is for other tools
     fmu_names = {inst: p.name for inst, p in fmus.items()}

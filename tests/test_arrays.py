@@ -317,3 +317,20 @@ def test_ssp_of_the_2dof_loop_runs_in_libcosim_like_the_jacobi_master(tmp_path, 
     for key in ("plant1.q", "plant2.q", "reference.q_d[2]"):  # libcosim after k steps == the master's row at t_k
         np.testing.assert_allclose(lib[key], df[key].to_numpy()[1:], rtol=1e-9, atol=0, err_msg=key)
     assert np.max(np.abs(lib["plant2.q"])) > 0  # it moved
+
+
+def test_ssp_with_fmi3_refuses_arrays(tmp_path):
+    from psmc_cosim.export import export_ssp
+    with pytest.raises(ParameterError, match=r"fmi version 3: SSP 1\.0 .*reference, controller has arrays.*--fmi 2"):
+        export_ssp(two_plant_loop(), tmp_path / "x.ssp", fmi_version=3)
+    assert not (tmp_path / "x.ssp").exists()
+
+
+def test_build_fingerprint_and_target_include_n(sized_dir):
+    from psmc_cosim.building.build import fingerprint
+    assert len({fingerprint(name, 3) for name in ("Reference", "Reference2", "Reference12")}) == 3
+    assert (sized_dir / "fmi3" / "Reference12.fmu").is_file()
+    # ensure_fmu of an up-to-date sized FMU is a cache hit: the same file, not rebuilt
+    before = (sized_dir / "fmi3" / "Reference2.fmu").stat().st_mtime_ns
+    assert ensure_fmu("Reference2", 3, sized_dir) == sized_dir / "fmi3" / "Reference2.fmu"
+    assert (sized_dir / "fmi3" / "Reference2.fmu").stat().st_mtime_ns == before

@@ -356,10 +356,11 @@ def _exchange_ops(ports, master, fmi2, recording, row_view):
     return ops
 
 
-def _compile_loop(record_ops, plain_ops, steps):
+def _compile_loop(record_ops, plain_ops, steps, q_cols=()):
     """Generate the stepping loop as straight-line code: one ctypes call per FMI call,
     every function and argument bound as a local, statuses OR-ed (any status > 1, i.e.
-    Discard, Error or Fatal, sets a bit above 1). Generated once per run."""
+    Discard, Error or Fatal, sets a bit above 1), and |row[c]| <= q_limit checked for every
+    column c of ``q_cols`` (the plant's q, each element of an n-DOF q). Generated once per run."""
     env, names = {}, {}
 
     def call(op):
@@ -375,8 +376,9 @@ def _compile_loop(record_ops, plain_ops, steps):
     rec_calls = " | ".join(call(op) for op in record_ops)
     plain_calls = " | ".join(call(op) for op in plain_ops)
     step_calls = " | ".join(call(op) for op in steps)
+    limit_check = " or ".join(f"not (-q_limit <= row[{c}] <= q_limit)" for c in q_cols) or "False"
     src = f"""
-def loop(k0, cap, n, start, step, record_every, rec, times, row, row_view, t_c, q_col, q_limit,
+def loop(k0, cap, n, start, step, record_every, rec, times, row, row_view, t_c, q_limit,
          {", ".join(f"{k}={k}" for k in env)}):
     r, k = 0, k0
     try:
@@ -392,7 +394,7 @@ def loop(k0, cap, n, start, step, record_every, rec, times, row, row_view, t_c, 
                 r += 1
             elif ({plain_calls}) > 1:
                 return r, k, t, "exchange"
-            if q_col >= 0 and not (-q_limit <= row[q_col] <= q_limit):
+            if {limit_check}:
                 return r, k, t, "limit"
             if k == n:
                 return r, k, t, None
@@ -418,7 +420,7 @@ def _run(ports, row, system, start, step, n, master, record_every, q_limit, sink
     columns = system.outputs()
     perm = np.array([layout_columns.index(c) for c in columns])
     rec, times = np.empty((cap, len(columns))), np.empty(cap)
-    q_col = layout_columns.index("plant.q") if "plant.q" in layout_columns else -1
+    q_cols = [i for i, c in enumerate(layout_columns) if c == "plant.q" or c.startswith("plant.q[")]
 
     t_c, h_c = ctypes.c_double(start), ctypes.c_double(step)
     flags = [ctypes.c_bool() for _ in range(3)]
@@ -427,15 +429,16 @@ def _run(ports, row, system, start, step, n, master, record_every, q_limit, sink
     steps = [(p.slave.raw("fmi2DoStep" if fmi2 else "fmi3DoStep"), (p.c, t_c, h_c, 1, *extra), p) for p in ports]
     row_view, k, t, status = np.frombuffer(row, dtype=np.float64), 0, start, "full"
     loop = _compile_loop(_exchange_ops(ports, master, fmi2, True, row_view),
-                         _exchange_ops(ports, master, fmi2, False, row_view), steps)
+                         _exchange_ops(ports, master, fmi2, False, row_view), steps, q_cols)
     try:
         while status == "full":
-            r, k, t, status = loop(k, cap, n, start, step, record_every, rec, times, row, row_view, t_c, q_col, q_limit)
+            r, k, t, status = loop(k, cap, n, start, step, record_every, rec, times, row, row_view, t_c, q_limit)
             _flush(sink, rec[:r, perm], times[:r], columns)
     except KeyboardInterrupt:  # while a chunk was handed over: the loop itself returns "interrupted"
         status = "interrupted"
     if status is not None:
-        _fail(status, sink, ports, t, row[q_col] if q_col >= 0 else None, q_limit)
+        out = next(((layout_columns[c], row[c]) for c in q_cols if not -q_limit <= row[c] <= q_limit), None)
+        _fail(status, sink, ports, t, out, q_limit)
 
 
 def _flush(sink, chunk, times, columns):
@@ -455,7 +458,7 @@ def _fail(status, sink, ports, t, q, q_limit):
     if status == "interrupted":
         raise RunInterrupted(f"interrupted at t = {t:.6g} s", time=t, where="interrupt", result=sink.result())
     if status == "limit":
-        _diverged(sink, t, f"plant.q = {q:.6g} left [-{q_limit:g}, {q_limit:g}]")
+        _diverged(sink, t, f"{q[0]} = {q[1]:.6g} left [-{q_limit:g}, {q_limit:g}]")
     if status == "step":
         _diverged(sink, t, f"doStep failed: {detail or 'no message from the FMUs'}")
     raise FMUError(f"an FMI call failed at t = {t:.6g}: {detail or 'no message from the FMUs'}")
