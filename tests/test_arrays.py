@@ -334,3 +334,17 @@ def test_build_fingerprint_and_target_include_n(sized_dir):
     before = (sized_dir / "fmi3" / "Reference2.fmu").stat().st_mtime_ns
     assert ensure_fmu("Reference2", 3, sized_dir) == sized_dir / "fmi3" / "Reference2.fmu"
     assert (sized_dir / "fmi3" / "Reference2.fmu").stat().st_mtime_ns == before
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_sized_documentation_lists_every_element(version):
+    c = load("Reference2")
+    texts = render(c, version)
+    page = texts["documentation/index.html" if version == 3 else "documentation/_main.html"]
+    table = page[page.index('id="variables"'):]
+    rows = re.findall(r'<tr><td class="name">([^<]+)</td><td class="num">(\d+)</td>', table[:table.index("</table>")])
+    assert rows == [(v.name, str(v.vr)) for v in c.variables]
+    assert "Sized to n = 2 degrees of freedom" in page
+    assert ("In FMI 3 an array is one variable" in page) == (version == 3)
+    config = texts["sources/config.h"]
+    assert "#define N_DOF 2" in config and "VR_q_d = " in config and "q_d[2]" in config
