@@ -348,3 +348,35 @@ def test_sized_documentation_lists_every_element(version):
     assert ("In FMI 3 an array is one variable" in page) == (version == 3)
     config = texts["sources/config.h"]
     assert "#define N_DOF 2" in config and "VR_q_d = " in config and "q_d[2]" in config
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_sized_fmu_state_round_trips_every_element(sized_dir, version):
+    """PID2's integrals (one per coordinate) survive serialize / deserialize into another instance."""
+    c = load("PID2")
+    q_d = [v.vr for v in c.array("q_d")] if version == 2 else [c.array("q_d")[0].vr]
+    integral = [v.vr for v in c.array("integral")] if version == 2 else [c.array("integral")[0].vr]
+    ser, de = ("serializeFMUstate", "deSerializeFMUstate") if version == 2 else ("serializeFMUState",
+                                                                                 "deserializeFMUState")
+    get_state, set_state = ("getFMUstate", "setFMUstate") if version == 2 else ("getFMUState", "setFMUState")
+    real_set, real_get = ("setReal", "getReal") if version == 2 else ("setFloat64", "getFloat64")
+    a, b = (Slave(sized_dir / f"fmi{version}" / "PID2.fmu", name) for name in ("a", "b"))
+    try:
+        for s in (a, b):
+            s.initialize()
+            s.call("exitInitializationMode")
+
+        def advance(s, n, t0):
+            for k in range(n):
+                s.call(real_set, q_d, [1.0, -2.0])
+                s.call("doStep", t0 + k * 1e-3, 1e-3)
+            return s.fmu.getFloat64(integral, 2) if version == 3 else s.call(real_get, integral)
+
+        assert advance(a, 10, 0.0) == pytest.approx([0.01, -0.02], rel=1e-12)  # e h summed: 10 * 1e-3 * e
+        data = a.call(ser, a.call(get_state))
+        expected = advance(a, 5, 0.01)
+        b.call(set_state, b.call(de, data))
+        assert advance(b, 5, 0.01) == expected and expected == pytest.approx([0.015, -0.03], rel=1e-12)
+    finally:
+        a.free()
+        b.free()
