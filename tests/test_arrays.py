@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
+from psmc_cosim.building import components
 from psmc_cosim.building.build import ensure_fmu, render
 from psmc_cosim.building.components import MAX_DOF, Variable, load, sized
 from psmc_cosim.cosim.master import FMUError, Slave, simulate
@@ -380,3 +381,8 @@ def test_sized_fmu_state_round_trips_every_element(sized_dir, version):
     finally:
         a.free()
         b.free()
+
+
+def test_register_refuses_a_sized_builtin_name():
+    with pytest.raises(ParameterError, match="'PID2' is the name of a built-in component"):
+        components.register(dataclasses.replace(load("PID"), name="PID2"))

@@ -339,8 +339,9 @@ _REGISTERED = {}
 
 def register(component: Component) -> None:
     """Make a generated component (a plant spec's) known to `load` by its name."""
-    if component.name in COMPONENTS:
-        raise ParameterError(f"{component.name!r} is the name of a built-in component")
+    m = _SIZED_NAME.fullmatch(component.name)
+    if component.name in COMPONENTS or (m and m["family"] in COMPONENTS):
+        raise ParameterError(f"{component.name!r} is the name of a built-in component (or of one sized to n)")
     _REGISTERED[component.name] = component
 
 
