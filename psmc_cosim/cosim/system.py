@@ -59,6 +59,8 @@ class System:
         """The keys of the elements of ``instance.name``: an array's ``instance.q[1]``, ...; a
         scalar's or an element's own key."""
         inst, _, name = key.partition(".")
+        if not name:
+            raise ParameterError(f"expected instance.variable, got {key!r}")
         comp = self.component(inst)
         if name in {v.name for v in comp.variables} or "[" in name:
             self.variable(key)
