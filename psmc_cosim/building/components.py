@@ -109,7 +109,10 @@ class Component:
     choices: dict = field(default_factory=dict)  # integer parameters with named values
     equations: tuple[str, ...] = ()  # for the FMU's documentation, as model.c computes them
     default_experiment: Experiment | None = None
-    memory: int = 0  # doubles of model state beyond the variables (instance.h: Instance.mem)
+    memory: int = 0  # doubles of model state beyond the variables (instance.h: Instance.mem), at its n
+    # memory = memory_base + n * memory_per_dof (component.toml's memory and memory_per_dof)
+    memory_base: int = 0
+    memory_per_dof: int = 0
 
     def variable(self, name):
         for v in self.variables:
@@ -156,11 +159,21 @@ def _default_experiment(path, data):
     return e
 
 
-def _memory(path, data):
-    n = data.get("memory", 0)
+def _memory(path, data, key="memory"):
+    n = data.get(key, 0)
     if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 1 << 20:
-        raise ValueError(f"{path}: memory must be an integer number of doubles in [0, 1048576], got {n!r}")
+        raise ValueError(f"{path}: {key} must be an integer number of doubles in [0, 1048576], got {n!r}")
     return n
+
+
+_DIMS = (["n"], ["n", "n"])
+
+
+def _dims(path, d):
+    """A variable's ``dims`` (none, ["n"] or ["n", "n"]): checked, and for n = 1 a plain scalar."""
+    dims = d.get("dims")
+    if dims is not None and dims not in _DIMS:
+        raise ValueError(f"{path}: variable {d.get('name')!r}: dims must be [\"n\"] or [\"n\", \"n\"], got {dims!r}")
 
 
 def _flag(path, d, key):
@@ -176,6 +189,7 @@ def _parse(path: Path) -> Component:
     variables = [Variable(name="time", vr=0, causality="independent", variability="continuous",
                           unit="s", description="Simulation time")]
     for i, d in enumerate(data["variables"], start=1):
+        _dims(path, d)
         causality = d["causality"]
         if causality not in _CAUSALITIES:
             raise ValueError(f"{path}: variable {d['name']}: unknown causality {causality!r}")
@@ -203,7 +217,8 @@ def _parse(path: Path) -> Component:
                      variables=tuple(variables), token=token,
                      choices={k: tuple(v) for k, v in data.get("choices", {}).items()},
                      equations=_equations(path, data), default_experiment=_default_experiment(path, data),
-                     memory=_memory(path, data))
+                     memory=_memory(path, data) + _memory(path, data, "memory_per_dof"),
+                     memory_base=_memory(path, data), memory_per_dof=_memory(path, data, "memory_per_dof"))
 
 
 _REGISTERED = {}
