@@ -87,11 +87,11 @@ def compile_library(name, folder, config):
     return out
 
 
-_MESSAGES = []
+MESSAGES = []  # every instance's log messages, in order (a test clears it)
 
 
 def _log(env, instance_name, status, category, message):
-    _MESSAGES.append(message.decode(errors="replace"))
+    MESSAGES.append(message.decode(errors="replace"))
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_log)

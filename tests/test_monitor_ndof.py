@@ -3,9 +3,11 @@ each coordinate is a Monitor of one coordinate fed that coordinate's signals, to
 every sample; the shared outputs (samples, divergence, first exit from the box) are the first
 over the coordinates; the coupled disturbance term sup_gd_i = max sum_j |c2_i delta_ij + J2_ij| |d_j|
 and sup_g_i against a numpy loop."""
+import struct
+
 import numpy as np
 import pytest
-from local_build import Instance, compile_library, config_h, dims, slots
+from local_build import MESSAGES, Instance, compile_library, config_h, dims, slots
 
 from psmc_cosim.analysis import metrics
 from psmc_cosim.building import build
@@ -202,3 +204,44 @@ def test_coupled_disturbance_term_equals_numpy(libraries, n):
         assert np.array_equal(_bits(two[name]), _bits(expected[name])), name
         assert np.all(expected[name][-1] > 0)
     np.testing.assert_array_equal(two["max_dfhat1_dx2"][-1], [np.max(j2[:, i, i]) for i in range(n)])
+
+
+def test_a_corrupted_count_of_the_second_coordinate_is_refused(libraries):
+    """A serialized state whose second coordinate's jump count (a count that becomes an index)
+    is not a whole number: the next outputs fail with the Monitor's message, no crash. The count
+    is found by value in the bytes (every 8-byte double equal to it, each corrupted in turn):
+    exactly one of them, the committed accumulator's, is checked."""
+    x, steps = _streams(square=True), 1000
+    p, j2 = _parameters(x), _j2(np.random.default_rng(3), 2, coupled=False)
+    params = {name: [p[0].get(name, MONITOR.variable(name).start), p[1].get(name, MONITOR.variable(name).start)]
+              for name in {*p[0], *p[1]}}
+    inputs = _coordinate_inputs(x, j2)
+    lib, vrs = libraries[2]
+    source = Instance(lib, "Monitor", TOKEN, vrs, "source")
+    source.set(SHARED | params)
+    source.initialize()
+    for k in range(steps):
+        source.set({name: inputs[name][k] for name in INPUTS})
+        source.fmu.doStep(T[k], H)
+    jumps = source.get(["jumps"])["jumps"]
+    data = bytes(source.fmu.serializeFMUstate(source.fmu.getFMUstate()))
+    source.free()
+    assert jumps[0] != jumps[1] and jumps[1] >= 2
+    needle = struct.pack("=d", jumps[1])
+    found = [o for o in range(0, len(data) - 7, 8) if data[o:o + 8] == needle]
+    refused = 0
+    for offset in found:
+        probe = Instance(lib, "Monitor", TOKEN, vrs, "probe")
+        probe.set(SHARED | params)
+        probe.initialize()
+        probe.fmu.setFMUstate(probe.fmu.deSerializeFMUstate(data[:offset] + struct.pack("=d", 2.5) + data[offset + 8:]))
+        probe.set({name: inputs[name][steps] for name in INPUTS})
+        del MESSAGES[:]
+        try:
+            probe.get(["jumps"])
+        except Exception:
+            assert MESSAGES == ["Monitor: corrupted running state (counts out of range)."]
+            refused += 1
+        finally:
+            probe.free()
+    assert len(found) >= 2 and refused == 1
