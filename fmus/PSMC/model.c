@@ -1,38 +1,96 @@
-/* Proxy-based sliding mode controller (paper eqs. 2, 3, 7, 12, 13; DESIGN.md section 3).
+/* Proxy-based sliding mode controller with n = N_DOF coordinates (paper eqs. 2, 3, 7, 12, 13;
+ * DESIGN.md sections 3 and 7). Gains are per coordinate (diagonal P, D, c1, c2, k, lambda, m_p).
  *
  * Sampled data: at t_k the outputs are computed from the inputs; u = f_PD is held over
  * [t_k, t_k + h) and is also the reaction force on the proxy, so the proxy acceleration
- * (f_smc - u)/m_p is constant over the step and (p, pd) are integrated exactly. */
+ * (f_smc - u)/m_p is constant over the step and (p, pd) are integrated exactly.
+ *
+ * With x1..x4 = q, qd, p, pd and the model Â qdd = f̂ + B̂ u (plant_model.h):
+ *   f̂1 = Â⁻¹(f̂ + B̂ f_PD),  J_i = ∂f̂1/∂x_i (n x n):
+ *   J1 = Â⁻¹(∂f̂/∂x1 + [∂B̂/∂x1_j f_PD]_j − [∂Â/∂x1_j f̂1]_j − B̂P),  J2 = Â⁻¹(∂f̂/∂x2 + [∂B̂/∂x2_j f_PD]_j − B̂D),
+ *   J3 = Â⁻¹B̂P,  J4 = Â⁻¹B̂D;
+ *   K = c1∘qd + c2∘f̂1 + J1 qd + J2 f̂1 + J3 pd + J4 f2 − c1∘qd_d − c2∘qdd_d − d(f̂1d)/dt,  f2 = −f_PD/m_p;
+ *   f_smc = −X (K + k∘sgn s + λ∘s),  X = J4⁻¹ diag(m_p) (LU, n right-hand sides).
+ * Each sum starts from its first term, so that for n = 1 every number rounds as the scalar law. */
 #include <math.h>
+#include <string.h>
 
+#include "linalg.h"
 #include "model.h"
 #include "plant_model.h"
 
 enum { SURFACE_REFERENCE_ACCELERATION = 0, SURFACE_LITERAL = 1 };
 
-/* fhat1 = fhat(x1, x2) + bhat(x1, x2) * force and its partials d/dx1..d/dx4, where the
- * force is the coupling f_PD = P(x3 - x1) + D(x4 - x2) (possibly limited). */
+#define NN (N_DOF * N_DOF)
+
+/* f̂1 and its Jacobians J1..J4 at (x1, x2) for the coupling force f_PD (possibly limited). */
 typedef struct {
-    double fhat1, d1, d2, d3, d4;
+    double fhat1[N_DOF], J1[NN], J2[NN], J3[NN], J4[NN];
 } Coupled;
 
-static Coupled coupled(const Instance *inst, double x1, double x2, double force) {
-    PlantModel pm;
-    Coupled c;
-    plant_model_eval(inst, x1, x2, &pm);
-    c.fhat1 = pm.f + pm.b * force;
-    c.d1 = pm.df_dx1 + pm.db_dx1 * force - pm.b * V(P);
-    c.d2 = pm.df_dx2 + pm.db_dx2 * force - pm.b * V(D);
-    c.d3 = pm.b * V(P);
-    c.d4 = pm.b * V(D);
-    return c;
+/* Row i of the bracket [∂M/∂x_j · v]_j at column j: Σ_k dM[j][i n + k] v_k (added to acc). */
+static double bracket(const double dM[N_DOF][NN], const double *v, int i, int j, double acc) {
+    for (int k = 0; k < N_DOF; k++) acc += dM[j][i * N_DOF + k] * v[k];
+    return acc;
 }
 
-/* The force the plant receives: f clipped to [-u_max, u_max] (u_max > 0), then to the actuator's
- * physical limits (plant_model_actuator); the proxy feels the same force. */
-static double limit(const Instance *inst, double f) {
-    const double m = V(u_max);
-    return plant_model_actuator(m > 0.0 ? fmax(-m, fmin(m, f)) : f);
+/* f̂ + B̂·force, row by row from f̂_i (= f̂1 when A_identity). */
+static void fhat1_rhs(const PlantModel *pm, const double *force, double *fhat1) {
+    for (int i = 0; i < N_DOF; i++) {
+        fhat1[i] = pm->f[i];
+        for (int j = 0; j < N_DOF; j++) fhat1[i] += pm->b[i * N_DOF + j] * force[j];
+    }
+}
+
+/* The matrices inside Â⁻¹(...) of J1..J4 (= J1..J4 when A_identity), f̂1 already solved. */
+static void jacobian_terms(const Instance *inst, const PlantModel *pm, const double *force, Coupled *c) {
+    const double *P = VA(P), *D = VA(D);
+    for (int i = 0; i < N_DOF; i++) {
+        for (int j = 0; j < N_DOF; j++) {
+            const int ij = i * N_DOF + j;
+            double j1 = bracket(pm->db_dx1, force, i, j, pm->df_dx1[ij]);
+            if (!pm->A_identity) j1 -= bracket(pm->dA_dx1, c->fhat1, i, j, 0.0);
+            c->J1[ij] = j1 - pm->b[ij] * P[j];
+            c->J2[ij] = bracket(pm->db_dx2, force, i, j, pm->df_dx2[ij]) - pm->b[ij] * D[j];
+            c->J3[ij] = pm->b[ij] * P[j];
+            c->J4[ij] = pm->b[ij] * D[j];
+        }
+    }
+}
+
+/* f̂1, J1..J4 at (x1, x2) with coupling force `force`; non-zero (logged) when Â is singular. */
+static int coupled(Instance *inst, const double *x1, const double *x2, const double *force, Coupled *c) {
+    PlantModel pm;
+    double lu[NN];
+    int piv[N_DOF];
+    plant_model_eval(inst, x1, x2, &pm);
+    fhat1_rhs(&pm, force, c->fhat1);
+    if (pm.A_identity) {
+        jacobian_terms(inst, &pm, force, c);
+        return 0;
+    }
+    memcpy(lu, pm.A, sizeof lu);
+    if (lu_factor(N_DOF, lu, piv) || lu_solve(N_DOF, lu, piv, c->fhat1)) goto singular;
+    jacobian_terms(inst, &pm, force, c);
+    if (lu_solve_many(N_DOF, lu, piv, N_DOF, c->J1) || lu_solve_many(N_DOF, lu, piv, N_DOF, c->J2)
+        || lu_solve_many(N_DOF, lu, piv, N_DOF, c->J3) || lu_solve_many(N_DOF, lu, piv, N_DOF, c->J4))
+        goto singular;
+    return 0;
+singular:
+    inst_log(inst, STATUS_ERROR, "PSMC: the model's mass matrix A-hat is singular or non-finite at t = %g.", inst->time);
+    return 1;
+}
+
+/* The force the plant receives: f_PD = P∘(x3 − x1) + D∘(x4 − x2), each f_i clipped to
+ * [−u_max_i, u_max_i] (u_max_i > 0), then to the actuator's physical limits
+ * (plant_model_actuator); the proxy feels the same force. x3, x4 = p, pd. */
+static void coupling(const Instance *inst, const double *x1, const double *x2, double *u) {
+    const double *P = VA(P), *D = VA(D), *x3 = VA(p), *x4 = VA(pd), *u_max = VA(u_max);
+    for (int i = 0; i < N_DOF; i++) {
+        const double f = P[i] * (x3[i] - x1[i]) + D[i] * (x4[i] - x2[i]), m = u_max[i];
+        u[i] = m > 0.0 ? fmax(-m, fmin(m, f)) : f;
+    }
+    plant_model_actuator(u, u);
 }
 
 int model_validate(Instance *inst) {
@@ -41,56 +99,108 @@ int model_validate(Instance *inst) {
 }
 
 int model_initialize(Instance *inst) {
-    V(p) = V(p0);
-    V(pd) = V(pd0);
+    for (int i = 0; i < N_DOF; i++) {
+        VA(p)[i] = VA(p0)[i];
+        VA(pd)[i] = VA(pd0)[i];
+    }
+    return 0;
+}
+
+/* e3 and d(f̂1d)/dt of the chosen surface. reference_acceleration: e3 = f̂1 − qdd_d, d(f̂1d)/dt =
+ * qddd_d; literal: e3 = f̂1 − f̂1(x1d, x2d, x3, x4), d(f̂1d)/dt = J1(xd)·qd_d + J2(xd)·qdd_d. */
+static int surface_terms(Instance *inst, const Coupled *a, double *e3, double *dfhat1d) {
+    const double *x2dd = VA(qdd_d);
+    if ((int)V(surface) == SURFACE_LITERAL) {
+        double ud[N_DOF];
+        Coupled ad;
+        coupling(inst, VA(q_d), VA(qd_d), ud);
+        if (coupled(inst, VA(q_d), VA(qd_d), ud, &ad)) return 1;
+        for (int i = 0; i < N_DOF; i++) e3[i] = a->fhat1[i] - ad.fhat1[i];
+        mat_vec(N_DOF, ad.J1, VA(qd_d), dfhat1d);
+        mat_vec_add(N_DOF, ad.J2, x2dd, dfhat1d);
+    } else {
+        for (int i = 0; i < N_DOF; i++) {
+            e3[i] = a->fhat1[i] - x2dd[i];
+            dfhat1d[i] = VA(qddd_d)[i];
+        }
+    }
+    return 0;
+}
+
+/* K of eq. (13), row i summed in the order of its terms (see the header). */
+static void drift(const Instance *inst, const Coupled *a, const double *f2, const double *dfhat1d, double *K) {
+    const double *c1 = VA(c1), *c2 = VA(c2), *x2 = VA(qd), *x2d = VA(qd_d), *x2dd = VA(qdd_d);
+    for (int i = 0; i < N_DOF; i++) K[i] = c1[i] * x2[i] + c2[i] * a->fhat1[i];
+    mat_vec_add(N_DOF, a->J1, x2, K);
+    mat_vec_add(N_DOF, a->J2, a->fhat1, K);
+    mat_vec_add(N_DOF, a->J3, VA(pd), K);
+    mat_vec_add(N_DOF, a->J4, f2, K);
+    for (int i = 0; i < N_DOF; i++) K[i] = K[i] - c1[i] * x2d[i] - c2[i] * x2dd[i] - dfhat1d[i];
+}
+
+/* f_smc = −X·r with X = J4⁻¹·diag(m_p) (for n = 1: −(m_p/J4)·r); non-zero (logged) when J4 is singular. */
+static int smc_force(Instance *inst, const double *J4, const double *r, double *f_smc) {
+    const double *m_p = VA(m_p);
+    double lu[NN], X[NN] = {0.0};
+    int piv[N_DOF];
+    memcpy(lu, J4, sizeof lu);
+    for (int i = 0; i < N_DOF; i++) X[i * N_DOF + i] = m_p[i];
+    if (lu_factor(N_DOF, lu, piv) || lu_solve_many(N_DOF, lu, piv, N_DOF, X)) {
+#if N_DOF == 1
+        inst_log(inst, STATUS_ERROR, "PSMC: dfhat1/dx4 = %g cannot be inverted (check D and m_hat).", J4[0]);
+#else
+        inst_log(inst, STATUS_ERROR, "PSMC: dfhat1/dx4 = B-hat D (%d x %d) cannot be inverted (check D and the model's B-hat).",
+                 N_DOF, N_DOF);
+#endif
+        return 1;
+    }
+    mat_vec(N_DOF, X, r, f_smc);
+    for (int i = 0; i < N_DOF; i++) f_smc[i] = -f_smc[i];
     return 0;
 }
 
 int model_update_outputs(Instance *inst) {
-    const double x1 = V(q), x2 = V(qd), x3 = V(p), x4 = V(pd);
-    const double x1d = V(q_d), x2d = V(qd_d), x2dd = V(qdd_d);
-    const double u = limit(inst, V(P) * (x3 - x1) + V(D) * (x4 - x2));
-    const Coupled a = coupled(inst, x1, x2, u);
-    const double f2 = -u / V(m_p);
-    double e3, dfhat1d, s, K, sgn;
-
-    if ((int)V(surface) == SURFACE_LITERAL) {
-        /* fhat1d = fhat1(x1d, x2d, x3, x4); its derivative through x1d, x2d only */
-        const double ud = limit(inst, V(P) * (x3 - x1d) + V(D) * (x4 - x2d));
-        const Coupled ad = coupled(inst, x1d, x2d, ud);
-        e3 = a.fhat1 - ad.fhat1;
-        dfhat1d = ad.d1 * x2d + ad.d2 * x2dd;
-    } else {
-        e3 = a.fhat1 - x2dd;
-        dfhat1d = V(qddd_d);
+    const double *x1 = VA(q), *x2 = VA(qd), *x1d = VA(q_d), *x2d = VA(qd_d);
+    const double *c1 = VA(c1), *c2 = VA(c2), *k = VA(k), *lambda = VA(lambda), *m_p = VA(m_p);
+    double u[N_DOF], f2[N_DOF], e3[N_DOF], dfhat1d[N_DOF], s[N_DOF], K[N_DOF], r[N_DOF], f_smc[N_DOF];
+    Coupled a;
+    coupling(inst, x1, x2, u);
+    if (coupled(inst, x1, x2, u, &a)) return 1;
+    for (int i = 0; i < N_DOF; i++) f2[i] = -u[i] / m_p[i];
+    if (surface_terms(inst, &a, e3, dfhat1d)) return 1;
+    drift(inst, &a, f2, dfhat1d, K);
+    for (int i = 0; i < N_DOF; i++) {
+        s[i] = c1[i] * (x1[i] - x1d[i]) + c2[i] * (x2[i] - x2d[i]) + e3[i];
+        r[i] = K[i] + k[i] * (double)((s[i] > 0.0) - (s[i] < 0.0)) + lambda[i] * s[i];
     }
-    s = V(c1) * (x1 - x1d) + V(c2) * (x2 - x2d) + e3;
-    K = V(c1) * x2 + V(c2) * a.fhat1 + a.d1 * x2 + a.d2 * a.fhat1 + a.d3 * x4 + a.d4 * f2
-        - V(c1) * x2d - V(c2) * x2dd - dfhat1d;
-    sgn = (s > 0.0) - (s < 0.0);
-    if (!(a.d4 != 0.0) || !isfinite(a.d4)) {
-        inst_log(inst, STATUS_ERROR, "PSMC: dfhat1/dx4 = %g cannot be inverted (check D and m_hat).", a.d4);
-        return 1;
+    if (smc_force(inst, a.J4, r, f_smc)) return 1;
+    for (int i = 0; i < N_DOF; i++) {
+        VA(u)[i] = u[i];
+        VA(f_smc)[i] = f_smc[i];
+        VA(s)[i] = s[i];
+        VA(e1)[i] = x1[i] - x1d[i];
+        VA(e2)[i] = x2[i] - x2d[i];
+        VA(e3)[i] = e3[i];
+        VA(fhat1)[i] = a.fhat1[i];
     }
-    V(u) = u;
-    V(f_smc) = -(V(m_p) / a.d4) * (K + V(k) * sgn + V(lambda) * s);
-    V(s) = s;
-    V(e1) = x1 - x1d;
-    V(e2) = x2 - x2d;
-    V(e3) = e3;
-    V(fhat1) = a.fhat1;
-    V(dfhat1_dx2) = a.d2;
+    memcpy(VA(dfhat1_dx2), a.J2, sizeof a.J2);
     return 0;
 }
 
 int model_do_step(Instance *inst, double h) {
-    const double acc = (V(f_smc) - V(u)) / V(m_p);
-    const double p = V(p) + V(pd) * h + 0.5 * acc * h * h, pd = V(pd) + acc * h;
-    if (!isfinite(p) || !isfinite(pd)) {
-        inst_log(inst, STATUS_ERROR, "PSMC: the proxy state became non-finite in the step from t = %g.", inst->time);
-        return 1;
+    double p[N_DOF], pd[N_DOF];
+    for (int i = 0; i < N_DOF; i++) {
+        const double acc = (VA(f_smc)[i] - VA(u)[i]) / VA(m_p)[i];
+        p[i] = VA(p)[i] + VA(pd)[i] * h + 0.5 * acc * h * h;
+        pd[i] = VA(pd)[i] + acc * h;
+        if (!isfinite(p[i]) || !isfinite(pd[i])) {
+            inst_log(inst, STATUS_ERROR, "PSMC: the proxy state became non-finite in the step from t = %g.", inst->time);
+            return 1;
+        }
     }
-    V(p) = p;
-    V(pd) = pd;
+    for (int i = 0; i < N_DOF; i++) {
+        VA(p)[i] = p[i];
+        VA(pd)[i] = pd[i];
+    }
     return 0;
 }

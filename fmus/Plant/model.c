@@ -1,48 +1,73 @@
-/* The plant of the paper's class (1), qdd = f + b u + d, behind plant_dynamics.h (built in:
- * the underwater vehicle of eq. 17, underwater_plant.c; or a plant spec's generated C).
- * doStep integrates it with n_sub classical RK4 steps, u held over the step.
+/* The plant of the paper's class (1) with n = N_DOF coordinates, A·qdd = f + B·u + d, behind
+ * plant_dynamics.h (built in: the underwater vehicle of eq. 17, underwater_plant.c, n = 1; or a
+ * plant spec's generated C). doStep integrates it with n_sub classical RK4 steps on the state
+ * (q, qd) in R^2n, u held over the step; at every RK4 stage
+ *   qdd = A⁻¹ (f + B (u_applied + f_contact) + d)   (LU with partial pivoting; no solve when A_identity).
  *
- * Faults, each off by its defaults (see component.toml):
- *   actuator loss  u_applied = 0 on [loss_start, loss_end), decided per RK4 sub-step;
- *   contact        a one-sided spring-damper wall at q_wall, inside the ODE (RK4 stages):
- *                  a force added to the input, qdd = f + b (u_applied + f_contact) + d;
- *   sensor noise   q_meas, qd_meas = q, qd + counter-based Gaussian noise: a pure function
- *                  of (noise_seed, noise_index), so it needs no hidden state and the FMU
+ * Faults, each off by its defaults (see component.toml), per coordinate i:
+ *   actuator loss  u_applied = 0 (every coordinate) on [loss_start, loss_end), decided per RK4 sub-step;
+ *   contact        a one-sided spring-damper wall at q_wall_i, inside the ODE (RK4 stages):
+ *                  a force added to the input u_applied_i;
+ *   sensor noise   q_meas_i, qd_meas_i = q_i, qd_i + counter-based Gaussian noise: a pure function
+ *                  of (noise_seed, N_DOF·noise_index + i), so it needs no hidden state and the FMU
  *                  state (which saves noise_index) replays it exactly. */
 #include <math.h>
 #include <stdint.h>
 
+#include "linalg.h"
 #include "model.h"
 #include "plant_dynamics.h"
 
 typedef struct {
     const Instance *inst; /* the plant's own parameters, read by plant_dynamics */
-    double q_wall, k_wall, c_wall, loss_start, loss_end;
+    const double *q_wall, *k_wall, *c_wall;
+    double loss_start, loss_end;
 } Params;
 
 static Params params(const Instance *inst) {
-    const Params p = {inst, V(q_wall), V(wall_stiffness), V(wall_damping), V(loss_start), V(loss_end)};
+    const Params p = {inst, VA(q_wall), VA(wall_stiffness), VA(wall_damping), V(loss_start), V(loss_end)};
     return p;
 }
 
-/* Force of the wall on the plant, positive in +q: pushes back (<= 0), never pulls. */
-static double contact(const Params *p, double q, double qd) {
-    if (!(q > p->q_wall) || (p->k_wall == 0.0 && p->c_wall == 0.0)) return 0.0;
-    return fmin(0.0, p->k_wall * (p->q_wall - q) - p->c_wall * qd);
+/* Force of wall i on the plant, positive in +q_i: pushes back (<= 0), never pulls. */
+static void contact(const Params *p, const double *q, const double *qd, double *fc) {
+    for (int i = 0; i < N_DOF; i++) {
+        const double k = p->k_wall[i], c = p->c_wall[i];
+        fc[i] = (!(q[i] > p->q_wall[i]) || (k == 0.0 && c == 0.0)) ? 0.0 : fmin(0.0, k * (p->q_wall[i] - q[i]) - c * qd[i]);
+    }
 }
 
 /* Force the actuator delivers at time t: none inside the loss window, else u within the plant's
  * physical limits (plant_actuator). Edges within 1e-9 max(1, |t|) s count as reached, so that
  * rounding of t_k = k h does not matter. */
-static double applied(const Params *p, double t, double u) {
+static void applied(const Params *p, double t, const double *u, double *ua) {
     const double tol = 1e-9 * fmax(1.0, fabs(t));
-    return (t >= p->loss_start - tol && t < p->loss_end - tol) ? 0.0 : plant_actuator(u);
+    if (t >= p->loss_start - tol && t < p->loss_end - tol) {
+        for (int i = 0; i < N_DOF; i++) ua[i] = 0.0;
+    } else {
+        plant_actuator(u, ua);
+    }
 }
 
-static double acceleration(const Params *p, double t, double q, double qd, double u) {
+/* qdd = A⁻¹ (f + B (u + f_contact) + d): each row summed from f_i in column order, then d_i
+ * (for n = 1: f + b (u + f_contact) + d). Non-zero when A is singular or non-finite. */
+static int acceleration(const Params *p, double t, const double *q, const double *qd, const double *u, double *qdd) {
     PlantDynamics dyn;
+    double force[N_DOF];
     plant_dynamics(p->inst, t, q, qd, &dyn);
-    return dyn.f + dyn.b * (u + contact(p, q, qd)) + dyn.d;
+    contact(p, q, qd, force);
+    for (int j = 0; j < N_DOF; j++) force[j] = u[j] + force[j];
+    for (int i = 0; i < N_DOF; i++) {
+        qdd[i] = dyn.f[i];
+        for (int j = 0; j < N_DOF; j++) qdd[i] += dyn.B[i * N_DOF + j] * force[j];
+        qdd[i] += dyn.d[i];
+    }
+    return dyn.A_identity ? 0 : linalg_solve(N_DOF, dyn.A, qdd);
+}
+
+static int singular(Instance *inst, double t) {
+    inst_log(inst, STATUS_ERROR, "Plant: the mass matrix A is singular or non-finite at t = %g.", t);
+    return 1;
 }
 
 /* ---- sensor noise: splitmix64 of (seed, sample index), Box-Muller */
@@ -66,26 +91,32 @@ static void normal_pair(uint64_t seed, uint64_t n, double *z0, double *z1) {
 }
 
 /* noise_index counts doSteps: an integer in [0, 2^53]. Anything else came from a corrupted
- * FMU state (the layer cannot range-check a local) and must not reach the uint64_t cast. */
+ * FMU state (the layer cannot range-check a local) and must not reach the uint64_t cast.
+ * Coordinate i of step n uses the pair of sample N_DOF·n + i (for n = 1: sample n). */
 static int measure(Instance *inst) {
     const double n = V(noise_index);
-    double z0 = 0.0, z1 = 0.0;
+    const double *q = VA(q), *qd = VA(qd), *q_std = VA(noise_q_std), *qd_std = VA(noise_qd_std);
     if (!(n >= 0.0 && n <= 9007199254740992.0 && n == floor(n))) {
         inst_log(inst, STATUS_ERROR, "Plant: noise_index = %g is not a step count (corrupted FMU state?).", n);
         return 1;
     }
-    if (V(noise_q_std) > 0.0 || V(noise_qd_std) > 0.0)
-        normal_pair((uint64_t)V(noise_seed), (uint64_t)n, &z0, &z1);
-    V(q_meas) = V(noise_q_std) > 0.0 ? V(q) + V(noise_q_std) * z0 : V(q);
-    V(qd_meas) = V(noise_qd_std) > 0.0 ? V(qd) + V(noise_qd_std) * z1 : V(qd);
+    for (int i = 0; i < N_DOF; i++) {
+        double z0 = 0.0, z1 = 0.0;
+        if (q_std[i] > 0.0 || qd_std[i] > 0.0)
+            normal_pair((uint64_t)V(noise_seed), (uint64_t)n * N_DOF + (uint64_t)i, &z0, &z1);
+        VA(q_meas)[i] = q_std[i] > 0.0 ? q[i] + q_std[i] * z0 : q[i];
+        VA(qd_meas)[i] = qd_std[i] > 0.0 ? qd[i] + qd_std[i] * z1 : qd[i];
+    }
     return 0;
 }
 
 int model_validate(Instance *inst) { return plant_validate(inst); }
 
 int model_initialize(Instance *inst) {
-    V(q) = V(q0);
-    V(qd) = V(qd0);
+    for (int i = 0; i < N_DOF; i++) {
+        VA(q)[i] = VA(q0)[i];
+        VA(qd)[i] = VA(qd0)[i];
+    }
     V(noise_index) = 0.0;
     return 0;
 }
@@ -93,42 +124,68 @@ int model_initialize(Instance *inst) {
 int model_update_outputs(Instance *inst) {
     const Params p = params(inst);
     const double t = inst->time;
-    plant_outputs(inst, t, V(q), V(qd));
-    V(u_applied) = applied(&p, t, V(u));
-    V(f_contact) = contact(&p, V(q), V(qd));
-    V(qdd) = acceleration(&p, t, V(q), V(qd), V(u_applied));
+    plant_outputs(inst, t, VA(q), VA(qd));
+    applied(&p, t, VA(u), VA(u_applied));
+    contact(&p, VA(q), VA(qd), VA(f_contact));
+    if (acceleration(&p, t, VA(q), VA(qd), VA(u_applied), VA(qdd))) return singular(inst, t);
     return measure(inst);
 }
 
+/* x + c·y, elementwise. */
+static void axpy(const double *x, double c, const double *y, double *out) {
+    for (int i = 0; i < N_DOF; i++) out[i] = x[i] + c * y[i];
+}
+
 /* One classical RK4 step of dt from (q, v) at t, actuator force u held. */
-static void rk4(const Params *p, double t, double dt, double u, double *q, double *v) {
-    const double x = *q, v1 = *v;
-    const double a1 = acceleration(p, t, x, v1, u);
-    const double v2 = v1 + 0.5 * dt * a1;
-    const double a2 = acceleration(p, t + 0.5 * dt, x + 0.5 * dt * v1, v2, u);
-    const double v3 = v1 + 0.5 * dt * a2;
-    const double a3 = acceleration(p, t + 0.5 * dt, x + 0.5 * dt * v2, v3, u);
-    const double v4 = v1 + dt * a3;
-    const double a4 = acceleration(p, t + dt, x + dt * v3, v4, u);
-    *q = x + dt / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4);
-    *v = v1 + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+static int rk4(const Params *p, double t, double dt, const double *u, double *q, double *v) {
+    double x[N_DOF], v1[N_DOF], v2[N_DOF], v3[N_DOF], v4[N_DOF], a1[N_DOF], a2[N_DOF], a3[N_DOF], a4[N_DOF];
+    double xs[N_DOF];
+    for (int i = 0; i < N_DOF; i++) {
+        x[i] = q[i];
+        v1[i] = v[i];
+    }
+    if (acceleration(p, t, x, v1, u, a1)) return 1;
+    axpy(v1, 0.5 * dt, a1, v2);
+    axpy(x, 0.5 * dt, v1, xs);
+    if (acceleration(p, t + 0.5 * dt, xs, v2, u, a2)) return 1;
+    axpy(v1, 0.5 * dt, a2, v3);
+    axpy(x, 0.5 * dt, v2, xs);
+    if (acceleration(p, t + 0.5 * dt, xs, v3, u, a3)) return 1;
+    axpy(v1, dt, a3, v4);
+    axpy(x, dt, v3, xs);
+    if (acceleration(p, t + dt, xs, v4, u, a4)) return 1;
+    for (int i = 0; i < N_DOF; i++) {
+        q[i] = x[i] + dt / 6.0 * (v1[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+        v[i] = v1[i] + dt / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+    }
+    return 0;
 }
 
 int model_do_step(Instance *inst, double h) {
     const Params p = params(inst);
     const int n = (int)V(n_sub);
     const double dt = h / n;
-    double q = V(q), v = V(qd);
-    for (int i = 0; i < n; i++) {
-        const double t = inst->time + i * dt;
-        rk4(&p, t, dt, applied(&p, t, V(u)), &q, &v);
+    double q[N_DOF], v[N_DOF], ua[N_DOF];
+    for (int i = 0; i < N_DOF; i++) {
+        q[i] = VA(q)[i];
+        v[i] = VA(qd)[i];
     }
-    if (!isfinite(q) || !isfinite(v)) {
-        inst_log(inst, STATUS_ERROR, "Plant: the state became non-finite in the step from t = %g (u = %g).", inst->time, V(u));
-        return 1;
+    for (int k = 0; k < n; k++) {
+        const double t = inst->time + k * dt;
+        applied(&p, t, VA(u), ua);
+        if (rk4(&p, t, dt, ua, q, v)) return singular(inst, t);
     }
-    V(q) = q;
-    V(qd) = v;
+    for (int i = 0; i < N_DOF; i++) {
+        if (!isfinite(q[i]) || !isfinite(v[i])) {
+            inst_log(inst, STATUS_ERROR, "Plant: the state became non-finite in the step from t = %g (u = %g).",
+                     inst->time, VA(u)[i]);
+            return 1;
+        }
+    }
+    for (int i = 0; i < N_DOF; i++) {
+        VA(q)[i] = q[i];
+        VA(qd)[i] = v[i];
+    }
     V(noise_index) += 1.0;
     return 0;
 }

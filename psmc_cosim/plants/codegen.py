@@ -3,8 +3,10 @@ and the controller's model behind ``plant_model.h`` (the PSMC and SMC FMUs).
 
 sympy derives the partials (`spec.model_partials`), eliminates common subexpressions
 (``cse``) and prints C99 (``ccode``); parameters are read from the FMU's variables with the
-shared layer's ``V(name)``. Only the parameters an expression uses are read, so the output
-compiles under ``-Wall -Wextra -Werror``.
+shared layer's ``V(name)``. Today's specs have one coordinate: the vector arguments
+(n = N_DOF = 1) are read into the scalars q, qd (x1, x2) the expressions name. Only the
+parameters and coordinates an expression uses are read, so the output compiles under
+``-Wall -Wextra -Werror``.
 """
 from __future__ import annotations
 
@@ -35,39 +37,57 @@ def _unused(used, names):
     return [f"    (void){name};" for symbol, name in names if symbol not in used]
 
 
+def _coordinates(used, names):
+    """The one coordinate (n = 1) of the vector arguments as the scalars the expressions name:
+    ``const double q = q_in[0];`` for those used, ``(void)q_in;`` for the others."""
+    return [f"    const double {name} = {name}_in[0];" if name in used else f"    (void){name}_in;" for name in names]
+
+
 def plant_dynamics_c(spec):
-    """The true plant: f, b, d of eq. (1) at (t, q, q̇), the spec's extra outputs, and the
-    (empty) plant-specific parameter check of plant_dynamics.h."""
-    lines, used = _body({"out->f": spec.f, "out->b": spec.b, "out->d": spec.d})
+    """The true plant (n = 1, general form A = 1): f, B, d of eq. (1) at (t, q, q̇), the spec's
+    extra outputs, and the (empty) plant-specific parameter check of plant_dynamics.h."""
+    lines, used = _body({"out->f[0]": spec.f, "out->B[0]": spec.b, "out->d[0]": spec.d})
     out_lines, out_used = _body({f"V({o.name})": o.expr for o in spec.outputs})
-    args = ((T, "t"), (Q, "q"), (QD, "qd"))
+    names = {s.name for s in used}
+    out_names = {s.name for s in out_used}
     return (_HEADER.format(path=spec.path.name) + '#include "plant_dynamics.h"\n\n'
-            "void plant_dynamics(const Instance *inst, double t, double q, double qd, PlantDynamics *out) {\n"
-            + "\n".join(["    (void)inst;"] + _unused(used, args) + lines) + "\n}\n\n"
-            "void plant_outputs(Instance *inst, double t, double q, double qd) {\n"
-            + "\n".join(["    (void)inst;"] + _unused(out_used, args) + out_lines) + "\n}\n\n"
+            "void plant_dynamics(const Instance *inst, double t, const double *q_in, const double *qd_in, "
+            "PlantDynamics *out) {\n"
+            + "\n".join(["    (void)inst;"] + _unused(used, ((T, "t"),)) + _coordinates(names, ("q", "qd"))
+                        + ["    out->A_identity = 1;", "    out->A[0] = 1.0;"] + lines) + "\n}\n\n"
+            "void plant_outputs(Instance *inst, double t, const double *q_in, const double *qd_in) {\n"
+            + "\n".join(["    (void)inst;"] + _unused(out_used, ((T, "t"),)) + _coordinates(out_names, ("q", "qd"))
+                        + out_lines) + "\n}\n\n"
             + _actuator("plant_actuator", spec) + "\n"
             "/* The spec's parameter ranges are checked by the shared layer; nothing else to check. */\n"
             "int plant_validate(Instance *inst) {\n    (void)inst;\n    return 0;\n}\n")
 
 
 def _actuator(name, spec):
-    """``double name(double u)``: u clipped to the spec's [actuator] limits (a NaN stays NaN)."""
+    """``void name(const double *u_in, double *applied)``: u clipped to the spec's [actuator]
+    limits (a NaN stays NaN), n = 1."""
     lo, hi = spec.actuator
     terms = ([f"u < {lo!r} ? {lo!r} : "] if math.isfinite(lo) else []) + \
             ([f"u > {hi!r} ? {hi!r} : "] if math.isfinite(hi) else [])
     return (f"/* The actuator's physical limits [u_min, u_max] = [{lo:g}, {hi:g}] ([actuator] of the spec). */\n"
-            f"double {name}(double u) {{\n    return {''.join(terms)}u;\n}}\n")
+            f"void {name}(const double *u_in, double *applied) {{\n    const double u = u_in[0];\n"
+            f"    applied[0] = {''.join(terms)}u;\n}}\n")
+
+
+_MODEL_TARGETS = {"f": "f[0]", "df_dx1": "df_dx1[0]", "df_dx2": "df_dx2[0]",
+                  "b": "b[0]", "db_dx1": "db_dx1[0][0]", "db_dx2": "db_dx2[0][0]"}
 
 
 def plant_model_c(spec):
-    """The controller's model: f̂, b̂ and their partials in x1 = q, x2 = q̇ (plant_model.h)."""
+    """The controller's model (n = 1, general form Â = 1): f̂, b̂ and their partials in
+    x1 = q, x2 = q̇ (plant_model.h)."""
     partials = model_partials(spec)
-    renamed = {f"out->{k}": v.subs({Q: sympy.Symbol("x1", real=True), QD: sympy.Symbol("x2", real=True)})
+    renamed = {f"out->{_MODEL_TARGETS[k]}": v.subs({Q: sympy.Symbol("x1", real=True), QD: sympy.Symbol("x2", real=True)})
                for k, v in partials.items()}
     lines, used = _body(renamed)
     names = {s.name for s in used}
-    unused = [f"    (void){n};" for n in ("x1", "x2") if n not in names]
     return (_HEADER.format(path=spec.path.name) + '#include "plant_model.h"\n\n'
-            "void plant_model_eval(const Instance *inst, double x1, double x2, PlantModel *out) {\n"
-            + "\n".join(["    (void)inst;"] + unused + lines) + "\n}\n\n" + _actuator("plant_model_actuator", spec))
+            "void plant_model_eval(const Instance *inst, const double *x1_in, const double *x2_in, PlantModel *out) {\n"
+            + "\n".join(["    (void)inst;"] + _coordinates(names, ("x1", "x2"))
+                        + ["    out->A_identity = 1;", "    out->A[0] = 1.0;", "    out->dA_dx1[0][0] = 0.0;"] + lines)
+            + "\n}\n\n" + _actuator("plant_model_actuator", spec))

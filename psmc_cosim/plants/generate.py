@@ -2,8 +2,9 @@
 
 Each is the built-in component's declaration with its plant-specific variables (those marked
 ``plant_specific``: the underwater vehicle's parameters and outputs in the Plant, m_hat and
-c_hat in the controllers) replaced by the spec's, and the built-in model.c compiled with
-generated C in place of the hand-written plant files (codegen). The components are registered
+c_hat in the controllers) replaced by the spec's, and the built-in sources (model.c, the
+linear algebra) compiled with generated C in place of the hand-written plant file, the last
+of ``sources`` (codegen). The components are registered
 with `psmc_cosim.building.components`, so that everything that loads a component by name (the System,
 the master, the build, the export) works on them unchanged.
 """
@@ -100,7 +101,7 @@ def _plant(spec, plant_c, digest):
                  *(f"{o.name} = {o.text}" for o in spec.outputs), *_limits(spec, "u_applied"),
                  *(e for e in base.equations if not _mentions(e, base)))
     return replace(base, name=name, description=f"{spec.description or spec.name}: the plant (class (1) of the paper)",
-                   directory=FMUS_DIR / "plant_models", sources=(base.sources[0], plant_c), variables=variables,
+                   directory=FMUS_DIR / "plant_models", sources=(*base.sources[:-1], plant_c), variables=variables,
                    token=_token(name, digest), equations=equations)
 
 
@@ -112,7 +113,7 @@ def _controller(spec, base_name, model_c, digest):
                  f"f̂ = {spec.texts['model.f']}", f"b̂ = {spec.texts['model.b']}", *_limits(spec, "u"),
                  *(e for e in base.equations if not _mentions(e, base)))
     return replace(base, name=name, description=f"{base.description}, for the plant {spec.name}",
-                   directory=FMUS_DIR / "plant_models", sources=(base.sources[0], model_c), variables=variables,
+                   directory=FMUS_DIR / "plant_models", sources=(*base.sources[:-1], model_c), variables=variables,
                    token=_token(name, digest), equations=equations)
 
 
