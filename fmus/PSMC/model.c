@@ -10,7 +10,7 @@
  *   J1 = Â⁻¹(∂f̂/∂x1 + [∂B̂/∂x1_j f_PD]_j − [∂Â/∂x1_j f̂1]_j − B̂P),  J2 = Â⁻¹(∂f̂/∂x2 + [∂B̂/∂x2_j f_PD]_j − B̂D),
  *   J3 = Â⁻¹B̂P,  J4 = Â⁻¹B̂D;
  *   K = c1∘qd + c2∘f̂1 + J1 qd + J2 f̂1 + J3 pd + J4 f2 − c1∘qd_d − c2∘qdd_d − d(f̂1d)/dt,  f2 = −f_PD/m_p;
- *   f_smc = −X (K + k∘sgn s + λ∘s),  X = J4⁻¹ diag(m_p) (LU, n right-hand sides).
+ *   f_smc = −X (K + k∘sgn s + λ∘s),  X = diag(m_p) J4⁻¹ (LU of J4ᵀ, n right-hand sides).
  * Each sum starts from its first term, so that for n = 1 every number rounds as the scalar law. */
 #include <math.h>
 #include <string.h>
@@ -138,14 +138,19 @@ static void drift(const Instance *inst, const Coupled *a, const double *f2, cons
     for (int i = 0; i < N_DOF; i++) K[i] = K[i] - c1[i] * x2d[i] - c2[i] * x2dd[i] - dfhat1d[i];
 }
 
-/* f_smc = −X·r with X = J4⁻¹·diag(m_p) (for n = 1: −(m_p/J4)·r); non-zero (logged) when J4 is singular. */
+/* f_smc = −X·r with X = diag(m_p)·J4⁻¹ (the proxy's m_p·pd' = f_smc − u makes J4·diag(m_p)⁻¹ the
+ * matrix in front of f_smc in ṡ). X is computed from its transpose, J4ᵀ·Xᵀ = diag(m_p) (LU, n
+ * right-hand sides), so that for n = 1 it is m_p/J4 and f_smc = −(m_p/J4)·r, the scalar law's
+ * rounding. Non-zero (logged) when J4 is singular or non-finite. */
 static int smc_force(Instance *inst, const double *J4, const double *r, double *f_smc) {
     const double *m_p = VA(m_p);
-    double lu[NN], X[NN] = {0.0};
+    double lu[NN], Xt[NN] = {0.0};
     int piv[N_DOF];
-    memcpy(lu, J4, sizeof lu);
-    for (int i = 0; i < N_DOF; i++) X[i * N_DOF + i] = m_p[i];
-    if (lu_factor(N_DOF, lu, piv) || lu_solve_many(N_DOF, lu, piv, N_DOF, X)) {
+    for (int i = 0; i < N_DOF; i++) {
+        for (int j = 0; j < N_DOF; j++) lu[i * N_DOF + j] = J4[j * N_DOF + i];
+        Xt[i * N_DOF + i] = m_p[i];
+    }
+    if (lu_factor(N_DOF, lu, piv) || lu_solve_many(N_DOF, lu, piv, N_DOF, Xt)) {
 #if N_DOF == 1
         inst_log(inst, STATUS_ERROR, "PSMC: dfhat1/dx4 = %g cannot be inverted (check D and m_hat).", J4[0]);
 #else
@@ -154,8 +159,11 @@ static int smc_force(Instance *inst, const double *J4, const double *r, double *
 #endif
         return 1;
     }
-    mat_vec(N_DOF, X, r, f_smc);
-    for (int i = 0; i < N_DOF; i++) f_smc[i] = -f_smc[i];
+    for (int i = 0; i < N_DOF; i++) {
+        f_smc[i] = Xt[i] * r[0];
+        for (int j = 1; j < N_DOF; j++) f_smc[i] += Xt[j * N_DOF + i] * r[j];
+        f_smc[i] = -f_smc[i];
+    }
     return 0;
 }
 
