@@ -132,3 +132,61 @@ def test_n2_m_p_is_arbitrary(arm):
     b = _c_run(arm, 0.02, dict(GAINS, m_p=(0.25, 4.0)))
     for key in ("q", "s", "u"):
         assert np.abs(a[key] - b[key]).max() <= 1e-6 * np.abs(a[key]).max(), key
+
+
+def test_n2_smc_solves_the_model_for_u(tmp_path):
+    """SMC, manipulator form (Â = Ĥ, B̂ = I): u = Ĥ·(qdd_d − c∘e2 − k∘sgn s − λ∘s) − f̂, f̂ = −Ĉ q̇."""
+    from ndof import harness
+
+    smc = harness.arm_smc(tmp_path)
+    values = dict(c=(100.0, 50.0), k=(1.0, 2.0), u_max=(0.0, 0.0), q=(0.1, 0.7), qd=(0.3, -0.2),
+                  q_d=(0.1001, 0.6995), qd_d=(0.31, -0.21), qdd_d=(1.5, -0.5), qddd_d=(0.0, 0.0))
+    for name, value in values.items():
+        smc[name] = value
+    smc["lambda"] = (3.0, 4.0)
+    smc.initialize()
+    smc.update(0.0)
+    e1 = np.subtract(values["q"], values["q_d"])
+    e2 = np.subtract(values["qd"], values["qd_d"])
+    s = e2 + np.multiply(values["c"], e1)
+    H11, H12, H22, h = oracle_ndof.arm_terms(values["q"][1], oracle_ndof.model_arm())
+    q1d, q2d = values["qd"]
+    coriolis = np.array([-h * q2d * q1d - h * (q1d + q2d) * q2d, h * q1d * q1d])
+    a = np.array(values["qdd_d"]) - values["c"] * e2 - values["k"] * np.sign(s) - np.array([3.0, 4.0]) * s
+    expected = np.array([[H11, H12], [H12, H22]]) @ a + coriolis
+    np.testing.assert_allclose(smc["u"], expected, rtol=1e-13)
+    np.testing.assert_allclose(smc["s"], s, rtol=1e-13)
+    smc["u_max"] = (0.1, 0.0)  # the clip is per coordinate
+    smc.update(0.0)
+    assert smc["u"][0] == np.clip(expected[0], -0.1, 0.1) and smc["u"][1] == pytest.approx(expected[1], rel=1e-13)
+    smc.close()
+
+
+def test_n2_plant_faults_are_per_coordinate(arm):
+    """A wall on joint 2 only (joint 1 is past its q_wall but has no stiffness or damping); noise on
+    joint 1's q and joint 2's qd only, coordinate i of step n drawing the pair of sample 2n + i
+    (oracle.normal_pair: splitmix64 + Box-Muller, written independently of the C)."""
+    import oracle
+
+    _, plant, _ = arm
+    faults = dict(q0=(0.2, 0.5), qd0=(0.0, 1.0), q_wall=(0.0, 0.4), wall_stiffness=(0.0, 1e3),
+                  wall_damping=(0.0, 10.0), noise_q_std=(1e-3, 0.0), noise_qd_std=(0.0, 2e-3))
+    try:
+        for name, value in faults.items():
+            plant[name] = value
+        plant["n_sub"], plant["noise_seed"] = 1, 7
+        plant.initialize()
+        for n in range(3):
+            plant.update(n * H)
+            q, qd = plant["q"].copy(), plant["qd"].copy()
+            assert plant["f_contact"][0] == 0.0
+            assert plant["f_contact"][1] == min(0.0, 1e3 * (0.4 - q[1]) - 10.0 * qd[1]) < -100.0
+            z0, _ = oracle.normal_pair(7, 2 * n)
+            _, z1 = oracle.normal_pair(7, 2 * n + 1)
+            assert plant["q_meas"][0] == q[0] + 1e-3 * z0 and plant["q_meas"][1] == q[1]
+            assert plant["qd_meas"][1] == qd[1] + 2e-3 * z1 and plant["qd_meas"][0] == qd[0]
+            plant["u"] = (0.0, 0.0)
+            plant.step(n * H, H)
+    finally:  # the module's arm is shared: back to no faults, at rest
+        for name in faults:
+            plant[name] = (0.0, 0.0)

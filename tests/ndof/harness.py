@@ -24,6 +24,8 @@ PSMC = [("P", N), ("D", N), ("lambda", N), ("c1", N), ("c2", N), ("k", N), ("m_p
         ("u_max", N), ("p0", N), ("pd0", N), ("q", N), ("qd", N), ("q_d", N), ("qd_d", N), ("qdd_d", N),
         ("qddd_d", N), ("u", N), ("p", N), ("pd", N), ("f_smc", N), ("s", N), ("e1", N), ("e2", N), ("e3", N),
         ("fhat1", N), ("dfhat1_dx2", N * N)]
+SMC = [("c", N), ("k", N), ("lambda", N), ("u_max", N), ("q", N), ("qd", N), ("q_d", N), ("qd_d", N), ("qdd_d", N),
+       ("qddd_d", N), ("u", N), ("s", N), ("e1", N), ("e2", N)]
 
 
 def slots(variables):
@@ -108,6 +110,11 @@ def arm_models(folder):
     plant = build("ArmPlant", FMUS / "Plant" / "model.c", HERE / "arm_plant.c", PLANT, folder)
     psmc = build("ArmPSMC", FMUS / "PSMC" / "model.c", HERE / "arm_model.c", PSMC, folder)
     return Model(plant, PLANT), Model(psmc, PSMC)
+
+
+def arm_smc(folder):
+    """The arm's SMC for N_DOF = 2."""
+    return Model(build("ArmSMC", FMUS / "SMC" / "model.c", HERE / "arm_model.c", SMC, folder), SMC)
 
 
 def simulate(plant, ctrl, stop, h, reference, gains):
