@@ -71,18 +71,22 @@ def sine_reference(t, amplitudes=AMPLITUDES, period=PERIOD):
     return a * (1 - c), a * w * s, a * w * w * c, -a * w ** 3 * s
 
 
-def plant_accel(q, qd, u, arm=ARM, disturbance=DISTURBANCE):
-    return np.array(arm_accel(q, qd, u, arm)) + disturbance
+def plant_accel(q, qd, u, arm=ARM, disturbance=DISTURBANCE, t=0.0):
+    """q'' of the true arm; ``disturbance`` a constant (every joint), a sequence per joint, or a
+    function of t."""
+    d = disturbance(t) if callable(disturbance) else disturbance
+    return np.array(arm_accel(q, qd, u, arm)) + d
 
 
-def rk4(q, qd, u, h, **plant):
-    a1 = plant_accel(q, qd, u, **plant)
+def rk4(q, qd, u, h, t=0.0, **plant):
+    """One classical RK4 step of h from (q, qd) at t, u held."""
+    a1 = plant_accel(q, qd, u, t=t, **plant)
     v2 = qd + 0.5 * h * a1
-    a2 = plant_accel(q + 0.5 * h * qd, v2, u, **plant)
+    a2 = plant_accel(q + 0.5 * h * qd, v2, u, t=t + 0.5 * h, **plant)
     v3 = qd + 0.5 * h * a2
-    a3 = plant_accel(q + 0.5 * h * v2, v3, u, **plant)
+    a3 = plant_accel(q + 0.5 * h * v2, v3, u, t=t + 0.5 * h, **plant)
     v4 = qd + h * a3
-    a4 = plant_accel(q + h * v3, v4, u, **plant)
+    a4 = plant_accel(q + h * v3, v4, u, t=t + h, **plant)
     return q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
 
 
@@ -134,7 +138,7 @@ def simulate(stop, h, gains=None, arm=ARM, model=None, disturbance=DISTURBANCE, 
             rows[k].append(np.copy(v))
         if i == steps:
             break
-        q, qd = rk4(q, qd, u, h, arm=arm, disturbance=disturbance)
+        q, qd = rk4(q, qd, u, h, t=t, arm=arm, disturbance=disturbance)
         a = (f_smc - u) / g["m_p"]
         p, pd = p + pd * h + 0.5 * a * h * h, pd + a * h
     return {k: np.array(v) for k, v in rows.items()}

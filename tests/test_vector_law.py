@@ -71,7 +71,7 @@ def scalar_loop(refs):
 @pytest.mark.parametrize("version", (2, 3))
 def test_n1_loop_is_the_scalar_law_bit_for_bit(fmu_dir, version):
     df = simulate(scenarios.get("sine").system({}), stop=0.05, step=H, fmi_version=version, fmu_dir=fmu_dir)
-    refs = df[["reference.q_d", "reference.qd_d", "reference.qdd_d", "reference.qddd_d"]].to_numpy()
+    refs = df[["reference.q_d", "reference.qd_d", "reference.qdd_d", "reference.qddd_d"]].to_numpy().tolist()
     expected = scalar_loop(refs)
     columns = ["plant.q", "plant.qd", "controller.p", "controller.pd", "controller.u", "controller.s",
                "controller.f_smc", "controller.fhat1", "controller.dfhat1_dx2"]
