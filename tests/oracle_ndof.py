@@ -20,6 +20,13 @@ PSMC (x1..x4 = q, q', p, p'):  f_PD = P(p - q) + D(p' - q') = u,  f^1 = H^^-1 (f
   imaginary direction: exact to rounding, and independent of the analytic J1..J4 of the FMU),
   K = C1 e2 + C2 e3 + J1 q' + J2 f^1 + J3 p' + J4 f2 - q_d''',  f2 = -f_PD / m_p,
   f_smc = -m_p o J4^-1 (K + k o sgn s + lambda o s),   m_p (p'' ) = f_smc - f_PD (per joint).
+
+Measured (python tests/oracle_ndof.py: 1 s at h = 1e-5, the paper's gains, q_d from rest, constant
+d = 0.5 rad/s^2 on each joint): max|e1| = 1.24e-4 and 1.36e-4 rad, sup|s| = 1.0526 and 1.0527.
+DESIGN.md section 7 states 1.2e-4 and 8.8e-5 rad and 1.05: joint 1 and sup|s| agree; joint 2 does
+not, and DESIGN.md does not state the reference's phase and period or the disturbance's form (with
+d = 0.5 sin t instead: 1.15e-4 and 1.25e-4 rad; with q_d = A sin(w t): 6.5e-3 rad from the initial
+velocity error). Over 0.2 s (the timed self-test): sup|s| = 1.0526 on both joints.
 """
 from __future__ import annotations
 
