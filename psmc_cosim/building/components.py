@@ -190,16 +190,6 @@ def _memory(path, data, key="memory"):
     return n
 
 
-_DIMS = (["n"], ["n", "n"])
-
-
-def _dims(path, d):
-    """A variable's ``dims`` (none, ["n"] or ["n", "n"]): checked, and for n = 1 a plain scalar."""
-    dims = d.get("dims")
-    if dims is not None and dims not in _DIMS:
-        raise ValueError(f"{path}: variable {d.get('name')!r}: dims must be [\"n\"] or [\"n\", \"n\"], got {dims!r}")
-
-
 def _flag(path, d, key):
     """The optional boolean ``key`` of variable table ``d`` (default False)."""
     x = d.get(key, False)
@@ -248,7 +238,6 @@ def _parse(path: Path) -> Component:
     variables = [Variable(name="time", vr=0, causality="independent", variability="continuous",
                           unit="s", description="Simulation time")]
     for i, d in enumerate(data["variables"], start=1):
-        _dims(path, d)
         causality = d["causality"]
         if causality not in _CAUSALITIES:
             raise ValueError(f"{path}: variable {d['name']}: unknown causality {causality!r}")
