@@ -46,13 +46,22 @@ def check_number(name, value, *, minimum=None, strict=True):
     also be ``> minimum`` (``strict=True``) or ``>= minimum`` (``strict=False``).  The
     message states the allowed range, e.g. ``"k must be a finite number > 0, got -1.0"``.
     """
+    problem = number_problem(value, minimum=minimum, strict=strict)
+    if problem:
+        raise ParameterError(f"{name} {problem}")
+    return float(value)
+
+
+def number_problem(value, *, minimum=None, strict=True):
+    """What is wrong with ``value`` as `check_number` states it ("must be a finite number > 0,
+    got -1.0"), or None when it is a finite real number within the bound."""
     rule = "a finite number"
     if minimum is not None:
         rule += f" {'>' if strict else '>='} {minimum:g}"
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ParameterError(f"{name} must be {rule}, got {value!r}")
+        return f"must be {rule}, got {value!r}"
     number = float(value)
     if not math.isfinite(number) or (
             minimum is not None and (number <= minimum if strict else number < minimum)):
-        raise ParameterError(f"{name} must be {rule}, got {number!r}")
-    return number
+        return f"must be {rule}, got {number!r}"
+    return None

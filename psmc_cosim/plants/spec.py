@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -38,6 +37,7 @@ import numpy as np
 import sympy
 
 from ..errors import PsmcError
+from ..specfile import SpecFile
 from .expressions import ExpressionError, parse
 
 Q, QD, T = sympy.symbols("q qd t", real=True)
@@ -144,47 +144,23 @@ def model_partials(spec):
 # ---------------------------------------------------------------- loading
 def load(path) -> PlantSpec:
     """Read and check the spec at ``path``; SpecError names the file, the key and the problem."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"{path}: cannot read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{path}: TOML syntax error: {exc}") from None
-    return _Reader(path, data).spec()
+    f = SpecFile.open(path, "plant spec", SpecError)
+    return _Reader(f.path, f.data, SpecError).spec()
 
 
-class _Reader:
+class _Reader(SpecFile):
     """Reads one spec's tables, raising SpecError(file: key: problem) at the first problem."""
 
     TOP = {"name", "description", "parameters", "plant", "model", "operating_range", "units", "reference",
            "initial", "controller", "actuator"}
 
-    def __init__(self, path, data):
-        self.path, self.data = path, data
-
-    def fail(self, key, problem):
-        raise SpecError(f"{self.path}: {key}: {problem}")
-
-    def table(self, key, required=True):
-        value = self.data.get(key, None if required else {})
-        if value is None:
-            self.fail(key, "missing (a table is required)")
-        if not isinstance(value, dict):
-            self.fail(key, f"must be a table, got {type(value).__name__}")
-        return value
-
     def spec(self):
-        unknown = sorted(set(self.data) - self.TOP)
-        if unknown:
-            self.fail(unknown[0], f"unknown key; allowed: {', '.join(sorted(self.TOP))}")
+        self.only_keys(self.data, "", self.TOP)
         name = self.data.get("name")
         if not isinstance(name, str) or not _NAME.match(name):
             self.fail("name", f"must be a capitalised identifier such as 'Maglev' (letters, digits), got {name!r}")
-        plant, model = self.table("plant"), self.table("model")
-        params = self.parameters("parameters", self.table("parameters"), RESERVED["plant"])
+        plant, model = self.table("plant", required=True), self.table("model", required=True)
+        params = self.parameters("parameters", self.table("parameters", required=True), RESERVED["plant"])
         model_params = self.parameters("model.parameters", self.sub(model, "model", "parameters"), RESERVED["model"])
         clash = sorted(set(params) & set(model_params))
         if clash:
@@ -215,20 +191,7 @@ class _Reader:
         return spec
 
     def sub(self, table, key, name):
-        value = table.get(name, {})
-        if not isinstance(value, dict):
-            self.fail(f"{key}.{name}", f"must be a table, got {type(value).__name__}")
-        return value
-
-    def only_keys(self, table, key, allowed):
-        extra = sorted(set(table) - allowed)
-        if extra:
-            self.fail(f"{key}.{extra[0]}", f"unknown key; allowed: {', '.join(sorted(allowed))}")
-
-    def number(self, key, value):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            self.fail(key, f"must be a finite number, got {value!r}")
-        return float(value)
+        return self.table(name, table, f"{key}.{name}")
 
     def parameters(self, key, table, reserved):
         out = {}
@@ -253,11 +216,6 @@ class _Reader:
                 self.fail(f"{where}.value", f"{p.value:g} is outside its range [{p.min:g}, {p.max:g}]")
             out[name] = p
         return out
-
-    def bound(self, key, value):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
-            self.fail(key, f"must be a number, got {value!r}")
-        return float(value)
 
     def expression(self, table, key, name, symbols, texts, default=None, hint=""):
         where = f"{key}.{name}"
@@ -287,7 +245,7 @@ class _Reader:
         return tuple(out)
 
     def ranges(self):
-        table = self.table("operating_range")
+        table = self.table("operating_range", required=True)
         self.only_keys(table, "operating_range", {"q", "qd", "u"})
         ranges = []
         for name in ("q", "qd", "u"):
@@ -295,18 +253,12 @@ class _Reader:
             if name == "u" and value is None:  # optional: psmc check then skips the reaching condition
                 ranges.append(None)
                 continue
-            where = f"operating_range.{name}"
-            if not (isinstance(value, list) and len(value) == 2):
-                self.fail(where, f"must be [low, high], got {value!r}")
-            lo, hi = (self.number(where, v) for v in value)
-            if not lo < hi:
-                self.fail(where, f"low {lo:g} must be < high {hi:g}")
-            ranges.append((lo, hi))
+            ranges.append(self.interval(f"operating_range.{name}", value))
         return tuple(ranges)
 
     def actuator(self):
         """[actuator] u_min, u_max: the physical limits of the input (each optional, finite, u_min < u_max)."""
-        table = self.table("actuator", required=False)
+        table = self.table("actuator")
         self.only_keys(table, "actuator", {"u_min", "u_max"})
         lo = self.number("actuator.u_min", table["u_min"]) if "u_min" in table else -math.inf
         hi = self.number("actuator.u_max", table["u_max"]) if "u_max" in table else math.inf
@@ -315,12 +267,12 @@ class _Reader:
         return lo, hi
 
     def units(self):
-        table = self.table("units", required=False)
+        table = self.table("units")
         self.only_keys(table, "units", {"q", "qd", "u"})
         return {k: str(v) for k, v in table.items()}
 
     def numbers(self, key, allowed=None):
-        table = self.table(key, required=False)
+        table = self.table(key)
         if allowed is not None:
             self.only_keys(table, key, allowed)
         return {k: (v if isinstance(v, str) else self.number(f"{key}.{k}", v)) for k, v in table.items()}

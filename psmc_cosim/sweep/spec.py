@@ -33,7 +33,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -41,8 +40,9 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim import scenarios
-from ..errors import ParameterError, PsmcError, check_number
+from ..errors import PsmcError
 from ..cosim.system import with_monitor
+from ..specfile import SpecFile
 
 # The Monitor outputs a run can keep (row columns), by the Monitor input group they need
 # (system.MONITOR_GROUPS): a sweep connects only the groups of its metrics.
@@ -80,61 +80,37 @@ class Sweep:
     monitor: dict = field(default_factory=dict)      # the [monitor] table
 
 
-def _fail(path, key, problem):
-    raise ParameterError(f"{path}: {key}: {problem}")
-
-
-def _number(path, key, value, minimum=None, strict=True):
-    try:
-        return check_number(key, value, minimum=minimum, strict=strict)
-    except ParameterError as exc:
-        raise ParameterError(f"{path}: {exc}") from None
-
-
-def _count(path, key, value):
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        _fail(path, key, f"must be a whole number >= 0, got {value!r}")
-    return value
-
-
-def _table(path, data, key):
-    table = data.get(key, {})
-    if not isinstance(table, dict):
-        _fail(path, key, f"must be a table, got {table!r}")
-    return table
-
-
 def monitor_groups(metrics):
     """The Monitor input groups (system.MONITOR_GROUPS) beyond tracking that ``metrics`` need."""
     return tuple(g for g, names in METRIC_GROUPS.items() if g != "tracking" and set(names) & set(metrics))
 
 
-def _base_system(path, data, metrics):
+def _base_system(f, metrics):
+    data = f.data
     name = data.get("scenario", "sine")
     controller = data.get("controller", "PSMC")
-    if controller not in CONTROLLERS:
-        _fail(path, "controller", f"must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    f.choice("controller", controller, CONTROLLERS)
     try:
         if "plant" in data:
             from ..plants.generate import from_file
 
-            spec, components = from_file(path.parent / str(data["plant"]))
+            spec, components = from_file(f.path.parent / str(data["plant"]))
             scenario = scenarios.for_plant(name, spec, components, controller)
         else:
             scenario = replace(scenarios.get(name), controller=controller)
         system = scenario.system()
-        for key, value in _table(path, data, "parameters").items():
+        for key, value in f.table("parameters").items():
             system.set(key, value)
-        return with_monitor(system, _table(path, data, "monitor"), monitor_groups(metrics)), scenario.stop
+        return with_monitor(system, f.table("monitor"), monitor_groups(metrics)), scenario.stop
     except PsmcError as exc:
-        raise ParameterError(f"{path}: {exc}") from None
+        f.fail_with(exc)
 
 
-def _grid(path, data):
-    grid = _table(path, data, "grid")
+def _grid(f):
+    grid = f.table("grid")
     for key, values in grid.items():
         if not isinstance(values, list) or not values:
-            _fail(path, f"grid.{key}", f"must be a non-empty list of values, got {values!r}")
+            f.fail(f"grid.{key}", f"must be a non-empty list of values, got {values!r}")
     return grid
 
 
@@ -171,27 +147,27 @@ class Draws:
         return [list(self.keys), self.lows.tolist(), self.highs.tolist(), self.n, self.seed]
 
 
-def _draws(path, data, system):
+def _draws(f, system):
     """The Monte Carlo draws of the spec (one empty draw without a [monte_carlo] table)."""
-    mc = dict(_table(path, data, "monte_carlo"))
+    mc = dict(f.table("monte_carlo"))
     if not mc:
         return Draws()
-    n = _count(path, "monte_carlo.draws", mc.pop("draws", None))
-    seed = _count(path, "monte_carlo.seed", mc.pop("seed", 0))
+    n = f.count("monte_carlo.draws", mc.pop("draws", None))
+    seed = f.count("monte_carlo.seed", mc.pop("seed", 0))
     if n == 0 or not mc:
-        _fail(path, "monte_carlo", "needs draws >= 1 and at least one parameter")
+        f.fail("monte_carlo", "needs draws >= 1 and at least one parameter")
     keys, lows, highs = [], [], []
     for key, dist in mc.items():
         if not isinstance(dist, dict) or len(dist) != 1 or next(iter(dist)) not in DISTRIBUTIONS:
-            _fail(path, f"monte_carlo.{key}", f"must be {{uniform = [lo, hi]}} or {{scale = [lo, hi]}}, got {dist!r}")
+            f.fail(f"monte_carlo.{key}", f"must be {{uniform = [lo, hi]}} or {{scale = [lo, hi]}}, got {dist!r}")
         (kind, bounds), = dist.items()
         if key == STEP:
-            _fail(path, f"monte_carlo.{key}", "the communication step can be varied on the [grid], not drawn")
+            f.fail(f"monte_carlo.{key}", "the communication step can be varied on the [grid], not drawn")
         if not isinstance(bounds, list) or len(bounds) != 2:
-            _fail(path, f"monte_carlo.{key}.{kind}", f"must be [lo, hi], got {bounds!r}")
-        lo, hi = (_number(path, f"monte_carlo.{key}.{kind}", b) for b in bounds)
+            f.fail(f"monte_carlo.{key}.{kind}", f"must be [lo, hi], got {bounds!r}")
+        lo, hi = (f.number(f"monte_carlo.{key}.{kind}", b) for b in bounds)
         if hi < lo:
-            _fail(path, f"monte_carlo.{key}.{kind}", f"needs lo <= hi, got [{lo}, {hi}]")
+            f.fail(f"monte_carlo.{key}.{kind}", f"needs lo <= hi, got [{lo}, {hi}]")
         nominal = float(system.get(key)) if kind == "scale" else 1.0
         keys.append(key)
         lows.append(lo * nominal)
@@ -199,39 +175,39 @@ def _draws(path, data, system):
     return Draws(keys, lows, highs, n, seed)
 
 
-def _metrics(path, data):
-    metrics = data.get("metrics", list(METRIC_GROUPS["tracking"]))
+def _metrics(f):
+    metrics = f.data.get("metrics", list(METRIC_GROUPS["tracking"]))
     if not isinstance(metrics, list) or not metrics:
-        _fail(path, "metrics", f"must be a non-empty list of {', '.join(METRICS)}")
+        f.fail("metrics", f"must be a non-empty list of {', '.join(METRICS)}")
     unknown = [m for m in metrics if m not in METRICS]
     if unknown:
-        _fail(path, "metrics", f"unknown {', '.join(map(repr, unknown))}; choose from {', '.join(METRICS)}")
+        f.fail("metrics", f"unknown {', '.join(map(repr, unknown))}; choose from {', '.join(METRICS)}")
     return tuple(metrics)
 
 
 STEP = "step"  # the one varied key that is not an instance parameter: the communication step [s]
 
 
-def _value(path, probe, key, value, stop):
+def _value(f, probe, key, value, stop):
     if key == STEP:
-        h = _number(path, "grid.step", value, minimum=0.0)
+        h = f.number("grid.step", value, minimum=0.0)
         if h > stop:
-            _fail(path, "grid.step", f"must be <= stop ({stop}), got {h}")
+            f.fail("grid.step", f"must be <= stop ({stop}), got {h}")
         return h
     return float(probe.set(key, value).get(key))
 
 
-def _checked_grid(path, system, grid, stop):
+def _checked_grid(f, system, grid, stop):
     """Every value of every grid axis checked against its declaration (a copy of the System
     takes them): {key: the values as the FMUs take them (named choices as indices)}."""
     probe = copy.deepcopy(system)
     try:
-        return {key: tuple(_value(path, probe, key, v, stop) for v in values) for key, values in grid.items()}
+        return {key: tuple(_value(f, probe, key, v, stop) for v in values) for key, values in grid.items()}
     except PsmcError as exc:
-        raise ParameterError(f"{path}: {exc}") from None
+        f.fail_with(exc)
 
 
-def _check_draws(path, system, draws):
+def _check_draws(f, system, draws):
     """The Monte Carlo ranges checked against the declarations: a draw lies in [lo, hi] of its
     key (a convex set in the declared interval when both ends are), and one draw in between
     (an integer parameter refuses a fractional draw)."""
@@ -242,7 +218,7 @@ def _check_draws(path, system, draws):
             for x in (lo, hi, mid):
                 probe.set(key, float(x))
     except PsmcError as exc:
-        raise ParameterError(f"{path}: {exc}") from None
+        f.fail_with(exc)
 
 
 class Runs(Sequence):
@@ -305,36 +281,29 @@ class Runs(Sequence):
 
 def load(path) -> Sweep:
     """Load and check the sweep spec at ``path``."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ParameterError(f"cannot read the sweep spec {path}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
-    unknown = set(data) - _KEYS
-    if unknown:
-        _fail(path, ", ".join(sorted(unknown)), f"unknown key; the keys are {', '.join(sorted(_KEYS))}")
-    metrics = _metrics(path, data)
-    system, default_stop = _base_system(path, data, metrics)
-    stop = _number(path, "stop", data.get("stop", default_stop), minimum=0.0)
-    step = _number(path, "step", data.get("step", 1e-5), minimum=0.0)
+    f = SpecFile.open(path, "sweep spec")
+    data = f.data
+    f.only_keys(data, "", _KEYS)
+    metrics = _metrics(f)
+    system, default_stop = _base_system(f, metrics)
+    stop = f.number("stop", data.get("stop", default_stop), minimum=0.0)
+    step = f.number("step", data.get("step", 1e-5), minimum=0.0)
     if step > stop:
-        _fail(path, "step", f"must be <= stop ({stop}), got {step}")
-    grid = _grid(path, data)
-    draws = _draws(path, data, system)
+        f.fail("step", f"must be <= stop ({stop}), got {step}")
+    grid = _grid(f)
+    draws = _draws(f, system)
     overlap = set(grid) & set(draws.keys)
     if overlap:
-        _fail(path, ", ".join(sorted(overlap)), "is both in [grid] and in [monte_carlo]")
+        f.fail(", ".join(sorted(overlap)), "is both in [grid] and in [monte_carlo]")
     varied = (*grid, *draws.keys)
     if not varied:
-        _fail(path, "grid", "nothing to sweep: give a [grid] or a [monte_carlo] table")
-    _check_draws(path, system, draws)
-    runs = Runs(_checked_grid(path, system, grid, stop), draws)
+        f.fail("grid", "nothing to sweep: give a [grid] or a [monte_carlo] table")
+    _check_draws(f, system, draws)
+    runs = Runs(_checked_grid(f, system, grid, stop), draws)
     digest = hashlib.sha256(json.dumps([repr(system.parameters), stop, step, runs.describe()], sort_keys=True,
                                        default=repr).encode()).hexdigest()[:16]
-    return Sweep(path, system, stop, step, metrics, varied, tuple(grid), runs, digest, data.get("scenario", "sine"),
-                 dict(_table(path, data, "parameters")), dict(_table(path, data, "monitor")))
+    return Sweep(f.path, system, stop, step, metrics, varied, tuple(grid), runs, digest, data.get("scenario", "sine"),
+                 dict(f.table("parameters")), dict(f.table("monitor")))
 
 
 def step_of(sweep, run):

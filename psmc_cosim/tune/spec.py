@@ -36,14 +36,14 @@ import copy
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..cosim import scenarios
 from ..errors import ParameterError, PsmcError
 from ..cosim.system import with_monitor
-from ..sweep.spec import CONTROLLERS, METRIC_GROUPS, METRICS, _fail, _number, _table, monitor_groups, steps
+from ..specfile import SpecFile
+from ..sweep.spec import CONTROLLERS, METRIC_GROUPS, METRICS, monitor_groups, steps
 
 SAMPLERS = ("tpe", "cmaes", "nsga2")
 DIRECTIONS = ("minimize", "maximize")
@@ -125,33 +125,13 @@ class Tune:
         return trials * sum(steps(r.stop, self.step) for r in self.runs)
 
 
-def _count(path, key, value, minimum=1):
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        _fail(path, key, f"must be a whole number >= {minimum}, got {value!r}")
-    return value
-
-
-def _choice(path, key, value, allowed):
-    if value not in allowed:
-        _fail(path, key, f"must be one of {', '.join(allowed)}, got {value!r}")
-    return value
-
-
-def _read(path):
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ParameterError(f"cannot read the tune spec {path}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
-
-
-def _scenario(path, data, name, controller):
+def _scenario(f, name, controller):
+    data = f.data
     """The Scenario object of ``name`` with the spec's controller (on the plant spec's FMUs if given)."""
     if "plant" in data:
         from ..plants.generate import from_file
 
-        spec, components = from_file(path.parent / str(data["plant"]))
+        spec, components = from_file(f.path.parent / str(data["plant"]))
         return scenarios.for_plant(name, spec, components, controller)
     return replace(scenarios.get(name), controller=controller)
 
@@ -161,77 +141,75 @@ def _goals_of(data):
             *(g for g in data.get("constraints", []) if isinstance(g, dict))]
 
 
-def _run(path, data, name, table, controller):
+def _run(f, name, table, controller):
     """One [scenarios.NAME] table as a Run, its metrics those of the tracking group and any group
     an objective or constraint on it needs."""
     key = f"scenarios.{name}"
     if not isinstance(table, dict):
-        _fail(path, key, f"must be a table, got {table!r}")
-    unknown = set(table) - _SCENARIO_KEYS
-    if unknown:
-        _fail(path, f"{key}.{sorted(unknown)[0]}", f"unknown key; the keys are {', '.join(sorted(_SCENARIO_KEYS))}")
-    wanted = {g.get("metric") for g in _goals_of(data) if g.get("scenario") == name} & set(METRICS)
+        f.fail(key, f"must be a table, got {table!r}")
+    f.only_keys(table, key, _SCENARIO_KEYS)
+    wanted = {g.get("metric") for g in _goals_of(f.data) if g.get("scenario") == name} & set(METRICS)
     metrics = METRIC_GROUPS["tracking"] + tuple(m for g in monitor_groups(wanted) for m in METRIC_GROUPS[g])
-    fixed = dict(_table(path, data, "parameters")) | dict(_table(path, table, "parameters"))
+    fixed = dict(f.table("parameters")) | dict(f.table("parameters", table, f"{key}.parameters"))
     try:
-        scenario = _scenario(path, data, str(table.get("scenario", name)), controller)
+        scenario = _scenario(f, str(table.get("scenario", name)), controller)
         system = scenario.system()
         for k, v in fixed.items():
             system.set(k, v)
-        system = with_monitor(system, _table(path, table, "monitor"), monitor_groups(metrics))
+        system = with_monitor(system, f.table("monitor", table, f"{key}.monitor"), monitor_groups(metrics))
     except PsmcError as exc:
-        raise ParameterError(f"{path}: {key}: {exc}") from None
-    stop = _number(path, f"{key}.stop", table.get("stop", scenario.stop), minimum=0.0)
+        f.fail_with(exc, key)
+    stop = f.number(f"{key}.stop", table.get("stop", scenario.stop), minimum=0.0)
     return Run(name, scenario.name, system, stop, metrics, fixed)
 
 
-def _param(path, key, entry, probe):
+def _param(f, key, entry, probe):
     """A [search] entry, its bounds checked against the parameter's declaration (``probe`` takes them)."""
     where = f"search.{key}"
     if key.startswith("monitor."):
-        _fail(path, where, "is a Monitor parameter (how a run is measured), not one of the loop's; set it in "
+        f.fail(where, "is a Monitor parameter (how a run is measured), not one of the loop's; set it in "
                            "[scenarios.NAME] monitor = {...}")
     if not isinstance(entry, dict) or not {"low", "high"} <= set(entry) or set(entry) - {"low", "high", "log"}:
-        _fail(path, where, f"must be {{low = L, high = H}} with an optional log = true, got {entry!r}")
-    low, high = (_number(path, f"{where}.{b}", entry[b]) for b in ("low", "high"))
+        f.fail(where, f"must be {{low = L, high = H}} with an optional log = true, got {entry!r}")
+    low, high = (f.number(f"{where}.{b}", entry[b]) for b in ("low", "high"))
     log = entry.get("log", False)
     if not isinstance(log, bool):
-        _fail(path, f"{where}.log", f"must be true or false, got {log!r}")
+        f.fail(f"{where}.log", f"must be true or false, got {log!r}")
     if low >= high:
-        _fail(path, where, f"needs low < high, got low = {low:g}, high = {high:g}")
+        f.fail(where, f"needs low < high, got low = {low:g}, high = {high:g}")
     if log and low <= 0:
-        _fail(path, where, f"log = true needs low > 0, got low = {low:g}")
+        f.fail(where, f"log = true needs low > 0, got low = {low:g}")
     try:
         integer = probe.variable(key).type != "Real"
         for bound in (low, high):
             probe.set(key, int(bound) if integer else bound)
     except PsmcError as exc:
-        raise ParameterError(f"{path}: {where}: {exc}") from None
+        f.fail_with(exc, where)
     return Param(key, low, high, log, integer)
 
 
-def _goal(path, where, entry, runs, objective):
+def _goal(f, where, entry, runs, objective):
     allowed = {"scenario", "metric", "direction"} if objective else {"scenario", "metric", *BOUNDS}
     if not isinstance(entry, dict) or set(entry) - allowed or not {"scenario", "metric"} <= set(entry):
-        _fail(path, where, f"must be a table of {', '.join(sorted(allowed))}, got {entry!r}")
+        f.fail(where, f"must be a table of {', '.join(sorted(allowed))}, got {entry!r}")
     name, metric = entry["scenario"], entry["metric"]
     if name not in runs:
-        _fail(path, f"{where}.scenario", f"unknown scenario {name!r}; the spec's scenarios: {', '.join(runs)}")
+        f.fail(f"{where}.scenario", f"unknown scenario {name!r}; the spec's scenarios: {', '.join(runs)}")
     if metric not in METRICS:
-        _fail(path, f"{where}.metric", f"unknown metric {metric!r}; choose from {', '.join(METRICS)}")
+        f.fail(f"{where}.metric", f"unknown metric {metric!r}; choose from {', '.join(METRICS)}")
     if objective:
-        return Goal(name, metric, _choice(path, f"{where}.direction", entry.get("direction", "minimize"), DIRECTIONS))
+        return Goal(name, metric, f.choice(f"{where}.direction", entry.get("direction", "minimize"), DIRECTIONS))
     senses = [b for b in BOUNDS if b in entry]
     if len(senses) != 1:
-        _fail(path, where, "needs exactly one of at_most = V or at_least = V")
-    return Goal(name, metric, senses[0], _number(path, f"{where}.{senses[0]}", entry[senses[0]]))
+        f.fail(where, "needs exactly one of at_most = V or at_least = V")
+    return Goal(name, metric, senses[0], f.number(f"{where}.{senses[0]}", entry[senses[0]]))
 
 
-def _goals(path, data, key, runs, objective):
-    entries = data.get(key, [])
+def _goals(f, key, runs, objective):
+    entries = f.data.get(key, [])
     if not isinstance(entries, list):
-        _fail(path, key, f"must be an array of tables ([[{key}]]), got {entries!r}")
-    return tuple(_goal(path, f"{key}[{i}]", e, runs, objective) for i, e in enumerate(entries))
+        f.fail(key, f"must be an array of tables ([[{key}]]), got {entries!r}")
+    return tuple(_goal(f, f"{key}[{i}]", e, runs, objective) for i, e in enumerate(entries))
 
 
 def _digest(data, plant, runs, step, search, objectives, constraints, sampler, seed, dmax):
@@ -245,40 +223,38 @@ def _digest(data, plant, runs, step, search, objectives, constraints, sampler, s
 
 def load(path) -> Tune:
     """Load and check the tune spec at ``path``."""
-    path = Path(path)
-    data = _read(path)
-    unknown = set(data) - _KEYS
-    if unknown:
-        _fail(path, ", ".join(sorted(unknown)), f"unknown key; the keys are {', '.join(sorted(_KEYS))}")
-    controller = _choice(path, "controller", data.get("controller", "PSMC"), CONTROLLERS)
-    step = _number(path, "step", data.get("step", 1e-5), minimum=0.0)
-    tables = _table(path, data, "scenarios")
+    f = SpecFile.open(path, "tune spec")
+    data = f.data
+    f.only_keys(data, "", _KEYS)
+    controller = f.choice("controller", data.get("controller", "PSMC"), CONTROLLERS)
+    step = f.number("step", data.get("step", 1e-5), minimum=0.0)
+    tables = f.table("scenarios")
     if not tables:
-        _fail(path, "scenarios", "no scenario: give at least one [scenarios.NAME] table")
-    runs = {name: _run(path, data, name, table, controller) for name, table in tables.items()}
+        f.fail("scenarios", "no scenario: give at least one [scenarios.NAME] table")
+    runs = {name: _run(f, name, table, controller) for name, table in tables.items()}
     for run in runs.values():
         if step > run.stop:
-            _fail(path, "step", f"must be <= the stop time of scenario {run.name!r} ({run.stop:g}), got {step:g}")
-    search_table = _table(path, data, "search")
+            f.fail("step", f"must be <= the stop time of scenario {run.name!r} ({run.stop:g}), got {step:g}")
+    search_table = f.table("search")
     if not search_table:
-        _fail(path, "search", "nothing to tune: give a [search] table of parameters")
+        f.fail("search", "nothing to tune: give a [search] table of parameters")
     probe = copy.deepcopy(next(iter(runs.values())).system)
-    search = tuple(_param(path, k, v, probe) for k, v in search_table.items())
-    objectives = _goals(path, data, "objectives", runs, True)
+    search = tuple(_param(f, k, v, probe) for k, v in search_table.items())
+    objectives = _goals(f, "objectives", runs, True)
     if not objectives:
-        _fail(path, "objectives", "no objective: give at least one [[objectives]] table")
-    constraints = _goals(path, data, "constraints", runs, False)
-    sampler = _choice(path, "sampler", data.get("sampler", "tpe"), SAMPLERS)
+        f.fail("objectives", "no objective: give at least one [[objectives]] table")
+    constraints = _goals(f, "constraints", runs, False)
+    sampler = f.choice("sampler", data.get("sampler", "tpe"), SAMPLERS)
     if sampler == "cmaes" and len(objectives) > 1:
-        _fail(path, "sampler", f"cmaes optimises one objective, the spec has {len(objectives)}: use tpe or nsga2")
+        f.fail("sampler", f"cmaes optimises one objective, the spec has {len(objectives)}: use tpe or nsga2")
     if sampler == "cmaes" and (len(search) < 2 or any(p.integer for p in search)):
-        _fail(path, "sampler", "cmaes needs at least two real parameters in [search]")
-    seed = _count(path, "seed", data.get("seed", 0), minimum=0)
-    trials = _count(path, "trials", data.get("trials", 100))
-    dmax = None if "dmax" not in data else _number(path, "dmax", data["dmax"], minimum=0.0, strict=False)
-    plant = None if "plant" not in data else (path.parent / str(data["plant"])).resolve()
+        f.fail("sampler", "cmaes needs at least two real parameters in [search]")
+    seed = f.count("seed", data.get("seed", 0), minimum=0)
+    trials = f.count("trials", data.get("trials", 100), minimum=1)
+    dmax = None if "dmax" not in data else f.number("dmax", data["dmax"], minimum=0.0, strict=False)
+    plant = None if "plant" not in data else (f.path.parent / str(data["plant"])).resolve()
     digest = _digest(data, plant, runs.values(), step, search, objectives, constraints, sampler, seed, dmax)
-    return Tune(path, controller, plant, step, trials, sampler, seed, dmax, search, tuple(runs.values()), objectives,
+    return Tune(f.path, controller, plant, step, trials, sampler, seed, dmax, search, tuple(runs.values()), objectives,
                 constraints, digest)
 
 
