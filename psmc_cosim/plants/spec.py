@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from functools import cached_property, partial
 from pathlib import Path
 
 import numpy as np
@@ -110,6 +111,32 @@ class PlantSpec:
     controller: dict = field(default_factory=dict)  # PSMC parameter defaults
     u_range: tuple | None = None                    # operating range of the input (for psmc check)
     actuator: tuple = (-math.inf, math.inf)         # the actuator's physical limits [u_min, u_max]
+    # n coordinates (contract section 5); a scalar spec is n = 1 and these follow from the above
+    n: int = 1
+    coordinates: tuple = ("q",)
+    forms: dict = field(default_factory=dict)       # {"plant": Form, "model": Form}: A·q̈ = f + B·u + d
+    coordinate_units: dict = field(default_factory=dict)  # {"q": [n units], "qd": [...], "u": [...]}
+    ranges: dict = field(default_factory=dict)      # {"q": (n, 2), "qd": (n, 2), "u": (n, 2) or None}
+    actuator_limits: object = None                  # (n, 2): [u_min_i, u_max_i]
+    gains: dict = field(default_factory=dict)       # {gain name: (n,)}: the spec's [controller] numbers
+
+    def __post_init__(self):
+        """The n-coordinate views of a scalar spec (n = 1): its forms, ranges, limits and gains."""
+        put = partial(object.__setattr__, self)
+        if not self.forms:
+            put("forms", {"plant": Form("general", None, sympy.Matrix([self.f]), sympy.Matrix([[self.b]]),
+                                        sympy.Matrix([self.d])),
+                          "model": Form("general", None, sympy.Matrix([self.f_hat]), sympy.Matrix([[self.b_hat]]))})
+        if not self.coordinate_units:
+            put("coordinate_units", {k: [self.units[k]] if k in self.units else [None] for k in ("q", "qd", "u")})
+        if not self.ranges:
+            put("ranges", {"q": np.array([self.q_range], float), "qd": np.array([self.qd_range], float),
+                           "u": None if self.u_range is None else np.array([self.u_range], float)})
+        if self.actuator_limits is None:
+            put("actuator_limits", np.array([self.actuator], float))
+        if not self.gains:
+            put("gains", {k: np.array([v], float) for k, v in self.controller.items()
+                          if isinstance(v, float) and not isinstance(v, bool)})
 
     @property
     def limited(self):
@@ -124,6 +151,46 @@ class PlantSpec:
     def values(self, which):
         params = self.parameters if which == "plant" else self.model_parameters
         return {sympy.Symbol(n, real=True): p.value for n, p in params.items()}
+
+    # ------------------------------------------------ the numeric API (contract section 5)
+    @cached_property
+    def _numeric(self):
+        from .evaluators import Evaluators
+
+        return Evaluators(self)
+
+    def plant_numeric(self, t, q, qd):
+        """(f (n,), B (n, n), d (n,)) of q̈ = f + B·u + d at (t, q, q̇): A solved out."""
+        return self._numeric.plant(t, q, qd)
+
+    def model_numeric(self, q, qd):
+        """(f̂ (n,), B̂ (n, n)) of the controller's model q̈ = f̂ + B̂·u: Â solved out."""
+        return self._numeric.model(q, qd)
+
+    def model_jacobians(self, q, qd, u):
+        """(∂F/∂q, ∂F/∂q̇), each (n, n), of F = f̂ + B̂·u at (q, q̇, u)."""
+        return self._numeric.jacobians(q, qd, u)
+
+
+@dataclass(frozen=True)
+class Form:
+    """One side (plant or model) in the uniform form A·q̈ = f + B·u + d, as sympy matrices over
+    `state_symbols` (n): A None for the general form (A = I); d None for the model. The
+    manipulator form M q̈ + C(q, q̇)·q̇ + g = τ + d is A = M, f = −(C·q̇ + g), B = I."""
+    kind: str                       # "general" or "manipulator"
+    A: sympy.Matrix | None
+    f: sympy.Matrix                 # (n, 1)
+    B: sympy.Matrix                 # (n, n)
+    d: sympy.Matrix | None = None   # (n, 1)
+
+
+def state_symbols(n):
+    """The sympy symbols of q and q̇ for n coordinates: (q,), (qd,) for n = 1 (those of a scalar
+    spec), (q_1, ..., q_n), (qd_1, ..., qd_n) for n > 1."""
+    if n == 1:
+        return (Q,), (QD,)
+    return (tuple(sympy.Symbol(f"q_{i + 1}", real=True) for i in range(n)),
+            tuple(sympy.Symbol(f"qd_{i + 1}", real=True) for i in range(n)))
 
 
 def derivative(expr, var):
@@ -145,6 +212,10 @@ def model_partials(spec):
 def load(path) -> PlantSpec:
     """Read and check the spec at ``path``; SpecError names the file, the key and the problem."""
     f = SpecFile.open(path, "plant spec", SpecError)
+    if "q" in f.data:  # named coordinates: the vector form
+        from .vector import VectorReader
+
+        return VectorReader(f.path, f.data, SpecError).spec()
     return _Reader(f.path, f.data, SpecError).spec()
 
 

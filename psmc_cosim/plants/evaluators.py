@@ -1,0 +1,96 @@
+"""The numeric API of a plant spec (contract section 5), lambdified once per spec.
+
+Each side of a spec is in the uniform form A·q̈ = f + B·u + d (`spec.Form`; A = I in the
+general form). With its parameter values substituted, every entry of A, f, B, d (the plant)
+and of Â, f̂, B̂ and their partials in q and q̇ (the model) is turned into one numpy function
+of (t, q, q̇) by sympy's ``lambdify``; an evaluation calls it and solves with A:
+
+    plant:     q̈ = A⁻¹f + A⁻¹B·u + A⁻¹d                      → (f, B, d)
+    model:     F = f̂₁ + B̂₁·u,  f̂₁ = Â⁻¹f̂,  B̂₁ = Â⁻¹B̂        → (f̂₁, B̂₁)
+    Jacobians: Â·F = f̂ + B̂·u, so ∂F/∂x_j = Â⁻¹(∂f̂/∂x_j + ∂B̂/∂x_j·u − ∂Â/∂x_j·F)
+               (x = q or q̇; Â depends on q only)                → (∂F/∂q, ∂F/∂q̇), [i, j] = ∂F_i/∂x_j
+
+The evaluators take arrays of shape (n,) (float64). The derivatives of |x|, sgn, min and max
+are taken almost everywhere (`spec.derivative`), as the generated C takes them.
+"""
+from __future__ import annotations
+
+import numpy as np
+import sympy
+
+from .spec import T, derivative, state_symbols
+
+
+def _entries(matrix):
+    return list(matrix) if matrix is not None else []
+
+
+class Evaluators:
+    """The lambdified plant and model of one spec (built once, by `PlantSpec._numeric`)."""
+
+    def __init__(self, spec):
+        self.n = n = spec.n
+        qs, qds = state_symbols(n)
+        plant, model = spec.forms["plant"], spec.forms["model"]
+        pv, mv = spec.values("plant"), spec.values("model")
+        self.plant_A, self.model_A = plant.A is not None, model.A is not None
+        d = plant.d if plant.d is not None else sympy.zeros(n, 1)
+        self._plant = self._lambdify((T, qs, qds), [_entries(plant.A), list(plant.f), list(plant.B), list(d)], pv)
+        A_hat = model.A if model.A is not None else sympy.eye(n)
+        parts = [list(A_hat), list(model.f), list(model.B)]
+        for xs in (qs, qds):
+            parts += [[derivative(e, x) for x in xs for e in A_hat],            # ∂Â/∂x_j, j major
+                      [derivative(e, x) for e in model.f for x in xs],          # [i, j] = ∂f̂_i/∂x_j
+                      [derivative(e, x) for x in xs for e in model.B]]          # ∂B̂/∂x_j, j major
+        self._model = self._lambdify((qs, qds), parts, mv)
+
+    @staticmethod
+    def _lambdify(args, parts, values):
+        """One numpy function returning the flat list of ``parts``' entries (values substituted)."""
+        flat = [sympy.sympify(e).subs(values) for part in parts for e in part]
+        fn = sympy.lambdify(args, flat, modules="numpy", cse=True)
+        sizes = np.cumsum([0] + [len(p) for p in parts])
+
+        def call(*xs):
+            with np.errstate(all="ignore"):
+                out = np.array([float(v) for v in fn(*xs)], dtype=float)
+            return [out[a:b] for a, b in zip(sizes[:-1], sizes[1:])]
+        return call
+
+    def _vectors(self, *xs):
+        return [np.asarray(x, dtype=float).reshape(self.n) for x in xs]
+
+    def plant(self, t, q, qd):
+        n = self.n
+        q, qd = self._vectors(q, qd)
+        A, f, B, d = self._plant(float(t), q, qd)
+        B = B.reshape(n, n)
+        if not self.plant_A:
+            return f, B, d
+        A = A.reshape(n, n)
+        return np.linalg.solve(A, f), np.linalg.solve(A, B), np.linalg.solve(A, d)
+
+    def _model_parts(self, q, qd):
+        n = self.n
+        A, f, B, dA_dq, df_dq, dB_dq, dA_dqd, df_dqd, dB_dqd = self._model(q, qd)
+        return (A.reshape(n, n), f, B.reshape(n, n), dA_dq.reshape(n, n, n), df_dq.reshape(n, n),
+                dB_dq.reshape(n, n, n), df_dqd.reshape(n, n), dB_dqd.reshape(n, n, n))
+
+    def model(self, q, qd):
+        q, qd = self._vectors(q, qd)
+        A, f, B, *_ = self._model_parts(q, qd)
+        if not self.model_A:
+            return f, B
+        return np.linalg.solve(A, f), np.linalg.solve(A, B)
+
+    def jacobians(self, q, qd, u):
+        q, qd, u = self._vectors(q, qd, u)
+        A, f, B, dA_dq, df_dq, dB_dq, df_dqd, dB_dqd = self._model_parts(q, qd)
+        rhs = f + B @ u
+        F = np.linalg.solve(A, rhs) if self.model_A else rhs
+        # column j: ∂f̂/∂x_j + ∂B̂/∂x_j·u − ∂Â/∂x_j·F  (dB[j] is the matrix ∂B̂/∂x_j)
+        dq = df_dq + np.einsum("jik,k->ij", dB_dq, u) - np.einsum("jik,k->ij", dA_dq, F)
+        dqd = df_dqd + np.einsum("jik,k->ij", dB_dqd, u)
+        if self.model_A:
+            dq, dqd = np.linalg.solve(A, dq), np.linalg.solve(A, dqd)
+        return dq, dqd
