@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import atexit
 import hashlib
+import inspect
 import shutil
 import tempfile
 import uuid
@@ -20,18 +21,40 @@ from pathlib import Path
 from ..building import components
 from ..building.components import FMUS_DIR, Variable
 from . import codegen
-from .spec import PlantSpec
+from .spec import PlantSpec, SpecError
 
 _WORK = []  # folders of generated C, removed at exit
 
 
+GENERATED = ("Plant", "PSMC", "SMC")                    # the spec's own components (its C)
+GENERIC = ("Reference", "PID", "Monitor", "Envelope")    # built-in components sized to the spec's n
+
+
+def generated(spec: PlantSpec):
+    """{"Plant": ..., "PSMC": ..., "SMC": ...}: the component names of the spec's generated FMUs."""
+    return {base: f"{spec.name}{base}" for base in GENERATED}
+
+
 def names(spec: PlantSpec):
-    """{"Plant": ..., "PSMC": ..., "SMC": ...}: the component names of the spec's FMUs."""
-    return {base: f"{spec.name}{base}" for base in ("Plant", "PSMC", "SMC")}
+    """Every component of a loop on the spec (contract section 5): the generated ones
+    (`generated`) and the generic ones sized to n: today's built-ins for n = 1, else
+    f"{base}{n}" ("Reference2", "Monitor2", ...)."""
+    return generated(spec) | {base: base if spec.n == 1 else f"{base}{spec.n}" for base in GENERIC}
+
+
+def _base(spec, name):
+    """The built-in component ``name`` sized to the spec's n (components.load(name, n))."""
+    if spec.n == 1:
+        return components.load(name)
+    if "n" not in inspect.signature(components.load).parameters:
+        raise SpecError(f"{spec.path}: q: a spec of {spec.n} coordinates needs components sized to n "
+                        "(components.load(name, n)), which this build does not have yet")
+    return components.load(name, n=spec.n)
 
 
 def register(spec: PlantSpec):
-    """Generate the spec's components and register them; returns `names(spec)`."""
+    """Generate the spec's components and register them; returns `generated(spec)` (the
+    generic components of `names(spec)` are built-ins, known already)."""
     folder = _work_folder(spec)
     plant_c = folder / "plant_dynamics.c"
     model_c = folder / "plant_model.c"
@@ -41,11 +64,11 @@ def register(spec: PlantSpec):
     components.register(_plant(spec, plant_c, digest))
     for base in ("PSMC", "SMC"):
         components.register(_controller(spec, base, model_c, digest))
-    return names(spec)
+    return generated(spec)
 
 
 def from_file(path):
-    """Load the spec at ``path`` and register its components: (spec, `names(spec)`)."""
+    """Load the spec at ``path`` and register its components: (spec, `generated(spec)`)."""
     from .spec import load
 
     loaded = load(path)
@@ -91,12 +114,11 @@ def _token(name, digest):
 
 
 def _plant(spec, plant_c, digest):
-    base = components.load("Plant")
-    name = names(spec)["Plant"]
+    base = _base(spec, "Plant")
+    name = generated(spec)["Plant"]
     variables = _replace_specific(base.variables, [_parameter(p) for p in spec.parameters.values()],
                                   [_output(o) for o in spec.outputs])
-    equations = (f"{spec.name} (generated from {spec.path.name}): q̈ = f + b·(u_applied + f_contact) + d",
-                 f"f = {spec.texts['plant.f']}", f"b = {spec.texts['plant.b']}", f"d = {spec.texts['plant.d']}",
+    equations = (*_equations(spec, "plant"),
                  *(f"{o.name} = {o.text}" for o in spec.outputs), *_limits(spec, "u_applied"),
                  *(e for e in base.equations if not _mentions(e, base)))
     return replace(base, name=name, description=f"{spec.description or spec.name}: the plant (class (1) of the paper)",
@@ -105,23 +127,43 @@ def _plant(spec, plant_c, digest):
 
 
 def _controller(spec, base_name, model_c, digest):
-    base = components.load(base_name)
-    name = names(spec)[base_name]
+    base = _base(spec, base_name)
+    name = generated(spec)[base_name]
     variables = _replace_specific(base.variables, [_parameter(p) for p in spec.model_parameters.values()], [])
-    equations = (f"The controller's model of {spec.name} (generated from {spec.path.name}): q̈ = f̂ + b̂·u",
-                 f"f̂ = {spec.texts['model.f']}", f"b̂ = {spec.texts['model.b']}", *_limits(spec, "u"),
+    equations = (*_equations(spec, "model"), *_limits(spec, "u"),
                  *(e for e in base.equations if not _mentions(e, base)))
     return replace(base, name=name, description=f"{base.description}, for the plant {spec.name}",
                    directory=FMUS_DIR / "plant_models", sources=(base.sources[0], model_c), variables=variables,
                    token=_token(name, digest), equations=equations)
 
 
+def _equations(spec, side):
+    """The spec's equations as the component documents them: a scalar spec's f, b, d (f̂, b̂) as
+    always; a vector-form spec's form and each entry as written."""
+    source = f"{spec.name} (generated from {spec.path.name})"
+    if spec.n == 1 and "plant.f" in spec.texts:
+        if side == "plant":
+            return (f"{source}: q̈ = f + b·(u_applied + f_contact) + d", f"f = {spec.texts['plant.f']}",
+                    f"b = {spec.texts['plant.b']}", f"d = {spec.texts['plant.d']}")
+        return (f"The controller's model of {source}: q̈ = f̂ + b̂·u", f"f̂ = {spec.texts['model.f']}",
+                f"b̂ = {spec.texts['model.b']}")
+    form = spec.forms[side]
+    coords = ", ".join(f"q[{i + 1}] = {c}" for i, c in enumerate(spec.coordinates))
+    law = {("plant", "general"): "q̈ = f + B·(u_applied + f_contact) + d",
+           ("plant", "manipulator"): "M·q̈ + c + g = u_applied + f_contact + d  (c = C·q̇)",
+           ("model", "general"): "q̈ = f̂ + B̂·u", ("model", "manipulator"): "M̂·q̈ + ĉ + ĝ = u  (ĉ = Ĉ·q̇)"}
+    head = f"{source}: {law[side, form.kind]}" if side == "plant" else f"The controller's model of {source}: " \
+        f"{law[side, form.kind]}"
+    return (head, f"coordinates: {coords}; their velocities qd_<name>",
+            *(f"{key.partition('.')[2]} = {text}" for key, text in spec.texts.items() if key.startswith(f"{side}.")))
+
+
 def _limits(spec, what):
     """The actuator's limits as an equation (none when the spec declares none)."""
     if not spec.limited:
         return ()
-    lo, hi = spec.actuator
-    return (f"Actuator limits (physics, [actuator] of the spec): {what} is the force clipped to [{lo:g}, {hi:g}]"
+    box = ", ".join(f"[{lo:g}, {hi:g}]" for lo, hi in spec.actuator_limits)
+    return (f"Actuator limits (physics, [actuator] of the spec): {what} is the force clipped to {box}"
             + (", after the u_max clip; the proxy feels the same force" if what == "u" else
                " (the spec's PSMC and SMC apply the same limits to their u)"),)
 

@@ -140,8 +140,8 @@ class PlantSpec:
 
     @property
     def limited(self):
-        """Whether the spec declares an actuator limit (either side finite)."""
-        return any(math.isfinite(x) for x in self.actuator)
+        """Whether the spec declares an actuator limit (either side finite, on any coordinate)."""
+        return bool(np.isfinite(self.actuator_limits).any())
 
     def symbols(self, which):
         """{name: sympy.Symbol} of the plant's (``"plant"``) or the model's (``"model"``) parameters."""
