@@ -8,11 +8,39 @@ import pytest
 from psmc_cosim.plants import expressions, spec
 from psmc_cosim.plants.expressions import ExpressionError
 
-EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples" / "plants").glob("*.toml"))
+ALL_EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples" / "plants").glob("*.toml"))
+VECTOR = {"arm2", "arm3"}  # in vector form (named coordinates): tests/test_vector_spec.py
+EXAMPLES = [p for p in ALL_EXAMPLES if p.stem not in VECTOR]
 
 
 def test_every_example_is_there():
     assert {p.stem for p in EXAMPLES} >= {"underwater", "maglev", "duffing"}
+    assert {p.stem for p in ALL_EXAMPLES} >= VECTOR
+    assert all(spec.load(p).n == 2 + (p.stem == "arm3") for p in ALL_EXAMPLES if p.stem in VECTOR)
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_a_scalar_spec_is_the_n_1_case_of_the_vector_api(path):
+    """n, coordinates, ranges, actuator limits and the numeric API of contract section 5 for a
+    scalar spec: its own ranges and expressions, evaluated with spec.evaluate here."""
+    s = spec.load(path)
+    assert (s.n, s.coordinates) == (1, ("q",))
+    assert s.ranges["q"].tolist() == [list(s.q_range)] and s.ranges["qd"].tolist() == [list(s.qd_range)]
+    assert s.actuator_limits.tolist() == [list(s.actuator)]
+    rng = np.random.default_rng(3)
+    pv, mv = s.values("plant"), s.values("model")
+    p = spec.model_partials(s)
+    for q, qd, t, u in zip(rng.uniform(*s.q_range, 20), rng.uniform(*s.qd_range, 20), rng.uniform(0, 10, 20),
+                           rng.uniform(-5, 5, 20)):
+        f, B, d = s.plant_numeric(t, [q], [qd])
+        assert (f.shape, B.shape, d.shape) == ((1,), (1, 1), (1,))
+        assert f[0] == spec.evaluate(s.f, pv, q, qd, t) and B[0, 0] == spec.evaluate(s.b, pv, q, qd, t)
+        assert d[0] == spec.evaluate(s.d, pv, q, qd, t)
+        f_hat, B_hat = s.model_numeric([q], [qd])
+        assert f_hat[0] == spec.evaluate(s.f_hat, mv, q, qd) and B_hat[0, 0] == spec.evaluate(s.b_hat, mv, q, qd)
+        dq, dqd = s.model_jacobians([q], [qd], [u])
+        assert dq[0, 0] == spec.evaluate(p["df_dx1"], mv, q, qd) + spec.evaluate(p["db_dx1"], mv, q, qd) * u
+        assert dqd[0, 0] == spec.evaluate(p["df_dx2"], mv, q, qd) + spec.evaluate(p["db_dx2"], mv, q, qd) * u
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
@@ -126,6 +154,15 @@ def test_a_bad_spec_names_the_file_the_key_and_the_problem(tmp_path, key, value,
     text = str(err.value)
     assert text.startswith(f"{path}: ") and message in text, text
     assert "\n" not in text
+
+
+def test_a_missing_or_unreadable_spec_is_one_line_naming_the_file(tmp_path):
+    with pytest.raises(spec.SpecError, match=r"^cannot read the plant spec .*nosuch\.toml: no such file$"):
+        spec.load(tmp_path / "nosuch.toml")
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"name = \"\xff\"\n")
+    with pytest.raises(spec.SpecError, match=r"^cannot read the plant spec .*binary\.toml: not UTF-8 text"):
+        spec.load(binary)
 
 
 def test_toml_syntax_error_names_the_file(tmp_path):

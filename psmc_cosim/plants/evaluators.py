@@ -10,7 +10,8 @@ of (t, q, q̇) by sympy's ``lambdify``; an evaluation calls it and solves with A
     Jacobians: Â·F = f̂ + B̂·u, so ∂F/∂x_j = Â⁻¹(∂f̂/∂x_j + ∂B̂/∂x_j·u − ∂Â/∂x_j·F)
                (x = q or q̇; Â depends on q only)                → (∂F/∂q, ∂F/∂q̇), [i, j] = ∂F_i/∂x_j
 
-The evaluators take arrays of shape (n,) (float64). The derivatives of |x|, sgn, min and max
+Each entry is lambdified as `spec.evaluate` does it (no cse), so that for n = 1 the numbers are
+the scalar spec's expressions' bit for bit. The evaluators take arrays of shape (n,) (float64). The derivatives of |x|, sgn, min and max
 are taken almost everywhere (`spec.derivative`), as the generated C takes them.
 """
 from __future__ import annotations
@@ -48,7 +49,7 @@ class Evaluators:
     def _lambdify(args, parts, values):
         """One numpy function returning the flat list of ``parts``' entries (values substituted)."""
         flat = [sympy.sympify(e).subs(values) for part in parts for e in part]
-        fn = sympy.lambdify(args, flat, modules="numpy", cse=True)
+        fn = sympy.lambdify(args, flat, modules="numpy")
         sizes = np.cumsum([0] + [len(p) for p in parts])
 
         def call(*xs):
