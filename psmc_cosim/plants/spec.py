@@ -9,6 +9,14 @@ reference, the initial state and the controller. Expressions are ordinary maths 
 `expressions.parse`, which never executes anything. `load` returns a `PlantSpec` or raises
 SpecError naming the file, the key and the problem; nothing is built from a rejected spec.
 
+A spec with named coordinates (``q = ["shoulder", "elbow"]`` at the top level) is in vector
+form, read by `vector.VectorReader` (its docstring: the general and the manipulator form). Every
+spec answers the n-coordinate API of the n-DOF contract (section 5): ``n``, ``coordinates``,
+``coordinate_units``, ``ranges``, ``actuator_limits``, ``gains``, ``forms`` (A·q̈ = f + B·u + d)
+and ``plant_numeric``, ``model_numeric``, ``model_jacobians`` (`evaluators`); a scalar spec is
+n = 1. The scalar attributes (f, b, d, f_hat, b_hat, q_range, qd_range, u_range, actuator) are a
+one-coordinate spec's; for n > 1 they are None.
+
 Example (examples/plants/maglev.toml, shortened)::
 
     name = "Maglev"

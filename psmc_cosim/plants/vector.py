@@ -90,13 +90,15 @@ class VectorReader(_Reader):
         units = self.vector_units(n)
         per = {key: self.per_coordinate(key, n) for key in PER_COORDINATE}
         gains = {k: np.array(v, float) for k, v in per["controller"].items() if not isinstance(v[0], str)}
-        scalar = _scalars(forms) if n == 1 else dict.fromkeys(("f", "b", "d", "f_hat", "b_hat"))
+        # the scalar attributes are the n = 1 spec's; for n > 1 None (a scalar check fails loudly)
+        scalar = _scalars(forms) | dict(
+            q_range=tuple(ranges["q"][0]), qd_range=tuple(ranges["qd"][0]), actuator=tuple(limits[0]),
+            u_range=None if ranges["u"] is None else tuple(ranges["u"][0])) if n == 1 else \
+            dict.fromkeys(("f", "b", "d", "f_hat", "b_hat", "q_range", "qd_range", "u_range", "actuator"))
         spec = PlantSpec(
             name=name, description=str(self.data.get("description", "")), path=self.path, parameters=params,
             model_parameters=model_params, **scalar,
-            q_range=tuple(ranges["q"][0]), qd_range=tuple(ranges["qd"][0]),
-            u_range=None if ranges["u"] is None else tuple(ranges["u"][0]),
-            actuator=tuple(limits[0]), texts=texts, outputs=self.outputs(plant, psym),
+            texts=texts, outputs=self.outputs(plant, psym),
             units={k: v[0] for k, v in units.items() if v[0] is not None},
             reference=_first(per["reference"], n), initial=_first(per["initial"], n),
             controller=_first(per["controller"], n), n=n, coordinates=tuple(self.coords), forms=forms,
