@@ -190,6 +190,7 @@ def test_the_spec_api_of_contract_section_5(arm2, arm3):
     assert arm2.ranges["q"].tolist() == [[-0.5, 1.0], [-0.5, 0.8]] and arm2.ranges["qd"].tolist() == [[-2, 2]] * 2
     assert arm2.actuator_limits.tolist() == [[-40.0, 40.0]] * 2
     assert arm2.gains["c2"].tolist() == [10.0, 10.0] and arm2.gains["k"].tolist() == [1e5, 1e5]
+    assert set(arm2.gains) == {"c1", "c2", "k", "lambda", "P", "D", "m_p"}
     assert arm2.reference["amplitude"] == [0.25, 0.15] and arm2.reference["shape"] == ["sine", "sine"]
     assert arm2.initial == {"q0": [0.0, 0.0], "qd0": [0.0, 0.0]}
     assert arm2.coordinate_units == {"q": ["rad"] * 2, "qd": ["rad/s"] * 2, "u": ["N.m"] * 2}
@@ -342,6 +343,21 @@ def test_manipulator_form_errors(tmp_path):
         path.write_text(body)
         with pytest.raises(spec.SpecError, match=re.escape(message)):
             spec.load(path)
+
+
+def test_controller_gains_per_joint_and_a_named_choice_for_all(tmp_path):
+    path = tmp_path / "twin.toml"
+    path.write_text(TWIN + '[controller]\nc1 = [1e4, 2e4]\nk = 5.0\nsurface = "literal"\n[reference]\nshape = "sine"\n'
+                    'amplitude = [0.1, 0.2]\n')
+    s = spec.load(path)
+    assert s.gains == {"c1": pytest.approx(np.array([1e4, 2e4])), "k": pytest.approx(np.array([5.0, 5.0]))}
+    assert s.controller == {"c1": [1e4, 2e4], "k": [5.0, 5.0], "surface": "literal"}
+    assert s.reference == {"shape": ["sine", "sine"], "amplitude": [0.1, 0.2]}
+    one = tmp_path / "one.toml"
+    one.write_text(TWIN.replace('q = ["x", "y"]', 'q = ["x"]').replace('["-a*x", "-a*y - qd_y"]', '["-a*x"]')
+                   .replace('["-a_hat*x", "-a_hat*y"]', '["-a_hat*x"]').replace('[["1", "0"], ["0", "1"]]', '[["1"]]')
+                   + '[controller]\nc1 = [1e4]\nsurface = "literal"\n')
+    assert spec.load(one).controller == {"c1": 1e4, "surface": "literal"}
 
 
 def test_more_than_twelve_coordinates_is_refused(tmp_path):

@@ -89,7 +89,7 @@ class VectorReader(_Reader):
         limits = self.limits(n)
         units = self.vector_units(n)
         per = {key: self.per_coordinate(key, n) for key in PER_COORDINATE}
-        gains = {k: np.array(v, float) for k, v in per["controller"].items() if not isinstance(v[0], str)}
+        gains = {k: np.array(v, float) for k, v in per["controller"].items() if not isinstance(v, str)}
         # the scalar attributes are the n = 1 spec's; for n > 1 None (a scalar check fails loudly)
         scalar = _scalars(forms) | dict(
             q_range=tuple(ranges["q"][0]), qd_range=tuple(ranges["qd"][0]), actuator=tuple(limits[0]),
@@ -236,12 +236,17 @@ class VectorReader(_Reader):
 
         def value(where, v):
             return v if isinstance(v, str) else self.number(where, v)
-        return {k: self.per(f"{key}.{k}", v, n, value) for k, v in table.items()}
+        # a controller's named choice (surface = "literal") is one for all joints, not per coordinate
+        return {k: v if key == "controller" and isinstance(v, str) else self.per(f"{key}.{k}", v, n, value)
+                for k, v in table.items()}
 
 
 def _first(table, n):
-    """n = 1: {key: the one value} (the scalar spec's tables); n > 1: {key: [n values]}."""
-    return {k: v[0] for k, v in table.items()} if n == 1 else {k: list(v) for k, v in table.items()}
+    """n = 1: {key: the one value} (the scalar spec's tables); n > 1: {key: [n values]} (a
+    controller's named choice stays one string)."""
+    if n == 1:
+        return {k: v[0] if isinstance(v, list) else v for k, v in table.items()}
+    return {k: list(v) if isinstance(v, list) else v for k, v in table.items()}
 
 
 def _scalars(forms):
