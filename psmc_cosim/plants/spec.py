@@ -9,6 +9,14 @@ reference, the initial state and the controller. Expressions are ordinary maths 
 `expressions.parse`, which never executes anything. `load` returns a `PlantSpec` or raises
 SpecError naming the file, the key and the problem; nothing is built from a rejected spec.
 
+A spec with named coordinates (``q = ["shoulder", "elbow"]`` at the top level) is in vector
+form, read by `vector.VectorReader` (its docstring: the general and the manipulator form). Every
+spec answers the n-coordinate API of the n-DOF contract (section 5): ``n``, ``coordinates``,
+``coordinate_units``, ``ranges``, ``actuator_limits``, ``gains``, ``forms`` (A·q̈ = f + B·u + d)
+and ``plant_numeric``, ``model_numeric``, ``model_jacobians`` (`evaluators`); a scalar spec is
+n = 1. The scalar attributes (f, b, d, f_hat, b_hat, q_range, qd_range, u_range, actuator) are a
+one-coordinate spec's; for n > 1 they are None.
+
 Example (examples/plants/maglev.toml, shortened)::
 
     name = "Maglev"
@@ -30,14 +38,15 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
+from functools import cached_property, partial
 from pathlib import Path
 
 import numpy as np
 import sympy
 
 from ..errors import PsmcError
+from ..specfile import SpecFile
 from .expressions import ExpressionError, parse
 
 Q, QD, T = sympy.symbols("q qd t", real=True)
@@ -110,11 +119,37 @@ class PlantSpec:
     controller: dict = field(default_factory=dict)  # PSMC parameter defaults
     u_range: tuple | None = None                    # operating range of the input (for psmc check)
     actuator: tuple = (-math.inf, math.inf)         # the actuator's physical limits [u_min, u_max]
+    # n coordinates (contract section 5); a scalar spec is n = 1 and these follow from the above
+    n: int = 1
+    coordinates: tuple = ("q",)
+    forms: dict = field(default_factory=dict)       # {"plant": Form, "model": Form}: A·q̈ = f + B·u + d
+    coordinate_units: dict = field(default_factory=dict)  # {"q": [n units], "qd": [...], "u": [...]}
+    ranges: dict = field(default_factory=dict)      # {"q": (n, 2), "qd": (n, 2), "u": (n, 2) or None}
+    actuator_limits: object = None                  # (n, 2): [u_min_i, u_max_i]
+    gains: dict = field(default_factory=dict)       # {gain name: (n,)}: the spec's [controller] numbers
+
+    def __post_init__(self):
+        """The n-coordinate views of a scalar spec (n = 1): its forms, ranges, limits and gains."""
+        put = partial(object.__setattr__, self)
+        if not self.forms:
+            put("forms", {"plant": Form("general", None, sympy.Matrix([self.f]), sympy.Matrix([[self.b]]),
+                                        sympy.Matrix([self.d])),
+                          "model": Form("general", None, sympy.Matrix([self.f_hat]), sympy.Matrix([[self.b_hat]]))})
+        if not self.coordinate_units:
+            put("coordinate_units", {k: [self.units[k]] if k in self.units else [None] for k in ("q", "qd", "u")})
+        if not self.ranges:
+            put("ranges", {"q": np.array([self.q_range], float), "qd": np.array([self.qd_range], float),
+                           "u": None if self.u_range is None else np.array([self.u_range], float)})
+        if self.actuator_limits is None:
+            put("actuator_limits", np.array([self.actuator], float))
+        if not self.gains:
+            put("gains", {k: np.array([v], float) for k, v in self.controller.items()
+                          if isinstance(v, float) and not isinstance(v, bool)})
 
     @property
     def limited(self):
-        """Whether the spec declares an actuator limit (either side finite)."""
-        return any(math.isfinite(x) for x in self.actuator)
+        """Whether the spec declares an actuator limit (either side finite, on any coordinate)."""
+        return bool(np.isfinite(self.actuator_limits).any())
 
     def symbols(self, which):
         """{name: sympy.Symbol} of the plant's (``"plant"``) or the model's (``"model"``) parameters."""
@@ -124,6 +159,46 @@ class PlantSpec:
     def values(self, which):
         params = self.parameters if which == "plant" else self.model_parameters
         return {sympy.Symbol(n, real=True): p.value for n, p in params.items()}
+
+    # ------------------------------------------------ the numeric API (contract section 5)
+    @cached_property
+    def _numeric(self):
+        from .evaluators import Evaluators
+
+        return Evaluators(self)
+
+    def plant_numeric(self, t, q, qd):
+        """(f (n,), B (n, n), d (n,)) of q̈ = f + B·u + d at (t, q, q̇): A solved out."""
+        return self._numeric.plant(t, q, qd)
+
+    def model_numeric(self, q, qd):
+        """(f̂ (n,), B̂ (n, n)) of the controller's model q̈ = f̂ + B̂·u: Â solved out."""
+        return self._numeric.model(q, qd)
+
+    def model_jacobians(self, q, qd, u):
+        """(∂F/∂q, ∂F/∂q̇), each (n, n), of F = f̂ + B̂·u at (q, q̇, u)."""
+        return self._numeric.jacobians(q, qd, u)
+
+
+@dataclass(frozen=True)
+class Form:
+    """One side (plant or model) in the uniform form A·q̈ = f + B·u + d, as sympy matrices over
+    `state_symbols` (n): A None for the general form (A = I); d None for the model. The
+    manipulator form M q̈ + C(q, q̇)·q̇ + g = τ + d is A = M, f = −(C·q̇ + g), B = I."""
+    kind: str                       # "general" or "manipulator"
+    A: sympy.Matrix | None
+    f: sympy.Matrix                 # (n, 1)
+    B: sympy.Matrix                 # (n, n)
+    d: sympy.Matrix | None = None   # (n, 1)
+
+
+def state_symbols(n):
+    """The sympy symbols of q and q̇ for n coordinates: (q,), (qd,) for n = 1 (those of a scalar
+    spec), (q_1, ..., q_n), (qd_1, ..., qd_n) for n > 1."""
+    if n == 1:
+        return (Q,), (QD,)
+    return (tuple(sympy.Symbol(f"q_{i + 1}", real=True) for i in range(n)),
+            tuple(sympy.Symbol(f"qd_{i + 1}", real=True) for i in range(n)))
 
 
 def derivative(expr, var):
@@ -144,47 +219,27 @@ def model_partials(spec):
 # ---------------------------------------------------------------- loading
 def load(path) -> PlantSpec:
     """Read and check the spec at ``path``; SpecError names the file, the key and the problem."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"{path}: cannot read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{path}: TOML syntax error: {exc}") from None
-    return _Reader(path, data).spec()
+    f = SpecFile.open(path, "plant spec", SpecError)
+    if "q" in f.data:  # named coordinates: the vector form
+        from .vector import VectorReader
+
+        return VectorReader(f.path, f.data, SpecError).spec()
+    return _Reader(f.path, f.data, SpecError).spec()
 
 
-class _Reader:
+class _Reader(SpecFile):
     """Reads one spec's tables, raising SpecError(file: key: problem) at the first problem."""
 
     TOP = {"name", "description", "parameters", "plant", "model", "operating_range", "units", "reference",
            "initial", "controller", "actuator"}
 
-    def __init__(self, path, data):
-        self.path, self.data = path, data
-
-    def fail(self, key, problem):
-        raise SpecError(f"{self.path}: {key}: {problem}")
-
-    def table(self, key, required=True):
-        value = self.data.get(key, None if required else {})
-        if value is None:
-            self.fail(key, "missing (a table is required)")
-        if not isinstance(value, dict):
-            self.fail(key, f"must be a table, got {type(value).__name__}")
-        return value
-
     def spec(self):
-        unknown = sorted(set(self.data) - self.TOP)
-        if unknown:
-            self.fail(unknown[0], f"unknown key; allowed: {', '.join(sorted(self.TOP))}")
+        self.only_keys(self.data, "", self.TOP)
         name = self.data.get("name")
         if not isinstance(name, str) or not _NAME.match(name):
             self.fail("name", f"must be a capitalised identifier such as 'Maglev' (letters, digits), got {name!r}")
-        plant, model = self.table("plant"), self.table("model")
-        params = self.parameters("parameters", self.table("parameters"), RESERVED["plant"])
+        plant, model = self.table("plant", required=True), self.table("model", required=True)
+        params = self.parameters("parameters", self.table("parameters", required=True), RESERVED["plant"])
         model_params = self.parameters("model.parameters", self.sub(model, "model", "parameters"), RESERVED["model"])
         clash = sorted(set(params) & set(model_params))
         if clash:
@@ -215,20 +270,7 @@ class _Reader:
         return spec
 
     def sub(self, table, key, name):
-        value = table.get(name, {})
-        if not isinstance(value, dict):
-            self.fail(f"{key}.{name}", f"must be a table, got {type(value).__name__}")
-        return value
-
-    def only_keys(self, table, key, allowed):
-        extra = sorted(set(table) - allowed)
-        if extra:
-            self.fail(f"{key}.{extra[0]}", f"unknown key; allowed: {', '.join(sorted(allowed))}")
-
-    def number(self, key, value):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            self.fail(key, f"must be a finite number, got {value!r}")
-        return float(value)
+        return self.table(name, table, f"{key}.{name}")
 
     def parameters(self, key, table, reserved):
         out = {}
@@ -253,11 +295,6 @@ class _Reader:
                 self.fail(f"{where}.value", f"{p.value:g} is outside its range [{p.min:g}, {p.max:g}]")
             out[name] = p
         return out
-
-    def bound(self, key, value):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
-            self.fail(key, f"must be a number, got {value!r}")
-        return float(value)
 
     def expression(self, table, key, name, symbols, texts, default=None, hint=""):
         where = f"{key}.{name}"
@@ -287,7 +324,7 @@ class _Reader:
         return tuple(out)
 
     def ranges(self):
-        table = self.table("operating_range")
+        table = self.table("operating_range", required=True)
         self.only_keys(table, "operating_range", {"q", "qd", "u"})
         ranges = []
         for name in ("q", "qd", "u"):
@@ -295,18 +332,12 @@ class _Reader:
             if name == "u" and value is None:  # optional: psmc check then skips the reaching condition
                 ranges.append(None)
                 continue
-            where = f"operating_range.{name}"
-            if not (isinstance(value, list) and len(value) == 2):
-                self.fail(where, f"must be [low, high], got {value!r}")
-            lo, hi = (self.number(where, v) for v in value)
-            if not lo < hi:
-                self.fail(where, f"low {lo:g} must be < high {hi:g}")
-            ranges.append((lo, hi))
+            ranges.append(self.interval(f"operating_range.{name}", value))
         return tuple(ranges)
 
     def actuator(self):
         """[actuator] u_min, u_max: the physical limits of the input (each optional, finite, u_min < u_max)."""
-        table = self.table("actuator", required=False)
+        table = self.table("actuator")
         self.only_keys(table, "actuator", {"u_min", "u_max"})
         lo = self.number("actuator.u_min", table["u_min"]) if "u_min" in table else -math.inf
         hi = self.number("actuator.u_max", table["u_max"]) if "u_max" in table else math.inf
@@ -315,12 +346,12 @@ class _Reader:
         return lo, hi
 
     def units(self):
-        table = self.table("units", required=False)
+        table = self.table("units")
         self.only_keys(table, "units", {"q", "qd", "u"})
         return {k: str(v) for k, v in table.items()}
 
     def numbers(self, key, allowed=None):
-        table = self.table(key, required=False)
+        table = self.table(key)
         if allowed is not None:
             self.only_keys(table, key, allowed)
         return {k: (v if isinstance(v, str) else self.number(f"{key}.{k}", v)) for k, v in table.items()}
