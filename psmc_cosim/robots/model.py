@@ -1,0 +1,180 @@
+"""A serial chain of rigid bodies: the constants of a robot's dynamics (the `Model`) and the
+workspace of an algorithm (the `Data`), in the style of pinocchio.
+
+Frames and spatial algebra (Featherstone's convention, angular part first):
+- Joint i (0-based) connects body i-1 (body -1 is the fixed base) to body i. Its fixed
+  placement ``origin`` is the pose of the joint frame in the parent body's frame (URDF
+  ``<origin xyz rpy>``, R = Rz(yaw)·Ry(pitch)·Rx(roll)); body i's frame is the joint frame moved
+  by the joint: a rotation by q_i about the unit ``axis`` (revolute, continuous) or a
+  translation q_i·axis (prismatic).
+- A motion vector is m = [ω; v] (v of the frame's origin), a force vector f = [n; f] (moment
+  about the frame's origin). The motion transform from frame a to frame b, whose origin sits at
+  p (in a) and whose axes are R (columns: b's axes in a), is X = [[E, 0], [-E·[p]×, E]] with
+  E = Rᵀ; forces transform from b to a with Xᵀ.
+- A body's spatial inertia about its frame's origin, with mass m, centre of mass c and
+  rotational inertia I_c about c (body axes): [[I_c + m[c]×[c]×ᵀ, m[c]×], [m[c]×ᵀ, m·1]].
+
+Gravity is a vector in the base frame (default (0, 0, -9.81) m/s²); joint damping and friction
+of the URDF are not part of the dynamics (as in pinocchio's rnea and aba).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import PsmcError
+
+MAX_JOINTS = 7
+JOINT_TYPES = ("revolute", "continuous", "prismatic")
+GRAVITY = (0.0, 0.0, -9.81)
+
+
+class ModelError(PsmcError):
+    """A robot model that cannot be built: names the element and the problem."""
+
+
+def skew(p):
+    """[p]×, the matrix of the cross product p × ·."""
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body: mass (kg), centre of mass ``com`` and rotational inertia ``inertia`` about
+    the centre of mass, both in the body's frame."""
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+    @staticmethod
+    def empty():
+        return Body(0.0, np.zeros(3), np.zeros((3, 3)))
+
+    def moved(self, rotation, translation):
+        """The same body expressed in a frame where its frame has axes ``rotation`` and origin
+        ``translation``: c' = R c + p, I' = R I Rᵀ."""
+        return Body(self.mass, rotation @ self.com + translation, rotation @ self.inertia @ rotation.T)
+
+    def merged(self, other):
+        """Two bodies rigidly joined (both in the same frame): m = m1 + m2,
+        c = (m1 c1 + m2 c2)/m, I = Σ I_i + m_i(|d_i|²·1 − d_i d_iᵀ) with d_i = c_i − c."""
+        mass = self.mass + other.mass
+        if mass == 0.0:
+            return Body.empty()
+        com = (self.mass * self.com + other.mass * other.com) / mass
+        inertia = np.zeros((3, 3))
+        for body in (self, other):
+            d = body.com - com
+            inertia += body.inertia + body.mass * (d @ d * np.eye(3) - np.outer(d, d))
+        return Body(mass, com, inertia)
+
+    def spatial(self):
+        """The 6x6 spatial inertia about the body frame's origin (see the module docstring)."""
+        c = skew(self.com)
+        out = np.empty((6, 6))
+        out[:3, :3] = self.inertia + self.mass * c @ c.T
+        out[:3, 3:] = self.mass * c
+        out[3:, :3] = self.mass * c.T
+        out[3:, 3:] = self.mass * np.eye(3)
+        return out
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One moving joint and the body it carries (its child link with every link fixed to it)."""
+    name: str
+    type: str                 # one of JOINT_TYPES
+    rotation: np.ndarray      # origin: the joint frame's axes in the parent body's frame
+    translation: np.ndarray   # origin: the joint frame's origin in the parent body's frame
+    axis: np.ndarray          # unit vector, joint frame
+    body: Body                # in the joint's (child) frame
+    link: str                 # the child link's name
+    lower: float | None = None      # position limits (None: not given)
+    upper: float | None = None
+    velocity: float | None = None   # |q̇| limit
+    effort: float | None = None     # |τ| limit
+
+    @property
+    def prismatic(self):
+        return self.type == "prismatic"
+
+    def subspace(self):
+        """S, the joint's motion subspace (6,): [axis; 0] (rotation) or [0; axis] (prismatic)."""
+        return np.concatenate([np.zeros(3), self.axis] if self.prismatic else [self.axis, np.zeros(3)])
+
+    def placement(self):
+        """X_T, the fixed motion transform from the parent body's frame to the joint frame."""
+        return motion_transform(self.rotation, self.translation)
+
+
+def motion_transform(rotation, translation):
+    """X from frame a to frame b (b's axes ``rotation`` and origin ``translation`` in a)."""
+    e = rotation.T
+    out = np.zeros((6, 6))
+    out[:3, :3] = e
+    out[3:, 3:] = e
+    out[3:, :3] = -e @ skew(translation)
+    return out
+
+
+def axis_rotation(axis, angle):
+    """Rotation matrix by ``angle`` about the unit ``axis`` (Rodrigues)."""
+    k = skew(axis)
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k @ k
+
+
+@dataclass(frozen=True)
+class Model:
+    """The constants of a serial chain: its moving joints from the base to the tip, gravity."""
+    name: str
+    joints: tuple
+    gravity: np.ndarray = field(default_factory=lambda: np.array(GRAVITY))
+    base: str = ""
+    tip: str = ""
+    source: str = ""          # the URDF file it was read from (for messages)
+
+    def __post_init__(self):
+        if not 1 <= len(self.joints) <= MAX_JOINTS:
+            raise ModelError(f"{self.name}: a chain of 1 to {MAX_JOINTS} moving joints is supported, got {len(self.joints)}")
+
+    @property
+    def n(self):
+        return len(self.joints)
+
+    @property
+    def names(self):
+        return tuple(j.name for j in self.joints)
+
+    def joint(self, name):
+        for j in self.joints:
+            if j.name == name:
+                return j
+        raise ModelError(f"{self.name}: no moving joint {name!r} (joints: {', '.join(self.names)})")
+
+    def with_gravity(self, gravity):
+        g = np.asarray(gravity, dtype=float)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise ModelError(f"gravity must be 3 finite numbers, got {gravity!r}")
+        return replace(self, gravity=g)
+
+
+class Data:
+    """Workspace of the algorithms for one Model (like pinocchio's Data): per joint the motion
+    transform parent -> body ``X``, the spatial velocity ``v``, acceleration ``a``, force ``f``,
+    composite inertia ``Ic``; the outputs ``tau``, ``M``, ``g``, ``qdd``."""
+
+    def __init__(self, model):
+        n = model.n
+        self.inertia = [j.body.spatial() for j in model.joints]
+        self.placement = [j.placement() for j in model.joints]
+        self.S = [j.subspace() for j in model.joints]
+        self.X = np.zeros((n, 6, 6))
+        self.v = np.zeros((n, 6))
+        self.a = np.zeros((n, 6))
+        self.f = np.zeros((n, 6))
+        self.Ic = np.zeros((n, 6, 6))
+        self.tau = np.zeros(n)
+        self.M = np.zeros((n, n))
+        self.g = np.zeros(n)
+        self.qdd = np.zeros(n)

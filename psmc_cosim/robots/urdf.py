@@ -1,0 +1,379 @@
+"""A URDF file -> a serial chain `Model` (model.py), with every bad input a `UrdfError`.
+
+Reading. The file is read once (at most 16 MB) and parsed by lxml with entity resolution, DTD
+loading and network access off; a DOCTYPE is refused (no entities, so nothing else is ever
+read). The checked tree is handed to yourdfpy (``URDF.load`` of the bytes, scene graphs off,
+meshes off, the null filename handler): no mesh or other file is opened. yourdfpy falls back
+to a recovering parser on broken XML and fills missing numbers with defaults (ixx = 1), so
+the strict parse, the presence of ``<mass>`` and the six inertia attributes are checked here.
+
+The chain. From ``base`` (default: the root link) to ``tip`` (default: follow the only child
+joint whose subtree moves, until none does). Fixed joints merge their child link into the
+parent body (masses, centres of mass and inertias combined). Off the base-tip path:
+- a subtree hanging on fixed joints only is rigid: merged into the body it hangs on;
+- a subtree behind a moving joint that carries no mass (frames, sensors) is dropped;
+- a subtree behind a moving joint that carries mass is refused (a branching tree where a
+  chain is asked), naming the joint: its motion would change the chain's dynamics.
+Links above the base are the world (fixed) and are ignored.
+
+Masses. A link without ``<inertial>``, or with mass 0 and an all-zero inertia, is a massless
+frame; mass < 0, mass 0 with a non-zero inertia, a missing ``<mass>``/``<inertia>`` attribute or
+an inertia that is not positive definite is refused; so is a moving body (a joint's child link
+with everything fixed to it) of zero mass, for which M(q) would be singular.
+
+Limits. ``lower == upper`` (e.g. the all-zero limits of example-robot-data's double pendulum)
+and ``velocity``/``effort`` <= 0 are read as "not given" (None); lower > upper is refused.
+"""
+from __future__ import annotations
+
+import io
+import math
+import os
+from pathlib import Path, PurePosixPath
+
+import numpy as np
+from lxml import etree
+
+from .model import JOINT_TYPES, MAX_JOINTS, Body, Joint, Model, ModelError
+
+MAX_BYTES = 16 * 1024 * 1024
+XACRO_NS = "http://wiki.ros.org/xacro"
+_INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+class UrdfError(ModelError):
+    """A URDF that cannot be turned into a chain: ``file: element: problem``."""
+
+
+def load(path, *, base=None, tip=None, overrides=None, gravity=None):
+    """The Model of the chain ``base`` -> ``tip`` of the URDF at ``path``.
+
+    ``overrides``: {link name: {"mass": kg}} applied to the URDF's links before merging (a
+    controller's model with a mismatch); a new mass scales the link's rotational inertia by
+    m_new/m (the same shape, denser). ``gravity``: 3 numbers in the base frame.
+    """
+    path = Path(path)
+    fail = _failer(path)
+    root = _parse(path, fail)
+    robot = _yourdfpy(root, path, fail)
+    links, joints = _graph(root, robot, fail)
+    bodies = _bodies(root, fail)
+    for link, changes in (overrides or {}).items():
+        bodies[link] = _override(link, changes, bodies, fail)
+    base = base or _root(links, joints, fail)
+    if base not in links:
+        fail(f"base link {base!r}", "no such link")
+    path_joints = _path(base, tip, links, joints, bodies, fail)
+    chain = _chain(path_joints, joints, bodies, fail)
+    model = Model(name=root.get("name") or path.stem, joints=tuple(chain), base=base,
+                  tip=joints[path_joints[-1]].child if path_joints else base, source=str(path))
+    return model if gravity is None else model.with_gravity(gravity)
+
+
+def _failer(path):
+    def fail(element, problem):
+        raise UrdfError(f"{path.name}: {element}: {problem}")
+    return fail
+
+
+def _parse(path, fail):
+    """The strictly parsed <robot> element; refuses xacro, DOCTYPEs and paths out of the folder."""
+    if path.suffix == ".xacro":
+        fail("file", "a xacro file: expand it first (xacro FILE.urdf.xacro > FILE.urdf)")
+    if not path.is_file():
+        fail("file", "no such file")
+    if path.stat().st_size > MAX_BYTES:
+        fail("file", f"larger than {MAX_BYTES} bytes")
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
+                             remove_comments=True, remove_pis=True)
+    try:
+        tree = etree.parse(io.BytesIO(path.read_bytes()), parser)
+    except etree.XMLSyntaxError as error:
+        fail("XML", f"malformed: {error}")
+    if tree.docinfo.doctype:
+        fail("XML", "a DOCTYPE (DTD, entities) is not allowed in a URDF")
+    root = tree.getroot()
+    if root.tag != "robot":
+        fail(f"<{root.tag}>", "the root element must be <robot>")
+    for element in root.iter():
+        where = _where(element)
+        if not isinstance(element.tag, str):
+            fail(where, "entity references are not allowed")
+        if etree.QName(element).namespace == XACRO_NS or element.tag.startswith("xacro"):
+            fail(where, "unexpanded xacro: run xacro on the file first")
+        for name, value in element.attrib.items():
+            if "${" in value or "$(" in value:
+                fail(f"{where} {name}={value!r}", "unexpanded xacro expression: run xacro on the file first")
+        if element.tag == "mesh":
+            _check_mesh_path(element.get("filename", ""), path, lambda p, w=where: fail(w, p))
+    return root
+
+
+def _where(element):
+    name = element.get("name")
+    return f"<{element.tag}{f' name={name!r}' if name else ''}> (line {element.sourceline})"
+
+
+def _check_mesh_path(filename, path, fail):
+    """A mesh reference is never opened; still, a file path must stay inside the URDF's folder
+    (``package://`` resources are not paths and are accepted)."""
+    if filename.startswith("package://"):
+        return
+    text = filename[len("file://"):] if filename.startswith("file://") else filename
+    if "://" in text:
+        fail(f"mesh filename {filename!r}: only package:// and paths inside the URDF's folder are allowed")
+    folder = os.path.realpath(path.parent)
+    target = os.path.realpath(os.path.join(folder, text))
+    if os.path.isabs(text) or PurePosixPath(text).is_absolute() or os.path.commonpath([folder, target]) != folder:
+        fail(f"mesh filename {filename!r} escapes the URDF's folder")
+
+
+def _yourdfpy(root, path, fail):
+    """yourdfpy's Robot for the checked tree (no file is opened: see the module docstring)."""
+    import yourdfpy
+
+    try:
+        urdf = yourdfpy.URDF.load(io.BytesIO(etree.tostring(root)), build_scene_graph=False,
+                                  build_collision_scene_graph=False, load_meshes=False,
+                                  load_collision_meshes=False, filename_handler=yourdfpy.filename_handler_null)
+    except Exception as error:  # yourdfpy raises KeyError, AttributeError, ValueError on broken files
+        fail("URDF", f"cannot be read ({type(error).__name__}: {error})")
+    return urdf.robot
+
+
+def _graph(root, robot, fail):
+    """{link name}, {joint name: yourdfpy Joint}; refuses unknown types, mimic and closed loops."""
+    links = {link.name for link in robot.links}
+    if len(links) != len(robot.links):
+        fail("<link>", "two links have the same name")
+    joints, parent_of = {}, {}
+    for element, joint in zip(root.findall("joint"), robot.joints):
+        where = _where(element)
+        if joint.name in joints:
+            fail(where, "two joints have the same name")
+        if joint.type not in JOINT_TYPES + ("fixed",):
+            known = joint.type in ("floating", "planar")
+            fail(where, f"{'unsupported' if known else 'unknown'} joint type {joint.type!r} "
+                        f"(allowed: {', '.join(JOINT_TYPES + ('fixed',))})")
+        if joint.mimic is not None:
+            fail(where, "mimic joints are not supported (each joint is a coordinate)")
+        for role in ("parent", "child"):
+            if getattr(joint, role) not in links:
+                fail(where, f"its {role} link {getattr(joint, role)!r} does not exist")
+        if joint.child in parent_of:
+            fail(where, f"link {joint.child!r} is also the child of joint {parent_of[joint.child]!r}: a closed loop")
+        parent_of[joint.child] = joint.name
+        joints[joint.name] = joint
+    for link in links:       # a cycle: walking up never reaches a root
+        seen, current = set(), link
+        while current in parent_of:
+            if current in seen:
+                fail(f"link {link!r}", "its joints form a closed loop")
+            seen.add(current)
+            current = joints[parent_of[current]].parent
+    return links, joints
+
+
+def _root(links, joints, fail):
+    children = {j.child for j in joints.values()}
+    roots = sorted(links - children)
+    if len(roots) != 1:
+        fail("<robot>", f"one root link expected, found {len(roots)}: {', '.join(roots) or 'none'}")
+    return roots[0]
+
+
+def _bodies(root, fail):
+    """{link name: Body in the link's frame}; see the module docstring for what is refused."""
+    bodies = {}
+    for element in root.findall("link"):
+        where = _where(element)
+        inertial = element.find("inertial")
+        if inertial is None:
+            bodies[element.get("name")] = Body.empty()
+            continue
+        mass_element, inertia_element = inertial.find("mass"), inertial.find("inertia")
+        if mass_element is None or mass_element.get("value") is None:
+            fail(where, "<inertial> without <mass value=...>")
+        if inertia_element is None:
+            fail(where, "<inertial> without <inertia>")
+        mass = _number(mass_element.get("value"), f"{where} <mass value>", fail)
+        values = []
+        for name in _INERTIA:
+            if inertia_element.get(name) is None:
+                fail(where, f"<inertia> without {name}")
+            values.append(_number(inertia_element.get(name), f"{where} <inertia {name}>", fail))
+        xx, xy, xz, yy, yz, zz = values
+        inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        origin = inertial.find("origin")
+        xyz, rpy = _origin(origin, where, fail)
+        if mass < 0:
+            fail(where, f"mass must be >= 0, got {mass:g}")
+        if mass == 0 and np.any(inertia != 0):
+            fail(where, "zero mass with a non-zero inertia")
+        if mass > 0 and np.linalg.eigvalsh(inertia)[0] <= 0:
+            fail(where, f"inertia is not positive definite (eigenvalues {np.linalg.eigvalsh(inertia)})")
+        R = rpy_matrix(rpy)
+        bodies[element.get("name")] = Body(mass, xyz, R @ inertia @ R.T)
+    return bodies
+
+
+def _number(text, where, fail):
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        fail(where, f"not a number: {text!r}")
+    if not math.isfinite(value):
+        fail(where, f"not finite: {text!r}")
+    return value
+
+
+def _origin(element, where, fail):
+    if element is None:
+        return np.zeros(3), np.zeros(3)
+    out = []
+    for name in ("xyz", "rpy"):
+        parts = element.get(name, "0 0 0").split()
+        if len(parts) != 3:
+            fail(f"{where} <origin {name}>", f"3 numbers expected, got {element.get(name)!r}")
+        out.append(np.array([_number(p, f"{where} <origin {name}>", fail) for p in parts]))
+    return out
+
+
+def rpy_matrix(rpy):
+    """URDF's fixed-axis roll, pitch, yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll)."""
+    (cr, cp, cy), (sr, sp, sy) = np.cos(rpy), np.sin(rpy)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _override(link, changes, bodies, fail):
+    if link not in bodies:
+        fail(f"model override {link!r}", f"no such link (links: {', '.join(sorted(bodies))})")
+    body = bodies[link]
+    for key, value in changes.items():
+        if key != "mass":
+            fail(f"model override {link}.{key}", "only mass can be set")
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            fail(f"model override {link}.mass", f"must be a finite number > 0, got {value!r}")
+        if body.mass == 0:
+            fail(f"model override {link}.mass", "the link is massless in the URDF (no inertia to scale)")
+        body = Body(float(value), body.com, body.inertia * (value / body.mass))
+    return body
+
+
+def _children(joints):
+    out = {}
+    for name, joint in joints.items():
+        out.setdefault(joint.parent, []).append(name)
+    return out
+
+
+def _moves(link, joints, children):
+    """Whether the subtree below ``link`` has a moving joint."""
+    return any(joints[j].type != "fixed" or _moves(joints[j].child, joints, children) for j in children.get(link, []))
+
+
+def _path(base, tip, links, joints, bodies, fail):
+    """The joint names from ``base`` to ``tip`` (default tip: see the module docstring)."""
+    children = _children(joints)
+    if tip is None:
+        path, link = [], base
+        while True:
+            moving = [j for j in children.get(link, []) if joints[j].type != "fixed" or _moves(joints[j].child, joints, children)]
+            if not moving:
+                break
+            if len(moving) > 1:
+                fail(f"link {link!r}", f"the tree branches here (joints {', '.join(moving)}): name the --tip")
+            path.append(moving[0])
+            link = joints[moving[0]].child
+        return path
+    if tip not in links:
+        fail(f"tip link {tip!r}", "no such link")
+    parent = {j.child: name for name, j in joints.items()}
+    path, link = [], tip
+    while link != base:
+        if link not in parent:
+            fail(f"tip link {tip!r}", f"not below the base link {base!r}")
+        path.append(parent[link])
+        link = joints[parent[link]].parent
+    return path[::-1]
+
+
+def _chain(path, joints, bodies, fail):
+    """The moving Joints of the path, each with its merged body (fixed links folded in)."""
+    children = _children(joints)
+    on_path = set(path)
+    chain, pending, body = [], None, Body.empty()
+    R, p = np.eye(3), np.zeros(3)            # the current link's frame in the current body's frame
+    links_on_path = [joints[path[0]].parent] + [joints[j].child for j in path] if path else []
+    for k, link in enumerate(links_on_path):
+        body = body.merged(_rigid(link, joints, children, bodies, on_path, fail).moved(R, p))
+        if k == len(path):
+            break
+        joint = joints[path[k]]
+        origin = np.asarray(joint.origin if joint.origin is not None else np.eye(4), dtype=float)
+        R_next, p_next = R @ origin[:3, :3], R @ origin[:3, 3] + p
+        if joint.type == "fixed":
+            R, p = R_next, p_next
+            continue
+        if pending is not None:
+            chain.append(_finish(pending, body, fail))
+        pending = (joint, R_next, p_next)
+        body, R, p = Body.empty(), np.eye(3), np.zeros(3)
+    if pending is None:
+        fail("chain", "no moving joint between the base and the tip")
+    chain.append(_finish(pending, body, fail))
+    if len(chain) > MAX_JOINTS:
+        fail("chain", f"{len(chain)} moving joints; at most {MAX_JOINTS} are supported")
+    return chain
+
+
+def _rigid(link, joints, children, bodies, on_path, fail):
+    """``link``'s body with every off-path subtree on fixed joints merged (in the link's frame);
+    refuses an off-path moving subtree that carries mass."""
+    body = bodies[link]
+    for name in children.get(link, []):
+        if name in on_path:
+            continue
+        joint = joints[name]
+        if joint.type != "fixed":
+            mass = _subtree_mass(joint.child, joints, children, bodies)
+            if mass > 0:
+                fail(f"joint {name!r}", f"a branch off the base-tip chain that carries {mass:g} kg: a chain "
+                                        "is asked (choose another --tip, or fix or remove the branch)")
+            continue
+        origin = np.asarray(joint.origin if joint.origin is not None else np.eye(4), dtype=float)
+        sub = _rigid(joint.child, joints, children, bodies, on_path, fail)
+        body = body.merged(sub.moved(origin[:3, :3], origin[:3, 3]))
+    return body
+
+
+def _subtree_mass(link, joints, children, bodies):
+    return bodies[link].mass + sum(_subtree_mass(joints[j].child, joints, children, bodies) for j in children.get(link, []))
+
+
+def _finish(pending, body, fail):
+    joint, R, p = pending
+    axis = np.asarray(joint.axis, dtype=float)
+    norm = float(np.linalg.norm(axis))
+    if not (math.isfinite(norm) and norm > 0):
+        fail(f"joint {joint.name!r}", f"axis must be a non-zero vector, got {axis}")
+    if body.mass <= 0:
+        fail(f"joint {joint.name!r}", f"moves no mass (link {joint.child!r} and the links fixed to it are massless): "
+                                      "M(q) would be singular")
+    limit = joint.limit
+    lower = upper = velocity = effort = None
+    if limit is not None:
+        lower, upper = limit.lower, limit.upper
+        if lower is not None and upper is not None:
+            if lower > upper:
+                fail(f"joint {joint.name!r} <limit>", f"lower ({lower:g}) > upper ({upper:g})")
+            if lower == upper:
+                lower = upper = None
+        velocity = limit.velocity if limit.velocity and limit.velocity > 0 else None
+        effort = limit.effort if limit.effort and limit.effort > 0 else None
+    if joint.type == "continuous":
+        lower = upper = None
+    return Joint(name=joint.name, type=joint.type, rotation=R, translation=p, axis=axis / norm, body=body,
+                 link=joint.child, lower=lower, upper=upper, velocity=velocity, effort=effort)
