@@ -8,7 +8,7 @@ to a recovering parser on broken XML and fills missing numbers with defaults (ix
 the strict parse, the presence of ``<mass>`` and the six inertia attributes are checked here.
 
 The chain. From ``base`` (default: the root link) to ``tip`` (default: follow the only child
-joint whose subtree moves, until none does). Fixed joints merge their child link into the
+joint whose subtree moves and carries mass, until none does). Fixed joints merge their child link into the
 parent body (masses, centres of mass and inertias combined). Off the base-tip path:
 - a subtree hanging on fixed joints only is rigid: merged into the body it hangs on;
 - a subtree behind a moving joint that carries no mass (frames, sensors) is dropped;
@@ -280,7 +280,8 @@ def _path(base, tip, links, joints, bodies, fail):
     if tip is None:
         path, link = [], base
         while True:
-            moving = [j for j in children.get(link, []) if joints[j].type != "fixed" or _moves(joints[j].child, joints, children)]
+            moving = [j for j in children.get(link, []) if (joints[j].type != "fixed" or _moves(joints[j].child, joints, children))
+                      and _subtree_mass(joints[j].child, joints, children, bodies) > 0]
             if not moving:
                 break
             if len(moving) > 1:
