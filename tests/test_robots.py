@@ -125,25 +125,31 @@ def test_generated_c_matches_pinocchio(compiled, name):
 def test_partials_match_finite_differences(compiled, name):
     """∂Â/∂q_j against central differences of pin.crba, and the forward-dynamics Jacobians
     ∂q̈/∂q = Â⁻¹(∂f̂/∂q − [∂Â/∂q_j q̈]_j), ∂q̈/∂q̇ = Â⁻¹ ∂f̂/∂q̇ (the core of the PSMC's J1, J2)
-    against central differences of pin.aba. With step δ = 1e-5 the difference's error is at
-    most δ²/6·sup|x'''| + ε·sup|x|/δ ≈ 2e-11·(scale): the tolerance 1e-7 relative to the largest
-    entry leaves a factor > 100 for third derivatives up to 1e3 times the values, and still
-    fails on any wrong term (those are of the order of the entries themselves)."""
+    against central differences of pin.aba, at τ = rnea(q, q̇, a) with a random a in [-3, 3]
+    (so that q̈ = a is of order 1 on the light pendulum too).
+
+    Tolerance: a central difference with step δ errs by δ²/6·sup|x⁽³⁾| (truncation) plus
+    about r·|x|/δ (r: the relative rounding of one evaluation, ~100 ε for aba). With δ = 1e-5:
+    |J − FD| ≤ 1e-7·|J|∞ + 1e-8·|x|∞ leaves a factor > 100 above both for third derivatives up
+    to 1e3·|J|, and still fails on any wrong term (of the order of the entries themselves)."""
     model, pmodel, lib = compiled[name]
     pdata, n, step = pmodel.createData(), model.n, 1e-5
-    for q, qd, _, tau in states(n, 100, 3):
+
+    def check(J, fd, x):
+        assert np.max(np.abs(J - fd)) <= 1e-7 * np.max(np.abs(J)) + 1e-8 * np.max(np.abs(x))
+
+    for q, qd, a, _ in states(n, 100, 3):
+        tau = pin.rnea(pmodel, pdata, q, qd, a).copy()
         est = lib.model(q, qd)
         qdd = np.linalg.solve(est["A"], est["f"] + tau)
+        assert close(qdd, a, 1e-9)
         dqdd_dq = np.linalg.solve(est["A"], est["df_dx1"] - np.stack([est["dA_dx1"][j] @ qdd for j in range(n)], axis=1))
         dqdd_dqd = np.linalg.solve(est["A"], est["df_dx2"])
         for j in range(n):
             e = step * np.eye(n)[j]
-            fd_M = (pin_mass(pmodel, pdata, q + e) - pin_mass(pmodel, pdata, q - e)) / (2 * step)
-            fd_q = (pin.aba(pmodel, pdata, q + e, qd, tau) - pin.aba(pmodel, pdata, q - e, qd, tau)) / (2 * step)
-            fd_qd = (pin.aba(pmodel, pdata, q, qd + e, tau) - pin.aba(pmodel, pdata, q, qd - e, tau)) / (2 * step)
-            assert close(est["dA_dx1"][j], fd_M, 1e-7)
-            assert close(dqdd_dq[:, j], fd_q, 1e-7 * max(1.0, np.max(np.abs(dqdd_dq)) / max(np.max(np.abs(fd_q)), 1e-300)))
-            assert close(dqdd_dqd[:, j], fd_qd, 1e-7 * max(1.0, np.max(np.abs(dqdd_dqd)) / max(np.max(np.abs(fd_qd)), 1e-300)))
+            check(est["dA_dx1"][j], (pin_mass(pmodel, pdata, q + e) - pin_mass(pmodel, pdata, q - e)) / (2 * step), est["A"])
+            check(dqdd_dq[:, j], (pin.aba(pmodel, pdata, q + e, qd, tau) - pin.aba(pmodel, pdata, q - e, qd, tau)) / (2 * step), qdd)
+            check(dqdd_dqd[:, j], (pin.aba(pmodel, pdata, q, qd + e, tau) - pin.aba(pmodel, pdata, q, qd - e, tau)) / (2 * step), qdd)
 
 
 def test_actuators_clip_to_effort(compiled):
