@@ -1,0 +1,60 @@
+"""Cost per call of the generated C (not a test): PYTHONPATH=$PWD python tests/robots/bench_codegen.py
+
+Compiles each chain's plant.c and model.c with a timing main (python -m ziglang cc -O2) and
+prints the nanoseconds per plant_dynamics and per plant_model_eval call, averaged over 2e4
+calls at states that change on every call (so nothing is hoisted out of the loop)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+import harness  # noqa: E402
+
+from psmc_cosim.robots import urdf  # noqa: E402
+
+MAIN = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <time.h>
+#include "plant_dynamics.h"
+#include "plant_model.h"
+static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
+int main(void) {
+    double q[N_DOF], qd[N_DOF], sink = 0.0;
+    PlantDynamics d; PlantModel m;
+    const int calls = 20000;
+    for (int i = 0; i < N_DOF; ++i) { q[i] = 0.1 * (i + 1); qd[i] = 0.2 - 0.05 * i; }
+    double t0 = now();
+    for (int c = 0; c < calls; ++c) { q[c % N_DOF] += 1e-7; plant_dynamics(NULL, 0.0, q, qd, &d); sink += d.f[0]; }
+    double t1 = now();
+    for (int c = 0; c < calls; ++c) { q[c % N_DOF] += 1e-7; plant_model_eval(NULL, q, qd, &m); sink += m.df_dx1[0]; }
+    double t2 = now();
+    printf("%.0f %.0f %g\n", 1e9 * (t1 - t0) / calls, 1e9 * (t2 - t1) / calls, sink);
+    return 0;
+}
+"""
+ROBOTS = Path(sys.prefix) / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages" / \
+    "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+CHAINS = {"double pendulum (2)": ROBOTS / "double_pendulum_description/urdf/double_pendulum.urdf",
+          "arm3 (3)": Path(__file__).parent / "arm3.urdf",
+          "UR5 (6)": ROBOTS / "ur_description/urdf/ur5_robot.urdf"}
+
+
+def main():
+    for label, path in CHAINS.items():
+        model = urdf.load(path)
+        with tempfile.TemporaryDirectory() as folder:
+            sources = harness.write_sources(folder, model)
+            (Path(folder) / "main.c").write_text(MAIN)
+            exe = Path(folder) / "bench"
+            subprocess.run([sys.executable, "-m", "ziglang", "cc", *harness.FLAGS, f"-I{folder}", *map(str, sources),
+                            str(Path(folder) / "main.c"), "-o", str(exe), "-lm"], check=True)
+            dyn, mod, _ = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
+            print(f"{label}: plant_dynamics {dyn} ns, plant_model_eval (with partials) {mod} ns")
+
+
+if __name__ == "__main__":
+    main()
