@@ -160,3 +160,133 @@ def test_actuators_clip_to_effort(compiled):
         assert np.isnan(lib.actuator([np.nan, 0.0, 0.0], model_side)[0])
     _, _, pendulum = compiled["double_pendulum"]          # no effort given: no clip
     np.testing.assert_array_equal(pendulum.actuator([1e9, -1e9]), [1e9, -1e9])
+
+
+def mutated(tmp_path, old, new, name="arm3.urdf", count=1):
+    """arm3.urdf with ``old`` replaced by ``new`` (which must occur ``count`` times), in tmp_path."""
+    text = ARM3.read_text()
+    assert text.count(old) == count, old
+    path = tmp_path / name
+    path.write_text(text.replace(old, new))
+    return path
+
+
+LINK2_INERTIA = '<inertia ixx="0.004" ixy="0.0002" ixz="0.0001" iyy="0.03" iyz="-0.0003" izz="0.029"/>'
+BAD = {
+    "malformed XML": ('<link name="tool0"/>', '<link name="tool0">', "malformed"),
+    "missing inertia": (LINK2_INERTIA, "", "<link name='link2'> (line 23): <inertial> without <inertia>"),
+    "missing inertia attribute": (LINK2_INERTIA, LINK2_INERTIA.replace('iyy="0.03" ', ""), "without iyy"),
+    "missing mass": ('<mass value="1.8"/>', "", "link2"),
+    "inertia not positive definite": (LINK2_INERTIA, LINK2_INERTIA.replace('iyy="0.03"', 'iyy="-0.03"'),
+                                      "not positive definite"),
+    "zero mass with inertia": ('<mass value="1.8"/>', '<mass value="0"/>', "zero mass with a non-zero inertia"),
+    "negative mass": ('<mass value="1.8"/>', '<mass value="-1.8"/>', "mass must be >= 0"),
+    "mass not a number": ('<mass value="1.8"/>', '<mass value="heavy"/>', "not a number"),
+    "unknown joint type": ('name="joint3" type="prismatic"', 'name="joint3" type="helical"', "unknown joint type 'helical'"),
+    "floating joint": ('name="joint3" type="prismatic"', 'name="joint3" type="floating"', "unsupported joint type"),
+    "closed loop": ('<joint name="tool_joint" type="fixed">\n    <parent link="link3"/><child link="tool0"/>',
+                    '<joint name="tool_joint" type="fixed">\n    <parent link="link3"/><child link="link1"/>', "closed loop"),
+    "xacro element": ('<link name="tool0"/>', '<link name="tool0"/><xacro:include filename="x.xacro"/>', "xacro"),
+    "xacro expression": ('<mass value="1.8"/>', '<mass value="${m2}"/>', "unexpanded xacro"),
+    "mesh path escapes": ('filename="meshes/link1.stl"', 'filename="../../secret.stl"', "escapes the URDF's folder"),
+    "absolute mesh path": ('filename="meshes/link1.stl"', 'filename="/etc/passwd"', "escapes the URDF's folder"),
+    "entity": ('<?xml version="1.0"?>', '<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY x SYSTEM "file:///etc/passwd">]>',
+               "DOCTYPE"),
+    "massless moving body": ('<mass value="0.9"/>\n      <inertia ixx="0.0008" ixy="0.00005" ixz="0" iyy="0.004" '
+                             'iyz="0.0001" izz="0.0041"/>',
+                             '<mass value="0"/>\n      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>',
+                             "moves no mass", dict(tip="link3")),
+    "branch with mass": ('<link name="flag"/>', '<link name="flag"><inertial><mass value="0.5"/>'
+                         '<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>',
+                         "joint 'flag_joint': a branch off the base-tip chain that carries 0.5 kg", dict(tip="tool0")),
+    "lower above upper": ('lower="-1.5" upper="1.8"', 'lower="1.8" upper="-1.5"', "lower (1.8) > upper (-1.5)"),
+    "zero axis": ('<axis xyz="0 0.6 0.8"/>', '<axis xyz="0 0 0"/>', "axis must be a non-zero vector"),
+    "undefined parent": ('<parent link="link2b"/>', '<parent link="nowhere"/>', "parent link 'nowhere' does not exist"),
+    "mimic": ('<axis xyz="1 0 0"/>\n    <limit lower="0.0"', '<axis xyz="1 0 0"/><mimic joint="joint2"/>\n    <limit lower="0.0"',
+              "mimic"),
+}
+
+
+@pytest.mark.parametrize("case", BAD, ids=str)
+def test_bad_urdf_is_refused_naming_the_element(tmp_path, case):
+    old, new, message = BAD[case][:3]
+    path = mutated(tmp_path, old, new)
+    with pytest.raises(urdf.UrdfError) as error:
+        urdf.load(path, **(BAD[case][3] if len(BAD[case]) > 3 else {}))
+    assert isinstance(error.value, PsmcError)
+    assert str(error.value).startswith("arm3.urdf: ") and message in str(error.value), str(error.value)
+
+
+def test_bad_chain_requests(tmp_path):
+    """A tip not below the base, unknown links, a xacro file, more than 7 joints, a branching
+    tree without a tip."""
+    for kwargs, message in [(dict(base="link2", tip="link1"), "not below the base link 'link2'"),
+                            (dict(tip="nowhere"), "tip link 'nowhere': no such link"),
+                            (dict(base="nowhere"), "base link 'nowhere': no such link")]:
+        with pytest.raises(urdf.UrdfError, match=message):
+            urdf.load(ARM3, **kwargs)
+    xacro = tmp_path / "arm.urdf.xacro"
+    xacro.write_text(ARM3.read_text())
+    with pytest.raises(urdf.UrdfError, match="xacro file: expand it first"):
+        urdf.load(xacro)
+    def chain(k):
+        links = ['<link name="l0"/>'] + [f'<link name="l{i}"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" '
+                                         f'iyy="1" iyz="0" izz="1"/></inertial></link>' for i in range(1, k + 1)]
+        joints = [f'<joint name="j{i}" type="revolute"><parent link="l{i - 1}"/><child link="l{i}"/><axis xyz="0 0 1"/>'
+                  f'<limit lower="-1" upper="1" velocity="1" effort="1"/></joint>' for i in range(1, k + 1)]
+        path = tmp_path / f"chain{k}.urdf"
+        path.write_text(f'<robot name="chain">{"".join(links + joints)}</robot>')
+        return path
+
+    with pytest.raises(urdf.UrdfError, match="8 moving joints; at most 7"):
+        urdf.load(chain(8))
+    with pytest.raises(urdf.UrdfError, match="joint 'j8': a branch off the base-tip chain that carries 1 kg"):
+        urdf.load(chain(8), tip="l7")       # the mass below the tip moves: refused, not dropped
+    assert urdf.load(chain(7)).n == 7
+    branching = mutated(tmp_path, '<link name="flag"/>', '<link name="flag"><inertial><mass value="0.5"/>'
+                        '<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>')
+    with pytest.raises(urdf.UrdfError, match="the tree branches here"):
+        urdf.load(branching)
+    with pytest.raises(urdf.UrdfError, match="joint 'joint2': a branch off the base-tip chain that carries 3.3 kg"):
+        urdf.load(branching, tip="flag")    # the arm itself is then the massive branch
+
+
+def test_reads_nothing_but_the_file(tmp_path):
+    """With a mesh file present next to the URDF, the only file Python opens is the URDF
+    (audit hook on 'open'), and an external entity is refused before anything resolves it."""
+    path = mutated(tmp_path, "meshes/link1.stl", "link1.stl")
+    (tmp_path / "link1.stl").write_text("solid x\nendsolid x\n")
+    opened, active = [], [True]
+
+    def hook(event, args):
+        if active[0] and event == "open":
+            opened.append(str(args[0]))
+
+    sys.addaudithook(hook)
+    try:
+        urdf.load(path)
+    finally:
+        active[0] = False
+    files = {Path(p).name for p in opened if isinstance(p, str) and not p.endswith((".py", ".pyc")) and "/proc/" not in p}
+    assert "link1.stl" not in files and files <= {"arm3.urdf"}, files
+
+
+def test_model_override_scales_the_link():
+    """link3.mass = 1.8 (twice 0.9) gives the model of a URDF with mass 1.8 and twice the
+    inertia, written independently."""
+    text = ARM3.read_text().replace('<mass value="0.9"/>', '<mass value="1.8"/>').replace(
+        'ixx="0.0008" ixy="0.00005" ixz="0" iyy="0.004" iyz="0.0001" izz="0.0041"',
+        'ixx="0.0016" ixy="0.0001" ixz="0" iyy="0.008" iyz="0.0002" izz="0.0082"')
+    heavy = ARM3.parent / "__heavy_test.urdf"
+    try:
+        heavy.write_text(text)
+        expected = urdf.load(heavy)
+    finally:
+        heavy.unlink()
+    actual = urdf.load(ARM3, overrides={"link3": {"mass": 1.8}})
+    q = np.array([0.3, -0.7, 0.1])
+    np.testing.assert_allclose(crba.crba(actual, Data(actual), q), crba.crba(expected, Data(expected), q), rtol=1e-13)
+    for bad, message in [({"nolink": {"mass": 1}}, "no such link"), ({"link3": {"length": 1}}, "only mass"),
+                         ({"link3": {"mass": -1}}, "must be a finite number > 0"), ({"tool0": {"mass": 1}}, "massless")]:
+        with pytest.raises(urdf.UrdfError, match=message):
+            urdf.load(ARM3, overrides=bad)

@@ -39,6 +39,9 @@ from .model import JOINT_TYPES, MAX_JOINTS, Body, Joint, Model, ModelError
 MAX_BYTES = 16 * 1024 * 1024
 XACRO_NS = "http://wiki.ros.org/xacro"
 _INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+# the numeric attributes yourdfpy converts (with a bare ValueError): checked first, naming the element
+_NUMBERS = {"origin": ("xyz", "rpy"), "axis": ("xyz",), "limit": ("lower", "upper", "velocity", "effort"),
+            "mass": ("value",), "inertia": _INERTIA, "mimic": ("multiplier", "offset")}
 
 
 class UrdfError(ModelError):
@@ -104,6 +107,10 @@ def _parse(path, fail):
         for name, value in element.attrib.items():
             if "${" in value or "$(" in value:
                 fail(f"{where} {name}={value!r}", "unexpanded xacro expression: run xacro on the file first")
+        for name in _NUMBERS.get(element.tag, ()):
+            if element.get(name) is not None:
+                for part in element.get(name).split() or [""]:
+                    _number(part, f"{where} {name}", fail)
         if element.tag == "mesh":
             _check_mesh_path(element.get("filename", ""), path, lambda p, w=where: fail(w, p))
     return root

@@ -1,0 +1,171 @@
+"""The plant-spec data of a robot read from a URDF (what ``psmc plant import ROBOT.urdf --out
+ARM.toml`` writes): a plain dict and its TOML text. The spec names the URDF (it does not copy
+it): ``[plant] urdf = "..."``, a path relative to the spec file's folder that must stay inside it
+(`resolve_urdf`), with ``base``, ``tip`` and ``gravity``; ``[model]`` is the same URDF with the
+controller's mismatch ``set = {"link3.mass" = 1.2}`` (or another URDF).
+
+Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N for prismatic):
+- operating range of q: the URDF's [lower, upper]; none given (continuous, or lower = upper):
+  [-π, π] (revolute) or [-1, 1] m (prismatic);
+- range of q̇: ±velocity; none given: ±3 rad/s or ±1 m/s;
+- actuator limits and range of u: ±effort; none given: no limit (and no u range);
+- reference: a sine of period T = 2 s about the range's centre, with amplitude
+  min(0.2·half-width, 0.3 rad or 0.05 m, 0.5·v_max·T/(2π)): inside the range, at most half the
+  velocity limit; the initial state q0 = the centre, q̇0 = 0.
+
+Default gains for the sample time h (the rule; every analytic condition holds by construction):
+- error dynamics ë + c2·ė + c1·e = 0 critically damped at ωn = min(20 rad/s, 0.02/h):
+  c1 = ωn², c2 = 2ωn (both > 0, so M of (11) is Hurwitz; ωn·h ≤ 0.02);
+- PD coupling: a critically damped spring-damper at ωc = 0.1/h on the joint's smallest effective
+  inertia m_i = min over the q range of 1/(M̂(q)⁻¹)_ii (sampled): D = 2·m_i·ωc, P = m_i·ωc²,
+  so D/P = 2/ωc = 20h and h·P/D = 0.05 ≤ 1 (the sampling condition h ≤ D/P), and the fastest
+  coupled mode stays at ωc·h ≤ 0.1;
+- λ = 0.1/h (|s| decays by 10 % per sample), k = 1 (the sampled band k·h; the reaching
+  condition k > Σ_j |(C2 + J2)_ij|·sup|d_j| is `psmc check`'s to verify on the run), m_p = 1.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import PsmcError
+from .crba import crba
+from .model import Data
+
+PERIOD = 2.0
+DEFAULT_RANGE = {False: math.pi, True: 1.0}       # by prismatic
+DEFAULT_SPEED = {False: 3.0, True: 1.0}
+MAX_AMPLITUDE = {False: 0.3, True: 0.05}
+UNITS = {False: ("rad", "rad/s", "N.m"), True: ("m", "m/s", "N")}
+_SET = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)\.(mass)=(.+)$")
+
+
+class SpecWriteError(PsmcError):
+    """A bad option of the import (a --model-set item, a sample time, a path)."""
+
+
+def parse_model_set(items):
+    """["link3.mass=1.2", ...] -> {"link3": {"mass": 1.2}}; SpecWriteError naming the item."""
+    out = {}
+    for item in items or ():
+        match = _SET.match(item.replace(" ", ""))
+        if not match:
+            raise SpecWriteError(f"--model-set {item!r}: expected LINK.mass=VALUE (kg)")
+        try:
+            value = float(match.group(3))
+        except ValueError:
+            raise SpecWriteError(f"--model-set {item!r}: {match.group(3)!r} is not a number") from None
+        if not (math.isfinite(value) and value > 0):
+            raise SpecWriteError(f"--model-set {item!r}: the mass must be a finite number > 0")
+        out.setdefault(match.group(1), {})[match.group(2)] = value
+    return out
+
+
+def resolve_urdf(spec_path, text):
+    """The URDF a spec names: ``text`` relative to the spec file's folder; SpecWriteError when it
+    is absolute or escapes the folder (symbolic links resolved)."""
+    folder = os.path.realpath(Path(spec_path).parent)
+    target = os.path.realpath(os.path.join(folder, text))
+    if os.path.isabs(text) or os.path.commonpath([folder, target]) != folder:
+        raise SpecWriteError(f"{Path(spec_path).name}: plant.urdf {text!r}: the path must stay inside the spec's folder")
+    return Path(target)
+
+
+def _ranges(joint):
+    p = joint.prismatic
+    lo, hi = (joint.lower, joint.upper) if joint.lower is not None else (-DEFAULT_RANGE[p], DEFAULT_RANGE[p])
+    speed = joint.velocity or DEFAULT_SPEED[p]
+    return (lo, hi), (-speed, speed), ((-joint.effort, joint.effort) if joint.effort else None)
+
+
+def effective_inertias(model, q_ranges, samples=64, seed=0):
+    """m_i = min over sampled q (the range's centre, corners of each joint, random points) of
+    1/(M(q)⁻¹)_ii: the inertia joint i sees when the others move freely."""
+    data, rng = Data(model), np.random.default_rng(seed)
+    lo, hi = np.array(q_ranges).T
+    points = [0.5 * (lo + hi)] + list(rng.uniform(lo, hi, (samples, model.n)))
+    return np.min([1.0 / np.diag(np.linalg.inv(crba(model, data, q))) for q in points], axis=0)
+
+
+def gains(model, q_ranges, step):
+    """The default controller gains per joint for the sample time ``step`` (module docstring)."""
+    if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
+        raise SpecWriteError(f"the sample time h must be a finite number > 0, got {step!r}")
+    wn, wc = min(20.0, 0.02 / step), 0.1 / step
+    m = effective_inertias(model, q_ranges)
+    n = model.n
+    return {"P": list(m * wc ** 2), "D": list(2.0 * m * wc), "c1": [wn ** 2] * n, "c2": [2.0 * wn] * n,
+            "lambda": [0.1 / step] * n, "k": [1.0] * n, "m_p": [1.0] * n}
+
+
+def _name(model):
+    text = re.sub(r"[^A-Za-z0-9]", "", model.name) or "Robot"
+    text = text[0].upper() + text[1:]
+    return (text if text[0].isalpha() else "Robot" + text)[:32]
+
+
+def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model_urdf=None):
+    """The spec as a plain dict. ``model`` is the true robot, ``model_model`` the controller's
+    (default: ``model``; its gains are computed from it); ``urdf_text`` the path written into
+    ``[plant] urdf`` (relative to the spec's folder), ``model_set`` the parsed --model-set."""
+    estimate = model_model or model
+    if estimate.names != model.names:
+        raise SpecWriteError(f"the controller's model has the joints {estimate.names}, the plant {model.names}")
+    ranges = [_ranges(j) for j in model.joints]
+    q_r, qd_r, u_r = (list(x) for x in zip(*ranges))
+    reference = {"shape": "sine", "period": [PERIOD] * model.n, "amplitude": [], "offset": []}
+    for joint, (lo, hi), (_, vmax) in zip(model.joints, q_r, qd_r):
+        amp = min(0.2 * (hi - lo) / 2, MAX_AMPLITUDE[joint.prismatic], 0.5 * vmax * PERIOD / (2 * math.pi))
+        reference["amplitude"].append(amp)
+        reference["offset"].append(0.5 * (lo + hi))
+    data = {
+        "name": _name(model),
+        "description": f"{model.name} from {Path(model.source).name}: {model.n} joints, {model.base} to {model.tip}",
+        "n": model.n,
+        "coordinates": list(model.names),
+        "units": {key: [UNITS[j.prismatic][k] for j in model.joints] for k, key in enumerate(("q", "qd", "u"))},
+        "plant": {"urdf": urdf_text, "base": model.base, "tip": model.tip, "gravity": [float(g) for g in model.gravity]},
+        "model": {"urdf": model_urdf or urdf_text,
+                  "set": {f"{link}.{key}": value for link, changes in (model_set or {}).items() for key, value in changes.items()}},
+        "operating_range": {"q": [list(r) for r in q_r], "qd": [list(r) for r in qd_r]},
+        "reference": reference,
+        "initial": {"q0": list(reference["offset"]), "qd0": [0.0] * model.n},
+        "controller": {"sample_time": step, **gains(estimate, q_r, step)},
+    }
+    if all(u is not None for u in u_r):
+        data["operating_range"]["u"] = [list(u) for u in u_r]
+    data["actuator"] = {"u_min": [u[0] if u else -math.inf for u in u_r], "u_max": [u[1] if u else math.inf for u in u_r]}
+    return data
+
+
+def _value(x):
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, str):
+        return '"' + x.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(x, int | np.integer):
+        return str(int(x))
+    if isinstance(x, float | np.floating):
+        x = float(x)
+        return ("inf" if x > 0 else "-inf") if math.isinf(x) else repr(x)
+    if isinstance(x, list | tuple):
+        return "[" + ", ".join(_value(v) for v in x) + "]"
+    if isinstance(x, dict):
+        return "{" + ", ".join(f"{_value(k)} = {_value(v)}" for k, v in x.items()) + "}"
+    raise TypeError(f"no TOML for {type(x).__name__}")
+
+
+def to_toml(data, header=""):
+    """TOML text of ``data``: top-level scalars first, then one [table] per dict (values exact:
+    floats by repr, ±inf as TOML's inf)."""
+    lines = [f"# {line}" if line else "#" for line in header.splitlines()]
+    lines += [f"{k} = {_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for key, table in data.items():
+        if isinstance(table, dict):
+            lines += ["", f"[{key}]"] + [f"{k if re.match(r'^[A-Za-z0-9_-]+$', k) else _value(k)} = {_value(v)}"
+                                          for k, v in table.items()]
+    return "\n".join(lines) + "\n"
