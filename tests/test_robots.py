@@ -290,3 +290,62 @@ def test_model_override_scales_the_link():
                          ({"link3": {"mass": -1}}, "must be a finite number > 0"), ({"tool0": {"mass": 1}}, "massless")]:
         with pytest.raises(urdf.UrdfError, match=message):
             urdf.load(ARM3, overrides=bad)
+
+
+def test_spec_data_from_limits_and_the_gain_rule():
+    """arm3's spec: ranges from the URDF's limits, a sine inside them, gains for h = 1e-3 with
+    h ≤ D/P, c1, c2 > 0, P and D from the smallest effective inertia of the controller's model
+    (recomputed with pinocchio), and a TOML that reads back to the same data."""
+    import tomllib
+
+    from psmc_cosim.robots import spec_writer
+
+    model = urdf.load(ARM3)
+    changes = spec_writer.parse_model_set(["link3.mass=1.08"])
+    estimate = urdf.load(ARM3, overrides=changes)
+    data = spec_writer.spec_data(model, "arm3.urdf", step=1e-3, model_model=estimate, model_set=changes)
+    assert data["coordinates"] == ["joint1", "joint2", "joint3"] and data["n"] == 3
+    assert data["units"]["q"] == ["rad", "rad", "m"] and data["units"]["u"] == ["N.m", "N.m", "N"]
+    assert data["operating_range"]["q"] == [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]]
+    assert data["operating_range"]["qd"] == [[-2.0, 2.0], [-2.5, 2.5], [-0.5, 0.5]]
+    assert data["actuator"] == {"u_min": [-80.0, -40.0, -100.0], "u_max": [80.0, 40.0, 100.0]}
+    assert data["plant"]["urdf"] == "arm3.urdf" and data["model"]["set"] == {"link3.mass": 1.08}
+    ref = data["reference"]
+    for (lo, hi), (_, vmax), a, c, T in zip(data["operating_range"]["q"], data["operating_range"]["qd"],
+                                            ref["amplitude"], ref["offset"], ref["period"]):
+        assert lo < c - a and c + a < hi and a * 2 * np.pi / T <= 0.5 * vmax + 1e-15
+    assert ref["amplitude"][2] == pytest.approx(0.2 * 0.125)    # prismatic: 0.2·half-width = 0.025 m
+    gains, h = data["controller"], data["controller"]["sample_time"]
+    for i in range(3):
+        assert h <= gains["D"][i] / gains["P"][i] and gains["c1"][i] > 0 and gains["c2"][i] > 0
+        assert gains["c2"][i] ** 2 == pytest.approx(4 * gains["c1"][i])                 # critically damped
+    # the rule's effective inertia, min over the centre and 64 uniform points (seed 0) of 1/(M̂⁻¹)_ii,
+    # recomputed with pinocchio's M of the estimate (link3 1.2 times heavier, inertia scaled)
+    pmodel = pinocchio_model(ARM3)
+    pmodel.inertias[3] = pin.Inertia(1.2 * pmodel.inertias[3].mass, pmodel.inertias[3].lever,
+                                     1.2 * pmodel.inertias[3].inertia)
+    pdata = pmodel.createData()
+    lo, hi = np.array(data["operating_range"]["q"]).T
+    points = [0.5 * (lo + hi)] + list(np.random.default_rng(0).uniform(lo, hi, (64, 3)))
+    m_min = np.min([1 / np.diag(np.linalg.inv(pin_mass(pmodel, pdata, q))) for q in points], axis=0)
+    np.testing.assert_allclose(np.array(gains["D"]) / (2 * 0.1 / h), m_min, rtol=1e-12)
+    np.testing.assert_allclose(np.array(gains["P"]) / (0.1 / h) ** 2, m_min, rtol=1e-12)
+    text = spec_writer.to_toml(data, "Written by psmc plant import")
+    assert tomllib.loads(text) == data
+
+
+def test_spec_writer_bad_options(tmp_path):
+    from psmc_cosim.robots import spec_writer
+
+    for item, message in [("link3.mass", "expected LINK.mass=VALUE"), ("link3.mass=heavy", "not a number"),
+                          ("link3.mass=-1", "finite number > 0"), ("link3.length=1", "expected LINK.mass=VALUE")]:
+        with pytest.raises(spec_writer.SpecWriteError, match=message):
+            spec_writer.parse_model_set([item])
+    with pytest.raises(spec_writer.SpecWriteError, match="sample time h must be a finite number > 0"):
+        spec_writer.spec_data(urdf.load(ARM3), "arm3.urdf", step=0.0)
+    spec = tmp_path / "arm.toml"
+    (tmp_path / "robot").mkdir()
+    assert spec_writer.resolve_urdf(spec, "robot/arm3.urdf") == (tmp_path / "robot" / "arm3.urdf").resolve()
+    for text in ("../arm3.urdf", "/etc/arm3.urdf", "robot/../../x.urdf"):
+        with pytest.raises(spec_writer.SpecWriteError, match="must stay inside the spec's folder"):
+            spec_writer.resolve_urdf(spec, text)
