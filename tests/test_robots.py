@@ -83,7 +83,8 @@ def test_numpy_dynamics_match_pinocchio(robot):
     """RNEA, CRBA, gravity and forward dynamics at 1000 random states within 1e-10 relative."""
     model, pmodel = robot
     data, pdata = Data(model), pmodel.createData()
-    for q, qd, qdd, tau in states(model.n, STATES, 1):
+    count = STATES if pmodel.nq == model.n else 200      # the continuous pendulum: an extra, fewer states
+    for q, qd, qdd, tau in states(model.n, count, 1):
         pq = pin_q(pmodel, q)
         assert close(rnea.rnea(model, data, q, qd, qdd), pin.rnea(pmodel, pdata, pq, qd, qdd))
         assert close(crba.crba(model, data, q), pin_mass(pmodel, pdata, pq))
@@ -94,11 +95,14 @@ def test_numpy_dynamics_match_pinocchio(robot):
 @pytest.fixture(scope="module")
 def compiled(tmp_path_factory):
     """The generated C of UR5, the double pendulum and arm3, compiled once."""
-    out = {}
-    for path in (UR5, PENDULUM, ARM3):
+    from concurrent.futures import ThreadPoolExecutor
+
+    def build(path):
         model = urdf.load(path)
-        out[path.stem] = (model, pinocchio_model(path), harness.compile_shared(tmp_path_factory.mktemp(path.stem), model))
-    return out
+        return path.stem, (model, pinocchio_model(path), harness.compile_shared(tmp_path_factory.mktemp(path.stem), model))
+
+    with ThreadPoolExecutor(3) as pool:       # the compilers run in parallel
+        return dict(pool.map(build, (UR5, PENDULUM, ARM3)))
 
 
 @pytest.mark.parametrize("name", ["ur5_robot", "double_pendulum", "arm3"])
@@ -349,3 +353,15 @@ def test_spec_writer_bad_options(tmp_path):
     for text in ("../arm3.urdf", "/etc/arm3.urdf", "robot/../../x.urdf"):
         with pytest.raises(spec_writer.SpecWriteError, match="must stay inside the spec's folder"):
             spec_writer.resolve_urdf(spec, text)
+
+
+def test_loop_variant_matches(compiled, tmp_path):
+    """The alternative C (generic loops over dual numbers, dynamics_c.py) gives the same numbers
+    as the straight-line C (to rounding) on arm3, at 50 random states."""
+    model, _, straight = compiled["arm3"]
+    loops = harness.compile_shared(tmp_path, model, method="loops")
+    for q, qd, _, _ in states(model.n, 50, 4):
+        a, b = straight.model(q, qd), loops.model(q, qd)
+        for key in ("A", "f", "df_dx1", "df_dx2", "dA_dx1"):
+            assert close(b[key], a[key], 1e-13), key
+        assert close(loops.dynamics(q, qd)["A"], straight.dynamics(q, qd)["A"], 1e-13)

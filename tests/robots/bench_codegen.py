@@ -8,6 +8,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -44,16 +45,19 @@ CHAINS = {"double pendulum (2)": ROBOTS / "double_pendulum_description/urdf/doub
 
 
 def main():
-    for label, path in CHAINS.items():
+    for (label, path), method in [(c, m) for c in CHAINS.items() for m in ("straight", "loops")]:
         model = urdf.load(path)
         with tempfile.TemporaryDirectory() as folder:
-            sources = harness.write_sources(folder, model)
+            sources = harness.write_sources(folder, model, method=method)
+            t0 = time.perf_counter()
             (Path(folder) / "main.c").write_text(MAIN)
             exe = Path(folder) / "bench"
             subprocess.run([sys.executable, "-m", "ziglang", "cc", *harness.FLAGS, f"-I{folder}", *map(str, sources),
                             str(Path(folder) / "main.c"), "-o", str(exe), "-lm"], check=True)
+            seconds = time.perf_counter() - t0
             dyn, mod, _ = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
-            print(f"{label}: plant_dynamics {dyn} ns, plant_model_eval (with partials) {mod} ns")
+            print(f"{label}, {method}: plant_dynamics {dyn} ns, plant_model_eval (with partials) {mod} ns; "
+                  f"C {sum(p.stat().st_size for p in sources) / 1e3:.0f} kB, compiled in {seconds:.1f} s", flush=True)
 
 
 if __name__ == "__main__":

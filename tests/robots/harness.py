@@ -43,7 +43,7 @@ void plant_model_actuator(const double *u, double *applied);
 FLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC"]
 
 
-def write_sources(folder, plant, model=None):
+def write_sources(folder, plant, model=None, method="straight"):
     """config.h, the stub headers and the two generated files in ``folder``."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -51,13 +51,13 @@ def write_sources(folder, plant, model=None):
     (folder / "instance.h").write_text(INSTANCE_H)
     (folder / "plant_dynamics.h").write_text(DYNAMICS_H)
     (folder / "plant_model.h").write_text(MODEL_H)
-    (folder / "plant.c").write_text(codegen_c.plant_dynamics_c(plant))
-    (folder / "model.c").write_text(codegen_c.plant_model_c(model or plant))
+    (folder / "plant.c").write_text(codegen_c.plant_dynamics_c(plant, method=method))
+    (folder / "model.c").write_text(codegen_c.plant_model_c(model or plant, method=method))
     return [folder / "plant.c", folder / "model.c"]
 
 
-def compile_shared(folder, plant, model=None):
-    sources = write_sources(folder, plant, model)
+def compile_shared(folder, plant, model=None, method="straight"):
+    sources = write_sources(folder, plant, model, method)
     out = Path(folder) / "robot.so"
     subprocess.run([sys.executable, "-m", "ziglang", "cc", "-shared", *FLAGS, f"-I{folder}", *map(str, sources),
                     "-o", str(out), "-lm"], check=True, capture_output=True, text=True)
