@@ -14,14 +14,18 @@ Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N 
   velocity limit; the initial state q0 = the centre, q̇0 = 0.
 
 Default gains for the sample time h (the rule; every analytic condition holds by construction):
-- error dynamics ë + c2·ė + c1·e = 0 critically damped at ωn = min(20 rad/s, 0.02/h):
-  c1 = ωn², c2 = 2ωn (both > 0, so M of (11) is Hurwitz; ωn·h ≤ 0.02);
+- error dynamics ë + c2·ė + c1·e = 0 critically damped at ωn = min(500 rad/s, 0.05/h):
+  c1 = ωn², c2 = 2ωn (both > 0, so M of (11) is Hurwitz; ωn·h ≤ 0.05);
 - PD coupling: a critically damped spring-damper at ωc = 0.1/h on the joint's smallest effective
   inertia m_i = min over the q range of 1/(M̂(q)⁻¹)_ii (sampled): D = 2·m_i·ωc, P = m_i·ωc²,
   so D/P = 2/ωc = 20h and h·P/D = 0.05 ≤ 1 (the sampling condition h ≤ D/P), and the fastest
   coupled mode stays at ωc·h ≤ 0.1;
-- λ = 0.1/h (|s| decays by 10 % per sample), k = 1 (the sampled band k·h; the reaching
-  condition k > Σ_j |(C2 + J2)_ij|·sup|d_j| is `psmc check`'s to verify on the run), m_p = 1.
+- λ = 0.5/h (|s| halves per sample), k = 1 (the sampled band k·h; the reaching condition
+  k > Σ_j |(C2 + J2)_ij|·sup|d_j| is `psmc check`'s to verify on the run), m_p = 1.
+Measured with tests/robots/closed_loop.py (numpy loop of the vector law on the generated C; the
+UR5, every link mass of the model 20 % high, the default sines of 0.3 rad): max |e1| after the
+first period 1.5e-3 rad at h = 1e-3 and 1.4e-5 rad at h = 1e-4 (λh = 0.1 and ωn h = 0.02 gave
+4.6e-2 rad at h = 1e-3).
 """
 from __future__ import annotations
 
@@ -41,6 +45,8 @@ DEFAULT_RANGE = {False: math.pi, True: 1.0}       # by prismatic
 DEFAULT_SPEED = {False: 3.0, True: 1.0}
 MAX_AMPLITUDE = {False: 0.3, True: 0.05}
 UNITS = {False: ("rad", "rad/s", "N.m"), True: ("m", "m/s", "N")}
+# the gain rule's constants (module docstring): ωn = min(WN_MAX, WN_H/h), ωc = WC_H/h, λ = LAMBDA_H/h, k = K
+WN_MAX, WN_H, WC_H, LAMBDA_H, K = 500.0, 0.05, 0.1, 0.5, 1.0
 _SET = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)\.(mass)=(.+)$")
 
 
@@ -95,11 +101,11 @@ def gains(model, q_ranges, step):
     """The default controller gains per joint for the sample time ``step`` (module docstring)."""
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
         raise SpecWriteError(f"the sample time h must be a finite number > 0, got {step!r}")
-    wn, wc = min(20.0, 0.02 / step), 0.1 / step
+    wn, wc = min(WN_MAX, WN_H / step), WC_H / step
     m = effective_inertias(model, q_ranges)
     n = model.n
     return {"P": list(m * wc ** 2), "D": list(2.0 * m * wc), "c1": [wn ** 2] * n, "c2": [2.0 * wn] * n,
-            "lambda": [0.1 / step] * n, "k": [1.0] * n, "m_p": [1.0] * n}
+            "lambda": [LAMBDA_H / step] * n, "k": [K] * n, "m_p": [1.0] * n}
 
 
 def _name(model):
