@@ -207,7 +207,7 @@ BAD = {
     "zero axis": ('<axis xyz="0 0.6 0.8"/>', '<axis xyz="0 0 0"/>', "axis must be a non-zero vector"),
     "undefined parent": ('<parent link="link2b"/>', '<parent link="nowhere"/>', "parent link 'nowhere' does not exist"),
     "mimic": ('<axis xyz="1 0 0"/>\n    <limit lower="0.0"', '<axis xyz="1 0 0"/><mimic joint="joint2"/>\n    <limit lower="0.0"',
-              "mimic"),
+              "joint 'joint3': a mimic joint on the chain"),
 }
 
 
@@ -365,3 +365,21 @@ def test_loop_variant_matches(compiled, tmp_path):
         for key in ("A", "f", "df_dx1", "df_dx2", "dA_dx1"):
             assert close(b[key], a[key], 1e-13), key
         assert close(loops.dynamics(q, qd)["A"], straight.dynamics(q, qd)["A"], 1e-13)
+
+
+def test_locked_branch_matches_pinocchio(tmp_path):
+    """arm3 with a 0.5 kg flag on its revolute branch: refused as a chain, accepted with
+    lock_branches (the flag held at q = 0), and then equal to pinocchio's model with flag_joint
+    locked at 0 (buildReducedModel) at 200 random states."""
+    flag = ('<link name="flag"><inertial><origin xyz="0 0.05 0.02"/><mass value="0.5"/>'
+            '<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.003"/></inertial></link>')
+    path = mutated(tmp_path, '<link name="flag"/>', flag)
+    with pytest.raises(urdf.UrdfError, match="lock the branch"):
+        urdf.load(path, tip="tool0")
+    model = urdf.load(path, tip="tool0", lock_branches=True)
+    assert model.joint("joint1").body.mass == pytest.approx(2.5 + 0.3 + 0.5)
+    pmodel = pinocchio_model(path)
+    data, pdata = Data(model), pmodel.createData()
+    for q, qd, qdd, _ in states(3, 200, 5):
+        assert close(rnea.rnea(model, data, q, qd, qdd), pin.rnea(pmodel, pdata, q, qd, qdd))
+        assert close(crba.crba(model, data, q), pin_mass(pmodel, pdata, q))

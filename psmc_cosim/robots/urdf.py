@@ -13,7 +13,8 @@ parent body (masses, centres of mass and inertias combined). Off the base-tip pa
 - a subtree hanging on fixed joints only is rigid: merged into the body it hangs on;
 - a subtree behind a moving joint that carries no mass (frames, sensors) is dropped;
 - a subtree behind a moving joint that carries mass is refused (a branching tree where a
-  chain is asked), naming the joint: its motion would change the chain's dynamics.
+  chain is asked), naming the joint: its motion would change the chain's dynamics; with
+  ``lock_branches`` it is held at q = 0 and merged as if fixed (a gripper's fingers).
 Links above the base are the world (fixed) and are ignored.
 
 Masses. A link without ``<inertial>``, or with mass 0 and an all-zero inertia, is a massless
@@ -48,12 +49,14 @@ class UrdfError(ModelError):
     """A URDF that cannot be turned into a chain: ``file: element: problem``."""
 
 
-def load(path, *, base=None, tip=None, overrides=None, gravity=None):
+def load(path, *, base=None, tip=None, overrides=None, gravity=None, lock_branches=False):
     """The Model of the chain ``base`` -> ``tip`` of the URDF at ``path``.
 
     ``overrides``: {link name: {"mass": kg}} applied to the URDF's links before merging (a
     controller's model with a mismatch); a new mass scales the link's rotational inertia by
     m_new/m (the same shape, denser). ``gravity``: 3 numbers in the base frame.
+    ``lock_branches``: a moving joint off the chain is held at q = 0 and merged like a fixed
+    one (e.g. a gripper's fingers), instead of refused when its branch carries mass.
     """
     path = Path(path)
     fail = _failer(path)
@@ -67,7 +70,7 @@ def load(path, *, base=None, tip=None, overrides=None, gravity=None):
     if base not in links:
         fail(f"base link {base!r}", "no such link")
     path_joints = _path(base, tip, links, joints, bodies, fail)
-    chain = _chain(path_joints, joints, bodies, fail)
+    chain = _chain(path_joints, joints, bodies, fail, lock_branches)
     model = Model(name=root.get("name") or path.stem, joints=tuple(chain), base=base,
                   tip=joints[path_joints[-1]].child if path_joints else base, source=str(path))
     return model if gravity is None else model.with_gravity(gravity)
@@ -162,8 +165,6 @@ def _graph(root, robot, fail):
             known = joint.type in ("floating", "planar")
             fail(where, f"{'unsupported' if known else 'unknown'} joint type {joint.type!r} "
                         f"(allowed: {', '.join(JOINT_TYPES + ('fixed',))})")
-        if joint.mimic is not None:
-            fail(where, "mimic joints are not supported (each joint is a coordinate)")
         for role in ("parent", "child"):
             if getattr(joint, role) not in links:
                 fail(where, f"its {role} link {getattr(joint, role)!r} does not exist")
@@ -308,7 +309,7 @@ def _path(base, tip, links, joints, bodies, fail):
     return path[::-1]
 
 
-def _chain(path, joints, bodies, fail):
+def _chain(path, joints, bodies, fail, lock=False):
     """The moving Joints of the path, each with its merged body (fixed links folded in)."""
     children = _children(joints)
     on_path = set(path)
@@ -316,7 +317,7 @@ def _chain(path, joints, bodies, fail):
     R, p = np.eye(3), np.zeros(3)            # the current link's frame in the current body's frame
     links_on_path = [joints[path[0]].parent] + [joints[j].child for j in path] if path else []
     for k, link in enumerate(links_on_path):
-        body = body.merged(_rigid(link, joints, children, bodies, on_path, fail).moved(R, p))
+        body = body.merged(_rigid(link, joints, children, bodies, on_path, fail, lock).moved(R, p))
         if k == len(path):
             break
         joint = joints[path[k]]
@@ -337,22 +338,22 @@ def _chain(path, joints, bodies, fail):
     return chain
 
 
-def _rigid(link, joints, children, bodies, on_path, fail):
+def _rigid(link, joints, children, bodies, on_path, fail, lock=False):
     """``link``'s body with every off-path subtree on fixed joints merged (in the link's frame);
-    refuses an off-path moving subtree that carries mass."""
+    refuses an off-path moving subtree that carries mass (with ``lock``: merges it at q = 0)."""
     body = bodies[link]
     for name in children.get(link, []):
         if name in on_path:
             continue
         joint = joints[name]
-        if joint.type != "fixed":
+        if joint.type != "fixed" and not lock:
             mass = _subtree_mass(joint.child, joints, children, bodies)
             if mass > 0:
                 fail(f"joint {name!r}", f"a branch off the base-tip chain that carries {mass:g} kg: a chain "
-                                        "is asked (choose another --tip, or fix or remove the branch)")
+                                        "is asked (choose another --tip, lock the branch at q = 0, or fix or remove it)")
             continue
         origin = np.asarray(joint.origin if joint.origin is not None else np.eye(4), dtype=float)
-        sub = _rigid(joint.child, joints, children, bodies, on_path, fail)
+        sub = _rigid(joint.child, joints, children, bodies, on_path, fail, lock)
         body = body.merged(sub.moved(origin[:3, :3], origin[:3, 3]))
     return body
 
@@ -367,6 +368,8 @@ def _finish(pending, body, fail):
     norm = float(np.linalg.norm(axis))
     if not (math.isfinite(norm) and norm > 0):
         fail(f"joint {joint.name!r}", f"axis must be a non-zero vector, got {axis}")
+    if joint.mimic is not None:
+        fail(f"joint {joint.name!r}", "a mimic joint on the chain is not supported (each joint is a coordinate)")
     if body.mass <= 0:
         fail(f"joint {joint.name!r}", f"moves no mass (link {joint.child!r} and the links fixed to it are massless): "
                                       "M(q) would be singular")
