@@ -8,16 +8,17 @@ Model):  Â = M̂(x1),  f̂ = −ĥ(x1, x2),  B̂ = 1 (∂B̂ = 0), and the exac
 by forward-mode dual numbers: n passes seeded in q_j (each gives column j of ∂ĥ/∂q and ∂M̂/∂q_j)
 and n passes seeded in q̇_j (column j of ∂ĥ/∂q̇).
 
-Two methods, chosen by measurement (tests/robots/bench_codegen.py, bench_sympy.py; ns per call
-on the shared 2-core machine, load ~9; plant_dynamics / plant_model_eval):
+Two methods, chosen by measurement (tests/robots/bench_codegen.py, bench_sympy.py; zig cc -O2,
+ns per call on the shared 2-core machine at load 6-9, so about ±2x; plant_dynamics /
+plant_model_eval with partials):
 - ``"straight"`` (default, straight_c.py): the algorithms run once in Python on recorded
   scalars, emitting straight-line C with the constants folded in and shared values computed
-  once: 2 joints 66 / 499 ns, 3 joints 217 / 3004 ns, 6 joints (UR5) 955 / 7627 ns; generated in
-  < 1 s, 15-280 kB of C.
+  once: 2 joints 74 / 101-499, 3 joints 223 / 1911, UR5 (6) 390 / 3721, Panda (7) 1457 / 11862;
+  generated in about 1 s; 15, 146, 278, 852 kB of C, compiled in 1, 3, 9, 27 s.
 - ``"loops"`` (dynamics_c.py): the same algorithms as C loops over dual numbers with constant
-  tables: 3550 / 9951, 5516 / 22963, 9471 / 75402 ns (ten times slower), 25 kB of C.
+  tables: 1814 / 4634, 2295 / 9373, 5208 / 43956, 7957 / 80022 (5-40 times slower), 25 kB.
 - sympy expressions with cse (not shipped): plant_model_eval 290 ns (2 joints, 3 s of sympy)
-  and 4683 ns (3 joints, 218 s of sympy); 6 joints did not finish in useful time.
+  and 4683 ns (3 joints, 218 s of sympy, 99 kB); 6 joints is out of reach.
 
 Actuators: each τ_i clipped to ±effort_i of the URDF (no clip where the URDF gives none); a
 NaN stays NaN (both comparisons are false).

@@ -41,12 +41,14 @@ ROBOTS = Path(sys.prefix) / "lib" / f"python{sys.version_info.major}.{sys.versio
     "cmeel.prefix" / "share" / "example-robot-data" / "robots"
 CHAINS = {"double pendulum (2)": ROBOTS / "double_pendulum_description/urdf/double_pendulum.urdf",
           "arm3 (3)": Path(__file__).parent / "arm3.urdf",
-          "UR5 (6)": ROBOTS / "ur_description/urdf/ur5_robot.urdf"}
+          "UR5 (6)": ROBOTS / "ur_description/urdf/ur5_robot.urdf",
+          "Panda (7, fingers locked)": ROBOTS / "panda_description/urdf/panda.urdf"}
+OPTIONS = {"Panda (7, fingers locked)": dict(tip="panda_link7", lock_branches=True)}
 
 
 def main():
     for (label, path), method in [(c, m) for c in CHAINS.items() for m in ("straight", "loops")]:
-        model = urdf.load(path)
+        model = urdf.load(path, **OPTIONS.get(label, {}))
         with tempfile.TemporaryDirectory() as folder:
             sources = harness.write_sources(folder, model, method=method)
             t0 = time.perf_counter()
