@@ -1,4 +1,4 @@
-"""The C of a chain's dynamics, shared by the plant and the controller's model (codegen_c.py).
+"""The C of a chain's dynamics as loops over constant tables (codegen_c method "loops", the slower alternative to straight_c).
 
 One algorithm over dual numbers a + b·ε (ε² = 0): evaluated at q + ε·e_j it returns
 h(q, q̇) = C(q, q̇)q̇ + g(q) and M(q) with their exact derivatives in q_j (forward-mode
