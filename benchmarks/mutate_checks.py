@@ -26,7 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 MODULES = {
     "psmc_cosim/report/checks.py": None,
     "psmc_cosim/report/faults.py": None,
-    "psmc_cosim/analysis/stability.py": {"is_hurwitz", "reaching_condition", "sampling_condition", "analyze"},
+    "psmc_cosim/analysis/stability.py": {"is_hurwitz", "analyze"},
+    "psmc_cosim/analysis/conditions.py": {"reaching_condition", "sampling_condition"},
     "psmc_cosim/plants/checks.py": {"b_hat_away_from_zero", "dfhat1_dx4_invertible", "reaching", "sampling"},
 }
 BOUNDARY = {"<": "<=", "<=": "<", ">": ">=", ">=": ">"}

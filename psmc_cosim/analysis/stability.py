@@ -21,21 +21,13 @@ Everything is computed with python-control (`control`): poles, `control.damp`,
 `control.initial_response`, `control.step_info`, plus `control.norm`.  `analyze` collects
 it into a `StabilityResult`; `format_table` renders that for ``psmc check``.
 
-Numerics in normalised time.  With ``ωn = √c1``, ``ζ = c2/(2√c1)`` and ``τ = ωn t``,
-``G1(σ) = Gn(σ/ωn)/c1`` and ``G2(σ) = G2n(σ/ωn)/ωn`` where ``Gn = 1/(σ² + 2ζσ + 1)``,
-``G2n = σ/(σ² + 2ζσ + 1)``.  Hence ``‖g‖₁ = ‖gn‖₁/c1``, ``‖g₂‖₁ = ‖g2n‖₁/ωn``,
-``‖G1‖∞ = ‖Gn‖∞/c1``, settling times scale by ``1/ωn`` and the overshoot is unchanged.
-The time responses and norms are computed for the normalised system (poles of modulus
-one), because python-control's tests for poles on the imaginary axis use an absolute
-tolerance (1e-8) that would otherwise depend on ωn.  Supported: ``1e-5 <= ζ <= 1e4``
-for a Hurwitz M (outside that `ParameterError`), ``|c1|, |c2| <= 1e12``.
-
-The reaching condition of the surface and the sampling condition of the PD coupling are
-checked on request, see `reaching_condition` and `sampling_condition`.
+The numerics (normalised time, quadrature of the impulse responses) are `responses`';
+supported: ``1e-5 <= ζ <= 1e4`` for a Hurwitz M (outside that `ParameterError`),
+``|c1|, |c2| <= 1e12``.  The reaching condition of the surface and the sampling
+condition of the PD coupling are checked on request (`conditions`).
 """
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 import warnings
@@ -45,28 +37,16 @@ import numpy as np
 import control
 
 from ..errors import ParameterError, check_number
+from . import responses
+from .conditions import DEFAULT_C_HAT, DEFAULT_M_HAT, reaching_condition, sampling_condition
+from .result import StabilityResult
 
-__all__ = [
-    "StabilityResult", "ReachingCheck", "SamplingCheck", "analyze", "error_dynamics",
-    "surface_transfer_function", "is_hurwitz", "lyapunov_matrix", "impulse_l1_norm",
-    "hinf_norm", "ultimate_bounds", "reaching_condition", "sampling_condition",
-    "format_table", "check_number", "DEFAULT_M_HAT", "DEFAULT_C_HAT",
-]
+__all__ = ["StabilityResult", "analyze", "error_dynamics", "surface_transfer_function", "is_hurwitz",
+           "lyapunov_matrix", "impulse_l1_norm", "hinf_norm", "ultimate_bounds", "format_table"]
 
-DEFAULT_M_HAT = math.sqrt(5.0)   # controller's nominal mass m̂ (DESIGN.md, PSMC FMU)
-DEFAULT_C_HAT = 1.0              # controller's nominal drag coefficient ĉ
-SETTLING_THRESHOLD = 0.02        # step_info band for the settling time (2 %)
 COEFFICIENT_LIMIT = 1e12         # |c1|, |c2| at most this
 ZETA_RANGE = (1e-5, 1e4)         # damping ratios a Hurwitz M may have here
 LYAP_RESIDUAL_LIMIT = 1e-8       # max |MᵀP + PM + I| above which P is flagged inaccurate
-
-# Quadrature of the L1 norms (normalised time, see `_normalised_l1_norms`).
-_STEPS_PER_RADIAN = 64     # grid step 1/(64 |p|max): quadrature error <~ 2e-7 relative
-_HORIZON = 30.0            # time constants of the slowest mode: e^-30 ~ 1e-13 left out
-_MAX_STEPS = 40_000        # per segment
-_STEP_INFO_STEPS_PER_RADIAN = 100
-_STEP_INFO_HORIZON = 10.0  # time constants; the 2 % settling time is < 6 of them
-_STEP_INFO_MAX_STEPS = 40_000
 
 
 # ---------------------------------------------------------------- validation
@@ -100,25 +80,15 @@ def error_dynamics(c1, c2):
     Hurwitz).
     """
     c1, c2 = _surface_parameters(c1, c2)
-    return _state_space(c1, c2)
+    return responses.state_space(c1, c2)
 
-
-def _state_space(c1, c2, name="error_dynamics"):
-    return control.ss([[0.0, 1.0], [-c1, -c2]], [[0.0], [1.0]], np.eye(2), [[0.0], [0.0]],
-                      inputs=["gamma"], outputs=["e1", "e2"], states=["e1", "e2"], name=name)
 
 
 def surface_transfer_function(c1, c2, output="e1"):
     """``G1 = 1/(σ² + c2σ + c1)`` (``output='e1'``) or ``G2 = σ/(σ² + c2σ + c1)`` ('e2')."""
     c1, c2 = _surface_parameters(c1, c2)
-    return _transfer_function(c1, c2, output)
+    return responses.transfer_function(c1, c2, output)
 
-
-def _transfer_function(c1, c2, output="e1"):
-    numerator = {"e1": [1.0], "e2": [1.0, 0.0]}.get(output)
-    if numerator is None:
-        raise ParameterError(f"output must be 'e1' or 'e2', got {output!r}")
-    return control.tf(numerator, [1.0, c2, c1])
 
 
 def is_hurwitz(c1, c2):
@@ -132,27 +102,6 @@ def is_hurwitz(c1, c2):
     c1, c2 = check_number("c1", c1), check_number("c2", c2)
     return c1 > 0.0 and c2 > 0.0
 
-
-def _normalise(c1, c2):
-    """(ωn, ζ) = (√c1, c2/(2√c1)) of a Hurwitz M, the time scale of the numerics."""
-    omega_n = math.sqrt(c1)
-    return omega_n, c2 / (2.0 * omega_n)
-
-
-def _pole_rates(poles):
-    """Decay rates and fastest frequency of a Hurwitz M_n = [[0, 1], [-1, -2ζ]].
-
-    Returns ``(sigma_fast, sigma_slow, omega_max, omega_d)``: for a complex pair
-    ``σ = -Re p`` (both), ``|p|``, ``|Im p|``; for real poles the fast rate ``max |p|``
-    and the slow one from the product of the roots, ``1 / max |p|`` (the directly
-    computed small root loses digits when ζ >> 1), and ``omega_d = 0``.
-    """
-    p = poles[np.argmax(np.abs(poles))]
-    if p.imag != 0.0:
-        sigma = -p.real
-        return sigma, sigma, abs(p), abs(p.imag)
-    fast = abs(p)
-    return fast, 1.0 / fast, fast, 0.0
 
 
 # ---------------------------------------------------------------- Lyapunov
@@ -199,90 +148,6 @@ def _lyapunov_summary(c1, c2):
             residual, bool(eig[0] > 0.0))
 
 
-# ---------------------------------------------------------------- norms
-def _abs_trapezoid(y, dt):
-    """∫|y| dt by the trapezoid rule, each sign change split at its linear zero.
-
-    On an interval whose ends ``a, b`` have opposite signs the linear interpolant has
-    area ``dt (a² + b²) / (2 (|a| + |b|))`` under its absolute value.
-    """
-    a, b = y[..., :-1], y[..., 1:]
-    size = np.abs(a) + np.abs(b)
-    crossing = a * b < 0.0
-    area = np.where(crossing, (a * a + b * b) / np.where(crossing, size, 1.0), size)
-    return 0.5 * dt * area.sum(axis=-1)
-
-
-def _abs_integral(y, dt):
-    """Richardson-extrapolated `_abs_trapezoid`: ``(4 I(dt) - I(2dt)) / 3``.
-
-    The trapezoid error is ``-(dt²/12) Σ (f'(b) - f'(a))`` over the pieces where |y| is
-    smooth, plus O(dt³) at each sign change; the extrapolation removes the dt² term.
-    Needs an even number of intervals.
-    """
-    fine = _abs_trapezoid(y, dt)
-    coarse = _abs_trapezoid(y[..., ::2], 2.0 * dt)
-    return fine + (fine - coarse) / 3.0
-
-
-def _even_steps(duration, dt):
-    n = int(math.ceil(duration / dt - 1e-9))
-    n = min(max(n, 2), _MAX_STEPS)
-    return n + (n % 2)
-
-
-@functools.lru_cache(maxsize=1024)
-def _normalised_l1_norms(zeta):
-    """(‖gn‖₁, ‖g2n‖₁) of ``M_n = [[0, 1], [-1, -2ζ]]`` by quadrature of its impulse response.
-
-    python-control's `impulse_response` / `initial_response` give exact samples on a
-    uniform grid of step ``1/(64 |p|max)``, integrated by `_abs_integral`.
-
-    * Complex poles ``-σ ± jω_d``: both outputs obey ``y(τ + π/ω_d) = -q y(τ)`` with
-      ``q = exp(-σπ/ω_d)``.  Integrating over m whole half periods (covering 30 time
-      constants 1/σ when at most 4e4 steps allow it, fewer for very light damping) and
-      dividing by ``1 - q^m`` gives the integral to infinity with no truncation error.
-    * Real poles (or a half period longer than 30 time constants): the impulse response
-      on ``[0, 30/σ_fast]`` at the fast step, continued as an initial-condition response
-      from the state reached at the slow step up to ``30/σ_slow``; left out: ``< e^-30``.
-    """
-    system = _state_space(1.0, 2.0 * zeta, name="normalised_error_dynamics")
-    sigma_fast, sigma_slow, omega_max, omega_d = _pole_rates(system.poles())
-    dt_fast = 1.0 / (_STEPS_PER_RADIAN * omega_max)
-    horizon = _HORIZON / sigma_slow
-
-    if omega_d > 0.0 and math.pi / omega_d < horizon:
-        half_period = math.pi / omega_d
-        per_half = _even_steps(half_period, dt_fast)
-        halves = max(1, min(math.ceil(horizon / half_period), _MAX_STEPS // per_half))
-        dt = half_period / per_half
-        resp = control.impulse_response(system, np.arange(halves * per_half + 1) * dt)
-        q_m = math.exp(-sigma_slow * halves * half_period)
-        total = _abs_integral(resp.outputs[:, 0, :], dt) / (1.0 - q_m)
-        return float(total[0]), float(total[1])
-
-    # Segment 1: everything, resolved on the fast time scale.
-    first = min(_HORIZON / sigma_fast, horizon)
-    n = _even_steps(first, dt_fast)
-    dt = first / n
-    resp = control.impulse_response(system, np.arange(n + 1) * dt)
-    total = _abs_integral(resp.outputs[:, 0, :], dt)
-    # Segment 2: only the slow mode is left; continue from the state reached.
-    rest = horizon - first
-    if rest > 0.0:
-        n = _even_steps(rest, 1.0 / (_STEPS_PER_RADIAN * sigma_slow))
-        dt = rest / n
-        tail = control.initial_response(system, np.arange(n + 1) * dt,
-                                        X0=resp.states[:, 0, -1])
-        total = total + _abs_integral(np.asarray(tail.outputs), dt)
-    return float(total[0]), float(total[1])
-
-
-def _l1_norms(c1, c2):
-    omega_n, zeta = _normalise(c1, c2)
-    n1, n2 = _normalised_l1_norms(zeta)
-    return n1 / c1, n2 / omega_n
-
 
 def impulse_l1_norm(c1, c2, output="e1"):
     """L1 norm ``‖g‖₁ = ∫₀^∞ |g(t)| dt`` of the impulse response of G1 (``'e1'``) or G2.
@@ -303,7 +168,7 @@ def impulse_l1_norm(c1, c2, output="e1"):
         raise ParameterError(f"output must be 'e1' or 'e2', got {output!r}")
     if not is_hurwitz(c1, c2):
         return None
-    return _l1_norms(c1, c2)[0 if output == "e1" else 1]
+    return responses.l1_norms(c1, c2)[0 if output == "e1" else 1]
 
 
 def hinf_norm(c1, c2):
@@ -315,17 +180,8 @@ def hinf_norm(c1, c2):
     c1, c2 = _surface_parameters(c1, c2)
     if not is_hurwitz(c1, c2):
         return None
-    return _hinf(c1, c2)
+    return responses.hinf(c1, c2)
 
-
-def _hinf(c1, c2):
-    return _normalised_hinf_norm(_normalise(c1, c2)[1]) / c1
-
-
-@functools.lru_cache(maxsize=1024)
-def _normalised_hinf_norm(zeta):
-    return float(control.norm(_transfer_function(1.0, 2.0 * zeta), p="inf", tol=1e-10,
-                              print_warning=False))
 
 
 def ultimate_bounds(c1, c2, kappa):
@@ -339,196 +195,12 @@ def ultimate_bounds(c1, c2, kappa):
     kappa = check_number("kappa", kappa, minimum=0.0, strict=False)
     if not is_hurwitz(c1, c2):
         return None
-    n1, n2 = _l1_norms(c1, c2)
+    n1, n2 = responses.l1_norms(c1, c2)
     return kappa * n1, kappa * n2
 
 
-# ---------------------------------------------------------------- time response
-@functools.lru_cache(maxsize=1024)
-def _normalised_step_metrics(zeta):
-    """(settling time, overshoot %) of the step response of Gn via `control.step_info`.
-
-    Settling time: the end of the last excursion outside ±2 % of the final value, from a
-    grid over 10 time constants of the slowest mode (at most 4e4 steps, so to within one
-    step; the samples themselves are exact).  Overshoot: ``100 (max y - y∞)/y∞``, closed
-    form ``100 exp(-πζ/√(1-ζ²))`` for ζ < 1; for a complex pair it comes from a second,
-    fine grid (step ``1/(100 |p|)``) up to 1.5 times the first peak at ``π/ω_d``.
-    """
-    gn = _transfer_function(1.0, 2.0 * zeta)
-    _, sigma_slow, omega_max, omega_d = _pole_rates(gn.poles())
-    horizon = _STEP_INFO_HORIZON / sigma_slow
-
-    def info(duration):
-        n = int(min(math.ceil(duration * _STEP_INFO_STEPS_PER_RADIAN * omega_max),
-                    _STEP_INFO_MAX_STEPS))
-        return control.step_info(gn, timepts=np.linspace(0.0, duration, max(n, 2) + 1),
-                                 SettlingTimeThreshold=SETTLING_THRESHOLD)
-
-    long = info(horizon)
-    overshoot = long["Overshoot"]
-    if omega_d > 0.0:
-        overshoot = info(min(horizon, 1.5 * math.pi / omega_d))["Overshoot"]
-    return float(long["SettlingTime"]), float(overshoot)
-
-
-def _step_metrics(c1, c2):
-    """(settling time, overshoot %) of the step response of G1: ``Ts = Ts_n/ωn``."""
-    omega_n, zeta = _normalise(c1, c2)
-    settling, overshoot = _normalised_step_metrics(zeta)
-    return settling / omega_n, overshoot
-
-
-def _natural_frequency_damping(system, c1, c2):
-    """(ωn, ζ) of M, None where undefined.
-
-    For a complex pair ``-σ ± jω_d`` they come from `control.damp`: ``ωn = |p|``,
-    ``ζ = -Re p / |p|``.  For real poles damp describes each pole as its own first-order
-    mode (``ζ = ±1``), so the second-order values of ``σ² + 2ζωn σ + ωn²`` are used:
-    ``ωn = √c1 = √(p1 p2)`` and ``ζ = c2/(2√c1) = -(p1 + p2)/(2ωn)``, taken from the
-    polynomial because the small root of a stiff M (c1 << c2²) loses its digits.
-    Undefined for ``c1 < 0`` (a saddle); ``ζ`` undefined for ``c1 = 0``.
-    """
-    with np.errstate(invalid="ignore", divide="ignore"):
-        wn, zeta, poles = control.damp(system, doprint=False)
-    if poles[0].imag != 0.0:
-        return float(wn[0]), float(zeta[0]) + 0.0     # + 0.0 turns -0.0 into 0.0
-    if c1 < 0.0:
-        return None, None
-    if c1 == 0.0:
-        return 0.0, None
-    omega_n = math.sqrt(c1)
-    return omega_n, c2 / (2.0 * omega_n)
-
-
-# ---------------------------------------------------------------- controller checks
-@dataclasses.dataclass(frozen=True)
-class ReachingCheck:
-    """Reaching condition ``k > |c2 + ∂f̂1/∂x2| dmax`` of the surface, see `reaching_condition`."""
-
-    k: float
-    dmax: float
-    D: float
-    m_hat: float
-    factor: float                      # |c2 - D/m̂|
-    required_k: float                  # factor * dmax
-    margin: float                      # k - required_k
-    holds: bool                        # k > required_k
-    lam: float | None = None
-    s_bound: float | None = None    # max(0, required_k - k) / λ
-    worst_case_speed: float | None = None   # x2 = 0 is the worst case for |x2| <= this
-
-
-def reaching_condition(c2, k, D, dmax, *, lam=None, m_hat=DEFAULT_M_HAT, c_hat=DEFAULT_C_HAT):
-    """Check ``k > |c2 + ∂f̂1/∂x2| dmax`` (DESIGN.md section 4 (ii)).
-
-    With the working surface ``ṡ = -k sgn s - λ s + (c2 + ∂f̂1/∂x2) d``, where
-    ``d = q̈ - f̂1`` is the lumped disturbance and ``|d| <= dmax``, the Lyapunov function
-    ``V = s²/2`` gives ``V̇ <= -|s| (k - a dmax) - λ s²`` with ``a = |c2 + ∂f̂1/∂x2|``.  So
-    s reaches 0 in finite time when ``k > a dmax``; otherwise |s| is ultimately bounded
-    by ``(a dmax - k)/λ`` (``s_bound``, reported when λ is given).
-
-    The factor is evaluated at ``x2 = 0``, where ``∂f̂1/∂x2 = -2(ĉ/m̂)|x2| - D/m̂`` is
-    ``-D/m̂``, so ``a = |c2 - D/m̂|``.  That is the worst case when ``c2 > D/m̂``: for
-    ``|x2| <= (c2 m̂ - D)/ĉ`` (``worst_case_speed``, 21.4 m/s for the paper's c2 = 10,
-    D = 1) ``c2 - D/m̂ - 2(ĉ/m̂)|x2|`` stays within ``±(c2 - D/m̂)``.  For ``c2 <= D/m̂``
-    the modulus grows with |x2|, the x2 = 0 value is no upper bound and
-    ``worst_case_speed`` is None (`analyze` adds a note).
-    """
-    c2 = check_number("c2", c2)
-    k = check_number("k", k, minimum=0.0)
-    D = check_number("D", D, minimum=0.0)
-    dmax = check_number("dmax", dmax, minimum=0.0, strict=False)
-    m_hat = check_number("m_hat", m_hat, minimum=0.0)
-    c_hat = check_number("c_hat", c_hat, minimum=0.0)
-    if lam is not None:
-        lam = check_number("lambda", lam, minimum=0.0)
-    factor = abs(c2 - D / m_hat)
-    required = factor * dmax
-    speed = (c2 * m_hat - D) / c_hat if c2 * m_hat > D else None
-    s_bound = None if lam is None else max(0.0, required - k) / lam
-    return ReachingCheck(k=k, dmax=dmax, D=D, m_hat=m_hat, factor=factor, required_k=required,
-                         margin=k - required, holds=k > required, lam=lam, s_bound=s_bound,
-                         worst_case_speed=speed)
-
-
-@dataclasses.dataclass(frozen=True)
-class SamplingCheck:
-    """Sampling condition ``h <= D/P``, see `sampling_condition`."""
-
-    step: float
-    P: float
-    D: float
-    limit: float      # D/P
-    ratio: float      # h P / D
-    holds: bool       # ratio <= 1
-
-
-def sampling_condition(step, P, D):
-    """Check the rule of thumb ``h ≲ D/P`` for the sample time h of the controller.
-
-    The PD coupling ``f_PD = P(x3 - x1) + D(x4 - x2)`` acts on the time scale D/P (its
-    zero is at ``-P/D``).  Sampled and held over h, after reaching |s| stays of order
-    ``k h`` and K of (13) drifts within a step by about ``k h² P/D`` (DESIGN.md section 4
-    (iii)); ``h <= D/P`` is where that drift is no larger than the ``k h`` band itself.
-    Reported as the ratio ``h P/D``; the condition holds for ratio <= 1.
-    """
-    step = check_number("step", step, minimum=0.0)
-    P = check_number("P", P, minimum=0.0)
-    D = check_number("D", D, minimum=0.0)
-    ratio = step * P / D
-    return SamplingCheck(step=step, P=P, D=D, limit=D / P, ratio=ratio, holds=ratio <= 1.0)
-
 
 # ---------------------------------------------------------------- analysis
-@dataclasses.dataclass(frozen=True)
-class StabilityResult:
-    """Everything `analyze` found; plain floats, tuples and None (JSON via `to_dict`).
-
-    Eigenvalues are ``(re, im)`` pairs.  Quantities that do not exist for a non-Hurwitz M
-    (norms, bounds, step metrics) are None.  ``ok`` is the exit verdict of ``psmc check``:
-    M Hurwitz and every condition that was checked holds.
-    """
-
-    c1: float
-    c2: float
-    hurwitz: bool
-    ok: bool
-    verdict: str
-    eigenvalues: tuple
-    unstable_eigenvalues: tuple
-    omega_n: float | None
-    zeta: float | None
-    damping: str
-    settling_time: float | None
-    overshoot_percent: float | None
-    lyapunov_P: tuple | None
-    lyapunov_eigenvalues: tuple | None
-    lyapunov_residual: float | None
-    lyapunov_positive_definite: bool | None
-    l1_norm_e1: float | None
-    l1_norm_e2: float | None
-    hinf_norm: float | None
-    kappa: float | None = None
-    bound_e1: float | None = None
-    bound_e2: float | None = None
-    reaching: ReachingCheck | None = None
-    sampling: SamplingCheck | None = None
-    warnings: tuple = ()
-    notes: tuple = ()
-
-    def to_dict(self):
-        """A JSON-ready dict: tuples become lists, a non-finite float (never expected) None."""
-        def plain(value):
-            if isinstance(value, float):
-                return value if math.isfinite(value) else None
-            if isinstance(value, (tuple, list)):
-                return [plain(v) for v in value]
-            if isinstance(value, dict):
-                return {k: plain(v) for k, v in value.items()}
-            return value
-        return plain(dataclasses.asdict(self))
-
-
 def _damping_class(hurwitz, c1, c2, zeta):
     if not hurwitz:
         if c1 > 0.0:
@@ -560,12 +232,9 @@ def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, 
     finite and >= 0; otherwise `ParameterError` names the parameter.
     """
     c1, c2 = _surface_parameters(c1, c2)
-    given = {}
-    for name, value, strict in (("kappa", kappa, False), ("k", k, True), ("lambda", lam, True),
-                                ("P", P, True), ("D", D, True), ("step", step, True),
-                                ("dmax", dmax, False)):
-        if value is not None:
-            given[name] = check_number(name, value, minimum=0.0, strict=strict)
+    given = {name: check_number(name, value, minimum=0.0, strict=strict) for name, value, strict in (
+        ("kappa", kappa, False), ("k", k, True), ("lambda", lam, True), ("P", P, True), ("D", D, True),
+        ("step", step, True), ("dmax", dmax, False)) if value is not None}
     m_hat = check_number("m_hat", m_hat, minimum=0.0)
     c_hat = check_number("c_hat", c_hat, minimum=0.0)
 
@@ -575,7 +244,7 @@ def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, 
     unstable = [p for p in poles if p.real >= 0.0]
     if not hurwitz and not unstable:          # rounding put an axis pole just left of it
         unstable = [p for p in poles if p.real == max(poles.real)]
-    omega_n, zeta = _natural_frequency_damping(system, c1, c2)
+    omega_n, zeta = responses.natural_frequency_damping(system, c1, c2)
     lyap = _lyapunov_summary(c1, c2)
     notes = []
     if lyap is not None and lyap[0] is None:
@@ -584,9 +253,9 @@ def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, 
                      "ill-conditioned for these c1, c2; P is not reported")
     settling = overshoot = l1_e1 = l1_e2 = hinf = None
     if hurwitz:
-        settling, overshoot = _step_metrics(c1, c2)
-        l1_e1, l1_e2 = _l1_norms(c1, c2)
-        hinf = _hinf(c1, c2)
+        settling, overshoot = responses.step_metrics(c1, c2)
+        l1_e1, l1_e2 = responses.l1_norms(c1, c2)
+        hinf = responses.hinf(c1, c2)
 
     kappa = given.get("kappa")
     bounds = ultimate_bounds(c1, c2, kappa) if kappa is not None else None
@@ -645,11 +314,9 @@ def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, 
         omega_n=omega_n, zeta=zeta, damping=damping,
         settling_time=settling, overshoot_percent=overshoot,
         lyapunov_P=lyap[0] if lyap else None, lyapunov_eigenvalues=lyap[1] if lyap else None,
-        lyapunov_residual=lyap[2] if lyap else None,
-        lyapunov_positive_definite=lyap[3] if lyap else None,
+        lyapunov_residual=lyap[2] if lyap else None, lyapunov_positive_definite=lyap[3] if lyap else None,
         l1_norm_e1=l1_e1, l1_norm_e2=l1_e2, hinf_norm=hinf,
-        kappa=kappa, bound_e1=bounds[0] if bounds else None,
-        bound_e2=bounds[1] if bounds else None,
+        kappa=kappa, bound_e1=bounds[0] if bounds else None, bound_e2=bounds[1] if bounds else None,
         reaching=reaching, sampling=sampling, warnings=tuple(failures), notes=tuple(notes))
 
 
@@ -666,8 +333,9 @@ def _format_eigenvalues(values):
                      for v in values)
 
 
-def format_table(result):
-    """The human output of ``psmc check``: the one-line verdict, then an aligned table."""
+def format_table(result, verdict=True):
+    """The table of ``psmc check``: the one-line verdict (unless ``verdict`` is False: the
+    command prints its overall verdict last), then the aligned rows."""
     r = result
     rows = [("eigenvalues of M", _format_eigenvalues(r.eigenvalues)),
             ("natural frequency wn", "-" if r.omega_n is None else f"{r.omega_n:.6g} rad/s"),
@@ -704,6 +372,6 @@ def format_table(result):
                      f"{c.step:.6g} {'<=' if c.holds else '>'} {c.limit:.6g} (h P/D = "
                      f"{c.ratio:.6g}): {'holds' if c.holds else 'FAILS'}"))
     width = max(len(label) for label, _ in rows)
-    lines = [r.verdict] + [f"  {label:<{width}}  {value}" for label, value in rows]
+    lines = [r.verdict] * bool(verdict) + [f"  {label:<{width}}  {value}" for label, value in rows]
     lines += [f"  note: {note}" for note in r.notes]
     return "\n".join(lines)

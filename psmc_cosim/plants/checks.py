@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..analysis.stability import sampling_condition
+from ..analysis.conditions import sampling_condition
 from .spec import evaluate, model_partials
 
 GRID = 41

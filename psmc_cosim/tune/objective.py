@@ -4,8 +4,8 @@ before it runs, and, from a trial's Monitor metrics, its objective values, its c
 
 Rejection (DESIGN.md section 4), with the trial's gains (searched, else the spec's values):
 * M = [[0, 1], [-c1, -c2]] Hurwitz, i.e. c1 > 0 and c2 > 0 (`stability.is_hurwitz`);
-* sampling h <= D/P (`stability.sampling_condition`);
-* reaching k > |c2 - D/m̂|·dmax when the spec gives ``dmax`` (`stability.reaching_condition`);
+* sampling h <= D/P (`conditions.sampling_condition`);
+* reaching k > |c2 - D/m̂|·dmax when the spec gives ``dmax`` (`conditions.reaching_condition`);
   for a plant spec every condition of `plants.checks.evaluate_all` (reaching over its operating range).
 A trial is feasible when it was not rejected, no scenario diverged or failed, and every
 constraint holds.
@@ -15,7 +15,7 @@ from __future__ import annotations
 import functools
 import math
 
-from ..analysis import stability
+from ..analysis import conditions, stability
 from ..errors import PsmcError
 
 DIVERGED = "diverged"   # the extra constraint of every trial: 1 when a scenario diverged, else 0
@@ -49,7 +49,7 @@ def rejection(tune, params):
     if "c1" in g and "c2" in g and not stability.is_hurwitz(g["c1"], g["c2"]):
         return f"rejected: M is not Hurwitz (c1 = {g['c1']:.6g}, c2 = {g['c2']:.6g}; needs c1 > 0 and c2 > 0)"
     if {"P", "D"} <= set(g) and min(g["P"], g["D"]) > 0:
-        s = stability.sampling_condition(tune.step, g["P"], g["D"])
+        s = conditions.sampling_condition(tune.step, g["P"], g["D"])
         if not s.holds:
             return f"rejected: sampling condition fails: h = {s.step:.6g} > D/P = {s.limit:.6g}"
     if tune.plant is not None and {"c2", "k", "P", "D"} <= set(g):
@@ -60,8 +60,8 @@ def rejection(tune, params):
             if check.holds is False:
                 return f"rejected: {check.name}: {check.detail}"
     elif tune.dmax is not None and {"c2", "k", "D"} <= set(g):
-        r = stability.reaching_condition(g["c2"], g["k"], g["D"], tune.dmax, lam=g.get("lambda"),
-                                         m_hat=g.get("m_hat", stability.DEFAULT_M_HAT))
+        r = conditions.reaching_condition(g["c2"], g["k"], g["D"], tune.dmax, lam=g.get("lambda"),
+                                         m_hat=g.get("m_hat", conditions.DEFAULT_M_HAT))
         if not r.holds:
             return f"rejected: reaching condition fails: k = {r.k:.6g} <= |c2 - D/m_hat|*dmax = {r.required_k:.6g}"
     return ""

@@ -13,7 +13,7 @@ import shlex
 
 import numpy as np
 
-from ..analysis import stability
+from ..analysis import conditions, stability
 from ..errors import PsmcError
 from . import objective
 
@@ -88,7 +88,7 @@ def analytic(tune, params):
         return None
     try:
         return stability.analyze(g["c1"], g["c2"], k=g.get("k"), lam=g.get("lambda"), P=g.get("P"), D=g.get("D"),
-                                 step=tune.step, dmax=tune.dmax, m_hat=g.get("m_hat", stability.DEFAULT_M_HAT))
+                                 step=tune.step, dmax=tune.dmax, m_hat=g.get("m_hat", conditions.DEFAULT_M_HAT))
     except PsmcError:
         return None
 
