@@ -1,17 +1,28 @@
 """The conditions a plant spec adds to ``psmc check``, evaluated over its operating range.
 
-With x1 = q, x2 = q̇, f̂1 = f̂ + b̂·u and the working surface (DESIGN.md section 3):
+For n coordinates, q̈ = f + B·u + d (the plant) and q̈ = f̂ + B̂·u (the model), x1 = q, x2 = q̇,
+f̂1 = f̂ + B̂·f_PD and the working surface (DESIGN.md sections 3 and 7):
 
-* b and b̂ of one sign: b/b̂ > 0 on the range and t in [0, T] (else the coupling feeds back
-  positively: u pushes the plant away from where the model says it goes);
-* b̂ bounded away from 0 with one sign on the range (the law (12) divides by ∂f̂1/∂x4);
-* ∂f̂1/∂x4 = b̂·D invertible: min |b̂|·D > 0;
-* reaching: ṡ = −k·sgn s − λs + g·d with g = c2 + ∂f̂1/∂x2 = c2 + ∂f̂/∂x2 + ∂b̂/∂x2·u − b̂·D and
-  the model error d = q̈ − f̂1 = (f − f̂) + (b − b̂)·u + d_true, so s reaches 0 where
-  k > sup|g|·sup|d|, both over q, q̇ in the range, u in operating_range.u and t in [0, T];
-* sampling: h ≤ D/P (as for the built-in plant).
+* the sign check: every eigenvalue of B·B̂⁻¹ has a positive real part on the range and t in
+  [0, T] (n = 1: b/b̂ > 0; else in some direction u pushes the plant against where the model
+  says it goes: the coupling feeds back positively);
+* B̂ nonsingular on the range with det B̂ of one sign (n = 1: b̂ bounded away from 0 with one
+  sign; the law (12) solves with J4 = ∂f̂1/∂x4 = B̂·D);
+* J4 = B̂·D invertible: its smallest singular value min σ(B̂·D) > 0 (n = 1: min |b̂|·D);
+* n > 1: B̂ well conditioned: cond₂(B̂) <= COND_LIMIT = 1e8 over the range. The law solves
+  J4·X = diag(m_p) at each step; an LU's relative error is about cond·ε, so 1e8 keeps it below
+  about 2e-8 (ε = 2.2e-16), seven correct digits of f_SMC, whereas the verdicts resolve effects
+  down to 1e-9 m (the proxy-mass claim): past 1e8 the solve's rounding is no longer negligible
+  beside them. (n = 1: cond = 1 identically, the row is left out.)
+* reaching, per coordinate i: ṡ = −k∘sgn s − λ∘s + (C2 + J2)·d with J2 = ∂f̂1/∂x2 =
+  ∂F/∂q̇ − B̂·D (F = f̂ + B̂·u, u over operating_range.u) and the model error
+  d = q̈ − f̂1 = (f − f̂) + (B − B̂)·u + d_true, so s_i reaches 0 where
+  k_i > Σ_j sup|(C2 + J2)_ij|·sup|d_j| (n = 1: k > sup|g|·sup|d|), suprema over q, q̇ in the
+  range, u in operating_range.u and t in [0, T];
+* sampling: h <= D_i/P_i for every coordinate.
 
-Each check is a small function returning a `PlantCheck`; `evaluate_all` runs them on a grid.
+Gains are scalars (every coordinate) or (n,) arrays. Each check returns one `PlantCheck`
+(``coordinates`` holds the per-coordinate rows for n > 1); `evaluate_all` runs them all.
 They hold on a run only while it stays in the range: `premises` verifies that on one run.
 """
 from __future__ import annotations
@@ -22,10 +33,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis.conditions import sampling_condition
-from .spec import evaluate, model_partials
+from .numeric import samples, view
 
 GRID = 41
-HORIZON = 10.0  # [s] of t over which f, b, d are sampled
+HORIZON = 10.0     # [s] of t over which f, B, d are sampled
+COND_LIMIT = 1e8   # largest cond₂(B̂) accepted (see the module docstring)
 
 
 @dataclass(frozen=True)
@@ -36,88 +48,183 @@ class PlantCheck:
     detail: str
     key: str = ""            # short id: the condition's (premises.CONDITION_PREMISES) or the premise's
     at: float | None = None  # a premise: the time [s] it first failed (None: it held, or no time known)
+    coordinates: tuple = ()  # n > 1: ({"coordinate", "holds", "value"}, ...) per coordinate
 
     def to_dict(self):
         """As JSON allows: a non-finite value (an infinite bound B, say) is null; the detail names it."""
-        return {"name": self.name, "key": self.key, "holds": self.holds, "value": _finite(self.value),
+        data = {"name": self.name, "key": self.key, "holds": self.holds, "value": _finite(self.value),
                 "detail": self.detail, "at": _finite(self.at)}
+        if self.coordinates:
+            data["coordinates"] = [c | {"value": _finite(c["value"])} for c in self.coordinates]
+        return data
 
 
 def _finite(x):
     return x if x is None or math.isfinite(x) else None
 
 
-def _grid(spec, with_u, horizon=HORIZON):
-    axes = [np.linspace(*spec.q_range, GRID), np.linspace(*spec.qd_range, GRID), np.linspace(0.0, horizon, 11)]
-    if with_u:
-        axes.append(np.linspace(*spec.u_range, 11))
-    return np.meshgrid(*axes, indexing="ij")
+def _where(nv, pts, i, with_t=True):
+    """The sample point ``i`` (an index into the points' shape) as text."""
+    def vec(x):
+        return f"{x[0][i]:g}" if nv.n == 1 else "[" + ", ".join(f"{x[j][i]:g}" for j in range(nv.n)) + "]"
+    return f"q = {vec(pts['q'])}, qd = {vec(pts['qd'])}" + (f", t = {pts['t'][i]:g} s" if with_t else "")
 
 
-def _on(spec, expr, which, q, qd, t=0.0):
-    return evaluate(expr, spec.values(which), q, qd, t)
+def _right_divide(B, B_hat):
+    """B·B̂⁻¹ at every point, (n, n, *shape): for n = 1 the quotient b/b̂ itself."""
+    if B.shape[0] == 1:
+        return B / B_hat
+    Bs, Hs = np.moveaxis(B, (0, 1), (-2, -1)), np.moveaxis(B_hat, (0, 1), (-2, -1))
+    X = np.swapaxes(np.linalg.solve(np.swapaxes(Hs, -1, -2), np.swapaxes(Bs, -1, -2)), -1, -2)
+    return np.moveaxis(X, (-2, -1), (0, 1))
+
+
+def _real_eigenvalues(M):
+    """(min, max) over the eigenvalues' real parts at each point, each of shape ``shape``."""
+    if M.shape[0] == 1:
+        return M[0, 0], M[0, 0]
+    re = np.linalg.eigvals(np.moveaxis(M, (0, 1), (-2, -1))).real
+    return re.min(axis=-1), re.max(axis=-1)
 
 
 def same_sign(spec, horizon=HORIZON):
-    """b/b̂ > 0 everywhere on the range and t in [0, horizon]; the range of b/b̂ is the detail."""
-    q, qd, t = np.meshgrid(np.linspace(*spec.q_range, GRID), np.linspace(*spec.qd_range, GRID),
-                           np.linspace(0.0, horizon, GRID), indexing="ij")
-    ratio = _on(spec, spec.b, "plant", q, qd, t) / _on(spec, spec.b_hat, "model", q, qd)
-    lo, hi = float(np.min(ratio)), float(np.max(ratio))
-    name = "b and b̂ of one sign: b/b̂ > 0"
+    """Every eigenvalue of B·B̂⁻¹ with Re > 0 on the range and t in [0, horizon] (n = 1: b/b̂ > 0);
+    the range of b/b̂ (of Re λ) is the detail."""
+    nv = view(spec)
+    pts = samples(nv, horizon, t_points=GRID)
+    _, B, _ = nv.plant(pts["t"], pts["q"], pts["qd"])
+    low, high = _real_eigenvalues(_right_divide(B, nv.model(pts["q"], pts["qd"])[1]))
+    lo, hi = float(np.min(low)), float(np.max(high))
+    what = "b/b̂" if nv.n == 1 else "Re λ(B·B̂⁻¹)"
+    name = "b and b̂ of one sign: b/b̂ > 0" if nv.n == 1 else "B·B̂⁻¹ with eigenvalues of positive real part"
     if lo > 0:
-        return PlantCheck(name, True, lo, f"b/b̂ in [{lo:.4g}, {hi:.4g}] over the range and t in [0, {horizon:g}] s",
+        return PlantCheck(name, True, lo, f"{what} in [{lo:.4g}, {hi:.4g}] over the range and t in [0, {horizon:g}] s",
                           "sign")
-    i = np.unravel_index(np.argmin(ratio), ratio.shape)
-    return PlantCheck(name, False, lo, f"b/b̂ in [{lo:.4g}, {hi:.4g}]: the sign differs (b/b̂ = {lo:.4g} at q = "
-                                       f"{q[i]:g}, qd = {qd[i]:g}, t = {t[i]:g} s): the loop feeds back positively",
-                      "sign")
+    i = np.unravel_index(np.argmin(low), low.shape)
+    return PlantCheck(name, False, lo, f"{what} in [{lo:.4g}, {hi:.4g}]: the sign differs ({what} = {lo:.4g} at "
+                                       f"{_where(nv, pts, i)}): the loop feeds back positively", "sign")
+
+
+def _model_on_range(spec, D=None):
+    nv = view(spec)
+    pts = samples(nv, HORIZON, with_t=False)
+    B_hat = nv.model(pts["q"], pts["qd"])[1]
+    if D is not None:
+        B_hat = B_hat * np.reshape(np.broadcast_to(np.asarray(D, float), (nv.n,)), (1, nv.n) + (1,) * (B_hat.ndim - 2))
+    return nv, pts, B_hat
+
+
+def _det(M):
+    return M[0, 0] if M.shape[0] == 1 else np.linalg.det(np.moveaxis(M, (0, 1), (-2, -1)))
+
+
+def _smallest_singular(M):
+    if M.shape[0] == 1:
+        return np.abs(M[0, 0])
+    return np.linalg.svd(np.moveaxis(M, (0, 1), (-2, -1)), compute_uv=False)[..., -1]
 
 
 def b_hat_away_from_zero(spec):
-    q, qd, _ = _grid(spec, False)
-    b = _on(spec, spec.b_hat, "model", q, qd)
+    """det B̂ (n = 1: b̂) bounded away from 0 with one sign on the range."""
+    nv, _, B_hat = _model_on_range(spec)
+    b = _det(B_hat)
     low = float(np.min(np.abs(b)))
     one_sign = bool(np.all(b > 0) or np.all(b < 0))
-    return PlantCheck("b̂ bounded away from 0 on the operating range", one_sign and low > 0, low,
-                      f"min |b̂| = {low:.4g}, sign {'+' if np.all(b > 0) else '-' if np.all(b < 0) else 'changes'}",
+    what = "b̂" if nv.n == 1 else "det B̂"
+    return PlantCheck(f"{what} bounded away from 0 on the operating range", one_sign and low > 0, low,
+                      f"min |{what}| = {low:.4g}, sign {'+' if np.all(b > 0) else '-' if np.all(b < 0) else 'changes'}",
                       "b_hat")
 
 
 def dfhat1_dx4_invertible(spec, D):
-    q, qd, _ = _grid(spec, False)
-    low = float(np.min(np.abs(_on(spec, spec.b_hat, "model", q, qd)))) * D
-    return PlantCheck("∂f̂1/∂x4 = b̂·D invertible", low > 0, low, f"min |b̂·D| = {low:.4g} (D = {D:g})", "dfhat1_dx4")
+    """J4 = B̂·D invertible on the range: min σ_min(B̂·D) > 0 (n = 1: min |b̂|·D)."""
+    if getattr(spec, "n", 1) == 1:
+        _, _, B_hat = _model_on_range(spec)
+        low = float(np.min(np.abs(B_hat[0, 0]))) * float(np.asarray(D).reshape(-1)[0])
+        return PlantCheck("∂f̂1/∂x4 = b̂·D invertible", low > 0, low, f"min |b̂·D| = {low:.4g} (D = {float(D):g})",
+                          "dfhat1_dx4")
+    low = float(np.min(_smallest_singular(_model_on_range(spec, D)[2])))
+    return PlantCheck("∂f̂1/∂x4 = B̂·D invertible", low > 0, low, f"min σ_min(B̂·D) = {low:.4g}", "dfhat1_dx4")
+
+
+def conditioning(spec, limit=COND_LIMIT):
+    """cond₂(B̂) <= limit over the range (n > 1; see the module docstring for the limit)."""
+    nv, pts, B_hat = _model_on_range(spec)
+    with np.errstate(all="ignore"):
+        cond = np.linalg.cond(np.moveaxis(B_hat, (0, 1), (-2, -1)))
+    cond = np.where(np.isfinite(cond), cond, math.inf)
+    worst = float(np.max(cond))
+    i = np.unravel_index(np.argmax(cond), cond.shape)
+    holds = worst <= limit
+    return PlantCheck(f"B̂ well conditioned: cond(B̂) <= {limit:g}", holds, worst,
+                      f"max cond₂(B̂) = {worst:.4g} at {_where(nv, pts, i, with_t=False)}"
+                      + ("" if holds else f": above {limit:g}, the LU solve of the law loses more than 8 of its 16 digits"),
+                      "conditioning")
+
+
+def _sup_abs_rows(x):
+    """sup |x_i| over the points, per row (x of shape (n, *shape))."""
+    return np.max(np.abs(x).reshape(x.shape[0], -1), axis=1)
+
+
+def _matvec(M, v):
+    """M·v at every point: M (n, n, *shape), v (n, *shape)."""
+    return np.einsum("ij...,j...->i...", M, v)
 
 
 def reaching(spec, c2, k, D, horizon=HORIZON):
-    if spec.u_range is None:
-        return PlantCheck("reaching: k > sup|g|·sup|d|", None, None,
-                          "not checked: the spec gives no operating_range.u to bound the input over", "reaching")
-    q, qd, t, u = _grid(spec, True, horizon)
-    p = model_partials(spec)
-    g = c2 + _on(spec, p["df_dx2"], "model", q, qd) + _on(spec, p["db_dx2"], "model", q, qd) * u \
-        - _on(spec, p["b"], "model", q, qd) * D
-    true = _on(spec, spec.f, "plant", q, qd, t) + _on(spec, spec.b, "plant", q, qd, t) * u \
-        + _on(spec, spec.d, "plant", q, qd, t)
-    d = true - (_on(spec, p["f"], "model", q, qd) + _on(spec, p["b"], "model", q, qd) * u)
-    need = float(np.max(np.abs(g)) * np.max(np.abs(d)))
-    return PlantCheck("reaching: k > sup|g|·sup|d|", k > need, need,
-                      f"sup|g| = {np.max(np.abs(g)):.4g}, sup|d| = {np.max(np.abs(d)):.4g}, product {need:.4g}, "
-                      f"k = {k:g}", "reaching")
+    """Per coordinate i: k_i > Σ_j sup|(C2 + J2)_ij|·sup|d_j| (n = 1: k > sup|g|·sup|d|)."""
+    nv = view(spec)
+    name = "reaching: k > sup|g|·sup|d|" if nv.n == 1 else "reaching: k_i > Σ_j sup|(C2 + J2)_ij|·sup|d_j|"
+    if nv.ranges["u"] is None:
+        return PlantCheck(name, None, None, "not checked: the spec gives no operating_range.u to bound the input over",
+                          "reaching")
+    n = nv.n
+    c2, k, D = (np.broadcast_to(np.asarray(x, float), (n,)) for x in (c2, k, D))
+    pts = samples(nv, horizon, with_u=True)
+    q, qd, t, u = pts["q"], pts["qd"], pts["t"], pts["u"]
+    f_hat, B_hat = nv.model(q, qd)
+    dF_dqd = nv.jacobians(q, qd, u)[1]
+    col = (slice(None),) * 2 + (None,) * (B_hat.ndim - 2)
+    g = np.eye(n)[col] * c2[:, None][col] + dF_dqd - B_hat * D[None, :][col]       # C2 + J2
+    f, B, d_true = nv.plant(t, q, qd)
+    d = f + _matvec(B, u) + d_true - (f_hat + _matvec(B_hat, u))
+    sup_g = np.max(np.abs(g).reshape(n, n, -1), axis=2)
+    sup_d = _sup_abs_rows(d)
+    need = (sup_g * sup_d[None, :]).sum(axis=1)
+    holds = k > need
+    if n == 1:
+        return PlantCheck(name, bool(holds[0]), float(need[0]),
+                          f"sup|g| = {sup_g[0, 0]:.4g}, sup|d| = {sup_d[0]:.4g}, product {need[0]:.4g}, k = {k[0]:g}",
+                          "reaching")
+    rows = tuple({"coordinate": nv.coordinates[i], "holds": bool(holds[i]), "value": float(need[i])} for i in range(n))
+    worst = int(np.argmin(k - need))
+    detail = "; ".join(f"{nv.label(i)}: Σ_j sup|(C2+J2)_ij|·sup|d_j| = {need[i]:.4g} vs k = {k[i]:g}"
+                       f"{'' if holds[i] else ' FAILS'}" for i in range(n))
+    detail += " (sup|d| = [" + ", ".join(f"{x:.4g}" for x in sup_d) + "])"
+    return PlantCheck(name, bool(np.all(holds)), float(need[worst]), detail, "reaching", coordinates=rows)
 
 
 def sampling(step, P, D):
-    s = sampling_condition(step, P, D)
-    return PlantCheck("sampling: h <= D/P", bool(s.holds), float(step), f"h = {step:g}, D/P = {D / P:.4g}",
-                      "sampling")
+    """h <= D_i/P_i for every coordinate (n = 1: h <= D/P)."""
+    P, D = np.atleast_1d(np.asarray(P, float)), np.atleast_1d(np.asarray(D, float))
+    P, D = np.broadcast_arrays(P, D)
+    found = [sampling_condition(step, float(p), float(d)) for p, d in zip(P, D)]
+    if len(found) == 1:
+        return PlantCheck("sampling: h <= D/P", bool(found[0].holds), float(step),
+                          f"h = {step:g}, D/P = {D[0] / P[0]:.4g}", "sampling")
+    limits = ", ".join(f"{s.limit:.4g}" for s in found)
+    return PlantCheck("sampling: h <= D_i/P_i", all(s.holds for s in found), float(step),
+                      f"h = {step:g}, D_i/P_i = [{limits}]", "sampling")
 
 
 def evaluate_all(spec, *, c2, k, D, P, step, horizon=HORIZON):
-    """Every plant condition for the gains given (the PSMC FMU's when the CLI has none), t over
-    [0, horizon] where the plant depends on time."""
-    return [same_sign(spec, horizon), b_hat_away_from_zero(spec), dfhat1_dx4_invertible(spec, D),
-            reaching(spec, c2, k, D, horizon), sampling(step, P, D)]
+    """Every plant condition for the gains given (scalars or (n,) arrays; the PSMC FMU's when the
+    CLI has none), t over [0, horizon] where the plant depends on time."""
+    found = [same_sign(spec, horizon), b_hat_away_from_zero(spec), dfhat1_dx4_invertible(spec, D)]
+    if getattr(spec, "n", 1) > 1:
+        found.append(conditioning(spec))
+    return found + [reaching(spec, c2, k, D, horizon), sampling(step, P, D)]
 
 
 def format_lines(checks):

@@ -18,6 +18,14 @@ checks, from the Monitor's outputs:
 * ``no_divergence``: |q| <= q_limit (ten widths of operating_range.q past its farther end,
   `divergence_limit`) held and no FMU failed.
 
+Per coordinate (n > 1): each premise holds when it holds for every coordinate i, read from the
+Monitor's per-coordinate outputs ``<metric>[i]`` (n-DOF contract section 4; plain ``<metric>``
+for n = 1, `metric`): q_i, q̇_i, u_i within operating_range row i, and sup|s_i| <= B_i, the
+sampled bound of coordinate i from its own Monitor numbers, gains (c1_i, k_i, λ_i, P_i, D_i) and
+b̂_i = sup Σ_j |B̂_ij| over the visited box (n = 1: sup |b̂|). A failed premise names the
+coordinates that failed and, in ``at``, the earliest time; ``coordinates`` has each one's row.
+For n = 1 every text and number is the scalar one.
+
 Python API (for ``psmc check --plant`` and ``psmc tune``)::
 
     verify(spec, names, gains: dict[str, float], step: float, horizon: float, fmu_dir=None)
@@ -48,7 +56,7 @@ import numpy as np
 from ..analysis import bounds
 from ..errors import ParameterError
 from .checks import PlantCheck
-from .spec import evaluate
+from .numeric import box_points, gain, view
 
 DEFAULT_HORIZON = 10.0  # [s]: the scenarios' horizon and the t range the conditions sample
 PREMISES = ("range_q", "range_qd", "range_u", "sampled_bound", "no_divergence")
@@ -56,6 +64,7 @@ SIGNALS = {1: "q", 2: "qd", 3: "u"}  # the Monitor's box_exit_signal
 NEEDED = ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal", "box_exit_q",
           "box_exit_qd", "box_exit_u", "s_exit_time",
           "reaching_time", "sup_s", "sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd", "diverged_at")
+SCALAR_METRICS = ("box_exit_time", "box_exit_signal", "diverged_at")  # one per run, not per coordinate
 # The premises each condition of checks.evaluate_all rests on (by the condition's key).
 CONDITION_PREMISES = {
     "sign": ("range_q", "range_qd", "no_divergence"),
@@ -65,6 +74,33 @@ CONDITION_PREMISES = {
     "sampling": ("sampled_bound", "no_divergence"),
 }
 _SHAPES = ("sine", "gap", "square")
+
+
+def metric(name, i, n):
+    """The Monitor's name of a per-coordinate output (or parameter) of coordinate i (0-based):
+    ``name`` for n = 1, ``name[i+1]`` for n > 1 (contract section 4)."""
+    return name if n == 1 else f"{name}[{i + 1}]"
+
+
+def needed(n):
+    """NEEDED with every per-coordinate metric named for each of n coordinates."""
+    return tuple(m if m in SCALAR_METRICS else metric(m, i, n) for m in NEEDED
+                 for i in range(1 if m in SCALAR_METRICS else n))
+
+
+def element_gains(gains, n):
+    """{name: value or n values} as the PSMC's parameter names: ``c1`` for one value (every
+    coordinate; anything else, such as ``surface``, as given), ``c1[1]`` .. ``c1[n]`` for a
+    sequence or array of several."""
+    out = {}
+    for name, value in gains.items():
+        if isinstance(value, (list, tuple, np.ndarray)):
+            values = np.ravel(np.asarray(value, float))
+            out |= {name: float(values[0])} if values.size == 1 else \
+                {metric(name, i, n): float(v) for i, v in enumerate(values)}
+        else:
+            out[name] = value
+    return out
 
 
 def _positive(name, value):
@@ -82,17 +118,19 @@ def loop_system(spec, names, gains, monitor=None):
 
     shape = spec.reference.get("shape", "sine")
     scenario = scenarios.for_plant(shape if shape in _SHAPES else "sine", spec, names, names["PSMC"])
-    system = scenario.system({f"controller.{k}": v for k, v in gains.items()})
+    system = scenario.system({f"controller.{k}": v for k, v in element_gains(gains, view(spec).n).items()})
     psmc = {v.name: system.get(f"controller.{v.name}") for v in load(names["PSMC"]).of("parameter")}
-    box = {f"box_{x}_{side}": r[i] for x, r in (("q", spec.q_range), ("qd", spec.qd_range), ("u", spec.u_range))
-           if r is not None for i, side in enumerate(("low", "high"))}
-    return with_monitor(system, box | {"q_limit": divergence_limit(spec)} | dict(monitor or {})), psmc
+    nv = view(spec)
+    box = {metric(f"box_{x}_{side}", c, nv.n): float(r[c][i]) for x in ("q", "qd", "u")
+           if (r := nv.ranges[x]) is not None for c in range(nv.n) for i, side in enumerate(("low", "high"))}
+    limits = {metric("q_limit", c, nv.n): divergence_limit(spec, c) for c in range(nv.n)}
+    return with_monitor(system, box | limits | dict(monitor or {})), psmc
 
 
-def divergence_limit(spec):
-    """|q| beyond which the run counts as diverged: ten widths of operating_range.q past its
-    farther end (the Monitor's q_limit; the run stops there)."""
-    lo, hi = spec.q_range
+def divergence_limit(spec, i=0):
+    """|q_i| beyond which the run counts as diverged: ten widths of operating_range.q (row i)
+    past its farther end (the Monitor's q_limit; the run stops there)."""
+    lo, hi = (float(x) for x in view(spec).ranges["q"][i])
     return max(abs(lo), abs(hi)) + 10.0 * (hi - lo)
 
 
@@ -104,7 +142,7 @@ def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=No
     if step > horizon:
         raise ParameterError(f"step {step:g} s must be <= the horizon {horizon:g} s")
     system, psmc = loop_system(spec, names, gains, monitor)
-    loop = runner.make_loop(system, horizon, step, (), NEEDED, fmu_dir)
+    loop = runner.make_loop(system, horizon, step, (), needed(view(spec).n), fmu_dir)
     return runner.run(loop, 0, {}), psmc
 
 
@@ -115,41 +153,64 @@ def verify(spec, names, gains, step, horizon, fmu_dir=None):
     found = premise_checks(spec, row, psmc, step)
     bound = found[PREMISES.index("sampled_bound")]
     if bound.holds is False and bound.value is not None and bound.key == "sampled_bound":
-        again, _ = run_premise_loop(spec, names, gains, step, horizon, fmu_dir, {"s_limit": bound.value})
-        found[PREMISES.index("sampled_bound")] = sampled_bound_premise(spec, row | {"s_exit_time": again["s_exit_time"]},
-                                                                       psmc, step)
+        n = view(spec).n
+        limits = {metric("s_limit", i, n): b for i, b in enumerate(sampled_bounds(spec, row, psmc, step))}
+        again, _ = run_premise_loop(spec, names, gains, step, horizon, fmu_dir, limits)
+        exits = {metric("s_exit_time", i, n): again[metric("s_exit_time", i, n)] for i in range(n)}
+        found[PREMISES.index("sampled_bound")] = sampled_bound_premise(spec, row | exits, psmc, step)
     return found
 
 
 # ---------------------------------------------------------------- the checks, from a run's row
 def premise_checks(spec, row, psmc, step):
-    """PREMISES from a runner row (the Monitor's NEEDED outputs and ``reason``)."""
-    failed = not all(math.isfinite(row.get(m, math.nan)) for m in ("min_q", "max_q", "box_exit_time"))
+    """PREMISES from a runner row (the Monitor's needed(n) outputs and ``reason``)."""
+    n = view(spec).n
+    failed = not all(math.isfinite(row.get(m, math.nan)) for m in (metric("min_q", 0, n), metric("max_q", 0, n),
+                                                                   "box_exit_time"))
     return [*(range_premise(spec, row, signal, failed) for signal in ("q", "qd", "u")),
             sampled_bound_premise(spec, row, psmc, step, failed), divergence_premise(row)]
 
 
-def _range(spec, signal):
-    return {"q": spec.q_range, "qd": spec.qd_range, "u": spec.u_range}[signal]
+def _combine(nv, name, key, found):
+    """One premise from its per-coordinate PlantChecks ``found``: n = 1 the coordinate's own;
+    else it holds where every coordinate does, the detail names each one (failures first) and
+    ``at`` is the earliest failure."""
+    if nv.n == 1:
+        return found[0]
+    rows = tuple({"coordinate": nv.coordinates[i], "holds": c.holds, "value": c.value} for i, c in enumerate(found))
+    states = [c.holds for c in found]
+    holds = False if False in states else None if None in states else True
+    order = sorted(range(nv.n), key=lambda i: (found[i].holds is not False, found[i].holds is not None, i))
+    detail = "; ".join(f"{nv.label(i)}: {found[i].detail}" for i in order)
+    times = [c.at for c in found if c.holds is False and c.at is not None]
+    values = [c.value for c in found if c.value is not None]
+    value = min(times) if key.startswith("range_") and times else max(values) if values else None
+    return PlantCheck(name, holds, value, detail, key, min(times) if times else None, rows)
 
 
 def range_premise(spec, row, signal, failed=False):
-    """``signal`` stayed inside operating_range.<signal> on every sample of the run: the Monitor's
-    box_exit_<signal> (its first sample outside, -1 while none) and min/max of it; the detail says
-    whether it was the first signal to leave the box."""
+    """``signal`` stayed inside operating_range.<signal> on every sample of the run, for every
+    coordinate: the Monitor's box_exit_<signal>[i] (its first sample outside, -1 while none)
+    and min/max of it; the detail says whether it was the first signal to leave the box."""
+    nv = view(spec)
     name = f"premise: {signal} stayed in operating_range.{signal}"
     key = f"range_{signal}"
-    r = _range(spec, signal)
+    r = nv.ranges[signal]
     if r is None:
         return PlantCheck(name, None, None, f"not checked: the spec gives no operating_range.{signal}", key)
     if failed:
         return PlantCheck(name, None, None, f"not measured: the run failed ({row.get('reason', '')})", key)
-    lo, hi = row[f"min_{signal}"], row[f"max_{signal}"]
+    return _combine(nv, name, key, [_range_one(row, signal, name, key, r[i], i, nv.n) for i in range(nv.n)])
+
+
+def _range_one(row, signal, name, key, r, i, n):
+    lo, hi = row[metric(f"min_{signal}", i, n)], row[metric(f"max_{signal}", i, n)]
     seen = f"{signal} in [{lo:.6g}, {hi:.6g}] on the run, range [{r[0]:g}, {r[1]:g}]"
-    exit_t = row[f"box_exit_{signal}"]
+    exit_t = row[metric(f"box_exit_{signal}", i, n)]
     if exit_t >= 0.0 or not (r[0] <= lo and hi <= r[1]):
         first = SIGNALS.get(int(row["box_exit_signal"]))
-        order = "first" if first == signal else f"after {first} did (at t = {row['box_exit_time']:.6g} s)"
+        first_here = first == signal and exit_t == row["box_exit_time"]
+        order = "first" if first_here else f"after {first} did (at t = {row['box_exit_time']:.6g} s)"
         at = exit_t if exit_t >= 0.0 else None
         return PlantCheck(name, False, at, f"{signal} left [{r[0]:g}, {r[1]:g}] at t = {exit_t:.6g} s, {order}; {seen}",
                           key, at)
@@ -157,33 +218,62 @@ def range_premise(spec, row, signal, failed=False):
 
 
 def _sup_b_hat(spec, psmc, row, n=21):
-    """sup |b̂| over the box of (q, q̇) the run visited (its min..max of each), the model's values."""
-    q = np.linspace(row["min_q"], row["max_q"], n)
-    qd = np.linspace(row["min_qd"], row["max_qd"], n)
-    values = {sym: psmc[sym.name] for sym in spec.values("model")}
-    grid_q, grid_qd = np.meshgrid(q, qd)
-    return float(np.max(np.abs(evaluate(spec.b_hat, values, grid_q, grid_qd))))
+    """b̂_i = sup Σ_j |B̂_ij| over the box of (q, q̇) the run visited (its min..max of each; n = 1:
+    sup |b̂|), the model at the PSMC's values: (n,) values."""
+    nv = view(spec, psmc)
+    lo = [(row[metric("min_q", i, nv.n)], row[metric("min_qd", i, nv.n)]) for i in range(nv.n)]
+    hi = [(row[metric("max_q", i, nv.n)], row[metric("max_qd", i, nv.n)]) for i in range(nv.n)]
+    q, qd = box_points(nv, np.array(lo), np.array(hi), n)
+    B_hat = np.abs(nv.model(q, qd)[1])
+    rows = B_hat[:, 0] if nv.n == 1 else B_hat.sum(axis=1)
+    return np.max(rows.reshape(nv.n, -1), axis=1)
+
+
+def sampled_bounds(spec, row, psmc, step):
+    """B_i per coordinate (analysis.bounds.sampled_bound of the coordinate's own Monitor numbers
+    and gains), from a row whose run reached its horizon."""
+    b_hat = _sup_b_hat(spec, psmc, row)
+    return [_bound_one(row, psmc, step, float(b), i, len(b_hat))[0] for i, b in enumerate(b_hat)]
+
+
+def _bound_one(row, psmc, step, b_hat, i, n):
+    """(B, W) of coordinate i."""
+    m = {k: row[metric(k, i, n)] for k in ("sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd")}
+    g = {k: float(gain(psmc, k, n)[i]) for k in ("P", "D", "c1", "k", "lambda")}
+    W = bounds.step_perturbation(step, m["sup_gd"], m["sup_g"], g["P"], g["D"], g["c1"], b_hat, m["sup_acc"],
+                                 m["sup_slip"], m["sup_qdd"])
+    return bounds.sampled_bound(step, g["k"], g["lambda"], W), W
 
 
 def sampled_bound_premise(spec, row, psmc, step, failed=False):
-    """s reached 0 and sup |s| after reaching <= B (analysis.bounds), as the report's s_bound_rows."""
+    """s_i reached 0 and sup |s_i| after reaching <= B_i (analysis.bounds) for every coordinate,
+    as the report's s_bound_rows."""
+    nv = view(spec)
     name, key = "premise: sup|s| after reaching <= sampled bound B", "sampled_bound"
     if failed or row.get("reason"):
         return PlantCheck(name, None, None, f"not measured: the run did not reach its horizon ({row.get('reason')})",
                           key)
-    t_r = row["reaching_time"]
-    if not math.isfinite(t_r):
-        return PlantCheck(name, False, None, "s never reached 0 on the run (no sign change of s)", key)
-    b_hat = _sup_b_hat(spec, psmc, row)
-    W = bounds.step_perturbation(step, row["sup_gd"], row["sup_g"], psmc["P"], psmc["D"], psmc["c1"], b_hat,
-                                 row["sup_acc"], row["sup_slip"], row["sup_qdd"])
-    B = bounds.sampled_bound(step, psmc["k"], psmc["lambda"], W)
-    detail = f"sup|s| = {row['sup_s']:.4g} over t >= t_r = {t_r:.6g} s, B = {B:.4g} (W = {W:.4g}, sup|b̂| = {b_hat:.4g})"
+    b_hat = None
+    found = []
+    for i in range(nv.n):
+        t_r = row[metric("reaching_time", i, nv.n)]
+        if not math.isfinite(t_r):
+            found.append(PlantCheck(name, False, None, "s never reached 0 on the run (no sign change of s)", key))
+            continue
+        b_hat = _sup_b_hat(spec, psmc, row) if b_hat is None else b_hat
+        found.append(_bound_check(name, key, row, psmc, step, float(b_hat[i]), t_r, i, nv.n))
+    return _combine(nv, name, key, found)
+
+
+def _bound_check(name, key, row, psmc, step, b_hat, t_r, i, n):
+    B, W = _bound_one(row, psmc, step, b_hat, i, n)
+    sup_s = row[metric("sup_s", i, n)]
+    detail = f"sup|s| = {sup_s:.4g} over t >= t_r = {t_r:.6g} s, B = {B:.4g} (W = {W:.4g}, sup|b̂| = {b_hat:.4g})"
     if not math.isfinite(B):
         return PlantCheck(name, None, B, f"not verified: B is infinite (lambda = 0 and W > k h): {detail}", key)
-    if row["sup_s"] <= B:
+    if sup_s <= B:
         return PlantCheck(name, True, B, detail, key)
-    at = row.get("s_exit_time", -1.0)
+    at = row.get(metric("s_exit_time", i, n), -1.0)
     if at is None or not at >= 0.0:  # the time needs a run with s_limit = B (verify makes it)
         return PlantCheck(name, False, B, f"|s| exceeded B after reaching (t_r = {t_r:.6g} s): {detail}", key)
     return PlantCheck(name, False, B, f"|s| exceeded B first at t = {at:.6g} s: {detail}", key, at)
@@ -235,12 +325,22 @@ def verdicts(spec, names, gains, step, horizon, fmu_dir=None, run=True):
     from .checks import evaluate_all
 
     step, horizon = _positive("step", step), _positive("horizon", horizon)
-    psmc = {v.name: v.start for v in load(names["PSMC"]).of("parameter")} | spec.controller | dict(gains)
-    conditions = evaluate_all(spec, c2=psmc["c2"], k=psmc["k"], D=psmc["D"], P=psmc["P"], step=step, horizon=horizon)
+    n = view(spec).n
+    defaults = {v.name: v.start for v in load(names["PSMC"]).of("parameter")}
+    psmc = defaults | element_gains(_spec_gains(spec), n) | element_gains(gains, n)
+    c2, k, D, P = (gain(psmc, g, n) for g in ("c2", "k", "D", "P"))
+    if n == 1:
+        c2, k, D, P = (float(x[0]) for x in (c2, k, D, P))
+    conditions = evaluate_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon)
     if not run:
         return conditions, [], not_verified(conditions)
     premises = verify(spec, names, gains, step, horizon, fmu_dir)
     return conditions, premises, on_run(conditions, premises)
+
+
+def _spec_gains(spec):
+    """The spec's own controller gains: [controller] of a scalar spec, ``spec.gains`` of an n-DOF one."""
+    return dict(spec.controller) if getattr(spec, "n", 1) == 1 else dict(getattr(spec, "gains", None) or {})
 
 
 def ok(conditions, premises):

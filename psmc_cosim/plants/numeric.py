@@ -1,0 +1,175 @@
+"""The numeric view of a plant spec that the per-coordinate checks evaluate (n coordinates).
+
+The checks of ``psmc check --plant`` are written once, for n coordinates, against the numeric
+API of a spec (the n-DOF contract, section 5)::
+
+    plant_numeric(t, q, qd) -> (f (n,), B (n, n), d (n,))      q̈ = f + B·u + d
+    model_numeric(q, qd) -> (f̂ (n,), B̂ (n, n))                 q̈ = f̂ + B̂·u (the controller's model)
+    model_jacobians(q, qd, u) -> (∂F/∂q, ∂F/∂q̇), each (n, n),   F = f̂ + B̂·u
+
+`view(spec)` wraps either kind of spec into a `Numeric` whose evaluators take a batch of points
+at once: ``q``, ``qd``, ``u`` of shape (n, *shape) and ``t`` of shape ``shape``, and return
+``f`` (n, *shape), ``B`` (n, n, *shape). A spec with ``n > 1`` is evaluated point by point
+through its own API; today's scalar spec (f, b, d, f̂, b̂ as sympy expressions) is n = 1, evaluated
+on whole arrays with `spec.evaluate` exactly as the scalar checks always did, so that each of
+their numbers stays what it was.
+
+`samples` gives the points a check takes its suprema over: for n = 1 the grid the scalar
+checks always used (41 x 41 values of q and q̇, t and u on 11 or 41 values); for n > 1 a
+full factorial grid with the same number m of values on each of the 2n state axes, m the
+largest (at least 2: the corners of the box) with at most `BUDGET` points; t on 3 values
+and u on the corners of its box (plus its centre): d and ∂F/∂q̇ are affine in u, so their
+moduli take their suprema over the u box at its corners. Past 2^(2n) > BUDGET / (3·(2^n + 1))
+(n >= 5) the states are `BUDGET` uniform random points (seed 0) plus the box's centre: a sample,
+not a proof, as every grid is.
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .spec import evaluate, model_partials
+
+GRID = 41        # n = 1: values per state axis (the scalar checks' grid)
+BUDGET = 4000    # n > 1: at most this many points of (q, q̇, t, u) per check
+MAX_CORNERS = 64  # n > 1: the u box's corners taken (all of them up to n = 6)
+
+
+@dataclass(frozen=True)
+class Numeric:
+    """A spec's plant and model as batched numpy functions (see the module docstring)."""
+
+    n: int
+    coordinates: tuple           # names, one per coordinate
+    ranges: dict                 # {"q": (n, 2), "qd": (n, 2), "u": (n, 2) or None}
+    plant: object                # (t, q, qd) -> (f, B, d)
+    model: object                # (q, qd) -> (f_hat, B_hat)
+    jacobians: object            # (q, qd, u) -> (dF_dq, dF_dqd)
+    gains: dict = field(default_factory=dict)   # {name: (n,) array}: the spec's own gains
+
+    def label(self, i):
+        """The i-th coordinate (0-based) as the output names it: ``q[2] (elbow)``; ``q`` for n = 1."""
+        return "q" if self.n == 1 else f"q[{i + 1}] ({self.coordinates[i]})"
+
+
+def view(spec, model_values=None):
+    """The `Numeric` of ``spec``: its own n-DOF API when it has one with n > 1, else the scalar
+    spec as n = 1 (``model_values`` {name: value} replace the model's parameter values, as
+    the PSMC's values in effect do on a run)."""
+    if getattr(spec, "n", 1) > 1:
+        return _vector(spec)
+    return _scalar(spec, model_values)
+
+
+def _scalar(spec, model_values=None):
+    """Today's scalar spec as the n = 1 view: f, b, d, f̂, b̂ and the model's partials through
+    `spec.evaluate`, on the arrays given (no per-point loop)."""
+    plant_values = spec.values("plant")
+    model = spec.values("model")
+    if model_values:
+        model = {sym: model_values.get(sym.name, value) for sym, value in model.items()}
+    p = model_partials(spec)
+
+    def ev(expr, values, q, qd, t=0.0):
+        return evaluate(expr, values, q[0], qd[0], t)
+
+    def plant(t, q, qd):
+        return (ev(spec.f, plant_values, q, qd, t)[None], ev(spec.b, plant_values, q, qd, t)[None, None],
+                ev(spec.d, plant_values, q, qd, t)[None])
+
+    def model_fn(q, qd):
+        return ev(p["f"], model, q, qd)[None], ev(p["b"], model, q, qd)[None, None]
+
+    def jacobians(q, qd, u):
+        return ((ev(p["df_dx1"], model, q, qd) + ev(p["db_dx1"], model, q, qd) * u[0])[None, None],
+                (ev(p["df_dx2"], model, q, qd) + ev(p["db_dx2"], model, q, qd) * u[0])[None, None])
+
+    ranges = {"q": np.array([spec.q_range], float), "qd": np.array([spec.qd_range], float),
+              "u": None if spec.u_range is None else np.array([spec.u_range], float)}
+    gains = {k: np.array([float(v)]) for k, v in spec.controller.items()
+             if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    return Numeric(1, ("q",), ranges, plant, model_fn, jacobians, gains)
+
+
+def _vector(spec):
+    """An n-DOF spec (contract section 5) as a batched view: its evaluators called point by point."""
+    n = int(spec.n)
+
+    def each(fn, *arrays):
+        shape = np.shape(arrays[-1])[1:]
+        flat = [np.reshape(a, (-1,) if a.ndim == len(shape) else (n, -1)) for a in arrays]
+        outs = [fn(*(a[j] if a.ndim == 1 else a[:, j] for a in flat)) for j in range(flat[-1].shape[-1])]
+        return tuple(np.stack([np.asarray(o[k], float) for o in outs], axis=-1).reshape(np.shape(outs[0][k]) + shape)
+                     for k in range(len(outs[0])))
+
+    ranges = {k: None if spec.ranges.get(k) is None else np.asarray(spec.ranges[k], float) for k in ("q", "qd", "u")}
+    gains = {k: np.asarray(v, float) for k, v in (getattr(spec, "gains", None) or {}).items()}
+    return Numeric(n, tuple(spec.coordinates), ranges,
+                   lambda t, q, qd: each(spec.plant_numeric, np.broadcast_to(t, np.shape(q)[1:]), q, qd),
+                   lambda q, qd: each(spec.model_numeric, q, qd),
+                   lambda q, qd, u: each(spec.model_jacobians, q, qd, u), gains)
+
+
+def samples(nv, horizon, t_points=11, with_u=False, with_t=True):
+    """The points a check takes its suprema over: {"q", "qd" (n, *shape), "t" shape, "u" (n, *shape)};
+    ``with_t`` False (a model-only check): for n > 1 t = 0 alone (n = 1 keeps its grid's t axis)."""
+    q, qd = nv.ranges["q"], nv.ranges["qd"]
+    if nv.n == 1:
+        axes = [np.linspace(*q[0], GRID), np.linspace(*qd[0], GRID), np.linspace(0.0, horizon, t_points)]
+        if with_u:
+            axes.append(np.linspace(*nv.ranges["u"][0], 11))
+        grid = np.meshgrid(*axes, indexing="ij")
+        out = {"q": grid[0][None], "qd": grid[1][None], "t": grid[2]}
+        return out | ({"u": grid[3][None]} if with_u else {})
+    n, box = nv.n, np.vstack([q, qd])
+    times = np.linspace(0.0, horizon, 3 if with_t else 1)
+    inputs = _corners(nv.ranges["u"]) if with_u else np.zeros((n, 1))
+    per_state = len(times) * inputs.shape[1]
+    states = _states(box, max(1, BUDGET // per_state))
+    # every (state, t, u) combination, flattened to one axis of points
+    s, k, j = np.meshgrid(np.arange(states.shape[1]), np.arange(len(times)), np.arange(inputs.shape[1]), indexing="ij")
+    s, k, j = s.ravel(), k.ravel(), j.ravel()
+    out = {"q": states[:n, s], "qd": states[n:, s], "t": times[k]}
+    return out | ({"u": inputs[:, j]} if with_u else {})
+
+
+def _corners(box):
+    """The u box's corners (the first MAX_CORNERS) and its centre, as columns (n, m)."""
+    n = box.shape[0]
+    corners = [np.array(c) for c in itertools.islice(itertools.product((0, 1), repeat=n), MAX_CORNERS)]
+    cols = [box[np.arange(n), c] for c in corners] + [box.mean(axis=1)]
+    return np.stack(cols, axis=1)
+
+
+def _states(box, budget):
+    """(2n, m) points of the state box: a factorial grid of m values per axis (m >= 2), or
+    random points plus the centre where even the corners exceed the budget."""
+    dims = box.shape[0]
+    m = int(np.floor(budget ** (1.0 / dims) + 1e-9))
+    if m >= 2:
+        axes = [np.linspace(lo, hi, m) for lo, hi in box]
+        return np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")])
+    rng = np.random.default_rng(0)
+    points = box[:, :1] + (box[:, 1:] - box[:, :1]) * rng.random((dims, budget))
+    return np.hstack([box.mean(axis=1, keepdims=True), points])
+
+
+def box_points(nv, lo, hi, m=21):
+    """(q, q̇) points of the box [lo, hi] (each (n, 2): row i the (q_i, q̇_i) ends): for n = 1 the
+    m x m grid, for n > 1 a factorial grid of at most m² points (`_states`)."""
+    if nv.n == 1:
+        grid_q, grid_qd = np.meshgrid(np.linspace(lo[0, 0], hi[0, 0], m), np.linspace(lo[0, 1], hi[0, 1], m))
+        return grid_q[None], grid_qd[None]
+    states = _states(np.vstack([np.stack([lo[:, 0], hi[:, 0]], 1), np.stack([lo[:, 1], hi[:, 1]], 1)]), m * m)
+    return states[:nv.n], states[nv.n:]
+
+
+def gain(values, name, n):
+    """The gain ``name`` as an (n,) array from PSMC parameter values by name: ``name`` itself for
+    n = 1, ``name[1]`` .. ``name[n]`` (the FMI 2 element names) for n > 1, or an (n,) / scalar
+    value stored under ``name``."""
+    if n > 1 and f"{name}[1]" in values:
+        return np.array([float(values[f"{name}[{i}]"]) for i in range(1, n + 1)])
+    return np.broadcast_to(np.asarray(values[name], float), (n,)).copy()
