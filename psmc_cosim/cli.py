@@ -177,117 +177,6 @@ def _run_simulate(args):
     return EXIT_OK
 
 
-# ---------------------------------------------------------------- check (issue 3)
-def _add_check(sub):
-    p = sub.add_parser(
-        "check", help="stability and bound analysis of the sliding surface",
-        description="Stability of the error dynamics (11), dE/dt = M E + [0, gamma], "
-                    "M = [[0, 1], [-c1, -c2]], and the bounds the theory promises, with "
-                    "python-control. Exit 0: M is Hurwitz and every checked condition holds; "
-                    "1: it is not or one fails; 2: bad input.")
-    p.add_argument("--c1", required=True, metavar="X", help="surface gain c1 [1/s^2]")
-    p.add_argument("--c2", required=True, metavar="Y", help="surface gain c2 [1/s]")
-    p.add_argument("--kappa", metavar="K",
-                   help="bound on |gamma| near the surface (>= 0): report the ultimate bounds "
-                        "|e1| <= kappa ||g||_1 and |e2| <= kappa ||g2||_1")
-    p.add_argument("--k", metavar="K", help="switching gain k > 0 (reaching condition)")
-    p.add_argument("--lambda", dest="lam", metavar="L",
-                   help="linear gain lambda > 0 (adds the continuous-time bound on |s|)")
-    p.add_argument("--P", metavar="P", help="PD coupling stiffness P > 0 (sampling condition)")
-    p.add_argument("--D", metavar="D", help="PD coupling damping D > 0 (reaching, sampling)")
-    p.add_argument("--step", metavar="H", help="controller sample time h > 0 [s]: check h <= D/P")
-    p.add_argument("--dmax", metavar="DMAX",
-                   help="bound >= 0 on the lumped disturbance |d| = |qdd - fhat1|: check "
-                        "k > |c2 - D/m_hat| * dmax (needs --k and --D)")
-    p.add_argument("--m-hat", dest="m_hat", metavar="M",
-                   help="controller's nominal mass m_hat > 0 (default sqrt(5))")
-    p.add_argument("--json", action="store_true", help="print the same numbers as JSON")
-    _add_plant(p)
-    p.add_argument("--horizon", metavar="T",
-                   help="with --plant: length T > 0 [s] of the premise run, the spec's reference loop run once "
-                        "(container FMU + Monitor) to verify that q, qd, u stay in the operating range, sup|s| "
-                        "stays within the sampled bound and the run does not diverge; also the t range of the "
-                        "plant conditions (default 10 s)")
-    p.add_argument("--no-run", action="store_true",
-                   help="with --plant: the analysis alone, without the premise run (the premises are then not verified)")
-    p.set_defaults(func=_run_check)
-
-
-def _run_check(args):
-    import json
-
-    from .analysis import stability
-    from .errors import ParameterError
-
-    try:
-        c1 = _number("--c1", args.c1, limit=stability.COEFFICIENT_LIMIT)
-        c2 = _number("--c2", args.c2, limit=stability.COEFFICIENT_LIMIT)
-        options = dict(
-            kappa=_number("--kappa", args.kappa, 0.0, strict=False),
-            k=_number("--k", args.k, 0.0), lam=_number("--lambda", args.lam, 0.0),
-            P=_number("--P", args.P, 0.0), D=_number("--D", args.D, 0.0),
-            step=_number("--step", args.step, 0.0),
-            dmax=_number("--dmax", args.dmax, 0.0, strict=False))
-        m_hat = _number("--m-hat", args.m_hat, 0.0)
-        if m_hat is not None:
-            options["m_hat"] = m_hat
-        result = stability.analyze(c1, c2, **options)
-        horizon = _number("--horizon", args.horizon, 0.0)
-        if args.plant is None and (horizon is not None or args.no_run):
-            raise ParameterError("--horizon and --no-run apply to --plant SPEC only (the premise run of a spec)")
-        plant_checks, premises, on_run = _plant_checks(args, c1, c2, options, horizon)
-    except ParameterError as exc:
-        print(f"psmc check: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-
-    if args.json:
-        data = result.to_dict() | ({"plant_conditions": [c.to_dict() for c in plant_checks],
-                                    "premise_run": not args.no_run,
-                                    "premises": [p.to_dict() for p in premises],
-                                    "conditions_on_run": [{"key": c.key, "premises_held": held, "detail": text}
-                                                          for c, held, text in on_run]}
-                                   if plant_checks else {})
-        print(json.dumps(data, indent=2, allow_nan=False))
-    else:
-        print(stability.format_table(result))
-        if plant_checks:
-            _print_plant(args, plant_checks, premises, on_run, horizon)
-    for warning in result.warnings:
-        print(f"psmc check: warning: {warning}", file=sys.stderr)
-    failed = any(c.holds is False for c in (*plant_checks, *premises))
-    return EXIT_OK if result.ok and not failed else EXIT_FAILED
-
-
-def _plant_checks(args, c1, c2, options, horizon):
-    """The --plant conditions and, unless --no-run, their premises on one run of the spec's
-    reference loop, with the gains given or else the spec's PSMC defaults: (conditions,
-    premises, premises.on_run rows)."""
-    loaded, names = _plant(args)
-    if loaded is None:
-        return [], [], []
-    from .plants import premises
-
-    given = {"c1": c1, "c2": c2} | {name: options.get(key) for name, key in
-                                    (("k", "k"), ("D", "D"), ("P", "P"), ("lambda", "lam"))}
-    gains = {k: v for k, v in given.items() if v is not None}
-    step = options.get("step") or 1e-5
-    return premises.verdicts(loaded, names, gains, step, horizon or premises.DEFAULT_HORIZON, run=not args.no_run)
-
-
-def _print_plant(args, conditions, premise_checks, on_run, horizon):
-    from .plants.checks import format_lines
-    from .plants.premises import DEFAULT_HORIZON
-
-    print(f"plant {args.plant}:", *format_lines(conditions), sep="\n")
-    if premise_checks:
-        print(f"premise run: the spec's reference loop for T = {horizon or DEFAULT_HORIZON:g} s "
-              "(container FMU + Monitor):", *format_lines(premise_checks), sep="\n")
-    print("conditions on that run:" if premise_checks else "conditions (no run):")
-    mark = {True: "premise held", False: "PREMISE FAILED", None: "not verified"}
-    for c, held, text in on_run:
-        print(f"  {mark[held]:15s} {c.name}: {text}")
-
-
 # ---------------------------------------------------------------- report
 def _add_report(sub):
     p = sub.add_parser("report", help="co-simulate every scenario and write the HTML validation report")
@@ -475,13 +364,14 @@ def _description():
 
 def build_parser():
     from . import __version__
+    from .cli_check import add_check
 
     parser = _Parser(prog="psmc", description=_description(), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"psmc-cosim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_build(sub)
     _add_simulate(sub)
-    _add_check(sub)
+    add_check(sub)
     _add_report(sub)
     _add_export(sub)
     _add_sweep(sub)

@@ -35,8 +35,8 @@ def test_paper_gains_human_output(capsys):
     code, out, err = run(capsys, "--c1", "10000", "--c2", "10")
     assert code == 0 and err == ""
     lines = out.splitlines()
-    assert lines[0].startswith("OK: M is Hurwitz")
-    assert "zeta = 0.05" in lines[0] and "wn = 100 rad/s" in lines[0]
+    assert lines[-1].startswith("OK: M is Hurwitz")                 # the verdict is the last line
+    assert "zeta = 0.05" in lines[-1] and "wn = 100 rad/s" in lines[-1]
     text = out.lower()
     for label in ("eigenvalues", "damping ratio", "settling time", "overshoot", "lyapunov",
                   "residual", "||g||_1", "h-inf"):
@@ -65,10 +65,10 @@ def test_json_output_parses_and_matches_closed_forms(capsys):
 def test_not_hurwitz_exits_1_with_offending_eigenvalue(capsys, c1, c2):
     code, out, err = run(capsys, "--c1", c1, "--c2", c2)
     assert code == 1
-    assert out.splitlines()[0].startswith("NOT HURWITZ")
+    assert out.splitlines()[-1].startswith("NOT HURWITZ")
     a, b = float(c1), float(c2)
     root = (-b + cmath.sqrt(b * b - 4 * a)) / 2          # the root with the larger real part
-    verdict = out.splitlines()[0]
+    verdict = out.splitlines()[-1]
     assert f"{root.real:.6g}" in verdict
     if root.imag:
         assert f"+/- {abs(root.imag):.6g}j" in verdict
@@ -88,7 +88,7 @@ def test_sampling_condition_fails_for_paper_step(capsys):
     code, out, err = run(capsys, "--c1", "1e4", "--c2", "10", "--P", "1e4", "--D", "1",
                          "--step", "1e-3")
     assert code == 1
-    assert out.splitlines()[0].startswith("FAIL") and "sampling" in out.splitlines()[0]
+    assert out.splitlines()[-1].startswith("FAIL") and "sampling" in out.splitlines()[-1]
     assert "FAILS" in out
     assert "psmc check: warning: sampling condition fails" in err
 

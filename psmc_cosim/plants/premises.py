@@ -327,7 +327,7 @@ def verdicts(spec, names, gains, step, horizon, fmu_dir=None, run=True):
     step, horizon = _positive("step", step), _positive("horizon", horizon)
     n = view(spec).n
     defaults = {v.name: v.start for v in load(names["PSMC"]).of("parameter")}
-    psmc = defaults | element_gains(_spec_gains(spec), n) | element_gains(gains, n)
+    psmc = defaults | element_gains(spec_gains(spec), n) | element_gains(gains, n)
     c2, k, D, P = (gain(psmc, g, n) for g in ("c2", "k", "D", "P"))
     if n == 1:
         c2, k, D, P = (float(x[0]) for x in (c2, k, D, P))
@@ -338,7 +338,7 @@ def verdicts(spec, names, gains, step, horizon, fmu_dir=None, run=True):
     return conditions, premises, on_run(conditions, premises)
 
 
-def _spec_gains(spec):
+def spec_gains(spec):
     """The spec's own controller gains: [controller] of a scalar spec, ``spec.gains`` of an n-DOF one."""
     return dict(spec.controller) if getattr(spec, "n", 1) == 1 else dict(getattr(spec, "gains", None) or {})
 

@@ -1,0 +1,219 @@
+"""``psmc check``: the error dynamics (11) per coordinate, a plant spec's conditions and premises,
+and the overall verdict as the last line printed.
+
+Gains per coordinate: ``--c1 X`` sets every coordinate, ``--c1 1,2`` one value per coordinate
+(the count must be the spec's n: else exit 2 naming the flag and n); where no flag is given the
+spec's own gains (``spec.gains``; a scalar spec's [controller]) are used, then the PSMC FMU's
+defaults. For each coordinate i, `stability.analyze` checks M = [[0, 1], [-c1_i, -c2_i]] (and the
+scalar conditions its flags ask for); `plants.premises.verdicts` gives the spec's conditions and
+the premise run. The exit code is 0 when everything checked holds, 1 when something fails.
+"""
+import json
+import sys
+
+import numpy as np
+
+from .cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, _add_plant, _number, _plant
+from .errors import ParameterError
+
+VECTOR_GAINS = (("--c1", "c1", None, True), ("--c2", "c2", None, True), ("--k", "k", 0.0, True),
+                ("--lambda", "lam", 0.0, True), ("--P", "P", 0.0, True), ("--D", "D", 0.0, True))
+PSMC_NAME = {"c1": "c1", "c2": "c2", "k": "k", "lam": "lambda", "P": "P", "D": "D"}
+
+
+def add_check(sub):
+    p = sub.add_parser(
+        "check", help="stability and bound analysis of the sliding surface",
+        description="Stability of the error dynamics (11), dE/dt = M E + [0, gamma], "
+                    "M = [[0, 1], [-c1, -c2]], per coordinate, and the bounds the theory promises, with "
+                    "python-control. Gains: one value for every coordinate or a comma list, one per "
+                    "coordinate. The last line is the overall verdict. Exit 0: M is Hurwitz and every "
+                    "checked condition holds; 1: it is not or one fails; 2: bad input.")
+    p.add_argument("--c1", metavar="X", help="surface gain c1 [1/s^2] (required without --plant)")
+    p.add_argument("--c2", metavar="Y", help="surface gain c2 [1/s] (required without --plant)")
+    p.add_argument("--kappa", metavar="K",
+                   help="bound on |gamma| near the surface (>= 0): report the ultimate bounds "
+                        "|e1| <= kappa ||g||_1 and |e2| <= kappa ||g2||_1")
+    p.add_argument("--k", metavar="K", help="switching gain k > 0 (reaching condition)")
+    p.add_argument("--lambda", dest="lam", metavar="L",
+                   help="linear gain lambda > 0 (adds the continuous-time bound on |s|)")
+    p.add_argument("--P", metavar="P", help="PD coupling stiffness P > 0 (sampling condition)")
+    p.add_argument("--D", metavar="D", help="PD coupling damping D > 0 (reaching, sampling)")
+    p.add_argument("--step", metavar="H", help="controller sample time h > 0 [s]: check h <= D/P")
+    p.add_argument("--dmax", metavar="DMAX",
+                   help="bound >= 0 on the lumped disturbance |d| = |qdd - fhat1|: check "
+                        "k > |c2 - D/m_hat| * dmax (needs --k and --D)")
+    p.add_argument("--m-hat", dest="m_hat", metavar="M",
+                   help="controller's nominal mass m_hat > 0 (default sqrt(5))")
+    p.add_argument("--json", action="store_true", help="print the same numbers as JSON")
+    _add_plant(p)
+    p.add_argument("--horizon", metavar="T",
+                   help="with --plant: length T > 0 [s] of the premise run, the spec's reference loop run once "
+                        "(container FMU + Monitor) to verify that q, qd, u stay in the operating range, sup|s| "
+                        "stays within the sampled bound and the run does not diverge; also the t range of the "
+                        "plant conditions (default 10 s)")
+    p.add_argument("--no-run", action="store_true",
+                   help="with --plant: the analysis alone, without the premise run (the premises are then not verified)")
+    p.set_defaults(func=run_check)
+
+
+def gains_per_coordinate(option, text, n, minimum=None, limit=None):
+    """A gain flag's text as n values: one value (every coordinate) or a comma list of n; None
+    when not given. ParameterError naming the flag (and n for a wrong count)."""
+    if text is None:
+        return None
+    parts = text.split(",")
+    if len(parts) not in (1, n):
+        raise ParameterError(f"{option} has {len(parts)} values, the plant has n = {n} coordinate"
+                             f"{'s' if n > 1 else ''}: give one value (every coordinate) or {n}")
+    values = [_number(option, part.strip() if len(parts) > 1 else text, minimum, limit=limit) for part in parts]
+    return np.array(values * (n if len(values) == 1 else 1), dtype=float)
+
+
+def _spec_defaults(loaded, names, nv):
+    """The gains where no flag is given: the spec's own, then the PSMC FMU's defaults, as (n,) arrays."""
+    from .building.components import load
+    from .plants import premises
+    from .plants.numeric import gain
+
+    values = {v.name: v.start for v in load(names["PSMC"]).of("parameter")}
+    values |= premises.element_gains(premises.spec_gains(loaded), nv.n)
+    return {key: gain(values, name, nv.n) for key, name in PSMC_NAME.items()
+            if name in values or f"{name}[1]" in values}
+
+
+def _inputs(args):
+    """Validated flags and the plant: (n, per-coordinate gains {key: (n,)}, given flags, scalar
+    options, horizon, (spec, names, view) or None)."""
+    from .analysis import stability
+    from .plants.numeric import view
+
+    loaded, names = _plant(args)
+    nv = view(loaded) if loaded is not None else None
+    n = nv.n if nv is not None else 1
+    given = {}
+    for option, key, minimum, _ in VECTOR_GAINS:
+        limit = stability.COEFFICIENT_LIMIT if key in ("c1", "c2") else None
+        values = gains_per_coordinate(option, getattr(args, key), n, minimum, limit)
+        if values is not None:
+            given[key] = values
+    scalars = dict(kappa=_number("--kappa", args.kappa, 0.0, strict=False), step=_number("--step", args.step, 0.0),
+                   dmax=_number("--dmax", args.dmax, 0.0, strict=False))
+    m_hat = _number("--m-hat", args.m_hat, 0.0)
+    if m_hat is not None:
+        scalars["m_hat"] = m_hat
+    horizon = _number("--horizon", args.horizon, 0.0)
+    if loaded is None and (horizon is not None or args.no_run):
+        raise ParameterError("--horizon and --no-run apply to --plant SPEC only (the premise run of a spec)")
+    gains = dict(given)
+    if loaded is not None:
+        gains = _spec_defaults(loaded, names, nv) | given
+    for option, key in (("--c1", "c1"), ("--c2", "c2")):
+        if key not in gains:
+            raise ParameterError(f"{option} is required (without --plant, or a spec and PSMC without a {key})")
+    return n, gains, given, scalars, horizon, (loaded, names, nv) if loaded is not None else None
+
+
+def _analyses(n, gains, given, scalars):
+    """stability.analyze per coordinate: the c1, c2 in effect and the other gains' flags."""
+    from .analysis import stability
+
+    out = []
+    for i in range(n):
+        options = {key: float(given[key][i]) for key in ("k", "lam", "P", "D") if key in given}
+        out.append(stability.analyze(float(gains["c1"][i]), float(gains["c2"][i]), **scalars, **options))
+    return out
+
+
+def run_check(args):
+    from .plants import premises as premise_run
+
+    try:
+        n, gains, given, scalars, horizon, plant = _inputs(args)
+        results = _analyses(n, gains, given, scalars)
+        conditions, premises, on_run = [], [], []
+        if plant is not None:
+            loaded, names, _ = plant
+            flags = {PSMC_NAME[k]: (float(v[0]) if n == 1 else v) for k, v in given.items()}
+            step = scalars.get("step") or 1e-5
+            conditions, premises, on_run = premise_run.verdicts(loaded, names, flags, step,
+                                                                horizon or premise_run.DEFAULT_HORIZON,
+                                                                run=not args.no_run)
+    except ParameterError as exc:
+        print(f"psmc check: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    nv = plant[2] if plant is not None else None
+    ok, verdict = overall(results, conditions, premises, nv, args, horizon)
+    if args.json:
+        print(json.dumps(_json(results, conditions, premises, on_run, nv, args, ok, verdict), indent=2,
+                         allow_nan=False))
+    else:
+        _print(results, conditions, premises, on_run, nv, args, horizon)
+        print(verdict)
+    for i, result in enumerate(results):
+        for warning in result.warnings:
+            where = "" if n == 1 else f"{nv.label(i)}: "
+            print(f"psmc check: warning: {where}{warning}", file=sys.stderr)
+    return EXIT_OK if ok else EXIT_FAILED
+
+
+def overall(results, conditions, premises, nv, args, horizon):
+    """(ok, the overall verdict line): what failed first and where, or that everything holds."""
+    from .plants.premises import DEFAULT_HORIZON
+
+    n = len(results)
+    for i, r in enumerate(results):
+        if not r.ok:
+            return False, r.verdict if n == 1 else f"FAIL at {nv.label(i)}: {r.verdict}"
+    failed = next((c for c in conditions if c.holds is False), None)
+    if failed is not None:
+        return False, f"FAIL: the plant condition '{failed.name}' fails: {failed.detail}"
+    failing = sorted((p for p in premises if p.holds is False), key=lambda p: (p.at is None, p.at or 0.0))
+    if failing:
+        p = failing[0]
+        when = "" if p.at is None else f" at t = {p.at:.6g} s"
+        return False, f"FAIL: the {p.name}, failed{when}: {p.detail}"
+    head = results[0].verdict if n == 1 else f"OK: M is Hurwitz for each of the {n} coordinates"
+    if not conditions:
+        return True, head
+    unchecked = [c.key for c in (*conditions, *premises) if c.holds is None]
+    run = (f"every premise held on the run (T = {horizon or DEFAULT_HORIZON:g} s)" if premises
+           else "the premises not verified (--no-run)")
+    tail = f"; not checked: {', '.join(unchecked)}" if unchecked else ""
+    return True, f"{head}; every plant condition holds, {run}{tail}"
+
+
+def _print(results, conditions, premises, on_run, nv, args, horizon):
+    from .analysis import stability
+    from .plants.checks import format_lines
+    from .plants.premises import DEFAULT_HORIZON
+
+    for i, r in enumerate(results):
+        if len(results) > 1:
+            print(f"coordinate {nv.label(i)}: {r.verdict}")
+        print(stability.format_table(r, verdict=False))
+    if not conditions:
+        return
+    print(f"plant {args.plant}:", *format_lines(conditions), sep="\n")
+    if premises:
+        print(f"premise run: the spec's reference loop for T = {horizon or DEFAULT_HORIZON:g} s "
+              "(container FMU + Monitor):", *format_lines(premises), sep="\n")
+    print("conditions on that run:" if premises else "conditions (no run):")
+    mark = {True: "premise held", False: "PREMISE FAILED", None: "not verified"}
+    for c, held, text in on_run:
+        print(f"  {mark[held]:15s} {c.name}: {text}")
+
+
+def _json(results, conditions, premises, on_run, nv, args, ok, verdict):
+    """n = 1: the analysis's own dict (as before); n > 1: one per coordinate under "coordinates";
+    the plant's conditions and premises, and the overall verdict."""
+    if len(results) == 1:
+        data = results[0].to_dict()
+    else:
+        data = {"n": len(results), "coordinates": [{"coordinate": nv.coordinates[i]} | r.to_dict()
+                                                   for i, r in enumerate(results)]}
+    if conditions:
+        data |= {"plant_conditions": [c.to_dict() for c in conditions], "premise_run": not args.no_run,
+                 "premises": [p.to_dict() for p in premises],
+                 "conditions_on_run": [{"key": c.key, "premises_held": held, "detail": text} for c, held, text in on_run]}
+    return data | {"overall": {"ok": ok, "verdict": verdict}}
