@@ -1,5 +1,5 @@
 """Mutation test of the verdicts: flip each comparison of the checks, one at a time, and see
-whether tests/test_verdicts.py notices.
+whether the verdict tests (TESTS) notice.
 
 For every comparison ``<``, ``<=``, ``>``, ``>=`` in the functions of MODULES, two mutants:
 the boundary moved (``<`` <-> ``<=``, ``>`` <-> ``>=``) and the direction reversed (``<`` ->
@@ -8,7 +8,7 @@ written over the module's file, the verdict tests run (``pytest -x``), and the f
 back; a mutant that every test passes is a survivor, printed with its line. Slow (one pytest
 per mutant, a few seconds each): not part of the test suite.
 
-    python benchmarks/mutate_checks.py [--tests tests/test_verdicts.py] [--only FILE] [--list]
+    python benchmarks/mutate_checks.py [--tests TEST ...] [--only FILE] [--list]
 """
 from __future__ import annotations
 
@@ -28,8 +28,13 @@ MODULES = {
     "psmc_cosim/report/faults.py": None,
     "psmc_cosim/analysis/stability.py": {"is_hurwitz", "analyze"},
     "psmc_cosim/analysis/conditions.py": {"reaching_condition", "sampling_condition"},
-    "psmc_cosim/plants/checks.py": {"b_hat_away_from_zero", "dfhat1_dx4_invertible", "reaching", "sampling"},
+    "psmc_cosim/plants/checks.py": {"same_sign", "b_hat_away_from_zero", "dfhat1_dx4_invertible", "conditioning",
+                                    "reaching", "sampling"},
+    "psmc_cosim/plants/premises.py": {"premise_checks", "_combine", "range_premise", "_range_one",
+                                      "sampled_bound_premise", "_bound_check", "divergence_premise", "on_run", "ok"},
 }
+# The verdict tests: no co-simulation (tests/test_premises.py builds FMUs: its row tests are in test_premise_rows.py).
+TESTS = ["tests/test_verdicts.py", "tests/test_verdicts_ndof.py", "tests/test_premise_rows.py"]
 BOUNDARY = {"<": "<=", "<=": "<", ">": ">=", ">=": ">"}
 REVERSE = {"<": ">", "<=": ">=", ">": "<", ">=": "<="}
 COMPARE = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">="}
@@ -104,7 +109,7 @@ def killed(tests):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tests", nargs="+", default=["tests/test_verdicts.py"])
+    parser.add_argument("--tests", nargs="+", default=TESTS)
     parser.add_argument("--only", help="one of the modules (path as in MODULES)")
     parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
     args = parser.parse_args(argv)

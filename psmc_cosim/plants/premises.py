@@ -70,6 +70,7 @@ CONDITION_PREMISES = {
     "sign": ("range_q", "range_qd", "no_divergence"),
     "b_hat": ("range_q", "range_qd", "no_divergence"),
     "dfhat1_dx4": ("range_q", "range_qd", "no_divergence"),
+    "conditioning": ("range_q", "range_qd", "no_divergence"),
     "reaching": ("range_q", "range_qd", "range_u", "no_divergence"),
     "sampling": ("sampled_bound", "no_divergence"),
 }
