@@ -57,14 +57,15 @@ def add_check(sub):
     p.set_defaults(func=run_check)
 
 
-def gains_per_coordinate(option, text, n, minimum=None, limit=None):
+def gains_per_coordinate(option, text, n, minimum=None, limit=None, plant=True):
     """A gain flag's text as n values: one value (every coordinate) or a comma list of n; None
     when not given. ParameterError naming the flag (and n for a wrong count)."""
     if text is None:
         return None
     parts = text.split(",")
     if len(parts) not in (1, n):
-        raise ParameterError(f"{option} has {len(parts)} values, the plant has n = {n} coordinate"
+        whose = "the plant has" if plant else "without --plant there is"
+        raise ParameterError(f"{option} has {len(parts)} values, {whose} n = {n} coordinate"
                              f"{'s' if n > 1 else ''}: give one value (every coordinate) or {n}")
     values = [_number(option, part.strip() if len(parts) > 1 else text, minimum, limit=limit) for part in parts]
     return np.array(values * (n if len(values) == 1 else 1), dtype=float)
@@ -94,7 +95,7 @@ def _inputs(args):
     given = {}
     for option, key, minimum, _ in VECTOR_GAINS:
         limit = stability.COEFFICIENT_LIMIT if key in ("c1", "c2") else None
-        values = gains_per_coordinate(option, getattr(args, key), n, minimum, limit)
+        values = gains_per_coordinate(option, getattr(args, key), n, minimum, limit, loaded is not None)
         if values is not None:
             given[key] = values
     scalars = dict(kappa=_number("--kappa", args.kappa, 0.0, strict=False), step=_number("--step", args.step, 0.0),

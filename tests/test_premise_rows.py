@@ -231,3 +231,10 @@ def test_a_premise_failing_at_t_0_has_its_time():
     assert premises.divergence_premise({"reason": "diverged", "diverged_at": 0.0}).at == 0.0
     assert premises.divergence_premise({"reason": "diverged", "diverged_at": -1.0}).at is None
     assert premises.sampled_bound_premise(ARM, ROW2 | {"sup_s[1]": 1.0}, GAINS2, 0.01).at is None
+
+
+def test_check_without_a_plant_is_one_coordinate(capsys):
+    assert main(["check", "--c1", "1e4,1e4", "--c2", "10"]) == 2
+    err = capsys.readouterr().err
+    assert "--c1 has 2 values, without --plant there is n = 1 coordinate" in err and err.count("\n") == 1
+    assert main(["check", "--c2", "10"]) == 2 and "--c1 is required" in capsys.readouterr().err
