@@ -210,3 +210,9 @@ def test_samples_cover_the_corners_of_the_box():
     pts = samples(view(Vec(n=3, q=(-1.0, 2.0))), 1.0, with_u=True)
     assert pts["q"].shape[0] == 3 and pts["q"].shape[1] <= 4000
     assert pts["q"].min() == -1.0 and pts["q"].max() == 2.0 and sorted(set(pts["u"].ravel())) == [-1.0, 0.0, 1.0]
+
+
+@pytest.mark.parametrize("b_hat,holds", [("-q", False), ("q", False), ("-1 - q", True), ("1 + q", True)])
+def test_b_hat_of_one_strict_sign(tmp_path, b_hat, holds):
+    """q in [0, 1]: ±q reaches 0 at q = 0 (on the grid) and is of one sign elsewhere."""
+    assert checks.b_hat_away_from_zero(toy(tmp_path, b_hat=b_hat)).holds is holds

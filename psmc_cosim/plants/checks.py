@@ -125,13 +125,13 @@ def _smallest_singular(M):
 
 
 def b_hat_away_from_zero(spec):
-    """det B̂ (n = 1: b̂) bounded away from 0 with one sign on the range."""
+    """det B̂ (n = 1: b̂) of one strict sign on the range (so min |det B̂| > 0, the value)."""
     nv, _, B_hat = _model_on_range(spec)
     b = _det(B_hat)
     low = float(np.min(np.abs(b)))
     one_sign = bool(np.all(b > 0) or np.all(b < 0))
     what = "b̂" if nv.n == 1 else "det B̂"
-    return PlantCheck(f"{what} bounded away from 0 on the operating range", one_sign and low > 0, low,
+    return PlantCheck(f"{what} bounded away from 0 on the operating range", one_sign, low,
                       f"min |{what}| = {low:.4g}, sign {'+' if np.all(b > 0) else '-' if np.all(b < 0) else 'changes'}",
                       "b_hat")
 
