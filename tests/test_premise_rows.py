@@ -238,3 +238,10 @@ def test_check_without_a_plant_is_one_coordinate(capsys):
     err = capsys.readouterr().err
     assert "--c1 has 2 values, without --plant there is n = 1 coordinate" in err and err.count("\n") == 1
     assert main(["check", "--c2", "10"]) == 2 and "--c1 is required" in capsys.readouterr().err
+
+
+def test_a_premise_time_is_the_earliest_known_one():
+    """q[1] below its range on a sample the Monitor did not flag (no time), q[2] out at 0.3 s."""
+    row = ROW2 | {"min_q[1]": -1.5, "box_exit_signal": 1.0, "box_exit_time": 0.3, "box_exit_q[2]": 0.3}
+    p = premises.range_premise(ARM, row, "q")
+    assert p.holds is False and p.at == 0.3 and [c["holds"] for c in p.coordinates] == [False, False]
