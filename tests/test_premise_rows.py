@@ -245,3 +245,12 @@ def test_a_premise_time_is_the_earliest_known_one():
     row = ROW2 | {"min_q[1]": -1.5, "box_exit_signal": 1.0, "box_exit_time": 0.3, "box_exit_q[2]": 0.3}
     p = premises.range_premise(ARM, row, "q")
     assert p.holds is False and p.at == 0.3 and [c["holds"] for c in p.coordinates] == [False, False]
+
+
+@pytest.mark.parametrize("at,holds", [("B", True), ("above", False)])
+def test_sampled_bound_premise_holds_at_b_itself(at, holds):
+    loaded = plant_spec.load(PENDULUM)
+    (B,) = premises.sampled_bounds(loaded, ROW, PSMC, 1e-5)
+    assert B == pytest.approx(B_PENDULUM, rel=1e-12)
+    p = premises.sampled_bound_premise(loaded, ROW | {"sup_s": B if at == "B" else up(B)}, PSMC, 1e-5)
+    assert p.holds is holds
