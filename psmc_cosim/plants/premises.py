@@ -218,23 +218,23 @@ def _range_one(row, signal, name, key, r, i, n):
     return PlantCheck(name, True, None, seen, key)
 
 
-def _sup_b_hat(spec, psmc, row, n=21):
-    """b̂_i = sup Σ_j |B̂_ij| over the box of (q, q̇) the run visited (its min..max of each; n = 1:
-    sup |b̂|), the model at the PSMC's values: (n,) values."""
+def _sup_b_hat(spec, psmc, row, n=21, i=0):
+    """b̂_i = sup Σ_j |B̂_ij| of coordinate i over the box of (q, q̇) the run visited (its min..max
+    of each; n = 1: sup |b̂|), the model at the PSMC's values."""
     nv = view(spec, psmc)
     lo = [(row[metric("min_q", i, nv.n)], row[metric("min_qd", i, nv.n)]) for i in range(nv.n)]
     hi = [(row[metric("max_q", i, nv.n)], row[metric("max_qd", i, nv.n)]) for i in range(nv.n)]
     q, qd = box_points(nv, np.array(lo), np.array(hi), n)
     B_hat = np.abs(nv.model(q, qd)[1])
-    rows = B_hat[:, 0] if nv.n == 1 else B_hat.sum(axis=1)
-    return np.max(rows.reshape(nv.n, -1), axis=1)
+    row_i = B_hat[i, 0] if nv.n == 1 else B_hat[i].sum(axis=0)
+    return float(np.max(row_i))
 
 
 def sampled_bounds(spec, row, psmc, step):
     """B_i per coordinate (analysis.bounds.sampled_bound of the coordinate's own Monitor numbers
     and gains), from a row whose run reached its horizon."""
-    b_hat = _sup_b_hat(spec, psmc, row)
-    return [_bound_one(row, psmc, step, float(b), i, len(b_hat))[0] for i, b in enumerate(b_hat)]
+    n = view(spec).n
+    return [_bound_one(row, psmc, step, _sup_b_hat(spec, psmc, row, i=i), i, n)[0] for i in range(n)]
 
 
 def _bound_one(row, psmc, step, b_hat, i, n):
@@ -254,15 +254,13 @@ def sampled_bound_premise(spec, row, psmc, step, failed=False):
     if failed or row.get("reason"):
         return PlantCheck(name, None, None, f"not measured: the run did not reach its horizon ({row.get('reason')})",
                           key)
-    b_hat = None
     found = []
     for i in range(nv.n):
         t_r = row[metric("reaching_time", i, nv.n)]
         if not math.isfinite(t_r):
             found.append(PlantCheck(name, False, None, "s never reached 0 on the run (no sign change of s)", key))
             continue
-        b_hat = _sup_b_hat(spec, psmc, row) if b_hat is None else b_hat
-        found.append(_bound_check(name, key, row, psmc, step, float(b_hat[i]), t_r, i, nv.n))
+        found.append(_bound_check(name, key, row, psmc, step, _sup_b_hat(spec, psmc, row, i=i), t_r, i, nv.n))
     return _combine(nv, name, key, found)
 
 
