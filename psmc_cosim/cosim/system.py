@@ -163,19 +163,31 @@ TIED = {"controller.c2": "monitor.c2", "controller.m_p": "monitor.m_p", "control
         "plant.loss_end": "monitor.fault_end"}
 
 
+def _base(key):
+    return key.partition("[")[0]
+
+
+def monitor_for(system):
+    """The Monitor component of a loop: "Monitor" for one coordinate, f"Monitor{n}" for the n of
+    its controller."""
+    n = system.component("controller").n
+    return "Monitor" if n == 1 else f"Monitor{n}"
+
+
 def with_monitor(system, parameters=None, groups=tuple(MONITOR_GROUPS)):
-    """A copy of a closed loop with a Monitor FMU (instance ``monitor``) fed by the loop's
-    outputs of MONITOR_GROUPS ``groups`` (tracking: e1, s, u, p, q, q_d; bound: the PSMC's
-    sampled-bound signals; fault: the plant's fault and measured outputs; range: q̇ for the
-    range of q, q̇, u) where the loop has
-    them: the running metrics of every step, inside any master or container. Inputs left
-    unconnected stay 0. Parameters in TIED are copied from the loop."""
-    outputs = set(system.outputs())
+    """A copy of a closed loop with a Monitor FMU (instance ``monitor``, sized to the loop's n)
+    fed by the loop's outputs of MONITOR_GROUPS ``groups`` (tracking: e1, s, u, p, q, q_d; bound:
+    the PSMC's sampled-bound signals; fault: the plant's fault and measured outputs; range: q̇ for
+    the range of q, q̇, u) where the loop has them: the running metrics of every step, inside any
+    master or container. For n > 1 each connection joins whole arrays (element i to element i;
+    dfhat1_dx2 the n x n matrix). Inputs left unconnected stay 0. Parameters in TIED are copied
+    from the loop (per element for arrays)."""
+    outputs = {_base(o) for o in system.outputs()}
     ports = {port: sources for g in ("tracking", *groups) for port, sources in MONITOR_GROUPS[g].items()}
     connections = [(next(s for s in sources if s in outputs), f"monitor.{port}")
                    for port, sources in ports.items() if outputs & set(sources)]
-    own = {f"{i}.{v.name}" for i in ("controller", "plant") for v in system.component(i).of("parameter")}
+    own = {f"{i}.{v.base or v.name}" for i in ("controller", "plant") for v in system.component(i).of("parameter")}
     tied = {target.partition(".")[2]: system.get(source) for source, target in TIED.items() if source in own}
-    return System(instances={**system.instances, "monitor": "Monitor"},
+    return System(instances={**system.instances, "monitor": monitor_for(system)},
                   connections=[*system.connections, *connections],
                   parameters={**copy.deepcopy(system.parameters), "monitor": tied | dict(parameters or {})})

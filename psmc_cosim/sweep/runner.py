@@ -24,6 +24,7 @@ from fmpy import read_model_description
 from ..cosim.container import cached_container
 from ..cosim.master import FMUError, Slave
 from ..cosim.system import TIED
+from . import columns
 from .spec import METRICS, STEP, step_counts, steps
 
 CHUNK_STEPS = 5000          # communication steps per doStep of the container
@@ -36,8 +37,9 @@ class Loop:
     digest: str             # sha256 of ``fmu``: the workers' cache key
     step: float
     n_steps: int
-    metrics: tuple          # the Monitor outputs a row keeps
-    q_limit: float
+    metrics: tuple          # the row's metric columns (columns.expand: per coordinate and aggregate for n > 1)
+    q_limit: float          # the Monitor's divergence limit (its first coordinate's for n > 1)
+    n: int = 1              # the loop's coordinates
 
 
 def make_loop(system, stop, step, keys, metrics=METRICS, fmu_dir=None) -> Loop:
@@ -47,8 +49,11 @@ def make_loop(system, stop, step, keys, metrics=METRICS, fmu_dir=None) -> Loop:
     for key in keys:
         system.set(key, system.get(key))
     data = cached_container(system, step, fmi_version=2, fmu_dir=fmu_dir).read_bytes()
-    return Loop(data, hashlib.sha256(data).hexdigest(), step, steps(stop, step), tuple(metrics),
-                float(system.get("monitor.q_limit")))
+    n = system.component("monitor").n
+    limit = system.get("monitor.q_limit")
+    return Loop(data, hashlib.sha256(data).hexdigest(), step, steps(stop, step),
+                columns.expand(tuple(columns.base(m) for m in metrics if m == columns.base(m)), n),
+                float(limit[0] if isinstance(limit, list) else limit), n)
 
 
 def build_loop(sweep, step, fmu_dir=None) -> Loop:
@@ -84,13 +89,26 @@ class _Instance:
     def vr(self, name):
         return self.vars[name].valueReference
 
+    def elements(self, key):
+        """The container parameters of ``key``: itself, or the elements ``key[1]`` .. of an array."""
+        if key in self.vars:
+            return [key]
+        found = [name for name in self.vars if name.startswith(f"{key}[")]
+        if not found:
+            raise KeyError(key)
+        return found
+
+    def expand(self, params):
+        """``params`` with each array key (``controller.c1``) as its elements, every one the value."""
+        return {e: v for k, v in params.items() for e in self.elements(k)}
+
     def start(self, params):
         if not self.fresh:
             self.slave.call("reset")
             self.slave.call("setupExperiment", startTime=0.0)
         self.fresh = False
         self.slave.messages.clear()
-        params = self._tied({k: v for k, v in params.items() if k != STEP})
+        params = self._tied(self.expand({k: v for k, v in params.items() if k != STEP}))
         reals = [(self.vr(k), float(v)) for k, v in params.items() if self.vars[k].type == "Real"]
         ints = [(self.vr(k), int(v)) for k, v in params.items() if self.vars[k].type != "Real"]
         if reals:
@@ -101,8 +119,23 @@ class _Instance:
         self.slave.call("exitInitializationMode")
 
     def _tied(self, params):
-        """``params`` and, for each parameter the Monitor shares (system.TIED), its copy."""
-        return params | {TIED[k]: v for k, v in params.items() if TIED.get(k) in self.vars}
+        """``params`` (elements) and, for each parameter the Monitor shares (system.TIED), its copy
+        (element ``controller.c2[2]`` to ``monitor.c2[2]``)."""
+        tied = {}
+        for k, v in params.items():
+            name, bracket, index = k.partition("[")
+            target = TIED.get(name)
+            if target is not None and f"{target}{bracket}{index}" in self.vars:
+                tied[f"{target}{bracket}{index}"] = v
+        return params | tied
+
+    def reads(self, loop):
+        """The Monitor outputs a row of ``loop`` needs: MONITOR_OUTPUTS (n = 1), each with its
+        elements for n > 1."""
+        if loop.n == 1:
+            return MONITOR_OUTPUTS
+        wanted = {columns.base(m) for m in (*loop.metrics, *MONITOR_OUTPUTS)}
+        return tuple(n for n in self.monitor_outputs if columns.base(n) in wanted)
 
     def outputs(self, names):
         values = self.slave.call("getReal", [self.vr(f"monitor.{n}") for n in names])
@@ -136,21 +169,26 @@ def _drop(loop):
 NOT_YET = ("reaching_time", "recovery_settling", *(f"jump{j}_settling" for j in range(1, 5)))
 
 
-def metrics_row(values):
+def metrics_row(values, n=1):
     """Monitor outputs as metrics.py reports them: inf where the Monitor says -1 (a reaching
     time never reached, a jump or a recovery that never settled), and for the largest settling
-    time when any jump never settled in its window."""
+    time when any jump never settled in its window; for n > 1 per coordinate (``reaching_time[2]``),
+    then the aggregates over the coordinates (columns.with_aggregates)."""
     row = dict(values)
-    row |= {k: math.inf for k in NOT_YET if row.get(k, 0.0) < 0}
-    if row.get("unsettled", 0.0) > 0:
-        row["settling_time"] = math.inf
-    return row
+    row |= {k: math.inf for k, v in row.items() if columns.base(k) in NOT_YET and v < 0}
+    for k, v in values.items():
+        if columns.base(k) == "unsettled" and v > 0:
+            row[k.replace("unsettled", "settling_time", 1)] = math.inf
+    return columns.with_aggregates(row, {columns.base(k) for k in row}, n)
 
 
 def _diverged(inst, loop):
     """The Monitor's divergence as a row's reason ("" while it has not diverged)."""
     flags = inst.outputs(("diverged", "diverged_at"))
-    return f"diverged: |plant.q| > {loop.q_limit:g} m at t = {flags['diverged_at']:.6g} s" if flags["diverged"] else ""
+    if not flags["diverged"]:
+        return ""
+    what = f"|plant.q| > {loop.q_limit:g} m" if loop.n == 1 else "some |plant.q[i]| > monitor.q_limit[i]"
+    return f"diverged: {what} at t = {flags['diverged_at']:.6g} s"
 
 
 def _advance(inst, loop, every, vrs=(), times=None, rows=None):
@@ -183,7 +221,7 @@ def run(loop, index, params):
         inst.start(params)
         t1 = time.perf_counter()
         reason = _advance(inst, loop, CHUNK_STEPS)
-        values = metrics_row(inst.outputs(MONITOR_OUTPUTS))
+        values = metrics_row(inst.outputs(inst.reads(loop)), loop.n)
         row["step_us"] = (time.perf_counter() - t1) / loop.n_steps * 1e6
     except Exception as exc:  # FMUError, or anything else: the row says what happened
         _drop(loop)  # an FMU in its Error state cannot be reset: instantiate anew next time
@@ -257,7 +295,7 @@ def trace(loop, params, columns, record_every, envelope=(), windows=()):
         inst.start(params)
         reason = _advance_traced(inst, loop, every, [inst.vr(c) for c in columns], [inst.vr(c) for c in envelope],
                                  sorted(w for w in windows if w[0] < loop.n_steps), rec)
-        monitor = metrics_row(inst.outputs(inst.monitor_outputs))
+        monitor = metrics_row(inst.outputs(inst.monitor_outputs), loop.n)
     except FMUError as exc:
         _drop(loop)
         reason = f"FMU error after t = {rec['times'][-1] if rec['times'] else 0.0:.6g} s: {exc}"

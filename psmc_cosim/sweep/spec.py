@@ -43,6 +43,7 @@ from ..cosim import scenarios
 from ..errors import PsmcError
 from ..cosim.system import with_monitor
 from ..specfile import SpecFile
+from . import columns
 
 # The Monitor outputs a run can keep (row columns), by the Monitor input group they need
 # (system.MONITOR_GROUPS): a sweep connects only the groups of its metrics.
@@ -70,7 +71,7 @@ class Sweep:
     system: object
     stop: float
     step: float
-    metrics: tuple
+    metrics: tuple                    # the row's metric columns (columns.expand: per coordinate for n > 1)
     varied: tuple                     # the parameter keys the runs vary (row columns)
     grid: tuple = ()                  # those of them on the grid (the rest are Monte Carlo draws)
     runs: Sequence = field(default_factory=list)  # Runs: made when asked for
@@ -168,11 +169,26 @@ def _draws(f, system):
         lo, hi = (f.number(f"monte_carlo.{key}.{kind}", b) for b in bounds)
         if hi < lo:
             f.fail(f"monte_carlo.{key}.{kind}", f"needs lo <= hi, got [{lo}, {hi}]")
-        nominal = float(system.get(key)) if kind == "scale" else 1.0
+        nominal = _nominal(f, system, f"monte_carlo.{key}.{kind}", key) if kind == "scale" else 1.0
         keys.append(key)
         lows.append(lo * nominal)
         highs.append(hi * nominal)
     return Draws(keys, lows, highs, n, seed)
+
+
+def _nominal(f, system, where, key):
+    """The value ``scale`` multiplies: the parameter's, or an array's common value (an array
+    whose elements differ has no one nominal: scale its elements one by one)."""
+    try:
+        value = system.get(key)
+    except PsmcError as exc:
+        f.fail_with(exc, where)
+    if isinstance(value, list):
+        if len(set(value)) != 1:
+            f.fail(where, f"{key} has elements {value}: scale needs one nominal; draw its elements "
+                          f"{key}[1] .. {key}[{len(value)}] one by one")
+        value = value[0]
+    return float(value)
 
 
 def _metrics(f):
@@ -194,7 +210,10 @@ def _value(f, probe, key, value, stop):
         if h > stop:
             f.fail("grid.step", f"must be <= stop ({stop}), got {h}")
         return h
-    return float(probe.set(key, value).get(key))
+    if isinstance(value, list | dict):
+        f.fail(f"grid.{key}", f"each value must be a number (a scalar sets every element of an array), got {value!r}")
+    got = probe.set(key, value).get(key)
+    return float(got[0] if isinstance(got, list) else got)
 
 
 def _checked_grid(f, system, grid, stop):
@@ -302,6 +321,7 @@ def load(path) -> Sweep:
     runs = Runs(_checked_grid(f, system, grid, stop), draws)
     digest = hashlib.sha256(json.dumps([repr(system.parameters), stop, step, runs.describe()], sort_keys=True,
                                        default=repr).encode()).hexdigest()[:16]
+    metrics = columns.expand(metrics, system.component("monitor").n)
     return Sweep(f.path, system, stop, step, metrics, varied, tuple(grid), runs, digest, data.get("scenario", "sine"),
                  dict(f.table("parameters")), dict(f.table("monitor")))
 

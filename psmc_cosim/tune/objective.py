@@ -23,16 +23,40 @@ GAINS = ("c1", "c2", "k", "lambda", "P", "D", "m_hat", "c_hat")
 
 
 def gains(tune, params):
-    """{name: value} of the controller's gains in a trial: the searched value, else the spec's."""
+    """{name: value} of the controller's gains in a trial: the searched value, else the spec's; for
+    an n-DOF controller a list of n (``controller.c1`` searched sets every element, ``controller.c1[2]``
+    one)."""
     system = tune.runs[0].system
     out = {}
     for name in GAINS:
         key = f"controller.{name}"
         try:
-            out[name] = float(params[key]) if key in params else float(system.get(key))
+            spec_value = system.get(key)
         except PsmcError:  # this controller has no such gain (e.g. PID)
             continue
+        if not isinstance(spec_value, list):
+            out[name] = float(params[key]) if key in params else float(spec_value)
+            continue
+        values = [float(params[key]) if key in params else float(v) for v in spec_value]
+        out[name] = [float(params.get(f"{key}[{i}]", v)) for i, v in enumerate(values, 1)]
     return out
+
+
+def _per_coordinate_rejection(tune, g):
+    """The conditions of an n-DOF trial per coordinate i: M_i = [[0, 1], [-c1_i, -c2_i]] Hurwitz and
+    h <= D_i/P_i (the coupled reaching condition of `psmc check` is not evaluated here)."""
+    n = max(len(v) for v in g.values() if isinstance(v, list))
+    at = {name: (v if isinstance(v, list) else [v] * n) for name, v in g.items()}
+    for i in range(n):
+        if "c1" in at and "c2" in at and not stability.is_hurwitz(at["c1"][i], at["c2"][i]):
+            return (f"rejected: M of coordinate {i + 1} is not Hurwitz (c1[{i + 1}] = {at['c1'][i]:.6g}, "
+                    f"c2[{i + 1}] = {at['c2'][i]:.6g}; needs c1 > 0 and c2 > 0)")
+        if {"P", "D"} <= set(at) and min(at["P"][i], at["D"][i]) > 0:
+            s = stability.sampling_condition(tune.step, at["P"][i], at["D"][i])
+            if not s.holds:
+                return (f"rejected: sampling condition fails on coordinate {i + 1}: h = {s.step:.6g} > "
+                        f"D[{i + 1}]/P[{i + 1}] = {s.limit:.6g}")
+    return ""
 
 
 @functools.lru_cache(maxsize=8)
@@ -46,6 +70,8 @@ def plant_spec(path):
 def rejection(tune, params):
     """Why the analytic conditions reject ``params`` ("" when they do not)."""
     g = gains(tune, params)
+    if any(isinstance(v, list) for v in g.values()):
+        return _per_coordinate_rejection(tune, g)
     if "c1" in g and "c2" in g and not stability.is_hurwitz(g["c1"], g["c2"]):
         return f"rejected: M is not Hurwitz (c1 = {g['c1']:.6g}, c2 = {g['c2']:.6g}; needs c1 > 0 and c2 > 0)"
     if {"P", "D"} <= set(g) and min(g["P"], g["D"]) > 0:

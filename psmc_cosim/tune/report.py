@@ -84,7 +84,7 @@ def analytic(tune, params):
     """stability.analyze of the trial's gains (with the sampling and, given dmax, the reaching
     condition), or None for a controller without a surface (PID)."""
     g = objective.gains(tune, params)
-    if not {"c1", "c2"} <= set(g):
+    if not {"c1", "c2"} <= set(g) or _vector(g):
         return None
     try:
         return stability.analyze(g["c1"], g["c2"], k=g.get("k"), lam=g.get("lambda"), P=g.get("P"), D=g.get("D"),
@@ -95,13 +95,18 @@ def analytic(tune, params):
 
 def plant_conditions(tune, params):
     """plants.checks.evaluate_all of a plant spec for the trial's gains ([] without a plant spec)."""
-    if tune.plant is None:
+    g = objective.gains(tune, params)
+    if tune.plant is None or _vector(g):
         return []
     from ..plants.checks import evaluate_all
 
-    g = objective.gains(tune, params)
     spec, _ = objective.plant_spec(tune.plant)
     return evaluate_all(spec, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=tune.step)
+
+
+def _vector(gains):
+    """The gains of an n-DOF controller (lists): the scalar verdicts below do not apply."""
+    return any(isinstance(v, list) for v in gains.values())
 
 
 def premises(tune, params, fmu_dir=None):
@@ -109,6 +114,9 @@ def premises(tune, params, fmu_dir=None):
     saying why the premises were not verified."""
     if tune.plant is None:
         return "premises: the built-in plant has no premise run"
+    if _vector(objective.gains(tune, params)):
+        return (f"premises: not run for a loop of several coordinates here; run psmc check --plant {tune.plant} "
+                "with the gains above")
     from ..plants.premises import verify
 
     spec, names = objective.plant_spec(tune.plant)

@@ -43,6 +43,7 @@ from ..cosim import scenarios
 from ..errors import ParameterError, PsmcError
 from ..cosim.system import with_monitor
 from ..specfile import SpecFile
+from ..sweep import columns
 from ..sweep.spec import CONTROLLERS, METRIC_GROUPS, METRICS, monitor_groups, steps
 
 SAMPLERS = ("tpe", "cmaes", "nsga2")
@@ -148,7 +149,7 @@ def _run(f, name, table, controller):
     if not isinstance(table, dict):
         f.fail(key, f"must be a table, got {table!r}")
     f.only_keys(table, key, _SCENARIO_KEYS)
-    wanted = {g.get("metric") for g in _goals_of(f.data) if g.get("scenario") == name} & set(METRICS)
+    wanted = {columns.base(str(g.get("metric"))) for g in _goals_of(f.data) if g.get("scenario") == name} & set(METRICS)
     metrics = METRIC_GROUPS["tracking"] + tuple(m for g in monitor_groups(wanted) for m in METRIC_GROUPS[g])
     fixed = dict(f.table("parameters")) | dict(f.table("parameters", table, f"{key}.parameters"))
     try:
@@ -160,6 +161,7 @@ def _run(f, name, table, controller):
     except PsmcError as exc:
         f.fail_with(exc, key)
     stop = f.number(f"{key}.stop", table.get("stop", scenario.stop), minimum=0.0)
+    metrics = columns.expand(metrics, system.component("monitor").n)
     return Run(name, scenario.name, system, stop, metrics, fixed)
 
 
@@ -180,7 +182,7 @@ def _param(f, key, entry, probe):
     if log and low <= 0:
         f.fail(where, f"log = true needs low > 0, got low = {low:g}")
     try:
-        integer = probe.variable(key).type != "Real"
+        integer = probe.variable(probe.elements(key)[0]).type != "Real"
         for bound in (low, high):
             probe.set(key, int(bound) if integer else bound)
     except PsmcError as exc:
@@ -195,8 +197,14 @@ def _goal(f, where, entry, runs, objective):
     name, metric = entry["scenario"], entry["metric"]
     if name not in runs:
         f.fail(f"{where}.scenario", f"unknown scenario {name!r}; the spec's scenarios: {', '.join(runs)}")
-    if metric not in METRICS:
+    if columns.base(str(metric)) not in METRICS:
         f.fail(f"{where}.metric", f"unknown metric {metric!r}; choose from {', '.join(METRICS)}")
+    if metric not in runs[name].metrics:
+        n = runs[name].system.component("monitor").n
+        allowed = (f"{metric} has no index on a loop of one coordinate" if n == 1 else
+                   f"allowed: {columns.base(metric)} (the aggregate over coordinates) or "
+                   f"{columns.base(metric)}[1] .. {columns.base(metric)}[{n}]")
+        f.fail(f"{where}.metric", f"{metric!r} is not a column of scenario {name!r}; {allowed}")
     if objective:
         return Goal(name, metric, f.choice(f"{where}.direction", entry.get("direction", "minimize"), DIRECTIONS))
     senses = [b for b in BOUNDS if b in entry]
