@@ -143,7 +143,7 @@ def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=No
     if step > horizon:
         raise ParameterError(f"step {step:g} s must be <= the horizon {horizon:g} s")
     system, psmc = loop_system(spec, names, gains, monitor)
-    loop = runner.make_loop(system, horizon, step, (), needed(view(spec).n), fmu_dir)
+    loop = runner.make_loop(system, horizon, step, (), NEEDED, fmu_dir)
     return runner.run(loop, 0, {}), psmc
 
 

@@ -49,10 +49,11 @@ def make_loop(system, stop, step, keys, metrics=METRICS, fmu_dir=None) -> Loop:
     for key in keys:
         system.set(key, system.get(key))
     data = cached_container(system, step, fmi_version=2, fmu_dir=fmu_dir).read_bytes()
-    n = system.component("monitor").n
+    monitor = system.component("monitor")
+    n, outputs = monitor.n, {v.name for v in monitor.of("output")}
     limit = system.get("monitor.q_limit")
     return Loop(data, hashlib.sha256(data).hexdigest(), step, steps(stop, step),
-                columns.expand(tuple(columns.base(m) for m in metrics if m == columns.base(m)), n),
+                columns.expand(tuple(dict.fromkeys(columns.base(m) for m in metrics)), n, outputs),
                 float(limit[0] if isinstance(limit, list) else limit), n)
 
 
