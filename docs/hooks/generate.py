@@ -207,7 +207,7 @@ def fmus():
     out = []
     for name in COMPONENTS:
         c = load(name)
-        variables = [v for v in (c.declaration or c.variables)]
+        variables = c.declaration or c.variables
         out += [f"## {name}", "", _cell(c.description), ""]
         if c.equations:
             out += [f"{i}. {_cell(eq)}" for i, eq in enumerate(c.equations, start=1)] + [""]

@@ -1,0 +1,175 @@
+"""The documentation site cannot rot: it builds in strict mode, its generated references hold
+every option and variable, and every shell block a guide marks as runnable runs and exits as
+the guide says.
+
+A runnable block is a ```sh fence with an HTML comment on the line before it (invisible on the
+page): ``<!-- run -->`` (runs as written, exit 0), ``<!-- run exit=3 -->`` (exits 3) or
+``<!-- run quick="COMMAND" -->`` (the real run is long: COMMAND, a short variant, runs instead and
+exits 0). The blocks run in a temporary folder that holds the checkout's examples/, psmc_cosim/,
+benchmarks/ and docs/, with the session's FMUs as the build folder.
+
+Needs mkdocs, mkdocs-material and mkdocstrings[python] (the ``docs`` extra; the ``test`` extra
+includes them): without them the tests skip, except under CI=true, where they fail.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+MISSING = [m for m in ("mkdocs", "material", "mkdocstrings", "mkdocstrings_handlers.python")
+           if importlib.util.find_spec(m.split(".")[0]) is None
+           or (m == "mkdocstrings_handlers.python" and importlib.util.find_spec("mkdocstrings_handlers") is None)]
+if MISSING and os.environ.get("CI") != "true":
+    pytest.skip(f"the docs packages are not installed ({', '.join(MISSING)}): pip install -e \".[docs]\"",
+                allow_module_level=True)
+
+RUN = re.compile(r"^<!-- run(?P<attrs>[^>]*?)-->\n```sh\n(?P<body>.*?)^```", re.M | re.S)
+MARKER = re.compile(r"^<!-- run\b", re.M)
+README_COMMANDS = ('pip install -e . && psmc report', 'pip install -e ".[test]" && ruff check && python -m pytest -q -rs')
+
+
+def _blocks():
+    """(page, line, attrs, body) of every runnable block of the guides."""
+    found = []
+    for page in sorted(DOCS.rglob("*.md")):
+        text = page.read_text(encoding="utf-8")
+        assert len(MARKER.findall(text)) == len(RUN.findall(text)), f"{page}: a run marker not followed by a ```sh block"
+        for m in RUN.finditer(text):
+            found.append((page.relative_to(ROOT).as_posix(), text[:m.start()].count("\n") + 1, m["attrs"].strip(), m["body"]))
+    return found
+
+
+BLOCKS = _blocks()
+
+
+def _attrs(text):
+    """{'exit': int, 'quick': str or None} of a marker's attributes."""
+    attrs = dict(exit=0, quick=None)
+    for word in shlex.split(text):
+        key, _, value = word.partition("=")
+        assert key in attrs and value, f"unknown run attribute {word!r}"
+        attrs[key] = int(value) if key == "exit" else value
+    return attrs
+
+
+def _env(fmu_dir):
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PSMC_BUILD_DIR=str(fmu_dir), NO_MKDOCS_2_WARNING="1",
+               PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    env.pop("PSMC_DEBUG", None)
+    return env
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """The site built with --strict; (folder, the build's log)."""
+    out = tmp_path_factory.mktemp("site")
+    env = dict(os.environ, PYTHONPATH=str(ROOT), NO_MKDOCS_2_WARNING="1")
+    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(out)], cwd=ROOT,
+                          env=env, capture_output=True, text=True, timeout=600)
+    log = done.stdout + done.stderr
+    assert done.returncode == 0, log
+    return out, log
+
+
+def test_site_builds_strict_without_warnings(site):
+    out, log = site
+    assert "WARNING" not in log, log
+    for page in ("index.html", "guides/quickstart.html", "guides/plant-spec.html", "guides/sweeps.html",
+                 "reference/cli.html", "reference/api.html", "reference/specs.html", "reference/fmus.html"):
+        assert (out / page).is_file(), page
+    assert (out / "assets" / "sine_tracking.png").stat().st_size > 10_000
+
+
+def test_cli_reference_holds_every_subcommand_and_option(site):
+    """Walks the parser here, independently of the hook, and finds each option on the page."""
+    from psmc_cosim.cli import build_parser
+
+    html = (site[0] / "reference" / "cli.html").read_text(encoding="utf-8")
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert len(sub.choices) >= 7
+    for name, parser in sub.choices.items():
+        assert f'id="psmc-{name}"' in html, name
+        section = html.split(f'id="psmc-{name}"', 1)[1].split('<h2 id="psmc-', 1)[0]
+        for action in parser._actions:
+            for option in action.option_strings:
+                assert f"<code>{option}" in section or f", {option}" in section, (name, option)
+
+
+def test_fmu_reference_holds_every_variable(site):
+    from psmc_cosim.building.components import COMPONENTS, load
+
+    html = (site[0] / "reference" / "fmus.html").read_text(encoding="utf-8")
+    for name in COMPONENTS:
+        assert f'id="{name.lower()}"' in html, name
+        section = html.split(f'id="{name.lower()}"', 1)[1].split("<h2 ", 1)[0]
+        for v in load(name).variables:
+            assert f"<code>{v.name}</code>" in section, (name, v.name)
+
+
+def test_spec_reference_names_the_readers_keys(site):
+    html = (site[0] / "reference" / "specs.html").read_text(encoding="utf-8")
+    for key in ("operating_range", "actuator.u_min", "monte_carlo.draws", "sampler", "objectives[i].direction"):
+        assert f"<code>{key}</code>" in html, key
+
+
+def test_readme_holds_the_two_commands_and_ci_runs_the_test_one():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    for command in README_COMMANDS:
+        assert f"```sh\n{command}\n```" in readme, command
+    assert (ROOT / ".ci" / "run").read_text().rstrip().splitlines()[-1] == README_COMMANDS[1]
+    assert len(readme.splitlines()) <= 150
+
+
+def test_guides_mark_blocks_runnable():
+    pages = {page for page, *_ in BLOCKS}
+    assert len(BLOCKS) >= 8 and len(pages) >= 5, BLOCKS
+
+
+@pytest.mark.parametrize("page, line, attrs, body", BLOCKS, ids=[f"{p}:{n}" for p, n, *_ in BLOCKS])
+def test_runnable_block(page, line, attrs, body, tmp_path, fmu_dir):
+    attrs = _attrs(attrs)
+    script = body
+    if attrs["quick"]:
+        quick = attrs["quick"]
+        assert " ".join(quick.split()[:2]) in body, f"{page}:{line}: the quick variant runs another command than the block"
+        script = quick
+    for name in ("examples", "psmc_cosim", "benchmarks", "docs"):
+        (tmp_path / name).symlink_to(ROOT / name)
+    done = subprocess.run(["bash", "-e", "-c", script], cwd=tmp_path, env=_env(fmu_dir), capture_output=True,
+                          text=True, timeout=900)
+    assert done.returncode == attrs["exit"], f"{page}:{line}: {script!r} exited {done.returncode}\n{done.stdout}\n{done.stderr}"
+
+
+def _steady(text):
+    """check.txt without the Lyapunov residual (a rounding-level number that may move with numpy)."""
+    return [line for line in text.splitlines() if "lyap residual" not in line]
+
+
+def test_measured_check_is_what_the_command_prints(tmp_path, fmu_dir):
+    out = tmp_path / "check.txt"
+    subprocess.run([sys.executable, str(DOCS / "scripts" / "measure.py"), "check", "--out", str(out)], check=True,
+                   env=_env(fmu_dir), timeout=300)
+    assert _steady(out.read_text()) == _steady((DOCS / "measured" / "check.txt").read_text())
+
+
+def test_figure_script_draws_a_real_run(tmp_path, fmu_dir):
+    out, numbers = tmp_path / "fig.png", tmp_path / "numbers.md"
+    subprocess.run([sys.executable, str(DOCS / "scripts" / "make_figure.py"), "--stop", "1.2", "--out", str(out),
+                    "--numbers", str(numbers)], check=True, env=_env(fmu_dir), timeout=600)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+    # max |e1| after 1 s on [1, 1.2] s is at most the full run's (committed) figure and of the same order
+    full = dict(re.findall(r"\| k = (\S+) \| (\S+) m \|", (DOCS / "measured" / "sine_tracking.md").read_text()))
+    short = dict(re.findall(r"\| k = (\S+) \| (\S+) m \|", numbers.read_text()))
+    assert set(full) == set(short) == {"100000", "1"}
+    for k in full:
+        assert 0.05 * float(full[k]) < float(short[k]) <= float(full[k]) * (1 + 1e-12), k
