@@ -72,7 +72,7 @@ nav:
       - Sweeps on Dask: guides/sweeps.md
       - Tuning: guides/tuning.md
       - FMUs in other tools: guides/other-tools.md
-      - Install, build folders, platforms: guides/install.md
+      - Install from a wheel, build folders: guides/install.md
       - Performance and how it was measured: guides/performance.md
       - Limits, errors and exit codes: guides/limits.md
       - Contributing and testing: guides/contributing.md

@@ -101,6 +101,8 @@ def test_cli_reference_holds_every_subcommand_and_option(site):
         assert f'id="psmc-{name}"' in html, name
         section = html.split(f'id="psmc-{name}"', 1)[1].split('<h2 id="psmc-', 1)[0]
         for action in parser._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue  # -h of every subcommand: left out of the page
             for option in action.option_strings:
                 assert f"<code>{option}" in section or f", {option}" in section, (name, option)
 
