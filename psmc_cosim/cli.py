@@ -1,4 +1,4 @@
-"""Command-line interface: ``psmc build | simulate | check | report | export | sweep | tune``.
+"""Command-line interface: ``psmc build | simulate | check | report | export | sweep | tune | plant``.
 
 Exit codes: 0 success, 1 a check did not hold (or an internal error), 2 bad input, 3 the run
 diverged, 130 interrupted (Ctrl-C or SIGTERM). Every error is one line on stderr, never a traceback.
@@ -487,6 +487,9 @@ def build_parser():
     _add_export(sub)
     _add_sweep(sub)
     _add_tune(sub)
+    from . import cli_plant
+
+    cli_plant.add(sub, _number)
     return parser
 
 

@@ -308,7 +308,7 @@ def test_spec_data_from_limits_and_the_gain_rule():
     changes = spec_writer.parse_model_set(["link3.mass=1.08"])
     estimate = urdf.load(ARM3, overrides=changes)
     data = spec_writer.spec_data(model, "arm3.urdf", step=1e-3, model_model=estimate, model_set=changes)
-    assert data["coordinates"] == ["joint1", "joint2", "joint3"] and data["n"] == 3
+    assert data["q"] == ["joint1", "joint2", "joint3"]
     assert data["units"]["q"] == ["rad", "rad", "m"] and data["units"]["u"] == ["N.m", "N.m", "N"]
     assert data["operating_range"]["q"] == [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]]
     assert data["operating_range"]["qd"] == [[-2.0, 2.0], [-2.5, 2.5], [-0.5, 0.5]]

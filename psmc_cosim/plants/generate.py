@@ -59,9 +59,17 @@ def register(spec: PlantSpec):
     folder = _work_folder(spec)
     plant_c = folder / "plant_dynamics.c"
     model_c = folder / "plant_model.c"
-    plant_c.write_text(codegen.plant_dynamics_c(spec), encoding="utf-8")
-    model_c.write_text(codegen.plant_model_c(spec), encoding="utf-8")
-    digest = hashlib.sha256(spec.path.read_bytes()).hexdigest()
+    if getattr(spec, "robot", None) is not None:   # a URDF spec (urdf_spec): the chain's straight-line C
+        from ..robots import codegen_c
+
+        limits = [tuple(map(float, row)) for row in spec.actuator_limits]
+        plant_c.write_text(codegen_c.plant_dynamics_c(spec.robot, limits), encoding="utf-8")
+        model_c.write_text(codegen_c.plant_model_c(spec.robot_model, limits), encoding="utf-8")
+        digest = spec.digest()
+    else:
+        plant_c.write_text(codegen.plant_dynamics_c(spec), encoding="utf-8")
+        model_c.write_text(codegen.plant_model_c(spec), encoding="utf-8")
+        digest = hashlib.sha256(spec.path.read_bytes()).hexdigest()
     components.register(_plant(spec, plant_c, digest))
     for base in ("PSMC", "SMC"):
         components.register(_controller(spec, base, model_c, digest))
@@ -142,6 +150,13 @@ def _equations(spec, side):
     """The spec's equations as the component documents them: a scalar spec's f, b, d (f̂, b̂) as
     always; a vector-form spec's form and each entry as written."""
     source = f"{spec.name} (generated from {spec.path.name})"
+    if getattr(spec, "robot", None) is not None:
+        robot = spec.robot if side == "plant" else spec.robot_model
+        chain = f"the chain {robot.base} -> {robot.tip} of {Path(robot.source).name}: joints {', '.join(robot.names)}"
+        return ((f"{source}: M(q)·q̈ + C(q, q̇)·q̇ + g(q) = u_applied + f_contact, {chain}" if side == "plant" else
+                 f"The controller's model of {source}: M̂·q̈ + Ĉ·q̇ + ĝ = u, {chain}"
+                 + (f" with the link masses (kg) {spec.model_set}" if spec.model_set else "")),
+                "dynamics: recursive Newton-Euler and composite rigid body algorithms as straight-line C (robots/codegen_c.py)")
     if spec.n == 1 and "plant.f" in spec.texts:
         if side == "plant":
             return (f"{source}: q̈ = f + b·(u_applied + f_contact) + d", f"f = {spec.texts['plant.f']}",

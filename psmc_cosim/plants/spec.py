@@ -220,6 +220,10 @@ def model_partials(spec):
 def load(path) -> PlantSpec:
     """Read and check the spec at ``path``; SpecError names the file, the key and the problem."""
     f = SpecFile.open(path, "plant spec", SpecError)
+    if isinstance(f.data.get("plant"), dict) and "urdf" in f.data["plant"]:  # a robot's URDF (urdf_spec)
+        from .urdf_spec import UrdfReader
+
+        return UrdfReader(f.path, f.data, SpecError).spec()
     if "q" in f.data:  # named coordinates: the vector form
         from .vector import VectorReader
 

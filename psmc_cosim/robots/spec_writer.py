@@ -114,7 +114,7 @@ def _name(model):
     return (text if text[0].isalpha() else "Robot" + text)[:32]
 
 
-def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model_urdf=None):
+def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model_urdf=None, lock_branches=False):
     """The spec as a plain dict. ``model`` is the true robot, ``model_model`` the controller's
     (default: ``model``; its gains are computed from it); ``urdf_text`` the path written into
     ``[plant] urdf`` (relative to the spec's folder), ``model_set`` the parsed --model-set."""
@@ -131,10 +131,10 @@ def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model
     data = {
         "name": _name(model),
         "description": f"{model.name} from {Path(model.source).name}: {model.n} joints, {model.base} to {model.tip}",
-        "n": model.n,
-        "coordinates": list(model.names),
+        "q": list(model.names),
         "units": {key: [UNITS[j.prismatic][k] for j in model.joints] for k, key in enumerate(("q", "qd", "u"))},
-        "plant": {"urdf": urdf_text, "base": model.base, "tip": model.tip, "gravity": [float(g) for g in model.gravity]},
+        "plant": {"urdf": urdf_text, "base": model.base, "tip": model.tip, "gravity": [float(g) for g in model.gravity],
+                  **({"lock_branches": True} if lock_branches else {})},
         "model": {"urdf": model_urdf or urdf_text,
                   "set": {f"{link}.{key}": value for link, changes in (model_set or {}).items() for key, value in changes.items()}},
         "operating_range": {"q": [list(r) for r in q_r], "qd": [list(r) for r in qd_r]},

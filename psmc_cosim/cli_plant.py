@@ -1,0 +1,91 @@
+"""``psmc plant import ROBOT.urdf --out ARM.toml``: a plant spec from a robot's URDF.
+
+The spec names the URDF (it does not copy its contents): ``[plant] urdf`` is a path relative
+to the spec's folder and must stay inside it. When ROBOT.urdf is already inside the folder of
+ARM.toml it is named where it is; otherwise the file is copied beside ARM.toml under its own
+name (an existing different file of that name is refused, never overwritten), since a spec
+must not point outside its folder. Meshes are never read nor copied.
+
+The spec's defaults (ranges from the URDF's limits, a sine per joint, the gain rule for the
+sample time ``--step``) are `robots.spec_writer`'s; ``--model-set LINK.mass=KG`` gives the
+controller's model its mismatch. The written spec is read back by the spec reader (the same
+checks as ``--plant``) before the command reports success.
+"""
+from __future__ import annotations
+
+import filecmp
+import os
+import shutil
+from pathlib import Path
+
+from .errors import ParameterError
+
+
+def add(sub, number):
+    """Register ``psmc plant import`` on the subparsers ``sub``; ``number``: cli._number."""
+    plant = sub.add_parser("plant", help="plant specs from other descriptions: psmc plant import ROBOT.urdf")
+    actions = plant.add_subparsers(dest="plant_command", required=True, parser_class=type(plant))
+    p = actions.add_parser(
+        "import", help="write a plant spec (TOML) from a robot's URDF: a serial chain of up to 7 joints",
+        description=__doc__.split("\n\n")[1].replace("``", ""))
+    p.add_argument("urdf", metavar="ROBOT.urdf", help="the robot description (expanded: no xacro)")
+    p.add_argument("--out", required=True, metavar="ARM.toml", help="the plant spec to write")
+    p.add_argument("--base", metavar="LINK", help="the chain's first link (default: the root link)")
+    p.add_argument("--tip", metavar="LINK", help="the chain's last link (default: the end of the only moving chain "
+                                                 "that carries mass)")
+    p.add_argument("--gravity", nargs=3, metavar=("X", "Y", "Z"), default=None,
+                   help="gravity in the base frame [m/s^2] (default 0 0 -9.81)")
+    p.add_argument("--model-set", dest="model_set", action="append", default=[], metavar="LINK.mass=KG",
+                   help="the controller's model: this link's mass (kg; its inertia scaled alike), e.g. a payload "
+                        "error (repeatable)")
+    p.add_argument("--step", default="1e-3", metavar="H",
+                   help="the sample time h [s] the default gains are chosen for (default 1e-3)")
+    p.add_argument("--lock-branches", action="store_true",
+                   help="hold moving joints off the chain at q = 0 (e.g. a gripper) instead of refusing them")
+    p.set_defaults(func=lambda args: _run_import(args, number))
+
+
+def _run_import(args, number):
+    from .building.paths import check_output_file
+    from .plants.spec import load
+    from .robots import spec_writer, urdf
+
+    step = number("--step", args.step, 0.0)
+    gravity = None if args.gravity is None else [number("--gravity", g) for g in args.gravity]
+    changes = spec_writer.parse_model_set(args.model_set)
+    out = check_output_file(args.out)
+    if out.suffix != ".toml":
+        raise ParameterError(f"--out {args.out}: a plant spec is a .toml file")
+    source = Path(args.urdf)
+    options = dict(base=args.base, tip=args.tip, gravity=gravity, lock_branches=args.lock_branches)
+    robot = urdf.load(source, **options)
+    estimate = urdf.load(source, overrides=changes, **options) if changes else robot
+    out.parent.mkdir(parents=True, exist_ok=True)
+    relative = _place(source, out)
+    data = spec_writer.spec_data(robot, relative, step=step, model_model=estimate, model_set=changes,
+                                 lock_branches=args.lock_branches)
+    header = (f"Written by psmc plant import from {source.name}: {robot.n} joints, {robot.base} -> {robot.tip}.\n"
+              "Every value below may be edited; the reader checks them (see docs/guides/urdf.md).\n"
+              f"The default gains are the rule of psmc_cosim/robots/spec_writer.py for h = {step:g} s.")
+    out.write_text(spec_writer.to_toml(data, header), encoding="utf-8")
+    spec = load(out)
+    print(f"{out}: plant {spec.name}, {spec.n} joints ({', '.join(spec.coordinates)}), URDF {relative}")
+    print(f"try: psmc simulate sine --plant {out} --step {step:g} --stop 4 --out {out.with_suffix('.csv').name}")
+    return 0
+
+
+def _place(source, out):
+    """The URDF's path relative to the spec's folder, copying it there when it is outside."""
+    folder = Path(os.path.realpath(out.parent))
+    real = Path(os.path.realpath(source))
+    try:
+        return real.relative_to(folder).as_posix()
+    except ValueError:
+        pass
+    target = folder / real.name
+    if target.exists() and not filecmp.cmp(real, target, shallow=False):
+        raise ParameterError(f"--out {out}: {target} exists and differs from {source}: the spec needs the URDF "
+                             "beside it (move one of them)")
+    if not target.exists():
+        shutil.copyfile(real, target)
+    return real.name

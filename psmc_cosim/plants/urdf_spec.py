@@ -1,0 +1,210 @@
+"""A plant spec whose plant and controller's model are a robot's URDF (what ``psmc plant import``
+writes, `robots.spec_writer`). It is a vector spec (`vector`) with the expressions replaced by
+the URDF::
+
+    name = "Ur5"
+    q = ["shoulder_pan_joint", ...]            # the chain's moving joints, in order (checked)
+    units = { q = ["rad", ...], qd = [...], u = ["N.m", ...] }
+
+    [plant]
+    urdf = "ur5_robot.urdf"     # relative to the spec's folder, and inside it
+    base = "base_link"          # optional: the root link
+    tip = "tool0"               # optional: the only massive moving chain's end
+    gravity = [0, 0, -9.81]     # optional, m/s² in the base frame
+    lock_branches = false       # optional: hold moving branches off the chain at q = 0
+
+    [model]                     # the controller's model: the same chain ...
+    urdf = "ur5_robot.urdf"     # optional: default plant.urdf (another file of the same joints)
+    set = { "wrist_3_link.mass" = 0.225 }   # optional: link masses (kg) of the estimate
+
+``[operating_range]``, ``[actuator]``, ``[reference]``, ``[initial]`` and ``[controller]`` are
+a vector spec's (one value for every joint or a list of n); ``[actuator]`` limits may be ±inf (no
+limit on that side of that joint); ``[controller] sample_time`` is the step h the gains were
+chosen for (``spec.sample_time``), not a controller parameter. The plant's ``base``, ``tip``,
+``gravity`` and ``lock_branches`` hold for the model as well.
+
+Nothing but the two URDF files is read (`robots.urdf`: meshes never). On the operating range the
+reader checks what the law needs, as for a vector spec: M(q) and M̂(q) positive definite (a
+Cholesky factor exists) and h, ĥ finite, at the box's centre and 64 uniform points (seed 0,
+q̇ at the corners of its box in turn): a sample, not a proof.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import PsmcError
+from .spec import Form, PlantSpec
+from .vector import PER_COORDINATE, VectorReader, _first
+
+SAMPLES = 64
+_NAME = re.compile(r"^[A-Z][A-Za-z0-9]{0,31}$")
+
+
+@dataclass(frozen=True)
+class UrdfPlantSpec(PlantSpec):
+    """A PlantSpec whose dynamics are the chains ``robot`` (the plant) and ``robot_model`` (the
+    controller's estimate), `robots.model.Model`s read from ``urdf`` and ``model_urdf``."""
+    robot: object = None
+    robot_model: object = None
+    urdf: Path | None = None
+    model_urdf: Path | None = None
+    sample_time: float | None = None
+    model_set: dict | None = None   # {"LINK.mass": kg} of [model] set
+
+    @cached_property
+    def _numeric(self):
+        from ..robots.numeric import RobotNumeric
+
+        return RobotNumeric(self.robot, self.robot_model)
+
+    def digest(self):
+        """sha256 of the spec's bytes and of the URDFs it reads (the FMUs' token)."""
+        h = hashlib.sha256(self.path.read_bytes())
+        for path in dict.fromkeys((self.urdf, self.model_urdf)):
+            h.update(path.read_bytes())
+        return h.hexdigest()
+
+
+class UrdfReader(VectorReader):
+    """Reads a spec in the URDF form; see the module docstring."""
+
+    TOP = {"name", "description", "q", "units", "plant", "model", "operating_range", "reference", "initial",
+           "controller", "actuator"}
+
+    def spec(self):
+        self.only_keys(self.data, "", self.TOP)
+        name = self.data.get("name")
+        if not isinstance(name, str) or not _NAME.match(name):
+            self.fail("name", f"must be a capitalised identifier such as 'Ur5' (letters, digits), got {name!r}")
+        plant = self.table("plant", required=True)
+        model = self.table("model")
+        self.only_keys(plant, "plant", {"urdf", "base", "tip", "gravity", "lock_branches"})
+        self.only_keys(model, "model", {"urdf", "set"})
+        chain = self.chain_options(plant)
+        urdf_path = self.urdf_path("plant.urdf", plant["urdf"])
+        model_path = self.urdf_path("model.urdf", model["urdf"]) if "urdf" in model else urdf_path
+        robot = self.robot("plant.urdf", urdf_path, chain)
+        changes = self.model_set(model.get("set", {}))
+        estimate = self.robot("model.urdf" if "urdf" in model else "model.set", model_path, chain, changes)
+        if estimate.names != robot.names:
+            self.fail("model.urdf", f"the model's chain has the joints {', '.join(estimate.names)}; the plant's "
+                                    f"{', '.join(robot.names)}")
+        self.coords = self.joint_names(robot)
+        n = robot.n
+        ranges, limits, units = self.vector_ranges(n), self.limits(n), self.vector_units(n)
+        per = {key: self.per_coordinate(key, n) for key in PER_COORDINATE}
+        step = per["controller"].pop("sample_time", None)
+        sample_time = None if step is None else self.number("controller.sample_time", step[0], 0.0)
+        gains = {k: np.array(v, float) for k, v in per["controller"].items() if not isinstance(v, str)}
+        none = dict.fromkeys(("f", "b", "d", "f_hat", "b_hat"))
+        scalar = dict(q_range=tuple(ranges["q"][0]), qd_range=tuple(ranges["qd"][0]), actuator=tuple(limits[0]),
+                      u_range=None if ranges["u"] is None else tuple(ranges["u"][0])) if n == 1 else \
+            dict.fromkeys(("q_range", "qd_range", "u_range", "actuator"))
+        spec = UrdfPlantSpec(
+            name=name, description=str(self.data.get("description", "")), path=self.path, parameters={},
+            model_parameters={}, **none, **scalar, texts={},
+            units={k: v[0] for k, v in units.items() if v[0] is not None},
+            reference=_first(per["reference"], n), initial=_first(per["initial"], n),
+            controller=_first(per["controller"], n), n=n, coordinates=tuple(self.coords),
+            forms={"plant": Form("urdf", None, None, None), "model": Form("urdf", None, None, None)},
+            coordinate_units=units, ranges=ranges, actuator_limits=limits, gains=gains,
+            robot=robot, robot_model=estimate, urdf=urdf_path, model_urdf=model_path, sample_time=sample_time,
+            model_set={f"{link}.mass": c["mass"] for link, c in changes.items()})
+        self.check_robot_on_range(spec)
+        return spec
+
+    # ------------------------------------------------------------ the URDF and the chain
+    def urdf_path(self, key, text):
+        """``text`` relative to the spec's folder; refused when absolute or outside the folder."""
+        from ..robots.spec_writer import SpecWriteError, resolve_urdf
+
+        self.string(key, text)
+        try:
+            return resolve_urdf(self.path, text)
+        except SpecWriteError:
+            self.fail(key, f"{text!r}: the path must be relative and stay inside the spec's folder")
+
+    def chain_options(self, plant):
+        out = {}
+        for key in ("base", "tip"):
+            if key in plant:
+                out[key] = self.string(f"plant.{key}", plant[key])
+        if "gravity" in plant:
+            g = plant["gravity"]
+            if not isinstance(g, list) or len(g) != 3:
+                self.fail("plant.gravity", f"must be 3 numbers [gx, gy, gz] (m/s², base frame), got {g!r}")
+            out["gravity"] = [self.number(f"plant.gravity[{i + 1}]", v) for i, v in enumerate(g)]
+        lock = plant.get("lock_branches", False)
+        if not isinstance(lock, bool):
+            self.fail("plant.lock_branches", f"must be true or false, got {lock!r}")
+        out["lock_branches"] = lock
+        return out
+
+    def model_set(self, table):
+        """``{"LINK.mass" = kg}`` -> {link: {"mass": kg}}."""
+        if not isinstance(table, dict):
+            self.fail("model.set", f"must be a table such as {{\"link3.mass\" = 1.2}}, got {table!r}")
+        out = {}
+        for key, value in table.items():
+            link, dot, what = key.rpartition(".")
+            if not dot or not link or what != "mass":
+                self.fail(f"model.set.{key!r}", "expected \"LINK.mass\" = kg (only a link's mass can be set)")
+            out.setdefault(link, {})["mass"] = self.number(f"model.set.{key!r}", value, 0.0)
+        return out
+
+    def robot(self, key, path, chain, overrides=None):
+        from ..robots import urdf
+
+        try:
+            return urdf.load(path, overrides=overrides, **chain)
+        except PsmcError as exc:
+            self.fail(key, str(exc))
+
+    def joint_names(self, robot):
+        names = self.data.get("q")
+        if names != list(robot.names):
+            self.fail("q", f"must list the chain's moving joints in order: {list(robot.names)!r}, got {names!r}")
+        return list(names)
+
+    def limits(self, n):
+        """[actuator] u_min, u_max per joint; ±inf allowed (no limit on that side)."""
+        table = self.table("actuator")
+        self.only_keys(table, "actuator", {"u_min", "u_max"})
+        lo = self.per("actuator.u_min", table["u_min"], n, self.bound) if "u_min" in table else [-math.inf] * n
+        hi = self.per("actuator.u_max", table["u_max"], n, self.bound) if "u_max" in table else [math.inf] * n
+        for i, (a, b) in enumerate(zip(lo, hi)):
+            if not (a < b and a < math.inf and b > -math.inf):
+                self.fail(f"actuator.u_min[{i + 1}]", f"{a:g} must be < actuator.u_max[{i + 1}] {b:g}")
+        return np.array([lo, hi], float).T
+
+    # ------------------------------------------------------------ checks on the range
+    def check_robot_on_range(self, spec):
+        from ..robots.crba import crba
+        from ..robots.model import Data
+        from ..robots.rnea import nonlinear_effects
+
+        lo, hi = spec.ranges["q"].T
+        vlo, vhi = spec.ranges["qd"].T
+        rng = np.random.default_rng(0)
+        points = [0.5 * (lo + hi)] + list(rng.uniform(lo, hi, (SAMPLES, spec.n)))
+        for key, model in (("plant.urdf", spec.robot), ("model", spec.robot_model)):
+            data = Data(model)
+            for k, q in enumerate(points):
+                corner = np.where((np.arange(spec.n) + k) % 2 == 0, vlo, vhi)
+                h = nonlinear_effects(model, data, q, corner)
+                M = crba(model, data, q).copy()
+                try:
+                    np.linalg.cholesky(M)
+                    ok = np.isfinite(h).all()
+                except np.linalg.LinAlgError:
+                    ok = False
+                if not ok:
+                    self.fail(key, f"M(q) is not positive definite or h(q, q̇) not finite at q = {np.round(q, 6).tolist()} "
+                                   "inside the operating range")

@@ -1,0 +1,85 @@
+"""The numeric API of a URDF plant spec (contract section 5) from the chain's dynamics in numpy.
+
+Both sides are manipulators, M(q)·q̈ + h(q, q̇) = τ with h = C(q, q̇)q̇ + g(q):
+
+    plant_numeric:   f = −M⁻¹h,  B = M⁻¹,  d = 0          (`rnea.nonlinear_effects`, `crba.crba`)
+    model_numeric:   f̂ = −M̂⁻¹ĥ,  B̂ = M̂⁻¹                (the controller's Model: its own constants)
+    model_jacobians: F = f̂ + B̂·u = M̂⁻¹(u − ĥ), so M̂·F = u − ĥ and, column j,
+                     ∂F/∂q_j = −M̂⁻¹(∂ĥ/∂q_j + ∂M̂/∂q_j·F),   ∂F/∂q̇_j = −M̂⁻¹·∂ĥ/∂q̇_j.
+
+The partials ∂ĥ/∂q, ∂ĥ/∂q̇ and ∂M̂/∂q_j are exact forward-mode derivatives, not finite
+differences: one pass of `generic`'s RNEA and CRBA (the algorithm the generated C runs) on
+dual numbers whose tangent is a numpy vector of 2n entries, seeded e_j in q_j and e_{n+j} in
+q̇_j. Cost per call on the shared 2-core machine: plant/model about 2.5 ms, Jacobians about
+21 ms for the UR5 (6 joints).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import generic
+from .crba import crba
+from .model import Data
+from .rnea import nonlinear_effects
+from .tape import Dual
+
+
+def _vector(x, n):
+    return np.asarray(x, dtype=float).reshape(n)
+
+
+class RobotNumeric:
+    """Evaluators of one spec: ``plant`` the true robot's Model, ``model`` the controller's."""
+
+    def __init__(self, plant, model):
+        self.n = plant.n
+        self.plant_model, self.model_model = plant, model
+        self._plant_data, self._model_data = Data(plant), Data(model)
+
+    @staticmethod
+    def _solved(model, data, q, qd):
+        h = nonlinear_effects(model, data, q, qd)
+        M = crba(model, data, q).copy()
+        Minv = np.linalg.solve(M, np.eye(len(q)))
+        return -Minv @ h, Minv
+
+    def plant(self, t, q, qd):
+        """(f, B, d) of q̈ = f + B·u + d; t is unused (the robot is time-invariant)."""
+        n = self.n
+        f, B = self._solved(self.plant_model, self._plant_data, _vector(q, n), _vector(qd, n))
+        return f, B, np.zeros(n)
+
+    def model(self, q, qd):
+        """(f̂, B̂) of q̈ = f̂ + B̂·u."""
+        n = self.n
+        return self._solved(self.model_model, self._model_data, _vector(q, n), _vector(qd, n))
+
+    def partials(self, q, qd):
+        """ĥ (n,), M̂ (n, n), ∂ĥ/∂q (n, n), ∂ĥ/∂q̇ (n, n), ∂M̂/∂q (n, n, n) with [j] = ∂M̂/∂q_j."""
+        n, model = self.n, self.model_model
+        seeds = np.eye(2 * n)
+        kin = generic.kinematics(model, [Dual(float(x), seeds[i]) for i, x in enumerate(q)])
+        h = generic.rnea(model, kin, [Dual(float(x), seeds[n + i]) for i, x in enumerate(qd)])
+        M = generic.crba(model, kin)
+        value = np.array([_value(x) for x in h])
+        tangent = np.array([_tangent(x, 2 * n) for x in h])
+        M_value = np.array([[_value(x) for x in row] for row in M])
+        M_tangent = np.array([[_tangent(x, 2 * n)[:n] for x in row] for row in M])   # (i, k, j)
+        return value, M_value, tangent[:, :n], tangent[:, n:], np.moveaxis(M_tangent, 2, 0)
+
+    def jacobians(self, q, qd, u):
+        """(∂F/∂q, ∂F/∂q̇) of F = f̂ + B̂·u; [i, j] = ∂F_i/∂x_j (module docstring)."""
+        n = self.n
+        q, qd, u = _vector(q, n), _vector(qd, n), _vector(u, n)
+        h, M, dh_dq, dh_dqd, dM_dq = self.partials(q, qd)
+        F = np.linalg.solve(M, u - h)
+        dq = -(dh_dq + np.einsum("jik,k->ij", dM_dq, F))
+        return np.linalg.solve(M, dq), np.linalg.solve(M, -dh_dqd)
+
+
+def _value(x):
+    return float(x.v) if isinstance(x, Dual) else float(x)
+
+
+def _tangent(x, size):
+    return np.asarray(x.d, dtype=float) if isinstance(x, Dual) and np.ndim(x.d) == 1 else np.zeros(size)
