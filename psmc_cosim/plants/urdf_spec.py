@@ -92,7 +92,7 @@ class UrdfReader(VectorReader):
         model_path = self.urdf_path("model.urdf", model["urdf"]) if "urdf" in model else urdf_path
         robot = self.robot("plant.urdf", urdf_path, chain)
         changes = self.model_set(model.get("set", {}))
-        estimate = self.robot("model.urdf" if "urdf" in model else "model.set", model_path, chain, changes)
+        estimate = self.robot("model.urdf" if "urdf" in model else "plant.urdf", model_path, chain, changes)
         if estimate.names != robot.names:
             self.fail("model.urdf", f"the model's chain has the joints {', '.join(estimate.names)}; the plant's "
                                     f"{', '.join(robot.names)}")
@@ -165,7 +165,7 @@ class UrdfReader(VectorReader):
         try:
             return urdf.load(path, overrides=overrides, **chain)
         except PsmcError as exc:
-            self.fail(key, str(exc))
+            self.fail("model.set" if "model override" in str(exc) else key, str(exc))
 
     def joint_names(self, robot):
         names = self.data.get("q")

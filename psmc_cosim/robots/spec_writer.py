@@ -11,7 +11,8 @@ Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N 
 - actuator limits and range of u: ±effort; none given: no limit (and no u range);
 - reference: a sine of period T = 2 s about the range's centre, with amplitude
   min(0.2·half-width, 0.3 rad or 0.05 m, 0.5·v_max·T/(2π)): inside the range, at most half the
-  velocity limit; the initial state q0 = the centre, q̇0 = 0.
+  velocity limit, starting at its bottom (phase −π/2: q_d = c − a, q̇_d = 0 at t = 0); the
+  initial state is there, at rest: q0 = c − a, q̇0 = 0.
 
 Default gains for the sample time h (the rule; every analytic condition holds by construction):
 - error dynamics ë + c2·ė + c1·e = 0 critically damped at ωn = min(500 rad/s, 0.05/h):
@@ -123,7 +124,8 @@ def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model
         raise SpecWriteError(f"the controller's model has the joints {estimate.names}, the plant {model.names}")
     ranges = [_ranges(j) for j in model.joints]
     q_r, qd_r, u_r = (list(x) for x in zip(*ranges))
-    reference = {"shape": "sine", "period": [PERIOD] * model.n, "amplitude": [], "offset": []}
+    reference = {"shape": "sine", "period": [PERIOD] * model.n, "amplitude": [], "offset": [],
+                 "phase": [-math.pi / 2] * model.n}
     for joint, (lo, hi), (_, vmax) in zip(model.joints, q_r, qd_r):
         amp = min(0.2 * (hi - lo) / 2, MAX_AMPLITUDE[joint.prismatic], 0.5 * vmax * PERIOD / (2 * math.pi))
         reference["amplitude"].append(amp)
@@ -139,7 +141,7 @@ def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model
                   "set": {f"{link}.{key}": value for link, changes in (model_set or {}).items() for key, value in changes.items()}},
         "operating_range": {"q": [list(r) for r in q_r], "qd": [list(r) for r in qd_r]},
         "reference": reference,
-        "initial": {"q0": list(reference["offset"]), "qd0": [0.0] * model.n},
+        "initial": {"q0": [c - a for c, a in zip(reference["offset"], reference["amplitude"])], "qd0": [0.0] * model.n},
         "controller": {"sample_time": step, **gains(estimate, q_r, step)},
     }
     if all(u is not None for u in u_r):

@@ -29,6 +29,7 @@ def run(path, h=1e-3, T=4.0, factor=1.2, n_sub=10):
     g = {k: np.array(v) for k, v in data["controller"].items() if k != "sample_time"}
     ref = data["reference"]
     A, w, c = np.array(ref["amplitude"]), 2 * np.pi / np.array(ref["period"]), np.array(ref["offset"])
+    phase = np.array(ref["phase"])
     with tempfile.TemporaryDirectory() as folder:
         lib = harness.compile_shared(folder, plant, estimate)
         n = plant.n
@@ -42,8 +43,9 @@ def run(path, h=1e-3, T=4.0, factor=1.2, n_sub=10):
 
         for step in range(int(round(T / h))):
             t = step * h
-            qdes, qd_des = c + A * np.sin(w * t), A * w * np.cos(w * t)
-            qdd_des, qddd_des = -A * w ** 2 * np.sin(w * t), -A * w ** 3 * np.cos(w * t)
+            th = w * t + phase
+            qdes, qd_des = c + A * np.sin(th), A * w * np.cos(th)
+            qdd_des, qddd_des = -A * w ** 2 * np.sin(th), -A * w ** 3 * np.cos(th)
             u = g["P"] * (p - q) + g["D"] * (pd - qd)
             m = lib.model(q, qd)
             fhat1 = np.linalg.solve(m["A"], m["f"] + u)

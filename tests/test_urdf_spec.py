@@ -1,0 +1,238 @@
+"""URDF plant specs: ``psmc plant import``, the spec reader's URDF form, the numeric API against
+pinocchio (a test dependency), every bad input one line with exit 2, and the loop built and
+simulated on arm3 (written for the tests) and on the UR5 (example-robot-data) with a 20 % mass
+error in the controller's model."""
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from psmc_cosim.cli import main
+from psmc_cosim.plants import generate, spec
+
+ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
+
+
+def _ur5():
+    """example-robot-data's UR5, found through the installed distribution (CI must have it)."""
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        if os.environ.get("CI") == "true":
+            pytest.fail("example-robot-data is not installed (the test extra): CI must run the UR5 tests")
+        pytest.skip("example-robot-data is not installed (pip install psmc-cosim[test])")
+    for f in dist.files or ():
+        if f.name == "ur5_robot.urdf" and "ur_description" in str(f):
+            return Path(dist.locate_file(f))
+    pytest.fail("example-robot-data is installed without ur_description/urdf/ur5_robot.urdf")
+
+
+def _import(tmp_path, urdf, *options, name="arm3.toml"):
+    out = tmp_path / name
+    assert main(["plant", "import", str(urdf), "--out", str(out), *options]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def arm3_spec(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("arm3")
+    return _import(folder, ARM3, "--model-set", "link3.mass=1.08", "--step", "1e-3")
+
+
+def test_import_writes_a_spec_the_reader_takes(arm3_spec, capsys):
+    """The URDF is copied beside the spec and named relatively; q lists the joints; the
+    model's mismatch and the gains are read back as the spec's."""
+    loaded = spec.load(arm3_spec)
+    assert loaded.n == 3 and loaded.coordinates == ("joint1", "joint2", "joint3")
+    assert (arm3_spec.parent / "arm3.urdf").read_bytes() == ARM3.read_bytes()
+    assert loaded.urdf == (arm3_spec.parent / "arm3.urdf").resolve() and loaded.model_set == {"link3.mass": 1.08}
+    assert loaded.robot_model.joints[2].body.mass == pytest.approx(loaded.robot.joints[2].body.mass - 0.9 + 1.08)
+    assert loaded.sample_time == 1e-3 and "sample_time" not in loaded.controller
+    np.testing.assert_array_equal(loaded.actuator_limits, [[-80, 80], [-40, 40], [-100, 100]])
+    np.testing.assert_array_equal(loaded.ranges["q"], [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]])
+    assert set(loaded.gains) == {"P", "D", "c1", "c2", "lambda", "k", "m_p"}
+    assert generate.names(loaded)["Monitor"] == "Monitor3"
+
+
+def test_numeric_api_matches_pinocchio(arm3_spec):
+    """plant_numeric against pinocchio's ABA (f = aba(q, q̇, 0), B = M⁻¹ from its CRBA) and
+    model_jacobians against central differences of pinocchio's ABA on the estimate."""
+    pin = pytest.importorskip("pinocchio")
+    loaded = spec.load(arm3_spec)
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_robots import pinocchio_model
+
+    plant = pinocchio_model(ARM3)
+    estimate = pinocchio_model(ARM3)
+    i3 = estimate.inertias[3]
+    estimate.inertias[3] = pin.Inertia(i3.mass * 1.2, i3.lever, i3.inertia * 1.2)   # link3 0.9 -> 1.08 kg
+    pd, ed = plant.createData(), estimate.createData()
+    rng = np.random.default_rng(3)
+    lo, hi = loaded.ranges["q"].T
+    for _ in range(20):
+        q, qd, u = rng.uniform(lo, hi), rng.uniform(-1, 1, 3), rng.uniform(-5, 5, 3)
+        f, B, d = loaded.plant_numeric(0.0, q, qd)
+        np.testing.assert_allclose(f, pin.aba(plant, pd, q, qd, np.zeros(3)), rtol=1e-10, atol=1e-12)
+        M = pin.crba(plant, pd, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        np.testing.assert_allclose(B, np.linalg.inv(M), rtol=1e-10, atol=1e-12)
+        assert not d.any()
+        f_hat, B_hat = loaded.model_numeric(q, qd)
+        np.testing.assert_allclose(f_hat + B_hat @ u, pin.aba(estimate, ed, q, qd, u), rtol=1e-10, atol=1e-12)
+        dq, dqd = loaded.model_jacobians(q, qd, u)
+        eps = 1e-6
+        for j in range(3):
+            e = np.eye(3)[j] * eps
+            fd_q = (pin.aba(estimate, ed, q + e, qd, u) - pin.aba(estimate, ed, q - e, qd, u)) / (2 * eps)
+            fd_qd = (pin.aba(estimate, ed, q, qd + e, u) - pin.aba(estimate, ed, q, qd - e, u)) / (2 * eps)
+            np.testing.assert_allclose(dq[:, j], fd_q, rtol=1e-6, atol=1e-6)
+            np.testing.assert_allclose(dqd[:, j], fd_qd, rtol=1e-6, atol=1e-6)
+
+
+def _spec_text(arm3_spec):
+    return arm3_spec.read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize("old,new,message", [
+    ('urdf = "arm3.urdf"\nbase', 'urdf = "../arm3.urdf"\nbase', "plant.urdf: '../arm3.urdf': the path must be relative"),
+    ('urdf = "arm3.urdf"\nbase', 'urdf = "/etc/arm3.urdf"\nbase', "plant.urdf: '/etc/arm3.urdf'"),
+    ('urdf = "arm3.urdf"\nbase', 'urdf = "none.urdf"\nbase', "plant.urdf: none.urdf: file: no such file"),
+    ('q = ["joint1", "joint2", "joint3"]', 'q = ["joint1", "joint3", "joint2"]', "q: must list the chain's moving joints"),
+    ('"link3.mass" = 1.08', '"link3.length" = 1.08', "model.set.'link3.length': expected \"LINK.mass\""),
+    ('"link3.mass" = 1.08', '"link3.mass" = -1', "model.set.'link3.mass': must be a finite number > 0"),
+    ('"link3.mass" = 1.08', '"nolink.mass" = 1', "model.set: arm3.urdf: model override 'nolink': no such link"),
+    ("gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, -9.81]", "plant.gravity: must be 3 numbers"),
+    ('tip = "link3"', 'tip = "sensor"', "plant.urdf: arm3.urdf: joint 'joint2': a branch off the base-tip chain"),
+    ("[plant]", "[plant]\nmesh = 1", "plant.mesh: unknown key"),
+    ("u_max = [80.0", "u_max = [-100.0", "actuator.u_min[1]: -80 must be < actuator.u_max[1] -100"),
+])
+def test_reader_refuses_naming_the_key(arm3_spec, tmp_path, old, new, message):
+    text = _spec_text(arm3_spec)
+    assert old in text, old
+    shutil.copy(ARM3, tmp_path / "arm3.urdf")
+    (tmp_path / "bad.toml").write_text(text.replace(old, new, 1), encoding="utf-8")
+    with pytest.raises(spec.SpecError) as info:
+        spec.load(tmp_path / "bad.toml")
+    assert message in str(info.value) and "bad.toml" in str(info.value)
+
+
+def test_a_urdf_symlinked_out_of_the_folder_is_refused(arm3_spec, tmp_path):
+    (tmp_path / "spec").mkdir()
+    (tmp_path / "spec" / "arm3.urdf").symlink_to(ARM3)
+    (tmp_path / "spec" / "arm.toml").write_text(_spec_text(arm3_spec), encoding="utf-8")
+    with pytest.raises(spec.SpecError, match="plant.urdf: 'arm3.urdf': the path must be relative and stay inside"):
+        spec.load(tmp_path / "spec" / "arm.toml")
+
+
+BROKEN = {
+    "malformed": ("<robot name='x'><link name='a'>", "XML: malformed"),
+    "xacro": ("<robot name='x' xmlns:xacro='http://wiki.ros.org/xacro'><xacro:macro name='m'/></robot>", "unexpanded xacro"),
+    "mass": ("<robot name='x'><link name='a'/><link name='b'><inertial><mass value='-1'/><inertia ixx='1' ixy='0' ixz='0' "
+             "iyy='1' iyz='0' izz='1'/></inertial></link><joint name='j' type='revolute'><parent link='a'/>"
+             "<child link='b'/><axis xyz='0 0 1'/></joint></robot>", "<link name='b'> (line 1): mass must be >= 0"),
+    "type": ("<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='helical'><parent link='a'/>"
+             "<child link='b'/></joint></robot>", "<joint name='j'> (line 1): unknown joint type 'helical'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BROKEN))
+def test_import_refuses_a_bad_urdf_in_one_line(tmp_path, capsys, case):
+    text, message = BROKEN[case]
+    (tmp_path / "r.urdf").write_text(text, encoding="utf-8")
+    assert main(["plant", "import", str(tmp_path / "r.urdf"), "--out", str(tmp_path / "r.toml")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "r.urdf" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "r.toml").exists()
+
+
+@pytest.mark.parametrize("options,message", [
+    (["--model-set", "link3.mass=heavy"], "--model-set 'link3.mass=heavy': 'heavy' is not a number"),
+    (["--gravity", "0", "0", "down"], "--gravity"),
+    (["--step", "0"], "--step"),
+    (["--tip", "nowhere"], "tip link 'nowhere': no such link"),
+    (["--base", "link2", "--tip", "link1"], "not below the base link 'link2'"),
+])
+def test_import_refuses_bad_options(tmp_path, capsys, options, message):
+    assert main(["plant", "import", str(ARM3), "--out", str(tmp_path / "a.toml"), *options]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err, err
+
+
+def test_import_never_overwrites_a_different_urdf(tmp_path, capsys):
+    (tmp_path / "arm3.urdf").write_text("<robot name='other'/>", encoding="utf-8")
+    assert main(["plant", "import", str(ARM3), "--out", str(tmp_path / "a.toml")]) == 2
+    assert "exists and differs" in capsys.readouterr().err
+    assert (tmp_path / "arm3.urdf").read_text(encoding="utf-8") == "<robot name='other'/>"
+
+
+def _tracking(frame, n, after):
+    t = frame["time"].to_numpy()
+    return np.array([np.max(np.abs(frame[f"plant.q[{i}]"] - frame[f"reference.q_d[{i}]"])[t >= after])
+                     for i in range(1, n + 1)])
+
+
+def _checkers(fmu, version):
+    assert validate_fmu(str(fmu)) == [], fmu
+    check = subprocess.run(["fmutool", "-input", str(fmu), "-check"], capture_output=True, text=True)
+    out = check.stdout + check.stderr
+    assert check.returncode == 0 and "No semantic error" in out and f"compliant with FMI-{version}.0" in out, out
+
+
+def _simulate(spec_path, fmu_dir, step, stop, monkeypatch, tmp_path):
+    from psmc_cosim.cosim.results import read_result
+
+    monkeypatch.setattr("psmc_cosim.building.build.DEFAULT_BUILD_DIR", fmu_dir)
+    out = tmp_path / f"run_{step:g}.csv"
+    assert main(["simulate", "sine", "--plant", str(spec_path), "--step", f"{step:g}", "--stop", f"{stop:g}",
+                 "--out", str(out)]) == 0
+    return read_result(out)
+
+
+def test_arm3_builds_passes_both_checkers_and_tracks(arm3_spec, tmp_path, monkeypatch):
+    """arm3 (link3's mass 20 % high in the model), h = 1e-3, its default gains: after the first
+    period (2 s) every joint within 2 % of its sine's amplitude."""
+    from psmc_cosim.building.build import build_fmu
+    from psmc_cosim.building.toolchain import native_platform
+
+    loaded = spec.load(arm3_spec)
+    names = generate.register(loaded)
+    for version in (2, 3):
+        for component in names.values():
+            _checkers(build_fmu(component, version, tmp_path / "fmus", platforms=[native_platform()]), version)
+    frame = _simulate(arm3_spec, tmp_path / "fmus", 1e-3, 2.5, monkeypatch, tmp_path)
+    amplitude = np.array(loaded.reference["amplitude"])
+    error = _tracking(frame, 3, 2.0)
+    assert np.all(error < 0.02 * amplitude), (error, amplitude)
+
+
+UR5_SET = [f"{link}.mass={mass * 1.2!r}" for link, mass in (
+    ("shoulder_link", 3.7), ("upper_arm_link", 8.393), ("forearm_link", 2.275), ("wrist_1_link", 1.219),
+    ("wrist_2_link", 1.219), ("wrist_3_link", 0.1879))]
+
+
+def test_ur5_with_a_20_percent_mass_error_tracks_at_1_ms(tmp_path, monkeypatch):
+    """The UR5, every link's mass 20 % high in the controller's model, gains for h = 1e-3 s:
+    FMI 3 Plant and PSMC pass both checkers; after the first period (2 s) every joint within
+    1e-2 of its 0.3 rad sine's amplitude (3e-3 rad; measured 1.5e-3 rad, docs/guides/urdf.md)."""
+    urdf = _ur5()
+    options = [x for item in UR5_SET for x in ("--model-set", item)]
+    spec_path = _import(tmp_path, urdf, *options, "--step", "1e-3", name="ur5.toml")
+    loaded = spec.load(spec_path)
+    assert loaded.n == 6 and loaded.robot_model.joints[1].body.mass == pytest.approx(1.2 * 8.393)
+    frame = _simulate(spec_path, tmp_path / "fmus", 1e-3, 2.5, monkeypatch, tmp_path)
+    error = _tracking(frame, 6, 2.0)
+    assert np.all(error < 1e-2 * 0.3), error
+    for fmu in sorted((tmp_path / "fmus").rglob("Ur5*.fmu")):
+        _checkers(fmu, 3)
+
+
+if __name__ == "__main__":
+    sys.exit(pytest.main([__file__, "-q"]))
