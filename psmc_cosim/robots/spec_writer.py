@@ -21,6 +21,7 @@ Default gains for the sample time h (the rule; every analytic condition holds by
   inertia m_i = min over the q range of 1/(M̂(q)⁻¹)_ii (sampled): D = 2·m_i·ωc, P = m_i·ωc²,
   so D/P = 2/ωc = 20h and h·P/D = 0.05 ≤ 1 (the sampling condition h ≤ D/P), and the fastest
   coupled mode stays at ωc·h ≤ 0.1;
+- the proxy starts holding the arm against the model's gravity: p0 = q0 + ĝ(q0)/P (`holding_proxy`);
 - λ = 0.5/h (|s| halves per sample), k = 1 (the sampled band k·h; the reaching condition
   k > Σ_j |(C2 + J2)_ij|·sup|d_j| is `psmc check`'s to verify on the run), m_p = 1.
 Measured with tests/robots/closed_loop.py (numpy loop of the vector law on the generated C; the
@@ -40,6 +41,7 @@ import numpy as np
 from ..errors import PsmcError
 from .crba import crba
 from .model import Data
+from .rnea import gravity
 
 PERIOD = 2.0
 DEFAULT_RANGE = {False: math.pi, True: 1.0}       # by prismatic
@@ -109,6 +111,14 @@ def gains(model, q_ranges, step):
             "lambda": [LAMBDA_H / step] * n, "k": [K] * n, "m_p": [1.0] * n}
 
 
+def holding_proxy(model, q0, P):
+    """p0 = q0 + ĝ(q0)/P per joint: the proxy starts where the PD coupling u = P(p − q) holds the
+    arm against the model's gravity, so that at t = 0 f̂1 = M̂⁻¹(u − ĝ) = 0 (without it the first
+    samples see f̂1 = −M̂⁻¹ĝ, s of order |ĝ|/M̂, and the actuators saturate)."""
+    q0 = np.asarray(q0, dtype=float)
+    return list(q0 + gravity(model, Data(model), q0) / np.asarray(P, dtype=float))
+
+
 def _name(model):
     text = re.sub(r"[^A-Za-z0-9]", "", model.name) or "Robot"
     text = text[0].upper() + text[1:]
@@ -144,6 +154,7 @@ def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model
         "initial": {"q0": [c - a for c, a in zip(reference["offset"], reference["amplitude"])], "qd0": [0.0] * model.n},
         "controller": {"sample_time": step, **gains(estimate, q_r, step)},
     }
+    data["controller"]["p0"] = holding_proxy(estimate, data["initial"]["q0"], data["controller"]["P"])
     if all(u is not None for u in u_r):
         data["operating_range"]["u"] = [list(u) for u in u_r]
     data["actuator"] = {"u_min": [u[0] if u else -math.inf for u in u_r], "u_max": [u[1] if u else math.inf for u in u_r]}
