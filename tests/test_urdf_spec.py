@@ -174,7 +174,7 @@ def test_import_never_overwrites_a_different_urdf(tmp_path, capsys):
 
 
 def _tracking(frame, n, after):
-    t = frame["time"].to_numpy()
+    t = frame.index.to_numpy()
     return np.array([np.max(np.abs(frame[f"plant.q[{i}]"] - frame[f"reference.q_d[{i}]"])[t >= after])
                      for i in range(1, n + 1)])
 
@@ -203,7 +203,7 @@ def test_arm3_builds_passes_both_checkers_and_tracks(arm3_spec, tmp_path, monkey
     from psmc_cosim.building.toolchain import native_platform
 
     loaded = spec.load(arm3_spec)
-    names = generate.register(loaded)
+    names = generate.register(loaded)     # the generic Reference3, Monitor3, ... are checked elsewhere
     for version in (2, 3):
         for component in names.values():
             _checkers(build_fmu(component, version, tmp_path / "fmus", platforms=[native_platform()]), version)
@@ -218,10 +218,11 @@ UR5_SET = [f"{link}.mass={mass * 1.2!r}" for link, mass in (
     ("wrist_2_link", 1.219), ("wrist_3_link", 0.1879))]
 
 
-def test_ur5_with_a_20_percent_mass_error_tracks_at_1_ms(tmp_path, monkeypatch):
+def test_ur5_with_a_20_percent_mass_error_tracks(tmp_path, monkeypatch):
     """The UR5, every link's mass 20 % high in the controller's model, gains for h = 1e-3 s:
-    FMI 3 Plant and PSMC pass both checkers; after the first period (2 s) every joint within
-    1e-2 of its 0.3 rad sine's amplitude (3e-3 rad; measured 1.5e-3 rad, docs/guides/urdf.md)."""
+    FMI 3 Plant and PSMC pass both checkers; at h = 1e-3 after the first period (2 s) and at
+    h = 1e-4 from the start, every joint within 1 % of its 0.3 rad sine's amplitude (3e-3 rad;
+    measured 1.5e-3 rad, docs/guides/urdf.md)."""
     urdf = _ur5()
     options = [x for item in UR5_SET for x in ("--model-set", item)]
     spec_path = _import(tmp_path, urdf, *options, "--step", "1e-3", name="ur5.toml")
@@ -230,7 +231,13 @@ def test_ur5_with_a_20_percent_mass_error_tracks_at_1_ms(tmp_path, monkeypatch):
     frame = _simulate(spec_path, tmp_path / "fmus", 1e-3, 2.5, monkeypatch, tmp_path)
     error = _tracking(frame, 6, 2.0)
     assert np.all(error < 1e-2 * 0.3), error
-    for fmu in sorted((tmp_path / "fmus").rglob("Ur5*.fmu")):
+    # the same FMUs (gains for 1e-3) at h = 1e-4 over 0.5 s: no start-up transient (the proxy holds
+    # the arm at t = 0), the error bounded as at 1e-3 (measured 1.5e-3 rad)
+    fine = _simulate(spec_path, tmp_path / "fmus", 1e-4, 0.5, monkeypatch, tmp_path)
+    assert np.all(_tracking(fine, 6, 0.0) < 1e-2 * 0.3), _tracking(fine, 6, 0.0)
+    fmus = sorted((tmp_path / "fmus").rglob("Ur5*.fmu"))
+    assert {f.stem for f in fmus} >= {"Ur5Plant", "Ur5PSMC"}, fmus
+    for fmu in fmus:
         _checkers(fmu, 3)
 
 
