@@ -124,6 +124,26 @@ def test_reader_refuses_naming_the_key(arm3_spec, tmp_path, old, new, message):
     assert message in str(info.value) and "bad.toml" in str(info.value)
 
 
+def test_the_model_from_a_second_urdf(arm3_spec, tmp_path):
+    """[model] urdf names another file: its masses are the estimate's; a file whose chain has
+    other joints is refused naming model.urdf."""
+    text = ARM3.read_text(encoding="utf-8")
+    shutil.copy(ARM3, tmp_path / "arm3.urdf")
+    (tmp_path / "heavy.urdf").write_text(text.replace('<mass value="0.9"/>', '<mass value="1.5"/>'), encoding="utf-8")
+    (tmp_path / "renamed.urdf").write_text(text.replace('"joint3"', '"slider"'), encoding="utf-8")
+    spec_text = _spec_text(arm3_spec).replace('{"link3.mass" = 1.08}', "{}")
+    for model, check in (("heavy.urdf", None), ("renamed.urdf", "model.urdf: the model's chain has the joints")):
+        (tmp_path / "s.toml").write_text(spec_text.replace('[model]\nurdf = "arm3.urdf"', f'[model]\nurdf = "{model}"'),
+                                         encoding="utf-8")
+        if check is None:
+            loaded = spec.load(tmp_path / "s.toml")
+            assert loaded.model_urdf.name == "heavy.urdf" and loaded.model_set == {}
+            assert loaded.robot_model.joints[2].body.mass == pytest.approx(loaded.robot.joints[2].body.mass + 0.6)
+        else:
+            with pytest.raises(spec.SpecError, match=check):
+                spec.load(tmp_path / "s.toml")
+
+
 def test_a_urdf_symlinked_out_of_the_folder_is_refused(arm3_spec, tmp_path):
     (tmp_path / "spec").mkdir()
     (tmp_path / "spec" / "arm3.urdf").symlink_to(ARM3)
