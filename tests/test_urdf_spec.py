@@ -75,6 +75,10 @@ def test_numeric_api_matches_pinocchio(arm3_spec):
     i3 = estimate.inertias[3]
     estimate.inertias[3] = pin.Inertia(i3.mass * 1.2, i3.lever, i3.inertia * 1.2)   # link3 0.9 -> 1.08 kg
     pd, ed = plant.createData(), estimate.createData()
+    # the proxy starts holding the arm against the estimate's gravity: P·(p0 − q0) = ĝ(q0)
+    q0, P = np.array(loaded.initial["q0"]), loaded.gains["P"]
+    np.testing.assert_allclose(P * (np.array(loaded.controller["p0"]) - q0), pin.computeGeneralizedGravity(estimate, ed, q0),
+                               rtol=1e-9, atol=1e-12)
     rng = np.random.default_rng(3)
     lo, hi = loaded.ranges["q"].T
     for _ in range(20):

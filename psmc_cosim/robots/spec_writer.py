@@ -1,8 +1,10 @@
 """The plant-spec data of a robot read from a URDF (what ``psmc plant import ROBOT.urdf --out
-ARM.toml`` writes): a plain dict and its TOML text. The spec names the URDF (it does not copy
-it): ``[plant] urdf = "..."``, a path relative to the spec file's folder that must stay inside it
-(`resolve_urdf`), with ``base``, ``tip`` and ``gravity``; ``[model]`` is the same URDF with the
-controller's mismatch ``set = {"link3.mass" = 1.2}`` (or another URDF).
+ARM.toml`` writes, read back by `plants.urdf_spec`): a plain dict and its TOML text. The spec
+names the URDF rather than holding its contents: ``[plant] urdf = "..."``, a path relative to the
+spec file's folder that must stay inside it (`resolve_urdf`; the import copies a URDF from
+elsewhere beside the spec), with ``base``, ``tip``, ``gravity`` (and ``lock_branches``);
+``[model]`` is the same URDF with the controller's mismatch ``set = {"link3.mass" = 1.2}`` (or
+another URDF). The coordinates are ``q = [joint names]`` as in any vector spec.
 
 Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N for prismatic):
 - operating range of q: the URDF's [lower, upper]; none given (continuous, or lower = upper):
