@@ -58,7 +58,7 @@ def test_import_writes_a_spec_the_reader_takes(arm3_spec, capsys):
     assert loaded.sample_time == 1e-3 and "sample_time" not in loaded.controller
     np.testing.assert_array_equal(loaded.actuator_limits, [[-80, 80], [-40, 40], [-100, 100]])
     np.testing.assert_array_equal(loaded.ranges["q"], [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]])
-    assert set(loaded.gains) == {"P", "D", "c1", "c2", "lambda", "k", "m_p"}
+    assert set(loaded.gains) == {"P", "D", "c1", "c2", "lambda", "k", "m_p", "p0"}
     assert generate.names(loaded)["Monitor"] == "Monitor3"
 
 
