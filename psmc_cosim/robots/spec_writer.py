@@ -1,8 +1,10 @@
 """The plant-spec data of a robot read from a URDF (what ``psmc plant import ROBOT.urdf --out
-ARM.toml`` writes): a plain dict and its TOML text. The spec names the URDF (it does not copy
-it): ``[plant] urdf = "..."``, a path relative to the spec file's folder that must stay inside it
-(`resolve_urdf`), with ``base``, ``tip`` and ``gravity``; ``[model]`` is the same URDF with the
-controller's mismatch ``set = {"link3.mass" = 1.2}`` (or another URDF).
+ARM.toml`` writes, read back by `plants.urdf_spec`): a plain dict and its TOML text. The spec
+names the URDF rather than holding its contents: ``[plant] urdf = "..."``, a path relative to the
+spec file's folder that must stay inside it (`resolve_urdf`; the import copies a URDF from
+elsewhere beside the spec), with ``base``, ``tip``, ``gravity`` (and ``lock_branches``);
+``[model]`` is the same URDF with the controller's mismatch ``set = {"link3.mass" = 1.2}`` (or
+another URDF). The coordinates are ``q = [joint names]`` as in any vector spec.
 
 Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N for prismatic):
 - operating range of q: the URDF's [lower, upper]; none given (continuous, or lower = upper):
@@ -11,7 +13,8 @@ Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N 
 - actuator limits and range of u: ±effort; none given: no limit (and no u range);
 - reference: a sine of period T = 2 s about the range's centre, with amplitude
   min(0.2·half-width, 0.3 rad or 0.05 m, 0.5·v_max·T/(2π)): inside the range, at most half the
-  velocity limit; the initial state q0 = the centre, q̇0 = 0.
+  velocity limit, starting at its bottom (phase −π/2: q_d = c − a, q̇_d = 0 at t = 0); the
+  initial state is there, at rest: q0 = c − a, q̇0 = 0.
 
 Default gains for the sample time h (the rule; every analytic condition holds by construction):
 - error dynamics ë + c2·ė + c1·e = 0 critically damped at ωn = min(500 rad/s, 0.05/h):
@@ -20,6 +23,7 @@ Default gains for the sample time h (the rule; every analytic condition holds by
   inertia m_i = min over the q range of 1/(M̂(q)⁻¹)_ii (sampled): D = 2·m_i·ωc, P = m_i·ωc²,
   so D/P = 2/ωc = 20h and h·P/D = 0.05 ≤ 1 (the sampling condition h ≤ D/P), and the fastest
   coupled mode stays at ωc·h ≤ 0.1;
+- the proxy starts holding the arm against the model's gravity: p0 = q0 + ĝ(q0)/P (`holding_proxy`);
 - λ = 0.5/h (|s| halves per sample), k = 1 (the sampled band k·h; the reaching condition
   k > Σ_j |(C2 + J2)_ij|·sup|d_j| is `psmc check`'s to verify on the run), m_p = 1.
 Measured with tests/robots/closed_loop.py (numpy loop of the vector law on the generated C; the
@@ -39,6 +43,7 @@ import numpy as np
 from ..errors import PsmcError
 from .crba import crba
 from .model import Data
+from .rnea import gravity
 
 PERIOD = 2.0
 DEFAULT_RANGE = {False: math.pi, True: 1.0}       # by prismatic
@@ -108,13 +113,21 @@ def gains(model, q_ranges, step):
             "lambda": [LAMBDA_H / step] * n, "k": [K] * n, "m_p": [1.0] * n}
 
 
+def holding_proxy(model, q0, P):
+    """p0 = q0 + ĝ(q0)/P per joint: the proxy starts where the PD coupling u = P(p − q) holds the
+    arm against the model's gravity, so that at t = 0 f̂1 = M̂⁻¹(u − ĝ) = 0 (without it the first
+    samples see f̂1 = −M̂⁻¹ĝ, s of order |ĝ|/M̂, and the actuators saturate)."""
+    q0 = np.asarray(q0, dtype=float)
+    return list(q0 + gravity(model, Data(model), q0) / np.asarray(P, dtype=float))
+
+
 def _name(model):
     text = re.sub(r"[^A-Za-z0-9]", "", model.name) or "Robot"
     text = text[0].upper() + text[1:]
     return (text if text[0].isalpha() else "Robot" + text)[:32]
 
 
-def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model_urdf=None):
+def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model_urdf=None, lock_branches=False):
     """The spec as a plain dict. ``model`` is the true robot, ``model_model`` the controller's
     (default: ``model``; its gains are computed from it); ``urdf_text`` the path written into
     ``[plant] urdf`` (relative to the spec's folder), ``model_set`` the parsed --model-set."""
@@ -123,7 +136,8 @@ def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model
         raise SpecWriteError(f"the controller's model has the joints {estimate.names}, the plant {model.names}")
     ranges = [_ranges(j) for j in model.joints]
     q_r, qd_r, u_r = (list(x) for x in zip(*ranges))
-    reference = {"shape": "sine", "period": [PERIOD] * model.n, "amplitude": [], "offset": []}
+    reference = {"shape": "sine", "period": [PERIOD] * model.n, "amplitude": [], "offset": [],
+                 "phase": [-math.pi / 2] * model.n}
     for joint, (lo, hi), (_, vmax) in zip(model.joints, q_r, qd_r):
         amp = min(0.2 * (hi - lo) / 2, MAX_AMPLITUDE[joint.prismatic], 0.5 * vmax * PERIOD / (2 * math.pi))
         reference["amplitude"].append(amp)
@@ -131,17 +145,18 @@ def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model
     data = {
         "name": _name(model),
         "description": f"{model.name} from {Path(model.source).name}: {model.n} joints, {model.base} to {model.tip}",
-        "n": model.n,
-        "coordinates": list(model.names),
+        "q": list(model.names),
         "units": {key: [UNITS[j.prismatic][k] for j in model.joints] for k, key in enumerate(("q", "qd", "u"))},
-        "plant": {"urdf": urdf_text, "base": model.base, "tip": model.tip, "gravity": [float(g) for g in model.gravity]},
+        "plant": {"urdf": urdf_text, "base": model.base, "tip": model.tip, "gravity": [float(g) for g in model.gravity],
+                  **({"lock_branches": True} if lock_branches else {})},
         "model": {"urdf": model_urdf or urdf_text,
                   "set": {f"{link}.{key}": value for link, changes in (model_set or {}).items() for key, value in changes.items()}},
         "operating_range": {"q": [list(r) for r in q_r], "qd": [list(r) for r in qd_r]},
         "reference": reference,
-        "initial": {"q0": list(reference["offset"]), "qd0": [0.0] * model.n},
+        "initial": {"q0": [c - a for c, a in zip(reference["offset"], reference["amplitude"])], "qd0": [0.0] * model.n},
         "controller": {"sample_time": step, **gains(estimate, q_r, step)},
     }
+    data["controller"]["p0"] = holding_proxy(estimate, data["initial"]["q0"], data["controller"]["P"])
     if all(u is not None for u in u_r):
         data["operating_range"]["u"] = [list(u) for u in u_r]
     data["actuator"] = {"u_min": [u[0] if u else -math.inf for u in u_r], "u_max": [u[1] if u else math.inf for u in u_r]}
