@@ -89,7 +89,7 @@ def test_decoupled_2dof_trace_equals_two_scalar_traces(decoupled, fmu_dir):
     sweeps, _ = decoupled
     names = ("plant.q", "plant.qd", "controller.u", "controller.s", "controller.p")
     traces = {}
-    for key, i in (("both", None), ("x", None), ("y", None)):
+    for key in ("both", "x", "y"):
         s = sweeps[key]
         loop = runner.build_loop(s, s.step, fmu_dir)
         cols = [f"{c}[{j}]" for c in names for j in (1, 2)] if key == "both" else list(names)

@@ -64,7 +64,7 @@ def for_plant(name, spec, components, controller=None) -> Scenario:
     reference = dict(spec.reference) | ({"shape": name} if name in REFERENCE_SHAPES else {})
     plant = dict(base.parameters.get("plant", {})) | spec.initial
     gains = dict(spec.controller)
-    if any(v.name == "p0" for v in load(controller).variables):
+    if any(v.base == "p0" for v in load(controller).variables):  # an n-DOF PSMC: p0[1] .. p0[n]
         gains = {"p0": plant.get("q0", 0.0)} | gains
     return replace(base, description=f"{base.description} (plant {spec.name})", plant=components["Plant"],
                    controller=controller, parameters={"reference": reference, "plant": plant, "controller": gains})
