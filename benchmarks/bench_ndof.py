@@ -11,7 +11,7 @@
       q̈_i = (−k (2 q_i − q_{i−1} − q_{i+1}) − c q̇_i + u_i) / m + d,   q_0 = 0, q_{n+1} = q_n
                                             (the last mass has one neighbour: −k (q_n − q_{n−1}))
 
-  the controller's model the same chain with m 10 % high; each coordinate tracks its own sine.
+  the controller's model the same chain with m 10 % high (k, c exact); each coordinate tracks its own sine.
   The growth exponent is the least-squares slope of log(cost) on log(n) over n = 1, 2, 3, 6 (the
   issue asks no faster than n², a slope <= 2).
 
@@ -46,18 +46,18 @@ def chain_spec(n):
     """The TOML text of the n-mass chain (module docstring)."""
     names = [f"m{i}" for i in range(1, n + 1)]
 
-    def spring(i, mass):
+    def spring(i, mass, k="k", c="c"):
         left = f"{names[i - 1]}" if i > 0 else "0"
         q = names[i]
         if i == n - 1 and n > 1:
-            force = f"-k*({q} - {left})"
+            force = f"-{k}*({q} - {left})"
         else:
             right = names[i + 1] if i + 1 < n else "0"
-            force = f"-k*(2*{q} - {left} - {right})"
-        return f'"({force} - c*qd_{q})/{mass}"'
+            force = f"-{k}*(2*{q} - {left} - {right})"
+        return f'"({force} - {c}*qd_{q})/{mass}"'
 
-    def vec(mass):
-        return "[" + ", ".join(spring(i, mass) for i in range(n)) + "]"
+    def vec(mass, k="k", c="c"):
+        return "[" + ", ".join(spring(i, mass, k, c) for i in range(n)) + "]"
 
     def diag(mass):
         rows = [", ".join(f'"1/{mass}"' if i == j else '"0"' for j in range(n)) for i in range(n)]
@@ -79,11 +79,13 @@ B = {diag("m")}
 d = [{", ".join(['"0.1"'] * n)}]
 
 [model]
-f = {vec("m_hat")}
+f = {vec("m_hat", "k_hat", "c_hat")}
 B = {diag("m_hat")}
 
 [model.parameters]
 m_hat = {{ value = 1.1, unit = "kg", min = 0, min_exclusive = true, description = "Estimated mass" }}
+k_hat = {{ value = 50.0, unit = "N/m", min = 0, description = "Each spring as the controller knows it" }}
+c_hat = {{ value = 0.5, unit = "N.s/m", min = 0, description = "Damping as the controller knows it" }}
 
 [operating_range]
 q = [-1.0, 1.0]
