@@ -16,7 +16,9 @@
   issue asks no faster than n², a slope <= 2).
 
 Every figure is the median (and the least) of R runs interleaved (paper, arm, chain 1, 2, 3, 6, then
-again), so that a slow spell of a shared machine hits every loop alike.
+again), so that a slow spell of a shared machine hits every loop alike; the arm's ratio is also the
+median of the R ratios of a round's arm run to the paper run just before it (pairing keeps the
+ratio meaningful while the machine's speed drifts).
 
     PYTHONPATH=$PWD python benchmarks/bench_ndof.py [--stop S] [--repeat R] [--json]
 """
@@ -132,7 +134,9 @@ def measure(stop, repeat):
                 if row["diverged"]:
                     raise SystemExit(f"{key}: {row['reason']}")
                 times[key].append(row["step_us"])
-    return {key: {"median_us": statistics.median(v), "min_us": min(v)} for key, v in times.items()}
+    figures = {key: {"median_us": statistics.median(v), "min_us": min(v)} for key, v in times.items()}
+    paired = [a / p for a, p in zip(times["arm2"], times["paper 1-DOF"])]
+    return figures, statistics.median(paired)
 
 
 def exponent(figures, which="median_us"):
@@ -148,13 +152,13 @@ def main(argv=None):
     p.add_argument("--repeat", type=int, default=7)
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    figures = measure(args.stop, args.repeat)
+    figures, paired = measure(args.stop, args.repeat)
     ratio = figures["arm2"]["median_us"] / figures["paper 1-DOF"]["median_us"]
     ratio_min = figures["arm2"]["min_us"] / figures["paper 1-DOF"]["min_us"]
     slope, slope_min = exponent(figures), exponent(figures, "min_us")
     load = os.getloadavg()
     if args.json:
-        print(json.dumps({"figures": figures, "arm_ratio": ratio, "arm_ratio_min": ratio_min, "exponent": slope,
+        print(json.dumps({"figures": figures, "arm_ratio": ratio, "arm_ratio_min": ratio_min, "arm_ratio_paired": paired, "exponent": slope,
                           "exponent_min": slope_min, "loadavg": load, "stop": args.stop, "repeat": args.repeat}))
         return 0
     print(f"cost per communication step through the sweep path (runner.run, h = {STEP:g} s, "
@@ -163,7 +167,8 @@ def main(argv=None):
     print(f"{'loop':<14}{'median us':>12}{'least us':>12}")
     for key, f in figures.items():
         print(f"{key:<14}{f['median_us']:>12.3f}{f['min_us']:>12.3f}")
-    print(f"arm2 / paper 1-DOF: {ratio:.2f} (median), {ratio_min:.2f} (least); the issue's bound 2.5")
+    print(f"arm2 / paper 1-DOF: {paired:.2f} (median of the {args.repeat} paired ratios, arm run right after the "
+          f"paper loop), {ratio:.2f} (ratio of the medians), {ratio_min:.2f} (of the least); the issue's bound 2.5")
     print(f"chain growth exponent (slope of log cost on log n, n = {', '.join(map(str, CHAIN_SIZES))}): "
           f"{slope:.2f} (median), {slope_min:.2f} (least); the issue's bound 2")
     return 0
