@@ -144,6 +144,9 @@ def test_tune_search_index_out_of_range_exits_2(tmp_path, capsys):
     path.write_text(bad_metric, encoding="utf-8")
     with pytest.raises(ParameterError, match=r"constraints\[1\]\.metric: 'peak_u\[3\]'.*peak_u\[1\] \.\. peak_u\[2\]"):
         tune_spec.load(path)
+    path.write_text(bad_metric.replace('metric = "peak_u[3]"', 'metric = "box_exit_time[1]"'), encoding="utf-8")
+    with pytest.raises(ParameterError, match=r"box_exit_time is one number for every coordinate"):
+        tune_spec.load(path)
 
 
 def test_monte_carlo_scale_of_an_array_with_different_elements_is_refused(tmp_path):

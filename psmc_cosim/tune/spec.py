@@ -201,9 +201,11 @@ def _goal(f, where, entry, runs, objective):
         f.fail(f"{where}.metric", f"unknown metric {metric!r}; choose from {', '.join(METRICS)}")
     if metric not in runs[name].metrics:
         n = runs[name].system.component("monitor").n
-        allowed = (f"{metric} has no index on a loop of one coordinate" if n == 1 else
-                   f"allowed: {columns.base(metric)} (the aggregate over coordinates) or "
-                   f"{columns.base(metric)}[1] .. {columns.base(metric)}[{n}]")
+        name_ = columns.base(metric)
+        allowed = (f"{name_} has no index on a loop of one coordinate" if n == 1 else
+                   f"{name_} is one number for every coordinate (no index)" if name_ in runs[name].metrics
+                   and f"{name_}[1]" not in runs[name].metrics else
+                   f"allowed: {name_} (the aggregate over coordinates) or {name_}[1] .. {name_}[{n}]")
         f.fail(f"{where}.metric", f"{metric!r} is not a column of scenario {name!r}; {allowed}")
     if objective:
         return Goal(name, metric, f.choice(f"{where}.direction", entry.get("direction", "minimize"), DIRECTIONS))
