@@ -89,7 +89,7 @@ def test_decoupled_2dof_trace_equals_two_scalar_traces(decoupled, fmu_dir):
     sweeps, _ = decoupled
     names = ("plant.q", "plant.qd", "controller.u", "controller.s", "controller.p")
     traces = {}
-    for key, i in (("both", None), ("x", None), ("y", None)):
+    for key in ("both", "x", "y"):
         s = sweeps[key]
         loop = runner.build_loop(s, s.step, fmu_dir)
         cols = [f"{c}[{j}]" for c in names for j in (1, 2)] if key == "both" else list(names)
@@ -143,6 +143,9 @@ def test_tune_search_index_out_of_range_exits_2(tmp_path, capsys):
                                                                                        '"controller.c2[2]"')
     path.write_text(bad_metric, encoding="utf-8")
     with pytest.raises(ParameterError, match=r"constraints\[1\]\.metric: 'peak_u\[3\]'.*peak_u\[1\] \.\. peak_u\[2\]"):
+        tune_spec.load(path)
+    path.write_text(bad_metric.replace('metric = "peak_u[3]"', 'metric = "box_exit_time[1]"'), encoding="utf-8")
+    with pytest.raises(ParameterError, match=r"box_exit_time is one number for every coordinate"):
         tune_spec.load(path)
 
 
