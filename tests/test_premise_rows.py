@@ -126,12 +126,13 @@ def test_range_premise_per_coordinate_on_the_face_holds_and_past_it_fails(signal
 
 
 def test_range_premise_names_the_coordinate_that_left_first_and_the_earliest_time():
-    row = ROW2 | {"box_exit_signal": 1.0, "box_exit_time": 0.3, "box_exit_q[2]": 0.3, "max_q[2]": 1.5,
+    # box_exit_signal 4 = 3 (2 - 1) + 1: q of coordinate 2 left its box first (the Monitor's code)
+    row = ROW2 | {"box_exit_signal": 4.0, "box_exit_time": 0.3, "box_exit_q[2]": 0.3, "max_q[2]": 1.5,
                   "box_exit_q[1]": 0.4, "min_q[1]": -1.2}
     p = premises.range_premise(ARM, row, "q")
     assert p.holds is False and p.at == p.value == 0.3
     first, second = p.detail.split("; q[")[:2]
-    assert first.startswith("q[1] (shoulder): q left [-1, 1] at t = 0.4 s, after q did (at t = 0.3 s)")
+    assert first.startswith("q[1] (shoulder): q left [-1, 1] at t = 0.4 s, after q[2] did (at t = 0.3 s)")
     assert second.startswith("2] (elbow): q left [-1, 1] at t = 0.3 s, first")
 
 
@@ -223,7 +224,7 @@ def test_check_scalar_plant_takes_the_spec_gains_without_flags(capsys):
 
 # ---------------------------------------------------------------- times at t = 0 are times
 def test_a_premise_failing_at_t_0_has_its_time():
-    row = ROW2 | {"box_exit_signal": 1.0, "box_exit_time": 0.0, "box_exit_q[2]": 0.0}
+    row = ROW2 | {"box_exit_signal": 4.0, "box_exit_time": 0.0, "box_exit_q[2]": 0.0}
     p = premises.range_premise(ARM, row, "q")
     assert p.holds is False and p.at == 0.0 and "at t = 0 s, first" in p.detail
     s = premises.sampled_bound_premise(ARM, ROW2 | {"sup_s[1]": 1.0, "s_exit_time[1]": 0.0}, GAINS2, 0.01)

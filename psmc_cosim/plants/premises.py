@@ -55,12 +55,12 @@ import numpy as np
 
 from ..analysis import bounds
 from ..errors import ParameterError
+from ..sweep.columns import box_exit_text, decode_box_exit_signal
 from .checks import PlantCheck
 from .numeric import box_points, gain, view
 
 DEFAULT_HORIZON = 10.0  # [s]: the scenarios' horizon and the t range the conditions sample
 PREMISES = ("range_q", "range_qd", "range_u", "sampled_bound", "no_divergence")
-SIGNALS = {1: "q", 2: "qd", 3: "u"}  # the Monitor's box_exit_signal
 NEEDED = ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal", "box_exit_q",
           "box_exit_qd", "box_exit_u", "s_exit_time",
           "reaching_time", "sup_s", "sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd", "diverged_at")
@@ -209,8 +209,9 @@ def _range_one(row, signal, name, key, r, i, n):
     seen = f"{signal} in [{lo:.6g}, {hi:.6g}] on the run, range [{r[0]:g}, {r[1]:g}]"
     exit_t = row[metric(f"box_exit_{signal}", i, n)]
     if exit_t >= 0.0 or not (r[0] <= lo and hi <= r[1]):
-        first = SIGNALS.get(int(row["box_exit_signal"]))
-        first_here = first == signal and exit_t == row["box_exit_time"]
+        first_signal, first_i = decode_box_exit_signal(row["box_exit_signal"], n)
+        first = box_exit_text(row["box_exit_signal"], n)
+        first_here = first_signal == signal and first_i in (None, i + 1) and exit_t == row["box_exit_time"]
         order = "first" if first_here else f"after {first} did (at t = {row['box_exit_time']:.6g} s)"
         at = exit_t if exit_t >= 0.0 else None
         return PlantCheck(name, False, at, f"{signal} left [{r[0]:g}, {r[1]:g}] at t = {exit_t:.6g} s, {order}; {seen}",
