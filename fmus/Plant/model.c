@@ -10,7 +10,13 @@
  *                  a force added to the input u_applied_i;
  *   sensor noise   q_meas_i, qd_meas_i = q_i, qd_i + counter-based Gaussian noise: a pure function
  *                  of (noise_seed, N_DOF·noise_index + i), so it needs no hidden state and the FMU
- *                  state (which saves noise_index) replays it exactly. */
+ *                  state (which saves noise_index) replays it exactly.
+ *
+ * Model Exchange (the same physics; the importer's solver integrates it): the continuous states
+ * x = (q_1..q_n, qd_1..qd_n), dx/dt = (qd, qdd) with qdd as above; the actuator loss is a
+ * discrete mode (mem[0]: 1 inside the window) decided in Event Mode, with time events at the
+ * window's edges, so that a master stepping RK4 sub-steps through Event Mode at each sub-step
+ * start decides it where doStep does; the noise sample advances at each event but the first. */
 #include <math.h>
 #include <stdint.h>
 
@@ -37,12 +43,20 @@ static void contact(const Params *p, const double *q, const double *qd, double *
     }
 }
 
-/* Force the actuator delivers at time t: none inside the loss window, else u within the plant's
- * physical limits (plant_actuator). Edges within 1e-9 max(1, |t|) s count as reached, so that
+/* Is t inside the loss window? Edges within 1e-9 max(1, |t|) s count as reached, so that
  * rounding of t_k = k h does not matter. */
-static void applied(const Params *p, double t, const double *u, double *ua) {
+static int in_loss(const Params *p, double t) {
     const double tol = 1e-9 * fmax(1.0, fabs(t));
-    if (t >= p->loss_start - tol && t < p->loss_end - tol) {
+    return t >= p->loss_start - tol && t < p->loss_end - tol;
+}
+
+/* A loss window edge e as an event time: the earliest t that in_loss counts as reached. */
+static double edge(double e) { return e - 1e-9 * fmax(1.0, fabs(e)); }
+
+/* Force the actuator delivers at time t: none inside the loss window, else u within the plant's
+ * physical limits (plant_actuator). */
+static void applied(const Params *p, double t, const double *u, double *ua) {
+    if (in_loss(p, t)) {
         for (int i = 0; i < N_DOF; i++) ua[i] = 0.0;
     } else {
         plant_actuator(u, ua);
@@ -110,24 +124,41 @@ static int measure(Instance *inst) {
     return 0;
 }
 
+static void indicators(Instance *inst, const Params *p);
+
 int model_validate(Instance *inst) { return plant_validate(inst); }
 
 int model_initialize(Instance *inst) {
+    const Params p = params(inst);
     for (int i = 0; i < N_DOF; i++) {
         VA(q)[i] = VA(q0)[i];
         VA(qd)[i] = VA(qd0)[i];
     }
     V(noise_index) = 0.0;
+    inst->mem[0] = in_loss(&p, inst->time); /* Model Exchange's loss mode (unused by doStep) */
     return 0;
+}
+
+/* The actuator force of Model Exchange: the loss mode mem[0] held since the last event. */
+static void applied_mode(const Instance *inst, const double *u, double *ua) {
+    if (inst->mem[0] != 0.0) {
+        for (int i = 0; i < N_DOF; i++) ua[i] = 0.0;
+    } else {
+        plant_actuator(u, ua);
+    }
 }
 
 int model_update_outputs(Instance *inst) {
     const Params p = params(inst);
     const double t = inst->time;
     plant_outputs(inst, t, VA(q), VA(qd));
-    applied(&p, t, VA(u), VA(u_applied));
+    if (inst->model_exchange)
+        applied_mode(inst, VA(u), VA(u_applied));
+    else
+        applied(&p, t, VA(u), VA(u_applied));
     contact(&p, VA(q), VA(qd), VA(f_contact));
     if (acceleration(&p, t, VA(q), VA(qd), VA(u_applied), VA(qdd))) return singular(inst, t);
+    indicators(inst, &p);
     return measure(inst);
 }
 
@@ -187,5 +218,88 @@ int model_do_step(Instance *inst, double h) {
         VA(qd)[i] = v[i];
     }
     V(noise_index) += 1.0;
+    return 0;
+}
+
+/* ---------------------------------------------------------------- Model Exchange */
+int model_get_states(Instance *inst, double *x) {
+    for (int i = 0; i < N_DOF; i++) {
+        x[i] = VA(q)[i];
+        x[N_DOF + i] = VA(qd)[i];
+    }
+    return 0;
+}
+
+int model_set_states(Instance *inst, const double *x) {
+    for (int i = 0; i < N_DOF; i++) {
+        VA(q)[i] = x[i];
+        VA(qd)[i] = x[N_DOF + i];
+    }
+    return 0;
+}
+
+/* dx/dt = (qd, qdd), qdd = A⁻¹ (f + B (u_applied + f_contact) + d) at inst->time: the function
+ * every RK4 stage of doStep evaluates, with the actuator force of the loss mode. */
+int model_derivatives(Instance *inst, double *dx) {
+    const Params p = params(inst);
+    double ua[N_DOF];
+    applied_mode(inst, VA(u), ua);
+    if (acceleration(&p, inst->time, VA(q), VA(qd), ua, dx + N_DOF)) return singular(inst, inst->time);
+    for (int i = 0; i < N_DOF; i++) dx[i] = VA(qd)[i];
+    return 0;
+}
+
+/* The event indicators into their variables (consecutive slots from z_loss_start): t at the
+ * loss window's edges (1 for an empty window); per coordinate q_i − q_wall_i, the wall force's
+ * switch k (q_wall − q_i) − c qd_i (both 1 without a wall), u_max_i − u_i and u_i − u_min_i,
+ * the actuator's limits found as plant_actuator(±1e300). */
+static void indicators(Instance *inst, const Params *p) {
+    const double t = inst->time, big = 1e300;
+    const int window = p->loss_end > p->loss_start;
+    double hi[N_DOF], lo[N_DOF];
+    for (int i = 0; i < N_DOF; i++) {
+        hi[i] = big;
+        lo[i] = -big;
+    }
+    plant_actuator(hi, hi);
+    plant_actuator(lo, lo);
+    V(z_loss_start) = window ? t - edge(p->loss_start) : 1.0;
+    V(z_loss_end) = window ? t - edge(p->loss_end) : 1.0;
+    for (int i = 0; i < N_DOF; i++) {
+        const int wall = p->k_wall[i] != 0.0 || p->c_wall[i] != 0.0;
+        const double q = VA(q)[i], qd = VA(qd)[i], u = VA(u)[i];
+        VA(z_wall)[i] = wall ? q - p->q_wall[i] : 1.0;
+        VA(z_wall_force)[i] = wall ? p->k_wall[i] * (p->q_wall[i] - q) - p->c_wall[i] * qd : 1.0;
+        VA(z_u_max)[i] = hi[i] - u;
+        VA(z_u_min)[i] = u - lo[i];
+    }
+}
+
+/* Called after the outputs (and with them the indicators) are up to date. */
+int model_event_indicators(Instance *inst, double *z) {
+    for (int i = 0; i < N_EVENT_INDICATORS; i++) z[i] = inst->v[VR_z_loss_start + i];
+    return 0;
+}
+
+void model_nominals(const Instance *inst, double *x) {
+    (void)inst;
+    for (int i = 0; i < N_STATES; i++) x[i] = 1.0;
+}
+
+/* Event Mode: the loss mode at inst->time (as doStep decides it at a sub-step start), the next
+ * sample of the sensor noise (not at the first event: the initial outputs use sample 0, as the
+ * first doStep does) and the next window edge as a time event. */
+int model_update_discrete(Instance *inst, int initial, double *next_event) {
+    const Params p = params(inst);
+    const double t = inst->time;
+    inst->mem[0] = in_loss(&p, t);
+    if (!initial) V(noise_index) += 1.0;
+    *next_event = INFINITY;
+    if (p.loss_end > p.loss_start) {
+        if (t < edge(p.loss_start))
+            *next_event = edge(p.loss_start);
+        else if (t < edge(p.loss_end))
+            *next_event = edge(p.loss_end);
+    }
     return 0;
 }

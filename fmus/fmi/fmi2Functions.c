@@ -1,14 +1,14 @@
-/* FMI 2.0 co-simulation API over the shared instance (instance.h). Every function
- * of fmi2Functions.h is exported; the ones this layer does not support log an
- * error and return fmi2Error. */
+/* FMI 2.0 co-simulation and (for a component with interfaces = ["cs", "me"]) Model Exchange
+ * API over the shared instance (instance.h, exchange.h). Every function of fmi2Functions.h is
+ * exported; the ones this layer does not support log an error and return fmi2Error. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "model.h"
+#include "exchange.h"
 
-#define ALL_LIVE (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_TERMINATED | ST_ERROR)
+#define ALL_LIVE (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR)
 #define INST ((Instance *)c)
 #define BEGIN(function, allowed)                                                       \
     if (!c) return fmi2Error;                                                          \
@@ -54,8 +54,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         inst_log(&tmp, STATUS_ERROR, "fmi2Instantiate: instanceName must be a non-empty string.");
         return NULL;
     }
-    if (fmuType != fmi2CoSimulation) {
-        inst_log(&tmp, STATUS_ERROR, "fmi2Instantiate: %s supports co-simulation only.", MODEL_NAME);
+    if (fmuType != fmi2CoSimulation && !(MODEL_EXCHANGE && fmuType == fmi2ModelExchange)) {
+        inst_log(&tmp, STATUS_ERROR, "fmi2Instantiate: %s supports %s only (fmuType %d).", MODEL_NAME,
+                 MODEL_EXCHANGE ? "co-simulation and Model Exchange" : "co-simulation", (int)fmuType);
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, INSTANTIATION_TOKEN) != 0) {
@@ -78,6 +79,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     inst->log = log_fmi2;
     inst->host = &w->callbacks;
     inst->logging_on = loggingOn != fmi2False;
+    inst->model_exchange = fmuType == fmi2ModelExchange;
     inst_init(inst);
     return inst;
 }
@@ -117,7 +119,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
-    BEGIN("fmi2Terminate", ST_STEP);
+    BEGIN("fmi2Terminate", ST_STEP | ST_EVENT | ST_CONTINUOUS);
     return (fmi2Status)inst_terminate(INST);
 }
 
@@ -139,13 +141,13 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
     (void)value;
-    BEGIN("fmi2GetBoolean", ST_INITIALIZATION | ST_STEP | ST_TERMINATED | ST_ERROR);
+    BEGIN("fmi2GetBoolean", ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR);
     return (fmi2Status)inst_no_such_type(INST, "fmi2GetBoolean", "Boolean", vr, nvr);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
     (void)value;
-    BEGIN("fmi2GetString", ST_INITIALIZATION | ST_STEP | ST_TERMINATED | ST_ERROR);
+    BEGIN("fmi2GetString", ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR);
     return (fmi2Status)inst_no_such_type(INST, "fmi2GetString", "String", vr, nvr);
 }
 
@@ -161,13 +163,13 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
     (void)value;
-    BEGIN("fmi2SetBoolean", ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP);
+    BEGIN("fmi2SetBoolean", ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS);
     return (fmi2Status)inst_no_such_type(INST, "fmi2SetBoolean", "Boolean", vr, nvr);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
     (void)value;
-    BEGIN("fmi2SetString", ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP);
+    BEGIN("fmi2SetString", ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS);
     return (fmi2Status)inst_no_such_type(INST, "fmi2SetString", "String", vr, nvr);
 }
 
@@ -206,6 +208,50 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     (void)u; (void)nu; (void)z; (void)nz; (void)du; (void)dz;
     UNSUPPORTED("fmi2GetDirectionalDerivative");
 }
+#if MODEL_EXCHANGE
+#define ME_CALL(call) \
+    if (!c) return fmi2Error;  \
+    return (fmi2Status)(call)
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) { ME_CALL(inst_me_enter_event_mode(INST, "fmi2EnterEventMode")); }
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) {
+    double next = INFINITY;
+    Status s;
+    if (!c) return fmi2Error;
+    if (inst_me_begin(INST, "fmi2NewDiscreteStates", ST_EVENT) != STATUS_OK) return fmi2Error;
+    if (!e) {
+        inst_log(INST, STATUS_ERROR, "fmi2NewDiscreteStates: NULL eventInfo.");
+        return (fmi2Status)inst_fail(INST, STATUS_ERROR);
+    }
+    s = inst_me_update_discrete(INST, "fmi2NewDiscreteStates", &next);
+    e->newDiscreteStatesNeeded = fmi2False;
+    e->terminateSimulation = fmi2False;
+    e->nominalsOfContinuousStatesChanged = fmi2False;
+    e->valuesOfContinuousStatesChanged = fmi2False;
+    e->nextEventTimeDefined = isfinite(next) ? fmi2True : fmi2False;
+    e->nextEventTime = isfinite(next) ? next : 0.0;
+    return (fmi2Status)s;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { ME_CALL(inst_me_enter_continuous(INST, "fmi2EnterContinuousTimeMode")); }
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean n, fmi2Boolean *e, fmi2Boolean *t) {
+    Status s;
+    (void)n;
+    if (!c) return fmi2Error;
+    s = inst_me_completed_step(INST, "fmi2CompletedIntegratorStep", e, t);
+    if (s == STATUS_OK) *e = *t = fmi2False;
+    return (fmi2Status)s;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { ME_CALL(inst_me_set_time(INST, "fmi2SetTime", t)); }
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) { ME_CALL(inst_me_set_states(INST, "fmi2SetContinuousStates", x, nx)); }
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) { ME_CALL(inst_me_get_derivatives(INST, "fmi2GetDerivatives", dx, nx)); }
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) { ME_CALL(inst_me_get_event_indicators(INST, "fmi2GetEventIndicators", z, nz)); }
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { ME_CALL(inst_me_get_states(INST, "fmi2GetContinuousStates", x, nx)); }
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { ME_CALL(inst_me_get_nominals(INST, "fmi2GetNominalsOfContinuousStates", x, nx)); }
+#else
 fmi2Status fmi2EnterEventMode(fmi2Component c) { UNSUPPORTED("fmi2EnterEventMode"); }
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) { (void)e; UNSUPPORTED("fmi2NewDiscreteStates"); }
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { UNSUPPORTED("fmi2EnterContinuousTimeMode"); }
@@ -216,6 +262,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) { (void
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) { (void)z; (void)nz; UNSUPPORTED("fmi2GetEventIndicators"); }
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { (void)x; (void)nx; UNSUPPORTED("fmi2GetContinuousStates"); }
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { (void)x; (void)nx; UNSUPPORTED("fmi2GetNominalsOfContinuousStates"); }
+#endif
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], const fmi2Real value[]) {
     (void)vr; (void)nvr; (void)order; (void)value;
     UNSUPPORTED("fmi2SetRealInputDerivatives");

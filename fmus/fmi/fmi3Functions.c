@@ -1,16 +1,18 @@
-/* FMI 3.0 co-simulation API over the shared instance (instance.h). Every function
+/* FMI 3.0 co-simulation and (interfaces = ["cs", "me"]) Model Exchange API over the shared
+ * instance (instance.h, exchange.h). Every function
  * of fmi3Functions.h is exported; the ones this layer does not support log an
  * error and return fmi3Error. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi3Functions.h"
-#include "model.h"
+#include "exchange.h"
 
-#define ALL_LIVE (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_TERMINATED | ST_ERROR)
-#define GET_STATES (ST_INITIALIZATION | ST_STEP | ST_TERMINATED | ST_ERROR)
-#define SET_STATES (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP)
+#define ALL_LIVE (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR)
+#define GET_STATES (ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR)
+#define SET_STATES (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS)
 #define INST ((Instance *)instance)
 #define BEGIN(function, allowed)                                                       \
     if (!instance) return fmi3Error;                                                   \
@@ -37,13 +39,50 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
     return fmi3OK;
 }
 
+/* Name and token of an instantiation: 0 when good, else logged through `tmp` and non-zero. */
+static int bad_identity(Instance *tmp, const char *function, fmi3String instanceName, fmi3String instantiationToken) {
+    if (!instanceName || !*instanceName) {
+        inst_log(tmp, STATUS_ERROR, "%s: instanceName must be a non-empty string.", function);
+        return 1;
+    }
+    if (!instantiationToken || strcmp(instantiationToken, INSTANTIATION_TOKEN) != 0) {
+        inst_log(tmp, STATUS_ERROR, "%s: instantiationToken '%s' does not match %s's '%s'.", function,
+                 instantiationToken ? instantiationToken : "(null)", MODEL_NAME, INSTANTIATION_TOKEN);
+        return 1;
+    }
+    return 0;
+}
+
+/* The instance with its own copy of the host's callbacks, or NULL (logged through `tmp`). */
+static Instance *allocate(Instance *tmp, const Host3 *tmp_host, const char *function, fmi3String instanceName,
+                          fmi3Boolean loggingOn, int model_exchange) {
+    Instance *inst = calloc(1, sizeof *inst);
+    Host3 *host = malloc(sizeof *host);
+    if (!inst || !host || !(inst->name = malloc(strlen(instanceName) + 1)) || inst_alloc(inst)) {
+        if (inst) free(inst->name);
+        free(inst);
+        free(host);
+        inst_log(tmp, STATUS_ERROR, "%s: out of memory.", function);
+        return NULL;
+    }
+    strcpy(inst->name, instanceName);
+    *host = *tmp_host;
+    inst->log = log_fmi3;
+    inst->host = host;
+    inst->host_env = tmp->host_env;
+    inst->logging_on = loggingOn;
+    inst->model_exchange = model_exchange;
+    inst_init(inst);
+    return inst;
+}
+
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
                                          fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
                                          fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
                                          size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
                                          fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {
-    Instance tmp = {0}, *inst;
-    Host3 tmp_host = {logMessage}, *host;
+    Instance tmp = {0};
+    Host3 tmp_host = {logMessage};
     (void)resourcePath;
     (void)visible;
     (void)earlyReturnAllowed;
@@ -53,15 +92,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     tmp.log = log_fmi3;
     tmp.host = &tmp_host;
     tmp.host_env = instanceEnvironment;
-    if (!instanceName || !*instanceName) {
-        inst_log(&tmp, STATUS_ERROR, "fmi3InstantiateCoSimulation: instanceName must be a non-empty string.");
-        return NULL;
-    }
-    if (!instantiationToken || strcmp(instantiationToken, INSTANTIATION_TOKEN) != 0) {
-        inst_log(&tmp, STATUS_ERROR, "fmi3InstantiateCoSimulation: instantiationToken '%s' does not match %s's '%s'.",
-                 instantiationToken ? instantiationToken : "(null)", MODEL_NAME, INSTANTIATION_TOKEN);
-        return NULL;
-    }
+    if (bad_identity(&tmp, "fmi3InstantiateCoSimulation", instanceName, instantiationToken)) return NULL;
     if (eventModeUsed) {
         inst_log(&tmp, STATUS_ERROR, "fmi3InstantiateCoSimulation: %s does not support Event Mode (hasEventMode=false).", MODEL_NAME);
         return NULL;
@@ -70,29 +101,14 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         inst_log(&tmp, STATUS_ERROR, "fmi3InstantiateCoSimulation: %s provides no intermediate variables.", MODEL_NAME);
         return NULL;
     }
-    inst = calloc(1, sizeof *inst);
-    host = malloc(sizeof *host);
-    if (!inst || !host || !(inst->name = malloc(strlen(instanceName) + 1)) || inst_alloc(inst)) {
-        if (inst) free(inst->name);
-        free(inst);
-        free(host);
-        inst_log(&tmp, STATUS_ERROR, "fmi3InstantiateCoSimulation: out of memory.");
-        return NULL;
-    }
-    strcpy(inst->name, instanceName);
-    *host = tmp_host;
-    inst->log = log_fmi3;
-    inst->host = host;
-    inst->host_env = instanceEnvironment;
-    inst->logging_on = loggingOn;
-    inst_init(inst);
-    return inst;
+    return allocate(&tmp, &tmp_host, "fmi3InstantiateCoSimulation", instanceName, loggingOn, 0);
 }
 
 static fmi3Instance refuse_instantiation(fmi3String instanceName, fmi3InstanceEnvironment env, fmi3LogMessageCallback logMessage, const char *kind) {
     if (logMessage) {
         char message[256];
-        snprintf(message, sizeof message, "%s supports co-simulation only, not %s.", MODEL_NAME, kind);
+        snprintf(message, sizeof message, "%s supports %s, not %s.", MODEL_NAME,
+                 MODEL_EXCHANGE ? "co-simulation and Model Exchange" : "co-simulation only", kind);
         (void)instanceName;
         logMessage(env, fmi3Error, "logStatusError", message);
     }
@@ -102,8 +118,21 @@ static fmi3Instance refuse_instantiation(fmi3String instanceName, fmi3InstanceEn
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
                                           fmi3Boolean visible, fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage) {
+#if MODEL_EXCHANGE
+    Instance tmp = {0};
+    Host3 tmp_host = {logMessage};
+    (void)resourcePath;
+    (void)visible;
+    tmp.name = (char *)(instanceName ? instanceName : "?");
+    tmp.log = log_fmi3;
+    tmp.host = &tmp_host;
+    tmp.host_env = instanceEnvironment;
+    if (bad_identity(&tmp, "fmi3InstantiateModelExchange", instanceName, instantiationToken)) return NULL;
+    return allocate(&tmp, &tmp_host, "fmi3InstantiateModelExchange", instanceName, loggingOn, 1);
+#else
     (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
     return refuse_instantiation(instanceName, instanceEnvironment, logMessage, "model exchange");
+#endif
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
@@ -141,7 +170,7 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
 }
 
 fmi3Status fmi3Terminate(fmi3Instance instance) {
-    BEGIN("fmi3Terminate", ST_STEP);
+    BEGIN("fmi3Terminate", ST_STEP | ST_EVENT | ST_CONTINUOUS);
     return (fmi3Status)inst_terminate(INST);
 }
 
@@ -242,7 +271,14 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     if (!instance) return fmi3Error;                           \
     return (fmi3Status)inst_unsupported(INST, function)
 
+#if MODEL_EXCHANGE
+#define ME_CALL(call)                    \
+    if (!instance) return fmi3Error;     \
+    return (fmi3Status)(call)
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) { ME_CALL(inst_me_enter_event_mode(INST, "fmi3EnterEventMode")); }
+#else
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) { UNSUPPORTED("fmi3EnterEventMode"); }
+#endif
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) { UNSUPPORTED("fmi3EnterStepMode"); }
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference vr, size_t *n) { (void)vr; (void)n; UNSUPPORTED("fmi3GetNumberOfVariableDependencies"); }
 fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent, size_t elementIndicesOfDependent[],
@@ -298,6 +334,42 @@ fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReferen
 fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 s[]) { (void)vr; (void)n; (void)s; UNSUPPORTED("fmi3SetShiftDecimal"); }
 fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 c[], const fmi3UInt64 r[]) { (void)vr; (void)n; (void)c; (void)r; UNSUPPORTED("fmi3SetShiftFraction"); }
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) { UNSUPPORTED("fmi3EvaluateDiscreteStates"); }
+#if MODEL_EXCHANGE
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation,
+                                    fmi3Boolean *nominalsChanged, fmi3Boolean *valuesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime) {
+    double next = INFINITY;
+    Status s;
+    if (!instance) return fmi3Error;
+    if (inst_me_begin(INST, "fmi3UpdateDiscreteStates", ST_EVENT) != STATUS_OK) return fmi3Error;
+    if (!discreteStatesNeedUpdate || !terminateSimulation || !nominalsChanged || !valuesChanged || !nextEventTimeDefined || !nextEventTime) {
+        inst_log(INST, STATUS_ERROR, "fmi3UpdateDiscreteStates: NULL output argument.");
+        return (fmi3Status)inst_fail(INST, STATUS_ERROR);
+    }
+    s = inst_me_update_discrete(INST, "fmi3UpdateDiscreteStates", &next);
+    *discreteStatesNeedUpdate = *terminateSimulation = *nominalsChanged = *valuesChanged = fmi3False;
+    *nextEventTimeDefined = isfinite(next) ? fmi3True : fmi3False;
+    *nextEventTime = isfinite(next) ? next : 0.0;
+    return (fmi3Status)s;
+}
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) { ME_CALL(inst_me_enter_continuous(INST, "fmi3EnterContinuousTimeMode")); }
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean n, fmi3Boolean *e, fmi3Boolean *t) {
+    Status s;
+    (void)n;
+    if (!instance) return fmi3Error;
+    s = inst_me_completed_step(INST, "fmi3CompletedIntegratorStep", e, t);
+    if (s == STATUS_OK) *e = *t = fmi3False;
+    return (fmi3Status)s;
+}
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 t) { ME_CALL(inst_me_set_time(INST, "fmi3SetTime", t)); }
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 x[], size_t n) { ME_CALL(inst_me_set_states(INST, "fmi3SetContinuousStates", x, n)); }
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 x[], size_t n) { ME_CALL(inst_me_get_derivatives(INST, "fmi3GetContinuousStateDerivatives", x, n)); }
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 x[], size_t n) { ME_CALL(inst_me_get_event_indicators(INST, "fmi3GetEventIndicators", x, n)); }
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_t n) { ME_CALL(inst_me_get_states(INST, "fmi3GetContinuousStates", x, n)); }
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_t n) { ME_CALL(inst_me_get_nominals(INST, "fmi3GetNominalsOfContinuousStates", x, n)); }
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *n) { ME_CALL(inst_me_count(INST, "fmi3GetNumberOfEventIndicators", n, N_EVENT_INDICATORS)); }
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *n) { ME_CALL(inst_me_count(INST, "fmi3GetNumberOfContinuousStates", n, N_STATES)); }
+#else
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *a, fmi3Boolean *b, fmi3Boolean *c, fmi3Boolean *d, fmi3Boolean *e, fmi3Float64 *f) {
     (void)a; (void)b; (void)c; (void)d; (void)e; (void)f;
     UNSUPPORTED("fmi3UpdateDiscreteStates");
@@ -312,6 +384,7 @@ fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_t n) { (void)x; (void)n; UNSUPPORTED("fmi3GetNominalsOfContinuousStates"); }
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *n) { (void)n; UNSUPPORTED("fmi3GetNumberOfEventIndicators"); }
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *n) { (void)n; UNSUPPORTED("fmi3GetNumberOfContinuousStates"); }
+#endif
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues) {
     (void)vr; (void)nvr; (void)orders; (void)values; (void)nValues;
     UNSUPPORTED("fmi3GetOutputDerivatives");

@@ -19,6 +19,8 @@ static const char *state_name(State s) {
     case ST_STEP: return "Step Mode";
     case ST_TERMINATED: return "Terminated";
     case ST_ERROR: return "Error";
+    case ST_EVENT: return "Event Mode";
+    case ST_CONTINUOUS: return "Continuous-Time Mode";
     }
     return "?";
 }
@@ -92,7 +94,7 @@ static Status ensure_initialized(Instance *inst) {
     return STATUS_OK;
 }
 
-static Status ensure_outputs(Instance *inst) {
+Status inst_ensure_outputs(Instance *inst) {
     Status s = ensure_initialized(inst);
     if (s != STATUS_OK) return s;
     if (!inst->outputs_stale) return STATUS_OK;
@@ -113,9 +115,10 @@ Status inst_enter_initialization(Instance *inst, double start_time) {
 }
 
 Status inst_exit_initialization(Instance *inst) {
-    Status s = ensure_outputs(inst);
+    Status s = inst_ensure_outputs(inst);
     if (s != STATUS_OK) return s;
-    inst->state = ST_STEP;
+    inst->state = inst->model_exchange ? ST_EVENT : ST_STEP;
+    inst->first_event = inst->model_exchange;
     return STATUS_OK;
 }
 
@@ -136,7 +139,7 @@ Status inst_do_step(Instance *inst, const char *function, double t, double h) {
         return inst_fail(inst, STATUS_ERROR);
     }
     inst->time = t;
-    s = ensure_outputs(inst); /* the step uses the outputs computed from the inputs at t */
+    s = inst_ensure_outputs(inst); /* the step uses the outputs computed from the inputs at t */
     if (s != STATUS_OK) return s;
     if (model_do_step(inst, h)) return inst_fail(inst, STATUS_ERROR);
     inst->time = t + h;
@@ -177,10 +180,10 @@ static Status check_arrays(Instance *inst, const char *function, const void *vr,
 static int settable(const Instance *inst, const VarInfo *info) {
     switch (info->causality) {
     case VC_INPUT:
-        return (inst->state & (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP)) != 0;
+        return (inst->state & (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS)) != 0;
     case VC_PARAMETER:
         if (info->variability == VV_TUNABLE)
-            return (inst->state & (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP)) != 0;
+            return (inst->state & (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_EVENT)) != 0;
         return (inst->state & (ST_INSTANTIATED | ST_INITIALIZATION)) != 0;
     default:
         return 0;
@@ -248,7 +251,7 @@ Status inst_set(Instance *inst, const char *function, VarType type, const unsign
                 const double *real_values, const int32_t *int_values, size_t nvalues, int arrays) {
     const void *values = type == VT_REAL ? (const void *)real_values : (const void *)int_values;
     size_t j = 0;
-    if (inst_check_state(inst, function, ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP) != STATUS_OK)
+    if (inst_check_state(inst, function, ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS) != STATUS_OK)
         return STATUS_ERROR;
     if (check_arrays(inst, function, vr, nvr, values) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
     if (check_counts(inst, function, type, vr, nvr, nvalues, arrays) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
@@ -267,11 +270,11 @@ Status inst_get(Instance *inst, const char *function, VarType type, const unsign
                 double *real_values, int32_t *int_values, size_t nvalues, int arrays) {
     void *values = type == VT_REAL ? (void *)real_values : (void *)int_values;
     size_t j = 0;
-    if (inst_check_state(inst, function, ST_INITIALIZATION | ST_STEP | ST_TERMINATED | ST_ERROR) != STATUS_OK)
+    if (inst_check_state(inst, function, ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR) != STATUS_OK)
         return STATUS_ERROR;
     if (check_arrays(inst, function, vr, nvr, values) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
     if (check_counts(inst, function, type, vr, nvr, nvalues, arrays) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
-    if (inst->state != ST_ERROR && ensure_outputs(inst) != STATUS_OK) return STATUS_ERROR;
+    if (inst->state != ST_ERROR && inst_ensure_outputs(inst) != STATUS_OK) return STATUS_ERROR;
     for (size_t i = 0; i < nvr; i++) {
         if (check_vr(inst, function, type, vr[i]) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
         if (vr[i] == VR_time) inst->v[VR_time] = inst->time;
@@ -306,7 +309,7 @@ typedef struct {
     int outputs_stale, initialized;
 } Snapshot;
 
-static const unsigned int SNAPSHOT_STATES = ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_TERMINATED;
+static const unsigned int SNAPSHOT_STATES = ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED;
 
 static Status check_state_pointer(Instance *inst, const char *function, const void *p) {
     if (p) return STATUS_OK;

@@ -16,16 +16,23 @@
 
 typedef enum { STATUS_OK = 0, STATUS_WARNING = 1, STATUS_DISCARD = 2, STATUS_ERROR = 3, STATUS_FATAL = 4 } Status;
 
-/* States of the co-simulation state machine (FMI 2: instantiated, initializationMode,
- * stepComplete, terminated, error; FMI 3: the same with Step Mode). Bit flags so that a
- * function can name the set of states it is allowed in. */
+/* States of the state machine. Co-simulation (FMI 2: instantiated, initializationMode,
+ * stepComplete, terminated, error; FMI 3: the same with Step Mode); Model Exchange (FMI 2 and
+ * 3: instantiated, initialization, eventMode, continuousTimeMode, terminated, error). Bit
+ * flags so that a function can name the set of states it is allowed in. */
 typedef enum {
     ST_INSTANTIATED = 1 << 0,
     ST_INITIALIZATION = 1 << 1,
     ST_STEP = 1 << 2,
     ST_TERMINATED = 1 << 3,
-    ST_ERROR = 1 << 4
+    ST_ERROR = 1 << 4,
+    ST_EVENT = 1 << 5,      /* Model Exchange: Event Mode */
+    ST_CONTINUOUS = 1 << 6  /* Model Exchange: Continuous-Time Mode */
 } State;
+
+#ifndef MODEL_EXCHANGE
+#define MODEL_EXCHANGE 0 /* config.h: 1 when the component declares interfaces = ["cs", "me"] */
+#endif
 
 typedef enum { VT_REAL, VT_INTEGER } VarType;
 typedef enum { VC_INDEPENDENT, VC_PARAMETER, VC_INPUT, VC_OUTPUT, VC_LOCAL } VarCausality;
@@ -67,6 +74,8 @@ typedef struct Instance {
     int logging_on;
     int outputs_stale;    /* inputs, parameters or states changed since outputs were computed */
     int initialized;      /* model_initialize has run for the current parameters */
+    int model_exchange;   /* instantiated as Model Exchange (else co-simulation) */
+    int first_event;      /* ME: the Event Mode entered by exiting Initialization Mode */
     LogFunction log;      /* set by the FMI 2 or FMI 3 adaptor */
     const void *host;     /* the adaptor's callback data (callbacks struct, environment) */
     void *host_env;
@@ -92,6 +101,7 @@ void inst_release(Instance *inst);                   /* frees what inst_alloc al
 Status inst_check_state(Instance *inst, const char *function, unsigned allowed);
 Status inst_fail(Instance *inst, Status status);     /* enter Error for status >= Error */
 
+Status inst_ensure_outputs(Instance *inst);          /* initialize if due, then the outputs */
 Status inst_enter_initialization(Instance *inst, double start_time);
 Status inst_exit_initialization(Instance *inst);
 Status inst_do_step(Instance *inst, const char *function, double t, double h);

@@ -68,7 +68,8 @@ _ENV.filters.update(xml_number=format_number, c_double=_c_double)
 
 def _source_files(component, version):
     """Every file of the FMU's sources/ folder: (name in the FMU, path on disk)."""
-    c_files = [FMI_LAYER / "instance.c", FMI_LAYER / f"fmi{version}Functions.c", *component.sources]
+    exchange = [FMI_LAYER / "exchange.c"] if component.model_exchange else []
+    c_files = [FMI_LAYER / "instance.c", *exchange, FMI_LAYER / f"fmi{version}Functions.c", *component.sources]
     dirs = {FMI_LAYER, component.directory, *(p.parent for p in component.sources)}
     headers = sorted(h for d in dirs for h in d.glob("*.h"))
     files = {}
@@ -114,6 +115,22 @@ def _lengths(component):
             for v in component.variables}
 
 
+def _model_exchange(component, version, index):
+    """What the templates need of Model Exchange: {derivative: {variable name: the index (FMI 2) or
+    value reference (FMI 3) of its state}, derivatives: [Variable], indicators: [Variable]} (FMI 2
+    every element, FMI 3 each array's first), or None for a co-simulation-only component."""
+    if not component.model_exchange:
+        return None
+    pairs = component.state_pairs()
+    if version == 3:
+        pairs = [(s, d) for s, d in pairs if not d.index or all(i == 1 for i in d.index)]
+    derivative = {d.name: index[s.name] if version == 2 else s.vr for s, d in pairs}
+    indicators = [v for z in component.event_indicators for v in component.array(z)]
+    if version == 3:
+        indicators = [v for v in indicators if not v.index or all(i == 1 for i in v.index)]
+    return dict(derivative=derivative, derivatives=[d for _, d in pairs], indicators=indicators)
+
+
 def render(component, version):
     """The generated texts of one FMU: {path inside the FMU: text}, written as UTF-8."""
     c_names, _ = _source_files(component, version)
@@ -123,7 +140,7 @@ def render(component, version):
     key = (lambda d: index[d]) if version == 2 else (lambda d: component.array(component.variable(d).base)[0].vr)
     dependencies = {v.name: " ".join(map(str, dict.fromkeys(key(d) for d in v.depends))) for v in component.variables}
     arrays = fmi3_variables(component)
-    ctx = dict(c=component, version=__version__, fmi_version=version, c_sources=c_names, index=index,
+    ctx = dict(me=_model_exchange(component, version, index), c=component, version=__version__, fmi_version=version, c_sources=c_names, index=index,
                dependencies=dependencies, fmi3_variables=arrays, length=_lengths(component),
                outputs=component.of("output") if version == 2 else [a.first for a in arrays if a.causality == "output"],
                inf=math.inf, fmi3_type={"Real": "Float64", "Integer": "Int32"})

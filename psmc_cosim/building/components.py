@@ -19,6 +19,7 @@ from functools import cache
 from pathlib import Path
 
 from ..errors import ParameterError, PsmcError
+from .interfaces import interfaces
 
 
 def _fmus_dir():
@@ -128,6 +129,27 @@ class Component:
     family: str = ""  # the n = 1 component's name ("" for n = 1: the name itself)
     family_token: str = ""  # the n = 1 component's token ("" for n = 1: the token itself)
     declaration: tuple[Variable, ...] = ()  # the unsized variables (() for n = 1: the variables)
+    interfaces: tuple[str, ...] = ("cs",)  # "cs" co-simulation, "me" Model Exchange (both: one FMU)
+    me_states: tuple[tuple[str, str], ...] = ()  # Model Exchange: (state, its derivative) base names
+    event_indicators: tuple[str, ...] = ()  # Model Exchange: the event indicator variables (base names)
+
+    @property
+    def model_exchange(self):
+        return "me" in self.interfaces
+
+    @property
+    def n_states(self):
+        """Model Exchange: the number of continuous states (each declared state has n elements)."""
+        return sum(len(self.array(s)) for s, _ in self.me_states)
+
+    @property
+    def n_event_indicators(self):
+        return sum(len(self.array(z)) for z in self.event_indicators)
+
+    def state_pairs(self):
+        """Model Exchange: (state Variable, derivative Variable) per continuous state, in the
+        order of the state vector x (each declared state's elements in turn)."""
+        return [pair for s, d in self.me_states for pair in zip(self.array(s), self.array(d), strict=True)]
 
     def variable(self, name):
         for v in self.variables:
@@ -265,6 +287,7 @@ def _parse(path: Path) -> Component:
                           choices={k: tuple(v) for k, v in data.get("choices", {}).items()},
                           equations=_equations(path, data), default_experiment=_default_experiment(path, data),
                           memory=_memory(path, data), memory_per_dof=_memory(path, data, "memory_per_dof"))
+    component = replace(component, **interfaces(path, data, names))
     try:
         return replace(component, variables=_expand(component.variables, 1))
     except ParameterError as exc:
