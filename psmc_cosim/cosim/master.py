@@ -30,11 +30,12 @@ import numpy as np
 from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi2 import FMU2Model
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from ..building.build import ensure_fmu
 from ..errors import DivergenceError, ParameterError, PsmcError, RunInterrupted, RunStopped, check_number
-from . import wiring
+from . import exchange, wiring
 from .results import FrameSink, bytes_per_row, open_sink
 
 MASTERS = ("gauss-seidel", "jacobi")
@@ -50,15 +51,15 @@ class Slave:
     """An instantiated fmpy FMU2Slave / FMU3Slave whose log messages are collected in
     ``messages``; calls that fail raise FMUError with the FMU's own message."""
 
-    def __init__(self, fmu_path, instance_name, start=0.0):
+    def __init__(self, fmu_path, instance_name, start=0.0, kind="cs"):
         md = read_model_description(fmu_path)
         self.version = int(md.fmiVersion[0])
         self.name = instance_name
         self.messages = []
         self._unzipdir = _extracted(fmu_path)
-        cls = FMU2Slave if self.version == 2 else FMU3Slave
-        self.fmu = cls(guid=md.guid, unzipDirectory=self._unzipdir,
-                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+        cls = {"cs": (FMU2Slave, FMU3Slave), "me": (FMU2Model, FMU3Model)}[kind][self.version - 2]
+        self.fmu = cls(guid=md.guid, unzipDirectory=self._unzipdir, instanceName=instance_name,
+                       modelIdentifier=(md.coSimulation if kind == "cs" else md.modelExchange).modelIdentifier)
         if self.version == 2:
             self._key = next(_FMI2_KEYS)
             _FMI2_MESSAGES[self._key] = self.messages
@@ -167,6 +168,7 @@ class _Port:
     out_buf: ctypes.Array
     runs: list            # wiring.Run: the set calls of its inputs
     sources: set          # indices of the ports it reads
+    stepper: object = None  # exchange.Stepper: a Model Exchange plant's doStep
 
 
 def _row_layout(system, outputs):
@@ -186,7 +188,7 @@ def _row_layout(system, outputs):
     return [n for n in names if n not in sources] + sources
 
 
-def _open_ports(system, fmi_version, fmu_dir, start):
+def _open_ports(system, fmi_version, fmu_dir, start, plant=None):
     names = list(system.instances)
     outputs = {inst: [v.name for v in system.component(inst).of("output")] for inst in names}
     layout = _row_layout(system, outputs)
@@ -196,7 +198,8 @@ def _open_ports(system, fmi_version, fmu_dir, start):
     try:
         for inst in names:
             comp = system.component(inst)
-            slave = Slave(ensure_fmu(comp.name, fmi_version, fmu_dir), inst, start)
+            me = plant is not None and inst == "plant"
+            slave = Slave(ensure_fmu(comp.name, fmi_version, fmu_dir), inst, start, "me" if me else "cs")
             mine = [(src.partition(".")[0], src.partition(".")[2], dst.partition(".")[2])
                     for src, dst in system.connections if dst.partition(".")[0] == inst]
             wires = sorted(((offsets[s] + outputs[s].index(out), comp.variable(name)) for s, out, name in mine),
@@ -207,11 +210,17 @@ def _open_ports(system, fmi_version, fmu_dir, start):
                 out_buf=(ctypes.c_double * n_out).from_buffer(row, 8 * offsets[inst]),
                 runs=wiring.input_runs(comp, wires, row, fmi_version),
                 sources={names.index(s) for s, _, _ in mine}))
-            slave.set_parameters(comp, system.parameters.get(inst, {}))
+            params = system.parameters.get(inst, {})
+            slave.set_parameters(comp, params)
+            if me:
+                n_sub = params.get("n_sub", comp.variable("n_sub").start)
+                ports[-1].stepper = exchange.Stepper(slave, comp, n_sub, plant)
         for port in ports:
             port.slave.initialize(start)
         for port in ports:
             port.slave.call("exitInitializationMode")
+            if port.stepper:
+                port.stepper.start(start)
     except BaseException:
         for port in ports:
             port.slave.free()
@@ -263,7 +272,7 @@ def available_memory():
 
 
 def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_every=1, q_limit=1e3,
-             start=0.0, fmu_dir=None):
+             start=0.0, fmu_dir=None, plant=None):
     """Co-simulate ``system`` from ``start`` to ``stop`` with communication step ``step``.
 
     Returns a DataFrame indexed by time, one column ``instance.output`` per output of
@@ -271,6 +280,7 @@ def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_ev
     DivergenceError (with the DataFrame of what ran) when a recorded value becomes
     non-finite or |plant.q| exceeds ``q_limit``, and RunInterrupted (with the same) on
     KeyboardInterrupt. A recording that cannot fit in memory is refused before the run.
+    ``plant``: exchange.options(...) to run the Plant as Model Exchange (exchange.py).
     """
     stop, step, start, n = _check_run(stop, step, start, fmi_version, master, record_every)
     rows = recorded_rows(n, record_every)
@@ -278,7 +288,7 @@ def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_ev
     if memory is not None:
         check_recording(2 * rows * (len(system.outputs()) + 1) * 8, memory, "of memory available")
     sink = FrameSink(system.outputs())
-    _simulate_into(sink, system, start, step, n, fmi_version, master, record_every, q_limit, fmu_dir, cap=rows)
+    _simulate_into(sink, system, start, step, n, fmi_version, master, record_every, q_limit, fmu_dir, rows, plant)
     return sink.result()
 
 
@@ -293,7 +303,7 @@ def check_file_run(system, path, stop, step, fmi_version=3, master="gauss-seidel
 
 
 def simulate_to_file(system, path, stop, step, fmi_version=3, master="gauss-seidel", record_every=1,
-                     q_limit=1e3, start=0.0, fmu_dir=None):
+                     q_limit=1e3, start=0.0, fmu_dir=None, plant=None):
     """Like `simulate`, but the rows stream to ``path`` (CSV, or Parquet when the name ends
     in ``.parquet``) while the run goes, in chunks of CHUNK_ROWS: memory does not grow with
     the run. On divergence or interruption the file holds every row computed so far.
@@ -304,7 +314,7 @@ def simulate_to_file(system, path, stop, step, fmi_version=3, master="gauss-seid
     sink = open_sink(path, columns)
     try:
         _simulate_into(sink, system, start, step, n, fmi_version, master, record_every, q_limit, fmu_dir,
-                       cap=min(rows, CHUNK_ROWS))
+                       min(rows, CHUNK_ROWS), plant)
     except RunStopped as exc:
         exc.rows, exc.path = sink.rows, path
         raise
@@ -313,8 +323,8 @@ def simulate_to_file(system, path, stop, step, fmi_version=3, master="gauss-seid
     return sink.rows
 
 
-def _simulate_into(sink, system, start, step, n, fmi_version, master, record_every, q_limit, fmu_dir, cap):
-    ports, row = _open_ports(system, fmi_version, fmu_dir, start)
+def _simulate_into(sink, system, start, step, n, fmi_version, master, record_every, q_limit, fmu_dir, cap, plant=None):
+    ports, row = _open_ports(system, fmi_version, fmu_dir, start, plant)
     try:
         _run(ports, row, system, start, step, n, master, record_every, q_limit, sink, cap)
     finally:
@@ -426,7 +436,8 @@ def _run(ports, row, system, start, step, n, master, record_every, q_limit, sink
     flags = [ctypes.c_bool() for _ in range(3)]
     last = ctypes.c_double()
     extra = () if fmi2 else tuple(ctypes.byref(x) for x in (*flags, last))
-    steps = [(p.slave.raw("fmi2DoStep" if fmi2 else "fmi3DoStep"), (p.c, t_c, h_c, 1, *extra), p) for p in ports]
+    steps = [(p.stepper, (t_c, h_c), p) if p.stepper else
+             (p.slave.raw("fmi2DoStep" if fmi2 else "fmi3DoStep"), (p.c, t_c, h_c, 1, *extra), p) for p in ports]
     row_view, k, t, status = np.frombuffer(row, dtype=np.float64), 0, start, "full"
     loop = _compile_loop(_exchange_ops(ports, master, fmi2, True, row_view),
                          _exchange_ops(ports, master, fmi2, False, row_view), steps, q_cols)
