@@ -131,6 +131,12 @@ def _add_simulate(sub):
                    help="master: the fmpy master loop (default); container: the same FMUs inside one fmpy "
                         "container FMU, run by fmpy.simulate_fmu (fast for long runs with --record-every)")
     p.add_argument("--out", required=True, help="result file: CSV (FMI cross-check style), Parquet if it ends in .parquet")
+    p.add_argument("--plant-interface", choices=("co-simulation", "model-exchange"), default="co-simulation",
+                   help="the Plant FMU's interface: co-simulation (its own RK4 in doStep, default) or "
+                        "model-exchange (integrated by the master, --solver)")
+    p.add_argument("--solver", choices=("rk4", "cvode"), default="rk4",
+                   help="with --plant-interface model-exchange: rk4 (the Plant's n_sub RK4 sub-steps, the "
+                        "co-simulation's numbers bit for bit; default) or cvode (fmpy's CVode, relative tolerance 1e-10)")
     _add_plant(p)
     p.set_defaults(func=_run_simulate)
 
@@ -156,6 +162,7 @@ def _record_every(text):
 
 
 def _run_simulate(args):
+    from .cosim import exchange
     from .cosim.master import check_file_run, simulate_to_file
     from .building.paths import check_output_file
 
@@ -164,6 +171,9 @@ def _run_simulate(args):
     stop, step = _number("--stop", args.stop, 0.0), _number("--step", args.step, 0.0)
     fmi, master = int(args.fmi), args.master
     out = check_output_file(args.out)
+    plant = exchange.options(args.plant_interface, args.solver)
+    if plant is not None and args.engine == "container":
+        raise ParameterError("--plant-interface model-exchange runs with --engine master only")
     if args.engine == "container":
         from .cosim.container import simulate_container
         from .cosim.results import write_frame
@@ -173,7 +183,8 @@ def _run_simulate(args):
         write_frame(frame, out)
         rows = len(frame)
     else:
-        rows = simulate_to_file(system, out, stop, step, fmi_version=fmi, master=master, record_every=record_every)
+        rows = simulate_to_file(system, out, stop, step, fmi_version=fmi, master=master, record_every=record_every,
+                                plant=plant)
     print(f"{args.scenario}: {rows} rows, t = 0 .. {stop:g} s -> {out}")
     return EXIT_OK
 

@@ -151,7 +151,17 @@ def render(component, version):
     page = _ENV.get_template("documentation.html.j2").render(ctx)
     doc = "documentation/index.html" if version == 3 else "documentation/_main.html"
     texts[doc] = page
+    texts["documentation/licenses/license.txt"] = _license()
     return texts
+
+
+def _license():
+    """The project's licence (LICENSE beside fmus/ in a checkout, or inside fmus/ in a wheel): the
+    text every FMU carries as documentation/licenses/license.txt, as the FMI standard asks."""
+    for path in (FMUS_DIR.parent / "LICENSE", FMUS_DIR / "LICENSE"):
+        if path.is_file():
+            return path.read_text(encoding="utf-8")
+    raise BuildError(f"the project's LICENSE is missing (looked beside and inside {FMUS_DIR})")
 
 
 def fingerprint(name, version):
