@@ -140,7 +140,8 @@ def render(component, version):
     key = (lambda d: index[d]) if version == 2 else (lambda d: component.array(component.variable(d).base)[0].vr)
     dependencies = {v.name: " ".join(map(str, dict.fromkeys(key(d) for d in v.depends))) for v in component.variables}
     arrays = fmi3_variables(component)
-    ctx = dict(me=_model_exchange(component, version, index), c=component, version=__version__, fmi_version=version, c_sources=c_names, index=index,
+    ctx = dict(me=_model_exchange(component, version, index),
+               c=component, version=__version__, fmi_version=version, c_sources=c_names, index=index,
                dependencies=dependencies, fmi3_variables=arrays, length=_lengths(component),
                outputs=component.of("output") if version == 2 else [a.first for a in arrays if a.causality == "output"],
                inf=math.inf, fmi3_type={"Real": "Float64", "Integer": "Int32"})
