@@ -33,6 +33,7 @@ from filelock import FileLock
 
 from .. import __version__
 from ..errors import BuildError
+from . import reference
 from .components import COMPONENTS, FMUS_DIR, Variable, format_number, load
 from .toolchain import (FMI_HEADERS, PLATFORMS, compiler_command, default_build_dir, host_platforms, platform_names,
                         run_compiler, select_platforms, stable_sources)
@@ -171,7 +172,8 @@ def fingerprint(name, version):
     component = load(name)
     _, files = _source_files(component, version)
     flags = " ".join(CFLAGS + [f for p in PLATFORMS.values() for f in (p.name, p.zig_target, *p.flags, *p.system_flags)])
-    h = hashlib.sha256(f"{__version__}|{version}|{flags}".encode())
+    ref = f"{reference.REFERENCE_STEPS}|{reference.LS_VERSION}"  # the reference run inside the FMU
+    h = hashlib.sha256(f"{__version__}|{version}|{flags}|{ref}".encode())
     for fname in sorted(files):
         h.update(fname.encode() + files[fname].read_bytes())
     for key, text in sorted(render(component, version).items()):
@@ -263,6 +265,8 @@ def _build_unlocked(name, version, target, platforms, compiler):
         cwd = stable_sources(root) if compiler == "zig" else root
         for p in platforms:
             _compile(name, version, p, root, c_names, compiler, cwd)
+        if set(host_platforms()) <= set(platforms):  # the reference run needs this machine's binary
+            reference.write(root, component)
         _zip(root, target)
     stamp = dict(sources=fingerprint(name, version), fmu=_sha256(target), platforms=labels)
     _write_whole(_stamp_path(target), lambda path: path.write_text(json.dumps(stamp, indent=1, sort_keys=True)))
