@@ -23,12 +23,12 @@
 #include "fuzz_common.h"
 
 #define N_SLOTS 2
-#define N_STATES 3
+#define N_SNAPSHOTS 3
 
 typedef struct {
     fmi2Component c;
-    fmi2FMUstate states[N_STATES];
-    double state_time[N_STATES]; /* the time each state was taken at, as far as known */
+    fmi2FMUstate states[N_SNAPSHOTS];
+    double state_time[N_SNAPSHOTS]; /* the time each state was taken at, as far as known */
     double t;                    /* the instance's time, as far as the harness knows */
 } Slot;
 
@@ -68,11 +68,11 @@ static fmi2Status check(fmi2Component c, fmi2Status s, const char *function) {
 
 static Slot *slot(Input *in) { return &slots[in_u8(in) % N_SLOTS]; }
 
-static size_t state_index(Input *in) { return in_u8(in) % N_STATES; }
+static size_t state_index(Input *in) { return in_u8(in) % N_SNAPSHOTS; }
 
 /* Free the slot's states, then its instance. */
 static void release(Slot *s) {
-    for (size_t k = 0; k < N_STATES; k++) {
+    for (size_t k = 0; k < N_SNAPSHOTS; k++) {
         if (!s->states[k]) continue;
         fuzz_require(CALL(s->c, fmi2FreeFMUstate, s->c, &s->states[k]) == fmi2OK, "a state can always be freed");
         fuzz_require(s->states[k] == NULL, "fmi2FreeFMUstate clears the pointer");
@@ -109,7 +109,7 @@ static void op_instantiate(Input *in) {
     const char *resources = in_string(in, res_buf, sizeof res_buf, 1);
     const fmi2CallbackFunctions *cb = callbacks(in);
     const fmi2Boolean visible = (fmi2Boolean)in_u8(in) - 1, logging = (fmi2Boolean)in_u8(in) - 1;
-    const int valid = name && *name && type == fmi2CoSimulation && token && !strcmp(token, INSTANTIATION_TOKEN)
+    const int valid = name && *name && (type == fmi2CoSimulation || (MODEL_EXCHANGE && type == fmi2ModelExchange)) && token && !strcmp(token, INSTANTIATION_TOKEN)
                       && cb && cb->logger;
     uint8_t fail = in_u8(in);
     release(s);
@@ -349,9 +349,20 @@ static void op_derivatives(Input *in) {
     free(values2);
 }
 
+/* The array length of a Model Exchange call: often the FMU's own number of continuous states or
+ * event indicators (so that the call gets past the size check), else any. */
+static size_t me_count(Input *in) {
+    const size_t n = in_count(in, MAX_ARRAY);
+#if MODEL_EXCHANGE
+    if (n % 3 == 0) return N_STATES;
+    if (n % 3 == 1) return N_EVENT_INDICATORS;
+#endif
+    return n;
+}
+
 static void op_model_exchange(Input *in) {
     Slot *s = slot(in);
-    const size_t n = in_count(in, MAX_ARRAY);
+    const size_t n = me_count(in);
     fmi2Real *x = in_array(in, n, sizeof *x);
     fmi2EventInfo info;
     fmi2Boolean a, b;

@@ -21,12 +21,12 @@
 #include "fuzz_common.h"
 
 #define N_SLOTS 2
-#define N_STATES 3
+#define N_SNAPSHOTS 3
 
 typedef struct {
     fmi3Instance c;
-    fmi3FMUState states[N_STATES];
-    double state_time[N_STATES]; /* the time each state was taken at, as far as known */
+    fmi3FMUState states[N_SNAPSHOTS];
+    double state_time[N_SNAPSHOTS]; /* the time each state was taken at, as far as known */
     double t;                    /* the instance's time, as far as the harness knows */
 } Slot;
 
@@ -70,11 +70,11 @@ static fmi3Status check(fmi3Instance c, fmi3Status s, const char *function) {
 
 static Slot *slot(Input *in) { return &slots[in_u8(in) % N_SLOTS]; }
 
-static size_t state_index(Input *in) { return in_u8(in) % N_STATES; }
+static size_t state_index(Input *in) { return in_u8(in) % N_SNAPSHOTS; }
 
 /* Free the slot's states, then its instance. */
 static void release(Slot *s) {
-    for (size_t k = 0; k < N_STATES; k++) {
+    for (size_t k = 0; k < N_SNAPSHOTS; k++) {
         if (!s->states[k]) continue;
         fuzz_require(CALL(s->c, fmi3FreeFMUState, s->c, &s->states[k]) == fmi3OK, "a state can always be freed");
         fuzz_require(s->states[k] == NULL, "fmi3FreeFMUState clears the pointer");
@@ -144,9 +144,21 @@ static void op_instantiate_other(Input *in) {
     Common a;
     fmi3Instance c;
     common_arguments(in, &a);
-    if (in_bool(in))
+    if (in_bool(in)) {
+#if MODEL_EXCHANGE
+        /* both interfaces: a Model Exchange instance goes into a slot, the calls then drive it */
+        Slot *s = slot(in);
+        const int valid = a.name && *a.name && a.token && !strcmp(a.token, INSTANTIATION_TOKEN);
+        release(s);
+        s->c = fmi3InstantiateModelExchange(a.name, a.token, a.resources, a.visible, a.logging, &environment, a.log);
+        s->t = 0.0;
+        fuzz_require(valid || s->c == NULL, "an invalid fmi3InstantiateModelExchange returns NULL");
+        fuzz_require(!valid || s->c != NULL, "a valid fmi3InstantiateModelExchange returns an instance");
+        return;
+#else
         c = fmi3InstantiateModelExchange(a.name, a.token, a.resources, a.visible, a.logging, &environment, a.log);
-    else
+#endif
+    } else
         c = fmi3InstantiateScheduledExecution(a.name, a.token, a.resources, a.visible, a.logging, &environment, a.log,
                                               clock_update, NULL, NULL);
     fuzz_require(c == NULL, "model exchange and scheduled execution are refused");
@@ -477,9 +489,20 @@ static void op_configuration(Input *in) {
     }
 }
 
+/* The array length of a Model Exchange call: often the FMU's own number of continuous states or
+ * event indicators (so that the call gets past the size check), else any. */
+static size_t me_count(Input *in) {
+    const size_t n = in_count(in, MAX_ARRAY);
+#if MODEL_EXCHANGE
+    if (n % 3 == 0) return N_STATES;
+    if (n % 3 == 1) return N_EVENT_INDICATORS;
+#endif
+    return n;
+}
+
 static void op_model_exchange(Input *in) {
     Slot *s = slot(in);
-    const size_t n = in_count(in, MAX_ARRAY);
+    const size_t n = me_count(in);
     fmi3Float64 *x = in_array(in, n, sizeof *x);
     fmi3Boolean a, b;
     size_t count;
