@@ -90,7 +90,7 @@ Status inst_me_set_states(Instance *inst, const char *function, const double *x,
     if (inst_me_begin(inst, function, ST_CONTINUOUS) != STATUS_OK) return STATUS_ERROR;
     if (check_size(inst, function, x, nx, N_STATES, "continuous states") != STATUS_OK) return STATUS_ERROR;
     if (check_finite(inst, function, x, nx, "x") != STATUS_OK) return STATUS_ERROR;
-    if (inst_ensure_outputs(inst) != STATUS_OK) return STATUS_ERROR; /* parameters checked, states set once */
+    if (inst_ensure_initialized(inst) != STATUS_OK) return STATUS_ERROR; /* parameters checked, states set once */
     if (model_set_states(inst, x)) return fail(inst);
     inst->outputs_stale = 1;
     return STATUS_OK;

@@ -86,7 +86,7 @@ Status inst_unsupported(Instance *inst, const char *function) {
 }
 
 /* Validate the parameters and set the states once per parameter set. */
-static Status ensure_initialized(Instance *inst) {
+Status inst_ensure_initialized(Instance *inst) {
     if (inst->initialized) return STATUS_OK;
     if (model_validate(inst) || model_initialize(inst)) return inst_fail(inst, STATUS_ERROR);
     inst->initialized = 1;
@@ -95,7 +95,7 @@ static Status ensure_initialized(Instance *inst) {
 }
 
 Status inst_ensure_outputs(Instance *inst) {
-    Status s = ensure_initialized(inst);
+    Status s = inst_ensure_initialized(inst);
     if (s != STATUS_OK) return s;
     if (!inst->outputs_stale) return STATUS_OK;
     if (model_update_outputs(inst)) return inst_fail(inst, STATUS_ERROR);

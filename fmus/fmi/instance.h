@@ -101,6 +101,7 @@ void inst_release(Instance *inst);                   /* frees what inst_alloc al
 Status inst_check_state(Instance *inst, const char *function, unsigned allowed);
 Status inst_fail(Instance *inst, Status status);     /* enter Error for status >= Error */
 
+Status inst_ensure_initialized(Instance *inst);      /* validate and initialize once per parameter set */
 Status inst_ensure_outputs(Instance *inst);          /* initialize if due, then the outputs */
 Status inst_enter_initialization(Instance *inst, double start_time);
 Status inst_exit_initialization(Instance *inst);
