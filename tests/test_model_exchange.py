@@ -48,6 +48,20 @@ def test_both_interfaces_pass_both_checkers(plant, version):
     assert proc.returncode == 0 and "ERROR" not in proc.stdout + proc.stderr
 
 
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_plant_spec_plant_of_two_coordinates_has_both_interfaces(me_dir, version):
+    loaded, names = generate.from_file(EXAMPLES / "arm2.toml")
+    path = ensure_fmu(names["Plant"], version, me_dir)
+    md = fmpy.read_model_description(str(path))
+    assert md.modelExchange is not None and md.coSimulation is not None
+    # x = (q1, q2, qd1, qd2): FMI 2 one derivative per element, FMI 3 one per array
+    assert len(md.derivatives) == (4 if version == 2 else 2)
+    assert validate_fmu(str(path)) == []
+    fmutool = str(Path(sys.executable).parent / "fmutool")
+    proc = subprocess.run([fmutool, "-input", str(path), "-check"], capture_output=True, text=True)
+    assert proc.returncode == 0 and "ERROR" not in proc.stdout + proc.stderr
+
+
 @pytest.mark.parametrize("name", ["PSMC", "SMC", "PID", "Reference", "Monitor", "Envelope"])
 def test_the_sampled_data_components_stay_co_simulation_only(name):
     assert load(name).interfaces == ("cs",)
