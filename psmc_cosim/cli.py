@@ -136,7 +136,7 @@ def _add_simulate(sub):
                         "model-exchange (integrated by the master, --solver)")
     p.add_argument("--solver", choices=("rk4", "cvode"), default="rk4",
                    help="with --plant-interface model-exchange: rk4 (the Plant's n_sub RK4 sub-steps, the "
-                        "co-simulation's numbers bit for bit; default) or cvode (fmpy's CVode, relative tolerance 1e-10)")
+                        "co-simulation's numbers bit for bit; default) or cvode (fmpy's CVode, relative tolerance 1e-12)")
     _add_plant(p)
     p.set_defaults(func=_run_simulate)
 

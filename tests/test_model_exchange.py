@@ -93,7 +93,8 @@ def test_master_cvode_is_close_to_co_simulation(me_dir):
     cs = _co_simulation(3, me_dir)
     me = _co_simulation(3, me_dir, exchange.options("model-exchange", "cvode"))
     scale = np.abs(cs["plant.q"]).max()
-    assert np.abs(cs["plant.q"] - me["plant.q"]).max() <= 1e-3 * scale
+    print(f"master CVode: max |dq| = {np.abs(cs['plant.q'] - me['plant.q']).max():.3g}, max |q| = {scale:.3g}")
+    assert np.abs(cs["plant.q"] - me["plant.q"]).max() <= 1e-4 * scale  # measured 5e-6 (docs/guides/fmus.md)
 
 
 @pytest.mark.parametrize("version", [2, 3])

@@ -34,7 +34,7 @@ SOLVERS = ("rk4", "cvode")
 class Options:
     """How the master integrates a Model Exchange plant: ``solver`` (SOLVERS) and CVode's ``rtol``."""
 
-    def __init__(self, solver="rk4", rtol=1e-10):
+    def __init__(self, solver="rk4", rtol=1e-12):
         if solver not in SOLVERS:
             raise ParameterError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
         if not (isinstance(rtol, float | int) and 0 < rtol < 1):
@@ -42,7 +42,7 @@ class Options:
         self.solver, self.rtol = solver, float(rtol)
 
 
-def options(plant_interface="co-simulation", solver="rk4", rtol=1e-10):
+def options(plant_interface="co-simulation", solver="rk4", rtol=1e-12):
     """Options for a Model Exchange plant, or None for the co-simulation one; ParameterError
     naming the parameter otherwise."""
     if plant_interface not in INTERFACES:
