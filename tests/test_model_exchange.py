@@ -80,6 +80,18 @@ def test_master_rk4_model_exchange_equals_co_simulation_bit_for_bit(me_dir, vers
     assert np.array_equal(cs.to_numpy(), me.to_numpy())  # every column, every row, to the last bit
 
 
+@pytest.mark.parametrize("overrides", [
+    {"plant.loss_start": 0.01, "plant.loss_end": 0.02},  # edges on communication points
+    {"plant.n_sub": 4, "plant.loss_start": 0.01005, "plant.loss_end": 0.020075},  # edges inside a step
+])
+def test_master_rk4_equals_co_simulation_through_an_actuator_loss(me_dir, overrides):
+    system = scenarios.get("sine").system(overrides)
+    cs = _co_simulation(3, me_dir, system=system)
+    me = _co_simulation(3, me_dir, exchange.options("model-exchange"), system=system)
+    assert (cs["plant.u_applied"] == 0).sum() > 50  # the loss window is there
+    assert np.array_equal(cs.to_numpy(), me.to_numpy())
+
+
 def test_master_rk4_model_exchange_equals_co_simulation_for_arm2(me_dir):
     loaded, names = generate.from_file(EXAMPLES / "arm2.toml")
     system = scenarios.for_plant("sine", loaded, generate.names(loaded)).system({})
