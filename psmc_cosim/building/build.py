@@ -33,6 +33,7 @@ from filelock import FileLock
 
 from .. import __version__
 from ..errors import BuildError
+from . import reference
 from .components import COMPONENTS, FMUS_DIR, Variable, format_number, load
 from .toolchain import (FMI_HEADERS, PLATFORMS, compiler_command, default_build_dir, host_platforms, platform_names,
                         run_compiler, select_platforms, stable_sources)
@@ -68,7 +69,8 @@ _ENV.filters.update(xml_number=format_number, c_double=_c_double)
 
 def _source_files(component, version):
     """Every file of the FMU's sources/ folder: (name in the FMU, path on disk)."""
-    c_files = [FMI_LAYER / "instance.c", FMI_LAYER / f"fmi{version}Functions.c", *component.sources]
+    exchange = [FMI_LAYER / "exchange.c"] if component.model_exchange else []
+    c_files = [FMI_LAYER / "instance.c", *exchange, FMI_LAYER / f"fmi{version}Functions.c", *component.sources]
     dirs = {FMI_LAYER, component.directory, *(p.parent for p in component.sources)}
     headers = sorted(h for d in dirs for h in d.glob("*.h"))
     files = {}
@@ -114,6 +116,22 @@ def _lengths(component):
             for v in component.variables}
 
 
+def _model_exchange(component, version, index):
+    """What the templates need of Model Exchange: {derivative: {variable name: the index (FMI 2) or
+    value reference (FMI 3) of its state}, derivatives: [Variable], indicators: [Variable]} (FMI 2
+    every element, FMI 3 each array's first), or None for a co-simulation-only component."""
+    if not component.model_exchange:
+        return None
+    pairs = component.state_pairs()
+    if version == 3:
+        pairs = [(s, d) for s, d in pairs if not d.index or all(i == 1 for i in d.index)]
+    derivative = {d.name: index[s.name] if version == 2 else s.vr for s, d in pairs}
+    indicators = [v for z in component.event_indicators for v in component.array(z)]
+    if version == 3:
+        indicators = [v for v in indicators if not v.index or all(i == 1 for i in v.index)]
+    return dict(derivative=derivative, derivatives=[d for _, d in pairs], indicators=indicators)
+
+
 def render(component, version):
     """The generated texts of one FMU: {path inside the FMU: text}, written as UTF-8."""
     c_names, _ = _source_files(component, version)
@@ -123,7 +141,8 @@ def render(component, version):
     key = (lambda d: index[d]) if version == 2 else (lambda d: component.array(component.variable(d).base)[0].vr)
     dependencies = {v.name: " ".join(map(str, dict.fromkeys(key(d) for d in v.depends))) for v in component.variables}
     arrays = fmi3_variables(component)
-    ctx = dict(c=component, version=__version__, fmi_version=version, c_sources=c_names, index=index,
+    ctx = dict(me=_model_exchange(component, version, index),
+               c=component, version=__version__, fmi_version=version, c_sources=c_names, index=index,
                dependencies=dependencies, fmi3_variables=arrays, length=_lengths(component),
                outputs=component.of("output") if version == 2 else [a.first for a in arrays if a.causality == "output"],
                inf=math.inf, fmi3_type={"Real": "Float64", "Integer": "Int32"})
@@ -134,7 +153,17 @@ def render(component, version):
     page = _ENV.get_template("documentation.html.j2").render(ctx)
     doc = "documentation/index.html" if version == 3 else "documentation/_main.html"
     texts[doc] = page
+    texts["documentation/licenses/license.txt"] = _license()
     return texts
+
+
+def _license():
+    """The project's licence (LICENSE beside fmus/ in a checkout, or inside fmus/ in a wheel): the
+    text every FMU carries as documentation/licenses/license.txt, as the FMI standard asks."""
+    for path in (FMUS_DIR.parent / "LICENSE", FMUS_DIR / "LICENSE"):
+        if path.is_file():
+            return path.read_text(encoding="utf-8")
+    raise BuildError(f"the project's LICENSE is missing (looked beside and inside {FMUS_DIR})")
 
 
 def fingerprint(name, version):
@@ -143,7 +172,8 @@ def fingerprint(name, version):
     component = load(name)
     _, files = _source_files(component, version)
     flags = " ".join(CFLAGS + [f for p in PLATFORMS.values() for f in (p.name, p.zig_target, *p.flags, *p.system_flags)])
-    h = hashlib.sha256(f"{__version__}|{version}|{flags}".encode())
+    ref = f"{reference.REFERENCE_STEPS}|{reference.LS_VERSION}"  # the reference run inside the FMU
+    h = hashlib.sha256(f"{__version__}|{version}|{flags}|{ref}".encode())
     for fname in sorted(files):
         h.update(fname.encode() + files[fname].read_bytes())
     for key, text in sorted(render(component, version).items()):
@@ -235,6 +265,8 @@ def _build_unlocked(name, version, target, platforms, compiler):
         cwd = stable_sources(root) if compiler == "zig" else root
         for p in platforms:
             _compile(name, version, p, root, c_names, compiler, cwd)
+        if set(host_platforms()) <= set(platforms):  # the reference run needs this machine's binary
+            reference.write(root, component)
         _zip(root, target)
     stamp = dict(sources=fingerprint(name, version), fmu=_sha256(target), platforms=labels)
     _write_whole(_stamp_path(target), lambda path: path.write_text(json.dumps(stamp, indent=1, sort_keys=True)))
