@@ -11,14 +11,6 @@
 
 #include "model.h"
 
-/* Until the shared layer knows arrays: a component of one coordinate, V(name) its only element. */
-#ifndef N_DOF
-#define N_DOF 1
-#endif
-#ifndef VA
-#define VA(name) (&inst->v[VR_##name])
-#endif
-
 #define MAX_JUMPS 4  /* jumps with outputs of their own (jump1_* .. jump4_*), per coordinate */
 #define RING_MAX 4104 /* doubles per ring: the chattering window holds n + 1 <= RING_MAX samples */
 enum { R_Q, R_QD, R_U, N_RANGE };   /* the signals of the operating box, in this order */

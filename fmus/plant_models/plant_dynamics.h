@@ -9,7 +9,7 @@
 #ifndef PSMC_PLANT_DYNAMICS_H
 #define PSMC_PLANT_DYNAMICS_H
 
-#include "dof.h"
+#include "instance.h"
 
 typedef struct {
     double A[N_DOF * N_DOF];  /* mass-like matrix, row-major; ignored when A_identity */

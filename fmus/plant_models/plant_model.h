@@ -10,7 +10,7 @@
 #ifndef PSMC_PLANT_MODEL_H
 #define PSMC_PLANT_MODEL_H
 
-#include "dof.h"
+#include "instance.h"
 
 typedef struct {
     double A[N_DOF * N_DOF], dA_dx1[N_DOF][N_DOF * N_DOF];  /* Â and ∂Â/∂x1_j (j = 0..n-1) */

@@ -18,8 +18,19 @@ void inst_log(Instance *inst, Status status, const char *fmt, ...) {
     va_end(args);
 }
 
-EXPORT Instance *drv_new(void) { return calloc(1, sizeof(Instance)); }
-EXPORT void drv_free(Instance *inst) { free(inst); }
+EXPORT Instance *drv_new(void) {
+    Instance *inst = calloc(1, sizeof(Instance));
+#if MODEL_MEMORY > 0
+    if (inst) inst->mem = calloc(MODEL_MEMORY, sizeof(double));
+#endif
+    return inst;
+}
+EXPORT void drv_free(Instance *inst) {
+#if MODEL_MEMORY > 0
+    free(inst->mem);
+#endif
+    free(inst);
+}
 EXPORT double *drv_values(Instance *inst) { return inst->v; }
 EXPORT int drv_n_variables(void) { return N_VARIABLES; }
 EXPORT void drv_set_time(Instance *inst, double t) { inst->time = t; }

@@ -1,7 +1,7 @@
 """The Plant and PSMC model.c compiled for N_DOF = 2 with the hand-coded arm of arm_*.c and a
 bare instance (driver.c), driven through ctypes: the vector law exercised before the shared
-layer knows arrays. A local config.h gives every array consecutive slots, as the contract's
-generated one will (section 2)."""
+layer knew arrays, and kept as a test of the bare model code. Its config.h is the build's own of
+the component sized to N = 2 (every array in consecutive slots)."""
 from __future__ import annotations
 
 import ctypes
@@ -11,21 +11,23 @@ from pathlib import Path
 
 import numpy as np
 
+from psmc_cosim.building.build import render
+from psmc_cosim.building.components import load, sized
+
 HERE = Path(__file__).resolve().parent
 FMUS = HERE.parents[1] / "fmus"
 N = 2
 
-# (name, elements): the variables each model.c reads or writes, in slot order after time.
-PLANT = [("q0", N), ("qd0", N), ("n_sub", 1), ("u", N), ("q", N), ("qd", N), ("qdd", N),
-         ("q_wall", N), ("wall_stiffness", N), ("wall_damping", N), ("loss_start", 1), ("loss_end", 1),
-         ("noise_q_std", N), ("noise_qd_std", N), ("noise_seed", 1), ("q_meas", N), ("qd_meas", N),
-         ("f_contact", N), ("u_applied", N), ("noise_index", 1)]
-PSMC = [("P", N), ("D", N), ("lambda", N), ("c1", N), ("c2", N), ("k", N), ("m_p", N), ("surface", 1),
-        ("u_max", N), ("p0", N), ("pd0", N), ("q", N), ("qd", N), ("q_d", N), ("qd_d", N), ("qdd_d", N),
-        ("qddd_d", N), ("u", N), ("p", N), ("pd", N), ("f_smc", N), ("s", N), ("e1", N), ("e2", N), ("e3", N),
-        ("fhat1", N), ("dfhat1_dx2", N * N)]
-SMC = [("c", N), ("k", N), ("lambda", N), ("u_max", N), ("q", N), ("qd", N), ("q_d", N), ("qd_d", N), ("qdd_d", N),
-       ("qddd_d", N), ("u", N), ("s", N), ("e1", N), ("e2", N)]
+def declaration(component):
+    """[(name, elements)]: the variables of ``component`` sized to N, in slot order after time."""
+    sized_ = sized(load(component), N)
+    out = {}
+    for v in sized_.variables[1:]:
+        out[v.base or v.name] = out.get(v.base or v.name, 0) + 1
+    return list(out.items())
+
+
+PLANT, PSMC, SMC = (declaration(name) for name in ("Plant", "PSMC", "SMC"))
 
 
 def slots(variables):
@@ -38,11 +40,9 @@ def slots(variables):
 
 
 def config_h(name, variables):
-    table = slots(variables)
-    enum = ",\n".join(["    VR_time = 0", *(f"    VR_{n} = {vr}" for n, (vr, _) in table.items())])
-    total = 1 + sum(size for _, size in variables)
-    return (f'#define MODEL_NAME "{name}"\n#define INSTANTIATION_TOKEN "{{test}}"\n#define N_DOF {N}\n'
-            f"#define N_VARIABLES {total}\n#define MODEL_MEMORY 0\nenum {{\n{enum}\n}};\n")
+    """The build's own config.h of the component (Plant, PSMC or SMC) sized to N."""
+    base = {"ArmPlant": "Plant", "ArmPSMC": "PSMC", "ArmSMC": "SMC"}[name]
+    return render(sized(load(base), N, name=name), 2)["sources/config.h"]
 
 
 def build(name, model_c, plant_c, variables, folder):
