@@ -69,34 +69,70 @@ def channel_name(x, y=None):
     return x if y is None else f"{x}-{y}"
 
 
+def _base(key):
+    return key.partition("[")[0]
+
+
+def _per_coordinate(value):
+    """A parameter's values, one per coordinate: [value] for a scalar, the list of an array."""
+    return list(value) if isinstance(value, list) else [value]
+
+
+def _element(value, i):
+    """Coordinate i's value of a parameter given as one value (every coordinate) or a list."""
+    return value[i] if isinstance(value, list) else value
+
+
+def kept(system, names):
+    """The trace columns of ``names`` the loop has: each name itself (one coordinate), or its
+    elements ``name[1]`` .. ``name[n]`` (an n-DOF loop), in the loop's output order."""
+    outputs = system.outputs()
+    return tuple(o for c in names for o in outputs if o == c or _base(o) == c)
+
+
 def _channels(system, run):
     """The channels of ``run`` (PLOTTED; else CHANNELS, and FAULT_CHANNELS for a fault scenario)
-    that the loop has: [(x, y or None)], in the order of the Envelope's inputs."""
-    outputs = set(system.outputs())
+    that the loop has: [(x, y or None)] by base name (an n-DOF channel is an array), in the order
+    of the Envelope's inputs."""
+    outputs = {_base(o) for o in system.outputs()}
     wanted = PLOTTED.get(run.key, CHANNELS + (FAULT_CHANNELS if run.scenario in scenarios.FAULTS else ()))
     return [(x, y) for x, y in wanted if x in outputs and (y is None or y in outputs)]
 
 
+def _slot(dest, prefix):
+    """("3", "") of "envelope.x3", ("3", "[2]") of "envelope.x3[2]": the channel and the element."""
+    channel, _, element = dest[len(prefix):].partition("[")
+    return channel, f"[{element}" if element else ""
+
+
 def envelope_channels(system):
-    """{channel name: its Envelope index 1..8} of a system with_envelope made (none without)."""
-    xs = {int(d[len("envelope.x"):]): src for src, d in system.connections if d.startswith("envelope.x")}
-    ys = {int(d[len("envelope.y"):]): src for src, d in system.connections if d.startswith("envelope.y")}
-    return {channel_name(x, ys.get(i)): i for i, x in sorted(xs.items())}
+    """{channel name: the suffix of its Envelope outputs} of a system with_envelope made (none
+    without): "i" for channel i of one coordinate (envelope.lo3), "i[j]" for coordinate j of an
+    n-DOF loop (envelope.lo3[2], named after its element signals, e.g. plant.q[2])."""
+    xs = {_slot(d, "envelope.x"): src for src, d in system.connections if d.startswith("envelope.x")}
+    ys = {_slot(d, "envelope.y"): src for src, d in system.connections if d.startswith("envelope.y")}
+    order = sorted(xs, key=lambda k: (int(k[0]), k[1] and int(k[1][1:-1])))
+    return {channel_name(xs[k], ys.get(k)): k[0] + k[1] for k in order}
+
+
+def envelope_for(system):
+    """The Envelope component of a loop: "Envelope" for one coordinate, f"Envelope{n}" for n."""
+    n = system.component("controller").n
+    return "Envelope" if n == 1 else f"Envelope{n}"
 
 
 def with_envelope(system, channels):
-    """A copy of ``system`` with an Envelope FMU (instance "envelope") fed by ``channels``
-    [(x, y or None)]: channel i is x_i - y_i."""
+    """A copy of ``system`` with an Envelope FMU (instance "envelope", sized to the loop's n) fed
+    by ``channels`` [(x, y or None)]: channel i is x_i - y_i (for n > 1 element by element)."""
     connections = [(x, f"envelope.x{i}") for i, (x, _) in enumerate(channels, start=1)]
     connections += [(y, f"envelope.y{i}") for i, (_, y) in enumerate(channels, start=1) if y is not None]
-    return System(instances={**system.instances, "envelope": "Envelope"}, connections=[*system.connections, *connections],
+    return System(instances={**system.instances, "envelope": envelope_for(system)}, connections=[*system.connections, *connections],
                   parameters={**copy.deepcopy(system.parameters), "envelope": {"bucket": RECORD_EVERY, "channels": len(channels)}})
 
 
-def _first_crossing(system, level, stop):
-    """The first t in (0, stop) at which the sine reference offset + A sin(2 pi t / T + phase) reaches ``level``."""
-    A, T = system.get("reference.amplitude"), system.get("reference.period")
-    off, phase = system.get("reference.offset"), system.get("reference.phase")
+def _first_crossing(system, level, stop, i=0):
+    """The first t in (0, stop) at which coordinate i's sine reference offset + A sin(2 pi t / T + phase) reaches ``level``."""
+    A, T, off, phase = (_per_coordinate(system.get(f"reference.{k}"))[i] for k in ("amplitude", "period", "offset", "phase"))
     r = (level - off) / A if A else math.inf
     if not -1.0 <= r <= 1.0:
         return None
@@ -106,25 +142,35 @@ def _first_crossing(system, level, stop):
     return min(times) if times else None
 
 
+def _reference_events(system, stop, i):
+    """Coordinate i's reference jumps (eq. 18's gap start and end, the square wave's first four sign changes)."""
+    value = lambda key: _per_coordinate(system.get(f"reference.{key}"))[i]  # noqa: E731
+    shape = int(value("shape"))
+    if shape == 1:
+        return [(value("gap_start"), "jump: gap start"), (value("gap_end"), "jump: gap end")]
+    if shape == 2:
+        w, phase = 2 * math.pi / value("period"), value("phase")
+        jumps = [t for t in ((n * math.pi - phase) / w for n in range(-2, 12)) if 0.0 < t < stop][:4]
+        return [(t, f"jump at {t:.4g} s") for t in jumps]
+    return []
+
+
 def events(system, stop):
     """[(t, label)]: what the claims are about, each the start of a full-rate window: the reaching
     phase at t = 0; the reference's jumps (eq. 18's gap start and end, the square wave's first four
-    sign changes); the faults' start and end (the actuator loss window; the sine's first reach of the
-    wall); and the stretch of Figs. 8-9 at min(1 s, stop / 2) (the Monitor's t0)."""
+    sign changes; of every coordinate); the faults' start and end (the actuator loss window; the
+    sine's first reach of the wall); and the stretch of Figs. 8-9 at min(1 s, stop / 2) (the Monitor's t0)."""
+    n = len(_per_coordinate(system.get("reference.shape")))
     out = [(0.0, "start: reaching")]
-    shape = int(system.get("reference.shape"))
-    if shape == 1:
-        out += [(system.get("reference.gap_start"), "jump: gap start"), (system.get("reference.gap_end"), "jump: gap end")]
-    elif shape == 2:
-        w, phase = 2 * math.pi / system.get("reference.period"), system.get("reference.phase")
-        jumps = [t for t in ((n * math.pi - phase) / w for n in range(-2, 12)) if 0.0 < t < stop][:4]
-        out += [(t, f"jump at {t:.4g} s") for t in jumps]
+    out += list(dict.fromkeys(e for i in range(n) for e in _reference_events(system, stop, i)))
     params = system.parameters.get("plant", {})
     if params.get("loss_end", 0.0) > params.get("loss_start", 0.0):
         out += [(params["loss_start"], "fault: actuator loss"), (params["loss_end"], "fault: actuator back")]
-    if params.get("wall_stiffness", 0.0) > 0 or params.get("wall_damping", 0.0) > 0:
-        t = _first_crossing(system, params.get("q_wall", math.inf), stop) if shape == 0 else None
-        out += [(t, "fault: q_d reaches the wall")] if t is not None else []
+    for i in range(n):
+        if _element(params.get("wall_stiffness", 0.0), i) > 0 or _element(params.get("wall_damping", 0.0), i) > 0:
+            shape = int(_per_coordinate(system.get("reference.shape"))[i])
+            t = _first_crossing(system, _element(params.get("q_wall", math.inf), i), stop, i) if shape == 0 else None
+            out += [(t, "fault: q_d reaches the wall")] if t is not None else []
     out.append((min(1.0, stop / 2), "steady stretch (Figs. 8-9)"))
     return [(t, label) for t, label in out if 0.0 <= t < stop]
 
@@ -151,13 +197,17 @@ def _stop(run, quick):
 def settle_time(system):
     """5 time constants of the slowest pole of M (11), s^2 + c2 s + c1, for the system's c1, c2
     (c1, c2 > 0): 5 / (zeta wn) = 10 / c2 for an underdamped surface, 10 / (c2 - sqrt(c2^2 - 4 c1))
-    for an overdamped one; 0 for a controller without them."""
+    for an overdamped one; 0 for a controller without them. An n-DOF controller: the largest
+    over its coordinates (each coordinate's own c1_i, c2_i)."""
     try:
-        c1, c2 = system.get("controller.c1"), system.get("controller.c2")
+        c1s, c2s = (_per_coordinate(system.get(f"controller.{k}")) for k in ("c1", "c2"))
     except PsmcError:
         return 0.0
-    disc = c2 * c2 - 4.0 * c1
-    return 5.0 / (c2 / 2.0 if disc < 0 else (c2 - math.sqrt(disc)) / 2.0)
+    times = []
+    for c1, c2 in zip(c1s, c2s):
+        disc = c2 * c2 - 4.0 * c1
+        times.append(5.0 / (c2 / 2.0 if disc < 0 else (c2 - math.sqrt(disc)) / 2.0))
+    return max(times)
 
 
 def monitored(run, quick):
@@ -207,7 +257,6 @@ def group_jobs(key, members, quick, fmu_dir):
     sets them all, its own values or the defaults) and each run's parameters and trace columns."""
     keys = sorted({f"{i}.{n}" for _, system in members for i, values in system.parameters.items() for n in values})
     loop = runner.make_loop(members[0][1], 1.0, key[-1], keys, fmu_dir=fmu_dir)
-    outputs = set(members[0][1].outputs())
     jobs = []
     for run, system in members:
         keep = (KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())) if run.traced else ()
@@ -215,7 +264,7 @@ def group_jobs(key, members, quick, fmu_dir):
         channels = envelope_channels(system) if run.traced and _channels(system, run) else {}
         spans = tuple(windows(system, _stop(run, quick), key[-1], n_steps)) if channels else ()
         jobs.append(Job(run, replace(loop, n_steps=n_steps), {k: system.get(k) for k in keys},
-                        tuple(c for c in keep if c in outputs), channels, spans))
+                        kept(system, keep), channels, spans))
     return jobs
 
 
