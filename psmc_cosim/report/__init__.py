@@ -21,9 +21,10 @@ from ..analysis import bounds
 from ..cosim import scenarios
 from ..building.build import DEFAULT_BUILD_DIR, ensure_fmu
 from ..building.components import load
-from .checks import (GENERIC_CHECKS, PAPER_CHECKS, Context, bound_e1, e_bound_row, evaluate, hurwitz_m,  # noqa: F401
+from .checks import (PAPER_CHECKS, Context, bound_e1, e_bound_row, evaluate, hurwitz_m,  # noqa: F401
                      s_bound_rows, sampled_bound_s)
 from .common import CHANGED, FAILS, FORMULAS_TEX, HOLDS, Claim, Outcome, Section, _fmt, mathml  # noqa: F401
+from .generic import GENERIC_CHECKS  # noqa: F401
 from .faults import FAULT_TITLES, RECOVERY_FORMULA, fault_verdict, faults  # noqa: F401
 from .measure import BUILTIN, RECORD_EVERY, _register_plant, all_runs, measure, outcome  # noqa: F401
 
@@ -55,7 +56,7 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
     env.filters["g"] = lambda x: _fmt(float(x)) if x is not None else "n/a"
     env.filters["math"] = mathml
     spec = ctx.spec if ctx is not None else None
-    names = BUILTIN if spec is None else ("Reference", *ctx.names.values(), "Monitor", "Envelope")
+    names = BUILTIN if spec is None else _plant_components(spec, ctx.names)
     fmus = [(f"fmi{v}/{n}.fmu", _sha256(ensure_fmu(n, v, fmu_dir))) for v in (3, 2) for n in names]
     params = {name: [(v.name, v.start, v.unit or "") for v in load(name).of("parameter")]
               for name in (("PSMC", "Plant", "PID", "SMC", "Reference") if spec is None else (*ctx.names.values(), "Reference"))}
@@ -66,6 +67,12 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
         derivation=bounds.DERIVATION, date=datetime.datetime.now().isoformat(timespec="seconds"),
         verdicts=(HOLDS, CHANGED, FAILS), spec=spec, components=names, record_every=RECORD_EVERY,
         premise_table=premise_table, plot_assets=interactive.assets())
+
+
+def _plant_components(spec, names):
+    """The FMUs of a plant report: the spec's own and the generic ones sized to its n."""
+    n = int(getattr(spec, "n", 1))
+    return ("Reference" if n == 1 else f"Reference{n}", *names.values(), *(c if n == 1 else f"{c}{n}" for c in ("Monitor", "Envelope")))
 
 
 def _premise_rows(spec, names, quick, fmu_dir):

@@ -9,7 +9,7 @@ import numpy as np
 from ..analysis import bounds, metrics
 from ..cosim import scenarios
 from ..building.components import load
-from . import robustness
+from . import coords, robustness
 from .common import CHANGED, FAILS, FORMULAS_TEX, HOLDS, Claim, Section, _e_max, _fmt, _fmt_complex, _is_psmc, _param, _settling, _svg
 from .faults import faults
 from .measure import JUMP_WINDOW, settle_time
@@ -20,35 +20,35 @@ def _jumps(o, quick):
     return [(m[f"jump{j}_time"], m[f"jump{j}_size"]) for j in range(1, min(int(m.get("jumps", 0)), 4) + 1)]
 
 
-def s_bound_rows(o, quick, b_hat=None):
-    """Bound check on s for one PSMC run: literal (16), continuous, sampled, measured; ``b_hat``
-    is sup |b̂| over the run (default 1/m_hat, the built-in plant's). The sups are the Monitor's,
-    over every step after each stretch's reaching time."""
-    run, m = o.run, o.monitor
+def s_bound_rows(o, quick, b_hat=None, i=0, n=1, key=None):
+    """Bound check on s for one PSMC run (coordinate i of n, its own gains and Monitor numbers):
+    literal (16), continuous, sampled, measured; ``b_hat`` is sup |b̂| over the run (default
+    1/m_hat, the built-in plant's; coordinate i's row sum of |B̂| for n > 1). The sups are the
+    Monitor's, over every step after each stretch's reaching time. ``key`` names the row (the run's)."""
+    run, m = o.run, coords.monitor(o.monitor, i, n)
     if o.diverged_at is not None or not math.isfinite(m["reaching_time"]):
         return None
-    k, lam = _param(run, quick, "controller.k"), _param(run, quick, "controller.lambda")
-    P, D = _param(run, quick, "controller.P"), _param(run, quick, "controller.D")
-    c1 = _param(run, quick, "controller.c1")
+    k, lam, P, D, c1 = (coords.param(run, quick, f"controller.{g}", i) for g in ("k", "lambda", "P", "D", "c1"))
     b_hat = 1.0 / _param(run, quick, "controller.m_hat") if b_hat is None else b_hat
     h = run.step
     W = bounds.step_perturbation(h, m["sup_gd"], m["sup_g"], P, D, c1, b_hat, m["sup_acc"], m["sup_slip"], m["sup_qdd"])
     B = bounds.sampled_bound(h, k, lam, W)
     sup_s, sup_w = m["sup_s"], m["sup_w"]
-    return dict(key=run.key, h=h, k=k, reach=m["reaching_time"], sup_s=sup_s, sup_d=m["sup_d"], g_max=m["sup_g"],
+    return dict(key=run.key if key is None else key, h=h, k=k, reach=m["reaching_time"], sup_s=sup_s, sup_d=m["sup_d"], g_max=m["sup_g"],
                 literal=bounds.literal_bound_16(m["max_dfhat1_dx2"], m["sup_d"], k),
                 continuous=bounds.continuous_bound(m["sup_g"], m["sup_d"], k, lam), W=W, sup_w=sup_w,
                 sampled=B, holds=sup_s <= B, lemma=(sup_s <= k * h + sup_w) if sup_w <= k * h else None)
 
 
-def e_bound_row(o, quick):
+def e_bound_row(o, quick, i=0, n=1, key=None):
     """Error-dynamics bound |e1| <= kappa ||g||_1 with kappa = sup |s + d| after reaching,
     compared with sup |e1| once the initial error has decayed: 5 time constants of the
-    slowest pole, 5 / (zeta wn) = 10 / c2 for an underdamped surface (the Monitor's settle)."""
-    run, m = o.run, o.monitor
+    slowest pole, 5 / (zeta wn) = 10 / c2 for an underdamped surface (the Monitor's settle; for
+    n > 1 the slowest coordinate's). Coordinate i of n: its own c1_i, c2_i and Monitor numbers."""
+    run, m = o.run, coords.monitor(o.monitor, i, n)
     if not _is_psmc(run) or o.diverged_at is not None:
         return None
-    c1, c2 = _param(run, quick, "controller.c1"), _param(run, quick, "controller.c2")
+    c1, c2 = (coords.param(run, quick, f"controller.{g}", i) for g in ("c1", "c2"))
     tr = m["reaching_time"]
     if m["jumps"] or not tr < o.t[-1] - settle_time(run.system(quick)):
         return None
@@ -56,7 +56,7 @@ def e_bound_row(o, quick):
     from ..analysis import stability
 
     bound_e1, _ = stability.ultimate_bounds(c1, c2, kappa)
-    return dict(key=run.key, kappa=kappa, l1=stability.impulse_l1_norm(c1, c2), bound=bound_e1,
+    return dict(key=run.key if key is None else key, kappa=kappa, l1=stability.impulse_l1_norm(c1, c2), bound=bound_e1,
                 sup_e1=m["sup_e1_settled"], holds=m["sup_e1_settled"] <= bound_e1)
 
 
@@ -81,10 +81,25 @@ class Context:
         value = load(self.names["PSMC"]).variable(name).start
         return self.spec.controller.get(name, value) if self.spec is not None else value
 
-    def b_hat(self, o):
-        """sup |b̂| over the run's states: 1/m_hat for the built-in plant, else the spec's b̂(q, qd)."""
+    def gains(self, name):
+        """The PSMC's default ``name`` per coordinate (the spec's gains first): a list of n."""
+        n = coords.n_of(self)
+        if n == 1:
+            return [self.default(name)]
+        if name in (getattr(self.spec, "gains", None) or {}):
+            return [float(x) for x in np.broadcast_to(np.asarray(self.spec.gains[name], float), (n,))]
+        return [v.start for v in load(self.names["PSMC"]).array(name)]
+
+    def b_hat(self, o, i=0):
+        """sup |b̂| over the run's states: 1/m_hat for the built-in plant, else the spec's b̂(q, qd);
+        for n > 1 coordinate i's sup Σ_j |B̂_ij| over the box of (q, q̇) the run visited (as the
+        premise of plants/premises.py)."""
         if self.spec is None:
             return 1.0 / _param(o.run, self.quick, "controller.m_hat")
+        if coords.n_of(self) > 1:
+            from ..plants.premises import _sup_b_hat
+
+            return _sup_b_hat(self.spec, {}, o.monitor, i=i)
         from ..plants import spec as plant_spec
 
         values = {sym: _param(o.run, self.quick, f"controller.{sym.name}") for sym in self.spec.values("model")}
@@ -103,14 +118,19 @@ def _tex_g(x):
 
 
 def hurwitz_m(ctx):
-    c1, c2 = ctx.default("c1"), ctx.default("c2")
+    """M of (11) per coordinate (c1_i, c2_i); one text when every coordinate has the same gains."""
     from ..analysis import stability
 
-    stab = stability.analyze(c1, c2)
+    pairs = list(zip(ctx.gains("c1"), ctx.gains("c2")))
+    stabs = [stability.analyze(c1, c2) for c1, c2 in pairs]
+    texts = [f"poles {', '.join(_fmt_complex(p) for p in s.eigenvalues)}; zeta = {_fmt(s.zeta)}" for s in stabs]
+    if len(pairs) > 1 and len(set(pairs)) == 1:
+        number = f"every coordinate (c1 = {pairs[0][0]:g}, c2 = {pairs[0][1]:g}): {texts[0]}"
+    else:
+        number = coords.listing(ctx, texts)
     return Claim("M of (11) is Hurwitz for c1, c2 > 0", "eq. (11)",
-                 "python-control poles and damping of M for the paper's c1, c2",
-                 f"poles {', '.join(_fmt_complex(p) for p in stab.eigenvalues)}; zeta = {_fmt(stab.zeta)}",
-                 HOLDS if stab.hurwitz else FAILS,
+                 "python-control poles and damping of M for the paper's c1, c2", number,
+                 HOLDS if all(s.hurwitz for s in stabs) else FAILS,
                  rf"python-control poles and damping $\zeta$ of $M$ for the {'paper' if ctx.spec is None else 'PSMC'}'s "
                  r"$c_1, c_2$"), None
 
@@ -134,18 +154,6 @@ def _tracking_section(title, sine, k1, e_max, e_k1, prefixes=("", "")):
               k1.signal("q - q_d, k = 1", "plant.q", "reference.q_d")], "m", f"{prefixes[1]}tracking error"),
         [("max |e1| after 1 s, k = 1e5", _fmt(e_max, "m")), ("max |e1| after 1 s, k = 1", _fmt(e_k1, "m")),
          ("ratio k = 1e5 / k = 1", _fmt(e_max / e_k1))])
-
-
-def tracking(ctx):
-    """Generic: max |e1| after 1 s on the sine below 1 % of the reference's amplitude."""
-    sine, k1, t0 = ctx.res["sine"], ctx.res["sine_k1"], 1.0
-    e_max, e_k1 = _e_max(sine), _e_max(k1)
-    amp = abs(_param(sine.run, ctx.quick, "reference.amplitude"))
-    claim = Claim("PSMC tracks the sine: max |e1| below 1 % of the amplitude", "eqs. (11)-(12)",
-                  f"{metrics.FORMULAS['max_tracking_error']}, t0 = {t0} s",
-                  f"{_fmt(e_max, 'm')} ({100 * e_max / amp:.2g} % of the amplitude {amp:g}); with k = 1: {_fmt(e_k1, 'm')}",
-                  HOLDS if e_max < 0.01 * amp else FAILS, FORMULAS_TEX["max_tracking_error"] + f", $t_0 = {t0}$ s")
-    return claim, _tracking_section("Sinusoidal tracking", sine, k1, e_max, e_k1)
 
 
 def _proxy_vs_plant(o):
@@ -177,12 +185,6 @@ def _chattering_check(ctx, key, claim, where, title):
 def fig_4_chattering(ctx):
     return _chattering_check(ctx, "sine_large_k", "With an excessive k the proxy p chatters while q is almost unaffected",
                              "Fig. 4", "Fig. 4: proxy vs plant at large k")
-
-
-def proxy_vs_plant_chattering(ctx):
-    """Generic: on the sine with the paper's k, the proxy takes the switching, the plant does not."""
-    return _chattering_check(ctx, "sine", "The proxy p chatters while q does not (C(p) > 10 C(q))", "Section III",
-                             "Proxy vs plant")
 
 
 def _after_jump(o, quick, jump):
@@ -294,25 +296,29 @@ def fig_8_9_control_chattering(ctx):
 
 
 def proxy_mass_arbitrary(ctx):
-    q1 = ctx.res["sine"].col("plant.q")
-    diffs = []
+    """max |q_i(m_p) - q_i(m_p = 1)| / max |q_i|, the largest over the coordinates i."""
+    n, diffs = coords.n_of(ctx), []
     for key in ("sine_mp_small", "sine_mp_large"):
-        o = ctx.res[key]
-        n = len(o.t)
-        diffs.append(float(np.max(np.abs(o.col("plant.q") - q1[:n])) / np.max(np.abs(q1[:n]))))
+        o, ratios = ctx.res[key], []
+        for i in range(n):
+            q1, m = ctx.res["sine"].col(coords.name("plant.q", i, n)), len(o.t)
+            ratios.append(float(np.max(np.abs(o.col(coords.name("plant.q", i, n)) - q1[:m])) / np.max(np.abs(q1[:m]))))
+        diffs.append(max(ratios))
     return Claim("The proxy mass m_p can be set arbitrarily", "Section III, eq. (2)",
-                 "max |q(m_p) - q(m_p = 1)| / max |q| for m_p = 1e-3 and 1e3",
+                 "max |q(m_p) - q(m_p = 1)| / max |q| for m_p = 1e-3 and 1e3" + (" (the largest over the coordinates)" if n > 1 else ""),
                  ", ".join(f"{d:.2g}" for d in diffs), HOLDS if max(diffs) < 1e-9 else FAILS,
                  r"$\max |q(m_p) - q(m_p = 1)| \,/\, \max |q|$ for $m_p = 10^{-3}$ and $10^{3}$"), None
 
 
 def literal_vs_working_surface(ctx):
-    lit, e_max = ctx.res["sine_literal"], _e_max(ctx.res["sine"])
+    lit, e_max, n = ctx.res["sine_literal"], _e_max(ctx.res["sine"]), coords.n_of(ctx)
     diverged = lit.diverged_at is not None
+    tracks = _fmt(e_max, "m") if n == 1 else coords.listing(ctx, [
+        _fmt(ctx.res["sine"].monitor[coords.name("max_error", i, n)], coords.unit(ctx, "q", i)) for i in range(n)])
     return Claim("eq. (8): de2/dt = e3 with e3 = fhat1 - fhat1(x1d, x2d, x3, x4)", "eq. (7)-(8)",
                  "co-simulation with surface = literal vs reference_acceleration",
                  (f"literal diverges at t = {lit.diverged_at:.3g} s" if diverged else "literal did not diverge")
-                 + f"; e3 = fhat1 - qdd_d tracks to {_fmt(e_max, 'm')}", CHANGED if diverged else HOLDS,
+                 + f"; e3 = fhat1 - qdd_d tracks to {tracks}", CHANGED if diverged else HOLDS,
                  r"co-simulation with surface = literal ($e_3 = \hat{f}_1 - \hat{f}_1(x_{1d}, x_{2d}, x_3, x_4)$) "
                  r"vs reference_acceleration ($e_3 = \hat{f}_1 - \ddot{q}_d$)"), None
 
@@ -322,8 +328,11 @@ def _bound_rows(ctx):
     """(s_rows, e_rows): the bound tables over the PSMC runs (no fault runs)."""
     runs = [o for o in ctx.res.values() if _is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS
             and not robustness.is_robustness(o.run.key)]
-    s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o) if o.diverged_at is None else None) for o in runs) if r]
-    return s_rows, [r for r in (e_bound_row(o, ctx.quick) for o in runs) if r]
+    n = coords.n_of(ctx)
+    pairs = [(o, i, o.run.key if n == 1 else f"{o.run.key} ({coords.label(ctx, i)})") for o in runs for i in range(n)]
+    s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o, i) if o.diverged_at is None else None, i, n, key)
+                          for o, i, key in pairs) if r]
+    return s_rows, [r for r in (e_bound_row(o, ctx.quick, i, n, key) for o, i, key in pairs) if r]
 
 
 def theorem_1_literal(ctx):
@@ -335,13 +344,41 @@ def theorem_1_literal(ctx):
                  r"literal (16) evaluated with the measured $\sup |d|$, vs measured $\sup |s|$ after reaching"), None
 
 
+def _rows_of(ctx):
+    return "runs" if coords.n_of(ctx) == 1 else "(run, coordinate) rows"
+
+
+def _worst(ctx, rows, measured, bound):
+    """For n > 1: '; largest measured / bound: shoulder x, elbow y' over each coordinate's rows."""
+    n = coords.n_of(ctx)
+    if n == 1:
+        return ""
+    worst = []
+    for i in range(n):
+        suffix = f" ({coords.label(ctx, i)})"
+        ratios = [r[measured] / r[bound] for r in rows if r["key"].endswith(suffix) and r[bound]]
+        worst.append(f"{coords.label(ctx, i)} {_fmt(max(ratios, default=math.nan))}")
+    return f"; largest {'sup |s|' if measured == 'sup_s' else 'sup |e1|'} / bound: {', '.join(worst)}"
+
+
 def sampled_bound_s(ctx):
     s_rows, _ = ctx.memo(_bound_rows)
     n_ok = sum(r["holds"] for r in s_rows)
     return Claim("s is uniformly ultimately bounded (sampled-data bound B, derived below)", "Theorem 1, eq. (16)",
                  "measured sup |s| after reaching <= B = max(k h + W, (W - k h)/(lambda h))",
-                 f"{n_ok} of {len(s_rows)} runs within B", CHANGED if n_ok == len(s_rows) else FAILS,
-                 r"measured $\sup |s|$ after reaching $\le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$"), None
+                 f"{n_ok} of {len(s_rows)} {_rows_of(ctx)} within B" + _worst(ctx, s_rows, "sup_s", "sampled"),
+                 CHANGED if n_ok == len(s_rows) else FAILS,
+                 r"measured $\sup |s|$ after reaching $\le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$"), \
+        _plant_section(ctx)
+
+
+def _plant_section(ctx):
+    """A plant report's plots of s and u per coordinate (generic.surface_and_input); none in the paper's."""
+    if ctx.spec is None:
+        return None
+    from .generic import surface_and_input
+
+    return surface_and_input(ctx)
 
 
 def bound_e1(ctx):
@@ -349,7 +386,8 @@ def bound_e1(ctx):
     n_e = sum(r["holds"] for r in e_rows)
     return Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
                  "measured sup |e1| (5 time constants after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
-                 f"{n_e} of {len(e_rows)} runs within the bound", HOLDS if n_e == len(e_rows) and e_rows else FAILS,
+                 f"{n_e} of {len(e_rows)} {_rows_of(ctx)} within the bound" + _worst(ctx, e_rows, "sup_e1", "bound"),
+                 HOLDS if n_e == len(e_rows) and e_rows else FAILS,
                  r"measured $\sup |e_1|$ (5 time constants after reaching) $\le \kappa \|g\|_1$, $\kappa = \sup |s + d|$"), None
 
 
@@ -394,8 +432,7 @@ PAPER_CHECKS = (hurwitz_m, fig_2_3_tracking, fig_4_chattering, fig_5_gap, fig_6_
                 fig_8_9_control_chattering, proxy_mass_arbitrary, literal_vs_working_surface, theorem_1_literal,
                 sampled_bound_s, bound_e1, robustness_check, fault_check)
 # What holds for any plant of class (1): the report of `psmc report --plant` (runs: scenarios.plant_report_runs).
-GENERIC_CHECKS = (hurwitz_m, tracking, sampled_bound_s, bound_e1, proxy_vs_plant_chattering, literal_vs_working_surface,
-                  proxy_mass_arbitrary)
+# GENERIC_CHECKS (generic.py) adds the generic-only ones (tracking and proxy chattering per coordinate).
 
 
 def evaluate(res, quick, checks=PAPER_CHECKS, ctx=None):

@@ -24,6 +24,7 @@ from .common import Outcome, _is_psmc
 # The traces' columns (the plots, and b̂(q, qd) of a plant spec); every other number is the Monitor's.
 KEEP = ("reference.q_d", "plant.q", "plant.qd", "controller.u", "controller.p")
 FAULT_KEEP = ("plant.f_contact", "plant.u_applied")  # kept for the fault runs only
+PLANT_KEEP = ("controller.s",)   # kept for a plant report's runs (its plot of s)
 
 # The report's runs take the sweep's path: the loop and its Monitor in one container FMU, the
 # numbers from the Monitor on every step, the plots (and the trace-level numbers) from a trace
@@ -39,6 +40,7 @@ JUMP_WINDOW = 2.0       # s: overshoot and settling windows after a jump
 CHANNELS = (("reference.q_d", None), ("plant.q", None), ("controller.u", None), ("controller.p", None),
             ("plant.q", "reference.q_d"))   # every channel a run not in PLOTTED gets
 FAULT_CHANNELS = (("plant.f_contact", None), ("plant.u_applied", None))   # the fault runs' only
+PLANT_CHANNELS = (("controller.s", None),)   # a plant report's (generic.surface_and_input)
 # What the report plots of each run (checks.py, faults.py): only those channels go into its Envelope
 # (each costs the container about 0.03 us a step). A run not listed gets every channel it has; a run
 # listed with none (traced for its numbers alone: the proxy mass claim compares traces, the literal
@@ -60,6 +62,8 @@ PLOTTED = {
     "sensor_noise_psmc": (_E,), "sensor_noise_pid": (_E,),
     "sine_mp_small": (), "sine_mp_large": (), "sine_literal": (),
 }
+# A plant report's runs (scenarios.PlantRun) plot s too; the paper's runs of the same key do not.
+PLANT_PLOTTED = {"sine": PLOTTED["sine"] + PLANT_CHANNELS}
 WINDOW_STEPS = 500      # steps of each full-rate window (5 ms at h = 1e-5 s)
 WINDOW_LEAD = 50        # steps of a window before the event it is about
 
@@ -95,7 +99,8 @@ def _channels(system, run):
     that the loop has: [(x, y or None)] by base name (an n-DOF channel is an array), in the order
     of the Envelope's inputs."""
     outputs = {_base(o) for o in system.outputs()}
-    wanted = PLOTTED.get(run.key, CHANNELS + (FAULT_CHANNELS if run.scenario in scenarios.FAULTS else ()))
+    plotted = PLOTTED | PLANT_PLOTTED if isinstance(run, scenarios.PlantRun) else PLOTTED
+    wanted = plotted.get(run.key, CHANNELS + (FAULT_CHANNELS if run.scenario in scenarios.FAULTS else ()))
     return [(x, y) for x, y in wanted if x in outputs and (y is None or y in outputs)]
 
 
@@ -246,7 +251,7 @@ def _with_envelope(members, key):
     if not key[-1]:
         return key[:-1], members
     wanted = [c for r, s in members for c in _channels(s, r)]
-    channels = [c for c in CHANNELS + FAULT_CHANNELS if c in wanted]
+    channels = [c for c in CHANNELS + FAULT_CHANNELS + PLANT_CHANNELS if c in wanted]
     members = [(r, with_envelope(s, channels)) for r, s in members]
     system = members[0][1]
     return (tuple(system.instances.items()), tuple(system.connections), key[2]), members
@@ -259,7 +264,8 @@ def group_jobs(key, members, quick, fmu_dir):
     loop = runner.make_loop(members[0][1], 1.0, key[-1], keys, fmu_dir=fmu_dir)
     jobs = []
     for run, system in members:
-        keep = (KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())) if run.traced else ()
+        keep = (KEEP + (FAULT_KEEP if run.scenario in scenarios.FAULTS else ())
+                + (PLANT_KEEP if isinstance(run, scenarios.PlantRun) else ())) if run.traced else ()
         n_steps = steps(_stop(run, quick), key[-1])
         channels = envelope_channels(system) if run.traced and _channels(system, run) else {}
         spans = tuple(windows(system, _stop(run, quick), key[-1], n_steps)) if channels else ()
