@@ -59,7 +59,7 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
     names = BUILTIN if spec is None else _plant_components(spec, ctx.names)
     fmus = [(f"fmi{v}/{n}.fmu", _sha256(ensure_fmu(n, v, fmu_dir))) for v in (3, 2) for n in names]
     params = {name: [(v.name, v.start, v.unit or "") for v in load(name).of("parameter")]
-              for name in (("PSMC", "Plant", "PID", "SMC", "Reference") if spec is None else (*ctx.names.values(), "Reference"))}
+              for name in (("PSMC", "Plant", "PID", "SMC", "Reference") if spec is None else (*ctx.names.values(), names[0]))}
     runs = all_runs(quick) if runs is None else runs
     return env.get_template("report.html.j2").render(
         claims=claims, sections=sections, s_rows=s_rows, e_rows=e_rows, quick=quick, versions=_versions(),

@@ -1,5 +1,7 @@
 """The premise table of ``psmc report --plant``: the same verdicts as ``psmc check --plant``
-(plants/premises.py) for the spec's default gains, as rows for templates/premises.html.j2."""
+(plants/premises.py) for the spec's default gains, as rows for templates/premises.html.j2. For
+an n-DOF spec each condition and premise also has one row per coordinate (its verdict and value,
+named by spec.coordinates), below the combined row whose detail names every coordinate."""
 from __future__ import annotations
 
 from ..plants import premises
@@ -11,16 +13,42 @@ _MARK = {True: "holds", False: "fails", None: "not checked"}
 
 def rows(spec, names, quick=False, fmu_dir=None, gains=None):
     """{"horizon", "command", "conditions": [...], "premises": [...]}: each row (name, verdict,
-    detail); a condition's row also says whether its premises held on the run."""
+    detail, coordinates: [(coordinate, verdict, value)], empty for n = 1); a condition's row also
+    says whether its premises held on the run."""
     horizon = QUICK_HORIZON if quick else premises.DEFAULT_HORIZON
     conditions, found, on_run = premises.verdicts(spec, names, dict(gains or {}), STEP, horizon, fmu_dir)
-    c1, c2 = (premises_gain(names, spec, k) for k in ("c1", "c2"))
-    return {"horizon": horizon,
-            "command": f"psmc check --c1 {c1:g} --c2 {c2:g} --plant {spec.path.name} --horizon {horizon:g}",
-            "conditions": [dict(name=c.name, verdict=_MARK[c.holds], detail=c.detail,
+    return {"horizon": horizon, "command": _command(spec, names, horizon),
+            "conditions": [dict(name=c.name, verdict=_MARK[c.holds], detail=c.detail, coordinates=_coordinates(c),
                                 premise={True: "held", False: "FAILED", None: "not verified"}[held], why=why)
                            for c, held, why in on_run],
-            "premises": [dict(name=p.name, verdict=_MARK[p.holds], detail=p.detail) for p in found]}
+            "premises": [dict(name=p.name, verdict=_MARK[p.holds], detail=p.detail, coordinates=_coordinates(p))
+                         for p in found]}
+
+
+def _command(spec, names, horizon):
+    """The `psmc check` command of the same verdicts: the scalar gains on its command line for
+    n = 1; an n-DOF spec's per-coordinate gains are the spec's own (its [controller] table)."""
+    if getattr(spec, "n", 1) > 1:
+        return f"psmc check --plant {spec.path.name} --horizon {horizon:g}"
+    c1, c2 = (premises_gain(names, spec, k) for k in ("c1", "c2"))
+    return f"psmc check --c1 {c1:g} --c2 {c2:g} --plant {spec.path.name} --horizon {horizon:g}"
+
+
+def _coordinates(check):
+    """[(coordinate, verdict, detail)] of a PlantCheck's per-coordinate rows (n > 1): the detail
+    is that coordinate's part of the combined one ("q[i] (name): ...", premises._combine), else
+    its value."""
+    labels = [f"q[{i + 1}] ({c['coordinate']}): " for i, c in enumerate(check.coordinates)]
+    parts = _split(check.detail, labels)
+    return [(c["coordinate"], _MARK[c["holds"]], parts.get(i) or ("" if c["value"] is None else f"{c['value']:.4g}"))
+            for i, c in enumerate(check.coordinates)]
+
+
+def _split(detail, labels):
+    """{i: the text after labels[i] up to the next label} of a detail joined with "; "."""
+    starts = sorted((detail.find(label), i) for i, label in enumerate(labels) if label in detail)
+    ends = [s for s, _ in starts[1:]] + [len(detail)]
+    return {i: detail[s + len(labels[i]):e].rstrip("; ") for (s, i), e in zip(starts, ends)}
 
 
 def premises_gain(names, spec, name):
