@@ -30,6 +30,33 @@ def quick_report(tmp_path_factory, fmu_dir):
     return out
 
 
+ARM2 = Path(__file__).parents[1] / "examples" / "plants" / "arm2.toml"
+ARM2_STOP = 0.4      # [s]: every run of the short arm2 report (its --quick runs are 0.5 to 1.5 s)
+ARM2_HORIZON = 0.3   # [s]: its premise run
+
+
+@pytest.fixture(scope="session")
+def arm2_report(tmp_path_factory, fmu_dir):
+    """``psmc report --plant arm2.toml --quick`` on the session's FMUs with every run cut to
+    ARM2_STOP and the premise run to ARM2_HORIZON (the n-DOF report and browser tests read it)."""
+    import dataclasses
+
+    from psmc_cosim import report
+    from psmc_cosim.cli import main
+    from psmc_cosim.cosim import scenarios
+    from psmc_cosim.report import premise_table
+
+    runs = scenarios.plant_report_runs
+    out = tmp_path_factory.mktemp("arm2") / "arm2.html"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(report, "DEFAULT_BUILD_DIR", fmu_dir)
+        mp.setattr(premise_table, "QUICK_HORIZON", ARM2_HORIZON)
+        mp.setattr(scenarios, "plant_report_runs", lambda spec, names: tuple(
+            dataclasses.replace(r, quick_stop=min(r.quick_stop, ARM2_STOP)) for r in runs(spec, names)))
+        assert main(["report", "--plant", str(ARM2), "--quick", "--no-progress", "--out", str(out)]) == 0
+    return out
+
+
 @pytest.fixture
 def open_plant(fmu_paths):
     """``open_plant(version, parameters=None, initialize=True)``: an instantiated Plant slave with
