@@ -249,3 +249,21 @@ def test_sweep_page_plots_and_heatmap_labels_are_readable(browser, sweep_page):
     assert len(ratios) == 6 * len(spec.load(EXAMPLE).metrics)  # 3 x 2 grid cells per heatmap
     assert min(ratios) >= 4.5, sorted(ratios)[:5]
     assert not math.isnan(min(ratios))
+
+
+def test_ndof_report_draws_every_joints_plots_offline(browser, arm2_report):
+    """The arm2 plant report (tests/conftest.py's short one): no request but the page, no console
+    error, every plot drawn; each joint's plots are there by name and every series is exact (its
+    Envelope2 channel, measure.PLANT_PLOTTED)."""
+    urls, console = _open(browser, arm2_report)
+    assert console == [] and urls == [arm2_report.as_uri()]
+    states = _states(browser)
+    assert len(states) == 10 and set(states) == {"true"}
+    titles = browser.execute_script("return Array.prototype.map.call(document.querySelectorAll('.psmc-plot'), "
+                                    "e => e.psmc.title || e.getAttribute('aria-label') || '');")
+    exact = browser.execute_script(
+        "return Array.prototype.map.call(document.querySelectorAll('.psmc-plot'), e => e.psmc.series.map(s => s.exact)).flat();")
+    assert len(exact) >= 12 and all(exact)
+    text = browser.execute_script("return document.body.innerText;")
+    for joint in ("shoulder", "elbow"):
+        assert all(f"{joint}: {t}" in text + " ".join(titles) for t in ("position", "tracking error", "sliding variable s", "input u"))

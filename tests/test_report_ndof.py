@@ -39,12 +39,11 @@ def test_ndof_run_traces_and_envelopes_every_element(arm2_sine):
                                     for i in (1, 2)}
     checked = 0
     for i in (1, 2):
-        for name, values in ((f"plant.q[{i}]", lambda w: w[f"plant.q[{i}]"]),
-                             (f"plant.q[{i}]-reference.q_d[{i}]", lambda w: w[f"plant.q[{i}]"] - w[f"reference.q_d[{i}]"]),
-                             (f"controller.s[{i}]", lambda w: w[f"controller.s[{i}]"])):
+        q, qd, s = f"plant.q[{i}]", f"reference.q_d[{i}]", f"controller.s[{i}]"
+        for name, (x_name, y_name) in ((q, (q, None)), (f"{q}-{qd}", (q, qd)), (s, (s, None))):
             env = o.envelope[name]
             for _, w in o.windows:
-                x = values(w).to_numpy()
+                x = w[x_name].to_numpy() - (w[y_name].to_numpy() if y_name else 0.0)
                 for start in env.index[(env.index >= w.index[0] - 1e-12) & (env.index < w.index[-1] - 1e-12)]:
                     k = int(round((start - w.index[0]) / o.step))
                     bucket = x[k:k + measure.RECORD_EVERY]
