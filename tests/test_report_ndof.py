@@ -58,7 +58,7 @@ def test_ndof_run_traces_and_envelopes_every_element(arm2_sine):
     # the Monitor's max |e_i| over t >= t0 = 15 ms is at least that of every step in the steady window
     t0 = 0.015
     for i in (1, 2):
-        seen = max(np.max(np.abs((w[f"plant.q[{i}]"] - w[f"reference.q_d[{i}]"])[w.index >= t0 - 1e-12]), initial=0.0)
+        seen = max(np.max(np.abs((w[f"plant.q[{i}]"] - w[f"reference.q_d[{i}]"]).to_numpy()[w.index >= t0 - 1e-12]), initial=0.0)
                    for _, w in o.windows)
         assert seen > 0 and o.monitor[f"max_error[{i}]"] >= seen
 

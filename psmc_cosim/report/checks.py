@@ -344,29 +344,12 @@ def theorem_1_literal(ctx):
                  r"literal (16) evaluated with the measured $\sup |d|$, vs measured $\sup |s|$ after reaching"), None
 
 
-def _rows_of(ctx):
-    return "runs" if coords.n_of(ctx) == 1 else "(run, coordinate) rows"
-
-
-def _worst(ctx, rows, measured, bound):
-    """For n > 1: '; largest measured / bound: shoulder x, elbow y' over each coordinate's rows."""
-    n = coords.n_of(ctx)
-    if n == 1:
-        return ""
-    worst = []
-    for i in range(n):
-        suffix = f" ({coords.label(ctx, i)})"
-        ratios = [r[measured] / r[bound] for r in rows if r["key"].endswith(suffix) and r[bound]]
-        worst.append(f"{coords.label(ctx, i)} {_fmt(max(ratios, default=math.nan))}")
-    return f"; largest {'sup |s|' if measured == 'sup_s' else 'sup |e1|'} / bound: {', '.join(worst)}"
-
-
 def sampled_bound_s(ctx):
     s_rows, _ = ctx.memo(_bound_rows)
     n_ok = sum(r["holds"] for r in s_rows)
     return Claim("s is uniformly ultimately bounded (sampled-data bound B, derived below)", "Theorem 1, eq. (16)",
                  "measured sup |s| after reaching <= B = max(k h + W, (W - k h)/(lambda h))",
-                 f"{n_ok} of {len(s_rows)} {_rows_of(ctx)} within B" + _worst(ctx, s_rows, "sup_s", "sampled"),
+                 f"{n_ok} of {len(s_rows)} {coords.rows_of(ctx)} within B" + coords.worst(ctx, s_rows, "sup_s", "sampled"),
                  CHANGED if n_ok == len(s_rows) else FAILS,
                  r"measured $\sup |s|$ after reaching $\le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$"), \
         _plant_section(ctx)
@@ -386,7 +369,7 @@ def bound_e1(ctx):
     n_e = sum(r["holds"] for r in e_rows)
     return Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
                  "measured sup |e1| (5 time constants after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
-                 f"{n_e} of {len(e_rows)} {_rows_of(ctx)} within the bound" + _worst(ctx, e_rows, "sup_e1", "bound"),
+                 f"{n_e} of {len(e_rows)} {coords.rows_of(ctx)} within the bound" + coords.worst(ctx, e_rows, "sup_e1", "bound"),
                  HOLDS if n_e == len(e_rows) and e_rows else FAILS,
                  r"measured $\sup |e_1|$ (5 time constants after reaching) $\le \kappa \|g\|_1$, $\kappa = \sup |s + d|$"), None
 

@@ -4,7 +4,11 @@ Monitor numbers, gains and trace columns. Coordinate i (0-based) of an n-DOF loo
 per coordinate reads for one coordinate exactly what it read before."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from .common import _fmt
 
 
 def n_of(ctx):
@@ -60,3 +64,21 @@ def listing(ctx, texts):
 def titled(ctx, i, title):
     """A plot's title for coordinate i: 'shoulder: title' (n = 1: the title itself)."""
     return title if n_of(ctx) == 1 else f"{label(ctx, i)}: {title}"
+
+
+def rows_of(ctx):
+    """What the bound claims count: runs (n = 1), or (run, coordinate) rows."""
+    return "runs" if n_of(ctx) == 1 else "(run, coordinate) rows"
+
+
+def worst(ctx, rows, measured, bound):
+    """For n > 1: '; largest measured / bound: shoulder x, elbow y' over each coordinate's rows."""
+    n = n_of(ctx)
+    if n == 1:
+        return ""
+    out = []
+    for i in range(n):
+        suffix = f" ({label(ctx, i)})"
+        ratios = [r[measured] / r[bound] for r in rows if r["key"].endswith(suffix) and r[bound]]
+        out.append(f"{label(ctx, i)} {_fmt(max(ratios, default=math.nan))}")
+    return f"; largest {'sup |s|' if measured == 'sup_s' else 'sup |e1|'} / bound: {', '.join(out)}"

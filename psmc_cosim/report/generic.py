@@ -100,7 +100,7 @@ def surface_and_input(ctx):
     for i in range(n):
         m, label = coords.monitor(o.monitor, i, n), coords.label(ctx, i)
         prefix = f"{label}: " if n > 1 else ""
-        svgs.append(_svg([o.signal("s", coords.name("controller.s", i, n))], "1/s" if n == 1 else coords.unit(ctx, "qd", i),
+        svgs.append(_svg([o.signal("s", coords.name("controller.s", i, n))], "m/s" if n == 1 else coords.unit(ctx, "qd", i),
                          coords.titled(ctx, i, "sliding variable s")))
         u_unit = "N" if n == 1 else coords.unit(ctx, "u", i)
         svgs.append(_svg([o.signal("u (PSMC)", coords.name("controller.u", i, n))], u_unit, coords.titled(ctx, i, "input u")))
