@@ -1,6 +1,7 @@
 """``psmc report --plant`` for an n-DOF spec (examples/plants/arm2.toml): the runs' per-element
 Envelope and trace (checked against the every-step windows), the claims and plots per joint, the
 bound tables and the premise table per joint; and the per-coordinate pieces on their own."""
+import html
 import importlib
 import math
 import re
@@ -63,10 +64,10 @@ def test_ndof_run_traces_and_envelopes_every_element(arm2_sine):
         assert seen > 0 and o.monitor[f"max_error[{i}]"] >= seen
 
 
-def _claims(html):
-    table = html[html.index('id="claims-table"'):]
+def _claims(page):
+    table = page[page.index('id="claims-table"'):]
     table = table[:table.index("</table>")]
-    return [[re.sub(r"<.*?>", "", c, flags=re.S).strip() for c in re.findall(r"<td.*?>(.*?)</td>", row, flags=re.S)]
+    return [[html.unescape(re.sub(r"<.*?>", "", c, flags=re.S)).strip() for c in re.findall(r"<td.*?>(.*?)</td>", row, flags=re.S)]
             for row in re.findall(r"<tr>(.*?)</tr>", table, flags=re.S)[1:]]
 
 
@@ -74,8 +75,11 @@ def test_arm2_report_has_claims_and_plots_per_joint(arm2_report):
     html = arm2_report.read_text()
     claims = _claims(html)
     assert len(claims) == len(report.GENERIC_CHECKS)
-    assert all(v in (report.HOLDS, report.CHANGED) for *_, v in claims)   # arm2 meets every claim
     by_claim = {c[0]: c[3] for c in claims}
+    # the runs (0.4 s) are shorter than 5 time constants of s^2 + 10 s + 1e4 (10 / c2 = 1 s): no e1 bound row
+    e1 = next(c for c in claims if c[0] == "The tracking error is uniformly ultimately bounded")
+    assert e1[3].startswith("0 of 0 (run, coordinate) rows") and e1[4] == report.FAILS
+    assert all(c[4] in (report.HOLDS, report.CHANGED) for c in claims if c is not e1)   # arm2 meets the others
     tracking = by_claim["PSMC tracks the sine: max |e1| below 1 % of the amplitude"]
     values = [float(x) for x in re.findall(r"(?:shoulder|elbow): ([0-9.e+-]+) rad", tracking)]
     assert len(values) == 2 and all(0 < v < 0.01 * a for v, a in zip(values, (0.25, 0.15)))
@@ -86,7 +90,7 @@ def test_arm2_report_has_claims_and_plots_per_joint(arm2_report):
     titles = re.findall(r'<h2[^>]*>(.*?)</h2>', html)
     assert {"Sinusoidal tracking", "Sliding variable and input", "Proxy vs plant"} <= set(titles)
     for joint in JOINTS:
-        for plot in ("position", "tracking error", "sliding variable s", "input u", "k = 1e+05"):
+        for plot in ("position", "tracking error", "sliding variable s", "input u", "k = 100000"):
             assert html.count(f"{joint}: {plot}") >= 1, (joint, plot)
     assert html.count('class="psmc-plot"') == 2 * 5   # per joint: position, error, s, u, proxy
     bounds = html[html.index('id="s-bounds"'):]
