@@ -20,7 +20,7 @@ from psmc_cosim.analysis import bounds, stability
 from psmc_cosim.cosim import scenarios
 from psmc_cosim.plants import checks as plant_checks
 from psmc_cosim.plants import spec as plant_spec
-from psmc_cosim.report import checks, robustness
+from psmc_cosim.report import checks, generic, robustness
 from psmc_cosim.report.common import CHANGED, FAILS, HOLDS, Outcome
 from psmc_cosim.report.measure import settle_time
 
@@ -144,11 +144,11 @@ def test_fig_2_3_tracking_below_one_percent_of_15_mm(factor, expected):
 @pytest.mark.parametrize("factor,expected", [(0.5, HOLDS), (1.0, FAILS), (2.0, FAILS)])
 def test_tracking_below_one_percent_of_the_amplitude(factor, expected):
     amp = abs(scenarios.Run("x", "sine", 2.0, 2.0).system().get("reference.amplitude"))
-    assert verdict(checks.tracking(ctx_of(*sine_pair(factor * 0.01 * amp)))) == expected
+    assert verdict(generic.tracking(ctx_of(*sine_pair(factor * 0.01 * amp)))) == expected
 
 
 @pytest.mark.parametrize("check,key", [(checks.fig_4_chattering, "sine_large_k"),
-                                       (checks.proxy_vs_plant_chattering, "sine")])
+                                       (generic.proxy_vs_plant_chattering, "sine")])
 @pytest.mark.parametrize("ratio,diverged,expected", [(11.0, None, HOLDS), (10.0, None, FAILS), (1.0, None, FAILS),
                                                      (11.0, 0.5, FAILS)])
 def test_proxy_chatters_more_than_ten_times_the_plant(check, key, ratio, diverged, expected):
