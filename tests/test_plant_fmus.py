@@ -51,6 +51,22 @@ def test_generated_fmus_pass_both_checkers(tmp_path, name, version):
         assert check.returncode == 0 and "No semantic error" in out and f"compliant with FMI-{version}.0" in out, out
 
 
+@pytest.mark.parametrize("name", ("arm2", "arm3"))
+@pytest.mark.parametrize("version", (2, 3))
+def test_every_fmu_of_a_vector_spec_passes_both_checkers(tmp_path, name, version):
+    """The seven FMUs of an n-DOF loop (the spec's Plant, PSMC, SMC and the sized Reference, PID,
+    Monitor, Envelope): fmpy's validator and fmutool's checker find nothing."""
+    loaded, _ = _registered(name)
+    names = generate.names(loaded)
+    assert len(names) == 7 and names["Monitor"] == f"Monitor{loaded.n}"
+    for component in names.values():
+        fmu = build_fmu(component, version, tmp_path, platforms=[native_platform()])
+        assert validate_fmu(str(fmu)) == [], fmu
+        check = subprocess.run(["fmutool", "-input", str(fmu), "-check"], capture_output=True, text=True)
+        out = check.stdout + check.stderr
+        assert check.returncode == 0 and "No semantic error" in out and f"compliant with FMI-{version}.0" in out, out
+
+
 @pytest.mark.parametrize("k", (0.0, 1e5))
 def test_generated_underwater_reproduces_the_built_in_fmus(plant_fmus, fmu_dir, k):
     generated = _run("underwater", plant_fmus, k=k)
