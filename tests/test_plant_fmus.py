@@ -39,16 +39,20 @@ def _run(name, fmu_dir, stop=1.0, **overrides):
     return simulate(system, stop=stop, step=1e-5, fmu_dir=fmu_dir)
 
 
+def _passes_both_checkers(fmu, version):
+    """fmpy's validator and fmutool's checker find nothing in ``fmu``."""
+    assert validate_fmu(str(fmu)) == [], fmu
+    check = subprocess.run(["fmutool", "-input", str(fmu), "-check"], capture_output=True, text=True)
+    out = check.stdout + check.stderr
+    assert check.returncode == 0 and "No semantic error" in out and f"compliant with FMI-{version}.0" in out, out
+
+
 @pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("version", (2, 3))
 def test_generated_fmus_pass_both_checkers(tmp_path, name, version):
     _, names = _registered(name)
     for component in names.values():
-        fmu = build_fmu(component, version, tmp_path, platforms=[native_platform()])
-        assert validate_fmu(str(fmu)) == [], fmu
-        check = subprocess.run(["fmutool", "-input", str(fmu), "-check"], capture_output=True, text=True)
-        out = check.stdout + check.stderr
-        assert check.returncode == 0 and "No semantic error" in out and f"compliant with FMI-{version}.0" in out, out
+        _passes_both_checkers(build_fmu(component, version, tmp_path, platforms=[native_platform()]), version)
 
 
 @pytest.mark.parametrize("name", ("arm2", "arm3"))
@@ -60,11 +64,7 @@ def test_every_fmu_of_a_vector_spec_passes_both_checkers(tmp_path, name, version
     names = generate.names(loaded)
     assert len(names) == 7 and names["Monitor"] == f"Monitor{loaded.n}"
     for component in names.values():
-        fmu = build_fmu(component, version, tmp_path, platforms=[native_platform()])
-        assert validate_fmu(str(fmu)) == [], fmu
-        check = subprocess.run(["fmutool", "-input", str(fmu), "-check"], capture_output=True, text=True)
-        out = check.stdout + check.stderr
-        assert check.returncode == 0 and "No semantic error" in out and f"compliant with FMI-{version}.0" in out, out
+        _passes_both_checkers(build_fmu(component, version, tmp_path, platforms=[native_platform()]), version)
 
 
 @pytest.mark.parametrize("k", (0.0, 1e5))
