@@ -305,6 +305,11 @@ class _Reader(SpecFile):
         text = table.get(name, default)
         if text is None:
             self.fail(where, "missing (an expression is required)")
+        return self.parsed(where, text, symbols, texts, hint)
+
+    def parsed(self, where, text, symbols, texts, hint=""):
+        """The expression ``text`` of entry ``where`` (its source kept in ``texts``); a refusal
+        names the entry, with ``hint`` when a symbol is unknown."""
         try:
             expr = parse(text, symbols)
         except ExpressionError as exc:

@@ -43,7 +43,6 @@ import re
 import numpy as np
 import sympy
 
-from .expressions import ExpressionError, parse
 from .spec import RESERVED, T, Form, PlantSpec, _Reader, state_symbols
 
 MAX_COORDINATES = 12
@@ -157,12 +156,7 @@ class VectorReader(_Reader):
     def entry(self, key, text, symbols, texts, hint=""):
         if isinstance(text, (int, float)) and not isinstance(text, bool):
             text = repr(text)
-        try:
-            expr = parse(text, symbols)
-        except ExpressionError as exc:
-            self.fail(key, f"{exc}{f' ({hint})' if hint and 'unknown symbol' in str(exc) else ''}")
-        texts[key] = text
-        return expr
+        return self.parsed(key, text, symbols, texts, hint)
 
     def _hint(self, key):
         c = self.coords[0]
