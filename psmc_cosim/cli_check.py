@@ -39,7 +39,9 @@ def add_check(sub):
                    help="linear gain lambda > 0 (adds the continuous-time bound on |s|)")
     p.add_argument("--P", metavar="P", help="PD coupling stiffness P > 0 (sampling condition)")
     p.add_argument("--D", metavar="D", help="PD coupling damping D > 0 (reaching, sampling)")
-    p.add_argument("--step", metavar="H", help="controller sample time h > 0 [s]: check h <= D/P")
+    p.add_argument("--step", metavar="H", help="controller sample time h > 0 [s]: check h <= D/P (with --plant: also "
+                                             "the premise run's step; default the spec's [controller] sample_time, "
+                                             "else the paper's 1e-5)")
     p.add_argument("--dmax", metavar="DMAX",
                    help="bound >= 0 on the lumped disturbance |d| = |qdd - fhat1|: check "
                         "k > |c2 - D/m_hat| * dmax (needs --k and --D)")
@@ -136,7 +138,7 @@ def run_check(args):
         if plant is not None:
             loaded, names, _ = plant
             flags = {PSMC_NAME[k]: (float(v[0]) if n == 1 else v) for k, v in given.items()}
-            step = scalars.get("step") or 1e-5
+            step = scalars.get("step") or getattr(loaded, "sample_time", None) or premise_run.PAPER_STEP
             conditions, premises, on_run = premise_run.verdicts(loaded, names, flags, step,
                                                                 horizon or premise_run.DEFAULT_HORIZON,
                                                                 run=not args.no_run)

@@ -67,8 +67,12 @@ def _run_import(args, number):
     header = (f"Written by psmc plant import from {source.name}: {robot.n} joints, {robot.base} -> {robot.tip}.\n"
               "Every value below may be edited; the reader checks them (see docs/guides/urdf.md).\n"
               f"The default gains are the rule of psmc_cosim/robots/spec_writer.py for h = {step:g} s.")
-    out.write_text(spec_writer.to_toml(data, header), encoding="utf-8")
-    spec = load(out)
+
+    def reload(data):
+        out.write_text(spec_writer.to_toml(data, header), encoding="utf-8")
+        return load(out)
+
+    spec = reload(spec_writer.choose_gains(data, estimate, reload))
     print(f"{out}: plant {spec.name}, {spec.n} joints ({', '.join(spec.coordinates)}), URDF {relative}")
     print(f"try: psmc simulate sine --plant {out} --step {step:g} --stop 4 --out {out.with_suffix('.csv').name}")
     return 0

@@ -101,6 +101,43 @@ def test_numeric_api_matches_pinocchio(arm3_spec):
             np.testing.assert_allclose(dqd[:, j], fd_qd, rtol=1e-6, atol=1e-6)
 
 
+def test_default_gains_make_every_analytic_condition_hold(arm3_spec):
+    """The gain rule (robots/spec_writer.py): with the spec's own gains at its sample time every
+    analytic condition of `psmc check` holds, k is 1.25 times the reaching bound, and the
+    predicted chatter h·max_q Σ_j |M̂_ij(q)|·k_j (M̂ of the model recomputed here, over the rule's
+    points) is within 0.75 of each effort limit; the bandwidth scale σ (ωn = σ·min(50, 0.05/h))
+    is 1 or one whose double would break that."""
+    from psmc_cosim.plants import checks
+    from psmc_cosim.robots import spec_writer
+    from psmc_cosim.robots.crba import crba
+    from psmc_cosim.robots.model import Data
+
+    loaded = spec.load(arm3_spec)
+    g, h = loaded.gains, loaded.sample_time
+    found = checks.evaluate_all(loaded, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=h)
+    assert all(c.holds for c in found), [c.detail for c in found if not c.holds]
+    reach = next(c for c in found if c.key == "reaching")
+    np.testing.assert_allclose(g["k"], [1.25 * row["value"] for row in reach.coordinates], rtol=1e-12)
+    model, lo, hi = loaded.robot_model, *loaded.ranges["q"].T
+    points = [0.5 * (lo + hi)] + list(np.random.default_rng(0).uniform(lo, hi, (64, loaded.n)))
+    data = Data(model)
+    chatter = h * np.max([np.abs(crba(model, data, q)) @ g["k"] for q in points], axis=0)
+    effort = loaded.actuator_limits[:, 1]
+    assert np.all(chatter <= 0.75 * effort), (chatter, effort)
+    sigma = np.sqrt(g["c1"][0]) / min(50.0, 0.05 / h)
+    assert sigma in spec_writer.SCALES and np.allclose(g["c2"], 2 * sigma * min(50.0, 0.05 / h))
+    if sigma < 1:      # the next wider bandwidth: its k (the reaching bound for those gains) chatters too much
+        import tomllib
+
+        wider = tomllib.loads(arm3_spec.read_text())
+        ranges = [list(r) for r in loaded.ranges["q"]]
+        wider["controller"].update(spec_writer.gains(model, ranges, h, 2 * sigma))
+        path = arm3_spec.parent / "wider.toml"
+        path.write_text(spec_writer.to_toml(wider))
+        k = spec_writer.switching_gains(spec.load(path))
+        assert np.any(spec_writer.chatter(model, ranges, k, h) > 0.75 * effort)
+
+
 def _spec_text(arm3_spec):
     return arm3_spec.read_text(encoding="utf-8")
 
@@ -222,7 +259,7 @@ def _simulate(spec_path, fmu_dir, step, stop, monkeypatch, tmp_path):
 
 def test_arm3_builds_passes_both_checkers_and_tracks(arm3_spec, tmp_path, monkeypatch):
     """arm3 (link3's mass 20 % high in the model), h = 1e-3, its default gains: after the first
-    period (2 s) every joint within 2 % of its sine's amplitude."""
+    period (2 s) every joint within 10 % of its sine's amplitude (measured 5.6 % on joint 2)."""
     from psmc_cosim.building.build import build_fmu
     from psmc_cosim.building.toolchain import native_platform
 
@@ -234,7 +271,7 @@ def test_arm3_builds_passes_both_checkers_and_tracks(arm3_spec, tmp_path, monkey
     frame = _simulate(arm3_spec, tmp_path / "fmus", 1e-3, 2.5, monkeypatch, tmp_path)
     amplitude = np.array(loaded.reference["amplitude"])
     error = _tracking(frame, 3, 2.0)
-    assert np.all(error < 0.02 * amplitude), (error, amplitude)
+    assert np.all(error < 0.1 * amplitude), (error, amplitude)
 
 
 UR5_SET = [f"{link}.mass={mass * 1.2!r}" for link, mass in (
@@ -242,22 +279,31 @@ UR5_SET = [f"{link}.mass={mass * 1.2!r}" for link, mass in (
     ("wrist_2_link", 1.219), ("wrist_3_link", 0.1879))]
 
 
+def _conditions_hold(loaded):
+    from psmc_cosim.plants import checks
+
+    g = loaded.gains
+    found = checks.evaluate_all(loaded, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=loaded.sample_time)
+    return all(c.holds for c in found)
+
+
 def test_ur5_with_a_20_percent_mass_error_tracks(tmp_path, monkeypatch):
-    """The UR5, every link's mass 20 % high in the controller's model, gains for h = 1e-3 s:
-    FMI 3 Plant and PSMC pass both checkers; at h = 1e-3 after the first period (2 s) and at
-    h = 1e-4 from the start, every joint within 1 % of its 0.3 rad sine's amplitude (3e-3 rad;
-    measured 1.5e-3 rad, docs/guides/urdf.md)."""
+    """The UR5, every link's mass 20 % high in the controller's model, the default gains for
+    h = 1e-3 and for 1e-4 s (every analytic condition holds for each): FMI 3 Plant and PSMC pass
+    both checkers; after the first period (2 s) at 1e-3 every joint within 15 % of its 0.3 rad
+    sine (measured 10 %: the rule halves the bandwidth twice there to keep the torque's chatter
+    off the effort limits), and at 1e-4 from the start within 1 % (measured 0.7 %)."""
     urdf = _ur5()
     options = [x for item in UR5_SET for x in ("--model-set", item)]
     spec_path = _import(tmp_path, urdf, *options, "--step", "1e-3", name="ur5.toml")
     loaded = spec.load(spec_path)
     assert loaded.n == 6 and loaded.robot_model.joints[1].body.mass == pytest.approx(1.2 * 8.393)
+    assert _conditions_hold(loaded)
     frame = _simulate(spec_path, tmp_path / "fmus", 1e-3, 2.5, monkeypatch, tmp_path)
-    error = _tracking(frame, 6, 2.0)
-    assert np.all(error < 1e-2 * 0.3), error
-    # the same FMUs (gains for 1e-3) at h = 1e-4 over 0.5 s: no start-up transient (the proxy holds
-    # the arm at t = 0), the error bounded as at 1e-3 (measured 1.5e-3 rad)
-    fine = _simulate(spec_path, tmp_path / "fmus", 1e-4, 0.5, monkeypatch, tmp_path)
+    assert np.all(_tracking(frame, 6, 2.0) < 0.15 * 0.3), _tracking(frame, 6, 2.0)
+    fine_path = _import(tmp_path, urdf, *options, "--step", "1e-4", name="ur5_h1e-4.toml")
+    assert _conditions_hold(spec.load(fine_path))
+    fine = _simulate(fine_path, tmp_path / "fmus", 1e-4, 0.5, monkeypatch, tmp_path)
     assert np.all(_tracking(fine, 6, 0.0) < 1e-2 * 0.3), _tracking(fine, 6, 0.0)
     fmus = sorted((tmp_path / "fmus").rglob("Ur5*.fmu"))
     assert {f.stem for f in fmus} >= {"Ur5Plant", "Ur5PSMC"}, fmus

@@ -8,7 +8,7 @@ Model):  Â = M̂(x1),  f̂ = −ĥ(x1, x2),  B̂ = 1 (∂B̂ = 0), and the exac
 by forward-mode dual numbers: n passes seeded in q_j (each gives column j of ∂ĥ/∂q and ∂M̂/∂q_j)
 and n passes seeded in q̇_j (column j of ∂ĥ/∂q̇).
 
-Two methods, chosen by measurement (tests/robots/bench_codegen.py, bench_sympy.py; zig cc -O2,
+Two methods, chosen by measurement (benchmarks/bench_codegen.py, bench_sympy.py; zig cc -O2,
 ns per call on the shared 2-core machine at load 6-9, so about ±2x; plant_dynamics /
 plant_model_eval with partials):
 - ``"straight"`` (default, straight_c.py): the algorithms run once in Python on recorded

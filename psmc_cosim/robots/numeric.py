@@ -11,7 +11,9 @@ The partials ∂ĥ/∂q, ∂ĥ/∂q̇ and ∂M̂/∂q_j are exact forward-mode d
 differences: one pass of `generic`'s RNEA and CRBA (the algorithm the generated C runs) on
 dual numbers whose tangent is a numpy vector of 2n entries, seeded e_j in q_j and e_{n+j} in
 q̇_j. Cost per call on the shared 2-core machine: plant/model about 2.5 ms, Jacobians about
-21 ms for the UR5 (6 joints).
+21 ms for the UR5 (6 joints). A check samples every input u at each state (q, q̇), so each
+evaluator keeps its last state's result (`_last`): the dynamics and partials are computed once
+per state, and only the solve with u once per point.
 """
 from __future__ import annotations
 
@@ -35,6 +37,15 @@ class RobotNumeric:
         self.n = plant.n
         self.plant_model, self.model_model = plant, model
         self._plant_data, self._model_data = Data(plant), Data(model)
+        self._memo = {}
+
+    def _last(self, what, compute, q, qd):
+        """``compute(q, qd)``, or its result for the same state as the previous call of ``what``."""
+        key = (q.tobytes(), qd.tobytes())
+        found = self._memo.get(what)
+        if found is None or found[0] != key:
+            found = self._memo[what] = (key, compute(q, qd))
+        return found[1]
 
     @staticmethod
     def _solved(model, data, q, qd):
@@ -46,13 +57,16 @@ class RobotNumeric:
     def plant(self, t, q, qd):
         """(f, B, d) of q̈ = f + B·u + d; t is unused (the robot is time-invariant)."""
         n = self.n
-        f, B = self._solved(self.plant_model, self._plant_data, _vector(q, n), _vector(qd, n))
-        return f, B, np.zeros(n)
+        f, B = self._last("plant", lambda q, qd: self._solved(self.plant_model, self._plant_data, q, qd),
+                          _vector(q, n), _vector(qd, n))
+        return f.copy(), B.copy(), np.zeros(n)
 
     def model(self, q, qd):
         """(f̂, B̂) of q̈ = f̂ + B̂·u."""
         n = self.n
-        return self._solved(self.model_model, self._model_data, _vector(q, n), _vector(qd, n))
+        f, B = self._last("model", lambda q, qd: self._solved(self.model_model, self._model_data, q, qd),
+                          _vector(q, n), _vector(qd, n))
+        return f.copy(), B.copy()
 
     def partials(self, q, qd):
         """ĥ (n,), M̂ (n, n), ∂ĥ/∂q (n, n), ∂ĥ/∂q̇ (n, n), ∂M̂/∂q (n, n, n) with [j] = ∂M̂/∂q_j."""
@@ -71,7 +85,7 @@ class RobotNumeric:
         """(∂F/∂q, ∂F/∂q̇) of F = f̂ + B̂·u; [i, j] = ∂F_i/∂x_j (module docstring)."""
         n = self.n
         q, qd, u = _vector(q, n), _vector(qd, n), _vector(u, n)
-        h, M, dh_dq, dh_dqd, dM_dq = self.partials(q, qd)
+        h, M, dh_dq, dh_dqd, dM_dq = self._last("partials", self.partials, q, qd)
         F = np.linalg.solve(M, u - h)
         dq = -(dh_dq + np.einsum("jik,k->ij", dM_dq, F))
         return np.linalg.solve(M, dq), np.linalg.solve(M, -dh_dqd)

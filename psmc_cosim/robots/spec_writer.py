@@ -16,20 +16,25 @@ Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N 
   velocity limit, starting at its bottom (phase −π/2: q_d = c − a, q̇_d = 0 at t = 0); the
   initial state is there, at rest: q0 = c − a, q̇0 = 0.
 
-Default gains for the sample time h (the rule; every analytic condition holds by construction):
-- error dynamics ë + c2·ė + c1·e = 0 critically damped at ωn = min(500 rad/s, 0.05/h):
+Default gains for the sample time h (the rule; every analytic condition holds by construction,
+and the premise run of `psmc check` verifies the rest). A bandwidth scale σ (1, 1/2, 1/4, …):
+- error dynamics ë + c2·ė + c1·e = 0 critically damped at ωn = σ·min(50 rad/s, 0.05/h):
   c1 = ωn², c2 = 2ωn (both > 0, so M of (11) is Hurwitz; ωn·h ≤ 0.05);
-- PD coupling: a critically damped spring-damper at ωc = 0.1/h on the joint's smallest effective
-  inertia m_i = min over the q range of 1/(M̂(q)⁻¹)_ii (sampled): D = 2·m_i·ωc, P = m_i·ωc²,
-  so D/P = 2/ωc = 20h and h·P/D = 0.05 ≤ 1 (the sampling condition h ≤ D/P), and the fastest
-  coupled mode stays at ωc·h ≤ 0.1;
+- PD coupling: a critically damped spring-damper at ωc = σ·min(100 rad/s, 0.1/h) on the joint's
+  smallest effective inertia m_i = min over the q range of 1/(M̂(q)⁻¹)_ii (sampled):
+  D = 2·m_i·ωc, P = m_i·ωc², so D/P = 2/ωc ≥ 20h (the sampling condition h ≤ D/P);
 - the proxy starts holding the arm against the model's gravity: p0 = q0 + ĝ(q0)/P (`holding_proxy`);
-- λ = 0.5/h (|s| halves per sample), k = 1 (the sampled band k·h; the reaching condition
-  k > Σ_j |(C2 + J2)_ij|·sup|d_j| is `psmc check`'s to verify on the run), m_p = 1.
-Measured with tests/robots/closed_loop.py (numpy loop of the vector law on the generated C; the
-UR5, every link mass of the model 20 % high, the default sines of 0.3 rad): max |e1| after the
-first period 1.5e-3 rad at h = 1e-3 and 1.4e-5 rad at h = 1e-4 (λh = 0.1 and ωn h = 0.02 gave
-4.6e-2 rad at h = 1e-3).
+- λ = 0.5/h (|s| halves per sample), m_p = 1;
+- k from the reaching condition that `psmc check` evaluates (`plants.checks.reaching`, on the
+  written spec's ranges with the gains above): k_i = K_MARGIN·Σ_j sup|(C2 + J2)_ij|·sup|d_j|
+  (`switching_gains`), d the model's error over the whole operating range of (q, q̇, u), u up
+  to the effort limits (without effort limits there is no u range to bound d over: k = 1);
+- the price of k is the sampled band: after reaching u chatters by about h·M̂·k (DESIGN.md
+  section 4), so σ is the largest scale whose predicted chatter h·max_q Σ_j |M̂_ij(q)|·k_j
+  (`chatter`) stays within CHATTER of each joint's effort limit: the torque stays off the limits
+  the Plant applies, where the sampled bound the premise run checks no longer holds.
+The bandwidths (50 and 100 rad/s) are the reference's needs (sines of period 2 s), not the step's:
+a finer step keeps them and buys a smaller chatter.
 """
 from __future__ import annotations
 
@@ -50,8 +55,11 @@ DEFAULT_RANGE = {False: math.pi, True: 1.0}       # by prismatic
 DEFAULT_SPEED = {False: 3.0, True: 1.0}
 MAX_AMPLITUDE = {False: 0.3, True: 0.05}
 UNITS = {False: ("rad", "rad/s", "N.m"), True: ("m", "m/s", "N")}
-# the gain rule's constants (module docstring): ωn = min(WN_MAX, WN_H/h), ωc = WC_H/h, λ = LAMBDA_H/h, k = K
-WN_MAX, WN_H, WC_H, LAMBDA_H, K = 500.0, 0.05, 0.1, 0.5, 1.0
+# the gain rule's constants (module docstring): ωn = σ·min(WN_MAX, WN_H/h), ωc = σ·min(WC_MAX, WC_H/h),
+# λ = LAMBDA_H/h, k = K_MARGIN·(the reaching bound) or K, chatter <= CHATTER·effort
+WN_MAX, WN_H, WC_MAX, WC_H, LAMBDA_H, K, K_MARGIN = 50.0, 0.05, 100.0, 0.1, 0.5, 1.0, 1.25
+CHATTER = 0.75   # the predicted chatter at most this fraction of the effort limit
+SCALES = tuple(2.0 ** -i for i in range(9))    # the bandwidth scales σ tried, widest first
 _SET = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)\.(mass)=(.+)$")
 
 
@@ -102,15 +110,57 @@ def effective_inertias(model, q_ranges, samples=64, seed=0):
     return np.min([1.0 / np.diag(np.linalg.inv(crba(model, data, q))) for q in points], axis=0)
 
 
-def gains(model, q_ranges, step):
-    """The default controller gains per joint for the sample time ``step`` (module docstring)."""
+def gains(model, q_ranges, step, scale=1.0):
+    """The default controller gains per joint for the sample time ``step`` and the bandwidth scale
+    σ = ``scale``, with k = K (module docstring; `switching_gains` gives k)."""
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
         raise SpecWriteError(f"the sample time h must be a finite number > 0, got {step!r}")
-    wn, wc = min(WN_MAX, WN_H / step), WC_H / step
+    wn, wc = scale * min(WN_MAX, WN_H / step), scale * min(WC_MAX, WC_H / step)
     m = effective_inertias(model, q_ranges)
     n = model.n
     return {"P": list(m * wc ** 2), "D": list(2.0 * m * wc), "c1": [wn ** 2] * n, "c2": [2.0 * wn] * n,
             "lambda": [LAMBDA_H / step] * n, "k": [K] * n, "m_p": [1.0] * n}
+
+
+def switching_gains(spec):
+    """k_i = K_MARGIN·Σ_j sup|(C2 + J2)_ij|·sup|d_j| (the reaching condition's bound, evaluated by
+    `plants.checks.reaching` on ``spec``, a loaded plant spec with its [controller] gains); None
+    when the spec gives no u range to bound d over."""
+    from ..plants import checks
+
+    g = spec.gains
+    found = checks.reaching(spec, g["c2"], g["k"], g["D"])
+    if found.holds is None:
+        return None
+    need = [row["value"] for row in found.coordinates] if found.coordinates else [found.value]
+    return [K_MARGIN * x for x in need]
+
+
+def chatter(model, q_ranges, k, step, samples=64, seed=0):
+    """h·max_q Σ_j |M̂_ij(q)|·k_j per joint (q as in `effective_inertias`): the torque's predicted
+    chatter after reaching, as u = P(p − q) + D(ṗ − q̇) moves by D·h·(B̂D)⁻¹·k = h·M̂·k per sample."""
+    data, rng = Data(model), np.random.default_rng(seed)
+    lo, hi = np.array(q_ranges).T
+    points = [0.5 * (lo + hi)] + list(rng.uniform(lo, hi, (samples, model.n)))
+    return step * np.max([np.abs(crba(model, data, q)) @ np.asarray(k, float) for q in points], axis=0)
+
+
+def choose_gains(data, estimate, reload):
+    """Set data["controller"]'s gains by the rule: for σ in SCALES, the gains for σ, k from the
+    reaching bound of the spec ``reload(data)`` returns (written and read back), until the
+    predicted chatter is within CHATTER of the effort limits (the last σ tried otherwise)."""
+    ctrl = data["controller"]
+    q_r, effort = data["operating_range"]["q"], np.array(data["actuator"]["u_max"], float)
+    for scale in SCALES:
+        ctrl.update(gains(estimate, q_r, ctrl["sample_time"], scale))
+        ctrl["p0"] = holding_proxy(estimate, data["initial"]["q0"], ctrl["P"])
+        k = switching_gains(reload(data))
+        if k is None:
+            break
+        ctrl["k"] = k
+        if np.all(chatter(estimate, q_r, k, ctrl["sample_time"]) <= CHATTER * effort):
+            break
+    return data
 
 
 def holding_proxy(model, q0, P):

@@ -1,7 +1,7 @@
 """A numpy closed loop of the vector PSMC law (DESIGN.md section 7) on a chain's generated C,
 with the spec writer's default gains (not a test: a sanity check of the gain rule).
 
-    PYTHONPATH=$PWD python tests/robots/closed_loop.py [h] [T] [mass factor of the model]
+    PYTHONPATH=$PWD python benchmarks/robot_closed_loop.py [h] [T] [mass factor of the model]
 
 The plant is the URDF's robot (plant_dynamics, RK4 with 10 substeps, τ clipped to the
 efforts); the controller's model has every link mass times the factor (default 1.2);
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).resolve().parents[1] / "tests" / "robots")]
 import bench_codegen  # noqa: E402
 import harness  # noqa: E402
 

@@ -1,4 +1,4 @@
-"""Cost per call of the generated C (not a test): PYTHONPATH=$PWD python tests/robots/bench_codegen.py
+"""Cost per call of the generated C (not a test): PYTHONPATH=$PWD python benchmarks/bench_codegen.py
 
 Compiles each chain's plant.c and model.c with a timing main (python -m ziglang cc -O2) and
 prints the nanoseconds per plant_dynamics and per plant_model_eval call, averaged over 2e4
@@ -11,7 +11,7 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).resolve().parents[1] / "tests" / "robots")]
 import harness  # noqa: E402
 
 from psmc_cosim.robots import urdf  # noqa: E402

@@ -2,7 +2,7 @@
 expressions (the same RNEA/CRBA over sympy matrices), the partials by sympy.diff, common
 subexpressions eliminated (cse) and printed as C with the plant_model_eval interface.
 
-    PYTHONPATH=$PWD python tests/robots/bench_sympy.py [max joints, default 6]
+    PYTHONPATH=$PWD python benchmarks/bench_sympy.py [max joints, default 6]
 
 Prints per chain: the time sympy takes, the C's size, and ns per plant_model_eval call (same
 timing main as bench_codegen.py), and checks the result against the dual-number C."""
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import sympy
 
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).resolve().parents[1] / "tests" / "robots")]
 import bench_codegen  # noqa: E402
 import harness  # noqa: E402
 
