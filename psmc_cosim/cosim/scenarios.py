@@ -164,12 +164,16 @@ class PlantRun(Run):
 
 def plant_report_runs(spec, components):
     """The runs of ``psmc report --plant``: the sine on the spec's FMUs with the paper's k = 1e5 and
-    with k = 1, the proxy mass varied, and the paper's literal surface (the keys of REPORT_RUNS)."""
+    with k = 1, the proxy mass varied, and the paper's literal surface (the keys of REPORT_RUNS).
+    A spec whose gains are for a sample time (``[controller] sample_time``, a URDF spec's) runs
+    at that step with its own k in place of the paper's h = 1e-5 and k = 1e5."""
     sine = for_plant("sine", spec, components)
+    step = getattr(spec, "sample_time", None)
+    paper = {} if step else {"controller.k": 1e5}
 
     def run(key, stop, quick_stop, **over):
-        return PlantRun(key, "sine", stop, quick_stop, controller=sine.controller, base=sine,
-                        overrides={"controller.k": 1e5} | {f"controller.{k}": v for k, v in over.items()})
+        return PlantRun(key, "sine", stop, quick_stop, controller=sine.controller, base=sine, step=step or Run.step,
+                        overrides=paper | {f"controller.{k}": v for k, v in over.items()})
 
     return (run("sine", 10.0, 1.5), run("sine_k1", 4.0, 1.5, k=1.0), run("sine_mp_small", 2.0, 0.5, m_p=1e-3),
             run("sine_mp_large", 2.0, 0.5, m_p=1e3), run("sine_literal", 2.0, 1.0, surface="literal"))

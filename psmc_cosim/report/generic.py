@@ -53,12 +53,13 @@ def _tracking_sections(ctx, sine, k1, e, e1):
     for i in range(n):
         q, qd, unit = coords.name("plant.q", i, n), coords.name("reference.q_d", i, n), coords.unit(ctx, "q", i)
         svgs.append(_svg([sine.signal("q_d", qd), sine.signal("q (PSMC)", q)], unit, coords.titled(ctx, i, "position")))
-        svgs.append(_svg([sine.signal("q - q_d, k = 1e5", q, qd), k1.signal("q - q_d, k = 1", q, qd)], unit,
+        k = f"k = {coords.param(sine.run, ctx.quick, 'controller.k', i):.4g}"
+        svgs.append(_svg([sine.signal(f"q - q_d, {k}", q, qd), k1.signal("q - q_d, k = 1", q, qd)], unit,
                          coords.titled(ctx, i, "tracking error")))
         label = coords.label(ctx, i)
-        rows += [(f"{label}: max |e1| after 1 s, k = 1e5", _fmt(e[i], unit)),
+        rows += [(f"{label}: max |e1| after 1 s, {k}", _fmt(e[i], unit)),
                  (f"{label}: max |e1| after 1 s, k = 1", _fmt(e1[i], unit)),
-                 (f"{label}: ratio k = 1e5 / k = 1", _fmt(e[i] / e1[i]))]
+                 (f"{label}: ratio {k} / k = 1", _fmt(e[i] / e1[i]))]
     return Section("Sinusoidal tracking", "the PSMC tracking error is small on every coordinate", "".join(svgs), rows)
 
 
