@@ -357,6 +357,22 @@ def test_plant_spec_tune_rejects_by_its_reaching_condition_and_verifies_the_prem
     assert words[words.index("--plant") + 1] == str(EXAMPLES / "plants" / "maglev.toml")
 
 
+def test_ndof_tune_rejects_by_the_coupled_reaching_condition(tmp_path):
+    """arm2 (n = 2): a trial whose k[1] cannot dominate Σ_j sup|(C2 + J2)_1j|·sup|d_j| is rejected
+    before it runs, naming the condition and the joint; the spec's own gains pass (psmc check
+    holds on them)."""
+    from psmc_cosim.tune import objective
+
+    text = (f'plant = "{EXAMPLES / "plants" / "arm2.toml"}"\n[search]\n'
+            '"controller.k[1]" = {low = 1.0, high = 1e6, log = true}\n[scenarios.sine]\nstop = 0.2\n'
+            '[[objectives]]\nscenario = "sine"\nmetric = "max_e1"\n')
+    tune = spec.load(write_spec(tmp_path, text))
+    assert objective.rejection(tune, {}) == ""
+    reason = objective.rejection(tune, {"controller.k[1]": 1.0})
+    assert reason.startswith("rejected: reaching: k_i > Σ_j sup|(C2 + J2)_ij|·sup|d_j|"), reason
+    assert "vs k = 1 FAILS" in reason.split(";")[0], reason
+
+
 def test_shipped_examples_load():
     paper = spec.load(EXAMPLES / "tune.toml")
     assert paper.keys == ("controller.c1", "controller.c2") and all(p.log for p in paper.search)

@@ -15,6 +15,8 @@ from __future__ import annotations
 import functools
 import math
 
+import numpy as np
+
 from ..analysis import conditions, stability
 from ..errors import PsmcError
 
@@ -44,7 +46,7 @@ def gains(tune, params):
 
 def _per_coordinate_rejection(tune, g):
     """The conditions of an n-DOF trial per coordinate i: M_i = [[0, 1], [-c1_i, -c2_i]] Hurwitz and
-    h <= D_i/P_i (the coupled reaching condition of `psmc check` is not evaluated here)."""
+    h <= D_i/P_i (the plant spec's coupled conditions follow in `rejection`)."""
     n = max(len(v) for v in g.values() if isinstance(v, list))
     at = {name: (v if isinstance(v, list) else [v] * n) for name, v in g.items()}
     for i in range(n):
@@ -67,25 +69,34 @@ def plant_spec(path):
     return from_file(path)
 
 
-def rejection(tune, params):
-    """Why the analytic conditions reject ``params`` ("" when they do not)."""
-    g = gains(tune, params)
-    if any(isinstance(v, list) for v in g.values()):
-        return _per_coordinate_rejection(tune, g)
+def _scalar_rejection(tune, g):
+    """M Hurwitz and h <= D/P of a scalar trial."""
     if "c1" in g and "c2" in g and not stability.is_hurwitz(g["c1"], g["c2"]):
         return f"rejected: M is not Hurwitz (c1 = {g['c1']:.6g}, c2 = {g['c2']:.6g}; needs c1 > 0 and c2 > 0)"
     if {"P", "D"} <= set(g) and min(g["P"], g["D"]) > 0:
         s = conditions.sampling_condition(tune.step, g["P"], g["D"])
         if not s.holds:
             return f"rejected: sampling condition fails: h = {s.step:.6g} > D/P = {s.limit:.6g}"
+    return ""
+
+
+def rejection(tune, params):
+    """Why the analytic conditions reject ``params`` ("" when they do not): per coordinate (n > 1)
+    or scalar, then a plant spec's every condition (the coupled reaching of n > 1 included)."""
+    g = gains(tune, params)
+    vector = any(isinstance(v, list) for v in g.values())
+    reason = _per_coordinate_rejection(tune, g) if vector else _scalar_rejection(tune, g)
+    if reason:
+        return reason
     if tune.plant is not None and {"c2", "k", "P", "D"} <= set(g):
         from ..plants.checks import evaluate_all
 
         spec, _ = plant_spec(tune.plant)
-        for check in evaluate_all(spec, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=tune.step):
+        at = {name: np.asarray(g[name], float) if vector else g[name] for name in ("c2", "k", "P", "D")}
+        for check in evaluate_all(spec, **at, step=tune.step):
             if check.holds is False:
                 return f"rejected: {check.name}: {check.detail}"
-    elif tune.dmax is not None and {"c2", "k", "D"} <= set(g):
+    elif not vector and tune.dmax is not None and {"c2", "k", "D"} <= set(g):
         r = conditions.reaching_condition(g["c2"], g["k"], g["D"], tune.dmax, lam=g.get("lambda"),
                                          m_hat=g.get("m_hat", conditions.DEFAULT_M_HAT))
         if not r.holds:
