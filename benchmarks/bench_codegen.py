@@ -1,10 +1,13 @@
 """Cost per call of the generated C (not a test): PYTHONPATH=$PWD python benchmarks/bench_codegen.py
+[--methods straight,loops] [--markdown docs/measured/codegen.md]
 
 Compiles each chain's plant.c and model.c with a timing main (python -m ziglang cc -O2) and
 prints the nanoseconds per plant_dynamics and per plant_model_eval call, averaged over 2e4
 calls at states that change on every call (so nothing is hoisted out of the loop)."""
 from __future__ import annotations
 
+import argparse
+import importlib.metadata
 import subprocess
 import sys
 import tempfile
@@ -13,6 +16,7 @@ from pathlib import Path
 
 sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).resolve().parents[1] / "tests" / "robots")]
 import harness  # noqa: E402
+from _markdown import Snippet, add_option  # noqa: E402
 
 from psmc_cosim.robots import urdf  # noqa: E402
 
@@ -37,30 +41,52 @@ int main(void) {
     return 0;
 }
 """
-ROBOTS = Path(sys.prefix) / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages" / \
-    "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+def _robots():
+    """example-robot-data's robots/ folder (a test dependency)."""
+    dist = importlib.metadata.distribution("example-robot-data")
+    urdf_file = next(f for f in dist.files if f.name == "ur5_robot.urdf")
+    return Path(dist.locate_file(urdf_file)).parents[2]
+
+
+ROBOTS = _robots()
 CHAINS = {"double pendulum (2)": ROBOTS / "double_pendulum_description/urdf/double_pendulum.urdf",
-          "arm3 (3)": Path(__file__).parent / "arm3.urdf",
+          "arm3 (3)": Path(__file__).resolve().parents[1] / "tests" / "robots" / "arm3.urdf",
           "UR5 (6)": ROBOTS / "ur_description/urdf/ur5_robot.urdf",
           "Panda (7, fingers locked)": ROBOTS / "panda_description/urdf/panda.urdf"}
 OPTIONS = {"Panda (7, fingers locked)": dict(tip="panda_link7", lock_branches=True)}
+HEADER = ["chain (joints)", "method", "plant_dynamics (M, h) [ns]", "plant_model_eval (M̂, ĥ, partials) [ns]",
+          "C [kB]", "compile [s]"]
 
 
-def main():
-    for (label, path), method in [(c, m) for c in CHAINS.items() for m in ("straight", "loops")]:
-        model = urdf.load(path, **OPTIONS.get(label, {}))
-        with tempfile.TemporaryDirectory() as folder:
-            sources = harness.write_sources(folder, model, method=method)
-            t0 = time.perf_counter()
-            (Path(folder) / "main.c").write_text(MAIN)
-            exe = Path(folder) / "bench"
-            subprocess.run([sys.executable, "-m", "ziglang", "cc", *harness.FLAGS, f"-I{folder}", *map(str, sources),
-                            str(Path(folder) / "main.c"), "-o", str(exe), "-lm"], check=True)
-            seconds = time.perf_counter() - t0
-            dyn, mod, _ = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
-            print(f"{label}, {method}: plant_dynamics {dyn} ns, plant_model_eval (with partials) {mod} ns; "
-                  f"C {sum(p.stat().st_size for p in sources) / 1e3:.0f} kB, compiled in {seconds:.1f} s", flush=True)
+def measure(label, path, method):
+    """[label, method, ns of plant_dynamics, ns of plant_model_eval, C size kB, compile s]."""
+    model = urdf.load(path, **OPTIONS.get(label, {}))
+    with tempfile.TemporaryDirectory() as folder:
+        sources = harness.write_sources(folder, model, method=method)
+        t0 = time.perf_counter()
+        (Path(folder) / "main.c").write_text(MAIN)
+        exe = Path(folder) / "bench"
+        subprocess.run([sys.executable, "-m", "ziglang", "cc", *harness.FLAGS, f"-I{folder}", *map(str, sources),
+                        str(Path(folder) / "main.c"), "-o", str(exe), "-lm"], check=True)
+        seconds = time.perf_counter() - t0
+        dyn, mod, _ = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
+        return [label, method, dyn, mod, f"{sum(p.stat().st_size for p in sources) / 1e3:.0f}", f"{seconds:.1f}"]
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--methods", default="straight,loops", help="comma list of straight, loops")
+    add_option(parser)
+    args = parser.parse_args(argv)
+    snippet, rows = Snippet.start(), []
+    for (label, path), method in [(c, m) for c in CHAINS.items() for m in args.methods.split(",")]:
+        rows.append(measure(label, path, method))
+        print(f"{rows[-1][0]}, {method}: plant_dynamics {rows[-1][2]} ns, plant_model_eval (with partials) "
+              f"{rows[-1][3]} ns; C {rows[-1][4]} kB, compiled in {rows[-1][5]} s", flush=True)
+    if args.markdown:
+        snippet.write(args.markdown, HEADER, rows, note="zig cc -O2, 2e4 calls at changing states, one run")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

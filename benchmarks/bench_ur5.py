@@ -1,0 +1,194 @@
+"""The UR5 end to end (issue 22), as a user runs it: PYTHONPATH=$PWD python benchmarks/bench_ur5.py
+
+Imports example-robot-data's UR5 with every link's mass 20 % high in the controller's model
+(``psmc plant import ... --model-set LINK.mass=1.2·m``) for h = 1e-3 s and 1e-4 s, then per step:
+``psmc check --plant`` (its verdict line, exit code and wall time), ``psmc simulate sine`` over 4 s
+(max |q - q_d| per joint over the whole run, max |u|), and at 1e-3 ``psmc report --plant`` (its
+claims) and a small ``psmc tune`` of the surface gains. ``--export`` adds ``psmc export sine`` (all
+five platforms: about 12 minutes) and runs its container FMU with fmpy. Prints the tables; with
+``--markdown DIR`` writes them as DIR/ur5.md, ur5_report.md (and ur5_tune.md) for the guide.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib.metadata
+import io
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).resolve().parents[1])]
+from _markdown import Snippet, add_option, table  # noqa: E402
+
+from psmc_cosim.cli import main as psmc  # noqa: E402
+from psmc_cosim.cosim.results import read_result  # noqa: E402
+
+MASSES = {"shoulder_link": 3.7, "upper_arm_link": 8.393, "forearm_link": 2.275, "wrist_1_link": 1.219,
+          "wrist_2_link": 1.219, "wrist_3_link": 0.1879}
+STEPS = (1e-3, 1e-4)
+STOP = 4.0
+TUNE = """plant = "{plant}"
+controller = "PSMC"
+step = 1e-3
+trials = {trials}
+sampler = "tpe"
+seed = 1
+
+[search]
+"controller.c1" = {{low = 50.0, high = 2500.0, log = true}}
+"controller.c2" = {{low = 10.0, high = 100.0, log = true}}
+
+[scenarios.sine]
+stop = 2.5
+monitor = {{t0 = 2.0}}
+
+[[objectives]]
+scenario = "sine"
+metric = "max_e1"
+direction = "minimize"
+"""
+
+
+def ur5_urdf():
+    dist = importlib.metadata.distribution("example-robot-data")
+    return next(Path(dist.locate_file(f)) for f in dist.files if f.name == "ur5_robot.urdf" and "ur_description" in str(f))
+
+
+def timed(argv):
+    """(exit code, stdout, seconds) of ``psmc ARGV``."""
+    out, start = io.StringIO(), time.perf_counter()
+    with contextlib.redirect_stdout(out):
+        code = psmc([str(a) for a in argv])
+    return code, out.getvalue(), time.perf_counter() - start
+
+
+def import_ur5(folder, step):
+    spec = folder / f"ur5_h{step:g}.toml"
+    sets = [x for link, m in MASSES.items() for x in ("--model-set", f"{link}.mass={1.2 * m!r}")]
+    code, _, seconds = timed(["plant", "import", ur5_urdf(), "--out", spec, *sets, "--step", f"{step:g}"])
+    assert code == 0, f"psmc plant import exited {code}"
+    return spec, seconds
+
+
+def tracking(csv):
+    frame = read_result(csv)
+    e = [float(np.max(np.abs(frame[f"plant.q[{i}]"] - frame[f"reference.q_d[{i}]"]))) for i in range(1, 7)]
+    u = [float(np.max(np.abs(frame[f"controller.u[{i}]"]))) for i in range(1, 7)]
+    return e, u
+
+
+def full_bandwidth_k1(folder, spec):
+    """The 1 ms spec with σ = 1 and k = 1 (the gains the rule refuses there): ``[controller]``
+    edited as a user would, the rest unchanged."""
+    import tomllib
+
+    from psmc_cosim.plants.spec import load
+    from psmc_cosim.robots import spec_writer
+
+    data, model = tomllib.loads(spec.read_text()), load(spec).robot_model
+    ctrl = data["controller"]
+    ctrl.update(spec_writer.gains(model, data["operating_range"]["q"], ctrl["sample_time"], 1.0))
+    ctrl["p0"] = spec_writer.holding_proxy(model, data["initial"]["q0"], ctrl["P"])
+    out = folder / "ur5_h0.001_sigma1_k1.toml"
+    out.write_text(spec_writer.to_toml(data))
+    return out
+
+
+def loop_row(spec, step, label, t_import):
+    code, text, t_check = timed(["check", "--plant", spec])
+    verdict = text.strip().splitlines()[-1].split(":")[0]
+    csv = spec.with_suffix(".csv")
+    sim, _, t_sim = timed(["simulate", "sine", "--plant", spec, "--step", f"{step:g}", "--stop", STOP, "--out", csv])
+    assert sim == 0, f"psmc simulate exited {sim}"
+    e, u = tracking(csv)
+    return [label, f"{verdict} (exit {code}, {t_check:.0f} s)", *(f"{x:.2g}" for x in e),
+            f"{max(u):.3g} (joint {int(np.argmax(u)) + 1})", f"{t_import:.0f} / {t_sim:.0f} s"]
+
+
+def loop_rows(folder):
+    rows = []
+    for step in STEPS:
+        spec, t_import = import_ur5(folder, step)
+        rows.append(loop_row(spec, step, f"{step:g}, the default gains", t_import))
+    edited = full_bandwidth_k1(folder, folder / "ur5_h0.001.toml")
+    rows.append(loop_row(edited, 1e-3, "0.001, σ = 1 and k = 1 (edited)", 0.0))
+    return rows
+
+
+def report_rows(folder):
+    from psmc_cosim.report import write_report
+
+    start = time.perf_counter()
+    _, claims = write_report(folder / "ur5_report.html", plant=str(folder / "ur5_h0.001.toml"), progress=False)
+    seconds = time.perf_counter() - start
+    return [[c.claim, c.verdict, c.number] for c in claims], seconds
+
+
+def tune_row(folder, trials):
+    spec = folder / "tune_ur5.toml"
+    spec.write_text(TUNE.format(plant=(folder / "ur5_h0.001.toml").as_posix(), trials=trials))
+    code, text, seconds = timed(["tune", spec, "--out", folder / "trials.parquet", "--no-progress", "--workers", "1"])
+    assert code == 0, f"psmc tune exited {code}"
+    import pandas as pd
+
+    rows = pd.read_parquet(folder / "trials.parquet")
+    done = rows[rows["feasible"]] if "feasible" in rows else rows
+    best = done.sort_values("sine.max_e1").iloc[0]
+    rejected = int((rows["reason"].astype(str).str.startswith("rejected")).sum()) if "reason" in rows else 0
+    return [[len(rows), rejected, f"{best['controller.c1']:.4g}", f"{best['controller.c2']:.4g}",
+             f"{best['sine.max_e1']:.3g}", f"{seconds:.0f} s"]]
+
+
+def export_row(folder):
+    from fmpy import simulate_fmu
+
+    code, _, seconds = timed(["export", "sine", "--plant", folder / "ur5_h0.001.toml", "--step", "1e-3", "--stop", STOP,
+                              "--out", folder / "export"])
+    assert code == 0, f"psmc export exited {code}"
+    start = time.perf_counter()
+    result = simulate_fmu(str(folder / "export" / "sine_container.fmu"), stop_time=STOP, step_size=1e-3)
+    e = [float(np.max(np.abs(result[f"plant.q[{i}]"] - result[f"reference.q_d[{i}]"]))) for i in range(1, 7)]
+    return [["container FMU (fmpy)", *(f"{x:.2g}" for x in e), f"{time.perf_counter() - start:.1f} s",
+             f"{seconds / 60:.0f} min"]]
+
+
+LOOP = ["h [s], gains", "psmc check --plant", "joint 1", "2", "3", "4", "5", "6", "max |u| (N·m)", "import / simulate"]
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--trials", type=int, default=8, help="tune trials (default 8)")
+    parser.add_argument("--export", action="store_true", help="also psmc export (all five platforms, slow)")
+    add_option(parser)
+    args = parser.parse_args(argv)
+    snippet = Snippet.start()
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        loop = loop_rows(folder)
+        print(table(LOOP, loop))
+        claims, t_report = report_rows(folder)
+        print(table(["claim", "verdict", "measured"], claims), f"\n(psmc report --plant: {t_report:.0f} s)")
+        tune = tune_row(folder, args.trials)
+        print(table(["trials", "rejected", "best c1", "best c2", "max |e1| after 2 s [rad]", "wall"], tune))
+        export = export_row(folder) if args.export else []
+        if export:
+            print(table(["run of the export", "joint 1", "2", "3", "4", "5", "6", "run", "export"], export))
+    if args.markdown:
+        out = args.markdown
+        snippet.write(out / "ur5.md", LOOP, loop, note="max |q - q_d| in rad over the whole 4 s sine")
+        snippet.write(out / "ur5_report.md", ["claim", "verdict", "measured"], claims,
+                      note=f"psmc report --plant of the 1e-3 spec, {t_report:.0f} s")
+        snippet.write(out / "ur5_tune.md", ["trials", "rejected", "best c1", "best c2", "max |e1| after 2 s [rad]",
+                                            "wall"], tune, note=f"{args.trials} trials of c1 and c2 (every joint)")
+        if export:
+            snippet.write(out / "ur5_export.md", ["run of the export", "joint 1", "2", "3", "4", "5", "6", "run",
+                                                  "export"], export)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
