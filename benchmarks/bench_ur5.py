@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).resolve().parents[1])]
+sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).resolve().parents[1]),
+                str(Path(__file__).resolve().parents[1] / "tests")]
 from _markdown import Snippet, add_option, table  # noqa: E402
 
 from psmc_cosim.cli import main as psmc  # noqa: E402
@@ -143,50 +144,76 @@ def tune_row(folder, trials):
              f"{best['sine.max_e1']:.3g}", f"{seconds:.0f} s"]]
 
 
-def export_row(folder):
+def export_rows(folder, platforms):
+    """``psmc export sine`` of the 1 ms spec (binaries for ``platforms``), its container FMU run by
+    fmpy and its SSP by libcosim (fixed step 1 ms): max |q - q_d| per joint and the wall time."""
     from fmpy import simulate_fmu
+    from test_interop import run_libcosim
 
-    code, _, seconds = timed(["export", "sine", "--plant", folder / "ur5_h0.001.toml", "--step", "1e-3", "--stop", STOP,
-                              "--out", folder / "export"])
+    spec = folder / "ur5_h0.001.toml"
+    if not spec.exists():
+        import_ur5(folder, 1e-3)
+    code, _, seconds = timed(["export", "sine", "--plant", spec, "--step", "1e-3", "--stop", STOP,
+                              "--out", folder / "export", "--platforms", platforms])
     assert code == 0, f"psmc export exited {code}"
+    keys = [f"{side}[{i}]" for i in range(1, 7) for side in ("plant.q", "reference.q_d")]
     start = time.perf_counter()
-    result = simulate_fmu(str(folder / "export" / "sine_container.fmu"), stop_time=STOP, step_size=1e-3)
-    e = [float(np.max(np.abs(result[f"plant.q[{i}]"] - result[f"reference.q_d[{i}]"]))) for i in range(1, 7)]
-    return [["container FMU (fmpy)", *(f"{x:.2g}" for x in e), f"{time.perf_counter() - start:.1f} s",
-             f"{seconds / 60:.0f} min"]]
+    fmu = simulate_fmu(str(folder / "export" / "sine_container.fmu"), stop_time=STOP, step_size=1e-3)
+    t_fmu, start = time.perf_counter() - start, time.perf_counter()
+    ssp = run_libcosim(folder / "export" / "sine.ssp", STOP, 1_000_000, keys)
+    t_ssp = time.perf_counter() - start
+    rows = []
+    for label, result, wall in (("container FMU (fmpy)", fmu, t_fmu), ("SSP (libcosim)", ssp, t_ssp)):
+        e = [float(np.max(np.abs(np.asarray(result[f"plant.q[{i}]"]) - np.asarray(result[f"reference.q_d[{i}]"]))))
+             for i in range(1, 7)]
+        rows.append([label, *(f"{x:.2g}" for x in e), f"{wall:.1f} s"])
+    return rows, seconds
 
 
 LOOP = ["h [s], gains", "psmc check --plant", "joint 1", "2", "3", "4", "5", "6", "max |u| (N·m)", "import / simulate"]
 
 
+EXPORT = ["run of the export", "joint 1", "2", "3", "4", "5", "6", "wall"]
+PARTS = ("loop", "report", "tune", "export")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--parts", default="loop,report,tune", help=f"comma list of {', '.join(PARTS)} "
+                        "(default loop,report,tune; report, tune and export use the 1 ms spec)")
     parser.add_argument("--trials", type=int, default=8, help="tune trials (default 8)")
-    parser.add_argument("--export", action="store_true", help="also psmc export (all five platforms, slow)")
+    parser.add_argument("--platforms", default="x86_64-linux", help="export: the binaries (default x86_64-linux)")
     add_option(parser)
     args = parser.parse_args(argv)
-    snippet = Snippet.start()
+    parts = args.parts.split(",")
+    snippet, out = Snippet.start(), args.markdown
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        loop = loop_rows(folder)
-        print(table(LOOP, loop))
-        claims, t_report = report_rows(folder)
-        print(table(["claim", "verdict", "measured"], claims), f"\n(psmc report --plant: {t_report:.0f} s)")
-        tune = tune_row(folder, args.trials)
-        print(table(["trials", "rejected", "best c1", "best c2", "max |e1| after 2 s [rad]", "wall"], tune))
-        export = export_row(folder) if args.export else []
-        if export:
-            print(table(["run of the export", "joint 1", "2", "3", "4", "5", "6", "run", "export"], export))
-    if args.markdown:
-        out = args.markdown
-        snippet.write(out / "ur5.md", LOOP, loop, note="max |q - q_d| in rad over the whole 4 s sine")
-        snippet.write(out / "ur5_report.md", ["claim", "verdict", "measured"], claims,
-                      note=f"psmc report --plant of the 1e-3 spec, {t_report:.0f} s")
-        snippet.write(out / "ur5_tune.md", ["trials", "rejected", "best c1", "best c2", "max |e1| after 2 s [rad]",
-                                            "wall"], tune, note=f"{args.trials} trials of c1 and c2 (every joint)")
-        if export:
-            snippet.write(out / "ur5_export.md", ["run of the export", "joint 1", "2", "3", "4", "5", "6", "run",
-                                                  "export"], export)
+        if "loop" in parts:
+            loop = loop_rows(folder)
+            print(table(LOOP, loop))
+            if out:
+                snippet.write(out / "ur5.md", LOOP, loop, note="max |q - q_d| in rad over the whole 4 s sine")
+        elif any(p in parts for p in ("report", "tune")):
+            import_ur5(folder, 1e-3)
+        if "report" in parts:
+            claims, t_report = report_rows(folder)
+            print(table(["claim", "verdict", "measured"], claims), f"\n(psmc report --plant: {t_report:.0f} s)")
+            if out:
+                snippet.write(out / "ur5_report.md", ["claim", "verdict", "measured"], claims,
+                              note=f"psmc report --plant of the 1e-3 spec, {t_report:.0f} s")
+        if "tune" in parts:
+            header = ["trials", "rejected", "best c1", "best c2", "max |e1| after 2 s [rad]", "wall"]
+            tune = tune_row(folder, args.trials)
+            print(table(header, tune))
+            if out:
+                snippet.write(out / "ur5_tune.md", header, tune, note=f"{args.trials} trials of c1 and c2 (every joint)")
+        if "export" in parts:
+            export, seconds = export_rows(folder, args.platforms)
+            print(table(EXPORT, export), f"\n(psmc export: {seconds:.0f} s)")
+            if out:
+                snippet.write(out / "ur5_export.md", EXPORT, export,
+                              note=f"max |q - q_d| in rad over 4 s; psmc export --platforms {args.platforms}: {seconds:.0f} s")
     return 0
 
 

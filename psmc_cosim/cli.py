@@ -229,6 +229,10 @@ def _add_export(sub):
                    help="stop time of the SSP's DefaultExperiment [s] (default: the scenario's)")
     p.add_argument("--crosscheck-stop", default="0.02", metavar="T",
                    help="length of the cross-check runs [s] (default 0.02: every file stays under 1 MB)")
+    p.add_argument("--platforms", metavar="P[,P...]",
+                   help="binaries in the SSP's and the container's FMUs, comma-separated (default: all five, "
+                        "as psmc build); e.g. x86_64-linux for a quick export to use here (an FMU already built "
+                        "for more platforms is reused as it is)")
     _add_plant(p)
     p.set_defaults(func=_run_export)
 
@@ -242,8 +246,9 @@ def _run_export(args):
     crosscheck_stop = _number("--crosscheck-stop", args.crosscheck_stop, 0.0)
     scenario = _scenario(args)
     check_output_folder(args.out)
+    platforms = None if args.platforms is None else args.platforms.split(",")
     paths = export_scenario(scenario, args.out, fmi_version=int(args.fmi), step=step, stop=stop,
-                            crosscheck_stop=crosscheck_stop)
+                            crosscheck_stop=crosscheck_stop, platforms=platforms)
     print(paths["ssp"])
     print(paths["container"])
     for folder in paths["crosscheck"].values():

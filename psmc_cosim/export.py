@@ -139,10 +139,10 @@ def system_structure(system, fmu_names, step, stop, start=0.0, name="psmc_loop",
 
 
 def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_dir=None, name="psmc_loop",
-               parameter_files=False):
+               parameter_files=False, platforms=None):
     """Write ``system`` as the SSP archive ``path`` (FMI ``fmi_version`` FMUs in
-    ``resources/``); the DefaultExperiment runs from ``start`` to ``stop`` with
-    communication step ``step``. Returns the path."""
+    ``resources/``, binaries for ``platforms``, default all five); the DefaultExperiment runs from
+    ``start`` to ``stop`` with communication step ``step``. Returns the path."""
     _check_version(fmi_version)
     step, stop, start = check_number("step", step, minimum=0.0), check_number("stop", stop), check_number("start", start)
     if stop <= start:
@@ -152,8 +152,8 @@ def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_
         raise ParameterError(f"fmi version 3: SSP 1.0 connectors are scalars and FMI 3 arrays are not "
                              f"({', '.join(sized)} has arrays): export this loop with FMI 2 (--fmi 2), whose "
                              f"FMUs have one variable per element")
-    fmus = {inst: ensure_fmu(system.instances[inst], fmi_version, fmu_dir, platforms=tuple(PLATFORMS))
-            for inst in system.instances}  # every platform: the archive is for other tools
+    fmus = {inst: ensure_fmu(system.instances[inst], fmi_version, fmu_dir, platforms=_platforms(platforms))
+            for inst in system.instances}  # every platform by default: the archive is for other tools
     fmu_names = {inst: p.name for inst, p in fmus.items()}
     ssd, ssv_files = system_structure(system, fmu_names, step, stop, start, name, parameter_files)
     members = {"SystemStructure.ssd": ssd, **ssv_files}
@@ -162,14 +162,22 @@ def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_
 
 
 # ---------------------------------------------------------------- container FMU
-def export_container(system, path, step, fmi_version=3, master="jacobi", fmu_dir=None):
+def export_container(system, path, step, fmi_version=3, master="jacobi", fmu_dir=None, platforms=None):
     """Write ``system`` as one container FMU (fmpy's container_fmu) with internal step
-    ``step`` and the semantics of ``master``; returns the path."""
+    ``step`` and the semantics of ``master``, binaries for ``platforms`` (default all five);
+    returns the path."""
     from .cosim.container import build_container
 
     _check_version(fmi_version)
     return build_container(system, check_number("step", step, minimum=0.0), path, fmi_version=fmi_version,
-                           master=master, fmu_dir=fmu_dir, platforms=tuple(PLATFORMS))
+                           master=master, fmu_dir=fmu_dir, platforms=_platforms(platforms))
+
+
+def _platforms(names):
+    """The binary platforms of an export: ``names`` checked (BuildError naming the allowed ones), default all."""
+    from .building.toolchain import platform_names
+
+    return tuple(PLATFORMS) if names is None else platform_names(names)
 
 
 # ---------------------------------------------------------------- FMI cross-check
@@ -291,11 +299,12 @@ def _readme(system, inst, fmi_version, step, stop, master, source, inputs):
 
 # ---------------------------------------------------------------- everything for one scenario
 def export_scenario(scenario, out_dir, fmi_version=2, step=1e-5, stop=None, crosscheck_stop=CROSSCHECK_STOP,
-                    fmu_dir=None):
+                    fmu_dir=None, platforms=None):
     """For scenario ``scenario`` (a name or a Scenario): ``out_dir/<scenario>_container.fmu`` (Jacobi semantics, as
     libcosim runs the SSP), ``out_dir/<scenario>.ssp`` (DefaultExperiment to ``stop``,
     default the scenario's) and ``out_dir/crosscheck/fmus/...`` (runs of ``crosscheck_stop``).
-    Everything is built in a temporary folder first, so a failure writes nothing.
+    Everything is built in a temporary folder first, so a failure writes nothing. ``platforms``:
+    the binaries of the container and the SSP's FMUs (default all five).
     Returns {"container": path, "ssp": path, "crosscheck": {model: folder}}."""
     from .cosim import scenarios
 
@@ -308,9 +317,9 @@ def export_scenario(scenario, out_dir, fmi_version=2, step=1e-5, stop=None, cros
         work = Path(work)
         built = {
             "container": export_container(system, work / f"{scenario}_container.fmu", step, fmi_version, "jacobi",
-                                          fmu_dir),
+                                          fmu_dir, platforms),
             "ssp": export_ssp(system, work / f"{scenario}.ssp", fmi_version, step, stop, fmu_dir=fmu_dir,
-                              name=scenario),
+                              name=scenario, platforms=platforms),
         }
         xc = export_crosscheck(system, work / "crosscheck", fmi_version, step, crosscheck_stop, fmu_dir=fmu_dir,
                                source=f"the `{scenario}` scenario")

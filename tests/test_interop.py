@@ -13,6 +13,7 @@ D (pd_k - qd_(k-1)): exactly the u the Jacobi master hands the plant for [t_k, t
 The master's recorded controller.u is re-read after the exchange: P (p_k - q_k) +
 D (pd_k - qd_k). Both relations are checked; the tolerance is 1e-9 relative either way.
 """
+import io
 import shutil
 import zipfile
 
@@ -397,9 +398,23 @@ def test_cli_export_writes_everything(tmp_path, session_fmus, capsys, ssp_schema
     assert fmpy.read_model_description(str(out / "sine_container.fmu")).fmiVersion == "2.0"
 
 
+def test_cli_export_for_one_platform(tmp_path, monkeypatch):
+    """--platforms x86_64-linux with nothing built yet: the SSP's FMUs carry only linux64 binaries
+    (an FMU already built for more platforms would be reused as it is)."""
+    monkeypatch.setattr("psmc_cosim.building.build.DEFAULT_BUILD_DIR", tmp_path / "fmus")
+    out = tmp_path / "out"
+    assert main(["export", "sine", "--out", str(out), "--stop", "0.5", "--platforms", "x86_64-linux"]) == 0
+    with zipfile.ZipFile(out / "sine.ssp") as ssp:
+        for name in (n for n in ssp.namelist() if n.endswith(".fmu")):
+            with zipfile.ZipFile(io.BytesIO(ssp.read(name))) as fmu:
+                binaries = {n.split("/")[1] for n in fmu.namelist() if n.startswith("binaries/") and n.count("/") > 1}
+            assert binaries == {"linux64"}, (name, binaries)
+
+
 @pytest.mark.parametrize("args,message", [
     (["--crosscheck-stop", "0.05"], "over the cross-check rules' 1 MB"),
     (["--crosscheck-stop", "0.012345"], "must be a whole number"),
+    (["--platforms", "x86_64-beos"], "unknown platform x86_64-beos; allowed: x86_64-linux, aarch64-linux"),
 ])
 def test_cli_export_bad_input_exits_2(tmp_path, session_fmus, capsys, args, message):
     out = tmp_path / "out"
