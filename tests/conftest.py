@@ -62,7 +62,7 @@ def open_plant(fmu_paths):
     """``open_plant(version, parameters=None, initialize=True)``: an instantiated Plant slave with
     ``parameters`` set and, unless told otherwise, through Initialization Mode; freed afterwards."""
     from psmc_cosim.building.components import load
-    from psmc_cosim.cosim.master import Slave
+    from psmc_cosim.cosim.slave import Slave
 
     opened = []
 

@@ -9,7 +9,7 @@ import math
 import random
 import sys
 
-from psmc_cosim.cosim.master import FMUError, Slave
+from psmc_cosim.cosim.slave import FMUError, Slave
 
 VALUES = [0.0, 1.0, -1.0, 1e300, -1e300, math.nan, math.inf, -math.inf, 1e-300, 3.0, 0.5]
 

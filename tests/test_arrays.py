@@ -12,7 +12,8 @@ from fmpy.validation import validate_fmu
 from psmc_cosim.building import components
 from psmc_cosim.building.build import ensure_fmu, render
 from psmc_cosim.building.components import MAX_DOF, Variable, load, sized
-from psmc_cosim.cosim.master import FMUError, Slave, simulate
+from psmc_cosim.cosim.master import simulate
+from psmc_cosim.cosim.slave import FMUError, Slave
 from psmc_cosim.cosim.system import System
 from psmc_cosim.errors import ParameterError
 

@@ -4,7 +4,7 @@ import math
 import pytest
 
 from psmc_cosim.building.components import load
-from psmc_cosim.cosim.master import FMUError, Slave
+from psmc_cosim.cosim.slave import FMUError, Slave
 
 VERSIONS = (2, 3)
 

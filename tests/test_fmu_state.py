@@ -3,7 +3,7 @@ import pytest
 from fmu_calls import fmi_calls
 
 from psmc_cosim.building.components import load
-from psmc_cosim.cosim.master import FMUError
+from psmc_cosim.cosim.slave import FMUError
 
 
 
@@ -55,7 +55,7 @@ def test_foreign_bytes_are_refused(open_plant, fmu_paths, version):
 
 # ---------------------------------------------------------------- the Monitor's box in its state
 def _monitor(fmu_paths, version, parameters):
-    from psmc_cosim.cosim.master import Slave
+    from psmc_cosim.cosim.slave import Slave
 
     slave = Slave(str(fmu_paths["Monitor", version]), "monitor")
     slave.set_parameters(load("Monitor"), parameters)

@@ -17,7 +17,7 @@ import pytest
 from fmu_calls import fmi_calls
 
 from fmi_headers import header_functions
-from psmc_cosim.cosim.master import FMUError, Slave
+from psmc_cosim.cosim.slave import FMUError, Slave
 
 FUZZ = Path(__file__).parent / "fuzz"
 RUNS = 2000

@@ -183,7 +183,7 @@ def test_actuator_limits_are_applied_by_the_plant_and_known_to_the_psmc(tmp_path
     exactly (it asks for about ±0.87 N m); saturated, the loop no longer tracks and sup|s| leaves
     the sampled bound (the premise run says so); the Plant FMU clips any u it is given."""
     from psmc_cosim.building.build import ensure_fmu
-    from psmc_cosim.cosim.master import Slave
+    from psmc_cosim.cosim.slave import Slave
 
     path = variant(tmp_path, "Limited", ("u_min = -20.0", "u_min = -0.5"), ("u_max = 20.0", "u_max = 0.5"),
                    ("u = [-20.0, 20.0]", "u = [-0.5, 0.5]"))

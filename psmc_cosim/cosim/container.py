@@ -36,7 +36,8 @@ from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescrip
 from .. import __version__
 from ..building.build import DEFAULT_BUILD_DIR, ensure_fmu
 from ..errors import ParameterError, check_number
-from .master import MASTERS, FMUError
+from .master import MASTERS
+from .slave import FMUError
 
 
 COMPONENT_FMI_VERSION = 2  # of the FMUs inside a container of either version (module docstring)

@@ -17,144 +17,22 @@ fmpy loaded, with ctypes buffers preallocated once.
 """
 from __future__ import annotations
 
-import atexit
 import ctypes
-import itertools
-import os
 import shutil
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 
 import numpy as np
-from fmpy import calloc, extract, free, read_model_description
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.fmi2 import FMU2Model
-from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from ..building.build import ensure_fmu
-from ..errors import DivergenceError, ParameterError, PsmcError, RunInterrupted, RunStopped, check_number
+from ..errors import DivergenceError, ParameterError, RunInterrupted, RunStopped, check_number
 from . import exchange, wiring
 from .results import FrameSink, bytes_per_row, open_sink
+from .slave import FMUError, Slave
 
 MASTERS = ("gauss-seidel", "jacobi")
 MAX_STEPS = 10**9        # communication steps of one run (about an hour of the master at 4 us a step)
 CHUNK_ROWS = 4096        # rows handed to a file sink at a time
-
-
-class FMUError(PsmcError):
-    """An FMU returned fmi2Error / fmi3Error (its log message is in the text)."""
-
-
-class Slave:
-    """An instantiated fmpy FMU2Slave / FMU3Slave whose log messages are collected in
-    ``messages``; calls that fail raise FMUError with the FMU's own message."""
-
-    def __init__(self, fmu_path, instance_name, start=0.0, kind="cs"):
-        md = read_model_description(fmu_path)
-        self.version = int(md.fmiVersion[0])
-        self.name = instance_name
-        self.messages = []
-        self._unzipdir = _extracted(fmu_path)
-        cls = {"cs": (FMU2Slave, FMU3Slave), "me": (FMU2Model, FMU3Model)}[kind][self.version - 2]
-        self.fmu = cls(guid=md.guid, unzipDirectory=self._unzipdir, instanceName=instance_name,
-                       modelIdentifier=(md.coSimulation if kind == "cs" else md.modelExchange).modelIdentifier)
-        if self.version == 2:
-            self._key = next(_FMI2_KEYS)
-            _FMI2_MESSAGES[self._key] = self.messages
-            cb = fmi2CallbackFunctions()
-            cb.logger = _FMI2_LOGGER
-            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            cb.componentEnvironment = self._key
-            self._callbacks = cb
-            self.call("instantiate", callbacks=cb)
-            self.call("setupExperiment", startTime=start)
-        else:
-            self.call("instantiate", logMessage=lambda env, status, cat, msg: self._log(msg))
-
-    def _log(self, message):
-        self.messages.append(message.decode(errors="replace"))
-
-    def call(self, method, *args, **kwargs):
-        """Call fmpy's method ``method``; an error status becomes FMUError."""
-        try:
-            return getattr(self.fmu, method)(*args, **kwargs)
-        except Exception as exc:  # fmpy raises FMICallException or a plain Exception
-            detail = self.messages[-1] if self.messages else str(exc)
-            raise FMUError(f"{self.name}: {detail}") from None
-
-    def set_parameters(self, component, params):
-        """Set ``params`` {element name: value}: reals in one call, integers in another; in FMI 3
-        an array whole (its other elements at their start values)."""
-        sets = ([(component.variable(n).vr, [v], component.variable(n).type) for n, v in params.items()]
-                if self.version == 2 else wiring.array_values(component, params))
-        methods = {"Real": ("setReal", "setFloat64", float), "Integer": ("setInteger", "setInt32", int)}
-        for kind, (fmi2, fmi3, cast) in methods.items():
-            chosen = [(vr, values) for vr, values, t in sets if t == kind]
-            if chosen:
-                self.call(fmi2 if self.version == 2 else fmi3, [vr for vr, _ in chosen],
-                          [cast(x) for _, values in chosen for x in values])
-
-    def initialize(self, start=0.0):
-        if self.version == 2:
-            self.call("enterInitializationMode")
-        else:
-            self.call("enterInitializationMode", startTime=start)
-
-    def raw(self, name):
-        """The FMI function ``name`` without ctypes argument conversion (the fast path:
-        every argument is passed as a prepared ctypes object)."""
-        return getattr(_raw_library(self.fmu.dll._name), name)
-
-    def free(self):
-        try:
-            self.fmu.freeInstance()
-        except Exception:
-            pass
-        _FMI2_MESSAGES.pop(getattr(self, "_key", None), None)
-
-
-# FMI 2 log messages reach one logger that lives as long as the process and files each
-# message under the instance's componentEnvironment key. (fmpy's addLoggerProxy keeps a
-# single global Python callback, which a freed instance would leave dangling.) Our FMUs
-# pass the message fully formatted, with no '%' in it, so no variadic formatting is needed.
-_FMI2_MESSAGES = {}
-_FMI2_KEYS = itertools.count(1)
-
-
-def _fmi2_log(env, instance_name, status, category, message):
-    target = _FMI2_MESSAGES.get(env)
-    if target is not None:
-        target.append(message.decode(errors="replace"))
-
-
-_FMI2_LOGGER = fmi2CallbackLoggerTYPE(_fmi2_log)
-
-
-_EXTRACTED = {}
-
-
-def _extracted(fmu_path):
-    """Extract each FMU file once per process (keyed by path, size and mtime)."""
-    st = Path(fmu_path).stat()
-    key = (str(Path(fmu_path).resolve()), st.st_size, st.st_mtime_ns)
-    if key not in _EXTRACTED:
-        _EXTRACTED[key] = (extract(fmu_path), os.getpid())
-    return _EXTRACTED[key][0]
-
-
-@atexit.register
-def _remove_extracted():
-    for path, pid in _EXTRACTED.values():
-        if pid == os.getpid():  # a forked worker leaves its parent's folders alone
-            shutil.rmtree(path, ignore_errors=True)
-
-
-@cache
-def _raw_library(path):
-    return ctypes.CDLL(path)
 
 
 @dataclass

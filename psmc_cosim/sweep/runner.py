@@ -22,7 +22,7 @@ import pandas as pd
 from fmpy import read_model_description
 
 from ..cosim.container import cached_container
-from ..cosim.master import FMUError, Slave
+from ..cosim.slave import FMUError, Slave
 from ..cosim.system import TIED
 from . import columns
 from .spec import METRICS, STEP, step_counts, steps
