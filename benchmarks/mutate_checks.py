@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # module: the functions whose comparisons decide a verdict (None: every function of the module)
 MODULES = {
     "psmc_cosim/report/checks.py": None,
+    "psmc_cosim/report/bound_checks.py": None,  # the claims on the bounds of s and e1 (moved out of checks.py)
     "psmc_cosim/report/generic.py": None,  # the tracking and proxy-chattering claims (moved out of checks.py)
     "psmc_cosim/report/faults.py": None,
     "psmc_cosim/analysis/stability.py": {"is_hurwitz", "analyze"},

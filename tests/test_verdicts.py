@@ -1,4 +1,4 @@
-"""Every verdict, asserted: each check of the report (report/checks.py, report/faults.py), of
+"""Every verdict, asserted: each check of the report (report/checks.py, bound_checks.py, faults.py), of
 ``psmc check`` (analysis/stability.py) and of a plant spec (plants/checks.py) on small
 synthetic inputs (Outcome objects with the Monitor's numbers, bound rows, fault numbers),
 once where it holds and once where it does not, at the boundary of its comparison where it
@@ -20,7 +20,7 @@ from psmc_cosim.analysis import bounds, stability
 from psmc_cosim.cosim import scenarios
 from psmc_cosim.plants import checks as plant_checks
 from psmc_cosim.plants import spec as plant_spec
-from psmc_cosim.report import checks, generic, robustness
+from psmc_cosim.report import bound_checks, checks, generic, robustness
 from psmc_cosim.report.common import CHANGED, FAILS, HOLDS, Outcome
 from psmc_cosim.report.measure import settle_time
 
@@ -72,7 +72,7 @@ def test_s_bound_row_holds_up_to_b(where, holds):
     o = outcome("sine", monitor=S_MONITOR)
     B = s_bound(o)
     o.monitor["sup_s"] = up(B, math.inf) if where == "above" else where * B
-    row = checks.s_bound_rows(o, False)
+    row = bound_checks.s_bound_rows(o, False)
     assert row["sampled"] == B and row["holds"] is holds
 
 
@@ -81,14 +81,14 @@ def test_s_bound_row_holds_up_to_b(where, holds):
 def test_s_bound_row_lemma_below_kh_plus_w(sup_w, sup_s, lemma):
     """k h = 1e5 * 1e-5 = 1: the lemma |s| <= k h + sup |w| is checked where sup |w| <= k h."""
     o = outcome("sine", monitor=S_MONITOR | dict(sup_w=sup_w, sup_s=sup_s))
-    assert checks.s_bound_rows(o, False)["lemma"] is lemma
+    assert bound_checks.s_bound_rows(o, False)["lemma"] is lemma
 
 
 @pytest.mark.parametrize("change", [dict(diverged_at=0.3), dict(reaching_time=math.inf)])
 def test_no_s_bound_row_without_reaching(change):
     o = outcome("sine", monitor=S_MONITOR | {k: v for k, v in change.items() if k != "diverged_at"},
                 diverged_at=change.get("diverged_at"))
-    assert checks.s_bound_rows(o, False) is None
+    assert bound_checks.s_bound_rows(o, False) is None
 
 
 def e_outcome(reach, sup_e1, kappa=0.01, controller="PSMC", jumps=0, diverged_at=None):
@@ -104,18 +104,18 @@ def e_bound():
 @pytest.mark.parametrize("where,holds", [(0.5, True), (1.0, True), ("above", False)])
 def test_e_bound_row_holds_up_to_kappa_g1(where, holds):
     bound = e_bound()
-    row = checks.e_bound_row(e_outcome(0.1, up(bound, math.inf) if where == "above" else where * bound), False)
+    row = bound_checks.e_bound_row(e_outcome(0.1, up(bound, math.inf) if where == "above" else where * bound), False)
     assert row["bound"] == bound and row["holds"] is holds
 
 
 def test_e_bound_row_needs_time_to_settle_after_reaching():
     last = T[-1] - settle_time(scenarios.Run("x", "sine", 2.0, 2.0).system())
     assert last > 0
-    assert checks.e_bound_row(e_outcome(math.nextafter(last, -math.inf), 0.0), False) is not None
-    assert checks.e_bound_row(e_outcome(last, 0.0), False) is None
-    assert checks.e_bound_row(e_outcome(0.1, 0.0, jumps=1), False) is None
-    assert checks.e_bound_row(e_outcome(0.1, 0.0, controller="PID"), False) is None
-    assert checks.e_bound_row(e_outcome(0.1, 0.0, diverged_at=1.0), False) is None
+    assert bound_checks.e_bound_row(e_outcome(math.nextafter(last, -math.inf), 0.0), False) is not None
+    assert bound_checks.e_bound_row(e_outcome(last, 0.0), False) is None
+    assert bound_checks.e_bound_row(e_outcome(0.1, 0.0, jumps=1), False) is None
+    assert bound_checks.e_bound_row(e_outcome(0.1, 0.0, controller="PID"), False) is None
+    assert bound_checks.e_bound_row(e_outcome(0.1, 0.0, diverged_at=1.0), False) is None
 
 
 # ---------------------------------------------------------------- the report's claims
@@ -257,7 +257,7 @@ def test_literal_surface_diverges_so_the_working_one_is_a_change(diverged, expec
 
 def with_rows(s_rows=(), e_rows=(), *outcomes):
     ctx = ctx_of(*outcomes)
-    ctx.cache[checks._bound_rows] = (list(s_rows), list(e_rows))
+    ctx.cache[bound_checks._bound_rows] = (list(s_rows), list(e_rows))
     return ctx
 
 
@@ -267,17 +267,17 @@ def s_row(literal=-1.0, holds=True):
 
 @pytest.mark.parametrize("literals,expected", [((-1.0, -2.0), FAILS), ((-1.0, 0.0), HOLDS), ((-1.0, 3.0), HOLDS)])
 def test_theorem_1_literal_fails_when_16_is_negative_everywhere(literals, expected):
-    assert verdict(checks.theorem_1_literal(with_rows([s_row(x) for x in literals]))) == expected
+    assert verdict(bound_checks.theorem_1_literal(with_rows([s_row(x) for x in literals]))) == expected
 
 
 @pytest.mark.parametrize("holds,expected", [((True, True), CHANGED), ((True, False), FAILS), ((False,), FAILS)])
 def test_sampled_bound_s_every_run_within_b(holds, expected):
-    assert verdict(checks.sampled_bound_s(with_rows([s_row(holds=h) for h in holds]))) == expected
+    assert verdict(bound_checks.sampled_bound_s(with_rows([s_row(holds=h) for h in holds]))) == expected
 
 
 @pytest.mark.parametrize("holds,expected", [((True, True), HOLDS), ((True, False), FAILS), ((), FAILS)])
 def test_bound_e1_every_run_within_kappa_g1(holds, expected):
-    assert verdict(checks.bound_e1(with_rows((), [dict(holds=h) for h in holds]))) == expected
+    assert verdict(bound_checks.bound_e1(with_rows((), [dict(holds=h) for h in holds]))) == expected
 
 
 @pytest.mark.parametrize("s_holds,e_holds,expected", [
@@ -289,13 +289,13 @@ def test_robustness_every_monte_carlo_run_within_both_bounds(monkeypatch, s_hold
     mc = [outcome(f"{robustness.PREFIX}uncertainty_{i}", monitor=dict(i=i)) for i in range(3)]
     rows = {"s": [None if h is None else s_row(holds=h) for h in s_holds],
             "e": [None if h is None else dict(holds=h) for h in e_holds]}
-    monkeypatch.setattr(checks, "s_bound_rows", lambda o, quick: rows["s"][o.monitor["i"]])
-    monkeypatch.setattr(checks, "e_bound_row", lambda o, quick: rows["e"][o.monitor["i"]])
-    assert verdict(checks.robustness_check(with_rows((), (), *mc))) == expected
+    monkeypatch.setattr(bound_checks, "s_bound_rows", lambda o, quick: rows["s"][o.monitor["i"]])
+    monkeypatch.setattr(bound_checks, "e_bound_row", lambda o, quick: rows["e"][o.monitor["i"]])
+    assert verdict(bound_checks.robustness_check(with_rows((), (), *mc))) == expected
 
 
 def test_robustness_without_monte_carlo_runs_is_no_claim():
-    assert checks.robustness_check(with_rows()) == (None, None)
+    assert bound_checks.robustness_check(with_rows()) == (None, None)
 
 
 # ---------------------------------------------------------------- faults
@@ -452,7 +452,7 @@ def test_bound_tables_take_the_psmc_runs_without_faults_or_robustness():
     res = [outcome("sine", monitor=S_MONITOR | e), outcome("sine_pid", controller="PID", monitor=S_MONITOR | e),
            outcome("loss", "actuator_loss", monitor=S_MONITOR | e),
            outcome(f"{robustness.PREFIX}uncertainty_0", monitor=S_MONITOR | e)]
-    s_rows, e_rows = checks._bound_rows(ctx_of(*res))
+    s_rows, e_rows = bound_checks._bound_rows(ctx_of(*res))
     assert [r["key"] for r in s_rows] == ["sine"] and [r["key"] for r in e_rows] == ["sine"]
 
 

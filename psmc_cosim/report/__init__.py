@@ -21,8 +21,8 @@ from ..analysis import bounds
 from ..cosim import scenarios
 from ..building.build import DEFAULT_BUILD_DIR, ensure_fmu
 from ..building.components import load
-from .checks import (PAPER_CHECKS, Context, bound_e1, e_bound_row, evaluate, hurwitz_m,  # noqa: F401
-                     s_bound_rows, sampled_bound_s)
+from .bound_checks import bound_e1, e_bound_row, s_bound_rows, sampled_bound_s  # noqa: F401
+from .checks import PAPER_CHECKS, Context, evaluate, hurwitz_m  # noqa: F401
 from .common import CHANGED, FAILS, FORMULAS_TEX, HOLDS, Claim, Outcome, Section, _fmt, mathml  # noqa: F401
 from .generic import GENERIC_CHECKS  # noqa: F401
 from .faults import FAULT_TITLES, RECOVERY_FORMULA, fault_verdict, faults  # noqa: F401

@@ -11,8 +11,9 @@ import math
 
 from ..analysis import metrics
 from . import coords
-from .checks import (_chattering_check, _proxy_vs_plant, _tex_g, _tracking_section, bound_e1, hurwitz_m,
-                     literal_vs_working_surface, proxy_mass_arbitrary, sampled_bound_s)
+from .bound_checks import bound_e1, sampled_bound_s
+from .checks import (_chattering_check, _proxy_vs_plant, _tex_g, _tracking_section, hurwitz_m,
+                     literal_vs_working_surface, proxy_mass_arbitrary)
 from .common import FAILS, FORMULAS_TEX, HOLDS, Claim, Section, _e_max, _fmt, _param, _svg
 
 T0 = 1.0   # [s]: max |e1| is measured from t0 on (the Monitor's t0 = min(1 s, half the run))
@@ -91,7 +92,7 @@ def proxy_vs_plant_chattering(ctx):
 
 
 def surface_and_input(ctx):
-    """The section of s and u on the sine of a plant report, per coordinate (checks.sampled_bound_s
+    """The section of s and u on the sine of a plant report, per coordinate (bound_checks.sampled_bound_s
     adds it to its claim): s_i with sup |s_i| after reaching (the Monitor's, every step), u_i with
     its range [min u_i, max u_i] over the run against the actuator's limits."""
     o, n = ctx.res["sine"], coords.n_of(ctx)

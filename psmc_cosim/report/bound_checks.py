@@ -1,0 +1,133 @@
+"""The report's claims on the ultimate bounds: Theorem 1's literal (16), the sampled-data bound
+B on s and the bound kappa ||g||_1 on e1, over the report's PSMC runs and under plant uncertainty
+(the Monte Carlo). Each check(ctx) returns (Claim, Section) as in checks.py; s_bound_rows and
+e_bound_row make the report's bound tables, one row per run (and coordinate).
+"""
+from __future__ import annotations
+
+import math
+
+from ..analysis import bounds
+from ..cosim import scenarios
+from . import coords, robustness
+from .common import CHANGED, FAILS, HOLDS, Claim, Section, _fmt, _is_psmc, _param
+from .measure import settle_time
+
+
+def s_bound_rows(o, quick, b_hat=None, i=0, n=1, key=None):
+    """Bound check on s for one PSMC run (coordinate i of n, its own gains and Monitor numbers):
+    literal (16), continuous, sampled, measured; ``b_hat`` is sup |b̂| over the run (default
+    1/m_hat, the built-in plant's; coordinate i's row sum of |B̂| for n > 1). The sups are the
+    Monitor's, over every step after each stretch's reaching time. ``key`` names the row (the run's)."""
+    run, m = o.run, coords.monitor(o.monitor, i, n)
+    if o.diverged_at is not None or not math.isfinite(m["reaching_time"]):
+        return None
+    k, lam, P, D, c1 = (coords.param(run, quick, f"controller.{g}", i) for g in ("k", "lambda", "P", "D", "c1"))
+    b_hat = 1.0 / _param(run, quick, "controller.m_hat") if b_hat is None else b_hat
+    h = run.step
+    W = bounds.step_perturbation(h, m["sup_gd"], m["sup_g"], P, D, c1, b_hat, m["sup_acc"], m["sup_slip"], m["sup_qdd"])
+    B = bounds.sampled_bound(h, k, lam, W)
+    sup_s, sup_w = m["sup_s"], m["sup_w"]
+    return dict(key=run.key if key is None else key, h=h, k=k, reach=m["reaching_time"], sup_s=sup_s, sup_d=m["sup_d"], g_max=m["sup_g"],
+                literal=bounds.literal_bound_16(m["max_dfhat1_dx2"], m["sup_d"], k),
+                continuous=bounds.continuous_bound(m["sup_g"], m["sup_d"], k, lam), W=W, sup_w=sup_w,
+                sampled=B, holds=sup_s <= B, lemma=(sup_s <= k * h + sup_w) if sup_w <= k * h else None)
+
+
+def e_bound_row(o, quick, i=0, n=1, key=None):
+    """Error-dynamics bound |e1| <= kappa ||g||_1 with kappa = sup |s + d| after reaching,
+    compared with sup |e1| once the initial error has decayed: 5 time constants of the
+    slowest pole, 5 / (zeta wn) = 10 / c2 for an underdamped surface (the Monitor's settle; for
+    n > 1 the slowest coordinate's). Coordinate i of n: its own c1_i, c2_i and Monitor numbers."""
+    run, m = o.run, coords.monitor(o.monitor, i, n)
+    if not _is_psmc(run) or o.diverged_at is not None:
+        return None
+    c1, c2 = (coords.param(run, quick, f"controller.{g}", i) for g in ("c1", "c2"))
+    tr = m["reaching_time"]
+    if m["jumps"] or not tr < o.t[-1] - settle_time(run.system(quick)):
+        return None
+    kappa = m["kappa"]
+    from ..analysis import stability
+
+    bound_e1, _ = stability.ultimate_bounds(c1, c2, kappa)
+    return dict(key=run.key if key is None else key, kappa=kappa, l1=stability.impulse_l1_norm(c1, c2), bound=bound_e1,
+                sup_e1=m["sup_e1_settled"], holds=m["sup_e1_settled"] <= bound_e1)
+
+
+def _bound_rows(ctx):
+    """(s_rows, e_rows): the bound tables over the PSMC runs (no fault runs)."""
+    runs = [o for o in ctx.res.values() if _is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS
+            and not robustness.is_robustness(o.run.key)]
+    n = coords.n_of(ctx)
+    pairs = [(o, i, o.run.key if n == 1 else f"{o.run.key} ({coords.label(ctx, i)})") for o in runs for i in range(n)]
+    s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o, i) if o.diverged_at is None else None, i, n, key)
+                          for o, i, key in pairs) if r]
+    return s_rows, [r for r in (e_bound_row(o, ctx.quick, i, n, key) for o, i, key in pairs) if r]
+
+
+def theorem_1_literal(ctx):
+    s_rows, _ = ctx.memo(_bound_rows)
+    return Claim("Theorem 1: |s| <= (dfhat1/dx2) ||D|| - k after a long time", "eq. (16)",
+                 "literal (16) evaluated with the measured sup |d|, vs measured sup |s| after reaching",
+                 f"(16) is negative in all {len(s_rows)} runs (min {min(r['literal'] for r in s_rows):.3g})",
+                 FAILS if all(r["literal"] < 0 for r in s_rows) else HOLDS,
+                 r"literal (16) evaluated with the measured $\sup |d|$, vs measured $\sup |s|$ after reaching"), None
+
+
+def sampled_bound_s(ctx):
+    s_rows, _ = ctx.memo(_bound_rows)
+    n_ok = sum(r["holds"] for r in s_rows)
+    return Claim("s is uniformly ultimately bounded (sampled-data bound B, derived below)", "Theorem 1, eq. (16)",
+                 "measured sup |s| after reaching <= B = max(k h + W, (W - k h)/(lambda h))",
+                 f"{n_ok} of {len(s_rows)} {coords.rows_of(ctx)} within B" + coords.worst(ctx, s_rows, "sup_s", "sampled"),
+                 CHANGED if n_ok == len(s_rows) else FAILS,
+                 r"measured $\sup |s|$ after reaching $\le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$"), \
+        _plant_section(ctx)
+
+
+def _plant_section(ctx):
+    """A plant report's plots of s and u per coordinate (generic.surface_and_input); none in the paper's."""
+    if ctx.spec is None:
+        return None
+    from .generic import surface_and_input
+
+    return surface_and_input(ctx)
+
+
+def bound_e1(ctx):
+    _, e_rows = ctx.memo(_bound_rows)
+    n_e = sum(r["holds"] for r in e_rows)
+    return Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
+                 "measured sup |e1| (5 time constants after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
+                 f"{n_e} of {len(e_rows)} {coords.rows_of(ctx)} within the bound" + coords.worst(ctx, e_rows, "sup_e1", "bound"),
+                 HOLDS if n_e == len(e_rows) and e_rows else FAILS,
+                 r"measured $\sup |e_1|$ (5 time constants after reaching) $\le \kappa \|g\|_1$, $\kappa = \sup |s + d|$"), None
+
+
+def robustness_check(ctx):
+    """The Monte Carlo of plant uncertainty against the bounds on s and e1, and the section of
+    every robustness sweep (report/robustness.py)."""
+    mc = list(robustness.of_spec(ctx.res, "uncertainty").values())
+    if not mc:
+        return None, None
+    s_rows = [s_bound_rows(o, ctx.quick) for o in mc]
+    e_rows = [e_bound_row(o, ctx.quick) for o in mc]
+    n, n_s, n_e = len(mc), sum(bool(r and r["holds"]) for r in s_rows), sum(bool(r and r["holds"]) for r in e_rows)
+    ranges = ", ".join(f"{k} {v}" for k, v in robustness.uncertainty_ranges())
+    claim = Claim("The bounds on s and e1 hold under plant uncertainty", "Theorem 1, eq. (11)",
+                  f"Monte Carlo ({ranges}) against the controller's fixed model: sup |s| after reaching <= B "
+                  "and sup |e1| <= kappa ||g||_1 on each run", f"{n_s} of {n} runs within B, {n_e} of {n} within "
+                  "κ‖g‖₁", CHANGED if n_s == n_e == n else FAILS,
+                  rf"Monte Carlo ({ranges}) against the controller's fixed model: $\sup |s| \le B$ after reaching and "
+                  r"$\sup |e_1| \le \kappa \|g\|_1$ on each run")
+    bound_rows, _ = ctx.memo(_bound_rows)
+    ok = [r for r in s_rows if r]
+    rows = [("Monte Carlo runs", str(n)), ("within B", f"{n_s} of {n}"), ("within κ‖g‖₁", f"{n_e} of {n}"),
+            ("largest sup |s| / B", _fmt(max((r["sup_s"] / r["sampled"] for r in ok), default=math.nan)))]
+    text = ("Small sweeps on the report's path (each run a container FMU with the Monitor, every step measured): "
+            "max |q - q_d| on the sine and the overshoot after the gap's jumps over (c1, c2); sup |s| / B over (k, h) "
+            "(the bound table's sine grid); the Monte Carlo's distribution of sup |s| / B. The specs are "
+            "psmc_cosim/sweeps/gains_tracking.toml, gains_gap.toml and uncertainty.toml: "
+            "psmc sweep SPEC --out rows.parquet --html page.html runs each of them again.")
+    return claim, Section("Robustness", "gains and plant uncertainty", robustness.section_svgs(ctx.res, bound_rows, ok),
+                          rows, text, anchor="robustness")
