@@ -10,7 +10,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from psmc_cosim.building import components
+from psmc_cosim.building import components, declaration
 from psmc_cosim.building.components import COMPONENTS, format_number, load
 
 from fmi_headers import header_functions as _header_functions
@@ -216,10 +216,10 @@ _EXPERIMENT = "[default_experiment]\nstart_time = 0\nstop_time = 10\nstep_size =
 def test_declaration_without_documentation_fields_loads(tmp_path):
     path = tmp_path / "component.toml"
     path.write_text(_MINIMAL_DECLARATION.format(top="", tables=""))
-    c = components._parse(path)
+    c = declaration.parse(path)
     assert c.equations == () and c.default_experiment is None
     path.write_text(_MINIMAL_DECLARATION.format(top='equations = ["y = 1"]', tables=_EXPERIMENT.format(step=1e-5)))
-    c = components._parse(path)
+    c = declaration.parse(path)
     assert c.equations == ("y = 1",) and c.default_experiment == components.Experiment(0.0, 10.0, 1e-5)
 
 
@@ -240,4 +240,4 @@ def test_declaration_rejects_bad_documentation_fields(tmp_path, top, tables, key
     path = tmp_path / "component.toml"
     path.write_text(_MINIMAL_DECLARATION.format(top=top, tables=tables))
     with pytest.raises(ValueError, match=re.escape(f"{path}: {key}")):
-        components._parse(path)
+        declaration.parse(path)
