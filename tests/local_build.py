@@ -57,7 +57,7 @@ def compile_library(name, folder, config):
     platform = toolchain.native_platform()
     command, _ = toolchain.compiler_command(platform)
     out = Path(folder) / f"{name}{toolchain.PLATFORMS[platform].suffix}"
-    c_files = ["instance.c", "fmi2Functions.c", *(p.name for p in c.sources)]
+    c_files = [*build.FMI_LAYER_FILES, "fmi2Functions.c", *(p.name for p in c.sources)]
     cmd = [*command, *build.CFLAGS, *toolchain.PLATFORMS[platform].link_flags(name, "zig"), f"-I{toolchain.FMI_HEADERS}",
            f"-I{src}", *(str(src / f) for f in c_files), "-o", str(out), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True, env=toolchain.zig_env())

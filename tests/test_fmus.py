@@ -41,7 +41,7 @@ def test_fmu_ships_binary_and_sources(fmu_paths, name, version):
     assert f"binaries/{platform}/{name}.so" in names
     md = read_model_description(str(fmu_paths[name, version]))
     sources = md.buildConfigurations[0].sourceFileSets[0].sourceFiles
-    assert "instance.c" in sources and f"fmi{version}Functions.c" in sources and "model.c" in sources
+    assert {"instance.c", "variables.c", "fmu_state.c", f"fmi{version}Functions.c", "model.c"} <= set(sources)
     for f in sources:
         assert f"sources/{f}" in names
     if version == 3:

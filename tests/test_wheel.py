@@ -75,8 +75,8 @@ def test_wheel_carries_every_fmu_source_and_template(wheel):
     for name in COMPONENTS:
         assert f"psmc_cosim/fmus/{name}/component.toml" in names
         assert f"psmc_cosim/fmus/{name}/model.c" in names
-    for f in ("fmi/instance.c", "fmi/instance.h", "fmi/fmi2Functions.c", "fmi/fmi3Functions.c",
-              "plant_models/plant_model.h"):
+    for f in ("fmi/instance.c", "fmi/variables.c", "fmi/fmu_state.c", "fmi/instance.h", "fmi/fmi2Functions.c",
+              "fmi/fmi3Functions.c", "plant_models/plant_model.h"):
         assert f"psmc_cosim/fmus/{f}" in names
     assert {"psmc_cosim/templates/fmi2.xml.j2", "psmc_cosim/templates/fmi3.xml.j2"} <= names
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)

@@ -99,6 +99,7 @@ void inst_init(Instance *inst);                      /* start values, state Inst
 int inst_alloc(Instance *inst);                      /* the model memory block: 0 on success */
 void inst_release(Instance *inst);                   /* frees what inst_alloc allocated */
 Status inst_check_state(Instance *inst, const char *function, unsigned allowed);
+const char *inst_state_name(State s);               /* for messages: "Step Mode", ... */
 Status inst_fail(Instance *inst, Status status);     /* enter Error for status >= Error */
 
 Status inst_ensure_initialized(Instance *inst);      /* validate and initialize once per parameter set */
@@ -116,6 +117,9 @@ Status inst_set(Instance *inst, const char *function, VarType type, const unsign
                 const double *real_values, const int32_t *int_values, size_t nvalues, int arrays);
 Status inst_get(Instance *inst, const char *function, VarType type, const unsigned *vr, size_t nvr,
                 double *real_values, int32_t *int_values, size_t nvalues, int arrays);
+/* One value against variable `info`: finite and in its declared range (variables.c; also
+ * what a deserialized FMU state must hold, fmu_state.c). */
+Status inst_check_value(Instance *inst, const char *function, const VarInfo *info, double x);
 /* FMU state: a snapshot of every variable and the time (the state machine's state is
  * not part of it). get reuses *state when it is not NULL; serialized snapshots carry the
  * instantiation token, so that only the same model accepts them. */

@@ -39,6 +39,8 @@ from .toolchain import (FMI_HEADERS, PLATFORMS, compiler_command, default_build_
                         run_compiler, select_platforms, stable_sources)
 
 FMI_LAYER = FMUS_DIR / "fmi"
+# the shared layer every FMU compiles (and ships in sources/): state machine, variables, FMU state
+FMI_LAYER_FILES = ("instance.c", "variables.c", "fmu_state.c")
 # -ffp-contract=off: no fused multiply-adds (gcc fuses them on aarch64 by default), so that
 # every platform's binary computes the same doubles. -g0: no debug information (it holds paths).
 CFLAGS = ["-std=c99", "-O2", "-shared", "-g0", "-fvisibility=hidden", "-ffp-contract=off",
@@ -70,7 +72,8 @@ _ENV.filters.update(xml_number=format_number, c_double=_c_double)
 def _source_files(component, version):
     """Every file of the FMU's sources/ folder: (name in the FMU, path on disk)."""
     exchange = [FMI_LAYER / "exchange.c"] if component.model_exchange else []
-    c_files = [FMI_LAYER / "instance.c", *exchange, FMI_LAYER / f"fmi{version}Functions.c", *component.sources]
+    layer = [FMI_LAYER / f for f in FMI_LAYER_FILES]
+    c_files = [*layer, *exchange, FMI_LAYER / f"fmi{version}Functions.c", *component.sources]
     dirs = {FMI_LAYER, component.directory, *(p.parent for p in component.sources)}
     headers = sorted(h for d in dirs for h in d.glob("*.h"))
     files = {}

@@ -13,7 +13,7 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
-FMI_LAYER = ("instance.c", "fmi2Functions.c", "fmi3Functions.c")
+FMI_LAYER = ("instance.c", "variables.c", "fmu_state.c", "fmi2Functions.c", "fmi3Functions.c")
 
 
 def read_lcov(path):
