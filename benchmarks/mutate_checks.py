@@ -36,7 +36,8 @@ MODULES = {
                                       "sampled_bound_premise", "_bound_check", "divergence_premise", "on_run", "ok"},
 }
 # The verdict tests: no co-simulation (tests/test_premises.py builds FMUs: its row tests are in test_premise_rows.py).
-TESTS = ["tests/test_verdicts.py", "tests/test_verdicts_ndof.py", "tests/test_premise_rows.py"]
+TESTS = ["tests/test_verdicts.py", "tests/test_verdicts_ndof.py", "tests/test_verdicts_generic.py",
+         "tests/test_premise_rows.py"]
 BOUNDARY = {"<": "<=", "<=": "<", ">": ">=", ">=": ">"}
 REVERSE = {"<": ">", "<=": ">=", ">": "<", ">=": "<="}
 COMPARE = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">="}
