@@ -7,7 +7,7 @@
 # -fcoverage-mapping, no sanitizers), replays CORPUS_ROOT/<target>/ (default: the committed
 # tests/fuzz/corpus) through libFuzzer with -runs=0, and prints llvm-cov's line coverage per
 # target and, for each file, the union over the targets that compile it (every target
-# compiles its own copy of instance.c from its FMU's sources/). Needs clang, its fuzzer
+# compiles its own copy of the layer's files from its FMU's sources/). Needs clang, its fuzzer
 # runtime and llvm (llvm-profdata, llvm-cov); build folder: FUZZ_BUILD_DIR/coverage.
 # FUZZ_REUSE_SOURCES=1: measure the sources that run.sh extracted last (build/fuzz/src) instead
 # of building the FMUs again.
