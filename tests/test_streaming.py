@@ -54,7 +54,16 @@ def test_diverged_run_keeps_every_row_computed(tmp_path, monkeypatch):
     pd.testing.assert_frame_equal(on_disk, api.value.result, check_exact=True)
 
 
-def test_keyboard_interrupt_in_the_api_returns_what_ran():
+@pytest.fixture
+def sigint_handled():
+    """Python's own SIGINT handler for the test: a shell that starts pytest in the background (``&``)
+    starts it with SIGINT ignored, and then neither Ctrl-C nor interrupt_main raises."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_keyboard_interrupt_in_the_api_returns_what_ran(sigint_handled):
     timer = threading.Timer(1.0, _thread.interrupt_main)
     timer.start()
     try:
@@ -69,8 +78,10 @@ def test_keyboard_interrupt_in_the_api_returns_what_ran():
 
 
 def _start(args, tmp_path, fmu_dir):
+    # SIGINT back to its default in the child: pytest run in the background inherits it ignored
     return subprocess.Popen([sys.executable, "-m", "psmc_cosim.cli", *args], cwd=tmp_path, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=os.environ | {"PSMC_BUILD_DIR": str(fmu_dir)})
+                            stderr=subprocess.PIPE, text=True, env=os.environ | {"PSMC_BUILD_DIR": str(fmu_dir)},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_for_rows(path, proc, timeout=60.0):

@@ -69,8 +69,11 @@ def write(root, component):
     start, stop, step = experiment(component)
     inputs = component.of("input")
     outputs = [v.name for v in component.of("output")]
-    result = fmpy.simulate_fmu(str(root), fmi_type="CoSimulation", start_time=start, stop_time=stop, step_size=step,
-                               output_interval=step, output=outputs)
+    # validate=False: the schema check is the tests' (fmpy validate, fmutool -check) and libxml2's schema
+    # parser is not thread-safe: builds in threads (tests/fuzz/sources.py) failed with "Internal error:
+    # xmlSchemaPValAttrNodeValue" while reading fmpy's XSD
+    result = fmpy.simulate_fmu(str(root), validate=False, fmi_type="CoSimulation", start_time=start, stop_time=stop,
+                               step_size=step, output_interval=step, output=outputs)
     folder = Path(root) / FOLDER
     folder.mkdir(parents=True, exist_ok=True)
     name = component.name
