@@ -41,6 +41,8 @@ from psmc_cosim.building import build, toolchain
 from psmc_cosim.building.build import build_all
 from psmc_cosim.building.toolchain import native_platform, system_compiler
 
+from _markdown import Snippet, add_option
+
 HOST_MODELS = ("Reference", "PSMC", "Plant")
 
 
@@ -122,10 +124,15 @@ def main(argv=None):
     ap.add_argument("--no-cold", action="store_true", help="skip the empty-cache builds (about 2 min)")
     ap.add_argument("--previous", metavar="CHECKOUT", help="also time this other checkout's build_all, paired")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    add_option(ap)
     args = ap.parse_args(argv)
+    snippet = Snippet.start()
     result = measure(max(args.repeat, 1), cold=not args.no_cold)
     if args.previous:
         result.update(paired(args.previous, max(args.repeat, 1)))
+    if args.markdown:
+        snippet.write(args.markdown, ["build", "s wall"], [[LABELS[k], f"{result[k]:.1f}"] for k in LABELS if k in result],
+                      note=f"every zig cache a fresh temporary folder; median of {args.repeat} for the warm rows")
     if args.json:
         print(json.dumps(result))
         return 0

@@ -65,6 +65,7 @@ from psmc_cosim.cosim.master import simulate
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 import oracle  # noqa: E402
+from _markdown import Snippet, add_option  # noqa: E402
 
 H = 1e-5
 MODELS = ("Reference", "PSMC", "Plant")
@@ -239,6 +240,23 @@ LABELS = {
 }
 
 
+def write_markdown(snippet, args, us, diffs, report_s, size):
+    """The printed table (µs per step, × the FMI 3 floor) and the lines under it, for the guides."""
+    rows = [[label, f"{us[key]:.3f}", f"{us[key] / us['floor_us']:.2f}"] for key, label in LABELS.items() if key in us]
+    lines = [f"Final plant q: the Python masters, the containers{' and the gcc-built binaries' if 'gcc' in diffs else ''} "
+             f"agree with the C floor to {max(diffs.values()):.2g} relative (bound {Q_TOLERANCE:g})."]
+    if "gcc" in diffs:
+        lines.append(f"zig-built / gcc-built binaries: C floor {us['zig_vs_gcc_floor']:.2f}×, FMI 2 container "
+                     f"{us['zig_vs_gcc_container']:.2f}×.")
+    if "sweep_speedup" in us:
+        lines.append(f"Sweep of {SWEEP_RUNS} runs of {SWEEP_STOP:g} s: {us['sweep_runs_per_s_1']:.2f} runs/s with 1 "
+                     f"worker, {us['sweep_runs_per_s_2']:.2f} with 2 ({us['sweep_speedup']:.2f}×).")
+    if report_s is not None:
+        lines.append(f"`psmc report{' --quick' if args.quick else ''}`: {report_s:.1f} s wall.")
+    snippet.write(args.markdown, ["path", "µs/step", "× floor (FMI 3)"], rows, extra="\n".join(f"- {x}" for x in lines),
+                  note=f"sine, h = {H:g} s, {size[0]} steps a run, median of {size[1]}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, help="communication steps per run (default 100000; --quick 20000)")
@@ -247,7 +265,9 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     ap.add_argument("--no-report", action="store_true", help="do not time psmc report")
     ap.add_argument("--no-sweep", action="store_true", help="do not time the 1- and 2-worker sweeps")
+    add_option(ap)
     args = ap.parse_args(argv)
+    snippet = Snippet.start()
     steps = args.steps or (20000 if args.quick else 100000)
     repeat = args.repeat or (1 if args.quick else 3)
     if steps < 2 * CONTAINER_OUTPUT_STEPS or steps % CONTAINER_OUTPUT_STEPS or repeat < 1:
@@ -261,6 +281,8 @@ def main(argv=None):
         diffs["gcc"] = max(rel_diff(q["floor_us"], q[k]) for k in ("floor_gcc_us", "container_gcc_us"))
     ok = all(d <= Q_TOLERANCE for d in diffs.values())
     report_s = None if args.no_report else report_time(args.quick)
+    if args.markdown:
+        write_markdown(snippet, args, us, diffs, report_s, (steps, repeat))
 
     if args.json:
         print(json.dumps({**us, "steps": steps, "report_s": report_s, "report_quick": args.quick}))

@@ -13,6 +13,8 @@ import sys
 import tempfile
 import time
 
+from _markdown import Snippet, add_option
+
 CHILD = """
 import sys
 from psmc_cosim.cli import main
@@ -34,10 +36,17 @@ def main():
     parser.add_argument("--stops", type=float, nargs="+", default=[2.0, 20.0])
     parser.add_argument("--suffix", default=".csv", choices=(".csv", ".parquet"))
     parser.add_argument("--json", action="store_true")
+    add_option(parser)
     args = parser.parse_args()
+    snippet = Snippet.start()
     with tempfile.TemporaryDirectory() as folder:
         peak_mb(0.01, args.suffix, folder)  # FMUs built and cached before the measured runs
         figures = {f"{stop:g} s": peak_mb(stop, args.suffix, folder) for stop in args.stops}
+    if args.markdown:
+        snippet.write(args.markdown, ["run (psmc simulate sine --step 1e-5, every step recorded)", "peak RSS (VmHWM)",
+                                      "wall"], [[f"--stop {k}", f"{mb:.1f} MB", f"{wall:.2f} s"]
+                                                for k, (mb, wall) in figures.items()],
+                      note=f"each run a fresh process writing {args.suffix}")
     if args.json:
         print(json.dumps({k: {"peak_mb": round(m, 1), "wall_s": round(w, 2)} for k, (m, w) in figures.items()}))
         return

@@ -39,6 +39,8 @@ from psmc_cosim.cosim.system import with_monitor
 from psmc_cosim.plants.generate import from_file
 from psmc_cosim.sweep import runner
 
+from _markdown import Snippet, add_option
+
 ROOT = Path(__file__).resolve().parents[1]
 STEP = 1e-5
 CHAIN_SIZES = (1, 2, 3, 6)
@@ -146,17 +148,32 @@ def exponent(figures, which="median_us"):
     return float(np.polyfit(n, y, 1)[0])
 
 
+def write_markdown(snippet, args, figures, ratios, slopes):
+    """The table of the printed figures and the two ratios, as the guide includes it."""
+    rows = [[key, f"{f['median_us']:.2f}", f"{f['min_us']:.2f}"] for key, f in figures.items()]
+    extra = (f"arm2 / paper 1-DOF: **{ratios[0]:.2f}** (median of the {args.repeat} paired ratios), "
+             f"{ratios[1]:.2f} (ratio of the medians), {ratios[2]:.2f} (of the least); the issue's bound 2.5. "
+             f"Chain growth exponent (slope of log cost on log n, n = {', '.join(map(str, CHAIN_SIZES))}): "
+             f"**{slopes[0]:.2f}** (medians), {slopes[1]:.2f} (least); the issue's bound 2.")
+    note = f"h = {STEP:g} s, {math.floor(args.stop / STEP + 1e-9)} steps a run, R = {args.repeat} runs interleaved"
+    snippet.write(args.markdown, ["loop", "median µs/step", "least µs/step"], rows, note=note, extra=extra)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--stop", type=float, default=0.5, help="seconds of each run (default 0.5: 5e4 steps)")
     p.add_argument("--repeat", type=int, default=7)
     p.add_argument("--json", action="store_true")
+    add_option(p)
     args = p.parse_args(argv)
+    snippet = Snippet.start()
     figures, paired = measure(args.stop, args.repeat)
     ratio = figures["arm2"]["median_us"] / figures["paper 1-DOF"]["median_us"]
     ratio_min = figures["arm2"]["min_us"] / figures["paper 1-DOF"]["min_us"]
     slope, slope_min = exponent(figures), exponent(figures, "min_us")
     load = os.getloadavg()
+    if args.markdown:
+        write_markdown(snippet, args, figures, (paired, ratio, ratio_min), (slope, slope_min))
     if args.json:
         print(json.dumps({"figures": figures, "arm_ratio": ratio, "arm_ratio_min": ratio_min, "arm_ratio_paired": paired, "exponent": slope,
                           "exponent_min": slope_min, "loadavg": load, "stop": args.stop, "repeat": args.repeat}))

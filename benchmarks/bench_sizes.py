@@ -21,6 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _markdown import Snippet, add_option
+
 KEYS = ("controller.c1", "controller.c2", "controller.k", "controller.lambda", "controller.P", "controller.D")
 SPECS = {
     "grid_6x20": 'scenario = "sine"\nstop = 0.1\n[grid]\n' + "\n".join(
@@ -82,16 +84,37 @@ def tiny_sweep(tmp, workers, marks):
     return out
 
 
+CASES = {"grid_6x20": "6 parameters × 20 values (64 million runs)", "stop_1e12": "`stop = 1e12`",
+         "draws_1e8": "1e8 Monte Carlo draws"}
+
+
+def write_markdown(snippet, path, result, workers, marks):
+    """The printed figures as a table of cases (each refusal, then the 10**6-run sweep)."""
+    rows = [[CASES[name], f"exit {r['exit']} in {r['seconds']:.2f} s, max RSS {r['max_rss_mb']:.0f} MB: "
+                          f"`{r['message']}`"] for name, r in result.items() if name in CASES]
+    t = result["tiny"]
+    rows.append([f"10⁶ runs of 10 steps, {workers} worker(s)",
+                 f"spec loaded in {t['load_s']:.2f} s, first row {t['first_row_s']:.2f} s after the start (the cluster's "
+                 f"start included); RSS of the sweep's process {t[f'rss_mb_{marks[0]}']:.0f} MB after {marks[0]} rows, "
+                 f"{t[f'rss_mb_{marks[1]}']:.0f} MB after {marks[1]}; {t['runs_per_s']:.0f} runs/s "
+                 f"({1e3 / t['runs_per_s']:.2f} ms a run)"])
+    snippet.write(path, ["case", "measured"], rows)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--rows", default="2000,20000")
     parser.add_argument("--json", action="store_true")
+    add_option(parser)
     args = parser.parse_args(argv)
+    snippet = Snippet.start()
     marks = tuple(int(x) for x in args.rows.split(","))
     with tempfile.TemporaryDirectory(prefix="bench_sizes_") as tmp:
         result = {name: refusal(tmp, name, text) for name, text in SPECS.items()}
         result["tiny"] = tiny_sweep(tmp, args.workers, marks)
+    if args.markdown:
+        write_markdown(snippet, args.markdown, result, args.workers, marks)
     if args.json:
         print(json.dumps(result))
         return 0

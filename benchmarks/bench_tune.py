@@ -45,6 +45,8 @@ from psmc_cosim.sweep import execute as sweep_execute, spec as sweep_spec
 from psmc_cosim.tune import execute, report, spec
 from psmc_cosim.tune.spec import Goal
 
+from _markdown import Snippet, add_option
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "tune.toml"
 TARGET = 0.5   # % overshoot
 
@@ -239,6 +241,46 @@ def part_scaling(tune, folder, args, figures):
 
 
 PARTS = ("overshoot", "efficiency", "scaling")
+VARIANTS = {"sample_efficiency": "overshoot, TPE", "sample_efficiency_settling": "settling time of the gap, TPE",
+            "sample_efficiency_settling_cmaes": "settling time of the gap, CMA-ES"}
+
+
+def _met(ok):
+    return "met" if ok else "**not met**"
+
+
+def markdown_rows(figures, args):
+    """[target, measured, verdict] of each part that ran, from the figures printed."""
+    rows = []
+    if "overshoot" in figures:
+        f = figures["overshoot"]
+        first = f["first_trial_at_or_below_0.5_percent"]
+        rows.append([f"overshoot ≤ {TARGET} % with every constraint held within {args.trials} trials",
+                     f"first at trial {first}; best {f['best_overshoot_percent']:.4g} % at {f['best_params']}; "
+                     f"{f['feasible']} of {f['trials']} trials feasible", _met(first <= args.trials)])
+        if "reproduced_max_rel_diff" in f:
+            rows.append(["the best trial re-run by its `psmc simulate` commands, measured by metrics.py",
+                         f"largest relative difference {f['reproduced_max_rel_diff']:.2g}",
+                         _met(f["reproduced_max_rel_diff"] <= 1e-9)])
+        o = figures["overhead"]
+        rows.append(["overhead of optimizer, storage and scheduling ≤ 10 % (2 workers)",
+                     f"{100 * o['overhead']:.1f} % against `psmc sweep` of the same runs ({o['tune_trials_per_s']:.3f} "
+                     f"against {o['sweep_trials_per_s']:.3f} trials/s); workers busy {100 * o['workers_busy']:.1f} % "
+                     f"of the tune's wall time", _met(o["overhead"] <= 0.10)])
+    count = lambda n: str(n) if n != math.inf else f"> {args.efficiency_trials}"  # noqa: E731
+    for name, label in VARIANTS.items():
+        if name in figures:
+            f = figures[name]
+            rows.append([f"sample efficiency ({label}): match the best of the 10 × 10 log grid in ≤ "
+                         f"{args.efficiency_trials} trials, median over {args.seeds} seeds",
+                         f"grid best {f['grid_best']:.4g} ({f['grid_feasible']} of 100 points feasible); trials to "
+                         f"match it {', '.join(map(count, f['trials_to_match']))}: median {count(f['median'])}",
+                         _met(f["median"] <= args.efficiency_trials)])
+    if "scaling" in figures:
+        f = figures["scaling"]
+        rows.append(["2 workers ≥ 1.7× the trials/s of 1", f"{f['speedup']:.2f}× ({f['trials_per_s_1']:.3f} and "
+                     f"{f['trials_per_s_2']:.3f} trials/s, {args.scaling_trials} trials)", _met(f["speedup"] >= 1.7)])
+    return rows
 
 
 def main():
@@ -248,7 +290,9 @@ def main():
     parser.add_argument("--efficiency-trials", type=int, default=30)
     parser.add_argument("--scaling-trials", type=int, default=20)
     parser.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated: {', '.join(PARTS)}")
+    add_option(parser)
     args = parser.parse_args()
+    snippet = Snippet.start()
     parts = args.parts.split(",")
     tune = spec.load(EXAMPLE)
     raw = tomllib.loads(EXAMPLE.read_text(encoding="utf-8"))
@@ -263,6 +307,9 @@ def main():
         if "scaling" in parts:
             part_scaling(tune, folder, args, figures)
     print(json.dumps(figures, default=float))
+    if args.markdown:
+        snippet.write(args.markdown, ["target", "measured", ""], markdown_rows(figures, args),
+                      note="examples/tune.toml, local clusters started before the clock")
 
 
 if __name__ == "__main__":
