@@ -1,60 +1,139 @@
 """Write the measured numbers the guides include (docs/measured/), from the commands that measure them.
 
     python docs/scripts/measure.py check     # docs/measured/check.txt: `psmc check --c1 1e4 --c2 10`
+    python docs/scripts/measure.py check --plant examples/plants/arm2.toml   # check_arm2.txt
+    python docs/scripts/measure.py premises  # premises.md: `psmc check --plant` of the three scalar specs
     python docs/scripts/measure.py claims    # docs/measured/claims.md: the claims table of `psmc report`
+    python docs/scripts/measure.py claims --quick --plant examples/plants/arm2.toml   # claims_arm2.md
+    python docs/scripts/measure.py sweep     # sweep.md: the wall time of the shipped sweep
     python docs/scripts/measure.py claims --quick --out /tmp/claims.md   # the --quick report's table
 
 The guides include these files (pymdownx.snippets), so a number on the site is the file a
-command wrote, not a copy. tests/test_docs.py reruns `check` and compares it with the committed file.
+command wrote, not a copy. Each Markdown file ends with the line naming the command, the date and
+the machine's load (benchmarks/_markdown.py, shared with the benchmarks' --markdown option).
+tests/test_docs.py reruns `check` and compares it with the committed file.
 """
 from __future__ import annotations
 
 import argparse
 import contextlib
 import io
+import json
+import os
+import re
+import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from _markdown import Snippet, cell  # noqa: E402
+
 MEASURED = ROOT / "docs" / "measured"
 CHECK_ARGS = ["check", "--c1", "1e4", "--c2", "10"]
+PREMISE_SPECS = ("underwater", "maglev", "duffing")
+PREMISE_COLUMNS = (("range_q", "q"), ("range_qd", "q̇"), ("range_u", "u"), ("sampled_bound", "sup|s| vs B"),
+                   ("no_divergence", "diverged"))
 
 
-def check(out):
+def _psmc(args):
+    """(exit code, stdout) of ``psmc ARGS`` in this process."""
     from psmc_cosim.cli import main
 
     text = io.StringIO()
     with contextlib.redirect_stdout(text):
-        code = main(CHECK_ARGS)
-    out.write_text(f"$ psmc {' '.join(CHECK_ARGS)}\n{text.getvalue().rstrip()}\n(exit {code})\n")
+        code = main(args)
+    return code, text.getvalue()
+
+
+def _me(args):
+    """This script's own command line for the snippet's line."""
+    return " ".join(["python docs/scripts/measure.py", *args])
+
+
+def check(out, plant=None):
+    args = CHECK_ARGS if plant is None else ["check", "--plant", plant]
+    code, text = _psmc(args)
+    out.write_text(f"$ psmc {' '.join(args)}\n{text.rstrip()}\n(exit {code})\n")
     return out
 
 
-def claims(out, quick):
+def premises(out):
+    """`psmc check --c1 1e4 --c2 10 --plant SPEC --json` of each scalar spec: the sign condition, each
+    premise's verdict and detail, the exit code and the wall time, one row a spec."""
+    snippet, rows = Snippet.start(), []
+    for name in PREMISE_SPECS:
+        t0 = time.perf_counter()
+        code, text = _psmc([*CHECK_ARGS, "--plant", f"examples/plants/{name}.toml", "--json"])
+        wall = time.perf_counter() - t0
+        found = json.loads(text)
+        sign = next(c for c in found["plant_conditions"] if c["key"] == "sign")
+        by_key = {p["key"]: p for p in found["premises"]}
+        cells = [f"{'holds' if by_key[k]['holds'] else 'FAILS'}: {by_key[k]['detail']}" for k, _ in PREMISE_COLUMNS]
+        rows.append([name, sign["detail"], *cells, code, f"{wall:.1f} s"])
+    header = ["spec", "b/b̂", *(label for _, label in PREMISE_COLUMNS), "exit", "wall"]
+    command = f"psmc check --c1 1e4 --c2 10 --plant examples/plants/NAME.toml` (`{_me(['premises'])}"
+    return snippet.write(out, header, rows, command=command, note="T = 10 s, h = 1e-5 s")
+
+
+def claims(out, quick, plant=None):
     from psmc_cosim.report import write_report
 
+    snippet = Snippet.start()
     with tempfile.TemporaryDirectory() as tmp:
-        _, rows = write_report(Path(tmp) / "validation.html", quick=quick, progress=False)
-    cell = lambda text: " ".join(str(text).split()).replace("|", "\\|")  # noqa: E731
-    lines = ["| claim | where | how it is measured | measured | verdict |", "|---|---|---|---|---|"]
-    lines += [f"| {cell(c.claim)} | {cell(c.where)} | {cell(c.how)} | {cell(c.number)} | {cell(c.verdict)} |" for c in rows]
-    out.write_text(f"Written by `psmc report{' --quick' if quick else ''}` (`python docs/scripts/measure.py claims"
-                   f"{' --quick' if quick else ''}`):\n\n" + "\n".join(lines) + "\n")
-    return out
+        _, rows = write_report(Path(tmp) / "validation.html", quick=quick, progress=False, plant=plant)
+    table = [[c.claim, c.where, c.how, c.number, c.verdict] for c in rows]
+    flags = (["--quick"] if quick else []) + (["--plant", plant] if plant else [])
+    command = f"psmc report{''.join(' ' + f for f in flags)}` (`{_me(['claims', *flags])}"
+    return snippet.write(out, ["claim", "where", "how it is measured", "measured", "verdict"], table, command=command)
+
+
+def sweep(out):
+    """The wall time of the shipped sweep with its HTML page (the local cluster's start included) and
+    the estimate `psmc sweep` prints before it starts."""
+    snippet = Snippet.start()
+    args = ["sweep", "examples/sweep.toml", "--out", "sweep.parquet", "--html", "sweep.html", "--no-progress"]
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "examples").symlink_to(ROOT / "examples")
+        t0 = time.perf_counter()
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH")))))
+        done = subprocess.run([sys.executable, "-m", "psmc_cosim.cli", *args], cwd=tmp, env=env, capture_output=True,
+                              text=True)
+        wall = time.perf_counter() - t0
+        import pandas as pd
+
+        rows = len(pd.read_parquet(Path(tmp) / "sweep.parquet")) if done.returncode == 0 else 0
+    estimate = next((line for line in done.stderr.splitlines() if re.match(r"psmc sweep: \d+ runs", line)), "")
+    table = [[f"`psmc {' '.join(args)}`", rows, f"{wall:.1f} s", done.returncode]]
+    return snippet.write(out, ["command", "rows", "wall (cluster start and HTML included)", "exit"], table,
+                         command=_me(["sweep"]), extra=f"Its estimate on stderr: `{cell(estimate)}`")
+
+
+def default_out(what, plant):
+    name = {"check": "check.txt", "premises": "premises.md", "claims": "claims.md", "sweep": "sweep.md"}[what]
+    if plant:
+        stem, _, suffix = name.partition(".")
+        name = f"{stem}_{Path(plant).stem}.{suffix}"
+    return MEASURED / name
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", choices=("check", "claims"))
+    parser.add_argument("what", choices=("check", "premises", "claims", "sweep"))
     parser.add_argument("--quick", action="store_true", help="claims: the --quick report (short runs)")
-    parser.add_argument("--out", type=Path, help="default: docs/measured/check.txt or claims.md")
+    parser.add_argument("--plant", metavar="SPEC", help="check, claims: of this plant spec (psmc ... --plant SPEC)")
+    parser.add_argument("--out", type=Path, help="default: docs/measured/WHAT.txt or .md (_SPEC with --plant)")
     args = parser.parse_args(argv)
-    out = args.out or MEASURED / ("check.txt" if args.what == "check" else "claims.md")
+    if args.plant and args.what not in ("check", "claims"):
+        parser.error("--plant applies to check and claims only")
+    out = args.out or default_out(args.what, args.plant)
     out.parent.mkdir(parents=True, exist_ok=True)
-    done = check(out) if args.what == "check" else claims(out, args.quick)
-    print(f"measure: wrote {done}")
+    run = {"check": lambda: check(out, args.plant), "premises": lambda: premises(out),
+           "claims": lambda: claims(out, args.quick, args.plant), "sweep": lambda: sweep(out)}
+    print(f"measure: wrote {run[args.what]()}")
     return 0
 
 
