@@ -44,7 +44,7 @@ def main():
         figures = {f"{stop:g} s": peak_mb(stop, args.suffix, folder) for stop in args.stops}
     if args.markdown:
         snippet.write(args.markdown, ["run (psmc simulate sine --step 1e-5, every step recorded)", "peak RSS (VmHWM)",
-                                      "wall"], [[f"--stop {k}", f"{mb:.1f} MB", f"{wall:.2f} s"]
+                                      "wall"], [[f"--stop {k.removesuffix(' s')}", f"{mb:.1f} MB", f"{wall:.2f} s"]
                                                 for k, (mb, wall) in figures.items()],
                       note=f"each run a fresh process writing {args.suffix}")
     if args.json:

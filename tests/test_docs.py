@@ -175,3 +175,90 @@ def test_figure_script_draws_a_real_run(tmp_path, fmu_dir):
     assert set(full) == set(short) == {"100000", "1"}
     for k in full:
         assert 0.05 * float(full[k]) < float(short[k]) <= float(full[k]) * (1 + 1e-12), k
+
+
+# A number a command measured is included from the file the command wrote (docs/measured/), never
+# typed. The rule, on every page's own text (an included file's rows are not in it), outside code
+# fences: a table's body row types a measured number when a cell after the first (the first names
+# the case: its numbers, e.g. a run's length, are the setup) holds a number with a unit of time or
+# size, or holds a number under a header cell that names such a unit (`µs/step`, `s wall`). A table
+# whose paragraph above, or a row that, says "(measured on DATE by `COMMAND`, not regenerated)" is
+# a figure this machine cannot measure again, kept and marked. TYPED_ALLOWED: pages handled
+# separately (empty it once they include their numbers).
+TYPED_ALLOWED = {"docs/guides/urdf.md"}
+UNIT = r"(?:s|ms|µs|us|ns|min|kB|KB|MB|MiB|GB|GiB)"  # not B alone: the papers' bound B
+NUMBER_UNIT = re.compile(rf"(?<![\w.])\d+(?:\.\d+)?(?:e[-+]?\d+)?[ \u00a0]?{UNIT}(?![\w/])")
+HEADER_UNIT = re.compile(rf"(?:^|[\s(\[])(?:{UNIT})(?=$|[\s)\]/,])")
+NUMBER = re.compile(r"(?<![\w.])\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w])")
+NOT_REGENERATED = re.compile(r"\(measured on \d{4}-\d{2}-\d{2} by `[^`]+`, not regenerated\)")
+
+
+def _cells(row):
+    """The cells of a Markdown table row (``\\|`` is a | inside a cell)."""
+    return [c.strip() for c in re.split(r"(?<!\\)\|", row.strip())[1:-1]]
+
+
+def typed_rows(text):
+    """(line number, row) of every table row of ``text`` that types a measured number (the rule above)."""
+    found, lines, fenced, i = [], text.splitlines(), False, 0
+    while i < len(lines):
+        if lines[i].lstrip().startswith("```"):
+            fenced = not fenced
+        if fenced or not lines[i].startswith("|"):
+            i += 1
+            continue
+        start = i
+        while i < len(lines) and lines[i].startswith("|"):
+            i += 1
+        above = "\n".join(lines[max(0, start - 6):start]).split("\n\n")[-1]
+        header, body = _cells(lines[start]), lines[start + 2:i]
+        for n, row in enumerate(body, start + 3):
+            cells = _cells(row)[1:]
+            units = [bool(HEADER_UNIT.search(h)) for h in header[1:]]
+            typed = any(NUMBER_UNIT.search(c) or (unit and NUMBER.search(c)) for c, unit in zip(cells, units))
+            if typed and not NOT_REGENERATED.search(above) and not NOT_REGENERATED.search(row):
+                found.append((n, row))
+    return found
+
+
+def test_no_page_types_a_measured_number_in_a_table():
+    typed = {}
+    for page in sorted(DOCS.rglob("*.md")):
+        name = page.relative_to(ROOT).as_posix()
+        if name.startswith("docs/measured/") or name in TYPED_ALLOWED:
+            continue
+        rows = typed_rows(page.read_text(encoding="utf-8"))
+        if rows:
+            typed[name] = rows
+    assert not typed, "measured numbers typed in tables (include the file their command writes instead):\n" + \
+        "\n".join(f"{p}:{n}: {row}" for p, rows in typed.items() for n, row in rows)
+
+
+def test_the_typed_number_rule_catches_typed_tables():
+    """Rows as the guides typed them before their numbers were included: each is caught."""
+    header_unit = ("| path | µs/step | × floor |\n|---|---|---|\n| C floor, FMI 3 / FMI 2 | 0.34 / 0.33 | 1.00 |\n"
+                   "| Python master (fmpy), FMI 3 | 4.7 | 14 |\n")
+    cell_unit = ("| case | measured |\n|---|---|\n| `stop = 1e12` | exit 2 in 0.8 s: `a run of 1e+17 steps` |\n"
+                 "| 1e8 Monte Carlo draws | exit 2 in 1.0 s, 125 MB |\n| first row | 2.1–2.3 s |\n")
+    assert [n for n, _ in typed_rows(header_unit)] == [3, 4]
+    assert [n for n, _ in typed_rows(cell_unit)] == [3, 4, 5]
+    assert typed_rows("Intro.\n\n" + header_unit.replace("0.34 / 0.33", "fast").replace("4.7", "slow")
+                      .replace("| 1.00 |", "| x |").replace("| 14 |", "| y |")) == []
+    # the setup in the first column, code, an include and a marked table are not typed numbers
+    assert typed_rows("| run | verdict |\n|---|---|\n| 0.05 s of the sine, h = 1e-5 s | identical |\n") == []
+    assert typed_rows("```\n" + cell_unit + "```\n") == []
+    assert typed_rows('--8<-- "docs/measured/sizes.md"\n') == []
+    marked = "Measured (measured on 2026-12-17 by `python benchmarks/bench_sizes.py`, not regenerated):\n"
+    assert typed_rows(marked + cell_unit) == []
+    assert len(typed_rows("Measured by `python benchmarks/bench_sizes.py`:\n" + cell_unit)) == 3
+
+
+def test_measured_snippets_name_their_command():
+    """Every Markdown file a command wrote for the guides ends with the line naming it."""
+    line = re.compile(r"^Written by `[^`]+`.* on \d{4}-\d{2}-\d{2}, machine: \d+ cores, load ", re.M)
+    for page in sorted((DOCS / "measured").glob("*.md")):
+        if page.name not in SNIPPETS_WITHOUT_LINE:
+            assert line.search(page.read_text(encoding="utf-8").strip().splitlines()[-1]), page.name
+
+
+SNIPPETS_WITHOUT_LINE = {"sine_tracking.md"}  # docs/scripts/make_figure.py's numbers, named beside the figure

@@ -5,6 +5,7 @@
     python docs/scripts/measure.py premises  # premises.md: `psmc check --plant` of the three scalar specs
     python docs/scripts/measure.py claims    # docs/measured/claims.md: the claims table of `psmc report`
     python docs/scripts/measure.py claims --quick --plant examples/plants/arm2.toml   # claims_arm2.md
+    python docs/scripts/measure.py report    # report.md: wall, CPU, memory and size of `psmc report` (--quick too)
     python docs/scripts/measure.py sweep     # sweep.md: the wall time of the shipped sweep
     python docs/scripts/measure.py claims --quick --out /tmp/claims.md   # the --quick report's table
 
@@ -91,6 +92,27 @@ def claims(out, quick, plant=None):
     return snippet.write(out, ["claim", "where", "how it is measured", "measured", "verdict"], table, command=command)
 
 
+def _env():
+    """This process's environment with the checkout first on PYTHONPATH (for `python -m psmc_cosim.cli`)."""
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH")))))
+
+
+def report(out):
+    """Wall time, CPU time, peak RSS (/usr/bin/time) and file size of `psmc report` and of `psmc report --quick`."""
+    snippet, rows = Snippet.start(), []
+    with tempfile.TemporaryDirectory() as tmp:
+        for flags in ([], ["--quick"]):
+            html = Path(tmp) / f"report{'_quick' if flags else ''}.html"
+            args = ["report", "--no-progress", *flags, "--out", html.name]
+            done = subprocess.run(["/usr/bin/time", "-f", "%e %U %S %M", sys.executable, "-m", "psmc_cosim.cli", *args],
+                                  cwd=tmp, env=_env(), capture_output=True, text=True)
+            wall, user, system, rss = done.stderr.strip().splitlines()[-1].split()
+            rows.append([f"`psmc {' '.join(args)}`", f"{float(wall):.1f} s", f"{float(user) + float(system):.1f} s",
+                         f"{int(rss) / 1024:.0f} MiB", f"{html.stat().st_size / 1e6:.2f} MB", done.returncode])
+    return snippet.write(out, ["command", "wall", "CPU (user + system)", "peak RSS", "file size", "exit"], rows,
+                         command=_me(["report"]), note="/usr/bin/time, one run each, the FMUs built before")
+
+
 def sweep(out):
     """The wall time of the shipped sweep with its HTML page (the local cluster's start included) and
     the estimate `psmc sweep` prints before it starts."""
@@ -99,8 +121,7 @@ def sweep(out):
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "examples").symlink_to(ROOT / "examples")
         t0 = time.perf_counter()
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH")))))
-        done = subprocess.run([sys.executable, "-m", "psmc_cosim.cli", *args], cwd=tmp, env=env, capture_output=True,
+        done = subprocess.run([sys.executable, "-m", "psmc_cosim.cli", *args], cwd=tmp, env=_env(), capture_output=True,
                               text=True)
         wall = time.perf_counter() - t0
         import pandas as pd
@@ -113,7 +134,7 @@ def sweep(out):
 
 
 def default_out(what, plant):
-    name = {"check": "check.txt", "premises": "premises.md", "claims": "claims.md", "sweep": "sweep.md"}[what]
+    name = {"check": "check.txt", "claims": "claims.md"}.get(what, f"{what}.md")
     if plant:
         stem, _, suffix = name.partition(".")
         name = f"{stem}_{Path(plant).stem}.{suffix}"
@@ -122,7 +143,7 @@ def default_out(what, plant):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", choices=("check", "premises", "claims", "sweep"))
+    parser.add_argument("what", choices=("check", "premises", "claims", "report", "sweep"))
     parser.add_argument("--quick", action="store_true", help="claims: the --quick report (short runs)")
     parser.add_argument("--plant", metavar="SPEC", help="check, claims: of this plant spec (psmc ... --plant SPEC)")
     parser.add_argument("--out", type=Path, help="default: docs/measured/WHAT.txt or .md (_SPEC with --plant)")
@@ -132,7 +153,7 @@ def main(argv=None):
     out = args.out or default_out(args.what, args.plant)
     out.parent.mkdir(parents=True, exist_ok=True)
     run = {"check": lambda: check(out, args.plant), "premises": lambda: premises(out),
-           "claims": lambda: claims(out, args.quick, args.plant), "sweep": lambda: sweep(out)}
+           "claims": lambda: claims(out, args.quick, args.plant), "report": lambda: report(out), "sweep": lambda: sweep(out)}
     print(f"measure: wrote {run[args.what]()}")
     return 0
 
