@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -91,7 +92,7 @@ CASES = {"grid_6x20": "6 parameters × 20 values (64 million runs)", "stop_1e12"
 def write_markdown(snippet, path, result, workers, marks):
     """The printed figures as a table of cases (each refusal, then the 10**6-run sweep)."""
     rows = [[CASES[name], f"exit {r['exit']} in {r['seconds']:.2f} s, max RSS {r['max_rss_mb']:.0f} MB: "
-                          f"`{r['message']}`"] for name, r in result.items() if name in CASES]
+                          f"`{re.sub(r'[^ ]*/(?=[^/ ]+[.]toml)', '', r['message'])}`"] for name, r in result.items() if name in CASES]
     t = result["tiny"]
     rows.append([f"10⁶ runs of 10 steps, {workers} worker(s)",
                  f"spec loaded in {t['load_s']:.2f} s, first row {t['first_row_s']:.2f} s after the start (the cluster's "
