@@ -7,6 +7,7 @@
     python docs/scripts/measure.py claims --quick --plant examples/plants/arm2.toml   # claims_arm2.md
     python docs/scripts/measure.py report    # report.md: wall, CPU, memory and size of `psmc report` (--quick too)
     python docs/scripts/measure.py sweep     # sweep.md: the wall time of the shipped sweep
+    python docs/scripts/measure.py tune-maglev   # tune_maglev.md: 30 trials of examples/tune_maglev.toml
     python docs/scripts/measure.py claims --quick --out /tmp/claims.md   # the --quick report's table
 
 The guides include these files (pymdownx.snippets), so a number on the site is the file a
@@ -133,8 +134,30 @@ def sweep(out):
                          command=_me(["sweep"]), extra=f"Its estimate on stderr: `{cell(estimate)}`")
 
 
+def tune_maglev(out):
+    """`psmc tune examples/tune_maglev.toml --trials 30 --workers 2 --json`: the counts and the best trial."""
+    snippet = Snippet.start()
+    args = ["tune", "examples/tune_maglev.toml", "--out", "m.parquet", "--trials", "30", "--workers", "2", "--json",
+            "--no-progress"]
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "examples").symlink_to(ROOT / "examples")
+        done = subprocess.run([sys.executable, "-m", "psmc_cosim.cli", *args], cwd=tmp, env=_env(), capture_output=True,
+                              text=True)
+    if done.returncode:
+        raise SystemExit(f"measure: psmc {' '.join(args)} exited {done.returncode}: {done.stderr[-2000:]}")
+    found = json.loads(done.stdout.strip().splitlines()[-1])
+    best = found["best"] or {}
+    metrics = (best.get("metrics") or {}).get("sine", {})
+    row = [found["trials"], found["feasible"], found["rejected"], found["failed"], best.get("trial", "none"),
+           ", ".join(f"{k} = {v:.4g}" for k, v in (best.get("params") or {}).items()),
+           ", ".join(f"{k} = {metrics[k]:.3g}" for k in ("max_error", "peak_u") if metrics.get(k) is not None)]
+    header = ["trials", "feasible", "rejected (analytic conditions)", "failed", "best trial", "its gains",
+              "its sine metrics (max_error in m, peak_u in A²)"]
+    return snippet.write(out, header, [row], command=f"psmc {' '.join(args[:-1])}` (`{_me(['tune-maglev'])}")
+
+
 def default_out(what, plant):
-    name = {"check": "check.txt", "claims": "claims.md"}.get(what, f"{what}.md")
+    name = {"check": "check.txt", "claims": "claims.md"}.get(what, f"{what.replace('-', '_')}.md")
     if plant:
         stem, _, suffix = name.partition(".")
         name = f"{stem}_{Path(plant).stem}.{suffix}"
@@ -143,7 +166,7 @@ def default_out(what, plant):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", choices=("check", "premises", "claims", "report", "sweep"))
+    parser.add_argument("what", choices=("check", "premises", "claims", "report", "sweep", "tune-maglev"))
     parser.add_argument("--quick", action="store_true", help="claims: the --quick report (short runs)")
     parser.add_argument("--plant", metavar="SPEC", help="check, claims: of this plant spec (psmc ... --plant SPEC)")
     parser.add_argument("--out", type=Path, help="default: docs/measured/WHAT.txt or .md (_SPEC with --plant)")
@@ -153,7 +176,8 @@ def main(argv=None):
     out = args.out or default_out(args.what, args.plant)
     out.parent.mkdir(parents=True, exist_ok=True)
     run = {"check": lambda: check(out, args.plant), "premises": lambda: premises(out),
-           "claims": lambda: claims(out, args.quick, args.plant), "report": lambda: report(out), "sweep": lambda: sweep(out)}
+           "claims": lambda: claims(out, args.quick, args.plant), "report": lambda: report(out), "sweep": lambda: sweep(out),
+           "tune-maglev": lambda: tune_maglev(out)}
     print(f"measure: wrote {run[args.what]()}")
     return 0
 
