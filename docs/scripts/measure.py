@@ -8,6 +8,7 @@
     python docs/scripts/measure.py report    # report.md: wall, CPU, memory and size of `psmc report` (--quick too)
     python docs/scripts/measure.py sweep     # sweep.md: the wall time of the shipped sweep
     python docs/scripts/measure.py tune-maglev   # tune_maglev.md: 30 trials of examples/tune_maglev.toml
+    python docs/scripts/measure.py model-exchange   # model_exchange.md: the CVode errors the ME tests print
     python docs/scripts/measure.py claims --quick --out /tmp/claims.md   # the --quick report's table
 
 The guides include these files (pymdownx.snippets), so a number on the site is the file a
@@ -156,6 +157,30 @@ def tune_maglev(out):
     return snippet.write(out, header, [row], command=f"psmc {' '.join(args[:-1])}` (`{_me(['tune-maglev'])}")
 
 
+ME_LINES = {  # what tests/test_model_exchange.py prints (-s): label, pattern, the test's bound (relative)
+    "fmpy CVode (rtol 1e-12) driven by the recorded u vs co-simulation q, FMI {0}":
+        (r"FMI (\d): max \|q_ME - q_CS\| = (\S+), max \|q\| = (\S+)", 1e-6),
+    "master CVode (rtol 1e-12) vs co-simulation, sine, h = 1e-4, 0.05 s":
+        (r"master CVode: ()max \|dq\| = (\S+), max \|q\| = (\S+)", 1e-4),
+}
+
+
+def model_exchange(out):
+    """The CVode errors tests/test_model_exchange.py prints, one row a printed line."""
+    snippet = Snippet.start()
+    command = [sys.executable, "-m", "pytest", "-q", "-s", "-p", "no:cacheprovider", "tests/test_model_exchange.py",
+               "-k", "cvode"]
+    done = subprocess.run(command, cwd=ROOT, env=_env(), capture_output=True, text=True)
+    if done.returncode:
+        raise SystemExit(f"measure: the Model Exchange tests failed:\n{done.stdout[-3000:]}")
+    rows = []
+    for label, (pattern, bound) in ME_LINES.items():
+        for version, error, scale in re.findall(pattern, done.stdout):
+            rows.append([label.format(version), error, scale, f"{float(error) / float(scale):.2g}", f"{bound:g}"])
+    return snippet.write(out, ["check", "max abs error of q", "max abs q", "relative", "the test's bound"], rows,
+                         command=f"pytest -q -s tests/test_model_exchange.py -k cvode` (`{_me(['model-exchange'])}")
+
+
 def default_out(what, plant):
     name = {"check": "check.txt", "claims": "claims.md"}.get(what, f"{what.replace('-', '_')}.md")
     if plant:
@@ -166,7 +191,7 @@ def default_out(what, plant):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", choices=("check", "premises", "claims", "report", "sweep", "tune-maglev"))
+    parser.add_argument("what", choices=("check", "premises", "claims", "report", "sweep", "tune-maglev", "model-exchange"))
     parser.add_argument("--quick", action="store_true", help="claims: the --quick report (short runs)")
     parser.add_argument("--plant", metavar="SPEC", help="check, claims: of this plant spec (psmc ... --plant SPEC)")
     parser.add_argument("--out", type=Path, help="default: docs/measured/WHAT.txt or .md (_SPEC with --plant)")
@@ -177,7 +202,7 @@ def main(argv=None):
     out.parent.mkdir(parents=True, exist_ok=True)
     run = {"check": lambda: check(out, args.plant), "premises": lambda: premises(out),
            "claims": lambda: claims(out, args.quick, args.plant), "report": lambda: report(out), "sweep": lambda: sweep(out),
-           "tune-maglev": lambda: tune_maglev(out)}
+           "tune-maglev": lambda: tune_maglev(out), "model-exchange": lambda: model_exchange(out)}
     print(f"measure: wrote {run[args.what]()}")
     return 0
 
