@@ -21,6 +21,8 @@ import time
 import tokenize
 from pathlib import Path
 
+from _markdown import Snippet, add_option
+
 ROOT = Path(__file__).resolve().parents[1]
 # module: the functions whose comparisons decide a verdict (None: every function of the module)
 MODULES = {
@@ -113,7 +115,9 @@ def main(argv=None):
     parser.add_argument("--tests", nargs="+", default=TESTS)
     parser.add_argument("--only", help="one of the modules (path as in MODULES)")
     parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
+    add_option(parser)
     args = parser.parse_args(argv)
+    snippet, per_module = Snippet.start(), {}
     modules = {args.only: MODULES[args.only]} if args.only else MODULES
     if not args.list and killed(args.tests):
         print("the tests fail before any mutation", file=sys.stderr)
@@ -124,6 +128,7 @@ def main(argv=None):
         original = path.read_text(encoding="utf-8")
         mutants = sites(original, names)
         print(f"{rel}: {len(mutants)} mutants", flush=True)
+        per_module[rel] = [len(mutants), len(survivors)]
         try:
             for line, col, text, replacement, kind in mutants:
                 total += 1
@@ -137,6 +142,13 @@ def main(argv=None):
                     print("  SURVIVED " + where, flush=True)
         finally:
             path.write_text(original, encoding="utf-8")
+        per_module[rel][1] = len(survivors) - per_module[rel][1]
+    if args.markdown and not args.list:
+        rows = [[f"`{rel}`", n, n - lost, lost] for rel, (n, lost) in per_module.items()]
+        rows.append(["all", total, total - len(survivors), len(survivors)])
+        extra = "\n".join(["Survivors:", "", *(f"- `{where}`" for where in survivors)]) if survivors else "No survivor."
+        snippet.write(args.markdown, ["module", "mutants", "killed", "survived"], rows, extra=extra,
+                      note=f"{time.monotonic() - t0:.0f} s, the tests {' '.join(args.tests)}")
     if not args.list:
         print(f"mutate_checks: {total} mutants, {total - len(survivors)} killed, {len(survivors)} survived "
               f"({time.monotonic() - t0:.0f} s)")
