@@ -9,6 +9,7 @@
     python docs/scripts/measure.py sweep     # sweep.md: the wall time of the shipped sweep
     python docs/scripts/measure.py tune-maglev   # tune_maglev.md: 30 trials of examples/tune_maglev.toml
     python docs/scripts/measure.py model-exchange   # model_exchange.md: the CVode errors the ME tests print
+    python docs/scripts/measure.py fuzz --runs 20000   # fuzz.md: the fuzzer's summary line, every target
     python docs/scripts/measure.py claims --quick --out /tmp/claims.md   # the --quick report's table
 
 The guides include these files (pymdownx.snippets), so a number on the site is the file a
@@ -181,6 +182,21 @@ def model_exchange(out):
                          command=f"pytest -q -s tests/test_model_exchange.py -k cvode` (`{_me(['model-exchange'])}")
 
 
+def fuzz(out, runs):
+    """`tests/fuzz/run.sh RUNS`: its last line `fuzz: T targets, E executions, C crashes`, and its wall time."""
+    snippet, t0 = Snippet.start(), time.perf_counter()
+    done = subprocess.run(["bash", "tests/fuzz/run.sh", str(runs)], cwd=ROOT, env=_env(), capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    found = re.findall(r"fuzz: (\d+) targets, (\d+) executions, (\d+) crashes", done.stdout + done.stderr)
+    if not found:
+        raise SystemExit(f"measure: tests/fuzz/run.sh {runs} printed no summary (exit {done.returncode}):\n"
+                         f"{(done.stdout + done.stderr)[-3000:]}")
+    targets, executions, crashes = found[-1]
+    row = [f"`tests/fuzz/run.sh {runs}`", targets, executions, crashes, done.returncode, f"{wall:.0f} s"]
+    return snippet.write(out, ["command", "targets", "executions", "crashes", "exit", "wall (build included)"], [row],
+                         command=_me(["fuzz", "--runs", str(runs)]))
+
+
 def default_out(what, plant):
     name = {"check": "check.txt", "claims": "claims.md"}.get(what, f"{what.replace('-', '_')}.md")
     if plant:
@@ -191,9 +207,11 @@ def default_out(what, plant):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", choices=("check", "premises", "claims", "report", "sweep", "tune-maglev", "model-exchange"))
+    parser.add_argument("what", choices=("check", "premises", "claims", "report", "sweep", "tune-maglev", "model-exchange",
+                                         "fuzz"))
     parser.add_argument("--quick", action="store_true", help="claims: the --quick report (short runs)")
     parser.add_argument("--plant", metavar="SPEC", help="check, claims: of this plant spec (psmc ... --plant SPEC)")
+    parser.add_argument("--runs", type=int, default=2000, help="fuzz: executions per target (default 2000)")
     parser.add_argument("--out", type=Path, help="default: docs/measured/WHAT.txt or .md (_SPEC with --plant)")
     args = parser.parse_args(argv)
     if args.plant and args.what not in ("check", "claims"):
@@ -202,7 +220,8 @@ def main(argv=None):
     out.parent.mkdir(parents=True, exist_ok=True)
     run = {"check": lambda: check(out, args.plant), "premises": lambda: premises(out),
            "claims": lambda: claims(out, args.quick, args.plant), "report": lambda: report(out), "sweep": lambda: sweep(out),
-           "tune-maglev": lambda: tune_maglev(out), "model-exchange": lambda: model_exchange(out)}
+           "tune-maglev": lambda: tune_maglev(out), "model-exchange": lambda: model_exchange(out),
+           "fuzz": lambda: fuzz(out, args.runs)}
     print(f"measure: wrote {run[args.what]()}")
     return 0
 
