@@ -262,3 +262,13 @@ def test_measured_snippets_name_their_command():
 
 
 SNIPPETS_WITHOUT_LINE = {"sine_tracking.md"}  # docs/scripts/make_figure.py's numbers, named beside the figure
+
+
+def test_snippet_helper_names_the_command_and_escapes_cells():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from _markdown import command_line, table
+
+    argv = ["benchmarks/bench_x.py", "--repeat", "3", "--markdown", "docs/measured/x.md", "--json"]
+    assert command_line(argv) == "python benchmarks/bench_x.py --repeat 3 --json"
+    assert command_line(["benchmarks/bench_x.py", "--markdown=docs/measured/x.md"]) == "python benchmarks/bench_x.py"
+    assert table(["a", "b"], [["1|2", " x \n y "]]) == "| a | b |\n|---|---|\n| 1\\|2 | x y |"
