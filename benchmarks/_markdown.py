@@ -85,16 +85,17 @@ class Snippet:
         load = f"{lo:.1f}" if f"{lo:.1f}" == f"{hi:.1f}" else f"{lo:.1f}–{hi:.1f}"
         return f"{os.cpu_count()} cores, load {load} (1-minute average at the start and the end)"
 
-    def line(self, command=None, note=None):
+    def line(self, command=None, note=None, via=None):
+        """``Written by `COMMAND` (`VIA`) on DATE, machine: ...``: VIA, the script that ran COMMAND."""
         day = datetime.date.today().isoformat()
-        text = f"Written by `{command or command_line()}` on {day}, machine: {self.machine()}"
+        text = f"Written by `{command or command_line()}`{f' (`{via}`)' if via else ''} on {day}, machine: {self.machine()}"
         return text + (f"; {note}" if note else "") + "."
 
-    def write(self, path, header, rows, command=None, note=None, extra=None):
+    def write(self, path, header, rows, command=None, note=None, extra=None, via=None):
         """Writes the table, any ``extra`` Markdown after it, then the line; returns ``path``."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         body = table(header, rows) + ("\n\n" + extra.strip() if extra else "")
-        path.write_text(body + "\n\n" + self.line(command, note) + "\n", encoding="utf-8")
+        path.write_text(body + "\n\n" + self.line(command, note, via) + "\n", encoding="utf-8")
         print(f"markdown: wrote {path}", file=sys.stderr)
         return path

@@ -79,8 +79,8 @@ def premises(out):
         cells = [f"{'holds' if by_key[k]['holds'] else 'FAILS'}: {by_key[k]['detail']}" for k, _ in PREMISE_COLUMNS]
         rows.append([name, sign["detail"], *cells, code, f"{wall:.1f} s"])
     header = ["spec", "b/b̂", *(label for _, label in PREMISE_COLUMNS), "exit", "wall"]
-    command = f"psmc check --c1 1e4 --c2 10 --plant examples/plants/NAME.toml` (`{_me(['premises'])}"
-    return snippet.write(out, header, rows, command=command, note="T = 10 s, h = 1e-5 s")
+    return snippet.write(out, header, rows, command="psmc check --c1 1e4 --c2 10 --plant examples/plants/NAME.toml --json",
+                         via=_me(["premises"]), note="T = 10 s, h = 1e-5 s")
 
 
 def claims(out, quick, plant=None):
@@ -91,8 +91,8 @@ def claims(out, quick, plant=None):
         _, rows = write_report(Path(tmp) / "validation.html", quick=quick, progress=False, plant=plant)
     table = [[c.claim, c.where, c.how, c.number, c.verdict] for c in rows]
     flags = (["--quick"] if quick else []) + (["--plant", plant] if plant else [])
-    command = f"psmc report{''.join(' ' + f for f in flags)}` (`{_me(['claims', *flags])}"
-    return snippet.write(out, ["claim", "where", "how it is measured", "measured", "verdict"], table, command=command)
+    return snippet.write(out, ["claim", "where", "how it is measured", "measured", "verdict"], table,
+                         command=f"psmc report{''.join(' ' + f for f in flags)}", via=_me(["claims", *flags]))
 
 
 def _env():
@@ -155,7 +155,8 @@ def tune_maglev(out):
            ", ".join(f"{k} = {metrics[k]:.3g}" for k in ("max_error", "peak_u") if metrics.get(k) is not None)]
     header = ["trials", "feasible", "rejected (analytic conditions)", "failed", "best trial", "its gains",
               "its sine metrics (max_error in m, peak_u in A²)"]
-    return snippet.write(out, header, [row], command=f"psmc {' '.join(args[:-1])}` (`{_me(['tune-maglev'])}")
+    return snippet.write(out, header, [row], command=f"psmc {' '.join(args[:-1])}",
+                         via=_me(["tune-maglev"]))
 
 
 ME_LINES = {  # what tests/test_model_exchange.py prints (-s): label, pattern, the test's bound (relative)
@@ -179,7 +180,8 @@ def model_exchange(out):
         for version, error, scale in re.findall(pattern, done.stdout):
             rows.append([label.format(version), error, scale, f"{float(error) / float(scale):.2g}", f"{bound:g}"])
     return snippet.write(out, ["check", "max abs error of q", "max abs q", "relative", "the test's bound"], rows,
-                         command=f"pytest -q -s tests/test_model_exchange.py -k cvode` (`{_me(['model-exchange'])}")
+                         command="pytest -q -s tests/test_model_exchange.py -k cvode",
+                         via=_me(["model-exchange"]))
 
 
 def fuzz(out, runs):
