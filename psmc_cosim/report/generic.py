@@ -11,8 +11,9 @@ import math
 
 from ..analysis import metrics
 from . import coords
-from .checks import (_chattering_check, _proxy_vs_plant, _tex_g, _tracking_section, bound_e1, hurwitz_m,
-                     literal_vs_working_surface, proxy_mass_arbitrary, sampled_bound_s)
+from .bound_checks import bound_e1, sampled_bound_s
+from .checks import (_chattering_check, _proxy_vs_plant, _tex_g, _tracking_section, hurwitz_m,
+                     literal_vs_working_surface, proxy_mass_arbitrary)
 from .common import FAILS, FORMULAS_TEX, HOLDS, Claim, Section, _e_max, _fmt, _param, _svg
 
 T0 = 1.0   # [s]: max |e1| is measured from t0 on (the Monitor's t0 = min(1 s, half the run))
@@ -53,12 +54,13 @@ def _tracking_sections(ctx, sine, k1, e, e1):
     for i in range(n):
         q, qd, unit = coords.name("plant.q", i, n), coords.name("reference.q_d", i, n), coords.unit(ctx, "q", i)
         svgs.append(_svg([sine.signal("q_d", qd), sine.signal("q (PSMC)", q)], unit, coords.titled(ctx, i, "position")))
-        svgs.append(_svg([sine.signal("q - q_d, k = 1e5", q, qd), k1.signal("q - q_d, k = 1", q, qd)], unit,
+        k = f"k = {coords.param(sine.run, ctx.quick, 'controller.k', i):.4g}"
+        svgs.append(_svg([sine.signal(f"q - q_d, {k}", q, qd), k1.signal("q - q_d, k = 1", q, qd)], unit,
                          coords.titled(ctx, i, "tracking error")))
         label = coords.label(ctx, i)
-        rows += [(f"{label}: max |e1| after 1 s, k = 1e5", _fmt(e[i], unit)),
+        rows += [(f"{label}: max |e1| after 1 s, {k}", _fmt(e[i], unit)),
                  (f"{label}: max |e1| after 1 s, k = 1", _fmt(e1[i], unit)),
-                 (f"{label}: ratio k = 1e5 / k = 1", _fmt(e[i] / e1[i]))]
+                 (f"{label}: ratio {k} / k = 1", _fmt(e[i] / e1[i]))]
     return Section("Sinusoidal tracking", "the PSMC tracking error is small on every coordinate", "".join(svgs), rows)
 
 
@@ -91,7 +93,7 @@ def proxy_vs_plant_chattering(ctx):
 
 
 def surface_and_input(ctx):
-    """The section of s and u on the sine of a plant report, per coordinate (checks.sampled_bound_s
+    """The section of s and u on the sine of a plant report, per coordinate (bound_checks.sampled_bound_s
     adds it to its claim): s_i with sup |s_i| after reaching (the Monitor's, every step), u_i with
     its range [min u_i, max u_i] over the run against the actuator's limits."""
     o, n = ctx.res["sine"], coords.n_of(ctx)
