@@ -183,9 +183,9 @@ def test_figure_script_draws_a_real_run(tmp_path, fmu_dir):
 # the case: its numbers, e.g. a run's length, are the setup) holds a number with a unit of time or
 # size, or holds a number under a header cell that names such a unit (`µs/step`, `s wall`). A table
 # whose paragraph above, or a row that, says "(measured on DATE by `COMMAND`, not regenerated)" is
-# a figure this machine cannot measure again, kept and marked. TYPED_ALLOWED: pages handled
-# separately (empty it once they include their numbers).
-TYPED_ALLOWED = {"docs/guides/urdf.md"}
+# a figure this machine cannot measure again, kept and marked. TYPED_ALLOWED: pages exempted while
+# they are converted (docs/guides/urdf.md was, until it included its numbers; none is now).
+TYPED_ALLOWED: set[str] = set()
 UNIT = r"(?:s|ms|µs|us|ns|min|kB|KB|MB|MiB|GB|GiB)"  # not B alone: the papers' bound B
 NUMBER_UNIT = re.compile(rf"(?<![\w.])\d+(?:\.\d+)?(?:e[-+]?\d+)?[ \u00a0]?{UNIT}(?![\w/])")
 HEADER_UNIT = re.compile(rf"(?:^|[\s(\[])(?:{UNIT})(?=$|[\s)\]/,])")
