@@ -132,6 +132,15 @@ def test_readme_holds_the_two_commands_and_ci_runs_the_test_one():
     assert len(readme.splitlines()) <= 150
 
 
+def test_readme_costs_are_the_measured_ones():
+    """The UR5's cost per call the README quotes is the row bench_codegen.py wrote."""
+    row = next(line for line in (ROOT / "docs" / "measured" / "codegen.md").read_text().splitlines()
+               if line.startswith("| UR5 (6) | straight |"))
+    dynamics, model = (cell.strip() for cell in row.split("|")[3:5])
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    assert f"the UR5's M and h in {dynamics} ns, the model with its partials in {model} ns" in readme
+
+
 def test_guides_mark_blocks_runnable():
     pages = {page for page, *_ in BLOCKS}
     assert len(BLOCKS) >= 8 and len(pages) >= 5, BLOCKS
