@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib.metadata
 import io
 import sys
 import tempfile
@@ -24,6 +23,7 @@ import numpy as np
 sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).resolve().parents[1]),
                 str(Path(__file__).resolve().parents[1] / "tests")]
 from _markdown import Snippet, add_option, table  # noqa: E402
+from bench_codegen import CHAINS  # noqa: E402
 
 from psmc_cosim.cli import main as psmc  # noqa: E402
 from psmc_cosim.cosim.results import read_result  # noqa: E402
@@ -54,11 +54,6 @@ direction = "minimize"
 """
 
 
-def ur5_urdf():
-    dist = importlib.metadata.distribution("example-robot-data")
-    return next(Path(dist.locate_file(f)) for f in dist.files if f.name == "ur5_robot.urdf" and "ur_description" in str(f))
-
-
 def timed(argv):
     """(exit code, stdout, seconds) of ``psmc ARGV``."""
     out, start = io.StringIO(), time.perf_counter()
@@ -70,7 +65,7 @@ def timed(argv):
 def import_ur5(folder, step):
     spec = folder / f"ur5_h{step:g}.toml"
     sets = [x for link, m in MASSES.items() for x in ("--model-set", f"{link}.mass={1.2 * m!r}")]
-    code, _, seconds = timed(["plant", "import", ur5_urdf(), "--out", spec, *sets, "--step", f"{step:g}"])
+    code, _, seconds = timed(["plant", "import", CHAINS["UR5 (6)"], "--out", spec, *sets, "--step", f"{step:g}"])
     assert code == 0, f"psmc plant import exited {code}"
     return spec, seconds
 
@@ -90,10 +85,7 @@ def full_bandwidth_k1(folder, spec):
     from psmc_cosim.plants.spec import load
     from psmc_cosim.robots import spec_writer
 
-    data, model = tomllib.loads(spec.read_text()), load(spec).robot_model
-    ctrl = data["controller"]
-    ctrl.update(spec_writer.gains(model, data["operating_range"]["q"], ctrl["sample_time"], 1.0))
-    ctrl["p0"] = spec_writer.holding_proxy(model, data["initial"]["q0"], ctrl["P"])
+    data = spec_writer.set_bandwidth(tomllib.loads(spec.read_text()), load(spec).robot_model, 1.0)
     out = folder / "ur5_h0.001_sigma1_k1.toml"
     out.write_text(spec_writer.to_toml(data))
     return out

@@ -14,9 +14,7 @@ def add_sweep(sub):
                                    "row per run to the Parquet file --out as runs finish.")
     p.add_argument("spec", metavar="SPEC.toml", help="the sweep spec")
     p.add_argument("--out", required=True, metavar="RESULTS.parquet", help="Parquet file of the rows")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://10.0.0.5:8786 "
-                                                          "(default: a local cluster)")
-    p.add_argument("--workers", metavar="N", help="worker processes of the local cluster (default: one per core)")
+    _cluster_options(p)
     p.add_argument("--resume", action="store_true", help="keep the rows already in --out and run only the rest")
     p.add_argument("--html", metavar="FILE", help="also write heatmaps and distributions of the metrics")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -24,6 +22,13 @@ def add_sweep(sub):
     p.add_argument("--max-steps", metavar="N", help="refuse a sweep of more communication steps in all than N "
                                                     "(default 1e11, about 16 h of one worker)")
     p.set_defaults(func=_run_sweep)
+
+
+def _cluster_options(p):
+    """--scheduler and --workers of psmc sweep and psmc tune (checked together by `_workers`)."""
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://10.0.0.5:8786 "
+                                                          "(default: a local cluster)")
+    p.add_argument("--workers", metavar="N", help="worker processes of the local cluster (default: one per core)")
 
 
 def _count(option, text):
@@ -71,8 +76,7 @@ def add_tune(sub):
     p.add_argument("spec", metavar="SPEC.toml", help="the tune spec")
     p.add_argument("--out", required=True, metavar="TRIALS.parquet", help="Parquet file of the trials")
     p.add_argument("--trials", metavar="N", help="finished trials the study ends with (default: the spec's trials)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (default: a local cluster)")
-    p.add_argument("--workers", metavar="N", help="worker processes of the local cluster (default: one per core)")
+    _cluster_options(p)
     p.add_argument("--resume", action="store_true", help="continue the study beside --out (a tune killed or stopped)")
     p.add_argument("--html", metavar="FILE", help="also write the history, Pareto front, importances and best traces")
     p.add_argument("--json", action="store_true", help="end with one JSON line: best.params, best.metrics, trials")

@@ -30,7 +30,7 @@ from lxml import etree
 
 from . import __version__
 from .building.build import ensure_fmu
-from .building.toolchain import PLATFORMS, native_platform
+from .building.toolchain import PLATFORMS, native_platform, platform_names
 from .errors import ParameterError, check_number
 
 NS = {
@@ -175,8 +175,6 @@ def export_container(system, path, step, fmi_version=3, master="jacobi", fmu_dir
 
 def _platforms(names):
     """The binary platforms of an export: ``names`` checked (BuildError naming the allowed ones), default all."""
-    from .building.toolchain import platform_names
-
     return tuple(PLATFORMS) if names is None else platform_names(names)
 
 

@@ -32,6 +32,7 @@ LOSS = {"loss_start": 2.0, "loss_end": 2.5}
 WALL = {"q_wall": 0.025, "wall_stiffness": 1e5, "wall_damping": 100.0}
 NOISE = {"noise_q_std": 1e-5, "noise_qd_std": 1e-3, "noise_seed": 1}
 FAULTS = ("actuator_loss", "contact", "sensor_noise")
+PAPER_STEP = 1e-5   # [s]: the paper's h, every run's unless it says otherwise
 
 SCENARIOS = {s.name: s for s in (
     Scenario("sine", "Figs. 2-3: sinusoidal tracking q_d = 0.015 sin(0.5 pi (t - 1)) + 0.015", 10.0),
@@ -88,7 +89,7 @@ class Run:
     controller: str = "PSMC"
     overrides: dict = field(default_factory=dict)
     quick_overrides: dict = field(default_factory=dict)
-    step: float = 1e-5
+    step: float = PAPER_STEP
     monitor: dict = field(default_factory=dict)  # Monitor parameters beyond the report's own
     monitor_groups: tuple | None = None          # Monitor input groups (None: the report's choice)
     traced: bool = True                          # the report plots it: record a trace

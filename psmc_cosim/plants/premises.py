@@ -60,7 +60,6 @@ from .checks import PlantCheck
 from .numeric import box_points, gain, view
 
 DEFAULT_HORIZON = 10.0  # [s]: the scenarios' horizon and the t range the conditions sample
-PAPER_STEP = 1e-5       # [s]: the premise run's h where neither --step nor the spec's sample_time gives one
 PREMISES = ("range_q", "range_qd", "range_u", "sampled_bound", "no_divergence")
 NEEDED = ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal", "box_exit_q",
           "box_exit_qd", "box_exit_u", "s_exit_time",

@@ -32,7 +32,7 @@ PLANT_KEEP = ("controller.s",)   # kept for a plant report's runs (its plot of s
 RECORD_EVERY = 100
 JUMP_THRESHOLD = 1e-4   # m: the reference's jumps (the sine moves at most ~2.4e-7 m a step)
 CHATTER_WINDOW = 1e-3   # s: the chattering index's moving average (the Monitor's default: 100 steps)
-PAPER_STEP = 1e-5       # s: the h both are set for; a plant run at its spec's sample time scales them
+# both are set for scenarios.PAPER_STEP; a plant run at its spec's sample time scales them
 JUMP_WINDOW = 2.0       # s: overshoot and settling windows after a jump
 
 
@@ -222,7 +222,7 @@ def monitored(run, quick):
     system = run.system(quick)
     groups = ("fault",) if run.scenario in scenarios.FAULTS else ("bound",) if _is_psmc(run) else ()
     groups = groups if run.monitor_groups is None else run.monitor_groups
-    scale = run.step / PAPER_STEP if isinstance(run, scenarios.PlantRun) else 1.0   # the same multiples of h
+    scale = run.step / scenarios.PAPER_STEP if isinstance(run, scenarios.PlantRun) else 1.0   # the same multiples of h
     step_scaled = {"jump_threshold": JUMP_THRESHOLD * scale} | ({"chatter_window": CHATTER_WINDOW * scale}
                                                                 if scale != 1.0 else {})
     return with_monitor(system, {"t0": min(1.0, _stop(run, quick) / 2), "window": JUMP_WINDOW,

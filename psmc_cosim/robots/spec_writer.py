@@ -101,13 +101,19 @@ def _ranges(joint):
     return (lo, hi), (-speed, speed), ((-joint.effort, joint.effort) if joint.effort else None)
 
 
-def effective_inertias(model, q_ranges, samples=64, seed=0):
-    """m_i = min over sampled q (the range's centre, corners of each joint, random points) of
-    1/(M(q)⁻¹)_ii: the inertia joint i sees when the others move freely."""
+def mass_samples(model, q_ranges, samples=64, seed=0):
+    """M(q) at the points the rule takes its extrema over: the range's centre and ``samples``
+    uniform random points (``seed``), as an array (points, n, n)."""
     data, rng = Data(model), np.random.default_rng(seed)
     lo, hi = np.array(q_ranges).T
     points = [0.5 * (lo + hi)] + list(rng.uniform(lo, hi, (samples, model.n)))
-    return np.min([1.0 / np.diag(np.linalg.inv(crba(model, data, q))) for q in points], axis=0)
+    return np.array([crba(model, data, q).copy() for q in points])
+
+
+def effective_inertias(model, q_ranges):
+    """m_i = min over the sampled q (`mass_samples`) of 1/(M(q)⁻¹)_ii: the inertia joint i sees
+    when the others move freely."""
+    return np.min([1.0 / np.diag(np.linalg.inv(M)) for M in mass_samples(model, q_ranges)], axis=0)
 
 
 def gains(model, q_ranges, step, scale=1.0):
@@ -136,13 +142,19 @@ def switching_gains(spec):
     return [K_MARGIN * x for x in need]
 
 
-def chatter(model, q_ranges, k, step, samples=64, seed=0):
-    """h·max_q Σ_j |M̂_ij(q)|·k_j per joint (q as in `effective_inertias`): the torque's predicted
+def chatter(model, q_ranges, k, step):
+    """h·max_q Σ_j |M̂_ij(q)|·k_j per joint (q as in `mass_samples`): the torque's predicted
     chatter after reaching, as u = P(p − q) + D(ṗ − q̇) moves by D·h·(B̂D)⁻¹·k = h·M̂·k per sample."""
-    data, rng = Data(model), np.random.default_rng(seed)
-    lo, hi = np.array(q_ranges).T
-    points = [0.5 * (lo + hi)] + list(rng.uniform(lo, hi, (samples, model.n)))
-    return step * np.max([np.abs(crba(model, data, q)) @ np.asarray(k, float) for q in points], axis=0)
+    return step * np.max(np.abs(mass_samples(model, q_ranges)) @ np.asarray(k, float), axis=0)
+
+
+def set_bandwidth(data, estimate, scale):
+    """data["controller"]'s gains for the bandwidth scale σ = ``scale`` (k = K) and the proxy p0
+    that holds the arm with its P; returns data."""
+    ctrl = data["controller"]
+    ctrl.update(gains(estimate, data["operating_range"]["q"], ctrl["sample_time"], scale))
+    ctrl["p0"] = holding_proxy(estimate, data["initial"]["q0"], ctrl["P"])
+    return data
 
 
 def choose_gains(data, estimate, reload):
@@ -152,9 +164,7 @@ def choose_gains(data, estimate, reload):
     ctrl = data["controller"]
     q_r, effort = data["operating_range"]["q"], np.array(data["actuator"]["u_max"], float)
     for scale in SCALES:
-        ctrl.update(gains(estimate, q_r, ctrl["sample_time"], scale))
-        ctrl["p0"] = holding_proxy(estimate, data["initial"]["q0"], ctrl["P"])
-        k = switching_gains(reload(data))
+        k = switching_gains(reload(set_bandwidth(data, estimate, scale)))
         if k is None:
             break
         ctrl["k"] = k
