@@ -1,103 +1,15 @@
 """The validation report: every claim of the paper checked against the co-simulation.
 
-``write_report`` runs every ``scenarios.REPORT_RUNS`` entry, the bound grid and the
+``write_report`` (render.py) runs every ``scenarios.REPORT_RUNS`` entry, the bound grid and the
 robustness sweeps on the sweep's path (the FMUs in one fmpy container FMU per run, with the
-Monitor FMU measuring every step; never a Python model), measures each claim from the
-Monitor's numbers with ``bounds`` / ``stability``, and renders one self-contained HTML file.
+Monitor FMU measuring every step; never a Python model: measure.py), measures each claim from
+the Monitor's numbers with ``bounds`` / ``stability`` (paper_claims.py, shared_claims.py,
+bound_claims.py, faults.py; plant_claims.py for ``--plant``), and renders one self-contained
+HTML file. The package exports ``write_report`` only: every other name is its module's
+(``report.measure`` is the module of the runs).
 """
 from __future__ import annotations
 
-import datetime
-import hashlib
-import os
-import platform
-import sys
-from pathlib import Path
+from .render import write_report
 
-import numpy as np
-
-from .. import __version__, figures, interactive
-from ..analysis import bounds
-from ..cosim import scenarios
-from ..building.build import DEFAULT_BUILD_DIR, ensure_fmu
-from ..building.components import load
-from .bound_checks import bound_e1, e_bound_row, s_bound_rows, sampled_bound_s  # noqa: F401
-from .checks import PAPER_CHECKS, Context, evaluate, hurwitz_m  # noqa: F401
-from .common import CHANGED, FAILS, FORMULAS_TEX, HOLDS, Claim, Outcome, Section, _fmt, mathml  # noqa: F401
-from .generic import GENERIC_CHECKS  # noqa: F401
-from .faults import FAULT_TITLES, RECOVERY_FORMULA, fault_verdict, faults  # noqa: F401
-from .measure import BUILTIN, RECORD_EVERY, _register_plant, all_runs, measure, outcome  # noqa: F401
-
-# ------------------------------------------------------------------ rendering
-def _sha256(path):
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def _versions():
-    import control
-    import fmpy
-    import pandas
-    return {"psmc-cosim": __version__, "python": platform.python_version(), "fmpy": fmpy.__version__,
-            "python-control": control.__version__, "numpy": np.__version__, "pandas": pandas.__version__}
-
-
-def _run_rows(runs, quick):
-    return [dict(key=r.key, scenario=r.scenario, controller=r.controller, step=r.step,
-                 stop=r.quick_stop if quick else r.stop,
-                 overrides=", ".join(f"{k}={v}" for k, v in (r.overrides | (r.quick_overrides if quick else {})).items()))
-            for r in runs]
-
-
-def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, runs=None, premise_table=None):
-    """The HTML report; ``ctx`` with a plant spec titles it for that plant, ``runs`` lists its runs."""
-    import jinja2
-
-    env = jinja2.Environment(loader=jinja2.PackageLoader("psmc_cosim", "templates"), autoescape=True)
-    env.filters["g"] = lambda x: _fmt(float(x)) if x is not None else "n/a"
-    env.filters["math"] = mathml
-    spec = ctx.spec if ctx is not None else None
-    names = BUILTIN if spec is None else _plant_components(spec, ctx.names)
-    fmus = [(f"fmi{v}/{n}.fmu", _sha256(ensure_fmu(n, v, fmu_dir))) for v in (3, 2) for n in names]
-    params = {name: [(v.name, v.start, v.unit or "") for v in load(name).of("parameter")]
-              for name in (("PSMC", "Plant", "PID", "SMC", "Reference") if spec is None else (*ctx.names.values(), names[0]))}
-    runs = all_runs(quick) if runs is None else runs
-    return env.get_template("report.html.j2").render(
-        claims=claims, sections=sections, s_rows=s_rows, e_rows=e_rows, quick=quick, versions=_versions(),
-        fmus=fmus, params=params, runs=_run_rows(runs, quick), command=command, formulas=FORMULAS_TEX,
-        derivation=bounds.DERIVATION, date=datetime.datetime.now().isoformat(timespec="seconds"),
-        verdicts=(HOLDS, CHANGED, FAILS), spec=spec, components=names, record_every=RECORD_EVERY,
-        premise_table=premise_table, plot_assets=interactive.assets())
-
-
-def _plant_components(spec, names):
-    """The FMUs of a plant report: the spec's own and the generic ones sized to its n."""
-    n = int(getattr(spec, "n", 1))
-    return ("Reference" if n == 1 else f"Reference{n}", *names.values(), *(c if n == 1 else f"{c}{n}" for c in ("Monitor", "Envelope")))
-
-
-def _premise_rows(spec, names, quick, fmu_dir):
-    """The premise table of a plant report; imported here, since plants.premises imports
-    python-control (about a second), which the built-in report imports only while its runs go."""
-    from . import premise_table
-
-    return premise_table.rows(spec, names, quick, fmu_dir)
-
-
-def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, plant=None):
-    """Measure, evaluate and write the report: the paper's (PAPER_CHECKS), or with ``plant`` (a
-    spec's path) the generic checks (GENERIC_CHECKS) on that plant's FMUs; a bad spec is refused
-    before any run. Returns (path, claims)."""
-    fmu_dir = Path(fmu_dir or DEFAULT_BUILD_DIR)
-    spec, names = _register_plant(plant) if plant is not None else (None, None)
-    runs = None if spec is None else scenarios.plant_report_runs(spec, names)
-    res = measure(quick=quick, fmu_dir=fmu_dir, progress=progress, runs=runs, plant=plant, components=names)
-    ctx = Context(res, quick) if spec is None else Context(res, quick, spec, names)
-    with figures.deferring() as calls:  # the figures are drawn at the end, in parallel
-        claims, sections, s_rows, e_rows = evaluate(res, quick, PAPER_CHECKS if spec is None else GENERIC_CHECKS, ctx)
-        table = None if spec is None else _premise_rows(spec, names, quick, fmu_dir)
-        html = render(claims, sections, s_rows, e_rows, quick, fmu_dir, command or " ".join(sys.argv), ctx, runs, table)
-    html = figures.fill(html, calls, os.cpu_count() or 1)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(html)
-    return out, claims
+__all__ = ["write_report"]

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .common import _fmt
+from .format import fmt
 
 
 def n_of(ctx):
@@ -80,5 +80,5 @@ def worst(ctx, rows, measured, bound):
     for i in range(n):
         suffix = f" ({label(ctx, i)})"
         ratios = [r[measured] / r[bound] for r in rows if r["key"].endswith(suffix) and r[bound]]
-        out.append(f"{label(ctx, i)} {_fmt(max(ratios, default=math.nan))}")
+        out.append(f"{label(ctx, i)} {fmt(max(ratios, default=math.nan))}")
     return f"; largest {'sup |s|' if measured == 'sup_s' else 'sup |e1|'} / bound: {', '.join(out)}"

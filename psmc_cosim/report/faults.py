@@ -4,7 +4,8 @@ from __future__ import annotations
 
 
 from ..cosim import scenarios
-from .common import CHANGED, FAILS, HOLDS, Claim, Section, _e_max, _fmt, _param, _settling, _svg
+from .format import fmt, fmt_settling, time_plot
+from .records import CHANGED, FAILS, HOLDS, Claim, Section, max_error, run_param
 
 FAULT_TITLES = {"actuator_loss": "actuator loss", "contact": "contact with a wall", "sensor_noise": "sensor noise"}
 FAULT_VARIANTS = (("psmc", "PSMC"), ("pid", "PID"), ("psmc_c2_200", "PSMC, c2 = 200"))
@@ -27,7 +28,7 @@ def fault_numbers(o, quick):
                     settling=m["recovery_settling"], width=o.t[-1] - window[1], recovery_force=recovery,
                     force=out["peak_contact"] if o.run.scenario == "contact" else recovery)
     else:
-        out |= dict(max_error=_e_max(o), noise_q=m["noise_q_std"], noise_qd=m["noise_qd_std"],
+        out |= dict(max_error=max_error(o), noise_q=m["noise_q_std"], noise_qd=m["noise_qd_std"],
                     chattering=m["chattering_u"])
     return out
 
@@ -36,19 +37,19 @@ def _fault_quantities(name, n):
     """(quantity, text) rows of one fault for one run's numbers ``n``."""
     if n["diverged_at"] is not None:
         return [("diverged", f"at t = {n['diverged_at']:.3g} s")]
-    rows = [("peak |u| (commanded, whole run)", _fmt(n["peak_u"], "N"))]
+    rows = [("peak |u| (commanded, whole run)", fmt(n["peak_u"], "N"))]
     if name == "contact":
-        rows.append(("peak contact force |f_contact|", _fmt(n["peak_contact"], "N")))
+        rows.append(("peak contact force |f_contact|", fmt(n["peak_contact"], "N")))
     if "window" in n:
         t_s, t_f = n["window"]
-        rows += [("fault acts", f"{t_s:.4g} <= t < {t_f:.4g} s"), ("largest error E during the fault", _fmt(n["error"], "m")),
-                 ("peak applied force after the fault ends", _fmt(n["recovery_force"], "N")),
-                 ("overshoot after the fault ends", _fmt(n["overshoot"], "%")),
-                 ("2 % settling time after the fault ends", _settling(n["settling"], n["width"]))]
+        rows += [("fault acts", f"{t_s:.4g} <= t < {t_f:.4g} s"), ("largest error E during the fault", fmt(n["error"], "m")),
+                 ("peak applied force after the fault ends", fmt(n["recovery_force"], "N")),
+                 ("overshoot after the fault ends", fmt(n["overshoot"], "%")),
+                 ("2 % settling time after the fault ends", fmt_settling(n["settling"], n["width"]))]
     else:
-        rows += [("measured noise std on q / qd", f"{_fmt(n['noise_q'], 'm')} / {_fmt(n['noise_qd'], 'm/s')}"),
-                 ("max |q - q_d| after 1 s (true q)", _fmt(n["max_error"], "m")),
-                 ("chattering index of u", _fmt(n["chattering"], "N/s"))]
+        rows += [("measured noise std on q / qd", f"{fmt(n['noise_q'], 'm')} / {fmt(n['noise_qd'], 'm/s')}"),
+                 ("max |q - q_d| after 1 s (true q)", fmt(n["max_error"], "m")),
+                 ("chattering index of u", fmt(n["chattering"], "N/s"))]
     return rows
 
 
@@ -67,14 +68,15 @@ def fault_table(nums):
 def _fault_svgs(res, quick):
     runs = {f: [(label, res[f"{f}_{v}"]) for v, label in FAULT_VARIANTS if f"{f}_{v}" in res] for f in scenarios.FAULTS}
     loss, contact, noise = (runs[f] for f in scenarios.FAULTS)
-    return (_svg([o.signal(f"q - q_d, {label}", "plant.q", "reference.q_d") for label, o in loss], "m", "actuator loss: tracking error") +
-            _svg([o.signal(f"applied force, {label}", "plant.u_applied") for label, o in loss], "N", "actuator loss: u_applied") +
-            _svg([contact[0][1].signal("q_d", "reference.q_d")] +
-                 [o.signal(f"q, {label}", "plant.q") for label, o in contact], "m",
-                 f"contact: position (wall at q = {_param(contact[0][1].run, quick, 'plant.q_wall'):g} m)") +
-            _svg([o.signal(f"f_contact, {label}", "plant.f_contact") for label, o in contact], "N", "contact: wall force") +
-            _svg([o.signal(f"q - q_d, {label}", "plant.q", "reference.q_d") for label, o in noise], "m",
-                 "sensor noise: tracking error (true q)"))
+    return (time_plot([o.signal(f"q - q_d, {label}", "plant.q", "reference.q_d") for label, o in loss], "m",
+                      "actuator loss: tracking error") +
+            time_plot([o.signal(f"applied force, {label}", "plant.u_applied") for label, o in loss], "N", "actuator loss: u_applied") +
+            time_plot([contact[0][1].signal("q_d", "reference.q_d")] +
+                      [o.signal(f"q, {label}", "plant.q") for label, o in contact], "m",
+                      f"contact: position (wall at q = {run_param(contact[0][1].run, quick, 'plant.q_wall'):g} m)") +
+            time_plot([o.signal(f"f_contact, {label}", "plant.f_contact") for label, o in contact], "N", "contact: wall force") +
+            time_plot([o.signal(f"q - q_d, {label}", "plant.q", "reference.q_d") for label, o in noise], "m",
+                      "sensor noise: tracking error (true q)"))
 
 
 def fault_verdict(nums):
@@ -96,7 +98,7 @@ def fault_verdict(nums):
 def _fault_number_text(nums):
     parts = []
     for f in (f for f in scenarios.FAULTS if "window" in nums[f"{f}_pid"]):
-        cells = [f"{label.replace(', ', ' with ')} {_fmt(nums[k]['overshoot'], '%')} / {_fmt(nums[k]['force'], 'N')}"
+        cells = [f"{label.replace(', ', ' with ')} {fmt(nums[k]['overshoot'], '%')} / {fmt(nums[k]['force'], 'N')}"
                  for k, label in ((f"{f}_{v}", label) for v, label in FAULT_VARIANTS) if k in nums]
         parts.append(f"{FAULT_TITLES[f]} ({', '.join(cells)})")
     return "overshoot after the fault ends / force: " + "; ".join(parts)

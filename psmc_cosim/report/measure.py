@@ -19,7 +19,7 @@ from ..sweep import runner
 from ..sweep.spec import steps
 from ..cosim.system import System, with_monitor
 from . import robustness
-from .common import Outcome, _is_psmc
+from .records import Outcome, is_psmc
 
 # The traces' columns (the plots, and b̂(q, qd) of a plant spec); every other number is the Monitor's.
 KEEP = ("reference.q_d", "plant.q", "plant.qd", "controller.u", "controller.p")
@@ -42,8 +42,8 @@ JUMP_WINDOW = 2.0       # s: overshoot and settling windows after a jump
 CHANNELS = (("reference.q_d", None), ("plant.q", None), ("controller.u", None), ("controller.p", None),
             ("plant.q", "reference.q_d"))   # every channel a run not in PLOTTED gets
 FAULT_CHANNELS = (("plant.f_contact", None), ("plant.u_applied", None))   # the fault runs' only
-PLANT_CHANNELS = (("controller.s", None),)   # a plant report's (generic.surface_and_input)
-# What the report plots of each run (checks.py, faults.py): only those channels go into its Envelope
+PLANT_CHANNELS = (("controller.s", None),)   # a plant report's (plant_claims.surface_and_input)
+# What the report plots of each run (paper_claims.py, shared_claims.py, faults.py): only those channels go into its Envelope
 # (each costs the container about 0.03 us a step). A run not listed gets every channel it has; a run
 # listed with none (traced for its numbers alone: the proxy mass claim compares traces, the literal
 # surface diverges) gets no Envelope and no full-rate windows. A plotted signal without its channel
@@ -220,7 +220,7 @@ def settle_time(system):
 def monitored(run, quick):
     """The run's System with its Monitor, set up for the report's checks."""
     system = run.system(quick)
-    groups = ("fault",) if run.scenario in scenarios.FAULTS else ("bound",) if _is_psmc(run) else ()
+    groups = ("fault",) if run.scenario in scenarios.FAULTS else ("bound",) if is_psmc(run) else ()
     groups = groups if run.monitor_groups is None else run.monitor_groups
     scale = run.step / scenarios.PAPER_STEP if isinstance(run, scenarios.PlantRun) else 1.0   # the same multiples of h
     step_scaled = {"jump_threshold": JUMP_THRESHOLD * scale} | ({"chatter_window": CHATTER_WINDOW * scale}
@@ -323,8 +323,9 @@ def outcome(run, quick=False, fmu_dir=None):
 BUILTIN = ("Reference", "Plant", "PSMC", "PID", "SMC", "Monitor", "Envelope")
 
 
-def _register_plant(path):
-    """plants.generate.from_file, imported only for a plant report (it imports sympy)."""
+def register_plant(path):
+    """(spec, component names) of the plant spec at ``path``, its FMUs' components registered
+    (plants.generate.from_file, imported only for a plant report: it imports sympy)."""
     from ..plants.generate import from_file
 
     return from_file(path)
@@ -339,7 +340,7 @@ def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs
     runs = all_runs(quick) if runs is None else runs
     runs = [r for r in runs if only is None or r.key in only]
     if plant is not None and components is None:
-        components = _register_plant(plant)[1]
+        components = register_plant(plant)[1]
     bar = tqdm(total=len(runs), desc="psmc report", unit="run", disable=not progress, file=sys.stderr)
     out = _run_all(plan(runs, quick, fmu_dir), quick, jobs or os.cpu_count() or 1, bar)
     bar.close()

@@ -11,10 +11,10 @@ import math
 
 from ..analysis import metrics
 from . import coords
-from .bound_checks import bound_e1, sampled_bound_s
-from .checks import (_chattering_check, _proxy_vs_plant, _tex_g, _tracking_section, hurwitz_m,
-                     literal_vs_working_surface, proxy_mass_arbitrary)
-from .common import FAILS, FORMULAS_TEX, HOLDS, Claim, Section, _e_max, _fmt, _param, _svg
+from .bound_claims import bound_e1, sampled_bound_s
+from .format import FORMULAS_TEX, fmt, tex_g, time_plot
+from .records import FAILS, HOLDS, Claim, Section, max_error, run_param
+from .shared_claims import chattering_check, hurwitz_m, literal_vs_working_surface, proxy_mass_arbitrary, proxy_vs_plant, tracking_section
 
 T0 = 1.0   # [s]: max |e1| is measured from t0 on (the Monitor's t0 = min(1 s, half the run))
 
@@ -28,18 +28,18 @@ def tracking(ctx):
     """max |e1_i| after t0 on the sine below 1 % of coordinate i's amplitude, for every i."""
     sine, k1, n = ctx.res["sine"], ctx.res["sine_k1"], coords.n_of(ctx)
     if n == 1:
-        e_max, e_k1 = _e_max(sine), _e_max(k1)
-        amp = abs(_param(sine.run, ctx.quick, "reference.amplitude"))
-        number = (f"{_fmt(e_max, 'm')} ({100 * e_max / amp:.2g} % of the amplitude {amp:g}); "
-                  f"with k = 1: {_fmt(e_k1, 'm')}")
-        holds, section = e_max < 0.01 * amp, _tracking_section("Sinusoidal tracking", sine, k1, e_max, e_k1)
+        e_max, e_k1 = max_error(sine), max_error(k1)
+        amp = abs(run_param(sine.run, ctx.quick, "reference.amplitude"))
+        number = (f"{fmt(e_max, 'm')} ({100 * e_max / amp:.2g} % of the amplitude {amp:g}); "
+                  f"with k = 1: {fmt(e_k1, 'm')}")
+        holds, section = e_max < 0.01 * amp, tracking_section("Sinusoidal tracking", sine, k1, e_max, e_k1)
     else:
         e, e1 = _per_coordinate(sine, "max_error", n), _per_coordinate(k1, "max_error", n)
         amp = [abs(coords.param(sine.run, ctx.quick, "reference.amplitude", i)) for i in range(n)]
         worst = max(range(n), key=lambda i: e[i] / amp[i])
         number = (f"largest {100 * e[worst] / amp[worst]:.2g} % of the amplitude ({coords.label(ctx, worst)}): "
-                  + coords.listing(ctx, [f"{_fmt(e[i], coords.unit(ctx, 'q', i))} ({100 * e[i] / amp[i]:.2g} % of "
-                                         f"{amp[i]:g}), k = 1: {_fmt(e1[i], coords.unit(ctx, 'q', i))}"
+                  + coords.listing(ctx, [f"{fmt(e[i], coords.unit(ctx, 'q', i))} ({100 * e[i] / amp[i]:.2g} % of "
+                                         f"{amp[i]:g}), k = 1: {fmt(e1[i], coords.unit(ctx, 'q', i))}"
                                          for i in range(n)]))
         holds, section = all(e[i] < 0.01 * amp[i] for i in range(n)), _tracking_sections(ctx, sine, k1, e, e1)
     claim = Claim("PSMC tracks the sine: max |e1| below 1 % of the amplitude", "eqs. (11)-(12)",
@@ -53,14 +53,14 @@ def _tracking_sections(ctx, sine, k1, e, e1):
     n, svgs, rows = coords.n_of(ctx), [], []
     for i in range(n):
         q, qd, unit = coords.name("plant.q", i, n), coords.name("reference.q_d", i, n), coords.unit(ctx, "q", i)
-        svgs.append(_svg([sine.signal("q_d", qd), sine.signal("q (PSMC)", q)], unit, coords.titled(ctx, i, "position")))
+        svgs.append(time_plot([sine.signal("q_d", qd), sine.signal("q (PSMC)", q)], unit, coords.titled(ctx, i, "position")))
         k = f"k = {coords.param(sine.run, ctx.quick, 'controller.k', i):.4g}"
-        svgs.append(_svg([sine.signal(f"q - q_d, {k}", q, qd), k1.signal("q - q_d, k = 1", q, qd)], unit,
-                         coords.titled(ctx, i, "tracking error")))
+        svgs.append(time_plot([sine.signal(f"q - q_d, {k}", q, qd), k1.signal("q - q_d, k = 1", q, qd)], unit,
+                              coords.titled(ctx, i, "tracking error")))
         label = coords.label(ctx, i)
-        rows += [(f"{label}: max |e1| after 1 s, {k}", _fmt(e[i], unit)),
-                 (f"{label}: max |e1| after 1 s, k = 1", _fmt(e1[i], unit)),
-                 (f"{label}: ratio {k} / k = 1", _fmt(e[i] / e1[i]))]
+        rows += [(f"{label}: max |e1| after 1 s, {k}", fmt(e[i], unit)),
+                 (f"{label}: max |e1| after 1 s, k = 1", fmt(e1[i], unit)),
+                 (f"{label}: ratio {k} / k = 1", fmt(e[i] / e1[i]))]
     return Section("Sinusoidal tracking", "the PSMC tracking error is small on every coordinate", "".join(svgs), rows)
 
 
@@ -70,31 +70,31 @@ def proxy_vs_plant_chattering(ctx):
     claim = "The proxy p chatters while q does not (C(p) > 10 C(q))"
     n = coords.n_of(ctx)
     if n == 1:
-        return _chattering_check(ctx, "sine", claim, "Section III", "Proxy vs plant")
+        return chattering_check(ctx, "sine", claim, "Section III", "Proxy vs plant")
     o = ctx.res["sine"]
     k = coords.param(o.run, ctx.quick, "controller.k", 0)
     if o.diverged_at is not None:
-        verdict, number = _proxy_vs_plant(o)[:2]
+        verdict, number = proxy_vs_plant(o)[:2]
         return Claim(claim, "Section III", metrics.FORMULAS["chattering_index"], number, verdict), None
     ci_p, ci_q = _per_coordinate(o, "chattering_p", n), _per_coordinate(o, "chattering_q", n)
     u = [coords.unit(ctx, "qd", i) for i in range(n)]
-    number = coords.listing(ctx, [f"C(p) = {_fmt(ci_p[i], u[i])}, C(q) = {_fmt(ci_q[i], u[i])}" for i in range(n)])
+    number = coords.listing(ctx, [f"C(p) = {fmt(ci_p[i], u[i])}, C(q) = {fmt(ci_q[i], u[i])}" for i in range(n)])
     svgs, rows = [], []
     for i in range(n):
-        svgs.append(_svg([o.signal("p (proxy)", coords.name("controller.p", i, n)),
-                          o.signal("q (plant)", coords.name("plant.q", i, n))], coords.unit(ctx, "q", i),
-                         coords.titled(ctx, i, f"k = {k:g}")))
-        rows += [(f"{coords.label(ctx, i)}: chattering index of p", _fmt(ci_p[i], u[i])),
-                 (f"{coords.label(ctx, i)}: chattering index of q", _fmt(ci_q[i], u[i]))]
+        svgs.append(time_plot([o.signal("p (proxy)", coords.name("controller.p", i, n)),
+                               o.signal("q (plant)", coords.name("plant.q", i, n))], coords.unit(ctx, "q", i),
+                              coords.titled(ctx, i, f"k = {k:g}")))
+        rows += [(f"{coords.label(ctx, i)}: chattering index of p", fmt(ci_p[i], u[i])),
+                 (f"{coords.label(ctx, i)}: chattering index of q", fmt(ci_q[i], u[i]))]
     holds = all(ci_p[i] > 10 * ci_q[i] for i in range(n))
     return (Claim(claim, "Section III", metrics.FORMULAS["chattering_index"] + f"; k = {k:g}, each coordinate", number,
-                  HOLDS if holds else FAILS, FORMULAS_TEX["chattering_index"] + f"; $k = {_tex_g(k)}$"),
+                  HOLDS if holds else FAILS, FORMULAS_TEX["chattering_index"] + f"; $k = {tex_g(k)}$"),
             Section("Proxy vs plant", "p chatters, q does not, on every coordinate", "".join(svgs), rows))
 
 
 def surface_and_input(ctx):
-    """The section of s and u on the sine of a plant report, per coordinate (bound_checks.sampled_bound_s
-    adds it to its claim): s_i with sup |s_i| after reaching (the Monitor's, every step), u_i with
+    """The section of s and u on the sine of a plant report, per coordinate (sampled_bound_s_and_surface
+    adds it to the claim on s): s_i with sup |s_i| after reaching (the Monitor's, every step), u_i with
     its range [min u_i, max u_i] over the run against the actuator's limits."""
     o, n = ctx.res["sine"], coords.n_of(ctx)
     limits = getattr(ctx.spec, "actuator_limits", None)
@@ -102,20 +102,26 @@ def surface_and_input(ctx):
     for i in range(n):
         m, label = coords.monitor(o.monitor, i, n), coords.label(ctx, i)
         prefix = f"{label}: " if n > 1 else ""
-        svgs.append(_svg([o.signal("s", coords.name("controller.s", i, n))], "m/s" if n == 1 else coords.unit(ctx, "qd", i),
-                         coords.titled(ctx, i, "sliding variable s")))
+        svgs.append(time_plot([o.signal("s", coords.name("controller.s", i, n))], "m/s" if n == 1 else coords.unit(ctx, "qd", i),
+                              coords.titled(ctx, i, "sliding variable s")))
         u_unit = "N" if n == 1 else coords.unit(ctx, "u", i)
-        svgs.append(_svg([o.signal("u (PSMC)", coords.name("controller.u", i, n))], u_unit, coords.titled(ctx, i, "input u")))
-        rows += [(f"{prefix}reaching time t_r", _fmt(m["reaching_time"], "s")),
-                 (f"{prefix}sup |s| after reaching", _fmt(m["sup_s"])),
-                 (f"{prefix}u range over the run", f"[{_fmt(m['min_u'])}, {_fmt(m['max_u'])}] {u_unit}")]
+        svgs.append(time_plot([o.signal("u (PSMC)", coords.name("controller.u", i, n))], u_unit, coords.titled(ctx, i, "input u")))
+        rows += [(f"{prefix}reaching time t_r", fmt(m["reaching_time"], "s")),
+                 (f"{prefix}sup |s| after reaching", fmt(m["sup_s"])),
+                 (f"{prefix}u range over the run", f"[{fmt(m['min_u'])}, {fmt(m['max_u'])}] {u_unit}")]
         if limits is not None and len(limits) > i and all(math.isfinite(x) for x in limits[i]):
             rows.append((f"{prefix}actuator limits", f"[{limits[i][0]:g}, {limits[i][1]:g}] {u_unit}"))
     return Section("Sliding variable and input", "s stays in its band after reaching; u on every coordinate",
                           "".join(svgs), rows, anchor="surface-input")
 
 
+def sampled_bound_s_and_surface(ctx):
+    """The claim on s (bound_claims.sampled_bound_s) with the plant report's section of s and u."""
+    claim, _ = sampled_bound_s(ctx)
+    return claim, surface_and_input(ctx)
+
+
 # What holds for any plant of class (1): the report of `psmc report --plant` (runs:
 # scenarios.plant_report_runs).
-GENERIC_CHECKS = (hurwitz_m, tracking, sampled_bound_s, bound_e1, proxy_vs_plant_chattering,
+GENERIC_CHECKS = (hurwitz_m, tracking, sampled_bound_s_and_surface, bound_e1, proxy_vs_plant_chattering,
                   literal_vs_working_surface, proxy_mass_arbitrary)

@@ -1,6 +1,6 @@
 """The report's claims on the ultimate bounds: Theorem 1's literal (16), the sampled-data bound
 B on s and the bound kappa ||g||_1 on e1, over the report's PSMC runs and under plant uncertainty
-(the Monte Carlo). Each check(ctx) returns (Claim, Section) as in checks.py; s_bound_rows and
+(the Monte Carlo). Each check(ctx) returns (Claim, Section) as in paper_claims.py; s_bound_rows and
 e_bound_row make the report's bound tables, one row per run (and coordinate).
 """
 from __future__ import annotations
@@ -10,7 +10,8 @@ import math
 from ..analysis import bounds
 from ..cosim import scenarios
 from . import coords, robustness
-from .common import CHANGED, FAILS, HOLDS, Claim, Section, _fmt, _is_psmc, _param
+from .format import fmt
+from .records import CHANGED, FAILS, HOLDS, Claim, Section, is_psmc, run_param
 from .measure import settle_time
 
 
@@ -23,7 +24,7 @@ def s_bound_rows(o, quick, b_hat=None, i=0, n=1, key=None):
     if o.diverged_at is not None or not math.isfinite(m["reaching_time"]):
         return None
     k, lam, P, D, c1 = (coords.param(run, quick, f"controller.{g}", i) for g in ("k", "lambda", "P", "D", "c1"))
-    b_hat = 1.0 / _param(run, quick, "controller.m_hat") if b_hat is None else b_hat
+    b_hat = 1.0 / run_param(run, quick, "controller.m_hat") if b_hat is None else b_hat
     h = run.step
     W = bounds.step_perturbation(h, m["sup_gd"], m["sup_g"], P, D, c1, b_hat, m["sup_acc"], m["sup_slip"], m["sup_qdd"])
     B = bounds.sampled_bound(h, k, lam, W)
@@ -40,7 +41,7 @@ def e_bound_row(o, quick, i=0, n=1, key=None):
     slowest pole, 5 / (zeta wn) = 10 / c2 for an underdamped surface (the Monitor's settle; for
     n > 1 the slowest coordinate's). Coordinate i of n: its own c1_i, c2_i and Monitor numbers."""
     run, m = o.run, coords.monitor(o.monitor, i, n)
-    if not _is_psmc(run) or o.diverged_at is not None:
+    if not is_psmc(run) or o.diverged_at is not None:
         return None
     c1, c2 = (coords.param(run, quick, f"controller.{g}", i) for g in ("c1", "c2"))
     tr = m["reaching_time"]
@@ -54,9 +55,9 @@ def e_bound_row(o, quick, i=0, n=1, key=None):
                 sup_e1=m["sup_e1_settled"], holds=m["sup_e1_settled"] <= bound_e1)
 
 
-def _bound_rows(ctx):
+def bound_rows(ctx):
     """(s_rows, e_rows): the bound tables over the PSMC runs (no fault runs)."""
-    runs = [o for o in ctx.res.values() if _is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS
+    runs = [o for o in ctx.res.values() if is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS
             and not robustness.is_robustness(o.run.key)]
     n = coords.n_of(ctx)
     pairs = [(o, i, o.run.key if n == 1 else f"{o.run.key} ({coords.label(ctx, i)})") for o in runs for i in range(n)]
@@ -66,7 +67,7 @@ def _bound_rows(ctx):
 
 
 def theorem_1_literal(ctx):
-    s_rows, _ = ctx.memo(_bound_rows)
+    s_rows, _ = ctx.memo(bound_rows)
     return Claim("Theorem 1: |s| <= (dfhat1/dx2) ||D|| - k after a long time", "eq. (16)",
                  "literal (16) evaluated with the measured sup |d|, vs measured sup |s| after reaching",
                  f"(16) is negative in all {len(s_rows)} runs (min {min(r['literal'] for r in s_rows):.3g})",
@@ -75,27 +76,17 @@ def theorem_1_literal(ctx):
 
 
 def sampled_bound_s(ctx):
-    s_rows, _ = ctx.memo(_bound_rows)
+    s_rows, _ = ctx.memo(bound_rows)
     n_ok = sum(r["holds"] for r in s_rows)
     return Claim("s is uniformly ultimately bounded (sampled-data bound B, derived below)", "Theorem 1, eq. (16)",
                  "measured sup |s| after reaching <= B = max(k h + W, (W - k h)/(lambda h))",
                  f"{n_ok} of {len(s_rows)} {coords.rows_of(ctx)} within B" + coords.worst(ctx, s_rows, "sup_s", "sampled"),
                  CHANGED if n_ok == len(s_rows) else FAILS,
-                 r"measured $\sup |s|$ after reaching $\le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$"), \
-        _plant_section(ctx)
-
-
-def _plant_section(ctx):
-    """A plant report's plots of s and u per coordinate (generic.surface_and_input); none in the paper's."""
-    if ctx.spec is None:
-        return None
-    from .generic import surface_and_input
-
-    return surface_and_input(ctx)
+                 r"measured $\sup |s|$ after reaching $\le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$"), None
 
 
 def bound_e1(ctx):
-    _, e_rows = ctx.memo(_bound_rows)
+    _, e_rows = ctx.memo(bound_rows)
     n_e = sum(r["holds"] for r in e_rows)
     return Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
                  "measured sup |e1| (5 time constants after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
@@ -120,14 +111,14 @@ def robustness_check(ctx):
                   "κ‖g‖₁", CHANGED if n_s == n_e == n else FAILS,
                   rf"Monte Carlo ({ranges}) against the controller's fixed model: $\sup |s| \le B$ after reaching and "
                   r"$\sup |e_1| \le \kappa \|g\|_1$ on each run")
-    bound_rows, _ = ctx.memo(_bound_rows)
+    grid_rows, _ = ctx.memo(bound_rows)
     ok = [r for r in s_rows if r]
     rows = [("Monte Carlo runs", str(n)), ("within B", f"{n_s} of {n}"), ("within κ‖g‖₁", f"{n_e} of {n}"),
-            ("largest sup |s| / B", _fmt(max((r["sup_s"] / r["sampled"] for r in ok), default=math.nan)))]
+            ("largest sup |s| / B", fmt(max((r["sup_s"] / r["sampled"] for r in ok), default=math.nan)))]
     text = ("Small sweeps on the report's path (each run a container FMU with the Monitor, every step measured): "
             "max |q - q_d| on the sine and the overshoot after the gap's jumps over (c1, c2); sup |s| / B over (k, h) "
             "(the bound table's sine grid); the Monte Carlo's distribution of sup |s| / B. The specs are "
             "psmc_cosim/sweeps/gains_tracking.toml, gains_gap.toml and uncertainty.toml: "
             "psmc sweep SPEC --out rows.parquet --html page.html runs each of them again.")
-    return claim, Section("Robustness", "gains and plant uncertainty", robustness.section_svgs(ctx.res, bound_rows, ok),
+    return claim, Section("Robustness", "gains and plant uncertainty", robustness.section_svgs(ctx.res, grid_rows, ok),
                           rows, text, anchor="robustness")
