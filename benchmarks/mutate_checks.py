@@ -26,9 +26,11 @@ from _markdown import Snippet, add_option
 ROOT = Path(__file__).resolve().parents[1]
 # module: the functions whose comparisons decide a verdict (None: every function of the module)
 MODULES = {
-    "psmc_cosim/report/checks.py": None,
-    "psmc_cosim/report/bound_checks.py": None,  # the claims on the bounds of s and e1 (moved out of checks.py)
-    "psmc_cosim/report/generic.py": None,  # the tracking and proxy-chattering claims (moved out of checks.py)
+    "psmc_cosim/report/context.py": None,        # Context: the gains per coordinate, sup |b_hat|
+    "psmc_cosim/report/paper_claims.py": None,   # the paper's figure claims
+    "psmc_cosim/report/shared_claims.py": None,  # the claims both reports make
+    "psmc_cosim/report/bound_claims.py": None,   # the claims on the bounds of s and e1
+    "psmc_cosim/report/plant_claims.py": None,   # the per-coordinate claims of a plant report
     "psmc_cosim/report/faults.py": None,
     "psmc_cosim/analysis/stability.py": {"is_hurwitz", "analyze"},
     "psmc_cosim/analysis/conditions.py": {"reaching_condition", "sampling_condition"},

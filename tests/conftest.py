@@ -20,12 +20,12 @@ def fmu_dir(tmp_path_factory):
 @pytest.fixture(scope="session")
 def quick_report(tmp_path_factory, fmu_dir):
     """``psmc report --quick`` on the session's FMUs, written once (the report and browser tests read it)."""
-    from psmc_cosim import report
     from psmc_cosim.cli import main
+    from psmc_cosim.report import render
 
     out = tmp_path_factory.mktemp("report") / "validation.html"
     with pytest.MonkeyPatch.context() as mp:  # the session's FMUs, not the repo's build/
-        mp.setattr(report, "DEFAULT_BUILD_DIR", fmu_dir)
+        mp.setattr(render, "DEFAULT_BUILD_DIR", fmu_dir)
         assert main(["report", "--quick", "--no-progress", "--out", str(out)]) == 0
     return out
 
@@ -41,15 +41,14 @@ def arm2_report(tmp_path_factory, fmu_dir):
     ARM2_STOP and the premise run to ARM2_HORIZON (the n-DOF report and browser tests read it)."""
     import dataclasses
 
-    from psmc_cosim import report
     from psmc_cosim.cli import main
     from psmc_cosim.cosim import scenarios
-    from psmc_cosim.report import premise_table
+    from psmc_cosim.report import premise_table, render
 
     runs = scenarios.plant_report_runs
     out = tmp_path_factory.mktemp("arm2") / "arm2.html"
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(report, "DEFAULT_BUILD_DIR", fmu_dir)
+        mp.setattr(render, "DEFAULT_BUILD_DIR", fmu_dir)
         mp.setattr(premise_table, "QUICK_HORIZON", ARM2_HORIZON)
         mp.setattr(scenarios, "plant_report_runs", lambda spec, names: tuple(
             dataclasses.replace(r, quick_stop=min(r.quick_stop, ARM2_STOP)) for r in runs(spec, names)))

@@ -4,7 +4,6 @@ chromium-driver, the network off (DevTools' offline emulation) and every request
 interactive plot (.psmc-plot) is drawn, zooming into a full-rate window shows every step of it, and
 the sweep's heatmap labels contrast with their cells by at least WCAG's 4.5:1 on the rendered pixels.
 """
-import importlib
 import io
 import json
 import math
@@ -16,10 +15,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from psmc_cosim.report import measure
 from psmc_cosim.sweep import html as sweep_html
 from psmc_cosim.sweep import spec
-
-measure = importlib.import_module("psmc_cosim.report.measure")  # (report.measure is also a function)
 
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 MISSING = "Debian's chromium and chromium-driver are not installed (.ci/run installs them)"

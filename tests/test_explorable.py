@@ -1,18 +1,15 @@
 """The explorable pages' parts without a browser: the Envelope FMU's exact extremes as the report
 reads them, the full-rate windows, the trace they leave unchanged, the overview's folding, the
 heatmap labels' contrast, and the CLI's --version and plain help."""
-import importlib
-
 import numpy as np
 import pytest
 
 from psmc_cosim import __version__, interactive
 from psmc_cosim.cli import build_parser, main
 from psmc_cosim.cosim import scenarios
+from psmc_cosim.report import measure
 from psmc_cosim.sweep import html as sweep_html
 from psmc_cosim.sweep import runner
-
-measure = importlib.import_module("psmc_cosim.report.measure")  # (report.measure is also a function)
 
 
 @pytest.fixture(scope="module")

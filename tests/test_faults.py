@@ -14,7 +14,7 @@ from fmpy import simulate_fmu
 
 import oracle
 from psmc_cosim.analysis import metrics
-from psmc_cosim import report
+from psmc_cosim.report import faults, measure, records
 from psmc_cosim.cosim import scenarios
 from psmc_cosim.cli import main
 from psmc_cosim.building.components import load
@@ -295,21 +295,21 @@ def _nums(os_psmc, f_psmc, os_c2=None, f_c2=None):
 
 
 def test_fault_verdict_states_what_holds():
-    assert report.fault_verdict(_nums(1.0, 180.0)) == report.HOLDS
-    assert report.fault_verdict(_nums(89.0, 180.0, 1.2, 180.0)) == report.CHANGED
-    assert report.fault_verdict(_nums(89.0, 180.0, 1.2, 500.0)) == report.FAILS  # overdamped, but not low force
-    assert report.fault_verdict(_nums(89.0, 180.0)) == report.FAILS
+    assert faults.fault_verdict(_nums(1.0, 180.0)) == records.HOLDS
+    assert faults.fault_verdict(_nums(89.0, 180.0, 1.2, 180.0)) == records.CHANGED
+    assert faults.fault_verdict(_nums(89.0, 180.0, 1.2, 500.0)) == records.FAILS  # overdamped, but not low force
+    assert faults.fault_verdict(_nums(89.0, 180.0)) == records.FAILS
 
 
 def test_faults_section_of_the_quick_report(fmu_dir):
     keys = {r.key for r in scenarios.FAULT_RUNS}
-    res = report.measure(quick=True, fmu_dir=fmu_dir, progress=False, only=keys, jobs=2)
-    claim, section = report.faults(res, quick=True)
-    assert claim.where == "Section I" and claim.verdict in (report.HOLDS, report.CHANGED, report.FAILS)
+    res = measure.measure(quick=True, fmu_dir=fmu_dir, progress=False, only=keys, jobs=2)
+    claim, section = faults.faults(res, quick=True)
+    assert claim.where == "Section I" and claim.verdict in (records.HOLDS, records.CHANGED, records.FAILS)
     assert "actuator loss (PSMC" in claim.number and "contact with a wall (PSMC" in claim.number
     header, rows = section.table
     assert header == ["fault", "quantity", "PSMC", "PID", "PSMC, c2 = 200"]
-    assert {row[0] for row in rows} == set(report.FAULT_TITLES.values())
+    assert {row[0] for row in rows} == set(faults.FAULT_TITLES.values())
     peak_contact = next(row for row in rows if row[1] == "peak contact force |f_contact|")
     assert all(cell.endswith(" N") for cell in peak_contact[2:4])
     assert section.anchor == "faults" and section.svg.count("<svg") == 5

@@ -18,8 +18,8 @@ from psmc_cosim.cli import main
 from psmc_cosim.cosim import scenarios
 from psmc_cosim.plants import checks, premises
 from psmc_cosim.plants import spec as plant_spec
-from psmc_cosim.report import bound_checks
-from psmc_cosim.report.common import Outcome
+from psmc_cosim.report import bound_claims
+from psmc_cosim.report.records import Outcome
 
 from test_verdicts_ndof import COUPLED, Vec
 
@@ -68,7 +68,7 @@ def test_e_bound_row_is_kappa_times_the_integrated_l1_norm(factor, holds):
     frame = pd.DataFrame({"plant.q": np.zeros_like(t)}, index=pd.Index(t, name="time"))
     o = Outcome(run, frame, None, monitor=dict(reaching_time=0.1, jumps=0, kappa=0.01, sup_e1_settled=factor * bound))
     with figures.deferring():
-        row = bound_checks.e_bound_row(o, False)
+        row = bound_claims.e_bound_row(o, False)
     assert row["bound"] == pytest.approx(bound, rel=1e-6) and row["holds"] is holds
 
 

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from psmc_cosim.analysis import metrics
-from psmc_cosim import report
+from psmc_cosim.report import bound_claims, faults, measure, paper_claims, plant_claims, records, render, shared_claims
+from psmc_cosim.report.format import FORMULAS_TEX
 from psmc_cosim.cosim import scenarios
 from psmc_cosim.cli import main
 
@@ -77,8 +78,8 @@ def test_report_numbers_come_from_the_cosimulation(fmu_dir):
     rows = {}
     for k in (1.0, 1e5):
         run = scenarios.Run(f"k{k:g}", "sine", 0.3, 0.3, overrides={"controller.k": k})
-        outcome = report.outcome(run, quick=True, fmu_dir=fmu_dir)
-        rows[k] = report.s_bound_rows(outcome, quick=True)
+        outcome = measure.outcome(run, quick=True, fmu_dir=fmu_dir)
+        rows[k] = bound_claims.s_bound_rows(outcome, quick=True)
     assert rows[1e5]["sup_s"] > 1e3 * rows[1.0]["sup_s"]
     assert rows[1e5]["sup_s"] == pytest.approx(1e5 * 1e-5, rel=0.2)  # order k h after reaching
     assert all(r["holds"] for r in rows.values())
@@ -87,8 +88,8 @@ def test_report_numbers_come_from_the_cosimulation(fmu_dir):
 def test_bound_check_marks_a_violated_bound(fmu_dir):
     """With the sampled bound computed for a smaller k than the run used, the run exceeds B."""
     run = scenarios.Run("k1e5", "sine", 0.3, 0.3)
-    outcome = report.outcome(run, quick=True, fmu_dir=fmu_dir)
-    row = report.s_bound_rows(outcome, quick=True)
+    outcome = measure.outcome(run, quick=True, fmu_dir=fmu_dir)
+    row = bound_claims.s_bound_rows(outcome, quick=True)
     assert row["holds"]
     from psmc_cosim.analysis import bounds
     wrong_B = bounds.sampled_bound(run.step, 1e3, 1.0, row["W"] / 100)  # the figures of a k = 1e3 design
@@ -99,25 +100,28 @@ def test_report_writes_its_formulas_as_mathml(quick_report):
     """Every formula cell (how measured, metrics, the bound's derivation) is MathML, none is left as ASCII."""
     html = quick_report.read_text()
     rows = _claim_rows(html)
-    assert len(rows) == len(report.PAPER_CHECKS)  # one claim per check, the faults included
+    assert len(rows) == len(paper_claims.PAPER_CHECKS)  # one claim per check, the faults included
     assert all("<math" in how for _, _, how, _, _ in rows)
     metrics_table = html[html.index('id="metrics-table"'):]
     cells = re.findall(r'<td class="formula">(.*?)</td>', metrics_table[:metrics_table.index("</table>")], flags=re.S)
     assert len(cells) == len(metrics.FORMULAS) and all(c.startswith("<math") for c in cells)
-    assert set(report.FORMULAS_TEX) == set(metrics.FORMULAS)
+    assert set(FORMULAS_TEX) == set(metrics.FORMULAS)
     derivation = html[html.index('id="derivation"'):html.index('id="s-bounds"')]
     assert derivation.count("<math") > 20 and "<pre>" not in derivation
-    ascii_formulas = [*metrics.FORMULAS.values(), report.RECOVERY_FORMULA, "B = max(k h + W, (W - k h)/(lambda h))",
+    ascii_formulas = [*metrics.FORMULAS.values(), faults.RECOVERY_FORMULA, "B = max(k h + W, (W - k h)/(lambda h))",
                       "kappa ||g||_1", "sup |d|, vs", "ds/dt = -k sgn(s)", "(P/m_hat) dx4/dt"]
     from markupsafe import escape
     assert [f for f in ascii_formulas if str(escape(f)) in html] == []
 
 
 def test_checks_are_two_lists_of_small_functions():
-    assert report.PAPER_CHECKS[0] is report.GENERIC_CHECKS[0] is report.hurwitz_m
-    assert {report.sampled_bound_s, report.bound_e1} <= set(report.PAPER_CHECKS) & set(report.GENERIC_CHECKS)
-    assert not any(c.__name__.startswith("fig") for c in report.GENERIC_CHECKS)
-    assert [c.__name__ for c in report.PAPER_CHECKS if c.__name__.startswith("fig")] == [
+    assert paper_claims.PAPER_CHECKS[0] is plant_claims.GENERIC_CHECKS[0] is shared_claims.hurwitz_m
+    assert bound_claims.bound_e1 in set(paper_claims.PAPER_CHECKS) & set(plant_claims.GENERIC_CHECKS)
+    # the same claim on s in both; the plant report's check adds its section of s and u
+    assert bound_claims.sampled_bound_s in paper_claims.PAPER_CHECKS
+    assert plant_claims.sampled_bound_s_and_surface in plant_claims.GENERIC_CHECKS
+    assert not any(c.__name__.startswith("fig") for c in plant_claims.GENERIC_CHECKS)
+    assert [c.__name__ for c in paper_claims.PAPER_CHECKS if c.__name__.startswith("fig")] == [
         "fig_2_3_tracking", "fig_4_chattering", "fig_5_gap", "fig_6_square_overshoot", "fig_7_square_settling",
         "fig_8_9_control_chattering"]
 
@@ -126,12 +130,12 @@ def test_plant_report_has_the_generic_claims_only(tmp_path, fmu_dir, capsys):
     """``report --plant duffing.toml --quick``: the generic checks on the spec's FMUs, no Fig. claims."""
     out = tmp_path / "duffing.html"
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(report, "DEFAULT_BUILD_DIR", fmu_dir)
+        mp.setattr(render, "DEFAULT_BUILD_DIR", fmu_dir)
         assert main(["report", "--plant", str(DUFFING), "--quick", "--no-progress", "--out", str(out)]) == 0
     html = out.read_text()
     rows = _claim_rows(html)
-    assert len(rows) == len(report.GENERIC_CHECKS)
-    assert all(v in (report.HOLDS, report.CHANGED, report.FAILS) for *_, v in rows)
+    assert len(rows) == len(plant_claims.GENERIC_CHECKS)
+    assert all(v in (records.HOLDS, records.CHANGED, records.FAILS) for *_, v in rows)
     assert all("<math" in how for _, _, how, _, _ in rows)
     assert not any("Fig." in where or "Fig." in claim for claim, where, *_ in rows)
     assert "<h2>Fig" not in html and "Duffing" in html[:html.index('id="claims"')]

@@ -2,7 +2,6 @@
 Envelope and trace (checked against the every-step windows), the claims and plots per joint, the
 bound tables and the premise table per joint; and the per-coordinate pieces on their own."""
 import html
-import importlib
 import math
 import re
 from types import SimpleNamespace
@@ -10,14 +9,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from psmc_cosim import report
 from psmc_cosim.cosim import scenarios
 from psmc_cosim.plants.generate import from_file
-from psmc_cosim.report import coords, premise_table
+from psmc_cosim.report import context, coords, measure, plant_claims, premise_table, records, shared_claims
 
 from conftest import ARM2
 
-measure = importlib.import_module("psmc_cosim.report.measure")  # (report.measure is also a function)
 JOINTS = ("shoulder", "elbow")
 
 
@@ -74,12 +71,12 @@ def _claims(page):
 def test_arm2_report_has_claims_and_plots_per_joint(arm2_report):
     html = arm2_report.read_text()
     claims = _claims(html)
-    assert len(claims) == len(report.GENERIC_CHECKS)
+    assert len(claims) == len(plant_claims.GENERIC_CHECKS)
     by_claim = {c[0]: c[3] for c in claims}
     # the runs (0.4 s) are shorter than 5 time constants of s^2 + 10 s + 1e4 (10 / c2 = 1 s): no e1 bound row
     e1 = next(c for c in claims if c[0] == "The tracking error is uniformly ultimately bounded")
-    assert e1[3].startswith("0 of 0 (run, coordinate) rows") and e1[4] == report.FAILS
-    assert all(c[4] in (report.HOLDS, report.CHANGED) for c in claims if c is not e1)   # arm2 meets the others
+    assert e1[3].startswith("0 of 0 (run, coordinate) rows") and e1[4] == records.FAILS
+    assert all(c[4] in (records.HOLDS, records.CHANGED) for c in claims if c is not e1)   # arm2 meets the others
     tracking = by_claim["PSMC tracks the sine: max |e1| below 1 % of the amplitude"]
     values = [float(x) for x in re.findall(r"(?:shoulder|elbow): ([0-9.e+-]+) rad", tracking)]
     assert len(values) == 2 and all(0 < v < 0.01 * a for v, a in zip(values, (0.25, 0.15)))
@@ -124,9 +121,9 @@ def test_hurwitz_per_coordinate_names_the_failing_joint():
     """c2 = -1 on the elbow: s^2 - s + 1e4 has poles 0.5 +- 99.999j (not Hurwitz); the shoulder's
     c2 = 10 gives zeta = c2 / (2 sqrt(c1)) = 0.05."""
     spec = SimpleNamespace(n=2, coordinates=JOINTS, gains={"c1": np.array([1e4, 1e4]), "c2": np.array([10.0, -1.0])})
-    ctx = report.Context({}, True, spec, {"PSMC": "PSMC"})
-    claim, _ = report.hurwitz_m(ctx)
-    assert claim.verdict == report.FAILS
+    ctx = context.Context({}, True, spec, {"PSMC": "PSMC"})
+    claim, _ = shared_claims.hurwitz_m(ctx)
+    assert claim.verdict == records.FAILS
     assert claim.number.startswith("shoulder: poles -5+99.9j, -5-99.9j; zeta = 0.05; elbow: poles 0.5+")
 
 

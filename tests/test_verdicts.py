@@ -1,13 +1,13 @@
-"""Every verdict, asserted: each check of the report (report/checks.py, bound_checks.py, faults.py), of
-``psmc check`` (analysis/stability.py) and of a plant spec (plants/checks.py) on small
-synthetic inputs (Outcome objects with the Monitor's numbers, bound rows, fault numbers),
-once where it holds and once where it does not, at the boundary of its comparison where it
-has one (so that < for <=, or a reversed comparison, fails a test). No co-simulation runs.
+"""Every verdict, asserted: each check of the report (report/paper_claims.py, shared_claims.py,
+bound_claims.py, faults.py), of ``psmc check`` (analysis/stability.py) and of a plant spec
+(plants/checks.py) on small synthetic inputs (Outcome objects with the Monitor's numbers,
+bound rows, fault numbers), once where it holds and once where it does not, at the boundary of
+its comparison where it has one (so that < for <=, or a reversed comparison, fails a test). No
+co-simulation runs.
 
 benchmarks/mutate_checks.py flips each comparison of those modules in turn and runs this
 file: see the README (Tests that can fail) for its result."""
 import dataclasses
-import importlib
 import math
 
 import numpy as np
@@ -20,11 +20,10 @@ from psmc_cosim.analysis import bounds, stability
 from psmc_cosim.cosim import scenarios
 from psmc_cosim.plants import checks as plant_checks
 from psmc_cosim.plants import spec as plant_spec
-from psmc_cosim.report import bound_checks, checks, generic, robustness
-from psmc_cosim.report.common import CHANGED, FAILS, HOLDS, Outcome
+from psmc_cosim.report import bound_claims, context, faults, paper_claims, plant_claims, robustness, shared_claims
+from psmc_cosim.report.records import CHANGED, FAILS, HOLDS, Outcome
 from psmc_cosim.report.measure import settle_time
 
-faults = importlib.import_module("psmc_cosim.report.faults")  # the package's name `faults` is the function
 T = np.linspace(0.0, 2.0, 201)
 COLUMNS = ("plant.q", "reference.q_d", "controller.p", "controller.u", "plant.u_applied", "plant.f_contact")
 up = math.nextafter  # up(x, inf): the next double above x
@@ -50,7 +49,7 @@ def verdict(result):
 
 
 def ctx_of(*outcomes, spec=None):
-    return checks.Context({o.run.key: o for o in outcomes}, quick=False, spec=spec)
+    return context.Context({o.run.key: o for o in outcomes}, quick=False, spec=spec)
 
 
 # ---------------------------------------------------------------- bound rows
@@ -72,7 +71,7 @@ def test_s_bound_row_holds_up_to_b(where, holds):
     o = outcome("sine", monitor=S_MONITOR)
     B = s_bound(o)
     o.monitor["sup_s"] = up(B, math.inf) if where == "above" else where * B
-    row = bound_checks.s_bound_rows(o, False)
+    row = bound_claims.s_bound_rows(o, False)
     assert row["sampled"] == B and row["holds"] is holds
 
 
@@ -81,14 +80,14 @@ def test_s_bound_row_holds_up_to_b(where, holds):
 def test_s_bound_row_lemma_below_kh_plus_w(sup_w, sup_s, lemma):
     """k h = 1e5 * 1e-5 = 1: the lemma |s| <= k h + sup |w| is checked where sup |w| <= k h."""
     o = outcome("sine", monitor=S_MONITOR | dict(sup_w=sup_w, sup_s=sup_s))
-    assert bound_checks.s_bound_rows(o, False)["lemma"] is lemma
+    assert bound_claims.s_bound_rows(o, False)["lemma"] is lemma
 
 
 @pytest.mark.parametrize("change", [dict(diverged_at=0.3), dict(reaching_time=math.inf)])
 def test_no_s_bound_row_without_reaching(change):
     o = outcome("sine", monitor=S_MONITOR | {k: v for k, v in change.items() if k != "diverged_at"},
                 diverged_at=change.get("diverged_at"))
-    assert bound_checks.s_bound_rows(o, False) is None
+    assert bound_claims.s_bound_rows(o, False) is None
 
 
 def e_outcome(reach, sup_e1, kappa=0.01, controller="PSMC", jumps=0, diverged_at=None):
@@ -104,18 +103,18 @@ def e_bound():
 @pytest.mark.parametrize("where,holds", [(0.5, True), (1.0, True), ("above", False)])
 def test_e_bound_row_holds_up_to_kappa_g1(where, holds):
     bound = e_bound()
-    row = bound_checks.e_bound_row(e_outcome(0.1, up(bound, math.inf) if where == "above" else where * bound), False)
+    row = bound_claims.e_bound_row(e_outcome(0.1, up(bound, math.inf) if where == "above" else where * bound), False)
     assert row["bound"] == bound and row["holds"] is holds
 
 
 def test_e_bound_row_needs_time_to_settle_after_reaching():
     last = T[-1] - settle_time(scenarios.Run("x", "sine", 2.0, 2.0).system())
     assert last > 0
-    assert bound_checks.e_bound_row(e_outcome(math.nextafter(last, -math.inf), 0.0), False) is not None
-    assert bound_checks.e_bound_row(e_outcome(last, 0.0), False) is None
-    assert bound_checks.e_bound_row(e_outcome(0.1, 0.0, jumps=1), False) is None
-    assert bound_checks.e_bound_row(e_outcome(0.1, 0.0, controller="PID"), False) is None
-    assert bound_checks.e_bound_row(e_outcome(0.1, 0.0, diverged_at=1.0), False) is None
+    assert bound_claims.e_bound_row(e_outcome(math.nextafter(last, -math.inf), 0.0), False) is not None
+    assert bound_claims.e_bound_row(e_outcome(last, 0.0), False) is None
+    assert bound_claims.e_bound_row(e_outcome(0.1, 0.0, jumps=1), False) is None
+    assert bound_claims.e_bound_row(e_outcome(0.1, 0.0, controller="PID"), False) is None
+    assert bound_claims.e_bound_row(e_outcome(0.1, 0.0, diverged_at=1.0), False) is None
 
 
 # ---------------------------------------------------------------- the report's claims
@@ -129,7 +128,7 @@ class Spec:
 @pytest.mark.parametrize("c1,c2,expected", [(1e4, 10.0, HOLDS), (1e4, 0.0, FAILS), (0.0, 10.0, FAILS),
                                             (1e4, -1.0, FAILS), (-1.0, 10.0, FAILS)])
 def test_hurwitz_m(c1, c2, expected):
-    assert verdict(checks.hurwitz_m(ctx_of(spec=Spec(c1=c1, c2=c2)))) == expected
+    assert verdict(shared_claims.hurwitz_m(ctx_of(spec=Spec(c1=c1, c2=c2)))) == expected
 
 
 def sine_pair(e_max):
@@ -138,17 +137,17 @@ def sine_pair(e_max):
 
 @pytest.mark.parametrize("factor,expected", [(0.5, HOLDS), (1.0, FAILS), (2.0, FAILS)])
 def test_fig_2_3_tracking_below_one_percent_of_15_mm(factor, expected):
-    assert verdict(checks.fig_2_3_tracking(ctx_of(*sine_pair(factor * (0.01 * 0.015))))) == expected
+    assert verdict(paper_claims.fig_2_3_tracking(ctx_of(*sine_pair(factor * (0.01 * 0.015))))) == expected
 
 
 @pytest.mark.parametrize("factor,expected", [(0.5, HOLDS), (1.0, FAILS), (2.0, FAILS)])
 def test_tracking_below_one_percent_of_the_amplitude(factor, expected):
     amp = abs(scenarios.Run("x", "sine", 2.0, 2.0).system().get("reference.amplitude"))
-    assert verdict(generic.tracking(ctx_of(*sine_pair(factor * 0.01 * amp)))) == expected
+    assert verdict(plant_claims.tracking(ctx_of(*sine_pair(factor * 0.01 * amp)))) == expected
 
 
-@pytest.mark.parametrize("check,key", [(checks.fig_4_chattering, "sine_large_k"),
-                                       (generic.proxy_vs_plant_chattering, "sine")])
+@pytest.mark.parametrize("check,key", [(paper_claims.fig_4_chattering, "sine_large_k"),
+                                       (plant_claims.proxy_vs_plant_chattering, "sine")])
 @pytest.mark.parametrize("ratio,diverged,expected", [(11.0, None, HOLDS), (10.0, None, FAILS), (1.0, None, FAILS),
                                                      (11.0, 0.5, FAILS)])
 def test_proxy_chatters_more_than_ten_times_the_plant(check, key, ratio, diverged, expected):
@@ -178,12 +177,12 @@ def test_fig_5_gap_overshoot_below_5_percent(os_psmc, os_c2, expected):
     runs = [gap("gap_psmc", os_psmc), gap("gap_pid", 20.0)]
     runs += [gap("gap_psmc_c2_200", os_c2)] if os_c2 is not None else \
         [outcome("gap_psmc_c2_200", "gap", monitor=jump_monitor((1.5, -0.03, 0.0, 0.1)))]
-    assert verdict(checks.fig_5_gap(ctx_of(*runs))) == expected
+    assert verdict(paper_claims.fig_5_gap(ctx_of(*runs))) == expected
 
 
 def test_fig_5_gap_needs_an_upward_jump():
     down = outcome("gap_psmc", "gap", monitor=jump_monitor((1.5, -0.03, 0.0, 0.1), (1.8, 0.0, 0.0, 0.1)))
-    assert checks.fig_5_gap(ctx_of(down, gap("gap_pid", 20.0), gap("gap_psmc_c2_200", 1.0))) == (None, None)
+    assert paper_claims.fig_5_gap(ctx_of(down, gap("gap_pid", 20.0), gap("gap_psmc_c2_200", 1.0))) == (None, None)
 
 
 def square(key, overshoot, settling, controller="PSMC"):
@@ -201,19 +200,19 @@ def square_ctx(ov_psmc=1.0, ov_large=10.0, ts_psmc=0.2, ts_small=1.0):
 
 @pytest.mark.parametrize("ov_psmc,expected", [(9.0, HOLDS), (10.0, FAILS), (11.0, FAILS)])
 def test_fig_6_psmc_overshoots_less_than_pid_large(ov_psmc, expected):
-    assert verdict(checks.fig_6_square_overshoot(square_ctx(ov_psmc=ov_psmc))) == expected
+    assert verdict(paper_claims.fig_6_square_overshoot(square_ctx(ov_psmc=ov_psmc))) == expected
 
 
 @pytest.mark.parametrize("ts_small,expected", [(0.41, HOLDS), (0.4, FAILS), (0.1, FAILS)])
 def test_fig_7_small_pid_settles_more_than_twice_as_late(ts_small, expected):
-    assert verdict(checks.fig_7_square_settling(square_ctx(ts_psmc=0.2, ts_small=ts_small))) == expected
+    assert verdict(paper_claims.fig_7_square_settling(square_ctx(ts_psmc=0.2, ts_small=ts_small))) == expected
 
 
 def test_figs_6_7_need_an_upward_jump_in_every_run():
     ctx = square_ctx()
     ctx.res["square_pid_small"] = outcome("square_pid_small", "square", "PID",
                                           monitor=jump_monitor((0.2, -4.0, 0.0, 0.1), (0.5, 0.0, 0.0, 0.1)))
-    assert checks.fig_6_square_overshoot(ctx) == (None, None) and checks.fig_7_square_settling(ctx) == (None, None)
+    assert paper_claims.fig_6_square_overshoot(ctx) == (None, None) and paper_claims.fig_7_square_settling(ctx) == (None, None)
 
 
 @pytest.mark.parametrize("ci_psmc,ci_k1,expected", [(0.5, 50.0, HOLDS), (1.0, 0.5, CHANGED), (1.0, 1.0, FAILS),
@@ -221,7 +220,7 @@ def test_figs_6_7_need_an_upward_jump_in_every_run():
 def test_fig_8_9_psmc_control_chatters_below_1_percent_of_smc(ci_psmc, ci_k1, expected):
     runs = (outcome("sine_smc", controller="SMC", monitor=dict(chattering_u=100.0)),
             outcome("sine", monitor=dict(chattering_u=ci_psmc)), outcome("sine_k1", monitor=dict(chattering_u=ci_k1)))
-    assert verdict(checks.fig_8_9_control_chattering(ctx_of(*runs))) == expected
+    assert verdict(paper_claims.fig_8_9_control_chattering(ctx_of(*runs))) == expected
 
 
 def test_fig_8_9_draws_the_psmc_over_the_smc_runs_span(no_drawing):
@@ -229,7 +228,7 @@ def test_fig_8_9_draws_the_psmc_over_the_smc_runs_span(no_drawing):
     short = np.linspace(0.0, 1.0, 101)
     runs = (outcome("sine_smc", controller="SMC", monitor=dict(chattering_u=100.0), t=short),
             outcome("sine", monitor=dict(chattering_u=0.5)), outcome("sine_k1", monitor=dict(chattering_u=0.5)))
-    checks.fig_8_9_control_chattering(ctx_of(*runs))
+    paper_claims.fig_8_9_control_chattering(ctx_of(*runs))
     (series, *_), = [args for _, args in no_drawing]
     t = {label: t for label, t, _ in series}["u, PSMC k = 1e5"]
     assert t[0] == 0.0 and t[-1] == 1.0
@@ -246,18 +245,18 @@ def test_proxy_mass_changes_q_by_less_than_1e_9(gap_small, gap_large, expected):
 
     runs = (outcome("sine", cols={"plant.q": q}), outcome("sine_mp_small", cols={"plant.q": moved(gap_small)}),
             outcome("sine_mp_large", cols={"plant.q": moved(gap_large)}))
-    assert verdict(checks.proxy_mass_arbitrary(ctx_of(*runs))) == expected
+    assert verdict(shared_claims.proxy_mass_arbitrary(ctx_of(*runs))) == expected
 
 
 @pytest.mark.parametrize("diverged,expected", [(None, HOLDS), (0.7, CHANGED)])
 def test_literal_surface_diverges_so_the_working_one_is_a_change(diverged, expected):
     runs = (outcome("sine_literal", diverged_at=diverged), outcome("sine", monitor=dict(max_error=1e-5)))
-    assert verdict(checks.literal_vs_working_surface(ctx_of(*runs))) == expected
+    assert verdict(shared_claims.literal_vs_working_surface(ctx_of(*runs))) == expected
 
 
 def with_rows(s_rows=(), e_rows=(), *outcomes):
     ctx = ctx_of(*outcomes)
-    ctx.cache[bound_checks._bound_rows] = (list(s_rows), list(e_rows))
+    ctx.cache[bound_claims.bound_rows] = (list(s_rows), list(e_rows))
     return ctx
 
 
@@ -267,17 +266,17 @@ def s_row(literal=-1.0, holds=True):
 
 @pytest.mark.parametrize("literals,expected", [((-1.0, -2.0), FAILS), ((-1.0, 0.0), HOLDS), ((-1.0, 3.0), HOLDS)])
 def test_theorem_1_literal_fails_when_16_is_negative_everywhere(literals, expected):
-    assert verdict(bound_checks.theorem_1_literal(with_rows([s_row(x) for x in literals]))) == expected
+    assert verdict(bound_claims.theorem_1_literal(with_rows([s_row(x) for x in literals]))) == expected
 
 
 @pytest.mark.parametrize("holds,expected", [((True, True), CHANGED), ((True, False), FAILS), ((False,), FAILS)])
 def test_sampled_bound_s_every_run_within_b(holds, expected):
-    assert verdict(bound_checks.sampled_bound_s(with_rows([s_row(holds=h) for h in holds]))) == expected
+    assert verdict(bound_claims.sampled_bound_s(with_rows([s_row(holds=h) for h in holds]))) == expected
 
 
 @pytest.mark.parametrize("holds,expected", [((True, True), HOLDS), ((True, False), FAILS), ((), FAILS)])
 def test_bound_e1_every_run_within_kappa_g1(holds, expected):
-    assert verdict(bound_checks.bound_e1(with_rows((), [dict(holds=h) for h in holds]))) == expected
+    assert verdict(bound_claims.bound_e1(with_rows((), [dict(holds=h) for h in holds]))) == expected
 
 
 @pytest.mark.parametrize("s_holds,e_holds,expected", [
@@ -289,13 +288,13 @@ def test_robustness_every_monte_carlo_run_within_both_bounds(monkeypatch, s_hold
     mc = [outcome(f"{robustness.PREFIX}uncertainty_{i}", monitor=dict(i=i)) for i in range(3)]
     rows = {"s": [None if h is None else s_row(holds=h) for h in s_holds],
             "e": [None if h is None else dict(holds=h) for h in e_holds]}
-    monkeypatch.setattr(bound_checks, "s_bound_rows", lambda o, quick: rows["s"][o.monitor["i"]])
-    monkeypatch.setattr(bound_checks, "e_bound_row", lambda o, quick: rows["e"][o.monitor["i"]])
-    assert verdict(bound_checks.robustness_check(with_rows((), (), *mc))) == expected
+    monkeypatch.setattr(bound_claims, "s_bound_rows", lambda o, quick: rows["s"][o.monitor["i"]])
+    monkeypatch.setattr(bound_claims, "e_bound_row", lambda o, quick: rows["e"][o.monitor["i"]])
+    assert verdict(bound_claims.robustness_check(with_rows((), (), *mc))) == expected
 
 
 def test_robustness_without_monte_carlo_runs_is_no_claim():
-    assert bound_checks.robustness_check(with_rows()) == (None, None)
+    assert bound_claims.robustness_check(with_rows()) == (None, None)
 
 
 # ---------------------------------------------------------------- faults
@@ -452,13 +451,13 @@ def test_bound_tables_take_the_psmc_runs_without_faults_or_robustness():
     res = [outcome("sine", monitor=S_MONITOR | e), outcome("sine_pid", controller="PID", monitor=S_MONITOR | e),
            outcome("loss", "actuator_loss", monitor=S_MONITOR | e),
            outcome(f"{robustness.PREFIX}uncertainty_0", monitor=S_MONITOR | e)]
-    s_rows, e_rows = bound_checks._bound_rows(ctx_of(*res))
+    s_rows, e_rows = bound_claims.bound_rows(ctx_of(*res))
     assert [r["key"] for r in s_rows] == ["sine"] and [r["key"] for r in e_rows] == ["sine"]
 
 
 def test_evaluate_gives_each_checks_verdict_with_or_without_a_context():
     for ctx in (None, ctx_of()):
-        claims, sections, s_rows, e_rows = checks.evaluate({}, False, checks=(checks.hurwitz_m,), ctx=ctx)
+        claims, sections, s_rows, e_rows = context.evaluate({}, False, checks=(shared_claims.hurwitz_m,), ctx=ctx)
         assert [c.verdict for c in claims] == [HOLDS] and sections == [] and s_rows == e_rows == []
 
 

@@ -1,4 +1,4 @@
-"""The per-coordinate checks of ``psmc report --plant`` (report/generic.py) on small synthetic
+"""The per-coordinate checks of ``psmc report --plant`` (report/plant_claims.py) on small synthetic
 n-DOF inputs: the tracking verdict (max |e1_i| below 1 % of coordinate i's amplitude, every i),
 proxy vs plant chattering (C(p_i) > 10 C(q_i), every i), each at the boundary of its
 comparison, and the rows of the sliding variable and input section (a coordinate's prefix for
@@ -13,8 +13,8 @@ import pandas as pd
 import pytest
 
 from psmc_cosim import figures
-from psmc_cosim.report import checks, generic
-from psmc_cosim.report.common import FAILS, HOLDS, Outcome
+from psmc_cosim.report import bound_claims, context, plant_claims
+from psmc_cosim.report.records import FAILS, HOLDS, Outcome
 
 T = np.linspace(0.0, 2.0, 21)
 BASES = ("plant.q", "reference.q_d", "controller.p", "controller.s", "controller.u")
@@ -49,7 +49,7 @@ def outcome(key, n, monitor, diverged_at=None):
 
 
 def ctx_of(n, *outcomes, limits=None):
-    return checks.Context({o.run.key: o for o in outcomes}, quick=False, spec=Spec(n, limits))
+    return context.Context({o.run.key: o for o in outcomes}, quick=False, spec=Spec(n, limits))
 
 
 @pytest.fixture(autouse=True)
@@ -74,7 +74,7 @@ def per_coordinate(base, values):
 def test_tracking_every_coordinate_below_one_percent_of_its_amplitude(e, expected):
     sine = outcome("sine", 2, per_coordinate("max_error", e))
     k1 = outcome("sine_k1", 2, per_coordinate("max_error", (0.1, 0.1)))
-    claim, section = generic.tracking(ctx_of(2, sine, k1))
+    claim, section = plant_claims.tracking(ctx_of(2, sine, k1))
     assert claim.verdict == expected
     assert len(section.rows) == 3 * 2  # max |e1| with k = 1e5 and k = 1, and their ratio, per coordinate
 
@@ -84,17 +84,17 @@ def test_tracking_names_the_worst_coordinate_relative_to_its_amplitude():
     though its error is the smaller one."""
     sine = outcome("sine", 2, per_coordinate("max_error", (0.004, 0.01)))
     k1 = outcome("sine_k1", 2, per_coordinate("max_error", (0.1, 0.1)))
-    claim, _ = generic.tracking(ctx_of(2, sine, k1))
+    claim, _ = plant_claims.tracking(ctx_of(2, sine, k1))
     assert claim.number.startswith("largest 0.8 % of the amplitude (shoulder): ")
     assert claim.verdict == HOLDS
 
 
 def test_tracking_says_each_coordinate_only_for_n_above_one():
-    scalar = checks.Context({o.run.key: o for o in (outcome("sine", 1, {"max_error": 1e-4}),
+    scalar = context.Context({o.run.key: o for o in (outcome("sine", 1, {"max_error": 1e-4}),
                                                     outcome("sine_k1", 1, {"max_error": 1e-2}))}, quick=False)
     assert scalar.spec is None  # n = 1: the scalar text (0.01 * 0.5 = 0.005 > 1e-4: holds)
-    one, _ = generic.tracking(scalar)
-    two, _ = generic.tracking(ctx_of(2, outcome("sine", 2, per_coordinate("max_error", (1e-4, 1e-4))),
+    one, _ = plant_claims.tracking(scalar)
+    two, _ = plant_claims.tracking(ctx_of(2, outcome("sine", 2, per_coordinate("max_error", (1e-4, 1e-4))),
                                      outcome("sine_k1", 2, per_coordinate("max_error", (0.1, 0.1)))))
     assert one.verdict == two.verdict == HOLDS
     assert "each coordinate" not in one.how and one.how.endswith("t0 = 1.0 s")
@@ -111,7 +111,7 @@ def test_tracking_says_each_coordinate_only_for_n_above_one():
 ])
 def test_proxy_chatters_more_than_ten_times_the_plant_on_every_coordinate(ci_p, expected):
     o = outcome("sine", 2, per_coordinate("chattering_p", ci_p) | per_coordinate("chattering_q", (0.25, 0.25)))
-    claim, section = generic.proxy_vs_plant_chattering(ctx_of(2, o))
+    claim, section = plant_claims.proxy_vs_plant_chattering(ctx_of(2, o))
     assert claim.verdict == expected
     assert claim.how.endswith("; k = 100, each coordinate")
     assert [label for label, _ in section.rows] == ["shoulder: chattering index of p", "shoulder: chattering index of q",
@@ -120,7 +120,7 @@ def test_proxy_chatters_more_than_ten_times_the_plant_on_every_coordinate(ci_p, 
 
 def test_proxy_chattering_on_a_diverged_run_fails_without_a_section():
     o = outcome("sine", 2, {"chattering_p": 2.75, "chattering_q": 0.25, "max_error": 0.0}, diverged_at=0.4)
-    claim, section = generic.proxy_vs_plant_chattering(ctx_of(2, o))
+    claim, section = plant_claims.proxy_vs_plant_chattering(ctx_of(2, o))
     assert claim.verdict == FAILS and section is None and claim.number == "diverged at t = 0.4 s"
 
 
@@ -130,7 +130,7 @@ SURFACE = {"reaching_time": 0.25, "sup_s": 0.5, "min_u": -2.0, "max_u": 3.0}
 
 def surface_rows(n, limits):
     monitor = SURFACE if n == 1 else {f"{k}[{i + 1}]": v for k, v in SURFACE.items() for i in range(n)}
-    return generic.surface_and_input(ctx_of(n, outcome("sine", n, monitor), limits=limits)).rows
+    return plant_claims.surface_and_input(ctx_of(n, outcome("sine", n, monitor), limits=limits)).rows
 
 
 def test_surface_rows_of_one_coordinate_have_no_prefix():
@@ -156,3 +156,20 @@ def test_surface_rows_per_coordinate_and_the_finite_actuator_limits(limits, rows
     assert [label for label, _ in rows] == expected
     assert {label.split(":")[0]: value for label, value in rows if label.endswith("actuator limits")} == rows_with_limits
     assert dict(rows)["elbow: u range over the run"] == "[-2, 3] N m"
+
+
+def test_the_plant_reports_claim_on_s_carries_the_section_of_s_and_u():
+    """bound_claims.sampled_bound_s is the claim alone (no section, even for a plant spec);
+    the plant report's check adds the section of s and u to that same claim."""
+    monitor = {f"{k}[{i + 1}]": v for k, v in SURFACE.items() for i in range(2)}
+    ctx = ctx_of(2, outcome("sine", 2, monitor))
+    ctx.cache[bound_claims.bound_rows] = ([dict(key="sine (shoulder)", holds=True, sup_s=0.5, sampled=1.0),
+                                          dict(key="sine (elbow)", holds=False, sup_s=2.0, sampled=1.0)], [])
+    claim, section = bound_claims.sampled_bound_s(ctx)
+    assert section is None and claim.verdict == FAILS
+    assert claim.number == "1 of 2 (run, coordinate) rows within B; largest sup |s| / bound: shoulder 0.5, elbow 2"
+    plant_claim, plant_section = plant_claims.sampled_bound_s_and_surface(ctx)
+    assert plant_claim == claim and plant_section.anchor == "surface-input"
+    assert plant_section.rows == plant_claims.surface_and_input(ctx).rows and len(plant_section.rows) == 6
+    assert plant_claims.sampled_bound_s_and_surface in plant_claims.GENERIC_CHECKS
+    assert bound_claims.sampled_bound_s not in plant_claims.GENERIC_CHECKS

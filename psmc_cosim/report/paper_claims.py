@@ -42,7 +42,7 @@ def _after_jump(o, quick, jump):
     Monitor's, on every step of [t_j, t_j + 2 s) up to the next jump or the end of the run."""
     tj, _ = jump
     j = next(i for i, (t, _) in enumerate(_jumps(o, quick), start=1) if t == tj)
-    return tj, o.monitor[f"jump{j}_overshoot"], o.monitor[f"jump{j}fmt_settling"], min(JUMP_WINDOW, o.t[-1] - tj)
+    return tj, o.monitor[f"jump{j}_overshoot"], o.monitor[f"jump{j}_settling"], min(JUMP_WINDOW, o.t[-1] - tj)
 
 
 GAP_RUNS = (("gap_psmc", "PSMC"), ("gap_pid", "PID (P=5e4, I=50, D=100)"), ("gap_psmc_c2_200", "PSMC, c2 = 200"))
