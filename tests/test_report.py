@@ -126,6 +126,16 @@ def test_checks_are_two_lists_of_small_functions():
         "fig_8_9_control_chattering"]
 
 
+def test_the_package_exports_write_report_and_its_modules_stay_modules():
+    """``report.measure`` and ``report.faults`` are the modules, not functions of theirs re-exported over them."""
+    import types
+
+    import psmc_cosim.report as package
+    assert package.__all__ == ["write_report"] and package.write_report is render.write_report
+    assert isinstance(package.measure, types.ModuleType) and package.measure is measure
+    assert isinstance(package.faults, types.ModuleType) and package.faults is faults
+
+
 def test_plant_report_has_the_generic_claims_only(tmp_path, fmu_dir, capsys):
     """``report --plant duffing.toml --quick``: the generic checks on the spec's FMUs, no Fig. claims."""
     out = tmp_path / "duffing.html"
