@@ -1,5 +1,6 @@
-"""psmc_cosim.robots: a URDF's chain, its dynamics in numpy and in generated C, each checked
-against pinocchio (a test dependency only), and every bad URDF refused naming the element."""
+"""psmc_cosim.robots: a URDF's chain, its dynamics replayed in Python and in generated C, each
+checked against pinocchio (a test dependency only), the replay on other scalar types, and every
+bad URDF refused naming the element."""
 from __future__ import annotations
 
 import sys
@@ -11,8 +12,8 @@ import pytest
 pin = pytest.importorskip("pinocchio")
 
 from psmc_cosim.errors import PsmcError  # noqa: E402
-from psmc_cosim.robots import crba, rnea, urdf  # noqa: E402
-from psmc_cosim.robots.model import Data  # noqa: E402
+from psmc_cosim.robots import dynamics, urdf  # noqa: E402
+from psmc_cosim.robots.dynamics import Data  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent / "robots"))
 import harness  # noqa: E402
@@ -24,6 +25,7 @@ PENDULUM_CONTINUOUS = ROBOTS / "double_pendulum_description" / "urdf" / "double_
 ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
 STATES = 1000
 RTOL = 1e-10
+PIN_RTOL = 1e-13
 
 
 def pinocchio_model(path):
@@ -79,17 +81,19 @@ def test_chain_structure():
     assert pendulum.joint("joint1").lower is None and pendulum.joint("joint1").effort is None
 
 
-def test_numpy_dynamics_match_pinocchio(robot):
-    """RNEA, CRBA, gravity and forward dynamics at 1000 random states within 1e-10 relative."""
+def test_dynamics_match_pinocchio(robot):
+    """RNEA, CRBA, h, gravity and forward dynamics (the recordings replayed with floats) at 1000
+    random states within 1e-13 relative (measured: at most 2e-14)."""
     model, pmodel = robot
     data, pdata = Data(model), pmodel.createData()
     count = STATES if pmodel.nq == model.n else 200      # the continuous pendulum: an extra, fewer states
     for q, qd, qdd, tau in states(model.n, count, 1):
         pq = pin_q(pmodel, q)
-        assert close(rnea.rnea(model, data, q, qd, qdd), pin.rnea(pmodel, pdata, pq, qd, qdd))
-        assert close(crba.crba(model, data, q), pin_mass(pmodel, pdata, pq))
-        assert close(rnea.gravity(model, data, q), pin.computeGeneralizedGravity(pmodel, pdata, pq))
-        assert close(crba.forward_dynamics(model, data, q, qd, tau), pin.aba(pmodel, pdata, pq, qd, tau))
+        assert close(dynamics.rnea(model, data, q, qd, qdd), pin.rnea(pmodel, pdata, pq, qd, qdd), PIN_RTOL)
+        assert close(dynamics.crba(model, data, q), pin_mass(pmodel, pdata, pq), PIN_RTOL)
+        assert close(dynamics.nonlinear_effects(model, data, q, qd), pin.rnea(pmodel, pdata, pq, qd, 0 * qd), PIN_RTOL)
+        assert close(dynamics.gravity(model, data, q), pin.computeGeneralizedGravity(pmodel, pdata, pq), PIN_RTOL)
+        assert close(dynamics.forward_dynamics(model, data, q, qd, tau), pin.aba(pmodel, pdata, pq, qd, tau), PIN_RTOL)
 
 
 @pytest.fixture(scope="module")
@@ -289,7 +293,7 @@ def test_model_override_scales_the_link():
         heavy.unlink()
     actual = urdf.load(ARM3, overrides={"link3": {"mass": 1.8}})
     q = np.array([0.3, -0.7, 0.1])
-    np.testing.assert_allclose(crba.crba(actual, Data(actual), q), crba.crba(expected, Data(expected), q), rtol=1e-13)
+    np.testing.assert_allclose(dynamics.crba(actual, Data(actual), q), dynamics.crba(expected, Data(expected), q), rtol=1e-13)
     for bad, message in [({"nolink": {"mass": 1}}, "no such link"), ({"link3": {"length": 1}}, "only mass"),
                          ({"link3": {"mass": -1}}, "must be a finite number > 0"), ({"tool0": {"mass": 1}}, "massless")]:
         with pytest.raises(urdf.UrdfError, match=message):
@@ -339,32 +343,20 @@ def test_spec_data_from_limits_and_the_gain_rule():
 
 
 def test_spec_writer_bad_options(tmp_path):
-    from psmc_cosim.robots import spec_writer
+    from psmc_cosim.robots import gain_rule, spec_writer
 
     for item, message in [("link3.mass", "expected LINK.mass=VALUE"), ("link3.mass=heavy", "not a number"),
                           ("link3.mass=-1", "finite number > 0"), ("link3.length=1", "expected LINK.mass=VALUE")]:
         with pytest.raises(spec_writer.SpecWriteError, match=message):
             spec_writer.parse_model_set([item])
-    with pytest.raises(spec_writer.SpecWriteError, match="sample time h must be a finite number > 0"):
+    with pytest.raises(gain_rule.GainRuleError, match="sample time h must be a finite number > 0"):
         spec_writer.spec_data(urdf.load(ARM3), "arm3.urdf", step=0.0)
     spec = tmp_path / "arm.toml"
     (tmp_path / "robot").mkdir()
-    assert spec_writer.resolve_urdf(spec, "robot/arm3.urdf") == (tmp_path / "robot" / "arm3.urdf").resolve()
+    assert urdf.resolve_urdf(spec, "robot/arm3.urdf") == (tmp_path / "robot" / "arm3.urdf").resolve()
     for text in ("../arm3.urdf", "/etc/arm3.urdf", "robot/../../x.urdf"):
-        with pytest.raises(spec_writer.SpecWriteError, match="must stay inside the spec's folder"):
-            spec_writer.resolve_urdf(spec, text)
-
-
-def test_loop_variant_matches(compiled, tmp_path):
-    """The alternative C (generic loops over dual numbers, dynamics_c.py) gives the same numbers
-    as the straight-line C (to rounding) on arm3, at 50 random states."""
-    model, _, straight = compiled["arm3"]
-    loops = harness.compile_shared(tmp_path, model, method="loops")
-    for q, qd, _, _ in states(model.n, 50, 4):
-        a, b = straight.model(q, qd), loops.model(q, qd)
-        for key in ("A", "f", "df_dx1", "df_dx2", "dA_dx1"):
-            assert close(b[key], a[key], 1e-13), key
-        assert close(loops.dynamics(q, qd)["A"], straight.dynamics(q, qd)["A"], 1e-13)
+        with pytest.raises(urdf.UrdfPathError, match="must stay inside the spec's folder"):
+            urdf.resolve_urdf(spec, text)
 
 
 def test_locked_branch_matches_pinocchio(tmp_path):
@@ -381,5 +373,5 @@ def test_locked_branch_matches_pinocchio(tmp_path):
     pmodel = pinocchio_model(path)
     data, pdata = Data(model), pmodel.createData()
     for q, qd, qdd, _ in states(3, 200, 5):
-        assert close(rnea.rnea(model, data, q, qd, qdd), pin.rnea(pmodel, pdata, q, qd, qdd))
-        assert close(crba.crba(model, data, q), pin_mass(pmodel, pdata, q))
+        assert close(dynamics.rnea(model, data, q, qd, qdd), pin.rnea(pmodel, pdata, q, qd, qdd), PIN_RTOL)
+        assert close(dynamics.crba(model, data, q), pin_mass(pmodel, pdata, q), PIN_RTOL)

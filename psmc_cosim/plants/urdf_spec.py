@@ -60,7 +60,7 @@ class UrdfPlantSpec(PlantSpec):
 
     @cached_property
     def _numeric(self):
-        from ..robots.numeric import RobotNumeric
+        from ..robots.numeric_api import RobotNumeric
 
         return RobotNumeric(self.robot, self.robot_model)
 
@@ -123,12 +123,12 @@ class UrdfReader(VectorReader):
     # ------------------------------------------------------------ the URDF and the chain
     def urdf_path(self, key, text):
         """``text`` relative to the spec's folder; refused when absolute or outside the folder."""
-        from ..robots.spec_writer import SpecWriteError, resolve_urdf
+        from ..robots.urdf import UrdfPathError, resolve_urdf
 
         self.string(key, text)
         try:
             return resolve_urdf(self.path, text)
-        except SpecWriteError:
+        except UrdfPathError:
             self.fail(key, f"{text!r}: the path must be relative and stay inside the spec's folder")
 
     def chain_options(self, plant):
@@ -186,9 +186,7 @@ class UrdfReader(VectorReader):
 
     # ------------------------------------------------------------ checks on the range
     def check_robot_on_range(self, spec):
-        from ..robots.crba import crba
-        from ..robots.model import Data
-        from ..robots.rnea import nonlinear_effects
+        from ..robots.dynamics import Data, crba, nonlinear_effects
 
         lo, hi = spec.ranges["q"].T
         vlo, vhi = spec.ranges["qd"].T

@@ -1,5 +1,5 @@
 """A serial chain of rigid bodies: the constants of a robot's dynamics (the `Model`) and the
-workspace of an algorithm (the `Data`), in the style of pinocchio.
+recursions over it (`algorithms`) and their numbers (`dynamics`), in the style of pinocchio.
 
 Frames and spatial algebra (Featherstone's convention, angular part first):
 - Joint i (0-based) connects body i-1 (body -1 is the fixed base) to body i. Its fixed
@@ -103,30 +103,19 @@ class Joint:
         """S, the joint's motion subspace (6,): [axis; 0] (rotation) or [0; axis] (prismatic)."""
         return np.concatenate([np.zeros(3), self.axis] if self.prismatic else [self.axis, np.zeros(3)])
 
-    def placement(self):
-        """X_T, the fixed motion transform from the parent body's frame to the joint frame."""
-        return motion_transform(self.rotation, self.translation)
+
+def rpy_matrix(rpy):
+    """URDF's fixed-axis roll, pitch, yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll)."""
+    (cr, cp, cy), (sr, sp, sy) = np.cos(rpy), np.sin(rpy)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
 
 
-def motion_transform(rotation, translation):
-    """X from frame a to frame b (b's axes ``rotation`` and origin ``translation`` in a)."""
-    e = rotation.T
-    out = np.zeros((6, 6))
-    out[:3, :3] = e
-    out[3:, 3:] = e
-    out[3:, :3] = -e @ skew(translation)
-    return out
-
-
-def axis_rotation(axis, angle):
-    """Rotation matrix by ``angle`` about the unit ``axis`` (Rodrigues)."""
-    k = skew(axis)
-    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k @ k
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Model:
-    """The constants of a serial chain: its moving joints from the base to the tip, gravity."""
+    """The constants of a serial chain: its moving joints from the base to the tip, gravity.
+    Immutable, and equal only to itself (hashable: `recordings` keeps its recordings per Model)."""
     name: str
     joints: tuple
     gravity: np.ndarray = field(default_factory=lambda: np.array(GRAVITY))
@@ -157,24 +146,3 @@ class Model:
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ModelError(f"gravity must be 3 finite numbers, got {gravity!r}")
         return replace(self, gravity=g)
-
-
-class Data:
-    """Workspace of the algorithms for one Model (like pinocchio's Data): per joint the motion
-    transform parent -> body ``X``, the spatial velocity ``v``, acceleration ``a``, force ``f``,
-    composite inertia ``Ic``; the outputs ``tau``, ``M``, ``g``, ``qdd``."""
-
-    def __init__(self, model):
-        n = model.n
-        self.inertia = [j.body.spatial() for j in model.joints]
-        self.placement = [j.placement() for j in model.joints]
-        self.S = [j.subspace() for j in model.joints]
-        self.X = np.zeros((n, 6, 6))
-        self.v = np.zeros((n, 6))
-        self.a = np.zeros((n, 6))
-        self.f = np.zeros((n, 6))
-        self.Ic = np.zeros((n, 6, 6))
-        self.tau = np.zeros(n)
-        self.M = np.zeros((n, n))
-        self.g = np.zeros(n)
-        self.qdd = np.zeros(n)

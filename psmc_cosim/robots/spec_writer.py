@@ -1,7 +1,7 @@
 """The plant-spec data of a robot read from a URDF (what ``psmc plant import ROBOT.urdf --out
 ARM.toml`` writes, read back by `plants.urdf_spec`): a plain dict and its TOML text. The spec
 names the URDF rather than holding its contents: ``[plant] urdf = "..."``, a path relative to the
-spec file's folder that must stay inside it (`resolve_urdf`; the import copies a URDF from
+spec file's folder that must stay inside it (`urdf.resolve_urdf`; the import copies a URDF from
 elsewhere beside the spec), with ``base``, ``tip``, ``gravity`` (and ``lock_branches``);
 ``[model]`` is the same URDF with the controller's mismatch ``set = {"link3.mass" = 1.2}`` (or
 another URDF). The coordinates are ``q = [joint names]`` as in any vector spec.
@@ -16,55 +16,30 @@ Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N 
   velocity limit, starting at its bottom (phase −π/2: q_d = c − a, q̇_d = 0 at t = 0); the
   initial state is there, at rest: q0 = c − a, q̇0 = 0.
 
-Default gains for the sample time h (the rule; every analytic condition holds by construction,
-and the premise run of `psmc check` verifies the rest). A bandwidth scale σ (1, 1/2, 1/4, …):
-- error dynamics ë + c2·ė + c1·e = 0 critically damped at ωn = σ·min(50 rad/s, 0.05/h):
-  c1 = ωn², c2 = 2ωn (both > 0, so M of (11) is Hurwitz; ωn·h ≤ 0.05);
-- PD coupling: a critically damped spring-damper at ωc = σ·min(100 rad/s, 0.1/h) on the joint's
-  smallest effective inertia m_i = min over the q range of 1/(M̂(q)⁻¹)_ii (sampled):
-  D = 2·m_i·ωc, P = m_i·ωc², so D/P = 2/ωc ≥ 20h (the sampling condition h ≤ D/P);
-- the proxy starts holding the arm against the model's gravity: p0 = q0 + ĝ(q0)/P (`holding_proxy`);
-- λ = 0.5/h (|s| halves per sample), m_p = 1;
-- k from the reaching condition that `psmc check` evaluates (`plants.checks.reaching`, on the
-  written spec's ranges with the gains above): k_i = K_MARGIN·Σ_j sup|(C2 + J2)_ij|·sup|d_j|
-  (`switching_gains`), d the model's error over the whole operating range of (q, q̇, u), u up
-  to the effort limits (without effort limits there is no u range to bound d over: k = 1);
-- the price of k is the sampled band: after reaching u chatters by about h·M̂·k (DESIGN.md
-  section 4), so σ is the largest scale whose predicted chatter h·max_q Σ_j |M̂_ij(q)|·k_j
-  (`chatter`) stays within CHATTER of each joint's effort limit: the torque stays off the limits
-  the Plant applies, where the sampled bound the premise run checks no longer holds.
-The bandwidths (50 and 100 rad/s) are the reference's needs (sines of period 2 s), not the step's:
-a finer step keeps them and buys a smaller chatter.
+The default gains: `gain_rule` (``choose_gains`` and ``set_bandwidth`` below apply it to the
+spec's data).
 """
 from __future__ import annotations
 
 import math
-import os
 import re
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import PsmcError
-from .crba import crba
-from .model import Data
-from .rnea import gravity
+from .gain_rule import CHATTER, SCALES, chatter, gains, holding_proxy, switching_gains
 
 PERIOD = 2.0
 DEFAULT_RANGE = {False: math.pi, True: 1.0}       # by prismatic
 DEFAULT_SPEED = {False: 3.0, True: 1.0}
 MAX_AMPLITUDE = {False: 0.3, True: 0.05}
 UNITS = {False: ("rad", "rad/s", "N.m"), True: ("m", "m/s", "N")}
-# the gain rule's constants (module docstring): ωn = σ·min(WN_MAX, WN_H/h), ωc = σ·min(WC_MAX, WC_H/h),
-# λ = LAMBDA_H/h, k = K_MARGIN·(the reaching bound) or K, chatter <= CHATTER·effort
-WN_MAX, WN_H, WC_MAX, WC_H, LAMBDA_H, K, K_MARGIN = 50.0, 0.05, 100.0, 0.1, 0.5, 1.0, 1.25
-CHATTER = 0.75   # the predicted chatter at most this fraction of the effort limit
-SCALES = tuple(2.0 ** -i for i in range(9))    # the bandwidth scales σ tried, widest first
 _SET = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)\.(mass)=(.+)$")
 
 
 class SpecWriteError(PsmcError):
-    """A bad option of the import (a --model-set item, a sample time, a path)."""
+    """A bad option of the import (a --model-set item, the model's joints)."""
 
 
 def parse_model_set(items):
@@ -84,68 +59,11 @@ def parse_model_set(items):
     return out
 
 
-def resolve_urdf(spec_path, text):
-    """The URDF a spec names: ``text`` relative to the spec file's folder; SpecWriteError when it
-    is absolute or escapes the folder (symbolic links resolved)."""
-    folder = os.path.realpath(Path(spec_path).parent)
-    target = os.path.realpath(os.path.join(folder, text))
-    if os.path.isabs(text) or os.path.commonpath([folder, target]) != folder:
-        raise SpecWriteError(f"{Path(spec_path).name}: plant.urdf {text!r}: the path must stay inside the spec's folder")
-    return Path(target)
-
-
 def _ranges(joint):
     p = joint.prismatic
     lo, hi = (joint.lower, joint.upper) if joint.lower is not None else (-DEFAULT_RANGE[p], DEFAULT_RANGE[p])
     speed = joint.velocity or DEFAULT_SPEED[p]
     return (lo, hi), (-speed, speed), ((-joint.effort, joint.effort) if joint.effort else None)
-
-
-def mass_samples(model, q_ranges, samples=64, seed=0):
-    """M(q) at the points the rule takes its extrema over: the range's centre and ``samples``
-    uniform random points (``seed``), as an array (points, n, n)."""
-    data, rng = Data(model), np.random.default_rng(seed)
-    lo, hi = np.array(q_ranges).T
-    points = [0.5 * (lo + hi)] + list(rng.uniform(lo, hi, (samples, model.n)))
-    return np.array([crba(model, data, q).copy() for q in points])
-
-
-def effective_inertias(model, q_ranges):
-    """m_i = min over the sampled q (`mass_samples`) of 1/(M(q)⁻¹)_ii: the inertia joint i sees
-    when the others move freely."""
-    return np.min([1.0 / np.diag(np.linalg.inv(M)) for M in mass_samples(model, q_ranges)], axis=0)
-
-
-def gains(model, q_ranges, step, scale=1.0):
-    """The default controller gains per joint for the sample time ``step`` and the bandwidth scale
-    σ = ``scale``, with k = K (module docstring; `switching_gains` gives k)."""
-    if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
-        raise SpecWriteError(f"the sample time h must be a finite number > 0, got {step!r}")
-    wn, wc = scale * min(WN_MAX, WN_H / step), scale * min(WC_MAX, WC_H / step)
-    m = effective_inertias(model, q_ranges)
-    n = model.n
-    return {"P": list(m * wc ** 2), "D": list(2.0 * m * wc), "c1": [wn ** 2] * n, "c2": [2.0 * wn] * n,
-            "lambda": [LAMBDA_H / step] * n, "k": [K] * n, "m_p": [1.0] * n}
-
-
-def switching_gains(spec):
-    """k_i = K_MARGIN·Σ_j sup|(C2 + J2)_ij|·sup|d_j| (the reaching condition's bound, evaluated by
-    `plants.checks.reaching` on ``spec``, a loaded plant spec with its [controller] gains); None
-    when the spec gives no u range to bound d over."""
-    from ..plants import checks
-
-    g = spec.gains
-    found = checks.reaching(spec, g["c2"], g["k"], g["D"])
-    if found.holds is None:
-        return None
-    need = [row["value"] for row in found.coordinates] if found.coordinates else [found.value]
-    return [K_MARGIN * x for x in need]
-
-
-def chatter(model, q_ranges, k, step):
-    """h·max_q Σ_j |M̂_ij(q)|·k_j per joint (q as in `mass_samples`): the torque's predicted
-    chatter after reaching, as u = P(p − q) + D(ṗ − q̇) moves by D·h·(B̂D)⁻¹·k = h·M̂·k per sample."""
-    return step * np.max(np.abs(mass_samples(model, q_ranges)) @ np.asarray(k, float), axis=0)
 
 
 def set_bandwidth(data, estimate, scale):
@@ -171,14 +89,6 @@ def choose_gains(data, estimate, reload):
         if np.all(chatter(estimate, q_r, k, ctrl["sample_time"]) <= CHATTER * effort):
             break
     return data
-
-
-def holding_proxy(model, q0, P):
-    """p0 = q0 + ĝ(q0)/P per joint: the proxy starts where the PD coupling u = P(p − q) holds the
-    arm against the model's gravity, so that at t = 0 f̂1 = M̂⁻¹(u − ĝ) = 0 (without it the first
-    samples see f̂1 = −M̂⁻¹ĝ, s of order |ĝ|/M̂, and the actuators saturate)."""
-    q0 = np.asarray(q0, dtype=float)
-    return list(q0 + gravity(model, Data(model), q0) / np.asarray(P, dtype=float))
 
 
 def _name(model):

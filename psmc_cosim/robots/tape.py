@@ -1,19 +1,42 @@
-"""Straight-line C from running an algorithm on recorded scalars (operator overloading).
+"""Straight-line programs from running an algorithm on recorded scalars (operator overloading),
+and their replay on any scalar type.
 
-A `Tape` records every arithmetic operation on its `Var`s as one SSA statement
-``const double tK = a op b;``, with
+Recording. A `Tape` records every arithmetic operation on its `Var`s as one SSA statement
+``tK = a op b`` (op one of +, -, *, or sin, cos of one operand), with
 - constant folding: an operation on two constants is a constant (the same IEEE operation C
   would perform), x·0 = 0, x·1 = x, x ± 0 = x, 0 − x = −x;
 - hash-consing: the same operation on the same operands is the same statement (so the values
   that several derivative passes share are computed once);
-- dead-code removal at emission: only statements that an output needs are printed.
-`Dual` (value + ε·tangent, ε² = 0) runs on top of Vars for forward-mode derivatives. The cost
-of the emitted code is the number of non-trivial operations of the algorithm with the chain's
-constants in place: zero entries of axes and rotations disappear.
+- dead-code removal: only statements that an output needs are emitted or replayed.
+`Dual` (value + ε·tangent, ε² = 0) runs on top of Vars (or floats) for forward-mode derivatives.
+A `Recording` is a tape with its named outputs ({C lvalue: Var}).
+
+Emission. ``Recording.emit()`` prints the live statements as C (``const double tK = a op b;``),
+then one assignment per output. The cost of the emitted code is the number of non-trivial
+operations of the algorithm with the constants in place: zero entries of axes and rotations
+disappear.
+
+Replay. ``replay(recording, inputs, ops=FLOAT_OPS)`` runs the same live statements, in the same
+order, on values of any type: ``inputs`` maps each input's text (``"q[0]"``) to a value, and the
+result maps each output's name to its value. A scalar type plugs in through an `Ops` namespace:
+- its values support ``a + b``, ``a - b`` and ``a * b`` (the tape records no division and no
+  square root; negation is recorded as 0 − x);
+- ``ops.sin(x)``, ``ops.cos(x)``;
+- ``ops.const(c)``: the value of a recorded constant ``c``, a float (the double the C holds; an
+  interval type may widen it to enclose the decimal the constant came from).
+`FLOAT_OPS` (math: the same IEEE operations as the emitted C, so a float replay gives the C's
+numbers), `NUMPY_OPS` (arrays: many states in one replay) and `DUAL_OPS` (`Dual`s over floats or
+arrays: forward derivatives of a recording without them) are given; an interval type brings its
+own, e.g. ``Ops(sin=iv.sin, cos=iv.cos, const=iv.point)``.
 """
 from __future__ import annotations
 
 import math
+import operator
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
 
 
 class Var:
@@ -104,11 +127,10 @@ class Tape:
             return self.lift(getattr(math, name)(a.const))
         return self._new((name, a.key(), None))
 
-    def emit(self, outputs, indent="    "):
-        """C statements for {C lvalue: Var or number}: the live SSA statements, then the outputs."""
-        outputs = {k: self.lift(v) for k, v in outputs.items()}
+    def live(self, outputs):
+        """[bool] per statement: whether one of ``outputs`` (Vars) needs it."""
         live = [False] * len(self.statements)
-        stack = [v.index for v in outputs.values() if v.const is None]
+        stack = [v.index for v in outputs if v.const is None]
         while stack:
             i = stack.pop()
             if live[i]:
@@ -118,6 +140,12 @@ class Tape:
             for key in (a, b) if op != "in" else ():
                 if key is not None and key[0] == "v":
                     stack.append(key[1])
+        return live
+
+    def emit(self, outputs, indent="    "):
+        """C statements for {C lvalue: Var or number}: the live SSA statements, then the outputs."""
+        outputs = {k: self.lift(v) for k, v in outputs.items()}
+        live = self.live(outputs.values())
         lines = []
         for i, (op, a, b) in enumerate(self.statements):
             if not live[i]:
@@ -175,3 +203,91 @@ def cos(x):
     if isinstance(x, Dual):
         return Dual(cos(x.v), -(sin(x.v) * x.d))
     return x.tape.call("cos", x) if isinstance(x, Var) else math.cos(x)
+
+
+@dataclass(frozen=True)
+class Ops:
+    """How a replay computes on one scalar type (module docstring): ``sin`` and ``cos`` of a
+    value, and ``const``, the value of a recorded constant (a float)."""
+    sin: Callable
+    cos: Callable
+    const: Callable = float
+
+
+FLOAT_OPS = Ops(math.sin, math.cos)
+NUMPY_OPS = Ops(np.sin, np.cos)
+DUAL_OPS = Ops(sin, cos)
+
+_CODES = {"+": 0, "-": 1, "*": 2, "sin": 3, "cos": 4}
+
+
+@dataclass(frozen=True)
+class Program:
+    """The live statements of some outputs, numbered for a replay: slots 0.. hold the constants,
+    then the inputs, then one slot per step (code of `_CODES`, operand slots), in order."""
+    constants: tuple        # floats
+    inputs: tuple           # input texts
+    steps: tuple            # (code, a, b); b is None for sin, cos
+    outputs: tuple          # (name, slot)
+
+
+@dataclass
+class Recording:
+    """A tape and its named outputs {name: Var or number}: the C it emits and what a replay runs."""
+    tape: Tape
+    outputs: dict
+    programs: dict = field(default_factory=dict, repr=False)
+
+    def emit(self, indent="    "):
+        """The C statements and the statement count (`Tape.emit`)."""
+        return self.tape.emit(self.outputs, indent)
+
+    def program(self, names=None):
+        """The `Program` of the outputs ``names`` (default: all), made once."""
+        names = tuple(self.outputs) if names is None else tuple(names)
+        if names not in self.programs:
+            self.programs[names] = _program(self.tape, {k: self.tape.lift(self.outputs[k]) for k in names})
+        return self.programs[names]
+
+
+def _program(tape, outputs):
+    live = tape.live(outputs.values())
+    constants = {}            # (value, sign) -> slot: 0.0 and -0.0 kept apart
+    for i, (op, a, b) in enumerate(tape.statements):
+        for key in (a, b) if live[i] and op != "in" else ():
+            if key is not None and key[0] == "c":
+                constants.setdefault(_exact(key[1]), len(constants))
+    for v in outputs.values():
+        if v.const is not None:
+            constants.setdefault(_exact(v.const), len(constants))
+    inputs = [i for i, (op, _, _) in enumerate(tape.statements) if live[i] and op == "in"]
+    slot_of = {i: len(constants) + k for k, i in enumerate(inputs)}
+
+    def slot(key):
+        return constants[_exact(key[1])] if key[0] == "c" else slot_of[key[1]]
+
+    steps = []
+    for i, (op, a, b) in enumerate(tape.statements):
+        if live[i] and op != "in":
+            steps.append((_CODES[op], slot(a), None if b is None else slot(b)))
+            slot_of[i] = len(constants) + len(inputs) + len(steps) - 1
+    return Program(constants=tuple(c for c, _ in constants), inputs=tuple(tape.statements[i][1] for i in inputs),
+                   steps=tuple(steps), outputs=tuple((name, constants[_exact(v.const)] if v.const is not None
+                                                      else slot_of[v.index]) for name, v in outputs.items()))
+
+
+def _exact(c):
+    return c, math.copysign(1.0, c)
+
+
+def replay(recording, inputs, ops=FLOAT_OPS, names=None):
+    """{output name: value} of ``recording`` (or of its outputs ``names``) run on ``inputs``
+    ({input text: value}) with the scalar type of ``ops`` (module docstring)."""
+    program = recording.program(names)
+    values = [ops.const(c) for c in program.constants] + [inputs[text] for text in program.inputs]
+    binary = (operator.add, operator.sub, operator.mul)
+    unary = (None, None, None, ops.sin, ops.cos)
+    append = values.append
+    for code, a, b in program.steps:
+        append(binary[code](values[a], values[b]) if b is not None else unary[code](values[a]))
+    return {name: values[slot] for name, slot in program.outputs}

@@ -35,7 +35,7 @@ from pathlib import Path, PurePosixPath
 import numpy as np
 from lxml import etree
 
-from .model import JOINT_TYPES, MAX_JOINTS, Body, Joint, Model, ModelError
+from .model import JOINT_TYPES, MAX_JOINTS, Body, Joint, Model, ModelError, rpy_matrix
 
 MAX_BYTES = 16 * 1024 * 1024
 XACRO_NS = "http://wiki.ros.org/xacro"
@@ -47,6 +47,10 @@ _NUMBERS = {"origin": ("xyz", "rpy"), "axis": ("xyz",), "limit": ("lower", "uppe
 
 class UrdfError(ModelError):
     """A URDF that cannot be turned into a chain: ``file: element: problem``."""
+
+
+class UrdfPathError(UrdfError):
+    """A plant spec's URDF path that is absolute or leaves the spec's folder (`resolve_urdf`)."""
 
 
 def load(path, *, base=None, tip=None, overrides=None, gravity=None, lock_branches=False):
@@ -132,10 +136,25 @@ def _check_mesh_path(filename, path, fail):
     text = filename[len("file://"):] if filename.startswith("file://") else filename
     if "://" in text:
         fail(f"mesh filename {filename!r}: only package:// and paths inside the URDF's folder are allowed")
-    folder = os.path.realpath(path.parent)
+    if _inside(path.parent, text) is None:
+        fail(f"mesh filename {filename!r} escapes the URDF's folder")
+
+
+def _inside(folder, text):
+    """The real path of ``text`` in ``folder``; None if absolute or out of it (links resolved)."""
+    folder = os.path.realpath(folder)
     target = os.path.realpath(os.path.join(folder, text))
     if os.path.isabs(text) or PurePosixPath(text).is_absolute() or os.path.commonpath([folder, target]) != folder:
-        fail(f"mesh filename {filename!r} escapes the URDF's folder")
+        return None
+    return Path(target)
+
+
+def resolve_urdf(spec_path, text):
+    """The URDF a plant spec names, ``text`` relative to the spec's folder (UrdfPathError: not in it)."""
+    found = _inside(Path(spec_path).parent, text)
+    if found is None:
+        raise UrdfPathError(f"{Path(spec_path).name}: plant.urdf {text!r}: the path must stay inside the spec's folder")
+    return found
 
 
 def _yourdfpy(root, path, fail):
@@ -247,14 +266,6 @@ def _origin(element, where, fail):
     return out
 
 
-def rpy_matrix(rpy):
-    """URDF's fixed-axis roll, pitch, yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll)."""
-    (cr, cp, cy), (sr, sp, sy) = np.cos(rpy), np.sin(rpy)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
 def _override(link, changes, bodies, fail):
     if link not in bodies:
         fail(f"model override {link!r}", f"no such link (links: {', '.join(sorted(bodies))})")
@@ -271,10 +282,7 @@ def _override(link, changes, bodies, fail):
 
 
 def _children(joints):
-    out = {}
-    for name, joint in joints.items():
-        out.setdefault(joint.parent, []).append(name)
-    return out
+    return {parent: [name for name, j in joints.items() if j.parent == parent] for parent in {j.parent for j in joints.values()}}
 
 
 def _moves(link, joints, children):

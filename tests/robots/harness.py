@@ -1,8 +1,12 @@
-"""Compile a chain's generated C (codegen_c) with stub headers for N_DOF = n and call it
-through ctypes: the stub headers are the contract's section 3 structs, nothing else."""
+"""Compile a chain's generated C (codegen_c) against the FMUs' own headers (fmus/plant_models/,
+fmus/fmi/instance.h) for N_DOF = n and call it through ctypes, with the ctypes structures read
+from those headers' typedefs."""
 from __future__ import annotations
 
 import ctypes
+import math
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -11,71 +15,51 @@ import numpy as np
 
 from psmc_cosim.robots import codegen_c
 
-INSTANCE_H = """#ifndef INSTANCE_H
-#define INSTANCE_H
-#include "config.h"
-typedef struct Instance { int unused; } Instance;
-#endif
-"""
-DYNAMICS_H = """#include "instance.h"
-typedef struct {
-    double A[N_DOF * N_DOF];
-    double f[N_DOF];
-    double B[N_DOF * N_DOF];
-    double d[N_DOF];
-    int A_identity;
-} PlantDynamics;
-void plant_dynamics(const Instance *inst, double t, const double *q, const double *qd, PlantDynamics *out);
-void plant_outputs(Instance *inst, double t, const double *q, const double *qd);
-void plant_actuator(const double *u, double *applied);
-int plant_validate(Instance *inst);
-"""
-MODEL_H = """#include "instance.h"
-typedef struct {
-    double A[N_DOF * N_DOF], dA_dx1[N_DOF][N_DOF * N_DOF];
-    double f[N_DOF], df_dx1[N_DOF * N_DOF], df_dx2[N_DOF * N_DOF];
-    double b[N_DOF * N_DOF], db_dx1[N_DOF][N_DOF * N_DOF], db_dx2[N_DOF][N_DOF * N_DOF];
-    int A_identity;
-} PlantModel;
-void plant_model_eval(const Instance *inst, const double *x1, const double *x2, PlantModel *out);
-void plant_model_actuator(const double *u, double *applied);
-"""
+FMUS = Path(__file__).resolve().parents[2] / "fmus"
+HEADERS = (FMUS / "plant_models" / "plant_dynamics.h", FMUS / "plant_models" / "plant_model.h", FMUS / "fmi" / "instance.h")
 FLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC"]
+CTYPES = {"double": ctypes.c_double, "int": ctypes.c_int}
 
 
-def write_sources(folder, plant, model=None, method="straight"):
-    """config.h, the stub headers and the two generated files in ``folder``."""
+def write_sources(folder, plant, model=None):
+    """config.h, the FMUs' headers and the two generated files in ``folder``."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "config.h").write_text(f"#define N_DOF {plant.n}\n")
-    (folder / "instance.h").write_text(INSTANCE_H)
-    (folder / "plant_dynamics.h").write_text(DYNAMICS_H)
-    (folder / "plant_model.h").write_text(MODEL_H)
-    (folder / "plant.c").write_text(codegen_c.plant_dynamics_c(plant, method=method))
-    (folder / "model.c").write_text(codegen_c.plant_model_c(model or plant, method=method))
+    (folder / "config.h").write_text(f"#define N_DOF {plant.n}\n#define N_VARIABLES 1\n")
+    for header in HEADERS:
+        shutil.copyfile(header, folder / header.name)
+    (folder / "plant.c").write_text(codegen_c.plant_dynamics_c(plant))
+    (folder / "model.c").write_text(codegen_c.plant_model_c(model or plant))
     return [folder / "plant.c", folder / "model.c"]
 
 
-def compile_shared(folder, plant, model=None, method="straight"):
-    sources = write_sources(folder, plant, model, method)
+def compile_shared(folder, plant, model=None):
+    sources = write_sources(folder, plant, model)
     out = Path(folder) / "robot.so"
     subprocess.run([sys.executable, "-m", "ziglang", "cc", "-shared", *FLAGS, f"-I{folder}", *map(str, sources),
                     "-o", str(out), "-lm"], check=True, capture_output=True, text=True)
     return Robot(ctypes.CDLL(str(out)), plant.n)
 
 
-def structs(n):
-    arr = ctypes.c_double * (n * n)
-
-    class PlantDynamics(ctypes.Structure):
-        _fields_ = [("A", arr), ("f", ctypes.c_double * n), ("B", arr), ("d", ctypes.c_double * n),
-                    ("A_identity", ctypes.c_int)]
-
-    class PlantModel(ctypes.Structure):
-        _fields_ = [("A", arr), ("dA_dx1", arr * n), ("f", ctypes.c_double * n), ("df_dx1", arr), ("df_dx2", arr),
-                    ("b", arr), ("db_dx1", arr * n), ("db_dx2", arr * n), ("A_identity", ctypes.c_int)]
-
-    return PlantDynamics, PlantModel
+def struct(header, name, n):
+    """The ctypes Structure of ``typedef struct { ... } name;`` in ``header`` with N_DOF = n: each
+    declaration ``type a[dim]..., b;``, a dim a product of integers and N_DOF. Its ``matrices``
+    are the fields whose last dimension is N_DOF * N_DOF (row-major n x n)."""
+    text = re.sub(r"/\*.*?\*/", "", Path(header).read_text(), flags=re.S)
+    body = re.search(r"typedef struct\s*\{([^}]*)\}\s*" + name + r"\s*;", text).group(1)
+    fields, matrices = [], set()
+    for declaration in filter(None, (d.strip() for d in body.split(";"))):
+        kind, rest = declaration.split(None, 1)
+        for declarator in rest.split(","):
+            field, brackets = re.fullmatch(r"\s*(\w+)((?:\[[^\]]*\])*)\s*", declarator).groups()
+            dims = [[f.strip() for f in d.split("*")] for d in re.findall(r"\[([^\]]*)\]", brackets)]
+            ctype = CTYPES[kind]
+            for factors in reversed(dims):
+                ctype = ctype * math.prod(n if f == "N_DOF" else int(f) for f in factors)
+            fields.append((field, ctype))
+            if dims and dims[-1] == ["N_DOF", "N_DOF"]:
+                matrices.add(field)
+    return type(name, (ctypes.Structure,), {"_fields_": fields, "matrices": frozenset(matrices)})
 
 
 class Robot:
@@ -83,28 +67,35 @@ class Robot:
 
     def __init__(self, lib, n):
         self.lib, self.n = lib, n
-        self.PlantDynamics, self.PlantModel = structs(n)
+        self.PlantDynamics = struct(HEADERS[0], "PlantDynamics", n)
+        self.PlantModel = struct(HEADERS[1], "PlantModel", n)
         vec = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
         lib.plant_dynamics.argtypes = [ctypes.c_void_p, ctypes.c_double, vec, vec, ctypes.POINTER(self.PlantDynamics)]
         lib.plant_model_eval.argtypes = [ctypes.c_void_p, vec, vec, ctypes.POINTER(self.PlantModel)]
         lib.plant_actuator.argtypes = [vec, vec]
         lib.plant_model_actuator.argtypes = [vec, vec]
 
+    @staticmethod
+    def _fields(out, n):
+        """{field: array, or the int} of a filled structure, its matrices shaped (..., n, n)."""
+        values = {}
+        for field, _ in out._fields_:
+            value = getattr(out, field)
+            if not isinstance(value, int):
+                value = np.array(value)
+                value = value.reshape(value.shape[:-1] + (n, n)) if field in out.matrices else value
+            values[field] = value
+        return values
+
     def dynamics(self, q, qd):
         out = self.PlantDynamics()
         self.lib.plant_dynamics(None, 0.0, np.ascontiguousarray(q, float), np.ascontiguousarray(qd, float), ctypes.byref(out))
-        n = self.n
-        return dict(A=np.array(out.A).reshape(n, n), f=np.array(out.f), B=np.array(out.B).reshape(n, n),
-                    d=np.array(out.d), A_identity=out.A_identity)
+        return self._fields(out, self.n)
 
     def model(self, q, qd):
         out = self.PlantModel()
         self.lib.plant_model_eval(None, np.ascontiguousarray(q, float), np.ascontiguousarray(qd, float), ctypes.byref(out))
-        n = self.n
-        return dict(A=np.array(out.A).reshape(n, n), dA_dx1=np.array(out.dA_dx1).reshape(n, n, n),
-                    f=np.array(out.f), df_dx1=np.array(out.df_dx1).reshape(n, n), df_dx2=np.array(out.df_dx2).reshape(n, n),
-                    b=np.array(out.b).reshape(n, n), db_dx1=np.array(out.db_dx1).reshape(n, n, n),
-                    db_dx2=np.array(out.db_dx2).reshape(n, n, n), A_identity=out.A_identity)
+        return self._fields(out, self.n)
 
     def actuator(self, u, model=False):
         out = np.zeros(self.n)

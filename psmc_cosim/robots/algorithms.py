@@ -1,10 +1,24 @@
-"""RNEA (q̈ = 0) and CRBA over any scalar type (floats, tape Vars, Duals): the formulas of
-dynamics_c.py's module docstring written on 3-vectors as Python lists, so that running them on
-`tape.Var`s records straight-line C with the chain's constants folded in.
+"""The one RNEA and the one CRBA of a serial chain, over any scalar type (as pinocchio templates
+its algorithms on the scalar): floats, `tape.Var`s (recording the straight-line program that
+`recordings` turns into the C and that `tape.replay` runs on floats, partials or intervals), or
+`tape.Dual`s over either. Vectors are 3-lists; the chain's constants enter as Python floats, so a
+recording folds them in.
 
-Per joint i: E_i (3x3, body axes from the parent's), r_i (body origin in the parent); a motion
-[w; v] goes to the body as [E w; E(v − r × w)], a force [n; f] to the parent as
-[Eᵀn + r × Eᵀf; Eᵀf]; an inertia (m, h, Ibar) acts as [Ibar w + h × v; m v − h × w].
+Kinematics (joint i, parent p): body axes E_i = R_q(q_i)ᵀ·E_T,i with R_q = 1 + sin q·K + (1 − cos q)·K²
+(K = [axis]×; prismatic: E_i = E_T,i), body origin in the parent r_i = p_T,i (+ q_i·R_T,i·axis,
+prismatic). A motion [w; v] goes to the body as [E w; E(v − r × w)], a force [n; f] to the parent as
+[Eᵀn + r × Eᵀf; Eᵀf]. A rigid-body inertia (m, h = m·c, Ibar about the frame origin) acts as
+I·[w; v] = [Ibar w + h × v; m v − h × w], and moves to the parent frame as m, y + m r and
+Eᵀ Ibar E − ([y]×[r]× + [r]×[y]× + m[r]×²) with y = Eᵀh.
+
+RNEA: v_i = X_i v_p + S_i q̇_i, a_i = X_i a_p + S_i q̈_i + v_i ×ₘ S_i q̇_i (a_base = −[0; g], so
+that gravity enters as an acceleration of the base), f_i = I_i a_i + v_i ×f I_i v_i; backward
+τ_i = S_iᵀ F_i, F_p += X_iᵀ F_i. With q̈ = 0 (``qdd=None``: no operation at all) it gives
+h(q, q̇) = C(q, q̇)q̇ + g(q). ×ₘ is the motion cross product [[ω×, 0], [v×, ω×]], ×f = −(×ₘ)ᵀ.
+CRBA: Ic_i = I_i + X_{i+1}ᵀ Ic_{i+1} X_{i+1}; M_ii = S_iᵀ Ic_i S_i, F = Ic_i S_i carried up by Xᵀ,
+M_{j-1,i} = M_{i,j-1} = S_{j-1}ᵀ F.
+
+Frames and conventions: `model`'s module docstring.
 """
 from __future__ import annotations
 
@@ -67,15 +81,18 @@ def _body(joint):
     return float(joint.body.mass), (joint.body.mass * joint.body.com).tolist(), spatial[:3, :3].tolist()
 
 
-def rnea(model, kin, qd):
-    """h = C(q, q̇)q̇ + g(q) (the RNEA with q̈ = 0)."""
+def rnea(model, kin, qd, qdd=None):
+    """τ = M(q)q̈ + C(q, q̇)q̇ + g(q); with ``qdd`` None, h = C(q, q̇)q̇ + g(q) (module docstring)."""
     w, v = [0.0] * 3, [0.0] * 3
     aw, av = [0.0] * 3, [-float(g) for g in model.gravity]
     forces = []
-    for joint, (E, r), qdi in zip(model.joints, kin, qd):
+    for i, (joint, (E, r), qdi) in enumerate(zip(model.joints, kin, qd)):
         s = [float(a) * qdi for a in joint.axis]
         w, v = _motion_in(E, r, w, v)
         aw, av = _motion_in(E, r, aw, av)
+        if qdd is not None:         # + S q̈
+            sa = [float(a) * qdd[i] for a in joint.axis]
+            aw, av = (aw, _add(av, sa)) if joint.prismatic else (_add(aw, sa), av)
         if joint.prismatic:         # v ×ₘ [0; s] = [0; w × s]
             v = _add(v, s)
             av = _add(av, _cross(w, s))

@@ -1,29 +1,23 @@
-"""The numeric API of a URDF plant spec (contract section 5) from the chain's dynamics in numpy.
+"""The numeric API of a URDF plant spec (contract section 5): the chain's dynamics (`dynamics`) solved for q̈.
 
 Both sides are manipulators, M(q)·q̈ + h(q, q̇) = τ with h = C(q, q̇)q̇ + g(q):
 
-    plant_numeric:   f = −M⁻¹h,  B = M⁻¹,  d = 0          (`rnea.nonlinear_effects`, `crba.crba`)
+    plant_numeric:   f = −M⁻¹h,  B = M⁻¹,  d = 0          (`dynamics.mass_and_bias`)
     model_numeric:   f̂ = −M̂⁻¹ĥ,  B̂ = M̂⁻¹                (the controller's Model: its own constants)
     model_jacobians: F = f̂ + B̂·u = M̂⁻¹(u − ĥ), so M̂·F = u − ĥ and, column j,
                      ∂F/∂q_j = −M̂⁻¹(∂ĥ/∂q_j + ∂M̂/∂q_j·F),   ∂F/∂q̇_j = −M̂⁻¹·∂ĥ/∂q̇_j.
 
-The partials ∂ĥ/∂q, ∂ĥ/∂q̇ and ∂M̂/∂q_j are exact forward-mode derivatives, not finite
-differences: one pass of `generic`'s RNEA and CRBA (the algorithm the generated C runs) on
-dual numbers whose tangent is a numpy vector of 2n entries, seeded e_j in q_j and e_{n+j} in
-q̇_j. Cost per call on the shared 2-core machine: plant/model about 2.5 ms, Jacobians about
-21 ms for the UR5 (6 joints). A check samples every input u at each state (q, q̇), so each
-evaluator keeps its last state's result (`_last`): the dynamics and partials are computed once
-per state, and only the solve with u once per point.
+The dynamics are `dynamics`' replays of the chain's recordings: the same operations as the
+generated C. The partials ∂ĥ/∂q, ∂ĥ/∂q̇ and ∂M̂/∂q_j are exact forward-mode derivatives, not
+finite differences (`dynamics.partials`). A check samples every input u at each state (q, q̇),
+so each evaluator keeps its last state's result (`_last`): the dynamics and partials are
+computed once per state, and only the solve with u once per point.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from . import generic
-from .crba import crba
-from .model import Data
-from .rnea import nonlinear_effects
-from .tape import Dual
+from . import dynamics
 
 
 def _vector(x, n):
@@ -36,7 +30,7 @@ class RobotNumeric:
     def __init__(self, plant, model):
         self.n = plant.n
         self.plant_model, self.model_model = plant, model
-        self._plant_data, self._model_data = Data(plant), Data(model)
+        self._plant_data, self._model_data = dynamics.Data(plant), dynamics.Data(model)
         self._memo = {}
 
     def _last(self, what, compute, q, qd):
@@ -49,8 +43,7 @@ class RobotNumeric:
 
     @staticmethod
     def _solved(model, data, q, qd):
-        h = nonlinear_effects(model, data, q, qd)
-        M = crba(model, data, q).copy()
+        M, h = dynamics.mass_and_bias(model, data, q, qd)
         Minv = np.linalg.solve(M, np.eye(len(q)))
         return -Minv @ h, Minv
 
@@ -70,16 +63,7 @@ class RobotNumeric:
 
     def partials(self, q, qd):
         """ĥ (n,), M̂ (n, n), ∂ĥ/∂q (n, n), ∂ĥ/∂q̇ (n, n), ∂M̂/∂q (n, n, n) with [j] = ∂M̂/∂q_j."""
-        n, model = self.n, self.model_model
-        seeds = np.eye(2 * n)
-        kin = generic.kinematics(model, [Dual(float(x), seeds[i]) for i, x in enumerate(q)])
-        h = generic.rnea(model, kin, [Dual(float(x), seeds[n + i]) for i, x in enumerate(qd)])
-        M = generic.crba(model, kin)
-        value = np.array([_value(x) for x in h])
-        tangent = np.array([_tangent(x, 2 * n) for x in h])
-        M_value = np.array([[_value(x) for x in row] for row in M])
-        M_tangent = np.array([[_tangent(x, 2 * n)[:n] for x in row] for row in M])   # (i, k, j)
-        return value, M_value, tangent[:, :n], tangent[:, n:], np.moveaxis(M_tangent, 2, 0)
+        return dynamics.partials(self.model_model, self._model_data, q, qd)
 
     def jacobians(self, q, qd, u):
         """(∂F/∂q, ∂F/∂q̇) of F = f̂ + B̂·u; [i, j] = ∂F_i/∂x_j (module docstring)."""
@@ -90,10 +74,3 @@ class RobotNumeric:
         dq = -(dh_dq + np.einsum("jik,k->ij", dM_dq, F))
         return np.linalg.solve(M, dq), np.linalg.solve(M, -dh_dqd)
 
-
-def _value(x):
-    return float(x.v) if isinstance(x, Dual) else float(x)
-
-
-def _tangent(x, size):
-    return np.asarray(x.d, dtype=float) if isinstance(x, Dual) and np.ndim(x.d) == 1 else np.zeros(size)

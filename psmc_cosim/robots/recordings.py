@@ -1,0 +1,78 @@
+"""A chain's dynamics recorded once: `algorithms`' RNEA and CRBA run on `tape.Var`s, the chain's
+constants folded in and shared values computed once. Each `tape.Recording` is both the
+straight-line C of a generated function (``emit``, `codegen_c`) and what Python evaluates
+(``tape.replay`` with floats, `dynamics`; or with another scalar type, such as intervals):
+
+- `plant_dynamics`: inputs ``q[i]``, ``qd[i]``; outputs ``out->A[i*n+k]`` = M(q)_ik and
+  ``out->f[i]`` = −h_i(q, q̇), h = C(q, q̇)q̇ + g(q);
+- `plant_model`: inputs ``x1[i]`` = q_i, ``x2[i]`` = q̇_i; the outputs of `plant_dynamics` and the
+  exact partials by forward-mode `tape.Dual`s: n passes seeded in q_j (``out->df_dx1[i*n+j]`` =
+  −∂h_i/∂q_j and ``out->dA_dx1[j][i*n+k]`` = ∂M_ik/∂q_j) and n seeded in q̇_j
+  (``out->df_dx2[i*n+j]`` = −∂h_i/∂q̇_j); the value parts of every pass are the same statements
+  (hash-consed);
+- `inverse_dynamics`: inputs ``q[i]``, ``qd[i]``, ``qdd[i]``; outputs ``tau[i]``, the RNEA's τ.
+
+A Model is immutable, so each recording is made once per Model (the last 32 are kept).
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+from . import algorithms
+from .tape import Dual, Recording, Tape
+
+CACHED = 32
+
+
+@lru_cache(maxsize=CACHED)
+def plant_dynamics(model):
+    """The Recording of M(q) and f = −h(q, q̇) (module docstring)."""
+    tape, n = Tape(), model.n
+    q = [tape.input(f"q[{i}]") for i in range(n)]
+    qd = [tape.input(f"qd[{i}]") for i in range(n)]
+    kin = algorithms.kinematics(model, q)
+    h, M = algorithms.rnea(model, kin, qd), algorithms.crba(model, kin)
+    outputs = {f"out->A[{i * n + j}]": M[i][j] for i in range(n) for j in range(n)}
+    outputs.update({f"out->f[{i}]": -h[i] for i in range(n)})
+    return Recording(tape, outputs)
+
+
+@lru_cache(maxsize=CACHED)
+def plant_model(model):
+    """The Recording of M̂, f̂ = −ĥ and their partials in x1 = q and x2 = q̇ (module docstring)."""
+    tape, n = Tape(), model.n
+    x1 = [tape.input(f"x1[{i}]") for i in range(n)]
+    x2 = [tape.input(f"x2[{i}]") for i in range(n)]
+    outputs = {}
+    for j in range(n):
+        kin = algorithms.kinematics(model, [Dual(x, 1.0 if i == j else 0.0) for i, x in enumerate(x1)])
+        h, M = algorithms.rnea(model, kin, x2), algorithms.crba(model, kin)
+        for i in range(n):
+            outputs[f"out->df_dx1[{i * n + j}]"] = -_tangent(h[i])
+            for k in range(n):
+                outputs[f"out->dA_dx1[{j}][{i * n + k}]"] = _tangent(M[i][k])
+        if j == 0:
+            outputs.update({f"out->f[{i}]": -_value(h[i]) for i in range(n)})
+            outputs.update({f"out->A[{i * n + k}]": _value(M[i][k]) for i in range(n) for k in range(n)})
+    kin = algorithms.kinematics(model, x1)
+    for j in range(n):
+        h = algorithms.rnea(model, kin, [Dual(x, 1.0 if i == j else 0.0) for i, x in enumerate(x2)])
+        outputs.update({f"out->df_dx2[{i * n + j}]": -_tangent(h[i]) for i in range(n)})
+    return Recording(tape, outputs)
+
+
+@lru_cache(maxsize=CACHED)
+def inverse_dynamics(model):
+    """The Recording of τ(q, q̇, q̈) = M(q)q̈ + C(q, q̇)q̇ + g(q)."""
+    tape, n = Tape(), model.n
+    q, qd, qdd = ([tape.input(f"{name}[{i}]") for i in range(n)] for name in ("q", "qd", "qdd"))
+    tau = algorithms.rnea(model, algorithms.kinematics(model, q), qd, qdd)
+    return Recording(tape, {f"tau[{i}]": tau[i] for i in range(n)})
+
+
+def _value(x):
+    return x.v if isinstance(x, Dual) else x
+
+
+def _tangent(x):
+    return x.d if isinstance(x, Dual) else 0.0
