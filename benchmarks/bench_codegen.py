@@ -1,9 +1,11 @@
 """Cost per call of the generated C (not a test): PYTHONPATH=$PWD python benchmarks/bench_codegen.py
-[--methods straight,loops] [--markdown docs/measured/codegen.md]
+[--markdown docs/measured/codegen.md]
 
 Compiles each chain's plant.c and model.c with a timing main (python -m ziglang cc -O2) and
 prints the nanoseconds per plant_dynamics and per plant_model_eval call, averaged over 2e4
-calls at states that change on every call (so nothing is hoisted out of the loop)."""
+calls at states that change on every call (so nothing is hoisted out of the loop). The C is the
+straight-line one (codegen_c; the "method" column says so: the C loops over dual numbers it was
+measured against are gone, see docs/measured/codegen.md for their last figures)."""
 from __future__ import annotations
 
 import argparse
@@ -58,11 +60,11 @@ HEADER = ["chain (joints)", "method", "plant_dynamics (M, h) [ns]", "plant_model
           "C [kB]", "compile [s]"]
 
 
-def measure(label, path, method):
-    """[label, method, ns of plant_dynamics, ns of plant_model_eval, C size kB, compile s]."""
+def measure(label, path):
+    """[label, "straight", ns of plant_dynamics, ns of plant_model_eval, C size kB, compile s]."""
     model = urdf.load(path, **OPTIONS.get(label, {}))
     with tempfile.TemporaryDirectory() as folder:
-        sources = harness.write_sources(folder, model, method=method)
+        sources = harness.write_sources(folder, model)
         t0 = time.perf_counter()
         (Path(folder) / "main.c").write_text(MAIN)
         exe = Path(folder) / "bench"
@@ -70,18 +72,17 @@ def measure(label, path, method):
                         str(Path(folder) / "main.c"), "-o", str(exe), "-lm"], check=True)
         seconds = time.perf_counter() - t0
         dyn, mod, _ = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
-        return [label, method, dyn, mod, f"{sum(p.stat().st_size for p in sources) / 1e3:.0f}", f"{seconds:.1f}"]
+        return [label, "straight", dyn, mod, f"{sum(p.stat().st_size for p in sources) / 1e3:.0f}", f"{seconds:.1f}"]
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--methods", default="straight,loops", help="comma list of straight, loops")
     add_option(parser)
     args = parser.parse_args(argv)
     snippet, rows = Snippet.start(), []
-    for (label, path), method in [(c, m) for c in CHAINS.items() for m in args.methods.split(",")]:
-        rows.append(measure(label, path, method))
-        print(f"{rows[-1][0]}, {method}: plant_dynamics {rows[-1][2]} ns, plant_model_eval (with partials) "
+    for label, path in CHAINS.items():
+        rows.append(measure(label, path))
+        print(f"{rows[-1][0]}: plant_dynamics {rows[-1][2]} ns, plant_model_eval (with partials) "
               f"{rows[-1][3]} ns; C {rows[-1][4]} kB, compiled in {rows[-1][5]} s", flush=True)
     if args.markdown:
         snippet.write(args.markdown, HEADER, rows, note="zig cc -O2, 2e4 calls at changing states, one run")

@@ -110,10 +110,10 @@ def model_c(model):
              f"    for (int j = 0; j < {n}; ++j) for (int a = 0; a < {n * n}; ++a) out->db_dx1[j][a] = out->db_dx2[j][a] = 0.0;",
              "    out->A_identity = 0;"]
     unused = [f"    (void)x1_{i};\n    (void)x2_{i};" for i in range(n)]
-    from psmc_cosim.robots.codegen_c import _actuator
+    from psmc_cosim.robots.codegen_c import actuator_c
     return ('#include <math.h>\n#include "plant_model.h"\n'
             "void plant_model_eval(const Instance *inst, const double *x1, const double *x2, PlantModel *out) {\n"
-            "    (void)inst;\n" + "\n".join(body[:n] + unused + body[n:]) + "\n}\n" + _actuator("plant_model_actuator", model))
+            "    (void)inst;\n" + "\n".join(body[:n] + unused + body[n:]) + "\n}\n" + actuator_c("plant_model_actuator", model))
 
 
 def main(limit=6):

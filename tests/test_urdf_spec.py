@@ -102,15 +102,14 @@ def test_numeric_api_matches_pinocchio(arm3_spec):
 
 
 def test_default_gains_make_every_analytic_condition_hold(arm3_spec):
-    """The gain rule (robots/spec_writer.py): with the spec's own gains at its sample time every
+    """The gain rule (robots/gain_rule.py): with the spec's own gains at its sample time every
     analytic condition of `psmc check` holds, k is 1.25 times the reaching bound, and the
     predicted chatter h·max_q Σ_j |M̂_ij(q)|·k_j (M̂ of the model recomputed here, over the rule's
     points) is within 0.75 of each effort limit; the bandwidth scale σ (ωn = σ·min(50, 0.05/h))
     is 1 or one whose double would break that."""
     from psmc_cosim.plants import checks
-    from psmc_cosim.robots import spec_writer
-    from psmc_cosim.robots.crba import crba
-    from psmc_cosim.robots.model import Data
+    from psmc_cosim.robots import gain_rule, spec_writer
+    from psmc_cosim.robots.dynamics import Data, crba
 
     loaded = spec.load(arm3_spec)
     g, h = loaded.gains, loaded.sample_time
@@ -125,17 +124,17 @@ def test_default_gains_make_every_analytic_condition_hold(arm3_spec):
     effort = loaded.actuator_limits[:, 1]
     assert np.all(chatter <= 0.75 * effort), (chatter, effort)
     sigma = np.sqrt(g["c1"][0]) / min(50.0, 0.05 / h)
-    assert sigma in spec_writer.SCALES and np.allclose(g["c2"], 2 * sigma * min(50.0, 0.05 / h))
+    assert sigma in gain_rule.SCALES and np.allclose(g["c2"], 2 * sigma * min(50.0, 0.05 / h))
     if sigma < 1:      # the next wider bandwidth: its k (the reaching bound for those gains) chatters too much
         import tomllib
 
         wider = tomllib.loads(arm3_spec.read_text())
         ranges = [list(r) for r in loaded.ranges["q"]]
-        wider["controller"].update(spec_writer.gains(model, ranges, h, 2 * sigma))
+        wider["controller"].update(gain_rule.gains(model, ranges, h, 2 * sigma))
         path = arm3_spec.parent / "wider.toml"
         path.write_text(spec_writer.to_toml(wider))
-        k = spec_writer.switching_gains(spec.load(path))
-        assert np.any(spec_writer.chatter(model, ranges, k, h) > 0.75 * effort)
+        k = gain_rule.switching_gains(spec.load(path))
+        assert np.any(gain_rule.chatter(model, ranges, k, h) > 0.75 * effort)
 
 
 def _spec_text(arm3_spec):
