@@ -25,7 +25,7 @@ PENDULUM_CONTINUOUS = ROBOTS / "double_pendulum_description" / "urdf" / "double_
 ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
 STATES = 1000
 RTOL = 1e-10
-PIN_RTOL = 1e-13
+PIN_RTOL, FD_RTOL = 1e-14, 1e-13      # M, h, τ; q̈ (a solve with M: measured up to 3e-14 on arm3)
 
 
 def pinocchio_model(path):
@@ -82,8 +82,8 @@ def test_chain_structure():
 
 
 def test_dynamics_match_pinocchio(robot):
-    """RNEA, CRBA, h, gravity and forward dynamics (the recordings replayed with floats) at 1000
-    random states within 1e-13 relative (measured: at most 2e-14)."""
+    """RNEA, CRBA, h and gravity (the recordings replayed with floats) at 1000 random states within
+    1e-14 relative (measured: at most 5.5e-15), the forward dynamics within 1e-13 (3e-14)."""
     model, pmodel = robot
     data, pdata = Data(model), pmodel.createData()
     count = STATES if pmodel.nq == model.n else 200      # the continuous pendulum: an extra, fewer states
@@ -93,7 +93,7 @@ def test_dynamics_match_pinocchio(robot):
         assert close(dynamics.crba(model, data, q), pin_mass(pmodel, pdata, pq), PIN_RTOL)
         assert close(dynamics.nonlinear_effects(model, data, q, qd), pin.rnea(pmodel, pdata, pq, qd, 0 * qd), PIN_RTOL)
         assert close(dynamics.gravity(model, data, q), pin.computeGeneralizedGravity(pmodel, pdata, pq), PIN_RTOL)
-        assert close(dynamics.forward_dynamics(model, data, q, qd, tau), pin.aba(pmodel, pdata, pq, qd, tau), PIN_RTOL)
+        assert close(dynamics.forward_dynamics(model, data, q, qd, tau), pin.aba(pmodel, pdata, pq, qd, tau), FD_RTOL)
 
 
 @pytest.fixture(scope="module")
@@ -112,19 +112,19 @@ def compiled(tmp_path_factory):
 @pytest.mark.parametrize("name", ["ur5_robot", "double_pendulum", "arm3"])
 def test_generated_c_matches_pinocchio(compiled, name):
     """Plant and model C at 1000 random states: A = M, f = -(Cq̇ + g), B = 1, the forward
-    dynamics qdd = A⁻¹(f + τ) against pin.aba, and the partials against pinocchio's analytic RNEA
-    derivatives (∂f̂/∂q, ∂f̂/∂q̇), all within 1e-10 relative."""
+    dynamics qdd = A⁻¹(f + τ) against pin.aba (A and f within 1e-14 relative, q̈ 1e-13), and the
+    partials against pinocchio's analytic RNEA derivatives (∂f̂/∂q, ∂f̂/∂q̇) within 1e-10."""
     model, pmodel, lib = compiled[name]
     pdata, n = pmodel.createData(), model.n
     for q, qd, _, tau in states(n, STATES, 2):
         plant, est = lib.dynamics(q, qd), lib.model(q, qd)
         M, h = pin_mass(pmodel, pdata, q), pin.rnea(pmodel, pdata, q, qd, np.zeros(n))
         for out in (plant, est):
-            assert close(out["A"], M) and close(-out["f"], h) and out["A_identity"] == 0
+            assert close(out["A"], M, PIN_RTOL) and close(-out["f"], h, PIN_RTOL) and out["A_identity"] == 0
         np.testing.assert_array_equal(plant["B"], np.eye(n))
         np.testing.assert_array_equal(est["b"], np.eye(n))
         assert not est["db_dx1"].any() and not est["db_dx2"].any() and not plant["d"].any()
-        assert close(np.linalg.solve(plant["A"], plant["f"] + tau), pin.aba(pmodel, pdata, q, qd, tau))
+        assert close(np.linalg.solve(plant["A"], plant["f"] + tau), pin.aba(pmodel, pdata, q, qd, tau), FD_RTOL)
         dtau_dq, dtau_dv, _ = pin.computeRNEADerivatives(pmodel, pdata, q, qd, np.zeros(n))
         assert close(-est["df_dx1"], dtau_dq) and close(-est["df_dx2"], dtau_dv)
 

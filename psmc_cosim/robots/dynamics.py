@@ -22,16 +22,17 @@ from .tape import replay
 
 
 class Data:
-    """The workspace of one Model's algorithms (like pinocchio's Data): its recordings, made on
-    first use and shared with every Data of the same Model."""
+    """The workspace of one Model's algorithms (like pinocchio's Data). Its recordings are made
+    on first use and kept per Model (`recordings`), so a Data costs nothing to create."""
 
     def __init__(self, model):
         self.model = model
 
-    def replay(self, model, recording, inputs, names=None):
+    def replay(self, model, record, inputs, names=None):
+        """``record(model)``'s outputs ``names`` (default: all) replayed with floats on ``inputs``."""
         if model is not self.model:
             raise ValueError(f"this Data belongs to the chain {self.model.name!r}, not to {model.name!r}")
-        return replay(recording(model), inputs, names=names)
+        return replay(record(model), inputs, names=names)
 
 
 def _inputs(**arrays):

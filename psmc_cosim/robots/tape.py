@@ -23,7 +23,8 @@ result maps each output's name to its value. A scalar type plugs in through an `
   square root; negation is recorded as 0 − x);
 - ``ops.sin(x)``, ``ops.cos(x)``;
 - ``ops.const(c)``: the value of a recorded constant ``c``, a float (the double the C holds; an
-  interval type may widen it to enclose the decimal the constant came from).
+  interval type may widen it to enclose the decimal the constant came from). Every operand
+  reaches the type through ``const`` or ``inputs``, so it never has to mix with floats.
 `FLOAT_OPS` (math: the same IEEE operations as the emitted C, so a float replay gives the C's
 numbers), `NUMPY_OPS` (arrays: many states in one replay) and `DUAL_OPS` (`Dual`s over floats or
 arrays: forward derivatives of a recording without them) are given; an interval type brings its
@@ -33,8 +34,8 @@ from __future__ import annotations
 
 import math
 import operator
-from dataclasses import dataclass, field
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -193,16 +194,21 @@ class Dual:
 
 
 def sin(x):
-    """sin of a float, a Var (recorded) or a Dual."""
+    """sin of a float (math's), a Var (recorded), a Dual or a numpy array."""
     if isinstance(x, Dual):
         return Dual(sin(x.v), cos(x.v) * x.d)
-    return x.tape.call("sin", x) if isinstance(x, Var) else math.sin(x)
+    if isinstance(x, Var):
+        return x.tape.call("sin", x)
+    return math.sin(x) if isinstance(x, float | int) else np.sin(x)
 
 
 def cos(x):
+    """cos of a float (math's), a Var (recorded), a Dual or a numpy array."""
     if isinstance(x, Dual):
         return Dual(cos(x.v), -(sin(x.v) * x.d))
-    return x.tape.call("cos", x) if isinstance(x, Var) else math.cos(x)
+    if isinstance(x, Var):
+        return x.tape.call("cos", x)
+    return math.cos(x) if isinstance(x, float | int) else np.cos(x)
 
 
 @dataclass(frozen=True)
