@@ -11,7 +11,7 @@ generated C, in pinocchio's call style (``crba(model, data, q)`` with ``data = D
   `recordings.plant_model`: the numbers the controllers' C computes).
 
 Another scalar type (intervals, numpy arrays of many states, `tape.Dual`s) replays the same
-recordings through ``tape.replay(recordings.plant_dynamics(model), inputs, ops)``.
+recordings: ``tape.replay(recordings.plant_dynamics(model), recordings.inputs(q=Q, qd=QD), ops)``.
 """
 from __future__ import annotations
 
@@ -36,8 +36,8 @@ class Data:
 
 
 def _inputs(**arrays):
-    """{"q[0]": q_0, ...} of the named vectors (floats)."""
-    return {f"{name}[{i}]": float(x) for name, vector in arrays.items() for i, x in enumerate(np.ravel(vector))}
+    """`recordings.inputs` of the named vectors, as floats."""
+    return recordings.inputs(**{name: [float(x) for x in np.ravel(vector)] for name, vector in arrays.items()})
 
 
 def _mass(out, n):

@@ -12,7 +12,9 @@ straight-line C of a generated function (``emit``, `codegen_c`) and what Python 
   (hash-consed);
 - `inverse_dynamics`: inputs ``q[i]``, ``qd[i]``, ``qdd[i]``; outputs ``tau[i]``, the RNEA's τ.
 
-A Model is immutable, so each recording is made once per Model (the last 32 are kept).
+A Model is immutable, so each recording is made once per Model (the last 32 are kept). To replay
+one on another scalar type: ``tape.replay(plant_dynamics(model), inputs(q=Q, qd=QD), ops)`` with
+Q, QD sequences of n values of that type.
 """
 from __future__ import annotations
 
@@ -68,6 +70,11 @@ def inverse_dynamics(model):
     q, qd, qdd = ([tape.input(f"{name}[{i}]") for i in range(n)] for name in ("q", "qd", "qdd"))
     tau = algorithms.rnea(model, algorithms.kinematics(model, q), qd, qdd)
     return Recording(tape, {f"tau[{i}]": tau[i] for i in range(n)})
+
+
+def inputs(**vectors):
+    """{"q[0]": q_0, "q[1]": q_1, ...} of the named vectors of values (any scalar type)."""
+    return {f"{name}[{i}]": x for name, vector in vectors.items() for i, x in enumerate(vector)}
 
 
 def _value(x):

@@ -66,10 +66,6 @@ def test_float_replay_is_the_compiled_c(arm3):
             np.testing.assert_array_equal(value, c_model[key], err_msg=key)
 
 
-def _inputs(q, qd):
-    return {**{f"q[{i}]": x for i, x in enumerate(q)}, **{f"qd[{i}]": x for i, x in enumerate(qd)}}
-
-
 def _unpack(out, n):
     """(M, f) of a plant_dynamics replay as object arrays (n, n) and (n,) of whatever the scalars are."""
     M, f = np.empty((n, n), dtype=object), np.empty(n, dtype=object)
@@ -91,10 +87,10 @@ def test_complex_step_gives_the_recorded_partials(arm3):
         h, _, dh_dq, dh_dqd, dM_dq = dynamics.partials(model, data, q, qd)
         for j in range(n):
             step = 1j * delta * np.eye(n)[j]
-            M, f = _unpack(replay(recording, _inputs(q + step, qd), complex_ops), n)
+            M, f = _unpack(replay(recording, recordings.inputs(q=q + step, qd=qd), complex_ops), n)
             assert np.max(np.abs(M.astype(complex).imag / delta - dM_dq[j])) <= 1e-13 * np.max(np.abs(dM_dq))
             assert np.max(np.abs(-f.astype(complex).imag / delta - dh_dq[:, j])) <= 1e-13 * np.max(np.abs(dh_dq))
-            _, f = _unpack(replay(recording, _inputs(q, qd + step), complex_ops), n)
+            _, f = _unpack(replay(recording, recordings.inputs(q=q, qd=qd + step), complex_ops), n)
             assert np.max(np.abs(-f.astype(complex).imag / delta - dh_dqd[:, j])) <= 1e-13 * np.max(np.abs(dh_dqd))
 
 
@@ -105,7 +101,8 @@ def test_dual_replay_gives_the_recorded_partials_exactly(arm3):
     data, n = dynamics.Data(model), model.n
     seeds = np.eye(2 * n)
     for q, qd in states(n, 20, 9):
-        duals = _inputs([Dual(float(x), seeds[i]) for i, x in enumerate(q)], [Dual(float(x), seeds[n + i]) for i, x in enumerate(qd)])
+        duals = recordings.inputs(q=[Dual(float(x), seeds[i]) for i, x in enumerate(q)],
+                                  qd=[Dual(float(x), seeds[n + i]) for i, x in enumerate(qd)])
         M, f = _unpack(replay(recordings.plant_dynamics(model), duals, DUAL_OPS), n)
         h, M_value, dh_dq, dh_dqd, dM_dq = dynamics.partials(model, data, q, qd)
         value = np.vectorize(lambda x: x.v if isinstance(x, Dual) else x, otypes=[float])
@@ -123,7 +120,7 @@ def test_numpy_replay_runs_many_states_at_once(arm3):
     model, _ = arm3
     data, n = dynamics.Data(model), model.n
     q, qd = np.moveaxis(states(n, 100, 10), 0, -1)          # (n, 100) each
-    M, f = _unpack(replay(recordings.plant_dynamics(model), _inputs(q, qd), NUMPY_OPS), n)
+    M, f = _unpack(replay(recordings.plant_dynamics(model), recordings.inputs(q=q, qd=qd), NUMPY_OPS), n)
     M, f = (np.array([np.broadcast_to(x, 100) for x in a.ravel()]).reshape(a.shape + (100,)) for a in (M, f))  # constants too
     for k in range(100):
         M1, h1 = dynamics.mass_and_bias(model, data, q[:, k], qd[:, k])
@@ -151,3 +148,40 @@ def test_data_refuses_another_model():
     model, other = urdf.load(ARM3), urdf.load(ARM3)
     with pytest.raises(ValueError, match="belongs to the chain"):
         dynamics.crba(other, dynamics.Data(model), np.zeros(3))
+
+
+class Strict:
+    """A scalar type that knows nothing but itself: + - * of two Stricts (as an interval type
+    might be), so that a replay that mixed it with a float would fail."""
+    __slots__ = ("x",)
+
+    def __init__(self, x):
+        self.x = x
+
+    def _other(self, o):
+        if not isinstance(o, Strict):
+            raise TypeError(f"Strict mixed with {type(o).__name__}")
+        return o.x
+
+    def __add__(self, o):
+        return Strict(self.x + self._other(o))
+
+    def __sub__(self, o):
+        return Strict(self.x - self._other(o))
+
+    def __mul__(self, o):
+        return Strict(self.x * self._other(o))
+
+
+def test_a_scalar_type_plugs_in_through_ops_alone():
+    """A type with only + - * among its own values, and an Ops of its sin, cos and const, replays
+    both recordings to the float replay's numbers."""
+    import math
+
+    model = urdf.load(ARM3)
+    ops = Ops(sin=lambda a: Strict(math.sin(a.x)), cos=lambda a: Strict(math.cos(a.x)), const=Strict)
+    q, qd = states(model.n, 1, 11)[0]
+    for record, names in ((recordings.plant_dynamics, ("q", "qd")), (recordings.plant_model, ("x1", "x2"))):
+        strict = replay(record(model), recordings.inputs(**{names[0]: map(Strict, q), names[1]: map(Strict, qd)}), ops)
+        floats = replay(record(model), recordings.inputs(**{names[0]: q, names[1]: qd}))
+        assert {k: v.x for k, v in strict.items()} == floats
