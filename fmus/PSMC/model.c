@@ -77,7 +77,8 @@ static int coupled(Instance *inst, const double *x1, const double *x2, const dou
         goto singular;
     return 0;
 singular:
-    inst_log(inst, STATUS_ERROR, "PSMC: the model's mass matrix A-hat is singular or non-finite at t = %g.", inst->time);
+    inst_log(inst, STATUS_ERROR, "%s '%s': the model's mass matrix A-hat is singular or non-finite at t = %g.", MODEL_NAME, inst->name,
+             inst->time);
     return 1;
 }
 
@@ -202,7 +203,8 @@ int model_do_step(Instance *inst, double h) {
         p[i] = VA(p)[i] + VA(pd)[i] * h + 0.5 * acc * h * h;
         pd[i] = VA(pd)[i] + acc * h;
         if (!isfinite(p[i]) || !isfinite(pd[i])) {
-            inst_log(inst, STATUS_ERROR, "PSMC: the proxy state became non-finite in the step from t = %g.", inst->time);
+            inst_log(inst, STATUS_ERROR, "%s '%s': the proxy state became non-finite in the step from t = %g.", MODEL_NAME,
+                     inst->name, inst->time);
             return 1;
         }
     }

@@ -19,19 +19,26 @@
  * start decides it where doStep does; the noise sample advances at each event but the first. */
 #include <math.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "linalg.h"
 #include "model.h"
 #include "plant_dynamics.h"
 
+/* Where an acceleration could not be computed: the time and the state of that RK4 stage. */
+typedef struct {
+    double t, q[N_DOF], qd[N_DOF];
+} Failure;
+
 typedef struct {
     const Instance *inst; /* the plant's own parameters, read by plant_dynamics */
     const double *q_wall, *k_wall, *c_wall;
     double loss_start, loss_end;
+    Failure *failure;     /* filled by acceleration when it fails */
 } Params;
 
-static Params params(const Instance *inst) {
-    const Params p = {inst, VA(q_wall), VA(wall_stiffness), VA(wall_damping), V(loss_start), V(loss_end)};
+static Params params(const Instance *inst, Failure *failure) {
+    const Params p = {inst, VA(q_wall), VA(wall_stiffness), VA(wall_damping), V(loss_start), V(loss_end), failure};
     return p;
 }
 
@@ -64,7 +71,8 @@ static void applied(const Params *p, double t, const double *u, double *ua) {
 }
 
 /* qdd = A⁻¹ (f + B (u + f_contact) + d): each row summed from f_i in column order, then d_i
- * (for n = 1: f + b (u + f_contact) + d). Non-zero when A is singular or non-finite. */
+ * (for n = 1: f + b (u + f_contact) + d). Non-zero when A is singular or non-finite, or the
+ * solution is not finite; then (t, q, qd) go to p->failure for the message (no_acceleration). */
 static int acceleration(const Params *p, double t, const double *q, const double *qd, const double *u, double *qdd) {
     PlantDynamics dyn;
     double force[N_DOF];
@@ -76,11 +84,61 @@ static int acceleration(const Params *p, double t, const double *q, const double
         for (int j = 0; j < N_DOF; j++) qdd[i] += dyn.B[i * N_DOF + j] * force[j];
         qdd[i] += dyn.d[i];
     }
-    return dyn.A_identity ? 0 : linalg_solve(N_DOF, dyn.A, qdd);
+    if (dyn.A_identity || linalg_solve(N_DOF, dyn.A, qdd) == 0) return 0;
+    if (p->failure) {
+        p->failure->t = t;
+        for (int i = 0; i < N_DOF; i++) {
+            p->failure->q[i] = q[i];
+            p->failure->qd[i] = qd[i];
+        }
+    }
+    return 1;
 }
 
-static int singular(Instance *inst, double t) {
-    inst_log(inst, STATUS_ERROR, "Plant: the mass matrix A is singular or non-finite at t = %g.", t);
+static int all_finite(int n, const double *x) {
+    for (int i = 0; i < n; i++)
+        if (!isfinite(x[i])) return 0;
+    return 1;
+}
+
+/* "[x1, x2, ...]" into out (size bytes), cut short with "..." when it does not fit. */
+static void format_vector(char *out, size_t size, const double *x) {
+    size_t used = 0;
+    for (int i = 0; i < N_DOF && used + 1 < size; i++) {
+        const int w = snprintf(out + used, size - used, "%s%.6g", i ? ", " : "[", x[i]);
+        if (w < 0 || (size_t)w >= size - used) {
+            snprintf(out + (size > 5 ? size - 5 : 0), size > 5 ? 5 : size, "...]");
+            return;
+        }
+        used += (size_t)w;
+    }
+    snprintf(out + used, size - used, "]");
+}
+
+/* Logs why the acceleration failed at f (from acceleration): which model and instance, the time and the
+ * state, and what went wrong (the state not finite, A not finite, A singular, or a solution that
+ * overflows); returns 1. Recomputes the dynamics there: only on this error path. */
+static int no_acceleration(Instance *inst, const Failure *f) {
+    PlantDynamics dyn;
+    char q[160], qd[160];
+    int piv[N_DOF];
+    const char *what;
+    format_vector(q, sizeof q, f->q);
+    format_vector(qd, sizeof qd, f->qd);
+    plant_dynamics(inst, f->t, f->q, f->qd, &dyn);
+    if (!all_finite(N_DOF, f->q) || !all_finite(N_DOF, f->qd))
+        what = "the state is not finite (the plant diverged)";
+    else if (!all_finite(N_DOF * N_DOF, dyn.A))
+        what = "the mass matrix A is not finite";
+    else if (!all_finite(N_DOF, dyn.f))
+        what = "f of A qdd = f + B u + d is not finite (the state is too large)";
+    else if (!all_finite(N_DOF * N_DOF, dyn.B) || !all_finite(N_DOF, dyn.d))
+        what = "B or d of A qdd = f + B u + d is not finite";
+    else if (lu_factor(N_DOF, dyn.A, piv))
+        what = "the mass matrix A is singular";
+    else
+        what = "the acceleration qdd = A^-1 (f + B u + d) is not finite (the state or u is too large)";
+    inst_log(inst, STATUS_ERROR, "%s '%s': %s at t = %g, q = %s, qd = %s.", MODEL_NAME, inst->name, what, f->t, q, qd);
     return 1;
 }
 
@@ -111,7 +169,7 @@ static int measure(Instance *inst) {
     const double n = V(noise_index);
     const double *q = VA(q), *qd = VA(qd), *q_std = VA(noise_q_std), *qd_std = VA(noise_qd_std);
     if (!(n >= 0.0 && n <= 9007199254740992.0 && n == floor(n))) {
-        inst_log(inst, STATUS_ERROR, "Plant: noise_index = %g is not a step count (corrupted FMU state?).", n);
+        inst_log(inst, STATUS_ERROR, "%s '%s': noise_index = %g is not a step count (corrupted FMU state?).", MODEL_NAME, inst->name, n);
         return 1;
     }
     for (int i = 0; i < N_DOF; i++) {
@@ -129,7 +187,7 @@ static void indicators(Instance *inst, const Params *p);
 int model_validate(Instance *inst) { return plant_validate(inst); }
 
 int model_initialize(Instance *inst) {
-    const Params p = params(inst);
+    const Params p = params(inst, NULL);
     for (int i = 0; i < N_DOF; i++) {
         VA(q)[i] = VA(q0)[i];
         VA(qd)[i] = VA(qd0)[i];
@@ -149,7 +207,8 @@ static void applied_mode(const Instance *inst, const double *u, double *ua) {
 }
 
 int model_update_outputs(Instance *inst) {
-    const Params p = params(inst);
+    Failure failure;
+    const Params p = params(inst, &failure);
     const double t = inst->time;
     plant_outputs(inst, t, VA(q), VA(qd));
     if (inst->model_exchange)
@@ -157,7 +216,7 @@ int model_update_outputs(Instance *inst) {
     else
         applied(&p, t, VA(u), VA(u_applied));
     contact(&p, VA(q), VA(qd), VA(f_contact));
-    if (acceleration(&p, t, VA(q), VA(qd), VA(u_applied), VA(qdd))) return singular(inst, t);
+    if (acceleration(&p, t, VA(q), VA(qd), VA(u_applied), VA(qdd))) return no_acceleration(inst, &failure);
     indicators(inst, &p);
     return measure(inst);
 }
@@ -193,7 +252,8 @@ static int rk4(const Params *p, double t, double dt, const double *u, double *q,
 }
 
 int model_do_step(Instance *inst, double h) {
-    const Params p = params(inst);
+    Failure failure;
+    const Params p = params(inst, &failure);
     const int n = (int)V(n_sub);
     const double dt = h / n;
     double q[N_DOF], v[N_DOF], ua[N_DOF];
@@ -204,12 +264,12 @@ int model_do_step(Instance *inst, double h) {
     for (int k = 0; k < n; k++) {
         const double t = inst->time + k * dt;
         applied(&p, t, VA(u), ua);
-        if (rk4(&p, t, dt, ua, q, v)) return singular(inst, t);
+        if (rk4(&p, t, dt, ua, q, v)) return no_acceleration(inst, &failure);
     }
     for (int i = 0; i < N_DOF; i++) {
         if (!isfinite(q[i]) || !isfinite(v[i])) {
-            inst_log(inst, STATUS_ERROR, "Plant: the state became non-finite in the step from t = %g (u = %g).",
-                     inst->time, VA(u)[i]);
+            inst_log(inst, STATUS_ERROR, "%s '%s': the state became non-finite in the step from t = %g (u[%d] = %g).",
+                     MODEL_NAME, inst->name, inst->time, i + 1, VA(u)[i]);
             return 1;
         }
     }
@@ -241,10 +301,11 @@ int model_set_states(Instance *inst, const double *x) {
 /* dx/dt = (qd, qdd), qdd = A⁻¹ (f + B (u_applied + f_contact) + d) at inst->time: the function
  * every RK4 stage of doStep evaluates, with the actuator force of the loss mode. */
 int model_derivatives(Instance *inst, double *dx) {
-    const Params p = params(inst);
+    Failure failure;
+    const Params p = params(inst, &failure);
     double ua[N_DOF];
     applied_mode(inst, VA(u), ua);
-    if (acceleration(&p, inst->time, VA(q), VA(qd), ua, dx + N_DOF)) return singular(inst, inst->time);
+    if (acceleration(&p, inst->time, VA(q), VA(qd), ua, dx + N_DOF)) return no_acceleration(inst, &failure);
     for (int i = 0; i < N_DOF; i++) dx[i] = VA(qd)[i];
     return 0;
 }
@@ -290,7 +351,7 @@ void model_nominals(const Instance *inst, double *x) {
  * sample of the sensor noise (not at the first event: the initial outputs use sample 0, as the
  * first doStep does) and the next window edge as a time event. */
 int model_update_discrete(Instance *inst, int initial, double *next_event) {
-    const Params p = params(inst);
+    const Params p = params(inst, NULL);
     const double t = inst->time;
     inst->mem[0] = in_loss(&p, t);
     if (!initial) V(noise_index) += 1.0;

@@ -45,8 +45,11 @@ static Status check_finite(Instance *inst, const char *function, const double *x
     return STATUS_OK;
 }
 
-Status inst_me_enter_event_mode(Instance *inst, const char *function) {
-    if (inst_me_begin(inst, function, ST_EVENT | ST_CONTINUOUS) != STATUS_OK) return STATUS_ERROR;
+/* `allowed`: the adaptor's, as the standards differ. FMI 2 (as the Reference FMUs for FMI 2):
+ * Event and Continuous-Time Mode; FMI 3.0: Continuous-Time Mode only (or Step Mode, for a
+ * co-simulation FMU with hasEventMode, which these are not). */
+Status inst_me_enter_event_mode(Instance *inst, const char *function, unsigned allowed) {
+    if (inst_me_begin(inst, function, allowed) != STATUS_OK) return STATUS_ERROR;
     inst->state = ST_EVENT;
     return STATUS_OK;
 }
@@ -125,9 +128,10 @@ Status inst_me_get_event_indicators(Instance *inst, const char *function, double
     return model_event_indicators(inst, z) ? fail(inst) : STATUS_OK;
 }
 
-Status inst_me_get_nominals(Instance *inst, const char *function, double *x, size_t nx) {
-    if (inst_me_begin(inst, function, ST_INSTANTIATED | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR) != STATUS_OK)
-        return STATUS_ERROR;
+/* `allowed`: FMI 2 from Instantiated on (not in Initialization Mode); FMI 3.0 in Initialization
+ * Mode and after (Initialized, Terminated), not in Instantiated. */
+Status inst_me_get_nominals(Instance *inst, const char *function, double *x, size_t nx, unsigned allowed) {
+    if (inst_me_begin(inst, function, allowed) != STATUS_OK) return STATUS_ERROR;
     if (check_size(inst, function, x, nx, N_STATES, "continuous states") != STATUS_OK) return STATUS_ERROR;
     model_nominals(inst, x);
     return STATUS_OK;

@@ -209,11 +209,12 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     UNSUPPORTED("fmi2GetDirectionalDerivative");
 }
 #if MODEL_EXCHANGE
+#define FMI2_NOMINAL_STATES (ST_INSTANTIATED | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR)
 #define ME_CALL(call) \
     if (!c) return fmi2Error;  \
     return (fmi2Status)(call)
 
-fmi2Status fmi2EnterEventMode(fmi2Component c) { ME_CALL(inst_me_enter_event_mode(INST, "fmi2EnterEventMode")); }
+fmi2Status fmi2EnterEventMode(fmi2Component c) { ME_CALL(inst_me_enter_event_mode(INST, "fmi2EnterEventMode", ST_EVENT | ST_CONTINUOUS)); }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) {
     double next = INFINITY;
@@ -250,7 +251,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) { ME_CALL(inst_me_get_derivatives(INST, "fmi2GetDerivatives", dx, nx)); }
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) { ME_CALL(inst_me_get_event_indicators(INST, "fmi2GetEventIndicators", z, nz)); }
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { ME_CALL(inst_me_get_states(INST, "fmi2GetContinuousStates", x, nx)); }
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { ME_CALL(inst_me_get_nominals(INST, "fmi2GetNominalsOfContinuousStates", x, nx)); }
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { ME_CALL(inst_me_get_nominals(INST, "fmi2GetNominalsOfContinuousStates", x, nx, FMI2_NOMINAL_STATES)); }
 #else
 fmi2Status fmi2EnterEventMode(fmi2Component c) { UNSUPPORTED("fmi2EnterEventMode"); }
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) { (void)e; UNSUPPORTED("fmi2NewDiscreteStates"); }

@@ -275,7 +275,14 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
 #define ME_CALL(call)                    \
     if (!instance) return fmi3Error;     \
     return (fmi3Status)(call)
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) { ME_CALL(inst_me_enter_event_mode(INST, "fmi3EnterEventMode")); }
+/* FMI 3.0 (and the Reference FMUs): fmi3EnterEventMode only from Continuous-Time Mode (Step Mode is
+ * for co-simulation with eventModeUsed, refused at instantiation); in Event Mode it is an error.
+ * fmi3GetNominalsOfContinuousStates: from Initialization Mode on, not in Instantiated.
+ * fmi3SetTime stays allowed in Event Mode too, as in the Reference FMUs (psmc's own Model
+ * Exchange master sets the event's time there). The Error state here is FMI 3's Terminated
+ * after an error: the same calls are allowed. */
+#define FMI3_NOMINAL_STATES (ST_INITIALIZATION | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR)
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) { ME_CALL(inst_me_enter_event_mode(INST, "fmi3EnterEventMode", ST_CONTINUOUS)); }
 #else
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) { UNSUPPORTED("fmi3EnterEventMode"); }
 #endif
@@ -366,7 +373,7 @@ fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 x[],
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 x[], size_t n) { ME_CALL(inst_me_get_derivatives(INST, "fmi3GetContinuousStateDerivatives", x, n)); }
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 x[], size_t n) { ME_CALL(inst_me_get_event_indicators(INST, "fmi3GetEventIndicators", x, n)); }
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_t n) { ME_CALL(inst_me_get_states(INST, "fmi3GetContinuousStates", x, n)); }
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_t n) { ME_CALL(inst_me_get_nominals(INST, "fmi3GetNominalsOfContinuousStates", x, n)); }
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_t n) { ME_CALL(inst_me_get_nominals(INST, "fmi3GetNominalsOfContinuousStates", x, n, FMI3_NOMINAL_STATES)); }
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *n) { ME_CALL(inst_me_count(INST, "fmi3GetNumberOfEventIndicators", n, N_EVENT_INDICATORS)); }
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *n) { ME_CALL(inst_me_count(INST, "fmi3GetNumberOfContinuousStates", n, N_STATES)); }
 #else
