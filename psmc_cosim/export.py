@@ -6,6 +6,18 @@ FMU, and every component FMU with FMI cross-check files.
   ``.ssv`` files -- and a DefaultExperiment) plus the FMUs in ``resources/``. The
   communication step goes into the DefaultExperiment as the Open Simulation Platform's
   annotation (``osp:FixedStepAlgorithm baseStepSize``): SSP 1.0 has no field for it.
+
+  An n-DOF loop has array variables (``q`` of length n). SSP 1.0 connectors are scalars, so
+  every element is its own connector (``q[1]``, ``q[2]``: the FMI 2 FMUs' variables). With
+  FMI 3 the SSP carries each FMU that has arrays as its *flat view* (``flatten.py``): the same
+  binary with a modelDescription.xml in which every element is a scalar variable of its own
+  value reference. Why not SSP 2.0's way: SSP 2.0 can describe array connectors (a connector
+  with dimensions, connected whole), but the importers here read SSP 1.0 and call
+  ``fmi3GetFloat64`` with one value per value reference (Ecos 0.7.2); an SSP of array FMUs
+  would load and then fail on the first read. The flat view runs in those importers and reads
+  the same as the FMI 2 SSP; fmpy and the FMI 3 tools that handle arrays run the array FMUs
+  themselves (``psmc build``). Nothing of the FMUs' arithmetic changes: the flat value
+  references read and write the same slots.
 * ``export_container``: the System as one fmpy container FMU (``container.build_container``).
 * ``export_crosscheck``: for each component, ``Model.fmu``, ``Model_ref.csv``,
   ``Model_in.csv`` (if it has connected inputs), ``Model_ref.opt`` and ``README.md`` in the
@@ -32,6 +44,7 @@ from . import __version__
 from .building.build import ensure_fmu
 from .building.toolchain import PLATFORMS, native_platform, platform_names
 from .errors import ParameterError, check_number
+from .flatten import has_arrays, write_flat_fmu
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -76,9 +89,11 @@ def _write_zip(target, members):
 
 
 # ---------------------------------------------------------------- SSP
-def _parameter_set(system, inst):
+def _parameter_set(system, inst, name):
+    """``inst``'s parameter values as the ParameterSet ``name``: every component's set has the SSP's name,
+    so that an importer that applies one named set (Ecos: ``init(parameter_set=name)``) applies them all."""
     comp = system.component(inst)
-    pset = etree.Element(_q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"]}, version="1.0", name=inst)
+    pset = etree.Element(_q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"]}, version="1.0", name=name)
     params = etree.SubElement(pset, _q("ssv", "Parameters"))
     for name, value in system.parameters.get(inst, {}).items():
         var = comp.variable(name)
@@ -115,7 +130,7 @@ def system_structure(system, fmu_names, step, stop, start=0.0, name="psmc_loop",
             etree.SubElement(c, _q("ssc", "Integer" if var.type == "Integer" else "Real"))
         if system.parameters.get(inst):
             bindings = etree.SubElement(el, _q("ssd", "ParameterBindings"))
-            pset = _parameter_set(system, inst)
+            pset = _parameter_set(system, inst, name)
             if parameter_files:
                 fname = f"resources/{inst}.ssv"
                 etree.SubElement(bindings, _q("ssd", "ParameterBinding"), source=fname)
@@ -147,18 +162,16 @@ def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_
     step, stop, start = check_number("step", step, minimum=0.0), check_number("stop", stop), check_number("start", start)
     if stop <= start:
         raise ParameterError(f"stop must be > start ({start:g}), got {stop:g}")
-    sized = [inst for inst in system.instances if system.component(inst).n > 1]
-    if fmi_version == 3 and sized:
-        raise ParameterError(f"fmi version 3: SSP 1.0 connectors are scalars and FMI 3 arrays are not "
-                             f"({', '.join(sized)} has arrays): export this loop with FMI 2 (--fmi 2), whose "
-                             f"FMUs have one variable per element")
     fmus = {inst: ensure_fmu(system.instances[inst], fmi_version, fmu_dir, platforms=_platforms(platforms))
             for inst in system.instances}  # every platform by default: the archive is for other tools
     fmu_names = {inst: p.name for inst, p in fmus.items()}
     ssd, ssv_files = system_structure(system, fmu_names, step, stop, start, name, parameter_files)
     members = {"SystemStructure.ssd": ssd, **ssv_files}
-    members.update({f"resources/{p.name}": Path(p) for p in fmus.values()})
-    return _write_zip(path, members)
+    with tempfile.TemporaryDirectory() as work:
+        for p in fmus.values():  # FMI 3 arrays: their flat view (module docstring)
+            flat = fmi_version == 3 and has_arrays(p)
+            members[f"resources/{p.name}"] = write_flat_fmu(p, Path(work) / p.name) if flat else Path(p)
+        return _write_zip(path, members)
 
 
 # ---------------------------------------------------------------- container FMU
@@ -206,12 +219,30 @@ def _inputs(system, inst, frame):
     return {v.name: frame[into[v.name]].to_numpy() for v in system.component(inst).of("input") if v.name in into}
 
 
-def _structured(time, columns):
-    arr = np.zeros(len(time), dtype=[("time", np.float64)] + [(n, np.float64) for n in columns])
-    arr["time"] = time
+def _structured(time, columns, comp=None):
+    """fmpy's input array of ``columns`` {element name: values}; with ``comp`` (FMI 3) one field
+    per array, its elements (every one connected, in slot order) as a sub-array."""
+    fields, arrays = {}, set()
     for n, values in columns.items():
-        arr[n] = values
+        var = comp.variable(n) if comp is not None else None
+        base = var.base if var is not None else n
+        fields.setdefault(base, []).append(values)
+        if var is not None and var.dims:
+            arrays.add(base)
+    arr = np.zeros(len(time), dtype=[("time", np.float64)] + [
+        (b, np.float64, (len(v),)) if b in arrays else (b, np.float64) for b, v in fields.items()])
+    arr["time"] = time
+    for b, values in fields.items():
+        arr[b] = np.column_stack(values) if b in arrays else values[0]
     return arr
+
+
+def _output(result, comp, var, fmi_version):
+    """The column of output ``var`` in fmpy's ``result``: FMI 3 records an array as one field."""
+    if fmi_version == 2 or not var.dims:
+        return result[var.name]
+    k = [e.name for e in comp.array(var.base)].index(var.name)
+    return result[var.base].reshape(len(result), -1)[:, k]
 
 
 def export_crosscheck(system, out_dir, fmi_version=2, step=1e-5, stop=CROSSCHECK_STOP, master="gauss-seidel",
@@ -240,10 +271,11 @@ def export_crosscheck(system, out_dir, fmi_version=2, step=1e-5, stop=CROSSCHECK
         comp = system.component(inst)
         fmus[model] = ensure_fmu(model, fmi_version, fmu_dir)
         inputs = _inputs(system, inst, frame)
+        signals = _structured(time, inputs, comp if fmi_version == 3 else None) if inputs else None
         result = simulate_fmu(str(fmus[model]), start_time=0.0, stop_time=stop, step_size=step,
-                              output_interval=step, input=_structured(time, inputs) if inputs else None,
-                              fmi_call_logger=None)
-        files = {f"{model}_ref.csv": _csv_text(result["time"], {v.name: result[v.name] for v in comp.of("output")}),
+                              output_interval=step, input=signals, fmi_call_logger=None)
+        outputs = {v.name: _output(result, comp, v, fmi_version) for v in comp.of("output")}
+        files = {f"{model}_ref.csv": _csv_text(result["time"], outputs),
                  f"{model}_ref.opt": _opt_text(0.0, stop, step)}
         if inputs:
             files[f"{model}_in.csv"] = _csv_text(time, inputs)

@@ -4,8 +4,10 @@
  * Every model stores its variables in the array `v`, indexed by slot: one slot per scalar
  * and per array element (an array's elements consecutive, row-major). The generated config.h
  * gives N_DOF, the VR_* first slots and the variable table. FMI 2 value references are the
- * slots; FMI 3 addresses an array by its first slot. Integer variables are stored as exact
- * doubles. */
+ * slots; FMI 3 addresses an array by its first slot, and one slot at FLAT_VR_BASE + slot (the
+ * flat view: psmc_cosim/export.py writes it into the modelDescription of the FMI 3 FMUs of an
+ * SSP, for importers that call fmi3GetFloat64 with one value per value reference). Integer
+ * variables are stored as exact doubles. */
 #ifndef PSMC_INSTANCE_H
 #define PSMC_INSTANCE_H
 
@@ -13,6 +15,8 @@
 #include <stdint.h>
 
 #include "config.h"
+
+#define FLAT_VR_BASE 0x01000000u /* 2^24, above every slot: export.py's FLAT_VR_BASE */
 
 typedef enum { STATUS_OK = 0, STATUS_WARNING = 1, STATUS_DISCARD = 2, STATUS_ERROR = 3, STATUS_FATAL = 4 } Status;
 

@@ -67,11 +67,21 @@ Status inst_check_value(Instance *inst, const char *function, const VarInfo *inf
 /* The values that vr[0..nvr) stand for must be nvalues: FMI 2 (arrays = 0) one per slot; FMI 3
  * (arrays = 1) `length` per variable, each vr a variable's first slot. Checked before any
  * value is touched. */
+/* FMI 3: the first slot that value reference vr stands for, and how many: a variable's first slot
+ * and its `length`, or, at FLAT_VR_BASE + slot, that one slot (the flat view). FMI 2: vr, one. */
+static unsigned first_slot(unsigned vr, int arrays) { return arrays && vr >= FLAT_VR_BASE ? vr - FLAT_VR_BASE : vr; }
+static unsigned slot_count(unsigned vr, int arrays) { return !arrays || vr >= FLAT_VR_BASE ? 1 : VARIABLES[vr].length; }
+
 static Status check_counts(Instance *inst, const char *function, VarType type, const unsigned *vr, size_t nvr,
                            size_t nvalues, int arrays) {
     size_t total = 0;
     if (!arrays) total = nvr;
     for (size_t i = 0; arrays && i < nvr; i++) {
+        if (vr[i] >= FLAT_VR_BASE) { /* one element of the flat view */
+            if (check_vr(inst, function, type, vr[i] - FLAT_VR_BASE) != STATUS_OK) return STATUS_ERROR;
+            total += 1;
+            continue;
+        }
         if (check_vr(inst, function, type, vr[i]) != STATUS_OK) return STATUS_ERROR;
         if (VARIABLES[vr[i]].length == 0) {
             inst_log(inst, STATUS_ERROR, "%s: value reference %u is element '%s' of an array, not a variable "
@@ -113,10 +123,10 @@ Status inst_set(Instance *inst, const char *function, VarType type, const unsign
     if (check_arrays(inst, function, vr, nvr, values) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
     if (check_counts(inst, function, type, vr, nvr, nvalues, arrays) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
     for (size_t i = 0; i < nvr; i++) {
-        const unsigned n = arrays ? VARIABLES[vr[i]].length : 1;
+        const unsigned n = slot_count(vr[i], arrays), first = first_slot(vr[i], arrays);
         for (unsigned e = 0; e < n; e++, j++) {
             const double x = type == VT_REAL ? real_values[j] : (double)int_values[j];
-            if (set_slot(inst, function, type, vr[i] + e, x) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
+            if (set_slot(inst, function, type, first + e, x) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
         }
     }
     if (nvr > 0) inst->outputs_stale = 1;
@@ -133,13 +143,14 @@ Status inst_get(Instance *inst, const char *function, VarType type, const unsign
     if (check_counts(inst, function, type, vr, nvr, nvalues, arrays) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
     if (inst->state != ST_ERROR && inst_ensure_outputs(inst) != STATUS_OK) return STATUS_ERROR;
     for (size_t i = 0; i < nvr; i++) {
-        if (check_vr(inst, function, type, vr[i]) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
-        if (vr[i] == VR_time) inst->v[VR_time] = inst->time;
-        for (unsigned e = 0, n = arrays ? VARIABLES[vr[i]].length : 1; e < n; e++, j++) {
+        const unsigned first = first_slot(vr[i], arrays);
+        if (check_vr(inst, function, type, first) != STATUS_OK) return inst_fail(inst, STATUS_ERROR);
+        if (first == VR_time) inst->v[VR_time] = inst->time;
+        for (unsigned e = 0, n = slot_count(vr[i], arrays); e < n; e++, j++) {
             if (type == VT_REAL)
-                real_values[j] = inst->v[vr[i] + e];
+                real_values[j] = inst->v[first + e];
             else
-                int_values[j] = (int32_t)inst->v[vr[i] + e];
+                int_values[j] = (int32_t)inst->v[first + e];
         }
     }
     return STATUS_OK;
