@@ -32,6 +32,8 @@ from psmc_cosim.errors import ParameterError
 from psmc_cosim.export import NS, export_container, export_crosscheck, export_ssp
 from psmc_cosim.cosim.master import simulate
 
+from engines import run_libcosim
+
 H = 1e-5
 H_NS = 10_000
 STOP = 0.02
@@ -143,36 +145,7 @@ def test_ssp_bad_arguments(tmp_path, fmu_dir, args, message):
     assert not (tmp_path / "x.ssp").exists()
 
 
-# ---------------------------------------------------------------- SSP in libcosim
-def run_libcosim(ssp, stop, step_ns, observe):
-    """Run ``ssp`` in libcosim with a fixed step of ``step_ns`` nanoseconds; the values of
-    ``observe`` ("instance.variable", Real or Integer) after each step: {key: array}, row
-    k-1 is t_k = k h."""
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
-
-    # FMI Library flags every FMU's "time" (causality independent, no start, as FMI 2.0
-    # requires) as an error (fmi-library issue #21); it is harmless: keep the log quiet.
-    log_output_level(CosimLogLevel.FATAL)
-    execution = CosimExecution.from_ssp_file(str(ssp), step_size=step_ns)
-    observer = CosimObserver.create_last_value()
-    assert execution.add_observer(observer)
-    index = {info.name.decode(): info.index for info in execution.slave_infos()}
-    refs = {f"{inst}.{v.name.decode()}": (i, v.reference, v.type)
-            for inst, i in index.items() for v in execution.slave_variables(i)}
-    n = round(stop * 1e9 / step_ns)
-    out = {key: np.empty(n) for key in observe}
-    for k in range(n):
-        assert execution.step(1)
-        for key in observe:
-            i, vr, vtype = refs[key]
-            read = observer.last_real_values if vtype == 0 else observer.last_integer_values
-            out[key][k] = read(i, [vr])[0]
-    assert execution.status().current_time == n * step_ns
-    return out
-
-
+# ---------------------------------------------------------------- SSP in libcosim (tests/engines.py)
 LIBCOSIM_CASES = {
     "sine": ("sine", {}, False),
     "sine-k1-ssv": ("sine", {"controller.k": 1.0, "plant.d_amp": 0.2}, True),
