@@ -207,7 +207,7 @@ static void applied_mode(const Instance *inst, const double *u, double *ua) {
 }
 
 int model_update_outputs(Instance *inst) {
-    Failure failure;
+    Failure failure = {0};
     const Params p = params(inst, &failure);
     const double t = inst->time;
     plant_outputs(inst, t, VA(q), VA(qd));
@@ -252,7 +252,7 @@ static int rk4(const Params *p, double t, double dt, const double *u, double *q,
 }
 
 int model_do_step(Instance *inst, double h) {
-    Failure failure;
+    Failure failure = {0};
     const Params p = params(inst, &failure);
     const int n = (int)V(n_sub);
     const double dt = h / n;
@@ -301,7 +301,7 @@ int model_set_states(Instance *inst, const double *x) {
 /* dx/dt = (qd, qdd), qdd = A⁻¹ (f + B (u_applied + f_contact) + d) at inst->time: the function
  * every RK4 stage of doStep evaluates, with the actuator force of the loss mode. */
 int model_derivatives(Instance *inst, double *dx) {
-    Failure failure;
+    Failure failure = {0};
     const Params p = params(inst, &failure);
     double ua[N_DOF];
     applied_mode(inst, VA(u), ua);
