@@ -17,7 +17,9 @@ FMU, and every component FMU with FMI cross-check files.
   would load and then fail on the first read. The flat view runs in those importers and reads
   the same as the FMI 2 SSP; fmpy and the FMI 3 tools that handle arrays run the array FMUs
   themselves (``psmc build``). Nothing of the FMUs' arithmetic changes: the flat value
-  references read and write the same slots.
+  references read and write the same slots. Every component's ``ssv:ParameterSet`` carries the
+  SSP's name: Ecos applies one named set to every component that has it
+  (``init(parameter_set=NAME)``), libcosim applies each component's set.
 * ``export_container``: the System as one fmpy container FMU (``container.build_container``).
 * ``export_crosscheck``: for each component, ``Model.fmu``, ``Model_ref.csv``,
   ``Model_in.csv`` (if it has connected inputs), ``Model_ref.opt`` and ``README.md`` in the
@@ -156,8 +158,9 @@ def system_structure(system, fmu_names, step, stop, start=0.0, name="psmc_loop",
 def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_dir=None, name="psmc_loop",
                parameter_files=False, platforms=None):
     """Write ``system`` as the SSP archive ``path`` (FMI ``fmi_version`` FMUs in
-    ``resources/``, binaries for ``platforms``, default all five); the DefaultExperiment runs from
-    ``start`` to ``stop`` with communication step ``step``. Returns the path."""
+    ``resources/``, binaries for ``platforms``, default all five; FMI 3 FMUs with arrays in their
+    flat view); the DefaultExperiment runs from ``start`` to ``stop`` with communication step
+    ``step``; every component's ParameterSet is named ``name``. Returns the path."""
     _check_version(fmi_version)
     step, stop, start = check_number("step", step, minimum=0.0), check_number("stop", stop), check_number("start", start)
     if stop <= start:
