@@ -1,0 +1,26 @@
+"""Rigorous enclosures for the verdicts: interval arithmetic with outward rounding (numpy, many
+boxes at once), sympy expressions and tapes evaluated over boxes (natural and mean-value form),
+branch and bound for sup/inf with a witness, the affine-in-u supremum, and definiteness proofs.
+
+Modules: `arith` (Interval, + − × / ** sqrt abs sign min max), `elementary` (sin cos exp log tanh
+atan), `linalg` (matmul, matvec, inverse), `definite` (λ_min/λ_max/cond bounds, Lyapunov),
+`expressions` (IntervalFunction), `ops` (a namespace for tape replay), `problems` (objectives),
+`bnb` (maximize, minimize, Bound, Verdict). The names below are the public API.
+"""
+from .arith import Interval, absolute, box, maximum, minimum, power, sign, sqrt, stack
+from .bnb import Bound, Verdict, maximize, minimize
+from .definite import (condition_upper, largest_eigenvalue_upper, least_eigenvalue_lower, least_eigenvalue_upper,
+                       positive_stable_lower)
+from .elementary import atan, cos, exp, log, sin, tanh
+from .expressions import IntervalFunction, UnsupportedExpression
+from .linalg import inverse, matmul, matvec, transpose
+from .ops import IntervalOps, ops
+from .problems import AffineInU, abs_component, component, condition, least_eigenvalue, positive_stable
+
+__all__ = [
+    "AffineInU", "Bound", "Interval", "IntervalFunction", "IntervalOps", "UnsupportedExpression", "Verdict",
+    "abs_component", "absolute", "atan", "box", "component", "condition", "condition_upper", "cos", "exp",
+    "inverse", "largest_eigenvalue_upper", "least_eigenvalue", "least_eigenvalue_lower", "least_eigenvalue_upper",
+    "log", "matmul", "matvec", "maximize", "maximum", "minimize", "minimum", "ops", "positive_stable",
+    "positive_stable_lower", "power", "sign", "sin", "sqrt", "stack", "tanh", "transpose",
+]

@@ -1,0 +1,232 @@
+"""Branch and bound: a rigorous upper bound of sup_X g and a witnessed lower estimate.
+
+``maximize(enclose, lo, hi)`` takes ``enclose(lo, hi) -> Interval (K,)``: for K boxes, an interval
+holding g's values on each box (rigorous; `IntervalFunction.enclose` and `problems` make them).
+On a point box [p, p] its lower end is a rigorous lower bound of g(p).
+
+    U = max over the live boxes B of hi(enclose(B))  ≥  sup_X g  ≥  L = max over tried points p of lo(enclose([p, p]))
+
+1. Lower estimate: ``samples`` uniform points and the centre, then a local maximization
+   (L-BFGS-B within X, gradient by central differences in one vectorized call) from the best
+   three; every value kept is re-evaluated as a point enclosure, so L ≤ sup g is rigorous too.
+2. Loop: take the ``batch`` live boxes with the largest upper ends, split each at the midpoint
+   of its widest axis scaled by X's widths, enclose the children, try their centres as points.
+   Boxes whose upper end is ≤ L cannot hold a larger value and are pruned (their largest upper
+   end is still kept in U, so U is an enclosure even if L were not).
+3. Stop when U − L ≤ rtol·max(|U|, |L|) + atol ("tolerance"), when a ``threshold`` is decided
+   (U < threshold or L ≥ threshold: "threshold"), when ``budget`` seconds are spent ("budget"),
+   or at ``max_boxes`` live boxes ("box limit"). U is an enclosure whichever way it stops.
+
+`minimize` is the same on −g. The result, `Bound`, carries its `verdict(threshold)`.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.optimize
+
+from ..errors import ParameterError, check_number
+from .arith import box
+
+BATCH = 512
+SAMPLES = 1024
+
+
+@dataclass
+class Verdict:
+    """One condition's outcome: ``status`` is "proved", "fails" or "not proved"; ``text`` says it
+    in one line; ``point`` is the witness where it fails (None otherwise)."""
+    status: str
+    text: str
+    point: dict | None = None
+
+
+@dataclass
+class Bound:
+    """sup_X g (``sense`` "sup") or inf_X g ("inf") enclosed by branch and bound.
+
+    sup: sup g ≤ ``bound`` (rigorous) and g(``witness``) ≥ ``estimate``; inf: inf g ≥ ``bound`` and
+    g(``witness``) ≤ ``estimate``. ``gap`` = |bound − estimate|; ``boxes`` boxes were enclosed in
+    ``seconds``; ``reason`` is why it stopped ("tolerance", "threshold", "budget", "box limit").
+    """
+    sense: str
+    bound: float
+    estimate: float
+    witness: np.ndarray
+    boxes: int
+    seconds: float
+    reason: str
+    names: tuple = field(default_factory=tuple)
+
+    @property
+    def gap(self):
+        return abs(self.bound - self.estimate)
+
+    def point(self):
+        """The witness as {name: value} (names x1, x2, … when none were given)."""
+        names = self.names or tuple(f"x{i + 1}" for i in range(len(self.witness)))
+        return {n: float(v) for n, v in zip(names, self.witness)}
+
+    def holds(self, threshold):
+        """True if the condition is proved: sup g < threshold (sense sup) or inf g > threshold (inf)."""
+        return self.bound < threshold if self.sense == "sup" else self.bound > threshold
+
+    def fails(self, threshold):
+        """True if the witness breaks it: g(witness) ≥ threshold (sup) or ≤ threshold (inf)."""
+        return self.estimate >= threshold if self.sense == "sup" else self.estimate <= threshold
+
+    def verdict(self, threshold, what="g"):
+        """`Verdict` of "sup g < threshold" (or "inf g > threshold"): proved / fails at POINT / not proved."""
+        rel = "<" if self.sense == "sup" else ">"
+        if self.holds(threshold):
+            return Verdict("proved", f"proved: {self.sense} {what} {'≤' if self.sense == 'sup' else '≥'} {self.bound:.8g} "
+                                     f"{rel} {threshold:.6g}")
+        if self.fails(threshold):
+            at = ", ".join(f"{k} = {v:.6g}" for k, v in self.point().items())
+            return Verdict("fails", f"fails at {at}: {what} = {self.estimate:.8g}, not {rel} {threshold:.6g}", self.point())
+        return Verdict("not proved", f"not proved (gap {self.gap:.3g}: {self.sense} {what} between {min(self.estimate, self.bound):.6g} "
+                                     f"and {max(self.estimate, self.bound):.6g}, threshold {threshold:.6g}; "
+                                     f"{self.boxes} boxes in {self.seconds:.1f} s, stopped by {self.reason})")
+
+
+def _point_values(enclose, points):
+    return np.asarray(enclose(points, points).lo, dtype=float).reshape(len(points))
+
+
+def _local(enclose, x0, lo, hi, deadline):
+    """L-BFGS-B from x0 on the point enclosures' midpoints; gradient by one batch of central differences."""
+    width = np.where(hi > lo, hi - lo, 1.0)
+    free = hi > lo
+
+    def fun(x):
+        if time.perf_counter() > deadline:
+            raise TimeoutError
+        h = 1e-7 * width
+        pts = np.vstack([x, x + np.diag(h)[free], x - np.diag(h)[free]])
+        pts = np.clip(pts, lo, hi)
+        e = enclose(pts, pts)
+        v = np.asarray(e.mid(), dtype=float).reshape(len(pts))
+        grad = np.zeros_like(x)
+        k = int(free.sum())
+        grad[free] = (v[1:k + 1] - v[k + 1:]) / np.maximum(pts[1:k + 1, free].diagonal() - pts[k + 1:, free].diagonal(), 1e-300)
+        return -v[0], -grad
+
+    try:
+        res = scipy.optimize.minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=list(zip(lo, hi)),
+                                      options={"maxiter": 60})
+        return np.clip(res.x, lo, hi)
+    except (TimeoutError, ValueError, FloatingPointError):
+        return x0
+
+
+class _Search:
+    """The state of one maximization: live boxes, the best point, the counters."""
+
+    def __init__(self, enclose, lo, hi, seed):
+        self.enclose, self.lo, self.hi = enclose, lo, hi
+        self.scale = np.where(hi > lo, hi - lo, 1.0)
+        self.rng = np.random.default_rng(seed)
+        self.best, self.witness = -np.inf, 0.5 * lo + 0.5 * hi
+        self.boxes, self.pruned_upper = 0, -np.inf
+
+    def offer(self, points):
+        values = _point_values(self.enclose, points)
+        values = np.where(np.isnan(values), -np.inf, values)
+        i = int(np.argmax(values))
+        if values[i] > self.best:
+            self.best, self.witness = float(values[i]), points[i].copy()
+        return values
+
+    def start(self, samples, deadline):
+        d = self.lo.size
+        pts = np.vstack([0.5 * self.lo + 0.5 * self.hi, self.lo + self.rng.random((samples, d)) * (self.hi - self.lo)])
+        values = self.offer(pts)
+        for i in np.argsort(values)[::-1][:3]:
+            if time.perf_counter() > deadline:
+                break
+            self.offer(_local(self.enclose, pts[i], self.lo, self.hi, deadline)[None])
+        up = np.asarray(self.enclose(self.lo[None], self.hi[None]).hi, dtype=float).reshape(1)
+        self.boxes = 1
+        return self.lo[None].copy(), self.hi[None].copy(), np.where(np.isnan(up), np.inf, up)
+
+    def split(self, blo, bhi):
+        """Each box cut in two at the midpoint of its widest scaled axis."""
+        axis = np.argmax((bhi - blo) / self.scale, axis=1)
+        rows = np.arange(len(blo))
+        cut = 0.5 * blo[rows, axis] + 0.5 * bhi[rows, axis]
+        left_hi, right_lo = bhi.copy(), blo.copy()
+        left_hi[rows, axis], right_lo[rows, axis] = cut, cut
+        return np.vstack([blo, right_lo]), np.vstack([left_hi, bhi])
+
+
+def _check(lo, hi, budget, rtol, atol, batch, samples):
+    lo, hi = box(lo, hi, "box")
+    if lo.ndim != 1 or lo.size == 0:
+        raise ParameterError(f"box: bounds must be 1-D arrays of at least one coordinate, got shape {lo.shape}")
+    check_number("budget", budget, minimum=0)
+    check_number("rtol", rtol, minimum=0, strict=False)
+    check_number("atol", atol, minimum=0, strict=False)
+    for name, v in (("batch", batch), ("samples", samples)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ParameterError(f"{name} must be an integer >= 1, got {v!r}")
+    return lo, hi
+
+
+def maximize(enclose, lo, hi, *, budget=10.0, rtol=1e-3, atol=0.0, threshold=None, batch=BATCH,
+             samples=SAMPLES, max_boxes=2_000_000, seed=0, names=()):
+    """sup over the box [lo, hi] of the scalar g enclosed by ``enclose``; returns a `Bound` (sense "sup")."""
+    t0 = time.perf_counter()
+    lo, hi = _check(lo, hi, budget, rtol, atol, batch, samples)
+    deadline = t0 + float(budget)
+    s = _Search(enclose, lo, hi, seed)
+    blo, bhi, bup = s.start(samples, t0 + 0.2 * float(budget))
+    reason = "budget"
+    while True:
+        live_up = bup.max() if len(bup) else -np.inf
+        upper = max(live_up, s.pruned_upper)
+        if threshold is not None and (upper < threshold or s.best >= threshold):
+            reason = "threshold"
+            break
+        if upper - s.best <= rtol * max(abs(upper), abs(s.best)) + atol or not len(bup):
+            reason = "tolerance"
+            break
+        if time.perf_counter() > deadline:
+            break
+        if len(bup) > max_boxes:
+            reason = "box limit"
+            break
+        blo, bhi, bup = _step(s, blo, bhi, bup, batch)
+    return Bound("sup", float(max(upper, s.best)), s.best, s.witness, s.boxes, time.perf_counter() - t0, reason, tuple(names))
+
+
+def _step(s, blo, bhi, bup, batch):
+    """One round: split the ``batch`` boxes with the largest upper ends, enclose the children, prune."""
+    splittable = np.any(bhi > blo, axis=1)
+    order = np.argsort(np.where(splittable, -bup, np.inf))
+    take = order[:min(batch, int(splittable.sum()))]
+    if not take.size:                     # only point boxes left: their enclosures are final
+        return blo, bhi, bup
+    keep = np.ones(len(bup), dtype=bool)
+    keep[take] = False
+    clo, chi = s.split(blo[take], bhi[take])
+    cup = np.asarray(s.enclose(clo, chi).hi, dtype=float).reshape(len(clo))
+    cup = np.where(np.isnan(cup), np.inf, cup)
+    s.boxes += len(clo)
+    s.offer(0.5 * clo + 0.5 * chi)
+    blo, bhi, bup = np.vstack([blo[keep], clo]), np.vstack([bhi[keep], chi]), np.concatenate([bup[keep], cup])
+    dead = bup <= s.best
+    if dead.any():
+        s.pruned_upper = max(s.pruned_upper, float(bup[dead].max()))
+        blo, bhi, bup = blo[~dead], bhi[~dead], bup[~dead]
+    return blo, bhi, bup
+
+
+def minimize(enclose, lo, hi, *, threshold=None, **options):
+    """inf over [lo, hi] of g: `maximize` of −g; returns a `Bound` with sense "inf" (inf g ≥ bound)."""
+    def negated(a, b):
+        return -enclose(a, b)
+
+    r = maximize(negated, lo, hi, threshold=None if threshold is None else -threshold, **options)
+    return Bound("inf", -r.bound, -r.estimate, r.witness, r.boxes, r.seconds, r.reason, r.names)

@@ -1,0 +1,149 @@
+"""Definiteness of interval symmetric matrices: least-eigenvalue bounds, λ_max, cond, Lyapunov.
+
+For an interval matrix s (…, n, n) whose members S are symmetric:
+
+- **Congruence + Gershgorin.** For any nonsingular float X, S ≻ 0 ⇔ X·S·Xᵀ ≻ 0. With
+  T ⊇ {X·S·Xᵀ} computed in interval arithmetic, every eigenvalue of every member is at least
+  γ = min_i (lo T_ii − Σ_{j≠i} mag T_ij) (Gershgorin's discs of a symmetric matrix are real
+  intervals). γ > 0 proves S ≻ 0 (and then X is nonsingular, since X·S·Xᵀ is). X is taken from
+  the centre: X = diag(λ_k − μ)^(−1/2)·Vᵀ with mid(s) = V·diag(λ)·Vᵀ, so X·(mid s − μI)·Xᵀ ≈ I
+  and the discs are as small as the box's radius allows.
+- **Least eigenvalue.** λ_min(S) ≥ μ ⇔ S − μI ⪰ 0. Weyl gives λ_min(S) ≥ λ_min(mid) − ρ with
+  ρ = max_i Σ_j rad(s)_ij ≥ ‖S − mid‖₂; the test above is run on s − μI for a few
+  μ = λ_min(mid) − f·ρ (f = 1.05 … 16; μ a double, the shift rounded outward) and the largest μ
+  it proves is returned; plain Gershgorin on s is the fallback. −∞ when nothing is proved.
+- **Upper bounds.** λ_max(S) = −λ_min(−S). The Rayleigh quotient vᵀSv/vᵀv (any v, here the
+  centre's least eigenvector) bounds λ_min(S) above for every member, so it makes a point's
+  "fails" rigorous. cond(S) = λ_max/λ_min ≤ upper(λ_max)/lower(λ_min) when the latter is > 0.
+- **General form.** Re λ(A) > 0 for every A in a box follows from one P ≻ 0 with
+  P·A + Aᵀ·P ≻ 0 for all members (Lyapunov). P solves Aᶜᵀ·P + P·Aᶜ = I at the centre Aᶜ; P is a
+  float matrix, proved ≻ 0 by the same test; S = P·A + (P·A)ᵀ is symmetric by construction.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from .arith import INF, Interval, down, lift, total, up
+from .linalg import matmul, matvec, transpose
+
+_FACTORS = (1.05, 1.5, 2.5, 5.0, 16.0)
+
+
+def symmetric_mid(s):
+    m = s.mid()
+    return 0.5 * (m + np.swapaxes(m, -1, -2))
+
+
+def gershgorin_lower(t):
+    """min_i (lo T_ii − Σ_{j≠i} mag T_ij), rounded down: every member's λ_min is at least this."""
+    n = t.shape[-1]
+    off = Interval(np.where(np.eye(n, dtype=bool), 0.0, t.mag()))
+    radius = total(off, axis=-1).hi
+    diag = np.diagonal(np.broadcast_to(t.lo, t.shape), axis1=-2, axis2=-1)
+    return down(diag - radius).min(axis=-1)
+
+
+def shift(s, mu):
+    """s − μ·I with μ (…,) doubles, the diagonal rounded outward."""
+    n = s.shape[-1]
+    e = np.eye(n)
+    mu = np.asarray(mu, dtype=float)[..., None, None]
+    return Interval(np.where(e > 0, down(s.lo - mu * e), s.lo), np.where(e > 0, up(s.hi - mu * e), s.hi))
+
+
+def congruence_proves(s, lam, vec, mu):
+    """Boolean (…,): whether X·(s − μI)·Xᵀ ≻ 0 is proved, X = diag(λ − μ)^(−1/2)·Vᵀ."""
+    gap = lam - mu[..., None]
+    usable = np.all(gap > 0, axis=-1)
+    scale = 1.0 / np.sqrt(np.where(gap > 0, gap, 1.0))
+    x = scale[..., :, None] * np.swapaxes(vec, -1, -2)
+    t = matmul(matmul(x, shift(s, mu)), np.swapaxes(x, -1, -2))
+    return usable & (gershgorin_lower(t) > 0)
+
+
+def least_eigenvalue_lower(s):
+    """A rigorous lower bound (…,) of λ_min(S) over every symmetric member S of s (−∞ if none)."""
+    s = lift(s)
+    mid = symmetric_mid(s)
+    with np.errstate(all="ignore"):
+        lam, vec = np.linalg.eigh(np.where(np.isfinite(mid), mid, 0.0))
+        rho = np.max(np.sum(0.5 * (s.hi - s.lo), axis=-1), axis=-1)
+        best = gershgorin_lower(s)
+        finite = np.all(np.isfinite(s.lo) & np.isfinite(s.hi), axis=(-2, -1))
+        for f in _FACTORS:
+            mu = lam[..., 0] - f * rho - 1e-12 * np.abs(lam).max(axis=-1)
+            ok = finite & congruence_proves(s, lam, vec, mu) & np.isfinite(mu)
+            best = np.where(ok, np.maximum(best, mu), best)
+    return np.where(finite, best, -INF)
+
+
+def largest_eigenvalue_upper(s):
+    """A rigorous upper bound (…,) of λ_max(S) over every symmetric member: −λ_min(−S)'s bound."""
+    return -least_eigenvalue_lower(-lift(s))
+
+
+def rayleigh(s, largest=False):
+    """vᵀSv/vᵀv as an Interval (…,) over the members, v the centre's least (or largest) eigenvector.
+    λ_min(S) ≤ its upper end and λ_max(S) ≥ its lower end, for every member S."""
+    s = lift(s)
+    mid = symmetric_mid(s)
+    with np.errstate(all="ignore"):
+        _, vec = np.linalg.eigh(np.where(np.isfinite(mid), mid, 0.0))
+        v = vec[..., :, -1 if largest else 0]
+        num = total(Interval(v) * matvec(s, v), axis=-1)
+        den = total(Interval(v) * Interval(v), axis=-1)
+        return num / den
+
+
+def least_eigenvalue_upper(s):
+    """A rigorous upper bound (…,) of λ_min(S) for every member (the Rayleigh quotient's upper end)."""
+    return rayleigh(s).hi
+
+
+def condition_upper(s):
+    """A rigorous upper bound (…,) of cond₂(S) = λ_max/λ_min over the members (∞ unless ≻ 0 is proved)."""
+    lo = least_eigenvalue_lower(s)
+    hi = largest_eigenvalue_upper(s)
+    with np.errstate(all="ignore"):
+        return np.where(lo > 0, up(hi / lo), INF)
+
+
+def lyapunov_matrix(a_mid):
+    """P (…, n, n) solving Aᶜᵀ·P + P·Aᶜ = I per centre matrix (symmetrized; NaN where it fails)."""
+    a_mid = np.asarray(a_mid, dtype=float)
+    flat = a_mid.reshape(-1, *a_mid.shape[-2:])
+    out = np.full(flat.shape, np.nan)
+    n = a_mid.shape[-1]
+    for k, a in enumerate(flat):
+        if np.all(np.isfinite(a)):
+            try:
+                p = scipy.linalg.solve_continuous_lyapunov(a.T, np.eye(n))
+                out[k] = 0.5 * (p + p.T)
+            except (np.linalg.LinAlgError, ValueError):
+                pass
+    return out.reshape(a_mid.shape)
+
+
+def positive_stable_lower(a):
+    """A rigorous lower bound (…,) of min Re λ(A) over the members A of the interval matrices a (…, n, n).
+
+    With P ≻ 0 (the centre's Lyapunov matrix, proved ≻ 0) and P·A + Aᵀ·P ⪰ β·I for every member
+    (β from `least_eigenvalue_lower`), an eigenpair A·v = λ·v gives 2·Re λ·v*Pv = v*(PA + AᵀP)v ≥ β|v|²,
+    so Re λ ≥ β / (2·λ_max(P)) when β > 0. When that proves nothing, Gershgorin's discs of A give
+    Re λ ≥ min_i (lo A_ii − Σ_{j≠i} mag A_ij). n = 1: the bound is lo(a), the sign check.
+    """
+    a = lift(a)
+    n = a.shape[-1]
+    if n == 1:
+        return np.asarray(a.lo[..., 0, 0], dtype=float)
+    discs = gershgorin_lower(Interval(a.lo, a.hi))
+    p = lyapunov_matrix(a.mid())
+    with np.errstate(all="ignore"):
+        p = np.where(np.isfinite(p), p, 0.0)
+        p_ok = least_eigenvalue_lower(Interval(p)) > 0
+        pa = matmul(p, a)
+        beta = least_eigenvalue_lower(pa + transpose(pa))
+        pmax = largest_eigenvalue_upper(Interval(p))
+        lyap = down(beta / up(2.0 * pmax))
+    return np.where(p_ok & (beta > 0) & (pmax > 0), np.maximum(lyap, discs), discs)

@@ -1,0 +1,73 @@
+"""A namespace of interval operations, for replaying a recorded tape (RNEA/CRBA) on boxes.
+
+A replayer that walks its statements ``tK = a op b`` / ``tK = fn(a)`` can take ``ops`` and call
+``ops.add(a, b)``, ``ops.mul(a, b)``, ``ops.sin(a)``, … (or ``ops.binary("+", a, b)`` and
+``ops.call("sin", a)`` with the tape's own op names); inputs are ``ops.input(lo, hi)`` and
+constants ``ops.const(c)`` (an exact double). Every result is an `Interval` holding all values
+of the recorded straight-line program over the boxes, with outward rounding; `Interval`
+also overloads + − × /, so code written for floats runs on it unchanged.
+"""
+from __future__ import annotations
+
+from . import arith, elementary
+from .arith import Interval, lift
+
+
+class IntervalOps:
+    """The interval versions of the tape's operations (see the module docstring)."""
+
+    Interval = Interval
+
+    @staticmethod
+    def input(lo, hi):
+        return Interval(lo, hi)
+
+    @staticmethod
+    def const(c):
+        return lift(float(c))
+
+    @staticmethod
+    def add(a, b):
+        return lift(a) + b
+
+    @staticmethod
+    def sub(a, b):
+        return lift(a) - b
+
+    @staticmethod
+    def mul(a, b):
+        return lift(a) * b
+
+    @staticmethod
+    def div(a, b):
+        return lift(a) / b
+
+    @staticmethod
+    def neg(a):
+        return -lift(a)
+
+    sin = staticmethod(elementary.sin)
+    cos = staticmethod(elementary.cos)
+    exp = staticmethod(elementary.exp)
+    log = staticmethod(elementary.log)
+    tanh = staticmethod(elementary.tanh)
+    atan = staticmethod(elementary.atan)
+    sqrt = staticmethod(arith.sqrt)
+    abs = staticmethod(arith.absolute)
+    sign = staticmethod(arith.sign)
+    minimum = staticmethod(arith.minimum)
+    maximum = staticmethod(arith.maximum)
+    power = staticmethod(arith.power)
+
+    BINARY = {"+": "add", "-": "sub", "*": "mul", "/": "div"}
+
+    def binary(self, op, a, b):
+        """``a op b`` for the tape's op symbols + − * /."""
+        return getattr(self, self.BINARY[op])(a, b)
+
+    def call(self, name, a):
+        """``name(a)`` for a tape's function name (sin, cos, exp, log, tanh, atan, sqrt, abs)."""
+        return getattr(self, name)(a)
+
+
+ops = IntervalOps()
