@@ -10,7 +10,8 @@ On a point box [p, p] its lower end is a rigorous lower bound of g(p).
    (L-BFGS-B within X, gradient by central differences in one vectorized call) from the best
    three; every value kept is re-evaluated as a point enclosure, so L ≤ sup g is rigorous too.
 2. Loop: take the ``batch`` live boxes with the largest upper ends, split each at the midpoint
-   of its widest axis scaled by X's widths, enclose the children, try their centres as points.
+   of its widest axis, widths scaled by X's and weighted by g's sampled sensitivity along each
+   axis (an axis g does not depend on is split last), enclose the children, try their centres.
    Boxes whose upper end is ≤ L cannot hold a larger value and are pruned (their largest upper
    end is still kept in U, so U is an enclosure even if L were not).
 3. Stop when U − L ≤ rtol·max(|U|, |L|) + atol ("tolerance"), when a ``threshold`` is decided
@@ -127,6 +128,7 @@ class _Search:
     def __init__(self, enclose, lo, hi, seed):
         self.enclose, self.lo, self.hi = enclose, lo, hi
         self.scale = np.where(hi > lo, hi - lo, 1.0)
+        self.weight = np.ones(lo.size)
         self.rng = np.random.default_rng(seed)
         self.best, self.witness = -np.inf, 0.5 * lo + 0.5 * hi
         self.boxes, self.pruned_upper = 0, -np.inf
@@ -143,6 +145,7 @@ class _Search:
         d = self.lo.size
         pts = np.vstack([0.5 * self.lo + 0.5 * self.hi, self.lo + self.rng.random((samples, d)) * (self.hi - self.lo)])
         values = self.offer(pts)
+        self.weight = self.sensitivity(pts[:256])
         for i in np.argsort(values)[::-1][:3]:
             if time.perf_counter() > deadline:
                 break
@@ -151,9 +154,28 @@ class _Search:
         self.boxes = 1
         return self.lo[None].copy(), self.hi[None].copy(), np.where(np.isnan(up), np.inf, up)
 
+    def sensitivity(self, pts):
+        """Axis weights: the mean |g(p + h·e_j) − g(p)|/h·width_j over sample points, over its maximum,
+        floored at 1e-3 (1e-6 for an axis g did not change along at all). Only the order of the
+        splits depends on them, never a bound."""
+        h = 1e-3 * self.scale
+        change = np.zeros(self.lo.size)
+        base = np.asarray(self.enclose(pts, pts).mid(), dtype=float).reshape(len(pts))
+        for j in range(self.lo.size):
+            moved = pts.copy()
+            step = np.where(moved[:, j] + h[j] <= self.hi[j], h[j], -h[j])
+            moved[:, j] += step
+            diff = np.asarray(self.enclose(moved, moved).mid(), dtype=float).reshape(len(pts)) - base
+            change[j] = np.nanmean(np.abs(diff)) / h[j] * self.scale[j] if np.isfinite(diff).any() else 1.0
+        change = np.where(np.isfinite(change), change, 1.0)
+        top = change.max()
+        if not top > 0:
+            return np.ones(self.lo.size)
+        return np.where(change > 0, np.maximum(change / top, 1e-3), 1e-6)
+
     def split(self, blo, bhi):
-        """Each box cut in two at the midpoint of its widest scaled axis."""
-        axis = np.argmax((bhi - blo) / self.scale, axis=1)
+        """Each box cut in two at the midpoint of the axis with the largest weighted scaled width."""
+        axis = np.argmax((bhi - blo) / self.scale * self.weight, axis=1)
         rows = np.arange(len(blo))
         cut = 0.5 * blo[rows, axis] + 0.5 * bhi[rows, axis]
         left_hi, right_lo = bhi.copy(), blo.copy()
@@ -180,8 +202,13 @@ def maximize(enclose, lo, hi, *, budget=10.0, rtol=1e-3, atol=0.0, threshold=Non
     t0 = time.perf_counter()
     lo, hi = _check(lo, hi, budget, rtol, atol, batch, samples)
     deadline = t0 + float(budget)
-    s = _Search(enclose, lo, hi, seed)
-    blo, bhi, bup = s.start(samples, t0 + 0.2 * float(budget))
+    with np.errstate(all="ignore"):
+        return _run(_Search(enclose, lo, hi, seed), t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, names)
+
+
+def _run(s, t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, names):
+    """The loop of `maximize` (its docstring)."""
+    blo, bhi, bup = s.start(samples, t0 + 0.2 * (deadline - t0))
     reason = "budget"
     while True:
         live_up = bup.max() if len(bup) else -np.inf
@@ -189,7 +216,7 @@ def maximize(enclose, lo, hi, *, budget=10.0, rtol=1e-3, atol=0.0, threshold=Non
         if threshold is not None and (upper < threshold or s.best >= threshold):
             reason = "threshold"
             break
-        if upper - s.best <= rtol * max(abs(upper), abs(s.best)) + atol or not len(bup):
+        if not len(bup) or (np.isfinite(upper) and upper - s.best <= rtol * max(abs(upper), abs(s.best)) + atol):
             reason = "tolerance"
             break
         if time.perf_counter() > deadline:

@@ -102,10 +102,12 @@ class IntervalFunction:
     """Interval evaluation of sympy expressions (an expression, a list, or a Matrix) in ``symbols``.
 
     Call ``f(lo, hi)`` (lo, hi: (K, d) or (d,)) → Interval (K, *shape); ``f.at(points)`` → the
-    enclosure at points; ``f.enclose(lo, hi)`` → natural ∩ mean-value form.
+    enclosure at points; ``f.enclose(lo, hi)`` → natural ∩ mean-value form. ``cse`` shares common
+    sub-expressions (sympy.cse) before compiling: a re-association of nothing, only sharing, so
+    the enclosure stays valid (every shared value is the same interval both places use).
     """
 
-    def __init__(self, exprs, symbols, constants=None):
+    def __init__(self, exprs, symbols, constants=None, cse=True):
         self.symbols = tuple(symbols)
         if isinstance(exprs, sympy.MatrixBase):
             self.exprs, self.shape = list(exprs), exprs.shape
@@ -116,10 +118,17 @@ class IntervalFunction:
         else:
             self.exprs, self.shape = [exprs], ()
         self.exprs = [sympy.sympify(e) for e in self.exprs]
+        self.cse = cse
         self.constants = {(sympy.Symbol(k, real=True) if isinstance(k, str) else k): v for k, v in (constants or {}).items()}
         self._const_names = {str(k): v for k, v in self.constants.items()}
         self._steps, self._slots = [], {}
-        self._outputs = [self._compile(e) for e in self.exprs]
+        if cse:
+            shared, reduced = sympy.cse(self.exprs, symbols=sympy.numbered_symbols("_cse_"), optimizations=None)
+            for sym, e in shared:
+                self._slots[sym] = self._compile(e)
+        else:
+            reduced = self.exprs
+        self._outputs = [self._compile(e) for e in reduced]
         self._gradient = None
 
     # ------------------------------------------------------------ compiling
@@ -194,7 +203,8 @@ class IntervalFunction:
             if any(e.has(sympy.DiracDelta, sympy.Derivative, sympy.Subs) for e in exprs):
                 self._gradient = False
             else:
-                grad = IntervalFunction(sympy.Matrix(len(self.exprs), len(self.symbols), exprs), self.symbols, self.constants)
+                grad = IntervalFunction(sympy.Matrix(len(self.exprs), len(self.symbols), exprs), self.symbols, self.constants,
+                                        self.cse)
                 grad.shape = (*self.shape, len(self.symbols))
                 self._gradient = grad
         return self._gradient or None
@@ -214,6 +224,8 @@ class IntervalFunction:
     def enclose(self, lo, hi):
         """The natural form ∩ the mean-value form: both contain f(X), so their intersection does."""
         natural = self(lo, hi)
+        if np.array_equal(lo, hi):              # point boxes: the mean-value form adds nothing
+            return natural
         mv = self.mean_value(lo, hi)
         if mv is None:
             return natural

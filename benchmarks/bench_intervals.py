@@ -1,0 +1,164 @@
+"""Interval engines on a 2-link arm, and the branch-and-bound proofs psmc check will run on it.
+
+    python benchmarks/bench_intervals.py [--boxes 10000] [--budget 30]
+
+1. Libraries, by measurement: the 2-link arm's M(q) and f(q, q̇) = −C(q, q̇)·q̇ (six expressions of
+   examples/plants/arm2.toml) over ``--boxes`` boxes (random centres in the operating range,
+   widths 1 % of it), with python-flint's arb balls, mpmath's ``iv`` and intvalpy (each through
+   ``sympy.lambdify`` with the library's functions), and psmc_cosim.intervals (numpy, all boxes
+   at once; natural form, and natural ∩ mean-value). The slow libraries run on a subset and are
+   scaled, as stated. Each row also gives the mean width of the M₁₁ enclosure (tightness) and
+   whether every box's enclosure holds the float value at its centre.
+2. Proofs on arm2's operating range (q, q̇ and u from the spec, DESIGN §8): sup |d_i| (the
+   plant's disturbance torque), inf λ_min(M̂) and sup cond(M̂), inf λ_min(M), and the acceleration
+   mismatch w = a(x) + G(x)·u with G = M⁻¹ − M̂⁻¹, a = M⁻¹(d + f) − M̂⁻¹f̂, whose sup over the u box is
+   taken exactly (`AffineInU`): boxes, seconds, bound, estimate and gap of each.
+"""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+import time
+
+import numpy as np
+import sympy
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from psmc_cosim import intervals as iv  # noqa: E402
+from psmc_cosim.plants.spec import load, state_symbols  # noqa: E402
+
+
+def arm2():
+    spec = load(ROOT / "examples/plants/arm2.toml")
+    q, qd = state_symbols(spec.n)
+    values = {k: p.value for k, p in spec.parameters.items()}
+    values.update({k: p.value for k, p in spec.model_parameters.items()})
+    return spec, q + qd, values
+
+
+def random_boxes(spec, count, seed=0):
+    lo = np.concatenate([spec.ranges["q"][:, 0], spec.ranges["qd"][:, 0]])
+    hi = np.concatenate([spec.ranges["q"][:, 1], spec.ranges["qd"][:, 1]])
+    rng = np.random.default_rng(seed)
+    half = 0.005 * (hi - lo)
+    c = lo + half + rng.random((count, lo.size)) * (hi - lo - 2 * half)
+    return c - half, c + half, c
+
+
+def library_rows(exprs, symbols, values, boxes):
+    """[(engine, seconds per 10⁴ boxes, mean width of M₁₁, contains centre value)] for each engine."""
+    lo, hi, centre = boxes
+    exprs = [e.subs({sympy.Symbol(k, real=True): v for k, v in values.items()}) for e in exprs]
+    point = sympy.lambdify(symbols, exprs, "numpy")
+    truth = np.array([np.broadcast_to(v, len(centre)) for v in point(*centre.T)]).T
+    rows = []
+    f = iv.IntervalFunction(exprs, symbols)
+    for name, call in (("psmc_cosim.intervals natural", f), ("psmc_cosim.intervals natural ∩ mean value", f.enclose)):
+        t = time.perf_counter()
+        e = call(lo, hi)
+        dt = time.perf_counter() - t
+        ok = bool(np.all((e.lo <= truth) & (truth <= e.hi)))
+        rows.append((name, dt * 1e4 / len(lo), float(np.mean(e.hi[:, 0] - e.lo[:, 0])), ok, len(lo)))
+    rows += [_flint(exprs, symbols, lo, hi, truth), _intvalpy(exprs, symbols, lo, hi, truth),
+             _mpmath(exprs, symbols, lo, hi, truth)]
+    return rows
+
+
+def _flint(exprs, symbols, lo, hi, truth, count=2000):
+    import flint
+
+    fn = sympy.lambdify(symbols, exprs, [{"sin": lambda x: x.sin(), "cos": lambda x: x.cos()}])
+    t, widths, ok = time.perf_counter(), [], True
+    for k in range(min(count, len(lo))):
+        args = [flint.arb.union(flint.arb(a), flint.arb(b)) for a, b in zip(lo[k], hi[k])]
+        out = fn(*args)
+        out = [o if isinstance(o, flint.arb) else flint.arb(o) for o in out]
+        widths.append(float(out[0].rad()) * 2)
+        ok &= all(o.contains(flint.arb(float(v))) for o, v in zip(out, truth[k]))
+    n = min(count, len(lo))
+    return ("python-flint arb (per box, lambdify)", (time.perf_counter() - t) * 1e4 / n, float(np.mean(widths)), ok, n)
+
+
+def _intvalpy(exprs, symbols, lo, hi, truth):
+    import intvalpy as ip
+
+    fn = sympy.lambdify(symbols, exprs, [{"sin": ip.sin, "cos": ip.cos}])
+    t = time.perf_counter()
+    args = [ip.Interval(lo[:, j], hi[:, j]) for j in range(lo.shape[1])]
+    out = fn(*args)
+    dt = time.perf_counter() - t
+    a, b = np.asarray(ip.inf(out[0]), dtype=float), np.asarray(ip.sup(out[0]), dtype=float)
+    ok = bool(np.all((a <= truth[:, 0]) & (truth[:, 0] <= b)))
+    return ("intvalpy ArrayInterval (vectorized, lambdify)", dt * 1e4 / len(lo), float(np.mean(b - a)), ok, len(lo))
+
+
+def _mpmath(exprs, symbols, lo, hi, truth, count=300):
+    from mpmath import iv as mpiv
+
+    fn = sympy.lambdify(symbols, exprs, [{"sin": mpiv.sin, "cos": mpiv.cos}])
+    t, widths, ok = time.perf_counter(), [], True
+    for k in range(min(count, len(lo))):
+        out = fn(*(mpiv.mpf([a, b]) for a, b in zip(lo[k], hi[k])))
+        out = [mpiv.mpf(o) for o in out]
+        widths.append(float(out[0].delta))
+        ok &= all(float(o.a) <= v <= float(o.b) for o, v in zip(out, truth[k]))
+    n = min(count, len(lo))
+    return ("mpmath iv (per box, lambdify)", (time.perf_counter() - t) * 1e4 / n, float(np.mean(widths)), ok, n)
+
+
+def proofs(spec, symbols, values, budget):
+    """The arm2 bounds: [(what, Bound)]."""
+    plant, model = spec.forms["plant"], spec.forms["model"]
+    x_lo = np.concatenate([spec.ranges["q"][:, 0], spec.ranges["qd"][:, 0]])
+    x_hi = np.concatenate([spec.ranges["q"][:, 1], spec.ranges["qd"][:, 1]])
+    names = [f"q{i + 1}" for i in range(spec.n)] + [f"qd{i + 1}" for i in range(spec.n)]
+    opts = dict(budget=budget, rtol=1e-3, names=names)
+    fn = {k: iv.IntervalFunction(e, symbols, values) for k, e in
+          (("d", plant.d), ("M", plant.A), ("Mh", model.A), ("f", plant.f), ("fh", model.f))}
+    rows = [(f"sup |d_{i + 1}|", iv.maximize(iv.abs_component(fn["d"], (i, 0)), x_lo, x_hi, **opts)) for i in range(spec.n)]
+    rows.append(("inf λ_min(M̂) > 0", iv.minimize(iv.least_eigenvalue(fn["Mh"]), x_lo, x_hi, threshold=0.0, **opts)))
+    rows.append(("inf λ_min(M) > 0", iv.minimize(iv.least_eigenvalue(fn["M"]), x_lo, x_hi, threshold=0.0, **opts)))
+    rows.append(("sup cond(M̂)", iv.maximize(iv.condition(fn["Mh"]), x_lo, x_hi, **opts)))
+    u = spec.ranges["u"]
+    w = iv.AffineInU(*mismatch(fn), centre=u.mean(axis=1), radius=0.5 * (u[:, 1] - u[:, 0]))
+    rows += [(f"sup_u |w_{i + 1}| (affine in u)", iv.maximize(w.component(i), x_lo, x_hi, **opts)) for i in range(spec.n)]
+    return rows
+
+
+def mismatch(fn):
+    """offset a(X) = M⁻¹(d + f) − M̂⁻¹f̂ and gain G(X) = M⁻¹ − M̂⁻¹ of q̈ − q̈̂ = a + G·u, as interval functions."""
+    def parts(lo, hi):
+        m_inv, mh_inv = iv.inverse(fn["M"].enclose(lo, hi)), iv.inverse(fn["Mh"].enclose(lo, hi))
+        d, f, fh = (fn[k].enclose(lo, hi)[..., 0] for k in ("d", "f", "fh"))
+        return iv.matvec(m_inv, d + f) - iv.matvec(mh_inv, fh), m_inv - mh_inv
+    return (lambda lo, hi: parts(lo, hi)[0]), (lambda lo, hi: parts(lo, hi)[1])
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--boxes", type=int, default=10_000)
+    parser.add_argument("--budget", type=float, default=30.0)
+    args = parser.parse_args(argv)
+    spec, symbols, values = arm2()
+    plant = spec.forms["plant"]
+    exprs = list(plant.A) + list(plant.f)
+    print(f"## Interval engines: arm2's M (4 entries) and f (2) over {args.boxes} boxes of width 1 % of the range\n")
+    print("| engine | s per 10^4 boxes | mean width of M11 | holds the centre's value | boxes timed |")
+    print("|---|---|---|---|---|")
+    for name, sec, width, ok, n in library_rows(exprs, symbols, values, random_boxes(spec, args.boxes)):
+        print(f"| {name} | {sec:.3g} | {width:.3g} | {ok} | {n} |")
+    print(f"\n## Proofs on arm2's operating range (budget {args.budget:g} s each, rtol 1e-3)\n")
+    print("| quantity | bound (rigorous) | estimate (at witness) | gap | boxes | s | stopped by |")
+    print("|---|---|---|---|---|---|---|")
+    total = 0.0
+    for what, b in proofs(spec, symbols, values, args.budget):
+        total += b.seconds
+        print(f"| {what} | {b.bound:.6g} | {b.estimate:.6g} | {b.gap:.3g} | {b.boxes} | {b.seconds:.2f} | {b.reason} |")
+    print(f"\nall proofs: {total:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
