@@ -30,12 +30,14 @@ _MARGIN = 1e-9                                      # periods: the crest test's 
 
 
 def widen_down(v):
-    """v moved ULPS ulp towards −∞ (and one more double, for the subtraction's rounding)."""
-    return down(v - ULPS * np.abs(np.spacing(v)))
+    """v moved ULPS ulp towards −∞ (and one more double, for the subtraction's rounding); ±∞ stay."""
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(v), down(v - ULPS * np.abs(np.spacing(v))), v)
 
 
 def widen_up(v):
-    return up(v + ULPS * np.abs(np.spacing(v)))
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(v), up(v + ULPS * np.abs(np.spacing(v))), v)
 
 
 def _monotone(fn, x, lo_clip=-INF, hi_clip=INF):
