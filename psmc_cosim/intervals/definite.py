@@ -22,7 +22,6 @@ For an interval matrix s (…, n, n) whose members S are symmetric:
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from .arith import INF, Interval, down, lift, total, up
 from .linalg import matmul, matvec, transpose
@@ -110,19 +109,25 @@ def condition_upper(s):
 
 
 def lyapunov_matrix(a_mid):
-    """P (…, n, n) solving Aᶜᵀ·P + P·Aᶜ = I per centre matrix (symmetrized; NaN where it fails)."""
+    """P (…, n, n) solving Aᶜᵀ·P + P·Aᶜ = I for each centre matrix, symmetrized (NaN where singular).
+
+    Vectorized over the boxes: with row-major vec, vec(Aᵀ·P + P·A) = (Aᵀ ⊗ I + I ⊗ Aᵀ)·vec(P), one
+    n²×n² solve per box (batched numpy). P needs no accuracy: only P ≻ 0 and the product are proved.
+    """
     a_mid = np.asarray(a_mid, dtype=float)
-    flat = a_mid.reshape(-1, *a_mid.shape[-2:])
-    out = np.full(flat.shape, np.nan)
     n = a_mid.shape[-1]
-    for k, a in enumerate(flat):
-        if np.all(np.isfinite(a)):
-            try:
-                p = scipy.linalg.solve_continuous_lyapunov(a.T, np.eye(n))
-                out[k] = 0.5 * (p + p.T)
-            except (np.linalg.LinAlgError, ValueError):
-                pass
-    return out.reshape(a_mid.shape)
+    eye = np.eye(n)
+    at = np.swapaxes(a_mid, -1, -2)
+    lhs = np.einsum("...ij,kl->...ikjl", at, eye).reshape(*a_mid.shape[:-2], n * n, n * n)
+    lhs = lhs + np.einsum("ij,...kl->...ikjl", eye, at).reshape(lhs.shape)
+    ok = np.all(np.isfinite(lhs), axis=(-2, -1))
+    with np.errstate(all="ignore"):
+        cond_ok = ok & (np.abs(np.linalg.det(np.where(ok[..., None, None], lhs, np.eye(n * n)))) > 1e-300)
+        safe = np.where(cond_ok[..., None, None], lhs, np.eye(n * n))
+        rhs = np.broadcast_to(eye.reshape(n * n), safe.shape[:-1])
+        p = np.linalg.solve(safe, rhs[..., None])[..., 0].reshape(a_mid.shape)
+    p = 0.5 * (p + np.swapaxes(p, -1, -2))
+    return np.where(cond_ok[..., None, None], p, np.nan)
 
 
 def positive_stable_lower(a):

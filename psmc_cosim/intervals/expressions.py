@@ -25,8 +25,8 @@ import numpy as np
 import sympy
 
 from ..errors import PsmcError
-from . import arith, elementary
-from .arith import Interval, down, lift, up
+from . import arith, elementary, forms
+from .arith import Interval, lift
 
 
 class UnsupportedExpression(PsmcError):
@@ -210,16 +210,9 @@ class IntervalFunction:
         return self._gradient or None
 
     def mean_value(self, lo, hi):
-        """f([c, c]) + Σ_j ∂_j f(X)·(X_j − c_j) with c the boxes' midpoints (None without ∇f)."""
+        """`forms.mean_value` with this function and its sympy gradient (None without ∇f)."""
         grad = self.gradient()
-        if grad is None:
-            return None
-        lo, hi = np.atleast_2d(np.asarray(lo, dtype=float)), np.atleast_2d(np.asarray(hi, dtype=float))
-        c = 0.5 * lo + 0.5 * hi
-        g = grad(lo, hi)
-        extra = (lo.shape[0],) + (1,) * len(self.shape) + (-1,)
-        step = Interval(down(lo - c).reshape(extra), up(hi - c).reshape(extra))      # X − c, outward
-        return self.at(c) + arith.total(g * step, axis=-1)
+        return None if grad is None else forms.mean_value(self, grad, lo, hi)
 
     def enclose(self, lo, hi):
         """The natural form ∩ the mean-value form: both contain f(X), so their intersection does."""
@@ -227,9 +220,7 @@ class IntervalFunction:
         if np.array_equal(lo, hi):              # point boxes: the mean-value form adds nothing
             return natural
         mv = self.mean_value(lo, hi)
-        if mv is None:
-            return natural
-        return Interval(np.maximum(natural.lo, mv.lo), np.minimum(natural.hi, mv.hi))
+        return natural if mv is None else forms.intersect(natural, mv)
 
 
 def _broadcast(v, k):
