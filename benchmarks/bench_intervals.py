@@ -1,6 +1,6 @@
 """Interval engines on a 2-link arm, and the branch-and-bound proofs psmc check will run on it.
 
-    python benchmarks/bench_intervals.py [--boxes 10000] [--budget 30]
+    python benchmarks/bench_intervals.py [--boxes 10000] [--budget 30] [--plants a.toml,b.toml] [--skip-libraries]
 
 1. Libraries, by measurement: the 2-link arm's M(q) and f(q, q̇) = −C(q, q̇)·q̇ (six expressions of
    examples/plants/arm2.toml) over ``--boxes`` boxes (random centres in the operating range,
@@ -9,10 +9,12 @@
    at once; natural form, and natural ∩ mean-value). The slow libraries run on a subset and are
    scaled, as stated. Each row also gives the mean width of the M₁₁ enclosure (tightness) and
    whether every box's enclosure holds the float value at its centre.
-2. Proofs on arm2's operating range (q, q̇ and u from the spec, DESIGN §8): sup |d_i| (the
-   plant's disturbance torque), inf λ_min(M̂) and sup cond(M̂), inf λ_min(M), and the acceleration
-   mismatch w = a(x) + G(x)·u with G = M⁻¹ − M̂⁻¹, a = M⁻¹(d + f) − M̂⁻¹f̂, whose sup over the u box is
-   taken exactly (`AffineInU`): boxes, seconds, bound, estimate and gap of each.
+2. Proofs on the operating ranges of arm2 and arm3 (q, q̇ and u from the specs, DESIGN §8):
+   sup |d_i| (the plant's disturbance torque), inf λ_min(M̂) and inf λ_min(M) (> 0 is proved),
+   sup cond(M̂), and the acceleration mismatch w = a(x) + G(x)·u with G = M⁻¹ − M̂⁻¹,
+   a = M⁻¹(d + f) − M̂⁻¹f̂, whose sup over the u box is taken exactly (`AffineInU`), with M⁻¹ once
+   from sympy (one expression) and once from interval matrices (`inverse`, as a robot's tape
+   would): boxes, seconds, bound, estimate and gap of each.
 """
 from __future__ import annotations
 
@@ -31,8 +33,9 @@ from psmc_cosim import intervals as iv  # noqa: E402
 from psmc_cosim.plants.spec import load, state_symbols  # noqa: E402
 
 
-def arm2():
-    spec = load(ROOT / "examples/plants/arm2.toml")
+def plant(path):
+    """The spec, the state symbols (q, q̇) and every parameter's value (plant's and model's)."""
+    spec = load(ROOT / path)
     q, qd = state_symbols(spec.n)
     values = {k: p.value for k, p in spec.parameters.items()}
     values.update({k: p.value for k, p in spec.model_parameters.items()})
@@ -110,7 +113,7 @@ def _mpmath(exprs, symbols, lo, hi, truth, count=300):
 
 
 def proofs(spec, symbols, values, budget):
-    """The arm2 bounds: [(what, Bound)]."""
+    """The bounds on the spec's operating range: [(what, Bound)]."""
     plant, model = spec.forms["plant"], spec.forms["model"]
     x_lo = np.concatenate([spec.ranges["q"][:, 0], spec.ranges["qd"][:, 0]])
     x_hi = np.concatenate([spec.ranges["q"][:, 1], spec.ranges["qd"][:, 1]])
@@ -123,13 +126,27 @@ def proofs(spec, symbols, values, budget):
     rows.append(("inf λ_min(M) > 0", iv.minimize(iv.least_eigenvalue(fn["M"]), x_lo, x_hi, threshold=0.0, **opts)))
     rows.append(("sup cond(M̂)", iv.maximize(iv.condition(fn["Mh"]), x_lo, x_hi, **opts)))
     u = spec.ranges["u"]
-    w = iv.AffineInU(*mismatch(fn), centre=u.mean(axis=1), radius=0.5 * (u[:, 1] - u[:, 0]))
-    rows += [(f"sup_u |w_{i + 1}| (affine in u)", iv.maximize(w.component(i), x_lo, x_hi, **opts)) for i in range(spec.n)]
+    centre, radius = u.mean(axis=1), 0.5 * (u[:, 1] - u[:, 0])
+    w = iv.AffineInU(*symbolic_mismatch(spec, symbols, values), centre=centre, radius=radius)
+    rows += [(f"sup_u |w_{i + 1}|, M⁻¹ by sympy", iv.maximize(w.component(i), x_lo, x_hi, **opts)) for i in range(spec.n)]
+    w = iv.AffineInU(*interval_mismatch(fn), centre=centre, radius=radius)
+    rows += [(f"sup_u |w_{i + 1}|, M⁻¹ by intervals", iv.maximize(w.component(i), x_lo, x_hi, **opts)) for i in range(spec.n)]
     return rows
 
 
-def mismatch(fn):
-    """offset a(X) = M⁻¹(d + f) − M̂⁻¹f̂ and gain G(X) = M⁻¹ − M̂⁻¹ of q̈ − q̈̂ = a + G·u, as interval functions."""
+def symbolic_mismatch(spec, symbols, values):
+    """q̈ − q̈̂ = a + G·u with a = M⁻¹(d + f) − M̂⁻¹f̂, G = M⁻¹ − M̂⁻¹, inverted by sympy (adjugate/det):
+    one expression each, so the mean-value form sees the whole of it."""
+    plant, model = spec.forms["plant"], spec.forms["model"]
+    m_inv = plant.A.adjugate() / plant.A.det()
+    mh_inv = model.A.adjugate() / model.A.det()
+    a = iv.IntervalFunction(m_inv * (plant.d + plant.f) - mh_inv * model.f, symbols, values)
+    g = iv.IntervalFunction(m_inv - mh_inv, symbols, values)
+    return (lambda lo, hi: a.enclose(lo, hi)[..., 0]), g
+
+
+def interval_mismatch(fn):
+    """The same a and G from interval matrices: M⁻¹ and M̂⁻¹ by `intervals.inverse` (a robot's way)."""
     def parts(lo, hi):
         m_inv, mh_inv = iv.inverse(fn["M"].enclose(lo, hi)), iv.inverse(fn["Mh"].enclose(lo, hi))
         d, f, fh = (fn[k].enclose(lo, hi)[..., 0] for k in ("d", "f", "fh"))
@@ -140,24 +157,28 @@ def mismatch(fn):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--boxes", type=int, default=10_000)
-    parser.add_argument("--budget", type=float, default=30.0)
+    parser.add_argument("--budget", type=float, default=30.0, help="seconds per bound")
+    parser.add_argument("--plants", default="examples/plants/arm2.toml,examples/plants/arm3.toml")
+    parser.add_argument("--skip-libraries", action="store_true")
     args = parser.parse_args(argv)
-    spec, symbols, values = arm2()
-    plant = spec.forms["plant"]
-    exprs = list(plant.A) + list(plant.f)
-    print(f"## Interval engines: arm2's M (4 entries) and f (2) over {args.boxes} boxes of width 1 % of the range\n")
-    print("| engine | s per 10^4 boxes | mean width of M11 | holds the centre's value | boxes timed |")
-    print("|---|---|---|---|---|")
-    for name, sec, width, ok, n in library_rows(exprs, symbols, values, random_boxes(spec, args.boxes)):
-        print(f"| {name} | {sec:.3g} | {width:.3g} | {ok} | {n} |")
-    print(f"\n## Proofs on arm2's operating range (budget {args.budget:g} s each, rtol 1e-3)\n")
-    print("| quantity | bound (rigorous) | estimate (at witness) | gap | boxes | s | stopped by |")
-    print("|---|---|---|---|---|---|---|")
-    total = 0.0
-    for what, b in proofs(spec, symbols, values, args.budget):
-        total += b.seconds
-        print(f"| {what} | {b.bound:.6g} | {b.estimate:.6g} | {b.gap:.3g} | {b.boxes} | {b.seconds:.2f} | {b.reason} |")
-    print(f"\nall proofs: {total:.1f} s")
+    if not args.skip_libraries:
+        spec, symbols, values = plant("examples/plants/arm2.toml")
+        exprs = list(spec.forms["plant"].A) + list(spec.forms["plant"].f)
+        print(f"## Interval engines: arm2's M (4 entries) and f (2) over {args.boxes} boxes of width 1 % of the range\n")
+        print("| engine | s per 10^4 boxes | mean width of M11 | holds the centre's value | boxes timed |")
+        print("|---|---|---|---|---|")
+        for name, sec, width, ok, n in library_rows(exprs, symbols, values, random_boxes(spec, args.boxes)):
+            print(f"| {name} | {sec:.3g} | {width:.3g} | {ok} | {n} |")
+    for path in args.plants.split(","):
+        spec, symbols, values = plant(path)
+        print(f"\n## Proofs on {spec.name}'s operating range ({path}; budget {args.budget:g} s each, rtol 1e-3)\n")
+        print("| quantity | bound (rigorous) | estimate (at witness) | gap | boxes | s | stopped by |")
+        print("|---|---|---|---|---|---|---|")
+        total = 0.0
+        for what, b in proofs(spec, symbols, values, args.budget):
+            total += b.seconds
+            print(f"| {what} | {b.bound:.6g} | {b.estimate:.6g} | {b.gap:.3g} | {b.boxes} | {b.seconds:.2f} | {b.reason} |")
+        print(f"\n{spec.name}: all bounds {total:.1f} s")
 
 
 if __name__ == "__main__":
