@@ -112,11 +112,39 @@ def _mpmath(exprs, symbols, lo, hi, truth, count=300):
     return ("mpmath iv (per box, lambdify)", (time.perf_counter() - t) * 1e4 / n, float(np.mean(widths)), ok, n)
 
 
-def proofs(spec, symbols, values, budget):
-    """The bounds on the spec's operating range: [(what, Bound)]."""
-    plant, model = spec.forms["plant"], spec.forms["model"]
+def operating_range(spec):
+    """x = (q, q̇) and u boxes of the spec's [operating_range]."""
     x_lo = np.concatenate([spec.ranges["q"][:, 0], spec.ranges["qd"][:, 0]])
     x_hi = np.concatenate([spec.ranges["q"][:, 1], spec.ranges["qd"][:, 1]])
+    return x_lo, x_hi, spec.ranges["u"]
+
+
+def tube(spec, symbols, values, dq=0.05, dv=0.2, du=0.3):
+    """DESIGN §8's set for a sine reference q_d = o + A·sin(ωt − π/2): q ∈ [o − A − δq, o + A + δq],
+    q̇ ∈ ±(Aω + δv), u ∈ hull of u_ref(t) = M̂(q_d)q̈_d − f̂(q_d, q̇_d) ± du·max|u_ref| (400 samples of t)."""
+    ref = spec.reference
+    if set(ref["shape"]) != {"sine"}:
+        return None
+    o, a = np.asarray(ref["offset"], dtype=float), np.asarray(ref["amplitude"], dtype=float)
+    w = 2 * np.pi / np.asarray(ref["period"], dtype=float)
+    tt = np.linspace(0, float(np.max(ref["period"])), 400)[:, None]
+    qd_ = o + a * np.sin(w * tt - np.pi / 2)
+    vd, ad = a * w * np.cos(w * tt - np.pi / 2), -a * w * w * np.sin(w * tt - np.pi / 2)
+    model = spec.forms["model"]
+    m_fn = sympy.lambdify(symbols, model.A.subs({sympy.Symbol(k, real=True): v for k, v in values.items()}), "numpy")
+    f_fn = sympy.lambdify(symbols, model.f.subs({sympy.Symbol(k, real=True): v for k, v in values.items()}), "numpy")
+    u_ref = np.array([np.asarray(m_fn(*q, *v), dtype=float) @ acc - np.asarray(f_fn(*q, *v), dtype=float).ravel()
+                      for q, v, acc in zip(qd_, vd, ad)])
+    margin = du * np.abs(u_ref).max(axis=0)
+    x_lo = np.concatenate([o - a - dq, -(a * w + dv)])
+    x_hi = np.concatenate([o + a + dq, a * w + dv])
+    return x_lo, x_hi, np.stack([u_ref.min(axis=0) - margin, u_ref.max(axis=0) + margin], axis=1)
+
+
+def proofs(spec, symbols, values, budget, sets):
+    """The bounds on the operating set ``sets`` = (x_lo, x_hi, u box): [(what, Bound)]."""
+    plant, model = spec.forms["plant"], spec.forms["model"]
+    x_lo, x_hi, u = sets
     names = [f"q{i + 1}" for i in range(spec.n)] + [f"qd{i + 1}" for i in range(spec.n)]
     opts = dict(budget=budget, rtol=1e-3, names=names)
     fn = {k: iv.IntervalFunction(e, symbols, values) for k, e in
@@ -125,7 +153,8 @@ def proofs(spec, symbols, values, budget):
     rows.append(("inf λ_min(M̂) > 0", iv.minimize(iv.least_eigenvalue(fn["Mh"]), x_lo, x_hi, threshold=0.0, **opts)))
     rows.append(("inf λ_min(M) > 0", iv.minimize(iv.least_eigenvalue(fn["M"]), x_lo, x_hi, threshold=0.0, **opts)))
     rows.append(("sup cond(M̂)", iv.maximize(iv.condition(fn["Mh"]), x_lo, x_hi, **opts)))
-    u = spec.ranges["u"]
+    fn["dM"] = iv.IntervalFunction(model.A - plant.A, symbols, values)
+    fn["df"] = iv.IntervalFunction(plant.d + plant.f - model.f, symbols, values)
     centre, radius = u.mean(axis=1), 0.5 * (u[:, 1] - u[:, 0])
     w = iv.AffineInU(*symbolic_mismatch(spec, symbols, values), centre=centre, radius=radius)
     rows += [(f"sup_u |w_{i + 1}|, M⁻¹ by sympy", iv.maximize(w.component(i), x_lo, x_hi, **opts)) for i in range(spec.n)]
@@ -146,11 +175,14 @@ def symbolic_mismatch(spec, symbols, values):
 
 
 def interval_mismatch(fn):
-    """The same a and G from interval matrices: M⁻¹ and M̂⁻¹ by `intervals.inverse` (a robot's way)."""
+    """The same a and G from interval matrices (a robot's way: M⁻¹, M̂⁻¹ by `intervals.inverse`),
+    written on the differences ΔM = M̂ − M and Δf = d + f − f̂ (tight: their partials are small):
+    G = M⁻¹ − M̂⁻¹ = M⁻¹·ΔM·M̂⁻¹ and a = M⁻¹(d + f) − M̂⁻¹f̂ = M⁻¹·Δf + G·f̂."""
     def parts(lo, hi):
         m_inv, mh_inv = iv.inverse(fn["M"].enclose(lo, hi)), iv.inverse(fn["Mh"].enclose(lo, hi))
-        d, f, fh = (fn[k].enclose(lo, hi)[..., 0] for k in ("d", "f", "fh"))
-        return iv.matvec(m_inv, d + f) - iv.matvec(mh_inv, fh), m_inv - mh_inv
+        g = iv.matmul(iv.matmul(m_inv, fn["dM"].enclose(lo, hi)), mh_inv)
+        df, fh = (fn[k].enclose(lo, hi)[..., 0] for k in ("df", "fh"))
+        return iv.matvec(m_inv, df) + iv.matvec(g, fh), g
     return (lambda lo, hi: parts(lo, hi)[0]), (lambda lo, hi: parts(lo, hi)[1])
 
 
@@ -160,6 +192,7 @@ def main(argv=None):
     parser.add_argument("--budget", type=float, default=30.0, help="seconds per bound")
     parser.add_argument("--plants", default="examples/plants/arm2.toml,examples/plants/arm3.toml")
     parser.add_argument("--skip-libraries", action="store_true")
+    parser.add_argument("--sets", default="tube,range", help="tube (the reference's, DESIGN §8) and/or range (the spec's)")
     args = parser.parse_args(argv)
     if not args.skip_libraries:
         spec, symbols, values = plant("examples/plants/arm2.toml")
@@ -171,14 +204,25 @@ def main(argv=None):
             print(f"| {name} | {sec:.3g} | {width:.3g} | {ok} | {n} |")
     for path in args.plants.split(","):
         spec, symbols, values = plant(path)
-        print(f"\n## Proofs on {spec.name}'s operating range ({path}; budget {args.budget:g} s each, rtol 1e-3)\n")
-        print("| quantity | bound (rigorous) | estimate (at witness) | gap | boxes | s | stopped by |")
-        print("|---|---|---|---|---|---|---|")
-        total = 0.0
-        for what, b in proofs(spec, symbols, values, args.budget):
-            total += b.seconds
-            print(f"| {what} | {b.bound:.6g} | {b.estimate:.6g} | {b.gap:.3g} | {b.boxes} | {b.seconds:.2f} | {b.reason} |")
-        print(f"\n{spec.name}: all bounds {total:.1f} s")
+        for which in args.sets.split(","):
+            sets = tube(spec, symbols, values) if which == "tube" else operating_range(spec)
+            if sets is not None:
+                table(spec, symbols, values, args.budget, which, sets, path)
+
+
+def table(spec, symbols, values, budget, which, sets, path):
+    """Print the bounds of `proofs` on one set as a markdown table, and their total time."""
+    x_lo, x_hi, u = sets
+    box = ", ".join(f"[{a:.3g}, {b:.3g}]" for a, b in zip(x_lo, x_hi))
+    ubox = ", ".join(f"[{a:.3g}, {b:.3g}]" for a, b in u)
+    print(f"\n## {spec.name} ({path}) on the {which}: x = (q, q̇) in {box}; u in {ubox}; budget {budget:g} s each, rtol 1e-3\n")
+    print("| quantity | bound (rigorous) | estimate (at witness) | gap | boxes | s | stopped by |")
+    print("|---|---|---|---|---|---|---|")
+    total = 0.0
+    for what, b in proofs(spec, symbols, values, budget, sets):
+        total += b.seconds
+        print(f"| {what} | {b.bound:.6g} | {b.estimate:.6g} | {b.gap:.3g} | {b.boxes} | {b.seconds:.2f} | {b.reason} |")
+    print(f"\n{spec.name} on the {which}: all bounds {total:.1f} s")
 
 
 if __name__ == "__main__":

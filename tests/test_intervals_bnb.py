@@ -149,3 +149,11 @@ def test_bad_input_raises_a_parameter_error_naming_it(kwargs, match):
     lo, hi = args.pop("lo"), args.pop("hi")
     with pytest.raises(ParameterError, match=match):
         maximize(component(f, ()), lo, hi, **args)
+
+
+def test_a_point_box_stops_at_once_with_its_enclosure():
+    # X = {(1, 2)}: nothing to split; g = x·y = 2 exactly, so bound and estimate are 2 within rounding
+    f = IntervalFunction(x * y, (x, y))
+    r = maximize(component(f, ()), [1.0, 2.0], [1.0, 2.0], budget=5, rtol=0.0)
+    assert r.reason == "resolution" and r.seconds < 2
+    assert r.estimate <= 2 <= r.bound and r.gap < 1e-14

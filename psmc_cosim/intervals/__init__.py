@@ -7,11 +7,11 @@ atan), `linalg` (matmul, matvec, inverse), `definite` (λ_min/λ_max/cond bounds
 `expressions` (IntervalFunction), `forms` (mean_value, intersect), `ops` (a namespace for tape replay), `problems` (objectives),
 `bnb` (maximize, minimize, Bound, Verdict). The names below are the public API.
 """
-from .arith import Interval, absolute, box, maximum, minimum, power, sign, sqrt, stack
+from .arith import Interval, absolute, box, maximum, minimum, sign, sqrt, stack
 from .bnb import Bound, Verdict, maximize, minimize
 from .definite import (condition_upper, largest_eigenvalue_upper, least_eigenvalue_lower, least_eigenvalue_upper,
                        positive_stable_lower)
-from .elementary import atan, cos, exp, log, sin, tanh
+from .elementary import atan, cos, exp, log, power, sin, tanh
 from .expressions import IntervalFunction, UnsupportedExpression
 from .forms import intersect, mean_value
 from .linalg import inverse, matmul, matvec, transpose

@@ -223,11 +223,9 @@ def _power_nonneg(m, n, rounding):
 
 def power(x, n):
     """x**n for an integer n (even powers of an interval containing 0 start at 0; n < 0 is
-    1/x**|n|); a non-integer exponent needs x > 0: exp(n·log x) (`elementary`)."""
+    1/x**|n|). A real exponent is `elementary.power`'s (exp(n·log x)); here it raises."""
     if isinstance(n, Interval) or not float(n).is_integer():
-        from .elementary import exp, log
-
-        return exp(log(x) * n)
+        raise ParameterError(f"exponent must be an integer here (elementary.power takes real ones), got {n!r}")
     n = int(n)
     if n == 0:
         return Interval(np.ones(x.shape))

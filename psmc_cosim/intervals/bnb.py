@@ -6,9 +6,10 @@ On a point box [p, p] its lower end is a rigorous lower bound of g(p).
 
     U = max over the live boxes B of hi(enclose(B))  ≥  sup_X g  ≥  L = max over tried points p of lo(enclose([p, p]))
 
-1. Lower estimate: ``samples`` uniform points and the centre, then a local maximization
+1. Lower estimate: the centre and ``samples`` uniform points, then a local maximization
    (L-BFGS-B within X, gradient by central differences in one vectorized call) from the best
-   three; every value kept is re-evaluated as a point enclosure, so L ≤ sup g is rigorous too.
+   three, all within a fifth of the budget; every value kept is a point enclosure's lower end,
+   so L ≤ sup g is rigorous too.
 2. Loop: take the ``batch`` live boxes with the largest upper ends, split each at the midpoint
    of its widest axis, widths scaled by X's and weighted by g's sampled sensitivity along each
    axis (an axis g does not depend on is split last), enclose the children, try their centres.
@@ -16,7 +17,8 @@ On a point box [p, p] its lower end is a rigorous lower bound of g(p).
    end is still kept in U, so U is an enclosure even if L were not).
 3. Stop when U − L ≤ rtol·max(|U|, |L|) + atol ("tolerance"), when a ``threshold`` is decided
    (U < threshold or L ≥ threshold: "threshold"), when ``budget`` seconds are spent ("budget"),
-   or at ``max_boxes`` live boxes ("box limit"). U is an enclosure whichever way it stops.
+   at ``max_boxes`` live boxes ("box limit"), or when only point boxes are left ("resolution").
+   U is an enclosure whichever way it stops.
 
 `minimize` is the same on −g. The result, `Bound`, carries its `verdict(threshold)`.
 """
@@ -50,7 +52,8 @@ class Bound:
 
     sup: sup g ≤ ``bound`` (rigorous) and g(``witness``) ≥ ``estimate``; inf: inf g ≥ ``bound`` and
     g(``witness``) ≤ ``estimate``. ``gap`` = |bound − estimate|; ``boxes`` boxes were enclosed in
-    ``seconds``; ``reason`` is why it stopped ("tolerance", "threshold", "budget", "box limit").
+    ``seconds``; ``reason`` is why it stopped ("tolerance", "threshold", "budget", "box limit",
+    "resolution").
     """
     sense: str
     bound: float
@@ -141,11 +144,19 @@ class _Search:
             self.best, self.witness = float(values[i]), points[i].copy()
         return values
 
-    def start(self, samples, deadline):
+    def start(self, samples, deadline, batch):
+        """The centre, then ``samples`` uniform points (in chunks, until ``deadline``), the axis
+        weights, a local maximization from the best three, and the root box's enclosure."""
         d = self.lo.size
         pts = np.vstack([0.5 * self.lo + 0.5 * self.hi, self.lo + self.rng.random((samples, d)) * (self.hi - self.lo)])
-        values = self.offer(pts)
-        self.weight = self.sensitivity(pts[:256])
+        values = self.offer(pts[:1])
+        for k in range(1, len(pts), batch):
+            if time.perf_counter() > deadline:
+                pts = pts[:k]
+                break
+            values = np.concatenate([values, self.offer(pts[k:k + batch])])
+        if time.perf_counter() < deadline:
+            self.weight = self.sensitivity(pts[:128], deadline)
         for i in np.argsort(values)[::-1][:3]:
             if time.perf_counter() > deadline:
                 break
@@ -154,7 +165,7 @@ class _Search:
         self.boxes = 1
         return self.lo[None].copy(), self.hi[None].copy(), np.where(np.isnan(up), np.inf, up)
 
-    def sensitivity(self, pts):
+    def sensitivity(self, pts, deadline):
         """Axis weights: the mean |g(p + h·e_j) − g(p)|/h·width_j over sample points, over its maximum,
         floored at 1e-3 (1e-6 for an axis g did not change along at all). Only the order of the
         splits depends on them, never a bound."""
@@ -162,6 +173,8 @@ class _Search:
         change = np.zeros(self.lo.size)
         base = np.asarray(self.enclose(pts, pts).mid(), dtype=float).reshape(len(pts))
         for j in range(self.lo.size):
+            if time.perf_counter() > deadline:
+                return np.ones(self.lo.size)
             moved = pts.copy()
             step = np.where(moved[:, j] + h[j] <= self.hi[j], h[j], -h[j])
             moved[:, j] += step
@@ -208,7 +221,7 @@ def maximize(enclose, lo, hi, *, budget=10.0, rtol=1e-3, atol=0.0, threshold=Non
 
 def _run(s, t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, names):
     """The loop of `maximize` (its docstring)."""
-    blo, bhi, bup = s.start(samples, t0 + 0.2 * (deadline - t0))
+    blo, bhi, bup = s.start(samples, t0 + 0.2 * (deadline - t0), batch)
     reason = "budget"
     while True:
         live_up = bup.max() if len(bup) else -np.inf
@@ -224,17 +237,22 @@ def _run(s, t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, name
         if len(bup) > max_boxes:
             reason = "box limit"
             break
-        blo, bhi, bup = _step(s, blo, bhi, bup, batch)
+        stepped = _step(s, blo, bhi, bup, batch)
+        if stepped is None:               # only point boxes left: their enclosures are final
+            reason = "resolution"
+            break
+        blo, bhi, bup = stepped
     return Bound("sup", float(max(upper, s.best)), s.best, s.witness, s.boxes, time.perf_counter() - t0, reason, tuple(names))
 
 
 def _step(s, blo, bhi, bup, batch):
-    """One round: split the ``batch`` boxes with the largest upper ends, enclose the children, prune."""
+    """One round: split the ``batch`` boxes with the largest upper ends, enclose the children, prune
+    (None when no box can be split)."""
     splittable = np.any(bhi > blo, axis=1)
     order = np.argsort(np.where(splittable, -bup, np.inf))
     take = order[:min(batch, int(splittable.sum()))]
-    if not take.size:                     # only point boxes left: their enclosures are final
-        return blo, bhi, bup
+    if not take.size:
+        return None
     keep = np.ones(len(bup), dtype=bool)
     keep[take] = False
     clo, chi = s.split(blo[take], bhi[take])

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from . import arith
 from .arith import INF, Interval, down, lift, up
 
 ULPS = 8
@@ -97,3 +98,10 @@ def sin(x):
 def cos(x):
     """cos over x: crests at 2kπ, troughs at π + 2kπ."""
     return _periodic(np.cos, x, 0.0, math.pi)
+
+
+def power(x, n):
+    """x**n: `arith.power` for an integer n, else exp(n·log x) (x must stay > 0; n may be an Interval)."""
+    if not isinstance(n, Interval) and float(n).is_integer():
+        return arith.power(lift(x), int(n))
+    return exp(log(x) * n)

@@ -57,7 +57,7 @@ class IntervalOps:
     sign = staticmethod(arith.sign)
     minimum = staticmethod(arith.minimum)
     maximum = staticmethod(arith.maximum)
-    power = staticmethod(arith.power)
+    power = staticmethod(elementary.power)
 
     BINARY = {"+": "add", "-": "sub", "*": "mul", "/": "div"}
 
