@@ -186,12 +186,80 @@ def interval_mismatch(fn):
     return (lambda lo, hi: parts(lo, hi)[0]), (lambda lo, hi: parts(lo, hi)[1])
 
 
+def robot_rows(budget, half=0.1, count=1024):
+    """The UR5's CRBA and RNEA (robots.generic, run on Intervals directly: the tape's sin/cos
+    dispatch is wrapped here for the run, since its replay with `ops` is another change) on
+    ``count`` boxes of width 0.01 rad around a pose, natural form and mean-value form (the
+    partials from tape.Dual over Intervals, all six directions at once), and inf λ_min(M) over
+    that pose ± ``half`` rad by branch and bound with each form."""
+    from bench_codegen import CHAINS
+
+    from psmc_cosim.robots import generic, tape, urdf
+
+    model = urdf.load(CHAINS["UR5 (6)"])
+    sin0, cos0 = tape.sin, tape.cos
+    tape.sin = lambda v: iv.sin(v) if isinstance(v, iv.Interval) else sin0(v)
+    tape.cos = lambda v: iv.cos(v) if isinstance(v, iv.Interval) else cos0(v)
+    try:
+        pose = np.array([0.0, -1.2, 1.5, -0.3, 1.6, 0.0])[:model.n]
+        natural, mean_value = robot_mass_matrix(model, generic, tape)
+        lo = pose + np.random.default_rng(0).uniform(-0.1, 0.1, (count, model.n))
+        widths, secs = [], []
+        for form in (natural, mean_value):
+            t = time.perf_counter()
+            m = form(lo, lo + 0.01)
+            secs.append(time.perf_counter() - t)
+            widths.append(float(np.mean(m.hi - m.lo)))
+        qd = [iv.Interval(np.full(count, -0.5), np.full(count, 0.5))] * model.n
+        t = time.perf_counter()
+        generic.rnea(model, generic.kinematics(model, [iv.Interval(lo[:, j], lo[:, j] + 0.01) for j in range(model.n)]), qd)
+        rnea_s = time.perf_counter() - t
+        runs = [(name, iv.minimize(iv.least_eigenvalue(form), pose - half, pose + half, budget=budget, rtol=1e-2, threshold=0.0))
+                for name, form in (("natural", natural), ("mean value", mean_value))]
+    finally:
+        tape.sin, tape.cos = sin0, cos0
+    print(f"\n## UR5 ({model.n} joints), robots.generic on Intervals, {count} boxes of width 0.01 rad\n")
+    print(f"CRBA M(q), natural form: {secs[0]:.3f} s, mean width of an entry {widths[0]:.3g}; mean-value form (Duals): "
+          f"{secs[1]:.3f} s, mean width {widths[1]:.3g}. RNEA h(q, q̇), natural: {rnea_s:.3f} s")
+    for name, r in runs:
+        print(f"inf λ_min(M) over pose ± {half:g} rad, {name} form: bound {r.bound:.6g} (proved > 0: {r.bound > 0}), "
+              f"estimate {r.estimate:.6g}, {r.boxes} boxes, {r.seconds:.1f} s, stopped by {r.reason}")
+
+
+def robot_mass_matrix(model, generic, tape):
+    """M(X) by CRBA on Intervals (natural), and M(c) + Σ_k ∂_kM(X)·(X_k − c_k) with ∂M(X) from one CRBA
+    on Duals whose value is an Interval (K, 1) and whose tangent an Interval (K, n) (`forms.mean_value`)."""
+    n = model.n
+
+    def crba(q):
+        return generic.crba(model, generic.kinematics(model, q))
+
+    def natural(lo, hi):
+        rows = crba([iv.Interval(lo[:, j], hi[:, j]) for j in range(n)])
+        return iv.stack([iv.stack(r, axis=-1) for r in rows], axis=-2)
+
+    def gradient(lo, hi):
+        seeds = np.eye(n)
+        q = [tape.Dual(iv.Interval(lo[:, j:j + 1], hi[:, j:j + 1]), iv.Interval(np.broadcast_to(seeds[j], (len(lo), n))))
+             for j in range(n)]
+        rows = crba(q)
+        return iv.stack([iv.stack([e.d if isinstance(e, tape.Dual) else iv.Interval(np.zeros((len(lo), n))) for e in r],
+                                  axis=-2) for r in rows], axis=-3)
+
+    def mean_value(lo, hi):
+        mv = iv.mean_value(natural, gradient, lo, hi)
+        return iv.intersect(natural(lo, hi), mv)
+    return natural, mean_value
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--boxes", type=int, default=10_000)
     parser.add_argument("--budget", type=float, default=30.0, help="seconds per bound")
     parser.add_argument("--plants", default="examples/plants/arm2.toml,examples/plants/arm3.toml")
     parser.add_argument("--skip-libraries", action="store_true")
+    parser.add_argument("--robot", action="store_true", help="also the UR5's CRBA/RNEA on Intervals (example-robot-data)")
+    parser.add_argument("--robot-half", type=float, default=0.1, help="half-width of the UR5's q box [rad]")
     parser.add_argument("--sets", default="tube,range", help="tube (the reference's, DESIGN §8) and/or range (the spec's)")
     args = parser.parse_args(argv)
     if not args.skip_libraries:
@@ -202,7 +270,10 @@ def main(argv=None):
         print("|---|---|---|---|---|")
         for name, sec, width, ok, n in library_rows(exprs, symbols, values, random_boxes(spec, args.boxes)):
             print(f"| {name} | {sec:.3g} | {width:.3g} | {ok} | {n} |")
-    for path in args.plants.split(","):
+    if args.robot:
+        sys.path.insert(0, str(ROOT / "benchmarks"))
+        robot_rows(args.budget, args.robot_half)
+    for path in filter(None, args.plants.split(",")):
         spec, symbols, values = plant(path)
         for which in args.sets.split(","):
             sets = tube(spec, symbols, values) if which == "tube" else operating_range(spec)

@@ -93,18 +93,25 @@ class Interval:
         return np.isfinite(self.lo) & np.isfinite(self.hi)
 
     # ------------------------------------------------------------ arithmetic
+    # An operand that is neither an Interval nor numeric (e.g. a forward-mode Dual) gets
+    # NotImplemented, so that its own reflected operator runs.
     def __add__(self, other):
-        o = lift(other)
+        o = _operand(other)
+        if o is None:
+            return NotImplemented
         return Interval(down(self.lo + o.lo), up(self.hi + o.hi))
 
     __radd__ = __add__
 
     def __sub__(self, other):
-        o = lift(other)
+        o = _operand(other)
+        if o is None:
+            return NotImplemented
         return Interval(down(self.lo - o.hi), up(self.hi - o.lo))
 
     def __rsub__(self, other):
-        return lift(other) - self
+        o = _operand(other)
+        return NotImplemented if o is None else o - self
 
     def __neg__(self):
         return Interval(-self.hi, -self.lo)          # exact
@@ -113,7 +120,9 @@ class Interval:
         return self
 
     def __mul__(self, other):
-        o = lift(other)
+        o = _operand(other)
+        if o is None:
+            return NotImplemented
         if o.lo is o.hi and o.lo.ndim == 0:
             return _scale(self, float(o.lo))
         p = (self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi)
@@ -124,10 +133,12 @@ class Interval:
     __rmul__ = __mul__
 
     def __truediv__(self, other):
-        return self * reciprocal(lift(other))
+        o = _operand(other)
+        return NotImplemented if o is None else self * reciprocal(o)
 
     def __rtruediv__(self, other):
-        return lift(other) * reciprocal(self)
+        o = _operand(other)
+        return NotImplemented if o is None else o * reciprocal(self)
 
     def __pow__(self, exponent):
         return power(self, exponent)
@@ -144,6 +155,13 @@ def _scale(x, c):
     if c < 0:
         a, b = b, a
     return Interval(*_clean(down(a), up(b)))
+
+
+def _operand(x):
+    """x as an Interval when it is one or numeric (a number or an array), else None."""
+    if isinstance(x, (Interval, numbers.Number, np.ndarray, np.generic, list, tuple)):
+        return lift(x)
+    return None
 
 
 def lift(x):
