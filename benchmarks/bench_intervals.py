@@ -65,8 +65,11 @@ def library_rows(exprs, symbols, values, boxes):
         dt = time.perf_counter() - t
         ok = bool(np.all((e.lo <= truth) & (truth <= e.hi)))
         rows.append((name, dt * 1e4 / len(lo), float(np.mean(e.hi[:, 0] - e.lo[:, 0])), ok, len(lo)))
-    rows += [_flint(exprs, symbols, lo, hi, truth), _intvalpy(exprs, symbols, lo, hi, truth),
-             _mpmath(exprs, symbols, lo, hi, truth)]
+    for engine in (_flint, _intvalpy, _mpmath):
+        try:
+            rows.append(engine(exprs, symbols, lo, hi, truth))
+        except ImportError as e:            # python-flint and intvalpy are not dependencies of the project
+            rows.append((f"{engine.__name__[1:]} (not installed: {e.name})", float("nan"), float("nan"), False, 0))
     return rows
 
 

@@ -231,3 +231,41 @@ def test_ops_namespace_replays_a_recorded_program_like_the_expression():
     f = IntervalFunction(sympy.sin(qs) * qds + sympy.Rational(1, 2) - sympy.cos(qs), (qs, qds), cse=False)
     r = f(np.array([[0.1, 1.0], [1.0, -1.0]]), np.array([[0.2, 2.0], [1.5, 1.0]]))
     assert np.allclose(t.lo, r.lo) and np.allclose(t.hi, r.hi)
+
+
+def test_mean_value_form_of_any_function_with_its_gradient():
+    # f = x₁x₂ on [0.9, 1.1] × [1.9, 2.1]: f(c) = 2, ∇f ∈ ([1.9, 2.1], [0.9, 1.1]), X − c = ±0.1, so the form is
+    # 2 ± (0.21 + 0.11) = [1.68, 2.32]; the exact range is [0.9·1.9, 1.1·2.1] = [1.71, 2.31].
+    from psmc_cosim.intervals import intersect, mean_value
+
+    def fn(lo, hi):
+        return Interval(lo[:, 0], hi[:, 0]) * Interval(lo[:, 1], hi[:, 1])
+
+    def grad(lo, hi):
+        return Interval(np.stack([lo[:, 1], lo[:, 0]], -1), np.stack([hi[:, 1], hi[:, 0]], -1))
+
+    lo, hi = np.array([[0.9, 1.9]]), np.array([[1.1, 2.1]])
+    mv = mean_value(fn, grad, lo, hi)
+    assert 1.68 - 1e-12 <= mv.lo[0] <= 1.71 and 2.31 <= mv.hi[0] <= 2.32 + 1e-12
+    both = intersect(fn(lo, hi), mv)
+    assert both.lo[0] >= mv.lo[0] and both.hi[0] <= mv.hi[0] and both.lo[0] <= 1.71
+
+
+def test_a_forward_mode_dual_over_intervals_runs_its_own_operators():
+    # Interval · Dual must defer to Dual (NotImplemented), giving Dual(3·[1, 2], 3·1)
+    from psmc_cosim.robots.tape import Dual
+
+    d = Dual(Interval(1.0, 2.0), 1.0)
+    for r in (Interval(3.0) * d, Interval(3.0) + d - Interval(0.0)):
+        assert isinstance(r, Dual)
+    r = Interval(3.0) * d
+    assert r.v.lo <= 3 and r.v.hi >= 6 and r.d.lo <= 3 <= r.d.hi
+
+
+def test_real_powers_go_through_exp_log_and_integer_only_in_arith():
+    from psmc_cosim.intervals import power
+
+    r = power(Interval(2.0, 3.0), 0.5)
+    assert r.lo <= math.sqrt(2) and r.hi >= math.sqrt(3) and r.hi - r.lo < 0.32
+    with pytest.raises(ParameterError, match="exponent must be an integer"):
+        Interval(2.0) ** 0.5
