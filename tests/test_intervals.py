@@ -269,3 +269,12 @@ def test_real_powers_go_through_exp_log_and_integer_only_in_arith():
     assert r.lo <= math.sqrt(2) and r.hi >= math.sqrt(3) and r.hi - r.lo < 0.32
     with pytest.raises(ParameterError, match="exponent must be an integer"):
         Interval(2.0) ** 0.5
+
+
+def test_an_uncertain_parameter_as_an_interval_constant_or_as_a_variable():
+    # m·x with m ∈ [0.9, 1.1] (a mass ±10 %) and x ∈ [1, 2]: the image is [0.9, 2.2] either way
+    m = sympy.Symbol("m", real=True)
+    as_constant = IntervalFunction(m * x, (x,), constants={"m": Interval(0.9, 1.1)})([1.0], [2.0])
+    as_variable = IntervalFunction(m * x, (x, m))([1.0, 0.9], [2.0, 1.1])
+    for r in (as_constant, as_variable):
+        assert r.lo[0] <= 0.9 and r.hi[0] >= 2.2 and r.hi[0] - r.lo[0] < 1.3 + 1e-12
