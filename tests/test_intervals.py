@@ -278,3 +278,9 @@ def test_an_uncertain_parameter_as_an_interval_constant_or_as_a_variable():
     as_variable = IntervalFunction(m * x, (x, m))([1.0, 0.9], [2.0, 1.1])
     for r in (as_constant, as_variable):
         assert r.lo[0] <= 0.9 and r.hi[0] >= 2.2 and r.hi[0] - r.lo[0] < 1.3 + 1e-12
+
+
+def test_boxes_of_the_wrong_width_are_refused_naming_the_variables():
+    f = IntervalFunction(x * y, (x, y))
+    with pytest.raises(ParameterError, match=r"shape \(K, 2\) for x, y"):
+        f([[0.0, 1.0, 2.0]], [[1.0, 2.0, 3.0]])

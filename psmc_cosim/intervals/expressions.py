@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 import sympy
 
-from ..errors import PsmcError
+from ..errors import ParameterError, PsmcError
 from . import arith, elementary, forms
 from .arith import Interval, lift
 
@@ -172,6 +172,9 @@ class IntervalFunction:
     # ------------------------------------------------------------ evaluating
     def __call__(self, lo, hi):
         lo, hi = np.atleast_2d(np.asarray(lo, dtype=float)), np.atleast_2d(np.asarray(hi, dtype=float))
+        if lo.shape != hi.shape or lo.shape[1] != len(self.symbols):
+            raise ParameterError(f"boxes: lower and upper bounds must have shape (K, {len(self.symbols)}) "
+                                 f"for {', '.join(map(str, self.symbols))}, got {lo.shape} and {hi.shape}")
         values = []
         for step in self._steps:
             kind = step[0]
