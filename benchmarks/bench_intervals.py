@@ -178,11 +178,13 @@ def symbolic_mismatch(spec, symbols, values):
 
 
 def interval_mismatch(fn):
-    """The same a and G from interval matrices (a robot's way: M⁻¹, M̂⁻¹ by `intervals.inverse`),
+    """The same a and G from interval matrices (a robot's way: M⁻¹, M̂⁻¹ by `intervals.inverse_mean_value`
+    from M, M̂ and their partials),
     written on the differences ΔM = M̂ − M and Δf = d + f − f̂ (tight: their partials are small):
     G = M⁻¹ − M̂⁻¹ = M⁻¹·ΔM·M̂⁻¹ and a = M⁻¹(d + f) − M̂⁻¹f̂ = M⁻¹·Δf + G·f̂."""
     def parts(lo, hi):
-        m_inv, mh_inv = iv.inverse(fn["M"].enclose(lo, hi)), iv.inverse(fn["Mh"].enclose(lo, hi))
+        m_inv = iv.inverse_mean_value(fn["M"], fn["M"].gradient(), lo, hi)
+        mh_inv = iv.inverse_mean_value(fn["Mh"], fn["Mh"].gradient(), lo, hi)
         g = iv.matmul(iv.matmul(m_inv, fn["dM"].enclose(lo, hi)), mh_inv)
         df, fh = (fn[k].enclose(lo, hi)[..., 0] for k in ("df", "fh"))
         return iv.matvec(m_inv, df) + iv.matvec(g, fh), g

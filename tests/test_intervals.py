@@ -284,3 +284,23 @@ def test_boxes_of_the_wrong_width_are_refused_naming_the_variables():
     f = IntervalFunction(x * y, (x, y))
     with pytest.raises(ParameterError, match=r"shape \(K, 2\) for x, y"):
         f([[0.0, 1.0, 2.0]], [[1.0, 2.0, 3.0]])
+
+
+def test_inverse_mean_value_form_encloses_and_is_tighter_on_a_small_box():
+    # S(t) = [[2 + sin t, cos t], [cos t, 2 − sin t]] (det = 4 − sin²t − cos²t = 3), t ∈ [0.3, 0.4]:
+    # S⁻¹ = [[2 − sin t, −cos t], [−cos t, 2 + sin t]]/3. Its entries move together, which the plain
+    # inverse of the entrywise box ignores.
+    from psmc_cosim.intervals import inverse_mean_value
+
+    s = IntervalFunction(sympy.Matrix([[2 + sympy.sin(t_), sympy.cos(t_)], [sympy.cos(t_), 2 - sympy.sin(t_)]]), (t_,))
+    lo, hi = np.array([[0.3]]), np.array([[0.4]])
+    mv = inverse_mean_value(s, s.gradient(), lo, hi)
+    plain = inverse(s.enclose(lo, hi))
+    for tv in np.linspace(0.3, 0.4, 11):
+        exact = np.array([[2 - math.sin(tv), -math.cos(tv)], [-math.cos(tv), 2 + math.sin(tv)]]) / 3
+        assert np.all(mv.lo[0] <= exact) and np.all(exact <= mv.hi[0])
+        assert np.all(plain.lo[0] <= exact) and np.all(exact <= plain.hi[0])
+    assert np.all(mv.hi - mv.lo <= plain.hi - plain.lo) and np.sum(mv.hi - mv.lo) < 0.5 * np.sum(plain.hi - plain.lo)
+
+
+t_ = sympy.Symbol("t", real=True)

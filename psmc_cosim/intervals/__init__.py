@@ -4,7 +4,8 @@ branch and bound for sup/inf with a witness, the affine-in-u supremum, and defin
 
 Modules: `arith` (Interval, + − × / ** sqrt abs sign min max), `elementary` (sin cos exp log tanh
 atan), `linalg` (matmul, matvec, inverse), `definite` (λ_min/λ_max/cond bounds, Lyapunov),
-`expressions` (IntervalFunction), `forms` (mean_value, intersect), `ops` (a namespace for tape replay), `problems` (objectives),
+`expressions` (IntervalFunction), `forms` (mean_value, inverse_mean_value,
+intersect), `ops` (a namespace for tape replay), `problems` (objectives),
 `bnb` (maximize, minimize, Bound, Verdict). The names below are the public API.
 
 Example: prove sup |x·sin y + x²| < 3.8 on [0.5, 1.5] × [−1, 2] (the sup is 3.75)::
@@ -22,7 +23,7 @@ from .definite import (condition_upper, largest_eigenvalue_upper, least_eigenval
                        positive_stable_lower)
 from .elementary import atan, cos, exp, log, power, sin, tanh
 from .expressions import IntervalFunction, UnsupportedExpression
-from .forms import intersect, mean_value
+from .forms import intersect, inverse_mean_value, mean_value
 from .linalg import inverse, matmul, matvec, transpose
 from .ops import IntervalOps, ops
 from .problems import AffineInU, abs_component, component, condition, least_eigenvalue, positive_stable
@@ -30,7 +31,8 @@ from .problems import AffineInU, abs_component, component, condition, least_eige
 __all__ = [
     "AffineInU", "Bound", "Interval", "IntervalFunction", "IntervalOps", "UnsupportedExpression", "Verdict",
     "abs_component", "absolute", "atan", "box", "component", "condition", "condition_upper", "cos", "exp",
-    "intersect", "inverse", "largest_eigenvalue_upper", "least_eigenvalue", "least_eigenvalue_lower", "least_eigenvalue_upper",
+    "intersect", "inverse", "inverse_mean_value",
+    "largest_eigenvalue_upper", "least_eigenvalue", "least_eigenvalue_lower", "least_eigenvalue_upper",
     "log", "matmul", "matvec", "maximize", "maximum", "mean_value", "minimize", "minimum", "ops", "positive_stable",
     "positive_stable_lower", "power", "sign", "sin", "sqrt", "stack", "tanh", "transpose",
 ]

@@ -35,3 +35,27 @@ def intersect(a, b):
     """[max lo, min hi]: both enclose the same set of values, so their intersection does."""
     a, b = lift(a), lift(b)
     return Interval(np.maximum(a.lo, b.lo), np.minimum(a.hi, b.hi))
+
+
+def inverse_mean_value(matrix, gradient, lo, hi):
+    """An enclosure of M(x)⁻¹ over each box, second-order tight: with ∂_k(M⁻¹) = −M⁻¹·∂_kM·M⁻¹,
+
+        M(X)⁻¹ ⊆ M(c)⁻¹ − Σ_k M(X)⁻¹·∂_kM(X)·M(X)⁻¹·(X_k − c_k),   intersected with M(X)⁻¹,
+
+    where M(X)⁻¹ and M(c)⁻¹ are `linalg.inverse` of the enclosures. ``matrix(lo, hi) -> Interval
+    (K, n, n)``, ``gradient(lo, hi) -> Interval (K, n, n, d)`` (the partials ∂M/∂x_k, e.g. a tape's Duals).
+    """
+    from .linalg import inverse, matmul
+
+    lo, hi = np.atleast_2d(np.asarray(lo, dtype=float)), np.atleast_2d(np.asarray(hi, dtype=float))
+    c = 0.5 * lo + 0.5 * hi
+    inv_box = inverse(matrix(lo, hi))
+    inv_c = inverse(matrix(c, c))
+    dm = lift(gradient(lo, hi))
+    out = inv_c
+    for k in range(lo.shape[1]):
+        dk = Interval(dm.lo[..., k], dm.hi[..., k])
+        step = Interval(down(lo[:, k] - c[:, k]), up(hi[:, k] - c[:, k]))
+        term = matmul(matmul(inv_box, dk), inv_box)
+        out = out - term * Interval(step.lo[:, None, None], step.hi[:, None, None])
+    return intersect(out, inv_box)
