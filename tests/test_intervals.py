@@ -304,3 +304,9 @@ def test_inverse_mean_value_form_encloses_and_is_tighter_on_a_small_box():
 
 
 t_ = sympy.Symbol("t", real=True)
+
+
+def test_ops_constants_exact_or_widened_to_hold_their_decimal():
+    exact, widened = IntervalOps().const(0.1), IntervalOps(widen_constants=True).const(0.1)
+    assert exact.lo == exact.hi == 0.1
+    assert encloses(widened, [Fraction(1, 10)]) and not encloses(exact, [Fraction(1, 10)])

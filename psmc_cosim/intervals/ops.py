@@ -3,7 +3,8 @@
 A replayer that walks its statements ``tK = a op b`` / ``tK = fn(a)`` can take ``ops`` and call
 ``ops.add(a, b)``, ``ops.mul(a, b)``, ``ops.sin(a)``, … (or ``ops.binary("+", a, b)`` and
 ``ops.call("sin", a)`` with the tape's own op names); inputs are ``ops.input(lo, hi)`` and
-constants ``ops.const(c)`` (an exact double). Every result is an `Interval` holding all values
+constants ``ops.const(c)`` (an exact double). robots.tape's ``replay(recording, inputs, ops=ops)``
+takes it as is (it calls ``ops.const``, ``ops.sin``, ``ops.cos`` and the operators). Every result is an `Interval` holding all values
 of the recorded straight-line program over the boxes, with outward rounding; `Interval`
 also overloads + − × /, so code written for floats runs on it unchanged.
 """
@@ -14,17 +15,25 @@ from .arith import Interval, lift
 
 
 class IntervalOps:
-    """The interval versions of the tape's operations (see the module docstring)."""
+    """The interval versions of the tape's operations (see the module docstring).
+
+    ``const(c)`` is the exact double c (what the generated C computes with); with
+    ``widen_constants=True`` it is [pred c, succ c], which holds the decimal c was rounded from
+    (a URDF's "0.1"), for a verdict about the real-number model rather than its doubles.
+    """
 
     Interval = Interval
+
+    def __init__(self, widen_constants=False):
+        self.widen_constants = widen_constants
 
     @staticmethod
     def input(lo, hi):
         return Interval(lo, hi)
 
-    @staticmethod
-    def const(c):
-        return lift(float(c))
+    def const(self, c):
+        c = float(c)
+        return Interval(arith.down(c), arith.up(c)) if self.widen_constants else lift(c)
 
     @staticmethod
     def add(a, b):
