@@ -1,0 +1,61 @@
+"""The mean-value form for any function given with its gradient, and the intersection of enclosures.
+
+For f Lipschitz on the box X with centre c and ∂f(X) an enclosure of its (Clarke) gradient over
+X, the mean-value theorem (Lebourg's, for Lipschitz f) gives f(x) − f(c) ∈ ∂f(ξ)·(x − c) for a ξ
+on the segment [c, x] ⊆ X, hence
+
+    f(X) ⊆ f([c, c]) + Σ_j ∂_j f(X)·(X_j − c_j).
+
+It suits a tape too: replay f on the centre's point boxes and its forward-mode partials (the
+generated code's) on X. Its overestimate is O(width²) against the natural form's O(width).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .arith import Interval, down, lift, total, up
+
+
+def mean_value(fn, grad, lo, hi):
+    """f([c, c]) + Σ_j ∂_j f(X)·(X_j − c_j) for K boxes (lo, hi of shape (K, d)).
+
+    ``fn(lo, hi) -> Interval (K, *shape)`` and ``grad(lo, hi) -> Interval (K, *shape, d)`` are
+    enclosures; c = ½lo + ½hi (a double inside each box), X − c rounded outward.
+    """
+    lo, hi = np.atleast_2d(np.asarray(lo, dtype=float)), np.atleast_2d(np.asarray(hi, dtype=float))
+    c = 0.5 * lo + 0.5 * hi
+    at_c = lift(fn(c, c))
+    g = lift(grad(lo, hi))
+    extra = (lo.shape[0],) + (1,) * (len(g.shape) - 2) + (lo.shape[1],)
+    step = Interval(down(lo - c).reshape(extra), up(hi - c).reshape(extra))
+    return at_c + total(g * step, axis=-1)
+
+
+def intersect(a, b):
+    """[max lo, min hi]: both enclose the same set of values, so their intersection does."""
+    a, b = lift(a), lift(b)
+    return Interval(np.maximum(a.lo, b.lo), np.minimum(a.hi, b.hi))
+
+
+def inverse_mean_value(matrix, gradient, lo, hi):
+    """An enclosure of M(x)⁻¹ over each box, second-order tight: with ∂_k(M⁻¹) = −M⁻¹·∂_kM·M⁻¹,
+
+        M(X)⁻¹ ⊆ M(c)⁻¹ − Σ_k M(X)⁻¹·∂_kM(X)·M(X)⁻¹·(X_k − c_k),   intersected with M(X)⁻¹,
+
+    where M(X)⁻¹ and M(c)⁻¹ are `linalg.inverse` of the enclosures. ``matrix(lo, hi) -> Interval
+    (K, n, n)``, ``gradient(lo, hi) -> Interval (K, n, n, d)`` (the partials ∂M/∂x_k, e.g. a tape's Duals).
+    """
+    from .linalg import inverse, matmul
+
+    lo, hi = np.atleast_2d(np.asarray(lo, dtype=float)), np.atleast_2d(np.asarray(hi, dtype=float))
+    c = 0.5 * lo + 0.5 * hi
+    inv_box = inverse(matrix(lo, hi))
+    inv_c = inverse(matrix(c, c))
+    dm = lift(gradient(lo, hi))
+    out = inv_c
+    for k in range(lo.shape[1]):
+        dk = Interval(dm.lo[..., k], dm.hi[..., k])
+        step = Interval(down(lo[:, k] - c[:, k]), up(hi[:, k] - c[:, k]))
+        term = matmul(matmul(inv_box, dk), inv_box)
+        out = out - term * Interval(step.lo[:, None, None], step.hi[:, None, None])
+    return intersect(out, inv_box)
