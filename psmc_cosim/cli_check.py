@@ -139,7 +139,7 @@ def run_check(args):
         if plant is not None:
             loaded, names, _ = plant
             flags = {PSMC_NAME[k]: (float(v[0]) if n == 1 else v) for k, v in given.items()}
-            step = scalars.get("step") or getattr(loaded, "sample_time", None) or PAPER_STEP
+            step = scalars.get("step") or loaded.sample_time or PAPER_STEP
             conditions, premises, on_run = premise_run.verdicts(loaded, names, flags, step,
                                                                 horizon or premise_run.DEFAULT_HORIZON,
                                                                 run=not args.no_run)

@@ -47,7 +47,7 @@ def add(sub, number):
 
 def _run_import(args, number):
     from .building.paths import check_output_file
-    from .plants.spec import load
+    from .plants.load import load
     from .robots import spec_writer, urdf
 
     step = number("--step", args.step, 0.0)

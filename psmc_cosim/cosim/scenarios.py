@@ -169,7 +169,7 @@ def plant_report_runs(spec, components):
     A spec whose gains are for a sample time (``[controller] sample_time``, a URDF spec's) runs
     at that step with its own k in place of the paper's h = 1e-5 and k = 1e5."""
     sine = for_plant("sine", spec, components)
-    step = getattr(spec, "sample_time", None)
+    step = spec.sample_time
     paper = {} if step else {"controller.k": 1e5}
 
     def run(key, stop, quick_stop, **over):

@@ -138,7 +138,7 @@ def b_hat_away_from_zero(spec):
 
 def dfhat1_dx4_invertible(spec, D):
     """J4 = B̂·D invertible on the range: min σ_min(B̂·D) > 0 (n = 1: min |b̂|·D)."""
-    if getattr(spec, "n", 1) == 1:
+    if spec.n == 1:
         _, _, B_hat = _model_on_range(spec)
         low = float(np.min(np.abs(B_hat[0, 0]))) * float(np.asarray(D).reshape(-1)[0])
         return PlantCheck("∂f̂1/∂x4 = b̂·D invertible", low > 0, low, f"min |b̂·D| = {low:.4g} (D = {float(D):g})",
@@ -222,7 +222,7 @@ def evaluate_all(spec, *, c2, k, D, P, step, horizon=HORIZON):
     """Every plant condition for the gains given (scalars or (n,) arrays; the PSMC FMU's when the
     CLI has none), t over [0, horizon] where the plant depends on time."""
     found = [same_sign(spec, horizon), b_hat_away_from_zero(spec), dfhat1_dx4_invertible(spec, D)]
-    if getattr(spec, "n", 1) > 1:
+    if spec.n > 1:
         found.append(conditioning(spec))
     return found + [reaching(spec, c2, k, D, horizon), sampling(step, P, D)]
 

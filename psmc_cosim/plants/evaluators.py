@@ -10,16 +10,16 @@ of (t, q, q̇) by sympy's ``lambdify``; an evaluation calls it and solves with A
     Jacobians: Â·F = f̂ + B̂·u, so ∂F/∂x_j = Â⁻¹(∂f̂/∂x_j + ∂B̂/∂x_j·u − ∂Â/∂x_j·F)
                (x = q or q̇; Â depends on q only)                → (∂F/∂q, ∂F/∂q̇), [i, j] = ∂F_i/∂x_j
 
-Each entry is lambdified as `spec.evaluate` does it (no cse), so that for n = 1 the numbers are
+Each entry is lambdified as `symbols.evaluate` does it (no cse), so that for n = 1 the numbers are
 the scalar spec's expressions' bit for bit. The evaluators take arrays of shape (n,) (float64). The derivatives of |x|, sgn, min and max
-are taken almost everywhere (`spec.derivative`), as the generated C takes them.
+are taken almost everywhere (`symbols.derivative`), as the generated C takes them.
 """
 from __future__ import annotations
 
 import numpy as np
 import sympy
 
-from .spec import T, derivative, state_symbols
+from .symbols import T, derivative, state_symbols
 
 
 def _entries(matrix):
@@ -27,7 +27,7 @@ def _entries(matrix):
 
 
 class Evaluators:
-    """The lambdified plant and model of one spec (built once, by `PlantSpec._numeric`)."""
+    """The lambdified plant and model of one spec (built once, by `dynamics.Expressions.numeric`)."""
 
     def __init__(self, spec):
         self.n = n = spec.n

@@ -11,7 +11,6 @@ the master, the build, the export) works on them unchanged.
 from __future__ import annotations
 
 import atexit
-import hashlib
 import inspect
 import shutil
 import tempfile
@@ -21,7 +20,6 @@ from pathlib import Path
 
 from ..building import components
 from ..building.components import FMUS_DIR, Variable
-from . import codegen
 from .spec import PlantSpec, SpecError
 
 _WORK = []  # folders of generated C, removed at exit
@@ -59,17 +57,9 @@ def register(spec: PlantSpec):
     folder = _work_folder(spec)
     plant_c = folder / "plant_dynamics.c"
     model_c = folder / "plant_model.c"
-    if getattr(spec, "robot", None) is not None:   # a URDF spec (urdf_spec): the chain's straight-line C
-        from ..robots import codegen_c
-
-        limits = [tuple(map(float, row)) for row in spec.actuator_limits]
-        plant_c.write_text(codegen_c.plant_dynamics_c(spec.robot, limits), encoding="utf-8")
-        model_c.write_text(codegen_c.plant_model_c(spec.robot_model, limits), encoding="utf-8")
-        digest = spec.digest()
-    else:
-        plant_c.write_text(codegen.plant_dynamics_c(spec), encoding="utf-8")
-        model_c.write_text(codegen.plant_model_c(spec), encoding="utf-8")
-        digest = hashlib.sha256(spec.path.read_bytes()).hexdigest()
+    plant_c.write_text(spec.dynamics.plant_c(spec), encoding="utf-8")   # the dynamics' C (codegen, robots.codegen_c)
+    model_c.write_text(spec.dynamics.model_c(spec), encoding="utf-8")
+    digest = spec.digest()
     components.register(_plant(spec, plant_c, digest))
     for base in ("PSMC", "SMC"):
         components.register(_controller(spec, base, model_c, digest))
@@ -78,7 +68,7 @@ def register(spec: PlantSpec):
 
 def from_file(path):
     """Load the spec at ``path`` and register its components: (spec, `generated(spec)`)."""
-    from .spec import load
+    from .load import load
 
     loaded = load(path)
     return loaded, register(loaded)
@@ -147,31 +137,8 @@ def _controller(spec, base_name, model_c, digest):
 
 
 def _equations(spec, side):
-    """The spec's equations as the component documents them: a scalar spec's f, b, d (f̂, b̂) as
-    always; a vector-form spec's form and each entry as written."""
-    source = f"{spec.name} (generated from {spec.path.name})"
-    if getattr(spec, "robot", None) is not None:
-        robot = spec.robot if side == "plant" else spec.robot_model
-        chain = f"the chain {robot.base} -> {robot.tip} of {Path(robot.source).name}: joints {', '.join(robot.names)}"
-        return ((f"{source}: M(q)·q̈ + C(q, q̇)·q̇ + g(q) = u_applied + f_contact, {chain}" if side == "plant" else
-                 f"The controller's model of {source}: M̂·q̈ + Ĉ·q̇ + ĝ = u, {chain}"
-                 + (f" with the link masses (kg) {spec.model_set}" if spec.model_set else "")),
-                "dynamics: recursive Newton-Euler and composite rigid body algorithms as straight-line C (robots/codegen_c.py)")
-    if spec.n == 1 and "plant.f" in spec.texts:
-        if side == "plant":
-            return (f"{source}: q̈ = f + b·(u_applied + f_contact) + d", f"f = {spec.texts['plant.f']}",
-                    f"b = {spec.texts['plant.b']}", f"d = {spec.texts['plant.d']}")
-        return (f"The controller's model of {source}: q̈ = f̂ + b̂·u", f"f̂ = {spec.texts['model.f']}",
-                f"b̂ = {spec.texts['model.b']}")
-    form = spec.forms[side]
-    coords = ", ".join(f"q[{i + 1}] = {c}" for i, c in enumerate(spec.coordinates))
-    law = {("plant", "general"): "q̈ = f + B·(u_applied + f_contact) + d",
-           ("plant", "manipulator"): "M·q̈ + c + g = u_applied + f_contact + d  (c = C·q̇)",
-           ("model", "general"): "q̈ = f̂ + B̂·u", ("model", "manipulator"): "M̂·q̈ + ĉ + ĝ = u  (ĉ = Ĉ·q̇)"}
-    head = f"{source}: {law[side, form.kind]}" if side == "plant" else f"The controller's model of {source}: " \
-        f"{law[side, form.kind]}"
-    return (head, f"coordinates: {coords}; their velocities qd_<name>",
-            *(f"{key.partition('.')[2]} = {text}" for key, text in spec.texts.items() if key.startswith(f"{side}.")))
+    """The spec's equations as the component documents them (its dynamics' own words)."""
+    return spec.dynamics.equations(spec, side)
 
 
 def _limits(spec, what):

@@ -7,12 +7,12 @@ API of a spec (the n-DOF contract, section 5)::
     model_numeric(q, qd) -> (f̂ (n,), B̂ (n, n))                 q̈ = f̂ + B̂·u (the controller's model)
     model_jacobians(q, qd, u) -> (∂F/∂q, ∂F/∂q̇), each (n, n),   F = f̂ + B̂·u
 
-`view(spec)` wraps either kind of spec into a `Numeric` whose evaluators take a batch of points
-at once: ``q``, ``qd``, ``u`` of shape (n, *shape) and ``t`` of shape ``shape``, and return
-``f`` (n, *shape), ``B`` (n, n, *shape). A spec with ``n > 1`` is evaluated point by point
-through its own API; today's scalar spec (f, b, d, f̂, b̂ as sympy expressions) is n = 1, evaluated
-on whole arrays with `spec.evaluate` exactly as the scalar checks always did, so that each of
-their numbers stays what it was.
+`view(spec)` wraps a spec into a `Numeric` whose evaluators take a batch of points at once:
+``q``, ``qd``, ``u`` of shape (n, *shape) and ``t`` of shape ``shape``, and return ``f``
+(n, *shape), ``B`` (n, n, *shape). A spec of n > 1 coordinates is evaluated point by point
+through its own API; a spec of one coordinate on whole arrays, its f, b, d, f̂, b̂ with
+`symbols.evaluate`, exactly as the scalar checks always did, so that each of their numbers
+stays what it was.
 
 `samples` gives the points a check takes its suprema over: for n = 1 the grid the scalar
 checks always used (41 x 41 values of q and q̇, t and u on 11 or 41 values); for n > 1 a
@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .spec import evaluate, model_partials
+from .spec import model_partials
+from .symbols import elements, evaluate, label
 
 GRID = 41        # n = 1: values per state axis (the scalar checks' grid)
 BUDGET = 4000    # n > 1: at most this many points of (q, q̇, t, u) per check
@@ -51,21 +52,22 @@ class Numeric:
 
     def label(self, i):
         """The i-th coordinate (0-based) as the output names it: ``q[2] (elbow)``; ``q`` for n = 1."""
-        return "q" if self.n == 1 else f"q[{i + 1}] ({self.coordinates[i]})"
+        return label(i, self.coordinates)
 
 
 def view(spec, model_values=None):
-    """The `Numeric` of ``spec``: its own n-DOF API when it has one with n > 1, else the scalar
-    spec as n = 1 (``model_values`` {name: value} replace the model's parameter values, as
-    the PSMC's values in effect do on a run)."""
-    if getattr(spec, "n", 1) > 1:
-        return _vector(spec)
-    return _scalar(spec, model_values)
+    """The `Numeric` of ``spec``: one coordinate evaluated on whole arrays (``model_values``
+    {name: value} replace the model's parameter values, as the PSMC's values in effect do on a
+    run), n > 1 point by point through the spec's n-DOF API."""
+    ranges = {k: None if spec.ranges.get(k) is None else np.asarray(spec.ranges[k], float) for k in ("q", "qd", "u")}
+    gains = {k: np.asarray(v, float) for k, v in spec.gains.items()}
+    evaluators = _arrays(spec, model_values) if spec.n == 1 else _points(spec)
+    return Numeric(spec.n, tuple(spec.coordinates), ranges, *evaluators, gains)
 
 
-def _scalar(spec, model_values=None):
-    """Today's scalar spec as the n = 1 view: f, b, d, f̂, b̂ and the model's partials through
-    `spec.evaluate`, on the arrays given (no per-point loop)."""
+def _arrays(spec, model_values=None):
+    """One coordinate: f, b, d, f̂, b̂ and the model's partials through `symbols.evaluate`, on
+    the arrays given (no per-point loop)."""
     plant_values = spec.values("plant")
     model = spec.values("model")
     if model_values:
@@ -86,14 +88,10 @@ def _scalar(spec, model_values=None):
         return ((ev(p["df_dx1"], model, q, qd) + ev(p["db_dx1"], model, q, qd) * u[0])[None, None],
                 (ev(p["df_dx2"], model, q, qd) + ev(p["db_dx2"], model, q, qd) * u[0])[None, None])
 
-    ranges = {"q": np.array([spec.q_range], float), "qd": np.array([spec.qd_range], float),
-              "u": None if spec.u_range is None else np.array([spec.u_range], float)}
-    gains = {k: np.array([float(v)]) for k, v in spec.controller.items()
-             if isinstance(v, (int, float)) and not isinstance(v, bool)}
-    return Numeric(1, ("q",), ranges, plant, model_fn, jacobians, gains)
+    return plant, model_fn, jacobians
 
 
-def _vector(spec):
+def _points(spec):
     """An n-DOF spec (contract section 5) as a batched view: its evaluators called point by point."""
     n = int(spec.n)
 
@@ -104,12 +102,9 @@ def _vector(spec):
         return tuple(np.stack([np.asarray(o[k], float) for o in outs], axis=-1).reshape(np.shape(outs[0][k]) + shape)
                      for k in range(len(outs[0])))
 
-    ranges = {k: None if spec.ranges.get(k) is None else np.asarray(spec.ranges[k], float) for k in ("q", "qd", "u")}
-    gains = {k: np.asarray(v, float) for k, v in (getattr(spec, "gains", None) or {}).items()}
-    return Numeric(n, tuple(spec.coordinates), ranges,
-                   lambda t, q, qd: each(spec.plant_numeric, np.broadcast_to(t, np.shape(q)[1:]), q, qd),
-                   lambda q, qd: each(spec.model_numeric, q, qd),
-                   lambda q, qd, u: each(spec.model_jacobians, q, qd, u), gains)
+    return (lambda t, q, qd: each(spec.plant_numeric, np.broadcast_to(t, np.shape(q)[1:]), q, qd),
+            lambda q, qd: each(spec.model_numeric, q, qd),
+            lambda q, qd, u: each(spec.model_jacobians, q, qd, u))
 
 
 def samples(nv, horizon, t_points=11, with_u=False, with_t=True):
@@ -167,9 +162,10 @@ def box_points(nv, lo, hi, m=21):
 
 
 def gain(values, name, n):
-    """The gain ``name`` as an (n,) array from PSMC parameter values by name: ``name`` itself for
-    n = 1, ``name[1]`` .. ``name[n]`` (the FMI 2 element names) for n > 1, or an (n,) / scalar
-    value stored under ``name``."""
-    if n > 1 and f"{name}[1]" in values:
-        return np.array([float(values[f"{name}[{i}]"]) for i in range(1, n + 1)])
+    """The gain ``name`` as an (n,) array from PSMC parameter values by name: its elements
+    (`symbols.elements`: ``name[1]`` .. ``name[n]``, the FMI 2 element names, for n > 1), or an
+    (n,) / scalar value stored under ``name``."""
+    names = elements(name, n)
+    if names != [name] and names[0] in values:
+        return np.array([float(values[k]) for k in names])
     return np.broadcast_to(np.asarray(values[name], float), (n,)).copy()

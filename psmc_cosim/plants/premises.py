@@ -55,6 +55,7 @@ import numpy as np
 
 from ..analysis import bounds
 from ..errors import ParameterError
+from ..plants.symbols import element
 from ..sweep.columns import box_exit_text, decode_box_exit_signal
 from .checks import PlantCheck
 from .numeric import box_points, gain, view
@@ -80,7 +81,7 @@ _SHAPES = ("sine", "gap", "square")
 def metric(name, i, n):
     """The Monitor's name of a per-coordinate output (or parameter) of coordinate i (0-based):
     ``name`` for n = 1, ``name[i+1]`` for n > 1 (contract section 4)."""
-    return name if n == 1 else f"{name}[{i + 1}]"
+    return element(name, i, n)
 
 
 def needed(n):
@@ -340,7 +341,7 @@ def verdicts(spec, names, gains, step, horizon, fmu_dir=None, run=True):
 
 def spec_gains(spec):
     """The spec's own controller gains: [controller] of a scalar spec, ``spec.gains`` of an n-DOF one."""
-    return dict(spec.controller) if getattr(spec, "n", 1) == 1 else dict(getattr(spec, "gains", None) or {})
+    return dict(spec.controller) if spec.n == 1 else dict(spec.gains)
 
 
 def ok(conditions, premises):

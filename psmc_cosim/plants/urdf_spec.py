@@ -1,6 +1,6 @@
 """A plant spec whose plant and controller's model are a robot's URDF (what ``psmc plant import``
-writes, `robots.spec_writer`). It is a vector spec (`vector`) with the expressions replaced by
-the URDF::
+writes, `robots.spec_writer`). It reads as a vector spec (`vector`) with the expressions replaced
+by the URDF::
 
     name = "Ur5"
     q = ["shoulder_pan_joint", ...]            # the chain's moving joints, in order (checked)
@@ -20,7 +20,8 @@ the URDF::
 ``[operating_range]``, ``[actuator]``, ``[reference]``, ``[initial]`` and ``[controller]`` are
 a vector spec's (one value for every joint or a list of n); ``[actuator]`` limits may be ±inf (no
 limit on that side of that joint); ``[controller] sample_time`` is the step h the gains were
-chosen for (``spec.sample_time``), not a controller parameter. The plant's ``base``, ``tip``,
+chosen for (``spec.sample_time``), not a controller parameter. The spec's dynamics is a
+`robot_dynamics.Robot` (``spec.dynamics.robot``, ``spec.dynamics.robot_model``). The plant's ``base``, ``tip``,
 ``gravity`` and ``lock_branches`` hold for the model as well.
 
 Nothing but the two URDF files is read (`robots.urdf`: meshes never). On the operating range the
@@ -30,59 +31,26 @@ q̇ at the corners of its box in turn): a sample, not a proof.
 """
 from __future__ import annotations
 
-import hashlib
 import math
-import re
-from dataclasses import dataclass
-from functools import cached_property
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import PsmcError
-from .spec import Form, PlantSpec
-from .vector import PER_COORDINATE, VectorReader, _first
+from .reader import SpecReader, as_written, numeric_gains
+from .robot_dynamics import Robot
+from .spec import PlantSpec
 
 SAMPLES = 64
-_NAME = re.compile(r"^[A-Z][A-Za-z0-9]{0,31}$")
+TOP = {"name", "description", "q", "units", "plant", "model", "operating_range", "reference", "initial",
+       "controller", "actuator"}
 
 
-@dataclass(frozen=True)
-class UrdfPlantSpec(PlantSpec):
-    """A PlantSpec whose dynamics are the chains ``robot`` (the plant) and ``robot_model`` (the
-    controller's estimate), `robots.model.Model`s read from ``urdf`` and ``model_urdf``."""
-    robot: object = None
-    robot_model: object = None
-    urdf: Path | None = None
-    model_urdf: Path | None = None
-    sample_time: float | None = None
-    model_set: dict | None = None   # {"LINK.mass": kg} of [model] set
-
-    @cached_property
-    def _numeric(self):
-        from ..robots.numeric import RobotNumeric
-
-        return RobotNumeric(self.robot, self.robot_model)
-
-    def digest(self):
-        """sha256 of the spec's bytes and of the URDFs it reads (the FMUs' token)."""
-        h = hashlib.sha256(self.path.read_bytes())
-        for path in dict.fromkeys((self.urdf, self.model_urdf)):
-            h.update(path.read_bytes())
-        return h.hexdigest()
-
-
-class UrdfReader(VectorReader):
+class UrdfReader(SpecReader):
     """Reads a spec in the URDF form; see the module docstring."""
 
-    TOP = {"name", "description", "q", "units", "plant", "model", "operating_range", "reference", "initial",
-           "controller", "actuator"}
-
     def spec(self):
-        self.only_keys(self.data, "", self.TOP)
-        name = self.data.get("name")
-        if not isinstance(name, str) or not _NAME.match(name):
-            self.fail("name", f"must be a capitalised identifier such as 'Ur5' (letters, digits), got {name!r}")
+        self.only_keys(self.data, "", TOP)
+        name = self.spec_name("Ur5")
         plant = self.table("plant", required=True)
         model = self.table("model")
         self.only_keys(plant, "plant", {"urdf", "base", "tip", "gravity", "lock_branches"})
@@ -96,27 +64,19 @@ class UrdfReader(VectorReader):
         if estimate.names != robot.names:
             self.fail("model.urdf", f"the model's chain has the joints {', '.join(estimate.names)}; the plant's "
                                     f"{', '.join(robot.names)}")
-        self.coords = self.joint_names(robot)
+        coords = self.joint_names(robot)
         n = robot.n
         ranges, limits, units = self.vector_ranges(n), self.limits(n), self.vector_units(n)
-        per = {key: self.per_coordinate(key, n) for key in PER_COORDINATE}
+        per = self.tables(n)
         step = per["controller"].pop("sample_time", None)
         sample_time = None if step is None else self.number("controller.sample_time", step[0], 0.0)
-        gains = {k: np.array(v, float) for k, v in per["controller"].items() if not isinstance(v, str)}
-        none = dict.fromkeys(("f", "b", "d", "f_hat", "b_hat"))
-        scalar = dict(q_range=tuple(ranges["q"][0]), qd_range=tuple(ranges["qd"][0]), actuator=tuple(limits[0]),
-                      u_range=None if ranges["u"] is None else tuple(ranges["u"][0])) if n == 1 else \
-            dict.fromkeys(("q_range", "qd_range", "u_range", "actuator"))
-        spec = UrdfPlantSpec(
-            name=name, description=str(self.data.get("description", "")), path=self.path, parameters={},
-            model_parameters={}, **none, **scalar, texts={},
-            units={k: v[0] for k, v in units.items() if v[0] is not None},
-            reference=_first(per["reference"], n), initial=_first(per["initial"], n),
-            controller=_first(per["controller"], n), n=n, coordinates=tuple(self.coords),
-            forms={"plant": Form("urdf", None, None, None), "model": Form("urdf", None, None, None)},
-            coordinate_units=units, ranges=ranges, actuator_limits=limits, gains=gains,
-            robot=robot, robot_model=estimate, urdf=urdf_path, model_urdf=model_path, sample_time=sample_time,
-            model_set={f"{link}.mass": c["mass"] for link, c in changes.items()})
+        dynamics = Robot(robot, estimate, urdf_path, model_path, {f"{link}.mass": c["mass"] for link, c in changes.items()})
+        spec = PlantSpec(
+            name=name, description=str(self.data.get("description", "")), path=self.path, coordinates=tuple(coords),
+            dynamics=dynamics, ranges=ranges, actuator_limits=limits, units=units,
+            gains=numeric_gains(per["controller"]), sample_time=sample_time,
+            reference=as_written(per["reference"], n), initial=as_written(per["initial"], n),
+            controller=as_written(per["controller"], n))
         self.check_robot_on_range(spec)
         return spec
 
@@ -194,7 +154,7 @@ class UrdfReader(VectorReader):
         vlo, vhi = spec.ranges["qd"].T
         rng = np.random.default_rng(0)
         points = [0.5 * (lo + hi)] + list(rng.uniform(lo, hi, (SAMPLES, spec.n)))
-        for key, model in (("plant.urdf", spec.robot), ("model", spec.robot_model)):
+        for key, model in (("plant.urdf", spec.dynamics.robot), ("model", spec.dynamics.robot_model)):
             data = Data(model)
             for k, q in enumerate(points):
                 corner = np.where((np.arange(spec.n) + k) % 2 == 0, vlo, vhi)

@@ -43,24 +43,24 @@ import re
 import numpy as np
 import sympy
 
-from .spec import RESERVED, T, Form, PlantSpec, _Reader, state_symbols
+from . import range_checks, scalar
+from .dynamics import Expressions
+from .reader import SpecReader, as_written, numeric_gains
+from .spec import IDENTIFIER, RESERVED, Form, PlantSpec, T
+from .symbols import element, state_symbols
 
 MAX_COORDINATES = 12
 _INTERNAL = re.compile(r"^(q|qd|x1|x2|u)_[0-9]+$")
 _FORMS = {"general": {"f", "B", "d"}, "manipulator": {"M", "c", "C", "g", "d"}}
-PER_COORDINATE = ("reference", "initial", "controller")
+TOP = scalar.TOP | {"q"}
 
 
-class VectorReader(_Reader):
+class VectorReader(SpecReader):
     """Reads a spec in vector form (``q = [...]`` at the top level); see the module docstring."""
 
-    TOP = _Reader.TOP | {"q"}
-
     def spec(self):
-        self.only_keys(self.data, "", self.TOP)
-        name = self.data.get("name")
-        if not isinstance(name, str) or not re.match(r"^[A-Z][A-Za-z0-9]{0,31}$", name):
-            self.fail("name", f"must be a capitalised identifier such as 'Arm' (letters, digits), got {name!r}")
+        self.only_keys(self.data, "", TOP)
+        name = self.spec_name("Arm")
         plant, model = self.table("plant", required=True), self.table("model", required=True)
         params = self.parameters("parameters", self.table("parameters", required=True), RESERVED["plant"])
         model_params = self.parameters("model.parameters", self.sub(model, "model", "parameters"), RESERVED["model"])
@@ -70,10 +70,7 @@ class VectorReader(_Reader):
                 if _INTERNAL.match(p):
                     self.fail(f"{key}.{p}", "is not a usable parameter name (q_<k>, qd_<k>, x1_<k>, x2_<k> are "
                                             "the generated code's)")
-        clash = sorted(set(params) & set(model_params))
-        if clash:
-            self.fail(f"model.parameters.{clash[0]}", "has the name of a plant parameter: give the estimate its own "
-                                                      "name (e.g. m_hat)")
+        self.distinct(params, model_params)
         n = len(self.coords)
         qs, qds = state_symbols(n)
         state = {c: qs[i] for i, c in enumerate(self.coords)} | {f"qd_{c}": qds[i] for i, c in enumerate(self.coords)}
@@ -84,30 +81,15 @@ class VectorReader(_Reader):
                  "model": self.form(model, "model", msym, texts, {"parameters"})}
         if forms["model"].A is not None and forms["model"].A.free_symbols & set(qds):
             self.fail("model.M", "depends on a velocity: the model's mass matrix is a function of q only")
-        ranges = self.vector_ranges(n)
-        limits = self.limits(n)
-        units = self.vector_units(n)
-        per = {key: self.per_coordinate(key, n) for key in PER_COORDINATE}
-        gains = {k: np.array(v, float) for k, v in per["controller"].items() if not isinstance(v, str)}
-        # the scalar attributes are the n = 1 spec's; for n > 1 None (a scalar check fails loudly)
-        scalar = _scalars(forms) | dict(
-            q_range=tuple(ranges["q"][0]), qd_range=tuple(ranges["qd"][0]), actuator=tuple(limits[0]),
-            u_range=None if ranges["u"] is None else tuple(ranges["u"][0])) if n == 1 else \
-            dict.fromkeys(("f", "b", "d", "f_hat", "b_hat", "q_range", "qd_range", "u_range", "actuator"))
+        ranges, limits, units = self.vector_ranges(n), self.limits(n), self.vector_units(n)
+        per = self.tables(n)
         spec = PlantSpec(
-            name=name, description=str(self.data.get("description", "")), path=self.path, parameters=params,
-            model_parameters=model_params, **scalar,
-            texts=texts, outputs=self.outputs(plant, psym),
-            units={k: v[0] for k, v in units.items() if v[0] is not None},
-            reference=_first(per["reference"], n), initial=_first(per["initial"], n),
-            controller=_first(per["controller"], n), n=n, coordinates=tuple(self.coords), forms=forms,
-            coordinate_units=units, ranges=ranges, actuator_limits=limits, gains=gains)
-        if n == 1:
-            self.check_on_range(spec)
-        else:
-            from .vector_checks import check_on_range
-
-            check_on_range(self, spec)
+            name=name, description=str(self.data.get("description", "")), path=self.path,
+            coordinates=tuple(self.coords), dynamics=Expressions(forms), ranges=ranges, actuator_limits=limits,
+            units=units, gains=numeric_gains(per["controller"]), parameters=params, model_parameters=model_params,
+            texts=texts, outputs=self.outputs(plant, psym), reference=as_written(per["reference"], n),
+            initial=as_written(per["initial"], n), controller=as_written(per["controller"], n))
+        range_checks.check_on_range(self, spec)
         return spec
 
     def coordinates(self, parameters):
@@ -118,7 +100,7 @@ class VectorReader(_Reader):
             self.fail("q", f"{len(names)} coordinates: at most {MAX_COORDINATES} are supported")
         for i, c in enumerate(names):
             where = f"q[{i + 1}]"
-            if not isinstance(c, str) or not re.match(r"^[A-Za-z][A-Za-z0-9_]{0,31}$", c):
+            if not isinstance(c, str) or not IDENTIFIER.match(c):
                 self.fail(where, f"must be an identifier (letters, digits, _), got {c!r}")
             if c in RESERVED["plant"] | RESERVED["model"] or _INTERNAL.match(c) or c.startswith("qd_"):
                 self.fail(where, f"{c!r} is a reserved name (q, qd, t, u, C keywords, the FMUs' variables, "
@@ -191,21 +173,6 @@ class VectorReader(_Reader):
                               for j, v in enumerate(row)] for i, row in enumerate(rows)])
 
     # ------------------------------------------------------------ per-coordinate tables
-    def intervals(self, key, value, n):
-        """[low, high] for every coordinate, or a list of n of them: (n, 2)."""
-        if isinstance(value, list) and value and all(isinstance(v, list) for v in value):
-            if len(value) != n:
-                self.fail(key, f"must be [low, high] or a list of {n} of them (one per coordinate), got {len(value)}")
-            return np.array([self.interval(f"{key}[{i + 1}]", v) for i, v in enumerate(value)], float)
-        return np.array([self.interval(key, value)] * n, float)
-
-    def vector_ranges(self, n):
-        table = self.table("operating_range", required=True)
-        self.only_keys(table, "operating_range", {"q", "qd", "u"})
-        out = {k: self.intervals(f"operating_range.{k}", table.get(k), n) for k in ("q", "qd")}
-        out["u"] = None if table.get("u") is None else self.intervals("operating_range.u", table["u"], n)
-        return out
-
     def limits(self, n):
         table = self.table("actuator")
         self.only_keys(table, "actuator", {"u_min", "u_max"})
@@ -213,41 +180,5 @@ class VectorReader(_Reader):
         hi = self.per("actuator.u_max", table["u_max"], n) if "u_max" in table else [math.inf] * n
         for i, (a, b) in enumerate(zip(lo, hi)):
             if not a < b:
-                self.fail("actuator.u_min" + (f"[{i + 1}]" if n > 1 else ""),
-                          f"{a:g} must be < actuator.u_max{f'[{i + 1}]' if n > 1 else ''} {b:g}")
+                self.fail(element("actuator.u_min", i, n), f"{a:g} must be < {element('actuator.u_max', i, n)} {b:g}")
         return np.array([lo, hi], float).T
-
-    def vector_units(self, n):
-        table = self.table("units")
-        self.only_keys(table, "units", {"q", "qd", "u"})
-        return {k: self.per(f"units.{k}", table[k], n, self.string) if k in table else [None] * n
-                for k in ("q", "qd", "u")}
-
-    def per_coordinate(self, key, n):
-        table = self.table(key)
-        if key == "initial":
-            self.only_keys(table, key, {"q0", "qd0"})
-
-        def value(where, v):
-            return v if isinstance(v, str) else self.number(where, v)
-        # a controller's named choice (surface = "literal") is one for all joints, not per coordinate
-        return {k: v if key == "controller" and isinstance(v, str) else self.per(f"{key}.{k}", v, n, value)
-                for k, v in table.items()}
-
-
-def _first(table, n):
-    """n = 1: {key: the one value} (the scalar spec's tables); n > 1: {key: [n values]} (a
-    controller's named choice stays one string)."""
-    if n == 1:
-        return {k: v[0] if isinstance(v, list) else v for k, v in table.items()}
-    return {k: list(v) if isinstance(v, list) else v for k, v in table.items()}
-
-
-def _scalars(forms):
-    """n = 1: the scalar spec's f, b, d, f̂, b̂ of the uniform forms (A solved out: f/A, b/A)."""
-    plant, model = forms["plant"], forms["model"]
-    a = plant.A[0, 0] if plant.A is not None else 1
-    a_hat = model.A[0, 0] if model.A is not None else 1
-    return {"f": plant.f[0] / a, "b": plant.B[0, 0] / a, "d": plant.d[0] / a,
-            "f_hat": model.f[0] / a_hat, "b_hat": model.B[0, 0] / a_hat}
-

@@ -71,7 +71,7 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
 
 def _plant_components(spec, names):
     """The FMUs of a plant report: the spec's own and the generic ones sized to its n."""
-    n = int(getattr(spec, "n", 1))
+    n = spec.n
     return ("Reference" if n == 1 else f"Reference{n}", *names.values(), *(c if n == 1 else f"{c}{n}" for c in ("Monitor", "Envelope")))
 
 

@@ -50,7 +50,7 @@ class Context:
         n = coords.n_of(self)
         if n == 1:
             return [self.default(name)]
-        if name in (getattr(self.spec, "gains", None) or {}):
+        if name in self.spec.gains:
             return [float(x) for x in np.broadcast_to(np.asarray(self.spec.gains[name], float), (n,))]
         return [v.start for v in load(self.names["PSMC"]).array(name)]
 

@@ -8,17 +8,18 @@ import math
 
 import numpy as np
 
+from ..plants.symbols import element as element_name
 from .common import _fmt
 
 
 def n_of(ctx):
     """The coordinates of the report's plant: 1 for the built-in vehicle and a scalar spec."""
-    return 1 if ctx.spec is None else int(getattr(ctx.spec, "n", 1))
+    return 1 if ctx.spec is None else ctx.spec.n
 
 
 def name(base, i, n):
     """A per-coordinate signal or metric of coordinate i: ``base`` for n = 1, else ``base[i+1]``."""
-    return base if n == 1 else f"{base}[{i + 1}]"
+    return element_name(base, i, n)
 
 
 def monitor(values, i, n):
@@ -50,8 +51,8 @@ def unit(ctx, kind, i, default="m"):
     units), else the spec's (one string for every coordinate, or a list)."""
     if n_of(ctx) == 1:
         return default
-    units = (getattr(ctx.spec, "units", None) or {}).get(kind, "")
-    return element(units, i) if units else ""
+    units = ctx.spec.units.get(kind)
+    return (element(units, i) if units else None) or ""
 
 
 def listing(ctx, texts):

@@ -97,7 +97,7 @@ def surface_and_input(ctx):
     adds it to its claim): s_i with sup |s_i| after reaching (the Monitor's, every step), u_i with
     its range [min u_i, max u_i] over the run against the actuator's limits."""
     o, n = ctx.res["sine"], coords.n_of(ctx)
-    limits = getattr(ctx.spec, "actuator_limits", None)
+    limits = ctx.spec.actuator_limits
     svgs, rows = [], []
     for i in range(n):
         m, label = coords.monitor(o.monitor, i, n), coords.label(ctx, i)

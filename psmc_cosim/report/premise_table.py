@@ -28,7 +28,7 @@ def rows(spec, names, quick=False, fmu_dir=None, gains=None):
 def _command(spec, names, horizon):
     """The `psmc check` command of the same verdicts: the scalar gains on its command line for
     n = 1; an n-DOF spec's per-coordinate gains are the spec's own (its [controller] table)."""
-    if getattr(spec, "n", 1) > 1:
+    if spec.n > 1:
         return f"psmc check --plant {spec.path.name} --horizon {horizon:g}"
     c1, c2 = (premises_gain(names, spec, k) for k in ("c1", "c2"))
     return f"psmc check --c1 {c1:g} --c2 {c2:g} --plant {spec.path.name} --horizon {horizon:g}"

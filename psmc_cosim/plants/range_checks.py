@@ -1,19 +1,28 @@
-"""The checks of a vector-form spec (n >= 2) on its operating range, before anything is built.
+"""The checks a reader makes on the operating range, before anything is built from a spec.
 
-Every entry of the plant's A, f, B, d and the model's Â, f̂, B̂ must be finite on the sample of
-the range, and the matrix each side inverts (B in the general form, M in the manipulator form)
-must have a determinant of one sign, never 0, there: det is continuous, so a sign change on the
-sample means a singular point in between. The sample (`sample`): for n = 2 a full grid of
-GRID_2 values per axis of (q, q̇); for n >= 3 the box's centre and RANDOM uniform random points
-(seed 0), a sample, not a proof; t on 5 values of [0, HORIZON].
+`check_on_range` picks the check by the number of coordinates:
+
+* one coordinate (`check_scalar`): every expression (f, b, d, f̂, b̂, A solved out) finite on
+  a grid of GRID x GRID values of (q, q̇) with t on GRID values of [0, HORIZON], and b̂
+  bounded away from 0 there with one sign (eq. 12 divides by ∂f̂1/∂x4 = b̂·D);
+* n >= 2 (`check_forms`): every entry of the plant's A, f, B, d and the model's Â, f̂, B̂
+  finite on the sample of the range, and the matrix each side inverts (B in the general form,
+  M in the manipulator form) with a determinant of one sign, never 0, there: det is
+  continuous, so a sign change on the sample means a singular point in between. The sample
+  (`sample`): for n = 2 a full grid of GRID_2 values per axis of (q, q̇); for n >= 3 the box's
+  centre and RANDOM uniform random points (seed 0), a sample, not a proof; t on 5 values of
+  [0, HORIZON].
+
+A URDF spec's check is its reader's (`urdf_spec`: M positive definite, h finite).
 """
 from __future__ import annotations
 
 import numpy as np
 import sympy
 
-from .spec import T, state_symbols
+from .symbols import T, evaluate, state_symbols
 
+GRID = 41
 GRID_2 = 9
 RANDOM = 4000
 HORIZON = 10.0
@@ -61,9 +70,9 @@ def _keys(form, side, which):
     return lambda i, j: f"{side}.{which}[{i + 1}]"
 
 
-def check_on_range(reader, spec):
-    """Fail (reader.fail: file: key: problem) where an entry is not finite or the inverted matrix
-    is singular on the sample of the operating range."""
+def check_forms(reader, spec):
+    """n >= 2: fail (reader.fail: file: key: problem) where an entry is not finite or the inverted
+    matrix is singular on the sample of the operating range."""
     n = spec.n
     q, qd, what = sample(spec.ranges, n)
     qs, qds = state_symbols(n)
@@ -92,3 +101,24 @@ def check_on_range(reader, spec):
             reader.fail(f"{side}.{'M' if inverted == 'A' else 'B'}",
                         f"{name} is singular on the operating range: det {name} reaches 0 or changes sign near "
                         f"{_where(q, qd, k)} (checked on {what})")
+
+
+def check_on_range(reader, spec):
+    """The check of the spec's range: `check_scalar` for one coordinate, else `check_forms`."""
+    (check_scalar if spec.n == 1 else check_forms)(reader, spec)
+
+
+def check_scalar(reader, spec):
+    """One coordinate: every expression finite on the grid of the range (t in [0, HORIZON]), and
+    b̂ of one sign, never 0, there."""
+    grid_q, grid_qd = np.meshgrid(np.linspace(*spec.q_range, GRID), np.linspace(*spec.qd_range, GRID))
+    for key, expr, which in (("plant.f", spec.f, "plant"), ("plant.b", spec.b, "plant"), ("plant.d", spec.d, "plant"),
+                             ("model.f", spec.f_hat, "model"), ("model.b", spec.b_hat, "model")):
+        values = evaluate(expr, spec.values(which), grid_q, grid_qd, np.linspace(0.0, HORIZON, GRID)[:, None])
+        if not np.isfinite(values).all():
+            i = np.unravel_index(np.argmin(np.isfinite(values)), values.shape)
+            reader.fail(key, f"not finite at q = {grid_q[i]:g}, qd = {grid_qd[i]:g} inside the operating range")
+        if key == "model.b" and not (np.all(values > 0) or np.all(values < 0)):
+            i = np.unravel_index(np.argmin(np.abs(values)), values.shape)
+            reader.fail(key, f"b̂ reaches 0 (or changes sign) at q = {grid_q[i]:g}, qd = {grid_qd[i]:g} inside the "
+                             "operating range: the law (12) divides by b̂·D")

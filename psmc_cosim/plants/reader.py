@@ -1,0 +1,147 @@
+"""The public base of the plant spec readers: one reader per form, each a `SpecReader`.
+
+`scalar.ScalarReader` reads the scalar form (q̈ = f + b·u + d), `vector.VectorReader` the
+vector form (``q = [...]``), `urdf_spec.UrdfReader` a robot's URDF; `load.load` picks one.
+The base reads what the forms share: the name, the parameters and outputs, an expression
+(parsed by `expressions.parse`, which never executes anything), and the tables given per
+coordinate (one value for every coordinate or a list of n). A problem raises the spec's
+error ``file: key: problem`` (`SpecFile.fail`) at the first one.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..specfile import SpecFile
+from .expressions import ExpressionError, parse
+from .spec import IDENTIFIER, NAME, RESERVED, Output, Parameter
+
+PER_COORDINATE = ("reference", "initial", "controller")
+
+
+class SpecReader(SpecFile):
+    """Reads one spec's tables, raising SpecError(file: key: problem) at the first problem."""
+
+    def spec_name(self, example):
+        name = self.data.get("name")
+        if not isinstance(name, str) or not NAME.match(name):
+            self.fail("name", f"must be a capitalised identifier such as {example!r} (letters, digits), got {name!r}")
+        return name
+
+    def sub(self, table, key, name):
+        return self.table(name, table, f"{key}.{name}")
+
+    def parameters(self, key, table, reserved):
+        out = {}
+        for name, entry in table.items():
+            where = f"{key}.{name}"
+            if not IDENTIFIER.match(name) or name in reserved:
+                self.fail(where, "is not a usable parameter name (letters, digits, _; not q, qd, t, u, a C keyword "
+                                 "or a variable the FMU already has)")
+            entry = entry if isinstance(entry, dict) else {"value": entry}
+            self.only_keys(entry, where, {"value", "unit", "min", "max", "min_exclusive", "max_exclusive", "description"})
+            if "value" not in entry:
+                self.fail(f"{where}.value", "missing")
+            p = Parameter(name=name, value=self.number(f"{where}.value", entry["value"]), unit=entry.get("unit"),
+                          min=self.bound(f"{where}.min", entry.get("min", -math.inf)),
+                          max=self.bound(f"{where}.max", entry.get("max", math.inf)),
+                          min_exclusive=bool(entry.get("min_exclusive", False)),
+                          max_exclusive=bool(entry.get("max_exclusive", False)),
+                          description=str(entry.get("description", "")))
+            below = p.value <= p.min if p.min_exclusive else p.value < p.min
+            above = p.value >= p.max if p.max_exclusive else p.value > p.max
+            if below or above:
+                self.fail(f"{where}.value", f"{p.value:g} is outside its range [{p.min:g}, {p.max:g}]")
+            out[name] = p
+        return out
+
+    def distinct(self, params, model_params):
+        """The model's parameters named apart from the plant's."""
+        clash = sorted(set(params) & set(model_params))
+        if clash:
+            self.fail(f"model.parameters.{clash[0]}", "has the name of a plant parameter: give the estimate its own "
+                                                      "name (e.g. m_hat)")
+
+    def expression(self, table, key, name, symbols, texts, default=None, hint=""):
+        where = f"{key}.{name}"
+        text = table.get(name, default)
+        if text is None:
+            self.fail(where, "missing (an expression is required)")
+        return self.parsed(where, text, symbols, texts, hint)
+
+    def parsed(self, where, text, symbols, texts, hint=""):
+        """The expression ``text`` of entry ``where`` (its source kept in ``texts``); a refusal
+        names the entry, with ``hint`` when a symbol is unknown."""
+        try:
+            expr = parse(text, symbols)
+        except ExpressionError as exc:
+            self.fail(where, f"{exc}{f' ({hint})' if hint and 'unknown symbol' in str(exc) else ''}")
+        texts[where] = text
+        return expr
+
+    def outputs(self, plant, symbols):
+        table = self.sub(plant, "plant", "outputs")
+        out = []
+        for name, entry in table.items():
+            where = f"plant.outputs.{name}"
+            if not IDENTIFIER.match(name) or name in RESERVED["plant"] or name in symbols:
+                self.fail(where, "is not a usable output name")
+            entry = entry if isinstance(entry, dict) else {"expr": entry}
+            self.only_keys(entry, where, {"expr", "unit", "description"})
+            texts = {}
+            expr = self.expression(entry, where.rpartition(".")[0] + f".{name}", "expr", symbols, texts)
+            out.append(Output(name=name, expr=expr, text=entry["expr"], unit=entry.get("unit"),
+                              description=str(entry.get("description", ""))))
+        return tuple(out)
+
+    # ------------------------------------------------------------ per-coordinate tables
+    def intervals(self, key, value, n):
+        """[low, high] for every coordinate, or a list of n of them: (n, 2)."""
+        if isinstance(value, list) and value and all(isinstance(v, list) for v in value):
+            if len(value) != n:
+                self.fail(key, f"must be [low, high] or a list of {n} of them (one per coordinate), got {len(value)}")
+            return np.array([self.interval(f"{key}[{i + 1}]", v) for i, v in enumerate(value)], float)
+        return np.array([self.interval(key, value)] * n, float)
+
+    def vector_ranges(self, n):
+        table = self.table("operating_range", required=True)
+        self.only_keys(table, "operating_range", {"q", "qd", "u"})
+        out = {k: self.intervals(f"operating_range.{k}", table.get(k), n) for k in ("q", "qd")}
+        out["u"] = None if table.get("u") is None else self.intervals("operating_range.u", table["u"], n)
+        return out
+
+    def vector_units(self, n):
+        table = self.table("units")
+        self.only_keys(table, "units", {"q", "qd", "u"})
+        return {k: self.per(f"units.{k}", table[k], n, self.string) if k in table else [None] * n
+                for k in ("q", "qd", "u")}
+
+    def per_coordinate(self, key, n):
+        table = self.table(key)
+        if key == "initial":
+            self.only_keys(table, key, {"q0", "qd0"})
+
+        def value(where, v):
+            return v if isinstance(v, str) else self.number(where, v)
+        # a controller's named choice (surface = "literal") is one for all joints, not per coordinate
+        return {k: v if key == "controller" and isinstance(v, str) else self.per(f"{key}.{k}", v, n, value)
+                for k, v in table.items()}
+
+    def tables(self, n):
+        """The per-coordinate tables ([reference], [initial], [controller]) as {key: {entry: [n values]}}."""
+        return {key: self.per_coordinate(key, n) for key in PER_COORDINATE}
+
+
+def as_written(table, n):
+    """A per-coordinate table as the FMUs' parameters take it: for n = 1 {key: the one value}
+    (a scalar plant's parameters are scalars); for n > 1 {key: [n values]} (a controller's
+    named choice stays one string)."""
+    if n == 1:
+        return {k: v[0] if isinstance(v, list) else v for k, v in table.items()}
+    return {k: list(v) if isinstance(v, list) else v for k, v in table.items()}
+
+
+def numeric_gains(controller):
+    """{gain: (n,) array} of a [controller] table read per coordinate (named choices left out)."""
+    return {k: np.array(v, float) for k, v in controller.items() if not isinstance(v, str)}
