@@ -82,10 +82,10 @@ def full_bandwidth_k1(folder, spec):
     edited as a user would, the rest unchanged."""
     import tomllib
 
-    from psmc_cosim.plants.spec import load
+    from psmc_cosim.plants.load import load
     from psmc_cosim.robots import spec_writer
 
-    data = spec_writer.set_bandwidth(tomllib.loads(spec.read_text()), load(spec).robot_model, 1.0)
+    data = spec_writer.set_bandwidth(tomllib.loads(spec.read_text()), load(spec).dynamics.robot_model, 1.0)
     out = folder / "ur5_h0.001_sigma1_k1.toml"
     out.write_text(spec_writer.to_toml(data))
     return out

@@ -14,7 +14,8 @@ from psmc_cosim.cosim import scenarios
 from psmc_cosim.building.build import build_fmu
 from psmc_cosim.building.toolchain import native_platform
 from psmc_cosim.cosim.master import simulate
-from psmc_cosim.plants import generate, spec
+from psmc_cosim.plants import generate
+from psmc_cosim.plants.load import load
 
 import oracle
 
@@ -24,7 +25,7 @@ NAMES = ("underwater", "maglev", "duffing")
 
 @functools.cache
 def _registered(name):
-    loaded = spec.load(EXAMPLES / f"{name}.toml")
+    loaded = load(EXAMPLES / f"{name}.toml")
     return loaded, generate.register(loaded)
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from psmc_cosim.plants import expressions, spec
+from psmc_cosim.plants.load import load
 from psmc_cosim.plants.expressions import ExpressionError
 
 ALL_EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples" / "plants").glob("*.toml"))
@@ -16,14 +17,14 @@ EXAMPLES = [p for p in ALL_EXAMPLES if p.stem not in VECTOR]
 def test_every_example_is_there():
     assert {p.stem for p in EXAMPLES} >= {"underwater", "maglev", "duffing"}
     assert {p.stem for p in ALL_EXAMPLES} >= VECTOR
-    assert all(spec.load(p).n == 2 + (p.stem == "arm3") for p in ALL_EXAMPLES if p.stem in VECTOR)
+    assert all(load(p).n == 2 + (p.stem == "arm3") for p in ALL_EXAMPLES if p.stem in VECTOR)
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
 def test_a_scalar_spec_is_the_n_1_case_of_the_vector_api(path):
     """n, coordinates, ranges, actuator limits and the numeric API of contract section 5 for a
     scalar spec: its own ranges and expressions, evaluated with spec.evaluate here."""
-    s = spec.load(path)
+    s = load(path)
     assert (s.n, s.coordinates) == (1, ("q",))
     assert s.ranges["q"].tolist() == [list(s.q_range)] and s.ranges["qd"].tolist() == [list(s.qd_range)]
     assert s.actuator_limits.tolist() == [list(s.actuator)]
@@ -45,7 +46,7 @@ def test_a_scalar_spec_is_the_n_1_case_of_the_vector_api(path):
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
 def test_partials_match_central_differences_on_the_operating_range(path):
-    s = spec.load(path)
+    s = load(path)
     rng = np.random.default_rng(1)
     q = rng.uniform(*s.q_range, 1000)
     qd = rng.uniform(*s.qd_range, 1000)
@@ -97,7 +98,7 @@ def test_a_malicious_spec_file_is_refused_and_runs_nothing(tmp_path, monkeypatch
     bad = tmp_path / "bad.toml"
     bad.write_text(_duffing_with("plant.f", "__import__('os').system('touch PWNED')"))
     with pytest.raises(spec.SpecError, match=r"bad\.toml: plant\.f: calling attribute access is not allowed"):
-        spec.load(bad)
+        load(bad)
     assert not (tmp_path / "PWNED").exists()
 
 
@@ -150,7 +151,7 @@ def test_a_bad_spec_names_the_file_the_key_and_the_problem(tmp_path, key, value,
     path = tmp_path / "plant.toml"
     path.write_text(_duffing_with(key, value))
     with pytest.raises(spec.SpecError) as err:
-        spec.load(path)
+        load(path)
     text = str(err.value)
     assert text.startswith(f"{path}: ") and message in text, text
     assert "\n" not in text
@@ -158,18 +159,18 @@ def test_a_bad_spec_names_the_file_the_key_and_the_problem(tmp_path, key, value,
 
 def test_a_missing_or_unreadable_spec_is_one_line_naming_the_file(tmp_path):
     with pytest.raises(spec.SpecError, match=r"^cannot read the plant spec .*nosuch\.toml: no such file$"):
-        spec.load(tmp_path / "nosuch.toml")
+        load(tmp_path / "nosuch.toml")
     binary = tmp_path / "binary.toml"
     binary.write_bytes(b"name = \"\xff\"\n")
     with pytest.raises(spec.SpecError, match=r"^cannot read the plant spec .*binary\.toml: not UTF-8 text"):
-        spec.load(binary)
+        load(binary)
 
 
 def test_toml_syntax_error_names_the_file(tmp_path):
     path = tmp_path / "broken.toml"
     path.write_text("name = \n")
     with pytest.raises(spec.SpecError, match=r"broken\.toml: TOML syntax error"):
-        spec.load(path)
+        load(path)
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)

@@ -17,7 +17,7 @@ from psmc_cosim import figures
 from psmc_cosim.cli import main
 from psmc_cosim.cosim import scenarios
 from psmc_cosim.plants import checks, premises
-from psmc_cosim.plants import spec as plant_spec
+from psmc_cosim.plants.load import load
 from psmc_cosim.report import bound_checks
 from psmc_cosim.report.common import Outcome
 
@@ -42,7 +42,7 @@ B_PENDULUM = 1.018717
 
 @pytest.mark.parametrize("factor,holds", [(1 - 1e-9, True), (1 + 1e-9, False)])
 def test_sampled_bound_of_the_pendulum_row_is_the_hand_computed_b(factor, holds):
-    loaded = plant_spec.load(PENDULUM)
+    loaded = load(PENDULUM)
     p = premises.sampled_bound_premise(loaded, ROW | {"sup_s": factor * B_PENDULUM}, PSMC, 1e-5)
     assert p.value == pytest.approx(B_PENDULUM, rel=1e-12) and p.holds is holds
 
@@ -250,7 +250,7 @@ def test_a_premise_time_is_the_earliest_known_one():
 
 @pytest.mark.parametrize("at,holds", [("B", True), ("above", False)])
 def test_sampled_bound_premise_holds_at_b_itself(at, holds):
-    loaded = plant_spec.load(PENDULUM)
+    loaded = load(PENDULUM)
     (B,) = premises.sampled_bounds(loaded, ROW, PSMC, 1e-5)
     assert B == pytest.approx(B_PENDULUM, rel=1e-12)
     p = premises.sampled_bound_premise(loaded, ROW | {"sup_s": B if at == "B" else up(B)}, PSMC, 1e-5)

@@ -11,6 +11,7 @@ import pytest
 from psmc_cosim.analysis import bounds
 from psmc_cosim.cli import main
 from psmc_cosim.plants import checks, generate, premises, spec
+from psmc_cosim.plants.load import load as load_spec
 
 PENDULUM = Path(__file__).resolve().parent / "plants" / "pendulum.toml"
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "plants"
@@ -47,9 +48,9 @@ def by_key(items):
 
 # ---------------------------------------------------------------- the sign of b/b̂
 def test_sign_check_holds_with_one_sign_and_fails_with_the_other(tmp_path):
-    same = checks.same_sign(spec.load(PENDULUM), 1.0)
+    same = checks.same_sign(load_spec(PENDULUM), 1.0)
     assert same.holds is True and same.value == pytest.approx(1.1)      # b/b̂ = m_hat/m
-    flipped = checks.same_sign(spec.load(variant(tmp_path, "Flipped", FLIPPED)), 1.0)
+    flipped = checks.same_sign(load_spec(variant(tmp_path, "Flipped", FLIPPED)), 1.0)
     assert flipped.holds is False and flipped.value == pytest.approx(-1.1)
     assert "feeds back positively" in flipped.detail
 
@@ -57,7 +58,7 @@ def test_sign_check_holds_with_one_sign_and_fails_with_the_other(tmp_path):
 def test_sign_check_samples_t_over_the_horizon(tmp_path):
     """b = cos(t)/(m l^2) keeps its sign on [0, 1] s and changes it before t = 2 s."""
     path = variant(tmp_path, "Turning", ('b = "1/(m*l**2)"', 'b = "cos(t)/(m*l**2)"'))
-    loaded = spec.load(path)
+    loaded = load_spec(path)
     assert checks.same_sign(loaded, 1.0).holds is True
     assert checks.same_sign(loaded, 2.0).holds is False
 
@@ -93,7 +94,7 @@ def test_a_reference_beyond_the_range_exits_1_naming_the_premise_and_the_time(tm
 def test_qd_and_u_outside_their_ranges_fail_their_premises_each_at_its_time(tmp_path, fmu_dir):
     """q̇_d = 0.3 pi sin(pi t) passes 0.5 rad/s at t = asin(0.5/(0.3 pi))/pi = 0.178 s; u peaks at
     about 0.87 N m, outside [-0.5, 0.5] (u leaves first); q stays in its range."""
-    narrow = spec.load(variant(tmp_path, "Narrow", ("qd = [-3.0, 3.0]", "qd = [-0.5, 0.5]"),
+    narrow = load_spec(variant(tmp_path, "Narrow", ("qd = [-3.0, 3.0]", "qd = [-0.5, 0.5]"),
                                ("u = [-20.0, 20.0]", "u = [-0.5, 0.5]")))
     found = by_key(premises.verify(narrow, generate.register(narrow), GAINS, 1e-5, 0.3, fmu_dir))
     assert found["range_q"].holds is True
@@ -104,7 +105,7 @@ def test_qd_and_u_outside_their_ranges_fail_their_premises_each_at_its_time(tmp_
 
 
 def test_a_sign_flipped_run_diverges_and_fails_the_divergence_premise(tmp_path, fmu_dir):
-    flipped = spec.load(variant(tmp_path, "Flipped", FLIPPED))
+    flipped = load_spec(variant(tmp_path, "Flipped", FLIPPED))
     found = by_key(premises.verify(flipped, generate.register(flipped), GAINS, 1e-5, 1.0, fmu_dir))
     assert found["no_divergence"].holds is False and "diverged" in found["no_divergence"].detail
     assert 0 < found["no_divergence"].at < 1.0
@@ -114,7 +115,7 @@ def test_a_sign_flipped_run_diverges_and_fails_the_divergence_premise(tmp_path, 
 def test_no_run_says_the_premises_were_not_verified(tmp_path, capsys):
     code, out = check(capsys, variant(tmp_path, "Wide", ("offset = 0.0", "offset = 0.8")), "--no-run")
     assert code == 0 and "premise run" not in out.out
-    assert out.out.count("\n  not verified ") == len(checks.evaluate_all(spec.load(PENDULUM), c2=10, k=1e5, D=1, P=1e4,
+    assert out.out.count("\n  not verified ") == len(checks.evaluate_all(load_spec(PENDULUM), c2=10, k=1e5, D=1, P=1e4,
                                                                     step=1e-5))
 
 
@@ -135,14 +136,14 @@ def _B(loaded, row, h=1e-5):
 
 @pytest.mark.parametrize("factor,holds", [(0.99, True), (1.0, True), (1.01, False)])
 def test_sampled_bound_premise_compares_sup_s_with_B(factor, holds):
-    loaded = spec.load(PENDULUM)
+    loaded = load_spec(PENDULUM)
     row = ROW | {"sup_s": factor * _B(loaded, ROW)}
     p = premises.sampled_bound_premise(loaded, row, {"m_hat": 1.1, "l_hat": 0.5, "g_hat": 9.81} | PSMC, 1e-5)
     assert p.holds is holds
 
 
 def test_sampled_bound_premise_fails_when_s_never_reached_0():
-    loaded = spec.load(PENDULUM)
+    loaded = load_spec(PENDULUM)
     p = premises.sampled_bound_premise(loaded, ROW | {"reaching_time": math.inf}, PSMC | {"m_hat": 1.1, "l_hat": 0.5,
                                                                                           "g_hat": 9.81}, 1e-5)
     assert p.holds is False and "never reached" in p.detail
@@ -150,7 +151,7 @@ def test_sampled_bound_premise_fails_when_s_never_reached_0():
 
 @pytest.mark.parametrize("signal,code,low,high", [("q", 1, -1.0, 1.0), ("qd", 2, -3.0, 3.0), ("u", 3, -20.0, 20.0)])
 def test_range_premise_on_the_face_holds_and_past_it_fails(signal, code, low, high):
-    loaded = spec.load(PENDULUM)
+    loaded = load_spec(PENDULUM)
     on_face = ROW | {f"min_{signal}": low, f"max_{signal}": high}
     assert premises.range_premise(loaded, on_face, signal).holds is True
     past = on_face | {f"max_{signal}": high * 1.001, "box_exit_time": 0.25, "box_exit_signal": float(code),
@@ -170,7 +171,7 @@ def test_divergence_premise():
 
 
 def test_on_run_names_the_failed_premise_of_each_condition():
-    conditions = checks.evaluate_all(spec.load(PENDULUM), c2=10, k=1e5, D=1, P=1e4, step=1e-5)
+    conditions = checks.evaluate_all(load_spec(PENDULUM), c2=10, k=1e5, D=1, P=1e4, step=1e-5)
     found = [checks.PlantCheck(f"premise {k}", k != "range_u", 0.1 if k == "range_u" else None, "", k)
              for k in premises.PREMISES]
     held = {c.key: ok for c, ok, _ in premises.on_run(conditions, found)}
@@ -187,7 +188,7 @@ def test_actuator_limits_are_applied_by_the_plant_and_known_to_the_psmc(tmp_path
 
     path = variant(tmp_path, "Limited", ("u_min = -20.0", "u_min = -0.5"), ("u_max = 20.0", "u_max = 0.5"),
                    ("u = [-20.0, 20.0]", "u = [-0.5, 0.5]"))
-    loaded = spec.load(path)
+    loaded = load_spec(path)
     assert loaded.actuator == (-0.5, 0.5)
     names = generate.register(loaded)
     row, psmc = premises.run_premise_loop(loaded, names, GAINS, 1e-5, 1.0, fmu_dir)
@@ -225,7 +226,7 @@ BAD_LIMITS = [
 def test_a_bad_actuator_limit_is_one_line_exit_2(tmp_path, capsys, old, new, message):
     path = variant(tmp_path, "Bad", (old, new))
     with pytest.raises(spec.SpecError, match=message):
-        spec.load(path)
+        load_spec(path)
     code, out = check(capsys, path)
     assert code == 2 and message in out.err and out.err.count("\n") == 1 and "Traceback" not in out.err
 
@@ -269,7 +270,7 @@ def test_the_report_premise_table_has_the_check_verdicts(tmp_path, fmu_dir):
 
     from psmc_cosim.report import premise_table
 
-    loaded = spec.load(variant(tmp_path, "WideReport", ("offset = 0.0", "offset = 0.8"), ("q0 = -0.3", "q0 = 0.5")))
+    loaded = load_spec(variant(tmp_path, "WideReport", ("offset = 0.0", "offset = 0.8"), ("q0 = -0.3", "q0 = 0.5")))
     table = premise_table.rows(loaded, generate.register(loaded), quick=True, fmu_dir=fmu_dir)
     assert [r["verdict"] for r in table["premises"]] == ["fails", "holds", "holds", "holds", "holds"]
     assert {r["premise"] for r in table["conditions"]} == {"FAILED", "held"}
@@ -302,7 +303,7 @@ def test_a_non_finite_value_is_null_in_json():
 
 
 def test_an_infinite_sampled_bound_is_not_a_verified_premise():
-    loaded = spec.load(PENDULUM)
+    loaded = load_spec(PENDULUM)
     estimates = {"m_hat": 1.1, "l_hat": 0.5, "g_hat": 9.81}
     p = premises.sampled_bound_premise(loaded, ROW | {"sup_gd": 1e9}, estimates | PSMC | {"lambda": 0.0}, 1e-5)
     assert p.holds is None and p.value == math.inf and "infinite" in p.detail

@@ -17,6 +17,7 @@ from fmpy.validation import validate_fmu
 
 from psmc_cosim.cli import main
 from psmc_cosim.plants import generate, spec
+from psmc_cosim.plants.load import load
 
 ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
 
@@ -50,11 +51,11 @@ def arm3_spec(tmp_path_factory):
 def test_import_writes_a_spec_the_reader_takes(arm3_spec, capsys):
     """The URDF is copied beside the spec and named relatively; q lists the joints; the
     model's mismatch and the gains are read back as the spec's."""
-    loaded = spec.load(arm3_spec)
+    loaded = load(arm3_spec)
     assert loaded.n == 3 and loaded.coordinates == ("joint1", "joint2", "joint3")
     assert (arm3_spec.parent / "arm3.urdf").read_bytes() == ARM3.read_bytes()
-    assert loaded.urdf == (arm3_spec.parent / "arm3.urdf").resolve() and loaded.model_set == {"link3.mass": 1.08}
-    assert loaded.robot_model.joints[2].body.mass == pytest.approx(loaded.robot.joints[2].body.mass - 0.9 + 1.08)
+    assert loaded.dynamics.urdf == (arm3_spec.parent / "arm3.urdf").resolve() and loaded.dynamics.model_set == {"link3.mass": 1.08}
+    assert loaded.dynamics.robot_model.joints[2].body.mass == pytest.approx(loaded.dynamics.robot.joints[2].body.mass - 0.9 + 1.08)
     assert loaded.sample_time == 1e-3 and "sample_time" not in loaded.controller
     np.testing.assert_array_equal(loaded.actuator_limits, [[-80, 80], [-40, 40], [-100, 100]])
     np.testing.assert_array_equal(loaded.ranges["q"], [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]])
@@ -66,7 +67,7 @@ def test_numeric_api_matches_pinocchio(arm3_spec):
     """plant_numeric against pinocchio's ABA (f = aba(q, q̇, 0), B = M⁻¹ from its CRBA) and
     model_jacobians against central differences of pinocchio's ABA on the estimate."""
     pin = pytest.importorskip("pinocchio")
-    loaded = spec.load(arm3_spec)
+    loaded = load(arm3_spec)
     sys.path.insert(0, str(Path(__file__).parent))
     from test_robots import pinocchio_model
 
@@ -112,13 +113,13 @@ def test_default_gains_make_every_analytic_condition_hold(arm3_spec):
     from psmc_cosim.robots.crba import crba
     from psmc_cosim.robots.model import Data
 
-    loaded = spec.load(arm3_spec)
+    loaded = load(arm3_spec)
     g, h = loaded.gains, loaded.sample_time
     found = checks.evaluate_all(loaded, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=h)
     assert all(c.holds for c in found), [c.detail for c in found if not c.holds]
     reach = next(c for c in found if c.key == "reaching")
     np.testing.assert_allclose(g["k"], [1.25 * row["value"] for row in reach.coordinates], rtol=1e-12)
-    model, lo, hi = loaded.robot_model, *loaded.ranges["q"].T
+    model, lo, hi = loaded.dynamics.robot_model, *loaded.ranges["q"].T
     points = [0.5 * (lo + hi)] + list(np.random.default_rng(0).uniform(lo, hi, (64, loaded.n)))
     data = Data(model)
     chatter = h * np.max([np.abs(crba(model, data, q)) @ g["k"] for q in points], axis=0)
@@ -134,7 +135,7 @@ def test_default_gains_make_every_analytic_condition_hold(arm3_spec):
         wider["controller"].update(spec_writer.gains(model, ranges, h, 2 * sigma))
         path = arm3_spec.parent / "wider.toml"
         path.write_text(spec_writer.to_toml(wider))
-        k = spec_writer.switching_gains(spec.load(path))
+        k = spec_writer.switching_gains(load(path))
         assert np.any(spec_writer.chatter(model, ranges, k, h) > 0.75 * effort)
 
 
@@ -161,7 +162,7 @@ def test_reader_refuses_naming_the_key(arm3_spec, tmp_path, old, new, message):
     shutil.copy(ARM3, tmp_path / "arm3.urdf")
     (tmp_path / "bad.toml").write_text(text.replace(old, new, 1), encoding="utf-8")
     with pytest.raises(spec.SpecError) as info:
-        spec.load(tmp_path / "bad.toml")
+        load(tmp_path / "bad.toml")
     assert message in str(info.value) and "bad.toml" in str(info.value)
 
 
@@ -177,12 +178,12 @@ def test_the_model_from_a_second_urdf(arm3_spec, tmp_path):
         (tmp_path / "s.toml").write_text(spec_text.replace('[model]\nurdf = "arm3.urdf"', f'[model]\nurdf = "{model}"'),
                                          encoding="utf-8")
         if check is None:
-            loaded = spec.load(tmp_path / "s.toml")
-            assert loaded.model_urdf.name == "heavy.urdf" and loaded.model_set == {}
-            assert loaded.robot_model.joints[2].body.mass == pytest.approx(loaded.robot.joints[2].body.mass + 0.6)
+            loaded = load(tmp_path / "s.toml")
+            assert loaded.dynamics.model_urdf.name == "heavy.urdf" and loaded.dynamics.model_set == {}
+            assert loaded.dynamics.robot_model.joints[2].body.mass == pytest.approx(loaded.dynamics.robot.joints[2].body.mass + 0.6)
         else:
             with pytest.raises(spec.SpecError, match=check):
-                spec.load(tmp_path / "s.toml")
+                load(tmp_path / "s.toml")
 
 
 def test_a_urdf_symlinked_out_of_the_folder_is_refused(arm3_spec, tmp_path):
@@ -190,7 +191,7 @@ def test_a_urdf_symlinked_out_of_the_folder_is_refused(arm3_spec, tmp_path):
     (tmp_path / "spec" / "arm3.urdf").symlink_to(ARM3)
     (tmp_path / "spec" / "arm.toml").write_text(_spec_text(arm3_spec), encoding="utf-8")
     with pytest.raises(spec.SpecError, match="plant.urdf: 'arm3.urdf': the path must be relative and stay inside"):
-        spec.load(tmp_path / "spec" / "arm.toml")
+        load(tmp_path / "spec" / "arm.toml")
 
 
 BROKEN = {
@@ -263,7 +264,7 @@ def test_arm3_builds_passes_both_checkers_and_tracks(arm3_spec, tmp_path, monkey
     from psmc_cosim.building.build import build_fmu
     from psmc_cosim.building.toolchain import native_platform
 
-    loaded = spec.load(arm3_spec)
+    loaded = load(arm3_spec)
     names = generate.register(loaded)     # the generic Reference3, Monitor3, ... are checked elsewhere
     for version in (2, 3):
         for component in names.values():
@@ -296,13 +297,13 @@ def test_ur5_with_a_20_percent_mass_error_tracks(tmp_path, monkeypatch):
     urdf = _ur5()
     options = [x for item in UR5_SET for x in ("--model-set", item)]
     spec_path = _import(tmp_path, urdf, *options, "--step", "1e-3", name="ur5.toml")
-    loaded = spec.load(spec_path)
-    assert loaded.n == 6 and loaded.robot_model.joints[1].body.mass == pytest.approx(1.2 * 8.393)
+    loaded = load(spec_path)
+    assert loaded.n == 6 and loaded.dynamics.robot_model.joints[1].body.mass == pytest.approx(1.2 * 8.393)
     assert _conditions_hold(loaded)
     frame = _simulate(spec_path, tmp_path / "fmus", 1e-3, 2.5, monkeypatch, tmp_path)
     assert np.all(_tracking(frame, 6, 2.0) < 0.15 * 0.3), _tracking(frame, 6, 2.0)
     fine_path = _import(tmp_path, urdf, *options, "--step", "1e-4", name="ur5_h1e-4.toml")
-    assert _conditions_hold(spec.load(fine_path))
+    assert _conditions_hold(load(fine_path))
     fine = _simulate(fine_path, tmp_path / "fmus", 1e-4, 0.5, monkeypatch, tmp_path)
     assert np.all(_tracking(fine, 6, 0.0) < 1e-2 * 0.3), _tracking(fine, 6, 0.0)
     fmus = sorted((tmp_path / "fmus").rglob("Ur5*.fmu"))

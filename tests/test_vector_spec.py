@@ -13,6 +13,7 @@ import pytest
 import sympy
 
 from psmc_cosim.plants import codegen, expressions, spec
+from psmc_cosim.plants.load import load
 from psmc_cosim.plants.vector import MAX_COORDINATES
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -22,12 +23,12 @@ RNG = np.random.default_rng(7)
 
 @pytest.fixture(scope="module")
 def arm2():
-    return spec.load(EXAMPLES / "arm2.toml")
+    return load(EXAMPLES / "arm2.toml")
 
 
 @pytest.fixture(scope="module")
 def arm3():
-    return spec.load(EXAMPLES / "arm3.toml")
+    return load(EXAMPLES / "arm3.toml")
 
 
 def _points(s, m=20):
@@ -51,10 +52,10 @@ def _duffing_vector_text():
 
 
 def test_a_one_coordinate_vector_spec_is_the_scalar_spec_bit_for_bit(tmp_path):
-    scalar = spec.load(EXAMPLES / "duffing.toml")
+    scalar = load(EXAMPLES / "duffing.toml")
     path = tmp_path / "duffing.toml"  # the same file name: the generated C names it
     path.write_text(_duffing_vector_text())
-    vector = spec.load(path)
+    vector = load(path)
     assert vector.n == 1 and vector.coordinates == ("x",)
     for name in ("f", "b", "d", "f_hat", "b_hat"):
         assert getattr(vector, name) == getattr(scalar, name), name
@@ -104,8 +105,8 @@ u = [-20.0, 20.0]
 def test_a_one_coordinate_manipulator_is_the_pendulum_of_the_scalar_spec(tmp_path):
     path = tmp_path / "pendulum.toml"
     path.write_text(PENDULUM_MANIPULATOR)
-    s = spec.load(path)
-    scalar = spec.load(ROOT / "tests" / "plants" / "pendulum.toml")
+    s = load(path)
+    scalar = load(ROOT / "tests" / "plants" / "pendulum.toml")
     assert s.forms["plant"].kind == "manipulator"
     for q, qd in _points(scalar, 30):
         u = RNG.uniform(-20, 20, 1)
@@ -194,7 +195,7 @@ def test_the_spec_api_of_contract_section_5(arm2, arm3):
     assert arm2.reference["amplitude"] == [0.25, 0.15] and arm2.reference["shape"] == ["sine", "sine"]
     assert arm2.initial == {"q0": [0.0, 0.0], "qd0": [0.0, 0.0]}
     assert arm2.coordinate_units == {"q": ["rad"] * 2, "qd": ["rad/s"] * 2, "u": ["N.m"] * 2}
-    duffing = spec.load(EXAMPLES / "duffing.toml")
+    duffing = load(EXAMPLES / "duffing.toml")
     assert duffing.n == 1 and duffing.ranges["q"].tolist() == [[-2.0, 2.0]] and duffing.gains == {}
 
 
@@ -312,7 +313,7 @@ def test_a_bad_vector_spec_names_the_entry(tmp_path, old, new, message):
     path = tmp_path / "twin.toml"
     path.write_text(_twin(old, new))
     with pytest.raises(spec.SpecError) as err:
-        spec.load(path)
+        load(path)
     text = str(err.value)
     assert text.startswith(f"{path}: ") and message in text and "\n" not in text, text
 
@@ -324,7 +325,7 @@ def test_the_good_twin_loads():
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "twin.toml"
         path.write_text(_twin())
-        assert spec.load(path).n == 2
+        assert load(path).n == 2
 
 
 def test_manipulator_form_errors(tmp_path):
@@ -342,14 +343,14 @@ def test_manipulator_form_errors(tmp_path):
         path = tmp_path / "arm.toml"
         path.write_text(body)
         with pytest.raises(spec.SpecError, match=re.escape(message)):
-            spec.load(path)
+            load(path)
 
 
 def test_controller_gains_per_joint_and_a_named_choice_for_all(tmp_path):
     path = tmp_path / "twin.toml"
     path.write_text(TWIN + '[controller]\nc1 = [1e4, 2e4]\nk = 5.0\nsurface = "literal"\n[reference]\nshape = "sine"\n'
                     'amplitude = [0.1, 0.2]\n')
-    s = spec.load(path)
+    s = load(path)
     assert s.gains == {"c1": pytest.approx(np.array([1e4, 2e4])), "k": pytest.approx(np.array([5.0, 5.0]))}
     assert s.controller == {"c1": [1e4, 2e4], "k": [5.0, 5.0], "surface": "literal"}
     assert s.reference == {"shape": ["sine", "sine"], "amplitude": [0.1, 0.2]}
@@ -357,7 +358,7 @@ def test_controller_gains_per_joint_and_a_named_choice_for_all(tmp_path):
     one.write_text(TWIN.replace('q = ["x", "y"]', 'q = ["x"]').replace('["-a*x", "-a*y - qd_y"]', '["-a*x"]')
                    .replace('["-a_hat*x", "-a_hat*y"]', '["-a_hat*x"]').replace('[["1", "0"], ["0", "1"]]', '[["1"]]')
                    + '[controller]\nc1 = [1e4]\nsurface = "literal"\n')
-    assert spec.load(one).controller == {"c1": 1e4, "surface": "literal"}
+    assert load(one).controller == {"c1": 1e4, "surface": "literal"}
 
 
 def test_more_than_twelve_coordinates_is_refused(tmp_path):
@@ -365,7 +366,7 @@ def test_more_than_twelve_coordinates_is_refused(tmp_path):
     path = tmp_path / "big.toml"
     path.write_text(TWIN.replace('q = ["x", "y"]', f"q = {names!r}".replace("'", '"')))
     with pytest.raises(spec.SpecError, match=r"big\.toml: q: 13 coordinates: at most 12 are supported"):
-        spec.load(path)
+        load(path)
 
 
 def test_psmc_check_on_a_bad_vector_spec_exits_2_naming_the_entry(tmp_path, capsys):
@@ -422,7 +423,7 @@ def _compile(s, tmp_path):
 def test_generated_c_compiles_and_computes_the_forms(example, tmp_path):
     """n = 1 and n = 2: the C of contract section 3 under -Wall -Wextra -Werror, its A, f, B, d
     and Â, f̂, B̂ and partials equal to the numeric API's (A solved out here with numpy)."""
-    s = spec.load(EXAMPLES / example)
+    s = load(EXAMPLES / example)
     lib, names = _compile(s, tmp_path)
     n = s.n
     values = {**{k: p.value for k, p in s.parameters.items()}, **{k: p.value for k, p in s.model_parameters.items()}}

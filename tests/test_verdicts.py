@@ -6,7 +6,6 @@ has one (so that < for <=, or a reversed comparison, fails a test). No co-simula
 
 benchmarks/mutate_checks.py flips each comparison of those modules in turn and runs this
 file: see the README (Tests that can fail) for its result."""
-import dataclasses
 import importlib
 import math
 
@@ -20,6 +19,7 @@ from psmc_cosim.analysis import bounds, stability
 from psmc_cosim.cosim import scenarios
 from psmc_cosim.plants import checks as plant_checks
 from psmc_cosim.plants import spec as plant_spec
+from psmc_cosim.plants.load import load
 from psmc_cosim.report import bound_checks, checks, generic, robustness
 from psmc_cosim.report.common import CHANGED, FAILS, HOLDS, Outcome
 from psmc_cosim.report.measure import settle_time
@@ -418,7 +418,7 @@ def toy(tmp_path, b_hat="1", q_lo=-1.0, u="u = [-1.0, 1.0]"):
     reaches 0: the checks must refuse it too, on their own)."""
     path = tmp_path / "toy.toml"
     path.write_text(PLANT.format(b_hat="1", q_lo=q_lo, u=u), encoding="utf-8")
-    return dataclasses.replace(plant_spec.load(path), b_hat=sympy.sympify(b_hat, locals=plant_spec.STATE))
+    return load(path).with_scalars(b_hat=sympy.sympify(b_hat, locals=plant_spec.STATE))
 
 
 @pytest.mark.parametrize("b_hat,q_lo,holds", [("1", -1.0, True), ("-2", -1.0, True), ("q", 0.0, False),

@@ -7,7 +7,6 @@ Jacobians (the numeric API of the n-DOF contract, section 5), and the Monitor's 
 outputs (``min_q[2]``, ``sup_s[1]``, ...) are written out as synthetic rows.
 
 benchmarks/mutate_checks.py runs this file with tests/test_verdicts.py."""
-import dataclasses
 import json
 import math
 
@@ -17,6 +16,7 @@ import sympy
 
 from psmc_cosim.plants import checks, premises
 from psmc_cosim.plants import spec as plant_spec
+from psmc_cosim.plants.load import load
 from psmc_cosim.plants.numeric import samples, view
 
 up, down = (lambda x: math.nextafter(x, math.inf)), (lambda x: math.nextafter(x, -math.inf))
@@ -71,8 +71,8 @@ u = [-1.0, 1.0]
 def toy(tmp_path, b="1", b_hat="1"):
     path = tmp_path / "toy.toml"
     path.write_text(TOY, encoding="utf-8")
-    loaded = plant_spec.load(path)
-    return dataclasses.replace(loaded, b=sympy.sympify(b, locals=plant_spec.STATE | {"t": plant_spec.T}),
+    loaded = load(path)
+    return loaded.with_scalars(b=sympy.sympify(b, locals=plant_spec.STATE | {"t": plant_spec.T}),
                                b_hat=sympy.sympify(b_hat, locals=plant_spec.STATE))
 
 

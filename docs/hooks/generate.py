@@ -125,7 +125,8 @@ PLANT_EXAMPLES = ("underwater", "maglev", "duffing", "arm2")
 def _record():
     """Load every shipped spec with SpecFile's getters wrapped; {kind of spec: (keys, tables)}."""
     from psmc_cosim import specfile
-    from psmc_cosim.plants import spec as plant_spec
+    from psmc_cosim.plants import load as plant_load
+    from psmc_cosim.plants import reader as plant_reader
     from psmc_cosim.sweep import spec as sweep_spec
     from psmc_cosim.tune import spec as tune_spec
 
@@ -153,7 +154,7 @@ def _record():
         setattr(cls, name, only if name == "only_keys" else recorded)
         return original
 
-    classes = [specfile.SpecFile, plant_spec._Reader]
+    classes = [specfile.SpecFile, plant_reader.SpecReader]
     saved = []
     for cls in classes:
         for name in (*_GETTERS, "only_keys"):
@@ -162,7 +163,7 @@ def _record():
     result = {}
     try:
         for kind, loader, paths in (
-                ("plant", plant_spec.load, [ROOT / "examples" / "plants" / f"{n}.toml" for n in PLANT_EXAMPLES]),
+                ("plant", plant_load.load, [ROOT / "examples" / "plants" / f"{n}.toml" for n in PLANT_EXAMPLES]),
                 ("sweep", sweep_spec.load, [ROOT / "examples" / "sweep.toml",
                                             *sorted((ROOT / "psmc_cosim" / "sweeps").glob("*.toml"))]),
                 ("tune", tune_spec.load, sorted((ROOT / "examples").glob("tune*.toml")))):
