@@ -1,13 +1,22 @@
-"""Plant specs: safe parsing, derived partials, clear errors naming the file and the key."""
+"""Plant specs: safe parsing, derived partials, clear errors naming the file and the key; one
+model (`PlantSpec`) for every form."""
+import hashlib
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+import sympy
 
-from psmc_cosim.plants import expressions, spec
-from psmc_cosim.plants.load import load
+from psmc_cosim.plants import expressions, spec, symbols
+from psmc_cosim.plants import load as load_module
+from psmc_cosim.plants.dynamics import Expressions
 from psmc_cosim.plants.expressions import ExpressionError
+from psmc_cosim.plants.load import load
+from psmc_cosim.plants.reader import SpecReader
+from psmc_cosim.plants.scalar import ScalarReader
+from psmc_cosim.plants.urdf_spec import UrdfReader
+from psmc_cosim.plants.vector import VectorReader
 
 ALL_EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples" / "plants").glob("*.toml"))
 VECTOR = {"arm2", "arm3"}  # in vector form (named coordinates): tests/test_vector_spec.py
@@ -188,3 +197,58 @@ def test_check_plant_reports_the_plant_conditions(path, capsys):
     assert main(["check", "--c1", "1e4", "--c2", "10", "--plant", str(path), "--k", f"{reaching['value'] / 2:g}",
                  "--no-run"]) == 1
     assert "FAILS        reaching" in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------- one model of a plant
+EXAMPLE_DIR = ALL_EXAMPLES[0].parent
+
+
+def test_element_is_the_one_name_of_coordinate_i():
+    """q for one coordinate, q[2] / q_2 (0-based i = 1) for several: FMI 2 and C styles."""
+    assert symbols.element("q", 0, 1) == "q" and symbols.element("k", 0, 1, "c") == "k"
+    assert symbols.element("q", 1, 3) == "q[2]" and symbols.element("x1", 2, 3, "c") == "x1_3"
+    assert symbols.elements("u", 2, "c") == ["u_1", "u_2"] and symbols.elements("c1", 1) == ["c1"]
+    assert symbols.label(0, ("q",)) == "q" and symbols.label(1, ("shoulder", "elbow")) == "q[2] (elbow)"
+    assert symbols.state_symbols(1) == ((spec.Q,), (spec.QD,))
+    assert [s.name for s in symbols.state_symbols(2)[1]] == ["qd_1", "qd_2"]
+
+
+def test_load_picks_the_reader_of_the_form():
+    assert load_module.reader_for({"plant": {"urdf": "arm.urdf"}, "q": ["a"]}) is UrdfReader
+    assert load_module.reader_for({"q": ["a", "b"], "plant": {"f": ["0", "0"]}}) is VectorReader
+    assert load_module.reader_for({"plant": {"f": "0"}}) is ScalarReader
+    assert all(issubclass(r, SpecReader) for r in (UrdfReader, VectorReader, ScalarReader))
+
+
+def test_a_scalar_and_a_vector_spec_are_one_type_whose_dynamics_is_a_strategy():
+    maglev, arm2 = load(EXAMPLE_DIR / "maglev.toml"), load(EXAMPLE_DIR / "arm2.toml")
+    assert type(maglev) is type(arm2) is spec.PlantSpec
+    assert isinstance(maglev.dynamics, Expressions) and isinstance(arm2.dynamics, Expressions)
+    assert maglev.n == 1 and maglev.coordinates == ("q",) and arm2.n == 2
+    assert maglev.units == {"q": ["m"], "qd": ["m/s"], "u": ["A2"]} and maglev.coordinate_units is maglev.units
+    assert maglev.sample_time is None and maglev.gains == {}
+    # the scalar accessors read the one-coordinate form (maglev.toml: q in [0.005, 0.028], u in [0, 10])
+    assert maglev.q_range == (0.005, 0.028) and maglev.qd_range == (-0.5, 0.5) and maglev.u_range == (0.0, 10.0)
+    assert maglev.actuator == (0.0, 10.0) and maglev.limited
+    assert maglev.b == maglev.forms["plant"].B[0, 0] and maglev.f_hat == maglev.forms["model"].f[0]
+    k_m, m, q_m = sympy.symbols("k_m m q_m", real=True)
+    assert sympy.simplify(maglev.b - k_m / (m * (q_m - spec.Q) ** 2)) == 0
+    # ... and are None for several coordinates
+    assert arm2.f is None and arm2.b_hat is None and arm2.q_range is None and arm2.actuator is None
+
+
+def test_with_scalars_rebuilds_the_one_coordinate_dynamics():
+    maglev = load(EXAMPLE_DIR / "maglev.toml")
+    twice = maglev.with_scalars(b_hat=2 * maglev.b_hat)
+    assert twice.forms["model"].B[0, 0] == 2 * maglev.b_hat and twice.b == maglev.b and twice.f_hat == maglev.f_hat
+    q, qd = np.array([0.01]), np.array([0.1])
+    once_b, twice_b = maglev.model_numeric(q, qd)[1], twice.model_numeric(q, qd)[1]
+    assert twice_b[0, 0] == pytest.approx(2 * once_b[0, 0], rel=1e-12)
+    # b̂ = k̂ / (m̂ (q̂m - q)²) at q = 0.01 with maglev.toml's estimates
+    assert once_b[0, 0] == pytest.approx(6.0e-5 / (0.07 * (0.03 - 0.01) ** 2))
+
+
+def test_the_digest_covers_the_spec_and_nothing_else_for_expressions():
+    maglev = load(EXAMPLE_DIR / "maglev.toml")
+    assert maglev.dynamics.files() == ()
+    assert maglev.digest() == hashlib.sha256((EXAMPLE_DIR / "maglev.toml").read_bytes()).hexdigest()
