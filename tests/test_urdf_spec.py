@@ -4,6 +4,7 @@ simulated on arm3 (written for the tests) and on the UR5 (example-robot-data) wi
 error in the controller's model."""
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
 import os
 import shutil
@@ -18,6 +19,8 @@ from fmpy.validation import validate_fmu
 from psmc_cosim.cli import main
 from psmc_cosim.plants import generate, spec
 from psmc_cosim.plants.load import load
+from psmc_cosim.plants.robot_dynamics import Robot
+from psmc_cosim.plants.spec import PlantSpec
 
 ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
 
@@ -60,6 +63,11 @@ def test_import_writes_a_spec_the_reader_takes(arm3_spec, capsys):
     np.testing.assert_array_equal(loaded.actuator_limits, [[-80, 80], [-40, 40], [-100, 100]])
     np.testing.assert_array_equal(loaded.ranges["q"], [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]])
     assert set(loaded.gains) == {"P", "D", "c1", "c2", "lambda", "k", "m_p", "p0"}
+    # the same PlantSpec as every form, its dynamics the robot strategy: no sympy forms, no scalars,
+    # and a digest over the spec and the one URDF it reads
+    assert type(loaded) is PlantSpec and isinstance(loaded.dynamics, Robot) and loaded.forms["plant"].kind == "urdf"
+    assert loaded.f is None and loaded.parameters == {} and loaded.dynamics.files() == (loaded.dynamics.urdf,)
+    assert loaded.digest() == hashlib.sha256(arm3_spec.read_bytes() + ARM3.read_bytes()).hexdigest()
     assert generate.names(loaded)["Monitor"] == "Monitor3"
 
 
