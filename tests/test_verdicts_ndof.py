@@ -37,7 +37,7 @@ class Vec:
         rows = lambda r: np.tile(np.asarray(r, float), (n, 1)) if np.ndim(r) == 1 else np.asarray(r, float)  # noqa: E731
         self.ranges = {"q": rows(q), "qd": rows(qd), "u": None if u is None else rows(u)}
         self.actuator_limits = np.tile([-np.inf, np.inf], (n, 1))
-        self.gains = gains or {}
+        self.gains, self.sample_time = gains or {}, None
 
     def plant_numeric(self, t, q, qd):
         return -self.A @ qd, self._B(t, q, qd), self.delta
