@@ -120,10 +120,10 @@ def test_e_bound_row_needs_time_to_settle_after_reaching():
 
 # ---------------------------------------------------------------- the report's claims
 class Spec:
-    """A plant spec's [controller] table (Context.default reads it)."""
+    """A plant spec's [controller] table (Context.default reads it), of one coordinate."""
 
     def __init__(self, **controller):
-        self.controller = controller
+        self.controller, self.n = controller, 1
 
 
 @pytest.mark.parametrize("c1,c2,expected", [(1e4, 10.0, HOLDS), (1e4, 0.0, FAILS), (0.0, 10.0, FAILS),
