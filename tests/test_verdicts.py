@@ -7,7 +7,6 @@ co-simulation runs.
 
 benchmarks/mutate_checks.py flips each comparison of those modules in turn and runs this
 file: see the README (Tests that can fail) for its result."""
-import dataclasses
 import math
 
 import numpy as np
@@ -22,6 +21,7 @@ from psmc_cosim.plants import checks as plant_checks
 from psmc_cosim.plants import spec as plant_spec
 from psmc_cosim.report import bound_claims, context, faults, paper_claims, plant_claims, robustness, shared_claims
 from psmc_cosim.report.records import CHANGED, FAILS, HOLDS, Outcome
+from psmc_cosim.plants.load import load
 from psmc_cosim.report.measure import settle_time
 
 T = np.linspace(0.0, 2.0, 201)
@@ -119,10 +119,10 @@ def test_e_bound_row_needs_time_to_settle_after_reaching():
 
 # ---------------------------------------------------------------- the report's claims
 class Spec:
-    """A plant spec's [controller] table (Context.default reads it)."""
+    """A plant spec's [controller] table (Context.default reads it), of one coordinate."""
 
     def __init__(self, **controller):
-        self.controller = controller
+        self.controller, self.n = controller, 1
 
 
 @pytest.mark.parametrize("c1,c2,expected", [(1e4, 10.0, HOLDS), (1e4, 0.0, FAILS), (0.0, 10.0, FAILS),
@@ -417,7 +417,7 @@ def toy(tmp_path, b_hat="1", q_lo=-1.0, u="u = [-1.0, 1.0]"):
     reaches 0: the checks must refuse it too, on their own)."""
     path = tmp_path / "toy.toml"
     path.write_text(PLANT.format(b_hat="1", q_lo=q_lo, u=u), encoding="utf-8")
-    return dataclasses.replace(plant_spec.load(path), b_hat=sympy.sympify(b_hat, locals=plant_spec.STATE))
+    return load(path).with_scalars(b_hat=sympy.sympify(b_hat, locals=plant_spec.STATE))
 
 
 @pytest.mark.parametrize("b_hat,q_lo,holds", [("1", -1.0, True), ("-2", -1.0, True), ("q", 0.0, False),
