@@ -18,7 +18,7 @@ from ..errors import PsmcError
 from ..sweep import runner
 from ..sweep.spec import steps
 from ..cosim.system import System, with_monitor
-from . import robustness
+from . import build_phase, robustness
 from .records import Outcome, is_psmc
 
 # The traces' columns (the plots, and b̂(q, qd) of a plant spec); every other number is the Monitor's.
@@ -279,12 +279,17 @@ def group_jobs(key, members, quick, fmu_dir):
     return jobs
 
 
-def plan(runs, quick, fmu_dir):
-    """Every run's Job, group by group, the groups with the most steps first."""
+def ordered_groups(runs, quick):
+    """[(key, members)] of _groups, the groups with the most steps first."""
     groups = _groups(runs, quick)
     order = sorted(groups, key=lambda g: -sum(_stop(r, quick) / g[-1] for r, _ in groups[g]))
-    for key in order:
-        yield group_jobs(key, groups[key], quick, fmu_dir)
+    return [(key, groups[key]) for key in order]
+
+
+def plan(runs, quick, fmu_dir):
+    """Every run's Job, group by group, the groups with the most steps first."""
+    for key, members in ordered_groups(runs, quick):
+        yield group_jobs(key, members, quick, fmu_dir)
 
 
 def _envelope_frame(extras, channels):
@@ -331,18 +336,27 @@ def register_plant(path):
     return from_file(path)
 
 
-def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs=None, plant=None, components=None):
+def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs=None, plant=None, components=None,
+            fmus=()):
     """Co-simulate every report run (or ``runs``, on the ``plant`` spec's FMUs), ``jobs``
     processes at a time (default: one per core); returns {key: Outcome} in the order of the runs.
-    ``components`` are the spec's registered component names when the caller registered it already."""
+    ``components`` are the spec's registered component names when the caller registered it already.
+    First the build phase (build_phase.build_all, its own progress bar): the runs' FMUs, ``fmus``
+    [(name, FMI version)] the caller needs too, and every container; then the runs' bar."""
     from tqdm import tqdm
 
     runs = all_runs(quick) if runs is None else runs
     runs = [r for r in runs if only is None or r.key in only]
     if plant is not None and components is None:
         components = register_plant(plant)[1]
-    bar = tqdm(total=len(runs), desc="psmc report", unit="run", disable=not progress, file=sys.stderr)
-    out = _run_all(plan(runs, quick, fmu_dir), quick, jobs or os.cpu_count() or 1, bar)
+    workers = jobs or os.cpu_count() or 1
+    groups = ordered_groups(runs, quick)
+    needed = build_phase.needed_fmus((s for _, members in groups for _, s in members), fmus)
+    built = build_phase.build_all(needed, groups, lambda g: group_jobs(*g, quick, fmu_dir), fmu_dir, progress, workers)
+    # the runs' bar counts steps: the runs go longest first, so a count of runs would start with an ETA of many times the truth
+    bar = tqdm(total=sum(j.loop.n_steps for g in built for j in g), desc="psmc report: runs", unit="step", unit_scale=True,
+               disable=not progress, file=sys.stderr)
+    out = _run_all(built, quick, workers, bar)
     bar.close()
     return {r.key: out[r.key] for r in runs}
 
@@ -356,24 +370,31 @@ def _warm_up():
 
 
 def _run_all(groups, quick, workers, bar):
-    """Run the Jobs of ``groups`` (an iterable of Job lists), ``workers`` processes at a time: each
-    group's runs start while the next group's container is being built."""
+    """Run the Jobs of ``groups`` (Job lists, their containers built), ``workers`` processes at a
+    time; ``bar`` advances by each run's steps as it ends (while _warm_up imports, too)."""
     from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    total, ended = sum(len(jobs) for jobs in groups), []
+
+    def tick(job):   # in the pool's thread that sets the results, one at a time
+        ended.append(job.run.key)
+        bar.set_postfix_str(f"{len(ended)}/{total} runs, {job.run.key}", refresh=False)
+        bar.update(job.loop.n_steps)
 
     out = {}
     if workers == 1:
         for job in (j for jobs in groups for j in jobs):
             out[job.run.key] = run_one(job)
-            bar.update()
+            tick(job)
         return out
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futures = {}
         for jobs in groups:  # within a group, longest runs first: balanced cores
-            futures |= {pool.submit(run_one, job): job.run.key for job in sorted(jobs, key=lambda j: -j.loop.n_steps)}
+            for job in sorted(jobs, key=lambda j: -j.loop.n_steps):
+                future = pool.submit(run_one, job)
+                future.add_done_callback(lambda _, job=job: tick(job))
+                futures[future] = job.run.key
         _warm_up()
         for future in as_completed(futures):
             out[futures[future]] = future.result()
-            bar.set_postfix_str(futures[future])
-            bar.update()
     return out
-

@@ -53,7 +53,7 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
     env.filters["math"] = mathml
     spec = ctx.spec if ctx is not None else None
     names = BUILTIN if spec is None else _plant_components(spec, ctx.names)
-    fmus = [(f"fmi{v}/{n}.fmu", _sha256(ensure_fmu(n, v, fmu_dir))) for v in (3, 2) for n in names]
+    fmus = [(f"fmi{v}/{name}.fmu", _sha256(ensure_fmu(name, v, fmu_dir))) for name, v in listed_fmus(names)]
     params = {name: [(v.name, v.start, v.unit or "") for v in load(name).of("parameter")]
               for name in (("PSMC", "Plant", "PID", "SMC", "Reference") if spec is None else (*ctx.names.values(), names[0]))}
     runs = all_runs(quick) if runs is None else runs
@@ -71,6 +71,11 @@ def _plant_components(spec, names):
     return ("Reference" if n == 1 else f"Reference{n}", *names.values(), *(c if n == 1 else f"{c}{n}" for c in ("Monitor", "Envelope")))
 
 
+def listed_fmus(names):
+    """[(name, FMI version)]: the FMUs the report lists with their checksums (FMI 3, then 2)."""
+    return [(n, v) for v in (3, 2) for n in names]
+
+
 def _premise_rows(spec, names, quick, fmu_dir):
     """The premise table of a plant report; imported here, since plants.premises imports
     python-control (about a second), which the built-in report imports only while its runs go."""
@@ -86,7 +91,8 @@ def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, pl
     fmu_dir = Path(fmu_dir or DEFAULT_BUILD_DIR)
     spec, names = register_plant(plant) if plant is not None else (None, None)
     runs = None if spec is None else scenarios.plant_report_runs(spec, names)
-    res = measure(quick=quick, fmu_dir=fmu_dir, progress=progress, runs=runs, plant=plant, components=names)
+    listed = listed_fmus(BUILTIN if spec is None else _plant_components(spec, names))   # built in measure's build phase
+    res = measure(quick=quick, fmu_dir=fmu_dir, progress=progress, runs=runs, plant=plant, components=names, fmus=listed)
     ctx = Context(res, quick) if spec is None else Context(res, quick, spec, names)
     with figures.deferring() as calls:  # the figures are drawn at the end, in parallel
         claims, sections, s_rows, e_rows = evaluate(res, quick, PAPER_CHECKS if spec is None else GENERIC_CHECKS, ctx)
