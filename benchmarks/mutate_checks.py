@@ -30,12 +30,14 @@ MODULES = {
     "psmc_cosim/report/bound_checks.py": None,  # the claims on the bounds of s and e1 (moved out of checks.py)
     "psmc_cosim/report/generic.py": None,  # the tracking and proxy-chattering claims (moved out of checks.py)
     "psmc_cosim/report/faults.py": None,
-    "psmc_cosim/analysis/stability.py": {"is_hurwitz", "analyze"},
+    "psmc_cosim/analysis/stability.py": {"is_hurwitz", "surface_properties"},
+    "psmc_cosim/verdicts/surface.py": {"analyze", "_reaching", "_sampling", "_verdict"},
     "psmc_cosim/analysis/conditions.py": {"reaching_condition", "sampling_condition"},
-    "psmc_cosim/plants/checks.py": {"same_sign", "b_hat_away_from_zero", "dfhat1_dx4_invertible", "conditioning",
-                                    "reaching", "sampling"},
-    "psmc_cosim/plants/premises.py": {"premise_checks", "_combine", "range_premise", "_range_one",
-                                      "sampled_bound_premise", "_bound_check", "divergence_premise", "on_run", "ok"},
+    "psmc_cosim/verdicts/plant_conditions.py": {"same_sign", "b_hat_away_from_zero", "dfhat1_dx4_invertible", "conditioning",
+                                               "reaching", "sampling"},
+    "psmc_cosim/verdicts/premises.py": {"premise_checks", "_combine", "range_premise", "_range_one",
+                                        "sampled_bound_premise", "_bound_check", "divergence_premise", "on_run"},
+    "psmc_cosim/verdicts/overall.py": None,  # ok and the overall verdict line
 }
 # The verdict tests: no co-simulation (tests/test_premises.py builds FMUs: its row tests are in test_premise_rows.py).
 TESTS = ["tests/test_verdicts.py", "tests/test_verdicts_ndof.py", "tests/test_verdicts_generic.py",

@@ -4,7 +4,7 @@ the sampled bound B and the e1 bound κ‖g‖₁ with expected numbers worked o
 by integrating the impulse response with numpy), and ``psmc check`` for an n-DOF spec: gains
 per coordinate, M per coordinate, the overall verdict last. No co-simulation, no FMU build.
 
-benchmarks/mutate_checks.py runs this file for plants/premises.py."""
+benchmarks/mutate_checks.py runs this file for verdicts/premises.py."""
 import json
 import math
 from pathlib import Path
@@ -16,10 +16,10 @@ import pytest
 from psmc_cosim import figures
 from psmc_cosim.cli import main
 from psmc_cosim.cosim import scenarios
-from psmc_cosim.plants import checks, premises
 from psmc_cosim.plants import spec as plant_spec
 from psmc_cosim.report import bound_checks
 from psmc_cosim.report.common import Outcome
+from psmc_cosim.verdicts import gains, overall, plant_conditions, premises
 
 from test_verdicts_ndof import COUPLED, Vec
 
@@ -141,16 +141,16 @@ def test_premise_checks_per_coordinate_and_on_run():
     assert [p.key for p in found] == list(premises.PREMISES) and all(p.holds is True for p in found)
     failed = premises.premise_checks(ARM, ROW2 | {"min_q[1]": math.nan}, GAINS2, 0.01)
     assert [p.holds for p in failed[:4]] == [None] * 4
-    conditions = checks.evaluate_all(ARM, c2=10.0, k=1e3, D=1.0, P=1.0, step=0.01)
-    broken = [checks.PlantCheck(p.name, p.key != "range_qd", None, "", p.key) for p in found]
+    conditions = plant_conditions.evaluate_all(ARM, c2=10.0, k=1e3, D=1.0, P=1.0, step=0.01)
+    broken = [plant_conditions.PlantCheck(p.name, p.key != "range_qd", None, "", p.key) for p in found]
     held = {c.key: h for c, h, _ in premises.on_run(conditions, broken)}
     assert held == {"sign": False, "b_hat": False, "dfhat1_dx4": False, "conditioning": False, "reaching": False,
                     "sampling": True}
-    assert premises.ok(conditions, found) is all(c.holds is not False for c in conditions)
+    assert overall.ok(conditions, found) is all(c.holds is not False for c in conditions)
 
 
 def test_element_gains():
-    assert premises.element_gains({"c1": [1.0, 2.0], "k": 5.0, "surface": "literal", "D": np.array([3.0])}, 2) == {
+    assert gains.element_gains({"c1": [1.0, 2.0], "k": 5.0, "surface": "literal", "D": np.array([3.0])}, 2) == {
         "c1[1]": 1.0, "c1[2]": 2.0, "k": 5.0, "surface": "literal", "D": 3.0}
 
 
@@ -159,7 +159,7 @@ def test_element_gains():
 def arm(monkeypatch):
     """``--plant arm.toml`` is the coupled 2-DOF Vec with its own gains (the spec branch's loader stand-in)."""
     spec = Vec(gains={"c1": np.array([1e4, 400.0]), "c2": np.array([10.0, 40.0])}, **COUPLED)
-    monkeypatch.setattr("psmc_cosim.cli_check._plant", lambda args: (spec, {"PSMC": "PSMC"}))
+    monkeypatch.setattr("psmc_cosim.cli.check.load_plant", lambda args: (spec, {"PSMC": "PSMC"}))
     return spec
 
 

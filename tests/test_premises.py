@@ -1,5 +1,5 @@
 """psmc check --plant's verdicts: the b/b̂ sign check and the premises verified by one run
-(plants/premises.py), each with a case where it holds and one where it fails; actuator limits
+(verdicts/premises.py), each with a case where it holds and one where it fails; actuator limits
 ([actuator] of a spec) applied by the Plant FMU. Specs are variants of tests/plants/pendulum.toml."""
 import json
 import math
@@ -10,7 +10,8 @@ import pytest
 
 from psmc_cosim.analysis import bounds
 from psmc_cosim.cli import main
-from psmc_cosim.plants import checks, generate, premises, spec
+from psmc_cosim.plants import generate, spec
+from psmc_cosim.verdicts import plant_conditions, premises
 
 PENDULUM = Path(__file__).resolve().parent / "plants" / "pendulum.toml"
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "plants"
@@ -47,9 +48,9 @@ def by_key(items):
 
 # ---------------------------------------------------------------- the sign of b/b̂
 def test_sign_check_holds_with_one_sign_and_fails_with_the_other(tmp_path):
-    same = checks.same_sign(spec.load(PENDULUM), 1.0)
+    same = plant_conditions.same_sign(spec.load(PENDULUM), 1.0)
     assert same.holds is True and same.value == pytest.approx(1.1)      # b/b̂ = m_hat/m
-    flipped = checks.same_sign(spec.load(variant(tmp_path, "Flipped", FLIPPED)), 1.0)
+    flipped = plant_conditions.same_sign(spec.load(variant(tmp_path, "Flipped", FLIPPED)), 1.0)
     assert flipped.holds is False and flipped.value == pytest.approx(-1.1)
     assert "feeds back positively" in flipped.detail
 
@@ -58,8 +59,8 @@ def test_sign_check_samples_t_over_the_horizon(tmp_path):
     """b = cos(t)/(m l^2) keeps its sign on [0, 1] s and changes it before t = 2 s."""
     path = variant(tmp_path, "Turning", ('b = "1/(m*l**2)"', 'b = "cos(t)/(m*l**2)"'))
     loaded = spec.load(path)
-    assert checks.same_sign(loaded, 1.0).holds is True
-    assert checks.same_sign(loaded, 2.0).holds is False
+    assert plant_conditions.same_sign(loaded, 1.0).holds is True
+    assert plant_conditions.same_sign(loaded, 2.0).holds is False
 
 
 def test_check_exits_1_naming_a_sign_flipped_b(tmp_path, capsys):
@@ -114,7 +115,7 @@ def test_a_sign_flipped_run_diverges_and_fails_the_divergence_premise(tmp_path, 
 def test_no_run_says_the_premises_were_not_verified(tmp_path, capsys):
     code, out = check(capsys, variant(tmp_path, "Wide", ("offset = 0.0", "offset = 0.8")), "--no-run")
     assert code == 0 and "premise run" not in out.out
-    assert out.out.count("\n  not verified ") == len(checks.evaluate_all(spec.load(PENDULUM), c2=10, k=1e5, D=1, P=1e4,
+    assert out.out.count("\n  not verified ") == len(plant_conditions.evaluate_all(spec.load(PENDULUM), c2=10, k=1e5, D=1, P=1e4,
                                                                     step=1e-5))
 
 
@@ -127,7 +128,7 @@ PSMC = {"P": 1e4, "D": 1.0, "c1": 1e4, "k": 1e5, "lambda": 1.0}
 
 
 def _B(loaded, row, h=1e-5):
-    b_hat = premises._sup_b_hat(loaded, {"m_hat": 1.1, "l_hat": 0.5, "g_hat": 9.81} | PSMC, row)
+    b_hat = premises.sup_b_hat(loaded, {"m_hat": 1.1, "l_hat": 0.5, "g_hat": 9.81} | PSMC, row)
     W = bounds.step_perturbation(h, row["sup_gd"], row["sup_g"], 1e4, 1.0, 1e4, b_hat, row["sup_acc"], row["sup_slip"],
                                  row["sup_qdd"])
     return bounds.sampled_bound(h, 1e5, 1.0, W)
@@ -170,8 +171,8 @@ def test_divergence_premise():
 
 
 def test_on_run_names_the_failed_premise_of_each_condition():
-    conditions = checks.evaluate_all(spec.load(PENDULUM), c2=10, k=1e5, D=1, P=1e4, step=1e-5)
-    found = [checks.PlantCheck(f"premise {k}", k != "range_u", 0.1 if k == "range_u" else None, "", k)
+    conditions = plant_conditions.evaluate_all(spec.load(PENDULUM), c2=10, k=1e5, D=1, P=1e4, step=1e-5)
+    found = [plant_conditions.PlantCheck(f"premise {k}", k != "range_u", 0.1 if k == "range_u" else None, "", k)
              for k in premises.PREMISES]
     held = {c.key: ok for c, ok, _ in premises.on_run(conditions, found)}
     assert held == {"sign": True, "b_hat": True, "dfhat1_dx4": True, "reaching": False, "sampling": True}
@@ -295,7 +296,7 @@ def test_a_sweep_of_a_range_metric_connects_the_monitor_qd():
 
 def test_a_non_finite_value_is_null_in_json():
     """An infinite B (lambda = 0 and W > k h) must not break --json (allow_nan=False)."""
-    data = checks.PlantCheck("premise: sup|s|", False, math.inf, "B = inf", "sampled_bound", 0.5).to_dict()
+    data = plant_conditions.PlantCheck("premise: sup|s|", False, math.inf, "B = inf", "sampled_bound", 0.5).to_dict()
     assert json.loads(json.dumps(data, allow_nan=False)) == {"name": "premise: sup|s|", "key": "sampled_bound",
                                                              "holds": False, "value": None, "detail": "B = inf",
                                                              "at": 0.5}

@@ -143,7 +143,7 @@ def test_plant_report_has_the_generic_claims_only(tmp_path, fmu_dir, capsys):
 
 def test_the_report_imports_neither_python_control_nor_matplotlib_before_its_runs():
     """They take about a second to import: measure._warm_up imports them while the workers run
-    (a plant spec's premise table imports plants.premises, and so python-control, only then)."""
+    (a plant spec's premise table imports verdicts.premises, and so python-control, only then)."""
     code = "import sys, psmc_cosim.report; print(sorted({'control', 'matplotlib'} & set(sys.modules)))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"

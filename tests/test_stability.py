@@ -1,4 +1,4 @@
-"""psmc_cosim.analysis.stability against closed forms of the second-order error dynamics (11).
+"""psmc_cosim.analysis.stability and verdicts.surface.analyze against closed forms of the second-order error dynamics (11).
 
 Every expected number is derived here from the formulas for σ² + c2σ + c1, independently
 of the python-control computation in the library.
@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from psmc_cosim.analysis import stability
+from psmc_cosim.analysis import conditions, stability
 from psmc_cosim.errors import ParameterError
+from psmc_cosim.verdicts import surface
 
 PAPER = (1e4, 10.0)           # the paper's surface gains
 M_HAT = math.sqrt(5.0)
@@ -67,7 +68,7 @@ def char_roots(c1, c2):
 
 # ---------------------------------------------------------------- analytic cases
 def test_c1_4_c2_2_gives_wn_2_zeta_half():
-    r = stability.analyze(4.0, 2.0)
+    r = surface.analyze(4.0, 2.0)
     assert r.hurwitz and r.ok
     assert r.omega_n == pytest.approx(2.0, rel=1e-12)
     assert r.zeta == pytest.approx(0.5, rel=1e-12)
@@ -78,7 +79,7 @@ def test_c1_4_c2_2_gives_wn_2_zeta_half():
 
 
 def test_paper_gains_are_hurwitz_with_zeta_005():
-    r = stability.analyze(*PAPER)
+    r = surface.analyze(*PAPER)
     assert r.hurwitz and r.ok and r.verdict.startswith("OK")
     assert r.zeta == pytest.approx(0.05, rel=1e-12)
     assert r.omega_n == pytest.approx(100.0, rel=1e-12)
@@ -96,7 +97,7 @@ def test_lyapunov_matches_closed_form(c1, c2):
     m = np.array([[0.0, 1.0], [-c1, -c2]])
     # the sign convention: Mᵀ P + P M = -I (not M P + P Mᵀ)
     assert np.allclose(m.T @ p + p @ m, -np.eye(2), atol=1e-9 * max(1.0, scale))
-    r = stability.analyze(c1, c2)
+    r = surface.analyze(c1, c2)
     assert r.lyapunov_residual < 1e-9 * max(1.0, scale)
     assert r.lyapunov_eigenvalues == pytest.approx(sorted(np.linalg.eigvalsh(exact)),
                                                    rel=1e-9, abs=1e-9 * scale)
@@ -107,14 +108,14 @@ def test_lyapunov_matches_closed_form(c1, c2):
 @pytest.mark.parametrize("c1, c2", [(4.0, 0.0), (0.0, 3.0), (0.0, 0.0)])
 def test_lyapunov_not_unique_on_the_axis(c1, c2):
     assert stability.lyapunov_matrix(c1, c2) is None
-    r = stability.analyze(c1, c2)
+    r = surface.analyze(c1, c2)
     assert r.lyapunov_P is None and r.lyapunov_positive_definite is None
 
 
 @pytest.mark.parametrize("c1", [1.0, 4.0, 1e4, 2.5e7])
 def test_critically_damped_l1_norm_is_one_over_c1(c1):
     c2 = 2.0 * math.sqrt(c1)
-    r = stability.analyze(c1, c2)
+    r = surface.analyze(c1, c2)
     assert r.damping == "critically damped"
     assert r.l1_norm_e1 == pytest.approx(1.0 / c1, rel=1e-6)
     assert stability.impulse_l1_norm(c1, c2) == pytest.approx(1.0 / c1, rel=1e-6)
@@ -123,7 +124,7 @@ def test_critically_damped_l1_norm_is_one_over_c1(c1):
 
 @pytest.mark.parametrize("c1, c2", [(1e4, 300.0), (1.0, 50.0), (1e4, 2e4), (9.0, 6.5)])
 def test_overdamped_l1_norms(c1, c2):
-    assert stability.analyze(c1, c2).damping == "overdamped"
+    assert surface.analyze(c1, c2).damping == "overdamped"
     assert stability.impulse_l1_norm(c1, c2, "e1") == pytest.approx(1.0 / c1, rel=1e-6)
     assert stability.impulse_l1_norm(c1, c2, "e2") == pytest.approx(l1_e2_exact(c1, c2), rel=1e-6)
 
@@ -146,7 +147,7 @@ def test_hinf_norm_closed_form_and_below_l1(c1, c2):
 @pytest.mark.parametrize("c1, c2", [PAPER, (4.0, 2.0), (1e4, 100.0), (1.0, 0.2)])
 def test_overshoot_and_settling_time_underdamped(c1, c2):
     wn, z = wn_zeta(c1, c2)
-    r = stability.analyze(c1, c2)
+    r = surface.analyze(c1, c2)
     assert r.overshoot_percent == pytest.approx(
         100 * math.exp(-math.pi * z / math.sqrt(1 - z * z)), rel=1e-3)
     # |y/y∞ - 1| has its extrema e^{-σ t_k} at t_k = kπ/ω_d under the envelope
@@ -159,7 +160,7 @@ def test_overshoot_and_settling_time_underdamped(c1, c2):
 def test_settling_time_critically_damped():
     c1, c2 = 1e4, 200.0
     x = brentq(lambda x: (1 + x) * math.exp(-x) - 0.02, 1.0, 20.0)  # y/y∞ = 1 - (1+x)e^-x
-    r = stability.analyze(c1, c2)
+    r = surface.analyze(c1, c2)
     assert r.settling_time == pytest.approx(x / math.sqrt(c1), rel=2e-3)   # grid 1/(100 ωn)
     assert r.overshoot_percent == pytest.approx(0.0, abs=1e-9)
 
@@ -168,7 +169,7 @@ def test_settling_time_critically_damped():
 @pytest.mark.parametrize("c1, c2", [(-1.0, 2.0), (0.0, 3.0), (4.0, 0.0), (4.0, -1.0),
                                     (-4.0, -1.0), (-1e4, 10.0), (1e4, -10.0), (0.0, 0.0)])
 def test_non_hurwitz_reported_with_offending_eigenvalue(c1, c2):
-    r = stability.analyze(c1, c2, kappa=1.0)
+    r = surface.analyze(c1, c2, kappa=1.0)
     assert not r.hurwitz and not r.ok
     assert r.verdict.startswith("NOT HURWITZ")
     roots = char_roots(c1, c2)
@@ -191,7 +192,7 @@ def test_non_hurwitz_reported_with_offending_eigenvalue(c1, c2):
 
 def test_negative_c1_names_the_positive_eigenvalue():
     c1, c2 = -1.0, 2.0
-    r = stability.analyze(c1, c2)
+    r = surface.analyze(c1, c2)
     positive = (-c2 + math.sqrt(c2 * c2 - 4 * c1)) / 2          # √2 - 1
     assert r.unstable_eigenvalues == (pytest.approx((positive, 0.0)),)
     assert f"{positive:.6g}" in r.verdict
@@ -204,7 +205,7 @@ def test_ultimate_bounds_scale_with_kappa_and_are_cached():
     assert b1 == pytest.approx(2.5 * l1_e1_exact(c1, c2), rel=1e-6)
     assert b2 == pytest.approx(2.5 * l1_e2_exact(c1, c2), rel=1e-6)
     assert stability.ultimate_bounds(c1, c2, 0.0) == (0.0, 0.0)
-    r = stability.analyze(c1, c2, kappa=2.5)
+    r = surface.analyze(c1, c2, kappa=2.5)
     assert (r.bound_e1, r.bound_e2) == (b1, b2)
     start = time.perf_counter()
     for i in range(2000):
@@ -216,48 +217,48 @@ def test_ultimate_bounds_scale_with_kappa_and_are_cached():
 def test_reaching_condition_factor_at_x2_zero():
     c2, D = 10.0, 1.0
     factor = abs(c2 - D / M_HAT)
-    ok = stability.analyze(*PAPER, k=1e5, D=D, dmax=10.0)
+    ok = surface.analyze(*PAPER, k=1e5, D=D, dmax=10.0)
     assert ok.ok and ok.reaching.holds
     assert ok.reaching.factor == pytest.approx(factor, rel=1e-12)
     assert ok.reaching.required_k == pytest.approx(10.0 * factor, rel=1e-12)
     assert ok.reaching.worst_case_speed == pytest.approx(c2 * M_HAT - D, rel=1e-12)
 
-    bad = stability.analyze(*PAPER, k=1.0, lam=2.0, D=D, dmax=10.0)
+    bad = surface.analyze(*PAPER, k=1.0, lam=2.0, D=D, dmax=10.0)
     assert bad.hurwitz and not bad.ok and not bad.reaching.holds
     assert bad.verdict.startswith("FAIL") and "reaching" in bad.verdict
     assert any("reaching condition fails" in w for w in bad.warnings)
     assert bad.reaching.s_bound == pytest.approx((10.0 * factor - 1.0) / 2.0, rel=1e-12)
     # k just above / below the threshold
-    assert stability.reaching_condition(c2, 10 * factor * 1.001, D, 10.0).holds
-    assert not stability.reaching_condition(c2, 10 * factor * 0.999, D, 10.0).holds
+    assert conditions.reaching_condition(c2, 10 * factor * 1.001, D, 10.0).holds
+    assert not conditions.reaching_condition(c2, 10 * factor * 0.999, D, 10.0).holds
 
 
 def test_reaching_condition_m_hat_and_non_conservative_note():
-    r = stability.analyze(*PAPER, k=1.0, D=30.0, dmax=0.01, m_hat=2.0)
+    r = surface.analyze(*PAPER, k=1.0, D=30.0, dmax=0.01, m_hat=2.0)
     assert r.reaching.factor == pytest.approx(abs(10.0 - 30.0 / 2.0), rel=1e-12)
     assert r.reaching.worst_case_speed is None          # c2 < D/m̂
     assert any("not an upper bound" in n for n in r.notes)
 
 
 def test_sampling_condition_paper_step_fails():
-    r = stability.analyze(*PAPER, P=1e4, D=1.0, step=1e-3)
+    r = surface.analyze(*PAPER, P=1e4, D=1.0, step=1e-3)
     assert not r.ok and not r.sampling.holds
     assert r.sampling.limit == pytest.approx(1e-4, rel=1e-12)
     assert r.sampling.ratio == pytest.approx(10.0, rel=1e-12)
     assert "sampling" in r.verdict
-    good = stability.analyze(*PAPER, P=1e4, D=1.0, step=5e-5)
+    good = surface.analyze(*PAPER, P=1e4, D=1.0, step=5e-5)
     assert good.ok and good.sampling.holds
 
 
 def test_both_conditions_fail_and_hold():
-    both = stability.analyze(*PAPER, k=1.0, D=1.0, dmax=10.0, P=1e4, step=1e-3)
+    both = surface.analyze(*PAPER, k=1.0, D=1.0, dmax=10.0, P=1e4, step=1e-3)
     assert not both.ok and len(both.warnings) == 2 and "conditions fail" in both.verdict
-    fine = stability.analyze(*PAPER, k=1e5, D=1.0, dmax=10.0, P=1e4, step=5e-5)
+    fine = surface.analyze(*PAPER, k=1e5, D=1.0, dmax=10.0, P=1e4, step=5e-5)
     assert fine.ok and "conditions hold" in fine.verdict
 
 
 def test_partial_controller_figures_are_noted_not_checked():
-    r = stability.analyze(*PAPER, k=1e5, step=1e-3)
+    r = surface.analyze(*PAPER, k=1e5, step=1e-3)
     assert r.ok and r.reaching is None and r.sampling is None
     assert any("reaching condition not checked" in n for n in r.notes)
     assert any("sampling condition not checked" in n for n in r.notes)
@@ -276,7 +277,7 @@ def test_partial_controller_figures_are_noted_not_checked():
 ])
 def test_bad_parameters_raise_parameter_error(kwargs, name):
     with pytest.raises(ParameterError) as err:
-        stability.analyze(**kwargs)
+        surface.analyze(**kwargs)
     message = str(err.value)
     assert name in message and "\n" not in message
     assert ("finite number" in message) or ("supported" in message)
@@ -284,19 +285,19 @@ def test_bad_parameters_raise_parameter_error(kwargs, name):
 
 def test_nan_message_format():
     with pytest.raises(ParameterError, match=r"^c1 must be a finite number, got nan$"):
-        stability.analyze(math.nan, 1.0)
+        surface.analyze(math.nan, 1.0)
     with pytest.raises(ParameterError, match=r"^k must be a finite number > 0, got -1.0$"):
-        stability.analyze(1.0, 1.0, k=-1)
+        surface.analyze(1.0, 1.0, k=-1)
 
 
 def test_zero_kappa_and_dmax_allowed():
-    r = stability.analyze(*PAPER, kappa=0.0, k=1.0, D=1.0, dmax=0.0)
+    r = surface.analyze(*PAPER, kappa=0.0, k=1.0, D=1.0, dmax=0.0)
     assert r.bound_e1 == 0.0 and r.reaching.holds
 
 
 # ---------------------------------------------------------------- output
 def test_to_dict_is_strict_json_with_eigenvalue_pairs():
-    r = stability.analyze(*PAPER, kappa=1.0, k=1e5, lam=1.0, P=1e4, D=1.0, step=1e-3, dmax=10.0)
+    r = surface.analyze(*PAPER, kappa=1.0, k=1e5, lam=1.0, P=1e4, D=1.0, step=1e-3, dmax=10.0)
     data = json.loads(json.dumps(r.to_dict(), allow_nan=False))
     assert data["hurwitz"] is True and data["ok"] is False
     assert data["zeta"] == pytest.approx(0.05)
@@ -305,14 +306,14 @@ def test_to_dict_is_strict_json_with_eigenvalue_pairs():
     assert all(len(pair) == 2 for pair in pairs)
     np.testing.assert_allclose(np.array(pairs), np.array(expected), rtol=1e-12)
     assert data["sampling"]["holds"] is False and data["reaching"]["holds"] is True
-    bad = json.loads(json.dumps(stability.analyze(-1.0, 2.0, kappa=1.0).to_dict(),
+    bad = json.loads(json.dumps(surface.analyze(-1.0, 2.0, kappa=1.0).to_dict(),
                                 allow_nan=False))
     assert bad["l1_norm_e1"] is None and bad["bound_e1"] is None
 
 
 def test_format_table_verdict_first_and_aligned():
-    r = stability.analyze(*PAPER, kappa=1.0)
-    lines = stability.format_table(r).splitlines()
+    r = surface.analyze(*PAPER, kappa=1.0)
+    lines = surface.format_table(r).splitlines()
     assert lines[0] == r.verdict
     rows = [line for line in lines[1:] if not line.lstrip().startswith("note:")]
     assert len(rows) >= 12

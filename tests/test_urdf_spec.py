@@ -107,14 +107,14 @@ def test_default_gains_make_every_analytic_condition_hold(arm3_spec):
     predicted chatter h·max_q Σ_j |M̂_ij(q)|·k_j (M̂ of the model recomputed here, over the rule's
     points) is within 0.75 of each effort limit; the bandwidth scale σ (ωn = σ·min(50, 0.05/h))
     is 1 or one whose double would break that."""
-    from psmc_cosim.plants import checks
+    from psmc_cosim.verdicts import plant_conditions
     from psmc_cosim.robots import spec_writer
     from psmc_cosim.robots.crba import crba
     from psmc_cosim.robots.model import Data
 
     loaded = spec.load(arm3_spec)
     g, h = loaded.gains, loaded.sample_time
-    found = checks.evaluate_all(loaded, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=h)
+    found = plant_conditions.evaluate_all(loaded, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=h)
     assert all(c.holds for c in found), [c.detail for c in found if not c.holds]
     reach = next(c for c in found if c.key == "reaching")
     np.testing.assert_allclose(g["k"], [1.25 * row["value"] for row in reach.coordinates], rtol=1e-12)
@@ -280,10 +280,10 @@ UR5_SET = [f"{link}.mass={mass * 1.2!r}" for link, mass in (
 
 
 def _conditions_hold(loaded):
-    from psmc_cosim.plants import checks
+    from psmc_cosim.verdicts import plant_conditions
 
     g = loaded.gains
-    found = checks.evaluate_all(loaded, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=loaded.sample_time)
+    found = plant_conditions.evaluate_all(loaded, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=loaded.sample_time)
     return all(c.holds for c in found)
 
 

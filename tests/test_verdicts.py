@@ -1,5 +1,5 @@
 """Every verdict, asserted: each check of the report (report/checks.py, bound_checks.py, faults.py), of
-``psmc check`` (analysis/stability.py) and of a plant spec (plants/checks.py) on small
+``psmc check`` (verdicts/surface.py) and of a plant spec (verdicts/plant_conditions.py) on small
 synthetic inputs (Outcome objects with the Monitor's numbers, bound rows, fault numbers),
 once where it holds and once where it does not, at the boundary of its comparison where it
 has one (so that < for <=, or a reversed comparison, fails a test). No co-simulation runs.
@@ -16,13 +16,13 @@ import pytest
 import sympy
 
 from psmc_cosim import figures
-from psmc_cosim.analysis import bounds, stability
+from psmc_cosim.analysis import bounds, conditions, stability
 from psmc_cosim.cosim import scenarios
-from psmc_cosim.plants import checks as plant_checks
 from psmc_cosim.plants import spec as plant_spec
 from psmc_cosim.report import bound_checks, checks, generic, robustness
 from psmc_cosim.report.common import CHANGED, FAILS, HOLDS, Outcome
 from psmc_cosim.report.measure import settle_time
+from psmc_cosim.verdicts import plant_conditions, surface
 
 faults = importlib.import_module("psmc_cosim.report.faults")  # the package's name `faults` is the function
 T = np.linspace(0.0, 2.0, 201)
@@ -351,48 +351,48 @@ def test_fault_numbers_have_a_window_when_the_fault_ends(end, window):
     assert ("window" in n) is window and (n["force"] == 3.0 if window else n["max_error"] == 1e-4)
 
 
-# ---------------------------------------------------------------- psmc check (analysis/stability.py)
+# ---------------------------------------------------------------- psmc check (verdicts/surface.py)
 @pytest.mark.parametrize("c1,c2,hurwitz", [(1.0, 1.0, True), (0.0, 1.0, False), (1.0, 0.0, False),
                                            (-1.0, 1.0, False), (1.0, -1.0, False), (-1.0, -1.0, False)])
 def test_is_hurwitz_exactly_for_positive_c1_and_c2(c1, c2, hurwitz):
     assert stability.is_hurwitz(c1, c2) is hurwitz
-    assert stability.analyze(c1, c2).hurwitz is hurwitz and stability.analyze(c1, c2).ok is hurwitz
+    assert surface.analyze(c1, c2).hurwitz is hurwitz and surface.analyze(c1, c2).ok is hurwitz
 
 
 @pytest.mark.parametrize("k,holds", [(4.0, False), (up(4.0, 5.0), True), (3.0, False), (10.0, True)])
 def test_reaching_condition_k_above_c2_minus_d_over_m_hat_times_dmax(k, holds):
     """|c2 - D/m_hat| dmax = |10 - 1/0.5| * 0.5 = 4."""
-    r = stability.reaching_condition(10.0, k, 1.0, 0.5, m_hat=0.5, lam=1.0)
+    r = conditions.reaching_condition(10.0, k, 1.0, 0.5, m_hat=0.5, lam=1.0)
     assert r.required_k == 4.0 and r.holds is holds
     assert r.s_bound == max(0.0, 4.0 - k)
 
 
 @pytest.mark.parametrize("c2,speed", [(10.0, (10.0 * 0.5 - 1.0) / 2.0), (2.0, None), (1.0, None)])
 def test_reaching_worst_case_speed_only_where_c2_exceeds_d_over_m_hat(c2, speed):
-    assert stability.reaching_condition(c2, 1.0, 1.0, 0.5, m_hat=0.5, c_hat=2.0).worst_case_speed == speed
+    assert conditions.reaching_condition(c2, 1.0, 1.0, 0.5, m_hat=0.5, c_hat=2.0).worst_case_speed == speed
 
 
 @pytest.mark.parametrize("step,holds", [(1.0, True), (up(1.0, 2.0), False), (0.5, True), (2.0, False)])
 def test_sampling_condition_h_at_most_d_over_p(step, holds):
-    s = stability.sampling_condition(step, 4.0, 4.0)
+    s = conditions.sampling_condition(step, 4.0, 4.0)
     assert s.holds is holds
-    assert plant_checks.sampling(step, 4.0, 4.0).holds is holds
+    assert plant_conditions.sampling(step, 4.0, 4.0).holds is holds
 
 
 @pytest.mark.parametrize("k,step,ok,word", [(10.0, 1e-3, True, "OK"), (4.0, 1e-3, False, "FAIL"),
                                             (10.0, 1.0, False, "FAIL"), (4.0, 1.0, False, "FAIL")])
 def test_analyze_ok_only_when_every_checked_condition_holds(k, step, ok, word):
-    r = stability.analyze(1e4, 10.0, k=k, D=1.0, dmax=0.5, m_hat=0.5, P=10.0, step=step)
+    r = surface.analyze(1e4, 10.0, k=k, D=1.0, dmax=0.5, m_hat=0.5, P=10.0, step=step)
     assert r.ok is ok and r.verdict.startswith(word + ":")
     assert r.reaching.holds is (k > 4.0) and r.sampling.holds is (step <= 0.1)
 
 
 def test_analyze_not_hurwitz_is_not_ok_even_when_conditions_hold():
-    r = stability.analyze(1e4, -10.0, k=1e9, D=1.0, dmax=0.5, m_hat=0.5, P=10.0, step=1e-3)
+    r = surface.analyze(1e4, -10.0, k=1e9, D=1.0, dmax=0.5, m_hat=0.5, P=10.0, step=1e-3)
     assert not r.ok and r.verdict.startswith("NOT HURWITZ") and r.reaching.holds and r.sampling.holds
 
 
-# ---------------------------------------------------------------- plant spec conditions (plants/checks.py)
+# ---------------------------------------------------------------- plant spec conditions (verdicts/plant_conditions.py)
 PLANT = """name = "Toy"
 [parameters]
 a = {{ value = 1.0 }}
@@ -425,25 +425,25 @@ def toy(tmp_path, b_hat="1", q_lo=-1.0, u="u = [-1.0, 1.0]"):
                                               ("q + 0.025", -1.0, False), ("q + 2", -1.0, True)])
 def test_b_hat_bounded_away_from_zero_with_one_sign(tmp_path, b_hat, q_lo, holds):
     """q + 0.025 on [-1, 1] changes sign between grid points (never 0 on the grid)."""
-    assert plant_checks.b_hat_away_from_zero(toy(tmp_path, b_hat, q_lo)).holds is holds
+    assert plant_conditions.b_hat_away_from_zero(toy(tmp_path, b_hat, q_lo)).holds is holds
 
 
 @pytest.mark.parametrize("b_hat,q_lo,holds", [("1", -1.0, True), ("q", 0.0, False), ("q + 0.025", -1.0, True)])
 def test_dfhat1_dx4_invertible(tmp_path, b_hat, q_lo, holds):
-    assert plant_checks.dfhat1_dx4_invertible(toy(tmp_path, b_hat, q_lo), 1.0).holds is holds
+    assert plant_conditions.dfhat1_dx4_invertible(toy(tmp_path, b_hat, q_lo), 1.0).holds is holds
 
 
 @pytest.mark.parametrize("k,holds", [("need", False), ("above", True), (1.0, False), (100.0, True)])
 def test_plant_reaching_k_above_sup_g_times_sup_d(tmp_path, k, holds):
     """g = c2 - a_hat - b_hat D = 10 - 1 - 1 = 8, d = d0 = 0.5: k must exceed 4 (as computed)."""
-    need = plant_checks.reaching(toy(tmp_path), 10.0, 1.0, 1.0).value
+    need = plant_conditions.reaching(toy(tmp_path), 10.0, 1.0, 1.0).value
     assert need == pytest.approx(4.0, rel=1e-12)
     k = {"need": need, "above": up(need, math.inf)}.get(k, k)
-    assert plant_checks.reaching(toy(tmp_path), 10.0, k, 1.0).holds is holds
+    assert plant_conditions.reaching(toy(tmp_path), 10.0, k, 1.0).holds is holds
 
 
 def test_plant_reaching_unchecked_without_an_input_range(tmp_path):
-    assert plant_checks.reaching(toy(tmp_path, u=""), 10.0, 1e9, 1.0).holds is None
+    assert plant_conditions.reaching(toy(tmp_path, u=""), 10.0, 1e9, 1.0).holds is None
 
 
 # ---------------------------------------------------------------- what the verdicts are made of
@@ -466,19 +466,19 @@ def test_evaluate_gives_each_checks_verdict_with_or_without_a_context():
     (10.0, 1e-3, "; the reaching and sampling conditions hold"), (4.0, 1e-3, "; but the reaching condition fails"),
     (10.0, 1.0, "; but the sampling condition fails"), (4.0, 1.0, "; but the reaching and sampling conditions fail")])
 def test_analyze_verdict_names_the_conditions(k, step, tail):
-    r = stability.analyze(1e4, 10.0, k=k, D=1.0, dmax=0.5, m_hat=0.5, P=10.0, step=step)
+    r = surface.analyze(1e4, 10.0, k=k, D=1.0, dmax=0.5, m_hat=0.5, P=10.0, step=step)
     assert r.verdict.endswith(tail)
 
 
 def test_analyze_verdict_with_one_condition_checked():
-    assert stability.analyze(1e4, 10.0, k=10.0, D=1.0, dmax=0.5, m_hat=0.5).verdict.endswith(
+    assert surface.analyze(1e4, 10.0, k=10.0, D=1.0, dmax=0.5, m_hat=0.5).verdict.endswith(
         "; the reaching condition holds")
-    assert stability.analyze(1e4, 10.0).verdict.startswith("OK: M is Hurwitz")
+    assert surface.analyze(1e4, 10.0).verdict.startswith("OK: M is Hurwitz")
 
 
 @pytest.mark.parametrize("c1,c2,n_unstable", [(1.0, 1.0, 0), (-1.0, 1.0, 1), (1.0, -1.0, 2), (-1.0, -1.0, 1)])
 def test_analyze_names_the_eigenvalues_with_nonnegative_real_part(c1, c2, n_unstable):
-    r = stability.analyze(c1, c2)
+    r = surface.analyze(c1, c2)
     assert len(r.unstable_eigenvalues) == n_unstable and all(re >= 0.0 for re, _ in r.unstable_eigenvalues)
     if n_unstable:
         assert r.verdict.startswith("NOT HURWITZ: " + ("eigenvalues " if n_unstable > 1 else "eigenvalue "))

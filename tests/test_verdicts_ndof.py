@@ -1,5 +1,5 @@
-"""The per-coordinate verdicts of ``psmc check --plant`` (plants/checks.py, plants/premises.py,
-cli_check.py), each where it holds and where it fails, at the boundary of its comparison; the
+"""The per-coordinate verdicts of ``psmc check --plant`` (verdicts/plant_conditions.py, verdicts/premises.py,
+cli/check.py), each where it holds and where it fails, at the boundary of its comparison; the
 scalar sign check at its boundary; and bounds whose expected numbers are worked out here by hand
 or by an independent numerical integration, not by the function the code calls. No
 co-simulation: an n-DOF spec is a small class with numpy functions for f, B, d, f̂, B̂ and the
@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 import sympy
 
-from psmc_cosim.plants import checks, premises
 from psmc_cosim.plants import spec as plant_spec
 from psmc_cosim.plants.numeric import samples, view
+from psmc_cosim.verdicts import plant_conditions, premises
 
 up, down = (lambda x: math.nextafter(x, math.inf)), (lambda x: math.nextafter(x, -math.inf))
 
@@ -80,14 +80,14 @@ def toy(tmp_path, b="1", b_hat="1"):
                                         ("1 + q", 1.0, True), ("q - 2**-30", -(2.0 ** -30), False)])
 def test_same_sign_fails_where_b_reaches_0_on_the_range(tmp_path, b, lo, holds):
     """q in [0, 1] (q = 0 is on the grid): b = q reaches 0 there, so b/b̂ > 0 does not hold."""
-    c = checks.same_sign(toy(tmp_path, b), 1.0)
+    c = plant_conditions.same_sign(toy(tmp_path, b), 1.0)
     assert c.value == lo and c.holds is holds
     assert ("feeds back positively" in c.detail) is (not holds)
 
 
 def test_same_sign_with_b_hat_negative(tmp_path):
-    assert checks.same_sign(toy(tmp_path, "-1 - q", "-2"), 1.0).value == 0.5
-    assert checks.same_sign(toy(tmp_path, "q", "-2"), 1.0).holds is False
+    assert plant_conditions.same_sign(toy(tmp_path, "-1 - q", "-2"), 1.0).value == 0.5
+    assert plant_conditions.same_sign(toy(tmp_path, "q", "-2"), 1.0).holds is False
 
 
 # ---------------------------------------------------------------- the n-DOF sign check: eigenvalues of B·B̂⁻¹
@@ -100,7 +100,7 @@ def triangular(lo):
 @pytest.mark.parametrize("lo,value,holds", [(0.0, 0.0, False), (2.0 ** -20, 2.0 ** -21, True),
                                             (-(2.0 ** -20), -(2.0 ** -21), False), (0.5, 0.25, True)])
 def test_eigenvalues_of_b_b_hat_inverse_have_positive_real_parts(lo, value, holds):
-    c = checks.same_sign(triangular(lo), 1.0)
+    c = plant_conditions.same_sign(triangular(lo), 1.0)
     assert c.value == value and c.holds is holds and c.key == "sign"
     if not holds:
         assert "feeds back positively" in c.detail and "q = [" in c.detail
@@ -110,12 +110,12 @@ def test_eigenvalues_of_b_b_hat_inverse_have_positive_real_parts(lo, value, hold
 def test_positive_diagonal_but_a_direction_answers_against_the_model(off, holds):
     """B = [[1, b], [b, 1]], B̂ = I: eigenvalues 1 ± b; every diagonal entry is 1 > 0."""
     spec = Vec(B=lambda t, q, qd: np.array([[1.0, off], [off, 1.0]]))
-    c = checks.same_sign(spec, 1.0)
+    c = plant_conditions.same_sign(spec, 1.0)
     assert c.holds is holds and c.value == pytest.approx(1.0 - off, abs=1e-15)
 
 
 def test_a_model_with_one_coordinate_of_the_other_sign_fails():
-    c = checks.same_sign(Vec(B_hat=lambda q, qd: np.diag([1.0, -1.0])), 1.0)
+    c = plant_conditions.same_sign(Vec(B_hat=lambda q, qd: np.diag([1.0, -1.0])), 1.0)
     assert c.holds is False and c.value == -1.0
 
 
@@ -123,27 +123,27 @@ def test_a_model_with_one_coordinate_of_the_other_sign_fails():
 @pytest.mark.parametrize("eps,holds", [(2.0 ** -20, True), (2.0 ** -21, False), (2.0 ** -19, True)])
 def test_conditioning_at_its_limit(eps, holds):
     """B̂ = diag(1, eps): cond₂(B̂) = 1/eps, compared with the limit 2^20 (<= holds)."""
-    c = checks.conditioning(Vec(B_hat=lambda q, qd: np.diag([1.0, eps])), limit=2.0 ** 20)
+    c = plant_conditions.conditioning(Vec(B_hat=lambda q, qd: np.diag([1.0, eps])), limit=2.0 ** 20)
     assert c.value == 1.0 / eps and c.holds is holds
 
 
 @pytest.mark.parametrize("eps,holds", [(1e-7, True), (1e-9, False), (0.0, False)])
 def test_conditioning_default_limit_1e8(eps, holds):
-    c = checks.conditioning(Vec(B_hat=lambda q, qd: np.diag([1.0, eps])))
-    assert checks.COND_LIMIT == 1e8 and c.holds is holds
+    c = plant_conditions.conditioning(Vec(B_hat=lambda q, qd: np.diag([1.0, eps])))
+    assert plant_conditions.COND_LIMIT == 1e8 and c.holds is holds
     assert c.value == (math.inf if eps == 0.0 else pytest.approx(1.0 / eps))
     assert json.loads(json.dumps(c.to_dict(), allow_nan=False))["value"] == (None if eps == 0.0 else c.value)
 
 
 def test_conditioning_is_the_worst_point_of_the_range():
     """B̂ = [[1, 0], [0, q2]] over q2 in [2^-10, 1]: cond = 1/q2, worst at q2 = 2^-10."""
-    c = checks.conditioning(Vec(B_hat=lambda q, qd: np.diag([1.0, q[1]]), q=[[-1.0, 1.0], [2.0 ** -10, 1.0]]))
+    c = plant_conditions.conditioning(Vec(B_hat=lambda q, qd: np.diag([1.0, q[1]]), q=[[-1.0, 1.0], [2.0 ** -10, 1.0]]))
     assert c.value == 2.0 ** 10 and "0.000976562" in c.detail
 
 
 @pytest.mark.parametrize("lo,holds,low", [(0.5, True, 0.5), (0.0, False, 0.0), (-1.0, False, 0.0)])
 def test_det_b_hat_away_from_zero_with_one_sign(lo, holds, low):
-    c = checks.b_hat_away_from_zero(Vec(B_hat=lambda q, qd: np.diag([1.0, q[0]]), q=[[lo, 1.0], [-1.0, 1.0]]))
+    c = plant_conditions.b_hat_away_from_zero(Vec(B_hat=lambda q, qd: np.diag([1.0, q[0]]), q=[[lo, 1.0], [-1.0, 1.0]]))
     assert c.holds is holds and c.value == low
 
 
@@ -151,7 +151,7 @@ def test_det_b_hat_away_from_zero_with_one_sign(lo, holds, low):
                                             (0.0, (1.0, 2.0), False, 0.0)])
 def test_j4_invertible_smallest_singular_value(lo, D, holds, low):
     """B̂·D = diag(D1, q1·D2): σ_min = min(D1, lo·D2)."""
-    c = checks.dfhat1_dx4_invertible(Vec(B_hat=lambda q, qd: np.diag([1.0, q[0]]), q=[[lo, 1.0], [-1.0, 1.0]]), D)
+    c = plant_conditions.dfhat1_dx4_invertible(Vec(B_hat=lambda q, qd: np.diag([1.0, q[0]]), q=[[lo, 1.0], [-1.0, 1.0]]), D)
     assert c.holds is holds and c.value == low
 
 
@@ -162,7 +162,7 @@ COUPLED = dict(A=[[1.0, 2.0], [0.5, 1.0]], delta=[0.5, 0.25], q=(-3.0, 3.0), qd=
 
 
 def test_coupled_reaching_needs_the_sum_over_coordinates():
-    c = checks.reaching(Vec(**COUPLED), 10.0, (100.0, 100.0), 1.0)
+    c = plant_conditions.reaching(Vec(**COUPLED), 10.0, (100.0, 100.0), 1.0)
     assert [r["value"] for r in c.coordinates] == [pytest.approx(4.5, rel=1e-15), pytest.approx(2.25, rel=1e-15)]
     assert c.holds is True
 
@@ -171,10 +171,10 @@ def test_coupled_reaching_needs_the_sum_over_coordinates():
 @pytest.mark.parametrize("where,holds", [("need", False), ("above", True), ("uncoupled", False)])
 def test_coupled_reaching_at_its_boundary_per_coordinate(i, where, holds):
     spec = Vec(**COUPLED)
-    need = [r["value"] for r in checks.reaching(spec, 10.0, 100.0, 1.0).coordinates]
+    need = [r["value"] for r in plant_conditions.reaching(spec, 10.0, 100.0, 1.0).coordinates]
     k = [100.0, 100.0]
     k[i] = {"need": need[i], "above": up(need[i]), "uncoupled": (4.25, 2.125)[i]}[where]
-    c = checks.reaching(spec, 10.0, k, 1.0)
+    c = plant_conditions.reaching(spec, 10.0, k, 1.0)
     assert c.holds is holds and c.coordinates[i]["holds"] is holds and c.coordinates[1 - i]["holds"] is True
     assert ("FAILS" in c.detail) is (not holds)
 
@@ -183,25 +183,25 @@ def test_coupled_reaching_takes_d_over_the_input_box():
     """B = 1.5 I, B̂ = I: d_j = 0.5 u_j + δ_j, sup over u in [−1, 1]² = (1.0, 0.75):
     need = (8·1 + 2·0.75, 0.5·1 + 8·0.75) = (9.5, 6.5)."""
     spec = Vec(B=lambda t, q, qd: 1.5 * np.eye(2), **COUPLED)
-    c = checks.reaching(spec, 10.0, (9.5, 7.0), 1.0)
+    c = plant_conditions.reaching(spec, 10.0, (9.5, 7.0), 1.0)
     assert [r["value"] for r in c.coordinates] == [pytest.approx(9.5, rel=1e-15), pytest.approx(6.5, rel=1e-15)]
     assert [r["holds"] for r in c.coordinates] == [False, True] and c.holds is False
 
 
 def test_reaching_unchecked_without_an_input_range():
-    assert checks.reaching(Vec(u=None), 10.0, 1e9, 1.0).holds is None
+    assert plant_conditions.reaching(Vec(u=None), 10.0, 1e9, 1.0).holds is None
 
 
 @pytest.mark.parametrize("step,holds", [(0.5, True), (up(0.5), False), (0.25, True)])
 def test_sampling_per_coordinate(step, holds):
     """D/P = (4/4, 4/8) = (1, 0.5): h <= 0.5."""
-    assert checks.sampling(step, (4.0, 8.0), (4.0, 4.0)).holds is holds
+    assert plant_conditions.sampling(step, (4.0, 8.0), (4.0, 4.0)).holds is holds
 
 
 def test_evaluate_all_adds_the_conditioning_for_n_above_1(tmp_path):
-    keys = [c.key for c in checks.evaluate_all(Vec(**COUPLED), c2=10.0, k=100.0, D=1.0, P=1.0, step=1e-3)]
+    keys = [c.key for c in plant_conditions.evaluate_all(Vec(**COUPLED), c2=10.0, k=100.0, D=1.0, P=1.0, step=1e-3)]
     assert keys == ["sign", "b_hat", "dfhat1_dx4", "conditioning", "reaching", "sampling"]
-    assert "conditioning" not in [c.key for c in checks.evaluate_all(toy(tmp_path), c2=10.0, k=100.0, D=1.0, P=1.0,
+    assert "conditioning" not in [c.key for c in plant_conditions.evaluate_all(toy(tmp_path), c2=10.0, k=100.0, D=1.0, P=1.0,
                                                                      step=1e-3)]
     assert set(premises.CONDITION_PREMISES) >= set(keys)
 
@@ -215,4 +215,4 @@ def test_samples_cover_the_corners_of_the_box():
 @pytest.mark.parametrize("b_hat,holds", [("-q", False), ("q", False), ("-1 - q", True), ("1 + q", True)])
 def test_b_hat_of_one_strict_sign(tmp_path, b_hat, holds):
     """q in [0, 1]: ±q reaches 0 at q = 0 (on the grid) and is of one sign elsewhere."""
-    assert checks.b_hat_away_from_zero(toy(tmp_path, b_hat=b_hat)).holds is holds
+    assert plant_conditions.b_hat_away_from_zero(toy(tmp_path, b_hat=b_hat)).holds is holds

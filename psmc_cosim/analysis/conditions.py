@@ -1,6 +1,6 @@
 """The controller conditions `psmc check` adds to the error dynamics (11): the reaching
 condition of the surface and the sampling condition of the PD coupling (DESIGN.md section 4
-(ii), (iii)); `stability.analyze` checks those its gains allow.
+(ii), (iii)); `verdicts.surface.analyze` checks those its gains allow.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""`StabilityResult`: what `stability.analyze` found, as plain numbers (JSON via `to_dict`)."""
+"""`StabilityResult`: what `verdicts.surface.analyze` found, as plain numbers (JSON via `to_dict`)."""
 from __future__ import annotations
 
 import dataclasses
@@ -9,7 +9,7 @@ from .conditions import ReachingCheck, SamplingCheck
 
 @dataclasses.dataclass(frozen=True)
 class StabilityResult:
-    """Everything `analyze` found; plain floats, tuples and None (JSON via `to_dict`).
+    """Everything `verdicts.surface.analyze` found; plain floats, tuples and None (JSON via `to_dict`).
 
     Eigenvalues are ``(re, im)`` pairs.  Quantities that do not exist for a non-Hurwitz M
     (norms, bounds, step metrics) are None.  ``ok`` is the exit verdict of ``psmc check``:

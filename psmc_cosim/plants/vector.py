@@ -105,7 +105,7 @@ class VectorReader(_Reader):
         if n == 1:
             self.check_on_range(spec)
         else:
-            from .vector_checks import check_on_range
+            from ..verdicts.well_posed import check_on_range
 
             check_on_range(self, spec)
         return spec

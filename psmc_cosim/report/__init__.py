@@ -76,7 +76,7 @@ def _plant_components(spec, names):
 
 
 def _premise_rows(spec, names, quick, fmu_dir):
-    """The premise table of a plant report; imported here, since plants.premises imports
+    """The premise table of a plant report; imported here, since verdicts.premises imports
     python-control (about a second), which the built-in report imports only while its runs go."""
     from . import premise_table
 

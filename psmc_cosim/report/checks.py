@@ -46,24 +46,24 @@ class Context:
         return self.spec.controller.get(name, value) if self.spec is not None else value
 
     def gains(self, name):
-        """The PSMC's default ``name`` per coordinate (the spec's gains first): a list of n."""
-        n = coords.n_of(self)
-        if n == 1:
-            return [self.default(name)]
-        if name in (getattr(self.spec, "gains", None) or {}):
-            return [float(x) for x in np.broadcast_to(np.asarray(self.spec.gains[name], float), (n,))]
-        return [v.start for v in load(self.names["PSMC"]).array(name)]
+        """The PSMC's ``name`` in effect per coordinate (`verdicts.gains.effective_gains`: the FMU's
+        defaults, then the spec's gains): a list of n."""
+        from ..plants.numeric import gain  # here: sympy stays out of the report's import
+        from ..verdicts.gains import declared_defaults, effective_gains
+
+        values = effective_gains(self.spec, declared_defaults(self.names), {})
+        return [float(x) for x in gain(values, name, coords.n_of(self))]
 
     def b_hat(self, o, i=0):
         """sup |b̂| over the run's states: 1/m_hat for the built-in plant, else the spec's b̂(q, qd);
         for n > 1 coordinate i's sup Σ_j |B̂_ij| over the box of (q, q̇) the run visited (as the
-        premise of plants/premises.py)."""
+        premise of verdicts/premises.py)."""
         if self.spec is None:
             return 1.0 / _param(o.run, self.quick, "controller.m_hat")
         if coords.n_of(self) > 1:
-            from ..plants.premises import _sup_b_hat
+            from ..verdicts.premises import sup_b_hat
 
-            return _sup_b_hat(self.spec, {}, o.monitor, i=i)
+            return sup_b_hat(self.spec, {}, o.monitor, i=i)
         from ..plants import spec as plant_spec
 
         values = {sym: _param(o.run, self.quick, f"controller.{sym.name}") for sym in self.spec.values("model")}
@@ -83,10 +83,10 @@ def _tex_g(x):
 
 def hurwitz_m(ctx):
     """M of (11) per coordinate (c1_i, c2_i); one text when every coordinate has the same gains."""
-    from ..analysis import stability
+    from ..verdicts import surface
 
     pairs = list(zip(ctx.gains("c1"), ctx.gains("c2")))
-    stabs = [stability.analyze(c1, c2) for c1, c2 in pairs]
+    stabs = [surface.analyze(c1, c2) for c1, c2 in pairs]
     texts = [f"poles {', '.join(_fmt_complex(p) for p in s.eigenvalues)}; zeta = {_fmt(s.zeta)}" for s in stabs]
     if len(pairs) > 1 and len(set(pairs)) == 1:
         number = f"every coordinate (c1 = {pairs[0][0]:g}, c2 = {pairs[0][1]:g}): {texts[0]}"

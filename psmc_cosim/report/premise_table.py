@@ -1,10 +1,10 @@
 """The premise table of ``psmc report --plant``: the same verdicts as ``psmc check --plant``
-(plants/premises.py) for the spec's default gains, as rows for templates/premises.html.j2. For
+(verdicts/premises.py) for the spec's default gains, as rows for templates/premises.html.j2. For
 an n-DOF spec each condition and premise also has one row per coordinate (its verdict and value,
 named by spec.coordinates), below the combined row whose detail names every coordinate."""
 from __future__ import annotations
 
-from ..plants import premises
+from ..verdicts import premises
 
 QUICK_HORIZON = 1.0  # [s] of the premise run in --quick mode (else premises.DEFAULT_HORIZON)
 STEP = 1e-5          # [s]: the report's sine step

@@ -25,7 +25,7 @@ and the premise run of `psmc check` verifies the rest). A bandwidth scale σ (1,
   D = 2·m_i·ωc, P = m_i·ωc², so D/P = 2/ωc ≥ 20h (the sampling condition h ≤ D/P);
 - the proxy starts holding the arm against the model's gravity: p0 = q0 + ĝ(q0)/P (`holding_proxy`);
 - λ = 0.5/h (|s| halves per sample), m_p = 1;
-- k from the reaching condition that `psmc check` evaluates (`plants.checks.reaching`, on the
+- k from the reaching condition that `psmc check` evaluates (`verdicts.plant_conditions.reaching`, on the
   written spec's ranges with the gains above): k_i = K_MARGIN·Σ_j sup|(C2 + J2)_ij|·sup|d_j|
   (`switching_gains`), d the model's error over the whole operating range of (q, q̇, u), u up
   to the effort limits (without effort limits there is no u range to bound d over: k = 1);
@@ -130,12 +130,12 @@ def gains(model, q_ranges, step, scale=1.0):
 
 def switching_gains(spec):
     """k_i = K_MARGIN·Σ_j sup|(C2 + J2)_ij|·sup|d_j| (the reaching condition's bound, evaluated by
-    `plants.checks.reaching` on ``spec``, a loaded plant spec with its [controller] gains); None
+    `verdicts.plant_conditions.reaching` on ``spec``, a loaded plant spec with its [controller] gains); None
     when the spec gives no u range to bound d over."""
-    from ..plants import checks
+    from ..verdicts import plant_conditions
 
     g = spec.gains
-    found = checks.reaching(spec, g["c2"], g["k"], g["D"])
+    found = plant_conditions.reaching(spec, g["c2"], g["k"], g["D"])
     if found.holds is None:
         return None
     need = [row["value"] for row in found.coordinates] if found.coordinates else [found.value]

@@ -6,7 +6,7 @@ Rejection (DESIGN.md section 4), with the trial's gains (searched, else the spec
 * M = [[0, 1], [-c1, -c2]] Hurwitz, i.e. c1 > 0 and c2 > 0 (`stability.is_hurwitz`);
 * sampling h <= D/P (`conditions.sampling_condition`);
 * reaching k > |c2 - D/m̂|·dmax when the spec gives ``dmax`` (`conditions.reaching_condition`);
-  for a plant spec every condition of `plants.checks.evaluate_all` (reaching over its operating range).
+  for a plant spec every condition of `verdicts.plant_conditions.evaluate_all` (reaching over its operating range).
 A trial is feasible when it was not rejected, no scenario diverged or failed, and every
 constraint holds.
 """
@@ -54,7 +54,7 @@ def _per_coordinate_rejection(tune, g):
             return (f"rejected: M of coordinate {i + 1} is not Hurwitz (c1[{i + 1}] = {at['c1'][i]:.6g}, "
                     f"c2[{i + 1}] = {at['c2'][i]:.6g}; needs c1 > 0 and c2 > 0)")
         if {"P", "D"} <= set(at) and min(at["P"][i], at["D"][i]) > 0:
-            s = stability.sampling_condition(tune.step, at["P"][i], at["D"][i])
+            s = conditions.sampling_condition(tune.step, at["P"][i], at["D"][i])
             if not s.holds:
                 return (f"rejected: sampling condition fails on coordinate {i + 1}: h = {s.step:.6g} > "
                         f"D[{i + 1}]/P[{i + 1}] = {s.limit:.6g}")
@@ -89,7 +89,7 @@ def rejection(tune, params):
     if reason:
         return reason
     if tune.plant is not None and {"c2", "k", "P", "D"} <= set(g):
-        from ..plants.checks import evaluate_all
+        from ..verdicts.plant_conditions import evaluate_all
 
         spec, _ = plant_spec(tune.plant)
         at = {name: np.asarray(g[name], float) if vector else g[name] for name in ("c2", "k", "P", "D")}

@@ -1,7 +1,7 @@
 """A tune's answer: the best trial (or, for several objectives, the Pareto set of the feasible
 trials), the `psmc simulate` commands that reproduce each of its scenarios, and its `psmc check`
-verdicts: the analytic ones (stability.analyze) and, for a plant spec, the premise run
-(plants.premises.verify).
+verdicts: the analytic ones (verdicts.surface.analyze) and, for a plant spec, the premise run
+(verdicts.premises.verify).
 
 Best: among the feasible trials, the least (minimize) or largest (maximize) objective. Pareto:
 the feasible trials no other feasible trial dominates (no worse in every objective, better in one).
@@ -13,8 +13,9 @@ import shlex
 
 import numpy as np
 
-from ..analysis import conditions, stability
+from ..analysis import conditions
 from ..errors import PsmcError
+from ..verdicts import surface
 from . import objective
 
 
@@ -81,24 +82,24 @@ def _plain(x):
 
 
 def analytic(tune, params):
-    """stability.analyze of the trial's gains (with the sampling and, given dmax, the reaching
+    """surface.analyze of the trial's gains (with the sampling and, given dmax, the reaching
     condition), or None for a controller without a surface (PID)."""
     g = objective.gains(tune, params)
     if not {"c1", "c2"} <= set(g) or _vector(g):
         return None
     try:
-        return stability.analyze(g["c1"], g["c2"], k=g.get("k"), lam=g.get("lambda"), P=g.get("P"), D=g.get("D"),
+        return surface.analyze(g["c1"], g["c2"], k=g.get("k"), lam=g.get("lambda"), P=g.get("P"), D=g.get("D"),
                                  step=tune.step, dmax=tune.dmax, m_hat=g.get("m_hat", conditions.DEFAULT_M_HAT))
     except PsmcError:
         return None
 
 
 def plant_conditions(tune, params):
-    """plants.checks.evaluate_all of a plant spec for the trial's gains ([] without a plant spec)."""
+    """verdicts.plant_conditions.evaluate_all of a plant spec for the trial's gains ([] without a plant spec)."""
     g = objective.gains(tune, params)
     if tune.plant is None or _vector(g):
         return []
-    from ..plants.checks import evaluate_all
+    from ..verdicts.plant_conditions import evaluate_all
 
     spec, _ = objective.plant_spec(tune.plant)
     return evaluate_all(spec, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=tune.step)
@@ -110,14 +111,14 @@ def _vector(gains):
 
 
 def premises(tune, params, fmu_dir=None):
-    """The premise run of a plant spec (plants.premises.verify): a list of PlantCheck, or a line
+    """The premise run of a plant spec (verdicts.premises.verify): a list of PlantCheck, or a line
     saying why the premises were not verified."""
     if tune.plant is None:
         return "premises: the built-in plant has no premise run"
     if _vector(objective.gains(tune, params)):
         return (f"premises: not run for a loop of several coordinates here; run psmc check --plant {tune.plant} "
                 "with the gains above")
-    from ..plants.premises import verify
+    from ..verdicts.premises import verify
 
     spec, names = objective.plant_spec(tune.plant)
     horizon = max(r.stop for r in tune.runs)
@@ -135,7 +136,7 @@ def verdict_lines(tune, params, fmu_dir=None):
     checks = plant_conditions(tune, params)
     found = premises(tune, params, fmu_dir) if tune.plant is not None else None
     if checks or found is not None:
-        from ..plants.checks import format_lines
+        from ..verdicts.plant_conditions import format_lines
 
         lines += [f"check: plant {tune.plant.name}:", *format_lines(checks)]
         lines += [found] if isinstance(found, str) else ["check: premises (a run):", *format_lines(found)]

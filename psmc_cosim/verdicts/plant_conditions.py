@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis.conditions import sampling_condition
-from .numeric import samples, view
+from ..plants.numeric import samples, view
 
 GRID = 41
 HORIZON = 10.0     # [s] of t over which f, B, d are sampled

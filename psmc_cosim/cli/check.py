@@ -4,24 +4,30 @@ and the overall verdict as the last line printed.
 Gains per coordinate: ``--c1 X`` sets every coordinate, ``--c1 1,2`` one value per coordinate
 (the count must be the spec's n: else exit 2 naming the flag and n); where no flag is given the
 spec's own gains (``spec.gains``; a scalar spec's [controller]) are used, then the PSMC FMU's
-defaults. For each coordinate i, `stability.analyze` checks M = [[0, 1], [-c1_i, -c2_i]] (and the
-scalar conditions its flags ask for); `plants.premises.verdicts` gives the spec's conditions and
-the premise run. The exit code is 0 when everything checked holds, 1 when something fails.
+defaults (`verdicts.gains.effective_gains`). For each coordinate i, `verdicts.surface.analyze`
+checks M = [[0, 1], [-c1_i, -c2_i]] (and the scalar conditions its flags ask for);
+`verdicts.premises.verdicts` gives the spec's conditions and the premise run, and
+`verdicts.overall.overall` the last line. The exit code is 0 when everything checked holds, 1
+when something fails.
+
+The verdict modules are imported inside the functions below, not at the top: python-control and
+sympy (about 2 s) stay out of ``psmc --help``.
 """
 import json
 import sys
 
 import numpy as np
 
-from .cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, _add_plant, _number, _plant
-from .errors import ParameterError
+from ..cosim.scenarios import PAPER_STEP
+from ..errors import ParameterError
+from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, add_plant, load_plant, number
 
 VECTOR_GAINS = (("--c1", "c1", None, True), ("--c2", "c2", None, True), ("--k", "k", 0.0, True),
                 ("--lambda", "lam", 0.0, True), ("--P", "P", 0.0, True), ("--D", "D", 0.0, True))
 PSMC_NAME = {"c1": "c1", "c2": "c2", "k": "k", "lam": "lambda", "P": "P", "D": "D"}
 
 
-def add_check(sub):
+def add(sub):
     p = sub.add_parser(
         "check", help="stability and bound analysis of the sliding surface",
         description="Stability of the error dynamics (11), dE/dt = M E + [0, gamma], "
@@ -48,7 +54,7 @@ def add_check(sub):
     p.add_argument("--m-hat", dest="m_hat", metavar="M",
                    help="controller's nominal mass m_hat > 0 (default sqrt(5))")
     p.add_argument("--json", action="store_true", help="print the same numbers as JSON")
-    _add_plant(p)
+    add_plant(p)
     p.add_argument("--horizon", metavar="T",
                    help="with --plant: length T > 0 [s] of the premise run, the spec's reference loop run once "
                         "(container FMU + Monitor) to verify that q, qd, u stay in the operating range, sup|s| "
@@ -69,29 +75,33 @@ def gains_per_coordinate(option, text, n, minimum=None, limit=None, plant=True):
         whose = "the plant has" if plant else "without --plant there is"
         raise ParameterError(f"{option} has {len(parts)} values, {whose} n = {n} coordinate"
                              f"{'s' if n > 1 else ''}: give one value (every coordinate) or {n}")
-    values = [_number(option, part.strip() if len(parts) > 1 else text, minimum, limit=limit) for part in parts]
+    values = [number(option, part.strip() if len(parts) > 1 else text, minimum, limit=limit) for part in parts]
     return np.array(values * (n if len(values) == 1 else 1), dtype=float)
 
 
-def _spec_defaults(loaded, names, nv):
-    """The gains where no flag is given: the spec's own, then the PSMC FMU's defaults, as (n,) arrays."""
-    from .building.components import load
-    from .plants import premises
-    from .plants.numeric import gain
+def in_effect(loaded, names, n, given):
+    """The gains in effect as (n,) arrays by flag key: the PSMC FMU's defaults, then the spec's
+    own, then the flags ``given`` (`verdicts.gains.effective_gains`)."""
+    from ..plants.numeric import gain
+    from ..verdicts.gains import declared_defaults, effective_gains
 
-    values = {v.name: v.start for v in load(names["PSMC"]).of("parameter")}
-    values |= premises.element_gains(premises.spec_gains(loaded), nv.n)
-    return {key: gain(values, name, nv.n) for key, name in PSMC_NAME.items()
+    values = effective_gains(loaded, declared_defaults(names), psmc_flags(given, n))
+    return {key: gain(values, name, n) for key, name in PSMC_NAME.items()
             if name in values or f"{name}[1]" in values}
+
+
+def psmc_flags(given, n):
+    """The flags given ({key: (n,)}) by the PSMC's parameter names: a float each for n = 1."""
+    return {PSMC_NAME[k]: (float(v[0]) if n == 1 else v) for k, v in given.items()}
 
 
 def _inputs(args):
     """Validated flags and the plant: (n, per-coordinate gains {key: (n,)}, given flags, scalar
     options, horizon, (spec, names, view) or None)."""
-    from .analysis import stability
-    from .plants.numeric import view
+    from ..analysis import stability
+    from ..plants.numeric import view
 
-    loaded, names = _plant(args)
+    loaded, names = load_plant(args)
     nv = view(loaded) if loaded is not None else None
     n = nv.n if nv is not None else 1
     given = {}
@@ -100,17 +110,17 @@ def _inputs(args):
         values = gains_per_coordinate(option, getattr(args, key), n, minimum, limit, loaded is not None)
         if values is not None:
             given[key] = values
-    scalars = dict(kappa=_number("--kappa", args.kappa, 0.0, strict=False), step=_number("--step", args.step, 0.0),
-                   dmax=_number("--dmax", args.dmax, 0.0, strict=False))
-    m_hat = _number("--m-hat", args.m_hat, 0.0)
+    scalars = dict(kappa=number("--kappa", args.kappa, 0.0, strict=False), step=number("--step", args.step, 0.0),
+                   dmax=number("--dmax", args.dmax, 0.0, strict=False))
+    m_hat = number("--m-hat", args.m_hat, 0.0)
     if m_hat is not None:
         scalars["m_hat"] = m_hat
-    horizon = _number("--horizon", args.horizon, 0.0)
+    horizon = number("--horizon", args.horizon, 0.0)
     if loaded is None and (horizon is not None or args.no_run):
         raise ParameterError("--horizon and --no-run apply to --plant SPEC only (the premise run of a spec)")
     gains = dict(given)
     if loaded is not None:
-        gains = _spec_defaults(loaded, names, nv) | given
+        gains = in_effect(loaded, names, n, given)
     for option, key in (("--c1", "c1"), ("--c2", "c2")):
         if key not in gains:
             raise ParameterError(f"{option} is required (without --plant, or a spec and PSMC without a {key})")
@@ -118,19 +128,19 @@ def _inputs(args):
 
 
 def _analyses(n, gains, given, scalars):
-    """stability.analyze per coordinate: the c1, c2 in effect and the other gains' flags."""
-    from .analysis import stability
+    """surface.analyze per coordinate: the c1, c2 in effect and the other gains' flags."""
+    from ..verdicts import surface
 
     out = []
     for i in range(n):
         options = {key: float(given[key][i]) for key in ("k", "lam", "P", "D") if key in given}
-        out.append(stability.analyze(float(gains["c1"][i]), float(gains["c2"][i]), **scalars, **options))
+        out.append(surface.analyze(float(gains["c1"][i]), float(gains["c2"][i]), **scalars, **options))
     return out
 
 
 def run_check(args):
-    from .cosim.scenarios import PAPER_STEP
-    from .plants import premises as premise_run
+    from ..verdicts import premises as premise_run
+    from ..verdicts.overall import overall
 
     try:
         n, gains, given, scalars, horizon, plant = _inputs(args)
@@ -138,16 +148,15 @@ def run_check(args):
         conditions, premises, on_run = [], [], []
         if plant is not None:
             loaded, names, _ = plant
-            flags = {PSMC_NAME[k]: (float(v[0]) if n == 1 else v) for k, v in given.items()}
             step = scalars.get("step") or getattr(loaded, "sample_time", None) or PAPER_STEP
-            conditions, premises, on_run = premise_run.verdicts(loaded, names, flags, step,
+            conditions, premises, on_run = premise_run.verdicts(loaded, names, psmc_flags(given, n), step,
                                                                 horizon or premise_run.DEFAULT_HORIZON,
                                                                 run=not args.no_run)
     except ParameterError as exc:
         print(f"psmc check: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     nv = plant[2] if plant is not None else None
-    ok, verdict = overall(results, conditions, premises, nv, args, horizon)
+    ok, verdict = overall(results, conditions, premises, None if nv is None else nv.label, horizon)
     if args.json:
         print(json.dumps(_json(results, conditions, premises, on_run, nv, args, ok, verdict), indent=2,
                          allow_nan=False))
@@ -161,41 +170,15 @@ def run_check(args):
     return EXIT_OK if ok else EXIT_FAILED
 
 
-def overall(results, conditions, premises, nv, args, horizon):
-    """(ok, the overall verdict line): what failed first and where, or that everything holds."""
-    from .plants.premises import DEFAULT_HORIZON
-
-    n = len(results)
-    for i, r in enumerate(results):
-        if not r.ok:
-            return False, r.verdict if n == 1 else f"FAIL at {nv.label(i)}: {r.verdict}"
-    failed = next((c for c in conditions if c.holds is False), None)
-    if failed is not None:
-        return False, f"FAIL: the plant condition '{failed.name}' fails: {failed.detail}"
-    failing = sorted((p for p in premises if p.holds is False), key=lambda p: (p.at is None, p.at or 0.0))
-    if failing:
-        p = failing[0]
-        when = "" if p.at is None else f" at t = {p.at:.6g} s"
-        return False, f"FAIL: the {p.name}, failed{when}: {p.detail}"
-    head = results[0].verdict if n == 1 else f"OK: M is Hurwitz for each of the {n} coordinates"
-    if not conditions:
-        return True, head
-    unchecked = [c.key for c in (*conditions, *premises) if c.holds is None]
-    run = (f"every premise held on the run (T = {horizon or DEFAULT_HORIZON:g} s)" if premises
-           else "the premises not verified (--no-run)")
-    tail = f"; not checked: {', '.join(unchecked)}" if unchecked else ""
-    return True, f"{head}; every plant condition holds, {run}{tail}"
-
-
 def _print(results, conditions, premises, on_run, nv, args, horizon):
-    from .analysis import stability
-    from .plants.checks import format_lines
-    from .plants.premises import DEFAULT_HORIZON
+    from ..verdicts.plant_conditions import format_lines
+    from ..verdicts.premises import DEFAULT_HORIZON
+    from ..verdicts.surface import format_table
 
     for i, r in enumerate(results):
         if len(results) > 1:
             print(f"coordinate {nv.label(i)}: {r.verdict}")
-        print(stability.format_table(r, verdict=False))
+        print(format_table(r, verdict=False))
     if not conditions:
         return
     print(f"plant {args.plant}:", *format_lines(conditions), sep="\n")

@@ -1,6 +1,6 @@
 """The premises of a plant spec's verdicts, verified on one run of its reference loop.
 
-Every condition of `checks` is evaluated over the spec's operating range (q, q̇, u) and t in
+Every condition of `plant_conditions` is evaluated over the spec's operating range (q, q̇, u) and t in
 [0, T]; the model error d = (f − f̂) + (b − b̂)·u + d_true depends on the state and on u, so the
 conditions apply to a run only while the run stays in that range (DESIGN.md section 5). This
 module runs the spec's reference loop once at C speed (the container FMU of reference,
@@ -20,7 +20,7 @@ checks, from the Monitor's outputs:
 
 Per coordinate (n > 1): each premise holds when it holds for every coordinate i, read from the
 Monitor's per-coordinate outputs ``<metric>[i]`` (n-DOF contract section 4; plain ``<metric>``
-for n = 1, `metric`): q_i, q̇_i, u_i within operating_range row i, and sup|s_i| <= B_i, the
+for n = 1, `gains.element_name`): q_i, q̇_i, u_i within operating_range row i, and sup|s_i| <= B_i, the
 sampled bound of coordinate i from its own Monitor numbers, gains (c1_i, k_i, λ_i, P_i, D_i) and
 b̂_i = sup Σ_j |B̂_ij| over the visited box (n = 1: sup |b̂|). A failed premise names the
 coordinates that failed and, in ``at``, the earliest time; ``coordinates`` has each one's row.
@@ -42,8 +42,9 @@ early for the sampled bound), ``at`` the time [s] it first failed (None when it 
 is known), ``value`` (the exit or divergence time; B for the sampled bound) and ``detail`` naming
 the signal and the time. ``on_run(conditions, premises)`` says for each condition whether the
 premises it rests on (CONDITION_PREMISES) held; ``verdicts(spec, names, gains, step, horizon,
-fmu_dir=None, run=True) -> (conditions, premises, on_run rows)`` is `checks.evaluate_all` (t over
-[0, horizon]) and `verify` in one call, ``ok(conditions, premises)`` whether none failed. Bad
+fmu_dir=None, run=True) -> (conditions, premises, on_run rows)`` is `plant_conditions.evaluate_all`
+(t over [0, horizon], the gains in effect of `gains.effective_gains`) and `verify` in one call
+(`overall.ok(conditions, premises)`: whether none failed). Bad
 gains, step or horizon raise ParameterError before any run; a run that diverges or whose FMU
 fails is a failed ``no_divergence`` premise, never an exception.
 """
@@ -54,10 +55,15 @@ import math
 import numpy as np
 
 from ..analysis import bounds
+from ..building.components import load
+from ..cosim import scenarios
+from ..cosim.system import with_monitor
 from ..errors import ParameterError
+from ..plants.numeric import box_points, gain, view
+from ..sweep import runner
 from ..sweep.columns import box_exit_text, decode_box_exit_signal
-from .checks import PlantCheck
-from .numeric import box_points, gain, view
+from .gains import declared_defaults, effective_gains, element_gains, element_name
+from .plant_conditions import PlantCheck, evaluate_all
 
 DEFAULT_HORIZON = 10.0  # [s]: the scenarios' horizon and the t range the conditions sample
 PREMISES = ("range_q", "range_qd", "range_u", "sampled_bound", "no_divergence")
@@ -65,7 +71,7 @@ NEEDED = ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time
           "box_exit_qd", "box_exit_u", "s_exit_time",
           "reaching_time", "sup_s", "sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd", "diverged_at")
 SCALAR_METRICS = ("box_exit_time", "box_exit_signal", "diverged_at")  # one per run, not per coordinate
-# The premises each condition of checks.evaluate_all rests on (by the condition's key).
+# The premises each condition of plant_conditions.evaluate_all rests on (by the condition's key).
 CONDITION_PREMISES = {
     "sign": ("range_q", "range_qd", "no_divergence"),
     "b_hat": ("range_q", "range_qd", "no_divergence"),
@@ -77,31 +83,10 @@ CONDITION_PREMISES = {
 _SHAPES = ("sine", "gap", "square")
 
 
-def metric(name, i, n):
-    """The Monitor's name of a per-coordinate output (or parameter) of coordinate i (0-based):
-    ``name`` for n = 1, ``name[i+1]`` for n > 1 (contract section 4)."""
-    return name if n == 1 else f"{name}[{i + 1}]"
-
-
 def needed(n):
     """NEEDED with every per-coordinate metric named for each of n coordinates."""
-    return tuple(m if m in SCALAR_METRICS else metric(m, i, n) for m in NEEDED
+    return tuple(m if m in SCALAR_METRICS else element_name(m, i, n) for m in NEEDED
                  for i in range(1 if m in SCALAR_METRICS else n))
-
-
-def element_gains(gains, n):
-    """{name: value or n values} as the PSMC's parameter names: ``c1`` for one value (every
-    coordinate; anything else, such as ``surface``, as given), ``c1[1]`` .. ``c1[n]`` for a
-    sequence or array of several."""
-    out = {}
-    for name, value in gains.items():
-        if isinstance(value, (list, tuple, np.ndarray)):
-            values = np.ravel(np.asarray(value, float))
-            out |= {name: float(values[0])} if values.size == 1 else \
-                {metric(name, i, n): float(v) for i, v in enumerate(values)}
-        else:
-            out[name] = value
-    return out
 
 
 def _positive(name, value):
@@ -113,18 +98,14 @@ def _positive(name, value):
 def loop_system(spec, names, gains, monitor=None):
     """The spec's reference loop with its PSMC and the Monitor's box on the operating range
     (and the Monitor parameters ``monitor``): (system, the PSMC's parameter values in effect)."""
-    from ..building.components import load
-    from ..cosim import scenarios
-    from ..cosim.system import with_monitor
-
     shape = spec.reference.get("shape", "sine")
     scenario = scenarios.for_plant(shape if shape in _SHAPES else "sine", spec, names, names["PSMC"])
     system = scenario.system({f"controller.{k}": v for k, v in element_gains(gains, view(spec).n).items()})
     psmc = {v.name: system.get(f"controller.{v.name}") for v in load(names["PSMC"]).of("parameter")}
     nv = view(spec)
-    box = {metric(f"box_{x}_{side}", c, nv.n): float(r[c][i]) for x in ("q", "qd", "u")
+    box = {element_name(f"box_{x}_{side}", c, nv.n): float(r[c][i]) for x in ("q", "qd", "u")
            if (r := nv.ranges[x]) is not None for c in range(nv.n) for i, side in enumerate(("low", "high"))}
-    limits = {metric("q_limit", c, nv.n): divergence_limit(spec, c) for c in range(nv.n)}
+    limits = {element_name("q_limit", c, nv.n): divergence_limit(spec, c) for c in range(nv.n)}
     return with_monitor(system, box | limits | dict(monitor or {})), psmc
 
 
@@ -137,8 +118,6 @@ def divergence_limit(spec, i=0):
 
 def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=None):
     """One run of the loop: (the runner's row: the Monitor's NEEDED outputs, reason; PSMC values)."""
-    from ..sweep import runner
-
     step, horizon = _positive("step", step), _positive("horizon", horizon)
     if step > horizon:
         raise ParameterError(f"step {step:g} s must be <= the horizon {horizon:g} s")
@@ -155,9 +134,9 @@ def verify(spec, names, gains, step, horizon, fmu_dir=None):
     bound = found[PREMISES.index("sampled_bound")]
     if bound.holds is False and bound.value is not None and bound.key == "sampled_bound":
         n = view(spec).n
-        limits = {metric("s_limit", i, n): b for i, b in enumerate(sampled_bounds(spec, row, psmc, step))}
+        limits = {element_name("s_limit", i, n): b for i, b in enumerate(sampled_bounds(spec, row, psmc, step))}
         again, _ = run_premise_loop(spec, names, gains, step, horizon, fmu_dir, limits)
-        exits = {metric("s_exit_time", i, n): again[metric("s_exit_time", i, n)] for i in range(n)}
+        exits = {element_name("s_exit_time", i, n): again[element_name("s_exit_time", i, n)] for i in range(n)}
         found[PREMISES.index("sampled_bound")] = sampled_bound_premise(spec, row | exits, psmc, step)
     return found
 
@@ -166,8 +145,8 @@ def verify(spec, names, gains, step, horizon, fmu_dir=None):
 def premise_checks(spec, row, psmc, step):
     """PREMISES from a runner row (the Monitor's needed(n) outputs and ``reason``)."""
     n = view(spec).n
-    failed = not all(math.isfinite(row.get(m, math.nan)) for m in (metric("min_q", 0, n), metric("max_q", 0, n),
-                                                                   "box_exit_time"))
+    needed_here = (element_name("min_q", 0, n), element_name("max_q", 0, n), "box_exit_time")
+    failed = not all(math.isfinite(row.get(m, math.nan)) for m in needed_here)
     return [*(range_premise(spec, row, signal, failed) for signal in ("q", "qd", "u")),
             sampled_bound_premise(spec, row, psmc, step, failed), divergence_premise(row)]
 
@@ -205,9 +184,9 @@ def range_premise(spec, row, signal, failed=False):
 
 
 def _range_one(row, signal, name, key, r, i, n):
-    lo, hi = row[metric(f"min_{signal}", i, n)], row[metric(f"max_{signal}", i, n)]
+    lo, hi = row[element_name(f"min_{signal}", i, n)], row[element_name(f"max_{signal}", i, n)]
     seen = f"{signal} in [{lo:.6g}, {hi:.6g}] on the run, range [{r[0]:g}, {r[1]:g}]"
-    exit_t = row[metric(f"box_exit_{signal}", i, n)]
+    exit_t = row[element_name(f"box_exit_{signal}", i, n)]
     if exit_t >= 0.0 or not (r[0] <= lo and hi <= r[1]):
         first_signal, first_i = decode_box_exit_signal(row["box_exit_signal"], n)
         first = box_exit_text(row["box_exit_signal"], n)
@@ -219,12 +198,12 @@ def _range_one(row, signal, name, key, r, i, n):
     return PlantCheck(name, True, None, seen, key)
 
 
-def _sup_b_hat(spec, psmc, row, n=21, i=0):
+def sup_b_hat(spec, psmc, row, n=21, i=0):
     """b̂_i = sup Σ_j |B̂_ij| of coordinate i over the box of (q, q̇) the run visited (its min..max
     of each; n = 1: sup |b̂|), the model at the PSMC's values."""
     nv = view(spec, psmc)
-    lo = [(row[metric("min_q", i, nv.n)], row[metric("min_qd", i, nv.n)]) for i in range(nv.n)]
-    hi = [(row[metric("max_q", i, nv.n)], row[metric("max_qd", i, nv.n)]) for i in range(nv.n)]
+    lo = [(row[element_name("min_q", i, nv.n)], row[element_name("min_qd", i, nv.n)]) for i in range(nv.n)]
+    hi = [(row[element_name("max_q", i, nv.n)], row[element_name("max_qd", i, nv.n)]) for i in range(nv.n)]
     q, qd = box_points(nv, np.array(lo), np.array(hi), n)
     B_hat = np.abs(nv.model(q, qd)[1])
     row_i = B_hat[i, 0] if nv.n == 1 else B_hat[i].sum(axis=0)
@@ -235,12 +214,12 @@ def sampled_bounds(spec, row, psmc, step):
     """B_i per coordinate (analysis.bounds.sampled_bound of the coordinate's own Monitor numbers
     and gains), from a row whose run reached its horizon."""
     n = view(spec).n
-    return [_bound_one(row, psmc, step, _sup_b_hat(spec, psmc, row, i=i), i, n)[0] for i in range(n)]
+    return [_bound_one(row, psmc, step, sup_b_hat(spec, psmc, row, i=i), i, n)[0] for i in range(n)]
 
 
 def _bound_one(row, psmc, step, b_hat, i, n):
     """(B, W) of coordinate i."""
-    m = {k: row[metric(k, i, n)] for k in ("sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd")}
+    m = {k: row[element_name(k, i, n)] for k in ("sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd")}
     g = {k: float(gain(psmc, k, n)[i]) for k in ("P", "D", "c1", "k", "lambda")}
     W = bounds.step_perturbation(step, m["sup_gd"], m["sup_g"], g["P"], g["D"], g["c1"], b_hat, m["sup_acc"],
                                  m["sup_slip"], m["sup_qdd"])
@@ -257,23 +236,23 @@ def sampled_bound_premise(spec, row, psmc, step, failed=False):
                           key)
     found = []
     for i in range(nv.n):
-        t_r = row[metric("reaching_time", i, nv.n)]
+        t_r = row[element_name("reaching_time", i, nv.n)]
         if not math.isfinite(t_r):
             found.append(PlantCheck(name, False, None, "s never reached 0 on the run (no sign change of s)", key))
             continue
-        found.append(_bound_check(name, key, row, psmc, step, _sup_b_hat(spec, psmc, row, i=i), t_r, i, nv.n))
+        found.append(_bound_check(name, key, row, psmc, step, sup_b_hat(spec, psmc, row, i=i), t_r, i, nv.n))
     return _combine(nv, name, key, found)
 
 
 def _bound_check(name, key, row, psmc, step, b_hat, t_r, i, n):
     B, W = _bound_one(row, psmc, step, b_hat, i, n)
-    sup_s = row[metric("sup_s", i, n)]
+    sup_s = row[element_name("sup_s", i, n)]
     detail = f"sup|s| = {sup_s:.4g} over t >= t_r = {t_r:.6g} s, B = {B:.4g} (W = {W:.4g}, sup|b̂| = {b_hat:.4g})"
     if not math.isfinite(B):
         return PlantCheck(name, None, B, f"not verified: B is infinite (lambda = 0 and W > k h): {detail}", key)
     if sup_s <= B:
         return PlantCheck(name, True, B, detail, key)
-    at = row.get(metric("s_exit_time", i, n), -1.0)
+    at = row.get(element_name("s_exit_time", i, n), -1.0)
     if at is None or not at >= 0.0:  # the time needs a run with s_limit = B (verify makes it)
         return PlantCheck(name, False, B, f"|s| exceeded B after reaching (t_r = {t_r:.6g} s): {detail}", key)
     return PlantCheck(name, False, B, f"|s| exceeded B first at t = {at:.6g} s: {detail}", key, at)
@@ -319,15 +298,11 @@ def not_verified(conditions):
 
 
 def verdicts(spec, names, gains, step, horizon, fmu_dir=None, run=True):
-    """The spec's conditions (checks.evaluate_all, t over [0, horizon]) and, with ``run``, the
+    """The spec's conditions (plant_conditions.evaluate_all, t over [0, horizon]) and, with ``run``, the
     premises on one run: (conditions, premises, on_run rows); premises [] without a run."""
-    from ..building.components import load
-    from .checks import evaluate_all
-
     step, horizon = _positive("step", step), _positive("horizon", horizon)
     n = view(spec).n
-    defaults = {v.name: v.start for v in load(names["PSMC"]).of("parameter")}
-    psmc = defaults | element_gains(spec_gains(spec), n) | element_gains(gains, n)
+    psmc = effective_gains(spec, declared_defaults(names), gains)
     c2, k, D, P = (gain(psmc, g, n) for g in ("c2", "k", "D", "P"))
     if n == 1:
         c2, k, D, P = (float(x[0]) for x in (c2, k, D, P))
@@ -336,13 +311,3 @@ def verdicts(spec, names, gains, step, horizon, fmu_dir=None, run=True):
         return conditions, [], not_verified(conditions)
     premises = verify(spec, names, gains, step, horizon, fmu_dir)
     return conditions, premises, on_run(conditions, premises)
-
-
-def spec_gains(spec):
-    """The spec's own controller gains: [controller] of a scalar spec, ``spec.gains`` of an n-DOF one."""
-    return dict(spec.controller) if getattr(spec, "n", 1) == 1 else dict(getattr(spec, "gains", None) or {})
-
-
-def ok(conditions, premises):
-    """Exit 0 material: no condition and no premise failed."""
-    return all(c.holds is not False for c in (*conditions, *premises))

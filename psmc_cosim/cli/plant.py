@@ -18,11 +18,13 @@ import os
 import shutil
 from pathlib import Path
 
-from .errors import ParameterError
+from ..building.paths import check_output_file
+from ..errors import ParameterError
+from .common import EXIT_OK, number
 
 
-def add(sub, number):
-    """Register ``psmc plant import`` on the subparsers ``sub``; ``number``: cli._number."""
+def add(sub):
+    """Register ``psmc plant import`` on the subparsers ``sub``."""
     plant = sub.add_parser("plant", help="plant specs from other descriptions: psmc plant import ROBOT.urdf")
     actions = plant.add_subparsers(dest="plant_command", required=True, parser_class=type(plant))
     p = actions.add_parser(
@@ -42,13 +44,13 @@ def add(sub, number):
                    help="the sample time h [s] the default gains are chosen for (default 1e-3)")
     p.add_argument("--lock-branches", action="store_true",
                    help="hold moving joints off the chain at q = 0 (e.g. a gripper) instead of refusing them")
-    p.set_defaults(func=lambda args: _run_import(args, number))
+    p.set_defaults(func=run_import)
 
 
-def _run_import(args, number):
-    from .building.paths import check_output_file
-    from .plants.spec import load
-    from .robots import spec_writer, urdf
+def run_import(args):
+    # here, not at the top: sympy (~0.4 s), lxml and the robot's dynamics stay out of psmc --help
+    from ..plants.spec import load
+    from ..robots import spec_writer, urdf
 
     step = number("--step", args.step, 0.0)
     gravity = None if args.gravity is None else [number("--gravity", g) for g in args.gravity]
@@ -75,7 +77,7 @@ def _run_import(args, number):
     spec = reload(spec_writer.choose_gains(data, estimate, reload))
     print(f"{out}: plant {spec.name}, {spec.n} joints ({', '.join(spec.coordinates)}), URDF {relative}")
     print(f"try: psmc simulate sine --plant {out} --step {step:g} --stop 4 --out {out.with_suffix('.csv').name}")
-    return 0
+    return EXIT_OK
 
 
 def _place(source, out):

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import sympy
 
-from .spec import T, state_symbols
+from ..plants.spec import T, state_symbols
 
 GRID_2 = 9
 RANDOM = 4000

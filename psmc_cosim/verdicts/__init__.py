@@ -1,0 +1,11 @@
+"""Verdicts: what ``psmc check``, the report's premise table and ``psmc tune`` conclude, in one place.
+
+* `surface`: the error dynamics (11) per coordinate: M Hurwitz, the bounds, the scalar reaching and
+  sampling conditions, the one-line verdict (`analyze`; the maths of M is `analysis.stability`'s);
+* `plant_conditions`: a plant spec's conditions over its operating range (`evaluate_all`);
+* `premises`: the premises those conditions rest on, verified on one run of the spec's loop;
+* `well_posed`: a vector spec's entries finite and its inverted matrix nonsingular on the range
+  (the spec reader refuses a spec that fails);
+* `gains`: the gains in effect (`effective_gains`: declared defaults, the spec's, the flags);
+* `overall`: the overall verdict line of ``psmc check`` (`overall`).
+"""

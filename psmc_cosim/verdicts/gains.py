@@ -1,0 +1,54 @@
+"""The gains in effect for a verdict: the PSMC FMU's declared defaults, then the plant spec's own
+gains, then the values given for this verdict (``psmc check``'s flags, a report's or a premise
+run's gains), each later one replacing the earlier.
+
+Values are PSMC parameter values by the FMU's names: ``c1`` for a scalar (every coordinate),
+``c1[1]`` .. ``c1[n]`` for the elements of an n-coordinate gain (FMI 2 element names, contract
+section 4; `element_name`). ``plants.numeric.gain(values, name, n)`` reads one gain back as an
+(n,) array.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..building.components import load
+
+
+def element_name(name, i, n):
+    """The name of element i (0-based) of a per-coordinate variable ``name``: ``name`` for
+    n = 1, ``name[i+1]`` for n > 1 (the Monitor's outputs and the PSMC's parameters alike)."""
+    return name if n == 1 else f"{name}[{i + 1}]"
+
+
+def element_gains(gains, n):
+    """{name: value or n values} as the PSMC's parameter names: ``c1`` for one value (every
+    coordinate; anything else, such as ``surface``, as given), ``c1[1]`` .. ``c1[n]`` for a
+    sequence or array of several."""
+    out = {}
+    for name, value in gains.items():
+        if isinstance(value, (list, tuple, np.ndarray)):
+            values = np.ravel(np.asarray(value, float))
+            out |= {name: float(values[0])} if values.size == 1 else \
+                {element_name(name, i, n): float(v) for i, v in enumerate(values)}
+        else:
+            out[name] = value
+    return out
+
+
+def spec_gains(spec):
+    """The spec's own controller gains: [controller] of a scalar spec, ``spec.gains`` of an n-DOF one."""
+    return dict(spec.controller) if getattr(spec, "n", 1) == 1 else dict(getattr(spec, "gains", None) or {})
+
+
+def declared_defaults(names):
+    """The PSMC FMU's declared parameter values by name (``names["PSMC"]``: the component)."""
+    return {v.name: v.start for v in load(names["PSMC"]).of("parameter")}
+
+
+def effective_gains(spec, defaults, flags):
+    """The PSMC parameter values in effect: ``defaults`` (`declared_defaults`), then the spec's
+    own gains (`spec_gains`; none when ``spec`` is None), then ``flags`` ({name: value or n
+    values}), each as `element_gains` names them."""
+    n = 1 if spec is None else spec.n
+    own = {} if spec is None else element_gains(spec_gains(spec), n)
+    return defaults | own | element_gains(flags, n)

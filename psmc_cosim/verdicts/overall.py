@@ -1,0 +1,38 @@
+"""The overall verdict of ``psmc check``: the surface's analysis per coordinate (`surface.analyze`),
+then a plant spec's conditions (`plant_conditions`) and the premises of its run (`premises`),
+as one line that names what failed first and where, or says that everything checked holds."""
+from __future__ import annotations
+
+from .premises import DEFAULT_HORIZON
+
+
+def ok(conditions, premises):
+    """Exit 0 material: no condition and no premise failed."""
+    return all(c.holds is not False for c in (*conditions, *premises))
+
+
+def overall(results, conditions=(), premises=(), label=None, horizon=None):
+    """(ok, the overall verdict line). ``results``: the `StabilityResult` of each coordinate;
+    ``conditions``, ``premises``: a plant spec's PlantChecks ([] without a spec; premises [] when
+    not run); ``label(i)``: coordinate i's name (needed for n > 1); ``horizon``: the premise
+    run's T [s] (None: DEFAULT_HORIZON)."""
+    n = len(results)
+    for i, r in enumerate(results):
+        if not r.ok:
+            return False, r.verdict if n == 1 else f"FAIL at {label(i)}: {r.verdict}"
+    failed = next((c for c in conditions if c.holds is False), None)
+    if failed is not None:
+        return False, f"FAIL: the plant condition '{failed.name}' fails: {failed.detail}"
+    failing = sorted((p for p in premises if p.holds is False), key=lambda p: (p.at is None, p.at or 0.0))
+    if failing:
+        p = failing[0]
+        when = "" if p.at is None else f" at t = {p.at:.6g} s"
+        return False, f"FAIL: the {p.name}, failed{when}: {p.detail}"
+    head = results[0].verdict if n == 1 else f"OK: M is Hurwitz for each of the {n} coordinates"
+    if not conditions:
+        return True, head
+    unchecked = [c.key for c in (*conditions, *premises) if c.holds is None]
+    run = (f"every premise held on the run (T = {horizon or DEFAULT_HORIZON:g} s)" if premises
+           else "the premises not verified (--no-run)")
+    tail = f"; not checked: {', '.join(unchecked)}" if unchecked else ""
+    return True, f"{head}; every plant condition holds, {run}{tail}"
