@@ -120,7 +120,9 @@ def test_e_bound_row_needs_time_to_settle_after_reaching():
 
 # ---------------------------------------------------------------- the report's claims
 class Spec:
-    """A plant spec's [controller] table (Context.default reads it)."""
+    """A scalar plant spec's [controller] table (Context.gains reads it)."""
+
+    n = 1
 
     def __init__(self, **controller):
         self.controller = controller
