@@ -89,7 +89,7 @@ def analytic(tune, params):
         return None
     try:
         return surface.analyze(g["c1"], g["c2"], k=g.get("k"), lam=g.get("lambda"), P=g.get("P"), D=g.get("D"),
-                                 step=tune.step, dmax=tune.dmax, m_hat=g.get("m_hat", conditions.DEFAULT_M_HAT))
+                               step=tune.step, dmax=tune.dmax, m_hat=g.get("m_hat", conditions.DEFAULT_M_HAT))
     except PsmcError:
         return None
 
