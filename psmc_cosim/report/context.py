@@ -35,24 +35,24 @@ class Context:
         return self.spec.controller.get(name, value) if self.spec is not None else value
 
     def gains(self, name):
-        """The PSMC's default ``name`` per coordinate (the spec's gains first): a list of n."""
-        n = coords.n_of(self)
-        if n == 1:
-            return [self.default(name)]
-        if name in self.spec.gains:
-            return [float(x) for x in np.broadcast_to(np.asarray(self.spec.gains[name], float), (n,))]
-        return [v.start for v in load(self.names["PSMC"]).array(name)]
+        """The PSMC's ``name`` in effect per coordinate (`verdicts.gains.effective_gains`: the FMU's
+        defaults, then the spec's gains): a list of n."""
+        from ..plants.numeric import gain  # here: sympy stays out of the report's import
+        from ..verdicts.gains import declared_defaults, effective_gains
+
+        values = effective_gains(self.spec, declared_defaults(self.names), {})
+        return [float(x) for x in gain(values, name, coords.n_of(self))]
 
     def b_hat(self, o, i=0):
         """sup |b̂| over the run's states: 1/m_hat for the built-in plant, else the spec's b̂(q, qd);
         for n > 1 coordinate i's sup Σ_j |B̂_ij| over the box of (q, q̇) the run visited (as the
-        premise of plants/premises.py)."""
+        premise of verdicts/premises.py)."""
         if self.spec is None:
             return 1.0 / run_param(o.run, self.quick, "controller.m_hat")
         if coords.n_of(self) > 1:
-            from ..plants.premises import _sup_b_hat
+            from ..verdicts.premises import sup_b_hat
 
-            return _sup_b_hat(self.spec, {}, o.monitor, i=i)
+            return sup_b_hat(self.spec, {}, o.monitor, i=i)
         from ..plants import spec as plant_spec
 
         values = {sym: run_param(o.run, self.quick, f"controller.{sym.name}") for sym in self.spec.values("model")}

@@ -16,10 +16,10 @@ from .records import CHANGED, FAILS, HOLDS, Claim, Section, max_error, run_param
 
 def hurwitz_m(ctx):
     """M of (11) per coordinate (c1_i, c2_i); one text when every coordinate has the same gains."""
-    from ..analysis import stability
+    from ..verdicts import surface
 
     pairs = list(zip(ctx.gains("c1"), ctx.gains("c2")))
-    stabs = [stability.analyze(c1, c2) for c1, c2 in pairs]
+    stabs = [surface.analyze(c1, c2) for c1, c2 in pairs]
     texts = [f"poles {', '.join(fmt_complex(p) for p in s.eigenvalues)}; zeta = {fmt(s.zeta)}" for s in stabs]
     if len(pairs) > 1 and len(set(pairs)) == 1:
         number = f"every coordinate (c1 = {pairs[0][0]:g}, c2 = {pairs[0][1]:g}): {texts[0]}"
