@@ -28,6 +28,8 @@ from ..errors import PsmcError
 MAX_JOINTS = 7
 JOINT_TYPES = ("revolute", "continuous", "prismatic")
 GRAVITY = (0.0, 0.0, -9.81)
+# the relative tolerance of the triangle inequality of principal moments (`inertia_problem`)
+TRIANGLE_TOLERANCE = 1e-9
 
 
 class ModelError(PsmcError):
@@ -102,6 +104,57 @@ class Joint:
     def subspace(self):
         """S, the joint's motion subspace (6,): [axis; 0] (rotation) or [0; axis] (prismatic)."""
         return np.concatenate([np.zeros(3), self.axis] if self.prismatic else [self.axis, np.zeros(3)])
+
+
+def inertia_problem(mass, inertia, tolerance=TRIANGLE_TOLERANCE):
+    """What makes (``mass``, 3x3 ``inertia`` about the centre of mass) no rigid body, or None.
+
+    Refused: a mass or moment that is not finite; mass < 0; mass 0 with a non-zero inertia (mass
+    0 and inertia 0 is a massless frame); mass > 0 with principal moments λ1 <= λ2 <= λ3
+    (numpy's eigvalsh) not all > 0 (not positive definite), or breaking the triangle inequality
+    λ3 <= λ1 + λ2 (each moment at most the sum of the other two: true of every real mass
+    distribution) by more than ``tolerance`` · (λ1 + λ2 + λ3). Thin rods and flat plates sit on
+    the equality; the tolerance absorbs the rounding of eigvalsh, not of printed values.
+    """
+    inertia = np.asarray(inertia, dtype=float)
+    if not (np.isfinite(mass) and np.all(np.isfinite(inertia))):
+        return f"mass and inertia must be finite, got mass {mass!r}, inertia {inertia.tolist()}"
+    if mass < 0:
+        return f"mass must be >= 0, got {mass:g}"
+    if mass == 0:
+        return "zero mass with a non-zero inertia" if np.any(inertia != 0) else None
+    moments = np.linalg.eigvalsh(inertia)
+    shown = ", ".join(f"{m:.6g}" for m in moments)
+    if moments[0] <= 0:
+        return f"inertia is not positive definite (principal moments {shown})"
+    excess = moments[2] - moments[0] - moments[1]
+    if excess > tolerance * moments.sum():
+        return (f"inertia breaks the triangle inequality: principal moments {shown}, the largest exceeds the sum "
+                f"of the other two by {excess:.6g} (relative tolerance {tolerance:g}): no rigid body has them")
+    return None
+
+
+def read_limits(joint_type, lower, upper, velocity, effort):
+    """(problem or None, (lower, upper, velocity, effort), notes) of a joint's URDF ``<limit>``:
+    None where a limit is not given; lower > upper or a negative velocity or effort is a problem;
+    lower == upper and a velocity or effort of 0 (or absent on a revolute or prismatic joint,
+    where the URDF spec requires it) are read as no limit, each with a note saying so."""
+    notes = []
+    if lower is not None and upper is not None:
+        if lower > upper:
+            return f"lower ({lower:g}) > upper ({upper:g})", (None,) * 4, notes
+        if lower == upper and joint_type != "continuous":
+            notes.append(f"lower = upper = {lower:g}: no position limit")
+    bounds = []
+    for name, value in (("velocity", velocity), ("effort", effort)):
+        if value is not None and value < 0:
+            return f"{name} must be >= 0 (a bound on |{'qdot' if name == 'velocity' else 'u'}|), got {value:g}", (None,) * 4, notes
+        if value == 0 or (value is None and joint_type != "continuous"):
+            notes.append(f"{name} absent: no {name} limit" if value is None else f'{name}="0": no {name} limit')
+        bounds.append(value if value else None)
+    if joint_type == "continuous" or lower == upper:
+        lower = upper = None
+    return None, (lower, upper, *bounds), notes
 
 
 def rpy_matrix(rpy):

@@ -1,11 +1,13 @@
 """A URDF file -> a serial chain `Model` (model.py), with every bad input a `UrdfError`.
 
-Reading. The file is read once (at most 16 MB) and parsed by lxml with entity resolution, DTD
+Reading. The file is read once and parsed by lxml with entity resolution, DTD
 loading and network access off; a DOCTYPE is refused (no entities, so nothing else is ever
 read). The checked tree is handed to yourdfpy (``URDF.load`` of the bytes, scene graphs off,
 meshes off, the null filename handler): no mesh or other file is opened. yourdfpy falls back
 to a recovering parser on broken XML and fills missing numbers with defaults (ixx = 1), so
 the strict parse, the presence of ``<mass>`` and the six inertia attributes are checked here.
+Size: over MAX_BYTES (4 MiB; example-robot-data's largest URDF is 0.2 MB) or MAX_LINKS (500)
+links or joints is refused first, naming the size: this bounds the time of every later step.
 
 The chain. From ``base`` (default: the root link) to ``tip`` (default: follow the only child
 joint whose subtree moves and carries mass, until none does). Fixed joints merge their child link into the
@@ -18,26 +20,33 @@ parent body (masses, centres of mass and inertias combined). Off the base-tip pa
 Links above the base are the world (fixed) and are ignored.
 
 Masses. A link without ``<inertial>``, or with mass 0 and an all-zero inertia, is a massless
-frame; mass < 0, mass 0 with a non-zero inertia, a missing ``<mass>``/``<inertia>`` attribute or
-an inertia that is not positive definite is refused; so is a moving body (a joint's child link
-with everything fixed to it) of zero mass, for which M(q) would be singular.
+frame. Refused, naming the link and its values: a missing ``<mass>``/``<inertia>`` attribute,
+what `model.inertia_problem` refuses (mass < 0; mass 0 with an inertia; an inertia not positive
+definite or whose principal moments break the triangle inequality, relative tolerance 1e-9),
+and a moving body (a joint's child link with everything fixed to it) of zero mass: M(q) singular.
 
-Limits. ``lower == upper`` (e.g. the all-zero limits of example-robot-data's double pendulum)
-and ``velocity``/``effort`` <= 0 are read as "not given" (None); lower > upper is refused.
+Limits (`model.read_limits`). lower > upper, a negative velocity or effort: refused. lower ==
+upper (the double pendulum of example-robot-data), ``effort="0"``, ``velocity="0"`` (or absent on
+a revolute or prismatic joint, where the URDF spec requires them): read as "no limit" (None),
+with a warning naming the joint (a 0 there most often means "unknown"; refusing it would refuse
+common URDFs), one line on stderr, ``psmc: warning: FILE: joint 'j' <limit>: ...``, once per
+file and joint in a process.
 """
 from __future__ import annotations
 
 import io
 import math
 import os
+import sys
 from pathlib import Path, PurePosixPath
 
 import numpy as np
 from lxml import etree
 
-from .model import JOINT_TYPES, MAX_JOINTS, Body, Joint, Model, ModelError, rpy_matrix
+from .model import JOINT_TYPES, MAX_JOINTS, Body, Joint, Model, ModelError, inertia_problem, read_limits, rpy_matrix
 
-MAX_BYTES = 16 * 1024 * 1024
+MAX_BYTES = 4 * 1024 * 1024
+MAX_LINKS = 500
 XACRO_NS = "http://wiki.ros.org/xacro"
 _INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 # the numeric attributes yourdfpy converts (with a bare ValueError): checked first, naming the element
@@ -74,7 +83,7 @@ def load(path, *, base=None, tip=None, overrides=None, gravity=None, lock_branch
     if base not in links:
         fail(f"base link {base!r}", "no such link")
     path_joints = _path(base, tip, links, joints, bodies, fail)
-    chain = _chain(path_joints, joints, bodies, fail, lock_branches)
+    chain = _chain(path_joints, joints, bodies, fail, lock_branches, path)
     model = Model(name=root.get("name") or path.stem, joints=tuple(chain), base=base,
                   tip=joints[path_joints[-1]].child if path_joints else base, source=str(path))
     return model if gravity is None else model.with_gravity(gravity)
@@ -92,8 +101,9 @@ def _parse(path, fail):
         fail("file", "a xacro file: expand it first (xacro FILE.urdf.xacro > FILE.urdf)")
     if not path.is_file():
         fail("file", "no such file")
-    if path.stat().st_size > MAX_BYTES:
-        fail("file", f"larger than {MAX_BYTES} bytes")
+    size = path.stat().st_size
+    if size > MAX_BYTES:
+        fail("file", f"{size} bytes ({size / 2**20:.1f} MiB): at most {MAX_BYTES} bytes ({MAX_BYTES / 2**20:g} MiB) are read")
     parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
                              remove_comments=True, remove_pis=True)
     try:
@@ -105,6 +115,9 @@ def _parse(path, fail):
     root = tree.getroot()
     if root.tag != "robot":
         fail(f"<{root.tag}>", "the root element must be <robot>")
+    for tag in ("link", "joint"):
+        if len(root.findall(tag)) > MAX_LINKS:
+            fail("<robot>", f"{len(root.findall(tag))} <{tag}> elements in {size} bytes: at most {MAX_LINKS} are read")
     for element in root.iter():
         where = _where(element)
         if not isinstance(element.tag, str):
@@ -124,8 +137,11 @@ def _parse(path, fail):
 
 
 def _where(element):
+    """``<tag name='n'>``, or for an unnamed element ``<tag> of <link name='n'>``, and the line."""
     name = element.get("name")
-    return f"<{element.tag}{f' name={name!r}' if name else ''}> (line {element.sourceline})"
+    owner = None if name else next((a for a in element.iterancestors() if a.get("name") and a.tag != "robot"), None)
+    of = f" of <{owner.tag} name={owner.get('name')!r}>" if owner is not None else ""
+    return f"<{element.tag}{f' name={name!r}' if name else ''}>{of} (line {element.sourceline})"
 
 
 def _check_mesh_path(filename, path, fail):
@@ -233,12 +249,9 @@ def _bodies(root, fail):
         inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
         origin = inertial.find("origin")
         xyz, rpy = _origin(origin, where, fail)
-        if mass < 0:
-            fail(where, f"mass must be >= 0, got {mass:g}")
-        if mass == 0 and np.any(inertia != 0):
-            fail(where, "zero mass with a non-zero inertia")
-        if mass > 0 and np.linalg.eigvalsh(inertia)[0] <= 0:
-            fail(where, f"inertia is not positive definite (eigenvalues {np.linalg.eigvalsh(inertia)})")
+        problem = inertia_problem(mass, inertia)
+        if problem:
+            fail(f"{where} <mass value={mass:g}> <inertia {' '.join(f'{n}={v:g}' for n, v in zip(_INERTIA, values))}>", problem)
         R = rpy_matrix(rpy)
         bodies[element.get("name")] = Body(mass, xyz, R @ inertia @ R.T)
     return bodies
@@ -285,9 +298,19 @@ def _children(joints):
     return {parent: [name for name, j in joints.items() if j.parent == parent] for parent in {j.parent for j in joints.values()}}
 
 
+def _below(link, joints, children):
+    """The joints of the subtree below ``link`` (a walk, not a recursion: a deep tree is allowed)."""
+    out, stack = [], [link]
+    while stack:
+        names = children.get(stack.pop(), [])
+        out += names
+        stack += [joints[j].child for j in names]
+    return out
+
+
 def _moves(link, joints, children):
     """Whether the subtree below ``link`` has a moving joint."""
-    return any(joints[j].type != "fixed" or _moves(joints[j].child, joints, children) for j in children.get(link, []))
+    return any(joints[j].type != "fixed" for j in _below(link, joints, children))
 
 
 def _path(base, tip, links, joints, bodies, fail):
@@ -317,7 +340,7 @@ def _path(base, tip, links, joints, bodies, fail):
     return path[::-1]
 
 
-def _chain(path, joints, bodies, fail, lock=False):
+def _chain(path, joints, bodies, fail, lock=False, source=""):
     """The moving Joints of the path, each with its merged body (fixed links folded in)."""
     children = _children(joints)
     on_path = set(path)
@@ -335,12 +358,12 @@ def _chain(path, joints, bodies, fail, lock=False):
             R, p = R_next, p_next
             continue
         if pending is not None:
-            chain.append(_finish(pending, body, fail))
+            chain.append(_finish(pending, body, fail, source))
         pending = (joint, R_next, p_next)
         body, R, p = Body.empty(), np.eye(3), np.zeros(3)
     if pending is None:
         fail("chain", "no moving joint between the base and the tip")
-    chain.append(_finish(pending, body, fail))
+    chain.append(_finish(pending, body, fail, source))
     if len(chain) > MAX_JOINTS:
         fail("chain", f"{len(chain)} moving joints; at most {MAX_JOINTS} are supported")
     return chain
@@ -367,10 +390,10 @@ def _rigid(link, joints, children, bodies, on_path, fail, lock=False):
 
 
 def _subtree_mass(link, joints, children, bodies):
-    return bodies[link].mass + sum(_subtree_mass(joints[j].child, joints, children, bodies) for j in children.get(link, []))
+    return bodies[link].mass + sum(bodies[joints[j].child].mass for j in _below(link, joints, children))
 
 
-def _finish(pending, body, fail):
+def _finish(pending, body, fail, source):
     joint, R, p = pending
     axis = np.asarray(joint.axis, dtype=float)
     norm = float(np.linalg.norm(axis))
@@ -381,18 +404,24 @@ def _finish(pending, body, fail):
     if body.mass <= 0:
         fail(f"joint {joint.name!r}", f"moves no mass (link {joint.child!r} and the links fixed to it are massless): "
                                       "M(q) would be singular")
-    limit = joint.limit
     lower = upper = velocity = effort = None
-    if limit is not None:
-        lower, upper = limit.lower, limit.upper
-        if lower is not None and upper is not None:
-            if lower > upper:
-                fail(f"joint {joint.name!r} <limit>", f"lower ({lower:g}) > upper ({upper:g})")
-            if lower == upper:
-                lower = upper = None
-        velocity = limit.velocity if limit.velocity and limit.velocity > 0 else None
-        effort = limit.effort if limit.effort and limit.effort > 0 else None
-    if joint.type == "continuous":
-        lower = upper = None
+    if (limit := joint.limit) is not None:
+        problem, (lower, upper, velocity, effort), unknown = read_limits(joint.type, limit.lower, limit.upper,
+                                                                         limit.velocity, limit.effort)
+        if problem:
+            fail(f"joint {joint.name!r} <limit>", problem)
+        if unknown:
+            _warn(source, f"joint {joint.name!r} <limit>: {'; '.join(unknown)} (read as unknown)")
     return Joint(name=joint.name, type=joint.type, rotation=R, translation=p, axis=axis / norm, body=body,
                  link=joint.child, lower=lower, upper=upper, velocity=velocity, effort=effort)
+
+
+_WARNED = set()
+
+
+def _warn(path, text):
+    """One line on stderr, once per process for this file and text."""
+    key = (os.path.realpath(path), text)
+    if key not in _WARNED:
+        _WARNED.add(key)
+        print(f"psmc: warning: {Path(path).name}: {text}", file=sys.stderr)
