@@ -91,7 +91,8 @@ def test_a_zero_limit_is_read_as_no_limit_with_a_warning(tmp_path, capsys, attri
     assert "joint 'joint2'" in err and f'{attribute}="0": no {attribute} limit' in err
     urdf.load(path)
     assert capsys.readouterr().err == ""             # once per file and joint in a process
-    code, out = _import(_arm3(tmp_path, LIMIT2, LIMIT2.replace(value, f'{attribute}="0"'), "other.urdf"), capsys)
+    other = _arm3(tmp_path, LIMIT2, LIMIT2.replace(value, f'{attribute}="0"') + "<!-- another file -->", "other.urdf")
+    code, out = _import(other, capsys)      # loaded from here and from the spec's copy: one warning
     assert code == 0 and out.err.count(f"joint 'joint2' <limit>: {attribute}") == 1
 
 

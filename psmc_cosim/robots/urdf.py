@@ -30,10 +30,11 @@ upper (the double pendulum of example-robot-data), ``effort="0"``, ``velocity="0
 a revolute or prismatic joint, where the URDF spec requires them): read as "no limit" (None),
 with a warning naming the joint (a 0 there most often means "unknown"; refusing it would refuse
 common URDFs), one line on stderr, ``psmc: warning: FILE: joint 'j' <limit>: ...``, once per
-file and joint in a process.
+file (contents) and joint in a process.
 """
 from __future__ import annotations
 
+import hashlib
 import io
 import math
 import os
@@ -420,8 +421,8 @@ _WARNED = set()
 
 
 def _warn(path, text):
-    """One line on stderr, once per process for this file and text."""
-    key = (os.path.realpath(path), text)
+    """One line on stderr, once per process for this file's contents (a copy beside a spec is the same) and text."""
+    key = (hashlib.sha256(Path(path).read_bytes()).hexdigest(), text)
     if key not in _WARNED:
         _WARNED.add(key)
         print(f"psmc: warning: {Path(path).name}: {text}", file=sys.stderr)
