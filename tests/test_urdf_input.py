@@ -130,7 +130,7 @@ def _padded(tmp_path, size, kind):
 def test_a_5_mb_urdf_is_refused_fast_with_its_size(tmp_path, capsys, kind):
     path = _padded(tmp_path, 5 * 1024 * 1024, kind.split()[0])
     size = path.stat().st_size
-    assert size > urdf.MAX_BYTES == 4 * 1024 * 1024
+    assert size > urdf.MAX_BYTES == 1024 * 1024
     start = time.perf_counter()
     code, out = _import(path, capsys)
     assert code == 2 and f"{size} bytes" in out.err and str(urdf.MAX_BYTES) in out.err

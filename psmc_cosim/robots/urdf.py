@@ -6,7 +6,7 @@ read). The checked tree is handed to yourdfpy (``URDF.load`` of the bytes, scene
 meshes off, the null filename handler): no mesh or other file is opened. yourdfpy falls back
 to a recovering parser on broken XML and fills missing numbers with defaults (ixx = 1), so
 the strict parse, the presence of ``<mass>`` and the six inertia attributes are checked here.
-Size: over MAX_BYTES (4 MiB; example-robot-data's largest URDF is 0.2 MB) or MAX_LINKS (500)
+Size: over MAX_BYTES (1 MiB; example-robot-data's largest URDF is 0.2 MB) or MAX_LINKS (500)
 links or joints is refused first, naming the size: this bounds the time of every later step.
 
 The chain. From ``base`` (default: the root link) to ``tip`` (default: follow the only child
@@ -34,33 +34,26 @@ file (contents) and joint in a process.
 """
 from __future__ import annotations
 
+import copy
 import hashlib
 import io
 import math
-import os
 import sys
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 
 import numpy as np
 from lxml import etree
 
-from .model import JOINT_TYPES, MAX_JOINTS, Body, Joint, Model, ModelError, inertia_problem, read_limits, rpy_matrix
+from .model import JOINT_TYPES, MAX_JOINTS, Body, Joint, Model, inertia_problem, read_limits, rpy_matrix
+from .urdf_paths import UrdfError, UrdfPathError, check_mesh_path, resolve_urdf  # noqa: F401 (the last two: re-exported)
 
-MAX_BYTES = 4 * 1024 * 1024
+MAX_BYTES = 1024 * 1024
 MAX_LINKS = 500
 XACRO_NS = "http://wiki.ros.org/xacro"
 _INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 # the numeric attributes yourdfpy converts (with a bare ValueError): checked first, naming the element
 _NUMBERS = {"origin": ("xyz", "rpy"), "axis": ("xyz",), "limit": ("lower", "upper", "velocity", "effort"),
             "mass": ("value",), "inertia": _INERTIA, "mimic": ("multiplier", "offset")}
-
-
-class UrdfError(ModelError):
-    """A URDF that cannot be turned into a chain: ``file: element: problem``."""
-
-
-class UrdfPathError(UrdfError):
-    """A plant spec's URDF path that is absolute or leaves the spec's folder (`resolve_urdf`)."""
 
 
 def load(path, *, base=None, tip=None, overrides=None, gravity=None, lock_branches=False):
@@ -119,21 +112,22 @@ def _parse(path, fail):
     for tag in ("link", "joint"):
         if len(root.findall(tag)) > MAX_LINKS:
             fail("<robot>", f"{len(root.findall(tag))} <{tag}> elements in {size} bytes: at most {MAX_LINKS} are read")
+    meshes, real_dirs = set(), {}     # checked mesh filenames, real folders; _where only on a failure (a large file's time)
     for element in root.iter():
-        where = _where(element)
         if not isinstance(element.tag, str):
-            fail(where, "entity references are not allowed")
+            fail(_where(element), "entity references are not allowed")
         if etree.QName(element).namespace == XACRO_NS or element.tag.startswith("xacro"):
-            fail(where, "unexpanded xacro: run xacro on the file first")
+            fail(_where(element), "unexpanded xacro: run xacro on the file first")
         for name, value in element.attrib.items():
             if "${" in value or "$(" in value:
-                fail(f"{where} {name}={value!r}", "unexpanded xacro expression: run xacro on the file first")
+                fail(f"{_where(element)} {name}={value!r}", "unexpanded xacro expression: run xacro on the file first")
         for name in _NUMBERS.get(element.tag, ()):
             if element.get(name) is not None:
                 for part in element.get(name).split() or [""]:
-                    _number(part, f"{where} {name}", fail)
-        if element.tag == "mesh":
-            _check_mesh_path(element.get("filename", ""), path, lambda p, w=where: fail(w, p))
+                    _number(part, lambda e=element, n=name: f"{_where(e)} {n}", fail)
+        if element.tag == "mesh" and element.get("filename", "") not in meshes:
+            check_mesh_path(element.get("filename", ""), path, lambda p, e=element: fail(_where(e), p), real_dirs)
+            meshes.add(element.get("filename", ""))
     return root
 
 
@@ -145,41 +139,16 @@ def _where(element):
     return f"<{element.tag}{f' name={name!r}' if name else ''}>{of} (line {element.sourceline})"
 
 
-def _check_mesh_path(filename, path, fail):
-    """A mesh reference is never opened; still, a file path must stay inside the URDF's folder
-    (``package://`` resources are not paths and are accepted)."""
-    if filename.startswith("package://"):
-        return
-    text = filename[len("file://"):] if filename.startswith("file://") else filename
-    if "://" in text:
-        fail(f"mesh filename {filename!r}: only package:// and paths inside the URDF's folder are allowed")
-    if _inside(path.parent, text) is None:
-        fail(f"mesh filename {filename!r} escapes the URDF's folder")
-
-
-def _inside(folder, text):
-    """The real path of ``text`` in ``folder``; None if absolute or out of it (links resolved)."""
-    folder = os.path.realpath(folder)
-    target = os.path.realpath(os.path.join(folder, text))
-    if os.path.isabs(text) or PurePosixPath(text).is_absolute() or os.path.commonpath([folder, target]) != folder:
-        return None
-    return Path(target)
-
-
-def resolve_urdf(spec_path, text):
-    """The URDF a plant spec names, ``text`` relative to the spec's folder (UrdfPathError: not in it)."""
-    found = _inside(Path(spec_path).parent, text)
-    if found is None:
-        raise UrdfPathError(f"{Path(spec_path).name}: plant.urdf {text!r}: the path must stay inside the spec's folder")
-    return found
-
-
 def _yourdfpy(root, path, fail):
-    """yourdfpy's Robot for the checked tree (no file is opened: see the module docstring)."""
+    """yourdfpy's Robot for the checked tree without its <visual>s and <collision>s (unused: the
+    dynamics need none, and parsing thousands of them dominated a large file's time)."""
     import yourdfpy
 
+    bare = copy.deepcopy(root)
+    for element in bare.findall("link/visual") + bare.findall("link/collision"):
+        element.getparent().remove(element)
     try:
-        urdf = yourdfpy.URDF.load(io.BytesIO(etree.tostring(root)), build_scene_graph=False,
+        urdf = yourdfpy.URDF.load(io.BytesIO(etree.tostring(bare)), build_scene_graph=False,
                                   build_collision_scene_graph=False, load_meshes=False,
                                   load_collision_meshes=False, filename_handler=yourdfpy.filename_handler_null)
     except Exception as error:  # yourdfpy raises KeyError, AttributeError, ValueError on broken files
@@ -252,19 +221,20 @@ def _bodies(root, fail):
         xyz, rpy = _origin(origin, where, fail)
         problem = inertia_problem(mass, inertia)
         if problem:
-            fail(f"{where} <mass value={mass:g}> <inertia {' '.join(f'{n}={v:g}' for n, v in zip(_INERTIA, values))}>", problem)
+            fail(where, f"{problem} (mass {mass:g}, inertia {' '.join(f'{n}={v:g}' for n, v in zip(_INERTIA, values))})")
         R = rpy_matrix(rpy)
         bodies[element.get("name")] = Body(mass, xyz, R @ inertia @ R.T)
     return bodies
 
 
 def _number(text, where, fail):
+    """float(text), finite, else a failure at ``where`` (a string, or a function giving it)."""
     try:
         value = float(text)
     except (TypeError, ValueError):
-        fail(where, f"not a number: {text!r}")
+        fail(where() if callable(where) else where, f"not a number: {text!r}")
     if not math.isfinite(value):
-        fail(where, f"not finite: {text!r}")
+        fail(where() if callable(where) else where, f"not finite: {text!r}")
     return value
 
 
