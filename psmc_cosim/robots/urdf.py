@@ -2,12 +2,13 @@
 
 Reading. The file is read once and parsed by lxml with entity resolution, DTD
 loading and network access off; a DOCTYPE is refused (no entities, so nothing else is ever
-read). The checked tree is handed to yourdfpy (``URDF.load`` of the bytes, scene graphs off,
+read). The checked tree, less its visuals and collisions, goes to yourdfpy (``URDF.load``, scene graphs off,
 meshes off, the null filename handler): no mesh or other file is opened. yourdfpy falls back
 to a recovering parser on broken XML and fills missing numbers with defaults (ixx = 1), so
 the strict parse, the presence of ``<mass>`` and the six inertia attributes are checked here.
 Size: over MAX_BYTES (1 MiB; example-robot-data's largest URDF is 0.2 MB) or MAX_LINKS (500)
-links or joints is refused first, naming the size: this bounds the time of every later step.
+links or joints is refused first, naming the size: `psmc plant import` of a 1 MiB file (20 000
+visuals) takes about 3 s more than of a small one, and a 5 MB file is refused within 1 s.
 
 The chain. From ``base`` (default: the root link) to ``tip`` (default: follow the only child
 joint whose subtree moves and carries mass, until none does). Fixed joints merge their child link into the
