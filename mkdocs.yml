@@ -3,6 +3,11 @@
 # an unresolved reference) fails the tests.
 site_name: psmc-cosim
 site_description: Proxy-based sliding mode control as FMI 2.0/3.0 FMUs, co-simulated and checked against the paper
+# An assumed address: the project's public home is to be https://github.com/psmc-cosim/psmc-cosim.
+site_url: https://psmc-cosim.github.io/psmc-cosim/
+repo_url: https://github.com/psmc-cosim/psmc-cosim
+repo_name: psmc-cosim/psmc-cosim
+edit_uri: blob/main/docs/
 docs_dir: docs
 site_dir: site
 strict: true
@@ -11,6 +16,7 @@ use_directory_urls: false   # the built site opens from disk (python -m webbrows
 exclude_docs: |
   hooks/
   scripts/
+  overrides/
   measured/*.md
 
 validation:
@@ -21,9 +27,13 @@ validation:
 
 hooks:
   - docs/hooks/generate.py
+  - docs/hooks/maths.py      # $LaTeX$ -> MathML at build time (latex2mathml); nothing typeset in the browser
+  - docs/hooks/offline.py    # repository files linked, the 404 page's links relative, the version in the footer
 
 theme:
   name: material
+  custom_dir: docs/overrides   # the repository link without the GitHub API call for stars and forks
+  font: false                  # the system's fonts: no request to a font service
   features:
     - navigation.sections
     - navigation.top
@@ -32,6 +42,7 @@ theme:
 
 plugins:
   - search
+  - offline                    # search works from file:// (the index inlined as a script)
   - mkdocstrings:
       default_handler: python
       handlers:
@@ -57,28 +68,47 @@ markdown_extensions:
   - pymdownx.snippets:
       base_path: ["."]
       check_paths: true
+  - pymdownx.arithmatex:
+      generic: true             # \( \) and \[ \] in spans and divs, converted to MathML by docs/hooks/maths.py
 
+extra:
+  # Material's offline plugin would add this shim from a CDN; the copy vendored here (MIT, its
+  # licence beside it) lets the search's Web Worker run from file:// without any request.
+  polyfills:
+    - assets/vendor/iframe-worker/shim.js
+
+# Labels are the pages' own titles (mkdocs takes each page's first heading): they cannot differ.
 nav:
-  - Home: index.md
+  - Getting started:
+      - index.md
+      - guides/quickstart.md
+      - guides/install.md
+      - gallery.md
   - Guides:
-      - Quickstart: guides/quickstart.md
-      - The paper's claims and the report: guides/claims.md
-      - The explorable report: guides/report.md
-      - Your own plant (a spec): guides/plant-spec.md
-      - n degrees of freedom: guides/ndof.md
-      - A robot from a URDF: guides/urdf.md
-      - n-DOF FMUs: guides/fmus.md
-      - Verdicts and their premises: guides/verdicts.md
-      - Sweeps on Dask: guides/sweeps.md
-      - Tuning: guides/tuning.md
-      - FMUs in other tools: guides/other-tools.md
-      - Install from a wheel, build folders: guides/install.md
-      - Performance and how it was measured: guides/performance.md
-      - Limits, errors and exit codes: guides/limits.md
-      - Contributing and testing: guides/contributing.md
+      - guides/claims.md
+      - guides/report.md
+      - guides/plant-spec.md
+      - guides/ndof.md
+      - guides/urdf.md
+      - guides/verdicts.md
+      - guides/sweeps.md
+      - guides/tuning.md
+      - guides/fmus.md
+      - guides/other-tools.md
+      - guides/limits.md
+  - Concepts:
+      - concepts/loop.md
+      - concepts/controller.md
+      - concepts/bounds.md
+      - concepts/ndof.md
+      - concepts/proofs.md
   - Reference:
-      - Command line: reference/cli.md
-      - Python API: reference/api.md
-      - Spec formats: reference/specs.md
-      - FMU variables: reference/fmus.md
-      - Repository layout: reference/layout.md
+      - reference/cli.md
+      - reference/api.md
+      - reference/specs.md
+      - reference/fmus.md
+      - reference/layout.md
+      - guides/performance.md
+      - guides/contributing.md
+      - changelog.md
+      - citing.md

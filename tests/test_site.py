@@ -1,0 +1,162 @@
+"""The documentation site in a real browser, opened from disk as a reader without a network would:
+Debian's chromium driven by selenium through chromium-driver, the network off (DevTools' offline
+emulation) and every request recorded (DevTools' performance log). The maths of the concepts pages
+and of the claims table is typeset (MathML elements that the browser lays out), the search finds a
+page from ``file://``, no page asks for anything outside the site, the API reference is there, the
+404 page's links resolve, and the gallery's pictures load.
+
+The site is built here with ``mkdocs build --strict`` (the docs packages, as tests/test_docs.py).
+"""
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from urllib.parse import unquote, urlsplit
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+UNDER_CI = os.environ.get("CI") == "true"
+MISSING = [m for m in ("mkdocs", "material", "mkdocstrings", "selenium") if importlib.util.find_spec(m) is None]
+if CHROMIUM is None or DRIVER is None:
+    MISSING.append("Debian's chromium and chromium-driver")
+if MISSING and not UNDER_CI:
+    pytest.skip(f"not installed: {', '.join(MISSING)} (.ci/run installs them)", allow_module_level=True)
+
+PAGES = ("index.html", "concepts/controller.html", "concepts/bounds.html", "guides/claims.html",
+         "reference/api.html", "gallery.html", "404.html")
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    assert not MISSING, f"CI must run the site tests: {', '.join(MISSING)} missing"
+    out = tmp_path_factory.mktemp("site")
+    env = dict(os.environ, PYTHONPATH=str(ROOT), NO_MKDOCS_2_WARNING="1")
+    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(out)], cwd=ROOT,
+                          env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--window-size=1280,1000",
+                "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync"):
+        options.add_argument(arg)
+    options.set_capability("goog:loggingPrefs", {"performance": "ALL", "browser": "ALL"})
+    driver = webdriver.Chrome(service=Service(DRIVER), options=options)
+    driver.execute_cdp_cmd("Network.enable", {})
+    driver.execute_cdp_cmd("Network.emulateNetworkConditions",
+                           {"offline": True, "latency": 0, "downloadThroughput": 0, "uploadThroughput": 0})
+    yield driver
+    driver.quit()
+
+
+def _open(driver, path):
+    """Load ``path`` (a file of the site) and wait for the theme's script; returns the URLs it requested."""
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    driver.get_log("performance")
+    driver.get(path.as_uri())
+    WebDriverWait(driver, 30).until(lambda d: d.execute_script("return document.readyState === 'complete'"))
+    events = [json.loads(e["message"])["message"] for e in driver.get_log("performance")]
+    return [m["params"]["request"]["url"] for m in events if m["method"] == "Network.requestWillBeSent"]
+
+
+def test_no_page_requests_anything_outside_the_site(site, browser):
+    outside = {}
+    for page in PAGES:
+        urls = _open(browser, site / page)
+        assert any(u.endswith(".js") for u in urls), (page, urls)   # the log did record this page's requests
+        leaving = [u for u in urls if not (u.startswith("file://") or u.startswith(("data:", "blob:", "about:")))]
+        # every script, stylesheet, image and icon named on the page is a relative path into the site
+        named = browser.execute_script(
+            "return Array.from(document.querySelectorAll('[src], link[rel~=stylesheet], link[rel~=icon]'))"
+            ".map(e => e.getAttribute('src') || e.getAttribute('href'))")
+        leaving += [n for n in named if urlsplit(n).scheme or n.startswith("/")]
+        if leaving:
+            outside[page] = leaving
+    assert not outside, outside
+
+
+def test_maths_is_typeset_on_the_concepts_pages_and_the_claims_table(site, browser):
+    for page, at_least in (("concepts/controller.html", 20), ("concepts/bounds.html", 10), ("concepts/ndof.html", 8)):
+        _open(browser, site / page)
+        # MathML the browser lays out: a <math> element with a real box, and no LaTeX left as text
+        sizes = browser.execute_script(
+            "return Array.from(document.querySelectorAll('article math')).map(m => m.getBoundingClientRect().width)")
+        assert len(sizes) >= at_least and all(w > 0 for w in sizes), (page, len(sizes))
+        text = browser.execute_script("return document.querySelector('article').innerText")
+        assert "\\frac" not in text and "\\(" not in text and "$$" not in text, page
+    _open(browser, site / "guides/claims.html")
+    rows = browser.execute_script("""
+        const table = Array.from(document.querySelectorAll('article table')).find(t => t.innerText.includes('how it is measured'));
+        const col = Array.from(table.querySelectorAll('th')).findIndex(th => th.innerText.trim() === 'how it is measured');
+        return Array.from(table.querySelectorAll('tbody tr'))
+            .map(tr => [tr.cells[0].innerText, tr.cells[col].querySelectorAll('math').length]);
+    """)
+    typeset = {claim: n for claim, n in rows if n}
+    assert len(rows) >= 10 and len(typeset) >= 8, rows
+    for claim in ("PSMC tracks the sine closely (error too small to see)", "s is uniformly ultimately bounded"):
+        assert any(c.startswith(claim) for c in typeset), (claim, rows)
+
+
+def test_search_finds_a_page_from_disk(site, browser):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    _open(browser, site / "index.html")
+    browser.find_element(By.CSS_SELECTOR, "label.md-search__icon, label[for='__search']").click()
+    box = WebDriverWait(browser, 10).until(lambda d: d.find_element(By.CSS_SELECTOR, "input.md-search__input"))
+    WebDriverWait(browser, 20).until(lambda d: d.execute_script(
+        "return !document.querySelector('input.md-search__input').disabled"))
+    box.send_keys("sliding surface")
+    WebDriverWait(browser, 20).until(lambda d: d.find_elements(By.CSS_SELECTOR, ".md-search-result__item"))
+    links = [a.get_attribute("href") for a in browser.find_elements(By.CSS_SELECTOR, ".md-search-result__item a")]
+    assert any("concepts/controller.html" in link for link in links), links
+    errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
+    assert not errors, errors
+
+
+def test_api_reference_is_there(site, browser):
+    _open(browser, site / "reference/api.html")
+    title = browser.execute_script("return document.querySelector('article h1').innerText")
+    objects = browser.execute_script("return document.querySelectorAll('article .doc-object, article .doc-heading').length")
+    assert title.strip() and objects >= 10, (title, objects)
+    nav = browser.execute_script("return Array.from(document.querySelectorAll('.md-nav__link')).map(a => a.innerText.trim())")
+    for section in ("Getting started", "Guides", "Concepts", "Reference"):
+        assert section in nav, (section, nav)
+
+
+def test_404_page_links_resolve_from_disk(site, browser):
+    _open(browser, site / "404.html")
+    hrefs = browser.execute_script("return Array.from(document.querySelectorAll('a[href]')).map(a => a.href)")
+    local = [h for h in hrefs if h.startswith("file://")]
+    assert len(local) >= 20, hrefs
+    missing = [h for h in local if not Path(unquote(urlsplit(h).path)).exists()]
+    assert not missing, missing
+
+
+def test_gallery_pictures_load_and_name_their_script(site, browser):
+    _open(browser, site / "gallery.html")
+    images = browser.execute_script(
+        "return Array.from(document.querySelectorAll('article img')).map(i => [i.getAttribute('src'), i.naturalWidth])")
+    assert len(images) >= 6 and all(width > 100 for _, width in images), images
+    captions = browser.execute_script("return document.querySelector('article').innerText")
+    assert captions.count("docs/scripts/") >= len(images), captions
+    footer = browser.execute_script("return document.querySelector('.md-copyright').innerText")
+    import tomllib
+
+    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert f"psmc-cosim {version}" in footer, footer
