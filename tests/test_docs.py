@@ -85,7 +85,8 @@ def test_site_builds_strict_without_warnings(site):
     out, log = site
     assert "WARNING" not in log, log
     for page in ("index.html", "guides/quickstart.html", "guides/plant-spec.html", "guides/sweeps.html",
-                 "reference/cli.html", "reference/api.html", "reference/specs.html", "reference/fmus.html"):
+                 "reference/cli.html", "reference/api.html", "reference/specs.html", "reference/fmus.html",
+                 "concepts/controller.html", "concepts/proofs.html", "gallery.html", "changelog.html", "citing.html"):
         assert (out / page).is_file(), page
     assert (out / "assets" / "sine_tracking.png").stat().st_size > 10_000
 
@@ -281,3 +282,108 @@ def test_snippet_helper_names_the_command_and_escapes_cells():
     assert command_line(argv) == "python benchmarks/bench_x.py --repeat 3 --json"
     assert command_line(["benchmarks/bench_x.py", "--markdown=docs/measured/x.md"]) == "python benchmarks/bench_x.py"
     assert table(["a", "b"], [["1|2", " x \n y "]]) == "| a | b |\n|---|---|\n| 1\\|2 | x y |"
+
+
+# ---------------------------------------------------------------- the site as a reader gets it
+def test_site_has_the_four_parts_and_labels_are_page_titles():
+    """mkdocs.yml names each page without a label, so each nav entry is the page's own first heading."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_multi_constructor("tag:yaml.org,2002:python/", lambda loader, suffix, node: None)
+    nav = yaml.load((ROOT / "mkdocs.yml").read_text(encoding="utf-8"), Loader=Loader)["nav"]
+    assert [next(iter(part)) for part in nav] == ["Getting started", "Guides", "Concepts", "Reference"]
+    pages = [page for part in nav for page in next(iter(part.values()))]
+    assert all(isinstance(page, str) for page in pages), [p for p in pages if not isinstance(p, str)]
+    for page in pages:
+        first = (DOCS / page).read_text(encoding="utf-8").lstrip().splitlines()[0]
+        assert first.startswith("# ") or first.startswith("--8<--"), (page, first)
+    assert "concepts/proofs.md" in pages and "gallery.md" in pages and "changelog.md" in pages
+
+
+def test_no_page_cites_a_file_users_do_not_have():
+    for page in sorted(DOCS.rglob("*.md")):
+        assert "DESIGN" not in page.read_text(encoding="utf-8"), page
+
+
+def test_landing_page_draws_the_loop_from_its_script(tmp_path):
+    index = (DOCS / "index.md").read_text(encoding="utf-8")
+    assert "(assets/loop.svg)" in index and "docs/scripts/draw_loop.py" in index
+    for command in README_COMMANDS:
+        assert f"```sh\n{command}\n```" in index, command
+    out = tmp_path / "loop.svg"
+    subprocess.run([sys.executable, str(DOCS / "scripts" / "draw_loop.py"), "--out", str(out)], check=True, capture_output=True)
+    assert out.read_text(encoding="utf-8") == (DOCS / "assets" / "loop.svg").read_text(encoding="utf-8"), \
+        "docs/assets/loop.svg is not what docs/scripts/draw_loop.py draws: run it"
+    svg = out.read_text(encoding="utf-8")
+    for box in ("Reference", "PSMC", "proxy", "PD coupling", "Plant", "Monitor"):
+        assert f">{box}" in svg, box
+
+
+def test_maths_and_links_in_the_built_pages(site):
+    out, _ = site
+    for page, at_least in (("concepts/controller.html", 20), ("concepts/bounds.html", 10), ("concepts/ndof.html", 8),
+                           ("concepts/proofs.html", 8)):
+        html = (out / page).read_text(encoding="utf-8")
+        assert html.count("<math ") >= at_least, page
+        assert 'class="arithmatex"' not in html, page     # every formula converted
+    claims = (out / "guides" / "claims.html").read_text(encoding="utf-8")
+    table = claims.split("how it is measured", 1)[1].split("</table>", 1)[0]
+    assert table.count("<math ") >= 15 and "$" not in table, table[:2000]
+    ndof = (out / "guides" / "ndof.html").read_text(encoding="utf-8")
+    assert 'href="https://github.com/psmc-cosim/psmc-cosim/blob/main/examples/plants/arm2.toml"><code>' in ndof
+    cli = (out / "reference" / "cli.html").read_text(encoding="utf-8")
+    assert "\\|" not in cli and "[--fmi {2,3}]" in cli
+    notfound = (out / "404.html").read_text(encoding="utf-8")
+    assert not re.search(r'\s(?:href|src)="/', notfound), re.findall(r'\s(?:href|src)="/[^"]*"', notfound)[:5]
+    for page in ("index.html", "concepts/loop.html", "gallery.html", "changelog.html", "citing.html"):
+        html = (out / page).read_text(encoding="utf-8")
+        assert "fonts.googleapis" not in html and "unpkg.com" not in html and 'data-md-component="source"' not in html, page
+    assert (out / "search" / "search_index.js").is_file()        # the offline plugin's index, for file://
+    assert "Changelog" in (out / "changelog.html").read_text(encoding="utf-8")
+
+
+def test_claims_formulas_typeset_by_the_hook():
+    sys.path.insert(0, str(DOCS / "hooks"))
+    import maths
+
+    text = maths.typeset_claims((DOCS / "measured" / "claims.md").read_text(encoding="utf-8").strip())
+    rows = [line for line in text.splitlines()[2:] if line.startswith("|")]
+    how = [re.split(r"(?<!\\)\|", row)[3] for row in rows]
+    assert sum("$" in cell for cell in how) >= 10, how
+    for cell in how:   # every formula closes (an even number of $) and holds no bare pipe
+        assert cell.count("$") % 2 == 0 and "|" not in cell.replace("\\|", ""), cell
+    assert maths.typeset_claims("| a | how it is measured |\n|---|---|\n| x | sup \\|s\\| |") == \
+        "| a | how it is measured |\n|---|---|\n| x | $\\sup \\vert s\\vert$ |"
+
+
+def test_citation_file_validates_against_the_schema():
+    jsonschema = pytest.importorskip("jsonschema")
+    import json
+
+    import yaml
+
+    schema = json.loads((ROOT / "tests" / "citation" / "schema-1.2.0.json").read_text(encoding="utf-8"))
+    citation = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
+    jsonschema.validators.validator_for(schema)(schema).validate(citation)
+    import tomllib
+
+    assert citation["version"] == tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    paper = citation["preferred-citation"]
+    assert paper["title"].startswith("Proxy-based Sliding Mode Stabilization")
+    assert [a["family-names"] for a in paper["authors"]] == ["Ding", "Huang", "Hu", "Guan"]
+    assert "doi" not in paper   # the paper's copy gives none: not invented
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({**citation, "cff-version": "9"}, schema)
+
+
+def test_gallery_pareto_front_is_the_non_dominated_set():
+    sys.path.insert(0, str(DOCS / "scripts"))
+    import numpy as np
+    from gallery import _front
+
+    points = np.array([[1.0, 5.0], [2.0, 2.0], [3.0, 3.0], [5.0, 1.0], [2.0, 2.0], [1.0, 6.0]])
+    # [3, 3] is beaten by [2, 2]; [1, 6] by [1, 5]; the two equal [2, 2] do not beat each other
+    assert _front(points) == [0, 1, 3, 4]

@@ -139,12 +139,15 @@ def test_api_reference_is_there(site, browser):
         assert section in nav, (section, nav)
 
 
-def test_404_page_links_resolve_from_disk(site, browser):
-    _open(browser, site / "404.html")
+@pytest.mark.parametrize("page", ["404.html", "index.html", "concepts/loop.html"])
+def test_links_resolve_to_pages_from_disk(site, browser, page):
+    """The 404 page (mkdocs writes it with links from the server's root) and two pages: every link
+    into the site opens a file, never a folder listing (the logo's link) or nothing."""
+    _open(browser, site / page)
     hrefs = browser.execute_script("return Array.from(document.querySelectorAll('a[href]')).map(a => a.href)")
     local = [h for h in hrefs if h.startswith("file://")]
     assert len(local) >= 20, hrefs
-    missing = [h for h in local if not Path(unquote(urlsplit(h).path)).exists()]
+    missing = [h for h in local if not Path(unquote(urlsplit(h).path)).is_file()]
     assert not missing, missing
 
 

@@ -24,6 +24,7 @@ if str(ROOT) not in sys.path:
 
 INLINE = re.compile(r'<span class="arithmatex">\\\((.*?)\\\)</span>', re.S)
 BLOCK = re.compile(r'<div class="arithmatex">\\\[(.*?)\\\]</div>', re.S)
+TAG = re.compile(r"\\tag\{([^}]*)\}")
 CLAIMS_INCLUDE = re.compile(r'^(?P<indent>[ \t]*)--8<-- "(?P<path>docs/measured/claims[\w-]*\.md)"[ \t]*$', re.M)
 
 # The plain-text formulas of the claims tables that are not metric definitions, as LaTeX. Applied
@@ -38,9 +39,11 @@ PLAIN_TO_TEX = (
     (r"sup \|d\|", r"$\sup |d|$"),
     (r"max \|e1\|", r"$\max |e_1|$"),
     (r"C(p) > 10 C(q)", r"$C(p) > 10\, C(q)$"),
+    (r"[t_s, t_f): E = the error q - q_d of largest \|.\| on [t_s, t_f)",
+     r"$[t_s, t_f)$: $E$ = the error $q - q_d$ of largest $|\cdot|$ on $[t_s, t_f)$"),
+    ("a jump dq_d = -E at t_j = t_f", r"a jump $\Delta q_d = -E$ at $t_j = t_f$"),
     ("for m_p = 1e-3 and 1e3", r"for $m_p = 10^{-3}$ and $10^{3}$"),
     (" of u", " of $u$"),
-    ("≤ B and", "≤ $B$ and"),
 )
 
 
@@ -87,9 +90,11 @@ def typeset_claims(text, pairs=None):
             out.append(line)
             continue
         cells = _cells(line)
-        how = cells[column].replace(" <= ", " ≤ ")
+        how = cells[column]
         for plain, tex in pairs:
             how = _replace_outside_maths(how, plain, tex)
+        how = _replace_outside_maths(how, " <= ", " ≤ ")
+        how = _replace_outside_maths(how, "≤ B and", "≤ $B$ and")
         how = re.sub(r"(?<![\w$])t0 = ([\d.]+)", r"$t_0 = \1$", how)
         how = re.sub(r"(?<![\w$\\])k = (\d+(?:\.\d+)?(?:e[-+]?\d+)?)", lambda m: f"$k = {_tex_number(m.group(1))}$", how)
         cells[column] = how
@@ -114,7 +119,8 @@ def on_page_markdown(markdown, page, config, files):
 def mathml(tex, display):
     from latex2mathml.converter import convert
 
-    return convert(html.unescape(tex).strip(), display="block" if display else "inline")
+    tex = TAG.sub(r"\\qquad (\1)", html.unescape(tex).strip())   # a \tag's number, set apart from the formula
+    return convert(tex, display="block" if display else "inline")
 
 
 def on_page_content(content, page, config, files):

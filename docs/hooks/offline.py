@@ -4,6 +4,8 @@
 - ``on_page_content``: every mention of a file or folder of the repository written as code
   (``examples/plants/arm2.toml``) becomes a link to it under ``repo_url`` (a link, not a request:
   nothing is loaded from there). Mentions inside a link or a code block are left as they are.
+- ``on_post_page``: links to a folder of the site (the logo's ``..``) name its ``index.html``, which a
+  browser opens from disk (a folder would show as a file listing).
 - ``on_post_template``: the 404 page, which mkdocs writes with links from the site's root
   (``/psmc-cosim/...``, right on a server, broken from disk), gets links relative to itself.
 """
@@ -64,8 +66,20 @@ def relative_links(output, prefix):
     return pattern.sub(lambda m: f'{m.group(1)}{m.group(2) or "index.html"}"', output)
 
 
+FOLDER_LINK = re.compile(r'(\shref=")((?:\.\.?/)*\.\.?)/?"')
+
+
+def index_links(output):
+    """``output`` with every link to a folder of the site (``.``, ``..``, ``../..``) sent to its index.html."""
+    return FOLDER_LINK.sub(lambda m: f'{m.group(1)}{m.group(2)}/index.html"', output)
+
+
+def on_post_page(output, page, config):
+    return index_links(output)
+
+
 def on_post_template(output, template_name, config):
     if template_name != "404.html":
         return output
     prefix = urlsplit(config.get("site_url") or "/").path or "/"
-    return relative_links(output, prefix if prefix.endswith("/") else prefix + "/")
+    return index_links(relative_links(output, prefix if prefix.endswith("/") else prefix + "/"))

@@ -10,7 +10,8 @@
 - ``sweep``: ``psmc sweep examples/sweep.toml``, the heat map of max |e1| over (c1, c2);
 - ``pareto``: ``psmc tune docs/scripts/gallery/pareto.toml`` (16 NSGA-II trials), the trials and
   their Pareto front;
-- ``report``: ``psmc report --quick``, a screenshot of the explorable report in headless chromium.
+- ``report``: ``psmc report --quick``, screenshots of the explorable report (its top and its first plot)
+  in headless chromium.
 
 The pictures go to docs/assets/gallery/ (``sine``: docs/assets/); the runs' files to a temporary
 folder (``--work DIR`` keeps them). The FMUs are built on first use, as every command does.
@@ -28,7 +29,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 OUT = ROOT / "docs" / "assets" / "gallery"
-ARM_STEP, ARM_STOP = 1e-4, 4.0
+ARM_STEP, ARM_STOP = 1e-5, 4.0   # h <= D/P: at 1e-4 s the arms' default gains do not track
 
 
 def psmc(work, *args):
@@ -59,7 +60,7 @@ def arm(work, name):
 
     csv = work / f"{name}.csv"
     psmc(work, "simulate", "sine", "--plant", ROOT / "examples" / "plants" / f"{name}.toml", "--step", ARM_STEP,
-         "--stop", ARM_STOP, "--record-every", 10, "--out", csv)
+         "--stop", ARM_STOP, "--record-every", 100, "--engine", "container", "--out", csv)
     df = pd.read_csv(csv, index_col=0)
     joints = sorted({c.split("[", 1)[1].rstrip("]") for c in df.columns if c.startswith("plant.q[")}, key=int)
     plt = pyplot()
@@ -96,8 +97,9 @@ def sweep(work):
     ax.set_xlabel("controller.c1 [1/s²]")
     ax.set_ylabel("controller.c2 [1/s]")
     ax.grid(False)
-    for (r, c), value in np.ndenumerate(table.to_numpy()):
-        ax.text(c, r, f"{value:.2g}", ha="center", va="center", color="white", fontsize=8)
+    for (r, c), value in np.ndenumerate(table.to_numpy()):   # dark text on viridis's light end, white on its dark end
+        light = image.norm(np.log10(value)) > 0.55
+        ax.text(c, r, f"{value:.2g}", ha="center", va="center", color="black" if light else "white", fontsize=8)
     fig.colorbar(image, label="log10 max |e1| [m], worst of the draws")
     ax.set_title("examples/sweep.toml: max |e1| after 0.5 s")
     fig.tight_layout()
@@ -122,7 +124,7 @@ def pareto(work):
     best = done.iloc[front].sort_values(x)
     ax.plot(best[x], best[y], "o-", color="#b91c1c", ms=5, label="Pareto front")
     ax.set_yscale("log")
-    ax.set_xlabel("gap: overshoot after the jumps [%]")
+    ax.set_xlabel("gap: peak force after the jump [N]")
     ax.set_ylabel("sine: max |e1| after 1 s [m]")
     ax.legend()
     ax.set_title(f"docs/scripts/gallery/pareto.toml: {len(done)} trials (NSGA-II)")
@@ -132,12 +134,10 @@ def pareto(work):
 
 
 def _objective_columns(trials):
-    """The two objectives' columns of a tune's trials (gap's overshoot, the sine's max_e1)."""
-    names = [c for c in trials.columns if "overshoot" in c and "gap" in c] + [c for c in trials.columns
-                                                                              if "max_e1" in c and "sine" in c]
-    if len(names) < 2:
-        raise SystemExit(f"gallery: the trials have no gap overshoot and sine max_e1 columns: {list(trials.columns)}")
-    return names[0], names[1]
+    """The two objectives' columns of a tune's trials (the gap's peak force, the sine's max_e1)."""
+    if not {"gap.peak_u", "sine.max_e1"} <= set(trials.columns):
+        raise SystemExit(f"gallery: the trials have no gap.peak_u and sine.max_e1 columns: {list(trials.columns)}")
+    return "gap.peak_u", "sine.max_e1"
 
 
 def _front(points):
@@ -147,14 +147,34 @@ def _front(points):
 
 
 def report(work):
+    """The quick report in headless chromium (selenium, as tests/test_browser.py drives it): the top of
+    the page (report.png) and its first explorable plot once drawn (report_plot.png)."""
     page = work / "quick.html"
     psmc(work, "report", "--quick", "--no-progress", "--out", page)
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
-    if chromium is None:
-        raise SystemExit("gallery: the report's screenshot needs chromium (apt-get install chromium)")
-    subprocess.run([chromium, "--headless=new", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
-                    "--window-size=1280,1500", "--virtual-time-budget=15000", f"--screenshot={OUT / 'report.png'}",
-                    page.as_uri()], check=True, capture_output=True, timeout=300)
+    chromium, driver_path = shutil.which("chromium"), shutil.which("chromedriver")
+    if chromium is None or driver_path is None:
+        raise SystemExit("gallery: the report's screenshots need chromium and chromium-driver (apt-get install chromium chromium-driver)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = chromium
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--window-size=1280,1500"):
+        options.add_argument(arg)
+    driver = webdriver.Chrome(service=Service(driver_path), options=options)
+    try:
+        driver.get(page.as_uri())
+        WebDriverWait(driver, 120).until(lambda d: d.execute_script(
+            "var p = document.querySelectorAll('.psmc-plot');"
+            "return p.length > 0 && Array.prototype.every.call(p, e => e.dataset.ready === 'true');"))
+        driver.save_screenshot(str(OUT / "report.png"))
+        plot = driver.find_elements(By.CSS_SELECTOR, ".psmc-plot")[0]
+        driver.execute_script("arguments[0].scrollIntoView({block: 'center'})", plot)
+        plot.screenshot(str(OUT / "report_plot.png"))
+    finally:
+        driver.quit()
 
 
 JOBS = {"sine": sine, "arm2": lambda w: arm(w, "arm2"), "arm3": lambda w: arm(w, "arm3"), "sweep": sweep,
