@@ -68,6 +68,7 @@ def _open(driver, path):
     from selenium.webdriver.support.ui import WebDriverWait
 
     driver.get_log("performance")
+    driver.get_log("browser")
     driver.get(path.as_uri())
     WebDriverWait(driver, 30).until(lambda d: d.execute_script("return document.readyState === 'complete'"))
     events = [json.loads(e["message"])["message"] for e in driver.get_log("performance")]
@@ -117,14 +118,22 @@ def test_search_finds_a_page_from_disk(site, browser):
     from selenium.webdriver.support.ui import WebDriverWait
 
     _open(browser, site / "index.html")
-    browser.find_element(By.CSS_SELECTOR, "label.md-search__icon, label[for='__search']").click()
     box = WebDriverWait(browser, 10).until(lambda d: d.find_element(By.CSS_SELECTOR, "input.md-search__input"))
-    WebDriverWait(browser, 20).until(lambda d: d.execute_script(
-        "return !document.querySelector('input.md-search__input').disabled"))
+    WebDriverWait(browser, 20).until(lambda d: box.is_displayed() and box.is_enabled())
+    box.click()   # on a wide window the header's search box is shown: focusing it opens the search
     box.send_keys("sliding surface")
     WebDriverWait(browser, 20).until(lambda d: d.find_elements(By.CSS_SELECTOR, ".md-search-result__item"))
     links = [a.get_attribute("href") for a in browser.find_elements(By.CSS_SELECTOR, ".md-search-result__item a")]
     assert any("concepts/controller.html" in link for link in links), links
+    errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
+    assert not errors, errors
+
+
+def test_the_404_page_keeps_the_site_relative(site, browser):
+    """mkdocs gives the 404 page root-absolute addresses (site_url's path); from disk they must be relative."""
+    _open(browser, site / "404.html")
+    config = browser.execute_script("return JSON.parse(document.getElementById('__config').textContent)")
+    assert config["base"] == "." and not config["search"].startswith("/"), config
     errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
     assert not errors, errors
 

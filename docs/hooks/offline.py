@@ -7,7 +7,8 @@
 - ``on_post_page``: links to a folder of the site (the logo's ``..``) name its ``index.html``, which a
   browser opens from disk (a folder would show as a file listing).
 - ``on_post_template``: the 404 page, which mkdocs writes with links from the site's root
-  (``/psmc-cosim/...``, right on a server, broken from disk), gets links relative to itself.
+  (``/psmc-cosim/...``, right on a server, broken from disk), gets links relative to itself, and so
+  does the theme's configuration on it (the search's base and worker).
 """
 from __future__ import annotations
 
@@ -82,4 +83,13 @@ def on_post_template(output, template_name, config):
     if template_name != "404.html":
         return output
     prefix = urlsplit(config.get("site_url") or "/").path or "/"
-    return index_links(relative_links(output, prefix if prefix.endswith("/") else prefix + "/"))
+    prefix = prefix if prefix.endswith("/") else prefix + "/"
+    return index_links(relative_links(relative_config(output, prefix), prefix))
+
+
+def relative_config(output, prefix):
+    """The theme's ``__config`` (its ``base`` and the search worker's path) relative, as on every other page."""
+    def fix(m):
+        return m.group(0).replace(f'"base": "{prefix}"', '"base": "."').replace(f'": "{prefix}', '": "')
+
+    return re.sub(r'<script id="__config"[^>]*>.*?</script>', fix, output, flags=re.S)
