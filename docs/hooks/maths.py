@@ -8,7 +8,7 @@ to draw an equation and every formula reads offline.
 - The claims tables (``docs/measured/claims*.md``, written by ``psmc report``) hold their formulas as
   plain text. ``on_page_markdown`` includes those files itself and rewrites the "how it is measured"
   column as LaTeX: the metric definitions by the report's own pairs (``analysis.metrics.FORMULAS``,
-  plain, and ``report.common.FORMULAS_TEX``, LaTeX), the other formulas by ``PLAIN_TO_TEX`` below.
+  plain, and the report's ``FORMULAS_TEX``, LaTeX), the other formulas by ``PLAIN_TO_TEX`` below.
   The files stay as the command wrote them.
 """
 from __future__ import annotations
@@ -66,11 +66,25 @@ def _tex_number(text):
 def _pairs():
     """(plain text as a table cell holds it, LaTeX for a table cell), longest plain text first."""
     from psmc_cosim.analysis.metrics import FORMULAS
-    from psmc_cosim.report.common import FORMULAS_TEX
+
+    FORMULAS_TEX = _report_formulas()
 
     pairs = [(FORMULAS[k].replace("|", r"\|"), FORMULAS_TEX[k]) for k in FORMULAS if k in FORMULAS_TEX]
     pairs.sort(key=lambda p: -len(p[0]))
     return [(plain, _table_tex(tex)) for plain, tex in [*pairs, *PLAIN_TO_TEX]]
+
+
+def _report_formulas():
+    """The report's FORMULAS_TEX, from the module that holds it (report/format.py; report/common.py before
+    the package's layout changed)."""
+    import importlib
+
+    for name in ("psmc_cosim.report.format", "psmc_cosim.report.common"):
+        try:
+            return importlib.import_module(name).FORMULAS_TEX
+        except (ImportError, AttributeError):
+            continue
+    raise ImportError("docs/hooks/maths.py: no psmc_cosim.report module holds FORMULAS_TEX")
 
 
 def _cells(row):
