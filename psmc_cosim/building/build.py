@@ -70,11 +70,12 @@ _ENV.filters.update(xml_number=format_number, c_double=_c_double)
 
 
 def _source_files(component, version):
-    """Every file of the FMU's sources/ folder: (name in the FMU, path on disk)."""
+    """Every file of the FMU's sources/ folder: the C files' names, and {name in the FMU: its path
+    on disk, or the SourceText of a generated file}."""
     exchange = [FMI_LAYER / "exchange.c"] if component.model_exchange else []
     layer = [FMI_LAYER / f for f in FMI_LAYER_FILES]
     c_files = [*layer, *exchange, FMI_LAYER / f"fmi{version}Functions.c", *component.sources]
-    dirs = {FMI_LAYER, component.directory, *(p.parent for p in component.sources)}
+    dirs = {FMI_LAYER, component.directory, *(p.parent for p in component.sources if isinstance(p, Path))}
     headers = sorted(h for d in dirs for h in d.glob("*.h"))
     files = {}
     for path in [*c_files, *headers]:
@@ -261,7 +262,7 @@ def _build_unlocked(name, version, target, platforms, compiler):
         root = Path(tmp)
         (root / "sources").mkdir()
         for fname, path in files.items():
-            shutil.copyfile(path, root / "sources" / fname)
+            (root / "sources" / fname).write_bytes(path.read_bytes())
         for key, text in render(component, version).items():
             (root / key).parent.mkdir(parents=True, exist_ok=True)
             (root / key).write_text(text, encoding="utf-8")

@@ -16,7 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..errors import ParameterError
-from .components import Component, Experiment, Variable
+from .declared import Component, Experiment, Variable
 from .interfaces import interfaces
 from .sizing import expand
 

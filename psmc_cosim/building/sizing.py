@@ -11,12 +11,9 @@ import hashlib
 import itertools
 import uuid
 from dataclasses import replace
-from typing import TYPE_CHECKING
 
 from ..errors import ParameterError
-
-if TYPE_CHECKING:
-    from .components import Component
+from .declared import Component
 
 MAX_DOF = 12  # the largest n a component can be sized to
 

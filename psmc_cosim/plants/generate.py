@@ -4,27 +4,21 @@ Each is the built-in component's declaration with its plant-specific variables (
 ``plant_specific``: the underwater vehicle's parameters and outputs in the Plant, m_hat and
 c_hat in the controllers) replaced by the spec's, and the built-in sources (model.c, the
 linear algebra) compiled with generated C in place of the hand-written plant file, the last
-of ``sources`` (codegen). The components are registered
-with `psmc_cosim.building.components`, so that everything that loads a component by name (the System,
-the master, the build, the export) works on them unchanged.
+of ``sources`` (codegen). The generated C is held in memory (a SourceText): loading a spec
+writes no file. `components` makes them; `register` adds them to the registry it is given
+(the shared one by default, building.components.DEFAULT), so that everything that loads a
+component by name (the System, the master, the build, the export) works on them unchanged.
 """
 from __future__ import annotations
 
-import atexit
 import hashlib
-import inspect
-import shutil
-import tempfile
 import uuid
 from dataclasses import replace
 from pathlib import Path
 
-from ..building import components
-from ..building.components import FMUS_DIR, Variable
+from ..building.components import DEFAULT, FMUS_DIR, SourceText, Variable, load
 from . import codegen
-from .spec import PlantSpec, SpecError
-
-_WORK = []  # folders of generated C, removed at exit
+from .spec import PlantSpec
 
 
 GENERATED = ("Plant", "PSMC", "SMC")                    # the spec's own components (its C)
@@ -44,53 +38,41 @@ def names(spec: PlantSpec):
 
 
 def _base(spec, name):
-    """The built-in component ``name`` sized to the spec's n (components.load(name, n))."""
-    if spec.n == 1:
-        return components.load(name)
-    if "n" not in inspect.signature(components.load).parameters:
-        raise SpecError(f"{spec.path}: q: a spec of {spec.n} coordinates needs components sized to n "
-                        "(components.load(name, n)), which this build does not have yet")
-    return components.load(name, n=spec.n)
+    """The built-in component ``name`` sized to the spec's n."""
+    return load(name, n=spec.n)
 
 
-def register(spec: PlantSpec):
-    """Generate the spec's components and register them; returns `generated(spec)` (the
-    generic components of `names(spec)` are built-ins, known already)."""
-    folder = _work_folder(spec)
-    plant_c = folder / "plant_dynamics.c"
-    model_c = folder / "plant_model.c"
+def components(spec: PlantSpec):
+    """The spec's generated components {name: Component} (`generated(spec)`'s names), their C in
+    memory; the generic components of `names(spec)` are built-ins, known to every registry."""
     if getattr(spec, "robot", None) is not None:   # a URDF spec (urdf_spec): the chain's straight-line C
         from ..robots import codegen_c
 
         limits = [tuple(map(float, row)) for row in spec.actuator_limits]
-        plant_c.write_text(codegen_c.plant_dynamics_c(spec.robot, limits), encoding="utf-8")
-        model_c.write_text(codegen_c.plant_model_c(spec.robot_model, limits), encoding="utf-8")
+        plant_c = SourceText("plant_dynamics.c", codegen_c.plant_dynamics_c(spec.robot, limits))
+        model_c = SourceText("plant_model.c", codegen_c.plant_model_c(spec.robot_model, limits))
         digest = spec.digest()
     else:
-        plant_c.write_text(codegen.plant_dynamics_c(spec), encoding="utf-8")
-        model_c.write_text(codegen.plant_model_c(spec), encoding="utf-8")
+        plant_c = SourceText("plant_dynamics.c", codegen.plant_dynamics_c(spec))
+        model_c = SourceText("plant_model.c", codegen.plant_model_c(spec))
         digest = hashlib.sha256(spec.path.read_bytes()).hexdigest()
-    components.register(_plant(spec, plant_c, digest))
-    for base in ("PSMC", "SMC"):
-        components.register(_controller(spec, base, model_c, digest))
+    made = [_plant(spec, plant_c, digest), *(_controller(spec, base, model_c, digest) for base in ("PSMC", "SMC"))]
+    return {c.name: c for c in made}
+
+
+def register(spec: PlantSpec, registry=DEFAULT):
+    """Generate the spec's components into ``registry``; returns `generated(spec)`."""
+    for component in components(spec).values():
+        registry.register(component)
     return generated(spec)
 
 
-def from_file(path):
-    """Load the spec at ``path`` and register its components: (spec, `generated(spec)`)."""
-    from .spec import load
+def from_file(path, registry=DEFAULT):
+    """Load the spec at ``path`` and register its components in ``registry``: (spec, `generated(spec)`)."""
+    from .spec import load as load_spec
 
-    loaded = load(path)
-    return loaded, register(loaded)
-
-
-def _work_folder(spec):
-    if not _WORK:
-        _WORK.append(Path(tempfile.mkdtemp(prefix="psmc-plants-")))
-        atexit.register(shutil.rmtree, _WORK[0], True)
-    folder = _WORK[0] / spec.name
-    folder.mkdir(exist_ok=True)
-    return folder
+    loaded = load_spec(path)
+    return loaded, register(loaded, registry)
 
 
 def _parameter(p, plant_specific=True):

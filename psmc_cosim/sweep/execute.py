@@ -1,5 +1,5 @@
 """Run a sweep's runs on Dask (dask.distributed): a local cluster of worker processes by
-default, an existing cluster by its scheduler address, or in this process (``inline``).
+default, an existing cluster by its scheduler address (cluster.py), or in this process (``inline``).
 
 The container FMU is built once here and broadcast to every worker (``Client.scatter``);
 each worker process instantiates it once (runner._instance). Rows reach the store as runs
@@ -9,41 +9,16 @@ again elsewhere.
 from __future__ import annotations
 
 import itertools
-import logging
 import math
-import os
 import sys
 from pathlib import Path
 
 import pandas as pd
 
-from ..errors import ParameterError, RunInterrupted
+from ..errors import RunInterrupted
 from ..building.paths import check_output_file
 from . import runner, sizes, spec, store
-
-CONNECT_TIMEOUT = "10s"
-
-
-def connect(scheduler=None, workers=None):
-    """A dask.distributed Client: to the scheduler at ``scheduler`` ("tcp://host:port"), else
-    to a new LocalCluster of ``workers`` processes (default one per core), one thread each."""
-    from distributed import Client, LocalCluster
-
-    if scheduler is not None:
-        try:
-            return Client(scheduler, timeout=CONNECT_TIMEOUT)
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise ParameterError(f"--scheduler: cannot reach a Dask scheduler at {scheduler!r} ({exc})") from None
-    n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
-    return Client(cluster)
-
-
-def check_workers(workers):
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ParameterError(f"--workers must be a whole number >= 1, got {workers!r}")
-    return workers
+from .cluster import check_workers, close, connect
 
 
 def _inline(sweep, loops, todo):
@@ -170,7 +145,7 @@ def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=Fa
         if sink is not None:
             sink.close()
         if client is not None:
-            _close(client, scheduler)
+            close(client, scheduler)
     return frame(rows, sweep) if out is None else read(out)
 
 
@@ -186,13 +161,6 @@ def _collect(finished, sweep, rows, sink, on_row, bar, count):
         if on_row is not None:
             on_row(row)
         bar.update()
-
-
-def _close(client, scheduler):
-    cluster = client.cluster if scheduler is None else None
-    client.close()
-    if cluster is not None:
-        cluster.close()
 
 
 def frame(rows, sweep):

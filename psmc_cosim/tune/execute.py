@@ -1,5 +1,5 @@
 """Run a tune: Optuna's ask-and-tell in this process, the trials on Dask (the sweep's cluster
-code, sweep.execute.connect) or in this process (``inline``), asynchronously: as many trials in
+code, sweep.cluster.connect) or in this process (``inline``), asynchronously: as many trials in
 flight as the cluster has worker threads, and a worker that finishes gets the next trial at once
 (one trial more is asked ahead in this process, so that the worker does not wait for Optuna).
 
@@ -19,7 +19,7 @@ import pyarrow as pa
 from ..building.paths import check_output_file
 from ..errors import ParameterError, RunInterrupted
 from ..sweep import runner, sizes, store
-from ..sweep.execute import _close, check_workers, connect
+from ..sweep.cluster import check_workers, close, connect
 from . import objective, spec, study as studies
 
 ATTR = studies.ATTR
@@ -255,9 +255,8 @@ def run(tune, out, trials=None, scheduler=None, workers=None, resume=False, inli
             study = studies.open_study(tune, out, resume)[0]
         except BaseException:
             if client is not None:
-                _close(client, scheduler)
+                close(client, scheduler)
             raise
-    studies.recover(study, tune.keys)
     todo = max(0, n - len(studies.finished(study)))
     if announce is not None:
         announce(sizes.describe(measure, 1 if client is None else sum(client.nthreads().values()), "tune"))
@@ -285,5 +284,5 @@ def run(tune, out, trials=None, scheduler=None, workers=None, resume=False, inli
         bar.close()
         sink.close()
         if client is not None:
-            _close(client, scheduler)
+            close(client, scheduler)
     return frame(tune, rows), study

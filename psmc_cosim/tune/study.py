@@ -65,7 +65,8 @@ def _repair(path):
 
 def open_study(tune, out, resume):
     """The study of ``tune`` beside ``out``: a new one, or with ``resume`` the one there (refused when
-    it was made from another spec). Returns (study, the number of trials it already holds)."""
+    it was made from another spec), its trials a kill left RUNNING recovered (`recover`). Returns
+    (study, the number of trials it already holds)."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -83,7 +84,9 @@ def open_study(tune, out, resume):
             raise ParameterError(f"--resume: {path} is the study of another spec (its loop, search, goals or sampler "
                                  "differ); give a new --out or drop --resume")
         held = len(study.trials)
-        return optuna.load_study(study_name=STUDY_NAME, storage=storage, sampler=make_sampler(tune, held)), held
+        study = optuna.load_study(study_name=STUDY_NAME, storage=storage, sampler=make_sampler(tune, held))
+        recover(study, storage, tune.keys)
+        return study, held
     directions = [g.sense for g in tune.objectives]
     path.parent.mkdir(parents=True, exist_ok=True)
     study = optuna.create_study(storage=_storage(path), study_name=STUDY_NAME, directions=directions,
@@ -93,14 +96,17 @@ def open_study(tune, out, resume):
     return study, 0
 
 
-def recover(study, keys):
-    """Tell FAIL every trial a kill left RUNNING and enqueue its parameters (unless the kill came
-    before all of ``keys`` were drawn); returns their numbers."""
+def recover(study, storage, keys):
+    """Tell FAIL every trial a kill left RUNNING in ``study`` (held by ``storage``) and enqueue its
+    parameters (unless the kill came before all of ``keys`` were drawn); returns their numbers.
+    The trial's user attr is set through the storage's public interface (a FrozenTrial has none)."""
     from optuna.trial import TrialState
 
     killed = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.RUNNING]
+    study_id = storage.get_study_id_from_name(study.study_name) if killed else None
     for t in killed:
-        study._storage.set_trial_user_attr(t._trial_id, ATTR, {"reason": KILLED})
+        storage.set_trial_user_attr(storage.get_trial_id_from_study_id_trial_number(study_id, t.number),
+                                    ATTR, {"reason": KILLED})
         study.tell(t.number, state=TrialState.FAIL)
         if set(keys) <= set(t.params):
             study.enqueue_trial(t.params, user_attrs={"reasked_from": t.number})
