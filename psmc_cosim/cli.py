@@ -104,7 +104,7 @@ def _run_build(args):
     versions = tuple(int(v) for v in args.fmi) if args.fmi else (2, 3)
     platforms = select_platforms(None if args.platforms is None else args.platforms.split(","), args.compiler)
     _, names = _plant(args)
-    components = COMPONENTS if names is None else ("Reference", *names.values(), "PID")
+    components = COMPONENTS if names is None else tuple(names.values())
     for path in build_all(args.out, versions=versions, names=components, platforms=platforms,
                           compiler=args.compiler):
         print(path)
@@ -167,6 +167,7 @@ def _run_simulate(args):
     from .building.paths import check_output_file
 
     system = _scenario(args).system(_overrides(args.set))
+    print(f"{args.scenario}: {system.describe_changes()}", file=sys.stderr)
     record_every = _record_every(args.record_every)
     stop, step = _number("--stop", args.stop, 0.0), _number("--step", args.step, 0.0)
     fmi, master = int(args.fmi), args.master

@@ -62,7 +62,7 @@ def test_every_fmu_of_a_vector_spec_passes_both_checkers(tmp_path, name, version
     Monitor, Envelope): fmpy's validator and fmutool's checker find nothing."""
     loaded, _ = _registered(name)
     names = generate.names(loaded)
-    assert len(names) == 7 and names["Monitor"] == f"Monitor{loaded.n}"
+    assert len(names) == 7 and names["Monitor"] == f"{loaded.name}Monitor"
     for component in names.values():
         _passes_both_checkers(build_fmu(component, version, tmp_path, platforms=[native_platform()]), version)
 

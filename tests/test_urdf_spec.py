@@ -59,7 +59,7 @@ def test_import_writes_a_spec_the_reader_takes(arm3_spec, capsys):
     np.testing.assert_array_equal(loaded.actuator_limits, [[-80, 80], [-40, 40], [-100, 100]])
     np.testing.assert_array_equal(loaded.ranges["q"], [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]])
     assert set(loaded.gains) == {"P", "D", "c1", "c2", "lambda", "k", "m_p", "p0"}
-    assert generate.names(loaded)["Monitor"] == "Monitor3"
+    assert generate.names(loaded)["Monitor"] == f"{loaded.name}Monitor"
 
 
 def test_numeric_api_matches_pinocchio(arm3_spec):
@@ -264,9 +264,9 @@ def test_arm3_builds_passes_both_checkers_and_tracks(arm3_spec, tmp_path, monkey
     from psmc_cosim.building.toolchain import native_platform
 
     loaded = spec.load(arm3_spec)
-    names = generate.register(loaded)     # the generic Reference3, Monitor3, ... are checked elsewhere
+    names = generate.register(loaded)     # the generic Reference, Monitor, ... are checked elsewhere
     for version in (2, 3):
-        for component in names.values():
+        for component in generate.generated(loaded).values():
             _checkers(build_fmu(component, version, tmp_path / "fmus", platforms=[native_platform()]), version)
     frame = _simulate(arm3_spec, tmp_path / "fmus", 1e-3, 2.5, monkeypatch, tmp_path)
     amplitude = np.array(loaded.reference["amplitude"])

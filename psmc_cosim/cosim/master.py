@@ -88,7 +88,7 @@ def _open_ports(system, fmi_version, fmu_dir, start, plant=None):
                 out_buf=(ctypes.c_double * n_out).from_buffer(row, 8 * offsets[inst]),
                 runs=wiring.input_runs(comp, wires, row, fmi_version),
                 sources={names.index(s) for s, _, _ in mine}))
-            params = system.parameters.get(inst, {})
+            params = system.changed().get(inst, {})   # the rest are the FMU's start values
             slave.set_parameters(comp, params)
             if me:
                 n_sub = params.get("n_sub", comp.variable("n_sub").start)

@@ -17,10 +17,12 @@ class Scenario:
     parameters: dict = field(default_factory=dict)  # {"instance": {"param": value}}
     controller: str = "PSMC"
     plant: str = "Plant"
+    reference: str | None = None  # the Reference component (None: the one of the controller's n)
 
     def system(self, overrides=None):
         """The scenario's System, with ``overrides`` {"instance.param": value} applied."""
-        system = closed_loop(self.controller, {k: dict(v) for k, v in self.parameters.items()}, plant=self.plant)
+        system = closed_loop(self.controller, {k: dict(v) for k, v in self.parameters.items()}, plant=self.plant,
+                             reference=self.reference)
         for key, value in (overrides or {}).items():
             system.set(key, value)
         return system
@@ -58,17 +60,42 @@ def for_plant(name, spec, components, controller=None) -> Scenario:
     the reference of the spec's [reference] table (its shape replaced by ``name`` when that is
     sine, gap or square), its initial state (a proxy starts at the plant, p0 = q0) and
     controller defaults, and the scenario's fault parameters. The controller is ``controller``
-    (default the scenario's); ``PSMC`` and ``SMC`` mean the spec's own."""
+    (default the scenario's); ``PSMC`` and ``SMC`` mean the spec's own. The spec's FMUs carry
+    the sine's values as their start values (`defaults`): a run sets only what differs."""
     base = get(name)
     controller = controller or base.controller
     controller = components.get(controller, controller)
-    reference = dict(spec.reference) | ({"shape": name} if name in REFERENCE_SHAPES else {})
-    plant = dict(base.parameters.get("plant", {})) | spec.initial
+    reference, plant = _reference_and_plant(name, spec)
     gains = dict(spec.controller)
     if any(v.base == "p0" for v in load(controller).variables):  # an n-DOF PSMC: p0[1] .. p0[n]
         gains = {"p0": plant.get("q0", 0.0)} | gains
     return replace(base, description=f"{base.description} (plant {spec.name})", plant=components["Plant"],
-                   controller=controller, parameters={"reference": reference, "plant": plant, "controller": gains})
+                   controller=controller, reference=components.get("Reference"),
+                   parameters={"reference": reference, "plant": plant, "controller": gains})
+
+
+DEFAULT_SCENARIO = "sine"   # the scenario a plant spec's FMUs carry as start values
+
+
+def _reference_and_plant(name, spec):
+    """The Reference's and the Plant's parameters of scenario ``name`` on ``spec``."""
+    reference = dict(spec.reference) | ({"shape": name} if name in REFERENCE_SHAPES else {})
+    plant = dict(get(name).parameters.get("plant", {})) | spec.initial
+    return reference, plant
+
+
+def defaults(spec, has_parameter):
+    """{role: {parameter: value}}: what `for_plant` sets for DEFAULT_SCENARIO on ``spec``, per
+    component of the loop ("Reference", "Plant", "PSMC", "SMC", "PID"), for the spec's components
+    to carry as start values. ``has_parameter(role, name)`` tells whether a role's component has a
+    parameter: a controller takes the spec's gains it has (the SMC its k and lambda, the PID none),
+    and p0 = q0 where it has p0. (The Monitor's are the loop's ties, system.TIED.)"""
+    reference, plant = _reference_and_plant(DEFAULT_SCENARIO, spec)
+    out = {"Reference": reference, "Plant": plant}
+    for role in ("PSMC", "SMC", "PID"):
+        gains = {k: v for k, v in spec.controller.items() if has_parameter(role, k)} if role != "PID" else {}
+        out[role] = ({"p0": plant.get("q0", 0.0)} if has_parameter(role, "p0") else {}) | gains
+    return out
 
 
 def get(name) -> Scenario:

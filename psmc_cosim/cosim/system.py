@@ -109,6 +109,25 @@ class System:
         var = self.variable(key)
         return self.parameters.get(inst, {}).get(name, var.start)
 
+    def changed(self):
+        """{instance: {parameter: value}} of the parameters whose value differs from the FMU's start
+        value: all that a master needs to set (the others are the FMU's own already)."""
+        out = {}
+        for inst, values in self.parameters.items():
+            comp = self.component(inst)
+            kept = {name: value for name, value in values.items() if value != comp.variable(name).start}
+            if kept:
+                out[inst] = kept
+        return out
+
+    def describe_changes(self):
+        """One line naming what a run sets (`changed`), for the log."""
+        changed = self.changed()
+        if not changed:
+            return "sets no parameter: every FMU runs at its start values"
+        return "sets " + ", ".join(f"{inst}.{name} = {value:.17g}" for inst, values in changed.items()
+                                   for name, value in values.items())
+
     def outputs(self):
         """Every instance's outputs as ``instance.output``, in instance order (the recorded columns)."""
         return [f"{inst}.{v.name}" for inst in self.instances for v in self.component(inst).of("output")]

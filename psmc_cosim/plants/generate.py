@@ -16,7 +16,10 @@ import uuid
 from dataclasses import replace
 from pathlib import Path
 
-from ..building.components import DEFAULT, FMUS_DIR, SourceText, Variable, load
+from ..building.components import DEFAULT, FMUS_DIR, SourceText, Variable, load, sized
+from ..building.starts import with_starts
+from ..cosim import scenarios
+from ..cosim.system import TIED
 from . import codegen
 from .spec import PlantSpec
 
@@ -31,10 +34,11 @@ def generated(spec: PlantSpec):
 
 
 def names(spec: PlantSpec):
-    """Every component of a loop on the spec (contract section 5): the generated ones
-    (`generated`) and the generic ones sized to n: today's built-ins for n = 1, else
-    f"{base}{n}" ("Reference2", "Monitor2", ...)."""
-    return generated(spec) | {base: base if spec.n == 1 else f"{base}{spec.n}" for base in GENERIC}
+    """Every component of a loop on the spec (contract section 5), each named after the spec and
+    sized to its n: the generated ones (`generated`) and the generic ones, built-ins sized to n
+    ("Arm2Reference", "Arm2Monitor", ...), every one with the spec's default scenario as its start
+    values."""
+    return generated(spec) | {base: f"{spec.name}{base}" for base in GENERIC}
 
 
 def _base(spec, name):
@@ -43,8 +47,9 @@ def _base(spec, name):
 
 
 def components(spec: PlantSpec):
-    """The spec's generated components {name: Component} (`generated(spec)`'s names), their C in
-    memory; the generic components of `names(spec)` are built-ins, known to every registry."""
+    """The spec's components {name: Component} (`names(spec)`), their C in memory and their start
+    values what `psmc simulate` sets for the spec's default scenario (scenarios.defaults), so that
+    a tool that sets no parameter runs that loop."""
     if getattr(spec, "robot", None) is not None:   # a URDF spec (urdf_spec): the chain's straight-line C
         from ..robots import codegen_c
 
@@ -56,19 +61,47 @@ def components(spec: PlantSpec):
         plant_c = SourceText("plant_dynamics.c", codegen.plant_dynamics_c(spec))
         model_c = SourceText("plant_model.c", codegen.plant_model_c(spec))
         digest = hashlib.sha256(spec.path.read_bytes()).hexdigest()
-    made = [_plant(spec, plant_c, digest), *(_controller(spec, base, model_c, digest) for base in ("PSMC", "SMC"))]
-    return {c.name: c for c in made}
+    made = {"Plant": _plant(spec, plant_c, digest), "PSMC": _controller(spec, "PSMC", model_c, digest),
+            "SMC": _controller(spec, "SMC", model_c, digest), **{base: _generic(spec, base, digest) for base in GENERIC}}
+    made = _with_defaults(spec, made)
+    return {c.name: c for c in made.values()}
+
+
+def _generic(spec, base, digest):
+    """The built-in ``base`` sized to the spec's n and named after the spec."""
+    name = names(spec)[base]
+    component = sized(load(base), spec.n, name=name)
+    return replace(component, description=f"{component.description}, for the plant {spec.name}",
+                   token=_token(name, digest))
+
+
+def _with_defaults(spec, made):
+    """``made`` {role: Component} with the default scenario's values as start values; the Monitor
+    with the values a loop ties to it from the PSMC and the Plant (system.TIED)."""
+    def has(role, name):
+        return any(v.base == name and v.causality == "parameter" for v in made[role].variables)
+
+    values = scenarios.defaults(spec, has)
+    out = {role: with_starts(c, values.get(role, {})) for role, c in made.items()}
+    tied = {}
+    for source, target in TIED.items():
+        inst, _, key = source.partition(".")
+        role, name = ("PSMC" if inst == "controller" else "Plant"), target.partition(".")[2]
+        if has(role, key) and has("Monitor", name):
+            tied[name] = [v.start for v in out[role].array(key)]
+    out["Monitor"] = with_starts(out["Monitor"], tied)
+    return out
 
 
 def register(spec: PlantSpec, registry=DEFAULT):
-    """Generate the spec's components into ``registry``; returns `generated(spec)`."""
+    """Generate the spec's components into ``registry``; returns `names(spec)`."""
     for component in components(spec).values():
         registry.register(component)
-    return generated(spec)
+    return names(spec)
 
 
 def from_file(path, registry=DEFAULT):
-    """Load the spec at ``path`` and register its components in ``registry``: (spec, `generated(spec)`)."""
+    """Load the spec at ``path`` and register its components in ``registry``: (spec, `names(spec)`)."""
     from .spec import load as load_spec
 
     loaded = load_spec(path)
