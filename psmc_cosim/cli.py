@@ -106,7 +106,7 @@ def _run_build(args):
     _, names = _plant(args)
     components = COMPONENTS if names is None else tuple(names.values())
     for path in build_all(args.out, versions=versions, names=components, platforms=platforms,
-                          compiler=args.compiler):
+                          compiler=args.compiler, bare=True):
         print(path)
     print(f"platforms: {', '.join(platforms)}")
     return EXIT_OK

@@ -119,3 +119,17 @@ def test_a_plain_fmpy_master_with_no_parameter_set_equals_psmc_simulate(name, st
     for j in range(1, want.shape[1]):
         scale = np.max(np.abs(want[:, j]))
         assert scale > 0 and np.max(np.abs(got[:, j] - want[:, j])) <= 1e-9 * scale, (name, j)
+
+
+def test_build_out_holds_the_fmus_and_nothing_else(tmp_path, monkeypatch):
+    """`psmc build --plant SPEC --out DIR` (issue 30, items 2 and 5): DIR holds the spec's seven FMUs,
+    each named after the spec, and no lock or stamp; the lock stays in the build cache."""
+    cache = tmp_path / "cache"
+    monkeypatch.setattr("psmc_cosim.building.build.DEFAULT_BUILD_DIR", cache)
+    out = tmp_path / "out"
+    assert main(["build", "--plant", str(EXAMPLES / "maglev.toml"), "--out", str(out), "--fmi", "3",
+                 "--platforms", "x86_64-linux"]) == 0
+    files = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+    roles = ("Plant", "PSMC", "SMC", "Reference", "PID", "Monitor", "Envelope")
+    assert files == sorted(["fmi3", *(f"fmi3/Maglev{r}.fmu" for r in roles)])
+    assert sorted(p.suffix for p in (cache / "locks").iterdir()) == [".lock"] * 7

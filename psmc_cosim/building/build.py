@@ -246,15 +246,26 @@ def read_stamp(target):
         return None
 
 
+def _lock_path(target, bare=False):
+    """The FMU's build lock: ``NAME.lock`` beside it in the build cache; for a bare FMU (an output
+    folder that holds FMUs only) a file in the cache's ``locks/`` named after the target's path."""
+    if not bare:
+        return target.with_suffix(".lock")
+    key = hashlib.sha256(str(Path(target).resolve()).encode()).hexdigest()[:32]
+    return Path(DEFAULT_BUILD_DIR) / "locks" / f"{target.stem}-{key}.lock"
+
+
 @contextmanager
-def _locked(target):
-    """Hold the FMU's build lock (``NAME.lock`` beside it): one process builds it at a time."""
+def _locked(target, bare=False):
+    """Hold the FMU's build lock (`_lock_path`): one process builds it at a time."""
     target.parent.mkdir(parents=True, exist_ok=True)
-    with FileLock(target.with_suffix(".lock")):
+    lock = _lock_path(target, bare)
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(lock):
         yield
 
 
-def _build_unlocked(name, version, target, platforms, compiler):
+def _build_unlocked(name, version, target, platforms, compiler, bare=False):
     component = load(name)
     c_names, files = _source_files(component, version)
     labels = {p: compiler_command(p, compiler)[1] for p in platforms}
@@ -272,6 +283,8 @@ def _build_unlocked(name, version, target, platforms, compiler):
         if set(host_platforms()) <= set(platforms):  # the reference run needs this machine's binary
             reference.write(root, component)
         _zip(root, target)
+    if bare:
+        return target
     stamp = dict(sources=fingerprint(name, version), fmu=_sha256(target), platforms=labels)
     _write_whole(_stamp_path(target), lambda path: path.write_text(json.dumps(stamp, indent=1, sort_keys=True)))
     return target
@@ -287,16 +300,17 @@ def _version_platforms(version, platforms):
     return chosen
 
 
-def build_fmu(name, version, out_dir, platforms=None, compiler="zig"):
+def build_fmu(name, version, out_dir, platforms=None, compiler="zig", bare=False):
     """Build ``out_dir/fmi{version}/{name}.fmu`` with a binary for each of ``platforms``
     (names of PLATFORMS; None: all of them with zig, the native one with the system
-    compiler) that the FMI version defines, and return its path."""
+    compiler) that the FMI version defines, and return its path. ``bare``: ``out_dir`` gets
+    the FMU and nothing else (no stamp beside it, the lock in the build cache)."""
     if version not in (2, 3):
         raise BuildError(f"FMI version must be 2 or 3, got {version!r}")
     chosen = _version_platforms(version, select_platforms(platforms, compiler))
     target = Path(out_dir) / f"fmi{version}" / f"{name}.fmu"
-    with _locked(target):
-        return _build_unlocked(name, version, target, chosen, compiler)
+    with _locked(target, bare):
+        return _build_unlocked(name, version, target, chosen, compiler, bare)
 
 
 def ensure_fmu(name, version, out_dir=None, platforms=None, compiler="zig"):
@@ -331,9 +345,10 @@ def _covers(target, name, version, needed):
     return had if had and set(needed) <= had else None
 
 
-def build_all(out_dir, versions=(2, 3), names=COMPONENTS, platforms=None, compiler="zig"):
-    """Build every named FMU in every FMI version, one compiler process per core; return the paths."""
+def build_all(out_dir, versions=(2, 3), names=COMPONENTS, platforms=None, compiler="zig", bare=False):
+    """Build every named FMU in every FMI version, one compiler process per core; return the paths.
+    ``bare``: ``out_dir`` holds the FMUs and nothing else (build_fmu)."""
     platforms = select_platforms(platforms, compiler)
     jobs = [(n, v) for v in versions for n in names]
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        return list(pool.map(lambda job: build_fmu(*job, out_dir, platforms, compiler), jobs))
+        return list(pool.map(lambda job: build_fmu(*job, out_dir, platforms, compiler, bare), jobs))
