@@ -34,6 +34,7 @@ from filelock import FileLock
 from .. import __version__
 from ..errors import BuildError
 from . import reference
+from .units import base_units
 from .components import COMPONENTS, FMUS_DIR, Variable, format_number, load
 from .toolchain import (FMI_HEADERS, PLATFORMS, compiler_command, default_build_dir, host_platforms, platform_names,
                         run_compiler, select_platforms, stable_sources)
@@ -95,6 +96,8 @@ class Fmi3Variable:
     start: str
     min: float
     max: float
+    unit: str | None = None  # the elements' common unit; none when they differ (e.g. a revolute and a prismatic joint)
+    note: str = ""           # for the description: the elements' units when they differ
 
     @property
     def causality(self):
@@ -109,7 +112,12 @@ def fmi3_variables(component):
             continue
         elements = component.array(v.base) if v.index else [v]
         start = " ".join(format_number(e.start) for e in elements) if v.has_start else ""
-        out.append(Fmi3Variable(v, v.dims, start, min(e.min for e in elements), max(e.max for e in elements)))
+        units = [e.unit for e in elements]
+        mixed = len(set(units)) > 1
+        note = f" (elements in {', '.join(u or '1' for u in units)}: an FMI 3 array has one unit, so none is declared)" \
+            if mixed else ""
+        out.append(Fmi3Variable(v, v.dims, start, min(e.min for e in elements), max(e.max for e in elements),
+                                None if mixed else units[0], note))
     return out
 
 
@@ -149,7 +157,8 @@ def render(component, version):
                c=component, version=__version__, fmi_version=version, c_sources=c_names, index=index,
                dependencies=dependencies, fmi3_variables=arrays, length=_lengths(component),
                outputs=component.of("output") if version == 2 else [a.first for a in arrays if a.causality == "output"],
-               inf=math.inf, fmi3_type={"Real": "Float64", "Integer": "Int32"})
+               inf=math.inf, fmi3_type={"Real": "Float64", "Integer": "Int32"},
+               unit_definitions=[(u, base_units(u)) for u in component.units])
     texts = {"sources/config.h": _ENV.get_template("config.h.j2").render(ctx),
              "modelDescription.xml": _ENV.get_template(f"fmi{version}.xml.j2").render(ctx)}
     if version == 3:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ..building.components import DEFAULT, FMUS_DIR, SourceText, Variable, load, sized
 from ..building.starts import with_starts
+from ..building.units import for_coordinates
 from ..cosim import scenarios
 from ..cosim.system import TIED
 from . import codegen
@@ -64,7 +65,7 @@ def components(spec: PlantSpec):
     made = {"Plant": _plant(spec, plant_c, digest), "PSMC": _controller(spec, "PSMC", model_c, digest),
             "SMC": _controller(spec, "SMC", model_c, digest), **{base: _generic(spec, base, digest) for base in GENERIC}}
     made = _with_defaults(spec, made)
-    return {c.name: c for c in made.values()}
+    return {c.name: for_coordinates(c, spec.coordinate_units) for c in made.values()}
 
 
 def _generic(spec, base, digest):
@@ -144,7 +145,8 @@ def _plant(spec, plant_c, digest):
                                   [_output(o) for o in spec.outputs])
     equations = (*_equations(spec, "plant"),
                  *(f"{o.name} = {o.text}" for o in spec.outputs), *_limits(spec, "u_applied"),
-                 *(e for e in base.equations if not _mentions(e, base)))
+                 *(e.replace("n = 1 for this plant", f"n = {spec.n} for this plant")
+                   for e in base.equations if not _mentions(e, base)))
     return replace(base, name=name, description=f"{spec.description or spec.name}: the plant (class (1) of the paper)",
                    directory=FMUS_DIR / "plant_models", sources=(*base.sources[:-1], plant_c), variables=variables,
                    token=_token(name, digest), equations=equations)
