@@ -185,7 +185,7 @@ def fingerprint(name, version):
     component = load(name)
     _, files = _source_files(component, version)
     flags = " ".join(CFLAGS + [f for p in PLATFORMS.values() for f in (p.name, p.zig_target, *p.flags, *p.system_flags)])
-    ref = f"{reference.REFERENCE_STEPS}|{reference.LS_VERSION}"  # the reference run inside the FMU
+    ref = f"{reference.REFERENCE_STEPS}|{reference.LS_VERSION}|{reference.FORMAT}"  # the reference run inside the FMU
     h = hashlib.sha256(f"{__version__}|{version}|{flags}|{ref}".encode())
     for fname in sorted(files):
         h.update(fname.encode() + files[fname].read_bytes())
@@ -290,7 +290,7 @@ def _build_unlocked(name, version, target, platforms, compiler, bare=False):
         for p in platforms:
             _compile(name, version, p, root, c_names, compiler, cwd)
         if set(host_platforms()) <= set(platforms):  # the reference run needs this machine's binary
-            reference.write(root, component)
+            reference.write(root, component, version)
         _zip(root, target)
     if bare:
         return target
