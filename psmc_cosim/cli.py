@@ -167,7 +167,6 @@ def _run_simulate(args):
     from .building.paths import check_output_file
 
     system = _scenario(args).system(_overrides(args.set))
-    print(f"{args.scenario}: {system.describe_changes()}", file=sys.stderr)
     record_every = _record_every(args.record_every)
     stop, step = _number("--stop", args.stop, 0.0), _number("--step", args.step, 0.0)
     fmi, master = int(args.fmi), args.master
@@ -187,6 +186,7 @@ def _run_simulate(args):
         rows = simulate_to_file(system, out, stop, step, fmi_version=fmi, master=master, record_every=record_every,
                                 plant=plant)
     print(f"{args.scenario}: {rows} rows, t = 0 .. {stop:g} s -> {out}")
+    print(f"{args.scenario}: {system.describe_changes()}", file=sys.stderr)
     return EXIT_OK
 
 
