@@ -264,7 +264,7 @@ def test_arm3_builds_passes_both_checkers_and_tracks(arm3_spec, tmp_path, monkey
     from psmc_cosim.building.toolchain import native_platform
 
     loaded = spec.load(arm3_spec)
-    names = generate.register(loaded)     # the generic Reference, Monitor, ... are checked elsewhere
+    generate.register(loaded)     # the generic Reference, Monitor, ... are checked elsewhere
     for version in (2, 3):
         for component in generate.generated(loaded).values():
             _checkers(build_fmu(component, version, tmp_path / "fmus", platforms=[native_platform()]), version)
