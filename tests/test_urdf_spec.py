@@ -68,7 +68,7 @@ def test_import_writes_a_spec_the_reader_takes(arm3_spec, capsys):
     assert type(loaded) is PlantSpec and isinstance(loaded.dynamics, Robot) and loaded.forms["plant"].kind == "urdf"
     assert loaded.f is None and loaded.parameters == {} and loaded.dynamics.files() == (loaded.dynamics.urdf,)
     assert loaded.digest() == hashlib.sha256(arm3_spec.read_bytes() + ARM3.read_bytes()).hexdigest()
-    assert generate.names(loaded)["Monitor"] == "Monitor3"
+    assert generate.names(loaded)["Monitor"] == f"{loaded.name}Monitor"
 
 
 def test_numeric_api_matches_pinocchio(arm3_spec):
@@ -272,9 +272,9 @@ def test_arm3_builds_passes_both_checkers_and_tracks(arm3_spec, tmp_path, monkey
     from psmc_cosim.building.toolchain import native_platform
 
     loaded = load(arm3_spec)
-    names = generate.register(loaded)     # the generic Reference3, Monitor3, ... are checked elsewhere
+    generate.register(loaded)     # the generic Reference, Monitor, ... are checked elsewhere
     for version in (2, 3):
-        for component in names.values():
+        for component in generate.generated(loaded).values():
             _checkers(build_fmu(component, version, tmp_path / "fmus", platforms=[native_platform()]), version)
     frame = _simulate(arm3_spec, tmp_path / "fmus", 1e-3, 2.5, monkeypatch, tmp_path)
     amplitude = np.array(loaded.reference["amplitude"])

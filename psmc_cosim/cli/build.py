@@ -26,9 +26,9 @@ def run(args):
     versions = tuple(int(v) for v in args.fmi) if args.fmi else (2, 3)
     platforms = select_platforms(None if args.platforms is None else args.platforms.split(","), args.compiler)
     _, names = load_plant(args)
-    components = COMPONENTS if names is None else ("Reference", *names.values(), "PID")
+    components = COMPONENTS if names is None else tuple(names.values())
     for path in build_all(args.out, versions=versions, names=components, platforms=platforms,
-                          compiler=args.compiler):
+                          compiler=args.compiler, bare=True):
         print(path)
     print(f"platforms: {', '.join(platforms)}")
     return EXIT_OK

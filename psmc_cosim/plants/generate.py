@@ -4,25 +4,22 @@ Each is the built-in component's declaration with its plant-specific variables (
 ``plant_specific``: the underwater vehicle's parameters and outputs in the Plant, m_hat and
 c_hat in the controllers) replaced by the spec's, and the built-in sources (model.c, the
 linear algebra) compiled with generated C in place of the hand-written plant file, the last
-of ``sources`` (codegen). The components are registered
-with `psmc_cosim.building.components`, so that everything that loads a component by name (the System,
-the master, the build, the export) works on them unchanged.
+of ``sources`` (codegen). The generated C is held in memory (a SourceText): loading a spec
+writes no file. `components` makes them; `register` adds them to the registry it is given
+(the shared one by default, building.components.DEFAULT), so that everything that loads a
+component by name (the System, the master, the build, the export) works on them unchanged.
 """
 from __future__ import annotations
 
-import atexit
-import inspect
-import shutil
-import tempfile
 import uuid
 from dataclasses import replace
-from pathlib import Path
 
-from ..building import components
-from ..building.components import FMUS_DIR, Variable
-from .spec import PlantSpec, SpecError
-
-_WORK = []  # folders of generated C, removed at exit
+from ..building.components import DEFAULT, FMUS_DIR, SourceText, Variable, load, sized
+from ..building.starts import with_starts
+from ..building.units import for_coordinates
+from ..cosim import scenarios
+from ..cosim.system import TIED
+from .spec import PlantSpec
 
 
 GENERATED = ("Plant", "PSMC", "SMC")                    # the spec's own components (its C)
@@ -35,52 +32,70 @@ def generated(spec: PlantSpec):
 
 
 def names(spec: PlantSpec):
-    """Every component of a loop on the spec (contract section 5): the generated ones
-    (`generated`) and the generic ones sized to n: today's built-ins for n = 1, else
-    f"{base}{n}" ("Reference2", "Monitor2", ...)."""
-    return generated(spec) | {base: base if spec.n == 1 else f"{base}{spec.n}" for base in GENERIC}
+    """Every component of a loop on the spec (contract section 5), each named after the spec and
+    sized to its n: the generated ones (`generated`) and the generic ones, built-ins sized to n
+    ("Arm2Reference", "Arm2Monitor", ...), every one with the spec's default scenario as its start
+    values."""
+    return generated(spec) | {base: f"{spec.name}{base}" for base in GENERIC}
 
 
 def _base(spec, name):
-    """The built-in component ``name`` sized to the spec's n (components.load(name, n))."""
-    if spec.n == 1:
-        return components.load(name)
-    if "n" not in inspect.signature(components.load).parameters:
-        raise SpecError(f"{spec.path}: q: a spec of {spec.n} coordinates needs components sized to n "
-                        "(components.load(name, n)), which this build does not have yet")
-    return components.load(name, n=spec.n)
+    """The built-in component ``name`` sized to the spec's n."""
+    return load(name, n=spec.n)
 
 
-def register(spec: PlantSpec):
-    """Generate the spec's components and register them; returns `generated(spec)` (the
-    generic components of `names(spec)` are built-ins, known already)."""
-    folder = _work_folder(spec)
-    plant_c = folder / "plant_dynamics.c"
-    model_c = folder / "plant_model.c"
-    plant_c.write_text(spec.dynamics.plant_c(spec), encoding="utf-8")   # the dynamics' C (codegen, robots.codegen_c)
-    model_c.write_text(spec.dynamics.model_c(spec), encoding="utf-8")
+def components(spec: PlantSpec):
+    """The spec's components {name: Component} (`names(spec)`), their C in memory and their start
+    values what `psmc simulate` sets for the spec's default scenario (scenarios.defaults), so that
+    a tool that sets no parameter runs that loop."""
+    plant_c = SourceText("plant_dynamics.c", spec.dynamics.plant_c(spec))   # the dynamics' C (codegen, robots.codegen_c)
+    model_c = SourceText("plant_model.c", spec.dynamics.model_c(spec))
     digest = spec.digest()
-    components.register(_plant(spec, plant_c, digest))
-    for base in ("PSMC", "SMC"):
-        components.register(_controller(spec, base, model_c, digest))
-    return generated(spec)
+    made = {"Plant": _plant(spec, plant_c, digest), "PSMC": _controller(spec, "PSMC", model_c, digest),
+            "SMC": _controller(spec, "SMC", model_c, digest), **{base: _generic(spec, base, digest) for base in GENERIC}}
+    made = _with_defaults(spec, made)
+    return {c.name: for_coordinates(c, spec.coordinate_units) for c in made.values()}
 
 
-def from_file(path):
-    """Load the spec at ``path`` and register its components: (spec, `generated(spec)`)."""
-    from .load import load
+def _generic(spec, base, digest):
+    """The built-in ``base`` sized to the spec's n and named after the spec."""
+    name = names(spec)[base]
+    component = sized(load(base), spec.n, name=name)
+    return replace(component, description=f"{component.description}, for the plant {spec.name}",
+                   token=_token(name, digest))
 
-    loaded = load(path)
-    return loaded, register(loaded)
+
+def _with_defaults(spec, made):
+    """``made`` {role: Component} with the default scenario's values as start values; the Monitor
+    with the values a loop ties to it from the PSMC and the Plant (system.TIED)."""
+    def has(role, name):
+        return any(v.base == name and v.causality == "parameter" for v in made[role].variables)
+
+    values = scenarios.defaults(spec, has)
+    out = {role: with_starts(c, values.get(role, {})) for role, c in made.items()}
+    tied = {}
+    for source, target in TIED.items():
+        inst, _, key = source.partition(".")
+        role, name = ("PSMC" if inst == "controller" else "Plant"), target.partition(".")[2]
+        if has(role, key) and has("Monitor", name):
+            tied[name] = [v.start for v in out[role].array(key)]
+    out["Monitor"] = with_starts(out["Monitor"], tied)
+    return out
 
 
-def _work_folder(spec):
-    if not _WORK:
-        _WORK.append(Path(tempfile.mkdtemp(prefix="psmc-plants-")))
-        atexit.register(shutil.rmtree, _WORK[0], True)
-    folder = _WORK[0] / spec.name
-    folder.mkdir(exist_ok=True)
-    return folder
+def register(spec: PlantSpec, registry=DEFAULT):
+    """Generate the spec's components into ``registry``; returns `names(spec)`."""
+    for component in components(spec).values():
+        registry.register(component)
+    return names(spec)
+
+
+def from_file(path, registry=DEFAULT):
+    """Load the spec at ``path`` and register its components in ``registry``: (spec, `names(spec)`)."""
+    from .load import load as load_spec
+
+    loaded = load_spec(path)
+    return loaded, register(loaded, registry)
 
 
 def _parameter(p, plant_specific=True):
@@ -119,7 +134,8 @@ def _plant(spec, plant_c, digest):
                                   [_output(o) for o in spec.outputs])
     equations = (*_equations(spec, "plant"),
                  *(f"{o.name} = {o.text}" for o in spec.outputs), *_limits(spec, "u_applied"),
-                 *(e for e in base.equations if not _mentions(e, base)))
+                 *(e.replace("n = 1 for this plant", f"n = {spec.n} for this plant")
+                   for e in base.equations if not _mentions(e, base)))
     return replace(base, name=name, description=f"{spec.description or spec.name}: the plant (class (1) of the paper)",
                    directory=FMUS_DIR / "plant_models", sources=(*base.sources[:-1], plant_c), variables=variables,
                    token=_token(name, digest), equations=equations)
