@@ -6,13 +6,20 @@ The base reads what the forms share: the name, the parameters and outputs, an ex
 (parsed by `expressions.parse`, which never executes anything), and the tables given per
 coordinate (one value for every coordinate or a list of n). A problem raises the spec's
 error ``file: key: problem`` (`SpecFile.fail`) at the first one.
+
+A ``[controller]`` entry that sets a PSMC parameter is held to the range the PSMC declares
+(``fmus/PSMC/component.toml``: k, lambda, u_max >= 0; P, D, m_p > 0; surface 0 or 1; c1, c2
+any finite number), as ``psmc check --k`` holds its flag: ``controller.k[2]: must be a finite
+number >= 0, got -5``. Other entries (sample_time, ...) are left to their readers.
 """
 from __future__ import annotations
 
 import math
+from functools import cache
 
 import numpy as np
 
+from ..building import components
 from ..specfile import SpecFile
 from .expressions import ExpressionError, parse
 from .spec import IDENTIFIER, NAME, RESERVED, Output, Parameter
@@ -122,15 +129,52 @@ class SpecReader(SpecFile):
         if key == "initial":
             self.only_keys(table, key, {"q0", "qd0"})
 
-        def value(where, v):
-            return v if isinstance(v, str) else self.number(where, v)
+        def reader(name):
+            def value(where, v):
+                if isinstance(v, str):
+                    return v
+                return self.gain(where, name, v) if key == "controller" else self.number(where, v)
+            return value
         # a controller's named choice (surface = "literal") is one for all joints, not per coordinate
-        return {k: v if key == "controller" and isinstance(v, str) else self.per(f"{key}.{k}", v, n, value)
+        return {k: v if key == "controller" and isinstance(v, str) else self.per(f"{key}.{k}", v, n, reader(k))
                 for k, v in table.items()}
+
+    def gain(self, where, name, value):
+        """A [controller] number: finite, and within the PSMC's declared range when ``name`` is
+        one of its parameters (`psmc_parameters`)."""
+        x = self.number(where, value)
+        v = psmc_parameters().get(name)
+        if v is None:
+            return x
+        below = x <= v.min if v.min_exclusive else x < v.min
+        above = x >= v.max if v.max_exclusive else x > v.max
+        if below or above or (v.type == "Integer" and x != int(x)):
+            self.fail(where, f"must be {allowed(v)}, got {x:g}")
+        return x
 
     def tables(self, n):
         """The per-coordinate tables ([reference], [initial], [controller]) as {key: {entry: [n values]}}."""
         return {key: self.per_coordinate(key, n) for key in PER_COORDINATE}
+
+
+@cache
+def psmc_parameters():
+    """{name: Variable} of the PSMC's parameters a spec's [controller] may set (the built-in
+    declaration's, without the plant-specific ones a spec replaces by its model's)."""
+    return {v.name: v for v in components.load("PSMC").of("parameter") if not v.plant_specific}
+
+
+def allowed(variable):
+    """A declared parameter's range as a rule: "a finite number >= 0", "a whole number in [0, 1]"."""
+    kind = "a whole number" if variable.type == "Integer" else "a finite number"
+    lo, hi = variable.min, variable.max
+    if math.isfinite(lo) and math.isfinite(hi):
+        return f"{kind} in {variable.range_text()}"
+    if math.isfinite(lo):
+        return f"{kind} {'>' if variable.min_exclusive else '>='} {lo:g}"
+    if math.isfinite(hi):
+        return f"{kind} {'<' if variable.max_exclusive else '<='} {hi:g}"
+    return kind
 
 
 def as_written(table, n):

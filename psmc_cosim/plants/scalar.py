@@ -3,7 +3,7 @@
 ``[plant]`` f, b, d and ``[model]`` f, b are expressions of q, qd (and t in the plant's);
 ``[operating_range]`` q, qd (and u) one [low, high] each; ``[actuator]`` u_min, u_max;
 ``[units]`` q, qd, u one string each; ``[reference]``, ``[initial]``, ``[controller]`` numbers
-(or a controller's named choice). The spec it returns is the n-coordinate `PlantSpec` with
+(or a controller's named choice; a PSMC parameter's within its declared range, `reader`). The spec it returns is the n-coordinate `PlantSpec` with
 n = 1 (coordinate ``q``).
 """
 from __future__ import annotations
@@ -46,7 +46,8 @@ class ScalarReader(SpecReader):
         actuator = self.actuator()
         outputs, units = self.outputs(plant, plant_symbols), self.units()
         reference, initial = self.numbers("reference"), self.numbers("initial", allowed={"q0", "qd0"})
-        controller = self.numbers("controller")
+        controller = {k: v if isinstance(v, str) else self.gain(f"controller.{k}", k, v)
+                      for k, v in self.numbers("controller").items()}
         spec = PlantSpec(
             name=name, description=str(self.data.get("description", "")), path=self.path, coordinates=("q",),
             dynamics=Expressions.scalar(**exprs), ranges=ranges, actuator_limits=np.array([actuator], float),
