@@ -13,6 +13,11 @@
   centre and RANDOM uniform random points (seed 0), a sample, not a proof; t on 5 values of
   [0, HORIZON].
 
+After the sample, `range_proofs`: M and M̂ symmetric as written (manipulator form), and the
+matrix the law inverts (M̂, B̂; b̂ for one coordinate) and the plant's M proved nonsingular on
+the whole range by interval branch and bound (refused with the point where it is singular, a
+warning when neither is shown within its budget).
+
 A URDF spec's check is its reader's (`urdf_spec`: M positive definite, h finite).
 """
 from __future__ import annotations
@@ -20,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 import sympy
 
+from . import range_proofs
 from .symbols import T, evaluate, state_symbols
 
 GRID = 41
@@ -104,8 +110,11 @@ def check_forms(reader, spec):
 
 
 def check_on_range(reader, spec):
-    """The check of the spec's range: `check_scalar` for one coordinate, else `check_forms`."""
+    """The check of the spec's range: the symmetry of M and M̂, `check_scalar` for one coordinate,
+    else `check_forms`, then the proof that the inverted matrices are nonsingular on the range."""
+    range_proofs.check_symmetric(reader, spec)
     (check_scalar if spec.n == 1 else check_forms)(reader, spec)
+    range_proofs.prove_nonsingular(reader, spec)
 
 
 def check_scalar(reader, spec):

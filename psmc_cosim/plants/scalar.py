@@ -3,8 +3,8 @@
 ``[plant]`` f, b, d and ``[model]`` f, b are expressions of q, qd (and t in the plant's);
 ``[operating_range]`` q, qd (and u) one [low, high] each; ``[actuator]`` u_min, u_max;
 ``[units]`` q, qd, u one string each; ``[reference]``, ``[initial]``, ``[controller]`` numbers
-(or a controller's named choice; a PSMC parameter's within its declared range, `reader`). The spec it returns is the n-coordinate `PlantSpec` with
-n = 1 (coordinate ``q``).
+(or a controller's named choice; a PSMC parameter's within its declared range, `reader`).
+The spec it returns is the n-coordinate `PlantSpec` with n = 1 (coordinate ``q``).
 """
 from __future__ import annotations
 

@@ -1,0 +1,185 @@
+"""Proofs on the whole operating range, made when a spec is read: the mass matrices symmetric,
+and the matrix each side inverts nonsingular everywhere in the range, not only on a sample.
+
+* `check_symmetric`: in the manipulator form, M and M̂ are symmetric as written: for i < j
+  the entries M[i,j] and M[j,i] are the same expression (sympy: M_ij − M_ji == 0, or
+  ``simplify`` shows it). Where they differ, a numeric check at random points of the range
+  (the parameters at their values) names a point where they differ; entries equal only for
+  the parameters' values, or that sympy cannot show equal, are refused too: symmetry is a
+  property of the mass matrix, not of its current values.
+* `prove_nonsingular`: the matrix the law inverts (the model's M̂ in the manipulator form, B̂
+  in the general form, b̂ for one coordinate) and the plant's M, over the box of the range
+  (q, q̇ and, for the plant, t in [0, HORIZON]; only the axes the matrix depends on), by
+  interval branch and bound (`intervals.minimize`, BUDGET seconds each). The quantity: up to
+  DET_MAX coordinates the determinant (sympy's, its mean-value form is tight near its
+  minimum) times its sign at the box's centre (for n = 1 the entry itself: b̂, M̂); beyond,
+  for a symmetric matrix of one sign at the centre its least eigenvalue (of −M for a
+  negative definite one), else σ_min² = λ_min(XᵀX). Proved when its rigorous lower bound is
+  above TINY of the matrix's scale at the centre; refused (SpecError naming the entry and
+  the point) when a point is found where its rigorous upper bound is at or below that (a
+  change of sign included: det is continuous, so it is 0 between that point and the
+  centre); else accepted with a warning on stderr naming the gap.
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import sympy
+
+from .. import intervals
+from .symbols import T, state_symbols
+
+BUDGET = 2.0        # seconds per matrix
+TINY = 1e-9         # "singular": the least eigenvalue (σ_min) within TINY of the matrix's scale
+RANDOM = 64         # random points of the symmetry check
+DET_MAX = 4         # up to this n the determinant is enclosed (sympy's, then its mean-value form)
+HORIZON = 10.0      # the plant's t range [0, HORIZON], as the sample check's
+
+
+def axes(spec, side):
+    """[(symbol, name, low, high)]: q, q̇ of each coordinate (the names a spec writes) and t."""
+    n = spec.n
+    qs, qds = state_symbols(n)
+    names = ("q", "qd") if n == 1 else (list(spec.coordinates), [f"qd_{c}" for c in spec.coordinates])
+    out = []
+    for syms, labels, key in ((qs, names[0], "q"), (qds, names[1], "qd")):
+        out += [(s, labels if n == 1 else labels[i], *spec.ranges[key][i]) for i, s in enumerate(syms)]
+    if side == "plant":
+        out.append((T, "t", 0.0, HORIZON))
+    return out
+
+
+def point_text(names, x):
+    return ", ".join(f"{k} = {v:.6g}" for k, v in zip(names, x))
+
+
+# ------------------------------------------------------------ symmetry
+def check_symmetric(reader, spec):
+    """Refuse (reader.fail) a manipulator form's M or M̂ whose M[i,j] and M[j,i] differ."""
+    for side in ("plant", "model"):
+        form = spec.forms[side]
+        if form.kind != "manipulator" or form.A is None:
+            continue
+        a = form.A
+        for i in range(a.rows):
+            for j in range(i + 1, a.cols):
+                diff = a[i, j] - a[j, i]
+                if diff != 0 and sympy.simplify(diff) != 0:
+                    reader.fail(f"{side}.M[{i + 1},{j + 1}]", _asymmetry(spec, side, diff, i, j))
+
+
+def _asymmetry(spec, side, diff, i, j):
+    """The refusal's text: where the two entries differ at the parameters' values, or that they
+    differ as written."""
+    hat = "̂" if side == "model" else ""
+    head = (f"M{hat} is not symmetric: {side}.M[{i + 1},{j + 1}] and {side}.M[{j + 1},{i + 1}] differ")
+    box = [b for b in axes(spec, side) if b[0] in diff.free_symbols] or axes(spec, side)[:1]
+    syms = [b[0] for b in box]
+    fn = sympy.lambdify(syms, diff.subs(spec.values(side)), modules="numpy")
+    lo, hi = np.array([b[2] for b in box]), np.array([b[3] for b in box])
+    points = lo + np.random.default_rng(0).random((RANDOM, len(box))) * (hi - lo)
+    with np.errstate(all="ignore"):
+        values = np.broadcast_to(np.asarray(fn(*points.T), dtype=float), (RANDOM,))
+    k = int(np.nanargmax(np.abs(values))) if np.isfinite(values).any() else 0
+    if np.isfinite(values[k]) and abs(values[k]) > 0:
+        where = point_text([b[1] for b in box], points[k])
+        return f"{head} by {values[k]:.6g} at {where} (a mass matrix is symmetric)"
+    return (f"{head} as written (equal at the parameters' values only, or not provably): write the same "
+            "expression in both (a mass matrix is symmetric for every parameter value)")
+
+
+# ------------------------------------------------------------ nonsingular
+def inverted(spec, side):
+    """(key, name, matrix) of the matrix ``side`` inverts, or None (the plant's general form
+    inverts nothing)."""
+    form = spec.forms[side]
+    hat = "̂" if side == "model" else ""
+    if form.A is not None:
+        return f"{side}.M", f"M{hat}", form.A
+    if side == "plant":
+        return None
+    scalar = "model.b" in spec.texts
+    return ("model.b", "b̂", form.B) if scalar else ("model.B", "B̂", form.B)
+
+
+def prove_nonsingular(reader, spec, budget=None):
+    """Each inverted matrix proved nonsingular on the range, refused where it is singular (with
+    the point), or a warning on stderr naming the gap (``budget`` seconds each, default BUDGET)."""
+    budget = BUDGET if budget is None else budget
+    for side in ("model", "plant"):
+        which = inverted(spec, side)
+        if which is None:
+            continue
+        key, name, matrix = which
+        outcome = nonsingular(matrix, axes(spec, side), spec.values(side), name, budget)
+        if outcome.status == "fails":
+            reader.fail(key, outcome.text)
+        if outcome.status == "not proved":
+            print(f"psmc: warning: {reader.path}: {key}: {outcome.text}", file=sys.stderr)
+
+
+def nonsingular(matrix, box, values, name, budget=BUDGET):
+    """`intervals.Verdict` of "``matrix`` is nonsingular on ``box``" ([(symbol, name, lo, hi)]);
+    ``values`` {Symbol: float} are the parameters'."""
+    free = matrix.free_symbols
+    used = [b for b in box if b[0] in free] or [(sympy.Dummy("unused"), "none", 0.0, 1.0)]
+    syms, names = [b[0] for b in used], [b[1] for b in used]
+    lo, hi = np.array([b[2] for b in used]), np.array([b[3] for b in used])
+    try:
+        goal = _objective(matrix, syms, values, 0.5 * (lo + hi), name)
+    except intervals.UnsupportedExpression as exc:
+        return intervals.Verdict("not proved", f"{name} not proved nonsingular on the operating range: {exc}")
+    if goal is None:
+        return intervals.Verdict("not proved", f"{name} not proved nonsingular on the operating range: "
+                                               "not finite at the range's centre")
+    objective, what, threshold, centre = goal
+    bound = intervals.minimize(objective, lo, hi, threshold=threshold, budget=budget, names=tuple(names))
+    if bound.holds(threshold):
+        return intervals.Verdict("proved", f"{name} nonsingular: {what} >= {bound.bound:.6g} on the operating range")
+    if bound.fails(threshold):
+        return intervals.Verdict("fails", f"{name} is singular inside the operating range: {what} <= "
+                                          f"{bound.estimate:.3g} at {point_text(names, bound.witness)} "
+                                          f"({what} = {centre:.3g} at the range's centre)", bound.point())
+    return intervals.Verdict("not proved", f"{name} not proved nonsingular on the operating range within "
+                                           f"{budget:g} s: {what} between a proved {bound.bound:.3g} and "
+                                           f"{bound.estimate:.3g} at {point_text(names, bound.witness)} "
+                                           f"(gap {bound.gap:.3g}, stopped by {bound.reason})")
+
+
+def _objective(matrix, syms, values, mid, name):
+    """(objective, its name, threshold, its value at the centre) of `nonsingular`, or None when
+    the matrix is not finite at the centre. Up to DET_MAX coordinates: s·det (s the sign of det
+    at the centre), its threshold TINY·Π_i ‖row_i‖ there (Hadamard's bound of |det|); beyond:
+    `_spectral`."""
+    f = intervals.IntervalFunction(matrix, syms, constants=values)
+    at = np.asarray(f.at(mid[None]).mid(), dtype=float)[0]
+    if not np.all(np.isfinite(at)):
+        return None
+    if matrix.rows > DET_MAX:
+        return _spectral(f, at, name)
+    det = intervals.IntervalFunction(matrix.det(method="berkowitz"), syms, constants=values)
+    value = float(np.asarray(det.at(mid[None]).mid(), dtype=float).reshape(-1)[0])
+    sign = -1.0 if value < 0 else 1.0
+    hadamard = float(np.prod(np.linalg.norm(at, axis=1)))
+    what = ("" if sign > 0 else "−") + (f"det {name}" if matrix.rows > 1 else name)
+    return (lambda lo, hi: det.enclose(lo, hi) * sign), what, TINY * max(hadamard, np.finfo(float).tiny), sign * value
+
+
+def _spectral(f, at, name):
+    """`_objective` beyond DET_MAX: for a symmetric matrix of one sign at the centre its least
+    eigenvalue (of −X for a negative definite one), else σ_min² = λ_min(XᵀX); the threshold
+    TINY (TINY²) of the largest entry's magnitude there."""
+    scale = max(float(np.abs(at).max()), np.finfo(float).tiny)
+    if np.array_equal(at, at.T):
+        lam = np.linalg.eigvalsh(at)
+        for sign, what in ((1.0, f"λ_min({name})"), (-1.0, f"λ_min(−{name})")):
+            if np.all(sign * lam > 0):
+                return intervals.least_eigenvalue(lambda lo, hi, s=sign: f.enclose(lo, hi) * s), what, TINY * scale, \
+                    float(sign * lam[0])
+
+    def gram(lo, hi):
+        s = f.enclose(lo, hi)
+        return intervals.matmul(intervals.transpose(s), s)
+    sigma = float(np.linalg.svd(at, compute_uv=False).min())
+    return intervals.least_eigenvalue(gram), f"σ_min({name})²", (TINY * scale) ** 2, sigma ** 2
