@@ -15,7 +15,7 @@ and the matrix each side inverts nonsingular everywhere in the range, not only o
   minimum) times its sign at the box's centre (for n = 1 the entry itself: b̂, M̂); beyond,
   for a symmetric matrix of one sign at the centre its least eigenvalue (of −M for a
   negative definite one), else σ_min² = λ_min(XᵀX). Proved when its rigorous lower bound is
-  above TINY of the matrix's scale at the centre; refused (SpecError naming the entry and
+  above TINY of the matrix's scale at the centre (TINY_SIGMA for σ_min); refused (SpecError naming the entry and
   the point) when a point is found where its rigorous upper bound is at or below that (a
   change of sign included: det is continuous, so it is 0 between that point and the
   centre); else accepted with a warning on stderr naming the gap.
@@ -33,6 +33,7 @@ from .symbols import T, state_symbols
 BUDGET = 2.0        # seconds per matrix
 TINY = 1e-9         # "singular": the least eigenvalue (σ_min) within TINY of the matrix's scale
 RANDOM = 64         # random points of the symmetry check
+TINY_SIGMA = 1e-7   # the same for σ_min: its square's rounding at a point is about n·ε·scale², ~1e-15·scale²
 DET_MAX = 4         # up to this n the determinant is enclosed (sympy's, then its mean-value form)
 HORIZON = 10.0      # the plant's t range [0, HORIZON], as the sample check's
 
@@ -169,7 +170,7 @@ def _objective(matrix, syms, values, mid, name):
 def _spectral(f, at, name):
     """`_objective` beyond DET_MAX: for a symmetric matrix of one sign at the centre its least
     eigenvalue (of −X for a negative definite one), else σ_min² = λ_min(XᵀX); the threshold
-    TINY (TINY²) of the largest entry's magnitude there."""
+    TINY (TINY_SIGMA²) of the largest entry's magnitude (squared) there."""
     scale = max(float(np.abs(at).max()), np.finfo(float).tiny)
     if np.array_equal(at, at.T):
         lam = np.linalg.eigvalsh(at)
@@ -182,4 +183,4 @@ def _spectral(f, at, name):
         s = f.enclose(lo, hi)
         return intervals.matmul(intervals.transpose(s), s)
     sigma = float(np.linalg.svd(at, compute_uv=False).min())
-    return intervals.least_eigenvalue(gram), f"σ_min({name})²", (TINY * scale) ** 2, sigma ** 2
+    return intervals.least_eigenvalue(gram), f"σ_min({name})²", (TINY_SIGMA * scale) ** 2, sigma ** 2

@@ -32,8 +32,11 @@ law inverts (B̂ in the general form, M̂ in the manipulator form; the plant's M
 determinant of one sign, never 0. The sample: for n = 1 the scalar grid (41 x 41 of q, q̇);
 for n = 2 a full grid of 9 values per axis of (q, q̇) (6561 points); for n >= 3 the box's
 centre and 4000 uniform random points (seed 0): a sample, not a proof. t takes 5 values in
-[0, 10] s. A one-coordinate spec in vector form is the scalar spec it spells (the same
-expressions, numbers and C).
+[0, 10] s. Then the proofs of `range_proofs`: M and M̂ symmetric as written, and the inverted
+matrices nonsingular on the whole range (interval branch and bound: refused with the point
+where one is singular, a warning on stderr when neither is shown within 2 s). A
+``[controller]`` gain is held to the PSMC's declared range (`reader`). A one-coordinate spec
+in vector form is the scalar spec it spells (the same expressions, numbers and C).
 """
 from __future__ import annotations
 
