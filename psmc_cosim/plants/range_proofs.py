@@ -34,7 +34,7 @@ BUDGET = 2.0        # seconds per matrix
 TINY = 1e-9         # "singular": the least eigenvalue (σ_min) within TINY of the matrix's scale
 RANDOM = 64         # random points of the symmetry check
 TINY_SIGMA = 1e-7   # the same for σ_min: its square's rounding at a point is about n·ε·scale², ~1e-15·scale²
-DET_MAX = 4         # up to this n the determinant is enclosed (sympy's, then its mean-value form)
+DET_MAX = 3         # up to this n the determinant is enclosed (beyond, its sympy gradient takes seconds)
 HORIZON = 10.0      # the plant's t range [0, HORIZON], as the sample check's
 
 
