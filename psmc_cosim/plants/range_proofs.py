@@ -11,14 +11,14 @@ and the matrix each side inverts nonsingular everywhere in the range, not only o
   in the general form, b̂ for one coordinate) and the plant's M, over the box of the range
   (q, q̇ and, for the plant, t in [0, HORIZON]; only the axes the matrix depends on), by
   interval branch and bound (`intervals.minimize`, BUDGET seconds each). The quantity: up to
-  DET_MAX coordinates the determinant (sympy's, its mean-value form is tight near its
+  DET_MAX coordinates the determinant (sympy's; its mean-value form is tight near its
   minimum) times its sign at the box's centre (for n = 1 the entry itself: b̂, M̂); beyond,
   for a symmetric matrix of one sign at the centre its least eigenvalue (of −M for a
   negative definite one), else σ_min² = λ_min(XᵀX). Proved when its rigorous lower bound is
-  above TINY of the matrix's scale at the centre (TINY_SIGMA for σ_min); refused (SpecError naming the entry and
-  the point) when a point is found where its rigorous upper bound is at or below that (a
-  change of sign included: det is continuous, so it is 0 between that point and the
-  centre); else accepted with a warning on stderr naming the gap.
+  above TINY of the matrix's scale at the centre (TINY_SIGMA for σ_min); refused (SpecError
+  naming the entry and the point) when a point is found where its rigorous upper bound is at
+  or below that (a change of sign included: det is continuous, so it is 0 between that
+  point and the centre); else accepted with a warning on stderr naming the gap.
 """
 from __future__ import annotations
 
@@ -31,11 +31,11 @@ from .. import intervals
 from .symbols import T, state_symbols
 
 BUDGET = 2.0        # seconds per matrix
-TINY = 1e-9         # "singular": the least eigenvalue (σ_min) within TINY of the matrix's scale
+TINY = 1e-9         # "singular": |det| within TINY of Hadamard's bound, λ_min within TINY of the largest entry
 RANDOM = 64         # random points of the symmetry check
 TINY_SIGMA = 1e-7   # the same for σ_min: its square's rounding at a point is about n·ε·scale², ~1e-15·scale²
 DET_MAX = 3         # up to this n the determinant is enclosed (beyond, its sympy gradient takes seconds)
-HORIZON = 10.0      # the plant's t range [0, HORIZON], as the sample check's
+HORIZON = 10.0      # the plant's t range [0, HORIZON], as the sample check's (range_checks.HORIZON)
 
 
 def axes(spec, side):
@@ -67,23 +67,26 @@ def check_symmetric(reader, spec):
             for j in range(i + 1, a.cols):
                 diff = a[i, j] - a[j, i]
                 if diff != 0 and sympy.simplify(diff) != 0:
-                    reader.fail(f"{side}.M[{i + 1},{j + 1}]", _asymmetry(spec, side, diff, i, j))
+                    reader.fail(f"{side}.M[{i + 1},{j + 1}]", _asymmetry(spec, side, a, i, j))
 
 
-def _asymmetry(spec, side, diff, i, j):
-    """The refusal's text: where the two entries differ at the parameters' values, or that they
-    differ as written."""
+def _asymmetry(spec, side, a, i, j):
+    """The refusal's text: where M[i,j] and M[j,i] differ at the parameters' values (by more
+    than rounding: 1e-12 of their size), or that they differ as written."""
     hat = "̂" if side == "model" else ""
     head = (f"M{hat} is not symmetric: {side}.M[{i + 1},{j + 1}] and {side}.M[{j + 1},{i + 1}] differ")
-    box = [b for b in axes(spec, side) if b[0] in diff.free_symbols] or axes(spec, side)[:1]
-    syms = [b[0] for b in box]
-    fn = sympy.lambdify(syms, diff.subs(spec.values(side)), modules="numpy")
+    free = a[i, j].free_symbols | a[j, i].free_symbols
+    box = [b for b in axes(spec, side) if b[0] in free] or axes(spec, side)[:1]
+    fn = sympy.lambdify([b[0] for b in box], [a[i, j].subs(spec.values(side)), a[j, i].subs(spec.values(side))],
+                        modules="numpy")
     lo, hi = np.array([b[2] for b in box]), np.array([b[3] for b in box])
     points = lo + np.random.default_rng(0).random((RANDOM, len(box))) * (hi - lo)
     with np.errstate(all="ignore"):
-        values = np.broadcast_to(np.asarray(fn(*points.T), dtype=float), (RANDOM,))
-    k = int(np.nanargmax(np.abs(values))) if np.isfinite(values).any() else 0
-    if np.isfinite(values[k]) and abs(values[k]) > 0:
+        upper, lower = (np.broadcast_to(np.asarray(v, dtype=float), (RANDOM,)) for v in fn(*points.T))
+        values = upper - lower
+        apart = np.abs(values) > 1e-12 * np.maximum(np.abs(upper), np.abs(lower))
+    k = int(np.nanargmax(np.where(apart, np.abs(values), np.nan))) if apart.any() else 0
+    if apart[k]:
         where = point_text([b[1] for b in box], points[k])
         return f"{head} by {values[k]:.6g} at {where} (a mass matrix is symmetric)"
     return (f"{head} as written (equal at the parameters' values only, or not provably): write the same "
