@@ -17,7 +17,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 SPECS = ["arm2", "arm3", "duffing", "maglev", "underwater"]
 SCENARIOS = ["sine", "square", "gap", "sensor_noise", "actuator_loss", "contact"]
 # Columns that measure the machine, not the loop.
-VOLATILE = ("wall", "seconds", "elapsed", "started", "finished", "datetime", "duration", "worker", "host")
+VOLATILE = ("wall", "seconds", "elapsed", "started", "finished", "datetime", "duration", "worker", "host", "step_us")
 
 
 def jobs(out):
@@ -56,10 +56,14 @@ def capture(out, only):
 
 
 def same_parquet(a, b):
+    """Row for row, in the order of the ``run`` (or ``trial``) column: the workers finish in any order."""
     da, db = pd.read_parquet(a), pd.read_parquet(b)
     keep = [c for c in da.columns if not any(v in c.lower() for v in VOLATILE)]
     if list(da.columns) != list(db.columns):
         return False
+    key = next((c for c in ("run", "trial", "number") if c in keep), None)
+    if key is not None:
+        da, db = da.sort_values(key, kind="stable"), db.sort_values(key, kind="stable")
     return da[keep].reset_index(drop=True).equals(db[keep].reset_index(drop=True))
 
 
@@ -78,8 +82,8 @@ def compare(a, b):
             ok = same_parquet(fa, fb)
         elif fa.suffix == ".html":
             ok = compare_reports.main(str(fa), str(fb)) == 0
-        elif fa.name.startswith(("report_quick", "sweep", "tune")) and fa.suffix == ".out":
-            ok = True  # their stdout holds timings; their files are compared
+        elif fa.name.startswith(("report_quick", "sweep", "tune")) and fa.suffix in (".out", ".study"):
+            ok = True  # their stdout and Optuna journal hold timings; their Parquet rows are compared
         else:
             ok = fa.read_bytes() == fb.read_bytes()
         print(f"{'same' if ok else 'DIFFERS'}: {fa.name}")

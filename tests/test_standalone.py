@@ -19,7 +19,8 @@ from fmpy.fmi3 import FMU3Slave
 
 from psmc_cosim.cli import main
 from psmc_cosim.cosim.results import read_result
-from psmc_cosim.plants import generate, spec
+from psmc_cosim.plants import generate
+from psmc_cosim.plants.load import load
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples" / "plants"
@@ -108,7 +109,7 @@ def test_a_plain_fmpy_master_with_no_parameter_set_equals_psmc_simulate(name, st
     assert main(["simulate", "sine", "--plant", str(path), "--step", f"{step:g}", "--stop", f"{stop:g}",
                  "--fmi", str(version), "--out", str(out)]) == 0
     expected = read_result(out)
-    names = generate.names(spec.load(path))
+    names = generate.names(load(path))
     fmus = {inst: Fmu(fmu_dir / f"fmi{version}" / f"{names[role]}.fmu", inst, version)
             for inst, role in (("reference", "Reference"), ("controller", "PSMC"), ("plant", "Plant"))}
     got = standalone(fmus, step, int(round(stop / step)))
