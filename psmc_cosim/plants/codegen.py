@@ -10,7 +10,7 @@ Matrices are row-major: ``A[i*n + k]``; ``df_dx1[i*n + j]`` = ∂f̂_i/∂x1_j; 
 the partials (`symbols.derivative`), eliminates the common subexpressions of all entries at once
 (``cse``) and prints C99 (``ccode``). The vector arguments are read into the scalars the
 expressions name (`symbols.element`, style "c"): for n = 1 ``q``, ``qd`` (``x1``, ``x2`` in the
-model), for n > 1 ``q_1``, ``qd_1``, ... (``x1_1``, ``x2_1``, ...); parameters with the shared
+model), for several coordinates ``q_1``, ``qd_1``, ... (``x1_1``, ``x2_1``, ...); parameters with the shared
 layer's ``V(name)``. Only the parameters and coordinates an expression uses are read, so the
 output compiles under ``-Wall -Wextra -Werror``.
 """

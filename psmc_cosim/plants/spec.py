@@ -18,7 +18,7 @@ spec is the same object, a `PlantSpec` of n coordinates (n-DOF contract, section
 A·q̈ = f + B·u + d, ``forms``) or `robot_dynamics.Robot` (a URDF's chains). The numeric API
 ``plant_numeric``, ``model_numeric``, ``model_jacobians`` asks the dynamics. A scalar spec is
 n = 1; the scalar attributes (f, b, d, f_hat, b_hat, q_range, qd_range, u_range, actuator) are
-a one-coordinate spec's, read from the n-coordinate form (None for n > 1 or a robot).
+a one-coordinate spec's, read from the n-coordinate form (None for several coordinates or a robot).
 
 Example (examples/plants/maglev.toml, shortened)::
 

@@ -4,7 +4,8 @@ A plant has n coordinates. Coordinate i (0-based) of a per-coordinate variable i
 `element`, the one function that decides it: the variable's own name for a plant of one
 coordinate (a scalar plant's variables keep their names: ``q``, ``k``, ``u``), else ``q[2]``
 (the FMI 2 element names, ``style="fmi"``) or ``q_2`` (the scalars of the generated C and the
-sympy symbols, ``style="c"``).
+sympy symbols, ``style="c"``). `wording` is the same decision for a text: what a label, unit or
+title reads for one coordinate (the scalar text) and for several.
 """
 from __future__ import annotations
 
@@ -15,12 +16,22 @@ Q, QD, T = sympy.symbols("q qd t", real=True)
 STATE = {"q": Q, "qd": QD}
 
 
+def wording(n, one, several):
+    """The text of a label for n coordinates: ``one`` (the scalar plant's text) for a plant of one
+    coordinate, else ``several``. Every n = 1 name or label of the package is decided here."""
+    return one if n == 1 else several
+
+
 def element(name, i, n, style="fmi"):
     """Coordinate i's (0-based) element of ``name`` for n coordinates: ``name`` for n = 1, else
     ``name[i+1]`` (style "fmi") or ``name_{i+1}`` (style "c")."""
-    if n == 1:
-        return name
-    return f"{name}[{i + 1}]" if style == "fmi" else f"{name}_{i + 1}"
+    return indexed(name, i + 1, n, style)
+
+
+def indexed(name, index, n, style="fmi"):
+    """``name`` for n = 1, else ``name[index]`` (style "fmi") or ``name_index`` (style "c"):
+    `element` with any index text (a coordinate's name, say)."""
+    return wording(n, name, f"{name}[{index}]" if style == "fmi" else f"{name}_{index}")
 
 
 def elements(name, n, style="fmi"):
@@ -31,12 +42,12 @@ def elements(name, n, style="fmi"):
 def label(i, coordinates):
     """Coordinate i as an output names it: ``q[2] (elbow)``, or ``q`` for one coordinate."""
     name = element("q", i, len(coordinates))
-    return name if len(coordinates) == 1 else f"{name} ({coordinates[i]})"
+    return wording(len(coordinates), name, f"{name} ({coordinates[i]})")
 
 
 def state_symbols(n):
     """The sympy symbols of q and q̇ for n coordinates: (q,), (qd,) for n = 1 (those of a scalar
-    spec), (q_1, ..., q_n), (qd_1, ..., qd_n) for n > 1."""
+    spec), (q_1, ..., q_n), (qd_1, ..., qd_n) for several."""
     return (tuple(sympy.Symbol(s, real=True) for s in elements("q", n, "c")),
             tuple(sympy.Symbol(s, real=True) for s in elements("qd", n, "c")))
 

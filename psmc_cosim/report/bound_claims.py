@@ -9,6 +9,7 @@ import math
 
 from ..analysis import bounds
 from ..cosim import scenarios
+from ..plants.symbols import wording
 from . import coords, robustness
 from .format import fmt
 from .records import CHANGED, FAILS, HOLDS, Claim, Section, is_psmc, run_param
@@ -18,7 +19,7 @@ from .measure import settle_time
 def s_bound_rows(o, quick, b_hat=None, i=0, n=1, key=None):
     """Bound check on s for one PSMC run (coordinate i of n, its own gains and Monitor numbers):
     literal (16), continuous, sampled, measured; ``b_hat`` is sup |b̂| over the run (default
-    1/m_hat, the built-in plant's; coordinate i's row sum of |B̂| for n > 1). The sups are the
+    1/m_hat, the built-in plant's; coordinate i's row sum of |B̂| for several coordinates). The sups are the
     Monitor's, over every step after each stretch's reaching time. ``key`` names the row (the run's)."""
     run, m = o.run, coords.monitor(o.monitor, i, n)
     if o.diverged_at is not None or not math.isfinite(m["reaching_time"]):
@@ -39,7 +40,7 @@ def e_bound_row(o, quick, i=0, n=1, key=None):
     """Error-dynamics bound |e1| <= kappa ||g||_1 with kappa = sup |s + d| after reaching,
     compared with sup |e1| once the initial error has decayed: 5 time constants of the
     slowest pole, 5 / (zeta wn) = 10 / c2 for an underdamped surface (the Monitor's settle; for
-    n > 1 the slowest coordinate's). Coordinate i of n: its own c1_i, c2_i and Monitor numbers."""
+    several coordinates the slowest one's). Coordinate i of n: its own c1_i, c2_i and Monitor numbers."""
     run, m = o.run, coords.monitor(o.monitor, i, n)
     if not is_psmc(run) or o.diverged_at is not None:
         return None
@@ -60,7 +61,7 @@ def bound_rows(ctx):
     runs = [o for o in ctx.res.values() if is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS
             and not robustness.is_robustness(o.run.key)]
     n = coords.n_of(ctx)
-    pairs = [(o, i, o.run.key if n == 1 else f"{o.run.key} ({coords.label(ctx, i)})") for o in runs for i in range(n)]
+    pairs = [(o, i, wording(n, o.run.key, f"{o.run.key} ({coords.label(ctx, i)})")) for o in runs for i in range(n)]
     s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o, i) if o.diverged_at is None else None, i, n, key)
                           for o, i, key in pairs) if r]
     return s_rows, [r for r in (e_bound_row(o, ctx.quick, i, n, key) for o, i, key in pairs) if r]

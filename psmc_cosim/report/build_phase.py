@@ -12,6 +12,7 @@ from pathlib import Path
 
 from ..building.build import DEFAULT_BUILD_DIR, ensure_fmu
 from ..cosim.container import COMPONENT_FMI_VERSION
+from ..plants.symbols import wording
 
 DESC = "psmc report: building FMUs"
 DELAY = 1.0   # s: the bar shows once the phase has taken this long (a cached phase shows its one line alone)
@@ -45,7 +46,7 @@ def _build_fmus(fmus, fmu_dir, workers, bar):
 
 
 def _plural(n, word):
-    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+    return f"{n} {wording(n, word, word + 's')}"
 
 
 def build_all(fmus, groups, make_jobs, fmu_dir=None, progress=True, workers=1):

@@ -45,7 +45,7 @@ class Context:
 
     def b_hat(self, o, i=0):
         """sup |b̂| over the run's states: 1/m_hat for the built-in plant, else the spec's b̂(q, qd);
-        for n > 1 coordinate i's sup Σ_j |B̂_ij| over the box of (q, q̇) the run visited (as the
+        for several coordinates coordinate i's sup Σ_j |B̂_ij| over the box of (q, q̇) the run visited (as the
         premise of verdicts/premises.py)."""
         if self.spec is None:
             return 1.0 / run_param(o.run, self.quick, "controller.m_hat")

@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from ..plants.symbols import element as element_name
+from ..plants.symbols import wording
 from .format import fmt
 
 
@@ -23,10 +24,9 @@ def name(base, i, n):
 
 
 def monitor(values, i, n):
-    """Coordinate i's Monitor numbers by base name: for n = 1 the Monitor's own dict; for n > 1 a
-    copy whose per-coordinate entries (``x[i+1]``) replace the maxima over coordinates (``x``)."""
-    if n == 1:
-        return values
+    """Coordinate i's Monitor numbers by base name: a copy of the Monitor's dict whose per-coordinate
+    entries (``x[i+1]``) replace the maxima over coordinates (``x``); a Monitor of one coordinate
+    has no such entries, so its copy is its own numbers."""
     suffix = f"[{i + 1}]"
     return dict(values) | {k[:-len(suffix)]: v for k, v in values.items() if k.endswith(suffix)}
 
@@ -43,43 +43,37 @@ def param(run, quick, key, i=0):
 
 def label(ctx, i):
     """Coordinate i's name from spec.coordinates ("" for n = 1)."""
-    return ctx.spec.coordinates[i] if n_of(ctx) > 1 else ""
+    return wording(n_of(ctx), "", ctx.spec.coordinates[i] if ctx.spec is not None else "")
 
 
 def unit(ctx, kind, i, default="m"):
     """The unit of ``kind`` (q, qd, u) of coordinate i: ``default`` for n = 1 (the report's own
     units), else the spec's (one string for every coordinate, or a list)."""
-    if n_of(ctx) == 1:
-        return default
-    units = ctx.spec.units.get(kind)
-    return (element(units, i) if units else None) or ""
+    units = ctx.spec.units.get(kind) if ctx.spec is not None else None
+    return wording(n_of(ctx), default, (element(units, i) if units else None) or "")
 
 
 def listing(ctx, texts):
     """'shoulder: a; elbow: b' of one text per coordinate (n = 1: the text itself)."""
-    if n_of(ctx) == 1:
-        return texts[0]
-    return "; ".join(f"{label(ctx, i)}: {t}" for i, t in enumerate(texts))
+    return wording(n_of(ctx), texts[0], "; ".join(f"{label(ctx, i)}: {t}" for i, t in enumerate(texts)))
 
 
 def titled(ctx, i, title):
     """A plot's title for coordinate i: 'shoulder: title' (n = 1: the title itself)."""
-    return title if n_of(ctx) == 1 else f"{label(ctx, i)}: {title}"
+    return wording(n_of(ctx), title, f"{label(ctx, i)}: {title}")
 
 
 def rows_of(ctx):
     """What the bound claims count: runs (n = 1), or (run, coordinate) rows."""
-    return "runs" if n_of(ctx) == 1 else "(run, coordinate) rows"
+    return wording(n_of(ctx), "runs", "(run, coordinate) rows")
 
 
 def worst(ctx, rows, measured, bound):
-    """For n > 1: '; largest measured / bound: shoulder x, elbow y' over each coordinate's rows."""
-    n = n_of(ctx)
-    if n == 1:
-        return ""
-    out = []
+    """'; largest measured / bound: shoulder x, elbow y' over each coordinate's rows ("" for one
+    coordinate: its rows are the runs')."""
+    n, out = n_of(ctx), []
     for i in range(n):
         suffix = f" ({label(ctx, i)})"
         ratios = [r[measured] / r[bound] for r in rows if r["key"].endswith(suffix) and r[bound]]
         out.append(f"{label(ctx, i)} {fmt(max(ratios, default=math.nan))}")
-    return f"; largest {'sup |s|' if measured == 'sup_s' else 'sup |e1|'} / bound: {', '.join(out)}"
+    return wording(n, "", f"; largest {'sup |s|' if measured == 'sup_s' else 'sup |e1|'} / bound: {', '.join(out)}")

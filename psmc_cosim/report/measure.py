@@ -18,6 +18,7 @@ from ..errors import PsmcError
 from ..sweep import runner
 from ..sweep.spec import steps
 from ..cosim.system import System, with_monitor
+from ..plants.symbols import wording
 from . import build_phase, robustness
 from .records import Outcome, is_psmc
 
@@ -125,12 +126,12 @@ def envelope_channels(system):
 def envelope_for(system):
     """The Envelope component of a loop: "Envelope" for one coordinate, f"Envelope{n}" for n."""
     n = system.component("controller").n
-    return "Envelope" if n == 1 else f"Envelope{n}"
+    return wording(n, "Envelope", f"Envelope{n}")
 
 
 def with_envelope(system, channels):
     """A copy of ``system`` with an Envelope FMU (instance "envelope", sized to the loop's n) fed
-    by ``channels`` [(x, y or None)]: channel i is x_i - y_i (for n > 1 element by element)."""
+    by ``channels`` [(x, y or None)]: channel i is x_i - y_i (element by element for several coordinates)."""
     connections = [(x, f"envelope.x{i}") for i, (x, _) in enumerate(channels, start=1)]
     connections += [(y, f"envelope.y{i}") for i, (_, y) in enumerate(channels, start=1) if y is not None]
     return System(instances={**system.instances, "envelope": envelope_for(system)}, connections=[*system.connections, *connections],

@@ -10,12 +10,14 @@ from __future__ import annotations
 import math
 
 from ..analysis import metrics
+from ..plants.symbols import wording
 from . import coords
 from .bound_claims import bound_e1, sampled_bound_s
 from .format import FORMULAS_TEX, fmt, tex_g, time_plot
-from .records import FAILS, HOLDS, Claim, Section, max_error, run_param
+from .records import FAILS, HOLDS, Claim, Section
 from .shared_claims import chattering_check, hurwitz_m, literal_vs_working_surface, proxy_mass_arbitrary, proxy_vs_plant, tracking_section
 
+CHATTERS = "The proxy p chatters while q does not (C(p) > 10 C(q))"
 T0 = 1.0   # [s]: max |e1| is measured from t0 on (the Monitor's t0 = min(1 s, half the run))
 
 
@@ -25,31 +27,28 @@ def _per_coordinate(o, base, n):
 
 
 def tracking(ctx):
-    """max |e1_i| after t0 on the sine below 1 % of coordinate i's amplitude, for every i."""
+    """max |e1_i| after t0 on the sine below 1 % of coordinate i's amplitude, for every i (one
+    coordinate: the paper report's texts and section)."""
     sine, k1, n = ctx.res["sine"], ctx.res["sine_k1"], coords.n_of(ctx)
-    if n == 1:
-        e_max, e_k1 = max_error(sine), max_error(k1)
-        amp = abs(run_param(sine.run, ctx.quick, "reference.amplitude"))
-        number = (f"{fmt(e_max, 'm')} ({100 * e_max / amp:.2g} % of the amplitude {amp:g}); "
-                  f"with k = 1: {fmt(e_k1, 'm')}")
-        holds, section = e_max < 0.01 * amp, tracking_section("Sinusoidal tracking", sine, k1, e_max, e_k1)
-    else:
-        e, e1 = _per_coordinate(sine, "max_error", n), _per_coordinate(k1, "max_error", n)
-        amp = [abs(coords.param(sine.run, ctx.quick, "reference.amplitude", i)) for i in range(n)]
-        worst = max(range(n), key=lambda i: e[i] / amp[i])
-        number = (f"largest {100 * e[worst] / amp[worst]:.2g} % of the amplitude ({coords.label(ctx, worst)}): "
-                  + coords.listing(ctx, [f"{fmt(e[i], coords.unit(ctx, 'q', i))} ({100 * e[i] / amp[i]:.2g} % of "
-                                         f"{amp[i]:g}), k = 1: {fmt(e1[i], coords.unit(ctx, 'q', i))}"
-                                         for i in range(n)]))
-        holds, section = all(e[i] < 0.01 * amp[i] for i in range(n)), _tracking_sections(ctx, sine, k1, e, e1)
+    e, e1 = _per_coordinate(sine, "max_error", n), _per_coordinate(k1, "max_error", n)
+    amp = [abs(coords.param(sine.run, ctx.quick, "reference.amplitude", i)) for i in range(n)]
+    worst = max(range(n), key=lambda i: e[i] / amp[i])
+    number = wording(n, f"{fmt(e[0], 'm')} ({100 * e[0] / amp[0]:.2g} % of the amplitude {amp[0]:g}); with k = 1: {fmt(e1[0], 'm')}",
+                     f"largest {100 * e[worst] / amp[worst]:.2g} % of the amplitude ({coords.label(ctx, worst)}): "
+                     + coords.listing(ctx, [f"{fmt(e[i], coords.unit(ctx, 'q', i))} ({100 * e[i] / amp[i]:.2g} % of "
+                                            f"{amp[i]:g}), k = 1: {fmt(e1[i], coords.unit(ctx, 'q', i))}"
+                                            for i in range(n)]))
+    section = wording(n, lambda: tracking_section("Sinusoidal tracking", sine, k1, e[0], e1[0]),
+                      lambda: _tracking_sections(ctx, sine, k1, e, e1))()
     claim = Claim("PSMC tracks the sine: max |e1| below 1 % of the amplitude", "eqs. (11)-(12)",
-                  f"{metrics.FORMULAS['max_tracking_error']}, t0 = {T0} s" + (", each coordinate" if n > 1 else ""),
-                  number, HOLDS if holds else FAILS, FORMULAS_TEX["max_tracking_error"] + f", $t_0 = {T0}$ s")
+                  f"{metrics.FORMULAS['max_tracking_error']}, t0 = {T0} s" + wording(n, "", ", each coordinate"),
+                  number, HOLDS if all(e[i] < 0.01 * amp[i] for i in range(n)) else FAILS,
+                  FORMULAS_TEX["max_tracking_error"] + f", $t_0 = {T0}$ s")
     return claim, section
 
 
 def _tracking_sections(ctx, sine, k1, e, e1):
-    """Position and tracking error of every coordinate (n > 1), and its numbers."""
+    """Position and tracking error of every coordinate of an n-DOF plant, and its numbers."""
     n, svgs, rows = coords.n_of(ctx), [], []
     for i in range(n):
         q, qd, unit = coords.name("plant.q", i, n), coords.name("reference.q_d", i, n), coords.unit(ctx, "q", i)
@@ -67,11 +66,17 @@ def _tracking_sections(ctx, sine, k1, e, e1):
 def proxy_vs_plant_chattering(ctx):
     """On the sine with the paper's k, the proxy takes the switching, the plant does not:
     C(p_i) > 10 C(q_i) on every coordinate i."""
-    claim = "The proxy p chatters while q does not (C(p) > 10 C(q))"
-    n = coords.n_of(ctx)
-    if n == 1:
-        return chattering_check(ctx, "sine", claim, "Section III", "Proxy vs plant")
-    o = ctx.res["sine"]
+    return wording(coords.n_of(ctx), _chattering_one, _chattering_per_coordinate)(ctx, CHATTERS)
+
+
+def _chattering_one(ctx, claim):
+    """One coordinate: the paper report's check of proxy vs plant chattering, on the sine."""
+    return chattering_check(ctx, "sine", claim, "Section III", "Proxy vs plant")
+
+
+def _chattering_per_coordinate(ctx, claim):
+    """C(p_i) > 10 C(q_i) on every coordinate i of an n-DOF plant, with each coordinate's plot."""
+    o, n = ctx.res["sine"], coords.n_of(ctx)
     k = coords.param(o.run, ctx.quick, "controller.k", 0)
     if o.diverged_at is not None:
         verdict, number = proxy_vs_plant(o)[:2]
@@ -101,10 +106,10 @@ def surface_and_input(ctx):
     svgs, rows = [], []
     for i in range(n):
         m, label = coords.monitor(o.monitor, i, n), coords.label(ctx, i)
-        prefix = f"{label}: " if n > 1 else ""
-        svgs.append(time_plot([o.signal("s", coords.name("controller.s", i, n))], "m/s" if n == 1 else coords.unit(ctx, "qd", i),
+        prefix = wording(n, "", f"{label}: ")
+        svgs.append(time_plot([o.signal("s", coords.name("controller.s", i, n))], coords.unit(ctx, "qd", i, "m/s"),
                               coords.titled(ctx, i, "sliding variable s")))
-        u_unit = "N" if n == 1 else coords.unit(ctx, "u", i)
+        u_unit = coords.unit(ctx, "u", i, "N")
         svgs.append(time_plot([o.signal("u (PSMC)", coords.name("controller.u", i, n))], u_unit, coords.titled(ctx, i, "input u")))
         rows += [(f"{prefix}reaching time t_r", fmt(m["reaching_time"], "s")),
                  (f"{prefix}sup |s| after reaching", fmt(m["sup_s"])),

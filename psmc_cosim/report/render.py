@@ -17,6 +17,7 @@ from ..analysis import bounds
 from ..cosim import scenarios
 from ..building.build import DEFAULT_BUILD_DIR, ensure_fmu
 from ..building.components import load
+from ..plants.symbols import wording
 from .context import Context, evaluate
 from .format import FORMULAS_TEX, fmt, mathml
 from .measure import BUILTIN, RECORD_EVERY, all_runs, measure, register_plant
@@ -68,7 +69,7 @@ def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, 
 def _plant_components(spec, names):
     """The FMUs of a plant report: the spec's own and the generic ones sized to its n."""
     n = spec.n
-    return ("Reference" if n == 1 else f"Reference{n}", *names.values(), *(c if n == 1 else f"{c}{n}" for c in ("Monitor", "Envelope")))
+    return (wording(n, "Reference", f"Reference{n}"), *names.values(), *(wording(n, c, f"{c}{n}") for c in ("Monitor", "Envelope")))
 
 
 def listed_fmus(names):

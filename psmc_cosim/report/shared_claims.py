@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from ..analysis import metrics
+from ..plants.symbols import wording
 from . import coords
 from .format import FORMULAS_TEX, fmt, fmt_complex, tex_g, time_plot
 from .records import CHANGED, FAILS, HOLDS, Claim, Section, max_error, run_param
@@ -81,15 +82,15 @@ def proxy_mass_arbitrary(ctx):
             ratios.append(float(np.max(np.abs(o.col(coords.name("plant.q", i, n)) - q1[:m])) / np.max(np.abs(q1[:m]))))
         diffs.append(max(ratios))
     return Claim("The proxy mass m_p can be set arbitrarily", "Section III, eq. (2)",
-                 "max |q(m_p) - q(m_p = 1)| / max |q| for m_p = 1e-3 and 1e3" + (" (the largest over the coordinates)" if n > 1 else ""),
+                 "max |q(m_p) - q(m_p = 1)| / max |q| for m_p = 1e-3 and 1e3" + (wording(n, "", " (the largest over the coordinates)")),
                  ", ".join(f"{d:.2g}" for d in diffs), HOLDS if max(diffs) < 1e-9 else FAILS,
                  r"$\max |q(m_p) - q(m_p = 1)| \,/\, \max |q|$ for $m_p = 10^{-3}$ and $10^{3}$"), None
 
 
 def literal_vs_working_surface(ctx):
-    lit, e_max, n = ctx.res["sine_literal"], max_error(ctx.res["sine"]), coords.n_of(ctx)
+    lit, n = ctx.res["sine_literal"], coords.n_of(ctx)
     diverged = lit.diverged_at is not None
-    tracks = fmt(e_max, "m") if n == 1 else coords.listing(ctx, [
+    tracks = coords.listing(ctx, [
         fmt(ctx.res["sine"].monitor[coords.name("max_error", i, n)], coords.unit(ctx, "q", i)) for i in range(n)])
     return Claim("eq. (8): de2/dt = e3 with e3 = fhat1 - fhat1(x1d, x2d, x3, x4)", "eq. (7)-(8)",
                  "co-simulation with surface = literal vs reference_acceleration",

@@ -1,9 +1,10 @@
 """A run's row columns from the Monitor's outputs, for a loop of n coordinates.
 
-For n = 1 a metric is one column, the Monitor output of that name (``max_e1``), exactly as
-before. For n > 1 a metric the Monitor measures per coordinate is n + 1 columns: one per
-coordinate, ``max_e1[1]`` .. ``max_e1[n]`` (the Monitor's elements), and ``max_e1``, their
-aggregate over the coordinates (contract section 4: the FMU gives only the elements):
+A metric the Monitor measures per coordinate is a column per coordinate, its element
+(`symbols.element`: ``max_e1[1]`` .. ``max_e1[n]``), and ``max_e1``, their aggregate over the
+coordinates (contract section 4: the FMU gives only the elements). For n = 1 the one element is
+the metric itself, its own aggregate: one column, the Monitor output of that name, as before.
+The aggregates:
 
     m = max_i m[i]                       for every metric but the ones below,
     min_x = min_i min_x[i]               (x = q, qd, u: the lowest value any coordinate took),
@@ -18,6 +19,8 @@ q_i, qd_i, u_i (`decode_box_exit_signal`).
 from __future__ import annotations
 
 import math
+
+from ..plants.symbols import elements, indexed
 
 FIRST_TIMES = ("box_exit_q", "box_exit_qd", "box_exit_u", "s_exit_time")
 MINIMA = ("min_q", "min_qd", "min_u")
@@ -41,16 +44,14 @@ def per_coordinate(metric, outputs):
 
 
 def expand(metrics, n, outputs=None):
-    """The row columns of ``metrics`` for a loop of ``n`` coordinates: ``metrics`` itself for n = 1;
-    else each per-coordinate metric's n elements followed by its aggregate (``outputs``: the
-    Monitor's output names; None: every metric but box_exit_time and box_exit_signal is per
-    coordinate, as the Monitor declares them)."""
-    if n == 1:
-        return tuple(metrics)
+    """The row columns of ``metrics`` for a loop of ``n`` coordinates: each per-coordinate metric's
+    n elements followed by its aggregate, the metric itself (``outputs``: the Monitor's output
+    names; None: every metric but box_exit_time and box_exit_signal is per coordinate, as the
+    Monitor declares them). For n = 1 the element is the metric: ``metrics`` itself."""
     out = []
     for m in metrics:
         if (per_coordinate(m, outputs) if outputs is not None else m not in ("box_exit_time", "box_exit_signal")):
-            out.extend(element(m, i) for i in range(1, n + 1))
+            out.extend(e for e in elements(m, n) if e != m)
         out.append(m)
     return tuple(out)
 
@@ -71,10 +72,8 @@ def aggregate(metric, values):
 
 
 def with_aggregates(values, metrics, n):
-    """``values`` (the Monitor's outputs by name, elements ``m[i]`` for n > 1) with the aggregate
-    column of every per-coordinate metric of ``metrics`` added (n = 1: ``values`` unchanged)."""
-    if n == 1:
-        return dict(values)
+    """``values`` (the Monitor's outputs by name, elements ``m[i]``) with the aggregate column of
+    every per-coordinate metric of ``metrics`` added (n = 1: no elements, a copy of ``values``)."""
     row = dict(values)
     for m in metrics:
         if m not in row and per_coordinate(m, row):
@@ -101,4 +100,4 @@ def box_exit_text(code, n=1, coordinates=None):
     signal, i = decode_box_exit_signal(code, n)
     if signal is None:
         return ""
-    return signal if n == 1 else f"{signal}[{coordinates[i - 1] if coordinates else i}]"
+    return indexed(signal, coordinates[i - 1] if coordinates else i, n)

@@ -24,6 +24,7 @@ from fmpy import read_model_description
 from ..cosim.container import cached_container
 from ..cosim.slave import FMUError, Slave
 from ..cosim.system import TIED
+from ..plants.symbols import wording
 from . import columns
 from .spec import METRICS, STEP, step_counts, steps
 
@@ -37,8 +38,8 @@ class Loop:
     digest: str             # sha256 of ``fmu``: the workers' cache key
     step: float
     n_steps: int
-    metrics: tuple          # the row's metric columns (columns.expand: per coordinate and aggregate for n > 1)
-    q_limit: float          # the Monitor's divergence limit (its first coordinate's for n > 1)
+    metrics: tuple          # the row's metric columns (columns.expand: per coordinate and aggregate)
+    q_limit: float          # the Monitor's divergence limit (its first coordinate's)
     n: int = 1              # the loop's coordinates
 
 
@@ -131,10 +132,8 @@ class _Instance:
         return params | tied
 
     def reads(self, loop):
-        """The Monitor outputs a row of ``loop`` needs: MONITOR_OUTPUTS (n = 1), each with its
-        elements for n > 1."""
-        if loop.n == 1:
-            return MONITOR_OUTPUTS
+        """The Monitor outputs a row of ``loop`` needs: MONITOR_OUTPUTS and the row's metrics, each
+        with its elements (none for n = 1), in the Monitor's order."""
         wanted = {columns.base(m) for m in (*loop.metrics, *MONITOR_OUTPUTS)}
         return tuple(n for n in self.monitor_outputs if columns.base(n) in wanted)
 
@@ -173,7 +172,7 @@ NOT_YET = ("reaching_time", "recovery_settling", *(f"jump{j}_settling" for j in 
 def metrics_row(values, n=1):
     """Monitor outputs as metrics.py reports them: inf where the Monitor says -1 (a reaching
     time never reached, a jump or a recovery that never settled), and for the largest settling
-    time when any jump never settled in its window; for n > 1 per coordinate (``reaching_time[2]``),
+    time when any jump never settled in its window; per coordinate (``reaching_time[2]``),
     then the aggregates over the coordinates (columns.with_aggregates)."""
     row = dict(values)
     row |= {k: math.inf for k, v in row.items() if columns.base(k) in NOT_YET and v < 0}
@@ -188,7 +187,7 @@ def _diverged(inst, loop):
     flags = inst.outputs(("diverged", "diverged_at"))
     if not flags["diverged"]:
         return ""
-    what = f"|plant.q| > {loop.q_limit:g} m" if loop.n == 1 else "some |plant.q[i]| > monitor.q_limit[i]"
+    what = wording(loop.n, f"|plant.q| > {loop.q_limit:g} m", "some |plant.q[i]| > monitor.q_limit[i]")
     return f"diverged: {what} at t = {flags['diverged_at']:.6g} s"
 
 

@@ -71,7 +71,7 @@ class Sweep:
     system: object
     stop: float
     step: float
-    metrics: tuple                    # the row's metric columns (columns.expand: per coordinate for n > 1)
+    metrics: tuple                    # the row's metric columns (columns.expand: per coordinate and aggregate)
     varied: tuple                     # the parameter keys the runs vary (row columns)
     grid: tuple = ()                  # those of them on the grid (the rest are Monte Carlo draws)
     runs: Sequence = field(default_factory=list)  # Runs: made when asked for

@@ -43,6 +43,7 @@ from ..cosim import scenarios
 from ..errors import ParameterError, PsmcError
 from ..cosim.system import with_monitor
 from ..specfile import SpecFile
+from ..plants.symbols import wording
 from ..sweep import columns
 from ..sweep.spec import CONTROLLERS, METRIC_GROUPS, METRICS, monitor_groups, steps
 
@@ -202,10 +203,10 @@ def _goal(f, where, entry, runs, objective):
     if metric not in runs[name].metrics:
         n = runs[name].system.component("monitor").n
         name_ = columns.base(metric)
-        allowed = (f"{name_} has no index on a loop of one coordinate" if n == 1 else
-                   f"{name_} is one number for every coordinate (no index)" if name_ in runs[name].metrics
-                   and f"{name_}[1]" not in runs[name].metrics else
-                   f"allowed: {name_} (the aggregate over coordinates) or {name_}[1] .. {name_}[{n}]")
+        allowed = wording(n, f"{name_} has no index on a loop of one coordinate",
+                          f"{name_} is one number for every coordinate (no index)" if name_ in runs[name].metrics
+                          and f"{name_}[1]" not in runs[name].metrics else
+                          f"allowed: {name_} (the aggregate over coordinates) or {name_}[1] .. {name_}[{n}]")
         f.fail(f"{where}.metric", f"{metric!r} is not a column of scenario {name!r}; {allowed}")
     if objective:
         return Goal(name, metric, f.choice(f"{where}.direction", entry.get("direction", "minimize"), DIRECTIONS))
