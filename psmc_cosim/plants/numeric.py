@@ -9,14 +9,15 @@ API of a spec (the n-DOF contract, section 5)::
 
 `view(spec)` wraps a spec into a `Numeric` whose evaluators take a batch of points at once:
 ``q``, ``qd``, ``u`` of shape (n, *shape) and ``t`` of shape ``shape``, and return ``f``
-(n, *shape), ``B`` (n, n, *shape). A spec of n > 1 coordinates is evaluated point by point
-through its own API; a spec of one coordinate on whole arrays, its f, b, d, f̂, b̂ with
-`symbols.evaluate`, exactly as the scalar checks always did, so that each of their numbers
-stays what it was.
+(n, *shape), ``B`` (n, n, *shape), and its `grid`, the points a check takes its suprema over
+(`samples`, `box_points`). A spec of several coordinates is evaluated point by point through its
+own API, on `FactorialGrid`. A spec of one coordinate is evaluated on whole arrays, its f, b, d,
+f̂, b̂ with `symbols.evaluate`, on `ScalarGrid`, the grid the scalar checks always used (41 x 41
+values of q and q̇, t and u on 11 or 41 values): the numbers of `psmc check` on a scalar spec
+(docs/measured/check*.txt) are those of that grid, and a different sampling would change them.
+`view` makes that choice once.
 
-`samples` gives the points a check takes its suprema over: for n = 1 the grid the scalar
-checks always used (41 x 41 values of q and q̇, t and u on 11 or 41 values); for n > 1 a
-full factorial grid with the same number m of values on each of the 2n state axes, m the
+`FactorialGrid` is a full factorial grid with the same number m of values on each of the 2n state axes, m the
 largest (at least 2: the corners of the box) with at most `BUDGET` points; t on 3 values
 and u on the corners of its box (plus its centre): d and ∂F/∂q̇ are affine in u, so their
 moduli take their suprema over the u box at its corners. Past 2^(2n) > BUDGET / (3·(2^n + 1))
@@ -34,8 +35,8 @@ from .spec import model_partials
 from .symbols import elements, evaluate, label
 
 GRID = 41        # n = 1: values per state axis (the scalar checks' grid)
-BUDGET = 4000    # n > 1: at most this many points of (q, q̇, t, u) per check
-MAX_CORNERS = 64  # n > 1: the u box's corners taken (all of them up to n = 6)
+BUDGET = 4000    # FactorialGrid: at most this many points of (q, q̇, t, u) per check
+MAX_CORNERS = 64  # FactorialGrid: the u box's corners taken (all of them up to n = 6)
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,7 @@ class Numeric:
     model: object                # (q, qd) -> (f_hat, B_hat)
     jacobians: object            # (q, qd, u) -> (dF_dq, dF_dqd)
     gains: dict = field(default_factory=dict)   # {name: (n,) array}: the spec's own gains
+    grid: object = None          # ScalarGrid or FactorialGrid: the points of `samples` and `box_points`
 
     def label(self, i):
         """The i-th coordinate (0-based) as the output names it: ``q[2] (elbow)``; ``q`` for n = 1."""
@@ -56,13 +58,14 @@ class Numeric:
 
 
 def view(spec, model_values=None):
-    """The `Numeric` of ``spec``: one coordinate evaluated on whole arrays (``model_values``
-    {name: value} replace the model's parameter values, as the PSMC's values in effect do on a
-    run), n > 1 point by point through the spec's n-DOF API."""
+    """The `Numeric` of ``spec``: one coordinate evaluated on whole arrays on the scalar checks'
+    grid (``model_values`` {name: value} replace the model's parameter values, as the PSMC's
+    values in effect do on a run), several point by point through the spec's n-DOF API on a
+    factorial grid (the module docstring says why one coordinate keeps its own)."""
     ranges = {k: None if spec.ranges.get(k) is None else np.asarray(spec.ranges[k], float) for k in ("q", "qd", "u")}
     gains = {k: np.asarray(v, float) for k, v in spec.gains.items()}
-    evaluators = _arrays(spec, model_values) if spec.n == 1 else _points(spec)
-    return Numeric(spec.n, tuple(spec.coordinates), ranges, *evaluators, gains)
+    evaluators, grid = (_arrays(spec, model_values), ScalarGrid) if spec.n == 1 else (_points(spec), FactorialGrid)
+    return Numeric(spec.n, tuple(spec.coordinates), ranges, *evaluators, gains, grid)
 
 
 def _arrays(spec, model_values=None):
@@ -109,25 +112,56 @@ def _points(spec):
 
 def samples(nv, horizon, t_points=11, with_u=False, with_t=True):
     """The points a check takes its suprema over: {"q", "qd" (n, *shape), "t" shape, "u" (n, *shape)};
-    ``with_t`` False (a model-only check): for n > 1 t = 0 alone (n = 1 keeps its grid's t axis)."""
-    q, qd = nv.ranges["q"], nv.ranges["qd"]
-    if nv.n == 1:
+    ``with_t`` False (a model-only check): t = 0 alone on a factorial grid (the scalar grid keeps
+    its t axis)."""
+    return nv.grid.samples(nv, horizon, t_points, with_u, with_t)
+
+
+def box_points(nv, lo, hi, m=21):
+    """(q, q̇) points of the box [lo, hi] (each (n, 2): row i the (q_i, q̇_i) ends): on the scalar
+    grid the m x m grid, on a factorial grid at most m² points (`_states`)."""
+    return nv.grid.box_points(nv, lo, hi, m)
+
+
+class ScalarGrid:
+    """One coordinate's points: the scalar checks' grids, as whole (1, ...) arrays."""
+
+    @staticmethod
+    def samples(nv, horizon, t_points, with_u, with_t):
+        q, qd = nv.ranges["q"], nv.ranges["qd"]
         axes = [np.linspace(*q[0], GRID), np.linspace(*qd[0], GRID), np.linspace(0.0, horizon, t_points)]
         if with_u:
             axes.append(np.linspace(*nv.ranges["u"][0], 11))
         grid = np.meshgrid(*axes, indexing="ij")
         out = {"q": grid[0][None], "qd": grid[1][None], "t": grid[2]}
         return out | ({"u": grid[3][None]} if with_u else {})
-    n, box = nv.n, np.vstack([q, qd])
-    times = np.linspace(0.0, horizon, 3 if with_t else 1)
-    inputs = _corners(nv.ranges["u"]) if with_u else np.zeros((n, 1))
-    per_state = len(times) * inputs.shape[1]
-    states = _states(box, max(1, BUDGET // per_state))
-    # every (state, t, u) combination, flattened to one axis of points
-    s, k, j = np.meshgrid(np.arange(states.shape[1]), np.arange(len(times)), np.arange(inputs.shape[1]), indexing="ij")
-    s, k, j = s.ravel(), k.ravel(), j.ravel()
-    out = {"q": states[:n, s], "qd": states[n:, s], "t": times[k]}
-    return out | ({"u": inputs[:, j]} if with_u else {})
+
+    @staticmethod
+    def box_points(nv, lo, hi, m):
+        grid_q, grid_qd = np.meshgrid(np.linspace(lo[0, 0], hi[0, 0], m), np.linspace(lo[0, 1], hi[0, 1], m))
+        return grid_q[None], grid_qd[None]
+
+
+class FactorialGrid:
+    """n coordinates' points: a factorial grid within `BUDGET` (the module docstring), flattened to one axis."""
+
+    @staticmethod
+    def samples(nv, horizon, t_points, with_u, with_t):
+        n, box = nv.n, np.vstack([nv.ranges["q"], nv.ranges["qd"]])
+        times = np.linspace(0.0, horizon, 3 if with_t else 1)
+        inputs = _corners(nv.ranges["u"]) if with_u else np.zeros((n, 1))
+        per_state = len(times) * inputs.shape[1]
+        states = _states(box, max(1, BUDGET // per_state))
+        # every (state, t, u) combination, flattened to one axis of points
+        s, k, j = np.meshgrid(np.arange(states.shape[1]), np.arange(len(times)), np.arange(inputs.shape[1]), indexing="ij")
+        s, k, j = s.ravel(), k.ravel(), j.ravel()
+        out = {"q": states[:n, s], "qd": states[n:, s], "t": times[k]}
+        return out | ({"u": inputs[:, j]} if with_u else {})
+
+    @staticmethod
+    def box_points(nv, lo, hi, m):
+        states = _states(np.vstack([np.stack([lo[:, 0], hi[:, 0]], 1), np.stack([lo[:, 1], hi[:, 1]], 1)]), m * m)
+        return states[:nv.n], states[nv.n:]
 
 
 def _corners(box):
@@ -151,19 +185,9 @@ def _states(box, budget):
     return np.hstack([box.mean(axis=1, keepdims=True), points])
 
 
-def box_points(nv, lo, hi, m=21):
-    """(q, q̇) points of the box [lo, hi] (each (n, 2): row i the (q_i, q̇_i) ends): for n = 1 the
-    m x m grid, for n > 1 a factorial grid of at most m² points (`_states`)."""
-    if nv.n == 1:
-        grid_q, grid_qd = np.meshgrid(np.linspace(lo[0, 0], hi[0, 0], m), np.linspace(lo[0, 1], hi[0, 1], m))
-        return grid_q[None], grid_qd[None]
-    states = _states(np.vstack([np.stack([lo[:, 0], hi[:, 0]], 1), np.stack([lo[:, 1], hi[:, 1]], 1)]), m * m)
-    return states[:nv.n], states[nv.n:]
-
-
 def gain(values, name, n):
     """The gain ``name`` as an (n,) array from PSMC parameter values by name: its elements
-    (`symbols.elements`: ``name[1]`` .. ``name[n]``, the FMI 2 element names, for n > 1), or an
+    (`symbols.elements`: ``name[1]`` .. ``name[n]``, the FMI 2 element names; ``name`` itself for n = 1), or an
     (n,) / scalar value stored under ``name``."""
     names = elements(name, n)
     if names != [name] and names[0] in values:
