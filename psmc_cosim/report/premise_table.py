@@ -35,7 +35,7 @@ def _command(spec, names, horizon):
 
 
 def _coordinates(check):
-    """[(coordinate, verdict, detail)] of a PlantCheck's per-coordinate rows (n > 1): the detail
+    """[(coordinate, verdict, detail)] of a PlantCheck's per-coordinate rows (several coordinates): the detail
     is that coordinate's part of the combined one ("q[i] (name): ...", premises._combine), else
     its value."""
     labels = [f"q[{i + 1}] ({c['coordinate']}): " for i, c in enumerate(check.coordinates)]
