@@ -129,7 +129,8 @@ def test_hurwitz_per_coordinate_names_the_failing_joint():
 
 def test_coordinate_views():
     values = {"sup_s": 3.0, "sup_s[1]": 1.0, "sup_s[2]": 3.0, "diverged": 0.0}
-    assert coords.monitor(values, 0, 1) is values
+    scalar = {"sup_s": 3.0, "diverged": 0.0}   # a Monitor of one coordinate: no elements, its own numbers
+    assert coords.monitor(scalar, 0, 1) == scalar and coords.monitor(scalar, 0, 1) is not scalar
     assert coords.monitor(values, 0, 2)["sup_s"] == 1.0 and coords.monitor(values, 1, 2)["sup_s"] == 3.0
     assert coords.monitor(values, 1, 2)["diverged"] == 0.0
     assert coords.name("plant.q", 1, 2) == "plant.q[2]" and coords.name("plant.q", 0, 1) == "plant.q"
