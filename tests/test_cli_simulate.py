@@ -77,3 +77,22 @@ def test_container_engine_refuses_a_partial_output_interval(tmp_path, capsys):
     from psmc_cosim.errors import ParameterError
     with pytest.raises(ParameterError, match="output_interval must be a whole number"):
         simulate_container(scenarios.get("sine").system(), 0.01, 1e-5, output_interval=1.5e-5)
+
+
+@pytest.mark.parametrize("stop, every, suffix, warned", [(4.0, 1, ".csv", True), (4.0, 100, ".csv", False),
+                                                        (0.01, 1, ".csv", False), (4.0, 1, ".parquet", False)])
+def test_simulate_warns_before_writing_hundreds_of_megabytes(tmp_path, capsys, monkeypatch, stop, every, suffix, warned):
+    """The paper's 4 s sine at h = 1e-5 records 400 001 rows; at 24 bytes a CSV value (8 in Parquet)
+    and the loop's columns that is past 100 MB, so a warning names --record-every before the run."""
+    from psmc_cosim.cosim import scenarios
+
+    columns = len(scenarios.get("sine").system().outputs()) + 1
+    rows = int(round(stop / 1e-5)) // every + 1
+    size = rows * columns * (8 if suffix == ".parquet" else 24)
+    assert (size > 100e6) == warned        # the expectation, worked out here
+    monkeypatch.setattr("psmc_cosim.cosim.master.simulate_to_file", lambda *a, **k: 0)
+    out = tmp_path / f"sine{suffix}"
+    assert main(["simulate", "sine", "--step", "1e-5", "--stop", str(stop), "--record-every", str(every),
+                 "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert ("--record-every" in err and f"{size / 1e6:.0f} MB" in err) == warned

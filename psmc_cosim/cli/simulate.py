@@ -4,7 +4,7 @@ import sys
 from ..building.paths import check_output_file
 from ..cosim import exchange, master
 from ..cosim.container import simulate_container
-from ..cosim.results import write_frame
+from ..cosim.results import bytes_per_row, write_frame
 from ..cosim.scenarios import SCENARIOS
 from ..errors import ParameterError
 from .common import EXIT_OK, add_plant, load_scenario, number
@@ -57,12 +57,27 @@ def record_every(text):
     return value
 
 
+LARGE_OUTPUT = 100e6  # [bytes] of --out beyond which psmc simulate warns before it runs
+
+
+def warn_if_large(system, out, stop, step, every):
+    """One line on stderr when the result file may exceed LARGE_OUTPUT bytes (rows x columns x the
+    format's bytes per value, an upper estimate), naming what keeps it smaller."""
+    rows = master.recorded_rows(max(1, round(stop / step)), every)
+    size = rows * bytes_per_row(out, len(system.outputs()))
+    if size > LARGE_OUTPUT:
+        print(f"psmc: warning: {out} may take up to {size / 1e6:.0f} MB ({rows} rows x {len(system.outputs())} columns): "
+              f"--record-every N keeps every N-th row, a .parquet file about a third of the size", file=sys.stderr)
+
+
 def run(args):
     system = load_scenario(args).system(overrides(args.set))
     every = record_every(args.record_every)
     stop, step = number("--stop", args.stop, 0.0), number("--step", args.step, 0.0)
     fmi, algorithm = int(args.fmi), args.master
     out = check_output_file(args.out)
+    if stop > 0 and step > 0:
+        warn_if_large(system, out, stop, step, every)
     plant = exchange.options(args.plant_interface, args.solver)
     if plant is not None and args.engine == "container":
         raise ParameterError("--plant-interface model-exchange runs with --engine master only")
