@@ -6,8 +6,9 @@ ARM.toml it is named where it is; otherwise the file is copied beside ARM.toml u
 name (an existing different file of that name is refused, never overwritten), since a spec
 must not point outside its folder. Meshes are never read nor copied.
 
-The spec's defaults (ranges from the URDF's limits, a sine per joint, the gain rule for the
-sample time ``--step``) are `robots.spec_writer`'s; ``--model-set LINK.mass=KG`` gives the
+The spec's defaults (a sine per joint within the URDF's limits, the operating set the reference's
+tube with ``--margin``, the gain rule for the sample time ``--step`` and the plant's stated
+``--uncertainty``) are `robots.spec_writer`'s; ``--model-set LINK.mass=KG`` gives the
 controller's model its mismatch. The written spec is read back by the spec reader (the same
 checks as ``--plant``) before the command reports success.
 """
@@ -42,6 +43,13 @@ def add(sub):
                         "error (repeatable)")
     p.add_argument("--step", default="1e-3", metavar="H",
                    help="the sample time h [s] the default gains are chosen for (default 1e-3)")
+    p.add_argument("--margin", default=None, metavar="q=RAD,qd=RAD_PER_S,u=FRACTION",
+                   help="the operating set's margins about the reference's tube (default q=0.05,qd=0.2,u=0.3): q and "
+                        "qd absolute (rad or m, rad/s or m/s), u relative to the largest torque along the reference "
+                        "(besides the uncertain plants' extra torque and the predicted chatter)")
+    p.add_argument("--uncertainty", default=None, metavar="mass=FRACTION,payload=KG",
+                   help="the plant's stated uncertainty the default k covers (default mass=0.1,payload=0): each "
+                        "body's mass and inertia within ±mass, a payload of 0..payload kg on the last body")
     p.add_argument("--lock-branches", action="store_true",
                    help="hold moving joints off the chain at q = 0 (e.g. a gripper) instead of refusing them")
     p.set_defaults(func=run_import)
@@ -49,12 +57,18 @@ def add(sub):
 
 def run_import(args):
     # here, not at the top: sympy (~0.4 s), lxml and the robot's dynamics stay out of psmc --help
+    import numpy as np
+
+    from ..plants import tube
     from ..plants.load import load
-    from ..robots import spec_writer, urdf
+    from ..robots import spec_writer, tube_bounds, urdf
 
     step = number("--step", args.step, 0.0)
     gravity = None if args.gravity is None else [number("--gravity", g) for g in args.gravity]
     changes = spec_writer.parse_model_set(args.model_set)
+    margins = tube.parse_margins(args.margin) if args.margin is not None else tube.Margins()
+    uncertainty = (tube_bounds.parse_uncertainty(args.uncertainty) if args.uncertainty is not None
+                   else tube_bounds.Uncertainty())
     out = check_output_file(args.out)
     if out.suffix != ".toml":
         raise ParameterError(f"--out {args.out}: a plant spec is a .toml file")
@@ -65,16 +79,15 @@ def run_import(args):
     out.parent.mkdir(parents=True, exist_ok=True)
     relative = _place(source, out)
     data = spec_writer.spec_data(robot, relative, step=step, model_model=estimate, model_set=changes,
-                                 lock_branches=args.lock_branches)
+                                 lock_branches=args.lock_branches, margins=margins)
+    limits = {"u": np.stack([data["actuator"]["u_min"], data["actuator"]["u_max"]], axis=1)}
+    spec_writer.choose_gains(data, spec_writer.tube_inputs(data, robot, estimate, uncertainty, margins, limits))
     header = (f"Written by psmc plant import from {source.name}: {robot.n} joints, {robot.base} -> {robot.tip}.\n"
               "Every value below may be edited; the reader checks them (see docs/guides/urdf.md).\n"
-              f"The default gains are the rule of psmc_cosim/robots/spec_writer.py for h = {step:g} s.")
-
-    def reload(data):
-        out.write_text(spec_writer.to_toml(data, header), encoding="utf-8")
-        return load(out)
-
-    spec = reload(spec_writer.choose_gains(data, estimate, reload))
+              f"The default gains are the rule of psmc_cosim/robots/gain_rule.py for h = {step:g} s.\n"
+              + spec_writer.tube_comment(margins, uncertainty))
+    out.write_text(spec_writer.to_toml(data, header), encoding="utf-8")
+    spec = load(out)
     print(f"{out}: plant {spec.name}, {spec.n} joints ({', '.join(spec.coordinates)}), URDF {relative}")
     print(f"try: psmc simulate sine --plant {out} --step {step:g} --stop 4 --out {out.with_suffix('.csv').name}")
     return EXIT_OK

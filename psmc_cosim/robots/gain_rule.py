@@ -9,16 +9,17 @@ and the premise run of `psmc check` verifies the rest). A bandwidth scale σ (1,
   D = 2·m_i·ωc, P = m_i·ωc², so D/P = 2/ωc ≥ 20h (the sampling condition h ≤ D/P);
 - the proxy starts holding the arm against the model's gravity: p0 = q0 + ĝ(q0)/P (`holding_proxy`);
 - λ = 0.5/h (|s| halves per sample), m_p = 1;
-- k from the reaching condition that `psmc check` evaluates (`verdicts.plant_conditions.reaching`, on the
-  written spec's ranges with the gains above): k_i = K_MARGIN·Σ_j sup|(C2 + J2)_ij|·sup|d_j|
-  (`switching_gains`), d the model's error over the whole operating range of (q, q̇, u), u up
-  to the effort limits (without effort limits there is no u range to bound d over: k = 1);
+- k from the reaching need on the operating set, the reference's tube (`plants.tube`):
+  k_i = K_MARGIN·W_i with W_i = sup|((C2 + J2)·d)_i| (`switching_gains`, `tube_bounds.reaching_need`),
+  d the model's error for every plant of the stated uncertainty set (each body's mass and inertia
+  ±10 % by default, a payload; `tube_bounds.Uncertainty`), so k > 0 even for an exact model. The
+  supremum over the tube's states is sampled (STATE_SAMPLES random states, the reference's own and
+  the centre) and exact over the u box (d is affine in u); K_MARGIN covers the sampling;
 - the price of k is the sampled band: after reaching u chatters by about h·M̂·k (DESIGN.md
   section 4), so σ is the largest scale whose predicted chatter h·max_q Σ_j |M̂_ij(q)|·k_j
   (`chatter`) stays within CHATTER of each joint's effort limit: the torque stays off the limits
   the Plant applies, where the sampled bound the premise run checks no longer holds.
-`spec_writer.choose_gains` applies the rule to a spec's data (the σ loop needs the spec written
-and read back for the reaching bound). The bandwidths (50 and 100 rad/s) are the reference's needs (sines of period 2 s), not the step's:
+`spec_writer.choose_gains` applies the rule to a spec's data. The bandwidths (50 and 100 rad/s) are the reference's needs (sines of period 2 s), not the step's:
 a finer step keeps them and buys a smaller chatter.
 """
 from __future__ import annotations
@@ -28,8 +29,8 @@ import math
 import numpy as np
 
 from ..errors import PsmcError
-from ..verdicts.plant_conditions import reaching
 from .dynamics import Data, crba, gravity
+from .tube_bounds import reaching_need
 
 # the rule's constants (module docstring): ωn = σ·min(WN_MAX, WN_H/h), ωc = σ·min(WC_MAX, WC_H/h),
 # λ = LAMBDA_H/h, k = K_MARGIN·(the reaching bound) or K, chatter <= CHATTER·effort
@@ -69,16 +70,12 @@ def gains(model, q_ranges, step, scale=1.0):
             "lambda": [LAMBDA_H / step] * n, "k": [K] * n, "m_p": [1.0] * n}
 
 
-def switching_gains(spec):
-    """k_i = K_MARGIN·Σ_j sup|(C2 + J2)_ij|·sup|d_j| (the reaching condition's bound, evaluated by
-    `verdicts.plant_conditions.reaching` on ``spec``, a loaded plant spec with its [controller] gains); None
-    when the spec gives no u range to bound d over."""
-    g = spec.gains
-    found = reaching(spec, g["c2"], g["k"], g["D"])
-    if found.holds is None:
-        return None
-    need = [row["value"] for row in found.coordinates] if found.coordinates else [found.value]
-    return [K_MARGIN * x for x in need]
+def switching_gains(estimate, plants, states, u_box, c2, D):
+    """k_i = K_MARGIN·W_i, W_i = sup|((C2 + J2)·d)_i| sampled on the tube's ``states`` (q, q̇),
+    over the ``plants`` (the uncertainty set) and the u box ``u_box`` (`tube_bounds.reaching_need`);
+    K where W_i = 0 (an exact model and no uncertainty)."""
+    need = reaching_need(estimate, plants, *states, u_box, c2, D)
+    return [K_MARGIN * w if w > 0 else K for w in need]
 
 
 def chatter(model, q_ranges, k, step):

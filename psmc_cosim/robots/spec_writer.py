@@ -23,11 +23,15 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import PsmcError
+from ..plants import tube
+from . import tube_bounds
+from .dynamics import Data, gravity
 from .gain_rule import CHATTER, SCALES, chatter, gains, holding_proxy, switching_gains
 
 PERIOD = 2.0
@@ -35,6 +39,7 @@ DEFAULT_RANGE = {False: math.pi, True: 1.0}       # by prismatic
 DEFAULT_SPEED = {False: 3.0, True: 1.0}
 MAX_AMPLITUDE = {False: 0.3, True: 0.05}
 UNITS = {False: ("rad", "rad/s", "N.m"), True: ("m", "m/s", "N")}
+FIXED_POINT = 3   # rounds of (k, u box) in choose_gains
 _SET = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)\.(mass)=(.+)$")
 
 
@@ -75,20 +80,69 @@ def set_bandwidth(data, estimate, scale):
     return data
 
 
-def choose_gains(data, estimate, reload):
-    """Set data["controller"]'s gains by the rule: for σ in SCALES, the gains for σ, k from the
-    reaching bound of the spec ``reload(data)`` returns (written and read back), until the
-    predicted chatter is within CHATTER of the effort limits (the last σ tried otherwise)."""
+@dataclass
+class TubeInputs:
+    """What the u tube and k are computed from: the model, the plant set, the margins, the
+    reference's samples, the hard u limits, the torques the u box must hold."""
+    estimate: object
+    plants: list
+    margins: tube.Margins
+    limits: dict
+    points: np.ndarray          # (n, m): the holds at t = 0 (ĝ(q0) and each plant's g(q0))
+    spread: np.ndarray          # (n,): max |τ_plant − τ̂| along the reference
+    states: tuple = ()          # (q, q̇) sampled on the tube
+
+
+def tube_inputs(data, model, estimate, uncertainty, margins, limits):
+    """The `TubeInputs` of a spec's data (its reference, q0 and [operating_range] q, qd)."""
+    n = model.n
+    plants = tube_bounds.plant_set(model, uncertainty)
+    _, q_d, qd_d, qdd_d = tube.reference_hull(data["reference"], n)
+    q0 = np.asarray(data["initial"]["q0"], float)
+    points = np.stack([gravity(m, Data(m), q0) for m in [estimate, *plants]], axis=1)
+    spread = tube_bounds.torque_spread(estimate, plants, q_d, qd_d, qdd_d)
+    states = tube_bounds.tube_states(data["operating_range"]["q"], data["operating_range"]["qd"], (q_d, qd_d))
+    return TubeInputs(estimate, plants, margins, limits, points, spread, states)
+
+
+def u_tube(data, inputs, chatter_need):
+    """The tube's u box (n, 2): the model's torque along the reference ± (u·max|u_ref| + the
+    plants' spread + ``chatter_need``), holding the start, within the effort limits."""
+    found = tube.operating_set(data["reference"], len(data["q"]), tube_bounds.inverse(inputs.estimate), inputs.margins,
+                               inputs.limits, need=inputs.spread + chatter_need, points=inputs.points)
+    return found["u"]
+
+
+def choose_gains(data, inputs):
+    """Set data["controller"]'s gains and data["operating_range"]["u"] by the rule: for σ in
+    SCALES, the gains for σ, then k and the u box to a fixed point (k = K_MARGIN·W on the u box,
+    the u box widened by the predicted chatter of that k), until the chatter is within CHATTER of
+    the effort limits (the last σ tried otherwise)."""
     ctrl = data["controller"]
     q_r, effort = data["operating_range"]["q"], np.array(data["actuator"]["u_max"], float)
+    n, h = len(data["q"]), ctrl["sample_time"]
     for scale in SCALES:
-        k = switching_gains(reload(set_bandwidth(data, estimate, scale)))
-        if k is None:
-            break
+        set_bandwidth(data, inputs.estimate, scale)
+        shake = np.zeros(n)
+        for _ in range(FIXED_POINT):
+            u_box = u_tube(data, inputs, shake)
+            k = switching_gains(inputs.estimate, inputs.plants, inputs.states, u_box, ctrl["c2"], ctrl["D"])
+            shake = chatter(inputs.estimate, q_r, k, h)
         ctrl["k"] = k
-        if np.all(chatter(estimate, q_r, k, ctrl["sample_time"]) <= CHATTER * effort):
+        data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, shake)]
+        if np.all(shake <= CHATTER * effort):
             break
     return data
+
+
+def tube_comment(margins, uncertainty):
+    """The spec's header lines that state the operating set's rule, its margins and the uncertainty."""
+    return ("[operating_range] is the reference's tube (psmc_cosim/plants/tube.py): q = the span of q_d ± q,\n"
+            "qd = the span of qd_d ± qd, u = the hull of the model's torque along the reference ± (u·max|u_ref|\n"
+            "+ the uncertain plants' extra torque + the predicted chatter), with the start's hold; within the limits.\n"
+            f"{tube.margins_line(margins)}\n"
+            f"uncertainty: {uncertainty.text()}   (the plant's body masses and inertias ± mass, a payload of 0..payload kg\n"
+            "on the last body: the rule's k covers every plant of that set; the spec itself holds the nominal plant)")
 
 
 def _name(model):
@@ -97,10 +151,13 @@ def _name(model):
     return (text if text[0].isalpha() else "Robot" + text)[:32]
 
 
-def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model_urdf=None, lock_branches=False):
+def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model_urdf=None, lock_branches=False,
+              margins=tube.Margins()):
     """The spec as a plain dict. ``model`` is the true robot, ``model_model`` the controller's
     (default: ``model``; its gains are computed from it); ``urdf_text`` the path written into
-    ``[plant] urdf`` (relative to the spec's folder), ``model_set`` the parsed --model-set."""
+    ``[plant] urdf`` (relative to the spec's folder), ``model_set`` the parsed --model-set;
+    [operating_range] q and qd are the reference's tube with ``margins`` within the URDF's limits
+    (u: `choose_gains` sets it with k)."""
     estimate = model_model or model
     if estimate.names != model.names:
         raise SpecWriteError(f"the controller's model has the joints {estimate.names}, the plant {model.names}")
@@ -121,14 +178,14 @@ def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model
                   **({"lock_branches": True} if lock_branches else {})},
         "model": {"urdf": model_urdf or urdf_text,
                   "set": {f"{link}.{key}": value for link, changes in (model_set or {}).items() for key, value in changes.items()}},
-        "operating_range": {"q": [list(r) for r in q_r], "qd": [list(r) for r in qd_r]},
+        "operating_range": {k: [list(map(float, r)) for r in box] for k, box in
+                            tube.operating_set(reference, model.n, margins=margins, limits={"q": q_r, "qd": qd_r}).items()
+                            if k in ("q", "qd")},
         "reference": reference,
         "initial": {"q0": [c - a for c, a in zip(reference["offset"], reference["amplitude"])], "qd0": [0.0] * model.n},
-        "controller": {"sample_time": step, **gains(estimate, q_r, step)},
+        "controller": {"sample_time": step},
     }
-    data["controller"]["p0"] = holding_proxy(estimate, data["initial"]["q0"], data["controller"]["P"])
-    if all(u is not None for u in u_r):
-        data["operating_range"]["u"] = [list(u) for u in u_r]
+    set_bandwidth(data, estimate, 1.0)
     data["actuator"] = {"u_min": [u[0] if u else -math.inf for u in u_r], "u_max": [u[1] if u else math.inf for u in u_r]}
     return data
 

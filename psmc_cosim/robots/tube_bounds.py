@@ -1,0 +1,162 @@
+"""What the import's gain rule needs on the reference's tube (`plants.tube`), for a robot: the
+dynamics on many states at once, the stated uncertainty of the plant, and the reaching need W.
+
+- Batched dynamics: the chain's recordings (`recordings`) replayed on numpy arrays
+  (`tape.NUMPY_OPS`): M, h = C·q̇ + g, ∂h/∂q̇ and τ = RNEA(q, q̇, q̈) on (n, m) states.
+- `Uncertainty`: every moving body's mass and rotational inertia within ±``mass`` (relative) of
+  the plant's, and a payload of 0 to ``payload`` kg on the last body (its inertia scaled alike,
+  as ``--model-set`` scales a link's). `plant_set` samples that set: the nominal plant, all
+  bodies low, all high with the payload, and SET_SAMPLES random vertices (seed 0).
+- `reaching_need`: W_i = sup |((C2 + J2)·d)_i| over the sampled states of the tube, the plants of
+  the set and the u box U = c ± r (DESIGN.md section 8): with A = C2 + J2 = diag(c2) −
+  M̂⁻¹(∂ĥ/∂q̇ + diag(D)) (independent of u) and d = a + G·u, a = −M⁻¹h + M̂⁻¹ĥ, G = M⁻¹ − M̂⁻¹,
+  sup over U of |w_i| is |(A(a + G·c))_i| + Σ_j |(A·G)_ij|·r_j exactly. Over the states and the
+  plants it is a sample (a lower estimate of the supremum), which the rule's factor covers.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from ..errors import PsmcError
+from . import recordings
+from .model import Body
+from .tape import NUMPY_OPS, replay
+
+SET_SAMPLES = 6      # random vertices of the uncertainty set besides the nominal and the two uniform ones
+STATE_SAMPLES = 400  # random states of the tube's box besides the reference's own and the box's centre
+UNCERTAINTY_FORM = "--uncertainty mass=FRACTION,payload=KG (each optional; mass in [0, 1), payload >= 0)"
+
+
+class UncertaintyError(PsmcError):
+    """A bad --uncertainty."""
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Each body's mass and inertia within ±mass (relative); a payload of 0 to ``payload`` kg."""
+    mass: float = 0.1
+    payload: float = 0.0
+
+    def text(self):
+        return ",".join(f"{f.name}={getattr(self, f.name):g}" for f in fields(self))
+
+
+def parse_uncertainty(text, flag="--uncertainty"):
+    """"mass=0.1,payload=2" -> Uncertainty; UncertaintyError naming ``flag`` and the form."""
+    values = {}
+    for item in (text or "").replace(" ", "").split(","):
+        key, eq, value = item.partition("=")
+        if not eq or key not in {f.name for f in fields(Uncertainty)} or key in values:
+            raise UncertaintyError(f"{flag} {text!r}: {item!r}: expected {UNCERTAINTY_FORM}")
+        try:
+            values[key] = float(value)
+        except ValueError:
+            raise UncertaintyError(f"{flag} {text!r}: {key}={value!r} is not a number; expected {UNCERTAINTY_FORM}") from None
+    found = Uncertainty(**values)
+    if not (0.0 <= found.mass < 1.0) or not (0.0 <= found.payload < float("inf")):
+        raise UncertaintyError(f"{flag} {text!r}: out of range; expected {UNCERTAINTY_FORM}")
+    return found
+
+
+def _inputs(**arrays):
+    return recordings.inputs(**{k: [np.asarray(x, float) for x in v] for k, v in arrays.items()})
+
+
+def _full(x, m):
+    return np.broadcast_to(np.asarray(x, float), (m,))
+
+
+def mass_and_bias(model, q, qd):
+    """M (m, n, n) and h (m, n) at the states (q, q̇), each (n, m)."""
+    n, m = model.n, np.shape(q)[1]
+    out = replay(recordings.plant_dynamics(model), _inputs(q=q, qd=qd), NUMPY_OPS)
+    M = np.stack([np.stack([_full(out[f"out->A[{i * n + k}]"], m) for k in range(n)], -1) for i in range(n)], -2)
+    return M, -np.stack([_full(out[f"out->f[{i}]"], m) for i in range(n)], -1)
+
+
+def model_terms(model, q, qd):
+    """M̂ (m, n, n), ĥ (m, n) and ∂ĥ/∂q̇ (m, n, n) ([.., i, j] = ∂ĥ_i/∂q̇_j) at the states (n, m)."""
+    n, m = model.n, np.shape(q)[1]
+    names = [f"out->A[{a}]" for a in range(n * n)] + [f"out->f[{i}]" for i in range(n)] + \
+            [f"out->df_dx2[{a}]" for a in range(n * n)]
+    out = replay(recordings.plant_model(model), _inputs(x1=q, x2=qd), NUMPY_OPS, names)
+
+    def square(key, sign=1.0):
+        return sign * np.stack([np.stack([_full(out[f"out->{key}[{i * n + k}]"], m) for k in range(n)], -1)
+                                for i in range(n)], -2)
+    return square("A"), -np.stack([_full(out[f"out->f[{i}]"], m) for i in range(n)], -1), square("df_dx2", -1.0)
+
+
+def inverse(model):
+    """τ(q, q̇, q̈) on (n, m) arrays -> (n, m): the torque along a trajectory."""
+    def tau(q, qd, qdd):
+        out = replay(recordings.inverse_dynamics(model), _inputs(q=q, qd=qd, qdd=qdd), NUMPY_OPS)
+        return np.stack([_full(out[f"tau[{i}]"], np.shape(q)[1]) for i in range(model.n)])
+    return tau
+
+
+def scaled(model, factors, payload=0.0):
+    """The chain with body i's mass and inertia times ``factors[i]``, and ``payload`` kg more on
+    the last body (its inertia scaled alike)."""
+    joints = []
+    for i, (joint, s) in enumerate(zip(model.joints, factors)):
+        body = joint.body
+        mass = body.mass * s + (payload if i == model.n - 1 else 0.0)
+        joints.append(replace(joint, body=Body(mass, body.com, body.inertia * (mass / body.mass))))
+    return replace(model, joints=tuple(joints))
+
+
+def plant_set(model, uncertainty, samples=SET_SAMPLES, seed=0):
+    """The plants the rule bounds d over (module docstring): [Model, ...], the nominal first."""
+    lo, hi, n = 1.0 - uncertainty.mass, 1.0 + uncertainty.mass, model.n
+    if uncertainty.mass == 0 and uncertainty.payload == 0:
+        return [model]
+    out = [model, scaled(model, [lo] * n), scaled(model, [hi] * n, uncertainty.payload)]
+    rng = np.random.default_rng(seed)
+    for _ in range(samples):
+        out.append(scaled(model, np.where(rng.random(n) < 0.5, lo, hi), uncertainty.payload * rng.integers(0, 2)))
+    return out
+
+
+def tube_states(box_q, box_qd, trajectory=(), samples=STATE_SAMPLES, seed=0):
+    """(q, q̇), each (n, m): the box's centre, ``samples`` uniform random states of the box
+    [box_q] x [box_qd] (each (n, 2)) and the states ``trajectory`` ((q_d, q̇_d), each (n, k))."""
+    box = np.vstack([np.asarray(box_q, float), np.asarray(box_qd, float)])
+    rng = np.random.default_rng(seed)
+    pts = [box.mean(axis=1, keepdims=True), box[:, :1] + (box[:, 1:] - box[:, :1]) * rng.random((box.shape[0], samples))]
+    if len(trajectory):
+        pts.append(np.vstack(trajectory))
+    states = np.hstack(pts)
+    n = box.shape[0] // 2
+    return states[:n], states[n:]
+
+
+def reaching_need(estimate, plants, q, qd, u_box, c2, D):
+    """W (n,): sup |((C2 + J2)·d)_i| over the states (q, q̇) (n, m), the ``plants`` and the u box
+    ``u_box`` (n, 2), for the gains c2, D (module docstring)."""
+    n = estimate.n
+    M_hat, h_hat, dh_dqd = model_terms(estimate, q, qd)
+    A = np.diag(np.asarray(c2, float)) - np.linalg.solve(M_hat, dh_dqd + np.diag(np.asarray(D, float)))
+    f_hat = -np.linalg.solve(M_hat, h_hat[..., None])[..., 0]
+    B_hat = np.linalg.inv(M_hat)
+    u_box = np.asarray(u_box, float)
+    c, r = u_box.mean(axis=1), 0.5 * (u_box[:, 1] - u_box[:, 0])
+    need = np.zeros(n)
+    for plant in plants:
+        M, h = mass_and_bias(plant, q, qd)
+        B = np.linalg.inv(M)
+        G = B - B_hat
+        a = -np.einsum("mij,mj->mi", B, h) - f_hat
+        AG = A @ G
+        w = np.abs(np.einsum("mij,mj->mi", A, a) + AG @ c) + np.abs(AG) @ r
+        need = np.maximum(need, w.max(axis=0))
+    return need
+
+
+def torque_spread(estimate, plants, q, qd, qdd):
+    """max over the plants and the states of |τ_plant − τ̂| per joint (n,): the torque the plant
+    needs along (q, q̇, q̈) beyond what the model says."""
+    tau_hat = inverse(estimate)(q, qd, qdd)
+    return np.max([np.max(np.abs(inverse(p)(q, qd, qdd) - tau_hat), axis=1) for p in plants], axis=0)
