@@ -93,7 +93,9 @@ _STATED = re.compile(r"^#\s*margins:\s*(\S+)\s*$", re.MULTILINE)
 
 def stated_margins(path):
     """The Margins a spec file states in its ``# margins: ...`` line, or None (no such line, or
-    the file unreadable)."""
+    the file unreadable, or ``path`` None)."""
+    if path is None:
+        return None
     try:
         found = _STATED.search(Path(path).read_text(encoding="utf-8"))
         return None if found is None else parse_margins(found.group(1))

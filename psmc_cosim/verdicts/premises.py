@@ -60,6 +60,7 @@ from ..cosim import scenarios
 from ..cosim.system import with_monitor
 from ..errors import ParameterError
 from ..plants.numeric import box_points, gain, view
+from ..plants.tube import stated_margins
 from ..sweep import runner
 from ..sweep.columns import box_exit_text, decode_box_exit_signal
 from .gains import declared_defaults, effective_gains, element_gains, element_name
@@ -180,10 +181,20 @@ def range_premise(spec, row, signal, failed=False):
         return PlantCheck(name, None, None, f"not checked: the spec gives no operating_range.{signal}", key)
     if failed:
         return PlantCheck(name, None, None, f"not measured: the run failed ({row.get('reason', '')})", key)
-    return _combine(nv, name, key, [_range_one(row, signal, name, key, r[i], i, nv.n) for i in range(nv.n)])
+    hint = widen_hint(stated_margins(getattr(spec, "path", None)), signal)
+    return _combine(nv, name, key, [_range_one(row, signal, name, key, r[i], i, nv.n, hint) for i in range(nv.n)])
 
 
-def _range_one(row, signal, name, key, r, i, n):
+def widen_hint(margins, signal):
+    """What to widen when ``signal`` left its range: the import's margin (``margins``, the spec's
+    stated `tube.Margins`) or, for a hand-written spec, operating_range.<signal>."""
+    if margins is None:
+        return f"widen operating_range.{signal}"
+    kind = "relative" if signal == "u" else "absolute"
+    return f"widen --margin {signal} of psmc plant import (now {getattr(margins, signal):g}, {kind})"
+
+
+def _range_one(row, signal, name, key, r, i, n, hint="widen the range"):
     lo, hi = row[element_name(f"min_{signal}", i, n)], row[element_name(f"max_{signal}", i, n)]
     seen = f"{signal} in [{lo:.6g}, {hi:.6g}] on the run, range [{r[0]:g}, {r[1]:g}]"
     exit_t = row[element_name(f"box_exit_{signal}", i, n)]
@@ -193,8 +204,8 @@ def _range_one(row, signal, name, key, r, i, n):
         first_here = first_signal == signal and first_i in (None, i + 1) and exit_t == row["box_exit_time"]
         order = "first" if first_here else f"after {first} did (at t = {row['box_exit_time']:.6g} s)"
         at = exit_t if exit_t >= 0.0 else None
-        return PlantCheck(name, False, at, f"{signal} left [{r[0]:g}, {r[1]:g}] at t = {exit_t:.6g} s, {order}; {seen}",
-                          key, at)
+        return PlantCheck(name, False, at, f"{signal} left [{r[0]:g}, {r[1]:g}] at t = {exit_t:.6g} s, {order}: "
+                                           f"{hint}; {seen}", key, at)
     return PlantCheck(name, True, None, seen, key)
 
 
