@@ -314,12 +314,15 @@ def test_spec_data_from_limits_and_the_gain_rule():
     data = spec_writer.spec_data(model, "arm3.urdf", step=1e-3, model_model=estimate, model_set=changes)
     assert data["q"] == ["joint1", "joint2", "joint3"]
     assert data["units"]["q"] == ["rad", "rad", "m"] and data["units"]["u"] == ["N.m", "N.m", "N"]
-    assert data["operating_range"]["q"] == [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]]
-    assert data["operating_range"]["qd"] == [[-2.0, 2.0], [-2.5, 2.5], [-0.5, 0.5]]
+    limits_q, limits_qd = [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]], [[-2.0, 2.0], [-2.5, 2.5], [-0.5, 0.5]]
+    # the operating set is the reference's tube: span ± 0.05, speed 2π·a/T ± 0.2 (the default margins)
+    np.testing.assert_allclose(data["operating_range"]["q"], [[-0.35, 0.35], [-0.2, 0.5], [0.05, 0.2]], atol=1e-12)
+    speed = np.array([0.3, 0.3, 0.025]) * np.pi + 0.2
+    np.testing.assert_allclose(data["operating_range"]["qd"], np.stack([-speed, speed], 1), atol=1e-12)
     assert data["actuator"] == {"u_min": [-80.0, -40.0, -100.0], "u_max": [80.0, 40.0, 100.0]}
     assert data["plant"]["urdf"] == "arm3.urdf" and data["model"]["set"] == {"link3.mass": 1.08}
     ref = data["reference"]
-    for (lo, hi), (_, vmax), a, c, T in zip(data["operating_range"]["q"], data["operating_range"]["qd"],
+    for (lo, hi), (_, vmax), a, c, T in zip(limits_q, limits_qd,
                                             ref["amplitude"], ref["offset"], ref["period"]):
         assert lo < c - a and c + a < hi and a * 2 * np.pi / T <= 0.5 * vmax + 1e-15
     assert ref["amplitude"][2] == pytest.approx(0.2 * 0.125)    # prismatic: 0.2·half-width = 0.025 m

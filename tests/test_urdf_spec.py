@@ -61,7 +61,9 @@ def test_import_writes_a_spec_the_reader_takes(arm3_spec, capsys):
     assert loaded.dynamics.robot_model.joints[2].body.mass == pytest.approx(loaded.dynamics.robot.joints[2].body.mass - 0.9 + 1.08)
     assert loaded.sample_time == 1e-3 and "sample_time" not in loaded.controller
     np.testing.assert_array_equal(loaded.actuator_limits, [[-80, 80], [-40, 40], [-100, 100]])
-    np.testing.assert_array_equal(loaded.ranges["q"], [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]])
+    # the operating set is the reference's tube: each sine's span (amplitude 0.3 rad, 0.3 rad and
+    # 0.025 m about the limits' centres 0, 0.15 and 0.125) ± 0.05, the default --margin q
+    np.testing.assert_allclose(loaded.ranges["q"], [[-0.35, 0.35], [-0.2, 0.5], [0.05, 0.2]], rtol=0, atol=1e-12)
     assert set(loaded.gains) == {"P", "D", "c1", "c2", "lambda", "k", "m_p", "p0"}
     # the same PlantSpec as every form, its dynamics the robot strategy: no sympy forms, no scalars,
     # and a digest over the spec and the one URDF it reads
@@ -112,11 +114,11 @@ def test_numeric_api_matches_pinocchio(arm3_spec):
 
 def test_default_gains_make_every_analytic_condition_hold(arm3_spec):
     """The gain rule (robots/gain_rule.py): with the spec's own gains at its sample time every
-    analytic condition of `psmc check` holds, k is 1.25 times the reaching bound, and the
-    predicted chatter h·max_q Σ_j |M̂_ij(q)|·k_j (M̂ of the model recomputed here, over the rule's
-    points) is within 0.75 of each effort limit; the bandwidth scale σ (ωn = σ·min(50, 0.05/h))
-    is 1 or one whose double would break that."""
-    from psmc_cosim.robots import gain_rule, spec_writer
+    analytic condition of `psmc check` holds (k_i, from the need W_i on the tube over the stated
+    uncertainty, exceeds the check's summed bound), and the predicted chatter
+    h·max_q Σ_j |M̂_ij(q)|·k_j (M̂ of the model recomputed here, over the rule's points) is within
+    0.75 of each effort limit; for arm3 at 1 ms that holds at the full bandwidth σ = 1
+    (ωn = min(50, 0.05/h))."""
     from psmc_cosim.robots.dynamics import Data, crba
     from psmc_cosim.verdicts import plant_conditions
 
@@ -125,25 +127,15 @@ def test_default_gains_make_every_analytic_condition_hold(arm3_spec):
     found = plant_conditions.evaluate_all(loaded, c2=g["c2"], k=g["k"], D=g["D"], P=g["P"], step=h)
     assert all(c.holds for c in found), [c.detail for c in found if not c.holds]
     reach = next(c for c in found if c.key == "reaching")
-    np.testing.assert_allclose(g["k"], [1.25 * row["value"] for row in reach.coordinates], rtol=1e-12)
+    assert all(k > row["value"] for k, row in zip(g["k"], reach.coordinates))
     model, lo, hi = loaded.dynamics.robot_model, *loaded.ranges["q"].T
     points = [0.5 * (lo + hi)] + list(np.random.default_rng(0).uniform(lo, hi, (64, loaded.n)))
     data = Data(model)
     chatter = h * np.max([np.abs(crba(model, data, q)) @ g["k"] for q in points], axis=0)
     effort = loaded.actuator_limits[:, 1]
     assert np.all(chatter <= 0.75 * effort), (chatter, effort)
-    sigma = np.sqrt(g["c1"][0]) / min(50.0, 0.05 / h)
-    assert sigma in gain_rule.SCALES and np.allclose(g["c2"], 2 * sigma * min(50.0, 0.05 / h))
-    if sigma < 1:      # the next wider bandwidth: its k (the reaching bound for those gains) chatters too much
-        import tomllib
-
-        wider = tomllib.loads(arm3_spec.read_text())
-        ranges = [list(r) for r in loaded.ranges["q"]]
-        wider["controller"].update(gain_rule.gains(model, ranges, h, 2 * sigma))
-        path = arm3_spec.parent / "wider.toml"
-        path.write_text(spec_writer.to_toml(wider))
-        k = gain_rule.switching_gains(load(path))
-        assert np.any(gain_rule.chatter(model, ranges, k, h) > 0.75 * effort)
+    np.testing.assert_allclose(g["c1"], 50.0 ** 2)
+    np.testing.assert_allclose(g["c2"], 100.0)
 
 
 def _spec_text(arm3_spec):
@@ -299,8 +291,8 @@ def test_ur5_with_a_20_percent_mass_error_tracks(tmp_path, monkeypatch):
     """The UR5, every link's mass 20 % high in the controller's model, the default gains for
     h = 1e-3 and for 1e-4 s (every analytic condition holds for each): FMI 3 Plant and PSMC pass
     both checkers; after the first period (2 s) at 1e-3 every joint within 15 % of its 0.3 rad
-    sine (measured 10 %: the rule halves the bandwidth twice there to keep the torque's chatter
-    off the effort limits), and at 1e-4 from the start within 1 % (measured 0.7 %)."""
+    sine (measured 0.030 rad, 10 %: the rule halves the bandwidth twice there to keep the torque's
+    chatter off the effort limits), and at 1e-4 from the start within 1 % (measured 0.0022 rad, 0.7 %)."""
     urdf = _ur5()
     options = [x for item in UR5_SET for x in ("--model-set", item)]
     spec_path = _import(tmp_path, urdf, *options, "--step", "1e-3", name="ur5.toml")

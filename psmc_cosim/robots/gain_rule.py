@@ -19,8 +19,8 @@ and the premise run of `psmc check` verifies the rest). A bandwidth scale σ (1,
   section 4), so σ is the largest scale whose predicted chatter h·max_q Σ_j |M̂_ij(q)|·k_j
   (`chatter`) stays within CHATTER of each joint's effort limit: the torque stays off the limits
   the Plant applies, where the sampled bound the premise run checks no longer holds.
-`spec_writer.choose_gains` applies the rule to a spec's data. The bandwidths (50 and 100 rad/s) are the reference's needs (sines of period 2 s), not the step's:
-a finer step keeps them and buys a smaller chatter.
+`spec_writer.choose_gains` applies the rule to a spec's data. The bandwidths (50 and 100 rad/s)
+are the reference's needs (sines of period 2 s), not the step's: a finer step keeps them and buys a smaller chatter.
 """
 from __future__ import annotations
 

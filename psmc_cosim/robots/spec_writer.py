@@ -152,7 +152,7 @@ def _name(model):
 
 
 def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model_urdf=None, lock_branches=False,
-              margins=tube.Margins()):
+              margins=None):
     """The spec as a plain dict. ``model`` is the true robot, ``model_model`` the controller's
     (default: ``model``; its gains are computed from it); ``urdf_text`` the path written into
     ``[plant] urdf`` (relative to the spec's folder), ``model_set`` the parsed --model-set;
@@ -179,7 +179,7 @@ def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model
         "model": {"urdf": model_urdf or urdf_text,
                   "set": {f"{link}.{key}": value for link, changes in (model_set or {}).items() for key, value in changes.items()}},
         "operating_range": {k: [list(map(float, r)) for r in box] for k, box in
-                            tube.operating_set(reference, model.n, margins=margins, limits={"q": q_r, "qd": qd_r}).items()
+                            tube.operating_set(reference, model.n, margins=margins or tube.Margins(), limits={"q": q_r, "qd": qd_r}).items()
                             if k in ("q", "qd")},
         "reference": reference,
         "initial": {"q0": [c - a for c, a in zip(reference["offset"], reference["amplitude"])], "qd0": [0.0] * model.n},
