@@ -171,3 +171,22 @@ def test_reaching_need_matches_the_spec_api_on_its_states(tmp_path):
             A = np.diag(g["c2"]) + loaded.model_jacobians(q[:, j], qd[:, j], u)[1] - B_hat * g["D"][None, :]
             best = np.maximum(best, np.abs(A @ (f + B @ u - f_hat - B_hat @ u)))
     np.testing.assert_allclose(W, best, rtol=1e-9)
+
+
+def test_the_uncertainty_set_scales_each_body_and_adds_the_payload():
+    """plant_set: the nominal first, all bodies ×0.9, all ×1.1 with the payload on the last body,
+    then random vertices; inertias scaled as the masses (arm3: 3 bodies)."""
+    from psmc_cosim.robots import urdf
+
+    robot = urdf.load(ARM3)
+    plants = tube_bounds.plant_set(robot, tube_bounds.Uncertainty(mass=0.1, payload=0.5))
+    assert plants[0] is robot and len(plants) == 3 + tube_bounds.SET_SAMPLES
+    masses = np.array([j.body.mass for j in robot.joints])
+    np.testing.assert_allclose([j.body.mass for j in plants[1].joints], 0.9 * masses, rtol=1e-15)
+    np.testing.assert_allclose([j.body.mass for j in plants[2].joints], 1.1 * masses + [0, 0, 0.5], rtol=1e-15)
+    last = plants[2].joints[2].body
+    np.testing.assert_allclose(last.inertia, robot.joints[2].body.inertia * (1.1 * masses[2] + 0.5) / masses[2], rtol=1e-14)
+    for p in plants[3:]:
+        ratio = np.array([j.body.mass for j in p.joints[:2]]) / masses[:2]
+        assert np.all(np.isclose(ratio, 0.9) | np.isclose(ratio, 1.1))
+    assert tube_bounds.plant_set(robot, tube_bounds.Uncertainty(mass=0.0, payload=0.0)) == [robot]
