@@ -7,17 +7,19 @@ elsewhere beside the spec), with ``base``, ``tip``, ``gravity`` (and ``lock_bran
 another URDF). The coordinates are ``q = [joint names]`` as in any vector spec.
 
 Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N for prismatic):
-- operating range of q: the URDF's [lower, upper]; none given (continuous, or lower = upper):
-  [-π, π] (revolute) or [-1, 1] m (prismatic);
-- range of q̇: ±velocity; none given: ±3 rad/s or ±1 m/s;
-- actuator limits and range of u: ±effort; none given: no limit (and no u range);
+- the limits of q: the URDF's [lower, upper]; none given (continuous, or lower = upper):
+  [-π, π] (revolute) or [-1, 1] m (prismatic); of q̇: ±velocity; none given: ±3 rad/s or ±1 m/s;
+- actuator limits: ±effort; none given: no limit;
+- the operating range: the reference's tube (`plants.tube`) within those limits: q and q̇ in
+  `spec_data` with the margins, u in `choose_gains` (it holds the chatter of k);
 - reference: a sine of period T = 2 s about the range's centre, with amplitude
   min(0.2·half-width, 0.3 rad or 0.05 m, 0.5·v_max·T/(2π)): inside the range, at most half the
   velocity limit, starting at its bottom (phase −π/2: q_d = c − a, q̇_d = 0 at t = 0); the
   initial state is there, at rest: q0 = c − a, q̇0 = 0.
 
 The default gains: `gain_rule` (``choose_gains`` and ``set_bandwidth`` below apply it to the
-spec's data).
+spec's data, with `tube_inputs`: the plant set of the stated uncertainty, the reference's samples);
+`tube_comment` is the header that states the rule, the margins and the uncertainty.
 """
 from __future__ import annotations
 
