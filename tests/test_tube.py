@@ -84,11 +84,14 @@ def test_bad_margins_name_the_flag_and_the_form(text, problem, tmp_path, capsys)
     assert not (tmp_path / "a.toml").exists()
 
 
-@pytest.mark.parametrize("text", ["mass=1.5", "mass=-0.1", "payload=-1", "mass=x", "inertia=0.1"])
-def test_bad_uncertainty_exits_2(text, tmp_path, capsys):
+@pytest.mark.parametrize("text,problem", [
+    ("mass=1.5", "mass must be in [0, 1), got 1.5"), ("mass=-0.1", "mass must be in [0, 1)"),
+    ("payload=-1", "payload must be a finite number >= 0"), ("payload=inf", "payload must be"),
+    ("mass=x", "mass='x' is not a number"), ("inertia=0.1", "'inertia=0.1': expected")])
+def test_bad_uncertainty_exits_2(text, problem, tmp_path, capsys):
     assert main(["plant", "import", str(ARM3), "--out", str(tmp_path / "a.toml"), "--uncertainty", text]) == 2
     err = capsys.readouterr().err
-    assert "--uncertainty" in err and "mass=FRACTION,payload=KG" in err and "Traceback" not in err
+    assert "--uncertainty" in err and problem in err and "mass=FRACTION,payload=KG" in err and "Traceback" not in err
 
 
 def test_the_stated_margins_are_read_back(tmp_path):

@@ -55,8 +55,11 @@ def parse_uncertainty(text, flag="--uncertainty"):
         except ValueError:
             raise UncertaintyError(f"{flag} {text!r}: {key}={value!r} is not a number; expected {UNCERTAINTY_FORM}") from None
     found = Uncertainty(**values)
-    if not (0.0 <= found.mass < 1.0) or not (0.0 <= found.payload < float("inf")):
-        raise UncertaintyError(f"{flag} {text!r}: out of range; expected {UNCERTAINTY_FORM}")
+    if not 0.0 <= found.mass < 1.0:
+        raise UncertaintyError(f"{flag} {text!r}: mass must be in [0, 1), got {found.mass:g}; expected {UNCERTAINTY_FORM}")
+    if not 0.0 <= found.payload < float("inf"):
+        raise UncertaintyError(f"{flag} {text!r}: payload must be a finite number >= 0 (kg), got {found.payload:g}; "
+                               f"expected {UNCERTAINTY_FORM}")
     return found
 
 
@@ -103,6 +106,9 @@ def scaled(model, factors, payload=0.0):
     joints = []
     for i, (joint, s) in enumerate(zip(model.joints, factors)):
         body = joint.body
+        if body.mass == 0.0:
+            joints.append(joint)
+            continue
         mass = body.mass * s + (payload if i == model.n - 1 else 0.0)
         joints.append(replace(joint, body=Body(mass, body.com, body.inertia * (mass / body.mass))))
     return replace(model, joints=tuple(joints))
