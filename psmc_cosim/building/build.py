@@ -34,6 +34,7 @@ from filelock import FileLock
 from .. import __version__
 from ..errors import BuildError
 from . import reference
+from .units import base_units
 from .components import COMPONENTS, FMUS_DIR, Variable, format_number, load
 from .toolchain import (FMI_HEADERS, PLATFORMS, compiler_command, default_build_dir, host_platforms, platform_names,
                         run_compiler, select_platforms, stable_sources)
@@ -70,11 +71,12 @@ _ENV.filters.update(xml_number=format_number, c_double=_c_double)
 
 
 def _source_files(component, version):
-    """Every file of the FMU's sources/ folder: (name in the FMU, path on disk)."""
+    """Every file of the FMU's sources/ folder: the C files' names, and {name in the FMU: its path
+    on disk, or the SourceText of a generated file}."""
     exchange = [FMI_LAYER / "exchange.c"] if component.model_exchange else []
     layer = [FMI_LAYER / f for f in FMI_LAYER_FILES]
     c_files = [*layer, *exchange, FMI_LAYER / f"fmi{version}Functions.c", *component.sources]
-    dirs = {FMI_LAYER, component.directory, *(p.parent for p in component.sources)}
+    dirs = {FMI_LAYER, component.directory, *(p.parent for p in component.sources if isinstance(p, Path))}
     headers = sorted(h for d in dirs for h in d.glob("*.h"))
     files = {}
     for path in [*c_files, *headers]:
@@ -94,6 +96,8 @@ class Fmi3Variable:
     start: str
     min: float
     max: float
+    unit: str | None = None  # the elements' common unit; none when they differ (e.g. a revolute and a prismatic joint)
+    note: str = ""           # for the description: the elements' units when they differ
 
     @property
     def causality(self):
@@ -108,7 +112,12 @@ def fmi3_variables(component):
             continue
         elements = component.array(v.base) if v.index else [v]
         start = " ".join(format_number(e.start) for e in elements) if v.has_start else ""
-        out.append(Fmi3Variable(v, v.dims, start, min(e.min for e in elements), max(e.max for e in elements)))
+        units = [e.unit for e in elements]
+        mixed = len(set(units)) > 1
+        note = f" (elements in {', '.join(u or '1' for u in units)}: an FMI 3 array has one unit, so none is declared)" \
+            if mixed else ""
+        out.append(Fmi3Variable(v, v.dims, start, min(e.min for e in elements), max(e.max for e in elements),
+                                None if mixed else units[0], note))
     return out
 
 
@@ -148,7 +157,8 @@ def render(component, version):
                c=component, version=__version__, fmi_version=version, c_sources=c_names, index=index,
                dependencies=dependencies, fmi3_variables=arrays, length=_lengths(component),
                outputs=component.of("output") if version == 2 else [a.first for a in arrays if a.causality == "output"],
-               inf=math.inf, fmi3_type={"Real": "Float64", "Integer": "Int32"})
+               inf=math.inf, fmi3_type={"Real": "Float64", "Integer": "Int32"},
+               unit_definitions=[(u, base_units(u)) for u in component.units])
     texts = {"sources/config.h": _ENV.get_template("config.h.j2").render(ctx),
              "modelDescription.xml": _ENV.get_template(f"fmi{version}.xml.j2").render(ctx)}
     if version == 3:
@@ -175,7 +185,7 @@ def fingerprint(name, version):
     component = load(name)
     _, files = _source_files(component, version)
     flags = " ".join(CFLAGS + [f for p in PLATFORMS.values() for f in (p.name, p.zig_target, *p.flags, *p.system_flags)])
-    ref = f"{reference.REFERENCE_STEPS}|{reference.LS_VERSION}"  # the reference run inside the FMU
+    ref = f"{reference.REFERENCE_STEPS}|{reference.LS_VERSION}|{reference.FORMAT}"  # the reference run inside the FMU
     h = hashlib.sha256(f"{__version__}|{version}|{flags}|{ref}".encode())
     for fname in sorted(files):
         h.update(fname.encode() + files[fname].read_bytes())
@@ -245,15 +255,26 @@ def read_stamp(target):
         return None
 
 
+def _lock_path(target, bare=False):
+    """The FMU's build lock: ``NAME.lock`` beside it in the build cache; for a bare FMU (an output
+    folder that holds FMUs only) a file in the cache's ``locks/`` named after the target's path."""
+    if not bare:
+        return target.with_suffix(".lock")
+    key = hashlib.sha256(str(Path(target).resolve()).encode()).hexdigest()[:32]
+    return Path(DEFAULT_BUILD_DIR) / "locks" / f"{target.stem}-{key}.lock"
+
+
 @contextmanager
-def _locked(target):
-    """Hold the FMU's build lock (``NAME.lock`` beside it): one process builds it at a time."""
+def _locked(target, bare=False):
+    """Hold the FMU's build lock (`_lock_path`): one process builds it at a time."""
     target.parent.mkdir(parents=True, exist_ok=True)
-    with FileLock(target.with_suffix(".lock")):
+    lock = _lock_path(target, bare)
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(lock):
         yield
 
 
-def _build_unlocked(name, version, target, platforms, compiler):
+def _build_unlocked(name, version, target, platforms, compiler, bare=False):
     component = load(name)
     c_names, files = _source_files(component, version)
     labels = {p: compiler_command(p, compiler)[1] for p in platforms}
@@ -261,7 +282,7 @@ def _build_unlocked(name, version, target, platforms, compiler):
         root = Path(tmp)
         (root / "sources").mkdir()
         for fname, path in files.items():
-            shutil.copyfile(path, root / "sources" / fname)
+            (root / "sources" / fname).write_bytes(path.read_bytes())
         for key, text in render(component, version).items():
             (root / key).parent.mkdir(parents=True, exist_ok=True)
             (root / key).write_text(text, encoding="utf-8")
@@ -269,8 +290,10 @@ def _build_unlocked(name, version, target, platforms, compiler):
         for p in platforms:
             _compile(name, version, p, root, c_names, compiler, cwd)
         if set(host_platforms()) <= set(platforms):  # the reference run needs this machine's binary
-            reference.write(root, component)
+            reference.write(root, component, version)
         _zip(root, target)
+    if bare:
+        return target
     stamp = dict(sources=fingerprint(name, version), fmu=_sha256(target), platforms=labels)
     _write_whole(_stamp_path(target), lambda path: path.write_text(json.dumps(stamp, indent=1, sort_keys=True)))
     return target
@@ -286,16 +309,17 @@ def _version_platforms(version, platforms):
     return chosen
 
 
-def build_fmu(name, version, out_dir, platforms=None, compiler="zig"):
+def build_fmu(name, version, out_dir, platforms=None, compiler="zig", bare=False):
     """Build ``out_dir/fmi{version}/{name}.fmu`` with a binary for each of ``platforms``
     (names of PLATFORMS; None: all of them with zig, the native one with the system
-    compiler) that the FMI version defines, and return its path."""
+    compiler) that the FMI version defines, and return its path. ``bare``: ``out_dir`` gets
+    the FMU and nothing else (no stamp beside it, the lock in the build cache)."""
     if version not in (2, 3):
         raise BuildError(f"FMI version must be 2 or 3, got {version!r}")
     chosen = _version_platforms(version, select_platforms(platforms, compiler))
     target = Path(out_dir) / f"fmi{version}" / f"{name}.fmu"
-    with _locked(target):
-        return _build_unlocked(name, version, target, chosen, compiler)
+    with _locked(target, bare):
+        return _build_unlocked(name, version, target, chosen, compiler, bare)
 
 
 def ensure_fmu(name, version, out_dir=None, platforms=None, compiler="zig"):
@@ -330,9 +354,10 @@ def _covers(target, name, version, needed):
     return had if had and set(needed) <= had else None
 
 
-def build_all(out_dir, versions=(2, 3), names=COMPONENTS, platforms=None, compiler="zig"):
-    """Build every named FMU in every FMI version, one compiler process per core; return the paths."""
+def build_all(out_dir, versions=(2, 3), names=COMPONENTS, platforms=None, compiler="zig", bare=False):
+    """Build every named FMU in every FMI version, one compiler process per core; return the paths.
+    ``bare``: ``out_dir`` holds the FMUs and nothing else (build_fmu)."""
     platforms = select_platforms(platforms, compiler)
     jobs = [(n, v) for v in versions for n in names]
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        return list(pool.map(lambda job: build_fmu(*job, out_dir, platforms, compiler), jobs))
+        return list(pool.map(lambda job: build_fmu(*job, out_dir, platforms, compiler, bare), jobs))

@@ -1,4 +1,6 @@
 """``psmc simulate``: co-simulate a scenario of the paper (or of a ``--plant`` spec) through fmpy."""
+import sys
+
 from ..building.paths import check_output_file
 from ..cosim import exchange, master
 from ..cosim.container import simulate_container
@@ -73,4 +75,5 @@ def run(args):
         rows = master.simulate_to_file(system, out, stop, step, fmi_version=fmi, master=algorithm, record_every=every,
                                        plant=plant)  # looked up at the call: tests replace it
     print(f"{args.scenario}: {rows} rows, t = 0 .. {stop:g} s -> {out}")
+    print(f"{args.scenario}: {system.describe_changes()}", file=sys.stderr)
     return EXIT_OK
