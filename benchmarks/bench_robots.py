@@ -69,7 +69,7 @@ def import_spec(folder, robot, step):
 
 def full_bandwidth_k1(spec):
     from psmc_cosim.plants.load import load
-    from psmc_cosim.robots import spec_writer
+    from psmc_cosim.design import spec_writer
 
     data = spec_writer.set_bandwidth(tomllib.loads(spec.read_text()), load(spec).dynamics.robot_model, 1.0)
     out = spec.with_name(spec.stem + "_sigma1_k1.toml")

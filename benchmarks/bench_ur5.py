@@ -83,7 +83,7 @@ def full_bandwidth_k1(folder, spec):
     import tomllib
 
     from psmc_cosim.plants.load import load
-    from psmc_cosim.robots import spec_writer
+    from psmc_cosim.design import spec_writer
 
     data = spec_writer.set_bandwidth(tomllib.loads(spec.read_text()), load(spec).dynamics.robot_model, 1.0)
     out = folder / "ur5_h0.001_sigma1_k1.toml"

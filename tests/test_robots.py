@@ -306,7 +306,7 @@ def test_spec_data_from_limits_and_the_gain_rule():
     (recomputed with pinocchio), and a TOML that reads back to the same data."""
     import tomllib
 
-    from psmc_cosim.robots import spec_writer
+    from psmc_cosim.design import spec_writer
 
     model = urdf.load(ARM3)
     changes = spec_writer.parse_model_set(["link3.mass=1.08"])
@@ -346,7 +346,7 @@ def test_spec_data_from_limits_and_the_gain_rule():
 
 
 def test_spec_writer_bad_options(tmp_path):
-    from psmc_cosim.robots import gain_rule, spec_writer
+    from psmc_cosim.design import gain_rule, spec_writer
 
     for item, message in [("link3.mass", "expected LINK.mass=VALUE"), ("link3.mass=heavy", "not a number"),
                           ("link3.mass=-1", "finite number > 0"), ("link3.length=1", "expected LINK.mass=VALUE")]:

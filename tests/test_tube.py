@@ -12,7 +12,7 @@ import pytest
 
 from psmc_cosim.cli import main
 from psmc_cosim.plants import tube
-from psmc_cosim.robots import tube_bounds
+from psmc_cosim.design import tube_bounds
 from psmc_cosim.verdicts import premises
 
 from test_premise_rows import ARM, ROW2

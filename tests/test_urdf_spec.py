@@ -113,7 +113,7 @@ def test_numeric_api_matches_pinocchio(arm3_spec):
 
 
 def test_default_gains_make_every_analytic_condition_hold(arm3_spec):
-    """The gain rule (robots/gain_rule.py): with the spec's own gains at its sample time every
+    """The gain rule (design/gain_rule.py): with the spec's own gains at its sample time every
     analytic condition of `psmc check` holds (k_i, from the need W_i on the tube over the stated
     uncertainty, exceeds the check's summed bound), and the predicted chatter
     h·max_q Σ_j |M̂_ij(q)|·k_j (M̂ of the model recomputed here, over the rule's points) is within

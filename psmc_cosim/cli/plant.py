@@ -8,7 +8,7 @@ must not point outside its folder. Meshes are never read nor copied.
 
 The spec's defaults (a sine per joint within the URDF's limits, the operating set the reference's
 tube with ``--margin``, the gain rule for the sample time ``--step`` and the plant's stated
-``--uncertainty``) are `robots.spec_writer`'s; ``--model-set LINK.mass=KG`` gives the
+``--uncertainty``) are `design.spec_writer`'s; ``--model-set LINK.mass=KG`` gives the
 controller's model its mismatch. The written spec is read back by the spec reader (the same
 checks as ``--plant``) before the command reports success.
 """
@@ -61,7 +61,8 @@ def run_import(args):
 
     from ..plants import tube
     from ..plants.load import load
-    from ..robots import spec_writer, tube_bounds, urdf
+    from ..design import spec_writer, tube_bounds
+    from ..robots import urdf
 
     step = number("--step", args.step, 0.0)
     gravity = None if args.gravity is None else [number("--gravity", g) for g in args.gravity]
@@ -84,7 +85,7 @@ def run_import(args):
     spec_writer.choose_gains(data, spec_writer.tube_inputs(data, robot, estimate, uncertainty, margins, limits))
     header = (f"Written by psmc plant import from {source.name}: {robot.n} joints, {robot.base} -> {robot.tip}.\n"
               "Every value below may be edited; the reader checks them (see docs/guides/urdf.md).\n"
-              f"The default gains are the rule of psmc_cosim/robots/gain_rule.py for h = {step:g} s.\n"
+              f"The default gains are the rule of psmc_cosim/design/gain_rule.py for h = {step:g} s.\n"
               + spec_writer.tube_comment(margins, uncertainty))
     out.write_text(spec_writer.to_toml(data, header), encoding="utf-8")
     spec = load(out)

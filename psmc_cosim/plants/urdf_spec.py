@@ -1,5 +1,5 @@
 """A plant spec whose plant and controller's model are a robot's URDF (what ``psmc plant import``
-writes, `robots.spec_writer` and `robots.gain_rule`). It reads as a vector spec (`vector`) with the expressions replaced
+writes, `design.spec_writer` and `design.gain_rule`). It reads as a vector spec (`vector`) with the expressions replaced
 by the URDF::
 
     name = "Ur5"

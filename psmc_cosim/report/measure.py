@@ -1,7 +1,6 @@
-"""The report's runs on the sweep's path: one container FMU per group of runs with the same
-loop and step, the Monitor measuring every step, a trace every RECORD_EVERY-th step for the plots;
-for the plotted runs also an Envelope FMU (the min and max of every step per RECORD_EVERY-step
-bucket of the plotted signals) and full-rate windows around the events the claims are about."""
+"""The report's runs on the sweep's path: one container FMU per group of runs with the same loop and step, the Monitor
+measuring every step, a trace every RECORD_EVERY-th step for the plots; for the plotted runs also an Envelope FMU (the
+min and max of every step per RECORD_EVERY-step bucket of the plotted signals) and full-rate windows around the events."""
 from __future__ import annotations
 
 import copy

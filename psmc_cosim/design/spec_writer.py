@@ -33,7 +33,7 @@ import numpy as np
 from ..errors import PsmcError
 from ..plants import tube
 from . import tube_bounds
-from .dynamics import Data, gravity
+from ..robots.dynamics import Data, gravity
 from .gain_rule import CHATTER, SCALES, chatter, gains, holding_proxy, switching_gains
 
 PERIOD = 2.0

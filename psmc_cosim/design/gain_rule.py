@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from ..errors import PsmcError
-from .dynamics import Data, crba, gravity
+from ..robots.dynamics import Data, crba, gravity
 from .tube_bounds import reaching_need
 
 # the rule's constants (module docstring): ωn = σ·min(WN_MAX, WN_H/h), ωc = σ·min(WC_MAX, WC_H/h),

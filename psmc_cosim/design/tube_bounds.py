@@ -20,9 +20,9 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from ..errors import PsmcError
-from . import recordings
-from .model import Body
-from .tape import NUMPY_OPS, replay
+from ..robots import recordings
+from ..robots.model import Body
+from ..robots.tape import NUMPY_OPS, replay
 
 SET_SAMPLES = 6      # random vertices of the uncertainty set besides the nominal and the two uniform ones
 STATE_SAMPLES = 400  # random states of the tube's box besides the reference's own and the box's centre
