@@ -28,6 +28,7 @@ validation:
 hooks:
   - docs/hooks/generate.py
   - docs/hooks/maths.py      # $LaTeX$ -> MathML at build time (latex2mathml); nothing typeset in the browser
+  - docs/hooks/api.py        # the summary table of each API page, from the members its ::: blocks list
   - docs/hooks/offline.py    # repository files linked, the 404 page's links relative, the version in the footer
 
 theme:
@@ -49,14 +50,29 @@ plugins:
         python:
           paths: [.]
           options:
-            docstring_style: null     # the docstrings are plain text with ``literal`` markup, not Google/NumPy sections
+            # Google-style sections (Args:, Returns:, Raises:) become tables; a docstring without
+            # them renders as the plain text it is (``literal`` markup is Markdown code too).
+            docstring_style: google
+            docstring_section_style: table
+            docstring_options:
+              ignore_init_summary: true
+              warn_unknown_params: true
+            merge_init_into_class: true
             show_source: false
             show_root_heading: true
             show_root_full_path: true
             show_submodules: false
+            show_if_no_docstring: true        # a public name without a docstring is listed, never hidden
+            show_signature_annotations: true
+            separate_signature: true
+            signature_crossrefs: true
+            show_symbol_type_heading: true
+            show_symbol_type_toc: true
+            show_labels: true
             members_order: source
             filters: ["!^_"]
             heading_level: 2
+            summary: false
 
 markdown_extensions:
   - tables
@@ -104,7 +120,15 @@ nav:
       - concepts/proofs.md
   - Reference:
       - reference/cli.md
-      - reference/api.md
+      - reference/api/index.md
+      - reference/api/cosim.md
+      - reference/api/plants.md
+      - reference/api/robots.md
+      - reference/api/analysis.md
+      - reference/api/sweep.md
+      - reference/api/tune.md
+      - reference/api/report.md
+      - reference/api/errors.md
       - reference/specs.md
       - reference/fmus.md
       - reference/layout.md
