@@ -56,7 +56,8 @@ plugins:
             docstring_section_style: table
             docstring_options:
               ignore_init_summary: true
-              warn_unknown_params: true
+              warn_unknown_params: true     # an Args: entry naming no parameter fails the build
+              warn_missing_types: false     # array-likes and objects stay unannotated
             merge_init_into_class: true
             show_source: false
             show_root_heading: true

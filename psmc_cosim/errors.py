@@ -1,4 +1,5 @@
 """Exceptions shared by the library and the CLI, and the one check of a number argument."""
+from __future__ import annotations
 
 import math
 import numbers
@@ -19,12 +20,15 @@ class BuildError(PsmcError):
 class RunStopped(PsmcError):
     """A co-simulation that ended before its stop time.
 
-    ``time`` is the communication point at which it stopped, ``where`` says why, and
-    ``result`` holds the DataFrame of what ran up to that point (None when the rows went to
-    a file, which then holds them).
+    Args:
+        message: The one-line text the command line prints.
+        time: The communication point (s) at which the run stopped.
+        where: Why it stopped (the signal, the limit or the FMU call).
+        result: The DataFrame of what ran up to that point; None when the rows went to a
+            file, which then holds them.
     """
 
-    def __init__(self, message, time, where, result=None):
+    def __init__(self, message: str, time: float, where: str, result=None):
         super().__init__(message)
         self.time = time
         self.where = where
@@ -39,12 +43,23 @@ class RunInterrupted(RunStopped):
     """KeyboardInterrupt (Ctrl-C) or SIGTERM stopped the run."""
 
 
-def check_number(name, value, *, minimum=None, strict=True):
+def check_number(name: str, value, *, minimum: float | None = None, strict: bool = True) -> float:
     """Return ``value`` as a float, or raise `ParameterError` naming ``name``.
 
-    The value must be a real number (not a bool) and finite.  With ``minimum`` it must
-    also be ``> minimum`` (``strict=True``) or ``>= minimum`` (``strict=False``).  The
-    message states the allowed range, e.g. ``"k must be a finite number > 0, got -1.0"``.
+    The value must be a real number (not a bool) and finite.  The message states the
+    allowed range, e.g. ``"k must be a finite number > 0, got -1.0"``.
+
+    Args:
+        name: The parameter's name, as the message shows it.
+        value: The value to check (any object).
+        minimum: A lower bound, or None for none.
+        strict: The value must be ``> minimum`` (True) or ``>= minimum`` (False).
+
+    Returns:
+        ``value`` as a float.
+
+    Raises:
+        ParameterError: ``value`` is not a finite real number within the bound.
     """
     problem = number_problem(value, minimum=minimum, strict=strict)
     if problem:
@@ -52,9 +67,18 @@ def check_number(name, value, *, minimum=None, strict=True):
     return float(value)
 
 
-def number_problem(value, *, minimum=None, strict=True):
-    """What is wrong with ``value`` as `check_number` states it ("must be a finite number > 0,
-    got -1.0"), or None when it is a finite real number within the bound."""
+def number_problem(value, *, minimum: float | None = None, strict: bool = True) -> str | None:
+    """What is wrong with ``value`` as `check_number` states it, or None when it is fine.
+
+    Args:
+        value: The value to check (any object).
+        minimum: A lower bound, or None for none.
+        strict: The value must be ``> minimum`` (True) or ``>= minimum`` (False).
+
+    Returns:
+        The problem without the name (``"must be a finite number > 0, got -1.0"``), or None
+        when ``value`` is a finite real number within the bound.
+    """
     rule = "a finite number"
     if minimum is not None:
         rule += f" {'>' if strict else '>='} {minimum:g}"

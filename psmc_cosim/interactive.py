@@ -19,12 +19,14 @@ A series is one of
 Within a column of width dt the overview draws a vertical stroke from min to max: a signal that
 chatters by A within dt shows a band of height A, never an alias of a sampled trace.
 
-Example (the tune page)::
+For example, the tune page's plot of the trials:
 
-    from psmc_cosim import interactive
-    html = interactive.plot([interactive.Series("objective", x=trials, y=values, points=True)],
-                            title="trials", ylabel="max |e1| [m]", xlabel="trial", svg=static_svg)
-    page = f"<html><head>{interactive.assets()}</head><body>{html}</body></html>"
+```python
+from psmc_cosim import interactive
+html = interactive.plot([interactive.Series("objective", x=trials, y=values, points=True)],
+                        title="trials", ylabel="max |e1| [m]", xlabel="trial", svg=static_svg)
+page = f"<html><head>{interactive.assets()}</head><body>{html}</body></html>"
+```
 
 The data travel as base64 float32 (values) and float64 (explicit x); times of envelopes and windows
 as (t0, dt) in JSON.

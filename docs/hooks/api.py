@@ -25,7 +25,7 @@ MARKER = "<!-- api-summary -->"
 BLOCK = re.compile(r"^::: (?P<ident>[\w.]+)\n(?P<options>(?:[ ]{4}.*\n|\n(?=[ ]{4}))*)", re.M)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _package():
     import griffe
 

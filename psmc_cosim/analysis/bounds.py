@@ -58,34 +58,89 @@ DERIVATION = (
 )
 
 
-def literal_bound_16(dfhat1_dx2, dmax, k):
-    """The right-hand side of the paper's (16), (dfhat1/dx2) ||D|| - k, taken as printed."""
+def literal_bound_16(dfhat1_dx2: float, dmax: float, k: float) -> float:
+    """The right-hand side of the paper's (16), (dfhat1/dx2) ||D|| - k, taken as printed.
+
+    Args:
+        dfhat1_dx2: ∂f̂1/∂x2 of the controller's model.
+        dmax: sup |d|, the bound on the lumped disturbance.
+        k: The switching gain.
+
+    Returns:
+        ``dfhat1_dx2 * dmax - k`` (negative whenever k dominates: the bound as printed is no bound).
+    """
     return float(dfhat1_dx2 * dmax - k)
 
 
-def continuous_bound(g_max, dmax, k, lam):
-    """Ultimate bound on |s| in continuous time: max(0, |g| sup|d| - k) / lambda."""
+def continuous_bound(g_max: float, dmax: float, k: float, lam: float) -> float:
+    """Ultimate bound on |s| in continuous time: max(0, |g| sup|d| - k) / lambda.
+
+    Args:
+        g_max: sup |g|, g = c2 + ∂f̂1/∂x2.
+        dmax: sup |d|.
+        k: The switching gain.
+        lam: λ, the linear term of the reaching law.
+
+    Returns:
+        The bound: 0 when k > |g| sup|d| (s reaches 0), inf when it does not and λ <= 0.
+    """
     excess = max(0.0, g_max * dmax - k)
     if excess == 0.0:
         return 0.0
     return math.inf if lam <= 0 else excess / lam
 
 
-def step_perturbation(h, sup_gd, g_max, P, D, c1, b_hat, sup_proxy_acc, sup_slip, sup_qdd):
-    """W: first-order bound on |w_k| per step (see the module docstring); ``b_hat`` is
-    sup |b̂| over the run (1/m_hat for a constant-mass plant)."""
+def step_perturbation(h: float, sup_gd: float, g_max: float, P: float, D: float, c1: float, b_hat: float,
+                      sup_proxy_acc: float, sup_slip: float, sup_qdd: float) -> float:
+    """W: first-order bound on |w_k| per step (see the module docstring).
+
+    Args:
+        h: The sample time (s).
+        sup_gd: sup |g d| over the run.
+        g_max: sup |g|.
+        P: The PD coupling's stiffness.
+        D: The PD coupling's damping.
+        c1: The surface's c1.
+        b_hat: sup |b̂| over the run (1/m_hat for a constant-mass plant).
+        sup_proxy_acc: sup |ẋ4|, the proxy's acceleration.
+        sup_slip: sup |x4 - x2|, the proxy's velocity relative to the plant's.
+        sup_qdd: sup |q̈|.
+
+    Returns:
+        W, in the units of s.
+    """
     return h * sup_gd + 0.5 * h * h * ((P * b_hat + g_max * D * b_hat) * sup_proxy_acc
                                        + g_max * (P * b_hat) * sup_slip + (c1 + P * b_hat) * sup_qdd)
 
 
-def sampled_bound(h, k, lam, W):
-    """B = max(k h + W, (W - k h) / (lambda h)): the invariant band of the sampled loop."""
+def sampled_bound(h: float, k: float, lam: float, W: float) -> float:
+    """B = max(k h + W, (W - k h) / (lambda h)): the invariant band of the sampled loop.
+
+    Args:
+        h: The sample time (s).
+        k: The switching gain.
+        lam: λ, the linear term of the reaching law.
+        W: The per-step perturbation bound (`step_perturbation`).
+
+    Returns:
+        B; k h + W when W <= k h, inf when W > k h and λ <= 0.
+    """
     if W <= k * h:
         return k * h + W
     return math.inf if lam <= 0 else max(k * h + W, (W - k * h) / (lam * h))
 
 
-def measured_w(s, h, k, lam):
-    """w_k = s_{k+1} - (1 - lambda h) s_k + k h sgn(s_k), from s recorded at every step."""
+def measured_w(s, h: float, k: float, lam: float) -> np.ndarray:
+    """w_k = s_{k+1} - (1 - lambda h) s_k + k h sgn(s_k), from s recorded at every step.
+
+    Args:
+        s: The sliding variable at every step (array-like, n values).
+        h: The sample time (s).
+        k: The switching gain.
+        lam: λ, the linear term of the reaching law.
+
+    Returns:
+        The n - 1 values w_k.
+    """
     s = np.asarray(s, dtype=float)
     return s[1:] - (1.0 - lam * h) * s[:-1] + k * h * np.sign(s[:-1])

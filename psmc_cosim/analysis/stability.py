@@ -1,20 +1,23 @@
-"""Stability and bound analysis of the sliding-surface error dynamics, eq. (11).
+r"""Stability and bound analysis of the sliding-surface error dynamics, eq. (11).
 
 Once the state is near the sliding surface (7), ``s = c1 e1 + c2 e2 + e3 = γ`` with
-``|γ| <= κ``, and the tracking errors ``E = [e1, e2]`` obey eq. (11)::
+``|γ| <= κ``, and the tracking errors ``E = [e1, e2]`` obey eq. (11):
 
-    Ė = M E + [0, γ]ᵀ,        M = [[0, 1], [-c1, -c2]],
+$$\dot E = M E + \begin{bmatrix} 0 \\ \gamma \end{bmatrix}, \qquad
+M = \begin{bmatrix} 0 & 1 \\ -c_1 & -c_2 \end{bmatrix},$$
 
 that is ``ë1 + c2 ė1 + c1 e1 = γ``.  Seen as a system driven by γ, the error dynamics have
-the transfer functions (σ the Laplace variable)::
+the transfer functions (σ the Laplace variable):
 
-    e1 / γ = G1(σ) = 1 / (σ² + c2 σ + c1),      e2 / γ = G2(σ) = σ / (σ² + c2 σ + c1),
+$$\frac{e_1}{\gamma} = G_1(\sigma) = \frac{1}{\sigma^2 + c_2 \sigma + c_1}, \qquad
+\frac{e_2}{\gamma} = G_2(\sigma) = \frac{\sigma}{\sigma^2 + c_2 \sigma + c_1},$$
 
 with impulse responses ``g`` and ``g₂ = ġ``.  M is Hurwitz exactly when c1 > 0 and c2 > 0;
 then every bounded γ gives bounded errors, and since ``e1 = g * γ``, ``e2 = g₂ * γ``
-(convolutions, once the initial error has died out) the ultimate bounds are::
+(convolutions, once the initial error has died out) the ultimate bounds are:
 
-    |e1| <= κ ‖g‖₁,     |e2| <= κ ‖g₂‖₁,      ‖g‖₁ = ∫₀^∞ |g(t)| dt.
+$$|e_1| \le \kappa \lVert g \rVert_1, \qquad |e_2| \le \kappa \lVert g_2 \rVert_1, \qquad
+\lVert g \rVert_1 = \int_0^\infty |g(t)| \, dt.$$
 
 Everything is computed with python-control (`control`): poles, `control.damp`,
 `control.lyap`, and on explicit time grids `control.impulse_response`,
@@ -104,14 +107,15 @@ def is_hurwitz(c1, c2):
 
 # ---------------------------------------------------------------- Lyapunov
 def lyapunov_matrix(c1, c2):
-    """The solution P of ``MᵀP + PM = -I``, or None when it is not unique.
+    r"""The solution P of ``MᵀP + PM = -I``, or None when it is not unique.
 
     `control.lyap(A, Q)` solves ``A X + X Aᵀ + Q = 0``, so it is called with ``A = Mᵀ``
     and ``Q = I``.  The solution is unique unless two eigenvalues of M add up to zero,
     which for (11) happens exactly when ``c1 = 0`` (a zero eigenvalue) or ``c2 = 0``
-    (eigenvalues ``±j√c1``, or ``±√-c1``); then None is returned.  In closed form::
+    (eigenvalues ``±j√c1``, or ``±√-c1``); then None is returned.  In closed form:
 
-        P11 = (c2² + c1 + c1²) / (2 c1 c2),  P12 = 1 / (2 c1),  P22 = (1 + c1) / (2 c1 c2).
+    $$P_{11} = \frac{c_2^2 + c_1 + c_1^2}{2 c_1 c_2}, \quad P_{12} = \frac{1}{2 c_1}, \quad
+    P_{22} = \frac{1 + c_1}{2 c_1 c_2}.$$
 
     P is positive definite if and only if M is Hurwitz (Lyapunov's theorem).  The
     equation is ill-conditioned for extreme ζ or very large c1; `surface_properties` reports the

@@ -8,11 +8,13 @@ atan), `linalg` (matmul, matvec, inverse), `definite` (λ_min/λ_max/cond bounds
 intersect), `ops` (a namespace for tape replay), `problems` (objectives),
 `bnb` (maximize, minimize, Bound, Verdict). The names below are the public API.
 
-Example: prove sup |x·sin y + x²| < 3.8 on [0.5, 1.5] × [−1, 2] (the sup is 3.75)::
+For example, a proof that sup |x·sin y + x²| < 3.8 on [0.5, 1.5] × [−1, 2] (the sup is 3.75):
 
-    f = IntervalFunction(x * sympy.sin(y) + x**2, (x, y))          # sympy → interval function
-    b = maximize(abs_component(f, ()), [0.5, -1], [1.5, 2], budget=5, names=("x", "y"))
-    b.verdict(3.8).text        # 'proved: sup g ≤ 3.7500… < 3.8'; b.verdict(3.7) → 'fails at x = 1.5, y = 1.5708: …'
+```python
+f = IntervalFunction(x * sympy.sin(y) + x**2, (x, y))          # sympy → interval function
+b = maximize(abs_component(f, ()), [0.5, -1], [1.5, 2], budget=5, names=("x", "y"))
+b.verdict(3.8).text        # 'proved: sup g ≤ 3.7500… < 3.8'; b.verdict(3.7) → 'fails at x = 1.5, y = 1.5708: …'
+```
 
 An uncertain parameter is one more coordinate of the box (split like the state), or a constant
 given as an Interval (not split: enclosed, more loosely, as one interval).
