@@ -39,7 +39,9 @@ def _first_sentence(doc):
     text = paragraph[:match.start()] if match else paragraph
     if len(text) > 200:
         text = text[:197].rsplit(" ", 1)[0] + " …"
-    return text.replace("|", "\\|")
+    # A pipe is escaped outside code spans only: inside them the table extension keeps it (and the backslash).
+    parts = re.split(r"(`+[^`]*`+)", text)
+    return "".join(part if part.startswith("`") else part.replace("|", "\\|") for part in parts)
 
 
 def _kind(obj):

@@ -1,6 +1,7 @@
 """The controller conditions `psmc check` adds to the error dynamics (11): the reaching
-condition of the surface and the sampling condition of the PD coupling (DESIGN.md section 4
-(ii), (iii)); `verdicts.surface.analyze` checks those its gains allow.
+condition of the surface and the sampling condition of the PD coupling (derived on the
+documentation's Concepts pages, "Bounds of the sampled loop"); `verdicts.surface.analyze`
+checks those its gains allow.
 """
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import math
 
 from ..errors import check_number
 
-DEFAULT_M_HAT = math.sqrt(5.0)   # controller's nominal mass m̂ (DESIGN.md, PSMC FMU)
+DEFAULT_M_HAT = math.sqrt(5.0)   # controller's nominal mass m̂ (the PSMC FMU's)
 DEFAULT_C_HAT = 1.0              # controller's nominal drag coefficient ĉ
 
 
@@ -18,20 +19,31 @@ class ReachingCheck:
     """Reaching condition ``k > |c2 + ∂f̂1/∂x2| dmax`` of the surface, see `reaching_condition`."""
 
     k: float
+    """The switching gain."""
     dmax: float
+    """sup |d|, the bound on the lumped disturbance."""
     D: float
+    """The PD coupling's damping."""
     m_hat: float
-    factor: float                      # |c2 - D/m̂|
-    required_k: float                  # factor * dmax
-    margin: float                      # k - required_k
-    holds: bool                        # k > required_k
+    """The controller's nominal mass m̂."""
+    factor: float
+    """|c2 - D/m̂|, the factor a = |c2 + ∂f̂1/∂x2| at x2 = 0."""
+    required_k: float
+    """factor * dmax: the k the condition asks for."""
+    margin: float
+    """k - required_k."""
+    holds: bool
+    """k > required_k."""
     lam: float | None = None
-    s_bound: float | None = None    # max(0, required_k - k) / λ
-    worst_case_speed: float | None = None   # x2 = 0 is the worst case for |x2| <= this
+    """λ of the reaching law, or None."""
+    s_bound: float | None = None
+    """max(0, required_k - k) / λ, the ultimate bound on |s| (None without λ)."""
+    worst_case_speed: float | None = None
+    """x2 = 0 is the worst case for |x2| up to this speed; None when it is no upper bound."""
 
 
 def reaching_condition(c2, k, D, dmax, *, lam=None, m_hat=DEFAULT_M_HAT, c_hat=DEFAULT_C_HAT):
-    """Check ``k > |c2 + ∂f̂1/∂x2| dmax`` (DESIGN.md section 4 (ii)).
+    """Check ``k > |c2 + ∂f̂1/∂x2| dmax`` (the reaching condition).
 
     With the working surface ``ṡ = -k sgn s - λ s + (c2 + ∂f̂1/∂x2) d``, where
     ``d = q̈ - f̂1`` is the lumped disturbance and ``|d| <= dmax``, the Lyapunov function
@@ -45,6 +57,18 @@ def reaching_condition(c2, k, D, dmax, *, lam=None, m_hat=DEFAULT_M_HAT, c_hat=D
     D = 1) ``c2 - D/m̂ - 2(ĉ/m̂)|x2|`` stays within ``±(c2 - D/m̂)``.  For ``c2 <= D/m̂``
     the modulus grows with |x2|, the x2 = 0 value is no upper bound and
     ``worst_case_speed`` is None (`analyze` adds a note).
+
+    Args:
+        c2: The surface's c2.
+        k: The switching gain, > 0.
+        D: The PD coupling's damping, > 0.
+        dmax: sup |d|, >= 0.
+        lam: λ of the reaching law (> 0), or None: then no ``s_bound``.
+        m_hat: The controller's nominal mass m̂, > 0.
+        c_hat: The controller's nominal drag ĉ, > 0.
+
+    Returns:
+        ReachingCheck: the factor, the k required, the margin and whether it holds.
     """
     c2 = check_number("c2", c2)
     k = check_number("k", k, minimum=0.0)
@@ -68,11 +92,17 @@ class SamplingCheck:
     """Sampling condition ``h <= D/P``, see `sampling_condition`."""
 
     step: float
+    """The controller's sample time h (s)."""
     P: float
+    """The PD coupling's stiffness."""
     D: float
-    limit: float      # D/P
-    ratio: float      # h P / D
-    holds: bool       # ratio <= 1
+    """The PD coupling's damping."""
+    limit: float
+    """D/P (s)."""
+    ratio: float
+    """h P / D."""
+    holds: bool
+    """ratio <= 1."""
 
 
 def sampling_condition(step, P, D):
@@ -80,9 +110,17 @@ def sampling_condition(step, P, D):
 
     The PD coupling ``f_PD = P(x3 - x1) + D(x4 - x2)`` acts on the time scale D/P (its
     zero is at ``-P/D``).  Sampled and held over h, after reaching |s| stays of order
-    ``k h`` and K of (13) drifts within a step by about ``k h² P/D`` (DESIGN.md section 4
-    (iii)); ``h <= D/P`` is where that drift is no larger than the ``k h`` band itself.
+    ``k h`` and K of (13) drifts within a step by about ``k h² P/D`` (the sampled-data
+    bound); ``h <= D/P`` is where that drift is no larger than the ``k h`` band itself.
     Reported as the ratio ``h P/D``; the condition holds for ratio <= 1.
+
+    Args:
+        step: The controller's sample time h (s), > 0.
+        P: The PD coupling's stiffness, > 0.
+        D: The PD coupling's damping, > 0.
+
+    Returns:
+        SamplingCheck: the limit D/P, the ratio h P/D and whether it holds.
     """
     step = check_number("step", step, minimum=0.0)
     P = check_number("P", P, minimum=0.0)

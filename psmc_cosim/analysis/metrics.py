@@ -23,7 +23,21 @@ def _arrays(*xs):
     return [np.asarray(x, dtype=float) for x in xs]
 
 
-def max_tracking_error(t, q, q_d, t0=0.0):
+def max_tracking_error(t, q, q_d, t0: float = 0.0) -> float:
+    """E_max = max over t >= t0 of |q(t) - q_d(t)| (``FORMULAS["max_tracking_error"]``).
+
+    Args:
+        t: Sample times (s).
+        q: The plant's position at those times.
+        q_d: The reference at those times.
+        t0: The first time that counts (s).
+
+    Returns:
+        E_max, in the unit of q.
+
+    Raises:
+        ValueError: no sample at t >= t0.
+    """
     t, q, q_d = _arrays(t, q, q_d)
     mask = t >= t0
     if not mask.any():
@@ -35,8 +49,20 @@ def _window(t, t_jump, width):
     return (t >= t_jump) & (t < t_jump + width)
 
 
-def overshoot(t, q, q_d, t_jump, jump, width):
-    """Percent overshoot of q past the reference after a jump ``jump`` of q_d at ``t_jump``."""
+def overshoot(t, q, q_d, t_jump: float, jump: float, width: float) -> float:
+    """Percent overshoot of q past the reference after a jump ``jump`` of q_d at ``t_jump``.
+
+    Args:
+        t: Sample times (s).
+        q: The plant's position at those times.
+        q_d: The reference at those times.
+        t_jump: The time of the jump (s).
+        jump: The jump of q_d (signed, nonzero).
+        width: The window after the jump (s).
+
+    Returns:
+        OS in percent (0 when q never passes the new reference).
+    """
     t, q, q_d = _arrays(t, q, q_d)
     if jump == 0:
         raise ValueError("jump must be non-zero")
@@ -45,8 +71,21 @@ def overshoot(t, q, q_d, t_jump, jump, width):
     return float(100.0 * max(0.0, past.max()) / abs(jump))
 
 
-def settling_time(t, q, q_d, t_jump, jump, width, band=0.02):
-    """Time after ``t_jump`` until |q - q_d| stays within ``band`` * |jump| (within the window)."""
+def settling_time(t, q, q_d, t_jump: float, jump: float, width: float, band: float = 0.02) -> float:
+    """Time after ``t_jump`` until |q - q_d| stays within ``band`` * |jump| (within the window).
+
+    Args:
+        t: Sample times (s).
+        q: The plant's position at those times.
+        q_d: The reference at those times.
+        t_jump: The time of the jump (s).
+        jump: The jump of q_d (signed, nonzero).
+        width: The window after the jump (s).
+        band: The band, as a fraction of |jump|.
+
+    Returns:
+        T_s (s): 0 when the error is within the band throughout, inf when it is not at the window's end.
+    """
     t, q, q_d = _arrays(t, q, q_d)
     w = _window(t, t_jump, width)
     tw, err = t[w], np.abs(q - q_d)[w]
@@ -58,8 +97,17 @@ def settling_time(t, q, q_d, t_jump, jump, width, band=0.02):
     return float(tw[outside[-1] + 1] - t_jump)
 
 
-def reaching_time(t, s, t_start=0.0):
-    """First time at or after ``t_start`` where s changes sign (or is exactly 0); inf if never."""
+def reaching_time(t, s, t_start: float = 0.0) -> float:
+    """First time at or after ``t_start`` where s changes sign (or is exactly 0); inf if never.
+
+    Args:
+        t: Sample times (s).
+        s: The sliding variable at those times.
+        t_start: The first time that counts (s).
+
+    Returns:
+        t_r (s), or inf when s never changes sign.
+    """
     t, s = _arrays(t, s)
     idx = np.nonzero(t >= t_start)[0]
     if idx.size == 0:
@@ -72,18 +120,37 @@ def reaching_time(t, s, t_start=0.0):
     return float(t[idx[changed[0]]]) if changed.size else float("inf")
 
 
-def sup_after(t, x, t_from, t_to=np.inf):
+def sup_after(t, x, t_from: float, t_to: float = np.inf) -> float:
+    """sup |x| over the samples with t_from <= t < t_to (S of ``FORMULAS["sup_s"]`` with t_from = t_r).
+
+    Args:
+        t: Sample times (s).
+        x: The signal at those times (s, the sliding variable, for S).
+        t_from: The window's start (s), included.
+        t_to: The window's end (s), excluded.
+
+    Returns:
+        The supremum, or nan when no sample lies in the window.
+    """
     t, x = _arrays(t, x)
     mask = (t >= t_from) & (t < t_to)
     return float(np.max(np.abs(x[mask]))) if mask.any() else float("nan")
 
 
-def chattering_index(t, x, window=1e-3):
+def chattering_index(t, x, window: float = 1e-3) -> float:
     """Total variation per second of x minus its centred moving average over ``window``.
 
     A smooth signal (slow against ``window``) scores near 0; a component that
     alternates within ``window`` scores its own total variation rate, e.g.
     4 A f for a sinusoid A sin(2 pi f t) with f >> 1/window.
+
+    Args:
+        t: Sample times (s), at least 3.
+        x: The signal (u, or the error) at those times.
+        window: The moving average's width (s), rounded to an odd number of samples.
+
+    Returns:
+        C, in the unit of x per second.
     """
     t, x = _arrays(t, x)
     if t.size < 3:
@@ -102,7 +169,16 @@ def chattering_index(t, x, window=1e-3):
     return float(np.sum(np.abs(dr)) / span)
 
 
-def lumped_disturbance(qdd, fhat1):
+def lumped_disturbance(qdd, fhat1) -> np.ndarray:
+    """d = q̈ - f̂1: the true acceleration minus the controller's model of it, per sample.
+
+    Args:
+        qdd: The plant's acceleration (``plant.qdd``).
+        fhat1: The controller's model of it (``controller.fhat1``).
+
+    Returns:
+        d at each sample.
+    """
     qdd, fhat1 = _arrays(qdd, fhat1)
     return qdd - fhat1
 
@@ -135,8 +211,15 @@ def fault_recovery(t, q, q_d, t_start, t_end, width, band=0.02):
             settling_time(t, q, q_d, t_end, -E, width, band))
 
 
-def signal_range(x):
-    """(min x, max x) over every sample: the Monitor's min_q / max_q (and of qd, u)."""
+def signal_range(x) -> tuple[float, float]:
+    """(min x, max x) over every sample: the Monitor's min_q / max_q (and of qd, u).
+
+    Args:
+        x: The signal at every sample.
+
+    Returns:
+        (min x, max x).
+    """
     (x,) = _arrays(x)
     return float(np.min(x)), float(np.max(x))
 

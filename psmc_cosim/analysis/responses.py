@@ -36,6 +36,7 @@ _STEP_INFO_MAX_STEPS = 40_000
 
 
 def state_space(c1, c2, name="error_dynamics"):
+    """(11) as a `control.StateSpace` (input γ, outputs and states e1, e2), unchecked: `stability.error_dynamics`."""
     return control.ss([[0.0, 1.0], [-c1, -c2]], [[0.0], [1.0]], np.eye(2), [[0.0], [0.0]],
                       inputs=["gamma"], outputs=["e1", "e2"], states=["e1", "e2"], name=name)
 
@@ -43,6 +44,7 @@ def state_space(c1, c2, name="error_dynamics"):
 
 
 def transfer_function(c1, c2, output="e1"):
+    """G1 (``"e1"``) or G2 (``"e2"``) as a `control.TransferFunction`, unchecked: `stability.surface_transfer_function`."""
     numerator = {"e1": [1.0], "e2": [1.0, 0.0]}.get(output)
     if numerator is None:
         raise ParameterError(f"output must be 'e1' or 'e2', got {output!r}")
@@ -152,6 +154,7 @@ def _normalised_l1_norms(zeta):
 
 
 def l1_norms(c1, c2):
+    """(‖g‖₁, ‖g₂‖₁) of a Hurwitz M, from the cached normalised norms: `stability.impulse_l1_norm`."""
     omega_n, zeta = normalise(c1, c2)
     n1, n2 = _normalised_l1_norms(zeta)
     return n1 / c1, n2 / omega_n
@@ -159,6 +162,7 @@ def l1_norms(c1, c2):
 
 
 def hinf(c1, c2):
+    """‖G1‖∞ of a Hurwitz M, from the cached normalised norm: `stability.hinf_norm`."""
     return _normalised_hinf_norm(normalise(c1, c2)[1]) / c1
 
 

@@ -17,31 +17,57 @@ class StabilityResult:
     """
 
     c1: float
+    """The surface's c1."""
     c2: float
+    """The surface's c2."""
     hurwitz: bool
+    """M = [[0, 1], [-c1, -c2]] is Hurwitz (c1 > 0 and c2 > 0)."""
     ok: bool
+    """The exit verdict of ``psmc check``: M Hurwitz and every condition checked holds."""
     verdict: str
+    """The one-line verdict."""
     eigenvalues: tuple
+    """The eigenvalues of M as (re, im) pairs."""
     unstable_eigenvalues: tuple
+    """Those with Re >= 0."""
     omega_n: float | None
+    """The natural frequency ωn = √c1 (rad/s); None where undefined."""
     zeta: float | None
+    """The damping ratio ζ = c2 / (2√c1); None where undefined."""
     damping: str
+    """underdamped, critically damped, overdamped, undamped, negatively damped or unstable."""
     settling_time: float | None
+    """The 2 % settling time of G1's step response (s)."""
     overshoot_percent: float | None
+    """The overshoot of G1's step response (%)."""
     lyapunov_P: tuple | None
+    """P of MᵀP + PM = -I as rows, or None."""
     lyapunov_eigenvalues: tuple | None
+    """The eigenvalues of P."""
     lyapunov_residual: float | None
+    """max |MᵀP + PM + I| of the computed P."""
     lyapunov_positive_definite: bool | None
+    """P is positive definite (Lyapunov: exactly when M is Hurwitz)."""
     l1_norm_e1: float | None
+    """‖g‖₁ of G1 = e1/γ."""
     l1_norm_e2: float | None
+    """‖g₂‖₁ of G2 = e2/γ."""
     hinf_norm: float | None
+    """‖G1‖∞."""
     kappa: float | None = None
+    """κ, the bound on |γ| = |s| the bounds assume, when given."""
     bound_e1: float | None = None
+    """κ‖g‖₁, the ultimate bound on |e1|."""
     bound_e2: float | None = None
+    """κ‖g₂‖₁, the ultimate bound on |e2|."""
     reaching: ReachingCheck | None = None
+    """The reaching condition, when k, D and dmax were given."""
     sampling: SamplingCheck | None = None
+    """The sampling condition, when the step, P and D were given."""
     warnings: tuple = ()
+    """Warnings on the numerics (e.g. an inaccurate Lyapunov solution)."""
     notes: tuple = ()
+    """Notes on what the verdict assumes."""
 
     def to_dict(self):
         """A JSON-ready dict: tuples become lists, a non-finite float (never expected) None."""

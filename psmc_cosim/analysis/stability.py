@@ -67,8 +67,19 @@ def _checked_surface(c1, c2):
     return c1, c2
 
 
-def surface_parameters(c1, c2):
-    """Validated (c1, c2): finite, ``|c| <= 1e12``, and ζ in range when Hurwitz."""
+def surface_parameters(c1, c2) -> tuple[float, float]:
+    """Validated (c1, c2): finite, ``|c| <= 1e12``, and ζ in range when Hurwitz.
+
+    Args:
+        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
+        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+
+    Returns:
+        (c1, c2) as floats.
+
+    Raises:
+        ParameterError: a value is not finite, beyond 1e12, or ζ is outside ZETA_RANGE.
+    """
     return _checked_surface(check_number("c1", c1), check_number("c2", c2))
 
 
@@ -79,26 +90,49 @@ def error_dynamics(c1, c2):
     ``A = M = [[0, 1], [-c1, -c2]]``, ``B = [0, 1]ᵀ`` (input γ), ``C = I`` (outputs e1
     and e2), ``D = 0``.  c1 and c2 must be finite; they may be <= 0 (then M is not
     Hurwitz).
+
+    Args:
+        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
+        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+
+    Returns:
+        control.StateSpace: the system with input γ and outputs (e1, e2).
     """
     c1, c2 = surface_parameters(c1, c2)
     return responses.state_space(c1, c2)
 
 
 
-def surface_transfer_function(c1, c2, output="e1"):
-    """``G1 = 1/(σ² + c2σ + c1)`` (``output='e1'``) or ``G2 = σ/(σ² + c2σ + c1)`` ('e2')."""
+def surface_transfer_function(c1, c2, output: str = "e1"):
+    """``G1 = 1/(σ² + c2σ + c1)`` (``output='e1'``) or ``G2 = σ/(σ² + c2σ + c1)`` ('e2').
+
+    Args:
+        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
+        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+        output: ``"e1"`` (G1) or ``"e2"`` (G2).
+
+    Returns:
+        control.TransferFunction: G1 or G2.
+    """
     c1, c2 = surface_parameters(c1, c2)
     return responses.transfer_function(c1, c2, output)
 
 
 
-def is_hurwitz(c1, c2):
+def is_hurwitz(c1, c2) -> bool:
     """True when both eigenvalues of M have negative real part.
 
     For the characteristic polynomial ``σ² + c2σ + c1`` this is exactly ``c1 > 0 and
     c2 > 0`` (Routh–Hurwitz; the condition the paper states under (11)).  The exact test
     decides, so that computed poles rounding onto the imaginary axis (c2 → 0, or a slow
     pole ``c1/c2`` below machine precision of the fast one) cannot flip the verdict.
+
+    Args:
+        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
+        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+
+    Returns:
+        ``c1 > 0 and c2 > 0``.
     """
     c1, c2 = check_number("c1", c1), check_number("c2", c2)
     return c1 > 0.0 and c2 > 0.0
@@ -120,6 +154,13 @@ def lyapunov_matrix(c1, c2):
     P is positive definite if and only if M is Hurwitz (Lyapunov's theorem).  The
     equation is ill-conditioned for extreme ζ or very large c1; `surface_properties` reports the
     residual and flags it above 1e-8.
+
+    Args:
+        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
+        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+
+    Returns:
+        numpy.ndarray | None: P (2 x 2), or None when ``c1 = 0`` or ``c2 = 0``.
     """
     c1, c2 = surface_parameters(c1, c2)
     if c1 == 0.0 or c2 == 0.0:
@@ -151,7 +192,7 @@ def _lyapunov_summary(c1, c2):
 
 
 
-def impulse_l1_norm(c1, c2, output="e1"):
+def impulse_l1_norm(c1, c2, output: str = "e1") -> float | None:
     """L1 norm ``‖g‖₁ = ∫₀^∞ |g(t)| dt`` of the impulse response of G1 (``'e1'``) or G2.
 
     None when M is not Hurwitz (the integral diverges).  Computed by quadrature of the
@@ -164,6 +205,14 @@ def impulse_l1_norm(c1, c2, output="e1"):
     * ζ < 1: ``‖g‖₁ = coth(πζ / (2√(1-ζ²))) / c1``.
 
     Always ``‖G1‖∞ <= ‖g‖₁``.
+
+    Args:
+        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
+        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+        output: ``"e1"`` (‖g‖₁ of G1) or ``"e2"`` (‖g₂‖₁ of G2).
+
+    Returns:
+        The norm, or None when M is not Hurwitz.
     """
     c1, c2 = surface_parameters(c1, c2)
     if output not in ("e1", "e2"):
@@ -173,11 +222,18 @@ def impulse_l1_norm(c1, c2, output="e1"):
     return responses.l1_norms(c1, c2)[0 if output == "e1" else 1]
 
 
-def hinf_norm(c1, c2):
+def hinf_norm(c1, c2) -> float | None:
     """H∞ norm ``sup_ω |G1(jω)|`` of ``G1 = 1/(σ² + c2σ + c1)``, None if not Hurwitz.
 
     ``control.norm(Gn, p='inf') / c1`` (normalised time, see the module docstring).
     Closed form: ``1/(c2 √(c1 - c2²/4))`` for ``ζ < 1/√2`` (resonance peak), else ``1/c1``.
+
+    Args:
+        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
+        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+
+    Returns:
+        ‖G1‖∞, or None when M is not Hurwitz.
     """
     c1, c2 = surface_parameters(c1, c2)
     if not is_hurwitz(c1, c2):
@@ -186,12 +242,20 @@ def hinf_norm(c1, c2):
 
 
 
-def ultimate_bounds(c1, c2, kappa):
+def ultimate_bounds(c1, c2, kappa) -> tuple[float, float] | None:
     """Ultimate bounds ``(κ‖g‖₁, κ‖g₂‖₁)`` on ``(|e1|, |e2|)`` for ``|γ| <= κ``.
 
     From (11): ``e1 = g * γ`` and ``e2 = g₂ * γ`` (convolutions, after the transient of
     the initial error), so ``|e1| <= ‖g‖₁ sup|γ|``.  None when M is not Hurwitz.  Cheap
     to call repeatedly (the norms are cached).
+
+    Args:
+        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
+        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+        kappa: κ >= 0, the bound on |γ| = |s| once the state is near the surface.
+
+    Returns:
+        (bound on |e1|, bound on |e2|), or None when M is not Hurwitz.
     """
     c1, c2 = surface_parameters(c1, c2)
     kappa = check_number("kappa", kappa, minimum=0.0, strict=False)
@@ -217,14 +281,22 @@ def _pair(z):
     return (float(np.real(z)) + 0.0, float(np.imag(z)) + 0.0)   # no -0.0
 
 
-def surface_properties(c1, c2):
+def surface_properties(c1, c2) -> dict:
     """The numbers of M = [[0, 1], [-c1, -c2]] that a verdict on (11) reports, by the names of
     `StabilityResult`'s fields: the poles (``eigenvalues``, ``unstable_eigenvalues``: those with
     Re >= 0), ``hurwitz`` (`is_hurwitz`), ``omega_n``, ``zeta`` and ``damping`` (`control.damp`),
     settling time and overshoot of G1's step response (`control.step_info`), the Lyapunov matrix
     of ``MᵀP + PM = -I`` with its eigenvalues and residual, ``‖g‖₁``, ``‖g₂‖₁`` and ``‖G1‖∞``
     (None where M is not Hurwitz); and ``lyapunov_inaccurate``: True when lyap's residual is
-    above LYAP_RESIDUAL_LIMIT (P is then not reported). c1, c2 as `surface_parameters` gives them."""
+    above LYAP_RESIDUAL_LIMIT (P is then not reported). c1, c2 as `surface_parameters` gives them.
+
+    Args:
+        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
+        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+
+    Returns:
+        {field name of `StabilityResult`: value} (plus ``lyapunov_inaccurate``).
+    """
     system = error_dynamics(c1, c2)
     poles = system.poles()
     hurwitz = is_hurwitz(c1, c2)
