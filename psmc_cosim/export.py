@@ -157,10 +157,24 @@ def system_structure(system, fmu_names, step, stop, start=0.0, name="psmc_loop",
 
 def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_dir=None, name="psmc_loop",
                parameter_files=False, platforms=None):
-    """Write ``system`` as the SSP archive ``path`` (FMI ``fmi_version`` FMUs in
-    ``resources/``, binaries for ``platforms``, default all five; FMI 3 FMUs with arrays in their
-    flat view); the DefaultExperiment runs from ``start`` to ``stop`` with communication step
-    ``step``; every component's ParameterSet is named ``name``. Returns the path."""
+    """Write ``system`` as the SSP archive ``path``: the SSD, its FMUs in ``resources/`` (FMI 3 FMUs
+    with arrays in their flat view) and, with ``parameter_files``, one ``.ssv`` per component.
+
+    Args:
+        system: The `cosim.system.System` to export.
+        path: The ``.ssp`` file to write.
+        fmi_version: 2 or 3, the FMUs' version.
+        step: The DefaultExperiment's communication step (s).
+        stop: Its stop time (s).
+        start: Its start time (s).
+        fmu_dir: The FMUs' folder (None: the default build folder).
+        name: The SSD's name, and every component's ParameterSet's.
+        parameter_files: The parameters in ``.ssv`` files rather than in the SSD.
+        platforms: The binary platforms of the FMUs (None: all five).
+
+    Returns:
+        The archive's path.
+    """
     _check_version(fmi_version)
     step, stop, start = check_number("step", step, minimum=0.0), check_number("stop", stop), check_number("start", start)
     if stop <= start:
@@ -179,9 +193,20 @@ def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_
 
 # ---------------------------------------------------------------- container FMU
 def export_container(system, path, step, fmi_version=3, master="jacobi", fmu_dir=None, platforms=None):
-    """Write ``system`` as one container FMU (fmpy's container_fmu) with internal step
-    ``step`` and the semantics of ``master``, binaries for ``platforms`` (default all five);
-    returns the path."""
+    """Write ``system`` as one container FMU (fmpy's container_fmu).
+
+    Args:
+        system: The `cosim.system.System` to export.
+        path: The ``.fmu`` file to write.
+        step: The container's internal communication step (s).
+        fmi_version: 2 or 3, the components' version.
+        master: The semantics of the internal master (``jacobi`` or ``gauss-seidel``).
+        fmu_dir: The FMUs' folder (None: the default build folder).
+        platforms: The binary platforms (None: all five).
+
+    Returns:
+        The container's path.
+    """
     from .cosim.container import build_container
 
     _check_version(fmi_version)
@@ -333,12 +358,22 @@ def _readme(system, inst, fmi_version, step, stop, master, source, inputs):
 # ---------------------------------------------------------------- everything for one scenario
 def export_scenario(scenario, out_dir, fmi_version=2, step=1e-5, stop=None, crosscheck_stop=CROSSCHECK_STOP,
                     fmu_dir=None, platforms=None):
-    """For scenario ``scenario`` (a name or a Scenario): ``out_dir/<scenario>_container.fmu`` (Jacobi semantics, as
-    libcosim runs the SSP), ``out_dir/<scenario>.ssp`` (DefaultExperiment to ``stop``,
-    default the scenario's) and ``out_dir/crosscheck/fmus/...`` (runs of ``crosscheck_stop``).
-    Everything is built in a temporary folder first, so a failure writes nothing. ``platforms``:
-    the binaries of the container and the SSP's FMUs (default all five).
-    Returns {"container": path, "ssp": path, "crosscheck": {model: folder}}."""
+    """Everything ``psmc export`` writes for one scenario, built in a temporary folder first (a failure writes nothing):
+    ``<scenario>_container.fmu`` (Jacobi semantics, as libcosim runs the SSP), ``<scenario>.ssp`` and ``crosscheck/fmus/...``.
+
+    Args:
+        scenario: A scenario's name or a `cosim.scenarios.Scenario`.
+        out_dir: The folder to write into.
+        fmi_version: 2 or 3.
+        step: The communication step (s).
+        stop: The SSP's DefaultExperiment stop time (None: the scenario's).
+        crosscheck_stop: The cross-check runs' horizon (s).
+        fmu_dir: The FMUs' folder (None: the default build folder).
+        platforms: The binaries of the container and the SSP's FMUs (None: all five).
+
+    Returns:
+        dict: {"container": path, "ssp": path, "crosscheck": {model: folder}}.
+    """
     from .cosim import scenarios
 
     sc = scenarios.get(scenario) if isinstance(scenario, str) else scenario

@@ -15,6 +15,7 @@ _DEFERRED = []   # the active deferral: a list of (fn, args), or none
 
 
 def pyplot():
+    """matplotlib.pyplot with the Agg backend (no display needed), imported on first use."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -49,8 +50,18 @@ def downsample(t, x, n=2000):
     return np.array(ts), np.array(xs)
 
 
-def time_series(series, ylabel, title, logy=False):
-    """[(label, t, x)] against time, one figure."""
+def time_series(series, ylabel: str, title: str, logy: bool = False) -> str:
+    """[(label, t, x)] against time, one figure.
+
+    Args:
+        series: [(label, t, x)]: each drawn downsampled (`downsample`).
+        ylabel: The y axis's label.
+        title: The figure's title.
+        logy: A log y axis.
+
+    Returns:
+        The figure as an inline SVG (`svg_of`).
+    """
     fig, ax = pyplot().subplots(figsize=(9.5, 3.0), dpi=100)
     for label, t, x in series:
         ax.plot(*downsample(t, x), label=label, linewidth=0.9)
@@ -90,7 +101,16 @@ def _call(call):
 
 
 def fill(text, calls, workers):
-    """``text`` with each placeholder replaced by its figure, drawn ``workers`` processes at a time."""
+    """``text`` with each placeholder replaced by its figure, drawn ``workers`` processes at a time.
+
+    Args:
+        text: The page, with the placeholders `draw` left.
+        calls: The calls `deferring` collected.
+        workers: Processes drawing at a time.
+
+    Returns:
+        ``text`` with every figure in place.
+    """
     if workers > 1 and len(calls) > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
             svgs = list(pool.map(_call, calls))

@@ -100,7 +100,15 @@ def flat_model_description(xml):
 
 
 def write_flat_fmu(fmu_path, target):
-    """Write the flat view of the FMI 3 FMU ``fmu_path`` to ``target`` (every other member as it is); returns target."""
+    """Write the flat view of the FMI 3 FMU ``fmu_path`` to ``target`` (every other member as it is); returns target.
+
+    Args:
+        fmu_path: An FMI 3 FMU with array variables.
+        target: The ``.fmu`` file to write (its folder is made).
+
+    Returns:
+        ``target`` as a Path.
+    """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:

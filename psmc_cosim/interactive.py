@@ -43,7 +43,8 @@ from importlib import resources
 import markupsafe
 import numpy as np
 
-COLUMNS = 1200        # the overview's columns: about the pixels of a plot across the page
+COLUMNS = 1200
+"""The overview's columns: about the pixels of a plot across the page."""
 _IDS = itertools.count()
 
 
@@ -51,21 +52,30 @@ _IDS = itertools.count()
 class Envelope:
     """min ``lo[i]`` and max ``hi[i]`` of a signal over every step in [t0 + i dt, t0 + (i + 1) dt)."""
     t0: float
+    """The first bucket's start (s)."""
     dt: float
+    """The buckets' width (s)."""
     lo: np.ndarray
+    """The minimum per bucket."""
     hi: np.ndarray
+    """The maximum per bucket."""
 
 
 @dataclass(frozen=True)
 class Window:
     """Every step of a stretch: ``values[i]`` at t0 + i h; ``label`` names it on the page."""
     t0: float
+    """The first step's time (s)."""
     h: float
+    """The step (s)."""
     values: np.ndarray
+    """The signal at every step."""
     label: str = ""
+    """The stretch's name (its zoom button)."""
 
     @property
-    def t1(self):
+    def t1(self) -> float:
+        """The last step's time (s)."""
         return self.t0 + (len(self.values) - 1) * self.h
 
 
@@ -73,12 +83,19 @@ class Window:
 class Series:
     """One plotted series: points (``x``, ``y``) or an ``envelope`` with full-rate ``windows``."""
     label: str
+    """The legend's name."""
     x: np.ndarray | None = None
+    """The points' x (with ``y``), or None for an envelope."""
     y: np.ndarray | None = None
+    """The points' y."""
     envelope: Envelope | None = None
+    """The whole run's envelope, or None for points."""
     windows: tuple = field(default=())
-    points: bool = False           # markers only, no line (a scatter)
-    exact: bool = True             # False: the envelope is of a sampled trace, not of every step
+    """`Window`s at full rate, shown when the view lies inside one."""
+    points: bool = False
+    """Markers only, no line (a scatter)."""
+    exact: bool = True
+    """False: the envelope is of a sampled trace, not of every step."""
 
 
 def fold(t0, dt, lo, hi, columns=COLUMNS):
@@ -153,9 +170,21 @@ def _marks(series):
 
 
 def plot(series, title, ylabel, xlabel="t [s]", svg="", logy=False, logx=False, plot_id=None):
-    """The HTML fragment of one interactive plot of ``series`` (a list of Series) with the static
-    ``svg`` (an inline <svg>, or a figures.draw placeholder) shown in print and without JavaScript;
-    ``logy``, ``logx``: logarithmic axes (for positive values)."""
+    """The HTML fragment of one interactive plot, with its static SVG for print and for no JavaScript.
+
+    Args:
+        series: The `Series` to plot.
+        title: The plot's title.
+        ylabel: The y axis's label.
+        xlabel: The x axis's label.
+        svg: The static figure: an inline <svg>, or a `figures.draw` placeholder.
+        logy: A logarithmic y axis (positive values).
+        logx: A logarithmic x axis (positive values).
+        plot_id: The element's id (None: a fresh one).
+
+    Returns:
+        markupsafe.Markup: the fragment; the page carries `assets()` once.
+    """
     plot_id = plot_id or f"psmc-plot-{next(_IDS)}"
     xmin, xmax = _extent(series)
     data = {"title": title, "xlabel": xlabel, "ylabel": ylabel, "logy": bool(logy), "logx": bool(logx), "xmin": xmin, "xmax": xmax,

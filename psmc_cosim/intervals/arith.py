@@ -25,6 +25,7 @@ import numpy as np
 from ..errors import ParameterError
 
 INF = np.inf
+"""An unbounded end."""
 
 
 def down(x):
@@ -217,11 +218,13 @@ def sign(x):
 
 
 def minimum(a, b):
+    """The elementwise min of two intervals (or numbers): [min lo, min hi]."""
     a, b = lift(a), lift(b)
     return Interval(np.minimum(a.lo, b.lo), np.minimum(a.hi, b.hi))
 
 
 def maximum(a, b):
+    """The elementwise max of two intervals (or numbers): [max lo, max hi]."""
     a, b = lift(a), lift(b)
     return Interval(np.maximum(a.lo, b.lo), np.maximum(a.hi, b.hi))
 

@@ -34,7 +34,9 @@ from ..errors import ParameterError, check_number
 from .arith import box
 
 BATCH = 512
+"""The default ``batch``: the live boxes with the largest upper ends split per round."""
 SAMPLES = 1024
+"""The default ``samples``: the uniform points of the first lower estimate."""
 
 
 @dataclass

@@ -30,6 +30,7 @@ _FACTORS = (1.05, 1.5, 2.5, 5.0, 16.0)
 
 
 def symmetric_mid(s):
+    """The symmetric part of the midpoint matrix of the interval matrices ``s`` (..., n, n)."""
     m = s.mid()
     return 0.5 * (m + np.swapaxes(m, -1, -2))
 

@@ -24,6 +24,7 @@ from . import arith
 from .arith import INF, Interval, down, lift, up
 
 ULPS = 8
+"""How many units in the last place numpy's results are widened by (its functions are not correctly rounded)."""
 PI = Interval(down(math.pi), up(math.pi))          # π lies within one ulp of math.pi
 _TWO_PI = 2.0 * math.pi
 _BIG = 1e5                                          # beyond this, sin/cos give [−1, 1]
@@ -37,6 +38,7 @@ def widen_down(v):
 
 
 def widen_up(v):
+    """``v`` rounded up by ULPS units in the last place (an infinite or nan value as it is)."""
     with np.errstate(invalid="ignore"):
         return np.where(np.isfinite(v), up(v + ULPS * np.abs(np.spacing(v))), v)
 
@@ -48,14 +50,17 @@ def _monotone(fn, x, lo_clip=-INF, hi_clip=INF):
 
 
 def exp(x):
+    """An enclosure of exp over the interval ``x`` (numpy's exp widened by ULPS)."""
     return _monotone(np.exp, lift(x), 0.0)
 
 
 def tanh(x):
+    """An enclosure of tanh over the interval ``x``, within [−1, 1]."""
     return _monotone(np.tanh, lift(x), -1.0, 1.0)
 
 
 def atan(x):
+    """An enclosure of atan over the interval ``x``, within [−π/2, π/2]."""
     half_pi = float(PI.hi) / 2.0                     # exact halving of an upper bound of π
     return _monotone(np.arctan, lift(x), -half_pi, half_pi)
 

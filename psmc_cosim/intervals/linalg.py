@@ -13,6 +13,7 @@ from .arith import INF, Interval, down, lift, total, up
 
 
 def transpose(a):
+    """The transpose of the interval matrices ``a`` (..., m, n) -> (..., n, m)."""
     a = lift(a)
     return Interval(np.swapaxes(a.lo, -1, -2), np.swapaxes(a.hi, -1, -2))
 
@@ -31,6 +32,7 @@ def matvec(a, v):
 
 
 def eye(n):
+    """The n x n identity as a (degenerate) interval matrix."""
     return Interval(np.eye(n))
 
 

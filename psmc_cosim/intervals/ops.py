@@ -80,3 +80,4 @@ class IntervalOps:
 
 
 ops = IntervalOps()
+"""The one IntervalOps: what `robots.tape.replay` computes with to replay a tape on boxes."""

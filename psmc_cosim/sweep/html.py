@@ -72,7 +72,8 @@ def curve(ok, x, metric):
     return svg_of(fig)
 
 
-def histogram(ok, metric):
+def histogram(ok, metric) -> str:
+    """The histogram of ``metric`` over the runs ``ok`` (its finite values), as an SVG."""
     values = ok[metric].to_numpy(dtype=float)
     values = values[np.isfinite(values)]
     fig, ax = _figure()
@@ -118,8 +119,18 @@ def explorable(ok, grid_keys, metric):
     return interactive.plot(series, f"{metric} against {x}", metric, xlabel=x, logx=logx)
 
 
-def write(path, rows, sweep, command):
-    """Write the page for ``rows`` (execute.frame) to ``path``; returns the path."""
+def write(path, rows, sweep, command: str) -> Path:
+    """Write the page for ``rows`` (execute.frame) to ``path``; returns the path.
+
+    Args:
+        path: The HTML file to write (its folder is made).
+        rows: The sweep's rows (`execute.frame`), diverged runs included.
+        sweep: The loaded spec (`spec.Sweep`).
+        command: The command line that ran the sweep, shown on the page.
+
+    Returns:
+        ``path``.
+    """
     ok = rows[~rows["diverged"]]
     sections = [(m, _plots(ok, sweep.grid, m) if len(ok) else [], explorable(ok, sweep.grid, m) if len(ok) else "")
                 for m in sweep.metrics]

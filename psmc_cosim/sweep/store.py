@@ -27,8 +27,17 @@ FLUSH_SECONDS = 2.0
 _DIGEST_KEY = b"psmc_sweep_digest"
 
 
-def schema(varied, metrics, extra=()):
-    """The rows' columns; ``extra`` (pyarrow fields) for the rows of other tools (psmc tune's trials)."""
+def schema(varied, metrics, extra=()) -> pa.Schema:
+    """The rows' columns: run, the varied parameters, the metrics, diverged, reason, step_us, seconds.
+
+    Args:
+        varied: The names of the varied parameters (float64 columns).
+        metrics: The names of the metric columns (float64).
+        extra: More pyarrow fields, for the rows of other tools (psmc tune's trials).
+
+    Returns:
+        The pyarrow schema.
+    """
     fields = [pa.field("run", pa.int64()), *(pa.field(k, pa.float64()) for k in varied),
               *(pa.field(m, pa.float64()) for m in metrics), pa.field("diverged", pa.bool_()),
               pa.field("reason", pa.string()), pa.field("step_us", pa.float64()), pa.field("seconds", pa.float64()),
@@ -36,7 +45,8 @@ def schema(varied, metrics, extra=()):
     return pa.schema(fields)
 
 
-def journal_of(path):
+def journal_of(path) -> Path:
+    """The journal beside the Parquet file ``path`` (``<name>.journal``): a JSON line per row, until it closes."""
     path = Path(path)
     return path.with_name(path.name + ".journal")
 
@@ -59,9 +69,18 @@ def _journal_rows(path, digest):
 
 
 def read_done(path, sweep):
-    """The rows of a finished, interrupted or killed sweep at ``path`` for --resume: the
-    Parquet file's and its journal's (None if neither exists); ParameterError when they are
-    not this sweep's."""
+    """The rows of a finished, interrupted or killed sweep at ``path``, for --resume.
+
+    Args:
+        path: The sweep's Parquet file (its journal beside it).
+        sweep: The loaded spec (its ``digest``, ``varied`` and ``metrics``).
+
+    Returns:
+        pyarrow.Table | None: the Parquet file's rows and its journal's, or None if neither exists.
+
+    Raises:
+        ParameterError: the file or the journal holds another sweep's rows, or is not readable.
+    """
     path = Path(path)
     table = _parquet(path, sweep.digest) if path.exists() else None
     extra = _journal_rows(path, sweep.digest)
@@ -85,6 +104,16 @@ def _parquet(path, digest):
 
 
 class RowStore:
+    """The rows of a sweep (or a tune) written as they come: a ``.partial`` Parquet file flushed
+    every FLUSH_ROWS rows or FLUSH_SECONDS, a journal line per row (what a kill leaves), and on
+    `close` the file put in place.
+
+    Args:
+        path: The Parquet file to write.
+        sweep: The spec (``varied``, ``metrics``, ``digest``; ``extra`` fields if it has them).
+        previous: A pyarrow Table of rows already done (`read_done`), written first.
+    """
+
     def __init__(self, path, sweep, previous=None):
         self.path = Path(path)
         self.partial = self.path.with_name(self.path.name + ".partial")
@@ -104,13 +133,15 @@ class RowStore:
         self.journal.write(json.dumps(record) + "\n")
         self.journal.flush()
 
-    def append(self, row):
+    def append(self, row: dict):
+        """Add one row ({column: value}): journalled now, written at the next flush."""
         self._journal(row)
         self.rows.append(row)
         if len(self.rows) >= FLUSH_ROWS or time.monotonic() - self.last >= FLUSH_SECONDS:
             self.flush()
 
     def flush(self):
+        """Write the buffered rows to the Parquet file."""
         if self.rows:
             table = pa.Table.from_pylist(self.rows, schema=self.schema)
             self.writer.write_table(table)
@@ -118,8 +149,12 @@ class RowStore:
             self.rows = []
         self.last = time.monotonic()
 
-    def close(self):
-        """Write what is buffered and the footer, and put the file in place: every row so far."""
+    def close(self) -> int:
+        """Write what is buffered and the footer, and put the file in place: every row so far.
+
+        Returns:
+            The number of rows in the file.
+        """
         self.flush()
         self.writer.close()
         os.replace(self.partial, self.path)

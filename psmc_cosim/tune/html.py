@@ -76,7 +76,8 @@ def importances(study, tune):
     return out
 
 
-def importance_figure(values):
+def importance_figure(values) -> str:
+    """A bar chart of one objective's parameter importances ({param: importance}), as an SVG."""
     fig, ax = pyplot().subplots(figsize=(6.4, 0.5 + 0.45 * max(1, len(values))), dpi=100)
     names = list(values)[::-1]
     ax.barh(names, [values[n] for n in names])
@@ -107,8 +108,21 @@ def _plot(series, ylabel, title):
     return interactive.plot(lines, title, ylabel, svg=time_series(series, ylabel, title))
 
 
-def write(path, tune, df, study, command, lines, fmu_dir=None):
-    """Write the page (``lines``: report.summary_lines); returns its path."""
+def write(path, tune, df, study, command: str, lines, fmu_dir=None) -> Path:
+    """Write the page (``lines``: report.summary_lines); returns its path.
+
+    Args:
+        path: The HTML file to write.
+        tune: The loaded spec (`spec.Tune`).
+        df: The trials' rows.
+        study: The optuna.Study (for the importances).
+        command: The command line that ran the tune, shown on the page.
+        lines: The summary (`report.summary_lines`).
+        fmu_dir: The FMUs' folder for the best trial's re-run (None: the default build folder).
+
+    Returns:
+        The page's path.
+    """
     parts = [f"<h1>psmc tune: {_html.escape(tune.path.name)}</h1>", f"<p><code>{_html.escape(command)}</code></p>"]
     parts += [f"<pre>{_html.escape(lines[0])}</pre>"]
     parts.append("<h2>Optimization history</h2>")

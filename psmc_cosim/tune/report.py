@@ -26,11 +26,20 @@ def _signed(tune, df):
 
 
 def feasible_rows(df):
+    """The rows of the trials that completed and held every constraint."""
     return df[df["feasible"] & (df["state"] == "COMPLETE")]
 
 
 def pareto(tune, df):
-    """The rows of the Pareto set of the feasible trials (one row for one objective: the best)."""
+    """The rows of the Pareto set of the feasible trials (one row for one objective: the best).
+
+    Args:
+        tune: The loaded spec (`spec.Tune`).
+        df: The trials' rows (`execute.frame` of the trials' Parquet file).
+
+    Returns:
+        pandas.DataFrame: the rows of the Pareto set (empty when no trial is feasible).
+    """
     rows = feasible_rows(df)
     if rows.empty:
         return rows
@@ -42,7 +51,15 @@ def pareto(tune, df):
 
 
 def best(tune, df):
-    """The best feasible row (the first objective decides within a Pareto set), or None."""
+    """The best feasible row (the first objective decides within a Pareto set), or None.
+
+    Args:
+        tune: The loaded spec (`spec.Tune`).
+        df: The trials' rows (`execute.frame` of the trials' Parquet file).
+
+    Returns:
+        pandas.Series | None: the best row.
+    """
     front = pareto(tune, df)
     if front.empty:
         return None
@@ -151,7 +168,8 @@ def _goal_lines(tune, row):
     return lines
 
 
-def counts(df):
+def counts(df) -> dict:
+    """{"trials", "feasible", "rejected" (by the analytic conditions), "failed"}: the numbers of trials."""
     reasons = df["reason"].fillna("")
     return {"trials": int(len(df)), "feasible": int(len(feasible_rows(df))),
             "rejected": int(reasons.str.startswith("rejected").sum()),
@@ -159,7 +177,18 @@ def counts(df):
 
 
 def summary_lines(tune, df, out, study_file, fmu_dir=None):
-    """The human report: counts, the best trial (or the Pareto set), its commands and verdicts."""
+    """The human report: counts, the best trial (or the Pareto set), its commands and verdicts.
+
+    Args:
+        tune: The loaded spec (`spec.Tune`).
+        df: The trials' rows (`execute.frame` of the trials' Parquet file).
+        out: The trials' Parquet file.
+        study_file: The study's journal file.
+        fmu_dir: The FMUs' folder for the premise run (None: the default build folder).
+
+    Returns:
+        list[str]: the lines ``psmc tune`` prints.
+    """
     c = counts(df)
     lines = [f"tune: {c['trials']} trials ({c['feasible']} feasible, {c['rejected']} rejected by the analytic "
              f"conditions, {c['failed']} failed) in {out} (study {study_file})"]
@@ -180,7 +209,17 @@ def summary_lines(tune, df, out, study_file, fmu_dir=None):
 
 
 def summary(tune, df, out, study_file):
-    """The --json object: best (params as --set keys, metrics per scenario), the Pareto set, counts."""
+    """The --json object: best (params as --set keys, metrics per scenario), the Pareto set, counts.
+
+    Args:
+        tune: The loaded spec (`spec.Tune`).
+        df: The trials' rows (`execute.frame` of the trials' Parquet file).
+        out: The trials' Parquet file.
+        study_file: The study's journal file.
+
+    Returns:
+        dict: what ``psmc tune --json`` prints (JSON-ready).
+    """
     top = best(tune, df)
     data = {"spec": str(tune.path), "out": str(out), "study": str(study_file), **counts(df), "best": None, "pareto": []}
     if top is None:

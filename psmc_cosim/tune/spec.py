@@ -58,21 +58,32 @@ _SCENARIO_KEYS = {"scenario", "stop", "parameters", "monitor"}
 class Param:
     """A searched parameter: ``low <= x <= high``, sampled in log x when ``log``."""
     key: str
+    """The parameter as ``--set`` names it (``instance.param``)."""
     low: float
+    """The lowest value."""
     high: float
+    """The highest value."""
     log: bool = False
+    """Sample log x uniformly."""
     integer: bool = False
+    """A whole-number parameter."""
 
 
 @dataclass(frozen=True)
 class Run:
     """One scenario of a trial: its System (with its Monitor), horizon and the metrics it keeps."""
     name: str
+    """The run's name in the spec ([scenarios.NAME])."""
     scenario: str
+    """The scenario it runs (`cosim.scenarios.SCENARIOS`)."""
     system: object
+    """Its System, with its Monitor."""
     stop: float
+    """Its horizon (s)."""
     metrics: tuple
-    parameters: dict          # the fixed parameters of this run (spec-wide and its own): --set of the command
+    """The metrics it keeps (Monitor metric names)."""
+    parameters: dict
+    """The fixed parameters of this run (spec-wide and its own): ``--set`` of its command."""
 
 
 @dataclass(frozen=True)
@@ -80,12 +91,17 @@ class Goal:
     """An objective (``bound`` None, ``sense`` minimize/maximize) or a constraint (``sense``
     at_most/at_least ``bound``) on a metric of a run."""
     scenario: str
+    """The run's name."""
     metric: str
+    """The metric of that run."""
     sense: str
+    """minimize or maximize (an objective); at_most or at_least (a constraint)."""
     bound: float | None = None
+    """The constraint's bound; None for an objective."""
 
     @property
-    def column(self):
+    def column(self) -> str:
+        """The row column of the metric: ``run.metric``."""
         return f"{self.scenario}.{self.metric}"
 
     def violation(self, value):
@@ -100,25 +116,41 @@ class Goal:
 
 @dataclass(frozen=True)
 class Tune:
+    """A loaded tune spec (`load`)."""
     path: Path
+    """The spec file."""
     controller: str
+    """The controller component (``PSMC`` or ``SMC``)."""
     plant: Path | None
+    """The plant spec, or None for the built-in vehicle."""
     step: float
+    """The communication step (s)."""
     trials: int
+    """The number of trials to run."""
     sampler: str
+    """tpe, cmaes or nsga2 (SAMPLERS)."""
     seed: int
+    """The sampler's seed."""
     dmax: float | None
-    search: tuple             # Params
-    runs: tuple               # Runs, in the order a trial runs them
-    objectives: tuple         # Goals
-    constraints: tuple        # Goals
+    """sup |d| for the reaching condition, or None."""
+    search: tuple
+    """The searched `Param`s."""
+    runs: tuple
+    """The `Run`s, in the order a trial runs them."""
+    objectives: tuple
+    """The objective `Goal`s."""
+    constraints: tuple
+    """The constraint `Goal`s."""
     digest: str
+    """A digest of everything that makes a trial's result (resume refuses another's study)."""
 
     @property
-    def keys(self):
+    def keys(self) -> tuple:
+        """The searched parameters' keys."""
         return tuple(p.key for p in self.search)
 
-    def run(self, name):
+    def run(self, name) -> Run:
+        """The `Run` named ``name``."""
         return next(r for r in self.runs if r.name == name)
 
     def total_steps(self, trials):
@@ -232,7 +264,18 @@ def _digest(data, plant, runs, step, search, objectives, constraints, sampler, s
 
 
 def load(path) -> Tune:
-    """Load and check the tune spec at ``path``."""
+    """Load and check the tune spec at ``path``.
+
+    Args:
+        path: The spec file (TOML).
+
+    Returns:
+        The loaded spec.
+
+    Raises:
+        ParameterError: the file is missing or not TOML, or a key is missing, unknown or out of range
+            (the message names the file and the key).
+    """
     f = SpecFile.open(path, "tune spec")
     data = f.data
     f.only_keys(data, "", _KEYS)
@@ -268,13 +311,18 @@ def load(path) -> Tune:
                 constraints, digest)
 
 
-def check_trials(value, option="--trials"):
-    """A trial count: a whole number >= 1 (text from the command line, or an int)."""
+def check_trials(value, option: str = "--trials") -> int:
+    """A trial count: a whole number >= 1 (text from the command line, or an int).
+
+    Raises:
+        ParameterError: naming ``option``, when ``value`` is not a whole number >= 1.
+    """
     text = str(value).strip()
     if isinstance(value, bool) or not text.lstrip("+").isdigit() or int(text) < 1:
         raise ParameterError(f"{option} must be a whole number >= 1, got {value!r}")
     return int(text)
 
 
-def is_finite(x):
+def is_finite(x) -> bool:
+    """``x`` is an int or float and finite (a trial's metric that counts)."""
     return isinstance(x, (int, float)) and math.isfinite(x)

@@ -19,7 +19,8 @@ KILLED = "killed while running; its parameters (if drawn) run again as a later t
 ATTR = "psmc"   # the user attr of a trial's numbers: metrics, reason, constraints, feasible, ...
 
 
-def study_path(out):
+def study_path(out) -> Path:
+    """The study's journal file beside the trials' Parquet file ``out``: ``<name>.study``."""
     out = Path(out)
     return out.with_name(out.name + ".study")
 
@@ -64,8 +65,19 @@ def _repair(path):
 
 
 def open_study(tune, out, resume):
-    """The study of ``tune`` beside ``out``: a new one, or with ``resume`` the one there (refused when
-    it was made from another spec). Returns (study, the number of trials it already holds)."""
+    """The study of ``tune`` beside ``out``: a new one, or with ``resume`` the one there.
+
+    Args:
+        tune: The loaded spec (`spec.Tune`).
+        out: The trials' Parquet file; the study is `study_path(out)`.
+        resume: Continue the study there (True) or make a new one (False).
+
+    Returns:
+        (optuna.Study, the number of trials it already holds).
+
+    Raises:
+        ParameterError: a study is there without ``resume``, or with ``resume`` it is not one of this spec.
+    """
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
