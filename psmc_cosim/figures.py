@@ -24,7 +24,7 @@ def pyplot():
 
 
 def svg_of(fig):
-    """The figure as an inline <svg> element (the figure is closed)."""
+    """The figure as an inline ``<svg>`` element (the figure is closed)."""
     fig.tight_layout()
     buf = io.StringIO()
     fig.savefig(buf, format="svg")

@@ -177,7 +177,7 @@ def plot(series, title, ylabel, xlabel="t [s]", svg="", logy=False, logx=False, 
         title: The plot's title.
         ylabel: The y axis's label.
         xlabel: The x axis's label.
-        svg: The static figure: an inline <svg>, or a `figures.draw` placeholder.
+        svg: The static figure: an inline ``<svg>``, or a `figures.draw` placeholder.
         logy: A logarithmic y axis (positive values).
         logx: A logarithmic x axis (positive values).
         plot_id: The element's id (None: a fresh one).
@@ -207,7 +207,7 @@ def _own(name):
 
 
 def assets():
-    """The <style> and <script> every page with plots carries once (uPlot inlined, no request)."""
+    """The ``<style>`` and ``<script>`` every page with plots carries once (uPlot inlined, no request)."""
     return markupsafe.Markup(
         f"<style>{_vendor('uPlot.min.css')}\n{_own('interactive.css')}</style>\n"
         f"<script>{_vendor('uPlot.iife.min.js')}</script>\n<script>{_own('interactive.js')}</script>")

@@ -85,7 +85,7 @@ def test_site_builds_strict_without_warnings(site):
     out, log = site
     assert "WARNING" not in log, log
     for page in ("index.html", "guides/quickstart.html", "guides/plant-spec.html", "guides/sweeps.html",
-                 "reference/cli.html", "reference/api.html", "reference/specs.html", "reference/fmus.html",
+                 "reference/cli.html", "reference/api/index.html", "reference/specs.html", "reference/fmus.html",
                  "concepts/controller.html", "concepts/proofs.html", "gallery.html", "changelog.html", "citing.html"):
         assert (out / page).is_file(), page
     assert (out / "assets" / "sine_tracking.png").stat().st_size > 10_000
@@ -343,6 +343,109 @@ def test_maths_and_links_in_the_built_pages(site):
         assert "fonts.googleapis" not in html and "unpkg.com" not in html and 'data-md-component="source"' not in html, page
     assert (out / "search" / "search_index.js").is_file()        # the offline plugin's index, for file://
     assert "Changelog" in (out / "changelog.html").read_text(encoding="utf-8")
+
+
+# ---------------------------------------------------------------- the API reference (docs/reference/api/)
+API_AREAS = ("cosim", "plants", "robots", "analysis", "sweep", "tune", "report", "errors")
+# Modules whose docstrings still hold a reST "::" marker (it shows on the page as "::"): to be emptied.
+STRAY_MARKER_ALLOWED = {"psmc_cosim.plants.spec", "psmc_cosim.plants.vector", "psmc_cosim.plants.numeric",
+                        "psmc_cosim.verdicts.premises"}
+# Docstrings that write a bare <tag> outside a code span (the page swallows it as HTML): to be emptied.
+BARE_TAG_ALLOWED = {"psmc_cosim.verdicts.premises", "psmc_cosim.verdicts.premises.range_premise"}
+
+
+def _api_hook():
+    sys.path.insert(0, str(DOCS / "hooks"))
+    import api
+
+    return api
+
+
+def test_api_pages_show_every_listed_name_in_the_table_and_below(site):
+    """Each area page: a summary table with one row per name its ::: blocks list, then each name's
+    entry (its anchor); a name without a docstring is listed too (scenarios.get, SCENARIOS)."""
+    api = _api_hook()
+    total = 0
+    for area in API_AREAS:
+        markdown = (DOCS / "reference" / "api" / f"{area}.md").read_text(encoding="utf-8")
+        html = (site[0] / "reference" / "api" / f"{area}.html").read_text(encoding="utf-8")
+        table = html.split("<table>", 1)[1].split("</table>", 1)[0]
+        listed = [(module, name) for module, names in api.blocks(markdown) for name in names]
+        assert len(listed) >= 2, area
+        for module, name in listed:
+            assert f'id="{module}.{name}"' in html, (area, module, name)
+            assert f'href="#{module}.{name}"' in table, (area, module, name)
+        assert table.count("<tr>") == len(listed) + 1, area     # the header and one row per name
+        total += len(listed)
+    assert total >= 150, total
+    cosim = (site[0] / "reference" / "api" / "cosim.html").read_text(encoding="utf-8")
+    for anchor in ("psmc_cosim.cosim.scenarios.get", "psmc_cosim.cosim.scenarios.SCENARIOS",
+                   "psmc_cosim.cosim.scenarios.Scenario.system"):
+        assert f'id="{anchor}"' in cosim, anchor
+
+
+def test_api_pages_have_types_sections_and_dataclass_fields(site):
+    html = (site[0] / "reference" / "api" / "analysis.html").read_text(encoding="utf-8")
+    for field in ("omega_n", "zeta", "hurwitz", "bound_e1", "reaching"):
+        assert f'id="psmc_cosim.analysis.result.StabilityResult.{field}"' in html, field
+    entry = re.split(r"<h[1-4] ", html.split('id="psmc_cosim.analysis.bounds.sampled_bound"', 1)[1], maxsplit=1)[0]
+    assert "doc-signature" in entry and "float" in entry             # the signature on its own, with its types
+    assert "Parameters:" in entry and "Returns:" in entry and "The sample time (s)." in entry
+    assert entry.count("<tr") >= 5                                  # h, k, lam, W and the return value
+    assert html.count("<math ") >= 4 and 'class="arithmatex"' not in html   # stability's (11) and its norms, typeset
+
+
+def test_api_pages_hide_the_internals(site):
+    pages = "".join((site[0] / "reference" / "api" / f"{area}.html").read_text(encoding="utf-8") for area in API_AREAS)
+    for internal in ("psmc_cosim.cosim.master.check_recording", "psmc_cosim.tune.execute.tell",
+                     "psmc_cosim.tune.execute.row_of", "psmc_cosim.cosim.master._"):
+        assert f'id="{internal}' not in pages, internal
+    assert "check_recording" not in pages
+
+
+def test_api_summary_takes_the_first_sentence_and_escapes_pipes_outside_code():
+    api = _api_hook()
+    assert api._first_sentence("Max |e1| of `|q - q_d|` here. More text.\n\nBody.") == \
+        "Max \\|e1\\| of `|q - q_d|` here."
+    assert api._first_sentence("One line\nwrapped (e.g. 2.5 s).") == "One line wrapped (e.g. 2.5 s)."
+    text = "::: psmc_cosim.errors\n    options:\n      members: [PsmcError, check_number]\n\n::: psmc_cosim.figures\n"
+    assert api.blocks(text) == [("psmc_cosim.errors", ["PsmcError", "check_number"]), ("psmc_cosim.figures", [])]
+
+
+def test_api_docstrings_hold_no_rest_literal_markers():
+    """A reST ``text::`` marker renders as "::" on the page; the docstrings write Markdown (a fenced
+    block, or $$LaTeX$$ for an equation). STRAY_MARKER_ALLOWED lists the modules not converted yet."""
+    import griffe
+
+    api = _api_hook()
+    package = griffe.load("psmc_cosim", search_paths=[str(ROOT)], resolve_aliases=False)
+    modules = {module for area in API_AREAS
+               for module, _ in api.blocks((DOCS / "reference" / "api" / f"{area}.md").read_text(encoding="utf-8"))}
+    found, tags = set(), {}
+    for path in modules:
+        module = package[path.split(".", 1)[1]]
+        objects = [module, *(m for n, m in module.members.items() if not m.is_alias and not n.startswith("_"))]
+        objects += [m for o in list(objects) if o.is_class for n, m in o.members.items()
+                    if not m.is_alias and not n.startswith("_")]
+        if any(o.docstring and re.search(r"::\s*$", o.docstring.value, re.M) for o in objects):
+            found.add(path)
+        for o in objects:   # a bare <style> or <svg> in a docstring is raw HTML on the page: it swallows the rest
+            text = re.sub(r"`+[^`]*`+", "", re.sub(r"```.*?```", "", o.docstring.value if o.docstring else "", flags=re.S))
+            if re.search(r"</?[a-zA-Z][\w-]*>", text):
+                tags[o.path] = re.findall(r"</?[a-zA-Z][\w-]*>", text)
+    assert found <= STRAY_MARKER_ALLOWED, sorted(found - STRAY_MARKER_ALLOWED)
+    assert STRAY_MARKER_ALLOWED <= found, f"converted, drop from the list: {sorted(STRAY_MARKER_ALLOWED - found)}"
+    assert set(tags) <= BARE_TAG_ALLOWED, {k: v for k, v in tags.items() if k not in BARE_TAG_ALLOWED}
+
+
+def test_guides_link_to_the_api(site):
+    for guide, at_least in (("quickstart", 3), ("sweeps", 3), ("verdicts", 4), ("plant-spec", 2), ("urdf", 3),
+                            ("tuning", 2), ("other-tools", 3), ("report", 2), ("claims", 2), ("ndof", 1)):
+        html = (site[0] / "guides" / f"{guide}.html").read_text(encoding="utf-8")
+        links = re.findall(r'href="\.\./reference/api/(\w+)\.html#(psmc_cosim[\w.]*)"', html)
+        assert len(links) >= at_least, (guide, links)
+        for page, anchor in links:      # each link lands on an entry of that page
+            assert f'id="{anchor}"' in (site[0] / "reference" / "api" / f"{page}.html").read_text(encoding="utf-8"), anchor
 
 
 def test_claims_formulas_typeset_by_the_hook():

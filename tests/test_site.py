@@ -30,7 +30,7 @@ if MISSING and not UNDER_CI:
     pytest.skip(f"not installed: {', '.join(MISSING)} (.ci/run installs them)", allow_module_level=True)
 
 PAGES = ("index.html", "concepts/controller.html", "concepts/bounds.html", "guides/claims.html",
-         "reference/api.html", "gallery.html", "404.html")
+         "reference/api/index.html", "reference/api/cosim.html", "gallery.html", "404.html")
 
 
 @pytest.fixture(scope="module")
@@ -139,13 +139,32 @@ def test_the_404_page_keeps_the_site_relative(site, browser):
 
 
 def test_api_reference_is_there(site, browser):
-    _open(browser, site / "reference/api.html")
+    _open(browser, site / "reference/api/cosim.html")
     title = browser.execute_script("return document.querySelector('article h1').innerText")
     objects = browser.execute_script("return document.querySelectorAll('article .doc-object, article .doc-heading').length")
     assert title.strip() and objects >= 10, (title, objects)
     nav = browser.execute_script("return Array.from(document.querySelectorAll('.md-nav__link')).map(a => a.innerText.trim())")
     for section in ("Getting started", "Guides", "Concepts", "Reference"):
         assert section in nav, (section, nav)
+
+
+@pytest.mark.parametrize("area", ["cosim", "plants", "robots", "analysis", "sweep", "tune", "report", "errors"])
+def test_api_area_page_opens_with_its_summary_table(site, browser, area):
+    """Each area of the API reference: its title, a summary table whose every link lands on an entry
+    of the page, the entries' signatures, and the page in the Reference part of the navigation."""
+    _open(browser, site / f"reference/api/{area}.html")
+    title = browser.execute_script("return document.querySelector('article h1').innerText").replace("¶", "").strip()
+    assert title.endswith("API"), title
+    links = browser.execute_script(
+        "return Array.from(document.querySelectorAll('article table')[0].querySelectorAll('a[href^=\"#\"]'))"
+        ".map(a => a.getAttribute('href').slice(1))")
+    assert len(links) >= 2, links
+    missing = browser.execute_script("return arguments[0].filter(id => !document.getElementById(id))", links)
+    assert not missing, missing
+    signatures = browser.execute_script("return document.querySelectorAll('article .doc-signature').length")
+    assert signatures >= 2, signatures
+    nav = browser.execute_script("return Array.from(document.querySelectorAll('.md-nav__link')).map(a => a.innerText.trim())")
+    assert title in nav, (title, nav)
 
 
 @pytest.mark.parametrize("page", ["404.html", "index.html", "concepts/loop.html"])
