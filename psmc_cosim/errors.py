@@ -31,8 +31,11 @@ class RunStopped(PsmcError):
     def __init__(self, message: str, time: float, where: str, result=None):
         super().__init__(message)
         self.time = time
+        """The communication point (s) at which the run stopped."""
         self.where = where
+        """Why it stopped."""
         self.result = result
+        """The DataFrame of what ran, or None (the rows are in the file)."""
 
 
 class DivergenceError(RunStopped):

@@ -10,8 +10,10 @@ import math
 
 from ..errors import check_number
 
-DEFAULT_M_HAT = math.sqrt(5.0)   # controller's nominal mass m̂ (the PSMC FMU's)
-DEFAULT_C_HAT = 1.0              # controller's nominal drag coefficient ĉ
+DEFAULT_M_HAT = math.sqrt(5.0)
+"""The controller's nominal mass m̂ (the PSMC FMU's)."""
+DEFAULT_C_HAT = 1.0
+"""The controller's nominal drag coefficient ĉ."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -17,6 +17,7 @@ FORMULAS = {
                         "over W = 1 ms, rounded to an odd number of samples)",
     "lumped_disturbance": "d = plant.qdd - controller.fhat1 (true acceleration minus the controller's model of it)",
 }
+"""{metric: its definition as plain text}: what the report prints beside each number."""
 
 
 def _arrays(*xs):

@@ -45,9 +45,12 @@ from . import responses
 __all__ = ["surface_parameters", "surface_properties", "error_dynamics", "surface_transfer_function", "is_hurwitz",
            "lyapunov_matrix", "impulse_l1_norm", "hinf_norm", "ultimate_bounds"]
 
-COEFFICIENT_LIMIT = 1e12         # |c1|, |c2| at most this
-ZETA_RANGE = (1e-5, 1e4)         # damping ratios a Hurwitz M may have here
-LYAP_RESIDUAL_LIMIT = 1e-8       # max |MᵀP + PM + I| above which P is flagged inaccurate
+COEFFICIENT_LIMIT = 1e12
+"""|c1|, |c2| at most this."""
+ZETA_RANGE = (1e-5, 1e4)
+"""The damping ratios a Hurwitz M may have here."""
+LYAP_RESIDUAL_LIMIT = 1e-8
+"""max |MᵀP + PM + I| above which P is flagged inaccurate."""
 
 
 # ---------------------------------------------------------------- validation

@@ -61,7 +61,8 @@ class Interval:
 
     # ------------------------------------------------------------ views
     @property
-    def shape(self):
+    def shape(self) -> tuple:
+        """The broadcast shape of lo and hi."""
         return np.broadcast_shapes(self.lo.shape, self.hi.shape)
 
     def __getitem__(self, index):
@@ -76,6 +77,7 @@ class Interval:
         return 0.5 * self.lo + 0.5 * self.hi
 
     def width(self):
+        """hi − lo (rounded to nearest: a measure, not an enclosure)."""
         return self.hi - self.lo
 
     def mag(self):
@@ -87,10 +89,12 @@ class Interval:
         return np.where((self.lo <= 0) & (self.hi >= 0), 0.0, np.minimum(np.abs(self.lo), np.abs(self.hi)))
 
     def contains(self, x):
+        """lo <= x <= hi, elementwise."""
         x = np.asarray(x, dtype=float)
         return (self.lo <= x) & (x <= self.hi)
 
     def is_bounded(self):
+        """Both ends finite, elementwise."""
         return np.isfinite(self.lo) & np.isfinite(self.hi)
 
     # ------------------------------------------------------------ arithmetic

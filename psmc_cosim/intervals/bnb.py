@@ -44,8 +44,11 @@ class Verdict:
     """One condition's outcome: ``status`` is "proved", "fails" or "not proved"; ``text`` says it
     in one line; ``point`` is the witness where it fails (None otherwise)."""
     status: str
+    """"proved", "fails" or "not proved"."""
     text: str
+    """The verdict in one line."""
     point: dict | None = None
+    """The witness {name: value} where it fails, else None."""
 
 
 @dataclass
@@ -58,16 +61,25 @@ class Bound:
     "resolution").
     """
     sense: str
+    """"sup" or "inf"."""
     bound: float
+    """The rigorous bound."""
     estimate: float
+    """g at the witness: the sup (inf) is at least (most) this."""
     witness: np.ndarray
+    """The point of the estimate."""
     boxes: int
+    """The boxes enclosed."""
     seconds: float
+    """The time it took (s)."""
     reason: str
+    """Why it stopped: tolerance, threshold, budget, box limit or resolution."""
     names: tuple = field(default_factory=tuple)
+    """The coordinates' names (for the verdict's text)."""
 
     @property
-    def gap(self):
+    def gap(self) -> float:
+        """|bound − estimate|."""
         return abs(self.bound - self.estimate)
 
     def point(self):

@@ -47,8 +47,11 @@ from ..sweep import columns
 from ..sweep.spec import CONTROLLERS, METRIC_GROUPS, METRICS, monitor_groups, steps
 
 SAMPLERS = ("tpe", "cmaes", "nsga2")
+"""The spec's ``sampler`` choices (TPE, CMA-ES, NSGA-II)."""
 DIRECTIONS = ("minimize", "maximize")
+"""An objective's ``direction`` choices."""
 BOUNDS = ("at_most", "at_least")
+"""A constraint's kinds of bound."""
 _KEYS = {"controller", "plant", "step", "trials", "sampler", "seed", "dmax", "parameters", "search", "scenarios",
          "objectives", "constraints"}
 _SCENARIO_KEYS = {"scenario", "stop", "parameters", "monitor"}
