@@ -380,7 +380,9 @@ def test_api_pages_show_every_listed_name_in_the_table_and_below(site):
     assert total >= 150, total
     cosim = (site[0] / "reference" / "api" / "cosim.html").read_text(encoding="utf-8")
     for anchor in ("psmc_cosim.cosim.scenarios.get", "psmc_cosim.cosim.scenarios.SCENARIOS",
-                   "psmc_cosim.cosim.scenarios.Scenario.system"):
+                   "psmc_cosim.cosim.scenarios.Scenario.system",
+                   "psmc_cosim.cosim.scenarios.Scenario.name", "psmc_cosim.cosim.system.System.component"):
+        # the last two: members of a listed class with no docstring of their own (show_if_no_docstring)
         assert f'id="{anchor}"' in cosim, anchor
 
 
