@@ -25,6 +25,7 @@ import numpy as np
 from ..errors import ParameterError
 
 INF = np.inf
+"""An unbounded end."""
 
 
 def down(x):
@@ -60,7 +61,8 @@ class Interval:
 
     # ------------------------------------------------------------ views
     @property
-    def shape(self):
+    def shape(self) -> tuple:
+        """The broadcast shape of lo and hi."""
         return np.broadcast_shapes(self.lo.shape, self.hi.shape)
 
     def __getitem__(self, index):
@@ -75,6 +77,7 @@ class Interval:
         return 0.5 * self.lo + 0.5 * self.hi
 
     def width(self):
+        """hi − lo (rounded to nearest: a measure, not an enclosure)."""
         return self.hi - self.lo
 
     def mag(self):
@@ -86,10 +89,12 @@ class Interval:
         return np.where((self.lo <= 0) & (self.hi >= 0), 0.0, np.minimum(np.abs(self.lo), np.abs(self.hi)))
 
     def contains(self, x):
+        """lo <= x <= hi, elementwise."""
         x = np.asarray(x, dtype=float)
         return (self.lo <= x) & (x <= self.hi)
 
     def is_bounded(self):
+        """Both ends finite, elementwise."""
         return np.isfinite(self.lo) & np.isfinite(self.hi)
 
     # ------------------------------------------------------------ arithmetic
@@ -217,11 +222,13 @@ def sign(x):
 
 
 def minimum(a, b):
+    """The elementwise min of two intervals (or numbers): [min lo, min hi]."""
     a, b = lift(a), lift(b)
     return Interval(np.minimum(a.lo, b.lo), np.minimum(a.hi, b.hi))
 
 
 def maximum(a, b):
+    """The elementwise max of two intervals (or numbers): [max lo, max hi]."""
     a, b = lift(a), lift(b)
     return Interval(np.maximum(a.lo, b.lo), np.maximum(a.hi, b.hi))
 
