@@ -49,11 +49,15 @@ class PlantCheck:
     key: str = ""            # short id: the condition's (premises.CONDITION_PREMISES) or the premise's
     at: float | None = None  # a premise: the time [s] it first failed (None: it held, or no time known)
     coordinates: tuple = ()  # n > 1: ({"coordinate", "holds", "value"}, ...) per coordinate
+    status: str | None = None  # a proved condition (verdicts.proved): "proved", "fails" or "not proved"
+    point: dict | None = None  # where it fails: {"q": [...], "qd": [...], "u": [...], "t": ...} (status "fails")
 
     def to_dict(self):
         """As JSON allows: a non-finite value (an infinite bound B, say) is null; the detail names it."""
         data = {"name": self.name, "key": self.key, "holds": self.holds, "value": _finite(self.value),
                 "detail": self.detail, "at": _finite(self.at)}
+        if self.status is not None:
+            data |= {"status": self.status, "point": self.point}
         if self.coordinates:
             data["coordinates"] = [c | {"value": _finite(c["value"])} for c in self.coordinates]
         return data
@@ -229,4 +233,5 @@ def evaluate_all(spec, *, c2, k, D, P, step, horizon=HORIZON):
 
 def format_lines(checks):
     mark = {True: "holds", False: "FAILS", None: "not checked"}
-    return [f"  {mark[c.holds]:12s} {c.name}: {c.detail}" for c in checks]
+    status = {"proved": "proved", "fails": "FAILS", "not proved": "NOT PROVED"}
+    return [f"  {status[c.status] if c.status else mark[c.holds]:12s} {c.name}: {c.detail}" for c in checks]

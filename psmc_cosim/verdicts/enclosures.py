@@ -1,0 +1,184 @@
+"""Interval enclosures of a spec's model error and matrices over its operating box (DESIGN §8).
+
+From the same sympy forms A·q̈ = f + B·u + d the FMUs are generated from (`plants.dynamics.
+Expressions`), over the box X of x = (q, q̇[, t]) (q, q̇ from operating_range, t in [0, horizon]
+when an expression depends on it) and u in operating_range.u:
+
+* the model error d = q̈ − f̂1 = a(x) + G(x)·u, a = (f − f̂) + d_true, G = B − B̂ in q̈ form;
+  manipulator form (A = M, B = I): G = M⁻¹ − M̂⁻¹ = M⁻¹·(M̂ − M)·M̂⁻¹ and
+  a = M⁻¹·(f + d − f̂) + G·f̂ (differences first: their partials are small, so the enclosures are tight);
+* A = C2 + J2 with J2 = ∂F/∂q̇ − B̂·D, F = f̂ + B̂·u (manipulator: J2 = M̂⁻¹·(∂f̂/∂q̇ − D));
+* w = A·d = p(x) + Q(x)·u with p = A·a, Q = A·G when B̂ does not depend on q̇ (`intervals.AffineInU`
+  takes u's extremes exactly); else w over (x, u), u one more coordinate of the box;
+* M, M̂ (manipulator) or B, B̂ (general), and B·B̂⁻¹.
+
+General-form quantities are single sympy expressions (`intervals.IntervalFunction`: natural ∩
+mean-value form); the manipulator form's inverses are interval matrices (`intervals.inverse_mean_value`).
+A robot spec (kind "urdf") has no sympy forms: `build` returns None and says why in ``reason``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import sympy
+
+from .. import intervals as iv
+from ..plants.spec import T
+from ..plants.symbols import state_symbols
+
+
+@dataclass
+class Box:
+    """X = [lo, hi] over ``names`` (q…, qd…, [t]), and U = operating_range.u ((n, 2) or None)."""
+    n: int
+    names: tuple
+    lo: np.ndarray
+    hi: np.ndarray
+    u: np.ndarray | None
+    has_t: bool
+
+    def split(self, x):
+        """{"q": [...], "qd": [...], "t": float} of a point x of X."""
+        n = self.n
+        out = {"q": [float(v) for v in x[:n]], "qd": [float(v) for v in x[n:2 * n]]}
+        if self.has_t:
+            out["t"] = float(x[2 * n])
+        return out
+
+
+def _u_symbols(n):
+    return tuple(sympy.Symbol(f"u_{i + 1}" if n > 1 else "u", real=True) for i in range(n))
+
+
+@dataclass
+class Enclosures:
+    """A spec's interval functions (see the module docstring); ``kind`` "general" or "manipulator"."""
+    spec: object
+    kind: str
+    box: Box
+    symbols: tuple
+    constants: dict
+    fn: dict = field(default_factory=dict)
+    sym: dict = field(default_factory=dict)
+
+    @property
+    def n(self):
+        return self.box.n
+
+    def make(self, exprs, extra=()):
+        return iv.IntervalFunction(exprs, self.symbols + tuple(extra), self.constants)
+
+    # ------------------------------------------------------------ matrices
+    def model_matrix(self):
+        """M̂ (manipulator) or B̂ (general), an IntervalFunction (K, n, n)."""
+        return self.fn["Mh"] if self.kind == "manipulator" else self.fn["Bh"]
+
+    def plant_matrix(self):
+        return self.fn["M"] if self.kind == "manipulator" else self.fn["B"]
+
+    def ratio(self):
+        """B·B̂⁻¹ over boxes (general form): an enclosure function (K, n, n)."""
+        b, bh = self.fn["B"], self.fn["Bh"]
+
+        def enclose(lo, hi):
+            inv = iv.inverse_mean_value(bh, bh.gradient(), lo, hi) if bh.gradient() is not None else iv.inverse(bh(lo, hi))
+            return iv.matmul(b.enclose(lo, hi), inv)
+        return enclose
+
+    # ------------------------------------------------------------ the model error and w
+    def error_parts(self):
+        """(a(lo, hi) (K, n), G(lo, hi) (K, n, n)): d = a + G·u."""
+        if self.kind == "general":
+            a, g = self.fn["a"], self.fn["G"]
+            return (lambda lo, hi: a.enclose(lo, hi)[..., 0]), g.enclose
+        fn = self.fn
+
+        def parts(lo, hi):
+            m_inv = iv.inverse_mean_value(fn["M"], fn["M"].gradient(), lo, hi)
+            mh_inv = iv.inverse_mean_value(fn["Mh"], fn["Mh"].gradient(), lo, hi)
+            g = iv.matmul(iv.matmul(m_inv, fn["dM"].enclose(lo, hi)), mh_inv)
+            df, fh = (fn[k].enclose(lo, hi)[..., 0] for k in ("df", "fh"))
+            return iv.matvec(m_inv, df) + iv.matvec(g, fh), g, mh_inv
+        return (lambda lo, hi: parts(lo, hi)[0]), (lambda lo, hi: parts(lo, hi)[1])
+
+    def reaching_terms(self, c2, D):
+        """("affine", p, Q) with w = p(x) + Q(x)·u, or ("joint", w) with w over (x, u) boxes."""
+        c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
+        if self.kind == "general":
+            return self._general_terms(c2, D)
+        fn = self.fn
+
+        def pq(lo, hi):
+            m_inv = iv.inverse_mean_value(fn["M"], fn["M"].gradient(), lo, hi)
+            mh_inv = iv.inverse_mean_value(fn["Mh"], fn["Mh"].gradient(), lo, hi)
+            g = iv.matmul(iv.matmul(m_inv, fn["dM"].enclose(lo, hi)), mh_inv)
+            a = iv.matvec(m_inv, fn["df"].enclose(lo, hi)[..., 0]) + iv.matvec(g, fn["fh"].enclose(lo, hi)[..., 0])
+            inner = fn["dfh_dqd"].enclose(lo, hi) - iv.Interval(np.diag(D))
+            amat = iv.matmul(mh_inv, inner) + iv.Interval(np.diag(c2))
+            return iv.matvec(amat, a), iv.matmul(amat, g)
+        return "affine", (lambda lo, hi: pq(lo, hi)[0]), (lambda lo, hi: pq(lo, hi)[1])
+
+    def _general_terms(self, c2, D):
+        s = self.sym
+        us = _u_symbols(self.n)
+        fh_qd = s["fh"].jacobian(s["qd"])
+        bh_u = s["Bh"] * sympy.Matrix(us)
+        j2 = fh_qd + bh_u.jacobian(s["qd"]) - s["Bh"] * sympy.diag(*[sympy.Float(x) for x in D])
+        amat = sympy.diag(*[sympy.Float(x) for x in c2]) + j2
+        if not any(e.has(*us) for e in amat):
+            p, q = self.make(amat * s["a"]), self.make(amat * s["G"])
+            return "affine", (lambda lo, hi: p.enclose(lo, hi)[..., 0]), q.enclose
+        w = self.make(amat * (s["a"] + s["G"] * sympy.Matrix(us)), us)
+        return "joint", (lambda lo, hi: w.enclose(lo, hi)[..., 0])
+
+
+def _has_t(*matrices):
+    return any(m is not None and any(sympy.sympify(e).has(T) for e in m) for m in matrices)
+
+
+def build(spec, horizon):
+    """(Enclosures, None) for a spec with sympy forms, or (None, the reason) for one without."""
+    forms = spec.forms
+    plant, model = forms["plant"], forms["model"]
+    if plant.kind not in ("general", "manipulator") or model.kind != plant.kind:
+        return None, (f"no interval enclosure of a {plant.kind} spec's dynamics (a robot's chains are not sympy "
+                      "expressions here)")
+    n = spec.n
+    qs, qds = state_symbols(n)
+    has_t = _has_t(plant.A, plant.f, plant.B, plant.d)
+    symbols = qs + qds + ((T,) if has_t else ())
+    names = (("q", "qd") if n == 1 else tuple(f"q{i + 1}" for i in range(n)) + tuple(f"qd{i + 1}" for i in range(n)))
+    names += ("t",) if has_t else ()
+    r = spec.ranges
+    lo = np.concatenate([np.asarray(r["q"], float)[:, 0], np.asarray(r["qd"], float)[:, 0]] + ([[0.0]] if has_t else []))
+    hi = np.concatenate([np.asarray(r["q"], float)[:, 1], np.asarray(r["qd"], float)[:, 1]]
+                        + ([[float(horizon)]] if has_t else []))
+    u = None if r.get("u") is None else np.asarray(r["u"], float)
+    constants = dict(spec.values("plant")) | dict(spec.values("model"))
+    enc = Enclosures(spec, plant.kind, Box(n, names, lo, hi, u, has_t), symbols, constants)
+    try:
+        _functions(enc, plant, model, sympy.Matrix(qds))
+    except iv.UnsupportedExpression as exc:
+        return None, f"no interval enclosure: {exc}"
+    return enc, None
+
+
+def _functions(enc, plant, model, qd):
+    """The IntervalFunctions each form needs (``enc.fn``) and its sympy pieces (``enc.sym``)."""
+    d = plant.d if plant.d is not None else sympy.zeros(enc.n, 1)
+    if enc.kind == "general":
+        a = plant.f + d - model.f
+        g = plant.B - model.B
+        enc.sym = {"B": plant.B, "fh": model.f, "Bh": model.B, "a": a, "G": g, "qd": qd}
+        enc.fn = {"B": enc.make(plant.B), "Bh": enc.make(model.B), "a": enc.make(a), "G": enc.make(g),
+                  "fh": enc.make(model.f)}
+        return
+    if plant.B != sympy.eye(enc.n) or model.B != sympy.eye(enc.n):
+        raise iv.UnsupportedExpression("a manipulator form with B other than the identity")
+    enc.sym = {}
+    enc.fn = {"M": enc.make(plant.A), "Mh": enc.make(model.A), "dM": enc.make(model.A - plant.A),
+              "df": enc.make(plant.f + d - model.f), "fh": enc.make(model.f),
+              "dfh_dqd": enc.make(model.f.jacobian(qd))}
+    if any(e.has(*qd) for e in model.A):
+        raise iv.UnsupportedExpression("a model M̂ that depends on q̇")

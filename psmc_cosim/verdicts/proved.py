@@ -1,0 +1,233 @@
+"""A plant spec's conditions as proofs over its operating set (DESIGN §8, issue 29 items 2-4).
+
+Each condition of `plant_conditions` is decided by branch and bound on the interval enclosures
+of `enclosures` (a rigorous bound, and a lower estimate at a witness point inside the set):
+
+* ``proved``: it holds with the rigorous bound;
+* ``fails at POINT``: it fails with the estimate at a point of the set (``psmc check --plant SPEC
+  --at POINT`` evaluates the quantities there in floats);
+* ``not proved (gap …)``: neither within the budget.
+
+The conditions:
+
+* sign (key "sign"): general form n = 1, inf b/b̂ > 0; n > 1, inf min Re λ(B·B̂⁻¹) > 0 by a
+  Lyapunov P per box (`intervals.positive_stable`). Manipulator form: inf λ_min(M) > 0 and
+  inf λ_min(M̂) > 0: then B·B̂⁻¹ = M⁻¹M̂ is similar to an SPD matrix (real positive eigenvalues);
+* b̂ away from 0 (key "b_hat", general form only; the manipulator's det B̂ = 1/det M̂ check is
+  vacuous and dropped): n = 1, inf s·b̂ > 0 with s the sign at the centre; n > 1,
+  inf λ_min(B̂ᵀB̂) > 0 (B̂ nonsingular);
+* J4 = B̂·D invertible (key "dfhat1_dx4"): follows from the b̂ (general) or M̂ ≻ 0 (manipulator) proof and D > 0;
+* conditioning (n > 1): sup cond₂(M̂) <= COND_LIMIT (cond(B̂) = cond(M̂)); general form
+  sup cond₂(B̂ᵀB̂) <= COND_LIMIT²;
+* reaching, per coordinate i: k_i > W_i = sup |((C2 + J2)·d)_i| over X × U, one supremum with u
+  taken exactly (`intervals.AffineInU`) or, where J2 depends on u, u one more axis of the box; the
+  fallback, where W cannot be formed (a robot's chains), is the sampled sum
+  Σ_j sup|(C2 + J2)_ij|·sup|d_j| of `plant_conditions.reaching`, never "proved";
+* sampling: h <= D_i/P_i (exact arithmetic on the gains).
+
+``budget`` seconds (DEFAULT_BUDGET) are shared by the bounds: each takes the time left over the
+bounds left, so a quick proof leaves more to the next.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .. import intervals as iv
+from . import plant_conditions as sampled
+from .enclosures import build
+from .plant_conditions import COND_LIMIT, HORIZON, PlantCheck
+
+DEFAULT_BUDGET = 20.0   # [s] for every bound of one spec
+RTOL = 1e-3
+
+
+class Budget:
+    """``seconds`` shared over ``parts`` bounds: `take` gives the next one its share of what is left."""
+
+    def __init__(self, seconds, parts):
+        self.deadline = time.perf_counter() + float(seconds)
+        self.parts = max(int(parts), 1)
+
+    def take(self):
+        share = max(self.deadline - time.perf_counter(), 0.05) / self.parts
+        self.parts = max(self.parts - 1, 1)
+        return share
+
+
+def format_point(point):
+    """{"q": [...], ...} as ``q = (0.1, 0.2), qd = (…), u = (…), t = 3``."""
+    def one(v):
+        return f"{v:.6g}" if np.ndim(v) == 0 else ("(" + ", ".join(f"{x:.6g}" for x in v) + ")" if len(v) > 1 else f"{v[0]:.6g}")
+    return ", ".join(f"{k} = {one(v)}" for k, v in point.items())
+
+
+def at_argument(point):
+    """The ``--at`` text of a point: ``q=0.1,0.2,qd=…,u=…,t=…`` (repr digits: it reproduces the point)."""
+    return ",".join(f"{k}=" + ",".join(repr(float(x)) for x in np.atleast_1d(v)) for k, v in point.items())
+
+
+def _check(name, key, bound, threshold, what, box, u_at=None, coordinates=()):
+    """A PlantCheck from one Bound's verdict of ``what`` against ``threshold``."""
+    v = bound.verdict(threshold, what)
+    point = None
+    text = v.text
+    if v.status == "fails":
+        point = box.split(bound.witness[:len(box.lo)])
+        if u_at is not None:
+            point["u"] = [float(x) for x in u_at(bound.witness)]
+        text = f"fails at {format_point(point)}: {what} = {bound.estimate:.8g}, threshold {threshold:.6g}"
+    elif v.status == "proved":
+        text += f" (estimate {bound.estimate:.6g} at {format_point(box.split(bound.witness[:len(box.lo)]))})"
+    holds = {"proved": True, "fails": False}.get(v.status)
+    return PlantCheck(name, holds, float(bound.bound), text, key, status=v.status, point=point, coordinates=coordinates)
+
+
+def _worst(name, key, checks, value):
+    """One condition of several bounds: fails if one fails, proved if all are, else not proved."""
+    order = {"fails": 0, "not proved": 1, "proved": 2}
+    first = min(checks, key=lambda c: order[c.status])
+    detail = "; ".join(c.detail for c in checks)
+    return PlantCheck(name, first.holds, value, detail, key, status=first.status, point=first.point)
+
+
+def _opts(budget, box, threshold, names=None):
+    return dict(budget=budget.take(), rtol=RTOL, threshold=threshold, names=names or box.names)
+
+
+def sign(enc, budget):
+    """(the sign condition, the M̂ ≻ 0 part of it for the manipulator form or None); see the module docstring."""
+    box, n = enc.box, enc.n
+    if enc.kind == "manipulator":
+        found = [_check("", "sign", iv.minimize(iv.least_eigenvalue(enc.fn[k]), box.lo, box.hi, **_opts(budget, box, 0.0)),
+                        0.0, f"λ_min({label})", box) for k, label in (("M", "M"), ("Mh", "M̂"))]
+        return _worst("M and M̂ positive definite: B·B̂⁻¹ = M⁻¹M̂ has real positive eigenvalues", "sign", found,
+                      min(c.value for c in found)), found[1]
+    if n == 1:
+        ratio = enc.make(enc.sym["B"][0, 0] / enc.sym["Bh"][0, 0])
+        b = iv.minimize(lambda lo, hi: ratio.enclose(lo, hi), box.lo, box.hi, **_opts(budget, box, 0.0))
+        return _check("b and b̂ of one sign: b/b̂ > 0", "sign", b, 0.0, "b/b̂", box), None
+    b = iv.minimize(iv.positive_stable(enc.ratio()), box.lo, box.hi, **_opts(budget, box, 0.0))
+    return _check("B·B̂⁻¹ with eigenvalues of positive real part", "sign", b, 0.0, "min Re λ(B·B̂⁻¹)", box), None
+
+
+def b_hat(enc, budget):
+    """General form: b̂ of one sign away from 0 (n = 1), B̂ nonsingular (n > 1)."""
+    box, bh = enc.box, enc.fn["Bh"]
+    if enc.n == 1:
+        centre = bh.at((0.5 * box.lo + 0.5 * box.hi)[None]).mid().reshape(-1)[0]
+        s = 1.0 if centre >= 0 else -1.0
+        b = iv.minimize(lambda lo, hi: bh.enclose(lo, hi)[:, 0, 0] * s, box.lo, box.hi, **_opts(budget, box, 0.0))
+        return _check("b̂ bounded away from 0 on the operating range", "b_hat", b, 0.0, f"{'' if s > 0 else '−'}b̂", box)
+    b = iv.minimize(iv.least_eigenvalue(_gram(bh)), box.lo, box.hi, **_opts(budget, box, 0.0))
+    return _check("B̂ nonsingular on the operating range: λ_min(B̂ᵀB̂) > 0", "b_hat", b, 0.0, "λ_min(B̂ᵀB̂)", box)
+
+
+def _gram(fn):
+    def enclose(lo, hi):
+        m = fn.enclose(lo, hi)
+        return iv.matmul(iv.transpose(m), m)
+    return enclose
+
+
+def invertible(model_check, D, kind):
+    """J4 = B̂·D invertible: from the proof that B̂ (or M̂) is nonsingular, and D > 0."""
+    D = np.atleast_1d(np.asarray(D, float))
+    what = "M̂ ≻ 0" if kind == "manipulator" else "B̂ nonsingular"
+    name = "∂f̂1/∂x4 = B̂·D invertible"
+    if not np.all(D > 0):
+        return PlantCheck(name, False, float(D.min()), f"D = {D.min():g} is not > 0", "dfhat1_dx4", status="fails")
+    return PlantCheck(name, model_check.holds, model_check.value, f"{what} ({model_check.status}) and D > 0",
+                      "dfhat1_dx4", status=model_check.status, point=model_check.point)
+
+
+def conditioning(enc, budget, limit=COND_LIMIT):
+    """n > 1: sup cond₂(B̂) <= limit (via M̂, or B̂ᵀB̂ with limit²)."""
+    box = enc.box
+    name = f"B̂ well conditioned: cond(B̂) <= {limit:g}"
+    if enc.kind == "manipulator":
+        b = iv.maximize(iv.condition(enc.fn["Mh"]), box.lo, box.hi, **_opts(budget, box, limit))
+        return _check(name, "conditioning", b, limit, "cond₂(M̂) = cond₂(B̂)", box)
+    b = iv.maximize(iv.condition(_gram(enc.fn["Bh"])), box.lo, box.hi, **_opts(budget, box, limit * limit))
+    return _check(name, "conditioning", b, limit * limit, "cond₂(B̂ᵀB̂) = cond₂(B̂)²", box)
+
+
+def reaching(enc, budget, c2, k, D):
+    """k_i > W_i = sup |((C2 + J2)·d)_i| per coordinate (see the module docstring)."""
+    box, n = enc.box, enc.n
+    k = np.broadcast_to(np.asarray(k, float), (n,))
+    name = "reaching: k > W = sup|(c2 + J2)·d|" if n == 1 else "reaching: k_i > W_i = sup|((C2 + J2)·d)_i|"
+    if box.u is None:
+        return PlantCheck(name, None, None, "not proved: the spec gives no operating_range.u to bound the input over",
+                          "reaching", status="not proved")
+    terms = enc.reaching_terms(c2, D)
+    centre, radius = box.u.mean(axis=1), 0.5 * (box.u[:, 1] - box.u[:, 0])
+    found = []
+    for i in range(n):
+        what = "W" if n == 1 else f"W_{i + 1}"
+        if terms[0] == "affine":
+            w = iv.AffineInU(terms[1], terms[2], centre, radius)
+            b = iv.maximize(w.component(i), box.lo, box.hi, **_opts(budget, box, float(k[i])))
+            found.append(_check(what, "reaching", b, float(k[i]), what, box, _u_worst(terms, i, centre, radius)))
+        else:
+            lo, hi = np.concatenate([box.lo, box.u[:, 0]]), np.concatenate([box.hi, box.u[:, 1]])
+            names = box.names + (("u",) if n == 1 else tuple(f"u{j + 1}" for j in range(n)))
+            fn = terms[1]
+            b = iv.maximize(lambda a, z, i=i: iv.absolute(fn(a, z)[:, i]), lo, hi, **_opts(budget, box, float(k[i]), names))
+            found.append(_check(what, "reaching", b, float(k[i]), what, box, lambda x: x[len(box.lo):]))
+    return _reaching_check(name, found, k, terms[0], n)
+
+
+def _u_worst(terms, i, centre, radius):
+    """The u of U where |w_i(x, u)| is largest at a point x: c_j + r_j·sgn(Q_ij·(p + Q·c)_i)."""
+    def at(x):
+        p = np.asarray(terms[1](x[None], x[None]).mid(), float)[0]
+        q = np.asarray(terms[2](x[None], x[None]).mid(), float)[0]
+        s = np.sign(q[i] * (p + q @ centre)[i])
+        return centre + radius * np.where(s == 0, 1.0, s)
+    return at
+
+
+def _reaching_check(name, found, k, how, n):
+    method = ("one supremum, u taken exactly (affine in u)" if how == "affine" else
+              "one supremum, u branched on (J2 depends on u)")
+    rows = tuple({"coordinate": i, "holds": c.holds, "value": c.value, "status": c.status} for i, c in enumerate(found))
+    check = _worst(name, "reaching", found, max(c.value for c in found))
+    detail = "; ".join(f"{c.detail} vs k{'' if n == 1 else f'_{i + 1}'} = {k[i]:g}" for i, c in enumerate(found))
+    return PlantCheck(name, check.holds, check.value, f"{detail} [{method}]", "reaching", status=check.status,
+                      point=check.point, coordinates=rows if n > 1 else ())
+
+
+def sampling(step, P, D):
+    c = sampled.sampling(step, P, D)
+    return PlantCheck(c.name, c.holds, c.value, c.detail, c.key, status="proved" if c.holds else "fails")
+
+
+def unproved(check, reason):
+    """A sampled check where no enclosure can be formed: "not proved" (or "fails" where its sample fails a
+    pointwise condition), with the sampled value as the estimate."""
+    status = "fails" if check.holds is False and check.key in ("sign", "b_hat", "dfhat1_dx4", "conditioning") else "not proved"
+    detail = f"{'fails at a sample' if status == 'fails' else 'not proved'} ({reason}); sampled: {check.detail}"
+    return PlantCheck(check.name, False if status == "fails" else None, check.value, detail, check.key,
+                      coordinates=check.coordinates, status=status)
+
+
+def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET):
+    """Every condition of `plant_conditions.evaluate_all`, proved (PlantChecks with ``status`` and ``point``)."""
+    enc, reason = build(spec, horizon)
+    if enc is None:
+        return [unproved(c, reason) if c.key != "sampling" else sampling(step, P, D)
+                for c in sampled.evaluate_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon)]
+    n = spec.n
+    parts = (2 if enc.kind == "manipulator" else 1) + (enc.kind == "general") + (n > 1) + n
+    share = Budget(budget, parts)
+    first, model = sign(enc, share)
+    found = [first]
+    model = model if enc.kind == "manipulator" else b_hat(enc, share)
+    if enc.kind == "general":
+        found.append(model)
+    found.append(invertible(model, D, enc.kind))
+    if n > 1:
+        found.append(conditioning(enc, share))
+    return found + [reaching(enc, share, c2, k, D), sampling(step, P, D)]
