@@ -60,6 +60,12 @@ def add(sub):
                         "(container FMU + Monitor) to verify that q, qd, u stay in the operating range, sup|s| "
                         "stays within the sampled bound and the run does not diverge; also the t range of the "
                         "plant conditions (default 10 s)")
+    p.add_argument("--budget", metavar="SECONDS",
+                   help="with --plant: seconds > 0 of branch and bound shared by the proofs of the spec's conditions "
+                        "(default 20); a condition not decided in its share is 'not proved (gap ...)'")
+    p.add_argument("--at", metavar="POINT",
+                   help="with --plant: print the conditions' quantities at POINT = q=...,qd=...[,u=...][,t=...] "
+                        "(comma lists of n numbers, as a 'fails at' verdict prints them) in floats, and exit 0")
     p.add_argument("--no-run", action="store_true",
                    help="with --plant: the analysis alone, without the premise run (the premises are then not verified)")
     p.set_defaults(func=run_check)
@@ -116,8 +122,12 @@ def _inputs(args):
     if m_hat is not None:
         scalars["m_hat"] = m_hat
     horizon = number("--horizon", args.horizon, 0.0)
-    if loaded is None and (horizon is not None or args.no_run):
-        raise ParameterError("--horizon and --no-run apply to --plant SPEC only (the premise run of a spec)")
+    scalars_plant = number("--budget", args.budget, 0.0)
+    if loaded is None and (horizon is not None or args.no_run or scalars_plant is not None or args.at is not None):
+        raise ParameterError("--horizon, --no-run, --budget and --at apply to --plant SPEC only (the premise run of a spec)")
+    if loaded is not None:
+        from ..verdicts.proved import DEFAULT_BUDGET
+        args.budget_seconds = DEFAULT_BUDGET if scalars_plant is None else scalars_plant
     gains = dict(given)
     if loaded is not None:
         gains = in_effect(loaded, names, n, given)
@@ -146,12 +156,14 @@ def run_check(args):
         n, gains, given, scalars, horizon, plant = _inputs(args)
         results = _analyses(n, gains, given, scalars)
         conditions, premises, on_run = [], [], []
+        if plant is not None and args.at is not None:
+            return _at(plant[0], args.at, gains)
         if plant is not None:
             loaded, names, _ = plant
             step = scalars.get("step") or loaded.sample_time or PAPER_STEP
             conditions, premises, on_run = premise_run.verdicts(loaded, names, psmc_flags(given, n), step,
                                                                 horizon or premise_run.DEFAULT_HORIZON,
-                                                                run=not args.no_run)
+                                                                run=not args.no_run, budget=args.budget_seconds)
     except ParameterError as exc:
         print(f"psmc check: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -168,6 +180,16 @@ def run_check(args):
             where = "" if n == 1 else f"{nv.label(i)}: "
             print(f"psmc check: warning: {where}{warning}", file=sys.stderr)
     return EXIT_OK if ok else EXIT_FAILED
+
+
+def _at(spec, text, gains):
+    """``--at POINT``: the conditions' quantities there (`verdicts.at_point`), exit 0."""
+    from ..verdicts import at_point
+
+    point = at_point.parse(text, spec.n)
+    zero = np.zeros(spec.n)
+    print("\n".join(at_point.lines(spec, point, gains["c2"], gains.get("D", zero), gains.get("k", zero))))
+    return EXIT_OK
 
 
 def _print(results, conditions, premises, on_run, nv, args, horizon):

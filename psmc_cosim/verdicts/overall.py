@@ -6,9 +6,14 @@ from __future__ import annotations
 from .premises import DEFAULT_HORIZON
 
 
+def proved(c):
+    """A condition counts as holding: proved (a `proved` check), or holding (a sampled one)."""
+    return c.status == "proved" if c.status is not None else c.holds is not False
+
+
 def ok(conditions, premises):
-    """Exit 0 material: no condition and no premise failed."""
-    return all(c.holds is not False for c in (*conditions, *premises))
+    """Exit 0 material: every condition proved (a sampled one: none failed) and no premise failed."""
+    return all(proved(c) for c in conditions) and all(p.holds is not False for p in premises)
 
 
 def overall(results, conditions=(), premises=(), label=None, horizon=None):
@@ -20,7 +25,7 @@ def overall(results, conditions=(), premises=(), label=None, horizon=None):
     for i, r in enumerate(results):
         if not r.ok:
             return False, r.verdict if n == 1 else f"FAIL at {label(i)}: {r.verdict}"
-    failed = next((c for c in conditions if c.holds is False), None)
+    failed = next((c for c in conditions if c.holds is False or c.status == "fails"), None)
     if failed is not None:
         return False, f"FAIL: the plant condition '{failed.name}' fails: {failed.detail}"
     failing = sorted((p for p in premises if p.holds is False), key=lambda p: (p.at is None, p.at or 0.0))
@@ -28,6 +33,9 @@ def overall(results, conditions=(), premises=(), label=None, horizon=None):
         p = failing[0]
         when = "" if p.at is None else f" at t = {p.at:.6g} s"
         return False, f"FAIL: the {p.name}, failed{when}: {p.detail}"
+    unproved = next((c for c in conditions if not proved(c)), None)
+    if unproved is not None:
+        return False, f"NOT PROVED: the plant condition '{unproved.name}' is not proved: {unproved.detail}"
     head = results[0].verdict if n == 1 else f"OK: M is Hurwitz for each of the {n} coordinates"
     if not conditions:
         return True, head
@@ -35,4 +43,5 @@ def overall(results, conditions=(), premises=(), label=None, horizon=None):
     run = (f"every premise held on the run (T = {horizon or DEFAULT_HORIZON:g} s)" if premises
            else "the premises not verified (--no-run)")
     tail = f"; not checked: {', '.join(unchecked)}" if unchecked else ""
-    return True, f"{head}; every plant condition holds, {run}{tail}"
+    word = "is proved" if all(c.status is not None for c in conditions) else "holds"
+    return True, f"{head}; every plant condition {word}, {run}{tail}"

@@ -297,16 +297,21 @@ def not_verified(conditions):
                       "operating range") for c in conditions]
 
 
-def verdicts(spec, names, gains, step, horizon, fmu_dir=None, run=True):
-    """The spec's conditions (plant_conditions.evaluate_all, t over [0, horizon]) and, with ``run``, the
-    premises on one run: (conditions, premises, on_run rows); premises [] without a run."""
+def verdicts(spec, names, gains, step, horizon, fmu_dir=None, run=True, budget=None):
+    """The spec's conditions (plant_conditions.evaluate_all, t over [0, horizon]; with ``budget`` seconds,
+    proved.prove_all) and, with ``run``, the premises on one run: (conditions, premises, on_run rows);
+    premises [] without a run."""
     step, horizon = _positive("step", step), _positive("horizon", horizon)
     n = view(spec).n
     psmc = effective_gains(spec, declared_defaults(names), gains)
     c2, k, D, P = (gain(psmc, g, n) for g in ("c2", "k", "D", "P"))
     if n == 1:
         c2, k, D, P = (float(x[0]) for x in (c2, k, D, P))
-    conditions = evaluate_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon)
+    if budget is None:
+        conditions = evaluate_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon)
+    else:
+        from .proved import prove_all
+        conditions = prove_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon, budget=budget)
     if not run:
         return conditions, [], not_verified(conditions)
     premises = verify(spec, names, gains, step, horizon, fmu_dir)

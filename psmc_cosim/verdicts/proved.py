@@ -154,49 +154,57 @@ def conditioning(enc, budget, limit=COND_LIMIT):
 
 
 def reaching(enc, budget, c2, k, D):
-    """k_i > W_i = sup |((C2 + J2)·d)_i| per coordinate (see the module docstring)."""
+    """k_i > W_i = sup |((C2 + J2)·d)_i| for every i, as one branch and bound of max_i W_i/k_i < 1
+    (the enclosures of w are shared by the coordinates; see the module docstring)."""
     box, n = enc.box, enc.n
     k = np.broadcast_to(np.asarray(k, float), (n,))
     name = "reaching: k > W = sup|(c2 + J2)·d|" if n == 1 else "reaching: k_i > W_i = sup|((C2 + J2)·d)_i|"
     if box.u is None:
         return PlantCheck(name, None, None, "not proved: the spec gives no operating_range.u to bound the input over",
                           "reaching", status="not proved")
+    if not np.all(k > 0):
+        return PlantCheck(name, False, 0.0, f"k = {k.min():g} is not > 0 (W >= 0)", "reaching", status="fails")
     terms = enc.reaching_terms(c2, D)
     centre, radius = box.u.mean(axis=1), 0.5 * (box.u[:, 1] - box.u[:, 0])
-    found = []
-    for i in range(n):
-        what = "W" if n == 1 else f"W_{i + 1}"
-        if terms[0] == "affine":
-            w = iv.AffineInU(terms[1], terms[2], centre, radius)
-            b = iv.maximize(w.component(i), box.lo, box.hi, **_opts(budget, box, float(k[i])))
-            found.append(_check(what, "reaching", b, float(k[i]), what, box, _u_worst(terms, i, centre, radius)))
-        else:
-            lo, hi = np.concatenate([box.lo, box.u[:, 0]]), np.concatenate([box.hi, box.u[:, 1]])
-            names = box.names + (("u",) if n == 1 else tuple(f"u{j + 1}" for j in range(n)))
-            fn = terms[1]
-            b = iv.maximize(lambda a, z, i=i: iv.absolute(fn(a, z)[:, i]), lo, hi, **_opts(budget, box, float(k[i]), names))
-            found.append(_check(what, "reaching", b, float(k[i]), what, box, lambda x: x[len(box.lo):]))
-    return _reaching_check(name, found, k, terms[0], n)
+    if terms[0] == "affine":
+        w = iv.AffineInU(terms[1], terms[2], centre, radius)
+        lo, hi, names, u_at = box.lo, box.hi, box.names, _u_worst(terms, centre, radius, k)
+    else:
+        w = (lambda fn: lambda a, z: iv.absolute(fn(a, z)))(terms[1])
+        lo, hi = np.concatenate([box.lo, box.u[:, 0]]), np.concatenate([box.hi, box.u[:, 1]])
+        names = box.names + (("u",) if n == 1 else tuple(f"u{j + 1}" for j in range(n)))
+        u_at = (lambda x: x[len(box.lo):])
+
+    def ratio(a, z):
+        v = w(a, z) / iv.Interval(k)           # W_i/k_i, divided in interval arithmetic (rounded outward)
+        return iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1))
+    b = iv.maximize(ratio, lo, hi, budget=budget.take(), rtol=RTOL, threshold=1.0, names=names)
+    what = "W/k" if n == 1 else "max_i W_i/k_i"
+    check = _check(name, "reaching", b, 1.0, what, box, lambda x: u_at(x)[:n] if terms[0] == "joint" else u_at(x))
+    method = ("one supremum, u taken exactly (affine in u)" if terms[0] == "affine" else
+              "one supremum, u branched on (J2 depends on u)")
+    at = w(b.witness[None], b.witness[None]).mid()[0]
+    values = ", ".join(f"{x:.6g}" for x in np.atleast_1d(at))
+    bound = ", ".join(f"{b.bound * x:.6g}" for x in k)
+    detail = (f"{check.detail}; so W {'<' if check.status == 'proved' else '<='} [{bound}] (the bound times k), "
+              f"W at the estimate's point = [{values}], k = [{', '.join(f'{x:g}' for x in k)}] [{method}]")
+    return PlantCheck(name, check.holds, float(b.bound), detail, "reaching", status=check.status, point=check.point)
 
 
-def _u_worst(terms, i, centre, radius):
-    """The u of U where |w_i(x, u)| is largest at a point x: c_j + r_j·sgn(Q_ij·(p + Q·c)_i)."""
+def _u_worst(terms, centre, radius, k):
+    """The u of U where max_i |w_i(x, u)| is largest at a point x: c_j + r_j·sgn(Q_ij·(p + Q·c)_i), i the worst |w_i|/k_i."""
     def at(x):
         p = np.asarray(terms[1](x[None], x[None]).mid(), float)[0]
         q = np.asarray(terms[2](x[None], x[None]).mid(), float)[0]
-        s = np.sign(q[i] * (p + q @ centre)[i])
-        return centre + radius * np.where(s == 0, 1.0, s)
+        best, u = -1.0, centre
+        for i in range(len(p)):
+            s = np.sign(q[i] * (p + q @ centre)[i])
+            cand = centre + radius * np.where(s == 0, 1.0, s)
+            value = abs((p + q @ cand)[i]) / k[i]
+            if value > best:
+                best, u = value, cand
+        return u
     return at
-
-
-def _reaching_check(name, found, k, how, n):
-    method = ("one supremum, u taken exactly (affine in u)" if how == "affine" else
-              "one supremum, u branched on (J2 depends on u)")
-    rows = tuple({"coordinate": i, "holds": c.holds, "value": c.value, "status": c.status} for i, c in enumerate(found))
-    check = _worst(name, "reaching", found, max(c.value for c in found))
-    detail = "; ".join(f"{c.detail} vs k{'' if n == 1 else f'_{i + 1}'} = {k[i]:g}" for i, c in enumerate(found))
-    return PlantCheck(name, check.holds, check.value, f"{detail} [{method}]", "reaching", status=check.status,
-                      point=check.point, coordinates=rows if n > 1 else ())
 
 
 def sampling(step, P, D):
@@ -220,7 +228,7 @@ def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET
         return [unproved(c, reason) if c.key != "sampling" else sampling(step, P, D)
                 for c in sampled.evaluate_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon)]
     n = spec.n
-    parts = (2 if enc.kind == "manipulator" else 1) + (enc.kind == "general") + (n > 1) + n
+    parts = (2 if enc.kind == "manipulator" else 1) + (enc.kind == "general") + (n > 1) + 1
     share = Budget(budget, parts)
     first, model = sign(enc, share)
     found = [first]
