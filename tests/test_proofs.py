@@ -137,6 +137,19 @@ def test_manipulator_definiteness_and_reaching(tmp_path):
     assert proofs(path, [80.0, 38.0])["reaching"].status == "fails"       # W2 = 38.4 > 38
 
 
+def test_reaching_with_u_in_j2_branches_on_u(tmp_path):
+    # b̂ = 1 + 0.5·q̇²: J2 = q̇·u − b̂·D depends on u, w = (c2 + q̇u − b̂D)·(2 − b̂)·u is quadratic in u
+    path = spec_file(tmp_path, SCALAR, **{'f = "a*q"': 'f = "0"', '[model]\nf = "0"\nb = "1"': '[model]\nf = "0"\nb = "1 + 0.5*qd**2"'})
+    qd, u = np.meshgrid(np.linspace(-1, 1, 2001), np.linspace(-3, 3, 2001))
+    b_hat = 1 + 0.5 * qd**2
+    true = np.max(np.abs((10 + qd * u - b_hat) * (2 - b_hat) * u))      # 27 at q̇ = 0, u = ±3, or above
+    found = proofs(path, [1.05 * true])["reaching"]
+    assert found.status == "proved" and "u branched on" in found.detail
+    assert true / (1.05 * true) <= found.value < 1.0
+    failing = proofs(path, [0.95 * true])["reaching"]
+    assert failing.status == "fails" and abs(failing.point["u"][0]) <= 3.0
+
+
 def test_sign_change_fails_at_a_point(tmp_path):
     path = spec_file(tmp_path, SCALAR, **{'b = "2"': 'b = "2 - q**2"'})      # b/b̂ < 0 where q > √2
     found = proofs(path, [80.0], budget=5.0)

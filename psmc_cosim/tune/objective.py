@@ -6,7 +6,9 @@ Rejection (DESIGN.md section 4), with the trial's gains (searched, else the spec
 * M = [[0, 1], [-c1, -c2]] Hurwitz, i.e. c1 > 0 and c2 > 0 (`stability.is_hurwitz`);
 * sampling h <= D/P (`conditions.sampling_condition`);
 * reaching k > |c2 - D/m̂|·dmax when the spec gives ``dmax`` (`conditions.reaching_condition`);
-  for a plant spec every condition of `verdicts.plant_conditions.evaluate_all` (reaching over its operating range).
+  for a plant spec every condition of `verdicts.plant_conditions.evaluate_all` (reaching over its operating range);
+  for n > 1 the proofs of `verdicts.proved.prove_all` within TUNE_BUDGET seconds: a trial is rejected where a
+  condition fails at a point of the range (a condition not proved in that budget does not reject it).
 A trial is feasible when it was not rejected, no scenario diverged or failed, and every
 constraint holds.
 """
@@ -21,6 +23,7 @@ from ..analysis import conditions, stability
 from ..errors import PsmcError
 
 DIVERGED = "diverged"   # the extra constraint of every trial: 1 when a scenario diverged, else 0
+TUNE_BUDGET = 2.0       # [s] of branch and bound per n > 1 trial (verdicts.proved)
 GAINS = ("c1", "c2", "k", "lambda", "P", "D", "m_hat", "c_hat")
 
 
@@ -93,7 +96,12 @@ def rejection(tune, params):
 
         spec, _ = plant_spec(tune.plant)
         at = {name: np.asarray(g[name], float) if vector else g[name] for name in ("c2", "k", "P", "D")}
-        for check in evaluate_all(spec, **at, step=tune.step):
+        if vector:   # n > 1: the proofs (verdicts.proved), a trial rejected where a condition fails at a point
+            from ..verdicts.proved import prove_all
+            found = prove_all(spec, **at, step=tune.step, budget=TUNE_BUDGET)
+        else:
+            found = evaluate_all(spec, **at, step=tune.step)
+        for check in found:
             if check.holds is False:
                 return f"rejected: {check.name}: {check.detail}"
     elif not vector and tune.dmax is not None and {"c2", "k", "D"} <= set(g):

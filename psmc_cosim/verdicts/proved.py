@@ -78,6 +78,7 @@ def _check(name, key, bound, threshold, what, box, u_at=None, coordinates=()):
         if u_at is not None:
             point["u"] = [float(x) for x in u_at(bound.witness)]
         text = f"fails at {format_point(point)}: {what} = {bound.estimate:.8g}, threshold {threshold:.6g}"
+        text += ": the loop feeds back positively" if key == "sign" and "λ_min" not in what else ""
     elif v.status == "proved":
         text += f" (estimate {bound.estimate:.6g} at {format_point(box.split(bound.witness[:len(box.lo)]))})"
     holds = {"proved": True, "fails": False}.get(v.status)
@@ -173,14 +174,16 @@ def reaching(enc, budget, c2, k, D):
         w = (lambda fn: lambda a, z: iv.absolute(fn(a, z)))(terms[1])
         lo, hi = np.concatenate([box.lo, box.u[:, 0]]), np.concatenate([box.hi, box.u[:, 1]])
         names = box.names + (("u",) if n == 1 else tuple(f"u{j + 1}" for j in range(n)))
-        u_at = (lambda x: x[len(box.lo):])
+
+        def u_at(x):
+            return x[len(box.lo):]
 
     def ratio(a, z):
         v = w(a, z) / iv.Interval(k)           # W_i/k_i, divided in interval arithmetic (rounded outward)
         return iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1))
     b = iv.maximize(ratio, lo, hi, budget=budget.take(), rtol=RTOL, threshold=1.0, names=names)
     what = "W/k" if n == 1 else "max_i W_i/k_i"
-    check = _check(name, "reaching", b, 1.0, what, box, lambda x: u_at(x)[:n] if terms[0] == "joint" else u_at(x))
+    check = _check(name, "reaching", b, 1.0, what, box, u_at)
     method = ("one supremum, u taken exactly (affine in u)" if terms[0] == "affine" else
               "one supremum, u branched on (J2 depends on u)")
     at = w(b.witness[None], b.witness[None]).mid()[0]
