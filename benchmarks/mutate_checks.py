@@ -40,10 +40,13 @@ MODULES = {
     "psmc_cosim/verdicts/premises.py": {"premise_checks", "_combine", "range_premise", "_range_one",
                                         "sampled_bound_premise", "_bound_check", "divergence_premise", "on_run"},
     "psmc_cosim/verdicts/overall.py": None,  # ok and the overall verdict line
+    "psmc_cosim/verdicts/proved.py": None,   # the proved conditions (issue 29)
+    "psmc_cosim/verdicts/enclosures.py": None,
+    "psmc_cosim/verdicts/at_point.py": None,
 }
 # The verdict tests: no co-simulation (tests/test_premises.py builds FMUs: its row tests are in test_premise_rows.py).
 TESTS = ["tests/test_verdicts.py", "tests/test_verdicts_ndof.py", "tests/test_verdicts_generic.py",
-         "tests/test_premise_rows.py"]
+         "tests/test_premise_rows.py", "tests/test_proofs.py"]
 BOUNDARY = {"<": "<=", "<=": "<", ">": ">=", ">=": ">"}
 REVERSE = {"<": ">", "<=": ">=", ">": "<", ">=": "<="}
 COMPARE = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">="}
