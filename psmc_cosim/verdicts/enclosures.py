@@ -68,6 +68,16 @@ class Enclosures:
     def n(self):
         return self.box.n
 
+    def slice_for(self, *keys):
+        """(lo, hi) of X with every axis the functions ``keys`` (of ``fn``) do not depend on collapsed
+        to its centre: the same supremum (those axes change nothing), fewer axes to split and sample."""
+        used = set()
+        for key in keys:
+            used |= set().union(*(sympy.sympify(e).free_symbols for e in self.fn[key].exprs))
+        keep = np.array([s in used for s in self.symbols])
+        centre = 0.5 * self.box.lo + 0.5 * self.box.hi
+        return np.where(keep, self.box.lo, centre), np.where(keep, self.box.hi, centre)
+
     def make(self, exprs, extra=()):
         return iv.IntervalFunction(exprs, self.symbols + tuple(extra), self.constants)
 

@@ -101,15 +101,15 @@ def sign(enc, budget):
     """(the sign condition, the M̂ ≻ 0 part of it for the manipulator form or None); see the module docstring."""
     box, n = enc.box, enc.n
     if enc.kind == "manipulator":
-        found = [_check("", "sign", iv.minimize(iv.least_eigenvalue(enc.fn[k]), box.lo, box.hi, **_opts(budget, box, 0.0)),
+        found = [_check("", "sign", iv.minimize(iv.least_eigenvalue(enc.fn[k]), *enc.slice_for(k), **_opts(budget, box, 0.0)),
                         0.0, f"λ_min({label})", box) for k, label in (("M", "M"), ("Mh", "M̂"))]
         return _worst("M and M̂ positive definite: B·B̂⁻¹ = M⁻¹M̂ has real positive eigenvalues", "sign", found,
                       min(c.value for c in found)), found[1]
     if n == 1:
         ratio = enc.make(enc.sym["B"][0, 0] / enc.sym["Bh"][0, 0])
-        b = iv.minimize(lambda lo, hi: ratio.enclose(lo, hi), box.lo, box.hi, **_opts(budget, box, 0.0))
+        b = iv.minimize(lambda lo, hi: ratio.enclose(lo, hi), *enc.slice_for("B", "Bh"), **_opts(budget, box, 0.0))
         return _check("b and b̂ of one sign: b/b̂ > 0", "sign", b, 0.0, "b/b̂", box), None
-    b = iv.minimize(iv.positive_stable(enc.ratio()), box.lo, box.hi, **_opts(budget, box, 0.0))
+    b = iv.minimize(iv.positive_stable(enc.ratio()), *enc.slice_for("B", "Bh"), **_opts(budget, box, 0.0))
     return _check("B·B̂⁻¹ with eigenvalues of positive real part", "sign", b, 0.0, "min Re λ(B·B̂⁻¹)", box), None
 
 
@@ -119,9 +119,9 @@ def b_hat(enc, budget):
     if enc.n == 1:
         centre = bh.at((0.5 * box.lo + 0.5 * box.hi)[None]).mid().reshape(-1)[0]
         s = 1.0 if centre >= 0 else -1.0
-        b = iv.minimize(lambda lo, hi: bh.enclose(lo, hi)[:, 0, 0] * s, box.lo, box.hi, **_opts(budget, box, 0.0))
+        b = iv.minimize(lambda lo, hi: bh.enclose(lo, hi)[:, 0, 0] * s, *enc.slice_for("Bh"), **_opts(budget, box, 0.0))
         return _check("b̂ bounded away from 0 on the operating range", "b_hat", b, 0.0, f"{'' if s > 0 else '−'}b̂", box)
-    b = iv.minimize(iv.least_eigenvalue(_gram(bh)), box.lo, box.hi, **_opts(budget, box, 0.0))
+    b = iv.minimize(iv.least_eigenvalue(_gram(bh)), *enc.slice_for("Bh"), **_opts(budget, box, 0.0))
     return _check("B̂ nonsingular on the operating range: λ_min(B̂ᵀB̂) > 0", "b_hat", b, 0.0, "λ_min(B̂ᵀB̂)", box)
 
 
@@ -148,9 +148,9 @@ def conditioning(enc, budget, limit=COND_LIMIT):
     box = enc.box
     name = f"B̂ well conditioned: cond(B̂) <= {limit:g}"
     if enc.kind == "manipulator":
-        b = iv.maximize(iv.condition(enc.fn["Mh"]), box.lo, box.hi, **_opts(budget, box, limit))
+        b = iv.maximize(iv.condition(enc.fn["Mh"]), *enc.slice_for("Mh"), **_opts(budget, box, limit))
         return _check(name, "conditioning", b, limit, "cond₂(M̂) = cond₂(B̂)", box)
-    b = iv.maximize(iv.condition(_gram(enc.fn["Bh"])), box.lo, box.hi, **_opts(budget, box, limit * limit))
+    b = iv.maximize(iv.condition(_gram(enc.fn["Bh"])), *enc.slice_for("Bh"), **_opts(budget, box, limit * limit))
     return _check(name, "conditioning", b, limit * limit, "cond₂(B̂ᵀB̂) = cond₂(B̂)²", box)
 
 
