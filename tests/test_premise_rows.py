@@ -170,15 +170,16 @@ def check(capsys, *argv):
 
 
 def test_check_n_dof_uses_the_spec_gains_and_ends_with_the_verdict(arm, capsys):
+    # the stand-in spec gives numeric functions only: nothing to enclose, so its conditions are "not proved" (exit 1)
     code, out, err = check(capsys, "--json", "--k", "100")
     data = json.loads(out)
-    assert code == 0 and data["n"] == 2
+    assert code == 1 and data["n"] == 2
     assert [c["c1"] for c in data["coordinates"]] == [1e4, 400.0]
     assert [c["omega_n"] for c in data["coordinates"]] == [pytest.approx(100.0), pytest.approx(20.0)]
-    assert data["overall"]["ok"] is True
+    assert data["overall"]["ok"] is False and {c["status"] for c in data["plant_conditions"]} == {"not proved", "proved"}
     code, out, _ = check(capsys, "--k", "100")
     lines = out.splitlines()
-    assert code == 0 and lines[-1].startswith("OK: M is Hurwitz for each of the 2 coordinates")
+    assert code == 1 and lines[-1].startswith("NOT PROVED: the plant condition")
     assert lines[0].startswith("coordinate q[1] (shoulder): OK: M is Hurwitz")
 
 
@@ -204,15 +205,16 @@ def test_check_n_dof_bad_gains_exit_2_naming_the_flag(arm, capsys, argv, message
 
 def test_check_n_dof_reaching_fails_last_line_names_it(arm, capsys):
     code, out, _ = check(capsys, "--k", "4.5,100")
-    assert code == 1 and out.splitlines()[-1].startswith("FAIL: the plant condition 'reaching")
-    assert "q[1] (shoulder)" in out.splitlines()[-1] and "FAILS" in out.splitlines()[-1]
+    row = next(line for line in out.splitlines() if "reaching:" in line)
+    assert code == 1 and out.splitlines()[-1].startswith("NOT PROVED: the plant condition")   # no enclosure: sampled
+    assert row.lstrip().startswith("NOT PROVED") and "q[1] (shoulder)" in row and "FAILS" in row
 
 
 def test_check_scalar_plant_failure_is_the_last_line_not_ok(capsys):
     """The scalar case: a plant condition fails, exit 1, and the last line says so (not "OK: M is Hurwitz")."""
     code = main(["check", "--c1", "1e4", "--c2", "10", "--plant", str(PENDULUM), "--no-run", "--k", "1"])
     lines = capsys.readouterr().out.splitlines()
-    assert code == 1 and lines[-1].startswith("FAIL: the plant condition 'reaching: k > sup|g|·sup|d|' fails")
+    assert code == 1 and lines[-1].startswith("FAIL: the plant condition 'reaching: k > W = sup|(c2 + J2)·d|' fails")
     assert not any(line.startswith("OK:") for line in lines)
 
 

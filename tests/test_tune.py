@@ -358,9 +358,9 @@ def test_plant_spec_tune_rejects_by_its_reaching_condition_and_verifies_the_prem
 
 
 def test_ndof_tune_rejects_by_the_coupled_reaching_condition(tmp_path):
-    """arm2 (n = 2): a trial whose k[1] cannot dominate Σ_j sup|(C2 + J2)_1j|·sup|d_j| is rejected
-    before it runs, naming the condition and the joint; the spec's own gains pass (psmc check
-    holds on them)."""
+    """arm2 (n = 2): a trial whose k[1] cannot dominate W_1 = sup|((C2 + J2)·d)_1| is rejected before
+    it runs by the proof (fails at a point), naming the condition and the joint; the spec's own gains
+    pass (psmc check proves them)."""
     from psmc_cosim.tune import objective
 
     text = (f'plant = "{EXAMPLES / "plants" / "arm2.toml"}"\n[search]\n'
@@ -369,7 +369,7 @@ def test_ndof_tune_rejects_by_the_coupled_reaching_condition(tmp_path):
     tune = spec.load(write_spec(tmp_path, text))
     assert objective.rejection(tune, {}) == ""
     reason = objective.rejection(tune, {"controller.k[1]": 1.0})
-    assert reason.startswith("rejected: reaching: k_i > Σ_j sup|(C2 + J2)_ij|·sup|d_j|"), reason
+    assert reason.startswith("rejected: reaching: k_i > W_i = sup|((C2 + J2)·d)_i|: q[1] (shoulder)"), reason
     assert "vs k = 1 FAILS" in reason.split(";")[0], reason
 
 

@@ -166,7 +166,9 @@ def _has_t(*matrices):
 
 def build(spec, horizon):
     """(Enclosures, None) for a spec with sympy forms, or (None, the reason) for one without."""
-    forms = spec.forms
+    forms = getattr(spec, "forms", None)
+    if forms is None:
+        return None, "no interval enclosure: the spec gives its numeric functions only, no sympy forms"
     plant, model = forms["plant"], forms["model"]
     if plant.kind not in ("general", "manipulator") or model.kind != plant.kind:
         return None, (f"no interval enclosure of a {plant.kind} spec's dynamics (a robot's chains are not sympy "

@@ -36,6 +36,7 @@ import numpy as np
 
 from .. import intervals as iv
 from . import plant_conditions as sampled
+from ..plants.symbols import label
 from .enclosures import build
 from .plant_conditions import COND_LIMIT, HORIZON, PlantCheck
 
@@ -186,11 +187,15 @@ def reaching(enc, budget, c2, k, D):
     check = _check(name, "reaching", b, 1.0, what, box, u_at)
     method = ("one supremum, u taken exactly (affine in u)" if terms[0] == "affine" else
               "one supremum, u branched on (J2 depends on u)")
-    at = w(b.witness[None], b.witness[None]).mid()[0]
-    values = ", ".join(f"{x:.6g}" for x in np.atleast_1d(at))
+    at = np.atleast_1d(w(b.witness[None], b.witness[None]).lo[0])
+    values = ", ".join(f"{x:.6g}" for x in at)
     bound = ", ".join(f"{b.bound * x:.6g}" for x in k)
     detail = (f"{check.detail}; so W {'<' if check.status == 'proved' else '<='} [{bound}] (the bound times k), "
               f"W at the estimate's point = [{values}], k = [{', '.join(f'{x:g}' for x in k)}] [{method}]")
+    if check.status == "fails":
+        failed = "; ".join(f"{label(i, enc.spec.coordinates)}: W{'' if n == 1 else f'_{i + 1}'} >= {at[i]:.6g} "
+                           f"vs k = {k[i]:g} FAILS" for i in range(n) if at[i] >= k[i])
+        detail = f"{failed}; {detail}"
     return PlantCheck(name, check.holds, float(b.bound), detail, "reaching", status=check.status, point=check.point)
 
 
