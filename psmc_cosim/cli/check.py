@@ -7,8 +7,10 @@ spec's own gains (``spec.gains``; a scalar spec's [controller]) are used, then t
 defaults (`verdicts.gains.effective_gains`). For each coordinate i, `verdicts.surface.analyze`
 checks M = [[0, 1], [-c1_i, -c2_i]] (and the scalar conditions its flags ask for);
 `verdicts.premises.verdicts` gives the spec's conditions and the premise run, and
-`verdicts.overall.overall` the last line. The exit code is 0 when everything checked holds, 1
-when something fails.
+`verdicts.overall.overall` the last line. With ``--plant`` the spec's conditions are proofs
+(`verdicts.proved`, ``--budget`` seconds, default 20): the exit code is 0 when every condition is
+proved and no premise failed, 1 otherwise. ``--at POINT`` prints the conditions' quantities at one
+point (`verdicts.at_point`) instead, exit 0.
 
 The verdict modules are imported inside the functions below, not at the top: python-control and
 sympy (about 2 s) stay out of ``psmc --help``.

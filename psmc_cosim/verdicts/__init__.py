@@ -3,6 +3,9 @@
 * `surface`: the error dynamics (11) per coordinate: M Hurwitz, the bounds, the scalar reaching and
   sampling conditions, the one-line verdict (`analyze`; the maths of M is `analysis.stability`'s);
 * `plant_conditions`: a plant spec's conditions over its operating range (`evaluate_all`);
+* `proved`: the same conditions proved by branch and bound on interval enclosures (`enclosures`):
+  each "proved", "fails" (at a point) or "not proved" (`prove_all`; what ``psmc check --plant`` uses);
+* `at_point`: the conditions' quantities at one point in floats (``psmc check --at``);
 * `premises`: the premises those conditions rest on, verified on one run of the spec's loop;
 * `well_posed`: a vector spec's entries finite and its inverted matrix nonsingular on the range
   (the spec reader refuses a spec that fails);
