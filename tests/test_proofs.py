@@ -204,3 +204,37 @@ def test_at_parse_and_bad_input(tmp_path, capsys):
         assert "--at" in capsys.readouterr().err
     assert main(["check", "--c1", "1e4", "--c2", "10", "--budget", "3"]) == 2
     assert main(["check", "--plant", str(path), "--c1", "1e4", "--c2", "10", "--budget", "0", "--no-run"]) == 2
+
+
+def test_point_text_and_the_failing_coordinate_is_named(tmp_path):
+    from psmc_cosim.verdicts.proved import format_point
+    assert format_point({"q": [1.0], "qd": [0.5, -2.0], "t": 3.0}) == "q = 1, qd = (0.5, -2), t = 3"
+    failing = proofs(spec_file(tmp_path, GENERAL, F1="sin(x)"), [34.0, 5.0])["reaching"]
+    first = failing.detail.split(";")[0]
+    assert first.startswith("q[1] (x): W_1 >= ") and first.endswith("vs k = 34 FAILS") and "q[2]" not in first
+
+
+def test_scalar_rows_and_nonpositive_gains(tmp_path):
+    path = spec_file(tmp_path, SCALAR)
+    assert list(proofs(path, [60.0])) == ["sign", "b_hat", "dfhat1_dx4", "reaching", "sampling"]   # no conditioning for n = 1
+    from psmc_cosim.verdicts.proved import invertible
+    model = proofs(path, [60.0])["b_hat"]
+    zero_d = invertible(model, 0.0, "general")       # (a CLI D must be > 0 already; the condition does not rely on it)
+    assert zero_d.status == "fails" and "is not > 0" in zero_d.detail
+    assert invertible(model, 1.0, "general").status == "proved"
+    zero_k = proofs(path, [0.0])["reaching"]
+    assert zero_k.status == "fails" and "is not > 0" in zero_k.detail
+
+
+def test_a_spec_without_sympy_forms_is_sampled_and_not_proved():
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_verdicts_ndof import COUPLED, Vec
+
+    spec = Vec(gains={}, **COUPLED)
+    found = {c.key: c for c in prove_all(spec, c2=np.full(2, 10.0), k=np.full(2, 4.5), D=np.ones(2), P=np.ones(2),
+                                         step=1e-5, budget=1.0)}
+    assert found["sign"].status == "not proved" and found["sign"].holds is None       # the sample held: no proof
+    assert found["reaching"].status == "not proved" and "FAILS" in found["reaching"].detail   # a sum is no witness
+    assert found["sampling"].status == "proved"
