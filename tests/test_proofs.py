@@ -238,3 +238,14 @@ def test_a_spec_without_sympy_forms_is_sampled_and_not_proved():
     assert found["sign"].status == "not proved" and found["sign"].holds is None       # the sample held: no proof
     assert found["reaching"].status == "not proved" and "FAILS" in found["reaching"].detail   # a sum is no witness
     assert found["sampling"].status == "proved"
+
+
+def test_at_point_quantities_and_the_range(tmp_path):
+    spec = load(spec_file(tmp_path, MANIPULATOR))
+    point = at_point.parse("q=0.5,-0.5,qd=0,0,u=40,-40", 2)
+    found = at_point.quantities(spec, point, 10.0, 1.0)
+    assert found["λ_min(M)"] == pytest.approx(1.0) and found["λ_min(M̂)"] == pytest.approx(1.25)
+    assert found["w = (C2 + J2)·d"] == pytest.approx([73.6, -38.4])           # the hand-worked W at u's corner
+    assert at_point.inside(spec, point) == []                                  # u = ±40 on the faces is inside
+    assert at_point.inside(spec, at_point.parse("q=1.5,-1,qd=0,0", 2)) == ["q[1]"]
+    assert at_point.inside(spec, at_point.parse("q=0,-1.5,qd=0,0,u=0,41", 2)) == ["q[2]", "u[2]"]
