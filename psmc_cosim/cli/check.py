@@ -126,7 +126,8 @@ def _inputs(args):
     horizon = number("--horizon", args.horizon, 0.0)
     scalars_plant = number("--budget", args.budget, 0.0)
     if loaded is None and (horizon is not None or args.no_run or scalars_plant is not None or args.at is not None):
-        raise ParameterError("--horizon, --no-run, --budget and --at apply to --plant SPEC only (the premise run of a spec)")
+        raise ParameterError("--horizon and --no-run apply to --plant SPEC only (the premise run of a spec), "
+                             "and so do --budget and --at (its proofs)")
     if loaded is not None:
         from ..verdicts.proved import DEFAULT_BUDGET
         args.budget_seconds = DEFAULT_BUDGET if scalars_plant is None else scalars_plant
