@@ -30,7 +30,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from psmc_cosim import intervals as iv  # noqa: E402
-from psmc_cosim.plants.spec import load, state_symbols  # noqa: E402
+from psmc_cosim.plants.load import load  # noqa: E402
+from psmc_cosim.plants.symbols import state_symbols  # noqa: E402
 
 
 def plant(path):
@@ -192,14 +193,14 @@ def interval_mismatch(fn):
 
 
 def robot_rows(budget, half=0.1, count=1024):
-    """The UR5's CRBA and RNEA (robots.generic, run on Intervals directly: the tape's sin/cos
+    """The UR5's CRBA and RNEA (robots.algorithms, run on Intervals directly: the tape's sin/cos
     dispatch is wrapped here for the run, since its replay with `ops` is another change) on
     ``count`` boxes of width 0.01 rad around a pose, natural form and mean-value form (the
     partials from tape.Dual over Intervals, all six directions at once), and inf λ_min(M) over
     that pose ± ``half`` rad by branch and bound with each form."""
     from bench_codegen import CHAINS
 
-    from psmc_cosim.robots import generic, tape, urdf
+    from psmc_cosim.robots import algorithms as generic, tape, urdf
 
     model = urdf.load(CHAINS["UR5 (6)"])
     sin0, cos0 = tape.sin, tape.cos
@@ -223,7 +224,7 @@ def robot_rows(budget, half=0.1, count=1024):
                 for name, form in (("natural", natural), ("mean value", mean_value))]
     finally:
         tape.sin, tape.cos = sin0, cos0
-    print(f"\n## UR5 ({model.n} joints), robots.generic on Intervals, {count} boxes of width 0.01 rad\n")
+    print(f"\n## UR5 ({model.n} joints), robots.algorithms on Intervals, {count} boxes of width 0.01 rad\n")
     print(f"CRBA M(q), natural form: {secs[0]:.3f} s, mean width of an entry {widths[0]:.3g}; mean-value form (Duals): "
           f"{secs[1]:.3f} s, mean width {widths[1]:.3g}. RNEA h(q, q̇), natural: {rnea_s:.3f} s")
     for name, r in runs:

@@ -7,8 +7,6 @@
   each "proved", "fails" (at a point) or "not proved" (`prove_all`; what ``psmc check --plant`` uses);
 * `at_point`: the conditions' quantities at one point in floats (``psmc check --at``);
 * `premises`: the premises those conditions rest on, verified on one run of the spec's loop;
-* `well_posed`: a vector spec's entries finite and its inverted matrix nonsingular on the range
-  (the spec reader refuses a spec that fails);
 * `gains`: the gains in effect (`effective_gains`: declared defaults, the spec's, the flags);
 * `overall`: the overall verdict line of ``psmc check`` (`overall`).
 """
