@@ -7,6 +7,8 @@
   docs/assets/sine_tracking.png and docs/measured/sine_tracking.md);
 - ``arm2``, ``arm3``: ``psmc simulate sine --plant examples/plants/armN.toml``, q against q_d and
   the tracking error per joint;
+- ``ur5``: example-robot-data's UR5 through ``psmc plant import`` (h = 1e-4 s, the model's masses 20 % high,
+  as benchmarks/bench_robots.py imports it) with its default gains, the sine per joint;
 - ``sweep``: ``psmc sweep examples/sweep.toml``, the heat map of max |e1| over (c1, c2);
 - ``pareto``: ``psmc tune docs/scripts/gallery/pareto.toml`` (16 NSGA-II trials), the trials and
   their Pareto front;
@@ -55,12 +57,14 @@ def sine(work):
                    env=dict(os.environ, PYTHONPATH=str(ROOT)))
 
 
-def arm(work, name):
+def arm(work, name, spec=None, step=ARM_STEP, title=None):
+    """The sine per joint of ``spec`` (default examples/plants/NAME.toml) at ``step``: docs/assets/gallery/NAME_tracking.png."""
     import pandas as pd
 
     csv = work / f"{name}.csv"
-    psmc(work, "simulate", "sine", "--plant", ROOT / "examples" / "plants" / f"{name}.toml", "--step", ARM_STEP,
-         "--stop", ARM_STOP, "--record-every", 100, "--engine", "container", "--out", csv)
+    spec = spec or ROOT / "examples" / "plants" / f"{name}.toml"
+    psmc(work, "simulate", "sine", "--plant", spec, "--step", step, "--stop", ARM_STOP,
+         "--record-every", max(1, round(1e-3 / step)), "--engine", "container", "--out", csv)
     df = pd.read_csv(csv, index_col=0)
     joints = sorted({c.split("[", 1)[1].rstrip("]") for c in df.columns if c.startswith("plant.q[")}, key=int)
     plt = pyplot()
@@ -76,10 +80,20 @@ def arm(work, name):
     axes[0, 0].set_ylabel("q [rad]")
     axes[1, 0].set_ylabel("e1 = q − q_d [rad]")
     axes[0, 0].legend(loc="lower right")
-    fig.suptitle(f"examples/plants/{name}.toml: the sine per joint, h = {ARM_STEP:g} s")
+    fig.suptitle(title or f"examples/plants/{name}.toml: the sine per joint, h = {step:g} s")
     fig.tight_layout()
     fig.savefig(OUT / f"{name}_tracking.png")
     plt.close(fig)
+
+
+def ur5(work):
+    """example-robot-data's UR5 imported with its default gains at h = 1e-4 s, the model's link masses
+    20 % high (as benchmarks/bench_robots.py measures it): the sine per joint."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from bench_robots import import_spec
+
+    spec = import_spec(work, "UR5", 1e-4)
+    arm(work, "ur5", spec, 1e-4, "UR5 from its URDF, default gains of psmc plant import (h = 1e-4 s, model masses +20 %)")
 
 
 def sweep(work):
@@ -178,7 +192,7 @@ def report(work):
 
 
 JOBS = {"sine": sine, "arm2": lambda w: arm(w, "arm2"), "arm3": lambda w: arm(w, "arm3"), "sweep": sweep,
-        "pareto": pareto, "report": report}
+        "ur5": ur5, "pareto": pareto, "report": report}
 
 
 def main(argv=None):
