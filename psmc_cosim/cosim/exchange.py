@@ -29,6 +29,7 @@ from ..errors import ParameterError
 
 INTERFACES = ("co-simulation", "model-exchange")
 SOLVERS = ("rk4", "cvode")
+"""The integrators of a Model Exchange plant: fixed-step RK4 or CVode (variable step, ``rtol``)."""
 
 
 class Options:

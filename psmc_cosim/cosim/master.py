@@ -30,8 +30,11 @@ from . import exchange, wiring
 from .results import FrameSink, bytes_per_row, open_sink
 from .slave import FMUError, Slave
 
+#: The master algorithms: Gauss-Seidel (each instance reads the outputs already updated this step) or Jacobi (all read the previous step's).
 MASTERS = ("gauss-seidel", "jacobi")
+#: The most communication steps one run may take.
 MAX_STEPS = 10**9        # communication steps of one run (about an hour of the master at 4 us a step)
+#: The rows handed to a file sink at a time by `simulate_to_file`.
 CHUNK_ROWS = 4096        # rows handed to a file sink at a time
 
 
@@ -159,6 +162,21 @@ def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_ev
     non-finite or |plant.q| exceeds ``q_limit``, and RunInterrupted (with the same) on
     KeyboardInterrupt. A recording that cannot fit in memory is refused before the run.
     ``plant``: exchange.options(...) to run the Plant as Model Exchange (exchange.py).
+
+    Args:
+        system: the `System` to run (its instances and connections).
+        stop: the end time [s]; ``stop - start`` is a whole number of steps.
+        step: the communication step $h$ [s], > 0.
+        fmi_version: 2 or 3, the FMI version of the FMUs run.
+        master: one of `MASTERS`, the order of the get/set calls within a step.
+        record_every: record one communication step in this many (an integer >= 1).
+        q_limit: the run diverges when $|q|$ of the plant exceeds this.
+        start: the start time [s].
+        fmu_dir: the folder the FMUs are built into (None: the default build folder).
+        plant: `exchange.options(...)` to run the Plant as Model Exchange; None runs it as Co-Simulation.
+
+    Returns:
+        The recorded outputs, a DataFrame indexed by ``time``.
     """
     stop, step, start, n = _check_run(stop, step, start, fmi_version, master, record_every)
     rows = recorded_rows(n, record_every)
@@ -185,7 +203,24 @@ def simulate_to_file(system, path, stop, step, fmi_version=3, master="gauss-seid
     """Like `simulate`, but the rows stream to ``path`` (CSV, or Parquet when the name ends
     in ``.parquet``) while the run goes, in chunks of CHUNK_ROWS: memory does not grow with
     the run. On divergence or interruption the file holds every row computed so far.
-    Returns the number of rows written. The folder's free space is checked first."""
+    Returns the number of rows written. The folder's free space is checked first.
+
+    Args:
+        system: the `System` to run.
+        path: the result file (CSV, or Parquet by its ``.parquet`` name); its folder is created.
+        stop: the end time [s]; ``stop - start`` is a whole number of steps.
+        step: the communication step $h$ [s], > 0.
+        fmi_version: 2 or 3, the FMI version of the FMUs run.
+        master: one of `MASTERS`, the order of the get/set calls within a step.
+        record_every: record one communication step in this many (an integer >= 1).
+        q_limit: the run diverges when $|q|$ of the plant exceeds this.
+        start: the start time [s].
+        fmu_dir: the folder the FMUs are built into (None: the default build folder).
+        plant: `exchange.options(...)` to run the Plant as Model Exchange; None runs it as Co-Simulation.
+
+    Returns:
+        The number of rows written to ``path``.
+    """
     stop, step, start, n = check_file_run(system, path, stop, step, fmi_version, master, record_every, start)
     rows, columns = recorded_rows(n, record_every), system.outputs()
     Path(path).parent.mkdir(parents=True, exist_ok=True)

@@ -59,6 +59,7 @@ class CsvSink:
         self._file.flush()
 
     def write(self, times, rows):
+        """Append a chunk: ``times`` (one per row) and ``rows`` (one column per output), formatted ``%.17g``."""
         if len(times):
             # one %-format over the whole chunk (np.savetxt leaves its buffers in reference cycles)
             text = (self._line * len(times)) % tuple(np.column_stack([times, rows]).ravel().tolist())
@@ -68,9 +69,11 @@ class CsvSink:
                 self.rows += len(times)
 
     def close(self):
+        """Close the file."""
         self._file.close()
 
     def result(self):
+        """None: the rows are in the file."""
         return None
 
 
@@ -86,6 +89,7 @@ class ParquetSink:
         self._writer = pq.ParquetWriter(path, pa.schema([(c, pa.float64()) for c in self._names]))
 
     def write(self, times, rows):
+        """Append a chunk as one row group: ``times`` (one per row) and ``rows`` (one column per output)."""
         if len(times):
             arrays = [self._pa.array(np.ascontiguousarray(times))]
             arrays += [self._pa.array(np.ascontiguousarray(rows[:, j])) for j in range(rows.shape[1])]
@@ -95,9 +99,11 @@ class ParquetSink:
                 self.rows += len(times)
 
     def close(self):
+        """Write the Parquet footer and close the file."""
         self._writer.close()
 
     def result(self):
+        """None: the rows are in the file."""
         return None
 
 
@@ -109,13 +115,16 @@ class FrameSink:
         self.columns, self.rows, self._chunks = list(columns), 0, []
 
     def write(self, times, rows):
+        """Keep a chunk: a copy of ``times`` and ``rows`` itself (one column per output)."""
         self._chunks.append((np.array(times), rows))
         self.rows += len(times)
 
     def close(self):
+        """Nothing to close."""
         pass
 
     def result(self):
+        """The chunks written so far as one DataFrame indexed by ``time``, one column per output."""
         if len(self._chunks) == 1:
             times, rows = self._chunks[0]
         elif self._chunks:
@@ -141,7 +150,12 @@ def bytes_per_row(path, n_columns):
 
 
 def write_frame(frame: pd.DataFrame, path):
-    """Write ``frame`` (index time) as CSV (or Parquet, by the name), in the sinks' format."""
+    """Write ``frame`` (index time) as CSV (or Parquet, by the name), in the sinks' format.
+
+    Args:
+        frame: the outputs, indexed by time, one column per output.
+        path: the file; Parquet when its name ends in ``.parquet``, else CSV.
+    """
     sink = open_sink(path, frame.columns)
     try:
         sink.write(frame.index.to_numpy(dtype=float), frame.to_numpy(dtype=float))
@@ -150,7 +164,14 @@ def write_frame(frame: pd.DataFrame, path):
 
 
 def read_result(path) -> pd.DataFrame:
-    """A result file (CSV or Parquet, by the name) as a DataFrame indexed by time."""
+    """A result file (CSV or Parquet, by the name) as a DataFrame indexed by time.
+
+    Args:
+        path: a file written by `simulate_to_file` or `write_frame`; Parquet when its name ends in ``.parquet``.
+
+    Returns:
+        The outputs as floats, indexed by ``time``, one column per output.
+    """
     if is_parquet(path):
         return pd.read_parquet(path).set_index("time")
     return pd.read_csv(path, index_col="time", dtype=np.float64)

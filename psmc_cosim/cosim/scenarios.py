@@ -11,6 +11,17 @@ from .system import closed_loop
 
 @dataclass(frozen=True)
 class Scenario:
+    """One scenario of the paper's Section IV (or a fault of Section I): the loop's components and parameters and its horizon.
+
+    Attributes:
+        name: the scenario's key in `SCENARIOS`.
+        description: one line saying what it is (the paper's figure, the fault).
+        stop: the horizon [s].
+        parameters: {"instance": {"param": value}} set on the loop.
+        controller: the controller component.
+        plant: the plant component.
+        reference: the Reference component (None: the one of the controller's number of coordinates).
+    """
     name: str
     description: str
     stop: float
@@ -34,8 +45,10 @@ LOSS = {"loss_start": 2.0, "loss_end": 2.5}
 WALL = {"q_wall": 0.025, "wall_stiffness": 1e5, "wall_damping": 100.0}
 NOISE = {"noise_q_std": 1e-5, "noise_qd_std": 1e-3, "noise_seed": 1}
 FAULTS = ("actuator_loss", "contact", "sensor_noise")
+#: The paper's communication step $h = 10^{-5}$ s, every report run's unless it says otherwise.
 PAPER_STEP = 1e-5   # [s]: the paper's h, every run's unless it says otherwise
 
+#: Every scenario by name: the paper's sine, gap (eq. (18)) and square, and the faults actuator_loss, contact, sensor_noise.
 SCENARIOS = {s.name: s for s in (
     Scenario("sine", "Figs. 2-3: sinusoidal tracking q_d = 0.015 sin(0.5 pi (t - 1)) + 0.015", 10.0),
     Scenario("gap", "Fig. 5: eq. (18), the sine with q_d = 0 for 3 <= t < 5", 10.0,
@@ -53,6 +66,7 @@ SCENARIOS = {s.name: s for s in (
 
 
 REFERENCE_SHAPES = ("sine", "gap", "square")
+"""The scenarios that are a shape of the Reference (the others are faults on the sine)."""
 
 
 def for_plant(name, spec, components, controller=None) -> Scenario:
@@ -61,7 +75,17 @@ def for_plant(name, spec, components, controller=None) -> Scenario:
     sine, gap or square), its initial state (a proxy starts at the plant, p0 = q0) and
     controller defaults, and the scenario's fault parameters. The controller is ``controller``
     (default the scenario's); ``PSMC`` and ``SMC`` mean the spec's own. The spec's FMUs carry
-    the sine's values as their start values (`defaults`): a run sets only what differs."""
+    the sine's values as their start values (`defaults`): a run sets only what differs.
+
+    Args:
+        name: a scenario of `SCENARIOS`.
+        spec: the loaded plant spec (`plants.load.load`).
+        components: {role: component name} of the spec's FMUs, from `plants.generate.names`.
+        controller: the controller component or role (None: the scenario's; ``PSMC``/``SMC`` are the spec's own).
+
+    Returns:
+        The scenario on the spec's FMUs.
+    """
     base = get(name)
     controller = controller or base.controller
     controller = components.get(controller, controller)
@@ -99,6 +123,7 @@ def defaults(spec, has_parameter):
 
 
 def get(name) -> Scenario:
+    """The scenario called ``name`` (a key of `SCENARIOS`); ParameterError names the choices otherwise."""
     try:
         return SCENARIOS[name]
     except KeyError:
@@ -122,6 +147,7 @@ class Run:
     traced: bool = True                          # the report plots it: record a trace
 
     def system(self, quick=False):
+        """The run's System: its scenario with its controller and overrides (and the quick ones when ``quick``)."""
         over = dict(self.overrides) | (dict(self.quick_overrides) if quick else {})
         return replace(SCENARIOS[self.scenario], controller=self.controller).system(over)
 
@@ -151,6 +177,7 @@ FAULT_RUNS = (
     Run("sensor_noise_pid", "sensor_noise", 1.5, 0.3, controller="PID"),
 )
 
+#: The runs of the validation report (``psmc report``): the paper's figures, the ablations and the fault runs.
 REPORT_RUNS = (
     Run("sine", "sine", 10.0, 1.5),
     Run("sine_k1", "sine", 4.0, 1.5, overrides={"controller.k": 1.0}),
@@ -187,6 +214,7 @@ class PlantRun(Run):
     base: Scenario | None = None
 
     def system(self, quick=False):
+        """The run's System: ``base`` with the overrides (and the quick ones when ``quick``)."""
         return self.base.system(dict(self.overrides) | (dict(self.quick_overrides) if quick else {}))
 
 

@@ -81,6 +81,7 @@ class Slave:
                           [cast(x) for _, values in chosen for x in values])
 
     def initialize(self, start=0.0):
+        """Enter initialization mode (FMI 3: at time ``start``; FMI 2 takes no time here)."""
         if self.version == 2:
             self.call("enterInitializationMode")
         else:
@@ -92,6 +93,7 @@ class Slave:
         return getattr(_raw_library(self.fmu.dll._name), name)
 
     def free(self):
+        """Free the FMU instance (errors ignored) and forget its FMI 2 log messages."""
         try:
             self.fmu.freeInstance()
         except Exception:

@@ -35,6 +35,7 @@ class System:
                 self.set(f"{inst}.{name}", value)
 
     def component(self, instance):
+        """The Component (its model description) of ``instance``; ParameterError names the instances otherwise."""
         try:
             return load(self.instances[instance])
         except KeyError:
@@ -153,7 +154,17 @@ def closed_loop(controller="PSMC", parameters=None, plant="Plant", reference=Non
     q_meas and qd_meas (equal to q and qd bit for bit unless the plant's sensor noise is on).
     Components by name, connections by base name: for an n-DOF loop (e.g. "PID2" and a 2-DOF
     plant) every connection joins whole arrays. ``reference``: the Reference of the
-    controller's n ("Reference", "Reference2", ...) unless given."""
+    controller's n ("Reference", "Reference2", ...) unless given.
+
+    Args:
+        controller: the controller component ("PSMC", "SMC", "PID", an n-DOF "PSMC2", ...).
+        parameters: {"instance": {"param": value}} for the instances reference, controller, plant.
+        plant: the plant component.
+        reference: the Reference component (None: the one of the controller's n).
+
+    Returns:
+        The System of instances ``reference``, ``controller`` and ``plant``.
+    """
     if reference is None:
         n = load(controller).n
         reference = "Reference" if n == 1 else f"Reference{n}"
@@ -166,6 +177,7 @@ def closed_loop(controller="PSMC", parameters=None, plant="Plant", reference=Non
 # The Monitor's inputs by group: each is (Monitor input, the loop's outputs it may come from, the
 # first one the loop has; e1: a PID's is e). Every connection costs a get and a set per step, so a
 # loop connects only the groups its metrics need.
+#: The Monitor's inputs by group (tracking, bound, fault, range): {Monitor input: the loop outputs it may come from, first found wins}.
 MONITOR_GROUPS = {
     "tracking": {"e1": ("controller.e1", "controller.e"), "s": ("controller.s",), "u": ("controller.u",),
                  "p": ("controller.p",), "q": ("plant.q",), "q_d": ("reference.q_d",)},
@@ -200,7 +212,16 @@ def with_monitor(system, parameters=None, groups=tuple(MONITOR_GROUPS)):
     the range of q, q̇, u) where the loop has them: the running metrics of every step, inside any
     master or container. For n > 1 each connection joins whole arrays (element i to element i;
     dfhat1_dx2 the n x n matrix). Inputs left unconnected stay 0. Parameters in TIED are copied
-    from the loop (per element for arrays)."""
+    from the loop (per element for arrays).
+
+    Args:
+        system: a closed loop (`closed_loop`).
+        parameters: the Monitor's parameters beyond those tied to the loop; they win over the tied ones.
+        groups: the names of MONITOR_GROUPS to connect (tracking always is).
+
+    Returns:
+        A new System with the instance ``monitor``; ``system`` is not changed.
+    """
     outputs = {_base(o) for o in system.outputs()}
     ports = {port: sources for g in ("tracking", *groups) for port, sources in MONITOR_GROUPS[g].items()}
     connections = [(next(s for s in sources if s in outputs), f"monitor.{port}")
