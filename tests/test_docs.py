@@ -348,10 +348,9 @@ def test_maths_and_links_in_the_built_pages(site):
 # ---------------------------------------------------------------- the API reference (docs/reference/api/)
 API_AREAS = ("cosim", "plants", "robots", "analysis", "sweep", "tune", "report", "errors")
 # Modules whose docstrings still hold a reST "::" marker (it shows on the page as "::"): to be emptied.
-STRAY_MARKER_ALLOWED = {"psmc_cosim.plants.spec", "psmc_cosim.plants.vector", "psmc_cosim.plants.numeric",
-                        "psmc_cosim.verdicts.premises"}
+STRAY_MARKER_ALLOWED = set()
 # Docstrings that write a bare <tag> outside a code span (the page swallows it as HTML): to be emptied.
-BARE_TAG_ALLOWED = {"psmc_cosim.verdicts.premises", "psmc_cosim.verdicts.premises.range_premise"}
+BARE_TAG_ALLOWED = set()
 
 
 def _api_hook():

@@ -62,6 +62,16 @@ class Evaluators:
         return [np.asarray(x, dtype=float).reshape(self.n) for x in xs]
 
     def plant(self, t, q, qd):
+        r"""The plant at $(t, q, \dot q)$ as $\ddot q = f + B u + d$: returns $(f, B, d)$, each divided by $A$ when the spec has one.
+
+        Args:
+            t: the time [s].
+            q: the position, shape (n,).
+            qd: the velocity $\dot q$, shape (n,).
+
+        Returns:
+            ``(f, B, d)``: arrays of shape (n,), (n, n) and (n,).
+        """
         n = self.n
         q, qd = self._vectors(q, qd)
         A, f, B, d = self._plant(float(t), q, qd)
@@ -78,6 +88,8 @@ class Evaluators:
                 dB_dq.reshape(n, n, n), df_dqd.reshape(n, n), dB_dqd.reshape(n, n, n))
 
     def model(self, q, qd):
+        r"""The controller's model at $(q, \dot q)$: returns $(\hat f_1, \hat B_1) = (\hat A^{-1} \hat f, \hat A^{-1} \hat B)$,
+        of shapes (n,) and (n, n)."""
         q, qd = self._vectors(q, qd)
         A, f, B, *_ = self._model_parts(q, qd)
         if not self.model_A:
@@ -85,6 +97,8 @@ class Evaluators:
         return np.linalg.solve(A, f), np.linalg.solve(A, B)
 
     def jacobians(self, q, qd, u):
+        r"""The partials of the model's $F = \hat f_1 + \hat B_1 u$ at $(q, \dot q, u)$: returns
+        $(\partial F/\partial q, \partial F/\partial \dot q)$, each (n, n) with $[i, j] = \partial F_i/\partial x_j$."""
         q, qd, u = self._vectors(q, qd, u)
         A, f, B, dA_dq, df_dq, dB_dq, df_dqd, dB_dqd = self._model_parts(q, qd)
         rhs = f + B @ u

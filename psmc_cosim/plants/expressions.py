@@ -18,9 +18,12 @@ import sympy
 from ..errors import PsmcError
 
 MAX_EXPONENT = 64          # |constant exponent| of a power
+#: The most characters one expression may have.
 MAX_LENGTH = 2000          # characters of one expression
+#: The most syntax-tree nodes one expression may have.
 MAX_NODES = 500            # syntax-tree nodes of one expression
 
+#: The functions an expression may call, by name, with the sympy function each becomes.
 FUNCTIONS = {
     "sin": sympy.sin, "cos": sympy.cos, "tan": sympy.tan, "exp": sympy.exp, "log": sympy.log,
     "sqrt": sympy.sqrt, "abs": sympy.Abs, "sign": sympy.sign, "tanh": sympy.tanh, "atan": sympy.atan,

@@ -1,11 +1,13 @@
 """The numeric view of a plant spec that the per-coordinate checks evaluate (n coordinates).
 
 The checks of ``psmc check --plant`` are written once, for n coordinates, against the numeric
-API of a spec (the n-DOF contract, section 5)::
+API of a spec (the n-DOF contract, section 5):
 
-    plant_numeric(t, q, qd) -> (f (n,), B (n, n), d (n,))      q̈ = f + B·u + d
-    model_numeric(q, qd) -> (f̂ (n,), B̂ (n, n))                 q̈ = f̂ + B̂·u (the controller's model)
-    model_jacobians(q, qd, u) -> (∂F/∂q, ∂F/∂q̇), each (n, n),   F = f̂ + B̂·u
+```text
+plant_numeric(t, q, qd) -> (f (n,), B (n, n), d (n,))      q̈ = f + B·u + d
+model_numeric(q, qd) -> (f̂ (n,), B̂ (n, n))                 q̈ = f̂ + B̂·u (the controller's model)
+model_jacobians(q, qd, u) -> (∂F/∂q, ∂F/∂q̇), each (n, n),   F = f̂ + B̂·u
+```
 
 `view(spec)` wraps a spec into a `Numeric` whose evaluators take a batch of points at once:
 ``q``, ``qd``, ``u`` of shape (n, *shape) and ``t`` of shape ``shape``, and return ``f``

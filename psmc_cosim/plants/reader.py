@@ -31,15 +31,19 @@ class SpecReader(SpecFile):
     """Reads one spec's tables, raising SpecError(file: key: problem) at the first problem."""
 
     def spec_name(self, example):
+        """The spec's ``name``: a capitalised identifier (``example`` is shown in the error otherwise)."""
         name = self.data.get("name")
         if not isinstance(name, str) or not NAME.match(name):
             self.fail("name", f"must be a capitalised identifier such as {example!r} (letters, digits), got {name!r}")
         return name
 
     def sub(self, table, key, name):
+        """The sub-table ``name`` of ``table`` (the table at ``key``), empty when absent."""
         return self.table(name, table, f"{key}.{name}")
 
     def parameters(self, key, table, reserved):
+        """{name: Parameter} of the parameters ``table`` at ``key``: each a number or a table with value, unit,
+        min, max, min_exclusive, max_exclusive, description; the value within its range, no name in ``reserved``."""
         out = {}
         for name, entry in table.items():
             where = f"{key}.{name}"
@@ -71,6 +75,8 @@ class SpecReader(SpecFile):
                                                       "name (e.g. m_hat)")
 
     def expression(self, table, key, name, symbols, texts, default=None, hint=""):
+        """The expression at ``key.name`` of ``table`` (``default`` when absent, an error when that is None),
+        parsed over ``symbols`` as `parsed` does."""
         where = f"{key}.{name}"
         text = table.get(name, default)
         if text is None:
@@ -88,6 +94,8 @@ class SpecReader(SpecFile):
         return expr
 
     def outputs(self, plant, symbols):
+        """The [plant.outputs] table as a tuple of Output: each an expression over ``symbols`` (or a table with
+        expr, unit, description), named apart from the plant's variables and the symbols."""
         table = self.sub(plant, "plant", "outputs")
         out = []
         for name, entry in table.items():
@@ -112,6 +120,7 @@ class SpecReader(SpecFile):
         return np.array([self.interval(key, value)] * n, float)
 
     def vector_ranges(self, n):
+        """The required [operating_range]: {"q", "qd": (n, 2) intervals, "u": (n, 2) or None when not given}."""
         table = self.table("operating_range", required=True)
         self.only_keys(table, "operating_range", {"q", "qd", "u"})
         out = {k: self.intervals(f"operating_range.{k}", table.get(k), n) for k in ("q", "qd")}
@@ -119,12 +128,15 @@ class SpecReader(SpecFile):
         return out
 
     def vector_units(self, n):
+        """The [units] table: {"q", "qd", "u": n unit strings (None where not given)}."""
         table = self.table("units")
         self.only_keys(table, "units", {"q", "qd", "u"})
         return {k: self.per(f"units.{k}", table[k], n, self.string) if k in table else [None] * n
                 for k in ("q", "qd", "u")}
 
     def per_coordinate(self, key, n):
+        """The table ``key`` (reference, initial or controller) as {entry: n values}, one value meaning every
+        coordinate; a [controller] number is held to the PSMC's range, a named choice stays one string."""
         table = self.table(key)
         if key == "initial":
             self.only_keys(table, key, {"q0", "qd0"})

@@ -20,22 +20,24 @@ A·q̈ = f + B·u + d, ``forms``) or `robot_dynamics.Robot` (a URDF's chains). T
 n = 1; the scalar attributes (f, b, d, f_hat, b_hat, q_range, qd_range, u_range, actuator) are
 a one-coordinate spec's, read from the n-coordinate form (None for several coordinates or a robot).
 
-Example (examples/plants/maglev.toml, shortened)::
+Example (examples/plants/maglev.toml, shortened):
 
-    name = "Maglev"
-    [parameters]
-    m = {value = 0.068, unit = "kg", min = 0, min_exclusive = true}
-    [plant]
-    f = "g"
-    b = "-k_m/(m*q**2)"
-    [model]
-    f = "g_hat"
-    b = "-k_hat/(m_hat*q**2)"
-    [operating_range]
-    q = [0.005, 0.03]
-    qd = [-1, 1]
-    [actuator]          # optional: the input's physical limits, applied by the Plant FMU and known to the PSMC
-    u_min = 0           # u is a coil current squared
+```toml
+name = "Maglev"
+[parameters]
+m = {value = 0.068, unit = "kg", min = 0, min_exclusive = true}
+[plant]
+f = "g"
+b = "-k_m/(m*q**2)"
+[model]
+f = "g_hat"
+b = "-k_hat/(m_hat*q**2)"
+[operating_range]
+q = [0.005, 0.03]
+qd = [-1, 1]
+[actuator]          # optional: the input's physical limits, applied by the Plant FMU and known to the PSMC
+u_min = 0           # u is a coil current squared
+```
 """
 from __future__ import annotations
 

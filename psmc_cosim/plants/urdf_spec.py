@@ -1,21 +1,23 @@
 """A plant spec whose plant and controller's model are a robot's URDF (what ``psmc plant import``
 writes, `design.spec_writer` and `design.gain_rule`). It reads as a vector spec (`vector`) with the expressions replaced
-by the URDF::
+by the URDF:
 
-    name = "Ur5"
-    q = ["shoulder_pan_joint", ...]            # the chain's moving joints, in order (checked)
-    units = { q = ["rad", ...], qd = [...], u = ["N.m", ...] }
+```toml
+name = "Ur5"
+q = ["shoulder_pan_joint", ...]            # the chain's moving joints, in order (checked)
+units = { q = ["rad", ...], qd = [...], u = ["N.m", ...] }
 
-    [plant]
-    urdf = "ur5_robot.urdf"     # relative to the spec's folder, and inside it
-    base = "base_link"          # optional: the root link
-    tip = "tool0"               # optional: the only massive moving chain's end
-    gravity = [0, 0, -9.81]     # optional, m/s² in the base frame
-    lock_branches = false       # optional: hold moving branches off the chain at q = 0
+[plant]
+urdf = "ur5_robot.urdf"     # relative to the spec's folder, and inside it
+base = "base_link"          # optional: the root link
+tip = "tool0"               # optional: the only massive moving chain's end
+gravity = [0, 0, -9.81]     # optional, m/s² in the base frame
+lock_branches = false       # optional: hold moving branches off the chain at q = 0
 
-    [model]                     # the controller's model: the same chain ...
-    urdf = "ur5_robot.urdf"     # optional: default plant.urdf (another file of the same joints)
-    set = { "wrist_3_link.mass" = 0.225 }   # optional: link masses (kg) of the estimate
+[model]                     # the controller's model: the same chain ...
+urdf = "ur5_robot.urdf"     # optional: default plant.urdf (another file of the same joints)
+set = { "wrist_3_link.mass" = 0.225 }   # optional: link masses (kg) of the estimate
+```
 
 ``[operating_range]``, ``[actuator]``, ``[reference]``, ``[initial]`` and ``[controller]`` are
 a vector spec's (one value for every joint or a list of n); ``[actuator]`` limits may be ±inf (no

@@ -1,10 +1,12 @@
 """A plant spec with n named coordinates (1 <= n <= MAX_COORDINATES = 12): a robot arm, a vehicle.
 
-A spec is in vector form when it names its coordinates at the top level::
+A spec is in vector form when it names its coordinates at the top level:
 
-    name = "Arm2"
-    q = ["shoulder", "elbow"]                  # the coordinates, in order
-    units = { q = "rad", qd = "rad/s", u = ["N.m", "N.m"] }   # one for all, or one per coordinate
+```toml
+name = "Arm2"
+q = ["shoulder", "elbow"]                  # the coordinates, in order
+units = { q = "rad", qd = "rad/s", u = ["N.m", "N.m"] }   # one for all, or one per coordinate
+```
 
 Expressions name coordinate i by its name (``shoulder``) and its velocity by ``qd_<name>``
 (``qd_shoulder``); the plant's may also use ``t``. A coordinate's name is an identifier that is

@@ -8,8 +8,8 @@ controller, plant and Monitor, on `sweep.runner`'s make_loop/run path; no Python
 checks, from the Monitor's outputs:
 
 * ``range_q``, ``range_qd``, ``range_u``: q, q̇, u stayed inside operating_range.{q, qd, u}
-  on every sample (the Monitor's box: box_exit_<x> each signal's first sample outside,
-  box_exit_time/box_exit_signal the first to leave, min_<x>, max_<x>);
+  on every sample (the Monitor's box: ``box_exit_<x>`` each signal's first sample outside,
+  box_exit_time/box_exit_signal the first to leave, ``min_<x>``, ``max_<x>``);
 * ``sampled_bound``: s reached 0 and sup |s| after reaching <= B, the sampled-data band of
   `analysis.bounds` (B = sampled_bound(h, k, λ, W), W = step_perturbation(...) from the
   Monitor's sup_gd, sup_g, sup_acc, sup_slip, sup_qdd, and b̂ = sup |b̂| over the box
@@ -26,10 +26,12 @@ b̂_i = sup Σ_j |B̂_ij| over the visited box (n = 1: sup |b̂|). A failed prem
 coordinates that failed and, in ``at``, the earliest time; ``coordinates`` has each one's row.
 For n = 1 every text and number is the scalar one.
 
-Python API (for ``psmc check --plant`` and ``psmc tune``)::
+Python API (for ``psmc check --plant`` and ``psmc tune``):
 
-    verify(spec, names, gains: dict[str, float], step: float, horizon: float, fmu_dir=None)
-        -> list[PlantCheck]
+```python
+verify(spec, names, gains: dict[str, float], step: float, horizon: float, fmu_dir=None)
+    -> list[PlantCheck]
+```
 
 ``spec`` a `spec.PlantSpec` (``spec.load``); ``names`` the spec's component names
 (``generate.register(spec)`` / ``generate.from_file``); ``gains`` PSMC parameter values by name
@@ -66,7 +68,9 @@ from ..sweep.columns import box_exit_text, decode_box_exit_signal
 from .gains import declared_defaults, effective_gains, element_gains, element_name
 from .plant_conditions import PlantCheck, evaluate_all
 
+#: The run's horizon $T$ [s] unless given: the scenarios' horizon and the t range $[0, T]$ the conditions sample.
 DEFAULT_HORIZON = 10.0  # [s]: the scenarios' horizon and the t range the conditions sample
+#: The premises' keys, in the order `verify` returns them: q, $\dot q$, u in the operating range, $\sup |s| \le B$, no divergence.
 PREMISES = ("range_q", "range_qd", "range_u", "sampled_bound", "no_divergence")
 NEEDED = ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal", "box_exit_q",
           "box_exit_qd", "box_exit_u", "s_exit_time",
@@ -129,7 +133,19 @@ def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=No
 
 def verify(spec, names, gains, step, horizon, fmu_dir=None):
     """The premise checks (PREMISES order) on one run of the spec's reference loop; when sup |s|
-    exceeds B, a second run with the Monitor's s_limit = B finds the first time it did."""
+    exceeds B, a second run with the Monitor's s_limit = B finds the first time it did.
+
+    Args:
+        spec: the plant spec (`plants.load.load`).
+        names: the spec's component names (`plants.generate.register`).
+        gains: PSMC parameter values by name; the rest are the spec's [controller] defaults, then the FMU's.
+        step: the communication step $h$ [s].
+        horizon: the run's length $T$ [s].
+        fmu_dir: the folder the FMUs are built into (None: the default build folder).
+
+    Returns:
+        One `PlantCheck` per premise, in PREMISES order.
+    """
     row, psmc = run_premise_loop(spec, names, gains, step, horizon, fmu_dir)
     found = premise_checks(spec, row, psmc, step)
     bound = found[PREMISES.index("sampled_bound")]
@@ -170,8 +186,8 @@ def _combine(nv, name, key, found):
 
 
 def range_premise(spec, row, signal, failed=False):
-    """``signal`` stayed inside operating_range.<signal> on every sample of the run, for every
-    coordinate: the Monitor's box_exit_<signal>[i] (its first sample outside, -1 while none)
+    """``signal`` stayed inside ``operating_range.<signal>`` on every sample of the run, for every
+    coordinate: the Monitor's ``box_exit_<signal>[i]`` (its first sample outside, -1 while none)
     and min/max of it; the detail says whether it was the first signal to leave the box."""
     nv = view(spec)
     name = f"premise: {signal} stayed in operating_range.{signal}"
@@ -187,7 +203,7 @@ def range_premise(spec, row, signal, failed=False):
 
 def widen_hint(margins, signal):
     """What to widen when ``signal`` left its range: the import's margin (``margins``, the spec's
-    stated `tube.Margins`) or, for a hand-written spec, operating_range.<signal>."""
+    stated `tube.Margins`) or, for a hand-written spec, ``operating_range.<signal>``."""
     if margins is None:
         return f"widen operating_range.{signal}"
     kind = "relative" if signal == "u" else "absolute"
@@ -311,7 +327,22 @@ def not_verified(conditions):
 def verdicts(spec, names, gains, step, horizon, fmu_dir=None, run=True, budget=None):
     """The spec's conditions (plant_conditions.evaluate_all, t over [0, horizon]; with ``budget`` seconds,
     proved.prove_all) and, with ``run``, the premises on one run: (conditions, premises, on_run rows);
-    premises [] without a run."""
+    premises [] without a run.
+
+    Args:
+        spec: the plant spec (`plants.load.load`).
+        names: the spec's component names (`plants.generate.register`).
+        gains: PSMC parameter values by name (`gains.effective_gains` fills in the rest).
+        step: the communication step $h$ [s], > 0.
+        horizon: the horizon $T$ [s], > 0: the conditions' t range $[0, T]$ and the run's length.
+        fmu_dir: the folder the FMUs are built into (None: the default build folder).
+        run: whether to run the loop and verify the premises (False: every premise not verified).
+        budget: seconds for `proved.prove_all` to prove the conditions (None: sampled by `plant_conditions.evaluate_all`).
+
+    Returns:
+        ``(conditions, premises, rows)``: the PlantChecks of the conditions, those of the premises ([] without a run),
+        and the `on_run` rows (condition, True / False / None, text).
+    """
     step, horizon = _positive("step", step), _positive("horizon", horizon)
     n = view(spec).n
     psmc = effective_gains(spec, declared_defaults(names), gains)
