@@ -82,6 +82,8 @@ class SpecError(PsmcError):
 
 @dataclass(frozen=True)
 class Parameter:
+    """A parameter of the plant or of the model: its value, unit and the range [min, max] it must lie in
+    (an end open when its ``*_exclusive`` is set)."""
     name: str
     value: float
     unit: str | None = None
@@ -94,6 +96,7 @@ class Parameter:
 
 @dataclass(frozen=True)
 class Output:
+    """An extra output of the Plant FMU: the expression ``expr`` (parsed from ``text``) with its unit and description."""
     name: str
     expr: sympy.Expr
     text: str
@@ -162,6 +165,7 @@ class PlantSpec:
         return {n: sympy.Symbol(n, real=True) for n in params}
 
     def values(self, which):
+        """{sympy Symbol: value} of the parameters of ``which`` ("plant"; anything else: the model's)."""
         params = self.parameters if which == "plant" else self.model_parameters
         return {sympy.Symbol(n, real=True): p.value for n, p in params.items()}
 

@@ -54,6 +54,7 @@ from .reader import SpecReader, as_written, numeric_gains
 from .spec import IDENTIFIER, RESERVED, Form, PlantSpec, T
 from .symbols import element, state_symbols
 
+#: The most coordinates a vector spec may name (its ``q`` list).
 MAX_COORDINATES = 12
 _INTERNAL = re.compile(r"^(q|qd|x1|x2|u)_[0-9]+$")
 _FORMS = {"general": {"f", "B", "d"}, "manipulator": {"M", "c", "C", "g", "d"}}
@@ -64,6 +65,7 @@ class VectorReader(SpecReader):
     """Reads a spec in vector form (``q = [...]`` at the top level); see the module docstring."""
 
     def spec(self):
+        """The `PlantSpec` of the file: its tables read, its expressions parsed, and the checks on the operating range passed."""
         self.only_keys(self.data, "", TOP)
         name = self.spec_name("Arm")
         plant, model = self.table("plant", required=True), self.table("model", required=True)
@@ -98,6 +100,7 @@ class VectorReader(SpecReader):
         return spec
 
     def coordinates(self, parameters):
+        """The top-level ``q`` list: 1 to MAX_COORDINATES distinct identifiers, none reserved nor named like one of ``parameters``."""
         names = self.data.get("q")
         if not isinstance(names, list) or not names:
             self.fail("q", f"must be a list of coordinate names such as [\"shoulder\", \"elbow\"], got {names!r}")
@@ -118,6 +121,8 @@ class VectorReader(SpecReader):
 
     # ------------------------------------------------------------ the two forms
     def form(self, table, key, symbols, texts, extra):
+        """The [plant] or [model] ``table`` (at ``key``) as a `spec.Form`: manipulator when it has ``M``, else general;
+        ``extra`` are the further keys it may hold."""
         kind = "manipulator" if "M" in table else "general"
         allowed = (_FORMS[kind] - ({"d"} if key == "model" else set())) | extra
         self.only_keys(table, key, allowed)
@@ -141,6 +146,7 @@ class VectorReader(SpecReader):
         return Form(kind, A, f, B, d)
 
     def entry(self, key, text, symbols, texts, hint=""):
+        """One expression (a number is taken as its text) of entry ``key``, parsed over ``symbols``."""
         if isinstance(text, (int, float)) and not isinstance(text, bool):
             text = repr(text)
         return self.parsed(key, text, symbols, texts, hint)
@@ -152,6 +158,7 @@ class VectorReader(SpecReader):
                    else "t is time"))
 
     def exprs(self, table, key, name, symbols, texts, n, default=None):
+        """The list ``name`` of n expressions as an n x 1 sympy Matrix (``default`` for each when absent, required if None)."""
         where = f"{key}.{name}"
         value = table.get(name, [default] * n if default is not None else None)
         if value is None:
@@ -163,6 +170,7 @@ class VectorReader(SpecReader):
                              for i, v in enumerate(value)])
 
     def matrix(self, table, key, name, symbols, texts, n):
+        """The n x n matrix ``name`` (a list of n rows of n expressions) as a sympy Matrix."""
         where = f"{key}.{name}"
         rows = table.get(name)
         if rows is None:
@@ -179,6 +187,7 @@ class VectorReader(SpecReader):
 
     # ------------------------------------------------------------ per-coordinate tables
     def limits(self, n):
+        """The [actuator] limits as an (n, 2) array of [u_min, u_max] per coordinate (±inf when absent; u_min < u_max)."""
         table = self.table("actuator")
         self.only_keys(table, "actuator", {"u_min", "u_max"})
         lo = self.per("actuator.u_min", table["u_min"], n) if "u_min" in table else [-math.inf] * n
