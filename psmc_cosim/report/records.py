@@ -13,6 +13,8 @@ HOLDS, CHANGED, FAILS = "holds", "holds after a stated change", "does not hold"
 
 @dataclass
 class Outcome:
+    """What one report run left: its Run, the kept columns, the divergence time and message if any, the Monitor's
+    final outputs, the per-pixel envelopes and the windows of every step, and the step it ran at."""
     run: scenarios.Run
     frame: object | None           # pandas DataFrame of the kept columns
     diverged_at: float | None = None
@@ -27,6 +29,7 @@ class Outcome:
         return self.frame.index.to_numpy()
 
     def col(self, name):
+        """The kept column ``name`` as a numpy array, None when the run did not keep it."""
         return self.frame[name].to_numpy() if name in self.frame else None
 
     def _values(self, frame, name, minus):
@@ -55,6 +58,8 @@ class Outcome:
 
 @dataclass
 class Claim:
+    """One row of the report's claims table: the paper's claim, where the paper makes it, how it was measured
+    (``how``, and ``tex`` with its formulas), the number measured and the verdict."""
     claim: str
     where: str
     how: str
@@ -65,6 +70,8 @@ class Claim:
 
 @dataclass
 class Section:
+    """One section of the report: its title, the claim it examines, its figure (SVG), its (quantity, value) rows,
+    text, an optional comparison table and its heading's anchor."""
     title: str
     claim: str
     svg: str
