@@ -45,7 +45,18 @@ def _mass(out, n):
 
 
 def rnea(model, data, q, qd, qdd):
-    """τ(q, q̇, q̈) (n,)."""
+    r"""The inverse dynamics $\tau = M(q)\ddot q + C(q, \dot q)\dot q + g(q)$, as the generated C computes it.
+
+    Args:
+        model: the chain (`model.Model`).
+        data: its workspace, ``Data(model)``.
+        q: the joint positions, n numbers.
+        qd: the joint velocities $\dot q$, n numbers.
+        qdd: the joint accelerations $\ddot q$, n numbers.
+
+    Returns:
+        $\tau$, an array of shape (n,).
+    """
     out = data.replay(model, recordings.inverse_dynamics, _inputs(q=q, qd=qd, qdd=qdd))
     return np.array([out[f"tau[{i}]"] for i in range(model.n)], dtype=float)
 
@@ -69,14 +80,34 @@ def gravity(model, data, q):
 
 
 def crba(model, data, q):
-    """M(q) (n, n), symmetric."""
+    """The joint-space mass matrix $M(q)$, symmetric.
+
+    Args:
+        model: the chain (`model.Model`).
+        data: its workspace, ``Data(model)``.
+        q: the joint positions, n numbers.
+
+    Returns:
+        $M(q)$, an array of shape (n, n).
+    """
     n = model.n
     names = [f"out->A[{a}]" for a in range(n * n)]
     return _mass(data.replay(model, recordings.plant_dynamics, _inputs(q=q, qd=np.zeros(n)), names), n)
 
 
 def forward_dynamics(model, data, q, qd, tau):
-    """q̈ = M(q)⁻¹(τ − C(q, q̇)q̇ − g(q)), solved with a Cholesky factor of M."""
+    r"""q̈ = M(q)⁻¹(τ − C(q, q̇)q̇ − g(q)), solved with a Cholesky factor of M.
+
+    Args:
+        model: the chain (`model.Model`).
+        data: its workspace, ``Data(model)``.
+        q: the joint positions, n numbers.
+        qd: the joint velocities $\dot q$, n numbers.
+        tau: the joint torques (forces for a prismatic joint) $\tau$, n numbers.
+
+    Returns:
+        $\ddot q$, an array of shape (n,).
+    """
     M, h = mass_and_bias(model, data, q, qd)
     L = np.linalg.cholesky(M)
     return np.linalg.solve(L.T, np.linalg.solve(L, np.asarray(tau, dtype=float) - h))

@@ -25,8 +25,10 @@ import numpy as np
 
 from ..errors import PsmcError
 
+#: The most moving joints a chain may have.
 MAX_JOINTS = 7
 JOINT_TYPES = ("revolute", "continuous", "prismatic")
+#: The default gravity, a vector in the base frame [m/s²].
 GRAVITY = (0.0, 0.0, -9.81)
 # the relative tolerance of the triangle inequality of principal moments (`inertia_problem`)
 TRIANGLE_TOLERANCE = 1e-9
@@ -51,6 +53,7 @@ class Body:
 
     @staticmethod
     def empty():
+        """A body of no mass: zero centre of mass and zero inertia."""
         return Body(0.0, np.zeros(3), np.zeros((3, 3)))
 
     def moved(self, rotation, translation):
@@ -189,12 +192,14 @@ class Model:
         return tuple(j.name for j in self.joints)
 
     def joint(self, name):
+        """The moving joint called ``name``; ModelError names the joints otherwise."""
         for j in self.joints:
             if j.name == name:
                 return j
         raise ModelError(f"{self.name}: no moving joint {name!r} (joints: {', '.join(self.names)})")
 
     def with_gravity(self, gravity):
+        """A copy of the model with ``gravity`` (3 finite numbers, m/s² in the base frame); ModelError otherwise."""
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ModelError(f"gravity must be 3 finite numbers, got {gravity!r}")
