@@ -34,6 +34,8 @@ MONITOR_OUTPUTS = (*METRICS, "diverged", "diverged_at", "samples")
 
 @dataclass(frozen=True)
 class Loop:
+    """A sweep's loop built once (`make_loop`): the container FMU and its digest, the step and the steps of a run,
+    the metric columns of a row, the Monitor's divergence limit and the number of coordinates."""
     fmu: bytes              # the container FMU
     digest: str             # sha256 of ``fmu``: the workers' cache key
     step: float

@@ -57,8 +57,11 @@ METRIC_GROUPS = {
     "range": ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal", "box_exit_q",
               "box_exit_qd", "box_exit_u", "s_exit_time"),
 }
+#: Every metric a run can keep, the Monitor outputs of METRIC_GROUPS in order.
 METRICS = tuple(m for names in METRIC_GROUPS.values() for m in names)
+#: The controllers a sweep spec may name.
 CONTROLLERS = ("PSMC", "SMC", "PID")
+#: The Monte Carlo distributions: ``uniform = [lo, hi]`` draws the value, ``scale = [lo, hi]`` multiplies the nominal by a draw.
 DISTRIBUTIONS = ("uniform", "scale")
 _KEYS = {"scenario", "plant", "controller", "stop", "step", "metrics", "parameters", "monitor", "grid", "monte_carlo"}
 
@@ -145,6 +148,7 @@ class Draws:
         return self._rows(j // self.BLOCK)[j % self.BLOCK] if self.keys else ()
 
     def describe(self):
+        """What identifies the draws (for the digest): [keys, lows, highs, n, seed]."""
         return [list(self.keys), self.lows.tolist(), self.highs.tolist(), self.n, self.seed]
 
 
