@@ -42,6 +42,8 @@ COND_LIMIT = 1e8   # largest cond₂(B̂) accepted (see the module docstring)
 
 @dataclass(frozen=True)
 class PlantCheck:
+    """One condition or premise checked on a plant spec: its name, whether it holds (None: not checked), the number
+    measured, a detail text, and where it applies (key, first failure time, per-coordinate rows, proof status, point)."""
     name: str
     holds: bool | None       # None: not checked (what is missing is in ``detail``)
     value: float | None
@@ -232,6 +234,7 @@ def evaluate_all(spec, *, c2, k, D, P, step, horizon=HORIZON):
 
 
 def format_lines(checks):
+    """One printed line per check: its status (holds, FAILS, not checked; proved, NOT PROVED), its name and detail."""
     mark = {True: "holds", False: "FAILS", None: "not checked"}
     status = {"proved": "proved", "fails": "FAILS", "not proved": "NOT PROVED"}
     return [f"  {status[c.status] if c.status else mark[c.holds]:12s} {c.name}: {c.detail}" for c in checks]
