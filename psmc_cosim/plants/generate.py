@@ -35,7 +35,14 @@ def names(spec: PlantSpec):
     """Every component of a loop on the spec (contract section 5), each named after the spec and
     sized to its n: the generated ones (`generated`) and the generic ones, built-ins sized to n
     ("Arm2Reference", "Arm2Monitor", ...), every one with the spec's default scenario as its start
-    values."""
+    values.
+
+    Args:
+        spec: the loaded plant spec.
+
+    Returns:
+        {role: component name}, e.g. {"Plant": "Arm2Plant", "PSMC": "Arm2PSMC", "Reference": "Arm2Reference", ...}.
+    """
     return generated(spec) | {base: f"{spec.name}{base}" for base in GENERIC}
 
 
@@ -84,7 +91,15 @@ def _with_defaults(spec, made):
 
 
 def register(spec: PlantSpec, registry=DEFAULT):
-    """Generate the spec's components into ``registry``; returns `names(spec)`."""
+    """Generate the spec's components into ``registry``; returns `names(spec)`.
+
+    Args:
+        spec: the loaded plant spec.
+        registry: the component registry to add them to (default the shared one, `building.components.DEFAULT`).
+
+    Returns:
+        {role: component name} of the spec's loop, `names(spec)`.
+    """
     for component in components(spec).values():
         registry.register(component)
     return names(spec)

@@ -22,6 +22,13 @@ def reader_for(data):
 
 
 def load(path) -> PlantSpec:
-    """Read and check the spec at ``path``; SpecError names the file, the key and the problem."""
+    """Read and check the spec at ``path``; SpecError names the file, the key and the problem.
+
+    Args:
+        path: a plant spec's TOML file (scalar, vector or URDF form).
+
+    Returns:
+        The checked `PlantSpec`.
+    """
     f = SpecFile.open(path, "plant spec", SpecError)
     return reader_for(f.data)(f.path, f.data, SpecError).spec()

@@ -49,7 +49,16 @@ def declared_defaults(names):
 def effective_gains(spec, defaults, flags):
     """The PSMC parameter values in effect: ``defaults`` (`declared_defaults`), then the spec's
     own gains (`spec_gains`; none when ``spec`` is None), then ``flags`` ({name: value or n
-    values}), each as `element_gains` names them."""
+    values}), each as `element_gains` names them.
+
+    Args:
+        spec: the plant spec, or None (no spec gains; one coordinate).
+        defaults: the PSMC FMU's declared parameter values by name (`declared_defaults`).
+        flags: {name: value or n values} given on the command line or by the caller; they win.
+
+    Returns:
+        {PSMC parameter name (``c1``, or ``c1[1]`` .. ``c1[n]`` per coordinate): value}.
+    """
     n = 1 if spec is None else spec.n
     own = {} if spec is None else element_gains(spec_gains(spec), n)
     return defaults | own | element_gains(flags, n)

@@ -20,7 +20,21 @@ def overall(results, conditions=(), premises=(), label=None, horizon=None):
     """(ok, the overall verdict line). ``results``: the `StabilityResult` of each coordinate;
     ``conditions``, ``premises``: a plant spec's PlantChecks ([] without a spec; premises [] when
     not run); ``label(i)``: coordinate i's name (needed for n > 1); ``horizon``: the premise
-    run's T [s] (None: DEFAULT_HORIZON)."""
+    run's T [s] (None: DEFAULT_HORIZON).
+
+    The first failure decides: a surface not Hurwitz (or a failed reaching/sampling check), then a plant
+    condition that fails, then the earliest failed premise, then a condition not proved.
+
+    Args:
+        results: the `StabilityResult` of each coordinate.
+        conditions: a plant spec's condition PlantChecks (() without a spec).
+        premises: the premise PlantChecks of the run (() when not run).
+        label: ``label(i)`` gives coordinate i's name (needed for n > 1).
+        horizon: the premise run's T [s] (None: DEFAULT_HORIZON).
+
+    Returns:
+        ``(ok, line)``: whether nothing failed, and the verdict line to print.
+    """
     n = len(results)
     for i, r in enumerate(results):
         if not r.ok:

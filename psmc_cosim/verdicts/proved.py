@@ -230,7 +230,24 @@ def unproved(check, reason):
 
 
 def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET):
-    """Every condition of `plant_conditions.evaluate_all`, proved (PlantChecks with ``status`` and ``point``)."""
+    """Every condition of `plant_conditions.evaluate_all`, proved (PlantChecks with ``status`` and ``point``).
+
+    A spec the prover cannot encode gets the sampled checks, each marked not proved, but for the sampling
+    condition, checked as for any spec.
+
+    Args:
+        spec: the plant spec.
+        c2: the surface's $c_2$ (a number, or n of them).
+        k: the switching gain (a number, or n of them).
+        D: the PD coupling's damping (a number, or n of them).
+        P: the PD coupling's stiffness (a number, or n of them).
+        step: the controller's sample time $h$ [s].
+        horizon: t ranges over $[0, T]$, T = ``horizon`` [s], where the plant depends on time.
+        budget: the seconds shared by the conditions' branch and bound.
+
+    Returns:
+        One PlantCheck per condition, in the order of `plant_conditions.evaluate_all`.
+    """
     enc, reason = build(spec, horizon)
     if enc is None:
         return [unproved(c, reason) if c.key != "sampling" else sampling(step, P, D)

@@ -12,7 +12,7 @@ from ..errors import check_number
 
 def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, dmax=None,
             m_hat=DEFAULT_M_HAT, c_hat=DEFAULT_C_HAT):
-    """Stability and bound analysis of the error dynamics (11) for the surface (c1, c2).
+    r"""Stability and bound analysis of the error dynamics (11) for the surface (c1, c2).
 
     Reports the poles of M, the Hurwitz verdict (`is_hurwitz`), ωn and ζ (`control.damp`),
     settling time and overshoot of the step response of G1 (`control.step_info`), the
@@ -26,6 +26,22 @@ def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, 
     (`sampling_condition`).  c1 and c2 must be finite (<= 0 is allowed and reported as
     not Hurwitz); k, lam, P, D, step, m_hat must be finite and > 0, kappa and dmax
     finite and >= 0; otherwise `ParameterError` names the parameter.
+
+    Args:
+        c1: the surface's $c_1$.
+        c2: the surface's $c_2$.
+        kappa: a bound $\kappa$ on $|\gamma|$ of (11), for the ultimate bounds on $|e_1|, |e_2|$; None: none.
+        k: the switching gain.
+        lam: $\lambda$ of the reaching law (adds the bound on s).
+        P: the PD coupling's stiffness.
+        D: the PD coupling's damping.
+        step: the controller's sample time $h$ [s].
+        dmax: $\sup |d|$, the lumped disturbance's bound.
+        m_hat: the controller's nominal mass $\hat m$.
+        c_hat: the controller's nominal drag $\hat c$.
+
+    Returns:
+        The `StabilityResult`: the numbers of M, the bounds, the conditions checked, ``ok`` and the verdict line.
     """
     c1, c2 = stability.surface_parameters(c1, c2)
     given = {name: check_number(name, value, minimum=0.0, strict=strict) for name, value, strict in (
