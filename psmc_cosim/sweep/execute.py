@@ -113,7 +113,25 @@ def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=Fa
     read back from the file); an interruption keeps the finished ones. ``on_row(row)`` is
     called in this process as each run finishes. Before anything starts the runs and steps
     are counted (spec.size: ParameterError beyond ``max_runs`` / ``max_steps``, default
-    sizes.MAX_RUNS / MAX_STEPS), and ``announce(line)`` gets the time estimate (sizes.describe)."""
+    sizes.MAX_RUNS / MAX_STEPS), and ``announce(line)`` gets the time estimate (sizes.describe).
+
+    Args:
+        sweep: a `spec.Sweep`, or the path of a sweep spec.
+        out: the Parquet file the rows are appended to (None: kept in memory only).
+        scheduler: a dask scheduler's address ("tcp://host:port"); None: a local cluster.
+        workers: the local cluster's worker processes (None: one per core).
+        resume: skip the runs already in ``out``.
+        progress: show a progress bar on stderr.
+        inline: run in this process, without dask.
+        fmu_dir: the folder the FMUs are built into (None: the default build folder).
+        on_row: called with each finished run's row.
+        max_runs: the most runs allowed (None: sizes.MAX_RUNS).
+        max_steps: the most communication steps over all runs (None: sizes.MAX_STEPS).
+        announce: called with the one-line time estimate before the runs start.
+
+    Returns:
+        The rows, one per run (its varied values and metrics), as a DataFrame sorted by ``run``.
+    """
     from tqdm import tqdm
 
     sweep = sweep if isinstance(sweep, spec.Sweep) else spec.load(sweep)
