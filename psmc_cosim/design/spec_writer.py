@@ -116,7 +116,7 @@ def u_tube(data, inputs, chatter_need):
 
 
 def choose_gains(data, inputs):
-    """Set data["controller"]'s gains and data["operating_range"]["u"] by the rule: for σ in
+    """Set ``data["controller"]``'s gains and ``data["operating_range"]["u"]`` by the rule: for σ in
     SCALES, the gains for σ, then k and the u box to a fixed point (k = K_MARGIN·W on the u box,
     the u box widened by the predicted chatter of that k), until the chatter is within CHATTER of
     the effort limits (the last σ tried otherwise)."""
