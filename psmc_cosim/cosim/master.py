@@ -30,12 +30,13 @@ from . import exchange, wiring
 from .results import FrameSink, bytes_per_row, open_sink
 from .slave import FMUError, Slave
 
-#: The master algorithms: Gauss-Seidel (each instance reads the outputs already updated this step) or Jacobi (all read the previous step's).
 MASTERS = ("gauss-seidel", "jacobi")
-#: The most communication steps one run may take.
+"""The master algorithms: Gauss-Seidel (instance by instance, its inputs set, then its outputs read for the later
+instances) or Jacobi (every output read first, then every input set)."""
 MAX_STEPS = 10**9        # communication steps of one run (about an hour of the master at 4 us a step)
-#: The rows handed to a file sink at a time by `simulate_to_file`.
+"""The most communication steps one run may take."""
 CHUNK_ROWS = 4096        # rows handed to a file sink at a time
+"""The rows handed to a file sink at a time by `simulate_to_file`."""
 
 
 @dataclass

@@ -45,10 +45,9 @@ LOSS = {"loss_start": 2.0, "loss_end": 2.5}
 WALL = {"q_wall": 0.025, "wall_stiffness": 1e5, "wall_damping": 100.0}
 NOISE = {"noise_q_std": 1e-5, "noise_qd_std": 1e-3, "noise_seed": 1}
 FAULTS = ("actuator_loss", "contact", "sensor_noise")
-#: The paper's communication step $h = 10^{-5}$ s, every report run's unless it says otherwise.
 PAPER_STEP = 1e-5   # [s]: the paper's h, every run's unless it says otherwise
+"""The paper's communication step $h = 10^{-5}$ s, every report run's unless it says otherwise."""
 
-#: Every scenario by name: the paper's sine, gap (eq. (18)) and square, and the faults actuator_loss, contact, sensor_noise.
 SCENARIOS = {s.name: s for s in (
     Scenario("sine", "Figs. 2-3: sinusoidal tracking q_d = 0.015 sin(0.5 pi (t - 1)) + 0.015", 10.0),
     Scenario("gap", "Fig. 5: eq. (18), the sine with q_d = 0 for 3 <= t < 5", 10.0,
@@ -63,6 +62,7 @@ SCENARIOS = {s.name: s for s in (
     Scenario("sensor_noise", "Fault on the sine: white Gaussian noise on the measured q (std 1e-5 m) and qd "
              "(std 1e-3 m/s), seed 1", 4.0, {"plant": NOISE}),
 )}
+"""Every scenario by name: the paper's sine, gap (eq. (18)) and square, and the faults actuator_loss, contact, sensor_noise."""
 
 
 REFERENCE_SHAPES = ("sine", "gap", "square")
@@ -177,7 +177,6 @@ FAULT_RUNS = (
     Run("sensor_noise_pid", "sensor_noise", 1.5, 0.3, controller="PID"),
 )
 
-#: The runs of the validation report (``psmc report``): the paper's figures, the ablations and the fault runs.
 REPORT_RUNS = (
     Run("sine", "sine", 10.0, 1.5),
     Run("sine_k1", "sine", 4.0, 1.5, overrides={"controller.k": 1.0}),
@@ -194,6 +193,7 @@ REPORT_RUNS = (
     Run("sine_literal", "sine", 2.0, 2.0, overrides={"controller.surface": "literal"}),
     *FAULT_RUNS,
 )
+"""The runs of the validation report (``psmc report``): the paper's figures, the ablations and the fault runs."""
 
 
 def sweep_runs(quick=False):

@@ -177,7 +177,6 @@ def closed_loop(controller="PSMC", parameters=None, plant="Plant", reference=Non
 # The Monitor's inputs by group: each is (Monitor input, the loop's outputs it may come from, the
 # first one the loop has; e1: a PID's is e). Every connection costs a get and a set per step, so a
 # loop connects only the groups its metrics need.
-#: The Monitor's inputs by group (tracking, bound, fault, range): {Monitor input: the loop outputs it may come from, first found wins}.
 MONITOR_GROUPS = {
     "tracking": {"e1": ("controller.e1", "controller.e"), "s": ("controller.s",), "u": ("controller.u",),
                  "p": ("controller.p",), "q": ("plant.q",), "q_d": ("reference.q_d",)},
@@ -187,6 +186,7 @@ MONITOR_GROUPS = {
               "qd_meas": ("plant.qd_meas",), "qd": ("plant.qd",)},
     "range": {"qd": ("plant.qd",)},  # with tracking's q and u: the box of the operating range
 }
+"""The Monitor's inputs by group (tracking, bound, fault, range): {Monitor input: the loop outputs it may come from, first found wins}."""
 # Parameters the Monitor takes from the loop: the controller's for its bound quantities, the
 # plant's actuator-loss window as its known fault window.
 TIED = {"controller.c2": "monitor.c2", "controller.m_p": "monitor.m_p", "controller.k": "monitor.k",

@@ -36,8 +36,8 @@ from .tube_bounds import reaching_need
 # λ = LAMBDA_H/h, k = K_MARGIN·(the reaching bound) or K, chatter <= CHATTER·effort
 WN_MAX, WN_H, WC_MAX, WC_H, LAMBDA_H, K, K_MARGIN = 50.0, 0.05, 100.0, 0.1, 0.5, 1.0, 1.25
 CHATTER = 0.75   # the predicted chatter at most this fraction of the effort limit
-#: The bandwidth scales $\sigma = 1, 1/2, \dots, 2^{-8}$ the rule tries, widest first.
 SCALES = tuple(2.0 ** -i for i in range(9))    # the bandwidth scales σ tried, widest first
+r"""The bandwidth scales $\sigma = 1, 1/2, \dots, 2^{-8}$ the rule tries, widest first."""
 
 
 class GainRuleError(PsmcError):

@@ -18,17 +18,17 @@ import sympy
 from ..errors import PsmcError
 
 MAX_EXPONENT = 64          # |constant exponent| of a power
-#: The most characters one expression may have.
 MAX_LENGTH = 2000          # characters of one expression
-#: The most syntax-tree nodes one expression may have.
+"""The most characters one expression may have."""
 MAX_NODES = 500            # syntax-tree nodes of one expression
+"""The most syntax-tree nodes one expression may have."""
 
-#: The functions an expression may call, by name, with the sympy function each becomes.
 FUNCTIONS = {
     "sin": sympy.sin, "cos": sympy.cos, "tan": sympy.tan, "exp": sympy.exp, "log": sympy.log,
     "sqrt": sympy.sqrt, "abs": sympy.Abs, "sign": sympy.sign, "tanh": sympy.tanh, "atan": sympy.atan,
     "atan2": sympy.atan2, "sinh": sympy.sinh, "cosh": sympy.cosh, "min": sympy.Min, "max": sympy.Max,
 }
+"""The functions an expression may call, by name, with the sympy function each becomes."""
 _ARITY = {"atan2": (2, 2), "min": (2, 8), "max": (2, 8)}
 _BINARY = {ast.Add: sympy.Add, ast.Sub: lambda a, b: a - b, ast.Mult: sympy.Mul, ast.Div: lambda a, b: a / b,
            ast.Pow: sympy.Pow}

@@ -54,8 +54,8 @@ from .reader import SpecReader, as_written, numeric_gains
 from .spec import IDENTIFIER, RESERVED, Form, PlantSpec, T
 from .symbols import element, state_symbols
 
-#: The most coordinates a vector spec may name (its ``q`` list).
 MAX_COORDINATES = 12
+"""The most coordinates a vector spec may name (its ``q`` list)."""
 _INTERNAL = re.compile(r"^(q|qd|x1|x2|u)_[0-9]+$")
 _FORMS = {"general": {"f", "B", "d"}, "manipulator": {"M", "c", "C", "g", "d"}}
 TOP = scalar.TOP | {"q"}

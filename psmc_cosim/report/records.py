@@ -26,6 +26,7 @@ class Outcome:
 
     @property
     def t(self):
+        """The kept times [s] as a numpy array."""
         return self.frame.index.to_numpy()
 
     def col(self, name):

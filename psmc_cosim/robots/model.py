@@ -25,11 +25,11 @@ import numpy as np
 
 from ..errors import PsmcError
 
-#: The most moving joints a chain may have.
 MAX_JOINTS = 7
+"""The most moving joints a chain may have."""
 JOINT_TYPES = ("revolute", "continuous", "prismatic")
-#: The default gravity, a vector in the base frame [m/s²].
 GRAVITY = (0.0, 0.0, -9.81)
+"""The default gravity, a vector in the base frame [m/s²]."""
 # the relative tolerance of the triangle inequality of principal moments (`inertia_problem`)
 TRIANGLE_TOLERANCE = 1e-9
 

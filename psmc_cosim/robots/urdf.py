@@ -48,10 +48,10 @@ from lxml import etree
 from .model import JOINT_TYPES, MAX_JOINTS, Body, Joint, Model, inertia_problem, read_limits, rpy_matrix
 from .urdf_paths import UrdfError, UrdfPathError, check_mesh_path, resolve_urdf  # noqa: F401 (the last two: re-exported)
 
-#: The largest URDF file read [bytes] (1 MiB).
 MAX_BYTES = 1024 * 1024
-#: The most ``<link>`` elements, and the most ``<joint>`` elements, a URDF may have.
+"""The largest URDF file read [bytes] (1 MiB)."""
 MAX_LINKS = 500
+"""The most ``<link>`` elements, and the most ``<joint>`` elements, a URDF may have."""
 XACRO_NS = "http://wiki.ros.org/xacro"
 _INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 # the numeric attributes yourdfpy converts (with a bare ValueError): checked first, naming the element

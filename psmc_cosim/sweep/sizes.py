@@ -44,10 +44,10 @@ from dataclasses import dataclass
 from ..cosim.master import MAX_STEPS as MAX_STEPS_PER_RUN
 from ..errors import ParameterError
 
-#: The most runs of one sweep unless ``--max-runs`` says otherwise.
 MAX_RUNS = 10**6
-#: The most communication steps over all runs unless ``--max-steps`` says otherwise.
+"""The most runs of one sweep unless ``--max-runs`` says otherwise."""
 MAX_STEPS = 10**11
+"""The most communication steps over all runs unless ``--max-steps`` says otherwise."""
 US_PER_STEP = 0.59     # us: sweep_us, `python benchmarks/bench_cosim.py --json` (README, Performance)
 S_PER_RUN = 3e-4       # s: `python benchmarks/bench_sizes.py` (README, Sizes): 0.17-0.33 ms a run of 10 steps, 1 worker
 

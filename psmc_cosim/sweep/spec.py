@@ -57,12 +57,12 @@ METRIC_GROUPS = {
     "range": ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal", "box_exit_q",
               "box_exit_qd", "box_exit_u", "s_exit_time"),
 }
-#: Every metric a run can keep, the Monitor outputs of METRIC_GROUPS in order.
 METRICS = tuple(m for names in METRIC_GROUPS.values() for m in names)
-#: The controllers a sweep spec may name.
+"""Every metric a run can keep, the Monitor outputs of METRIC_GROUPS in order."""
 CONTROLLERS = ("PSMC", "SMC", "PID")
-#: The Monte Carlo distributions: ``uniform = [lo, hi]`` draws the value, ``scale = [lo, hi]`` multiplies the nominal by a draw.
+"""The controllers a sweep spec may name."""
 DISTRIBUTIONS = ("uniform", "scale")
+"""The Monte Carlo distributions: ``uniform = [lo, hi]`` draws the value, ``scale = [lo, hi]`` multiplies the nominal by a draw."""
 _KEYS = {"scenario", "plant", "controller", "stop", "step", "metrics", "parameters", "monitor", "grid", "monte_carlo"}
 
 

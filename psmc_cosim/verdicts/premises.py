@@ -68,10 +68,10 @@ from ..sweep.columns import box_exit_text, decode_box_exit_signal
 from .gains import declared_defaults, effective_gains, element_gains, element_name
 from .plant_conditions import PlantCheck, evaluate_all
 
-#: The run's horizon $T$ [s] unless given: the scenarios' horizon and the t range $[0, T]$ the conditions sample.
 DEFAULT_HORIZON = 10.0  # [s]: the scenarios' horizon and the t range the conditions sample
-#: The premises' keys, in the order `verify` returns them: q, $\dot q$, u in the operating range, $\sup |s| \le B$, no divergence.
+"""The run's horizon $T$ [s] unless given: the scenarios' horizon and the t range $[0, T]$ the conditions sample."""
 PREMISES = ("range_q", "range_qd", "range_u", "sampled_bound", "no_divergence")
+r"""The premises' keys, in the order `verify` returns them: q, $\dot q$, u in the operating range, $\sup |s| \le B$, no divergence."""
 NEEDED = ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal", "box_exit_q",
           "box_exit_qd", "box_exit_u", "s_exit_time",
           "reaching_time", "sup_s", "sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd", "diverged_at")
