@@ -81,7 +81,7 @@ class Slave:
                           [cast(x) for _, values in chosen for x in values])
 
     def initialize(self, start=0.0):
-        """Enter initialization mode (FMI 3: at time ``start``; FMI 2 takes no time here)."""
+        """Enter initialization mode (FMI 3 passes ``start`` as its start time; FMI 2's call takes none)."""
         if self.version == 2:
             self.call("enterInitializationMode")
         else:

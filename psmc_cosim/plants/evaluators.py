@@ -62,7 +62,7 @@ class Evaluators:
         return [np.asarray(x, dtype=float).reshape(self.n) for x in xs]
 
     def plant(self, t, q, qd):
-        r"""The plant at $(t, q, \dot q)$ as $\ddot q = f + B u + d$: returns $(f, B, d)$, each divided by $A$ when the spec has one.
+        r"""The plant at $(t, q, \dot q)$ as $\ddot q = f + B u + d$: returns $(f, B, d)$, each times $A^{-1}$ when the form has an A.
 
         Args:
             t: the time [s].
@@ -70,7 +70,7 @@ class Evaluators:
             qd: the velocity $\dot q$, shape (n,).
 
         Returns:
-            ``(f, B, d)``: arrays of shape (n,), (n, n) and (n,).
+            ``(f, B, d)``: arrays of shape (n,), (n, n) and (n,), with $\ddot q = f + B u + d$.
         """
         n = self.n
         q, qd = self._vectors(q, qd)
