@@ -20,22 +20,24 @@ A·q̈ = f + B·u + d, ``forms``) or `robot_dynamics.Robot` (a URDF's chains). T
 n = 1; the scalar attributes (f, b, d, f_hat, b_hat, q_range, qd_range, u_range, actuator) are
 a one-coordinate spec's, read from the n-coordinate form (None for several coordinates or a robot).
 
-Example (examples/plants/maglev.toml, shortened)::
+Example (examples/plants/maglev.toml, shortened):
 
-    name = "Maglev"
-    [parameters]
-    m = {value = 0.068, unit = "kg", min = 0, min_exclusive = true}
-    [plant]
-    f = "g"
-    b = "-k_m/(m*q**2)"
-    [model]
-    f = "g_hat"
-    b = "-k_hat/(m_hat*q**2)"
-    [operating_range]
-    q = [0.005, 0.03]
-    qd = [-1, 1]
-    [actuator]          # optional: the input's physical limits, applied by the Plant FMU and known to the PSMC
-    u_min = 0           # u is a coil current squared
+```toml
+name = "Maglev"
+[parameters]
+m = {value = 0.068, unit = "kg", min = 0, min_exclusive = true}
+[plant]
+f = "g"
+b = "-k_m/(m*q**2)"
+[model]
+f = "g_hat"
+b = "-k_hat/(m_hat*q**2)"
+[operating_range]
+q = [0.005, 0.03]
+qd = [-1, 1]
+[actuator]          # optional: the input's physical limits, applied by the Plant FMU and known to the PSMC
+u_min = 0           # u is a coil current squared
+```
 """
 from __future__ import annotations
 
@@ -80,6 +82,8 @@ class SpecError(PsmcError):
 
 @dataclass(frozen=True)
 class Parameter:
+    """A parameter of the plant or of the model: its value, unit and the range [min, max] it must lie in
+    (an end open when its ``*_exclusive`` is set)."""
     name: str
     value: float
     unit: str | None = None
@@ -92,6 +96,7 @@ class Parameter:
 
 @dataclass(frozen=True)
 class Output:
+    """An extra output of the Plant FMU: the expression ``expr`` (parsed from ``text``) with its unit and description."""
     name: str
     expr: sympy.Expr
     text: str
@@ -160,6 +165,7 @@ class PlantSpec:
         return {n: sympy.Symbol(n, real=True) for n in params}
 
     def values(self, which):
+        """{sympy Symbol: value} of the parameters of ``which`` ("plant"; anything else: the model's)."""
         params = self.parameters if which == "plant" else self.model_parameters
         return {sympy.Symbol(n, real=True): p.value for n, p in params.items()}
 

@@ -58,8 +58,11 @@ METRIC_GROUPS = {
               "box_exit_qd", "box_exit_u", "s_exit_time"),
 }
 METRICS = tuple(m for names in METRIC_GROUPS.values() for m in names)
+"""Every metric a run can keep, the Monitor outputs of METRIC_GROUPS in order."""
 CONTROLLERS = ("PSMC", "SMC", "PID")
+"""The controllers a sweep spec may name."""
 DISTRIBUTIONS = ("uniform", "scale")
+"""The Monte Carlo distributions: ``uniform = [lo, hi]`` draws the value, ``scale = [lo, hi]`` multiplies the nominal by a draw."""
 _KEYS = {"scenario", "plant", "controller", "stop", "step", "metrics", "parameters", "monitor", "grid", "monte_carlo"}
 
 
@@ -145,6 +148,7 @@ class Draws:
         return self._rows(j // self.BLOCK)[j % self.BLOCK] if self.keys else ()
 
     def describe(self):
+        """What identifies the draws (for the digest): [keys, lows, highs, n, seed]."""
         return [list(self.keys), self.lows.tolist(), self.highs.tolist(), self.n, self.seed]
 
 
