@@ -66,8 +66,9 @@ def add(sub):
                    help="with --plant: seconds > 0 of branch and bound shared by the proofs of the spec's conditions "
                         "(default 20); a condition not decided in its share is 'not proved (gap ...)'")
     p.add_argument("--at", metavar="POINT",
-                   help="with --plant: print the conditions' quantities at POINT = q=...,qd=...[,u=...][,t=...] "
-                        "(comma lists of n numbers, as a 'fails at' verdict prints them) in floats, and exit 0")
+                   help="with --plant: print the conditions' quantities at POINT = q=...,qd=...,u=...,t=... "
+                        "(u and t optional; comma lists of n numbers, as a 'fails at' verdict prints them) in floats, "
+                        "and exit 0")
     p.add_argument("--no-run", action="store_true",
                    help="with --plant: the analysis alone, without the premise run (the premises are then not verified)")
     p.set_defaults(func=run_check)
