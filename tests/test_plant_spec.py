@@ -189,14 +189,15 @@ def test_check_plant_reports_the_plant_conditions(path, capsys):
     from psmc_cosim.cli import main
 
     assert main(["check", "--c1", "1e4", "--c2", "10", "--plant", str(path), "--json", "--no-run"]) == 0
-    conditions = {c["name"]: c for c in json.loads(capsys.readouterr().out)["plant_conditions"]}
-    assert all(c["holds"] for c in conditions.values()), conditions
-    reaching = conditions["reaching: k > sup|g|·sup|d|"]
-    assert 0 < reaching["value"] < 1e5
-    # a switching gain below sup|g| sup|d| fails the reaching condition: exit 1
-    assert main(["check", "--c1", "1e4", "--c2", "10", "--plant", str(path), "--k", f"{reaching['value'] / 2:g}",
-                 "--no-run"]) == 1
-    assert "FAILS        reaching" in capsys.readouterr().out
+    conditions = {c["key"]: c for c in json.loads(capsys.readouterr().out)["plant_conditions"]}
+    assert all(c["holds"] and c["status"] == "proved" for c in conditions.values()), conditions
+    reaching = conditions["reaching"]   # its value: the proved upper bound of W/k, k the PSMC's 1e5
+    assert 0 < reaching["value"] < 1
+    # a switching gain far below the proved bound of W (1e-3 of it) fails at a point: exit 1
+    k = reaching["value"] * 1e5 * 1e-3
+    assert main(["check", "--c1", "1e4", "--c2", "10", "--plant", str(path), "--k", f"{k:g}", "--no-run"]) == 1
+    out = capsys.readouterr().out
+    assert "FAILS" in out and "reaching" in out.split("FAILS", 1)[1].splitlines()[0]
 
 
 # ---------------------------------------------------------------- one model of a plant

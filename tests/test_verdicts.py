@@ -121,7 +121,7 @@ def test_e_bound_row_needs_time_to_settle_after_reaching():
 class Spec:
     """A scalar plant spec's [controller] table (Context.gains reads it)."""
 
-    n = 1
+    n, coordinates, units = 1, ("q",), {}
 
     def __init__(self, **controller):
         self.controller, self.n = controller, 1

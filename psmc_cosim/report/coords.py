@@ -72,6 +72,8 @@ def worst(ctx, rows, measured, bound):
     """'; largest measured / bound: shoulder x, elbow y' over each coordinate's rows ("" for one
     coordinate: its rows are the runs')."""
     n, out = n_of(ctx), []
+    if n == 1:   # a scalar report's rows are its runs': no per-coordinate summary to add
+        return ""
     for i in range(n):
         suffix = f" ({label(ctx, i)})"
         ratios = [r[measured] / r[bound] for r in rows if r["key"].endswith(suffix) and r[bound]]
