@@ -321,11 +321,21 @@ def test_ssp_of_the_2dof_loop_runs_in_libcosim_like_the_jacobi_master(tmp_path, 
     assert np.max(np.abs(lib["plant2.q"])) > 0  # it moved
 
 
-def test_ssp_with_fmi3_refuses_arrays(tmp_path):
+def test_ssp_with_fmi3_carries_each_array_fmu_as_its_flat_view(tmp_path):
+    """SSP 1.0 connects scalars: an FMI 3 array FMU goes into the SSP as its flat view, every element a
+    scalar variable of its own (q_d[1], q_d[2]); tests/test_fmi_engines.py runs such an SSP in Ecos."""
+    import re
+    import zipfile
+
     from psmc_cosim.export import export_ssp
-    with pytest.raises(ParameterError, match=r"fmi version 3: SSP 1\.0 .*reference, controller has arrays.*--fmi 2"):
-        export_ssp(two_plant_loop(), tmp_path / "x.ssp", fmi_version=3)
-    assert not (tmp_path / "x.ssp").exists()
+    export_ssp(two_plant_loop(), tmp_path / "x.ssp", fmi_version=3)
+    with zipfile.ZipFile(tmp_path / "x.ssp") as ssp:
+        fmus = [n for n in ssp.namelist() if n.endswith(".fmu")]
+        ssd = ssp.read("SystemStructure.ssd").decode()
+        assert fmus and 'startConnector="q_d[1]"' in ssd and 'startConnector="q_d[2]"' in ssd
+        inner = [zipfile.ZipFile(ssp.open(n)).read("modelDescription.xml").decode() for n in fmus]
+    flat = [md for md in inner if 'name="q_d[1]"' in md]
+    assert flat and not any(re.search(r"<Dimension ", md) for md in flat)
 
 
 def test_build_fingerprint_and_target_include_n(sized_dir):

@@ -104,6 +104,9 @@ def test_signal_leaves_a_valid_file_and_exit_130(tmp_path, fmu_dir, sig, suffix)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
+    # a 100 s run at 1e-5 s may take GBs: psmc simulate warns first (one line), then the interruption's one line
+    warning, err = err.split("\n", 1)
+    assert warning.startswith("psmc: warning:") and "--record-every" in warning, warning
     assert err.startswith("psmc: interrupted") and "rows computed so far" in err and err.count("\n") == 1, err
     frame = read_result(out)
     kept = int(err.split("; ")[-1].split()[0])

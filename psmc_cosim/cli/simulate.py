@@ -76,13 +76,12 @@ def run(args):
     stop, step = number("--stop", args.stop, 0.0), number("--step", args.step, 0.0)
     fmi, algorithm = int(args.fmi), args.master
     out = check_output_file(args.out)
-    if stop > 0 and step > 0:
-        warn_if_large(system, out, stop, step, every)
     plant = exchange.options(args.plant_interface, args.solver)
     if plant is not None and args.engine == "container":
         raise ParameterError("--plant-interface model-exchange runs with --engine master only")
+    master.check_file_run(system, out, stop, step, fmi, algorithm, every)   # bad input refused before any warning
+    warn_if_large(system, out, stop, step, every)
     if args.engine == "container":
-        master.check_file_run(system, out, stop, step, fmi, algorithm, every)
         frame = simulate_container(system, stop, step, output_interval=step * every, fmi_version=fmi, master=algorithm)
         write_frame(frame, out)
         rows = len(frame)
