@@ -27,11 +27,10 @@ definite or whose principal moments break the triangle inequality, relative tole
 and a moving body (a joint's child link with everything fixed to it) of zero mass: M(q) singular.
 
 Limits (`model.read_limits`). lower > upper, a negative velocity or effort: refused. lower ==
-upper (the double pendulum of example-robot-data), ``effort="0"``, ``velocity="0"`` (or absent on
-a revolute or prismatic joint, where the URDF spec requires them): read as "no limit" (None),
-with a warning naming the joint (a 0 there most often means "unknown"; refusing it would refuse
-common URDFs), one line on stderr, ``psmc: warning: FILE: joint 'j' <limit>: ...``, once per
-file (contents) and joint in a process.
+upper (the double pendulum of example-robot-data), ``effort="0"``, ``velocity="0"`` (or absent on a revolute
+or prismatic joint, where the URDF spec requires them): read as "no limit" (None), with a warning naming the
+joint (a 0 there most often means "unknown"; refusing it would refuse common URDFs), one line on stderr,
+``psmc: warning: FILE: joint 'j' <limit>: ...``, once per file (contents) and joint in a process.
 """
 from __future__ import annotations
 

@@ -237,23 +237,6 @@ def run(tune, out, trials=None, scheduler=None, workers=None, resume=False, inli
     ``on_trial(row)`` is called in this process as each trial finishes. The size is checked
     first (`size`, ``max_steps`` communication steps in all) and ``announce(line)`` gets the time
     estimate (sweep.sizes.describe).
-
-    Args:
-        tune: a `spec.Tune`, or the path of a tune spec.
-        out: the Parquet file of the trials' rows (the study is kept beside it).
-        trials: the finished trials the study should hold (None: the spec's).
-        scheduler: a dask scheduler's address ("tcp://host:port"); None: a local cluster.
-        workers: the local cluster's worker processes (None: one per core).
-        resume: continue the study already beside ``out``.
-        inline: run in this process, without dask.
-        fmu_dir: the folder the FMUs are built into (None: the default build folder).
-        on_trial: called with each finished trial's row.
-        progress: show a progress bar on stderr.
-        max_steps: the most communication steps over all trials.
-        announce: called with the one-line time estimate before the trials start.
-
-    Returns:
-        ``(rows, study)``: the finished trials' rows as a DataFrame sorted by trial, and the Optuna study.
     """
     import sys
 
