@@ -8,7 +8,6 @@ import io
 import json
 import math
 import os
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +18,7 @@ from psmc_cosim.report import measure
 from psmc_cosim.sweep import html as sweep_html
 from psmc_cosim.sweep import spec
 
-CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+from chromium import CHROMIUM, DRIVER, offline_driver
 MISSING = "Debian's chromium and chromium-driver are not installed (.ci/run installs them)"
 UNDER_CI = os.environ.get("CI") == "true"
 pytestmark = pytest.mark.skipif((CHROMIUM is None or DRIVER is None) and not UNDER_CI, reason=MISSING)
@@ -37,20 +36,8 @@ def _browser_installed():
 
 @pytest.fixture(scope="module")
 def browser():
-    webdriver = pytest.importorskip("selenium.webdriver")
-    from selenium.webdriver.chrome.service import Service
-
-    options = webdriver.ChromeOptions()
-    options.binary_location = CHROMIUM
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--window-size=1250,1000",
-                "--force-device-scale-factor=2", "--no-first-run", "--disable-background-networking",
-                "--disable-component-update", "--disable-sync"):
-        options.add_argument(arg)
-    options.set_capability("goog:loggingPrefs", {"performance": "ALL", "browser": "ALL"})
-    driver = webdriver.Chrome(service=Service(DRIVER), options=options)
-    driver.execute_cdp_cmd("Network.enable", {})
-    driver.execute_cdp_cmd("Network.emulateNetworkConditions",
-                           {"offline": True, "latency": 0, "downloadThroughput": 0, "uploadThroughput": 0})
+    pytest.importorskip("selenium.webdriver")
+    driver = offline_driver("--window-size=1250,1000", "--force-device-scale-factor=2")
     yield driver
     driver.quit()
 
