@@ -1,0 +1,259 @@
+"""The API reference's entries are complete: every function and method the pages of
+docs/reference/api/ show has type hints on its signature and Google-style Args/Returns (and
+Raises where it raises a PsmcError itself), and every dataclass field has a description.
+
+The sources are read by griffe and ast (nothing imported), so this runs in a second and needs no
+site build. Run as a script it prints the gaps and their count per kind and per module:
+
+    python tests/test_api_docstrings.py [--all]
+"""
+from __future__ import annotations
+
+import ast
+import collections
+import functools
+import logging
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+griffe = pytest.importorskip("griffe")
+
+ROOT = Path(__file__).resolve().parents[1]
+API = ROOT / "docs" / "reference" / "api"
+sys.path.insert(0, str(ROOT / "docs" / "hooks"))
+import api  # noqa: E402  (docs/hooks/api.py: the pages' ::: blocks)
+
+# Modules whose entries still have gaps (owned by other work in progress): to be emptied. A module
+# listed here whose gaps are all filled makes the test fail, so the list only shrinks.
+GAPS_ALLOWED = {
+    "psmc_cosim.cosim.master", "psmc_cosim.cosim.system",
+    "psmc_cosim.plants.load", "psmc_cosim.plants.spec", "psmc_cosim.plants.vector", "psmc_cosim.plants.reader",
+    "psmc_cosim.plants.expressions", "psmc_cosim.plants.generate", "psmc_cosim.plants.numeric",
+    "psmc_cosim.plants.evaluators",
+    "psmc_cosim.verdicts.surface", "psmc_cosim.verdicts.plant_conditions", "psmc_cosim.verdicts.premises",
+    "psmc_cosim.verdicts.gains", "psmc_cosim.verdicts.overall", "psmc_cosim.intervals",
+    "psmc_cosim.design.gain_rule", "psmc_cosim.design.spec_writer",
+    "psmc_cosim.tune.spec", "psmc_cosim.tune.objective",
+    "psmc_cosim.figures", "psmc_cosim.interactive",
+}
+SKIP_PARAMS = {"self", "cls"}
+
+
+@functools.cache
+def package():
+    logging.getLogger("griffe").setLevel(logging.ERROR)     # its notes on missing annotations: this test's job
+    return griffe.load("psmc_cosim", search_paths=[str(ROOT)], resolve_aliases=True, resolve_external=False)
+
+
+def listed():
+    """[(module path, object)] of every name the API pages list, in page order."""
+    found = []
+    for page in sorted(API.glob("*.md")):
+        for ident, members in api.blocks(page.read_text(encoding="utf-8")):
+            module = package()[ident.split(".", 1)[1]] if "." in ident else package()
+            for name in members:
+                obj = module[name]
+                found.append((ident, obj.final_target if obj.is_alias else obj))
+    return found
+
+
+@functools.cache
+def psmc_errors():
+    """The names of every PsmcError subclass in the package (by class name)."""
+    bases = {}
+
+    def walk(obj):
+        for member in obj.members.values():
+            if member.is_alias:
+                continue
+            if member.is_class:
+                bases[member.name] = {str(b).rsplit(".", 1)[-1] for b in member.bases}
+            if member.is_module or member.is_class:
+                walk(member)
+    walk(package())
+    errors, grew = {"PsmcError"}, True
+    while grew:
+        new = {name for name, b in bases.items() if b & errors} - errors
+        errors |= new
+        grew = bool(new)
+    return errors
+
+
+def sections(obj):
+    """{kind: [names]} of the Google sections of obj's docstring."""
+    if not obj.docstring:
+        return {}
+    found = collections.defaultdict(list)
+    for section in obj.docstring.parse("google", warn_unknown_params=False):
+        kind = section.kind.value
+        value = section.value
+        found[kind] += [getattr(item, "name", "") for item in value] if isinstance(value, list) else [""]
+    return found
+
+
+def body_of(obj):
+    """The function's ast node, or None."""
+    lines = Path(obj.filepath).read_text(encoding="utf-8").splitlines()[obj.lineno - 1:obj.endlineno]
+    try:
+        tree = ast.parse(textwrap.dedent("\n".join(lines)))
+    except SyntaxError:
+        return None
+    nodes = [n for n in tree.body if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef)]
+    return nodes[0] if nodes else None
+
+
+def own_nodes(node):
+    """ast nodes of the function's own body (not of functions or classes nested in it)."""
+    stack = list(node.body)
+    while stack:
+        n = stack.pop()
+        yield n
+        if not isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda | ast.ClassDef):
+            stack.extend(ast.iter_child_nodes(n))
+
+
+def function_gaps(obj, where=None):
+    """[(path, gap)] of a function or method."""
+    path, gaps = where or obj.path, []
+    if not obj.docstring:
+        return [(path, "docstring")]
+    if "property" in obj.labels:
+        return [(path, "hints")] if obj.returns is None else []
+    params = [p for p in obj.parameters if p.name not in SKIP_PARAMS]
+    have = sections(obj)
+    documented = set(have.get("parameters", [])) | set(have.get("other parameters", []))
+    if any(p.name not in documented and f"*{p.name}" not in documented and f"**{p.name}" not in documented
+           for p in params):
+        gaps.append((path, "args"))
+    if any(p.annotation is None for p in params) or (obj.returns is None and obj.name != "__init__"):
+        gaps.append((path, "hints"))
+    node = body_of(obj)
+    if node is None:
+        return gaps
+    mine = list(own_nodes(node))
+    returns = any(isinstance(n, ast.Return) and n.value is not None
+                  and not (isinstance(n.value, ast.Constant) and n.value.value is None) for n in mine)
+    yields = any(isinstance(n, ast.Yield | ast.YieldFrom) for n in mine)
+    if (returns or yields) and not ({"returns", "yields"} & set(have)) and obj.name != "__init__":
+        gaps.append((path, "returns"))
+    raised = {n.exc.func.id if isinstance(n.exc, ast.Call) and isinstance(n.exc.func, ast.Name) else None
+              for n in mine if isinstance(n, ast.Raise) and n.exc is not None}
+    if raised & psmc_errors() and "raises" not in have:
+        gaps.append((path, "raises"))
+    return gaps
+
+
+def is_dataclass(obj):
+    return any("dataclass" in str(d.value) for d in obj.decorators) or \
+        any(str(b).rsplit(".", 1)[-1] == "NamedTuple" for b in obj.bases)
+
+
+def class_gaps(obj):
+    if not obj.docstring:
+        return [(obj.path, "docstring")]
+    gaps = []
+    attributes = set(sections(obj).get("attributes", []))
+    if is_dataclass(obj):
+        for name, member in obj.members.items():
+            if member.is_attribute and not name.startswith("_") and "class-attribute" not in member.labels \
+                    and not member.docstring and name not in attributes:
+                gaps.append((member.path, "field"))
+    for name, member in obj.members.items():
+        if member.is_alias or not member.is_function:
+            continue
+        if name == "__init__" and "__init__" in obj.members:   # merged into the class: its Args in the class docstring
+            init = function_gaps(member, obj.path)
+            merged = set(sections(obj).get("parameters", []))
+            params = [p.name for p in member.parameters if p.name not in SKIP_PARAMS]
+            init = [g for g in init if g[1] != "docstring"]
+            if not member.docstring:
+                if any(p not in merged for p in params):
+                    init.append((obj.path, "args"))
+                if any(p.annotation is None for p in member.parameters if p.name not in SKIP_PARAMS):
+                    init.append((obj.path, "hints"))
+            gaps += init
+        elif not name.startswith("_"):
+            gaps += function_gaps(member)
+    return gaps
+
+
+def gaps():
+    """[(module, path, gap)] of every listed function, method and dataclass field."""
+    found = []
+    for module, obj in listed():
+        if obj.is_function:
+            found += [(module, *g) for g in function_gaps(obj)]
+        elif obj.is_class:
+            found += [(module, *g) for g in class_gaps(obj)]
+    return found
+
+
+def test_listed_functions_have_hints_args_returns_and_fields_descriptions():
+    found = gaps()
+    modules = {module for module, _, _ in found}
+    assert modules <= GAPS_ALLOWED, "\n".join(f"{p}: {g}" for m, p, g in found if m not in GAPS_ALLOWED)
+    done = GAPS_ALLOWED - modules
+    assert not done, f"no gaps left, drop from GAPS_ALLOWED: {sorted(done)}"
+
+
+def test_the_gap_finder_finds_gaps(tmp_path):
+    """A function without Args, hints or Returns, and a dataclass field without a description."""
+    source = '''
+import dataclasses
+from psmc_cosim.errors import ParameterError
+
+
+def bare(x, y: int = 1):
+    """Sum.
+
+    Args:
+        y: One.
+    """
+    if x < 0:
+        raise ParameterError("x")
+    return x + y
+
+
+def full(x: float) -> float:
+    """Twice.
+
+    Args:
+        x: A number.
+
+    Returns:
+        2 x.
+    """
+    return 2 * x
+
+
+@dataclasses.dataclass
+class Pair:
+    """A pair.
+
+    Attributes:
+        a: The first.
+    """
+
+    a: int
+    b: int
+    c: int = 0
+    """The third."""
+'''
+    (tmp_path / "sample.py").write_text(source, encoding="utf-8")
+    module = griffe.visit("sample", filepath=tmp_path / "sample.py", code=source)
+    assert sorted(g for _, g in function_gaps(module["bare"])) == ["args", "hints", "raises", "returns"]
+    assert function_gaps(module["full"]) == []
+    assert class_gaps(module["Pair"]) == [("sample.Pair.b", "field")]
+
+
+if __name__ == "__main__":
+    found = gaps()
+    mine = [g for g in found if "--all" in sys.argv or g[0] not in GAPS_ALLOWED]
+    for module, path, gap in mine:
+        print(f"{gap:9s} {path}")
+    print("by kind:", dict(collections.Counter(g for _, _, g in mine)))
+    print("by module:", dict(collections.Counter(m for m, _, _ in mine)))
+    print("functions/classes with a gap:", len({p for _, p, _ in mine}), "gaps:", len(mine))
