@@ -164,7 +164,9 @@ def class_gaps(obj):
     for name, member in obj.members.items():
         if member.is_alias or not member.is_function:
             continue
-        if name == "__init__" and "__init__" in obj.members:   # merged into the class: its Args in the class docstring
+        if name == "__init__" and is_dataclass(obj):   # griffe's own, made of the fields (described above)
+            continue
+        if name == "__init__":   # merged into the class: its Args in the class docstring
             init = function_gaps(member, obj.path)
             merged = set(sections(obj).get("parameters", []))
             params = [p.name for p in member.parameters if p.name not in SKIP_PARAMS]
@@ -252,7 +254,7 @@ class Pair:
 if __name__ == "__main__":
     found = gaps()
     mine = [g for g in found if "--all" in sys.argv or g[0] not in GAPS_ALLOWED]
-    for module, path, gap in mine:
+    for _, path, gap in mine:
         print(f"{gap:9s} {path}")
     print("by kind:", dict(collections.Counter(g for _, _, g in mine)))
     print("by module:", dict(collections.Counter(m for m, _, _ in mine)))

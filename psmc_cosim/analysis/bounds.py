@@ -1,38 +1,44 @@
-"""Bounds on the sliding variable s: the paper's eq. (16), the continuous-time bound,
+r"""Bounds on the sliding variable $s$: the paper's eq. (16), the continuous-time bound,
 and the sampled-data bound this toolkit derives (shown in the report).
 
-With the working surface e3 = fhat1 - qdd_d and the law (12), in continuous time
+With the working surface $e_3 = \hat{f}_1 - \ddot{q}_d$ and the law (12), in continuous time
 
-    ds/dt = -k sgn(s) - lambda s + g d,     g = c2 + dfhat1/dx2,  d = qdd - fhat1,
+$$\dot{s} = -k\,\mathrm{sgn}(s) - \lambda s + g d, \qquad g = c_2 + \frac{\partial \hat{f}_1}{\partial x_2},
+\quad d = \ddot{q} - \hat{f}_1,$$
 
-so s reaches 0 where k > |g| |d| (bound max(0, |g| sup|d| - k) / lambda otherwise).
+so $s$ reaches 0 where $k > |g|\,|d|$ (bound $\max(0, |g| \sup|d| - k) / \lambda$ otherwise).
 
-Sampled at h with u, f_smc and the proxy acceleration held over a step, integrating
-ds/dt over [t_k, t_k + h) gives exactly
+Sampled at $h$ with $u$, $f_{smc}$ and the proxy acceleration held over a step, integrating
+$\dot{s}$ over $[t_k, t_k + h)$ gives exactly
 
-    s_{k+1} = (1 - lambda h) s_k - k h sgn(s_k) + w_k,
+$$s_{k+1} = (1 - \lambda h)\, s_k - k h\, \mathrm{sgn}(s_k) + w_k,$$
 
-where w_k collects the disturbance over the step, int g d dt, and what drifts within
-the step because f_smc and u are held: the terms of K through the proxy,
-P bhat dx4/dt, the coupling force the plant does not see, g bhat (u_k - f_PD(t)),
-and the terms through the plant acceleration. With bhat = sup |bhat(q, qd)| over the run
-(1/m_hat for the underwater vehicle), to first order in h,
+where $w_k$ collects the disturbance over the step, $\int g d\, dt$, and what drifts within
+the step because $f_{smc}$ and $u$ are held: the terms of $K$ through the proxy,
+$P \hat{b}\, \dot{x}_4$, the coupling force the plant does not see, $g \hat{b}\,(u_k - f_{PD}(t))$,
+and the terms through the plant acceleration. With $\hat{b} = \sup |\hat{b}(q, \dot{q})|$ over the run
+($1/\hat{m}$ for the underwater vehicle), to first order in $h$,
 
-    |w_k| <= W = h sup|g d| + (h^2/2) [ (P bhat + |g| D bhat) sup|dx4/dt|
-                                       + |g| P bhat sup|x4 - x2| + (c1 + P bhat) sup|qdd| ],
+$$|w_k| \le W = h \sup|g d| + \frac{h^2}{2} \left[ (P \hat{b} + |g| D \hat{b}) \sup|\dot{x}_4|
++ |g| P \hat{b} \sup|x_4 - x_2| + (c_1 + P \hat{b}) \sup|\ddot{q}| \right],$$
 
-with sup|dx4/dt| ~ k / (bhat D) when k dominates, so W ~ h |g| sup|d| + (k h^2/2)(P/D + |g|).
+with $\sup|\dot{x}_4| \approx k / (\hat{b} D)$ when $k$ dominates, so
+$W \approx h |g| \sup|d| + \frac{k h^2}{2} \left(\frac{P}{D} + |g|\right)$.
 
-Lemma: the band |s| <= B = max(k h + W, (W - k h) / (lambda h)) is invariant, and
-outside it |s| shrinks by at least k h - W per step when W < k h. (For |s_k| <= k h,
-|(1 - lambda h) s_k - k h sgn s_k| <= k h; for k h < |s_k| <= B it is
-(1 - lambda h)|s_k| - k h <= B - W when W - k h <= lambda h B.)
+Lemma: the band $|s| \le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$ is invariant, and
+outside it $|s|$ shrinks by at least $k h - W$ per step when $W < k h$. (For $|s_k| \le k h$,
+$|(1 - \lambda h) s_k - k h\, \mathrm{sgn}\, s_k| \le k h$; for $k h < |s_k| \le B$ it is
+$(1 - \lambda h)|s_k| - k h \le B - W$ when $W - k h \le \lambda h B$.)
 """
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 # The derivation above, for the report: paragraphs with their formulas as $LaTeX$ ($$...$$: on a line of its own).
 DERIVATION = (
@@ -59,7 +65,7 @@ DERIVATION = (
 
 
 def literal_bound_16(dfhat1_dx2: float, dmax: float, k: float) -> float:
-    """The right-hand side of the paper's (16), (dfhat1/dx2) ||D|| - k, taken as printed.
+    r"""The right-hand side of the paper's (16), $\frac{\partial \hat{f}_1}{\partial x_2} \lVert D \rVert - k$, taken as printed.
 
     Args:
         dfhat1_dx2: ∂f̂1/∂x2 of the controller's model.
@@ -73,7 +79,7 @@ def literal_bound_16(dfhat1_dx2: float, dmax: float, k: float) -> float:
 
 
 def continuous_bound(g_max: float, dmax: float, k: float, lam: float) -> float:
-    """Ultimate bound on |s| in continuous time: max(0, |g| sup|d| - k) / lambda.
+    r"""Ultimate bound on $\lvert s \rvert$ in continuous time: $\max(0, \lvert g \rvert \sup \lvert d \rvert - k) / \lambda$.
 
     Args:
         g_max: sup |g|, g = c2 + ∂f̂1/∂x2.
@@ -92,7 +98,7 @@ def continuous_bound(g_max: float, dmax: float, k: float, lam: float) -> float:
 
 def step_perturbation(h: float, sup_gd: float, g_max: float, P: float, D: float, c1: float, b_hat: float,
                       sup_proxy_acc: float, sup_slip: float, sup_qdd: float) -> float:
-    """W: first-order bound on |w_k| per step (see the module docstring).
+    r"""$W$: first-order bound on $\lvert w_k \rvert$ per step (see the module docstring).
 
     Args:
         h: The sample time (s).
@@ -114,7 +120,7 @@ def step_perturbation(h: float, sup_gd: float, g_max: float, P: float, D: float,
 
 
 def sampled_bound(h: float, k: float, lam: float, W: float) -> float:
-    """B = max(k h + W, (W - k h) / (lambda h)): the invariant band of the sampled loop.
+    r"""$B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$: the invariant band of the sampled loop.
 
     Args:
         h: The sample time (s).
@@ -130,8 +136,8 @@ def sampled_bound(h: float, k: float, lam: float, W: float) -> float:
     return math.inf if lam <= 0 else max(k * h + W, (W - k * h) / (lam * h))
 
 
-def measured_w(s, h: float, k: float, lam: float) -> np.ndarray:
-    """w_k = s_{k+1} - (1 - lambda h) s_k + k h sgn(s_k), from s recorded at every step.
+def measured_w(s: ArrayLike, h: float, k: float, lam: float) -> np.ndarray:
+    r"""$w_k = s_{k+1} - (1 - \lambda h)\, s_k + k h\, \mathrm{sgn}(s_k)$, from $s$ recorded at every step.
 
     Args:
         s: The sliding variable at every step (array-like, n values).

@@ -44,7 +44,8 @@ class ReachingCheck:
     """x2 = 0 is the worst case for |x2| up to this speed; None when it is no upper bound."""
 
 
-def reaching_condition(c2, k, D, dmax, *, lam=None, m_hat=DEFAULT_M_HAT, c_hat=DEFAULT_C_HAT):
+def reaching_condition(c2: float, k: float, D: float, dmax: float, *, lam: float | None = None,
+                       m_hat: float = DEFAULT_M_HAT, c_hat: float = DEFAULT_C_HAT) -> ReachingCheck:
     """Check ``k > |c2 + ∂f̂1/∂x2| dmax`` (the reaching condition).
 
     With the working surface ``ṡ = -k sgn s - λ s + (c2 + ∂f̂1/∂x2) d``, where
@@ -71,6 +72,9 @@ def reaching_condition(c2, k, D, dmax, *, lam=None, m_hat=DEFAULT_M_HAT, c_hat=D
 
     Returns:
         ReachingCheck: the factor, the k required, the margin and whether it holds.
+
+    Raises:
+        ParameterError: a number is not finite or not in its range.
     """
     c2 = check_number("c2", c2)
     k = check_number("k", k, minimum=0.0)
@@ -107,7 +111,7 @@ class SamplingCheck:
     """ratio <= 1."""
 
 
-def sampling_condition(step, P, D):
+def sampling_condition(step: float, P: float, D: float) -> SamplingCheck:
     """Check the rule of thumb ``h ≲ D/P`` for the sample time h of the controller.
 
     The PD coupling ``f_PD = P(x3 - x1) + D(x4 - x2)`` acts on the time scale D/P (its
@@ -123,6 +127,9 @@ def sampling_condition(step, P, D):
 
     Returns:
         SamplingCheck: the limit D/P, the ratio h P/D and whether it holds.
+
+    Raises:
+        ParameterError: a number is not finite or not > 0.
     """
     step = check_number("step", step, minimum=0.0)
     P = check_number("P", P, minimum=0.0)

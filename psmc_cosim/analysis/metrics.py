@@ -5,7 +5,13 @@ and return plain floats.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 FORMULAS = {
     "max_tracking_error": "E_max = max_{t >= t0} |q(t) - q_d(t)|",
@@ -24,8 +30,8 @@ def _arrays(*xs):
     return [np.asarray(x, dtype=float) for x in xs]
 
 
-def max_tracking_error(t, q, q_d, t0: float = 0.0) -> float:
-    """E_max = max over t >= t0 of |q(t) - q_d(t)| (``FORMULAS["max_tracking_error"]``).
+def max_tracking_error(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t0: float = 0.0) -> float:
+    r"""$E_{max} = \max_{t \ge t_0} \lvert q(t) - q_d(t) \rvert$ (``FORMULAS["max_tracking_error"]``).
 
     Args:
         t: Sample times (s).
@@ -50,7 +56,7 @@ def _window(t, t_jump, width):
     return (t >= t_jump) & (t < t_jump + width)
 
 
-def overshoot(t, q, q_d, t_jump: float, jump: float, width: float) -> float:
+def overshoot(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t_jump: float, jump: float, width: float) -> float:
     """Percent overshoot of q past the reference after a jump ``jump`` of q_d at ``t_jump``.
 
     Args:
@@ -72,7 +78,7 @@ def overshoot(t, q, q_d, t_jump: float, jump: float, width: float) -> float:
     return float(100.0 * max(0.0, past.max()) / abs(jump))
 
 
-def settling_time(t, q, q_d, t_jump: float, jump: float, width: float, band: float = 0.02) -> float:
+def settling_time(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t_jump: float, jump: float, width: float, band: float = 0.02) -> float:
     """Time after ``t_jump`` until |q - q_d| stays within ``band`` * |jump| (within the window).
 
     Args:
@@ -98,7 +104,7 @@ def settling_time(t, q, q_d, t_jump: float, jump: float, width: float, band: flo
     return float(tw[outside[-1] + 1] - t_jump)
 
 
-def reaching_time(t, s, t_start: float = 0.0) -> float:
+def reaching_time(t: ArrayLike, s: ArrayLike, t_start: float = 0.0) -> float:
     """First time at or after ``t_start`` where s changes sign (or is exactly 0); inf if never.
 
     Args:
@@ -121,8 +127,8 @@ def reaching_time(t, s, t_start: float = 0.0) -> float:
     return float(t[idx[changed[0]]]) if changed.size else float("inf")
 
 
-def sup_after(t, x, t_from: float, t_to: float = np.inf) -> float:
-    """sup |x| over the samples with t_from <= t < t_to (S of ``FORMULAS["sup_s"]`` with t_from = t_r).
+def sup_after(t: ArrayLike, x: ArrayLike, t_from: float, t_to: float = np.inf) -> float:
+    r"""$\sup \lvert x \rvert$ over the samples with $t_{from} \le t < t_{to}$ (S of ``FORMULAS["sup_s"]`` with t_from = t_r).
 
     Args:
         t: Sample times (s).
@@ -138,7 +144,7 @@ def sup_after(t, x, t_from: float, t_to: float = np.inf) -> float:
     return float(np.max(np.abs(x[mask]))) if mask.any() else float("nan")
 
 
-def chattering_index(t, x, window: float = 1e-3) -> float:
+def chattering_index(t: ArrayLike, x: ArrayLike, window: float = 1e-3) -> float:
     """Total variation per second of x minus its centred moving average over ``window``.
 
     A smooth signal (slow against ``window``) scores near 0; a component that
@@ -152,6 +158,9 @@ def chattering_index(t, x, window: float = 1e-3) -> float:
 
     Returns:
         C, in the unit of x per second.
+
+    Raises:
+        ValueError: fewer than 3 samples, or fewer than the window holds.
     """
     t, x = _arrays(t, x)
     if t.size < 3:
@@ -170,8 +179,8 @@ def chattering_index(t, x, window: float = 1e-3) -> float:
     return float(np.sum(np.abs(dr)) / span)
 
 
-def lumped_disturbance(qdd, fhat1) -> np.ndarray:
-    """d = q̈ - f̂1: the true acceleration minus the controller's model of it, per sample.
+def lumped_disturbance(qdd: ArrayLike, fhat1: ArrayLike) -> np.ndarray:
+    r"""$d = \ddot{q} - \hat{f}_1$: the true acceleration minus the controller's model of it, per sample.
 
     Args:
         qdd: The plant's acceleration (``plant.qdd``).
@@ -184,9 +193,17 @@ def lumped_disturbance(qdd, fhat1) -> np.ndarray:
     return qdd - fhat1
 
 
-def active_window(t, active):
-    """(first t where ``active``, first t after its last active sample) of a boolean mask
-    over the samples t, e.g. the contact of a run from f_contact < 0; None if never active."""
+def active_window(t: ArrayLike, active: ArrayLike) -> tuple[float, float] | None:
+    """The time window where a boolean mask over the samples is true, e.g. a run's contact.
+
+    Args:
+        t: Sample times (s).
+        active: A boolean per sample (e.g. ``f_contact < 0``).
+
+    Returns:
+        (first t where ``active``, first t after its last active sample: inf when that is
+        the last sample), or None if never active.
+    """
     t, active = np.asarray(t, dtype=float), np.asarray(active, dtype=bool)
     idx = np.nonzero(active)[0]
     if idx.size == 0:
@@ -195,11 +212,27 @@ def active_window(t, active):
     return float(t[idx[0]]), float(t[last] if last < t.size else np.inf)
 
 
-def fault_recovery(t, q, q_d, t_start, t_end, width, band=0.02):
-    """Recovery after a fault acting on [t_start, t_end): E = the error q - q_d of largest
-    magnitude on that window, then ``overshoot`` and ``settling_time`` with t_j = t_end and
-    the jump dq_d = -E (the reference lies -E from where the fault left the plant).
-    Returns (E [m], OS [%], T_s [s]); OS and T_s are nan when nothing ran after t_end."""
+def fault_recovery(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t_start: float, t_end: float, width: float,
+                   band: float = 0.02) -> tuple[float, float, float]:
+    r"""Recovery after a fault acting on $[t_s, t_f)$ (``t_start``, ``t_end``).
+
+    $E$ is the error $q - q_d$ of largest magnitude on that window; then `overshoot` and
+    `settling_time` with $t_j = t_f$ and the jump $\Delta q_d = -E$ (the reference lies $-E$
+    from where the fault left the plant).
+
+    Args:
+        t: Sample times (s).
+        q: The plant's position at those times.
+        q_d: The reference at those times.
+        t_start: The fault's start (s).
+        t_end: The fault's end (s), the jump's time for OS and T_s.
+        width: The window after ``t_end`` of OS and T_s (s).
+        band: The settling band, a fraction of $\lvert E \rvert$.
+
+    Returns:
+        (E [m], OS [%], T_s [s]); all nan when the fault window or what follows holds no
+        sample (or ``width <= 0``); OS and T_s nan when E = 0.
+    """
     t, q, q_d = _arrays(t, q, q_d)
     during = (t >= t_start) & (t < t_end)
     if not during.any() or not (t >= t_end).any() or width <= 0:
@@ -212,7 +245,7 @@ def fault_recovery(t, q, q_d, t_start, t_end, width, band=0.02):
             settling_time(t, q, q_d, t_end, -E, width, band))
 
 
-def signal_range(x) -> tuple[float, float]:
+def signal_range(x: ArrayLike) -> tuple[float, float]:
     """(min x, max x) over every sample: the Monitor's min_q / max_q (and of qd, u).
 
     Args:
@@ -225,11 +258,18 @@ def signal_range(x) -> tuple[float, float]:
     return float(np.min(x)), float(np.max(x))
 
 
-def box_exit(t, signals, box):
-    """The first sample outside a box: ``signals`` {name: array} in order, ``box`` {name: (low,
-    high)} closed intervals; returns (time of the first sample with any signal outside, the
-    1-based position of the first such signal in ``signals``), or (-1.0, 0) when none leaves
-    it: the Monitor's box_exit_time and box_exit_signal (order q, qd, u)."""
+def box_exit(t: ArrayLike, signals: Mapping[str, ArrayLike], box: Mapping[str, tuple[float, float]]) -> tuple[float, int]:
+    """The first sample outside a box: the Monitor's box_exit_time and box_exit_signal.
+
+    Args:
+        t: Sample times (s).
+        signals: {name: array} in order (the Monitor's: q, qd, u).
+        box: {name: (low, high)}, closed intervals.
+
+    Returns:
+        (time of the first sample with any signal outside, the 1-based position of the first
+        such signal in ``signals``), or (-1.0, 0) when none leaves the box.
+    """
     t = np.asarray(t, dtype=float)
     outside = np.stack([~((x >= box[n][0]) & (x <= box[n][1])) for n, x in
                         ((n, np.asarray(v, dtype=float)) for n, v in signals.items())])

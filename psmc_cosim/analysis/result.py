@@ -69,8 +69,12 @@ class StabilityResult:
     notes: tuple = ()
     """Notes on what the verdict assumes."""
 
-    def to_dict(self):
-        """A JSON-ready dict: tuples become lists, a non-finite float (never expected) None."""
+    def to_dict(self) -> dict:
+        """A JSON-ready dict: tuples become lists, a non-finite float (never expected) None.
+
+        Returns:
+            {field name: value}, of plain floats, bools, strings, lists and dicts.
+        """
         def plain(value):
             if isinstance(value, float):
                 return value if math.isfinite(value) else None

@@ -70,7 +70,7 @@ def _checked_surface(c1, c2):
     return c1, c2
 
 
-def surface_parameters(c1, c2) -> tuple[float, float]:
+def surface_parameters(c1: float, c2: float) -> tuple[float, float]:
     """Validated (c1, c2): finite, ``|c| <= 1e12``, and ζ in range when Hurwitz.
 
     Args:
@@ -87,7 +87,7 @@ def surface_parameters(c1, c2) -> tuple[float, float]:
 
 
 # ---------------------------------------------------------------- systems
-def error_dynamics(c1, c2):
+def error_dynamics(c1: float, c2: float) -> control.StateSpace:
     """The error dynamics (11) as a `control.StateSpace`.
 
     ``A = M = [[0, 1], [-c1, -c2]]``, ``B = [0, 1]ᵀ`` (input γ), ``C = I`` (outputs e1
@@ -106,7 +106,7 @@ def error_dynamics(c1, c2):
 
 
 
-def surface_transfer_function(c1, c2, output: str = "e1"):
+def surface_transfer_function(c1: float, c2: float, output: str = "e1") -> control.TransferFunction:
     """``G1 = 1/(σ² + c2σ + c1)`` (``output='e1'``) or ``G2 = σ/(σ² + c2σ + c1)`` ('e2').
 
     Args:
@@ -122,7 +122,7 @@ def surface_transfer_function(c1, c2, output: str = "e1"):
 
 
 
-def is_hurwitz(c1, c2) -> bool:
+def is_hurwitz(c1: float, c2: float) -> bool:
     """True when both eigenvalues of M have negative real part.
 
     For the characteristic polynomial ``σ² + c2σ + c1`` this is exactly ``c1 > 0 and
@@ -143,7 +143,7 @@ def is_hurwitz(c1, c2) -> bool:
 
 
 # ---------------------------------------------------------------- Lyapunov
-def lyapunov_matrix(c1, c2):
+def lyapunov_matrix(c1: float, c2: float) -> np.ndarray | None:
     r"""The solution P of ``MᵀP + PM = -I``, or None when it is not unique.
 
     `control.lyap(A, Q)` solves ``A X + X Aᵀ + Q = 0``, so it is called with ``A = Mᵀ``
@@ -195,7 +195,7 @@ def _lyapunov_summary(c1, c2):
 
 
 
-def impulse_l1_norm(c1, c2, output: str = "e1") -> float | None:
+def impulse_l1_norm(c1: float, c2: float, output: str = "e1") -> float | None:
     """L1 norm ``‖g‖₁ = ∫₀^∞ |g(t)| dt`` of the impulse response of G1 (``'e1'``) or G2.
 
     None when M is not Hurwitz (the integral diverges).  Computed by quadrature of the
@@ -216,6 +216,9 @@ def impulse_l1_norm(c1, c2, output: str = "e1") -> float | None:
 
     Returns:
         The norm, or None when M is not Hurwitz.
+
+    Raises:
+        ParameterError: ``output`` is neither ``"e1"`` nor ``"e2"``, or c1, c2 out of range.
     """
     c1, c2 = surface_parameters(c1, c2)
     if output not in ("e1", "e2"):
@@ -225,7 +228,7 @@ def impulse_l1_norm(c1, c2, output: str = "e1") -> float | None:
     return responses.l1_norms(c1, c2)[0 if output == "e1" else 1]
 
 
-def hinf_norm(c1, c2) -> float | None:
+def hinf_norm(c1: float, c2: float) -> float | None:
     """H∞ norm ``sup_ω |G1(jω)|`` of ``G1 = 1/(σ² + c2σ + c1)``, None if not Hurwitz.
 
     ``control.norm(Gn, p='inf') / c1`` (normalised time, see the module docstring).
@@ -245,7 +248,7 @@ def hinf_norm(c1, c2) -> float | None:
 
 
 
-def ultimate_bounds(c1, c2, kappa) -> tuple[float, float] | None:
+def ultimate_bounds(c1: float, c2: float, kappa: float) -> tuple[float, float] | None:
     """Ultimate bounds ``(κ‖g‖₁, κ‖g₂‖₁)`` on ``(|e1|, |e2|)`` for ``|γ| <= κ``.
 
     From (11): ``e1 = g * γ`` and ``e2 = g₂ * γ`` (convolutions, after the transient of
@@ -284,7 +287,7 @@ def _pair(z):
     return (float(np.real(z)) + 0.0, float(np.imag(z)) + 0.0)   # no -0.0
 
 
-def surface_properties(c1, c2) -> dict:
+def surface_properties(c1: float, c2: float) -> dict:
     """The numbers of M = [[0, 1], [-c1, -c2]] that a verdict on (11) reports, by the names of
     `StabilityResult`'s fields: the poles (``eigenvalues``, ``unstable_eigenvalues``: those with
     Re >= 0), ``hurwitz`` (`is_hurwitz`), ``omega_n``, ``zeta`` and ``damping`` (`control.damp`),
