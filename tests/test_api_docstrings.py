@@ -158,8 +158,8 @@ def class_gaps(obj):
     attributes = set(sections(obj).get("attributes", []))
     if is_dataclass(obj):
         for name, member in obj.members.items():
-            if member.is_attribute and not name.startswith("_") and "class-attribute" not in member.labels \
-                    and not member.docstring and name not in attributes:
+            if member.is_attribute and not name.startswith("_") and "ClassVar" not in str(member.annotation) \
+                    and member.annotation is not None and not member.docstring and name not in attributes:
                 gaps.append((member.path, "field"))
     for name, member in obj.members.items():
         if member.is_alias or not member.is_function:

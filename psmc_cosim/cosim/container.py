@@ -22,6 +22,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import attrs
 import fmpy
@@ -39,6 +40,11 @@ from ..errors import ParameterError, check_number
 from .master import MASTERS
 from .slave import FMUError
 
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+
+    from .system import System
+
 
 COMPONENT_FMI_VERSION = 2  # of the FMUs inside a container of either version (module docstring)
 
@@ -52,9 +58,10 @@ def _connection_order(system, master):
     return into + feedthrough_out if master == "gauss-seidel" else feedthrough_out + into
 
 
-def build_container(system, step, out, fmi_version=3, master="gauss-seidel", fmu_dir=None, platforms=None):
+def build_container(system: System, step: float, out: str | os.PathLike, fmi_version: int = 3, master: str = "gauss-seidel",
+                    fmu_dir: str | os.PathLike | None = None, platforms: Iterable[str] | None = None) -> Path:
     """Write the System as a container FMU with internal step ``step``, its components built
-    for ``platforms`` (None: this machine's, building.build.ensure_fmu); returns its path."""
+    for ``platforms`` (None: this machine's); returns its path. ParameterError: an unknown master."""
     if master not in MASTERS:
         raise ParameterError(f"master must be one of {', '.join(MASTERS)}, got {master!r}")
     real = "Real" if fmi_version == 2 else "Float64"
@@ -106,13 +113,25 @@ def build_container(system, step, out, fmi_version=3, master="gauss-seidel", fmu
     return out
 
 
-def cached_container(system, step, fmi_version=3, master="gauss-seidel", fmu_dir=None):
+def cached_container(system: System, step: float, fmi_version: int = 3, master: str = "gauss-seidel",
+                     fmu_dir: str | os.PathLike | None = None) -> Path:
     """``build_container`` once per content: the container FMU in ``containers/`` beside the
     FMUs, named by the SHA-256 of everything it is made of (the component FMUs' bytes, the
-    System, the step, the fmpy and psmc-cosim versions). Returns its path.
+    System, the step, the fmpy and psmc-cosim versions).
 
     Many processes may ask at once: one builds it (under ``NAME.lock``) while the others
-    wait, and it is written under a name unique to the process and renamed into place whole."""
+    wait, and it is written under a name unique to the process and renamed into place whole.
+
+    Args:
+        system: The loop.
+        step: The container's internal step (s).
+        fmi_version: The container's FMI version, 2 or 3 (its components are FMI 2 builds).
+        master: ``"gauss-seidel"`` or ``"jacobi"``: the order of the connections.
+        fmu_dir: The build folder (None: the default, ``build/``).
+
+    Returns:
+        The container FMU's path.
+    """
     folder = Path(fmu_dir or DEFAULT_BUILD_DIR) / "containers"
     h = hashlib.sha256(json.dumps([system.instances, system.connections, system.parameters, repr(float(step)),
                                    fmi_version, master, fmpy.__version__, __version__], sort_keys=True).encode())
@@ -135,12 +154,30 @@ def cached_container(system, step, fmi_version=3, master="gauss-seidel", fmu_dir
     return path
 
 
-def simulate_container(system, stop, step, output_interval=None, fmi_version=3, master="gauss-seidel",
-                       fmu_dir=None):
+def simulate_container(system: System, stop: float, step: float, output_interval: float | None = None,
+                       fmi_version: int = 3, master: str = "gauss-seidel",
+                       fmu_dir: str | os.PathLike | None = None) -> pd.DataFrame:
     """Run the System as a container FMU through ``fmpy.simulate_fmu``; the same
     DataFrame layout as ``master.simulate`` (one row per ``output_interval``, a whole
     number of steps). There is no divergence check inside the container: an FMU that
-    fails (the plant's state becoming non-finite) ends the run with FMUError."""
+    fails (the plant's state becoming non-finite) ends the run with FMUError.
+
+    Args:
+        system: The loop.
+        stop: The horizon (s), > 0.
+        step: The container's internal step (s), > 0.
+        output_interval: One row per this interval (s), a whole number of steps (None: every step).
+        fmi_version: The container's FMI version, 2 or 3.
+        master: ``"gauss-seidel"`` or ``"jacobi"``.
+        fmu_dir: The build folder (None: the default).
+
+    Returns:
+        One row per output interval, indexed by time, a column per ``instance.variable``.
+
+    Raises:
+        ParameterError: a number out of range, or an interval that is no whole number of steps.
+        FMUError: an FMU failed during the run.
+    """
     step = check_number("step", step, minimum=0.0)
     stop = check_number("stop", stop, minimum=0.0)
     interval = step if output_interval is None else check_number("output_interval", output_interval, minimum=0.0)

@@ -33,9 +33,17 @@ SOLVERS = ("rk4", "cvode")
 
 
 class Options:
-    """How the master integrates a Model Exchange plant: ``solver`` (SOLVERS) and CVode's ``rtol``."""
+    """How the master integrates a Model Exchange plant: ``solver`` (SOLVERS) and CVode's ``rtol``.
 
-    def __init__(self, solver="rk4", rtol=1e-12):
+    Args:
+        solver: ``"rk4"`` (fixed step, the master's step divided into substeps) or ``"cvode"``.
+        rtol: CVode's relative tolerance, in (0, 1).
+
+    Raises:
+        ParameterError: an unknown solver, or rtol outside (0, 1).
+    """
+
+    def __init__(self, solver: str = "rk4", rtol: float = 1e-12):
         if solver not in SOLVERS:
             raise ParameterError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
         if not (isinstance(rtol, float | int) and 0 < rtol < 1):
@@ -43,9 +51,20 @@ class Options:
         self.solver, self.rtol = solver, float(rtol)
 
 
-def options(plant_interface="co-simulation", solver="rk4", rtol=1e-12):
-    """Options for a Model Exchange plant, or None for the co-simulation one; ParameterError
-    naming the parameter otherwise."""
+def options(plant_interface: str = "co-simulation", solver: str = "rk4", rtol: float = 1e-12) -> Options | None:
+    """Options for a Model Exchange plant, or None for the co-simulation one.
+
+    Args:
+        plant_interface: ``"co-simulation"`` or ``"model-exchange"``.
+        solver: The Model Exchange plant's integrator (SOLVERS).
+        rtol: CVode's relative tolerance, in (0, 1).
+
+    Returns:
+        The options, or None for a co-simulation plant.
+
+    Raises:
+        ParameterError: an unknown interface or solver, or rtol out of range.
+    """
     if plant_interface not in INTERFACES:
         raise ParameterError(f"plant_interface must be one of {', '.join(INTERFACES)}, got {plant_interface!r}")
     return Options(solver, rtol) if plant_interface == "model-exchange" else None

@@ -11,6 +11,7 @@ import csv
 import os
 import signal
 import threading
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
@@ -49,17 +50,27 @@ PARQUET_BYTES_PER_VALUE = 8
 
 class CsvSink:
     """CSV with a quoted header and full double precision; each chunk is formatted first
-    and written with one call, so an interruption never leaves half a line."""
+    and written with one call, so an interruption never leaves half a line.
 
-    def __init__(self, path, columns):
+    Args:
+        path: The file (created or overwritten; the header is written at once).
+        columns: The outputs' names (``time`` comes first).
+    """
+
+    def __init__(self, path: str | os.PathLike, columns: Sequence[str]):
         self.path, self.rows = path, 0
         self._line = ",".join(["%.17g"] * (len(columns) + 1)) + "\n"
         self._file = open(path, "w", newline="")
         csv.writer(self._file, quoting=csv.QUOTE_ALL).writerow(["time", *columns])
         self._file.flush()
 
-    def write(self, times, rows):
-        """Append a chunk: ``times`` (one per row) and ``rows`` (one column per output), formatted ``%.17g``."""
+    def write(self, times: np.ndarray, rows: np.ndarray) -> None:
+        """Append a chunk, formatted ``%.17g``.
+
+        Args:
+            times: The rows' times (s), one per row.
+            rows: The values, one row per time and one column per output.
+        """
         if len(times):
             # one %-format over the whole chunk (np.savetxt leaves its buffers in reference cycles)
             text = (self._line * len(times)) % tuple(np.column_stack([times, rows]).ravel().tolist())
@@ -68,19 +79,24 @@ class CsvSink:
                 self._file.flush()
                 self.rows += len(times)
 
-    def close(self):
+    def close(self) -> None:
         """Close the file."""
         self._file.close()
 
-    def result(self):
+    def result(self) -> None:
         """None: the rows are in the file."""
         return None
 
 
 class ParquetSink:
-    """Parquet (one row group per chunk; the footer is written on close)."""
+    """Parquet (one row group per chunk; the footer is written on close).
 
-    def __init__(self, path, columns):
+    Args:
+        path: The file (created or overwritten).
+        columns: The outputs' names (``time`` comes first).
+    """
+
+    def __init__(self, path: str | os.PathLike, columns: Sequence[str]):
         import pyarrow as pa
         import pyarrow.parquet as pq
 
@@ -88,8 +104,13 @@ class ParquetSink:
         self._names = ["time", *columns]
         self._writer = pq.ParquetWriter(path, pa.schema([(c, pa.float64()) for c in self._names]))
 
-    def write(self, times, rows):
-        """Append a chunk as one row group: ``times`` (one per row) and ``rows`` (one column per output)."""
+    def write(self, times: np.ndarray, rows: np.ndarray) -> None:
+        """Append a chunk as one row group.
+
+        Args:
+            times: The rows' times (s), one per row.
+            rows: The values, one row per time and one column per output.
+        """
         if len(times):
             arrays = [self._pa.array(np.ascontiguousarray(times))]
             arrays += [self._pa.array(np.ascontiguousarray(rows[:, j])) for j in range(rows.shape[1])]
@@ -98,33 +119,46 @@ class ParquetSink:
                 self._writer.write_table(table)
                 self.rows += len(times)
 
-    def close(self):
+    def close(self) -> None:
         """Write the Parquet footer and close the file."""
         self._writer.close()
 
-    def result(self):
+    def result(self) -> None:
         """None: the rows are in the file."""
         return None
 
 
 class FrameSink:
     """Collects the chunks; ``result()`` is the DataFrame indexed by time. The rows are kept
-    as given (the master hands over a fresh array per chunk), the times are copied."""
+    as given (the master hands over a fresh array per chunk), the times are copied.
 
-    def __init__(self, columns):
+    Args:
+        columns: The outputs' names.
+    """
+
+    def __init__(self, columns: Sequence[str]):
         self.columns, self.rows, self._chunks = list(columns), 0, []
 
-    def write(self, times, rows):
-        """Keep a chunk: a copy of ``times`` and ``rows`` itself (one column per output)."""
+    def write(self, times: np.ndarray, rows: np.ndarray) -> None:
+        """Keep a chunk: a copy of ``times`` and ``rows`` itself.
+
+        Args:
+            times: The rows' times (s), one per row.
+            rows: The values, one row per time and one column per output.
+        """
         self._chunks.append((np.array(times), rows))
         self.rows += len(times)
 
-    def close(self):
+    def close(self) -> None:
         """Nothing to close."""
         pass
 
-    def result(self):
-        """The chunks written so far as one DataFrame indexed by ``time``, one column per output."""
+    def result(self) -> pd.DataFrame:
+        """The chunks written so far.
+
+        Returns:
+            One DataFrame indexed by ``time``, one column per output.
+        """
         if len(self._chunks) == 1:
             times, rows = self._chunks[0]
         elif self._chunks:
@@ -138,18 +172,34 @@ def is_parquet(path):
     return str(path).lower().endswith(".parquet")
 
 
-def open_sink(path, columns):
-    """A file sink for ``path``: Parquet when the name ends in ``.parquet``, else CSV."""
+def open_sink(path: str | os.PathLike, columns: Sequence[str]) -> CsvSink | ParquetSink:
+    """A file sink for ``path``: Parquet when the name ends in ``.parquet``, else CSV.
+
+    Args:
+        path: The file.
+        columns: The outputs' names.
+
+    Returns:
+        The open sink.
+    """
     return ParquetSink(path, columns) if is_parquet(path) else CsvSink(path, columns)
 
 
-def bytes_per_row(path, n_columns):
-    """An upper estimate of the bytes one row of ``n_columns`` outputs (and time) takes on disk."""
+def bytes_per_row(path: str | os.PathLike, n_columns: int) -> int:
+    """An upper estimate of the bytes one row of ``n_columns`` outputs (and time) takes on disk.
+
+    Args:
+        path: The file (its name says CSV or Parquet).
+        n_columns: The number of outputs.
+
+    Returns:
+        Bytes per row: 24 per value in CSV, 8 in Parquet.
+    """
     per_value = PARQUET_BYTES_PER_VALUE if is_parquet(path) else CSV_BYTES_PER_VALUE
     return per_value * (n_columns + 1)
 
 
-def write_frame(frame: pd.DataFrame, path):
+def write_frame(frame: pd.DataFrame, path: str | os.PathLike) -> None:
     """Write ``frame`` (index time) as CSV (or Parquet, by the name), in the sinks' format.
 
     Args:
@@ -163,7 +213,7 @@ def write_frame(frame: pd.DataFrame, path):
         sink.close()
 
 
-def read_result(path) -> pd.DataFrame:
+def read_result(path: str | os.PathLike) -> pd.DataFrame:
     """A result file (CSV or Parquet, by the name) as a DataFrame indexed by time.
 
     Args:

@@ -2,11 +2,16 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
 
 from ..building.components import load
 from ..errors import ParameterError
 from .system import closed_loop
+
+if TYPE_CHECKING:
+    from .system import System
 
 
 @dataclass(frozen=True)
@@ -30,8 +35,15 @@ class Scenario:
     plant: str = "Plant"
     reference: str | None = None  # the Reference component (None: the one of the controller's n)
 
-    def system(self, overrides=None):
-        """The scenario's System, with ``overrides`` {"instance.param": value} applied."""
+    def system(self, overrides: Mapping[str, Any] | None = None) -> System:
+        """The scenario's closed loop, with ``overrides`` applied.
+
+        Args:
+            overrides: {"instance.param": value} set on the loop after the scenario's parameters.
+
+        Returns:
+            The loop as a `System`, ready for `master.simulate`.
+        """
         system = closed_loop(self.controller, {k: dict(v) for k, v in self.parameters.items()}, plant=self.plant,
                              reference=self.reference)
         for key, value in (overrides or {}).items():
@@ -69,7 +81,7 @@ REFERENCE_SHAPES = ("sine", "gap", "square")
 """The scenarios that are a shape of the Reference (the others are faults on the sine)."""
 
 
-def for_plant(name, spec, components, controller=None) -> Scenario:
+def for_plant(name: str, spec: Any, components: Mapping[str, str], controller: str | None = None) -> Scenario:
     """Scenario ``name`` on a plant spec's FMUs (``components`` from plants.generate.names):
     the reference of the spec's [reference] table (its shape replaced by ``name`` when that is
     sine, gap or square), its initial state (a proxy starts at the plant, p0 = q0) and
@@ -122,8 +134,18 @@ def defaults(spec, has_parameter):
     return out
 
 
-def get(name) -> Scenario:
-    """The scenario called ``name`` (a key of `SCENARIOS`); ParameterError names the choices otherwise."""
+def get(name: str) -> Scenario:
+    """The scenario called ``name`` (a key of `SCENARIOS`).
+
+    Args:
+        name: sine, gap, square, actuator_loss, contact or sensor_noise.
+
+    Returns:
+        The scenario.
+
+    Raises:
+        ParameterError: no scenario has that name (the message names the choices).
+    """
     try:
         return SCENARIOS[name]
     except KeyError:
@@ -135,19 +157,37 @@ class Run:
     """One co-simulation of the validation report: a scenario with a controller, its
     parameter overrides, and the horizon of the full and of the ``--quick`` report."""
     key: str
+    """The run's name in the report (its results and plots are filed under it)."""
     scenario: str
+    """The scenario of `SCENARIOS` it runs."""
     stop: float
+    """The horizon of the full report (s)."""
     quick_stop: float
+    """The horizon of ``psmc report --quick`` (s)."""
     controller: str = "PSMC"
+    """The controller component (PSMC, SMC or PID)."""
     overrides: dict = field(default_factory=dict)
+    """{"instance.param": value} set on the scenario's loop."""
     quick_overrides: dict = field(default_factory=dict)
+    """Overrides added in ``--quick`` (e.g. a gap moved so that it fits the short run)."""
     step: float = PAPER_STEP
+    """The communication step h (s)."""
     monitor: dict = field(default_factory=dict)  # Monitor parameters beyond the report's own
+    """Monitor parameters beyond the report's own."""
     monitor_groups: tuple | None = None          # Monitor input groups (None: the report's choice)
+    """The Monitor's input groups (None: the report's choice)."""
     traced: bool = True                          # the report plots it: record a trace
+    """The report plots it: record a trace."""
 
-    def system(self, quick=False):
-        """The run's System: its scenario with its controller and overrides (and the quick ones when ``quick``)."""
+    def system(self, quick: bool = False) -> System:
+        """The run's loop: its scenario with its controller and overrides.
+
+        Args:
+            quick: Add the ``quick_overrides`` (the ``--quick`` report's run).
+
+        Returns:
+            The loop as a `System`.
+        """
         over = dict(self.overrides) | (dict(self.quick_overrides) if quick else {})
         return replace(SCENARIOS[self.scenario], controller=self.controller).system(over)
 
@@ -196,9 +236,16 @@ REPORT_RUNS = (
 """The runs of the validation report (``psmc report``): the paper's figures, the ablations and the fault runs."""
 
 
-def sweep_runs(quick=False):
+def sweep_runs(quick: bool = False) -> tuple[Run, ...]:
     """The bound check's grid: the sine at several sample times h and switching gains k,
-    and the gap and square scenarios at the coarser sample times (paper's k)."""
+    and the gap and square scenarios at the coarser sample times (paper's k).
+
+    Args:
+        quick: The ``--quick`` report's smaller grid.
+
+    Returns:
+        The runs, untraced.
+    """
     steps, gains = (QUICK_SWEEP_STEPS, QUICK_SWEEP_GAINS) if quick else (SWEEP_STEPS, SWEEP_GAINS)
     sine = tuple(Run(f"sweep_h{h:g}_k{k:g}", "sine", 2.0, 1.2, overrides={"controller.k": k}, step=h, traced=False)
                  for h in steps for k in gains)
@@ -212,17 +259,33 @@ def sweep_runs(quick=False):
 class PlantRun(Run):
     """A report run on a plant spec's FMUs: ``base`` is its scenario from `for_plant`."""
     base: Scenario | None = None
+    """The scenario on the spec's FMUs (`for_plant`)."""
 
-    def system(self, quick=False):
-        """The run's System: ``base`` with the overrides (and the quick ones when ``quick``)."""
+    def system(self, quick: bool = False) -> System:
+        """The run's loop: ``base`` with the overrides.
+
+        Args:
+            quick: Add the ``quick_overrides`` (the ``--quick`` report's run).
+
+        Returns:
+            The loop as a `System`.
+        """
         return self.base.system(dict(self.overrides) | (dict(self.quick_overrides) if quick else {}))
 
 
-def plant_report_runs(spec, components):
+def plant_report_runs(spec: Any, components: Mapping[str, str]) -> tuple[PlantRun, ...]:
     """The runs of ``psmc report --plant``: the sine on the spec's FMUs with the paper's k = 1e5 and
     with k = 1, the proxy mass varied, and the paper's literal surface (the keys of REPORT_RUNS).
     A spec whose gains are for a sample time (``[controller] sample_time``, a URDF spec's) runs
-    at that step with its own k in place of the paper's h = 1e-5 and k = 1e5."""
+    at that step with its own k in place of the paper's h = 1e-5 and k = 1e5.
+
+    Args:
+        spec: The loaded plant spec (`plants.load.load`).
+        components: {role: component name} of the spec's FMUs, from `plants.generate.names`.
+
+    Returns:
+        The five runs: sine, sine_k1, sine_mp_small, sine_mp_large, sine_literal.
+    """
     sine = for_plant("sine", spec, components)
     step = spec.sample_time
     paper = {} if step else {"controller.k": 1e5}

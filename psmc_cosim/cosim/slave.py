@@ -15,6 +15,7 @@ import os
 import shutil
 from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
@@ -25,6 +26,11 @@ from fmpy.fmi3 import FMU3Model, FMU3Slave
 from ..errors import PsmcError
 from . import wiring
 
+if TYPE_CHECKING:
+    from collections.abc import Callable, Mapping
+
+    from ..building.declared import Component
+
 
 class FMUError(PsmcError):
     """An FMU returned fmi2Error / fmi3Error (its log message is in the text)."""
@@ -32,9 +38,19 @@ class FMUError(PsmcError):
 
 class Slave:
     """An instantiated fmpy FMU2Slave / FMU3Slave whose log messages are collected in
-    ``messages``; calls that fail raise FMUError with the FMU's own message."""
+    ``messages``; calls that fail raise FMUError with the FMU's own message.
 
-    def __init__(self, fmu_path, instance_name, start=0.0, kind="cs"):
+    Args:
+        fmu_path: The FMU file (FMI 2 or 3, read from its model description).
+        instance_name: The instance's name (in its log messages and errors).
+        start: The start time (FMI 2's setupExperiment).
+        kind: ``"cs"`` (Co-Simulation) or ``"me"`` (Model Exchange).
+
+    Raises:
+        FMUError: instantiating failed.
+    """
+
+    def __init__(self, fmu_path: str | os.PathLike, instance_name: str, start: float = 0.0, kind: str = "cs"):
         md = read_model_description(fmu_path)
         self.version = int(md.fmiVersion[0])
         self.name = instance_name
@@ -60,17 +76,34 @@ class Slave:
     def _log(self, message):
         self.messages.append(message.decode(errors="replace"))
 
-    def call(self, method, *args, **kwargs):
-        """Call fmpy's method ``method``; an error status becomes FMUError."""
+    def call(self, method: str, *args: Any, **kwargs: Any) -> Any:
+        """Call fmpy's method ``method``; an error status becomes FMUError.
+
+        Args:
+            method: The name of the fmpy FMU2Slave / FMU3Slave method (e.g. ``"doStep"``).
+            *args: Its positional arguments.
+            **kwargs: Its keyword arguments.
+
+        Returns:
+            What the method returns.
+
+        Raises:
+            FMUError: the call failed; the text holds the FMU's last log message.
+        """
         try:
             return getattr(self.fmu, method)(*args, **kwargs)
         except Exception as exc:  # fmpy raises FMICallException or a plain Exception
             detail = self.messages[-1] if self.messages else str(exc)
             raise FMUError(f"{self.name}: {detail}") from None
 
-    def set_parameters(self, component, params):
-        """Set ``params`` {element name: value}: reals in one call, integers in another; in FMI 3
-        an array whole (its other elements at their start values)."""
+    def set_parameters(self, component: Component, params: Mapping[str, float]) -> None:
+        """Set ``params``: reals in one call, integers in another; in FMI 3 an array whole (its
+        other elements at their start values).
+
+        Args:
+            component: The instance's component (its variables' value references).
+            params: {element name: value}.
+        """
         sets = ([(component.variable(n).vr, [v], component.variable(n).type) for n, v in params.items()]
                 if self.version == 2 else wiring.array_values(component, params))
         methods = {"Real": ("setReal", "setFloat64", float), "Integer": ("setInteger", "setInt32", int)}
@@ -80,19 +113,30 @@ class Slave:
                 self.call(fmi2 if self.version == 2 else fmi3, [vr for vr, _ in chosen],
                           [cast(x) for _, values in chosen for x in values])
 
-    def initialize(self, start=0.0):
-        """Enter initialization mode (FMI 3 passes ``start`` as its start time; FMI 2's call takes none)."""
+    def initialize(self, start: float = 0.0) -> None:
+        """Enter initialization mode.
+
+        Args:
+            start: The start time (FMI 3's call takes it; FMI 2's had it in setupExperiment).
+        """
         if self.version == 2:
             self.call("enterInitializationMode")
         else:
             self.call("enterInitializationMode", startTime=start)
 
-    def raw(self, name):
+    def raw(self, name: str) -> Callable:
         """The FMI function ``name`` without ctypes argument conversion (the fast path:
-        every argument is passed as a prepared ctypes object)."""
+        every argument is passed as a prepared ctypes object).
+
+        Args:
+            name: The C function's name (e.g. ``"fmi2DoStep"``).
+
+        Returns:
+            The ctypes function of the FMU's library.
+        """
         return getattr(_raw_library(self.fmu.dll._name), name)
 
-    def free(self):
+    def free(self) -> None:
         """Free the FMU instance (errors ignored) and forget its FMI 2 log messages."""
         try:
             self.fmu.freeInstance()
