@@ -3,6 +3,10 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 class PsmcError(Exception):
@@ -28,7 +32,7 @@ class RunStopped(PsmcError):
             file, which then holds them.
     """
 
-    def __init__(self, message: str, time: float, where: str, result=None):
+    def __init__(self, message: str, time: float, where: str, result: pd.DataFrame | None = None):
         super().__init__(message)
         self.time = time
         """The communication point (s) at which the run stopped."""
@@ -46,7 +50,7 @@ class RunInterrupted(RunStopped):
     """KeyboardInterrupt (Ctrl-C) or SIGTERM stopped the run."""
 
 
-def check_number(name: str, value, *, minimum: float | None = None, strict: bool = True) -> float:
+def check_number(name: str, value: object, *, minimum: float | None = None, strict: bool = True) -> float:
     """Return ``value`` as a float, or raise `ParameterError` naming ``name``.
 
     The value must be a real number (not a bool) and finite.  The message states the
@@ -70,7 +74,7 @@ def check_number(name: str, value, *, minimum: float | None = None, strict: bool
     return float(value)
 
 
-def number_problem(value, *, minimum: float | None = None, strict: bool = True) -> str | None:
+def number_problem(value: object, *, minimum: float | None = None, strict: bool = True) -> str | None:
     """What is wrong with ``value`` as `check_number` states it, or None when it is fine.
 
     Args:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import copy
 import itertools
 import math
+import os
 import zipfile
 from pathlib import Path
 
@@ -26,8 +27,15 @@ FLAT_VR_BASE = 1 << 24  # fmus/fmi/instance.h: FLAT_VR_BASE (above every slot of
 STRUCTURE_ENTRIES = ("Output", "ContinuousStateDerivative", "ClockedState", "InitialUnknown", "EventIndicator")
 
 
-def has_arrays(fmu_path):
-    """Does the FMU's modelDescription.xml declare an array variable (a ``<Dimension>``)?"""
+def has_arrays(fmu_path: str | os.PathLike) -> bool:
+    """Does the FMU's modelDescription.xml declare an array variable (a ``<Dimension>``)?
+
+    Args:
+        fmu_path: An FMU file (FMI 2 or 3).
+
+    Returns:
+        True when some variable has a ``<Dimension>``.
+    """
     with zipfile.ZipFile(fmu_path) as zf:
         root = etree.fromstring(zf.read("modelDescription.xml"))
     return root.find("ModelVariables/*/Dimension") is not None
@@ -70,8 +78,18 @@ def _elements(var, vrs, derivative_vrs):
     return out
 
 
-def flat_model_description(xml):
-    """The flat view (bytes) of the FMI 3 modelDescription.xml ``xml`` (bytes)."""
+def flat_model_description(xml: bytes) -> bytes:
+    """The flat view of an FMI 3 modelDescription.xml: every array element a scalar variable.
+
+    Args:
+        xml: The modelDescription.xml's bytes.
+
+    Returns:
+        The flat view's bytes.
+
+    Raises:
+        ParameterError: not FMI 3, or an array sized by a structural parameter.
+    """
     root = etree.fromstring(xml)
     if not root.get("fmiVersion", "").startswith("3."):
         raise ParameterError(f"only FMI 3 model descriptions have arrays to flatten, got fmiVersion {root.get('fmiVersion')!r}")
@@ -99,7 +117,7 @@ def flat_model_description(xml):
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def write_flat_fmu(fmu_path, target):
+def write_flat_fmu(fmu_path: str | os.PathLike, target: str | os.PathLike) -> Path:
     """Write the flat view of the FMI 3 FMU ``fmu_path`` to ``target`` (every other member as it is); returns target.
 
     Args:
