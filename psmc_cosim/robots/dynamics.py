@@ -1,35 +1,62 @@
-"""A chain's dynamics as numbers: its recordings (`recordings`) replayed with floats
+r"""A chain's dynamics as numbers: its recordings (`recordings`) replayed with floats
 (`tape.replay`, `tape.FLOAT_OPS`), so that Python computes exactly the operations of the
 generated C, in pinocchio's call style (``crba(model, data, q)`` with ``data = Data(model)``):
 
-    τ = M(q)·q̈ + C(q, q̇)·q̇ + g(q)
+$$\tau = M(q)\,\ddot q + C(q, \dot q)\,\dot q + g(q)$$
 
-- `rnea`: τ at (q, q̇, q̈); `nonlinear_effects`: h = C(q, q̇)q̇ + g(q) = τ(q, q̇, 0); `gravity`:
-  g(q) = h(q, 0); `crba`: M(q); `mass_and_bias`: (M, h) from one replay;
-- `forward_dynamics`: q̈ = M(q)⁻¹(τ − h(q, q̇)), with a Cholesky factor of M;
-- `partials`: ĥ, M̂ and the exact ∂h/∂q, ∂h/∂q̇, ∂M/∂q_j (the forward-mode passes of
-  `recordings.plant_model`: the numbers the controllers' C computes).
+- `rnea`: $\tau$ at $(q, \dot q, \ddot q)$; `nonlinear_effects`: $h = C(q, \dot q)\dot q + g(q) = \tau(q, \dot q, 0)$;
+  `gravity`: $g(q) = h(q, 0)$; `crba`: $M(q)$; `mass_and_bias`: $(M, h)$ from one replay;
+- `forward_dynamics`: $\ddot q = M(q)^{-1}(\tau - h(q, \dot q))$, with a Cholesky factor of $M$;
+- `partials`: $\hat h$, $\hat M$ and the exact $\partial h/\partial q$, $\partial h/\partial \dot q$,
+  $\partial M/\partial q_j$ (the forward-mode passes of `recordings.plant_model`: the numbers the
+  controllers' C computes).
 
 Another scalar type (intervals, numpy arrays of many states, `tape.Dual`s) replays the same
 recordings: ``tape.replay(recordings.plant_dynamics(model), recordings.inputs(q=Q, qd=QD), ops)``.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import recordings
 from .tape import replay
 
+if TYPE_CHECKING:
+    from collections.abc import Callable, Mapping, Sequence
+
+    from numpy.typing import ArrayLike
+
+    from .model import Model
+
 
 class Data:
     """The workspace of one Model's algorithms (like pinocchio's Data). Its recordings are made
-    on first use and kept per Model (`recordings`), so a Data costs nothing to create."""
+    on first use and kept per Model (`recordings`), so a Data costs nothing to create.
 
-    def __init__(self, model):
+    Args:
+        model: The chain it serves.
+    """
+
+    def __init__(self, model: Model):
         self.model = model
 
-    def replay(self, model, record, inputs, names=None):
-        """``record(model)``'s outputs ``names`` (default: all) replayed with floats on ``inputs``."""
+    def replay(self, model: Model, record: Callable, inputs: Mapping, names: Sequence[str] | None = None) -> dict:
+        """``record(model)``'s outputs replayed with floats on ``inputs``.
+
+        Args:
+            model: The chain (this Data's own).
+            record: A recording of `recordings` (e.g. ``recordings.plant_dynamics``).
+            inputs: The recording's inputs, from `recordings.inputs`.
+            names: The outputs wanted (None: all).
+
+        Returns:
+            {output name: float}.
+
+        Raises:
+            ValueError: ``model`` is not this Data's chain.
+        """
         if model is not self.model:
             raise ValueError(f"this Data belongs to the chain {self.model.name!r}, not to {model.name!r}")
         return replay(record(model), inputs, names=names)
@@ -44,7 +71,7 @@ def _mass(out, n):
     return np.array([[out[f"out->A[{i * n + k}]"] for k in range(n)] for i in range(n)], dtype=float)
 
 
-def rnea(model, data, q, qd, qdd):
+def rnea(model: Model, data: Data, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> np.ndarray:
     r"""The inverse dynamics $\tau = M(q)\ddot q + C(q, \dot q)\dot q + g(q)$, as the generated C computes it.
 
     Args:
@@ -61,25 +88,54 @@ def rnea(model, data, q, qd, qdd):
     return np.array([out[f"tau[{i}]"] for i in range(model.n)], dtype=float)
 
 
-def mass_and_bias(model, data, q, qd):
-    """(M(q), h(q, q̇)) from one replay of the plant's recording."""
+def mass_and_bias(model: Model, data: Data, q: ArrayLike, qd: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    r"""$(M(q), h(q, \dot q))$ from one replay of the plant's recording.
+
+    Args:
+        model: the chain (`model.Model`).
+        data: its workspace, ``Data(model)``.
+        q: the joint positions, n numbers.
+        qd: the joint velocities $\dot q$, n numbers.
+
+    Returns:
+        (M, shape (n, n); h, shape (n,)).
+    """
     out = data.replay(model, recordings.plant_dynamics, _inputs(q=q, qd=qd))
     return _mass(out, model.n), -np.array([out[f"out->f[{i}]"] for i in range(model.n)], dtype=float)
 
 
-def nonlinear_effects(model, data, q, qd):
-    """h(q, q̇) = C(q, q̇)·q̇ + g(q)."""
+def nonlinear_effects(model: Model, data: Data, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
+    r"""$h(q, \dot q) = C(q, \dot q)\,\dot q + g(q)$.
+
+    Args:
+        model: the chain (`model.Model`).
+        data: its workspace, ``Data(model)``.
+        q: the joint positions, n numbers.
+        qd: the joint velocities $\dot q$, n numbers.
+
+    Returns:
+        $h$, an array of shape (n,).
+    """
     n = model.n
     out = data.replay(model, recordings.plant_dynamics, _inputs(q=q, qd=qd), [f"out->f[{i}]" for i in range(n)])
     return -np.array([out[f"out->f[{i}]"] for i in range(n)], dtype=float)
 
 
-def gravity(model, data, q):
-    """g(q) = h(q, 0)."""
+def gravity(model: Model, data: Data, q: ArrayLike) -> np.ndarray:
+    """$g(q) = h(q, 0)$.
+
+    Args:
+        model: the chain (`model.Model`).
+        data: its workspace, ``Data(model)``.
+        q: the joint positions, n numbers.
+
+    Returns:
+        $g(q)$, an array of shape (n,).
+    """
     return nonlinear_effects(model, data, q, np.zeros(model.n))
 
 
-def crba(model, data, q):
+def crba(model: Model, data: Data, q: ArrayLike) -> np.ndarray:
     """The joint-space mass matrix $M(q)$, symmetric.
 
     Args:
@@ -95,8 +151,8 @@ def crba(model, data, q):
     return _mass(data.replay(model, recordings.plant_dynamics, _inputs(q=q, qd=np.zeros(n)), names), n)
 
 
-def forward_dynamics(model, data, q, qd, tau):
-    r"""q̈ = M(q)⁻¹(τ − C(q, q̇)q̇ − g(q)), solved with a Cholesky factor of M.
+def forward_dynamics(model: Model, data: Data, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> np.ndarray:
+    r"""$\ddot q = M(q)^{-1}(\tau - C(q, \dot q)\dot q - g(q))$, solved with a Cholesky factor of $M$.
 
     Args:
         model: the chain (`model.Model`).
@@ -113,9 +169,19 @@ def forward_dynamics(model, data, q, qd, tau):
     return np.linalg.solve(L.T, np.linalg.solve(L, np.asarray(tau, dtype=float) - h))
 
 
-def partials(model, data, q, qd):
-    """h (n,), M (n, n), ∂h/∂q (n, n), ∂h/∂q̇ (n, n) with [i, j] = ∂h_i/∂x_j, and ∂M/∂q (n, n, n)
-    with [j] = ∂M/∂q_j: one replay of the controller's recording (`recordings.plant_model`)."""
+def partials(model: Model, data: Data, q: ArrayLike, qd: ArrayLike) -> tuple[np.ndarray, ...]:
+    r"""The dynamics and their exact derivatives: one replay of the controller's recording (`recordings.plant_model`).
+
+    Args:
+        model: the chain (`model.Model`).
+        data: its workspace, ``Data(model)``.
+        q: the joint positions, n numbers.
+        qd: the joint velocities $\dot q$, n numbers.
+
+    Returns:
+        $h$ (n,), $M$ (n, n), $\partial h/\partial q$ (n, n), $\partial h/\partial \dot q$ (n, n) with
+        [i, j] $= \partial h_i/\partial x_j$, and $\partial M/\partial q$ (n, n, n) with [j] $= \partial M/\partial q_j$.
+    """
     n = model.n
     out = data.replay(model, recordings.plant_model, _inputs(x1=q, x2=qd))
     h = -np.array([out[f"out->f[{i}]"] for i in range(n)], dtype=float)

@@ -19,6 +19,7 @@ of the URDF are not part of the dynamics (as in pinocchio's rnea and aba).
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -48,22 +49,45 @@ class Body:
     """A rigid body: mass (kg), centre of mass ``com`` and rotational inertia ``inertia`` about
     the centre of mass, both in the body's frame."""
     mass: float
+    """The mass (kg)."""
     com: np.ndarray
+    """The centre of mass (m), shape (3,), in the body's frame."""
     inertia: np.ndarray
+    """The rotational inertia about the centre of mass (kg m²), 3x3, body axes."""
 
     @staticmethod
-    def empty():
-        """A body of no mass: zero centre of mass and zero inertia."""
+    def empty() -> Body:
+        """A body of no mass: zero centre of mass and zero inertia.
+
+        Returns:
+            The massless body.
+        """
         return Body(0.0, np.zeros(3), np.zeros((3, 3)))
 
-    def moved(self, rotation, translation):
-        """The same body expressed in a frame where its frame has axes ``rotation`` and origin
-        ``translation``: c' = R c + p, I' = R I Rᵀ."""
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> Body:
+        r"""The same body expressed in a frame where its frame has axes ``rotation`` and origin
+        ``translation``: $c' = R c + p$, $I' = R I R^T$.
+
+        Args:
+            rotation: R, 3x3: the body frame's axes in the new frame.
+            translation: p, (3,): the body frame's origin in the new frame.
+
+        Returns:
+            The body in the new frame.
+        """
         return Body(self.mass, rotation @ self.com + translation, rotation @ self.inertia @ rotation.T)
 
-    def merged(self, other):
-        """Two bodies rigidly joined (both in the same frame): m = m1 + m2,
-        c = (m1 c1 + m2 c2)/m, I = Σ I_i + m_i(|d_i|²·1 − d_i d_iᵀ) with d_i = c_i − c."""
+    def merged(self, other: Body) -> Body:
+        r"""Two bodies rigidly joined (both in the same frame): $m = m_1 + m_2$,
+        $c = (m_1 c_1 + m_2 c_2)/m$, $I = \sum_i I_i + m_i (\lVert d_i \rVert^2 \mathbf{1} - d_i d_i^T)$
+        with $d_i = c_i - c$.
+
+        Args:
+            other: The other body, in this body's frame.
+
+        Returns:
+            The joined body (the massless body when both have no mass).
+        """
         mass = self.mass + other.mass
         if mass == 0.0:
             return Body.empty()
@@ -74,8 +98,12 @@ class Body:
             inertia += body.inertia + body.mass * (d @ d * np.eye(3) - np.outer(d, d))
         return Body(mass, com, inertia)
 
-    def spatial(self):
-        """The 6x6 spatial inertia about the body frame's origin (see the module docstring)."""
+    def spatial(self) -> np.ndarray:
+        """The 6x6 spatial inertia about the body frame's origin (see the module docstring).
+
+        Returns:
+            The 6x6 matrix, angular part first.
+        """
         c = skew(self.com)
         out = np.empty((6, 6))
         out[:3, :3] = self.inertia + self.mass * c @ c.T
@@ -89,23 +117,39 @@ class Body:
 class Joint:
     """One moving joint and the body it carries (its child link with every link fixed to it)."""
     name: str
-    type: str                 # one of JOINT_TYPES
-    rotation: np.ndarray      # origin: the joint frame's axes in the parent body's frame
-    translation: np.ndarray   # origin: the joint frame's origin in the parent body's frame
-    axis: np.ndarray          # unit vector, joint frame
-    body: Body                # in the joint's (child) frame
-    link: str                 # the child link's name
-    lower: float | None = None      # position limits (None: not given)
+    """The joint's URDF name."""
+    type: str
+    """revolute, continuous or prismatic (JOINT_TYPES)."""
+    rotation: np.ndarray
+    """Its origin: the joint frame's axes in the parent body's frame (3x3)."""
+    translation: np.ndarray
+    """Its origin: the joint frame's origin in the parent body's frame (m)."""
+    axis: np.ndarray
+    """The unit axis, in the joint frame."""
+    body: Body
+    """The body it carries, in the joint's (child) frame."""
+    link: str
+    """The child link's name."""
+    lower: float | None = None
+    """The lower position limit (rad or m; None: not given)."""
     upper: float | None = None
-    velocity: float | None = None   # |q̇| limit
-    effort: float | None = None     # |τ| limit
+    """The upper position limit (None: not given)."""
+    velocity: float | None = None
+    r"""The $\lvert \dot{q} \rvert$ limit (None: not given)."""
+    effort: float | None = None
+    r"""The $\lvert \tau \rvert$ limit (None: not given)."""
 
     @property
-    def prismatic(self):
+    def prismatic(self) -> bool:
+        """The joint translates (rather than rotates)."""
         return self.type == "prismatic"
 
-    def subspace(self):
-        """S, the joint's motion subspace (6,): [axis; 0] (rotation) or [0; axis] (prismatic)."""
+    def subspace(self) -> np.ndarray:
+        """S, the joint's motion subspace (6,): [axis; 0] (rotation) or [0; axis] (prismatic).
+
+        Returns:
+            The (6,) vector, angular part first.
+        """
         return np.concatenate([np.zeros(3), self.axis] if self.prismatic else [self.axis, np.zeros(3)])
 
 
@@ -173,33 +217,61 @@ class Model:
     """The constants of a serial chain: its moving joints from the base to the tip, gravity.
     Immutable, and equal only to itself (hashable: `recordings` keeps its recordings per Model)."""
     name: str
+    """The robot's name (the URDF's)."""
     joints: tuple
+    """The moving joints (`Joint`), base to tip."""
     gravity: np.ndarray = field(default_factory=lambda: np.array(GRAVITY))
+    """Gravity in the base frame (m/s²)."""
     base: str = ""
+    """The base link's name."""
     tip: str = ""
-    source: str = ""          # the URDF file it was read from (for messages)
+    """The tip link's name."""
+    source: str = ""
+    """The URDF file it was read from (for messages)."""
 
     def __post_init__(self):
         if not 1 <= len(self.joints) <= MAX_JOINTS:
             raise ModelError(f"{self.name}: a chain of 1 to {MAX_JOINTS} moving joints is supported, got {len(self.joints)}")
 
     @property
-    def n(self):
+    def n(self) -> int:
+        """The number of moving joints."""
         return len(self.joints)
 
     @property
-    def names(self):
+    def names(self) -> tuple[str, ...]:
+        """The moving joints' names, base to tip."""
         return tuple(j.name for j in self.joints)
 
-    def joint(self, name):
-        """The moving joint called ``name``; ModelError names the joints otherwise."""
+    def joint(self, name: str) -> Joint:
+        """The moving joint called ``name``.
+
+        Args:
+            name: A moving joint's name.
+
+        Returns:
+            The joint.
+
+        Raises:
+            ModelError: no moving joint has that name (the message names them).
+        """
         for j in self.joints:
             if j.name == name:
                 return j
         raise ModelError(f"{self.name}: no moving joint {name!r} (joints: {', '.join(self.names)})")
 
-    def with_gravity(self, gravity):
-        """A copy of the model with ``gravity`` (3 finite numbers, m/s² in the base frame); ModelError otherwise."""
+    def with_gravity(self, gravity: Sequence[float]) -> Model:
+        """A copy of the model with another gravity.
+
+        Args:
+            gravity: 3 finite numbers, m/s² in the base frame.
+
+        Returns:
+            The copy.
+
+        Raises:
+            ModelError: not 3 finite numbers.
+        """
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ModelError(f"gravity must be 3 finite numbers, got {gravity!r}")

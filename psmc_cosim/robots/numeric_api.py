@@ -1,11 +1,14 @@
-"""The numeric API of a URDF plant spec (contract section 5): the chain's dynamics (`dynamics`) solved for q̈.
+r"""The numeric API of a URDF plant spec (contract section 5): the chain's dynamics (`dynamics`) solved for $\ddot q$.
 
-Both sides are manipulators, M(q)·q̈ + h(q, q̇) = τ with h = C(q, q̇)q̇ + g(q):
+Both sides are manipulators, $M(q)\ddot q + h(q, \dot q) = \tau$ with $h = C(q, \dot q)\dot q + g(q)$:
 
-    plant_numeric:   f = −M⁻¹h,  B = M⁻¹,  d = 0          (`dynamics.mass_and_bias`)
-    model_numeric:   f̂ = −M̂⁻¹ĥ,  B̂ = M̂⁻¹                (the controller's Model: its own constants)
-    model_jacobians: F = f̂ + B̂·u = M̂⁻¹(u − ĥ), so M̂·F = u − ĥ and, column j,
-                     ∂F/∂q_j = −M̂⁻¹(∂ĥ/∂q_j + ∂M̂/∂q_j·F),   ∂F/∂q̇_j = −M̂⁻¹·∂ĥ/∂q̇_j.
+- plant_numeric: $f = -M^{-1} h$, $B = M^{-1}$, $d = 0$ (`dynamics.mass_and_bias`);
+- model_numeric: $\hat f = -\hat M^{-1} \hat h$, $\hat B = \hat M^{-1}$ (the controller's Model: its own constants);
+- model_jacobians: $F = \hat f + \hat B u = \hat M^{-1}(u - \hat h)$, so $\hat M F = u - \hat h$ and, column $j$,
+
+$$\frac{\partial F}{\partial q_j} = -\hat M^{-1}\left(\frac{\partial \hat h}{\partial q_j}
++ \frac{\partial \hat M}{\partial q_j} F\right), \qquad
+\frac{\partial F}{\partial \dot q_j} = -\hat M^{-1} \frac{\partial \hat h}{\partial \dot q_j}.$$
 
 The dynamics are `dynamics`' replays of the chain's recordings: the same operations as the
 generated C. The partials ∂ĥ/∂q, ∂ĥ/∂q̇ and ∂M̂/∂q_j are exact forward-mode derivatives, not
@@ -15,9 +18,16 @@ computed once per state, and only the solve with u once per point.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import dynamics
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from .model import Model
 
 
 def _vector(x, n):
@@ -25,9 +35,14 @@ def _vector(x, n):
 
 
 class RobotNumeric:
-    """Evaluators of one spec: ``plant`` the true robot's Model, ``model`` the controller's."""
+    """Evaluators of one spec: ``plant`` the true robot's Model, ``model`` the controller's.
 
-    def __init__(self, plant, model):
+    Args:
+        plant: The true robot's chain.
+        model: The controller's chain (its own constants; the same joints).
+    """
+
+    def __init__(self, plant: Model, model: Model):
         self.n = plant.n
         self.plant_model, self.model_model = plant, model
         self._plant_data, self._model_data = dynamics.Data(plant), dynamics.Data(model)
@@ -47,26 +62,61 @@ class RobotNumeric:
         Minv = np.linalg.solve(M, np.eye(len(q)))
         return -Minv @ h, Minv
 
-    def plant(self, t, q, qd):
-        """(f, B, d) of q̈ = f + B·u + d; t is unused (the robot is time-invariant)."""
+    def plant(self, t: float, q: ArrayLike, qd: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        r"""$(f, B, d)$ of $\ddot q = f + B u + d$ for the true robot.
+
+        Args:
+            t: The time (unused: the robot is time-invariant).
+            q: The joint positions, n numbers.
+            qd: The joint velocities, n numbers.
+
+        Returns:
+            f (n,), B (n, n) and d (n,), zero.
+        """
         n = self.n
         f, B = self._last("plant", lambda q, qd: self._solved(self.plant_model, self._plant_data, q, qd),
                           _vector(q, n), _vector(qd, n))
         return f.copy(), B.copy(), np.zeros(n)
 
-    def model(self, q, qd):
-        """(f̂, B̂) of q̈ = f̂ + B̂·u."""
+    def model(self, q: ArrayLike, qd: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        r"""$(\hat f, \hat B)$ of $\ddot q = \hat f + \hat B u$ for the controller's model.
+
+        Args:
+            q: The joint positions, n numbers.
+            qd: The joint velocities, n numbers.
+
+        Returns:
+            $\hat f$ (n,) and $\hat B$ (n, n).
+        """
         n = self.n
         f, B = self._last("model", lambda q, qd: self._solved(self.model_model, self._model_data, q, qd),
                           _vector(q, n), _vector(qd, n))
         return f.copy(), B.copy()
 
-    def partials(self, q, qd):
-        """ĥ (n,), M̂ (n, n), ∂ĥ/∂q (n, n), ∂ĥ/∂q̇ (n, n), ∂M̂/∂q (n, n, n) with [j] = ∂M̂/∂q_j."""
+    def partials(self, q: ArrayLike, qd: ArrayLike) -> tuple[np.ndarray, ...]:
+        r"""The controller's model and its exact derivatives (`dynamics.partials`).
+
+        Args:
+            q: The joint positions, n numbers.
+            qd: The joint velocities, n numbers.
+
+        Returns:
+            $\hat h$ (n,), $\hat M$ (n, n), $\partial \hat h/\partial q$ (n, n), $\partial \hat h/\partial \dot q$ (n, n),
+            $\partial \hat M/\partial q$ (n, n, n) with [j] $= \partial \hat M/\partial q_j$.
+        """
         return dynamics.partials(self.model_model, self._model_data, q, qd)
 
-    def jacobians(self, q, qd, u):
-        """(∂F/∂q, ∂F/∂q̇) of F = f̂ + B̂·u; [i, j] = ∂F_i/∂x_j (module docstring)."""
+    def jacobians(self, q: ArrayLike, qd: ArrayLike, u: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        r"""$(\partial F/\partial q, \partial F/\partial \dot q)$ of $F = \hat f + \hat B u$ (module docstring).
+
+        Args:
+            q: The joint positions, n numbers.
+            qd: The joint velocities, n numbers.
+            u: The input, n numbers.
+
+        Returns:
+            The two (n, n) matrices, [i, j] $= \partial F_i/\partial x_j$.
+        """
         n = self.n
         q, qd, u = _vector(q, n), _vector(qd, n), _vector(u, n)
         h, M, dh_dq, dh_dqd, dM_dq = self._last("partials", self.partials, q, qd)

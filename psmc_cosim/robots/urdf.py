@@ -58,14 +58,13 @@ _NUMBERS = {"origin": ("xyz", "rpy"), "axis": ("xyz",), "limit": ("lower", "uppe
             "mass": ("value",), "inertia": _INERTIA, "mimic": ("multiplier", "offset")}
 
 
-def load(path, *, base=None, tip=None, overrides=None, gravity=None, lock_branches=False):
-    """The Model of the chain ``base`` -> ``tip`` of the URDF at ``path``.
-
-    ``overrides``: {link name: {"mass": kg}} applied to the URDF's links before merging (a
-    controller's model with a mismatch); a new mass scales the link's rotational inertia by
-    m_new/m (the same shape, denser). ``gravity``: 3 numbers in the base frame.
-    ``lock_branches``: a moving joint off the chain is held at q = 0 and merged like a fixed
-    one (e.g. a gripper's fingers), instead of refused when its branch carries mass.
+def load(path: str | Path, *, base: str | None = None, tip: str | None = None, overrides: dict | None = None,
+         gravity: tuple[float, float, float] | None = None, lock_branches: bool = False) -> Model:
+    """The Model of the chain ``base`` -> ``tip`` of the URDF at ``path``. ``overrides``: {link name:
+    {"mass": kg}} applied to the URDF's links before merging (a controller's model with a mismatch); a
+    new mass scales the link's rotational inertia by m_new/m (the same shape, denser). ``gravity``: 3
+    numbers in the base frame. ``lock_branches``: a moving joint off the chain is held at q = 0 and
+    merged like a fixed one (e.g. a gripper's fingers), instead of refused when its branch carries mass.
     """
     path = Path(path)
     fail = _failer(path)

@@ -47,8 +47,19 @@ def inside(folder, text, real_dirs=None):
     return Path(target)
 
 
-def resolve_urdf(spec_path, text):
-    """The URDF a plant spec names, ``text`` relative to the spec's folder (UrdfPathError: not in it)."""
+def resolve_urdf(spec_path: str | os.PathLike, text: str) -> Path:
+    """The URDF a plant spec names, relative to the spec's folder.
+
+    Args:
+        spec_path: The plant spec's file.
+        text: Its ``plant.urdf``, a path relative to the spec's folder.
+
+    Returns:
+        The URDF's real path (links resolved).
+
+    Raises:
+        UrdfPathError: the path is absolute or leaves the spec's folder.
+    """
     found = inside(Path(spec_path).parent, text)
     if found is None:
         raise UrdfPathError(f"{Path(spec_path).name}: plant.urdf {text!r}: the path must stay inside the spec's folder")
