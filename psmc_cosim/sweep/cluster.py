@@ -6,15 +6,29 @@ from __future__ import annotations
 
 import logging
 import os
+from typing import TYPE_CHECKING
 
 from ..errors import ParameterError
+
+if TYPE_CHECKING:
+    from distributed import Client
 
 CONNECT_TIMEOUT = "10s"
 
 
-def connect(scheduler=None, workers=None):
-    """A dask.distributed Client: to the scheduler at ``scheduler`` ("tcp://host:port"), else
-    to a new LocalCluster of ``workers`` processes (default one per core), one thread each."""
+def connect(scheduler: str | None = None, workers: int | None = None) -> Client:
+    """A dask.distributed Client to a scheduler, else to a new local cluster.
+
+    Args:
+        scheduler: The scheduler's address ("tcp://host:port"); None: a new LocalCluster.
+        workers: The LocalCluster's worker processes, one thread each (None: one per core).
+
+    Returns:
+        The client.
+
+    Raises:
+        ParameterError: no scheduler answers at ``scheduler``.
+    """
     from distributed import Client, LocalCluster
 
     if scheduler is not None:

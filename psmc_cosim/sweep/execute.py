@@ -12,6 +12,7 @@ import itertools
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
@@ -19,6 +20,10 @@ from ..errors import RunInterrupted
 from ..building.paths import check_output_file
 from . import runner, sizes, spec, store
 from .cluster import check_workers, close, connect
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Callable
 
 
 def _inline(sweep, loops, todo):
@@ -105,15 +110,11 @@ def _complete(row, sweep):
     return full | row
 
 
-def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=False, inline=False, fmu_dir=None,
-        on_row=None, max_runs=None, max_steps=None, announce=None):
-    """Run every run of ``sweep`` (a spec.Sweep or the path of a spec) not yet in ``out``
-    (with ``resume``); returns the rows as a DataFrame sorted by run. With ``out`` the rows
-    are appended to that Parquet file as they finish (and not kept in memory: the result is
-    read back from the file); an interruption keeps the finished ones. ``on_row(row)`` is
-    called in this process as each run finishes. Before anything starts the runs and steps
-    are counted (spec.size: ParameterError beyond ``max_runs`` / ``max_steps``, default
-    sizes.MAX_RUNS / MAX_STEPS), and ``announce(line)`` gets the time estimate (sizes.describe).
+def run(sweep: spec.Sweep | str | os.PathLike, out: str | os.PathLike | None = None, scheduler: str | None = None,
+        workers: int | None = None, resume: bool = False, progress: bool = False, inline: bool = False,
+        fmu_dir: str | os.PathLike | None = None, on_row: Callable[[dict], Any] | None = None,
+        max_runs: int | None = None, max_steps: int | None = None, announce: Callable[[str], Any] | None = None) -> pd.DataFrame:
+    """Run every run of ``sweep`` not yet in ``out``, counted first (`spec.size`); ``out`` gets each row as it finishes.
 
     Args:
         sweep: a `spec.Sweep`, or the path of a sweep spec.
@@ -131,6 +132,10 @@ def run(sweep, out=None, scheduler=None, workers=None, resume=False, progress=Fa
 
     Returns:
         The rows, one per run (its varied values and metrics), as a DataFrame sorted by ``run``.
+
+    Raises:
+        ParameterError: beyond ``max_runs`` / ``max_steps``, or a bad option.
+        RunInterrupted: on Ctrl-C (``out`` keeps the finished rows; ``--resume`` runs the rest).
     """
     from tqdm import tqdm
 
@@ -181,13 +186,28 @@ def _collect(finished, sweep, rows, sink, on_row, bar, count):
         bar.update()
 
 
-def frame(rows, sweep):
-    """Rows as a DataFrame in the store's column order, sorted by run."""
+def frame(rows: list[dict], sweep: spec.Sweep) -> pd.DataFrame:
+    """Rows as a DataFrame in the store's column order, sorted by run.
+
+    Args:
+        rows: One dict per run (its columns).
+        sweep: The sweep (its varied keys and metrics name the columns).
+
+    Returns:
+        The DataFrame, sorted by ``run``.
+    """
     columns = store.schema(sweep.varied, sweep.metrics).names
     df = pd.DataFrame(rows, columns=columns)
     return df.sort_values("run", kind="stable").reset_index(drop=True)
 
 
-def read(path):
-    """The rows of a sweep's Parquet file, sorted by run."""
+def read(path: str | os.PathLike) -> pd.DataFrame:
+    """The rows of a sweep's Parquet file, sorted by run.
+
+    Args:
+        path: The file ``psmc sweep --out`` wrote.
+
+    Returns:
+        The rows, sorted by ``run``.
+    """
     return pd.read_parquet(Path(path)).sort_values("run", kind="stable").reset_index(drop=True)

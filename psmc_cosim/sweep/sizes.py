@@ -56,8 +56,11 @@ S_PER_RUN = 3e-4       # s: `python benchmarks/bench_sizes.py` (README, Sizes): 
 class Size:
     """The size of a sweep or tune that `check` let through: its runs, the longest run's steps and the total steps."""
     n_runs: int
-    steps_per_run: int      # the longest run's communication steps
+    """The number of runs."""
+    steps_per_run: int
+    """The longest run's communication steps."""
     total_steps: int
+    """The communication steps over all runs."""
 
 
 def _refuse(what, count, noun, limit, option):
@@ -69,11 +72,28 @@ def _n(x):
     return str(int(x)) if x < 1e7 else f"{x:.3g}"
 
 
-def check(n_runs, steps_per_run, total_steps=None, *, max_runs=MAX_RUNS, max_steps=MAX_STEPS,
-          runs_option="--max-runs", steps_option="--max-steps", what="sweep",
-          run_hint="lower stop or raise step") -> Size:
-    """The size of ``n_runs`` runs of at most ``steps_per_run`` steps (``total_steps`` over
-    all of them, default their product), refused beyond a limit (see the module docstring)."""
+def check(n_runs: int, steps_per_run: int, total_steps: int | None = None, *, max_runs: int | None = MAX_RUNS,
+          max_steps: int | None = MAX_STEPS, runs_option: str = "--max-runs", steps_option: str = "--max-steps",
+          what: str = "sweep", run_hint: str = "lower stop or raise step") -> Size:
+    """The size of a sweep or tune, refused beyond a limit (see the module docstring).
+
+    Args:
+        n_runs: The number of runs.
+        steps_per_run: The longest run's communication steps.
+        total_steps: The steps over all runs (None: their product).
+        max_runs: The most runs allowed (None: no limit).
+        max_steps: The most steps in all allowed (None: no limit).
+        runs_option: The option that raises ``max_runs``, as the message names it.
+        steps_option: The option that raises ``max_steps``.
+        what: What is sized, as the message names it (e.g. the spec's path).
+        run_hint: What the message suggests for a run longer than one run may be.
+
+    Returns:
+        The size.
+
+    Raises:
+        ParameterError: beyond a limit, naming it and the option that raises it.
+    """
     n_runs, steps_per_run = int(n_runs), int(steps_per_run)
     total = n_runs * steps_per_run if total_steps is None else int(total_steps)
     if max_runs is not None and n_runs > max_runs:
@@ -86,8 +106,20 @@ def check(n_runs, steps_per_run, total_steps=None, *, max_runs=MAX_RUNS, max_ste
     return Size(n_runs, steps_per_run, total)
 
 
-def estimate(total_steps, n_runs, workers=1, us_per_step=US_PER_STEP, s_per_run=S_PER_RUN):
-    """Seconds that ``n_runs`` runs of ``total_steps`` steps in all take on ``workers``."""
+def estimate(total_steps: int, n_runs: int, workers: int | None = 1, us_per_step: float = US_PER_STEP,
+             s_per_run: float = S_PER_RUN) -> float:
+    """Seconds that ``n_runs`` runs of ``total_steps`` steps in all take on ``workers``.
+
+    Args:
+        total_steps: The steps over all runs.
+        n_runs: The number of runs.
+        workers: The number of workers (None or 0: one).
+        us_per_step: The measured cost of one step (us).
+        s_per_run: The measured cost of one run beyond its steps (s).
+
+    Returns:
+        The estimate (s).
+    """
     return (total_steps * us_per_step * 1e-6 + n_runs * s_per_run) / max(int(workers or 1), 1)
 
 
@@ -102,8 +134,17 @@ def duration(seconds):
     return f"{seconds / 86400:.3g} days"
 
 
-def describe(size, workers=1, what="sweep"):
-    """The one line that states the size and the estimate."""
+def describe(size: Size, workers: int | None = 1, what: str = "sweep") -> str:
+    """The one line that states the size and the estimate.
+
+    Args:
+        size: The size, from `check`.
+        workers: The number of workers.
+        what: ``"sweep"`` or ``"tune"``: the command the line names.
+
+    Returns:
+        The line.
+    """
     workers = max(int(workers or 1), 1)
     t = estimate(size.total_steps, size.n_runs, workers)
     return (f"psmc {what}: {size.n_runs} runs, {size.total_steps:.3g} steps: about {duration(t)} on {workers} "

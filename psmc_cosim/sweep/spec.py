@@ -36,6 +36,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -44,6 +45,9 @@ from ..errors import PsmcError
 from ..cosim.system import with_monitor
 from ..specfile import SpecFile
 from . import columns
+
+if TYPE_CHECKING:
+    from .sizes import Size
 
 # The Monitor outputs a run can keep (row columns), by the Monitor input group they need
 # (system.MONITOR_GROUPS): a sweep connects only the groups of its metrics.
@@ -71,17 +75,29 @@ class Sweep:
     """A loaded spec: ``system`` (with its Monitor), the horizon, the metrics, and ``runs``:
     one {parameter key: value} per run, in run order (grid point major, draw minor)."""
     path: Path
+    """The spec file."""
     system: object
+    """The scenario's loop with its Monitor (a `cosim.system.System`)."""
     stop: float
+    """Each run's horizon (s)."""
     step: float
-    metrics: tuple                    # the row's metric columns (columns.expand: per coordinate and aggregate)
-    varied: tuple                     # the parameter keys the runs vary (row columns)
-    grid: tuple = ()                  # those of them on the grid (the rest are Monte Carlo draws)
-    runs: Sequence = field(default_factory=list)  # Runs: made when asked for
-    digest: str = ""                  # identifies the runs: --resume refuses another sweep's file
+    """The communication step (s), unless the grid varies it."""
+    metrics: tuple
+    """The row's metric columns (columns.expand: per coordinate and aggregate)."""
+    varied: tuple
+    """The parameter keys the runs vary (row columns)."""
+    grid: tuple = ()
+    """Those of them on the grid (the rest are Monte Carlo draws)."""
+    runs: Sequence = field(default_factory=list)
+    """One {parameter key: value} per run (`Runs`: made when asked for)."""
+    digest: str = ""
+    """Identifies the runs: ``--resume`` refuses another sweep's file."""
     scenario: str = "sine"
-    parameters: dict = field(default_factory=dict)   # the [parameters] table
-    monitor: dict = field(default_factory=dict)      # the [monitor] table
+    """The scenario the loop is."""
+    parameters: dict = field(default_factory=dict)
+    """The [parameters] table."""
+    monitor: dict = field(default_factory=dict)
+    """The [monitor] table."""
 
 
 def monitor_groups(metrics):
@@ -122,10 +138,12 @@ class Draws:
     """Seeded Monte Carlo draws, made when asked for: draw j is row j of
     ``default_rng(seed).random((n, len(keys)))`` scaled to [lo, hi) per key, the same numbers
     as drawing them all at once (PCG64 advanced to the row: one 64-bit word a double), in
-    blocks of BLOCK rows, so that memory does not grow with ``n``."""
+    blocks of BLOCK rows, so that memory does not grow with ``n``: the draws of ``keys`` in
+    [``lows``, ``highs``), ``n`` of them, seeded by ``seed``."""
     BLOCK = 4096
 
-    def __init__(self, keys=(), lows=(), highs=(), n=1, seed=0):
+    def __init__(self, keys: Sequence[str] = (), lows: Sequence[float] = (), highs: Sequence[float] = (),
+                 n: int = 1, seed: int = 0):
         self.keys, self.n, self.seed = tuple(keys), int(n), int(seed)
         self.lows, self.highs = np.asarray(lows, dtype=float), np.asarray(highs, dtype=float)
         self._state = np.random.PCG64(self.seed).state if self.keys else None
@@ -147,7 +165,7 @@ class Draws:
         """The values of draw ``j`` (0 <= j < n), in the order of ``keys``."""
         return self._rows(j // self.BLOCK)[j % self.BLOCK] if self.keys else ()
 
-    def describe(self):
+    def describe(self) -> list:
         """What identifies the draws (for the digest): [keys, lows, highs, n, seed]."""
         return [list(self.keys), self.lows.tolist(), self.highs.tolist(), self.n, self.seed]
 
@@ -248,9 +266,10 @@ class Runs(Sequence):
     """The runs of a sweep, made when asked for: run i is grid point i // len(draws) (the
     grid's axes as a mixed-radix number, the last key fastest, as itertools.product) and draw
     i % len(draws). Indexable (also by slice: a list) and iterable in run order, in memory
-    of the axes and one block of draws, whatever the number of runs."""
+    of the axes and one block of draws, whatever the number of runs. ``grid``: {key: the
+    axis's values}, in axis order; ``draws``: the `Draws`."""
 
-    def __init__(self, grid, draws):
+    def __init__(self, grid: dict[str, Sequence], draws: Draws):
         self.grid, self.draws = dict(grid), draws
         self.keys = (*self.grid, *draws.keys)
         self.points = math.prod(len(v) for v in self.grid.values())
@@ -258,8 +277,8 @@ class Runs(Sequence):
     def __len__(self):
         return self.points * len(self.draws)
 
-    def point(self, p):
-        """The grid values of grid point ``p``."""
+    def point(self, p: int) -> tuple:
+        """The grid values of grid point ``p``, in axis order."""
         values = []
         for axis in reversed(self.grid.values()):
             p, r = divmod(p, len(axis))
@@ -286,7 +305,7 @@ class Runs(Sequence):
 
     __hash__ = None
 
-    def steps(self, default):
+    def steps(self, default: float) -> dict[float, int]:
         """{communication step: number of runs at it}: the grid's step axis, else ``default``."""
         axis = self.grid.get(STEP)
         if axis is None:
@@ -297,13 +316,20 @@ class Runs(Sequence):
             out[h] = out.get(h, 0) + per
         return out
 
-    def describe(self):
+    def describe(self) -> list:
         """What identifies the runs (for the digest), without making them."""
         return [{k: list(v) for k, v in self.grid.items()}, self.draws.describe()]
 
 
-def load(path) -> Sweep:
-    """Load and check the sweep spec at ``path``."""
+def load(path: str | Path) -> Sweep:
+    """Load and check a sweep spec.
+
+    Args:
+        path: The TOML file.
+
+    Returns:
+        The loaded sweep (ParameterError names the file, the key and the problem otherwise).
+    """
     f = SpecFile.open(path, "sweep spec")
     data = f.data
     f.only_keys(data, "", _KEYS)
@@ -350,9 +376,20 @@ def step_counts(sweep):
     return out
 
 
-def size(sweep, max_runs=None, max_steps=None):
-    """The sweep's runs and steps counted (sizes.check), from its axes: ParameterError beyond
-    a limit (default sizes.MAX_RUNS, sizes.MAX_STEPS)."""
+def size(sweep: Sweep, max_runs: int | None = None, max_steps: int | None = None) -> Size:
+    """The sweep's runs and steps counted (sizes.check), from its axes.
+
+    Args:
+        sweep: The loaded sweep.
+        max_runs: The most runs allowed (None: sizes.MAX_RUNS).
+        max_steps: The most steps allowed (None: sizes.MAX_STEPS).
+
+    Returns:
+        The counts.
+
+    Raises:
+        ParameterError: beyond a limit.
+    """
     from . import sizes
 
     runs = sweep.runs
