@@ -6,13 +6,18 @@ grid parameter, one series per value of the second (or the median and range over
 every run's value against its number without a grid)."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import jinja2
 import numpy as np
 
 from .. import interactive
 from ..figures import pyplot, svg_of
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def _figure():
@@ -39,9 +44,19 @@ def label_colour(cell):
     return "k" if contrast(cell, (0, 0, 0)) >= contrast(cell, (1, 1, 1)) else "w"
 
 
-def heatmap(ok, x, y, metric):
+def heatmap(ok: pd.DataFrame, x: str, y: str, metric: str) -> str:
     """Median of ``metric`` over the runs at each (x, y) grid point, as an SVG (vector cells; each
-    label black or white by contrast with its cell, an SVG group with id heatmap-label-I-J)."""
+    label black or white by contrast with its cell, an SVG group with id heatmap-label-I-J).
+
+    Args:
+        ok: The rows that did not diverge.
+        x: The grid key on the x axis.
+        y: The grid key on the y axis.
+        metric: The metric column.
+
+    Returns:
+        The SVG text.
+    """
     table = ok.pivot_table(index=y, columns=x, values=metric, aggfunc="median")
     fig, ax = _figure()
     values = table.to_numpy(dtype=float)
@@ -60,8 +75,17 @@ def heatmap(ok, x, y, metric):
     return svg_of(fig)
 
 
-def curve(ok, x, metric):
-    """Median and range of ``metric`` over the runs at each value of ``x``."""
+def curve(ok: pd.DataFrame, x: str, metric: str) -> str:
+    """Median and range of ``metric`` over the runs at each value of ``x``.
+
+    Args:
+        ok: The rows that did not diverge.
+        x: The grid key on the x axis.
+        metric: The metric column.
+
+    Returns:
+        The SVG text.
+    """
     g = ok.groupby(x)[metric]
     fig, ax = _figure()
     ax.plot(g.median().index, g.median().to_numpy(), "o-", label="median")
@@ -72,8 +96,16 @@ def curve(ok, x, metric):
     return svg_of(fig)
 
 
-def histogram(ok, metric) -> str:
-    """The histogram of ``metric`` over the runs ``ok`` (its finite values), as an SVG."""
+def histogram(ok: pd.DataFrame, metric: str) -> str:
+    """The histogram of ``metric`` over the runs ``ok`` (its finite values), as an SVG.
+
+    Args:
+        ok: The rows that did not diverge.
+        metric: The metric column.
+
+    Returns:
+        The SVG text.
+    """
     values = ok[metric].to_numpy(dtype=float)
     values = values[np.isfinite(values)]
     fig, ax = _figure()
@@ -119,7 +151,7 @@ def explorable(ok, grid_keys, metric):
     return interactive.plot(series, f"{metric} against {x}", metric, xlabel=x, logx=logx)
 
 
-def write(path, rows, sweep, command: str) -> Path:
+def write(path: str | os.PathLike, rows: pd.DataFrame, sweep: Any, command: str) -> Path:
     """Write the page for ``rows`` (execute.frame) to ``path``; returns the path.
 
     Args:

@@ -16,6 +16,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -28,6 +29,13 @@ from ..plants.symbols import wording
 from . import columns
 from .spec import METRICS, STEP, step_counts, steps
 
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Mapping, Sequence
+
+    from ..cosim.system import System
+    from .spec import Sweep
+
 CHUNK_STEPS = 5000          # communication steps per doStep of the container
 MONITOR_OUTPUTS = (*METRICS, "diverged", "diverged_at", "samples")
 
@@ -36,18 +44,38 @@ MONITOR_OUTPUTS = (*METRICS, "diverged", "diverged_at", "samples")
 class Loop:
     """A sweep's loop built once (`make_loop`): the container FMU and its digest, the step and the steps of a run,
     the metric columns of a row, the Monitor's divergence limit and the number of coordinates."""
-    fmu: bytes              # the container FMU
-    digest: str             # sha256 of ``fmu``: the workers' cache key
+    fmu: bytes
+    """The container FMU's bytes."""
+    digest: str
+    """The SHA-256 of ``fmu``: the workers' cache key."""
     step: float
+    """The communication step (s)."""
     n_steps: int
-    metrics: tuple          # the row's metric columns (columns.expand: per coordinate and aggregate)
-    q_limit: float          # the Monitor's divergence limit (its first coordinate's)
-    n: int = 1              # the loop's coordinates
+    """The communication steps of a run."""
+    metrics: tuple
+    """The row's metric columns (columns.expand: per coordinate and aggregate)."""
+    q_limit: float
+    """The Monitor's divergence limit (its first coordinate's)."""
+    n: int = 1
+    """The loop's coordinates."""
 
 
-def make_loop(system, stop, step, keys, metrics=METRICS, fmu_dir=None) -> Loop:
+def make_loop(system: System, stop: float, step: float, keys: Sequence[str], metrics: Sequence[str] = METRICS,
+              fmu_dir: str | os.PathLike | None = None) -> Loop:
     """The container FMU of ``system`` (with its Monitor) at communication step ``step``, with
-    the parameters ``keys`` exposed (at the system's values) for the runs to set."""
+    the parameters ``keys`` exposed (at the system's values) for the runs to set.
+
+    Args:
+        system: The loop with its Monitor.
+        stop: A run's horizon (s).
+        step: The communication step (s).
+        keys: The ``instance.param`` keys the runs set.
+        metrics: The row's metric columns.
+        fmu_dir: The build folder (None: the default).
+
+    Returns:
+        The loop, ready to ship to the workers.
+    """
     system = copy.deepcopy(system)
     for key in keys:
         system.set(key, system.get(key))
@@ -60,9 +88,18 @@ def make_loop(system, stop, step, keys, metrics=METRICS, fmu_dir=None) -> Loop:
                 float(limit[0] if isinstance(limit, list) else limit), n)
 
 
-def build_loop(sweep, step, fmu_dir=None) -> Loop:
+def build_loop(sweep: Sweep, step: float, fmu_dir: str | os.PathLike | None = None) -> Loop:
     """The sweep's container FMU at communication step ``step`` (its varied parameters at
-    run 0's values)."""
+    run 0's values).
+
+    Args:
+        sweep: The loaded sweep.
+        step: The communication step (s).
+        fmu_dir: The build folder (None: the default).
+
+    Returns:
+        The loop.
+    """
     system = copy.deepcopy(sweep.system)
     for key, value in (sweep.runs[0] if sweep.runs else {}).items():
         if key != STEP:
@@ -213,9 +250,18 @@ def _advance(inst, loop, every, vrs=(), times=None, rows=None):
     return reason
 
 
-def run(loop, index, params):
-    """Run ``params`` ({key: value}) as run number ``index``; returns its row. A run that
-    diverges or whose FMU fails is a row with its reason, never an exception."""
+def run(loop: Loop, index: int, params: Mapping[str, float]) -> dict:
+    """Run ``params`` as run number ``index``. A run that diverges or whose FMU fails is a row
+    with its reason, never an exception.
+
+    Args:
+        loop: The loop (`make_loop`).
+        index: The run's number (the row's ``run``).
+        params: {key: value} of the run (``step`` is the loop's own).
+
+    Returns:
+        The row: ``run``, the params, the metrics and the run's outcome.
+    """
     row = {"run": index, **params}
     t0 = time.perf_counter()
     try:
@@ -278,7 +324,8 @@ def _advance_traced(inst, loop, every, vrs, env_vrs, windows, rec):
     return reason
 
 
-def trace(loop, params, columns, record_every, envelope=(), windows=()):
+def trace(loop: Loop, params: Mapping[str, float], columns: Sequence[str], record_every: int,
+          envelope: Sequence[str] = (), windows: Sequence[tuple[int, int]] = ()) -> tuple[pd.DataFrame, dict, str, dict[str, Any]]:
     """Run ``params`` and record the container outputs ``columns`` every ``record_every``
     steps (every CHUNK_STEPS without columns) and at the stop time: (DataFrame indexed by
     time, Monitor outputs as ``metrics_row`` reads them, divergence reason or "", extras). The
@@ -288,7 +335,19 @@ def trace(loop, params, columns, record_every, envelope=(), windows=()):
     bucket = ``record_every``: the extremes of every step since the previous point); ``windows``
     are step ranges [k0, k1] (multiples of ``record_every``) recorded at every step. extras:
     {"envelope": DataFrame of the ``envelope`` outputs indexed by time, "windows": [(k0, DataFrame
-    of ``columns`` at steps k0, k0 + 1, ...)]}."""
+    of ``columns`` at steps k0, k0 + 1, ...)]}.
+
+    Args:
+        loop: The loop (`make_loop`).
+        params: {key: value} of the run.
+        columns: The container outputs recorded.
+        record_every: Record every this many steps.
+        envelope: Container outputs read at the same points.
+        windows: Step ranges recorded at every step.
+
+    Returns:
+        (trace, Monitor outputs, divergence reason or "", extras).
+    """
     inst = _instance(loop)
     rec = {"times": [], "rows": [], "env": [], "windows": []}
     monitor, reason = {}, ""

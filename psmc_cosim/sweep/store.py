@@ -15,7 +15,9 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -27,7 +29,7 @@ FLUSH_SECONDS = 2.0
 _DIGEST_KEY = b"psmc_sweep_digest"
 
 
-def schema(varied, metrics, extra=()) -> pa.Schema:
+def schema(varied: Sequence[str], metrics: Sequence[str], extra: Sequence[pa.Field] = ()) -> pa.Schema:
     """The rows' columns: run, the varied parameters, the metrics, diverged, reason, step_us, seconds.
 
     Args:
@@ -68,7 +70,7 @@ def _journal_rows(path, digest):
     return rows
 
 
-def read_done(path, sweep):
+def read_done(path: str | os.PathLike, sweep: Any) -> pa.Table | None:
     """The rows of a finished, interrupted or killed sweep at ``path``, for --resume.
 
     Args:
@@ -114,7 +116,7 @@ class RowStore:
         previous: A pyarrow Table of rows already done (`read_done`), written first.
     """
 
-    def __init__(self, path, sweep, previous=None):
+    def __init__(self, path: str | os.PathLike, sweep: Any, previous: pa.Table | None = None):
         self.path = Path(path)
         self.partial = self.path.with_name(self.path.name + ".partial")
         self.schema = schema(sweep.varied, sweep.metrics, getattr(sweep, "extra", ())).with_metadata(
@@ -133,14 +135,18 @@ class RowStore:
         self.journal.write(json.dumps(record) + "\n")
         self.journal.flush()
 
-    def append(self, row: dict):
-        """Add one row ({column: value}): journalled now, written at the next flush."""
+    def append(self, row: dict) -> None:
+        """Add one row: journalled now, written at the next flush.
+
+        Args:
+            row: {column: value}.
+        """
         self._journal(row)
         self.rows.append(row)
         if len(self.rows) >= FLUSH_ROWS or time.monotonic() - self.last >= FLUSH_SECONDS:
             self.flush()
 
-    def flush(self):
+    def flush(self) -> None:
         """Write the buffered rows to the Parquet file."""
         if self.rows:
             table = pa.Table.from_pylist(self.rows, schema=self.schema)
