@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 import pyarrow as pa
@@ -21,6 +22,12 @@ from ..errors import ParameterError, RunInterrupted
 from ..sweep import runner, sizes, store
 from ..sweep.cluster import check_workers, close, connect
 from . import objective, spec, study as studies
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Callable
+
+    import optuna
 
 ATTR = studies.ATTR
 EXTRA = (pa.field("feasible", pa.bool_()), pa.field("state", pa.string()))
@@ -222,16 +229,30 @@ def check_resume(tune, out, resume):
         raise ParameterError(f"--out: {path} already holds a tune's study; give --resume to continue it or a new --out")
 
 
-def size(tune, trials, max_steps=sizes.MAX_STEPS):
+def size(tune: spec.Tune, trials: int, max_steps: int | None = sizes.MAX_STEPS) -> sizes.Size:
     """The tune's size for the shared limits (sweep.sizes): trials x scenarios runs, the longest
-    scenario's steps, trials x the steps of every scenario in all; ParameterError beyond them."""
+    scenario's steps, trials x the steps of every scenario in all.
+
+    Args:
+        tune: The loaded spec.
+        trials: The number of trials.
+        max_steps: The most communication steps in all (None: no limit).
+
+    Returns:
+        The size.
+
+    Raises:
+        ParameterError: beyond a limit.
+    """
     longest = max(spec.steps(r.stop, tune.step) for r in tune.runs)
     return sizes.check(trials * len(tune.runs), longest, tune.total_steps(trials), max_runs=None, max_steps=max_steps,
                        what="psmc tune", run_hint="lower the scenario's stop or raise step")
 
 
-def run(tune, out, trials=None, scheduler=None, workers=None, resume=False, inline=False, fmu_dir=None,
-        on_trial=None, progress=False, max_steps=sizes.MAX_STEPS, announce=None):
+def run(tune: spec.Tune | str | os.PathLike, out: str | os.PathLike, trials: int | None = None, scheduler: str | None = None,
+        workers: int | None = None, resume: bool = False, inline: bool = False, fmu_dir: str | os.PathLike | None = None,
+        on_trial: Callable[[dict], Any] | None = None, progress: bool = False, max_steps: int | None = sizes.MAX_STEPS,
+        announce: Callable[[str], Any] | None = None) -> tuple[pd.DataFrame, optuna.Study]:
     """Run the tune ``tune`` (a spec.Tune or a spec's path) until its study holds ``trials``
     finished trials (default the spec's); returns (rows as a DataFrame sorted by trial, study).
     ``on_trial(row)`` is called in this process as each trial finishes. The size is checked

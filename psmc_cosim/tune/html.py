@@ -5,7 +5,9 @@ trial's traces (every scenario re-run in this process with sweep.runner.trace)."
 from __future__ import annotations
 
 import html as _html
+import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,6 +16,12 @@ from ..figures import pyplot, svg_of, time_series
 from ..sweep import runner
 from . import execute, report
 
+if TYPE_CHECKING:
+    import optuna
+    import pandas as pd
+
+    from .spec import Goal, Tune
+
 TRACE_POINTS = 4000   # samples per trace at most
 
 
@@ -21,8 +29,17 @@ def _figure():
     return pyplot().subplots(figsize=(6.4, 3.4), dpi=100)
 
 
-def history(tune, df, goal):
-    """Each trial's value of ``goal`` (feasible: filled, infeasible: grey) and the best feasible so far."""
+def history(tune: Tune, df: pd.DataFrame, goal: Goal) -> str:
+    """Each trial's value of ``goal`` (feasible: filled, infeasible: grey) and the best feasible so far.
+
+    Args:
+        tune: The loaded spec (`spec.Tune`).
+        df: The trials' rows.
+        goal: The objective plotted.
+
+    Returns:
+        The SVG text.
+    """
     fig, ax = _figure()
     ok = df["feasible"] & (df["state"] == "COMPLETE")
     y = df[goal.column].to_numpy(dtype=float)
@@ -41,8 +58,16 @@ def history(tune, df, goal):
     return svg_of(fig)
 
 
-def front(tune, df):
-    """The feasible trials in the plane of the first two objectives, the Pareto set marked."""
+def front(tune: Tune, df: pd.DataFrame) -> str:
+    """The feasible trials in the plane of the first two objectives, the Pareto set marked.
+
+    Args:
+        tune: The loaded spec (two objectives or more).
+        df: The trials' rows.
+
+    Returns:
+        The SVG text.
+    """
     fig, ax = _figure()
     a, b = tune.objectives[:2]
     ok = report.feasible_rows(df)
@@ -108,7 +133,8 @@ def _plot(series, ylabel, title):
     return interactive.plot(lines, title, ylabel, svg=time_series(series, ylabel, title))
 
 
-def write(path, tune, df, study, command: str, lines, fmu_dir=None) -> Path:
+def write(path: str | os.PathLike, tune: Tune, df: pd.DataFrame, study: optuna.Study, command: str, lines: list[str],
+          fmu_dir: str | os.PathLike | None = None) -> Path:
     """Write the page (``lines``: report.summary_lines); returns its path.
 
     Args:

@@ -9,7 +9,10 @@ the feasible trials no other feasible trial dominates (no worse in every objecti
 from __future__ import annotations
 
 import math
+import os
 import shlex
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +20,11 @@ from ..analysis import conditions
 from ..errors import PsmcError
 from ..verdicts import surface
 from . import objective
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .spec import Run, Tune
 
 
 def _signed(tune, df):
@@ -30,7 +38,7 @@ def feasible_rows(df):
     return df[df["feasible"] & (df["state"] == "COMPLETE")]
 
 
-def pareto(tune, df):
+def pareto(tune: Tune, df: pd.DataFrame) -> pd.DataFrame:
     """The rows of the Pareto set of the feasible trials (one row for one objective: the best).
 
     Args:
@@ -50,7 +58,7 @@ def pareto(tune, df):
     return rows.iloc[keep]
 
 
-def best(tune, df):
+def best(tune: Tune, df: pd.DataFrame) -> pd.Series | None:
     """The best feasible row (the first objective decides within a Pareto set), or None.
 
     Args:
@@ -66,8 +74,16 @@ def best(tune, df):
     return front.iloc[int(np.argmin(_signed(tune, front)[:, 0]))]
 
 
-def params_of(tune, row):
-    """{key: value} of a row's searched parameters (whole numbers for integer parameters)."""
+def params_of(tune: Tune, row: Mapping) -> dict[str, float]:
+    """{key: value} of a row's searched parameters (whole numbers for integer parameters).
+
+    Args:
+        tune: The loaded spec (`spec.Tune`).
+        row: A trial's row.
+
+    Returns:
+        {parameter key: value}.
+    """
     return {p.key: (int(row[p.key]) if p.integer else float(row[p.key])) for p in tune.search}
 
 
@@ -75,9 +91,18 @@ def _text(value):
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
-def command(tune, run, params):
+def command(tune: Tune, run: Run, params: Mapping[str, float]) -> str:
     """The `psmc simulate` command of one scenario of a trial: its fixed parameters and the
-    trial's, every value in full (repr: the float itself)."""
+    trial's, every value in full (repr: the float itself).
+
+    Args:
+        tune: The loaded spec (`spec.Tune`).
+        run: One of its scenarios (``tune.runs``).
+        params: The trial's parameters (`params_of`).
+
+    Returns:
+        The command line, shell-quoted.
+    """
     words = ["psmc", "simulate", run.scenario, "--step", repr(tune.step), "--stop", repr(run.stop),
              "--controller", tune.controller]
     if tune.plant is not None:
@@ -88,8 +113,16 @@ def command(tune, run, params):
     return " ".join(shlex.quote(w) for w in words)
 
 
-def metrics_of(tune, row):
-    """{scenario: {metric: value}} of a row (Monitor metric names)."""
+def metrics_of(tune: Tune, row: Mapping) -> dict[str, dict[str, float | None]]:
+    """{scenario: {metric: value}} of a row (Monitor metric names).
+
+    Args:
+        tune: The loaded spec (`spec.Tune`).
+        row: A trial's row.
+
+    Returns:
+        The metrics per scenario; None for a non-finite value.
+    """
     return {r.name: {m: _plain(row[f"{r.name}.{m}"]) for m in r.metrics} for r in tune.runs}
 
 
@@ -176,7 +209,8 @@ def counts(df) -> dict:
             "failed": int(((df["state"] == "FAIL") & ~reasons.str.startswith("rejected")).sum())}
 
 
-def summary_lines(tune, df, out, study_file, fmu_dir=None):
+def summary_lines(tune: Tune, df: pd.DataFrame, out: str | os.PathLike, study_file: str | os.PathLike,
+                  fmu_dir: str | os.PathLike | None = None) -> list[str]:
     """The human report: counts, the best trial (or the Pareto set), its commands and verdicts.
 
     Args:
@@ -208,7 +242,7 @@ def summary_lines(tune, df, out, study_file, fmu_dir=None):
     return lines + verdict_lines(tune, params, fmu_dir)
 
 
-def summary(tune, df, out, study_file):
+def summary(tune: Tune, df: pd.DataFrame, out: str | os.PathLike, study_file: str | os.PathLike) -> dict:
     """The --json object: best (params as --set keys, metrics per scenario), the Pareto set, counts.
 
     Args:

@@ -10,8 +10,14 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import ParameterError
+
+if TYPE_CHECKING:
+    import optuna
+
+    from .spec import Tune
 
 STUDY_NAME = "psmc-tune"
 DIGEST_ATTR = "psmc_spec_digest"
@@ -19,17 +25,32 @@ KILLED = "killed while running; its parameters (if drawn) run again as a later t
 ATTR = "psmc"   # the user attr of a trial's numbers: metrics, reason, constraints, feasible, ...
 
 
-def study_path(out) -> Path:
-    """The study's journal file beside the trials' Parquet file ``out``: ``<name>.study``."""
+def study_path(out: str | os.PathLike) -> Path:
+    """The study's journal file beside the trials' Parquet file ``out``: ``<name>.study``.
+
+    Args:
+        out: The trials' Parquet file.
+
+    Returns:
+        The journal's path.
+    """
     out = Path(out)
     return out.with_name(out.name + ".study")
 
 
-def make_sampler(tune, offset=0):
+def make_sampler(tune: Tune, offset: int = 0) -> optuna.samplers.BaseSampler:
     """TPE (multivariate, constant liar for trials in flight), CMA-ES or NSGA-II, seeded from the
     spec (``offset``: the trials already in the study, so that a resumed tune draws anew). TPE and
     NSGA-II read each trial's constraint values (Trial.set_constraint, Optuna 5); CMA-ES has no
-    constraint handling and is told a penalised value (objective.penalised)."""
+    constraint handling and is told a penalised value (objective.penalised).
+
+    Args:
+        tune: The loaded spec (its sampler, seed and trials).
+        offset: Added to the seed.
+
+    Returns:
+        The Optuna sampler.
+    """
     import warnings
 
     import optuna
@@ -64,7 +85,7 @@ def _repair(path):
         os.remove(lock)
 
 
-def open_study(tune, out, resume):
+def open_study(tune: Tune, out: str | os.PathLike, resume: bool) -> tuple[optuna.Study, int]:
     """The study of ``tune`` beside ``out``: a new one, or with ``resume`` the one there, its trials a kill
     left RUNNING recovered (`recover`).
 
@@ -125,8 +146,14 @@ def recover(study, storage, keys):
     return [t.number for t in killed]
 
 
-def finished(study):
-    """The trials that count toward --trials: every finished trial except those a kill left RUNNING."""
+def finished(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:
+    """The trials that count toward --trials: every finished trial except those a kill left RUNNING.
 
+    Args:
+        study: The study.
+
+    Returns:
+        Those trials.
+    """
     return [t for t in study.get_trials(deepcopy=False)
             if t.state.is_finished() and t.user_attrs.get(ATTR, {}).get("reason") != KILLED]
