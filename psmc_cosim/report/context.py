@@ -2,7 +2,9 @@
 which runs a list of checks into the report's claims, sections and bound tables."""
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -12,41 +14,78 @@ from .bound_claims import bound_rows
 from .paper_claims import PAPER_CHECKS
 from .records import run_param
 
+if TYPE_CHECKING:
+    from .records import Claim, Outcome, Section
+
 
 @dataclass
 class Context:
     """What a check reads: the outcomes ``res`` ({key: Outcome}), quick mode, and the plant spec
     with its component names (``spec`` None: the built-in underwater vehicle)."""
     res: dict
+    """{run key: `Outcome`} of every report run."""
     quick: bool
+    """``psmc report --quick``: the short runs."""
     spec: object = None
+    """The plant spec (`plants.spec.PlantSpec`); None: the built-in underwater vehicle."""
     names: dict = field(default_factory=lambda: {"Plant": "Plant", "PSMC": "PSMC", "SMC": "SMC"})
+    """{role: component name} of the loop's FMUs."""
     cache: dict = field(default_factory=dict)
+    """What `memo` computed."""
 
-    def memo(self, fn):
-        """fn(self), computed once per report (checks share e.g. the bound rows)."""
+    def memo(self, fn: Callable[[Context], Any]) -> Any:
+        """fn(self), computed once per report (checks share e.g. the bound rows).
+
+        Args:
+            fn: A function of the context.
+
+        Returns:
+            Its value.
+        """
         if fn not in self.cache:
             self.cache[fn] = fn(self)
         return self.cache[fn]
 
-    def default(self, name):
-        """The PSMC's default value of parameter ``name`` (the spec's [controller] table first)."""
+    def default(self, name: str) -> Any:
+        """The PSMC's default value of a parameter (the spec's [controller] table first).
+
+        Args:
+            name: The PSMC's parameter.
+
+        Returns:
+            Its value.
+        """
         value = load(self.names["PSMC"]).variable(name).start
         return self.spec.controller.get(name, value) if self.spec is not None else value
 
-    def gains(self, name):
+    def gains(self, name: str) -> list[float]:
         """The PSMC's ``name`` in effect per coordinate (`verdicts.gains.effective_gains`: the FMU's
-        defaults, then the spec's gains): a list of n."""
+        defaults, then the spec's gains).
+
+        Args:
+            name: A gain (e.g. ``"k"``).
+
+        Returns:
+            Its n values.
+        """
         from ..plants.numeric import gain  # here: sympy stays out of the report's import
         from ..verdicts.gains import declared_defaults, effective_gains
 
         values = effective_gains(self.spec, declared_defaults(self.names), {})
         return [float(x) for x in gain(values, name, coords.n_of(self))]
 
-    def b_hat(self, o, i=0):
-        """sup |b̂| over the run's states: 1/m_hat for the built-in plant, else the spec's b̂(q, qd);
-        for several coordinates coordinate i's sup Σ_j |B̂_ij| over the box of (q, q̇) the run visited (as the
-        premise of verdicts/premises.py)."""
+    def b_hat(self, o: Outcome, i: int = 0) -> float:
+        r"""$\sup \lvert \hat b \rvert$ over the run's states: $1/\hat m$ for the built-in plant, else the spec's
+        $\hat b(q, \dot q)$; for several coordinates coordinate $i$'s $\sup \sum_j \lvert \hat B_{ij} \rvert$ over
+        the box of $(q, \dot q)$ the run visited (as the premise of verdicts/premises.py).
+
+        Args:
+            o: The run's outcome.
+            i: The coordinate (0-based).
+
+        Returns:
+            The supremum.
+        """
         if self.spec is None:
             return 1.0 / run_param(o.run, self.quick, "controller.m_hat")
         if coords.n_of(self) > 1:
@@ -60,8 +99,19 @@ class Context:
         return float(np.max(np.abs(b)))
 
 
-def evaluate(res, quick, checks=PAPER_CHECKS, ctx=None):
-    """Claims, sections and the bound tables: every check's (claim, section), in order."""
+def evaluate(res: dict[str, Outcome], quick: bool, checks: Sequence[Callable] = PAPER_CHECKS,
+             ctx: Context | None = None) -> tuple[list[Claim], list[Section], list, list]:
+    """Claims, sections and the bound tables: every check's (claim, section), in order.
+
+    Args:
+        res: {run key: `Outcome`} of every report run.
+        quick: The ``--quick`` report.
+        checks: The checks, each a function of the `Context` to (claim or None, section or None).
+        ctx: The context (None: one of ``res`` and ``quick``).
+
+    Returns:
+        (claims, sections, the s-bound rows, the e-bound rows).
+    """
     ctx = ctx or Context(res, quick)
     claims, sections = [], []
     for check in checks:

@@ -315,12 +315,12 @@ def run_one(job):
                    windows=[(labels.get(k0, ""), w) for k0, w in extras["windows"]], step=job.loop.step)
 
 
-def all_runs(quick=False):
+def all_runs(quick: bool = False) -> tuple[scenarios.Run, ...]:
     """The paper report's runs: the scenarios, the bound check's grid and the robustness sweeps."""
     return (*scenarios.REPORT_RUNS, *scenarios.sweep_runs(quick), *robustness.runs(quick))
 
 
-def outcome(run, quick=False, fmu_dir=None):
+def outcome(run: scenarios.Run, quick: bool = False, fmu_dir: str | os.PathLike | None = None) -> Outcome:
     """One run's Outcome (in this process)."""
     return run_one(next(plan([run], quick, fmu_dir))[0])
 

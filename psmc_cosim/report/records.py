@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from .. import interactive
 from ..cosim import scenarios
+
+if TYPE_CHECKING:
+    import numpy as np
 
 HOLDS, CHANGED, FAILS = "holds", "holds after a stated change", "does not hold"
 
@@ -16,30 +20,55 @@ class Outcome:
     """What one report run left: its Run, the kept columns, the divergence time and message if any, the Monitor's
     final outputs, the per-pixel envelopes and the windows of every step, and the step it ran at."""
     run: scenarios.Run
-    frame: object | None           # pandas DataFrame of the kept columns
+    """The report run."""
+    frame: object | None
+    """The pandas DataFrame of the kept columns, indexed by time."""
     diverged_at: float | None = None
+    """The time the run diverged (s), None if it did not."""
     message: str = ""
-    monitor: dict = field(default_factory=dict)   # the Monitor FMU's outputs at the end of the run
-    envelope: dict = field(default_factory=dict)  # {channel: DataFrame(lo, hi)}: min/max of every step per bucket
-    windows: list = field(default_factory=list)   # [(label, DataFrame of the kept columns at every step)]
+    """Why it stopped early, "" if it did not."""
+    monitor: dict = field(default_factory=dict)
+    """The Monitor FMU's outputs at the end of the run."""
+    envelope: dict = field(default_factory=dict)
+    """{channel: DataFrame(lo, hi)}: min/max of every step per bucket."""
+    windows: list = field(default_factory=list)
+    """[(label, DataFrame of the kept columns at every step)]."""
     step: float = 0.0
+    """The communication step it ran at (s)."""
 
     @property
-    def t(self):
+    def t(self) -> np.ndarray:
         """The kept times [s] as a numpy array."""
         return self.frame.index.to_numpy()
 
-    def col(self, name):
-        """The kept column ``name`` as a numpy array, None when the run did not keep it."""
+    def col(self, name: str) -> np.ndarray | None:
+        """A kept column.
+
+        Args:
+            name: The column (``instance.variable``).
+
+        Returns:
+            Its values as a numpy array, None when the run did not keep it.
+        """
         return self.frame[name].to_numpy() if name in self.frame else None
 
     def _values(self, frame, name, minus):
         return frame[name].to_numpy() - (frame[minus].to_numpy() if minus else 0.0)
 
-    def signal(self, label, name, minus=None, until=None):
+    def signal(self, label: str, name: str, minus: str | None = None, until: float | None = None) -> Signal:
         """``name`` (minus ``minus``) of this run up to ``until`` s as a plotted Signal: its trace
         (the static SVG), the exact min/max of every step per pixel column (measure.CHANNELS, the
-        Envelope FMU's) and its windows of every step (the interactive plot)."""
+        Envelope FMU's) and its windows of every step (the interactive plot).
+
+        Args:
+            label: The legend's label.
+            name: The kept column.
+            minus: A column subtracted from it (e.g. the reference), or None.
+            until: The last time plotted (s; None: the whole run).
+
+        Returns:
+            The signal.
+        """
         until = math.inf if until is None else until
         keep = self.t <= until
         t, x = self.t[keep], self._values(self.frame, name, minus)[keep]
@@ -62,11 +91,17 @@ class Claim:
     """One row of the report's claims table: the paper's claim, where the paper makes it, how it was measured
     (``how``, and ``tex`` with its formulas), the number measured and the verdict."""
     claim: str
+    """The paper's claim."""
     where: str
+    """Where the paper makes it (section, equation, figure)."""
     how: str
+    """How it was measured, as plain text."""
     number: str
+    """The number measured."""
     verdict: str
-    tex: str = ""      # "how measured" with its formulas as $LaTeX$ (rendered as MathML); ``how`` is the plain text
+    """holds, holds after a stated change, or does not hold."""
+    tex: str = ""
+    """``how`` with its formulas as $LaTeX$ (rendered as MathML)."""
 
 
 @dataclass
@@ -74,12 +109,19 @@ class Section:
     """One section of the report: its title, the claim it examines, its figure (SVG), its (quantity, value) rows,
     text, an optional comparison table and its heading's anchor."""
     title: str
+    """The section's title."""
     claim: str
+    """The claim it examines."""
     svg: str
-    rows: list = field(default_factory=list)   # (quantity, value)
-    text: str = ""                             # may hold $LaTeX$ formulas (rendered as MathML)
-    table: tuple = ()                          # (header, rows): a comparison table, e.g. PSMC vs PID
-    anchor: str = ""                           # the heading's id
+    """Its figure (SVG text)."""
+    rows: list = field(default_factory=list)
+    """Its (quantity, value) rows."""
+    text: str = ""
+    """Its text; may hold $LaTeX$ formulas (rendered as MathML)."""
+    table: tuple = ()
+    """(header, rows): a comparison table, e.g. PSMC vs PID."""
+    anchor: str = ""
+    """The heading's id."""
 
 
 @dataclass(frozen=True)

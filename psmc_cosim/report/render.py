@@ -9,6 +9,7 @@ import os
 import platform
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,11 @@ from .measure import BUILTIN, RECORD_EVERY, all_runs, measure, register_plant
 from .paper_claims import PAPER_CHECKS
 from .plant_claims import GENERIC_CHECKS
 from .records import CHANGED, FAILS, HOLDS
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from .records import Claim, Section
 
 
 def _sha256(path):
@@ -45,8 +51,26 @@ def _run_rows(runs, quick):
             for r in runs]
 
 
-def render(claims, sections, s_rows, e_rows, quick, fmu_dir, command, ctx=None, runs=None, premise_table=None):
-    """The HTML report; ``ctx`` with a plant spec titles it for that plant, ``runs`` lists its runs."""
+def render(claims: list[Claim], sections: list[Section], s_rows: list, e_rows: list, quick: bool, fmu_dir: str | os.PathLike,
+           command: str, ctx: Context | None = None, runs: Sequence[scenarios.Run] | None = None,
+           premise_table: list | None = None) -> str:
+    """The HTML report; ``ctx`` with a plant spec titles it for that plant, ``runs`` lists its runs.
+
+    Args:
+        claims: The claims table's rows (`context.evaluate`).
+        sections: The report's sections.
+        s_rows: The bound table's rows on s.
+        e_rows: The bound table's rows on the tracking error.
+        quick: The ``--quick`` report (said on the page).
+        fmu_dir: The FMUs' folder (their checksums are listed).
+        command: The command line that made it (printed on the page).
+        ctx: The context; with a plant spec, the page is that plant's.
+        runs: The runs listed (None: the paper report's).
+        premise_table: A plant report's premise rows, or None.
+
+    Returns:
+        The self-contained HTML page.
+    """
     import jinja2
 
     env = jinja2.Environment(loader=jinja2.PackageLoader("psmc_cosim", "templates"), autoescape=True)
@@ -85,10 +109,24 @@ def _premise_rows(spec, names, quick, fmu_dir):
     return premise_table.rows(spec, names, quick, fmu_dir)
 
 
-def write_report(out, quick=False, fmu_dir=None, progress=True, command=None, plant=None):
+def write_report(out: str | os.PathLike, quick: bool = False, fmu_dir: str | os.PathLike | None = None,
+                 progress: bool = True, command: str | None = None,
+                 plant: str | os.PathLike | None = None) -> tuple[Path, list[Claim]]:
     """Measure, evaluate and write the report: the paper's (PAPER_CHECKS), or with ``plant`` (a
     spec's path) the generic checks (GENERIC_CHECKS) on that plant's FMUs; a bad spec is refused
-    before any run. Returns (path, claims)."""
+    before any run.
+
+    Args:
+        out: The HTML file to write (its folder is made).
+        quick: Shorter runs (``psmc report --quick``).
+        fmu_dir: The FMUs' folder (None: the default build folder).
+        progress: Show the progress bars on stderr.
+        command: The command line printed on the page (None: this process's).
+        plant: A plant spec's path, or None for the paper's plant.
+
+    Returns:
+        (the page's path, the claims).
+    """
     fmu_dir = Path(fmu_dir or DEFAULT_BUILD_DIR)
     spec, names = register_plant(plant) if plant is not None else (None, None)
     runs = None if spec is None else scenarios.plant_report_runs(spec, names)
