@@ -1,25 +1,18 @@
 """Files for other co-simulation tools: the System as an SSP archive, as a container
 FMU, and every component FMU with FMI cross-check files.
 
-* ``export_ssp``: ``SystemStructure.ssd`` (SSP 1.0: components with their connectors,
-  connections, the System's parameter values as ``ssv:ParameterSet`` -- inline or in
-  ``.ssv`` files -- and a DefaultExperiment) plus the FMUs in ``resources/``. The
-  communication step goes into the DefaultExperiment as the Open Simulation Platform's
-  annotation (``osp:FixedStepAlgorithm baseStepSize``): SSP 1.0 has no field for it.
-
-  An n-DOF loop has array variables (``q`` of length n). SSP 1.0 connectors are scalars, so
-  every element is its own connector (``q[1]``, ``q[2]``: the FMI 2 FMUs' variables). With
-  FMI 3 the SSP carries each FMU that has arrays as its *flat view* (``flatten.py``): the same
-  binary with a modelDescription.xml in which every element is a scalar variable of its own
-  value reference. Why not SSP 2.0's way: SSP 2.0 can describe array connectors (a connector
-  with dimensions, connected whole), but the importers here read SSP 1.0 and call
-  ``fmi3GetFloat64`` with one value per value reference (Ecos 0.7.2); an SSP of array FMUs
-  would load and then fail on the first read. The flat view runs in those importers and reads
-  the same as the FMI 2 SSP; fmpy and the FMI 3 tools that handle arrays run the array FMUs
-  themselves (``psmc build``). Nothing of the FMUs' arithmetic changes: the flat value
-  references read and write the same slots. Every component's ``ssv:ParameterSet`` carries the
-  SSP's name: Ecos applies one named set to every component that has it
-  (``init(parameter_set=NAME)``), libcosim applies each component's set.
+* ``export_ssp``: ``SystemStructure.ssd`` (SSP 1.0: components with their connectors, connections,
+  the System's parameter values as ``ssv:ParameterSet`` -- inline or in ``.ssv`` files -- and a
+  DefaultExperiment, its communication step as the Open Simulation Platform's annotation
+  ``osp:FixedStepAlgorithm baseStepSize``: SSP 1.0 has no field for it) plus the FMUs in ``resources/``.
+  SSP 1.0 connectors are scalars, so each element of an n-DOF loop's arrays (``q`` of length n) is
+  its own connector (``q[1]``, ``q[2]``: the FMI 2 FMUs' variables). With FMI 3 the SSP carries each
+  FMU that has arrays as its *flat view* (``flatten.py``): the same binary, every element a scalar
+  variable of its own value reference, reading and writing the same slots. Not SSP 2.0's array
+  connectors: the importers here read SSP 1.0 and call ``fmi3GetFloat64`` with one value per value
+  reference (Ecos 0.7.2); fmpy and the FMI 3 tools that handle arrays run the array FMUs themselves
+  (``psmc build``). Every component's ``ssv:ParameterSet`` carries the SSP's name: Ecos applies one
+  named set to every component that has it (``init(parameter_set=NAME)``), libcosim each its own.
 * ``export_container``: the System as one fmpy container FMU (``container.build_container``).
 * ``export_crosscheck``: for each component, ``Model.fmu``, ``Model_ref.csv``,
   ``Model_in.csv`` (if it has connected inputs), ``Model_ref.opt`` and ``README.md`` in the
@@ -38,6 +31,7 @@ import shutil
 import tempfile
 import zipfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from lxml import etree
@@ -47,6 +41,12 @@ from .building.build import ensure_fmu
 from .building.toolchain import PLATFORMS, native_platform, platform_names
 from .errors import ParameterError, check_number
 from .flatten import has_arrays, write_flat_fmu
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from .cosim.scenarios import Scenario
+    from .cosim.system import System
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -107,7 +107,8 @@ def _parameter_set(system, inst, name):
     return pset
 
 
-def system_structure(system, fmu_names, step, stop, start=0.0, name="psmc_loop", parameter_files=False):
+def system_structure(system: System, fmu_names: dict[str, str], step: float, stop: float, start: float = 0.0, name: str = "psmc_loop",
+                     parameter_files: bool = False) -> tuple[bytes, dict[str, bytes]]:
     """The SSD of ``system`` as bytes, and the ``.ssv`` files {name in the archive: bytes}
     when ``parameter_files``. ``fmu_names`` maps instance to the FMU's file name."""
     # every namespace declared on the root: libcosim takes an xmlns attribute on
@@ -155,8 +156,9 @@ def system_structure(system, fmu_names, step, stop, start=0.0, name="psmc_loop",
     return ssd, ssv_files
 
 
-def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_dir=None, name="psmc_loop",
-               parameter_files=False, platforms=None):
+def export_ssp(system: System, path: str | Path, fmi_version: int = 2, step: float = 1e-5, stop: float = 1.0, start: float = 0.0,
+               fmu_dir: str | Path | None = None, name: str = "psmc_loop", parameter_files: bool = False,
+               platforms: Sequence[str] | None = None) -> Path:
     """Write ``system`` as the SSP archive ``path``: the SSD, its FMUs in ``resources/`` (FMI 3 FMUs
     with arrays in their flat view) and, with ``parameter_files``, one ``.ssv`` per component.
 
@@ -192,7 +194,8 @@ def export_ssp(system, path, fmi_version=2, step=1e-5, stop=1.0, start=0.0, fmu_
 
 
 # ---------------------------------------------------------------- container FMU
-def export_container(system, path, step, fmi_version=3, master="jacobi", fmu_dir=None, platforms=None):
+def export_container(system: System, path: str | Path, step: float, fmi_version: int = 3, master: str = "jacobi",
+                     fmu_dir: str | Path | None = None, platforms: Sequence[str] | None = None) -> Path:
     """Write ``system`` as one container FMU (fmpy's container_fmu).
 
     Args:
@@ -220,7 +223,7 @@ def _platforms(names):
 
 
 # ---------------------------------------------------------------- FMI cross-check
-def crosscheck_model_dir(out_dir, fmi_version, model):
+def crosscheck_model_dir(out_dir: str | Path, fmi_version: int, model: str) -> Path:
     """``out_dir/fmus/<FMI version>/cs/<platform>/psmc-cosim/<version>/<model>`` (the cross-check layout)."""
     return (Path(out_dir) / "fmus" / f"{fmi_version}.0" / "cs" / PLATFORMS[native_platform()].binary_dir(fmi_version) / TOOL / __version__
             / model)
@@ -273,16 +276,13 @@ def _output(result, comp, var, fmi_version):
     return result[var.base].reshape(len(result), -1)[:, k]
 
 
-def export_crosscheck(system, out_dir, fmi_version=2, step=1e-5, stop=CROSSCHECK_STOP, master="gauss-seidel",
-                      fmu_dir=None, source="the System"):
-    """Write the cross-check files of every component of ``system`` under ``out_dir``
-    (see the module docstring); returns {model name: its folder}.
-
-    The inputs of each FMU are the columns of a ``master`` run of ``system`` from 0 to
-    ``stop`` at step ``step`` (e.g. the plant's ``u`` is ``controller.u``); each
-    ``_ref.csv`` is ``fmpy.simulate_fmu`` of the FMU alone, with its default parameters,
-    with those inputs, output every step. Nothing is written, and ParameterError is
-    raised, if a file would exceed the rules' 1 MB."""
+def export_crosscheck(system: System, out_dir: str | Path, fmi_version: int = 2, step: float = 1e-5, stop: float = CROSSCHECK_STOP,
+                      master: str = "gauss-seidel", fmu_dir: str | Path | None = None, source: str = "the System") -> dict[str, Path]:
+    """Write the cross-check files of every component of ``system`` under ``out_dir`` (see the module docstring);
+    returns {model name: its folder}. The inputs of each FMU are the columns of a ``master`` run of ``system`` from 0
+    to ``stop`` at step ``step`` (e.g. the plant's ``u`` is ``controller.u``); each ``_ref.csv`` is ``fmpy.simulate_fmu``
+    of the FMU alone, with its default parameters, with those inputs, output every step. Nothing is written, and
+    ParameterError is raised, if a file would exceed the rules' 1 MB."""
     from fmpy import simulate_fmu
 
     from .cosim.master import simulate
@@ -356,8 +356,9 @@ def _readme(system, inst, fmi_version, step, stop, master, source, inputs):
 
 
 # ---------------------------------------------------------------- everything for one scenario
-def export_scenario(scenario, out_dir, fmi_version=2, step=1e-5, stop=None, crosscheck_stop=CROSSCHECK_STOP,
-                    fmu_dir=None, platforms=None):
+def export_scenario(scenario: str | Scenario, out_dir: str | Path, fmi_version: int = 2, step: float = 1e-5, stop: float | None = None,
+                    crosscheck_stop: float = CROSSCHECK_STOP, fmu_dir: str | Path | None = None,
+                    platforms: Sequence[str] | None = None) -> dict:
     """Everything ``psmc export`` writes for one scenario, built in a temporary folder first (a failure writes nothing):
     ``<scenario>_container.fmu`` (Jacobi semantics, as libcosim runs the SSP), ``<scenario>.ssp`` and ``crosscheck/fmus/...``.
 
