@@ -18,7 +18,7 @@ DEFAULT_C_HAT = 1.0
 
 @dataclasses.dataclass(frozen=True)
 class ReachingCheck:
-    """Reaching condition ``k > |c2 + ∂f̂1/∂x2| dmax`` of the surface, see `reaching_condition`."""
+    r"""Reaching condition $k > \lvert c_2 + \partial \hat f_1/\partial x_2 \rvert d_{max}$ of the surface (`reaching_condition`)."""
 
     k: float
     """The switching gain."""
@@ -29,7 +29,7 @@ class ReachingCheck:
     m_hat: float
     """The controller's nominal mass m̂."""
     factor: float
-    """|c2 - D/m̂|, the factor a = |c2 + ∂f̂1/∂x2| at x2 = 0."""
+    r"""$\lvert c_2 - D/\hat m \rvert$, the factor $a = \lvert c_2 + \partial \hat f_1/\partial x_2 \rvert$ at $x_2 = 0$."""
     required_k: float
     """factor * dmax: the k the condition asks for."""
     margin: float
@@ -39,26 +39,29 @@ class ReachingCheck:
     lam: float | None = None
     """λ of the reaching law, or None."""
     s_bound: float | None = None
-    """max(0, required_k - k) / λ, the ultimate bound on |s| (None without λ)."""
+    r"""$\max(0, k_{req} - k) / \lambda$ ($k_{req}$: ``required_k``), the ultimate bound on $\lvert s \rvert$ (None without $\lambda$)."""
     worst_case_speed: float | None = None
     """x2 = 0 is the worst case for |x2| up to this speed; None when it is no upper bound."""
 
 
 def reaching_condition(c2: float, k: float, D: float, dmax: float, *, lam: float | None = None,
                        m_hat: float = DEFAULT_M_HAT, c_hat: float = DEFAULT_C_HAT) -> ReachingCheck:
-    """Check ``k > |c2 + ∂f̂1/∂x2| dmax`` (the reaching condition).
+    r"""Check $k > \left\lvert c_2 + \partial \hat f_1/\partial x_2 \right\rvert d_{max}$ (the reaching condition).
 
-    With the working surface ``ṡ = -k sgn s - λ s + (c2 + ∂f̂1/∂x2) d``, where
-    ``d = q̈ - f̂1`` is the lumped disturbance and ``|d| <= dmax``, the Lyapunov function
-    ``V = s²/2`` gives ``V̇ <= -|s| (k - a dmax) - λ s²`` with ``a = |c2 + ∂f̂1/∂x2|``.  So
-    s reaches 0 in finite time when ``k > a dmax``; otherwise |s| is ultimately bounded
-    by ``(a dmax - k)/λ`` (``s_bound``, reported when λ is given).
+    With the working surface $\dot s = -k\,\mathrm{sgn}\,s - \lambda s + (c_2 + \partial \hat f_1/\partial x_2)\, d$,
+    where $d = \ddot q - \hat f_1$ is the lumped disturbance and $|d| \le d_{max}$, the Lyapunov function
+    $V = s^2/2$ gives
 
-    The factor is evaluated at ``x2 = 0``, where ``∂f̂1/∂x2 = -2(ĉ/m̂)|x2| - D/m̂`` is
-    ``-D/m̂``, so ``a = |c2 - D/m̂|``.  That is the worst case when ``c2 > D/m̂``: for
-    ``|x2| <= (c2 m̂ - D)/ĉ`` (``worst_case_speed``, 21.4 m/s for the paper's c2 = 10,
-    D = 1) ``c2 - D/m̂ - 2(ĉ/m̂)|x2|`` stays within ``±(c2 - D/m̂)``.  For ``c2 <= D/m̂``
-    the modulus grows with |x2|, the x2 = 0 value is no upper bound and
+    $$\dot V \le -|s| \, (k - a\, d_{max}) - \lambda s^2, \qquad a = \left| c_2 + \frac{\partial \hat f_1}{\partial x_2} \right|.$$
+
+    So $s$ reaches 0 in finite time when $k > a\, d_{max}$; otherwise $|s|$ is ultimately bounded
+    by $(a\, d_{max} - k)/\lambda$ (``s_bound``, reported when $\lambda$ is given).
+
+    The factor is evaluated at $x_2 = 0$, where $\partial \hat f_1/\partial x_2 = -2(\hat c/\hat m)|x_2| - D/\hat m$ is
+    $-D/\hat m$, so $a = |c_2 - D/\hat m|$.  That is the worst case when $c_2 > D/\hat m$: for
+    $|x_2| \le (c_2 \hat m - D)/\hat c$ (``worst_case_speed``, 21.4 m/s for the paper's $c_2 = 10$,
+    $D = 1$) $c_2 - D/\hat m - 2(\hat c/\hat m)|x_2|$ stays within $\pm(c_2 - D/\hat m)$.  For $c_2 \le D/\hat m$
+    the modulus grows with $|x_2|$, the $x_2 = 0$ value is no upper bound and
     ``worst_case_speed`` is None (`analyze` adds a note).
 
     Args:
@@ -95,7 +98,7 @@ def reaching_condition(c2: float, k: float, D: float, dmax: float, *, lam: float
 
 @dataclasses.dataclass(frozen=True)
 class SamplingCheck:
-    """Sampling condition ``h <= D/P``, see `sampling_condition`."""
+    r"""Sampling condition $h \le D/P$, see `sampling_condition`."""
 
     step: float
     """The controller's sample time h (s)."""
@@ -112,13 +115,13 @@ class SamplingCheck:
 
 
 def sampling_condition(step: float, P: float, D: float) -> SamplingCheck:
-    """Check the rule of thumb ``h ≲ D/P`` for the sample time h of the controller.
+    r"""Check the rule of thumb $h \lesssim D/P$ for the sample time $h$ of the controller.
 
-    The PD coupling ``f_PD = P(x3 - x1) + D(x4 - x2)`` acts on the time scale D/P (its
-    zero is at ``-P/D``).  Sampled and held over h, after reaching |s| stays of order
-    ``k h`` and K of (13) drifts within a step by about ``k h² P/D`` (the sampled-data
-    bound); ``h <= D/P`` is where that drift is no larger than the ``k h`` band itself.
-    Reported as the ratio ``h P/D``; the condition holds for ratio <= 1.
+    The PD coupling $f_{PD} = P(x_3 - x_1) + D(x_4 - x_2)$ acts on the time scale $D/P$ (its
+    zero is at $-P/D$).  Sampled and held over $h$, after reaching $|s|$ stays of order
+    $k h$ and $K$ of (13) drifts within a step by about $k h^2 P/D$ (the sampled-data
+    bound); $h \le D/P$ is where that drift is no larger than the $k h$ band itself.
+    Reported as the ratio $h P/D$; the condition holds for ratio $\le 1$.
 
     Args:
         step: The controller's sample time h (s), > 0.

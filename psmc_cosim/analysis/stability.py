@@ -1,19 +1,19 @@
 r"""Stability and bound analysis of the sliding-surface error dynamics, eq. (11).
 
-Once the state is near the sliding surface (7), ``s = c1 e1 + c2 e2 + e3 = γ`` with
-``|γ| <= κ``, and the tracking errors ``E = [e1, e2]`` obey eq. (11):
+Once the state is near the sliding surface (7), $s = c_1 e_1 + c_2 e_2 + e_3 = \gamma$ with
+$|\gamma| \le \kappa$, and the tracking errors $E = [e_1, e_2]$ obey eq. (11):
 
 $$\dot E = M E + \begin{bmatrix} 0 \\ \gamma \end{bmatrix}, \qquad
 M = \begin{bmatrix} 0 & 1 \\ -c_1 & -c_2 \end{bmatrix},$$
 
-that is ``ë1 + c2 ė1 + c1 e1 = γ``.  Seen as a system driven by γ, the error dynamics have
-the transfer functions (σ the Laplace variable):
+that is $\ddot e_1 + c_2 \dot e_1 + c_1 e_1 = \gamma$.  Seen as a system driven by $\gamma$, the error dynamics have
+the transfer functions ($\sigma$ the Laplace variable):
 
 $$\frac{e_1}{\gamma} = G_1(\sigma) = \frac{1}{\sigma^2 + c_2 \sigma + c_1}, \qquad
 \frac{e_2}{\gamma} = G_2(\sigma) = \frac{\sigma}{\sigma^2 + c_2 \sigma + c_1},$$
 
-with impulse responses ``g`` and ``g₂ = ġ``.  M is Hurwitz exactly when c1 > 0 and c2 > 0;
-then every bounded γ gives bounded errors, and since ``e1 = g * γ``, ``e2 = g₂ * γ``
+with impulse responses $g$ and $g_2 = \dot g$.  $M$ is Hurwitz exactly when $c_1 > 0$ and $c_2 > 0$;
+then every bounded $\gamma$ gives bounded errors, and since $e_1 = g * \gamma$, $e_2 = g_2 * \gamma$
 (convolutions, once the initial error has died out) the ultimate bounds are:
 
 $$|e_1| \le \kappa \lVert g \rVert_1, \qquad |e_2| \le \kappa \lVert g_2 \rVert_1, \qquad
@@ -25,8 +25,8 @@ Everything is computed with python-control (`control`): poles, `control.damp`,
 collects them for a verdict (`verdicts.surface.analyze` composes it into a `StabilityResult`).
 
 The numerics (normalised time, quadrature of the impulse responses) are `responses`';
-supported: ``1e-5 <= ζ <= 1e4`` for a Hurwitz M (outside that `ParameterError`),
-``|c1|, |c2| <= 1e12``.  The reaching condition of the surface and the sampling
+supported: $10^{-5} \le \zeta \le 10^4$ for a Hurwitz $M$ (outside that `ParameterError`),
+$|c_1|, |c_2| \le 10^{12}$.  The reaching condition of the surface and the sampling
 condition of the PD coupling are in `conditions`.
 """
 from __future__ import annotations
@@ -88,10 +88,10 @@ def surface_parameters(c1: float, c2: float) -> tuple[float, float]:
 
 # ---------------------------------------------------------------- systems
 def error_dynamics(c1: float, c2: float) -> control.StateSpace:
-    """The error dynamics (11) as a `control.StateSpace`.
+    r"""The error dynamics (11) as a `control.StateSpace`.
 
-    ``A = M = [[0, 1], [-c1, -c2]]``, ``B = [0, 1]ᵀ`` (input γ), ``C = I`` (outputs e1
-    and e2), ``D = 0``.  c1 and c2 must be finite; they may be <= 0 (then M is not
+    $A = M = \begin{bmatrix} 0 & 1 \\ -c_1 & -c_2 \end{bmatrix}$, $B = [0, 1]^T$ (input $\gamma$),
+    $C = I$ (outputs $e_1$ and $e_2$), $D = 0$.  c1 and c2 must be finite; they may be <= 0 (then M is not
     Hurwitz).
 
     Args:
@@ -107,7 +107,7 @@ def error_dynamics(c1: float, c2: float) -> control.StateSpace:
 
 
 def surface_transfer_function(c1: float, c2: float, output: str = "e1") -> control.TransferFunction:
-    """``G1 = 1/(σ² + c2σ + c1)`` (``output='e1'``) or ``G2 = σ/(σ² + c2σ + c1)`` ('e2').
+    r"""$G_1 = 1/(\sigma^2 + c_2 \sigma + c_1)$ (``output='e1'``) or $G_2 = \sigma/(\sigma^2 + c_2 \sigma + c_1)$ ('e2').
 
     Args:
         c1: The surface's c1 (finite, ``|c1| <= 1e12``).
@@ -123,10 +123,10 @@ def surface_transfer_function(c1: float, c2: float, output: str = "e1") -> contr
 
 
 def is_hurwitz(c1: float, c2: float) -> bool:
-    """True when both eigenvalues of M have negative real part.
+    r"""True when both eigenvalues of M have negative real part.
 
-    For the characteristic polynomial ``σ² + c2σ + c1`` this is exactly ``c1 > 0 and
-    c2 > 0`` (Routh–Hurwitz; the condition the paper states under (11)).  The exact test
+    For the characteristic polynomial $\sigma^2 + c_2 \sigma + c_1$ this is exactly $c_1 > 0$ and
+    $c_2 > 0$ (Routh–Hurwitz; the condition the paper states under (11)).  The exact test
     decides, so that computed poles rounding onto the imaginary axis (c2 → 0, or a slow
     pole ``c1/c2`` below machine precision of the fast one) cannot flip the verdict.
 
@@ -144,12 +144,12 @@ def is_hurwitz(c1: float, c2: float) -> bool:
 
 # ---------------------------------------------------------------- Lyapunov
 def lyapunov_matrix(c1: float, c2: float) -> np.ndarray | None:
-    r"""The solution P of ``MᵀP + PM = -I``, or None when it is not unique.
+    r"""The solution $P$ of $M^T P + P M = -I$, or None when it is not unique.
 
-    `control.lyap(A, Q)` solves ``A X + X Aᵀ + Q = 0``, so it is called with ``A = Mᵀ``
-    and ``Q = I``.  The solution is unique unless two eigenvalues of M add up to zero,
-    which for (11) happens exactly when ``c1 = 0`` (a zero eigenvalue) or ``c2 = 0``
-    (eigenvalues ``±j√c1``, or ``±√-c1``); then None is returned.  In closed form:
+    `control.lyap(A, Q)` solves $A X + X A^T + Q = 0$, so it is called with $A = M^T$
+    and $Q = I$.  The solution is unique unless two eigenvalues of $M$ add up to zero,
+    which for (11) happens exactly when $c_1 = 0$ (a zero eigenvalue) or $c_2 = 0$
+    (eigenvalues $\pm j\sqrt{c_1}$, or $\pm\sqrt{-c_1}$); then None is returned.  In closed form:
 
     $$P_{11} = \frac{c_2^2 + c_1 + c_1^2}{2 c_1 c_2}, \quad P_{12} = \frac{1}{2 c_1}, \quad
     P_{22} = \frac{1 + c_1}{2 c_1 c_2}.$$
@@ -196,23 +196,23 @@ def _lyapunov_summary(c1, c2):
 
 
 def impulse_l1_norm(c1: float, c2: float, output: str = "e1") -> float | None:
-    """L1 norm ``‖g‖₁ = ∫₀^∞ |g(t)| dt`` of the impulse response of G1 (``'e1'``) or G2.
+    r"""L1 norm $\lVert g \rVert_1 = \int_0^\infty \lvert g(t) \rvert \, dt$ of the impulse response of $G_1$ (``'e1'``) or $G_2$.
 
     None when M is not Hurwitz (the integral diverges).  Computed by quadrature of the
     python-control impulse response in normalised time (see `_normalised_l1_norms`;
     accurate to about 1e-7 relative), cached.  Closed forms for checking, with
-    ``ωn = √c1``, ``ζ = c2/(2√c1)``:
+    $\omega_n = \sqrt{c_1}$, $\zeta = c_2/(2\sqrt{c_1})$:
 
-    * ζ >= 1: ``g >= 0``, so ``‖g‖₁ = G1(0) = 1/c1``; g rises to one maximum and decays,
-      so ``‖g₂‖₁ = ‖ġ‖₁ = 2 max g`` (``2/(e ωn)`` at ζ = 1).
-    * ζ < 1: ``‖g‖₁ = coth(πζ / (2√(1-ζ²))) / c1``.
+    * $\zeta \ge 1$: $g \ge 0$, so $\lVert g \rVert_1 = G_1(0) = 1/c_1$; $g$ rises to one maximum and decays,
+      so $\lVert g_2 \rVert_1 = \lVert \dot g \rVert_1 = 2 \max g$ ($2/(e\, \omega_n)$ at $\zeta = 1$).
+    * $\zeta < 1$: $\lVert g \rVert_1 = \coth\left(\frac{\pi\zeta}{2\sqrt{1-\zeta^2}}\right) / c_1$.
 
-    Always ``‖G1‖∞ <= ‖g‖₁``.
+    Always $\lVert G_1 \rVert_\infty \le \lVert g \rVert_1$.
 
     Args:
         c1: The surface's c1 (finite, ``|c1| <= 1e12``).
         c2: The surface's c2 (finite, ``|c2| <= 1e12``).
-        output: ``"e1"`` (‖g‖₁ of G1) or ``"e2"`` (‖g₂‖₁ of G2).
+        output: ``"e1"`` ($\lVert g \rVert_1$ of $G_1$) or ``"e2"`` ($\lVert g_2 \rVert_1$ of $G_2$).
 
     Returns:
         The norm, or None when M is not Hurwitz.
@@ -229,17 +229,17 @@ def impulse_l1_norm(c1: float, c2: float, output: str = "e1") -> float | None:
 
 
 def hinf_norm(c1: float, c2: float) -> float | None:
-    """H∞ norm ``sup_ω |G1(jω)|`` of ``G1 = 1/(σ² + c2σ + c1)``, None if not Hurwitz.
+    r"""H∞ norm $\sup_\omega \lvert G_1(j\omega) \rvert$ of $G_1 = 1/(\sigma^2 + c_2 \sigma + c_1)$, None if not Hurwitz.
 
     ``control.norm(Gn, p='inf') / c1`` (normalised time, see the module docstring).
-    Closed form: ``1/(c2 √(c1 - c2²/4))`` for ``ζ < 1/√2`` (resonance peak), else ``1/c1``.
+    Closed form: $1/(c_2 \sqrt{c_1 - c_2^2/4})$ for $\zeta < 1/\sqrt{2}$ (resonance peak), else $1/c_1$.
 
     Args:
         c1: The surface's c1 (finite, ``|c1| <= 1e12``).
         c2: The surface's c2 (finite, ``|c2| <= 1e12``).
 
     Returns:
-        ‖G1‖∞, or None when M is not Hurwitz.
+        $\lVert G_1 \rVert_\infty$, or None when M is not Hurwitz.
     """
     c1, c2 = surface_parameters(c1, c2)
     if not is_hurwitz(c1, c2):
@@ -249,10 +249,11 @@ def hinf_norm(c1: float, c2: float) -> float | None:
 
 
 def ultimate_bounds(c1: float, c2: float, kappa: float) -> tuple[float, float] | None:
-    """Ultimate bounds ``(κ‖g‖₁, κ‖g₂‖₁)`` on ``(|e1|, |e2|)`` for ``|γ| <= κ``.
+    r"""Ultimate bounds $\kappa \lVert g \rVert_1$, $\kappa \lVert g_2 \rVert_1$ on $\lvert e_1 \rvert$, $\lvert e_2 \rvert$
+    for $\lvert\gamma\rvert \le \kappa$.
 
-    From (11): ``e1 = g * γ`` and ``e2 = g₂ * γ`` (convolutions, after the transient of
-    the initial error), so ``|e1| <= ‖g‖₁ sup|γ|``.  None when M is not Hurwitz.  Cheap
+    From (11): $e_1 = g * \gamma$ and $e_2 = g_2 * \gamma$ (convolutions, after the transient of
+    the initial error), so $|e_1| \le \lVert g \rVert_1 \sup|\gamma|$.  None when M is not Hurwitz.  Cheap
     to call repeatedly (the norms are cached).
 
     Args:
