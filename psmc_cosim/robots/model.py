@@ -1,18 +1,21 @@
-"""A serial chain of rigid bodies: the constants of a robot's dynamics (the `Model`) and the
+r"""A serial chain of rigid bodies: the constants of a robot's dynamics (the `Model`) and the
 recursions over it (`algorithms`) and their numbers (`dynamics`), in the style of pinocchio.
 
 Frames and spatial algebra (Featherstone's convention, angular part first):
-- Joint i (0-based) connects body i-1 (body -1 is the fixed base) to body i. Its fixed
+
+- Joint $i$ (0-based) connects body $i-1$ (body $-1$ is the fixed base) to body $i$. Its fixed
   placement ``origin`` is the pose of the joint frame in the parent body's frame (URDF
-  ``<origin xyz rpy>``, R = Rz(yaw)·Ry(pitch)·Rx(roll)); body i's frame is the joint frame moved
-  by the joint: a rotation by q_i about the unit ``axis`` (revolute, continuous) or a
-  translation q_i·axis (prismatic).
-- A motion vector is m = [ω; v] (v of the frame's origin), a force vector f = [n; f] (moment
-  about the frame's origin). The motion transform from frame a to frame b, whose origin sits at
-  p (in a) and whose axes are R (columns: b's axes in a), is X = [[E, 0], [-E·[p]×, E]] with
-  E = Rᵀ; forces transform from b to a with Xᵀ.
-- A body's spatial inertia about its frame's origin, with mass m, centre of mass c and
-  rotational inertia I_c about c (body axes): [[I_c + m[c]×[c]×ᵀ, m[c]×], [m[c]×ᵀ, m·1]].
+  ``<origin xyz rpy>``, $R = R_z(\text{yaw})\, R_y(\text{pitch})\, R_x(\text{roll})$); body $i$'s frame is the
+  joint frame moved by the joint: a rotation by $q_i$ about the unit ``axis`` (revolute, continuous)
+  or a translation $q_i\, \text{axis}$ (prismatic).
+- A motion vector is $m = [\omega; v]$ ($v$ of the frame's origin), a force vector $f = [n; f]$ (moment
+  about the frame's origin). The motion transform from frame $a$ to frame $b$, whose origin sits at
+  $p$ (in $a$) and whose axes are $R$ (columns: $b$'s axes in $a$), is
+  $X = \begin{bmatrix} E & 0 \\ -E [p]_\times & E \end{bmatrix}$ with $E = R^T$; forces transform from
+  $b$ to $a$ with $X^T$.
+- A body's spatial inertia about its frame's origin, with mass $m$, centre of mass $c$ and
+  rotational inertia $I_c$ about $c$ (body axes):
+  $\begin{bmatrix} I_c + m [c]_\times [c]_\times^T & m [c]_\times \\ m [c]_\times^T & m \mathbf{1} \end{bmatrix}$.
 
 Gravity is a vector in the base frame (default (0, 0, -9.81) m/s²); joint damping and friction
 of the URDF are not part of the dynamics (as in pinocchio's rnea and aba).

@@ -13,6 +13,7 @@ visuals) takes about 3 s more than of a small one, and a 5 MB file is refused wi
 The chain. From ``base`` (default: the root link) to ``tip`` (default: follow the only child
 joint whose subtree moves and carries mass, until none does). Fixed joints merge their child link into the
 parent body (masses, centres of mass and inertias combined). Off the base-tip path:
+
 - a subtree hanging on fixed joints only is rigid: merged into the body it hangs on;
 - a subtree behind a moving joint that carries no mass (frames, sensors) is dropped;
 - a subtree behind a moving joint that carries mass is refused (a branching tree where a

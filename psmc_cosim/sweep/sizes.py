@@ -1,9 +1,9 @@
-"""How big a sweep (or a tune) is, counted before any run: refuse what is beyond a stated
+r"""How big a sweep (or a tune) is, counted before any run: refuse what is beyond a stated
 limit, and say how long the rest will take at the measured speed.
 
-A sweep of N runs of n_i communication steps each costs about
+A sweep of $N$ runs of $n_i$ communication steps each costs about
 
-    T ~= (sum_i n_i * US_PER_STEP * 1e-6 + N * S_PER_RUN) / workers      [s]
+$$T \approx \frac{\sum_i n_i \cdot \mathrm{US\_PER\_STEP} \cdot 10^{-6} + N \cdot \mathrm{S\_PER\_RUN}}{\mathrm{workers}} \ \mathrm{s}$$
 
 with US_PER_STEP the per-step cost of a sweep run (the container FMU and the Monitor, every
 step in C: ``sweep_us`` of benchmarks/bench_cosim.py) and S_PER_RUN the fixed cost of one
@@ -14,10 +14,10 @@ estimate is a guide, the progress bar's rate is the measurement.
 
 The limits (each raised by the option named in its error):
 
-* MAX_RUNS = 10**6 runs in one sweep (``--max-runs``);
-* MAX_STEPS_PER_RUN = 10**9 communication steps in one run, the limit of ``psmc simulate``
+* MAX_RUNS = $10^6$ runs in one sweep (``--max-runs``);
+* MAX_STEPS_PER_RUN = $10^9$ communication steps in one run, the limit of ``psmc simulate``
   (psmc_cosim.cosim.master.MAX_STEPS; no option: lower ``stop`` or raise ``step``);
-* MAX_STEPS = 10**11 communication steps over all runs (``--max-steps``), about 16 h of one
+* MAX_STEPS = $10^{11}$ communication steps over all runs (``--max-steps``), about 16 h of one
   worker at US_PER_STEP.
 
 API (``psmc sweep`` and ``psmc tune`` both use it):
