@@ -1,12 +1,12 @@
-"""The Plant as a Model Exchange FMU inside the co-simulation loop, integrated by the master.
+r"""The Plant as a Model Exchange FMU inside the co-simulation loop, integrated by the master.
 
 `psmc simulate --plant-interface model-exchange` instantiates the Plant's Model Exchange
 interface (the same FMU) and replaces its doStep by `Stepper`, which advances the continuous
-states x = (q, qd) from t_k to t_k + h with u held:
+states $x = (q, \dot q)$ from $t_k$ to $t_k + h$ with $u$ held:
 
-* ``rk4`` (default): n_sub classical RK4 sub-steps of dt = h / n_sub, each
-      K1 = f(t, X),  K2 = f(t + dt/2, X + (dt/2) K1),  K3 = f(t + dt/2, X + (dt/2) K2),
-      K4 = f(t + dt, X + dt K3),  X <- X + dt/6 (K1 + 2 K2 + 2 K3 + K4),
+* ``rk4`` (default): $n_{sub}$ classical RK4 sub-steps of $\Delta t = h / n_{sub}$, each
+  $K_1 = f(t, X)$, $K_2 = f(t + \Delta t/2, X + (\Delta t/2) K_1)$, $K_3 = f(t + \Delta t/2, X + (\Delta t/2) K_2)$,
+  $K_4 = f(t + \Delta t, X + \Delta t\, K_3)$, $X \leftarrow X + \frac{\Delta t}{6} (K_1 + 2 K_2 + 2 K_3 + K_4)$, with
   f = fmi2GetDerivatives after fmi2SetTime / fmi2SetContinuousStates; the same operations in the
   same order as the Plant's doStep, so the loop's numbers equal the co-simulation's bit for bit.
   A time event (the actuator-loss window's edges) falling on or before a sub-step's start is

@@ -336,13 +336,13 @@ def register_plant(path):
     return from_file(path)
 
 
-def measure(quick=False, fmu_dir=None, progress=True, only=None, jobs=None, runs=None, plant=None, components=None,
-            fmus=()):
-    """Co-simulate every report run (or ``runs``, on the ``plant`` spec's FMUs), ``jobs``
-    processes at a time (default: one per core); returns {key: Outcome} in the order of the runs.
-    ``components`` are the spec's registered component names when the caller registered it already.
-    First the build phase (build_phase.build_all, its own progress bar): the runs' FMUs, ``fmus``
-    [(name, FMI version)] the caller needs too, and every container; then the runs' bar."""
+def measure(quick: bool = False, fmu_dir: str | os.PathLike | None = None, progress: bool = True, only: set | list | None = None,
+            jobs: int | None = None, runs: tuple | list | None = None, plant: str | os.PathLike | None = None,
+            components: dict | None = None, fmus: tuple | list = ()) -> dict[str, Outcome]:
+    """Co-simulate every report run (or ``runs``, on the ``plant`` spec's FMUs), ``jobs`` processes at a time (default: one
+    per core); returns {key: Outcome} in the order of the runs. ``components`` are the spec's registered component names when
+    the caller registered it already. First the build phase (build_phase.build_all, its own progress bar): the runs' FMUs,
+    ``fmus`` [(name, FMI version)] the caller needs too, and every container; then the runs' bar."""
     from tqdm import tqdm
 
     runs = all_runs(quick) if runs is None else runs
