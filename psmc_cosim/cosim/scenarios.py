@@ -30,10 +30,10 @@ class Scenario:
     name: str
     description: str
     stop: float
-    parameters: dict = field(default_factory=dict)  # {"instance": {"param": value}}
+    parameters: dict = field(default_factory=dict)
     controller: str = "PSMC"
     plant: str = "Plant"
-    reference: str | None = None  # the Reference component (None: the one of the controller's n)
+    reference: str | None = None
 
     def system(self, overrides: Mapping[str, Any] | None = None) -> System:
         """The scenario's closed loop, with ``overrides`` applied.
@@ -172,11 +172,11 @@ class Run:
     """Overrides added in ``--quick`` (e.g. a gap moved so that it fits the short run)."""
     step: float = PAPER_STEP
     """The communication step h (s)."""
-    monitor: dict = field(default_factory=dict)  # Monitor parameters beyond the report's own
+    monitor: dict = field(default_factory=dict)
     """Monitor parameters beyond the report's own."""
-    monitor_groups: tuple | None = None          # Monitor input groups (None: the report's choice)
+    monitor_groups: tuple | None = None
     """The Monitor's input groups (None: the report's choice)."""
-    traced: bool = True                          # the report plots it: record a trace
+    traced: bool = True
     """The report plots it: record a trace."""
 
     def system(self, quick: bool = False) -> System:
