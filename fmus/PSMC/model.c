@@ -83,15 +83,23 @@ singular:
 }
 
 /* The force the plant receives: f_PD = P∘(x3 − x1) + D∘(x4 − x2), each f_i clipped to
- * [−u_max_i, u_max_i] (u_max_i > 0), then to the actuator's physical limits
- * (plant_model_actuator); the proxy feels the same force. x3, x4 = p, pd. */
-static void coupling(const Instance *inst, const double *x1, const double *x2, double *u) {
+ * [−u_max_i, u_max_i] (u_max_i > 0; 0 is no limit, an infinite one none either), then to the
+ * actuator's physical limits (plant_model_actuator); the proxy feels the same force. x3, x4 =
+ * p, pd. A NaN f_i (e.g. P(p − q) and D(pd − qd) infinite of opposite signs) is never clipped
+ * into a limit: non-zero (logged). */
+static int coupling(Instance *inst, const double *x1, const double *x2, double *u) {
     const double *P = VA(P), *D = VA(D), *x3 = VA(p), *x4 = VA(pd), *u_max = VA(u_max);
     for (int i = 0; i < N_DOF; i++) {
         const double f = P[i] * (x3[i] - x1[i]) + D[i] * (x4[i] - x2[i]), m = u_max[i];
-        u[i] = m > 0.0 ? fmax(-m, fmin(m, f)) : f;
+        if (isnan(f)) {
+            inst_log(inst, STATUS_ERROR, "%s '%s': the coupling force u[%d] = P(p - q) + D(pd - qd) is not a number at t = %g "
+                     "(q = %g, qd = %g, p = %g, pd = %g).", MODEL_NAME, inst->name, i + 1, inst->time, x1[i], x2[i], x3[i], x4[i]);
+            return 1;
+        }
+        u[i] = m > 0.0 && f > m ? m : m > 0.0 && f < -m ? -m : f;
     }
     plant_model_actuator(u, u);
+    return 0;
 }
 
 int model_validate(Instance *inst) {
@@ -114,8 +122,7 @@ static int surface_terms(Instance *inst, const Coupled *a, double *e3, double *d
     if ((int)V(surface) == SURFACE_LITERAL) {
         double ud[N_DOF];
         Coupled ad;
-        coupling(inst, VA(q_d), VA(qd_d), ud);
-        if (coupled(inst, VA(q_d), VA(qd_d), ud, &ad)) return 1;
+        if (coupling(inst, VA(q_d), VA(qd_d), ud) || coupled(inst, VA(q_d), VA(qd_d), ud, &ad)) return 1;
         for (int i = 0; i < N_DOF; i++) e3[i] = a->fhat1[i] - ad.fhat1[i];
         mat_vec(N_DOF, ad.J1, VA(qd_d), dfhat1d);
         mat_vec_add(N_DOF, ad.J2, x2dd, dfhat1d);
@@ -153,10 +160,11 @@ static int smc_force(Instance *inst, const double *J4, const double *r, double *
     }
     if (lu_factor(N_DOF, lu, piv) || lu_solve_many(N_DOF, lu, piv, N_DOF, Xt)) {
 #if N_DOF == 1
-        inst_log(inst, STATUS_ERROR, "PSMC: dfhat1/dx4 = %g cannot be inverted (check D and m_hat).", J4[0]);
+        inst_log(inst, STATUS_ERROR, "%s '%s': dfhat1/dx4 = %g cannot be inverted at t = %g (check D and the model's b-hat).",
+                 MODEL_NAME, inst->name, J4[0], inst->time);
 #else
-        inst_log(inst, STATUS_ERROR, "PSMC: dfhat1/dx4 = B-hat D (%d x %d) cannot be inverted (check D and the model's B-hat).",
-                 N_DOF, N_DOF);
+        inst_log(inst, STATUS_ERROR, "%s '%s': dfhat1/dx4 = B-hat D (%d x %d) cannot be inverted at t = %g (check D and the "
+                 "model's B-hat).", MODEL_NAME, inst->name, N_DOF, N_DOF, inst->time);
 #endif
         return 1;
     }
@@ -173,8 +181,7 @@ int model_update_outputs(Instance *inst) {
     const double *c1 = VA(c1), *c2 = VA(c2), *k = VA(k), *lambda = VA(lambda), *m_p = VA(m_p);
     double u[N_DOF], f2[N_DOF], e3[N_DOF], dfhat1d[N_DOF], s[N_DOF], K[N_DOF], r[N_DOF], f_smc[N_DOF];
     Coupled a;
-    coupling(inst, x1, x2, u);
-    if (coupled(inst, x1, x2, u, &a)) return 1;
+    if (coupling(inst, x1, x2, u) || coupled(inst, x1, x2, u, &a)) return 1;
     for (int i = 0; i < N_DOF; i++) f2[i] = -u[i] / m_p[i];
     if (surface_terms(inst, &a, e3, dfhat1d)) return 1;
     drift(inst, &a, f2, dfhat1d, K);

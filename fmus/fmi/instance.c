@@ -113,9 +113,13 @@ Status inst_enter_initialization(Instance *inst, double start_time) {
     return STATUS_OK;
 }
 
+/* The parameters are validated and the states set here; the outputs are not computed yet: the
+ * first get or step computes them from the inputs as the importer has set them by then (a
+ * master connects the inputs after this call), never from their start values alone. */
 Status inst_exit_initialization(Instance *inst) {
-    Status s = inst_ensure_outputs(inst);
+    Status s = inst_ensure_initialized(inst);
     if (s != STATUS_OK) return s;
+    inst->outputs_stale = 1;
     inst->state = inst->model_exchange ? ST_EVENT : ST_STEP;
     inst->first_event = inst->model_exchange;
     return STATUS_OK;

@@ -19,6 +19,7 @@ from ..building.starts import with_starts
 from ..building.units import for_coordinates
 from ..cosim import scenarios
 from ..cosim.system import TIED
+from .input_starts import with_loop_starts
 from .spec import PlantSpec
 
 
@@ -73,13 +74,14 @@ def _generic(spec, base, digest):
 
 
 def _with_defaults(spec, made):
-    """``made`` {role: Component} with the default scenario's values as start values; the Monitor
-    with the values a loop ties to it from the PSMC and the Plant (system.TIED)."""
+    """``made`` {role: Component} with the default scenario's values as start values (and the
+    controllers' inputs and u_max of `input_starts`); the Monitor with the values a loop ties to
+    it from the PSMC and the Plant (system.TIED)."""
     def has(role, name):
         return any(v.base == name and v.causality == "parameter" for v in made[role].variables)
 
     values = scenarios.defaults(spec, has)
-    out = {role: with_starts(c, values.get(role, {})) for role, c in made.items()}
+    out = with_loop_starts(spec, {role: with_starts(c, values.get(role, {})) for role, c in made.items()})
     tied = {}
     for source, target in TIED.items():
         inst, _, key = source.partition(".")
