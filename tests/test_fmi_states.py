@@ -186,13 +186,18 @@ def test_a_huge_velocity_is_reported_as_such_naming_the_model(arm2_plant, versio
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_a_co_simulation_plant_started_at_a_huge_state_says_so(arm2_plant, version):
-    """qd0 = (1e160, -1e160): the outputs at t = 0 (computed on leaving Initialization Mode) fail."""
+    """qd0 = (1e160, -1e160): the outputs at t = 0 (computed when first read, after Initialization
+    Mode, from the inputs as then set) fail."""
     slave = Slave(arm2_plant[version], "plant2")
     vr = {v.name: v.valueReference for v in fmpy.read_model_description(str(arm2_plant[version])).modelVariables}
     slave.call("setReal" if version == 2 else "setFloat64", *_values(version, vr, "qd0", [1e160, -1e160]))
     slave.initialize(0.0)
+    slave.call("exitInitializationMode")
     with pytest.raises(FMUError) as err:
-        slave.call("exitInitializationMode")
+        if version == 2:
+            slave.call("getReal", [vr["qdd[1]"]])
+        else:
+            slave.call("getFloat64", [vr["qdd"]], nValues=2)
     assert "Arm2Plant 'plant2': f of A qdd = f + B u + d is not finite" in str(err.value)
     assert "at t = 0, q = [0, 0], qd = [1e+160, -1e+160]." in str(err.value)
     slave.free()

@@ -55,3 +55,55 @@ def test_a_start_value_out_of_range_is_refused_naming_the_parameter():
 
     with pytest.raises(ParameterError, match=r"Reference\.period = -1 is out of range"):
         with_starts(load("Reference"), {"period": -1})
+
+
+def _xml_starts(fmu, base):
+    """The start values of variable ``base`` in a built FMU's modelDescription: an FMI 3 array's
+    one start attribute split, an FMI 2 array's elements ``base[i]`` in order, a scalar's one."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu))
+    found = [v for v in md.modelVariables if v.name == base or v.name.startswith(f"{base}[")]
+    return [float(x) for v in found for x in str(v.start).split()]
+
+
+@pytest.mark.parametrize("name, expected", [("arm2", [40.0, 40.0]), ("maglev", [10.0])])
+@pytest.mark.parametrize("version", (2, 3))
+def test_the_built_psmc_starts_at_the_spec_actuator_limit(name, expected, version, tmp_path):
+    """issue 30: u_max started at 0 ("no limit") for a spec with limits. arm2's are ±40 N·m;
+    maglev's [0, 10] clipped symmetrically is |u| <= 10 (the actuator then makes it [0, 10])."""
+    from psmc_cosim.building.build import ensure_fmu
+
+    spec, names = generate.from_file(EXAMPLES / f"{name}.toml")
+    assert [v.start for v in load(names["PSMC"]).array("u_max")] == expected
+    assert _xml_starts(ensure_fmu(names["PSMC"], version, tmp_path), "u_max") == expected
+
+
+def test_the_symmetric_limit_of_actuator_limits():
+    from psmc_cosim.building.starts import symmetric_limit
+
+    inf = float("inf")
+    assert symmetric_limit([(-60.0, 20.0), (0.0, 10.0), (-inf, 5.0), (-3.0, inf), (-inf, inf)]) == [60.0, 10.0, 0.0, 0.0, 0.0]
+    with pytest.raises(ParameterError, match=r"coordinate 2 must be numbers"):
+        symmetric_limit([(-1.0, 1.0), (float("nan"), 1.0)])
+
+
+def test_a_spec_u_max_wins_over_the_actuator_limits(tmp_path):
+    text = (Path(__file__).parent / "plants" / "pendulum.toml").read_text()
+    path = tmp_path / "pendulum.toml"
+    path.write_text(text.replace('name = "Pendulum"', 'name = "PendulumUmax"') + "\n[controller]\nu_max = 5.0\n")
+    _, names = generate.from_file(path)
+    assert [v.start for v in load(names["PSMC"]).array("u_max")] == [5.0]
+    _, names = generate.from_file(Path(__file__).parent / "plants" / "pendulum.toml")
+    assert [v.start for v in load(names["PSMC"]).array("u_max")] == [20.0]
+
+
+def test_an_input_start_must_be_an_input_and_finite():
+    from psmc_cosim.building.starts import with_input_starts
+
+    psmc = with_input_starts(load("PSMC"), {"q": 0.25})
+    assert psmc.variable("q").start == 0.25
+    with pytest.raises(ParameterError, match=r"PSMC\.k is not an input \(it is a parameter\)"):
+        with_input_starts(load("PSMC"), {"k": 1.0})
+    with pytest.raises(ParameterError, match=r"PSMC\.q must be a finite number"):
+        with_input_starts(load("PSMC"), {"q": float("inf")})
