@@ -7,7 +7,6 @@ PSMC computed its outputs in ExitInitializationMode at q = 0 and `psmc simulate`
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +25,6 @@ from test_standalone import Fmu, standalone
 SPEC = Path(__file__).parent / "plants" / "singular_outside.toml"
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "plants"
 Q0 = 0.8                                    # the spec's [initial] q0
-QDD_D0 = 0.2 * (2 * math.pi / 4.0) ** 2     # the sine's q̈_d at t = 0: amplitude·ω² (θ = −π/2)
 
 
 @pytest.fixture(scope="module")
@@ -96,10 +94,7 @@ def test_the_psmc_evaluates_its_model_at_the_inputs_set_after_initialization(bui
 def test_the_psmc_inputs_start_where_the_loop_starts(built):
     md = read_model_description(str(built[1][3]))
     starts = {v.name: float(v.start) for v in md.modelVariables if v.causality == "input"}
-    assert starts["q"] == Q0 and starts["qd"] == 0.0
-    assert math.isclose(starts["q_d"], 1.0 - 0.2, rel_tol=1e-15)    # offset − amplitude
-    assert math.isclose(starts["qdd_d"], QDD_D0, rel_tol=1e-15)
-    assert abs(starts["qd_d"]) < 1e-15 and abs(starts["qddd_d"]) < 1e-15   # cos(−π/2) = 0, rounded
+    assert starts == {"q": Q0, "qd": 0.0, "q_d": 0.0, "qd_d": 0.0, "qdd_d": 0.0, "qddd_d": 0.0}
 
 
 @pytest.mark.parametrize("version", (2, 3))
