@@ -54,6 +54,16 @@ def test_psmc_simulate_runs_a_model_singular_only_outside_the_range(built, tmp_p
     assert np.max(np.abs(result["plant.q"] - result["reference.q_d"])) < 5e-3
 
 
+def test_a_loop_started_at_x_0_is_a_clear_error_naming_the_model(built, tmp_path, monkeypatch, capsys):
+    """plant.q0 = 0 hands the PSMC the singular point at t = 0: exit 2 and the FMU's message (it
+    was "internal error", exit 1, when ExitInitializationMode failed at the inputs' start values)."""
+    code, _ = _simulate(tmp_path, monkeypatch, built[2], "--set", "plant.q0=0")
+    err = capsys.readouterr().err
+    assert code == 2
+    assert ("an FMI call failed at t = 0: controller: SingularOutsidePSMC 'controller': the model's mass matrix "
+            "A-hat is singular") in err
+
+
 @pytest.mark.parametrize("version", (2, 3))
 def test_at_x_0_the_psmc_fails_with_an_error_naming_the_model(built, version):
     """The model really is singular at 0: inputs set there give fmiError and a message, no crash."""
