@@ -4,6 +4,7 @@
 tests/plants/singular_outside.toml: a unit mass q̈ = u with the model M̂(x) = m_hat·x², singular
 only at x = 0, outside the operating range [0.5, 1.5]; the loop starts at x = 0.8. Before, the
 PSMC computed its outputs in ExitInitializationMode at q = 0 and `psmc simulate` failed there.
+tests/plants/singular_outside2.toml is the 2-DOF case (M̂ singular where x = 0 or y = 0).
 """
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ from psmc_cosim.plants import generate
 from test_standalone import Fmu, standalone
 
 SPEC = Path(__file__).parent / "plants" / "singular_outside.toml"
+SPEC2 = Path(__file__).parent / "plants" / "singular_outside2.toml"
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "plants"
 Q0 = 0.8                                    # the spec's [initial] q0
 
@@ -35,11 +37,24 @@ def built(tmp_path_factory):
     return names, {v: ensure_fmu(names["PSMC"], v, out) for v in (2, 3)}, out
 
 
-def _simulate(tmp_path, monkeypatch, fmu_dir, *args):
+def _simulate(tmp_path, monkeypatch, fmu_dir, *args, spec=SPEC):
     monkeypatch.setattr("psmc_cosim.building.build.DEFAULT_BUILD_DIR", fmu_dir)
     out = tmp_path / "run.csv"
-    code = main(["simulate", "sine", "--plant", str(SPEC), "--step", "1e-3", "--stop", "1", "--out", str(out), *args])
+    code = main(["simulate", "sine", "--plant", str(spec), "--step", "1e-3", "--stop", "1", "--out", str(out), *args])
     return code, out
+
+
+@pytest.mark.parametrize("args", [("--fmi", "3"), ("--fmi", "2"), ("--fmi", "3", "--master", "jacobi")])
+def test_a_2dof_model_singular_only_outside_the_range_simulates(tmp_path, monkeypatch, args):
+    code, out = _simulate(tmp_path, monkeypatch, tmp_path / "fmus", *args, spec=SPEC2)
+    assert code == 0
+    result = read_result(out)
+    assert len(result) == 1001 and np.isfinite(result.to_numpy()).all()
+    for i, q0 in ((1, 0.8), (2, 0.85)):
+        q, q_d = result[f"plant.q[{i}]"], result[f"reference.q_d[{i}]"]
+        assert q.iloc[0] == q0 and q.min() > 0.5 and np.max(np.abs(q - q_d)) < 5e-3
+    _, names = generate.from_file(SPEC2)
+    assert [v.start for v in load(names["PSMC"]).array("q")] == [0.8, 0.85]
 
 
 @pytest.mark.parametrize("args", [("--fmi", "3"), ("--fmi", "2"), ("--fmi", "3", "--master", "jacobi"),
