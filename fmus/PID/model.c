@@ -20,7 +20,12 @@ int model_update_outputs(Instance *inst) {
         const double u = VA(P)[i] * (VA(q_d)[i] - VA(q)[i]) + VA(I)[i] * VA(integral)[i] + VA(D)[i] * (VA(qd_d)[i] - VA(qd)[i]);
         const double u_max = VA(u_max)[i];
         VA(e)[i] = VA(q_d)[i] - VA(q)[i];
-        VA(u)[i] = u_max > 0.0 ? fmax(-u_max, fmin(u_max, u)) : u;
+        if (isnan(u)) {   /* never clipped into a limit */
+            inst_log(inst, STATUS_ERROR, "%s '%s': the control u[%d] is not a number at t = %g (q = %g, q_d = %g).",
+                     MODEL_NAME, inst->name, i + 1, inst->time, VA(q)[i], VA(q_d)[i]);
+            return 1;
+        }
+        VA(u)[i] = u_max > 0.0 && u > u_max ? u_max : u_max > 0.0 && u < -u_max ? -u_max : u;
     }
     return 0;
 }

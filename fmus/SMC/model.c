@@ -54,7 +54,14 @@ int model_update_outputs(Instance *inst) {
 #endif
         return 1;
     }
-    for (int i = 0; i < N_DOF; i++) u[i] = u_max[i] > 0.0 ? fmax(-u_max[i], fmin(u_max[i], u[i])) : u[i];
+    for (int i = 0; i < N_DOF; i++) {
+        if (isnan(u[i])) {   /* never clipped into a limit */
+            inst_log(inst, STATUS_ERROR, "%s '%s': the control u[%d] is not a number at t = %g (q = %g, qd = %g).",
+                     MODEL_NAME, inst->name, i + 1, inst->time, VA(q)[i], VA(qd)[i]);
+            return 1;
+        }
+        u[i] = u_max[i] > 0.0 && u[i] > u_max[i] ? u_max[i] : u_max[i] > 0.0 && u[i] < -u_max[i] ? -u_max[i] : u[i];
+    }
     plant_model_actuator(u, VA(u));
     for (int i = 0; i < N_DOF; i++) {
         VA(s)[i] = s[i];
