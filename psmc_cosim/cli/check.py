@@ -108,9 +108,10 @@ def _inputs(args):
     """Validated flags and the plant: (n, per-coordinate gains {key: (n,)}, given flags, scalar
     options, horizon, (spec, names, view) or None)."""
     from ..analysis import stability
-    from ..plants.numeric import view
 
     loaded, names = load_plant(args)
+    if loaded is not None:
+        from ..plants.numeric import view    # here: sympy stays out of a check without --plant
     nv = view(loaded) if loaded is not None else None
     n = nv.n if nv is not None else 1
     given = {}
@@ -153,7 +154,6 @@ def _analyses(n, gains, given, scalars):
 
 
 def run_check(args):
-    from ..verdicts import premises as premise_run
     from ..verdicts.overall import overall
 
     try:
@@ -163,6 +163,7 @@ def run_check(args):
         if plant is not None and args.at is not None:
             return _at(plant[0], args.at, gains)
         if plant is not None:
+            from ..verdicts import premises as premise_run    # here: sympy stays out of a check without --plant
             loaded, names, _ = plant
             step = scalars.get("step") or loaded.sample_time or PAPER_STEP
             conditions, premises, on_run = premise_run.verdicts(loaded, names, psmc_flags(given, n), step,
@@ -197,8 +198,6 @@ def _at(spec, text, gains):
 
 
 def _print(results, conditions, premises, on_run, nv, args, horizon):
-    from ..verdicts.plant_conditions import format_lines
-    from ..verdicts.premises import DEFAULT_HORIZON
     from ..verdicts.surface import format_table
 
     for i, r in enumerate(results):
@@ -207,6 +206,8 @@ def _print(results, conditions, premises, on_run, nv, args, horizon):
         print(format_table(r, verdict=False))
     if not conditions:
         return
+    from ..verdicts.plant_conditions import format_lines      # here: sympy stays out of a check without --plant
+    from ..verdicts.premises import DEFAULT_HORIZON
     print(f"plant {args.plant}:", *format_lines(conditions), sep="\n")
     if premises:
         print(f"premise run: the spec's reference loop for T = {horizon or DEFAULT_HORIZON:g} s "

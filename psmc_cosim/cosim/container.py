@@ -26,7 +26,6 @@ from pathlib import Path
 import attrs
 import fmpy
 import numpy as np
-import pandas as pd
 from filelock import FileLock
 from fmpy import read_model_description, simulate_fmu
 from fmpy.container_fmu.cli import create_container_fmu
@@ -154,6 +153,7 @@ def simulate_container(system, stop, step, output_interval=None, fmi_version=3, 
                                fmi_call_logger=None)
         except Exception as exc:  # fmpy raises FMICallException or a plain Exception
             raise FMUError(f"the container run failed: {exc}") from None
+    import pandas as pd     # here, not at the top: pandas (~0.5 s) stays out of psmc check
     names = [n for n in res.dtype.names if n != "time"]
     return pd.DataFrame(np.column_stack([res[n] for n in names]) if names else np.empty((len(res), 0)),
                         index=pd.Index(res["time"], name="time"), columns=names)

@@ -12,8 +12,12 @@ import os
 import signal
 import threading
 
+import typing
+
 import numpy as np
-import pandas as pd
+
+if typing.TYPE_CHECKING:
+    import pandas as pd
 
 _HELD = (signal.SIGINT, signal.SIGTERM)
 
@@ -131,6 +135,7 @@ class FrameSink:
             times, rows = (np.concatenate(part) for part in zip(*self._chunks))
         else:
             times, rows = np.empty(0), np.empty((0, len(self.columns)))
+        import pandas as pd     # here, not at the top: pandas (~0.5 s) stays out of psmc check
         return pd.DataFrame(rows, index=pd.Index(times, name="time"), columns=self.columns, copy=False)
 
 
@@ -172,6 +177,7 @@ def read_result(path) -> pd.DataFrame:
     Returns:
         The outputs as floats, indexed by ``time``, one column per output.
     """
+    import pandas as pd         # here, not at the top: pandas (~0.5 s) stays out of psmc check
     if is_parquet(path):
         return pd.read_parquet(path).set_index("time")
     return pd.read_csv(path, index_col="time", dtype=np.float64)

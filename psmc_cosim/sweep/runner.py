@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from fmpy import read_model_description
 
 from ..cosim.container import cached_container
@@ -301,6 +300,7 @@ def trace(loop, params, columns, record_every, envelope=(), windows=()):
     except FMUError as exc:
         _drop(loop)
         reason = f"FMU error after t = {rec['times'][-1] if rec['times'] else 0.0:.6g} s: {exc}"
+    import pandas as pd     # here, not at the top: pandas (~0.5 s) stays out of psmc check
     index = pd.Index(np.asarray(rec["times"], dtype=float), name="time")
     frame = pd.DataFrame(np.asarray(rec["rows"]).reshape(len(index), len(columns)), columns=list(columns), index=index)
     env = pd.DataFrame(np.asarray(rec["env"]).reshape(len(index), len(envelope)), columns=list(envelope), index=index)

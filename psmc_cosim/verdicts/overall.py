@@ -3,8 +3,6 @@ then a plant spec's conditions (`plant_conditions`) and the premises of its run 
 as one line that names what failed first and where, or says that everything checked holds."""
 from __future__ import annotations
 
-from .premises import DEFAULT_HORIZON
-
 
 def proved(c):
     """A condition counts as holding: proved (a `proved` check), or holding (a sampled one)."""
@@ -53,6 +51,7 @@ def overall(results, conditions=(), premises=(), label=None, horizon=None):
     head = results[0].verdict if n == 1 else f"OK: M is Hurwitz for each of the {n} coordinates"
     if not conditions:
         return True, head
+    from .premises import DEFAULT_HORIZON      # here, not at the top: sympy stays out of a check without --plant
     unchecked = [c.key for c in (*conditions, *premises) if c.holds is None]
     run = (f"every premise held on the run (T = {horizon or DEFAULT_HORIZON:g} s)" if premises
            else "the premises not verified (--no-run)")
