@@ -19,15 +19,25 @@ and the matrix each side inverts nonsingular everywhere in the range, not only o
   naming the entry and the point) when a point is found where its rigorous upper bound is at
   or below that (a change of sign included: det is continuous, so it is 0 between that
   point and the centre); else accepted with a warning on stderr naming the gap.
+
+A proof is made once per spec: "proved" is remembered under a key of the spec's `digest` (its
+bytes and the files its dynamics reads), the side, the budget and the package's version, in
+memory and as an empty file in ``<build dir>/proofs/`` (`building.toolchain.default_build_dir`),
+so that the sweep and tune workers and the next ``psmc`` command skip it. Only "proved" is kept:
+it is a fact about the spec, while "fails" and "not proved" print (or refuse) every time.
 """
 from __future__ import annotations
 
+import hashlib
+import os
 import sys
+import tempfile
 
 import numpy as np
 import sympy
 
-from .. import intervals
+from .. import __version__, intervals
+from ..building.toolchain import default_build_dir
 from .symbols import T, state_symbols
 
 BUDGET = 2.0        # seconds per matrix
@@ -36,6 +46,8 @@ RANDOM = 64         # random points of the symmetry check
 TINY_SIGMA = 1e-7   # the same for σ_min: its square's rounding at a point is about n·ε·scale², ~1e-15·scale²
 DET_MAX = 3         # up to this n the determinant is enclosed (beyond, its sympy gradient takes seconds)
 HORIZON = 10.0      # the plant's t range [0, HORIZON], as the sample check's (range_checks.HORIZON)
+CACHE_FORMAT = 1    # part of the cache key: a change of the method proves again
+PROVED = set()      # the cache keys proved in this process
 
 
 def axes(spec, side):
@@ -116,11 +128,62 @@ def prove_nonsingular(reader, spec, budget=None):
         if which is None:
             continue
         key, name, matrix = which
+        remembered = cache_key(spec, side, budget)
+        if is_proved(remembered):
+            continue
         outcome = nonsingular(matrix, axes(spec, side), spec.values(side), name, budget)
+        if outcome.status == "proved":
+            remember(remembered)
         if outcome.status == "fails":
             reader.fail(key, outcome.text)
         if outcome.status == "not proved":
             print(f"psmc: warning: {reader.path}: {key}: {outcome.text}", file=sys.stderr)
+
+
+def cache_key(spec, side, budget):
+    """The key of "``side``'s inverted matrix is nonsingular on the range" for ``spec``, or None
+    where the spec has no file to digest."""
+    try:
+        digest = spec.digest()
+    except (AttributeError, OSError, TypeError):
+        return None
+    text = f"{CACHE_FORMAT}|{__version__}|{digest}|{side}|{float(budget)!r}"
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _cache_dir():
+    return default_build_dir() / "proofs"
+
+
+def is_proved(key):
+    """True if ``key`` was proved in this process or by an earlier one (its file exists)."""
+    if key is None:
+        return False
+    if key in PROVED:
+        return True
+    try:
+        found = (_cache_dir() / key).is_file()
+    except OSError:
+        return False
+    if found:
+        PROVED.add(key)
+    return found
+
+
+def remember(key):
+    """Keep ``key`` as proved: in memory, and as a file when the build folder is writable (written
+    under a temporary name and renamed, so a parallel worker never reads half of it)."""
+    if key is None:
+        return
+    PROVED.add(key)
+    try:
+        folder = _cache_dir()
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".part-")
+        os.close(fd)
+        os.replace(tmp, folder / key)
+    except OSError:
+        pass
 
 
 def nonsingular(matrix, box, values, name, budget=BUDGET):
