@@ -5,7 +5,8 @@ branch and bound for sup/inf with a witness, the affine-in-u supremum, and defin
 Modules: `arith` (Interval, + − × / ** sqrt abs sign min max), `elementary` (sin cos exp log tanh
 atan), `linalg` (matmul, matvec, inverse), `definite` (λ_min/λ_max/cond bounds, Lyapunov),
 `expressions` (IntervalFunction), `forms` (mean_value, inverse_mean_value,
-intersect), `ops` (a namespace for tape replay), `problems` (objectives),
+intersect), `jets` (forward-mode derivatives over boxes, the centred form of a composite:
+``intervals.jets.centred``), `ops` (a namespace for tape replay), `problems` (objectives),
 `bnb` (maximize, minimize, Bound, Verdict). The names below are the public API.
 
 For example, a proof that sup |x·sin y + x²| < 3.8 on [0.5, 1.5] × [−1, 2] (the sup is 3.75):
