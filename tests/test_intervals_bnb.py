@@ -157,3 +157,28 @@ def test_a_point_box_stops_at_once_with_its_enclosure():
     r = maximize(component(f, ()), [1.0, 2.0], [1.0, 2.0], budget=5, rtol=0.0)
     assert r.reason == "resolution" and r.seconds < 2
     assert r.estimate <= 2 <= r.bound and r.gap < 1e-14
+
+
+def _loose_along_y(lo, hi):
+    """An enclosure of g(x, y) = x·(1 − x) (sup 1/4 at x = 1/2) that is loose along y, on which g does not
+    depend: 2·(Y − Y) ∋ 0 is added, as a product of factors that cancel would add it."""
+    xl, xh, yl, yh = lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]
+    g = Interval(np.minimum(xl * (1 - xh), xh * (1 - xl)) - 1e-12, np.maximum(xl, xh) * (1 - np.minimum(xl, xh)) + 1e-12)
+    spread = 2.0 * (yh - yl)
+    return Interval(g.lo - spread, g.hi + spread)
+
+
+def test_overshoot_splitting_splits_the_axis_where_the_enclosure_is_loose_first():
+    # g's sampled sensitivity along y is 0, so the default splits y last and stays above the threshold 0.3
+    # within 2000 boxes; split="overshoot" measures the excess 2·0.02 along y and splits it first.
+    options = dict(budget=30, threshold=0.3, max_boxes=2000, batch=64, samples=64)
+    plain = maximize(_loose_along_y, [0.0, 0.0], [1.0, 1.0], **options)
+    smart = maximize(_loose_along_y, [0.0, 0.0], [1.0, 1.0], split="overshoot", **options)
+    assert plain.estimate <= 0.25 and smart.estimate <= 0.25 <= smart.bound <= plain.bound
+    assert smart.verdict(0.3).status == "proved" and smart.reason == "threshold"
+    assert plain.verdict(0.3).status == "not proved"
+
+
+def test_split_must_be_a_known_rule():
+    with pytest.raises(ParameterError, match="split must be"):
+        maximize(_loose_along_y, [0.0, 0.0], [1.0, 1.0], split="widest")

@@ -14,7 +14,12 @@ On a point box [p, p] its lower end is a rigorous lower bound of g(p).
    of its widest axis, widths scaled by X's and weighted by g's sampled sensitivity along each
    axis (an axis g does not depend on is split last), enclose the children, try their centres.
    Boxes whose upper end is ≤ L cannot hold a larger value and are pruned (their largest upper
-   end is still kept in U, so U is an enclosure even if L were not).
+   end is still kept in U, so U is an enclosure even if L were not). With ``split="overshoot"``
+   the axis weights measure the enclosure instead of g: how far the upper end of a thin box
+   (a ``OVERSHOOT_WIDTH`` part of X along one axis, a point along the others) rises above the
+   value at its centre, square-rooted (a centred form's excess grows like width²). An axis along
+   which g is flat but its enclosure is loose (the dependency of factors that cancel) is then
+   split first, where the default splits it last.
 3. Stop when U − L ≤ rtol·max(|U|, |L|) + atol ("tolerance"), when a ``threshold`` is decided
    (U < threshold or L ≥ threshold: "threshold"), when ``budget`` seconds are spent ("budget"),
    at ``max_boxes`` live boxes ("box limit"), or when only point boxes are left ("resolution").
@@ -37,6 +42,10 @@ BATCH = 512
 """The default ``batch``: the live boxes with the largest upper ends split per round."""
 SAMPLES = 1024
 """The default ``samples``: the uniform points of the first lower estimate."""
+OVERSHOOT_WIDTH = 0.02
+"""``split="overshoot"``: the thin boxes' width along the measured axis, a part of X's."""
+OVERSHOOT_POINTS = 64
+"""``split="overshoot"``: the sample points at which each axis's excess is measured."""
 
 
 @dataclass
@@ -142,8 +151,8 @@ def _local(enclose, x0, lo, hi, deadline):
 class _Search:
     """The state of one maximization: live boxes, the best point, the counters."""
 
-    def __init__(self, enclose, lo, hi, seed):
-        self.enclose, self.lo, self.hi = enclose, lo, hi
+    def __init__(self, enclose, lo, hi, seed, split="sensitivity"):
+        self.enclose, self.lo, self.hi, self.split_rule = enclose, lo, hi, split
         self.scale = np.where(hi > lo, hi - lo, 1.0)
         self.weight = np.ones(lo.size)
         self.rng = np.random.default_rng(seed)
@@ -170,7 +179,8 @@ class _Search:
                 break
             values = np.concatenate([values, self.offer(pts[k:k + batch])])
         if time.perf_counter() < deadline:
-            self.weight = self.sensitivity(pts[:128], deadline)
+            self.weight = (self.overshoot(pts[:OVERSHOOT_POINTS], deadline) if self.split_rule == "overshoot"
+                           else self.sensitivity(pts[:128], deadline))
         for i in np.argsort(values)[::-1][:3]:
             if time.perf_counter() > deadline:
                 break
@@ -200,6 +210,25 @@ class _Search:
             return np.ones(self.lo.size)
         return np.where(change > 0, np.maximum(change / top, 1e-3), 1e-6)
 
+    def overshoot(self, pts, deadline):
+        """Axis weights of ``split="overshoot"`` (the module docstring): sqrt of the mean excess of the
+        upper end over the point's lower end along each axis, over its maximum, floored at 1e-3."""
+        base = np.asarray(self.enclose(pts, pts).lo, dtype=float).reshape(len(pts))
+        excess = np.ones(self.lo.size)
+        for j in range(self.lo.size):
+            if time.perf_counter() > deadline:
+                return np.ones(self.lo.size)
+            half = np.zeros(self.lo.size)
+            half[j] = 0.5 * OVERSHOOT_WIDTH * self.scale[j]
+            lo, hi = np.maximum(self.lo, pts - half), np.minimum(self.hi, pts + half)
+            rise = np.asarray(self.enclose(lo, hi).hi, dtype=float).reshape(len(pts)) - base
+            rise = rise[np.isfinite(rise)]
+            excess[j] = np.mean(np.maximum(rise, 0.0)) if rise.size else np.inf
+        excess = np.where(np.isfinite(excess), excess, np.max(excess[np.isfinite(excess)], initial=1.0) * 1e3)
+        root = np.sqrt(excess)
+        top = root.max()
+        return np.maximum(root / top, 1e-3) if top > 0 else np.ones(self.lo.size)
+
     def split(self, blo, bhi):
         """Each box cut in two at the midpoint of the axis with the largest weighted scaled width."""
         axis = np.argmax((bhi - blo) / self.scale * self.weight, axis=1)
@@ -210,7 +239,9 @@ class _Search:
         return np.vstack([blo, right_lo]), np.vstack([left_hi, bhi])
 
 
-def _check(lo, hi, budget, rtol, atol, batch, samples):
+def _check(lo, hi, budget, rtol, atol, batch, samples, split="sensitivity"):
+    if split not in ("sensitivity", "overshoot"):
+        raise ParameterError(f"split must be 'sensitivity' or 'overshoot', got {split!r}")
     lo, hi = box(lo, hi, "box")
     if lo.ndim != 1 or lo.size == 0:
         raise ParameterError(f"box: bounds must be 1-D arrays of at least one coordinate, got shape {lo.shape}")
@@ -224,13 +255,14 @@ def _check(lo, hi, budget, rtol, atol, batch, samples):
 
 
 def maximize(enclose, lo, hi, *, budget=10.0, rtol=1e-3, atol=0.0, threshold=None, batch=BATCH,
-             samples=SAMPLES, max_boxes=2_000_000, seed=0, names=()):
-    """sup over the box [lo, hi] of the scalar g enclosed by ``enclose``; returns a `Bound` (sense "sup")."""
+             samples=SAMPLES, max_boxes=2_000_000, seed=0, names=(), split="sensitivity"):
+    """sup over the box [lo, hi] of the scalar g enclosed by ``enclose``; returns a `Bound` (sense "sup").
+    ``split``: the axis weights' rule, "sensitivity" (of g, the default) or "overshoot" (of the enclosure)."""
     t0 = time.perf_counter()
-    lo, hi = _check(lo, hi, budget, rtol, atol, batch, samples)
+    lo, hi = _check(lo, hi, budget, rtol, atol, batch, samples, split)
     deadline = t0 + float(budget)
     with np.errstate(all="ignore"):
-        return _run(_Search(enclose, lo, hi, seed), t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, names)
+        return _run(_Search(enclose, lo, hi, seed, split), t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, names)
 
 
 def _run(s, t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, names):
