@@ -20,6 +20,7 @@ b.verdict(3.8).text        # 'proved: sup g ≤ 3.7500… < 3.8'; b.verdict(3.7)
 An uncertain parameter is one more coordinate of the box (split like the state), or a constant
 given as an Interval (not split: enclosed, more loosely, as one interval).
 """
+from . import jets
 from .arith import Interval, absolute, box, maximum, minimum, sign, sqrt, stack
 from .bnb import Bound, Verdict, maximize, minimize
 from .definite import (condition_upper, largest_eigenvalue_upper, least_eigenvalue_lower, least_eigenvalue_upper,
@@ -34,7 +35,7 @@ from .problems import AffineInU, abs_component, component, condition, least_eige
 __all__ = [
     "AffineInU", "Bound", "Interval", "IntervalFunction", "IntervalOps", "UnsupportedExpression", "Verdict",
     "abs_component", "absolute", "atan", "box", "component", "condition", "condition_upper", "cos", "exp",
-    "intersect", "inverse", "inverse_mean_value",
+    "intersect", "inverse", "inverse_mean_value", "jets",
     "largest_eigenvalue_upper", "least_eigenvalue", "least_eigenvalue_lower", "least_eigenvalue_upper",
     "log", "matmul", "matvec", "maximize", "maximum", "mean_value", "minimize", "minimum", "ops", "positive_stable",
     "positive_stable_lower", "power", "sign", "sin", "sqrt", "stack", "tanh", "transpose",
