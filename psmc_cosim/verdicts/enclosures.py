@@ -123,8 +123,9 @@ class Enclosures:
             return iv.matvec(m_inv, df) + iv.matvec(g, fh), g, mh_inv
         return (lambda lo, hi: parts(lo, hi)[0]), (lambda lo, hi: parts(lo, hi)[1])
 
-    def reaching_terms(self, c2, D):
-        """("affine", p, Q) with w = p(x) + Q(x)·u, or ("joint", w) with w over (x, u) boxes."""
+    def reaching_terms(self, c2, D, centred=False):
+        """("affine", p, Q) with w = p(x) + Q(x)·u, or ("joint", w) with w over (x, u) boxes. ``centred``
+        (manipulator form, n <= ADJUGATE_LIMIT): p and Q in `intervals.jets.centred` form, second order."""
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
         if self.kind == "general":
             return self._general_terms(c2, D)
@@ -138,6 +139,8 @@ class Enclosures:
             return last[2]
 
         def products(lo, hi):
+            if centred and "adj_M" in fn:
+                return iv.jets.centred(lambda get: _pq(get, c2, D), {k: fn[k] for k in PQ_PIECES}, lo, hi)
             m_inv, mh_inv = self.inverse("M", lo, hi), self.inverse("Mh", lo, hi)
             g = iv.matmul(iv.matmul(m_inv, fn["dM"].enclose(lo, hi)), mh_inv)
             a = iv.matvec(m_inv, fn["df"].enclose(lo, hi)[..., 0]) + iv.matvec(g, fn["fh"].enclose(lo, hi)[..., 0])
@@ -158,6 +161,20 @@ class Enclosures:
             return "affine", (lambda lo, hi: p.enclose(lo, hi)[..., 0]), q.enclose
         w = self.make(amat * (s["a"] + s["G"] * sympy.Matrix(us)), us)
         return "joint", (lambda lo, hi: w.enclose(lo, hi)[..., 0])
+
+
+PQ_PIECES = ("adj_M", "det_M", "adj_Mh", "det_Mh", "dM", "df", "fh", "dfh_dqd")
+
+
+def _pq(get, c2, D):
+    """``products`` of `Enclosures.reaching_terms` from the pieces ``get(key)`` (Intervals or Jets)."""
+    jets = iv.jets
+    m_inv = get("adj_M") / jets.per_box(get("det_M"), 2)
+    mh_inv = get("adj_Mh") / jets.per_box(get("det_Mh"), 2)
+    g = jets.matmul(jets.matmul(m_inv, get("dM")), mh_inv)
+    a = jets.matvec(m_inv, get("df")[..., 0]) + jets.matvec(g, get("fh")[..., 0])
+    amat = jets.matmul(mh_inv, get("dfh_dqd") - iv.Interval(np.diag(D))) + iv.Interval(np.diag(c2))
+    return jets.matvec(amat, a), jets.matmul(amat, g)
 
 
 def _has_t(*matrices):
