@@ -1,17 +1,23 @@
-"""The proofs of `psmc check --plant` (verdicts.proved): wall time and verdict of each condition.
+"""The proofs of `psmc check --plant` (verdicts.proved): wall and CPU time and verdict of each condition.
 
     python benchmarks/bench_proofs.py [--plants examples/plants/arm2.toml,examples/plants/arm3.toml] [--budget 20]
+                                      [--refined] [--out docs/measured/proofs.md]
 
 For each spec, with its own [controller] gains (c2, k, D, P; h = its sample_time or 1e-5):
-`verdicts.proved.prove_all` on its operating range, the wall time of the whole call (the enclosures
-built from the sympy forms included) and each condition's status and rigorous bound; then the wall
-time of ``psmc check --plant examples/plants/underwater.toml --no-run`` (a subprocess: the
-interpreter's start and imports included), the paper's scalar plant.
+`verdicts.proved.prove_all` on its operating range, the wall and CPU time of the whole call (the
+enclosures built from the sympy forms included) and each condition's status and rigorous bound.
+With ``--refined``, the reaching condition of a manipulator spec once more, alone, with the whole
+budget, its p and Q in the centred form (`enclosures.reaching_terms(centred=True)`) and the
+``split="overshoot"`` rule. Then ``psmc check --plant examples/plants/underwater.toml --no-run``
+and ``psmc check --c1 1e4 --c2 10`` (subprocesses: the interpreter's start and imports included),
+their wall and CPU (user + system) seconds. The machine may be shared: the CPU time is the figure
+that does not depend on the other processes; the budget is wall time.
 """
 from __future__ import annotations
 
 import argparse
 import pathlib
+import resource
 import subprocess
 import sys
 import time
@@ -21,41 +27,86 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from psmc_cosim import intervals as iv  # noqa: E402
 from psmc_cosim.plants.load import load  # noqa: E402
+from psmc_cosim.verdicts.enclosures import build  # noqa: E402
+from psmc_cosim.verdicts.plant_conditions import HORIZON  # noqa: E402
 from psmc_cosim.verdicts.proved import DEFAULT_BUDGET, prove_all  # noqa: E402
 
 DEFAULTS = {"c2": 10.0, "k": 1e5, "D": 1.0, "P": 1e4}
+COMMANDS = (["check", "--plant", "examples/plants/underwater.toml", "--no-run"], ["check", "--c1", "1e4", "--c2", "10"])
 
 
 def gains(spec):
     return {k: np.broadcast_to(np.asarray(spec.gains.get(k, v), float), (spec.n,)) for k, v in DEFAULTS.items()}
 
 
-def one(path, budget):
+def timed(fn):
+    """(fn(), wall seconds, CPU seconds of this process)."""
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - w, time.process_time() - c
+
+
+def one(path, budget, lines):
     spec = load(ROOT / path)
-    t0 = time.perf_counter()
-    found = prove_all(spec, **gains(spec), step=spec.sample_time or 1e-5, budget=budget)
-    wall = time.perf_counter() - t0
-    print(f"\n## {spec.name} ({path}), budget {budget:g} s: {wall:.1f} s wall\n")
-    print("| condition | status | bound |")
-    print("|---|---|---|")
+    found, wall, cpu = timed(lambda: prove_all(spec, **gains(spec), step=spec.sample_time or 1e-5, budget=budget))
+    lines += [f"\n## {spec.name} ({path}), budget {budget:g} s: {wall:.1f} s wall, {cpu:.1f} s CPU\n",
+              "| condition | status | bound |", "|---|---|---|"]
     for c in found:
-        value = "" if c.value is None else f"{c.value:.6g}"
-        print(f"| {c.name} | {c.status} | {value} |")
-    return wall
+        lines.append(f"| {c.name} | {c.status} | {'' if c.value is None else f'{c.value:.6g}'} |")
+    return spec
+
+
+def refined(spec, budget, lines):
+    """The reaching condition alone with the centred form and split="overshoot" (the module docstring)."""
+    enc, _ = build(spec, HORIZON)
+    if enc is None or enc.kind != "manipulator" or enc.box.u is None:
+        return
+    g = gains(spec)
+    kind, p, q = enc.reaching_terms(g["c2"], g["D"], centred=True)
+    box = enc.box
+    w = iv.AffineInU(p, q, box.u.mean(axis=1), 0.5 * (box.u[:, 1] - box.u[:, 0]))
+
+    def ratio(a, z):
+        v = w(a, z) / iv.Interval(g["k"])
+        return iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1))
+    b, wall, cpu = timed(lambda: iv.maximize(ratio, box.lo, box.hi, budget=budget, rtol=1e-3, threshold=1.0,
+                                             names=box.names, split="overshoot"))
+    lines.append(f"\nreaching of {spec.name}, centred form, split=overshoot, budget {budget:g} s: {wall:.1f} s wall, "
+                 f"{cpu:.1f} s CPU: {b.verdict(1.0, 'max_i W_i/k_i').text}")
+
+
+def command(argv):
+    """(exit code, wall s, CPU s) of ``psmc ARGV`` in a subprocess."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    code = subprocess.run([sys.executable, "-m", "psmc_cosim.cli", *argv], cwd=ROOT, capture_output=True).returncode
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return code, wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--plants", default="examples/plants/arm2.toml,examples/plants/arm3.toml")
     parser.add_argument("--budget", type=float, default=DEFAULT_BUDGET)
+    parser.add_argument("--refined", action="store_true", help="also the reaching condition in the centred form")
+    parser.add_argument("--out", help="also write the figures (markdown) to this file")
     args = parser.parse_args(argv)
+    lines = [f"# The proofs' speed: `python benchmarks/bench_proofs.py{' --refined' if args.refined else ''}`"]
     for path in filter(None, args.plants.split(",")):
-        one(path, args.budget)
-    t0 = time.perf_counter()
-    code = subprocess.run([sys.executable, "-m", "psmc_cosim.cli", "check", "--plant", "examples/plants/underwater.toml",
-                           "--no-run"], cwd=ROOT, capture_output=True).returncode
-    print(f"\npsmc check --plant examples/plants/underwater.toml --no-run: {time.perf_counter() - t0:.1f} s wall, exit {code}")
+        spec = one(path, args.budget, lines)
+        if args.refined:
+            refined(spec, args.budget, lines)
+    lines.append("")
+    for cmd in COMMANDS:
+        code, wall, cpu = command(cmd)
+        lines.append(f"- `psmc {' '.join(cmd)}`: {wall:.1f} s wall, {cpu:.1f} s CPU, exit {code}")
+    text = "\n".join(lines) + "\n"
+    print(text, end="")
+    if args.out:
+        pathlib.Path(args.out).write_text(text)
 
 
 if __name__ == "__main__":
