@@ -16,6 +16,7 @@ that does not depend on the other processes; the budget is wall time.
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import resource
 import subprocess
@@ -94,7 +95,10 @@ def main(argv=None):
     parser.add_argument("--refined", action="store_true", help="also the reaching condition in the centred form")
     parser.add_argument("--out", help="also write the figures (markdown) to this file")
     args = parser.parse_args(argv)
-    lines = [f"# The proofs' speed: `python benchmarks/bench_proofs.py{' --refined' if args.refined else ''}`"]
+    load_avg = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    lines = [f"# The proofs' speed: `python benchmarks/bench_proofs.py{' --refined' if args.refined else ''}`", "",
+             f"Load average at the start: {load_avg} on {os.cpu_count()} cores (the budget is wall time: on a "
+             "shared machine a proof gets less CPU time within it)."]
     for path in filter(None, args.plants.split(",")):
         spec = one(path, args.budget, lines)
         if args.refined:
