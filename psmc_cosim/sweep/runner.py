@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 from fmpy import read_model_description
 
 from ..cosim.container import cached_container
@@ -360,6 +359,7 @@ def trace(loop: Loop, params: Mapping[str, float], columns: Sequence[str], recor
     except FMUError as exc:
         _drop(loop)
         reason = f"FMU error after t = {rec['times'][-1] if rec['times'] else 0.0:.6g} s: {exc}"
+    import pandas as pd     # here, not at the top: pandas (~0.5 s) stays out of psmc check
     index = pd.Index(np.asarray(rec["times"], dtype=float), name="time")
     frame = pd.DataFrame(np.asarray(rec["rows"]).reshape(len(index), len(columns)), columns=list(columns), index=index)
     env = pd.DataFrame(np.asarray(rec["env"]).reshape(len(index), len(envelope)), columns=list(envelope), index=index)
