@@ -185,7 +185,7 @@ def fingerprint(name, version):
     component = load(name)
     _, files = _source_files(component, version)
     flags = " ".join(CFLAGS + [f for p in PLATFORMS.values() for f in (p.name, p.zig_target, *p.flags, *p.system_flags)])
-    ref = f"{reference.REFERENCE_STEPS}|{reference.LS_VERSION}|{reference.FORMAT}"  # the reference run inside the FMU
+    ref = f"{reference.LS_VERSION}|{reference.FORMAT}"  # the reference results inside the FMU
     h = hashlib.sha256(f"{__version__}|{version}|{flags}|{ref}".encode())
     for fname in sorted(files):
         h.update(fname.encode() + files[fname].read_bytes())
@@ -274,23 +274,31 @@ def _locked(target, bare=False):
         yield
 
 
+def _unzipped(component, version, root, platforms, compiler):
+    """The FMU unzipped into the empty folder ``root``: its sources, generated texts and binaries."""
+    c_names, files = _source_files(component, version)
+    (root / "sources").mkdir(parents=True)
+    for fname, path in files.items():
+        (root / "sources" / fname).write_bytes(path.read_bytes())
+    for key, text in render(component, version).items():
+        (root / key).parent.mkdir(parents=True, exist_ok=True)
+        (root / key).write_text(text, encoding="utf-8")
+    cwd = stable_sources(root) if compiler == "zig" else root
+    for p in platforms:
+        _compile(component.name, version, p, root, c_names, compiler, cwd)
+    return root
+
+
 def _build_unlocked(name, version, target, platforms, compiler, bare=False):
     component = load(name)
-    c_names, files = _source_files(component, version)
     labels = {p: compiler_command(p, compiler)[1] for p in platforms}
     with tempfile.TemporaryDirectory(prefix="psmc-fmu-") as tmp:
-        root = Path(tmp)
-        (root / "sources").mkdir()
-        for fname, path in files.items():
-            (root / "sources" / fname).write_bytes(path.read_bytes())
-        for key, text in render(component, version).items():
-            (root / key).parent.mkdir(parents=True, exist_ok=True)
-            (root / key).write_text(text, encoding="utf-8")
-        cwd = stable_sources(root) if compiler == "zig" else root
-        for p in platforms:
-            _compile(name, version, p, root, c_names, compiler, cwd)
+        root = _unzipped(component, version, Path(tmp), platforms, compiler)
         if set(host_platforms()) <= set(platforms):  # the reference run needs this machine's binary
-            reference.write(root, component, version)
+            host = [p for p in platforms if p in host_platforms()]
+            reference.write(root, component, version, reference.Partners(
+                lambda n: fingerprint(n, version), lambda n, folder: _unzipped(load(n), version, folder / n, host, compiler),
+                DEFAULT_BUILD_DIR))
         _zip(root, target)
     if bare:
         return target

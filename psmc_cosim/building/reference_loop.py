@@ -1,0 +1,177 @@
+"""The reference loop that feeds the reference results (reference.py): the family of an FMU (the
+built-in components, one sized to n, or a plant spec's ``<Spec><Role>``), the loop Reference ->
+PSMC -> Plant of that family as `cosim.system.closed_loop` wires it, and the inputs each member of
+the family gets from it. The loop runs once per family and FMI version (reference_runs.record_loop)
+at the union of every member's rows; its recording is kept in the build cache
+(``reference-loops/<key>.npz``, the key naming the three FMUs' fingerprints), so that the
+family's other FMUs reuse it.
+"""
+from __future__ import annotations
+
+import hashlib
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from filelock import FileLock
+
+from ..cosim.system import MONITOR_GROUPS, closed_loop
+from ..errors import BuildError, ParameterError
+from . import reference_runs
+from .components import COMPONENTS, load
+from .registry import SIZED_NAME
+
+LOOP = ("reference", "controller", "plant")   # the loop's instances, in Gauss-Seidel order
+ROLES = {"reference": "Reference", "controller": "PSMC", "plant": "Plant"}
+# The Envelope's channels, as the report connects them (report/measure.CHANNELS): x_i, or x_i - y_i.
+ENVELOPE = {"x1": "reference.q_d", "x2": "plant.q", "x3": "controller.u", "x4": "controller.p",
+            "x5": "plant.q", "y5": "reference.q_d"}
+_LOCK = threading.Lock()
+_RECORDINGS = {}
+
+
+@dataclass(frozen=True)
+class Partners:
+    """What the build gives the reference runs: the fingerprint of an FMU's sources
+    (``fingerprint(name)``), an unzipped copy of FMU ``name`` in a new folder under ``folder`` with
+    this machine's binary (``unzip(name, folder)`` returns its root) and the build cache."""
+    fingerprint: Callable[[str], str]
+    unzip: Callable[[str, Path], Path]
+    cache: Path
+
+
+def family(name):
+    """{role: component name} of the family of component ``name`` (every role of COMPONENTS that
+    is there), and the role of ``name`` itself."""
+    m = SIZED_NAME.fullmatch(name)
+    if name in COMPONENTS:
+        names, role = {r: r for r in COMPONENTS}, name
+    elif m and m["family"] in COMPONENTS:
+        names, role = {r: f"{r}{m['n']}" for r in COMPONENTS}, m["family"]
+    else:
+        role = next((r for r in sorted(COMPONENTS, key=len, reverse=True) if name.endswith(r)), None)
+        if role is None:
+            raise BuildError(f"{name}: no reference loop (the name ends in none of {', '.join(COMPONENTS)})")
+        names = {r: name[: -len(role)] + r for r in COMPONENTS}
+    out = {}
+    for r, n in names.items():
+        try:
+            load(n)
+            out[r] = n
+        except ParameterError:
+            pass
+    if any(ROLES[i] not in out for i in LOOP):
+        raise BuildError(f"{name}: its reference loop needs {', '.join(names[ROLES[i]] for i in LOOP)}")
+    return out, role
+
+
+def loop_system(names):
+    """The family's reference loop (cosim.system.closed_loop), every parameter at its start value."""
+    return closed_loop(controller=names["PSMC"], plant=names["Plant"], reference=names["Reference"])
+
+
+def columns(names):
+    """The recording's columns: ``instance.output`` of every element, instances in LOOP order."""
+    return [f"{i}.{v.name}" for i in LOOP for v in load(names[ROLES[i]]).of("output")]
+
+
+def sources(component, role, system):
+    """{input element name: the loop column feeding it} of a member ``role`` of the family."""
+    outputs = {c.partition("[")[0] for c in system.outputs()}
+    if role in ("PSMC", "SMC", "PID", "Plant"):
+        target = "plant" if role == "Plant" else "controller"
+        base = {d.partition(".")[2].partition("[")[0]: s.partition("[")[0] for s, d in system.connections
+                if d.startswith(f"{target}.")}
+    elif role == "Monitor":
+        groups = [port for g in MONITOR_GROUPS.values() for port in g.items()]
+        base = {port: next(s for s in options if s in outputs) for port, options in groups
+                if any(s in outputs for s in options)}
+    elif role == "Envelope":
+        base = ENVELOPE
+    else:
+        base = {}
+    out = {}
+    for v in component.of("input"):
+        if v.base in base:
+            column = base[v.base] + v.name[len(v.base):]
+            if column in system.outputs():
+                out[v.name] = column
+    return out
+
+
+def inputs(component, version, partners, points):
+    """The inputs (rows x input elements) of ``component`` at ``points`` (steps of its reference
+    experiment): the reference loop's signals, an input the loop does not feed at its start value."""
+    names, role = family(component.name)
+    system = loop_system(names)
+    steps, rows = recording(names, version, partners)
+    cols = columns(names)
+    feeds = sources(component, role, system)
+    at = np.searchsorted(steps, points)
+    if np.any(steps[np.minimum(at, len(steps) - 1)] != points):
+        raise BuildError(f"{component.name}: its reference experiment's rows are not in its family's loop recording")
+    out = np.empty((len(points), len(component.of("input"))))
+    for j, v in enumerate(component.of("input")):
+        out[:, j] = rows[at, cols.index(feeds[v.name])] if v.name in feeds else v.start
+    return out
+
+
+def _points(names):
+    """Every step at which a member of the family keeps a row, and (start, step, steps) of the run."""
+    experiments = [reference_runs.experiment(load(n)) for n in names.values()]
+    starts = {(e[0], e[2]) for e in experiments}
+    if len(starts) != 1:
+        raise BuildError(f"the family {', '.join(names.values())} has default experiments of different starts or steps")
+    (start, step), = starts
+    steps = np.unique(np.concatenate([reference_runs.record_points(e[3], e[4]) for e in experiments]))
+    return start, step, steps
+
+
+def recording(names, version, partners):
+    """(steps, rows) of the family's reference loop, from the build cache or run now."""
+    start, step, steps = _points(names)
+    h = hashlib.sha256(f"{version}|{start!r}|{step!r}|{steps.tobytes().hex()}".encode())
+    for i in LOOP:
+        h.update(f"|{names[ROLES[i]]}={partners.fingerprint(names[ROLES[i]])}".encode())
+    key = h.hexdigest()[:32]
+    path = Path(partners.cache) / "reference-loops" / f"{key}.npz"
+    with _LOCK:
+        if key in _RECORDINGS:
+            return _RECORDINGS[key]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(path) + ".lock"):
+        try:
+            with np.load(path) as data:
+                result = data["steps"], data["rows"]
+        except (OSError, KeyError, ValueError):
+            result = _run(names, version, partners, start, step, steps)
+            partial = path.with_suffix(".part.npz")
+            np.savez(partial, steps=result[0], rows=result[1])
+            partial.replace(path)
+    with _LOCK:
+        _RECORDINGS[key] = result
+    return result
+
+
+def _run(names, version, partners, start, step, steps):
+    import tempfile
+
+    system = loop_system(names)
+    cols = columns(names)
+    with tempfile.TemporaryDirectory(prefix="psmc-refloop-") as tmp:
+        instances = {}
+        try:
+            for i in LOOP:
+                component = load(names[ROLES[i]])
+                root = partners.unzip(component.name, Path(tmp))
+                instances[i] = reference_runs.Instance(root, component, version, i, start)
+            feeds = {d: s for s, d in system.connections}
+            wires = {i: [cols.index(feeds[f"{i}.{v.name}"]) if f"{i}.{v.name}" in feeds else None
+                         for v in instances[i].inputs] for i in LOOP}
+            _, rows = reference_runs.record_loop(instances, wires, start, step, int(steps[-1]), steps)
+        finally:
+            for inst in instances.values():
+                inst.free()
+    return steps, rows
