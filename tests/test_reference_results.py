@@ -1,40 +1,59 @@
 """Every FMU carries its licence and FMI-LS-REF reference results (building/reference.py) that a
-tool can read and trust: a manifest as the FMI-LS-REF schema (schema/
-fmi3LayeredStandardReferenceManifest.xsd of the fmi-ls-ref repository) constrains it, CSVs that
-fmpy.util.read_csv reads with every column of their header (names quoted, an FMI 3 array as its
-elements), and outputs that a re-simulation from the manifest alone (fmpy) reproduces to the last
-bit and an independent run of the same FMU by psmc's own master to 1e-12 relative."""
+tool can read and trust:
+
+* the manifest is valid against the FMI-LS-REF schema (vendored in tests/schema/fmi-ls-ref, with the
+  two FMI 3 schemas it imports), checked by lxml;
+* fmpy.util.read_csv reads each CSV with every column of its header (names quoted, an FMI 3 array
+  as its elements) and the experiment covers the whole DefaultExperiment;
+* a re-simulation from the manifest alone (its experiment, its inputs file through fmpy's own
+  Input class, every parameter at its start value), written here with fmpy's FMU classes,
+  reproduces the outputs to the last bit;
+* the inputs are the reference loop's: psmc's own master (cosim.master) runs the loop Reference ->
+  PSMC -> Plant and gives, at every row, the values the inputs file holds, and the Reference's
+  outputs.
+"""
 from __future__ import annotations
 
 import csv
-import re
 import xml.etree.ElementTree as ET
 import zipfile
+from math import gcd
 from pathlib import Path
 
-import fmpy
 import numpy as np
 import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+from fmpy.simulation import Input
 from fmpy.util import read_csv
+from lxml import etree
 
+from psmc_cosim.building import reference_loop
 from psmc_cosim.building.build import build_fmu
-from psmc_cosim.building.components import COMPONENTS
+from psmc_cosim.building.components import COMPONENTS, load
 from psmc_cosim.building.toolchain import native_platform
 from psmc_cosim.cosim.master import simulate
-from psmc_cosim.cosim.system import System
 from psmc_cosim.plants import generate
 
 FOLDER = "extra/org.fmi-standard.fmi-ls-ref/"
-LS = "{http://fmi-standard.org/fmi-ls-manifest}"
 HS = "{http://modelica.org/HSExperiments1/HSExperiments}"
-LICENSE = Path(__file__).resolve().parents[1] / "LICENSE"
-ARM2 = Path(__file__).resolve().parents[1] / "examples" / "plants" / "arm2.toml"
-# the XSD's constraints on the manifest: the fixed name and description, and the role's pattern
-LS_NAME = "org.fmi-standard.fmi-ls-ref"
-LS_DESCRIPTION = "Layered Standard providing information on related files included in an FMU."
-ROLE = re.compile(r"(document|requirement|specification|model|parameter|system|testcase|"
-                  r"experiment(/(smoke-test|validation|uncertainty-analysis))?|result|method|rationale|report|request|"
-                  r"delivery|configuration|signature|serialized-state(/.*)?|meta-data|other)")
+ROOT = Path(__file__).resolve().parents[1]
+LICENSE = ROOT / "LICENSE"
+ARM2 = ROOT / "examples" / "plants" / "arm2.toml"
+SCHEMAS = Path(__file__).resolve().parent / "schema" / "fmi-ls-ref"
+IMPORTED = "https://raw.githubusercontent.com/modelica/fmi-standard/main/schema/"  # the schema's imports
+MAX_CSV = 1_000_000  # bytes of one CSV
+# re-simulated over the whole experiment (a million steps each): every component once, in one version or the other
+REPLAYED = {("Reference", 2), ("PSMC", 3), ("SMC", 2), ("PID", 3), ("Plant", 2), ("Monitor", 3), ("Envelope", 3)}
+
+
+@pytest.fixture(scope="module")
+def schema():
+    """The FMI-LS-REF manifest schema, its two imports read from the vendored copies."""
+    text = (SCHEMAS / "fmi3LayeredStandardReferenceManifest.xsd").read_text(encoding="utf-8")
+    assert text.count(IMPORTED) == 2
+    return etree.XMLSchema(etree.fromstring(text.replace(IMPORTED, "").encode(), base_url=f"{SCHEMAS}/"))
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +61,7 @@ def arm2_fmus(tmp_path_factory):
     """The FMI 3 PSMC and Plant of arm2 (arrays of 2), and the folder they are in."""
     _, names = generate.from_file(ARM2)
     out = tmp_path_factory.mktemp("arm2_ref")
-    return {role: build_fmu(names[role], 3, out, platforms=[native_platform()]) for role in ("PSMC", "Plant")}, out
+    return {role: build_fmu(names[role], 3, out, platforms=[native_platform()]) for role in ("PSMC", "Plant")}, names
 
 
 @pytest.mark.parametrize("version", [2, 3])
@@ -52,77 +71,141 @@ def test_fmu_carries_the_licence(fmu_paths, name, version):
         assert z.read("documentation/licenses/license.txt") == LICENSE.read_bytes()
 
 
+def test_the_schema_refuses_a_manifest_without_its_description(schema):
+    bad = etree.fromstring(b'<fmiReferences xmlns:fmi-ls="http://fmi-standard.org/fmi-ls-manifest" '
+                           b'fmi-ls:fmi-ls-name="org.fmi-standard.fmi-ls-ref" fmi-ls:fmi-ls-version="1.0.0-alpha.1"/>')
+    assert not schema.validate(bad)
+
+
 def _read(z, tmp_path, member):
-    """fmpy.util.read_csv of ``member`` of the FMU, and the names its header line holds."""
-    text = z.read(FOLDER + member).decode()
-    line = text.splitlines()[0]
+    """fmpy.util.read_csv of ``member`` of the FMU, checked: every name quoted, every column there."""
+    data = z.read(FOLDER + member)
+    assert len(data) < MAX_CSV, f"{member}: {len(data)} bytes"
+    line = data.decode().splitlines()[0]
     header = next(csv.reader([line]))
-    assert line == ",".join(f'"{h}"' for h in header), line            # every name quoted
+    assert line == ",".join(f'"{h}"' for h in header), line
     path = tmp_path / Path(member).name
-    path.write_text(text)
+    path.write_bytes(data)
     table = read_csv(str(path))
-    assert list(table.dtype.names) == header                            # every column present
+    assert list(table.dtype.names) == header
     return table
 
 
-def _check_manifest(z):
-    manifest = ET.fromstring(z.read(FOLDER + "fmi-ls-manifest.xml"))
-    assert manifest.tag == "fmiReferences"
-    assert manifest.get(f"{LS}fmi-ls-name") == LS_NAME and manifest.get(f"{LS}fmi-ls-description") == LS_DESCRIPTION
-    assert manifest.get(f"{LS}fmi-ls-version")
-    assert {child.tag for child in manifest} <= {"Related", "Annotations"}
-    for r in manifest.iter("Related"):
-        assert ROLE.fullmatch(r.get("role")) and FOLDER + r.get("source") in z.namelist()
-        assert set(r.attrib) <= {"type", "source", "role", "description"}
-    return {r.get("role"): r.get("source") for r in manifest.iter("Related")}
-
-
-def _check(path, name, version, tmp_path, fmu_dir):
+def _load(path, tmp_path, schema):
+    """The FMU's reference files, checked against the schema: (experiment, inputs or None, outputs)."""
     with zipfile.ZipFile(path) as z:
-        related = _check_manifest(z)
-        experiments = ET.fromstring(z.read(FOLDER + related["experiment/smoke-test"]))
-        (run,) = experiments.iter(f"{HS}TransientExperiment")
-        start, stop, step = (float(run.get(k)) for k in ("startTime", "stopTime", "stepSize"))
+        manifest = etree.fromstring(z.read(FOLDER + "fmi-ls-manifest.xml"))
+        assert schema.validate(manifest), schema.error_log
+        related = {r.get("source"): r.get("role") for r in manifest.iter("Related")}
+        assert all(FOLDER + source in z.namelist() for source in related)
+        (run,) = ET.fromstring(z.read(FOLDER + "experiments.xml")).iter(f"{HS}TransientExperiment")
         stimuli = run.find(f"{HS}Stimuli")
-        signals = _read(z, tmp_path, stimuli.get("source")) if stimuli is not None else None
-        refs = _read(z, tmp_path, run.find(f"{HS}References").get("source"))
-    assert related["result"] == run.find(f"{HS}References").get("source")
-    columns = [n for n in refs.dtype.names if n != "time"]
-    assert len(refs) > 100 and columns
-    want = np.column_stack([np.reshape(refs[c], (len(refs), -1)) for c in columns])
-    again = fmpy.simulate_fmu(str(path), fmi_type="CoSimulation", start_time=start, stop_time=stop, step_size=step,
-                              output_interval=step, input=signals, output=columns if version == 3 else None)
-    np.testing.assert_array_equal(again["time"], refs["time"])
-    got = np.column_stack([np.reshape(_field(again, c), (len(again), -1)) for c in columns])
-    np.testing.assert_array_equal(got, want, err_msg=f"{name} FMI {version}")
-    alone = simulate(System(instances={"x": name}, connections=[]), stop, step, fmi_version=version, start=start,
-                     fmu_dir=fmu_dir, q_limit=np.inf)
-    mine = np.column_stack([alone[_elements(alone.columns, c)].to_numpy() for c in columns])
-    # psmc's master passes t_k = start + k h to doStep and fmpy its running sum: the Plant's RK4 may differ in the last bit
-    scale = np.maximum(np.max(np.abs(want), axis=0), 1e-300)
-    assert np.all(np.max(np.abs(mine - want), axis=0) <= 1e-12 * scale), f"{name} FMI {version}: psmc's master"
+        inputs = _read(z, tmp_path, stimuli.get("source")) if stimuli is not None else None
+        outputs = _read(z, tmp_path, run.find(f"{HS}References").get("source"))
+    assert related[run.find(f"{HS}References").get("source")] == "result"
+    return {k: float(run.get(k)) for k in ("startTime", "stopTime", "stepSize", "outputInterval")}, inputs, outputs
 
 
-def _field(result, column):
-    """A column of fmpy's result: the field, or (an FMI 2 matrix) its element fields side by side."""
-    if column in result.dtype.names:
-        return result[column]
-    return np.column_stack([result[n] for n in result.dtype.names if n.startswith(f"{column}[")])
+def _replay(path, experiment, signals, tmp_path, columns):
+    """The FMU run alone from its experiment: fmpy's Input sets the inputs at each t_k = start + k h,
+    the outputs are read at the rows' times; returns {column: values at the rows}."""
+    md = read_model_description(str(path))
+    root = extract(str(path), unzipdir=str(tmp_path / "fmu"))
+    cls = FMU2Slave if md.fmiVersion.startswith("2") else FMU3Slave
+    fmu = cls(guid=md.guid, unzipDirectory=root, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="x")
+    start, h = experiment["startTime"], experiment["stepSize"]
+    n = round((experiment["stopTime"] - start) / h)
+    every = round(experiment["outputInterval"] / h)
+    fmu.instantiate()
+    if cls is FMU2Slave:
+        fmu.setupExperiment(startTime=start)
+        fmu.enterInitializationMode()
+    else:
+        fmu.enterInitializationMode(startTime=start)
+    fmu.exitInitializationMode()
+    variables = {v.name: v for v in md.modelVariables}
+    wanted = {c: [variables[c]] if c in variables else [v for v in md.modelVariables if v.name.startswith(f"{c}[")]
+              for c in columns}
+    get = fmu.getReal if cls is FMU2Slave else fmu.getFloat64
+    size = {c: int(np.prod([int(d.start) for d in vs[0].dimensions])) if cls is FMU3Slave and vs[0].dimensions else 1
+            for c, vs in wanted.items()}
+    feed = Input(fmu, md, signals) if signals is not None else None
+    got = {c: [] for c in columns}
+    try:
+        for k in range(n + 1):
+            t = start + k * h
+            if feed is not None:
+                feed.apply(t)
+            if k % every == 0 or k == n:
+                for c, vs in wanted.items():
+                    got[c].append(get([v.valueReference for v in vs], nValues=size[c]) if cls is FMU3Slave
+                                  else get([v.valueReference for v in vs]))
+            if k < n:
+                fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+    return {c: np.array(v) for c, v in got.items()}
 
 
-def _elements(columns, column):
-    """The master's columns of CSV column ``column``: ``x.q`` itself, or ``x.q[1]``, ``x.q[2]``, ..."""
-    return [f"x.{column}"] if f"x.{column}" in columns else [c for c in columns if c.startswith(f"x.{column}[")]
+def _check(path, name, tmp_path, schema, replay):
+    experiment, inputs, outputs = _load(path, tmp_path, schema)
+    e = load(name).default_experiment
+    assert (experiment["startTime"], experiment["stopTime"], experiment["stepSize"]) == \
+        (e.start_time, e.stop_time, e.step_size), "the whole default experiment"
+    assert outputs["time"][0] == e.start_time and outputs["time"][-1] == e.stop_time and len(outputs) > 100
+    if inputs is not None:
+        np.testing.assert_array_equal(inputs["time"], outputs["time"])
+    if not replay:
+        return
+    columns = [c for c in outputs.dtype.names if c != "time"]
+    got = _replay(path, experiment, inputs, tmp_path, columns)
+    for c in columns:
+        np.testing.assert_array_equal(np.reshape(got[c], (len(outputs), -1)), np.reshape(outputs[c], (len(outputs), -1)),
+                                      err_msg=f"{name}: {c}")
 
 
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("name", COMPONENTS)
-def test_reference_results_read_back_and_are_reproduced(fmu_paths, fmu_dir, name, version, tmp_path):
-    _check(fmu_paths[name, version], name, version, tmp_path, fmu_dir)
+def test_reference_results_are_valid_read_back_and_reproduced(fmu_paths, name, version, tmp_path, schema):
+    _check(fmu_paths[name, version], name, tmp_path, schema, (name, version) in REPLAYED)
 
 
 @pytest.mark.parametrize("role", ("PSMC", "Plant"))
-def test_an_fmi3_array_fmus_reference_results_hold_its_elements(arm2_fmus, role, tmp_path):
-    paths, out = arm2_fmus
-    _, names = generate.from_file(ARM2)
-    _check(paths[role], names[role], 3, tmp_path, out)
+def test_an_fmi3_array_fmus_reference_results_hold_its_elements(arm2_fmus, role, tmp_path, schema):
+    paths, names = arm2_fmus
+    _check(paths[role], names[role], tmp_path, schema, True)
+    with zipfile.ZipFile(paths[role]) as z:
+        header = z.read(f"{FOLDER}{names[role]}_out.csv").decode().splitlines()[:2]
+    assert all(len(cell.split(" ")) == 2 for cell in header[1].split(",")[1:3]), header  # q of 2 elements, or u
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_inputs_are_the_reference_loop_of_psmcs_master(fmu_paths, fmu_dir, version, tmp_path):
+    """Every FMU's inputs file holds, at each of its rows, the values psmc's master gives that input in
+    the loop Reference -> PSMC -> Plant (every parameter at its start value); the Reference's outputs are the loop's."""
+    tables = {}
+    for name in COMPONENTS:
+        with zipfile.ZipFile(fmu_paths[name, version]) as z:
+            member = f"{name}_in.csv" if load(name).of("input") else f"{name}_out.csv"
+            (tmp_path / member).write_bytes(z.read(FOLDER + member))
+        tables[name] = read_csv(str(tmp_path / member))
+    h = load("PSMC").default_experiment.step_size
+    steps = [np.rint(t["time"] / h).astype(int) for t in tables.values()]
+    every = gcd(*(int(np.gcd.reduce(np.diff(s))) for s in steps))
+    system = reference_loop.loop_system({r: r for r in COMPONENTS})
+    run = simulate(system, 10.0, h, fmi_version=version, record_every=every, fmu_dir=fmu_dir, q_limit=np.inf)
+    at = {round(t / h): i for i, t in enumerate(run.index)}
+    for name, table in tables.items():
+        rows = [at[round(t / h)] for t in table["time"]]
+        component = load(name)
+        if not component.of("input"):
+            for c in table.dtype.names[1:]:
+                np.testing.assert_array_equal(run[f"reference.{c}"].to_numpy()[rows], table[c], err_msg=c)
+            continue
+        feeds = reference_loop.sources(component, name, system)
+        assert feeds, name
+        for v in component.of("input"):
+            got = table[v.name] if v.name in table.dtype.names else None
+            want = run[feeds[v.name]].to_numpy()[rows] if v.name in feeds else np.full(len(rows), v.start)
+            np.testing.assert_array_equal(got, want, err_msg=f"{name}.{v.name} (FMI {version})")

@@ -9,10 +9,11 @@ family's other FMUs reuse it.
 from __future__ import annotations
 
 import hashlib
+import tempfile
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 from filelock import FileLock
@@ -156,8 +157,6 @@ def recording(names, version, partners):
 
 
 def _run(names, version, partners, start, step, steps):
-    import tempfile
-
     system = loop_system(names)
     cols = columns(names)
     with tempfile.TemporaryDirectory(prefix="psmc-refloop-") as tmp:

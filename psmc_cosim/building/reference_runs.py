@@ -107,7 +107,7 @@ def record_loop(instances, wires, start, h, n, keep):
             backward |= {int(owner[c]) for c in cols if c is not None and owner[c] >= j}
         order.append((instances[i], (ctypes.c_double * widths[j]).from_buffer(row, 8 * offsets[j]), feed))
     first = [order[j][:2] for j in sorted(backward)]
-    keep = set(int(k) for k in keep)
+    keep = {int(k) for k in keep}
     times, rows = [], []
     for k in range(n + 1):
         t = start + k * h
