@@ -29,8 +29,17 @@ def refs(component, causality, version):
     return (ctypes.c_uint32 * len(firsts))(*(v.vr for v in firsts)), elements
 
 
+_VP, _SZ, _D = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double
+
+
+def _raw(dll, name, *argtypes):
+    """FMI function ``name`` of the library fmpy loaded, through a prototype of plain addresses (no conversions)."""
+    return ctypes.CFUNCTYPE(ctypes.c_int, *argtypes)(ctypes.cast(getattr(dll, name), ctypes.c_void_p).value)
+
+
 class Instance:
-    """One FMU instance through fmpy's ctypes functions: get its outputs, set its inputs, step."""
+    """One FMU instance through its FMI functions (loaded by fmpy): get its outputs, set its inputs,
+    step. ``get``, ``set`` take a ctypes buffer; ``raw_set(address)`` the address of the values."""
 
     def __init__(self, root, component, version, name, start):
         from fmpy import read_model_description
@@ -44,36 +53,43 @@ class Instance:
         self.version, self.name = version, name
         self.out_vr, self.outputs = refs(component, "output", version)
         self.in_vr, self.inputs = refs(component, "input", version)
-        self.fmu.instantiate()
-        if version == 2:
-            self.fmu.setupExperiment(startTime=start)
-            self.fmu.enterInitializationMode()
-        else:
-            self.fmu.enterInitializationMode(startTime=start)
-        self.fmu.exitInitializationMode()
         f = self.fmu
-        self.c = f.component
-        self._get = f.fmi2GetReal if version == 2 else f.fmi3GetFloat64
-        self._set = f.fmi2SetReal if version == 2 else f.fmi3SetFloat64
-        self._do = f.fmi2DoStep if version == 2 else f.fmi3DoStep
-        self._flags = () if version == 2 else tuple(ctypes.byref(x) for x in (ctypes.c_bool(), ctypes.c_bool(),
-                                                                               ctypes.c_bool(), ctypes.c_double()))
+        f.instantiate()
+        if version == 2:
+            f.setupExperiment(startTime=start)
+            f.enterInitializationMode()
+        else:
+            f.enterInitializationMode(startTime=start)
+        f.exitInitializationMode()
+        fmi2 = version == 2
+        io = (_VP, _VP, _SZ, _VP) if fmi2 else (_VP, _VP, _SZ, _VP, _SZ)
+        self.c = f.component if isinstance(f.component, int) else f.component.value
+        self.getter = _raw(f.dll, "fmi2GetReal" if fmi2 else "fmi3GetFloat64", *io)
+        self.setter = _raw(f.dll, "fmi2SetReal" if fmi2 else "fmi3SetFloat64", *io)
+        self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+        self.do = _raw(f.dll, "fmi2DoStep", _VP, _D, _D, ctypes.c_int) if fmi2 else \
+            _raw(f.dll, "fmi3DoStep", _VP, _D, _D, ctypes.c_bool, _VP, _VP, _VP, _VP)
+        self.step_tail = (1,) if fmi2 else (True, *(ctypes.addressof(x) for x in self._flags))
+        self.get_args = (self.c, ctypes.addressof(self.out_vr), len(self.out_vr))
+        self.set_args = (self.c, ctypes.addressof(self.in_vr), len(self.in_vr))
+        self.get_tail = () if fmi2 else (len(self.outputs),)
+        self.set_tail = () if fmi2 else (len(self.inputs),)
 
     def get(self, buf):
-        n = len(self.out_vr)
-        return self._get(self.c, self.out_vr, n, buf) if self.version == 2 else \
-            self._get(self.c, self.out_vr, n, buf, len(buf))
+        return self.getter(*self.get_args, ctypes.addressof(buf), *self.get_tail)
 
     def set(self, buf):
-        n = len(self.in_vr)
-        return self._set(self.c, self.in_vr, n, buf) if self.version == 2 else \
-            self._set(self.c, self.in_vr, n, buf, len(buf))
+        return self.raw_set(ctypes.addressof(buf))
+
+    def raw_set(self, address):
+        return self.setter(*self.set_args, address, *self.set_tail)
 
     def step(self, t, h):
-        return self._do(self.c, t, h, 1, *self._flags)
+        return self.do(self.c, t, h, *self.step_tail)
 
     def free(self):
-        self.fmu.terminate()
+        """Terminate (its status ignored: after a failed call the instance may refuse) and free the instance."""
+        getattr(self.fmu.dll, f"fmi{self.version}Terminate")(ctypes.c_void_p(self.c))
         self.fmu.freeInstance()
 
 
@@ -106,26 +122,35 @@ def record_loop(instances, wires, start, h, n, keep):
                     np.array([c for c in cols if c is not None], dtype=np.intp))
             backward |= {int(owner[c]) for c in cols if c is not None and owner[c] >= j}
         order.append((instances[i], (ctypes.c_double * widths[j]).from_buffer(row, 8 * offsets[j]), feed))
-    first = [order[j][:2] for j in sorted(backward)]
+
+    def call(inst, buf):  # a get of the instance's outputs into ``buf``: (function, its arguments)
+        return inst.getter, (*inst.get_args, ctypes.addressof(buf), *inst.get_tail)
+
+    first = [call(*order[j][:2]) for j in sorted(backward)]
+    visits = [(call(inst, buf), feed and (*feed[1:], inst.setter, (*inst.set_args, ctypes.addressof(feed[0]), *inst.set_tail)))
+              for inst, buf, feed in order]
+    steps = [(inst.do, inst.c, inst.step_tail) for inst, _, _ in order]
     keep = {int(k) for k in keep}
     times, rows = [], []
     for k in range(n + 1):
         t = start + k * h
-        for inst, buf in first:
-            _check(inst.get(buf), inst, "get", t)
-        for inst, buf, feed in order:
-            if feed is not None:
-                inbuf, in_np, connected, cols = feed
+        status = 0
+        for f, args in first:
+            status |= f(*args)
+        for (f, args), feed in visits:
+            if feed:
+                in_np, connected, cols, f_set, set_args = feed
                 in_np[connected] = row_np[cols]
-                _check(inst.set(inbuf), inst, "set", t)
-            _check(inst.get(buf), inst, "get", t)
+                status |= f_set(*set_args)
+            status |= f(*args)
         if k in keep:
             times.append(t)
             rows.append(row_np.copy())
-        if k == n:
-            break
-        for inst, _, _ in order:
-            _check(inst.step(t, h), inst, "doStep", t)
+        if k < n:
+            for do, c, tail in steps:
+                status |= do(c, t, h, *tail)
+        if status > 1:
+            raise BuildError(f"the reference loop of {', '.join(names)}: an FMI call failed at t = {t:.6g} s")
     return np.array(times), np.array(rows)
 
 
@@ -151,25 +176,24 @@ def replay(inst, start, h, n, every, times, table):
     (rows x inputs; None: no inputs). Returns its outputs (rows x outputs) at `record_points`."""
     out = (ctypes.c_double * len(inst.outputs))()
     out_np = np.frombuffer(out, dtype=np.float64)
-    inbuf = (ctypes.c_double * len(inst.inputs))()
-    in_np = np.frombuffer(inbuf, dtype=np.float64)
-    keep = set(record_points(n, every))
-    rows = []
-    ks = np.arange(n + 1)
-    ts = start + ks * h
-    block = 4096
+    rows, block = [], 4096
+    do, c, tail, raw_set = inst.do, inst.c, inst.step_tail, inst.raw_set
     for b in range(0, n + 1, block):
-        values = _interpolated(times, table, ts[b:b + block]) if table is not None else None
-        for j, k in enumerate(range(b, min(b + block, n + 1))):
-            t = ts[k]
+        e = min(b + block, n + 1)
+        values = np.ascontiguousarray(_interpolated(times, table, start + np.arange(b, e) * h)) \
+            if table is not None else None
+        base, stride = (values.ctypes.data, 8 * values.shape[1]) if values is not None else (0, 0)
+        status = 0
+        for k in range(b, e):
+            t = start + k * h
             if values is not None:
-                in_np[:] = values[j]
-                _check(inst.set(inbuf), inst, "set", t)
-            if k in keep:
-                _check(inst.get(out), inst, "get", t)
+                status |= raw_set(base + (k - b) * stride)
+            if k % every == 0 or k == n:
+                _check(status | inst.get(out), inst, "set or get", t)
                 rows.append(out_np.copy())
             if k < n:
-                _check(inst.step(float(t), h), inst, "doStep", t)
+                status |= do(c, t, h, *tail)
+        _check(status, inst, "a set or doStep", start + (e - 1) * h)
     return np.array(rows)
 
 
