@@ -28,9 +28,11 @@ reader splits on). Each number is the shortest text that reads back to the same 
 from __future__ import annotations
 
 from pathlib import Path
+from xml.sax.saxutils import escape
 
 import numpy as np
 
+from ..errors import BuildError
 from . import reference_loop, reference_runs
 from .reference_loop import Partners
 from .reference_runs import experiment
@@ -66,13 +68,14 @@ def _manifest(name, has_inputs):
 """
 
 
-def _experiments(name, start, stop, step, interval, has_inputs):
+def _experiments(name, start, stop, step, interval, has_inputs, note=""):
     stimuli = f'\n    <Stimuli source="{name}_in.csv" type="text/csv" interpolation="linear"/>' if has_inputs else ""
     fed = "its inputs interpolated linearly between the rows of the stimuli, " if has_inputs else ""
+    note = ". " + escape(note, {'"': "&quot;"}) if note else ""
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <Experiments xmlns="http://modelica.org/HSExperiments1/HSExperiments" name="{name}"
   description="Reference results of {name}, made by psmc build from a run of this FMU alone at the communication
-  step stepSize, {fed}every parameter at its start value, the outputs read at each row's time after its inputs are set">
+  step stepSize, {fed}every parameter at its start value, the outputs read at each row's time after its inputs are set{note}">
   <TransientExperiment name="reference" startTime="{start!r}" stopTime="{stop!r}" stepSize="{step!r}"
     outputInterval="{interval!r}">{stimuli}
     <References source="{name}_out.csv" type="text/csv"/>
@@ -106,22 +109,29 @@ def table(component, causality, version, times, values):
 
 def write(root, component, version, partners):
     """Run the unzipped FMU at ``root`` (its host binary compiled) and write the reference files;
-    ``partners`` (a reference_loop.Partners) gives the reference loop's FMUs."""
+    ``partners`` (a reference_loop.Partners) gives the reference loop's FMUs. A run that stops early
+    (the FMU refuses a step, or an output becomes non-finite) ends the experiment at its last good row."""
     start, stop, step, n, every = experiment(component)
     points = reference_runs.record_points(n, every)
     times = np.array([start + k * step for k in points])
     has_inputs = bool(component.of("input"))
-    signals = reference_loop.inputs(component, version, partners, points) if has_inputs else None
+    signals, note = reference_loop.inputs(component, version, partners, points) if has_inputs else (None, "")
     inst = reference_runs.Instance(root, component, version, component.name, start)
     try:
         outputs = reference_runs.replay(inst, start, step, n, every, times, signals)
     finally:
         inst.free()
+    if len(outputs) == 0:
+        raise BuildError(f"the reference run of {component.name} (FMI {version}) failed at its start")
+    if len(outputs) < len(points):
+        times, stop = times[:len(outputs)], float(times[len(outputs) - 1])
+        signals = signals[:len(outputs)] if signals is not None else None
+        note += f" The run stopped after t = {stop!r} s (the FMU refused a step or an output became non-finite)."
     folder = Path(root) / FOLDER
     folder.mkdir(parents=True, exist_ok=True)
     name = component.name
     (folder / "fmi-ls-manifest.xml").write_text(_manifest(name, has_inputs), encoding="utf-8")
-    (folder / "experiments.xml").write_text(_experiments(name, start, stop, step, every * step, has_inputs),
+    (folder / "experiments.xml").write_text(_experiments(name, start, stop, step, every * step, has_inputs, note.strip()),
                                             encoding="utf-8")
     if has_inputs:
         (folder / f"{name}_in.csv").write_text(_csv(*table(component, "input", version, times, signals)), encoding="utf-8")

@@ -103,20 +103,29 @@ def sources(component, role, system):
 
 
 def inputs(component, version, partners, points):
-    """The inputs (rows x input elements) of ``component`` at ``points`` (steps of its reference
-    experiment): the reference loop's signals, an input the loop does not feed at its start value."""
-    names, role = family(component.name)
+    """(inputs, note) of ``component`` at ``points`` (steps of its reference experiment): rows x input
+    elements, the reference loop's signals (an input the loop does not feed at its start value), and
+    a sentence for the experiment's description ("" unless the loop stopped early or there is none)."""
+    held = np.array([[v.start for v in component.of("input")]] * len(points), dtype=np.float64)
+    try:
+        names, role = family(component.name)
+    except BuildError as exc:
+        return held, f"no reference loop ({exc}): the inputs held at their start values."
     system = loop_system(names)
-    steps, rows = recording(names, version, partners)
+    steps, rows, ran = recording(names, version, partners)
     cols = columns(names)
     feeds = sources(component, role, system)
     at = np.searchsorted(steps, points)
     if np.any(steps[np.minimum(at, len(steps) - 1)] != points):
         raise BuildError(f"{component.name}: its reference experiment's rows are not in its family's loop recording")
-    out = np.empty((len(points), len(component.of("input"))))
     for j, v in enumerate(component.of("input")):
-        out[:, j] = rows[at, cols.index(feeds[v.name])] if v.name in feeds else v.start
-    return out
+        if v.name in feeds:
+            held[:, j] = rows[at, cols.index(feeds[v.name])]
+    if ran == len(steps):
+        return held, ""
+    e = component.default_experiment
+    return held, (f"the reference loop stopped after t = {e.start_time + int(steps[ran - 1]) * e.step_size!r} s "
+                  f"(an FMU refused a step or a value became non-finite): its last values held after.")
 
 
 def _points(names):
@@ -131,7 +140,8 @@ def _points(names):
 
 
 def recording(names, version, partners):
-    """(steps, rows) of the family's reference loop, from the build cache or run now."""
+    """(steps, rows, ran) of the family's reference loop, from the build cache or run now: every
+    output at each of ``steps``; ``ran`` rows computed, those after held (the loop stopped early)."""
     start, step, steps = _points(names)
     h = hashlib.sha256(f"{version}|{start!r}|{step!r}|{steps.tobytes().hex()}".encode())
     for i in LOOP:
@@ -145,11 +155,11 @@ def recording(names, version, partners):
     with FileLock(str(path) + ".lock"):
         try:
             with np.load(path) as data:
-                result = data["steps"], data["rows"]
+                result = data["steps"], data["rows"], int(data["ran"])
         except (OSError, KeyError, ValueError):
             result = _run(names, version, partners, start, step, steps)
             partial = path.with_suffix(".part.npz")
-            np.savez(partial, steps=result[0], rows=result[1])
+            np.savez(partial, steps=result[0], rows=result[1], ran=result[2])
             partial.replace(path)
     with _LOCK:
         _RECORDINGS[key] = result
@@ -173,4 +183,8 @@ def _run(names, version, partners, start, step, steps):
         finally:
             for inst in instances.values():
                 inst.free()
-    return steps, rows
+    if len(rows) == 0:
+        raise BuildError(f"the reference loop of {', '.join(names.values())} failed at its start")
+    if len(rows) < len(steps):  # the loop stopped (an FMU refused a step, or a value became non-finite): its last row held
+        rows = np.concatenate([rows, np.repeat(rows[-1:], len(steps) - len(rows), axis=0)])
+    return steps, rows, len(rows)

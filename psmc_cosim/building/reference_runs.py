@@ -18,7 +18,6 @@ import ctypes
 
 import numpy as np
 
-from ..errors import BuildError
 
 
 def refs(component, causality, version):
@@ -101,7 +100,8 @@ def record_points(n, every):
 def record_loop(instances, wires, start, h, n, keep):
     """Run ``instances`` ({name: Instance}, in Gauss-Seidel order) for ``n`` steps of ``h``;
     ``wires`` {name: [column of the row of outputs feeding each of its inputs, None: its start value]}.
-    Returns (times, rows): every output of every instance (in instance order) at the steps ``keep``.
+    Returns (times, rows): every output of every instance (in instance order) at the steps ``keep``,
+    up to the first of them after an FMI call failed or where an output is not finite (excluded).
     An instance's outputs are read after its inputs are set; those an earlier instance reads (the
     Plant's q, qd) also before, at the start of the exchange."""
     names = list(instances)
@@ -144,19 +144,14 @@ def record_loop(instances, wires, start, h, n, keep):
                 status |= f_set(*set_args)
             status |= f(*args)
         if k in keep:
+            if status > 1 or not np.isfinite(row_np).all():
+                break
             times.append(t)
             rows.append(row_np.copy())
         if k < n:
             for do, c, tail in steps:
                 status |= do(c, t, h, *tail)
-        if status > 1:
-            raise BuildError(f"the reference loop of {', '.join(names)}: an FMI call failed at t = {t:.6g} s")
     return np.array(times), np.array(rows)
-
-
-def _check(status, inst, call, t):
-    if status > 1:
-        raise BuildError(f"the reference run of {inst.name}: {call} failed at t = {t:.6g} s (status {status})")
 
 
 def inputs_at(times, table, t):
@@ -173,7 +168,8 @@ def inputs_at(times, table, t):
 
 def replay(inst, start, h, n, every, times, table):
     """Run ``inst`` alone for ``n`` steps of ``h``, its inputs `inputs_at` ``times`` of ``table``
-    (rows x inputs; None: no inputs). Returns its outputs (rows x outputs) at `record_points`."""
+    (rows x inputs; None: no inputs). Returns its outputs (rows x outputs) at `record_points`, up to
+    the first after an FMI call failed or where an output is not finite (excluded)."""
     out = (ctypes.c_double * len(inst.outputs))()
     out_np = np.frombuffer(out, dtype=np.float64)
     rows, block = [], 4096
@@ -189,11 +185,12 @@ def replay(inst, start, h, n, every, times, table):
             if values is not None:
                 status |= raw_set(base + (k - b) * stride)
             if k % every == 0 or k == n:
-                _check(status | inst.get(out), inst, "set or get", t)
+                status |= inst.get(out)
+                if status > 1 or not np.isfinite(out_np).all():
+                    return np.array(rows)
                 rows.append(out_np.copy())
             if k < n:
                 status |= do(c, t, h, *tail)
-        _check(status, inst, "a set or doStep", start + (e - 1) * h)
     return np.array(rows)
 
 
