@@ -29,12 +29,13 @@ from fmpy.simulation import Input
 from fmpy.util import read_csv
 from lxml import etree
 
-from psmc_cosim.building import reference_loop
 from psmc_cosim.building.build import build_fmu
 from psmc_cosim.building.components import COMPONENTS, load
 from psmc_cosim.building.toolchain import native_platform
 from psmc_cosim.cosim.master import simulate
+from psmc_cosim.cosim.system import closed_loop, with_monitor
 from psmc_cosim.plants import generate
+from psmc_cosim.report.measure import CHANNELS, with_envelope
 
 FOLDER = "extra/org.fmi-standard.fmi-ls-ref/"
 HS = "{http://modelica.org/HSExperiments1/HSExperiments}"
@@ -180,10 +181,24 @@ def test_an_fmi3_array_fmus_reference_results_hold_its_elements(arm2_fmus, role,
     assert all(len(cell.split(" ")) == 2 for cell in header[1].split(",")[1:3]), header  # q of 2 elements, or u
 
 
+def _wiring(name):
+    """{input element: the loop column feeding it} of built-in ``name`` as psmc's own systems wire it:
+    cosim.system.closed_loop (a controller, the Plant), with_monitor, the report's with_envelope."""
+    loop = closed_loop()
+    if name in ("PSMC", "SMC", "PID", "Plant"):
+        target, system = ("plant" if name == "Plant" else "controller"), loop
+    elif name == "Monitor":
+        target, system = "monitor", with_monitor(loop)
+    else:
+        target, system = "envelope", with_envelope(loop, CHANNELS)
+    return {d.partition(".")[2]: s for s, d in system.connections if d.startswith(f"{target}.")}
+
+
 @pytest.mark.parametrize("version", [2, 3])
 def test_the_inputs_are_the_reference_loop_of_psmcs_master(fmu_paths, fmu_dir, version, tmp_path):
     """Every FMU's inputs file holds, at each of its rows, the values psmc's master gives that input in
-    the loop Reference -> PSMC -> Plant (every parameter at its start value); the Reference's outputs are the loop's."""
+    the loop Reference -> PSMC -> Plant (every parameter at its start value), wired as psmc's systems
+    wire it (an input they leave unconnected at its start value); the Reference's outputs are the loop's."""
     tables = {}
     for name in COMPONENTS:
         with zipfile.ZipFile(fmu_paths[name, version]) as z:
@@ -193,8 +208,7 @@ def test_the_inputs_are_the_reference_loop_of_psmcs_master(fmu_paths, fmu_dir, v
     h = load("PSMC").default_experiment.step_size
     steps = [np.rint(t["time"] / h).astype(int) for t in tables.values()]
     every = gcd(*(int(np.gcd.reduce(np.diff(s))) for s in steps))
-    system = reference_loop.loop_system({r: r for r in COMPONENTS})
-    run = simulate(system, 10.0, h, fmi_version=version, record_every=every, fmu_dir=fmu_dir, q_limit=np.inf)
+    run = simulate(closed_loop(), 10.0, h, fmi_version=version, record_every=every, fmu_dir=fmu_dir, q_limit=np.inf)
     at = {round(t / h): i for i, t in enumerate(run.index)}
     for name, table in tables.items():
         rows = [at[round(t / h)] for t in table["time"]]
@@ -203,9 +217,8 @@ def test_the_inputs_are_the_reference_loop_of_psmcs_master(fmu_paths, fmu_dir, v
             for c in table.dtype.names[1:]:
                 np.testing.assert_array_equal(run[f"reference.{c}"].to_numpy()[rows], table[c], err_msg=c)
             continue
-        feeds = reference_loop.sources(component, name, system)
-        assert feeds, name
+        feeds = _wiring(name)
+        assert len(feeds) >= 5, (name, feeds)
         for v in component.of("input"):
-            got = table[v.name] if v.name in table.dtype.names else None
             want = run[feeds[v.name]].to_numpy()[rows] if v.name in feeds else np.full(len(rows), v.start)
-            np.testing.assert_array_equal(got, want, err_msg=f"{name}.{v.name} (FMI {version})")
+            np.testing.assert_array_equal(table[v.name], want, err_msg=f"{name}.{v.name} (FMI {version})")

@@ -1,7 +1,10 @@
 """The reference loop that feeds the reference results (reference.py): the family of an FMU (the
 built-in components, one sized to n, or a plant spec's ``<Spec><Role>``), the loop Reference ->
-PSMC -> Plant of that family as `cosim.system.closed_loop` wires it, and the inputs each member of
-the family gets from it. The loop runs once per family and FMI version (reference_runs.record_loop)
+PSMC -> Plant of that family wired as `cosim.system.closed_loop` and `with_monitor` wire it (an
+input takes the loop's output of its name, but a controller's q and qd, which take the Plant's
+measured q_meas and qd_meas; the Envelope's channels are the report's), and the inputs each member
+of the family gets from it (tests/test_reference_results.py checks them against psmc's master).
+The loop runs once per family and FMI version (reference_runs.record_loop)
 at the union of every member's rows; its recording is kept in the build cache
 (``reference-loops/<key>.npz``, the key naming the three FMUs' fingerprints), so that the
 family's other FMUs reuse it.
@@ -18,7 +21,6 @@ from pathlib import Path
 import numpy as np
 from filelock import FileLock
 
-from ..cosim.system import MONITOR_GROUPS, closed_loop
 from ..errors import BuildError, ParameterError
 from . import reference_runs
 from .components import COMPONENTS, load
@@ -26,6 +28,8 @@ from .registry import SIZED_NAME
 
 LOOP = ("reference", "controller", "plant")   # the loop's instances, in Gauss-Seidel order
 ROLES = {"reference": "Reference", "controller": "PSMC", "plant": "Plant"}
+CONTROLLERS = ("PSMC", "SMC", "PID")
+MEASURED = {"q": "q_meas", "qd": "qd_meas"}   # a controller's inputs from the Plant's measured outputs
 # The Envelope's channels, as the report connects them (report/measure.CHANNELS): x_i, or x_i - y_i.
 ENVELOPE = {"x1": "reference.q_d", "x2": "plant.q", "x3": "controller.u", "x4": "controller.p",
             "x5": "plant.q", "y5": "reference.q_d"}
@@ -68,37 +72,26 @@ def family(name):
     return out, role
 
 
-def loop_system(names):
-    """The family's reference loop (cosim.system.closed_loop), every parameter at its start value."""
-    return closed_loop(controller=names["PSMC"], plant=names["Plant"], reference=names["Reference"])
-
-
 def columns(names):
     """The recording's columns: ``instance.output`` of every element, instances in LOOP order."""
     return [f"{i}.{v.name}" for i in LOOP for v in load(names[ROLES[i]]).of("output")]
 
 
-def sources(component, role, system):
-    """{input element name: the loop column feeding it} of a member ``role`` of the family."""
-    outputs = {c.partition("[")[0] for c in system.outputs()}
-    if role in ("PSMC", "SMC", "PID", "Plant"):
-        target = "plant" if role == "Plant" else "controller"
-        base = {d.partition(".")[2].partition("[")[0]: s.partition("[")[0] for s, d in system.connections
-                if d.startswith(f"{target}.")}
-    elif role == "Monitor":
-        groups = [port for g in MONITOR_GROUPS.values() for port in g.items()]
-        base = {port: next(s for s in options if s in outputs) for port, options in groups
-                if any(s in outputs for s in options)}
-    elif role == "Envelope":
-        base = ENVELOPE
-    else:
-        base = {}
+def sources(component, role, names):
+    """{input element name: the loop column feeding it} of a member ``role`` of the family ``names``."""
+    outputs = {i: {v.base for v in load(names[ROLES[i]]).of("output")} for i in LOOP}
+    cols = set(columns(names))
     out = {}
     for v in component.of("input"):
-        if v.base in base:
-            column = base[v.base] + v.name[len(v.base):]
-            if column in system.outputs():
-                out[v.name] = column
+        suffix = v.name[len(v.base):]
+        if role == "Envelope":
+            column = ENVELOPE.get(v.base, "") + suffix
+        elif role in CONTROLLERS and v.base in MEASURED:
+            column = f"plant.{MEASURED[v.base]}{suffix}"
+        else:
+            column = next((f"{i}.{v.name}" for i in LOOP if v.base in outputs[i]), "")
+        if column in cols:
+            out[v.name] = column
     return out
 
 
@@ -111,10 +104,9 @@ def inputs(component, version, partners, points):
         names, role = family(component.name)
     except BuildError as exc:
         return held, f"no reference loop ({exc}): the inputs held at their start values."
-    system = loop_system(names)
     steps, rows, ran = recording(names, version, partners)
     cols = columns(names)
-    feeds = sources(component, role, system)
+    feeds = sources(component, role, names)
     at = np.searchsorted(steps, points)
     if np.any(steps[np.minimum(at, len(steps) - 1)] != points):
         raise BuildError(f"{component.name}: its reference experiment's rows are not in its family's loop recording")
@@ -167,7 +159,6 @@ def recording(names, version, partners):
 
 
 def _run(names, version, partners, start, step, steps):
-    system = loop_system(names)
     cols = columns(names)
     with tempfile.TemporaryDirectory(prefix="psmc-refloop-") as tmp:
         instances = {}
@@ -176,9 +167,9 @@ def _run(names, version, partners, start, step, steps):
                 component = load(names[ROLES[i]])
                 root = partners.unzip(component.name, Path(tmp))
                 instances[i] = reference_runs.Instance(root, component, version, i, start)
-            feeds = {d: s for s, d in system.connections}
-            wires = {i: [cols.index(feeds[f"{i}.{v.name}"]) if f"{i}.{v.name}" in feeds else None
-                         for v in instances[i].inputs] for i in LOOP}
+            feeds = {i: sources(load(names[ROLES[i]]), ROLES[i], names) for i in LOOP}
+            wires = {i: [cols.index(feeds[i][v.name]) if v.name in feeds[i] else None for v in instances[i].inputs]
+                     for i in LOOP}
             _, rows = reference_runs.record_loop(instances, wires, start, step, int(steps[-1]), steps)
         finally:
             for inst in instances.values():
