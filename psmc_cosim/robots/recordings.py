@@ -10,7 +10,12 @@ straight-line C of a generated function (``emit``, `codegen_c`) and what Python 
   −∂h_i/∂q_j and ``out->dA_dx1[j][i*n+k]`` = ∂M_ik/∂q_j) and n seeded in q̇_j
   (``out->df_dx2[i*n+j]`` = −∂h_i/∂q̇_j); the value parts of every pass are the same statements
   (hash-consed);
-- `inverse_dynamics`: inputs ``q[i]``, ``qd[i]``, ``qdd[i]``; outputs ``tau[i]``, the RNEA's τ.
+- `inverse_dynamics`: inputs ``q[i]``, ``qd[i]``, ``qdd[i]``; outputs ``tau[i]``, the RNEA's τ;
+- `body_contributions`: inputs ``q[i]``, ``qd[i]``; per moving body b the outputs ``out->A{b}[i*n+k]``
+  and ``out->f{b}[i]`` of `plant_dynamics` for the chain with only body b's inertia (the others
+  massless). RNEA and CRBA are linear in the bodies' inertias (gravity included), so M = Σ_b M_b,
+  h = Σ_b h_b, and the chain with body b's mass and inertia scaled by α_b has M = Σ_b α_b·M_b,
+  h = Σ_b α_b·h_b: the scale factors enter as numbers of any type (intervals: an uncertain plant).
 
 A Model is immutable, so each recording is made once per Model (the last 32 are kept). To replay
 one on another scalar type: ``tape.replay(plant_dynamics(model), inputs(q=Q, qd=QD), ops)`` with
@@ -18,9 +23,11 @@ Q, QD sequences of n values of that type.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import lru_cache
 
 from . import algorithms
+from .model import Body
 from .tape import Dual, Recording, Tape
 
 CACHED = 32
@@ -70,6 +77,22 @@ def inverse_dynamics(model):
     q, qd, qdd = ([tape.input(f"{name}[{i}]") for i in range(n)] for name in ("q", "qd", "qdd"))
     tau = algorithms.rnea(model, algorithms.kinematics(model, q), qd, qdd)
     return Recording(tape, {f"tau[{i}]": tau[i] for i in range(n)})
+
+
+@lru_cache(maxsize=CACHED)
+def body_contributions(model):
+    """The Recording of each moving body's M_b(q) and f_b = −h_b(q, q̇) (module docstring)."""
+    tape, n = Tape(), model.n
+    q = [tape.input(f"q[{i}]") for i in range(n)]
+    qd = [tape.input(f"qd[{i}]") for i in range(n)]
+    kin = algorithms.kinematics(model, q)
+    outputs = {}
+    for b in range(n):
+        alone = replace(model, joints=tuple(j if i == b else replace(j, body=Body.empty()) for i, j in enumerate(model.joints)))
+        h, M = algorithms.rnea(alone, kin, qd), algorithms.crba(alone, kin)
+        outputs.update({f"out->A{b}[{i * n + k}]": M[i][k] for i in range(n) for k in range(n)})
+        outputs.update({f"out->f{b}[{i}]": -h[i] for i in range(n)})
+    return Recording(tape, outputs)
 
 
 def inputs(**vectors):

@@ -169,7 +169,7 @@ def reaching(enc, budget, c2, k, D):
     terms = enc.reaching_terms(c2, D)
     centre, radius = box.u.mean(axis=1), 0.5 * (box.u[:, 1] - box.u[:, 0])
     if terms[0] == "affine":
-        w = iv.AffineInU(terms[1], terms[2], centre, radius)
+        w = terms[3] if len(terms) > 3 else iv.AffineInU(terms[1], terms[2], centre, radius)
         lo, hi, names, u_at = box.lo, box.hi, box.names, _u_worst(terms, centre, radius, k)
     else:
         w = (lambda fn: lambda a, z: iv.absolute(fn(a, z)))(terms[1])

@@ -1,0 +1,282 @@
+"""First-order affine forms over boxes: a value as centre + linear part + remainder, rigorous in floats.
+
+Over a box X with centre m and radius ρ (per coordinate), every x is m + ρ∘ε with ε ∈ [−1, 1]^d.
+An `Affine` holds, for K boxes at once, floats ``c`` (K, *shape), ``a`` (K, *shape, d) and
+``r`` ≥ 0 (K, *shape) such that for every x of box k the quantity lies in
+
+    c[k] + Σ_e a[k, e]·ε_e + [−r[k], r[k]]      (ε the x's coordinates in the box).
+
+The linear part keeps the correlations that interval arithmetic loses (the wrapping of a chain's
+rotations: a replay of RNEA/CRBA on intervals over a box of 1/16 of the range was 30x wider than
+the affine one here), and the remainder collects the second-order terms, so enclosures shrink like
+the box's width squared. The rules (x = c_x + L_x + ρ_x, |L_x| ≤ S_x = Σ|a_x|, |ρ_x| ≤ r_x):
+
+* x ± y: c_x ± c_y, a_x ± a_y, r_x + r_y;
+* x·y: c_x·c_y, c_x·a_y + c_y·a_x, and r = S_x·S_y + r_x(|c_y| + S_y) + r_y(|c_x| + S_x) + r_x·r_y;
+* sin, cos: Taylor at c_x with the Lagrange remainder ½(S_x + r_x)² (|sin''|, |cos''| ≤ 1);
+* a linear solve M⁻¹·B (`solve`): with the centre's float inverse Y, E = I − Y·M (an affine form)
+  and X₀ = Y·B, M⁻¹B = X₀ + E·X₀ + E²·M⁻¹B, the last term enclosed by interval arithmetic (second
+  order, of the size of the solution); ‖Ê‖∞ < 1 (Ê the hull of E) proves M nonsingular on the box.
+  No inverse is formed: |M⁻¹|·|B| of an ill-conditioned M is much larger than |M⁻¹B|, and the
+  remainders would carry it.
+
+Rounding. Every float operation's error is bounded by the unit roundoff u = 2⁻⁵³ times its
+result's magnitude (IEEE 754, round to nearest). Each operation adds those bounds,
+2u·(|c| + the magnitudes of the products summed into c and a), to r, and every r is computed
+from nonnegative terms and then multiplied by (1 + (d + 24)·2u) and increased by TINY, which
+bounds the rounding of computing r itself (at most d + 12 roundings of nonnegative sums and
+products) and any underflow. sin and cos of numpy are taken as accurate to ULPS ulp (as
+`intervals.elementary`). A non-finite value anywhere makes r infinite: the hull is then unbounded.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import intervals as iv
+from ..intervals.arith import Interval, down, up
+from ..intervals.linalg import norm_inf_upper
+from ..intervals.elementary import ULPS
+from ..robots.tape import Ops
+
+U = 2.0 ** -53
+TINY = 1e-300
+
+
+def _inflate(r, d):
+    out = r * (1.0 + (d + 24) * 2.0 * U) + TINY
+    return np.where(np.isnan(out), np.inf, out)
+
+
+def _absum(a):
+    return np.add.reduce(np.abs(a), axis=-1)
+
+
+class Affine:
+    """c + a·ε + [−r, r] over K boxes (module docstring). Callers run it under
+    ``np.errstate(all="ignore")`` (`quiet`): an overflow becomes an infinite remainder."""
+    __slots__ = ("c", "a", "r", "_s")
+
+    def __init__(self, c, a, r, s=None):
+        self.c, self.a, self.r, self._s = c, a, r, s
+
+    @property
+    def d(self):
+        return self.a.shape[-1]
+
+    @property
+    def s(self):
+        """Σ_e |a_e| (computed once)."""
+        if self._s is None:
+            self._s = _absum(self.a)
+        return self._s
+
+    # ------------------------------------------------------------ arithmetic
+    def _add(self, o, sign):
+        if isinstance(o, Affine):
+            c, a = self.c + sign * o.c, self.a + sign * o.a
+            r = self.r + o.r + 2 * U * (np.abs(c) + self.s + o.s)
+        else:
+            c, a = self.c + sign * o, self.a
+            r = self.r + 2 * U * np.abs(c)
+            return Affine(c, a, _inflate(r, self.d), self._s)
+        return Affine(c, a, _inflate(r, self.d))
+
+    def __add__(self, o):
+        return self._add(o, 1.0)
+
+    __radd__ = __add__
+
+    def __sub__(self, o):
+        return self._add(o, -1.0)
+
+    def __rsub__(self, o):
+        return (-self)._add(o, 1.0)
+
+    def __neg__(self):
+        return Affine(-self.c, -self.a, self.r, self._s)
+
+    def __mul__(self, o):
+        if not isinstance(o, Affine):
+            return self.scale(o)
+        c = self.c * o.c
+        a = self.c[..., None] * o.a + o.c[..., None] * self.a
+        sx, sy = self.s, o.s
+        ax, ay = np.abs(self.c), np.abs(o.c)
+        r = (sx * sy + self.r * (ay + sy) + o.r * (ax + sx) + self.r * o.r
+             + 2 * U * (ax * ay + ax * sy + ay * sx))
+        return Affine(c, a, _inflate(r, self.d))
+
+    __rmul__ = __mul__
+
+    def scale(self, k):
+        """k·x for floats k (broadcast against c)."""
+        k = np.asarray(k, float)
+        c, a = k * self.c, k[..., None] * self.a
+        ak = np.abs(k)
+        r = ak * self.r + 2 * U * (np.abs(c) + ak * self.s)
+        return Affine(c, a, _inflate(r, self.d))
+
+    # ------------------------------------------------------------ views
+    def __getitem__(self, index):
+        index = index if isinstance(index, tuple) else (index,)
+        return Affine(self.c[index], self.a[index + (slice(None),)], self.r[index],
+                      None if self._s is None else self._s[index])
+
+    def pad(self, d):
+        """The same form with the linear part extended by zeros to d symbols (the trailing ones)."""
+        width = [(0, 0)] * (self.a.ndim - 1) + [(0, d - self.d)]
+        return Affine(self.c, np.pad(self.a, width), self.r, self._s)
+
+    def hull(self):
+        """The interval [c − S − r, c + S + r] rounded outward (unbounded where anything is not finite)."""
+        t = _inflate(self.s + self.r, self.d)
+        lo, hi = down(self.c - t), up(self.c + t)
+        bad = ~(np.isfinite(lo) & np.isfinite(hi))
+        return Interval(np.where(bad, -np.inf, lo), np.where(bad, np.inf, hi))
+
+
+def quiet():
+    """The floating-point state the forms are computed in: no warnings (overflow → infinite remainder)."""
+    return np.errstate(all="ignore")
+
+
+def _elementary(x, value, slope, bound):
+    """f(c) + f'(c)·L + remainder for f = sin or cos (``value``, ``slope`` numpy's, ``bound`` of |f''| = 1)."""
+    fv, fs = value(x.c), slope(x.c)
+    ev, es = ULPS * np.abs(np.spacing(fv)) + TINY, ULPS * np.abs(np.spacing(fs)) + TINY
+    a = fs[..., None] * x.a
+    sx = x.s
+    t = sx + x.r
+    r = (ev + (np.abs(fs) + es) * x.r + 0.5 * bound * t * t + es * sx + 2 * U * (np.abs(fv) + np.abs(fs) * sx))
+    return Affine(fv, a, _inflate(r, x.d))
+
+
+def sin(x):
+    return _elementary(x, np.sin, np.cos, 1.0)
+
+
+def cos(x):
+    return _elementary(x, np.cos, lambda v: -np.sin(v), 1.0)
+
+
+AFFINE_OPS = Ops(sin=sin, cos=cos, const=float)
+"""How `robots.tape.replay` computes on Affine forms (constants stay exact doubles)."""
+
+
+def symbols(lo, hi):
+    """{box coordinate: symbol index} of the coordinates some box of (K, D) lo, hi is wide along
+    (a coordinate every box pins to a point needs no symbol)."""
+    wide = np.flatnonzero(np.any(hi > lo, axis=0))
+    return {int(e): j for j, e in enumerate(wide)}
+
+
+def inputs(lo, hi, axes, where, d=None):
+    """Affine forms of the box coordinates ``axes`` of the (K, D) boxes lo, hi, with d symbols
+    (default len(where)): coordinate e is m_e + ρ_e·ε_{where[e]} (exact m_e where e has no symbol),
+    the rounding of m, ρ in r."""
+    out = []
+    k, d = lo.shape[0], len(where) if d is None else d
+    for e in axes:
+        c = 0.5 * lo[:, e] + 0.5 * hi[:, e]
+        rad = 0.5 * hi[:, e] - 0.5 * lo[:, e]
+        a = np.zeros((k, d))
+        if e in where:
+            a[:, where[e]] = rad
+        r = _inflate(2 * U * (np.abs(c) + np.abs(rad)) + 2 * U * np.maximum(np.abs(lo[:, e]), np.abs(hi[:, e])), d)
+        out.append(Affine(c, a, r))
+    return out
+
+
+def constant(x, k, d):
+    """A float (or array broadcast to (K, *shape)) as an exact form with d symbols."""
+    c = np.broadcast_to(np.asarray(x, float), (k,) + np.shape(x)).copy()
+    return Affine(c, np.zeros(c.shape + (d,)), np.zeros(c.shape))
+
+
+def stack(items, shape):
+    """One Affine (K, *shape) from a flat list (row-major) of scalar Affines (K,)."""
+    c = np.stack([x.c for x in items], axis=-1)
+    a = np.stack([x.a for x in items], axis=-2)
+    r = np.stack([x.r for x in items], axis=-1)
+    k = c.shape[0]
+    return Affine(c.reshape((k,) + shape), a.reshape((k,) + shape + a.shape[-1:]), r.reshape((k,) + shape))
+
+
+def matmul(x, y):
+    """X·Y for Affine matrices (K, n, m) and (K, m, l) (either may be a float array (K, …, …))."""
+    m = (x.c if isinstance(x, Affine) else x).shape[-1]
+    total = None
+    for j in range(m):
+        left = x[:, :, j:j + 1] if isinstance(x, Affine) else x[:, :, j:j + 1]
+        right = y[:, j:j + 1, :] if isinstance(y, Affine) else y[:, j:j + 1, :]
+        term = left * right if isinstance(left, Affine) else right.scale(left)
+        total = term if total is None else total + term
+    return total
+
+
+def matvec(x, v):
+    """X·v for an Affine matrix (K, n, m) and an Affine vector (K, m)."""
+    return matmul(x, v[:, :, None] if isinstance(v, Affine) else v[:, :, None])[:, :, 0]
+
+
+def add_interval(x, t):
+    """x + t for an Interval t (its magnitude into the remainder): an enclosure of the sum."""
+    mag = np.maximum(np.abs(t.lo), np.abs(t.hi))
+    r = x.r + mag
+    return Affine(x.c, x.a, _inflate(np.where(np.isnan(r), np.inf, r), x.d))
+
+
+def transpose(x):
+    """The transpose of Affine matrices (K, n, m) -> (K, m, n)."""
+    return Affine(np.swapaxes(x.c, 1, 2), np.swapaxes(x.a, 1, 2), np.swapaxes(x.r, 1, 2))
+
+
+def solve(m, b, terms=6):
+    """X = M⁻¹·B for Affine matrices M (K, n, n) and B (K, n, l) (module docstring); unbounded where
+    M is not proved nonsingular on the box.
+
+    M is scaled by powers of two (exact) to S·M·S with a diagonal near 1, Y is the float inverse of
+    its centre and E = I − Y·S·M·S (an Affine). Then X' = (S·M·S)⁻¹·S·B solves (I − E)·X' = X₀ = Y·S·B,
+    so X' = X₀ + E·X₀ + E²·X' exactly, and E²·X' is enclosed through |X'| ≤ Σ_{k<K} |Ê|^k·|X₀| +
+    e^K/(1 − e)·‖X₀‖∞ (per column; e = ‖Ê‖∞ < 1, which proves S·M·S nonsingular): a second-order
+    term of the size of the solution, not of |M⁻¹|·|B|.
+    """
+    n = m.c.shape[-1]
+    diag = np.diagonal(m.c, axis1=-2, axis2=-1)
+    s = np.where(diag > 0, np.exp2(np.round(-0.5 * np.log2(np.where(diag > 0, diag, 1.0)))), 1.0)
+    ms = m.scale(s[:, :, None] * s[:, None, :])
+    ok = np.all(np.isfinite(ms.c), axis=(-2, -1))
+    centre = np.where(ok[:, None, None], ms.c, np.eye(n))
+    try:
+        y = np.linalg.inv(centre)
+    except np.linalg.LinAlgError:
+        y = np.linalg.pinv(centre)
+    ok &= np.all(np.isfinite(y), axis=(-2, -1))
+    y = np.where(ok[:, None, None], y, 0.0)
+    e = matmul(y, ms).scale(-1.0) + np.eye(n)
+    x0 = matmul(y, b.scale(s[:, :, None]))
+    eh = e.hull()
+    bound, ok = _neumann(eh, x0.hull(), ok, terms)
+    tail = iv.matmul(iv.matmul(eh, eh), bound)
+    out = add_interval(x0 + matmul(e, x0), tail).scale(s[:, :, None])
+    out.r = np.where(ok[:, None, None], out.r, np.inf)
+    return out
+
+
+def _neumann(eh, x0, ok, terms):
+    """(Interval ±X ⊇ (I − E)⁻¹·X₀ entrywise, whether ‖Ê‖∞ < 1 proved I − E nonsingular): X = Σ_{k<K} |Ê|^k·|X₀|
+    + e^K/(1 − e)·‖X₀‖∞ per column (the Neumann series Σ E^k·X₀; K = ``terms``)."""
+    enorm = norm_inf_upper(eh)
+    ok = ok & (enorm < 1.0)
+    cols = Interval(x0.mag())
+    xnorm = np.max(cols.hi, axis=-2)                                       # (K, l): ‖column‖∞
+    factor = up(up(enorm ** terms * (1 + 4 * terms * U)) / down(1.0 - enorm))
+    beta = up(np.where(ok, factor, np.inf)[:, None] * xnorm)
+    e_abs = Interval(eh.mag())
+    power = total = cols
+    for _ in range(terms - 1):
+        power = Interval(iv.matmul(e_abs, power).hi)
+        total = Interval((total + power).hi)
+    bound = up(total.hi + beta[:, None, :])
+    bound = np.where(ok[:, None, None] & np.isfinite(bound), bound, np.inf)
+    return Interval(-bound, bound), ok

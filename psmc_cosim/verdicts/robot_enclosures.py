@@ -1,0 +1,358 @@
+"""Interval enclosures of a robot spec (kind "urdf") from its chains' recordings (DESIGN §8, issue 29).
+
+The same straight-line programs the FMUs are generated from (`robots.recordings`), replayed on
+first-order affine forms (`affine.Affine`: centre + linear part in the box's coordinates + a
+rigorous remainder) over boxes of x = (q, q̇[, α]). The inverses and products that follow are
+carried out on the same forms, so the enclosures of the composite quantities (p and Q below,
+M, M̂) keep the correlations between their factors and their overestimate is second order in
+the box's width: this form, not a mean-value form over interval gradients (measured: an interval
+replay's gradients of a 6-joint chain were wider than the gradients themselves on boxes of 1/16
+of the range), is what makes a 6-joint arm provable.
+
+* The controller's model: `recordings.plant_model` of ``robot_model`` gives M̂, f̂ = −ĥ and
+  ∂f̂/∂q̇ (its forward-mode partials, exact), and the Jet replay their gradients.
+* The plant, with its stated uncertainty: `recordings.body_contributions` gives each body's
+  M_b, f_b, and the plant with body b's mass and inertia scaled by α_b is M = Σ_b α_b·M_b,
+  f = Σ_b α_b·f_b (the dynamics are linear in the inertias). `Uncertainty`: α_b ∈ [1 − m, 1 + m]
+  and, for the last body, up to 1 + m + P/m_last (a payload of 0..P kg with the body's own centre
+  of mass and its inertia scaled alike, as `design.tube_bounds.scaled`). The α_b are coordinates
+  of the box (``s1`` … ``sn``), split by the branch and bound like the state, so the verdict holds
+  for every plant of the set. The spec states the set in the header line the import writes
+  (``# uncertainty: mass=0.1,payload=0``, `stated_uncertainty`); without one the plant is the nominal.
+* Then, as `enclosures.Enclosures` for the manipulator form: G = M⁻¹(M̂ − M)M̂⁻¹,
+  a = M⁻¹(f − f̂) + G·f̂ (d = a + G·u), A = C2 + J2 = diag(c2) + M̂⁻¹(∂f̂/∂q̇ − diag(D)), and
+  w = A·d = p + Q·u with p = A·a, Q = A·G (`intervals.AffineInU` takes u exactly).
+
+`RobotEnclosures` answers what `proved` asks of an `Enclosures` (kind "manipulator": ``fn["M"]``,
+``fn["Mh"]``, ``slice_for``, ``reaching_terms``, ``box``). `proved_reaching` gives the proved upper
+bounds of W_i for the import's gain rule.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import numpy as np
+
+from .. import intervals as iv
+from ..errors import PsmcError
+from ..robots import recordings
+from ..robots.tape import replay
+from . import affine
+
+SPLIT_SCALES = True     # the scale factors α are coordinates of the box (False: affine symbols, never split)
+REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
+_LINE = re.compile(r"^#\s*uncertainty:\s*(\S+)", re.MULTILINE)
+
+
+class UncertaintyLineError(PsmcError):
+    """A spec's ``# uncertainty:`` header line that cannot be read."""
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Every body's mass and inertia within ±``mass`` (relative), a payload of 0..``payload`` kg on the
+    last body (the set `design.tube_bounds.Uncertainty` states)."""
+    mass: float = 0.0
+    payload: float = 0.0
+
+
+def stated_uncertainty(spec):
+    """The `Uncertainty` of the spec's ``# uncertainty: mass=M,payload=P`` header line (none: the nominal
+    plant); UncertaintyLineError naming the file and the line's form."""
+    path = getattr(spec, "path", None)
+    try:
+        text = path.read_text(encoding="utf-8") if path is not None else ""
+    except OSError:
+        text = ""
+    found = _LINE.search(text)
+    if not found:
+        return Uncertainty()
+    values = {}
+    for item in found.group(1).split(","):
+        key, _, value = item.partition("=")
+        try:
+            values[key] = float(value)
+        except ValueError:
+            values = None
+            break
+    if values is None or not set(values) <= {"mass", "payload"} or not 0 <= values.get("mass", 0.0) < 1 \
+            or not 0 <= values.get("payload", 0.0) < float("inf"):
+        raise UncertaintyLineError(f"{path}: the header line '# uncertainty: {found.group(1)}' must read "
+                                   "'# uncertainty: mass=FRACTION,payload=KG' with mass in [0, 1) and payload >= 0")
+    return Uncertainty(**values)
+
+
+def scale_box(plant, uncertainty):
+    """(lo, hi) of the bodies' scale factors α (n,), or None for the nominal plant only."""
+    if uncertainty.mass == 0 and uncertainty.payload == 0:
+        return None
+    n = plant.n
+    massive = np.array([j.body.mass > 0 for j in plant.joints])
+    lo = np.where(massive, 1.0 - uncertainty.mass, 1.0)
+    hi = np.where(massive, 1.0 + uncertainty.mass, 1.0)
+    last = plant.joints[-1].body.mass
+    if last > 0:
+        hi[n - 1] = iv.arith.up(hi[n - 1] + iv.arith.up(uncertainty.payload / last))
+    return lo, hi
+
+
+@dataclass
+class RobotBox:
+    """X = [lo, hi] over ``names`` (q…, qd…), U = operating_range.u ((n, 2) or None): what
+    `enclosures.Box` is for an expression spec (no t)."""
+    n: int
+    names: tuple
+    lo: np.ndarray
+    hi: np.ndarray
+    u: np.ndarray | None
+    scales: int = 0          # the bodies' scale factors α as coordinates after q̇ (split like the state)
+    has_t: bool = False
+
+    def split(self, x):
+        """{"q": [...], "qd": [...][, "scale": [...]]} of a point x of X."""
+        n = self.n
+        out = {"q": [float(v) for v in x[:n]], "qd": [float(v) for v in x[n:2 * n]]}
+        if self.scales:
+            out["scale"] = [float(v) for v in x[2 * n:2 * n + self.scales]]
+        return out
+
+
+def _form(x, k, d):
+    """A replay's output as an Affine of K boxes (a recorded constant is exact)."""
+    return x if isinstance(x, affine.Affine) else affine.constant(x, k, d)
+
+
+class RobotEnclosures:
+    """A robot spec's enclosures (module docstring), over ``box`` (a `RobotBox`)."""
+    kind = "manipulator"
+
+    def __init__(self, spec, plant, estimate, box, scales=None):
+        self.spec, self.plant, self.estimate, self.box = spec, plant, estimate, box
+        self.scales = scales        # (lo, hi) of α (n,), or None: the nominal plant
+        self.fn = {"M": self.plant_matrix, "Mh": self.model_matrix}
+        self._last = None
+
+    @property
+    def n(self):
+        return self.box.n
+
+    def slice_for(self, *keys):
+        """(lo, hi) of X with the axes the quantities ``keys`` do not depend on collapsed to their centre
+        (M̂ depends on q only, M on q and the scale factors α)."""
+        n, dim = self.n, len(self.box.lo)
+        keep = np.zeros(dim, bool)
+        keep[:n] = True
+        keep[2 * n:] = "M" in keys
+        centre = 0.5 * self.box.lo + 0.5 * self.box.hi
+        return np.where(keep, self.box.lo, centre), np.where(keep, self.box.hi, centre)
+
+    # ------------------------------------------------------------ replays
+    def _state(self, lo, hi):
+        """(the state's Affine inputs (2n), their symbols' count, every symbol's count) of the boxes: the
+        state's symbols first, then one per uncertain scale factor α_b (over its whole range, never split)."""
+        where = affine.symbols(lo, hi)
+        state = {e: j for e, j in where.items() if e < 2 * self.n}
+        extra = 0 if self.scales is None else int(np.sum(self.scales[1] > self.scales[0]))
+        return affine.inputs(lo, hi, range(2 * self.n), state), len(state), len(where) + extra
+
+    def _alphas(self, lo, hi, dx, dim):
+        """The scale factors α_b as Affines of K boxes (symbols dx.. of dim), or None (the nominal plant):
+        box coordinates (``box.scales``) or, unsplit, over their whole range (``scales``)."""
+        n, k = self.n, lo.shape[0]
+        if self.box.scales:
+            where = affine.symbols(lo, hi)
+            return affine.inputs(lo, hi, range(2 * n, 3 * n), {e: j for e, j in where.items() if e >= 2 * n}, dim)
+        if self.scales is None:
+            return [None] * n
+        alo, ahi = (np.broadcast_to(v, (k, n)) for v in self.scales)
+        wide = np.flatnonzero(self.scales[1] > self.scales[0])
+        return affine.inputs(alo, ahi, range(n), {int(b): dx + j for j, b in enumerate(wide)}, dim)
+
+    def _model(self, lo, hi, derivatives=True):
+        """M̂ (K, n, n), f̂ (K, n), ∂f̂/∂q̇ (K, n, n) as Affines (the last two None unless ``derivatives``)."""
+        n, k = self.n, lo.shape[0]
+        names = [f"out->A[{a}]" for a in range(n * n)]
+        if derivatives:
+            names += [f"out->f[{i}]" for i in range(n)] + [f"out->df_dx2[{a}]" for a in range(n * n)]
+        x, dx, dim = self._state(lo, hi)
+        out = replay(recordings.plant_model(self.estimate), recordings.inputs(x1=x[:n], x2=x[n:]), affine.AFFINE_OPS, names)
+        out = {key: _form(v, k, dx) for key, v in out.items()}
+        mh = affine.stack([out[f"out->A[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
+        if not derivatives:
+            return mh, None, None
+        fh = affine.stack([out[f"out->f[{i}]"] for i in range(n)], (n,)).pad(dim)
+        dfh = affine.stack([out[f"out->df_dx2[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
+        return mh, fh, dfh
+
+    def _plant(self, lo, hi, bias=True):
+        """M (K, n, n) and f (K, n) of the plant at the boxes' scale factors α (f None unless ``bias``)."""
+        n, k = self.n, lo.shape[0]
+        names = [f"out->A{b}[{a}]" for b in range(n) for a in range(n * n)]
+        names += [f"out->f{b}[{i}]" for b in range(n) for i in range(n)] if bias else []
+        x, dx, dim = self._state(lo, hi)
+        out = replay(recordings.body_contributions(self.plant), recordings.inputs(q=x[:n], qd=x[n:]), affine.AFFINE_OPS, names)
+        out = {key: _form(v, k, dx) for key, v in out.items()}
+        scales = self._alphas(lo, hi, dx, dim)
+        m = f = None
+        for b in range(n):
+            mb = affine.stack([out[f"out->A{b}[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
+            fb = affine.stack([out[f"out->f{b}[{i}]"] for i in range(n)], (n,)).pad(dim) if bias else None
+            if scales[b] is not None:
+                s = scales[b]
+                mb = mb * affine.Affine(s.c[:, None, None], s.a[:, None, None, :], s.r[:, None, None])
+                fb = fb * affine.Affine(s.c[:, None], s.a[:, None, :], s.r[:, None]) if bias else None
+            m = mb if m is None else m + mb
+            f = fb if f is None else (f + fb if bias else None)
+        return m, f
+
+    # ------------------------------------------------------------ what proved asks for
+    def plant_matrix(self, lo, hi):
+        """M over the boxes (K, n, n), every plant of the set: an Interval."""
+        with affine.quiet():
+            return self._plant(*_boxes(lo, hi), bias=False)[0].hull()
+
+    def model_matrix(self, lo, hi):
+        """M̂ over the boxes (K, n, n): an Interval."""
+        with affine.quiet():
+            return self._model(*_boxes(lo, hi), derivatives=False)[0].hull()
+
+    def products(self, lo, hi, c2, D, u_c):
+        """(p', Q) over the boxes as Affines: w = p' + Q·(u − u_c) (module docstring)."""
+        lo, hi = _boxes(lo, hi)
+        with affine.quiet():
+            return self._products(lo, hi, c2, D, u_c)
+
+    def _products(self, lo, hi, c2, D, u_c):
+        """d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + M⁻¹·ΔM·M̂⁻¹·(u − u_c), Δf = f − f̂, ΔM = M̂ − M: the
+        model's error as the plant's response to the torque error at the model's acceleration, each
+        M⁻¹ a solve (`affine.solve`); centred at u_c, where f̂ + u_c is small (the held gravity)."""
+        mh, fh, dfh = self._model(lo, hi)
+        m, f = self._plant(lo, hi)
+        dm = mh - m
+        k = lo.shape[0]
+        accel = affine.solve(mh, (fh + np.broadcast_to(u_c, (k, self.n)))[:, :, None])      # M̂⁻¹(f̂ + u_c)
+        shift = affine.transpose(affine.solve(mh, dm))                                      # ΔM·M̂⁻¹ (both symmetric)
+        a = affine.solve(m, (f - fh)[:, :, None] + affine.matmul(dm, accel))[:, :, 0]
+        g = affine.solve(m, shift)
+        amat = affine.solve(mh, dfh - np.diag(D)) + np.diag(c2)
+        return affine.matvec(amat, a), affine.matmul(amat, g)
+
+    def reaching_terms(self, c2, D):
+        """("affine", p, Q, w): w = p(x) + Q(x)·u; p, Q over boxes as Intervals, and w(lo, hi) -> Interval
+        (K, n) of sup_U |w_i| over each box, from the affine forms of p and Q together (`sup_over_u`)."""
+        c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
+        u = self.box.u
+        u_c = 0.5 * u[:, 0] + 0.5 * u[:, 1]
+
+        def found(lo, hi):
+            last = self._last
+            if last is not None and last[0] is lo and last[1] is hi:
+                return last[2]
+            p, q = self.products(lo, hi, c2, D, u_c)
+            with affine.quiet():
+                offset = p - affine.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
+                out = (offset.hull(), q.hull(), sup_over_u(p, q, u - u_c[:, None], len(affine.symbols(*_boxes(lo, hi)))))
+            self._last = (lo, hi, out)
+            return out
+        return ("affine", (lambda lo, hi: found(lo, hi)[0]), (lambda lo, hi: found(lo, hi)[1]),
+                (lambda lo, hi: found(lo, hi)[2]))
+
+
+def vertices(u_box):
+    """The 2^m corners of the u box (m, 2), (2^m, m)."""
+    m = len(u_box)
+    bits = (np.arange(2 ** m)[:, None] >> np.arange(m)[None, :]) & 1
+    return np.where(bits == 1, u_box[:, 1], u_box[:, 0])
+
+
+def sup_over_u(p, q, u_box, dx):
+    """Interval (K, n) holding g_i(x) = sup over u in the u box (and the plants α) of |(p + Q·u)_i| for
+    the x of each box, the forms' symbols 0..dx−1 the box's coordinates and the rest the α's.
+
+    |w_i| is convex in u, so its sup over the box is at a corner v: for each corner the affine form
+    w = (p_c + Q_c·v) + (p_a + Q_a·v)·ε + [−(p_r + Q_r·|v|), +…] gives sup_ε |w_i| ≤ |centre| + Σ|linear|
+    + remainder (the linear parts of p and Q combined before taking magnitudes: their correlations
+    kept). From below, g_i(x) ≥ |w_i| at the corner α = α_c ± r_α whose signs agree with the centre:
+    |centre| + Σ_α|linear| − Σ_x|linear| − remainder, for every x of the box (at a point: the point's value). The float
+    sums' rounding is bounded by γ·(the magnitudes summed), γ = (m + d + 32)·2u.
+    """
+    v = vertices(np.asarray(u_box, float))                          # (V, m)
+    d, m = p.d, len(u_box)
+    gamma = (m + d + 32) * 2.0 * affine.U
+    centre = p.c[:, None, :] + np.einsum("kij,vj->kvi", q.c, v)     # (K, V, n)
+    linear = p.a[:, None] + np.einsum("kije,vj->kvie", q.a, v)      # (K, V, n, d)
+    rem = p.r[:, None, :] + np.einsum("kij,vj->kvi", q.r, np.abs(v))
+    scale = (np.abs(p.c)[:, None] + np.einsum("kij,vj->kvi", np.abs(q.c), np.abs(v))
+             + p.s[:, None] + np.einsum("kij,vj->kvi", q.s, np.abs(v)))
+    err = gamma * scale + affine.TINY
+    spread_x = np.add.reduce(np.abs(linear[..., :dx]), axis=-1)
+    spread_a = np.add.reduce(np.abs(linear[..., dx:]), axis=-1)
+    upper = ((np.abs(centre) + spread_x + spread_a + rem + err) * (1 + gamma)).max(axis=1)
+    lower = ((np.abs(centre) + spread_a * (1 - gamma) - spread_x - rem - err) * (1 - gamma)).max(axis=1)
+    bad = ~np.isfinite(upper)
+    return iv.Interval(np.where(bad, 0.0, np.maximum(lower, 0.0)), np.where(bad, np.inf, upper))
+
+
+def _boxes(lo, hi):
+    return np.atleast_2d(np.asarray(lo, float)), np.atleast_2d(np.asarray(hi, float))
+
+
+def from_models(plant, estimate, q_box, qd_box, u_box, uncertainty=Uncertainty(), spec=None, split=SPLIT_SCALES):
+    """`RobotEnclosures` of the chains ``plant`` and ``estimate`` (`robots.model.Model`s) over the box
+    q_box × qd_box (each (n, 2)) [× the scale factors of ``uncertainty``: box coordinates with ``split``,
+    else symbols over their whole range], u in ``u_box`` ((n, 2) or None)."""
+    n = plant.n
+    names = tuple(f"q{i + 1}" for i in range(n)) + tuple(f"qd{i + 1}" for i in range(n))
+    lo = np.concatenate([np.asarray(q_box, float)[:, 0], np.asarray(qd_box, float)[:, 0]])
+    hi = np.concatenate([np.asarray(q_box, float)[:, 1], np.asarray(qd_box, float)[:, 1]])
+    scales = scale_box(plant, uncertainty)
+    if split and scales is not None:
+        names += tuple(f"s{b + 1}" for b in range(n))
+        lo, hi = np.concatenate([lo, scales[0]]), np.concatenate([hi, scales[1]])
+    box = RobotBox(n, names, lo, hi, None if u_box is None else np.asarray(u_box, float), n if split and scales is not None else 0)
+    spec = spec if spec is not None else SimpleNamespace(coordinates=tuple(plant.names), path=None)
+    return RobotEnclosures(spec, plant, estimate, box, None if split else scales)
+
+
+def build(spec, horizon=None):
+    """(RobotEnclosures, None) of a URDF spec, over its operating range and stated uncertainty."""
+    robot = spec.dynamics
+    u = spec.ranges.get("u")
+    enc = from_models(robot.robot, robot.robot_model, spec.ranges["q"], spec.ranges["qd"], u,
+                      stated_uncertainty(spec), spec)
+    return enc, None
+
+
+def reaching_bounds(enc, c2, D, budget, rtol=REACHING_RTOL):
+    """[intervals.Bound] of W_i = sup |((C2 + J2)·d)_i| over enc's box and u box, one per i (``budget``
+    seconds shared), each a rigorous upper bound ``bound`` and a witnessed lower ``estimate``."""
+    box = enc.box
+    if box.u is None:
+        raise PsmcError("proved_reaching: the operating range gives no u box to bound the input over")
+    w = enc.reaching_terms(c2, D)[3]
+    out, n = [], enc.n
+    deadline = budget
+    for i in range(n):
+        share = deadline / (n - i)
+        b = iv.maximize((lambda j: lambda lo, hi: w(lo, hi)[:, j])(i), box.lo, box.hi, budget=share, rtol=rtol, names=box.names)
+        deadline = max(deadline - b.seconds, 0.05 * (n - i - 1))
+        out.append(b)
+    return out
+
+
+def proved_reaching(spec, c2, D, budget=60.0, uncertainty=None):
+    """The proved upper bounds of W_i on a URDF spec's operating range (its tube) for every plant of its
+    stated uncertainty (or ``uncertainty``): an array (n,) with W_i ≤ it, rigorously. For the import's
+    gain rule (k_i = factor × this); `reaching_bounds` gives the estimates and witnesses too."""
+    robot = spec.dynamics
+    unc = stated_uncertainty(spec) if uncertainty is None else uncertainty
+    enc = from_models(robot.robot, robot.robot_model, spec.ranges["q"], spec.ranges["qd"], spec.ranges.get("u"), unc, spec)
+    return np.array([b.bound for b in reaching_bounds(enc, c2, D, budget)])
+
+
+def proved_reaching_on(plant, estimate, q_box, qd_box, u_box, c2, D, uncertainty=Uncertainty(), budget=60.0):
+    """`proved_reaching` from the chains and boxes themselves (what the import has before it writes a spec)."""
+    enc = from_models(plant, estimate, q_box, qd_box, u_box, uncertainty)
+    return np.array([b.bound for b in reaching_bounds(enc, c2, D, budget)])
