@@ -26,7 +26,7 @@ result's magnitude (IEEE 754, round to nearest). Each operation adds those bound
 from nonnegative terms and then multiplied by (1 + (d + 24)·2u) and increased by TINY, which
 bounds the rounding of computing r itself (at most d + 12 roundings of nonnegative sums and
 products) and any underflow. sin and cos of numpy are taken as accurate to ULPS ulp (as
-`intervals.elementary`). A non-finite value anywhere makes r infinite: the hull is then unbounded.
+`intervals.elementary`). A non-finite value anywhere makes r infinite or NaN: the hull is then unbounded.
 """
 from __future__ import annotations
 
@@ -43,8 +43,8 @@ TINY = 1e-300
 
 
 def _inflate(r, d):
-    out = r * (1.0 + (d + 24) * 2.0 * U) + TINY
-    return np.where(np.isnan(out), np.inf, out)
+    """r rounded up (module docstring); a NaN stays NaN, and `Affine.hull` makes it unbounded."""
+    return r * (1.0 + (d + 24) * 2.0 * U) + TINY
 
 
 def _absum(a):

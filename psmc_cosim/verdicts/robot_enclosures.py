@@ -218,6 +218,17 @@ class RobotEnclosures:
         with affine.quiet():
             return self._model(*_boxes(lo, hi), derivatives=False)[0].hull()
 
+    def plant_terms(self, lo, hi):
+        """(M, f = −h) of every plant of the set over the boxes: Intervals (K, n, n), (K, n)."""
+        with affine.quiet():
+            m, f = self._plant(*_boxes(lo, hi))
+            return m.hull(), f.hull()
+
+    def model_terms(self, lo, hi):
+        """(M̂, f̂ = −ĥ, ∂f̂/∂q̇) over the boxes: Intervals (K, n, n), (K, n), (K, n, n)."""
+        with affine.quiet():
+            return tuple(x.hull() for x in self._model(*_boxes(lo, hi)))
+
     def products(self, lo, hi, c2, D, u_c):
         """(p', Q) over the boxes as Affines: w = p' + Q·(u − u_c) (module docstring)."""
         lo, hi = _boxes(lo, hi)

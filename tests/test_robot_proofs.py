@@ -1,0 +1,168 @@
+"""Proofs for URDF specs (verdicts.robot_enclosures, verdicts.affine): the enclosures hold values
+computed independently (pinocchio; a hand-worked one-link arm), the proved reaching bound holds a
+supremum worked out by hand, and a robot whose sampled supremum is below its true one is never
+"proved". Small boxes and budgets of a second or two: each test runs in seconds."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from psmc_cosim.design import tube_bounds
+from psmc_cosim.robots import urdf
+from psmc_cosim.verdicts import affine, proved, robot_enclosures as renc
+
+ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
+G = 9.81
+# one link about y: its centre of mass at (L, 0, 0) in the link frame, I_yy about the centre of mass
+MASS, L, IYY = 2.0, 0.4, 0.05
+ONE_LINK = f"""<?xml version="1.0"?>
+<robot name="pendulum">
+  <link name="base"/>
+  <link name="arm">
+    <inertial><origin xyz="{L} 0 0"/><mass value="{MASS}"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="{IYY}" iyz="0" izz="0.05"/></inertial>
+  </link>
+  <joint name="swing" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" velocity="2" effort="50"/>
+  </joint>
+</robot>
+"""
+
+
+@pytest.fixture(scope="module")
+def arm3():
+    plant = urdf.load(ARM3)
+    estimate = urdf.load(ARM3, overrides={"link3": {"mass": 1.08}})
+    return plant, estimate
+
+
+def _pin_scaled(model, scales):
+    pin = pytest.importorskip("pinocchio")
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_robots import pinocchio_model
+
+    out = pinocchio_model(model)
+    for j, s in enumerate(scales):
+        inertia = out.inertias[j + 1]
+        out.inertias[j + 1] = pin.Inertia(inertia.mass * s, inertia.lever, inertia.inertia * s)
+    return out
+
+
+def test_enclosures_hold_pinocchio(arm3):
+    """M and h of pinocchio (CRBA, RNEA) at random states and random plants of the ±10 % set lie in
+    the enclosures of small boxes around them; so do the model's M̂, ĥ and ∂ĥ/∂q̇ (central differences)."""
+    pin = pytest.importorskip("pinocchio")
+    plant, estimate = arm3
+    rng = np.random.default_rng(5)
+    q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
+    enc = renc.from_models(plant, estimate, q_box, qd_box, None, renc.Uncertainty(mass=0.1))
+    for _ in range(6):
+        x = np.concatenate([rng.uniform(*q_box.T), rng.uniform(*qd_box.T), rng.uniform(0.9, 1.1, 3)])
+        width = np.concatenate([np.full(6, 0.02), np.full(3, 0.01)])
+        lo, hi = (x - rng.uniform(0, 1, 9) * width)[None], (x + rng.uniform(0, 1, 9) * width)[None]
+        M, f = enc.plant_terms(lo, hi)
+        Mh, fh, dfh = enc.model_terms(lo, hi)
+        pm, em = _pin_scaled(ARM3, x[6:]), _pin_scaled(ARM3, [1.0, 1.0, 1.2])
+        pd, ed = pm.createData(), em.createData()
+        q, qd = x[:3], x[3:6]
+        M_pin = pin.crba(pm, pd, q)
+        assert M.contains(np.triu(M_pin) + np.triu(M_pin, 1).T).all()
+        assert f.contains(-pin.rnea(pm, pd, q, qd, np.zeros(3))).all()
+        Mh_pin = pin.crba(em, ed, q)
+        assert Mh.contains(np.triu(Mh_pin) + np.triu(Mh_pin, 1).T).all()
+        assert fh.contains(-pin.rnea(em, ed, q, qd, np.zeros(3))).all()
+        eps = 1e-6
+        jac = np.stack([(pin.rnea(em, ed, q, qd - e, np.zeros(3)) - pin.rnea(em, ed, q, qd + e, np.zeros(3))) / (2 * eps)
+                        for e in np.eye(3) * eps], axis=1)
+        assert (dfh.lo[0] - 1e-6 <= jac).all() and (jac <= dfh.hi[0] + 1e-6).all()
+        # and tight on a small box: first order exact, so the hull is at most 1.5x the spread of M over
+        # the box's corners and inside samples (point enclosures: the values to rounding) plus a little
+        pts = lo + rng.random((200, 9)) * (hi - lo)
+        pts[:2] = lo[0], hi[0]
+        spread = np.ptp(enc.plant_terms(pts, pts)[0].mid(), axis=0)
+        assert np.all(M.hi[0] - M.lo[0] <= 1.5 * spread + 1e-3 * np.max(np.abs(M_pin)))
+
+
+def test_affine_forms_enclose_and_round_outward():
+    """x·y − x² + sin(x) over a box: the hull holds every sampled value, and a product of two exact
+    doubles whose exact value needs more than 53 bits lies inside the point form's hull but not in
+    the float's."""
+    lo, hi = np.array([[0.3, -1.2]]), np.array([[0.9, 0.4]])
+    x, y = affine.inputs(lo, hi, range(2), affine.symbols(lo, hi))
+    with affine.quiet():
+        value = (x * y - x * x + affine.sin(x)).hull()
+    rng = np.random.default_rng(0)
+    pts = lo + rng.random((2000, 2)) * (hi - lo)
+    exact = pts[:, 0] * pts[:, 1] - pts[:, 0] ** 2 + np.sin(pts[:, 0])
+    assert (value.lo[0] <= exact.min()) and (exact.max() <= value.hi[0])
+    a = b = np.array([[1.0 + 2.0 ** -30]])          # a·b = 1 + 2^-29 + 2^-60: not a double
+    fa, fb = affine.inputs(a, a, [0], {})[0], affine.inputs(b, b, [0], {})[0]
+    prod = (fa * fb).hull()
+    from fractions import Fraction
+    true = Fraction(a[0, 0]) * Fraction(b[0, 0])
+    assert Fraction(float(prod.lo[0])) < true < Fraction(float(prod.hi[0]))
+    assert Fraction(float(a[0, 0] * b[0, 0])) != true
+
+
+def _one_link(tmp_path, mass_hat):
+    path = tmp_path / "pendulum.urdf"
+    path.write_text(ONE_LINK, encoding="utf-8")
+    plant = urdf.load(path)
+    return plant, urdf.load(path, overrides={"arm": {"mass": mass_hat}})
+
+
+def test_one_link_reaching_bound_holds_the_hand_worked_supremum(tmp_path):
+    """One link swinging about y with gravity −z: M = I_yy + m·l² and h = −m·g·l·cos q (the centre of
+    mass at (l cos q, 0, −l sin q)), the model's mass m̂ (its inertia scaled alike). With A = c2 − D/M̂
+    and α ∈ [0.9, 1.1] scaling the plant's mass and inertia,
+    w = A·((1/(αM) − 1/M̂)·u + g·l·cos q·(m/M − m̂/M̂)) is affine in u, in cos q and in 1/α, so its
+    supremum is at a corner of (u, cos q, 1/α): the proved bound must hold it, the estimate stay below."""
+    m_hat = 2.5
+    plant, estimate = _one_link(tmp_path, m_hat)
+    q_box, qd_box, u_box = np.array([[-0.5, 0.3]]), np.array([[-1.0, 1.0]]), np.array([[-4.0, 9.0]])
+    c2, D = 20.0, 3.0
+    M, Mh = IYY + MASS * L ** 2, (IYY + MASS * L ** 2) * m_hat / MASS
+    A = c2 - D / Mh
+    K = G * L * (MASS / M - m_hat / Mh)         # h/M = −g·l·cos q·m/M; the mass ratio m/M does not change with α
+    corners = [abs(A * ((1 / (a * M) - 1 / Mh) * u + K * c)) for a in (0.9, 1.1) for u in u_box[0]
+               for c in (np.cos(0.5), 1.0)]
+    true = max(corners)
+    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, renc.Uncertainty(mass=0.1))
+    (bound,) = renc.reaching_bounds(enc, [c2], [D], budget=5.0, rtol=1e-3)
+    assert bound.estimate <= true * (1 + 1e-9) and bound.bound >= true * (1 - 1e-12)
+    assert bound.bound <= true * 1.01 and bound.estimate >= true * 0.99
+    # and the same through the spec-level check: k just above the supremum proves, just below fails
+    for k, status in ((true * 1.05, "proved"), (true * 0.95, "fails")):
+        check = proved.reaching(enc, proved.Budget(5.0, 1), [c2], [k], [D])
+        assert check.status == status, check.detail
+
+
+def test_a_sampled_supremum_below_the_true_one_is_not_proved(arm3):
+    """arm3 (3 joints) with its model 20 % heavy on link3: k set between the best of 64 random
+    samples of W/k and the branch and bound's witnessed value (recomputed at its point by the
+    independent float code of design.tube_bounds) must not be proved."""
+    plant, estimate = arm3
+    q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0], [-1.0, 1.0], [-0.3, 0.3]])
+    u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
+    c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
+    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, renc.Uncertainty())
+    w = enc.reaching_terms(c2, D)[3]
+    rng = np.random.default_rng(1)
+    pts = enc.box.lo + rng.random((64, 6)) * (enc.box.hi - enc.box.lo)
+    sampled = w(pts, pts).lo.max(axis=0)
+    found = renc.reaching_bounds(enc, c2, D, budget=3.0)
+    best = np.array([b.estimate for b in found])
+    i = int(np.argmax(best / sampled))
+    assert best[i] > sampled[i]               # the samples missed part of the supremum
+    x = found[i].witness
+    independent = tube_bounds.reaching_need(estimate, [plant], x[:3, None], x[3:, None], u_box, c2, D)
+    assert independent[i] == pytest.approx(best[i], rel=1e-9)
+    k = np.array([b.bound for b in found]) * 2.0
+    k[i] = 0.5 * (sampled[i] + best[i])
+    check = proved.reaching(enc, proved.Budget(2.0, 1), c2, k, D)
+    assert check.status != "proved" and check.value >= best[i] / k[i]
+    assert all(b.bound >= b.estimate for b in found)
