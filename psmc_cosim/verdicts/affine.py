@@ -159,6 +159,22 @@ def cos(x):
     return _elementary(x, np.cos, lambda v: -np.sin(v), 1.0)
 
 
+def reciprocal(x):
+    """1/x for a scalar form whose hull excludes 0 (else an infinite remainder): with t = S + r < |c|,
+    1/x = 1/c − (L + ρ)/c² + (L + ρ)²/(c²·x), so the linear part is −a/c² and the remainder at most
+    r/c² + t²/(c²·(|c| − t)) (plus the roundings of 1/c and 1/c², each within 4u relative)."""
+    t = _inflate(x.s + x.r, x.d)
+    ac = np.abs(x.c)
+    room = down(ac - t)
+    inv = 1.0 / x.c
+    inv2 = inv * inv
+    a = -x.a * inv2[..., None]
+    r = (x.r * np.abs(inv2) * (1 + 8 * U) + t * t * np.abs(inv2) / np.where(room > 0, room, np.nan) * (1 + 8 * U)
+         + 8 * U * (np.abs(inv) + x.s * np.abs(inv2)))
+    r = np.where(room > 0, r, np.inf)
+    return Affine(inv, a, _inflate(r, x.d))
+
+
 AFFINE_OPS = Ops(sin=sin, cos=cos, const=float)
 """How `robots.tape.replay` computes on Affine forms (constants stay exact doubles)."""
 

@@ -102,7 +102,8 @@ def sign(enc, budget):
     """(the sign condition, the M̂ ≻ 0 part of it for the manipulator form or None); see the module docstring."""
     box, n = enc.box, enc.n
     if enc.kind == "manipulator":
-        found = [_check("", "sign", iv.minimize(iv.least_eigenvalue(enc.fn[k]), *enc.slice_for(k), **_opts(budget, box, 0.0)),
+        least = getattr(enc, "least_eigenvalue", iv.least_eigenvalue)      # a robot's own, on its affine forms
+        found = [_check("", "sign", iv.minimize(least(enc.fn[k]), *enc.slice_for(k), **_opts(budget, box, 0.0)),
                         0.0, f"λ_min({label})", box) for k, label in (("M", "M"), ("Mh", "M̂"))]
         return _worst("M and M̂ positive definite: B·B̂⁻¹ = M⁻¹M̂ has real positive eigenvalues", "sign", found,
                       min(c.value for c in found)), found[1]
@@ -149,7 +150,7 @@ def conditioning(enc, budget, limit=COND_LIMIT):
     box = enc.box
     name = f"B̂ well conditioned: cond(B̂) <= {limit:g}"
     if enc.kind == "manipulator":
-        b = iv.maximize(iv.condition(enc.fn["Mh"]), *enc.slice_for("Mh"), **_opts(budget, box, limit))
+        b = iv.maximize(getattr(enc, "condition", iv.condition)(enc.fn["Mh"]), *enc.slice_for("Mh"), **_opts(budget, box, limit))
         return _check(name, "conditioning", b, limit, "cond₂(M̂) = cond₂(B̂)", box)
     b = iv.maximize(iv.condition(_gram(enc.fn["Bh"])), *enc.slice_for("Bh"), **_opts(budget, box, limit * limit))
     return _check(name, "conditioning", b, limit * limit, "cond₂(B̂ᵀB̂) = cond₂(B̂)²", box)

@@ -24,7 +24,9 @@ of the range), is what makes a 6-joint arm provable.
   w = A·d = p + Q·u with p = A·a, Q = A·G (`intervals.AffineInU` takes u exactly).
 
 `RobotEnclosures` answers what `proved` asks of an `Enclosures` (kind "manipulator": ``fn["M"]``,
-``fn["Mh"]``, ``slice_for``, ``reaching_terms``, ``box``). `proved_reaching` gives the proved upper
+``fn["Mh"]``, ``slice_for``, ``reaching_terms``, ``box``), with its own ``least_eigenvalue`` and
+``condition`` objectives (`affine_definite`: the congruence taken of the affine forms) and, as the
+fourth item of ``reaching_terms``, sup over u of |w_i| from the affine forms of p and Q together. `proved_reaching` gives the proved upper
 bounds of W_i for the import's gain rule.
 """
 from __future__ import annotations
@@ -39,7 +41,7 @@ from .. import intervals as iv
 from ..errors import PsmcError
 from ..robots import recordings
 from ..robots.tape import replay
-from . import affine
+from . import affine, affine_definite
 
 SPLIT_SCALES = True     # the scale factors α are coordinates of the box (False: affine symbols, never split)
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
@@ -119,6 +121,19 @@ class RobotBox:
         return out
 
 
+class MatrixFunction:
+    """``fn(lo, hi)``: the Interval hull of a matrix's Affine form over boxes; ``fn.affine(lo, hi)``: the form
+    (what `affine_definite` takes); ``floor``: the least eigenvalue of every plant of the set is at least
+    ``floor`` times that of this matrix (`RobotEnclosures.nominal_plant_form`)."""
+
+    def __init__(self, form, floor=1.0):
+        self.affine, self.floor = form, floor
+
+    def __call__(self, lo, hi):
+        with affine.quiet():
+            return self.affine(lo, hi).hull()
+
+
 def _form(x, k, d):
     """A replay's output as an Affine of K boxes (a recorded constant is exact)."""
     return x if isinstance(x, affine.Affine) else affine.constant(x, k, d)
@@ -131,7 +146,10 @@ class RobotEnclosures:
     def __init__(self, spec, plant, estimate, box, scales=None):
         self.spec, self.plant, self.estimate, self.box = spec, plant, estimate, box
         self.scales = scales        # (lo, hi) of α (n,), or None: the nominal plant
-        self.fn = {"M": self.plant_matrix, "Mh": self.model_matrix}
+        floor = 1.0 if scales is None else float(np.min(scales[0]))
+        if box.scales:
+            floor = float(np.min(box.lo[2 * box.n:]))
+        self.fn = {"M": MatrixFunction(self.nominal_plant_form, floor), "Mh": MatrixFunction(self.model_form)}
         self._last = None
 
     @property
@@ -140,11 +158,10 @@ class RobotEnclosures:
 
     def slice_for(self, *keys):
         """(lo, hi) of X with the axes the quantities ``keys`` do not depend on collapsed to their centre
-        (M̂ depends on q only, M on q and the scale factors α)."""
+        (M̂ and the nominal M depend on q only)."""
         n, dim = self.n, len(self.box.lo)
         keep = np.zeros(dim, bool)
         keep[:n] = True
-        keep[2 * n:] = "M" in keys
         centre = 0.5 * self.box.lo + 0.5 * self.box.hi
         return np.where(keep, self.box.lo, centre), np.where(keep, self.box.hi, centre)
 
@@ -208,15 +225,39 @@ class RobotEnclosures:
         return m, f
 
     # ------------------------------------------------------------ what proved asks for
-    def plant_matrix(self, lo, hi):
-        """M over the boxes (K, n, n), every plant of the set: an Interval."""
+    def nominal_plant_form(self, lo, hi):
+        """The nominal plant's M = Σ_b M_b over the boxes (K, n, n) (the α coordinates ignored): an Affine.
+        Every plant of the set has M(α) = Σ_b α_b·M_b ⪰ min_b α_b·M (each M_b ⪰ 0: a body's inertia is
+        positive semidefinite), so λ_min(M(α)) ≥ min α·λ_min(M): the ``floor`` of fn["M"]."""
+        lo, hi = _boxes(lo, hi)
         with affine.quiet():
-            return self._plant(*_boxes(lo, hi), bias=False)[0].hull()
+            if not self.box.scales and self.scales is None:
+                return self._plant(lo, hi, bias=False)[0]
+            saved = self.scales, self.box.scales
+            self.scales, self.box.scales = None, 0
+            try:
+                return self._plant(lo, hi, bias=False)[0]
+            finally:
+                self.scales, self.box.scales = saved
 
-    def model_matrix(self, lo, hi):
-        """M̂ over the boxes (K, n, n): an Interval."""
+    def model_form(self, lo, hi):
+        """M̂ over the boxes (K, n, n): an Affine."""
         with affine.quiet():
-            return self._model(*_boxes(lo, hi), derivatives=False)[0].hull()
+            return self._model(*_boxes(lo, hi), derivatives=False)[0]
+
+    @staticmethod
+    def least_eigenvalue(fn):
+        """λ_min over boxes for fn["M"] (times its floor: every plant of the set) or fn["Mh"] (`affine_definite`)."""
+        objective = affine_definite.least_eigenvalue(fn)
+        if fn.floor == 1.0:
+            return objective
+
+        def enclose(lo, hi):
+            g = objective(lo, hi)
+            return iv.Interval(iv.arith.down(g.lo * fn.floor), g.hi)
+        return enclose
+
+    condition = staticmethod(affine_definite.condition)
 
     def plant_terms(self, lo, hi):
         """(M, f = −h) of every plant of the set over the boxes: Intervals (K, n, n), (K, n)."""
