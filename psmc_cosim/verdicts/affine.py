@@ -12,7 +12,9 @@ the affine one here), and the remainder collects the second-order terms, so encl
 the box's width squared. The rules (x = c_x + L_x + ρ_x, |L_x| ≤ S_x = Σ|a_x|, |ρ_x| ≤ r_x):
 
 * x ± y: c_x ± c_y, a_x ± a_y, r_x + r_y;
-* x·y: c_x·c_y, c_x·a_y + c_y·a_x, and r = S_x·S_y + r_x(|c_y| + S_y) + r_y(|c_x| + S_x) + r_x·r_y;
+* x·y: c_x·c_y + ½Σ_e a_xe·a_ye, c_x·a_y + c_y·a_x, and r = S_x·S_y − ½Σ_e|a_xe·a_ye| + r_x(|c_y| + S_y)
+  + r_y(|c_x| + S_x) + r_x·r_y: L_x·L_y = Σ_e a_xe·a_ye·ε_e² + Σ_{e≠f} a_xe·a_yf·ε_e·ε_f with ε_e² ∈ [0, 1]
+  centred at ½ (the squares of one coordinate's terms, most of a chain's second order, at half the cost);
 * sin, cos: Taylor at c_x with the Lagrange remainder ½(S_x + r_x)² (|sin''|, |cos''| ≤ 1);
 * a linear solve M⁻¹·B (`solve`): with the centre's float inverse Y, E = I − Y·M (an affine form)
   and X₀ = Y·B, M⁻¹B = X₀ + E·X₀ + E²·M⁻¹B, the last term enclosed by interval arithmetic (second
@@ -98,12 +100,14 @@ class Affine:
     def __mul__(self, o):
         if not isinstance(o, Affine):
             return self.scale(o)
-        c = self.c * o.c
+        same = np.add.reduce(self.a * o.a, axis=-1)                     # Σ_e a_xe·a_ye
+        same_abs = np.add.reduce(np.abs(self.a * o.a), axis=-1)
+        c = self.c * o.c + 0.5 * same
         a = self.c[..., None] * o.a + o.c[..., None] * self.a
         sx, sy = self.s, o.s
         ax, ay = np.abs(self.c), np.abs(o.c)
-        r = (sx * sy + self.r * (ay + sy) + o.r * (ax + sx) + self.r * o.r
-             + 2 * U * (ax * ay + ax * sy + ay * sx))
+        r = (np.maximum(sx * sy - 0.5 * same_abs, 0.0) + self.r * (ay + sy) + o.r * (ax + sx) + self.r * o.r
+             + 2 * U * (ax * ay + ax * sy + ay * sx) + (self.d + 4) * 2 * U * same_abs)
         return Affine(c, a, _inflate(r, self.d))
 
     __rmul__ = __mul__
