@@ -13,6 +13,7 @@ import pytest
 from psmc_cosim.design import tube_bounds
 from psmc_cosim.robots import urdf
 from psmc_cosim.verdicts import affine, proved, robot_enclosures as renc
+from psmc_cosim.verdicts.robot_uncertainty import Uncertainty
 
 ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
 G = 9.81
@@ -59,7 +60,7 @@ def test_enclosures_hold_pinocchio(arm3):
     plant, estimate = arm3
     rng = np.random.default_rng(5)
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
-    enc = renc.from_models(plant, estimate, q_box, qd_box, None, renc.Uncertainty(mass=0.1))
+    enc = renc.from_models(plant, estimate, q_box, qd_box, None, Uncertainty(mass=0.1))
     for _ in range(6):
         x = np.concatenate([rng.uniform(*q_box.T), rng.uniform(*qd_box.T), rng.uniform(0.9, 1.1, 3)])
         width = np.concatenate([np.full(6, 0.02), np.full(3, 0.01)])
@@ -131,7 +132,7 @@ def test_one_link_reaching_bound_holds_the_hand_worked_supremum(tmp_path):
     corners = [abs(A * ((1 / (a * M) - 1 / Mh) * u + K * c)) for a in (0.9, 1.1) for u in u_box[0]
                for c in (np.cos(0.5), 1.0)]
     true = max(corners)
-    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, renc.Uncertainty(mass=0.1))
+    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
     (bound,) = renc.reaching_bounds(enc, [c2], [D], budget=5.0, rtol=1e-3)
     assert bound.estimate <= true * (1 + 1e-9) and bound.bound >= true * (1 - 1e-12)
     assert bound.bound <= true * 1.01 and bound.estimate >= true * 0.99
@@ -149,7 +150,7 @@ def test_a_sampled_supremum_below_the_true_one_is_not_proved(arm3):
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0], [-1.0, 1.0], [-0.3, 0.3]])
     u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
     c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
-    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, renc.Uncertainty())
+    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty())
     w = enc.reaching_terms(c2, D)[3]
     rng = np.random.default_rng(1)
     pts = enc.box.lo + rng.random((64, 6)) * (enc.box.hi - enc.box.lo)

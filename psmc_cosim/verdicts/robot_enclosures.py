@@ -2,36 +2,36 @@
 
 The same straight-line programs the FMUs are generated from (`robots.recordings`), replayed on
 first-order affine forms (`affine.Affine`: centre + linear part in the box's coordinates + a
-rigorous remainder) over boxes of x = (q, q̇[, α]). The inverses and products that follow are
-carried out on the same forms, so the enclosures of the composite quantities (p and Q below,
-M, M̂) keep the correlations between their factors and their overestimate is second order in
-the box's width: this form, not a mean-value form over interval gradients (measured: an interval
-replay's gradients of a 6-joint chain were wider than the gradients themselves on boxes of 1/16
-of the range), is what makes a 6-joint arm provable.
+rigorous remainder) over boxes of x = (q, q̇, α). The solves and products that follow are carried
+out on the same forms, so the enclosures of the composite quantities keep the correlations
+between their factors and overestimate by a second-order remainder only. (Measured on the UR5's
+tube: a replay on plain intervals, or a mean-value form over its interval gradients, was
+unbounded on boxes of 1/16 of the range; the affine forms bound W there within 20 % of its
+sampled value.)
 
 * The controller's model: `recordings.plant_model` of ``robot_model`` gives M̂, f̂ = −ĥ and
-  ∂f̂/∂q̇ (its forward-mode partials, exact), and the Jet replay their gradients.
-* The plant, with its stated uncertainty: `recordings.body_contributions` gives each body's
-  M_b, f_b, and the plant with body b's mass and inertia scaled by α_b is M = Σ_b α_b·M_b,
-  f = Σ_b α_b·f_b (the dynamics are linear in the inertias). `Uncertainty`: α_b ∈ [1 − m, 1 + m]
-  and, for the last body, up to 1 + m + P/m_last (a payload of 0..P kg with the body's own centre
-  of mass and its inertia scaled alike, as `design.tube_bounds.scaled`). The α_b are coordinates
-  of the box (``s1`` … ``sn``), split by the branch and bound like the state, so the verdict holds
-  for every plant of the set. The spec states the set in the header line the import writes
-  (``# uncertainty: mass=0.1,payload=0``, `stated_uncertainty`); without one the plant is the nominal.
-* Then, as `enclosures.Enclosures` for the manipulator form: G = M⁻¹(M̂ − M)M̂⁻¹,
-  a = M⁻¹(f − f̂) + G·f̂ (d = a + G·u), A = C2 + J2 = diag(c2) + M̂⁻¹(∂f̂/∂q̇ − diag(D)), and
-  w = A·d = p + Q·u with p = A·a, Q = A·G (`intervals.AffineInU` takes u exactly).
+  ∂f̂/∂q̇ (its forward-mode partials, exact).
+* The plant, with its stated uncertainty (`robot_uncertainty`): `recordings.body_contributions`
+  gives each body's M_b, f_b, and the plant with body b's mass and inertia scaled by α_b is
+  M = Σ_b α_b·M_b, f = Σ_b α_b·f_b (the dynamics are linear in the inertias). The α_b are
+  coordinates of the box (``s1`` … ``sn``, SPLIT_SCALES), split by the branch and bound like the
+  state, so a verdict holds for every plant of the set; M ≻ 0 for all of them follows from the
+  nominal M (λ_min(M(α)) ≥ min α·λ_min(M): each M_b ⪰ 0).
+* d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + G·(u − u_c), G = M⁻¹·ΔM·M̂⁻¹, Δf = f − f̂, ΔM = M̂ − M (the
+  plant's response to the torque error at the model's acceleration; u_c the centre of the u box,
+  where f̂ + u_c is the small unheld part of gravity), each M⁻¹ and M̂⁻¹ an `affine.solve`;
+  A = C2 + J2 = diag(c2) + M̂⁻¹(∂f̂/∂q̇ − diag(D)); w = A·d = p' + Q·(u − u_c).
+* sup over u of |w_i|: |w_i| is convex in u, so at a corner of the u box, where the affine forms of
+  p' and Q are combined before taking magnitudes (`sup_over_u`; u is never branched on).
 
 `RobotEnclosures` answers what `proved` asks of an `Enclosures` (kind "manipulator": ``fn["M"]``,
 ``fn["Mh"]``, ``slice_for``, ``reaching_terms``, ``box``), with its own ``least_eigenvalue`` and
-``condition`` objectives (`affine_definite`: the congruence taken of the affine forms) and, as the
-fourth item of ``reaching_terms``, sup over u of |w_i| from the affine forms of p and Q together. `proved_reaching` gives the proved upper
+``condition`` objectives (`affine_definite`) and, as the fourth item of ``reaching_terms``, the
+objective sup_U |w_i| over boxes. `proved_reaching` and `proved_reaching_on` give the proved upper
 bounds of W_i for the import's gain rule.
 """
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from types import SimpleNamespace
 
@@ -42,62 +42,10 @@ from ..errors import PsmcError
 from ..robots import recordings
 from ..robots.tape import replay
 from . import affine, affine_definite
+from .robot_uncertainty import NOMINAL, scale_box, stated_uncertainty
 
 SPLIT_SCALES = True     # the scale factors α are coordinates of the box (False: affine symbols, never split)
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
-_LINE = re.compile(r"^#\s*uncertainty:\s*(\S+)", re.MULTILINE)
-
-
-class UncertaintyLineError(PsmcError):
-    """A spec's ``# uncertainty:`` header line that cannot be read."""
-
-
-@dataclass(frozen=True)
-class Uncertainty:
-    """Every body's mass and inertia within ±``mass`` (relative), a payload of 0..``payload`` kg on the
-    last body (the set `design.tube_bounds.Uncertainty` states)."""
-    mass: float = 0.0
-    payload: float = 0.0
-
-
-def stated_uncertainty(spec):
-    """The `Uncertainty` of the spec's ``# uncertainty: mass=M,payload=P`` header line (none: the nominal
-    plant); UncertaintyLineError naming the file and the line's form."""
-    path = getattr(spec, "path", None)
-    try:
-        text = path.read_text(encoding="utf-8") if path is not None else ""
-    except OSError:
-        text = ""
-    found = _LINE.search(text)
-    if not found:
-        return Uncertainty()
-    values = {}
-    for item in found.group(1).split(","):
-        key, _, value = item.partition("=")
-        try:
-            values[key] = float(value)
-        except ValueError:
-            values = None
-            break
-    if values is None or not set(values) <= {"mass", "payload"} or not 0 <= values.get("mass", 0.0) < 1 \
-            or not 0 <= values.get("payload", 0.0) < float("inf"):
-        raise UncertaintyLineError(f"{path}: the header line '# uncertainty: {found.group(1)}' must read "
-                                   "'# uncertainty: mass=FRACTION,payload=KG' with mass in [0, 1) and payload >= 0")
-    return Uncertainty(**values)
-
-
-def scale_box(plant, uncertainty):
-    """(lo, hi) of the bodies' scale factors α (n,), or None for the nominal plant only."""
-    if uncertainty.mass == 0 and uncertainty.payload == 0:
-        return None
-    n = plant.n
-    massive = np.array([j.body.mass > 0 for j in plant.joints])
-    lo = np.where(massive, 1.0 - uncertainty.mass, 1.0)
-    hi = np.where(massive, 1.0 + uncertainty.mass, 1.0)
-    last = plant.joints[-1].body.mass
-    if last > 0:
-        hi[n - 1] = iv.arith.up(hi[n - 1] + iv.arith.up(uncertainty.payload / last))
-    return lo, hi
 
 
 @dataclass
@@ -351,7 +299,7 @@ def _boxes(lo, hi):
     return np.atleast_2d(np.asarray(lo, float)), np.atleast_2d(np.asarray(hi, float))
 
 
-def from_models(plant, estimate, q_box, qd_box, u_box, uncertainty=Uncertainty(), spec=None, split=SPLIT_SCALES):
+def from_models(plant, estimate, q_box, qd_box, u_box, uncertainty=NOMINAL, spec=None, split=SPLIT_SCALES):
     """`RobotEnclosures` of the chains ``plant`` and ``estimate`` (`robots.model.Model`s) over the box
     q_box × qd_box (each (n, 2)) [× the scale factors of ``uncertainty``: box coordinates with ``split``,
     else symbols over their whole range], u in ``u_box`` ((n, 2) or None)."""
@@ -404,7 +352,7 @@ def proved_reaching(spec, c2, D, budget=60.0, uncertainty=None):
     return np.array([b.bound for b in reaching_bounds(enc, c2, D, budget)])
 
 
-def proved_reaching_on(plant, estimate, q_box, qd_box, u_box, c2, D, uncertainty=Uncertainty(), budget=60.0):
+def proved_reaching_on(plant, estimate, q_box, qd_box, u_box, c2, D, uncertainty=NOMINAL, budget=60.0):
     """`proved_reaching` from the chains and boxes themselves (what the import has before it writes a spec)."""
     enc = from_models(plant, estimate, q_box, qd_box, u_box, uncertainty)
     return np.array([b.bound for b in reaching_bounds(enc, c2, D, budget)])
