@@ -69,6 +69,20 @@ class RobotBox:
         return out
 
 
+def first_joint_invariant(model):
+    """Whether M(q) and h(q, q̇) do not depend on q_1: the first joint is revolute about an axis (in
+    the base frame) parallel to gravity (or gravity is 0). Turning the whole chain about the gravity
+    line through a point of the fixed base changes neither its kinetic nor its potential energy, so
+    the dynamics in joint coordinates are the same at every q_1 (the enclosures then evaluate q_1 at
+    its centre: the interval forms of sin q_1, cos q_1 would only add remainders)."""
+    joint = model.joints[0]
+    if joint.prismatic:
+        return False
+    axis = joint.rotation @ joint.axis
+    g = np.asarray(model.gravity, float)
+    return bool(np.linalg.norm(np.cross(axis, g)) <= 1e-12 * np.linalg.norm(g))
+
+
 class MatrixFunction:
     """``fn(lo, hi)``: the Interval hull of a matrix's Affine form over boxes; ``fn.affine(lo, hi)``: the form
     (what `affine_definite` takes); ``floor``: the least eigenvalue of every plant of the set is at least
@@ -94,6 +108,7 @@ class RobotEnclosures:
     def __init__(self, spec, plant, estimate, box, scales=None):
         self.spec, self.plant, self.estimate, self.box = spec, plant, estimate, box
         self.scales = scales        # (lo, hi) of α (n,), or None: the nominal plant
+        self.invariant = first_joint_invariant(plant) and first_joint_invariant(estimate)
         floor = 1.0 if scales is None else float(np.min(scales[0]))
         if box.scales:
             floor = float(np.min(box.lo[2 * box.n:]))
@@ -114,6 +129,16 @@ class RobotEnclosures:
         return np.where(keep, self.box.lo, centre), np.where(keep, self.box.hi, centre)
 
     # ------------------------------------------------------------ replays
+    def pin(self, lo, hi):
+        """The boxes with q_1 at its centre where the dynamics do not depend on it (`first_joint_invariant`):
+        the same enclosures, without the remainders of sin q_1 and cos q_1 over its width."""
+        lo, hi = _boxes(lo, hi)
+        if not self.invariant or not np.any(hi[:, 0] > lo[:, 0]):
+            return lo, hi
+        lo, hi = lo.copy(), hi.copy()
+        lo[:, 0] = hi[:, 0] = 0.5 * lo[:, 0] + 0.5 * hi[:, 0]
+        return lo, hi
+
     def _state(self, lo, hi):
         """(the state's Affine inputs (2n), their symbols' count, every symbol's count) of the boxes: the
         state's symbols first, then one per uncertain scale factor α_b (over its whole range, never split)."""
@@ -137,6 +162,7 @@ class RobotEnclosures:
 
     def _model(self, lo, hi, derivatives=True):
         """M̂ (K, n, n), f̂ (K, n), ∂f̂/∂q̇ (K, n, n) as Affines (the last two None unless ``derivatives``)."""
+        lo, hi = self.pin(lo, hi)
         n, k = self.n, lo.shape[0]
         names = [f"out->A[{a}]" for a in range(n * n)]
         if derivatives:
@@ -153,6 +179,7 @@ class RobotEnclosures:
 
     def _plant(self, lo, hi, bias=True):
         """M (K, n, n) and f (K, n) of the plant at the boxes' scale factors α (f None unless ``bias``)."""
+        lo, hi = self.pin(lo, hi)
         n, k = self.n, lo.shape[0]
         names = [f"out->A{b}[{a}]" for b in range(n) for a in range(n * n)]
         names += [f"out->f{b}[{i}]" for b in range(n) for i in range(n)] if bias else []
@@ -253,7 +280,7 @@ class RobotEnclosures:
             p, q = self.products(lo, hi, c2, D, u_c)
             with affine.quiet():
                 offset = p - affine.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
-                out = (offset.hull(), q.hull(), sup_over_u(p, q, u - u_c[:, None], len(affine.symbols(*_boxes(lo, hi)))))
+                out = (offset.hull(), q.hull(), sup_over_u(p, q, u - u_c[:, None], len(affine.symbols(*self.pin(lo, hi)))))
             self._last = (lo, hi, out)
             return out
         return ("affine", (lambda lo, hi: found(lo, hi)[0]), (lambda lo, hi: found(lo, hi)[1]),
