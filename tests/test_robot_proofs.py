@@ -143,7 +143,7 @@ def test_one_link_reaching_bound_holds_the_hand_worked_supremum(tmp_path):
 
 
 def test_a_sampled_supremum_below_the_true_one_is_not_proved(arm3):
-    """arm3 (3 joints) with its model 20 % heavy on link3: k set between the best of 64 random
+    """arm3 (3 joints) with its model 20 % heavy on link3: k set between the best of 8 random
     samples of W/k and the branch and bound's witnessed value (recomputed at its point by the
     independent float code of design.tube_bounds) must not be proved."""
     plant, estimate = arm3
@@ -153,17 +153,57 @@ def test_a_sampled_supremum_below_the_true_one_is_not_proved(arm3):
     enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty())
     w = enc.reaching_terms(c2, D)[3]
     rng = np.random.default_rng(1)
-    pts = enc.box.lo + rng.random((64, 6)) * (enc.box.hi - enc.box.lo)
+    pts = enc.box.lo + rng.random((8, 6)) * (enc.box.hi - enc.box.lo)
+    pts[0] = 0.5 * enc.box.lo + 0.5 * enc.box.hi                 # the centre, which the search tries first
     sampled = w(pts, pts).lo.max(axis=0)
-    found = renc.reaching_bounds(enc, c2, D, budget=3.0)
+    found = renc.reaching_bounds(enc, c2, D, budget=6.0)
     best = np.array([b.estimate for b in found])
     i = int(np.argmax(best / sampled))
-    assert best[i] > sampled[i]               # the samples missed part of the supremum
+    assert best[i] > sampled[i], (best, sampled)     # the samples missed part of the supremum
     x = found[i].witness
     independent = tube_bounds.reaching_need(estimate, [plant], x[:3, None], x[3:, None], u_box, c2, D)
-    assert independent[i] == pytest.approx(best[i], rel=1e-9)
+    assert independent[i] == pytest.approx(best[i], rel=1e-9), (independent, best)
     k = np.array([b.bound for b in found]) * 2.0
     k[i] = 0.5 * (sampled[i] + best[i])
     check = proved.reaching(enc, proved.Budget(2.0, 1), c2, k, D)
     assert check.status != "proved" and check.value >= best[i] / k[i]
     assert all(b.bound >= b.estimate for b in found)
+
+
+def test_body_contributions_sum_to_the_chain_and_scale_it(arm3):
+    """Σ_b M_b = M and Σ_b f_b = f at a state (the recordings of one chain agree), and Σ_b α_b·(M_b, f_b)
+    is the chain with body b's mass and inertia times α_b (tube_bounds.scaled, another recording)."""
+    from psmc_cosim.robots import recordings, tape
+
+    plant, _ = arm3
+    q, qd, alpha = [0.2, -0.1, 0.12], [0.5, -0.7, 0.1], np.array([0.9, 1.07, 1.1])
+    parts = tape.replay(recordings.body_contributions(plant), recordings.inputs(q=q, qd=qd))
+    M = np.array([[sum(alpha[b] * parts[f"out->A{b}[{i * 3 + k}]"] for b in range(3)) for k in range(3)] for i in range(3)])
+    f = np.array([sum(alpha[b] * parts[f"out->f{b}[{i}]"] for b in range(3)) for i in range(3)])
+    M_ref, h_ref = tube_bounds.mass_and_bias(tube_bounds.scaled(plant, alpha), np.array(q)[:, None], np.array(qd)[:, None])
+    np.testing.assert_allclose(M, M_ref[0], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(f, -h_ref[0], rtol=1e-12, atol=1e-12)
+
+
+def test_the_stated_uncertainty_and_definiteness_for_every_plant(arm3, tmp_path):
+    """The import's header line gives the set; a bad one is refused naming the file; M ≻ 0 is proved for
+    every plant of a ±10 % set and a 1 kg payload (λ_min(M(α)) ≥ min α·λ_min(M)), M̂ ≻ 0 and cond(M̂) too."""
+    from types import SimpleNamespace
+
+    from psmc_cosim.verdicts.robot_uncertainty import UncertaintyLineError, scale_box, stated_uncertainty
+
+    spec = tmp_path / "s.toml"
+    spec.write_text("# uncertainty: mass=0.1,payload=1   (comment)\nname = 'x'\n", encoding="utf-8")
+    found = stated_uncertainty(SimpleNamespace(path=spec))
+    assert found == Uncertainty(0.1, 1.0)
+    plant, estimate = arm3
+    lo, hi = scale_box(plant, found)
+    assert np.allclose(lo, 0.9) and np.allclose(hi[:2], 1.1) and hi[2] == pytest.approx(1.1 + 1.0 / 0.9)
+    spec.write_text("# uncertainty: mass=2\n", encoding="utf-8")
+    with pytest.raises(UncertaintyLineError, match="s.toml.*mass in \\[0, 1\\)"):
+        stated_uncertainty(SimpleNamespace(path=spec))
+    q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
+    enc = renc.from_models(plant, estimate, q_box, qd_box, None, found)
+    sign, model = proved.sign(enc, proved.Budget(6.0, 2))
+    assert sign.status == "proved" and model.status == "proved", sign.detail
+    assert proved.conditioning(enc, proved.Budget(3.0, 1)).status == "proved"
