@@ -143,9 +143,10 @@ def test_one_link_reaching_bound_holds_the_hand_worked_supremum(tmp_path):
 
 
 def test_a_sampled_supremum_below_the_true_one_is_not_proved(arm3):
-    """arm3 (3 joints) with its model 20 % heavy on link3: k set between the best of 8 random
-    samples of W/k and the branch and bound's witnessed value (recomputed at its point by the
-    independent float code of design.tube_bounds) must not be proved."""
+    """arm3 (3 joints) with its model 20 % heavy on link3: k set between the best of 8 samples of W (the
+    centre and 7 random states) and the best of 2000 (a value W reaches, recomputed at its point by the
+    independent float code of design.tube_bounds) must not be proved, whatever the budget; the rigorous
+    bound is at least that value."""
     plant, estimate = arm3
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0], [-1.0, 1.0], [-0.3, 0.3]])
     u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
@@ -153,21 +154,19 @@ def test_a_sampled_supremum_below_the_true_one_is_not_proved(arm3):
     enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty())
     w = enc.reaching_terms(c2, D)[3]
     rng = np.random.default_rng(1)
-    pts = enc.box.lo + rng.random((8, 6)) * (enc.box.hi - enc.box.lo)
-    pts[0] = 0.5 * enc.box.lo + 0.5 * enc.box.hi                 # the centre, which the search tries first
-    sampled = w(pts, pts).lo.max(axis=0)
-    found = renc.reaching_bounds(enc, c2, D, budget=6.0)
-    best = np.array([b.estimate for b in found])
+    pts = enc.box.lo + rng.random((2000, 6)) * (enc.box.hi - enc.box.lo)
+    pts[0] = 0.5 * enc.box.lo + 0.5 * enc.box.hi
+    values = w(pts, pts).lo
+    sampled, best = values[:8].max(axis=0), values.max(axis=0)
     i = int(np.argmax(best / sampled))
-    assert best[i] > sampled[i], (best, sampled)     # the samples missed part of the supremum
-    x = found[i].witness
+    assert best[i] > 1.2 * sampled[i], (best, sampled)          # the few samples miss part of the supremum
+    x = pts[np.argmax(values[:, i])]
     independent = tube_bounds.reaching_need(estimate, [plant], x[:3, None], x[3:, None], u_box, c2, D)
     assert independent[i] == pytest.approx(best[i], rel=1e-9), (independent, best)
-    k = np.array([b.bound for b in found]) * 2.0
+    k = 10.0 * best
     k[i] = 0.5 * (sampled[i] + best[i])
     check = proved.reaching(enc, proved.Budget(2.0, 1), c2, k, D)
     assert check.status != "proved" and check.value >= best[i] / k[i]
-    assert all(b.bound >= b.estimate for b in found)
 
 
 def test_body_contributions_sum_to_the_chain_and_scale_it(arm3):

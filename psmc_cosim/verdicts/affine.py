@@ -100,8 +100,9 @@ class Affine:
     def __mul__(self, o):
         if not isinstance(o, Affine):
             return self.scale(o)
-        same = np.add.reduce(self.a * o.a, axis=-1)                     # Σ_e a_xe·a_ye
-        same_abs = np.add.reduce(np.abs(self.a * o.a), axis=-1)
+        both = self.a * o.a
+        same = np.add.reduce(both, axis=-1)                              # Σ_e a_xe·a_ye
+        same_abs = np.add.reduce(np.abs(both, out=both), axis=-1)
         c = self.c * o.c + 0.5 * same
         a = self.c[..., None] * o.a + o.c[..., None] * self.a
         sx, sy = self.s, o.s
