@@ -60,7 +60,7 @@ def test_enclosures_hold_pinocchio(arm3):
     plant, estimate = arm3
     rng = np.random.default_rng(5)
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
-    enc = renc.from_models(plant, estimate, q_box, qd_box, None, Uncertainty(mass=0.1))
+    enc = renc.from_models(plant, estimate, q_box, qd_box, None, Uncertainty(mass=0.1), split=True)
     for _ in range(6):
         x = np.concatenate([rng.uniform(*q_box.T), rng.uniform(*qd_box.T), rng.uniform(0.9, 1.1, 3)])
         width = np.concatenate([np.full(6, 0.02), np.full(3, 0.01)])
@@ -132,10 +132,12 @@ def test_one_link_reaching_bound_holds_the_hand_worked_supremum(tmp_path):
     corners = [abs(A * ((1 / (a * M) - 1 / Mh) * u + K * c)) for a in (0.9, 1.1) for u in u_box[0]
                for c in (np.cos(0.5), 1.0)]
     true = max(corners)
-    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
-    (bound,) = renc.reaching_bounds(enc, [c2], [D], budget=5.0, rtol=1e-3)
-    assert bound.estimate <= true * (1 + 1e-9) and bound.bound >= true * (1 - 1e-12)
-    assert bound.bound <= true * 1.01 and bound.estimate >= true * 0.99
+    for split in (False, True):      # α affine symbols over the set (the default), or box coordinates
+        enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1), split=split)
+        (bound,) = renc.reaching_bounds(enc, [c2], [D], budget=4.0, rtol=1e-3)
+        assert bound.estimate <= true * (1 + 1e-9) and true * (1 - 1e-12) <= bound.bound <= true * 1.01
+        # the estimate: exact at a corner α with split, within α's second-order remainder without
+        assert bound.estimate >= true * (0.99 if split else 0.9)
     # and the same through the spec-level check: k just above the supremum proves, just below fails
     for k, status in ((true * 1.05, "proved"), (true * 0.95, "fails")):
         check = proved.reaching(enc, proved.Budget(5.0, 1), [c2], [k], [D])

@@ -13,10 +13,10 @@ sampled value.)
   ∂f̂/∂q̇ (its forward-mode partials, exact).
 * The plant, with its stated uncertainty (`robot_uncertainty`): `recordings.body_contributions`
   gives each body's M_b, f_b, and the plant with body b's mass and inertia scaled by α_b is
-  M = Σ_b α_b·M_b, f = Σ_b α_b·f_b (the dynamics are linear in the inertias). The α_b are
-  coordinates of the box (``s1`` … ``sn``, SPLIT_SCALES), split by the branch and bound like the
-  state, so a verdict holds for every plant of the set; M ≻ 0 for all of them follows from the
-  nominal M (λ_min(M(α)) ≥ min α·λ_min(M): each M_b ⪰ 0).
+  M = Σ_b α_b·M_b, f = Σ_b α_b·f_b (the dynamics are linear in the inertias). The α_b are affine
+  symbols over their whole range (or, SPLIT_SCALES, coordinates ``s1`` … ``sn`` of the box, split
+  like the state), so a verdict holds for every plant of the set; M ≻ 0 for all of them follows
+  from the nominal M (λ_min(M(α)) ≥ min α·λ_min(M): each M_b ⪰ 0).
 * d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + G·(u − u_c), G = M⁻¹·ΔM·M̂⁻¹, Δf = f − f̂, ΔM = M̂ − M (the
   plant's response to the torque error at the model's acceleration; u_c the centre of the u box,
   where f̂ + u_c is the small unheld part of gravity), each M⁻¹ and M̂⁻¹ an `affine.solve`;
@@ -44,7 +44,10 @@ from ..robots.tape import replay
 from . import affine, affine_definite
 from .robot_uncertainty import NOMINAL, scale_box, stated_uncertainty
 
-SPLIT_SCALES = True     # the scale factors α are coordinates of the box (False: affine symbols, never split)
+SPLIT_SCALES = False
+"""Whether the bodies' scale factors α are coordinates of the box, split by the branch and bound (True), or
+affine symbols over their whole range, never split (False, the default: on arm3's tube with ±10 %, the
+proved W in 30 s was 2x tighter, the box having 6 coordinates instead of 9)."""
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
 
 
