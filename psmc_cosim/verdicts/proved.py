@@ -183,7 +183,8 @@ def reaching(enc, budget, c2, k, D):
     def ratio(a, z):
         v = w(a, z) / iv.Interval(k)           # W_i/k_i, divided in interval arithmetic (rounded outward)
         return iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1))
-    b = iv.maximize(ratio, lo, hi, budget=budget.take(), rtol=RTOL, threshold=1.0, names=names)
+    b = iv.maximize(ratio, lo, hi, budget=budget.take(), rtol=RTOL, threshold=1.0, names=names,
+                    split=getattr(enc, "split", "sensitivity"))      # a robot's: where its enclosure is loose
     what = "W/k" if n == 1 else "max_i W_i/k_i"
     check = _check(name, "reaching", b, 1.0, what, box, u_at)
     method = ("one supremum, u taken exactly (affine in u)" if terms[0] == "affine" else

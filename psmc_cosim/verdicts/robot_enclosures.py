@@ -107,6 +107,7 @@ def _form(x, k, d):
 class RobotEnclosures:
     """A robot spec's enclosures (module docstring), over ``box`` (a `RobotBox`)."""
     kind = "manipulator"
+    split = "overshoot"     # the branch and bound's axis rule (`intervals.maximize`): where the enclosure is loose
 
     def __init__(self, spec, plant, estimate, box, scales=None):
         self.spec, self.plant, self.estimate, self.box = spec, plant, estimate, box
@@ -366,7 +367,8 @@ def reaching_bounds(enc, c2, D, budget, rtol=REACHING_RTOL):
     deadline = budget
     for i in range(n):
         share = deadline / (n - i)
-        b = iv.maximize((lambda j: lambda lo, hi: w(lo, hi)[:, j])(i), box.lo, box.hi, budget=share, rtol=rtol, names=box.names)
+        b = iv.maximize((lambda j: lambda lo, hi: w(lo, hi)[:, j])(i), box.lo, box.hi, budget=share, rtol=rtol,
+                        names=box.names, split=enc.split)
         deadline = max(deadline - b.seconds, 0.05 * (n - i - 1))
         out.append(b)
     return out
