@@ -1,10 +1,11 @@
 """The import's default gains on two real arms (issue 29 item 5): PYTHONPATH=$PWD python benchmarks/bench_robots.py
 
-example-robot-data's UR5 (6 joints) and Panda (7 joints, fingers locked, tip panda_link7), the
-controller's model with every chain link's mass 20 % high (``--model-set LINK.mass=1.2·m``), for
+example-robot-data's UR5 (6 joints) and Panda (7 joints, fingers locked, tip panda_link7), and
+two arms the tests and the rule's measurements never used (held out: Unitree's Z1, 6 joints up to
+link06, and the asr two-joint arm), the controller's model with every chain link's mass 20 % high (``--model-set LINK.mass=1.2·m``), for
 h = 1e-3 s and 1e-4 s. Per robot and step: ``psmc plant import`` (its default margins and
 uncertainty), then ``psmc simulate sine`` over 4 s with the default gains and with the same spec
-edited to σ = 1 and k = 1 (``spec_writer.set_bandwidth``): max |q − q_d| over every joint and the
+edited to the full bandwidth (σ = γ = 1) and k = 1 (``spec_writer.set_bandwidth``): max |q − q_d| over every joint and the
 whole run, max |u|, and their ratio (the target: the default gains within 2x of σ = 1, k = 1).
 ``--check`` adds ``psmc check --plant`` of the default spec (its last line and exit code).
 ``--markdown DIR`` writes the table as DIR/robots.md for docs/guides/urdf.md.
@@ -25,16 +26,20 @@ from lxml import etree
 
 sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).resolve().parents[1])]
 from _markdown import Snippet, add_option, table  # noqa: E402
-from bench_codegen import CHAINS, OPTIONS  # noqa: E402
+from bench_codegen import CHAINS, OPTIONS, ROBOTS as ROBOT_FILES  # noqa: E402
 
 from psmc_cosim.cli import main as psmc  # noqa: E402
 from psmc_cosim.cosim.results import read_result  # noqa: E402
 
-ROBOTS = {"UR5": "UR5 (6)", "Panda": "Panda (7, fingers locked)"}
+ROBOTS = {"UR5": "UR5 (6)", "Panda": "Panda (7, fingers locked)", "Z1": "Z1 (6, held out)", "TwoDofs": "TwoDofs (2, held out)"}
+HELD_OUT = {"Z1 (6, held out)": ("z1_description/urdf/z1.urdf", dict(tip="link06", lock_branches=True)),
+            "TwoDofs (2, held out)": ("asr_twodof_description/urdf/TwoDofs.urdf", {})}
+CHAINS = CHAINS | {label: ROBOT_FILES / path for label, (path, _) in HELD_OUT.items()}
+OPTIONS = OPTIONS | {label: options for label, (_, options) in HELD_OUT.items() if options}
 STEPS = (1e-3, 1e-4)
 STOP = 4.0
 ERROR = 1.2
-HEADER = ["robot, h [s]", "σ", "k (min..max)", "default: max |q − q_d| [rad]", "max |u|", "σ = 1, k = 1: max |q − q_d|",
+HEADER = ["robot, h [s]", "σ, γ", "k (min..max)", "default: max |q − q_d| [rad]", "max |u|", "σ = 1, k = 1: max |q − q_d|",
           "max |u|", "ratio", "psmc check"]
 
 
@@ -93,19 +98,20 @@ def row(folder, robot, step, check):
     spec = import_spec(folder, robot, step)
     ctrl = tomllib.loads(spec.read_text())["controller"]
     sigma = np.sqrt(ctrl["c1"][0]) / min(50.0, 0.05 / step)
+    gamma = 2.0 * ctrl["P"][0] / ctrl["D"][0] / (sigma * min(100.0, 0.1 / step))    # ωc = 2P/D = γ·σ·ωc(σ = 1)
     e, u = tracking(spec, step)
     e1, u1 = tracking(full_bandwidth_k1(spec), step)
     verdict = ""
     if check:
         code, text, seconds = timed(["check", "--plant", spec])
         verdict = f"{text.strip().splitlines()[-1].split(':')[0]} (exit {code}, {seconds:.0f} s)"
-    return [f"{robot}, {step:g}", f"{sigma:g}", f"{min(ctrl['k']):.3g}..{max(ctrl['k']):.3g}", f"{e:.3g}", f"{u:.3g}",
+    return [f"{robot}, {step:g}", f"{sigma:g}, {gamma:g}", f"{min(ctrl['k']):.3g}..{max(ctrl['k']):.3g}", f"{e:.3g}", f"{u:.3g}",
             f"{e1:.3g}", f"{u1:.3g}", f"{e / e1:.2f}", verdict]
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--robots", default="UR5,Panda", help="comma list of UR5, Panda")
+    parser.add_argument("--robots", default=",".join(ROBOTS), help=f"comma list of {', '.join(ROBOTS)}")
     parser.add_argument("--steps", default=",".join(f"{s:g}" for s in STEPS), help="comma list of h [s]")
     parser.add_argument("--check", action="store_true", help="also psmc check --plant each default spec")
     add_option(parser)

@@ -87,11 +87,38 @@ def test_bad_margins_name_the_flag_and_the_form(text, problem, tmp_path, capsys)
 @pytest.mark.parametrize("text,problem", [
     ("mass=1.5", "mass must be in [0, 1), got 1.5"), ("mass=-0.1", "mass must be in [0, 1)"),
     ("payload=-1", "payload must be a finite number >= 0"), ("payload=inf", "payload must be"),
-    ("mass=x", "mass='x' is not a number"), ("inertia=0.1", "'inertia=0.1': expected")])
+    ("mass=x", "mass='x' is not a number"), ("inertia=0.1", "'inertia=0.1' is not KEY=VALUE with KEY one of mass, payload"),
+    ("mass=0.1,mass=0.2", "mass given twice")])
 def test_bad_uncertainty_exits_2(text, problem, tmp_path, capsys):
     assert main(["plant", "import", str(ARM3), "--out", str(tmp_path / "a.toml"), "--uncertainty", text]) == 2
     err = capsys.readouterr().err
     assert "--uncertainty" in err and problem in err and "mass=FRACTION,payload=KG" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("value,allowed,holds", [
+    (0.0, tube.Allowed(), True), (-1e-300, tube.Allowed(), False), (1e308, tube.Allowed(), True),
+    (math.inf, tube.Allowed(), False), (math.nan, tube.Allowed(), False),
+    (1.0, tube.Allowed(0.0, 1.0), True), (1.0, tube.Allowed(0.0, 1.0, open_hi=True), False),
+    (0.999, tube.Allowed(0.0, 1.0, open_hi=True), True), (-0.5, tube.Allowed(-1.0, 1.0), True)])
+def test_the_shared_keyed_parser_takes_exactly_the_allowed_range(value, allowed, holds):
+    """tube.parse_keyed serves --margin and --uncertainty: a value outside its key's range (ends
+    as stated: [lo, hi] or [lo, hi)) is refused naming the flag, the key and the range."""
+    text = f"x={value!r}"
+    if holds:
+        assert tube.parse_keyed(text, "--flag", {"x": allowed}, "FORM") == {"x": value}
+        return
+    with pytest.raises(tube.TubeError) as info:
+        tube.parse_keyed(text, "--flag", {"x": allowed}, "FORM")
+    message = str(info.value)
+    assert message.startswith(f"--flag {text!r}: x must be ") and message.endswith("; expected FORM")
+    assert allowed.text() in message
+
+
+def test_the_keyed_parser_raises_the_callers_error():
+    assert tube.Allowed(0.0, 1.0, open_hi=True).text() == "in [0, 1)" and tube.Allowed(2.0).text() == "a finite number >= 2"
+    with pytest.raises(tube_bounds.UncertaintyError, match=r"--uncertainty 'mass=1': mass must be in \[0, 1\), got 1;"):
+        tube_bounds.parse_uncertainty("mass=1")
+    assert tube_bounds.parse_uncertainty("payload=2") == tube_bounds.Uncertainty(mass=0.1, payload=2.0)
 
 
 def test_the_stated_margins_are_read_back(tmp_path):

@@ -5,6 +5,7 @@ error in the controller's model."""
 from __future__ import annotations
 
 import hashlib
+import math
 import importlib.metadata
 import os
 import shutil
@@ -115,10 +116,10 @@ def test_numeric_api_matches_pinocchio(arm3_spec):
 def test_default_gains_make_every_analytic_condition_hold(arm3_spec):
     """The gain rule (design/gain_rule.py): with the spec's own gains at its sample time every
     analytic condition of `psmc check` holds (k_i, from the need W_i on the tube over the stated
-    uncertainty, exceeds the check's summed bound), and the predicted chatter
-    h·max_q Σ_j |M̂_ij(q)|·k_j (M̂ of the model recomputed here, over the rule's points) is within
-    0.75 of each effort limit; for arm3 at 1 ms that holds at the full bandwidth σ = 1
-    (ωn = min(50, 0.05/h))."""
+    uncertainty, exceeds the check's summed bound), and the torque the reference needs plus the
+    chatter amplitude (1 + λh)/2·h·max_q Σ_j |M̂_ij(q)|·k_j (M̂ of the model recomputed here, over
+    the rule's points) stays within each effort limit; for arm3 at 1 ms that holds at the full
+    bandwidth σ = γ = 1 (ωn = min(50, 0.05/h), ωc = min(100, 0.1/h): D/P = 2/ωc)."""
     from psmc_cosim.robots.dynamics import Data, crba
     from psmc_cosim.verdicts import plant_conditions
 
@@ -131,11 +132,61 @@ def test_default_gains_make_every_analytic_condition_hold(arm3_spec):
     model, lo, hi = loaded.dynamics.robot_model, *loaded.ranges["q"].T
     points = [0.5 * (lo + hi)] + list(np.random.default_rng(0).uniform(lo, hi, (64, loaded.n)))
     data = Data(model)
-    chatter = h * np.max([np.abs(crba(model, data, q)) @ g["k"] for q in points], axis=0)
-    effort = loaded.actuator_limits[:, 1]
-    assert np.all(chatter <= 0.75 * effort), (chatter, effort)
+    amplitude = 0.5 * (1 + g["lambda"] * h) * h * np.max([np.abs(crba(model, data, q)) @ g["k"] for q in points], axis=0)
+    torque = np.max(np.abs(loaded.ranges["u"]), axis=1)      # holds the reference's torque (test_tube)
+    assert np.all(amplitude < loaded.actuator_limits[:, 1] - 0.5 * torque), (amplitude, torque)
     np.testing.assert_allclose(g["c1"], 50.0 ** 2)
     np.testing.assert_allclose(g["c2"], 100.0)
+    np.testing.assert_allclose(2 * np.array(g["P"]) / g["D"], 100.0, rtol=1e-12)
+
+
+def test_the_coupling_shrinks_before_the_bandwidth():
+    """gain_rule.BANDWIDTHS: σ = 1 is tried with γ = 1, 1/2, 1/4 before σ = 1/2; γ scales ωc only:
+    at h = 1 ms, γ = 1/4 gives ωc = 25 rad/s (D/P = 2/25) and leaves ωn = 50 rad/s."""
+    from psmc_cosim.design import gain_rule
+    from psmc_cosim.robots import urdf
+
+    assert gain_rule.BANDWIDTHS[:4] == ((1.0, 1.0), (1.0, 0.5), (1.0, 0.25), (0.5, 1.0))
+    assert len(gain_rule.BANDWIDTHS) == 3 * len(gain_rule.SCALES)
+    robot = urdf.load(ARM3)
+    g = gain_rule.gains(robot, [[-0.35, 0.35], [-0.2, 0.5], [0.05, 0.2]], 1e-3, 1.0, 0.25)
+    np.testing.assert_allclose(g["c1"], 2500.0)
+    np.testing.assert_allclose(np.array(g["D"]) / np.array(g["P"]), 2.0 / 25.0, rtol=1e-12)
+    full = gain_rule.gains(robot, [[-0.35, 0.35], [-0.2, 0.5], [0.05, 0.2]], 1e-3)
+    np.testing.assert_allclose(np.array(full["D"]) / g["D"], 4.0, rtol=1e-12)
+
+
+def _two_link_urdf(path, limits):
+    """A generated planar 2-link arm (1 kg links of 0.5 m, revolute about y) with the joint
+    ``limits`` [(lower, upper), ...], effort 50, velocity 2."""
+    joints, parent = [], "base"
+    for i, (lo, hi) in enumerate(limits, start=1):
+        joints.append(f"""<link name="l{i}"><inertial><origin xyz="0 0 0.25"/><mass value="1.0"/>
+<inertia ixx="0.021" iyy="0.021" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+<joint name="j{i}" type="revolute"><parent link="{parent}"/><child link="l{i}"/>
+<origin xyz="0 0 {0.0 if i == 1 else 0.5}"/><axis xyz="0 1 0"/>
+<limit lower="{lo}" upper="{hi}" effort="50" velocity="2"/></joint>""")
+        parent = f"l{i}"
+    path.write_text(f'<robot name="two"><link name="base"/>{"".join(joints)}</robot>', encoding="utf-8")
+    return path
+
+
+def test_the_initial_state_is_the_reference_at_t0_inside_the_limits(tmp_path):
+    """Issue 30: joints whose limits exclude 0 ([0.5, 1.5] and [-2, -1]): the import writes q0 =
+    the reference at t = 0, its sine's bottom c − a with a = min(0.2·0.5, 0.3, 0.5·2·2/(2π)) =
+    0.1: q0 = (0.9, −1.6), at rest; a reference starting outside the limits is refused."""
+    from psmc_cosim.design import spec_writer
+
+    urdf_path = _two_link_urdf(tmp_path / "two.urdf", [(0.5, 1.5), (-2.0, -1.0)])
+    spec_path = _import(tmp_path, urdf_path, "--model-set", "l2.mass=1.2", name="two.toml")
+    loaded = load(spec_path)
+    np.testing.assert_allclose(loaded.initial["q0"], [0.9, -1.6], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(loaded.initial["qd0"], [0.0, 0.0])
+    assert np.all(loaded.ranges["q"][:, 0] <= loaded.initial["q0"]) and np.all(loaded.initial["q0"] <= loaded.ranges["q"][:, 1])
+    reference = {"shape": "sine", "period": [2.0, 2.0], "amplitude": [0.1, 0.6], "offset": [1.0, -1.5], "phase": [-math.pi / 2] * 2}
+    with pytest.raises(spec_writer.SpecWriteError, match=r"q0 of joint 'j2' = -2.1 \(the reference at t = 0\) lies outside "
+                                                        r"its limits \[-2, -1\]"):
+        spec_writer.initial_state(reference, ("j1", "j2"), [(0.5, 1.5), (-2.0, -1.0)])
 
 
 def _spec_text(arm3_spec):

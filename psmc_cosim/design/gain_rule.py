@@ -1,24 +1,37 @@
 """The default gains of a robot's plant spec (``psmc plant import``, `spec_writer`): the rule.
 
 Per joint, for the sample time h (every analytic condition holds by construction,
-and the premise run of `psmc check` verifies the rest). A bandwidth scale σ (1, 1/2, 1/4, …):
+and the premise run of `psmc check` verifies the rest). Two bandwidth scales, σ for the error
+dynamics and γ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` is the order tried):
 - error dynamics ë + c2·ė + c1·e = 0 critically damped at ωn = σ·min(50 rad/s, 0.05/h):
   c1 = ωn², c2 = 2ωn (both > 0, so M of (11) is Hurwitz; ωn·h ≤ 0.05);
-- PD coupling: a critically damped spring-damper at ωc = σ·min(100 rad/s, 0.1/h) on the joint's
+- PD coupling: a critically damped spring-damper at ωc = γ·σ·min(100 rad/s, 0.1/h) on the joint's
   smallest effective inertia m_i = min over the q range of 1/(M̂(q)⁻¹)_ii (sampled):
   D = 2·m_i·ωc, P = m_i·ωc², so D/P = 2/ωc ≥ 20h (the sampling condition h ≤ D/P);
 - the proxy starts holding the arm against the model's gravity: p0 = q0 + ĝ(q0)/P (`holding_proxy`);
 - λ = 0.5/h (|s| halves per sample), m_p = 1;
 - k from the reaching need on the operating set, the reference's tube (`plants.tube`):
-  k_i = K_MARGIN·W_i with W_i = sup|((C2 + J2)·d)_i| (`switching_gains`, `tube_bounds.reaching_need`),
+  k_i = K_MARGIN·W_i with W_i = sup|((C2 + J2)·d)_i| (`switching_gains`; the need W is a
+  parameter: `spec_writer.TubeInputs.reaching`, by default `tube_bounds.sampled_need`),
   d the model's error for every plant of the stated uncertainty set (each body's mass and inertia
   ±10 % by default, a payload; `tube_bounds.Uncertainty`), so k > 0 even for an exact model. The
-  supremum over the tube's states is sampled (STATE_SAMPLES random states, the reference's own and
-  the centre) and exact over the u box (d is affine in u); K_MARGIN covers the sampling;
-- the price of k is the sampled band: after reaching u chatters by about h·M̂·k (DESIGN.md
-  section 4), so σ is the largest scale whose predicted chatter h·max_q Σ_j |M̂_ij(q)|·k_j
-  (`chatter`) stays within CHATTER of each joint's effort limit: the torque stays off the limits
-  the Plant applies, where the sampled bound the premise run checks no longer holds.
+  sampled supremum is over STATE_SAMPLES random states of the tube, the reference's own and the
+  centre, and exact over the u box (d is affine in u); K_MARGIN covers the sampling;
+- the price of k is the torque's chatter. Per sample the switching terms of f_SMC move ṗ by
+  −h·D⁻¹M̂·(k∘sgn s + λ∘s), so u = P(p − q) + D(ṗ − q̇) by −h·M̂·(k∘sgn s + λ∘s): the proxy does not
+  filter it. In the sampled sliding regime sgn s alternates and |s| ≤ k·h (DESIGN.md section 4
+  (iii)), so u zigzags about its smooth part with the amplitude
+  a_i = (1 + λh)/2 · h·max_q Σ_j |M̂_ij(q)|·k_j (`chatter`; 0.75·h·Σ|M̂|k here). Measured on the UR5
+  at h = 1 ms (k up to 1.9e4): max |u − u of the same run with k = 1| = 0.60–0.73 of h·Σ_j|M̂_ij|k_j
+  on every joint, the tracking identical; so the chatter costs nothing as long as the torque stays
+  off the effort limits, where the plant clips it (measured: with u at the limit, 4.4x the error);
+- the bandwidth is the first (σ, γ) of BANDWIDTHS whose torque tube, the model's torque along the
+  reference and the start's holds ± (the uncertain plants' extra torque + a), lies within the
+  effort limits (`spec_writer.choose_gains`; the last pair otherwise). γ shrinks before σ: W, k
+  and a grow with |C2 + J2|, whose −M̂⁻¹D part is ≈ 2ωc on the diagonal, while the tracking error
+  follows ωn (e ≈ d/ωn²) and hardly ωc (measured, UR5 at 1 ms, k = 1: 1.3e-3 rad at ωc = 100,
+  2.2e-3 at 30 rad/s, and 23x at σ = 1/4). γ stops at COUPLING_MIN (ωc = ωn/2): below ωc ≈ ωn the
+  diagonal of C2 + J2 grows again with c2, and so does W.
 `spec_writer.choose_gains` applies the rule to a spec's data. The bandwidths (50 and 100 rad/s)
 are the reference's needs (sines of period 2 s), not the step's: a finer step keeps them and buys a smaller chatter.
 """
@@ -30,14 +43,16 @@ import numpy as np
 
 from ..errors import PsmcError
 from ..robots.dynamics import Data, crba, gravity
-from .tube_bounds import reaching_need
 
-# the rule's constants (module docstring): ωn = σ·min(WN_MAX, WN_H/h), ωc = σ·min(WC_MAX, WC_H/h),
-# λ = LAMBDA_H/h, k = K_MARGIN·(the reaching bound) or K, chatter <= CHATTER·effort
+# the rule's constants (module docstring): ωn = σ·min(WN_MAX, WN_H/h), ωc = γ·σ·min(WC_MAX, WC_H/h),
+# λ = LAMBDA_H/h, k = K_MARGIN·(the reaching need) or K
 WN_MAX, WN_H, WC_MAX, WC_H, LAMBDA_H, K, K_MARGIN = 50.0, 0.05, 100.0, 0.1, 0.5, 1.0, 1.25
-CHATTER = 0.75   # the predicted chatter at most this fraction of the effort limit
 SCALES = tuple(2.0 ** -i for i in range(9))    # the bandwidth scales σ tried, widest first
 r"""The bandwidth scales $\sigma = 1, 1/2, \dots, 2^{-8}$ the rule tries, widest first."""
+COUPLING_MIN = 0.25    # the smallest coupling scale γ: ωc = ωn/2
+COUPLINGS = tuple(2.0 ** -i for i in range(3))
+BANDWIDTHS = tuple((s, g) for s in SCALES for g in COUPLINGS if g >= COUPLING_MIN)
+r"""The (σ, γ) pairs the rule tries in order: for each σ (widest first) γ = 1, 1/2, 1/4."""
 
 
 class GainRuleError(PsmcError):
@@ -59,30 +74,31 @@ def effective_inertias(model, q_ranges):
     return np.min([1.0 / np.diag(np.linalg.inv(M)) for M in mass_samples(model, q_ranges)], axis=0)
 
 
-def gains(model, q_ranges, step, scale=1.0):
-    """The default controller gains per joint for the sample time ``step`` and the bandwidth scale
-    σ = ``scale``, with k = K (module docstring; `switching_gains` gives k)."""
+def gains(model, q_ranges, step, scale=1.0, coupling=1.0):
+    """The default controller gains per joint for the sample time ``step``, the bandwidth scale
+    σ = ``scale`` and the coupling scale γ = ``coupling``, with k = K (module docstring;
+    `switching_gains` gives k)."""
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
         raise GainRuleError(f"the sample time h must be a finite number > 0, got {step!r}")
-    wn, wc = scale * min(WN_MAX, WN_H / step), scale * min(WC_MAX, WC_H / step)
+    wn, wc = scale * min(WN_MAX, WN_H / step), coupling * scale * min(WC_MAX, WC_H / step)
     m = effective_inertias(model, q_ranges)
     n = model.n
     return {"P": list(m * wc ** 2), "D": list(2.0 * m * wc), "c1": [wn ** 2] * n, "c2": [2.0 * wn] * n,
             "lambda": [LAMBDA_H / step] * n, "k": [K] * n, "m_p": [1.0] * n}
 
 
-def switching_gains(estimate, plants, states, u_box, c2, D):
-    """k_i = K_MARGIN·W_i, W_i = sup|((C2 + J2)·d)_i| sampled on the tube's ``states`` (q, q̇),
-    over the ``plants`` (the uncertainty set) and the u box ``u_box`` (`tube_bounds.reaching_need`);
-    K where W_i = 0 (an exact model and no uncertainty)."""
-    need = reaching_need(estimate, plants, *states, u_box, c2, D)
-    return [K_MARGIN * w if w > 0 else K for w in need]
+def switching_gains(need):
+    """k_i = K_MARGIN·W_i from the reaching need W (n,) (sampled or proved on the tube:
+    `spec_writer.TubeInputs.reaching`); K where W_i = 0 (an exact model and no uncertainty)."""
+    return [K_MARGIN * float(w) if w > 0 else K for w in need]
 
 
-def chatter(model, q_ranges, k, step):
-    """h·max_q Σ_j |M̂_ij(q)|·k_j per joint (q as in `mass_samples`): the torque's predicted
-    chatter after reaching, as u = P(p − q) + D(ṗ − q̇) moves by D·h·(B̂D)⁻¹·k = h·M̂·k per sample."""
-    return step * np.max(np.abs(mass_samples(model, q_ranges)) @ np.asarray(k, float), axis=0)
+def chatter(model, q_ranges, k, step, lam=None):
+    """The torque's chatter amplitude after reaching per joint (module docstring):
+    (1 + λh)/2 · h·max_q Σ_j |M̂_ij(q)|·k_j, q as in `mass_samples`, λ = ``lam`` (default LAMBDA_H/h)."""
+    lam_h = LAMBDA_H if lam is None else np.asarray(lam, float) * step
+    swing = step * np.max(np.abs(mass_samples(model, q_ranges)) @ np.asarray(k, float), axis=0)
+    return 0.5 * (1.0 + lam_h) * swing
 
 
 def holding_proxy(model, q0, P):

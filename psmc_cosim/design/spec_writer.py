@@ -15,7 +15,8 @@ Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N 
 - reference: a sine of period T = 2 s about the range's centre, with amplitude
   min(0.2·half-width, 0.3 rad or 0.05 m, 0.5·v_max·T/(2π)): inside the range, at most half the
   velocity limit, starting at its bottom (phase −π/2: q_d = c − a, q̇_d = 0 at t = 0); the
-  initial state is there, at rest: q0 = c − a, q̇0 = 0.
+  initial state is there, at rest: q0 = the reference at t = 0 (= c − a), q̇0 = 0, checked to lie
+  within the joint's limits (`initial_state`).
 
 The default gains: `gain_rule` (``choose_gains`` and ``set_bandwidth`` below apply it to the
 spec's data, with `tube_inputs`: the plant set of the stated uncertainty, the reference's samples);
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +35,7 @@ from ..errors import PsmcError
 from ..plants import tube
 from . import tube_bounds
 from ..robots.dynamics import Data, gravity
-from .gain_rule import CHATTER, SCALES, chatter, gains, holding_proxy, switching_gains
+from .gain_rule import BANDWIDTHS, chatter, gains, holding_proxy, switching_gains
 
 PERIOD = 2.0
 DEFAULT_RANGE = {False: math.pi, True: 1.0}       # by prismatic
@@ -73,11 +74,23 @@ def _ranges(joint):
     return (lo, hi), (-speed, speed), ((-joint.effort, joint.effort) if joint.effort else None)
 
 
-def set_bandwidth(data, estimate, scale):
-    """data["controller"]'s gains for the bandwidth scale σ = ``scale`` (k = K) and the proxy p0
-    that holds the arm with its P; returns data."""
+def initial_state(reference, names, q_limits):
+    """[initial]: q0 = the reference at t = 0 (the Reference FMU's formulas, `tube.evaluate`), at
+    rest (q̇0 = 0); SpecWriteError naming the joint when q0 lies outside its limits ``q_limits``
+    ((lo, hi) per joint), where the Plant would start against its stops."""
+    q0 = tube.evaluate(tube.parameters(reference, len(names)), [0.0])[0][:, 0]
+    for name, x, (lo, hi) in zip(names, q0, q_limits):
+        if not lo <= x <= hi:
+            raise SpecWriteError(f"[initial] q0 of joint {name!r} = {x:g} (the reference at t = 0) lies outside its "
+                                 f"limits [{lo:g}, {hi:g}]")
+    return {"q0": [float(x) for x in q0], "qd0": [0.0] * len(names)}
+
+
+def set_bandwidth(data, estimate, scale, coupling=1.0):
+    """data["controller"]'s gains for the bandwidth scale σ = ``scale`` and the coupling scale
+    γ = ``coupling`` (k = K) and the proxy p0 that holds the arm with its P; returns data."""
     ctrl = data["controller"]
-    ctrl.update(gains(estimate, data["operating_range"]["q"], ctrl["sample_time"], scale))
+    ctrl.update(gains(estimate, data["operating_range"]["q"], ctrl["sample_time"], scale, coupling))
     ctrl["p0"] = holding_proxy(estimate, data["initial"]["q0"], ctrl["P"])
     return data
 
@@ -85,7 +98,11 @@ def set_bandwidth(data, estimate, scale):
 @dataclass
 class TubeInputs:
     """What the u tube and k are computed from: the model, the plant set, the margins, the
-    reference's samples, the hard u limits, the torques the u box must hold."""
+    reference's samples, the hard u limits, the torques the u box must hold, and the reaching
+    need. ``reaching(inputs, u_box, c2, D)`` -> W (n,), the need W_i = sup|((C2 + J2)·d)_i| on the
+    tube (``boxes``: q and q̇ (n, 2) each; ``u_box`` (n, 2)) over the plant set of
+    ``uncertainty``: the sampled lower estimate `tube_bounds.sampled_need` by default; a proved
+    upper bound with the same signature is swapped in by passing it to `tube_inputs`."""
     estimate: object
     plants: list
     margins: tube.Margins
@@ -93,46 +110,61 @@ class TubeInputs:
     points: np.ndarray          # (n, m): the holds at t = 0 (ĝ(q0) and each plant's g(q0))
     spread: np.ndarray          # (n,): max |τ_plant − τ̂| along the reference
     states: tuple = ()          # (q, q̇) sampled on the tube
+    boxes: tuple = ()           # the tube's q and q̇ boxes, (n, 2) each
+    uncertainty: tube_bounds.Uncertainty = tube_bounds.Uncertainty()
+    reaching: object = tube_bounds.sampled_need
 
 
-def tube_inputs(data, model, estimate, uncertainty, margins, limits):
-    """The `TubeInputs` of a spec's data (its reference, q0 and [operating_range] q, qd)."""
+def tube_inputs(data, model, estimate, uncertainty, margins, limits, reaching=tube_bounds.sampled_need):
+    """The `TubeInputs` of a spec's data (its reference, q0 and [operating_range] q, qd);
+    ``reaching`` the need W's function (`TubeInputs`)."""
     n = model.n
     plants = tube_bounds.plant_set(model, uncertainty)
     _, q_d, qd_d, qdd_d = tube.reference_hull(data["reference"], n)
     q0 = np.asarray(data["initial"]["q0"], float)
     points = np.stack([gravity(m, Data(m), q0) for m in [estimate, *plants]], axis=1)
     spread = tube_bounds.torque_spread(estimate, plants, q_d, qd_d, qdd_d)
-    states = tube_bounds.tube_states(data["operating_range"]["q"], data["operating_range"]["qd"], (q_d, qd_d))
-    return TubeInputs(estimate, plants, margins, limits, points, spread, states)
+    boxes = (data["operating_range"]["q"], data["operating_range"]["qd"])
+    states = tube_bounds.tube_states(*boxes, (q_d, qd_d))
+    return TubeInputs(estimate, plants, margins, limits, points, spread, states, boxes, uncertainty, reaching)
 
 
-def u_tube(data, inputs, chatter_need):
+def u_tube(data, inputs, chatter_need, relative=None):
     """The tube's u box (n, 2): the model's torque along the reference ± (u·max|u_ref| + the
-    plants' spread + ``chatter_need``), holding the start, within the effort limits."""
-    found = tube.operating_set(data["reference"], len(data["q"]), tube_bounds.inverse(inputs.estimate), inputs.margins,
-                               inputs.limits, need=inputs.spread + chatter_need, points=inputs.points)
+    plants' spread + ``chatter_need``), holding the start, within the effort limits; ``relative``
+    replaces the margin u (0: the torque the loop needs, unclipped)."""
+    margins = inputs.margins if relative is None else replace(inputs.margins, u=relative)
+    found = tube.operating_set(data["reference"], len(data["q"]), tube_bounds.inverse(inputs.estimate), margins,
+                               None if relative is not None else inputs.limits, need=inputs.spread + chatter_need,
+                               points=inputs.points)
     return found["u"]
 
 
+def torque_fits(data, inputs, shake):
+    """The torque the loop needs, the model's along the reference and the start's holds ± (the
+    plants' spread + the chatter amplitude ``shake``), lies within the effort limits (gain_rule)."""
+    need = u_tube(data, inputs, shake, relative=0.0)
+    lo, hi = np.asarray(data["actuator"]["u_min"], float), np.asarray(data["actuator"]["u_max"], float)
+    return bool(np.all((lo <= need[:, 0]) & (need[:, 1] <= hi)))
+
+
 def choose_gains(data, inputs):
-    """Set ``data["controller"]``'s gains and ``data["operating_range"]["u"]`` by the rule: for σ in
-    SCALES, the gains for σ, then k and the u box to a fixed point (k = K_MARGIN·W on the u box,
-    the u box widened by the predicted chatter of that k), until the chatter is within CHATTER of
-    the effort limits (the last σ tried otherwise)."""
+    """Set ``data["controller"]``'s gains and ``data["operating_range"]["u"]`` by the rule: for
+    (σ, γ) in BANDWIDTHS, the gains for them, then k and the u box to a fixed point (k =
+    K_MARGIN·W on the u box, the u box widened by the chatter amplitude of that k), until the
+    torque tube with that chatter fits the effort limits (`torque_fits`; the last pair otherwise)."""
     ctrl = data["controller"]
-    q_r, effort = data["operating_range"]["q"], np.array(data["actuator"]["u_max"], float)
-    n, h = len(data["q"]), ctrl["sample_time"]
-    for scale in SCALES:
-        set_bandwidth(data, inputs.estimate, scale)
+    q_r, n, h = data["operating_range"]["q"], len(data["q"]), ctrl["sample_time"]
+    for scale, coupling in BANDWIDTHS:
+        set_bandwidth(data, inputs.estimate, scale, coupling)
         shake = np.zeros(n)
         for _ in range(FIXED_POINT):
             u_box = u_tube(data, inputs, shake)
-            k = switching_gains(inputs.estimate, inputs.plants, inputs.states, u_box, ctrl["c2"], ctrl["D"])
-            shake = chatter(inputs.estimate, q_r, k, h)
+            k = switching_gains(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"]))
+            shake = chatter(inputs.estimate, q_r, k, h, ctrl["lambda"])
         ctrl["k"] = k
         data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, shake)]
-        if np.all(shake <= CHATTER * effort):
+        if torque_fits(data, inputs, shake):
             break
     return data
 
@@ -184,7 +216,7 @@ def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model
                             tube.operating_set(reference, model.n, margins=margins or tube.Margins(), limits={"q": q_r, "qd": qd_r}).items()
                             if k in ("q", "qd")},
         "reference": reference,
-        "initial": {"q0": [c - a for c, a in zip(reference["offset"], reference["amplitude"])], "qd0": [0.0] * model.n},
+        "initial": initial_state(reference, model.names, q_r),
         "controller": {"sample_time": step},
     }
     set_bandwidth(data, estimate, 1.0)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from ..errors import PsmcError
+from ..plants import tube
 from ..robots import recordings
 from ..robots.model import Body
 from ..robots.tape import NUMPY_OPS, replay
@@ -44,23 +45,10 @@ class Uncertainty:
 
 
 def parse_uncertainty(text, flag="--uncertainty"):
-    """"mass=0.1,payload=2" -> Uncertainty; UncertaintyError naming ``flag`` and the form."""
-    values = {}
-    for item in (text or "").replace(" ", "").split(","):
-        key, eq, value = item.partition("=")
-        if not eq or key not in {f.name for f in fields(Uncertainty)} or key in values:
-            raise UncertaintyError(f"{flag} {text!r}: {item!r}: expected {UNCERTAINTY_FORM}")
-        try:
-            values[key] = float(value)
-        except ValueError:
-            raise UncertaintyError(f"{flag} {text!r}: {key}={value!r} is not a number; expected {UNCERTAINTY_FORM}") from None
-    found = Uncertainty(**values)
-    if not 0.0 <= found.mass < 1.0:
-        raise UncertaintyError(f"{flag} {text!r}: mass must be in [0, 1), got {found.mass:g}; expected {UNCERTAINTY_FORM}")
-    if not 0.0 <= found.payload < float("inf"):
-        raise UncertaintyError(f"{flag} {text!r}: payload must be a finite number >= 0 (kg), got {found.payload:g}; "
-                               f"expected {UNCERTAINTY_FORM}")
-    return found
+    """"mass=0.1,payload=2" -> Uncertainty; UncertaintyError naming ``flag``, the allowed range
+    and the form (`tube.parse_keyed`)."""
+    allowed = {"mass": tube.Allowed(0.0, 1.0, open_hi=True), "payload": tube.Allowed()}
+    return Uncertainty(**tube.parse_keyed(text, flag, allowed, UNCERTAINTY_FORM, UncertaintyError))
 
 
 def _inputs(**arrays):
@@ -159,6 +147,12 @@ def reaching_need(estimate, plants, q, qd, u_box, c2, D):
         w = np.abs(np.einsum("mij,mj->mi", A, a) + AG @ c) + np.abs(AG) @ r
         need = np.maximum(need, w.max(axis=0))
     return need
+
+
+def sampled_need(inputs, u_box, c2, D):
+    """`reaching_need` on the tube's sampled states ``inputs.states`` over ``inputs.plants``: the
+    gain rule's default need (a lower estimate of the supremum; `spec_writer.TubeInputs`)."""
+    return reaching_need(inputs.estimate, inputs.plants, *inputs.states, u_box, c2, D)
 
 
 def torque_spread(estimate, plants, q, qd, qdd):

@@ -62,25 +62,48 @@ class Margins:
         return ",".join(f"{f.name}={getattr(self, f.name):g}" for f in fields(self))
 
 
-def parse_margins(text, flag="--margin"):
-    """"q=0.05,qd=0.2,u=0.3" (any of them; the rest the defaults) -> Margins; TubeError naming
-    ``flag`` and the allowed form otherwise."""
-    values = {}
-    allowed = {f.name for f in fields(Margins)}
+@dataclass(frozen=True)
+class Allowed:
+    """The range a KEY=VALUE number of a flag may take: [lo, hi], or [lo, hi) with ``open_hi``;
+    hi = inf means any finite number >= lo."""
+    lo: float = 0.0
+    hi: float = math.inf
+    open_hi: bool = False
+
+    def text(self):
+        if math.isinf(self.hi):
+            return f"a finite number >= {self.lo:g}"
+        return f"in [{self.lo:g}, {self.hi:g}{')' if self.open_hi else ']'}"
+
+    def holds(self, x):
+        return math.isfinite(x) and self.lo <= x and (x < self.hi if self.open_hi else x <= self.hi)
+
+
+def parse_keyed(text, flag, allowed, form, error=None):
+    """"a=1,b=2" -> {key: float} for a flag of KEY=VALUE items (each key at most once, any
+    subset): ``allowed`` {key: Allowed}; a bad item raises ``error`` (default TubeError) with one
+    line naming ``flag``, the item, the key's allowed range and ``form``."""
+    error, values = error or TubeError, {}
     for item in (text or "").replace(" ", "").split(","):
         key, eq, value = item.partition("=")
         if not eq or key not in allowed:
-            raise TubeError(f"{flag} {text!r}: {item!r} is not KEY=VALUE with KEY one of q, qd, u; expected {MARGIN_FORM}")
+            raise error(f"{flag} {text!r}: {item!r} is not KEY=VALUE with KEY one of {', '.join(allowed)}; expected {form}")
         if key in values:
-            raise TubeError(f"{flag} {text!r}: {key} given twice; expected {MARGIN_FORM}")
+            raise error(f"{flag} {text!r}: {key} given twice; expected {form}")
         try:
             number = float(value)
         except ValueError:
-            raise TubeError(f"{flag} {text!r}: {key}={value!r} is not a number; expected {MARGIN_FORM}") from None
-        if not (math.isfinite(number) and number >= 0):
-            raise TubeError(f"{flag} {text!r}: {key} must be a finite number >= 0, got {value}; expected {MARGIN_FORM}")
+            raise error(f"{flag} {text!r}: {key}={value!r} is not a number; expected {form}") from None
+        if not allowed[key].holds(number):
+            raise error(f"{flag} {text!r}: {key} must be {allowed[key].text()}, got {value}; expected {form}")
         values[key] = number
-    return Margins(**values)
+    return values
+
+
+def parse_margins(text, flag="--margin"):
+    """"q=0.05,qd=0.2,u=0.3" (any of them; the rest the defaults) -> Margins; TubeError naming
+    ``flag``, the allowed range and the form otherwise (`parse_keyed`)."""
+    return Margins(**parse_keyed(text, flag, {f.name: Allowed() for f in fields(Margins)}, MARGIN_FORM))
 
 
 def margins_line(margins):
