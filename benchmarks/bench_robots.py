@@ -1,12 +1,14 @@
-"""The import's default gains on two real arms (issue 29 item 5): PYTHONPATH=$PWD python benchmarks/bench_robots.py
+"""The import's default gains on real arms (issue 29 item 5): PYTHONPATH=$PWD python benchmarks/bench_robots.py
 
 example-robot-data's UR5 (6 joints) and Panda (7 joints, fingers locked, tip panda_link7), and
-two arms the tests and the rule's measurements never used (held out: Unitree's Z1, 6 joints up to
-link06, and the asr two-joint arm), the controller's model with every chain link's mass 20 % high (``--model-set LINK.mass=1.2·m``), for
+two arms that neither the tests nor the rule's measurements used (held out: Unitree's Z1, 6
+joints up to link06 with the gripper locked, and the asr two-joint arm TwoDofs), the
+controller's model with every chain link's mass 20 % high (``--model-set LINK.mass=1.2·m``), for
 h = 1e-3 s and 1e-4 s. Per robot and step: ``psmc plant import`` (its default margins and
 uncertainty), then ``psmc simulate sine`` over 4 s with the default gains and with the same spec
-edited to the full bandwidth (σ = γ = 1) and k = 1 (``spec_writer.set_bandwidth``): max |q − q_d| over every joint and the
-whole run, max |u|, and their ratio (the target: the default gains within 2x of σ = 1, k = 1).
+edited to the full bandwidth σ = γ = 1 and k = 1 (``spec_writer.set_bandwidth``): max |q − q_d|
+over every joint and the whole run, max |u|, and their ratio (the target: the default gains
+within 2x of σ = 1, k = 1). The σ, γ column is the rule's pair (ωn = σ·ωn(1), ωc = γ·σ·ωc(1)).
 ``--check`` adds ``psmc check --plant`` of the default spec (its last line and exit code).
 ``--markdown DIR`` writes the table as DIR/robots.md for docs/guides/urdf.md.
 """

@@ -341,9 +341,10 @@ def _conditions_hold(loaded):
 def test_ur5_with_a_20_percent_mass_error_tracks(tmp_path, monkeypatch):
     """The UR5, every link's mass 20 % high in the controller's model, the default gains for
     h = 1e-3 and for 1e-4 s (every analytic condition holds for each): FMI 3 Plant and PSMC pass
-    both checkers; after the first period (2 s) at 1e-3 every joint within 15 % of its 0.3 rad
-    sine (measured 0.030 rad, 10 %: the rule halves the bandwidth twice there to keep the torque's
-    chatter off the effort limits), and at 1e-4 from the start within 1 % (measured 0.0022 rad, 0.7 %)."""
+    both checkers; after the first period (2 s) at 1e-3 every joint within 1e-2 rad of its 0.3 rad
+    sine (measured 2.3e-3 rad over the whole run: the rule keeps σ = 1 and shrinks the coupling to
+    γ = 1/4, where the old rule's σ = 1/4 gave 0.030 rad), and at 1e-4 from the start within 1 %
+    (measured 0.0022 rad, 0.7 %)."""
     urdf = _ur5()
     options = [x for item in UR5_SET for x in ("--model-set", item)]
     spec_path = _import(tmp_path, urdf, *options, "--step", "1e-3", name="ur5.toml")
@@ -351,7 +352,7 @@ def test_ur5_with_a_20_percent_mass_error_tracks(tmp_path, monkeypatch):
     assert loaded.n == 6 and loaded.dynamics.robot_model.joints[1].body.mass == pytest.approx(1.2 * 8.393)
     assert _conditions_hold(loaded)
     frame = _simulate(spec_path, tmp_path / "fmus", 1e-3, 2.5, monkeypatch, tmp_path)
-    assert np.all(_tracking(frame, 6, 2.0) < 0.15 * 0.3), _tracking(frame, 6, 2.0)
+    assert np.all(_tracking(frame, 6, 2.0) < 1e-2), _tracking(frame, 6, 2.0)
     fine_path = _import(tmp_path, urdf, *options, "--step", "1e-4", name="ur5_h1e-4.toml")
     assert _conditions_hold(load(fine_path))
     fine = _simulate(fine_path, tmp_path / "fmus", 1e-4, 0.5, monkeypatch, tmp_path)

@@ -42,7 +42,7 @@ DEFAULT_RANGE = {False: math.pi, True: 1.0}       # by prismatic
 DEFAULT_SPEED = {False: 3.0, True: 1.0}
 MAX_AMPLITUDE = {False: 0.3, True: 0.05}
 UNITS = {False: ("rad", "rad/s", "N.m"), True: ("m", "m/s", "N")}
-FIXED_POINT = 3   # rounds of (k, u box) in choose_gains
+FIXED_POINT, SETTLED = 8, 0.01   # at most 8 rounds of (k, u box) in settle, until k grows by < 1 %
 _SET = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)\.(mass)=(.+)$")
 
 
@@ -131,40 +131,59 @@ def tube_inputs(data, model, estimate, uncertainty, margins, limits, reaching=tu
 
 def u_tube(data, inputs, chatter_need, relative=None):
     """The tube's u box (n, 2): the model's torque along the reference ± (u·max|u_ref| + the
-    plants' spread + ``chatter_need``), holding the start, within the effort limits; ``relative``
-    replaces the margin u (0: the torque the loop needs, unclipped)."""
+    plants' spread + ``chatter_need``, the chatter amplitude a), the start's holds too, and the
+    first sample's step from the model's hold, ĝ(q0) ± 2a (gain_rule); within the effort limits.
+    ``relative`` replaces the margin u (0: the torque the loop needs, unclipped)."""
     margins = inputs.margins if relative is None else replace(inputs.margins, u=relative)
+    hold, step = inputs.points[:, :1], 2.0 * np.asarray(chatter_need, float)[:, None]
     found = tube.operating_set(data["reference"], len(data["q"]), tube_bounds.inverse(inputs.estimate), margins,
                                None if relative is not None else inputs.limits, need=inputs.spread + chatter_need,
-                               points=inputs.points)
+                               points=inputs.points, exact=np.hstack([hold - step, hold + step]))
     return found["u"]
 
 
 def torque_fits(data, inputs, shake):
-    """The torque the loop needs, the model's along the reference and the start's holds ± (the
-    plants' spread + the chatter amplitude ``shake``), lies within the effort limits (gain_rule)."""
+    """The torque the loop needs (`u_tube` without the margin u: the model's along the reference
+    and the start's holds ± (the plants' spread + the chatter amplitude ``shake``), the first
+    step from the hold) lies within the effort limits (gain_rule)."""
     need = u_tube(data, inputs, shake, relative=0.0)
     lo, hi = np.asarray(data["actuator"]["u_min"], float), np.asarray(data["actuator"]["u_max"], float)
     return bool(np.all((lo <= need[:, 0]) & (need[:, 1] <= hi)))
 
 
+def settle(data, inputs):
+    """k and the chatter amplitude a of the gains in ``data`` to a fixed point: k = K_MARGIN·W on
+    the u box that holds the chatter of the k before, until k grows by less than SETTLED (at most
+    FIXED_POINT rounds). Returns (k, a, fits): fits is False when the torque with that chatter
+    leaves the effort limits (a only grows over the rounds) or k did not settle (the chatter's
+    own need grows faster than k: W over a u box widened by a ∝ k exceeds k/K_MARGIN)."""
+    ctrl = data["controller"]
+    q_r, h = data["operating_range"]["q"], ctrl["sample_time"]
+    shake, before = np.zeros(len(data["q"])), None
+    for _ in range(FIXED_POINT):
+        u_box = u_tube(data, inputs, shake)
+        k = np.asarray(switching_gains(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"])))
+        shake = chatter(inputs.estimate, q_r, k, h, ctrl["lambda"])
+        if not torque_fits(data, inputs, shake):
+            return k, shake, False
+        if before is not None and np.all(k <= (1.0 + SETTLED) * before):
+            return k, shake, True
+        before = k
+    return k, shake, False
+
+
 def choose_gains(data, inputs):
     """Set ``data["controller"]``'s gains and ``data["operating_range"]["u"]`` by the rule: for
-    (σ, γ) in BANDWIDTHS, the gains for them, then k and the u box to a fixed point (k =
-    K_MARGIN·W on the u box, the u box widened by the chatter amplitude of that k), until the
-    torque tube with that chatter fits the effort limits (`torque_fits`; the last pair otherwise)."""
+    (σ, γ) in BANDWIDTHS, the gains for them, then k and the u box to a fixed point (`settle`),
+    until the torque tube with that chatter fits the effort limits (`torque_fits`; the last pair
+    otherwise)."""
     ctrl = data["controller"]
-    q_r, n, h = data["operating_range"]["q"], len(data["q"]), ctrl["sample_time"]
     for scale, coupling in BANDWIDTHS:
         set_bandwidth(data, inputs.estimate, scale, coupling)
-        shake = np.zeros(n)
-        for _ in range(FIXED_POINT):
-            u_box = u_tube(data, inputs, shake)
-            k = switching_gains(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"]))
-            shake = chatter(inputs.estimate, q_r, k, h, ctrl["lambda"])
-        ctrl["k"] = k
+        k, shake, fits = settle(data, inputs)
+        ctrl["k"] = [float(x) for x in k]
         data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, shake)]
-        if torque_fits(data, inputs, shake):
+        if fits:
             break
     return data
 
