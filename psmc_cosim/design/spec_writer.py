@@ -192,7 +192,8 @@ def tube_comment(margins, uncertainty):
     """The spec's header lines that state the operating set's rule, its margins and the uncertainty."""
     return ("[operating_range] is the reference's tube (psmc_cosim/plants/tube.py): q = the span of q_d ± q,\n"
             "qd = the span of qd_d ± qd, u = the hull of the model's torque along the reference ± (u·max|u_ref|\n"
-            "+ the uncertain plants' extra torque + the predicted chatter), with the start's hold; within the limits.\n"
+            "+ the uncertain plants' extra torque + the chatter amplitude a of k), the start's hold, and its first\n"
+            "step ± 2a; within the limits.\n"
             f"{tube.margins_line(margins)}\n"
             f"uncertainty: {uncertainty.text()}   (the plant's body masses and inertias ± mass, a payload of 0..payload kg\n"
             "on the last body: the rule's k covers every plant of that set; the spec itself holds the nominal plant)")
