@@ -95,12 +95,17 @@ def switching_gains(need):
     return [K_MARGIN * float(w) if w > 0 else K for w in need]
 
 
+def swing(model, q_ranges, k, step):
+    """Δ_i = h·max_q Σ_j |M̂_ij(q)|·k_j per joint (q as in `mass_samples`): the most one sample's
+    switching term h·M̂·(k∘sgn s) moves the torque (module docstring)."""
+    return step * np.max(np.abs(mass_samples(model, q_ranges)) @ np.asarray(k, float), axis=0)
+
+
 def chatter(model, q_ranges, k, step, lam=None):
     """The torque's chatter amplitude after reaching per joint (module docstring):
-    (1 + λh)/2 · h·max_q Σ_j |M̂_ij(q)|·k_j, q as in `mass_samples`, λ = ``lam`` (default LAMBDA_H/h)."""
+    a = (1 + λh)/2 · `swing`, λ = ``lam`` (default LAMBDA_H/h)."""
     lam_h = LAMBDA_H if lam is None else np.asarray(lam, float) * step
-    swing = step * np.max(np.abs(mass_samples(model, q_ranges)) @ np.asarray(k, float), axis=0)
-    return 0.5 * (1.0 + lam_h) * swing
+    return 0.5 * (1.0 + lam_h) * swing(model, q_ranges, k, step)
 
 
 def holding_proxy(model, q0, P):

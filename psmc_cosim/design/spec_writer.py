@@ -35,14 +35,14 @@ from ..errors import PsmcError
 from ..plants import tube
 from . import tube_bounds
 from ..robots.dynamics import Data, gravity
-from .gain_rule import BANDWIDTHS, chatter, gains, holding_proxy, switching_gains
+from .gain_rule import BANDWIDTHS, gains, holding_proxy, swing, switching_gains
 
 PERIOD = 2.0
 DEFAULT_RANGE = {False: math.pi, True: 1.0}       # by prismatic
 DEFAULT_SPEED = {False: 3.0, True: 1.0}
 MAX_AMPLITUDE = {False: 0.3, True: 0.05}
 UNITS = {False: ("rad", "rad/s", "N.m"), True: ("m", "m/s", "N")}
-FIXED_POINT, SETTLED = 8, 0.01   # at most 8 rounds of (k, u box) in settle, until k grows by < 1 %
+FIXED_POINT, SETTLED = 16, 0.02   # at most 16 rounds of (k, u box) in settle, until k grows by < 2 %
 _SET = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)\.(mass)=(.+)$")
 
 
@@ -129,47 +129,48 @@ def tube_inputs(data, model, estimate, uncertainty, margins, limits, reaching=tu
     return TubeInputs(estimate, plants, margins, limits, points, spread, states, boxes, uncertainty, reaching)
 
 
-def u_tube(data, inputs, chatter_need, relative=None):
-    """The tube's u box (n, 2): the model's torque along the reference ± (u·max|u_ref| + the
-    plants' spread + ``chatter_need``, the chatter amplitude a), the start's holds too, and the
-    first sample's step from the model's hold, ĝ(q0) ± 2a (gain_rule); within the effort limits.
-    ``relative`` replaces the margin u (0: the torque the loop needs, unclipped)."""
+def u_tube(data, inputs, swing, relative=None):
+    """The tube's u box (n, 2): the model's torque along the reference and the start's holds ±
+    (u·max|u_ref| + the plants' spread + ``swing``, the switching's step Δ = h·max_q Σ_j|M̂_ij|k_j,
+    which holds both the first sample's step from the hold and the chatter amplitude a ≤ Δ:
+    gain_rule), within the effort limits. ``relative`` replaces the margin u (0: unclipped)."""
     margins = inputs.margins if relative is None else replace(inputs.margins, u=relative)
-    hold, step = inputs.points[:, :1], 2.0 * np.asarray(chatter_need, float)[:, None]
     found = tube.operating_set(data["reference"], len(data["q"]), tube_bounds.inverse(inputs.estimate), margins,
-                               None if relative is not None else inputs.limits, need=inputs.spread + chatter_need,
-                               points=inputs.points, exact=np.hstack([hold - step, hold + step]))
+                               None if relative is not None else inputs.limits, need=inputs.spread + swing,
+                               points=inputs.points)
     return found["u"]
 
 
-def torque_fits(data, inputs, shake):
-    """The torque the loop needs (`u_tube` without the margin u: the model's along the reference
-    and the start's holds ± (the plants' spread + the chatter amplitude ``shake``), the first
-    step from the hold) lies within the effort limits (gain_rule)."""
-    need = u_tube(data, inputs, shake, relative=0.0)
+def torque_fits(data, inputs, swing, lam_h):
+    """The torque the loop needs lies within the effort limits (gain_rule): the model's along the
+    reference and the start's holds ± (the plants' spread + the chatter amplitude a =
+    (1 + λh)/2·``swing``), and the first step from the model's hold ĝ(q0) ± ``swing``."""
+    need = u_tube(data, inputs, 0.5 * (1.0 + lam_h) * swing, relative=0.0)
+    hold = inputs.points[:, 0]
     lo, hi = np.asarray(data["actuator"]["u_min"], float), np.asarray(data["actuator"]["u_max"], float)
-    return bool(np.all((lo <= need[:, 0]) & (need[:, 1] <= hi)))
+    return bool(np.all((lo <= need[:, 0]) & (need[:, 1] <= hi) & (lo <= hold - swing) & (hold + swing <= hi)))
 
 
 def settle(data, inputs):
-    """k and the chatter amplitude a of the gains in ``data`` to a fixed point: k = K_MARGIN·W on
-    the u box that holds the chatter of the k before, until k grows by less than SETTLED (at most
-    FIXED_POINT rounds). Returns (k, a, fits): fits is False when the torque with that chatter
-    leaves the effort limits (a only grows over the rounds) or k did not settle (the chatter's
-    own need grows faster than k: W over a u box widened by a ∝ k exceeds k/K_MARGIN)."""
+    """k and the switching's step Δ (gain_rule.swing) of the gains in ``data`` to a fixed point:
+    k = K_MARGIN·W on the u box that holds the Δ of the k before, until k grows by less than
+    SETTLED (at most FIXED_POINT rounds). Returns (k, Δ, fits): fits is False when the torque
+    with that chatter leaves the effort limits (`torque_fits`; Δ only grows over the rounds) or
+    k did not settle (the chatter's own need grows with k: W over a u box widened by Δ ∝ k)."""
     ctrl = data["controller"]
     q_r, h = data["operating_range"]["q"], ctrl["sample_time"]
-    shake, before = np.zeros(len(data["q"])), None
+    lam_h = np.asarray(ctrl["lambda"], float) * h
+    step, before = np.zeros(len(data["q"])), None
     for _ in range(FIXED_POINT):
-        u_box = u_tube(data, inputs, shake)
+        u_box = u_tube(data, inputs, step)
         k = np.asarray(switching_gains(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"])))
-        shake = chatter(inputs.estimate, q_r, k, h, ctrl["lambda"])
-        if not torque_fits(data, inputs, shake):
-            return k, shake, False
+        step = swing(inputs.estimate, q_r, k, h)
+        if not torque_fits(data, inputs, step, lam_h):
+            return k, step, False
         if before is not None and np.all(k <= (1.0 + SETTLED) * before):
-            return k, shake, True
+            return k, step, True
         before = k
-    return k, shake, False
+    return k, step, False
 
 
 def choose_gains(data, inputs):
@@ -180,9 +181,9 @@ def choose_gains(data, inputs):
     ctrl = data["controller"]
     for scale, coupling in BANDWIDTHS:
         set_bandwidth(data, inputs.estimate, scale, coupling)
-        k, shake, fits = settle(data, inputs)
+        k, step, fits = settle(data, inputs)
         ctrl["k"] = [float(x) for x in k]
-        data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, shake)]
+        data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
         if fits:
             break
     return data
@@ -192,8 +193,8 @@ def tube_comment(margins, uncertainty):
     """The spec's header lines that state the operating set's rule, its margins and the uncertainty."""
     return ("[operating_range] is the reference's tube (psmc_cosim/plants/tube.py): q = the span of q_d ± q,\n"
             "qd = the span of qd_d ± qd, u = the hull of the model's torque along the reference ± (u·max|u_ref|\n"
-            "+ the uncertain plants' extra torque + the chatter amplitude a of k), the start's hold, and its first\n"
-            "step ± 2a; within the limits.\n"
+            "+ the uncertain plants' extra torque + the switching's step h·Σ|M̂|k), with the start's hold; within\n"
+            "the limits.\n"
             f"{tube.margins_line(margins)}\n"
             f"uncertainty: {uncertainty.text()}   (the plant's body masses and inertias ± mass, a payload of 0..payload kg\n"
             "on the last body: the rule's k covers every plant of that set; the spec itself holds the nominal plant)")

@@ -211,12 +211,11 @@ def _clip(box, limits, what):
 
 
 def operating_set(reference, n, inverse=None, margins=Margins(), limits=None, need=None, points=None,
-                  horizon=HORIZON, exact=None):
+                  horizon=HORIZON):
     """The tube as {"q", "qd", "u", "u_ref"} boxes (n, 2) (module docstring). ``inverse(q, qd,
     qdd)`` -> u (n, m) on (n, m) arrays: None leaves u (and u_ref) None. ``limits`` {"q", "qd",
     "u"}: hard limits (n, 2) each, or None; ``need`` (n,): the absolute torque added to δu;
-    ``points`` (n, m): further torques the u box must hold with the margins (e.g. the hold at
-    t = 0); ``exact`` (n, m): torques it must hold as they are (no margin added)."""
+    ``points`` (n, m): further torques the u box must hold (e.g. the hold at t = 0)."""
     limits = limits or {}
     _, q_d, qd_d, qdd_d = reference_hull(reference, n, horizon)
     out = {"q": _clip(_hull(q_d) + [-margins.q, margins.q], limits.get("q"), "q"),
@@ -229,8 +228,5 @@ def operating_set(reference, n, inverse=None, margins=Margins(), limits=None, ne
     hull = _hull(u_ref)
     delta = margins.u * np.max(np.abs(u_ref), axis=1) + (0.0 if need is None else np.asarray(need, float))
     out["u_ref"] = hull
-    box = hull + np.stack([-delta, delta], axis=1)
-    if exact is not None:
-        box = _hull(np.hstack([box, np.asarray(exact, float).reshape(n, -1)]))
-    out["u"] = _clip(box, limits.get("u"), "u")
+    out["u"] = _clip(hull + np.stack([-delta, delta], axis=1), limits.get("u"), "u")
     return out
