@@ -46,7 +46,7 @@ def add(sub):
     p.add_argument("--margin", default=None, metavar="q=RAD,qd=RAD_PER_S,u=FRACTION",
                    help="the operating set's margins about the reference's tube (default q=0.05,qd=0.2,u=0.3): q and "
                         "qd absolute (rad or m, rad/s or m/s), u relative to the largest torque along the reference "
-                        "(besides the uncertain plants' extra torque and the chatter amplitude of k)")
+                        "(besides the uncertain plants' extra torque and the switching's step of k)")
     p.add_argument("--uncertainty", default=None, metavar="mass=FRACTION,payload=KG",
                    help="the plant's stated uncertainty the default k covers (default mass=0.1,payload=0): each "
                         "body's mass and inertia within ±mass, a payload of 0..payload kg on the last body")

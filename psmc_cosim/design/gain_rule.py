@@ -19,21 +19,24 @@ dynamics and γ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` is the 
   centre, and exact over the u box (d is affine in u); K_MARGIN covers the sampling;
 - the price of k is the torque's chatter. Per sample the switching terms of f_SMC move ṗ by
   −h·D⁻¹M̂·(k∘sgn s + λ∘s), so u = P(p − q) + D(ṗ − q̇) by −h·M̂·(k∘sgn s + λ∘s): the proxy does not
-  filter it. In the sampled sliding regime sgn s alternates and |s| ≤ k·h (DESIGN.md section 4
-  (iii)), so u zigzags about its smooth part with the amplitude
-  a_i = (1 + λh)/2 · h·max_q Σ_j |M̂_ij(q)|·k_j (`chatter`; 0.75·h·Σ|M̂|k here); the first sample,
-  before sgn s alternates, steps u from the start's hold by up to (1 + λh)·h·Σ_j|M̂_ij|k_j = 2a
-  (measured on the held-out two-joint arm at 1 ms: 0.97·h·Σ|M̂|k at t = h). Measured on the UR5
-  at h = 1 ms (k up to 1.9e4): max |u − u of the same run with k = 1| = 0.60–0.73 of h·Σ_j|M̂_ij|k_j
-  on every joint, the tracking identical; so the chatter costs nothing as long as the torque stays
-  off the effort limits, where the plant clips it (measured: with u at the limit, 4.4x the error);
-- the bandwidth is the first (σ, γ) of BANDWIDTHS whose torque tube, the model's torque along the
-  reference and the start's holds ± (the uncertain plants' extra torque + a), and the first step
-  ĝ(q0) ± 2a lie within the effort limits (`spec_writer.choose_gains`; the last pair otherwise). γ shrinks before σ: W, k
-  and a grow with |C2 + J2|, whose −M̂⁻¹D part is ≈ 2ωc on the diagonal, while the tracking error
-  follows ωn (e ≈ d/ωn²) and hardly ωc (measured, UR5 at 1 ms, k = 1: 1.3e-3 rad at ωc = 100,
-  2.2e-3 at 30 rad/s, and 23x at σ = 1/4). γ stops at COUPLING_MIN (ωc = ωn/2): below ωc ≈ ωn the
-  diagonal of C2 + J2 grows again with c2, and so does W.
+  filter it. The switching part alone moves u by at most Δ_i = h·max_q Σ_j |M̂_ij(q)|·k_j per
+  sample (`swing`): the first sample's step from the start's hold is about Δ (measured on the
+  held-out two-joint arm at 1 ms: 0.97·Δ at t = h). In the sampled sliding regime sgn s
+  alternates and |s| ≤ k·h (DESIGN.md section 4 (iii)), so u zigzags about its smooth part with
+  the amplitude a = (1 + λh)/2·Δ (`chatter`; 0.75·Δ here). Measured on the UR5 at h = 1 ms (k up
+  to 1.9e4): max |u − u of the same run with k = 1| = 0.60–0.73·Δ on every joint, the tracking
+  identical; so the chatter costs nothing as long as the torque stays off the effort limits,
+  where the plant clips it and J4 of the clipped joint vanishes (measured: 4.4x the error);
+- the u box holds Δ (`spec_writer.u_tube`), and W is taken over it, so k and the box are
+  iterated to a fixed point (`spec_writer.settle`); a pair (σ, γ) whose k does not settle (the
+  chatter's own need W ∝ Δ ∝ k grows as fast as k) is refused;
+- the bandwidth is the first (σ, γ) of BANDWIDTHS whose settled torque tube, the model's torque
+  along the reference and the start's holds ± (the uncertain plants' extra torque + a), and the
+  first step ĝ(q0) ± Δ lie within the effort limits (`spec_writer.torque_fits`; the last pair
+  otherwise). γ shrinks before σ: W, k and Δ grow with |C2 + J2|, whose −M̂⁻¹D part is ≈ 2ωc on
+  the diagonal, while the tracking error follows ωn (e ≈ d/ωn²) and hardly ωc (measured, UR5 at
+  1 ms, k = 1: 1.3e-3 rad at ωc = 100, 2.2e-3 at 30 rad/s, and 23x at σ = 1/4). γ stops at
+  COUPLING_MIN (ωc = ωn/2): below ωc ≈ ωn the diagonal of C2 + J2 grows again with c2, and so does W.
 `spec_writer.choose_gains` applies the rule to a spec's data. The bandwidths (50 and 100 rad/s)
 are the reference's needs (sines of period 2 s), not the step's: a finer step keeps them and buys a smaller chatter.
 """
