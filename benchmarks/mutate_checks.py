@@ -1,14 +1,16 @@
-"""Mutation test of the verdicts: flip each comparison of the checks, one at a time, and see
-whether the verdict tests (TESTS) notice.
+"""Mutation test of the verdicts and of the interval code they rest on: flip each comparison, one
+at a time, and see whether the module's tests notice.
 
 For every comparison ``<``, ``<=``, ``>``, ``>=`` in the functions of MODULES, two mutants:
 the boundary moved (``<`` <-> ``<=``, ``>`` <-> ``>=``) and the direction reversed (``<`` ->
-``>``, ``<=`` -> ``>=``, ...); for every ``and`` / ``or``, the other one. Each mutant is
-written over the module's file, the verdict tests run (``pytest -x``), and the file is put
-back; a mutant that every test passes is a survivor, printed with its line. Slow (one pytest
-per mutant, a few seconds each): not part of the test suite.
+``>``, ``<=`` -> ``>=``, ...); for every ``and`` / ``or``, the other one; for every call of
+``down``/``up`` (the outward rounding of `intervals.arith`), the call removed (``down(x)`` ->
+``(x)``: the end point left as rounded to nearest). Each mutant is written over the module's
+file, the module's tests (MODULES; ``--tests`` replaces them) run (``pytest -x``), and the file
+is put back; a mutant that every test passes is a survivor, printed with its line. Slow (one
+pytest per mutant, a few seconds each): not part of the test suite.
 
-    python benchmarks/mutate_checks.py [--tests TEST ...] [--only FILE] [--list]
+    python benchmarks/mutate_checks.py [--tests TEST ...] [--only FILE ...] [--list]
 """
 from __future__ import annotations
 
@@ -24,29 +26,36 @@ from pathlib import Path
 from _markdown import Snippet, add_option
 
 ROOT = Path(__file__).resolve().parents[1]
-# module: the functions whose comparisons decide a verdict (None: every function of the module)
-MODULES = {
-    "psmc_cosim/report/context.py": None,        # Context: the gains per coordinate, sup |b_hat|
-    "psmc_cosim/report/paper_claims.py": None,   # the paper's figure claims
-    "psmc_cosim/report/shared_claims.py": None,  # the claims both reports make
-    "psmc_cosim/report/bound_claims.py": None,   # the claims on the bounds of s and e1
-    "psmc_cosim/report/plant_claims.py": None,   # the per-coordinate claims of a plant report
-    "psmc_cosim/report/faults.py": None,
-    "psmc_cosim/analysis/stability.py": {"is_hurwitz", "surface_properties"},
-    "psmc_cosim/verdicts/surface.py": {"analyze", "_reaching", "_sampling", "_verdict"},
-    "psmc_cosim/analysis/conditions.py": {"reaching_condition", "sampling_condition"},
-    "psmc_cosim/verdicts/plant_conditions.py": {"same_sign", "b_hat_away_from_zero", "dfhat1_dx4_invertible", "conditioning",
-                                               "reaching", "sampling"},
-    "psmc_cosim/verdicts/premises.py": {"premise_checks", "_combine", "range_premise", "_range_one",
-                                        "sampled_bound_premise", "_bound_check", "divergence_premise", "on_run"},
-    "psmc_cosim/verdicts/overall.py": None,  # ok and the overall verdict line
-    "psmc_cosim/verdicts/proved.py": None,   # the proved conditions (issue 29)
-    "psmc_cosim/verdicts/enclosures.py": None,
-    "psmc_cosim/verdicts/at_point.py": None,
-}
 # The verdict tests: no co-simulation (tests/test_premises.py builds FMUs: its row tests are in test_premise_rows.py).
 TESTS = ["tests/test_verdicts.py", "tests/test_verdicts_ndof.py", "tests/test_verdicts_generic.py",
          "tests/test_premise_rows.py", "tests/test_proofs.py"]
+PROOF_TESTS = ["tests/test_proof_cases.py", "tests/test_proofs.py"]
+INTERVAL_TESTS = ["tests/test_intervals_cases.py", "tests/test_intervals.py"]
+# module: (the functions whose comparisons decide a verdict (None: every function of the module), its tests)
+MODULES = {
+    "psmc_cosim/report/context.py": (None, TESTS),        # Context: the gains per coordinate, sup |b_hat|
+    "psmc_cosim/report/paper_claims.py": (None, TESTS),   # the paper's figure claims
+    "psmc_cosim/report/shared_claims.py": (None, TESTS),  # the claims both reports make
+    "psmc_cosim/report/bound_claims.py": (None, TESTS),   # the claims on the bounds of s and e1
+    "psmc_cosim/report/plant_claims.py": (None, TESTS),   # the per-coordinate claims of a plant report
+    "psmc_cosim/report/faults.py": (None, TESTS),
+    "psmc_cosim/analysis/stability.py": ({"is_hurwitz", "surface_properties"}, TESTS),
+    "psmc_cosim/verdicts/surface.py": ({"analyze", "_reaching", "_sampling", "_verdict"}, TESTS),
+    "psmc_cosim/analysis/conditions.py": ({"reaching_condition", "sampling_condition"}, TESTS),
+    "psmc_cosim/verdicts/plant_conditions.py": ({"same_sign", "b_hat_away_from_zero", "dfhat1_dx4_invertible",
+                                                 "conditioning", "reaching", "sampling"}, TESTS),
+    "psmc_cosim/verdicts/premises.py": ({"premise_checks", "_combine", "range_premise", "_range_one",
+                                         "sampled_bound_premise", "_bound_check", "divergence_premise", "on_run"}, TESTS),
+    "psmc_cosim/verdicts/overall.py": (None, TESTS),  # ok and the overall verdict line
+    # the proved conditions (issue 29) and the interval code under them
+    "psmc_cosim/verdicts/proved.py": (None, PROOF_TESTS),
+    "psmc_cosim/verdicts/enclosures.py": (None, PROOF_TESTS),
+    "psmc_cosim/verdicts/at_point.py": (None, PROOF_TESTS),
+    "psmc_cosim/intervals/arith.py": (None, INTERVAL_TESTS),
+    "psmc_cosim/intervals/definite.py": (None, ["tests/test_intervals_cases.py", "tests/test_intervals_bnb.py"]),
+    "psmc_cosim/intervals/bnb.py": (None, ["tests/test_intervals_cases.py", "tests/test_intervals_bnb.py"]),
+}
+ROUNDING = {"down", "up"}    # intervals.arith's outward rounding: a call of either is removed
 BOUNDARY = {"<": "<=", "<=": "<", ">": ">=", ">=": ">"}
 REVERSE = {"<": ">", "<=": ">=", ">": "<", ">=": "<="}
 COMPARE = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">="}
@@ -99,6 +108,11 @@ def sites(source, names):
                     if tok is None:
                         continue
                     found.add((*tok.start, word, "or" if word == "and" else "and", "and/or"))
+            elif isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ROUNDING:
+                tok = _between(tokens, at(node.lineno, node.col_offset), at(node.func.end_lineno, node.func.end_col_offset),
+                               {node.func.id})
+                if tok is not None:
+                    found.add((*tok.start, tok.string, "", "rounding removed"))
     return sorted(found)
 
 
@@ -121,18 +135,23 @@ def killed(tests):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tests", nargs="+", default=TESTS)
-    parser.add_argument("--only", help="one of the modules (path as in MODULES)")
+    parser.add_argument("--tests", nargs="+", help="the tests to run on every mutant (default: each module's, MODULES)")
+    parser.add_argument("--only", nargs="+", help="some of the modules (paths as in MODULES)")
     parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
     add_option(parser)
     args = parser.parse_args(argv)
     snippet, per_module = Snippet.start(), {}
-    modules = {args.only: MODULES[args.only]} if args.only else MODULES
-    if not args.list and killed(args.tests):
-        print("the tests fail before any mutation", file=sys.stderr)
-        return 2
+    unknown = [m for m in args.only or () if m not in MODULES]
+    if unknown:
+        parser.error(f"--only: {', '.join(unknown)} not in MODULES (one of: {', '.join(MODULES)})")
+    modules = {m: MODULES[m] for m in args.only} if args.only else MODULES
+    plans = {rel: (names, args.tests or tests) for rel, (names, tests) in modules.items()}
+    for tests in sorted({tuple(tests) for _, tests in plans.values()}):
+        if not args.list and killed(list(tests)):
+            print(f"the tests fail before any mutation: {' '.join(tests)}", file=sys.stderr)
+            return 2
     total, survivors, t0 = 0, [], time.monotonic()
-    for rel, names in modules.items():
+    for rel, (names, tests) in plans.items():
         path = ROOT / rel
         original = path.read_text(encoding="utf-8")
         mutants = sites(original, names)
@@ -146,7 +165,7 @@ def main(argv=None):
                     print("  " + where)
                     continue
                 path.write_text(mutate(original, line, col, text, replacement), encoding="utf-8")
-                if not killed(args.tests):
+                if not killed(tests):
                     survivors.append(where)
                     print("  SURVIVED " + where, flush=True)
         finally:
@@ -157,7 +176,8 @@ def main(argv=None):
         rows.append(["all", total, total - len(survivors), len(survivors)])
         extra = "\n".join(["Survivors:", "", *(f"- `{where}`" for where in survivors)]) if survivors else "No survivor."
         snippet.write(args.markdown, ["module", "mutants", "killed", "survived"], rows, extra=extra,
-                      note=f"{time.monotonic() - t0:.0f} s, the tests {' '.join(args.tests)}")
+                      note=f"{time.monotonic() - t0:.0f} s; the tests: " + "; ".join(
+                          f"{rel}: {' '.join(tests)}" for rel, (_, tests) in plans.items()))
     if not args.list:
         print(f"mutate_checks: {total} mutants, {total - len(survivors)} killed, {len(survivors)} survived "
               f"({time.monotonic() - t0:.0f} s)")
