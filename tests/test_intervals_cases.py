@@ -130,6 +130,16 @@ def test_positive_stable_bound_of_a_rotation_family():
     assert 0.0 < low <= 1.0
 
 
+def test_positive_stable_bound_uses_lyapunov_only_when_it_proves_something():
+    # A ∈ [[0.4, −1.3], [−2, 1]] + [[0, 0..3.2], [0, 0]] + diag(0..1.2, 0..0.8) (centre [[1, 0.3], [−2, 1.4]],
+    # eigenvalues 1.2 ± 0.75i: the centre's Lyapunov P is ≻ 0). Its vertex [[0.4, −1.3], [−2, 1]] has
+    # trace 1.4 and det −2.2: λ = 0.7 ± √2.69, so min Re λ ≤ 0.7 − √2.69 = −0.940. The box is not positively
+    # stable and P·A + Aᵀ·P is not ⪰ 0 on it; β/(2·λ_max(P)) with β < 0 is no bound (it is −0.85 here).
+    c, r = np.array([[1.0, 0.3], [-2.0, 1.4]]), np.array([[0.6, 1.6], [0.0, 0.4]])
+    low = float(positive_stable_lower(Interval(c - r, c + r)))
+    assert low <= 0.7 - math.sqrt(2.69)
+
+
 # ---------------------------------------------------------------- bnb
 def constant(value, spread=0.0):
     """An enclosure returning [value − spread, value] on every box (points included)."""
