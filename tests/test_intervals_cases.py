@@ -213,3 +213,15 @@ def test_a_batch_and_samples_of_one_are_accepted():
 
 def test_arith_down_and_up_are_one_double_apart():
     assert arith.down(1.0) == 1.0 - 2 ** -53 and arith.up(1.0) == 1.0 + 2 ** -52
+
+
+def test_the_first_lower_estimate_climbs_to_an_interior_maximum():
+    # g = −(x − 0.3)² − (y − 0.7)² on [0, 1]²: sup 0 at (0.3, 0.7), a point no sample hits. With one random
+    # sample and one round of boxes, only the local maximization from the best points gets within 1e-8 of it.
+    def enclose(lo, hi):
+        lo, hi = np.asarray(lo), np.asarray(hi)
+        x, y = Interval(lo[:, 0], hi[:, 0]), Interval(lo[:, 1], hi[:, 1])
+        return -((x - 0.3) ** 2 + (y - 0.7) ** 2)
+    r = maximize(enclose, [0.0, 0.0], [1.0, 1.0], budget=5, samples=1, max_boxes=1)
+    assert r.reason == "box limit" and -1e-8 <= r.estimate <= 0.0 <= r.bound
+    assert abs(r.witness[0] - 0.3) < 1e-3 and abs(r.witness[1] - 0.7) < 1e-3
