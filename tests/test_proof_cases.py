@@ -23,6 +23,11 @@ written here), never read from the code under test. The cases were chosen where
   D = 1: w = (9 + q̇·u − 0.5·q̇²)·(9 − 0.5·q̇²)·u. For fixed q̇ its u-derivative (9 − 0.5q̇²)·(9 − 0.5q̇² +
   2q̇u) > 0 on the box, so |w| is largest at u = ±1: W = max over s = |q̇| in [0, 1] of
   (9 − s²/2)·(9 + s − s²/2) (about 83.2, at s = 0.5). Had u_1 been taken for the input, W would be about 20.
+* TWO_INPUTS: B = [[2, −1], [0, 2]], B̂ = diag(b̂1, 1), b̂1 = 1 + 0.5·q̇1², f = f̂ = 0, q̇, u ∈ [−1, 1]²: J2's
+  row 1 is (q̇1·u1 − b̂1·D, 0), so with c2 = 10, D = 1, s = q̇1: w1 = (9 + s·u1 − s²/2)·((1 − s²/2)·u1 − u2)
+  and w2 = 9·u2. The first factor is > 0, so |w1| is largest at u2 = −sgn u1 and (increasing in |u1|)
+  at |u1| = 1, s·u1 = |s|: W1 = max over s in [0, 1] of (9 + s − s²/2)·(2 − s²/2) (about 18.2), W2 = 9. With
+  u1 and u2 one symbol, d1 = −(s²/2)·u and W1 would be at most 5.
 """
 from __future__ import annotations
 
@@ -101,6 +106,22 @@ f = "0"
 b = "1 + 0.5*qd**2"
 [operating_range]
 q = [-1.0, 2.0]
+qd = [-1.0, 1.0]
+u = [-1.0, 1.0]
+"""
+
+TWO_INPUTS = """name = "Two"
+description = "two inputs, B-hat depending on a velocity"
+q = ["x", "y"]
+[parameters]
+[plant]
+f = ["0", "0"]
+B = [["2", "-1"], ["0", "2"]]
+[model]
+f = ["0", "0"]
+B = [["1 + 0.5*qd_x**2", "0"], ["0", "1"]]
+[operating_range]
+q = [-1.0, 1.0]
 qd = [-1.0, 1.0]
 u = [-1.0, 1.0]
 """
@@ -215,6 +236,20 @@ def test_a_parameter_named_like_the_fresh_input_keeps_its_value(tmp_path):
     assert true / (1.02 * true) <= found.value < 1.0
     failing = proofs(fresh, [0.98 * true])["reaching"]
     assert failing.status == "fails" and abs(failing.point["u"][0]) == pytest.approx(1.0)
+
+
+def test_two_inputs_branched_on_stay_two(tmp_path):
+    s = np.linspace(0.0, 1.0, 200001)
+    w1 = float(np.max((9 + s - s * s / 2) * (2 - s * s / 2)))
+    assert 18.0 < w1 < 18.5
+    two = spec(tmp_path, TWO_INPUTS)
+    found = proofs(two, [1.1 * w1, 10.0])["reaching"]
+    assert found.status == "proved" and "u branched on" in found.detail
+    assert max(1 / 1.1, 0.9) <= found.value < 1.0
+    failing = proofs(two, [0.9 * w1, 10.0])["reaching"]
+    assert failing.status == "fails"
+    u = failing.point["u"]
+    assert abs(u[0]) == pytest.approx(1.0) and u[1] == pytest.approx(-math.copysign(1.0, u[0]))
 
 
 def test_at_point_has_no_least_eigenvalue_for_an_asymmetric_general_form(tmp_path):
