@@ -10,7 +10,9 @@ file, the module's tests (MODULES; ``--tests`` replaces them) run (``pytest -x``
 is put back; a mutant that every test passes is a survivor, printed with its line. Slow (one
 pytest per mutant, a few seconds each): not part of the test suite.
 
-    python benchmarks/mutate_checks.py [--tests TEST ...] [--only FILE ...] [--list]
+    python benchmarks/mutate_checks.py [--tests TEST ...] [--only FILE ...] [--lines N ...] [--list]
+
+``--lines`` keeps the mutants on those lines only (of the ``--only`` modules): a rerun of the survivors.
 """
 from __future__ import annotations
 
@@ -137,6 +139,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tests", nargs="+", help="the tests to run on every mutant (default: each module's, MODULES)")
     parser.add_argument("--only", nargs="+", help="some of the modules (paths as in MODULES)")
+    parser.add_argument("--lines", nargs="+", type=int, help="only the mutants on these lines (a rerun of survivors)")
     parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
     add_option(parser)
     args = parser.parse_args(argv)
@@ -154,7 +157,7 @@ def main(argv=None):
     for rel, (names, tests) in plans.items():
         path = ROOT / rel
         original = path.read_text(encoding="utf-8")
-        mutants = sites(original, names)
+        mutants = [m for m in sites(original, names) if not args.lines or m[0] in args.lines]
         print(f"{rel}: {len(mutants)} mutants", flush=True)
         per_module[rel] = [len(mutants), len(survivors)]
         try:

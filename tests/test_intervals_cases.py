@@ -185,12 +185,14 @@ def test_an_unbounded_root_enclosure_is_refined():
 
 
 def test_an_axis_collapsed_to_a_point_is_not_split():
-    # g = x·y on x ∈ [0, 1], y = 2 (a point axis, as the verdicts collapse unused ones): sup = 2 at x = 1
+    # g = x·(y − x) on x ∈ [0, 1], y = 2 (a point axis, as the verdicts collapse unused ones): 2x − x² has its
+    # sup 1 at x = 1; the root's natural enclosure [0, 1]·[1, 2] = [0, 2] is loose, so x must be split
     def enclose(lo, hi):
         lo, hi = np.asarray(lo), np.asarray(hi)
-        return Interval(lo[:, 0], hi[:, 0]) * Interval(lo[:, 1], hi[:, 1])
-    r = maximize(enclose, [0.0, 2.0], [1.0, 2.0], budget=5, rtol=1e-9)
-    assert r.reason == "tolerance" and r.estimate <= 2 <= r.bound and r.gap < 1e-8
+        x, y = Interval(lo[:, 0], hi[:, 0]), Interval(lo[:, 1], hi[:, 1])
+        return x * (y - x)
+    r = maximize(enclose, [0.0, 2.0], [1.0, 2.0], budget=3, rtol=1e-6)
+    assert r.reason == "tolerance" and r.boxes > 1 and r.estimate <= 1 <= r.bound and r.gap < 1e-5
 
 
 @pytest.mark.parametrize("kwargs, match", [
