@@ -6,6 +6,7 @@ The rounding cases are pairs whose round-to-nearest result lies on the wrong sid
 `down`), 0.1 + 0.7, 0.7·3, 1/3 and √3 round down (an upper end needs its `up`); 1/10 and √2 round up.
 Other expected numbers are worked by hand in the comments.
 """
+import itertools
 import math
 from fractions import Fraction
 
@@ -114,6 +115,18 @@ def test_least_eigenvalue_of_an_indefinite_matrix_is_near_the_true_one():
     s = Interval(np.array([[0.0, 0.9], [0.9, 3.0]]), np.array([[0.0, 1.1], [1.1, 3.0]]))
     low = float(least_eigenvalue_lower(s))
     assert -0.6 < low <= (3 - math.sqrt(9 + 4 * 1.1 ** 2)) / 2
+
+
+def test_least_eigenvalue_of_a_coupled_interval_matrix_reaches_weyl_first_candidate():
+    # mid = [[0.8, −0.47], [−0.47, 0.86]], radii [[0.0035, 0.0031], [0.0031, 0.0019]]: Weyl gives λ_min ≥
+    # λ_min(mid) − ρ with ρ = 0.0066 (the largest row sum of radii). The congruence scaled by the gaps proves
+    # the first candidate μ = λ_min(mid) − 1.05·ρ; unscaled (X = Vᵀ) it proves only λ_min(mid) − 2.5·ρ here.
+    # Every vertex (a member) has λ_min above the bound.
+    m, r = np.array([[0.8, -0.47], [-0.47, 0.86]]), np.array([[0.0035, 0.0031], [0.0031, 0.0019]])
+    low = float(least_eigenvalue_lower(Interval(m - r, m + r)))
+    first = np.linalg.eigvalsh(m)[0] - 1.05 * 0.0066
+    vertices = min(np.linalg.eigvalsh(m + np.array([[a, b], [b, c]]) * r)[0] for a, b, c in itertools.product((-1, 1), repeat=3))
+    assert first - 1e-9 <= low <= vertices
 
 
 def test_condition_bound_of_a_diagonal_matrix():
