@@ -42,6 +42,8 @@ from .slave import FMUError
 if TYPE_CHECKING:
     from collections.abc import Iterable
 
+    import pandas as pd
+
     from .system import System
 
 

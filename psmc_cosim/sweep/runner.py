@@ -32,6 +32,8 @@ if TYPE_CHECKING:
     import os
     from collections.abc import Mapping, Sequence
 
+    import pandas as pd
+
     from ..cosim.system import System
     from .spec import Sweep
 
