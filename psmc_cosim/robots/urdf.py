@@ -36,16 +36,15 @@ joint (a 0 there most often means "unknown"; refusing it would refuse common URD
 from __future__ import annotations
 
 import copy
-import hashlib
 import io
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 from lxml import etree
 
-from .model import JOINT_TYPES, MAX_JOINTS, Body, Joint, Model, inertia_problem, read_limits, rpy_matrix
+from .chain import joint_path, merged_chain
+from .model import JOINT_TYPES, Body, Model, inertia_problem, rpy_matrix
 from .urdf_paths import UrdfError, UrdfPathError, check_mesh_path, resolve_urdf  # noqa: F401 (the last two: re-exported)
 
 MAX_BYTES = 1024 * 1024
@@ -61,11 +60,23 @@ _NUMBERS = {"origin": ("xyz", "rpy"), "axis": ("xyz",), "limit": ("lower", "uppe
 
 def load(path: str | Path, *, base: str | None = None, tip: str | None = None, overrides: dict | None = None,
          gravity: tuple[float, float, float] | None = None, lock_branches: bool = False) -> Model:
-    """The Model of the chain ``base`` -> ``tip`` of the URDF at ``path``. ``overrides``: {link name:
-    {"mass": kg}} applied to the URDF's links before merging (a controller's model with a mismatch); a
-    new mass scales the link's rotational inertia by m_new/m (the same shape, denser). ``gravity``: 3
-    numbers in the base frame. ``lock_branches``: a moving joint off the chain is held at q = 0 and
-    merged like a fixed one (e.g. a gripper's fingers), instead of refused when its branch carries mass.
+    """The Model of the chain ``base`` -> ``tip`` of the URDF at ``path``.
+
+    Args:
+        path: The URDF file (not xacro).
+        base: The chain's base link (None: the tree's root link).
+        tip: Its tip link (None: follow the only moving, massive child; the module docstring).
+        overrides: {link name: {"mass": kg}} applied to the URDF's links before merging (a controller's
+            model with a mismatch); a new mass scales the link's rotational inertia by m_new/m.
+        gravity: 3 numbers in the base frame (None: the Model's default).
+        lock_branches: Hold a moving joint off the chain at q = 0 and merge it like a fixed one (a
+            gripper's fingers), instead of refusing it when its branch carries mass.
+
+    Returns:
+        The chain's Model, its moving joints each with its merged body.
+
+    Raises:
+        UrdfError: The file, its tree or the chain is refused (the message names the element).
     """
     path = Path(path)
     fail = _failer(path)
@@ -78,8 +89,8 @@ def load(path: str | Path, *, base: str | None = None, tip: str | None = None, o
     base = base or _root(links, joints, fail)
     if base not in links:
         fail(f"base link {base!r}", "no such link")
-    path_joints = _path(base, tip, links, joints, bodies, fail)
-    chain = _chain(path_joints, joints, bodies, fail, lock_branches, path)
+    path_joints = joint_path(base, tip, links, joints, bodies, fail)
+    chain = merged_chain(path_joints, joints, bodies, fail, lock_branches, path)
     model = Model(name=root.get("name") or path.stem, joints=tuple(chain), base=base,
                   tip=joints[path_joints[-1]].child if path_joints else base, source=str(path))
     return model if gravity is None else model.with_gravity(gravity)
@@ -265,136 +276,3 @@ def _override(link, changes, bodies, fail):
             fail(f"model override {link}.mass", "the link is massless in the URDF (no inertia to scale)")
         body = Body(float(value), body.com, body.inertia * (value / body.mass))
     return body
-
-
-def _children(joints):
-    return {parent: [name for name, j in joints.items() if j.parent == parent] for parent in {j.parent for j in joints.values()}}
-
-
-def _below(link, joints, children):
-    """The joints of the subtree below ``link`` (a walk, not a recursion: a deep tree is allowed)."""
-    out, stack = [], [link]
-    while stack:
-        names = children.get(stack.pop(), [])
-        out += names
-        stack += [joints[j].child for j in names]
-    return out
-
-
-def _moves(link, joints, children):
-    """Whether the subtree below ``link`` has a moving joint."""
-    return any(joints[j].type != "fixed" for j in _below(link, joints, children))
-
-
-def _path(base, tip, links, joints, bodies, fail):
-    """The joint names from ``base`` to ``tip`` (default tip: see the module docstring)."""
-    children = _children(joints)
-    if tip is None:
-        path, link = [], base
-        while True:
-            moving = [j for j in children.get(link, []) if (joints[j].type != "fixed" or _moves(joints[j].child, joints, children))
-                      and _subtree_mass(joints[j].child, joints, children, bodies) > 0]
-            if not moving:
-                break
-            if len(moving) > 1:
-                fail(f"link {link!r}", f"the tree branches here (joints {', '.join(moving)}): name the --tip")
-            path.append(moving[0])
-            link = joints[moving[0]].child
-        return path
-    if tip not in links:
-        fail(f"tip link {tip!r}", "no such link")
-    parent = {j.child: name for name, j in joints.items()}
-    path, link = [], tip
-    while link != base:
-        if link not in parent:
-            fail(f"tip link {tip!r}", f"not below the base link {base!r}")
-        path.append(parent[link])
-        link = joints[parent[link]].parent
-    return path[::-1]
-
-
-def _chain(path, joints, bodies, fail, lock=False, source=""):
-    """The moving Joints of the path, each with its merged body (fixed links folded in)."""
-    children = _children(joints)
-    on_path = set(path)
-    chain, pending, body = [], None, Body.empty()
-    R, p = np.eye(3), np.zeros(3)            # the current link's frame in the current body's frame
-    links_on_path = [joints[path[0]].parent] + [joints[j].child for j in path] if path else []
-    for k, link in enumerate(links_on_path):
-        body = body.merged(_rigid(link, joints, children, bodies, on_path, fail, lock).moved(R, p))
-        if k == len(path):
-            break
-        joint = joints[path[k]]
-        origin = np.asarray(joint.origin if joint.origin is not None else np.eye(4), dtype=float)
-        R_next, p_next = R @ origin[:3, :3], R @ origin[:3, 3] + p
-        if joint.type == "fixed":
-            R, p = R_next, p_next
-            continue
-        if pending is not None:
-            chain.append(_finish(pending, body, fail, source))
-        pending = (joint, R_next, p_next)
-        body, R, p = Body.empty(), np.eye(3), np.zeros(3)
-    if pending is None:
-        fail("chain", "no moving joint between the base and the tip")
-    chain.append(_finish(pending, body, fail, source))
-    if len(chain) > MAX_JOINTS:
-        fail("chain", f"{len(chain)} moving joints; at most {MAX_JOINTS} are supported")
-    return chain
-
-
-def _rigid(link, joints, children, bodies, on_path, fail, lock=False):
-    """``link``'s body with every off-path subtree on fixed joints merged (in the link's frame);
-    refuses an off-path moving subtree that carries mass (with ``lock``: merges it at q = 0)."""
-    body = bodies[link]
-    for name in children.get(link, []):
-        if name in on_path:
-            continue
-        joint = joints[name]
-        if joint.type != "fixed" and not lock:
-            mass = _subtree_mass(joint.child, joints, children, bodies)
-            if mass > 0:
-                fail(f"joint {name!r}", f"a branch off the base-tip chain that carries {mass:g} kg: a chain "
-                                        "is asked (choose another --tip, lock the branch at q = 0, or fix or remove it)")
-            continue
-        origin = np.asarray(joint.origin if joint.origin is not None else np.eye(4), dtype=float)
-        sub = _rigid(joint.child, joints, children, bodies, on_path, fail, lock)
-        body = body.merged(sub.moved(origin[:3, :3], origin[:3, 3]))
-    return body
-
-
-def _subtree_mass(link, joints, children, bodies):
-    return bodies[link].mass + sum(bodies[joints[j].child].mass for j in _below(link, joints, children))
-
-
-def _finish(pending, body, fail, source):
-    joint, R, p = pending
-    axis = np.asarray(joint.axis, dtype=float)
-    norm = float(np.linalg.norm(axis))
-    if not (math.isfinite(norm) and norm > 0):
-        fail(f"joint {joint.name!r}", f"axis must be a non-zero vector, got {axis}")
-    if joint.mimic is not None:
-        fail(f"joint {joint.name!r}", "a mimic joint on the chain is not supported (each joint is a coordinate)")
-    if body.mass <= 0:
-        fail(f"joint {joint.name!r}", f"moves no mass (link {joint.child!r} and the links fixed to it are massless): "
-                                      "M(q) would be singular")
-    lower = upper = velocity = effort = None
-    if (limit := joint.limit) is not None:
-        problem, (lower, upper, velocity, effort), unknown = read_limits(joint.type, limit.lower, limit.upper,
-                                                                         limit.velocity, limit.effort)
-        if problem:
-            fail(f"joint {joint.name!r} <limit>", problem)
-        if unknown:
-            _warn(source, f"joint {joint.name!r} <limit>: {'; '.join(unknown)} (read as unknown)")
-    return Joint(name=joint.name, type=joint.type, rotation=R, translation=p, axis=axis / norm, body=body,
-                 link=joint.child, lower=lower, upper=upper, velocity=velocity, effort=effort)
-
-
-_WARNED = set()
-
-
-def _warn(path, text):
-    """One line on stderr, once per process for this file's contents (a copy beside a spec is the same) and text."""
-    key = (hashlib.sha256(Path(path).read_bytes()).hexdigest(), text)
-    if key not in _WARNED:
-        _WARNED.add(key)
-        print(f"psmc: warning: {Path(path).name}: {text}", file=sys.stderr)

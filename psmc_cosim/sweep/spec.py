@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import copy
 import hashlib
-import itertools
 import json
 import math
 from collections.abc import Sequence
@@ -38,13 +37,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from ..cosim import scenarios
 from ..errors import PsmcError
 from ..cosim.system import with_monitor
 from ..specfile import SpecFile
 from . import columns
+from .runs import STEP, Draws, Runs
 
 if TYPE_CHECKING:
     from .sizes import Size
@@ -134,42 +132,6 @@ def _grid(f):
     return grid
 
 
-class Draws:
-    """Seeded Monte Carlo draws, made when asked for: draw j is row j of
-    ``default_rng(seed).random((n, len(keys)))`` scaled to [lo, hi) per key, the same numbers
-    as drawing them all at once (PCG64 advanced to the row: one 64-bit word a double), in
-    blocks of BLOCK rows, so that memory does not grow with ``n``: the draws of ``keys`` in
-    [``lows``, ``highs``), ``n`` of them, seeded by ``seed``."""
-    BLOCK = 4096
-
-    def __init__(self, keys: Sequence[str] = (), lows: Sequence[float] = (), highs: Sequence[float] = (),
-                 n: int = 1, seed: int = 0):
-        self.keys, self.n, self.seed = tuple(keys), int(n), int(seed)
-        self.lows, self.highs = np.asarray(lows, dtype=float), np.asarray(highs, dtype=float)
-        self._state = np.random.PCG64(self.seed).state if self.keys else None
-        self._block = (None, None)
-
-    def __len__(self):
-        return self.n
-
-    def _rows(self, b):
-        if self._block[0] != b:
-            bits = np.random.PCG64()
-            bits.state = self._state
-            bits.advance(b * self.BLOCK * len(self.keys))
-            u = np.random.Generator(bits).random((min(self.BLOCK, self.n - b * self.BLOCK), len(self.keys)))
-            self._block = (b, [tuple(float(x) for x in row) for row in self.lows + u * (self.highs - self.lows)])
-        return self._block[1]
-
-    def __getitem__(self, j):
-        """The values of draw ``j`` (0 <= j < n), in the order of ``keys``."""
-        return self._rows(j // self.BLOCK)[j % self.BLOCK] if self.keys else ()
-
-    def describe(self) -> list:
-        """What identifies the draws (for the digest): [keys, lows, highs, n, seed]."""
-        return [list(self.keys), self.lows.tolist(), self.highs.tolist(), self.n, self.seed]
-
-
 def _draws(f, system):
     """The Monte Carlo draws of the spec (one empty draw without a [monte_carlo] table)."""
     mc = dict(f.table("monte_carlo"))
@@ -223,9 +185,6 @@ def _metrics(f):
     return tuple(metrics)
 
 
-STEP = "step"  # the one varied key that is not an instance parameter: the communication step [s]
-
-
 def _value(f, probe, key, value, stop):
     if key == STEP:
         h = f.number("grid.step", value, minimum=0.0)
@@ -260,65 +219,6 @@ def _check_draws(f, system, draws):
                 probe.set(key, float(x))
     except PsmcError as exc:
         f.fail_with(exc)
-
-
-class Runs(Sequence):
-    """The runs of a sweep, made when asked for: run i is grid point i // len(draws) (the
-    grid's axes as a mixed-radix number, the last key fastest, as itertools.product) and draw
-    i % len(draws). Indexable (also by slice: a list) and iterable in run order, in memory
-    of the axes and one block of draws, whatever the number of runs. ``grid``: {key: the
-    axis's values}, in axis order; ``draws``: the `Draws`."""
-
-    def __init__(self, grid: dict[str, Sequence], draws: Draws):
-        self.grid, self.draws = dict(grid), draws
-        self.keys = (*self.grid, *draws.keys)
-        self.points = math.prod(len(v) for v in self.grid.values())
-
-    def __len__(self):
-        return self.points * len(self.draws)
-
-    def point(self, p: int) -> tuple:
-        """The grid values of grid point ``p``, in axis order."""
-        values = []
-        for axis in reversed(self.grid.values()):
-            p, r = divmod(p, len(axis))
-            values.append(axis[r])
-        return tuple(reversed(values))
-
-    def __getitem__(self, i):
-        if isinstance(i, slice):
-            return [self[j] for j in range(*i.indices(len(self)))]
-        i = i + len(self) if i < 0 else i
-        if not 0 <= i < len(self):
-            raise IndexError(f"run {i} of {len(self)}")
-        p, d = divmod(i, len(self.draws))
-        return dict(zip(self.keys, (*self.point(p), *self.draws[d])))
-
-    def __iter__(self):
-        n = len(self.draws)
-        for point in itertools.product(*self.grid.values()):
-            for d in range(n):
-                yield dict(zip(self.keys, (*point, *self.draws[d])))
-
-    def __eq__(self, other):
-        return isinstance(other, Sequence) and len(self) == len(other) and all(a == b for a, b in zip(self, other))
-
-    __hash__ = None
-
-    def steps(self, default: float) -> dict[float, int]:
-        """{communication step: number of runs at it}: the grid's step axis, else ``default``."""
-        axis = self.grid.get(STEP)
-        if axis is None:
-            return {default: len(self)}
-        per = len(self) // len(axis)
-        out = {}
-        for h in axis:
-            out[h] = out.get(h, 0) + per
-        return out
-
-    def describe(self) -> list:
-        """What identifies the runs (for the digest), without making them."""
-        return [{k: list(v) for k, v in self.grid.items()}, self.draws.describe()]
 
 
 def load(path: str | Path) -> Sweep:
