@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from psmc_cosim.report import measure
+from psmc_cosim.report import measure, plotted
 from psmc_cosim.sweep import html as sweep_html
 from psmc_cosim.sweep import spec
 
@@ -74,7 +74,7 @@ def test_report_loads_offline_with_every_plot_drawn(browser, quick_report, opene
     assert len(states) >= 10 and set(states) == {"true"}
     exact = browser.execute_script(
         "return Array.prototype.map.call(document.querySelectorAll('.psmc-plot'), e => e.psmc.series.map(s => s.exact)).flat();")
-    assert len(exact) >= 25 and all(exact)  # every time series' overview is of every step (measure.PLOTTED)
+    assert len(exact) >= 25 and all(exact)  # every time series' overview is of every step (plotted.PLOTTED)
     assert quick_report.stat().st_size <= MAX_BYTES
 
 
@@ -121,7 +121,7 @@ def test_zoom_into_a_window_shows_every_step(browser, opened_report, heading, ma
     assert view["x"] == pytest.approx([window["t0"], window["t1"]])
     assert view["x"][1] - view["x"][0] < 0.01  # a few milliseconds
     steps = round((window["t1"] - window["t0"]) / h) + 1
-    assert steps == measure.WINDOW_STEPS + 1
+    assert steps == plotted.WINDOW_STEPS + 1
     assert len(view["counts"]) >= len(keys) and set(view["counts"]) == {steps}, view
 
 
@@ -239,7 +239,7 @@ def test_sweep_page_plots_and_heatmap_labels_are_readable(browser, sweep_page):
 def test_ndof_report_draws_every_joints_plots_offline(browser, arm2_report):
     """The arm2 plant report (tests/conftest.py's short one): no request but the page, no console
     error, every plot drawn; each joint's plots are there by name and every series is exact (its
-    Envelope2 channel, measure.PLANT_PLOTTED)."""
+    Envelope2 channel, plotted.PLANT_PLOTTED)."""
     urls, console = _open(browser, arm2_report)
     assert console == [] and urls == [arm2_report.as_uri()]
     states = _states(browser)

@@ -7,7 +7,7 @@ import pytest
 from psmc_cosim import __version__, interactive
 from psmc_cosim.cli import build_parser, main
 from psmc_cosim.cosim import scenarios
-from psmc_cosim.report import measure
+from psmc_cosim.report import measure, plotted
 from psmc_cosim.sweep import html as sweep_html
 from psmc_cosim.sweep import runner
 
@@ -24,8 +24,8 @@ def short_sine(fmu_dir):
 def test_windows_hold_every_step_at_the_events(short_sine):
     o, job = short_sine
     assert [label for _, _, label in job.windows] == ["start: reaching", "steady stretch (Figs. 8-9)"]
-    k0 = (round(0.015 / o.step) - measure.WINDOW_LEAD) // measure.RECORD_EVERY * measure.RECORD_EVERY
-    assert [(a, b) for a, b, _ in job.windows] == [(0, measure.WINDOW_STEPS), (k0, k0 + measure.WINDOW_STEPS)]
+    k0 = (round(0.015 / o.step) - plotted.WINDOW_LEAD) // measure.RECORD_EVERY * measure.RECORD_EVERY
+    assert [(a, b) for a, b, _ in job.windows] == [(0, plotted.WINDOW_STEPS), (k0, k0 + plotted.WINDOW_STEPS)]
     for (_, w), (a, b, _) in zip(o.windows, job.windows):
         assert len(w) == b - a + 1 and np.allclose(np.diff(w.index.to_numpy()), o.step)
         on_grid = o.frame.loc[o.frame.index.isin(w.index)]   # the trace's points inside the window
@@ -49,7 +49,7 @@ def test_envelope_is_the_min_and_max_of_every_step_of_each_bucket(short_sine):
                 assert len(bucket) == measure.RECORD_EVERY
                 assert (env.loc[start, "lo"], env.loc[start, "hi"]) == (bucket.min(), bucket.max())
                 checked += 1
-    assert checked == 2 * 2 * measure.WINDOW_STEPS // measure.RECORD_EVERY
+    assert checked == 2 * 2 * plotted.WINDOW_STEPS // measure.RECORD_EVERY
     u = o.envelope["controller.u"]
     assert (u["hi"] - u["lo"]).max() > 0 and np.all(u["hi"] >= u["lo"])
 

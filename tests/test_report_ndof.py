@@ -11,7 +11,7 @@ import pytest
 
 from psmc_cosim.cosim import scenarios
 from psmc_cosim.plants.generate import from_file
-from psmc_cosim.report import context, coords, measure, plant_claims, premise_table, records, shared_claims
+from psmc_cosim.report import context, coords, measure, plant_claims, plotted, premise_table, records, shared_claims
 
 from conftest import ARM2
 
@@ -47,7 +47,7 @@ def test_ndof_run_traces_and_envelopes_every_element(arm2_sine):
                     bucket = x[k:k + measure.RECORD_EVERY]
                     assert (env.loc[start, "lo"], env.loc[start, "hi"]) == (bucket.min(), bucket.max())
                     checked += 1
-    assert checked >= 2 * 3 * measure.WINDOW_STEPS // measure.RECORD_EVERY
+    assert checked >= 2 * 3 * plotted.WINDOW_STEPS // measure.RECORD_EVERY
     # the joints are not swapped: the shoulder's reference is offset 0.25 + 0.25 sin(...), the elbow's 0.15 + 0.15 sin(...)
     t = o.t
     for i, (a, off) in enumerate(((0.25, 0.25), (0.15, 0.15)), start=1):

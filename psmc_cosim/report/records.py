@@ -57,7 +57,7 @@ class Outcome:
 
     def signal(self, label: str, name: str, minus: str | None = None, until: float | None = None) -> Signal:
         """``name`` (minus ``minus``) of this run up to ``until`` s as a plotted Signal: its trace
-        (the static SVG), the exact min/max of every step per pixel column (measure.CHANNELS, the
+        (the static SVG), the exact min/max of every step per pixel column (plotted.CHANNELS, the
         Envelope FMU's) and its windows of every step (the interactive plot).
 
         Args:
@@ -79,7 +79,7 @@ class Outcome:
             lo[-1], hi[-1] = min(lo[-1], x[-1]), max(hi[-1], x[-1])   # the last sample, after the last bucket
             dt = float(env.index[1] - env.index[0]) if len(env) > 1 else float(t[-1] - t[0]) or 1.0
             envelope = interactive.fold(float(env.index[0]), dt, lo, hi)
-        else:  # not recorded at every step (measure.PLOTTED): the trace's samples
+        else:  # not recorded at every step (plotted.PLOTTED): the trace's samples
             envelope = interactive.envelope_of(t, x)
         wins = tuple(interactive.Window(float(w.index[0]), self.step, self._values(w, name, minus)[w.index.to_numpy() <= until],
                                         label) for label, w in self.windows if w.index[0] <= until and name in w)
