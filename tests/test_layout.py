@@ -24,7 +24,7 @@ ALLOWED = {
     "design": BASE | {"building", "plants", "robots", "verdicts", "intervals"},
     "report": BASE | {"analysis", "building", "cosim", "plants", "sweep", "verdicts"},
     "tune": BASE | {"analysis", "building", "cosim", "plants", "sweep", "verdicts"},
-    "flatten": BASE, "export": BASE | {"building", "cosim", "flatten"},
+    "flatten": BASE, "crosscheck": BASE | {"building", "cosim"}, "export": BASE | {"building", "cosim", "crosscheck", "flatten"},
 }
 
 
