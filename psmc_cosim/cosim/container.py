@@ -60,8 +60,23 @@ def _connection_order(system, master):
 
 def build_container(system: System, step: float, out: str | os.PathLike, fmi_version: int = 3, master: str = "gauss-seidel",
                     fmu_dir: str | os.PathLike | None = None, platforms: Iterable[str] | None = None) -> Path:
-    """Write the System as a container FMU with internal step ``step``, its components built
-    for ``platforms`` (None: this machine's); returns its path. ParameterError: an unknown master."""
+    """Write the System as a container FMU (fmpy's container_fmu).
+
+    Args:
+        system: The loop, its parameters the container's (fixed) parameters.
+        step: The container's internal communication step (s).
+        out: The ``.fmu`` file to write.
+        fmi_version: 2 or 3, the container's version (its components are FMI 2).
+        master: The internal master's semantics, ``gauss-seidel`` or ``jacobi``.
+        fmu_dir: The components' folder (None: the default build folder).
+        platforms: The components' binary platforms (None: this machine's).
+
+    Returns:
+        The container's path.
+
+    Raises:
+        ParameterError: An unknown master.
+    """
     if master not in MASTERS:
         raise ParameterError(f"master must be one of {', '.join(MASTERS)}, got {master!r}")
     real = "Real" if fmi_version == 2 else "Float64"
@@ -71,7 +86,6 @@ def build_container(system: System, step: float, out: str | os.PathLike, fmi_ver
         md = read_model_description(path)
         variables_of[inst] = {v.name: v for v in md.modelVariables}
         components[inst] = Component(name=inst, filename=Path(path), modelDescription=md)
-
     container_vars = [ModelVariable(type=real, variability="continuous", causality="independent", name="time")]
     mappings = {}
     for inst in system.instances:
@@ -84,26 +98,19 @@ def build_container(system: System, step: float, out: str | os.PathLike, fmi_ver
             container_vars.append(cv)
             mappings[cv] = [(components[inst], variables_of[inst][name])]
         for var in comp.of("output"):
-            cv = ModelVariable(type=real, variability="continuous", causality="output", initial="calculated",
-                               name=f"{inst}.{var.name}")
+            cv = ModelVariable(type=real, variability="continuous", causality="output", initial="calculated", name=f"{inst}.{var.name}")
             container_vars.append(cv)
             mappings[cv] = [(components[inst], variables_of[inst][var.name])]
-
-    def connector(inst, name):
-        # the container's configuration names FMI 3 types even for FMI 2 components
+    def connector(inst, name):  # the container's configuration names FMI 3 types even for FMI 2 components
         v = variables_of[inst][name]
         return attrs.evolve(v, type="Float64") if v.type == "Real" else v
-
     connections = []
     for src, dst in _connection_order(system, master):
         (s_inst, _, s_var), (d_inst, _, d_var) = src.partition("."), dst.partition(".")
-        connections.append(Connection(components[s_inst], [connector(s_inst, s_var)],
-                                      components[d_inst], [connector(d_inst, d_var)]))
+        connections.append(Connection(components[s_inst], [connector(s_inst, s_var)], components[d_inst], [connector(d_inst, d_var)]))
     md = ModelDescription(fmiVersion=f"{fmi_version}.0", modelName="PSMCLoop", instantiationToken="",
-                          description="psmc-cosim closed loop as a container FMU",
-                          defaultExperiment=DefaultExperiment(stepSize=str(step)),
-                          coSimulation=CoSimulation(fixedInternalStepSize=step),
-                          modelVariables=container_vars)
+                          description="psmc-cosim closed loop as a container FMU", defaultExperiment=DefaultExperiment(stepSize=str(step)),
+                          coSimulation=CoSimulation(fixedInternalStepSize=step), modelVariables=container_vars)
     config = Configuration(parallelDoStep=False, modelDescription=md, components=list(components.values()),
                            connections=connections, variableMappings=mappings)
     out = Path(out)

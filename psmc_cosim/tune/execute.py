@@ -11,6 +11,7 @@ trials' Parquet file by the sweep's row store (sweep.store.RowStore), one row pe
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -249,18 +250,55 @@ def size(tune: spec.Tune, trials: int, max_steps: int | None = sizes.MAX_STEPS) 
                        what="psmc tune", run_hint="lower the scenario's stop or raise step")
 
 
+def _study_and_client(tune, out, resume, cluster):
+    """(the study, the Dask client or None): an existing study of another spec is refused before the
+    cluster (``(scheduler, workers)``; None: inline) starts, a new study made only once it is up."""
+    existing = resume and studies.study_path(out).exists()
+    study = studies.open_study(tune, out, resume)[0] if existing else None   # another spec's: refused here
+    client = None if cluster is None else connect(*cluster)                  # before a new study is made
+    if study is None:
+        try:
+            study = studies.open_study(tune, out, resume)[0]
+        except BaseException:
+            if client is not None:
+                close(client, cluster[0])
+            raise
+    return study, client
+
+
+def _rows_and_sink(tune, study, out):
+    """The rows of the study's finished trials, and the row store that holds them and takes the next."""
+    rows = [row_of(tune, t) for t in study.get_trials(deepcopy=False) if t.state.is_finished()]
+    previous = pa.Table.from_pylist(rows, schema=store.schema(*_layout(tune))) if rows else None
+    return rows, store.RowStore(out, columns(tune), previous)
+
+
 def run(tune: spec.Tune | str | os.PathLike, out: str | os.PathLike, trials: int | None = None, scheduler: str | None = None,
         workers: int | None = None, resume: bool = False, inline: bool = False, fmu_dir: str | os.PathLike | None = None,
         on_trial: Callable[[dict], Any] | None = None, progress: bool = False, max_steps: int | None = sizes.MAX_STEPS,
         announce: Callable[[str], Any] | None = None) -> tuple[pd.DataFrame, optuna.Study]:
-    """Run the tune ``tune`` (a spec.Tune or a spec's path) until its study holds ``trials``
-    finished trials (default the spec's); returns (rows as a DataFrame sorted by trial, study).
-    ``on_trial(row)`` is called in this process as each trial finishes. The size is checked
-    first (`size`, ``max_steps`` communication steps in all) and ``announce(line)`` gets the time
-    estimate (sweep.sizes.describe).
-    """
-    import sys
+    """Run a tune until its study holds ``trials`` finished trials, its size checked first (`size`).
 
+    Args:
+        tune: A `spec.Tune`, or a tune spec's path.
+        out: The trials' Parquet file (the study's journal beside it).
+        trials: The finished trials to reach (None: the spec's).
+        scheduler: A Dask scheduler's address (None: a new local cluster).
+        workers: The local cluster's worker processes (None: one per core).
+        resume: Continue the study at ``out`` (else one there is refused).
+        inline: Run the trials in this process, without Dask.
+        fmu_dir: The FMUs' folder (None: the default build folder).
+        on_trial: Called in this process with each finished trial's row.
+        progress: Show a progress bar on stderr.
+        max_steps: The most communication steps in all (None: no limit).
+        announce: Called with the time estimate's line (sweep.sizes.describe).
+
+    Returns:
+        (the rows as a DataFrame sorted by trial, the Optuna study).
+
+    Raises:
+        RunInterrupted: On Ctrl-C: the finished trials are kept, ``--resume`` runs the rest.
+    """
     from tqdm import tqdm
 
     tune = tune if isinstance(tune, spec.Tune) else spec.load(tune)
@@ -269,24 +307,12 @@ def run(tune: spec.Tune | str | os.PathLike, out: str | os.PathLike, trials: int
     out = check_output_file(out)
     measure = size(tune, n, max_steps)
     check_resume(tune, out, resume)
-    existing = resume and studies.study_path(out).exists()
-    study = studies.open_study(tune, out, resume)[0] if existing else None   # another spec's: refused here
-    client = None if inline else connect(scheduler, workers)                 # before a new study is made
-    if study is None:
-        try:
-            study = studies.open_study(tune, out, resume)[0]
-        except BaseException:
-            if client is not None:
-                close(client, scheduler)
-            raise
+    study, client = _study_and_client(tune, out, resume, None if inline else (scheduler, workers))
     todo = max(0, n - len(studies.finished(study)))
     if announce is not None:
         announce(sizes.describe(measure, 1 if client is None else sum(client.nthreads().values()), "tune"))
-    rows = [row_of(tune, t) for t in study.get_trials(deepcopy=False) if t.state.is_finished()]
-    previous = pa.Table.from_pylist(rows, schema=store.schema(*_layout(tune))) if rows else None
-    sink = store.RowStore(out, columns(tune), previous)
+    rows, sink = _rows_and_sink(tune, study, out)
     bar = tqdm(total=n, initial=n - todo, desc="psmc tune", unit="trial", disable=not progress, file=sys.stderr)
-
     def record(trial):
         row = row_of(tune, trial)
         rows.append(row)
@@ -294,7 +320,6 @@ def run(tune: spec.Tune | str | os.PathLike, out: str | os.PathLike, trials: int
         bar.update()
         if on_trial is not None:
             on_trial(row)
-
     try:
         loops = build_loops(tune, fmu_dir)
         pool = _Inline(loops) if client is None else _Cluster(client, loops, tune.digest)
