@@ -1,25 +1,37 @@
-"""The numeric API of a plant spec (contract section 5), lambdified once per spec.
+r"""The numeric API of a plant spec (contract section 5), lambdified once per spec.
 
-Each side of a spec is in the uniform form A·q̈ = f + B·u + d (`spec.Form`; A = I in the
-general form). With its parameter values substituted, every entry of A, f, B, d (the plant)
-and of Â, f̂, B̂ and their partials in q and q̇ (the model) is turned into one numpy function
-of (t, q, q̇) by sympy's ``lambdify``; an evaluation calls it and solves with A:
+Each side of a spec is in the uniform form $A \ddot q = f + B u + d$ (`spec.Form`; $A = I$ in the
+general form). With its parameter values substituted, every entry of $A, f, B, d$ (the plant)
+and of $\hat A, \hat f, \hat B$ and their partials in $q$ and $\dot q$ (the model) is turned into one numpy function
+of $(t, q, \dot q)$ by sympy's ``lambdify``; an evaluation calls it and solves with $A$:
 
-    plant:     q̈ = A⁻¹f + A⁻¹B·u + A⁻¹d                      → (f, B, d)
-    model:     F = f̂₁ + B̂₁·u,  f̂₁ = Â⁻¹f̂,  B̂₁ = Â⁻¹B̂        → (f̂₁, B̂₁)
-    Jacobians: Â·F = f̂ + B̂·u, so ∂F/∂x_j = Â⁻¹(∂f̂/∂x_j + ∂B̂/∂x_j·u − ∂Â/∂x_j·F)
-               (x = q or q̇; Â depends on q only)                → (∂F/∂q, ∂F/∂q̇), [i, j] = ∂F_i/∂x_j
+- the plant, $\ddot q = A^{-1} f + A^{-1} B u + A^{-1} d$: `Evaluators.plant` returns $(f, B, d)$, each times $A^{-1}$;
+- the model, $F = \hat f_1 + \hat B_1 u$ with $\hat f_1 = \hat A^{-1} \hat f$, $\hat B_1 = \hat A^{-1} \hat B$:
+  `Evaluators.model` returns $(\hat f_1, \hat B_1)$;
+- its Jacobians: `Evaluators.jacobians` returns $(\partial F/\partial q, \partial F/\partial \dot q)$,
+  $[i, j] = \partial F_i / \partial x_j$, from $\hat A F = \hat f + \hat B u$, for $x = q$ or $\dot q$
+  ($\hat A$ depends on $q$ only):
+
+$$\frac{\partial F}{\partial x_j} = \hat A^{-1} \left( \frac{\partial \hat f}{\partial x_j}
++ \frac{\partial \hat B}{\partial x_j} u - \frac{\partial \hat A}{\partial x_j} F \right).$$
 
 Each entry is lambdified as `symbols.evaluate` does it (no cse), so that for n = 1 the numbers are
-the scalar spec's expressions' bit for bit. The evaluators take arrays of shape (n,) (float64). The derivatives of |x|, sgn, min and max
-are taken almost everywhere (`symbols.derivative`), as the generated C takes them.
+the scalar spec's expressions' bit for bit. The evaluators take arrays of shape (n,) (float64). The
+derivatives of $\lvert x \rvert$, sgn, min and max are taken almost everywhere (`symbols.derivative`), as the generated C takes them.
 """
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy
 
 from .symbols import T, derivative, state_symbols
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from .spec import PlantSpec
 
 
 def _entries(matrix):
@@ -27,9 +39,13 @@ def _entries(matrix):
 
 
 class Evaluators:
-    """The lambdified plant and model of one spec (built once, by `dynamics.Expressions.numeric`)."""
+    """The lambdified plant and model of one spec (built once, by `dynamics.Expressions.numeric`).
 
-    def __init__(self, spec):
+    Args:
+        spec: The loaded plant spec, its parameter values substituted into every entry.
+    """
+
+    def __init__(self, spec: PlantSpec):
         self.n = n = spec.n
         qs, qds = state_symbols(n)
         plant, model = spec.forms["plant"], spec.forms["model"]
@@ -61,7 +77,7 @@ class Evaluators:
     def _vectors(self, *xs):
         return [np.asarray(x, dtype=float).reshape(self.n) for x in xs]
 
-    def plant(self, t, q, qd):
+    def plant(self, t: float, q: ArrayLike, qd: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         r"""The plant at $(t, q, \dot q)$ as $\ddot q = f + B u + d$: returns $(f, B, d)$, each times $A^{-1}$ when the form has an A.
 
         Args:
@@ -87,18 +103,33 @@ class Evaluators:
         return (A.reshape(n, n), f, B.reshape(n, n), dA_dq.reshape(n, n, n), df_dq.reshape(n, n),
                 dB_dq.reshape(n, n, n), df_dqd.reshape(n, n), dB_dqd.reshape(n, n, n))
 
-    def model(self, q, qd):
-        r"""The controller's model at $(q, \dot q)$: returns $(\hat f_1, \hat B_1) = (\hat A^{-1} \hat f, \hat A^{-1} \hat B)$,
-        of shapes (n,) and (n, n)."""
+    def model(self, q: ArrayLike, qd: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        r"""The controller's model at $(q, \dot q)$, as $F = \hat f_1 + \hat B_1 u$.
+
+        Args:
+            q: The position, shape (n,).
+            qd: The velocity $\dot q$, shape (n,).
+
+        Returns:
+            $(\hat f_1, \hat B_1) = (\hat A^{-1} \hat f, \hat A^{-1} \hat B)$, of shapes (n,) and (n, n).
+        """
         q, qd = self._vectors(q, qd)
         A, f, B, *_ = self._model_parts(q, qd)
         if not self.model_A:
             return f, B
         return np.linalg.solve(A, f), np.linalg.solve(A, B)
 
-    def jacobians(self, q, qd, u):
-        r"""The partials of the model's $F = \hat f_1 + \hat B_1 u$ at $(q, \dot q, u)$: returns
-        $(\partial F/\partial q, \partial F/\partial \dot q)$, each (n, n) with $[i, j] = \partial F_i/\partial x_j$."""
+    def jacobians(self, q: ArrayLike, qd: ArrayLike, u: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        r"""The partials of the model's $F = \hat f_1 + \hat B_1 u$ at $(q, \dot q, u)$.
+
+        Args:
+            q: The position, shape (n,).
+            qd: The velocity $\dot q$, shape (n,).
+            u: The control input, shape (n,).
+
+        Returns:
+            $(\partial F/\partial q, \partial F/\partial \dot q)$, each (n, n) with $[i, j] = \partial F_i/\partial x_j$.
+        """
         q, qd, u = self._vectors(q, qd, u)
         A, f, B, dA_dq, df_dq, dB_dq, df_dqd, dB_dqd = self._model_parts(q, qd)
         rhs = f + B @ u

@@ -12,10 +12,14 @@ from __future__ import annotations
 
 import ast
 import math
+from typing import TYPE_CHECKING
 
 import sympy
 
 from ..errors import PsmcError
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
 
 MAX_EXPONENT = 64          # |constant exponent| of a power
 MAX_LENGTH = 2000          # characters of one expression
@@ -38,11 +42,20 @@ class ExpressionError(PsmcError):
     """An expression of a spec was refused; the message names what and why."""
 
 
-def parse(text, symbols):
-    """The sympy expression of ``text`` over ``symbols`` ({name: sympy.Symbol}).
+def parse(text: str, symbols: Mapping[str, sympy.Symbol]) -> sympy.Expr:
+    """The sympy expression of a spec's expression, checked node by node before it is built.
 
-    Raises ExpressionError for a syntax error, an unknown name, a disallowed construct or
-    function, a non-finite constant, or a constant exponent beyond ±MAX_EXPONENT."""
+    Args:
+        text: The expression, at most MAX_LENGTH characters and MAX_NODES syntax nodes.
+        symbols: {name: sympy.Symbol} of the names it may use.
+
+    Returns:
+        The expression over ``symbols``.
+
+    Raises:
+        ExpressionError: A syntax error, an unknown name, a disallowed construct or function, a
+            non-finite constant, or a constant exponent beyond ±MAX_EXPONENT.
+    """
     if not isinstance(text, str):
         raise ExpressionError(f"expected an expression as a string, got {type(text).__name__}")
     if len(text) > MAX_LENGTH:

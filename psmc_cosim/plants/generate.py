@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import uuid
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from ..building.components import DEFAULT, FMUS_DIR, SourceText, Variable, load, sized
 from ..building.starts import with_starts
@@ -21,17 +22,28 @@ from ..cosim import scenarios
 from ..cosim.system import TIED
 from .spec import PlantSpec
 
+if TYPE_CHECKING:
+    import os
+
+    from ..building.components import Component, Registry
 
 GENERATED = ("Plant", "PSMC", "SMC")                    # the spec's own components (its C)
 GENERIC = ("Reference", "PID", "Monitor", "Envelope")    # built-in components sized to the spec's n
 
 
-def generated(spec: PlantSpec):
-    """{"Plant": ..., "PSMC": ..., "SMC": ...}: the component names of the spec's generated FMUs."""
+def generated(spec: PlantSpec) -> dict[str, str]:
+    """The component names of the spec's generated FMUs (its own C).
+
+    Args:
+        spec: The loaded plant spec.
+
+    Returns:
+        {"Plant": ..., "PSMC": ..., "SMC": ...}, each the spec's name and the role: {"Plant": "Arm2Plant", ...}.
+    """
     return {base: f"{spec.name}{base}" for base in GENERATED}
 
 
-def names(spec: PlantSpec):
+def names(spec: PlantSpec) -> dict[str, str]:
     """Every component of a loop on the spec (contract section 5), each named after the spec and
     sized to its n: the generated ones (`generated`) and the generic ones, built-ins sized to n
     ("Arm2Reference", "Arm2Monitor", ...), every one with the spec's default scenario as its start
@@ -51,7 +63,7 @@ def _base(spec, name):
     return load(name, n=spec.n)
 
 
-def components(spec: PlantSpec):
+def components(spec: PlantSpec) -> dict[str, Component]:
     """The spec's components {name: Component} (`names(spec)`), their C in memory and their start
     values what `psmc simulate` sets for the spec's default scenario (scenarios.defaults), so that
     a tool that sets no parameter runs that loop."""
@@ -90,7 +102,7 @@ def _with_defaults(spec, made):
     return out
 
 
-def register(spec: PlantSpec, registry=DEFAULT):
+def register(spec: PlantSpec, registry: Registry = DEFAULT) -> dict[str, str]:
     """Generate the spec's components into ``registry``; returns `names(spec)`.
 
     Args:
@@ -105,8 +117,19 @@ def register(spec: PlantSpec, registry=DEFAULT):
     return names(spec)
 
 
-def from_file(path, registry=DEFAULT):
-    """Load the spec at ``path`` and register its components in ``registry``: (spec, `names(spec)`)."""
+def from_file(path: str | os.PathLike, registry: Registry = DEFAULT) -> tuple[PlantSpec, dict[str, str]]:
+    """Load a plant spec and register its components.
+
+    Args:
+        path: The spec's TOML file.
+        registry: The component registry to add them to (default the shared one, `building.components.DEFAULT`).
+
+    Returns:
+        (the spec, `names(spec)`: {role: component name}).
+
+    Raises:
+        SpecError: The spec is refused (`load.load`).
+    """
     from .load import load as load_spec
 
     loaded = load_spec(path)

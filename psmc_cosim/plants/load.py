@@ -7,21 +7,36 @@ any other is in the scalar form (`scalar.ScalarReader`). Every reader returns th
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..specfile import SpecFile
 from .scalar import ScalarReader
 from .spec import PlantSpec, SpecError
 from .urdf_spec import UrdfReader
 from .vector import VectorReader
 
+if TYPE_CHECKING:
+    import os
 
-def reader_for(data):
-    """The reader class of a spec's tables ``data``."""
+    from .reader import SpecReader
+
+
+def reader_for(data: dict) -> type[SpecReader]:
+    """The reader class of a spec's form.
+
+    Args:
+        data: The spec's tables, as its TOML file reads.
+
+    Returns:
+        `urdf_spec.UrdfReader` when ``[plant]`` names a ``urdf``, `vector.VectorReader` when the top
+        level names ``q``, else `scalar.ScalarReader`.
+    """
     if isinstance(data.get("plant"), dict) and "urdf" in data["plant"]:
         return UrdfReader
     return VectorReader if "q" in data else ScalarReader
 
 
-def load(path) -> PlantSpec:
+def load(path: str | os.PathLike) -> PlantSpec:
     """Read and check the spec at ``path``; SpecError names the file, the key and the problem.
 
     Args:
@@ -29,6 +44,9 @@ def load(path) -> PlantSpec:
 
     Returns:
         The checked `PlantSpec`.
+
+    Raises:
+        SpecError: The file, a key or a value is refused (the message names them).
     """
     f = SpecFile.open(path, "plant spec", SpecError)
     return reader_for(f.data)(f.path, f.data, SpecError).spec()
