@@ -1,4 +1,4 @@
-"""A plant spec with n named coordinates (1 <= n <= MAX_COORDINATES = 12): a robot arm, a vehicle.
+r"""A plant spec with n named coordinates (1 <= n <= MAX_COORDINATES = 12): a robot arm, a vehicle.
 
 A spec is in vector form when it names its coordinates at the top level:
 
@@ -15,14 +15,14 @@ not a reserved name of the spec (q, qd, t, u, C keywords, the FMUs' variables, `
 with ``qd_``.
 
 The plant ([plant]) and the controller's model ([model]) are each written in one of two forms,
-mapped to the uniform form A·q̈ = f + B·u + d of the generated C (contract section 3):
+mapped to the uniform form $A \ddot q = f + B u + d$ of the generated C (contract section 3):
 
 * general: ``f`` a list of n expressions, ``B`` an n x n list of lists (rows); the plant's ``d``
-  (n expressions, default 0) is an acceleration: A = I, q̈ = f + B·u + d;
+  (n expressions, default 0) is an acceleration: $A = I$, $\ddot q = f + B u + d$;
 * manipulator: ``M`` (n x n, of q only in the model), the Coriolis/centrifugal term either as
-  the vector ``c`` = C(q, q̇)·q̇ or as the matrix ``C``, gravity ``g`` (each default 0), the
-  plant's ``d`` a torque: M·q̈ + c + g = u + d, i.e. A = M, f = −(c + g), B = I
-  (so q̈ = −M⁻¹(c + g) + M⁻¹u + M⁻¹d).
+  the vector ``c`` $= C(q, \dot q) \dot q$ or as the matrix ``C``, gravity ``g`` (each default 0), the
+  plant's ``d`` a torque: $M \ddot q + c + g = u + d$, i.e. $A = M$, $f = -(c + g)$, $B = I$
+  (so $\ddot q = -M^{-1}(c + g) + M^{-1} u + M^{-1} d$).
 
 Per coordinate, each entry below takes one value for every coordinate or a list of n:
 ``[operating_range]`` q, qd, u (a [low, high] or a list of n of them), ``[actuator]`` u_min,
@@ -30,11 +30,11 @@ u_max, ``[reference]`` (shape, amplitude, period, offset, ...: each joint its ow
 ``[initial]`` q0, qd0 and ``[controller]`` (the spec's own gains: c1, c2, k, ...).
 
 Checks on the operating range, as for a scalar spec: every entry finite, and the matrices the
-law inverts (B̂ in the general form, M̂ in the manipulator form; the plant's M too) with a
-determinant of one sign, never 0. The sample: for n = 1 the scalar grid (41 x 41 of q, q̇);
+law inverts ($\hat B$ in the general form, $\hat M$ in the manipulator form; the plant's $M$ too) with a
+determinant of one sign, never 0. The sample: for n = 1 the scalar grid (41 x 41 of $q, \dot q$);
 for n = 2 a full grid of 9 values per axis of (q, q̇) (6561 points); for n >= 3 the box's
 centre and 4000 uniform random points (seed 0): a sample, not a proof. t takes 5 values in
-[0, 10] s. Then the proofs of `range_proofs`: M and M̂ symmetric as written, and the inverted
+[0, 10] s. Then the proofs of `range_proofs`: $M$ and $\hat M$ symmetric as written, and the inverted
 matrices nonsingular on the whole range (interval branch and bound: refused with the point
 where one is singular, a warning on stderr when neither is shown within 2 s). A
 ``[controller]`` gain is held to the PSMC's declared range (`reader`). A one-coordinate spec
@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 import re
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy
@@ -53,6 +54,9 @@ from .dynamics import Expressions
 from .reader import SpecReader, as_written, numeric_gains
 from .spec import IDENTIFIER, RESERVED, Form, PlantSpec, T
 from .symbols import element, state_symbols
+
+if TYPE_CHECKING:
+    from collections.abc import Collection, Mapping
 
 MAX_COORDINATES = 12
 """The most coordinates a vector spec may name (its ``q`` list)."""
@@ -64,8 +68,12 @@ TOP = scalar.TOP | {"q"}
 class VectorReader(SpecReader):
     """Reads a spec in vector form (``q = [...]`` at the top level); see the module docstring."""
 
-    def spec(self):
-        """The `PlantSpec` of the file: its tables read, its expressions parsed, and the checks on the operating range passed."""
+    def spec(self) -> PlantSpec:
+        """Read the whole spec (SpecError, through `reader.SpecReader.fail`, at its first problem).
+
+        Returns:
+            The `PlantSpec` of the file: its tables read, its expressions parsed, the checks on the operating range passed.
+        """
         self.only_keys(self.data, "", TOP)
         name = self.spec_name("Arm")
         plant, model = self.table("plant", required=True), self.table("model", required=True)
@@ -99,8 +107,15 @@ class VectorReader(SpecReader):
         range_checks.check_on_range(self, spec)
         return spec
 
-    def coordinates(self, parameters):
-        """The top-level ``q`` list: 1 to MAX_COORDINATES distinct identifiers, none reserved nor named like one of ``parameters``."""
+    def coordinates(self, parameters: Collection[str]) -> list[str]:
+        """The top-level ``q`` list, checked.
+
+        Args:
+            parameters: The names of the spec's parameters (plant's and model's), which no coordinate may take.
+
+        Returns:
+            The coordinates' names: 1 to MAX_COORDINATES distinct identifiers, none reserved.
+        """
         names = self.data.get("q")
         if not isinstance(names, list) or not names:
             self.fail("q", f"must be a list of coordinate names such as [\"shoulder\", \"elbow\"], got {names!r}")
@@ -120,9 +135,20 @@ class VectorReader(SpecReader):
         return list(names)
 
     # ------------------------------------------------------------ the two forms
-    def form(self, table, key, symbols, texts, extra):
-        """The [plant] or [model] ``table`` (at ``key``) as a `spec.Form`: manipulator when it has ``M``, else general;
-        ``extra`` are the further keys it may hold."""
+    def form(self, table: dict, key: str, symbols: Mapping[str, sympy.Symbol], texts: dict[str, str],
+             extra: set[str]) -> Form:
+        r"""The [plant] or [model] table as a `spec.Form`: manipulator when it has ``M``, else general.
+
+        Args:
+            table: The table's contents.
+            key: ``plant`` or ``model``.
+            symbols: {name: sympy.Symbol} its expressions may use.
+            texts: {entry key: text as written}, filled with each entry read.
+            extra: The further keys the table may hold (``outputs``, ``parameters``).
+
+        Returns:
+            The side in the uniform form $A \ddot q = f + B u + d$ ($A$ None for the general form).
+        """
         kind = "manipulator" if "M" in table else "general"
         allowed = (_FORMS[kind] - ({"d"} if key == "model" else set())) | extra
         self.only_keys(table, key, allowed)
@@ -145,8 +171,20 @@ class VectorReader(SpecReader):
         d = self.exprs(table, key, "d", symbols, texts, n, default="0") if key == "plant" else None
         return Form(kind, A, f, B, d)
 
-    def entry(self, key, text, symbols, texts, hint=""):
-        """One expression (a number is taken as its text) of entry ``key``, parsed over ``symbols``."""
+    def entry(self, key: str, text: str | float, symbols: Mapping[str, sympy.Symbol], texts: dict[str, str],
+              hint: str = "") -> sympy.Expr:
+        """One expression of the spec, parsed.
+
+        Args:
+            key: The entry's key (``plant.f[1]``), named by a failure.
+            text: The expression (a number is taken as its text).
+            symbols: {name: sympy.Symbol} it may use.
+            texts: {entry key: text as written}, filled with this entry.
+            hint: What a failure adds on the names it may use.
+
+        Returns:
+            The sympy expression.
+        """
         if isinstance(text, (int, float)) and not isinstance(text, bool):
             text = repr(text)
         return self.parsed(key, text, symbols, texts, hint)
@@ -157,8 +195,22 @@ class VectorReader(SpecReader):
                 + ("the model depends on the state and its own parameters only" if key.startswith("model")
                    else "t is time"))
 
-    def exprs(self, table, key, name, symbols, texts, n, default=None):
-        """The list ``name`` of n expressions as an n x 1 sympy Matrix (``default`` for each when absent, required if None)."""
+    def exprs(self, table: dict, key: str, name: str, symbols: Mapping[str, sympy.Symbol], texts: dict[str, str], n: int,
+              default: str | None = None) -> sympy.Matrix:
+        """A list of n expressions of a table.
+
+        Args:
+            table: The [plant] or [model] table.
+            key: ``plant`` or ``model``.
+            name: The list's key in the table (``f``, ``c``, ``g``, ``d``).
+            symbols: {name: sympy.Symbol} its expressions may use.
+            texts: {entry key: text as written}, filled with each entry.
+            n: The number of coordinates.
+            default: Each expression when the list is absent (None: the list is required).
+
+        Returns:
+            The n x 1 sympy Matrix.
+        """
         where = f"{key}.{name}"
         value = table.get(name, [default] * n if default is not None else None)
         if value is None:
@@ -169,8 +221,21 @@ class VectorReader(SpecReader):
         return sympy.Matrix([self.entry(f"{where}[{i + 1}]", v, symbols, texts, self._hint(key))
                              for i, v in enumerate(value)])
 
-    def matrix(self, table, key, name, symbols, texts, n):
-        """The n x n matrix ``name`` (a list of n rows of n expressions) as a sympy Matrix."""
+    def matrix(self, table: dict, key: str, name: str, symbols: Mapping[str, sympy.Symbol], texts: dict[str, str],
+               n: int) -> sympy.Matrix:
+        """An n x n matrix of a table, a list of n rows of n expressions.
+
+        Args:
+            table: The [plant] or [model] table.
+            key: ``plant`` or ``model``.
+            name: The matrix's key in the table (``B``, ``M``, ``C``).
+            symbols: {name: sympy.Symbol} its expressions may use.
+            texts: {entry key: text as written}, filled with each entry.
+            n: The number of coordinates.
+
+        Returns:
+            The n x n sympy Matrix.
+        """
         where = f"{key}.{name}"
         rows = table.get(name)
         if rows is None:
@@ -186,8 +251,15 @@ class VectorReader(SpecReader):
                               for j, v in enumerate(row)] for i, row in enumerate(rows)])
 
     # ------------------------------------------------------------ per-coordinate tables
-    def limits(self, n):
-        """The [actuator] limits as an (n, 2) array of [u_min, u_max] per coordinate (±inf when absent; u_min < u_max)."""
+    def limits(self, n: int) -> np.ndarray:
+        """The [actuator] limits, checked (u_min < u_max).
+
+        Args:
+            n: The number of coordinates.
+
+        Returns:
+            An (n, 2) array of [u_min, u_max] per coordinate (±inf when absent).
+        """
         table = self.table("actuator")
         self.only_keys(table, "actuator", {"u_min", "u_max"})
         lo = self.per("actuator.u_min", table["u_min"], n) if "u_min" in table else [-math.inf] * n
