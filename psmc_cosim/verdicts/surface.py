@@ -10,22 +10,17 @@ from ..analysis.result import StabilityResult
 from ..errors import check_number
 
 
-def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, dmax=None,
-            m_hat=DEFAULT_M_HAT, c_hat=DEFAULT_C_HAT):
-    r"""Stability and bound analysis of the error dynamics (11) for the surface (c1, c2).
+def analyze(c1: float, c2: float, kappa: float | None = None, *, k: float | None = None, lam: float | None = None,
+            P: float | None = None, D: float | None = None, step: float | None = None, dmax: float | None = None,
+            m_hat: float = DEFAULT_M_HAT, c_hat: float = DEFAULT_C_HAT) -> StabilityResult:
+    r"""Stability and bound analysis of the error dynamics (11) for the surface $(c_1, c_2)$.
 
-    Reports the poles of M, the Hurwitz verdict (`is_hurwitz`), ωn and ζ (`control.damp`),
-    settling time and overshoot of the step response of G1 (`control.step_info`), the
-    Lyapunov matrix of ``MᵀP + PM = -I`` (`lyapunov_matrix`) with its eigenvalues and the
-    residual ``max |MᵀP + PM + I|``, ``‖g‖₁``, ``‖g₂‖₁`` (`impulse_l1_norm`) and ``‖G1‖∞``
-    (`hinf_norm`), all of `analysis.stability`; with ``kappa`` the ultimate bounds
-    (`ultimate_bounds`).
-
-    The reaching condition is checked when k, D and dmax are given (`reaching_condition`,
-    λ adds the bound on s), the sampling condition when step, P and D are given
-    (`sampling_condition`).  c1 and c2 must be finite (<= 0 is allowed and reported as
-    not Hurwitz); k, lam, P, D, step, m_hat must be finite and > 0, kappa and dmax
-    finite and >= 0; otherwise `ParameterError` names the parameter.
+    Reports the poles of M, the Hurwitz verdict (`is_hurwitz`), $\omega_n$ and $\zeta$ (`control.damp`), settling time and
+    overshoot of the step response of $G_1$ (`control.step_info`), the Lyapunov matrix of $M^\top P + P M = -I$
+    (`lyapunov_matrix`) with its eigenvalues and the residual $\max \lvert M^\top P + P M + I \rvert$, $\lVert g \rVert_1$,
+    $\lVert g_2 \rVert_1$ (`impulse_l1_norm`) and $\lVert G_1 \rVert_\infty$ (`hinf_norm`), all of `analysis.stability`; with
+    ``kappa`` the ultimate bounds (`ultimate_bounds`). The reaching condition is checked when k, D and dmax are given
+    (`reaching_condition`; $\lambda$ adds the bound on s), the sampling condition when step, P and D are (`sampling_condition`).
 
     Args:
         c1: the surface's $c_1$.
@@ -42,6 +37,10 @@ def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, 
 
     Returns:
         The `StabilityResult`: the numbers of M, the bounds, the conditions checked, ``ok`` and the verdict line.
+
+    Raises:
+        ParameterError: c1 or c2 not finite (<= 0 is allowed: not Hurwitz); k, lam, P, D, step, m_hat or c_hat not
+            finite and > 0; kappa or dmax not finite and >= 0.
     """
     c1, c2 = stability.surface_parameters(c1, c2)
     given = {name: check_number(name, value, minimum=0.0, strict=strict) for name, value, strict in (
@@ -49,7 +48,6 @@ def analyze(c1, c2, kappa=None, *, k=None, lam=None, P=None, D=None, step=None, 
         ("step", step, True), ("dmax", dmax, False)) if value is not None}
     m_hat = check_number("m_hat", m_hat, minimum=0.0)
     c_hat = check_number("c_hat", c_hat, minimum=0.0)
-
     found = stability.surface_properties(c1, c2)
     notes = []
     if found.pop("lyapunov_inaccurate"):
@@ -137,9 +135,16 @@ def _format_eigenvalues(values):
                      for v in values)
 
 
-def format_table(result, verdict=True):
-    """The table of ``psmc check``: the one-line verdict (unless ``verdict`` is False: the
-    command prints its overall verdict last), then the aligned rows."""
+def format_table(result: StabilityResult, verdict: bool = True) -> str:
+    """The table of ``psmc check``.
+
+    Args:
+        result: What `analyze` found.
+        verdict: Begin with the one-line verdict (False: the command prints its overall verdict last).
+
+    Returns:
+        The verdict line, then the aligned rows of the numbers and conditions, then the notes.
+    """
     r = result
     rows = [("eigenvalues of M", _format_eigenvalues(r.eigenvalues)),
             ("natural frequency wn", "-" if r.omega_n is None else f"{r.omega_n:.6g} rad/s"),
