@@ -7,8 +7,17 @@ import contextlib
 import io
 import re
 from concurrent.futures import ProcessPoolExecutor
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Iterator, Sequence
+
+    from matplotlib.figure import Figure
+    from numpy.typing import ArrayLike
+
+    Call = tuple[Callable[..., str], tuple]   # a deferred draw: (fn, args)
 
 _PLACEHOLDER = re.compile(r"<!--figure (\d+)-->")
 _DEFERRED = []   # the active deferral: a list of (fn, args), or none
@@ -23,8 +32,15 @@ def pyplot():
     return plt
 
 
-def svg_of(fig):
-    """The figure as an inline ``<svg>`` element (the figure is closed)."""
+def svg_of(fig: Figure) -> str:
+    """A matplotlib figure as inline SVG, the figure closed.
+
+    Args:
+        fig: The figure (laid out tight here).
+
+    Returns:
+        Its ``<svg>`` element, without the XML declaration.
+    """
     fig.tight_layout()
     buf = io.StringIO()
     fig.savefig(buf, format="svg")
@@ -33,9 +49,18 @@ def svg_of(fig):
     return text[text.index("<svg"):]
 
 
-def downsample(t, x, n=2000):
-    """Keep at most ~2n points: per bucket the min and the max, in time order, so that
-    chattering stays visible."""
+def downsample(t: ArrayLike, x: ArrayLike, n: int = 2000) -> tuple[np.ndarray, np.ndarray]:
+    """At most ~2n points of a signal: per bucket the min and the max, in time order, so that
+    chattering stays visible.
+
+    Args:
+        t: The times.
+        x: The values, one per time.
+        n: The number of buckets.
+
+    Returns:
+        (times, values): the inputs themselves when they have at most 2n points.
+    """
     t, x = np.asarray(t), np.asarray(x)
     if t.size <= 2 * n:
         return t, x
@@ -50,7 +75,7 @@ def downsample(t, x, n=2000):
     return np.array(ts), np.array(xs)
 
 
-def time_series(series, ylabel: str, title: str, logy: bool = False) -> str:
+def time_series(series: Sequence[tuple[str, ArrayLike, ArrayLike]], ylabel: str, title: str, logy: bool = False) -> str:
     """[(label, t, x)] against time, one figure.
 
     Args:
@@ -75,8 +100,16 @@ def time_series(series, ylabel: str, title: str, logy: bool = False) -> str:
     return svg_of(fig)
 
 
-def draw(fn, *args):
-    """fn(*args) (an SVG string) now, or a placeholder for it inside ``deferring()``."""
+def draw(fn: Callable[..., str], *args: Any) -> str:
+    """A figure drawn now, or a placeholder for it inside ``deferring()``.
+
+    Args:
+        fn: The function that draws it, returning SVG (picklable: `fill` may call it in another process).
+        *args: Its arguments.
+
+    Returns:
+        ``fn(*args)``, or inside ``deferring()`` the placeholder that `fill` replaces.
+    """
     if not _DEFERRED:
         return fn(*args)
     calls = _DEFERRED[-1]
@@ -85,8 +118,12 @@ def draw(fn, *args):
 
 
 @contextlib.contextmanager
-def deferring():
-    """Defer every ``draw`` in the block; yields the list of calls for ``fill``."""
+def deferring() -> Iterator[list[Call]]:
+    """Defer every ``draw`` in the block (a context manager).
+
+    Yields:
+        The list of the block's calls, in placeholder order, for ``fill``.
+    """
     calls = []
     _DEFERRED.append(calls)
     try:
@@ -100,7 +137,7 @@ def _call(call):
     return fn(*args)
 
 
-def fill(text, calls, workers):
+def fill(text: str, calls: Sequence[Call], workers: int) -> str:
     """``text`` with each placeholder replaced by its figure, drawn ``workers`` processes at a time.
 
     Args:
