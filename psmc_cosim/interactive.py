@@ -39,9 +39,15 @@ import json
 from dataclasses import dataclass, field
 from functools import cache
 from importlib import resources
+from typing import TYPE_CHECKING
 
 import markupsafe
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from numpy.typing import ArrayLike
 
 COLUMNS = 1200
 """The overview's columns: about the pixels of a plot across the page."""
@@ -98,10 +104,20 @@ class Series:
     """False: the envelope is of a sampled trace, not of every step."""
 
 
-def fold(t0, dt, lo, hi, columns=COLUMNS):
-    """Bucket envelopes (lo[i], hi[i] over [t0 + i dt, t0 + (i + 1) dt)) merged into at most
-    ``columns`` columns of whole buckets: min of the lows, max of the highs (exact: a min of
-    mins is the min over the union). Returns an Envelope."""
+def fold(t0: float, dt: float, lo: ArrayLike, hi: ArrayLike, columns: int = COLUMNS) -> Envelope:
+    r"""Bucket envelopes merged into at most ``columns`` columns of whole buckets: min of the lows,
+    max of the highs (exact: a min of mins is the min over the union).
+
+    Args:
+        t0: The first bucket's start (s).
+        dt: The buckets' width (s).
+        lo: The minimum of bucket i, over $[t_0 + i\,dt, t_0 + (i + 1)\,dt)$.
+        hi: The maximum of bucket i.
+        columns: The most columns.
+
+    Returns:
+        The Envelope of the columns, each the same whole number of buckets wide (the last one's missing buckets empty).
+    """
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     per = max(1, -(-lo.size // columns))           # buckets per column, rounded up
     n = -(-lo.size // per)
@@ -111,9 +127,15 @@ def fold(t0, dt, lo, hi, columns=COLUMNS):
     return Envelope(float(t0), float(dt) * per, lo, hi)
 
 
-def zigzag(envelope):
-    """The Envelope as a line (t, x) for a static plot: per column, its min and its max at the
-    column's centre, alternately min first and max first (as the page draws it)."""
+def zigzag(envelope: Envelope) -> tuple[np.ndarray, np.ndarray]:
+    """An Envelope as a line for a static plot, as the page draws it.
+
+    Args:
+        envelope: The Envelope.
+
+    Returns:
+        (t, x): per column, its min and its max at the column's centre, alternately min first and max first.
+    """
     e = envelope
     t = np.repeat(e.t0 + (np.arange(len(e.lo)) + 0.5) * e.dt, 2)
     up = np.arange(len(e.lo)) % 2 == 0
@@ -121,8 +143,17 @@ def zigzag(envelope):
     return t, x
 
 
-def envelope_of(t, x, columns=COLUMNS):
-    """The Envelope of samples ``x`` at uniformly spaced times ``t`` (each sample its own bucket)."""
+def envelope_of(t: ArrayLike, x: ArrayLike, columns: int = COLUMNS) -> Envelope:
+    """The Envelope of samples (each sample its own bucket, centred on its time).
+
+    Args:
+        t: Uniformly spaced times.
+        x: The samples, one per time.
+        columns: The most columns (`fold`).
+
+    Returns:
+        The Envelope.
+    """
     t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
     dt = (t[-1] - t[0]) / (t.size - 1) if t.size > 1 else 1.0
     return fold(t[0] - dt / 2, dt, x, x, columns)
@@ -169,7 +200,8 @@ def _marks(series):
     return [{"t0": a, "t1": b, "label": label} for _, (a, b, label) in sorted(seen.items())]
 
 
-def plot(series, title, ylabel, xlabel="t [s]", svg="", logy=False, logx=False, plot_id=None):
+def plot(series: Sequence[Series], title: str, ylabel: str, xlabel: str = "t [s]", svg: str = "", logy: bool = False,
+         logx: bool = False, plot_id: str | None = None) -> markupsafe.Markup:
     """The HTML fragment of one interactive plot, with its static SVG for print and for no JavaScript.
 
     Args:
@@ -206,8 +238,12 @@ def _own(name):
     return resources.files("psmc_cosim").joinpath("templates", name).read_text(encoding="utf-8")
 
 
-def assets():
-    """The ``<style>`` and ``<script>`` every page with plots carries once (uPlot inlined, no request)."""
+def assets() -> markupsafe.Markup:
+    """What every page with plots carries once (uPlot inlined: no request).
+
+    Returns:
+        The ``<style>`` and ``<script>`` elements, uPlot's and the plots' own.
+    """
     return markupsafe.Markup(
         f"<style>{_vendor('uPlot.min.css')}\n{_own('interactive.css')}</style>\n"
         f"<script>{_vendor('uPlot.iife.min.js')}</script>\n<script>{_own('interactive.js')}</script>")

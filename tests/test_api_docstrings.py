@@ -30,28 +30,16 @@ import api  # noqa: E402  (docs/hooks/api.py: the pages' ::: blocks)
 # listed here whose gaps are all filled makes the test fail, so the list only shrinks.
 GAPS_ALLOWED = {
     "psmc_cosim.cosim.master", "psmc_cosim.cosim.system",
-    "psmc_cosim.plants.load", "psmc_cosim.plants.spec", "psmc_cosim.plants.vector", "psmc_cosim.plants.reader",
-    "psmc_cosim.plants.expressions", "psmc_cosim.plants.generate", "psmc_cosim.plants.numeric",
-    "psmc_cosim.plants.evaluators",
-    "psmc_cosim.verdicts.surface", "psmc_cosim.verdicts.plant_conditions", "psmc_cosim.verdicts.premises",
+    "psmc_cosim.plants.spec", "psmc_cosim.plants.reader", "psmc_cosim.plants.numeric",
+    "psmc_cosim.verdicts.plant_conditions", "psmc_cosim.verdicts.premises",
     "psmc_cosim.verdicts.gains", "psmc_cosim.verdicts.overall", "psmc_cosim.intervals",
     "psmc_cosim.design.gain_rule", "psmc_cosim.design.spec_writer",
     "psmc_cosim.tune.spec", "psmc_cosim.tune.objective",
-    "psmc_cosim.figures", "psmc_cosim.interactive",
 }
 # Entries that cannot take their sections without breaking tests/test_layout.py's limits (a module at
-# 400 lines, a function at 60 counting its docstring): their prose says what the sections would.
-NO_ROOM = {
-    "psmc_cosim.cosim.container.build_container",      # 53 lines of 60; seven parameters
-    "psmc_cosim.export.export_ssp",                     # Raises: export.py is at 399 lines
-    "psmc_cosim.export.export_crosscheck", "psmc_cosim.export.system_structure", "psmc_cosim.export.crosscheck_model_dir",
-    "psmc_cosim.report.measure.measure", "psmc_cosim.report.measure.outcome",   # measure.py is at 400 lines
-    "psmc_cosim.report.measure.all_runs",
-    "psmc_cosim.robots.urdf.load",                      # urdf.py is at 399 lines
-    "psmc_cosim.sweep.spec.Runs", "psmc_cosim.sweep.spec.Draws", "psmc_cosim.sweep.spec.Runs.point",   # spec.py: 400
-    "psmc_cosim.sweep.spec.Runs.steps", "psmc_cosim.sweep.spec.Runs.describe", "psmc_cosim.sweep.spec.Draws.describe",
-    "psmc_cosim.tune.execute.run",                      # 59 lines of 60
-}
+# 400 lines, a function at 60 counting its docstring): their prose says what the sections would. Empty
+# now (the modules at 400 lines were split); a new entry names the limit it meets.
+NO_ROOM: set[str] = set()
 SKIP_PARAMS = {"self", "cls"}
 
 
