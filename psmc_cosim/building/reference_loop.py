@@ -37,6 +37,10 @@ _LOCK = threading.Lock()
 _RECORDINGS = {}
 
 
+class LoopNotStarted(BuildError):
+    """The family's loop failed at its first step (an FMU refused its start values)."""
+
+
 @dataclass(frozen=True)
 class Partners:
     """What the build gives the reference runs: the fingerprint of an FMU's sources
@@ -104,7 +108,10 @@ def inputs(component, version, partners, points):
         names, role = family(component.name)
     except BuildError as exc:
         return held, f"no reference loop ({exc}): the inputs held at their start values."
-    steps, rows, ran = recording(names, version, partners)
+    try:
+        steps, rows, ran = recording(names, version, partners)
+    except LoopNotStarted as exc:   # e.g. a built-in sized family: its start values are no n-coordinate loop
+        return held, f"{exc}: the inputs held at their start values."
     cols = columns(names)
     feeds = sources(component, role, names)
     at = np.searchsorted(steps, points)
@@ -175,7 +182,7 @@ def _run(names, version, partners, start, step, steps):
             for inst in instances.values():
                 inst.free()
     if len(rows) == 0:
-        raise BuildError(f"the reference loop of {', '.join(names.values())} failed at its start")
+        raise LoopNotStarted(f"the reference loop of {', '.join(names.values())} failed at its start")
     if len(rows) < len(steps):  # the loop stopped (an FMU refused a step, or a value became non-finite): its last row held
         rows = np.concatenate([rows, np.repeat(rows[-1:], len(steps) - len(rows), axis=0)])
     return steps, rows, len(rows)
