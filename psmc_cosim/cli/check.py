@@ -77,13 +77,15 @@ def add(sub):
 def gains_per_coordinate(option, text, n, minimum=None, limit=None, plant=True):
     """A gain flag's text as n values: one value (every coordinate) or a comma list of n; None
     when not given. ParameterError naming the flag (and n for a wrong count)."""
+    from ..plants.symbols import wording
+
     if text is None:
         return None
     parts = text.split(",")
     if len(parts) not in (1, n):
         whose = "the plant has" if plant else "without --plant there is"
-        raise ParameterError(f"{option} has {len(parts)} values, {whose} n = {n} coordinate"
-                             f"{'s' if n > 1 else ''}: give one value (every coordinate) or {n}")
+        raise ParameterError(f"{option} has {len(parts)} values, {whose} n = {n} "
+                             f"{wording(n, 'coordinate', 'coordinates')}: give one value (every coordinate) or {n}")
     values = [number(option, part.strip() if len(parts) > 1 else text, minimum, limit=limit) for part in parts]
     return np.array(values * (n if len(values) == 1 else 1), dtype=float)
 
@@ -94,14 +96,15 @@ def in_effect(loaded, names, n, given):
     from ..plants.numeric import gain
     from ..verdicts.gains import declared_defaults, effective_gains
 
-    values = effective_gains(loaded, declared_defaults(names), psmc_flags(given, n))
+    values = effective_gains(loaded, declared_defaults(names), psmc_flags(given))
     return {key: gain(values, name, n) for key, name in PSMC_NAME.items()
             if name in values or f"{name}[1]" in values}
 
 
-def psmc_flags(given, n):
-    """The flags given ({key: (n,)}) by the PSMC's parameter names: a float each for n = 1."""
-    return {PSMC_NAME[k]: (float(v[0]) if n == 1 else v) for k, v in given.items()}
+def psmc_flags(given):
+    """The flags given ({key: (n,)}) by the PSMC's parameter names (`verdicts.gains.element_gains` names
+    their elements: one value for one coordinate)."""
+    return {PSMC_NAME[k]: v for k, v in given.items()}
 
 
 def _inputs(args):
@@ -153,6 +156,7 @@ def _analyses(n, gains, given, scalars):
 
 
 def run_check(args):
+    from ..plants.symbols import prefix
     from ..verdicts import premises as premise_run
     from ..verdicts.overall import overall
 
@@ -165,7 +169,7 @@ def run_check(args):
         if plant is not None:
             loaded, names, _ = plant
             step = scalars.get("step") or loaded.sample_time or PAPER_STEP
-            conditions, premises, on_run = premise_run.verdicts(loaded, names, psmc_flags(given, n), step,
+            conditions, premises, on_run = premise_run.verdicts(loaded, names, psmc_flags(given), step,
                                                                 horizon or premise_run.DEFAULT_HORIZON,
                                                                 run=not args.no_run, budget=args.budget_seconds)
     except ParameterError as exc:
@@ -181,7 +185,7 @@ def run_check(args):
         print(verdict)
     for i, result in enumerate(results):
         for warning in result.warnings:
-            where = "" if n == 1 else f"{nv.label(i)}: "
+            where = "" if nv is None else prefix(i, nv.coordinates)
             print(f"psmc check: warning: {where}{warning}", file=sys.stderr)
     return EXIT_OK if ok else EXIT_FAILED
 
@@ -218,7 +222,7 @@ def _print(results, conditions, premises, on_run, nv, args, horizon):
 
 
 def _json(results, conditions, premises, on_run, nv, args, ok, verdict):
-    """n = 1: the analysis's own dict (as before); n > 1: one per coordinate under "coordinates";
+    """One coordinate: the analysis's own dict (as before); several: one per coordinate under "coordinates";
     the plant's conditions and premises, and the overall verdict."""
     if len(results) == 1:
         data = results[0].to_dict()

@@ -5,7 +5,8 @@ A plant has n coordinates. Coordinate i (0-based) of a per-coordinate variable i
 coordinate (a scalar plant's variables keep their names: ``q``, ``k``, ``u``), else ``q[2]``
 (the FMI 2 element names, ``style="fmi"``) or ``q_2`` (the scalars of the generated C and the
 sympy symbols, ``style="c"``). `wording` is the same decision for a text: what a label, unit or
-title reads for one coordinate (the scalar text) and for several.
+title reads for one coordinate (the scalar text) and for several; `prefix` and `listed` are the
+two texts every per-coordinate detail is written with.
 """
 from __future__ import annotations
 
@@ -24,14 +25,14 @@ def wording(n, one, several):
 
 def element(name, i, n, style="fmi"):
     """Coordinate i's (0-based) element of ``name`` for n coordinates: ``name`` for n = 1, else
-    ``name[i+1]`` (style "fmi") or ``name_{i+1}`` (style "c")."""
+    ``name[i+1]`` (style "fmi"), ``name_{i+1}`` (style "c") or ``name{i+1}`` (style "plain")."""
     return indexed(name, i + 1, n, style)
 
 
 def indexed(name, index, n, style="fmi"):
-    """``name`` for n = 1, else ``name[index]`` (style "fmi") or ``name_index`` (style "c"):
-    `element` with any index text (a coordinate's name, say)."""
-    return wording(n, name, f"{name}[{index}]" if style == "fmi" else f"{name}_{index}")
+    """``name`` for n = 1, else ``name[index]`` (style "fmi"), ``name_index`` (style "c") or ``nameindex``
+    (style "plain": a proof's axis, ``u2``): `element` with any index text (a coordinate's name, say)."""
+    return wording(n, name, {"fmi": f"{name}[{index}]", "c": f"{name}_{index}", "plain": f"{name}{index}"}[style])
 
 
 def elements(name, n, style="fmi"):
@@ -43,6 +44,16 @@ def label(i, coordinates):
     """Coordinate i as an output names it: ``q[2] (elbow)``, or ``q`` for one coordinate."""
     name = element("q", i, len(coordinates))
     return wording(len(coordinates), name, f"{name} ({coordinates[i]})")
+
+
+def prefix(i, coordinates):
+    """What a per-coordinate text of coordinate i starts with: ``q[2] (elbow): ``, nothing for one coordinate."""
+    return wording(len(coordinates), "", f"{label(i, coordinates)}: ")
+
+
+def listed(texts):
+    """Texts of one value per coordinate as one text: ``[a, b]``, or the one text itself for one coordinate."""
+    return wording(len(texts), texts[0], "[" + ", ".join(texts) + "]")
 
 
 def state_symbols(n):

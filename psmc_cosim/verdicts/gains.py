@@ -17,7 +17,7 @@ from ..plants.symbols import element
 
 def element_name(name, i, n):
     """The name of element i (0-based) of a per-coordinate variable ``name``: ``name`` for
-    n = 1, ``name[i+1]`` for n > 1 (the Monitor's outputs and the PSMC's parameters alike)."""
+    n = 1, else ``name[i+1]`` (the Monitor's outputs and the PSMC's parameters alike; `symbols.element`)."""
     return element(name, i, n)
 
 
@@ -37,8 +37,9 @@ def element_gains(gains, n):
 
 
 def spec_gains(spec):
-    """The spec's own controller gains: [controller] of a scalar spec, ``spec.gains`` of an n-DOF one."""
-    return dict(spec.controller) if spec.n == 1 else dict(spec.gains)
+    """The spec's own controller gains: its [controller] table as written (one value or n per gain, a
+    named choice such as ``surface`` one string), as `element_gains` names them."""
+    return dict(spec.controller)
 
 
 def declared_defaults(names):

@@ -3,6 +3,7 @@ then a plant spec's conditions (`plant_conditions`) and the premises of its run 
 as one line that names what failed first and where, or says that everything checked holds."""
 from __future__ import annotations
 
+from ..plants.symbols import wording
 from .premises import DEFAULT_HORIZON
 
 
@@ -19,7 +20,7 @@ def ok(conditions, premises):
 def overall(results, conditions=(), premises=(), label=None, horizon=None):
     """(ok, the overall verdict line). ``results``: the `StabilityResult` of each coordinate;
     ``conditions``, ``premises``: a plant spec's PlantChecks ([] without a spec; premises [] when
-    not run); ``label(i)``: coordinate i's name (needed for n > 1); ``horizon``: the premise
+    not run); ``label(i)``: coordinate i's name (needed for several coordinates); ``horizon``: the premise
     run's T [s] (None: DEFAULT_HORIZON).
 
     The first failure decides: a surface not Hurwitz (or a failed reaching/sampling check), then a plant
@@ -29,7 +30,7 @@ def overall(results, conditions=(), premises=(), label=None, horizon=None):
         results: the `StabilityResult` of each coordinate.
         conditions: a plant spec's condition PlantChecks (() without a spec).
         premises: the premise PlantChecks of the run (() when not run).
-        label: ``label(i)`` gives coordinate i's name (needed for n > 1).
+        label: ``label(i)`` gives coordinate i's name (needed for several coordinates).
         horizon: the premise run's T [s] (None: DEFAULT_HORIZON).
 
     Returns:
@@ -38,7 +39,7 @@ def overall(results, conditions=(), premises=(), label=None, horizon=None):
     n = len(results)
     for i, r in enumerate(results):
         if not r.ok:
-            return False, r.verdict if n == 1 else f"FAIL at {label(i)}: {r.verdict}"
+            return False, wording(n, "", f"FAIL at {label and label(i)}: ") + r.verdict
     failed = next((c for c in conditions if c.holds is False or c.status == "fails"), None)
     if failed is not None:
         return False, f"FAIL: the plant condition '{failed.name}' fails: {failed.detail}"
@@ -50,7 +51,7 @@ def overall(results, conditions=(), premises=(), label=None, horizon=None):
     unproved = next((c for c in conditions if not proved(c)), None)
     if unproved is not None:
         return False, f"NOT PROVED: the plant condition '{unproved.name}' is not proved: {unproved.detail}"
-    head = results[0].verdict if n == 1 else f"OK: M is Hurwitz for each of the {n} coordinates"
+    head = wording(n, results[0].verdict, f"OK: M is Hurwitz for each of the {n} coordinates")
     if not conditions:
         return True, head
     unchecked = [c.key for c in (*conditions, *premises) if c.holds is None]

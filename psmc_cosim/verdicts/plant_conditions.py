@@ -9,11 +9,11 @@ f̂1 = f̂ + B̂·f_PD and the working surface (DESIGN.md sections 3 and 7):
 * B̂ nonsingular on the range with det B̂ of one sign (n = 1: b̂ bounded away from 0 with one
   sign; the law (12) solves with J4 = ∂f̂1/∂x4 = B̂·D);
 * J4 = B̂·D invertible: its smallest singular value min σ(B̂·D) > 0 (n = 1: min |b̂|·D);
-* n > 1: B̂ well conditioned: cond₂(B̂) <= COND_LIMIT = 1e8 over the range. The law solves
+* B̂ well conditioned: cond₂(B̂) <= COND_LIMIT = 1e8 over the range. The law solves
   J4·X = diag(m_p) at each step; an LU's relative error is about cond·ε, so 1e8 keeps it below
   about 2e-8 (ε = 2.2e-16), seven correct digits of f_SMC, whereas the verdicts resolve effects
   down to 1e-9 m (the proxy-mass claim): past 1e8 the solve's rounding is no longer negligible
-  beside them. (n = 1: cond = 1 identically, the row is left out.)
+  beside them. (n = 1: cond = 1 identically, the row is left out: `keys`.)
 * reaching, per coordinate i: ṡ = −k∘sgn s − λ∘s + (C2 + J2)·d with J2 = ∂f̂1/∂x2 =
   ∂F/∂q̇ − B̂·D (F = f̂ + B̂·u, u over operating_range.u) and the model error
   d = q̈ − f̂1 = (f − f̂) + (B − B̂)·u + d_true, so s_i reaches 0 where
@@ -22,7 +22,9 @@ f̂1 = f̂ + B̂·f_PD and the working surface (DESIGN.md sections 3 and 7):
 * sampling: h <= D_i/P_i for every coordinate.
 
 Gains are scalars (every coordinate) or (n,) arrays. Each check returns one `PlantCheck`
-(``coordinates`` holds the per-coordinate rows for n > 1); `evaluate_all` runs them all.
+(``coordinates`` holds the per-coordinate rows of several coordinates); `evaluate_all` runs them all.
+Every check is written once, for n coordinates; what it is called for one coordinate and for
+several is `NAMES` and `QUANTITIES` (`name`, `quantity`), shared with the proofs of `proved`.
 They hold on a run only while it stays in the range: `premises` verifies that on one run.
 """
 from __future__ import annotations
@@ -34,10 +36,53 @@ import numpy as np
 
 from ..analysis.conditions import sampling_condition
 from ..plants.numeric import samples, view
+from ..plants.symbols import listed, wording
 
 GRID = 41
 HORIZON = 10.0     # [s] of t over which f, B, d are sampled
 COND_LIMIT = 1e8   # largest cond₂(B̂) accepted (see the module docstring)
+KEYS = ("sign", "b_hat", "dfhat1_dx4", "conditioning", "reaching", "sampling")
+"""The conditions' keys, in the order `evaluate_all` and `proved.prove_all` return them (`keys`)."""
+# The conditions' names by key (a proof's own name under "<key> proved"): (one coordinate, several), or one text for both.
+NAMES = {
+    "sign": ("b and b̂ of one sign: b/b̂ > 0", "B·B̂⁻¹ with eigenvalues of positive real part"),
+    "b_hat": ("b̂ bounded away from 0 on the operating range", "det B̂ bounded away from 0 on the operating range"),
+    "b_hat proved": ("b̂ bounded away from 0 on the operating range", "B̂ nonsingular on the operating range: λ_min(B̂ᵀB̂) > 0"),
+    "dfhat1_dx4": ("∂f̂1/∂x4 = b̂·D invertible", "∂f̂1/∂x4 = B̂·D invertible"),
+    "dfhat1_dx4 proved": "∂f̂1/∂x4 = B̂·D invertible",
+    "conditioning": "B̂ well conditioned: cond(B̂) <= {limit:g}",
+    "reaching": ("reaching: k > sup|g|·sup|d|", "reaching: k_i > Σ_j sup|(C2 + J2)_ij|·sup|d_j|"),
+    "reaching proved": ("reaching: k > W = sup|(c2 + J2)·d|", "reaching: k_i > W_i = sup|((C2 + J2)·d)_i|"),
+    "sampling": ("sampling: h <= D/P", "sampling: h <= D_i/P_i"),
+}
+# The quantity each condition bounds, by key as NAMES: (one coordinate, several).
+QUANTITIES = {
+    "sign": ("b/b̂", "Re λ(B·B̂⁻¹)"), "sign proved": ("b/b̂", "min Re λ(B·B̂⁻¹)"), "b_hat": ("b̂", "det B̂"),
+    "dfhat1_dx4": ("|b̂·D|", "σ_min(B̂·D)"), "reaching proved": ("W/k", "max_i W_i/k_i"), "sampling": ("D/P", "D_i/P_i"),
+}
+
+
+def keys(n, drop=()):
+    """The keys of KEYS a spec of n coordinates has (but ``drop``): cond₂ of a 1 x 1 B̂ is 1, so the
+    conditioning row is left out for one coordinate."""
+    return tuple(k for k in KEYS if k not in drop and (k != "conditioning" or n > 1))
+
+
+def name(key, n, **values):
+    """The name of condition ``key`` (a NAMES key) for n coordinates (``values`` fill in a limit)."""
+    text = NAMES[key]
+    return (text if isinstance(text, str) else wording(n, *text)).format(**values)
+
+
+def quantity(key, n):
+    """The quantity condition ``key`` bounds (a QUANTITIES key), for n coordinates."""
+    return wording(n, *QUANTITIES[key])
+
+
+def coordinate_rows(n, rows):
+    """A check's per-coordinate rows as `PlantCheck.coordinates` keeps them: none for one coordinate
+    (its check is the row), else ``rows``."""
+    return wording(n, (), tuple(rows))
 
 
 @dataclass(frozen=True)
@@ -50,7 +95,7 @@ class PlantCheck:
     detail: str
     key: str = ""            # short id: the condition's (premises.CONDITION_PREMISES) or the premise's
     at: float | None = None  # a premise: the time [s] it first failed (None: it held, or no time known)
-    coordinates: tuple = ()  # n > 1: ({"coordinate", "holds", "value"}, ...) per coordinate
+    coordinates: tuple = ()  # several coordinates: ({"coordinate", "holds", "value"}, ...) per coordinate
     status: str | None = None  # a proved condition (verdicts.proved): "proved", "fails" or "not proved"
     point: dict | None = None  # where it fails: {"q": [...], "qd": [...], "u": [...], "t": ...} (status "fails")
 
@@ -72,7 +117,7 @@ def _finite(x):
 def _where(nv, pts, i, with_t=True):
     """The sample point ``i`` (an index into the points' shape) as text."""
     def vec(x):
-        return f"{x[0][i]:g}" if nv.n == 1 else "[" + ", ".join(f"{x[j][i]:g}" for j in range(nv.n)) + "]"
+        return listed([f"{x[j][i]:g}" for j in range(nv.n)])
     return f"q = {vec(pts['q'])}, qd = {vec(pts['qd'])}" + (f", t = {pts['t'][i]:g} s" if with_t else "")
 
 
@@ -101,13 +146,12 @@ def same_sign(spec, horizon=HORIZON):
     _, B, _ = nv.plant(pts["t"], pts["q"], pts["qd"])
     low, high = _real_eigenvalues(_right_divide(B, nv.model(pts["q"], pts["qd"])[1]))
     lo, hi = float(np.min(low)), float(np.max(high))
-    what = "b/b̂" if nv.n == 1 else "Re λ(B·B̂⁻¹)"
-    name = "b and b̂ of one sign: b/b̂ > 0" if nv.n == 1 else "B·B̂⁻¹ with eigenvalues of positive real part"
+    what, title = quantity("sign", nv.n), name("sign", nv.n)
     if lo > 0:
-        return PlantCheck(name, True, lo, f"{what} in [{lo:.4g}, {hi:.4g}] over the range and t in [0, {horizon:g}] s",
+        return PlantCheck(title, True, lo, f"{what} in [{lo:.4g}, {hi:.4g}] over the range and t in [0, {horizon:g}] s",
                           "sign")
     i = np.unravel_index(np.argmin(low), low.shape)
-    return PlantCheck(name, False, lo, f"{what} in [{lo:.4g}, {hi:.4g}]: the sign differs ({what} = {lo:.4g} at "
+    return PlantCheck(title, False, lo, f"{what} in [{lo:.4g}, {hi:.4g}]: the sign differs ({what} = {lo:.4g} at "
                                        f"{_where(nv, pts, i)}): the loop feeds back positively", "sign")
 
 
@@ -136,25 +180,23 @@ def b_hat_away_from_zero(spec):
     b = _det(B_hat)
     low = float(np.min(np.abs(b)))
     one_sign = bool(np.all(b > 0) or np.all(b < 0))
-    what = "b̂" if nv.n == 1 else "det B̂"
-    return PlantCheck(f"{what} bounded away from 0 on the operating range", one_sign, low,
+    what = quantity("b_hat", nv.n)
+    return PlantCheck(name("b_hat", nv.n), one_sign, low,
                       f"min |{what}| = {low:.4g}, sign {'+' if np.all(b > 0) else '-' if np.all(b < 0) else 'changes'}",
                       "b_hat")
 
 
 def dfhat1_dx4_invertible(spec, D):
     """J4 = B̂·D invertible on the range: min σ_min(B̂·D) > 0 (n = 1: min |b̂|·D)."""
-    if spec.n == 1:
-        _, _, B_hat = _model_on_range(spec)
-        low = float(np.min(np.abs(B_hat[0, 0]))) * float(np.asarray(D).reshape(-1)[0])
-        return PlantCheck("∂f̂1/∂x4 = b̂·D invertible", low > 0, low, f"min |b̂·D| = {low:.4g} (D = {float(D):g})",
-                          "dfhat1_dx4")
-    low = float(np.min(_smallest_singular(_model_on_range(spec, D)[2])))
-    return PlantCheck("∂f̂1/∂x4 = B̂·D invertible", low > 0, low, f"min σ_min(B̂·D) = {low:.4g}", "dfhat1_dx4")
+    nv, _, J4 = _model_on_range(spec, D)
+    low = float(np.min(_smallest_singular(J4)))
+    D = np.broadcast_to(np.asarray(D, float), (nv.n,))
+    return PlantCheck(name("dfhat1_dx4", nv.n), low > 0, low,
+                      f"min {quantity('dfhat1_dx4', nv.n)} = {low:.4g}" + wording(nv.n, f" (D = {D[0]:g})", ""), "dfhat1_dx4")
 
 
 def conditioning(spec, limit=COND_LIMIT):
-    """cond₂(B̂) <= limit over the range (n > 1; see the module docstring for the limit)."""
+    """cond₂(B̂) <= limit over the range (several coordinates, `keys`; the module docstring says why the limit)."""
     nv, pts, B_hat = _model_on_range(spec)
     with np.errstate(all="ignore"):
         cond = np.linalg.cond(np.moveaxis(B_hat, (0, 1), (-2, -1)))
@@ -162,7 +204,7 @@ def conditioning(spec, limit=COND_LIMIT):
     worst = float(np.max(cond))
     i = np.unravel_index(np.argmax(cond), cond.shape)
     holds = worst <= limit
-    return PlantCheck(f"B̂ well conditioned: cond(B̂) <= {limit:g}", holds, worst,
+    return PlantCheck(name("conditioning", nv.n, limit=limit), holds, worst,
                       f"max cond₂(B̂) = {worst:.4g} at {_where(nv, pts, i, with_t=False)}"
                       + ("" if holds else f": above {limit:g}, the LU solve of the law loses more than 8 of its 16 digits"),
                       "conditioning")
@@ -181,9 +223,9 @@ def _matvec(M, v):
 def reaching(spec, c2, k, D, horizon=HORIZON):
     """Per coordinate i: k_i > Σ_j sup|(C2 + J2)_ij|·sup|d_j| (n = 1: k > sup|g|·sup|d|)."""
     nv = view(spec)
-    name = "reaching: k > sup|g|·sup|d|" if nv.n == 1 else "reaching: k_i > Σ_j sup|(C2 + J2)_ij|·sup|d_j|"
+    title = name("reaching", nv.n)
     if nv.ranges["u"] is None:
-        return PlantCheck(name, None, None, "not checked: the spec gives no operating_range.u to bound the input over",
+        return PlantCheck(title, None, None, "not checked: the spec gives no operating_range.u to bound the input over",
                           "reaching")
     n = nv.n
     c2, k, D = (np.broadcast_to(np.asarray(x, float), (n,)) for x in (c2, k, D))
@@ -199,16 +241,13 @@ def reaching(spec, c2, k, D, horizon=HORIZON):
     sup_d = _sup_abs_rows(d)
     need = (sup_g * sup_d[None, :]).sum(axis=1)
     holds = k > need
-    if n == 1:
-        return PlantCheck(name, bool(holds[0]), float(need[0]),
-                          f"sup|g| = {sup_g[0, 0]:.4g}, sup|d| = {sup_d[0]:.4g}, product {need[0]:.4g}, k = {k[0]:g}",
-                          "reaching")
-    rows = tuple({"coordinate": nv.coordinates[i], "holds": bool(holds[i]), "value": float(need[i])} for i in range(n))
+    rows = ({"coordinate": nv.coordinates[i], "holds": bool(holds[i]), "value": float(need[i])} for i in range(n))
     worst = int(np.argmin(k - need))
-    detail = "; ".join(f"{nv.label(i)}: Σ_j sup|(C2+J2)_ij|·sup|d_j| = {need[i]:.4g} vs k = {k[i]:g}"
-                       f"{'' if holds[i] else ' FAILS'}" for i in range(n))
-    detail += " (sup|d| = [" + ", ".join(f"{x:.4g}" for x in sup_d) + "])"
-    return PlantCheck(name, bool(np.all(holds)), float(need[worst]), detail, "reaching", coordinates=rows)
+    sums = "; ".join(f"{nv.label(i)}: Σ_j sup|(C2+J2)_ij|·sup|d_j| = {need[i]:.4g} vs k = {k[i]:g}"
+                     f"{'' if holds[i] else ' FAILS'}" for i in range(n)) + f" (sup|d| = [{', '.join(f'{x:.4g}' for x in sup_d)}])"
+    product = f"sup|g| = {sup_g[0, 0]:.4g}, sup|d| = {sup_d[0]:.4g}, product {need[0]:.4g}, k = {k[0]:g}"
+    return PlantCheck(title, bool(np.all(holds)), float(need[worst]), wording(n, product, sums), "reaching",
+                      coordinates=coordinate_rows(n, rows))
 
 
 def sampling(step, P, D):
@@ -216,21 +255,18 @@ def sampling(step, P, D):
     P, D = np.atleast_1d(np.asarray(P, float)), np.atleast_1d(np.asarray(D, float))
     P, D = np.broadcast_arrays(P, D)
     found = [sampling_condition(step, float(p), float(d)) for p, d in zip(P, D)]
-    if len(found) == 1:
-        return PlantCheck("sampling: h <= D/P", bool(found[0].holds), float(step),
-                          f"h = {step:g}, D/P = {D[0] / P[0]:.4g}", "sampling")
-    limits = ", ".join(f"{s.limit:.4g}" for s in found)
-    return PlantCheck("sampling: h <= D_i/P_i", all(s.holds for s in found), float(step),
-                      f"h = {step:g}, D_i/P_i = [{limits}]", "sampling")
+    n = len(found)
+    return PlantCheck(name("sampling", n), all(s.holds for s in found), float(step),
+                      f"h = {step:g}, {quantity('sampling', n)} = {listed([f'{s.limit:.4g}' for s in found])}", "sampling")
 
 
 def evaluate_all(spec, *, c2, k, D, P, step, horizon=HORIZON):
     """Every plant condition for the gains given (scalars or (n,) arrays; the PSMC FMU's when the
     CLI has none), t over [0, horizon] where the plant depends on time."""
-    found = [same_sign(spec, horizon), b_hat_away_from_zero(spec), dfhat1_dx4_invertible(spec, D)]
-    if spec.n > 1:
-        found.append(conditioning(spec))
-    return found + [reaching(spec, c2, k, D, horizon), sampling(step, P, D)]
+    checks = {"sign": lambda: same_sign(spec, horizon), "b_hat": lambda: b_hat_away_from_zero(spec),
+              "dfhat1_dx4": lambda: dfhat1_dx4_invertible(spec, D), "conditioning": lambda: conditioning(spec),
+              "reaching": lambda: reaching(spec, c2, k, D, horizon), "sampling": lambda: sampling(step, P, D)}
+    return [checks[key]() for key in keys(spec.n)]
 
 
 def format_lines(checks):

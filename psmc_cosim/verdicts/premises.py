@@ -18,7 +18,7 @@ checks, from the Monitor's outputs:
 * ``no_divergence``: |q| <= q_limit (ten widths of operating_range.q past its farther end,
   `divergence_limit`) held and no FMU failed.
 
-Per coordinate (n > 1): each premise holds when it holds for every coordinate i, read from the
+Per coordinate: each premise holds when it holds for every coordinate i, read from the
 Monitor's per-coordinate outputs ``<metric>[i]`` (n-DOF contract section 4; plain ``<metric>``
 for n = 1, `gains.element_name`): q_i, q̇_i, u_i within operating_range row i, and sup|s_i| <= B_i, the
 sampled bound of coordinate i from its own Monitor numbers, gains (c1_i, k_i, λ_i, P_i, D_i) and
@@ -66,7 +66,8 @@ from ..plants.tube import stated_margins
 from ..sweep import runner
 from ..sweep.columns import box_exit_text, decode_box_exit_signal
 from .gains import declared_defaults, effective_gains, element_gains, element_name
-from .plant_conditions import PlantCheck, evaluate_all
+from ..plants.symbols import prefix
+from .plant_conditions import PlantCheck, coordinate_rows, evaluate_all
 
 DEFAULT_HORIZON = 10.0  # [s]: the scenarios' horizon and the t range the conditions sample
 """The run's horizon $T$ [s] unless given: the scenarios' horizon and the t range $[0, T]$ the conditions sample."""
@@ -169,20 +170,18 @@ def premise_checks(spec, row, psmc, step):
 
 
 def _combine(nv, name, key, found):
-    """One premise from its per-coordinate PlantChecks ``found``: n = 1 the coordinate's own;
-    else it holds where every coordinate does, the detail names each one (failures first) and
-    ``at`` is the earliest failure."""
-    if nv.n == 1:
-        return found[0]
-    rows = tuple({"coordinate": nv.coordinates[i], "holds": c.holds, "value": c.value} for i, c in enumerate(found))
+    """One premise from its per-coordinate PlantChecks ``found``: it holds where every coordinate
+    does, the detail names each one (failures first; one coordinate: its own detail) and ``at`` is
+    the earliest failure."""
+    rows = ({"coordinate": nv.coordinates[i], "holds": c.holds, "value": c.value} for i, c in enumerate(found))
     states = [c.holds for c in found]
     holds = False if False in states else None if None in states else True
     order = sorted(range(nv.n), key=lambda i: (found[i].holds is not False, found[i].holds is not None, i))
-    detail = "; ".join(f"{nv.label(i)}: {found[i].detail}" for i in order)
+    detail = "; ".join(f"{prefix(i, nv.coordinates)}{found[i].detail}" for i in order)
     times = [c.at for c in found if c.holds is False and c.at is not None]
     values = [c.value for c in found if c.value is not None]
     value = min(times) if key.startswith("range_") and times else max(values) if values else None
-    return PlantCheck(name, holds, value, detail, key, min(times) if times else None, rows)
+    return PlantCheck(name, holds, value, detail, key, min(times) if times else None, coordinate_rows(nv.n, rows))
 
 
 def range_premise(spec, row, signal, failed=False):
@@ -233,8 +232,7 @@ def sup_b_hat(spec, psmc, row, n=21, i=0):
     hi = [(row[element_name("max_q", i, nv.n)], row[element_name("max_qd", i, nv.n)]) for i in range(nv.n)]
     q, qd = box_points(nv, np.array(lo), np.array(hi), n)
     B_hat = np.abs(nv.model(q, qd)[1])
-    row_i = B_hat[i, 0] if nv.n == 1 else B_hat[i].sum(axis=0)
-    return float(np.max(row_i))
+    return float(np.max(B_hat[i].sum(axis=0)))
 
 
 def sampled_bounds(spec, row, psmc, step):
@@ -347,8 +345,6 @@ def verdicts(spec, names, gains, step, horizon, fmu_dir=None, run=True, budget=N
     n = view(spec).n
     psmc = effective_gains(spec, declared_defaults(names), gains)
     c2, k, D, P = (gain(psmc, g, n) for g in ("c2", "k", "D", "P"))
-    if n == 1:
-        c2, k, D, P = (float(x[0]) for x in (c2, k, D, P))
     if budget is None:
         conditions = evaluate_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon)
     else:

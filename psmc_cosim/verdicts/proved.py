@@ -10,14 +10,15 @@ of `enclosures` (a rigorous bound, and a lower estimate at a witness point insid
 
 The conditions:
 
-* sign (key "sign"): general form n = 1, inf b/b̂ > 0; n > 1, inf min Re λ(B·B̂⁻¹) > 0 by a
-  Lyapunov P per box (`intervals.positive_stable`). Manipulator form: inf λ_min(M) > 0 and
+* sign (key "sign"): general form, inf min Re λ(B·B̂⁻¹) > 0 by a Lyapunov P per box
+  (`intervals.positive_stable`); for one coordinate that is inf b/b̂ > 0, the quotient enclosed as one
+  expression (narrower than b·(1/b̂)). Manipulator form: inf λ_min(M) > 0 and
   inf λ_min(M̂) > 0: then B·B̂⁻¹ = M⁻¹M̂ is similar to an SPD matrix (real positive eigenvalues);
 * b̂ away from 0 (key "b_hat", general form only; the manipulator's det B̂ = 1/det M̂ check is
-  vacuous and dropped): n = 1, inf s·b̂ > 0 with s the sign at the centre; n > 1,
-  inf λ_min(B̂ᵀB̂) > 0 (B̂ nonsingular);
+  vacuous and dropped): inf λ_min(B̂ᵀB̂) > 0 (B̂ nonsingular); for one coordinate inf s·b̂ > 0 with
+  s the sign at the centre;
 * J4 = B̂·D invertible (key "dfhat1_dx4"): follows from the b̂ (general) or M̂ ≻ 0 (manipulator) proof and D > 0;
-* conditioning (n > 1): sup cond₂(M̂) <= COND_LIMIT (cond(B̂) = cond(M̂)); general form
+* conditioning (several coordinates): sup cond₂(M̂) <= COND_LIMIT (cond(B̂) = cond(M̂)); general form
   sup cond₂(B̂ᵀB̂) <= COND_LIMIT²;
 * reaching, per coordinate i: k_i > W_i = sup |((C2 + J2)·d)_i| over X × U, one supremum with u
   taken exactly (`intervals.AffineInU`) or, where J2 depends on u, u one more axis of the box; the
@@ -38,7 +39,8 @@ from .. import intervals as iv
 from . import plant_conditions as sampled
 from ..plants.symbols import label
 from .enclosures import build
-from .plant_conditions import COND_LIMIT, HORIZON, PlantCheck
+from ..plants.symbols import element
+from .plant_conditions import COND_LIMIT, HORIZON, PlantCheck, keys, name, quantity
 
 DEFAULT_BUDGET = 20.0   # [s] for every bound of one spec
 RTOL = 1e-3
@@ -106,24 +108,36 @@ def sign(enc, budget):
                         0.0, f"λ_min({label})", box) for k, label in (("M", "M"), ("Mh", "M̂"))]
         return _worst("M and M̂ positive definite: B·B̂⁻¹ = M⁻¹M̂ has real positive eigenvalues", "sign", found,
                       min(c.value for c in found)), found[1]
-    if n == 1:
+    b = iv.minimize(_least_real_part(enc), *enc.slice_for("B", "Bh"), **_opts(budget, box, 0.0))
+    return _check(name("sign", n), "sign", b, 0.0, quantity("sign proved", n), box), None
+
+
+def _least_real_part(enc):
+    """min Re λ(B·B̂⁻¹) over boxes: `intervals.positive_stable` of B·B̂⁻¹; for one coordinate the quotient
+    b/b̂ enclosed as one expression (positive_stable of a 1 x 1 matrix is its lower end, the same test, but
+    b·(1/b̂) enclosed apart is wider and its upper end, the estimate, another number)."""
+    if enc.n == 1:
         ratio = enc.make(enc.sym["B"][0, 0] / enc.sym["Bh"][0, 0])
-        b = iv.minimize(lambda lo, hi: ratio.enclose(lo, hi), *enc.slice_for("B", "Bh"), **_opts(budget, box, 0.0))
-        return _check("b and b̂ of one sign: b/b̂ > 0", "sign", b, 0.0, "b/b̂", box), None
-    b = iv.minimize(iv.positive_stable(enc.ratio()), *enc.slice_for("B", "Bh"), **_opts(budget, box, 0.0))
-    return _check("B·B̂⁻¹ with eigenvalues of positive real part", "sign", b, 0.0, "min Re λ(B·B̂⁻¹)", box), None
+        return lambda lo, hi: ratio.enclose(lo, hi)
+    return iv.positive_stable(enc.ratio())
 
 
 def b_hat(enc, budget):
-    """General form: b̂ of one sign away from 0 (n = 1), B̂ nonsingular (n > 1)."""
+    """General form: B̂ nonsingular, inf λ_min(B̂ᵀB̂) > 0; for one coordinate b̂ of one sign away from 0."""
+    box = enc.box
+    objective, what = _nonsingular(enc)
+    b = iv.minimize(objective, *enc.slice_for("Bh"), **_opts(budget, box, 0.0))
+    return _check(name("b_hat proved", enc.n), "b_hat", b, 0.0, what, box)
+
+
+def _nonsingular(enc):
+    """(the objective whose inf > 0 shows B̂ nonsingular, its name): λ_min(B̂ᵀB̂); for one coordinate s·b̂,
+    s the sign of b̂ at the centre (b̂ itself, not its square: the bound reads in b̂'s units)."""
     box, bh = enc.box, enc.fn["Bh"]
     if enc.n == 1:
-        centre = bh.at((0.5 * box.lo + 0.5 * box.hi)[None]).mid().reshape(-1)[0]
-        s = 1.0 if centre >= 0 else -1.0
-        b = iv.minimize(lambda lo, hi: bh.enclose(lo, hi)[:, 0, 0] * s, *enc.slice_for("Bh"), **_opts(budget, box, 0.0))
-        return _check("b̂ bounded away from 0 on the operating range", "b_hat", b, 0.0, f"{'' if s > 0 else '−'}b̂", box)
-    b = iv.minimize(iv.least_eigenvalue(_gram(bh)), *enc.slice_for("Bh"), **_opts(budget, box, 0.0))
-    return _check("B̂ nonsingular on the operating range: λ_min(B̂ᵀB̂) > 0", "b_hat", b, 0.0, "λ_min(B̂ᵀB̂)", box)
+        s = 1.0 if bh.at((0.5 * box.lo + 0.5 * box.hi)[None]).mid().reshape(-1)[0] >= 0 else -1.0
+        return (lambda lo, hi: bh.enclose(lo, hi)[:, 0, 0] * s), f"{'' if s > 0 else '−'}b̂"
+    return iv.least_eigenvalue(_gram(bh)), "λ_min(B̂ᵀB̂)"
 
 
 def _gram(fn):
@@ -137,22 +151,22 @@ def invertible(model_check, D, kind):
     """J4 = B̂·D invertible: from the proof that B̂ (or M̂) is nonsingular, and D > 0."""
     D = np.atleast_1d(np.asarray(D, float))
     what = "M̂ ≻ 0" if kind == "manipulator" else "B̂ nonsingular"
-    name = "∂f̂1/∂x4 = B̂·D invertible"
+    title = name("dfhat1_dx4 proved", len(D))
     if not np.all(D > 0):
-        return PlantCheck(name, False, float(D.min()), f"D = {D.min():g} is not > 0", "dfhat1_dx4", status="fails")
-    return PlantCheck(name, model_check.holds, model_check.value, f"{what} ({model_check.status}) and D > 0",
+        return PlantCheck(title, False, float(D.min()), f"D = {D.min():g} is not > 0", "dfhat1_dx4", status="fails")
+    return PlantCheck(title, model_check.holds, model_check.value, f"{what} ({model_check.status}) and D > 0",
                       "dfhat1_dx4", status=model_check.status, point=model_check.point)
 
 
 def conditioning(enc, budget, limit=COND_LIMIT):
-    """n > 1: sup cond₂(B̂) <= limit (via M̂, or B̂ᵀB̂ with limit²)."""
+    """Several coordinates (`plant_conditions.keys`): sup cond₂(B̂) <= limit (via M̂, or B̂ᵀB̂ with limit²)."""
     box = enc.box
-    name = f"B̂ well conditioned: cond(B̂) <= {limit:g}"
+    title = name("conditioning", enc.n, limit=limit)
     if enc.kind == "manipulator":
         b = iv.maximize(iv.condition(enc.fn["Mh"]), *enc.slice_for("Mh"), **_opts(budget, box, limit))
-        return _check(name, "conditioning", b, limit, "cond₂(M̂) = cond₂(B̂)", box)
+        return _check(title, "conditioning", b, limit, "cond₂(M̂) = cond₂(B̂)", box)
     b = iv.maximize(iv.condition(_gram(enc.fn["Bh"])), *enc.slice_for("Bh"), **_opts(budget, box, limit * limit))
-    return _check(name, "conditioning", b, limit * limit, "cond₂(B̂ᵀB̂) = cond₂(B̂)²", box)
+    return _check(title, "conditioning", b, limit * limit, "cond₂(B̂ᵀB̂) = cond₂(B̂)²", box)
 
 
 def reaching(enc, budget, c2, k, D):
@@ -160,12 +174,12 @@ def reaching(enc, budget, c2, k, D):
     (the enclosures of w are shared by the coordinates; see the module docstring)."""
     box, n = enc.box, enc.n
     k = np.broadcast_to(np.asarray(k, float), (n,))
-    name = "reaching: k > W = sup|(c2 + J2)·d|" if n == 1 else "reaching: k_i > W_i = sup|((C2 + J2)·d)_i|"
+    title = name("reaching proved", n)
     if box.u is None:
-        return PlantCheck(name, None, None, "not proved: the spec gives no operating_range.u to bound the input over",
+        return PlantCheck(title, None, None, "not proved: the spec gives no operating_range.u to bound the input over",
                           "reaching", status="not proved")
     if not np.all(k > 0):
-        return PlantCheck(name, False, 0.0, f"k = {k.min():g} is not > 0 (W >= 0)", "reaching", status="fails")
+        return PlantCheck(title, False, 0.0, f"k = {k.min():g} is not > 0 (W >= 0)", "reaching", status="fails")
     terms = enc.reaching_terms(c2, D)
     centre, radius = box.u.mean(axis=1), 0.5 * (box.u[:, 1] - box.u[:, 0])
     if terms[0] == "affine":
@@ -174,7 +188,7 @@ def reaching(enc, budget, c2, k, D):
     else:
         w = (lambda fn: lambda a, z: iv.absolute(fn(a, z)))(terms[1])
         lo, hi = np.concatenate([box.lo, box.u[:, 0]]), np.concatenate([box.hi, box.u[:, 1]])
-        names = box.names + (("u",) if n == 1 else tuple(f"u{j + 1}" for j in range(n)))
+        names = box.names + tuple(element("u", j, n, "plain") for j in range(n))
 
         def u_at(x):
             return x[len(box.lo):]
@@ -183,8 +197,7 @@ def reaching(enc, budget, c2, k, D):
         v = w(a, z) / iv.Interval(k)           # W_i/k_i, divided in interval arithmetic (rounded outward)
         return iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1))
     b = iv.maximize(ratio, lo, hi, budget=budget.take(), rtol=RTOL, threshold=1.0, names=names)
-    what = "W/k" if n == 1 else "max_i W_i/k_i"
-    check = _check(name, "reaching", b, 1.0, what, box, u_at)
+    check = _check(title, "reaching", b, 1.0, quantity("reaching proved", n), box, u_at)
     method = ("one supremum, u taken exactly (affine in u)" if terms[0] == "affine" else
               "one supremum, u branched on (J2 depends on u)")
     at = np.atleast_1d(w(b.witness[None], b.witness[None]).lo[0])
@@ -193,10 +206,10 @@ def reaching(enc, budget, c2, k, D):
     detail = (f"{check.detail}; so W {'<' if check.status == 'proved' else '<='} [{bound}] (the bound times k), "
               f"W at the estimate's point = [{values}], k = [{', '.join(f'{x:g}' for x in k)}] [{method}]")
     if check.status == "fails":
-        failed = "; ".join(f"{label(i, enc.spec.coordinates)}: W{'' if n == 1 else f'_{i + 1}'} >= {at[i]:.6g} "
+        failed = "; ".join(f"{label(i, enc.spec.coordinates)}: {element('W', i, n, 'c')} >= {at[i]:.6g} "
                            f"vs k = {k[i]:g} FAILS" for i in range(n) if at[i] >= k[i])
         detail = f"{failed}; {detail}"
-    return PlantCheck(name, check.holds, float(b.bound), detail, "reaching", status=check.status, point=check.point)
+    return PlantCheck(title, check.holds, float(b.bound), detail, "reaching", status=check.status, point=check.point)
 
 
 def _u_worst(terms, centre, radius, k):
@@ -252,15 +265,12 @@ def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET
     if enc is None:
         return [unproved(c, reason) if c.key != "sampling" else sampling(step, P, D)
                 for c in sampled.evaluate_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon)]
-    n = spec.n
-    parts = (2 if enc.kind == "manipulator" else 1) + (enc.kind == "general") + (n > 1) + 1
-    share = Budget(budget, parts)
+    listed = keys(spec.n, drop=("b_hat",) if enc.kind == "manipulator" else ())
+    bounds = {"sign": 2 if enc.kind == "manipulator" else 1, "b_hat": 1, "conditioning": 1, "reaching": 1}
+    share = Budget(budget, sum(bounds.get(key, 0) for key in listed))
     first, model = sign(enc, share)
-    found = [first]
     model = model if enc.kind == "manipulator" else b_hat(enc, share)
-    if enc.kind == "general":
-        found.append(model)
-    found.append(invertible(model, D, enc.kind))
-    if n > 1:
-        found.append(conditioning(enc, share))
-    return found + [reaching(enc, share, c2, k, D), sampling(step, P, D)]
+    checks = {"sign": lambda: first, "b_hat": lambda: model, "dfhat1_dx4": lambda: invertible(model, D, enc.kind),
+              "conditioning": lambda: conditioning(enc, share), "reaching": lambda: reaching(enc, share, c2, k, D),
+              "sampling": lambda: sampling(step, P, D)}
+    return [checks[key]() for key in listed]
