@@ -58,10 +58,10 @@ def _default_experiment(path, data):
 
 
 def _memory(path, data, key="memory"):
-    n = data.get(key, 0)
-    if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 1 << 20:
-        raise ValueError(f"{path}: {key} must be an integer number of doubles in [0, 1048576], got {n!r}")
-    return n
+    doubles = data.get(key, 0)
+    if isinstance(doubles, bool) or not isinstance(doubles, int) or not 0 <= doubles <= 1 << 20:
+        raise ValueError(f"{path}: {key} must be an integer number of doubles in [0, 1048576], got {doubles!r}")
+    return doubles
 
 
 def _flag(path, d, key):

@@ -46,18 +46,19 @@ class Registry:
             raise ParameterError(f"{component.name!r} is the name of a built-in component (or of one sized to n)")
         self.generated[component.name] = component
 
-    def load(self, name: str, n: int = 1) -> Component:
+    def load(self, name: str, n: int | None = None) -> Component:
         """The declaration of component ``name``: a registered (generated) one, or one of COMPONENTS,
-        sized to ``n`` degrees of freedom (1..MAX_DOF). A built-in's sized name ("Reference2") loads
-        as load("Reference", n=2)."""
-        check_dof(n)
+        sized to ``n`` degrees of freedom (1..MAX_DOF; None: as registered, a built-in at n = 1).
+        A built-in's sized name ("Reference2") loads as load("Reference", n=2)."""
+        if n is not None:
+            check_dof(n)
         if name in self.generated:
             component = self.generated[name]
         elif name in COMPONENTS:
-            return builtin(name) if n == 1 else builtin_sized(name, n)
+            return builtin_sized(name, n or 1)
         else:
             component = self._sized_name(name)
-        return component if n == 1 else sized(component, n)
+        return component if n is None else sized(component, n)
 
     def _sized_name(self, name):
         m = SIZED_NAME.fullmatch(name)

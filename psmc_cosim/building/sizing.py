@@ -54,6 +54,12 @@ def expand(declaration, n):
     return tuple(out)
 
 
+def sized_name(family, n):
+    """The name of component ``family`` sized to n: the family's own name for n = 1 (the component
+    itself), f"{family}{n}" for more (e.g. "Reference2")."""
+    return family if n == 1 else f"{family}{n}"
+
+
 def check_dof(n):
     """``n`` as a number of degrees of freedom, or ParameterError naming the allowed range."""
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_DOF:
@@ -75,7 +81,9 @@ def sized(component: Component, n: int, name: str | None = None) -> Component:
     memory = component.memory - (component.n - 1) * component.memory_per_dof + (n - 1) * component.memory_per_dof
     unsized = component.family_token or component.token
     digest = hashlib.sha256(repr((declaration, memory)).encode()).hexdigest()
-    token = unsized if n == 1 else "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"psmc-cosim/{unsized}/n={n}/{digest}")) + "}"
-    return replace(component, name=name or (family if n == 1 else f"{family}{n}"), n=n,
-                   family="" if n == 1 else family, family_token="" if n == 1 else unsized, token=token, memory=memory,
-                   declaration=() if n == 1 else declaration, variables=expand(declaration, n))
+    token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"psmc-cosim/{unsized}/n={n}/{digest}")) + "}"
+    # a sized component keeps its family (name, token and declaration); at n = 1 it is the family's own component
+    own = dict(family=family, family_token=unsized, token=token, declaration=declaration)
+    if n == 1:
+        own = dict(family="", family_token="", token=unsized, declaration=())
+    return replace(component, name=name or sized_name(family, n), n=n, memory=memory, variables=expand(declaration, n), **own)

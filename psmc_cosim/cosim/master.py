@@ -126,10 +126,10 @@ def _check_run(stop, step, start, fmi_version, master, record_every):
     if steps > MAX_STEPS:
         raise ParameterError(f"(stop - start) / step = {steps:.3g} steps, more than the limit {MAX_STEPS:.0e}: "
                              f"lower stop (--stop) or raise step (--step)")
-    n = int(round(steps))
-    if n < 1 or abs(start + n * step - stop) > 1e-9 * max(1.0, abs(stop)):
+    whole = int(round(steps))
+    if whole < 1 or abs(start + whole * step - stop) > 1e-9 * max(1.0, abs(stop)):
         raise ParameterError(f"stop - start = {stop - start} must be a whole number (>= 1) of steps {step}")
-    return stop, step, start, n
+    return stop, step, start, whole
 
 
 def recorded_rows(n, record_every):

@@ -7,6 +7,7 @@ import copy
 from dataclasses import dataclass, field
 
 from ..building.components import load
+from ..building.sizing import sized_name
 from ..errors import ParameterError
 
 
@@ -166,8 +167,7 @@ def closed_loop(controller="PSMC", parameters=None, plant="Plant", reference=Non
         The System of instances ``reference``, ``controller`` and ``plant``.
     """
     if reference is None:
-        n = load(controller).n
-        reference = "Reference" if n == 1 else f"Reference{n}"
+        reference = sized_name("Reference", load(controller).n)
     connections = [(f"reference.{v}", f"controller.{v}") for v in ("q_d", "qd_d", "qdd_d", "qddd_d")]
     connections += [("plant.q_meas", "controller.q"), ("plant.qd_meas", "controller.qd"), ("controller.u", "plant.u")]
     return System(instances={"reference": reference, "controller": controller, "plant": plant},
@@ -201,8 +201,7 @@ def _base(key):
 def monitor_for(system):
     """The Monitor component of a loop: "Monitor" for one coordinate, f"Monitor{n}" for the n of
     its controller."""
-    n = system.component("controller").n
-    return "Monitor" if n == 1 else f"Monitor{n}"
+    return sized_name("Monitor", system.component("controller").n)
 
 
 def with_monitor(system, parameters=None, groups=tuple(MONITOR_GROUPS)):
@@ -210,7 +209,7 @@ def with_monitor(system, parameters=None, groups=tuple(MONITOR_GROUPS)):
     fed by the loop's outputs of MONITOR_GROUPS ``groups`` (tracking: e1, s, u, p, q, q_d; bound:
     the PSMC's sampled-bound signals; fault: the plant's fault and measured outputs; range: q̇ for
     the range of q, q̇, u) where the loop has them: the running metrics of every step, inside any
-    master or container. For n > 1 each connection joins whole arrays (element i to element i;
+    master or container. For several coordinates each connection joins whole arrays (element i to element i;
     dfhat1_dx2 the n x n matrix). Inputs left unconnected stay 0. Parameters in TIED are copied
     from the loop (per element for arrays).
 

@@ -23,6 +23,7 @@ from ..building import components
 from ..specfile import SpecFile
 from .expressions import ExpressionError, parse
 from .spec import IDENTIFIER, NAME, RESERVED, Output, Parameter
+from .symbols import wording
 
 PER_COORDINATE = ("reference", "initial", "controller")
 
@@ -190,12 +191,10 @@ def allowed(variable):
 
 
 def as_written(table, n):
-    """A per-coordinate table as the FMUs' parameters take it: for n = 1 {key: the one value}
-    (a scalar plant's parameters are scalars); for n > 1 {key: [n values]} (a controller's
-    named choice stays one string)."""
-    if n == 1:
-        return {k: v[0] if isinstance(v, list) else v for k, v in table.items()}
-    return {k: list(v) if isinstance(v, list) else v for k, v in table.items()}
+    """A per-coordinate table as the FMUs' parameters take it: {key: [n values]}, or the one value
+    for one coordinate (a scalar plant's parameters are scalars, `symbols.wording`); a controller's
+    named choice stays one string."""
+    return {k: wording(n, v[0], list(v)) if isinstance(v, list) else v for k, v in table.items()}
 
 
 def numeric_gains(controller):

@@ -46,6 +46,11 @@ def label(ctx, i):
     return wording(n_of(ctx), "", ctx.spec.coordinates[i] if ctx.spec is not None else "")
 
 
+def prefix(ctx, i):
+    """What a row of coordinate i starts with: 'shoulder: ' (n = 1: nothing)."""
+    return wording(n_of(ctx), "", f"{label(ctx, i)}: ")
+
+
 def unit(ctx, kind, i, default="m"):
     """The unit of ``kind`` (q, qd, u) of coordinate i: ``default`` for n = 1 (the report's own
     units), else the spec's (one string for every coordinate, or a list)."""
@@ -72,8 +77,6 @@ def worst(ctx, rows, measured, bound):
     """'; largest measured / bound: shoulder x, elbow y' over each coordinate's rows ("" for one
     coordinate: its rows are the runs')."""
     n, out = n_of(ctx), []
-    if n == 1:   # a scalar report's rows are its runs': no per-coordinate summary to add
-        return ""
     for i in range(n):
         suffix = f" ({label(ctx, i)})"
         ratios = [r[measured] / r[bound] for r in rows if r["key"].endswith(suffix) and r[bound]]

@@ -15,7 +15,7 @@ from . import coords
 from .bound_claims import bound_e1, sampled_bound_s
 from .format import FORMULAS_TEX, fmt, tex_g, time_plot
 from .records import FAILS, HOLDS, Claim, Section
-from .shared_claims import chattering_check, hurwitz_m, literal_vs_working_surface, proxy_mass_arbitrary, proxy_vs_plant, tracking_section
+from .shared_claims import hurwitz_m, literal_vs_working_surface, proxy_mass_arbitrary, proxy_vs_plant
 
 CHATTERS = "The proxy p chatters while q does not (C(p) > 10 C(q))"
 T0 = 1.0   # [s]: max |e1| is measured from t0 on (the Monitor's t0 = min(1 s, half the run))
@@ -38,8 +38,7 @@ def tracking(ctx):
                      + coords.listing(ctx, [f"{fmt(e[i], coords.unit(ctx, 'q', i))} ({100 * e[i] / amp[i]:.2g} % of "
                                             f"{amp[i]:g}), k = 1: {fmt(e1[i], coords.unit(ctx, 'q', i))}"
                                             for i in range(n)]))
-    section = wording(n, lambda: tracking_section("Sinusoidal tracking", sine, k1, e[0], e1[0]),
-                      lambda: _tracking_sections(ctx, sine, k1, e, e1))()
+    section = _tracking_sections(ctx, sine, k1, e, e1)
     claim = Claim("PSMC tracks the sine: max |e1| below 1 % of the amplitude", "eqs. (11)-(12)",
                   f"{metrics.FORMULAS['max_tracking_error']}, t0 = {T0} s" + wording(n, "", ", each coordinate"),
                   number, HOLDS if all(e[i] < 0.01 * amp[i] for i in range(n)) else FAILS,
@@ -48,53 +47,52 @@ def tracking(ctx):
 
 
 def _tracking_sections(ctx, sine, k1, e, e1):
-    """Position and tracking error of every coordinate of an n-DOF plant, and its numbers."""
+    """Position and tracking error of every coordinate, and its numbers (one coordinate: the paper
+    report's section, `shared_claims.tracking_section`, its gain named k = 1e5 as there)."""
     n, svgs, rows = coords.n_of(ctx), [], []
     for i in range(n):
         q, qd, unit = coords.name("plant.q", i, n), coords.name("reference.q_d", i, n), coords.unit(ctx, "q", i)
         svgs.append(time_plot([sine.signal("q_d", qd), sine.signal("q (PSMC)", q)], unit, coords.titled(ctx, i, "position")))
-        k = f"k = {coords.param(sine.run, ctx.quick, 'controller.k', i):.4g}"
+        k = wording(n, "k = 1e5", f"k = {coords.param(sine.run, ctx.quick, 'controller.k', i):.4g}")
         svgs.append(time_plot([sine.signal(f"q - q_d, {k}", q, qd), k1.signal("q - q_d, k = 1", q, qd)], unit,
                               coords.titled(ctx, i, "tracking error")))
-        label = coords.label(ctx, i)
-        rows += [(f"{label}: max |e1| after 1 s, {k}", fmt(e[i], unit)),
-                 (f"{label}: max |e1| after 1 s, k = 1", fmt(e1[i], unit)),
-                 (f"{label}: ratio {k} / k = 1", fmt(e[i] / e1[i]))]
-    return Section("Sinusoidal tracking", "the PSMC tracking error is small on every coordinate", "".join(svgs), rows)
+        at = coords.prefix(ctx, i)
+        rows += [(f"{at}max |e1| after 1 s, {k}", fmt(e[i], unit)),
+                 (f"{at}max |e1| after 1 s, k = 1", fmt(e1[i], unit)),
+                 (f"{at}ratio {k} / k = 1", fmt(e[i] / e1[i]))]
+    return Section("Sinusoidal tracking", "the PSMC tracking error is small" + wording(n, "", " on every coordinate"),
+                   "".join(svgs), rows)
 
 
 def proxy_vs_plant_chattering(ctx):
     """On the sine with the paper's k, the proxy takes the switching, the plant does not:
-    C(p_i) > 10 C(q_i) on every coordinate i."""
-    return wording(coords.n_of(ctx), _chattering_one, _chattering_per_coordinate)(ctx, CHATTERS)
-
-
-def _chattering_one(ctx, claim):
-    """One coordinate: the paper report's check of proxy vs plant chattering, on the sine."""
-    return chattering_check(ctx, "sine", claim, "Section III", "Proxy vs plant")
-
-
-def _chattering_per_coordinate(ctx, claim):
-    """C(p_i) > 10 C(q_i) on every coordinate i of an n-DOF plant, with each coordinate's plot."""
+    C(p_i) > 10 C(q_i) on every coordinate i, with each coordinate's plot (one coordinate: the paper
+    report's check, `shared_claims.chattering_check`, whose number adds max |e1|). A run that
+    diverged has no chattering to compare: the claim fails (and, of several coordinates, has no section)."""
     o, n = ctx.res["sine"], coords.n_of(ctx)
     k = coords.param(o.run, ctx.quick, "controller.k", 0)
-    if o.diverged_at is not None:
-        verdict, number = proxy_vs_plant(o)[:2]
-        return Claim(claim, "Section III", metrics.FORMULAS["chattering_index"], number, verdict), None
-    ci_p, ci_q = _per_coordinate(o, "chattering_p", n), _per_coordinate(o, "chattering_q", n)
-    u = [coords.unit(ctx, "qd", i) for i in range(n)]
-    number = coords.listing(ctx, [f"C(p) = {fmt(ci_p[i], u[i])}, C(q) = {fmt(ci_q[i], u[i])}" for i in range(n)])
+    verdict, number, ci_p, ci_q = proxy_vs_plant(o)   # the run's: diverged, or coordinate 1's numbers
+    if o.diverged_at is None:
+        ci_p, ci_q = _per_coordinate(o, "chattering_p", n), _per_coordinate(o, "chattering_q", n)
+        verdict = HOLDS if all(ci_p[i] > 10 * ci_q[i] for i in range(n)) else FAILS
+    ci_p, ci_q = (list(x) if isinstance(x, list) else [x] * n for x in (ci_p, ci_q))
+    u = [coords.unit(ctx, "qd", i, "m/s") for i in range(n)]
+    number = wording(n, number, number if o.diverged_at is not None else coords.listing(
+        ctx, [f"C(p) = {fmt(ci_p[i], u[i])}, C(q) = {fmt(ci_q[i], u[i])}" for i in range(n)]))
     svgs, rows = [], []
     for i in range(n):
         svgs.append(time_plot([o.signal("p (proxy)", coords.name("controller.p", i, n)),
                                o.signal("q (plant)", coords.name("plant.q", i, n))], coords.unit(ctx, "q", i),
                               coords.titled(ctx, i, f"k = {k:g}")))
-        rows += [(f"{coords.label(ctx, i)}: chattering index of p", fmt(ci_p[i], u[i])),
-                 (f"{coords.label(ctx, i)}: chattering index of q", fmt(ci_q[i], u[i]))]
-    holds = all(ci_p[i] > 10 * ci_q[i] for i in range(n))
-    return (Claim(claim, "Section III", metrics.FORMULAS["chattering_index"] + f"; k = {k:g}, each coordinate", number,
-                  HOLDS if holds else FAILS, FORMULAS_TEX["chattering_index"] + f"; $k = {tex_g(k)}$"),
-            Section("Proxy vs plant", "p chatters, q does not, on every coordinate", "".join(svgs), rows))
+        rows += [(f"{coords.prefix(ctx, i)}chattering index of p", fmt(ci_p[i], u[i])),
+                 (f"{coords.prefix(ctx, i)}chattering index of q", fmt(ci_q[i], u[i]))]
+    claim = Claim(CHATTERS, "Section III", metrics.FORMULAS["chattering_index"] + f"; k = {k:g}" + wording(n, "", ", each coordinate"),
+                  number, verdict, FORMULAS_TEX["chattering_index"] + f"; $k = {tex_g(k)}$")
+    section = Section("Proxy vs plant", "p chatters, q does not" + wording(n, "", ", on every coordinate"), "".join(svgs), rows)
+    if o.diverged_at is not None:
+        claim, section = wording(n, (claim, section), (Claim(CHATTERS, "Section III", metrics.FORMULAS["chattering_index"],
+                                                             number, verdict), None))
+    return claim, section
 
 
 def surface_and_input(ctx):
@@ -105,8 +103,7 @@ def surface_and_input(ctx):
     limits = ctx.spec.actuator_limits
     svgs, rows = [], []
     for i in range(n):
-        m, label = coords.monitor(o.monitor, i, n), coords.label(ctx, i)
-        prefix = wording(n, "", f"{label}: ")
+        m, prefix = coords.monitor(o.monitor, i, n), coords.prefix(ctx, i)
         svgs.append(time_plot([o.signal("s", coords.name("controller.s", i, n))], coords.unit(ctx, "qd", i, "m/s"),
                               coords.titled(ctx, i, "sliding variable s")))
         u_unit = coords.unit(ctx, "u", i, "N")

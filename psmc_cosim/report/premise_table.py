@@ -4,6 +4,7 @@ an n-DOF spec each condition and premise also has one row per coordinate (its ve
 named by spec.coordinates), below the combined row whose detail names every coordinate."""
 from __future__ import annotations
 
+from ..plants.symbols import wording
 from ..verdicts import premises
 
 QUICK_HORIZON = 1.0  # [s] of the premise run in --quick mode (else premises.DEFAULT_HORIZON)
@@ -26,12 +27,15 @@ def rows(spec, names, quick=False, fmu_dir=None, gains=None):
 
 
 def _command(spec, names, horizon):
-    """The `psmc check` command of the same verdicts: the scalar gains on its command line for
-    n = 1; an n-DOF spec's per-coordinate gains are the spec's own (its [controller] table)."""
-    if spec.n > 1:
-        return f"psmc check --plant {spec.path.name} --horizon {horizon:g}"
-    c1, c2 = (premises_gain(names, spec, k) for k in ("c1", "c2"))
-    return f"psmc check --c1 {c1:g} --c2 {c2:g} --plant {spec.path.name} --horizon {horizon:g}"
+    """The `psmc check` command of the same verdicts: a scalar spec's gains c1, c2 on its command line;
+    several coordinates' gains are the spec's own (its [controller] table), not repeated."""
+    from ..plants.numeric import gain
+    from ..verdicts.gains import declared_defaults, effective_gains
+
+    values = effective_gains(spec, declared_defaults(names), {})
+    c1, c2 = (gain(values, k, spec.n) for k in ("c1", "c2"))
+    flags = wording(spec.n, f"--c1 {c1[0]:g} --c2 {c2[0]:g} ", "")
+    return f"psmc check {flags}--plant {spec.path.name} --horizon {horizon:g}"
 
 
 def _coordinates(check):
@@ -49,10 +53,3 @@ def _split(detail, labels):
     starts = sorted((detail.find(label), i) for i, label in enumerate(labels) if label in detail)
     ends = [s for s, _ in starts[1:]] + [len(detail)]
     return {i: detail[s + len(labels[i]):e].rstrip("; ") for (s, i), e in zip(starts, ends)}
-
-
-def premises_gain(names, spec, name):
-    """The PSMC's value of ``name`` for the spec (its [controller] table, else the FMU's start)."""
-    from ..building.components import load
-
-    return float(spec.controller.get(name, load(names["PSMC"]).variable(name).start))

@@ -2,13 +2,15 @@
 before it runs, and, from a trial's Monitor metrics, its objective values, its constraint values
 (Optuna's convention: c <= 0 where the constraint holds) and its feasibility.
 
-Rejection (DESIGN.md section 4), with the trial's gains (searched, else the spec's values):
-* M = [[0, 1], [-c1, -c2]] Hurwitz, i.e. c1 > 0 and c2 > 0 (`stability.is_hurwitz`);
-* sampling h <= D/P (`conditions.sampling_condition`);
-* reaching k > |c2 - D/m̂|·dmax when the spec gives ``dmax`` (`conditions.reaching_condition`);
+Rejection (DESIGN.md section 4), with the trial's gains (searched, else the spec's values), per
+coordinate i (a scalar controller's gains are coordinate 1's, named as they are):
+* M_i = [[0, 1], [-c1_i, -c2_i]] Hurwitz, i.e. c1_i > 0 and c2_i > 0 (`stability.is_hurwitz`);
+* sampling h <= D_i/P_i (`conditions.sampling_condition`);
+* reaching k > |c2 - D/m̂|·dmax when a scalar controller's spec gives ``dmax`` (`conditions.reaching_condition`);
   for a plant spec every condition of `verdicts.plant_conditions.evaluate_all` (reaching over its operating range);
-  for n > 1 the proofs of `verdicts.proved.prove_all` within TUNE_BUDGET seconds: a trial is rejected where a
-  condition fails at a point of the range (a condition not proved in that budget does not reject it).
+  for a controller of several coordinates the proofs of `verdicts.proved.prove_all` within TUNE_BUDGET seconds:
+  a trial is rejected where a condition fails at a point of the range (a condition not proved in that budget
+  does not reject it).
 A trial is feasible when it was not rejected, no scenario diverged or failed, and every
 constraint holds.
 """
@@ -21,9 +23,10 @@ import numpy as np
 
 from ..analysis import conditions, stability
 from ..errors import PsmcError
+from ..plants.symbols import element, wording
 
 DIVERGED = "diverged"   # the extra constraint of every trial: 1 when a scenario diverged, else 0
-TUNE_BUDGET = 2.0       # [s] of branch and bound per n > 1 trial (verdicts.proved)
+TUNE_BUDGET = 2.0       # [s] of branch and bound per trial of several coordinates (verdicts.proved)
 GAINS = ("c1", "c2", "k", "lambda", "P", "D", "m_hat", "c_hat")
 
 
@@ -47,20 +50,26 @@ def gains(tune, params):
     return out
 
 
+def coordinates(g):
+    """The number of coordinates of a trial's gains: the length of its list gains (1 without any)."""
+    return max((len(v) for v in g.values() if isinstance(v, list)), default=1)
+
+
 def _per_coordinate_rejection(tune, g):
-    """The conditions of an n-DOF trial per coordinate i: M_i = [[0, 1], [-c1_i, -c2_i]] Hurwitz and
+    """The conditions of a trial per coordinate i: M_i = [[0, 1], [-c1_i, -c2_i]] Hurwitz and
     h <= D_i/P_i (the plant spec's coupled conditions follow in `rejection`)."""
-    n = max(len(v) for v in g.values() if isinstance(v, list))
+    n = coordinates(g)
     at = {name: (v if isinstance(v, list) else [v] * n) for name, v in g.items()}
     for i in range(n):
+        name = {base: element(base, i, n) for base in ("c1", "c2", "P", "D")}
         if "c1" in at and "c2" in at and not stability.is_hurwitz(at["c1"][i], at["c2"][i]):
-            return (f"rejected: M of coordinate {i + 1} is not Hurwitz (c1[{i + 1}] = {at['c1'][i]:.6g}, "
-                    f"c2[{i + 1}] = {at['c2'][i]:.6g}; needs c1 > 0 and c2 > 0)")
+            return (f"rejected: M{wording(n, '', f' of coordinate {i + 1}')} is not Hurwitz ({name['c1']} = "
+                    f"{at['c1'][i]:.6g}, {name['c2']} = {at['c2'][i]:.6g}; needs c1 > 0 and c2 > 0)")
         if {"P", "D"} <= set(at) and min(at["P"][i], at["D"][i]) > 0:
             s = conditions.sampling_condition(tune.step, at["P"][i], at["D"][i])
             if not s.holds:
-                return (f"rejected: sampling condition fails on coordinate {i + 1}: h = {s.step:.6g} > "
-                        f"D[{i + 1}]/P[{i + 1}] = {s.limit:.6g}")
+                return (f"rejected: sampling condition fails{wording(n, '', f' on coordinate {i + 1}')}: h = "
+                        f"{s.step:.6g} > {name['D']}/{name['P']} = {s.limit:.6g}")
     return ""
 
 
@@ -72,23 +81,12 @@ def plant_spec(path):
     return from_file(path)
 
 
-def _scalar_rejection(tune, g):
-    """M Hurwitz and h <= D/P of a scalar trial."""
-    if "c1" in g and "c2" in g and not stability.is_hurwitz(g["c1"], g["c2"]):
-        return f"rejected: M is not Hurwitz (c1 = {g['c1']:.6g}, c2 = {g['c2']:.6g}; needs c1 > 0 and c2 > 0)"
-    if {"P", "D"} <= set(g) and min(g["P"], g["D"]) > 0:
-        s = conditions.sampling_condition(tune.step, g["P"], g["D"])
-        if not s.holds:
-            return f"rejected: sampling condition fails: h = {s.step:.6g} > D/P = {s.limit:.6g}"
-    return ""
-
-
 def rejection(tune, params):
-    """Why the analytic conditions reject ``params`` ("" when they do not): per coordinate (n > 1)
-    or scalar, then a plant spec's every condition (the coupled reaching of n > 1 included)."""
+    """Why the analytic conditions reject ``params`` ("" when they do not): per coordinate, then a plant
+    spec's every condition (the coupled reaching of several coordinates included)."""
     g = gains(tune, params)
     vector = any(isinstance(v, list) for v in g.values())
-    reason = _per_coordinate_rejection(tune, g) if vector else _scalar_rejection(tune, g)
+    reason = _per_coordinate_rejection(tune, g)
     if reason:
         return reason
     if tune.plant is not None and {"c2", "k", "P", "D"} <= set(g):
@@ -96,7 +94,7 @@ def rejection(tune, params):
 
         spec, _ = plant_spec(tune.plant)
         at = {name: np.asarray(g[name], float) if vector else g[name] for name in ("c2", "k", "P", "D")}
-        if vector:   # n > 1: the proofs (verdicts.proved), a trial rejected where a condition fails at a point
+        if vector:   # several coordinates: the proofs (verdicts.proved), a trial rejected where a condition fails at a point
             from ..verdicts.proved import prove_all
             found = prove_all(spec, **at, step=tune.step, budget=TUNE_BUDGET)
         else:
