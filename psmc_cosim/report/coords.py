@@ -75,10 +75,10 @@ def rows_of(ctx):
 
 def worst(ctx, rows, measured, bound):
     """'; largest measured / bound: shoulder x, elbow y' over each coordinate's rows ("" for one
-    coordinate: its rows are the runs')."""
+    coordinate: its rows are the runs', keyed by run alone)."""
     n, out = n_of(ctx), []
     for i in range(n):
         suffix = f" ({label(ctx, i)})"
-        ratios = [r[measured] / r[bound] for r in rows if r["key"].endswith(suffix) and r[bound]]
+        ratios = [r[measured] / r[bound] for r in rows if r.get("key", "").endswith(suffix) and r[bound]]
         out.append(f"{label(ctx, i)} {fmt(max(ratios, default=math.nan))}")
     return wording(n, "", f"; largest {'sup |s|' if measured == 'sup_s' else 'sup |e1|'} / bound: {', '.join(out)}")

@@ -71,14 +71,15 @@ def proxy_vs_plant_chattering(ctx):
     diverged has no chattering to compare: the claim fails (and, of several coordinates, has no section)."""
     o, n = ctx.res["sine"], coords.n_of(ctx)
     k = coords.param(o.run, ctx.quick, "controller.k", 0)
-    verdict, number, ci_p, ci_q = proxy_vs_plant(o)   # the run's: diverged, or coordinate 1's numbers
-    if o.diverged_at is None:
+    u = [coords.unit(ctx, "qd", i, "m/s") for i in range(n)]
+    if o.diverged_at is not None:   # no chattering to compare
+        verdict, number, *_ = proxy_vs_plant(o)
+        ci_p = ci_q = [math.nan] * n
+    else:
         ci_p, ci_q = _per_coordinate(o, "chattering_p", n), _per_coordinate(o, "chattering_q", n)
         verdict = HOLDS if all(ci_p[i] > 10 * ci_q[i] for i in range(n)) else FAILS
-    ci_p, ci_q = (list(x) if isinstance(x, list) else [x] * n for x in (ci_p, ci_q))
-    u = [coords.unit(ctx, "qd", i, "m/s") for i in range(n)]
-    number = wording(n, number, number if o.diverged_at is not None else coords.listing(
-        ctx, [f"C(p) = {fmt(ci_p[i], u[i])}, C(q) = {fmt(ci_q[i], u[i])}" for i in range(n)]))
+        e1 = wording(n, f", max |e1| = {fmt(o.monitor.get(coords.name('max_error', 0, n), math.nan), 'm')}", "")
+        number = coords.listing(ctx, [f"C(p) = {fmt(ci_p[i], u[i])}, C(q) = {fmt(ci_q[i], u[i])}{e1}" for i in range(n)])
     svgs, rows = [], []
     for i in range(n):
         svgs.append(time_plot([o.signal("p (proxy)", coords.name("controller.p", i, n)),
