@@ -38,6 +38,7 @@ class Vec:
         self.ranges = {"q": rows(q), "qd": rows(qd), "u": None if u is None else rows(u)}
         self.actuator_limits = np.tile([-np.inf, np.inf], (n, 1))
         self.gains, self.sample_time = gains or {}, None
+        self.controller = {k: [float(x) for x in v] for k, v in self.gains.items()}   # [controller] as written
 
     def plant_numeric(self, t, q, qd):
         return -self.A @ qd, self._B(t, q, qd), self.delta
