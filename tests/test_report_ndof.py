@@ -120,7 +120,8 @@ def test_arm2_premise_table_has_a_row_per_joint(arm2_report):
 def test_hurwitz_per_coordinate_names_the_failing_joint():
     """c2 = -1 on the elbow: s^2 - s + 1e4 has poles 0.5 +- 99.999j (not Hurwitz); the shoulder's
     c2 = 10 gives zeta = c2 / (2 sqrt(c1)) = 0.05."""
-    spec = SimpleNamespace(n=2, coordinates=JOINTS, gains={"c1": np.array([1e4, 1e4]), "c2": np.array([10.0, -1.0])})
+    table = {"c1": [1e4, 1e4], "c2": [10.0, -1.0]}   # [controller] as written, and as numbers
+    spec = SimpleNamespace(n=2, coordinates=JOINTS, controller=table, gains={k: np.array(v) for k, v in table.items()})
     ctx = context.Context({}, True, spec, {"PSMC": "PSMC"})
     claim, _ = shared_claims.hurwitz_m(ctx)
     assert claim.verdict == records.FAILS
