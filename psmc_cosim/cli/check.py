@@ -63,8 +63,9 @@ def add(sub):
                         "stays within the sampled bound and the run does not diverge; also the t range of the "
                         "plant conditions (default 10 s)")
     p.add_argument("--budget", metavar="SECONDS",
-                   help="with --plant: seconds > 0 of branch and bound shared by the proofs of the spec's conditions "
-                        "(default 20); a condition not decided in its share is 'not proved (gap ...)'")
+                   help="with --plant: CPU seconds > 0 of branch and bound shared by the proofs of the spec's "
+                        "conditions (default 20; CPU time, so a loaded machine decides the same); a condition not decided "
+                        "in its share is 'not proved (gap ...)'")
     p.add_argument("--at", metavar="POINT",
                    help="with --plant: print the conditions' quantities at POINT = q=...,qd=...,u=...,t=... "
                         "(u and t optional; comma lists of n numbers, as a 'fails at' verdict prints them) in floats, "
@@ -81,9 +82,10 @@ def gains_per_coordinate(option, text, n, minimum=None, limit=None, plant=True):
         return None
     parts = text.split(",")
     if len(parts) not in (1, n):
+        from ..plants.symbols import wording    # here: sympy stays out of a check without --plant
         whose = "the plant has" if plant else "without --plant there is"
-        raise ParameterError(f"{option} has {len(parts)} values, {whose} n = {n} coordinate"
-                             f"{'s' if n > 1 else ''}: give one value (every coordinate) or {n}")
+        raise ParameterError(f"{option} has {len(parts)} values, {whose} n = {n} "
+                             f"{wording(n, 'coordinate', 'coordinates')}: give one value (every coordinate) or {n}")
     values = [number(option, part.strip() if len(parts) > 1 else text, minimum, limit=limit) for part in parts]
     return np.array(values * (n if len(values) == 1 else 1), dtype=float)
 
@@ -94,14 +96,15 @@ def in_effect(loaded, names, n, given):
     from ..plants.numeric import gain
     from ..verdicts.gains import declared_defaults, effective_gains
 
-    values = effective_gains(loaded, declared_defaults(names), psmc_flags(given, n))
+    values = effective_gains(loaded, declared_defaults(names), psmc_flags(given))
     return {key: gain(values, name, n) for key, name in PSMC_NAME.items()
             if name in values or f"{name}[1]" in values}
 
 
-def psmc_flags(given, n):
-    """The flags given ({key: (n,)}) by the PSMC's parameter names: a float each for n = 1."""
-    return {PSMC_NAME[k]: (float(v[0]) if n == 1 else v) for k, v in given.items()}
+def psmc_flags(given):
+    """The flags given ({key: (n,)}) by the PSMC's parameter names (`verdicts.gains.element_gains` names
+    their elements: one value for one coordinate)."""
+    return {PSMC_NAME[k]: v for k, v in given.items()}
 
 
 def _inputs(args):
@@ -166,7 +169,7 @@ def run_check(args):
             from ..verdicts import premises as premise_run    # here: sympy stays out of a check without --plant
             loaded, names, _ = plant
             step = scalars.get("step") or loaded.sample_time or PAPER_STEP
-            conditions, premises, on_run = premise_run.verdicts(loaded, names, psmc_flags(given, n), step,
+            conditions, premises, on_run = premise_run.verdicts(loaded, names, psmc_flags(given), step,
                                                                 horizon or premise_run.DEFAULT_HORIZON,
                                                                 run=not args.no_run, budget=args.budget_seconds)
     except ParameterError as exc:
@@ -182,9 +185,16 @@ def run_check(args):
         print(verdict)
     for i, result in enumerate(results):
         for warning in result.warnings:
-            where = "" if n == 1 else f"{nv.label(i)}: "
-            print(f"psmc check: warning: {where}{warning}", file=sys.stderr)
+            print(f"psmc check: warning: {_where(i, nv)}{warning}", file=sys.stderr)
     return EXIT_OK if ok else EXIT_FAILED
+
+
+def _where(i, nv):
+    """The coordinate prefix of a warning of analysis ``i`` (none without a plant)."""
+    if nv is None:
+        return ""
+    from ..plants.symbols import prefix    # here: sympy stays out of a check without --plant
+    return prefix(i, nv.coordinates)
 
 
 def _at(spec, text, gains):
@@ -219,7 +229,7 @@ def _print(results, conditions, premises, on_run, nv, args, horizon):
 
 
 def _json(results, conditions, premises, on_run, nv, args, ok, verdict):
-    """n = 1: the analysis's own dict (as before); n > 1: one per coordinate under "coordinates";
+    """One coordinate: the analysis's own dict (as before); several: one per coordinate under "coordinates";
     the plant's conditions and premises, and the overall verdict."""
     if len(results) == 1:
         data = results[0].to_dict()

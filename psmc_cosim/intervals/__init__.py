@@ -22,7 +22,7 @@ given as an Interval (not split: enclosed, more loosely, as one interval).
 """
 from . import jets
 from .arith import Interval, absolute, box, maximum, minimum, sign, sqrt, stack
-from .bnb import Bound, Verdict, maximize, minimize
+from .bnb import Bound, Verdict, clock, maximize, minimize
 from .definite import (condition_upper, largest_eigenvalue_upper, least_eigenvalue_lower, least_eigenvalue_upper,
                        positive_stable_lower)
 from .elementary import atan, cos, exp, log, power, sin, tanh
@@ -34,7 +34,7 @@ from .problems import AffineInU, abs_component, component, condition, least_eige
 
 __all__ = [
     "AffineInU", "Bound", "Interval", "IntervalFunction", "IntervalOps", "UnsupportedExpression", "Verdict",
-    "abs_component", "absolute", "atan", "box", "component", "condition", "condition_upper", "cos", "exp",
+    "abs_component", "absolute", "atan", "box", "clock", "component", "condition", "condition_upper", "cos", "exp",
     "intersect", "inverse", "inverse_mean_value", "jets",
     "largest_eigenvalue_upper", "least_eigenvalue", "least_eigenvalue_lower", "least_eigenvalue_upper",
     "log", "matmul", "matvec", "maximize", "maximum", "mean_value", "minimize", "minimum", "ops", "positive_stable",

@@ -21,7 +21,9 @@ On a point box [p, p] its lower end is a rigorous lower bound of g(p).
    which g is flat but its enclosure is loose (the dependency of factors that cancel) is then
    split first, where the default splits it last.
 3. Stop when U − L ≤ rtol·max(|U|, |L|) + atol ("tolerance"), when a ``threshold`` is decided
-   (U < threshold or L ≥ threshold: "threshold"), when ``budget`` seconds are spent ("budget"),
+   (U < threshold or L ≥ threshold: "threshold"), when ``budget`` seconds are spent ("budget"; CPU
+   seconds of the calling thread, `clock`, so that other processes on a loaded machine do not change
+   what a budget decides),
    at ``max_boxes`` live boxes ("box limit"), or when only point boxes are left ("resolution").
    U is an enclosure whichever way it stops.
 
@@ -37,6 +39,10 @@ import scipy.optimize
 
 from ..errors import ParameterError, check_number
 from .arith import box
+
+clock = time.thread_time
+"""The budget's clock: the calling thread's CPU seconds (a wall clock would give a loaded machine
+fewer boxes in the same budget, so the same spec could be proved on one run and not on the next)."""
 
 BATCH = 512
 """The default ``batch``: the live boxes with the largest upper ends split per round."""
@@ -128,7 +134,7 @@ def _local(enclose, x0, lo, hi, deadline):
     free = hi > lo
 
     def fun(x):
-        if time.perf_counter() > deadline:
+        if clock() > deadline:
             raise TimeoutError
         h = 1e-7 * width
         pts = np.vstack([x, x + np.diag(h)[free], x - np.diag(h)[free]])
@@ -174,15 +180,15 @@ class _Search:
         pts = np.vstack([0.5 * self.lo + 0.5 * self.hi, self.lo + self.rng.random((samples, d)) * (self.hi - self.lo)])
         values = self.offer(pts[:1])
         for k in range(1, len(pts), batch):
-            if time.perf_counter() > deadline:
+            if clock() > deadline:
                 pts = pts[:k]
                 break
             values = np.concatenate([values, self.offer(pts[k:k + batch])])
-        if time.perf_counter() < deadline:
+        if clock() < deadline:
             self.weight = (self.overshoot(pts[:OVERSHOOT_POINTS], deadline) if self.split_rule == "overshoot"
                            else self.sensitivity(pts[:128], deadline))
         for i in np.argsort(values)[::-1][:3]:
-            if time.perf_counter() > deadline:
+            if clock() > deadline:
                 break
             self.offer(_local(self.enclose, pts[i], self.lo, self.hi, deadline)[None])
         up = np.asarray(self.enclose(self.lo[None], self.hi[None]).hi, dtype=float).reshape(1)
@@ -197,7 +203,7 @@ class _Search:
         change = np.zeros(self.lo.size)
         base = np.asarray(self.enclose(pts, pts).mid(), dtype=float).reshape(len(pts))
         for j in range(self.lo.size):
-            if time.perf_counter() > deadline:
+            if clock() > deadline:
                 return np.ones(self.lo.size)
             moved = pts.copy()
             step = np.where(moved[:, j] + h[j] <= self.hi[j], h[j], -h[j])
@@ -216,7 +222,7 @@ class _Search:
         base = np.asarray(self.enclose(pts, pts).lo, dtype=float).reshape(len(pts))
         excess = np.ones(self.lo.size)
         for j in range(self.lo.size):
-            if time.perf_counter() > deadline:
+            if clock() > deadline:
                 return np.ones(self.lo.size)
             half = np.zeros(self.lo.size)
             half[j] = 0.5 * OVERSHOOT_WIDTH * self.scale[j]
@@ -258,7 +264,7 @@ def maximize(enclose, lo, hi, *, budget=10.0, rtol=1e-3, atol=0.0, threshold=Non
              samples=SAMPLES, max_boxes=2_000_000, seed=0, names=(), split="sensitivity"):
     """sup over the box [lo, hi] of the scalar g enclosed by ``enclose``; returns a `Bound` (sense "sup").
     ``split``: the axis weights' rule, "sensitivity" (of g, the default) or "overshoot" (of the enclosure)."""
-    t0 = time.perf_counter()
+    t0 = clock()
     lo, hi = _check(lo, hi, budget, rtol, atol, batch, samples, split)
     deadline = t0 + float(budget)
     with np.errstate(all="ignore"):
@@ -278,7 +284,7 @@ def _run(s, t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, name
         if not len(bup) or (np.isfinite(upper) and upper - s.best <= rtol * max(abs(upper), abs(s.best)) + atol):
             reason = "tolerance"
             break
-        if time.perf_counter() > deadline:
+        if clock() > deadline:
             break
         if len(bup) > max_boxes:
             reason = "box limit"
@@ -288,7 +294,7 @@ def _run(s, t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, name
             reason = "resolution"
             break
         blo, bhi, bup = stepped
-    return Bound("sup", float(max(upper, s.best)), s.best, s.witness, s.boxes, time.perf_counter() - t0, reason, tuple(names))
+    return Bound("sup", float(max(upper, s.best)), s.best, s.witness, s.boxes, clock() - t0, reason, tuple(names))
 
 
 def _step(s, blo, bhi, bup, batch):
