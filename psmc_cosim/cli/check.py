@@ -22,6 +22,7 @@ import numpy as np
 
 from ..cosim.scenarios import PAPER_STEP
 from ..errors import ParameterError
+from ..plants.naming import prefix, wording
 from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, add_plant, load_plant, number
 
 VECTOR_GAINS = (("--c1", "c1", None, True), ("--c2", "c2", None, True), ("--k", "k", 0.0, True),
@@ -82,7 +83,6 @@ def gains_per_coordinate(option, text, n, minimum=None, limit=None, plant=True):
         return None
     parts = text.split(",")
     if len(parts) not in (1, n):
-        from ..plants.symbols import wording    # here: sympy stays out of a check without --plant
         whose = "the plant has" if plant else "without --plant there is"
         raise ParameterError(f"{option} has {len(parts)} values, {whose} n = {n} "
                              f"{wording(n, 'coordinate', 'coordinates')}: give one value (every coordinate) or {n}")
@@ -191,10 +191,7 @@ def run_check(args):
 
 def _where(i, nv):
     """The coordinate prefix of a warning of analysis ``i`` (none without a plant)."""
-    if nv is None:
-        return ""
-    from ..plants.symbols import prefix    # here: sympy stays out of a check without --plant
-    return prefix(i, nv.coordinates)
+    return "" if nv is None else prefix(i, nv.coordinates)
 
 
 def _at(spec, text, gains):

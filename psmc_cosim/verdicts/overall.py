@@ -3,6 +3,8 @@ then a plant spec's conditions (`plant_conditions`) and the premises of its run 
 as one line that names what failed first and where, or says that everything checked holds."""
 from __future__ import annotations
 
+from ..plants.naming import wording
+
 
 def proved(c):
     """A condition counts as holding: proved (a `proved` check), or holding (a sampled one)."""
@@ -33,7 +35,6 @@ def overall(results, conditions=(), premises=(), label=None, horizon=None):
     Returns:
         ``(ok, line)``: whether nothing failed, and the verdict line to print.
     """
-    from ..plants.symbols import wording       # here, not at the top: sympy stays out of a check without --plant
     n = len(results)
     for i, r in enumerate(results):
         if not r.ok:
