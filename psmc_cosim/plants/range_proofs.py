@@ -38,6 +38,7 @@ import sympy
 
 from .. import __version__, intervals
 from ..building.toolchain import default_build_dir
+from .naming import wording
 from .symbols import T, state_symbols
 
 BUDGET = 2.0        # seconds per matrix
@@ -54,10 +55,10 @@ def axes(spec, side):
     """[(symbol, name, low, high)]: q, q̇ of each coordinate (the names a spec writes) and t."""
     n = spec.n
     qs, qds = state_symbols(n)
-    names = ("q", "qd") if n == 1 else (list(spec.coordinates), [f"qd_{c}" for c in spec.coordinates])
+    names = ([wording(n, "q", c) for c in spec.coordinates], [wording(n, "qd", f"qd_{c}") for c in spec.coordinates])
     out = []
     for syms, labels, key in ((qs, names[0], "q"), (qds, names[1], "qd")):
-        out += [(s, labels if n == 1 else labels[i], *spec.ranges[key][i]) for i, s in enumerate(syms)]
+        out += [(s, labels[i], *spec.ranges[key][i]) for i, s in enumerate(syms)]
     if side == "plant":
         out.append((T, "t", 0.0, HORIZON))
     return out

@@ -26,6 +26,7 @@ import sympy
 
 from .. import intervals as iv
 from ..plants.spec import T
+from ..plants.naming import elements
 from ..plants.symbols import state_symbols
 from . import robot_enclosures
 
@@ -52,7 +53,7 @@ class Box:
 
 
 def _u_symbols(n):
-    return tuple(sympy.Symbol(f"u_{i + 1}" if n > 1 else "u", real=True) for i in range(n))
+    return tuple(sympy.Symbol(name, real=True) for name in elements("u", n, "c"))
 
 
 @dataclass
@@ -198,7 +199,7 @@ def build(spec, horizon):
     qs, qds = state_symbols(n)
     has_t = _has_t(plant.A, plant.f, plant.B, plant.d)
     symbols = qs + qds + ((T,) if has_t else ())
-    names = (("q", "qd") if n == 1 else tuple(f"q{i + 1}" for i in range(n)) + tuple(f"qd{i + 1}" for i in range(n)))
+    names = (*elements("q", n, "plain"), *elements("qd", n, "plain"))
     names += ("t",) if has_t else ()
     r = spec.ranges
     lo = np.concatenate([np.asarray(r["q"], float)[:, 0], np.asarray(r["qd"], float)[:, 0]] + ([[0.0]] if has_t else []))
