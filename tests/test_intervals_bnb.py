@@ -125,9 +125,9 @@ def test_the_budget_is_respected_and_the_bound_still_encloses():
     # Σ sin(5 x_i) over [0, 3]⁸: sup = 8 (every x_i = π/10); hard to close in 0.5 s
     xs = sympy.symbols("x1:9", real=True)
     f = IntervalFunction(sum(sympy.sin(5 * xi) * sympy.cos(3 * xi) for xi in xs), xs)
-    start = time.perf_counter()
+    start = time.thread_time()                                 # the budget's clock: this thread's CPU seconds
     r = maximize(component(f, ()), np.zeros(8), 3 * np.ones(8), budget=0.5, rtol=0.0)
-    elapsed = time.perf_counter() - start
+    elapsed = time.thread_time() - start
     assert r.reason == "budget" and elapsed < 1.5 and r.seconds < 1.5
     # sin 5x·cos 3x = (sin 8x + sin 2x)/2 ≤ 1 per term, so any valid bound may be near 8, never below the estimate
     assert r.estimate <= r.bound

@@ -171,9 +171,9 @@ def test_narrow_peak_between_grid_points_is_not_proved(tmp_path):
 def test_budget_is_respected(tmp_path):
     path = spec_file(tmp_path, GENERAL, F1="2*exp(-((x - 0.37)/0.01)**2)")
     spec = load(path)
-    t = time.perf_counter()
+    t = time.thread_time()                                     # the budget's clock: this thread's CPU seconds
     prove_all(spec, c2=np.full(2, 10.0), k=np.array([18.0, 5.0]), D=np.ones(2), P=np.full(2, 1e4), step=1e-5, budget=2.0)
-    assert time.perf_counter() - t < 2.0 + 3.0                # one round of boxes past the deadline at most
+    assert time.thread_time() - t < 2.0 + 3.0                 # one round of boxes past the deadline at most
 
 
 def test_cli_exit_codes_and_at_reproduces_the_failure(tmp_path, capsys):
