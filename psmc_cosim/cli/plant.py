@@ -17,6 +17,7 @@ from __future__ import annotations
 import filecmp
 import os
 import shutil
+import sys
 from pathlib import Path
 
 from ..building.paths import check_output_file
@@ -50,6 +51,12 @@ def add(sub):
     p.add_argument("--uncertainty", default=None, metavar="mass=FRACTION,payload=KG",
                    help="the plant's stated uncertainty the default k covers (default mass=0.1,payload=0): each "
                         "body's mass and inertia within ±mass, a payload of 0..payload kg on the last body")
+    p.add_argument("--prove-k", dest="prove_k", action="store_true",
+                   help="after the sampled rule, one proved pass: k_i = 1.25*max(proved W_i, sampled W_i) where the "
+                        "branch and bound gives a finite bound within --budget (else the sampled k_i; the header and "
+                        "stderr say which)")
+    p.add_argument("--budget", default=None, metavar="SECONDS",
+                   help="with --prove-k: seconds > 0 of branch and bound for the proved reaching bound (default 60)")
     p.add_argument("--lock-branches", action="store_true",
                    help="hold moving joints off the chain at q = 0 (e.g. a gripper) instead of refusing them")
     p.set_defaults(func=run_import)
@@ -70,6 +77,9 @@ def run_import(args):
     margins = tube.parse_margins(args.margin) if args.margin is not None else tube.Margins()
     uncertainty = (tube_bounds.parse_uncertainty(args.uncertainty) if args.uncertainty is not None
                    else tube_bounds.Uncertainty())
+    if args.budget is not None and not args.prove_k:
+        raise ParameterError("--budget: only with --prove-k (the seconds of its proved pass)")
+    budget = number("--budget", args.budget, 0.0) if args.budget is not None else None
     out = check_output_file(args.out)
     if out.suffix != ".toml":
         raise ParameterError(f"--out {args.out}: a plant spec is a .toml file")
@@ -82,16 +92,29 @@ def run_import(args):
     data = spec_writer.spec_data(robot, relative, step=step, model_model=estimate, model_set=changes,
                                  lock_branches=args.lock_branches, margins=margins)
     limits = {"u": np.stack([data["actuator"]["u_min"], data["actuator"]["u_max"]], axis=1)}
-    spec_writer.choose_gains(data, spec_writer.tube_inputs(data, robot, estimate, uncertainty, margins, limits))
+    inputs = spec_writer.tube_inputs(data, robot, estimate, uncertainty, margins, limits)
+    spec_writer.choose_gains(data, inputs)
+    proof = _prove(data, inputs, budget) if args.prove_k else []
     header = (f"Written by psmc plant import from {source.name}: {robot.n} joints, {robot.base} -> {robot.tip}.\n"
               "Every value below may be edited; the reader checks them (see docs/guides/urdf.md).\n"
               f"The default gains are the rule of psmc_cosim/design/gain_rule.py for h = {step:g} s.\n"
-              + spec_writer.tube_comment(margins, uncertainty))
+              + spec_writer.tube_comment(margins, uncertainty) + "".join("\n" + line for line in proof))
     out.write_text(spec_writer.to_toml(data, header), encoding="utf-8")
     spec = load(out)
     print(f"{out}: plant {spec.name}, {spec.n} joints ({', '.join(spec.coordinates)}), URDF {relative}")
     print(f"try: psmc simulate sine --plant {out} --step {step:g} --stop 4 --out {out.with_suffix('.csv').name}")
     return EXIT_OK
+
+
+def _prove(data, inputs, budget):
+    """`design.proved_gains.prove_gains` on the settled gains; its lines, also on stderr."""
+    from ..design import proved_gains
+
+    found = proved_gains.prove_gains(data, inputs, proved_gains.DEFAULT_BUDGET if budget is None else budget)
+    lines = found.lines()
+    for line in lines:
+        print(line.strip(), file=sys.stderr)
+    return lines
 
 
 def _place(source, out):

@@ -1,0 +1,81 @@
+"""The import's proved pass (``psmc plant import --prove-k``): k from a proved reaching bound.
+
+`spec_writer.choose_gains` settles k = K_MARGIN·W with W the SAMPLED need on the tube (fast, a
+lower estimate of the supremum). `prove_gains` then takes one proved pass at the settled u box:
+W_i^proved, a rigorous upper bound of sup|((C2 + J2)·d)_i| over the tube's q and q̇ boxes, that u
+box and every plant of the stated uncertainty (`verdicts.robot_enclosures.proved_reaching_on`,
+branch and bound within ``budget`` seconds), and per coordinate
+
+    k_i = K_MARGIN·max(W_i^proved, W_i^sampled)      where the proof gave a finite bound,
+    k_i = the settled k_i (K_MARGIN·W_i^sampled)     where it gave inf (not bounded in the budget).
+
+The u box is then widened to hold the new switching step Δ (`gain_rule.swing`) and the torque
+fit is checked once (`spec_writer.torque_fits`); the result says which coordinates used which
+bound (`ProvedPass.lines`, the spec's header and stderr). W over the widened box is larger than
+the proved W over the settled one; K_MARGIN's 25 % covers that step (measured on arm3, the
+guide docs/guides/urdf.md), and ``psmc check`` proves it or says "not proved".
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..verdicts.robot_enclosures import proved_reaching_on
+from ..verdicts.robot_uncertainty import Uncertainty as ProvedUncertainty
+from .gain_rule import K_MARGIN, swing, switching_gains
+from .spec_writer import torque_fits, u_tube
+
+DEFAULT_BUDGET = 60.0
+"""[s] of branch and bound for the proved pass (shared by the coordinates): on arm3 at 1 ms the proved
+W is 2.7-7x the sample at 15 s, 1.6-2.9x at 60 s (the tighter the bound, the smaller k)."""
+
+
+@dataclass
+class ProvedPass:
+    """What the proved pass found: the sampled and proved W (n,), the k written, whether the torque
+    with its chatter fits the effort limits, and the coordinates' names."""
+    names: list
+    sampled: np.ndarray
+    proved: np.ndarray
+    k: list
+    fits: bool
+    budget: float
+
+    def proved_names(self):
+        return [name for name, w in zip(self.names, self.proved) if math.isfinite(w)]
+
+    def sampled_names(self):
+        return [name for name, w in zip(self.names, self.proved) if not math.isfinite(w)]
+
+    def lines(self):
+        """The header's (and stderr's) lines: the rule, which coordinates used which bound, the fit."""
+        proved, sampled = self.proved_names(), self.sampled_names()
+        out = [f"k (--prove-k, budget {self.budget:g} s): k_i = {K_MARGIN:g}*max(proved W_i, sampled W_i) at the settled "
+               "u box, where the proof bounds W_i; the sampled k_i where it does not",
+               f"  proved bound: {', '.join(proved) or 'none'}; sampled need (no finite proved bound): {', '.join(sampled) or 'none'}",
+               "  W proved / sampled: " + ", ".join(f"{n} {p:.4g}/{s:.4g}" for n, p, s in zip(self.names, self.proved, self.sampled))]
+        if not self.fits:
+            out.append("  warning: with this k the torque's chatter leaves the effort limits (the plant will clip it)")
+        return out
+
+
+def prove_gains(data, inputs, budget=DEFAULT_BUDGET):
+    """Raise ``data``'s settled k (after `spec_writer.choose_gains`) to K_MARGIN × the proved reaching
+    bound at its u box, where finite (module docstring); set [operating_range] u to hold the new
+    chatter. Returns the `ProvedPass`."""
+    ctrl, ranges = data["controller"], data["operating_range"]
+    u_box = np.asarray(ranges["u"], float)
+    sampled = np.asarray(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"]), float)
+    unc = ProvedUncertainty(inputs.uncertainty.mass, inputs.uncertainty.payload)
+    proved = np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],
+                                           uncertainty=unc, budget=budget), float)
+    finite = np.isfinite(proved)
+    raised = np.asarray(switching_gains(np.maximum(np.where(finite, proved, 0.0), sampled)), float)
+    k = np.where(finite, np.maximum(raised, ctrl["k"]), ctrl["k"])
+    step = swing(inputs.estimate, ranges["q"], k, ctrl["sample_time"])
+    fits = torque_fits(data, inputs, step, np.asarray(ctrl["lambda"], float) * ctrl["sample_time"])
+    ctrl["k"] = [float(x) for x in k]
+    ranges["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
+    return ProvedPass(list(data["q"]), sampled, proved, ctrl["k"], fits, budget)
