@@ -1,0 +1,71 @@
+"""``psmc plant import --prove-k``: k from the proved reaching bound on the tube (design.proved_gains).
+
+On arm3 at h = 1 ms the sampled rule's k is not proved by ``psmc check --no-run`` (measured: the
+proved sup W_i/k_i ≤ 2.45 at the default budget, exit 1); with the proved pass it is (exit 0)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from psmc_cosim.cli import main
+from psmc_cosim.design.tube_bounds import scaled
+from psmc_cosim.plants.load import load
+from psmc_cosim.robots import urdf
+from psmc_cosim.robots.dynamics import Data, mass_and_bias
+
+ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
+
+
+def _reaching_samples(model, q_box, qd_box, u_box, c2, D, states=150, seed=7):
+    """W_i = max |((C2 + J2)·d)_i| by plain sampling, computed point by point here: C2 + J2 =
+    diag(c2) − M̂⁻¹(∂ĥ/∂q̇ + diag(D)) (∂ĥ/∂q̇ by central differences), d = M⁻¹(u − h) − M̂⁻¹(u − ĥ)
+    for the nominal plant and the bodies all at 0.9 and all at 1.1 (the import's ±10 %), u at
+    every vertex of the u box, random states of the q × q̇ box."""
+    n, rng = model.n, np.random.default_rng(seed)
+    plants = [(p, Data(p)) for p in (model, scaled(model, [0.9] * n), scaled(model, [1.1] * n))]
+    data = Data(model)
+    vertices = np.array(np.meshgrid(*u_box)).reshape(n, -1).T
+    lo, hi = np.vstack([q_box, qd_box]).T
+    need = np.zeros(n)
+    for x in rng.uniform(lo, hi, (states, 2 * n)):
+        q, qd = x[:n], x[n:]
+        M_hat, h_hat = mass_and_bias(model, data, q, qd)
+        eps = 1e-6
+        dh = np.stack([(mass_and_bias(model, data, q, qd + eps * e)[1] - mass_and_bias(model, data, q, qd - eps * e)[1])
+                       / (2 * eps) for e in np.eye(n)], axis=1)
+        A = np.diag(c2) - np.linalg.solve(M_hat, dh + np.diag(D))
+        for plant, pdata in plants:
+            M, h = mass_and_bias(plant, pdata, q, qd)
+            for u in vertices:
+                d = np.linalg.solve(M, u - h) - np.linalg.solve(M_hat, u - h_hat)
+                need = np.maximum(need, np.abs(A @ d))
+    return need
+
+
+def test_prove_k_gives_gains_the_check_proves(tmp_path, capsys):
+    """arm3 with --prove-k (a 15 s budget, ~20 s): every proved coordinate is named, its k ≥ 1.25 ×
+    an independent sampled W on the spec's own tube, and ``psmc check --no-run`` proves every
+    condition (exit 0)."""
+    out = tmp_path / "arm3.toml"
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3", "--prove-k", "--budget", "15"]) == 0
+    err = capsys.readouterr().err
+    assert "proved bound: joint1, joint2, joint3; sampled need (no finite proved bound): none" in err
+    text = out.read_text(encoding="utf-8")
+    assert "# k (--prove-k, budget 15 s)" in text and "#   proved bound: joint1, joint2, joint3" in text
+    spec = load(out)
+    ctrl = spec.gains
+    k = np.asarray(ctrl["k"], float)
+    need = _reaching_samples(urdf.load(ARM3), spec.ranges["q"], spec.ranges["qd"], spec.ranges["u"],
+                             np.asarray(ctrl["c2"], float), np.asarray(ctrl["D"], float))
+    assert np.all(need > 0)
+    assert np.all(k >= 1.25 * need), (k, need)
+    assert main(["check", "--plant", str(out), "--no-run"]) == 0
+    assert "every plant condition is proved" in capsys.readouterr().out
+
+
+def test_budget_needs_prove_k(tmp_path, capsys):
+    assert main(["plant", "import", str(ARM3), "--out", str(tmp_path / "a.toml"), "--budget", "5"]) == 2
+    assert "--budget: only with --prove-k" in capsys.readouterr().err
+    assert main(["plant", "import", str(ARM3), "--out", str(tmp_path / "a.toml"), "--prove-k", "--budget", "0"]) == 2
+    assert "--budget" in capsys.readouterr().err
