@@ -69,3 +69,30 @@ def test_budget_needs_prove_k(tmp_path, capsys):
     assert "--budget: only with --prove-k" in capsys.readouterr().err
     assert main(["plant", "import", str(ARM3), "--out", str(tmp_path / "a.toml"), "--prove-k", "--budget", "0"]) == 2
     assert "--budget" in capsys.readouterr().err
+
+
+def test_an_unbounded_coordinate_keeps_the_sampled_k(monkeypatch):
+    """Where the proof gives inf (as on the UR5 within its budget) that coordinate keeps the settled
+    (sampled) k and the lines say so; a finite proved W above the sample raises its k to 1.25·W."""
+    from psmc_cosim.design import gain_rule, proved_gains, spec_writer, tube_bounds
+    from psmc_cosim.plants import tube
+
+    robot = urdf.load(ARM3)
+    data = spec_writer.spec_data(robot, "arm3.urdf", step=1e-3)
+    limits = {"u": np.stack([data["actuator"]["u_min"], data["actuator"]["u_max"]], axis=1)}
+    inputs = spec_writer.tube_inputs(data, robot, robot, tube_bounds.Uncertainty(), tube.Margins(), limits)
+    spec_writer.choose_gains(data, inputs)
+    settled = list(data["controller"]["k"])
+    sampled = tube_bounds.sampled_need(inputs, np.asarray(data["operating_range"]["u"]), data["controller"]["c2"],
+                                       data["controller"]["D"])
+    fake = np.array([np.inf, 3.0 * sampled[1], 0.5 * sampled[2]])
+    monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: fake)
+    found = proved_gains.prove_gains(data, inputs, budget=1.0)
+    k = data["controller"]["k"]
+    assert k[0] == settled[0]
+    np.testing.assert_allclose(k[1], 1.25 * 3.0 * sampled[1], rtol=1e-12)
+    np.testing.assert_allclose(k[2], 1.25 * sampled[2], rtol=1e-12)   # the sample is the larger there
+    assert found.proved_names() == ["joint2", "joint3"] and found.sampled_names() == ["joint1"]
+    assert "proved bound: joint2, joint3; sampled need (no finite proved bound): joint1" in found.lines()[1]
+    u = np.asarray(data["operating_range"]["u"])
+    assert np.all(u[1] == spec_writer.u_tube(data, inputs, gain_rule.swing(robot, data["operating_range"]["q"], k, 1e-3))[1])
