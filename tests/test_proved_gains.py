@@ -60,7 +60,9 @@ def test_prove_k_gives_gains_the_check_proves(tmp_path, capsys):
                              np.asarray(ctrl["c2"], float), np.asarray(ctrl["D"], float))
     assert np.all(need > 0)
     assert np.all(k >= 1.25 * need), (k, need)
-    assert main(["check", "--plant", str(out), "--no-run"]) == 0
+    # the check's budget is wall time: 60 s (not the default 20) keeps a loaded machine from turning the
+    # proof into "not proved"; it stops as soon as every condition is decided (~15 s here)
+    assert main(["check", "--plant", str(out), "--no-run", "--budget", "60"]) == 0
     assert "every plant condition is proved" in capsys.readouterr().out
 
 

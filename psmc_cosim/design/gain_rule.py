@@ -12,7 +12,8 @@ dynamics and γ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` is the 
 - λ = 0.5/h (|s| halves per sample), m_p = 1;
 - k from the reaching need on the operating set, the reference's tube (`plants.tube`):
   k_i = K_MARGIN·W_i with W_i = sup|((C2 + J2)·d)_i| (`switching_gains`; the need W is a
-  parameter: `spec_writer.TubeInputs.reaching`, by default `tube_bounds.sampled_need`),
+  parameter: `spec_writer.TubeInputs.reaching`, by default `tube_bounds.sampled_need`; with
+  ``--prove-k``, `proved_gains` raises k_i to K_MARGIN·max(proved W_i, sampled W_i) after settling),
   d the model's error for every plant of the stated uncertainty set (each body's mass and inertia
   ±10 % by default, a payload; `tube_bounds.Uncertainty`), so k > 0 even for an exact model. The
   sampled supremum is over STATE_SAMPLES random states of the tube, the reference's own and the
