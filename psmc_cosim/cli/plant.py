@@ -9,8 +9,10 @@ must not point outside its folder. Meshes are never read nor copied.
 The spec's defaults (a sine per joint within the URDF's limits, the operating set the reference's
 tube with ``--margin``, the gain rule for the sample time ``--step`` and the plant's stated
 ``--uncertainty``) are `design.spec_writer`'s; ``--model-set LINK.mass=KG`` gives the
-controller's model its mismatch. The written spec is read back by the spec reader (the same
-checks as ``--plant``) before the command reports success.
+controller's model its mismatch. ``--prove-k`` (``--budget SECONDS``, default 60) adds one proved
+pass after the sampled rule (`design.proved_gains`): k from a rigorous reaching bound where it is
+finite, the sampled k elsewhere, the header and stderr naming which. The written spec is read back
+by the spec reader (the same checks as ``--plant``) before the command reports success.
 """
 from __future__ import annotations
 
