@@ -12,8 +12,9 @@ branch and bound within ``budget`` seconds), and per coordinate
 The u box is then widened to hold the new switching step Δ (`gain_rule.swing`) and the torque
 fit is checked once (`spec_writer.torque_fits`); the result says which coordinates used which
 bound (`ProvedPass.lines`, the spec's header and stderr). W over the widened box is larger than
-the proved W over the settled one; K_MARGIN's 25 % covers that step (measured on arm3, the
-guide docs/guides/urdf.md), and ``psmc check`` proves it or says "not proved".
+the proved W over the settled one; K_MARGIN's 25 % covers that step (measured on arm3 at 1 ms:
+the proved W on the widened box is 0.80-0.91 x k; docs/guides/urdf.md), and ``psmc check`` proves
+it or says "not proved".
 """
 from __future__ import annotations
 
