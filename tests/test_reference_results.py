@@ -14,6 +14,8 @@ tool can read and trust:
 """
 from __future__ import annotations
 
+import hashlib
+
 import csv
 import xml.etree.ElementTree as ET
 import zipfile
@@ -222,3 +224,22 @@ def test_the_inputs_are_the_reference_loop_of_psmcs_master(fmu_paths, fmu_dir, v
         for v in component.of("input"):
             want = run[feeds[v.name]].to_numpy()[rows] if v.name in feeds else np.full(len(rows), v.start)
             np.testing.assert_array_equal(table[v.name], want, err_msg=f"{name}.{v.name} (FMI {version})")
+
+
+def test_an_fmus_fingerprint_follows_its_reference_loop_partners(monkeypatch):
+    """A Plant's reference results are fed by its family's PSMC: a change of the PSMC's sources alone
+    must make the Plant's build stale (its fingerprint changes), and a component with no family keeps
+    its own sources' fingerprint."""
+    from psmc_cosim.building import build
+
+    before = {n: build.fingerprint(n, 3) for n in ("Plant", "Reference", "PSMC")}
+    real = build.source_fingerprint
+    monkeypatch.setattr(build, "source_fingerprint", lambda n, v: "changed" if n == "PSMC" else real(n, v))
+    after = {n: build.fingerprint(n, 3) for n in ("Plant", "Reference", "PSMC")}
+    assert after["Plant"] != before["Plant"] and after["Reference"] != before["Reference"]
+    assert after["PSMC"] != before["PSMC"]
+
+    def no_family(name):
+        raise build.BuildError(f"{name}: no reference loop")
+    monkeypatch.setattr(build.reference_loop, "family", no_family)
+    assert build.fingerprint("Plant", 3) == hashlib.sha256(real("Plant", 3).encode()).hexdigest()

@@ -33,7 +33,7 @@ from filelock import FileLock
 
 from .. import __version__
 from ..errors import BuildError
-from . import reference
+from . import reference, reference_loop
 from .units import base_units
 from .components import COMPONENTS, FMUS_DIR, Variable, format_number, load
 from .toolchain import (FMI_HEADERS, PLATFORMS, compiler_command, default_build_dir, host_platforms, platform_names,
@@ -180,8 +180,23 @@ def _license():
 
 
 def fingerprint(name, version):
-    """SHA-256 of everything an FMU is built from but the compiler: the sources, the generated
-    texts, the flags of every platform and the versions, to know when a rebuild is due."""
+    """SHA-256 of everything an FMU is built from but the compiler, to know when a rebuild is due:
+    its own `source_fingerprint` and those of its reference loop's FMUs (Reference, PSMC, Plant of
+    its family), whose run gives the inputs of its reference results."""
+    try:
+        names, _ = reference_loop.family(name)
+    except BuildError:       # no loop family: the reference results hold the inputs at their starts
+        names = {}
+    partners = sorted({names[r] for r in reference_loop.ROLES.values() if r in names} - {name})
+    h = hashlib.sha256(source_fingerprint(name, version).encode())
+    for other in partners:
+        h.update(f"|{other}={source_fingerprint(other, version)}".encode())
+    return h.hexdigest()
+
+
+def source_fingerprint(name, version):
+    """SHA-256 of what the FMU ``name`` itself is built from: the sources, the generated texts, the
+    flags of every platform and the versions."""
     component = load(name)
     _, files = _source_files(component, version)
     flags = " ".join(CFLAGS + [f for p in PLATFORMS.values() for f in (p.name, p.zig_target, *p.flags, *p.system_flags)])
@@ -297,7 +312,7 @@ def _build_unlocked(name, version, target, platforms, compiler, bare=False):
         if set(host_platforms()) <= set(platforms):  # the reference run needs this machine's binary
             host = [p for p in platforms if p in host_platforms()]
             reference.write(root, component, version, reference.Partners(
-                lambda n: fingerprint(n, version), lambda n, folder: _unzipped(load(n), version, folder / n, host, compiler),
+                lambda n: source_fingerprint(n, version), lambda n, folder: _unzipped(load(n), version, folder / n, host, compiler),
                 DEFAULT_BUILD_DIR))
         _zip(root, target)
     if bare:

@@ -44,7 +44,7 @@ class LoopNotStarted(BuildError):
 @dataclass(frozen=True)
 class Partners:
     """What the build gives the reference runs: the fingerprint of an FMU's sources
-    (``fingerprint(name)``), an unzipped copy of FMU ``name`` in a new folder under ``folder`` with
+    (``fingerprint(name)``, `build.source_fingerprint`), an unzipped copy of FMU ``name`` in a new folder under ``folder`` with
     this machine's binary (``unzip(name, folder)`` returns its root) and the build cache."""
     fingerprint: Callable[[str], str]
     unzip: Callable[[str, Path], Path]
