@@ -14,9 +14,8 @@ tool can read and trust:
 """
 from __future__ import annotations
 
-import hashlib
-
 import csv
+import hashlib
 import xml.etree.ElementTree as ET
 import zipfile
 from math import gcd
