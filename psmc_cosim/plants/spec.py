@@ -85,23 +85,36 @@ class Parameter:
     """A parameter of the plant or of the model: its value, unit and the range [min, max] it must lie in
     (an end open when its ``*_exclusive`` is set)."""
     name: str
+    """The parameter's name (an identifier, not in `RESERVED`)."""
     value: float
+    """Its value."""
     unit: str | None = None
+    """Its unit, or None."""
     min: float = -math.inf
+    """The lower end of its allowed range."""
     max: float = math.inf
+    """The upper end of its allowed range."""
     min_exclusive: bool = False
+    """Whether ``min`` itself is excluded."""
     max_exclusive: bool = False
+    """Whether ``max`` itself is excluded."""
     description: str = ""
+    """A line of prose for the documentation."""
 
 
 @dataclass(frozen=True)
 class Output:
     """An extra output of the Plant FMU: the expression ``expr`` (parsed from ``text``) with its unit and description."""
     name: str
+    """The output's name (an identifier)."""
     expr: sympy.Expr
+    """The parsed expression over the state, time and the plant's parameters."""
     text: str
+    """The expression's source text, as the spec writes it."""
     unit: str | None = None
+    """Its unit, or None."""
     description: str = ""
+    """A line of prose for the documentation."""
 
 
 @dataclass(frozen=True)
@@ -109,11 +122,16 @@ class Form:
     """One side (plant or model) in the uniform form A·q̈ = f + B·u + d, as sympy matrices over
     `state_symbols` (n): A None for the general form (A = I); d None for the model. The
     manipulator form M q̈ + C(q, q̇)·q̇ + g = τ + d is A = M, f = −(C·q̇ + g), B = I."""
-    kind: str                       # "general", "manipulator" (or "urdf": a robot's, no expressions)
+    kind: str
+    """``"general"``, ``"manipulator"`` (or ``"urdf"``: a robot's, no expressions)."""
     A: sympy.Matrix | None
-    f: sympy.Matrix                 # (n, 1)
-    B: sympy.Matrix                 # (n, n)
-    d: sympy.Matrix | None = None   # (n, 1)
+    """The (n, n) matrix multiplying q̈, or None for A = I."""
+    f: sympy.Matrix
+    """The (n, 1) drift."""
+    B: sympy.Matrix
+    """The (n, n) input matrix."""
+    d: sympy.Matrix | None = None
+    """The (n, 1) disturbance, or None (the model)."""
 
 
 SCALARS = ("f", "b", "d", "f_hat", "b_hat")
@@ -123,54 +141,90 @@ SCALARS = ("f", "b", "d", "f_hat", "b_hat")
 class PlantSpec:
     """A plant of n coordinates: what the readers return, the same object for every form."""
     name: str
+    """The spec's name (capitalised identifier, the FMUs' prefix)."""
     description: str
+    """A line of prose about the plant."""
     path: Path
-    coordinates: tuple              # n names: ("q",) for a scalar spec
-    dynamics: object                # the strategy: dynamics.Expressions or robot_dynamics.Robot
-    ranges: dict                    # {"q": (n, 2), "qd": (n, 2), "u": (n, 2) or None}: the operating range
-    actuator_limits: np.ndarray     # (n, 2): [u_min_i, u_max_i], the actuator's physical limits
-    units: dict = field(default_factory=dict)       # {"q": [n units or None], "qd": [...], "u": [...]}
-    gains: dict = field(default_factory=dict)       # {gain name: (n,)}: the spec's [controller] numbers
-    sample_time: float | None = None                # the step h the gains were chosen for ([controller] sample_time)
-    parameters: dict = field(default_factory=dict)        # {name: Parameter}, the true plant's
-    model_parameters: dict = field(default_factory=dict)  # {name: Parameter}, the controller's estimates
-    texts: dict = field(default_factory=dict)       # {"plant.f": source text, ...} for documentation
-    outputs: tuple = ()                             # extra Plant outputs (Output)
-    reference: dict = field(default_factory=dict)   # Reference parameter defaults (n = 1: numbers, else lists)
-    initial: dict = field(default_factory=dict)     # Plant q0, qd0
-    controller: dict = field(default_factory=dict)  # PSMC parameter defaults, as the spec writes them
+    """The spec file it was read from."""
+    coordinates: tuple
+    """The n coordinates' names: ``("q",)`` for a scalar spec."""
+    dynamics: object
+    """The strategy: `dynamics.Expressions` or `robot_dynamics.Robot`."""
+    ranges: dict
+    """The operating range: ``{"q": (n, 2), "qd": (n, 2), "u": (n, 2) or None}``."""
+    actuator_limits: np.ndarray
+    """(n, 2): ``[u_min_i, u_max_i]``, the actuator's physical limits."""
+    units: dict = field(default_factory=dict)
+    """``{"q": [n units or None], "qd": [...], "u": [...]}``."""
+    gains: dict = field(default_factory=dict)
+    """``{gain name: (n,)}``: the spec's ``[controller]`` numbers."""
+    sample_time: float | None = None
+    """The step h the gains were chosen for (``[controller] sample_time``), or None."""
+    parameters: dict = field(default_factory=dict)
+    """``{name: Parameter}``, the true plant's."""
+    model_parameters: dict = field(default_factory=dict)
+    """``{name: Parameter}``, the controller's estimates."""
+    texts: dict = field(default_factory=dict)
+    """``{"plant.f": source text, ...}`` for documentation."""
+    outputs: tuple = ()
+    """Extra Plant outputs (`Output`)."""
+    reference: dict = field(default_factory=dict)
+    """Reference parameter defaults (n = 1: numbers, else lists)."""
+    initial: dict = field(default_factory=dict)
+    """Plant ``q0``, ``qd0``."""
+    controller: dict = field(default_factory=dict)
+    """PSMC parameter defaults, as the spec writes them."""
 
     @property
-    def n(self):
+    def n(self) -> int:
+        """The number of coordinates."""
         return len(self.coordinates)
 
     @property
-    def forms(self):
+    def forms(self) -> dict[str, Form]:
         """{"plant": Form, "model": Form}: A·q̈ = f + B·u + d (kind "urdf" for a robot's)."""
         return self.dynamics.forms
 
     @property
-    def coordinate_units(self):
+    def coordinate_units(self) -> dict:
         """{"q": [n units], "qd": [...], "u": [...]} (the same as ``units``)."""
         return self.units
 
     @property
-    def limited(self):
+    def limited(self) -> bool:
         """Whether the spec declares an actuator limit (either side finite, on any coordinate)."""
         return bool(np.isfinite(self.actuator_limits).any())
 
-    def symbols(self, which):
-        """{name: sympy.Symbol} of the plant's (``"plant"``) or the model's (``"model"``) parameters."""
+    def symbols(self, which: str) -> dict[str, sympy.Symbol]:
+        """The parameters of the plant or of the model as sympy symbols.
+
+        Args:
+            which: ``"plant"`` for the true plant's parameters; anything else: the model's.
+
+        Returns:
+            ``{name: sympy.Symbol}`` (real symbols).
+        """
         params = self.parameters if which == "plant" else self.model_parameters
         return {n: sympy.Symbol(n, real=True) for n in params}
 
-    def values(self, which):
-        """{sympy Symbol: value} of the parameters of ``which`` ("plant"; anything else: the model's)."""
+    def values(self, which: str) -> dict[sympy.Symbol, float]:
+        """The parameters' values keyed by their sympy symbols.
+
+        Args:
+            which: ``"plant"`` for the true plant's parameters; anything else: the model's.
+
+        Returns:
+            ``{sympy.Symbol: value}``.
+        """
         params = self.parameters if which == "plant" else self.model_parameters
         return {sympy.Symbol(n, real=True): p.value for n, p in params.items()}
 
-    def digest(self):
-        """sha256 of the spec's bytes and of the files its dynamics reads (the FMUs' token)."""
+    def digest(self) -> str:
+        """sha256 of the spec's bytes and of the files its dynamics reads (the FMUs' token).
+
+        Returns:
+            The hex digest.
+        """
         h = hashlib.sha256(self.path.read_bytes())
         for path in self.dynamics.files():
             h.update(path.read_bytes())
@@ -178,7 +232,7 @@ class PlantSpec:
 
     # ------------------------------------------------ a one-coordinate spec's scalars
     @cached_property
-    def scalars(self):
+    def scalars(self) -> dict:
         """{f, b, d, f_hat, b_hat}: a one-coordinate spec's expressions (A solved out); {} else."""
         return self.dynamics.scalars() if self.n == 1 else {}
 
@@ -196,32 +250,71 @@ class PlantSpec:
     u_range = property(lambda self: self._first(self.ranges["u"]), doc="n = 1: (low, high) of u, or None")
     actuator = property(lambda self: self._first(self.actuator_limits), doc="n = 1: (u_min, u_max)")
 
-    def with_scalars(self, **exprs):
-        """A copy of this one-coordinate spec with some of its expressions (f, b, d, f_hat,
-        b_hat: sympy over q, qd, t) replaced; the dynamics is rebuilt from them."""
+    def with_scalars(self, **exprs: sympy.Expr) -> PlantSpec:
+        """A copy of this one-coordinate spec with some of its expressions replaced.
+
+        Args:
+            **exprs: Any of f, b, d, f_hat, b_hat (sympy over q, qd, t); the dynamics is rebuilt from them.
+
+        Returns:
+            The new spec.
+        """
         return replace(self, dynamics=type(self.dynamics).scalar(**(self.scalars | exprs)))
 
     # ------------------------------------------------ the numeric API (contract section 5)
     @cached_property
-    def numeric(self):
-        """The dynamics' evaluators (built once): plant, model, jacobians."""
+    def numeric(self) -> object:
+        """The dynamics' evaluators (built once): plant, model, jacobians (`evaluators.Evaluators` or a robot's)."""
         return self.dynamics.numeric(self)
 
-    def plant_numeric(self, t, q, qd):
-        """(f (n,), B (n, n), d (n,)) of q̈ = f + B·u + d at (t, q, q̇): A solved out."""
+    def plant_numeric(self, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The true plant's terms of q̈ = f + B·u + d at a point, A solved out.
+
+        Args:
+            t: Time (s).
+            q: (n,) positions.
+            qd: (n,) velocities.
+
+        Returns:
+            ``(f (n,), B (n, n), d (n,))``.
+        """
         return self.numeric.plant(t, q, qd)
 
-    def model_numeric(self, q, qd):
-        """(f̂ (n,), B̂ (n, n)) of the controller's model q̈ = f̂ + B̂·u: Â solved out."""
+    def model_numeric(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The controller's model q̈ = f̂ + B̂·u at a point, Â solved out.
+
+        Args:
+            q: (n,) positions.
+            qd: (n,) velocities.
+
+        Returns:
+            ``(f̂ (n,), B̂ (n, n))``.
+        """
         return self.numeric.model(q, qd)
 
-    def model_jacobians(self, q, qd, u):
-        """(∂F/∂q, ∂F/∂q̇), each (n, n), of F = f̂ + B̂·u at (q, q̇, u)."""
+    def model_jacobians(self, q: np.ndarray, qd: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The model's Jacobians (∂F/∂q, ∂F/∂q̇) of F = f̂ + B̂·u at a point.
+
+        Args:
+            q: (n,) positions.
+            qd: (n,) velocities.
+            u: (n,) inputs.
+
+        Returns:
+            ``(∂F/∂q, ∂F/∂q̇)``, each (n, n).
+        """
         return self.numeric.jacobians(q, qd, u)
 
 
-def model_partials(spec):
-    """f̂, ∂f̂/∂x1, ∂f̂/∂x2, b̂, ∂b̂/∂x1, ∂b̂/∂x2 (x1 = q, x2 = q̇) of a one-coordinate spec."""
+def model_partials(spec: PlantSpec) -> dict[str, sympy.Expr]:
+    """f̂, ∂f̂/∂x1, ∂f̂/∂x2, b̂, ∂b̂/∂x1, ∂b̂/∂x2 (x1 = q, x2 = q̇) of a one-coordinate spec.
+
+    Args:
+        spec: A one-coordinate spec.
+
+    Returns:
+        ``{"f", "df_dx1", "df_dx2", "b", "db_dx1", "db_dx2"}``: sympy expressions.
+    """
     f, b = spec.f_hat, spec.b_hat
     return {"f": f, "df_dx1": derivative(f, Q), "df_dx2": derivative(f, QD),
             "b": b, "db_dx1": derivative(b, Q), "db_dx2": derivative(b, QD)}
