@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from functools import cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,26 +26,63 @@ from .expressions import ExpressionError, parse
 from .spec import IDENTIFIER, NAME, RESERVED, Output, Parameter
 from .symbols import wording
 
+if TYPE_CHECKING:
+    import sympy
+
 PER_COORDINATE = ("reference", "initial", "controller")
 
 
 class SpecReader(SpecFile):
     """Reads one spec's tables, raising SpecError(file: key: problem) at the first problem."""
 
-    def spec_name(self, example):
-        """The spec's ``name``: a capitalised identifier (``example`` is shown in the error otherwise)."""
+    def spec_name(self, example: str) -> str:
+        """The spec's ``name``: a capitalised identifier.
+
+        Args:
+            example: A name the error shows as an example.
+
+        Returns:
+            The name.
+
+        Raises:
+            SpecError: The name is missing or not a capitalised identifier.
+        """
         name = self.data.get("name")
         if not isinstance(name, str) or not NAME.match(name):
             self.fail("name", f"must be a capitalised identifier such as {example!r} (letters, digits), got {name!r}")
         return name
 
-    def sub(self, table, key, name):
-        """The sub-table ``name`` of ``table`` (the table at ``key``), empty when absent."""
+    def sub(self, table: dict, key: str, name: str) -> dict:
+        """The sub-table ``name`` of ``table``, empty when absent.
+
+        Args:
+            table: The enclosing table.
+            key: Where ``table`` is in the spec (errors name ``key.name``).
+            name: The sub-table's name.
+
+        Returns:
+            The sub-table, or {}.
+
+        Raises:
+            SpecError: The entry is not a table.
+        """
         return self.table(name, table, f"{key}.{name}")
 
-    def parameters(self, key, table, reserved):
-        """{name: Parameter} of the parameters ``table`` at ``key``: each a number or a table with value, unit,
-        min, max, min_exclusive, max_exclusive, description; the value within its range, no name in ``reserved``."""
+    def parameters(self, key: str, table: dict, reserved: frozenset[str] | set[str]) -> dict[str, Parameter]:
+        """The parameters of a table: each a number or a table with value, unit, min, max,
+        min_exclusive, max_exclusive, description.
+
+        Args:
+            key: Where ``table`` is in the spec.
+            table: The parameters' table.
+            reserved: Names a parameter may not take (`spec.RESERVED`).
+
+        Returns:
+            ``{name: Parameter}``.
+
+        Raises:
+            SpecError: A name is unusable, a key unknown, a value missing or outside its range.
+        """
         out = {}
         for name, entry in table.items():
             where = f"{key}.{name}"
@@ -68,25 +106,62 @@ class SpecReader(SpecFile):
             out[name] = p
         return out
 
-    def distinct(self, params, model_params):
-        """The model's parameters named apart from the plant's."""
+    def distinct(self, params: dict, model_params: dict) -> None:
+        """Check that the model's parameters are named apart from the plant's.
+
+        Args:
+            params: The plant's parameters, by name.
+            model_params: The model's parameters, by name.
+
+        Raises:
+            SpecError: A model parameter has a plant parameter's name.
+        """
         clash = sorted(set(params) & set(model_params))
         if clash:
             self.fail(f"model.parameters.{clash[0]}", "has the name of a plant parameter: give the estimate its own "
                                                       "name (e.g. m_hat)")
 
-    def expression(self, table, key, name, symbols, texts, default=None, hint=""):
-        """The expression at ``key.name`` of ``table`` (``default`` when absent, an error when that is None),
-        parsed over ``symbols`` as `parsed` does."""
+    def expression(self, table: dict, key: str, name: str, symbols: dict, texts: dict,
+                   default: str | None = None, hint: str = "") -> sympy.Expr:
+        """The expression at ``key.name`` of ``table``, parsed over ``symbols`` as `parsed` does.
+
+        Args:
+            table: The table holding the entry.
+            key: Where ``table`` is in the spec.
+            name: The entry's name.
+            symbols: ``{name: sympy.Symbol}`` the expression may use.
+            texts: Where the source text is kept (``{where: text}``, updated).
+            default: The text when the entry is absent (None: required).
+            hint: Added to the error when a symbol is unknown.
+
+        Returns:
+            The sympy expression.
+
+        Raises:
+            SpecError: The entry is missing (and no default) or does not parse.
+        """
         where = f"{key}.{name}"
         text = table.get(name, default)
         if text is None:
             self.fail(where, "missing (an expression is required)")
         return self.parsed(where, text, symbols, texts, hint)
 
-    def parsed(self, where, text, symbols, texts, hint=""):
-        """The expression ``text`` of entry ``where`` (its source kept in ``texts``); a refusal
-        names the entry, with ``hint`` when a symbol is unknown."""
+    def parsed(self, where: str, text: str, symbols: dict, texts: dict, hint: str = "") -> sympy.Expr:
+        """The expression ``text`` of entry ``where`` parsed by `expressions.parse`.
+
+        Args:
+            where: The entry's key (errors name it).
+            text: The expression's source.
+            symbols: ``{name: sympy.Symbol}`` it may use.
+            texts: Where the source is kept (``texts[where] = text``).
+            hint: Added to the error when a symbol is unknown.
+
+        Returns:
+            The sympy expression.
+
+        Raises:
+            SpecError: The text does not parse.
+        """
         try:
             expr = parse(text, symbols)
         except ExpressionError as exc:
@@ -94,9 +169,20 @@ class SpecReader(SpecFile):
         texts[where] = text
         return expr
 
-    def outputs(self, plant, symbols):
-        """The [plant.outputs] table as a tuple of Output: each an expression over ``symbols`` (or a table with
-        expr, unit, description), named apart from the plant's variables and the symbols."""
+    def outputs(self, plant: dict, symbols: dict) -> tuple[Output, ...]:
+        """The [plant.outputs] table: each an expression (or a table with expr, unit, description),
+        named apart from the plant's variables and the symbols.
+
+        Args:
+            plant: The [plant] table.
+            symbols: ``{name: sympy.Symbol}`` the expressions may use.
+
+        Returns:
+            The outputs, in the table's order.
+
+        Raises:
+            SpecError: A name is unusable or an expression refused.
+        """
         table = self.sub(plant, "plant", "outputs")
         out = []
         for name, entry in table.items():
@@ -112,32 +198,75 @@ class SpecReader(SpecFile):
         return tuple(out)
 
     # ------------------------------------------------------------ per-coordinate tables
-    def intervals(self, key, value, n):
-        """[low, high] for every coordinate, or a list of n of them: (n, 2)."""
+    def intervals(self, key: str, value: list, n: int) -> np.ndarray:
+        """[low, high] for every coordinate, or a list of n of them.
+
+        Args:
+            key: The entry's key.
+            value: ``[low, high]`` or a list of n of them.
+            n: The number of coordinates.
+
+        Returns:
+            (n, 2) array.
+
+        Raises:
+            SpecError: The value is not an interval or has the wrong length.
+        """
         if isinstance(value, list) and value and all(isinstance(v, list) for v in value):
             if len(value) != n:
                 self.fail(key, f"must be [low, high] or a list of {n} of them (one per coordinate), got {len(value)}")
             return np.array([self.interval(f"{key}[{i + 1}]", v) for i, v in enumerate(value)], float)
         return np.array([self.interval(key, value)] * n, float)
 
-    def vector_ranges(self, n):
-        """The required [operating_range]: {"q", "qd": (n, 2) intervals, "u": (n, 2) or None when not given}."""
+    def vector_ranges(self, n: int) -> dict:
+        """The required [operating_range].
+
+        Args:
+            n: The number of coordinates.
+
+        Returns:
+            ``{"q", "qd": (n, 2) intervals, "u": (n, 2) or None when not given}``.
+
+        Raises:
+            SpecError: The table is missing or an entry refused.
+        """
         table = self.table("operating_range", required=True)
         self.only_keys(table, "operating_range", {"q", "qd", "u"})
         out = {k: self.intervals(f"operating_range.{k}", table.get(k), n) for k in ("q", "qd")}
         out["u"] = None if table.get("u") is None else self.intervals("operating_range.u", table["u"], n)
         return out
 
-    def vector_units(self, n):
-        """The [units] table: {"q", "qd", "u": n unit strings (None where not given)}."""
+    def vector_units(self, n: int) -> dict[str, list]:
+        """The [units] table.
+
+        Args:
+            n: The number of coordinates.
+
+        Returns:
+            ``{"q", "qd", "u": n unit strings (None where not given)}``.
+
+        Raises:
+            SpecError: An unknown key or an entry not a string.
+        """
         table = self.table("units")
         self.only_keys(table, "units", {"q", "qd", "u"})
         return {k: self.per(f"units.{k}", table[k], n, self.string) if k in table else [None] * n
                 for k in ("q", "qd", "u")}
 
-    def per_coordinate(self, key, n):
-        """The table ``key`` (reference, initial or controller) as {entry: n values}, one value meaning every
-        coordinate; a [controller] number is held to the PSMC's range, a named choice stays one string."""
+    def per_coordinate(self, key: str, n: int) -> dict:
+        """The table ``key`` read per coordinate, one value meaning every coordinate; a [controller]
+        number is held to the PSMC's range, a named choice stays one string.
+
+        Args:
+            key: ``"reference"``, ``"initial"`` or ``"controller"``.
+            n: The number of coordinates.
+
+        Returns:
+            ``{entry: [n values] or a string}``.
+
+        Raises:
+            SpecError: An entry is refused.
+        """
         table = self.table(key)
         if key == "initial":
             self.only_keys(table, key, {"q0", "qd0"})
@@ -152,9 +281,21 @@ class SpecReader(SpecFile):
         return {k: v if key == "controller" and isinstance(v, str) else self.per(f"{key}.{k}", v, n, reader(k))
                 for k, v in table.items()}
 
-    def gain(self, where, name, value):
+    def gain(self, where: str, name: str, value: float) -> float:
         """A [controller] number: finite, and within the PSMC's declared range when ``name`` is
-        one of its parameters (`psmc_parameters`)."""
+        one of its parameters (`psmc_parameters`).
+
+        Args:
+            where: The entry's key.
+            name: The PSMC parameter it sets.
+            value: The number as written.
+
+        Returns:
+            The number.
+
+        Raises:
+            SpecError: Not finite, or outside the PSMC's range.
+        """
         x = self.number(where, value)
         v = psmc_parameters().get(name)
         if v is None:
@@ -165,8 +306,18 @@ class SpecReader(SpecFile):
             self.fail(where, f"must be {allowed(v)}, got {x:g}")
         return x
 
-    def tables(self, n):
-        """The per-coordinate tables ([reference], [initial], [controller]) as {key: {entry: [n values]}}."""
+    def tables(self, n: int) -> dict[str, dict]:
+        """The per-coordinate tables ([reference], [initial], [controller]).
+
+        Args:
+            n: The number of coordinates.
+
+        Returns:
+            ``{key: {entry: [n values]}}``.
+
+        Raises:
+            SpecError: An entry is refused.
+        """
         return {key: self.per_coordinate(key, n) for key in PER_COORDINATE}
 
 
