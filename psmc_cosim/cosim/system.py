@@ -5,10 +5,14 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 from ..building.components import load
 from ..building.sizing import sized_name
 from ..errors import ParameterError
+
+if TYPE_CHECKING:
+    from ..building.declared import Component, Variable
 
 
 @dataclass
@@ -18,8 +22,11 @@ class System:
     instance name to {parameter: value} (only values that differ from the start)."""
 
     instances: dict[str, str]
+    """``{instance name: component name}``, in Gauss–Seidel order."""
     connections: list[tuple[str, str]]
+    """``("src.output", "dst.input")`` pairs, arrays expanded element by element."""
     parameters: dict[str, dict[str, float]] = field(default_factory=dict)
+    """``{instance: {parameter: value}}``, the values set (checked against the declarations)."""
 
     def __post_init__(self):
         self.connections = [pair for src, dst in self.connections for pair in self._expand(src, dst)]
@@ -35,16 +42,36 @@ class System:
             for name, value in values.items():
                 self.set(f"{inst}.{name}", value)
 
-    def component(self, instance):
-        """The Component (its model description) of ``instance``; ParameterError names the instances otherwise."""
+    def component(self, instance: str) -> Component:
+        """The Component (its model description) of an instance.
+
+        Args:
+            instance: The instance's name.
+
+        Returns:
+            Its component's declaration.
+
+        Raises:
+            ParameterError: No such instance (the error names the instances).
+        """
         try:
             return load(self.instances[instance])
         except KeyError:
             raise ParameterError(f"unknown instance {instance!r}; instances: {', '.join(self.instances)}") from None
 
-    def variable(self, key):
-        """The Variable ``instance.name`` (a scalar, or an element ``q[2]``); ParameterError
-        naming the allowed indices for an element that is not there."""
+    def variable(self, key: str) -> Variable:
+        """The Variable ``instance.name`` (a scalar, or an element ``q[2]``).
+
+        Args:
+            key: ``"instance.name"`` or ``"instance.name[i]"``.
+
+        Returns:
+            The declared variable.
+
+        Raises:
+            ParameterError: A malformed key, an unknown instance or an element that is not there
+                (naming the allowed indices).
+        """
         inst, _, name = key.partition(".")
         if not name:
             raise ParameterError(f"expected instance.variable, got {key!r}")
@@ -57,9 +84,18 @@ class System:
             raise ParameterError(f"{key}: no such element of {inst}.{base}; {allowed}")
         return comp.variable(name)
 
-    def elements(self, key):
-        """The keys of the elements of ``instance.name``: an array's ``instance.q[1]``, ...; a
-        scalar's or an element's own key."""
+    def elements(self, key: str) -> list[str]:
+        """The keys of the elements of ``instance.name``.
+
+        Args:
+            key: ``"instance.name"`` (an array, a scalar or one element).
+
+        Returns:
+            An array's ``instance.q[1]``, ...; a scalar's or an element's own key.
+
+        Raises:
+            ParameterError: A malformed key or an unknown instance or variable.
+        """
         inst, _, name = key.partition(".")
         if not name:
             raise ParameterError(f"expected instance.variable, got {key!r}")
@@ -77,11 +113,22 @@ class System:
                                  f"connect arrays of equal size, or single elements such as {targets[0]}")
         return list(zip(sources, targets))
 
-    def set(self, key, value):
-        """Set parameter ``instance.name`` after checking it against the declaration. On an
-        array (``controller.c1`` of an n-DOF controller), ``value`` sets every element, or a
-        list of n values one each; ``controller.c1[2]`` sets one. Integer parameters with
-        named choices also accept the name."""
+    def set(self, key: str, value: Any) -> System:
+        """Set parameter ``instance.name`` after checking it against the declaration.
+
+        Args:
+            key: The parameter; on an array (``controller.c1`` of an n-DOF controller) every
+                element, ``controller.c1[2]`` one.
+            value: A number (on an array: every element), a list of n (one each), or for an
+                Integer parameter with named choices the name.
+
+        Returns:
+            This system (changed in place).
+
+        Raises:
+            ParameterError: Not a parameter, a wrong count of values, an unknown choice or a value
+                outside the declared range.
+        """
         keys = self.elements(key)
         if len(keys) > 1 or keys[0] != key:
             values = list(value) if isinstance(value, list | tuple) else [value] * len(keys)
@@ -102,8 +149,15 @@ class System:
         self.parameters.setdefault(inst, {})[name] = var.check(value, where=f"{inst}.")
         return self
 
-    def get(self, key):
-        """A parameter's value (its start unless set); an array's as a list of its elements'."""
+    def get(self, key: str) -> Any:
+        """A parameter's value (its start unless set).
+
+        Args:
+            key: ``"instance.name"`` (an array or a scalar) or one element.
+
+        Returns:
+            The value; an array's as a list of its elements'.
+        """
         keys = self.elements(key)
         if len(keys) > 1 or keys[0] != key:
             return [self.get(k) for k in keys]
@@ -111,9 +165,13 @@ class System:
         var = self.variable(key)
         return self.parameters.get(inst, {}).get(name, var.start)
 
-    def changed(self):
-        """{instance: {parameter: value}} of the parameters whose value differs from the FMU's start
-        value: all that a master needs to set (the others are the FMU's own already)."""
+    def changed(self) -> dict[str, dict[str, float]]:
+        """The parameters whose value differs from the FMU's start value: all that a master needs
+        to set (the others are the FMU's own already).
+
+        Returns:
+            ``{instance: {parameter: value}}``.
+        """
         out = {}
         for inst, values in self.parameters.items():
             comp = self.component(inst)
@@ -122,20 +180,38 @@ class System:
                 out[inst] = kept
         return out
 
-    def describe_changes(self):
-        """One line naming what a run sets (`changed`), for the log."""
+    def describe_changes(self) -> str:
+        """One line naming what a run sets (`changed`), for the log.
+
+        Returns:
+            ``"sets controller.k = ..., ..."``, or a line saying nothing is set.
+        """
         changed = self.changed()
         if not changed:
             return "sets no parameter: every FMU runs at its start values"
         return "sets " + ", ".join(f"{inst}.{name} = {value:.17g}" for inst, values in changed.items()
                                    for name, value in values.items())
 
-    def outputs(self):
-        """Every instance's outputs as ``instance.output``, in instance order (the recorded columns)."""
+    def outputs(self) -> list[str]:
+        """Every instance's outputs, in instance order (the recorded columns).
+
+        Returns:
+            ``["instance.output", ...]``.
+        """
         return [f"{inst}.{v.name}" for inst in self.instances for v in self.component(inst).of("output")]
 
-    def with_parameters(self, **values):
-        """A copy with parameters set: ``with_parameters(**{"controller.k": 1.0})``."""
+    def with_parameters(self, **values: Any) -> System:
+        """A copy with parameters set: ``with_parameters(**{"controller.k": 1.0})``.
+
+        Args:
+            **values: ``{"instance.name": value}``, each as `set` takes it.
+
+        Returns:
+            The new System; this one is not changed.
+
+        Raises:
+            ParameterError: A value `set` refuses.
+        """
         other = copy.deepcopy(self)
         for key, value in values.items():
             other.set(key, value)
@@ -150,7 +226,8 @@ def _is_number(text):
         return False
 
 
-def closed_loop(controller="PSMC", parameters=None, plant="Plant", reference=None):
+def closed_loop(controller: str = "PSMC", parameters: dict[str, dict[str, Any]] | None = None,
+                plant: str = "Plant", reference: str | None = None) -> System:
     """The paper's loop: reference -> controller -> plant, plant feeding back its measured
     q_meas and qd_meas (equal to q and qd bit for bit unless the plant's sensor noise is on).
     Components by name, connections by base name: for an n-DOF loop (e.g. "PID2" and a 2-DOF
@@ -198,13 +275,20 @@ def _base(key):
     return key.partition("[")[0]
 
 
-def monitor_for(system):
-    """The Monitor component of a loop: "Monitor" for one coordinate, f"Monitor{n}" for the n of
-    its controller."""
+def monitor_for(system: System) -> str:
+    """The Monitor component of a loop.
+
+    Args:
+        system: A closed loop (`closed_loop`).
+
+    Returns:
+        ``"Monitor"`` for one coordinate, ``f"Monitor{n}"`` for the n of its controller.
+    """
     return sized_name("Monitor", system.component("controller").n)
 
 
-def with_monitor(system, parameters=None, groups=tuple(MONITOR_GROUPS)):
+def with_monitor(system: System, parameters: dict[str, Any] | None = None,
+                 groups: tuple[str, ...] = tuple(MONITOR_GROUPS)) -> System:
     """A copy of a closed loop with a Monitor FMU (instance ``monitor``, sized to the loop's n)
     fed by the loop's outputs of MONITOR_GROUPS ``groups`` (tracking: e1, s, u, p, q, q_d; bound:
     the PSMC's sampled-bound signals; fault: the plant's fault and measured outputs; range: q̇ for
