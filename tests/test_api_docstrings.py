@@ -30,7 +30,6 @@ import api  # noqa: E402  (docs/hooks/api.py: the pages' ::: blocks)
 # listed here whose gaps are all filled makes the test fail, so the list only shrinks.
 GAPS_ALLOWED = {
     "psmc_cosim.cosim.master",
-    "psmc_cosim.plants.numeric",
     "psmc_cosim.verdicts.plant_conditions", "psmc_cosim.verdicts.premises",
     "psmc_cosim.verdicts.gains", "psmc_cosim.verdicts.overall", "psmc_cosim.intervals",
     "psmc_cosim.design.gain_rule", "psmc_cosim.design.spec_writer",

@@ -30,11 +30,17 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .spec import model_partials
 from .symbols import elements, evaluate, label
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Mapping
+
+    from .spec import PlantSpec
 
 GRID = 41        # n = 1: values per state axis (the scalar checks' grid)
 BUDGET = 4000    # FactorialGrid: at most this many points of (q, q̇, t, u) per check
@@ -46,24 +52,47 @@ class Numeric:
     """A spec's plant and model as batched numpy functions (see the module docstring)."""
 
     n: int
-    coordinates: tuple           # names, one per coordinate
-    ranges: dict                 # {"q": (n, 2), "qd": (n, 2), "u": (n, 2) or None}
-    plant: object                # (t, q, qd) -> (f, B, d)
-    model: object                # (q, qd) -> (f_hat, B_hat)
-    jacobians: object            # (q, qd, u) -> (dF_dq, dF_dqd)
-    gains: dict = field(default_factory=dict)   # {name: (n,) array}: the spec's own gains
-    grid: object = None          # ScalarGrid or FactorialGrid: the points of `samples` and `box_points`
+    """The number of coordinates."""
+    coordinates: tuple
+    """The coordinates' names, one per coordinate."""
+    ranges: dict
+    """The operating range: ``{"q": (n, 2), "qd": (n, 2), "u": (n, 2) or None}``."""
+    plant: Callable
+    """``(t, q, qd) -> (f, B, d)``, batched."""
+    model: Callable
+    """``(q, qd) -> (f_hat, B_hat)``, batched."""
+    jacobians: Callable
+    """``(q, qd, u) -> (dF_dq, dF_dqd)``, batched."""
+    gains: dict = field(default_factory=dict)
+    """``{name: (n,) array}``: the spec's own gains."""
+    grid: object = None
+    """`ScalarGrid` or `FactorialGrid`: the points of `samples` and `box_points`."""
 
-    def label(self, i):
-        """The i-th coordinate (0-based) as the output names it: ``q[2] (elbow)``; ``q`` for n = 1."""
+    def label(self, i: int) -> str:
+        """The i-th coordinate as the output names it.
+
+        Args:
+            i: The coordinate's index (0-based).
+
+        Returns:
+            ``q[2] (elbow)``; ``q`` for n = 1.
+        """
         return label(i, self.coordinates)
 
 
-def view(spec, model_values=None):
-    """The `Numeric` of ``spec``: one coordinate evaluated on whole arrays on the scalar checks'
-    grid (``model_values`` {name: value} replace the model's parameter values, as the PSMC's
-    values in effect do on a run), several point by point through the spec's n-DOF API on a
-    factorial grid (the module docstring says why one coordinate keeps its own)."""
+def view(spec: PlantSpec, model_values: Mapping[str, float] | None = None) -> Numeric:
+    """The `Numeric` of a spec: one coordinate evaluated on whole arrays on the scalar checks'
+    grid, several point by point through the spec's n-DOF API on a factorial grid (the module
+    docstring says why one coordinate keeps its own).
+
+    Args:
+        spec: The plant spec.
+        model_values: ``{name: value}`` replacing the model's parameter values (as the PSMC's
+            values in effect do on a run; one coordinate only).
+
+    Returns:
+        The batched view.
+    """
     ranges = {k: None if spec.ranges.get(k) is None else np.asarray(spec.ranges[k], float) for k in ("q", "qd", "u")}
     gains = {k: np.asarray(v, float) for k, v in spec.gains.items()}
     evaluators, grid = (_arrays(spec, model_values), ScalarGrid) if spec.n == 1 else (_points(spec), FactorialGrid)
@@ -112,16 +141,37 @@ def _points(spec):
             lambda q, qd, u: each(spec.model_jacobians, q, qd, u))
 
 
-def samples(nv, horizon, t_points=11, with_u=False, with_t=True):
-    """The points a check takes its suprema over: {"q", "qd" (n, *shape), "t" shape, "u" (n, *shape)};
-    ``with_t`` False (a model-only check): t = 0 alone on a factorial grid (the scalar grid keeps
-    its t axis)."""
+def samples(nv: Numeric, horizon: float, t_points: int = 11, with_u: bool = False,
+            with_t: bool = True) -> dict[str, np.ndarray]:
+    """The points a check takes its suprema over, on the view's grid.
+
+    Args:
+        nv: The view (`view`).
+        horizon: The last time of the t axis (s).
+        t_points: Values of t on the scalar grid.
+        with_u: Whether to sample u over its box too.
+        with_t: False (a model-only check): t = 0 alone on a factorial grid (the scalar grid
+            keeps its t axis).
+
+    Returns:
+        ``{"q", "qd": (n, *shape), "t": shape, "u": (n, *shape) when with_u}``.
+    """
     return nv.grid.samples(nv, horizon, t_points, with_u, with_t)
 
 
-def box_points(nv, lo, hi, m=21):
-    """(q, q̇) points of the box [lo, hi] (each (n, 2): row i the (q_i, q̇_i) ends): on the scalar
-    grid the m x m grid, on a factorial grid at most m² points (`_states`)."""
+def box_points(nv: Numeric, lo: np.ndarray, hi: np.ndarray, m: int = 21) -> tuple[np.ndarray, np.ndarray]:
+    """(q, q̇) points of the box [lo, hi]: on the scalar grid the m x m grid, on a factorial grid
+    at most m² points.
+
+    Args:
+        nv: The view (`view`).
+        lo: (n, 2): row i the low ends of (q_i, q̇_i).
+        hi: (n, 2): row i the high ends.
+        m: Values per axis.
+
+    Returns:
+        ``(q, qd)``, each (n, *shape).
+    """
     return nv.grid.box_points(nv, lo, hi, m)
 
 
@@ -187,10 +237,19 @@ def _states(box, budget):
     return np.hstack([box.mean(axis=1, keepdims=True), points])
 
 
-def gain(values, name, n):
-    """The gain ``name`` as an (n,) array from PSMC parameter values by name: its elements
-    (`symbols.elements`: ``name[1]`` .. ``name[n]``, the FMI 2 element names; ``name`` itself for n = 1), or an
-    (n,) / scalar value stored under ``name``."""
+def gain(values: Mapping[str, float], name: str, n: int) -> np.ndarray:
+    """A gain as an (n,) array from PSMC parameter values by name.
+
+    Args:
+        values: Parameter values by name: the elements (`symbols.elements`: ``name[1]`` ..
+            ``name[n]``, the FMI 2 element names; ``name`` itself for n = 1), or an (n,) or
+            scalar value stored under ``name``.
+        name: The gain's name.
+        n: The number of coordinates.
+
+    Returns:
+        (n,) array.
+    """
     names = elements(name, n)
     if names != [name] and names[0] in values:
         return np.array([float(values[k]) for k in names])
