@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,15 +26,27 @@ from ..analysis import conditions, stability
 from ..errors import PsmcError
 from ..plants.symbols import element, wording
 
+if TYPE_CHECKING:
+    from collections.abc import Iterable, Mapping
+
+    from .spec import Goal, Tune
+
 DIVERGED = "diverged"   # the extra constraint of every trial: 1 when a scenario diverged, else 0
 TUNE_BUDGET = 2.0       # [s] of branch and bound per trial of several coordinates (verdicts.proved)
 GAINS = ("c1", "c2", "k", "lambda", "P", "D", "m_hat", "c_hat")
 
 
-def gains(tune, params):
-    """{name: value} of the controller's gains in a trial: the searched value, else the spec's; for
-    an n-DOF controller a list of n (``controller.c1`` searched sets every element, ``controller.c1[2]``
-    one)."""
+def gains(tune: Tune, params: Mapping[str, float]) -> dict[str, float | list[float]]:
+    """The controller's gains in a trial: the searched value, else the spec's.
+
+    Args:
+        tune: The tune spec (its first run's system gives the spec's values).
+        params: The trial's searched values by key (``controller.c1`` sets every element of an
+            n-DOF gain, ``controller.c1[2]`` one).
+
+    Returns:
+        ``{name: value}``; for an n-DOF controller each a list of n.
+    """
     system = tune.runs[0].system
     out = {}
     for name in GAINS:
@@ -81,9 +94,17 @@ def plant_spec(path):
     return from_file(path)
 
 
-def rejection(tune, params):
-    """Why the analytic conditions reject ``params`` ("" when they do not): per coordinate, then a plant
-    spec's every condition (the coupled reaching of several coordinates included)."""
+def rejection(tune: Tune, params: Mapping[str, float]) -> str:
+    """Why the analytic conditions reject a trial: per coordinate, then a plant spec's every
+    condition (the coupled reaching of several coordinates included).
+
+    Args:
+        tune: The tune spec.
+        params: The trial's searched values by key.
+
+    Returns:
+        ``"rejected: ..."``, or ``""`` when no condition rejects it.
+    """
     g = gains(tune, params)
     vector = any(isinstance(v, list) for v in g.values())
     reason = _per_coordinate_rejection(tune, g)
@@ -110,8 +131,16 @@ def rejection(tune, params):
     return ""
 
 
-def value(metrics, goal):
-    """The metric of ``goal`` in a trial's {column: value} (nan when that scenario did not run)."""
+def value(metrics: Mapping[str, float], goal: Goal) -> float:
+    """The metric of a goal in a trial's metrics.
+
+    Args:
+        metrics: The trial's ``{column: value}``.
+        goal: An objective or constraint (its ``column``).
+
+    Returns:
+        The value, nan when that scenario did not run.
+    """
     return float(metrics.get(goal.column, math.nan))
 
 
@@ -138,8 +167,15 @@ def told_constraints(tune, true, rejected):
     return out | {DIVERGED: 0.0 if rejected else true[-1], ANALYTIC: 1.0 if rejected else 0.0}
 
 
-def feasible(constraints):
-    """Every constraint value known and <= 0."""
+def feasible(constraints: Iterable[float]) -> bool:
+    """Whether every constraint value is known and <= 0.
+
+    Args:
+        constraints: The trial's constraint values (Optuna's convention, c <= 0 where it holds).
+
+    Returns:
+        True when all are finite and <= 0.
+    """
     return all(math.isfinite(c) and c <= 0 for c in constraints)
 
 
