@@ -33,7 +33,6 @@ GAPS_ALLOWED = {
     "psmc_cosim.verdicts.plant_conditions", "psmc_cosim.verdicts.premises",
     "psmc_cosim.verdicts.gains", "psmc_cosim.verdicts.overall", "psmc_cosim.intervals",
     "psmc_cosim.design.gain_rule", "psmc_cosim.design.spec_writer",
-    "psmc_cosim.tune.spec",
 }
 # Entries that cannot take their sections without breaking tests/test_layout.py's limits (a module at
 # 400 lines, a function at 60 counting its docstring): their prose says what the sections would. Empty

@@ -108,8 +108,15 @@ class Goal:
         """The row column of the metric: ``run.metric``."""
         return f"{self.scenario}.{self.metric}"
 
-    def violation(self, value):
-        """Optuna's constraint value: <= 0 where the constraint holds (metric - bound for at_most)."""
+    def violation(self, value: float) -> float:
+        """Optuna's constraint value: <= 0 where the constraint holds.
+
+        Args:
+            value: The metric's value in a trial.
+
+        Returns:
+            ``value - bound`` for at_most, ``bound - value`` for at_least.
+        """
         return value - self.bound if self.sense == "at_most" else self.bound - value
 
     def __str__(self):
@@ -153,12 +160,26 @@ class Tune:
         """The searched parameters' keys."""
         return tuple(p.key for p in self.search)
 
-    def run(self, name) -> Run:
-        """The `Run` named ``name``."""
+    def run(self, name: str) -> Run:
+        """The `Run` of a name.
+
+        Args:
+            name: The run's (scenario table's) name.
+
+        Returns:
+            The run.
+        """
         return next(r for r in self.runs if r.name == name)
 
-    def total_steps(self, trials):
-        """Communication steps of ``trials`` trials: each runs every scenario once."""
+    def total_steps(self, trials: int) -> int:
+        """Communication steps of a number of trials: each runs every scenario once.
+
+        Args:
+            trials: The number of trials.
+
+        Returns:
+            The total number of steps.
+        """
         return trials * sum(steps(r.stop, self.step) for r in self.runs)
 
 
@@ -267,7 +288,7 @@ def _digest(data, plant, runs, step, search, objectives, constraints, sampler, s
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def load(path) -> Tune:
+def load(path: str | Path) -> Tune:
     """Load and check the tune spec at ``path``.
 
     Args:
