@@ -29,7 +29,6 @@ import api  # noqa: E402  (docs/hooks/api.py: the pages' ::: blocks)
 # Modules whose entries still have gaps (owned by other work in progress): to be emptied. A module
 # listed here whose gaps are all filled makes the test fail, so the list only shrinks.
 GAPS_ALLOWED = {
-    "psmc_cosim.cosim.master",
     "psmc_cosim.verdicts.plant_conditions", "psmc_cosim.verdicts.premises",
     "psmc_cosim.verdicts.gains", "psmc_cosim.verdicts.overall", "psmc_cosim.intervals",
     "psmc_cosim.design.gain_rule", "psmc_cosim.design.spec_writer",

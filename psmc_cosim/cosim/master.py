@@ -2,18 +2,16 @@
 
 At each communication point t_k = t0 + k h:
 
-* Gauss–Seidel (default): the instances are visited in the System's order
-  (reference -> controller -> plant); each gets its inputs from the newest outputs
-  of the others, then its outputs are read. So the controller's u on [t_k, t_k + h)
-  is computed from the plant output at t_k.
-* Jacobi: every output is read first, then every input is set; a direct-feedthrough
-  output therefore reaches its consumer one step late.
+* Gauss–Seidel (default): the instances are visited in the System's order (reference -> controller -> plant);
+  each gets its inputs from the newest outputs of the others, then its outputs are read. So the controller's
+  u on [t_k, t_k + h) is computed from the plant output at t_k.
+* Jacobi: every output is read first, then every input is set; a direct-feedthrough output therefore reaches
+  its consumer one step late.
 
-Then every instance steps from t_k to t_k + h. The recorded row at t_k holds each
-instance's outputs after the exchange at t_k (with the Jacobi master, the controller's
-recorded u is the one its new inputs give, not the one-step-old u the plant received),
-which is also what fmpy's container FMU reports. The loop calls the FMI functions that
-fmpy loaded, with ctypes buffers preallocated once.
+Then every instance steps from t_k to t_k + h. The recorded row at t_k holds each instance's outputs after
+the exchange at t_k (with the Jacobi master, the controller's recorded u is the one its new inputs give, not
+the one-step-old u the plant received), which is also what fmpy's container FMU reports. The loop calls the
+FMI functions that fmpy loaded, with ctypes buffers preallocated once.
 """
 from __future__ import annotations
 
@@ -21,6 +19,7 @@ import ctypes
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,9 +29,13 @@ from . import exchange, wiring
 from .results import FrameSink, bytes_per_row, open_sink
 from .slave import FMUError, Slave
 
+if TYPE_CHECKING:
+    import pandas as pd
+    from .exchange import Options
+    from .system import System
+
 MASTERS = ("gauss-seidel", "jacobi")
-"""The master algorithms: Gauss-Seidel (instance by instance, its inputs set, then its outputs read for the later
-instances) or Jacobi (every output read first, then every input set)."""
+"""The master algorithms: Gauss-Seidel (instance by instance, inputs set, then outputs read) or Jacobi (all outputs, then all inputs)."""
 MAX_STEPS = 10**9        # communication steps of one run (about an hour of the master at 4 us a step)
 """The most communication steps one run may take."""
 CHUNK_ROWS = 4096        # rows handed to a file sink at a time
@@ -41,8 +44,7 @@ CHUNK_ROWS = 4096        # rows handed to a file sink at a time
 
 @dataclass
 class _Port:
-    """One instance in the loop: its slave, its outputs (a view into the shared row of
-    all outputs) and its inputs as runs of consecutive source outputs."""
+    """One instance in the loop: its slave, its outputs (a view into the shared row) and its inputs as runs of sources."""
     name: str
     slave: Slave
     offset: int           # first column of its outputs in the row
@@ -54,10 +56,9 @@ class _Port:
 
 
 def _row_layout(system, outputs):
-    """Order of the instances' outputs in the shared row. Any order is correct; this one
-    puts the sources of the instance with the most inputs side by side, those whose
-    used outputs end their block first, so that its inputs are one contiguous run
-    (one set call instead of several)."""
+    """Order of the instances' outputs in the shared row. Any order is correct; this one puts the sources of
+    the instance with the most inputs side by side, those whose used outputs end their block first, so that
+    its inputs are one contiguous run (one set call instead of several)."""
     names = list(system.instances)
     used = {}
     for src, dst in system.connections:
@@ -132,8 +133,16 @@ def _check_run(stop, step, start, fmi_version, master, record_every):
     return stop, step, start, whole
 
 
-def recorded_rows(n, record_every):
-    """Rows a run of ``n`` steps records: every ``record_every``-th point and the last one."""
+def recorded_rows(n: int, record_every: int) -> int:
+    """Rows a run records: every ``record_every``-th point and the last one.
+
+    Args:
+        n: The run's communication steps.
+        record_every: One step recorded in this many.
+
+    Returns:
+        The number of rows.
+    """
     return n // record_every + 1 + (1 if n % record_every else 0)
 
 
@@ -144,8 +153,12 @@ def check_recording(n_bytes, available, where):
                              f"{where}: lower stop (--stop), or raise step (--step) or record_every (--record-every)")
 
 
-def available_memory():
-    """Bytes of memory available to a new allocation (MemAvailable), or None if unknown."""
+def available_memory() -> int | None:
+    """Memory available to a new allocation.
+
+    Returns:
+        Bytes (``MemAvailable``), or None if unknown.
+    """
     try:
         with open("/proc/meminfo") as f:
             return next(int(line.split()[1]) * 1024 for line in f if line.startswith("MemAvailable:"))
@@ -153,16 +166,14 @@ def available_memory():
         return None
 
 
-def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_every=1, q_limit=1e3,
-             start=0.0, fmu_dir=None, plant=None):
+def simulate(system: System, stop: float, step: float, fmi_version: int = 3, master: str = "gauss-seidel",
+             record_every: int = 1, q_limit: float = 1e3, start: float = 0.0, fmu_dir: str | Path | None = None,
+             plant: Options | None = None) -> pd.DataFrame:
     """Co-simulate ``system`` from ``start`` to ``stop`` with communication step ``step``.
 
-    Returns a DataFrame indexed by time, one column ``instance.output`` per output of
-    every instance, one row every ``record_every`` steps (and the last one). Raises
-    DivergenceError (with the DataFrame of what ran) when a recorded value becomes
-    non-finite or |plant.q| exceeds ``q_limit``, and RunInterrupted (with the same) on
-    KeyboardInterrupt. A recording that cannot fit in memory is refused before the run.
-    ``plant``: exchange.options(...) to run the Plant as Model Exchange (exchange.py).
+    Raises DivergenceError (with the DataFrame of what ran) when a recorded value becomes non-finite or |plant.q|
+    exceeds ``q_limit``, RunInterrupted (the same) on KeyboardInterrupt, ParameterError on a bad argument or a
+    recording that cannot fit in memory (refused before the run).
 
     Args:
         system: the `System` to run (its instances and connections).
@@ -177,7 +188,7 @@ def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_ev
         plant: `exchange.options(...)` to run the Plant as Model Exchange; None runs it as Co-Simulation.
 
     Returns:
-        The recorded outputs, a DataFrame indexed by ``time``.
+        A DataFrame indexed by ``time``: a column ``instance.output`` per output, a row every ``record_every`` steps and the last.
     """
     stop, step, start, n = _check_run(stop, step, start, fmi_version, master, record_every)
     rows = recorded_rows(n, record_every)
@@ -190,8 +201,7 @@ def simulate(system, stop, step, fmi_version=3, master="gauss-seidel", record_ev
 
 
 def check_file_run(system, path, stop, step, fmi_version=3, master="gauss-seidel", record_every=1, start=0.0):
-    """Check a run whose rows go to ``path`` before it starts: the arguments, and that the
-    recording fits in the free space of the file's folder. Returns (stop, step, start, steps)."""
+    """Check a run writing to ``path`` before it starts (its arguments; the rows fit the folder): (stop, step, start, steps)."""
     stop, step, start, n = _check_run(stop, step, start, fmi_version, master, record_every)
     folder = next(p for p in Path(path).resolve().parents if p.exists())
     size = recorded_rows(n, record_every) * bytes_per_row(path, len(system.outputs()))
@@ -199,12 +209,11 @@ def check_file_run(system, path, stop, step, fmi_version=3, master="gauss-seidel
     return stop, step, start, n
 
 
-def simulate_to_file(system, path, stop, step, fmi_version=3, master="gauss-seidel", record_every=1,
-                     q_limit=1e3, start=0.0, fmu_dir=None, plant=None):
-    """Like `simulate`, but the rows stream to ``path`` (CSV, or Parquet when the name ends
-    in ``.parquet``) while the run goes, in chunks of CHUNK_ROWS: memory does not grow with
-    the run. On divergence or interruption the file holds every row computed so far.
-    Returns the number of rows written. The folder's free space is checked first.
+def simulate_to_file(system: System, path: str | Path, stop: float, step: float, fmi_version: int = 3,
+                     master: str = "gauss-seidel", record_every: int = 1, q_limit: float = 1e3, start: float = 0.0,
+                     fmu_dir: str | Path | None = None, plant: Options | None = None) -> int:
+    """Like `simulate`, but the rows stream to ``path`` in chunks of CHUNK_ROWS as the run goes: memory does not grow
+    with the run. On divergence or interruption the file holds every row computed so far; free space is checked first.
 
     Args:
         system: the `System` to run.
@@ -266,9 +275,8 @@ def _exchange_ops(ports, master, fmi2, recording, row_view):
     if master == "jacobi":  # every output first, then every input; a recorded row is read after the sets
         ops = [get(p) for p in ports] + [op for p in ports for op in sets(p)]
         return ops + [get(p) for p in ports] if recording else ops
-    # Gauss-Seidel: outputs that feed an earlier instance (the plant's q, qd) are read
-    # first, at t_k; then each instance in order gets its inputs, then its outputs are
-    # read if a later instance needs them or the row is recorded.
+    # Gauss-Seidel: outputs that feed an earlier instance (the plant's q, qd) are read first, at t_k; then each
+    # instance in order gets its inputs, then its outputs are read if a later instance needs them or the row is recorded.
     index = {p.name: i for i, p in enumerate(ports)}
     backward = sorted({s for p in ports for s in p.sources if s > index[p.name]})
     needed_later = {s for p in ports for s in p.sources if s < index[p.name]}
@@ -281,10 +289,9 @@ def _exchange_ops(ports, master, fmi2, recording, row_view):
 
 
 def _compile_loop(record_ops, plain_ops, steps, q_cols=()):
-    """Generate the stepping loop as straight-line code: one ctypes call per FMI call,
-    every function and argument bound as a local, statuses OR-ed (any status > 1, i.e.
-    Discard, Error or Fatal, sets a bit above 1), and |row[c]| <= q_limit checked for every
-    column c of ``q_cols`` (the plant's q, each element of an n-DOF q). Generated once per run."""
+    """Generate the stepping loop (once per run) as straight-line code: one ctypes call per FMI call, every function
+    and argument bound as a local, statuses OR-ed (any status > 1, i.e. Discard, Error or Fatal, sets a bit above 1),
+    and |row[c]| <= q_limit checked for every column c of ``q_cols`` (the plant's q, each element of an n-DOF q)."""
     env, names = {}, {}
 
     def call(op):
