@@ -169,9 +169,9 @@ def available_memory() -> int | None:
 def simulate(system: System, stop: float, step: float, fmi_version: int = 3, master: str = "gauss-seidel",
              record_every: int = 1, q_limit: float = 1e3, start: float = 0.0, fmu_dir: str | Path | None = None,
              plant: Options | None = None) -> pd.DataFrame:
-    """Co-simulate ``system`` from ``start`` to ``stop`` with communication step ``step``.
+    r"""Co-simulate ``system`` from ``start`` to ``stop`` with communication step ``step``.
 
-    Raises DivergenceError (with the DataFrame of what ran) when a recorded value becomes non-finite or |plant.q|
+    Raises DivergenceError (with the DataFrame of what ran) when a recorded value becomes non-finite or $\lvert q \rvert$
     exceeds ``q_limit``, RunInterrupted (the same) on KeyboardInterrupt, ParameterError on a bad argument or a
     recording that cannot fit in memory (refused before the run).
 

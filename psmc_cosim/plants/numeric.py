@@ -160,12 +160,12 @@ def samples(nv: Numeric, horizon: float, t_points: int = 11, with_u: bool = Fals
 
 
 def box_points(nv: Numeric, lo: np.ndarray, hi: np.ndarray, m: int = 21) -> tuple[np.ndarray, np.ndarray]:
-    """(q, q̇) points of the box [lo, hi]: on the scalar grid the m x m grid, on a factorial grid
-    at most m² points.
+    r"""$(q, \dot q)$ points of the box [lo, hi]: on the scalar grid the $m \times m$ grid, on a factorial grid
+    at most $m^2$ points.
 
     Args:
         nv: The view (`view`).
-        lo: (n, 2): row i the low ends of (q_i, q̇_i).
+        lo: (n, 2): row i the low ends of $(q_i, \dot q_i)$.
         hi: (n, 2): row i the high ends.
         m: Values per axis.
 

@@ -119,13 +119,13 @@ class Output:
 
 @dataclass(frozen=True)
 class Form:
-    """One side (plant or model) in the uniform form A·q̈ = f + B·u + d, as sympy matrices over
-    `state_symbols` (n): A None for the general form (A = I); d None for the model. The
-    manipulator form M q̈ + C(q, q̇)·q̇ + g = τ + d is A = M, f = −(C·q̇ + g), B = I."""
+    r"""One side (plant or model) in the uniform form $A \ddot q = f + B u + d$, as sympy matrices over
+    `state_symbols` (n): A None for the general form ($A = I$); d None for the model. The
+    manipulator form $M \ddot q + C(q, \dot q) \dot q + g = \tau + d$ is $A = M$, $f = -(C \dot q + g)$, $B = I$."""
     kind: str
     """``"general"``, ``"manipulator"`` (or ``"urdf"``: a robot's, no expressions)."""
     A: sympy.Matrix | None
-    """The (n, n) matrix multiplying q̈, or None for A = I."""
+    r"""The (n, n) matrix multiplying $\ddot q$, or None for $A = I$."""
     f: sympy.Matrix
     """The (n, 1) drift."""
     B: sympy.Matrix
@@ -268,7 +268,7 @@ class PlantSpec:
         return self.dynamics.numeric(self)
 
     def plant_numeric(self, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The true plant's terms of q̈ = f + B·u + d at a point, A solved out.
+        r"""The true plant's terms of $\ddot q = f + B u + d$ at a point, A solved out.
 
         Args:
             t: Time (s).
@@ -281,19 +281,19 @@ class PlantSpec:
         return self.numeric.plant(t, q, qd)
 
     def model_numeric(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The controller's model q̈ = f̂ + B̂·u at a point, Â solved out.
+        r"""The controller's model $\ddot q = \hat f + \hat B u$ at a point, $\hat A$ solved out.
 
         Args:
             q: (n,) positions.
             qd: (n,) velocities.
 
         Returns:
-            ``(f̂ (n,), B̂ (n, n))``.
+            $(\hat f, \hat B)$: (n,) and (n, n).
         """
         return self.numeric.model(q, qd)
 
     def model_jacobians(self, q: np.ndarray, qd: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The model's Jacobians (∂F/∂q, ∂F/∂q̇) of F = f̂ + B̂·u at a point.
+        r"""The model's Jacobians $\partial F/\partial q$, $\partial F/\partial \dot q$ of $F = \hat f + \hat B u$ at a point.
 
         Args:
             q: (n,) positions.
@@ -301,13 +301,13 @@ class PlantSpec:
             u: (n,) inputs.
 
         Returns:
-            ``(∂F/∂q, ∂F/∂q̇)``, each (n, n).
+            $(\partial F/\partial q, \partial F/\partial \dot q)$, each (n, n).
         """
         return self.numeric.jacobians(q, qd, u)
 
 
 def model_partials(spec: PlantSpec) -> dict[str, sympy.Expr]:
-    """f̂, ∂f̂/∂x1, ∂f̂/∂x2, b̂, ∂b̂/∂x1, ∂b̂/∂x2 (x1 = q, x2 = q̇) of a one-coordinate spec.
+    r"""The model's $\hat f$, $\hat b$ and their partials in $x_1 = q$, $x_2 = \dot q$, of a one-coordinate spec.
 
     Args:
         spec: A one-coordinate spec.
