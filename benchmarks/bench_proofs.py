@@ -16,7 +16,6 @@ that does not depend on the other processes; the budget is wall time.
 from __future__ import annotations
 
 import argparse
-import os
 import pathlib
 import resource
 import subprocess
@@ -26,7 +25,9 @@ import time
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / "benchmarks")]
+
+from _markdown import Snippet  # noqa: E402
 
 from psmc_cosim import intervals as iv  # noqa: E402
 from psmc_cosim.plants.load import load  # noqa: E402
@@ -95,10 +96,10 @@ def main(argv=None):
     parser.add_argument("--refined", action="store_true", help="also the reaching condition in the centred form")
     parser.add_argument("--out", help="also write the figures (markdown) to this file")
     args = parser.parse_args(argv)
-    load_avg = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    snippet = Snippet.start()
     lines = [f"# The proofs' speed: `python benchmarks/bench_proofs.py{' --refined' if args.refined else ''}`", "",
-             f"Load average at the start: {load_avg} on {os.cpu_count()} cores (the budget is wall time: on a "
-             "shared machine a proof gets less CPU time within it)."]
+             "The budget is CPU time of the proving thread (`intervals.clock`): on a shared machine a proof takes "
+             "longer in wall time, not fewer boxes."]
     for path in filter(None, args.plants.split(",")):
         spec = one(path, args.budget, lines)
         if args.refined:
@@ -107,6 +108,7 @@ def main(argv=None):
     for cmd in COMMANDS:
         code, wall, cpu = command(cmd)
         lines.append(f"- `psmc {' '.join(cmd)}`: {wall:.1f} s wall, {cpu:.1f} s CPU, exit {code}")
+    lines += ["", snippet.line()]
     text = "\n".join(lines) + "\n"
     print(text, end="")
     if args.out:
