@@ -32,11 +32,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..analysis.conditions import sampling_condition
 from ..plants.numeric import samples, view
 from ..plants.symbols import listed, wording
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from ..plants.spec import PlantSpec
 
 GRID = 41
 HORIZON = 10.0     # [s] of t over which f, B, d are sampled
@@ -90,17 +97,31 @@ class PlantCheck:
     """One condition or premise checked on a plant spec: its name, whether it holds (None: not checked), the number
     measured, a detail text, and where it applies (key, first failure time, per-coordinate rows, proof status, point)."""
     name: str
-    holds: bool | None       # None: not checked (what is missing is in ``detail``)
+    """The condition's printed name (`name`)."""
+    holds: bool | None
+    """Whether it holds; None: not checked (what is missing is in ``detail``)."""
     value: float | None
+    """The number measured (the worst over the range), or None."""
     detail: str
-    key: str = ""            # short id: the condition's (premises.CONDITION_PREMISES) or the premise's
-    at: float | None = None  # a premise: the time [s] it first failed (None: it held, or no time known)
-    coordinates: tuple = ()  # several coordinates: ({"coordinate", "holds", "value"}, ...) per coordinate
-    status: str | None = None  # a proved condition (verdicts.proved): "proved", "fails" or "not proved"
-    point: dict | None = None  # where it fails: {"q": [...], "qd": [...], "u": [...], "t": ...} (status "fails")
+    """A one-line text: the range measured, or where it fails."""
+    key: str = ""
+    """Short id: the condition's (`KEYS`, premises.CONDITION_PREMISES) or the premise's."""
+    at: float | None = None
+    """A premise: the time [s] it first failed (None: it held, or no time known)."""
+    coordinates: tuple = ()
+    """Several coordinates: ({"coordinate", "holds", "value"}, ...) per coordinate; () for one."""
+    status: str | None = None
+    """A proved condition (verdicts.proved): "proved", "fails" or "not proved"; None otherwise."""
+    point: dict | None = None
+    """Where it fails: {"q": [...], "qd": [...], "u": [...], "t": ...} (status "fails")."""
 
-    def to_dict(self):
-        """As JSON allows: a non-finite value (an infinite bound B, say) is null; the detail names it."""
+    def to_dict(self) -> dict:
+        """As JSON allows: a non-finite value (an infinite bound B, say) is null; the detail names it.
+
+        Returns:
+            The fields as a JSON-ready dict (``status`` and ``point`` only for a proved condition,
+            ``coordinates`` only for several coordinates).
+        """
         data = {"name": self.name, "key": self.key, "holds": self.holds, "value": _finite(self.value),
                 "detail": self.detail, "at": _finite(self.at)}
         if self.status is not None:
@@ -138,9 +159,18 @@ def _real_eigenvalues(M):
     return re.min(axis=-1), re.max(axis=-1)
 
 
-def same_sign(spec, horizon=HORIZON):
-    """Every eigenvalue of B·B̂⁻¹ with Re > 0 on the range and t in [0, horizon] (n = 1: b/b̂ > 0);
-    the range of b/b̂ (of Re λ) is the detail."""
+def same_sign(spec: PlantSpec, horizon: float = HORIZON) -> PlantCheck:
+    r"""Every eigenvalue of $B \hat B^{-1}$ with positive real part on the range, t in [0, horizon].
+
+    For one coordinate: $b / \hat b > 0$. The range of $b/\hat b$ (of $\operatorname{Re} \lambda$) is the detail.
+
+    Args:
+        spec: The plant spec (its model, plant and operating range).
+        horizon: The span [s] of t sampled where the plant depends on time.
+
+    Returns:
+        The "sign" check; its value is the least real part found.
+    """
     nv = view(spec)
     pts = samples(nv, horizon, t_points=GRID)
     _, B, _ = nv.plant(pts["t"], pts["q"], pts["qd"])
@@ -174,8 +204,15 @@ def _smallest_singular(M):
     return np.linalg.svd(np.moveaxis(M, (0, 1), (-2, -1)), compute_uv=False)[..., -1]
 
 
-def b_hat_away_from_zero(spec):
-    """det B̂ (n = 1: b̂) of one strict sign on the range (so min |det B̂| > 0, the value)."""
+def b_hat_away_from_zero(spec: PlantSpec) -> PlantCheck:
+    r"""$\det \hat B$ (one coordinate: $\hat b$) of one strict sign on the range.
+
+    Args:
+        spec: The plant spec (its model and operating range).
+
+    Returns:
+        The "b_hat" check; its value is $\min \lvert \det \hat B \rvert$.
+    """
     nv, _, B_hat = _model_on_range(spec)
     b = _det(B_hat)
     low = float(np.min(np.abs(b)))
@@ -186,8 +223,18 @@ def b_hat_away_from_zero(spec):
                       "b_hat")
 
 
-def dfhat1_dx4_invertible(spec, D):
-    """J4 = B̂·D invertible on the range: min σ_min(B̂·D) > 0 (n = 1: min |b̂|·D)."""
+def dfhat1_dx4_invertible(spec: PlantSpec, D: ArrayLike) -> PlantCheck:
+    r"""$J_4 = \hat B D$ invertible on the range: $\min \sigma_{\min}(\hat B D) > 0$.
+
+    For one coordinate: $\min \lvert \hat b \rvert D > 0$.
+
+    Args:
+        spec: The plant spec (its model and operating range).
+        D: The PD coupling's damping, a scalar or an (n,) array.
+
+    Returns:
+        The "dfhat1_dx4" check; its value is the least singular value found.
+    """
     nv, _, J4 = _model_on_range(spec, D)
     low = float(np.min(_smallest_singular(J4)))
     D = np.broadcast_to(np.asarray(D, float), (nv.n,))
@@ -195,8 +242,18 @@ def dfhat1_dx4_invertible(spec, D):
                       f"min {quantity('dfhat1_dx4', nv.n)} = {low:.4g}" + wording(nv.n, f" (D = {D[0]:g})", ""), "dfhat1_dx4")
 
 
-def conditioning(spec, limit=COND_LIMIT):
-    """cond₂(B̂) <= limit over the range (several coordinates, `keys`; the module docstring says why the limit)."""
+def conditioning(spec: PlantSpec, limit: float = COND_LIMIT) -> PlantCheck:
+    r"""$\operatorname{cond}_2(\hat B) \le$ limit over the range (several coordinates only, `keys`).
+
+    The module docstring says why the limit.
+
+    Args:
+        spec: The plant spec (its model and operating range).
+        limit: The largest condition number accepted.
+
+    Returns:
+        The "conditioning" check; its value is the largest condition number found.
+    """
     nv, pts, B_hat = _model_on_range(spec)
     with np.errstate(all="ignore"):
         cond = np.linalg.cond(np.moveaxis(B_hat, (0, 1), (-2, -1)))
@@ -220,8 +277,21 @@ def _matvec(M, v):
     return np.einsum("ij...,j...->i...", M, v)
 
 
-def reaching(spec, c2, k, D, horizon=HORIZON):
-    """Per coordinate i: k_i > Σ_j sup|(C2 + J2)_ij|·sup|d_j| (n = 1: k > sup|g|·sup|d|)."""
+def reaching(spec: PlantSpec, c2: ArrayLike, k: ArrayLike, D: ArrayLike, horizon: float = HORIZON) -> PlantCheck:
+    r"""Per coordinate i: $k_i > \sum_j \sup \lvert (C_2 + J_2)_{ij} \rvert \sup \lvert d_j \rvert$.
+
+    For one coordinate: $k > \sup |g| \sup |d|$. Not checked (holds None) without an operating_range.u.
+
+    Args:
+        spec: The plant spec (its model, plant and operating range).
+        c2: The surface's c2, a scalar or an (n,) array.
+        k: The switching gain, a scalar or an (n,) array.
+        D: The PD coupling's damping, a scalar or an (n,) array.
+        horizon: The span [s] of t sampled where the plant depends on time.
+
+    Returns:
+        The "reaching" check; its value is the worst coordinate's needed k.
+    """
     nv = view(spec)
     title = name("reaching", nv.n)
     if nv.ranges["u"] is None:
@@ -250,8 +320,17 @@ def reaching(spec, c2, k, D, horizon=HORIZON):
                       coordinates=coordinate_rows(n, rows))
 
 
-def sampling(step, P, D):
-    """h <= D_i/P_i for every coordinate (n = 1: h <= D/P)."""
+def sampling(step: float, P: ArrayLike, D: ArrayLike) -> PlantCheck:
+    r"""$h \le D_i / P_i$ for every coordinate (one coordinate: $h \le D/P$).
+
+    Args:
+        step: The sampling step h [s].
+        P: The PD coupling's stiffness, a scalar or an (n,) array.
+        D: The PD coupling's damping, a scalar or an (n,) array.
+
+    Returns:
+        The "sampling" check; its value is h.
+    """
     P, D = np.atleast_1d(np.asarray(P, float)), np.atleast_1d(np.asarray(D, float))
     P, D = np.broadcast_arrays(P, D)
     found = [sampling_condition(step, float(p), float(d)) for p, d in zip(P, D)]
@@ -260,17 +339,37 @@ def sampling(step, P, D):
                       f"h = {step:g}, {quantity('sampling', n)} = {listed([f'{s.limit:.4g}' for s in found])}", "sampling")
 
 
-def evaluate_all(spec, *, c2, k, D, P, step, horizon=HORIZON):
-    """Every plant condition for the gains given (scalars or (n,) arrays; the PSMC FMU's when the
-    CLI has none), t over [0, horizon] where the plant depends on time."""
+def evaluate_all(spec: PlantSpec, *, c2: ArrayLike, k: ArrayLike, D: ArrayLike, P: ArrayLike, step: float,
+                 horizon: float = HORIZON) -> list[PlantCheck]:
+    """Every plant condition for the gains given (the PSMC FMU's when the CLI has none).
+
+    Args:
+        spec: The plant spec.
+        c2: The surface's c2, a scalar or an (n,) array.
+        k: The switching gain, a scalar or an (n,) array.
+        D: The PD coupling's damping, a scalar or an (n,) array.
+        P: The PD coupling's stiffness, a scalar or an (n,) array.
+        step: The sampling step h [s].
+        horizon: The span [s] of t sampled where the plant depends on time.
+
+    Returns:
+        One check per key of `keys` (spec.n), in that order.
+    """
     checks = {"sign": lambda: same_sign(spec, horizon), "b_hat": lambda: b_hat_away_from_zero(spec),
               "dfhat1_dx4": lambda: dfhat1_dx4_invertible(spec, D), "conditioning": lambda: conditioning(spec),
               "reaching": lambda: reaching(spec, c2, k, D, horizon), "sampling": lambda: sampling(step, P, D)}
     return [checks[key]() for key in keys(spec.n)]
 
 
-def format_lines(checks):
-    """One printed line per check: its status (holds, FAILS, not checked; proved, NOT PROVED), its name and detail."""
+def format_lines(checks: list[PlantCheck]) -> list[str]:
+    """One printed line per check: its status (holds, FAILS, not checked; proved, NOT PROVED), its name and detail.
+
+    Args:
+        checks: The checks, as `evaluate_all` or `proved.prove_all` return them.
+
+    Returns:
+        The lines, indented by two spaces, without newlines.
+    """
     mark = {True: "holds", False: "FAILS", None: "not checked"}
     status = {"proved": "proved", "fails": "FAILS", "not proved": "NOT PROVED"}
     return [f"  {status[c.status] if c.status else mark[c.holds]:12s} {c.name}: {c.detail}" for c in checks]
