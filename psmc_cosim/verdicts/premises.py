@@ -53,6 +53,7 @@ fails is a failed ``no_divergence`` premise, never an exception.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -69,10 +70,19 @@ from .gains import declared_defaults, effective_gains, element_gains, element_na
 from ..plants.symbols import prefix
 from .plant_conditions import PlantCheck, coordinate_rows, evaluate_all
 
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from ..cosim.system import System
+    from ..plants.spec import PlantSpec
+
+    OnRun = list[tuple[PlantCheck, bool | None, str]]
+
 DEFAULT_HORIZON = 10.0  # [s]: the scenarios' horizon and the t range the conditions sample
 """The run's horizon $T$ [s] unless given: the scenarios' horizon and the t range $[0, T]$ the conditions sample."""
 PREMISES = ("range_q", "range_qd", "range_u", "sampled_bound", "no_divergence")
-r"""The premises' keys, in the order `verify` returns them: q, $\dot q$, u in the operating range, $\sup |s| \le B$, no divergence."""
+r"""The premises' keys, in the order `verify` returns them: q, $\dot q$, u in the operating range,
+$\sup \lvert s \rvert \le B$, no divergence."""
 NEEDED = ("min_q", "max_q", "min_qd", "max_qd", "min_u", "max_u", "box_exit_time", "box_exit_signal", "box_exit_q",
           "box_exit_qd", "box_exit_u", "s_exit_time",
           "reaching_time", "sup_s", "sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd", "diverged_at")
@@ -101,9 +111,19 @@ def _positive(name, value):
     return float(value)
 
 
-def loop_system(spec, names, gains, monitor=None):
-    """The spec's reference loop with its PSMC and the Monitor's box on the operating range
-    (and the Monitor parameters ``monitor``): (system, the PSMC's parameter values in effect)."""
+def loop_system(spec: PlantSpec, names: dict[str, str], gains: dict[str, float],
+                monitor: dict[str, float] | None = None) -> tuple[System, dict[str, float]]:
+    """The spec's reference loop with its PSMC and the Monitor's box on the operating range.
+
+    Args:
+        spec: The plant spec (`plants.load.load`).
+        names: The spec's component names (`plants.generate.register`).
+        gains: PSMC parameter values by name (the rest: the scenario's).
+        monitor: More Monitor parameters by name (an s_limit, say), or None.
+
+    Returns:
+        ``(system, psmc)``: the loop with its Monitor, and the PSMC's parameter values in effect.
+    """
     shape = spec.reference.get("shape", "sine")
     scenario = scenarios.for_plant(shape if shape in _SHAPES else "sine", spec, names, names["PSMC"])
     system = scenario.system({f"controller.{k}": v for k, v in element_gains(gains, view(spec).n).items()})
@@ -132,7 +152,8 @@ def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=No
     return runner.run(loop, 0, {}), psmc
 
 
-def verify(spec, names, gains, step, horizon, fmu_dir=None):
+def verify(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], step: float, horizon: float,
+           fmu_dir: str | Path | None = None) -> list[PlantCheck]:
     """The premise checks (PREMISES order) on one run of the spec's reference loop; when sup |s|
     exceeds B, a second run with the Monitor's s_limit = B finds the first time it did.
 
@@ -294,9 +315,17 @@ def divergence_premise(row):
 
 
 # ---------------------------------------------------------------- conditions on the run
-def on_run(conditions, premises):
-    """For each condition, whether the premises it rests on held on the run: [(condition,
-    True / False / None, text)], None when a premise was not measured (and none failed)."""
+def on_run(conditions: list[PlantCheck], premises: list[PlantCheck]) -> OnRun:
+    """For each condition, whether the premises it rests on (`CONDITION_PREMISES`) held on the run.
+
+    Args:
+        conditions: The condition checks (`plant_conditions.evaluate_all` or `proved.prove_all`).
+        premises: The premise checks of one run (`verify`).
+
+    Returns:
+        ``[(condition, held, text)]``: held is True, False, or None when a premise was not
+        measured (and none failed); text names the premises.
+    """
     by_key = {p.key: p for p in premises}
     out = []
     for c in conditions:
@@ -316,13 +345,22 @@ def _short(p):
     return p.key + (f" at t = {p.at:.6g} s" if p.at is not None else "")
 
 
-def not_verified(conditions):
-    """`on_run` without a run (``--no-run``): every premise not verified."""
+def not_verified(conditions: list[PlantCheck]) -> OnRun:
+    """`on_run` without a run (``--no-run``): every premise not verified.
+
+    Args:
+        conditions: The condition checks.
+
+    Returns:
+        ``[(condition, None, text)]``, one per condition.
+    """
     return [(c, None, "premises not verified (--no-run): the verdict holds only while q, qd and u stay in the "
                       "operating range") for c in conditions]
 
 
-def verdicts(spec, names, gains, step, horizon, fmu_dir=None, run=True, budget=None):
+def verdicts(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], step: float, horizon: float,
+             fmu_dir: str | Path | None = None, run: bool = True,
+             budget: float | None = None) -> tuple[list[PlantCheck], list[PlantCheck], OnRun]:
     """The spec's conditions (plant_conditions.evaluate_all, t over [0, horizon]; with ``budget`` seconds,
     proved.prove_all) and, with ``run``, the premises on one run: (conditions, premises, on_run rows);
     premises [] without a run.
