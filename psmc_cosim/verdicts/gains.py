@@ -9,22 +9,36 @@ section 4; `element_name`). ``plants.numeric.gain(values, name, n)`` reads one g
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from ..building.components import load
 from ..plants.symbols import element
 
+if TYPE_CHECKING:
+    from ..plants.spec import PlantSpec
 
-def element_name(name, i, n):
+
+def element_name(name: str, i: int, n: int) -> str:
     """The name of element i (0-based) of a per-coordinate variable ``name``: ``name`` for
     n = 1, else ``name[i+1]`` (the Monitor's outputs and the PSMC's parameters alike; `symbols.element`)."""
     return element(name, i, n)
 
 
-def element_gains(gains, n):
-    """{name: value or n values} as the PSMC's parameter names: ``c1`` for one value (every
-    coordinate; anything else, such as ``surface``, as given), ``c1[1]`` .. ``c1[n]`` for a
-    sequence or array of several."""
+def element_gains(gains: dict[str, Any], n: int) -> dict[str, Any]:
+    """{name: value or n values} as the PSMC's parameter names.
+
+    ``c1`` for one value (every coordinate; anything else, such as ``surface``, as given),
+    ``c1[1]`` .. ``c1[n]`` for a sequence or array of several.
+
+    Args:
+        gains: {name: a number, a string, or a sequence or array of n numbers}.
+        n: The number of coordinates.
+
+    Returns:
+        {PSMC parameter name: value}, one entry per element of each sequence.
+    """
     out = {}
     for name, value in gains.items():
         if isinstance(value, (list, tuple, np.ndarray)):
@@ -36,18 +50,31 @@ def element_gains(gains, n):
     return out
 
 
-def spec_gains(spec):
-    """The spec's own controller gains: its [controller] table as written (one value or n per gain, a
-    named choice such as ``surface`` one string), as `element_gains` names them."""
+def spec_gains(spec: PlantSpec) -> dict[str, Any]:
+    """The spec's own controller gains: its [controller] table as written.
+
+    Args:
+        spec: The plant spec.
+
+    Returns:
+        {name: one value or n per gain, a named choice such as ``surface`` one string}, for `element_gains`.
+    """
     return dict(spec.controller)
 
 
-def declared_defaults(names):
-    """The PSMC FMU's declared parameter values by name (``names["PSMC"]``: the component)."""
+def declared_defaults(names: dict[str, str]) -> dict[str, Any]:
+    """The PSMC FMU's declared parameter values by name.
+
+    Args:
+        names: The component names; ``names["PSMC"]`` is the PSMC's.
+
+    Returns:
+        {parameter name: its declared start value}.
+    """
     return {v.name: v.start for v in load(names["PSMC"]).of("parameter")}
 
 
-def effective_gains(spec, defaults, flags):
+def effective_gains(spec: PlantSpec | None, defaults: dict[str, Any], flags: dict[str, Any]) -> dict[str, Any]:
     """The PSMC parameter values in effect: ``defaults`` (`declared_defaults`), then the spec's
     own gains (`spec_gains`; none when ``spec`` is None), then ``flags`` ({name: value or n
     values}), each as `element_gains` names them.

@@ -3,20 +3,37 @@ then a plant spec's conditions (`plant_conditions`) and the premises of its run 
 as one line that names what failed first and where, or says that everything checked holds."""
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..plants.naming import wording
 
+if TYPE_CHECKING:
+    from collections.abc import Callable, Sequence
 
-def proved(c):
+    from ..analysis.result import StabilityResult
+    from .plant_conditions import PlantCheck
+
+
+def proved(c: PlantCheck) -> bool:
     """A condition counts as holding: proved (a `proved` check), or holding (a sampled one)."""
     return c.status == "proved" if c.status is not None else c.holds is not False
 
 
-def ok(conditions, premises):
-    """Exit 0 material: every condition proved (a sampled one: none failed) and no premise failed."""
+def ok(conditions: Sequence[PlantCheck], premises: Sequence[PlantCheck]) -> bool:
+    """Exit 0 material: every condition proved (a sampled one: none failed) and no premise failed.
+
+    Args:
+        conditions: The plant spec's condition checks.
+        premises: The premise checks of its run.
+
+    Returns:
+        Whether ``psmc check`` may exit 0.
+    """
     return all(proved(c) for c in conditions) and all(p.holds is not False for p in premises)
 
 
-def overall(results, conditions=(), premises=(), label=None, horizon=None):
+def overall(results: Sequence[StabilityResult], conditions: Sequence[PlantCheck] = (), premises: Sequence[PlantCheck] = (),
+            label: Callable[[int], str] | None = None, horizon: float | None = None) -> tuple[bool, str]:
     """(ok, the overall verdict line). ``results``: the `StabilityResult` of each coordinate;
     ``conditions``, ``premises``: a plant spec's PlantChecks ([] without a spec; premises [] when
     not run); ``label(i)``: coordinate i's name (needed for several coordinates); ``horizon``: the premise
