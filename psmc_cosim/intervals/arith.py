@@ -19,10 +19,14 @@ the unbounded end. A bound computed from such a result is +∞ and a proof using
 from __future__ import annotations
 
 import numbers
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ParameterError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 INF = np.inf
 """An unbounded end."""
@@ -51,11 +55,15 @@ class Interval:
     ``Interval(lo, hi)`` takes arrays or numbers (hi defaults to lo: a point). The end points
     are not checked here (hot path); `box` checks user input. Python numbers mixed in
     (``2 * x``, ``x + 0.5``) are taken as exact doubles.
+
+    Args:
+        lo: The lower ends, an array or a number.
+        hi: The upper ends, of lo's shape (None: lo, a point).
     """
     __slots__ = ("lo", "hi")
     __array_priority__ = 1000      # numpy scalars defer to our reflected operators
 
-    def __init__(self, lo, hi=None):
+    def __init__(self, lo: ArrayLike, hi: ArrayLike | None = None):
         self.lo = np.asarray(lo, dtype=float)
         self.hi = self.lo if hi is None else np.asarray(hi, dtype=float)
 
@@ -72,29 +80,56 @@ class Interval:
     def __repr__(self):
         return f"Interval(lo={self.lo!r}, hi={self.hi!r})"
 
-    def mid(self):
-        """The midpoint, a double inside [lo, hi] (½lo + ½hi cannot overflow and rounds monotonically)."""
+    def mid(self) -> np.ndarray:
+        """The midpoint, a double inside [lo, hi] (½lo + ½hi cannot overflow and rounds monotonically).
+
+        Returns:
+            The midpoints, of the interval's shape.
+        """
         return 0.5 * self.lo + 0.5 * self.hi
 
-    def width(self):
-        """hi − lo (rounded to nearest: a measure, not an enclosure)."""
+    def width(self) -> np.ndarray:
+        """hi − lo (rounded to nearest: a measure, not an enclosure).
+
+        Returns:
+            The widths, of the interval's shape.
+        """
         return self.hi - self.lo
 
-    def mag(self):
-        """max |x| over the interval (exact: a maximum of end points' magnitudes)."""
+    def mag(self) -> np.ndarray:
+        r"""$\max \lvert x \rvert$ over the interval (exact: a maximum of end points' magnitudes).
+
+        Returns:
+            The magnitudes, of the interval's shape.
+        """
         return np.maximum(np.abs(self.lo), np.abs(self.hi))
 
-    def mig(self):
-        """min |x| over the interval: 0 if it contains 0, else the end nearest 0."""
+    def mig(self) -> np.ndarray:
+        r"""$\min \lvert x \rvert$ over the interval: 0 if it contains 0, else the end nearest 0.
+
+        Returns:
+            The mignitudes, of the interval's shape.
+        """
         return np.where((self.lo <= 0) & (self.hi >= 0), 0.0, np.minimum(np.abs(self.lo), np.abs(self.hi)))
 
-    def contains(self, x):
-        """lo <= x <= hi, elementwise."""
+    def contains(self, x: ArrayLike) -> np.ndarray:
+        """lo <= x <= hi, elementwise.
+
+        Args:
+            x: Points, broadcastable to the interval's shape.
+
+        Returns:
+            A boolean array: whether each point lies in its interval.
+        """
         x = np.asarray(x, dtype=float)
         return (self.lo <= x) & (x <= self.hi)
 
-    def is_bounded(self):
-        """Both ends finite, elementwise."""
+    def is_bounded(self) -> np.ndarray:
+        """Both ends finite, elementwise.
+
+        Returns:
+            A boolean array of the interval's shape.
+        """
         return np.isfinite(self.lo) & np.isfinite(self.hi)
 
     # ------------------------------------------------------------ arithmetic
@@ -184,11 +219,20 @@ def hull(lo, hi):
     return Interval(lo, hi)
 
 
-def box(lo, hi, name="box"):
+def box(lo: ArrayLike, hi: ArrayLike, name: str = "box") -> tuple[np.ndarray, np.ndarray]:
     """Check and return the user's box [lo, hi] as float arrays of one shape.
 
-    ParameterError names ``name`` when an end point is NaN or infinite, when lo > hi, or when
-    the shapes differ.
+    Args:
+        lo: The lower bounds.
+        hi: The upper bounds, of lo's shape.
+        name: What the error message calls the box.
+
+    Returns:
+        ``(lo, hi)`` as float arrays.
+
+    Raises:
+        ParameterError: An end point is NaN or infinite, lo > hi somewhere, or the shapes differ
+            (the message names ``name``).
     """
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
