@@ -21,12 +21,19 @@ Anything else raises `UnsupportedExpression` naming it.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import sympy
 
 from ..errors import ParameterError, PsmcError
 from . import arith, elementary, forms
 from .arith import Interval, lift
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+
+    from numpy.typing import ArrayLike
 
 
 class UnsupportedExpression(PsmcError):
@@ -105,9 +112,16 @@ class IntervalFunction:
     enclosure at points; ``f.enclose(lo, hi)`` → natural ∩ mean-value form. ``cse`` shares common
     sub-expressions (sympy.cse) before compiling: a re-association of nothing, only sharing, so
     the enclosure stays valid (every shared value is the same interval both places use).
+
+    Args:
+        exprs: A sympy expression, a (nested) list of them, or a sympy Matrix.
+        symbols: The d variables, in the order of a box's columns.
+        constants: Values of other symbols (by symbol or name), taken as exact doubles.
+        cse: Whether to share common sub-expressions before compiling.
     """
 
-    def __init__(self, exprs, symbols, constants=None, cse=True):
+    def __init__(self, exprs: sympy.Basic | Sequence | sympy.MatrixBase, symbols: Sequence[sympy.Symbol],
+                 constants: Mapping[str | sympy.Symbol, float] | None = None, cse: bool = True):
         self.symbols = tuple(symbols)
         if isinstance(exprs, sympy.MatrixBase):
             self.exprs, self.shape = list(exprs), exprs.shape
@@ -195,12 +209,23 @@ class IntervalFunction:
         out = arith.stack([_broadcast(values[i], k) for i in self._outputs], axis=-1)
         return Interval(out.lo.reshape(k, *self.shape), out.hi.reshape(k, *self.shape))
 
-    def at(self, points):
-        """The enclosure of f at each point (K, d): rigorous, and as narrow as rounding allows."""
+    def at(self, points: ArrayLike) -> Interval:
+        """The enclosure of f at each point: rigorous, and as narrow as rounding allows.
+
+        Args:
+            points: The points, (K, d) or (d,).
+
+        Returns:
+            The enclosures, (K, *shape).
+        """
         return self(points, points)
 
-    def gradient(self):
-        """∇f as an IntervalFunction of shape (*shape, d), or None when a derivative is not Lipschitz."""
+    def gradient(self) -> IntervalFunction | None:
+        r"""$\nabla f$ as an IntervalFunction of shape (*shape, d), or None when a derivative is not Lipschitz.
+
+        Returns:
+            The gradient (computed once, then kept), or None.
+        """
         if self._gradient is None:
             exprs = [sympy.diff(e, s) for e in self.exprs for s in self.symbols]
             if any(e.has(sympy.DiracDelta, sympy.Derivative, sympy.Subs) for e in exprs):
@@ -212,13 +237,29 @@ class IntervalFunction:
                 self._gradient = grad
         return self._gradient or None
 
-    def mean_value(self, lo, hi):
-        """`forms.mean_value` with this function and its sympy gradient (None without ∇f)."""
+    def mean_value(self, lo: ArrayLike, hi: ArrayLike) -> Interval | None:
+        """`forms.mean_value` with this function and its sympy gradient.
+
+        Args:
+            lo: The boxes' lower ends, (K, d) or (d,).
+            hi: Their upper ends, of lo's shape.
+
+        Returns:
+            The mean-value enclosure, (K, *shape); None without a gradient.
+        """
         grad = self.gradient()
         return None if grad is None else forms.mean_value(self, grad, lo, hi)
 
-    def enclose(self, lo, hi):
-        """The natural form ∩ the mean-value form: both contain f(X), so their intersection does."""
+    def enclose(self, lo: ArrayLike, hi: ArrayLike) -> Interval:
+        r"""The natural form $\cap$ the mean-value form: both contain f(X), so their intersection does.
+
+        Args:
+            lo: The boxes' lower ends, (K, d) or (d,).
+            hi: Their upper ends, of lo's shape.
+
+        Returns:
+            The enclosure, (K, *shape).
+        """
         natural = self(lo, hi)
         if np.array_equal(lo, hi):              # point boxes: the mean-value form adds nothing
             return natural
