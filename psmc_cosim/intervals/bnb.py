@@ -33,12 +33,22 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.optimize
 
 from ..errors import ParameterError, check_number
 from .arith import box
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from numpy.typing import ArrayLike
+
+    from .arith import Interval
+
+    Enclosure = Callable[[np.ndarray, np.ndarray], Interval]
 
 clock = time.thread_time
 """The budget's clock: the calling thread's CPU seconds (a wall clock would give a loaded machine
@@ -97,21 +107,47 @@ class Bound:
         """|bound − estimate|."""
         return abs(self.bound - self.estimate)
 
-    def point(self):
-        """The witness as {name: value} (names x1, x2, … when none were given)."""
+    def point(self) -> dict[str, float]:
+        """The witness as {name: value} (names x1, x2, … when none were given).
+
+        Returns:
+            {coordinate name: the witness's value}.
+        """
         names = self.names or tuple(f"x{i + 1}" for i in range(len(self.witness)))
         return {n: float(v) for n, v in zip(names, self.witness)}
 
-    def holds(self, threshold):
-        """True if the condition is proved: sup g < threshold (sense sup) or inf g > threshold (inf)."""
+    def holds(self, threshold: float) -> bool:
+        """True if the condition is proved: sup g < threshold (sense sup) or inf g > threshold (inf).
+
+        Args:
+            threshold: The condition's threshold.
+
+        Returns:
+            Whether the bound decides it.
+        """
         return self.bound < threshold if self.sense == "sup" else self.bound > threshold
 
-    def fails(self, threshold):
-        """True if the witness breaks it: g(witness) ≥ threshold (sup) or ≤ threshold (inf)."""
+    def fails(self, threshold: float) -> bool:
+        """True if the witness breaks it: g(witness) ≥ threshold (sup) or ≤ threshold (inf).
+
+        Args:
+            threshold: The condition's threshold.
+
+        Returns:
+            Whether the estimate refutes it.
+        """
         return self.estimate >= threshold if self.sense == "sup" else self.estimate <= threshold
 
-    def verdict(self, threshold, what="g"):
-        """`Verdict` of "sup g < threshold" (or "inf g > threshold"): proved / fails at POINT / not proved."""
+    def verdict(self, threshold: float, what: str = "g") -> Verdict:
+        """`Verdict` of "sup g < threshold" (or "inf g > threshold"): proved / fails at POINT / not proved.
+
+        Args:
+            threshold: The condition's threshold.
+            what: The name of g in the text.
+
+        Returns:
+            The verdict, its text with the bound, the estimate and the search's effort.
+        """
         rel = "<" if self.sense == "sup" else ">"
         if self.holds(threshold):
             return Verdict("proved", f"proved: {self.sense} {what} {'≤' if self.sense == 'sup' else '≥'} {self.bound:.8g} "
@@ -260,10 +296,29 @@ def _check(lo, hi, budget, rtol, atol, batch, samples, split="sensitivity"):
     return lo, hi
 
 
-def maximize(enclose, lo, hi, *, budget=10.0, rtol=1e-3, atol=0.0, threshold=None, batch=BATCH,
-             samples=SAMPLES, max_boxes=2_000_000, seed=0, names=(), split="sensitivity"):
-    """sup over the box [lo, hi] of the scalar g enclosed by ``enclose``; returns a `Bound` (sense "sup").
-    ``split``: the axis weights' rule, "sensitivity" (of g, the default) or "overshoot" (of the enclosure)."""
+def maximize(enclose: Enclosure, lo: ArrayLike, hi: ArrayLike, *, budget: float = 10.0, rtol: float = 1e-3,
+             atol: float = 0.0, threshold: float | None = None, batch: int = BATCH, samples: int = SAMPLES,
+             max_boxes: int = 2_000_000, seed: int = 0, names: tuple = (), split: str = "sensitivity") -> Bound:
+    """sup over the box [lo, hi] of the scalar g enclosed by ``enclose`` (the module docstring says how).
+
+    Args:
+        enclose: ``enclose(lo, hi) -> Interval (K,)``, g's values on K boxes (rigorous).
+        lo: The box's lower ends, (d,).
+        hi: Its upper ends, (d,).
+        budget: CPU seconds (`clock`) to spend, > 0.
+        rtol: The relative gap at which to stop.
+        atol: The absolute gap at which to stop.
+        threshold: Stop once it is decided (sup below it, or a point at or above it); None: no threshold.
+        batch: The live boxes split per round, >= 1.
+        samples: The uniform points of the first lower estimate, >= 1.
+        max_boxes: The live boxes at which to stop.
+        seed: The sampling's random seed.
+        names: The coordinates' names, for `Bound.point`.
+        split: The axis weights' rule, "sensitivity" (of g, the default) or "overshoot" (of the enclosure).
+
+    Returns:
+        The `Bound`, sense "sup".
+    """
     t0 = clock()
     lo, hi = _check(lo, hi, budget, rtol, atol, batch, samples, split)
     deadline = t0 + float(budget)
@@ -320,8 +375,19 @@ def _step(s, blo, bhi, bup, batch):
     return blo, bhi, bup
 
 
-def minimize(enclose, lo, hi, *, threshold=None, **options):
-    """inf over [lo, hi] of g: `maximize` of −g; returns a `Bound` with sense "inf" (inf g ≥ bound)."""
+def minimize(enclose: Enclosure, lo: ArrayLike, hi: ArrayLike, *, threshold: float | None = None, **options: Any) -> Bound:
+    """inf over [lo, hi] of g: `maximize` of −g.
+
+    Args:
+        enclose: ``enclose(lo, hi) -> Interval (K,)``, g's values on K boxes (rigorous).
+        lo: The box's lower ends, (d,).
+        hi: Its upper ends, (d,).
+        threshold: Stop once it is decided (inf above it, or a point at or below it); None: no threshold.
+        **options: `maximize`'s other keywords.
+
+    Returns:
+        The `Bound`, sense "inf" (inf g ≥ bound).
+    """
     def negated(a, b):
         return -enclose(a, b)
 
