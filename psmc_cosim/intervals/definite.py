@@ -21,10 +21,15 @@ For an interval matrix s (…, n, n) whose members S are symmetric:
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .arith import INF, Interval, down, lift, total, up
 from .linalg import matmul, matvec, transpose
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 _FACTORS = (1.05, 1.5, 2.5, 5.0, 16.0)
 
@@ -62,8 +67,15 @@ def congruence_proves(s, lam, vec, mu):
     return usable & (gershgorin_lower(t) > 0)
 
 
-def least_eigenvalue_lower(s):
-    """A rigorous lower bound (…,) of λ_min(S) over every symmetric member S of s (−∞ if none)."""
+def least_eigenvalue_lower(s: Interval | ArrayLike) -> np.ndarray:
+    r"""A rigorous lower bound of $\lambda_{\min}(S)$ over every symmetric member S of s (−∞ if none).
+
+    Args:
+        s: Interval matrices (…, n, n), or float ones.
+
+    Returns:
+        The bounds, (…,).
+    """
     s = lift(s)
     mid = symmetric_mid(s)
     with np.errstate(all="ignore"):
@@ -131,13 +143,19 @@ def lyapunov_matrix(a_mid):
     return np.where(cond_ok[..., None, None], p, np.nan)
 
 
-def positive_stable_lower(a):
+def positive_stable_lower(a: Interval | ArrayLike) -> np.ndarray:
     """A rigorous lower bound (…,) of min Re λ(A) over the members A of the interval matrices a (…, n, n).
 
     With P ≻ 0 (the centre's Lyapunov matrix, proved ≻ 0) and P·A + Aᵀ·P ⪰ β·I for every member
     (β from `least_eigenvalue_lower`), an eigenpair A·v = λ·v gives 2·Re λ·v*Pv = v*(PA + AᵀP)v ≥ β|v|²,
     so Re λ ≥ β / (2·λ_max(P)) when β > 0. When that proves nothing, Gershgorin's discs of A give
     Re λ ≥ min_i (lo A_ii − Σ_{j≠i} mag A_ij). n = 1: the bound is lo(a), the sign check.
+
+    Args:
+        a: Interval matrices (…, n, n), or float ones.
+
+    Returns:
+        The bounds, (…,).
     """
     a = lift(a)
     n = a.shape[-1]

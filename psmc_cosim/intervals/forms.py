@@ -11,16 +11,34 @@ generated code's) on X. Its overestimate is O(width²) against the natural form'
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .arith import Interval, down, lift, total, up
 
+if TYPE_CHECKING:
+    from collections.abc import Callable
 
-def mean_value(fn, grad, lo, hi):
+    from numpy.typing import ArrayLike
+
+    BoxFunction = Callable[[np.ndarray, np.ndarray], Interval]
+
+
+def mean_value(fn: BoxFunction, grad: BoxFunction, lo: ArrayLike, hi: ArrayLike) -> Interval:
     """f([c, c]) + Σ_j ∂_j f(X)·(X_j − c_j) for K boxes (lo, hi of shape (K, d)).
 
     ``fn(lo, hi) -> Interval (K, *shape)`` and ``grad(lo, hi) -> Interval (K, *shape, d)`` are
     enclosures; c = ½lo + ½hi (a double inside each box), X − c rounded outward.
+
+    Args:
+        fn: Encloses f: ``fn(lo, hi) -> Interval (K, *shape)``.
+        grad: Encloses its gradient: ``grad(lo, hi) -> Interval (K, *shape, d)``.
+        lo: The boxes' lower ends, (K, d) or (d,).
+        hi: Their upper ends, of lo's shape.
+
+    Returns:
+        The enclosure of f over each box, (K, *shape).
     """
     lo, hi = np.atleast_2d(np.asarray(lo, dtype=float)), np.atleast_2d(np.asarray(hi, dtype=float))
     c = 0.5 * lo + 0.5 * hi
@@ -37,13 +55,22 @@ def intersect(a, b):
     return Interval(np.maximum(a.lo, b.lo), np.minimum(a.hi, b.hi))
 
 
-def inverse_mean_value(matrix, gradient, lo, hi):
+def inverse_mean_value(matrix: BoxFunction, gradient: BoxFunction, lo: ArrayLike, hi: ArrayLike) -> Interval:
     """An enclosure of M(x)⁻¹ over each box, second-order tight: with ∂_k(M⁻¹) = −M⁻¹·∂_kM·M⁻¹,
 
         M(X)⁻¹ ⊆ M(c)⁻¹ − Σ_k M(X)⁻¹·∂_kM(X)·M(X)⁻¹·(X_k − c_k),   intersected with M(X)⁻¹,
 
     where M(X)⁻¹ and M(c)⁻¹ are `linalg.inverse` of the enclosures. ``matrix(lo, hi) -> Interval
     (K, n, n)``, ``gradient(lo, hi) -> Interval (K, n, n, d)`` (the partials ∂M/∂x_k, e.g. a tape's Duals).
+
+    Args:
+        matrix: Encloses M over boxes.
+        gradient: Encloses its partials over boxes.
+        lo: The boxes' lower ends, (K, d) or (d,).
+        hi: Their upper ends, of lo's shape.
+
+    Returns:
+        The enclosure of the inverse over each box, (K, n, n).
     """
     from .linalg import inverse, matmul
 

@@ -15,11 +15,20 @@ a tape replayed on `ops.IntervalOps` wrapped by the caller.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import definite
 from .arith import INF, Interval, absolute, down, lift, total, up
 from .linalg import matvec
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from numpy.typing import ArrayLike
+
+    BoxFunction = Callable[[np.ndarray, np.ndarray], Interval]
 
 
 def _as_fn(fn):
@@ -36,8 +45,16 @@ def component(fn, index):
     return enclose
 
 
-def abs_component(fn, index):
-    """g(x) = |f(x)[index]|."""
+def abs_component(fn: BoxFunction, index: int | tuple[int, ...]) -> BoxFunction:
+    r"""$g(x) = \lvert f(x)_{\mathrm{index}} \rvert$.
+
+    Args:
+        fn: A function over boxes (an `IntervalFunction` or its ``enclose``).
+        index: The component, an int or a tuple of ints.
+
+    Returns:
+        The objective ``enclose(lo, hi) -> Interval (K,)``.
+    """
     g = component(fn, index)
     return lambda lo, hi: absolute(g(lo, hi))
 
@@ -48,9 +65,15 @@ class AffineInU:
     ``offset(lo, hi) -> Interval (K, n)`` encloses p, ``gain(lo, hi) -> Interval (K, n, m)`` Q;
     ``centre``, ``radius`` (m,) describe U (radius ≥ 0). ``self(lo, hi)`` → Interval (K, n) holding
     sup_U |w_i(x, ·)| for every x of each box; ``component(i)`` is the objective of one i.
+
+    Args:
+        offset: Encloses p: ``offset(lo, hi) -> Interval (K, n)``.
+        gain: Encloses Q: ``gain(lo, hi) -> Interval (K, n, m)``.
+        centre: U's centre c, (m,).
+        radius: U's radius r, (m,), >= 0.
     """
 
-    def __init__(self, offset, gain, centre, radius):
+    def __init__(self, offset: BoxFunction, gain: BoxFunction, centre: ArrayLike, radius: ArrayLike):
         self.offset, self.gain = _as_fn(offset), _as_fn(gain)
         self.centre = np.asarray(centre, dtype=float)
         self.radius = np.asarray(radius, dtype=float)
@@ -63,7 +86,15 @@ class AffineInU:
         spread_lo = total(Interval(q.mig()) * r, axis=-1).lo             # Σ_j mig(Q_ij)·r_j, down
         return Interval(down(p.mig() + spread_lo), up(p.mag() + spread_hi))
 
-    def component(self, i):
+    def component(self, i: int) -> BoxFunction:
+        """The objective of component i.
+
+        Args:
+            i: The component of w.
+
+        Returns:
+            ``enclose(lo, hi) -> Interval (K,)`` holding sup_U |w_i|.
+        """
         return lambda lo, hi: self(lo, hi)[:, i]
 
 
