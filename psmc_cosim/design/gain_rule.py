@@ -44,11 +44,17 @@ are the reference's needs (sines of period 2 s), not the step's: a finer step ke
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import PsmcError
 from ..robots.dynamics import Data, crba, gravity
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from ..robots.model import Model
 
 # the rule's constants (module docstring): ωn = σ·min(WN_MAX, WN_H/h), ωc = γ·σ·min(WC_MAX, WC_H/h),
 # λ = LAMBDA_H/h, k = K_MARGIN·(the reaching need) or K
@@ -65,25 +71,55 @@ class GainRuleError(PsmcError):
     """A sample time the rule cannot design gains for."""
 
 
-def mass_samples(model, q_ranges, samples=64, seed=0):
-    """M(q) at the points the rule takes its extrema over: the range's centre and ``samples``
-    uniform random points (``seed``), as an array (points, n, n)."""
+def mass_samples(model: Model, q_ranges: ArrayLike, samples: int = 64, seed: int = 0) -> np.ndarray:
+    """M(q) at the points the rule takes its extrema over: the range's centre and uniform random points.
+
+    Args:
+        model: The robot's model.
+        q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
+        samples: The random points' number.
+        seed: Their random seed.
+
+    Returns:
+        The mass matrices, (samples + 1, n, n), the centre's first.
+    """
     data, rng = Data(model), np.random.default_rng(seed)
     lo, hi = np.array(q_ranges).T
     points = [0.5 * (lo + hi)] + list(rng.uniform(lo, hi, (samples, model.n)))
     return np.array([crba(model, data, q) for q in points])
 
 
-def effective_inertias(model, q_ranges):
-    """m_i = min over the sampled q (`mass_samples`) of 1/(M(q)⁻¹)_ii: the inertia joint i sees
-    when the others move freely."""
+def effective_inertias(model: Model, q_ranges: ArrayLike) -> np.ndarray:
+    r"""$m_i = \min_q 1/(M(q)^{-1})_{ii}$ over the sampled q (`mass_samples`).
+
+    The inertia joint i sees when the others move freely.
+
+    Args:
+        model: The robot's model.
+        q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
+
+    Returns:
+        The inertias m, (n,).
+    """
     return np.min([1.0 / np.diag(np.linalg.inv(M)) for M in mass_samples(model, q_ranges)], axis=0)
 
 
-def gains(model, q_ranges, step, scale=1.0, coupling=1.0):
-    """The default controller gains per joint for the sample time ``step``, the bandwidth scale
-    σ = ``scale`` and the coupling scale γ = ``coupling``, with k = K (module docstring;
-    `switching_gains` gives k)."""
+def gains(model: Model, q_ranges: ArrayLike, step: float, scale: float = 1.0, coupling: float = 1.0) -> dict[str, list[float]]:
+    """The default controller gains per joint, with k = K (module docstring; `switching_gains` gives k).
+
+    Args:
+        model: The robot's model.
+        q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
+        step: The sample time h [s], > 0.
+        scale: The bandwidth scale σ.
+        coupling: The coupling scale γ.
+
+    Returns:
+        {"P", "D", "c1", "c2", "lambda", "k", "m_p": one value per joint}.
+
+    Raises:
+        GainRuleError: ``step`` is not a finite number > 0.
+    """
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
         raise GainRuleError(f"the sample time h must be a finite number > 0, got {step!r}")
     wn, wc = scale * min(WN_MAX, WN_H / step), coupling * scale * min(WC_MAX, WC_H / step)
@@ -93,28 +129,66 @@ def gains(model, q_ranges, step, scale=1.0, coupling=1.0):
             "lambda": [LAMBDA_H / step] * n, "k": [K] * n, "m_p": [1.0] * n}
 
 
-def switching_gains(need):
-    """k_i = K_MARGIN·W_i from the reaching need W (n,) (sampled or proved on the tube:
-    `spec_writer.TubeInputs.reaching`); K where W_i = 0 (an exact model and no uncertainty)."""
+def switching_gains(need: ArrayLike) -> list[float]:
+    r"""$k_i = K_{\mathrm{MARGIN}} W_i$ from the reaching need W; K where $W_i = 0$ (an exact model, no uncertainty).
+
+    Args:
+        need: The reaching need W, (n,) (sampled or proved on the tube: `spec_writer.TubeInputs.reaching`).
+
+    Returns:
+        k, one per joint.
+    """
     return [K_MARGIN * float(w) if w > 0 else K for w in need]
 
 
-def swing(model, q_ranges, k, step):
+def swing(model: Model, q_ranges: ArrayLike, k: ArrayLike, step: float) -> np.ndarray:
     """Δ_i = h·max_q Σ_j |M̂_ij(q)|·k_j per joint (q as in `mass_samples`): the most one sample's
-    switching term h·M̂·(k∘sgn s) moves the torque (module docstring)."""
+    switching term h·M̂·(k∘sgn s) moves the torque (module docstring).
+
+    Args:
+        model: The robot's model.
+        q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
+        k: The switching gains, (n,).
+        step: The sample time h [s].
+
+    Returns:
+        Δ, (n,).
+    """
     return step * np.max(np.abs(mass_samples(model, q_ranges)) @ np.asarray(k, float), axis=0)
 
 
-def chatter(model, q_ranges, k, step, lam=None):
-    """The torque's chatter amplitude after reaching per joint (module docstring):
-    a = (1 + λh)/2 · `swing`, λ = ``lam`` (default LAMBDA_H/h)."""
+def chatter(model: Model, q_ranges: ArrayLike, k: ArrayLike, step: float, lam: ArrayLike | None = None) -> np.ndarray:
+    r"""The torque's chatter amplitude after reaching per joint: $a = (1 + \lambda h)/2 \cdot \Delta$ (`swing`).
+
+    The module docstring says why.
+
+    Args:
+        model: The robot's model.
+        q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
+        k: The switching gains, (n,).
+        step: The sample time h [s].
+        lam: λ, a scalar or (n,) (None: LAMBDA_H/h).
+
+    Returns:
+        The amplitudes a, (n,).
+    """
     lam_h = LAMBDA_H if lam is None else np.asarray(lam, float) * step
     return 0.5 * (1.0 + lam_h) * swing(model, q_ranges, k, step)
 
 
-def holding_proxy(model, q0, P):
-    """p0 = q0 + ĝ(q0)/P per joint: the proxy starts where the PD coupling u = P(p − q) holds the
-    arm against the model's gravity, so that at t = 0 f̂1 = M̂⁻¹(u − ĝ) = 0 (without it the first
-    samples see f̂1 = −M̂⁻¹ĝ, s of order |ĝ|/M̂, and the actuators saturate)."""
+def holding_proxy(model: Model, q0: ArrayLike, P: ArrayLike) -> list[float]:
+    r"""$p_0 = q_0 + \hat g(q_0)/P$ per joint: the proxy starts where the PD coupling holds the arm.
+
+    With u = P(p − q) against the model's gravity, at t = 0 f̂1 = M̂⁻¹(u − ĝ) = 0 (without it the
+    first samples see f̂1 = −M̂⁻¹ĝ, s of order |ĝ|/M̂, and the actuators saturate).
+
+    Args:
+        model: The robot's model.
+        q0: The start's joint positions, (n,).
+        P: The PD coupling's stiffness, (n,).
+
+    Returns:
+        p0, one per joint.
+    """
     q0 = np.asarray(q0, dtype=float)
     return list(q0 + gravity(model, Data(model), q0) / np.asarray(P, dtype=float))
