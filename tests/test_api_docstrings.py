@@ -31,7 +31,6 @@ import api  # noqa: E402  (docs/hooks/api.py: the pages' ::: blocks)
 GAPS_ALLOWED = {
     "psmc_cosim.cosim.master", "psmc_cosim.cosim.system",
     "psmc_cosim.plants.spec", "psmc_cosim.plants.reader", "psmc_cosim.plants.numeric",
-    "psmc_cosim.design.gain_rule", "psmc_cosim.design.spec_writer",
     "psmc_cosim.tune.spec", "psmc_cosim.tune.objective",
 }
 # Entries that cannot take their sections without breaking tests/test_layout.py's limits (a module at

@@ -28,6 +28,7 @@ import math
 import re
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -36,6 +37,11 @@ from ..plants import tube
 from . import tube_bounds
 from ..robots.dynamics import Data, gravity
 from .gain_rule import BANDWIDTHS, gains, holding_proxy, swing, switching_gains
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+
+    from ..robots.model import Model
 
 PERIOD = 2.0
 DEFAULT_RANGE = {False: math.pi, True: 1.0}       # by prismatic
@@ -50,8 +56,18 @@ class SpecWriteError(PsmcError):
     """A bad option of the import (a --model-set item, the model's joints)."""
 
 
-def parse_model_set(items):
-    """["link3.mass=1.2", ...] -> {"link3": {"mass": 1.2}}; SpecWriteError naming the item."""
+def parse_model_set(items: Iterable[str] | None) -> dict[str, dict[str, float]]:
+    """["link3.mass=1.2", ...] -> {"link3": {"mass": 1.2}}.
+
+    Args:
+        items: The --model-set items, LINK.mass=VALUE (kg) each, or None.
+
+    Returns:
+        {link: {"mass": value}}.
+
+    Raises:
+        SpecWriteError: An item is malformed or its mass is not a finite number > 0 (naming the item).
+    """
     out = {}
     for item in items or ():
         match = _SET.match(item.replace(" ", ""))
@@ -173,11 +189,20 @@ def settle(data, inputs):
     return k, step, False
 
 
-def choose_gains(data, inputs):
-    """Set ``data["controller"]``'s gains and ``data["operating_range"]["u"]`` by the rule: for
-    (σ, γ) in BANDWIDTHS, the gains for them, then k and the u box to a fixed point (`settle`),
+def choose_gains(data: dict[str, Any], inputs: TubeInputs) -> dict[str, Any]:
+    """Set ``data["controller"]``'s gains and ``data["operating_range"]["u"]`` by the rule.
+
+    For (σ, γ) in BANDWIDTHS, the gains for them, then k and the u box to a fixed point (`settle`),
     until the torque tube with that chatter fits the effort limits (`torque_fits`; the last pair
-    otherwise)."""
+    otherwise).
+
+    Args:
+        data: The spec's data (`spec_data`), changed in place.
+        inputs: What the u tube and k are computed from.
+
+    Returns:
+        ``data``.
+    """
     ctrl = data["controller"]
     for scale, coupling in BANDWIDTHS:
         set_bandwidth(data, inputs.estimate, scale, coupling)
@@ -206,13 +231,30 @@ def _name(model):
     return (text if text[0].isalpha() else "Robot" + text)[:32]
 
 
-def spec_data(model, urdf_text, *, step, model_model=None, model_set=None, model_urdf=None, lock_branches=False,
-              margins=None):
-    """The spec as a plain dict. ``model`` is the true robot, ``model_model`` the controller's
-    (default: ``model``; its gains are computed from it); ``urdf_text`` the path written into
-    ``[plant] urdf`` (relative to the spec's folder), ``model_set`` the parsed --model-set;
+def spec_data(model: Model, urdf_text: str, *, step: float, model_model: Model | None = None,
+              model_set: dict[str, dict[str, float]] | None = None, model_urdf: str | None = None,
+              lock_branches: bool = False, margins: tube.Margins | None = None) -> dict[str, Any]:
+    """The spec as a plain dict.
+
     [operating_range] q and qd are the reference's tube with ``margins`` within the URDF's limits
-    (u: `choose_gains` sets it with k)."""
+    (u: `choose_gains` sets it with k).
+
+    Args:
+        model: The true robot (the plant).
+        urdf_text: The path written into ``[plant] urdf`` (relative to the spec's folder).
+        step: The sample time h [s].
+        model_model: The controller's model (None: ``model``); the gains are computed from it.
+        model_set: The parsed --model-set (`parse_model_set`), or None.
+        model_urdf: The path written into ``[model] urdf`` (None: ``urdf_text``).
+        lock_branches: Whether the plant holds the joints off the base-to-tip chain at q = 0 (`urdf.load`).
+        margins: The tube's margins (None: `tube.Margins` defaults).
+
+    Returns:
+        The spec's tables as nested dicts and lists (`to_toml` writes it).
+
+    Raises:
+        SpecWriteError: The controller's model has other joints than the plant.
+    """
     estimate = model_model or model
     if estimate.names != model.names:
         raise SpecWriteError(f"the controller's model has the joints {estimate.names}, the plant {model.names}")
@@ -262,9 +304,18 @@ def _value(x):
     raise TypeError(f"no TOML for {type(x).__name__}")
 
 
-def to_toml(data, header=""):
-    """TOML text of ``data``: top-level scalars first, then one [table] per dict (values exact:
-    floats by repr, ±inf as TOML's inf)."""
+def to_toml(data: dict[str, Any], header: str = "") -> str:
+    """TOML text of ``data``: top-level scalars first, then one [table] per dict.
+
+    Values are exact: floats by repr, ±inf as TOML's inf.
+
+    Args:
+        data: The spec's data (`spec_data`).
+        header: Comment lines put first (each prefixed with ``#``).
+
+    Returns:
+        The TOML text, ending with a newline.
+    """
     lines = [f"# {line}" if line else "#" for line in header.splitlines()]
     lines += [f"{k} = {_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
     for key, table in data.items():
