@@ -1,25 +1,28 @@
-"""The conditions a plant spec adds to ``psmc check``, evaluated over its operating range.
+r"""The conditions a plant spec adds to ``psmc check``, evaluated over its operating range.
 
-For n coordinates, q̈ = f + B·u + d (the plant) and q̈ = f̂ + B̂·u (the model), x1 = q, x2 = q̇,
-f̂1 = f̂ + B̂·f_PD and the working surface (DESIGN.md sections 3 and 7):
+For n coordinates, $\ddot q = f + B u + d$ (the plant) and $\ddot q = \hat f + \hat B u$ (the model), $x_1 = q$,
+$x_2 = \dot q$, $\hat f_1 = \hat f + \hat B f_{PD}$ and the working surface (Concepts: Several degrees of freedom):
 
-* the sign check: every eigenvalue of B·B̂⁻¹ has a positive real part on the range and t in
-  [0, T] (n = 1: b/b̂ > 0; else in some direction u pushes the plant against where the model
+* the sign check: every eigenvalue of $B \hat B^{-1}$ has a positive real part on the range and t in
+  $[0, T]$ (n = 1: $b/\hat b > 0$; else in some direction u pushes the plant against where the model
   says it goes: the coupling feeds back positively);
-* B̂ nonsingular on the range with det B̂ of one sign (n = 1: b̂ bounded away from 0 with one
-  sign; the law (12) solves with J4 = ∂f̂1/∂x4 = B̂·D);
-* J4 = B̂·D invertible: its smallest singular value min σ(B̂·D) > 0 (n = 1: min |b̂|·D);
-* B̂ well conditioned: cond₂(B̂) <= COND_LIMIT = 1e8 over the range. The law solves
-  J4·X = diag(m_p) at each step; an LU's relative error is about cond·ε, so 1e8 keeps it below
-  about 2e-8 (ε = 2.2e-16), seven correct digits of f_SMC, whereas the verdicts resolve effects
-  down to 1e-9 m (the proxy-mass claim): past 1e8 the solve's rounding is no longer negligible
-  beside them. (n = 1: cond = 1 identically, the row is left out: `keys`.)
-* reaching, per coordinate i: ṡ = −k∘sgn s − λ∘s + (C2 + J2)·d with J2 = ∂f̂1/∂x2 =
-  ∂F/∂q̇ − B̂·D (F = f̂ + B̂·u, u over operating_range.u) and the model error
-  d = q̈ − f̂1 = (f − f̂) + (B − B̂)·u + d_true, so s_i reaches 0 where
-  k_i > Σ_j sup|(C2 + J2)_ij|·sup|d_j| (n = 1: k > sup|g|·sup|d|), suprema over q, q̇ in the
-  range, u in operating_range.u and t in [0, T];
-* sampling: h <= D_i/P_i for every coordinate.
+* $\hat B$ nonsingular on the range with $\det \hat B$ of one sign (n = 1: $\hat b$ bounded away from 0 with one
+  sign; the law (12) solves with $J_4 = \partial \hat f_1 / \partial x_4 = \hat B D$);
+* $J_4 = \hat B D$ invertible: its smallest singular value $\min \sigma(\hat B D) > 0$
+  (n = 1: $\min \lvert \hat b \rvert D$);
+* $\hat B$ well conditioned: $\operatorname{cond}_2(\hat B) \le$ COND_LIMIT $= 10^8$ over the range. The law solves
+  $J_4 X = \operatorname{diag}(m_p)$ at each step; an LU's relative error is about $\operatorname{cond} \cdot \varepsilon$,
+  so $10^8$ keeps it below about $2 \cdot 10^{-8}$ ($\varepsilon = 2.2 \cdot 10^{-16}$), seven correct digits of
+  $f_{SMC}$, whereas the verdicts resolve effects down to $10^{-9}$ m (the proxy-mass claim): past $10^8$ the
+  solve's rounding is no longer negligible beside them. (n = 1: cond = 1 identically, the row is left out: `keys`.)
+* reaching, per coordinate i: $\dot s = -k \circ \operatorname{sgn} s - \lambda \circ s + (C_2 + J_2) d$ with
+  $J_2 = \partial \hat f_1 / \partial x_2 = \partial F / \partial \dot q - \hat B D$ ($F = \hat f + \hat B u$,
+  u over operating_range.u) and the model error
+  $d = \ddot q - \hat f_1 = (f - \hat f) + (B - \hat B) u + d_{true}$, so $s_i$ reaches 0 where
+  $k_i > \sum_j \sup \lvert (C_2 + J_2)_{ij} \rvert \sup \lvert d_j \rvert$
+  (n = 1: $k > \sup \lvert g \rvert \sup \lvert d \rvert$), suprema over q, $\dot q$ in the
+  range, u in operating_range.u and t in $[0, T]$;
+* sampling: $h \le D_i / P_i$ for every coordinate.
 
 Gains are scalars (every coordinate) or (n,) arrays. Each check returns one `PlantCheck`
 (``coordinates`` holds the per-coordinate rows of several coordinates); `evaluate_all` runs them all.

@@ -1,54 +1,40 @@
-"""The premises of a plant spec's verdicts, verified on one run of its reference loop.
+r"""The premises of a plant spec's verdicts, verified on one run of its reference loop.
 
-Every condition of `plant_conditions` is evaluated over the spec's operating range (q, q̇, u) and t in
-[0, T]; the model error d = (f − f̂) + (b − b̂)·u + d_true depends on the state and on u, so the
-conditions apply to a run only while the run stays in that range (DESIGN.md section 5). This
+Every condition of `plant_conditions` is evaluated over the spec's operating range (q, $\dot q$, u) and t in
+$[0, T]$; the model error $d = (f - \hat f) + (b - \hat b) u + d_{true}$ depends on the state and on u, so the
+conditions apply to a run only while the run stays in that range. This
 module runs the spec's reference loop once at C speed (the container FMU of reference,
 controller, plant and Monitor, on `sweep.runner`'s make_loop/run path; no Python per step) and
 checks, from the Monitor's outputs:
 
-* ``range_q``, ``range_qd``, ``range_u``: q, q̇, u stayed inside operating_range.{q, qd, u}
+* ``range_q``, ``range_qd``, ``range_u``: q, $\dot q$, u stayed inside operating_range.{q, qd, u}
   on every sample (the Monitor's box: ``box_exit_<x>`` each signal's first sample outside,
   box_exit_time/box_exit_signal the first to leave, ``min_<x>``, ``max_<x>``);
-* ``sampled_bound``: s reached 0 and sup |s| after reaching <= B, the sampled-data band of
-  `analysis.bounds` (B = sampled_bound(h, k, λ, W), W = step_perturbation(...) from the
-  Monitor's sup_gd, sup_g, sup_acc, sup_slip, sup_qdd, and b̂ = sup |b̂| over the box
+* ``sampled_bound``: s reached 0 and $\sup \lvert s \rvert \le B$ after reaching, the sampled-data band of
+  `analysis.bounds` ($B$ = sampled_bound(h, k, λ, W), W = step_perturbation(...) from the
+  Monitor's sup_gd, sup_g, sup_acc, sup_slip, sup_qdd, and $\hat b = \sup \lvert \hat b \rvert$ over the box
   [min_q, max_q] x [min_qd, max_qd] the run visited), as the report's s_bound_rows; when it
-  fails, a second run with the Monitor's s_limit = B gives the first time |s| > B (s_exit_time);
-* ``no_divergence``: |q| <= q_limit (ten widths of operating_range.q past its farther end,
+  fails, a second run with the Monitor's s_limit = B gives the first time $\lvert s \rvert > B$ (s_exit_time);
+* ``no_divergence``: $\lvert q \rvert \le$ q_limit (ten widths of operating_range.q past its farther end,
   `divergence_limit`) held and no FMU failed.
 
 Per coordinate: each premise holds when it holds for every coordinate i, read from the
 Monitor's per-coordinate outputs ``<metric>[i]`` (n-DOF contract section 4; plain ``<metric>``
-for n = 1, `gains.element_name`): q_i, q̇_i, u_i within operating_range row i, and sup|s_i| <= B_i, the
-sampled bound of coordinate i from its own Monitor numbers, gains (c1_i, k_i, λ_i, P_i, D_i) and
-b̂_i = sup Σ_j |B̂_ij| over the visited box (n = 1: sup |b̂|). A failed premise names the
+for n = 1, `gains.element_name`): $q_i$, $\dot q_i$, $u_i$ within operating_range row i, and
+$\sup \lvert s_i \rvert \le B_i$, the sampled bound of coordinate i from its own Monitor numbers, gains
+($c_{1,i}, k_i, \lambda_i, P_i, D_i$) and $\hat b_i = \sup \sum_j \lvert \hat B_{ij} \rvert$ over the visited box
+(n = 1: $\sup \lvert \hat b \rvert$). A failed premise names the
 coordinates that failed and, in ``at``, the earliest time; ``coordinates`` has each one's row.
 For n = 1 every text and number is the scalar one.
 
-Python API (for ``psmc check --plant`` and ``psmc tune``):
-
-```python
-verify(spec, names, gains: dict[str, float], step: float, horizon: float, fmu_dir=None)
-    -> list[PlantCheck]
-```
-
-``spec`` a `spec.PlantSpec` (``spec.load``); ``names`` the spec's component names
-(``generate.register(spec)`` / ``generate.from_file``); ``gains`` PSMC parameter values by name
-(c1, c2, k, lambda, P, D, m_p, u_max, surface, p0, the model's estimates ...; the rest are the
-spec's [controller] defaults, then the FMU's); ``step`` the communication step h [s];
-``horizon`` the run's length T [s]; ``fmu_dir`` where the FMUs are built (default the build
-folder). Returns one `PlantCheck` per premise, in PREMISES order, each with ``key`` the premise's key,
-``holds`` True / False / None (not measured: e.g. no operating_range.u, or a run that stopped
-early for the sampled bound), ``at`` the time [s] it first failed (None when it held or no time
-is known), ``value`` (the exit or divergence time; B for the sampled bound) and ``detail`` naming
-the signal and the time. ``on_run(conditions, premises)`` says for each condition whether the
-premises it rests on (CONDITION_PREMISES) held; ``verdicts(spec, names, gains, step, horizon,
-fmu_dir=None, run=True) -> (conditions, premises, on_run rows)`` is `plant_conditions.evaluate_all`
-(t over [0, horizon], the gains in effect of `gains.effective_gains`) and `verify` in one call
-(`overall.ok(conditions, premises)`: whether none failed). Bad
-gains, step or horizon raise ParameterError before any run; a run that diverges or whose FMU
-fails is a failed ``no_divergence`` premise, never an exception.
+`verify` (for ``psmc check --plant`` and ``psmc tune``) returns one `PlantCheck` per premise, in PREMISES
+order: ``holds`` True / False / None (not measured: e.g. no operating_range.u, or a run that stopped
+early for the sampled bound), ``at`` the time [s] it first failed, ``value`` (the exit or divergence
+time; B for the sampled bound) and ``detail`` naming the signal and the time. `on_run` says for each
+condition whether the premises it rests on (CONDITION_PREMISES) held; `verdicts` is
+`plant_conditions.evaluate_all` and `verify` in one call (`overall.ok(conditions, premises)`: whether
+none failed). Bad gains, step or horizon raise ParameterError before any run; a run that diverges or
+whose FMU fails is a failed ``no_divergence`` premise, never an exception.
 """
 from __future__ import annotations
 
