@@ -1,43 +1,48 @@
-"""The default gains of a robot's plant spec (``psmc plant import``, `spec_writer`): the rule.
+r"""The default gains of a robot's plant spec (``psmc plant import``, `spec_writer`): the rule.
 
 Per joint, for the sample time h (every analytic condition holds by construction,
 and the premise run of `psmc check` verifies the rest). Two bandwidth scales, σ for the error
 dynamics and γ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` is the order tried):
-- error dynamics ë + c2·ė + c1·e = 0 critically damped at ωn = σ·min(50 rad/s, 0.05/h):
-  c1 = ωn², c2 = 2ωn (both > 0, so M of (11) is Hurwitz; ωn·h ≤ 0.05);
-- PD coupling: a critically damped spring-damper at ωc = γ·σ·min(100 rad/s, 0.1/h) on the joint's
-  smallest effective inertia m_i = min over the q range of 1/(M̂(q)⁻¹)_ii (sampled):
-  D = 2·m_i·ωc, P = m_i·ωc², so D/P = 2/ωc ≥ 20h (the sampling condition h ≤ D/P);
-- the proxy starts holding the arm against the model's gravity: p0 = q0 + ĝ(q0)/P (`holding_proxy`);
-- λ = 0.5/h (|s| halves per sample), m_p = 1;
+
+- error dynamics $\ddot e + c_2 \dot e + c_1 e = 0$ critically damped at
+  $\omega_n = \sigma \min(50\ \mathrm{rad/s}, 0.05/h)$: $c_1 = \omega_n^2$, $c_2 = 2 \omega_n$ (both > 0, so M of (11)
+  is Hurwitz; $\omega_n h \le 0.05$);
+- PD coupling: a critically damped spring-damper at $\omega_c = \gamma \sigma \min(100\ \mathrm{rad/s}, 0.1/h)$ on the
+  joint's smallest effective inertia $m_i = \min_q 1/(\hat M(q)^{-1})_{ii}$ over the q range (sampled):
+  $D = 2 m_i \omega_c$, $P = m_i \omega_c^2$, so $D/P = 2/\omega_c \ge 20 h$ (the sampling condition $h \le D/P$);
+- the proxy starts holding the arm against the model's gravity: $p_0 = q_0 + \hat g(q_0)/P$ (`holding_proxy`);
+- $\lambda = 0.5/h$ ($\lvert s \rvert$ halves per sample), $m_p = 1$;
 - k from the reaching need on the operating set, the reference's tube (`plants.tube`):
-  k_i = K_MARGIN·W_i with W_i = sup|((C2 + J2)·d)_i| (`switching_gains`; the need W is a
+  $k_i = K_{\mathrm{MARGIN}} W_i$ with $W_i = \sup \lvert ((C_2 + J_2) d)_i \rvert$ (`switching_gains`; the need W is a
   parameter: `spec_writer.TubeInputs.reaching`, by default `tube_bounds.sampled_need`; with
-  ``--prove-k``, `proved_gains` raises k_i to K_MARGIN·max(proved W_i, sampled W_i) after settling),
-  d the model's error for every plant of the stated uncertainty set (each body's mass and inertia
-  ±10 % by default, a payload; `tube_bounds.Uncertainty`), so k > 0 even for an exact model. The
+  ``--prove-k``, `proved_gains` raises $k_i$ to $K_{\mathrm{MARGIN}} \max(\text{proved } W_i, \text{sampled } W_i)$
+  after settling), d the model's error for every plant of the stated uncertainty set (each body's mass and
+  inertia ±10 % by default, a payload; `tube_bounds.Uncertainty`), so k > 0 even for an exact model. The
   sampled supremum is over STATE_SAMPLES random states of the tube, the reference's own and the
   centre, and exact over the u box (d is affine in u); K_MARGIN covers the sampling;
-- the price of k is the torque's chatter. Per sample the switching terms of f_SMC move ṗ by
-  −h·D⁻¹M̂·(k∘sgn s + λ∘s), so u = P(p − q) + D(ṗ − q̇) by −h·M̂·(k∘sgn s + λ∘s): the proxy does not
-  filter it. The switching part alone moves u by at most Δ_i = h·max_q Σ_j |M̂_ij(q)|·k_j per
+- the price of k is the torque's chatter. Per sample the switching terms of $f_{SMC}$ move $\dot p$ by
+  $-h D^{-1} \hat M (k \circ \operatorname{sgn} s + \lambda \circ s)$, so $u = P(p - q) + D(\dot p - \dot q)$ by
+  $-h \hat M (k \circ \operatorname{sgn} s + \lambda \circ s)$: the proxy does not filter it. The switching part alone
+  moves u by at most $\Delta_i = h \max_q \sum_j \lvert \hat M_{ij}(q) \rvert k_j$ per
   sample (`swing`): the first sample's step from the start's hold is about Δ (measured on the
   held-out two-joint arm at 1 ms: 0.97·Δ at t = h). In the sampled sliding regime sgn s
-  alternates and |s| ≤ k·h (DESIGN.md section 4 (iii)), so u zigzags about its smooth part with
-  the amplitude a = (1 + λh)/2·Δ (`chatter`; 0.75·Δ here). Measured on the UR5 at h = 1 ms (k up
+  alternates and $\lvert s \rvert \le k h$ (Concepts: the bound B), so u zigzags about its smooth part with
+  the amplitude $a = (1 + \lambda h)/2 \cdot \Delta$ (`chatter`; 0.75·Δ here). Measured on the UR5 at h = 1 ms (k up
   to 1.9e4): max |u − u of the same run with k = 1| = 0.60–0.73·Δ on every joint, the tracking
   identical; so the chatter costs nothing as long as the torque stays off the effort limits,
-  where the plant clips it and J4 of the clipped joint vanishes (measured: 4.4x the error);
+  where the plant clips it and $J_4$ of the clipped joint vanishes (measured: 4.4x the error);
 - the u box holds Δ (`spec_writer.u_tube`), and W is taken over it, so k and the box are
   iterated to a fixed point (`spec_writer.settle`); a pair (σ, γ) whose k does not settle (the
-  chatter's own need W ∝ Δ ∝ k grows as fast as k) is refused;
+  chatter's own need $W \propto \Delta \propto k$ grows as fast as k) is refused;
 - the bandwidth is the first (σ, γ) of BANDWIDTHS whose settled torque tube, the model's torque
   along the reference and the start's holds ± (the uncertain plants' extra torque + a), and the
-  first step ĝ(q0) ± Δ lie within the effort limits (`spec_writer.torque_fits`; the last pair
-  otherwise). γ shrinks before σ: W, k and Δ grow with |C2 + J2|, whose −M̂⁻¹D part is ≈ 2ωc on
-  the diagonal, while the tracking error follows ωn (e ≈ d/ωn²) and hardly ωc (measured, UR5 at
-  1 ms, k = 1: 1.3e-3 rad at ωc = 100, 2.2e-3 at 30 rad/s, and 23x at σ = 1/4). γ stops at
-  COUPLING_MIN (ωc = ωn/2): below ωc ≈ ωn the diagonal of C2 + J2 grows again with c2, and so does W.
+  first step $\hat g(q_0) \pm \Delta$ lie within the effort limits (`spec_writer.torque_fits`; the last pair
+  otherwise). γ shrinks before σ: W, k and Δ grow with $\lvert C_2 + J_2 \rvert$, whose $-\hat M^{-1} D$ part is
+  $\approx 2 \omega_c$ on the diagonal, while the tracking error follows $\omega_n$ ($e \approx d/\omega_n^2$) and
+  hardly $\omega_c$ (measured, UR5 at 1 ms, k = 1: 1.3e-3 rad at $\omega_c$ = 100, 2.2e-3 at 30 rad/s, and 23x at
+  σ = 1/4). γ stops at COUPLING_MIN ($\omega_c = \omega_n/2$): below $\omega_c \approx \omega_n$ the diagonal of
+  $C_2 + J_2$ grows again with $c_2$, and so does W.
+
 `spec_writer.choose_gains` applies the rule to a spec's data. The bandwidths (50 and 100 rad/s)
 are the reference's needs (sines of period 2 s), not the step's: a finer step keeps them and buys a smaller chatter.
 """
