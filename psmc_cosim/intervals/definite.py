@@ -144,12 +144,14 @@ def lyapunov_matrix(a_mid):
 
 
 def positive_stable_lower(a: Interval | ArrayLike) -> np.ndarray:
-    """A rigorous lower bound (…,) of min Re λ(A) over the members A of the interval matrices a (…, n, n).
+    r"""A rigorous lower bound of $\min \operatorname{Re} \lambda(A)$ over the members A of the interval matrices a.
 
-    With P ≻ 0 (the centre's Lyapunov matrix, proved ≻ 0) and P·A + Aᵀ·P ⪰ β·I for every member
-    (β from `least_eigenvalue_lower`), an eigenpair A·v = λ·v gives 2·Re λ·v*Pv = v*(PA + AᵀP)v ≥ β|v|²,
-    so Re λ ≥ β / (2·λ_max(P)) when β > 0. When that proves nothing, Gershgorin's discs of A give
-    Re λ ≥ min_i (lo A_ii − Σ_{j≠i} mag A_ij). n = 1: the bound is lo(a), the sign check.
+    With $P \succ 0$ (the centre's Lyapunov matrix, proved $\succ 0$) and $P A + A^T P \succeq \beta I$ for every member
+    (β from `least_eigenvalue_lower`), an eigenpair $A v = \lambda v$ gives
+    $2 \operatorname{Re} \lambda \, v^* P v = v^* (P A + A^T P) v \ge \beta \lVert v \rVert^2$,
+    so $\operatorname{Re} \lambda \ge \beta / (2 \lambda_{\max}(P))$ when β > 0. When that proves nothing, Gershgorin's
+    discs of A give $\operatorname{Re} \lambda \ge \min_i (\operatorname{lo} A_{ii} - \sum_{j \ne i} \operatorname{mag} A_{ij})$.
+    n = 1: the bound is lo(a), the sign check.
 
     Args:
         a: Interval matrices (…, n, n), or float ones.

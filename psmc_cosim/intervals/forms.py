@@ -1,10 +1,10 @@
-"""The mean-value form for any function given with its gradient, and the intersection of enclosures.
+r"""The mean-value form for any function given with its gradient, and the intersection of enclosures.
 
-For f Lipschitz on the box X with centre c and ∂f(X) an enclosure of its (Clarke) gradient over
-X, the mean-value theorem (Lebourg's, for Lipschitz f) gives f(x) − f(c) ∈ ∂f(ξ)·(x − c) for a ξ
-on the segment [c, x] ⊆ X, hence
+For f Lipschitz on the box X with centre c and $\partial f(X)$ an enclosure of its (Clarke) gradient over
+X, the mean-value theorem (Lebourg's, for Lipschitz f) gives $f(x) - f(c) \in \partial f(\xi) (x - c)$ for a ξ
+on the segment $[c, x] \subseteq X$, hence
 
-    f(X) ⊆ f([c, c]) + Σ_j ∂_j f(X)·(X_j − c_j).
+$$f(X) \subseteq f([c, c]) + \sum_j \partial_j f(X) (X_j - c_j).$$
 
 It suits a tape too: replay f on the centre's point boxes and its forward-mode partials (the
 generated code's) on X. Its overestimate is O(width²) against the natural form's O(width).
@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
 
 def mean_value(fn: BoxFunction, grad: BoxFunction, lo: ArrayLike, hi: ArrayLike) -> Interval:
-    """f([c, c]) + Σ_j ∂_j f(X)·(X_j − c_j) for K boxes (lo, hi of shape (K, d)).
+    r"""$f([c, c]) + \sum_j \partial_j f(X) (X_j - c_j)$ for K boxes (lo, hi of shape (K, d)).
 
     ``fn(lo, hi) -> Interval (K, *shape)`` and ``grad(lo, hi) -> Interval (K, *shape, d)`` are
     enclosures; c = ½lo + ½hi (a double inside each box), X − c rounded outward.
@@ -56,11 +56,13 @@ def intersect(a, b):
 
 
 def inverse_mean_value(matrix: BoxFunction, gradient: BoxFunction, lo: ArrayLike, hi: ArrayLike) -> Interval:
-    """An enclosure of M(x)⁻¹ over each box, second-order tight: with ∂_k(M⁻¹) = −M⁻¹·∂_kM·M⁻¹,
+    r"""An enclosure of $M(x)^{-1}$ over each box, second-order tight.
 
-        M(X)⁻¹ ⊆ M(c)⁻¹ − Σ_k M(X)⁻¹·∂_kM(X)·M(X)⁻¹·(X_k − c_k),   intersected with M(X)⁻¹,
+    With $\partial_k(M^{-1}) = -M^{-1} \, \partial_k M \, M^{-1}$,
 
-    where M(X)⁻¹ and M(c)⁻¹ are `linalg.inverse` of the enclosures. ``matrix(lo, hi) -> Interval
+    $$M(X)^{-1} \subseteq M(c)^{-1} - \sum_k M(X)^{-1} \, \partial_k M(X) \, M(X)^{-1} (X_k - c_k),$$
+
+    intersected with $M(X)^{-1}$, where $M(X)^{-1}$ and $M(c)^{-1}$ are `linalg.inverse` of the enclosures. ``matrix(lo, hi) -> Interval
     (K, n, n)``, ``gradient(lo, hi) -> Interval (K, n, n, d)`` (the partials ∂M/∂x_k, e.g. a tape's Duals).
 
     Args:

@@ -60,7 +60,7 @@ def abs_component(fn: BoxFunction, index: int | tuple[int, ...]) -> BoxFunction:
 
 
 class AffineInU:
-    """sup over u ∈ c ± r of |p(x) + Q(x)·u|, per component, enclosed over boxes of x.
+    r"""$\sup_{u \in c \pm r} \lvert p(x) + Q(x) u \rvert$, per component, enclosed over boxes of x.
 
     ``offset(lo, hi) -> Interval (K, n)`` encloses p, ``gain(lo, hi) -> Interval (K, n, m)`` Q;
     ``centre``, ``radius`` (m,) describe U (radius ≥ 0). ``self(lo, hi)`` → Interval (K, n) holding
