@@ -1,4 +1,4 @@
-"""The plant-spec data of a robot read from a URDF (what ``psmc plant import ROBOT.urdf --out
+r"""The plant-spec data of a robot read from a URDF (what ``psmc plant import ROBOT.urdf --out
 ARM.toml`` writes, read back by `plants.urdf_spec`): a plain dict and its TOML text. The spec
 names the URDF rather than holding its contents: ``[plant] urdf = "..."``, a path relative to the
 spec file's folder that must stay inside it (`urdf.resolve_urdf`; the import copies a URDF from
@@ -8,14 +8,15 @@ another URDF). The coordinates are ``q = [joint names]`` as in any vector spec.
 
 Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N for prismatic):
 - the limits of q: the URDF's [lower, upper]; none given (continuous, or lower = upper):
-  [-π, π] (revolute) or [-1, 1] m (prismatic); of q̇: ±velocity; none given: ±3 rad/s or ±1 m/s;
+  $[-\pi, \pi]$ (revolute) or [-1, 1] m (prismatic); of $\dot q$: ±velocity; none given: ±3 rad/s or ±1 m/s;
 - actuator limits: ±effort; none given: no limit;
-- the operating range: the reference's tube (`plants.tube`) within those limits: q and q̇ in
+- the operating range: the reference's tube (`plants.tube`) within those limits: q and $\dot q$ in
   `spec_data` with the margins, u in `choose_gains` (it holds the chatter of k);
 - reference: a sine of period T = 2 s about the range's centre, with amplitude
-  min(0.2·half-width, 0.3 rad or 0.05 m, 0.5·v_max·T/(2π)): inside the range, at most half the
-  velocity limit, starting at its bottom (phase −π/2: q_d = c − a, q̇_d = 0 at t = 0); the
-  initial state is there, at rest: q0 = the reference at t = 0 (= c − a), q̇0 = 0, checked to lie
+  $\min(0.2 \cdot \text{half-width}, 0.3\ \mathrm{rad} \text{ or } 0.05\ \mathrm{m}, 0.5\, v_{\max} T / (2\pi))$: inside
+  the range, at most half the velocity limit, starting at its bottom (phase $-\pi/2$: $q_d = c - a$,
+  $\dot q_d = 0$ at t = 0); the initial state is there, at rest: $q_0$ = the reference at t = 0 ($= c - a$),
+  $\dot q_0 = 0$, checked to lie
   within the joint's limits (`initial_state`).
 
 The default gains: `gain_rule` (``choose_gains`` and ``set_bandwidth`` below apply it to the

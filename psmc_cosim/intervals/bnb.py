@@ -78,10 +78,10 @@ class Verdict:
 
 @dataclass
 class Bound:
-    """sup_X g (``sense`` "sup") or inf_X g ("inf") enclosed by branch and bound.
+    r"""$\sup_X g$ (``sense`` "sup") or $\inf_X g$ ("inf") enclosed by branch and bound.
 
-    sup: sup g ≤ ``bound`` (rigorous) and g(``witness``) ≥ ``estimate``; inf: inf g ≥ ``bound`` and
-    g(``witness``) ≤ ``estimate``. ``gap`` = |bound − estimate|; ``boxes`` boxes were enclosed in
+    sup: $\sup g \le$ ``bound`` (rigorous) and g(``witness``) $\ge$ ``estimate``; inf: $\inf g \ge$ ``bound`` and
+    g(``witness``) $\le$ ``estimate``. ``gap`` $= \lvert \mathrm{bound} - \mathrm{estimate} \rvert$; ``boxes`` boxes were enclosed in
     ``seconds``; ``reason`` is why it stopped ("tolerance", "threshold", "budget", "box limit",
     "resolution").
     """
