@@ -26,13 +26,9 @@ API = ROOT / "docs" / "reference" / "api"
 sys.path.insert(0, str(ROOT / "docs" / "hooks"))
 import api  # noqa: E402  (docs/hooks/api.py: the pages' ::: blocks)
 
-# Modules whose entries still have gaps (owned by other work in progress): to be emptied. A module
+# Modules whose entries may still have gaps: empty (every page's entries are complete); a module
 # listed here whose gaps are all filled makes the test fail, so the list only shrinks.
-GAPS_ALLOWED = {
-    "psmc_cosim.verdicts.plant_conditions", "psmc_cosim.verdicts.premises",
-    "psmc_cosim.verdicts.gains", "psmc_cosim.verdicts.overall", "psmc_cosim.intervals",
-    "psmc_cosim.design.gain_rule", "psmc_cosim.design.spec_writer",
-}
+GAPS_ALLOWED: set[str] = set()
 # Entries that cannot take their sections without breaking tests/test_layout.py's limits (a module at
 # 400 lines, a function at 60 counting its docstring): their prose says what the sections would. Empty
 # now (the modules at 400 lines were split); a new entry names the limit it meets.

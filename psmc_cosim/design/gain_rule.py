@@ -1,54 +1,65 @@
-"""The default gains of a robot's plant spec (``psmc plant import``, `spec_writer`): the rule.
+r"""The default gains of a robot's plant spec (``psmc plant import``, `spec_writer`): the rule.
 
 Per joint, for the sample time h (every analytic condition holds by construction,
 and the premise run of `psmc check` verifies the rest). Two bandwidth scales, σ for the error
 dynamics and γ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` is the order tried):
-- error dynamics ë + c2·ė + c1·e = 0 critically damped at ωn = σ·min(50 rad/s, 0.05/h):
-  c1 = ωn², c2 = 2ωn (both > 0, so M of (11) is Hurwitz; ωn·h ≤ 0.05);
-- PD coupling: a critically damped spring-damper at ωc = γ·σ·min(100 rad/s, 0.1/h) on the joint's
-  smallest effective inertia m_i = min over the q range of 1/(M̂(q)⁻¹)_ii (sampled):
-  D = 2·m_i·ωc, P = m_i·ωc², so D/P = 2/ωc ≥ 20h (the sampling condition h ≤ D/P);
-- the proxy starts holding the arm against the model's gravity: p0 = q0 + ĝ(q0)/P (`holding_proxy`);
-- λ = 0.5/h (|s| halves per sample), m_p = 1;
+
+- error dynamics $\ddot e + c_2 \dot e + c_1 e = 0$ critically damped at
+  $\omega_n = \sigma \min(50\ \mathrm{rad/s}, 0.05/h)$: $c_1 = \omega_n^2$, $c_2 = 2 \omega_n$ (both > 0, so M of (11)
+  is Hurwitz; $\omega_n h \le 0.05$);
+- PD coupling: a critically damped spring-damper at $\omega_c = \gamma \sigma \min(100\ \mathrm{rad/s}, 0.1/h)$ on the
+  joint's smallest effective inertia $m_i = \min_q 1/(\hat M(q)^{-1})_{ii}$ over the q range (sampled):
+  $D = 2 m_i \omega_c$, $P = m_i \omega_c^2$, so $D/P = 2/\omega_c \ge 20 h$ (the sampling condition $h \le D/P$);
+- the proxy starts holding the arm against the model's gravity: $p_0 = q_0 + \hat g(q_0)/P$ (`holding_proxy`);
+- $\lambda = 0.5/h$ ($\lvert s \rvert$ halves per sample), $m_p = 1$;
 - k from the reaching need on the operating set, the reference's tube (`plants.tube`):
-  k_i = K_MARGIN·W_i with W_i = sup|((C2 + J2)·d)_i| (`switching_gains`; the need W is a
+  $k_i = K_{\mathrm{MARGIN}} W_i$ with $W_i = \sup \lvert ((C_2 + J_2) d)_i \rvert$ (`switching_gains`; the need W is a
   parameter: `spec_writer.TubeInputs.reaching`, by default `tube_bounds.sampled_need`; with
-  ``--prove-k``, `proved_gains` raises k_i to K_MARGIN·max(proved W_i, sampled W_i) after settling),
-  d the model's error for every plant of the stated uncertainty set (each body's mass and inertia
-  ±10 % by default, a payload; `tube_bounds.Uncertainty`), so k > 0 even for an exact model. The
+  ``--prove-k``, `proved_gains` raises $k_i$ to $K_{\mathrm{MARGIN}} \max(\text{proved } W_i, \text{sampled } W_i)$
+  after settling), d the model's error for every plant of the stated uncertainty set (each body's mass and
+  inertia ±10 % by default, a payload; `tube_bounds.Uncertainty`), so k > 0 even for an exact model. The
   sampled supremum is over STATE_SAMPLES random states of the tube, the reference's own and the
   centre, and exact over the u box (d is affine in u); K_MARGIN covers the sampling;
-- the price of k is the torque's chatter. Per sample the switching terms of f_SMC move ṗ by
-  −h·D⁻¹M̂·(k∘sgn s + λ∘s), so u = P(p − q) + D(ṗ − q̇) by −h·M̂·(k∘sgn s + λ∘s): the proxy does not
-  filter it. The switching part alone moves u by at most Δ_i = h·max_q Σ_j |M̂_ij(q)|·k_j per
+- the price of k is the torque's chatter. Per sample the switching terms of $f_{SMC}$ move $\dot p$ by
+  $-h D^{-1} \hat M (k \circ \operatorname{sgn} s + \lambda \circ s)$, so $u = P(p - q) + D(\dot p - \dot q)$ by
+  $-h \hat M (k \circ \operatorname{sgn} s + \lambda \circ s)$: the proxy does not filter it. The switching part alone
+  moves u by at most $\Delta_i = h \max_q \sum_j \lvert \hat M_{ij}(q) \rvert k_j$ per
   sample (`swing`): the first sample's step from the start's hold is about Δ (measured on the
   held-out two-joint arm at 1 ms: 0.97·Δ at t = h). In the sampled sliding regime sgn s
-  alternates and |s| ≤ k·h (DESIGN.md section 4 (iii)), so u zigzags about its smooth part with
-  the amplitude a = (1 + λh)/2·Δ (`chatter`; 0.75·Δ here). Measured on the UR5 at h = 1 ms (k up
+  alternates and $\lvert s \rvert \le k h$ (Concepts: the bound B), so u zigzags about its smooth part with
+  the amplitude $a = (1 + \lambda h)/2 \cdot \Delta$ (`chatter`; 0.75·Δ here). Measured on the UR5 at h = 1 ms (k up
   to 1.9e4): max |u − u of the same run with k = 1| = 0.60–0.73·Δ on every joint, the tracking
   identical; so the chatter costs nothing as long as the torque stays off the effort limits,
-  where the plant clips it and J4 of the clipped joint vanishes (measured: 4.4x the error);
+  where the plant clips it and $J_4$ of the clipped joint vanishes (measured: 4.4x the error);
 - the u box holds Δ (`spec_writer.u_tube`), and W is taken over it, so k and the box are
   iterated to a fixed point (`spec_writer.settle`); a pair (σ, γ) whose k does not settle (the
-  chatter's own need W ∝ Δ ∝ k grows as fast as k) is refused;
+  chatter's own need $W \propto \Delta \propto k$ grows as fast as k) is refused;
 - the bandwidth is the first (σ, γ) of BANDWIDTHS whose settled torque tube, the model's torque
   along the reference and the start's holds ± (the uncertain plants' extra torque + a), and the
-  first step ĝ(q0) ± Δ lie within the effort limits (`spec_writer.torque_fits`; the last pair
-  otherwise). γ shrinks before σ: W, k and Δ grow with |C2 + J2|, whose −M̂⁻¹D part is ≈ 2ωc on
-  the diagonal, while the tracking error follows ωn (e ≈ d/ωn²) and hardly ωc (measured, UR5 at
-  1 ms, k = 1: 1.3e-3 rad at ωc = 100, 2.2e-3 at 30 rad/s, and 23x at σ = 1/4). γ stops at
-  COUPLING_MIN (ωc = ωn/2): below ωc ≈ ωn the diagonal of C2 + J2 grows again with c2, and so does W.
+  first step $\hat g(q_0) \pm \Delta$ lie within the effort limits (`spec_writer.torque_fits`; the last pair
+  otherwise). γ shrinks before σ: W, k and Δ grow with $\lvert C_2 + J_2 \rvert$, whose $-\hat M^{-1} D$ part is
+  $\approx 2 \omega_c$ on the diagonal, while the tracking error follows $\omega_n$ ($e \approx d/\omega_n^2$) and
+  hardly $\omega_c$ (measured, UR5 at 1 ms, k = 1: 1.3e-3 rad at $\omega_c$ = 100, 2.2e-3 at 30 rad/s, and 23x at
+  σ = 1/4). γ stops at COUPLING_MIN ($\omega_c = \omega_n/2$): below $\omega_c \approx \omega_n$ the diagonal of
+  $C_2 + J_2$ grows again with $c_2$, and so does W.
+
 `spec_writer.choose_gains` applies the rule to a spec's data. The bandwidths (50 and 100 rad/s)
 are the reference's needs (sines of period 2 s), not the step's: a finer step keeps them and buys a smaller chatter.
 """
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import PsmcError
 from ..robots.dynamics import Data, crba, gravity
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from ..robots.model import Model
 
 # the rule's constants (module docstring): ωn = σ·min(WN_MAX, WN_H/h), ωc = γ·σ·min(WC_MAX, WC_H/h),
 # λ = LAMBDA_H/h, k = K_MARGIN·(the reaching need) or K
@@ -65,25 +76,55 @@ class GainRuleError(PsmcError):
     """A sample time the rule cannot design gains for."""
 
 
-def mass_samples(model, q_ranges, samples=64, seed=0):
-    """M(q) at the points the rule takes its extrema over: the range's centre and ``samples``
-    uniform random points (``seed``), as an array (points, n, n)."""
+def mass_samples(model: Model, q_ranges: ArrayLike, samples: int = 64, seed: int = 0) -> np.ndarray:
+    """M(q) at the points the rule takes its extrema over: the range's centre and uniform random points.
+
+    Args:
+        model: The robot's model.
+        q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
+        samples: The random points' number.
+        seed: Their random seed.
+
+    Returns:
+        The mass matrices, (samples + 1, n, n), the centre's first.
+    """
     data, rng = Data(model), np.random.default_rng(seed)
     lo, hi = np.array(q_ranges).T
     points = [0.5 * (lo + hi)] + list(rng.uniform(lo, hi, (samples, model.n)))
     return np.array([crba(model, data, q) for q in points])
 
 
-def effective_inertias(model, q_ranges):
-    """m_i = min over the sampled q (`mass_samples`) of 1/(M(q)⁻¹)_ii: the inertia joint i sees
-    when the others move freely."""
+def effective_inertias(model: Model, q_ranges: ArrayLike) -> np.ndarray:
+    r"""$m_i = \min_q 1/(M(q)^{-1})_{ii}$ over the sampled q (`mass_samples`).
+
+    The inertia joint i sees when the others move freely.
+
+    Args:
+        model: The robot's model.
+        q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
+
+    Returns:
+        The inertias m, (n,).
+    """
     return np.min([1.0 / np.diag(np.linalg.inv(M)) for M in mass_samples(model, q_ranges)], axis=0)
 
 
-def gains(model, q_ranges, step, scale=1.0, coupling=1.0):
-    """The default controller gains per joint for the sample time ``step``, the bandwidth scale
-    σ = ``scale`` and the coupling scale γ = ``coupling``, with k = K (module docstring;
-    `switching_gains` gives k)."""
+def gains(model: Model, q_ranges: ArrayLike, step: float, scale: float = 1.0, coupling: float = 1.0) -> dict[str, list[float]]:
+    """The default controller gains per joint, with k = K (module docstring; `switching_gains` gives k).
+
+    Args:
+        model: The robot's model.
+        q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
+        step: The sample time h [s], > 0.
+        scale: The bandwidth scale σ.
+        coupling: The coupling scale γ.
+
+    Returns:
+        {"P", "D", "c1", "c2", "lambda", "k", "m_p": one value per joint}.
+
+    Raises:
+        GainRuleError: ``step`` is not a finite number > 0.
+    """
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
         raise GainRuleError(f"the sample time h must be a finite number > 0, got {step!r}")
     wn, wc = scale * min(WN_MAX, WN_H / step), coupling * scale * min(WC_MAX, WC_H / step)
@@ -93,28 +134,66 @@ def gains(model, q_ranges, step, scale=1.0, coupling=1.0):
             "lambda": [LAMBDA_H / step] * n, "k": [K] * n, "m_p": [1.0] * n}
 
 
-def switching_gains(need):
-    """k_i = K_MARGIN·W_i from the reaching need W (n,) (sampled or proved on the tube:
-    `spec_writer.TubeInputs.reaching`); K where W_i = 0 (an exact model and no uncertainty)."""
+def switching_gains(need: ArrayLike) -> list[float]:
+    r"""$k_i = K_{\mathrm{MARGIN}} W_i$ from the reaching need W; K where $W_i = 0$ (an exact model, no uncertainty).
+
+    Args:
+        need: The reaching need W, (n,) (sampled or proved on the tube: `spec_writer.TubeInputs.reaching`).
+
+    Returns:
+        k, one per joint.
+    """
     return [K_MARGIN * float(w) if w > 0 else K for w in need]
 
 
-def swing(model, q_ranges, k, step):
+def swing(model: Model, q_ranges: ArrayLike, k: ArrayLike, step: float) -> np.ndarray:
     """Δ_i = h·max_q Σ_j |M̂_ij(q)|·k_j per joint (q as in `mass_samples`): the most one sample's
-    switching term h·M̂·(k∘sgn s) moves the torque (module docstring)."""
+    switching term h·M̂·(k∘sgn s) moves the torque (module docstring).
+
+    Args:
+        model: The robot's model.
+        q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
+        k: The switching gains, (n,).
+        step: The sample time h [s].
+
+    Returns:
+        Δ, (n,).
+    """
     return step * np.max(np.abs(mass_samples(model, q_ranges)) @ np.asarray(k, float), axis=0)
 
 
-def chatter(model, q_ranges, k, step, lam=None):
-    """The torque's chatter amplitude after reaching per joint (module docstring):
-    a = (1 + λh)/2 · `swing`, λ = ``lam`` (default LAMBDA_H/h)."""
+def chatter(model: Model, q_ranges: ArrayLike, k: ArrayLike, step: float, lam: ArrayLike | None = None) -> np.ndarray:
+    r"""The torque's chatter amplitude after reaching per joint: $a = (1 + \lambda h)/2 \cdot \Delta$ (`swing`).
+
+    The module docstring says why.
+
+    Args:
+        model: The robot's model.
+        q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
+        k: The switching gains, (n,).
+        step: The sample time h [s].
+        lam: λ, a scalar or (n,) (None: LAMBDA_H/h).
+
+    Returns:
+        The amplitudes a, (n,).
+    """
     lam_h = LAMBDA_H if lam is None else np.asarray(lam, float) * step
     return 0.5 * (1.0 + lam_h) * swing(model, q_ranges, k, step)
 
 
-def holding_proxy(model, q0, P):
-    """p0 = q0 + ĝ(q0)/P per joint: the proxy starts where the PD coupling u = P(p − q) holds the
-    arm against the model's gravity, so that at t = 0 f̂1 = M̂⁻¹(u − ĝ) = 0 (without it the first
-    samples see f̂1 = −M̂⁻¹ĝ, s of order |ĝ|/M̂, and the actuators saturate)."""
+def holding_proxy(model: Model, q0: ArrayLike, P: ArrayLike) -> list[float]:
+    r"""$p_0 = q_0 + \hat g(q_0)/P$ per joint: the proxy starts where the PD coupling holds the arm.
+
+    With u = P(p − q) against the model's gravity, at t = 0 f̂1 = M̂⁻¹(u − ĝ) = 0 (without it the
+    first samples see f̂1 = −M̂⁻¹ĝ, s of order |ĝ|/M̂, and the actuators saturate).
+
+    Args:
+        model: The robot's model.
+        q0: The start's joint positions, (n,).
+        P: The PD coupling's stiffness, (n,).
+
+    Returns:
+        p0, one per joint.
+    """
     q0 = np.asarray(q0, dtype=float)
     return list(q0 + gravity(model, Data(model), q0) / np.asarray(P, dtype=float))
