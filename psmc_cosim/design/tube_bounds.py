@@ -15,7 +15,7 @@ dynamics on many states at once, the stated uncertainty of the plant, and the re
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -35,13 +35,10 @@ class UncertaintyError(PsmcError):
 
 
 @dataclass(frozen=True)
-class Uncertainty:
+class Uncertainty(tube.KeyedText):
     """Each body's mass and inertia within ±mass (relative); a payload of 0 to ``payload`` kg."""
     mass: float = 0.1
     payload: float = 0.0
-
-    def text(self):
-        return ",".join(f"{f.name}={getattr(self, f.name):g}" for f in fields(self))
 
 
 def parse_uncertainty(text, flag="--uncertainty"):

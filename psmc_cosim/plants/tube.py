@@ -51,15 +51,19 @@ class TubeError(PsmcError):
     """A bad margin or a reference the tube cannot be taken of."""
 
 
+class KeyedText:
+    """A dataclass of a KEY=VALUE flag (`parse_keyed`): ``text()`` writes it back in that form."""
+
+    def text(self):
+        return ",".join(f"{f.name}={getattr(self, f.name):g}" for f in fields(self))
+
+
 @dataclass(frozen=True)
-class Margins:
+class Margins(KeyedText):
     """δq (absolute, rad or m), δv (absolute, rad/s or m/s), u (relative to max |u_ref|)."""
     q: float = 0.05
     qd: float = 0.2
     u: float = 0.3
-
-    def text(self):
-        return ",".join(f"{f.name}={getattr(self, f.name):g}" for f in fields(self))
 
 
 @dataclass(frozen=True)
