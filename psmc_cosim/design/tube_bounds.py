@@ -21,6 +21,7 @@ import numpy as np
 
 from ..errors import PsmcError
 from ..plants import tube
+from ..verdicts.robot_uncertainty import RANGES
 from ..robots import recordings
 from ..robots.model import Body
 from ..robots.tape import NUMPY_OPS, replay
@@ -44,8 +45,7 @@ class Uncertainty(tube.KeyedText):
 def parse_uncertainty(text, flag="--uncertainty"):
     """"mass=0.1,payload=2" -> Uncertainty; UncertaintyError naming ``flag``, the allowed range
     and the form (`tube.parse_keyed`)."""
-    allowed = {"mass": tube.Allowed(0.0, 1.0, open_hi=True), "payload": tube.Allowed()}
-    return Uncertainty(**tube.parse_keyed(text, flag, allowed, UNCERTAINTY_FORM, UncertaintyError))
+    return Uncertainty(**tube.parse_keyed(text, flag, RANGES, UNCERTAINTY_FORM, UncertaintyError))
 
 
 def _inputs(**arrays):

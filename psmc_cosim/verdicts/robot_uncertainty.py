@@ -19,8 +19,12 @@ import numpy as np
 
 from .. import intervals as iv
 from ..errors import PsmcError
+from ..plants import tube
 
 _LINE = re.compile(r"^#\s*uncertainty:\s*(\S+)", re.MULTILINE)
+RANGES = {"mass": tube.Allowed(0.0, 1.0, open_hi=True), "payload": tube.Allowed()}
+"""What each key of the stated set may be (`design.tube_bounds.parse_uncertainty` reads the flag with them)."""
+LINE_FORM = "'# uncertainty: mass=FRACTION,payload=KG' with mass in [0, 1) and payload >= 0"
 
 
 class UncertaintyLineError(PsmcError):
@@ -50,19 +54,8 @@ def stated_uncertainty(spec):
     found = _LINE.search(text)
     if not found:
         return Uncertainty()
-    values = {}
-    for item in found.group(1).split(","):
-        key, _, value = item.partition("=")
-        try:
-            values[key] = float(value)
-        except ValueError:
-            values = None
-            break
-    if values is None or not set(values) <= {"mass", "payload"} or not 0 <= values.get("mass", 0.0) < 1 \
-            or not 0 <= values.get("payload", 0.0) < float("inf"):
-        raise UncertaintyLineError(f"{path}: the header line '# uncertainty: {found.group(1)}' must read "
-                                   "'# uncertainty: mass=FRACTION,payload=KG' with mass in [0, 1) and payload >= 0")
-    return Uncertainty(**values)
+    return Uncertainty(**tube.parse_keyed(found.group(1), f"{path}: the header line '# uncertainty:'", RANGES, LINE_FORM,
+                                          UncertaintyLineError))
 
 
 def scale_box(plant, uncertainty):
