@@ -333,7 +333,7 @@ def test_maths_and_links_in_the_built_pages(site):
     table = claims.split("how it is measured", 1)[1].split("</table>", 1)[0]
     assert table.count("<math ") >= 15 and "$" not in table, table[:2000]
     ndof = (out / "guides" / "ndof.html").read_text(encoding="utf-8")
-    assert 'href="https://github.com/psmc-cosim/psmc-cosim/blob/main/examples/plants/arm2.toml"><code>' in ndof
+    assert 'href="../files/examples/plants/arm2.toml.html"><code>' in ndof      # a copy in the site (below)
     cli = (out / "reference" / "cli.html").read_text(encoding="utf-8")
     assert "\\|" not in cli and "[--fmi {2,3}]" in cli
     notfound = (out / "404.html").read_text(encoding="utf-8")
@@ -343,6 +343,43 @@ def test_maths_and_links_in_the_built_pages(site):
         assert "fonts.googleapis" not in html and "unpkg.com" not in html and 'data-md-component="source"' not in html, page
     assert (out / "search" / "search_index.js").is_file()        # the offline plugin's index, for file://
     assert "Changelog" in (out / "changelog.html").read_text(encoding="utf-8")
+
+
+def test_file_mentions_link_to_copies_in_the_site(site):
+    """A small text file a page names links to its page in the site (its text, escaped) and the copy
+    of the file beside it, byte for byte; a folder links to the repository's tree."""
+    import html as html_lib
+
+    out, _ = site
+    for page, path in (("guides/ndof.html", "examples/plants/arm2.toml"), ("concepts/proofs.html", "tests/robots/arm3.urdf"),
+                       ("citing.html", "CITATION.cff"), ("guides/ndof.html", "benchmarks/bench_ndof.py")):
+        text = (out / page).read_text(encoding="utf-8")
+        up = "../" * page.count("/")
+        assert f'href="{up}files/{path}.html"><code>' in text, (page, path)
+        assert f"/blob/main/{path}\"" not in text, (page, path)
+        assert (out / "files" / path).read_bytes() == (ROOT / path).read_bytes(), path
+        view = (out / "files" / f"{path}.html").read_text(encoding="utf-8")
+        assert html_lib.escape((ROOT / path).read_text(encoding="utf-8")) in view, path
+        assert f'href="{"../" * (path.count("/") + 1)}index.html"' in view and "http://" not in view.split("</header>")[1]
+    contributing = (out / "guides" / "contributing.html").read_text(encoding="utf-8")
+    assert 'href="https://github.com/psmc-cosim/psmc-cosim/tree/main/docs/hooks"><code>' in contributing   # a folder
+    assert "repo_url" in contributing
+
+
+def test_file_links_choose_a_copy_or_the_repository():
+    sys.path.insert(0, str(DOCS / "hooks"))
+    import offline
+
+    copies = set()
+    linked = offline.link_repo_files("<p><code>examples/plants/arm2.toml</code> and <code>examples/plants</code>, "
+                                     "<code>no/such/file.txt</code></p>", "https://x.org/r", "a/b.html", copies)
+    assert linked == ('<p><a class="psmc-repo-file" href="../files/examples/plants/arm2.toml.html"><code>'
+                      'examples/plants/arm2.toml</code></a> and <a class="psmc-repo-file" '
+                      'href="https://x.org/r/tree/main/examples/plants"><code>examples/plants</code></a>, '
+                      '<code>no/such/file.txt</code></p>')
+    assert copies == {"examples/plants/arm2.toml"}
+    assert offline.copied("pyproject.toml") and not offline.copied("docs/assets/sine_tracking.png")   # binary
+    assert not offline.copied("examples/plants")
 
 
 # ---------------------------------------------------------------- the API reference (docs/reference/api/)

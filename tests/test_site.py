@@ -154,7 +154,7 @@ def test_api_area_page_opens_with_its_summary_table(site, browser, area):
     assert title in nav, (title, nav)
 
 
-@pytest.mark.parametrize("page", ["404.html", "index.html", "concepts/loop.html"])
+@pytest.mark.parametrize("page", ["404.html", "index.html", "concepts/loop.html", "guides/ndof.html"])
 def test_links_resolve_to_pages_from_disk(site, browser, page):
     """The 404 page (mkdocs writes it with links from the server's root) and two pages: every link
     into the site opens a file, never a folder listing (the logo's link) or nothing."""
@@ -164,6 +164,23 @@ def test_links_resolve_to_pages_from_disk(site, browser, page):
     assert len(local) >= 20, hrefs
     missing = [h for h in local if not Path(unquote(urlsplit(h).path)).is_file()]
     assert not missing, missing
+
+
+def test_a_linked_file_opens_from_the_site_folder(site, browser):
+    """The n-DOF guide's mention of examples/plants/arm2.toml opens, from disk with the network off, a
+    page of the site that shows the file's text, and its link to the file itself is a file there."""
+    _open(browser, site / "guides" / "ndof.html")
+    href = browser.execute_script(
+        "return Array.from(document.querySelectorAll('a.psmc-repo-file'))"
+        ".find(a => a.innerText.trim() === 'examples/plants/arm2.toml').href")
+    assert href.startswith("file://") and href.endswith("/files/examples/plants/arm2.toml.html"), href
+    urls = _open(browser, Path(unquote(urlsplit(href).path)))
+    assert all(u.startswith("file://") for u in urls), urls
+    shown = browser.execute_script("return document.querySelector('pre').innerText")
+    source = (ROOT / "examples" / "plants" / "arm2.toml").read_text(encoding="utf-8")
+    assert shown.strip() == source.strip()
+    own = browser.execute_script("return document.querySelector('header a[download]').href")
+    assert Path(unquote(urlsplit(own).path)).read_text(encoding="utf-8") == source
 
 
 def test_gallery_pictures_load_and_name_their_script(site, browser):

@@ -2,6 +2,7 @@
 
     python docs/scripts/measure.py check     # docs/measured/check.txt: `psmc check --c1 1e4 --c2 10`
     python docs/scripts/measure.py check --plant examples/plants/arm2.toml   # check_arm2.txt
+    python docs/scripts/measure.py verdicts  # verdicts_*.md: a proved, a failing and a not proved `psmc check`
     python docs/scripts/measure.py premises  # premises.md: `psmc check --plant` of the three scalar specs
     python docs/scripts/measure.py claims    # docs/measured/claims.md: the claims table of `psmc report`
     python docs/scripts/measure.py claims --quick --plant examples/plants/arm2.toml   # claims_arm2.md
@@ -63,6 +64,61 @@ def check(out, plant=None):
     code, text = _psmc(args)
     out.write_text(f"$ psmc {' '.join(args)}\n{text.rstrip()}\n(exit {code})\n")
     return out
+
+
+# The verdicts guide's three examples: (file, psmc arguments, the follow-up command's arguments from
+# the first's output, or None). The failing one is followed by `psmc check --at POINT` at the point its
+# verdict prints, the one not proved by the same command with the default budget. Quick (--no-run: no
+# FMU built, seconds each).
+UNDERWATER = ["check", "--plant", "examples/plants/underwater.toml"]
+VERDICT_CASES = (
+    ("verdicts_proved.md", ["check", "--plant", "examples/plants/arm2.toml", "--no-run"], None),
+    ("verdicts_fails.md", [*UNDERWATER, "--k", "1", "--no-run"],
+     lambda text: [*UNDERWATER, "--k", "1", "--at", at_point(text)]),
+    ("verdicts_not_proved.md", [*UNDERWATER, "--k", "45", "--no-run", "--budget", "0.01"],
+     lambda text: [*UNDERWATER, "--k", "45", "--no-run"]),
+)
+FAILS_AT = re.compile(r"fails at (.*?): ")
+
+
+def verdict_lines(text):
+    """The plant's conditions of a `psmc check --plant` output (its "plant SPEC:" block) and its last
+    line, the overall verdict; the surface's lines and the premises' block left out. Any other
+    output (`--at`'s) as it is."""
+    lines = text.rstrip().splitlines()
+    start = next((i for i, line in enumerate(lines) if line.startswith("plant ")), None)
+    if start is None:
+        return lines
+    end = next((i for i in range(start + 1, len(lines)) if not lines[i].startswith("  ")), len(lines))
+    return lines[start:end] + ([lines[-1]] if end < len(lines) else [])
+
+
+def at_point(text):
+    """The POINT of the first "fails at q = …, qd = …, t = …, u = …" of ``text`` as `--at` takes it
+    (``q=…,qd=…,u=…,t=…``, tuples as comma lists)."""
+    found = FAILS_AT.search(text)
+    if not found:
+        raise SystemExit(f"measure: no 'fails at' verdict in:\n{text[-2000:]}")
+    pairs = dict(re.findall(r"(\w+) = (\([^)]*\)|[^,\s]+)", found[1]))
+    return ",".join(f"{key}={pairs[key].strip('()').replace(' ', '')}" for key in ("q", "qd", "u", "t") if key in pairs)
+
+
+def verdicts(folder):
+    """docs/measured/verdicts_*.md: each case's commands, their conditions and verdict as printed, their exit codes."""
+    written = []
+    for name, args, follow in VERDICT_CASES:
+        snippet, block, commands = Snippet.start(), [], []
+        while args:
+            code, text = _psmc(args)
+            block += ([""] if block else []) + [f"$ psmc {' '.join(args)}", *verdict_lines(text), f"(exit {code})"]
+            commands.append(f"psmc {' '.join(args)}")
+            args, follow = (follow(text) if follow else None), None
+        body = "```text\n" + "\n".join(block) + "\n```\n\n"
+        body += "The surface's lines (`coordinate q[i]: ...`) and the premises' block are left out.\n\n"
+        out = folder / name
+        out.write_text(body + snippet.line(" && ".join(commands), via=_me(["verdicts"])) + "\n", encoding="utf-8")
+        written.append(out)
+    return ", ".join(str(p) for p in written)
 
 
 def premises(out):
@@ -209,18 +265,20 @@ def default_out(what, plant):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", choices=("check", "premises", "claims", "report", "sweep", "tune-maglev", "model-exchange",
+    parser.add_argument("what", choices=("check", "verdicts", "premises", "claims", "report", "sweep", "tune-maglev", "model-exchange",
                                          "fuzz"))
     parser.add_argument("--quick", action="store_true", help="claims: the --quick report (short runs)")
     parser.add_argument("--plant", metavar="SPEC", help="check, claims: of this plant spec (psmc ... --plant SPEC)")
     parser.add_argument("--runs", type=int, default=2000, help="fuzz: executions per target (default 2000)")
-    parser.add_argument("--out", type=Path, help="default: docs/measured/WHAT.txt or .md (_SPEC with --plant)")
+    parser.add_argument("--out", type=Path, help="default: docs/measured/WHAT.txt or .md (_SPEC with --plant); "
+                                                 "verdicts: the folder of its three files")
     args = parser.parse_args(argv)
     if args.plant and args.what not in ("check", "claims"):
         parser.error("--plant applies to check and claims only")
     out = args.out or default_out(args.what, args.plant)
     out.parent.mkdir(parents=True, exist_ok=True)
-    run = {"check": lambda: check(out, args.plant), "premises": lambda: premises(out),
+    run = {"check": lambda: check(out, args.plant), "verdicts": lambda: verdicts(args.out or MEASURED),
+           "premises": lambda: premises(out),
            "claims": lambda: claims(out, args.quick, args.plant), "report": lambda: report(out), "sweep": lambda: sweep(out),
            "tune-maglev": lambda: tune_maglev(out), "model-exchange": lambda: model_exchange(out),
            "fuzz": lambda: fuzz(out, args.runs)}
