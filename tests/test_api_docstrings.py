@@ -13,8 +13,10 @@ import ast
 import collections
 import functools
 import logging
+import re
 import sys
 import textwrap
+import unicodedata
 from pathlib import Path
 
 import pytest
@@ -34,6 +36,14 @@ GAPS_ALLOWED: set[str] = set()
 # now (the modules at 400 lines were split); a new entry names the limit it meets.
 NO_ROOM: set[str] = set()
 SKIP_PARAMS = {"self", "cls"}
+# Files whose docstrings on the API pages still write maths in Unicode outside $...$ (other helpers
+# own them: the interval package, the gain design): a file listed here whose docstrings are all
+# converted makes the test fail, so the list only shrinks.
+UNICODE_MATHS_ALLOWED = {
+    "psmc_cosim/intervals/__init__.py", "psmc_cosim/intervals/arith.py", "psmc_cosim/intervals/bnb.py",
+    "psmc_cosim/intervals/definite.py", "psmc_cosim/intervals/expressions.py", "psmc_cosim/intervals/forms.py",
+    "psmc_cosim/intervals/problems.py", "psmc_cosim/design/gain_rule.py", "psmc_cosim/design/spec_writer.py",
+}
 
 
 @functools.cache
@@ -195,6 +205,65 @@ def test_listed_functions_have_hints_args_returns_and_fields_descriptions():
     assert not done, f"no gaps left, drop from GAPS_ALLOWED: {sorted(done)}"
     stale = NO_ROOM - {p for _, p, _ in gaps()}
     assert not stale, f"complete now, drop from NO_ROOM: {sorted(stale)}"
+
+
+def shown_docstrings():
+    """{object path: (file relative to the checkout, docstring)} of every docstring the API pages show:
+    each listed module's, each listed name's and, for a class, its public members'."""
+    found = {}
+
+    def add(obj):
+        obj = obj.final_target if obj.is_alias else obj
+        if obj.path in found:
+            return
+        if obj.docstring:
+            found[obj.path] = (Path(obj.filepath).relative_to(ROOT).as_posix(), obj.docstring.value)
+        if obj.is_class:
+            for name, member in obj.members.items():
+                if not name.startswith("_"):
+                    add(member)
+
+    for page in sorted(API.glob("*.md")):
+        for ident, members in api.blocks(page.read_text(encoding="utf-8")):
+            module = package()[ident.split(".", 1)[1]] if "." in ident else package()
+            add(module)
+            for name in members:
+                add(module[name])
+    return found
+
+
+# Maths, outside $...$, $$...$$, code spans and fenced blocks: Greek letters, combining accents (q̇, M̂) and
+# the letters with them (ĝ, ẋ), the mathematical operators (≤ ≥ ≻ ∂ ∞ − √ ∑), · × ± ‖, fractions, super-
+# and subscripts (², ₁, ᵀ, ⁻¹). Dashes, ellipses and arrows are prose.
+NOT_MATHS = re.compile(r"```.*?```|\$\$.*?\$\$|\$[^$]*\$|``.*?``|`[^`]*`", re.S)
+MATHS_CHAR = re.compile("[\u0370-\u03ff\u0300-\u036f\u2200-\u22ff\u00b7\u00d7\u00b1\u00b2\u00b3\u00b9\u00bc-\u00be"
+                        "\u2070-\u209f\u1d2c-\u1d6a\u2016\u2150-\u215e]")
+
+
+def unicode_maths(text):
+    """The maths characters of ``text`` outside LaTeX and code (a letter with an accent counts by its accent)."""
+    prose = unicodedata.normalize("NFD", NOT_MATHS.sub(" ", text))
+    return MATHS_CHAR.findall(prose)
+
+
+def test_api_docstrings_write_maths_as_latex():
+    """docs/hooks/maths.py typesets $...$ as MathML; maths written in Unicode shows as plain text."""
+    found = collections.defaultdict(list)
+    for path, (filename, text) in shown_docstrings().items():
+        if unicode_maths(text):
+            found[filename].append(f"{path}: {''.join(sorted(set(unicode_maths(text))))}")
+    left = {f: v for f, v in found.items() if f not in UNICODE_MATHS_ALLOWED}
+    assert not left, "maths in Unicode outside $...$ (write LaTeX):\n" + "\n".join(x for v in left.values() for x in v)
+    done = UNICODE_MATHS_ALLOWED - set(found)
+    assert not done, f"converted, drop from UNICODE_MATHS_ALLOWED: {sorted(done)}"
+
+
+def test_the_maths_finder_sees_unicode_outside_latex_and_code():
+    assert unicode_maths("W_i = sup |((C2 + J2)·d)_i| and q̇, λ_min ≤ 0, M̂ ≻ 0, x²") == \
+        ["\u00b7", "\u0307", "\u03bb", "\u2264", "\u0302", "\u227b", "\u00b2"]
+    assert unicode_maths(r"$\dot q \le 0$, `λ ≤ 1`, ``M̂``, $$\sum$$ and Gauss–Seidel… (a → b)") == []
+    assert unicode_maths("```text\nλ ≤ 0\n```\nafter") == []
+    assert unicode_maths("ĝ") == ["\u0302"]
 
 
 def test_the_gap_finder_finds_gaps(tmp_path):

@@ -68,12 +68,12 @@ def literal_bound_16(dfhat1_dx2: float, dmax: float, k: float) -> float:
     r"""The right-hand side of the paper's (16), $\frac{\partial \hat{f}_1}{\partial x_2} \lVert D \rVert - k$, taken as printed.
 
     Args:
-        dfhat1_dx2: ∂f̂1/∂x2 of the controller's model.
-        dmax: sup |d|, the bound on the lumped disturbance.
+        dfhat1_dx2: $\partial \hat f_1 / \partial x_2$ of the controller's model.
+        dmax: $\sup \lvert d \rvert$, the bound on the lumped disturbance.
         k: The switching gain.
 
     Returns:
-        ``dfhat1_dx2 * dmax - k`` (negative whenever k dominates: the bound as printed is no bound).
+        ``dfhat1_dx2 * dmax - k`` (negative whenever $k$ dominates: the bound as printed is no bound).
     """
     return float(dfhat1_dx2 * dmax - k)
 
@@ -82,13 +82,13 @@ def continuous_bound(g_max: float, dmax: float, k: float, lam: float) -> float:
     r"""Ultimate bound on $\lvert s \rvert$ in continuous time: $\max(0, \lvert g \rvert \sup \lvert d \rvert - k) / \lambda$.
 
     Args:
-        g_max: sup |g|, g = c2 + ∂f̂1/∂x2.
-        dmax: sup |d|.
+        g_max: $\sup \lvert g \rvert$, $g = c_2 + \partial \hat f_1 / \partial x_2$.
+        dmax: $\sup \lvert d \rvert$.
         k: The switching gain.
-        lam: λ, the linear term of the reaching law.
+        lam: $\lambda$, the linear term of the reaching law.
 
     Returns:
-        The bound: 0 when k > |g| sup|d| (s reaches 0), inf when it does not and λ <= 0.
+        The bound: 0 when $k > \lvert g \rvert \sup \lvert d \rvert$ ($s$ reaches 0), inf when it does not and $\lambda \le 0$.
     """
     excess = max(0.0, g_max * dmax - k)
     if excess == 0.0:
@@ -102,18 +102,18 @@ def step_perturbation(h: float, sup_gd: float, g_max: float, P: float, D: float,
 
     Args:
         h: The sample time (s).
-        sup_gd: sup |g d| over the run.
-        g_max: sup |g|.
+        sup_gd: $\sup \lvert g d \rvert$ over the run.
+        g_max: $\sup \lvert g \rvert$.
         P: The PD coupling's stiffness.
         D: The PD coupling's damping.
-        c1: The surface's c1.
-        b_hat: sup |b̂| over the run (1/m_hat for a constant-mass plant).
-        sup_proxy_acc: sup |ẋ4|, the proxy's acceleration.
-        sup_slip: sup |x4 - x2|, the proxy's velocity relative to the plant's.
-        sup_qdd: sup |q̈|.
+        c1: The surface's $c_1$.
+        b_hat: $\sup \lvert \hat b \rvert$ over the run ($1/\hat m$ for a constant-mass plant).
+        sup_proxy_acc: $\sup \lvert \dot x_4 \rvert$, the proxy's acceleration.
+        sup_slip: $\sup \lvert x_4 - x_2 \rvert$, the proxy's velocity relative to the plant's.
+        sup_qdd: $\sup \lvert \ddot q \rvert$.
 
     Returns:
-        W, in the units of s.
+        $W$, in the units of $s$.
     """
     return h * sup_gd + 0.5 * h * h * ((P * b_hat + g_max * D * b_hat) * sup_proxy_acc
                                        + g_max * (P * b_hat) * sup_slip + (c1 + P * b_hat) * sup_qdd)
@@ -125,11 +125,11 @@ def sampled_bound(h: float, k: float, lam: float, W: float) -> float:
     Args:
         h: The sample time (s).
         k: The switching gain.
-        lam: λ, the linear term of the reaching law.
+        lam: $\lambda$, the linear term of the reaching law.
         W: The per-step perturbation bound (`step_perturbation`).
 
     Returns:
-        B; k h + W when W <= k h, inf when W > k h and λ <= 0.
+        $B$; $k h + W$ when $W \le k h$, inf when $W > k h$ and $\lambda \le 0$.
     """
     if W <= k * h:
         return k * h + W
@@ -143,10 +143,10 @@ def measured_w(s: ArrayLike, h: float, k: float, lam: float) -> np.ndarray:
         s: The sliding variable at every step (array-like, n values).
         h: The sample time (s).
         k: The switching gain.
-        lam: λ, the linear term of the reaching law.
+        lam: $\lambda$, the linear term of the reaching law.
 
     Returns:
-        The n - 1 values w_k.
+        The $n - 1$ values $w_k$.
     """
     s = np.asarray(s, dtype=float)
     return s[1:] - (1.0 - lam * h) * s[:-1] + k * h * np.sign(s[:-1])

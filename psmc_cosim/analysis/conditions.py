@@ -11,9 +11,9 @@ import math
 from ..errors import check_number
 
 DEFAULT_M_HAT = math.sqrt(5.0)
-"""The controller's nominal mass m̂ (the PSMC FMU's)."""
+r"""The controller's nominal mass $\hat m$ (the PSMC FMU's)."""
 DEFAULT_C_HAT = 1.0
-"""The controller's nominal drag coefficient ĉ."""
+r"""The controller's nominal drag coefficient $\hat c$."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -23,25 +23,25 @@ class ReachingCheck:
     k: float
     """The switching gain."""
     dmax: float
-    """sup |d|, the bound on the lumped disturbance."""
+    r"""$\sup \lvert d \rvert$, the bound on the lumped disturbance."""
     D: float
     """The PD coupling's damping."""
     m_hat: float
-    """The controller's nominal mass m̂."""
+    r"""The controller's nominal mass $\hat m$."""
     factor: float
     r"""$\lvert c_2 - D/\hat m \rvert$, the factor $a = \lvert c_2 + \partial \hat f_1/\partial x_2 \rvert$ at $x_2 = 0$."""
     required_k: float
-    """factor * dmax: the k the condition asks for."""
+    """``factor * dmax``: the $k$ the condition asks for."""
     margin: float
-    """k - required_k."""
+    """``k - required_k``."""
     holds: bool
-    """k > required_k."""
+    """``k > required_k``."""
     lam: float | None = None
-    """λ of the reaching law, or None."""
+    r"""$\lambda$ of the reaching law, or None."""
     s_bound: float | None = None
     r"""$\max(0, k_{req} - k) / \lambda$ ($k_{req}$: ``required_k``), the ultimate bound on $\lvert s \rvert$ (None without $\lambda$)."""
     worst_case_speed: float | None = None
-    """x2 = 0 is the worst case for |x2| up to this speed; None when it is no upper bound."""
+    r"""$x_2 = 0$ is the worst case for $\lvert x_2 \rvert$ up to this speed; None when it is no upper bound."""
 
 
 def reaching_condition(c2: float, k: float, D: float, dmax: float, *, lam: float | None = None,
@@ -65,16 +65,16 @@ def reaching_condition(c2: float, k: float, D: float, dmax: float, *, lam: float
     ``worst_case_speed`` is None (`analyze` adds a note).
 
     Args:
-        c2: The surface's c2.
-        k: The switching gain, > 0.
-        D: The PD coupling's damping, > 0.
-        dmax: sup |d|, >= 0.
-        lam: λ of the reaching law (> 0), or None: then no ``s_bound``.
-        m_hat: The controller's nominal mass m̂, > 0.
-        c_hat: The controller's nominal drag ĉ, > 0.
+        c2: The surface's $c_2$.
+        k: The switching gain, $> 0$.
+        D: The PD coupling's damping, $> 0$.
+        dmax: $\sup \lvert d \rvert$, $\ge 0$.
+        lam: $\lambda$ of the reaching law ($> 0$), or None: then no ``s_bound``.
+        m_hat: The controller's nominal mass $\hat m$, $> 0$.
+        c_hat: The controller's nominal drag $\hat c$, $> 0$.
 
     Returns:
-        ReachingCheck: the factor, the k required, the margin and whether it holds.
+        ReachingCheck: the factor, the $k$ required, the margin and whether it holds.
 
     Raises:
         ParameterError: a number is not finite or not in its range.
@@ -101,17 +101,17 @@ class SamplingCheck:
     r"""Sampling condition $h \le D/P$, see `sampling_condition`."""
 
     step: float
-    """The controller's sample time h (s)."""
+    """The controller's sample time $h$ (s)."""
     P: float
     """The PD coupling's stiffness."""
     D: float
     """The PD coupling's damping."""
     limit: float
-    """D/P (s)."""
+    """$D/P$ (s)."""
     ratio: float
-    """h P / D."""
+    """$h P / D$."""
     holds: bool
-    """ratio <= 1."""
+    r"""ratio $\le 1$."""
 
 
 def sampling_condition(step: float, P: float, D: float) -> SamplingCheck:
@@ -124,15 +124,15 @@ def sampling_condition(step: float, P: float, D: float) -> SamplingCheck:
     Reported as the ratio $h P/D$; the condition holds for ratio $\le 1$.
 
     Args:
-        step: The controller's sample time h (s), > 0.
-        P: The PD coupling's stiffness, > 0.
-        D: The PD coupling's damping, > 0.
+        step: The controller's sample time $h$ (s), $> 0$.
+        P: The PD coupling's stiffness, $> 0$.
+        D: The PD coupling's damping, $> 0$.
 
     Returns:
-        SamplingCheck: the limit D/P, the ratio h P/D and whether it holds.
+        SamplingCheck: the limit $D/P$, the ratio $h P/D$ and whether it holds.
 
     Raises:
-        ParameterError: a number is not finite or not > 0.
+        ParameterError: a number is not finite or not $> 0$.
     """
     step = check_number("step", step, minimum=0.0)
     P = check_number("P", P, minimum=0.0)

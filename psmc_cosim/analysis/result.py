@@ -11,59 +11,59 @@ from .conditions import ReachingCheck, SamplingCheck
 class StabilityResult:
     """Everything `verdicts.surface.analyze` found; plain floats, tuples and None (JSON via `to_dict`).
 
-    Eigenvalues are ``(re, im)`` pairs.  Quantities that do not exist for a non-Hurwitz M
+    Eigenvalues are ``(re, im)`` pairs.  Quantities that do not exist for a non-Hurwitz $M$
     (norms, bounds, step metrics) are None.  ``ok`` is the exit verdict of ``psmc check``:
-    M Hurwitz and every condition that was checked holds.
+    $M$ Hurwitz and every condition that was checked holds.
     """
 
     c1: float
-    """The surface's c1."""
+    """The surface's $c_1$."""
     c2: float
-    """The surface's c2."""
+    """The surface's $c_2$."""
     hurwitz: bool
-    """M = [[0, 1], [-c1, -c2]] is Hurwitz (c1 > 0 and c2 > 0)."""
+    r"""$M = \begin{bmatrix} 0 & 1 \\ -c_1 & -c_2 \end{bmatrix}$ is Hurwitz ($c_1 > 0$ and $c_2 > 0$)."""
     ok: bool
-    """The exit verdict of ``psmc check``: M Hurwitz and every condition checked holds."""
+    """The exit verdict of ``psmc check``: $M$ Hurwitz and every condition checked holds."""
     verdict: str
     """The one-line verdict."""
     eigenvalues: tuple
-    """The eigenvalues of M as (re, im) pairs."""
+    """The eigenvalues of $M$ as ``(re, im)`` pairs."""
     unstable_eigenvalues: tuple
-    """Those with Re >= 0."""
+    r"""Those with $\operatorname{Re} \lambda \ge 0$."""
     omega_n: float | None
-    """The natural frequency ωn = √c1 (rad/s); None where undefined."""
+    r"""The natural frequency $\omega_n = \sqrt{c_1}$ (rad/s); None where undefined."""
     zeta: float | None
-    """The damping ratio ζ = c2 / (2√c1); None where undefined."""
+    r"""The damping ratio $\zeta = c_2 / (2 \sqrt{c_1})$; None where undefined."""
     damping: str
     """underdamped, critically damped, overdamped, undamped, negatively damped or unstable."""
     settling_time: float | None
-    """The 2 % settling time of G1's step response (s)."""
+    """The 2 % settling time of $G_1$'s step response (s)."""
     overshoot_percent: float | None
-    """The overshoot of G1's step response (%)."""
+    """The overshoot of $G_1$'s step response (%)."""
     lyapunov_P: tuple | None
-    """P of MᵀP + PM = -I as rows, or None."""
+    r"""$P$ of $M^\top P + P M = -I$ as rows, or None."""
     lyapunov_eigenvalues: tuple | None
-    """The eigenvalues of P."""
+    """The eigenvalues of $P$."""
     lyapunov_residual: float | None
-    """max |MᵀP + PM + I| of the computed P."""
+    r"""$\max \lvert M^\top P + P M + I \rvert$ of the computed $P$."""
     lyapunov_positive_definite: bool | None
-    """P is positive definite (Lyapunov: exactly when M is Hurwitz)."""
+    """$P$ is positive definite (Lyapunov: exactly when $M$ is Hurwitz)."""
     l1_norm_e1: float | None
-    """‖g‖₁ of G1 = e1/γ."""
+    r"""$\lVert g \rVert_1$ of $G_1 = e_1/\gamma$."""
     l1_norm_e2: float | None
-    """‖g₂‖₁ of G2 = e2/γ."""
+    r"""$\lVert g_2 \rVert_1$ of $G_2 = e_2/\gamma$."""
     hinf_norm: float | None
-    """‖G1‖∞."""
+    r"""$\lVert G_1 \rVert_\infty$."""
     kappa: float | None = None
-    """κ, the bound on |γ| = |s| the bounds assume, when given."""
+    r"""$\kappa$, the bound on $\lvert \gamma \rvert = \lvert s \rvert$ the bounds assume, when given."""
     bound_e1: float | None = None
-    """κ‖g‖₁, the ultimate bound on |e1|."""
+    r"""$\kappa \lVert g \rVert_1$, the ultimate bound on $\lvert e_1 \rvert$."""
     bound_e2: float | None = None
-    """κ‖g₂‖₁, the ultimate bound on |e2|."""
+    r"""$\kappa \lVert g_2 \rVert_1$, the ultimate bound on $\lvert e_2 \rvert$."""
     reaching: ReachingCheck | None = None
-    """The reaching condition, when k, D and dmax were given."""
+    """The reaching condition, when $k$, $D$ and dmax were given."""
     sampling: SamplingCheck | None = None
-    """The sampling condition, when the step, P and D were given."""
+    """The sampling condition, when the step, $P$ and $D$ were given."""
     warnings: tuple = ()
     """Warnings on the numerics (e.g. an inaccurate Lyapunov solution)."""
     notes: tuple = ()

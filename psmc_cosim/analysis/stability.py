@@ -46,11 +46,11 @@ __all__ = ["surface_parameters", "surface_properties", "error_dynamics", "surfac
            "lyapunov_matrix", "impulse_l1_norm", "hinf_norm", "ultimate_bounds"]
 
 COEFFICIENT_LIMIT = 1e12
-"""|c1|, |c2| at most this."""
+r"""$\lvert c_1 \rvert$, $\lvert c_2 \rvert$ at most this."""
 ZETA_RANGE = (1e-5, 1e4)
-"""The damping ratios a Hurwitz M may have here."""
+r"""The damping ratios $\zeta$ a Hurwitz $M$ may have here."""
 LYAP_RESIDUAL_LIMIT = 1e-8
-"""max |MᵀP + PM + I| above which P is flagged inaccurate."""
+r"""$\max \lvert M^\top P + P M + I \rvert$ above which $P$ is flagged inaccurate."""
 
 
 # ---------------------------------------------------------------- validation
@@ -71,17 +71,17 @@ def _checked_surface(c1, c2):
 
 
 def surface_parameters(c1: float, c2: float) -> tuple[float, float]:
-    """Validated (c1, c2): finite, ``|c| <= 1e12``, and ζ in range when Hurwitz.
+    r"""Validated (c1, c2): finite, $\lvert c \rvert \le 10^{12}$, and $\zeta$ in range when Hurwitz.
 
     Args:
-        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
-        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+        c1: The surface's $c_1$ (finite, $\lvert c_1 \rvert \le 10^{12}$).
+        c2: The surface's $c_2$ (finite, $\lvert c_2 \rvert \le 10^{12}$).
 
     Returns:
         (c1, c2) as floats.
 
     Raises:
-        ParameterError: a value is not finite, beyond 1e12, or ζ is outside ZETA_RANGE.
+        ParameterError: a value is not finite, beyond $10^{12}$, or $\zeta$ is outside ZETA_RANGE.
     """
     return _checked_surface(check_number("c1", c1), check_number("c2", c2))
 
@@ -91,15 +91,15 @@ def error_dynamics(c1: float, c2: float) -> control.StateSpace:
     r"""The error dynamics (11) as a `control.StateSpace`.
 
     $A = M = \begin{bmatrix} 0 & 1 \\ -c_1 & -c_2 \end{bmatrix}$, $B = [0, 1]^T$ (input $\gamma$),
-    $C = I$ (outputs $e_1$ and $e_2$), $D = 0$.  c1 and c2 must be finite; they may be <= 0 (then M is not
-    Hurwitz).
+    $C = I$ (outputs $e_1$ and $e_2$), $D = 0$.  $c_1$ and $c_2$ must be finite; they may be $\le 0$ (then $M$ is
+    not Hurwitz).
 
     Args:
-        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
-        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+        c1: The surface's $c_1$ (finite, $\lvert c_1 \rvert \le 10^{12}$).
+        c2: The surface's $c_2$ (finite, $\lvert c_2 \rvert \le 10^{12}$).
 
     Returns:
-        control.StateSpace: the system with input γ and outputs (e1, e2).
+        control.StateSpace: the system with input $\gamma$ and outputs $(e_1, e_2)$.
     """
     c1, c2 = surface_parameters(c1, c2)
     return responses.state_space(c1, c2)
@@ -110,12 +110,12 @@ def surface_transfer_function(c1: float, c2: float, output: str = "e1") -> contr
     r"""$G_1 = 1/(\sigma^2 + c_2 \sigma + c_1)$ (``output='e1'``) or $G_2 = \sigma/(\sigma^2 + c_2 \sigma + c_1)$ ('e2').
 
     Args:
-        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
-        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
-        output: ``"e1"`` (G1) or ``"e2"`` (G2).
+        c1: The surface's $c_1$ (finite, $\lvert c_1 \rvert \le 10^{12}$).
+        c2: The surface's $c_2$ (finite, $\lvert c_2 \rvert \le 10^{12}$).
+        output: ``"e1"`` ($G_1$) or ``"e2"`` ($G_2$).
 
     Returns:
-        control.TransferFunction: G1 or G2.
+        control.TransferFunction: $G_1$ or $G_2$.
     """
     c1, c2 = surface_parameters(c1, c2)
     return responses.transfer_function(c1, c2, output)
@@ -123,16 +123,16 @@ def surface_transfer_function(c1: float, c2: float, output: str = "e1") -> contr
 
 
 def is_hurwitz(c1: float, c2: float) -> bool:
-    r"""True when both eigenvalues of M have negative real part.
+    r"""True when both eigenvalues of $M$ have negative real part.
 
     For the characteristic polynomial $\sigma^2 + c_2 \sigma + c_1$ this is exactly $c_1 > 0$ and
     $c_2 > 0$ (Routh–Hurwitz; the condition the paper states under (11)).  The exact test
-    decides, so that computed poles rounding onto the imaginary axis (c2 → 0, or a slow
-    pole ``c1/c2`` below machine precision of the fast one) cannot flip the verdict.
+    decides, so that computed poles rounding onto the imaginary axis ($c_2 \to 0$, or a slow
+    pole $c_1/c_2$ below machine precision of the fast one) cannot flip the verdict.
 
     Args:
-        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
-        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+        c1: The surface's $c_1$ (finite, $\lvert c_1 \rvert \le 10^{12}$).
+        c2: The surface's $c_2$ (finite, $\lvert c_2 \rvert \le 10^{12}$).
 
     Returns:
         ``c1 > 0 and c2 > 0``.
@@ -154,16 +154,16 @@ def lyapunov_matrix(c1: float, c2: float) -> np.ndarray | None:
     $$P_{11} = \frac{c_2^2 + c_1 + c_1^2}{2 c_1 c_2}, \quad P_{12} = \frac{1}{2 c_1}, \quad
     P_{22} = \frac{1 + c_1}{2 c_1 c_2}.$$
 
-    P is positive definite if and only if M is Hurwitz (Lyapunov's theorem).  The
-    equation is ill-conditioned for extreme ζ or very large c1; `surface_properties` reports the
-    residual and flags it above 1e-8.
+    $P$ is positive definite if and only if $M$ is Hurwitz (Lyapunov's theorem).  The
+    equation is ill-conditioned for extreme $\zeta$ or very large $c_1$; `surface_properties` reports the
+    residual and flags it above $10^{-8}$.
 
     Args:
-        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
-        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+        c1: The surface's $c_1$ (finite, $\lvert c_1 \rvert \le 10^{12}$).
+        c2: The surface's $c_2$ (finite, $\lvert c_2 \rvert \le 10^{12}$).
 
     Returns:
-        numpy.ndarray | None: P (2 x 2), or None when ``c1 = 0`` or ``c2 = 0``.
+        numpy.ndarray | None: $P$ ($2 \times 2$), or None when $c_1 = 0$ or $c_2 = 0$.
     """
     c1, c2 = surface_parameters(c1, c2)
     if c1 == 0.0 or c2 == 0.0:
@@ -198,9 +198,9 @@ def _lyapunov_summary(c1, c2):
 def impulse_l1_norm(c1: float, c2: float, output: str = "e1") -> float | None:
     r"""L1 norm $\lVert g \rVert_1 = \int_0^\infty \lvert g(t) \rvert \, dt$ of the impulse response of $G_1$ (``'e1'``) or $G_2$.
 
-    None when M is not Hurwitz (the integral diverges).  Computed by quadrature of the
+    None when $M$ is not Hurwitz (the integral diverges).  Computed by quadrature of the
     python-control impulse response in normalised time (see `_normalised_l1_norms`;
-    accurate to about 1e-7 relative), cached.  Closed forms for checking, with
+    accurate to about $10^{-7}$ relative), cached.  Closed forms for checking, with
     $\omega_n = \sqrt{c_1}$, $\zeta = c_2/(2\sqrt{c_1})$:
 
     * $\zeta \ge 1$: $g \ge 0$, so $\lVert g \rVert_1 = G_1(0) = 1/c_1$; $g$ rises to one maximum and decays,
@@ -210,15 +210,15 @@ def impulse_l1_norm(c1: float, c2: float, output: str = "e1") -> float | None:
     Always $\lVert G_1 \rVert_\infty \le \lVert g \rVert_1$.
 
     Args:
-        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
-        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+        c1: The surface's $c_1$ (finite, $\lvert c_1 \rvert \le 10^{12}$).
+        c2: The surface's $c_2$ (finite, $\lvert c_2 \rvert \le 10^{12}$).
         output: ``"e1"`` ($\lVert g \rVert_1$ of $G_1$) or ``"e2"`` ($\lVert g_2 \rVert_1$ of $G_2$).
 
     Returns:
-        The norm, or None when M is not Hurwitz.
+        The norm, or None when $M$ is not Hurwitz.
 
     Raises:
-        ParameterError: ``output`` is neither ``"e1"`` nor ``"e2"``, or c1, c2 out of range.
+        ParameterError: ``output`` is neither ``"e1"`` nor ``"e2"``, or $c_1$, $c_2$ out of range.
     """
     c1, c2 = surface_parameters(c1, c2)
     if output not in ("e1", "e2"):
@@ -229,17 +229,17 @@ def impulse_l1_norm(c1: float, c2: float, output: str = "e1") -> float | None:
 
 
 def hinf_norm(c1: float, c2: float) -> float | None:
-    r"""H∞ norm $\sup_\omega \lvert G_1(j\omega) \rvert$ of $G_1 = 1/(\sigma^2 + c_2 \sigma + c_1)$, None if not Hurwitz.
+    r"""$H_\infty$ norm $\sup_\omega \lvert G_1(j\omega) \rvert$ of $G_1 = 1/(\sigma^2 + c_2 \sigma + c_1)$, None if not Hurwitz.
 
     ``control.norm(Gn, p='inf') / c1`` (normalised time, see the module docstring).
     Closed form: $1/(c_2 \sqrt{c_1 - c_2^2/4})$ for $\zeta < 1/\sqrt{2}$ (resonance peak), else $1/c_1$.
 
     Args:
-        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
-        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+        c1: The surface's $c_1$ (finite, $\lvert c_1 \rvert \le 10^{12}$).
+        c2: The surface's $c_2$ (finite, $\lvert c_2 \rvert \le 10^{12}$).
 
     Returns:
-        $\lVert G_1 \rVert_\infty$, or None when M is not Hurwitz.
+        $\lVert G_1 \rVert_\infty$, or None when $M$ is not Hurwitz.
     """
     c1, c2 = surface_parameters(c1, c2)
     if not is_hurwitz(c1, c2):
@@ -253,16 +253,16 @@ def ultimate_bounds(c1: float, c2: float, kappa: float) -> tuple[float, float] |
     for $\lvert\gamma\rvert \le \kappa$.
 
     From (11): $e_1 = g * \gamma$ and $e_2 = g_2 * \gamma$ (convolutions, after the transient of
-    the initial error), so $|e_1| \le \lVert g \rVert_1 \sup|\gamma|$.  None when M is not Hurwitz.  Cheap
+    the initial error), so $|e_1| \le \lVert g \rVert_1 \sup|\gamma|$.  None when $M$ is not Hurwitz.  Cheap
     to call repeatedly (the norms are cached).
 
     Args:
-        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
-        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
-        kappa: κ >= 0, the bound on |γ| = |s| once the state is near the surface.
+        c1: The surface's $c_1$ (finite, $\lvert c_1 \rvert \le 10^{12}$).
+        c2: The surface's $c_2$ (finite, $\lvert c_2 \rvert \le 10^{12}$).
+        kappa: $\kappa \ge 0$, the bound on $\lvert \gamma \rvert = \lvert s \rvert$ once the state is near the surface.
 
     Returns:
-        (bound on |e1|, bound on |e2|), or None when M is not Hurwitz.
+        (bound on $\lvert e_1 \rvert$, bound on $\lvert e_2 \rvert$), or None when $M$ is not Hurwitz.
     """
     c1, c2 = surface_parameters(c1, c2)
     kappa = check_number("kappa", kappa, minimum=0.0, strict=False)
@@ -289,17 +289,17 @@ def _pair(z):
 
 
 def surface_properties(c1: float, c2: float) -> dict:
-    """The numbers of M = [[0, 1], [-c1, -c2]] that a verdict on (11) reports, by the names of
-    `StabilityResult`'s fields: the poles (``eigenvalues``, ``unstable_eigenvalues``: those with
-    Re >= 0), ``hurwitz`` (`is_hurwitz`), ``omega_n``, ``zeta`` and ``damping`` (`control.damp`),
-    settling time and overshoot of G1's step response (`control.step_info`), the Lyapunov matrix
-    of ``MᵀP + PM = -I`` with its eigenvalues and residual, ``‖g‖₁``, ``‖g₂‖₁`` and ``‖G1‖∞``
-    (None where M is not Hurwitz); and ``lyapunov_inaccurate``: True when lyap's residual is
-    above LYAP_RESIDUAL_LIMIT (P is then not reported). c1, c2 as `surface_parameters` gives them.
+    r"""The numbers of $M = \begin{bmatrix} 0 & 1 \\ -c_1 & -c_2 \end{bmatrix}$ that a verdict on (11) reports, by the
+    names of `StabilityResult`'s fields: the poles (``eigenvalues``, ``unstable_eigenvalues``: those with
+    $\operatorname{Re} \ge 0$), ``hurwitz`` (`is_hurwitz`), ``omega_n``, ``zeta`` and ``damping`` (`control.damp`),
+    settling time and overshoot of $G_1$'s step response (`control.step_info`), the Lyapunov matrix
+    of $M^\top P + P M = -I$ with its eigenvalues and residual, $\lVert g \rVert_1$, $\lVert g_2 \rVert_1$ and
+    $\lVert G_1 \rVert_\infty$ (None where $M$ is not Hurwitz); and ``lyapunov_inaccurate``: True when lyap's
+    residual is above LYAP_RESIDUAL_LIMIT ($P$ is then not reported). $c_1$, $c_2$ as `surface_parameters` gives them.
 
     Args:
-        c1: The surface's c1 (finite, ``|c1| <= 1e12``).
-        c2: The surface's c2 (finite, ``|c2| <= 1e12``).
+        c1: The surface's $c_1$ (finite, $\lvert c_1 \rvert \le 10^{12}$).
+        c2: The surface's $c_2$ (finite, $\lvert c_2 \rvert \le 10^{12}$).
 
     Returns:
         {field name of `StabilityResult`: value} (plus ``lyapunov_inaccurate``).

@@ -289,10 +289,10 @@ def monitor_for(system: System) -> str:
 
 def with_monitor(system: System, parameters: dict[str, Any] | None = None,
                  groups: tuple[str, ...] = tuple(MONITOR_GROUPS)) -> System:
-    """A copy of a closed loop with a Monitor FMU (instance ``monitor``, sized to the loop's n)
+    r"""A copy of a closed loop with a Monitor FMU (instance ``monitor``, sized to the loop's n)
     fed by the loop's outputs of MONITOR_GROUPS ``groups`` (tracking: e1, s, u, p, q, q_d; bound:
-    the PSMC's sampled-bound signals; fault: the plant's fault and measured outputs; range: q̇ for
-    the range of q, q̇, u) where the loop has them: the running metrics of every step, inside any
+    the PSMC's sampled-bound signals; fault: the plant's fault and measured outputs; range: $\dot q$ for
+    the range of $q$, $\dot q$, $u$) where the loop has them: the running metrics of every step, inside any
     master or container. For several coordinates each connection joins whole arrays (element i to element i;
     dfhat1_dx2 the n x n matrix). Inputs left unconnected stay 0. Parameters in TIED are copied
     from the loop (per element for arrays).

@@ -43,7 +43,7 @@ class ExpressionError(PsmcError):
 
 
 def parse(text: str, symbols: Mapping[str, sympy.Symbol]) -> sympy.Expr:
-    """The sympy expression of a spec's expression, checked node by node before it is built.
+    r"""The sympy expression of a spec's expression, checked node by node before it is built.
 
     Args:
         text: The expression, at most MAX_LENGTH characters and MAX_NODES syntax nodes.
@@ -54,7 +54,7 @@ def parse(text: str, symbols: Mapping[str, sympy.Symbol]) -> sympy.Expr:
 
     Raises:
         ExpressionError: A syntax error, an unknown name, a disallowed construct or function, a
-            non-finite constant, or a constant exponent beyond ±MAX_EXPONENT.
+            non-finite constant, or a constant exponent beyond $\pm$ MAX_EXPONENT.
     """
     if not isinstance(text, str):
         raise ExpressionError(f"expected an expression as a string, got {type(text).__name__}")

@@ -1,4 +1,4 @@
-"""The numeric view of a plant spec that the per-coordinate checks evaluate (n coordinates).
+r"""The numeric view of a plant spec that the per-coordinate checks evaluate (n coordinates).
 
 The checks of ``psmc check --plant`` are written once, for n coordinates, against the numeric
 API of a spec (the n-DOF contract, section 5):
@@ -13,17 +13,17 @@ model_jacobians(q, qd, u) -> (∂F/∂q, ∂F/∂q̇), each (n, n),   F = f̂ + 
 ``q``, ``qd``, ``u`` of shape (n, *shape) and ``t`` of shape ``shape``, and return ``f``
 (n, *shape), ``B`` (n, n, *shape), and its `grid`, the points a check takes its suprema over
 (`samples`, `box_points`). A spec of several coordinates is evaluated point by point through its
-own API, on `FactorialGrid`. A spec of one coordinate is evaluated on whole arrays, its f, b, d,
-f̂, b̂ with `symbols.evaluate`, on `ScalarGrid`, the grid the scalar checks always used (41 x 41
-values of q and q̇, t and u on 11 or 41 values): the numbers of `psmc check` on a scalar spec
+own API, on `FactorialGrid`. A spec of one coordinate is evaluated on whole arrays, its $f$, $b$, $d$,
+$\hat f$, $\hat b$ with `symbols.evaluate`, on `ScalarGrid`, the grid the scalar checks always used ($41 \times 41$
+values of $q$ and $\dot q$, $t$ and $u$ on 11 or 41 values): the numbers of `psmc check` on a scalar spec
 (docs/measured/check*.txt) are those of that grid, and a different sampling would change them.
 `view` makes that choice once.
 
 `FactorialGrid` is a full factorial grid with the same number m of values on each of the 2n state axes, m the
 largest (at least 2: the corners of the box) with at most `BUDGET` points; t on 3 values
-and u on the corners of its box (plus its centre): d and ∂F/∂q̇ are affine in u, so their
-moduli take their suprema over the u box at its corners. Past 2^(2n) > BUDGET / (3·(2^n + 1))
-(n >= 5) the states are `BUDGET` uniform random points (seed 0) plus the box's centre: a sample,
+and $u$ on the corners of its box (plus its centre): $d$ and $\partial F/\partial \dot q$ are affine in $u$, so their
+moduli take their suprema over the $u$ box at its corners. Past $2^{2n} > \mathrm{BUDGET} / (3 (2^n + 1))$
+($n \ge 5$) the states are `BUDGET` uniform random points (seed 0) plus the box's centre: a sample,
 not a proof, as every grid is.
 """
 from __future__ import annotations

@@ -1,6 +1,6 @@
-"""The public base of the plant spec readers: one reader per form, each a `SpecReader`.
+r"""The public base of the plant spec readers: one reader per form, each a `SpecReader`.
 
-`scalar.ScalarReader` reads the scalar form (q̈ = f + b·u + d), `vector.VectorReader` the
+`scalar.ScalarReader` reads the scalar form ($\ddot q = f + b u + d$), `vector.VectorReader` the
 vector form (``q = [...]``), `urdf_spec.UrdfReader` a robot's URDF; `load.load` picks one.
 The base reads what the forms share: the name, the parameters and outputs, an expression
 (parsed by `expressions.parse`, which never executes anything), and the tables given per

@@ -1,10 +1,10 @@
-"""A plant of the paper's class (1) written as a short TOML spec.
+r"""A plant of the paper's class (1) written as a short TOML spec.
 
-    q̈ = f(q, q̇, t) + b(q, q̇, t)·u + d(t)                      (the true plant, eq. 1)
-    q̈ = f̂(q, q̇) + b̂(q, q̇)·u                                  (the controller's model)
+$$\ddot q = f(q, \dot q, t) + b(q, \dot q, t)\, u + d(t) \quad \text{(the true plant, eq. 1)}, \qquad
+\ddot q = \hat f(q, \dot q) + \hat b(q, \dot q)\, u \quad \text{(the controller's model)}.$$
 
-The spec names the true plant's parameters and its f, b, d; the controller's model f̂, b̂ with
-parameters of its own (the estimates); the operating range of q and q̇; and defaults of the
+The spec names the true plant's parameters and its $f$, $b$, $d$; the controller's model $\hat f$, $\hat b$ with
+parameters of its own (the estimates); the operating range of $q$ and $\dot q$; and defaults of the
 reference, the initial state and the controller. Expressions are ordinary maths parsed by
 `expressions.parse`, which never executes anything. `load.load` returns a `PlantSpec` or raises
 SpecError naming the file, the key and the problem; nothing is built from a rejected spec.
@@ -15,7 +15,7 @@ robot's URDF by `urdf_spec.UrdfReader`; the scalar form above by `scalar.ScalarR
 spec is the same object, a `PlantSpec` of n coordinates (n-DOF contract, section 5): ``n``,
 ``coordinates``, ``units`` (``coordinate_units``), ``ranges``, ``actuator_limits``, ``gains``,
 ``sample_time``, and its ``dynamics``, a strategy: `dynamics.Expressions` (the sympy forms
-A·q̈ = f + B·u + d, ``forms``) or `robot_dynamics.Robot` (a URDF's chains). The numeric API
+$A \ddot q = f + B u + d$, ``forms``) or `robot_dynamics.Robot` (a URDF's chains). The numeric API
 ``plant_numeric``, ``model_numeric``, ``model_jacobians`` asks the dynamics. A scalar spec is
 n = 1; the scalar attributes (f, b, d, f_hat, b_hat, q_range, qd_range, u_range, actuator) are
 a one-coordinate spec's, read from the n-coordinate form (None for several coordinates or a robot).
@@ -182,7 +182,7 @@ class PlantSpec:
 
     @property
     def forms(self) -> dict[str, Form]:
-        """{"plant": Form, "model": Form}: A·q̈ = f + B·u + d (kind "urdf" for a robot's)."""
+        r"""{"plant": Form, "model": Form}: $A \ddot q = f + B u + d$ (kind "urdf" for a robot's)."""
         return self.dynamics.forms
 
     @property
@@ -236,11 +236,11 @@ class PlantSpec:
         """{f, b, d, f_hat, b_hat}: a one-coordinate spec's expressions (A solved out); {} else."""
         return self.dynamics.scalars() if self.n == 1 else {}
 
-    f = property(lambda self: self.scalars.get("f"), doc="n = 1: the plant's f (of q̈ = f + b·u + d)")
-    b = property(lambda self: self.scalars.get("b"), doc="n = 1: the plant's b")
-    d = property(lambda self: self.scalars.get("d"), doc="n = 1: the plant's d")
-    f_hat = property(lambda self: self.scalars.get("f_hat"), doc="n = 1: the model's f̂")
-    b_hat = property(lambda self: self.scalars.get("b_hat"), doc="n = 1: the model's b̂")
+    f = property(lambda self: self.scalars.get("f"), doc=r"$n = 1$: the plant's $f$ (of $\ddot q = f + b u + d$)")
+    b = property(lambda self: self.scalars.get("b"), doc="$n = 1$: the plant's $b$")
+    d = property(lambda self: self.scalars.get("d"), doc="$n = 1$: the plant's $d$")
+    f_hat = property(lambda self: self.scalars.get("f_hat"), doc=r"$n = 1$: the model's $\hat f$")
+    b_hat = property(lambda self: self.scalars.get("b_hat"), doc=r"$n = 1$: the model's $\hat b$")
 
     def _first(self, values):
         return None if values is None or self.n != 1 else tuple(float(x) for x in values[0])

@@ -32,7 +32,7 @@ u_max, ``[reference]`` (shape, amplitude, period, offset, ...: each joint its ow
 Checks on the operating range, as for a scalar spec: every entry finite, and the matrices the
 law inverts ($\hat B$ in the general form, $\hat M$ in the manipulator form; the plant's $M$ too) with a
 determinant of one sign, never 0. The sample: for n = 1 the scalar grid (41 x 41 of $q, \dot q$);
-for n = 2 a full grid of 9 values per axis of (q, q̇) (6561 points); for n >= 3 the box's
+for n = 2 a full grid of 9 values per axis of $(q, \dot q)$ (6561 points); for n >= 3 the box's
 centre and 4000 uniform random points (seed 0): a sample, not a proof. t takes 5 values in
 [0, 10] s. Then the proofs of `range_proofs`: $M$ and $\hat M$ symmetric as written, and the inverted
 matrices nonsingular on the whole range (interval branch and bound: refused with the point
@@ -252,13 +252,13 @@ class VectorReader(SpecReader):
 
     # ------------------------------------------------------------ per-coordinate tables
     def limits(self, n: int) -> np.ndarray:
-        """The [actuator] limits, checked (u_min < u_max).
+        r"""The [actuator] limits, checked (u_min < u_max).
 
         Args:
             n: The number of coordinates.
 
         Returns:
-            An (n, 2) array of [u_min, u_max] per coordinate (±inf when absent).
+            An (n, 2) array of [u_min, u_max] per coordinate ($\pm$ inf when absent).
         """
         table = self.table("actuator")
         self.only_keys(table, "actuator", {"u_min", "u_max"})

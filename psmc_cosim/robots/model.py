@@ -17,7 +17,7 @@ Frames and spatial algebra (Featherstone's convention, angular part first):
   rotational inertia $I_c$ about $c$ (body axes):
   $\begin{bmatrix} I_c + m [c]_\times [c]_\times^T & m [c]_\times \\ m [c]_\times^T & m \mathbf{1} \end{bmatrix}$.
 
-Gravity is a vector in the base frame (default (0, 0, -9.81) m/s²); joint damping and friction
+Gravity is a vector in the base frame (default $(0, 0, -9.81)\ \mathrm{m/s^2}$); joint damping and friction
 of the URDF are not part of the dynamics (as in pinocchio's rnea and aba).
 """
 from __future__ import annotations
@@ -33,7 +33,7 @@ MAX_JOINTS = 7
 """The most moving joints a chain may have."""
 JOINT_TYPES = ("revolute", "continuous", "prismatic")
 GRAVITY = (0.0, 0.0, -9.81)
-"""The default gravity, a vector in the base frame [m/s²]."""
+r"""The default gravity, a vector in the base frame [$\mathrm{m/s^2}$]."""
 # the relative tolerance of the triangle inequality of principal moments (`inertia_problem`)
 TRIANGLE_TOLERANCE = 1e-9
 
@@ -56,7 +56,7 @@ class Body:
     com: np.ndarray
     """The centre of mass (m), shape (3,), in the body's frame."""
     inertia: np.ndarray
-    """The rotational inertia about the centre of mass (kg m²), 3x3, body axes."""
+    r"""The rotational inertia about the centre of mass ($\mathrm{kg\, m^2}$), $3 \times 3$, body axes."""
 
     @staticmethod
     def empty() -> Body:
@@ -224,7 +224,7 @@ class Model:
     joints: tuple
     """The moving joints (`Joint`), base to tip."""
     gravity: np.ndarray = field(default_factory=lambda: np.array(GRAVITY))
-    """Gravity in the base frame (m/s²)."""
+    r"""Gravity in the base frame ($\mathrm{m/s^2}$)."""
     base: str = ""
     """The base link's name."""
     tip: str = ""
@@ -264,10 +264,10 @@ class Model:
         raise ModelError(f"{self.name}: no moving joint {name!r} (joints: {', '.join(self.names)})")
 
     def with_gravity(self, gravity: Sequence[float]) -> Model:
-        """A copy of the model with another gravity.
+        r"""A copy of the model with another gravity.
 
         Args:
-            gravity: 3 finite numbers, m/s² in the base frame.
+            gravity: 3 finite numbers, $\mathrm{m/s^2}$ in the base frame.
 
         Returns:
             The copy.

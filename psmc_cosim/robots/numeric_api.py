@@ -11,8 +11,9 @@ $$\frac{\partial F}{\partial q_j} = -\hat M^{-1}\left(\frac{\partial \hat h}{\pa
 \frac{\partial F}{\partial \dot q_j} = -\hat M^{-1} \frac{\partial \hat h}{\partial \dot q_j}.$$
 
 The dynamics are `dynamics`' replays of the chain's recordings: the same operations as the
-generated C. The partials ∂ĥ/∂q, ∂ĥ/∂q̇ and ∂M̂/∂q_j are exact forward-mode derivatives, not
-finite differences (`dynamics.partials`). A check samples every input u at each state (q, q̇),
+generated C. The partials $\partial \hat h/\partial q$, $\partial \hat h/\partial \dot q$ and
+$\partial \hat M/\partial q_j$ are exact forward-mode derivatives, not finite differences
+(`dynamics.partials`). A check samples every input $u$ at each state $(q, \dot q)$,
 so each evaluator keeps its last state's result (`_last`): the dynamics and partials are
 computed once per state, and only the solve with u once per point.
 """

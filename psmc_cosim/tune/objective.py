@@ -1,12 +1,13 @@
-"""What a trial's numbers mean: the analytic conditions of ``psmc check`` that reject a trial
+r"""What a trial's numbers mean: the analytic conditions of ``psmc check`` that reject a trial
 before it runs, and, from a trial's Monitor metrics, its objective values, its constraint values
-(Optuna's convention: c <= 0 where the constraint holds) and its feasibility.
+(Optuna's convention: $c \le 0$ where the constraint holds) and its feasibility.
 
-Rejection (DESIGN.md section 4), with the trial's gains (searched, else the spec's values), per
+Rejection, with the trial's gains (searched, else the spec's values), per
 coordinate i (a scalar controller's gains are coordinate 1's, named as they are):
-* M_i = [[0, 1], [-c1_i, -c2_i]] Hurwitz, i.e. c1_i > 0 and c2_i > 0 (`stability.is_hurwitz`);
-* sampling h <= D_i/P_i (`conditions.sampling_condition`);
-* reaching k > |c2 - D/m̂|·dmax when a scalar controller's spec gives ``dmax`` (`conditions.reaching_condition`);
+* $M_i = \begin{bmatrix} 0 & 1 \\ -c_{1,i} & -c_{2,i} \end{bmatrix}$ Hurwitz, i.e. $c_{1,i} > 0$ and $c_{2,i} > 0$
+  (`stability.is_hurwitz`);
+* sampling $h \le D_i/P_i$ (`conditions.sampling_condition`);
+* reaching $k > \lvert c_2 - D/\hat m \rvert\, d_{max}$ when a scalar controller's spec gives ``dmax`` (`conditions.reaching_condition`);
   for a plant spec every condition of `verdicts.plant_conditions.evaluate_all` (reaching over its operating range);
   for a controller of several coordinates the proofs of `verdicts.proved.prove_all` within TUNE_BUDGET seconds:
   a trial is rejected where a condition fails at a point of the range (a condition not proved in that budget

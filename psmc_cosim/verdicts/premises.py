@@ -11,7 +11,7 @@ checks, from the Monitor's outputs:
   on every sample (the Monitor's box: ``box_exit_<x>`` each signal's first sample outside,
   box_exit_time/box_exit_signal the first to leave, ``min_<x>``, ``max_<x>``);
 * ``sampled_bound``: s reached 0 and $\sup \lvert s \rvert \le B$ after reaching, the sampled-data band of
-  `analysis.bounds` ($B$ = sampled_bound(h, k, λ, W), W = step_perturbation(...) from the
+  `analysis.bounds` ($B$ = ``sampled_bound(h, k, lam, W)``, $W$ = ``step_perturbation(...)`` from the
   Monitor's sup_gd, sup_g, sup_acc, sup_slip, sup_qdd, and $\hat b = \sup \lvert \hat b \rvert$ over the box
   [min_q, max_q] x [min_qd, max_qd] the run visited), as the report's s_bound_rows; when it
   fails, a second run with the Monitor's s_limit = B gives the first time $\lvert s \rvert > B$ (s_exit_time);
