@@ -174,6 +174,37 @@ def test_measured_check_is_what_the_command_prints(tmp_path, fmu_dir):
     assert _steady(out.read_text()) == _steady((DOCS / "measured" / "check.txt").read_text())
 
 
+def test_verdicts_guide_shows_each_verdict_with_its_command():
+    """docs/measured/verdicts_*.md (`python docs/scripts/measure.py verdicts`): a proved check exits 0,
+    a failing one names its point and exits 1, and `--at` at that point, rerun here, prints what the
+    file holds; a check not proved within its budget exits 1 and is proved with the default one."""
+    guide = (DOCS / "guides" / "verdicts.md").read_text(encoding="utf-8")
+    blocks = {}
+    for kind in ("proved", "fails", "not_proved"):
+        assert f'--8<-- "docs/measured/verdicts_{kind}.md"' in guide, kind
+        text = (DOCS / "measured" / f"verdicts_{kind}.md").read_text(encoding="utf-8")
+        blocks[kind] = re.findall(r"^\$ psmc (.*?)\n(.*?)^\(exit (\d+)\)$", text, re.M | re.S)
+    (command, output, code), = blocks["proved"]
+    assert code == "0" and "NOT PROVED" not in output and "FAILS" not in output and output.count("  proved  ") >= 5
+    (command, output, code), (at_command, at_output, at_code) = blocks["fails"]
+    point = re.search(r"fails at q = ([-\d.e]+), qd = ([-\d.e]+), t = ([-\d.e]+), u = ([-\d.e]+):", output)
+    assert code == "1" and point and at_code == "0"
+    q, qd, t, u = point.groups()
+    assert at_command.endswith(f"--at q={q},qd={qd},u={u},t={t}"), at_command
+    from psmc_cosim.cli import main
+    import contextlib
+    import io
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(shlex.split(at_command)) == 0
+    assert printed.getvalue().strip() == at_output.strip()
+    w = float(re.search(r"w = \(C2 \+ J2\)·d\s+\[(\S+)\]", at_output)[1])
+    assert abs(abs(w) - float(re.search(r"W/k = (\S+),", output)[1])) < 1e-6 * abs(w)   # k = 1: |w| is W/k there
+    (short, short_out, short_code), (full, full_out, full_code) = blocks["not_proved"]
+    assert short_code == "1" and "not proved (gap" in short_out and "--budget" in short and "--budget" not in full
+    assert full_code == "0" and "NOT PROVED" not in full_out
+
+
 def test_figure_script_draws_a_real_run(tmp_path, fmu_dir):
     out, numbers = tmp_path / "fig.png", tmp_path / "numbers.md"
     subprocess.run([sys.executable, str(DOCS / "scripts" / "make_figure.py"), "--stop", "1.2", "--out", str(out),
@@ -431,6 +462,21 @@ def test_api_pages_have_types_sections_and_dataclass_fields(site):
     assert "Parameters:" in entry and "Returns:" in entry and "The sample time (s)." in entry
     assert entry.count("<tr") >= 5                                  # h, k, lam, W and the return value
     assert html.count("<math ") >= 4 and 'class="arithmatex"' not in html   # stability's (11) and its norms, typeset
+
+
+def test_api_pages_typeset_every_formula_of_the_docstrings(site):
+    """Each $...$ of a docstring became MathML: no arithmatex span left, and no $ in the text outside
+    code and maths (a formula arithmatex did not see, e.g. with a space before its closing $).
+    tests/test_api_docstrings.py checks that the docstrings write their maths as $...$."""
+    for area in API_AREAS:
+        html = (site[0] / "reference" / "api" / f"{area}.html").read_text(encoding="utf-8")
+        body = html.split("<article", 1)[1].split("</article>", 1)[0]
+        text = re.sub(r"<[^>]+>", "", re.sub(r"<pre\b.*?</pre>|<code\b.*?</code>|<math\b.*?</math>", "", body, flags=re.S))
+        assert 'class="arithmatex"' not in body, area
+        assert "$" not in text, (area, [text[max(0, m.start() - 80):m.start() + 80] for m in re.finditer(r"\$", text)][:3])
+    analysis = (site[0] / "reference" / "api" / "analysis.html").read_text(encoding="utf-8")
+    entry = analysis.split('id="psmc_cosim.analysis.result.StabilityResult.zeta"', 1)[1].split("<h4", 1)[0]
+    assert "<math " in entry and "ζ" not in re.sub(r"<math\b.*?</math>", "", entry, flags=re.S), entry[:1500]
 
 
 def test_api_pages_hide_the_internals(site):
