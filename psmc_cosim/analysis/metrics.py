@@ -79,7 +79,7 @@ def overshoot(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t_jump: float, jump: f
 
 
 def settling_time(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t_jump: float, jump: float, width: float, band: float = 0.02) -> float:
-    """Time after ``t_jump`` until |q - q_d| stays within ``band`` * |jump| (within the window).
+    r"""Time after ``t_jump`` until $\lvert q - q_d \rvert$ stays within ``band`` $\cdot \lvert \mathrm{jump} \rvert$ (within the window).
 
     Args:
         t: Sample times (s).
@@ -88,7 +88,7 @@ def settling_time(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t_jump: float, jum
         t_jump: The time of the jump (s).
         jump: The jump of q_d (signed, nonzero).
         width: The window after the jump (s).
-        band: The band, as a fraction of |jump|.
+        band: The band, as a fraction of $\lvert \mathrm{jump} \rvert$.
 
     Returns:
         T_s (s): 0 when the error is within the band throughout, inf when it is not at the window's end.

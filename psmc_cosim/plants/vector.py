@@ -1,4 +1,4 @@
-r"""A plant spec with n named coordinates (1 <= n <= MAX_COORDINATES = 12): a robot arm, a vehicle.
+r"""A plant spec with n named coordinates ($1 \le n \le 12$, MAX_COORDINATES): a robot arm, a vehicle.
 
 A spec is in vector form when it names its coordinates at the top level:
 
@@ -32,7 +32,7 @@ u_max, ``[reference]`` (shape, amplitude, period, offset, ...: each joint its ow
 Checks on the operating range, as for a scalar spec: every entry finite, and the matrices the
 law inverts ($\hat B$ in the general form, $\hat M$ in the manipulator form; the plant's $M$ too) with a
 determinant of one sign, never 0. The sample: for n = 1 the scalar grid (41 x 41 of $q, \dot q$);
-for n = 2 a full grid of 9 values per axis of $(q, \dot q)$ (6561 points); for n >= 3 the box's
+for n = 2 a full grid of 9 values per axis of $(q, \dot q)$ (6561 points); for $n \ge 3$ the box's
 centre and 4000 uniform random points (seed 0): a sample, not a proof. t takes 5 values in
 [0, 10] s. Then the proofs of `range_proofs`: $M$ and $\hat M$ symmetric as written, and the inverted
 matrices nonsingular on the whole range (interval branch and bound: refused with the point

@@ -169,13 +169,13 @@ def told_constraints(tune, true, rejected):
 
 
 def feasible(constraints: Iterable[float]) -> bool:
-    """Whether every constraint value is known and <= 0.
+    r"""Whether every constraint value is known and $\le 0$.
 
     Args:
-        constraints: The trial's constraint values (Optuna's convention, c <= 0 where it holds).
+        constraints: The trial's constraint values (Optuna's convention, $c \le 0$ where it holds).
 
     Returns:
-        True when all are finite and <= 0.
+        True when all are finite and $\le 0$.
     """
     return all(math.isfinite(c) and c <= 0 for c in constraints)
 

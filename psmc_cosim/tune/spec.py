@@ -143,7 +143,7 @@ class Tune:
     seed: int
     """The sampler's seed."""
     dmax: float | None
-    """sup |d| for the reaching condition, or None."""
+    r"""$\sup \lvert d \rvert$ for the reaching condition, or None."""
     search: tuple
     """The searched `Param`s."""
     runs: tuple

@@ -140,8 +140,8 @@ def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=No
 
 def verify(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], step: float, horizon: float,
            fmu_dir: str | Path | None = None) -> list[PlantCheck]:
-    """The premise checks (PREMISES order) on one run of the spec's reference loop; when sup |s|
-    exceeds B, a second run with the Monitor's s_limit = B finds the first time it did.
+    r"""The premise checks (PREMISES order) on one run of the spec's reference loop; when $\sup \lvert s \rvert$
+    exceeds $B$, a second run with the Monitor's s_limit = B finds the first time it did.
 
     Args:
         spec: the plant spec (`plants.load.load`).
