@@ -18,18 +18,28 @@ compiler, measured in one run:
 * ``warm_host_s``: the 12 FMUs for this machine's platform alone, zig, warm (median of R).
 * ``system_host_s``: the same with the system compiler (``--compiler system``), median of R;
   skipped when there is none.
+* ``plant_host_s``: ``psmc build --plant examples/plants/arm2.toml`` (its 7 components x FMI 2
+  and 3, 14 FMUs) for this machine's platform, in a subprocess with a fresh build cache
+  (PSMC_BUILD_DIR) and the warm zig cache: the FMUs' reference results (building/reference.py)
+  made from scratch, each family's loop recorded once per FMI version and every FMU replayed over
+  its whole default experiment (median of R).
+
+Every row gives the wall time and the CPU time (this process's and its children's: the compilers,
+the subprocesses).
 
 The builds run as ``psmc build`` does (building.build.build_all: one compiler process per
 core). Every zig cache is a fresh temporary folder (ZIG_GLOBAL_CACHE_DIR), so nothing of the
 user's cache is used or changed.
 
     python benchmarks/bench_build.py [--repeat R] [--no-cold] [--previous CHECKOUT] [--json]
+                                     [--markdown docs/measured/build.md]
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -46,10 +56,38 @@ from _markdown import Snippet, add_option
 HOST_MODELS = ("Reference", "PSMC", "Plant")
 
 
+def cpu():
+    """CPU seconds of this process and its finished children so far."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
+def clocked(run, *args, **kwargs):
+    """(wall s, CPU s) of ``run(*args, **kwargs)``."""
+    t0, c0 = time.perf_counter(), cpu()
+    run(*args, **kwargs)
+    return time.perf_counter() - t0, cpu() - c0
+
+
 def timed(out, **kwargs):
-    t0 = time.perf_counter()
-    build_all(out, **kwargs)
-    return time.perf_counter() - t0
+    return clocked(build_all, out, **kwargs)
+
+
+def median(pairs):
+    """The medians of (wall, CPU) pairs, each on its own."""
+    pairs = list(pairs)
+    return statistics.median(p[0] for p in pairs), statistics.median(p[1] for p in pairs)
+
+
+PLANT = Path(__file__).resolve().parents[1] / "examples" / "plants" / "arm2.toml"
+
+
+def plant_build(tmp, i):
+    """`psmc build --plant PLANT` for this machine in a subprocess, with a fresh build cache."""
+    env = dict(os.environ, PSMC_BUILD_DIR=str(tmp / f"plant-cache-{i}"))
+    cmd = [sys.executable, "-m", "psmc_cosim.cli", "build", "--plant", str(PLANT), "--platforms", native_platform(),
+           "--out", str(tmp / f"plant-{i}")]
+    return clocked(subprocess.run, cmd, env=env, check=True, capture_output=True)
 
 
 def fresh(out, i):
@@ -77,11 +115,9 @@ def paired(previous, repeat):
                 env = dict(base)
                 if key == "previous_s":
                     env["PYTHONPATH"] = str(Path(previous).resolve())
-                t0 = time.perf_counter()
-                subprocess.run([sys.executable, "-c", BUILD_CODE, str(Path(tmp) / f"{key}-{i}")], env=env,
-                               check=True, cwd=tmp)
-                times[key].append(time.perf_counter() - t0)
-    return {key: statistics.median(v) for key, v in times.items()}
+                times[key].append(clocked(subprocess.run, [sys.executable, "-c", BUILD_CODE, str(Path(tmp) / f"{key}-{i}")],
+                                          env=env, check=True, cwd=tmp))
+    return {key: median(v) for key, v in times.items()}
 
 
 def measure(repeat, cold=True):
@@ -96,13 +132,13 @@ def measure(repeat, cold=True):
         first = timed(tmp / "cold-all")
         if cold:
             result["cold_all_s"] = first
-        result["fresh_all_s"] = statistics.median(fresh(tmp / f"fresh-all-{i}", i) for i in range(repeat))
-        result["warm_all_s"] = statistics.median(timed(tmp / f"warm-all-{i}") for i in range(repeat))
-        result["warm_host_s"] = statistics.median(timed(tmp / f"warm-host-{i}", platforms=native)
-                                                  for i in range(repeat))
+        result["fresh_all_s"] = median(fresh(tmp / f"fresh-all-{i}", i) for i in range(repeat))
+        result["warm_all_s"] = median(timed(tmp / f"warm-all-{i}") for i in range(repeat))
+        result["warm_host_s"] = median(timed(tmp / f"warm-host-{i}", platforms=native) for i in range(repeat))
         if system_compiler():
-            result["system_host_s"] = statistics.median(
-                timed(tmp / f"system-{i}", platforms=native, compiler="system") for i in range(repeat))
+            result["system_host_s"] = median(timed(tmp / f"system-{i}", platforms=native, compiler="system")
+                                             for i in range(repeat))
+        result["plant_host_s"] = median(plant_build(tmp, i) for i in range(repeat))
     return result
 
 
@@ -113,6 +149,7 @@ LABELS = {
     "warm_all_s": "12 FMUs x 5 platforms, zig, warm cache",
     "warm_host_s": "12 FMUs, host platform, zig, warm cache",
     "system_host_s": "12 FMUs, host platform, system compiler",
+    "plant_host_s": "psmc build --plant arm2.toml: 14 FMUs, host platform, zig warm, reference results anew",
     "previous_s": "--previous checkout's build_all (subprocess)",
     "paired_zig_s": "this checkout's build_all, zig, warm (subprocess, paired)",
 }
@@ -131,16 +168,18 @@ def main(argv=None):
     if args.previous:
         result.update(paired(args.previous, max(args.repeat, 1)))
     if args.markdown:
-        snippet.write(args.markdown, ["build", "s wall"], [[LABELS[k], f"{result[k]:.1f}"] for k in LABELS if k in result],
-                      note=f"every zig cache a fresh temporary folder; median of {args.repeat} for the warm rows")
+        snippet.write(args.markdown, ["build", "s wall", "s CPU"],
+                      [[LABELS[k], f"{result[k][0]:.1f}", f"{result[k][1]:.1f}"] for k in LABELS if k in result],
+                      note=f"every zig cache a fresh temporary folder; median of {args.repeat} for the warm and plant rows; "
+                           f"CPU: this process and its children (compilers, subprocesses)")
     if args.json:
-        print(json.dumps(result))
+        print(json.dumps({key: dict(wall_s=w, cpu_s=c) for key, (w, c) in result.items()}))
         return 0
     width = max(map(len, LABELS.values()))
-    print(f"{'build':<{width}}  {'s wall':>7}   ({os.cpu_count()} cores, median of {args.repeat} for warm rows)")
+    print(f"{'build':<{width}}  {'s wall':>7}  {'s CPU':>7}   ({os.cpu_count()} cores, median of {args.repeat} for warm rows)")
     for key, label in LABELS.items():
         if key in result:
-            print(f"{label:<{width}}  {result[key]:7.1f}")
+            print(f"{label:<{width}}  {result[key][0]:7.1f}  {result[key][1]:7.1f}")
     return 0
 
 

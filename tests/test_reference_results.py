@@ -10,7 +10,9 @@ tool can read and trust:
   reproduces the outputs to the last bit;
 * the inputs are the reference loop's: psmc's own master (cosim.master) runs the loop Reference ->
   PSMC -> Plant and gives, at every row, the values the inputs file holds, and the Reference's
-  outputs.
+  outputs;
+* the C driver of the runs (building/reference_driver.c) equals fmpy's Input on rows at uneven
+  times, refuses a table of the wrong shape, and names the FMU and the FMI call that failed.
 """
 from __future__ import annotations
 
@@ -30,9 +32,11 @@ from fmpy.simulation import Input
 from fmpy.util import read_csv
 from lxml import etree
 
+from psmc_cosim.building import reference_runs
 from psmc_cosim.building.build import build_fmu
 from psmc_cosim.building.components import COMPONENTS, load
 from psmc_cosim.building.toolchain import native_platform
+from psmc_cosim.errors import BuildError
 from psmc_cosim.cosim.master import simulate
 from psmc_cosim.cosim.system import closed_loop, with_monitor
 from psmc_cosim.plants import generate
@@ -242,3 +246,55 @@ def test_an_fmus_fingerprint_follows_its_reference_loop_partners(monkeypatch):
         raise build.BuildError(f"{name}: no reference loop")
     monkeypatch.setattr(build.reference_loop, "family", no_family)
     assert build.fingerprint("Plant", 3) == hashlib.sha256(real("Plant", 3).encode()).hexdigest()
+
+
+def _instance(fmu_paths, name, version, folder):
+    root = extract(str(fmu_paths[name, version]), unzipdir=str(folder / "fmu"))
+    return reference_runs.Instance(root, load(name), version, name, 0.0)
+
+
+def test_the_driver_interpolates_uneven_rows_as_fmpys_input(fmu_paths, tmp_path):
+    """A PSMC (FMI 2) replayed by the driver from 7 rows at uneven times, the first after the start
+    and the last before the end (held outside them), gives the outputs of the same steps run with
+    fmpy's Input and fmpy's getReal, to the last bit."""
+    component, h, n, every = load("PSMC"), 1e-3, 400, 3
+    names = [v.name for v in component.of("input")]
+    times = np.array([0.0105, 0.05, 0.0512, 0.13, 0.2, 0.31, 0.37])
+    rng = np.random.default_rng(7)
+    table = np.array([[v.start for v in component.of("input")]] * len(times))
+    for j, name in enumerate(names):
+        if name in ("q", "qd", "q_d", "qd_d", "qdd_d"):
+            table[:, j] = rng.uniform(-0.02, 0.02, len(times))
+    inst = _instance(fmu_paths, "PSMC", 2, tmp_path)
+    try:
+        got, failure = reference_runs.replay(inst, 0.0, h, n, every, times, table, tmp_path / "cache")
+    finally:
+        inst.free()
+    assert failure.call == 0 and got.shape == (n // every + 2, len(component.of("output")))
+    signals = np.zeros(len(times), dtype=[("time", "f8"), *((c, "f8") for c in names)])
+    signals["time"] = times
+    for j, name in enumerate(names):
+        signals[name] = table[:, j]
+    outputs = [v.name for v in component.of("output")]
+    want = _replay(fmu_paths["PSMC", 2], dict(startTime=0.0, stopTime=n * h, stepSize=h, outputInterval=every * h),
+                   signals, tmp_path / "fmpy", outputs)
+    np.testing.assert_array_equal(got, np.column_stack([want[c] for c in outputs]))
+    assert np.ptp(got[:, outputs.index("u")]) > 0, "the inputs moved the outputs"
+
+
+def test_the_driver_names_the_fmu_and_the_call_that_failed(fmu_paths, tmp_path):
+    """The PSMC refuses a NaN coupling force (fmi3Error): fed q = NaN, the replay ends at its start,
+    and the error names the FMU and the FMI 3 call."""
+    component = load("PSMC")
+    table = np.array([[np.nan if v.name.startswith("q[") or v.name == "q" else v.start for v in component.of("input")]] * 2)
+    inst = _instance(fmu_paths, "PSMC", 3, tmp_path)
+    try:
+        got, failure = reference_runs.replay(inst, 0.0, 1e-3, 10, 1, np.array([0.0, 0.01]), table, tmp_path / "cache")
+        assert len(got) == 0
+        text = failure.text(["PSMC"], 3, 0.0, 1e-3)
+        assert text.startswith(("fmi3GetFloat64 of PSMC returned 3", "fmi3DoStep of PSMC returned 3",
+                                "fmi3SetFloat64 of PSMC returned 3")), text
+        with pytest.raises(BuildError, match="PSMC: its recorded inputs are not 3 rows"):
+            reference_runs.replay(inst, 0.0, 1e-3, 10, 1, np.array([0.0, 0.005, 0.01]), table, tmp_path / "cache")
+    finally:
+        inst.free()

@@ -118,11 +118,12 @@ def write(root, component, version, partners):
     signals, note = reference_loop.inputs(component, version, partners, points) if has_inputs else (None, "")
     inst = reference_runs.Instance(root, component, version, component.name, start)
     try:
-        outputs = reference_runs.replay(inst, start, step, n, every, times, signals)
+        outputs, failure = reference_runs.replay(inst, start, step, n, every, times, signals, partners.cache)
     finally:
         inst.free()
     if len(outputs) == 0:
-        raise BuildError(f"the reference run of {component.name} (FMI {version}) failed at its start")
+        raise BuildError(f"the reference run of {component.name} (FMI {version}) failed at its start: "
+                         f"{failure.text([component.name], version, start, step)}")
     if len(outputs) < len(points):
         times, stop = times[:len(outputs)], float(times[len(outputs) - 1])
         signals = signals[:len(outputs)] if signals is not None else None

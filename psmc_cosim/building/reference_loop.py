@@ -177,7 +177,7 @@ def _run(names, version, partners, start, step, steps):
             feeds = {i: sources(load(names[ROLES[i]]), ROLES[i], names) for i in LOOP}
             wires = {i: [cols.index(feeds[i][v.name]) if v.name in feeds[i] else None for v in instances[i].inputs]
                      for i in LOOP}
-            _, rows = reference_runs.record_loop(instances, wires, start, step, int(steps[-1]), steps)
+            _, rows, _ = reference_runs.record_loop(instances, wires, start, step, int(steps[-1]), steps, partners.cache)
         finally:
             for inst in instances.values():
                 inst.free()

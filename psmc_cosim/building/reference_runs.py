@@ -1,16 +1,19 @@
-"""The runs behind the reference results (reference.py), on the FMUs unzipped with this machine's
+r"""The runs behind the reference results (reference.py), on the FMUs unzipped with this machine's
 binary, each at the start values of every parameter:
 
 * `record_loop`: the spec's reference loop, Reference -> PSMC -> Plant (cosim.system.closed_loop's
-  wiring) under a Gauss-Seidel master at the default experiment's step h: at each t_k = start + k h
-  each instance in turn gets its inputs from the newest outputs, its outputs are read, and every
-  ``every``-th row of all outputs (and the last) is kept; then every instance steps by h.
+  wiring) under a Gauss-Seidel master at the default experiment's step $h$: at each
+  $t_k = t_0 + k h$ each instance in turn gets its inputs from the newest outputs, its outputs are
+  read, and every ``every``-th row of all outputs (and the last) is kept; then every instance steps by $h$.
 * `replay`: one FMU alone at the same step, fed by recorded inputs interpolated linearly in time
-  between the rows (fmpy's convention for continuous inputs: w0 = (t1 - t)/(t1 - t0),
-  x = w0 x0 + (1 - w0) x1; the first row before it), its outputs read after the inputs at t_k are
-  set, at the rows' times.
+  between the rows (fmpy's convention for continuous inputs: $w_0 = (t_1 - t)/(t_1 - t_0)$,
+  $x = w_0 x_0 + (1 - w_0) x_1$ between the rows at $t_0 < t \le t_1$; the first row before the
+  first time, the last after the last), its outputs read after the inputs at $t_k$ are set, at the
+  rows' times.
 
-Neither uses psmc's own master (cosim.master): the tests compare the two.
+Both step loops run in C (reference_driver.c, built on demand with zig): the same FMI calls in the
+same order and the same double operations as a Python loop over fmpy's functions, one call of the
+driver per run. Neither uses psmc's own master (cosim.master): the tests compare the two.
 """
 from __future__ import annotations
 
@@ -18,6 +21,8 @@ import ctypes
 
 import numpy as np
 
+from ..errors import BuildError
+from . import reference_driver
 
 
 def refs(component, causality, version):
@@ -28,17 +33,9 @@ def refs(component, causality, version):
     return (ctypes.c_uint32 * len(firsts))(*(v.vr for v in firsts)), elements
 
 
-_VP, _SZ, _D = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double
-
-
-def _raw(dll, name, *argtypes):
-    """FMI function ``name`` of the library fmpy loaded, through a prototype of plain addresses (no conversions)."""
-    return ctypes.CFUNCTYPE(ctypes.c_int, *argtypes)(ctypes.cast(getattr(dll, name), ctypes.c_void_p).value)
-
-
 class Instance:
-    """One FMU instance through its FMI functions (loaded by fmpy): get its outputs, set its inputs,
-    step. ``get``, ``set`` take a ctypes buffer; ``raw_set(address)`` the address of the values."""
+    """One FMU instance (loaded, instantiated and initialized by fmpy) and the value references of one
+    get of its outputs and one set of its inputs, which the driver (reference_driver) calls."""
 
     def __init__(self, root, component, version, name, start):
         from fmpy import read_model_description
@@ -60,31 +57,7 @@ class Instance:
         else:
             f.enterInitializationMode(startTime=start)
         f.exitInitializationMode()
-        fmi2 = version == 2
-        io = (_VP, _VP, _SZ, _VP) if fmi2 else (_VP, _VP, _SZ, _VP, _SZ)
         self.c = f.component if isinstance(f.component, int) else f.component.value
-        self.getter = _raw(f.dll, "fmi2GetReal" if fmi2 else "fmi3GetFloat64", *io)
-        self.setter = _raw(f.dll, "fmi2SetReal" if fmi2 else "fmi3SetFloat64", *io)
-        self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
-        self.do = _raw(f.dll, "fmi2DoStep", _VP, _D, _D, ctypes.c_int) if fmi2 else \
-            _raw(f.dll, "fmi3DoStep", _VP, _D, _D, ctypes.c_bool, _VP, _VP, _VP, _VP)
-        self.step_tail = (1,) if fmi2 else (True, *(ctypes.addressof(x) for x in self._flags))
-        self.get_args = (self.c, ctypes.addressof(self.out_vr), len(self.out_vr))
-        self.set_args = (self.c, ctypes.addressof(self.in_vr), len(self.in_vr))
-        self.get_tail = () if fmi2 else (len(self.outputs),)
-        self.set_tail = () if fmi2 else (len(self.inputs),)
-
-    def get(self, buf):
-        return self.getter(*self.get_args, ctypes.addressof(buf), *self.get_tail)
-
-    def set(self, buf):
-        return self.raw_set(ctypes.addressof(buf))
-
-    def raw_set(self, address):
-        return self.setter(*self.set_args, address, *self.set_tail)
-
-    def step(self, t, h):
-        return self.do(self.c, t, h, *self.step_tail)
 
     def free(self):
         """Terminate (its status ignored: after a failed call the instance may refuse) and free the instance."""
@@ -97,114 +70,71 @@ def record_points(n, every):
     return [*range(0, n, every), n]
 
 
-def record_loop(instances, wires, start, h, n, keep):
-    """Run ``instances`` ({name: Instance}, in Gauss-Seidel order) for ``n`` steps of ``h``;
-    ``wires`` {name: [column of the row of outputs feeding each of its inputs, None: its start value]}.
-    Returns (times, rows): every output of every instance (in instance order) at the steps ``keep``,
-    up to the first of them after an FMI call failed or where an output is not finite (excluded).
+def _loop_layout(insts, wires):
+    """The driver's arrays of the loop ``insts`` (Instances in order; ``wires`` one list per instance):
+    output offsets, input offsets, the column feeding each input (-1: held at its start value), the
+    inputs' start values and the instances whose outputs are read first (those an instance at or
+    before them in the order reads)."""
+    widths = [len(x.outputs) for x in insts]
+    offsets = np.cumsum([0, *widths]).astype(np.int64)
+    in_offsets = np.cumsum([0, *(len(x.inputs) for x in insts)]).astype(np.int64)
+    owner = np.repeat(np.arange(len(insts)), widths)
+    feed, starts, backward = [], [], set()
+    for j, (x, cols) in enumerate(zip(insts, wires)):
+        for m, v in enumerate(x.inputs):
+            c = cols[m] if m < len(cols) else None
+            feed.append(-1 if c is None else int(c))
+            starts.append(v.start)
+            if c is not None and owner[c] >= j:
+                backward.add(int(owner[c]))
+    return (offsets, in_offsets, np.array(feed, dtype=np.int64), np.array(starts, dtype=np.float64),
+            np.array(sorted(backward), dtype=np.int32))
+
+
+def record_loop(instances, wires, start, h, n, keep, cache):
+    """Run ``instances`` ({name: Instance}, in Gauss-Seidel order) for ``n`` steps of ``h`` in the C
+    driver (built into the build cache ``cache``); ``wires`` {name: [column of the row of outputs
+    feeding each of its inputs, None: its start value]}. Returns (times, rows, failure): every output
+    of every instance (in instance order) at the steps ``keep``, up to the first of them after an FMI
+    call failed or where an output is not finite (excluded), and the reference_driver.Failure.
     An instance's outputs are read after its inputs are set; those an earlier instance reads (the
     Plant's q, qd) also before, at the start of the exchange."""
     names = list(instances)
-    widths = [len(instances[i].outputs) for i in names]
-    offsets = np.cumsum([0, *widths]).tolist()
-    row = (ctypes.c_double * offsets[-1])()
-    row_np = np.frombuffer(row, dtype=np.float64)
-    owner = np.repeat(np.arange(len(names)), widths)
-    order, backward = [], set()
-    for j, i in enumerate(names):
-        cols = wires.get(i, [])
-        feed = None
-        if instances[i].inputs:
-            values = np.array([v.start for v in instances[i].inputs], dtype=np.float64)
-            inbuf = (ctypes.c_double * len(values))(*values)
-            connected = np.array([m for m, c in enumerate(cols) if c is not None], dtype=np.intp)
-            feed = (inbuf, np.frombuffer(inbuf, dtype=np.float64), connected,
-                    np.array([c for c in cols if c is not None], dtype=np.intp))
-            backward |= {int(owner[c]) for c in cols if c is not None and owner[c] >= j}
-        order.append((instances[i], (ctypes.c_double * widths[j]).from_buffer(row, 8 * offsets[j]), feed))
-
-    def call(inst, buf):  # a get of the instance's outputs into ``buf``: (function, its arguments)
-        return inst.getter, (*inst.get_args, ctypes.addressof(buf), *inst.get_tail)
-
-    first = [call(*order[j][:2]) for j in sorted(backward)]
-    visits = [(call(inst, buf), feed and (*feed[1:], inst.setter, (*inst.set_args, ctypes.addressof(feed[0]), *inst.set_tail)))
-              for inst, buf, feed in order]
-    steps = [(inst.do, inst.c, inst.step_tail) for inst, _, _ in order]
-    keep = {int(k) for k in keep}
-    times, rows = [], []
-    for k in range(n + 1):
-        t = start + k * h
-        status = 0
-        for f, args in first:
-            status |= f(*args)
-        for (f, args), feed in visits:
-            if feed:
-                in_np, connected, cols, f_set, set_args = feed
-                in_np[connected] = row_np[cols]
-                status |= f_set(*set_args)
-            status |= f(*args)
-        if k in keep:
-            if status > 1 or not np.isfinite(row_np).all():
-                break
-            times.append(t)
-            rows.append(row_np.copy())
-        if k < n:
-            for do, c, tail in steps:
-                status |= do(c, t, h, *tail)
-    return np.array(times), np.array(rows)
+    insts = [instances[i] for i in names]
+    offsets, in_offsets, feed, inputs, first = _loop_layout(insts, [wires.get(i, []) for i in names])
+    keep = np.unique(np.asarray(list(keep), dtype=np.int64))
+    fmus = (reference_driver.Fmu * len(insts))(*map(reference_driver.fmu, insts))
+    row = np.zeros(int(offsets[-1]))
+    rows = np.zeros((len(keep), int(offsets[-1])))
+    failure = reference_driver.Failure()
+    count = reference_driver.load(cache).psmc_record_loop(
+        fmus, len(insts), first.ctypes.data, len(first), offsets.ctypes.data, in_offsets.ctypes.data, feed.ctypes.data,
+        inputs.ctypes.data, start, h, n, keep.ctypes.data, len(keep), row.ctypes.data, rows.ctypes.data,
+        ctypes.byref(failure))
+    return np.array([start + int(k) * h for k in keep[:count]]), rows[:count], failure
 
 
-def inputs_at(times, table, t):
-    """The inputs at time ``t`` (fmpy's interpolation, see the module's docstring)."""
-    i0 = int(np.searchsorted(times, t))
-    if i0 == 0:
-        return table[0]
-    if i0 == len(times):
-        return table[-1]
-    t0, t1 = times[i0 - 1], times[i0]
-    w0 = (t1 - t) / (t1 - t0)
-    return w0 * table[i0 - 1] + (1 - w0) * table[i0]
-
-
-def replay(inst, start, h, n, every, times, table):
-    """Run ``inst`` alone for ``n`` steps of ``h``, its inputs `inputs_at` ``times`` of ``table``
-    (rows x inputs; None: no inputs). Returns its outputs (rows x outputs) at `record_points`, up to
-    the first after an FMI call failed or where an output is not finite (excluded)."""
-    out = (ctypes.c_double * len(inst.outputs))()
-    out_np = np.frombuffer(out, dtype=np.float64)
-    rows, block = [], 4096
-    do, c, tail, raw_set = inst.do, inst.c, inst.step_tail, inst.raw_set
-    for b in range(0, n + 1, block):
-        e = min(b + block, n + 1)
-        values = np.ascontiguousarray(_interpolated(times, table, start + np.arange(b, e) * h)) \
-            if table is not None else None
-        base, stride = (values.ctypes.data, 8 * values.shape[1]) if values is not None else (0, 0)
-        status = 0
-        for k in range(b, e):
-            t = start + k * h
-            if values is not None:
-                status |= raw_set(base + (k - b) * stride)
-            if k % every == 0 or k == n:
-                status |= inst.get(out)
-                if status > 1 or not np.isfinite(out_np).all():
-                    return np.array(rows)
-                rows.append(out_np.copy())
-            if k < n:
-                status |= do(c, t, h, *tail)
-    return np.array(rows)
-
-
-def _interpolated(times, table, ts):
-    """`inputs_at` of every time of ``ts`` at once (the same operations, element by element)."""
-    i0 = np.searchsorted(times, ts)
-    lo, hi = np.clip(i0 - 1, 0, len(times) - 1), np.clip(i0, 0, len(times) - 1)
-    t0, t1 = times[lo], times[hi]
-    inside = (i0 > 0) & (i0 < len(times))
-    w0 = np.where(inside, (t1 - ts) / np.where(inside, t1 - t0, 1.0), 0.0)
-    values = w0[:, None] * table[lo] + (1 - w0)[:, None] * table[hi]
-    values[i0 == 0] = table[0]
-    values[i0 == len(times)] = table[-1]
-    return values
+def replay(inst, start, h, n, every, times, table, cache):
+    """Run ``inst`` alone for ``n`` steps of ``h`` in the C driver (built into the build cache
+    ``cache``), its inputs interpolated at each t_k between the rows of ``table`` (rows x inputs, at
+    the sorted ``times``; None: no inputs) as the module's docstring says. Returns (outputs, failure):
+    its outputs (rows x outputs) at `record_points`, up to the first after an FMI call failed or where
+    an output is not finite (excluded), and the reference_driver.Failure."""
+    if every < 1 or n < 0:
+        raise BuildError(f"{inst.name}: a reference run needs steps n >= 0 and a row every >= 1 steps, got {n}, {every}")
+    times = reference_driver.doubles(times)
+    if table is not None:
+        table = reference_driver.doubles(table)
+        if table.shape != (len(times), len(inst.inputs)) or np.any(np.diff(times) < 0):
+            raise BuildError(f"{inst.name}: its recorded inputs are not {len(times)} rows of {len(inst.inputs)} "
+                             f"values at increasing times (got {table.shape})")
+    rows = np.zeros((len(record_points(n, every)), len(inst.outputs)))
+    values, out = np.zeros(len(inst.inputs)), np.zeros(len(inst.outputs))
+    failure = reference_driver.Failure()
+    count = reference_driver.load(cache).psmc_replay(
+        ctypes.byref(reference_driver.fmu(inst)), start, h, n, every, times.ctypes.data, len(times),
+        reference_driver.address(table), values.ctypes.data, out.ctypes.data, rows.ctypes.data, ctypes.byref(failure))
+    return rows[:count], failure
 
 
 CELLS = 40_000      # the most numbers one CSV holds (about 23 characters each: under 1 MB)
