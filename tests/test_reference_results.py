@@ -257,9 +257,9 @@ def test_the_driver_interpolates_uneven_rows_as_fmpys_input(fmu_paths, tmp_path)
     """A PSMC (FMI 2) replayed by the driver from 7 rows at uneven times, the first after the start
     and the last before the end (held outside them), gives the outputs of the same steps run with
     fmpy's Input and fmpy's getReal, to the last bit."""
-    component, h, n, every = load("PSMC"), 1e-3, 400, 3
+    component, h, n, every = load("PSMC"), 1e-5, 400, 3
     names = [v.name for v in component.of("input")]
-    times = np.array([0.0105, 0.05, 0.0512, 0.13, 0.2, 0.31, 0.37])
+    times = np.array([0.0105, 0.05, 0.0512, 0.13, 0.2, 0.31, 0.37]) * 1e-2
     rng = np.random.default_rng(7)
     table = np.array([[v.start for v in component.of("input")]] * len(times))
     for j, name in enumerate(names):
@@ -270,7 +270,8 @@ def test_the_driver_interpolates_uneven_rows_as_fmpys_input(fmu_paths, tmp_path)
         got, failure = reference_runs.replay(inst, 0.0, h, n, every, times, table, tmp_path / "cache")
     finally:
         inst.free()
-    assert failure.call == 0 and got.shape == (n // every + 2, len(component.of("output")))
+    assert failure.text(["PSMC"], 2, 0.0, h) == "no failure"
+    assert got.shape == (n // every + 2, len(component.of("output")))
     signals = np.zeros(len(times), dtype=[("time", "f8"), *((c, "f8") for c in names)])
     signals["time"] = times
     for j, name in enumerate(names):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import shutil
 import tempfile
 import threading
 from pathlib import Path
@@ -67,13 +68,17 @@ def _library_path(cache):
 
 
 def _compile(target):
-    """Compile the driver into ``target`` (whole: compiled beside it, then renamed into place)."""
+    """Compile the driver into ``target``: in a scratch folder (zig puts an import library beside a
+    DLL), copied beside ``target`` and renamed into place, so that a reader finds it whole or not at all."""
     target.parent.mkdir(parents=True, exist_ok=True)
     flags = (*FLAGS, "-fPIC") if target.suffix == ".so" else FLAGS
-    fd, partial = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=target.parent)
+    fd, partial = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".part", dir=target.parent)
     os.close(fd)
     try:
-        compile_program([SOURCE], partial, native_platform(), "zig", flags)
+        with tempfile.TemporaryDirectory(prefix="psmc-driver-") as scratch:
+            out = compile_program([SOURCE], Path(scratch) / target.name, native_platform(), "zig", flags)
+            shutil.copyfile(out, partial)
+        os.chmod(partial, 0o755)
         os.replace(partial, target)
     finally:
         Path(partial).unlink(missing_ok=True)
