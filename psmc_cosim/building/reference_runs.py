@@ -73,8 +73,8 @@ def record_points(n, every):
 def _loop_layout(insts, wires):
     """The driver's arrays of the loop ``insts`` (Instances in order; ``wires`` one list per instance):
     output offsets, input offsets, the column feeding each input (-1: held at its start value), the
-    inputs' start values and the instances whose outputs are read first (those an instance at or
-    before them in the order reads)."""
+    inputs' start values and the instances whose outputs are read first, at the start of the exchange
+    (those read by an instance that comes before them in the order, or by themselves)."""
     widths = [len(x.outputs) for x in insts]
     offsets = np.cumsum([0, *widths]).astype(np.int64)
     in_offsets = np.cumsum([0, *(len(x.inputs) for x in insts)]).astype(np.int64)
