@@ -1,28 +1,29 @@
-"""Wall time of building the FMUs with zig (PyPI's ziglang), cold and warm, beside the system
+"""Wall and CPU time of building the FMUs with zig (PyPI's ziglang), cold and warm, beside the system
 compiler, measured in one run:
 
-* ``cold_all_s``: ``build_all`` of the 6 components x FMI 2 and 3 (12 FMUs) for all five
+* ``cold_all_s``: ``build_all`` of the 7 components x FMI 2 and 3 (14 FMUs) for all five
   platforms (FMI 2: 3 folders, FMI 3: 5) with an empty zig cache: zig then compiles the C
   runtimes it links (glibc stubs, the mingw-w64 CRT, which is most of the time) once.
 * ``cold_host_s``: what a new user's first ``psmc simulate`` builds (the Reference, PSMC and
   Plant FMI 3 FMUs, this machine's platform alone) with an empty zig cache.
-* ``fresh_all_s``: the 12 FMUs x all platforms into an empty folder with zig's C runtimes
+* ``fresh_all_s``: the 14 FMUs x all platforms into an empty folder with zig's C runtimes
   cached but every object compiled anew (an extra -D flag no cache entry has seen): what a
   build costs after the sources changed (median of R).
-* ``warm_all_s``: the 12 FMUs x all platforms again into an empty folder, the zig cache
+* ``warm_all_s``: the 14 FMUs x all platforms again into an empty folder, the zig cache
   warm: same sources, so zig finds every compilation in its cache (median of R).
 * ``previous_s`` (with ``--previous CHECKOUT``): ``build_all`` of another checkout of this
   project (e.g. the previous round's gcc + mingw + aarch64-gcc build), run in a subprocess
   paired with a subprocess running this one's warm zig build (``paired_zig_s``), alternately,
   R times each, so that both see the same load.
-* ``warm_host_s``: the 12 FMUs for this machine's platform alone, zig, warm (median of R).
+* ``warm_host_s``: the 14 FMUs for this machine's platform alone, zig, warm (median of R).
 * ``system_host_s``: the same with the system compiler (``--compiler system``), median of R;
   skipped when there is none.
 * ``plant_host_s``: ``psmc build --plant examples/plants/arm2.toml`` (its 7 components x FMI 2
   and 3, 14 FMUs) for this machine's platform, in a subprocess with a fresh build cache
-  (PSMC_BUILD_DIR) and the warm zig cache: the FMUs' reference results (building/reference.py)
-  made from scratch, each family's loop recorded once per FMI version and every FMU replayed over
-  its whole default experiment (median of R).
+  (PSMC_BUILD_DIR) and the zig cache of the rows above (its C runtimes cached; the plant's objects
+  compiled anew in the first run): the FMUs' reference results (building/reference.py) made from
+  scratch, each family's loop recorded once per FMI version and every FMU replayed over its whole
+  default experiment in the C driver (median of R).
 
 Every row gives the wall time and the CPU time (this process's and its children's: the compilers,
 the subprocesses).
@@ -143,13 +144,13 @@ def measure(repeat, cold=True):
 
 
 LABELS = {
-    "cold_all_s": "12 FMUs x 5 platforms, zig, empty cache",
+    "cold_all_s": "14 FMUs x 5 platforms, zig, empty cache",
     "cold_host_s": "first psmc simulate: 3 FMUs, host platform, zig, empty cache",
-    "fresh_all_s": "12 FMUs x 5 platforms, zig, runtimes cached, objects anew",
-    "warm_all_s": "12 FMUs x 5 platforms, zig, warm cache",
-    "warm_host_s": "12 FMUs, host platform, zig, warm cache",
-    "system_host_s": "12 FMUs, host platform, system compiler",
-    "plant_host_s": "psmc build --plant arm2.toml: 14 FMUs, host platform, zig warm, reference results anew",
+    "fresh_all_s": "14 FMUs x 5 platforms, zig, runtimes cached, objects anew",
+    "warm_all_s": "14 FMUs x 5 platforms, zig, warm cache",
+    "warm_host_s": "14 FMUs, host platform, zig, warm cache",
+    "system_host_s": "14 FMUs, host platform, system compiler",
+    "plant_host_s": "psmc build --plant arm2.toml: 14 FMUs, host platform, zig, runtimes cached, reference results anew",
     "previous_s": "--previous checkout's build_all (subprocess)",
     "paired_zig_s": "this checkout's build_all, zig, warm (subprocess, paired)",
 }
