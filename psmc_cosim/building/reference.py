@@ -122,8 +122,9 @@ def write(root, component, version, partners):
     finally:
         inst.free()
     if len(outputs) == 0:
+        said = f"; it logged: {inst.messages[-1]}" if inst.messages else ""
         raise BuildError(f"the reference run of {component.name} (FMI {version}) failed at its start: "
-                         f"{failure.text([component.name], version, start, step)}")
+                         f"{failure.text([component.name], version, start, step)}{said}")
     if len(outputs) < len(points):
         times, stop = times[:len(outputs)], float(times[len(outputs) - 1])
         signals = signals[:len(outputs)] if signals is not None else None

@@ -22,7 +22,7 @@ import ctypes
 import numpy as np
 
 from ..errors import BuildError
-from . import reference_driver
+from . import fmu_log, reference_driver
 
 
 def refs(component, causality, version):
@@ -50,7 +50,13 @@ class Instance:
         self.out_vr, self.outputs = refs(component, "output", version)
         self.in_vr, self.inputs = refs(component, "input", version)
         f = self.fmu
-        f.instantiate()
+        self.messages = []      # the instance's log, kept quiet (a family that cannot start is no error of the build)
+        if version == 2:
+            self._callbacks, self._key = fmu_log.fmi2_callbacks(self.messages)
+            f.instantiate(callbacks=self._callbacks)
+        else:
+            self._key = None
+            f.instantiate(logMessage=fmu_log.fmi3_logger(self.messages))
         if version == 2:
             f.setupExperiment(startTime=start)
             f.enterInitializationMode()
@@ -63,6 +69,7 @@ class Instance:
         """Terminate (its status ignored: after a failed call the instance may refuse) and free the instance."""
         getattr(self.fmu.dll, f"fmi{self.version}Terminate")(ctypes.c_void_p(self.c))
         self.fmu.freeInstance()
+        fmu_log.forget(self._key)
 
 
 def record_points(n, every):

@@ -2,27 +2,24 @@
 FMU3Model for a Model Exchange plant) with its log messages collected and every failing call
 raised as FMUError carrying the FMU's own message.
 
-Each FMU file is extracted once per process; FMI 2 log messages reach one process-wide
-logger that files each message under its instance's key. The master (master.py) calls the
+Each FMU file is extracted once per process; the log messages are collected by `building.fmu_log`. The master (master.py) calls the
 FMI functions of the stepping loop through ``Slave.raw``, without ctypes conversion.
 """
 from __future__ import annotations
 
 import atexit
 import ctypes
-import itertools
 import os
 import shutil
 from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from fmpy import calloc, extract, free, read_model_description
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.fmi2 import FMU2Model
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
+from ..building import fmu_log
 from ..errors import PsmcError
 from . import wiring
 
@@ -60,21 +57,11 @@ class Slave:
         self.fmu = cls(guid=md.guid, unzipDirectory=self._unzipdir, instanceName=instance_name,
                        modelIdentifier=(md.coSimulation if kind == "cs" else md.modelExchange).modelIdentifier)
         if self.version == 2:
-            self._key = next(_FMI2_KEYS)
-            _FMI2_MESSAGES[self._key] = self.messages
-            cb = fmi2CallbackFunctions()
-            cb.logger = _FMI2_LOGGER
-            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            cb.componentEnvironment = self._key
-            self._callbacks = cb
-            self.call("instantiate", callbacks=cb)
+            self._callbacks, self._key = fmu_log.fmi2_callbacks(self.messages)
+            self.call("instantiate", callbacks=self._callbacks)
             self.call("setupExperiment", startTime=start)
         else:
-            self.call("instantiate", logMessage=lambda env, status, cat, msg: self._log(msg))
-
-    def _log(self, message):
-        self.messages.append(message.decode(errors="replace"))
+            self.call("instantiate", logMessage=fmu_log.fmi3_logger(self.messages))
 
     def call(self, method: str, *args: Any, **kwargs: Any) -> Any:
         """Call fmpy's method ``method``; an error status becomes FMUError.
@@ -142,24 +129,7 @@ class Slave:
             self.fmu.freeInstance()
         except Exception:
             pass
-        _FMI2_MESSAGES.pop(getattr(self, "_key", None), None)
-
-
-# FMI 2 log messages reach one logger that lives as long as the process and files each
-# message under the instance's componentEnvironment key. (fmpy's addLoggerProxy keeps a
-# single global Python callback, which a freed instance would leave dangling.) Our FMUs
-# pass the message fully formatted, with no '%' in it, so no variadic formatting is needed.
-_FMI2_MESSAGES = {}
-_FMI2_KEYS = itertools.count(1)
-
-
-def _fmi2_log(env, instance_name, status, category, message):
-    target = _FMI2_MESSAGES.get(env)
-    if target is not None:
-        target.append(message.decode(errors="replace"))
-
-
-_FMI2_LOGGER = fmi2CallbackLoggerTYPE(_fmi2_log)
+        fmu_log.forget(getattr(self, "_key", None))
 
 
 _EXTRACTED = {}
