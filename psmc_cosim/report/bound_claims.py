@@ -12,7 +12,7 @@ from ..cosim import scenarios
 from ..plants.symbols import wording
 from . import coords, robustness
 from .format import fmt
-from .records import CHANGED, FAILS, HOLDS, Claim, Section, is_psmc, run_param
+from .records import CHANGED, FAILS, HOLDS, Claim, Section, is_literal, is_psmc, run_param
 from .measure import settle_time
 
 
@@ -56,15 +56,60 @@ def e_bound_row(o, quick, i=0, n=1, key=None):
                 sup_e1=m["sup_e1_settled"], holds=m["sup_e1_settled"] <= bound_e1)
 
 
-def bound_rows(ctx):
-    """(s_rows, e_rows): the bound tables over the PSMC runs (no fault runs)."""
-    runs = [o for o in ctx.res.values() if is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS
-            and not robustness.is_robustness(o.run.key)]
+def _rows_of(ctx, runs):
+    """(s_rows, e_rows) of ``runs``, one row per (run, coordinate)."""
     n = coords.n_of(ctx)
     pairs = [(o, i, wording(n, o.run.key, f"{o.run.key} ({coords.label(ctx, i)})")) for o in runs for i in range(n)]
     s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o, i) if o.diverged_at is None else None, i, n, key)
                           for o, i, key in pairs) if r]
     return s_rows, [r for r in (e_bound_row(o, ctx.quick, i, n, key) for o, i, key in pairs) if r]
+
+
+def _psmc_runs(ctx, literal):
+    """The report's PSMC runs (no fault runs, no robustness sweep) with (``literal`` True) or without
+    the paper's literal surface."""
+    return [o for o in ctx.res.values() if is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS
+            and not robustness.is_robustness(o.run.key) and is_literal(o.run, ctx.quick) == literal]
+
+
+def bound_rows(ctx):
+    r"""(s_rows, e_rows): the bound tables over the PSMC runs of the working surface $e_3 = \hat f_1 - \ddot q_d$
+    (no fault runs). A run of the literal surface has no row here (`literal_rows`): both bounds are
+    derived from $\dot s = -k\,\mathrm{sgn}\,s - \lambda s + (C_2 + J_2) d$ and $\dot e_2 = -c_1 e_1 - c_2 e_2 + s + d$,
+    which hold for that surface only."""
+    return _rows_of(ctx, _psmc_runs(ctx, literal=False))
+
+
+def literal_rows(ctx):
+    """(s_rows, e_rows) of the literal surface's runs that did not diverge (the paper's plant's
+    diverges, a robot's at a coarse h may not): shown beside the bound claims, not counted."""
+    return _rows_of(ctx, _psmc_runs(ctx, literal=True))
+
+
+def _largest(rows, measured, bound):
+    return max((r[measured] / r[bound] for r in rows if r[bound] > 0), default=math.nan)
+
+
+def literal_note_s(ctx):
+    """What the claim on s says of the literal surface's rows ("" when there are none)."""
+    rows, _ = ctx.memo(literal_rows)
+    if not rows:
+        return ""
+    return (f"; not counted: the literal surface's {len(rows)} {coords.rows_of(ctx)}, where B has no premise: with "
+            "e3 = fhat1 - fhat1(x1d, x2d, x3, x4) the law does not make ds/dt = -k sgn s - lambda s + (C2 + J2) d "
+            f"(measured there: sup |w| up to {fmt(_largest(rows, 'sup_w', 'W'))} W, sup |s| up to "
+            f"{fmt(_largest(rows, 'sup_s', 'sampled'))} B)")
+
+
+def literal_note_e1(ctx):
+    """What the claim on e1 says of the literal surface's rows ("" when there are none)."""
+    _, rows = ctx.memo(literal_rows)
+    if not rows:
+        return ""
+    return (f"; not counted: the literal surface's {len(rows)} {coords.rows_of(ctx)}, where the bound has no premise: "
+            "de2/dt = -c1 e1 - c2 e2 + (s + d) needs e3 = fhat1 - qdd_d, and the literal e3 adds the input "
+            f"fhat1(x1d, x2d, x3, x4) - qdd_d, which kappa omits (measured there: sup |e1| up to "
+            f"{fmt(_largest(rows, 'sup_e1', 'bound'))} times the bound)")
 
 
 def theorem_1_literal(ctx):
@@ -81,7 +126,8 @@ def sampled_bound_s(ctx):
     n_ok = sum(r["holds"] for r in s_rows)
     return Claim("s is uniformly ultimately bounded (sampled-data bound B, derived below)", "Theorem 1, eq. (16)",
                  "measured sup |s| after reaching <= B = max(k h + W, (W - k h)/(lambda h))",
-                 f"{n_ok} of {len(s_rows)} {coords.rows_of(ctx)} within B" + coords.worst(ctx, s_rows, "sup_s", "sampled"),
+                 f"{n_ok} of {len(s_rows)} {coords.rows_of(ctx)} within B" + coords.worst(ctx, s_rows, "sup_s", "sampled")
+                 + literal_note_s(ctx),
                  CHANGED if n_ok == len(s_rows) else FAILS,
                  r"measured $\sup |s|$ after reaching $\le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$"), None
 
@@ -91,7 +137,8 @@ def bound_e1(ctx):
     n_e = sum(r["holds"] for r in e_rows)
     return Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
                  "measured sup |e1| (5 time constants after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
-                 f"{n_e} of {len(e_rows)} {coords.rows_of(ctx)} within the bound" + coords.worst(ctx, e_rows, "sup_e1", "bound"),
+                 f"{n_e} of {len(e_rows)} {coords.rows_of(ctx)} within the bound" + coords.worst(ctx, e_rows, "sup_e1", "bound")
+                 + literal_note_e1(ctx),
                  HOLDS if n_e == len(e_rows) and e_rows else FAILS,
                  r"measured $\sup |e_1|$ (5 time constants after reaching) $\le \kappa \|g\|_1$, $\kappa = \sup |s + d|$"), None
 

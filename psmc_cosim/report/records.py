@@ -142,6 +142,17 @@ def is_psmc(run):
     return run.controller.endswith("PSMC")
 
 
+LITERAL = 1
+r"""The PSMC's ``surface`` value of the paper's literal $e_3 = \hat f_1 - \hat f_1(x_{1d}, x_{2d}, x_3, x_4)$ (0: the
+working $e_3 = \hat f_1 - \ddot q_d$)."""
+
+
+def is_literal(run, quick):
+    r"""Whether the run's PSMC uses the paper's literal surface, under which the bounds of
+    bound_claims.py (derived from $\dot s = -k\,\mathrm{sgn}\,s - \lambda s + (C_2 + J_2) d$) have no premise."""
+    return is_psmc(run) and run.system(quick).get("controller.surface") in (LITERAL, "literal")
+
+
 def max_error(o):
     """max |q - q_d| over every step from t0 = min(1 s, half the run) on (the Monitor's)."""
     return o.monitor["max_error"]
