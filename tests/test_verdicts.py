@@ -117,6 +117,36 @@ def test_e_bound_row_needs_time_to_settle_after_reaching():
     assert bound_claims.e_bound_row(e_outcome(0.1, 0.0, diverged_at=1.0), False) is None
 
 
+def test_bound_claims_count_the_working_surface_and_name_the_literal_surfaces_rows():
+    """A run of the literal surface (a robot at h = 1 ms tracks there, the paper's plant diverges) has
+    no premise for B (its ds/dt is not -k sgn s - lambda s + g d) nor for kappa ||g||_1: its rows are
+    not counted, and the claims say so with its measured sup |w| / W, sup |s| / B and sup |e1| / bound.
+    The working run is within both bounds, the literal one 3 times above: the verdicts hold."""
+    e = dict(jumps=0, kappa=0.01)
+    base = S_MONITOR | e | dict(reaching_time=0.1)
+    working = outcome("sine", monitor=base | dict(sup_e1_settled=0.5 * e_bound()))
+    B = s_bound(working)
+    working.monitor["sup_s"] = 0.5 * B
+    literal = outcome("sine_literal", monitor=base | dict(sup_s=3.0 * B, sup_w=4.0, sup_e1_settled=3.0 * e_bound()),
+                      overrides={"controller.surface": "literal"})
+    W = bounds.step_perturbation(1e-5, 3.0, 9.0, *(working.run.system().get(f"controller.{g}") for g in ("P", "D", "c1")),
+                                 1.0 / working.run.system().get("controller.m_hat"), 20.0, 1e-3, 1.0)
+    ctx = ctx_of(working, literal)
+    s_rows, e_rows = bound_claims.bound_rows(ctx)
+    assert [r["key"] for r in s_rows] == [r["key"] for r in e_rows] == ["sine"]
+    assert [r["key"] for r in ctx.memo(bound_claims.literal_rows)[0]] == ["sine_literal"]
+    s_claim, _ = bound_claims.sampled_bound_s(ctx)
+    assert s_claim.verdict == CHANGED
+    assert s_claim.number == ("1 of 1 runs within B; not counted: the literal surface's runs (1), where B has no premise: with "
+                              "e3 = fhat1 - fhat1(x1d, x2d, x3, x4) the law does not make ds/dt = -k sgn s - lambda s + (C2 + J2) d "
+                              f"(measured there: sup |w| up to {4.0 / W:.3g} W, sup |s| up to 3 B)")
+    e_claim, _ = bound_claims.bound_e1(ctx)
+    assert e_claim.verdict == HOLDS and e_claim.number.startswith("1 of 1 runs within the bound; not counted: the literal ")
+    assert e_claim.number.endswith("(measured there: sup |e1| up to 3 times the bound)")
+    alone = ctx_of(outcome("sine", monitor=working.monitor))
+    assert "not counted" not in bound_claims.sampled_bound_s(alone)[0].number
+
+
 # ---------------------------------------------------------------- the report's claims
 class Spec:
     """A scalar plant spec's [controller] table (Context.gains reads it)."""

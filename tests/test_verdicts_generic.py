@@ -118,6 +118,40 @@ def test_proxy_chatters_more_than_ten_times_the_plant_on_every_coordinate(ci_p, 
                                                     "elbow: chattering index of p", "elbow: chattering index of q"]
 
 
+def steady_outcome(eps_p, eps_q, h=1e-3):
+    """The sine of a 2-coordinate plant report whose Monitor found C(p) = C(q) (the reference's own
+    index) and whose every-step steady stretch holds p = q_d + eps_p (-1)^k, q = q_d + eps_q (-1)^k
+    about a 2 s sine of 0.3 rad, at step h (the Monitor's window: 100 steps, 101 samples)."""
+    t = 0.9 + h * np.arange(501)
+    qd = 0.3 * np.sin(np.pi * t)
+    flip = (-1.0) ** np.arange(t.size)
+    cols = {}
+    for i in range(2):
+        cols |= {f"reference.q_d[{i + 1}]": qd, f"plant.q[{i + 1}]": qd + eps_q[i] * flip,
+                 f"controller.p[{i + 1}]": qd + eps_p[i] * flip}
+    o = outcome("sine", 2, per_coordinate("chattering_p", (2.5e-3, 2.5e-3)) | per_coordinate("chattering_q", (2.5e-3, 2.5e-3)))
+    o.windows, o.step = [(plant_claims.STEADY, pd.DataFrame(cols, index=pd.Index(t, name="time")))], h
+    return o
+
+
+@pytest.mark.parametrize("eps_p,expected", [((11e-6, 12e-6), HOLDS), ((9e-6, 12e-6), FAILS), ((12e-6, 1e-6), FAILS)])
+def test_proxy_chattering_is_measured_with_the_reference_removed_on_the_steady_stretch(eps_p, expected):
+    """An alternating +-eps at every step over a moving average of n = 101 samples has the index
+    2 eps (1 - 1/n) / h exactly; a sine is linear in the residual, so removing q_d leaves that alone.
+    C(q - q_d) = 2e-6 (100/101) / 1e-3 on both coordinates (eps_q = 1e-6); the Monitor's equal C(p),
+    C(q) (the sine's own index at that window) would fail every case."""
+    o = steady_outcome(eps_p, (1e-6, 1e-6))
+    claim, section = plant_claims.proxy_vs_plant_chattering(ctx_of(2, o))
+    assert claim.verdict == expected
+    c = [2.0 * e * (100 / 101) / 1e-3 for e in (*eps_p, 1e-6)]
+    assert claim.number.startswith(f"shoulder: C(p - q_d) = {c[0]:.3g} rad/s, C(q - q_d) = {c[2]:.3g} rad/s; "
+                                   f"elbow: C(p - q_d) = {c[1]:.3g} rad/s, C(q - q_d) = {c[2]:.3g} rad/s; q_d removed, "
+                                   "every step of t = 0.9-1.4 s, W = 0.1 s: C(q_d) alone is ")
+    assert claim.number.endswith("the Monitor's C(p) = 0.0025 rad/s and C(q) = 0.0025 rad/s over the run measure the "
+                                 "reference, which a moving average over W does not remove")
+    assert ("shoulder: chattering index of p - q_d (steady stretch)", f"{c[0]:.3g} rad/s") in section.rows
+
+
 def test_proxy_chattering_on_a_diverged_run_fails_without_a_section():
     o = outcome("sine", 2, {"chattering_p": 2.75, "chattering_q": 0.25, "max_error": 0.0}, diverged_at=0.4)
     claim, section = plant_claims.proxy_vs_plant_chattering(ctx_of(2, o))
@@ -165,6 +199,7 @@ def test_the_plant_reports_claim_on_s_carries_the_section_of_s_and_u():
     ctx = ctx_of(2, outcome("sine", 2, monitor))
     ctx.cache[bound_claims.bound_rows] = ([dict(key="sine (shoulder)", holds=True, sup_s=0.5, sampled=1.0),
                                           dict(key="sine (elbow)", holds=False, sup_s=2.0, sampled=1.0)], [])
+    ctx.cache[bound_claims.literal_rows] = ([], [])   # no run of the literal surface: nothing said of it
     claim, section = bound_claims.sampled_bound_s(ctx)
     assert section is None and claim.verdict == FAILS
     assert claim.number == "1 of 2 (run, coordinate) rows within B; largest sup |s| / bound: shoulder 0.5, elbow 2"

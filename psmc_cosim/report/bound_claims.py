@@ -95,7 +95,7 @@ def literal_note_s(ctx):
     rows, _ = ctx.memo(literal_rows)
     if not rows:
         return ""
-    return (f"; not counted: the literal surface's {len(rows)} {coords.rows_of(ctx)}, where B has no premise: with "
+    return (f"; not counted: the literal surface's {coords.rows_of(ctx)} ({len(rows)}), where B has no premise: with "
             "e3 = fhat1 - fhat1(x1d, x2d, x3, x4) the law does not make ds/dt = -k sgn s - lambda s + (C2 + J2) d "
             f"(measured there: sup |w| up to {fmt(_largest(rows, 'sup_w', 'W'))} W, sup |s| up to "
             f"{fmt(_largest(rows, 'sup_s', 'sampled'))} B)")
@@ -106,7 +106,7 @@ def literal_note_e1(ctx):
     _, rows = ctx.memo(literal_rows)
     if not rows:
         return ""
-    return (f"; not counted: the literal surface's {len(rows)} {coords.rows_of(ctx)}, where the bound has no premise: "
+    return (f"; not counted: the literal surface's {coords.rows_of(ctx)} ({len(rows)}), where the bound has no premise: "
             "de2/dt = -c1 e1 - c2 e2 + (s + d) needs e3 = fhat1 - qdd_d, and the literal e3 adds the input "
             f"fhat1(x1d, x2d, x3, x4) - qdd_d, which kappa omits (measured there: sup |e1| up to "
             f"{fmt(_largest(rows, 'sup_e1', 'bound'))} times the bound)")

@@ -10,10 +10,12 @@ from __future__ import annotations
 import math
 
 from ..analysis import metrics
+from ..cosim import scenarios
 from ..plants.symbols import wording
 from . import coords
 from .bound_claims import bound_e1, sampled_bound_s
 from .format import FORMULAS_TEX, fmt, tex_g, time_plot
+from .plotted import STEADY
 from .records import FAILS, HOLDS, Claim, Section
 from .shared_claims import hurwitz_m, literal_vs_working_surface, proxy_mass_arbitrary, proxy_vs_plant
 
@@ -64,22 +66,76 @@ def _tracking_sections(ctx, sine, k1, e, e1):
                    "".join(svgs), rows)
 
 
+def stretch_chattering(o, n):
+    r"""The chattering indices with the reference removed, $C(p_i - q_{d,i})$ and $C(q_i - q_{d,i})$, and
+    $C(q_{d,i})$ itself, on the run's every-step steady stretch, with the Monitor's window $W$ (the
+    same number of steps of $h$ as at the paper's step). A moving average over $W$ leaves of a sine
+    $A \sin 2\pi f t$ the residual index $4 A f\,(1 - \mathrm{sinc}(\pi f W))$: at $h = 1$ ms ($W = 0.1$ s) and
+    a 2 s sine of 0.3 rad that is 2.5e-3 rad/s, above the proxy's switching, so $C(p)$ and $C(q)$ of the
+    signals themselves compare the reference with itself; $q_d$ is smooth and common to both, and
+    removing it leaves what switches.
+
+    Returns:
+        ([(C(p - q_d), C(q - q_d), C(q_d)) per coordinate], (t_first, t_last), W), or None when the run
+        has no such stretch (or one shorter than W).
+    """
+    from .measure import CHATTER_WINDOW
+
+    frame = next((w for label, w in o.windows if STEADY in label), None)
+    cols = [tuple(coords.name(b, i, n) for b in ("controller.p", "plant.q", "reference.q_d")) for i in range(n)]
+    if frame is None or not o.step or any(c not in frame for cs in cols for c in cs):
+        return None
+    t, window = frame.index.to_numpy(), CHATTER_WINDOW * o.step / scenarios.PAPER_STEP
+    try:
+        out = [tuple(metrics.chattering_index(t, x, window) for x in (frame[p] - frame[qd], frame[q] - frame[qd], frame[qd]))
+               for p, q, qd in cols]
+    except ValueError:   # the stretch is shorter than the window
+        return None
+    return out, (float(t[0]), float(t[-1])), window
+
+
+def _span(xs, unit):
+    """'a UNIT' of equal numbers, else 'min-max UNIT'."""
+    return f"{fmt(xs[0]) if len(set(xs)) == 1 else f'{fmt(min(xs))}-{fmt(max(xs))}'} {unit}".rstrip()
+
+
+def _chattering_text(ctx, o, n, units):
+    """(verdict, number, stretch) of the chattering claim on run ``o`` (not diverged): on the stretch
+    with q_d removed when the run has one, else the Monitor's C(p), C(q) over the run."""
+    ci_p, ci_q = _per_coordinate(o, "chattering_p", n), _per_coordinate(o, "chattering_q", n)
+    stretch = stretch_chattering(o, n)
+    if stretch is None:
+        e1 = wording(n, f", max |e1| = {fmt(o.monitor.get(coords.name('max_error', 0, n), math.nan), 'm')}", "")
+        return (HOLDS if all(ci_p[i] > 10 * ci_q[i] for i in range(n)) else FAILS,
+                coords.listing(ctx, [f"C(p) = {fmt(ci_p[i], units[i])}, C(q) = {fmt(ci_q[i], units[i])}{e1}" for i in range(n)]),
+                None)
+    c, (t0, t1), window = stretch
+    number = coords.listing(ctx, [f"C(p - q_d) = {fmt(c[i][0], units[i])}, C(q - q_d) = {fmt(c[i][1], units[i])}"
+                                  for i in range(n)])
+    unit = units[0] if len(set(units)) == 1 else ""
+    number += (f"; q_d removed, every step of t = {t0:g}-{t1:g} s, W = {window:.3g} s: C(q_d) alone is "
+               f"{_span([x[2] for x in c], unit)} there, so the Monitor's C(p) = {_span(ci_p, unit)} and "
+               f"C(q) = {_span(ci_q, unit)} over the run measure the reference, which a moving average over W does not remove")
+    return HOLDS if all(x[0] > 10 * x[1] for x in c) else FAILS, number, c
+
+
 def proxy_vs_plant_chattering(ctx):
     """On the sine with the paper's k, the proxy takes the switching, the plant does not:
-    C(p_i) > 10 C(q_i) on every coordinate i, with each coordinate's plot (one coordinate: the paper
-    report's check, `shared_claims.chattering_check`, whose number adds max |e1|). A run that
-    diverged has no chattering to compare: the claim fails (and, of several coordinates, has no section)."""
+    C(p_i - q_d,i) > 10 C(q_i - q_d,i) on every coordinate i on the run's every-step stretch
+    (`stretch_chattering`; without one, C(p_i) > 10 C(q_i) by the Monitor over the run), with each
+    coordinate's plot (one coordinate: the texts of the paper report's check,
+    `shared_claims.chattering_check`, whose number adds max |e1|). A run that diverged has no
+    chattering to compare: the claim fails (and, of several coordinates, has no section)."""
     o, n = ctx.res["sine"], coords.n_of(ctx)
     k = coords.param(o.run, ctx.quick, "controller.k", 0)
     u = [coords.unit(ctx, "qd", i, "m/s") for i in range(n)]
+    stretch = None
     if o.diverged_at is not None:   # no chattering to compare
         verdict, number, *_ = proxy_vs_plant(o)
         ci_p = ci_q = [math.nan] * n
     else:
         ci_p, ci_q = _per_coordinate(o, "chattering_p", n), _per_coordinate(o, "chattering_q", n)
-        verdict = HOLDS if all(ci_p[i] > 10 * ci_q[i] for i in range(n)) else FAILS
-        e1 = wording(n, f", max |e1| = {fmt(o.monitor.get(coords.name('max_error', 0, n), math.nan), 'm')}", "")
-        number = coords.listing(ctx, [f"C(p) = {fmt(ci_p[i], u[i])}, C(q) = {fmt(ci_q[i], u[i])}{e1}" for i in range(n)])
+        verdict, number, stretch = _chattering_text(ctx, o, n, u)
     svgs, rows = [], []
     for i in range(n):
         svgs.append(time_plot([o.signal("p (proxy)", coords.name("controller.p", i, n)),
@@ -87,6 +143,10 @@ def proxy_vs_plant_chattering(ctx):
                               coords.titled(ctx, i, f"k = {k:g}")))
         rows += [(f"{coords.prefix(ctx, i)}chattering index of p", fmt(ci_p[i], u[i])),
                  (f"{coords.prefix(ctx, i)}chattering index of q", fmt(ci_q[i], u[i]))]
+        rows += [] if stretch is None else [(f"{coords.prefix(ctx, i)}chattering index of p - q_d (steady stretch)",
+                                             fmt(stretch[i][0], u[i])),
+                                            (f"{coords.prefix(ctx, i)}chattering index of q - q_d (steady stretch)",
+                                             fmt(stretch[i][1], u[i]))]
     claim = Claim(CHATTERS, "Section III", metrics.FORMULAS["chattering_index"] + f"; k = {k:g}" + wording(n, "", ", each coordinate"),
                   number, verdict, FORMULAS_TEX["chattering_index"] + f"; $k = {tex_g(k)}$")
     section = Section("Proxy vs plant", "p chatters, q does not" + wording(n, "", ", on every coordinate"), "".join(svgs), rows)

@@ -16,6 +16,7 @@ from ..plants.symbols import wording
 # numbers from the Monitor on every step, the plots (and the trace-level numbers) from a trace
 # recorded every RECORD_EVERY-th step.
 RECORD_EVERY = 100
+STEADY = "steady stretch (Figs. 8-9)"   # the label of the every-step window at the Monitor's t0
 
 # The plots' exact envelopes: an Envelope FMU (instance "envelope") in each plotted run's container
 # takes these channels (x_i, or x_i - y_i) and gives their min and max over every step of each
@@ -159,7 +160,7 @@ def events(system, stop):
             shape = int(per_coordinate(system.get("reference.shape"))[i])
             t = _first_crossing(system, _element(params.get("q_wall", math.inf), i), stop, i) if shape == 0 else None
             out += [(t, "fault: q_d reaches the wall")] if t is not None else []
-    out.append((min(1.0, stop / 2), "steady stretch (Figs. 8-9)"))
+    out.append((min(1.0, stop / 2), STEADY))
     return [(t, label) for t, label in out if 0.0 <= t < stop]
 
 
