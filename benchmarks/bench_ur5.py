@@ -128,12 +128,24 @@ def tune_row(folder, trials):
     assert code == 0, f"psmc tune exited {code}"
     import pandas as pd
 
-    rows = pd.read_parquet(folder / "trials.parquet")
-    done = rows[rows["feasible"]] if "feasible" in rows else rows
-    best = done.sort_values("sine.max_e1").iloc[0]
+    return [tune_summary(pd.read_parquet(folder / "trials.parquet"), seconds)]
+
+
+def tune_summary(rows, seconds):
+    """The tune table's row of the trials ``rows`` (a DataFrame, the study's parquet): the best feasible
+    trial's c1, c2 and max |e1|; when no trial was feasible, a row that says so with the trials' most
+    common reasons (count × reason)."""
+    from collections import Counter
+
+    done = rows[rows["feasible"].astype(bool)] if "feasible" in rows else rows
     rejected = int((rows["reason"].astype(str).str.startswith("rejected")).sum()) if "reason" in rows else 0
-    return [[len(rows), rejected, f"{best['controller.c1']:.4g}", f"{best['controller.c2']:.4g}",
-             f"{best['sine.max_e1']:.3g}", f"{seconds:.0f} s"]]
+    if done.empty:
+        reasons = Counter(str(r) or "no reason recorded" for r in rows["reason"]) if "reason" in rows else Counter()
+        why = "; ".join(f"{n} × {r}" for r, n in reasons.most_common(3)) or "no reason recorded"
+        return [len(rows), rejected, "-", "-", f"no trial was feasible ({why})", f"{seconds:.0f} s"]
+    best = done.sort_values("sine.max_e1").iloc[0]
+    return [len(rows), rejected, f"{best['controller.c1']:.4g}", f"{best['controller.c2']:.4g}",
+            f"{best['sine.max_e1']:.3g}", f"{seconds:.0f} s"]
 
 
 def export_rows(folder, platforms):
