@@ -119,6 +119,47 @@ def step_perturbation(h: float, sup_gd: float, g_max: float, P: float, D: float,
                                        + g_max * (P * b_hat) * sup_slip + (c1 + P * b_hat) * sup_qdd)
 
 
+def coupled_step_perturbation(h: float, i: int, sup_gd: float, g_max: float, c1: float, b_abs: ArrayLike,
+                              P: ArrayLike, D: ArrayLike, sup_proxy_acc: ArrayLike, sup_slip: ArrayLike,
+                              sup_qdd: ArrayLike) -> float:
+    r"""$W_i$ of coordinate $i$ of $n$: `step_perturbation` with the joints' couplings.
+
+    For $n$ coordinates the drift terms of the module docstring are vectors: $J_3 \dot x_4 = \hat B P \dot x_4$,
+    the coupling force $A \hat B\,(u_k - f_{PD}(t))$ with $A = C_2 + J_2$, and $\hat B P \ddot q$. With
+    $\bar B_{ij} = \sup \lvert \hat B_{ij} \rvert$ and $\bar g_i = \sup \sum_j \lvert A_{ij} \rvert$ (the Monitor's sup_g),
+
+    $$W_i = h \sup\lvert (A d)_i \rvert + \frac{h^2}{2} \Big[ \sum_j \bar B_{ij} P_j \sup\lvert \dot x_{4,j} \rvert
+    + \bar g_i \max_l \sum_j \bar B_{lj} \big( D_j \sup\lvert \dot x_{4,j} \rvert + P_j \sup\lvert x_{4,j} - x_{2,j} \rvert \big)
+    + c_{1,i} \sup\lvert \ddot q_i \rvert + \sum_j \bar B_{ij} P_j \sup\lvert \ddot q_j \rvert \Big],$$
+
+    since $\lvert (\hat B v)_i \rvert \le \sum_j \bar B_{ij} \lvert v_j \rvert$ and
+    $\lvert (A \hat B v)_i \rvert \le \bar g_i \max_l \lvert (\hat B v)_l \rvert$. Coordinate $i$ thus reads the other
+    joints' $P_j \sup\lvert \dot x_{4,j} \rvert$ through $\hat B$: its own $P_i$, $\sup\lvert \dot x_{4,i} \rvert$ and the row sum
+    $\sum_j \bar B_{ij}$ (`step_perturbation` per coordinate) are no bound when a stiffer joint $j$ couples into $i$.
+    For $n = 1$ ($\bar B = \sup\lvert \hat b \rvert$) it is `step_perturbation`.
+
+    Args:
+        h: The sample time (s).
+        i: The coordinate (0-based).
+        sup_gd: $\sup \sum_j \lvert A_{ij} \rvert \lvert d_j \rvert$ of coordinate i (the Monitor's sup_gd).
+        g_max: $\bar g_i$.
+        c1: Coordinate i's $c_1$.
+        b_abs: (n, n): $\bar B_{lj}$, the entrywise suprema of $\lvert \hat B \rvert$.
+        P: (n,): the PD coupling's stiffness per coordinate.
+        D: (n,): its damping.
+        sup_proxy_acc: (n,): $\sup\lvert \dot x_{4,j} \rvert$.
+        sup_slip: (n,): $\sup\lvert x_{4,j} - x_{2,j} \rvert$.
+        sup_qdd: (n,): $\sup\lvert \ddot q_j \rvert$.
+
+    Returns:
+        $W_i$, in the units of s.
+    """
+    B = np.atleast_2d(np.asarray(b_abs, dtype=float))
+    P, D, acc, slip, qdd = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (P, D, sup_proxy_acc, sup_slip, sup_qdd))
+    coupling = float(np.max(B @ (D * acc + P * slip)))
+    return float(h * sup_gd + 0.5 * h * h * (B[i] @ (P * acc) + g_max * coupling + c1 * qdd[i] + B[i] @ (P * qdd)))
+
+
 def sampled_bound(h: float, k: float, lam: float, W: float) -> float:
     r"""$B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$: the invariant band of the sampled loop.
 

@@ -16,18 +16,27 @@ from .records import CHANGED, FAILS, HOLDS, Claim, Section, is_literal, is_psmc,
 from .measure import settle_time
 
 
-def s_bound_rows(o, quick, b_hat=None, i=0, n=1, key=None):
+def s_bound_rows(o, quick, b_hat=None, i=0, n=1, key=None, b_abs=None):
     """Bound check on s for one PSMC run (coordinate i of n, its own gains and Monitor numbers):
     literal (16), continuous, sampled, measured; ``b_hat`` is sup |b̂| over the run (default
-    1/m_hat, the built-in plant's; coordinate i's row sum of |B̂| for several coordinates). The sups are the
-    Monitor's, over every step after each stretch's reaching time. ``key`` names the row (the run's)."""
+    1/m_hat, the built-in plant's). For several coordinates with ``b_abs`` (the (n, n) suprema of
+    |B̂_lj| over the run, `Context.b_hat_abs`), W is the coupled one
+    (`analysis.bounds.coupled_step_perturbation`: coordinate i reads every joint's P_j, sup |ẋ4_j|
+    through B̂). The sups are the Monitor's, over every step after each stretch's reaching time.
+    ``key`` names the row (the run's)."""
     run, m = o.run, coords.monitor(o.monitor, i, n)
     if o.diverged_at is not None or not math.isfinite(m["reaching_time"]):
         return None
     k, lam, P, D, c1 = (coords.param(run, quick, f"controller.{g}", i) for g in ("k", "lambda", "P", "D", "c1"))
     b_hat = 1.0 / run_param(run, quick, "controller.m_hat") if b_hat is None else b_hat
     h = run.step
-    W = bounds.step_perturbation(h, m["sup_gd"], m["sup_g"], P, D, c1, b_hat, m["sup_acc"], m["sup_slip"], m["sup_qdd"])
+    if n > 1 and b_abs is not None:
+        every = [coords.monitor(o.monitor, j, n) for j in range(n)]
+        gains = {g: [coords.param(run, quick, f"controller.{g}", j) for j in range(n)] for g in ("P", "D")}
+        W = bounds.coupled_step_perturbation(h, i, m["sup_gd"], m["sup_g"], c1, b_abs, gains["P"], gains["D"],
+                                             *([x[b] for x in every] for b in ("sup_acc", "sup_slip", "sup_qdd")))
+    else:
+        W = bounds.step_perturbation(h, m["sup_gd"], m["sup_g"], P, D, c1, b_hat, m["sup_acc"], m["sup_slip"], m["sup_qdd"])
     B = bounds.sampled_bound(h, k, lam, W)
     sup_s, sup_w = m["sup_s"], m["sup_w"]
     return dict(key=run.key if key is None else key, h=h, k=k, reach=m["reaching_time"], sup_s=sup_s, sup_d=m["sup_d"], g_max=m["sup_g"],
@@ -60,7 +69,8 @@ def _rows_of(ctx, runs):
     """(s_rows, e_rows) of ``runs``, one row per (run, coordinate)."""
     n = coords.n_of(ctx)
     pairs = [(o, i, wording(n, o.run.key, f"{o.run.key} ({coords.label(ctx, i)})")) for o in runs for i in range(n)]
-    s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o, i) if o.diverged_at is None else None, i, n, key)
+    b_abs = {id(o): ctx.b_hat_abs(o) for o in runs if n > 1 and o.diverged_at is None}
+    s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o, i) if o.diverged_at is None else None, i, n, key, b_abs.get(id(o)))
                           for o, i, key in pairs) if r]
     return s_rows, [r for r in (e_bound_row(o, ctx.quick, i, n, key) for o, i, key in pairs) if r]
 

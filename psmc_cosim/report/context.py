@@ -98,6 +98,26 @@ class Context:
         b = plant_spec.evaluate(self.spec.b_hat, values, o.col("plant.q"), o.col("plant.qd"))
         return float(np.max(np.abs(b)))
 
+    def b_hat_abs(self, o: Outcome) -> np.ndarray:
+        r"""$\bar B_{lj} = \sup \lvert \hat B_{lj} \rvert$, entry by entry, over the box of $(q, \dot q)$ the run visited
+        (its min..max of each, the points of `b_hat`), for the coupled $W_i$ of several coordinates
+        (`analysis.bounds.coupled_step_perturbation`).
+
+        Args:
+            o: The run's outcome.
+
+        Returns:
+            The (n, n) suprema.
+        """
+        from ..plants.numeric import box_points, view  # here: sympy stays out of the report's import
+
+        nv, n = view(self.spec, {}), coords.n_of(self)
+        lo = np.array([(o.monitor[coords.name("min_q", i, n)], o.monitor[coords.name("min_qd", i, n)]) for i in range(n)])
+        hi = np.array([(o.monitor[coords.name("max_q", i, n)], o.monitor[coords.name("max_qd", i, n)]) for i in range(n)])
+        q, qd = box_points(nv, lo, hi, 21)
+        B_hat = np.abs(nv.model(q, qd)[1])
+        return B_hat.reshape(n, n, -1).max(axis=2)
+
 
 def evaluate(res: dict[str, Outcome], quick: bool, checks: Sequence[Callable] = PAPER_CHECKS,
              ctx: Context | None = None) -> tuple[list[Claim], list[Section], list, list]:
