@@ -133,15 +133,22 @@ def tune_row(folder, trials):
 
 def tune_summary(rows, seconds):
     """The tune table's row of the trials ``rows`` (a DataFrame, the study's parquet): the best feasible
-    trial's c1, c2 and max |e1|; when no trial was feasible, a row that says so with the trials' most
-    common reasons (count × reason)."""
+    trial's c1, c2 and max |e1|; when no trial was feasible, a row that says so with the trials'
+    reasons counted by their kind (the reason's text up to its second colon, e.g. "rejected:
+    reaching") and the detail of the most common kind's shortest reason, cut at 200 characters."""
     from collections import Counter
 
     done = rows[rows["feasible"].astype(bool)] if "feasible" in rows else rows
     rejected = int((rows["reason"].astype(str).str.startswith("rejected")).sum()) if "reason" in rows else 0
     if done.empty:
-        reasons = Counter(str(r) or "no reason recorded" for r in rows["reason"]) if "reason" in rows else Counter()
-        why = "; ".join(f"{n} × {r}" for r, n in reasons.most_common(3)) or "no reason recorded"
+        reasons = [str(r) for r in rows["reason"] if str(r)] if "reason" in rows else []
+        kind_of = {r: ":".join(r.split(":")[:2]).strip() for r in reasons}
+        kinds = Counter(kind_of[r] for r in reasons)
+        why = "; ".join(f"{n} × {kind}" for kind, n in kinds.most_common(3)) or "no reason recorded"
+        if reasons:
+            first = min((r for r in reasons if kind_of[r] == kinds.most_common(1)[0][0]), key=len)
+            detail = first[len(kind_of[first]) + 1:].strip()
+            why += f"; the shortest: {detail[:200]}{'…' if len(detail) > 200 else ''}" if detail else ""
         return [len(rows), rejected, "-", "-", f"no trial was feasible ({why})", f"{seconds:.0f} s"]
     best = done.sort_values("sine.max_e1").iloc[0]
     return [len(rows), rejected, f"{best['controller.c1']:.4g}", f"{best['controller.c2']:.4g}",

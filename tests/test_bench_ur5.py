@@ -20,8 +20,13 @@ def test_the_best_feasible_trial_is_the_one_of_least_max_e1():
     assert tune_summary(rows, 12.4) == [3, 1, "300", "30", "0.001", "12 s"]
 
 
-def test_no_feasible_trial_is_a_row_with_the_reasons():
-    rows = trials([False, False, False], ["rejected: reaching k < W", "diverged at t = 0.1 s", "rejected: reaching k < W"],
-                  [float("nan")] * 3)
-    assert tune_summary(rows, 3.0) == [3, 2, "-", "-", "no trial was feasible (2 × rejected: reaching k < W; "
-                                       "1 × diverged at t = 0.1 s)", "3 s"]
+def test_no_feasible_trial_is_a_row_with_the_reasons_by_kind():
+    rows = trials([False, False, False], ["rejected: reaching: W_2 >= 1950 vs k = 951 FAILS", "diverged at t = 0.1 s",
+                                          "rejected: reaching: W_2 >= 3438.9 vs k = 951 FAILS"], [float("nan")] * 3)
+    assert tune_summary(rows, 3.0) == [3, 2, "-", "-", "no trial was feasible (2 × rejected: reaching; 1 × diverged at t = 0.1 s; "
+                                       "the shortest: W_2 >= 1950 vs k = 951 FAILS)", "3 s"]
+
+
+def test_a_long_reason_is_cut_at_200_characters():
+    rows = trials([False], ["rejected: reaching: " + "x" * 250], [float("nan")])
+    assert tune_summary(rows, 1.0)[4] == "no trial was feasible (1 × rejected: reaching; the shortest: " + "x" * 200 + "…)"
