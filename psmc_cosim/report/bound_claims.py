@@ -12,22 +12,31 @@ from ..cosim import scenarios
 from ..plants.symbols import wording
 from . import coords, robustness
 from .format import fmt
-from .records import CHANGED, FAILS, HOLDS, Claim, Section, is_psmc, run_param
+from .records import CHANGED, FAILS, HOLDS, Claim, Section, is_literal, is_psmc, run_param
 from .measure import settle_time
 
 
-def s_bound_rows(o, quick, b_hat=None, i=0, n=1, key=None):
+def s_bound_rows(o, quick, b_hat=None, i=0, n=1, key=None, b_abs=None):
     """Bound check on s for one PSMC run (coordinate i of n, its own gains and Monitor numbers):
     literal (16), continuous, sampled, measured; ``b_hat`` is sup |b̂| over the run (default
-    1/m_hat, the built-in plant's; coordinate i's row sum of |B̂| for several coordinates). The sups are the
-    Monitor's, over every step after each stretch's reaching time. ``key`` names the row (the run's)."""
+    1/m_hat, the built-in plant's). For several coordinates with ``b_abs`` (the (n, n) suprema of
+    |B̂_lj| over the run, `Context.b_hat_abs`), W is the coupled one
+    (`analysis.bounds.coupled_step_perturbation`: coordinate i reads every joint's P_j, sup |ẋ4_j|
+    through B̂). The sups are the Monitor's, over every step after each stretch's reaching time.
+    ``key`` names the row (the run's)."""
     run, m = o.run, coords.monitor(o.monitor, i, n)
     if o.diverged_at is not None or not math.isfinite(m["reaching_time"]):
         return None
     k, lam, P, D, c1 = (coords.param(run, quick, f"controller.{g}", i) for g in ("k", "lambda", "P", "D", "c1"))
     b_hat = 1.0 / run_param(run, quick, "controller.m_hat") if b_hat is None else b_hat
     h = run.step
-    W = bounds.step_perturbation(h, m["sup_gd"], m["sup_g"], P, D, c1, b_hat, m["sup_acc"], m["sup_slip"], m["sup_qdd"])
+    if n > 1 and b_abs is not None:
+        every = [coords.monitor(o.monitor, j, n) for j in range(n)]
+        gains = {g: [coords.param(run, quick, f"controller.{g}", j) for j in range(n)] for g in ("P", "D")}
+        W = bounds.coupled_step_perturbation(h, i, m["sup_gd"], m["sup_g"], c1, b_abs, gains["P"], gains["D"],
+                                             *([x[b] for x in every] for b in ("sup_acc", "sup_slip", "sup_qdd")))
+    else:
+        W = bounds.step_perturbation(h, m["sup_gd"], m["sup_g"], P, D, c1, b_hat, m["sup_acc"], m["sup_slip"], m["sup_qdd"])
     B = bounds.sampled_bound(h, k, lam, W)
     sup_s, sup_w = m["sup_s"], m["sup_w"]
     return dict(key=run.key if key is None else key, h=h, k=k, reach=m["reaching_time"], sup_s=sup_s, sup_d=m["sup_d"], g_max=m["sup_g"],
@@ -56,15 +65,61 @@ def e_bound_row(o, quick, i=0, n=1, key=None):
                 sup_e1=m["sup_e1_settled"], holds=m["sup_e1_settled"] <= bound_e1)
 
 
-def bound_rows(ctx):
-    """(s_rows, e_rows): the bound tables over the PSMC runs (no fault runs)."""
-    runs = [o for o in ctx.res.values() if is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS
-            and not robustness.is_robustness(o.run.key)]
+def _rows_of(ctx, runs):
+    """(s_rows, e_rows) of ``runs``, one row per (run, coordinate)."""
     n = coords.n_of(ctx)
     pairs = [(o, i, wording(n, o.run.key, f"{o.run.key} ({coords.label(ctx, i)})")) for o in runs for i in range(n)]
-    s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o, i) if o.diverged_at is None else None, i, n, key)
+    b_abs = {id(o): ctx.b_hat_abs(o) for o in runs if n > 1 and o.diverged_at is None}
+    s_rows = [r for r in (s_bound_rows(o, ctx.quick, ctx.b_hat(o, i) if o.diverged_at is None else None, i, n, key, b_abs.get(id(o)))
                           for o, i, key in pairs) if r]
     return s_rows, [r for r in (e_bound_row(o, ctx.quick, i, n, key) for o, i, key in pairs) if r]
+
+
+def _psmc_runs(ctx, literal):
+    """The report's PSMC runs (no fault runs, no robustness sweep) with (``literal`` True) or without
+    the paper's literal surface."""
+    return [o for o in ctx.res.values() if is_psmc(o.run) and o.run.scenario not in scenarios.FAULTS
+            and not robustness.is_robustness(o.run.key) and is_literal(o.run, ctx.quick) == literal]
+
+
+def bound_rows(ctx):
+    r"""(s_rows, e_rows): the bound tables over the PSMC runs of the working surface $e_3 = \hat f_1 - \ddot q_d$
+    (no fault runs). A run of the literal surface has no row here (`literal_rows`): both bounds are
+    derived from $\dot s = -k\,\mathrm{sgn}\,s - \lambda s + (C_2 + J_2) d$ and $\dot e_2 = -c_1 e_1 - c_2 e_2 + s + d$,
+    which hold for that surface only."""
+    return _rows_of(ctx, _psmc_runs(ctx, literal=False))
+
+
+def literal_rows(ctx):
+    """(s_rows, e_rows) of the literal surface's runs that did not diverge (the paper's plant's
+    diverges, a robot's at a coarse h may not): shown beside the bound claims, not counted."""
+    return _rows_of(ctx, _psmc_runs(ctx, literal=True))
+
+
+def _largest(rows, measured, bound):
+    return max((r[measured] / r[bound] for r in rows if r[bound] > 0), default=math.nan)
+
+
+def literal_note_s(ctx):
+    """What the claim on s says of the literal surface's rows ("" when there are none)."""
+    rows, _ = ctx.memo(literal_rows)
+    if not rows:
+        return ""
+    return (f"; not counted: the literal surface's {coords.rows_of(ctx)} ({len(rows)}), where B has no premise: with "
+            "e3 = fhat1 - fhat1(x1d, x2d, x3, x4) the law does not make ds/dt = -k sgn s - lambda s + (C2 + J2) d "
+            f"(measured there: sup |w| up to {fmt(_largest(rows, 'sup_w', 'W'))} W, sup |s| up to "
+            f"{fmt(_largest(rows, 'sup_s', 'sampled'))} B)")
+
+
+def literal_note_e1(ctx):
+    """What the claim on e1 says of the literal surface's rows ("" when there are none)."""
+    _, rows = ctx.memo(literal_rows)
+    if not rows:
+        return ""
+    return (f"; not counted: the literal surface's {coords.rows_of(ctx)} ({len(rows)}), where the bound has no premise: "
+            "de2/dt = -c1 e1 - c2 e2 + (s + d) needs e3 = fhat1 - qdd_d, and the literal e3 adds the input "
+            f"fhat1(x1d, x2d, x3, x4) - qdd_d, which kappa omits (measured there: sup |e1| up to "
+            f"{fmt(_largest(rows, 'sup_e1', 'bound'))} times the bound)")
 
 
 def theorem_1_literal(ctx):
@@ -81,7 +136,8 @@ def sampled_bound_s(ctx):
     n_ok = sum(r["holds"] for r in s_rows)
     return Claim("s is uniformly ultimately bounded (sampled-data bound B, derived below)", "Theorem 1, eq. (16)",
                  "measured sup |s| after reaching <= B = max(k h + W, (W - k h)/(lambda h))",
-                 f"{n_ok} of {len(s_rows)} {coords.rows_of(ctx)} within B" + coords.worst(ctx, s_rows, "sup_s", "sampled"),
+                 f"{n_ok} of {len(s_rows)} {coords.rows_of(ctx)} within B" + coords.worst(ctx, s_rows, "sup_s", "sampled")
+                 + literal_note_s(ctx),
                  CHANGED if n_ok == len(s_rows) else FAILS,
                  r"measured $\sup |s|$ after reaching $\le B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$"), None
 
@@ -91,7 +147,8 @@ def bound_e1(ctx):
     n_e = sum(r["holds"] for r in e_rows)
     return Claim("The tracking error is uniformly ultimately bounded", "eq. (11)",
                  "measured sup |e1| (5 time constants after reaching) <= kappa ||g||_1, kappa = sup |s + d|",
-                 f"{n_e} of {len(e_rows)} {coords.rows_of(ctx)} within the bound" + coords.worst(ctx, e_rows, "sup_e1", "bound"),
+                 f"{n_e} of {len(e_rows)} {coords.rows_of(ctx)} within the bound" + coords.worst(ctx, e_rows, "sup_e1", "bound")
+                 + literal_note_e1(ctx),
                  HOLDS if n_e == len(e_rows) and e_rows else FAILS,
                  r"measured $\sup |e_1|$ (5 time constants after reaching) $\le \kappa \|g\|_1$, $\kappa = \sup |s + d|$"), None
 
