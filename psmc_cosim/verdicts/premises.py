@@ -231,30 +231,46 @@ def _range_one(row, signal, name, key, r, i, n, hint="widen the range"):
     return PlantCheck(name, True, None, seen, key)
 
 
-def sup_b_hat(spec, psmc, row, n=21, i=0):
-    """b̂_i = sup Σ_j |B̂_ij| of coordinate i over the box of (q, q̇) the run visited (its min..max
-    of each; n = 1: sup |b̂|), the model at the PSMC's values."""
+def _visited_b_hat(spec, psmc, row, n):
+    """|B̂| at the points of the box of (q, q̇) the run visited (its min..max of each), (n_c, n_c, points)."""
     nv = view(spec, psmc)
     lo = [(row[element_name("min_q", i, nv.n)], row[element_name("min_qd", i, nv.n)]) for i in range(nv.n)]
     hi = [(row[element_name("max_q", i, nv.n)], row[element_name("max_qd", i, nv.n)]) for i in range(nv.n)]
     q, qd = box_points(nv, np.array(lo), np.array(hi), n)
-    B_hat = np.abs(nv.model(q, qd)[1])
-    return float(np.max(B_hat[i].sum(axis=0)))
+    return np.abs(nv.model(q, qd)[1]).reshape(nv.n, nv.n, -1)
+
+
+def sup_b_hat(spec, psmc, row, n=21, i=0):
+    """b̂_i = sup Σ_j |B̂_ij| of coordinate i over the box of (q, q̇) the run visited (its min..max
+    of each; n = 1: sup |b̂|), the model at the PSMC's values."""
+    return float(np.max(_visited_b_hat(spec, psmc, row, n)[i].sum(axis=0)))
+
+
+def b_hat_abs(spec, psmc, row, n=21):
+    r"""$\bar B_{lj} = \sup \lvert \hat B_{lj} \rvert$ entry by entry over the box of `sup_b_hat`, (n, n): the
+    coupled $W_i$ of several coordinates (`analysis.bounds.coupled_step_perturbation`), as the report's."""
+    return _visited_b_hat(spec, psmc, row, n).max(axis=2)
 
 
 def sampled_bounds(spec, row, psmc, step):
     """B_i per coordinate (analysis.bounds.sampled_bound of the coordinate's own Monitor numbers
-    and gains), from a row whose run reached its horizon."""
+    and gains, W coupled through B̂ for several coordinates), from a row whose run reached its horizon."""
     n = view(spec).n
-    return [_bound_one(row, psmc, step, sup_b_hat(spec, psmc, row, i=i), i, n)[0] for i in range(n)]
+    b_abs = b_hat_abs(spec, psmc, row) if n > 1 else None
+    return [_bound_one(row, psmc, step, sup_b_hat(spec, psmc, row, i=i), i, n, b_abs)[0] for i in range(n)]
 
 
-def _bound_one(row, psmc, step, b_hat, i, n):
-    """(B, W) of coordinate i."""
+def _bound_one(row, psmc, step, b_hat, i, n, b_abs=None):
+    """(B, W) of coordinate i; with ``b_abs`` (several coordinates) W is the coupled one."""
     m = {k: row[element_name(k, i, n)] for k in ("sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd")}
     g = {k: float(gain(psmc, k, n)[i]) for k in ("P", "D", "c1", "k", "lambda")}
-    W = bounds.step_perturbation(step, m["sup_gd"], m["sup_g"], g["P"], g["D"], g["c1"], b_hat, m["sup_acc"],
-                                 m["sup_slip"], m["sup_qdd"])
+    if b_abs is not None:
+        every = {k: [row[element_name(k, j, n)] for j in range(n)] for k in ("sup_acc", "sup_slip", "sup_qdd")}
+        W = bounds.coupled_step_perturbation(step, i, m["sup_gd"], m["sup_g"], g["c1"], b_abs, gain(psmc, "P", n),
+                                             gain(psmc, "D", n), every["sup_acc"], every["sup_slip"], every["sup_qdd"])
+    else:
+        W = bounds.step_perturbation(step, m["sup_gd"], m["sup_g"], g["P"], g["D"], g["c1"], b_hat, m["sup_acc"],
+                                     m["sup_slip"], m["sup_qdd"])
     return bounds.sampled_bound(step, g["k"], g["lambda"], W), W
 
 
@@ -267,17 +283,18 @@ def sampled_bound_premise(spec, row, psmc, step, failed=False):
         return PlantCheck(name, None, None, f"not measured: the run did not reach its horizon ({row.get('reason')})",
                           key)
     found = []
+    b_abs = b_hat_abs(spec, psmc, row) if nv.n > 1 else None
     for i in range(nv.n):
         t_r = row[element_name("reaching_time", i, nv.n)]
         if not math.isfinite(t_r):
             found.append(PlantCheck(name, False, None, "s never reached 0 on the run (no sign change of s)", key))
             continue
-        found.append(_bound_check(name, key, row, psmc, step, sup_b_hat(spec, psmc, row, i=i), t_r, i, nv.n))
+        found.append(_bound_check(name, key, row, psmc, step, sup_b_hat(spec, psmc, row, i=i), t_r, i, nv.n, b_abs))
     return _combine(nv, name, key, found)
 
 
-def _bound_check(name, key, row, psmc, step, b_hat, t_r, i, n):
-    B, W = _bound_one(row, psmc, step, b_hat, i, n)
+def _bound_check(name, key, row, psmc, step, b_hat, t_r, i, n, b_abs=None):
+    B, W = _bound_one(row, psmc, step, b_hat, i, n, b_abs)
     sup_s = row[element_name("sup_s", i, n)]
     detail = f"sup|s| = {sup_s:.4g} over t >= t_r = {t_r:.6g} s, B = {B:.4g} (W = {W:.4g}, sup|b̂| = {b_hat:.4g})"
     if not math.isfinite(B):
