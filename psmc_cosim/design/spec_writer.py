@@ -169,25 +169,27 @@ def torque_fits(data, inputs, swing, lam_h):
 
 
 def settle(data, inputs):
-    """k and the switching's step Δ (gain_rule.swing) of the gains in ``data`` to a fixed point:
-    k = K_MARGIN·W on the u box that holds the Δ of the k before, until k grows by less than
-    SETTLED (at most FIXED_POINT rounds). Returns (k, Δ, fits): fits is False when the torque
-    with that chatter leaves the effort limits (`torque_fits`; Δ only grows over the rounds) or
-    k did not settle (the chatter's own need grows with k: W over a u box widened by Δ ∝ k)."""
+    """k and the switching's step Δ (gain_rule.swing) of the gains in ``data`` to a fixed point of
+    $k = K_{\mathrm{MARGIN}} (W + h X k)$: W the need on the smooth u box (the tube without Δ), X the
+    switching's own coupling (`tube_bounds.chatter_coupling`), until k grows by less than SETTLED (at
+    most FIXED_POINT rounds). Returns (k, Δ, fits): fits is False when the torque with that chatter
+    leaves the effort limits (`torque_fits`; Δ only grows over the rounds) or k did not settle (the
+    spectral radius of $K_{\mathrm{MARGIN}} h X$ is not below 1)."""
     ctrl = data["controller"]
     q_r, h = data["operating_range"]["q"], ctrl["sample_time"]
     lam_h = np.asarray(ctrl["lambda"], float) * h
-    step, before = np.zeros(len(data["q"])), None
+    need = np.asarray(inputs.reaching(inputs, u_tube(data, inputs, np.zeros(len(data["q"]))), ctrl["c2"], ctrl["D"]), float)
+    coupling = h * tube_bounds.sampled_coupling(inputs, ctrl["c2"], ctrl["D"])
+    k = np.asarray(switching_gains(need))
     for _ in range(FIXED_POINT):
-        u_box = u_tube(data, inputs, step)
-        k = np.asarray(switching_gains(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"])))
         step = swing(inputs.estimate, q_r, k, h)
         if not torque_fits(data, inputs, step, lam_h):
             return k, step, False
-        if before is not None and np.all(k <= (1.0 + SETTLED) * before):
-            return k, step, True
-        before = k
-    return k, step, False
+        before, k = k, np.asarray(switching_gains(need + coupling @ k))
+        if np.all(k <= (1.0 + SETTLED) * before):
+            step = swing(inputs.estimate, q_r, k, h)
+            return k, step, torque_fits(data, inputs, step, lam_h)
+    return k, swing(inputs.estimate, q_r, k, h), False
 
 
 def choose_gains(data: dict[str, Any], inputs: TubeInputs) -> dict[str, Any]:

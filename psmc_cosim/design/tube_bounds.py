@@ -124,32 +124,60 @@ def tube_states(box_q, box_qd, trajectory=(), samples=STATE_SAMPLES, seed=0):
     return states[:n], states[n:]
 
 
-def reaching_need(estimate, plants, q, qd, u_box, c2, D):
-    """W (n,): sup |((C2 + J2)·d)_i| over the states (q, q̇) (n, m), the ``plants`` and the u box
-    ``u_box`` (n, 2), for the gains c2, D (module docstring)."""
-    n = estimate.n
+def loop_terms(estimate, q, qd, c2, D):
+    r"""$A = C_2 + J_2$ (m, n, n), $\hat f$ (m, n) and $\hat M$ (m, n, n) at the states (q, q̇) (n, m),
+    for the gains c2, D (module docstring)."""
     M_hat, h_hat, dh_dqd = model_terms(estimate, q, qd)
     A = np.diag(np.asarray(c2, float)) - np.linalg.solve(M_hat, dh_dqd + np.diag(np.asarray(D, float)))
     f_hat = -np.linalg.solve(M_hat, h_hat[..., None])[..., 0]
+    return A, f_hat, M_hat
+
+
+def reaching_need(estimate, plants, q, qd, u_box, c2, D):
+    """W (n,): sup |((C2 + J2)·d)_i| over the states (q, q̇) (n, m), the ``plants`` and the u box
+    ``u_box`` (n, 2), for the gains c2, D (module docstring)."""
+    A, f_hat, M_hat = loop_terms(estimate, q, qd, c2, D)
     B_hat = np.linalg.inv(M_hat)
     u_box = np.asarray(u_box, float)
     c, r = u_box.mean(axis=1), 0.5 * (u_box[:, 1] - u_box[:, 0])
-    need = np.zeros(n)
+    need = np.zeros(estimate.n)
     for plant in plants:
         M, h = mass_and_bias(plant, q, qd)
         B = np.linalg.inv(M)
-        G = B - B_hat
         a = -np.einsum("mij,mj->mi", B, h) - f_hat
-        AG = A @ G
+        AG = A @ (B - B_hat)
         w = np.abs(np.einsum("mij,mj->mi", A, a) + AG @ c) + np.abs(AG) @ r
         need = np.maximum(need, w.max(axis=0))
     return need
+
+
+def chatter_coupling(estimate, plants, q, qd, c2, D):
+    r"""$X_{ij} = \max \lvert (A (M^{-1} \hat M - I))_{ij} \rvert$ (n, n) over the states (q, q̇) (n, m) and the
+    ``plants``: the reaching need of the switching's own torque.
+
+    The switching moves the torque by $\hat M z$ with $\lvert z_j \rvert \le h k_j$ (`gain_rule.swing`), and
+    its model error $G \hat M z = (M^{-1} - \hat M^{-1}) \hat M z = (M^{-1} \hat M - I) z$ enters
+    $w = A d$, so it needs at most $h (X k)_i$ on joint i: small where $M^{-1} \hat M \approx I$, whereas
+    a box of $\pm h \sum_j \lvert \hat M_{ij} \rvert k_j$ per joint, multiplied by $\lvert A G \rvert$, loses
+    that the step is $\hat M$ times a vector."""
+    A, _, M_hat = loop_terms(estimate, q, qd, c2, D)
+    out = np.zeros((estimate.n, estimate.n))
+    for plant in plants:
+        M, _ = mass_and_bias(plant, q, qd)
+        E = np.linalg.solve(M, M_hat) - np.eye(estimate.n)
+        out = np.maximum(out, np.abs(A @ E).max(axis=0))
+    return out
 
 
 def sampled_need(inputs, u_box, c2, D):
     """`reaching_need` on the tube's sampled states ``inputs.states`` over ``inputs.plants``: the
     gain rule's default need (a lower estimate of the supremum; `spec_writer.TubeInputs`)."""
     return reaching_need(inputs.estimate, inputs.plants, *inputs.states, u_box, c2, D)
+
+
+def sampled_coupling(inputs, c2, D):
+    """`chatter_coupling` on the tube's sampled states ``inputs.states`` over ``inputs.plants``."""
+    return chatter_coupling(inputs.estimate, inputs.plants, *inputs.states, c2, D)
 
 
 def torque_spread(estimate, plants, q, qd, qdd):
