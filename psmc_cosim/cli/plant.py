@@ -9,13 +9,16 @@ must not point outside its folder. Meshes are never read nor copied.
 The spec's defaults (a sine per joint within the URDF's limits, the operating set the reference's
 tube with ``--margin``, the gain rule for the sample time ``--step`` and the plant's stated
 ``--uncertainty``) are `design.spec_writer`'s; ``--model-set LINK.mass=KG`` gives the
-controller's model its mismatch. ``--prove-k`` (``--budget SECONDS``, default 60) adds one proved
-pass after the sampled rule (`design.proved_gains`): k from a rigorous reaching bound where it is
-finite, the sampled k elsewhere, the header and stderr naming which. The written spec is read back
+controller's model its mismatch. k is proved by default: after the sampled rule, one proved pass
+(`design.proved_gains`, ``--budget SECONDS`` of branch and bound, default 60) takes k from a
+rigorous reaching bound where it is finite, and from the sampled need elsewhere, with a one-line
+warning naming those joints; the header says which rule gave each k. ``--sampled-k`` skips the
+proved pass (a quick import whose k is a lower estimate). The written spec is read back
 by the spec reader (the same checks as ``--plant``) before the command reports success.
 """
 from __future__ import annotations
 
+import argparse
 import filecmp
 import os
 import shutil
@@ -53,12 +56,13 @@ def add(sub):
     p.add_argument("--uncertainty", default=None, metavar="mass=FRACTION,payload=KG",
                    help="the plant's stated uncertainty the default k covers (default mass=0.1,payload=0): each "
                         "body's mass and inertia within ±mass, a payload of 0..payload kg on the last body")
-    p.add_argument("--prove-k", dest="prove_k", action="store_true",
-                   help="after the sampled rule, one proved pass: k_i = 1.25*max(proved W_i, sampled W_i) where the "
-                        "branch and bound gives a finite bound within --budget (else the sampled k_i; the header and "
-                        "stderr say which)")
+    p.add_argument("--sampled-k", dest="sampled_k", action="store_true",
+                   help="a quick import: k from the sampled reaching need only, without the proved pass (k is then a "
+                        "lower estimate that psmc check may not prove)")
     p.add_argument("--budget", default=None, metavar="SECONDS",
-                   help="with --prove-k: seconds > 0 of branch and bound for the proved reaching bound (default 60)")
+                   help="seconds > 0 of branch and bound for the proved reaching bound of k (default 60; not with "
+                        "--sampled-k)")
+    p.add_argument("--prove-k", dest="prove_k", action="store_true", help=argparse.SUPPRESS)   # the default now
     p.add_argument("--lock-branches", action="store_true",
                    help="hold moving joints off the chain at q = 0 (e.g. a gripper) instead of refusing them")
     p.set_defaults(func=run_import)
@@ -79,8 +83,9 @@ def run_import(args):
     margins = tube.parse_margins(args.margin) if args.margin is not None else tube.Margins()
     uncertainty = (tube_bounds.parse_uncertainty(args.uncertainty) if args.uncertainty is not None
                    else tube_bounds.Uncertainty())
-    if args.budget is not None and not args.prove_k:
-        raise ParameterError("--budget: only with --prove-k (the seconds of its proved pass)")
+    if args.sampled_k and (args.budget is not None or args.prove_k):
+        raise ParameterError(f"{'--budget' if args.budget is not None else '--prove-k'}: not with --sampled-k (which "
+                             "skips the proved pass)")
     budget = number("--budget", args.budget, 0.0) if args.budget is not None else None
     out = check_output_file(args.out)
     if out.suffix != ".toml":
@@ -96,7 +101,7 @@ def run_import(args):
     limits = {"u": np.stack([data["actuator"]["u_min"], data["actuator"]["u_max"]], axis=1)}
     inputs = spec_writer.tube_inputs(data, robot, estimate, uncertainty, margins, limits)
     spec_writer.choose_gains(data, inputs)
-    proof = _prove(data, inputs, budget) if args.prove_k else []
+    proof = _sampled_lines() if args.sampled_k else _prove(data, inputs, budget)
     header = (f"Written by psmc plant import from {source.name}: {robot.n} joints, {robot.base} -> {robot.tip}.\n"
               "Every value below may be edited; the reader checks them (see docs/guides/urdf.md).\n"
               f"The default gains are the rule of psmc_cosim/design/gain_rule.py for h = {step:g} s.\n"
@@ -113,10 +118,14 @@ def _prove(data, inputs, budget):
     from ..design import proved_gains
 
     found = proved_gains.prove_gains(data, inputs, proved_gains.DEFAULT_BUDGET if budget is None else budget)
-    lines = found.lines()
-    for line in lines:
-        print(line.strip(), file=sys.stderr)
-    return lines
+    for line in found.warnings():
+        print(line, file=sys.stderr)
+    return found.lines()
+
+
+def _sampled_lines():
+    """The header's line of a ``--sampled-k`` import."""
+    return ["k (--sampled-k): k_i = 1.25*(the sampled reaching need W_i), a lower estimate of the supremum: no proved pass"]
 
 
 def _place(source, out):

@@ -1,20 +1,22 @@
-"""The import's proved pass (``psmc plant import --prove-k``): k from a proved reaching bound.
+r"""The import's proved pass (``psmc plant import``'s default; ``--sampled-k`` skips it): k from a proved reaching bound.
 
-`spec_writer.choose_gains` settles k = K_MARGIN·W with W the SAMPLED need on the tube (fast, a
-lower estimate of the supremum). `prove_gains` then takes one proved pass at the settled u box:
-W_i^proved, a rigorous upper bound of sup|((C2 + J2)·d)_i| over the tube's q and q̇ boxes, that u
-box and every plant of the stated uncertainty (`verdicts.robot_enclosures.proved_reaching_on`,
-branch and bound within ``budget`` seconds), and per coordinate
+`spec_writer.choose_gains` settles $k = K_{\mathrm{MARGIN}} W$ with W the SAMPLED need on the tube (fast, a
+lower estimate of the supremum). `prove_gains` then takes one proved pass at the u box of `proof_box`:
+$W_i^{\mathrm{proved}}$, a rigorous upper bound of $\sup \lvert ((C_2 + J_2) d)_i \rvert$ over the tube's q and
+$\dot q$ boxes, that u box and every plant of the stated uncertainty
+(`verdicts.robot_enclosures.proved_reaching_on`, branch and bound within ``budget`` seconds), and per coordinate
 
-    k_i = K_MARGIN·max(W_i^proved, W_i^sampled)      where the proof gave a finite bound,
-    k_i = the settled k_i (K_MARGIN·W_i^sampled)     where it gave inf (not bounded in the budget).
+- $k_i = K_{\mathrm{MARGIN}} \max(W_i^{\mathrm{proved}}, W_i^{\mathrm{sampled}})$ where the proof gave a finite bound,
+- $k_i$ = the settled $k_i$ where it gave $\infty$ (not bounded in the budget): the fallback, which
+  the import reports with a one-line warning (`ProvedPass.warnings`).
 
-The u box is then widened to hold the new switching step Δ (`gain_rule.swing`) and the torque
-fit is checked once (`spec_writer.torque_fits`); the result says which coordinates used which
-bound (`ProvedPass.lines`, the spec's header and stderr). W over the widened box is larger than
-the proved W over the settled one; K_MARGIN's 25 % covers that step (measured on arm3 at 1 ms:
-the proved W on the widened box is 0.80-0.91 x k; docs/guides/urdf.md), and ``psmc check`` proves
-it or says "not proved".
+$W^{\mathrm{sampled}}$ here is the box's own sampled need (`tube_bounds.sampled_need` over that u box,
+the switching's step included as a box), since the proof is over that box too. The u box is then widened
+to hold the new switching step Δ (`gain_rule.swing`) and the torque fit is checked once
+(`spec_writer.torque_fits`); the result says which coordinates used which bound (`ProvedPass.lines`,
+the spec's header). W over the widened box is larger than the proved W over the settled one;
+K_MARGIN's 25 % covers that step (measured on arm3 at 1 ms: the proved W on the widened box is
+0.80-0.91 × k; docs/guides/urdf.md), and ``psmc check`` proves it or says "not proved".
 """
 from __future__ import annotations
 
@@ -26,7 +28,7 @@ import numpy as np
 from ..verdicts.robot_enclosures import proved_reaching_on
 from ..verdicts.robot_uncertainty import Uncertainty as ProvedUncertainty
 from .gain_rule import K_MARGIN, swing, switching_gains
-from .spec_writer import torque_fits, u_tube
+from .spec_writer import FIXED_POINT, SETTLED, torque_fits, u_tube
 
 DEFAULT_BUDGET = 60.0
 """[s] of branch and bound for the proved pass (shared by the coordinates): on arm3 at 1 ms the proved
@@ -51,23 +53,49 @@ class ProvedPass:
         return [name for name, w in zip(self.names, self.proved) if not math.isfinite(w)]
 
     def lines(self):
-        """The header's (and stderr's) lines: the rule, which coordinates used which bound, the fit."""
+        """The header's lines: the rule, which coordinates used which bound, the fit."""
         proved, sampled = self.proved_names(), self.sampled_names()
-        out = [f"k (--prove-k, budget {self.budget:g} s): k_i = {K_MARGIN:g}*max(proved W_i, sampled W_i) at the settled "
+        out = [f"k (proved, budget {self.budget:g} s): k_i = {K_MARGIN:g}*max(proved W_i, sampled W_i) at the proof's "
                "u box, where the proof bounds W_i; the sampled k_i where it does not",
                f"  proved bound: {', '.join(proved) or 'none'}; sampled need (no finite proved bound): {', '.join(sampled) or 'none'}",
                "  W proved / sampled: " + ", ".join(f"{n} {p:.4g}/{s:.4g}" for n, p, s in zip(self.names, self.proved, self.sampled))]
+        return out + ["  " + line for line in self.warnings()]
+
+    def warnings(self):
+        """The import's one-line warnings (stderr): the coordinates whose k fell back to the sampled
+        need, and a chatter that leaves the effort limits."""
+        out = []
+        if self.sampled_names():
+            out.append(f"warning: no finite proved reaching bound within the budget {self.budget:g} s for "
+                       f"{', '.join(self.sampled_names())}: k from the sampled need there (a lower estimate; a larger "
+                       "--budget may prove it)")
         if not self.fits:
-            out.append("  warning: with this k the torque's chatter leaves the effort limits (the plant will clip it)")
+            out.append("warning: with this k the torque's chatter leaves the effort limits (the plant will clip it)")
         return out
+
+
+def proof_box(data, inputs):
+    """The u box the proof is taken over: the one that holds the switching's step Δ of its own sampled
+    need as a box (k = K_MARGIN·W(u box holding Δ(k)) from the settled k, to a fixed point within
+    `spec_writer.FIXED_POINT` rounds), so that the proved k widens it little; the settled box when
+    that does not settle (the box's need grows as fast as k: the proof could not give a k that fits)."""
+    ctrl, ranges = data["controller"], data["operating_range"]
+    settled = np.asarray(ranges["u"], float)
+    k = np.asarray(ctrl["k"], float)
+    for _ in range(FIXED_POINT):
+        box = u_tube(data, inputs, swing(inputs.estimate, ranges["q"], k, ctrl["sample_time"]))
+        before, k = k, np.maximum(k, switching_gains(inputs.reaching(inputs, box, ctrl["c2"], ctrl["D"])))
+        if np.all(k <= (1.0 + SETTLED) * before):
+            return box
+    return settled
 
 
 def prove_gains(data, inputs, budget=DEFAULT_BUDGET):
     """Raise ``data``'s settled k (after `spec_writer.choose_gains`) to K_MARGIN × the proved reaching
-    bound at its u box, where finite (module docstring); set [operating_range] u to hold the new
+    bound at the `proof_box`, where finite (module docstring); set [operating_range] u to hold the new
     chatter. Returns the `ProvedPass`."""
     ctrl, ranges = data["controller"], data["operating_range"]
-    u_box = np.asarray(ranges["u"], float)
+    u_box = proof_box(data, inputs)
     sampled = np.asarray(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"]), float)
     unc = ProvedUncertainty(inputs.uncertainty.mass, inputs.uncertainty.payload)
     proved = np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],

@@ -169,7 +169,7 @@ def torque_fits(data, inputs, swing, lam_h):
 
 
 def settle(data, inputs):
-    """k and the switching's step Δ (gain_rule.swing) of the gains in ``data`` to a fixed point of
+    r"""k and the switching's step Δ (gain_rule.swing) of the gains in ``data`` to a fixed point of
     $k = K_{\mathrm{MARGIN}} (W + h X k)$: W the need on the smooth u box (the tube without Δ), X the
     switching's own coupling (`tube_bounds.chatter_coupling`), until k grows by less than SETTLED (at
     most FIXED_POINT rounds). Returns (k, Δ, fits): fits is False when the torque with that chatter
