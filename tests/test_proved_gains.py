@@ -1,7 +1,8 @@
-"""``psmc plant import --prove-k``: k from the proved reaching bound on the tube (design.proved_gains).
+"""``psmc plant import``'s default k: from the proved reaching bound on the tube (design.proved_gains).
 
-On arm3 at h = 1 ms the sampled rule's k is not proved by ``psmc check --no-run`` (measured: the
-proved sup W_i/k_i ≤ 2.45 at the default budget, exit 1); with the proved pass it is (exit 0)."""
+On arm3 at h = 1 ms the sampled rule's k (``--sampled-k``) is not proved by ``psmc check --no-run``
+(measured: the proved sup W_i/k_i ≤ 2.45 at the default budget, exit 1); with the proved pass, the
+default, it is (exit 0)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -43,16 +44,16 @@ def _reaching_samples(model, q_box, qd_box, u_box, c2, D, states=150, seed=7):
     return need
 
 
-def test_prove_k_gives_gains_the_check_proves(tmp_path, capsys):
-    """arm3 with --prove-k (a 15 s budget, ~20 s): every proved coordinate is named, its k ≥ 1.25 ×
-    an independent sampled W on the spec's own tube, and ``psmc check --no-run`` proves every
-    condition (exit 0)."""
+def test_the_default_k_is_one_the_check_proves(tmp_path, capsys):
+    """arm3 by default (the proved pass with a 15 s budget, ~20 s): no warning, every proved coordinate
+    named in the header, its k ≥ 1.25 × an independent sampled W on the spec's own tube, and
+    ``psmc check --no-run`` proves every condition (exit 0)."""
     out = tmp_path / "arm3.toml"
-    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3", "--prove-k", "--budget", "15"]) == 0
-    err = capsys.readouterr().err
-    assert "proved bound: joint1, joint2, joint3; sampled need (no finite proved bound): none" in err
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3", "--budget", "15"]) == 0
+    assert "warning" not in capsys.readouterr().err
     text = out.read_text(encoding="utf-8")
-    assert "# k (--prove-k, budget 15 s)" in text and "#   proved bound: joint1, joint2, joint3" in text
+    assert "# k (proved, budget 15 s)" in text
+    assert "#   proved bound: joint1, joint2, joint3; sampled need (no finite proved bound): none" in text
     spec = load(out)
     ctrl = spec.gains
     k = np.asarray(ctrl["k"], float)
@@ -66,11 +67,35 @@ def test_prove_k_gives_gains_the_check_proves(tmp_path, capsys):
     assert "every plant condition is proved" in capsys.readouterr().out
 
 
-def test_budget_needs_prove_k(tmp_path, capsys):
-    assert main(["plant", "import", str(ARM3), "--out", str(tmp_path / "a.toml"), "--budget", "5"]) == 2
-    assert "--budget: only with --prove-k" in capsys.readouterr().err
-    assert main(["plant", "import", str(ARM3), "--out", str(tmp_path / "a.toml"), "--prove-k", "--budget", "0"]) == 2
+def test_sampled_k_skips_the_proof_and_refuses_a_budget(tmp_path, capsys):
+    """--sampled-k: no proved pass (the header says so); --budget or --prove-k with it, and a budget
+    of 0, exit 2 naming the flag."""
+    out = tmp_path / "a.toml"
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--sampled-k"]) == 0
+    text = out.read_text(encoding="utf-8")
+    assert "# k (--sampled-k)" in text and "proved bound" not in text
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--sampled-k", "--budget", "5"]) == 2
+    assert "--budget: not with --sampled-k" in capsys.readouterr().err
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--budget", "0"]) == 2
     assert "--budget" in capsys.readouterr().err
+
+
+def test_no_finite_proof_falls_back_with_a_warning(tmp_path, capsys, monkeypatch):
+    """A proof that bounds no coordinate (inf, as on the 6- and 7-joint arms within the budget): the
+    spec keeps the sampled k (the same as --sampled-k's), stderr has one warning line naming the
+    joints, and the header says the sampled need was used."""
+    from psmc_cosim.design import proved_gains
+
+    monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: np.full(3, np.inf))
+    quick, out = tmp_path / "quick.toml", tmp_path / "a.toml"
+    assert main(["plant", "import", str(ARM3), "--out", str(quick), "--sampled-k"]) == 0
+    capsys.readouterr()
+    assert main(["plant", "import", str(ARM3), "--out", str(out)]) == 0
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert warnings == ["warning: no finite proved reaching bound within the budget 60 s for joint1, joint2, joint3: k "
+                        "from the sampled need there (a lower estimate; a larger --budget may prove it)"]
+    assert "#   proved bound: none; sampled need (no finite proved bound): joint1, joint2, joint3" in out.read_text()
+    np.testing.assert_array_equal(load(out).gains["k"], load(quick).gains["k"])
 
 
 def test_an_unbounded_coordinate_keeps_the_sampled_k(monkeypatch):
@@ -85,7 +110,7 @@ def test_an_unbounded_coordinate_keeps_the_sampled_k(monkeypatch):
     inputs = spec_writer.tube_inputs(data, robot, robot, tube_bounds.Uncertainty(), tube.Margins(), limits)
     spec_writer.choose_gains(data, inputs)
     settled = list(data["controller"]["k"])
-    sampled = tube_bounds.sampled_need(inputs, np.asarray(data["operating_range"]["u"]), data["controller"]["c2"],
+    sampled = tube_bounds.sampled_need(inputs, proved_gains.proof_box(data, inputs), data["controller"]["c2"],
                                        data["controller"]["D"])
     fake = np.array([np.inf, 3.0 * sampled[1], 0.5 * sampled[2]])
     monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: fake)

@@ -30,7 +30,7 @@ def _arm3(tmp_path, old, new, name="robot.urdf"):
 
 
 def _import(path, capsys):
-    code = main(["plant", "import", str(path), "--out", str(path.with_suffix(".toml"))])
+    code = main(["plant", "import", str(path), "--out", str(path.with_suffix(".toml")), "--sampled-k"])
     return code, capsys.readouterr()
 
 

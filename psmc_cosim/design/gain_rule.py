@@ -14,34 +14,44 @@ dynamics and γ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` is the 
 - $\lambda = 0.5/h$ ($\lvert s \rvert$ halves per sample), $m_p = 1$;
 - k from the reaching need on the operating set, the reference's tube (`plants.tube`):
   $k_i = K_{\mathrm{MARGIN}} W_i$ with $W_i = \sup \lvert ((C_2 + J_2) d)_i \rvert$ (`switching_gains`; the need W is a
-  parameter: `spec_writer.TubeInputs.reaching`, by default `tube_bounds.sampled_need`; with
-  ``--prove-k``, `proved_gains` raises $k_i$ to $K_{\mathrm{MARGIN}} \max(\text{proved } W_i, \text{sampled } W_i)$
-  after settling), d the model's error for every plant of the stated uncertainty set (each body's mass and
-  inertia ±10 % by default, a payload; `tube_bounds.Uncertainty`), so k > 0 even for an exact model. The
-  sampled supremum is over STATE_SAMPLES random states of the tube, the reference's own and the
-  centre, and exact over the u box (d is affine in u); K_MARGIN covers the sampling;
+  parameter: `spec_writer.TubeInputs.reaching`, by default `tube_bounds.sampled_need`; by default the import's
+  proved pass, `proved_gains`, then raises $k_i$ to $K_{\mathrm{MARGIN}} \max(\text{proved } W_i, \text{sampled } W_i)$
+  where the proof bounds $W_i$ within its budget, and ``--sampled-k`` skips it), d the model's error for every
+  plant of the stated uncertainty set (each body's mass and inertia $\pm 10\,\%$ by default, a payload;
+  `tube_bounds.Uncertainty`), so $k > 0$ even for an exact model. The sampled supremum is over STATE_SAMPLES
+  random states of the tube, the reference's own and the centre, and exact over the u box (d is affine in u);
+  K_MARGIN covers the sampling;
 - the price of k is the torque's chatter. Per sample the switching terms of $f_{SMC}$ move $\dot p$ by
   $-h D^{-1} \hat M (k \circ \operatorname{sgn} s + \lambda \circ s)$, so $u = P(p - q) + D(\dot p - \dot q)$ by
   $-h \hat M (k \circ \operatorname{sgn} s + \lambda \circ s)$: the proxy does not filter it. The switching part alone
   moves u by at most $\Delta_i = h \max_q \sum_j \lvert \hat M_{ij}(q) \rvert k_j$ per
-  sample (`swing`): the first sample's step from the start's hold is about Δ (measured on the
-  held-out two-joint arm at 1 ms: 0.97·Δ at t = h). In the sampled sliding regime sgn s
+  sample (`swing`): the first sample's step from the start's hold is about $\Delta$ (measured on the
+  held-out two-joint arm at 1 ms: $0.97 \Delta$ at $t = h$). In the sampled sliding regime $\operatorname{sgn} s$
   alternates and $\lvert s \rvert \le k h$ (Concepts: the bound B), so u zigzags about its smooth part with
-  the amplitude $a = (1 + \lambda h)/2 \cdot \Delta$ (`chatter`; 0.75·Δ here). Measured on the UR5 at h = 1 ms (k up
-  to 1.9e4): max |u − u of the same run with k = 1| = 0.60–0.73·Δ on every joint, the tracking
-  identical; so the chatter costs nothing as long as the torque stays off the effort limits,
-  where the plant clips it and $J_4$ of the clipped joint vanishes (measured: 4.4x the error);
-- the u box holds Δ (`spec_writer.u_tube`), and W is taken over it, so k and the box are
-  iterated to a fixed point (`spec_writer.settle`); a pair (σ, γ) whose k does not settle (the
-  chatter's own need $W \propto \Delta \propto k$ grows as fast as k) is refused;
+  the amplitude $a = (1 + \lambda h)/2 \cdot \Delta$ (`chatter`; $0.75 \Delta$ here). Measured on the UR5 at
+  $h = 1$ ms (k up to $1.9 \cdot 10^4$): $\max \lvert u - u_{k=1} \rvert = 0.60$–$0.73\,\Delta$ on every joint
+  ($u_{k=1}$ the same run's torque with $k = 1$), the tracking identical; so the chatter costs nothing as long
+  as the torque stays off the effort limits, where the plant clips it and $J_4$ of the clipped joint vanishes
+  (measured: 4.4x the error);
+- the chatter's own need. The switching moves u by $\hat M z$ with $\lvert z_j \rvert \le h k_j$, and its part
+  of d is $(M^{-1} - \hat M^{-1}) \hat M z = (M^{-1} \hat M - I) z$, so it adds at most $h (X k)_i$ to $W_i$,
+  $X_{ij} = \max \lvert ((C_2 + J_2)(M^{-1} \hat M - I))_{ij} \rvert$ over the tube's states and the plant set
+  (`tube_bounds.chatter_coupling`). k is the fixed point of $k = K_{\mathrm{MARGIN}} (W^{\mathrm{smooth}} + h X k)$,
+  $W^{\mathrm{smooth}}$ the need on the u box without $\Delta$ (`spec_writer.settle`); a pair (σ, γ) where it does
+  not settle (the spectral radius of $K_{\mathrm{MARGIN}} h X$ is not below 1) is refused. The written u box
+  holds $\Delta$ (`spec_writer.u_tube`), the premise run's set. Taking W over that box instead, as the earlier
+  rule did, treats the step as any vector of $\pm \Delta$ per joint and loses that it is $\hat M$ times a vector:
+  measured on the Panda at 1 ms, it multiplied W by 3 in one round and never settled at $\sigma = 1$, so the
+  rule fell to $\sigma = 1/4$ and tracked 19.8x worse than $\sigma = 1$, $k = 1$; with $h X k$ k settles at
+  $\sigma = 1$, $\gamma = 1/4$ (docs/measured/robots.md);
 - the bandwidth is the first (σ, γ) of BANDWIDTHS whose settled torque tube, the model's torque
   along the reference and the start's holds ± (the uncertain plants' extra torque + a), and the
   first step $\hat g(q_0) \pm \Delta$ lie within the effort limits (`spec_writer.torque_fits`; the last pair
   otherwise). γ shrinks before σ: W, k and Δ grow with $\lvert C_2 + J_2 \rvert$, whose $-\hat M^{-1} D$ part is
   $\approx 2 \omega_c$ on the diagonal, while the tracking error follows $\omega_n$ ($e \approx d/\omega_n^2$) and
-  hardly $\omega_c$ (measured, UR5 at 1 ms, k = 1: 1.3e-3 rad at $\omega_c$ = 100, 2.2e-3 at 30 rad/s, and 23x at
-  σ = 1/4). γ stops at COUPLING_MIN ($\omega_c = \omega_n/2$): below $\omega_c \approx \omega_n$ the diagonal of
-  $C_2 + J_2$ grows again with $c_2$, and so does W.
+  hardly $\omega_c$ (measured, UR5 at 1 ms, $k = 1$: $1.3 \cdot 10^{-3}$ rad at $\omega_c = 100$ rad/s,
+  $2.2 \cdot 10^{-3}$ at 30 rad/s, and 23x at $\sigma = 1/4$). γ stops at COUPLING_MIN ($\omega_c = \omega_n/2$):
+  below $\omega_c \approx \omega_n$ the diagonal of $C_2 + J_2$ grows again with $c_2$, and so does W.
 
 `spec_writer.choose_gains` applies the rule to a spec's data. The bandwidths (50 and 100 rad/s)
 are the reference's needs (sines of period 2 s), not the step's: a finer step keeps them and buys a smaller chatter.
@@ -147,8 +157,8 @@ def switching_gains(need: ArrayLike) -> list[float]:
 
 
 def swing(model: Model, q_ranges: ArrayLike, k: ArrayLike, step: float) -> np.ndarray:
-    """Δ_i = h·max_q Σ_j |M̂_ij(q)|·k_j per joint (q as in `mass_samples`): the most one sample's
-    switching term h·M̂·(k∘sgn s) moves the torque (module docstring).
+    r"""$\Delta_i = h \max_q \sum_j \lvert \hat M_{ij}(q) \rvert k_j$ per joint (q as in `mass_samples`): the most
+    one sample's switching term $h \hat M (k \circ \operatorname{sgn} s)$ moves the torque (module docstring).
 
     Args:
         model: The robot's model.
@@ -184,8 +194,8 @@ def chatter(model: Model, q_ranges: ArrayLike, k: ArrayLike, step: float, lam: A
 def holding_proxy(model: Model, q0: ArrayLike, P: ArrayLike) -> list[float]:
     r"""$p_0 = q_0 + \hat g(q_0)/P$ per joint: the proxy starts where the PD coupling holds the arm.
 
-    With u = P(p − q) against the model's gravity, at t = 0 f̂1 = M̂⁻¹(u − ĝ) = 0 (without it the
-    first samples see f̂1 = −M̂⁻¹ĝ, s of order |ĝ|/M̂, and the actuators saturate).
+    With $u = P(p - q)$ against the model's gravity, at t = 0 $\hat f_1 = \hat M^{-1}(u - \hat g) = 0$ (without it the
+    first samples see $\hat f_1 = -\hat M^{-1} \hat g$, s of order $\lvert \hat g \rvert / \hat M$, and the actuators saturate).
 
     Args:
         model: The robot's model.

@@ -1,4 +1,4 @@
-"""What the import's gain rule needs on the reference's tube (`plants.tube`), for a robot: the
+r"""What the import's gain rule needs on the reference's tube (`plants.tube`), for a robot: the
 dynamics on many states at once, the stated uncertainty of the plant, and the reaching need W.
 
 - Batched dynamics: the chain's recordings (`recordings`) replayed on numpy arrays
@@ -12,6 +12,8 @@ dynamics on many states at once, the stated uncertainty of the plant, and the re
   M̂⁻¹(∂ĥ/∂q̇ + diag(D)) (independent of u) and d = a + G·u, a = −M⁻¹h + M̂⁻¹ĥ, G = M⁻¹ − M̂⁻¹,
   sup over U of |w_i| is |(A(a + G·c))_i| + Σ_j |(A·G)_ij|·r_j exactly. Over the states and the
   plants it is a sample (a lower estimate of the supremum), which the rule's factor covers.
+- `chatter_coupling`: the need of the switching's own torque step $\hat M z$, $\lvert z_j \rvert \le h k_j$, at most
+  $h (X k)_i$ with $X_{ij} = \max \lvert (A (M^{-1} \hat M - I))_{ij} \rvert$ (`gain_rule`; `spec_writer.settle`).
 """
 from __future__ import annotations
 
