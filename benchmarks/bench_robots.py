@@ -4,9 +4,10 @@ example-robot-data's UR5 (6 joints) and Panda (7 joints, fingers locked, tip pan
 two arms that neither the tests nor the rule's measurements used (held out: Unitree's Z1, 6
 joints up to link06 with the gripper locked, and the asr two-joint arm TwoDofs), the
 controller's model with every chain link's mass 20 % high (``--model-set LINK.mass=1.2·m``), for
-h = 1e-3 s and 1e-4 s. Per robot and step: ``psmc plant import`` (its default margins and
-uncertainty), then ``psmc simulate sine`` over 4 s with the default gains and with the same spec
-edited to the full bandwidth σ = γ = 1 and k = 1 (``spec_writer.set_bandwidth``): max |q − q_d|
+h = 1e-3 s and 1e-4 s. Per robot and step: ``psmc plant import`` (its default margins,
+uncertainty and proved k, about a minute; ``--sampled-k`` passes that flag on for quick runs),
+then ``psmc simulate sine`` over 4 s with the default gains and with the same spec edited
+to the full bandwidth σ = γ = 1 and k = 1 (``spec_writer.set_bandwidth``): max |q − q_d|
 over every joint and the whole run, max |u|, and their ratio (the target: the default gains
 within 2x of σ = 1, k = 1). The σ, γ column is the rule's pair (ωn = σ·ωn(1), ωc = γ·σ·ωc(1)).
 ``--check`` adds ``psmc check --plant`` of the default spec (its last line and exit code).
@@ -59,7 +60,7 @@ def link_masses(urdf):
             if (m := link.find("inertial/mass")) is not None and float(m.get("value")) > 0}
 
 
-def import_spec(folder, robot, step):
+def import_spec(folder, robot, step, quick=False):
     from psmc_cosim.robots import urdf
 
     path, options = CHAINS[ROBOTS[robot]], OPTIONS.get(ROBOTS[robot], {})
@@ -69,7 +70,8 @@ def import_spec(folder, robot, step):
     extra = [x for key, value in (("--tip", options.get("tip")),) if value for x in (key, value)]
     extra += ["--lock-branches"] if options.get("lock_branches") else []
     spec = folder / f"{robot.lower()}_h{step:g}.toml"
-    code, _, _ = timed(["plant", "import", path, "--out", spec, *sets, *extra, "--step", f"{step:g}"])
+    code, _, _ = timed(["plant", "import", path, "--out", spec, *sets, *extra, "--step", f"{step:g}",
+                         *(["--sampled-k"] if quick else [])])
     assert code == 0, f"psmc plant import exited {code}"
     return spec
 
@@ -96,8 +98,8 @@ def tracking(spec, step):
     return e, u
 
 
-def row(folder, robot, step, check):
-    spec = import_spec(folder, robot, step)
+def row(folder, robot, step, check, quick=False):
+    spec = import_spec(folder, robot, step, quick)
     ctrl = tomllib.loads(spec.read_text())["controller"]
     sigma = np.sqrt(ctrl["c1"][0]) / min(50.0, 0.05 / step)
     gamma = 2.0 * ctrl["P"][0] / ctrl["D"][0] / (sigma * min(100.0, 0.1 / step))    # ωc = 2P/D = γ·σ·ωc(σ = 1)
@@ -116,13 +118,15 @@ def main(argv=None):
     parser.add_argument("--robots", default=",".join(ROBOTS), help=f"comma list of {', '.join(ROBOTS)}")
     parser.add_argument("--steps", default=",".join(f"{s:g}" for s in STEPS), help="comma list of h [s]")
     parser.add_argument("--check", action="store_true", help="also psmc check --plant each default spec")
+    parser.add_argument("--sampled-k", dest="sampled_k", action="store_true",
+                        help="import with --sampled-k (no proved pass: quick, but not the default k)")
     add_option(parser)
     args = parser.parse_args(argv)
     snippet, rows = Snippet.start(), []
     with tempfile.TemporaryDirectory() as tmp:
         for robot in args.robots.split(","):
             for step in (float(s) for s in args.steps.split(",")):
-                rows.append(row(Path(tmp), robot, step, args.check))
+                rows.append(row(Path(tmp), robot, step, args.check, args.sampled_k))
                 print(" | ".join(rows[-1]), flush=True)
     print(table(HEADER, rows))
     if args.markdown:
