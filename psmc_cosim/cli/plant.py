@@ -100,8 +100,7 @@ def run_import(args):
                                  lock_branches=args.lock_branches, margins=margins)
     limits = {"u": np.stack([data["actuator"]["u_min"], data["actuator"]["u_max"]], axis=1)}
     inputs = spec_writer.tube_inputs(data, robot, estimate, uncertainty, margins, limits)
-    spec_writer.choose_gains(data, inputs)
-    proof = _sampled_lines() if args.sampled_k else _prove(data, inputs, budget)
+    proof = _sampled_lines(data, inputs) if args.sampled_k else _prove(data, inputs, budget)
     header = (f"Written by psmc plant import from {source.name}: {robot.n} joints, {robot.base} -> {robot.tip}.\n"
               "Every value below may be edited; the reader checks them (see docs/guides/urdf.md).\n"
               f"The default gains are the rule of psmc_cosim/design/gain_rule.py for h = {step:g} s.\n"
@@ -114,17 +113,20 @@ def run_import(args):
 
 
 def _prove(data, inputs, budget):
-    """`design.proved_gains.prove_gains` on the settled gains; its lines, also on stderr."""
+    """`design.proved_gains.choose_proved_gains`; the header's lines, its warnings on stderr."""
     from ..design import proved_gains
 
-    found = proved_gains.prove_gains(data, inputs, proved_gains.DEFAULT_BUDGET if budget is None else budget)
+    found = proved_gains.choose_proved_gains(data, inputs, proved_gains.DEFAULT_BUDGET if budget is None else budget)
     for line in found.warnings():
         print(line, file=sys.stderr)
     return found.lines()
 
 
-def _sampled_lines():
-    """The header's line of a ``--sampled-k`` import."""
+def _sampled_lines(data, inputs):
+    """`design.spec_writer.choose_gains` alone (``--sampled-k``); the header's line."""
+    from ..design import spec_writer
+
+    spec_writer.choose_gains(data, inputs)
     return ["k (--sampled-k): k_i = 1.25*(the sampled reaching need W_i), a lower estimate of the supremum: no proved pass"]
 
 

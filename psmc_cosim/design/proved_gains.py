@@ -27,9 +27,11 @@ import numpy as np
 
 from ..verdicts.robot_enclosures import proved_reaching_on
 from ..verdicts.robot_uncertainty import Uncertainty as ProvedUncertainty
-from .gain_rule import K_MARGIN, swing, switching_gains
-from .spec_writer import FIXED_POINT, SETTLED, torque_fits, u_tube
+from .gain_rule import BANDWIDTHS, K_MARGIN, swing, switching_gains
+from .spec_writer import FIXED_POINT, SETTLED, choose_gains, torque_fits, u_tube
 
+PROOF_TRIES = 3
+"""The most proved passes `choose_proved_gains` takes (one per bandwidth pair tried)."""
 DEFAULT_BUDGET = 60.0
 """[s] of branch and bound for the proved pass (shared by the coordinates): on arm3 at 1 ms the proved
 W is 2.7-7x the sample at 15 s, 1.6-2.9x at 60 s (the tighter the bound, the smaller k)."""
@@ -108,3 +110,17 @@ def prove_gains(data, inputs, budget=DEFAULT_BUDGET):
     ctrl["k"] = [float(x) for x in k]
     ranges["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
     return ProvedPass(list(data["q"]), sampled, proved, ctrl["k"], fits, budget)
+
+
+def choose_proved_gains(data, inputs, budget=DEFAULT_BUDGET, tries=PROOF_TRIES):
+    """The import's default gains: `spec_writer.choose_gains`, then `prove_gains`; where the proved k's
+    chatter leaves the effort limits, the next (σ, γ) of `gain_rule.BANDWIDTHS` that fits is chosen and
+    proved again, at most ``tries`` proofs (σ shrinks only when the proved chatter does not fit).
+    Returns the last `ProvedPass`."""
+    index = choose_gains(data, inputs)
+    for attempt in range(tries):
+        found = prove_gains(data, inputs, budget)
+        if found.fits or attempt == tries - 1 or index == len(BANDWIDTHS) - 1:
+            return found
+        index = choose_gains(data, inputs, index + 1)
+    return found

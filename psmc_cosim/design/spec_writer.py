@@ -192,29 +192,32 @@ def settle(data, inputs):
     return k, swing(inputs.estimate, q_r, k, h), False
 
 
-def choose_gains(data: dict[str, Any], inputs: TubeInputs) -> dict[str, Any]:
+def choose_gains(data: dict[str, Any], inputs: TubeInputs, start: int = 0) -> int:
     """Set ``data["controller"]``'s gains and ``data["operating_range"]["u"]`` by the rule.
 
-    For (σ, γ) in BANDWIDTHS, the gains for them, then k and the u box to a fixed point (`settle`),
-    until the torque tube with that chatter fits the effort limits (`torque_fits`; the last pair
-    otherwise).
+    For (σ, γ) in BANDWIDTHS from the index ``start`` on, the gains for them, then k and the u box to
+    a fixed point (`settle`), until the torque tube with that chatter fits the effort limits
+    (`torque_fits`; the last pair otherwise).
 
     Args:
         data: The spec's data (`spec_data`), changed in place.
         inputs: What the u tube and k are computed from.
+        start: The index in BANDWIDTHS of the first pair tried (`proved_gains.choose_proved_gains`
+            passes the one after a pair whose proved k did not fit).
 
     Returns:
-        ``data``.
+        The index in BANDWIDTHS of the pair chosen.
     """
     ctrl = data["controller"]
-    for scale, coupling in BANDWIDTHS:
-        set_bandwidth(data, inputs.estimate, scale, coupling)
+    index = start = min(start, len(BANDWIDTHS) - 1)
+    for index in range(start, len(BANDWIDTHS)):
+        set_bandwidth(data, inputs.estimate, *BANDWIDTHS[index])
         k, step, fits = settle(data, inputs)
         ctrl["k"] = [float(x) for x in k]
         data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
         if fits:
             break
-    return data
+    return index
 
 
 def tube_comment(margins, uncertainty):
