@@ -169,50 +169,55 @@ def torque_fits(data, inputs, swing, lam_h):
 
 
 def settle(data, inputs):
-    """k and the switching's step Δ (gain_rule.swing) of the gains in ``data`` to a fixed point:
-    k = K_MARGIN·W on the u box that holds the Δ of the k before, until k grows by less than
-    SETTLED (at most FIXED_POINT rounds). Returns (k, Δ, fits): fits is False when the torque
-    with that chatter leaves the effort limits (`torque_fits`; Δ only grows over the rounds) or
-    k did not settle (the chatter's own need grows with k: W over a u box widened by Δ ∝ k)."""
+    r"""k and the switching's step Δ (gain_rule.swing) of the gains in ``data`` to a fixed point of
+    $k = K_{\mathrm{MARGIN}} (W + h X k)$: W the need on the smooth u box (the tube without Δ), X the
+    switching's own coupling (`tube_bounds.chatter_coupling`), until k grows by less than SETTLED (at
+    most FIXED_POINT rounds). Returns (k, Δ, fits): fits is False when the torque with that chatter
+    leaves the effort limits (`torque_fits`; Δ only grows over the rounds) or k did not settle (the
+    spectral radius of $K_{\mathrm{MARGIN}} h X$ is not below 1)."""
     ctrl = data["controller"]
     q_r, h = data["operating_range"]["q"], ctrl["sample_time"]
     lam_h = np.asarray(ctrl["lambda"], float) * h
-    step, before = np.zeros(len(data["q"])), None
+    need = np.asarray(inputs.reaching(inputs, u_tube(data, inputs, np.zeros(len(data["q"]))), ctrl["c2"], ctrl["D"]), float)
+    coupling = h * tube_bounds.sampled_coupling(inputs, ctrl["c2"], ctrl["D"])
+    k = np.asarray(switching_gains(need))
     for _ in range(FIXED_POINT):
-        u_box = u_tube(data, inputs, step)
-        k = np.asarray(switching_gains(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"])))
         step = swing(inputs.estimate, q_r, k, h)
         if not torque_fits(data, inputs, step, lam_h):
             return k, step, False
-        if before is not None and np.all(k <= (1.0 + SETTLED) * before):
-            return k, step, True
-        before = k
-    return k, step, False
+        before, k = k, np.asarray(switching_gains(need + coupling @ k))
+        if np.all(k <= (1.0 + SETTLED) * before):
+            step = swing(inputs.estimate, q_r, k, h)
+            return k, step, torque_fits(data, inputs, step, lam_h)
+    return k, swing(inputs.estimate, q_r, k, h), False
 
 
-def choose_gains(data: dict[str, Any], inputs: TubeInputs) -> dict[str, Any]:
+def choose_gains(data: dict[str, Any], inputs: TubeInputs, start: int = 0) -> int:
     """Set ``data["controller"]``'s gains and ``data["operating_range"]["u"]`` by the rule.
 
-    For (σ, γ) in BANDWIDTHS, the gains for them, then k and the u box to a fixed point (`settle`),
-    until the torque tube with that chatter fits the effort limits (`torque_fits`; the last pair
-    otherwise).
+    For (σ, γ) in BANDWIDTHS from the index ``start`` on, the gains for them, then k and the u box to
+    a fixed point (`settle`), until the torque tube with that chatter fits the effort limits
+    (`torque_fits`; the last pair otherwise).
 
     Args:
         data: The spec's data (`spec_data`), changed in place.
         inputs: What the u tube and k are computed from.
+        start: The index in BANDWIDTHS of the first pair tried (`proved_gains.choose_proved_gains`
+            passes the one after a pair whose proved k did not fit).
 
     Returns:
-        ``data``.
+        The index in BANDWIDTHS of the pair chosen.
     """
     ctrl = data["controller"]
-    for scale, coupling in BANDWIDTHS:
-        set_bandwidth(data, inputs.estimate, scale, coupling)
+    index = start = min(start, len(BANDWIDTHS) - 1)
+    for index in range(start, len(BANDWIDTHS)):
+        set_bandwidth(data, inputs.estimate, *BANDWIDTHS[index])
         k, step, fits = settle(data, inputs)
         ctrl["k"] = [float(x) for x in k]
         data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
         if fits:
             break
-    return data
+    return index
 
 
 def tube_comment(margins, uncertainty):
