@@ -18,7 +18,8 @@ the box's width squared. The rules (x = c_x + L_x + ρ_x, |L_x| ≤ S_x = Σ|a_x
 * sin, cos: Taylor at c_x with the Lagrange remainder ½(S_x + r_x)² (|sin''|, |cos''| ≤ 1);
 * a linear solve M⁻¹·B (`solve`): with the centre's float inverse Y, E = I − Y·M (an affine form)
   and X₀ = Y·B, M⁻¹B = X₀ + E·X₀ + E²·M⁻¹B, the last term enclosed by interval arithmetic (second
-  order, of the size of the solution); ‖Ê‖∞ < 1 (Ê the hull of E) proves M nonsingular on the box.
+  order, of the size of the solution); ‖Ê‖_v < 1 (Ê the hull of E, v the Perron weights of |Ê|) proves M
+  nonsingular on the box.
   No inverse is formed: |M⁻¹|·|B| of an ill-conditioned M is much larger than |M⁻¹B|, and the
   remainders would carry it.
 
@@ -36,7 +37,6 @@ import numpy as np
 
 from .. import intervals as iv
 from ..intervals.arith import Interval, down, up
-from ..intervals.linalg import norm_inf_upper
 from ..intervals.elementary import ULPS
 from ..robots.tape import Ops
 
@@ -259,8 +259,8 @@ def solve(m, b, terms=6):
     M is scaled by powers of two (exact) to S·M·S with a diagonal near 1, Y is the float inverse of
     its centre and E = I − Y·S·M·S (an Affine). Then X' = (S·M·S)⁻¹·S·B solves (I − E)·X' = X₀ = Y·S·B,
     so X' = X₀ + E·X₀ + E²·X' exactly, and E²·X' is enclosed through |X'| ≤ Σ_{k<K} |Ê|^k·|X₀| +
-    e^K/(1 − e)·‖X₀‖∞ (per column; e = ‖Ê‖∞ < 1, which proves S·M·S nonsingular): a second-order
-    term of the size of the solution, not of |M⁻¹|·|B|.
+    e^K/(1 − e)·‖X₀‖_v·v (per column; e = ‖Ê‖_v < 1 in the norm weighted by |Ê|'s Perron vector v,
+    which proves S·M·S nonsingular): a second-order term of the size of the solution, not of |M⁻¹|·|B|.
     """
     n = m.c.shape[-1]
     diag = np.diagonal(m.c, axis1=-2, axis2=-1)
@@ -284,20 +284,43 @@ def solve(m, b, terms=6):
     return out
 
 
+def perron_weights(e_abs, rounds=12):
+    """Positive weights v (K, n) with |Ê|·v ≈ ρ(|Ê|)·v: a few power iterations from ones, each step
+    floored at 1e-6 of its largest entry (floats only; `weighted_norm` bounds what they give rigorously)."""
+    v = np.ones(e_abs.shape[:-1])
+    for _ in range(rounds):
+        v = np.einsum("kij,kj->ki", e_abs, v)
+        top = np.max(v, axis=-1, keepdims=True)
+        v = np.maximum(v / np.where(top > 0, top, 1.0), 1e-6)
+    return np.where(np.isfinite(v), v, 1.0)
+
+
+def weighted_norm(e_abs, v):
+    r"""An upper bound of $\|\hat E\|_v = \max_i (|\hat E|\,v)_i / v_i$ (rounded up) for magnitudes
+    ``e_abs`` ≥ 0 (K, n, n) and weights v > 0 (K, n): the norm of $x \mapsto \max_i |x_i|/v_i$. It bounds
+    $\rho(|\hat E|) \ge \rho(E)$ for every member E, so $\|\hat E\|_v < 1$ proves I − E nonsingular."""
+    prod = iv.matmul(Interval(e_abs), Interval(v[..., None])).hi[..., 0]
+    return np.max(up(prod / v), axis=-1)
+
+
 def _neumann(eh, x0, ok, terms):
-    """(Interval ±X ⊇ (I − E)⁻¹·X₀ entrywise, whether ‖Ê‖∞ < 1 proved I − E nonsingular): X = Σ_{k<K} |Ê|^k·|X₀|
-    + e^K/(1 − e)·‖X₀‖∞ per column (the Neumann series Σ E^k·X₀; K = ``terms``)."""
-    enorm = norm_inf_upper(eh)
+    r"""(Interval ±X ⊇ (I − E)⁻¹·X₀ entrywise, whether $e = \|\hat E\|_v < 1$ proved I − E nonsingular), v the
+    Perron weights of |Ê| (`perron_weights`): X = Σ_{k<K} |Ê|^k·|X₀| + e^K/(1 − e)·‖X₀‖_v·v per column (the
+    Neumann series Σ E^k·X₀; K = ``terms``). From $|\hat E|\,v \le e\,v$: $|\hat E|^k x \le e^k \|x\|_v\,v$ for
+    x ≥ 0, so the tail $\sum_{k \ge K} |\hat E|^k |X_0|$ is at most $e^K/(1 - e)\,\|X_0\|_v\,v$. The weights
+    make e the spectral radius of |Ê| nearly (on the UR5's tube half of ‖Ê‖∞), where ‖Ê‖∞ ≥ 1 proved nothing."""
+    e_abs = Interval(eh.mag())
+    weights = perron_weights(e_abs.hi)
+    enorm = weighted_norm(e_abs.hi, weights)
     ok = ok & (enorm < 1.0)
     cols = Interval(x0.mag())
-    xnorm = np.max(cols.hi, axis=-2)                                       # (K, l): ‖column‖∞
+    xnorm = np.max(up(cols.hi / weights[..., None]), axis=-2)               # (K, l): ‖column‖_v
     factor = up(up(enorm ** terms * (1 + 4 * terms * U)) / down(1.0 - enorm))
-    beta = up(np.where(ok, factor, np.inf)[:, None] * xnorm)
-    e_abs = Interval(eh.mag())
+    beta = up(up(np.where(ok, factor, np.inf)[:, None] * xnorm)[:, None, :] * weights[..., None])
     power = total = cols
     for _ in range(terms - 1):
         power = Interval(iv.matmul(e_abs, power).hi)
         total = Interval((total + power).hi)
-    bound = up(total.hi + beta[:, None, :])
+    bound = up(total.hi + beta)
     bound = np.where(ok[:, None, None] & np.isfinite(bound), bound, np.inf)
     return Interval(-bound, bound), ok

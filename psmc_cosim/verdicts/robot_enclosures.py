@@ -44,10 +44,13 @@ from ..robots.tape import replay
 from . import affine, affine_definite
 from .robot_uncertainty import NOMINAL, scale_box, stated_uncertainty
 
-SPLIT_SCALES = False
-"""Whether the bodies' scale factors α are coordinates of the box, split by the branch and bound (True), or
-affine symbols over their whole range, never split (False, the default: on arm3's tube with ±10 %, the
-proved W in 30 s was 2x tighter, the box having 6 coordinates instead of 9)."""
+SPLIT_SCALES = True
+"""Whether the bodies' scale factors α are coordinates of the box, split by the branch and bound (True, the
+default), or affine symbols over their whole range, never split (False). Unsplit, the second-order terms in α
+(the same α_b in M(α)⁻¹ and in the bias terms) keep their full width on every box: on the double pendulum's
+tube with ±10 % the enclosure of max_i W_i/k_i at a single state was [0.47, 0.69], so the bound stayed at 1.34
+after 126 000 boxes; split, it is proved (0.998 < 1) in 16 s. On arm3's tube the proved bound after 30 s CPU
+was 1.08 split, 1.20 unsplit."""
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
 
 
