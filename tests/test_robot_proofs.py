@@ -132,7 +132,7 @@ def test_one_link_reaching_bound_holds_the_hand_worked_supremum(tmp_path):
     corners = [abs(A * ((1 / (a * M) - 1 / Mh) * u + K * c)) for a in (0.9, 1.1) for u in u_box[0]
                for c in (np.cos(0.5), 1.0)]
     true = max(corners)
-    for split in (False, True):      # α affine symbols over the set (the default), or box coordinates
+    for split in (False, True):      # α affine symbols over the set, or box coordinates (the default)
         enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1), split=split)
         (bound,) = renc.reaching_bounds(enc, [c2], [D], budget=4.0, rtol=1e-3)
         assert bound.estimate <= true * (1 + 1e-9) and true * (1 - 1e-12) <= bound.bound <= true * 1.01
@@ -208,3 +208,62 @@ def test_the_stated_uncertainty_and_definiteness_for_every_plant(arm3, tmp_path)
     sign, model = proved.sign(enc, proved.Budget(6.0, 2))
     assert sign.status == "proved" and model.status == "proved", sign.detail
     assert proved.conditioning(enc, proved.Budget(3.0, 1)).status == "proved"
+
+
+def test_the_enclosure_over_the_set_holds_its_members_and_shrinks_when_alpha_is_split(arm3):
+    """arm3 with ±10 % on every body (the default: α coordinates of the box). At a state x, W_i(x, α) of
+    plants at the set's corners and inside it (masses and inertias ×0.9 … ×1.1, computed independently by
+    design.tube_bounds' float code on the scaled chain) lie inside the enclosure over the whole α box, and
+    at each α's point box to rounding. Split into 8^3 α boxes, the largest upper end comes within 2 % of
+    the largest member's value: the dependency between the same α_b in M(α)⁻¹ and in the bias terms shrinks
+    with α's width (with α symbols over the whole set it never did: [0.47, 0.69] at one state of the double
+    pendulum)."""
+    plant, estimate = arm3
+    q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
+    u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
+    c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
+    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
+    assert enc.box.names[6:] == ("s1", "s2", "s3") and np.allclose(enc.box.lo[6:], 0.9) and np.allclose(enc.box.hi[6:], 1.1)
+    w = enc.reaching_terms(c2, D)[3]
+    rng = np.random.default_rng(3)
+    x = np.array([0.21, 0.33, 0.17, -0.8, 0.6, 0.25])
+    corners = np.array(np.meshgrid(*[[0.9, 1.1]] * 3)).reshape(3, -1).T
+    alphas = np.vstack([corners, rng.uniform(0.9, 1.1, (6, 3))])
+    members = np.array([tube_bounds.reaching_need(estimate, [tube_bounds.scaled(plant, a)], x[:3, None], x[3:, None],
+                                                  u_box, c2, D) for a in alphas])
+    whole = w(np.concatenate([x, enc.box.lo[6:]])[None], np.concatenate([x, enc.box.hi[6:]])[None])
+    assert np.all(whole.lo[0] <= members.min(axis=0)) and np.all(members.max(axis=0) <= whole.hi[0])
+    points = np.hstack([np.broadcast_to(x, (len(alphas), 6)), alphas])
+    at = w(points, points)
+    assert np.all(at.lo <= members * (1 + 1e-9)) and np.all(members * (1 - 1e-9) <= at.hi)
+    np.testing.assert_allclose(at.lo, members, rtol=1e-9)
+    edges = np.linspace(0.9, 1.1, 9)
+    grid = np.array(np.meshgrid(*[np.arange(8)] * 3)).reshape(3, -1).T
+    lo = np.hstack([np.broadcast_to(x, (len(grid), 6)), edges[grid]])
+    hi = np.hstack([np.broadcast_to(x, (len(grid), 6)), edges[grid + 1]])
+    split = w(lo, hi).hi.max(axis=0)
+    best = members.max(axis=0)
+    assert np.all(best <= split) and np.all(split <= 1.02 * best), (split, best)
+    assert np.all(whole.hi[0] - best > 5 * (split - best))          # the unsplit enclosure was much looser
+
+
+def test_the_solve_proves_a_matrix_nonsingular_where_the_row_sums_do_not():
+    """M(x) = [[1, 1.5·x1], [0.1·x2, 1]], x ∈ [−1, 1]²: E = I − M has ‖|E|‖∞ = 1.5 ≥ 1, so the plain Neumann
+    bound proves nothing, but ρ(|E|) = √0.15 < 1: the weighted norm proves M nonsingular, and the
+    enclosure of M⁻¹·b holds the exact solutions (Cramer's rule) at sampled x."""
+    lo, hi = np.array([[-1.0, -1.0]]), np.array([[1.0, 1.0]])
+    x1, x2 = affine.inputs(lo, hi, range(2), affine.symbols(lo, hi))
+    one = affine.constant(1.0, 1, 2)
+    with affine.quiet():
+        m = affine.stack([one, x1.scale(1.5), x2.scale(0.1), one], (2, 2))
+        b = affine.constant(np.array([[1.0], [2.0]]), 1, 2)
+        out = affine.solve(m, b).hull()
+    assert np.all(np.isfinite(out.lo)) and np.all(np.isfinite(out.hi))
+    rng = np.random.default_rng(4)
+    for a1, a2 in rng.uniform(-1, 1, (300, 2)):
+        det = 1.0 - 0.15 * a1 * a2
+        exact = np.array([(1.0 - 1.5 * a1 * 2.0) / det, (2.0 - 0.1 * a2) / det])
+        assert np.all(out.lo[0, :, 0] <= exact) and np.all(exact <= out.hi[0, :, 0])
+    e_abs = np.array([[[0.0, 1.5], [0.1, 0.0]]])
+    v = affine.perron_weights(e_abs)
+    assert affine.weighted_norm(e_abs, v)[0] == pytest.approx(np.sqrt(0.15), rel=1e-3)

@@ -284,14 +284,16 @@ def solve(m, b, terms=6):
     return out
 
 
-def perron_weights(e_abs, rounds=12):
-    """Positive weights v (K, n) with |Ê|·v ≈ ρ(|Ê|)·v: a few power iterations from ones, each step
-    floored at 1e-6 of its largest entry (floats only; `weighted_norm` bounds what they give rigorously)."""
+def perron_weights(e_abs, rounds=16):
+    """Positive weights v (K, n) with |Ê|·v ≈ ρ(|Ê|)·v: power iterations of v ↦ |Ê|v/‖|Ê|v‖∞ + v/‖v‖∞ from
+    ones (the shift keeps a cyclic |Ê|, such as [[0, a], [b, 0]], from oscillating), floored at 1e-6 of the
+    largest entry (floats only; `weighted_norm` bounds what they give rigorously)."""
     v = np.ones(e_abs.shape[:-1])
     for _ in range(rounds):
-        v = np.einsum("kij,kj->ki", e_abs, v)
-        top = np.max(v, axis=-1, keepdims=True)
-        v = np.maximum(v / np.where(top > 0, top, 1.0), 1e-6)
+        step = np.einsum("kij,kj->ki", e_abs, v)
+        top = np.max(step, axis=-1, keepdims=True)
+        v = step / np.where(top > 0, top, 1.0) + v / np.max(v, axis=-1, keepdims=True)
+        v = np.maximum(v / np.max(v, axis=-1, keepdims=True), 1e-6)
     return np.where(np.isfinite(v), v, 1.0)
 
 
