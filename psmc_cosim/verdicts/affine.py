@@ -247,6 +247,14 @@ def add_interval(x, t):
     return Affine(x.c, x.a, _inflate(np.where(np.isnan(r), np.inf, r), x.d))
 
 
+def columns(items):
+    """One Affine matrix (K, n, l_1 + … + l_m) from Affine matrices (K, n, l_j) side by side (a solve's
+    right-hand sides: `solve` bounds each column on its own, so one solve of them all gives what one
+    solve each would, with M's residual E formed once)."""
+    return Affine(np.concatenate([x.c for x in items], axis=2), np.concatenate([x.a for x in items], axis=2),
+                  np.concatenate([x.r for x in items], axis=2))
+
+
 def transpose(x):
     """The transpose of Affine matrices (K, n, m) -> (K, m, n)."""
     return Affine(np.swapaxes(x.c, 1, 2), np.swapaxes(x.a, 1, 2), np.swapaxes(x.r, 1, 2))

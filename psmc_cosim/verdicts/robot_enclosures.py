@@ -265,12 +265,12 @@ class RobotEnclosures:
         mh, fh, dfh = self._model(lo, hi)
         m, f = self._plant(lo, hi)
         dm = mh - m
-        k = lo.shape[0]
-        accel = affine.solve(mh, (fh + np.broadcast_to(u_c, (k, self.n)))[:, :, None])      # M̂⁻¹(f̂ + u_c)
-        shift = affine.transpose(affine.solve(mh, dm))                                      # ΔM·M̂⁻¹ (both symmetric)
-        a = affine.solve(m, (f - fh)[:, :, None] + affine.matmul(dm, accel))[:, :, 0]
-        g = affine.solve(m, shift)
-        amat = affine.solve(mh, dfh - np.diag(D)) + np.diag(c2)
+        k, n = lo.shape[0], self.n
+        rhs = affine.columns([(fh + np.broadcast_to(u_c, (k, n)))[:, :, None], dm, dfh - np.diag(D)])
+        model = affine.solve(mh, rhs)                      # M̂⁻¹ of [f̂ + u_c | ΔM | ∂f̂/∂q̇ − D], one residual
+        accel, shift, amat = model[:, :, :1], affine.transpose(model[:, :, 1:n + 1]), model[:, :, n + 1:] + np.diag(c2)
+        plant = affine.solve(m, affine.columns([(f - fh)[:, :, None] + affine.matmul(dm, accel), shift]))
+        a, g = plant[:, :, 0], plant[:, :, 1:]          # ΔM·M̂⁻¹ = (M̂⁻¹ΔM)ᵀ (both symmetric)
         return affine.matvec(amat, a), affine.matmul(amat, g)
 
     def reaching_terms(self, c2, D):
