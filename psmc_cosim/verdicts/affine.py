@@ -106,9 +106,11 @@ class Affine:
         c = self.c * o.c + 0.5 * same
         a = self.c[..., None] * o.a + o.c[..., None] * self.a
         sx, sy = self.s, o.s
-        ax, ay = np.abs(self.c), np.abs(o.c)
-        r = (np.maximum(sx * sy - 0.5 * same_abs, 0.0) + self.r * (ay + sy) + o.r * (ax + sx) + self.r * o.r
-             + 2 * U * (ax * ay + ax * sy + ay * sx) + (self.d + 4) * 2 * U * same_abs)
+        tx, ty = np.abs(self.c) + sx, np.abs(o.c) + sy
+        # r_x·t_y + r_y·t_x + r_x·r_y + 2u·t_x·t_y (the roundings of c and a: 2u·(|c_x c_y| + |c_x| S_y + |c_y| S_x),
+        # here with 2u·S_x·S_y more), as (r_x + 2u·t_x)·t_y + r_y·(t_x + r_x)
+        r = (np.maximum(sx * sy - 0.5 * same_abs, 0.0) + (self.r + 2 * U * tx) * ty + o.r * (tx + self.r)
+             + (self.d + 4) * 2 * U * same_abs)
         return Affine(c, a, _inflate(r, self.d))
 
     __rmul__ = __mul__

@@ -275,10 +275,14 @@ class RobotEnclosures:
 
     def reaching_terms(self, c2, D):
         """("affine", p, Q, w): w = p(x) + Q(x)·u; p, Q over boxes as Intervals, and w(lo, hi) -> Interval
-        (K, n) of sup_U |w_i| over each box, from the affine forms of p and Q together (`sup_over_u`)."""
+        (K, n) of sup_U |w_i| over each box, from the affine forms of p and Q together (`sup_over_u`).
+        Asked for at the centres of the boxes it enclosed last (the branch and bound's lower estimates at
+        its new boxes), w answers with the enclosures at their centres that the same forms give
+        (`sup_over_u`'s ``at_centres``: rigorous, wider by the boxes' remainders) instead of a second pass."""
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
         u = self.box.u
         u_c = 0.5 * u[:, 0] + 0.5 * u[:, 1]
+        centres = {}
 
         def found(lo, hi):
             last = self._last
@@ -287,11 +291,18 @@ class RobotEnclosures:
             p, q = self.products(lo, hi, c2, D, u_c)
             with affine.quiet():
                 offset = p - affine.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
-                out = (offset.hull(), q.hull(), sup_over_u(p, q, u - u_c[:, None], len(affine.symbols(*self.pin(lo, hi)))))
+                box_w, centre_w = sup_over_u(p, q, u - u_c[:, None], len(affine.symbols(*self.pin(lo, hi))), at_centres=True)
+            out = (offset.hull(), q.hull(), box_w)
             self._last = (lo, hi, out)
+            centres["last"] = (0.5 * np.asarray(lo, float) + 0.5 * np.asarray(hi, float), centre_w)
             return out
-        return ("affine", (lambda lo, hi: found(lo, hi)[0]), (lambda lo, hi: found(lo, hi)[1]),
-                (lambda lo, hi: found(lo, hi)[2]))
+
+        def value(lo, hi):
+            last = centres.get("last")
+            if lo is hi and last is not None and last[0].shape == np.shape(lo) and np.array_equal(last[0], lo):
+                return last[1]
+            return found(lo, hi)[2]
+        return ("affine", (lambda lo, hi: found(lo, hi)[0]), (lambda lo, hi: found(lo, hi)[1]), value)
 
 
 def vertices(u_box):
@@ -301,17 +312,10 @@ def vertices(u_box):
     return np.where(bits == 1, u_box[:, 1], u_box[:, 0])
 
 
-def sup_over_u(p, q, u_box, dx):
-    """Interval (K, n) holding g_i(x) = sup over u in the u box (and the plants α) of |(p + Q·u)_i| for
-    the x of each box, the forms' symbols 0..dx−1 the box's coordinates and the rest the α's.
-
-    |w_i| is convex in u, so its sup over the box is at a corner v: for each corner the affine form
-    w = (p_c + Q_c·v) + (p_a + Q_a·v)·ε + [−(p_r + Q_r·|v|), +…] gives sup_ε |w_i| ≤ |centre| + Σ|linear|
-    + remainder (the linear parts of p and Q combined before taking magnitudes: their correlations
-    kept). From below, g_i(x) ≥ |w_i| at the corner α = α_c ± r_α whose signs agree with the centre:
-    |centre| + Σ_α|linear| − Σ_x|linear| − remainder, for every x of the box (at a point: the point's value). The float
-    sums' rounding is bounded by γ·(the magnitudes summed), γ = (m + d + 32)·2u.
-    """
+def corner_terms(p, q, u_box, dx):
+    """The parts of w = p + Q·v at each corner v of the u box (K, V, n): |centre|, the spread of the
+    linear part over the box's symbols (0..dx−1) and over the α's (the rest), the remainder with the float
+    sums' rounding, and γ (`sup_over_u`)."""
     v = vertices(np.asarray(u_box, float))                          # (V, m)
     d, m = p.d, len(u_box)
     gamma = (m + d + 32) * 2.0 * affine.U
@@ -320,11 +324,40 @@ def sup_over_u(p, q, u_box, dx):
     rem = p.r[:, None, :] + np.einsum("kij,vj->kvi", q.r, np.abs(v))
     scale = (np.abs(p.c)[:, None] + np.einsum("kij,vj->kvi", np.abs(q.c), np.abs(v))
              + p.s[:, None] + np.einsum("kij,vj->kvi", q.s, np.abs(v)))
-    err = gamma * scale + affine.TINY
+    rem = rem + gamma * scale + affine.TINY
     spread_x = np.add.reduce(np.abs(linear[..., :dx]), axis=-1)
     spread_a = np.add.reduce(np.abs(linear[..., dx:]), axis=-1)
-    upper = ((np.abs(centre) + spread_x + spread_a + rem + err) * (1 + gamma)).max(axis=1)
-    lower = ((np.abs(centre) + spread_a * (1 - gamma) - spread_x - rem - err) * (1 - gamma)).max(axis=1)
+    return np.abs(centre), spread_x, spread_a, rem, gamma
+
+
+def sup_over_u(p, q, u_box, dx, at_centres=False):
+    """Interval (K, n) holding g_i(x) = sup over u in the u box (and the plants α) of |(p + Q·u)_i| for
+    the x of each box, the forms' symbols 0..dx−1 the box's coordinates and the rest the α's; with
+    ``at_centres`` also the Interval (K, n) holding g_i at each box's centre.
+
+    |w_i| is convex in u, so its sup over the box is at a corner v: for each corner the affine form
+    w = (p_c + Q_c·v) + (p_a + Q_a·v)·ε + [−(p_r + Q_r·|v|), +…] gives sup_ε |w_i| ≤ |centre| + Σ|linear|
+    + remainder (the linear parts of p and Q combined before taking magnitudes: their correlations
+    kept). From below, g_i(x) ≥ |w_i| at the corner α = α_c ± r_α whose signs agree with the centre:
+    |centre| + Σ_α|linear| − Σ_x|linear| − remainder, for every x of the box (at a point: the point's value).
+    At the box's centre the box's symbols are 0 (ε = 0: the centre is the forms' expansion point m, the
+    same floats), so g_i there lies within |centre| + Σ_α|linear| ± remainder, without the spread over the
+    box (the point enclosure of the centre, for free). The float sums' rounding is bounded by
+    γ·(the magnitudes summed), γ = (m + d + 32)·2u.
+    """
+    centre, spread_x, spread_a, rem, gamma = corner_terms(p, q, u_box, dx)
+    upper = ((centre + spread_x + spread_a + rem) * (1 + gamma)).max(axis=1)
+    lower = ((centre + spread_a * (1 - gamma) - spread_x - rem) * (1 - gamma)).max(axis=1)
+    out = _nonnegative(lower, upper)
+    if not at_centres:
+        return out
+    upper_c = ((centre + spread_a + rem) * (1 + gamma)).max(axis=1)
+    lower_c = ((centre + spread_a * (1 - gamma) - rem) * (1 - gamma)).max(axis=1)
+    return out, _nonnegative(lower_c, upper_c)
+
+
+def _nonnegative(lower, upper):
+    """Interval [max(lower, 0), upper] of |w| bounds, unbounded where the upper end is not finite."""
     bad = ~np.isfinite(upper)
     return iv.Interval(np.where(bad, 0.0, np.maximum(lower, 0.0)), np.where(bad, np.inf, upper))
 
