@@ -75,13 +75,14 @@ class Affine:
     # ------------------------------------------------------------ arithmetic
     def _add(self, o, sign):
         if isinstance(o, Affine):
-            c, a = self.c + sign * o.c, self.a + sign * o.a
-            r = self.r + o.r + 2 * U * (np.abs(c) + self.s + o.s)
+            c, a = (self.c + o.c, self.a + o.a) if sign > 0 else (self.c - o.c, self.a - o.a)
+            s = _absum(a)          # each a_e's rounding is at most u·|its float|: 2u·Σ|a_e| of the result bounds them all
+            r = self.r + o.r + 2 * U * (np.abs(c) + s)
+            return Affine(c, a, _inflate(r, self.d), s)
         else:
             c, a = self.c + sign * o, self.a
             r = self.r + 2 * U * np.abs(c)
             return Affine(c, a, _inflate(r, self.d), self._s)
-        return Affine(c, a, _inflate(r, self.d))
 
     def __add__(self, o):
         return self._add(o, 1.0)
@@ -119,9 +120,9 @@ class Affine:
         """k·x for floats k (broadcast against c)."""
         k = np.asarray(k, float)
         c, a = k * self.c, k[..., None] * self.a
-        ak = np.abs(k)
-        r = ak * self.r + 2 * U * (np.abs(c) + ak * self.s)
-        return Affine(c, a, _inflate(r, self.d))
+        s = _absum(a)              # as in _add: the roundings of a within 2u·Σ|a_e| of the result
+        r = np.abs(k) * self.r + 2 * U * (np.abs(c) + s)
+        return Affine(c, a, _inflate(r, self.d), s)
 
     # ------------------------------------------------------------ views
     def __getitem__(self, index):
