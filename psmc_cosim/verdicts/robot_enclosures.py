@@ -13,10 +13,11 @@ sampled value.)
   ∂f̂/∂q̇ (its forward-mode partials, exact).
 * The plant, with its stated uncertainty (`robot_uncertainty`): `recordings.body_contributions`
   gives each body's M_b, f_b, and the plant with body b's mass and inertia scaled by α_b is
-  M = Σ_b α_b·M_b, f = Σ_b α_b·f_b (the dynamics are linear in the inertias). The α_b are affine
-  symbols over their whole range (or, SPLIT_SCALES, coordinates ``s1`` … ``sn`` of the box, split
-  like the state), so a verdict holds for every plant of the set; M ≻ 0 for all of them follows
-  from the nominal M (λ_min(M(α)) ≥ min α·λ_min(M): each M_b ⪰ 0).
+  M = Σ_b α_b·M_b, f = Σ_b α_b·f_b (the dynamics are linear in the inertias). The α_b are coordinates
+  ``s1`` … ``sn`` of the box, split like the state (SPLIT_SCALES; or affine symbols over their whole
+  range), so a verdict holds for every plant of the set; M ≻ 0 for all of them follows from the nominal M
+  (λ_min(M(α)) ≥ min α·λ_min(M): each M_b ⪰ 0). The replays depend on the state only, so they run once
+  per distinct (q, q̇) box (`RobotEnclosures._replay`: boxes split along α share them).
 * d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + G·(u − u_c), G = M⁻¹·ΔM·M̂⁻¹, Δf = f − f̂, ΔM = M̂ − M (the
   plant's response to the torque error at the model's acceleration; u_c the centre of the u box,
   where f̂ + u_c is the small unheld part of gravity), each M⁻¹ and M̂⁻¹ an `affine.solve`;
@@ -42,6 +43,7 @@ from ..errors import PsmcError
 from ..robots import recordings
 from ..robots.tape import replay
 from . import affine, affine_definite
+from .corners import sup_over_u
 from .robot_uncertainty import NOMINAL, scale_box, stated_uncertainty
 
 SPLIT_SCALES = True
@@ -167,16 +169,35 @@ class RobotEnclosures:
         wide = np.flatnonzero(self.scales[1] > self.scales[0])
         return affine.inputs(alo, ahi, range(n), {int(b): dx + j for j, b in enumerate(wide)}, dim)
 
+    def _replay(self, recording, lo, hi, names, inputs):
+        """({output: Affine (K, …)}, the state's symbols' count, every symbol's count) of the recording's
+        ``names`` replayed on the boxes' (q, q̇) forms (inputs named ``inputs``), once per distinct (q, q̇)
+        box: boxes split along α only have the same state, the same forms and the same outputs."""
+        n, k = self.n, lo.shape[0]
+        x, dx, dim = self._state(lo, hi)
+        first = inverse = None
+        if k > 1:
+            _, first, inverse = np.unique(np.hstack([lo[:, :2 * n], hi[:, :2 * n]]), axis=0, return_index=True,
+                                          return_inverse=True)
+            if len(first) < k:
+                x, k = [v[first] for v in x], len(first)
+            else:
+                first = None
+        out = replay(recording, recordings.inputs(**{inputs[0]: x[:n], inputs[1]: x[n:]}), affine.AFFINE_OPS, names)
+        out = {key: _form(v, k, dx) for key, v in out.items()}
+        if first is not None:
+            rows = np.asarray(inverse).reshape(-1)
+            out = {key: v[rows] for key, v in out.items()}
+        return out, dx, dim
+
     def _model(self, lo, hi, derivatives=True):
         """M̂ (K, n, n), f̂ (K, n), ∂f̂/∂q̇ (K, n, n) as Affines (the last two None unless ``derivatives``)."""
         lo, hi = self.pin(lo, hi)
-        n, k = self.n, lo.shape[0]
+        n = self.n
         names = [f"out->A[{a}]" for a in range(n * n)]
         if derivatives:
             names += [f"out->f[{i}]" for i in range(n)] + [f"out->df_dx2[{a}]" for a in range(n * n)]
-        x, dx, dim = self._state(lo, hi)
-        out = replay(recordings.plant_model(self.estimate), recordings.inputs(x1=x[:n], x2=x[n:]), affine.AFFINE_OPS, names)
-        out = {key: _form(v, k, dx) for key, v in out.items()}
+        out, dx, dim = self._replay(recordings.plant_model(self.estimate), lo, hi, names, ("x1", "x2"))
         mh = affine.stack([out[f"out->A[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
         if not derivatives:
             return mh, None, None
@@ -187,12 +208,10 @@ class RobotEnclosures:
     def _plant(self, lo, hi, bias=True):
         """M (K, n, n) and f (K, n) of the plant at the boxes' scale factors α (f None unless ``bias``)."""
         lo, hi = self.pin(lo, hi)
-        n, k = self.n, lo.shape[0]
+        n = self.n
         names = [f"out->A{b}[{a}]" for b in range(n) for a in range(n * n)]
         names += [f"out->f{b}[{i}]" for b in range(n) for i in range(n)] if bias else []
-        x, dx, dim = self._state(lo, hi)
-        out = replay(recordings.body_contributions(self.plant), recordings.inputs(q=x[:n], qd=x[n:]), affine.AFFINE_OPS, names)
-        out = {key: _form(v, k, dx) for key, v in out.items()}
+        out, dx, dim = self._replay(recordings.body_contributions(self.plant), lo, hi, names, ("q", "qd"))
         scales = self._alphas(lo, hi, dx, dim)
         m = f = None
         for b in range(n):
@@ -303,63 +322,6 @@ class RobotEnclosures:
                 return last[1]
             return found(lo, hi)[2]
         return ("affine", (lambda lo, hi: found(lo, hi)[0]), (lambda lo, hi: found(lo, hi)[1]), value)
-
-
-def vertices(u_box):
-    """The 2^m corners of the u box (m, 2), (2^m, m)."""
-    m = len(u_box)
-    bits = (np.arange(2 ** m)[:, None] >> np.arange(m)[None, :]) & 1
-    return np.where(bits == 1, u_box[:, 1], u_box[:, 0])
-
-
-def corner_terms(p, q, u_box, dx):
-    """The parts of w = p + Q·v at each corner v of the u box (K, V, n): |centre|, the spread of the
-    linear part over the box's symbols (0..dx−1) and over the α's (the rest), the remainder with the float
-    sums' rounding, and γ (`sup_over_u`)."""
-    v = vertices(np.asarray(u_box, float))                          # (V, m)
-    d, m = p.d, len(u_box)
-    gamma = (m + d + 32) * 2.0 * affine.U
-    centre = p.c[:, None, :] + np.einsum("kij,vj->kvi", q.c, v)     # (K, V, n)
-    linear = p.a[:, None] + np.einsum("kije,vj->kvie", q.a, v)      # (K, V, n, d)
-    rem = p.r[:, None, :] + np.einsum("kij,vj->kvi", q.r, np.abs(v))
-    scale = (np.abs(p.c)[:, None] + np.einsum("kij,vj->kvi", np.abs(q.c), np.abs(v))
-             + p.s[:, None] + np.einsum("kij,vj->kvi", q.s, np.abs(v)))
-    rem = rem + gamma * scale + affine.TINY
-    spread_x = np.add.reduce(np.abs(linear[..., :dx]), axis=-1)
-    spread_a = np.add.reduce(np.abs(linear[..., dx:]), axis=-1)
-    return np.abs(centre), spread_x, spread_a, rem, gamma
-
-
-def sup_over_u(p, q, u_box, dx, at_centres=False):
-    """Interval (K, n) holding g_i(x) = sup over u in the u box (and the plants α) of |(p + Q·u)_i| for
-    the x of each box, the forms' symbols 0..dx−1 the box's coordinates and the rest the α's; with
-    ``at_centres`` also the Interval (K, n) holding g_i at each box's centre.
-
-    |w_i| is convex in u, so its sup over the box is at a corner v: for each corner the affine form
-    w = (p_c + Q_c·v) + (p_a + Q_a·v)·ε + [−(p_r + Q_r·|v|), +…] gives sup_ε |w_i| ≤ |centre| + Σ|linear|
-    + remainder (the linear parts of p and Q combined before taking magnitudes: their correlations
-    kept). From below, g_i(x) ≥ |w_i| at the corner α = α_c ± r_α whose signs agree with the centre:
-    |centre| + Σ_α|linear| − Σ_x|linear| − remainder, for every x of the box (at a point: the point's value).
-    At the box's centre the box's symbols are 0 (ε = 0: the centre is the forms' expansion point m, the
-    same floats), so g_i there lies within |centre| + Σ_α|linear| ± remainder, without the spread over the
-    box (the point enclosure of the centre, for free). The float sums' rounding is bounded by
-    γ·(the magnitudes summed), γ = (m + d + 32)·2u.
-    """
-    centre, spread_x, spread_a, rem, gamma = corner_terms(p, q, u_box, dx)
-    upper = ((centre + spread_x + spread_a + rem) * (1 + gamma)).max(axis=1)
-    lower = ((centre + spread_a * (1 - gamma) - spread_x - rem) * (1 - gamma)).max(axis=1)
-    out = _nonnegative(lower, upper)
-    if not at_centres:
-        return out
-    upper_c = ((centre + spread_a + rem) * (1 + gamma)).max(axis=1)
-    lower_c = ((centre + spread_a * (1 - gamma) - rem) * (1 - gamma)).max(axis=1)
-    return out, _nonnegative(lower_c, upper_c)
-
-
-def _nonnegative(lower, upper):
-    """Interval [max(lower, 0), upper] of |w| bounds, unbounded where the upper end is not finite."""
-    bad = ~np.isfinite(upper)
-    return iv.Interval(np.where(bad, 0.0, np.maximum(lower, 0.0)), np.where(bad, np.inf, upper))
 
 
 def _boxes(lo, hi):

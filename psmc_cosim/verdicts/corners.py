@@ -1,0 +1,69 @@
+"""sup over the u box of |w_i| for w = p + Q·u with p, Q `affine.Affine` forms over boxes (`robot_enclosures`).
+
+|w_i| is convex in u, so its supremum over the box is at one of its 2^m corners; at each corner the
+affine forms of p and Q are combined before taking magnitudes (their correlations kept), so u is
+never branched on (DESIGN §8: d is affine in u).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import intervals as iv
+from . import affine
+
+
+def vertices(u_box):
+    """The 2^m corners of the u box (m, 2), (2^m, m)."""
+    m = len(u_box)
+    bits = (np.arange(2 ** m)[:, None] >> np.arange(m)[None, :]) & 1
+    return np.where(bits == 1, u_box[:, 1], u_box[:, 0])
+
+
+def corner_terms(p, q, u_box, dx):
+    """The parts of w = p + Q·v at each corner v of the u box (K, V, n): |centre|, the spread of the
+    linear part over the box's symbols (0..dx−1) and over the α's (the rest), the remainder with the float
+    sums' rounding, and γ (`sup_over_u`)."""
+    v = vertices(np.asarray(u_box, float))                          # (V, m)
+    d, m = p.d, len(u_box)
+    gamma = (m + d + 32) * 2.0 * affine.U
+    centre = p.c[:, None, :] + np.einsum("kij,vj->kvi", q.c, v)     # (K, V, n)
+    linear = p.a[:, None] + np.einsum("kije,vj->kvie", q.a, v)      # (K, V, n, d)
+    rem = p.r[:, None, :] + np.einsum("kij,vj->kvi", q.r, np.abs(v))
+    scale = (np.abs(p.c)[:, None] + np.einsum("kij,vj->kvi", np.abs(q.c), np.abs(v))
+             + p.s[:, None] + np.einsum("kij,vj->kvi", q.s, np.abs(v)))
+    rem = rem + gamma * scale + affine.TINY
+    spread_x = np.add.reduce(np.abs(linear[..., :dx]), axis=-1)
+    spread_a = np.add.reduce(np.abs(linear[..., dx:]), axis=-1)
+    return np.abs(centre), spread_x, spread_a, rem, gamma
+
+
+def sup_over_u(p, q, u_box, dx, at_centres=False):
+    """Interval (K, n) holding g_i(x) = sup over u in the u box (and the plants α) of |(p + Q·u)_i| for
+    the x of each box, the forms' symbols 0..dx−1 the box's coordinates and the rest the α's; with
+    ``at_centres`` also the Interval (K, n) holding g_i at each box's centre.
+
+    |w_i| is convex in u, so its sup over the box is at a corner v: for each corner the affine form
+    w = (p_c + Q_c·v) + (p_a + Q_a·v)·ε + [−(p_r + Q_r·|v|), +…] gives sup_ε |w_i| ≤ |centre| + Σ|linear|
+    + remainder (the linear parts of p and Q combined before taking magnitudes: their correlations
+    kept). From below, g_i(x) ≥ |w_i| at the corner α = α_c ± r_α whose signs agree with the centre:
+    |centre| + Σ_α|linear| − Σ_x|linear| − remainder, for every x of the box (at a point: the point's value).
+    At the box's centre the box's symbols are 0 (ε = 0: the centre is the forms' expansion point m, the
+    same floats), so g_i there lies within |centre| + Σ_α|linear| ± remainder, without the spread over the
+    box (the point enclosure of the centre, for free). The float sums' rounding is bounded by
+    γ·(the magnitudes summed), γ = (m + d + 32)·2u.
+    """
+    centre, spread_x, spread_a, rem, gamma = corner_terms(p, q, u_box, dx)
+    upper = ((centre + spread_x + spread_a + rem) * (1 + gamma)).max(axis=1)
+    lower = ((centre + spread_a * (1 - gamma) - spread_x - rem) * (1 - gamma)).max(axis=1)
+    out = _nonnegative(lower, upper)
+    if not at_centres:
+        return out
+    upper_c = ((centre + spread_a + rem) * (1 + gamma)).max(axis=1)
+    lower_c = ((centre + spread_a * (1 - gamma) - rem) * (1 - gamma)).max(axis=1)
+    return out, _nonnegative(lower_c, upper_c)
+
+
+def _nonnegative(lower, upper):
+    """Interval [max(lower, 0), upper] of |w| bounds, unbounded where the upper end is not finite."""
+    bad = ~np.isfinite(upper)
+    return iv.Interval(np.where(bad, 0.0, np.maximum(lower, 0.0)), np.where(bad, np.inf, upper))
