@@ -245,6 +245,14 @@ def test_the_enclosure_over_the_set_holds_its_members_and_shrinks_when_alpha_is_
     best = members.max(axis=0)
     assert np.all(best <= split) and np.all(split <= 1.02 * best), (split, best)
     assert np.all(whole.hi[0] - best > 5 * (split - best))          # the unsplit enclosure was much looser
+    # the lower estimates at the centres of the boxes just enclosed come from the same forms (ε = 0): they
+    # must hold the point's value (a fresh point enclosure, the second array a copy so that no cache applies)
+    blo = enc.box.lo + rng.random((64, 9)) * 0.9 * (enc.box.hi - enc.box.lo)
+    bhi = blo + 0.1 * (enc.box.hi - enc.box.lo)
+    w(blo, bhi)
+    centres = 0.5 * blo + 0.5 * bhi
+    cached, fresh = w(centres, centres), w(centres, centres.copy())
+    assert np.all(cached.lo <= fresh.lo) and np.all(fresh.hi <= cached.hi) and np.any(cached.hi > fresh.hi)
 
 
 def test_the_solve_proves_a_matrix_nonsingular_where_the_row_sums_do_not():
