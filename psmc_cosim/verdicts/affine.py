@@ -18,7 +18,8 @@ the box's width squared. The rules (x = c_x + L_x + ρ_x, |L_x| ≤ S_x = Σ|a_x
 * sin, cos: Taylor at c_x with the Lagrange remainder ½(S_x + r_x)² (|sin''|, |cos''| ≤ 1);
 * a linear solve M⁻¹·B (`solve`): with the centre's float inverse Y, E = I − Y·M (an affine form)
   and X₀ = Y·B, M⁻¹B = X₀ + E·X₀ + E²·M⁻¹B, the last term enclosed by interval arithmetic (second
-  order, of the size of the solution); ‖Ê‖∞ < 1 (Ê the hull of E) proves M nonsingular on the box.
+  order, of the size of the solution); ‖Ê‖_v < 1 (Ê the hull of E, v the Perron weights of |Ê|) proves M
+  nonsingular on the box.
   No inverse is formed: |M⁻¹|·|B| of an ill-conditioned M is much larger than |M⁻¹B|, and the
   remainders would carry it.
 
@@ -36,7 +37,6 @@ import numpy as np
 
 from .. import intervals as iv
 from ..intervals.arith import Interval, down, up
-from ..intervals.linalg import norm_inf_upper
 from ..intervals.elementary import ULPS
 from ..robots.tape import Ops
 
@@ -75,13 +75,14 @@ class Affine:
     # ------------------------------------------------------------ arithmetic
     def _add(self, o, sign):
         if isinstance(o, Affine):
-            c, a = self.c + sign * o.c, self.a + sign * o.a
-            r = self.r + o.r + 2 * U * (np.abs(c) + self.s + o.s)
+            c, a = (self.c + o.c, self.a + o.a) if sign > 0 else (self.c - o.c, self.a - o.a)
+            s = _absum(a)          # each a_e's rounding is at most u·|its float|: 2u·Σ|a_e| of the result bounds them all
+            r = self.r + o.r + 2 * U * (np.abs(c) + s)
+            return Affine(c, a, _inflate(r, self.d), s)
         else:
             c, a = self.c + sign * o, self.a
             r = self.r + 2 * U * np.abs(c)
             return Affine(c, a, _inflate(r, self.d), self._s)
-        return Affine(c, a, _inflate(r, self.d))
 
     def __add__(self, o):
         return self._add(o, 1.0)
@@ -106,9 +107,11 @@ class Affine:
         c = self.c * o.c + 0.5 * same
         a = self.c[..., None] * o.a + o.c[..., None] * self.a
         sx, sy = self.s, o.s
-        ax, ay = np.abs(self.c), np.abs(o.c)
-        r = (np.maximum(sx * sy - 0.5 * same_abs, 0.0) + self.r * (ay + sy) + o.r * (ax + sx) + self.r * o.r
-             + 2 * U * (ax * ay + ax * sy + ay * sx) + (self.d + 4) * 2 * U * same_abs)
+        tx, ty = np.abs(self.c) + sx, np.abs(o.c) + sy
+        # r_x·t_y + r_y·t_x + r_x·r_y + 2u·t_x·t_y (the roundings of c and a: 2u·(|c_x c_y| + |c_x| S_y + |c_y| S_x),
+        # here with 2u·S_x·S_y more), as (r_x + 2u·t_x)·t_y + r_y·(t_x + r_x)
+        r = (np.maximum(sx * sy - 0.5 * same_abs, 0.0) + (self.r + 2 * U * tx) * ty + o.r * (tx + self.r)
+             + (self.d + 4) * 2 * U * same_abs)
         return Affine(c, a, _inflate(r, self.d))
 
     __rmul__ = __mul__
@@ -117,9 +120,9 @@ class Affine:
         """k·x for floats k (broadcast against c)."""
         k = np.asarray(k, float)
         c, a = k * self.c, k[..., None] * self.a
-        ak = np.abs(k)
-        r = ak * self.r + 2 * U * (np.abs(c) + ak * self.s)
-        return Affine(c, a, _inflate(r, self.d))
+        s = _absum(a)              # as in _add: the roundings of a within 2u·Σ|a_e| of the result
+        r = np.abs(k) * self.r + 2 * U * (np.abs(c) + s)
+        return Affine(c, a, _inflate(r, self.d), s)
 
     # ------------------------------------------------------------ views
     def __getitem__(self, index):
@@ -247,6 +250,14 @@ def add_interval(x, t):
     return Affine(x.c, x.a, _inflate(np.where(np.isnan(r), np.inf, r), x.d))
 
 
+def columns(items):
+    """One Affine matrix (K, n, l_1 + … + l_m) from Affine matrices (K, n, l_j) side by side (a solve's
+    right-hand sides: `solve` bounds each column on its own, so one solve of them all gives what one
+    solve each would, with M's residual E formed once)."""
+    return Affine(np.concatenate([x.c for x in items], axis=2), np.concatenate([x.a for x in items], axis=2),
+                  np.concatenate([x.r for x in items], axis=2))
+
+
 def transpose(x):
     """The transpose of Affine matrices (K, n, m) -> (K, m, n)."""
     return Affine(np.swapaxes(x.c, 1, 2), np.swapaxes(x.a, 1, 2), np.swapaxes(x.r, 1, 2))
@@ -259,8 +270,8 @@ def solve(m, b, terms=6):
     M is scaled by powers of two (exact) to S·M·S with a diagonal near 1, Y is the float inverse of
     its centre and E = I − Y·S·M·S (an Affine). Then X' = (S·M·S)⁻¹·S·B solves (I − E)·X' = X₀ = Y·S·B,
     so X' = X₀ + E·X₀ + E²·X' exactly, and E²·X' is enclosed through |X'| ≤ Σ_{k<K} |Ê|^k·|X₀| +
-    e^K/(1 − e)·‖X₀‖∞ (per column; e = ‖Ê‖∞ < 1, which proves S·M·S nonsingular): a second-order
-    term of the size of the solution, not of |M⁻¹|·|B|.
+    e^K/(1 − e)·‖X₀‖_v·v (per column; e = ‖Ê‖_v < 1 in the norm weighted by |Ê|'s Perron vector v,
+    which proves S·M·S nonsingular): a second-order term of the size of the solution, not of |M⁻¹|·|B|.
     """
     n = m.c.shape[-1]
     diag = np.diagonal(m.c, axis1=-2, axis2=-1)
@@ -284,20 +295,45 @@ def solve(m, b, terms=6):
     return out
 
 
+def perron_weights(e_abs, rounds=16):
+    """Positive weights v (K, n) with |Ê|·v ≈ ρ(|Ê|)·v: power iterations of v ↦ |Ê|v/‖|Ê|v‖∞ + v/‖v‖∞ from
+    ones (the shift keeps a cyclic |Ê|, such as [[0, a], [b, 0]], from oscillating), floored at 1e-6 of the
+    largest entry (floats only; `weighted_norm` bounds what they give rigorously)."""
+    v = np.ones(e_abs.shape[:-1])
+    for _ in range(rounds):
+        step = np.einsum("kij,kj->ki", e_abs, v)
+        top = np.max(step, axis=-1, keepdims=True)
+        v = step / np.where(top > 0, top, 1.0) + v / np.max(v, axis=-1, keepdims=True)
+        v = np.maximum(v / np.max(v, axis=-1, keepdims=True), 1e-6)
+    return np.where(np.isfinite(v), v, 1.0)
+
+
+def weighted_norm(e_abs, v):
+    r"""An upper bound of $\|\hat E\|_v = \max_i (|\hat E|\,v)_i / v_i$ (rounded up) for magnitudes
+    ``e_abs`` ≥ 0 (K, n, n) and weights v > 0 (K, n): the norm of $x \mapsto \max_i |x_i|/v_i$. It bounds
+    $\rho(|\hat E|) \ge \rho(E)$ for every member E, so $\|\hat E\|_v < 1$ proves I − E nonsingular."""
+    prod = iv.matmul(Interval(e_abs), Interval(v[..., None])).hi[..., 0]
+    return np.max(up(prod / v), axis=-1)
+
+
 def _neumann(eh, x0, ok, terms):
-    """(Interval ±X ⊇ (I − E)⁻¹·X₀ entrywise, whether ‖Ê‖∞ < 1 proved I − E nonsingular): X = Σ_{k<K} |Ê|^k·|X₀|
-    + e^K/(1 − e)·‖X₀‖∞ per column (the Neumann series Σ E^k·X₀; K = ``terms``)."""
-    enorm = norm_inf_upper(eh)
+    r"""(Interval ±X ⊇ (I − E)⁻¹·X₀ entrywise, whether $e = \|\hat E\|_v < 1$ proved I − E nonsingular), v the
+    Perron weights of |Ê| (`perron_weights`): X = Σ_{k<K} |Ê|^k·|X₀| + e^K/(1 − e)·‖X₀‖_v·v per column (the
+    Neumann series Σ E^k·X₀; K = ``terms``). From $|\hat E|\,v \le e\,v$: $|\hat E|^k x \le e^k \|x\|_v\,v$ for
+    x ≥ 0, so the tail $\sum_{k \ge K} |\hat E|^k |X_0|$ is at most $e^K/(1 - e)\,\|X_0\|_v\,v$. The weights
+    make e the spectral radius of |Ê| nearly (on the UR5's tube half of ‖Ê‖∞), where ‖Ê‖∞ ≥ 1 proved nothing."""
+    e_abs = Interval(eh.mag())
+    weights = perron_weights(e_abs.hi)
+    enorm = weighted_norm(e_abs.hi, weights)
     ok = ok & (enorm < 1.0)
     cols = Interval(x0.mag())
-    xnorm = np.max(cols.hi, axis=-2)                                       # (K, l): ‖column‖∞
+    xnorm = np.max(up(cols.hi / weights[..., None]), axis=-2)               # (K, l): ‖column‖_v
     factor = up(up(enorm ** terms * (1 + 4 * terms * U)) / down(1.0 - enorm))
-    beta = up(np.where(ok, factor, np.inf)[:, None] * xnorm)
-    e_abs = Interval(eh.mag())
+    beta = up(up(np.where(ok, factor, np.inf)[:, None] * xnorm)[:, None, :] * weights[..., None])
     power = total = cols
     for _ in range(terms - 1):
         power = Interval(iv.matmul(e_abs, power).hi)
         total = Interval((total + power).hi)
-    bound = up(total.hi + beta[:, None, :])
+    bound = up(total.hi + beta)
     bound = np.where(ok[:, None, None] & np.isfinite(bound), bound, np.inf)
     return Interval(-bound, bound), ok

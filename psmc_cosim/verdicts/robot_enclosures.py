@@ -13,10 +13,11 @@ sampled value.)
   ∂f̂/∂q̇ (its forward-mode partials, exact).
 * The plant, with its stated uncertainty (`robot_uncertainty`): `recordings.body_contributions`
   gives each body's M_b, f_b, and the plant with body b's mass and inertia scaled by α_b is
-  M = Σ_b α_b·M_b, f = Σ_b α_b·f_b (the dynamics are linear in the inertias). The α_b are affine
-  symbols over their whole range (or, SPLIT_SCALES, coordinates ``s1`` … ``sn`` of the box, split
-  like the state), so a verdict holds for every plant of the set; M ≻ 0 for all of them follows
-  from the nominal M (λ_min(M(α)) ≥ min α·λ_min(M): each M_b ⪰ 0).
+  M = Σ_b α_b·M_b, f = Σ_b α_b·f_b (the dynamics are linear in the inertias). The α_b are coordinates
+  ``s1`` … ``sn`` of the box, split like the state (SPLIT_SCALES; or affine symbols over their whole
+  range), so a verdict holds for every plant of the set; M ≻ 0 for all of them follows from the nominal M
+  (λ_min(M(α)) ≥ min α·λ_min(M): each M_b ⪰ 0). The replays depend on the state only, so they run once
+  per distinct (q, q̇) box (`RobotEnclosures._replay`: boxes split along α share them).
 * d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + G·(u − u_c), G = M⁻¹·ΔM·M̂⁻¹, Δf = f − f̂, ΔM = M̂ − M (the
   plant's response to the torque error at the model's acceleration; u_c the centre of the u box,
   where f̂ + u_c is the small unheld part of gravity), each M⁻¹ and M̂⁻¹ an `affine.solve`;
@@ -42,12 +43,16 @@ from ..errors import PsmcError
 from ..robots import recordings
 from ..robots.tape import replay
 from . import affine, affine_definite
+from .corners import sup_over_u
 from .robot_uncertainty import NOMINAL, scale_box, stated_uncertainty
 
-SPLIT_SCALES = False
-"""Whether the bodies' scale factors α are coordinates of the box, split by the branch and bound (True), or
-affine symbols over their whole range, never split (False, the default: on arm3's tube with ±10 %, the
-proved W in 30 s was 2x tighter, the box having 6 coordinates instead of 9)."""
+SPLIT_SCALES = True
+"""Whether the bodies' scale factors α are coordinates of the box, split by the branch and bound (True, the
+default), or affine symbols over their whole range, never split (False). Unsplit, the second-order terms in α
+(the same α_b in M(α)⁻¹ and in the bias terms) keep their full width on every box: on the double pendulum's
+tube with ±10 % the enclosure of max_i W_i/k_i at a single state was [0.47, 0.69], so the bound stayed at 1.34
+after 126 000 boxes; split, it is proved (0.998 < 1) in 16 s. On arm3's tube the proved bound after 30 s CPU
+was 1.08 split, 1.20 unsplit."""
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
 
 
@@ -164,16 +169,35 @@ class RobotEnclosures:
         wide = np.flatnonzero(self.scales[1] > self.scales[0])
         return affine.inputs(alo, ahi, range(n), {int(b): dx + j for j, b in enumerate(wide)}, dim)
 
+    def _replay(self, recording, lo, hi, names, inputs):
+        """({output: Affine (K, …)}, the state's symbols' count, every symbol's count) of the recording's
+        ``names`` replayed on the boxes' (q, q̇) forms (inputs named ``inputs``), once per distinct (q, q̇)
+        box: boxes split along α only have the same state, the same forms and the same outputs."""
+        n, k = self.n, lo.shape[0]
+        x, dx, dim = self._state(lo, hi)
+        first = inverse = None
+        if k > 1:
+            _, first, inverse = np.unique(np.hstack([lo[:, :2 * n], hi[:, :2 * n]]), axis=0, return_index=True,
+                                          return_inverse=True)
+            if len(first) < k:
+                x, k = [v[first] for v in x], len(first)
+            else:
+                first = None
+        out = replay(recording, recordings.inputs(**{inputs[0]: x[:n], inputs[1]: x[n:]}), affine.AFFINE_OPS, names)
+        out = {key: _form(v, k, dx) for key, v in out.items()}
+        if first is not None:
+            rows = np.asarray(inverse).reshape(-1)
+            out = {key: v[rows] for key, v in out.items()}
+        return out, dx, dim
+
     def _model(self, lo, hi, derivatives=True):
         """M̂ (K, n, n), f̂ (K, n), ∂f̂/∂q̇ (K, n, n) as Affines (the last two None unless ``derivatives``)."""
         lo, hi = self.pin(lo, hi)
-        n, k = self.n, lo.shape[0]
+        n = self.n
         names = [f"out->A[{a}]" for a in range(n * n)]
         if derivatives:
             names += [f"out->f[{i}]" for i in range(n)] + [f"out->df_dx2[{a}]" for a in range(n * n)]
-        x, dx, dim = self._state(lo, hi)
-        out = replay(recordings.plant_model(self.estimate), recordings.inputs(x1=x[:n], x2=x[n:]), affine.AFFINE_OPS, names)
-        out = {key: _form(v, k, dx) for key, v in out.items()}
+        out, dx, dim = self._replay(recordings.plant_model(self.estimate), lo, hi, names, ("x1", "x2"))
         mh = affine.stack([out[f"out->A[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
         if not derivatives:
             return mh, None, None
@@ -184,12 +208,10 @@ class RobotEnclosures:
     def _plant(self, lo, hi, bias=True):
         """M (K, n, n) and f (K, n) of the plant at the boxes' scale factors α (f None unless ``bias``)."""
         lo, hi = self.pin(lo, hi)
-        n, k = self.n, lo.shape[0]
+        n = self.n
         names = [f"out->A{b}[{a}]" for b in range(n) for a in range(n * n)]
         names += [f"out->f{b}[{i}]" for b in range(n) for i in range(n)] if bias else []
-        x, dx, dim = self._state(lo, hi)
-        out = replay(recordings.body_contributions(self.plant), recordings.inputs(q=x[:n], qd=x[n:]), affine.AFFINE_OPS, names)
-        out = {key: _form(v, k, dx) for key, v in out.items()}
+        out, dx, dim = self._replay(recordings.body_contributions(self.plant), lo, hi, names, ("q", "qd"))
         scales = self._alphas(lo, hi, dx, dim)
         m = f = None
         for b in range(n):
@@ -262,20 +284,24 @@ class RobotEnclosures:
         mh, fh, dfh = self._model(lo, hi)
         m, f = self._plant(lo, hi)
         dm = mh - m
-        k = lo.shape[0]
-        accel = affine.solve(mh, (fh + np.broadcast_to(u_c, (k, self.n)))[:, :, None])      # M̂⁻¹(f̂ + u_c)
-        shift = affine.transpose(affine.solve(mh, dm))                                      # ΔM·M̂⁻¹ (both symmetric)
-        a = affine.solve(m, (f - fh)[:, :, None] + affine.matmul(dm, accel))[:, :, 0]
-        g = affine.solve(m, shift)
-        amat = affine.solve(mh, dfh - np.diag(D)) + np.diag(c2)
+        k, n = lo.shape[0], self.n
+        rhs = affine.columns([(fh + np.broadcast_to(u_c, (k, n)))[:, :, None], dm, dfh - np.diag(D)])
+        model = affine.solve(mh, rhs)                      # M̂⁻¹ of [f̂ + u_c | ΔM | ∂f̂/∂q̇ − D], one residual
+        accel, shift, amat = model[:, :, :1], affine.transpose(model[:, :, 1:n + 1]), model[:, :, n + 1:] + np.diag(c2)
+        plant = affine.solve(m, affine.columns([(f - fh)[:, :, None] + affine.matmul(dm, accel), shift]))
+        a, g = plant[:, :, 0], plant[:, :, 1:]          # ΔM·M̂⁻¹ = (M̂⁻¹ΔM)ᵀ (both symmetric)
         return affine.matvec(amat, a), affine.matmul(amat, g)
 
     def reaching_terms(self, c2, D):
         """("affine", p, Q, w): w = p(x) + Q(x)·u; p, Q over boxes as Intervals, and w(lo, hi) -> Interval
-        (K, n) of sup_U |w_i| over each box, from the affine forms of p and Q together (`sup_over_u`)."""
+        (K, n) of sup_U |w_i| over each box, from the affine forms of p and Q together (`sup_over_u`).
+        Asked for at the centres of the boxes it enclosed last (the branch and bound's lower estimates at
+        its new boxes), w answers with the enclosures at their centres that the same forms give
+        (`sup_over_u`'s ``at_centres``: rigorous, wider by the boxes' remainders) instead of a second pass."""
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
         u = self.box.u
         u_c = 0.5 * u[:, 0] + 0.5 * u[:, 1]
+        centres = {}
 
         def found(lo, hi):
             last = self._last
@@ -284,46 +310,18 @@ class RobotEnclosures:
             p, q = self.products(lo, hi, c2, D, u_c)
             with affine.quiet():
                 offset = p - affine.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
-                out = (offset.hull(), q.hull(), sup_over_u(p, q, u - u_c[:, None], len(affine.symbols(*self.pin(lo, hi)))))
+                box_w, centre_w = sup_over_u(p, q, u - u_c[:, None], len(affine.symbols(*self.pin(lo, hi))), at_centres=True)
+            out = (offset.hull(), q.hull(), box_w)
             self._last = (lo, hi, out)
+            centres["last"] = (0.5 * np.asarray(lo, float) + 0.5 * np.asarray(hi, float), centre_w)
             return out
-        return ("affine", (lambda lo, hi: found(lo, hi)[0]), (lambda lo, hi: found(lo, hi)[1]),
-                (lambda lo, hi: found(lo, hi)[2]))
 
-
-def vertices(u_box):
-    """The 2^m corners of the u box (m, 2), (2^m, m)."""
-    m = len(u_box)
-    bits = (np.arange(2 ** m)[:, None] >> np.arange(m)[None, :]) & 1
-    return np.where(bits == 1, u_box[:, 1], u_box[:, 0])
-
-
-def sup_over_u(p, q, u_box, dx):
-    """Interval (K, n) holding g_i(x) = sup over u in the u box (and the plants α) of |(p + Q·u)_i| for
-    the x of each box, the forms' symbols 0..dx−1 the box's coordinates and the rest the α's.
-
-    |w_i| is convex in u, so its sup over the box is at a corner v: for each corner the affine form
-    w = (p_c + Q_c·v) + (p_a + Q_a·v)·ε + [−(p_r + Q_r·|v|), +…] gives sup_ε |w_i| ≤ |centre| + Σ|linear|
-    + remainder (the linear parts of p and Q combined before taking magnitudes: their correlations
-    kept). From below, g_i(x) ≥ |w_i| at the corner α = α_c ± r_α whose signs agree with the centre:
-    |centre| + Σ_α|linear| − Σ_x|linear| − remainder, for every x of the box (at a point: the point's value). The float
-    sums' rounding is bounded by γ·(the magnitudes summed), γ = (m + d + 32)·2u.
-    """
-    v = vertices(np.asarray(u_box, float))                          # (V, m)
-    d, m = p.d, len(u_box)
-    gamma = (m + d + 32) * 2.0 * affine.U
-    centre = p.c[:, None, :] + np.einsum("kij,vj->kvi", q.c, v)     # (K, V, n)
-    linear = p.a[:, None] + np.einsum("kije,vj->kvie", q.a, v)      # (K, V, n, d)
-    rem = p.r[:, None, :] + np.einsum("kij,vj->kvi", q.r, np.abs(v))
-    scale = (np.abs(p.c)[:, None] + np.einsum("kij,vj->kvi", np.abs(q.c), np.abs(v))
-             + p.s[:, None] + np.einsum("kij,vj->kvi", q.s, np.abs(v)))
-    err = gamma * scale + affine.TINY
-    spread_x = np.add.reduce(np.abs(linear[..., :dx]), axis=-1)
-    spread_a = np.add.reduce(np.abs(linear[..., dx:]), axis=-1)
-    upper = ((np.abs(centre) + spread_x + spread_a + rem + err) * (1 + gamma)).max(axis=1)
-    lower = ((np.abs(centre) + spread_a * (1 - gamma) - spread_x - rem - err) * (1 - gamma)).max(axis=1)
-    bad = ~np.isfinite(upper)
-    return iv.Interval(np.where(bad, 0.0, np.maximum(lower, 0.0)), np.where(bad, np.inf, upper))
+        def value(lo, hi):
+            last = centres.get("last")
+            if lo is hi and last is not None and last[0].shape == np.shape(lo) and np.array_equal(last[0], lo):
+                return last[1]
+            return found(lo, hi)[2]
+        return ("affine", (lambda lo, hi: found(lo, hi)[0]), (lambda lo, hi: found(lo, hi)[1]), value)
 
 
 def _boxes(lo, hi):
