@@ -16,7 +16,7 @@ On a point box [p, p] its lower end is a rigorous lower bound of g(p).
    Boxes whose upper end is ≤ L cannot hold a larger value and are pruned (their largest upper
    end is still kept in U, so U is an enclosure even if L were not). With ``split="overshoot"``
    the axis weights measure the enclosure instead of g: how far the upper end of a thin box
-   (a ``OVERSHOOT_WIDTH`` part of X along one axis, a point along the others) rises above the
+   (an ``overshoot_width`` part of X along one axis, default ``OVERSHOOT_WIDTH``, a point along the others) rises above the
    value at its centre, square-rooted (a centred form's excess grows like width²). An axis along
    which g is flat but its enclosure is loose (the dependency of factors that cancel) is then
    split first, where the default splits it last.
@@ -193,8 +193,9 @@ def _local(enclose, x0, lo, hi, deadline):
 class _Search:
     """The state of one maximization: live boxes, the best point, the counters."""
 
-    def __init__(self, enclose, lo, hi, seed, split="sensitivity"):
+    def __init__(self, enclose, lo, hi, seed, split="sensitivity", overshoot_width=OVERSHOOT_WIDTH):
         self.enclose, self.lo, self.hi, self.split_rule = enclose, lo, hi, split
+        self.overshoot_width = overshoot_width
         self.scale = np.where(hi > lo, hi - lo, 1.0)
         self.weight = np.ones(lo.size)
         self.rng = np.random.default_rng(seed)
@@ -261,7 +262,7 @@ class _Search:
             if clock() > deadline:
                 return np.ones(self.lo.size)
             half = np.zeros(self.lo.size)
-            half[j] = 0.5 * OVERSHOOT_WIDTH * self.scale[j]
+            half[j] = 0.5 * self.overshoot_width * self.scale[j]
             lo, hi = np.maximum(self.lo, pts - half), np.minimum(self.hi, pts + half)
             rise = np.asarray(self.enclose(lo, hi).hi, dtype=float).reshape(len(pts)) - base
             rise = rise[np.isfinite(rise)]
@@ -281,9 +282,11 @@ class _Search:
         return np.vstack([blo, right_lo]), np.vstack([left_hi, bhi])
 
 
-def _check(lo, hi, budget, rtol, atol, batch, samples, split="sensitivity"):
+def _check(lo, hi, budget, rtol, atol, batch, samples, split="sensitivity", overshoot_width=OVERSHOOT_WIDTH):
     if split not in ("sensitivity", "overshoot"):
         raise ParameterError(f"split must be 'sensitivity' or 'overshoot', got {split!r}")
+    if not 0 < check_number("overshoot_width", overshoot_width, minimum=0) <= 1:
+        raise ParameterError(f"overshoot_width must be a number in (0, 1], got {overshoot_width!r}")
     lo, hi = box(lo, hi, "box")
     if lo.ndim != 1 or lo.size == 0:
         raise ParameterError(f"box: bounds must be 1-D arrays of at least one coordinate, got shape {lo.shape}")
@@ -298,7 +301,8 @@ def _check(lo, hi, budget, rtol, atol, batch, samples, split="sensitivity"):
 
 def maximize(enclose: Enclosure, lo: ArrayLike, hi: ArrayLike, *, budget: float = 10.0, rtol: float = 1e-3,
              atol: float = 0.0, threshold: float | None = None, batch: int = BATCH, samples: int = SAMPLES,
-             max_boxes: int = 2_000_000, seed: int = 0, names: tuple = (), split: str = "sensitivity") -> Bound:
+             max_boxes: int = 2_000_000, seed: int = 0, names: tuple = (), split: str = "sensitivity",
+             overshoot_width: float = OVERSHOOT_WIDTH) -> Bound:
     """sup over the box [lo, hi] of the scalar g enclosed by ``enclose`` (the module docstring says how).
 
     Args:
@@ -315,15 +319,18 @@ def maximize(enclose: Enclosure, lo: ArrayLike, hi: ArrayLike, *, budget: float 
         seed: The sampling's random seed.
         names: The coordinates' names, for `Bound.point`.
         split: The axis weights' rule, "sensitivity" (of g, the default) or "overshoot" (of the enclosure).
+        overshoot_width: ``split="overshoot"``: the thin boxes' width, a part of X's, in (0, 1]
+            (a second-order form's excess shows on wider boxes: 0.25 suits `jets.taylor_centred`).
 
     Returns:
         The `Bound`, sense "sup".
     """
     t0 = clock()
-    lo, hi = _check(lo, hi, budget, rtol, atol, batch, samples, split)
+    lo, hi = _check(lo, hi, budget, rtol, atol, batch, samples, split, overshoot_width)
     deadline = t0 + float(budget)
     with np.errstate(all="ignore"):
-        return _run(_Search(enclose, lo, hi, seed, split), t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, names)
+        search = _Search(enclose, lo, hi, seed, split, overshoot_width)
+        return _run(search, t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, names)
 
 
 def _run(s, t0, deadline, threshold, rtol, atol, batch, samples, max_boxes, names):

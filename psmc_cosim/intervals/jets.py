@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import linalg
+from . import linalg, taylor
 from .arith import Interval, down, lift, total, up
 from .forms import intersect
 
@@ -84,7 +84,7 @@ class Jet:
 
 def per_box(x, ndim):
     """An Interval or Jet of shape (K,) as (K, 1, …, 1) with ``ndim`` more axes (to broadcast)."""
-    if isinstance(x, Jet):
+    if isinstance(x, (Jet, taylor.Jet2)):
         return x.per_box(ndim)
     x = lift(x)
     return _reshape(x, x.shape + (1,) * ndim)
@@ -118,6 +118,8 @@ def _with_d(x):
 
 def matmul(a, b):
     """A·B for Jets or Intervals (K, n, m)·(K, m, l): (A·B)' = A'·B + A·B'."""
+    if isinstance(a, taylor.Jet2) or isinstance(b, taylor.Jet2):
+        return taylor.matmul(a, b)
     if not isinstance(a, Jet) and not isinstance(b, Jet):
         return linalg.matmul(a, b)
     av, bv = (x.val if isinstance(x, Jet) else lift(x) for x in (a, b))
@@ -133,6 +135,8 @@ def matmul(a, b):
 
 def matvec(a, v):
     """A·v for Jets or Intervals (K, n, m)·(K, m)."""
+    if isinstance(a, taylor.Jet2) or isinstance(v, taylor.Jet2):
+        return taylor.matvec(a, v)
     if not isinstance(a, Jet) and not isinstance(v, Jet):
         return linalg.matvec(a, v)
     col = v[..., None] if isinstance(v, Jet) else Interval(lift(v).lo[..., None], lift(v).hi[..., None])
@@ -179,4 +183,37 @@ def centred(formula, pieces, lo, hi):
     single = not isinstance(over, tuple)
     at_c, over = ((at_c,), (over,)) if single else (at_c, over)
     out = tuple(intersect(_mean_value(v, jet.der, lo, hi, c), jet.val) for v, jet in zip(at_c, over))
+    return out[0] if single else out
+
+
+def _hessian(fn):
+    grad = fn.gradient()
+    return None if grad is None else grad.gradient()
+
+
+def taylor_centred(formula, pieces, lo, hi):
+    r"""The second-order (Taylor) form of ``formula(get)`` over K boxes (`taylor` says why), intersected
+    with the first-order centred form and the natural form; `centred` where a piece has no Lipschitz Hessian.
+
+    The pieces' values, gradients and Hessians over X come from sympy (the Hessian as the gradient's
+    gradient), each value and gradient intersected with its own Taylor / mean-value form; at the centre c
+    the formula runs on first-order `Jet` s of point boxes, giving $h(c)$ and $\nabla h(c)$.
+    """
+    lo, hi = np.atleast_2d(np.asarray(lo, dtype=float)), np.atleast_2d(np.asarray(hi, dtype=float))
+    if np.array_equal(lo, hi) or any(_hessian(fn) is None for fn in pieces.values()):
+        return centred(formula, pieces, lo, hi)
+    c, delta, pairs = taylor.steps(lo, hi)
+    at_c, over = {}, {}
+    for key, fn in pieces.items():
+        grad, hes_fn = fn.gradient(), _hessian(fn)
+        v_c, g_c, hes = fn(c, c), grad(c, c), hes_fn(lo, hi)
+        at_c[key] = Jet(v_c, g_c)
+        der = intersect(grad(lo, hi), _mean_value(g_c, hes, lo, hi, c))
+        over[key] = taylor.Jet2(intersect(fn(lo, hi), taylor.remainder_form(v_c, g_c, hes, delta, pairs)), der, hes)
+    centre = formula(lambda k: at_c[k])
+    whole = formula(lambda k: over[k])
+    single = not isinstance(whole, tuple)
+    centre, whole = ((centre,), (whole,)) if single else (centre, whole)
+    out = tuple(intersect(intersect(taylor.remainder_form(h.val, h.der, w.hes, delta, pairs), w.val),
+                          _mean_value(h.val, w.der, lo, hi, c)) for h, w in zip(centre, whole))
     return out[0] if single else out

@@ -126,9 +126,11 @@ class Enclosures:
             return iv.matvec(m_inv, df) + iv.matvec(g, fh), g, mh_inv
         return (lambda lo, hi: parts(lo, hi)[0]), (lambda lo, hi: parts(lo, hi)[1])
 
-    def reaching_terms(self, c2, D, centred=False):
+    def reaching_terms(self, c2, D, centred=False, taylor=False):
         """("affine", p, Q) with w = p(x) + Q(x)·u, or ("joint", w) with w over (x, u) boxes. ``centred``
-        (manipulator form, n <= ADJUGATE_LIMIT): p and Q in `intervals.jets.centred` form, second order."""
+        (manipulator form, n <= ADJUGATE_LIMIT): p and Q in `intervals.jets.centred` form (excess second
+        order in the width); ``taylor``: in `intervals.jets.taylor_centred` form (the first-order term exact at
+        the centre, the excess in the Hessian's: measured on arm3, 3x narrower than ``centred`` on boxes of 3 %)."""
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
         if self.kind == "general":
             return self._general_terms(c2, D)
@@ -142,6 +144,8 @@ class Enclosures:
             return last[2]
 
         def products(lo, hi):
+            if taylor and "adj_M" in fn:
+                return iv.jets.taylor_centred(lambda get: _pq(get, c2, D), {k: fn[k] for k in PQ_PIECES}, lo, hi)
             if centred and "adj_M" in fn:
                 return iv.jets.centred(lambda get: _pq(get, c2, D), {k: fn[k] for k in PQ_PIECES}, lo, hi)
             m_inv, mh_inv = self.inverse("M", lo, hi), self.inverse("Mh", lo, hi)
