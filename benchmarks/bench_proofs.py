@@ -7,8 +7,9 @@ For each spec, with its own [controller] gains (c2, k, D, P; h = its sample_time
 `verdicts.proved.prove_all` on its operating range, the wall and CPU time of the whole call (the
 enclosures built from the sympy forms included) and each condition's status and rigorous bound.
 With ``--refined``, the reaching condition of a manipulator spec once more, alone, with the whole
-budget, its p and Q in the centred form (`enclosures.reaching_terms(centred=True)`) and the
-``split="overshoot"`` rule. Then ``psmc check --plant examples/plants/underwater.toml --no-run``
+budget, its p and Q in the second-order Taylor form (`enclosures.reaching_terms(taylor=True)`,
+`intervals.jets.taylor_centred`) and the ``split="overshoot"`` rule on thin boxes of a quarter of
+the range (``overshoot_width=0.25``). Then ``psmc check --plant examples/plants/underwater.toml --no-run``
 and ``psmc check --c1 1e4 --c2 10`` (subprocesses: the interpreter's start and imports included),
 their wall and CPU (user + system) seconds. The machine may be shared: the CPU time is the figure
 that does not depend on the other processes; the budget is wall time.
@@ -36,6 +37,7 @@ from psmc_cosim.verdicts.plant_conditions import HORIZON  # noqa: E402
 from psmc_cosim.verdicts.proved import DEFAULT_BUDGET, prove_all  # noqa: E402
 
 DEFAULTS = {"c2": 10.0, "k": 1e5, "D": 1.0, "P": 1e4}
+REFINED_WIDTH = 0.25   # the overshoot rule's thin boxes for the Taylor form (measured on arm3: 0.02 splits q̇ too early)
 COMMANDS = (["check", "--plant", "examples/plants/underwater.toml", "--no-run"], ["check", "--c1", "1e4", "--c2", "10"])
 
 
@@ -61,12 +63,12 @@ def one(path, budget, lines):
 
 
 def refined(spec, budget, lines):
-    """The reaching condition alone with the centred form and split="overshoot" (the module docstring)."""
+    """The reaching condition alone with the Taylor form and split="overshoot" (the module docstring)."""
     enc, _ = build(spec, HORIZON)
     if enc is None or enc.kind != "manipulator" or enc.box.u is None:
         return
     g = gains(spec)
-    kind, p, q = enc.reaching_terms(g["c2"], g["D"], centred=True)
+    kind, p, q = enc.reaching_terms(g["c2"], g["D"], taylor=True)
     box = enc.box
     w = iv.AffineInU(p, q, box.u.mean(axis=1), 0.5 * (box.u[:, 1] - box.u[:, 0]))
 
@@ -74,8 +76,10 @@ def refined(spec, budget, lines):
         v = w(a, z) / iv.Interval(g["k"])
         return iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1))
     b, wall, cpu = timed(lambda: iv.maximize(ratio, box.lo, box.hi, budget=budget, rtol=1e-3, threshold=1.0,
-                                             names=box.names, split="overshoot"))
-    lines.append(f"\nreaching of {spec.name}, centred form, split=overshoot, budget {budget:g} s: {wall:.1f} s wall, "
+                                             names=box.names, split="overshoot",
+                                             overshoot_width=REFINED_WIDTH))
+    lines.append(f"\nreaching of {spec.name}, Taylor form, split=overshoot (width {REFINED_WIDTH:g}), "
+                 f"budget {budget:g} s: {wall:.1f} s wall, "
                  f"{cpu:.1f} s CPU: {b.verdict(1.0, 'max_i W_i/k_i').text}")
 
 
@@ -93,7 +97,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--plants", default="examples/plants/arm2.toml,examples/plants/arm3.toml")
     parser.add_argument("--budget", type=float, default=DEFAULT_BUDGET)
-    parser.add_argument("--refined", action="store_true", help="also the reaching condition in the centred form")
+    parser.add_argument("--refined", action="store_true", help="also the reaching condition in the Taylor form")
     parser.add_argument("--out", help="also write the figures (markdown) to this file")
     args = parser.parse_args(argv)
     snippet = Snippet.start()
