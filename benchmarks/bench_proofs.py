@@ -1,7 +1,7 @@
 """The proofs of `psmc check --plant` (verdicts.proved): wall and CPU time and verdict of each condition.
 
     python benchmarks/bench_proofs.py [--plants examples/plants/arm2.toml,examples/plants/arm3.toml] [--budget 20]
-                                      [--refined] [--out docs/measured/proofs.md]
+                                      [--refined [--refined-budget S ...]] [--out docs/measured/proofs.md]
 
 For each spec, with its own [controller] gains (c2, k, D, P; h = its sample_time or 1e-5):
 `verdicts.proved.prove_all` on its operating range, the wall and CPU time of the whole call (the
@@ -98,16 +98,19 @@ def main(argv=None):
     parser.add_argument("--plants", default="examples/plants/arm2.toml,examples/plants/arm3.toml")
     parser.add_argument("--budget", type=float, default=DEFAULT_BUDGET)
     parser.add_argument("--refined", action="store_true", help="also the reaching condition in the Taylor form")
+    parser.add_argument("--refined-budget", type=float, action="append",
+                        help="the refined run's CPU budget (repeatable; default: --budget)")
     parser.add_argument("--out", help="also write the figures (markdown) to this file")
     args = parser.parse_args(argv)
     snippet = Snippet.start()
-    lines = [f"# The proofs' speed: `python benchmarks/bench_proofs.py{' --refined' if args.refined else ''}`", "",
+    shown = "".join(f" --refined-budget {x:g}" for x in args.refined_budget or ())
+    lines = [f"# The proofs' speed: `python benchmarks/bench_proofs.py{' --refined' if args.refined else ''}{shown}`", "",
              "The budget is CPU time of the proving thread (`intervals.clock`): on a shared machine a proof takes "
              "longer in wall time, not fewer boxes."]
     for path in filter(None, args.plants.split(",")):
         spec = one(path, args.budget, lines)
-        if args.refined:
-            refined(spec, args.budget, lines)
+        for seconds in (args.refined_budget or [args.budget]) if args.refined else ():
+            refined(spec, seconds, lines)
     lines.append("")
     for cmd in COMMANDS:
         code, wall, cpu = command(cmd)
