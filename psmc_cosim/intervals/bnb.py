@@ -23,9 +23,8 @@ On a point box [p, p] its lower end is a rigorous lower bound of g(p).
 3. Stop when U − L ≤ rtol·max(|U|, |L|) + atol ("tolerance"), when a ``threshold`` is decided
    (U < threshold or L ≥ threshold: "threshold"), when ``budget`` seconds are spent ("budget"; CPU
    seconds of the calling thread, `clock`, so that other processes on a loaded machine do not change
-   what a budget decides),
-   at ``max_boxes`` live boxes ("box limit"), or when only point boxes are left ("resolution").
-   U is an enclosure whichever way it stops.
+   what a budget decides), at ``max_boxes`` live boxes ("box limit"), or when only point boxes are
+   left ("resolution"). U is an enclosure whichever way it stops.
 
 `minimize` is the same on −g. The result, `Bound`, carries its `verdict(threshold)`.
 """
