@@ -19,7 +19,8 @@ On a point box [p, p] its lower end is a rigorous lower bound of g(p).
    (an ``overshoot_width`` part of X along one axis, default ``OVERSHOOT_WIDTH``, a point along the others) rises above the
    value at its centre, square-rooted (a centred form's excess grows like width²). An axis along
    which g is flat but its enclosure is loose (the dependency of factors that cancel) is then
-   split first, where the default splits it last.
+   split first, where the default splits it last. With ``split="excess"`` the objective reports
+   each box's share of its excess per axis and each box is cut along its own largest (`splits`).
 3. Stop when U − L ≤ rtol·max(|U|, |L|) + atol ("tolerance"), when a ``threshold`` is decided
    (U < threshold or L ≥ threshold: "threshold"), when ``budget`` seconds are spent ("budget"; CPU
    seconds of the calling thread, `clock`, so that other processes on a loaded machine do not change
@@ -38,6 +39,7 @@ import numpy as np
 import scipy.optimize
 
 from ..errors import ParameterError, check_number
+from . import splits
 from .arith import box
 
 if TYPE_CHECKING:
@@ -193,13 +195,23 @@ class _Search:
     """The state of one maximization: live boxes, the best point, the counters."""
 
     def __init__(self, enclose, lo, hi, seed, split="sensitivity", overshoot_width=OVERSHOOT_WIDTH):
-        self.enclose, self.lo, self.hi, self.split_rule = enclose, lo, hi, split
+        self.raw, self.lo, self.hi, self.split_rule = enclose, lo, hi, split
         self.overshoot_width = overshoot_width
+        self.last_shares, self.shares = None, None     # split="excess": of the last call, of the live boxes
         self.scale = np.where(hi > lo, hi - lo, 1.0)
         self.weight = np.ones(lo.size)
         self.rng = np.random.default_rng(seed)
         self.best, self.witness = -np.inf, 0.5 * lo + 0.5 * hi
         self.boxes, self.pruned_upper = 0, -np.inf
+
+    def enclose(self, lo, hi):
+        """The objective's Interval; with split="excess" its shares are kept in ``last_shares``."""
+        out = self.raw(lo, hi)
+        if self.split_rule != "excess":
+            return out
+        value, shares = out
+        self.last_shares = np.asarray(shares, dtype=float).reshape(len(lo), self.lo.size)
+        return value
 
     def offer(self, points):
         values = _point_values(self.enclose, points)
@@ -220,70 +232,31 @@ class _Search:
                 pts = pts[:k]
                 break
             values = np.concatenate([values, self.offer(pts[k:k + batch])])
-        if clock() < deadline:
-            self.weight = (self.overshoot(pts[:OVERSHOOT_POINTS], deadline) if self.split_rule == "overshoot"
-                           else self.sensitivity(pts[:128], deadline))
+        def expired():
+            return clock() > deadline
+        if self.split_rule in ("overshoot", "excess") and not expired():     # excess: where a box's shares are not finite
+            self.weight = splits.overshoot(self.enclose, pts[:OVERSHOOT_POINTS], self.lo, self.hi, self.scale, expired,
+                                           self.overshoot_width)
+        elif self.split_rule == "sensitivity" and not expired():
+            self.weight = splits.sensitivity(self.enclose, pts[:128], self.lo, self.hi, self.scale, expired)
         for i in np.argsort(values)[::-1][:3]:
             if clock() > deadline:
                 break
             self.offer(_local(self.enclose, pts[i], self.lo, self.hi, deadline)[None])
         up = np.asarray(self.enclose(self.lo[None], self.hi[None]).hi, dtype=float).reshape(1)
+        self.shares = self.last_shares
         self.boxes = 1
         return self.lo[None].copy(), self.hi[None].copy(), np.where(np.isnan(up), np.inf, up)
 
-    def sensitivity(self, pts, deadline):
-        """Axis weights: the mean |g(p + h·e_j) − g(p)|/h·width_j over sample points, over its maximum,
-        floored at 1e-3 (1e-6 for an axis g did not change along at all). Only the order of the
-        splits depends on them, never a bound."""
-        h = 1e-3 * self.scale
-        change = np.zeros(self.lo.size)
-        base = np.asarray(self.enclose(pts, pts).mid(), dtype=float).reshape(len(pts))
-        for j in range(self.lo.size):
-            if clock() > deadline:
-                return np.ones(self.lo.size)
-            moved = pts.copy()
-            step = np.where(moved[:, j] + h[j] <= self.hi[j], h[j], -h[j])
-            moved[:, j] += step
-            diff = np.asarray(self.enclose(moved, moved).mid(), dtype=float).reshape(len(pts)) - base
-            change[j] = np.nanmean(np.abs(diff)) / h[j] * self.scale[j] if np.isfinite(diff).any() else 1.0
-        change = np.where(np.isfinite(change), change, 1.0)
-        top = change.max()
-        if not top > 0:
-            return np.ones(self.lo.size)
-        return np.where(change > 0, np.maximum(change / top, 1e-3), 1e-6)
-
-    def overshoot(self, pts, deadline):
-        """Axis weights of ``split="overshoot"`` (the module docstring): sqrt of the mean excess of the
-        upper end over the point's lower end along each axis, over its maximum, floored at 1e-3."""
-        base = np.asarray(self.enclose(pts, pts).lo, dtype=float).reshape(len(pts))
-        excess = np.ones(self.lo.size)
-        for j in range(self.lo.size):
-            if clock() > deadline:
-                return np.ones(self.lo.size)
-            half = np.zeros(self.lo.size)
-            half[j] = 0.5 * self.overshoot_width * self.scale[j]
-            lo, hi = np.maximum(self.lo, pts - half), np.minimum(self.hi, pts + half)
-            rise = np.asarray(self.enclose(lo, hi).hi, dtype=float).reshape(len(pts)) - base
-            rise = rise[np.isfinite(rise)]
-            excess[j] = np.mean(np.maximum(rise, 0.0)) if rise.size else np.inf
-        excess = np.where(np.isfinite(excess), excess, np.max(excess[np.isfinite(excess)], initial=1.0) * 1e3)
-        root = np.sqrt(excess)
-        top = root.max()
-        return np.maximum(root / top, 1e-3) if top > 0 else np.ones(self.lo.size)
-
-    def split(self, blo, bhi):
-        """Each box cut in two at the midpoint of the axis with the largest weighted scaled width."""
-        axis = np.argmax((bhi - blo) / self.scale * self.weight, axis=1)
-        rows = np.arange(len(blo))
-        cut = 0.5 * blo[rows, axis] + 0.5 * bhi[rows, axis]
-        left_hi, right_lo = bhi.copy(), blo.copy()
-        left_hi[rows, axis], right_lo[rows, axis] = cut, cut
-        return np.vstack([blo, right_lo]), np.vstack([left_hi, bhi])
+    def split(self, blo, bhi, rows):
+        """The live boxes ``rows`` each cut in two along the axis `splits.axes` picks."""
+        shares = None if self.shares is None else self.shares[rows]
+        return splits.halves(blo, bhi, splits.axes(blo, bhi, self.scale, self.weight, shares))
 
 
 def _check(lo, hi, budget, rtol, atol, batch, samples, split="sensitivity", overshoot_width=OVERSHOOT_WIDTH):
-    if split not in ("sensitivity", "overshoot"):
-        raise ParameterError(f"split must be 'sensitivity' or 'overshoot', got {split!r}")
+    if split not in splits.RULES:
+        raise ParameterError(f"split must be one of {', '.join(map(repr, splits.RULES))}, got {split!r}")
     if not 0 < check_number("overshoot_width", overshoot_width, minimum=0) <= 1:
         raise ParameterError(f"overshoot_width must be a number in (0, 1], got {overshoot_width!r}")
     lo, hi = box(lo, hi, "box")
@@ -317,7 +290,9 @@ def maximize(enclose: Enclosure, lo: ArrayLike, hi: ArrayLike, *, budget: float 
         max_boxes: The live boxes at which to stop.
         seed: The sampling's random seed.
         names: The coordinates' names, for `Bound.point`.
-        split: The axis weights' rule, "sensitivity" (of g, the default) or "overshoot" (of the enclosure).
+        split: The split rule (`splits`): "sensitivity" (of g, the default), "overshoot" (of the enclosure),
+            or "excess" (per box: ``enclose`` returns ``(Interval (K,), shares (K, d))``, each box cut
+            along its largest share of its excess).
         overshoot_width: ``split="overshoot"``: the thin boxes' width, a part of X's, in (0, 1]
             (a second-order form's excess shows on wider boxes: 0.25 suits `jets.taylor_centred`).
 
@@ -368,9 +343,11 @@ def _step(s, blo, bhi, bup, batch):
         return None
     keep = np.ones(len(bup), dtype=bool)
     keep[take] = False
-    clo, chi = s.split(blo[take], bhi[take])
+    clo, chi = s.split(blo[take], bhi[take], take)
     cup = np.asarray(s.enclose(clo, chi).hi, dtype=float).reshape(len(clo))
     cup = np.where(np.isnan(cup), np.inf, cup)
+    if s.shares is not None:
+        s.shares = np.vstack([s.shares[keep], s.last_shares])
     s.boxes += len(clo)
     s.offer(0.5 * clo + 0.5 * chi)
     blo, bhi, bup = np.vstack([blo[keep], clo]), np.vstack([bhi[keep], chi]), np.concatenate([bup[keep], cup])
@@ -378,6 +355,8 @@ def _step(s, blo, bhi, bup, batch):
     if dead.any():
         s.pruned_upper = max(s.pruned_upper, float(bup[dead].max()))
         blo, bhi, bup = blo[~dead], bhi[~dead], bup[~dead]
+        if s.shares is not None:
+            s.shares = s.shares[~dead]
     return blo, bhi, bup
 
 
@@ -395,7 +374,8 @@ def minimize(enclose: Enclosure, lo: ArrayLike, hi: ArrayLike, *, threshold: flo
         The `Bound`, sense "inf" (inf g ≥ bound).
     """
     def negated(a, b):
-        return -enclose(a, b)
+        out = enclose(a, b)
+        return (-out[0], out[1]) if isinstance(out, tuple) else -out
 
     r = maximize(negated, lo, hi, threshold=None if threshold is None else -threshold, **options)
     return Bound("inf", -r.bound, -r.estimate, r.witness, r.boxes, r.seconds, r.reason, r.names)

@@ -191,17 +191,24 @@ def _hessian(fn):
     return None if grad is None else grad.gradient()
 
 
-def taylor_centred(formula, pieces, lo, hi):
+def taylor_centred(formula, pieces, lo, hi, shares=False):
     r"""The second-order (Taylor) form of ``formula(get)`` over K boxes (`taylor` says why), intersected
     with the first-order centred form and the natural form; `centred` where a piece has no Lipschitz Hessian.
 
     The pieces' values, gradients and Hessians over X come from sympy (the Hessian as the gradient's
     gradient), each value and gradient intersected with its own Taylor / mean-value form; at the centre c
     the formula runs on first-order `Jet` s of point boxes, giving $h(c)$ and $\nabla h(c)$.
+    ``shares``: also each output's `taylor.remainder_shares` (K, *s, d), zeros where the form is `centred`:
+    (outputs, shares).
     """
     lo, hi = np.atleast_2d(np.asarray(lo, dtype=float)), np.atleast_2d(np.asarray(hi, dtype=float))
     if np.array_equal(lo, hi) or any(_hessian(fn) is None for fn in pieces.values()):
-        return centred(formula, pieces, lo, hi)
+        out = centred(formula, pieces, lo, hi)
+        if not shares:
+            return out
+        many = out if isinstance(out, tuple) else (out,)
+        zero = tuple(np.zeros(o.shape + lo.shape[1:]) for o in many)
+        return out, (zero if isinstance(out, tuple) else zero[0])
     c, delta, pairs = taylor.steps(lo, hi)
     at_c, over = {}, {}
     for key, fn in pieces.items():
@@ -216,4 +223,7 @@ def taylor_centred(formula, pieces, lo, hi):
     centre, whole = ((centre,), (whole,)) if single else (centre, whole)
     out = tuple(intersect(intersect(taylor.remainder_form(h.val, h.der, w.hes, delta, pairs), w.val),
                           _mean_value(h.val, w.der, lo, hi, c)) for h, w in zip(centre, whole))
-    return out[0] if single else out
+    if not shares:
+        return out[0] if single else out
+    share = tuple(taylor.remainder_shares(w.hes, lo, hi) for w in whole)
+    return (out[0], share[0]) if single else (out, share)

@@ -126,11 +126,12 @@ class Enclosures:
             return iv.matvec(m_inv, df) + iv.matvec(g, fh), g, mh_inv
         return (lambda lo, hi: parts(lo, hi)[0]), (lambda lo, hi: parts(lo, hi)[1])
 
-    def reaching_terms(self, c2, D, centred=False, taylor=False):
+    def reaching_terms(self, c2, D, centred=False, taylor=False, shares=False):
         """("affine", p, Q) with w = p(x) + Q(x)·u, or ("joint", w) with w over (x, u) boxes. ``centred``
         (manipulator form, n <= ADJUGATE_LIMIT): p and Q in `intervals.jets.centred` form (excess second
         order in the width); ``taylor``: in `intervals.jets.taylor_centred` form (the first-order term exact at
-        the centre, the excess in the Hessian's: measured on arm3, 3x narrower than ``centred`` on boxes of 3 %)."""
+        the centre, the excess in the Hessian's: measured on arm3, 3x narrower than ``centred`` on boxes of 3 %).
+        ``shares`` (with ``taylor``): ("affine", p, Q, s), s(lo, hi) -> (p's, Q's `intervals.taylor.remainder_shares`)."""
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
         if self.kind == "general":
             return self._general_terms(c2, D)
@@ -145,7 +146,8 @@ class Enclosures:
 
         def products(lo, hi):
             if taylor and "adj_M" in fn:
-                return iv.jets.taylor_centred(lambda get: _pq(get, c2, D), {k: fn[k] for k in PQ_PIECES}, lo, hi)
+                out = iv.jets.taylor_centred(lambda get: _pq(get, c2, D), {k: fn[k] for k in PQ_PIECES}, lo, hi, shares=True)
+                return out[0] + (out[1],)
             if centred and "adj_M" in fn:
                 return iv.jets.centred(lambda get: _pq(get, c2, D), {k: fn[k] for k in PQ_PIECES}, lo, hi)
             m_inv, mh_inv = self.inverse("M", lo, hi), self.inverse("Mh", lo, hi)
@@ -154,7 +156,10 @@ class Enclosures:
             inner = fn["dfh_dqd"].enclose(lo, hi) - iv.Interval(np.diag(D))
             amat = iv.matmul(mh_inv, inner) + iv.Interval(np.diag(c2))
             return iv.matvec(amat, a), iv.matmul(amat, g)
-        return "affine", (lambda lo, hi: pq(lo, hi)[0]), (lambda lo, hi: pq(lo, hi)[1])
+        p_fn, q_fn = (lambda lo, hi: pq(lo, hi)[0]), (lambda lo, hi: pq(lo, hi)[1])
+        if shares and taylor and "adj_M" in fn:
+            return "affine", p_fn, q_fn, (lambda lo, hi: pq(lo, hi)[2])
+        return "affine", p_fn, q_fn
 
     def _general_terms(self, c2, D):
         s = self.sym
@@ -168,6 +173,21 @@ class Enclosures:
             return "affine", (lambda lo, hi: p.enclose(lo, hi)[..., 0]), q.enclose
         w = self.make(amat * (s["a"] + s["G"] * sympy.Matrix(us)), us)
         return "joint", (lambda lo, hi: w.enclose(lo, hi)[..., 0])
+
+
+def excess_ratio(w, shares, k):
+    """max_i w_i/k_i over boxes with each box's shares of its excess per axis (``split="excess"``):
+    ``w`` an `intervals.AffineInU`, ``shares(lo, hi)`` its p's and Q's remainder shares."""
+    k = np.asarray(k, dtype=float)
+    u_mag = np.abs(w.centre) + w.radius
+
+    def enclose(lo, hi):
+        v = w(lo, hi) / iv.Interval(k)
+        sp, sq = shares(lo, hi)
+        per = (sp + np.sum(sq * u_mag[:, None], axis=-2)) / k[:, None]      # (K, n, d)
+        worst = np.argmax(v.hi, axis=-1)
+        return iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1)), per[np.arange(len(lo)), worst]
+    return enclose
 
 
 PQ_PIECES = ("adj_M", "det_M", "adj_Mh", "det_Mh", "dM", "df", "fh", "dfh_dqd")
