@@ -8,8 +8,10 @@ For each spec, with its own [controller] gains (c2, k, D, P; h = its sample_time
 enclosures built from the sympy forms included) and each condition's status and rigorous bound.
 With ``--refined``, the reaching condition of a manipulator spec once more, alone, with the whole
 budget, its p and Q in the second-order Taylor form (`enclosures.reaching_terms(taylor=True)`,
-`intervals.jets.taylor_centred`) and the ``split="overshoot"`` rule on thin boxes of a quarter of
-the range (``overshoot_width=0.25``). Then ``psmc check --plant examples/plants/underwater.toml --no-run``
+`intervals.jets.taylor_centred`) and the per-box ``split="excess"`` rule (`enclosures.excess_ratio`:
+each box cut along its largest share of the Taylor remainder; where that is unbounded, the
+``"overshoot"`` weights on thin boxes of a quarter of the range, ``overshoot_width=0.25``).
+Then ``psmc check --plant examples/plants/underwater.toml --no-run``
 and ``psmc check --c1 1e4 --c2 10`` (subprocesses: the interpreter's start and imports included),
 their wall and CPU (user + system) seconds. The machine may be shared: the CPU time is the figure
 that does not depend on the other processes; the budget is wall time.
@@ -32,7 +34,7 @@ from _markdown import Snippet  # noqa: E402
 
 from psmc_cosim import intervals as iv  # noqa: E402
 from psmc_cosim.plants.load import load  # noqa: E402
-from psmc_cosim.verdicts.enclosures import build  # noqa: E402
+from psmc_cosim.verdicts.enclosures import build, excess_ratio  # noqa: E402
 from psmc_cosim.verdicts.plant_conditions import HORIZON  # noqa: E402
 from psmc_cosim.verdicts.proved import DEFAULT_BUDGET, prove_all  # noqa: E402
 
@@ -68,17 +70,14 @@ def refined(spec, budget, lines):
     if enc is None or enc.kind != "manipulator" or enc.box.u is None:
         return
     g = gains(spec)
-    kind, p, q = enc.reaching_terms(g["c2"], g["D"], taylor=True)
+    kind, p, q, shares = enc.reaching_terms(g["c2"], g["D"], taylor=True, shares=True)
     box = enc.box
     w = iv.AffineInU(p, q, box.u.mean(axis=1), 0.5 * (box.u[:, 1] - box.u[:, 0]))
-
-    def ratio(a, z):
-        v = w(a, z) / iv.Interval(g["k"])
-        return iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1))
+    ratio = excess_ratio(w, shares, np.broadcast_to(np.asarray(g["k"], float), (enc.n,)))
     b, wall, cpu = timed(lambda: iv.maximize(ratio, box.lo, box.hi, budget=budget, rtol=1e-3, threshold=1.0,
-                                             names=box.names, split="overshoot",
+                                             names=box.names, split="excess",
                                              overshoot_width=REFINED_WIDTH))
-    lines.append(f"\nreaching of {spec.name}, Taylor form, split=overshoot (width {REFINED_WIDTH:g}), "
+    lines.append(f"\nreaching of {spec.name}, Taylor form, split=excess (unbounded boxes: overshoot, width {REFINED_WIDTH:g}), "
                  f"budget {budget:g} s: {wall:.1f} s wall, "
                  f"{cpu:.1f} s CPU: {b.verdict(1.0, 'max_i W_i/k_i').text}")
 
