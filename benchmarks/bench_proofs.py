@@ -1,7 +1,8 @@
 """The proofs of `psmc check --plant` (verdicts.proved): wall and CPU time and verdict of each condition.
 
     python benchmarks/bench_proofs.py [--plants examples/plants/arm2.toml,examples/plants/arm3.toml] [--budget 20]
-                                      [--refined [--refined-budget S ...]] [--out docs/measured/proofs.md]
+                                      [--refined [--refined-budget S ...] [--refined-qd QD ...]]
+                                      [--out docs/measured/proofs.md]
 
 For each spec, with its own [controller] gains (c2, k, D, P; h = its sample_time or 1e-5):
 `verdicts.proved.prove_all` on its operating range, the wall and CPU time of the whole call (the
@@ -10,7 +11,8 @@ With ``--refined``, the reaching condition of a manipulator spec once more, alon
 budget, its p and Q in the second-order Taylor form (`enclosures.reaching_terms(taylor=True)`,
 `intervals.jets.taylor_centred`) and the per-box ``split="excess"`` rule (`enclosures.excess_ratio`:
 each box cut along its largest share of the Taylor remainder; where that is unbounded, the
-``"overshoot"`` weights on thin boxes of a quarter of the range, ``overshoot_width=0.25``).
+``"overshoot"`` weights on thin boxes of a quarter of the range, ``overshoot_width=0.25``);
+with ``--refined-qd QD`` once more on q̇ ∈ [−QD, QD] (e.g. the import rule's range of a reference).
 Then ``psmc check --plant examples/plants/underwater.toml --no-run``
 and ``psmc check --c1 1e4 --c2 10`` (subprocesses: the interpreter's start and imports included),
 their wall and CPU (user + system) seconds. The machine may be shared: the CPU time is the figure
@@ -64,7 +66,7 @@ def one(path, budget, lines):
     return spec
 
 
-def refined(spec, budget, lines):
+def refined(spec, budget, lines, qd=None):
     """The reaching condition alone with the Taylor form and split="overshoot" (the module docstring)."""
     enc, _ = build(spec, HORIZON)
     if enc is None or enc.kind != "manipulator" or enc.box.u is None:
@@ -74,11 +76,14 @@ def refined(spec, budget, lines):
     box = enc.box
     w = iv.AffineInU(p, q, box.u.mean(axis=1), 0.5 * (box.u[:, 1] - box.u[:, 0]))
     ratio = excess_ratio(w, shares, np.broadcast_to(np.asarray(g["k"], float), (enc.n,)))
-    b, wall, cpu = timed(lambda: iv.maximize(ratio, box.lo, box.hi, budget=budget, rtol=1e-3, threshold=1.0,
+    lo, hi = box.lo.copy(), box.hi.copy()
+    if qd is not None:            # q̇ in [−qd, qd] instead of the spec's range (the spec is not changed)
+        lo[enc.n:], hi[enc.n:] = np.maximum(lo[enc.n:], -qd), np.minimum(hi[enc.n:], qd)
+    b, wall, cpu = timed(lambda: iv.maximize(ratio, lo, hi, budget=budget, rtol=1e-3, threshold=1.0,
                                              names=box.names, split="excess",
                                              overshoot_width=REFINED_WIDTH))
     lines.append(f"\nreaching of {spec.name}, Taylor form, split=excess (unbounded boxes: overshoot, width {REFINED_WIDTH:g}), "
-                 f"budget {budget:g} s: {wall:.1f} s wall, "
+                 f"{'' if qd is None else f'q̇ in ±{qd:g} (not the spec's range), '}budget {budget:g} s: {wall:.1f} s wall, "
                  f"{cpu:.1f} s CPU: {b.verdict(1.0, 'max_i W_i/k_i').text}")
 
 
@@ -99,10 +104,13 @@ def main(argv=None):
     parser.add_argument("--refined", action="store_true", help="also the reaching condition in the Taylor form")
     parser.add_argument("--refined-budget", type=float, action="append",
                         help="the refined run's CPU budget (repeatable; default: --budget)")
+    parser.add_argument("--refined-qd", type=float, action="append",
+                        help="also the refined run with q̇ in [-QD, QD] (repeatable; the spec is not changed)")
     parser.add_argument("--out", help="also write the figures (markdown) to this file")
     args = parser.parse_args(argv)
     snippet = Snippet.start()
     shown = "".join(f" --refined-budget {x:g}" for x in args.refined_budget or ())
+    shown += "".join(f" --refined-qd {x:g}" for x in args.refined_qd or ())
     lines = [f"# The proofs' speed: `python benchmarks/bench_proofs.py{' --refined' if args.refined else ''}{shown}`", "",
              "The budget is CPU time of the proving thread (`intervals.clock`): on a shared machine a proof takes "
              "longer in wall time, not fewer boxes."]
@@ -110,6 +118,8 @@ def main(argv=None):
         spec = one(path, args.budget, lines)
         for seconds in (args.refined_budget or [args.budget]) if args.refined else ():
             refined(spec, seconds, lines)
+            for qd in args.refined_qd or ():
+                refined(spec, seconds, lines, qd)
     lines.append("")
     for cmd in COMMANDS:
         code, wall, cpu = command(cmd)
