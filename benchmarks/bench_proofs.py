@@ -82,8 +82,9 @@ def refined(spec, budget, lines, qd=None):
     b, wall, cpu = timed(lambda: iv.maximize(ratio, lo, hi, budget=budget, rtol=1e-3, threshold=1.0,
                                              names=box.names, split="excess",
                                              overshoot_width=REFINED_WIDTH))
+    where = "" if qd is None else f"q̇ in ±{qd:g} (not the spec's range), "
     lines.append(f"\nreaching of {spec.name}, Taylor form, split=excess (unbounded boxes: overshoot, width {REFINED_WIDTH:g}), "
-                 f"{'' if qd is None else f'q̇ in ±{qd:g} (not the spec's range), '}budget {budget:g} s: {wall:.1f} s wall, "
+                 f"{where}budget {budget:g} s: {wall:.1f} s wall, "
                  f"{cpu:.1f} s CPU: {b.verdict(1.0, 'max_i W_i/k_i').text}")
 
 
