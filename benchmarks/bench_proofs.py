@@ -1,7 +1,7 @@
 """The proofs of `psmc check --plant` (verdicts.proved): wall and CPU time and verdict of each condition.
 
     python benchmarks/bench_proofs.py [--plants examples/plants/arm2.toml,examples/plants/arm3.toml] [--budget 20]
-                                      [--refined [--refined-budget S ...] [--refined-qd QD ...]]
+                                      [--refined [--refined-budget S ...] [--refined-qd QD ...] [--refined-tube]]
                                       [--out docs/measured/proofs.md]
 
 For each spec, with its own [controller] gains (c2, k, D, P; h = its sample_time or 1e-5):
@@ -12,7 +12,8 @@ budget, its p and Q in the second-order Taylor form (`enclosures.reaching_terms(
 `intervals.jets.taylor_centred`) and the per-box ``split="excess"`` rule (`enclosures.excess_ratio`:
 each box cut along its largest share of the Taylor remainder; where that is unbounded, the
 ``"overshoot"`` weights on thin boxes of a quarter of the range, ``overshoot_width=0.25``);
-with ``--refined-qd QD`` once more on q̇ ∈ [−QD, QD] (e.g. the import rule's range of a reference).
+with ``--refined-qd QD`` once more on q̇ ∈ [−QD, QD], with ``--refined-tube`` on q and q̇ of the
+reference's tube (`plants.tube.operating_set`, the rule of the plant-spec guide; u the spec's range).
 Then ``psmc check --plant examples/plants/underwater.toml --no-run``
 and ``psmc check --c1 1e4 --c2 10`` (subprocesses: the interpreter's start and imports included),
 their wall and CPU (user + system) seconds. The machine may be shared: the CPU time is the figure
@@ -35,6 +36,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "benchmarks")]
 from _markdown import Snippet  # noqa: E402
 
 from psmc_cosim import intervals as iv  # noqa: E402
+from psmc_cosim.plants import tube  # noqa: E402
 from psmc_cosim.plants.load import load  # noqa: E402
 from psmc_cosim.verdicts.enclosures import build, excess_ratio  # noqa: E402
 from psmc_cosim.verdicts.plant_conditions import HORIZON  # noqa: E402
@@ -77,12 +79,16 @@ def refined(spec, budget, lines, qd=None):
     w = iv.AffineInU(p, q, box.u.mean(axis=1), 0.5 * (box.u[:, 1] - box.u[:, 0]))
     ratio = excess_ratio(w, shares, np.broadcast_to(np.asarray(g["k"], float), (enc.n,)))
     lo, hi = box.lo.copy(), box.hi.copy()
-    if qd is not None:            # q̇ in [−qd, qd] instead of the spec's range (the spec is not changed)
+    if qd == "tube":              # q and q̇ the import rule's tube of the reference, default margins (u the spec's)
+        rule = tube.operating_set(spec.reference, enc.n)
+        lo, hi = np.concatenate([rule["q"][:, 0], rule["qd"][:, 0]]), np.concatenate([rule["q"][:, 1], rule["qd"][:, 1]])
+    elif qd is not None:          # q̇ in [−qd, qd] instead of the spec's range (the spec is not changed)
         lo[enc.n:], hi[enc.n:] = np.maximum(lo[enc.n:], -qd), np.minimum(hi[enc.n:], qd)
     b, wall, cpu = timed(lambda: iv.maximize(ratio, lo, hi, budget=budget, rtol=1e-3, threshold=1.0,
                                              names=box.names, split="excess",
                                              overshoot_width=REFINED_WIDTH))
-    where = "" if qd is None else f"q̇ in ±{qd:g} (not the spec's range), "
+    where = ("" if qd is None else "q, q̇ on the reference's tube (`plants.tube.operating_set`, default margins; "
+             "not the spec's range), " if qd == "tube" else f"q̇ in ±{qd:g} (not the spec's range), ")
     lines.append(f"\nreaching of {spec.name}, Taylor form, split=excess (unbounded boxes: overshoot, width {REFINED_WIDTH:g}), "
                  f"{where}budget {budget:g} s: {wall:.1f} s wall, "
                  f"{cpu:.1f} s CPU: {b.verdict(1.0, 'max_i W_i/k_i').text}")
@@ -107,11 +113,13 @@ def main(argv=None):
                         help="the refined run's CPU budget (repeatable; default: --budget)")
     parser.add_argument("--refined-qd", type=float, action="append",
                         help="also the refined run with q̇ in [-QD, QD] (repeatable; the spec is not changed)")
+    parser.add_argument("--refined-tube", action="store_true",
+                        help="also the refined run with q, q̇ on the reference's tube (the import's rule; u the spec's)")
     parser.add_argument("--out", help="also write the figures (markdown) to this file")
     args = parser.parse_args(argv)
     snippet = Snippet.start()
     shown = "".join(f" --refined-budget {x:g}" for x in args.refined_budget or ())
-    shown += "".join(f" --refined-qd {x:g}" for x in args.refined_qd or ())
+    shown += "".join(f" --refined-qd {x:g}" for x in args.refined_qd or ()) + (" --refined-tube" if args.refined_tube else "")
     lines = [f"# The proofs' speed: `python benchmarks/bench_proofs.py{' --refined' if args.refined else ''}{shown}`", "",
              "The budget is CPU time of the proving thread (`intervals.clock`): on a shared machine a proof takes "
              "longer in wall time, not fewer boxes."]
@@ -119,7 +127,7 @@ def main(argv=None):
         spec = one(path, args.budget, lines)
         for seconds in (args.refined_budget or [args.budget]) if args.refined else ():
             refined(spec, seconds, lines)
-            for qd in args.refined_qd or ():
+            for qd in [*(args.refined_qd or ()), *(["tube"] if args.refined_tube else [])]:
                 refined(spec, seconds, lines, qd)
     lines.append("")
     for cmd in COMMANDS:
