@@ -172,7 +172,7 @@ def test_pendulum_reaching_fails_at_the_hand_worked_corner(tmp_path):
     assert found["sign"].status == "proved" and 0.0 < found["sign"].value <= 1.0   # inf λ_min(M) = 1
 
 
-@pytest.mark.xfail(strict=True, reason="intervals/bnb.py _Search.sensitivity weights the q axis 1e-3 (W does not change "
+@pytest.mark.xfail(strict=True, reason="intervals/splits.py sensitivity weights the q axis 1e-3 (W does not change "
                                        "along q: the gravity terms cancel) although the enclosure's overestimation grows "
                                        "with q's width, so q is split last and W/k = 0.994 is not proved in the budget; "
                                        "with equal weights it is proved in 0.3 s")
