@@ -8,7 +8,8 @@ atan), `linalg` (matmul, matvec, inverse), `definite` (λ_min/λ_max/cond bounds
 intersect), `jets` (forward-mode derivatives over boxes, the centred form of a composite:
 ``intervals.jets.centred``, and its second-order Taylor form ``intervals.jets.taylor_centred``), `taylor`
 (second-order Jets: value, gradient and Hessian over boxes), `ops` (a namespace for tape replay), `problems` (objectives),
-`bnb` (maximize, minimize, Bound, Verdict). The names below are the public API.
+`bnb` (maximize, minimize, Bound, Verdict), `splits` (its split rules: sensitivity, overshoot, the per-box excess).
+The names below are the public API.
 
 For example, a proof that sup |x·sin y + x²| < 3.8 on [0.5, 1.5] × [−1, 2] (the sup is 3.75):
 
@@ -21,7 +22,7 @@ b.verdict(3.8).text        # 'proved: sup g ≤ 3.7500… < 3.8'; b.verdict(3.7)
 An uncertain parameter is one more coordinate of the box (split like the state), or a constant
 given as an Interval (not split: enclosed, more loosely, as one interval).
 """
-from . import jets, taylor
+from . import jets, splits, taylor
 from .arith import Interval, absolute, box, maximum, minimum, sign, sqrt, stack
 from .bnb import Bound, Verdict, clock, maximize, minimize
 from .definite import (condition_upper, largest_eigenvalue_upper, least_eigenvalue_lower, least_eigenvalue_upper,
@@ -36,7 +37,7 @@ from .problems import AffineInU, abs_component, component, condition, least_eige
 __all__ = [
     "AffineInU", "Bound", "Interval", "IntervalFunction", "IntervalOps", "UnsupportedExpression", "Verdict",
     "abs_component", "absolute", "atan", "box", "clock", "component", "condition", "condition_upper", "cos", "exp",
-    "intersect", "inverse", "inverse_mean_value", "jets", "taylor",
+    "intersect", "inverse", "inverse_mean_value", "jets", "splits", "taylor",
     "largest_eigenvalue_upper", "least_eigenvalue", "least_eigenvalue_lower", "least_eigenvalue_upper",
     "log", "matmul", "matvec", "maximize", "maximum", "mean_value", "minimize", "minimum", "ops", "positive_stable",
     "positive_stable_lower", "power", "sign", "sin", "sqrt", "stack", "tanh", "transpose",
