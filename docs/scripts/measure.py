@@ -3,6 +3,7 @@
     python docs/scripts/measure.py check     # docs/measured/check.txt: `psmc check --c1 1e4 --c2 10`
     python docs/scripts/measure.py check --plant examples/plants/arm2.toml   # check_arm2.txt
     python docs/scripts/measure.py verdicts  # verdicts_*.md: a proved, a failing and a not proved `psmc check`
+    python docs/scripts/measure.py robot-verdict  # verdicts_robot.md: a URDF arm's default import, proved
     python docs/scripts/measure.py premises  # premises.md: `psmc check --plant` of the three scalar specs
     python docs/scripts/measure.py claims    # docs/measured/claims.md: the claims table of `psmc report`
     python docs/scripts/measure.py claims --quick --plant examples/plants/arm2.toml   # claims_arm2.md
@@ -119,6 +120,28 @@ def verdicts(folder):
         out.write_text(body + snippet.line(" && ".join(commands), via=_me(["verdicts"])) + "\n", encoding="utf-8")
         written.append(out)
     return ", ".join(str(p) for p in written)
+
+
+def robot_verdict(folder):
+    """docs/measured/verdicts_robot.md: `psmc plant import` of tests/robots/arm3.urdf with its defaults (k
+    proved on the tube within the default budget), then `psmc check --plant` of that spec (--no-run)."""
+    snippet = Snippet.start()
+    with tempfile.TemporaryDirectory(prefix="psmc-measure-") as tmp:
+        spec = Path(tmp) / "arm3.toml"
+        steps = (["plant", "import", "tests/robots/arm3.urdf", "--out", str(spec), "--step", "1e-3"],
+                 ["check", "--plant", str(spec), "--no-run"])
+        block = []
+        for args in steps:
+            code, text = _psmc(args)
+            shown = [line.replace(str(spec), "arm3.toml").replace(tmp, ".") for line in verdict_lines(text)]
+            block += ([""] if block else []) + [f"$ psmc {' '.join(args).replace(str(spec), 'arm3.toml')}", *shown, f"(exit {code})"]
+        header = [line for line in spec.read_text(encoding="utf-8").splitlines() if line.startswith("# k ")]
+    body = "```text\n" + "\n".join(block) + "\n```\n\n"
+    body += f"The spec's header says how k was set: `{header[0] if header else '(no k line)'}`.\n\n"
+    out = folder / "verdicts_robot.md"
+    commands = "psmc plant import tests/robots/arm3.urdf --out arm3.toml --step 1e-3 && psmc check --plant arm3.toml --no-run"
+    out.write_text(body + snippet.line(commands, via=_me(["robot-verdict"])) + "\n", encoding="utf-8")
+    return str(out)
 
 
 def premises(out):
@@ -265,8 +288,8 @@ def default_out(what, plant):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", choices=("check", "verdicts", "premises", "claims", "report", "sweep", "tune-maglev", "model-exchange",
-                                         "fuzz"))
+    parser.add_argument("what", choices=("check", "verdicts", "robot-verdict", "premises", "claims", "report", "sweep", "tune-maglev",
+                                         "model-exchange", "fuzz"))
     parser.add_argument("--quick", action="store_true", help="claims: the --quick report (short runs)")
     parser.add_argument("--plant", metavar="SPEC", help="check, claims: of this plant spec (psmc ... --plant SPEC)")
     parser.add_argument("--runs", type=int, default=2000, help="fuzz: executions per target (default 2000)")
@@ -278,6 +301,7 @@ def main(argv=None):
     out = args.out or default_out(args.what, args.plant)
     out.parent.mkdir(parents=True, exist_ok=True)
     run = {"check": lambda: check(out, args.plant), "verdicts": lambda: verdicts(args.out or MEASURED),
+           "robot-verdict": lambda: robot_verdict(args.out or MEASURED),
            "premises": lambda: premises(out),
            "claims": lambda: claims(out, args.quick, args.plant), "report": lambda: report(out), "sweep": lambda: sweep(out),
            "tune-maglev": lambda: tune_maglev(out), "model-exchange": lambda: model_exchange(out),
