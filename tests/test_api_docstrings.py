@@ -36,14 +36,6 @@ GAPS_ALLOWED: set[str] = set()
 # now (the modules at 400 lines were split); a new entry names the limit it meets.
 NO_ROOM: set[str] = set()
 SKIP_PARAMS = {"self", "cls"}
-# Files whose docstrings on the API pages still write maths in Unicode outside $...$ (other helpers
-# own them: the interval package, the gain design): a file listed here whose docstrings are all
-# converted makes the test fail, so the list only shrinks.
-UNICODE_MATHS_ALLOWED = {
-    "psmc_cosim/intervals/__init__.py", "psmc_cosim/intervals/arith.py", "psmc_cosim/intervals/bnb.py",
-    "psmc_cosim/intervals/definite.py", "psmc_cosim/intervals/expressions.py", "psmc_cosim/intervals/forms.py",
-    "psmc_cosim/intervals/problems.py", "psmc_cosim/design/gain_rule.py", "psmc_cosim/design/spec_writer.py",
-}
 
 
 @functools.cache
@@ -252,10 +244,7 @@ def test_api_docstrings_write_maths_as_latex():
     for path, (filename, text) in shown_docstrings().items():
         if unicode_maths(text):
             found[filename].append(f"{path}: {''.join(sorted(set(unicode_maths(text))))}")
-    left = {f: v for f, v in found.items() if f not in UNICODE_MATHS_ALLOWED}
-    assert not left, "maths in Unicode outside $...$ (write LaTeX):\n" + "\n".join(x for v in left.values() for x in v)
-    done = UNICODE_MATHS_ALLOWED - set(found)
-    assert not done, f"converted, drop from UNICODE_MATHS_ALLOWED: {sorted(done)}"
+    assert not found, "maths in Unicode outside $...$ (write LaTeX):\n" + "\n".join(x for v in found.values() for x in v)
 
 
 def test_the_maths_finder_sees_unicode_outside_latex_and_code():

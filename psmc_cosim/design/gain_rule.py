@@ -1,8 +1,8 @@
 r"""The default gains of a robot's plant spec (``psmc plant import``, `spec_writer`): the rule.
 
 Per joint, for the sample time h (every analytic condition holds by construction,
-and the premise run of `psmc check` verifies the rest). Two bandwidth scales, σ for the error
-dynamics and γ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` is the order tried):
+and the premise run of `psmc check` verifies the rest). Two bandwidth scales, $\sigma$ for the error
+dynamics and $\gamma$ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` is the order tried):
 
 - error dynamics $\ddot e + c_2 \dot e + c_1 e = 0$ critically damped at
   $\omega_n = \sigma \min(50\ \mathrm{rad/s}, 0.05/h)$: $c_1 = \omega_n^2$, $c_2 = 2 \omega_n$ (both > 0, so M of (11)
@@ -37,20 +37,20 @@ dynamics and γ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` is the 
   of d is $(M^{-1} - \hat M^{-1}) \hat M z = (M^{-1} \hat M - I) z$, so it adds at most $h (X k)_i$ to $W_i$,
   $X_{ij} = \max \lvert ((C_2 + J_2)(M^{-1} \hat M - I))_{ij} \rvert$ over the tube's states and the plant set
   (`tube_bounds.chatter_coupling`). k is the fixed point of $k = K_{\mathrm{MARGIN}} (W^{\mathrm{smooth}} + h X k)$,
-  $W^{\mathrm{smooth}}$ the need on the u box without $\Delta$ (`spec_writer.settle`); a pair (σ, γ) where it does
+  $W^{\mathrm{smooth}}$ the need on the u box without $\Delta$ (`spec_writer.settle`); a pair $(\sigma, \gamma)$ where it does
   not settle (the spectral radius of $K_{\mathrm{MARGIN}} h X$ is not below 1) is refused. The written u box
   holds $\Delta$ (`spec_writer.u_tube`), the premise run's set. Taking W over that box instead, as the earlier
   rule did, treats the step as any vector of $\pm \Delta$ per joint and loses that it is $\hat M$ times a vector:
   measured on the Panda at 1 ms, it multiplied W by 3 in one round and never settled at $\sigma = 1$, so the
   rule fell to $\sigma = 1/4$ and tracked 19.8x worse than $\sigma = 1$, $k = 1$; with $h X k$ k settles at
   $\sigma = 1$, $\gamma = 1/4$ (docs/measured/robots.md);
-- the bandwidth is the first (σ, γ) of BANDWIDTHS whose settled torque tube, the model's torque
-  along the reference and the start's holds ± (the uncertain plants' extra torque + a), and the
+- the bandwidth is the first $(\sigma, \gamma)$ of BANDWIDTHS whose settled torque tube, the model's torque
+  along the reference and the start's holds $\pm$ (the uncertain plants' extra torque $+\ a$), and the
   first step $\hat g(q_0) \pm \Delta$ lie within the effort limits (`spec_writer.torque_fits`; the last pair
-  otherwise). γ shrinks before σ: W, k and Δ grow with $\lvert C_2 + J_2 \rvert$, whose $-\hat M^{-1} D$ part is
+  otherwise). $\gamma$ shrinks before $\sigma$: W, k and $\Delta$ grow with $\lvert C_2 + J_2 \rvert$, whose $-\hat M^{-1} D$ part is
   $\approx 2 \omega_c$ on the diagonal, while the tracking error follows $\omega_n$ ($e \approx d/\omega_n^2$) and
   hardly $\omega_c$ (measured, UR5 at 1 ms, $k = 1$: $1.3 \cdot 10^{-3}$ rad at $\omega_c = 100$ rad/s,
-  $2.2 \cdot 10^{-3}$ at 30 rad/s, and 23x at $\sigma = 1/4$). γ stops at COUPLING_MIN ($\omega_c = \omega_n/2$):
+  $2.2 \cdot 10^{-3}$ at 30 rad/s, and 23x at $\sigma = 1/4$). $\gamma$ stops at COUPLING_MIN ($\omega_c = \omega_n/2$):
   below $\omega_c \approx \omega_n$ the diagonal of $C_2 + J_2$ grows again with $c_2$, and so does W.
 
 `spec_writer.choose_gains` applies the rule to a spec's data. The bandwidths (50 and 100 rad/s)
@@ -120,14 +120,14 @@ def effective_inertias(model: Model, q_ranges: ArrayLike) -> np.ndarray:
 
 
 def gains(model: Model, q_ranges: ArrayLike, step: float, scale: float = 1.0, coupling: float = 1.0) -> dict[str, list[float]]:
-    """The default controller gains per joint, with k = K (module docstring; `switching_gains` gives k).
+    r"""The default controller gains per joint, with k = K (module docstring; `switching_gains` gives k).
 
     Args:
         model: The robot's model.
         q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
         step: The sample time h [s], > 0.
-        scale: The bandwidth scale σ.
-        coupling: The coupling scale γ.
+        scale: The bandwidth scale $\sigma$.
+        coupling: The coupling scale $\gamma$.
 
     Returns:
         {"P", "D", "c1", "c2", "lambda", "k", "m_p": one value per joint}.
@@ -167,7 +167,7 @@ def swing(model: Model, q_ranges: ArrayLike, k: ArrayLike, step: float) -> np.nd
         step: The sample time h [s].
 
     Returns:
-        Δ, (n,).
+        $\Delta$, (n,).
     """
     return step * np.max(np.abs(mass_samples(model, q_ranges)) @ np.asarray(k, float), axis=0)
 
@@ -182,7 +182,7 @@ def chatter(model: Model, q_ranges: ArrayLike, k: ArrayLike, step: float, lam: A
         q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
         k: The switching gains, (n,).
         step: The sample time h [s].
-        lam: λ, a scalar or (n,) (None: LAMBDA_H/h).
+        lam: $\lambda$, a scalar or (n,) (None: LAMBDA_H/h).
 
     Returns:
         The amplitudes a, (n,).

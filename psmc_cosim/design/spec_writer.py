@@ -6,10 +6,10 @@ elsewhere beside the spec), with ``base``, ``tip``, ``gravity`` (and ``lock_bran
 ``[model]`` is the same URDF with the controller's mismatch ``set = {"link3.mass" = 1.2}`` (or
 another URDF). The coordinates are ``q = [joint names]`` as in any vector spec.
 
-Per joint i (coordinate = the joint's name; units rad, rad/s, N·m or m, m/s, N for prismatic):
+Per joint i (coordinate = the joint's name; units rad, rad/s, N m or m, m/s, N for prismatic):
 - the limits of q: the URDF's [lower, upper]; none given (continuous, or lower = upper):
-  $[-\pi, \pi]$ (revolute) or [-1, 1] m (prismatic); of $\dot q$: ±velocity; none given: ±3 rad/s or ±1 m/s;
-- actuator limits: ±effort; none given: no limit;
+  $[-\pi, \pi]$ (revolute) or [-1, 1] m (prismatic); of $\dot q$: $\pm$velocity; none given: $\pm 3$ rad/s or $\pm 1$ m/s;
+- actuator limits: $\pm$effort; none given: no limit;
 - the operating range: the reference's tube (`plants.tube`) within those limits: q and $\dot q$ in
   `spec_data` with the margins, u in `choose_gains` (it holds the chatter of k);
 - reference: a sine of period T = 2 s about the range's centre, with amplitude
@@ -104,8 +104,8 @@ def initial_state(reference, names, q_limits):
 
 
 def set_bandwidth(data, estimate, scale, coupling=1.0):
-    """data["controller"]'s gains for the bandwidth scale σ = ``scale`` and the coupling scale
-    γ = ``coupling`` (k = K) and the proxy p0 that holds the arm with its P; returns data."""
+    r"""data["controller"]'s gains for the bandwidth scale $\sigma$ = ``scale`` and the coupling scale
+    $\gamma$ = ``coupling`` (k = K) and the proxy p0 that holds the arm with its P; returns data."""
     ctrl = data["controller"]
     ctrl.update(gains(estimate, data["operating_range"]["q"], ctrl["sample_time"], scale, coupling))
     ctrl["p0"] = holding_proxy(estimate, data["initial"]["q0"], ctrl["P"])
@@ -114,10 +114,10 @@ def set_bandwidth(data, estimate, scale, coupling=1.0):
 
 @dataclass
 class TubeInputs:
-    """What the u tube and k are computed from: the model, the plant set, the margins, the
+    r"""What the u tube and k are computed from: the model, the plant set, the margins, the
     reference's samples, the hard u limits, the torques the u box must hold, and the reaching
-    need. ``reaching(inputs, u_box, c2, D)`` -> W (n,), the need W_i = sup|((C2 + J2)·d)_i| on the
-    tube (``boxes``: q and q̇ (n, 2) each; ``u_box`` (n, 2)) over the plant set of
+    need. ``reaching(inputs, u_box, c2, D)`` -> W (n,), the need $W_i = \sup \lvert ((C_2 + J_2) d)_i \rvert$ on the
+    tube (``boxes``: q and $\dot q$ (n, 2) each; ``u_box`` (n, 2)) over the plant set of
     ``uncertainty``: the sampled lower estimate `tube_bounds.sampled_need` by default; a proved
     upper bound with the same signature is swapped in by passing it to `tube_inputs`."""
     estimate: object
@@ -147,9 +147,10 @@ def tube_inputs(data, model, estimate, uncertainty, margins, limits, reaching=tu
 
 
 def u_tube(data, inputs, swing, relative=None):
-    """The tube's u box (n, 2): the model's torque along the reference and the start's holds ±
-    (u·max|u_ref| + the plants' spread + ``swing``, the switching's step Δ = h·max_q Σ_j|M̂_ij|k_j,
-    which holds both the first sample's step from the hold and the chatter amplitude a ≤ Δ:
+    r"""The tube's u box (n, 2): the model's torque along the reference and the start's holds $\pm$
+    ($u \max \lvert u_{\mathrm{ref}} \rvert$ + the plants' spread + ``swing``, the switching's step
+    $\Delta = h \max_q \sum_j \lvert \hat M_{ij} \rvert k_j$,
+    which holds both the first sample's step from the hold and the chatter amplitude $a \le \Delta$:
     gain_rule), within the effort limits. ``relative`` replaces the margin u (0: unclipped)."""
     margins = inputs.margins if relative is None else replace(inputs.margins, u=relative)
     found = tube.operating_set(data["reference"], len(data["q"]), tube_bounds.inverse(inputs.estimate), margins,
@@ -159,9 +160,9 @@ def u_tube(data, inputs, swing, relative=None):
 
 
 def torque_fits(data, inputs, swing, lam_h):
-    """The torque the loop needs lies within the effort limits (gain_rule): the model's along the
-    reference and the start's holds ± (the plants' spread + the chatter amplitude a =
-    (1 + λh)/2·``swing``), and the first step from the model's hold ĝ(q0) ± ``swing``."""
+    r"""The torque the loop needs lies within the effort limits (gain_rule): the model's along the
+    reference and the start's holds $\pm$ (the plants' spread + the chatter amplitude
+    $a = (1 + \lambda h)/2 \cdot$ ``swing``), and the first step from the model's hold $\hat g(q_0) \pm$ ``swing``."""
     need = u_tube(data, inputs, 0.5 * (1.0 + lam_h) * swing, relative=0.0)
     hold = inputs.points[:, 0]
     lo, hi = np.asarray(data["actuator"]["u_min"], float), np.asarray(data["actuator"]["u_max"], float)
@@ -169,11 +170,11 @@ def torque_fits(data, inputs, swing, lam_h):
 
 
 def settle(data, inputs):
-    r"""k and the switching's step Δ (gain_rule.swing) of the gains in ``data`` to a fixed point of
-    $k = K_{\mathrm{MARGIN}} (W + h X k)$: W the need on the smooth u box (the tube without Δ), X the
+    r"""k and the switching's step $\Delta$ (gain_rule.swing) of the gains in ``data`` to a fixed point of
+    $k = K_{\mathrm{MARGIN}} (W + h X k)$: W the need on the smooth u box (the tube without $\Delta$), X the
     switching's own coupling (`tube_bounds.chatter_coupling`), until k grows by less than SETTLED (at
-    most FIXED_POINT rounds). Returns (k, Δ, fits): fits is False when the torque with that chatter
-    leaves the effort limits (`torque_fits`; Δ only grows over the rounds) or k did not settle (the
+    most FIXED_POINT rounds). Returns (k, $\Delta$, fits): fits is False when the torque with that chatter
+    leaves the effort limits (`torque_fits`; $\Delta$ only grows over the rounds) or k did not settle (the
     spectral radius of $K_{\mathrm{MARGIN}} h X$ is not below 1)."""
     ctrl = data["controller"]
     q_r, h = data["operating_range"]["q"], ctrl["sample_time"]
@@ -193,9 +194,9 @@ def settle(data, inputs):
 
 
 def choose_gains(data: dict[str, Any], inputs: TubeInputs, start: int = 0) -> int:
-    """Set ``data["controller"]``'s gains and ``data["operating_range"]["u"]`` by the rule.
+    r"""Set ``data["controller"]``'s gains and ``data["operating_range"]["u"]`` by the rule.
 
-    For (σ, γ) in BANDWIDTHS from the index ``start`` on, the gains for them, then k and the u box to
+    For $(\sigma, \gamma)$ in BANDWIDTHS from the index ``start`` on, the gains for them, then k and the u box to
     a fixed point (`settle`), until the torque tube with that chatter fits the effort limits
     (`torque_fits`; the last pair otherwise).
 
@@ -311,9 +312,9 @@ def _value(x):
 
 
 def to_toml(data: dict[str, Any], header: str = "") -> str:
-    """TOML text of ``data``: top-level scalars first, then one [table] per dict.
+    r"""TOML text of ``data``: top-level scalars first, then one [table] per dict.
 
-    Values are exact: floats by repr, ±inf as TOML's inf.
+    Values are exact: floats by repr, $\pm\infty$ as TOML's inf.
 
     Args:
         data: The spec's data (`spec_data`).

@@ -1,9 +1,9 @@
-"""Rigorous enclosures for the verdicts: interval arithmetic with outward rounding (numpy, many
+r"""Rigorous enclosures for the verdicts: interval arithmetic with outward rounding (numpy, many
 boxes at once), sympy expressions and tapes evaluated over boxes (natural and mean-value form),
 branch and bound for sup/inf with a witness, the affine-in-u supremum, and definiteness proofs.
 
-Modules: `arith` (Interval, + − × / ** sqrt abs sign min max), `elementary` (sin cos exp log tanh
-atan), `linalg` (matmul, matvec, inverse), `definite` (λ_min/λ_max/cond bounds, Lyapunov),
+Modules: `arith` (Interval, $+$ $-$ $\times$ $/$ ``**`` sqrt abs sign min max), `elementary` (sin cos exp log tanh
+atan), `linalg` (matmul, matvec, inverse), `definite` ($\lambda_{\min}$/$\lambda_{\max}$/cond bounds, Lyapunov),
 `expressions` (IntervalFunction), `forms` (mean_value, inverse_mean_value,
 intersect), `jets` (forward-mode derivatives over boxes, the centred form of a composite:
 ``intervals.jets.centred``, and its second-order Taylor form ``intervals.jets.taylor_centred``), `taylor`
@@ -11,7 +11,7 @@ intersect), `jets` (forward-mode derivatives over boxes, the centred form of a c
 `bnb` (maximize, minimize, Bound, Verdict), `splits` (its split rules: sensitivity, overshoot, the per-box excess).
 The names below are the public API.
 
-For example, a proof that sup |x·sin y + x²| < 3.8 on [0.5, 1.5] × [−1, 2] (the sup is 3.75):
+For example, a proof that $\sup \lvert x \sin y + x^2 \rvert < 3.8$ on $[0.5, 1.5] \times [-1, 2]$ (the sup is 3.75):
 
 ```python
 f = IntervalFunction(x * sympy.sin(y) + x**2, (x, y))          # sympy → interval function

@@ -50,7 +50,7 @@ def _clean(lo, hi):
 
 
 class Interval:
-    """Arrays of intervals [lo, hi] (same shape), closed under +, −, ×, /, ** with outward rounding.
+    r"""Arrays of intervals [lo, hi] (same shape), closed under $+$, $-$, $\times$, $/$, ``**`` with outward rounding.
 
     ``Interval(lo, hi)`` takes arrays or numbers (hi defaults to lo: a point). The end points
     are not checked here (hot path); `box` checks user input. Python numbers mixed in
@@ -81,7 +81,7 @@ class Interval:
         return f"Interval(lo={self.lo!r}, hi={self.hi!r})"
 
     def mid(self) -> np.ndarray:
-        """The midpoint, a double inside [lo, hi] (½lo + ½hi cannot overflow and rounds monotonically).
+        r"""The midpoint, a double inside [lo, hi] ($\tfrac12 \mathrm{lo} + \tfrac12 \mathrm{hi}$ cannot overflow and rounds monotonically).
 
         Returns:
             The midpoints, of the interval's shape.
@@ -89,7 +89,7 @@ class Interval:
         return 0.5 * self.lo + 0.5 * self.hi
 
     def width(self) -> np.ndarray:
-        """hi − lo (rounded to nearest: a measure, not an enclosure).
+        r"""$\mathrm{hi} - \mathrm{lo}$ (rounded to nearest: a measure, not an enclosure).
 
         Returns:
             The widths, of the interval's shape.

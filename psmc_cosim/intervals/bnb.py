@@ -105,7 +105,7 @@ class Bound:
 
     @property
     def gap(self) -> float:
-        """|bound − estimate|."""
+        r"""$\lvert \mathrm{bound} - \mathrm{estimate} \rvert$."""
         return abs(self.bound - self.estimate)
 
     def point(self) -> dict[str, float]:
@@ -129,7 +129,7 @@ class Bound:
         return self.bound < threshold if self.sense == "sup" else self.bound > threshold
 
     def fails(self, threshold: float) -> bool:
-        """True if the witness breaks it: g(witness) ≥ threshold (sup) or ≤ threshold (inf).
+        r"""True if the witness breaks it: $g(\mathrm{witness}) \ge \mathrm{threshold}$ (sup) or $\le \mathrm{threshold}$ (inf).
 
         Args:
             threshold: The condition's threshold.
@@ -361,7 +361,7 @@ def _step(s, blo, bhi, bup, batch):
 
 
 def minimize(enclose: Enclosure, lo: ArrayLike, hi: ArrayLike, *, threshold: float | None = None, **options: Any) -> Bound:
-    """inf over [lo, hi] of g: `maximize` of −g.
+    r"""$\inf g$ over [lo, hi]: `maximize` of $-g$.
 
     Args:
         enclose: ``enclose(lo, hi) -> Interval (K,)``, g's values on K boxes (rigorous).
@@ -371,7 +371,7 @@ def minimize(enclose: Enclosure, lo: ArrayLike, hi: ArrayLike, *, threshold: flo
         **options: `maximize`'s other keywords.
 
     Returns:
-        The `Bound`, sense "inf" (inf g ≥ bound).
+        The `Bound`, sense "inf" ($\inf g \ge$ bound).
     """
     def negated(a, b):
         out = enclose(a, b)

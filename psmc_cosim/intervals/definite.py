@@ -68,7 +68,7 @@ def congruence_proves(s, lam, vec, mu):
 
 
 def least_eigenvalue_lower(s: Interval | ArrayLike) -> np.ndarray:
-    r"""A rigorous lower bound of $\lambda_{\min}(S)$ over every symmetric member S of s (−∞ if none).
+    r"""A rigorous lower bound of $\lambda_{\min}(S)$ over every symmetric member S of s ($-\infty$ if none).
 
     Args:
         s: Interval matrices (…, n, n), or float ones.
@@ -147,9 +147,9 @@ def positive_stable_lower(a: Interval | ArrayLike) -> np.ndarray:
     r"""A rigorous lower bound of $\min \operatorname{Re} \lambda(A)$ over the members A of the interval matrices a.
 
     With $P \succ 0$ (the centre's Lyapunov matrix, proved $\succ 0$) and $P A + A^T P \succeq \beta I$ for every member
-    (β from `least_eigenvalue_lower`), an eigenpair $A v = \lambda v$ gives
+    ($\beta$ from `least_eigenvalue_lower`), an eigenpair $A v = \lambda v$ gives
     $2 \operatorname{Re} \lambda \, v^* P v = v^* (P A + A^T P) v \ge \beta \lVert v \rVert^2$,
-    so $\operatorname{Re} \lambda \ge \beta / (2 \lambda_{\max}(P))$ when β > 0. When that proves nothing, Gershgorin's
+    so $\operatorname{Re} \lambda \ge \beta / (2 \lambda_{\max}(P))$ when $\beta > 0$. When that proves nothing, Gershgorin's
     discs of A give $\operatorname{Re} \lambda \ge \min_i (\operatorname{lo} A_{ii} - \sum_{j \ne i} \operatorname{mag} A_{ij})$.
     n = 1: the bound is lo(a), the sign check.
 

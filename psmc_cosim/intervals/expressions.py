@@ -106,10 +106,10 @@ def _power(base, exponent):
 
 
 class IntervalFunction:
-    """Interval evaluation of sympy expressions (an expression, a list, or a Matrix) in ``symbols``.
+    r"""Interval evaluation of sympy expressions (an expression, a list, or a Matrix) in ``symbols``.
 
     Call ``f(lo, hi)`` (lo, hi: (K, d) or (d,)) → Interval (K, *shape); ``f.at(points)`` → the
-    enclosure at points; ``f.enclose(lo, hi)`` → natural ∩ mean-value form. ``cse`` shares common
+    enclosure at points; ``f.enclose(lo, hi)`` → natural $\cap$ mean-value form. ``cse`` shares common
     sub-expressions (sympy.cse) before compiling: a re-association of nothing, only sharing, so
     the enclosure stays valid (every shared value is the same interval both places use).
 

@@ -29,7 +29,7 @@ def mean_value(fn: BoxFunction, grad: BoxFunction, lo: ArrayLike, hi: ArrayLike)
     r"""$f([c, c]) + \sum_j \partial_j f(X) (X_j - c_j)$ for K boxes (lo, hi of shape (K, d)).
 
     ``fn(lo, hi) -> Interval (K, *shape)`` and ``grad(lo, hi) -> Interval (K, *shape, d)`` are
-    enclosures; c = ½lo + ½hi (a double inside each box), X − c rounded outward.
+    enclosures; $c = \tfrac12 \mathrm{lo} + \tfrac12 \mathrm{hi}$ (a double inside each box), $X - c$ rounded outward.
 
     Args:
         fn: Encloses f: ``fn(lo, hi) -> Interval (K, *shape)``.
@@ -63,7 +63,7 @@ def inverse_mean_value(matrix: BoxFunction, gradient: BoxFunction, lo: ArrayLike
     $$M(X)^{-1} \subseteq M(c)^{-1} - \sum_k M(X)^{-1} \, \partial_k M(X) \, M(X)^{-1} (X_k - c_k),$$
 
     intersected with $M(X)^{-1}$, where $M(X)^{-1}$ and $M(c)^{-1}$ are `linalg.inverse` of the enclosures. ``matrix(lo, hi) -> Interval
-    (K, n, n)``, ``gradient(lo, hi) -> Interval (K, n, n, d)`` (the partials ∂M/∂x_k, e.g. a tape's Duals).
+    (K, n, n)``, ``gradient(lo, hi) -> Interval (K, n, n, d)`` (the partials $\partial M / \partial x_k$, e.g. a tape's Duals).
 
     Args:
         matrix: Encloses M over boxes.

@@ -63,8 +63,8 @@ class AffineInU:
     r"""$\sup_{u \in c \pm r} \lvert p(x) + Q(x) u \rvert$, per component, enclosed over boxes of x.
 
     ``offset(lo, hi) -> Interval (K, n)`` encloses p, ``gain(lo, hi) -> Interval (K, n, m)`` Q;
-    ``centre``, ``radius`` (m,) describe U (radius ≥ 0). ``self(lo, hi)`` → Interval (K, n) holding
-    sup_U |w_i(x, ·)| for every x of each box; ``component(i)`` is the objective of one i.
+    ``centre``, ``radius`` (m,) describe U (radius $\ge 0$). ``self(lo, hi)`` → Interval (K, n) holding
+    $\sup_U \lvert w_i(x, \cdot) \rvert$ for every x of each box; ``component(i)`` is the objective of one i.
 
     Args:
         offset: Encloses p: ``offset(lo, hi) -> Interval (K, n)``.
