@@ -92,8 +92,8 @@ def _ranges(joint):
 
 
 def initial_state(reference, names, q_limits):
-    """[initial]: q0 = the reference at t = 0 (the Reference FMU's formulas, `tube.evaluate`), at
-    rest (q̇0 = 0); SpecWriteError naming the joint when q0 lies outside its limits ``q_limits``
+    r"""[initial]: q0 = the reference at t = 0 (the Reference FMU's formulas, `tube.evaluate`), at
+    rest ($\dot q_0 = 0$); SpecWriteError naming the joint when q0 lies outside its limits ``q_limits``
     ((lo, hi) per joint), where the Plant would start against its stops."""
     q0 = tube.evaluate(tube.parameters(reference, len(names)), [0.0])[0][:, 0]
     for name, x, (lo, hi) in zip(names, q0, q_limits):

@@ -1,20 +1,21 @@
-"""Vectorized interval arithmetic with outward rounding: `Interval` holds arrays ``lo``, ``hi``.
+r"""Vectorized interval arithmetic with outward rounding: `Interval` holds arrays ``lo``, ``hi``.
 
-An `Interval` of shape S stands for the set of arrays x with lo ≤ x ≤ hi elementwise: one
+An `Interval` of shape S stands for the set of arrays x with $\mathrm{lo} \le x \le \mathrm{hi}$ elementwise: one
 interval per element, so thousands of boxes are evaluated by one numpy operation each.
 
-Outward rounding. IEEE 754 double +, −, ×, / and sqrt are correctly rounded: the computed
-fl(a ∘ b) is the double nearest the exact a ∘ b, so the exact value lies in
-[pred(fl), succ(fl)] (pred/succ = `numpy.nextafter` towards ∓∞). Every operation here computes
+Outward rounding. IEEE 754 double $+$, $-$, $\times$, $/$ and sqrt are correctly rounded: the computed
+$\mathrm{fl}(a \circ b)$ is the double nearest the exact $a \circ b$, so the exact value lies in
+$[\mathrm{pred}(\mathrm{fl}), \mathrm{succ}(\mathrm{fl})]$ (pred/succ = `numpy.nextafter` towards
+$\mp\infty$). Every operation here computes
 its end points in round-to-nearest and then moves the lower end one double down and the upper
 one double up (`outward`). The result therefore contains the exact image of the operands' set:
-for x ∈ [a, b], y ∈ [c, d], x ∘ y lies between the extreme exact end-point products, each
+for $x \in [a, b]$, $y \in [c, d]$, $x \circ y$ lies between the extreme exact end-point products, each
 within one rounding of its computed value. (A test evaluates 0.1 + 0.2 and 1/3 and shows the
 exact value outside the round-to-nearest interval and inside the outward one.)
 
-Unbounded results are never silent: dividing by an interval that contains 0 gives [−∞, +∞];
-0·∞ (which IEEE makes NaN) is skipped when taking the end points, and a NaN left over becomes
-the unbounded end. A bound computed from such a result is +∞ and a proof using it fails.
+Unbounded results are never silent: dividing by an interval that contains 0 gives $[-\infty, +\infty]$;
+$0 \cdot \infty$ (which IEEE makes NaN) is skipped when taking the end points, and a NaN left over becomes
+the unbounded end. A bound computed from such a result is $+\infty$ and a proof using it fails.
 """
 from __future__ import annotations
 
@@ -33,17 +34,17 @@ INF = np.inf
 
 
 def down(x):
-    """The next double below each element (towards −∞): a lower bound of a rounded value."""
+    r"""The next double below each element (towards $-\infty$): a lower bound of a rounded value."""
     return np.nextafter(x, -INF)
 
 
 def up(x):
-    """The next double above each element (towards +∞): an upper bound of a rounded value."""
+    r"""The next double above each element (towards $+\infty$): an upper bound of a rounded value."""
     return np.nextafter(x, INF)
 
 
 def _clean(lo, hi):
-    """NaN ends (from 0·∞ or ∞ − ∞) become the unbounded ends."""
+    r"""NaN ends (from $0 \cdot \infty$ or $\infty - \infty$) become the unbounded ends."""
     lo = np.where(np.isnan(lo), -INF, lo)
     hi = np.where(np.isnan(hi), INF, hi)
     return lo, hi
@@ -188,7 +189,7 @@ class Interval:
 
 
 def _scale(x, c):
-    """c·[lo, hi] for a double c: the ends swap when c < 0; 0·x = 0 (x's points are real numbers)."""
+    r"""$c \cdot [\mathrm{lo}, \mathrm{hi}]$ for a double c: the ends swap when $c < 0$; $0 \cdot x = 0$ (x's points are real numbers)."""
     if c == 0.0:
         return Interval(np.zeros(x.shape))
     a, b = x.lo * c, x.hi * c
@@ -248,7 +249,7 @@ def box(lo: ArrayLike, hi: ArrayLike, name: str = "box") -> tuple[np.ndarray, np
 
 
 def reciprocal(x):
-    """1/x; [−∞, +∞] wherever x contains 0 (never silent), else [1/hi, 1/lo] rounded outward."""
+    r"""$1/x$; $[-\infty, +\infty]$ wherever x contains 0 (never silent), else [1/hi, 1/lo] rounded outward."""
     zero = (x.lo <= 0) & (x.hi >= 0)
     with np.errstate(divide="ignore", invalid="ignore"):
         lo, hi = down(1.0 / x.hi), up(1.0 / x.lo)
@@ -261,7 +262,8 @@ def absolute(x):
 
 
 def sign(x):
-    """sgn x as an interval of {−1, 0, 1}: [sgn lo, sgn hi] (exact; sgn is monotone)."""
+    r"""$\operatorname{sgn} x$ as an interval of $\{-1, 0, 1\}$:
+    $[\operatorname{sgn} \mathrm{lo}, \operatorname{sgn} \mathrm{hi}]$ (exact; sgn is monotone)."""
     return Interval(np.sign(x.lo), np.sign(x.hi))
 
 
@@ -278,8 +280,8 @@ def maximum(a, b):
 
 
 def _power_nonneg(m, n, rounding):
-    """m**n for m ≥ 0 and integer n ≥ 1 by repeated squaring, each product rounded by ``rounding``
-    (``down`` or ``up``): monotone on m ≥ 0, so the result bounds the exact power on that side."""
+    r"""$m^n$ for $m \ge 0$ and integer $n \ge 1$ by repeated squaring, each product rounded by ``rounding``
+    (``down`` or ``up``): monotone on $m \ge 0$, so the result bounds the exact power on that side."""
     result, base = None, m
     while n:
         if n & 1:
@@ -291,8 +293,8 @@ def _power_nonneg(m, n, rounding):
 
 
 def power(x, n):
-    """x**n for an integer n (even powers of an interval containing 0 start at 0; n < 0 is
-    1/x**|n|). A real exponent is `elementary.power`'s (exp(n·log x)); here it raises."""
+    r"""$x^n$ for an integer n (even powers of an interval containing 0 start at 0; $n < 0$ is
+    $1/x^{\lvert n \rvert}$). A real exponent is `elementary.power`'s ($\exp(n \log x)$); here it raises."""
     if isinstance(n, Interval) or not float(n).is_integer():
         raise ParameterError(f"exponent must be an integer here (elementary.power takes real ones), got {n!r}")
     n = int(n)
@@ -314,7 +316,7 @@ def power(x, n):
 
 
 def sqrt(x):
-    """√x for x ≥ 0 (correctly rounded, then outward); [−∞, +∞] where x reaches below 0 (√ is
+    r"""$\sqrt{x}$ for $x \ge 0$ (correctly rounded, then outward); $[-\infty, +\infty]$ where x reaches below 0 ($\sqrt{\cdot}$ is
     not real there: flagged, never clipped)."""
     neg = x.lo < 0
     with np.errstate(invalid="ignore"):
@@ -333,7 +335,7 @@ def stack(items, axis=-1):
 
 
 def total(x, axis=-1):
-    """Σ along ``axis`` with each partial sum rounded outward (a left-to-right loop)."""
+    r"""$\sum$ along ``axis`` with each partial sum rounded outward (a left-to-right loop)."""
     x = lift(x)
     lo, hi = np.moveaxis(np.broadcast_to(x.lo, x.shape), axis, 0), np.moveaxis(np.broadcast_to(x.hi, x.shape), axis, 0)
     s_lo, s_hi = lo[0], hi[0]

@@ -1,33 +1,35 @@
-"""Branch and bound: a rigorous upper bound of sup_X g and a witnessed lower estimate.
+r"""Branch and bound: a rigorous upper bound of $\sup_X g$ and a witnessed lower estimate.
 
 ``maximize(enclose, lo, hi)`` takes ``enclose(lo, hi) -> Interval (K,)``: for K boxes, an interval
 holding g's values on each box (rigorous; `IntervalFunction.enclose` and `problems` make them).
 On a point box [p, p] its lower end is a rigorous lower bound of g(p).
 
-    U = max over the live boxes B of hi(enclose(B))  ≥  sup_X g  ≥  L = max over tried points p of lo(enclose([p, p]))
+$$U = \max_{B \text{ live}} \mathrm{hi}(\mathrm{enclose}(B)) \ \ge\ \sup_X g
+  \ \ge\ L = \max_{p \text{ tried}} \mathrm{lo}(\mathrm{enclose}([p, p]))$$
 
 1. Lower estimate: the centre and ``samples`` uniform points, then a local maximization
    (L-BFGS-B within X, gradient by central differences in one vectorized call) from the best
    three, all within a fifth of the budget; every value kept is a point enclosure's lower end,
-   so L ≤ sup g is rigorous too.
+   so $L \le \sup g$ is rigorous too.
 2. Loop: take the ``batch`` live boxes with the largest upper ends, split each at the midpoint
    of its widest axis, widths scaled by X's and weighted by g's sampled sensitivity along each
    axis (an axis g does not depend on is split last), enclose the children, try their centres.
-   Boxes whose upper end is ≤ L cannot hold a larger value and are pruned (their largest upper
+   Boxes whose upper end is $\le L$ cannot hold a larger value and are pruned (their largest upper
    end is still kept in U, so U is an enclosure even if L were not). With ``split="overshoot"``
    the axis weights measure the enclosure instead of g: how far the upper end of a thin box
    (an ``overshoot_width`` part of X along one axis, default ``OVERSHOOT_WIDTH``, a point along the others) rises above the
-   value at its centre, square-rooted (a centred form's excess grows like width²). An axis along
+   value at its centre, square-rooted (a centred form's excess grows like $\mathrm{width}^2$). An axis along
    which g is flat but its enclosure is loose (the dependency of factors that cancel) is then
    split first, where the default splits it last. With ``split="excess"`` the objective reports
    each box's share of its excess per axis and each box is cut along its own largest (`splits`).
-3. Stop when U − L ≤ rtol·max(|U|, |L|) + atol ("tolerance"), when a ``threshold`` is decided
-   (U < threshold or L ≥ threshold: "threshold"), when ``budget`` seconds are spent ("budget"; CPU
+3. Stop when $U - L \le \mathrm{rtol} \cdot \max(\lvert U \rvert, \lvert L \rvert) + \mathrm{atol}$
+   ("tolerance"), when a ``threshold`` is decided
+   ($U <$ threshold or $L \ge$ threshold: "threshold"), when ``budget`` seconds are spent ("budget"; CPU
    seconds of the calling thread, `clock`, so that other processes on a loaded machine do not change
    what a budget decides), at ``max_boxes`` live boxes ("box limit"), or when only point boxes are
    left ("resolution"). U is an enclosure whichever way it stops.
 
-`minimize` is the same on −g. The result, `Bound`, carries its `verdict(threshold)`.
+`minimize` is the same on $-g$. The result, `Bound`, carries its `verdict(threshold)`.
 """
 from __future__ import annotations
 

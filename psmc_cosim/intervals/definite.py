@@ -1,23 +1,27 @@
-"""Definiteness of interval symmetric matrices: least-eigenvalue bounds, λ_max, cond, Lyapunov.
+r"""Definiteness of interval symmetric matrices: least-eigenvalue bounds, $\lambda_{\max}$, cond, Lyapunov.
 
 For an interval matrix s (…, n, n) whose members S are symmetric:
 
-- **Congruence + Gershgorin.** For any nonsingular float X, S ≻ 0 ⇔ X·S·Xᵀ ≻ 0. With
-  T ⊇ {X·S·Xᵀ} computed in interval arithmetic, every eigenvalue of every member is at least
-  γ = min_i (lo T_ii − Σ_{j≠i} mag T_ij) (Gershgorin's discs of a symmetric matrix are real
-  intervals). γ > 0 proves S ≻ 0 (and then X is nonsingular, since X·S·Xᵀ is). X is taken from
-  the centre: X = diag(λ_k − μ)^(−1/2)·Vᵀ with mid(s) = V·diag(λ)·Vᵀ, so X·(mid s − μI)·Xᵀ ≈ I
+- **Congruence + Gershgorin.** For any nonsingular float X, $S \succ 0 \iff X S X^T \succ 0$. With
+  $T \supseteq \{X S X^T\}$ computed in interval arithmetic, every eigenvalue of every member is at least
+  $\gamma = \min_i (\operatorname{lo} T_{ii} - \sum_{j \ne i} \operatorname{mag} T_{ij})$ (Gershgorin's discs of a
+  symmetric matrix are real intervals). $\gamma > 0$ proves $S \succ 0$ (and then X is nonsingular, since
+  $X S X^T$ is). X is taken from the centre: $X = \operatorname{diag}(\lambda_k - \mu)^{-1/2} V^T$ with
+  $\operatorname{mid}(s) = V \operatorname{diag}(\lambda) V^T$, so $X (\operatorname{mid} s - \mu I) X^T \approx I$
   and the discs are as small as the box's radius allows.
-- **Least eigenvalue.** λ_min(S) ≥ μ ⇔ S − μI ⪰ 0. Weyl gives λ_min(S) ≥ λ_min(mid) − ρ with
-  ρ = max_i Σ_j rad(s)_ij ≥ ‖S − mid‖₂; the test above is run on s − μI for a few
-  μ = λ_min(mid) − f·ρ (f = 1.05 … 16; μ a double, the shift rounded outward) and the largest μ
-  it proves is returned; plain Gershgorin on s is the fallback. −∞ when nothing is proved.
-- **Upper bounds.** λ_max(S) = −λ_min(−S). The Rayleigh quotient vᵀSv/vᵀv (any v, here the
-  centre's least eigenvector) bounds λ_min(S) above for every member, so it makes a point's
-  "fails" rigorous. cond(S) = λ_max/λ_min ≤ upper(λ_max)/lower(λ_min) when the latter is > 0.
-- **General form.** Re λ(A) > 0 for every A in a box follows from one P ≻ 0 with
-  P·A + Aᵀ·P ≻ 0 for all members (Lyapunov). P solves Aᶜᵀ·P + P·Aᶜ = I at the centre Aᶜ; P is a
-  float matrix, proved ≻ 0 by the same test; S = P·A + (P·A)ᵀ is symmetric by construction.
+- **Least eigenvalue.** $\lambda_{\min}(S) \ge \mu \iff S - \mu I \succeq 0$. Weyl gives
+  $\lambda_{\min}(S) \ge \lambda_{\min}(\operatorname{mid}) - \rho$ with
+  $\rho = \max_i \sum_j \operatorname{rad}(s)_{ij} \ge \lVert S - \operatorname{mid} \rVert_2$; the test above is run on
+  $s - \mu I$ for a few $\mu = \lambda_{\min}(\operatorname{mid}) - f \rho$ ($f = 1.05 \ldots 16$; $\mu$ a double, the
+  shift rounded outward) and the largest $\mu$ it proves is returned; plain Gershgorin on s is the fallback.
+  $-\infty$ when nothing is proved.
+- **Upper bounds.** $\lambda_{\max}(S) = -\lambda_{\min}(-S)$. The Rayleigh quotient $v^T S v / v^T v$ (any v, here the
+  centre's least eigenvector) bounds $\lambda_{\min}(S)$ above for every member, so it makes a point's
+  "fails" rigorous. $\operatorname{cond}(S) = \lambda_{\max}/\lambda_{\min} \le
+  \operatorname{upper}(\lambda_{\max})/\operatorname{lower}(\lambda_{\min})$ when the latter is $> 0$.
+- **General form.** $\operatorname{Re} \lambda(A) > 0$ for every A in a box follows from one $P \succ 0$ with
+  $P A + A^T P \succ 0$ for all members (Lyapunov). P solves $A_c^T P + P A_c = I$ at the centre $A_c$; P is a
+  float matrix, proved $\succ 0$ by the same test; $S = P A + (P A)^T$ is symmetric by construction.
 """
 from __future__ import annotations
 
@@ -41,7 +45,8 @@ def symmetric_mid(s):
 
 
 def gershgorin_lower(t):
-    """min_i (lo T_ii − Σ_{j≠i} mag T_ij), rounded down: every member's λ_min is at least this."""
+    r"""$\min_i (\operatorname{lo} T_{ii} - \sum_{j \ne i} \operatorname{mag} T_{ij})$, rounded down: every member's
+    $\lambda_{\min}$ is at least this."""
     n = t.shape[-1]
     off = Interval(np.where(np.eye(n, dtype=bool), 0.0, t.mag()))
     radius = total(off, axis=-1).hi
@@ -50,7 +55,7 @@ def gershgorin_lower(t):
 
 
 def shift(s, mu):
-    """s − μ·I with μ (…,) doubles, the diagonal rounded outward."""
+    r"""$s - \mu I$ with $\mu$ (…,) doubles, the diagonal rounded outward."""
     n = s.shape[-1]
     e = np.eye(n)
     mu = np.asarray(mu, dtype=float)[..., None, None]
@@ -58,7 +63,7 @@ def shift(s, mu):
 
 
 def congruence_proves(s, lam, vec, mu):
-    """Boolean (…,): whether X·(s − μI)·Xᵀ ≻ 0 is proved, X = diag(λ − μ)^(−1/2)·Vᵀ."""
+    r"""Boolean (…,): whether $X (s - \mu I) X^T \succ 0$ is proved, $X = \operatorname{diag}(\lambda - \mu)^{-1/2} V^T$."""
     gap = lam - mu[..., None]
     usable = np.all(gap > 0, axis=-1)
     scale = 1.0 / np.sqrt(np.where(gap > 0, gap, 1.0))
@@ -91,13 +96,13 @@ def least_eigenvalue_lower(s: Interval | ArrayLike) -> np.ndarray:
 
 
 def largest_eigenvalue_upper(s):
-    """A rigorous upper bound (…,) of λ_max(S) over every symmetric member: −λ_min(−S)'s bound."""
+    r"""A rigorous upper bound (…,) of $\lambda_{\max}(S)$ over every symmetric member: $-\lambda_{\min}(-S)$'s bound."""
     return -least_eigenvalue_lower(-lift(s))
 
 
 def rayleigh(s, largest=False):
-    """vᵀSv/vᵀv as an Interval (…,) over the members, v the centre's least (or largest) eigenvector.
-    λ_min(S) ≤ its upper end and λ_max(S) ≥ its lower end, for every member S."""
+    r"""$v^T S v / v^T v$ as an Interval (…,) over the members, v the centre's least (or largest) eigenvector.
+    $\lambda_{\min}(S) \le$ its upper end and $\lambda_{\max}(S) \ge$ its lower end, for every member S."""
     s = lift(s)
     mid = symmetric_mid(s)
     with np.errstate(all="ignore"):
@@ -109,12 +114,13 @@ def rayleigh(s, largest=False):
 
 
 def least_eigenvalue_upper(s):
-    """A rigorous upper bound (…,) of λ_min(S) for every member (the Rayleigh quotient's upper end)."""
+    r"""A rigorous upper bound (…,) of $\lambda_{\min}(S)$ for every member (the Rayleigh quotient's upper end)."""
     return rayleigh(s).hi
 
 
 def condition_upper(s):
-    """A rigorous upper bound (…,) of cond₂(S) = λ_max/λ_min over the members (∞ unless ≻ 0 is proved)."""
+    r"""A rigorous upper bound (…,) of $\operatorname{cond}_2(S) = \lambda_{\max}/\lambda_{\min}$
+    over the members ($\infty$ unless $\succ 0$ is proved)."""
     lo = least_eigenvalue_lower(s)
     hi = largest_eigenvalue_upper(s)
     with np.errstate(all="ignore"):
@@ -122,10 +128,11 @@ def condition_upper(s):
 
 
 def lyapunov_matrix(a_mid):
-    """P (…, n, n) solving Aᶜᵀ·P + P·Aᶜ = I for each centre matrix, symmetrized (NaN where singular).
+    r"""P (…, n, n) solving $A_c^T P + P A_c = I$ for each centre matrix $A_c$, symmetrized (NaN where singular).
 
-    Vectorized over the boxes: with row-major vec, vec(Aᵀ·P + P·A) = (Aᵀ ⊗ I + I ⊗ Aᵀ)·vec(P), one
-    n²×n² solve per box (batched numpy). P needs no accuracy: only P ≻ 0 and the product are proved.
+    Vectorized over the boxes: with row-major vec, $\operatorname{vec}(A^T P + P A) = (A^T \otimes I + I \otimes A^T)
+    \operatorname{vec}(P)$, one
+    $n^2 \times n^2$ solve per box (batched numpy). P needs no accuracy: only $P \succ 0$ and the product are proved.
     """
     a_mid = np.asarray(a_mid, dtype=float)
     n = a_mid.shape[-1]

@@ -1,22 +1,22 @@
-"""sympy expressions → vectorized interval functions: the natural and the mean-value form.
+r"""sympy expressions → vectorized interval functions: the natural and the mean-value form.
 
 `IntervalFunction(exprs, symbols, constants)` walks the expressions' tree once into a program
-(one step per distinct sub-expression, so shared terms such as cos(q₂) are computed once) and
+(one step per distinct sub-expression, so shared terms such as $\cos(q_2)$ are computed once) and
 evaluates it on K boxes at a time: ``f(lo, hi)`` with lo, hi of shape (K, d) returns an
 `Interval` of shape (K, *f.shape) holding f's image of each box.
 
 - **Natural form**: every node is replaced by its interval operation. Numbers are exact: an
   Integer or a Float is its double value (a spec's "0.1" is the double the generated C uses),
-  a Rational p/q is the interval [p]/[q], π and e are one-ulp intervals. ``constants`` maps
+  a Rational p/q is the interval [p]/[q], $\pi$ and e are one-ulp intervals. ``constants`` maps
   symbols to doubles or Intervals (a parameter's nominal value or its uncertainty).
 - **Mean-value form**: for f differentiable (or Lipschitz with a Clarke gradient) on the box X
-  with centre c, f(x) = f(c) + ∇f(ξ)·(x − c) for a ξ ∈ X, so
-  f(X) ⊆ f([c, c]) + Σ_j ∂_j f(X)·(X_j − c_j). Its overestimate shrinks like width² (the
+  with centre c, $f(x) = f(c) + \nabla f(\xi) \cdot (x - c)$ for a $\xi \in X$, so
+  $f(X) \subseteq f([c, c]) + \sum_j \partial_j f(X) (X_j - c_j)$. Its overestimate shrinks like $\mathrm{width}^2$ (the
   natural form's like width), so it is much tighter on small boxes. `enclose` intersects both.
-  ∇f comes from sympy; a derivative that is not Lipschitz (DiracDelta, from sgn) disables it.
+  $\nabla f$ comes from sympy; a derivative that is not Lipschitz (DiracDelta, from sgn) disables it.
 
-Supported: + − × /, integer and real powers, sqrt, sin, cos, tan, exp, log, tanh, atan, atan2,
-sinh, cosh, Abs, sign, Min, Max, Heaviside (as the interval [H(lo), H(hi)] with H(0) ∈ [0, 1]).
+Supported: $+$ $-$ $\times$ $/$, integer and real powers, sqrt, sin, cos, tan, exp, log, tanh, atan, atan2,
+sinh, cosh, Abs, sign, Min, Max, Heaviside (as the interval $[H(\mathrm{lo}), H(\mathrm{hi})]$ with $H(0) \in [0, 1]$).
 Anything else raises `UnsupportedExpression` naming it.
 """
 from __future__ import annotations
@@ -45,7 +45,7 @@ def _heaviside(x, *args):
 
 
 def _atan2(y, x):
-    """atan2(y, x): atan(y/x) where x > 0 on the whole box, else the whole range [−π, π]."""
+    r"""atan2(y, x): atan(y/x) where $x > 0$ on the whole box, else the whole range $[-\pi, \pi]$."""
     r = elementary.atan(y / x)
     right = x.lo > 0
     return Interval(np.where(right, r.lo, -elementary.PI.hi), np.where(right, r.hi, elementary.PI.hi))
@@ -82,7 +82,7 @@ FUNCTIONS = {
 
 
 def number(value):
-    """The interval of a sympy number: exact doubles for Integers (|n| ≤ 2⁵³) and Floats, p/q for Rationals."""
+    r"""The interval of a sympy number: exact doubles for Integers ($\lvert n \rvert \le 2^{53}$) and Floats, p/q for Rationals."""
     if value is sympy.pi:
         return elementary.PI
     if value is sympy.E:

@@ -1,13 +1,13 @@
 r"""The mean-value form for any function given with its gradient, and the intersection of enclosures.
 
 For f Lipschitz on the box X with centre c and $\partial f(X)$ an enclosure of its (Clarke) gradient over
-X, the mean-value theorem (Lebourg's, for Lipschitz f) gives $f(x) - f(c) \in \partial f(\xi) (x - c)$ for a ξ
+X, the mean-value theorem (Lebourg's, for Lipschitz f) gives $f(x) - f(c) \in \partial f(\xi) (x - c)$ for a $\xi$
 on the segment $[c, x] \subseteq X$, hence
 
 $$f(X) \subseteq f([c, c]) + \sum_j \partial_j f(X) (X_j - c_j).$$
 
 It suits a tape too: replay f on the centre's point boxes and its forward-mode partials (the
-generated code's) on X. Its overestimate is O(width²) against the natural form's O(width).
+generated code's) on X. Its overestimate is $O(\mathrm{width}^2)$ against the natural form's $O(\mathrm{width})$.
 """
 from __future__ import annotations
 

@@ -1,17 +1,18 @@
-"""Objectives for `bnb`: each is ``enclose(lo, hi) -> Interval (K,)`` for K boxes of x.
+r"""Objectives for `bnb`: each is ``enclose(lo, hi) -> Interval (K,)`` for K boxes of x.
 
 A *function* here is anything called ``fn(lo, hi) -> Interval (K, …)`` over boxes: an
-`IntervalFunction`'s ``enclose`` (natural ∩ mean-value form), an `IntervalFunction` itself, or
+`IntervalFunction`'s ``enclose`` (natural $\cap$ mean-value form), an `IntervalFunction` itself, or
 a tape replayed on `ops.IntervalOps` wrapped by the caller.
 
-- `component` / `abs_component`: g = f_i, g = |f_i| (f_i indexed by a tuple for matrices).
-- `AffineInU`: w(x, u) = p(x) + Q(x)·u over u ∈ U = c ± r. For fixed x,
-  sup_U |w_i| = |p_i + (Q·c)_i| + Σ_j |Q_ij|·r_j exactly (each u_j at the end that agrees in sign
-  with Q_ij·(p + Qc)_i), so u is not branched on. Over a box of x it is enclosed by
-  [mig(p + Q·c)_i + Σ_j mig(Q_ij)·r_j, mag(p + Q·c)_i + Σ_j mag(Q_ij)·r_j] (rounded outward).
-  DESIGN §8: w = A·a + A·G·u with A = C₂ + J₂, p = A·a, Q = A·G.
+- `component` / `abs_component`: $g = f_i$, $g = \lvert f_i \rvert$ ($f_i$ indexed by a tuple for matrices).
+- `AffineInU`: $w(x, u) = p(x) + Q(x) u$ over $u \in U = c \pm r$. For fixed x,
+  $\sup_U \lvert w_i \rvert = \lvert p_i + (Q c)_i \rvert + \sum_j \lvert Q_{ij} \rvert r_j$ exactly (each $u_j$ at the end
+  that agrees in sign with $Q_{ij} (p + Q c)_i$), so u is not branched on. Over a box of x it is enclosed by
+  $[\operatorname{mig}(p + Q c)_i + \sum_j \operatorname{mig}(Q_{ij}) r_j,
+  \ \operatorname{mag}(p + Q c)_i + \sum_j \operatorname{mag}(Q_{ij}) r_j]$
+  (rounded outward). DESIGN §8: $w = A a + A G u$ with $A = C_2 + J_2$, $p = A a$, $Q = A G$.
 - `least_eigenvalue`, `condition`, `positive_stable`: matrix functions (K, n, n) to the
-  quantities of `definite` (λ_min of a symmetric matrix, cond₂, min Re λ).
+  quantities of `definite` ($\lambda_{\min}$ of a symmetric matrix, $\operatorname{cond}_2$, $\min \operatorname{Re} \lambda$).
 """
 from __future__ import annotations
 
@@ -99,13 +100,13 @@ class AffineInU:
 
 
 def sup_abs_affine_point(p, q, centre, radius):
-    """The exact sup_U |p + Q·u| at one x in floats (for checks): |p + Q·c| + |Q|·r."""
+    r"""The exact $\sup_U \lvert p + Q u \rvert$ at one x in floats (for checks): $\lvert p + Q c \rvert + \lvert Q \rvert r$."""
     p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
     return np.abs(p + q @ np.asarray(centre, dtype=float)) + np.abs(q) @ np.asarray(radius, dtype=float)
 
 
 def least_eigenvalue(matrix_fn):
-    """g(x) = λ_min(S(x)) for symmetric S: [least_eigenvalue_lower, Rayleigh upper] per box."""
+    r"""$g(x) = \lambda_{\min}(S(x))$ for symmetric S: [least_eigenvalue_lower, Rayleigh upper] per box."""
     f = _as_fn(matrix_fn)
 
     def enclose(lo, hi):
@@ -115,7 +116,8 @@ def least_eigenvalue(matrix_fn):
 
 
 def condition(matrix_fn):
-    """g(x) = cond₂(S(x)) = λ_max/λ_min for S ≻ 0: [Rayleigh λ_max lower / λ_min upper, proved upper]."""
+    r"""$g(x) = \operatorname{cond}_2(S(x)) = \lambda_{\max}/\lambda_{\min}$ for $S \succ 0$:
+    [Rayleigh $\lambda_{\max}$ lower / $\lambda_{\min}$ upper, proved upper]."""
     f = _as_fn(matrix_fn)
 
     def enclose(lo, hi):
@@ -129,7 +131,8 @@ def condition(matrix_fn):
 
 
 def positive_stable(matrix_fn):
-    """g(x) = min Re λ(A(x)): [`definite.positive_stable_lower`, the centre's min Re λ in floats].
+    r"""$g(x) = \min \operatorname{Re} \lambda(A(x))$: [`definite.positive_stable_lower`,
+    the centre's $\min \operatorname{Re} \lambda$ in floats].
 
     The upper end is the float eigenvalue of the box's centre matrix, an estimate (no error bound),
     so a "fails at" of this objective is as good as numpy's eigenvalues; the lower end is rigorous.
