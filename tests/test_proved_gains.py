@@ -53,7 +53,7 @@ def test_the_default_k_is_one_the_check_proves(tmp_path, capsys):
     assert "warning" not in capsys.readouterr().err
     text = out.read_text(encoding="utf-8")
     assert "# k (proved, budget 15 s)" in text
-    assert "#   proved bound: joint1, joint2, joint3; sampled need (no finite proved bound): none" in text
+    assert "#   proved bound: joint1, joint2, joint3; sampled need (no usable proved bound): none" in text
     spec = load(out)
     ctrl = spec.gains
     k = np.asarray(ctrl["k"], float)
@@ -92,9 +92,9 @@ def test_no_finite_proof_falls_back_with_a_warning(tmp_path, capsys, monkeypatch
     capsys.readouterr()
     assert main(["plant", "import", str(ARM3), "--out", str(out)]) == 0
     warnings = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
-    assert warnings == ["warning: no finite proved reaching bound within the budget 60 s for joint1, joint2, joint3: k "
+    assert warnings == ["warning: no proved reaching bound within 10x the sampled need in the budget 60 s for joint1, joint2, joint3: k "
                         "from the sampled need there (a lower estimate; a larger --budget may prove it)"]
-    assert "#   proved bound: none; sampled need (no finite proved bound): joint1, joint2, joint3" in out.read_text()
+    assert "#   proved bound: none; sampled need (no usable proved bound): joint1, joint2, joint3" in out.read_text()
     np.testing.assert_array_equal(load(out).gains["k"], load(quick).gains["k"])
 
 
@@ -120,6 +120,20 @@ def test_an_unbounded_coordinate_keeps_the_sampled_k(monkeypatch):
     np.testing.assert_allclose(k[1], 1.25 * 3.0 * sampled[1], rtol=1e-12)
     np.testing.assert_allclose(k[2], 1.25 * sampled[2], rtol=1e-12)   # the sample is the larger there
     assert found.proved_names() == ["joint2", "joint3"] and found.sampled_names() == ["joint1"]
-    assert "proved bound: joint2, joint3; sampled need (no finite proved bound): joint1" in found.lines()[1]
+    assert "proved bound: joint2, joint3; sampled need (no usable proved bound): joint1" in found.lines()[1]
     u = np.asarray(data["operating_range"]["u"])
     assert np.all(u[1] == spec_writer.u_tube(data, inputs, gain_rule.swing(robot, data["operating_range"]["q"], k, 1e-3))[1])
+
+
+def test_a_bound_too_loose_to_follow_keeps_the_sampled_k():
+    """A finite proved W above LOOSE times the sample (the UR5's within its budget: about 1000 times)
+    is not used: that coordinate keeps the sampled k, the others use theirs; the limit is inclusive."""
+    from psmc_cosim.design import proved_gains
+
+    sampled = np.array([2.0, 2.0, 2.0])
+    proved = np.array([proved_gains.LOOSE * 2.0, proved_gains.LOOSE * 2.0 * (1 + 1e-9), 3.0])
+    np.testing.assert_array_equal(proved_gains.usable(proved, sampled), [True, False, True])
+    np.testing.assert_array_equal(proved_gains.usable([np.inf, np.nan, 1.0], [1.0, 1.0, 0.0]), [False, False, False])
+    found = proved_gains.ProvedPass(["a", "b", "c"], sampled, proved, [1.0, 1.0, 1.0], True, 60.0)
+    assert found.proved_names() == ["a", "c"] and found.sampled_names() == ["b"]
+    assert found.warnings()[0].startswith("warning: no proved reaching bound within 10x the sampled need")
