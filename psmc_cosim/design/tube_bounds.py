@@ -8,7 +8,7 @@ dynamics on many states at once, the stated uncertainty of the plant, and the re
   as ``--model-set`` scales a link's). `plant_set` samples that set: the nominal plant, all
   bodies low, all high with the payload, and SET_SAMPLES random vertices (seed 0).
 - `reaching_need`: W_i = sup |((C2 + J2)·d)_i| over the sampled states of the tube, the plants of
-  the set and the u box U = c ± r (DESIGN.md section 8): with A = C2 + J2 = diag(c2) −
+  the set and the u box U = c ± r: with A = C2 + J2 = diag(c2) −
   M̂⁻¹(∂ĥ/∂q̇ + diag(D)) (independent of u) and d = a + G·u, a = −M⁻¹h + M̂⁻¹ĥ, G = M⁻¹ − M̂⁻¹,
   sup over U of |w_i| is |(A(a + G·c))_i| + Σ_j |(A·G)_ij|·r_j exactly. Over the states and the
   plants it is a sample (a lower estimate of the supremum), which the rule's factor covers.

@@ -10,7 +10,7 @@ a tape replayed on `ops.IntervalOps` wrapped by the caller.
   that agrees in sign with $Q_{ij} (p + Q c)_i$), so u is not branched on. Over a box of x it is enclosed by
   $[\operatorname{mig}(p + Q c)_i + \sum_j \operatorname{mig}(Q_{ij}) r_j,
   \ \operatorname{mag}(p + Q c)_i + \sum_j \operatorname{mag}(Q_{ij}) r_j]$
-  (rounded outward). DESIGN §8: $w = A a + A G u$ with $A = C_2 + J_2$, $p = A a$, $Q = A G$.
+  (rounded outward). The reaching problem: $w = A a + A G u$ with $A = C_2 + J_2$, $p = A a$, $Q = A G$.
 - `least_eigenvalue`, `condition`, `positive_stable`: matrix functions (K, n, n) to the
   quantities of `definite` ($\lambda_{\min}$ of a symmetric matrix, $\operatorname{cond}_2$, $\min \operatorname{Re} \lambda$).
 """

@@ -1,4 +1,4 @@
-"""The operating set of a spec: the reference's tube (DESIGN.md section 8), as box hulls over time.
+"""The operating set of a spec: the reference's tube, as box hulls over time.
 
 A verdict holds while the state stays in the operating set; the loop visits a thin tube around
 the reference, so the set is that tube rather than the whole box of the hard limits. Per

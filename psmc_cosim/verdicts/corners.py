@@ -2,7 +2,7 @@
 
 |w_i| is convex in u, so its supremum over the box is at one of its 2^m corners; at each corner the
 affine forms of p and Q are combined before taking magnitudes (their correlations kept), so u is
-never branched on (DESIGN §8: d is affine in u).
+never branched on (d is affine in u).
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Interval enclosures of a spec's model error and matrices over its operating box (DESIGN §8).
+"""Interval enclosures of a spec's model error and matrices over its operating box (the docs' Concepts: verdicts that are proofs).
 
 From the same sympy forms A·q̈ = f + B·u + d the FMUs are generated from (`plants.dynamics.
 Expressions`), over the box X of x = (q, q̇[, t]) (q, q̇ from operating_range, t in [0, horizon]

@@ -1,4 +1,4 @@
-"""A plant spec's conditions as proofs over its operating set (DESIGN §8, issue 29 items 2-4).
+"""A plant spec's conditions as proofs over its operating set (issue 29 items 2-4).
 
 Each condition of `plant_conditions` is decided by branch and bound on the interval enclosures
 of `enclosures` (a rigorous bound, and a lower estimate at a witness point inside the set):

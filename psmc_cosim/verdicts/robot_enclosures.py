@@ -1,4 +1,4 @@
-"""Interval enclosures of a robot spec (kind "urdf") from its chains' recordings (DESIGN §8, issue 29).
+"""Interval enclosures of a robot spec (kind "urdf") from its chains' recordings (issue 29).
 
 The same straight-line programs the FMUs are generated from (`robots.recordings`), replayed on
 first-order affine forms (`affine.Affine`: centre + linear part in the box's coordinates + a
