@@ -109,6 +109,7 @@ def typeset_claims(text, pairs=None):
             how = _replace_outside_maths(how, plain, tex)
         how = _replace_outside_maths(how, " <= ", " ≤ ")
         how = _replace_outside_maths(how, "≤ B and", "≤ $B$ and")
+        how = _replace_outside_maths(how, "≤", r"$\le$")
         how = re.sub(r"(?<![\w$])t0 = ([\d.]+)", r"$t_0 = \1$", how)
         how = re.sub(r"(?<![\w$\\])k = (\d+(?:\.\d+)?(?:e[-+]?\d+)?)", lambda m: f"$k = {_tex_number(m.group(1))}$", how)
         cells[column] = how
@@ -137,6 +138,17 @@ def mathml(tex, display):
     return convert(tex, display="block" if display else "inline")
 
 
+TOC_INLINE = re.compile(r"\\\((.*?)\\\)", re.S)
+
+
+def _typeset_toc(items):
+    """A heading's $...$ reaches the table of contents as ``\\( \\)`` text: typeset it there too."""
+    for item in items:
+        item.title = TOC_INLINE.sub(lambda m: mathml(m.group(1), False), item.title)
+        _typeset_toc(item.children)
+
+
 def on_page_content(content, page, config, files):
+    _typeset_toc(page.toc or [])
     content = BLOCK.sub(lambda m: f'<div class="psmc-math">{mathml(m.group(1), True)}</div>', content)
     return INLINE.sub(lambda m: mathml(m.group(1), False), content)
