@@ -14,6 +14,7 @@ includes them): without them the tests skip, except under CI=true, where they fa
 from __future__ import annotations
 
 import argparse
+import html as html_module
 import importlib.util
 import os
 import re
@@ -374,6 +375,63 @@ def test_maths_and_links_in_the_built_pages(site):
         assert "fonts.googleapis" not in html and "unpkg.com" not in html and 'data-md-component="source"' not in html, page
     assert (out / "search" / "search_index.js").is_file()        # the offline plugin's index, for file://
     assert "Changelog" in (out / "changelog.html").read_text(encoding="utf-8")
+
+
+# Characters that write maths in Unicode: a page's prose writes these as LaTeX ($...$), which the maths hook
+# typesets. Not listed, as they also stand in plain prose: arrows (Reference → PSMC), × of counts (12 FMUs × 3),
+# ± and ² of numbers with units (±10 %, rad/s²), dashes. Allowed: · between letters, a unit's product (N·m).
+UNICODE_MATHS = "≤≥≻≺⪰⪯‖∈∉λκμβζωσγδΔπφ∂∑√≈≠∞∝⁻ᵀ₀₁₂₃ᵢⱼ̂̇̈−"
+UNIT_DOT = re.compile(r"(?<=[A-Za-z])·(?=[A-Za-z])")
+PROSE_PAGES = [DOCS / "index.md", *sorted((DOCS / "guides").glob("*.md")), *sorted((DOCS / "concepts").glob("*.md"))]
+
+
+def _prose(markdown):
+    """A page's Markdown without what is not prose: fenced code, inline code, HTML comments, the included
+    files (``--8<--`` lines: the measured files, written by scripts) and the LaTeX already between $ $."""
+    text = re.sub(r"^[ \t]*(```|~~~).*?^[ \t]*\1", "", markdown, flags=re.M | re.S)
+    text = re.sub(r"^[ \t]*--8<--.*$", "", text, flags=re.M)
+    text = re.sub(r"<!--.*?-->", "", text, flags=re.S)
+    text = re.sub(r"\$\$.*?\$\$", "", text, flags=re.S)
+    text = re.sub(r"(`+).+?\1", "", text, flags=re.S)
+    return re.sub(r"\$[^$\n]+\$", "", text)
+
+
+def _unicode_maths(markdown):
+    """The prose lines of a page that write maths in Unicode."""
+    return [line.strip() for line in UNIT_DOT.sub("", _prose(markdown)).splitlines() if any(c in line for c in UNICODE_MATHS)]
+
+
+def test_prose_maths_is_latex():
+    """Every formula of the guides, concepts and landing page is LaTeX: no Unicode maths in their prose."""
+    found = {page.relative_to(ROOT).as_posix(): lines for page in PROSE_PAGES
+             if (lines := _unicode_maths(page.read_text(encoding="utf-8")))}
+    assert not found, found
+
+
+def test_the_prose_maths_rule_catches_unicode():
+    assert _unicode_maths("## The error: κ‖g‖₁\n") == ["## The error: κ‖g‖₁"]
+    assert _unicode_maths("- q ∈ [min q_d − δq, max q_d + δq]\n") != []
+    assert _unicode_maths("holds if h ≤ D/P\n") == ["holds if h ≤ D/P"]
+    assert _unicode_maths("a torque of 40 N·m, Reference → PSMC, 12 FMUs × 3, ±10 %\n") == []
+    assert _unicode_maths("`h ≤ D/P` and $h \\le D/P$ and $$\n\\lambda\n$$\n```sh\necho ≤\n```\n") == []
+    assert _unicode_maths('--8<-- "docs/measured/proofs.md"\n<!-- λ -->\n') == []
+
+
+def test_built_pages_typeset_the_prose_maths(site):
+    """In the built guides, concepts and landing page: every $...$ became MathML (no $ or \\( left in the text
+    outside code and maths), and a page that includes no measured file holds no Unicode maths in its text."""
+    for page in PROSE_PAGES:
+        name = page.relative_to(DOCS).with_suffix(".html").as_posix()
+        body = (site[0] / name).read_text(encoding="utf-8").split("<article", 1)[1].split("</article>", 1)[0]
+        text = re.sub(r"<[^>]+>", "", re.sub(r"<pre\b.*?</pre>|<code\b.*?</code>|<math\b.*?</math>", " ", body, flags=re.S))
+        text = UNIT_DOT.sub("", html_module.unescape(text))
+        assert 'class="arithmatex"' not in body and "\\(" not in text, name
+        assert "$" not in text, (name, [text[max(0, m.start() - 60):m.start() + 60] for m in re.finditer(r"\$", text)][:3])
+        if "--8<--" not in page.read_text(encoding="utf-8"):
+            assert not [c for c in UNICODE_MATHS if c in text], (name, [c for c in UNICODE_MATHS if c in text])
+    bounds = (site[0] / "concepts" / "bounds.html").read_text(encoding="utf-8")
+    toc = bounds.split('href="#the-tracking-error-kappa-g_1" class="md-nav__link">', 1)[1].split("</a>", 1)[0]
+    assert "<math " in toc and "\\(" not in toc, toc     # a heading's formula typeset in the table of contents too
 
 
 def test_file_mentions_link_to_copies_in_the_site(site):
