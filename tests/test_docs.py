@@ -380,7 +380,7 @@ def test_maths_and_links_in_the_built_pages(site):
 # Characters that write maths in Unicode: a page's prose writes these as LaTeX ($...$), which the maths hook
 # typesets. Not listed, as they also stand in plain prose: arrows (Reference → PSMC), × of counts (12 FMUs × 3),
 # ± and ² of numbers with units (±10 %, rad/s²), dashes. Allowed: · between letters, a unit's product (N·m).
-UNICODE_MATHS = "≤≥≻≺⪰⪯‖∈∉λκμβζωσγδΔπφ∂∑√≈≠∞∝⁻ᵀ₀₁₂₃ᵢⱼ̂̇̈−"
+UNICODE_MATHS = "≤≥≻≺⪰⪯‖∈∉λκμβζωσγδΔπφ∂∑√≈≠∞∝⁻ᵀ₀₁₂₃ᵢⱼ̂̇̈−ṗṡėẋ"
 UNIT_DOT = re.compile(r"(?<=[A-Za-z])·(?=[A-Za-z])")
 PROSE_PAGES = [DOCS / "index.md", *sorted((DOCS / "guides").glob("*.md")), *sorted((DOCS / "concepts").glob("*.md"))]
 
