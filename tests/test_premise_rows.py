@@ -80,10 +80,14 @@ PER = {"min_q": -0.5, "max_q": 0.5, "min_qd": -1.0, "max_qd": 1.0, "min_u": -2.0
 ROW2 = {f"{k}[{i}]": v for k, v in PER.items() for i in (1, 2)} | {"box_exit_time": -1.0, "box_exit_signal": 0.0,
                                                                    "reason": ""}
 GAINS2 = {f"{k}[{i}]": v for k, v in dict(P=4.0, D=1.0, c1=5.0, k=10.0, **{"lambda": 1.0}).items() for i in (1, 2)}
-# By hand, h = 0.01, k h = 0.1, b̂_i = Σ_j |B̂_ij| = (2, 1.5):
-#   i = 1: W = 0.02 + 0.5e-4 [(8 + 6)·10 + 3·8 + (5 + 8)] = 0.02 + 0.5e-4·177 = 0.02885, B = 0.12885
-#   i = 2: W = 0.02 + 0.5e-4 [(6 + 4.5)·10 + 3·6 + (5 + 6)] = 0.02 + 0.5e-4·134 = 0.0267, B = 0.1267
-B2 = (0.12885, 0.1267)
+# By hand, h = 0.01, k h = 0.1, the joints coupled through B̄ = |B̂| = [[2, 0], [0.5, 1]]
+# (analysis.bounds.coupled_step_perturbation): W_i = h sup_gd + h²/2 [Σ_j B̄_ij P_j acc_j
+# + ḡ_i max_l Σ_j B̄_lj (D_j acc_j + P_j slip_j) + c1_i qdd_i + Σ_j B̄_ij P_j qdd_j], with
+# max_l Σ_j B̄_lj (1·10 + 4·1) = max(2, 1.5)·14 = 28:
+#   i = 1: W = 0.02 + 0.5e-4 [2·40 + 3·28 + 5 + 2·4] = 0.02 + 0.5e-4·177 = 0.02885, B = 0.12885
+#   i = 2: W = 0.02 + 0.5e-4 [1.5·40 + 3·28 + 5 + 1.5·4] = 0.02 + 0.5e-4·155 = 0.02775, B = 0.12775
+# (each coordinate's own row sum alone would give i = 2: 0.0267, no bound once joint 1 couples in)
+B2 = (0.12885, 0.12775)
 
 
 def test_needed_names_each_coordinates_metric_once():
