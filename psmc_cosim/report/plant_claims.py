@@ -66,6 +66,13 @@ def _tracking_sections(ctx, sine, k1, e, e1):
                    "".join(svgs), rows)
 
 
+REFERENCE_SHARE = 0.1
+"""The chattering claim measures with q_d removed (`stretch_chattering`) when, on some coordinate, the
+reference's own index C(q_d) over the Monitor's window is at least this share of the Monitor's C(q)
+(the UR5 at 1 ms: 2.5e-3 of 2.5e-3); below it (arm2 at 1e-5 s: 1e-8 of 1.8e-6) the Monitor's C(p), C(q)
+over the run measure the switching, not the reference, and stand."""
+
+
 def stretch_chattering(o, n):
     r"""The chattering indices with the reference removed, $C(p_i - q_{d,i})$ and $C(q_i - q_{d,i})$, and
     $C(q_{d,i})$ itself, on the run's every-step steady stretch, with the Monitor's window $W$ (the
@@ -101,9 +108,12 @@ def _span(xs, unit):
 
 def _chattering_text(ctx, o, n, units):
     """(verdict, number, stretch) of the chattering claim on run ``o`` (not diverged): on the stretch
-    with q_d removed when the run has one, else the Monitor's C(p), C(q) over the run."""
+    with q_d removed when the run has one and the reference's own index is not negligible there
+    (`REFERENCE_SHARE`), else the Monitor's C(p), C(q) over the run."""
     ci_p, ci_q = _per_coordinate(o, "chattering_p", n), _per_coordinate(o, "chattering_q", n)
     stretch = stretch_chattering(o, n)
+    if stretch is not None and not any(stretch[0][i][2] >= REFERENCE_SHARE * ci_q[i] for i in range(n)):
+        stretch = None      # the reference's own index is negligible in the Monitor's C(q): its numbers stand
     if stretch is None:
         e1 = wording(n, f", max |e1| = {fmt(o.monitor.get(coords.name('max_error', 0, n), math.nan), 'm')}", "")
         return (HOLDS if all(ci_p[i] > 10 * ci_q[i] for i in range(n)) else FAILS,
