@@ -49,7 +49,7 @@ def test_matmul_of_jets_holds_the_product_rule():
         assert np.all(v.val.lo[0] <= am @ bm[:, 0]) and np.all(am @ bm[:, 0] <= v.val.hi[0])
 
 
-def _composite():
+def composite():
     """h = A⁻¹·B·A⁻¹·v with A = [[2 + cos x, sin y], [sin y, 3]], B = [[1, x], [x, 1]], v = (1, y):
     a product of functions of the same (x, y), where interval products lose the dependency."""
     a = sympy.Matrix([[2 + sympy.cos(X), sympy.sin(Y)], [sympy.sin(Y), 3]])
@@ -69,7 +69,7 @@ def _composite():
 
 
 def test_the_centred_form_holds_the_composite_and_shrinks_like_width_squared():
-    formula, pieces, floats = _composite()
+    formula, pieces, floats = composite()
     centre = np.array([0.7, 0.4])
     natural, centred = [], []
     for half in (0.1, 0.05, 0.025):
@@ -88,7 +88,7 @@ def test_the_centred_form_holds_the_composite_and_shrinks_like_width_squared():
 
 
 def test_on_point_boxes_the_centred_form_is_the_formula_at_the_point():
-    formula, pieces, floats = _composite()
+    formula, pieces, floats = composite()
     p = np.array([[0.3, -0.2]])
     out = jets.centred(formula, pieces, p, p)
     assert np.all(out.lo[0] <= floats(0.3, -0.2)) and np.all(floats(0.3, -0.2) <= out.hi[0])

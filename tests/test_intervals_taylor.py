@@ -9,6 +9,7 @@ import sympy
 from psmc_cosim import intervals as iv
 from psmc_cosim.intervals import jets, taylor
 from psmc_cosim.errors import ParameterError
+from test_intervals_jets import composite   # h = A⁻¹·B·A⁻¹·v, the first-order form's case too
 
 X, Y = sympy.symbols("x y", real=True)
 
@@ -75,26 +76,8 @@ def test_the_remainder_is_what_keeps_the_true_minimum_inside():
     assert out.lo[0] < 4.0 - 0.9
 
 
-def _composite():
-    """h = A⁻¹·B·A⁻¹·v with A = [[2 + cos x, sin y], [sin y, 3]], B = [[1, x], [x, 1]], v = (1, y)."""
-    a = sympy.Matrix([[2 + sympy.cos(X), sympy.sin(Y)], [sympy.sin(Y), 3]])
-    pieces = {"adj": iv.IntervalFunction(a.adjugate(), (X, Y)), "det": iv.IntervalFunction(a.det(), (X, Y)),
-              "B": iv.IntervalFunction(sympy.Matrix([[1, X], [X, 1]]), (X, Y)),
-              "v": iv.IntervalFunction(sympy.Matrix([1, Y]), (X, Y))}
-
-    def formula(get):
-        inv = get("adj") / jets.per_box(get("det"), 2)
-        return jets.matvec(jets.matmul(jets.matmul(inv, get("B")), inv), get("v")[..., 0])
-
-    def floats(x, y):
-        am = np.array([[2 + np.cos(x), np.sin(y)], [np.sin(y), 3]])
-        inv = np.linalg.inv(am)
-        return inv @ np.array([[1, x], [x, 1]]) @ inv @ np.array([1, y])
-    return formula, pieces, floats
-
-
 def test_the_taylor_form_holds_the_composite_and_beats_the_first_order_form():
-    formula, pieces, floats = _composite()
+    formula, pieces, floats = composite()
     centre = np.array([0.7, 0.4])
     rng = np.random.default_rng(2)
     first, second = [], []
@@ -111,7 +94,7 @@ def test_the_taylor_form_holds_the_composite_and_beats_the_first_order_form():
 
 
 def test_several_boxes_at_once_agree_with_one_at_a_time():
-    formula, pieces, _ = _composite()
+    formula, pieces, _ = composite()
     lo = np.array([[0.5, 0.2], [0.0, -0.3]])
     hi = lo + np.array([[0.1, 0.2], [0.3, 0.1]])
     both = jets.taylor_centred(formula, pieces, lo, hi)
