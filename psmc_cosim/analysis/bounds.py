@@ -160,6 +160,38 @@ def coupled_step_perturbation(h: float, i: int, sup_gd: float, g_max: float, c1:
     return float(h * sup_gd + 0.5 * h * h * (B[i] @ (P * acc) + g_max * coupling + c1 * qdd[i] + B[i] @ (P * qdd)))
 
 
+EVERY_COORDINATE = ("sup_acc", "sup_slip", "sup_qdd")
+"""The Monitor's numbers $W_i$ reads of every coordinate (`coordinate_perturbation`)."""
+
+
+def coordinate_perturbation(h: float, i: int, sup_gd: float, g_max: float, every: dict, P: ArrayLike, D: ArrayLike,
+                            c1: float, b_hat: float | None = None, b_abs: ArrayLike | None = None) -> float:
+    r"""$W_i$ of coordinate $i$ from the Monitor's numbers of every coordinate: `coupled_step_perturbation`
+    with ``b_abs`` (several coordinates), else `step_perturbation` with ``b_hat`` (the report and
+    ``psmc check``'s premise both call this).
+
+    Args:
+        h: The sample time (s).
+        i: The coordinate (0-based).
+        sup_gd: Coordinate i's sup_gd (the Monitor's).
+        g_max: Coordinate i's sup_g.
+        every: {name: (n,) values} for each name of `EVERY_COORDINATE`.
+        P: (n,): the PD coupling's stiffness per coordinate.
+        D: (n,): its damping.
+        c1: Coordinate i's $c_1$.
+        b_hat: $\sup \lvert \hat b \rvert$ of coordinate i (without ``b_abs``).
+        b_abs: (n, n): the entrywise suprema of $\lvert \hat B \rvert$, or None.
+
+    Returns:
+        $W_i$, in the units of s.
+    """
+    v = {k: np.atleast_1d(np.asarray(every[k], dtype=float)) for k in EVERY_COORDINATE}
+    P, D = np.atleast_1d(np.asarray(P, dtype=float)), np.atleast_1d(np.asarray(D, dtype=float))
+    if b_abs is not None:
+        return coupled_step_perturbation(h, i, sup_gd, g_max, c1, b_abs, P, D, v["sup_acc"], v["sup_slip"], v["sup_qdd"])
+    return step_perturbation(h, sup_gd, g_max, P[i], D[i], c1, b_hat, v["sup_acc"][i], v["sup_slip"][i], v["sup_qdd"][i])
+
+
 def sampled_bound(h: float, k: float, lam: float, W: float) -> float:
     r"""$B = \max\left(k h + W, \frac{W - k h}{\lambda h}\right)$: the invariant band of the sampled loop.
 

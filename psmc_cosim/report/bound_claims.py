@@ -27,16 +27,14 @@ def s_bound_rows(o, quick, b_hat=None, i=0, n=1, key=None, b_abs=None):
     run, m = o.run, coords.monitor(o.monitor, i, n)
     if o.diverged_at is not None or not math.isfinite(m["reaching_time"]):
         return None
-    k, lam, P, D, c1 = (coords.param(run, quick, f"controller.{g}", i) for g in ("k", "lambda", "P", "D", "c1"))
+    k, lam, c1 = (coords.param(run, quick, f"controller.{g}", i) for g in ("k", "lambda", "c1"))
     b_hat = 1.0 / run_param(run, quick, "controller.m_hat") if b_hat is None else b_hat
     h = run.step
-    if n > 1 and b_abs is not None:
-        every = [coords.monitor(o.monitor, j, n) for j in range(n)]
-        gains = {g: [coords.param(run, quick, f"controller.{g}", j) for j in range(n)] for g in ("P", "D")}
-        W = bounds.coupled_step_perturbation(h, i, m["sup_gd"], m["sup_g"], c1, b_abs, gains["P"], gains["D"],
-                                             *([x[b] for x in every] for b in ("sup_acc", "sup_slip", "sup_qdd")))
-    else:
-        W = bounds.step_perturbation(h, m["sup_gd"], m["sup_g"], P, D, c1, b_hat, m["sup_acc"], m["sup_slip"], m["sup_qdd"])
+    every = [coords.monitor(o.monitor, j, n) for j in range(n)]
+    sups = {b: [x[b] for x in every] for b in bounds.EVERY_COORDINATE}
+    gains = {g: [coords.param(run, quick, f"controller.{g}", j) for j in range(n)] for g in ("P", "D")}
+    W = bounds.coordinate_perturbation(h, i, m["sup_gd"], m["sup_g"], sups, gains["P"], gains["D"], c1, b_hat,
+                                       b_abs if n > 1 else None)
     B = bounds.sampled_bound(h, k, lam, W)
     sup_s, sup_w = m["sup_s"], m["sup_w"]
     return dict(key=run.key if key is None else key, h=h, k=k, reach=m["reaching_time"], sup_s=sup_s, sup_d=m["sup_d"], g_max=m["sup_g"],

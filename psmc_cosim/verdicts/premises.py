@@ -262,15 +262,10 @@ def sampled_bounds(spec, row, psmc, step):
 
 def _bound_one(row, psmc, step, b_hat, i, n, b_abs=None):
     """(B, W) of coordinate i; with ``b_abs`` (several coordinates) W is the coupled one."""
-    m = {k: row[element_name(k, i, n)] for k in ("sup_gd", "sup_g", "sup_acc", "sup_slip", "sup_qdd")}
-    g = {k: float(gain(psmc, k, n)[i]) for k in ("P", "D", "c1", "k", "lambda")}
-    if b_abs is not None:
-        every = {k: [row[element_name(k, j, n)] for j in range(n)] for k in ("sup_acc", "sup_slip", "sup_qdd")}
-        W = bounds.coupled_step_perturbation(step, i, m["sup_gd"], m["sup_g"], g["c1"], b_abs, gain(psmc, "P", n),
-                                             gain(psmc, "D", n), every["sup_acc"], every["sup_slip"], every["sup_qdd"])
-    else:
-        W = bounds.step_perturbation(step, m["sup_gd"], m["sup_g"], g["P"], g["D"], g["c1"], b_hat, m["sup_acc"],
-                                     m["sup_slip"], m["sup_qdd"])
+    every = {k: [row[element_name(k, j, n)] for j in range(n)] for k in bounds.EVERY_COORDINATE}
+    g = {k: float(gain(psmc, k, n)[i]) for k in ("c1", "k", "lambda")}
+    W = bounds.coordinate_perturbation(step, i, row[element_name("sup_gd", i, n)], row[element_name("sup_g", i, n)], every,
+                                       gain(psmc, "P", n), gain(psmc, "D", n), g["c1"], b_hat, b_abs)
     return bounds.sampled_bound(step, g["k"], g["lambda"], W), W
 
 
