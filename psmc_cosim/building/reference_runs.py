@@ -54,13 +54,11 @@ class Instance:
         if version == 2:
             self._callbacks, self._key = fmu_log.fmi2_callbacks(self.messages)
             f.instantiate(callbacks=self._callbacks)
-        else:
-            self._key = None
-            f.instantiate(logMessage=fmu_log.fmi3_logger(self.messages))
-        if version == 2:
             f.setupExperiment(startTime=start)
             f.enterInitializationMode()
         else:
+            self._key = None
+            f.instantiate(logMessage=fmu_log.fmi3_logger(self.messages))
             f.enterInitializationMode(startTime=start)
         f.exitInitializationMode()
         self.c = f.component if isinstance(f.component, int) else f.component.value
