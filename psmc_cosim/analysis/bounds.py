@@ -183,13 +183,15 @@ def coordinate_perturbation(h: float, i: int, sup_gd: float, g_max: float, every
         b_abs: (n, n): the entrywise suprema of $\lvert \hat B \rvert$, or None.
 
     Returns:
-        $W_i$, in the units of s.
+        $W_i$, in the units of s, as a Python float.
     """
     v = {k: np.atleast_1d(np.asarray(every[k], dtype=float)) for k in EVERY_COORDINATE}
     P, D = np.atleast_1d(np.asarray(P, dtype=float)), np.atleast_1d(np.asarray(D, dtype=float))
     if b_abs is not None:
-        return coupled_step_perturbation(h, i, sup_gd, g_max, c1, b_abs, P, D, v["sup_acc"], v["sup_slip"], v["sup_qdd"])
-    return step_perturbation(h, sup_gd, g_max, P[i], D[i], c1, b_hat, v["sup_acc"][i], v["sup_slip"][i], v["sup_qdd"][i])
+        return float(coupled_step_perturbation(h, i, sup_gd, g_max, c1, b_abs, P, D, v["sup_acc"], v["sup_slip"],
+                                               v["sup_qdd"]))
+    return float(step_perturbation(h, sup_gd, g_max, P[i], D[i], c1, b_hat, v["sup_acc"][i], v["sup_slip"][i],
+                                   v["sup_qdd"][i]))
 
 
 def sampled_bound(h: float, k: float, lam: float, W: float) -> float:
