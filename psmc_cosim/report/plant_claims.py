@@ -106,7 +106,7 @@ def _span(xs, unit):
     return f"{fmt(xs[0]) if len(set(xs)) == 1 else f'{fmt(min(xs))}-{fmt(max(xs))}'} {unit}".rstrip()
 
 
-def _chattering_text(ctx, o, n, units):
+def chattering_verdict(ctx, o, n, units):
     """(verdict, number, stretch) of the chattering claim on run ``o`` (not diverged): on the stretch
     with q_d removed when the run has one and the reference's own index is not negligible there
     (`REFERENCE_SHARE`), else the Monitor's C(p), C(q) over the run."""
@@ -145,7 +145,7 @@ def proxy_vs_plant_chattering(ctx):
         ci_p = ci_q = [math.nan] * n
     else:
         ci_p, ci_q = _per_coordinate(o, "chattering_p", n), _per_coordinate(o, "chattering_q", n)
-        verdict, number, stretch = _chattering_text(ctx, o, n, u)
+        verdict, number, stretch = chattering_verdict(ctx, o, n, u)
     svgs, rows = [], []
     for i in range(n):
         svgs.append(time_plot([o.signal("p (proxy)", coords.name("controller.p", i, n)),
