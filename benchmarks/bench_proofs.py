@@ -22,6 +22,8 @@ that does not depend on the other processes; the budget is wall time.
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 import pathlib
 import resource
 import subprocess
@@ -29,21 +31,22 @@ import sys
 import time
 
 import numpy as np
+import sympy
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "benchmarks")]
 
 from _markdown import Snippet  # noqa: E402
 
-from psmc_cosim import intervals as iv  # noqa: E402
 from psmc_cosim.plants import tube  # noqa: E402
 from psmc_cosim.plants.load import load  # noqa: E402
-from psmc_cosim.verdicts.enclosures import build, excess_ratio  # noqa: E402
+from psmc_cosim.plants.spec import T  # noqa: E402
+from psmc_cosim.plants.symbols import state_symbols  # noqa: E402
+from psmc_cosim.verdicts.enclosures import build  # noqa: E402
 from psmc_cosim.verdicts.plant_conditions import HORIZON  # noqa: E402
-from psmc_cosim.verdicts.proved import DEFAULT_BUDGET, prove_all  # noqa: E402
+from psmc_cosim.verdicts.proved import DEFAULT_BUDGET, Budget, prove_all, reaching  # noqa: E402
 
 DEFAULTS = {"c2": 10.0, "k": 1e5, "D": 1.0, "P": 1e4}
-REFINED_WIDTH = 0.25   # the overshoot rule's thin boxes for the Taylor form (measured on arm3: 0.02 splits q̇ too early)
 COMMANDS = (["check", "--plant", "examples/plants/underwater.toml", "--no-run"], ["check", "--c1", "1e4", "--c2", "10"])
 
 
@@ -68,30 +71,69 @@ def one(path, budget, lines):
     return spec
 
 
-def refined(spec, budget, lines, qd=None):
-    """The reaching condition alone with the Taylor form and split="overshoot" (the module docstring)."""
+def torque(spec, which):
+    """u(q, q̇, q̈) on (n, m) arrays -> (n, m) of the spec's plant or model form (``which``):
+    u = B⁻¹(A·q̈ − f − d), the torque the form needs along a trajectory."""
+    form = spec.forms[which]
+    n = spec.n
+    qs, qds = state_symbols(n)
+    qdds = sympy.symbols(f"qdd_1:{n + 1}", real=True)
+    d = form.d if form.d is not None else sympy.zeros(n, 1)
+    expr = (form.B.inv() * (form.A * sympy.Matrix(qdds) - form.f - d)).subs(spec.values(which))
+    if expr.has(T):
+        raise SystemExit(f"{spec.name}: the {which} depends on t; the tube's u is taken over q, q̇, q̈ only")
+    fns = [sympy.lambdify([qs, qds, qdds], e, "numpy") for e in expr]
+
+    def tau(q, qd, qdd):
+        return np.stack([np.broadcast_to(np.asarray(fn(q, qd, qdd), float), np.shape(q)[1:]) for fn in fns])
+    return tau
+
+
+def spec_tube(spec, margins=None):
+    """The plant-spec guide's rule for a hand-written spec's [operating_range] (`plants.tube.operating_set`):
+    q and q̇ the reference's span ± margins.q, margins.qd; u the model's torque along the reference ± margins.u of
+    its largest |value|, widened by the model's error in torque (max over the reference of |plant's − model's|)
+    and holding both forms' torque at the start (q0, q̇ = q̈ = 0); cut to the actuator limits."""
+    margins = margins or tube.Margins()
+    model, plant = torque(spec, "model"), torque(spec, "plant")
+    _, q, qd, qdd = tube.reference_hull(spec.reference, spec.n)
+    need = np.max(np.abs(plant(q, qd, qdd) - model(q, qd, qdd)), axis=1)
+    q0, zero = np.asarray(spec.initial["q0"], float).reshape(-1, 1), np.zeros((spec.n, 1))
+    start = np.hstack([model(q0, zero, zero), plant(q0, zero, zero)])
+    return tube.operating_set(spec.reference, spec.n, model, margins, limits={"u": spec.actuator_limits}, need=need,
+                              points=start)
+
+
+def tube_text(path, margins):
+    """The rule's [operating_range] of a spec as TOML lines (``--tube-of``)."""
+    box = spec_tube(load(ROOT / path), margins)
+
+    def rows(b):            # rounded outward to 1e-3: the written box holds the rule's
+        return "[" + ", ".join(f"[{math.floor(lo * 1e3) / 1e3:g}, {math.ceil(hi * 1e3) / 1e3:g}]" for lo, hi in b) + "]"
+    return "\n".join([f"# {path}: the reference's tube, margins {margins.text()} (benchmarks/bench_proofs.py --tube-of)",
+                      "[operating_range]"] + [f"{k} = {rows(np.asarray(box[k]))}" for k in ("q", "qd", "u")])
+
+
+def refined(spec, budget, lines, where=None):
+    """The reaching condition alone (`proved.reaching`, the Taylor form and split="excess" where it applies) with
+    the whole budget, on the spec's box or ``where``: "tube" (q, q̇ of `spec_tube`, u the spec's) or QD (q̇ in ±QD)."""
     enc, _ = build(spec, HORIZON)
     if enc is None or enc.kind != "manipulator" or enc.box.u is None:
         return
     g = gains(spec)
-    kind, p, q, shares = enc.reaching_terms(g["c2"], g["D"], taylor=True, shares=True)
-    box = enc.box
-    w = iv.AffineInU(p, q, box.u.mean(axis=1), 0.5 * (box.u[:, 1] - box.u[:, 0]))
-    ratio = excess_ratio(w, shares, np.broadcast_to(np.asarray(g["k"], float), (enc.n,)))
+    box, n = enc.box, enc.n
     lo, hi = box.lo.copy(), box.hi.copy()
-    if qd == "tube":              # q and q̇ the import rule's tube of the reference, default margins (u the spec's)
-        rule = tube.operating_set(spec.reference, enc.n)
+    if where == "tube":
+        rule = spec_tube(spec)
         lo, hi = np.concatenate([rule["q"][:, 0], rule["qd"][:, 0]]), np.concatenate([rule["q"][:, 1], rule["qd"][:, 1]])
-    elif qd is not None:          # q̇ in [−qd, qd] instead of the spec's range (the spec is not changed)
-        lo[enc.n:], hi[enc.n:] = np.maximum(lo[enc.n:], -qd), np.minimum(hi[enc.n:], qd)
-    b, wall, cpu = timed(lambda: iv.maximize(ratio, lo, hi, budget=budget, rtol=1e-3, threshold=1.0,
-                                             names=box.names, split="excess",
-                                             overshoot_width=REFINED_WIDTH))
-    where = ("" if qd is None else "q, q̇ on the reference's tube (`plants.tube.operating_set`, default margins; "
-             "not the spec's range), " if qd == "tube" else f"q̇ in ±{qd:g} (not the spec's range), ")
-    lines.append(f"\nreaching of {spec.name}, Taylor form, split=excess (unbounded boxes: overshoot, width {REFINED_WIDTH:g}), "
-                 f"{where}budget {budget:g} s: {wall:.1f} s wall, "
-                 f"{cpu:.1f} s CPU: {b.verdict(1.0, 'max_i W_i/k_i').text}")
+    elif where is not None:
+        lo[n:], hi[n:] = np.maximum(lo[n:], -where), np.minimum(hi[n:], where)
+    enc = dataclasses.replace(enc, box=dataclasses.replace(box, lo=lo, hi=hi))
+    c, wall, cpu = timed(lambda: reaching(enc, Budget(budget, 1), g["c2"], g["k"], g["D"]))
+    text = ("" if where is None else "q, q̇ on the reference's tube (`bench_proofs.spec_tube`, default margins; "
+            "not the spec's range), " if where == "tube" else f"q̇ in ±{where:g} (not the spec's range), ")
+    lines.append(f"\nreaching of {spec.name} alone, split={enc.split}, {text}budget {budget:g} s: {wall:.1f} s wall, "
+                 f"{cpu:.1f} s CPU: {c.status}: {c.detail.split('; so W')[0]}")
 
 
 def command(argv):
@@ -116,7 +158,12 @@ def main(argv=None):
     parser.add_argument("--refined-tube", action="store_true",
                         help="also the refined run with q, q̇ on the reference's tube (the import's rule; u the spec's)")
     parser.add_argument("--out", help="also write the figures (markdown) to this file")
+    parser.add_argument("--tube-of", metavar="SPEC", help="only print the rule's [operating_range] of SPEC (`spec_tube`)")
+    parser.add_argument("--margin", default="", help=f"with --tube-of: {tube.MARGIN_FORM}")
     args = parser.parse_args(argv)
+    if args.tube_of:
+        print(tube_text(args.tube_of, tube.parse_margins(args.margin) if args.margin else tube.Margins()))
+        return
     snippet = Snippet.start()
     shown = "".join(f" --refined-budget {x:g}" for x in args.refined_budget or ())
     shown += "".join(f" --refined-qd {x:g}" for x in args.refined_qd or ()) + (" --refined-tube" if args.refined_tube else "")

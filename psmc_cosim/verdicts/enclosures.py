@@ -25,12 +25,14 @@ import numpy as np
 import sympy
 
 from .. import intervals as iv
+from ..intervals.bnb import OVERSHOOT_WIDTH
 from ..plants.spec import T
 from ..plants.naming import elements
 from ..plants.symbols import state_symbols
 from . import robot_enclosures
 
 ADJUGATE_LIMIT = 4   # n up to which M⁻¹ is enclosed as adj(M)/det(M) (see Enclosures.inverse)
+TAYLOR_OVERSHOOT_WIDTH = 0.25   # Enclosures.overshoot_width with the Taylor form
 
 
 @dataclass
@@ -126,17 +128,38 @@ class Enclosures:
             return iv.matvec(m_inv, df) + iv.matvec(g, fh), g, mh_inv
         return (lambda lo, hi: parts(lo, hi)[0]), (lambda lo, hi: parts(lo, hi)[1])
 
-    def reaching_terms(self, c2, D, centred=False, taylor=False, shares=False):
-        """("affine", p, Q) with w = p(x) + Q(x)·u, or ("joint", w) with w over (x, u) boxes. ``centred``
-        (manipulator form, n <= ADJUGATE_LIMIT): p and Q in `intervals.jets.centred` form (excess second
-        order in the width); ``taylor``: in `intervals.jets.taylor_centred` form (the first-order term exact at
-        the centre, the excess in the Hessian's: measured on arm3, 3x narrower than ``centred`` on boxes of 3 %).
-        ``shares`` (with ``taylor``): ("affine", p, Q, s), s(lo, hi) -> (p's, Q's `intervals.taylor.remainder_shares`)."""
+    @property
+    def taylor(self):
+        """Whether reaching's p and Q take the second-order Taylor form (`reaching_terms`): the manipulator
+        form with M⁻¹ and M̂⁻¹ as adj/det (n <= ADJUGATE_LIMIT), whose pieces are sympy expressions with
+        Hessians. The general form keeps its first-order (natural ∩ mean-value) enclosures."""
+        return self.kind == "manipulator" and "adj_M" in self.fn
+
+    @property
+    def split(self):
+        """The reaching branch and bound's split rule (`intervals.splits`): "excess" (each box cut along its
+        largest share of the Taylor remainder) with the Taylor form, else "sensitivity"."""
+        return "excess" if self.taylor else "sensitivity"
+
+    @property
+    def overshoot_width(self):
+        """``split="excess"``'s fallback (a box whose remainder is unbounded) is "overshoot" on thin boxes of
+        this part of X (measured on arm3: the default 0.02 splits q̇ too early)."""
+        return TAYLOR_OVERSHOOT_WIDTH if self.taylor else OVERSHOOT_WIDTH
+
+    def reaching_terms(self, c2, D, centred=False, taylor=None):
+        """("affine", p, Q) with w = p(x) + Q(x)·u, or ("joint", w) with w over (x, u) boxes. ``taylor``
+        (default: `taylor`, where it applies): p and Q in `intervals.jets.taylor_centred` form (the first-order
+        term exact at the centre, the excess in the Hessian's: measured on arm3, 3x narrower than ``centred`` on
+        boxes of 3 %), returned as ("affine", p, Q, w) with w an `ExcessAffine` over operating_range.u (its
+        ``shares`` for ``split="excess"``; without a u range, the 3-tuple). ``centred`` (manipulator form,
+        n <= ADJUGATE_LIMIT, taylor False): p and Q in `intervals.jets.centred` form (excess second order)."""
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
         if self.kind == "general":
             return self._general_terms(c2, D)
         fn = self.fn
-        last = []           # AffineInU asks for Q, then p, of the same boxes: compute both once
+        taylor = self.taylor if taylor is None else bool(taylor and self.taylor)
+        last = []           # AffineInU asks for Q, then p (then the shares), of the same boxes: compute them once
 
         def pq(lo, hi):
             if last and last[0] is lo and last[1] is hi:
@@ -145,7 +168,7 @@ class Enclosures:
             return last[2]
 
         def products(lo, hi):
-            if taylor and "adj_M" in fn:
+            if taylor:
                 out = iv.jets.taylor_centred(lambda get: _pq(get, c2, D), {k: fn[k] for k in PQ_PIECES}, lo, hi, shares=True)
                 return out[0] + (out[1],)
             if centred and "adj_M" in fn:
@@ -157,9 +180,11 @@ class Enclosures:
             amat = iv.matmul(mh_inv, inner) + iv.Interval(np.diag(c2))
             return iv.matvec(amat, a), iv.matmul(amat, g)
         p_fn, q_fn = (lambda lo, hi: pq(lo, hi)[0]), (lambda lo, hi: pq(lo, hi)[1])
-        if shares and taylor and "adj_M" in fn:
-            return "affine", p_fn, q_fn, (lambda lo, hi: pq(lo, hi)[2])
-        return "affine", p_fn, q_fn
+        u = self.box.u
+        if not taylor or u is None:
+            return "affine", p_fn, q_fn
+        w = ExcessAffine(p_fn, q_fn, u.mean(axis=1), 0.5 * (u[:, 1] - u[:, 0]), lambda lo, hi: pq(lo, hi)[2])
+        return "affine", p_fn, q_fn, w
 
     def _general_terms(self, c2, D):
         s = self.sym
@@ -175,19 +200,18 @@ class Enclosures:
         return "joint", (lambda lo, hi: w.enclose(lo, hi)[..., 0])
 
 
-def excess_ratio(w, shares, k):
-    """max_i w_i/k_i over boxes with each box's shares of its excess per axis (``split="excess"``):
-    ``w`` an `intervals.AffineInU`, ``shares(lo, hi)`` its p's and Q's remainder shares."""
-    k = np.asarray(k, dtype=float)
-    u_mag = np.abs(w.centre) + w.radius
+class ExcessAffine(iv.AffineInU):
+    """`intervals.AffineInU` of the Taylor form's p and Q, with each box's shares of its excess per axis
+    (``split="excess"``): ``remainders(lo, hi)`` -> (p's, Q's `intervals.taylor.remainder_shares`)."""
 
-    def enclose(lo, hi):
-        v = w(lo, hi) / iv.Interval(k)
-        sp, sq = shares(lo, hi)
-        per = (sp + np.sum(sq * u_mag[:, None], axis=-2)) / k[:, None]      # (K, n, d)
-        worst = np.argmax(v.hi, axis=-1)
-        return iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1)), per[np.arange(len(lo)), worst]
-    return enclose
+    def __init__(self, offset, gain, centre, radius, remainders):
+        super().__init__(offset, gain, centre, radius)
+        self.remainders = remainders
+
+    def shares(self, lo, hi):
+        """(K, n, d) floats: component i's share along axis j, p's plus Q's weighted by max |u| over U."""
+        sp, sq = self.remainders(lo, hi)
+        return sp + np.sum(sq * (np.abs(self.centre) + self.radius)[:, None], axis=-2)
 
 
 PQ_PIECES = ("adj_M", "det_M", "adj_Mh", "det_Mh", "dM", "df", "fh", "dfh_dqd")

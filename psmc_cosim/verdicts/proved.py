@@ -36,6 +36,7 @@ import numpy as np
 
 from .. import intervals as iv
 from . import plant_conditions as sampled
+from ..intervals.bnb import OVERSHOOT_WIDTH
 from ..plants.symbols import label
 from .enclosures import build
 from ..plants.symbols import element
@@ -193,14 +194,12 @@ def reaching(enc, budget, c2, k, D):
         def u_at(x):
             return x[len(box.lo):]
 
-    def ratio(a, z):
-        v = w(a, z) / iv.Interval(k)           # W_i/k_i, divided in interval arithmetic (rounded outward)
-        return iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1))
-    b = iv.maximize(ratio, lo, hi, budget=budget.take(), rtol=RTOL, threshold=1.0, names=names,
-                    split=getattr(enc, "split", "sensitivity"))      # a robot's: where its enclosure is loose
+    split = getattr(enc, "split", "sensitivity")      # a robot's: where its enclosure is loose; excess: the Taylor form's
+    b = iv.maximize(_ratio(w, k, split == "excess"), lo, hi, budget=budget.take(), rtol=RTOL, threshold=1.0, names=names,
+                    split=split, overshoot_width=getattr(enc, "overshoot_width", OVERSHOOT_WIDTH))
     check = _check(title, "reaching", b, 1.0, quantity("reaching proved", n), box, u_at)
     method = ("one supremum, u taken exactly (affine in u)" if terms[0] == "affine" else
-              "one supremum, u branched on (J2 depends on u)")
+              "one supremum, u branched on (J2 depends on u)") + (", p and Q in the Taylor form" if split == "excess" else "")
     at = np.atleast_1d(w(b.witness[None], b.witness[None]).lo[0])
     values = ", ".join(f"{x:.6g}" for x in at)
     bound = ", ".join(f"{b.bound * x:.6g}" for x in k)
@@ -211,6 +210,19 @@ def reaching(enc, budget, c2, k, D):
                            f"vs k = {k[i]:g} FAILS" for i in range(n) if at[i] >= k[i])
         detail = f"{failed}; {detail}"
     return PlantCheck(title, check.holds, float(b.bound), detail, "reaching", status=check.status, point=check.point)
+
+
+def _ratio(w, k, excess):
+    """max_i W_i/k_i over boxes, each W_i/k_i divided in interval arithmetic (rounded outward); with ``excess``
+    (``split="excess"``) also each box's shares of its excess per axis, those of its worst i (``w.shares``)."""
+    def ratio(a, z):
+        v = w(a, z) / iv.Interval(k)
+        out = iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1))
+        if not excess:
+            return out
+        per = w.shares(a, z) / k[:, None]                   # (K, n, d)
+        return out, per[np.arange(len(a)), np.argmax(v.hi, axis=-1)]
+    return ratio
 
 
 def _u_worst(terms, centre, radius, k):
