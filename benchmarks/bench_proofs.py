@@ -92,14 +92,15 @@ def torque(spec, which):
 def spec_tube(spec, margins=None):
     """The plant-spec guide's rule for a hand-written spec's [operating_range] (`plants.tube.operating_set`):
     q and q̇ the reference's span ± margins.q, margins.qd; u the model's torque along the reference ± margins.u of
-    its largest |value|, widened by the model's error in torque (max over the reference of |plant's − model's|)
-    and holding both forms' torque at the start (q0, q̇ = q̈ = 0); cut to the actuator limits."""
+    its largest |value|, widened by the model's error in torque (max over the reference of |plant's − model's|),
+    holding the first step's u = P·(p0 − q0) = 0 (the run starts the proxy at the plant) and both forms' torque
+    that holds q0 at rest; cut to the actuator limits."""
     margins = margins or tube.Margins()
     model, plant = torque(spec, "model"), torque(spec, "plant")
     _, q, qd, qdd = tube.reference_hull(spec.reference, spec.n)
     need = np.max(np.abs(plant(q, qd, qdd) - model(q, qd, qdd)), axis=1)
     q0, zero = np.asarray(spec.initial["q0"], float).reshape(-1, 1), np.zeros((spec.n, 1))
-    start = np.hstack([model(q0, zero, zero), plant(q0, zero, zero)])
+    start = np.hstack([zero, model(q0, zero, zero), plant(q0, zero, zero)])      # u(0) = P·(p0 − q0) = 0: p0 = q0
     return tube.operating_set(spec.reference, spec.n, model, margins, limits={"u": spec.actuator_limits}, need=need,
                               points=start)
 
