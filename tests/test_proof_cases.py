@@ -172,13 +172,14 @@ def test_pendulum_reaching_fails_at_the_hand_worked_corner(tmp_path):
     assert found["sign"].status == "proved" and 0.0 < found["sign"].value <= 1.0   # inf λ_min(M) = 1
 
 
-@pytest.mark.xfail(strict=True, reason="intervals/splits.py sensitivity weights the q axis 1e-3 (W does not change "
-                                       "along q: the gravity terms cancel) although the enclosure's overestimation grows "
-                                       "with q's width, so q is split last and W/k = 0.994 is not proved in the budget; "
-                                       "with equal weights it is proved in 0.3 s")
 def test_pendulum_reaching_is_proved_just_above_its_supremum(tmp_path):
+    """W/k = 21.875/22 = 0.994. The gravity terms of a = M⁻¹(f + d − f̂) + G·f̂ cancel only in exact arithmetic
+    (0.2·9.81·sin q − (1/6)·1.2·9.81·sin q): the first-order enclosure keeps ~3.9·|sin q| of excess per box,
+    and its sensitivity split (W does not change along q) cuts q last; measured, it stays at 1.07 after 3 s.
+    The Taylor form (the excess in the Hessian's width, the cancelled term's 0) with split="excess" proves it."""
     r = proofs(spec(tmp_path, PENDULUM), [22.0], D=1.2, budget=3.0)["reaching"]
     assert r.status == "proved" and W_PENDULUM / 22.0 <= r.value < 1.0
+    assert "Taylor form" in r.detail
 
 
 def test_coupled_mass_matrix_least_eigenvalues_and_condition(tmp_path):
