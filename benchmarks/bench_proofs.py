@@ -24,6 +24,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import re
+import tempfile
 import pathlib
 import resource
 import subprocess
@@ -47,6 +49,8 @@ from psmc_cosim.verdicts.plant_conditions import HORIZON  # noqa: E402
 from psmc_cosim.verdicts.proved import DEFAULT_BUDGET, Budget, prove_all, reaching  # noqa: E402
 
 DEFAULTS = {"c2": 10.0, "k": 1e5, "D": 1.0, "P": 1e4}
+OLD_RANGES = {"examples/plants/arm3.toml": "q = [[-0.5, 1.1], [-0.5, 0.9], [-0.5, 0.8]]\nqd = [-2.0, 2.0]\nu = [-60.0, 60.0]\n"}
+"""``--old-ranges``: the [operating_range] a spec had before it took the reference's tube (the span ± 0.5 rad)."""
 COMMANDS = (["check", "--plant", "examples/plants/underwater.toml", "--no-run"], ["check", "--c1", "1e4", "--c2", "10"])
 
 
@@ -61,10 +65,18 @@ def timed(fn):
     return out, time.perf_counter() - w, time.process_time() - c
 
 
-def one(path, budget, lines):
-    spec = load(ROOT / path)
+def one(path, budget, lines, ranges=None):
+    """prove_all on the spec at ``path``, or with its [operating_range] replaced by the TOML text ``ranges``."""
+    spec, where = load(ROOT / path), ""
+    if ranges is not None:
+        text = re.sub(r"^\[operating_range\]\n(?:[^\[\n].*\n)*", "[operating_range]\n" + ranges, (ROOT / path).read_text(),
+                      flags=re.M)
+        with tempfile.TemporaryDirectory() as tmp:
+            (pathlib.Path(tmp) / pathlib.Path(path).name).write_text(text)
+            spec = load(pathlib.Path(tmp) / pathlib.Path(path).name)
+        where = ", the range before the tube (" + "; ".join(ranges.strip().splitlines()) + ")"
     found, wall, cpu = timed(lambda: prove_all(spec, **gains(spec), step=spec.sample_time or 1e-5, budget=budget))
-    lines += [f"\n## {spec.name} ({path}), budget {budget:g} s: {wall:.1f} s wall, {cpu:.1f} s CPU\n",
+    lines += [f"\n## {spec.name} ({path}{where}), budget {budget:g} s: {wall:.1f} s wall, {cpu:.1f} s CPU\n",
               "| condition | status | bound |", "|---|---|---|"]
     for c in found:
         lines.append(f"| {c.name} | {c.status} | {'' if c.value is None else f'{c.value:.6g}'} |")
@@ -158,6 +170,8 @@ def main(argv=None):
                         help="also the refined run with q̇ in [-QD, QD] (repeatable; the spec is not changed)")
     parser.add_argument("--refined-tube", action="store_true",
                         help="also the refined run with q, q̇ on the reference's tube (the import's rule; u the spec's)")
+    parser.add_argument("--old-ranges", action="store_true",
+                        help="also each spec of OLD_RANGES with the range it had before the tube (prove_all, refined)")
     parser.add_argument("--out", help="also write the figures (markdown) to this file")
     parser.add_argument("--tube-of", metavar="SPEC", help="only print the rule's [operating_range] of SPEC (`spec_tube`)")
     parser.add_argument("--margin", default="", help=f"with --tube-of: {tube.MARGIN_FORM}")
@@ -168,6 +182,7 @@ def main(argv=None):
     snippet = Snippet.start()
     shown = "".join(f" --refined-budget {x:g}" for x in args.refined_budget or ())
     shown += "".join(f" --refined-qd {x:g}" for x in args.refined_qd or ()) + (" --refined-tube" if args.refined_tube else "")
+    shown += " --old-ranges" if args.old_ranges else ""
     lines = [f"# The proofs' speed: `python benchmarks/bench_proofs.py{' --refined' if args.refined else ''}{shown}`", "",
              "The budget is CPU time of the proving thread (`intervals.clock`): on a shared machine a proof takes "
              "longer in wall time, not fewer boxes."]
@@ -177,6 +192,10 @@ def main(argv=None):
             refined(spec, seconds, lines)
             for qd in [*(args.refined_qd or ()), *(["tube"] if args.refined_tube else [])]:
                 refined(spec, seconds, lines, qd)
+        if args.old_ranges and path in OLD_RANGES:
+            wide = one(path, args.budget, lines, OLD_RANGES[path])
+            for seconds in (args.refined_budget or [args.budget]) if args.refined else ():
+                refined(wide, seconds, lines)
     lines.append("")
     for cmd in COMMANDS:
         code, wall, cpu = command(cmd)
