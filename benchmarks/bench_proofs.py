@@ -2,22 +2,22 @@
 
     python benchmarks/bench_proofs.py [--plants examples/plants/arm2.toml,examples/plants/arm3.toml] [--budget 20]
                                       [--refined [--refined-budget S ...] [--refined-qd QD ...] [--refined-tube]]
-                                      [--out docs/measured/proofs.md]
+                                      [--old-ranges] [--out docs/measured/proofs.md]
+    python benchmarks/bench_proofs.py --tube-of SPEC [--margin q=0.05,qd=0.2,u=0.3]
 
 For each spec, with its own [controller] gains (c2, k, D, P; h = its sample_time or 1e-5):
 `verdicts.proved.prove_all` on its operating range, the wall and CPU time of the whole call (the
 enclosures built from the sympy forms included) and each condition's status and rigorous bound.
-With ``--refined``, the reaching condition of a manipulator spec once more, alone, with the whole
-budget, its p and Q in the second-order Taylor form (`enclosures.reaching_terms(taylor=True)`,
-`intervals.jets.taylor_centred`) and the per-box ``split="excess"`` rule (`enclosures.excess_ratio`:
-each box cut along its largest share of the Taylor remainder; where that is unbounded, the
-``"overshoot"`` weights on thin boxes of a quarter of the range, ``overshoot_width=0.25``);
+With ``--refined``, the reaching condition of a manipulator spec once more, alone (`proved.reaching`:
+the Taylor form and ``split="excess"`` where `enclosures.Enclosures.taylor`), with the whole budget;
 with ``--refined-qd QD`` once more on q̇ ∈ [−QD, QD], with ``--refined-tube`` on q and q̇ of the
-reference's tube (`plants.tube.operating_set`, the rule of the plant-spec guide; u the spec's range).
+reference's tube (`spec_tube`, the plant-spec guide's rule for a hand-written spec; u the spec's range).
+``--old-ranges``: each spec of OLD_RANGES once more with the range it had before the tube.
+``--tube-of SPEC [--margin q=…,qd=…,u=…]``: only print the rule's [operating_range] of SPEC.
 Then ``psmc check --plant examples/plants/underwater.toml --no-run``
 and ``psmc check --c1 1e4 --c2 10`` (subprocesses: the interpreter's start and imports included),
 their wall and CPU (user + system) seconds. The machine may be shared: the CPU time is the figure
-that does not depend on the other processes; the budget is wall time.
+that does not depend on the other processes, and the budget is CPU time (`intervals.clock`).
 """
 from __future__ import annotations
 

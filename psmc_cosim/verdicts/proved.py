@@ -22,7 +22,10 @@ The conditions:
   sup cond₂(B̂ᵀB̂) <= COND_LIMIT²;
 * reaching, per coordinate i: k_i > W_i = sup |((C2 + J2)·d)_i| over X × U, one supremum with u
   taken exactly (`intervals.AffineInU`) or, where J2 depends on u, u one more axis of the box (a
-  robot's chains: `robot_enclosures`, u at the corners of its box); the fallback, where W cannot be
+  robot's chains: `robot_enclosures`, u at the corners of its box). The sympy manipulator form (n <= 4,
+  `Enclosures.taylor`) takes p and Q in the second-order Taylor form and cuts each box along its largest
+  share of the Taylor remainder (``split="excess"``; measured on arm3's tube: proved in 7 s where the
+  first-order form is not in 20 s); the general form keeps its first-order enclosures. The fallback, where W cannot be
   formed (a spec with no enclosure), is the sampled sum Σ_j sup|(C2 + J2)_ij|·sup|d_j| of
   `plant_conditions.reaching`, never "proved";
 * sampling: h <= D_i/P_i (exact arithmetic on the gains).
