@@ -146,7 +146,7 @@ def refined(spec, budget, lines, where=None):
     text = ("" if where is None else "q, q̇ on the reference's tube (`bench_proofs.spec_tube`, default margins; "
             "not the spec's range), " if where == "tube" else f"q̇ in ±{where:g} (not the spec's range), ")
     lines.append(f"\nreaching of {spec.name} alone, split={enc.split}, {text}budget {budget:g} s: {wall:.1f} s wall, "
-                 f"{cpu:.1f} s CPU: {c.status}: {c.detail.split('; so W')[0]}")
+                 f"{cpu:.1f} s CPU: {c.detail.split('; so W')[0]}")
 
 
 def command(argv):
