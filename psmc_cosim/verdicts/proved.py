@@ -22,7 +22,10 @@ The conditions:
   sup cond₂(B̂ᵀB̂) <= COND_LIMIT²;
 * reaching, per coordinate i: k_i > W_i = sup |((C2 + J2)·d)_i| over X × U, one supremum with u
   taken exactly (`intervals.AffineInU`) or, where J2 depends on u, u one more axis of the box (a
-  robot's chains: `robot_enclosures`, u at the corners of its box); the fallback, where W cannot be
+  robot's chains: `robot_enclosures`, u at the corners of its box). The sympy manipulator form (n <= 4,
+  `Enclosures.taylor`) takes p and Q in the second-order Taylor form and cuts each box along its largest
+  share of the Taylor remainder (``split="excess"``; measured on arm3's tube: proved in 7 s where the
+  first-order form is not in 20 s); the general form keeps its first-order enclosures. The fallback, where W cannot be
   formed (a spec with no enclosure), is the sampled sum Σ_j sup|(C2 + J2)_ij|·sup|d_j| of
   `plant_conditions.reaching`, never "proved";
 * sampling: h <= D_i/P_i (exact arithmetic on the gains).
@@ -36,6 +39,7 @@ import numpy as np
 
 from .. import intervals as iv
 from . import plant_conditions as sampled
+from ..intervals.bnb import OVERSHOOT_WIDTH
 from ..plants.symbols import label
 from .enclosures import build
 from ..plants.symbols import element
@@ -193,14 +197,12 @@ def reaching(enc, budget, c2, k, D):
         def u_at(x):
             return x[len(box.lo):]
 
-    def ratio(a, z):
-        v = w(a, z) / iv.Interval(k)           # W_i/k_i, divided in interval arithmetic (rounded outward)
-        return iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1))
-    b = iv.maximize(ratio, lo, hi, budget=budget.take(), rtol=RTOL, threshold=1.0, names=names,
-                    split=getattr(enc, "split", "sensitivity"))      # a robot's: where its enclosure is loose
+    split = getattr(enc, "split", "sensitivity")      # a robot's: where its enclosure is loose; excess: the Taylor form's
+    b = iv.maximize(_ratio(w, k, split == "excess"), lo, hi, budget=budget.take(), rtol=RTOL, threshold=1.0, names=names,
+                    split=split, overshoot_width=getattr(enc, "overshoot_width", OVERSHOOT_WIDTH))
     check = _check(title, "reaching", b, 1.0, quantity("reaching proved", n), box, u_at)
     method = ("one supremum, u taken exactly (affine in u)" if terms[0] == "affine" else
-              "one supremum, u branched on (J2 depends on u)")
+              "one supremum, u branched on (J2 depends on u)") + (", p and Q in the Taylor form" if split == "excess" else "")
     at = np.atleast_1d(w(b.witness[None], b.witness[None]).lo[0])
     values = ", ".join(f"{x:.6g}" for x in at)
     bound = ", ".join(f"{b.bound * x:.6g}" for x in k)
@@ -211,6 +213,19 @@ def reaching(enc, budget, c2, k, D):
                            f"vs k = {k[i]:g} FAILS" for i in range(n) if at[i] >= k[i])
         detail = f"{failed}; {detail}"
     return PlantCheck(title, check.holds, float(b.bound), detail, "reaching", status=check.status, point=check.point)
+
+
+def _ratio(w, k, excess):
+    """max_i W_i/k_i over boxes, each W_i/k_i divided in interval arithmetic (rounded outward); with ``excess``
+    (``split="excess"``) also each box's shares of its excess per axis, those of its worst i (``w.shares``)."""
+    def ratio(a, z):
+        v = w(a, z) / iv.Interval(k)
+        out = iv.Interval(v.lo.max(axis=-1), v.hi.max(axis=-1))
+        if not excess:
+            return out
+        per = w.shares(a, z) / k[:, None]                   # (K, n, d)
+        return out, per[np.arange(len(a)), np.argmax(v.hi, axis=-1)]
+    return ratio
 
 
 def _u_worst(terms, centre, radius, k):
