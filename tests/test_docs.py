@@ -178,7 +178,8 @@ def test_measured_check_is_what_the_command_prints(tmp_path, fmu_dir):
 def test_verdicts_guide_shows_each_verdict_with_its_command():
     """docs/measured/verdicts_*.md (`python docs/scripts/measure.py verdicts`): a proved check exits 0,
     a failing one names its point and exits 1, and `--at` at that point, rerun here, prints what the
-    file holds; a check not proved within its budget exits 1 and is proved with the default one."""
+    file holds; a k within the search's tolerance of the supremum is not proved on every rerun (exit 1),
+    and one above the printed upper bound is proved."""
     guide = (DOCS / "guides" / "verdicts.md").read_text(encoding="utf-8")
     blocks = {}
     for kind in ("proved", "fails", "not_proved"):
@@ -201,9 +202,18 @@ def test_verdicts_guide_shows_each_verdict_with_its_command():
     assert printed.getvalue().strip() == at_output.strip()
     w = float(re.search(r"w = \(C2 \+ J2\)·d\s+\[(\S+)\]", at_output)[1])
     assert abs(abs(w) - float(re.search(r"W/k = (\S+),", output)[1])) < 1e-6 * abs(w)   # k = 1: |w| is W/k there
-    (short, short_out, short_code), (full, full_out, full_code) = blocks["not_proved"]
-    assert short_code == "1" and "not proved (gap" in short_out and "--budget" in short and "--budget" not in full
-    assert full_code == "0" and "NOT PROVED" not in full_out
+    (close, close_out, close_code), (above, above_out, above_code) = blocks["not_proved"]
+    assert close_code == "1" and "not proved (gap" in close_out and "stopped by tolerance" in close_out
+    upper = float(re.search(r"so W <= \[(\S+)\]", close_out)[1])
+    k_close, k_above = (float(re.search(r"--k (\S+)", c)[1]) for c in (close, above))
+    assert k_close < upper < k_above and above_code == "0" and "NOT PROVED" not in above_out
+    # stopped by the tolerance, not the budget: a rerun prints the same verdict (the seconds aside)
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(shlex.split(close)) == 1
+    def seconds_aside(text):
+        return re.sub(r"in [\d.]+ s", "in _ s", next(ln for ln in text.splitlines() if "NOT PROVED   reaching" in ln))
+    assert seconds_aside(printed.getvalue()) == seconds_aside(close_out)
 
 
 def test_figure_script_draws_a_real_run(tmp_path, fmu_dir):

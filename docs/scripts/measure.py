@@ -69,15 +69,15 @@ def check(out, plant=None):
 
 # The verdicts guide's three examples: (file, psmc arguments, the follow-up command's arguments from
 # the first's output, or None). The failing one is followed by `psmc check --at POINT` at the point its
-# verdict prints, the one not proved by the same command with the default budget. Quick (--no-run: no
+# verdict prints, the one not proved by the same command with a k above its upper bound. Quick (--no-run: no
 # FMU built, seconds each).
 UNDERWATER = ["check", "--plant", "examples/plants/underwater.toml"]
 VERDICT_CASES = (
     ("verdicts_proved.md", ["check", "--plant", "examples/plants/arm2.toml", "--no-run"], None),
     ("verdicts_fails.md", [*UNDERWATER, "--k", "1", "--no-run"],
      lambda text: [*UNDERWATER, "--k", "1", "--at", at_point(text)]),
-    ("verdicts_not_proved.md", [*UNDERWATER, "--k", "45", "--no-run", "--budget", "0.01"],
-     lambda text: [*UNDERWATER, "--k", "45", "--no-run"]),
+    ("verdicts_not_proved.md", [*UNDERWATER, "--k", "42.52", "--no-run"],
+     lambda text: [*UNDERWATER, "--k", "42.55", "--no-run"]),
 )
 FAILS_AT = re.compile(r"fails at (.*?): ")
 
