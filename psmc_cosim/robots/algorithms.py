@@ -81,8 +81,23 @@ def _body(joint):
     return float(joint.body.mass), (joint.body.mass * joint.body.com).tolist(), spatial[:3, :3].tolist()
 
 
-def rnea(model, kin, qd, qdd=None):
-    """τ = M(q)q̈ + C(q, q̇)q̇ + g(q); with ``qdd`` None, h = C(q, q̇)q̇ + g(q) (module docstring)."""
+def parameters(joint):
+    """The body's inertial parameters as the algorithms use them: (m, h = m·c (3-list), Ibar about the
+    frame origin (3 x 3 lists)), floats. RNEA and CRBA are linear in them (gravity included)."""
+    return _body(joint)
+
+
+def _params(model, params, i):
+    """Body i's (m, h, Ibar): its own floats, or ``params[i]`` (any scalars; fresh lists: CRBA writes Ibar)."""
+    if params is None:
+        return _body(model.joints[i])
+    m, h, Ibar = params[i]
+    return m, list(h), [list(row) for row in Ibar]
+
+
+def rnea(model, kin, qd, qdd=None, params=None):
+    """τ = M(q)q̈ + C(q, q̇)q̇ + g(q); with ``qdd`` None, h = C(q, q̇)q̇ + g(q) (module docstring). ``params``:
+    per body (m, h, Ibar) in place of the chain's own (`parameters`; e.g. recorded inputs)."""
     w, v = [0.0] * 3, [0.0] * 3
     aw, av = [0.0] * 3, [-float(g) for g in model.gravity]
     forces = []
@@ -99,7 +114,7 @@ def rnea(model, kin, qd, qdd=None):
         else:                       # v ×ₘ [s; 0] = [w × s; v × s]
             w = _add(w, s)
             aw, av = _add(aw, _cross(w, s)), _add(av, _cross(v, s))
-        m, h, Ibar = _body(joint)
+        m, h, Ibar = _params(model, params, i)
         fn, ff = _inertia(m, h, Ibar, aw, av)
         iw, iv = _inertia(m, h, Ibar, w, v)
         fn = _add(fn, _add(_cross(w, iw), _cross(v, iv)))
@@ -120,12 +135,12 @@ def _project(joint, n, f):
     return float(joint.axis[0]) * x[0] + float(joint.axis[1]) * x[1] + float(joint.axis[2]) * x[2]
 
 
-def crba(model, kin):
-    """M(q) as a list of rows."""
+def crba(model, kin, params=None):
+    """M(q) as a list of rows (``params`` as for `rnea`)."""
     nj = model.n
     comp = [None] * nj
     for i in reversed(range(nj)):
-        m, h, Ibar = _body(model.joints[i])
+        m, h, Ibar = _params(model, params, i)
         if i + 1 < nj:
             (E, r), (mc, hc, Ic) = kin[i + 1], comp[i + 1]
             y = _rot_t(E, hc)

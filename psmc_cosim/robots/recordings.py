@@ -15,7 +15,12 @@ straight-line C of a generated function (``emit``, `codegen_c`) and what Python 
   and ``out->f{b}[i]`` of `plant_dynamics` for the chain with only body b's inertia (the others
   massless). RNEA and CRBA are linear in the bodies' inertias (gravity included), so M = Σ_b M_b,
   h = Σ_b h_b, and the chain with body b's mass and inertia scaled by α_b has M = Σ_b α_b·M_b,
-  h = Σ_b α_b·h_b: the scale factors enter as numbers of any type (intervals: an uncertain plant).
+  h = Σ_b α_b·h_b: the scale factors enter as numbers of any type (intervals: an uncertain plant);
+- `parametric`: inputs ``q[i]``, ``qd[i]``, ``qdd[i]`` and each body's inertial parameters ``p{b}[k]``
+  (k = 0: m, 1-3: h = m·c, 4-12: Ibar about the frame origin row by row, `PARAMETERS`); outputs
+  ``tau[i]`` (the RNEA's τ) and ``out->A[i*n+k]`` (the CRBA's M) of the chain with those parameters.
+  Both are linear in the parameters, so at the difference π̂ − π of two chains' parameters (same
+  kinematics) they give τ̂ − τ and M̂ − M as one program, without the difference of two results.
 
 A Model is immutable, so each recording is made once per Model (the last 32 are kept). To replay
 one on another scalar type: ``tape.replay(plant_dynamics(model), inputs(q=Q, qd=QD), ops)`` with
@@ -92,6 +97,36 @@ def body_contributions(model):
         h, M = algorithms.rnea(alone, kin, qd), algorithms.crba(alone, kin)
         outputs.update({f"out->A{b}[{i * n + k}]": M[i][k] for i in range(n) for k in range(n)})
         outputs.update({f"out->f{b}[{i}]": -h[i] for i in range(n)})
+    return Recording(tape, outputs)
+
+
+PARAMETERS = 13
+"""The inputs ``p{b}[0..12]`` of `parametric` per body: m, h (3), Ibar (9, row by row)."""
+
+
+def parameter_values(model):
+    """[[m, h0, h1, h2, Ibar00, …, Ibar22] per body] (floats): the chain's own inputs of `parametric`."""
+    out = []
+    for joint in model.joints:
+        m, h, Ibar = algorithms.parameters(joint)
+        out.append([m, *h, *(x for row in Ibar for x in row)])
+    return out
+
+
+@lru_cache(maxsize=CACHED)
+def parametric(model):
+    """The Recording of τ(q, q̇, q̈) and M(q) with the bodies' parameters as inputs (module docstring)."""
+    tape, n = Tape(), model.n
+    q, qd, qdd = ([tape.input(f"{name}[{i}]") for i in range(n)] for name in ("q", "qd", "qdd"))
+    params = []
+    for b in range(n):
+        p = [tape.input(f"p{b}[{k}]") for k in range(PARAMETERS)]
+        params.append((p[0], p[1:4], [p[4:7], p[7:10], p[10:13]]))
+    kin = algorithms.kinematics(model, q)
+    tau = algorithms.rnea(model, kin, qd, qdd, params=params)
+    M = algorithms.crba(model, kin, params=params)
+    outputs = {f"tau[{i}]": tau[i] for i in range(n)}
+    outputs.update({f"out->A[{i * n + k}]": M[i][k] for i in range(n) for k in range(n)})
     return Recording(tape, outputs)
 
 

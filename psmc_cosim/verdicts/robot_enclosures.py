@@ -42,7 +42,7 @@ from .. import intervals as iv
 from ..errors import PsmcError
 from ..robots import recordings
 from ..robots.tape import replay
-from . import affine, affine_definite
+from . import affine, affine_definite, robot_mismatch
 from .corners import sup_over_u
 from .robot_uncertainty import NOMINAL, scale_box, stated_uncertainty
 
@@ -53,6 +53,10 @@ default), or affine symbols over their whole range, never split (False). Unsplit
 tube with ±10 % the enclosure of max_i W_i/k_i at a single state was [0.47, 0.69], so the bound stayed at 1.34
 after 126 000 boxes; split, it is proved (0.998 < 1) in 16 s. On arm3's tube the proved bound after 30 s CPU
 was 1.08 split, 1.20 unsplit."""
+ONE_PROGRAM = True
+"""Whether the model's torque error and ΔM are one replay of the difference of the chains' parameters
+(`robot_mismatch`; needs the same kinematics) rather than the difference of the two chains' enclosures. On
+the UR5's tube (boxes of 1/16 of the range) the enclosure of W over its sampled value went from 2.7 to …"""
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
 
 
@@ -123,6 +127,8 @@ class RobotEnclosures:
             floor = float(np.min(box.lo[2 * box.n:]))
         self.fn = {"M": MatrixFunction(self.nominal_plant_form, floor), "Mh": MatrixFunction(self.model_form)}
         self._last = None
+        self.mismatch = ONE_PROGRAM and robot_mismatch.same_kinematics(plant, estimate)
+        self.values = (recordings.parameter_values(plant), recordings.parameter_values(estimate))
 
     @property
     def n(self):
@@ -280,7 +286,10 @@ class RobotEnclosures:
     def _products(self, lo, hi, c2, D, u_c):
         """d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + M⁻¹·ΔM·M̂⁻¹·(u − u_c), Δf = f − f̂, ΔM = M̂ − M: the
         model's error as the plant's response to the torque error at the model's acceleration, each
-        M⁻¹ a solve (`affine.solve`); centred at u_c, where f̂ + u_c is small (the held gravity)."""
+        M⁻¹ a solve (`affine.solve`); centred at u_c, where f̂ + u_c is small (the held gravity). Where the
+        chains share their kinematics, the torque error and ΔM are one replay (`robot_mismatch`)."""
+        if self.mismatch:
+            return self._products_one_program(lo, hi, c2, D, u_c)
         mh, fh, dfh = self._model(lo, hi)
         m, f = self._plant(lo, hi)
         dm = mh - m
@@ -290,6 +299,28 @@ class RobotEnclosures:
         accel, shift, amat = model[:, :, :1], affine.transpose(model[:, :, 1:n + 1]), model[:, :, n + 1:] + np.diag(c2)
         plant = affine.solve(m, affine.columns([(f - fh)[:, :, None] + affine.matmul(dm, accel), shift]))
         a, g = plant[:, :, 0], plant[:, :, 1:]          # ΔM·M̂⁻¹ = (M̂⁻¹ΔM)ᵀ (both symmetric)
+        return affine.matvec(amat, a), affine.matmul(amat, g)
+
+    def _products_one_program(self, lo, hi, c2, D, u_c):
+        """`_products` with r = Δf + ΔM·â = (1 − κ)·u_c + τ_δ(â) and ΔM = (1 − κ)·M̂ + M_δ (`robot_mismatch`)."""
+        mh, fh, dfh = self._model(lo, hi)
+        m, _ = self._plant(lo, hi, bias=False)
+        k, n = lo.shape[0], self.n
+        model = affine.solve(mh, affine.columns([(fh + np.broadcast_to(u_c, (k, n)))[:, :, None], dfh - np.diag(D)]))
+        accel, amat = model[:, :, 0], model[:, :, 1:] + np.diag(c2)
+        plo, phi = self.pin(lo, hi)
+        x, dx, dim = self._state(plo, phi)
+        alphas = self._alphas(plo, phi, dx, dim)
+        centre = np.ones((k, n)) if alphas[0] is None else np.stack([v.c for v in alphas], axis=1)
+        kap = robot_mismatch.kappa(self.values[0], self.values[1], centre)
+        params = robot_mismatch.parameters(self.values[0], self.values[1], alphas, kap, dim)
+        tau, md = robot_mismatch.replay_delta(self.plant, [v.pad(dim) for v in x], accel.pad(dim), params)
+        z = affine.solve(mh, md)                               # M̂⁻¹·M_δ
+        rest = (1.0 - kap)[:, None]
+        shift = affine.transpose(z) + rest[:, :, None] * np.eye(n)          # ΔM·M̂⁻¹ = (1 − κ)I + (M̂⁻¹M_δ)ᵀ
+        rhs = tau + affine.Affine(*robot_mismatch.exact_rows(u_c, k, dim)).scale(rest)
+        plant = affine.solve(m, affine.columns([rhs[:, :, None], shift]))
+        a, g = plant[:, :, 0], plant[:, :, 1:]
         return affine.matvec(amat, a), affine.matmul(amat, g)
 
     def reaching_terms(self, c2, D):

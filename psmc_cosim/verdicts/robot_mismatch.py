@@ -1,0 +1,88 @@
+"""The model's torque error as one program over boxes (`robot_enclosures`' d; issue 29 "Speed").
+
+d needs r = Δf + ΔM·â (Δf = f − f̂, ΔM = M̂ − M, â = M̂⁻¹(f̂ + u_c) the model's acceleration) and ΔM.
+Formed as differences of the plant's and the model's enclosures, their remainders add while the
+values cancel: on the UR5's tube the enclosure of r was 2.7e5 times its true variation (r is nearly
+constant: the model's masses are the plant's times 1.2), and d's 130 times. Here instead, by the
+linearity of RNEA and CRBA in the bodies' inertial parameters π_b (`robots.recordings.parametric`),
+
+    M̂â − f̂ = u_c (the definition of â), so r = τ_{π̂}(â) − τ_{π(α)}(â) = (1 − κ)·u_c + τ_δ(â),
+    ΔM = (1 − κ)·M̂ + M_δ,   δ_b = κ·π̂_b − α_b·π_b,
+
+for any number κ (exact identities), where τ_δ and M_δ are the RNEA (at q̈ = â) and CRBA of the chain
+with the parameters δ: one replay, whose remainders scale with δ. κ is the least-squares ratio of the
+plant's masses (at the box's centre of α) to the model's, so δ holds only the part of the mismatch
+that no common factor explains (for a model whose bodies are the plant's scaled alike, the spread of
+α over the box). κ is rounded to 20 bits, so that 1 − κ is exact.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..robots import recordings
+from ..robots.tape import replay
+from . import affine
+
+
+def kappa(plant_values, model_values, alpha_centre):
+    """κ (K,) of the boxes: Σ_b α_b·m_b·m̂_b / Σ_b m̂_b², rounded to 20 bits (1 − κ exact); 1 where the model
+    has no mass."""
+    m = np.array([p[0] for p in plant_values])
+    mh = np.array([p[0] for p in model_values])
+    den = float(np.sum(mh * mh))
+    if not den > 0:
+        return np.ones(alpha_centre.shape[0])
+    raw = (alpha_centre * (m * mh)[None, :]).sum(axis=1) / den
+    return np.round(raw * 2.0 ** 20) / 2.0 ** 20
+
+
+def parameters(plant_values, model_values, alphas, kap, d):
+    """δ_b = κ·π̂_b − α_b·π_b as Affines (K,) with d symbols: per body the 13 inputs of `recordings.parametric`
+    (``alphas[b]`` an Affine of α_b, or None: α_b = 1)."""
+    k = kap.shape[0]
+    kap_form, one = affine.Affine(*_exact(kap, k, d)), affine.Affine(*_exact(1.0, k, d))
+    out = []
+    for b, (pi, pih) in enumerate(zip(plant_values, model_values)):
+        alpha = one if alphas[b] is None else alphas[b]
+        out.append([kap_form.scale(np.full(k, float(xh))) - alpha.scale(np.full(k, float(x))) for x, xh in zip(pi, pih)])
+    return out
+
+
+def replay_delta(chain, x, accel, params):
+    """(τ_δ(â) (K, n), M_δ (K, n, n)) as Affines: `recordings.parametric` of ``chain`` (the plant's; the model's
+    kinematics are the same) on the state's forms ``x`` (2n), q̈ = ``accel`` (K, n) and the parameters ``params``."""
+    n = chain.n
+    inputs = recordings.inputs(q=x[:n], qd=x[n:], qdd=[accel[:, i] for i in range(n)])
+    inputs.update({f"p{b}[{j}]": v for b, row in enumerate(params) for j, v in enumerate(row)})
+    names = [f"tau[{i}]" for i in range(n)] + [f"out->A[{a}]" for a in range(n * n)]
+    out = replay(recordings.parametric(chain), inputs, affine.AFFINE_OPS, names)
+    k, d = accel.c.shape[0], accel.d
+
+    def form(v):
+        return v if isinstance(v, affine.Affine) else affine.Affine(*_exact(v, k, d))
+    tau = affine.stack([form(out[f"tau[{i}]"]) for i in range(n)], (n,))
+    m = affine.stack([form(out[f"out->A[{a}]"]) for a in range(n * n)], (n, n))
+    return tau, m
+
+
+def exact_rows(values, k, d):
+    """(c, a, r) of the exact form (K, n) of the floats ``values`` (n,) over K boxes with d symbols."""
+    c = np.array(np.broadcast_to(np.asarray(values, float), (k, len(values))))
+    return c, np.zeros(c.shape + (d,)), np.zeros(c.shape)
+
+
+def _exact(value, k, d):
+    """(c, a, r) of the exact form of a float (or floats (K,)) over K boxes with d symbols."""
+    c = np.array(np.broadcast_to(np.asarray(value, float), (k,)))
+    return c, np.zeros((k, d)), np.zeros(k)
+
+
+def same_kinematics(plant, estimate):
+    """Whether the two chains differ in their bodies' inertias only (the identities need one kinematics)."""
+    if plant.n != estimate.n or not np.array_equal(np.asarray(plant.gravity, float), np.asarray(estimate.gravity, float)):
+        return False
+    for a, b in zip(plant.joints, estimate.joints):
+        if a.prismatic != b.prismatic or not all(np.array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f)))
+                                                 for f in ("axis", "rotation", "translation")):
+            return False
+    return True
