@@ -5,7 +5,10 @@ Imports example-robot-data's UR5 with every link's mass 20 % high in the control
 ``psmc check --plant`` (its verdict line, exit code and wall time), ``psmc simulate sine`` over 4 s
 (max |q - q_d| per joint over the whole run, max |u|), and at 1e-3 ``psmc report --plant`` (its
 claims) and a small ``psmc tune`` of the surface gains. ``--export`` adds ``psmc export sine`` (all
-five platforms: about 12 minutes) and runs its container FMU with fmpy. Prints the tables; with
+five platforms: about 12 minutes) and runs its container FMU with fmpy. ``--parts proof`` is the
+6-joint proof figure of issue 29 "Speed": the 1 ms import (``--proof-import sampled`` skips its proved
+pass) then ``psmc check --plant --no-run --budget B`` for each ``--proof-budgets`` B, with the reaching
+line's verdict, its bound on max_i W_i/k_i and the CPU seconds. Prints the tables; with
 ``--markdown DIR`` writes them as DIR/ur5.md, ur5_report.md (and ur5_tune.md) for the guide.
 """
 from __future__ import annotations
@@ -112,6 +115,33 @@ def loop_rows(folder):
     return rows
 
 
+def proof_rows(folder, budgets, sampled):
+    """The reaching proof of the 1 ms import at each budget: [budget, verdict, the bound of max_i W_i/k_i, the
+    estimate, boxes, CPU s of psmc check]."""
+    import re
+
+    spec = folder / "ur5_proof.toml"
+    sets = [x for link, m in MASSES.items() for x in ("--model-set", f"{link}.mass={1.2 * m!r}")]
+    code, _, _ = timed(["plant", "import", CHAINS["UR5 (6)"], "--out", spec, *sets, "--step", "1e-3",
+                        *(["--sampled-k"] if sampled else [])])
+    assert code == 0, f"psmc plant import exited {code}"
+    rows = []
+    for budget in budgets:
+        start = time.process_time()
+        _, text, _ = timed(["check", "--plant", spec, "--no-run", "--budget", budget])
+        cpu = time.process_time() - start
+        line = next(x for x in text.splitlines() if "reaching" in x and ("proved" in x.lower()))
+        found = re.search(r"between ([-\d.e+]+) and ([-\d.e+]+)", line)
+        bound = re.search(r"≤ ([-\d.e+]+) < 1", line)
+        boxes = re.search(r"(\d+) boxes", line)
+        status = "proved" if line.strip().startswith("proved") else "not proved"
+        hi = bound.group(1) if bound else (found.group(2) if found else "?")
+        estimate = re.search(r"\(estimate ([-\d.e+]+)", line)
+        lo = found.group(1) if found else (estimate.group(1) if estimate else "?")
+        rows.append([f"{budget:g}", status, hi, lo, boxes.group(1) if boxes else "-", f"{cpu:.0f}"])
+    return rows
+
+
 def report_rows(folder):
     from psmc_cosim.report import write_report
 
@@ -185,7 +215,7 @@ LOOP = ["h [s], gains", "psmc check --plant", "joint 1", "2", "3", "4", "5", "6"
 
 
 EXPORT = ["run of the export", "joint 1", "2", "3", "4", "5", "6", "wall"]
-PARTS = ("loop", "report", "tune", "export")
+PARTS = ("loop", "report", "tune", "export", "proof")
 
 
 def main(argv=None):
@@ -194,6 +224,9 @@ def main(argv=None):
                         "(default loop,report,tune; report, tune and export use the 1 ms spec)")
     parser.add_argument("--trials", type=int, default=8, help="tune trials (default 8)")
     parser.add_argument("--platforms", default="x86_64-linux", help="export: the binaries (default x86_64-linux)")
+    parser.add_argument("--proof-budgets", default="60,300", help="proof: psmc check --budget values (default 60,300)")
+    parser.add_argument("--proof-import", choices=("default", "sampled"), default="default",
+                        help="proof: the import's k from its proved pass (default) or --sampled-k")
     add_option(parser)
     args = parser.parse_args(argv)
     parts = args.parts.split(",")
@@ -219,6 +252,10 @@ def main(argv=None):
             print(table(header, tune))
             if out:
                 snippet.write(out / "ur5_tune.md", header, tune, note=f"{args.trials} trials of c1 and c2 (every joint)")
+        if "proof" in parts:
+            header = ["--budget [s]", "reaching", "bound of max W_i/k_i", "estimate", "boxes", "CPU [s]"]
+            budgets = [float(b) for b in args.proof_budgets.split(",")]
+            print(table(header, proof_rows(folder, budgets, args.proof_import == "sampled")))
         if "export" in parts:
             export, seconds = export_rows(folder, args.platforms)
             print(table(EXPORT, export), f"\n(psmc export: {seconds:.0f} s)")

@@ -275,3 +275,102 @@ def test_the_solve_proves_a_matrix_nonsingular_where_the_row_sums_do_not():
     e_abs = np.array([[[0.0, 1.5], [0.1, 0.0]]])
     v = affine.perron_weights(e_abs)
     assert affine.weighted_norm(e_abs, v)[0] == pytest.approx(np.sqrt(0.15), rel=1e-3)
+
+
+def test_the_parametric_recording_is_the_chain_at_its_own_parameters_and_linear_in_them(arm3):
+    """`recordings.parametric` at the chain's own parameters gives the RNEA's τ and the CRBA's M of the
+    chain (float replays of the other recordings), and at the difference of two chains' parameters it gives
+    the difference of their τ and M: what `robot_mismatch` rests on."""
+    from psmc_cosim.robots import recordings, tape
+
+    plant, estimate = arm3
+    rng = np.random.default_rng(11)
+    q, qd, qdd = (list(v) for v in rng.normal(size=(3, 3)))
+    state = recordings.inputs(q=q, qd=qd, qdd=qdd)
+
+    def at(values):
+        inputs = dict(state, **{f"p{b}[{k}]": values[b][k] for b in range(3) for k in range(recordings.PARAMETERS)})
+        out = tape.replay(recordings.parametric(plant), inputs)
+        return np.array([out[f"tau[{i}]"] for i in range(3)]), np.array([out[f"out->A[{a}]"] for a in range(9)])
+
+    def direct(chain):
+        tau = tape.replay(recordings.inverse_dynamics(chain), state)
+        dyn = tape.replay(recordings.plant_dynamics(chain), recordings.inputs(q=q, qd=qd))
+        return np.array([tau[f"tau[{i}]"] for i in range(3)]), np.array([dyn[f"out->A[{a}]"] for a in range(9)])
+
+    own, model = recordings.parameter_values(plant), recordings.parameter_values(estimate)
+    for mine, theirs in zip(at(own), direct(plant)):
+        np.testing.assert_allclose(mine, theirs, rtol=1e-13, atol=1e-13)
+    diff = [[a - b for a, b in zip(x, y)] for x, y in zip(model, own)]
+    for mine, e, p in zip(at(diff), direct(estimate), direct(plant)):
+        np.testing.assert_allclose(mine, e - p, rtol=1e-9, atol=1e-12)
+    assert np.any(np.abs(at(diff)[0]) > 1e-3)       # the override (link3 × 1.08/m) does change τ
+
+
+def test_the_one_program_error_holds_w_and_is_narrower_than_the_difference_of_the_chains(arm3):
+    """On arm3's box q ∈ [−0.3, 0.3] × [−0.2, 0.4] × [0.05, 0.2], q̇ ∈ [−1, 1]³ with ±10 % on every body:
+    W_i of plants at the α corners and inside points at the corners and inside points of 12 sub-boxes (1/8
+    of the range per axis), computed by design.tube_bounds' float code, lie in the enclosure whose model
+    error is one replay (`robot_mismatch`), and that enclosure's upper ends are below those of the
+    difference of the two chains' enclosures (ONE_PROGRAM False) on every box, by at least 20 % of the
+    excess over the members' largest value on the widest."""
+    plant, estimate = arm3
+    q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
+    u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
+    c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
+    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
+    assert enc.mismatch
+    w = enc.reaching_terms(c2, D)[3]
+    rng = np.random.default_rng(4)
+    span = enc.box.hi - enc.box.lo
+    lo = enc.box.lo + rng.random((12, 9)) * 0.875 * span
+    hi = lo + 0.125 * span
+    new = w(lo, hi)
+    enc.mismatch, enc._last = False, None
+    old = enc.reaching_terms(c2, D)[3](lo, hi)
+    for b in range(len(lo)):
+        corners = np.array(np.meshgrid(*[[0.0, 1.0]] * 9)).reshape(9, -1).T[::37]
+        points = lo[b] + np.vstack([corners, rng.random((6, 9))]) * (hi[b] - lo[b])
+        members = np.array([tube_bounds.reaching_need(estimate, [tube_bounds.scaled(plant, x[6:])], x[:3, None],
+                                                      x[3:6, None], u_box, c2, D) for x in points])
+        assert np.all(new.lo[b] <= members.min(axis=0) * (1 + 1e-9)) and np.all(members.max(axis=0) <= new.hi[b] * (1 + 1e-9))
+        assert np.all(new.hi[b] <= old.hi[b] * (1 + 1e-12))
+    excess_new, excess_old = (new.hi - new.lo).max(), (old.hi - old.lo).max()
+    assert excess_new < 0.8 * excess_old, (excess_new, excess_old)
+
+
+def test_chains_of_different_kinematics_keep_the_difference_of_their_enclosures(arm3, tmp_path):
+    """The identities need one kinematics: a model with another gravity is not `same_kinematics`."""
+    from psmc_cosim.verdicts import robot_mismatch
+
+    plant, estimate = arm3
+    assert robot_mismatch.same_kinematics(plant, estimate)
+    tilted = urdf.load(ARM3, gravity=[0.0, 1.0, -9.8])
+    assert not robot_mismatch.same_kinematics(plant, tilted)
+    enc = renc.from_models(plant, tilted, np.array([[-0.3, 0.3]] * 3), np.array([[-1.0, 1.0]] * 3), None)
+    assert not enc.mismatch
+
+
+def test_sin_and_cos_forms_hold_their_values_with_the_curvature_over_the_box():
+    """sin and cos of x ∈ [c − ρ, c + ρ]: every sampled value lies in the hull, and the remainder is the
+    curvature's over the box, not ½ρ² (|f''| ≤ 1): for sin about 0 at most ½ρ²·sin ρ (+ rounding), for cos
+    about 0 at most ¼ρ² (cos'' = −cos keeps its sign: half the Lagrange interval moves the centre)."""
+    rng = np.random.default_rng(2)
+    for c, rho in ((0.0, 0.35), (1.2, 0.2), (-2.9, 0.5), (0.7, 1e-9), (3.0, 2.0)):
+        lo, hi = np.array([[c - rho]]), np.array([[c + rho]])
+        (x,) = affine.inputs(lo, hi, [0], affine.symbols(lo, hi))
+        pts = np.concatenate([[c - rho, c + rho], rng.uniform(c - rho, c + rho, 4000)])
+        for fn, ref in ((affine.sin, np.sin), (affine.cos, np.cos)):
+            with affine.quiet():
+                form = fn(x)
+            h = form.hull()
+            assert h.lo[0] <= ref(pts).min() and ref(pts).max() <= h.hi[0]
+            # the form itself (centre + slope·ε), not only its hull
+            eps = (pts - c) / rho if rho > 0 else np.zeros_like(pts)
+            assert np.all(np.abs(ref(pts) - (form.c[0] + form.a[0, 0] * eps)) <= form.r[0])
+    lo, hi = np.array([[-0.35]]), np.array([[0.35]])
+    (x,) = affine.inputs(lo, hi, [0], affine.symbols(lo, hi))
+    with affine.quiet():
+        s, co = affine.sin(x), affine.cos(x)
+    assert s.r[0] <= 0.5 * 0.35 ** 2 * np.sin(0.35) * 1.001 + 1e-15 < 0.5 * 0.35 ** 2 / 2.5
+    assert co.r[0] <= 0.25 * 0.35 ** 2 * 1.001 + 1e-15

@@ -15,7 +15,8 @@ the box's width squared. The rules (x = c_x + L_x + ρ_x, |L_x| ≤ S_x = Σ|a_x
 * x·y: c_x·c_y + ½Σ_e a_xe·a_ye, c_x·a_y + c_y·a_x, and r = S_x·S_y − ½Σ_e|a_xe·a_ye| + r_x(|c_y| + S_y)
   + r_y(|c_x| + S_x) + r_x·r_y: L_x·L_y = Σ_e a_xe·a_ye·ε_e² + Σ_{e≠f} a_xe·a_yf·ε_e·ε_f with ε_e² ∈ [0, 1]
   centred at ½ (the squares of one coordinate's terms, most of a chain's second order, at half the cost);
-* sin, cos: Taylor at c_x with the Lagrange remainder ½(S_x + r_x)² (|sin''|, |cos''| ≤ 1);
+* sin, cos: Taylor at c_x with the Lagrange remainder ½f''(ξ)·τ², |τ| ≤ t = S_x + r_x, f'' enclosed over
+  [c_x − t, c_x + t] (`_elementary`);
 * a linear solve M⁻¹·B (`solve`): with the centre's float inverse Y, E = I − Y·M (an affine form)
   and X₀ = Y·B, M⁻¹B = X₀ + E·X₀ + E²·M⁻¹B, the last term enclosed by interval arithmetic (second
   order, of the size of the solution); ‖Ê‖_v < 1 (Ê the hull of E, v the Perron weights of |Ê|) proves M
@@ -148,23 +149,35 @@ def quiet():
     return np.errstate(all="ignore")
 
 
-def _elementary(x, value, slope, bound):
-    """f(c) + f'(c)·L + remainder for f = sin or cos (``value``, ``slope`` numpy's, ``bound`` of |f''| = 1)."""
+def _elementary(x, value, slope, curvature):
+    """f(c) + f'(c)·L + remainder for f = sin or cos (``value``, ``slope`` numpy's; ``curvature(X)`` an
+    Interval of f'' over the Interval X). With τ = L + ρ, |τ| ≤ t: f(c + τ) = f(c) + f'(c)·τ + ½f''(ξ)·τ²
+    with ξ in [c − t, c + t], and ½f''(ξ)·τ² lies in ½t²·[min(k_lo, 0), max(k_hi, 0)] for [k_lo, k_hi] ∋ f''
+    there: its midpoint moves the centre, its radius goes to the remainder (at most ½t²·max|f''|: near
+    0, |sin''| = |sin| is small, and cos'' = −cos keeps its sign, so this is 2-6 times below the ½t² of
+    |f''| ≤ 1)."""
     fv, fs = value(x.c), slope(x.c)
     ev, es = ULPS * np.abs(np.spacing(fv)) + TINY, ULPS * np.abs(np.spacing(fs)) + TINY
     a = fs[..., None] * x.a
     sx = x.s
-    t = sx + x.r
-    r = (ev + (np.abs(fs) + es) * x.r + 0.5 * bound * t * t + es * sx + 2 * U * (np.abs(fv) + np.abs(fs) * sx))
-    return Affine(fv, a, _inflate(r, x.d))
+    t = _inflate(sx + x.r, x.d)
+    k = curvature(Interval(down(x.c - t), up(x.c + t)))
+    klo, khi = np.minimum(k.lo, 0.0), np.maximum(k.hi, 0.0)
+    t2 = up(t * t)
+    mid, rad = 0.25 * t2 * (klo + khi), up(0.25 * t2 * (khi - klo))
+    c = fv + mid
+    slack = 8 * U * 0.25 * t2 * (np.abs(klo) + khi) + 2 * U * np.abs(c)        # the roundings of mid, rad and c
+    r = (ev + (np.abs(fs) + es) * x.r + rad + slack + es * sx + 2 * U * (np.abs(fv) + np.abs(fs) * sx))
+    r = np.where(np.isfinite(t), r, np.inf)
+    return Affine(c, a, _inflate(r, x.d))
 
 
 def sin(x):
-    return _elementary(x, np.sin, np.cos, 1.0)
+    return _elementary(x, np.sin, np.cos, lambda z: -iv.elementary.sin(z))
 
 
 def cos(x):
-    return _elementary(x, np.cos, lambda v: -np.sin(v), 1.0)
+    return _elementary(x, np.cos, lambda v: -np.sin(v), lambda z: -iv.elementary.cos(z))
 
 
 def reciprocal(x):

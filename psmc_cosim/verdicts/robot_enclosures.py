@@ -44,6 +44,7 @@ from ..robots import recordings
 from ..robots.tape import replay
 from . import affine, affine_definite, robot_mismatch
 from .corners import sup_over_u
+from .robot_mismatch import first_joint_invariant
 from .robot_uncertainty import NOMINAL, scale_box, stated_uncertainty
 
 SPLIT_SCALES = True
@@ -56,7 +57,9 @@ was 1.08 split, 1.20 unsplit."""
 ONE_PROGRAM = True
 """Whether the model's torque error and ΔM are one replay of the difference of the chains' parameters
 (`robot_mismatch`; needs the same kinematics) rather than the difference of the two chains' enclosures. On
-the UR5's tube (boxes of 1/16 of the range) the enclosure of W over its sampled value went from 2.7 to …"""
+the UR5's tube (1.2x model masses, ±10 %) the median of max_i W_i/k_i's upper end over its value at the centre,
+on 64 random boxes of 1/16 of the range per axis, went from 2.61 to 1.40 (1/8: 9.0 -> 3.0), at 15-40 % more
+time per box; the excess along q5 alone over its whole range from 203 to 22."""
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
 
 
@@ -79,20 +82,6 @@ class RobotBox:
         if self.scales:
             out["scale"] = [float(v) for v in x[2 * n:2 * n + self.scales]]
         return out
-
-
-def first_joint_invariant(model):
-    """Whether M(q) and h(q, q̇) do not depend on q_1: the first joint is revolute about an axis (in
-    the base frame) parallel to gravity (or gravity is 0). Turning the whole chain about the gravity
-    line through a point of the fixed base changes neither its kinetic nor its potential energy, so
-    the dynamics in joint coordinates are the same at every q_1 (the enclosures then evaluate q_1 at
-    its centre: the interval forms of sin q_1, cos q_1 would only add remainders)."""
-    joint = model.joints[0]
-    if joint.prismatic:
-        return False
-    axis = joint.rotation @ joint.axis
-    g = np.asarray(model.gravity, float)
-    return bool(np.linalg.norm(np.cross(axis, g)) <= 1e-12 * np.linalg.norm(g))
 
 
 class MatrixFunction:

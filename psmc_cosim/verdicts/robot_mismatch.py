@@ -86,3 +86,17 @@ def same_kinematics(plant, estimate):
                                                  for f in ("axis", "rotation", "translation")):
             return False
     return True
+
+
+def first_joint_invariant(model):
+    """Whether M(q) and h(q, q̇) do not depend on q_1: the first joint is revolute about an axis (in
+    the base frame) parallel to gravity (or gravity is 0). Turning the whole chain about the gravity
+    line through a point of the fixed base changes neither its kinetic nor its potential energy, so
+    the dynamics in joint coordinates are the same at every q_1 (the enclosures then evaluate q_1 at
+    its centre: the interval forms of sin q_1, cos q_1 would only add remainders)."""
+    joint = model.joints[0]
+    if joint.prismatic:
+        return False
+    axis = joint.rotation @ joint.axis
+    g = np.asarray(model.gravity, float)
+    return bool(np.linalg.norm(np.cross(axis, g)) <= 1e-12 * np.linalg.norm(g))
