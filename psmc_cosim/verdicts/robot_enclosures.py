@@ -20,7 +20,9 @@ sampled value.)
   per distinct (q, q̇) box (`RobotEnclosures._replay`: boxes split along α share them).
 * d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + G·(u − u_c), G = M⁻¹·ΔM·M̂⁻¹, Δf = f − f̂, ΔM = M̂ − M (the
   plant's response to the torque error at the model's acceleration; u_c the centre of the u box,
-  where f̂ + u_c is the small unheld part of gravity), each M⁻¹ and M̂⁻¹ an `affine.solve`;
+  where f̂ + u_c is the small unheld part of gravity), each M⁻¹ and M̂⁻¹ an `affine.solve`; where the two
+  chains share their kinematics (ONE_PROGRAM), Δf + ΔM·M̂⁻¹(f̂ + u_c) and ΔM are one replay of the chain
+  at the difference of their inertial parameters (`robot_mismatch`), not differences of enclosures;
   A = C2 + J2 = diag(c2) + M̂⁻¹(∂f̂/∂q̇ − diag(D)); w = A·d = p' + Q·(u − u_c).
 * sup over u of |w_i|: |w_i| is convex in u, so at a corner of the u box, where the affine forms of
   p' and Q are combined before taking magnitudes (`sup_over_u`; u is never branched on).
