@@ -293,19 +293,23 @@ class RobotEnclosures:
         return affine.matvec(amat, a), affine.matmul(amat, g)
 
     def _products_one_program(self, lo, hi, c2, D, u_c):
-        """`_products` with r = Δf + ΔM·â = (1 − κ)·u_c + τ_δ(â) and ΔM = (1 − κ)·M̂ + M_δ (`robot_mismatch`)."""
-        mh, fh, dfh = self._model(lo, hi)
-        m, _ = self._plant(lo, hi, bias=False)
+        """`_products` with r = Δf + ΔM·â = (1 − κ)·u_c + τ_δ(â) and ΔM = (1 − κ)·M̂ + M_δ (`robot_mismatch`);
+        M̂, f̂, M(α), τ_δ and M_δ from the one parametric program (∂f̂/∂q̇ from the model's recording)."""
+        dfh = self._model(lo, hi)[2]
         k, n = lo.shape[0], self.n
-        model = affine.solve(mh, affine.columns([(fh + np.broadcast_to(u_c, (k, n)))[:, :, None], dfh - np.diag(D)]))
-        accel, amat = model[:, :, 0], model[:, :, 1:] + np.diag(c2)
         plo, phi = self.pin(lo, hi)
         x, dx, dim = self._state(plo, phi)
+        x = [v.pad(dim) for v in x]
         alphas = self._alphas(plo, phi, dx, dim)
+        tau_h, mh = robot_mismatch.replay_parametric(self.plant, x, robot_mismatch.own_parameters(self.values[1], None, k, dim))
+        m = robot_mismatch.replay_parametric(self.plant, x, robot_mismatch.own_parameters(self.values[0], alphas, k, dim),
+                                             torque=False)[1]
+        model = affine.solve(mh, affine.columns([(-tau_h + np.broadcast_to(u_c, (k, n)))[:, :, None], dfh - np.diag(D)]))
+        accel, amat = model[:, :, 0], model[:, :, 1:] + np.diag(c2)          # â = M̂⁻¹(f̂ + u_c), f̂ = −τ̂(0)
         centre = np.ones((k, n)) if alphas[0] is None else np.stack([v.c for v in alphas], axis=1)
         kap = robot_mismatch.kappa(self.values[0], self.values[1], centre)
         params = robot_mismatch.parameters(self.values[0], self.values[1], alphas, kap, dim)
-        tau, md = robot_mismatch.replay_delta(self.plant, [v.pad(dim) for v in x], accel.pad(dim), params)
+        tau, md = robot_mismatch.replay_parametric(self.plant, x, params, accel)
         z = affine.solve(mh, md)                               # M̂⁻¹·M_δ
         rest = (1.0 - kap)[:, None]
         shift = affine.transpose(z) + rest[:, :, None] * np.eye(n)          # ΔM·M̂⁻¹ = (1 − κ)I + (M̂⁻¹M_δ)ᵀ

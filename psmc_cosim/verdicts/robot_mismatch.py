@@ -48,19 +48,31 @@ def parameters(plant_values, model_values, alphas, kap, d):
     return out
 
 
-def replay_delta(chain, x, accel, params):
-    """(τ_δ(â) (K, n), M_δ (K, n, n)) as Affines: `recordings.parametric` of ``chain`` (the plant's; the model's
-    kinematics are the same) on the state's forms ``x`` (2n), q̈ = ``accel`` (K, n) and the parameters ``params``."""
+def own_parameters(values, alphas, k, d):
+    """Per body the 13 inputs of `recordings.parametric` as Affines (K,) with d symbols: the floats ``values``
+    exact (``alphas`` None), or times α_b (``alphas[b]`` an Affine, or None: α_b = 1)."""
+    one = affine.Affine(*_exact(1.0, k, d))
+    return [[(one if alphas is None or alphas[b] is None else alphas[b]).scale(np.full(k, float(x))) for x in row]
+            for b, row in enumerate(values)]
+
+
+def replay_parametric(chain, x, params, accel=None, torque=True):
+    """(τ(q̈) (K, n) or None, M (K, n, n)) as Affines: `recordings.parametric` of ``chain`` (the plant's; the model's
+    kinematics are the same) on the state's forms ``x`` (2n), the parameters ``params`` and q̈ = ``accel``
+    (K, n; None: 0), τ only with ``torque``. The model's M̂ and f̂ = −τ(0), the plant's M(α) and the error's
+    τ_δ(â), M_δ all come from this one program, so the identities of the module docstring hold for the
+    functions enclosed (a recording with the chain's constants folded in would round them otherwise)."""
     n = chain.n
-    inputs = recordings.inputs(q=x[:n], qd=x[n:], qdd=[accel[:, i] for i in range(n)])
+    k, d = x[0].c.shape[0], x[0].d
+    qdd = [affine.Affine(*_exact(0.0, k, d)) for _ in range(n)] if accel is None else [accel[:, i] for i in range(n)]
+    inputs = recordings.inputs(q=x[:n], qd=x[n:], qdd=qdd)
     inputs.update({f"p{b}[{j}]": v for b, row in enumerate(params) for j, v in enumerate(row)})
-    names = [f"tau[{i}]" for i in range(n)] + [f"out->A[{a}]" for a in range(n * n)]
+    names = ([f"tau[{i}]" for i in range(n)] if torque else []) + [f"out->A[{a}]" for a in range(n * n)]
     out = replay(recordings.parametric(chain), inputs, affine.AFFINE_OPS, names)
-    k, d = accel.c.shape[0], accel.d
 
     def form(v):
         return v if isinstance(v, affine.Affine) else affine.Affine(*_exact(v, k, d))
-    tau = affine.stack([form(out[f"tau[{i}]"]) for i in range(n)], (n,))
+    tau = affine.stack([form(out[f"tau[{i}]"]) for i in range(n)], (n,)) if torque else None
     m = affine.stack([form(out[f"out->A[{a}]"]) for a in range(n * n)], (n, n))
     return tau, m
 
