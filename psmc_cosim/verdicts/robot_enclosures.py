@@ -60,8 +60,9 @@ ONE_PROGRAM = True
 """Whether the model's torque error and ΔM are one replay of the difference of the chains' parameters
 (`robot_mismatch`; needs the same kinematics) rather than the difference of the two chains' enclosures. On
 the UR5's tube (1.2x model masses, ±10 %) the median of max_i W_i/k_i's upper end over its value at the centre,
-on 64 random boxes of 1/16 of the range per axis, went from 2.61 to 1.40 (1/8: 9.0 -> 3.0), at 15-40 % more
-time per box; the excess along q5 alone over its whole range from 203 to 22."""
+on 64 random boxes of 1/16 of the range per axis, went from 2.61 to 1.40 (1/8: 9.0 -> 3.0), and with the
+curvature-aware sin/cos of `affine` to 1.33 (1/8: 2.67), at about 35 % more time per box (3.3 ms); the excess
+along q5 alone over its whole range from 203 to 22, then 5."""
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
 
 
