@@ -20,7 +20,9 @@ sampled value.)
   per distinct (q, q̇) box (`RobotEnclosures._replay`: boxes split along α share them).
 * d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + G·(u − u_c), G = M⁻¹·ΔM·M̂⁻¹, Δf = f − f̂, ΔM = M̂ − M (the
   plant's response to the torque error at the model's acceleration; u_c the centre of the u box,
-  where f̂ + u_c is the small unheld part of gravity), each M⁻¹ and M̂⁻¹ an `affine.solve`;
+  where f̂ + u_c is the small unheld part of gravity), each M⁻¹ and M̂⁻¹ an `affine.solve`; where the two
+  chains share their kinematics (ONE_PROGRAM), Δf + ΔM·M̂⁻¹(f̂ + u_c) and ΔM are one replay of the chain
+  at the difference of their inertial parameters (`robot_mismatch`), not differences of enclosures;
   A = C2 + J2 = diag(c2) + M̂⁻¹(∂f̂/∂q̇ − diag(D)); w = A·d = p' + Q·(u − u_c).
 * sup over u of |w_i|: |w_i| is convex in u, so at a corner of the u box, where the affine forms of
   p' and Q are combined before taking magnitudes (`sup_over_u`; u is never branched on).
@@ -42,8 +44,9 @@ from .. import intervals as iv
 from ..errors import PsmcError
 from ..robots import recordings
 from ..robots.tape import replay
-from . import affine, affine_definite
+from . import affine, affine_definite, robot_mismatch
 from .corners import sup_over_u
+from .robot_mismatch import first_joint_invariant
 from .robot_uncertainty import NOMINAL, scale_box, stated_uncertainty
 
 SPLIT_SCALES = True
@@ -53,6 +56,13 @@ default), or affine symbols over their whole range, never split (False). Unsplit
 tube with ±10 % the enclosure of max_i W_i/k_i at a single state was [0.47, 0.69], so the bound stayed at 1.34
 after 126 000 boxes; split, it is proved (0.998 < 1) in 16 s. On arm3's tube the proved bound after 30 s CPU
 was 1.08 split, 1.20 unsplit."""
+ONE_PROGRAM = True
+"""Whether the model's torque error and ΔM are one replay of the difference of the chains' parameters
+(`robot_mismatch`; needs the same kinematics) rather than the difference of the two chains' enclosures. On
+the UR5's tube (1.2x model masses, ±10 %) the median of max_i W_i/k_i's upper end over its value at the centre,
+on 64 random boxes of 1/16 of the range per axis, went from 2.61 to 1.40 (1/8: 9.0 -> 3.0), and with the
+curvature-aware sin/cos of `affine` to 1.33 (1/8: 2.67), at about 35 % more time per box (3.3 ms); the excess
+along q5 alone over its whole range from 203 to 22, then 5."""
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
 
 
@@ -75,20 +85,6 @@ class RobotBox:
         if self.scales:
             out["scale"] = [float(v) for v in x[2 * n:2 * n + self.scales]]
         return out
-
-
-def first_joint_invariant(model):
-    """Whether M(q) and h(q, q̇) do not depend on q_1: the first joint is revolute about an axis (in
-    the base frame) parallel to gravity (or gravity is 0). Turning the whole chain about the gravity
-    line through a point of the fixed base changes neither its kinetic nor its potential energy, so
-    the dynamics in joint coordinates are the same at every q_1 (the enclosures then evaluate q_1 at
-    its centre: the interval forms of sin q_1, cos q_1 would only add remainders)."""
-    joint = model.joints[0]
-    if joint.prismatic:
-        return False
-    axis = joint.rotation @ joint.axis
-    g = np.asarray(model.gravity, float)
-    return bool(np.linalg.norm(np.cross(axis, g)) <= 1e-12 * np.linalg.norm(g))
 
 
 class MatrixFunction:
@@ -123,6 +119,8 @@ class RobotEnclosures:
             floor = float(np.min(box.lo[2 * box.n:]))
         self.fn = {"M": MatrixFunction(self.nominal_plant_form, floor), "Mh": MatrixFunction(self.model_form)}
         self._last = None
+        self.mismatch = ONE_PROGRAM and robot_mismatch.same_kinematics(plant, estimate)
+        self.values = (recordings.parameter_values(plant), recordings.parameter_values(estimate))
 
     @property
     def n(self):
@@ -280,7 +278,10 @@ class RobotEnclosures:
     def _products(self, lo, hi, c2, D, u_c):
         """d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + M⁻¹·ΔM·M̂⁻¹·(u − u_c), Δf = f − f̂, ΔM = M̂ − M: the
         model's error as the plant's response to the torque error at the model's acceleration, each
-        M⁻¹ a solve (`affine.solve`); centred at u_c, where f̂ + u_c is small (the held gravity)."""
+        M⁻¹ a solve (`affine.solve`); centred at u_c, where f̂ + u_c is small (the held gravity). Where the
+        chains share their kinematics, the torque error and ΔM are one replay (`robot_mismatch`)."""
+        if self.mismatch:
+            return self._products_one_program(lo, hi, c2, D, u_c)
         mh, fh, dfh = self._model(lo, hi)
         m, f = self._plant(lo, hi)
         dm = mh - m
@@ -290,6 +291,32 @@ class RobotEnclosures:
         accel, shift, amat = model[:, :, :1], affine.transpose(model[:, :, 1:n + 1]), model[:, :, n + 1:] + np.diag(c2)
         plant = affine.solve(m, affine.columns([(f - fh)[:, :, None] + affine.matmul(dm, accel), shift]))
         a, g = plant[:, :, 0], plant[:, :, 1:]          # ΔM·M̂⁻¹ = (M̂⁻¹ΔM)ᵀ (both symmetric)
+        return affine.matvec(amat, a), affine.matmul(amat, g)
+
+    def _products_one_program(self, lo, hi, c2, D, u_c):
+        """`_products` with r = Δf + ΔM·â = (1 − κ)·u_c + τ_δ(â) and ΔM = (1 − κ)·M̂ + M_δ (`robot_mismatch`);
+        M̂, f̂, M(α), τ_δ and M_δ from the one parametric program (∂f̂/∂q̇ from the model's recording)."""
+        dfh = self._model(lo, hi)[2]
+        k, n = lo.shape[0], self.n
+        plo, phi = self.pin(lo, hi)
+        x, dx, dim = self._state(plo, phi)
+        x = [v.pad(dim) for v in x]
+        alphas = self._alphas(plo, phi, dx, dim)
+        tau_h, mh = robot_mismatch.replay_parametric(self.plant, x, robot_mismatch.own_parameters(self.values[1], None, k, dim))
+        m = robot_mismatch.replay_parametric(self.plant, x, robot_mismatch.own_parameters(self.values[0], alphas, k, dim),
+                                             torque=False)[1]
+        model = affine.solve(mh, affine.columns([(-tau_h + np.broadcast_to(u_c, (k, n)))[:, :, None], dfh - np.diag(D)]))
+        accel, amat = model[:, :, 0], model[:, :, 1:] + np.diag(c2)          # â = M̂⁻¹(f̂ + u_c), f̂ = −τ̂(0)
+        centre = np.ones((k, n)) if alphas[0] is None else np.stack([v.c for v in alphas], axis=1)
+        kap = robot_mismatch.kappa(self.values[0], self.values[1], centre)
+        params = robot_mismatch.parameters(self.values[0], self.values[1], alphas, kap, dim)
+        tau, md = robot_mismatch.replay_parametric(self.plant, x, params, accel)
+        z = affine.solve(mh, md)                               # M̂⁻¹·M_δ
+        rest = (1.0 - kap)[:, None]
+        shift = affine.transpose(z) + rest[:, :, None] * np.eye(n)          # ΔM·M̂⁻¹ = (1 − κ)I + (M̂⁻¹M_δ)ᵀ
+        rhs = tau + affine.Affine(*robot_mismatch.exact_rows(u_c, k, dim)).scale(rest)
+        plant = affine.solve(m, affine.columns([rhs[:, :, None], shift]))
+        a, g = plant[:, :, 0], plant[:, :, 1:]
         return affine.matvec(amat, a), affine.matmul(amat, g)
 
     def reaching_terms(self, c2, D):
