@@ -123,11 +123,12 @@ def _prove(data, inputs, budget):
 
 
 def _sampled_lines(data, inputs):
-    """`design.spec_writer.choose_gains` alone (``--sampled-k``); the header's line."""
-    from ..design import spec_writer
+    """`design.proved_gains.sampled_gains` (``--sampled-k``: the sampled rule, no proof); the header's line."""
+    from ..design import gain_rule, proved_gains
 
-    spec_writer.choose_gains(data, inputs)
-    return ["k (--sampled-k): k_i = 1.25*(the sampled reaching need W_i), a lower estimate of the supremum: no proved pass"]
+    proved_gains.sampled_gains(data, inputs)
+    return [f"k (--sampled-k): k_i = {gain_rule.K_MARGIN:g}*(the sampled reaching need W_i on the u box that holds k's own "
+            "chatter), a lower estimate of the supremum: no proved pass"]
 
 
 def _place(source, out):

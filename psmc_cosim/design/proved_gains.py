@@ -1,24 +1,30 @@
 r"""The import's proved pass (``psmc plant import``'s default; ``--sampled-k`` skips it): k from a proved reaching bound.
 
-`spec_writer.choose_gains` settles $k = K_{\mathrm{MARGIN}} W$ with W the SAMPLED need on the tube (fast, a
-lower estimate of the supremum). `prove_gains` then takes one proved pass at the u box of `proof_box`:
+`spec_writer.choose_gains` settles $k = K_{\mathrm{MARGIN}} (W^{\mathrm{smooth}} + h X k)$: the need on the u box
+without the switching's step, plus that step's own need taken as $\hat M z$ (`gain_rule`). The spec, though,
+writes the u box that holds the step as a box, and ``psmc check`` takes its condition over that box: on the
+Panda and the Z1 at 1 ms the sampled need there was 3.2-3.4 times the settled k's W (the box treats the step
+$\pm \Delta_j$ of every joint as independent), so the check refuted the settled k ("fails at POINT", the
+witness at a corner of that u box). So no k below the `box_floor` is written: $k_i \ge K_{\mathrm{MARGIN}}
+W_i^{\mathrm{sampled}}$ over the `proof_box`, the u box that holds its own switching step Δ (to the fixed
+point), with the same sampled need (``inputs.reaching``); a (σ, γ) where that floor's chatter does not fit
+the effort limits is skipped (`floor_gains`). `prove_gains` then takes one proved pass at that u box:
 $W_i^{\mathrm{proved}}$, a rigorous upper bound of $\sup \lvert ((C_2 + J_2) d)_i \rvert$ over the tube's q and
 $\dot q$ boxes, that u box and every plant of the stated uncertainty
 (`verdicts.robot_enclosures.proved_reaching_on`, branch and bound within ``budget`` seconds), and per coordinate
 
 - $k_i = K_{\mathrm{MARGIN}} \max(W_i^{\mathrm{proved}}, W_i^{\mathrm{sampled}})$ where the proof gave a finite bound
   within LOOSE times the sample,
-- $k_i$ = the settled $k_i$ where it gave $\infty$ (not bounded in the budget) or a bound above
+- $k_i$ = the floor's $k_i$ where it gave $\infty$ (not bounded in the budget) or a bound above
   LOOSE times the sample (too loose to follow): the fallback, which the import reports with a one-line
   warning (`ProvedPass.warnings`).
 
-$W^{\mathrm{sampled}}$ here is the box's own sampled need (`tube_bounds.sampled_need` over that u box,
-the switching's step included as a box), since the proof is over that box too. The u box is then widened
-to hold the new switching step Δ (`gain_rule.swing`) and the torque fit is checked once
-(`spec_writer.torque_fits`); the result says which coordinates used which bound (`ProvedPass.lines`,
-the spec's header). W over the widened box is larger than the proved W over the settled one;
-K_MARGIN's 25 % covers that step (measured on arm3 at 1 ms: the proved W on the widened box is
-0.80-0.91 k; docs/guides/urdf.md), and ``psmc check`` proves it or says "not proved".
+In both cases k is at least the settled k. The u box is then widened to hold the new switching step Δ
+(`gain_rule.swing`) and the torque fit is checked once (`spec_writer.torque_fits`); the result says which
+coordinates used which bound (`ProvedPass.lines`, the spec's header). W over the widened box is larger than
+the proved W over the fixed point's box; K_MARGIN's 25 % covers that step (measured on arm3 at 1 ms: the
+proved W on the widened box is 0.80-0.91 k; docs/guides/urdf.md), and ``psmc check`` proves it or says
+"not proved".
 """
 from __future__ import annotations
 
@@ -68,7 +74,7 @@ class ProvedPass:
         """The header's lines: the rule, which coordinates used which bound, the fit."""
         proved, sampled = self.proved_names(), self.sampled_names()
         out = [f"k (proved, budget {self.budget:g} s): k_i = {K_MARGIN:g}*max(proved W_i, sampled W_i) at the proof's "
-               "u box, where the proof bounds W_i within {LOOSE:g}x the sample; the sampled k_i where it does not",
+               f"u box, where the proof bounds W_i within {LOOSE:g}x the sample; {K_MARGIN:g}*(sampled W_i) there where it does not",
                f"  proved bound: {', '.join(proved) or 'none'}; sampled need (no usable proved bound): {', '.join(sampled) or 'none'}",
                "  W proved / sampled: " + ", ".join(f"{n} {p:.4g}/{s:.4g}" for n, p, s in zip(self.names, self.proved, self.sampled))]
         return out + ["  " + line for line in self.warnings()]
@@ -102,24 +108,66 @@ def proof_box(data, inputs):
     return settled
 
 
-def prove_gains(data, inputs, budget=DEFAULT_BUDGET):
-    """Raise ``data``'s settled k (after `spec_writer.choose_gains`) to K_MARGIN times the proved reaching
-    bound at the `proof_box`, where finite (module docstring); set [operating_range] u to hold the new
-    chatter. Returns the `ProvedPass`."""
-    ctrl, ranges = data["controller"], data["operating_range"]
+def box_floor(data, inputs):
+    r"""The k no pass may go below, for ``data``'s settled gains: $k_i = \max(\text{settled } k_i,
+    K_{\mathrm{MARGIN}} W_i^{\mathrm{sampled}})$, $W^{\mathrm{sampled}}$ the sampled need (``inputs.reaching``) over the
+    `proof_box`, the u box that holds its own switching step: the set the spec writes and ``psmc check``
+    takes its lower estimate over (module docstring). Returns (u box, $W^{\mathrm{sampled}}$, k, whether the
+    torque with k's chatter fits the effort limits)."""
+    ctrl = data["controller"]
     u_box = proof_box(data, inputs)
     sampled = np.asarray(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"]), float)
+    k = np.maximum(np.asarray(ctrl["k"], float), switching_gains(sampled))
+    return u_box, sampled, k, fits_with(data, inputs, k)
+
+
+def fits_with(data, inputs, k):
+    """Whether the torque with the chatter of ``k`` fits the effort limits (`spec_writer.torque_fits`)."""
+    ctrl = data["controller"]
+    step = swing(inputs.estimate, data["operating_range"]["q"], k, ctrl["sample_time"])
+    return torque_fits(data, inputs, step, np.asarray(ctrl["lambda"], float) * ctrl["sample_time"])
+
+
+def floor_gains(data, inputs, start=0):
+    """`spec_writer.choose_gains` from the pair ``start`` of `gain_rule.BANDWIDTHS` on, then the next pairs
+    until the `box_floor` fits the effort limits (the last pair otherwise): no proof can give a k below
+    that floor, so a pair where it does not fit is skipped without one. Returns (index, `box_floor`)."""
+    index = choose_gains(data, inputs, start)
+    while True:
+        floor = box_floor(data, inputs)
+        if floor[3] or index == len(BANDWIDTHS) - 1:
+            return index, floor
+        index = choose_gains(data, inputs, index + 1)
+
+
+def prove_gains(data, inputs, budget=DEFAULT_BUDGET, floor=None):
+    """Raise ``data``'s settled k (after `spec_writer.choose_gains`) to K_MARGIN times the proved reaching
+    bound at the `proof_box`, where usable, and to the `box_floor` (``floor``; None: computed here)
+    elsewhere (module docstring); set [operating_range] u to hold the new chatter. Returns the `ProvedPass`."""
+    ctrl, ranges = data["controller"], data["operating_range"]
+    u_box, sampled, least, _ = box_floor(data, inputs) if floor is None else floor
     unc = ProvedUncertainty(inputs.uncertainty.mass, inputs.uncertainty.payload)
     proved = np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],
                                            uncertainty=unc, budget=budget), float)
     finite = usable(proved, sampled)
     raised = np.asarray(switching_gains(np.maximum(np.where(finite, proved, 0.0), sampled)), float)
-    k = np.where(finite, np.maximum(raised, ctrl["k"]), ctrl["k"])
+    k = np.where(finite, np.maximum(raised, ctrl["k"]), least)
     step = swing(inputs.estimate, ranges["q"], k, ctrl["sample_time"])
-    fits = torque_fits(data, inputs, step, np.asarray(ctrl["lambda"], float) * ctrl["sample_time"])
+    fits = fits_with(data, inputs, k)
     ctrl["k"] = [float(x) for x in k]
     ranges["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
     return ProvedPass(list(data["q"]), sampled, proved, ctrl["k"], fits, budget)
+
+
+def sampled_gains(data, inputs):
+    """``--sampled-k``: `floor_gains` and its k, without a proof; [operating_range] u holds k's chatter.
+    Returns the k written."""
+    _, (_, _, k, _) = floor_gains(data, inputs)
+    ctrl = data["controller"]
+    ctrl["k"] = [float(x) for x in k]
+    step = swing(inputs.estimate, data["operating_range"]["q"], k, ctrl["sample_time"])
+    data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
+    return ctrl["k"]
 
 
 def usable(proved, sampled):
@@ -130,14 +178,14 @@ def usable(proved, sampled):
 
 
 def choose_proved_gains(data, inputs, budget=DEFAULT_BUDGET, tries=PROOF_TRIES):
-    """The import's default gains: `spec_writer.choose_gains`, then `prove_gains`; where the proved k's
-    chatter leaves the effort limits, the next (σ, γ) of `gain_rule.BANDWIDTHS` that fits is chosen and
-    proved again, at most ``tries`` proofs (σ shrinks only when the proved chatter does not fit).
-    Returns the last `ProvedPass`."""
-    index = choose_gains(data, inputs)
+    """The import's default gains: `floor_gains` (the sampled rule at the first (σ, γ) of `gain_rule.BANDWIDTHS`
+    whose `box_floor` fits), then `prove_gains`; where the proved k's chatter leaves the effort limits, the
+    next pair whose floor fits is proved again, at most ``tries`` proofs (σ shrinks only when the chatter
+    does not fit). Returns the last `ProvedPass`."""
+    index, floor = floor_gains(data, inputs)
     for attempt in range(tries):
-        found = prove_gains(data, inputs, budget)
+        found = prove_gains(data, inputs, budget, floor)
         if found.fits or attempt == tries - 1 or index == len(BANDWIDTHS) - 1:
             return found
-        index = choose_gains(data, inputs, index + 1)
+        index, floor = floor_gains(data, inputs, index + 1)
     return found
