@@ -82,8 +82,8 @@ def test_sampled_k_skips_the_proof_and_refuses_a_budget(tmp_path, capsys):
 
 def test_no_finite_proof_falls_back_with_a_warning(tmp_path, capsys, monkeypatch):
     """A proof that bounds no coordinate (inf, as on the 6- and 7-joint arms within the budget): the
-    spec keeps the sampled k (the same as --sampled-k's), stderr has one warning line naming the
-    joints, and the header says the sampled need was used."""
+    spec keeps the sampled k (the box floor, the same as --sampled-k's), stderr has one warning line
+    naming the joints, and the header says the sampled need was used."""
     from psmc_cosim.design import proved_gains
 
     monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: np.full(3, np.inf))
@@ -99,8 +99,9 @@ def test_no_finite_proof_falls_back_with_a_warning(tmp_path, capsys, monkeypatch
 
 
 def test_an_unbounded_coordinate_keeps_the_sampled_k(monkeypatch):
-    """Where the proof gives inf (as on the UR5 within its budget) that coordinate keeps the settled
-    (sampled) k and the lines say so; a finite proved W above the sample raises its k to 1.25·W."""
+    """Where the proof gives inf (as on the UR5 within its budget) that coordinate keeps the sampled k,
+    the larger of the settled k and 1.25 times the sampled W at the proof's u box (the box floor), and
+    the lines say so; a finite proved W above the sample raises its k to 1.25·W."""
     from psmc_cosim.design import gain_rule, proved_gains, spec_writer, tube_bounds
     from psmc_cosim.plants import tube
 
@@ -116,7 +117,7 @@ def test_an_unbounded_coordinate_keeps_the_sampled_k(monkeypatch):
     monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: fake)
     found = proved_gains.prove_gains(data, inputs, budget=1.0)
     k = data["controller"]["k"]
-    assert k[0] == settled[0]
+    assert k[0] == max(settled[0], 1.25 * sampled[0])
     np.testing.assert_allclose(k[1], 1.25 * 3.0 * sampled[1], rtol=1e-12)
     np.testing.assert_allclose(k[2], 1.25 * sampled[2], rtol=1e-12)   # the sample is the larger there
     assert found.proved_names() == ["joint2", "joint3"] and found.sampled_names() == ["joint1"]
@@ -137,3 +138,27 @@ def test_a_bound_too_loose_to_follow_keeps_the_sampled_k():
     found = proved_gains.ProvedPass(["a", "b", "c"], sampled, proved, [1.0, 1.0, 1.0], True, 60.0)
     assert found.proved_names() == ["a", "c"] and found.sampled_names() == ["b"]
     assert found.warnings()[0].startswith("warning: no proved reaching bound within 10x the sampled need")
+
+
+def test_the_fallback_k_is_not_refuted_on_the_tube_it_writes(tmp_path, monkeypatch):
+    """The cause of the Panda's and the Z1's FAIL at 1 ms: where the proof falls back, the import kept the
+    settled k, k = 1.25·(W on the u box without the switching's step + h·X·k), while the spec writes the
+    u box that holds that step and psmc check takes W over it (its witness at a corner of that box). On
+    arm3 at 1 ms with no usable proof the written k must be at least 1.25/(1 + SETTLED) times W sampled
+    independently here on the spec's own tube (point by point, every vertex of its u box; the written box
+    holds the final k's step, up to SETTLED = 2 % more than the fixed point's box the floor is sampled on).
+    Measured: the old code's k was 1.13-1.18 times that W, the new 1.24-1.38; and the pair (σ, γ) is still
+    one whose torque fits."""
+    from psmc_cosim.design import proved_gains
+    from psmc_cosim.design.spec_writer import SETTLED
+
+    monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: np.full(3, np.inf))
+    out = tmp_path / "a.toml"
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3"]) == 0
+    spec = load(out)
+    ctrl = spec.gains
+    k = np.asarray(ctrl["k"], float)
+    need = _reaching_samples(urdf.load(ARM3), spec.ranges["q"], spec.ranges["qd"], spec.ranges["u"],
+                             np.asarray(ctrl["c2"], float), np.asarray(ctrl["D"], float))
+    assert np.all(k >= 1.25 / (1.0 + SETTLED) * need), (k, need)
+    assert "warning: with this k" not in out.read_text(encoding="utf-8")
