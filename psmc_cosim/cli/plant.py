@@ -12,8 +12,9 @@ tube with ``--margin``, the gain rule for the sample time ``--step`` and the pla
 controller's model its mismatch. k is proved by default: after the sampled rule, one proved pass
 (`design.proved_gains`, ``--budget SECONDS`` of branch and bound, default 60) takes k from a
 rigorous reaching bound where it is finite, and from the sampled need elsewhere, with a one-line
-warning naming those joints; the header says which rule gave each k. ``--sampled-k`` skips the
-proved pass (a quick import whose k is a lower estimate). The written spec is read back
+warning naming those joints; the header says which rule gave each k. Either way k is at least 1.25
+times the sampled need over the u box the spec writes (the set psmc check takes it over). ``--sampled-k``
+skips the proved pass (a quick import whose k is a lower estimate). The written spec is read back
 by the spec reader (the same checks as ``--plant``) before the command reports success.
 """
 from __future__ import annotations

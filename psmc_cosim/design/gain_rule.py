@@ -43,7 +43,11 @@ dynamics and $\gamma$ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` i
   rule did, treats the step as any vector of $\pm \Delta$ per joint and loses that it is $\hat M$ times a vector:
   measured on the Panda at 1 ms, it multiplied W by 3 in one round and never settled at $\sigma = 1$, so the
   rule fell to $\sigma = 1/4$ and tracked 19.8x worse than $\sigma = 1$, $k = 1$; with $h X k$ k settles at
-  $\sigma = 1$, $\gamma = 1/4$ (docs/measured/robots.md);
+  $\sigma = 1$, $\gamma = 1/4$. But ``psmc check`` takes W over the written box, and there the settled k was
+  refuted (the Panda and the Z1 at 1 ms: its witness at a corner of the u box, W 1.8-2.1 times k), so the
+  import writes no k below 1.25 times the sampled need over that box (`proved_gains.box_floor`): where that
+  floor's chatter leaves the effort limits the pair is skipped, and the Panda at 1 ms is back at
+  $\sigma = \gamma = 1/4$ (19.8x), the Z1 at $\sigma = 1$, $\gamma = 1/4$ (1.83x);
 - the bandwidth is the first $(\sigma, \gamma)$ of BANDWIDTHS whose settled torque tube, the model's torque
   along the reference and the start's holds $\pm$ (the uncertain plants' extra torque $+\ a$), and the
   first step $\hat g(q_0) \pm \Delta$ lie within the effort limits (`spec_writer.torque_fits`; the last pair
