@@ -162,3 +162,37 @@ def test_the_fallback_k_is_not_refuted_on_the_tube_it_writes(tmp_path, monkeypat
                              np.asarray(ctrl["c2"], float), np.asarray(ctrl["D"], float))
     assert np.all(k >= 1.25 / (1.0 + SETTLED) * need), (k, need)
     assert "warning: with this k" not in out.read_text(encoding="utf-8")
+
+
+def _numbers(text, key):
+    """The numbers of ``key = (a, b, …)`` or ``key = [a, b, …]`` in a check's line."""
+    import re
+
+    found = re.search(re.escape(key) + r" = [(\[]([^)\]]*)[)\]]", text)
+    return np.array([float(x) for x in found.group(1).split(",")])
+
+
+def test_the_checks_witness_is_the_imports_sampled_need_at_that_point(tmp_path, capsys):
+    """The floor is sampled with `tube_bounds.reaching_need`; psmc check refutes with its own enclosures'
+    value at its witness. Both must be the same quantity: with k = 1 on arm3's spec the check fails at a
+    point (q, q̇, the bodies' scales, u), and reaching_need at that one state, for the plant with those
+    scales, gives the check's W there (to rounding): over the spec's u box for every coordinate, and at the
+    printed u (the corner where the worst coordinate peaks) for the worst one."""
+    from psmc_cosim.design import tube_bounds
+
+    out = tmp_path / "a.toml"
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3", "--sampled-k"]) == 0
+    capsys.readouterr()
+    assert main(["check", "--plant", str(out), "--no-run", "--k", "1,1,1"]) == 1
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.strip().startswith("FAILS") and "reaching" in x)
+    q, qd, scale, u = (_numbers(line, key) for key in ("fails at q", "qd", "scale", "u"))
+    at = _numbers(line, "W at the estimate's point")
+    spec, robot = load(out), urdf.load(ARM3)
+    ctrl = spec.gains
+
+    def need(u_box):
+        return tube_bounds.reaching_need(robot, [scaled(robot, scale)], q[:, None], qd[:, None], u_box,
+                                         np.asarray(ctrl["c2"], float), np.asarray(ctrl["D"], float))
+    np.testing.assert_allclose(need(np.asarray(spec.ranges["u"], float)), at, rtol=1e-5)
+    worst = int(np.argmax(at))      # k = 1 for every coordinate
+    np.testing.assert_allclose(need(np.stack([u, u], axis=1))[worst], at[worst], rtol=1e-5)
