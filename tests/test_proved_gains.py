@@ -111,7 +111,7 @@ def test_an_unbounded_coordinate_keeps_the_sampled_k(monkeypatch):
     inputs = spec_writer.tube_inputs(data, robot, robot, tube_bounds.Uncertainty(), tube.Margins(), limits)
     spec_writer.choose_gains(data, inputs)
     settled = list(data["controller"]["k"])
-    sampled = tube_bounds.sampled_need(inputs, proved_gains.proof_box(data, inputs), data["controller"]["c2"],
+    sampled = tube_bounds.sampled_need(inputs, proved_gains.proof_box(data, inputs)[0], data["controller"]["c2"],
                                        data["controller"]["D"])
     fake = np.array([np.inf, 3.0 * sampled[1], 0.5 * sampled[2]])
     monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: fake)
@@ -196,3 +196,49 @@ def test_the_checks_witness_is_the_imports_sampled_need_at_that_point(tmp_path, 
     np.testing.assert_allclose(need(np.asarray(spec.ranges["u"], float)), at, rtol=1e-5)
     worst = int(np.argmax(at))      # k = 1 for every coordinate
     np.testing.assert_allclose(need(np.stack([u, u], axis=1))[worst], at[worst], rtol=1e-5)
+
+
+def _double_pendulum():
+    """example-robot-data's double pendulum (no effort limits) and --model-set lines for 1.2x link masses."""
+    import xml.etree.ElementTree as ET
+
+    import pinocchio as pin
+
+    path = (Path(pin.__file__).parents[4] / "share" / "example-robot-data" / "robots" / "double_pendulum_description"
+            / "urdf" / "double_pendulum.urdf")
+    root = ET.parse(path).getroot()
+    moving = {j.find("child").get("link") for j in root.iter("joint")}
+    sets = [x for link in root.iter("link") if link.get("name") in moving and link.find("inertial/mass") is not None
+            for x in ("--model-set", f"{link.get('name')}.mass={1.2 * float(link.find('inertial/mass').get('value'))!r}")]
+    return path, sets
+
+
+def test_a_box_whose_need_outgrows_k_is_skipped(tmp_path, capsys, monkeypatch):
+    """Without effort limits nothing stopped the first bandwidth pair: on the double pendulum (1.2x link
+    masses, 1 ms) the switching's step grew the need over the u box about 3x per round, the box never
+    settled, and the k written (5e5-1e6) was refuted by psmc check at a corner of its own box
+    (W >= 3.6 k). Such a pair is now skipped: the written k is not refuted by the check's own search
+    (the proof forced to fall back, so the k is the box floor's)."""
+    from psmc_cosim.design import proved_gains
+
+    monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: np.full(2, np.inf))
+    path, sets = _double_pendulum()
+    out = tmp_path / "dp.toml"
+    assert main(["plant", "import", str(path), "--out", str(out), *sets, "--step", "1e-3"]) == 0
+    assert proved_gains.UNCOVERED not in capsys.readouterr().err
+    main(["check", "--plant", str(out), "--no-run"])
+    reaching = next(line for line in capsys.readouterr().out.splitlines() if "reaching: k_i" in line)
+    assert "FAILS" not in reaching, reaching
+
+
+def test_no_pair_settles_warns(tmp_path, capsys, monkeypatch):
+    """When no pair's u box settles, the import says its k cannot cover its own box (stderr and header)."""
+    from psmc_cosim.design import proved_gains
+
+    monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: np.full(3, np.inf))
+    real = proved_gains.proof_box
+    monkeypatch.setattr(proved_gains, "proof_box", lambda data, inputs: (real(data, inputs)[0], False))
+    out = tmp_path / "a.toml"
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3"]) == 0
+    assert proved_gains.UNCOVERED in capsys.readouterr().err
+    assert "#   " + proved_gains.UNCOVERED in out.read_text(encoding="utf-8")

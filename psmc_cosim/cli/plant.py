@@ -127,9 +127,12 @@ def _sampled_lines(data, inputs):
     """`design.proved_gains.sampled_gains` (``--sampled-k``: the sampled rule, no proof); the header's line."""
     from ..design import gain_rule, proved_gains
 
-    proved_gains.sampled_gains(data, inputs)
+    _, covered = proved_gains.sampled_gains(data, inputs)
+    warned = [] if covered else [proved_gains.UNCOVERED]
+    for line in warned:
+        print(line, file=sys.stderr)
     return [f"k (--sampled-k): k_i = {gain_rule.K_MARGIN:g}*(the sampled reaching need W_i on the u box that holds k's own "
-            "chatter), a lower estimate of the supremum: no proved pass"]
+            "chatter), a lower estimate of the supremum: no proved pass"] + ["  " + line for line in warned]
 
 
 def _place(source, out):

@@ -47,7 +47,10 @@ dynamics and $\gamma$ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` i
   refuted (the Panda and the Z1 at 1 ms: its witness at a corner of the u box, W 1.8-2.1 times k), so the
   import writes no k below 1.25 times the sampled need over that box (`proved_gains.box_floor`): where that
   floor's chatter leaves the effort limits the pair is skipped, and the Panda at 1 ms is back at
-  $\sigma = \gamma = 1/4$ (19.8x), the Z1 at $\sigma = 1$, $\gamma = 1/4$ (1.83x);
+  $\sigma = \gamma = 1/4$ (19.8x), the Z1 at $\sigma = 1$, $\gamma = 1/4$ (1.83x). A pair whose box need does not
+  settle (`proved_gains.proof_box`: without effort limits nothing else stops it; the double pendulum at 1 ms
+  with 1.2x link masses grew W 3x a round and its k was refuted at $W \ge 3.6 k$) is skipped too, and
+  when no pair settles the import says so (`proved_gains.UNCOVERED`);
 - the bandwidth is the first $(\sigma, \gamma)$ of BANDWIDTHS whose settled torque tube, the model's torque
   along the reference and the start's holds $\pm$ (the uncertain plants' extra torque $+\ a$), and the
   first step $\hat g(q_0) \pm \Delta$ lie within the effort limits (`spec_writer.torque_fits`; the last pair

@@ -44,6 +44,10 @@ LOOSE = 10.0
 a bound that loose (the UR5's within 60 s: about 1000 times) would give a k whose chatter the plant cannot
 follow (measured: the UR5 at 1 ms diverged at t = 3.7 s with k up to 4.8e6), while a tight one is 1.6-2.9 times
 the sample on arm3."""
+UNCOVERED = ("warning: at every bandwidth pair the switching's step grows the reaching need over the u box as fast as k "
+             "grows (no fixed point): the k written does not cover the need over its own u box, so psmc check will "
+             "find the reaching condition failing; a smaller --step or the joints' effort limits let it settle")
+"""The import's warning when no pair's `proof_box` settled."""
 DEFAULT_BUDGET = 60.0
 """[s] of branch and bound for the proved pass (shared by the coordinates): on arm3 at 1 ms the proved
 W is 2.7-7x the sample at 15 s, 1.6-2.9x at 60 s (the tighter the bound, the smaller k)."""
@@ -59,6 +63,7 @@ class ProvedPass:
     k: list
     fits: bool
     budget: float
+    covered: bool = True      # whether the u box's need settled (`proof_box`): else the k cannot cover its own box
 
     def used(self):
         """(n,) bool: where the proved W sets k (finite and at most LOOSE times the sampled W)."""
@@ -89,6 +94,8 @@ class ProvedPass:
                        "--budget may prove it)")
         if not self.fits:
             out.append("warning: with this k the torque's chatter leaves the effort limits (the plant will clip it)")
+        if not self.covered:
+            out.append(UNCOVERED)
         return out
 
 
@@ -96,7 +103,8 @@ def proof_box(data, inputs):
     """The u box the proof is taken over: the one that holds the switching's step Δ of its own sampled
     need as a box (k = K_MARGIN·W(u box holding Δ(k)) from the settled k, to a fixed point within
     `spec_writer.FIXED_POINT` rounds), so that the proved k widens it little; the settled box when
-    that does not settle (the box's need grows as fast as k: the proof could not give a k that fits)."""
+    that does not settle (the box's need grows as fast as k: the proof could not give a k that fits).
+    Returns (box, whether it settled)."""
     ctrl, ranges = data["controller"], data["operating_range"]
     settled = np.asarray(ranges["u"], float)
     k = np.asarray(ctrl["k"], float)
@@ -104,8 +112,8 @@ def proof_box(data, inputs):
         box = u_tube(data, inputs, swing(inputs.estimate, ranges["q"], k, ctrl["sample_time"]))
         before, k = k, np.maximum(k, switching_gains(inputs.reaching(inputs, box, ctrl["c2"], ctrl["D"])))
         if np.all(k <= (1.0 + SETTLED) * before):
-            return box
-    return settled
+            return box, True
+    return settled, False
 
 
 def box_floor(data, inputs):
@@ -113,12 +121,12 @@ def box_floor(data, inputs):
     K_{\mathrm{MARGIN}} W_i^{\mathrm{sampled}})$, $W^{\mathrm{sampled}}$ the sampled need (``inputs.reaching``) over the
     `proof_box`, the u box that holds its own switching step: the set the spec writes and ``psmc check``
     takes its lower estimate over (module docstring). Returns (u box, $W^{\mathrm{sampled}}$, k, whether the
-    torque with k's chatter fits the effort limits)."""
+    torque with k's chatter fits the effort limits, whether the box settled: `proof_box`)."""
     ctrl = data["controller"]
-    u_box = proof_box(data, inputs)
+    u_box, settled = proof_box(data, inputs)
     sampled = np.asarray(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"]), float)
     k = np.maximum(np.asarray(ctrl["k"], float), switching_gains(sampled))
-    return u_box, sampled, k, fits_with(data, inputs, k)
+    return u_box, sampled, k, fits_with(data, inputs, k), settled
 
 
 def fits_with(data, inputs, k):
@@ -130,12 +138,13 @@ def fits_with(data, inputs, k):
 
 def floor_gains(data, inputs, start=0):
     """`spec_writer.choose_gains` from the pair ``start`` of `gain_rule.BANDWIDTHS` on, then the next pairs
-    until the `box_floor` fits the effort limits (the last pair otherwise): no proof can give a k below
-    that floor, so a pair where it does not fit is skipped without one. Returns (index, `box_floor`)."""
+    until the `box_floor` fits the effort limits and its box settled (the last pair otherwise): no proof can
+    give a k below that floor, and none covers a box whose need grows as fast as k, so such a pair is
+    skipped without a proof. Returns (index, `box_floor`)."""
     index = choose_gains(data, inputs, start)
     while True:
         floor = box_floor(data, inputs)
-        if floor[3] or index == len(BANDWIDTHS) - 1:
+        if (floor[3] and floor[4]) or index == len(BANDWIDTHS) - 1:
             return index, floor
         index = choose_gains(data, inputs, index + 1)
 
@@ -145,7 +154,7 @@ def prove_gains(data, inputs, budget=DEFAULT_BUDGET, floor=None):
     bound at the `proof_box`, where usable, and to the `box_floor` (``floor``; None: computed here)
     elsewhere (module docstring); set [operating_range] u to hold the new chatter. Returns the `ProvedPass`."""
     ctrl, ranges = data["controller"], data["operating_range"]
-    u_box, sampled, least, _ = box_floor(data, inputs) if floor is None else floor
+    u_box, sampled, least, _, covered = box_floor(data, inputs) if floor is None else floor
     unc = ProvedUncertainty(inputs.uncertainty.mass, inputs.uncertainty.payload)
     proved = np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],
                                            uncertainty=unc, budget=budget), float)
@@ -156,18 +165,18 @@ def prove_gains(data, inputs, budget=DEFAULT_BUDGET, floor=None):
     fits = fits_with(data, inputs, k)
     ctrl["k"] = [float(x) for x in k]
     ranges["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
-    return ProvedPass(list(data["q"]), sampled, proved, ctrl["k"], fits, budget)
+    return ProvedPass(list(data["q"]), sampled, proved, ctrl["k"], fits, budget, covered)
 
 
 def sampled_gains(data, inputs):
     """``--sampled-k``: `floor_gains` and its k, without a proof; [operating_range] u holds k's chatter.
-    Returns the k written."""
-    _, (_, _, k, _) = floor_gains(data, inputs)
+    Returns (the k written, whether its box settled: else the k cannot cover its own u box)."""
+    _, (_, _, k, _, covered) = floor_gains(data, inputs)
     ctrl = data["controller"]
     ctrl["k"] = [float(x) for x in k]
     step = swing(inputs.estimate, data["operating_range"]["q"], k, ctrl["sample_time"])
     data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
-    return ctrl["k"]
+    return ctrl["k"], covered
 
 
 def usable(proved, sampled):
