@@ -301,7 +301,7 @@ def solve(m, b, terms=6):
     e = matmul(y, ms).scale(-1.0) + np.eye(n)
     x0 = matmul(y, b.scale(s[:, :, None]))
     eh = e.hull()
-    bound, ok = _neumann(eh, x0.hull(), ok, terms)
+    bound, ok = neumann_bound(eh, x0.hull(), ok, terms)
     tail = iv.matmul(iv.matmul(eh, eh), bound)
     out = add_interval(x0 + matmul(e, x0), tail).scale(s[:, :, None])
     out.r = np.where(ok[:, None, None], out.r, np.inf)
@@ -329,7 +329,7 @@ def weighted_norm(e_abs, v):
     return np.max(up(prod / v), axis=-1)
 
 
-def _neumann(eh, x0, ok, terms):
+def neumann_bound(eh, x0, ok, terms):
     r"""(Interval ±X ⊇ (I − E)⁻¹·X₀ entrywise, whether $e = \|\hat E\|_v < 1$ proved I − E nonsingular), v the
     Perron weights of |Ê| (`perron_weights`): X = Σ_{k<K} |Ê|^k·|X₀| + e^K/(1 − e)·‖X₀‖_v·v per column (the
     Neumann series Σ E^k·X₀; K = ``terms``). From $|\hat E|\,v \le e\,v$: $|\hat E|^k x \le e^k \|x\|_v\,v$ for
