@@ -4,12 +4,11 @@ Imports the UR5 as ``bench_ur5.py --parts proof --proof-import sampled`` does (1
 its robot enclosures over the tube (12 state axes + 6 scale factors split), and for boxes of a fraction
 1/2, 1/4, 1/8, 1/16 of the range on every axis (``--boxes`` random ones inside the tube) prints the median
 of (upper bound of max_i W_i/k_i over the box) / (its upper bound at the box's centre) with the affine
-forms (`verdicts.affine`) and the quadratic ones (`verdicts.quadratic`), and the CPU ms per box of each.
+forms (`verdicts.affine`) and the quadratic ones (`verdicts.quadratic`, ``RobotEnclosures.order = 2``), and the CPU ms per box of each.
 """
 from __future__ import annotations
 
 import argparse
-import contextlib
 import sys
 import tempfile
 import time
@@ -24,21 +23,7 @@ from bench_codegen import CHAINS  # noqa: E402
 from bench_ur5 import MASSES, timed  # noqa: E402
 
 from psmc_cosim.plants.load import load  # noqa: E402
-from psmc_cosim.verdicts import quadratic, robot_enclosures, robot_mismatch  # noqa: E402
-
-
-@contextlib.contextmanager
-def forms(order):
-    """The robot enclosures computed on ``order``'s forms ("affine" as they are, or "quadratic")."""
-    if order == "affine":
-        yield
-        return
-    saved = robot_enclosures.affine, robot_enclosures.sup_over_u, robot_mismatch.affine
-    robot_enclosures.affine, robot_enclosures.sup_over_u, robot_mismatch.affine = quadratic, quadratic.sup_over_u, quadratic
-    try:
-        yield
-    finally:
-        robot_enclosures.affine, robot_enclosures.sup_over_u, robot_mismatch.affine = saved
+from psmc_cosim.verdicts import robot_enclosures  # noqa: E402
 
 
 def spec_and_gains(folder):
@@ -92,10 +77,10 @@ def main(argv=None):
         times = []
         for order in ("affine", "quadratic"):
             enc, _ = robot_enclosures.build(spec)
-            with forms(order):
-                start = time.process_time()
-                up = ratio(enc, c2, D, k, lo, hi)
-                times.append(1e3 * (time.process_time() - start) / len(lo))
+            enc.order = 1 if order == "affine" else 2
+            start = time.process_time()
+            up = ratio(enc, c2, D, k, lo, hi)
+            times.append(1e3 * (time.process_time() - start) / len(lo))
             row.append(f"{np.median(up / at):.3g}")
         print("| " + " | ".join(row + [f"{t:.1f}" for t in times] + [f"{np.min(up / floor):.3g}"]) + " |", flush=True)
 

@@ -35,7 +35,6 @@ bounds of W_i for the import's gain rule.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
@@ -44,9 +43,10 @@ from .. import intervals as iv
 from ..errors import PsmcError
 from ..robots import recordings
 from ..robots.tape import replay
-from . import affine, affine_definite, robot_mismatch
+from . import affine, affine_definite, quadratic, robot_mismatch
 from .corners import sup_over_u
 from .robot_mismatch import first_joint_invariant
+from .robot_box import MatrixFunction, RobotBox, as_form
 from .robot_uncertainty import NOMINAL, scale_box, stated_uncertainty
 
 SPLIT_SCALES = True
@@ -63,46 +63,12 @@ the UR5's tube (1.2x model masses, ±10 %) the median of max_i W_i/k_i's upper e
 on 64 random boxes of 1/16 of the range per axis, went from 2.61 to 1.40 (1/8: 9.0 -> 3.0), and with the
 curvature-aware sin/cos of `affine` to 1.33 (1/8: 2.67), at about 35 % more time per box (3.3 ms); the excess
 along q5 alone over its whole range from 203 to 22, then 5."""
+ORDER = 1
+"""The order of the forms the reaching products p', Q are computed on: 1, `affine` (the default), or 2, `quadratic`
+(their cross terms ε_e·ε_f kept; about 3x the time per box). On the UR5's tube, 16 random boxes of 1/2, 1/4, 1/8 of
+the range per axis, the median of max_i W_i/k_i's upper bound over its value at the centre went from 12.5, 2.72, 1.31
+to 3.64, 1.12, 1.03 (``benchmarks/bench_quadratic.py``)."""
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
-
-
-@dataclass
-class RobotBox:
-    """X = [lo, hi] over ``names`` (q…, qd…), U = operating_range.u ((n, 2) or None): what
-    `enclosures.Box` is for an expression spec (no t)."""
-    n: int
-    names: tuple
-    lo: np.ndarray
-    hi: np.ndarray
-    u: np.ndarray | None
-    scales: int = 0          # the bodies' scale factors α as coordinates after q̇ (split like the state)
-    has_t: bool = False
-
-    def split(self, x):
-        """{"q": [...], "qd": [...][, "scale": [...]]} of a point x of X."""
-        n = self.n
-        out = {"q": [float(v) for v in x[:n]], "qd": [float(v) for v in x[n:2 * n]]}
-        if self.scales:
-            out["scale"] = [float(v) for v in x[2 * n:2 * n + self.scales]]
-        return out
-
-
-class MatrixFunction:
-    """``fn(lo, hi)``: the Interval hull of a matrix's Affine form over boxes; ``fn.affine(lo, hi)``: the form
-    (what `affine_definite` takes); ``floor``: the least eigenvalue of every plant of the set is at least
-    ``floor`` times that of this matrix (`RobotEnclosures.nominal_plant_form`)."""
-
-    def __init__(self, form, floor=1.0):
-        self.affine, self.floor = form, floor
-
-    def __call__(self, lo, hi):
-        with affine.quiet():
-            return self.affine(lo, hi).hull()
-
-
-def _form(x, k, d):
-    """A replay's output as an Affine of K boxes (a recorded constant is exact)."""
-    return x if isinstance(x, affine.Affine) else affine.constant(x, k, d)
 
 
 class RobotEnclosures:
@@ -121,6 +87,7 @@ class RobotEnclosures:
         self._last = None
         self.mismatch = ONE_PROGRAM and robot_mismatch.same_kinematics(plant, estimate)
         self.values = (recordings.parameter_values(plant), recordings.parameter_values(estimate))
+        self.order, self.forms = ORDER, affine      # the reaching products' forms (`products`); the rest affine
 
     @property
     def n(self):
@@ -149,23 +116,23 @@ class RobotEnclosures:
     def _state(self, lo, hi):
         """(the state's Affine inputs (2n), their symbols' count, every symbol's count) of the boxes: the
         state's symbols first, then one per uncertain scale factor α_b (over its whole range, never split)."""
-        where = affine.symbols(lo, hi)
+        where = self.forms.symbols(lo, hi)
         state = {e: j for e, j in where.items() if e < 2 * self.n}
         extra = 0 if self.scales is None else int(np.sum(self.scales[1] > self.scales[0]))
-        return affine.inputs(lo, hi, range(2 * self.n), state), len(state), len(where) + extra
+        return self.forms.inputs(lo, hi, range(2 * self.n), state), len(state), len(where) + extra
 
     def _alphas(self, lo, hi, dx, dim):
         """The scale factors α_b as Affines of K boxes (symbols dx.. of dim), or None (the nominal plant):
         box coordinates (``box.scales``) or, unsplit, over their whole range (``scales``)."""
         n, k = self.n, lo.shape[0]
         if self.box.scales:
-            where = affine.symbols(lo, hi)
-            return affine.inputs(lo, hi, range(2 * n, 3 * n), {e: j for e, j in where.items() if e >= 2 * n}, dim)
+            where = self.forms.symbols(lo, hi)
+            return self.forms.inputs(lo, hi, range(2 * n, 3 * n), {e: j for e, j in where.items() if e >= 2 * n}, dim)
         if self.scales is None:
             return [None] * n
         alo, ahi = (np.broadcast_to(v, (k, n)) for v in self.scales)
         wide = np.flatnonzero(self.scales[1] > self.scales[0])
-        return affine.inputs(alo, ahi, range(n), {int(b): dx + j for j, b in enumerate(wide)}, dim)
+        return self.forms.inputs(alo, ahi, range(n), {int(b): dx + j for j, b in enumerate(wide)}, dim)
 
     def _replay(self, recording, lo, hi, names, inputs):
         """({output: Affine (K, …)}, the state's symbols' count, every symbol's count) of the recording's
@@ -181,8 +148,8 @@ class RobotEnclosures:
                 x, k = [v[first] for v in x], len(first)
             else:
                 first = None
-        out = replay(recording, recordings.inputs(**{inputs[0]: x[:n], inputs[1]: x[n:]}), affine.AFFINE_OPS, names)
-        out = {key: _form(v, k, dx) for key, v in out.items()}
+        out = replay(recording, recordings.inputs(**{inputs[0]: x[:n], inputs[1]: x[n:]}), self.forms.AFFINE_OPS, names)
+        out = {key: as_form(v, k, dx, self.forms) for key, v in out.items()}
         if first is not None:
             rows = np.asarray(inverse).reshape(-1)
             out = {key: v[rows] for key, v in out.items()}
@@ -196,11 +163,11 @@ class RobotEnclosures:
         if derivatives:
             names += [f"out->f[{i}]" for i in range(n)] + [f"out->df_dx2[{a}]" for a in range(n * n)]
         out, dx, dim = self._replay(recordings.plant_model(self.estimate), lo, hi, names, ("x1", "x2"))
-        mh = affine.stack([out[f"out->A[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
+        mh = self.forms.stack([out[f"out->A[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
         if not derivatives:
             return mh, None, None
-        fh = affine.stack([out[f"out->f[{i}]"] for i in range(n)], (n,)).pad(dim)
-        dfh = affine.stack([out[f"out->df_dx2[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
+        fh = self.forms.stack([out[f"out->f[{i}]"] for i in range(n)], (n,)).pad(dim)
+        dfh = self.forms.stack([out[f"out->df_dx2[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
         return mh, fh, dfh
 
     def _plant(self, lo, hi, bias=True):
@@ -213,12 +180,12 @@ class RobotEnclosures:
         scales = self._alphas(lo, hi, dx, dim)
         m = f = None
         for b in range(n):
-            mb = affine.stack([out[f"out->A{b}[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
-            fb = affine.stack([out[f"out->f{b}[{i}]"] for i in range(n)], (n,)).pad(dim) if bias else None
+            mb = self.forms.stack([out[f"out->A{b}[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
+            fb = self.forms.stack([out[f"out->f{b}[{i}]"] for i in range(n)], (n,)).pad(dim) if bias else None
             if scales[b] is not None:
                 s = scales[b]
-                mb = mb * affine.Affine(s.c[:, None, None], s.a[:, None, None, :], s.r[:, None, None])
-                fb = fb * affine.Affine(s.c[:, None], s.a[:, None, :], s.r[:, None]) if bias else None
+                mb = mb * self.forms.Affine(s.c[:, None, None], s.a[:, None, None, :], s.r[:, None, None])
+                fb = fb * self.forms.Affine(s.c[:, None], s.a[:, None, :], s.r[:, None]) if bias else None
             m = mb if m is None else m + mb
             f = fb if f is None else (f + fb if bias else None)
         return m, f
@@ -270,10 +237,15 @@ class RobotEnclosures:
             return tuple(x.hull() for x in self._model(*_boxes(lo, hi)))
 
     def products(self, lo, hi, c2, D, u_c):
-        """(p', Q) over the boxes as Affines: w = p' + Q·(u − u_c) (module docstring)."""
+        """(p', Q) over the boxes as forms of ``order`` (Affines or Quadratics): w = p' + Q·(u − u_c) (module
+        docstring); every other enclosure stays affine (`affine_definite` takes those)."""
         lo, hi = _boxes(lo, hi)
-        with affine.quiet():
-            return self._products(lo, hi, c2, D, u_c)
+        self.forms = quadratic if self.order == 2 else affine
+        try:
+            with affine.quiet():
+                return self._products(lo, hi, c2, D, u_c)
+        finally:
+            self.forms = affine
 
     def _products(self, lo, hi, c2, D, u_c):
         """d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + M⁻¹·ΔM·M̂⁻¹·(u − u_c), Δf = f − f̂, ΔM = M̂ − M: the
@@ -286,12 +258,12 @@ class RobotEnclosures:
         m, f = self._plant(lo, hi)
         dm = mh - m
         k, n = lo.shape[0], self.n
-        rhs = affine.columns([(fh + np.broadcast_to(u_c, (k, n)))[:, :, None], dm, dfh - np.diag(D)])
-        model = affine.solve(mh, rhs)                      # M̂⁻¹ of [f̂ + u_c | ΔM | ∂f̂/∂q̇ − D], one residual
-        accel, shift, amat = model[:, :, :1], affine.transpose(model[:, :, 1:n + 1]), model[:, :, n + 1:] + np.diag(c2)
-        plant = affine.solve(m, affine.columns([(f - fh)[:, :, None] + affine.matmul(dm, accel), shift]))
+        rhs = self.forms.columns([(fh + np.broadcast_to(u_c, (k, n)))[:, :, None], dm, dfh - np.diag(D)])
+        model = self.forms.solve(mh, rhs)                      # M̂⁻¹ of [f̂ + u_c | ΔM | ∂f̂/∂q̇ − D], one residual
+        accel, shift, amat = model[:, :, :1], self.forms.transpose(model[:, :, 1:n + 1]), model[:, :, n + 1:] + np.diag(c2)
+        plant = self.forms.solve(m, self.forms.columns([(f - fh)[:, :, None] + self.forms.matmul(dm, accel), shift]))
         a, g = plant[:, :, 0], plant[:, :, 1:]          # ΔM·M̂⁻¹ = (M̂⁻¹ΔM)ᵀ (both symmetric)
-        return affine.matvec(amat, a), affine.matmul(amat, g)
+        return self.forms.matvec(amat, a), self.forms.matmul(amat, g)
 
     def _products_one_program(self, lo, hi, c2, D, u_c):
         """`_products` with r = Δf + ΔM·â = (1 − κ)·u_c + τ_δ(â) and ΔM = (1 − κ)·M̂ + M_δ (`robot_mismatch`);
@@ -302,22 +274,22 @@ class RobotEnclosures:
         x, dx, dim = self._state(plo, phi)
         x = [v.pad(dim) for v in x]
         alphas = self._alphas(plo, phi, dx, dim)
-        tau_h, mh = robot_mismatch.replay_parametric(self.plant, x, robot_mismatch.own_parameters(self.values[1], None, k, dim))
-        m = robot_mismatch.replay_parametric(self.plant, x, robot_mismatch.own_parameters(self.values[0], alphas, k, dim),
-                                             torque=False)[1]
-        model = affine.solve(mh, affine.columns([(-tau_h + np.broadcast_to(u_c, (k, n)))[:, :, None], dfh - np.diag(D)]))
+        own = (robot_mismatch.own_parameters(v, a, k, dim, self.forms) for v, a in zip(self.values[::-1], (None, alphas)))
+        tau_h, mh = robot_mismatch.replay_parametric(self.plant, x, next(own), forms=self.forms)
+        m = robot_mismatch.replay_parametric(self.plant, x, next(own), torque=False, forms=self.forms)[1]
+        model = self.forms.solve(mh, self.forms.columns([(-tau_h + np.broadcast_to(u_c, (k, n)))[:, :, None], dfh - np.diag(D)]))
         accel, amat = model[:, :, 0], model[:, :, 1:] + np.diag(c2)          # â = M̂⁻¹(f̂ + u_c), f̂ = −τ̂(0)
         centre = np.ones((k, n)) if alphas[0] is None else np.stack([v.c for v in alphas], axis=1)
         kap = robot_mismatch.kappa(self.values[0], self.values[1], centre)
-        params = robot_mismatch.parameters(self.values[0], self.values[1], alphas, kap, dim)
-        tau, md = robot_mismatch.replay_parametric(self.plant, x, params, accel)
-        z = affine.solve(mh, md)                               # M̂⁻¹·M_δ
+        params = robot_mismatch.parameters(self.values[0], self.values[1], alphas, kap, dim, self.forms)
+        tau, md = robot_mismatch.replay_parametric(self.plant, x, params, accel, forms=self.forms)
+        z = self.forms.solve(mh, md)                               # M̂⁻¹·M_δ
         rest = (1.0 - kap)[:, None]
-        shift = affine.transpose(z) + rest[:, :, None] * np.eye(n)          # ΔM·M̂⁻¹ = (1 − κ)I + (M̂⁻¹M_δ)ᵀ
-        rhs = tau + affine.Affine(*robot_mismatch.exact_rows(u_c, k, dim)).scale(rest)
-        plant = affine.solve(m, affine.columns([rhs[:, :, None], shift]))
+        shift = self.forms.transpose(z) + rest[:, :, None] * np.eye(n)          # ΔM·M̂⁻¹ = (1 − κ)I + (M̂⁻¹M_δ)ᵀ
+        rhs = tau + self.forms.Affine(*robot_mismatch.exact_rows(u_c, k, dim)).scale(rest)
+        plant = self.forms.solve(m, self.forms.columns([rhs[:, :, None], shift]))
         a, g = plant[:, :, 0], plant[:, :, 1:]
-        return affine.matvec(amat, a), affine.matmul(amat, g)
+        return self.forms.matvec(amat, a), self.forms.matmul(amat, g)
 
     def reaching_terms(self, c2, D):
         """("affine", p, Q, w): w = p(x) + Q(x)·u; p, Q over boxes as Intervals, and w(lo, hi) -> Interval
@@ -336,8 +308,9 @@ class RobotEnclosures:
                 return last[2]
             p, q = self.products(lo, hi, c2, D, u_c)
             with affine.quiet():
-                offset = p - affine.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
-                box_w, centre_w = sup_over_u(p, q, u - u_c[:, None], len(affine.symbols(*self.pin(lo, hi))), at_centres=True)
+                forms, corners = (quadratic, quadratic.sup_over_u) if self.order == 2 else (affine, sup_over_u)
+                offset = p - forms.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
+                box_w, centre_w = corners(p, q, u - u_c[:, None], len(affine.symbols(*self.pin(lo, hi))), at_centres=True)
             out = (offset.hull(), q.hull(), box_w)
             self._last = (lo, hi, out)
             centres["last"] = (0.5 * np.asarray(lo, float) + 0.5 * np.asarray(hi, float), centre_w)

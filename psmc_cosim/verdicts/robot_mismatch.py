@@ -36,11 +36,11 @@ def kappa(plant_values, model_values, alpha_centre):
     return np.round(raw * 2.0 ** 20) / 2.0 ** 20
 
 
-def parameters(plant_values, model_values, alphas, kap, d):
+def parameters(plant_values, model_values, alphas, kap, d, forms=affine):
     """δ_b = κ·π̂_b − α_b·π_b as Affines (K,) with d symbols: per body the 13 inputs of `recordings.parametric`
     (``alphas[b]`` an Affine of α_b, or None: α_b = 1)."""
     k = kap.shape[0]
-    kap_form, one = affine.Affine(*_exact(kap, k, d)), affine.Affine(*_exact(1.0, k, d))
+    kap_form, one = forms.Affine(*_exact(kap, k, d)), forms.Affine(*_exact(1.0, k, d))
     out = []
     for b, (pi, pih) in enumerate(zip(plant_values, model_values)):
         alpha = one if alphas[b] is None else alphas[b]
@@ -48,15 +48,15 @@ def parameters(plant_values, model_values, alphas, kap, d):
     return out
 
 
-def own_parameters(values, alphas, k, d):
+def own_parameters(values, alphas, k, d, forms=affine):
     """Per body the 13 inputs of `recordings.parametric` as Affines (K,) with d symbols: the floats ``values``
     exact (``alphas`` None), or times α_b (``alphas[b]`` an Affine, or None: α_b = 1)."""
-    one = affine.Affine(*_exact(1.0, k, d))
+    one = forms.Affine(*_exact(1.0, k, d))
     return [[(one if alphas is None or alphas[b] is None else alphas[b]).scale(np.full(k, float(x))) for x in row]
             for b, row in enumerate(values)]
 
 
-def replay_parametric(chain, x, params, accel=None, torque=True):
+def replay_parametric(chain, x, params, accel=None, torque=True, forms=affine):
     """(τ(q̈) (K, n) or None, M (K, n, n)) as Affines: `recordings.parametric` of ``chain`` (the plant's; the model's
     kinematics are the same) on the state's forms ``x`` (2n), the parameters ``params`` and q̈ = ``accel``
     (K, n; None: 0), τ only with ``torque``. The model's M̂ and f̂ = −τ(0), the plant's M(α) and the error's
@@ -64,16 +64,16 @@ def replay_parametric(chain, x, params, accel=None, torque=True):
     functions enclosed (a recording with the chain's constants folded in would round them otherwise)."""
     n = chain.n
     k, d = x[0].c.shape[0], x[0].d
-    qdd = [affine.Affine(*_exact(0.0, k, d)) for _ in range(n)] if accel is None else [accel[:, i] for i in range(n)]
+    qdd = [forms.Affine(*_exact(0.0, k, d)) for _ in range(n)] if accel is None else [accel[:, i] for i in range(n)]
     inputs = recordings.inputs(q=x[:n], qd=x[n:], qdd=qdd)
     inputs.update({f"p{b}[{j}]": v for b, row in enumerate(params) for j, v in enumerate(row)})
     names = ([f"tau[{i}]" for i in range(n)] if torque else []) + [f"out->A[{a}]" for a in range(n * n)]
-    out = replay(recordings.parametric(chain), inputs, affine.AFFINE_OPS, names)
+    out = replay(recordings.parametric(chain), inputs, forms.AFFINE_OPS, names)
 
     def form(v):
-        return v if isinstance(v, affine.Affine) else affine.Affine(*_exact(v, k, d))
-    tau = affine.stack([form(out[f"tau[{i}]"]) for i in range(n)], (n,)) if torque else None
-    m = affine.stack([form(out[f"out->A[{a}]"]) for a in range(n * n)], (n, n))
+        return v if isinstance(v, forms.Affine) else forms.Affine(*_exact(v, k, d))
+    tau = forms.stack([form(out[f"tau[{i}]"]) for i in range(n)], (n,)) if torque else None
+    m = forms.stack([form(out[f"out->A[{a}]"]) for a in range(n * n)], (n, n))
     return tau, m
 
 
