@@ -8,7 +8,7 @@ claims) and a small ``psmc tune`` of the surface gains. ``--export`` adds ``psmc
 five platforms: about 12 minutes) and runs its container FMU with fmpy. ``--parts proof`` is the
 6-joint proof figure of issue 29 "Speed": the 1 ms import (``--proof-import sampled`` skips its proved
 pass) then ``psmc check --plant --no-run --budget B`` for each ``--proof-budgets`` B, with the reaching
-line's verdict, its bound on max_i W_i/k_i and the CPU seconds. Prints the tables; with
+line's verdict, its bound on max_i W_i/k_i and the CPU seconds (``--proof-order 2``: on quadratic forms). Prints the tables; with
 ``--markdown DIR`` writes them as DIR/ur5.md, ur5_report.md (and ur5_tune.md) for the guide.
 """
 from __future__ import annotations
@@ -225,6 +225,8 @@ def main(argv=None):
     parser.add_argument("--trials", type=int, default=8, help="tune trials (default 8)")
     parser.add_argument("--platforms", default="x86_64-linux", help="export: the binaries (default x86_64-linux)")
     parser.add_argument("--proof-budgets", default="60,300", help="proof: psmc check --budget values (default 60,300)")
+    parser.add_argument("--proof-order", type=int, choices=(1, 2), default=1,
+                        help="proof: the order of the reaching forms (robot_enclosures.ORDER; default 1, affine)")
     parser.add_argument("--proof-import", choices=("default", "sampled"), default="default",
                         help="proof: the import's k from its proved pass (default) or --sampled-k")
     add_option(parser)
@@ -255,6 +257,8 @@ def main(argv=None):
         if "proof" in parts:
             header = ["--budget [s]", "reaching", "bound of max W_i/k_i", "estimate", "boxes", "CPU [s]"]
             budgets = [float(b) for b in args.proof_budgets.split(",")]
+            from psmc_cosim.verdicts import robot_enclosures
+            robot_enclosures.ORDER = args.proof_order
             print(table(header, proof_rows(folder, budgets, args.proof_import == "sampled")))
         if "export" in parts:
             export, seconds = export_rows(folder, args.platforms)
