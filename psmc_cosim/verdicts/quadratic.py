@@ -46,16 +46,19 @@ def _abs1(a):
 
 
 def _abs2(q):
-    return np.add.reduce(np.add.reduce(np.abs(q), axis=-1), axis=-1)
+    return np.add.reduce(np.abs(q).reshape(q.shape[:-2] + (-1,)), axis=-1)
 
 
 class Quadratic:
-    """c + a·ε + εᵀqε + [−r, r] over K boxes (module docstring); ``q`` None is zero."""
-    __slots__ = ("c", "a", "q", "r")
+    """c + a·ε + εᵀqε + [−r, r] over K boxes (module docstring); ``q`` None is zero. Σ|a| and Σ|q| are computed
+    once (``s``, ``qs``)."""
+    __slots__ = ("c", "a", "q", "r", "_s", "_qs")
 
     def __init__(self, c, a, r, q=None):
-        self.c, self.a, self.r = c, a, r
-        self.q = np.zeros(np.shape(a) + (np.shape(a)[-1],)) if q is None else q
+        self.c, self.a, self.r, self._s, self._qs = c, a, r, None, None
+        if q is None:
+            q, self._qs = np.zeros(np.shape(a) + (np.shape(a)[-1],)), np.zeros(np.shape(c))
+        self.q = q
 
     @property
     def d(self):
@@ -63,21 +66,29 @@ class Quadratic:
 
     @property
     def s(self):
-        return _abs1(self.a)
+        if self._s is None:
+            self._s = _abs1(self.a)
+        return self._s
 
     @property
     def qs(self):
-        return _abs2(self.q)
+        if self._qs is None:
+            self._qs = _abs2(self.q)
+        return self._qs
 
     def _add(self, o, sign):
+        """x ± y; each float's rounding is at most u times its magnitude, which the operands' magnitudes bound
+        (|a_x ± a_y| ≤ |a_x| + |a_y| entrywise): 2u·(|c| + S_x + S_y + A_x + A_y) bounds them all."""
         if isinstance(o, Quadratic):
             c, a, q = self.c + sign * o.c, self.a + sign * o.a, self.q + sign * o.q
-            r = self.r + o.r + 2 * U * (np.abs(c) + _abs1(a) + _abs2(q))
+            r = self.r + o.r + 2 * U * (np.abs(c) + self.s + o.s + self.qs + o.qs)
             return Quadratic(c, a, _inflate(r, self.d), q)
         c = self.c + sign * np.asarray(o, float)
         r = self.r + 2 * U * np.abs(c)
-        return Quadratic(c, np.broadcast_to(self.a, c.shape + (self.d,)), _inflate(r, self.d),
-                         np.broadcast_to(self.q, c.shape + (self.d, self.d)))
+        out = Quadratic(c, np.broadcast_to(self.a, c.shape + (self.d,)), _inflate(r, self.d),
+                        np.broadcast_to(self.q, c.shape + (self.d, self.d)))
+        out._s, out._qs = np.broadcast_to(self.s, c.shape), np.broadcast_to(self.qs, c.shape)
+        return out
 
     def __add__(self, o):
         return self._add(o, 1.0)
@@ -91,7 +102,9 @@ class Quadratic:
         return (-self)._add(o, 1.0)
 
     def __neg__(self):
-        return Quadratic(-self.c, -self.a, self.r, -self.q)
+        out = Quadratic(-self.c, -self.a, self.r, -self.q)
+        out._s, out._qs = self._s, self._qs
+        return out
 
     def __mul__(self, o):
         if not isinstance(o, Quadratic):
@@ -109,13 +122,17 @@ class Quadratic:
     def scale(self, k):
         k = np.asarray(k, float)
         c, a, q = k * self.c, k[..., None] * self.a, k[..., None, None] * self.q
-        r = np.abs(k) * self.r + 2 * U * (np.abs(c) + _abs1(a) + _abs2(q))
+        mag = np.abs(k)
+        r = mag * self.r + 2 * U * (np.abs(c) + mag * (self.s + self.qs))
         return Quadratic(c, a, _inflate(r, self.d), q)
 
     def __getitem__(self, index):
         index = index if isinstance(index, tuple) else (index,)
-        return Quadratic(self.c[index], self.a[index + (slice(None),)], self.r[index],
-                         self.q[index + (slice(None), slice(None))])
+        out = Quadratic(self.c[index], self.a[index + (slice(None),)], self.r[index],
+                        self.q[index + (slice(None), slice(None))])
+        out._s = None if self._s is None else self._s[index]
+        out._qs = None if self._qs is None else self._qs[index]
+        return out
 
     def pad(self, d):
         """The same form with d symbols (the new trailing ones with zero coefficients)."""
