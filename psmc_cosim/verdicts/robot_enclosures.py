@@ -68,6 +68,7 @@ ORDER = 1
 (their cross terms ε_e·ε_f kept; about 3x the time per box). On the UR5's tube, 16 random boxes of 1/2, 1/4, 1/8 of
 the range per axis, the median of max_i W_i/k_i's upper bound over its value at the centre went from 12.5, 2.72, 1.31
 to 3.64, 1.12, 1.03 (``benchmarks/bench_quadratic.py``)."""
+CHUNK = 64            # boxes per batch of the quadratic forms (their arrays of d² per entry stay in cache)
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
 
 
@@ -291,6 +292,16 @@ class RobotEnclosures:
         a, g = plant[:, :, 0], plant[:, :, 1:]
         return self.forms.matvec(amat, a), self.forms.matmul(amat, g)
 
+    def _terms(self, lo, hi, c2, D, u_c):
+        """(p, Q, sup_U |w_i| over each box, the same at each box's centre) as Intervals of the boxes (`reaching_terms`)."""
+        u = self.box.u
+        p, q = self.products(lo, hi, c2, D, u_c)
+        with affine.quiet():
+            forms, corners = (quadratic, quadratic.sup_over_u) if self.order == 2 else (affine, sup_over_u)
+            offset = p - forms.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
+            box_w, centre_w = corners(p, q, u - u_c[:, None], len(affine.symbols(*self.pin(lo, hi))), at_centres=True)
+        return offset.hull(), q.hull(), box_w, centre_w
+
     def reaching_terms(self, c2, D):
         """("affine", p, Q, w): w = p(x) + Q(x)·u; p, Q over boxes as Intervals, and w(lo, hi) -> Interval
         (K, n) of sup_U |w_i| over each box, from the affine forms of p and Q together (`sup_over_u`).
@@ -306,12 +317,11 @@ class RobotEnclosures:
             last = self._last
             if last is not None and last[0] is lo and last[1] is hi:
                 return last[2]
-            p, q = self.products(lo, hi, c2, D, u_c)
-            with affine.quiet():
-                forms, corners = (quadratic, quadratic.sup_over_u) if self.order == 2 else (affine, sup_over_u)
-                offset = p - forms.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
-                box_w, centre_w = corners(p, q, u - u_c[:, None], len(affine.symbols(*self.pin(lo, hi))), at_centres=True)
-            out = (offset.hull(), q.hull(), box_w)
+            step = CHUNK if self.order == 2 else max(len(lo), 1)  # the quadratic forms' arrays: d² per entry
+            parts = [self._terms(lo[j:j + step], hi[j:j + step], c2, D, u_c) for j in range(0, len(lo), step)]
+            *out, centre_w = (iv.Interval(np.concatenate([x[i].lo for x in parts]), np.concatenate([x[i].hi for x in parts]))
+                              for i in range(4))
+            out = tuple(out)
             self._last = (lo, hi, out)
             centres["last"] = (0.5 * np.asarray(lo, float) + 0.5 * np.asarray(hi, float), centre_w)
             return out
