@@ -5,6 +5,8 @@ its robot enclosures over the tube (12 state axes + 6 scale factors split), and 
 1/2, 1/4, 1/8, 1/16 of the range on every axis (``--boxes`` random ones inside the tube) prints the median
 of (upper bound of max_i W_i/k_i over the box) / (its upper bound at the box's centre) with the affine
 forms (`verdicts.affine`) and the quadratic ones (`verdicts.quadratic`, ``RobotEnclosures.order = 2``), and the CPU ms per box of each.
+``--robots``: instead, ``psmc check --plant --no-run`` of the default import of arm3 (tests/robots/arm3.urdf, link3's
+mass 1.08 kg in the model) and of the double pendulum (model masses 1.2x) at ORDER 1 and 2: the reaching line and CPU s.
 """
 from __future__ import annotations
 
@@ -56,11 +58,50 @@ def boxes(box, fraction, count, rng):
     return lo, lo + width
 
 
+def robot_rows(folder):
+    """[robot, order, the reaching line's verdict and bound, CPU s of psmc check] for arm3 and the double pendulum."""
+    import re
+
+    from bench_codegen import CHAINS as chains
+
+    arm3 = Path(__file__).resolve().parents[1] / "tests" / "robots" / "arm3.urdf"
+    pendulum = Path(chains["UR5 (6)"]).parents[2] / "double_pendulum_description" / "urdf" / "double_pendulum.urdf"
+    rows = []
+    for name, path, sets in (("arm3", arm3, ["--model-set", "link3.mass=1.08"]), ("double pendulum", pendulum, [])):
+        spec = Path(folder) / f"{name.replace(' ', '_')}.toml"
+        if name == "double pendulum":
+            import xml.etree.ElementTree as ET
+            root = ET.parse(path).getroot()
+            moving = {j.find("child").get("link") for j in root.iter("joint")}
+            masses = {link.get("name"): float(link.find("inertial/mass").get("value")) for link in root.iter("link")
+                      if link.get("name") in moving and link.find("inertial/mass") is not None}
+            sets = [x for link, m in masses.items() for x in ("--model-set", f"{link}.mass={1.2 * m!r}")]
+        code, _, _ = timed(["plant", "import", path, "--out", spec, *sets, "--step", "1e-3"])
+        assert code == 0, f"psmc plant import {name} exited {code}"
+        for order in (1, 2):
+            robot_enclosures.ORDER = order
+            start = time.process_time()
+            _, text, _ = timed(["check", "--plant", spec, "--no-run"])
+            cpu = time.process_time() - start
+            line = next(x for x in text.splitlines() if "reaching" in x and "proved" in x.lower())
+            bound = re.search(r"(≤ [-\d.e+]+ < 1|between [-\d.e+]+ and [-\d.e+]+)", line)
+            rows.append([name, str(order), line.split()[0] + (f" ({bound.group(1)})" if bound else ""), f"{cpu:.1f}"])
+        robot_enclosures.ORDER = 1
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--boxes", type=int, default=16)
     ap.add_argument("--fractions", default="2,4,8,16")
+    ap.add_argument("--robots", action="store_true")
     args = ap.parse_args(argv)
+    if args.robots:
+        with tempfile.TemporaryDirectory() as tmp:
+            print("| robot | order | reaching | CPU s |\n|---|---|---|---|")
+            for row in robot_rows(tmp):
+                print("| " + " | ".join(row) + " |", flush=True)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         spec, c2, k, D = spec_and_gains(tmp)
     rng = np.random.default_rng(1)

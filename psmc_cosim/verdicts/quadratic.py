@@ -19,8 +19,11 @@ S = Σ|a|, A = Σ|q| (so |L| ≤ S, |P| ≤ A), T = |c| + S + A:
 * M⁻¹·B (`solve`): as `affine.solve` with one more Neumann term, X = X₀ + E·(X₀ + E·X₀) + E³·X, so the
   interval tail is third order.
 
-The bound over the box (`Quadratic.hull`) treats each symbol's own terms a_e·ε_e + q_ee·ε_e² exactly (the
-range of a parabola over [−1, 1]) and the cross terms ε_e·ε_f (e ≠ f) by Σ_{e<f}|q_ef + q_fe|.
+The bound over the box (`Quadratic.hull`): the symbols the form is monotone in over the whole box
+(|a_e| > Σ_f |q_ef + q_fe|) are pinned at the face where the maximum (minimum) is, which is exact; the others'
+own terms a_e·ε_e + q_ee·ε_e² exactly (the range of a parabola over [−1, 1]) and their cross terms ε_e·ε_f
+(e ≠ f) by Σ_{e<f}|q_ef + q_fe|. Without the pinning, the cross terms' bound is itself a second-order excess
+(on sin(xy + x)·cos y + x²y it left the relative excess linear in the width, as the affine form's).
 
 Rounding as in `affine`: each operation adds 2u times the magnitudes of the products summed into
 its floats (at most 2u·T_x·T_y for a product) to r, and every r is multiplied by 1 + (d² + 24)·2u and
