@@ -102,14 +102,20 @@ def main(argv=None):
             for row in robot_rows(tmp):
                 print("| " + " | ".join(row) + " |", flush=True)
         return
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp:       # the spec's file stays: its header states the uncertainty
         spec, c2, k, D = spec_and_gains(tmp)
+        table(spec, c2, k, D, args)
+
+
+def table(spec, c2, k, D, args):
+    """The ratios' table (module docstring)."""
     rng = np.random.default_rng(1)
-    print("| width | first-order ratio (median) | second-order ratio (median) | ms/box first | ms/box second "
+    print("| width | first-order ratio: median (max) | second-order ratio: median (max) | ms/box first | ms/box second "
           "| min second-order bound / sampled value |")
     print("|---|---|---|---|---|---|")
     for frac in (1.0 / float(x) for x in args.fractions.split(",")):
         enc, _ = robot_enclosures.build(spec)
+        assert enc.box.scales, "the spec states no uncertainty"
         lo, hi = boxes(enc.box, frac, args.boxes, rng)
         mid = 0.5 * lo + 0.5 * hi
         at = ratio(enc, c2, D, k, mid, mid)
@@ -122,7 +128,7 @@ def main(argv=None):
             start = time.process_time()
             up = ratio(enc, c2, D, k, lo, hi)
             times.append(1e3 * (time.process_time() - start) / len(lo))
-            row.append(f"{np.median(up / at):.3g}")
+            row.append(f"{np.median(up / at):.3g} (max {np.max(up / at):.3g})")
         print("| " + " | ".join(row + [f"{t:.1f}" for t in times] + [f"{np.min(up / floor):.3g}"]) + " |", flush=True)
 
 

@@ -65,9 +65,12 @@ curvature-aware sin/cos of `affine` to 1.33 (1/8: 2.67), at about 35 % more time
 along q5 alone over its whole range from 203 to 22, then 5."""
 ORDER = 1
 """The order of the forms the reaching products p', Q are computed on: 1, `affine` (the default), or 2, `quadratic`
-(their cross terms ε_e·ε_f kept; about 3x the time per box). On the UR5's tube, 16 random boxes of 1/2, 1/4, 1/8 of
-the range per axis, the median of max_i W_i/k_i's upper bound over its value at the centre went from 12.5, 2.72, 1.31
-to 3.64, 1.12, 1.03 (``benchmarks/bench_quadratic.py``)."""
+(their cross terms ε_e·ε_f kept). On the UR5's tube (1.2x model masses, ±10 %: 18 axes), 32 random boxes of 1/2,
+1/4, 1/8, 1/16 of the range per axis, the median of max_i W_i/k_i's upper bound over its value at the centre goes
+from 126, 10.8, 2.72, 1.33 to 28.5, 2.74, 1.19, 1.06, at 4.6x the time per box (``benchmarks/bench_quadratic.py``).
+In the branch and bound that does not pay: after 60 s CPU the bound is 446 at order 2 (2047 boxes) against 281 at
+order 1 (26623 boxes; 426 at 2047), after 300 s 364 against 198. Boxes wide along at most one axis (the split
+rule's overshoot probes) are enclosed at order 1 (at order 2 the bound after 60 s was 570)."""
 CHUNK = 64            # boxes per batch of the quadratic forms (their arrays of d² per entry stay in cache)
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
 
@@ -318,7 +321,13 @@ class RobotEnclosures:
             if last is not None and last[0] is lo and last[1] is hi:
                 return last[2]
             step = CHUNK if self.order == 2 else max(len(lo), 1)  # the quadratic forms' arrays: d² per entry
-            parts = [self._terms(lo[j:j + step], hi[j:j + step], c2, D, u_c) for j in range(0, len(lo), step)]
+            saved = self.order                                      # probes wide along one axis: order 1 (ORDER)
+            if np.all(np.sum(np.atleast_2d(hi) > np.atleast_2d(lo), axis=1) <= 1):
+                self.order = 1
+            try:
+                parts = [self._terms(lo[j:j + step], hi[j:j + step], c2, D, u_c) for j in range(0, len(lo), step)]
+            finally:
+                self.order = saved
             *out, centre_w = (iv.Interval(np.concatenate([x[i].lo for x in parts]), np.concatenate([x[i].hi for x in parts]))
                               for i in range(4))
             out = tuple(out)
