@@ -7,6 +7,19 @@ of (upper bound of max_i W_i/k_i over the box) / (its upper bound at the box's c
 forms (`verdicts.affine`) and the quadratic ones (`verdicts.quadratic`, ``RobotEnclosures.order = 2``), and the CPU ms per box of each.
 ``--robots``: instead, ``psmc check --plant --no-run`` of the default import of arm3 (tests/robots/arm3.urdf, link3's
 mass 1.08 kg in the model) and of the double pendulum (model masses 1.2x) at ORDER 1 and 2: the reaching line and CPU s.
+
+Measured (Dec 2026, 32 boxes; ratio: median (max); ms per box):
+
+| width | first order | second order | ms first | ms second |
+|---|---|---|---|---|
+| 1/2 | 126 (216) | 28.5 (44.3) | 5.4 | 25.3 |
+| 1/4 | 10.8 (20.1) | 2.74 (4.26) | 5.4 | 24.7 |
+| 1/8 | 2.72 (3.46) | 1.19 (1.30) | 5.1 | 23.4 |
+| 1/16 | 1.33 (1.52) | 1.06 (1.08) | 5.2 | 24.0 |
+
+The branch and bound (``bench_ur5.py --parts proof --proof-import sampled --proof-order 1|2``) after 60 s CPU:
+281 at order 1 (26623 boxes; 426 after 2047), 446 at order 2 (2047 boxes; 570 with the overshoot probes at
+order 2 too); after 300 s 198 (ur5proof's figure) against 364 (11263 boxes).
 """
 from __future__ import annotations
 

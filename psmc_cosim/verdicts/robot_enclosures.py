@@ -64,13 +64,10 @@ on 64 random boxes of 1/16 of the range per axis, went from 2.61 to 1.40 (1/8: 9
 curvature-aware sin/cos of `affine` to 1.33 (1/8: 2.67), at about 35 % more time per box (3.3 ms); the excess
 along q5 alone over its whole range from 203 to 22, then 5."""
 ORDER = 1
-"""The order of the forms the reaching products p', Q are computed on: 1, `affine` (the default), or 2, `quadratic`
-(their cross terms ε_e·ε_f kept). On the UR5's tube (1.2x model masses, ±10 %: 18 axes), 32 random boxes of 1/2,
-1/4, 1/8, 1/16 of the range per axis, the median of max_i W_i/k_i's upper bound over its value at the centre goes
-from 126, 10.8, 2.72, 1.33 to 28.5, 2.74, 1.19, 1.06, at 4.6x the time per box (``benchmarks/bench_quadratic.py``).
-In the branch and bound that does not pay: after 60 s CPU the bound is 446 at order 2 (2047 boxes) against 281 at
-order 1 (26623 boxes; 426 at 2047), after 300 s 364 against 198. Boxes wide along at most one axis (the split
-rule's overshoot probes) are enclosed at order 1 (at order 2 the bound after 60 s was 570)."""
+"""The order of the reaching products' forms: 1, `affine` (the default), or 2, `quadratic` (the cross terms ε_e·ε_f
+kept: on the UR5's tube 4x less excess per box of 1/4 of the range, at 4.6x the time; in the branch and bound
+after 60 s CPU 446 against 281: ``benchmarks/bench_quadratic.py`` has the figures). Probes wide along one axis
+(the split rule's) stay at order 1."""
 CHUNK = 64            # boxes per batch of the quadratic forms (their arrays of d² per entry stay in cache)
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
 
