@@ -96,9 +96,12 @@ def robot_rows(folder):
             start = time.process_time()
             _, text, _ = timed(["check", "--plant", spec, "--no-run"])
             cpu = time.process_time() - start
-            line = next(x for x in text.splitlines() if "reaching" in x and "proved" in x.lower())
+            lines = text.strip().splitlines() or ["(no output)"]
+            line = next((x for x in lines if "reaching" in x and "proved" in x.lower()), lines[-1])
             bound = re.search(r"(≤ [-\d.e+]+ < 1|between [-\d.e+]+ and [-\d.e+]+)", line)
-            rows.append([name, str(order), line.split()[0] + (f" ({bound.group(1)})" if bound else ""), f"{cpu:.1f}"])
+            row = [name, str(order), line.strip()[:60] + (f" ({bound.group(1)})" if bound else ""), f"{cpu:.1f}"]
+            print("| " + " | ".join(row) + " |", flush=True)
+            rows.append(row)
         robot_enclosures.ORDER = 1
     return rows
 
@@ -112,8 +115,7 @@ def main(argv=None):
     if args.robots:
         with tempfile.TemporaryDirectory() as tmp:
             print("| robot | order | reaching | CPU s |\n|---|---|---|---|")
-            for row in robot_rows(tmp):
-                print("| " + " | ".join(row) + " |", flush=True)
+            robot_rows(tmp)
         return
     with tempfile.TemporaryDirectory() as tmp:       # the spec's file stays: its header states the uncertainty
         spec, c2, k, D = spec_and_gains(tmp)

@@ -238,8 +238,7 @@ class RobotEnclosures:
             return tuple(x.hull() for x in self._model(*_boxes(lo, hi)))
 
     def products(self, lo, hi, c2, D, u_c):
-        """(p', Q) over the boxes as forms of ``order`` (Affines or Quadratics): w = p' + Q·(u − u_c) (module
-        docstring); every other enclosure stays affine (`affine_definite` takes those)."""
+        """(p', Q) over the boxes as forms of ``order``: w = p' + Q·(u − u_c) (module docstring); the rest stays affine."""
         lo, hi = _boxes(lo, hi)
         self.forms = quadratic if self.order == 2 else affine
         try:
@@ -325,10 +324,8 @@ class RobotEnclosures:
                 parts = [self._terms(lo[j:j + step], hi[j:j + step], c2, D, u_c) for j in range(0, len(lo), step)]
             finally:
                 self.order = saved
-            *out, centre_w = (iv.Interval(np.concatenate([x[i].lo for x in parts]), np.concatenate([x[i].hi for x in parts]))
-                              for i in range(4))
-            out = tuple(out)
-            self._last = (lo, hi, out)
+            *out, centre_w = (iv.Interval(*(np.concatenate([getattr(x[i], e) for x in parts]) for e in ("lo", "hi"))) for i in range(4))
+            self._last = (lo, hi, out := tuple(out))
             centres["last"] = (0.5 * np.asarray(lo, float) + 0.5 * np.asarray(hi, float), centre_w)
             return out
 
