@@ -315,7 +315,7 @@ class RobotEnclosures:
             if last is not None and last[0] is lo and last[1] is hi:
                 return last[2]
             step = CHUNK if self.order == 2 else max(len(lo), 1)  # the quadratic forms' arrays: d² per entry
-            saved = self.order                                      # probes wide along one axis: order 1 (ORDER)
+            saved = self.order                                      # the split rule's probes (one wide axis) at order 1 (bench_quadratic)
             if np.all(np.sum(np.atleast_2d(hi) > np.atleast_2d(lo), axis=1) <= 1):
                 self.order = 1
             try:
