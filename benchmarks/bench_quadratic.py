@@ -17,10 +17,11 @@ Measured (Dec 2026, 32 boxes; ratio: median (max); ms per box):
 | 1/8 | 2.72 (3.46) | 1.19 (1.30) | 5.1 | 23.4 |
 | 1/16 | 1.33 (1.52) | 1.06 (1.08) | 5.2 | 24.0 |
 
-The branch and bound (``bench_ur5.py --parts proof --proof-import sampled --proof-order 1|2``) after 60 s CPU:
-281 at order 1 (26623 boxes; 426 after 2047), 446 at order 2 (2047 boxes; 570 with the overshoot probes at
-order 2 too); after 300 s 198 (ur5proof's figure) against 364 (11263 boxes). Order 2 only on batches narrower
-than 1/4 (1/8) of the range on every axis, order 1 elsewhere: 325 (387) after 60 s. ``--robots``: arm3 proved at
+The branch and bound (``bench_ur5.py --parts proof --proof-import sampled --proof-budgets B --proof-order 1|2``),
+max_i W_i/k_i's bound (boxes): after 60 s CPU 281 (26623) at order 1, 446 (2047) at order 2 (570 with the split
+rule's one-axis probes at order 2 too; order 1 after 2047 boxes: 426); after 300 s 204 (163839) at order 1,
+79.2 (12287) at order 2 (364 with the probes at order 2). Order 2 only on batches narrower than 1/4 (1/8) of the
+range on every axis, order 1 elsewhere: 325 (387) after 60 s. ``--robots``: arm3 proved at
 both orders, bound 0.983 in 9.2 s CPU at order 1, 0.895 in 8.0 s at order 2; the double pendulum (model masses 1.2x)
 fails at a point at both orders (max_i W_i/k_i ≥ 3.6 with the import's k), 1.6 s and 1.8 s.
 """

@@ -64,8 +64,8 @@ on 64 random boxes of 1/16 of the range per axis, went from 2.61 to 1.40 (1/8: 9
 curvature-aware sin/cos of `affine` to 1.33 (1/8: 2.67), at about 35 % more time per box (3.3 ms); the excess
 along q5 alone over its whole range from 203 to 22, then 5."""
 ORDER = 1
-"""The reaching products' forms: 1, `affine` (the default), or 2, `quadratic` (cross terms ε_e·ε_f kept: 4x less
-excess per box of 1/4 of the UR5's tube at 4.6x the time, but a looser bound after 60 s: ``benchmarks/bench_quadratic.py``)."""
+"""The reaching products' forms: 1, `affine` (the default), or 2, `quadratic` (cross terms ε_e·ε_f kept: on the UR5's
+tube 4x less excess per box of 1/4 of the range at 4.6x the time; bound 446 vs 281 after 60 s, 79 vs 204 after 300 s)."""
 CHUNK = 64            # boxes per batch of the quadratic forms (their arrays of d² per entry stay in cache)
 REACHING_RTOL = 0.02    # proved_reaching stops each W_i when its bound is within 2 % of its estimate
 
