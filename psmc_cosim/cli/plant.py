@@ -12,8 +12,9 @@ tube with ``--margin``, the gain rule for the sample time ``--step`` and the pla
 controller's model its mismatch. k is proved by default: after the sampled rule, one proved pass
 (`design.proved_gains`, ``--budget SECONDS`` of branch and bound, default 60) takes k from a
 rigorous reaching bound where it is finite, and from the sampled need elsewhere, with a one-line
-warning naming those joints; the header says which rule gave each k. ``--sampled-k`` skips the
-proved pass (a quick import whose k is a lower estimate). The written spec is read back
+warning naming those joints; the header says which rule gave each k. Either way k is at least 1.25
+times the sampled need over the u box the spec writes (the set psmc check takes it over). ``--sampled-k``
+skips the proved pass (a quick import whose k is a lower estimate). The written spec is read back
 by the spec reader (the same checks as ``--plant``) before the command reports success.
 """
 from __future__ import annotations
@@ -123,11 +124,12 @@ def _prove(data, inputs, budget):
 
 
 def _sampled_lines(data, inputs):
-    """`design.spec_writer.choose_gains` alone (``--sampled-k``); the header's line."""
-    from ..design import spec_writer
+    """`design.proved_gains.sampled_gains` (``--sampled-k``: the sampled rule, no proof); the header's line."""
+    from ..design import gain_rule, proved_gains
 
-    spec_writer.choose_gains(data, inputs)
-    return ["k (--sampled-k): k_i = 1.25*(the sampled reaching need W_i), a lower estimate of the supremum: no proved pass"]
+    proved_gains.sampled_gains(data, inputs)
+    return [f"k (--sampled-k): k_i = {gain_rule.K_MARGIN:g}*(the sampled reaching need W_i on the u box that holds k's own "
+            "chatter), a lower estimate of the supremum: no proved pass"]
 
 
 def _place(source, out):
