@@ -88,6 +88,7 @@ def test_the_rounding_terms_are_needed(monkeypatch):
         return Fraction(float(h.lo[0])) <= exact <= Fraction(float(h.hi[0]))
     assert hull()
     monkeypatch.setattr(quadratic, "U", 0.0)
+    monkeypatch.setattr(affine, "U", 0.0)      # the inputs' rounding is affine's
     assert not hull()
 
 

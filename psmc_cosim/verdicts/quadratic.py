@@ -37,6 +37,7 @@ from .. import intervals as iv
 from ..intervals.arith import Interval, down, up
 from ..intervals.elementary import ULPS
 from ..robots.tape import Ops
+from . import affine
 from .affine import TINY, U, neumann_bound, quiet, symbols  # noqa: F401  (quiet, symbols: the same as affine's)
 
 
@@ -221,23 +222,15 @@ AFFINE_OPS = QUADRATIC_OPS
 
 
 def inputs(lo, hi, axes, where, d=None):
-    """Quadratic forms of the box coordinates ``axes`` (as `affine.inputs`: zero quadratic part)."""
-    out = []
-    k, d = lo.shape[0], len(where) if d is None else d
-    for e in axes:
-        c = 0.5 * lo[:, e] + 0.5 * hi[:, e]
-        rad = 0.5 * hi[:, e] - 0.5 * lo[:, e]
-        a = np.zeros((k, d))
-        if e in where:
-            a[:, where[e]] = rad
-        r = _inflate(2 * U * (np.abs(c) + np.abs(rad)) + 2 * U * np.maximum(np.abs(lo[:, e]), np.abs(hi[:, e])), d)
-        out.append(Quadratic(c, a, r))
-    return out
+    """Quadratic forms of the box coordinates ``axes``: `affine.inputs`' forms (the same centre, radius
+    and rounding) with a zero quadratic part."""
+    return [Quadratic(x.c, x.a, x.r) for x in affine.inputs(lo, hi, axes, where, d)]
 
 
 def constant(x, k, d):
-    c = np.broadcast_to(np.asarray(x, float), (k,) + np.shape(x)).copy()
-    return Quadratic(c, np.zeros(c.shape + (d,)), np.zeros(c.shape))
+    """`affine.constant` with a zero quadratic part."""
+    f = affine.constant(x, k, d)
+    return Quadratic(f.c, f.a, f.r)
 
 
 def stack(items, shape):
