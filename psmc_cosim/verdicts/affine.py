@@ -276,16 +276,10 @@ def transpose(x):
     return Affine(np.swapaxes(x.c, 1, 2), np.swapaxes(x.a, 1, 2), np.swapaxes(x.r, 1, 2))
 
 
-def solve(m, b, terms=6):
-    """X = M⁻¹·B for Affine matrices M (K, n, n) and B (K, n, l) (module docstring); unbounded where
-    M is not proved nonsingular on the box.
-
-    M is scaled by powers of two (exact) to S·M·S with a diagonal near 1, Y is the float inverse of
-    its centre and E = I − Y·S·M·S (an Affine). Then X' = (S·M·S)⁻¹·S·B solves (I − E)·X' = X₀ = Y·S·B,
-    so X' = X₀ + E·X₀ + E²·X' exactly, and E²·X' is enclosed through |X'| ≤ Σ_{k<K} |Ê|^k·|X₀| +
-    e^K/(1 − e)·‖X₀‖_v·v (per column; e = ‖Ê‖_v < 1 in the norm weighted by |Ê|'s Perron vector v,
-    which proves S·M·S nonsingular): a second-order term of the size of the solution, not of |M⁻¹|·|B|.
-    """
+def scaled_inverse(m):
+    """The preparation of a solve with the form matrices ``m`` (K, n, n), Affine or `quadratic.Quadratic`: the
+    powers of two s (K, n) with diag(S·M·S) near 1 (exact), S·M·S, the float inverse Y of its centre (0 where
+    it is not finite) and (K,) ok where it is."""
     n = m.c.shape[-1]
     diag = np.diagonal(m.c, axis1=-2, axis2=-1)
     s = np.where(diag > 0, np.exp2(np.round(-0.5 * np.log2(np.where(diag > 0, diag, 1.0)))), 1.0)
@@ -297,7 +291,21 @@ def solve(m, b, terms=6):
     except np.linalg.LinAlgError:
         y = np.linalg.pinv(centre)
     ok &= np.all(np.isfinite(y), axis=(-2, -1))
-    y = np.where(ok[:, None, None], y, 0.0)
+    return s, ms, np.where(ok[:, None, None], y, 0.0), ok
+
+
+def solve(m, b, terms=6):
+    """X = M⁻¹·B for Affine matrices M (K, n, n) and B (K, n, l) (module docstring); unbounded where
+    M is not proved nonsingular on the box.
+
+    M is scaled by powers of two (exact) to S·M·S with a diagonal near 1, Y is the float inverse of
+    its centre and E = I − Y·S·M·S (an Affine). Then X' = (S·M·S)⁻¹·S·B solves (I − E)·X' = X₀ = Y·S·B,
+    so X' = X₀ + E·X₀ + E²·X' exactly, and E²·X' is enclosed through |X'| ≤ Σ_{k<K} |Ê|^k·|X₀| +
+    e^K/(1 − e)·‖X₀‖_v·v (per column; e = ‖Ê‖_v < 1 in the norm weighted by |Ê|'s Perron vector v,
+    which proves S·M·S nonsingular): a second-order term of the size of the solution, not of |M⁻¹|·|B|.
+    """
+    n = m.c.shape[-1]
+    s, ms, y, ok = scaled_inverse(m)
     e = matmul(y, ms).scale(-1.0) + np.eye(n)
     x0 = matmul(y, b.scale(s[:, :, None]))
     eh = e.hull()

@@ -276,17 +276,7 @@ def solve(m, b, terms=6):
     """X = M⁻¹·B for Quadratic matrices (K, n, n), (K, n, l): `affine.solve`'s scaling, float inverse Y of the
     centre and E = I − Y·S·M·S, with X' = X₀ + E·(X₀ + E·X₀) + E³·X' (the last term by intervals, third order)."""
     n = m.c.shape[-1]
-    diag = np.diagonal(m.c, axis1=-2, axis2=-1)
-    s = np.where(diag > 0, np.exp2(np.round(-0.5 * np.log2(np.where(diag > 0, diag, 1.0)))), 1.0)
-    ms = m.scale(s[:, :, None] * s[:, None, :])
-    ok = np.all(np.isfinite(ms.c), axis=(-2, -1))
-    centre = np.where(ok[:, None, None], ms.c, np.eye(n))
-    try:
-        y = np.linalg.inv(centre)
-    except np.linalg.LinAlgError:
-        y = np.linalg.pinv(centre)
-    ok &= np.all(np.isfinite(y), axis=(-2, -1))
-    y = np.where(ok[:, None, None], y, 0.0)
+    s, ms, y, ok = affine.scaled_inverse(m)
     e = matmul(y, ms).scale(-1.0) + np.eye(n)
     x0 = matmul(y, b.scale(s[:, :, None]))
     eh = e.hull()
