@@ -235,10 +235,11 @@ class RobotEnclosures:
         with affine.quiet():
             return tuple(x.hull() for x in self._model(*_boxes(lo, hi)))
 
-    def products(self, lo, hi, c2, D, u_c):
-        """(p', Q) over the boxes as forms of ``order``: w = p' + Q·(u − u_c) (module docstring); the rest stays affine."""
+    def products(self, lo, hi, c2, D, u_c, order=None):
+        """(p', Q) over the boxes as forms of ``order`` (None: ``self.order``): w = p' + Q·(u − u_c) (module
+        docstring); the rest stays affine."""
         lo, hi = _boxes(lo, hi)
-        self.forms = quadratic if self.order == 2 else affine
+        self.forms = quadratic if (self.order if order is None else order) == 2 else affine
         try:
             with affine.quiet():
                 return self._products(lo, hi, c2, D, u_c)
@@ -289,12 +290,13 @@ class RobotEnclosures:
         a, g = plant[:, :, 0], plant[:, :, 1:]
         return self.forms.matvec(amat, a), self.forms.matmul(amat, g)
 
-    def _terms(self, lo, hi, c2, D, u_c):
-        """(p, Q, sup_U |w_i| over each box, the same at each box's centre) as Intervals of the boxes (`reaching_terms`)."""
+    def _terms(self, lo, hi, c2, D, u_c, order):
+        """(p, Q, sup_U |w_i| over each box, the same at each box's centre) as Intervals of the boxes, with forms
+        of ``order`` (`reaching_terms`)."""
         u = self.box.u
-        p, q = self.products(lo, hi, c2, D, u_c)
+        p, q = self.products(lo, hi, c2, D, u_c, order)
         with affine.quiet():
-            forms, corners = (quadratic, quadratic.sup_over_u) if self.order == 2 else (affine, sup_over_u)
+            forms, corners = (quadratic, quadratic.sup_over_u) if order == 2 else (affine, sup_over_u)
             offset = p - forms.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
             box_w, centre_w = corners(p, q, u - u_c[:, None], len(affine.symbols(*self.pin(lo, hi))), at_centres=True)
         return offset.hull(), q.hull(), box_w, centre_w
@@ -315,13 +317,9 @@ class RobotEnclosures:
             if last is not None and last[0] is lo and last[1] is hi:
                 return last[2]
             step = CHUNK if self.order == 2 else max(len(lo), 1)  # the quadratic forms' arrays: d² per entry
-            saved = self.order                                      # the split rule's probes (one wide axis) at order 1 (bench_quadratic)
-            if np.all(np.sum(np.atleast_2d(hi) > np.atleast_2d(lo), axis=1) <= 1):
-                self.order = 1
-            try:
-                parts = [self._terms(lo[j:j + step], hi[j:j + step], c2, D, u_c) for j in range(0, len(lo), step)]
-            finally:
-                self.order = saved
+            probes = np.all(np.sum(np.atleast_2d(hi) > np.atleast_2d(lo), axis=1) <= 1)
+            order = 1 if probes else self.order      # the split rule's probes (one wide axis) at order 1 (bench_quadratic)
+            parts = [self._terms(lo[j:j + step], hi[j:j + step], c2, D, u_c, order) for j in range(0, len(lo), step)]
             *out, centre_w = (iv.Interval(*(np.concatenate([getattr(x[i], e) for x in parts]) for e in ("lo", "hi"))) for i in range(4))
             self._last = (lo, hi, out := tuple(out))
             centres["last"] = (0.5 * np.asarray(lo, float) + 0.5 * np.asarray(hi, float), centre_w)
