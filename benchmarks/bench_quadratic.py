@@ -23,7 +23,8 @@ rule's one-axis probes at order 2 too; order 1 after 2047 boxes: 426); after 300
 79.2 (12287) at order 2 (364 with the probes at order 2). Order 2 only on batches narrower than 1/4 (1/8) of the
 range on every axis, order 1 elsewhere: 325 (387) after 60 s. ``--robots``: arm3 proved at
 both orders, bound 0.983 in 9.2 s CPU at order 1, 0.895 in 8.0 s at order 2; the double pendulum (model masses 1.2x)
-fails at a point at both orders (max_i W_i/k_i ≥ 3.6 with the import's k), 1.6 s and 1.8 s.
+failed at a point at both orders (max_i W_i/k_i ≥ 3.6), 1.6 s and 1.8 s, with the k of the import before it skipped
+a bandwidth pair whose u box never settles (`design.proved_gains.proof_box`); its import now writes a k the check proves.
 """
 from __future__ import annotations
 

@@ -153,7 +153,7 @@ def prove_gains(data, inputs, budget=DEFAULT_BUDGET, floor=None):
     """Raise ``data``'s settled k (after `spec_writer.choose_gains`) to K_MARGIN times the proved reaching
     bound at the `proof_box`, where usable, and to the `box_floor` (``floor``; None: computed here)
     elsewhere (module docstring); set [operating_range] u to hold the new chatter. Returns the `ProvedPass`."""
-    ctrl, ranges = data["controller"], data["operating_range"]
+    ctrl = data["controller"]
     u_box, sampled, least, _, covered = box_floor(data, inputs) if floor is None else floor
     unc = ProvedUncertainty(inputs.uncertainty.mass, inputs.uncertainty.payload)
     proved = np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],
@@ -161,22 +161,25 @@ def prove_gains(data, inputs, budget=DEFAULT_BUDGET, floor=None):
     finite = usable(proved, sampled)
     raised = np.asarray(switching_gains(np.maximum(np.where(finite, proved, 0.0), sampled)), float)
     k = np.where(finite, np.maximum(raised, ctrl["k"]), least)
-    step = swing(inputs.estimate, ranges["q"], k, ctrl["sample_time"])
     fits = fits_with(data, inputs, k)
-    ctrl["k"] = [float(x) for x in k]
-    ranges["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
-    return ProvedPass(list(data["q"]), sampled, proved, ctrl["k"], fits, budget, covered)
+    return ProvedPass(list(data["q"]), sampled, proved, write_k(data, inputs, k), fits, budget, covered)
 
 
 def sampled_gains(data, inputs):
     """``--sampled-k``: `floor_gains` and its k, without a proof; [operating_range] u holds k's chatter.
     Returns (the k written, whether its box settled: else the k cannot cover its own u box)."""
     _, (_, _, k, _, covered) = floor_gains(data, inputs)
+    return write_k(data, inputs, k), covered
+
+
+def write_k(data, inputs, k):
+    """Write ``k`` into ``data``'s [controller] and the u box that holds its chatter into [operating_range];
+    returns the k written (floats)."""
     ctrl = data["controller"]
     ctrl["k"] = [float(x) for x in k]
     step = swing(inputs.estimate, data["operating_range"]["q"], k, ctrl["sample_time"])
     data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
-    return ctrl["k"], covered
+    return ctrl["k"]
 
 
 def usable(proved, sampled):
