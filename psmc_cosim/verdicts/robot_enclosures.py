@@ -285,7 +285,7 @@ class RobotEnclosures:
         z = self.forms.solve(mh, md)                               # M̂⁻¹·M_δ
         rest = (1.0 - kap)[:, None]
         shift = self.forms.transpose(z) + rest[:, :, None] * np.eye(n)          # ΔM·M̂⁻¹ = (1 − κ)I + (M̂⁻¹M_δ)ᵀ
-        rhs = tau + self.forms.Affine(*robot_mismatch.exact_rows(u_c, k, dim)).scale(rest)
+        rhs = tau + self.forms.constant(u_c, k, dim).scale(rest)
         plant = self.forms.solve(m, self.forms.columns([rhs[:, :, None], shift]))
         a, g = plant[:, :, 0], plant[:, :, 1:]
         return self.forms.matvec(amat, a), self.forms.matmul(amat, g)

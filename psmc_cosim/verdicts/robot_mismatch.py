@@ -22,6 +22,7 @@ import numpy as np
 from ..robots import recordings
 from ..robots.tape import replay
 from . import affine
+from .robot_box import as_form
 
 
 def kappa(plant_values, model_values, alpha_centre):
@@ -40,7 +41,7 @@ def parameters(plant_values, model_values, alphas, kap, d, forms=affine):
     """δ_b = κ·π̂_b − α_b·π_b as Affines (K,) with d symbols: per body the 13 inputs of `recordings.parametric`
     (``alphas[b]`` an Affine of α_b, or None: α_b = 1)."""
     k = kap.shape[0]
-    kap_form, one = forms.Affine(*_exact(kap, k, d)), forms.Affine(*_exact(1.0, k, d))
+    kap_form, one = forms.Affine(*_exact(kap, k, d)), forms.constant(1.0, k, d)
     out = []
     for b, (pi, pih) in enumerate(zip(plant_values, model_values)):
         alpha = one if alphas[b] is None else alphas[b]
@@ -51,7 +52,7 @@ def parameters(plant_values, model_values, alphas, kap, d, forms=affine):
 def own_parameters(values, alphas, k, d, forms=affine):
     """Per body the 13 inputs of `recordings.parametric` as Affines (K,) with d symbols: the floats ``values``
     exact (``alphas`` None), or times α_b (``alphas[b]`` an Affine, or None: α_b = 1)."""
-    one = forms.Affine(*_exact(1.0, k, d))
+    one = forms.constant(1.0, k, d)
     return [[(one if alphas is None or alphas[b] is None else alphas[b]).scale(np.full(k, float(x))) for x in row]
             for b, row in enumerate(values)]
 
@@ -64,27 +65,19 @@ def replay_parametric(chain, x, params, accel=None, torque=True, forms=affine):
     functions enclosed (a recording with the chain's constants folded in would round them otherwise)."""
     n = chain.n
     k, d = x[0].c.shape[0], x[0].d
-    qdd = [forms.Affine(*_exact(0.0, k, d)) for _ in range(n)] if accel is None else [accel[:, i] for i in range(n)]
+    qdd = [forms.constant(0.0, k, d) for _ in range(n)] if accel is None else [accel[:, i] for i in range(n)]
     inputs = recordings.inputs(q=x[:n], qd=x[n:], qdd=qdd)
     inputs.update({f"p{b}[{j}]": v for b, row in enumerate(params) for j, v in enumerate(row)})
     names = ([f"tau[{i}]" for i in range(n)] if torque else []) + [f"out->A[{a}]" for a in range(n * n)]
     out = replay(recordings.parametric(chain), inputs, forms.AFFINE_OPS, names)
-
-    def form(v):
-        return v if isinstance(v, forms.Affine) else forms.Affine(*_exact(v, k, d))
-    tau = forms.stack([form(out[f"tau[{i}]"]) for i in range(n)], (n,)) if torque else None
-    m = forms.stack([form(out[f"out->A[{a}]"]) for a in range(n * n)], (n, n))
+    tau = forms.stack([as_form(out[f"tau[{i}]"], k, d, forms) for i in range(n)], (n,)) if torque else None
+    m = forms.stack([as_form(out[f"out->A[{a}]"], k, d, forms) for a in range(n * n)], (n, n))
     return tau, m
 
 
-def exact_rows(values, k, d):
-    """(c, a, r) of the exact form (K, n) of the floats ``values`` (n,) over K boxes with d symbols."""
-    c = np.array(np.broadcast_to(np.asarray(values, float), (k, len(values))))
-    return c, np.zeros(c.shape + (d,)), np.zeros(c.shape)
-
-
 def _exact(value, k, d):
-    """(c, a, r) of the exact form of a float (or floats (K,)) over K boxes with d symbols."""
+    """(c, a, r) of the exact form of the floats (K,), one per box, over K boxes with d symbols (a float
+    alone: `affine.constant`)."""
     c = np.array(np.broadcast_to(np.asarray(value, float), (k,)))
     return c, np.zeros((k, d)), np.zeros(k)
 
