@@ -43,7 +43,7 @@ class RunStopped(PsmcError):
 
 
 class DivergenceError(RunStopped):
-    """A recorded value became non-finite, |plant.q| left its limit, or a doStep failed."""
+    r"""A recorded value became non-finite, $\lvert q \rvert$ of the plant left its limit, or a doStep failed."""
 
 
 class RunInterrupted(RunStopped):

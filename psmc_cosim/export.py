@@ -153,7 +153,7 @@ def system_structure(system: System, fmu_names: dict[str, str], step: float, sto
 def export_ssp(system: System, path: str | Path, fmi_version: int = 2, step: float = 1e-5, stop: float = 1.0, start: float = 0.0,
                fmu_dir: str | Path | None = None, name: str = "psmc_loop", parameter_files: bool = False,
                platforms: Sequence[str] | None = None) -> Path:
-    """Write ``system`` as the SSP archive ``path``: the SSD, its FMUs in ``resources/`` (FMI 3 FMUs
+    r"""Write ``system`` as the SSP archive ``path``: the SSD, its FMUs in ``resources/`` (FMI 3 FMUs
     with arrays in their flat view) and, with ``parameter_files``, one ``.ssv`` per component.
 
     Args:
@@ -172,7 +172,7 @@ def export_ssp(system: System, path: str | Path, fmi_version: int = 2, step: flo
         The archive's path.
 
     Raises:
-        ParameterError: ``fmi_version`` not 2 or 3, a step, start or stop not a number, or stop <= start.
+        ParameterError: ``fmi_version`` not 2 or 3, a step, start or stop not a number, or $\mathrm{stop} \le \mathrm{start}$.
     """
     check_fmi_version(fmi_version)
     step, stop, start = check_number("step", step, minimum=0.0), check_number("stop", stop), check_number("start", start)

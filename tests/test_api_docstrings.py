@@ -255,6 +255,93 @@ def test_the_maths_finder_sees_unicode_outside_latex_and_code():
     assert unicode_maths("ĝ") == ["\u0302"]
 
 
+# Maths in ASCII, in the prose of a docstring (its text and its sections' descriptions, outside $...$, code
+# spans, fenced and indented code blocks and doctest examples): a comparison (<=, >=, ==, !=), a short
+# symbol related to another by = < > (``n = 1``, ``lo > hi``; not ``->`` or ``<-``), a product ``n x n``,
+# a factor ``4.4x``, a power ``x^2``, an absolute value ``|x|``. Words, units (rad/s) and names stay.
+ASCII_MATHS = {
+    "comparison": re.compile(r"<=|>=|==|!="),
+    "relation": re.compile(r"(?<![\w.'\"/-])[\w.]{1,8} ?(?<![-<>=!])[=<>](?![-<>=]) ?[-+(]?[\w.]"),
+    "product": re.compile(r"\b(?:\d+|[A-Za-z]) x (?:\d+|[A-Za-z])\b"),
+    "factor": re.compile(r"\b\d+(?:\.\d+)?x\b"),
+    "power": re.compile(r"\w\^[\w({-]"),
+    "absolute value": re.compile(r"\|[^|\s][^|\n]{0,30}\|"),
+}
+INDENTED_CODE = re.compile(r"(?:^|\n)[ \t]*\n((?:(?: {4,}.*)?\n)*(?: {4,}.*))")
+# Files whose shown docstrings still hold ASCII maths, for their owners to convert (the helpers of this
+# round do not edit them): a file listed here whose ASCII maths is gone makes the test fail, so the list
+# only shrinks. `python tests/test_api_docstrings.py --ascii` prints what is left.
+ASCII_PENDING = {
+    "psmc_cosim/design/gain_rule.py", "psmc_cosim/design/spec_writer.py", "psmc_cosim/intervals/bnb.py",
+    "psmc_cosim/plants/reader.py", "psmc_cosim/plants/spec.py", "psmc_cosim/verdicts/premises.py",
+}
+
+
+def prose_of(docstring):
+    """The prose of a docstring: its text sections and its items' descriptions, without code."""
+    parts = []
+    for section in griffe.Docstring(docstring).parse("google", warn_unknown_params=False):
+        value = section.value
+        if section.kind.value == "examples":
+            continue
+        if section.kind.value == "text":
+            parts.append(value)
+        elif isinstance(value, list):
+            parts += [getattr(item, "description", "") or "" for item in value]
+        else:
+            parts.append(getattr(value, "description", "") or "")
+    return "\n".join(INDENTED_CODE.sub("\n", NOT_MATHS.sub(" ", part)) for part in parts)
+
+
+def ascii_maths(docstring):
+    """[(kind, text)] of the ASCII maths in the prose of ``docstring``."""
+    prose = prose_of(docstring)
+    return [(kind, m.group(0)) for kind, rule in ASCII_MATHS.items() for m in rule.finditer(prose)]
+
+
+def ascii_findings():
+    """{file: [entry: found]} of the shown docstrings with ASCII maths."""
+    found = collections.defaultdict(list)
+    for path, (filename, text) in shown_docstrings().items():
+        if hits := ascii_maths(text):
+            found[filename].append(f"{path}: {', '.join(repr(h) for _, h in hits)}")
+    return found
+
+
+def test_api_docstrings_write_no_ascii_maths():
+    """A formula in ASCII (``t >= t0``, ``n x n``) shows as plain text; as $...$ it is typeset."""
+    found = ascii_findings()
+    new = {f: v for f, v in found.items() if f not in ASCII_PENDING}
+    assert not new, "maths in ASCII outside $...$ (write LaTeX):\n" + "\n".join(x for v in new.values() for x in v)
+    done = ASCII_PENDING - set(found)
+    assert not done, f"no ASCII maths left, drop from ASCII_PENDING: {sorted(done)}"
+
+
+def test_the_ascii_maths_finder_sees_formulas_and_spares_prose():
+    doc = """At each point t_k = t0 + k h, with 0 <= p < n, lo > hi and an n x n matrix (4.4x the error, x^2, |q|).
+
+    Args:
+        x: The value, >= 1.
+
+    Examples:
+        >>> a == b
+    """
+    kinds = [k for k, _ in ascii_maths(textwrap.dedent(doc))]
+    assert kinds.count("comparison") == 2 and kinds.count("relation") >= 3, kinds
+    assert {"product", "factor", "power", "absolute value"} <= set(kinds), kinds
+    prose = """Reference -> PSMC -> Plant, a <- b, in rad/s, $t \\ge t_0$, ``lo <= hi``, `n = 1`.
+
+    A TOML example:
+
+        stop = 2.0   # s
+        "plant.m0" = {scale = [0.7, 1.3]}
+
+    Gauss–Seidel (default); 1e-5 s; Fig. 2; ``k = 1`` as code.
+    """
+    assert ascii_maths(textwrap.dedent(prose)) == []
+    assert ascii_maths("Fig. 2 with k = 1.") == [("relation", "k = 1")]
+
+
 def test_the_gap_finder_finds_gaps(tmp_path):
     """A function without Args, hints or Returns, and a dataclass field without a description."""
     source = '''
@@ -305,7 +392,10 @@ class Pair:
     assert class_gaps(module["Pair"]) == [("sample.Pair.b", "field")]
 
 
-if __name__ == "__main__":
+if __name__ == "__main__" and "--ascii" in sys.argv:
+    for filename, entries in sorted(ascii_findings().items()):
+        print(filename, *entries, sep="\n  ")
+elif __name__ == "__main__":
     found = gaps()
     mine = [g for g in found if "--all" in sys.argv or (g[0] not in GAPS_ALLOWED and g[1] not in NO_ROOM)]
     for _, path, gap in mine:

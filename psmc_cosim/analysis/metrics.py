@@ -40,10 +40,10 @@ def max_tracking_error(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t0: float = 0
         t0: The first time that counts (s).
 
     Returns:
-        E_max, in the unit of q.
+        $E_{max}$, in the unit of q.
 
     Raises:
-        ValueError: no sample at t >= t0.
+        ValueError: no sample at $t \ge t_0$.
     """
     t, q, q_d = _arrays(t, q, q_d)
     mask = t >= t0
@@ -91,7 +91,7 @@ def settling_time(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t_jump: float, jum
         band: The band, as a fraction of $\lvert \mathrm{jump} \rvert$.
 
     Returns:
-        T_s (s): 0 when the error is within the band throughout, inf when it is not at the window's end.
+        $T_s$ (s): 0 when the error is within the band throughout, inf when it is not at the window's end.
     """
     t, q, q_d = _arrays(t, q, q_d)
     w = _window(t, t_jump, width)
@@ -105,7 +105,7 @@ def settling_time(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t_jump: float, jum
 
 
 def reaching_time(t: ArrayLike, s: ArrayLike, t_start: float = 0.0) -> float:
-    """First time at or after ``t_start`` where s changes sign (or is exactly 0); inf if never.
+    r"""First time at or after ``t_start`` where s changes sign (or is exactly 0); inf if never.
 
     Args:
         t: Sample times (s).
@@ -113,7 +113,7 @@ def reaching_time(t: ArrayLike, s: ArrayLike, t_start: float = 0.0) -> float:
         t_start: The first time that counts (s).
 
     Returns:
-        t_r (s), or inf when s never changes sign.
+        $t_r$ (s), or $\infty$ when s never changes sign.
     """
     t, s = _arrays(t, s)
     idx = np.nonzero(t >= t_start)[0]
@@ -128,7 +128,7 @@ def reaching_time(t: ArrayLike, s: ArrayLike, t_start: float = 0.0) -> float:
 
 
 def sup_after(t: ArrayLike, x: ArrayLike, t_from: float, t_to: float = np.inf) -> float:
-    r"""$\sup \lvert x \rvert$ over the samples with $t_{from} \le t < t_{to}$ (S of ``FORMULAS["sup_s"]`` with t_from = t_r).
+    r"""$\sup \lvert x \rvert$ over the samples with $t_{from} \le t < t_{to}$ (S of ``FORMULAS["sup_s"]`` with $t_{from} = t_r$).
 
     Args:
         t: Sample times (s).
@@ -225,13 +225,13 @@ def fault_recovery(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t_start: float, t
         q: The plant's position at those times.
         q_d: The reference at those times.
         t_start: The fault's start (s).
-        t_end: The fault's end (s), the jump's time for OS and T_s.
-        width: The window after ``t_end`` of OS and T_s (s).
+        t_end: The fault's end (s), the jump's time for OS and $T_s$.
+        width: The window after ``t_end`` of OS and $T_s$ (s).
         band: The settling band, a fraction of $\lvert E \rvert$.
 
     Returns:
-        (E [m], OS [%], T_s [s]); all nan when the fault window or what follows holds no
-        sample (or ``width <= 0``); OS and T_s nan when E = 0.
+        ($E$ [m], OS [%], $T_s$ [s]); all nan when the fault window or what follows holds no
+        sample (or ``width <= 0``); OS and $T_s$ nan when $E = 0$.
     """
     t, q, q_d = _arrays(t, q, q_d)
     during = (t >= t_start) & (t < t_end)
@@ -246,13 +246,13 @@ def fault_recovery(t: ArrayLike, q: ArrayLike, q_d: ArrayLike, t_start: float, t
 
 
 def signal_range(x: ArrayLike) -> tuple[float, float]:
-    """(min x, max x) over every sample: the Monitor's min_q / max_q (and of qd, u).
+    r"""$(\min x, \max x)$ over every sample: the Monitor's min_q / max_q (and of qd, u).
 
     Args:
         x: The signal at every sample.
 
     Returns:
-        (min x, max x).
+        $(\min x, \max x)$.
     """
     (x,) = _arrays(x)
     return float(np.min(x)), float(np.max(x))

@@ -7,15 +7,15 @@ states $x = (q, \dot q)$ from $t_k$ to $t_k + h$ with $u$ held:
 * ``rk4`` (default): $n_{sub}$ classical RK4 sub-steps of $\Delta t = h / n_{sub}$, each
   $K_1 = f(t, X)$, $K_2 = f(t + \Delta t/2, X + (\Delta t/2) K_1)$, $K_3 = f(t + \Delta t/2, X + (\Delta t/2) K_2)$,
   $K_4 = f(t + \Delta t, X + \Delta t\, K_3)$, $X \leftarrow X + \frac{\Delta t}{6} (K_1 + 2 K_2 + 2 K_3 + K_4)$, with
-  f = fmi2GetDerivatives after fmi2SetTime / fmi2SetContinuousStates; the same operations in the
+  $f$ from fmi2GetDerivatives after fmi2SetTime / fmi2SetContinuousStates; the same operations in the
   same order as the Plant's doStep, so the loop's numbers equal the co-simulation's bit for bit.
   A time event (the actuator-loss window's edges) falling on or before a sub-step's start is
   handled in Event Mode there, which is where doStep decides the loss.
 * ``cvode``: fmpy's CVode (BDF, Newton) with relative tolerance ``rtol`` (absolute: rtol times
   the nominals, 1), stopping at time events and at roots of the event indicators.
 
-After each step the Plant goes through Event Mode at t_k + h (its discrete states: the loss
-mode and the sensor-noise sample), so that the exchange at t_k + h reads the outputs doStep
+After each step the Plant goes through Event Mode at $t_k + h$ (its discrete states: the loss
+mode and the sensor-noise sample), so that the exchange at $t_k + h$ reads the outputs doStep
 would give.
 """
 from __future__ import annotations

@@ -1,15 +1,15 @@
-"""Fixed-step co-simulation master on fmpy's FMU2Slave / FMU3Slave.
+r"""Fixed-step co-simulation master on fmpy's FMU2Slave / FMU3Slave.
 
-At each communication point t_k = t0 + k h:
+At each communication point $t_k = t_0 + k h$:
 
 * Gauss–Seidel (default): the instances are visited in the System's order (reference -> controller -> plant);
   each gets its inputs from the newest outputs of the others, then its outputs are read. So the controller's
-  u on [t_k, t_k + h) is computed from the plant output at t_k.
+  u on $[t_k, t_k + h)$ is computed from the plant output at $t_k$.
 * Jacobi: every output is read first, then every input is set; a direct-feedthrough output therefore reaches
   its consumer one step late.
 
-Then every instance steps from t_k to t_k + h. The recorded row at t_k holds each instance's outputs after
-the exchange at t_k (with the Jacobi master, the controller's recorded u is the one its new inputs give, not
+Then every instance steps from $t_k$ to $t_k + h$. The recorded row at $t_k$ holds each instance's outputs after
+the exchange at $t_k$ (with the Jacobi master, the controller's recorded u is the one its new inputs give, not
 the one-step-old u the plant received), which is also what fmpy's container FMU reports. The loop calls the
 FMI functions that fmpy loaded, with ctypes buffers preallocated once.
 """
@@ -181,7 +181,7 @@ def simulate(system: System, stop: float, step: float, fmi_version: int = 3, mas
         step: the communication step $h$ [s], > 0.
         fmi_version: 2 or 3, the FMI version of the FMUs run.
         master: one of `MASTERS`, the order of the get/set calls within a step.
-        record_every: record one communication step in this many (an integer >= 1).
+        record_every: record one communication step in this many (an integer $\ge 1$).
         q_limit: the run diverges when $|q|$ of the plant exceeds this.
         start: the start time [s].
         fmu_dir: the folder the FMUs are built into (None: the default build folder).
@@ -212,7 +212,7 @@ def check_file_run(system, path, stop, step, fmi_version=3, master="gauss-seidel
 def simulate_to_file(system: System, path: str | Path, stop: float, step: float, fmi_version: int = 3,
                      master: str = "gauss-seidel", record_every: int = 1, q_limit: float = 1e3, start: float = 0.0,
                      fmu_dir: str | Path | None = None, plant: Options | None = None) -> int:
-    """Like `simulate`, but the rows stream to ``path`` in chunks of CHUNK_ROWS as the run goes: memory does not grow
+    r"""Like `simulate`, but the rows stream to ``path`` in chunks of CHUNK_ROWS as the run goes: memory does not grow
     with the run. On divergence or interruption the file holds every row computed so far; free space is checked first.
 
     Args:
@@ -222,7 +222,7 @@ def simulate_to_file(system: System, path: str | Path, stop: float, step: float,
         step: the communication step $h$ [s], > 0.
         fmi_version: 2 or 3, the FMI version of the FMUs run.
         master: one of `MASTERS`, the order of the get/set calls within a step.
-        record_every: record one communication step in this many (an integer >= 1).
+        record_every: record one communication step in this many (an integer $\ge 1$).
         q_limit: the run diverges when $|q|$ of the plant exceeds this.
         start: the start time [s].
         fmu_dir: the folder the FMUs are built into (None: the default build folder).

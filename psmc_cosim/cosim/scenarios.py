@@ -84,7 +84,7 @@ REFERENCE_SHAPES = ("sine", "gap", "square")
 def for_plant(name: str, spec: Any, components: Mapping[str, str], controller: str | None = None) -> Scenario:
     """Scenario ``name`` on a plant spec's FMUs (``components`` from plants.generate.names):
     the reference of the spec's [reference] table (its shape replaced by ``name`` when that is
-    sine, gap or square), its initial state (a proxy starts at the plant, p0 = q0) and
+    sine, gap or square), its initial state (a proxy starts at the plant, $p_0 = q_0$) and
     controller defaults, and the scenario's fault parameters. The controller is ``controller``
     (default the scenario's); ``PSMC`` and ``SMC`` mean the spec's own. The spec's FMUs carry
     the sine's values as their start values (`defaults`): a run sets only what differs.
@@ -125,7 +125,7 @@ def defaults(spec, has_parameter):
     component of the loop ("Reference", "Plant", "PSMC", "SMC", "PID"), for the spec's components
     to carry as start values. ``has_parameter(role, name)`` tells whether a role's component has a
     parameter: a controller takes the spec's gains it has (the SMC its k and lambda, the PID none),
-    and p0 = q0 where it has p0. (The Monitor's are the loop's ties, system.TIED.)"""
+    and $p_0 = q_0$ where it has p0. (The Monitor's are the loop's ties, system.TIED.)"""
     reference, plant = _reference_and_plant(DEFAULT_SCENARIO, spec)
     out = {"Reference": reference, "Plant": plant}
     for role in ("PSMC", "SMC", "PID"):
@@ -274,10 +274,10 @@ class PlantRun(Run):
 
 
 def plant_report_runs(spec: Any, components: Mapping[str, str]) -> tuple[PlantRun, ...]:
-    """The runs of ``psmc report --plant``: the sine on the spec's FMUs with the paper's k = 1e5 and
-    with k = 1, the proxy mass varied, and the paper's literal surface (the keys of REPORT_RUNS).
+    """The runs of ``psmc report --plant``: the sine on the spec's FMUs with the paper's $k = 10^5$ and
+    with $k = 1$, the proxy mass varied, and the paper's literal surface (the keys of REPORT_RUNS).
     A spec whose gains are for a sample time (``[controller] sample_time``, a URDF spec's) runs
-    at that step with its own k in place of the paper's h = 1e-5 and k = 1e5.
+    at that step with its own k in place of the paper's $h = 10^{-5}$ and $k = 10^5$.
 
     Args:
         spec: The loaded plant spec (`plants.load.load`).

@@ -294,7 +294,7 @@ def with_monitor(system: System, parameters: dict[str, Any] | None = None,
     the PSMC's sampled-bound signals; fault: the plant's fault and measured outputs; range: $\dot q$ for
     the range of $q$, $\dot q$, $u$) where the loop has them: the running metrics of every step, inside any
     master or container. For several coordinates each connection joins whole arrays (element i to element i;
-    dfhat1_dx2 the n x n matrix). Inputs left unconnected stay 0. Parameters in TIED are copied
+    dfhat1_dx2 the $n \times n$ matrix). Inputs left unconnected stay 0. Parameters in TIED are copied
     from the loop (per element for arrays).
 
     Args:

@@ -114,7 +114,7 @@ class Interval:
         return np.where((self.lo <= 0) & (self.hi >= 0), 0.0, np.minimum(np.abs(self.lo), np.abs(self.hi)))
 
     def contains(self, x: ArrayLike) -> np.ndarray:
-        """lo <= x <= hi, elementwise.
+        r"""$\mathrm{lo} \le x \le \mathrm{hi}$, elementwise.
 
         Args:
             x: Points, broadcastable to the interval's shape.
@@ -221,7 +221,7 @@ def hull(lo, hi):
 
 
 def box(lo: ArrayLike, hi: ArrayLike, name: str = "box") -> tuple[np.ndarray, np.ndarray]:
-    """Check and return the user's box [lo, hi] as float arrays of one shape.
+    r"""Check and return the user's box [lo, hi] as float arrays of one shape.
 
     Args:
         lo: The lower bounds.
@@ -232,7 +232,7 @@ def box(lo: ArrayLike, hi: ArrayLike, name: str = "box") -> tuple[np.ndarray, np
         ``(lo, hi)`` as float arrays.
 
     Raises:
-        ParameterError: An end point is NaN or infinite, lo > hi somewhere, or the shapes differ
+        ParameterError: An end point is NaN or infinite, $\mathrm{lo} > \mathrm{hi}$ somewhere, or the shapes differ
             (the message names ``name``).
     """
     lo = np.asarray(lo, dtype=float)

@@ -158,7 +158,7 @@ def positive_stable_lower(a: Interval | ArrayLike) -> np.ndarray:
     $2 \operatorname{Re} \lambda \, v^* P v = v^* (P A + A^T P) v \ge \beta \lVert v \rVert^2$,
     so $\operatorname{Re} \lambda \ge \beta / (2 \lambda_{\max}(P))$ when $\beta > 0$. When that proves nothing, Gershgorin's
     discs of A give $\operatorname{Re} \lambda \ge \min_i (\operatorname{lo} A_{ii} - \sum_{j \ne i} \operatorname{mag} A_{ij})$.
-    n = 1: the bound is lo(a), the sign check.
+    $n = 1$: the bound is lo(a), the sign check.
 
     Args:
         a: Interval matrices (…, n, n), or float ones.

@@ -71,7 +71,7 @@ class AffineInU:
         offset: Encloses p: ``offset(lo, hi) -> Interval (K, n)``.
         gain: Encloses Q: ``gain(lo, hi) -> Interval (K, n, m)``.
         centre: U's centre c, (m,).
-        radius: U's radius r, (m,), >= 0.
+        radius: U's radius r, (m,), $\ge 0$.
     """
 
     def __init__(self, offset: BoxFunction, gain: BoxFunction, centre: ArrayLike, radius: ArrayLike):
@@ -88,13 +88,13 @@ class AffineInU:
         return Interval(down(p.mig() + spread_lo), up(p.mag() + spread_hi))
 
     def component(self, i: int) -> BoxFunction:
-        """The objective of component i.
+        r"""The objective of component i.
 
         Args:
             i: The component of w.
 
         Returns:
-            ``enclose(lo, hi) -> Interval (K,)`` holding sup_U |w_i|.
+            ``enclose(lo, hi) -> Interval (K,)`` holding $\sup_U \lvert w_i \rvert$.
         """
         return lambda lo, hi: self(lo, hi)[:, i]
 

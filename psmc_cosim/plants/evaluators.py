@@ -15,7 +15,7 @@ of $(t, q, \dot q)$ by sympy's ``lambdify``; an evaluation calls it and solves w
 $$\frac{\partial F}{\partial x_j} = \hat A^{-1} \left( \frac{\partial \hat f}{\partial x_j}
 + \frac{\partial \hat B}{\partial x_j} u - \frac{\partial \hat A}{\partial x_j} F \right).$$
 
-Each entry is lambdified as `symbols.evaluate` does it (no cse), so that for n = 1 the numbers are
+Each entry is lambdified as `symbols.evaluate` does it (no cse), so that for $n = 1$ the numbers are
 the scalar spec's expressions' bit for bit. The evaluators take arrays of shape (n,) (float64). The
 derivatives of $\lvert x \rvert$, sgn, min and max are taken almost everywhere (`symbols.derivative`), as the generated C takes them.
 """

@@ -75,7 +75,7 @@ class Numeric:
             i: The coordinate's index (0-based).
 
         Returns:
-            ``q[2] (elbow)``; ``q`` for n = 1.
+            ``q[2] (elbow)``; ``q`` for $n = 1$.
         """
         return label(i, self.coordinates)
 
@@ -150,7 +150,7 @@ def samples(nv: Numeric, horizon: float, t_points: int = 11, with_u: bool = Fals
         horizon: The last time of the t axis (s).
         t_points: Values of t on the scalar grid.
         with_u: Whether to sample u over its box too.
-        with_t: False (a model-only check): t = 0 alone on a factorial grid (the scalar grid
+        with_t: False (a model-only check): $t = 0$ alone on a factorial grid (the scalar grid
             keeps its t axis).
 
     Returns:
@@ -242,7 +242,7 @@ def gain(values: Mapping[str, float], name: str, n: int) -> np.ndarray:
 
     Args:
         values: Parameter values by name: the elements (`symbols.elements`: ``name[1]`` ..
-            ``name[n]``, the FMI 2 element names; ``name`` itself for n = 1), or an (n,) or
+            ``name[n]``, the FMI 2 element names; ``name`` itself for $n = 1$), or an (n,) or
             scalar value stored under ``name``.
         name: The gain's name.
         n: The number of coordinates.

@@ -17,9 +17,9 @@ with ``qd_``.
 The plant ([plant]) and the controller's model ([model]) are each written in one of two forms,
 mapped to the uniform form $A \ddot q = f + B u + d$ of the generated C (contract section 3):
 
-* general: ``f`` a list of n expressions, ``B`` an n x n list of lists (rows); the plant's ``d``
+* general: ``f`` a list of n expressions, ``B`` an $n \times n$ list of lists (rows); the plant's ``d``
   (n expressions, default 0) is an acceleration: $A = I$, $\ddot q = f + B u + d$;
-* manipulator: ``M`` (n x n, of q only in the model), the Coriolis/centrifugal term either as
+* manipulator: ``M`` ($n \times n$, of q only in the model), the Coriolis/centrifugal term either as
   the vector ``c`` $= C(q, \dot q) \dot q$ or as the matrix ``C``, gravity ``g`` (each default 0), the
   plant's ``d`` a torque: $M \ddot q + c + g = u + d$, i.e. $A = M$, $f = -(c + g)$, $B = I$
   (so $\ddot q = -M^{-1}(c + g) + M^{-1} u + M^{-1} d$).
@@ -31,8 +31,8 @@ u_max, ``[reference]`` (shape, amplitude, period, offset, ...: each joint its ow
 
 Checks on the operating range, as for a scalar spec: every entry finite, and the matrices the
 law inverts ($\hat B$ in the general form, $\hat M$ in the manipulator form; the plant's $M$ too) with a
-determinant of one sign, never 0. The sample: for n = 1 the scalar grid (41 x 41 of $q, \dot q$);
-for n = 2 a full grid of 9 values per axis of $(q, \dot q)$ (6561 points); for $n \ge 3$ the box's
+determinant of one sign, never 0. The sample: for $n = 1$ the scalar grid ($41 \times 41$ of $q, \dot q$);
+for $n = 2$ a full grid of 9 values per axis of $(q, \dot q)$ (6561 points); for $n \ge 3$ the box's
 centre and 4000 uniform random points (seed 0): a sample, not a proof. t takes 5 values in
 [0, 10] s. Then the proofs of `range_proofs`: $M$ and $\hat M$ symmetric as written, and the inverted
 matrices nonsingular on the whole range (interval branch and bound: refused with the point
@@ -197,7 +197,7 @@ class VectorReader(SpecReader):
 
     def exprs(self, table: dict, key: str, name: str, symbols: Mapping[str, sympy.Symbol], texts: dict[str, str], n: int,
               default: str | None = None) -> sympy.Matrix:
-        """A list of n expressions of a table.
+        r"""A list of n expressions of a table.
 
         Args:
             table: The [plant] or [model] table.
@@ -209,7 +209,7 @@ class VectorReader(SpecReader):
             default: Each expression when the list is absent (None: the list is required).
 
         Returns:
-            The n x 1 sympy Matrix.
+            The $n \times 1$ sympy Matrix.
         """
         where = f"{key}.{name}"
         value = table.get(name, [default] * n if default is not None else None)
@@ -223,7 +223,7 @@ class VectorReader(SpecReader):
 
     def matrix(self, table: dict, key: str, name: str, symbols: Mapping[str, sympy.Symbol], texts: dict[str, str],
                n: int) -> sympy.Matrix:
-        """An n x n matrix of a table, a list of n rows of n expressions.
+        r"""An $n \times n$ matrix of a table, a list of n rows of n expressions.
 
         Args:
             table: The [plant] or [model] table.
@@ -234,7 +234,7 @@ class VectorReader(SpecReader):
             n: The number of coordinates.
 
         Returns:
-            The n x n sympy Matrix.
+            The $n \times n$ sympy Matrix.
         """
         where = f"{key}.{name}"
         rows = table.get(name)
@@ -252,7 +252,7 @@ class VectorReader(SpecReader):
 
     # ------------------------------------------------------------ per-coordinate tables
     def limits(self, n: int) -> np.ndarray:
-        r"""The [actuator] limits, checked (u_min < u_max).
+        r"""The [actuator] limits, checked ($u_{min} < u_{max}$).
 
         Args:
             n: The number of coordinates.

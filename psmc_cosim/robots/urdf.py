@@ -1,10 +1,10 @@
-"""A URDF file -> a serial chain `Model` (model.py), with every bad input a `UrdfError`.
+r"""A URDF file -> a serial chain `Model` (model.py), with every bad input a `UrdfError`.
 
 Reading. The file is read once and parsed by lxml with entity resolution, DTD
 loading and network access off; a DOCTYPE is refused (no entities, so nothing else is ever
 read). The checked tree, less its visuals and collisions, goes to yourdfpy (``URDF.load``, scene graphs off,
 meshes off, the null filename handler): no mesh or other file is opened. yourdfpy falls back
-to a recovering parser on broken XML and fills missing numbers with defaults (ixx = 1), so
+to a recovering parser on broken XML and fills missing numbers with defaults (``ixx="1"``), so
 the strict parse, the presence of ``<mass>`` and the six inertia attributes are checked here.
 Size: over MAX_BYTES (1 MiB; example-robot-data's largest URDF is 0.2 MB) or MAX_LINKS (500)
 links or joints is refused first, naming the size: `psmc plant import` of a 1 MiB file (20 000
@@ -18,17 +18,17 @@ parent body (masses, centres of mass and inertias combined). Off the base-tip pa
 - a subtree behind a moving joint that carries no mass (frames, sensors) is dropped;
 - a subtree behind a moving joint that carries mass is refused (a branching tree where a
   chain is asked), naming the joint: its motion would change the chain's dynamics; with
-  ``lock_branches`` it is held at q = 0 and merged as if fixed (a gripper's fingers).
+  ``lock_branches`` it is held at $q = 0$ and merged as if fixed (a gripper's fingers).
 Links above the base are the world (fixed) and are ignored.
 
 Masses. A link without ``<inertial>``, or with mass 0 and an all-zero inertia, is a massless
 frame. Refused, naming the link and its values: a missing ``<mass>``/``<inertia>`` attribute,
-what `model.inertia_problem` refuses (mass < 0; mass 0 with an inertia; an inertia not positive
+what `model.inertia_problem` refuses ($\mathrm{mass} < 0$; mass 0 with an inertia; an inertia not positive
 definite or whose principal moments break the triangle inequality, relative tolerance 1e-9),
 and a moving body (a joint's child link with everything fixed to it) of zero mass: M(q) singular.
 
-Limits (`model.read_limits`). lower > upper, a negative velocity or effort: refused. lower ==
-upper (the double pendulum of example-robot-data), ``effort="0"``, ``velocity="0"`` (or absent on a revolute
+Limits (`model.read_limits`). $\mathrm{lower} > \mathrm{upper}$, a negative velocity or effort: refused.
+$\mathrm{lower} = \mathrm{upper}$ (the double pendulum of example-robot-data), ``effort="0"``, ``velocity="0"`` (or absent on a revolute
 or prismatic joint, where the URDF spec requires them): read as "no limit" (None), with a warning naming the
 joint (a 0 there most often means "unknown"; refusing it would refuse common URDFs), one line on stderr,
 ``psmc: warning: FILE: joint 'j' <limit>: ...``, once per file (contents) and joint in a process.
@@ -67,9 +67,9 @@ def load(path: str | Path, *, base: str | None = None, tip: str | None = None, o
         base: The chain's base link (None: the tree's root link).
         tip: Its tip link (None: follow the only moving, massive child; the module docstring).
         overrides: {link name: {"mass": kg}} applied to the URDF's links before merging (a controller's
-            model with a mismatch); a new mass scales the link's rotational inertia by m_new/m.
+            model with a mismatch); a new mass scales the link's rotational inertia by $m_{new}/m$.
         gravity: 3 numbers in the base frame (None: the Model's default).
-        lock_branches: Hold a moving joint off the chain at q = 0 and merge it like a fixed one (a
+        lock_branches: Hold a moving joint off the chain at $q = 0$ and merge it like a fixed one (a
             gripper's fingers), instead of refusing it when its branch carries mass.
 
     Returns:

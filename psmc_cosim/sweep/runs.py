@@ -78,10 +78,10 @@ class Runs(Sequence):
         return self.points * len(self.draws)
 
     def point(self, p: int) -> tuple:
-        """The grid values of one grid point.
+        r"""The grid values of one grid point.
 
         Args:
-            p: The grid point's index (0 <= p < points).
+            p: The grid point's index ($0 \le p < \mathrm{points}$).
 
         Returns:
             Its value on each axis, in axis order.

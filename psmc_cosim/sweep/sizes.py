@@ -34,7 +34,7 @@ API (``psmc sweep`` and ``psmc tune`` both use it):
   ``psmc sweep: 8 runs, 1.6e+06 steps: about 0.47 s on 2 workers (0.59 us a step, 0.3 ms a
   run, measured by benchmarks/bench_cosim.py and bench_sizes.py)``.
 * ``limit(text, option)`` -> int: a command-line limit ("1e6", "2000000") read as a whole
-  number >= 1, else ParameterError naming ``option``.
+  number $\ge 1$, else ParameterError naming ``option``.
 """
 from __future__ import annotations
 

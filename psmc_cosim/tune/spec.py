@@ -109,7 +109,7 @@ class Goal:
         return f"{self.scenario}.{self.metric}"
 
     def violation(self, value: float) -> float:
-        """Optuna's constraint value: <= 0 where the constraint holds.
+        r"""Optuna's constraint value: $\le 0$ where the constraint holds.
 
         Args:
             value: The metric's value in a trial.

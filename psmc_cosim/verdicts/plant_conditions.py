@@ -4,23 +4,23 @@ For n coordinates, $\ddot q = f + B u + d$ (the plant) and $\ddot q = \hat f + \
 $x_2 = \dot q$, $\hat f_1 = \hat f + \hat B f_{PD}$ and the working surface (Concepts: Several degrees of freedom):
 
 * the sign check: every eigenvalue of $B \hat B^{-1}$ has a positive real part on the range and t in
-  $[0, T]$ (n = 1: $b/\hat b > 0$; else in some direction u pushes the plant against where the model
+  $[0, T]$ ($n = 1$: $b/\hat b > 0$; else in some direction u pushes the plant against where the model
   says it goes: the coupling feeds back positively);
-* $\hat B$ nonsingular on the range with $\det \hat B$ of one sign (n = 1: $\hat b$ bounded away from 0 with one
+* $\hat B$ nonsingular on the range with $\det \hat B$ of one sign ($n = 1$: $\hat b$ bounded away from 0 with one
   sign; the law (12) solves with $J_4 = \partial \hat f_1 / \partial x_4 = \hat B D$);
 * $J_4 = \hat B D$ invertible: its smallest singular value $\min \sigma(\hat B D) > 0$
-  (n = 1: $\min \lvert \hat b \rvert D$);
+  ($n = 1$: $\min \lvert \hat b \rvert D$);
 * $\hat B$ well conditioned: $\operatorname{cond}_2(\hat B) \le$ COND_LIMIT $= 10^8$ over the range. The law solves
   $J_4 X = \operatorname{diag}(m_p)$ at each step; an LU's relative error is about $\operatorname{cond} \cdot \varepsilon$,
   so $10^8$ keeps it below about $2 \cdot 10^{-8}$ ($\varepsilon = 2.2 \cdot 10^{-16}$), seven correct digits of
   $f_{SMC}$, whereas the verdicts resolve effects down to $10^{-9}$ m (the proxy-mass claim): past $10^8$ the
-  solve's rounding is no longer negligible beside them. (n = 1: cond = 1 identically, the row is left out: `keys`.)
+  solve's rounding is no longer negligible beside them. ($n = 1$: $\mathrm{cond} = 1$ identically, the row is left out: `keys`.)
 * reaching, per coordinate i: $\dot s = -k \circ \operatorname{sgn} s - \lambda \circ s + (C_2 + J_2) d$ with
   $J_2 = \partial \hat f_1 / \partial x_2 = \partial F / \partial \dot q - \hat B D$ ($F = \hat f + \hat B u$,
   u over operating_range.u) and the model error
   $d = \ddot q - \hat f_1 = (f - \hat f) + (B - \hat B) u + d_{true}$, so $s_i$ reaches 0 where
   $k_i > \sum_j \sup \lvert (C_2 + J_2)_{ij} \rvert \sup \lvert d_j \rvert$
-  (n = 1: $k > \sup \lvert g \rvert \sup \lvert d \rvert$), suprema over q, $\dot q$ in the
+  ($n = 1$: $k > \sup \lvert g \rvert \sup \lvert d \rvert$), suprema over q, $\dot q$ in the
   range, u in operating_range.u and t in $[0, T]$;
 * sampling: $h \le D_i / P_i$ for every coordinate.
 

@@ -39,8 +39,8 @@ def analyze(c1: float, c2: float, kappa: float | None = None, *, k: float | None
         The `StabilityResult`: the numbers of M, the bounds, the conditions checked, ``ok`` and the verdict line.
 
     Raises:
-        ParameterError: c1 or c2 not finite (<= 0 is allowed: not Hurwitz); k, lam, P, D, step, m_hat or c_hat not
-            finite and > 0; kappa or dmax not finite and >= 0.
+        ParameterError: c1 or c2 not finite ($\le 0$ is allowed: not Hurwitz); k, lam, P, D, step, m_hat or c_hat not
+            finite and $> 0$; kappa or dmax not finite and $\ge 0$.
     """
     c1, c2 = stability.surface_parameters(c1, c2)
     given = {name: check_number(name, value, minimum=0.0, strict=strict) for name, value, strict in (
