@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 API = ROOT / "docs" / "reference" / "api"
 sys.path.insert(0, str(ROOT / "docs" / "hooks"))
 import api  # noqa: E402  (docs/hooks/api.py: the pages' ::: blocks)
+from ascii_maths import ascii_maths as ascii_maths_in  # noqa: E402
 
 # Modules whose entries may still have gaps: empty (every page's entries are complete); a module
 # listed here whose gaps are all filled makes the test fail, so the list only shrinks.
@@ -255,19 +256,8 @@ def test_the_maths_finder_sees_unicode_outside_latex_and_code():
     assert unicode_maths("ĝ") == ["\u0302"]
 
 
-# Maths in ASCII, in the prose of a docstring (its text and its sections' descriptions, outside $...$, code
-# spans, fenced and indented code blocks and doctest examples): a comparison (<=, >=, ==, !=), a short
-# symbol related to another by = < > (``n = 1``, ``lo > hi``; not ``->`` or ``<-``), a product ``n x n``,
-# a factor ``4.4x``, a power ``x^2``, an absolute value ``|x|``. Words, units (rad/s) and names stay.
-ASCII_MATHS = {
-    "comparison": re.compile(r"<=|>=|==|!="),
-    "relation": re.compile(r"(?<![\w.'\"/-])[\w.]{1,8} ?(?<![-<>=!])[=<>](?![-<>=]) ?[-+(]?[\w.]"),
-    "product": re.compile(r"\b(?:\d+|[A-Za-z]) x (?:\d+|[A-Za-z])\b"),
-    "factor": re.compile(r"\b\d+(?:\.\d+)?x\b"),
-    "power": re.compile(r"\w\^[\w({-]"),
-    "absolute value": re.compile(r"\|[^|\s][^|\n]{0,30}\|"),
-}
-INDENTED_CODE = re.compile(r"(?:^|\n)[ \t]*\n((?:(?: {4,}.*)?\n)*(?: {4,}.*))")
+# Maths in ASCII (tests/ascii_maths.py's rules) in the prose of a docstring: its text and its sections'
+# descriptions, outside $...$, code spans, fenced and indented code blocks and doctest examples.
 # Files whose shown docstrings still hold ASCII maths, for their owners to convert (the helpers of this
 # round do not edit them): a file listed here whose ASCII maths is gone makes the test fail, so the list
 # only shrinks. `python tests/test_api_docstrings.py --ascii` prints what is left.
@@ -290,13 +280,12 @@ def prose_of(docstring):
             parts += [getattr(item, "description", "") or "" for item in value]
         else:
             parts.append(getattr(value, "description", "") or "")
-    return "\n".join(INDENTED_CODE.sub("\n", NOT_MATHS.sub(" ", part)) for part in parts)
+    return "\n".join(NOT_MATHS.sub(" ", part) for part in parts)
 
 
 def ascii_maths(docstring):
     """[(kind, text)] of the ASCII maths in the prose of ``docstring``."""
-    prose = prose_of(docstring)
-    return [(kind, m.group(0)) for kind, rule in ASCII_MATHS.items() for m in rule.finditer(prose)]
+    return ascii_maths_in(prose_of(docstring))
 
 
 def ascii_findings():

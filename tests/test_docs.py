@@ -24,6 +24,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from ascii_maths import ascii_maths
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -425,6 +426,34 @@ def test_the_prose_maths_rule_catches_unicode():
     assert _unicode_maths("a torque of 40 N·m, Reference → PSMC, 12 FMUs × 3, ±10 %\n") == []
     assert _unicode_maths("`h ≤ D/P` and $h \\le D/P$ and $$\n\\lambda\n$$\n```sh\necho ≤\n```\n") == []
     assert _unicode_maths('--8<-- "docs/measured/proofs.md"\n<!-- λ -->\n') == []
+
+
+# The pages written by hand whose prose may hold a formula: the guides, concepts and landing page, the gallery
+# and the reference pages not generated (the CLI's is the parser's text, the API's the docstrings').
+FORMULA_PAGES = [*PROSE_PAGES, DOCS / "gallery.md",
+                 *(p for p in sorted((DOCS / "reference").glob("*.md")) if p.name != "cli.md")]
+IMAGE_OR_LINK_TARGET = re.compile(r"!\[[^\]]*\]|\]\([^)]*\)|^\|.*$", re.M)   # alt texts, link targets, table rows
+
+
+def _ascii_maths(markdown):
+    """[(rule, text)] of the formulas a page's prose writes in ASCII (tests/ascii_maths.py's rules)."""
+    return ascii_maths(IMAGE_OR_LINK_TARGET.sub(" ", _prose(markdown)))
+
+
+def test_prose_maths_is_not_ascii():
+    """No formula in ASCII in the pages' prose (``h = 1e-5 s``, ``n <= 4``, ``max |e1|``): LaTeX is typeset."""
+    found = {page.relative_to(ROOT).as_posix(): hits for page in FORMULA_PAGES
+             if (hits := _ascii_maths(page.read_text(encoding="utf-8")))}
+    assert not found, found
+    assert not {page.relative_to(ROOT).as_posix(): lines for page in FORMULA_PAGES
+                if (lines := _unicode_maths(page.read_text(encoding="utf-8")))}
+
+
+def test_the_ascii_maths_rule_sees_formulas_outside_code_images_and_tables():
+    assert [k for k, _ in _ascii_maths("with k = 1e5 at h = 1e-5 s, (n <= 4), max |e1| and 4.4x\n")] == \
+        ["comparison", "relation", "relation", "factor", "absolute value"]
+    assert _ascii_maths("![max |e1| over c1](a.png) `k = 1` $k = 1$ [a](b.md#x=1)\n| a = 1 | b |\n"
+                        "Reference -> PSMC, a <- b, rad/s\n\n    stop = 2.0\n") == []
 
 
 def test_built_pages_typeset_the_prose_maths(site):
