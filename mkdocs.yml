@@ -3,11 +3,11 @@
 # an unresolved reference) fails the tests.
 site_name: psmc-cosim
 site_description: Proxy-based sliding mode control as FMI 2.0/3.0 FMUs, co-simulated and checked against the paper
-# An assumed address: the project's public home is to be https://github.com/psmc-cosim/psmc-cosim.
-site_url: https://psmc-cosim.github.io/psmc-cosim/
-repo_url: https://github.com/psmc-cosim/psmc-cosim
-repo_name: psmc-cosim/psmc-cosim
-edit_uri: blob/main/docs/
+# No site_url and no repo_url: the project has no public address to give. A reader opens the site from
+# disk, so its links stay inside it: the header's repository link and every mention of a file
+# (`examples/plants/arm2.toml`) or folder open the site's own source view, files/ (docs/hooks/offline.py,
+# docs/hooks/source_view.py: the checkout's tracked files, with their text). Once the project is
+# published, set both here, and drop the repo_url line of offline.py's on_config.
 docs_dir: docs
 site_dir: site
 strict: true
@@ -29,7 +29,7 @@ hooks:
   - docs/hooks/generate.py
   - docs/hooks/maths.py      # $LaTeX$ -> MathML at build time (latex2mathml); nothing typeset in the browser
   - docs/hooks/api.py        # the summary table of each API page, from the members its ::: blocks list
-  - docs/hooks/offline.py    # repository files linked, the 404 page's links relative, the version in the footer
+  - docs/hooks/offline.py    # file mentions linked into the site's source view, the 404 page's links relative, the version
 
 theme:
   name: material

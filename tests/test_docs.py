@@ -21,6 +21,7 @@ import re
 import shlex
 import subprocess
 import sys
+import urllib.parse
 from pathlib import Path
 
 import pytest
@@ -474,8 +475,8 @@ def test_built_pages_typeset_the_prose_maths(site):
 
 
 def test_file_mentions_link_to_copies_in_the_site(site):
-    """A small text file a page names links to its page in the site (its text, escaped) and the copy
-    of the file beside it, byte for byte; a folder links to the repository's tree."""
+    """A small text file a page names links to its page in the site's source view (its text, escaped) and
+    the copy of the file beside it, byte for byte; a folder links to its listing there."""
     import html as html_lib
 
     out, _ = site
@@ -484,30 +485,63 @@ def test_file_mentions_link_to_copies_in_the_site(site):
         text = (out / page).read_text(encoding="utf-8")
         up = "../" * page.count("/")
         assert f'href="{up}files/{path}.html"><code>' in text, (page, path)
-        assert f"/blob/main/{path}\"" not in text, (page, path)
         assert (out / "files" / path).read_bytes() == (ROOT / path).read_bytes(), path
         view = (out / "files" / f"{path}.html").read_text(encoding="utf-8")
         assert html_lib.escape((ROOT / path).read_text(encoding="utf-8")) in view, path
-        assert f'href="{"../" * (path.count("/") + 1)}index.html"' in view and "http://" not in view.split("</header>")[1]
+        assert f'href="{"../" * (path.count("/") + 1)}index.html"' in view and "http" not in view.split("</header>")[1]
     contributing = (out / "guides" / "contributing.html").read_text(encoding="utf-8")
-    assert 'href="https://github.com/psmc-cosim/psmc-cosim/tree/main/docs/hooks"><code>' in contributing   # a folder
-    assert "repo_url" in contributing
+    assert 'href="../files/docs/hooks/index.html"><code>' in contributing   # a folder: its listing
+    listing = (out / "files" / "docs" / "hooks" / "index.html").read_text(encoding="utf-8")
+    assert 'href="offline.py.html"' in listing and 'href="source_view.py.html"' in listing
 
 
-def test_file_links_choose_a_copy_or_the_repository():
+def test_every_file_link_of_the_site_opens_a_file_of_the_site(site):
+    """Every link of every built page into the source view (a mention, the header's link, a listing's
+    row, a file page's folders) names a file of the site, and its #anchor an id of that file; no page
+    names the placeholder addresses that the site used before (the project has none)."""
+    out, _ = site
+    # the site's pages: mkdocs's, and the view's listings and file pages (not its copies of the repository's .html files)
+    pages = [p for p in out.rglob("*.html") if "/files/" not in p.as_posix() or p.name == "index.html" or p.with_suffix("").is_file()]
+    checked, broken = 0, []
+    for page in pages:
+        text = page.read_text(encoding="utf-8")
+        if "/files/" not in page.as_posix():     # the view's copies of the tests hold the names themselves
+            assert "psmc-cosim.github.io" not in text and "github.com/psmc-cosim" not in text, page
+        for link in re.findall(r'href="([^"#:]*files/[^"]*)"', text) + (
+                re.findall(r'href="([^":]+)"', text) if "/files/" in page.as_posix() else []):
+            target, _, anchor = link.partition("#")
+            resolved = (page.parent / urllib.parse.unquote(target)).resolve()
+            checked += 1
+            if not resolved.is_file() or (anchor and f'id="{html_module.escape(urllib.parse.unquote(anchor))}"'
+                                          not in resolved.read_text(encoding="utf-8", errors="replace")):
+                broken.append((page.relative_to(out).as_posix(), link))
+    assert checked > 1000 and not broken, broken[:10]
+    header = (out / "guides" / "ndof.html").read_text(encoding="utf-8")
+    assert re.search(r'<a href="\.\./files/index\.html" title="[^"]*" class="md-source">', header)
+    # a binary file (no copy) is a row of its folder's listing
+    png = (out / "files" / "docs" / "assets" / "index.html").read_text(encoding="utf-8")
+    assert '<tr id="sine_tracking.png"><td>sine_tracking.png</td>' in png and "not copied" in png
+
+
+def test_file_links_go_to_a_copy_a_listing_or_a_row():
     sys.path.insert(0, str(DOCS / "hooks"))
     import offline
+    import source_view
 
-    copies = set()
+    mentioned = {}
     linked = offline.link_repo_files("<p><code>examples/plants/arm2.toml</code> and <code>examples/plants</code>, "
-                                     "<code>no/such/file.txt</code></p>", "https://x.org/r", "a/b.html", copies)
+                                     "<code>docs/assets/sine_tracking.png</code>, <code>no/such/file.txt</code>, "
+                                     "<code>build/fmus</code></p>", "a/b.html", mentioned)
     assert linked == ('<p><a class="psmc-repo-file" href="../files/examples/plants/arm2.toml.html"><code>'
                       'examples/plants/arm2.toml</code></a> and <a class="psmc-repo-file" '
-                      'href="https://x.org/r/tree/main/examples/plants"><code>examples/plants</code></a>, '
-                      '<code>no/such/file.txt</code></p>')
-    assert copies == {"examples/plants/arm2.toml"}
-    assert offline.copied("pyproject.toml") and not offline.copied("docs/assets/sine_tracking.png")   # binary
-    assert not offline.copied("examples/plants")
+                      'href="../files/examples/plants/index.html"><code>examples/plants</code></a>, '
+                      '<a class="psmc-repo-file" href="../files/docs/assets/index.html#sine_tracking.png"><code>'
+                      'docs/assets/sine_tracking.png</code></a>, <code>no/such/file.txt</code>, <code>build/fmus</code></p>')
+    assert mentioned == {"examples/plants/arm2.toml": False, "examples/plants": True, "docs/assets/sine_tracking.png": False}
+    assert source_view.copied("pyproject.toml") and not source_view.copied("docs/assets/sine_tracking.png")   # binary
+    assert not source_view.copied("examples/plants")
+    assert not source_view.in_view("build/fmus/x.fmu") and not source_view.in_view(".git/config")
+    assert source_view.in_view(".ci/run")
 
 
 # ---------------------------------------------------------------- the API reference (docs/reference/api/)

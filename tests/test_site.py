@@ -195,3 +195,27 @@ def test_gallery_pictures_load_and_name_their_script(site, browser):
 
     version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
     assert f"psmc-cosim {version}" in footer, footer
+
+
+def test_the_source_view_opens_from_disk(site, browser):
+    """The header's repository link opens the site's own source view (the project has no public
+    address), a folder's mention opens its listing, and the listing's row opens the file's text."""
+    _open(browser, site / "guides" / "contributing.html")
+    header = browser.execute_script("return document.querySelector('a.md-source').href")
+    assert header.startswith("file://") and header.endswith("/files/index.html"), header
+    folder = browser.execute_script(
+        "return Array.from(document.querySelectorAll('a.psmc-repo-file'))"
+        ".find(a => a.innerText.trim().replace(/\\/$/, '') === 'docs/hooks').href")
+    urls = _open(browser, Path(unquote(urlsplit(folder).path)))
+    assert all(u.startswith("file://") for u in urls), urls
+    rows = browser.execute_script("return Array.from(document.querySelectorAll('td a')).map(a => [a.innerText, a.href])")
+    hook = dict(rows)["offline.py"]
+    _open(browser, Path(unquote(urlsplit(hook).path)))
+    shown = browser.execute_script("return document.querySelector('pre').innerText")
+    assert shown.strip() == (ROOT / "docs" / "hooks" / "offline.py").read_text(encoding="utf-8").strip()
+    crumbs = browser.execute_script("return Array.from(document.querySelectorAll('header a')).map(a => a.href)")
+    missing = [c for c in crumbs if not Path(unquote(urlsplit(c).path)).is_file()]
+    assert len(crumbs) >= 4 and not missing, crumbs
+    _open(browser, Path(unquote(urlsplit(header).path)))
+    top = browser.execute_script("return Array.from(document.querySelectorAll('td a')).map(a => a.innerText)")
+    assert {"psmc_cosim/", "examples/", "README.md", "pyproject.toml"} <= set(top), top

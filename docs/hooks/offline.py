@@ -1,34 +1,35 @@
-"""mkdocs hook: the built site reads from disk and offline, and points into the repository.
+"""mkdocs hook: the built site reads from disk and offline, and its mentions of files open there.
 
-- ``on_config``: the footer names the version (``pyproject.toml``'s ``project.version``).
+The project has no public address (no ``site_url``, no ``repo_url`` in mkdocs.yml); the site carries
+its own source view instead (docs/hooks/source_view.py: ``files/``, every tracked file of the
+checkout it was built from, a listing per folder and the text of each small text file).
+
+- ``on_config``: the footer names the version (``pyproject.toml``'s ``project.version``), and the
+  header's repository link (``repo_url``, ``repo_name``) names the source view, ``files/index.html``.
 - ``on_page_content``: every mention of a file or folder of the repository written as code
-  (``examples/plants/arm2.toml``) becomes a link. A small text file (UTF-8, at most ``COPY_LIMIT``
-  bytes: the examples, the benchmarks, the test robots, ``pyproject.toml``, ...) links to its copy
-  in the built site, ``files/PATH.html`` (the text on a page that opens from disk and offline, with
-  the copy of the file itself, ``files/PATH``, beside it); a folder, or a file of which no copy is
-  made, links under ``repo_url`` (a link, not a request: nothing is loaded from there). Mentions
-  inside a link or a code block are left as they are.
-- ``on_post_build``: the copies of every file a page linked, written into the site.
+  (``examples/plants/arm2.toml``) becomes a link into the source view, relative to the page: a small
+  text file to its page ``files/PATH.html``, a folder to its listing, any other file to its row in
+  its folder's listing. Mentions inside a link, a heading or a code block are left as they are.
+- ``on_post_build``: the source view written into the site.
 - ``on_post_page``: links to a folder of the site (the logo's ``..``) name its ``index.html``, which a
   browser opens from disk (a folder would show as a file listing).
-- ``on_post_template``: the 404 page, which mkdocs writes with links from the site's root
-  (``/psmc-cosim/...``, right on a server, broken from disk), gets links relative to itself, and so
-  does the theme's configuration on it (the search's base and worker).
+- ``on_post_template``: the 404 page, which mkdocs writes with links from the site's root (``/...``,
+  right on a server, broken from disk), gets links relative to itself, and so does the theme's
+  configuration on it (the search's base and worker).
 """
 from __future__ import annotations
 
-import html
 import re
-import shutil
 import tomllib
 from pathlib import Path
 from urllib.parse import urlsplit
 
+import source_view
+from source_view import FILES, href
+
 ROOT = Path(__file__).resolve().parents[2]
 TOP_FILES = {"README.md", "LICENSE", "pyproject.toml", "mkdocs.yml", "CHANGELOG.md", "CITATION.cff"}
-COPY_LIMIT = 256_000     # bytes: a larger file is linked in the repository, not copied
-FILES = "files"          # the site's folder of the copies
-COPIES: set[str] = set()  # the repository paths the pages of this build linked to a copy
+MENTIONED: dict[str, bool] = {}  # the repository paths the pages of this build named: {path: is a folder}
 SKIP_OR_CODE = re.compile(r"(<a\b.*?</a>|<pre\b.*?</pre>|<h[1-6]\b.*?</h[1-6]>)|<code>([^<\s]+?)</code>", re.S)
 
 
@@ -38,37 +39,27 @@ def version():
 
 def on_config(config):
     config["copyright"] = f"psmc-cosim {version()} · MIT licence"
+    # Set here, after mkdocs has validated its config (which takes only an absolute address there): the
+    # header's link to the source view, relative to each page (docs/overrides/partials/source.html).
+    config["repo_url"] = f"{FILES}/index.html"
+    config["repo_name"] = "psmc-cosim: the source files"
     return config
 
 
 def repo_path(text):
-    """The repository path ``text`` names (a trailing slash allowed), or None."""
+    """(The repository path ``text`` names, whether it is a folder), or None (a trailing slash allowed)."""
     path = text.rstrip("/")
     if not path or path.startswith(("/", ".", "~")) or ".." in path or not ("/" in path or path in TOP_FILES):
         return None
     target = ROOT / path
-    if not target.exists() or "site" == path.split("/")[0] or "build" == path.split("/")[0]:
+    if not target.exists() or not source_view.in_view(path):
         return None
     return path, target.is_dir()
 
 
-def copied(path):
-    """True when the site holds a copy of the repository file ``path``: a UTF-8 text of at most COPY_LIMIT bytes."""
-    target = ROOT / path
-    if not target.is_file() or target.stat().st_size > COPY_LIMIT:
-        return False
-    try:
-        target.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        return False
-    return True
-
-
-def link_repo_files(content, repo_url, page_url="index.html", copies=None):
-    """``content`` with each repository path written as code linked: to its copy in the site
-    (relative to the page at ``page_url``; the path added to ``copies``) or, without a copy (or
-    ``copies`` None), under ``repo_url``."""
-    base = (repo_url or "").rstrip("/")
+def link_repo_files(content, page_url="index.html", mentioned=None):
+    """``content`` with each repository path written as code linked into the source view, relative to
+    the page at ``page_url``; each path linked is added to ``mentioned`` ({path: is a folder})."""
     up = "../" * page_url.count("/")
 
     def link(m):
@@ -78,57 +69,30 @@ def link_repo_files(content, repo_url, page_url="index.html", copies=None):
         if found is None:
             return m.group(0)
         path, is_dir = found
-        if not is_dir and copies is not None and copied(path):
-            copies.add(path)
-            return f'<a class="psmc-repo-file" href="{up}{FILES}/{path}.html"><code>{m.group(2)}</code></a>'
-        if not base:
-            return m.group(0)
-        return f'<a class="psmc-repo-file" href="{base}/{"tree" if is_dir else "blob"}/main/{path}"><code>{m.group(2)}</code></a>'
+        if mentioned is not None:
+            mentioned[path] = is_dir
+        return f'<a class="psmc-repo-file" href="{up}{href(path, is_dir)}"><code>{m.group(2)}</code></a>'
 
     return SKIP_OR_CODE.sub(link, content)
 
 
 def on_pre_build(config):
-    COPIES.clear()
+    MENTIONED.clear()
 
 
 def on_page_content(content, page, config, files):
-    return link_repo_files(content, config.get("repo_url"), page.file.url, COPIES)
-
-
-def file_page(path, repo_url=None):
-    """The HTML page of the copy of ``path``: its text, a link to the file itself and to the site's home."""
-    up = "../" * (path.count("/") + 1)
-    name = path.rsplit("/", 1)[-1]
-    repo = f' · <a href="{repo_url.rstrip("/")}/blob/main/{path}">in the repository</a>' if repo_url else ""
-    own = f'<a href="{html.escape(name)}" download>the file</a>'
-    text = html.escape((ROOT / path).read_text(encoding="utf-8"))
-    return f"""<!doctype html>
-<html lang="en"><head><meta charset="utf-8"><meta name="viewport" content="width=device-width, initial-scale=1">
-<title>{html.escape(path)} · psmc-cosim</title>
-<style>body{{font-family:system-ui,sans-serif;margin:0;color:#222}}header,footer{{padding:.6em 1em;background:#f3f3f6}}
-pre{{margin:0;padding:1em;overflow:auto;font:13px/1.45 ui-monospace,monospace}}footer{{font-size:12px;color:#555}}</style>
-</head><body>
-<header><a href="{up}index.html">psmc-cosim</a> / <code>{html.escape(path)}</code> · {own}{repo}</header>
-<pre><code>{text}</code></pre>
-<footer>A copy of the repository's <code>{html.escape(path)}</code>, made when the site was built (psmc-cosim {version()}).</footer>
-</body></html>
-"""
+    return link_repo_files(content, page.file.url, MENTIONED)
 
 
 def on_post_build(config):
-    """The copies of the files the pages linked: ``files/PATH`` (the file) and ``files/PATH.html`` (its page)."""
-    out = Path(config["site_dir"]) / FILES
-    for path in sorted(COPIES):
-        target = out / path
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(ROOT / path, target)
-        target.with_name(target.name + ".html").write_text(file_page(path, config.get("repo_url")), encoding="utf-8")
+    """The source view: every tracked file, and every file and folder a page named."""
+    source_view.write_view(config["site_dir"], version(), files=[p for p, d in MENTIONED.items() if not d],
+                           folders=[p for p, d in MENTIONED.items() if d])
 
 
 def relative_links(output, prefix):
     """``output`` (a page at the site's root) with ``href``/``src`` values that start with ``prefix`` made relative."""
-    pattern = re.compile(r'(\s(?:href|src)=")' + re.escape(prefix) + r'([^"]*)"')
+    pattern = re.compile(r'(\s(?:href|src)=")' + re.escape(prefix) + r'(?!/)([^"]*)"')
     return pattern.sub(lambda m: f'{m.group(1)}{m.group(2) or "index.html"}"', output)
 
 
