@@ -663,6 +663,50 @@ def test_guides_link_to_the_api(site):
             assert f'id="{anchor}"' in (site[0] / "reference" / "api" / f"{page}.html").read_text(encoding="utf-8"), anchor
 
 
+COMPONENT_NAMES = {"Reference", "Plant", "PSMC", "SMC", "PID", "Monitor", "Envelope"}   # the FMUs, not the classes
+
+
+def _unlinked_api_names(html, entries):
+    """The code spans of a built page's article, outside links, headings and code blocks, that name an
+    entry of the API pages: a dotted name whose tail is an entry (``spec.load``, ``psmc_cosim.x.y``), a
+    call (``simulate(...)``), or a class's bare name (``System``; not an FMU's name, ``Envelope``)."""
+    tails = {}
+    for full in entries:
+        parts = full.split(".")
+        for i in range(1, len(parts)):
+            tails.setdefault(".".join(parts[i:]), full)
+    body = html.split("<article", 1)[1].split("</article>", 1)[0]
+    body = re.sub(r"<a\b.*?</a>|<pre\b.*?</pre>|<h[1-6]\b.*?</h[1-6]>", " ", body, flags=re.S)
+    found = []
+    for code in re.findall(r"<code>(.*?)</code>", body, flags=re.S):
+        m = re.fullmatch(r"(?:psmc_cosim\.)?([A-Za-z_][\w.]*)(\(.*\))?", html_module.unescape(re.sub(r"<[^>]+>", "", code)).strip())
+        if not m or m.group(1) not in tails:
+            continue
+        name, call = m.group(1), m.group(2) is not None
+        if call or "." in name or (name[0].isupper() and name not in COMPONENT_NAMES and not name.isupper()
+                                   and tails[name].rsplit(".", 1)[-1] == name and "_" not in name):
+            found.append(code)
+    return found
+
+
+def test_guides_link_every_api_name_they_write(site):
+    """A guide, concepts page or hand-written reference page that names an API entry links to it."""
+    api = _api_hook()
+    entries = [f"{ident}.{m}" for page in sorted((DOCS / "reference" / "api").glob("*.md"))
+               for ident, members in api.blocks(page.read_text(encoding="utf-8")) for m in members]
+    assert _unlinked_api_names("<article><code>spec.load</code> <a href='#'><code>System</code></a> <code>System</code> "
+                               "<code>Envelope</code> <code>simulate(x)</code> <code>load</code></article>",
+                               ["psmc_cosim.sweep.spec.load", "psmc_cosim.cosim.system.System", "psmc_cosim.report.Envelope",
+                                "psmc_cosim.cosim.master.simulate", "psmc_cosim.plants.load.load"]) == \
+        ["spec.load", "System", "simulate(x)"]
+    out = site[0]
+    pages = [*(out / "guides").glob("*.html"), *(out / "concepts").glob("*.html"), out / "index.html", out / "gallery.html",
+             out / "reference" / "layout.html", out / "reference" / "fmus.html"]
+    found = {p.relative_to(out).as_posix(): names for p in pages
+             if (names := _unlinked_api_names(p.read_text(encoding="utf-8"), entries))}
+    assert not found, found
+
+
 def test_claims_formulas_typeset_by_the_hook():
     sys.path.insert(0, str(DOCS / "hooks"))
     import maths
