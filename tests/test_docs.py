@@ -749,3 +749,18 @@ def test_gallery_pareto_front_is_the_non_dominated_set():
     points = np.array([[1.0, 5.0], [2.0, 2.0], [3.0, 3.0], [5.0, 1.0], [2.0, 2.0], [1.0, 6.0]])
     # [3, 3] is beaten by [2, 2]; [1, 6] by [1, 5]; the two equal [2, 2] do not beat each other
     assert _front(points) == [0, 1, 3, 4]
+
+
+def test_gallery_shows_each_figure_of_the_paper_from_the_report():
+    """The report's figures of Figs. 2-9 get one picture each, named from the plot's title or its
+    section, and the gallery shows every one of them (drawn, in docs/assets/gallery/)."""
+    sys.path.insert(0, str(DOCS / "scripts"))
+    from gallery import REPORT_FIGURES, figure_names
+
+    figures = [(0, "Figs. 2-3: sinusoidal tracking", "Fig. 2: position"), (1, "Figs. 2-3: sinusoidal tracking", "Fig. 3: error"),
+               (2, "Fig. 4: proxy vs plant", "k = 1e+06"), (3, "Robustness", "Fig. 9: not a section of the paper's"),
+               (4, "Figs. 6-7: square wave", "square wave tracking")]
+    assert figure_names(figures) == {0: "report_fig2.png", 1: "report_fig3.png", 2: "report_fig4.png", 4: "report_figs6-7.png"}
+    gallery = (DOCS / "gallery.md").read_text(encoding="utf-8")
+    for name in REPORT_FIGURES:
+        assert f"](assets/gallery/{name})" in gallery and (DOCS / "assets" / "gallery" / name).stat().st_size > 10_000, name

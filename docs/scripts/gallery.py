@@ -12,8 +12,9 @@
 - ``sweep``: ``psmc sweep examples/sweep.toml``, the heat map of max |e1| over (c1, c2);
 - ``pareto``: ``psmc tune docs/scripts/gallery/pareto.toml`` (16 NSGA-II trials), the trials and
   their Pareto front;
-- ``report``: ``psmc report --quick``, screenshots of the explorable report (its top and its first plot)
-  in headless chromium.
+- ``report``: ``psmc report --quick``, screenshots of the explorable report in headless chromium: its
+  top (the claims table) and each figure of the paper's Figs. 2-9 once drawn (``report_fig2.png``,
+  ``report_fig3.png``, ``report_fig4.png``, ``report_fig5.png``, ``report_figs6-7.png``, ``report_figs8-9.png``).
 
 The pictures go to docs/assets/gallery/ (``sine``: docs/assets/); the runs' files to a temporary
 folder (``--work DIR`` keeps them). The FMUs are built on first use, as every command does.
@@ -160,9 +161,36 @@ def _front(points):
             if not any((o <= p).all() and (o < p).any() for j, o in enumerate(points) if j != i)]
 
 
+# Each figure of the report's sections on the paper's figures (their headings "Fig. 4: ...", "Figs. 6-7: ..."):
+# the picture's name from the plot's own title where it names one figure ("Fig. 2: position"), else from its section.
+FIGURES_JS = """
+return Array.from(document.querySelectorAll('figure.psmc-figure')).map((fig, i) => {
+  let h = fig.previousElementSibling;
+  while (h && h.tagName !== 'H2') h = h.previousElementSibling;
+  const data = fig.querySelector('script.psmc-plot-data');
+  return [i, h ? h.textContent : '', data ? JSON.parse(data.textContent).title : ''];
+});"""
+
+
+def figure_names(figures):
+    """{figure index: picture name} of the report's figures of the paper (Figs. 2-9), from
+    [(index, section heading, plot title)]: ``report_fig2.png`` or ``report_figs6-7.png``."""
+    import re
+
+    names = {}
+    for index, heading, title in figures:
+        section = re.match(r"Figs?\. (\d+(?:-\d+)?):", heading)
+        if not section:
+            continue
+        own = re.match(r"Fig\. (\d+):", title)
+        number = own.group(1) if own else section.group(1)
+        names[index] = f"report_fig{'s' if '-' in number else ''}{number}.png"
+    return names
+
+
 def report(work):
     """The quick report in headless chromium (selenium, as tests/test_browser.py drives it): the top of
-    the page (report.png) and its first explorable plot once drawn (report_plot.png)."""
+    the page (report.png) and each figure of the paper's Figs. 2-9 once drawn (``figure_names``)."""
     page = work / "quick.html"
     psmc(work, "report", "--quick", "--no-progress", "--out", page)
     chromium, driver_path = shutil.which("chromium"), shutil.which("chromedriver")
@@ -184,11 +212,19 @@ def report(work):
             "var p = document.querySelectorAll('.psmc-plot');"
             "return p.length > 0 && Array.prototype.every.call(p, e => e.dataset.ready === 'true');"))
         driver.save_screenshot(str(OUT / "report.png"))
-        plot = driver.find_elements(By.CSS_SELECTOR, ".psmc-plot")[0]
-        driver.execute_script("arguments[0].scrollIntoView({block: 'center'})", plot)
-        plot.screenshot(str(OUT / "report_plot.png"))
+        names = figure_names(driver.execute_script(FIGURES_JS))
+        if sorted(names.values()) != sorted(REPORT_FIGURES):
+            raise SystemExit(f"gallery: the report's figures of the paper changed: {sorted(names.values())}")
+        figures = driver.find_elements(By.CSS_SELECTOR, "figure.psmc-figure")
+        for index, name in names.items():
+            driver.execute_script("arguments[0].scrollIntoView({block: 'center'})", figures[index])
+            figures[index].screenshot(str(OUT / name))
     finally:
         driver.quit()
+
+
+REPORT_FIGURES = ("report_fig2.png", "report_fig3.png", "report_fig4.png", "report_fig5.png", "report_figs6-7.png",
+                  "report_figs8-9.png")
 
 
 JOBS = {"sine": sine, "arm2": lambda w: arm(w, "arm2"), "arm3": lambda w: arm(w, "arm3"), "sweep": sweep,
