@@ -307,7 +307,8 @@ def test_api_docstrings_write_no_ascii_maths():
 
 
 def test_the_ascii_maths_finder_sees_formulas_and_spares_prose():
-    doc = """At each point t_k = t0 + k h, with 0 <= p < n, lo > hi and an n x n matrix (4.4x the error, x^2, |q|).
+    doc = """At each point t_k = t0 + k h, with 0 <= p < n, lo > hi and an n x n matrix (4.4x the error, x^2, |q|),
+    A sin(2 pi f t) with f >> 1/window.
 
     Args:
         x: The value, >= 1.
@@ -316,8 +317,8 @@ def test_the_ascii_maths_finder_sees_formulas_and_spares_prose():
         >>> a == b
     """
     kinds = [k for k, _ in ascii_maths(textwrap.dedent(doc))]
-    assert kinds.count("comparison") == 2 and kinds.count("relation") >= 3, kinds
-    assert {"product", "factor", "power", "absolute value"} <= set(kinds), kinds
+    assert kinds.count("comparison") == 3 and kinds.count("relation") >= 3, kinds
+    assert {"product", "factor", "power", "function", "absolute value"} <= set(kinds), kinds
     prose = """Reference -> PSMC -> Plant, a <- b, in rad/s, $t \\ge t_0$, ``lo <= hi``, `n = 1`.
 
     A TOML example:

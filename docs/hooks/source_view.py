@@ -122,7 +122,7 @@ def folder_page(folder, folders, files, version):
                         f'<td class="note">{why}</td></tr>')
     empty = "" if rows else "<p>No file of this folder is tracked (its content is generated).</p>"
     body = f"<table>{''.join(rows)}</table>{empty}"
-    return _page(folder + "/" if folder else "the checkout", up, _crumbs(folder + "/" if folder else "", up), body, version)
+    return _page(folder + "/" if folder else "the checkout", up, _crumbs(folder, up), body, version)
 
 
 def write_view(site_dir, version, files=(), folders=()):

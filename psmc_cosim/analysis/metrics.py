@@ -145,11 +145,11 @@ def sup_after(t: ArrayLike, x: ArrayLike, t_from: float, t_to: float = np.inf) -
 
 
 def chattering_index(t: ArrayLike, x: ArrayLike, window: float = 1e-3) -> float:
-    """Total variation per second of x minus its centred moving average over ``window``.
+    r"""Total variation per second of x minus its centred moving average over ``window``.
 
     A smooth signal (slow against ``window``) scores near 0; a component that
     alternates within ``window`` scores its own total variation rate, e.g.
-    4 A f for a sinusoid A sin(2 pi f t) with f >> 1/window.
+    $4 A f$ for a sinusoid $A \sin(2 \pi f t)$ with $f \gg 1/\mathrm{window}$.
 
     Args:
         t: Sample times (s), at least 3.
