@@ -2,9 +2,10 @@
 tests/test_api_docstrings.py (the API pages' docstrings) and tests/test_docs.py (the pages' prose) apply
 to prose, after they have taken out LaTeX, code and what else is not prose.
 
-A comparison (``<=``, ``>=``, ``==``, ``!=``, ``>>``, ``<<``); a short symbol or number related to another by ``=``, ``<``
-or ``>`` (``n = 1``, ``lo > hi``; never the arrows ``->`` and ``<-``); a product ``n x n``; a factor
-``4.4x``; a power ``x^2``; a function's value ``sin(2 pi f t)``; an absolute value ``|x|``. Words, units (rad/s), names and numbers stay prose.
+A comparison (``<=``, ``>=``, ``==``, ``!=``, ``>>``, ``<<``); a short symbol or number related to
+another by ``=``, ``<`` or ``>`` (``n = 1``, ``lo > hi``; never the arrows ``->`` and ``<-``); a
+product ``n x n``; a factor ``4.4x``; a power ``x^2``; a function's value ``sin(2 pi f t)``; an
+absolute value ``|x|``. Words, units (rad/s), names and numbers stay prose.
 """
 from __future__ import annotations
 
