@@ -341,9 +341,12 @@ def test_site_has_the_four_parts_and_labels_are_page_titles():
     assert [next(iter(part)) for part in nav] == ["Getting started", "Guides", "Concepts", "Reference"]
     pages = [page for part in nav for page in next(iter(part.values()))]
     assert all(isinstance(page, str) for page in pages), [p for p in pages if not isinstance(p, str)]
+    titles = []
     for page in pages:
         first = (DOCS / page).read_text(encoding="utf-8").lstrip().splitlines()[0]
         assert first.startswith("# ") or first.startswith("--8<--"), (page, first)
+        titles.append(first)
+    assert len(set(titles)) == len(titles), [t for t in titles if titles.count(t) > 1]   # no two labels alike
     assert "concepts/proofs.md" in pages and "gallery.md" in pages and "changelog.md" in pages
 
 
