@@ -43,7 +43,7 @@ from .. import intervals as iv
 from ..errors import PsmcError
 from ..robots import recordings
 from ..robots.tape import replay
-from . import affine, affine_definite, quadratic, robot_mismatch
+from . import affine, affine_definite, quadratic, robot_mismatch, robot_scales
 from .corners import sup_over_u
 from .robot_mismatch import first_joint_invariant
 from .robot_box import MatrixFunction, RobotBox, as_form
@@ -56,6 +56,11 @@ default), or affine symbols over their whole range, never split (False). Unsplit
 tube with ±10 % the enclosure of max_i W_i/k_i at a single state was [0.47, 0.69], so the bound stayed at 1.34
 after 126 000 boxes; split, it is proved (0.998 < 1) in 16 s. On arm3's tube the proved bound after 30 s CPU
 was 1.08 split, 1.20 unsplit."""
+SCALES = "split"
+"""How W_i covers the plants' scale factors α: "split" (as ``split`` of `from_models` says: box coordinates or
+symbols) or "expand" (`robot_scales`: never box coordinates; W_i from the centre plant's w plus the part
+affine in δ = α − α_c, exact over δ's box, and a remainder of order ρ²; the other proofs as unsplit).
+MEASUREMENT_PENDING"""
 ONE_PROGRAM = True
 """Whether the model's torque error and ΔM are one replay of the difference of the chains' parameters
 (`robot_mismatch`; needs the same kinematics) rather than the difference of the two chains' enclosures. On
@@ -76,6 +81,8 @@ class RobotEnclosures:
     split = "overshoot"     # the branch and bound's axis rule (`intervals.maximize`): where the enclosure is loose
 
     def __init__(self, spec, plant, estimate, box, scales=None):
+        if SCALES == "expand":           # α off the box's axes; reaching by `robot_scales.Expansion`
+            box, scales = robot_scales.unsplit(box, scales)
         self.spec, self.plant, self.estimate, self.box = spec, plant, estimate, box
         self.scales = scales        # (lo, hi) of α (n,), or None: the nominal plant
         self.invariant = first_joint_invariant(plant) and first_joint_invariant(estimate)
@@ -87,6 +94,8 @@ class RobotEnclosures:
         self.mismatch = ONE_PROGRAM and robot_mismatch.same_kinematics(plant, estimate)
         self.values = (recordings.parameter_values(plant), recordings.parameter_values(estimate))
         self.order, self.forms = ORDER, affine      # the reaching products' forms (`products`); the rest affine
+        self.expansion = (robot_scales.Expansion(self, RobotEnclosures(spec, plant, estimate, box, robot_scales.centre_scales(scales)))
+                          if SCALES == "expand" and robot_scales.wide(scales) else None)
 
     @property
     def n(self):
@@ -307,6 +316,8 @@ class RobotEnclosures:
         Asked for at the centres of the boxes it enclosed last (the branch and bound's lower estimates at
         its new boxes), w answers with the enclosures at their centres that the same forms give
         (`sup_over_u`'s ``at_centres``: rigorous, wider by the boxes' remainders) instead of a second pass."""
+        if self.expansion is not None:
+            return self.expansion.reaching_terms(c2, D)
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
         u = self.box.u
         u_c = 0.5 * u[:, 0] + 0.5 * u[:, 1]

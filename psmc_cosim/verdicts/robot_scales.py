@@ -1,0 +1,229 @@
+"""W_i over every plant of the stated set without branching on the scale factors (`robot_enclosures.SCALES`).
+
+The plant with body b's mass and inertia times α_b has M(α) = Σ_b α_b·M_b and f(α) = −h(α) = Σ_b α_b·f_b
+(`recordings.body_contributions`), every M_b ⪰ 0. Take the set's centre α_c and its radii r (α_b ∈
+[α_c,b − r_b, α_c,b + r_b] ⊇ the stated range), δ = α − α_c, M_c = M(α_c), ΔM = Σ_b δ_b·M_b and
+ρ = max_b r_b/α_c,b < 1. Then ρ·M_c ∓ ΔM = Σ_b (ρ·α_c,b ∓ δ_b)·M_b ⪰ 0 and M(α) ⪰ (1 − ρ)·M_c.
+
+The plant's acceleration y(α) = M(α)⁻¹(u + f(α)), with y₀ = M_c⁻¹(u + f_c) and τ_b = M_b·y₀ − f_b (body b's
+share of the inverse dynamics at y₀, T = [τ_1 … τ_n]), is exactly
+
+    y = y₀ − M(α)⁻¹·T·δ = y₀ − M_c⁻¹·T·δ + R,   R = M(α)⁻¹·ΔM·M_c⁻¹·T·δ
+
+(M(α)·(y − y₀) = −T·δ, and M(α)⁻¹ = M_c⁻¹ − M(α)⁻¹·ΔM·M_c⁻¹). In the norm ‖x‖ = √(xᵀM_c x), with
+N = M_c^(−½)M(α)M_c^(−½) ⪰ (1 − ρ)I and −ρI ⪯ M_c^(−½)ΔM M_c^(−½) ⪯ ρI:
+‖R‖ ≤ ρ/(1 − ρ)·‖M_c⁻¹Tδ‖ ≤ ρ/(1 − ρ)·Σ_b r_b·√(τ_bᵀM_c⁻¹τ_b), and |a_iᵀR| ≤ √(a_iᵀM_c⁻¹a_i)·‖R‖
+(Cauchy–Schwarz in that inner product) for the rows a_i of A = C2 + J2 (the model's; no α in it).
+
+So w = A·(y − ŷ) = w₀ − Σ_b δ_b·g_b + A·R with w₀ = A·(y₀ − ŷ) (the centre plant's w, `RobotEnclosures.products`:
+its one-program error) and g_b = A·M_c⁻¹·τ_b. Both are affine in u: τ_b = t_b + M_b·M_c⁻¹·(u − u_c) with
+t_b = M_b·M_c⁻¹(u_c + f_c) − f_b, so g_b = e_b + F_b·(u − u_c), e_b = A M_c⁻¹ t_b, F_b = A M_c⁻¹ M_b M_c⁻¹.
+For fixed (x, u), sup over δ of |w₀,i − Σ_b δ_b g_b,i| = |w₀,i| + Σ_b r_b·|g_b,i| exactly; that is convex in
+u, so its sup over the u box is at a corner v, where the forms of w₀ and g_b are combined before taking
+magnitudes (`corners.corner_terms`; u is never branched on, nor α). The remainder's u-dependence:
+√(τ_bᵀM_c⁻¹τ_b) ≤ √(t_bᵀM_c⁻¹t_b) + √(vᵀM_c⁻¹v)/α_c,b (α_c,b·M_b ⪯ M_c), vᵀM_c⁻¹v at its largest corner.
+Hence, per box,
+
+    W_i ≤ max_v [|w₀,i(v)| + Σ_b r_b·|g_b,i(v)|] + ρ/(1 − ρ)·√(a_iᵀM_c⁻¹a_i)·Σ_b r_b·(√(t_bᵀM_c⁻¹t_b) + √(max_v vᵀM_c⁻¹v)/α_c,b),
+
+and W_i ≥ the same maximum from below minus the remainder (at a point: the sup over α of the affine part, at
+its signs' corner, minus the remainder). The quadratic forms are the upper ends of affine forms of
+a_iᵀ·(M_c⁻¹a_i), t_bᵀ·(M_c⁻¹t_b) (`affine.solve`, then the forms' products) and of the interval hull of
+M_c⁻¹ at the corners; the floats combining them are rounded up. With a payload range α_c ≠ 1 for the last
+body and ρ is its r/α_c (for 1 kg on a 0.19 kg link about 0.7): still sound, with a large remainder.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import intervals as iv
+from ..robots import recordings
+from ..robots.tape import replay
+from . import affine
+from .corners import corner_terms, vertices
+from .robot_box import RobotBox, as_form
+
+U = affine.U
+
+
+def unsplit(box, scales):
+    """(the box without scale coordinates, (lo, hi) of α or None): the set's α taken off the box's axes."""
+    if not box.scales:
+        return box, scales
+    m = 2 * box.n
+    return (RobotBox(box.n, box.names[:m], box.lo[:m], box.hi[:m], box.u, 0, box.has_t),
+            (np.array(box.lo[m:m + box.scales]), np.array(box.hi[m:m + box.scales])))
+
+
+def wide(scales):
+    """Whether ``scales`` ((lo, hi) or None) is a set of more than one plant."""
+    return scales is not None and bool(np.any(scales[1] > scales[0]))
+
+
+def centre_radius(scales):
+    """(α_c, r, ρ, κ) of the set (lo, hi): α_c the floats' centre, r ≥ the distance to either end (rounded up),
+    ρ = max r_b/α_c,b over the bodies with r_b > 0 (rounded up) and κ = ρ/(1 − ρ) rounded up."""
+    lo, hi = (np.asarray(v, float) for v in scales)
+    centre = 0.5 * lo + 0.5 * hi
+    radius = np.where(hi > lo, iv.arith.up(np.maximum(hi - centre, centre - lo)), 0.0)
+    if np.any(centre[radius > 0] <= 0):
+        raise ValueError("robot_scales: a scale factor's set reaches 0")
+    rho = float(np.max(iv.arith.up(radius / centre), initial=0.0))
+    if not rho < 1.0:
+        return centre, radius, rho, np.inf
+    return centre, radius, rho, float(iv.arith.up(rho / iv.arith.down(1.0 - rho)))
+
+
+def centre_scales(scales):
+    """The scales of the set's centre plant as `RobotEnclosures` takes them: None (the nominal) or (α_c, α_c)."""
+    centre = centre_radius(scales)[0]
+    return None if np.all(centre == 1.0) else (centre, centre.copy())
+
+
+class Expansion:
+    """The reaching enclosure of the module docstring for ``enc`` (the whole set's `RobotEnclosures`, α not a box
+    coordinate), with ``centre`` the same chains' enclosures at the centre plant (its w₀)."""
+
+    def __init__(self, enc, centre):
+        self.enc, self.centre = enc, centre
+        self.alpha, self.radius, self.rho, self.kappa = centre_radius(enc.scales)
+        self.bodies = [b for b in range(enc.n) if self.radius[b] > 0]
+
+    def _replays(self, lo, hi, c2, D):
+        """(A, M_b list, f_b list, symbols' count) as affine forms of the pinned boxes (K boxes)."""
+        enc, n = self.enc, self.enc.n
+        plo, phi = enc.pin(lo, hi)
+        where = affine.symbols(plo, phi)
+        x, k, d = affine.inputs(plo, phi, range(2 * n), where), plo.shape[0], len(where)
+        names = [f"out->A[{a}]" for a in range(n * n)] + [f"out->df_dx2[{a}]" for a in range(n * n)]
+        out = replay(recordings.plant_model(enc.estimate), recordings.inputs(x1=x[:n], x2=x[n:]), affine.AFFINE_OPS, names)
+        mh = affine.stack([as_form(out[f"out->A[{a}]"], k, d) for a in range(n * n)], (n, n))
+        dfh = affine.stack([as_form(out[f"out->df_dx2[{a}]"], k, d) for a in range(n * n)], (n, n))
+        amat = affine.solve(mh, dfh - np.diag(D)) + np.diag(c2)
+        names = [f"out->A{b}[{a}]" for b in range(n) for a in range(n * n)] + [f"out->f{b}[{i}]" for b in range(n) for i in range(n)]
+        out = replay(recordings.body_contributions(enc.plant), recordings.inputs(q=x[:n], qd=x[n:]), affine.AFFINE_OPS, names)
+        mb = [affine.stack([as_form(out[f"out->A{b}[{a}]"], k, d) for a in range(n * n)], (n, n)) for b in range(n)]
+        fb = [affine.stack([as_form(out[f"out->f{b}[{i}]"], k, d) for i in range(n)], (n,)) for b in range(n)]
+        return amat, mb, fb, d
+
+    def parts(self, lo, hi, c2, D, u_c):
+        """(p, Q, aq, tq, Y, symbols' count) as affine forms of the boxes: p (K, n·(1 + m)) and Q (K, n·(1 + m), n)
+        those of w₀ and of the m scaled bodies' g_b (w₀ = p[:, :n] + Q[:, :n]·(u − u_c), g_b the next n each),
+        aq (K, n) of a_iᵀM_c⁻¹a_i, tq (K, m) of t_bᵀM_c⁻¹t_b, Y (K, n, n) of M_c⁻¹."""
+        n, k = self.enc.n, lo.shape[0]
+        p0, q0 = self.centre.products(lo, hi, c2, D, u_c, order=1)
+        amat, mb, fb, d = self._replays(lo, hi, c2, D)
+        mc = fc = None
+        for b in range(n):
+            s = self.alpha[b]
+            m_b, f_b = (mb[b], fb[b]) if s == 1.0 else (mb[b].scale(s), fb[b].scale(s))
+            mc, fc = (m_b, f_b) if mc is None else (mc + m_b, fc + f_b)
+        eye = affine.constant(np.eye(n), k, d)
+        rhs = affine.columns([(fc + np.broadcast_to(u_c, (k, n)))[:, :, None], affine.transpose(amat), eye])
+        sol = affine.solve(mc, rhs)
+        y0, bt, inv = sol[:, :, 0], affine.transpose(sol[:, :, 1:n + 1]), sol[:, :, n + 1:]    # bt = A·M_c⁻¹
+        ps, qs, tq = [p0], [q0], []
+        for b in self.bodies:
+            t = affine.matvec(mb[b], y0) - fb[b]
+            ps.append(affine.matvec(bt, t))
+            qs.append(affine.matmul(affine.matmul(bt, mb[b]), inv))
+            tq.append(_dot(t, affine.matvec(inv, t)))
+        aq = _rowsum(amat * bt)                      # (A·M_c⁻¹·Aᵀ)_ii = Σ_j A_ij·(A M_c⁻¹)_ij
+        return _cat(ps), _cat(qs), aq, _cat([x[:, None] for x in tq]), inv, d
+
+    def enclose(self, lo, hi, c2, D, u_c):
+        """(Interval (K, n) holding g_i(x) = sup over the u box and every plant of |w_i| for the x of each box, the
+        same at each box's centre: the same forms at ε = 0, without their spread over the box)."""
+        u = self.enc.box.u
+        p, q, aq, tq, inv, d = self.parts(lo, hi, c2, D, u_c)
+        with affine.quiet():
+            terms = corner_terms(p, q, u - u_c[:, None], d)
+            return tuple(self._combine(terms, aq, tq, inv, u - u_c[:, None], centred) for centred in (False, True))
+
+    def _combine(self, terms, aq, tq, inv, v_box, centred):
+        """Interval (K, n) of g_i over the boxes (or at their centres, ``centred``) from the corners' terms
+        (`corners.corner_terms`) and the remainder's forms (module docstring), rounded outward."""
+        centre, spread, _, rem, gamma = terms
+        spread = 0.0 * spread if centred else spread
+        k, v = centre.shape[:2]
+        n = self.enc.n
+        upper = ((centre + spread + rem) * (1 + gamma)).reshape(k, v, -1, n)
+        lower = np.maximum((centre - spread - rem) * (1 - gamma), 0.0).reshape(k, v, -1, n)
+        r = self.radius[self.bodies]
+        slack = 1 + (len(r) + 8) * 2 * U
+        hi_aff = (upper[:, :, 0] + np.einsum("kvbi,b->kvi", upper[:, :, 1:], r)) * slack
+        lo_aff = (lower[:, :, 0] + np.einsum("kvbi,b->kvi", lower[:, :, 1:], r)) / slack
+        ends = (lambda x: _upper(x, centred))
+        rest = self.remainder(ends(aq), ends(tq), _hull(inv, centred), v_box)
+        top = iv.arith.up(hi_aff.max(axis=1) + rest)
+        bottom = np.maximum(iv.arith.down(lo_aff.max(axis=1) - rest), 0.0)
+        bad = ~np.isfinite(top)
+        return iv.Interval(np.where(bad, 0.0, bottom), np.where(bad, np.inf, top))
+
+    def remainder(self, aq, tq, inv, v_box):
+        """(K, n) ≥ |a_iᵀR| over each box (module docstring), rounded up."""
+        n = aq.shape[1]
+        v = vertices(np.asarray(v_box, float))                               # (V, n)
+        mid = 0.5 * inv.lo + 0.5 * inv.hi
+        rad = iv.arith.up(np.maximum(inv.hi - mid, mid - inv.lo))
+        outer = v[:, :, None] * v[:, None, :]                                 # exact up to one rounding each
+        terms = np.einsum("kjl,vjl->kvjl", mid, outer)
+        vq = (terms.sum(axis=(-2, -1)) + np.einsum("kjl,vjl->kv", rad, np.abs(outer)) * (1 + (n * n + 4) * 2 * U)
+              + np.abs(terms).sum(axis=(-2, -1)) * (n * n + 4) * 2 * U + affine.TINY)
+        vq = np.maximum(vq.max(axis=1), 0.0)
+        r, a = self.radius[self.bodies], self.alpha[self.bodies]
+        per = np.sqrt(np.maximum(tq, 0.0)) + np.sqrt(vq)[:, None] / a[None, :]             # (K, m)
+        total = (per * r[None, :]).sum(axis=1)
+        out = self.kappa * np.sqrt(np.maximum(aq, 0.0)) * total[:, None]
+        return iv.arith.up(out * (1 + (2 * len(r) + 16) * 2 * U) + affine.TINY)
+
+    def reaching_terms(self, c2, D):
+        """`RobotEnclosures.reaching_terms` for every plant of the set: w from `enclose` (p and Q those of the
+        centre plant: what `proved` picks a witness's u from)."""
+        c2, D = (np.broadcast_to(np.asarray(v, float), (self.enc.n,)) for v in (c2, D))
+        u = self.enc.box.u
+        u_c = 0.5 * u[:, 0] + 0.5 * u[:, 1]
+        _, p, q, _ = self.centre.reaching_terms(c2, D)
+        last = {}
+
+        def value(lo, hi):
+            lo, hi = np.atleast_2d(np.asarray(lo, float)), np.atleast_2d(np.asarray(hi, float))
+            seen = last.get("centres")
+            if seen is not None and lo is hi and seen[0].shape == lo.shape and np.array_equal(seen[0], lo):
+                return seen[1]                                # the centres of the boxes enclosed last
+            out, at_centres = self.enclose(lo, hi, c2, D, u_c)
+            last["centres"] = (0.5 * lo + 0.5 * hi, at_centres)
+            return out
+        return ("affine", p, q, value)
+
+
+def _cat(forms):
+    """One Affine from Affines (K, l_j, …) side by side along axis 1."""
+    return affine.Affine(*(np.concatenate([getattr(x, e) for x in forms], axis=1) for e in ("c", "a", "r")))
+
+
+def _upper(x, centred):
+    """The upper end of an Affine's values over its boxes (or at their centres, ε = 0), rounded up."""
+    t = affine.TINY + (x.r if centred else x.s + x.r) * (1 + (x.d + 24) * 2 * U)
+    return iv.arith.up(x.c + t)
+
+
+def _hull(x, centred):
+    """The Interval of an Affine's values over its boxes (or at their centres)."""
+    if not centred:
+        return x.hull()
+    t = affine.TINY + x.r * (1 + (x.d + 24) * 2 * U)
+    return iv.Interval(iv.arith.down(x.c - t), iv.arith.up(x.c + t))
+
+
+def _dot(x, y):
+    """Σ_j x_j·y_j of Affine vectors (K, n)."""
+    return _rowsum((x * y)[:, None, :])[:, 0]
+
+
+def _rowsum(x):
+    """Σ_j x_ij of an Affine (K, n, m) -> (K, n)."""
+    total = x[:, :, 0]
+    for j in range(1, x.c.shape[-1]):
+        total = total + x[:, :, j]
+    return total
