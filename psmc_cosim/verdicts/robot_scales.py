@@ -21,10 +21,11 @@ t_b = M_b·M_c⁻¹(u_c + f_c) − f_b, so g_b = e_b + F_b·(u − u_c), e_b = A
 For fixed (x, u), sup over δ of |w₀,i − Σ_b δ_b g_b,i| = |w₀,i| + Σ_b r_b·|g_b,i| exactly; that is convex in
 u, so its sup over the u box is at a corner v, where the forms of w₀ and g_b are combined before taking
 magnitudes (`corners.corner_terms`; u is never branched on, nor α). The remainder's u-dependence:
-√(τ_bᵀM_c⁻¹τ_b) ≤ √(t_bᵀM_c⁻¹t_b) + √(vᵀM_c⁻¹v)/α_c,b (α_c,b·M_b ⪯ M_c), vᵀM_c⁻¹v at its largest corner.
+T·δ = Σ_b δ_b·t_b + ΔM·M_c⁻¹·v (v = u − u_c), and ‖M_c⁻¹ΔM M_c⁻¹v‖ ≤ ρ·√(vᵀM_c⁻¹v) (the same bound on
+M_c^(−½)ΔM M_c^(−½)), so ‖M_c⁻¹Tδ‖ ≤ Σ_b r_b·√(t_bᵀM_c⁻¹t_b) + ρ·√(vᵀM_c⁻¹v), vᵀM_c⁻¹v at its largest corner.
 Hence, per box,
 
-    W_i ≤ max_v [|w₀,i(v)| + Σ_b r_b·|g_b,i(v)|] + ρ/(1 − ρ)·√(a_iᵀM_c⁻¹a_i)·Σ_b r_b·(√(t_bᵀM_c⁻¹t_b) + √(max_v vᵀM_c⁻¹v)/α_c,b),
+    W_i ≤ max_v [|w₀,i(v)| + Σ_b r_b·|g_b,i(v)|] + ρ/(1 − ρ)·√(a_iᵀM_c⁻¹a_i)·(Σ_b r_b·√(t_bᵀM_c⁻¹t_b) + ρ·√(max_v vᵀM_c⁻¹v)),
 
 and W_i ≥ the same maximum from below minus the remainder (at a point: the sup over α of the affine part, at
 its signs' corner, minus the remainder). The quadratic forms are the upper ends of affine forms of
@@ -37,6 +38,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import intervals as iv
+from ..errors import PsmcError
 from ..robots import recordings
 from ..robots.tape import replay
 from . import affine
@@ -67,7 +69,7 @@ def centre_radius(scales):
     centre = 0.5 * lo + 0.5 * hi
     radius = np.where(hi > lo, iv.arith.up(np.maximum(hi - centre, centre - lo)), 0.0)
     if np.any(centre[radius > 0] <= 0):
-        raise ValueError("robot_scales: a scale factor's set reaches 0")
+        raise PsmcError("robot_scales: a body's scale factors must stay > 0 (uncertainty mass < 1)")
     rho = float(np.max(iv.arith.up(radius / centre), initial=0.0))
     if not rho < 1.0:
         return centre, radius, rho, np.inf
@@ -88,6 +90,8 @@ class Expansion:
         self.enc, self.centre = enc, centre
         self.alpha, self.radius, self.rho, self.kappa = centre_radius(enc.scales)
         self.bodies = [b for b in range(enc.n) if self.radius[b] > 0]
+        lo, hi = (np.asarray(v, float) for v in enc.scales)         # the lower ends: δ within the stated set only
+        self.inner = np.maximum(np.minimum(iv.arith.down(hi - self.alpha), iv.arith.down(self.alpha - lo)), 0.0)
 
     def _replays(self, lo, hi, c2, D):
         """(A, M_b list, f_b list, symbols' count) as affine forms of the pinned boxes (K boxes)."""
@@ -149,33 +153,19 @@ class Expansion:
         n = self.enc.n
         upper = ((centre + spread + rem) * (1 + gamma)).reshape(k, v, -1, n)
         lower = np.maximum((centre - spread - rem) * (1 - gamma), 0.0).reshape(k, v, -1, n)
-        r = self.radius[self.bodies]
+        r, inner = self.radius[self.bodies], self.inner[self.bodies]
         slack = 1 + (len(r) + 8) * 2 * U
         hi_aff = (upper[:, :, 0] + np.einsum("kvbi,b->kvi", upper[:, :, 1:], r)) * slack
-        lo_aff = (lower[:, :, 0] + np.einsum("kvbi,b->kvi", lower[:, :, 1:], r)) / slack
-        ends = (lambda x: _upper(x, centred))
-        rest = self.remainder(ends(aq), ends(tq), _hull(inv, centred), v_box)
+        lo_aff = (lower[:, :, 0] + np.einsum("kvbi,b->kvi", lower[:, :, 1:], inner)) / slack
+        rest = self.remainder(_upper(aq, centred), _upper(tq, centred), _hull(inv, centred), v_box)
         top = iv.arith.up(hi_aff.max(axis=1) + rest)
         bottom = np.maximum(iv.arith.down(lo_aff.max(axis=1) - rest), 0.0)
         bad = ~np.isfinite(top)
         return iv.Interval(np.where(bad, 0.0, bottom), np.where(bad, np.inf, top))
 
     def remainder(self, aq, tq, inv, v_box):
-        """(K, n) ≥ |a_iᵀR| over each box (module docstring), rounded up."""
-        n = aq.shape[1]
-        v = vertices(np.asarray(v_box, float))                               # (V, n)
-        mid = 0.5 * inv.lo + 0.5 * inv.hi
-        rad = iv.arith.up(np.maximum(inv.hi - mid, mid - inv.lo))
-        outer = v[:, :, None] * v[:, None, :]                                 # exact up to one rounding each
-        terms = np.einsum("kjl,vjl->kvjl", mid, outer)
-        vq = (terms.sum(axis=(-2, -1)) + np.einsum("kjl,vjl->kv", rad, np.abs(outer)) * (1 + (n * n + 4) * 2 * U)
-              + np.abs(terms).sum(axis=(-2, -1)) * (n * n + 4) * 2 * U + affine.TINY)
-        vq = np.maximum(vq.max(axis=1), 0.0)
-        r, a = self.radius[self.bodies], self.alpha[self.bodies]
-        per = np.sqrt(np.maximum(tq, 0.0)) + np.sqrt(vq)[:, None] / a[None, :]             # (K, m)
-        total = (per * r[None, :]).sum(axis=1)
-        out = self.kappa * np.sqrt(np.maximum(aq, 0.0)) * total[:, None]
-        return iv.arith.up(out * (1 + (2 * len(r) + 16) * 2 * U) + affine.TINY)
+        """(K, n) ≥ |a_iᵀR| over each box (`remainder_bound` with this set's radii, ρ and κ)."""
+        return remainder_bound(aq, tq, inv, v_box, self.radius[self.bodies], self.rho, self.kappa)
 
     def reaching_terms(self, c2, D):
         """`RobotEnclosures.reaching_terms` for every plant of the set: w from `enclose` (p and Q those of the
@@ -195,6 +185,24 @@ class Expansion:
             last["centres"] = (0.5 * lo + 0.5 * hi, at_centres)
             return out
         return ("affine", p, q, value)
+
+
+def remainder_bound(aq, tq, inv, v_box, radius, rho, kappa):
+    """(K, n) ≥ |a_iᵀR| = κ·√(a_iᵀM_c⁻¹a_i)·(Σ_b r_b·√(t_bᵀM_c⁻¹t_b) + ρ·√(max_v vᵀM_c⁻¹v)) (module docstring),
+    rounded up, from upper ends aq (K, n) of a_iᵀM_c⁻¹a_i and tq (K, m) of t_bᵀM_c⁻¹t_b, the Interval ``inv``
+    (K, n, n) holding M_c⁻¹, the box of v = u − u_c (n, 2) and the m scaled bodies' radii r."""
+    n = aq.shape[1]
+    v = vertices(np.asarray(v_box, float))                               # (V, n)
+    mid = 0.5 * inv.lo + 0.5 * inv.hi
+    rad = iv.arith.up(np.maximum(inv.hi - mid, mid - inv.lo))
+    outer = v[:, :, None] * v[:, None, :]                                 # exact up to one rounding each
+    terms = np.einsum("kjl,vjl->kvjl", mid, outer)
+    vq = (terms.sum(axis=(-2, -1)) + np.einsum("kjl,vjl->kv", rad, np.abs(outer)) * (1 + (n * n + 4) * 2 * U)
+          + np.abs(terms).sum(axis=(-2, -1)) * (n * n + 4) * 2 * U + affine.TINY)
+    vq = np.maximum(vq.max(axis=1), 0.0)
+    total = (np.sqrt(np.maximum(tq, 0.0)) * radius[None, :]).sum(axis=1) + rho * np.sqrt(vq)       # ≥ ‖M_c⁻¹Tδ‖
+    out = kappa * np.sqrt(np.maximum(aq, 0.0)) * total[:, None]
+    return iv.arith.up(out * (1 + (2 * len(radius) + 16) * 2 * U) + affine.TINY)
 
 
 def _cat(forms):
