@@ -46,6 +46,9 @@ from .corners import corner_terms, vertices
 from .robot_box import RobotBox, as_form
 
 U = affine.U
+SECOND = True
+"""Whether the term of second order in δ, a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ, is bounded on its own (in magnitudes: `Expansion.second`),
+leaving a remainder of third order (ρ times the second order's bound), or left in the remainder (False)."""
 
 
 def unsplit(box, scales):
@@ -111,9 +114,10 @@ class Expansion:
         return amat, mb, fb, d
 
     def parts(self, lo, hi, c2, D, u_c):
-        """(p, Q, aq, tq, Y, symbols' count) as affine forms of the boxes: p (K, n·(1 + m)) and Q (K, n·(1 + m), n)
-        those of w₀ and of the m scaled bodies' g_b (w₀ = p[:, :n] + Q[:, :n]·(u − u_c), g_b the next n each),
-        aq (K, n) of a_iᵀM_c⁻¹a_i, tq (K, m) of t_bᵀM_c⁻¹t_b, Y (K, n, n) of M_c⁻¹."""
+        """{name: affine forms of the boxes}: "p" (K, n·(1 + m)) and "Q" (K, n·(1 + m), n) those of w₀ and of the m
+        scaled bodies' g_b (w₀ = p[:, :n] + Q[:, :n]·(u − u_c), g_b the next n each: Q's blocks are the F_b),
+        "aq" (K, n) of a_iᵀM_c⁻¹a_i, "tq" (K, m) of t_bᵀM_c⁻¹t_b, "Y" (K, n, n) of M_c⁻¹, "t" (K, m, n) of the
+        t_b, "P" (K, m, n, n) of the P_b = M_b·M_c⁻¹; "d" the symbols' count."""
         n, k = self.enc.n, lo.shape[0]
         p0, q0 = self.centre.products(lo, hi, c2, D, u_c, order=1)
         amat, mb, fb, d = self._replays(lo, hi, c2, D)
@@ -126,27 +130,30 @@ class Expansion:
         rhs = affine.columns([(fc + np.broadcast_to(u_c, (k, n)))[:, :, None], affine.transpose(amat), eye])
         sol = affine.solve(mc, rhs)
         y0, bt, inv = sol[:, :, 0], affine.transpose(sol[:, :, 1:n + 1]), sol[:, :, n + 1:]    # bt = A·M_c⁻¹
-        ps, qs, tq = [p0], [q0], []
+        ps, qs, tq, ts, pm = [p0], [q0], [], [], []
         for b in self.bodies:
             t = affine.matvec(mb[b], y0) - fb[b]
+            pm.append(affine.matmul(mb[b], inv))
             ps.append(affine.matvec(bt, t))
-            qs.append(affine.matmul(affine.matmul(bt, mb[b]), inv))
+            qs.append(affine.matmul(bt, pm[-1]))
             tq.append(_dot(t, affine.matvec(inv, t)))
+            ts.append(t)
         aq = _rowsum(amat * bt)                      # (A·M_c⁻¹·Aᵀ)_ii = Σ_j A_ij·(A M_c⁻¹)_ij
-        return _cat(ps), _cat(qs), aq, _cat([x[:, None] for x in tq]), inv, d
+        return {"p": _cat(ps), "Q": _cat(qs), "aq": aq, "tq": _cat([x[:, None] for x in tq]), "Y": inv, "d": d,
+                "t": _cat([x[:, None] for x in ts]), "P": _cat([x[:, None] for x in pm])}
 
     def enclose(self, lo, hi, c2, D, u_c):
         """(Interval (K, n) holding g_i(x) = sup over the u box and every plant of |w_i| for the x of each box, the
         same at each box's centre: the same forms at ε = 0, without their spread over the box)."""
         u = self.enc.box.u
-        p, q, aq, tq, inv, d = self.parts(lo, hi, c2, D, u_c)
+        got = self.parts(lo, hi, c2, D, u_c)
         with affine.quiet():
-            terms = corner_terms(p, q, u - u_c[:, None], d)
-            return tuple(self._combine(terms, aq, tq, inv, u - u_c[:, None], centred) for centred in (False, True))
+            terms = corner_terms(got["p"], got["Q"], u - u_c[:, None], got["d"])
+            return tuple(self._combine(terms, got, u - u_c[:, None], centred) for centred in (False, True))
 
-    def _combine(self, terms, aq, tq, inv, v_box, centred):
+    def _combine(self, terms, got, v_box, centred):
         """Interval (K, n) of g_i over the boxes (or at their centres, ``centred``) from the corners' terms
-        (`corners.corner_terms`) and the remainder's forms (module docstring), rounded outward."""
+        (`corners.corner_terms`) and the forms of `parts` (module docstring), rounded outward."""
         centre, spread, _, rem, gamma = terms
         spread = 0.0 * spread if centred else spread
         k, v = centre.shape[:2]
@@ -157,15 +164,26 @@ class Expansion:
         slack = 1 + (len(r) + 8) * 2 * U
         hi_aff = (upper[:, :, 0] + np.einsum("kvbi,b->kvi", upper[:, :, 1:], r)) * slack
         lo_aff = (lower[:, :, 0] + np.einsum("kvbi,b->kvi", lower[:, :, 1:], inner)) / slack
-        rest = self.remainder(_upper(aq, centred), _upper(tq, centred), _hull(inv, centred), v_box)
+        rest = remainder_bound(_upper(got["aq"], centred), _upper(got["tq"], centred), _hull(got["Y"], centred), v_box,
+                               r, self.rho, self.kappa * (self.rho if SECOND else 1.0))
+        if SECOND:
+            rest = rest + self.second(got, v_box, centred)
         top = iv.arith.up(hi_aff.max(axis=1) + rest)
         bottom = np.maximum(iv.arith.down(lo_aff.max(axis=1) - rest), 0.0)
         bad = ~np.isfinite(top)
         return iv.Interval(np.where(bad, 0.0, bottom), np.where(bad, np.inf, top))
 
-    def remainder(self, aq, tq, inv, v_box):
-        """(K, n) ≥ |a_iᵀR| over each box (`remainder_bound` with this set's radii, ρ and κ)."""
-        return remainder_bound(aq, tq, inv, v_box, self.radius[self.bodies], self.rho, self.kappa)
+    def second(self, got, v_box, centred):
+        """(K, n) ≥ |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| = |Σ_bc δ_b·δ_c·(F_b·τ_c)_i| ≤ Σ_b r_b·(|F_b|·s)_i with
+        s = Σ_c r_c·(|t_c| + |P_c|·|v|) (τ_c = t_c + P_c·v), in magnitudes rounded up."""
+        m, n = len(self.bodies), self.enc.n
+        r = self.radius[self.bodies]
+        half = np.maximum(np.abs(v_box[:, 0]), np.abs(v_box[:, 1]))
+        mag_f = _mag(got["Q"], centred)[:, n:].reshape(-1, m, n, n)
+        tau = _mag(got["t"], centred) + np.einsum("kcjl,l->kcj", _mag(got["P"], centred), half)
+        s = np.einsum("kcj,c->kj", tau, r)
+        out = np.einsum("kbij,kj,b->ki", mag_f, s, r)
+        return iv.arith.up(out * (1 + (4 * n + 4 * m + 16) * 2 * U) + affine.TINY)
 
     def reaching_terms(self, c2, D):
         """`RobotEnclosures.reaching_terms` for every plant of the set: w from `enclose` (p and Q those of the
@@ -214,6 +232,12 @@ def _upper(x, centred):
     """The upper end of an Affine's values over its boxes (or at their centres, ε = 0), rounded up."""
     t = affine.TINY + (x.r if centred else x.s + x.r) * (1 + (x.d + 24) * 2 * U)
     return iv.arith.up(x.c + t)
+
+
+def _mag(x, centred):
+    """The upper end of an Affine's magnitudes over its boxes (or at their centres), rounded up."""
+    t = affine.TINY + (x.r if centred else x.s + x.r) * (1 + (x.d + 24) * 2 * U)
+    return iv.arith.up(np.abs(x.c) + t)
 
 
 def _hull(x, centred):
