@@ -46,6 +46,7 @@ from .corners import corner_terms, vertices
 from .robot_box import RobotBox, as_form
 
 U = affine.U
+CHUNK = 512          # boxes per call of `Expansion.enclose` (its corner arrays: K·2^n·n·(1 + m)·d floats)
 SECOND = True
 """Whether the term of second order in δ, a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ, is bounded on its own (in magnitudes: `Expansion.second`),
 leaving a remainder of third order (ρ times the second order's bound), or left in the remainder (False)."""
@@ -199,7 +200,9 @@ class Expansion:
             seen = last.get("centres")
             if seen is not None and lo is hi and seen[0].shape == lo.shape and np.array_equal(seen[0], lo):
                 return seen[1]                                # the centres of the boxes enclosed last
-            out, at_centres = self.enclose(lo, hi, c2, D, u_c)
+            parts = [self.enclose(lo[j:j + CHUNK], hi[j:j + CHUNK], c2, D, u_c) for j in range(0, len(lo), CHUNK)]
+            out, at_centres = (iv.Interval(*(np.concatenate([getattr(x[i], e) for x in parts]) for e in ("lo", "hi")))
+                               for i in range(2))
             last["centres"] = (0.5 * lo + 0.5 * hi, at_centres)
             return out
         return ("affine", p, q, value)
