@@ -175,16 +175,11 @@ class Expansion:
         return iv.Interval(np.where(bad, 0.0, bottom), np.where(bad, np.inf, top))
 
     def second(self, got, v_box, centred):
-        """(K, n) ≥ |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| = |Σ_bc δ_b·δ_c·(F_b·τ_c)_i| ≤ Σ_b r_b·(|F_b|·s)_i with
-        s = Σ_c r_c·(|t_c| + |P_c|·|v|) (τ_c = t_c + P_c·v), in magnitudes rounded up."""
-        m, n = len(self.bodies), self.enc.n
-        r = self.radius[self.bodies]
+        """(K, n) ≥ |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| over the boxes (`second_bound` of the forms' magnitudes)."""
+        n, m = self.enc.n, len(self.bodies)
         half = np.maximum(np.abs(v_box[:, 0]), np.abs(v_box[:, 1]))
-        mag_f = _mag(got["Q"], centred)[:, n:].reshape(-1, m, n, n)
-        tau = _mag(got["t"], centred) + np.einsum("kcjl,l->kcj", _mag(got["P"], centred), half)
-        s = np.einsum("kcj,c->kj", tau, r)
-        out = np.einsum("kbij,kj,b->ki", mag_f, s, r)
-        return iv.arith.up(out * (1 + (4 * n + 4 * m + 16) * 2 * U) + affine.TINY)
+        return second_bound(_mag(got["Q"], centred)[:, n:].reshape(-1, m, n, n), _mag(got["t"], centred), _mag(got["P"], centred),
+                            self.radius[self.bodies], half)
 
     def reaching_terms(self, c2, D):
         """`RobotEnclosures.reaching_terms` for every plant of the set: w from `enclose` (p and Q those of the
@@ -224,6 +219,17 @@ def remainder_bound(aq, tq, inv, v_box, radius, rho, kappa):
     total = (np.sqrt(np.maximum(tq, 0.0)) * radius[None, :]).sum(axis=1) + rho * np.sqrt(vq)       # ≥ ‖M_c⁻¹Tδ‖
     out = kappa * np.sqrt(np.maximum(aq, 0.0)) * total[:, None]
     return iv.arith.up(out * (1 + (2 * len(radius) + 16) * 2 * U) + affine.TINY)
+
+
+def second_bound(mag_f, mag_t, mag_p, radius, half):
+    """(K, n) ≥ |Σ_bc δ_b·δ_c·(F_b·τ_c)_i| = |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| for |δ_b| ≤ r_b and |v_l| ≤ ``half``_l:
+    Σ_b r_b·(|F_b|·s)_i with s = Σ_c r_c·(|t_c| + |P_c|·|v|) (τ_c = t_c + P_c·v), from upper ends of the
+    magnitudes of F_b (K, m, n, n), t_c (K, m, n) and P_c (K, m, n, n); nonnegative floats, rounded up."""
+    n, m = mag_t.shape[2], len(radius)
+    tau = mag_t + np.einsum("kcjl,l->kcj", mag_p, half)
+    s = np.einsum("kcj,c->kj", tau, radius)
+    out = np.einsum("kbij,kj,b->ki", mag_f, s, radius)
+    return iv.arith.up(out * (1 + (n * m + 2 * n + 2 * m + 16) * 2 * U) + affine.TINY)       # nm + n + m + 6 roundings
 
 
 def _cat(forms):
