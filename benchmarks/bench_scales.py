@@ -1,0 +1,118 @@
+"""The plants' scale factors split by the branch and bound vs expanded (`verdicts.robot_scales`), on the UR5's tube.
+
+    PYTHONPATH=$PWD python benchmarks/bench_scales.py [--spec ur5_h0.001.toml] [--slices 16,40] [--budgets 10,30]
+        [--whole 60]
+
+The spec is the default import of example-robot-data's UR5 at h = 1 ms with the model's masses 1.2x (``bench_ur5.py``'s
+import; made in a temporary folder unless ``--spec`` names one), its stated uncertainty ±10 % on every body. For each
+time slice j of 64 of the reference (its states at 9 times, q ± 0.01 rad, q̇ ± 0.05 rad/s, u the model's torque ± the
+spec's own u margin), and each budget (CPU s shared by the 6 joints, `robot_enclosures.reaching_bounds`), it prints the
+proved bound and the witnessed estimate of W_i over k_i (the spec's k) for: ``split`` (α coordinates of the box,
+`robot_enclosures.SCALES = "split"`), ``expand`` (`robot_scales`) and ``nominal`` (the nominal plant alone: the floor
+either can reach). ``--whole S``: the same over the spec's whole operating range (`proved_reaching`'s box) with S s.
+
+Measured (Dec 2026, this 2-core machine, `python benchmarks/bench_scales.py --spec /tmp/robodocs/ur5_h0.001.toml`):
+MEASURED
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).resolve().parents[1])]
+
+from psmc_cosim.design import tube_bounds  # noqa: E402
+from psmc_cosim.plants import tube  # noqa: E402
+from psmc_cosim.plants.load import load  # noqa: E402
+from psmc_cosim.verdicts import robot_enclosures as renc  # noqa: E402
+from psmc_cosim.verdicts.robot_uncertainty import NOMINAL, stated_uncertainty  # noqa: E402
+
+SLICES = 64
+MARGINS = {"q": 0.01, "qd": 0.05}
+
+
+def hull(x):
+    return np.stack([x.min(axis=1), x.max(axis=1)], axis=1)
+
+
+def slice_boxes(path, spec, j):
+    """{"q", "qd", "u": (n, 2)} of time slice j of SLICES: the reference's hull over it ± the margins (u: the
+    spec's own margin over the whole tube's torque hull), within the spec's range."""
+    n, est = spec.n, spec.dynamics.robot_model
+    par = tube.parameters(tomllib.loads(path.read_text(encoding="utf-8"))["reference"], n)
+    window = tube.window(par)
+    inverse = tube_bounds.inverse(est)
+    q, qd, qdd = tube.evaluate(par, tube.times(par, window))
+    box = {key: np.asarray(spec.ranges[key], float) for key in ("q", "qd", "u")}
+    u_all = hull(np.asarray(inverse(q, qd, qdd)))
+    margin = {"q": np.full((n, 2), MARGINS["q"]), "qd": np.full((n, 2), MARGINS["qd"]),
+              "u": np.stack([u_all[:, 0] - box["u"][:, 0], box["u"][:, 1] - u_all[:, 1]], axis=1)}
+    t = np.linspace(j * window / SLICES, (j + 1) * window / SLICES, 9)
+    q, qd, qdd = tube.evaluate(par, t)
+    out = {}
+    for key, v in (("q", q), ("qd", qd), ("u", np.asarray(inverse(q, qd, qdd)))):
+        h = hull(v)
+        out[key] = np.stack([np.maximum(h[:, 0] - margin[key][:, 0], box[key][:, 0]),
+                             np.minimum(h[:, 1] + margin[key][:, 1], box[key][:, 1])], axis=1)
+    if j == 0:
+        out["u"] = box["u"]          # the first slice holds the start's torques
+    return out
+
+
+def run(spec, boxes, mode, budget):
+    """(bound/k, estimate/k, CPU s) of W over the boxes with the scale factors' ``mode``."""
+    robot, gains = spec.dynamics, spec.gains
+    c2, D, k = (np.asarray(gains[key], float) for key in ("c2", "D", "k"))
+    renc.SCALES = "expand" if mode == "expand" else "split"
+    unc = NOMINAL if mode == "nominal" else stated_uncertainty(spec)
+    start = time.process_time()
+    enc = renc.from_models(robot.robot, robot.robot_model, boxes["q"], boxes["qd"], boxes["u"], unc, spec)
+    bounds = renc.reaching_bounds(enc, c2, D, budget)
+    seconds = time.process_time() - start
+    return np.array([b.bound for b in bounds]) / k, np.array([b.estimate for b in bounds]) / k, seconds
+
+
+def row(label, budget, mode, result):
+    bound, estimate, seconds = result
+    return f"| {label} | {budget:g} | {mode} | {_fmt(bound)} | {_fmt(estimate)} | {seconds:.0f} |"
+
+
+def _fmt(v):
+    return " ".join(f"{x:.3f}" for x in v)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--spec", type=Path, help="the UR5's spec (default: imported as bench_ur5.py does)")
+    parser.add_argument("--slices", default="16,40")
+    parser.add_argument("--budgets", default="10,30")
+    parser.add_argument("--whole", type=float, default=60.0, help="budget of the whole range (0: skip)")
+    parser.add_argument("--modes", default="split,expand,nominal")
+    args = parser.parse_args(argv)
+    path = args.spec
+    if path is None:
+        import bench_ur5
+        path = bench_ur5.import_ur5(Path(tempfile.mkdtemp()), 1e-3)[0]
+    spec = load(path)
+    modes = args.modes.split(",")
+    print(f"k = {np.asarray(spec.gains['k'], float).round(0)}")
+    print("| slice | budget s | mode | bound/k per joint | estimate/k per joint | CPU s |\n|---|---|---|---|---|---|")
+    for j in (int(x) for x in args.slices.split(",") if x):
+        boxes = slice_boxes(path, spec, j)
+        for budget in (float(x) for x in args.budgets.split(",")):
+            for mode in modes:
+                print(row(f"{j}/{SLICES}", budget, mode, run(spec, boxes, mode, budget)), flush=True)
+    if args.whole > 0:
+        boxes = {key: np.asarray(spec.ranges[key], float) for key in ("q", "qd", "u")}
+        for mode in modes:
+            print(row("whole", args.whole, mode, run(spec, boxes, mode, args.whole)), flush=True)
+
+
+if __name__ == "__main__":
+    main()
