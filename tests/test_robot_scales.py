@@ -55,8 +55,8 @@ def _terms(mb, fb, a, u, delta, sign=-1.0, share=True):
 
 
 def _bounds(mb, fb, a, u_box, rho, order):
-    """(the remainder of ``order`` 1 or 2, the second order's bound) of `robot_scales` for floats: the forms'
-    upper ends replaced by the exact values (times 1 + 1e-12)."""
+    """(the remainder of ``order`` 1, or 2 with the second order's bound added) of `robot_scales` for floats: the
+    forms' upper ends replaced by the exact values (times 1 + 1e-12)."""
     m = len(mb)
     mc, fc = mb.sum(axis=0), fb.sum(axis=0)
     u_c = u_box.mean(axis=1)
@@ -64,15 +64,18 @@ def _bounds(mb, fb, a, u_box, rho, order):
     t = np.array([mb[b] @ inv @ (u_c + fc) - fb[b] for b in range(m)])
     aq = np.einsum("ij,jk,ik->i", a, inv, a)[None] * (1 + 1e-12)
     tq = np.einsum("bj,jk,bk->b", t, inv, t)[None] * (1 + 1e-12)
-    kappa = rho / (1 - rho) * (rho if order == 2 else 1.0)
+    kappa = rho / (1 - rho)
     radius = np.full(m, rho)
-    rest = robot_scales.remainder_bound(aq, tq, Interval(inv[None], inv[None]), u_box - u_c[:, None], radius, rho, kappa)
+    v_box = u_box - u_c[:, None]
+    if order == 1:
+        return robot_scales.remainder_bound(aq, tq, Interval(inv[None], inv[None]), v_box, radius, rho, kappa)[0]
+    rest = robot_scales.remainder_bound(aq, tq, Interval(inv[None], inv[None]), v_box, radius, rho * rho, kappa * rho)
     f = np.array([a @ inv @ mb[b] @ inv for b in range(m)])
     p = np.array([mb[b] @ inv for b in range(m)])
     half = 0.5 * (u_box[:, 1] - u_box[:, 0])
     second = robot_scales.second_bound(np.abs(f)[None] * (1 + 1e-12), np.abs(t)[None] * (1 + 1e-12),
                                        np.abs(p)[None] * (1 + 1e-12), radius, half)
-    return rest[0], second[0]
+    return (rest + second)[0]
 
 
 def test_the_expansion_holds_y_of_every_plant_on_random_matrices():
@@ -84,18 +87,16 @@ def test_the_expansion_holds_y_of_every_plant_on_random_matrices():
     for trial in range(20):
         n, m, rho = 4, 3, (0.1, 0.3)[trial % 2]
         mb, fb, a, u_box = _problem(rng, n, m)
-        rest1, second = _bounds(mb, fb, a, u_box, rho, 1)
-        rest2, _ = _bounds(mb, fb, a, u_box, rho, 2)
+        rest1, rest2 = _bounds(mb, fb, a, u_box, rho, 1), _bounds(mb, fb, a, u_box, rho, 2)
         for _ in range(40):
             delta = rho * np.where(rng.random(m) < 0.5, rng.choice([-1.0, 1.0], m), rng.uniform(-1, 1, m))
             u = u_box[:, 0] + rng.random(n) * (u_box[:, 1] - u_box[:, 0])
-            exact, affine_part, order2 = _terms(mb, fb, a, u, delta)
+            exact, affine_part, _ = _terms(mb, fb, a, u, delta)
             assert np.all(np.abs(exact - affine_part) <= rest1 + 1e-9 * np.abs(exact).max())
-            assert np.all(np.abs(order2) <= second * (1 + 1e-9))
-            assert np.all(np.abs(exact - affine_part - order2) <= rest2 + 1e-9 * np.abs(exact).max())
-            flipped += np.any(np.abs(exact - _terms(mb, fb, a, u, delta, sign=1.0)[1] - order2) > rest2)
-            missing += np.any(np.abs(exact - _terms(mb, fb, a, u, delta, share=False)[1] - order2) > rest2)
-    assert flipped > 600 and missing > 600          # of 800 (784 and 683 here): the mutations fail almost everywhere
+            assert np.all(np.abs(exact - affine_part) <= rest2 + 1e-9 * np.abs(exact).max())
+            flipped += np.any(np.abs(exact - _terms(mb, fb, a, u, delta, sign=1.0)[1]) > np.minimum(rest1, rest2))
+            missing += np.any(np.abs(exact - _terms(mb, fb, a, u, delta, share=False)[1]) > np.minimum(rest1, rest2))
+    assert flipped > 400 and missing > 200          # of 800 (630 and 318 here): the mutations fail, often
 
 
 def test_the_bounds_are_attained_by_one_body():
@@ -105,12 +106,12 @@ def test_the_bounds_are_attained_by_one_body():
     m, f1, a, u, rho = 2.5, -3.0, 4.0, 7.0, 0.2
     mb, fb, rows, u_box = np.array([[[m]]]), np.array([[f1]]), np.array([[a]]), np.array([[u, u]])
     exact, affine_part, order2 = _terms(mb, fb, rows, np.array([u]), np.array([-rho]))
-    rest1, second = _bounds(mb, fb, rows, u_box, rho, 1)
-    rest2, _ = _bounds(mb, fb, rows, u_box, rho, 2)
+    rest1, rest2 = _bounds(mb, fb, rows, u_box, rho, 1), _bounds(mb, fb, rows, u_box, rho, 2)
     np.testing.assert_allclose(np.abs(exact - affine_part), a * u * rho ** 2 / ((1 - rho) * m), rtol=1e-12)
+    np.testing.assert_allclose(np.abs(order2), a * u * rho ** 2 / m, rtol=1e-12)
     np.testing.assert_allclose(rest1, np.abs(exact - affine_part), rtol=1e-9)
-    np.testing.assert_allclose(second, np.abs(order2), rtol=1e-9)
-    np.testing.assert_allclose(rest2, np.abs(exact - affine_part - order2), rtol=1e-9)
+    # second order + third (opposite signs here, the bounds add): |a·u·ρ²/m| + |a·u·ρ³/((1 − ρ)·m)|
+    np.testing.assert_allclose(rest2, np.abs(order2) + np.abs(exact - affine_part - order2), rtol=1e-9)
     assert np.all(rest1 * (1 - rho) < np.abs(exact - affine_part))        # without 1/(1 − ρ): violated
 
 

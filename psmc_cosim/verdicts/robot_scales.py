@@ -48,8 +48,10 @@ from .robot_box import RobotBox, as_form
 U = affine.U
 CHUNK = 512          # boxes per call of `Expansion.enclose` (its corner arrays: K·2^n·n·(1 + m)·d floats)
 SECOND = True
-"""Whether the term of second order in δ, a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ, is bounded on its own (in magnitudes: `Expansion.second`),
-leaving a remainder of third order (ρ times the second order's bound), or left in the remainder (False)."""
+"""Whether the term of second order in δ, a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ, and the third order's part in u, a_iᵀ(M_c⁻¹ΔM)³M_c⁻¹v, are
+bounded on their own (in magnitudes: `second_bound`), leaving a remainder of third order in the bias part (ρ times
+the first-order remainder's) and of fourth in the u part (ρ³ times), or all in the remainder (False). On the UR5's
+time slice 16/64 at 10 s, bound/k of joint 5: 1.21 without, 0.32 with the second order, RESULT with the cubic."""
 
 
 def unsplit(box, scales):
@@ -165,8 +167,9 @@ class Expansion:
         slack = 1 + (len(r) + 8) * 2 * U
         hi_aff = (upper[:, :, 0] + np.einsum("kvbi,b->kvi", upper[:, :, 1:], r)) * slack
         lo_aff = (lower[:, :, 0] + np.einsum("kvbi,b->kvi", lower[:, :, 1:], inner)) / slack
+        rho = self.rho
         rest = remainder_bound(_upper(got["aq"], centred), _upper(got["tq"], centred), _hull(got["Y"], centred), v_box,
-                               r, self.rho, self.kappa * (self.rho if SECOND else 1.0))
+                               r, rho * rho if SECOND else rho, self.kappa * (rho if SECOND else 1.0))
         if SECOND:
             rest = rest + self.second(got, v_box, centred)
         top = iv.arith.up(hi_aff.max(axis=1) + rest)
@@ -175,7 +178,8 @@ class Expansion:
         return iv.Interval(np.where(bad, 0.0, bottom), np.where(bad, np.inf, top))
 
     def second(self, got, v_box, centred):
-        """(K, n) ≥ |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| over the boxes (`second_bound` of the forms' magnitudes)."""
+        """(K, n) ≥ |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| + |a_iᵀ(M_c⁻¹ΔM)³M_c⁻¹v| over the boxes (`second_bound` of the forms'
+        magnitudes)."""
         n, m = self.enc.n, len(self.bodies)
         half = np.maximum(np.abs(v_box[:, 0]), np.abs(v_box[:, 1]))
         return second_bound(_mag(got["Q"], centred)[:, n:].reshape(-1, m, n, n), _mag(got["t"], centred), _mag(got["P"], centred),
@@ -222,14 +226,17 @@ def remainder_bound(aq, tq, inv, v_box, radius, rho, kappa):
 
 
 def second_bound(mag_f, mag_t, mag_p, radius, half):
-    """(K, n) ≥ |Σ_bc δ_b·δ_c·(F_b·τ_c)_i| = |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| for |δ_b| ≤ r_b and |v_l| ≤ ``half``_l:
-    Σ_b r_b·(|F_b|·s)_i with s = Σ_c r_c·(|t_c| + |P_c|·|v|) (τ_c = t_c + P_c·v), from upper ends of the
-    magnitudes of F_b (K, m, n, n), t_c (K, m, n) and P_c (K, m, n, n); nonnegative floats, rounded up."""
+    """(K, n) ≥ |Σ_bc δ_b·δ_c·(F_b·τ_c)_i| + |Σ_b δ_b·(F_b·(ΔM M_c⁻¹)²·v)_i| (= |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| +
+    |a_iᵀ(M_c⁻¹ΔM)³M_c⁻¹v|) for |δ_b| ≤ r_b and |v_l| ≤ ``half``_l: Σ_b r_b·(|F_b|·s)_i with
+    s = Σ_c r_c·|t_c| + S·|v| + S²·|v|, S = Σ_c r_c·|P_c| ≥ |ΔM M_c⁻¹| (τ_c = t_c + P_c·v, ΔM M_c⁻¹ = Σ_c δ_c·P_c),
+    from upper ends of the magnitudes of F_b (K, m, n, n), t_c (K, m, n) and P_c (K, m, n, n); nonnegative
+    floats, rounded up."""
     n, m = mag_t.shape[2], len(radius)
-    tau = mag_t + np.einsum("kcjl,l->kcj", mag_p, half)
-    s = np.einsum("kcj,c->kj", tau, radius)
+    sum_p = np.einsum("kcjl,c->kjl", mag_p, radius)                           # ≥ |ΔM·M_c⁻¹| entrywise
+    cubic = np.einsum("kjl,kl->kj", sum_p, np.einsum("kjl,l->kj", sum_p, half))
+    s = np.einsum("kcj,c->kj", mag_t, radius) + np.einsum("kjl,l->kj", sum_p, half) + cubic
     out = np.einsum("kbij,kj,b->ki", mag_f, s, radius)
-    return iv.arith.up(out * (1 + (n * m + 2 * n + 2 * m + 16) * 2 * U) + affine.TINY)       # nm + n + m + 6 roundings
+    return iv.arith.up(out * (1 + (n * m + 4 * n + 2 * m + 24) * 2 * U) + affine.TINY)       # nm + 3n + m + 10 roundings
 
 
 def _cat(forms):
