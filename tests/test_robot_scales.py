@@ -73,8 +73,8 @@ def _bounds(mb, fb, a, u_box, rho, order):
     f = np.array([a @ inv @ mb[b] @ inv for b in range(m)])
     p = np.array([mb[b] @ inv for b in range(m)])
     half = 0.5 * (u_box[:, 1] - u_box[:, 0])
-    second = robot_scales.second_bound(np.abs(f)[None] * (1 + 1e-12), np.abs(t)[None] * (1 + 1e-12),
-                                       np.abs(p)[None] * (1 + 1e-12), radius, half)
+    pairs = [(x[None], 1e-12 * np.abs(x)[None]) for x in (f, t, p)]
+    second = robot_scales.second_bound(*pairs, radius, half)
     return (rest + second)[0]
 
 

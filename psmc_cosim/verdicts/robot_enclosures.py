@@ -57,10 +57,8 @@ tube with ±10 % the enclosure of max_i W_i/k_i at a single state was [0.47, 0.6
 after 126 000 boxes; split, it is proved (0.998 < 1) in 16 s. On arm3's tube the proved bound after 30 s CPU
 was 1.08 split, 1.20 unsplit."""
 SCALES = "split"
-"""How W_i covers the plants' scale factors α: "split" (as ``split`` of `from_models` says: box coordinates or
-symbols) or "expand" (`robot_scales`: never box coordinates; W_i from the centre plant's w plus the part
-affine in δ = α − α_c, exact over δ's box, and a remainder of order ρ²; the other proofs as unsplit).
-MEASUREMENT_PENDING"""
+"""The plants' scale factors α: "split" (box coordinates or symbols: `from_models`' ``split``) or "expand" (never box
+coordinates; W_i by `robot_scales.Expansion`, whose docstring states the measurement)."""
 ONE_PROGRAM = True
 """Whether the model's torque error and ΔM are one replay of the difference of the chains' parameters
 (`robot_mismatch`; needs the same kinematics) rather than the difference of the two chains' enclosures. On
@@ -81,7 +79,7 @@ class RobotEnclosures:
     split = "overshoot"     # the branch and bound's axis rule (`intervals.maximize`): where the enclosure is loose
 
     def __init__(self, spec, plant, estimate, box, scales=None):
-        if SCALES == "expand":           # α off the box's axes; reaching by `robot_scales.Expansion`
+        if SCALES == "expand":           # α off the box's axes (`robot_scales`)
             box, scales = robot_scales.unsplit(box, scales)
         self.spec, self.plant, self.estimate, self.box = spec, plant, estimate, box
         self.scales = scales        # (lo, hi) of α (n,), or None: the nominal plant
@@ -94,8 +92,7 @@ class RobotEnclosures:
         self.mismatch = ONE_PROGRAM and robot_mismatch.same_kinematics(plant, estimate)
         self.values = (recordings.parameter_values(plant), recordings.parameter_values(estimate))
         self.order, self.forms = ORDER, affine      # the reaching products' forms (`products`); the rest affine
-        self.expansion = (robot_scales.Expansion(self, RobotEnclosures(spec, plant, estimate, box, robot_scales.centre_scales(scales)))
-                          if SCALES == "expand" and robot_scales.wide(scales) else None)
+        self.expansion = robot_scales.expansion(self, RobotEnclosures) if SCALES == "expand" else None
 
     @property
     def n(self):

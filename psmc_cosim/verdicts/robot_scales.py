@@ -88,6 +88,14 @@ def centre_scales(scales):
     return None if np.all(centre == 1.0) else (centre, centre.copy())
 
 
+def expansion(enc, enclosures):
+    """The `Expansion` of ``enc`` (a `RobotEnclosures` with α off its box) for its set, with the centre plant's
+    enclosures made by ``enclosures`` (its class); None for a single plant."""
+    if not wide(enc.scales):
+        return None
+    return Expansion(enc, enclosures(enc.spec, enc.plant, enc.estimate, enc.box, centre_scales(enc.scales)))
+
+
 class Expansion:
     """The reaching enclosure of the module docstring for ``enc`` (the whole set's `RobotEnclosures`, α not a box
     coordinate), with ``centre`` the same chains' enclosures at the centre plant (its w₀)."""
@@ -179,11 +187,12 @@ class Expansion:
 
     def second(self, got, v_box, centred):
         """(K, n) ≥ |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| + |a_iᵀ(M_c⁻¹ΔM)³M_c⁻¹v| over the boxes (`second_bound` of the forms'
-        magnitudes)."""
+        centres and radii)."""
         n, m = self.enc.n, len(self.bodies)
         half = np.maximum(np.abs(v_box[:, 0]), np.abs(v_box[:, 1]))
-        return second_bound(_mag(got["Q"], centred)[:, n:].reshape(-1, m, n, n), _mag(got["t"], centred), _mag(got["P"], centred),
-                            self.radius[self.bodies], half)
+        f = _pair(got["Q"], centred)
+        f = tuple(x[:, n:].reshape(-1, m, n, n) for x in f)
+        return second_bound(f, _pair(got["t"], centred), _pair(got["P"], centred), self.radius[self.bodies], half)
 
     def reaching_terms(self, c2, D):
         """`RobotEnclosures.reaching_terms` for every plant of the set: w from `enclose` (p and Q those of the
@@ -225,18 +234,25 @@ def remainder_bound(aq, tq, inv, v_box, radius, rho, kappa):
     return iv.arith.up(out * (1 + (2 * len(radius) + 16) * 2 * U) + affine.TINY)
 
 
-def second_bound(mag_f, mag_t, mag_p, radius, half):
+def second_bound(f, t, p, radius, half):
     """(K, n) ≥ |Σ_bc δ_b·δ_c·(F_b·τ_c)_i| + |Σ_b δ_b·(F_b·(ΔM M_c⁻¹)²·v)_i| (= |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| +
-    |a_iᵀ(M_c⁻¹ΔM)³M_c⁻¹v|) for |δ_b| ≤ r_b and |v_l| ≤ ``half``_l: Σ_b r_b·(|F_b|·s)_i with
-    s = Σ_c r_c·|t_c| + S·|v| + S²·|v|, S = Σ_c r_c·|P_c| ≥ |ΔM M_c⁻¹| (τ_c = t_c + P_c·v, ΔM M_c⁻¹ = Σ_c δ_c·P_c),
-    from upper ends of the magnitudes of F_b (K, m, n, n), t_c (K, m, n) and P_c (K, m, n, n); nonnegative
-    floats, rounded up."""
-    n, m = mag_t.shape[2], len(radius)
-    sum_p = np.einsum("kcjl,c->kjl", mag_p, radius)                           # ≥ |ΔM·M_c⁻¹| entrywise
-    cubic = np.einsum("kjl,kl->kj", sum_p, np.einsum("kjl,l->kj", sum_p, half))
-    s = np.einsum("kcj,c->kj", mag_t, radius) + np.einsum("kjl,l->kj", sum_p, half) + cubic
-    out = np.einsum("kbij,kj,b->ki", mag_f, s, radius)
-    return iv.arith.up(out * (1 + (n * m + 4 * n + 2 * m + 24) * 2 * U) + affine.TINY)       # nm + 3n + m + 10 roundings
+    |a_iᵀ(M_c⁻¹ΔM)³M_c⁻¹v|) for |δ_b| ≤ r_b and |v_l| ≤ ``half``_l, τ_c = t_c + P_c·v, ΔM M_c⁻¹ = Σ_c δ_c·P_c:
+    Σ_bc r_b·r_c·(|F_b·t_c| + |F_b·P_c|·|v|)_i + Σ_b r_b·(|F_b|·S²·|v|)_i with S = Σ_c r_c·|P_c|. Each of f = F_b
+    (K, m, n, n), t = t_c (K, m, n), p = P_c (K, m, n, n) is a pair (centres, radii ≥ 0) holding it over the box;
+    a product's magnitude is |centres' product| + |centre|·radius + radius·(|centre| + radius), rounded up."""
+    (fc, fr), (tc, tr), (pc, pr) = f, t, p
+    n, m = tc.shape[2], len(radius)
+    fa, ta, pa = np.abs(fc), np.abs(tc), np.abs(pc)
+    gamma = (n + 4) * 2 * U                                                   # the centres' products' sums
+    ft = (np.abs(np.einsum("kbij,kcj->kbci", fc, tc)) + np.einsum("kbij,kcj->kbci", fa, ta) * gamma
+          + np.einsum("kbij,kcj->kbci", fa, tr) + np.einsum("kbij,kcj->kbci", fr, ta + tr))
+    fp = (np.abs(np.einsum("kbij,kcjl->kbcil", fc, pc)) + np.einsum("kbij,kcjl->kbcil", fa, pa) * gamma
+          + np.einsum("kbij,kcjl->kbcil", fa, pr) + np.einsum("kbij,kcjl->kbcil", fr, pa + pr))
+    pairs = np.einsum("kbci,b,c->ki", ft + np.einsum("kbcil,l->kbci", fp, half), radius, radius)
+    sum_p = np.einsum("kcjl,c->kjl", pa + pr, radius)                          # ≥ |ΔM·M_c⁻¹| entrywise
+    cubic = np.einsum("kjl,kl->kj", sum_p, np.einsum("kjl,kl->kj", sum_p, np.broadcast_to(half, tc[:, 0].shape)))
+    out = pairs + np.einsum("kbij,kj,b->ki", fa + fr, cubic, radius)
+    return iv.arith.up(out * (1 + (n * m + 4 * n + 4 * m + 32) * 2 * U) + affine.TINY)    # the nonnegative sums' roundings
 
 
 def _cat(forms):
@@ -250,10 +266,9 @@ def _upper(x, centred):
     return iv.arith.up(x.c + t)
 
 
-def _mag(x, centred):
-    """The upper end of an Affine's magnitudes over its boxes (or at their centres), rounded up."""
-    t = affine.TINY + (x.r if centred else x.s + x.r) * (1 + (x.d + 24) * 2 * U)
-    return iv.arith.up(np.abs(x.c) + t)
+def _pair(x, centred):
+    """(centres, radii) of an Affine over its boxes (or at their centres): x ∈ c ± radius, the radius rounded up."""
+    return x.c, iv.arith.up(affine.TINY + (x.r if centred else x.s + x.r) * (1 + (x.d + 24) * 2 * U))
 
 
 def _hull(x, centred):
