@@ -142,7 +142,7 @@ def test_the_enclosure_of_w_holds_dense_samples_on_arm3(arm3, expand, payload):
     at = w(states, states.copy())
     assert np.all(members.max(axis=1) <= at.hi * (1 + 1e-12))
     assert np.all(at.lo <= members[:, :8].max(axis=1) * (1 + 1e-9))
-    if not payload:         # close above them (2.7 % here; with the payload α_3 reaches 2.3, ρ = 0.58: 2.1x)
+    if not payload:         # close above them (2.7 % here; with the payload α_3 reaches 1.77, ρ = 0.33: 2.1x)
         assert np.all(at.hi <= members.max(axis=1) * 1.05)
 
 

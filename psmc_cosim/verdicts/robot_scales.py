@@ -30,8 +30,48 @@ Hence, per box,
 and W_i ≥ the same maximum from below minus the remainder (at a point: the sup over α of the affine part, at
 its signs' corner, minus the remainder). The quadratic forms are the upper ends of affine forms of
 a_iᵀ·(M_c⁻¹a_i), t_bᵀ·(M_c⁻¹t_b) (`affine.solve`, then the forms' products) and of the interval hull of
-M_c⁻¹ at the corners; the floats combining them are rounded up. With a payload range α_c ≠ 1 for the last
-body and ρ is its r/α_c (for 1 kg on a 0.19 kg link about 0.7): still sound, with a large remainder.
+M_c⁻¹ at the corners; the floats combining them are rounded up.
+
+Sharper (`SECOND`, the default): the same identity once more, R = M_c⁻¹ΔM z₁ − M(α)⁻¹ΔM M_c⁻¹ΔM z₁ with
+z₁ = M_c⁻¹Tδ. The first term is bilinear in δ, a_iᵀM_c⁻¹ΔM z₁ = Σ_bc δ_b·δ_c·(F_b·τ_c)_i, bounded per pair of
+bodies (`second_bound`); the second has ‖·‖ ≤ ρ²/(1 − ρ)·‖z₁‖, and its u part (z₁'s M_c⁻¹ΔM M_c⁻¹v) is expanded
+once more: a cubic term in magnitudes and a remainder ρ⁴/(1 − ρ)·√(vᵀM_c⁻¹v). This matters on the UR5, where
+Cauchy–Schwarz pairs √(a_iᵀM_c⁻¹a_i), large on the light wrist, with √(vᵀM_c⁻¹v) of the shoulder's torques: with
+the first order alone, joint 5's bound/k on time slice 16/64 after 10 s was 1.21 (the remainder 0.70 of k at
+the slice's centre, the affine part 0.12); with SECOND 0.28.
+
+A payload range (the last body's α up to 1 + m + P/m_last) is handled by the same lemma about the set's centre:
+sound, with ρ = r/α_c larger (0.33 for arm3 with 0.6 kg, about 0.75 for 1 kg on the UR5's 0.19 kg wrist), so the
+remainder is large (on arm3 the point enclosures 2.1x the sampled W, against 1.03x without the payload).
+
+Measured (`benchmarks/bench_scales.py`: the UR5 at h = 1 ms, model masses 1.2x, ±10 %; bound/k of the six joints
+after the CPU budget, the witnessed estimate/k in brackets of the worst joint):
+| slice | budget s | mode | bound/k per joint | estimate/k per joint |
+|---|---|---|---|---|
+| 16/64 | 10 | split | 0.339 1.149 1.344 0.937 0.419 1.255 | 0.108 0.535 0.602 0.588 0.128 0.537 |
+| 16/64 | 10 | expand | 0.244 0.728 0.767 0.702 0.282 0.658 | 0.155 0.551 0.564 0.556 0.116 0.480 |
+| 16/64 | 10 | nominal | 0.125 0.376 0.388 0.373 0.106 0.331 | 0.121 0.367 0.377 0.368 0.094 0.326 |
+| 16/64 | 30 | split | 0.328 1.093 1.282 0.911 0.389 1.213 | 0.171 0.538 0.602 0.588 0.128 0.537 |
+| 16/64 | 30 | expand | 0.233 0.655 0.687 0.647 0.227 0.598 | 0.174 0.551 0.564 0.556 0.116 0.480 |
+| 16/64 | 30 | nominal | 0.125 0.374 0.385 0.373 0.102 0.331 | 0.122 0.367 0.377 0.368 0.095 0.326 |
+| 40/64 | 10 | split | 0.716 1.388 1.546 0.990 0.707 1.339 | 0.374 0.566 0.479 0.529 0.196 0.544 |
+| 40/64 | 10 | expand | 0.568 0.801 0.690 0.666 0.448 0.704 | 0.375 0.586 0.472 0.507 0.177 0.495 |
+| 40/64 | 10 | nominal | 0.269 0.404 0.333 0.343 0.159 0.339 | 0.258 0.393 0.316 0.337 0.138 0.331 |
+| 40/64 | 30 | split | 0.659 1.240 1.353 0.924 0.630 1.266 | 0.379 0.573 0.481 0.529 0.202 0.544 |
+| 40/64 | 30 | expand | 0.491 0.713 0.589 0.602 0.333 0.645 | 0.375 0.586 0.472 0.507 0.177 0.495 |
+| 40/64 | 30 | nominal | 0.266 0.401 0.327 0.343 0.152 0.337 | 0.259 0.393 0.316 0.337 0.138 0.331 |
+| whole | 60 | split | 239 213 276 110 364 132 | 0.658 0.673 0.755 0.756 0.610 0.757 |
+| whole | 60 | expand | 176 146 180 81 283 226 | 0.693 0.704 0.722 0.729 0.681 0.715 |
+| whole | 60 | nominal | 7.01 5.72 7.22 3.20 10.5 3.54 | 0.473 0.477 0.483 0.481 0.465 0.482 |
+k = (211, 951, 2015, 4377, 259, 2812), the spec's. After 30 s the expansion's bound is 1.1-1.8x the best estimate
+of either mode on the slices (split: 1.5-3.0x; joint 5 the widest in both) and 1.7-2.2x the nominal plant's bound
+(split: 2.4-4.1x); after 10 s it is below split's after 30 s on every joint of both slices.
+Its estimates are rigorous lower bounds of the sup over α (the affine part's worst δ minus the remainders), a little
+below split's, which are exact at α's corners (slice 16, joint 3: 0.564 vs 0.602). "whole" is `proved_reaching`'s box
+(the spec's whole operating range, the same `reaching_bounds`): both far above the nominal plant's bound there,
+the expansion 1.3-1.5x below split on five joints, above it on joint 6 (226 vs 132; an earlier revision, without the
+per-pair second order, measured 109 there: the shares of the one budget per joint vary run to run). CPU ms per box
+(UR5 slice 16, 64 boxes of 1/16 of it per axis): expand 7.3, split 3.7 (which also splits the six α axes).
 """
 from __future__ import annotations
 
@@ -51,7 +91,7 @@ SECOND = True
 """Whether the term of second order in δ, a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ, and the third order's part in u, a_iᵀ(M_c⁻¹ΔM)³M_c⁻¹v, are
 bounded on their own (in magnitudes: `second_bound`), leaving a remainder of third order in the bias part (ρ times
 the first-order remainder's) and of fourth in the u part (ρ³ times), or all in the remainder (False). On the UR5's
-time slice 16/64 at 10 s, bound/k of joint 5: 1.21 without, 0.32 with the second order, RESULT with the cubic."""
+time slice 16/64 at 10 s, bound/k of joint 5: 1.21 without, 0.32 with the second order, 0.28 with the cubic too."""
 
 
 def unsplit(box, scales):
