@@ -148,7 +148,7 @@ def test_the_enclosure_of_w_holds_dense_samples_on_arm3(arm3, expand, payload):
 
 def test_expand_bounds_at_most_split_at_equal_budget(arm3, monkeypatch):
     """On arm3's box with ±10 %, 6 CPU seconds each: the expansion's proved W_i are below the split α's (measured
-    here at 10 s: 830, 720, 80-140 against 1180, 1370, 220)."""
+    here at 10 s: 750-830, 720, 80 against 1180, 1360, 210; estimates 356, 220, 31 against 328, 195, 29)."""
     plant, estimate = arm3
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
     u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
