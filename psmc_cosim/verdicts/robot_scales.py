@@ -1,0 +1,332 @@
+"""W_i over every plant of the stated set without branching on the scale factors (`robot_enclosures.SCALES`).
+
+The plant with body b's mass and inertia times α_b has M(α) = Σ_b α_b·M_b and f(α) = −h(α) = Σ_b α_b·f_b
+(`recordings.body_contributions`), every M_b ⪰ 0. Take the set's centre α_c and its radii r (α_b ∈
+[α_c,b − r_b, α_c,b + r_b] ⊇ the stated range), δ = α − α_c, M_c = M(α_c), ΔM = Σ_b δ_b·M_b and
+ρ = max_b r_b/α_c,b < 1. Then ρ·M_c ∓ ΔM = Σ_b (ρ·α_c,b ∓ δ_b)·M_b ⪰ 0 and M(α) ⪰ (1 − ρ)·M_c.
+
+The plant's acceleration y(α) = M(α)⁻¹(u + f(α)), with y₀ = M_c⁻¹(u + f_c) and τ_b = M_b·y₀ − f_b (body b's
+share of the inverse dynamics at y₀, T = [τ_1 … τ_n]), is exactly
+
+    y = y₀ − M(α)⁻¹·T·δ = y₀ − M_c⁻¹·T·δ + R,   R = M(α)⁻¹·ΔM·M_c⁻¹·T·δ
+
+(M(α)·(y − y₀) = −T·δ, and M(α)⁻¹ = M_c⁻¹ − M(α)⁻¹·ΔM·M_c⁻¹). In the norm ‖x‖ = √(xᵀM_c x), with
+N = M_c^(−½)M(α)M_c^(−½) ⪰ (1 − ρ)I and −ρI ⪯ M_c^(−½)ΔM M_c^(−½) ⪯ ρI:
+‖R‖ ≤ ρ/(1 − ρ)·‖M_c⁻¹Tδ‖ ≤ ρ/(1 − ρ)·Σ_b r_b·√(τ_bᵀM_c⁻¹τ_b), and |a_iᵀR| ≤ √(a_iᵀM_c⁻¹a_i)·‖R‖
+(Cauchy–Schwarz in that inner product) for the rows a_i of A = C2 + J2 (the model's; no α in it).
+
+So w = A·(y − ŷ) = w₀ − Σ_b δ_b·g_b + A·R with w₀ = A·(y₀ − ŷ) (the centre plant's w, `RobotEnclosures.products`:
+its one-program error) and g_b = A·M_c⁻¹·τ_b. Both are affine in u: τ_b = t_b + M_b·M_c⁻¹·(u − u_c) with
+t_b = M_b·M_c⁻¹(u_c + f_c) − f_b, so g_b = e_b + F_b·(u − u_c), e_b = A M_c⁻¹ t_b, F_b = A M_c⁻¹ M_b M_c⁻¹.
+For fixed (x, u), sup over δ of |w₀,i − Σ_b δ_b g_b,i| = |w₀,i| + Σ_b r_b·|g_b,i| exactly; that is convex in
+u, so its sup over the u box is at a corner v, where the forms of w₀ and g_b are combined before taking
+magnitudes (`corners.corner_terms`; u is never branched on, nor α). The remainder's u-dependence:
+T·δ = Σ_b δ_b·t_b + ΔM·M_c⁻¹·v (v = u − u_c), and ‖M_c⁻¹ΔM M_c⁻¹v‖ ≤ ρ·√(vᵀM_c⁻¹v) (the same bound on
+M_c^(−½)ΔM M_c^(−½)), so ‖M_c⁻¹Tδ‖ ≤ Σ_b r_b·√(t_bᵀM_c⁻¹t_b) + ρ·√(vᵀM_c⁻¹v), vᵀM_c⁻¹v at its largest corner.
+Hence, per box,
+
+    W_i ≤ max_v [|w₀,i(v)| + Σ_b r_b·|g_b,i(v)|] + ρ/(1 − ρ)·√(a_iᵀM_c⁻¹a_i)·(Σ_b r_b·√(t_bᵀM_c⁻¹t_b) + ρ·√(max_v vᵀM_c⁻¹v)),
+
+and W_i ≥ the same maximum from below minus the remainder (at a point: the sup over α of the affine part, at
+its signs' corner, minus the remainder). The quadratic forms are the upper ends of affine forms of
+a_iᵀ·(M_c⁻¹a_i), t_bᵀ·(M_c⁻¹t_b) (`affine.solve`, then the forms' products) and of the interval hull of
+M_c⁻¹ at the corners; the floats combining them are rounded up.
+
+Sharper (`SECOND`, the default): the same identity once more, R = M_c⁻¹ΔM z₁ − M(α)⁻¹ΔM M_c⁻¹ΔM z₁ with
+z₁ = M_c⁻¹Tδ. The first term is bilinear in δ, a_iᵀM_c⁻¹ΔM z₁ = Σ_bc δ_b·δ_c·(F_b·τ_c)_i, bounded per pair of
+bodies (`second_bound`); the second has ‖·‖ ≤ ρ²/(1 − ρ)·‖z₁‖, and its u part (z₁'s M_c⁻¹ΔM M_c⁻¹v) is expanded
+once more: a cubic term in magnitudes and a remainder ρ⁴/(1 − ρ)·√(vᵀM_c⁻¹v). This matters on the UR5, where
+Cauchy–Schwarz pairs √(a_iᵀM_c⁻¹a_i), large on the light wrist, with √(vᵀM_c⁻¹v) of the shoulder's torques: with
+the first order alone, joint 5's bound/k on time slice 16/64 after 10 s was 1.21 (the remainder 0.70 of k at
+the slice's centre, the affine part 0.12); with SECOND 0.28.
+
+A payload range (the last body's α up to 1 + m + P/m_last) is handled by the same lemma about the set's centre:
+sound, with ρ = r/α_c larger (0.33 for arm3 with 0.6 kg, about 0.75 for 1 kg on the UR5's 0.19 kg wrist), so the
+remainder is large (on arm3 the point enclosures 2.1x the sampled W, against 1.03x without the payload).
+
+Measured (`benchmarks/bench_scales.py`: the UR5 at h = 1 ms, model masses 1.2x, ±10 %; bound/k of the six joints
+after the CPU budget, the witnessed estimate/k in brackets of the worst joint):
+| slice | budget s | mode | bound/k per joint | estimate/k per joint |
+|---|---|---|---|---|
+| 16/64 | 10 | split | 0.339 1.149 1.344 0.937 0.419 1.255 | 0.108 0.535 0.602 0.588 0.128 0.537 |
+| 16/64 | 10 | expand | 0.244 0.728 0.767 0.702 0.282 0.658 | 0.155 0.551 0.564 0.556 0.116 0.480 |
+| 16/64 | 10 | nominal | 0.125 0.376 0.388 0.373 0.106 0.331 | 0.121 0.367 0.377 0.368 0.094 0.326 |
+| 16/64 | 30 | split | 0.328 1.093 1.282 0.911 0.389 1.213 | 0.171 0.538 0.602 0.588 0.128 0.537 |
+| 16/64 | 30 | expand | 0.233 0.655 0.687 0.647 0.227 0.598 | 0.174 0.551 0.564 0.556 0.116 0.480 |
+| 16/64 | 30 | nominal | 0.125 0.374 0.385 0.373 0.102 0.331 | 0.122 0.367 0.377 0.368 0.095 0.326 |
+| 40/64 | 10 | split | 0.716 1.388 1.546 0.990 0.707 1.339 | 0.374 0.566 0.479 0.529 0.196 0.544 |
+| 40/64 | 10 | expand | 0.568 0.801 0.690 0.666 0.448 0.704 | 0.375 0.586 0.472 0.507 0.177 0.495 |
+| 40/64 | 10 | nominal | 0.269 0.404 0.333 0.343 0.159 0.339 | 0.258 0.393 0.316 0.337 0.138 0.331 |
+| 40/64 | 30 | split | 0.659 1.240 1.353 0.924 0.630 1.266 | 0.379 0.573 0.481 0.529 0.202 0.544 |
+| 40/64 | 30 | expand | 0.491 0.713 0.589 0.602 0.333 0.645 | 0.375 0.586 0.472 0.507 0.177 0.495 |
+| 40/64 | 30 | nominal | 0.266 0.401 0.327 0.343 0.152 0.337 | 0.259 0.393 0.316 0.337 0.138 0.331 |
+| whole | 60 | split | 239 213 276 110 364 132 | 0.658 0.673 0.755 0.756 0.610 0.757 |
+| whole | 60 | expand | 176 146 180 81 283 226 | 0.693 0.704 0.722 0.729 0.681 0.715 |
+| whole | 60 | nominal | 7.01 5.72 7.22 3.20 10.5 3.54 | 0.473 0.477 0.483 0.481 0.465 0.482 |
+k = (211, 951, 2015, 4377, 259, 2812), the spec's. After 30 s the expansion's bound is 1.1-1.8x the best estimate
+of either mode on the slices (split: 1.5-3.0x; joint 5 the widest in both) and 1.7-2.2x the nominal plant's bound
+(split: 2.4-4.1x); after 10 s it is below split's after 30 s on every joint of both slices.
+Its estimates are rigorous lower bounds of the sup over α (the affine part's worst δ minus the remainders), a little
+below split's, which are exact at α's corners (slice 16, joint 3: 0.564 vs 0.602). "whole" is `proved_reaching`'s box
+(the spec's whole operating range, the same `reaching_bounds`): both far above the nominal plant's bound there,
+the expansion 1.3-1.5x below split on five joints, above it on joint 6 (226 vs 132; an earlier revision, without the
+per-pair second order, measured 109 there: the shares of the one budget per joint vary run to run). CPU ms per box
+(UR5 slice 16, 64 boxes of 1/16 of it per axis): expand 7.3, split 3.7 (which also splits the six α axes).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import intervals as iv
+from ..errors import PsmcError
+from ..robots import recordings
+from ..robots.tape import replay
+from . import affine
+from .corners import corner_terms, vertices
+from .robot_box import RobotBox, as_form
+
+U = affine.U
+CHUNK = 512          # boxes per call of `Expansion.enclose` (its corner arrays: K·2^n·n·(1 + m)·d floats)
+SECOND = True
+"""Whether the term of second order in δ, a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ, and the third order's part in u, a_iᵀ(M_c⁻¹ΔM)³M_c⁻¹v, are
+bounded on their own (in magnitudes: `second_bound`), leaving a remainder of third order in the bias part (ρ times
+the first-order remainder's) and of fourth in the u part (ρ³ times), or all in the remainder (False). On the UR5's
+time slice 16/64 at 10 s, bound/k of joint 5: 1.21 without, 0.32 with the second order, 0.28 with the cubic too."""
+
+
+def unsplit(box, scales):
+    """(the box without scale coordinates, (lo, hi) of α or None): the set's α taken off the box's axes."""
+    if not box.scales:
+        return box, scales
+    m = 2 * box.n
+    return (RobotBox(box.n, box.names[:m], box.lo[:m], box.hi[:m], box.u, 0, box.has_t),
+            (np.array(box.lo[m:m + box.scales]), np.array(box.hi[m:m + box.scales])))
+
+
+def wide(scales):
+    """Whether ``scales`` ((lo, hi) or None) is a set of more than one plant."""
+    return scales is not None and bool(np.any(scales[1] > scales[0]))
+
+
+def centre_radius(scales):
+    """(α_c, r, ρ, κ) of the set (lo, hi): α_c the floats' centre, r ≥ the distance to either end (rounded up),
+    ρ = max r_b/α_c,b over the bodies with r_b > 0 (rounded up) and κ = ρ/(1 − ρ) rounded up."""
+    lo, hi = (np.asarray(v, float) for v in scales)
+    centre = 0.5 * lo + 0.5 * hi
+    radius = np.where(hi > lo, iv.arith.up(np.maximum(hi - centre, centre - lo)), 0.0)
+    if np.any(centre[radius > 0] <= 0):
+        raise PsmcError("robot_scales: a body's scale factors must stay > 0 (uncertainty mass < 1)")
+    rho = float(np.max(iv.arith.up(radius / centre), initial=0.0))
+    if not rho < 1.0:
+        return centre, radius, rho, np.inf
+    return centre, radius, rho, float(iv.arith.up(rho / iv.arith.down(1.0 - rho)))
+
+
+def centre_scales(scales):
+    """The scales of the set's centre plant as `RobotEnclosures` takes them: None (the nominal) or (α_c, α_c)."""
+    centre = centre_radius(scales)[0]
+    return None if np.all(centre == 1.0) else (centre, centre.copy())
+
+
+def expansion(enc, enclosures):
+    """The `Expansion` of ``enc`` (a `RobotEnclosures` with α off its box) for its set, with the centre plant's
+    enclosures made by ``enclosures`` (its class); None for a single plant."""
+    if not wide(enc.scales):
+        return None
+    return Expansion(enc, enclosures(enc.spec, enc.plant, enc.estimate, enc.box, centre_scales(enc.scales)))
+
+
+class Expansion:
+    """The reaching enclosure of the module docstring for ``enc`` (the whole set's `RobotEnclosures`, α not a box
+    coordinate), with ``centre`` the same chains' enclosures at the centre plant (its w₀)."""
+
+    def __init__(self, enc, centre):
+        self.enc, self.centre = enc, centre
+        self.alpha, self.radius, self.rho, self.kappa = centre_radius(enc.scales)
+        self.bodies = [b for b in range(enc.n) if self.radius[b] > 0]
+        lo, hi = (np.asarray(v, float) for v in enc.scales)         # the lower ends: δ within the stated set only
+        self.inner = np.maximum(np.minimum(iv.arith.down(hi - self.alpha), iv.arith.down(self.alpha - lo)), 0.0)
+
+    def _replays(self, lo, hi, c2, D):
+        """(A, M_b list, f_b list, symbols' count) as affine forms of the pinned boxes (K boxes)."""
+        enc, n = self.enc, self.enc.n
+        plo, phi = enc.pin(lo, hi)
+        where = affine.symbols(plo, phi)
+        x, k, d = affine.inputs(plo, phi, range(2 * n), where), plo.shape[0], len(where)
+        names = [f"out->A[{a}]" for a in range(n * n)] + [f"out->df_dx2[{a}]" for a in range(n * n)]
+        out = replay(recordings.plant_model(enc.estimate), recordings.inputs(x1=x[:n], x2=x[n:]), affine.AFFINE_OPS, names)
+        mh = affine.stack([as_form(out[f"out->A[{a}]"], k, d) for a in range(n * n)], (n, n))
+        dfh = affine.stack([as_form(out[f"out->df_dx2[{a}]"], k, d) for a in range(n * n)], (n, n))
+        amat = affine.solve(mh, dfh - np.diag(D)) + np.diag(c2)
+        names = [f"out->A{b}[{a}]" for b in range(n) for a in range(n * n)] + [f"out->f{b}[{i}]" for b in range(n) for i in range(n)]
+        out = replay(recordings.body_contributions(enc.plant), recordings.inputs(q=x[:n], qd=x[n:]), affine.AFFINE_OPS, names)
+        mb = [affine.stack([as_form(out[f"out->A{b}[{a}]"], k, d) for a in range(n * n)], (n, n)) for b in range(n)]
+        fb = [affine.stack([as_form(out[f"out->f{b}[{i}]"], k, d) for i in range(n)], (n,)) for b in range(n)]
+        return amat, mb, fb, d
+
+    def parts(self, lo, hi, c2, D, u_c):
+        """{name: affine forms of the boxes}: "p" (K, n·(1 + m)) and "Q" (K, n·(1 + m), n) those of w₀ and of the m
+        scaled bodies' g_b (w₀ = p[:, :n] + Q[:, :n]·(u − u_c), g_b the next n each: Q's blocks are the F_b),
+        "aq" (K, n) of a_iᵀM_c⁻¹a_i, "tq" (K, m) of t_bᵀM_c⁻¹t_b, "Y" (K, n, n) of M_c⁻¹, "t" (K, m, n) of the
+        t_b, "P" (K, m, n, n) of the P_b = M_b·M_c⁻¹; "d" the symbols' count."""
+        n, k = self.enc.n, lo.shape[0]
+        p0, q0 = self.centre.products(lo, hi, c2, D, u_c, order=1)
+        amat, mb, fb, d = self._replays(lo, hi, c2, D)
+        mc = fc = None
+        for b in range(n):
+            s = self.alpha[b]
+            m_b, f_b = (mb[b], fb[b]) if s == 1.0 else (mb[b].scale(s), fb[b].scale(s))
+            mc, fc = (m_b, f_b) if mc is None else (mc + m_b, fc + f_b)
+        eye = affine.constant(np.eye(n), k, d)
+        rhs = affine.columns([(fc + np.broadcast_to(u_c, (k, n)))[:, :, None], affine.transpose(amat), eye])
+        sol = affine.solve(mc, rhs)
+        y0, bt, inv = sol[:, :, 0], affine.transpose(sol[:, :, 1:n + 1]), sol[:, :, n + 1:]    # bt = A·M_c⁻¹
+        ps, qs, tq, ts, pm = [p0], [q0], [], [], []
+        for b in self.bodies:
+            t = affine.matvec(mb[b], y0) - fb[b]
+            pm.append(affine.matmul(mb[b], inv))
+            ps.append(affine.matvec(bt, t))
+            qs.append(affine.matmul(bt, pm[-1]))
+            tq.append(_dot(t, affine.matvec(inv, t)))
+            ts.append(t)
+        aq = _rowsum(amat * bt)                      # (A·M_c⁻¹·Aᵀ)_ii = Σ_j A_ij·(A M_c⁻¹)_ij
+        return {"p": _cat(ps), "Q": _cat(qs), "aq": aq, "tq": _cat([x[:, None] for x in tq]), "Y": inv, "d": d,
+                "t": _cat([x[:, None] for x in ts]), "P": _cat([x[:, None] for x in pm])}
+
+    def enclose(self, lo, hi, c2, D, u_c):
+        """(Interval (K, n) holding g_i(x) = sup over the u box and every plant of |w_i| for the x of each box, the
+        same at each box's centre: the same forms at ε = 0, without their spread over the box)."""
+        u = self.enc.box.u
+        got = self.parts(lo, hi, c2, D, u_c)
+        with affine.quiet():
+            terms = corner_terms(got["p"], got["Q"], u - u_c[:, None], got["d"])
+            return tuple(self._combine(terms, got, u - u_c[:, None], centred) for centred in (False, True))
+
+    def _combine(self, terms, got, v_box, centred):
+        """Interval (K, n) of g_i over the boxes (or at their centres, ``centred``) from the corners' terms
+        (`corners.corner_terms`) and the forms of `parts` (module docstring), rounded outward."""
+        centre, spread, _, rem, gamma = terms
+        spread = 0.0 * spread if centred else spread
+        k, v = centre.shape[:2]
+        n = self.enc.n
+        upper = ((centre + spread + rem) * (1 + gamma)).reshape(k, v, -1, n)
+        lower = np.maximum((centre - spread - rem) * (1 - gamma), 0.0).reshape(k, v, -1, n)
+        r, inner = self.radius[self.bodies], self.inner[self.bodies]
+        slack = 1 + (len(r) + 8) * 2 * U
+        hi_aff = (upper[:, :, 0] + np.einsum("kvbi,b->kvi", upper[:, :, 1:], r)) * slack
+        lo_aff = (lower[:, :, 0] + np.einsum("kvbi,b->kvi", lower[:, :, 1:], inner)) / slack
+        rho = self.rho
+        rest = remainder_bound(_upper(got["aq"], centred), _upper(got["tq"], centred), _hull(got["Y"], centred), v_box,
+                               r, rho * rho if SECOND else rho, self.kappa * (rho if SECOND else 1.0))
+        if SECOND:
+            rest = rest + self.second(got, v_box, centred)
+        top = iv.arith.up(hi_aff.max(axis=1) + rest)
+        bottom = np.maximum(iv.arith.down(lo_aff.max(axis=1) - rest), 0.0)
+        bad = ~np.isfinite(top)
+        return iv.Interval(np.where(bad, 0.0, bottom), np.where(bad, np.inf, top))
+
+    def second(self, got, v_box, centred):
+        """(K, n) ≥ |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| + |a_iᵀ(M_c⁻¹ΔM)³M_c⁻¹v| over the boxes (`second_bound` of the forms'
+        centres and radii)."""
+        n, m = self.enc.n, len(self.bodies)
+        half = np.maximum(np.abs(v_box[:, 0]), np.abs(v_box[:, 1]))
+        f = _pair(got["Q"], centred)
+        f = tuple(x[:, n:].reshape(-1, m, n, n) for x in f)
+        return second_bound(f, _pair(got["t"], centred), _pair(got["P"], centred), self.radius[self.bodies], half)
+
+    def reaching_terms(self, c2, D):
+        """`RobotEnclosures.reaching_terms` for every plant of the set: w from `enclose` (p and Q those of the
+        centre plant: what `proved` picks a witness's u from)."""
+        c2, D = (np.broadcast_to(np.asarray(v, float), (self.enc.n,)) for v in (c2, D))
+        u = self.enc.box.u
+        u_c = 0.5 * u[:, 0] + 0.5 * u[:, 1]
+        _, p, q, _ = self.centre.reaching_terms(c2, D)
+        last = {}
+
+        def value(lo, hi):
+            lo, hi = np.atleast_2d(np.asarray(lo, float)), np.atleast_2d(np.asarray(hi, float))
+            seen = last.get("centres")
+            if seen is not None and lo is hi and seen[0].shape == lo.shape and np.array_equal(seen[0], lo):
+                return seen[1]                                # the centres of the boxes enclosed last
+            parts = [self.enclose(lo[j:j + CHUNK], hi[j:j + CHUNK], c2, D, u_c) for j in range(0, len(lo), CHUNK)]
+            out, at_centres = (iv.Interval(*(np.concatenate([getattr(x[i], e) for x in parts]) for e in ("lo", "hi")))
+                               for i in range(2))
+            last["centres"] = (0.5 * lo + 0.5 * hi, at_centres)
+            return out
+        return ("affine", p, q, value)
+
+
+def remainder_bound(aq, tq, inv, v_box, radius, rho, kappa):
+    """(K, n) ≥ |a_iᵀR| = κ·√(a_iᵀM_c⁻¹a_i)·(Σ_b r_b·√(t_bᵀM_c⁻¹t_b) + ρ·√(max_v vᵀM_c⁻¹v)) (module docstring),
+    rounded up, from upper ends aq (K, n) of a_iᵀM_c⁻¹a_i and tq (K, m) of t_bᵀM_c⁻¹t_b, the Interval ``inv``
+    (K, n, n) holding M_c⁻¹, the box of v = u − u_c (n, 2) and the m scaled bodies' radii r."""
+    n = aq.shape[1]
+    v = vertices(np.asarray(v_box, float))                               # (V, n)
+    mid = 0.5 * inv.lo + 0.5 * inv.hi
+    rad = iv.arith.up(np.maximum(inv.hi - mid, mid - inv.lo))
+    outer = v[:, :, None] * v[:, None, :]                                 # exact up to one rounding each
+    terms = np.einsum("kjl,vjl->kvjl", mid, outer)
+    vq = (terms.sum(axis=(-2, -1)) + np.einsum("kjl,vjl->kv", rad, np.abs(outer)) * (1 + (n * n + 4) * 2 * U)
+          + np.abs(terms).sum(axis=(-2, -1)) * (n * n + 4) * 2 * U + affine.TINY)
+    vq = np.maximum(vq.max(axis=1), 0.0)
+    total = (np.sqrt(np.maximum(tq, 0.0)) * radius[None, :]).sum(axis=1) + rho * np.sqrt(vq)       # ≥ ‖M_c⁻¹Tδ‖
+    out = kappa * np.sqrt(np.maximum(aq, 0.0)) * total[:, None]
+    return iv.arith.up(out * (1 + (2 * len(radius) + 16) * 2 * U) + affine.TINY)
+
+
+def second_bound(f, t, p, radius, half):
+    """(K, n) ≥ |Σ_bc δ_b·δ_c·(F_b·τ_c)_i| + |Σ_b δ_b·(F_b·(ΔM M_c⁻¹)²·v)_i| (= |a_iᵀM_c⁻¹ΔM M_c⁻¹Tδ| +
+    |a_iᵀ(M_c⁻¹ΔM)³M_c⁻¹v|) for |δ_b| ≤ r_b and |v_l| ≤ ``half``_l, τ_c = t_c + P_c·v, ΔM M_c⁻¹ = Σ_c δ_c·P_c:
+    Σ_bc r_b·r_c·(|F_b·t_c| + |F_b·P_c|·|v|)_i + Σ_b r_b·(|F_b|·S²·|v|)_i with S = Σ_c r_c·|P_c|. Each of f = F_b
+    (K, m, n, n), t = t_c (K, m, n), p = P_c (K, m, n, n) is a pair (centres, radii ≥ 0) holding it over the box;
+    a product's magnitude is |centres' product| + |centre|·radius + radius·(|centre| + radius), rounded up."""
+    (fc, fr), (tc, tr), (pc, pr) = f, t, p
+    n, m = tc.shape[2], len(radius)
+    fa, ta, pa = np.abs(fc), np.abs(tc), np.abs(pc)
+    gamma = (n + 4) * 2 * U                                                   # the centres' products' sums
+    ft = (np.abs(np.einsum("kbij,kcj->kbci", fc, tc)) + np.einsum("kbij,kcj->kbci", fa, ta) * gamma
+          + np.einsum("kbij,kcj->kbci", fa, tr) + np.einsum("kbij,kcj->kbci", fr, ta + tr))
+    fp = (np.abs(np.einsum("kbij,kcjl->kbcil", fc, pc)) + np.einsum("kbij,kcjl->kbcil", fa, pa) * gamma
+          + np.einsum("kbij,kcjl->kbcil", fa, pr) + np.einsum("kbij,kcjl->kbcil", fr, pa + pr))
+    pairs = np.einsum("kbci,b,c->ki", ft + np.einsum("kbcil,l->kbci", fp, half), radius, radius)
+    sum_p = np.einsum("kcjl,c->kjl", pa + pr, radius)                          # ≥ |ΔM·M_c⁻¹| entrywise
+    cubic = np.einsum("kjl,kl->kj", sum_p, np.einsum("kjl,kl->kj", sum_p, np.broadcast_to(half, tc[:, 0].shape)))
+    out = pairs + np.einsum("kbij,kj,b->ki", fa + fr, cubic, radius)
+    return iv.arith.up(out * (1 + (n * m + 4 * n + 4 * m + 32) * 2 * U) + affine.TINY)    # the nonnegative sums' roundings
+
+
+def _cat(forms):
+    """One Affine from Affines (K, l_j, …) side by side along axis 1."""
+    return affine.Affine(*(np.concatenate([getattr(x, e) for x in forms], axis=1) for e in ("c", "a", "r")))
+
+
+def _upper(x, centred):
+    """The upper end of an Affine's values over its boxes (or at their centres, ε = 0), rounded up."""
+    t = affine.TINY + (x.r if centred else x.s + x.r) * (1 + (x.d + 24) * 2 * U)
+    return iv.arith.up(x.c + t)
+
+
+def _pair(x, centred):
+    """(centres, radii) of an Affine over its boxes (or at their centres): x ∈ c ± radius, the radius rounded up."""
+    return x.c, iv.arith.up(affine.TINY + (x.r if centred else x.s + x.r) * (1 + (x.d + 24) * 2 * U))
+
+
+def _hull(x, centred):
+    """The Interval of an Affine's values over its boxes (or at their centres)."""
+    if not centred:
+        return x.hull()
+    t = affine.TINY + x.r * (1 + (x.d + 24) * 2 * U)
+    return iv.Interval(iv.arith.down(x.c - t), iv.arith.up(x.c + t))
+
+
+def _dot(x, y):
+    """Σ_j x_j·y_j of Affine vectors (K, n)."""
+    return _rowsum((x * y)[:, None, :])[:, 0]
+
+
+def _rowsum(x):
+    """Σ_j x_ij of an Affine (K, n, m) -> (K, n)."""
+    total = x[:, :, 0]
+    for j in range(1, x.c.shape[-1]):
+        total = total + x[:, :, j]
+    return total
