@@ -30,6 +30,14 @@ $$U = \max_{B \text{ live}} \mathrm{hi}(\mathrm{enclose}(B)) \ \ge\ \sup_X g
    left ("resolution"). U is an enclosure whichever way it stops.
 
 `minimize` is the same on $-g$. The result, `Bound`, carries its `verdict(threshold)`.
+
+Several start boxes (``lo``, ``hi`` of shape (m, d)): X is their union (the slices of a tube, which may
+overlap). Each is a live box from the start, the first lower estimate takes every box's centre and
+samples each of them (round robin), the local maximization stays within the box its point came from, and
+every witness lies in a start box. The axis scale is the largest width of the start boxes along each
+axis, so an axis every start box pins to a point (a tag the objective reads, say) is never cut; the
+split rules' probes see the union's hull. One start box ((d,), or (1, d)) is the single-box search,
+the same floats.
 """
 from __future__ import annotations
 
@@ -197,10 +205,15 @@ class _Search:
     """The state of one maximization: live boxes, the best point, the counters."""
 
     def __init__(self, enclose, lo, hi, seed, split="sensitivity", overshoot_width=OVERSHOOT_WIDTH):
+        self.starts = None                  # several start boxes (m, d): lo, hi their hull, scale their widest
+        if lo.ndim == 2:
+            self.starts = lo, hi
+            width = (hi - lo).max(axis=0)
+            lo, hi = lo.min(axis=0), hi.max(axis=0)
         self.raw, self.lo, self.hi, self.split_rule = enclose, lo, hi, split
         self.overshoot_width = overshoot_width
         self.last_shares, self.shares = None, None     # split="excess": of the last call, of the live boxes
-        self.scale = np.where(hi > lo, hi - lo, 1.0)
+        self.scale = np.where(hi > lo, hi - lo, 1.0) if self.starts is None else np.where(width > 0, width, 1.0)
         self.weight = np.ones(lo.size)
         self.rng = np.random.default_rng(seed)
         self.best, self.witness = -np.inf, 0.5 * lo + 0.5 * hi
@@ -227,9 +240,16 @@ class _Search:
         """The centre, then ``samples`` uniform points (in chunks, until ``deadline``), the axis
         weights, a local maximization from the best three, and the root box's enclosure."""
         d = self.lo.size
-        pts = np.vstack([0.5 * self.lo + 0.5 * self.hi, self.lo + self.rng.random((samples, d)) * (self.hi - self.lo)])
-        values = self.offer(pts[:1])
-        for k in range(1, len(pts), batch):
+        if self.starts is None:
+            pts = np.vstack([0.5 * self.lo + 0.5 * self.hi, self.lo + self.rng.random((samples, d)) * (self.hi - self.lo)])
+            owner, first = np.zeros(len(pts), int), 1
+            slo, shi = self.lo[None], self.hi[None]
+        else:
+            pts, owner = self.points(samples)
+            slo, shi = self.starts
+            first = len(slo)
+        values = self.offer(pts[:first])
+        for k in range(first, len(pts), batch):
             if clock() > deadline:
                 pts = pts[:k]
                 break
@@ -244,11 +264,21 @@ class _Search:
         for i in np.argsort(values)[::-1][:3]:
             if clock() > deadline:
                 break
-            self.offer(_local(self.enclose, pts[i], self.lo, self.hi, deadline)[None])
-        up = np.asarray(self.enclose(self.lo[None], self.hi[None]).hi, dtype=float).reshape(1)
+            j = owner[i]
+            self.offer(_local(self.enclose, pts[i], slo[j], shi[j], deadline)[None])
+        up = np.asarray(self.enclose(slo, shi).hi, dtype=float).reshape(len(slo))
         self.shares = self.last_shares
-        self.boxes = 1
-        return self.lo[None].copy(), self.hi[None].copy(), np.where(np.isnan(up), np.inf, up)
+        self.boxes = len(slo)
+        return slo.copy(), shi.copy(), np.where(np.isnan(up), np.inf, up)
+
+    def points(self, samples):
+        """Several start boxes: (their centres, then ``samples`` uniform points dealt to the boxes in turn;
+        the start box of each point)."""
+        slo, shi = self.starts
+        m = len(slo)
+        owner = np.concatenate([np.arange(m), np.arange(samples) % m])
+        inside = slo[owner[m:]] + self.rng.random((samples, self.lo.size)) * (shi - slo)[owner[m:]]
+        return np.vstack([0.5 * slo + 0.5 * shi, np.minimum(inside, shi[owner[m:]])]), owner
 
     def split(self, blo, bhi, rows):
         """The live boxes ``rows`` each cut in two along the axis `splits.axes` picks."""
@@ -262,8 +292,10 @@ def _check(lo, hi, budget, rtol, atol, batch, samples, split="sensitivity", over
     if not 0 < check_number("overshoot_width", overshoot_width, minimum=0) <= 1:
         raise ParameterError(f"overshoot_width must be a number in (0, 1], got {overshoot_width!r}")
     lo, hi = box(lo, hi, "box")
-    if lo.ndim != 1 or lo.size == 0:
-        raise ParameterError(f"box: bounds must be 1-D arrays of at least one coordinate, got shape {lo.shape}")
+    if lo.ndim == 2 and len(lo) == 1:
+        lo, hi = lo[0], hi[0]                          # one start box: the single-box search
+    if lo.ndim not in (1, 2) or lo.size == 0:
+        raise ParameterError(f"box: bounds must be arrays (d,) or (m, d) of at least one coordinate, got shape {lo.shape}")
     check_number("budget", budget, minimum=0)
     check_number("rtol", rtol, minimum=0, strict=False)
     check_number("atol", atol, minimum=0, strict=False)
@@ -277,12 +309,13 @@ def maximize(enclose: Enclosure, lo: ArrayLike, hi: ArrayLike, *, budget: float 
              atol: float = 0.0, threshold: float | None = None, batch: int = BATCH, samples: int = SAMPLES,
              max_boxes: int = 2_000_000, seed: int = 0, names: tuple = (), split: str = "sensitivity",
              overshoot_width: float = OVERSHOOT_WIDTH) -> Bound:
-    """sup over the box [lo, hi] of the scalar g enclosed by ``enclose`` (the module docstring says how).
+    """sup over the box [lo, hi] (or the union of m boxes) of the scalar g enclosed by ``enclose`` (the
+    module docstring says how).
 
     Args:
         enclose: ``enclose(lo, hi) -> Interval (K,)``, g's values on K boxes (rigorous).
-        lo: The box's lower ends, (d,).
-        hi: Its upper ends, (d,).
+        lo: The box's lower ends, (d,); or (m, d), the lower ends of m start boxes, X their union.
+        hi: Its upper ends, of lo's shape.
         budget: CPU seconds (`clock`) to spend, > 0.
         rtol: The relative gap at which to stop.
         atol: The absolute gap at which to stop.
@@ -363,12 +396,12 @@ def _step(s, blo, bhi, bup, batch):
 
 
 def minimize(enclose: Enclosure, lo: ArrayLike, hi: ArrayLike, *, threshold: float | None = None, **options: Any) -> Bound:
-    r"""$\inf g$ over [lo, hi]: `maximize` of $-g$.
+    r"""$\inf g$ over [lo, hi] (or the union of m boxes): `maximize` of $-g$.
 
     Args:
         enclose: ``enclose(lo, hi) -> Interval (K,)``, g's values on K boxes (rigorous).
-        lo: The box's lower ends, (d,).
-        hi: Its upper ends, (d,).
+        lo: The box's lower ends, (d,); or (m, d): m start boxes, X their union.
+        hi: Its upper ends, of lo's shape.
         threshold: Stop once it is decided (inf above it, or a point at or below it); None: no threshold.
         **options: `maximize`'s other keywords.
 

@@ -46,7 +46,7 @@ from ..robots.tape import replay
 from . import affine, affine_definite, quadratic, robot_mismatch
 from .corners import sup_over_u
 from .robot_mismatch import first_joint_invariant
-from .robot_box import MatrixFunction, RobotBox, as_form
+from .robot_box import MatrixFunction, RobotBox, as_form, per_u_box, sliced
 from .robot_uncertainty import NOMINAL, scale_box, stated_uncertainty
 
 SPLIT_SCALES = True
@@ -81,7 +81,7 @@ class RobotEnclosures:
         self.invariant = first_joint_invariant(plant) and first_joint_invariant(estimate)
         floor = 1.0 if scales is None else float(np.min(scales[0]))
         if box.scales:
-            floor = float(np.min(box.lo[2 * box.n:]))
+            floor = float(np.min(box.lo[2 * box.n:2 * box.n + box.scales]))
         self.fn = {"M": MatrixFunction(self.nominal_plant_form, floor), "Mh": MatrixFunction(self.model_form)}
         self._last = None
         self.mismatch = ONE_PROGRAM and robot_mismatch.same_kinematics(plant, estimate)
@@ -94,12 +94,13 @@ class RobotEnclosures:
 
     def slice_for(self, *keys):
         """(lo, hi) of X with the axes the quantities ``keys`` do not depend on collapsed to their centre
-        (M̂ and the nominal M depend on q only)."""
+        (M̂ and the nominal M depend on q only); over slices, of each slice's box ((m, d) each)."""
         n, dim = self.n, len(self.box.lo)
         keep = np.zeros(dim, bool)
         keep[:n] = True
-        centre = 0.5 * self.box.lo + 0.5 * self.box.hi
-        return np.where(keep, self.box.lo, centre), np.where(keep, self.box.hi, centre)
+        lo, hi = self.box.start()
+        centre = 0.5 * lo + 0.5 * hi
+        return np.where(keep, lo, centre), np.where(keep, hi, centre)
 
     # ------------------------------------------------------------ replays
     def pin(self, lo, hi):
@@ -194,7 +195,7 @@ class RobotEnclosures:
         """The nominal plant's M = Σ_b M_b over the boxes (K, n, n) (the α coordinates ignored): an Affine.
         Every plant of the set has M(α) = Σ_b α_b·M_b ⪰ min_b α_b·M (each M_b ⪰ 0: a body's inertia is
         positive semidefinite), so λ_min(M(α)) ≥ min α·λ_min(M): the ``floor`` of fn["M"]."""
-        lo, hi = _boxes(lo, hi)
+        lo, hi = self.box.rows(lo, hi)[:2]
         with affine.quiet():
             if not self.box.scales and self.scales is None:
                 return self._plant(lo, hi, bias=False)[0]
@@ -208,7 +209,7 @@ class RobotEnclosures:
     def model_form(self, lo, hi):
         """M̂ over the boxes (K, n, n): an Affine."""
         with affine.quiet():
-            return self._model(*_boxes(lo, hi), derivatives=False)[0]
+            return self._model(*self.box.rows(lo, hi)[:2], derivatives=False)[0]
 
     @staticmethod
     def least_eigenvalue(fn):
@@ -227,13 +228,13 @@ class RobotEnclosures:
     def plant_terms(self, lo, hi):
         """(M, f = −h) of every plant of the set over the boxes: Intervals (K, n, n), (K, n)."""
         with affine.quiet():
-            m, f = self._plant(*_boxes(lo, hi))
+            m, f = self._plant(*self.box.rows(lo, hi)[:2])
             return m.hull(), f.hull()
 
     def model_terms(self, lo, hi):
         """(M̂, f̂ = −ĥ, ∂f̂/∂q̇) over the boxes: Intervals (K, n, n), (K, n), (K, n, n)."""
         with affine.quiet():
-            return tuple(x.hull() for x in self._model(*_boxes(lo, hi)))
+            return tuple(x.hull() for x in self._model(*self.box.rows(lo, hi)[:2]))
 
     def products(self, lo, hi, c2, D, u_c, order=None):
         """(p', Q) over the boxes as forms of ``order`` (None: ``self.order``): w = p' + Q·(u − u_c) (module
@@ -285,20 +286,25 @@ class RobotEnclosures:
         z = self.forms.solve(mh, md)                               # M̂⁻¹·M_δ
         rest = (1.0 - kap)[:, None]
         shift = self.forms.transpose(z) + rest[:, :, None] * np.eye(n)          # ΔM·M̂⁻¹ = (1 − κ)I + (M̂⁻¹M_δ)ᵀ
-        rhs = tau + self.forms.constant(u_c, k, dim).scale(rest)
+        held = self.forms.constant(u_c, k, dim) if np.ndim(u_c) == 1 else self.forms.constant(u_c, 1, dim)[0]   # per box: (K, n)
+        rhs = tau + held.scale(rest)
         plant = self.forms.solve(m, self.forms.columns([rhs[:, :, None], shift]))
         a, g = plant[:, :, 0], plant[:, :, 1:]
         return self.forms.matvec(amat, a), self.forms.matmul(amat, g)
 
-    def _terms(self, lo, hi, c2, D, u_c, order):
+    def _terms(self, lo, hi, c2, D, u_c, order, u=None):
         """(p, Q, sup_U |w_i| over each box, the same at each box's centre) as Intervals of the boxes, with forms
-        of ``order`` (`reaching_terms`)."""
-        u = self.box.u
+        of ``order`` (`reaching_terms`); ``u``: each box's u box (K, n, 2) and ``u_c`` their centres (K, n), or
+        None: ``box.u`` for every box."""
         p, q = self.products(lo, hi, c2, D, u_c, order)
         with affine.quiet():
             forms, corners = (quadratic, quadratic.sup_over_u) if order == 2 else (affine, sup_over_u)
             offset = p - forms.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
-            box_w, centre_w = corners(p, q, u - u_c[:, None], len(affine.symbols(*self.pin(lo, hi))), at_centres=True)
+            dx = len(affine.symbols(*self.pin(lo, hi)))
+            if u is None:
+                box_w, centre_w = corners(p, q, self.box.u - u_c[:, None], dx, at_centres=True)
+            else:
+                box_w, centre_w = per_u_box(corners, p, q, u - u_c[:, :, None], dx)
         return offset.hull(), q.hull(), box_w, centre_w
 
     def reaching_terms(self, c2, D):
@@ -319,7 +325,13 @@ class RobotEnclosures:
             step = CHUNK if self.order == 2 else max(len(lo), 1)  # the quadratic forms' arrays: d² per entry
             probes = np.all(np.sum(np.atleast_2d(hi) > np.atleast_2d(lo), axis=1) <= 1)
             order = 1 if probes else self.order      # the split rule's probes (one wide axis) at order 1 (bench_quadratic)
-            parts = [self._terms(lo[j:j + step], hi[j:j + step], c2, D, u_c, order) for j in range(0, len(lo), step)]
+            if self.box.starts is not None:          # over slices: each box's own u box, from its slice coordinate
+                a, b, rows = self.box.rows(lo, hi)
+                mid = 0.5 * rows[:, :, 0] + 0.5 * rows[:, :, 1]
+                parts = [self._terms(a[j:j + step], b[j:j + step], c2, D, mid[j:j + step], order, rows[j:j + step])
+                         for j in range(0, len(a), step)]
+            else:
+                parts = [self._terms(lo[j:j + step], hi[j:j + step], c2, D, u_c, order) for j in range(0, len(lo), step)]
             *out, centre_w = (iv.Interval(*(np.concatenate([getattr(x[i], e) for x in parts]) for e in ("lo", "hi"))) for i in range(4))
             self._last = (lo, hi, out := tuple(out))
             centres["last"] = (0.5 * np.asarray(lo, float) + 0.5 * np.asarray(hi, float), centre_w)
@@ -337,61 +349,82 @@ def _boxes(lo, hi):
     return np.atleast_2d(np.asarray(lo, float)), np.atleast_2d(np.asarray(hi, float))
 
 
-def from_models(plant, estimate, q_box, qd_box, u_box, uncertainty=NOMINAL, spec=None, split=SPLIT_SCALES):
+def from_models(plant, estimate, q_box, qd_box, u_box, uncertainty=NOMINAL, spec=None, split=SPLIT_SCALES, slices=None):
     """`RobotEnclosures` of the chains ``plant`` and ``estimate`` (`robots.model.Model`s) over the box
     q_box × qd_box (each (n, 2)) [× the scale factors of ``uncertainty``: box coordinates with ``split``,
-    else symbols over their whole range], u in ``u_box`` ((n, 2) or None)."""
+    else symbols over their whole range], u in ``u_box`` ((n, 2) or None); with ``slices``
+    (`plants.slices.Slices`) over the union of the slices' boxes instead, each with its own u box
+    (`robot_box.sliced`; q_box, qd_box and u_box are not used)."""
     n = plant.n
     names = tuple(f"q{i + 1}" for i in range(n)) + tuple(f"qd{i + 1}" for i in range(n))
+    scales = scale_box(plant, uncertainty)
+    spec = spec if spec is not None else SimpleNamespace(coordinates=tuple(plant.names), path=None)
+    if slices is not None:
+        cut = split and scales is not None
+        box = sliced(n, names + (tuple(f"s{b + 1}" for b in range(n)) if cut else ()), slices, scales if cut else None)
+        return RobotEnclosures(spec, plant, estimate, box, None if split else scales)
     lo = np.concatenate([np.asarray(q_box, float)[:, 0], np.asarray(qd_box, float)[:, 0]])
     hi = np.concatenate([np.asarray(q_box, float)[:, 1], np.asarray(qd_box, float)[:, 1]])
-    scales = scale_box(plant, uncertainty)
     if split and scales is not None:
         names += tuple(f"s{b + 1}" for b in range(n))
         lo, hi = np.concatenate([lo, scales[0]]), np.concatenate([hi, scales[1]])
     box = RobotBox(n, names, lo, hi, None if u_box is None else np.asarray(u_box, float), n if split and scales is not None else 0)
-    spec = spec if spec is not None else SimpleNamespace(coordinates=tuple(plant.names), path=None)
     return RobotEnclosures(spec, plant, estimate, box, None if split else scales)
 
 
-def build(spec, horizon=None):
-    """(RobotEnclosures, None) of a URDF spec, over its operating range and stated uncertainty."""
+def over_slices(enc, slices):
+    """The same chains and scale factors as ``enc`` over the union of the slices' boxes (`robot_box.sliced`)."""
+    n, box = enc.n, enc.box
+    width = 2 * n + box.scales
+    scales = (box.lo[2 * n:width], box.hi[2 * n:width]) if box.scales else None
+    return RobotEnclosures(enc.spec, enc.plant, enc.estimate, sliced(n, box.names[:width], slices, scales), enc.scales)
+
+
+def build(spec, horizon=None, slices=None):
+    """(RobotEnclosures, None) of a URDF spec, over its operating range (or the union of ``slices``'
+    boxes, `plants.slices.Slices`) and stated uncertainty."""
     robot = spec.dynamics
     u = spec.ranges.get("u")
     enc = from_models(robot.robot, robot.robot_model, spec.ranges["q"], spec.ranges["qd"], u,
-                      stated_uncertainty(spec), spec)
+                      stated_uncertainty(spec), spec, slices=slices)
     return enc, None
 
 
-def reaching_bounds(enc, c2, D, budget, rtol=REACHING_RTOL):
-    """[intervals.Bound] of W_i = sup |((C2 + J2)·d)_i| over enc's box and u box, one per i (``budget``
-    seconds shared), each a rigorous upper bound ``bound`` and a witnessed lower ``estimate``."""
+def reaching_bounds(enc, c2, D, budget, rtol=REACHING_RTOL, slices=None):
+    """[intervals.Bound] of W_i = sup |((C2 + J2)·d)_i| over enc's box and u box (or, with ``slices``, the
+    union of the slices' boxes, each at its own u box, for enc's chains and scale factors), one per i
+    (``budget`` seconds shared), each a rigorous upper bound ``bound`` and a witnessed lower ``estimate``."""
+    enc = enc if slices is None else over_slices(enc, slices)
     box = enc.box
     if box.u is None:
         raise PsmcError("proved_reaching: the operating range gives no u box to bound the input over")
     w = enc.reaching_terms(c2, D)[3]
     out, n = [], enc.n
     deadline = budget
+    start = box.start()
     for i in range(n):
         share = deadline / (n - i)
-        b = iv.maximize((lambda j: lambda lo, hi: w(lo, hi)[:, j])(i), box.lo, box.hi, budget=share, rtol=rtol,
+        b = iv.maximize((lambda j: lambda lo, hi: w(lo, hi)[:, j])(i), *start, budget=share, rtol=rtol,
                         names=box.names, split=enc.split)
         deadline = max(deadline - b.seconds, 0.05 * (n - i - 1))
         out.append(b)
     return out
 
 
-def proved_reaching(spec, c2, D, budget=60.0, uncertainty=None):
-    """The proved upper bounds of W_i on a URDF spec's operating range (its tube) for every plant of its
-    stated uncertainty (or ``uncertainty``): an array (n,) with W_i ≤ it, rigorously. For the import's
-    gain rule (k_i = factor × this); `reaching_bounds` gives the estimates and witnesses too."""
+def proved_reaching(spec, c2, D, budget=60.0, uncertainty=None, slices=None):
+    """The proved upper bounds of W_i on a URDF spec's operating range (its tube; or the union of ``slices``'
+    boxes) for every plant of its stated uncertainty (or ``uncertainty``): an array (n,) with W_i ≤ it,
+    rigorously. For the import's gain rule (k_i = factor × this); `reaching_bounds` gives the estimates
+    and witnesses too."""
     robot = spec.dynamics
     unc = stated_uncertainty(spec) if uncertainty is None else uncertainty
-    enc = from_models(robot.robot, robot.robot_model, spec.ranges["q"], spec.ranges["qd"], spec.ranges.get("u"), unc, spec)
+    enc = from_models(robot.robot, robot.robot_model, spec.ranges["q"], spec.ranges["qd"], spec.ranges.get("u"), unc, spec,
+                      slices=slices)
     return np.array([b.bound for b in reaching_bounds(enc, c2, D, budget)])
 
 
-def proved_reaching_on(plant, estimate, q_box, qd_box, u_box, c2, D, uncertainty=NOMINAL, budget=60.0):
-    """`proved_reaching` from the chains and boxes themselves (what the import has before it writes a spec)."""
-    enc = from_models(plant, estimate, q_box, qd_box, u_box, uncertainty)
+def proved_reaching_on(plant, estimate, q_box, qd_box, u_box, c2, D, uncertainty=NOMINAL, budget=60.0, slices=None):
+    """`proved_reaching` from the chains and boxes themselves (what the import has before it writes a spec;
+    with ``slices`` over the union of their boxes, the boxes not used)."""
+    enc = from_models(plant, estimate, q_box, qd_box, u_box, uncertainty, slices=slices)
     return np.array([b.bound for b in reaching_bounds(enc, c2, D, budget)])
