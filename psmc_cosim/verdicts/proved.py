@@ -35,12 +35,15 @@ the bounds: each takes the time left over the bounds left, so a quick proof leav
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .. import intervals as iv
 from . import plant_conditions as sampled
 from ..intervals.bnb import OVERSHOOT_WIDTH
 from ..plants.symbols import label
+from . import robot_enclosures
 from .enclosures import build
 from ..plants.symbols import element
 from .plant_conditions import COND_LIMIT, HORIZON, PlantCheck, keys, name, quantity
@@ -79,14 +82,15 @@ def _check(name, key, bound, threshold, what, box, u_at=None, coordinates=()):
     v = bound.verdict(threshold, what)
     point = None
     text = v.text
+    where = box.where(bound.witness) if hasattr(box, "where") else ""      # over slices: " in slice j"
     if v.status == "fails":
         point = box.split(bound.witness[:len(box.lo)])
         if u_at is not None:
             point["u"] = [float(x) for x in u_at(bound.witness)]
-        text = f"fails at {format_point(point)}: {what} = {bound.estimate:.8g}, threshold {threshold:.6g}"
+        text = f"fails at {format_point(point)}{where}: {what} = {bound.estimate:.8g}, threshold {threshold:.6g}"
         text += ": the loop feeds back positively" if key == "sign" and "λ_min" not in what else ""
     elif v.status == "proved":
-        text += f" (estimate {bound.estimate:.6g} at {format_point(box.split(bound.witness[:len(box.lo)]))})"
+        text += f" (estimate {bound.estimate:.6g} at {format_point(box.split(bound.witness[:len(box.lo)]))}{where})"
     holds = {"proved": True, "fails": False}.get(v.status)
     return PlantCheck(name, holds, float(bound.bound), text, key, status=v.status, point=point, coordinates=coordinates)
 
@@ -189,6 +193,8 @@ def reaching(enc, budget, c2, k, D):
     if terms[0] == "affine":
         w = terms[3] if len(terms) > 3 else iv.AffineInU(terms[1], terms[2], centre, radius)
         lo, hi, names, u_at = box.lo, box.hi, box.names, _u_worst(terms, centre, radius, k)
+        if getattr(box, "starts", None) is not None:           # a robot over slices: each slice's boxes, its own u box
+            (lo, hi), u_at = box.start(), _u_worst_of_slice(terms, box, k)
     else:
         w = (lambda fn: lambda a, z: iv.absolute(fn(a, z)))(terms[1])
         lo, hi = np.concatenate([box.lo, box.u[:, 0]]), np.concatenate([box.hi, box.u[:, 1]])
@@ -244,6 +250,14 @@ def _u_worst(terms, centre, radius, k):
     return at
 
 
+def _u_worst_of_slice(terms, box, k):
+    """`_u_worst` at a point x over slices, with the u box of x's slice (`robot_box.RobotBox.u_of`)."""
+    def at(x):
+        u = box.u_of(x)
+        return _u_worst(terms, u.mean(axis=1), 0.5 * (u[:, 1] - u[:, 0]), k)(x)
+    return at
+
+
 def sampling(step, P, D):
     c = sampled.sampling(step, P, D)
     return PlantCheck(c.name, c.holds, c.value, c.detail, c.key, status="proved" if c.holds else "fails")
@@ -258,7 +272,18 @@ def unproved(check, reason):
                       coordinates=check.coordinates, status=status)
 
 
-def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET):
+def _encode(spec, horizon, slices):
+    """`enclosures.build`, or a robot spec's enclosures over the union of ``slices``' boxes (the text to add to its
+    conditions); a spec of sympy forms is proved over its operating range with any slices (the text says so)."""
+    if slices is None:
+        return (*build(spec, horizon), "")
+    forms = getattr(spec, "forms", None)
+    if forms is not None and forms["plant"].kind == "urdf" and hasattr(spec.dynamics, "robot"):
+        return (*robot_enclosures.build(spec, horizon, slices=slices), f" [over {slices.count} slices of the tube]")
+    return (*build(spec, horizon), " [over the operating range: the proofs over slices are for robot specs]")
+
+
+def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET, slices=None):
     """Every condition of `plant_conditions.evaluate_all`, proved (PlantChecks with ``status`` and ``point``).
 
     A spec the prover cannot encode gets the sampled checks, each marked not proved, but for the sampling
@@ -273,11 +298,13 @@ def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET
         step: the controller's sample time $h$ [s].
         horizon: t ranges over $[0, T]$, T = ``horizon`` [s], where the plant depends on time.
         budget: the seconds shared by the conditions' branch and bound.
+        slices: a robot spec's conditions over the union of these slices' boxes (`plants.slices.Slices`), each
+            with its own u box, and their details say "over N slices of the tube"; None: over the operating range.
 
     Returns:
         One PlantCheck per condition, in the order of `plant_conditions.evaluate_all`.
     """
-    enc, reason = build(spec, horizon)
+    enc, reason, over = _encode(spec, horizon, slices)
     if enc is None:
         return [unproved(c, reason) if c.key != "sampling" else sampling(step, P, D)
                 for c in sampled.evaluate_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon)]
@@ -289,4 +316,5 @@ def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET
     checks = {"sign": lambda: first, "b_hat": lambda: model, "dfhat1_dx4": lambda: invertible(model, D, enc.kind),
               "conditioning": lambda: conditioning(enc, share), "reaching": lambda: reaching(enc, share, c2, k, D),
               "sampling": lambda: sampling(step, P, D)}
-    return [checks[key]() for key in listed]
+    return [replace(c, detail=c.detail + over) if over and key != "sampling" else c
+            for key, c in ((key, checks[key]()) for key in listed)]
