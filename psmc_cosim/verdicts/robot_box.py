@@ -110,7 +110,9 @@ def sliced(n, names, slices, scales=None):
 def per_u_box(corners, p, q, u, dx):
     """(sup_U |w_i| over each box, the same at its centre) as `corners.sup_over_u` (``corners``, or the
     quadratic forms' own) with ``at_centres``, each box k at its own u box u[k] ((K, n, 2), centred): one call
-    per distinct u box, the same floats as a call over those boxes alone."""
+    per distinct u box, the same floats as a call over those boxes alone; u (n, 2): one call, every box at it."""
+    if u.ndim == 2:
+        return corners(p, q, u, dx, at_centres=True)
     keys, inverse = np.unique(u.reshape(len(u), -1), axis=0, return_inverse=True)
     inverse = np.asarray(inverse).reshape(-1)
     out = [np.empty(p.c.shape) for _ in range(4)]

@@ -300,11 +300,8 @@ class RobotEnclosures:
         with affine.quiet():
             forms, corners = (quadratic, quadratic.sup_over_u) if order == 2 else (affine, sup_over_u)
             offset = p - forms.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
-            dx = len(affine.symbols(*self.pin(lo, hi)))
-            if u is None:
-                box_w, centre_w = corners(p, q, self.box.u - u_c[:, None], dx, at_centres=True)
-            else:
-                box_w, centre_w = per_u_box(corners, p, q, u - u_c[:, :, None], dx)
+            centred = self.box.u - u_c[:, None] if u is None else u - u_c[:, :, None]
+            box_w, centre_w = per_u_box(corners, p, q, centred, len(affine.symbols(*self.pin(lo, hi))))
         return offset.hull(), q.hull(), box_w, centre_w
 
     def reaching_terms(self, c2, D):
@@ -357,19 +354,19 @@ def from_models(plant, estimate, q_box, qd_box, u_box, uncertainty=NOMINAL, spec
     (`robot_box.sliced`; q_box, qd_box and u_box are not used)."""
     n = plant.n
     names = tuple(f"q{i + 1}" for i in range(n)) + tuple(f"qd{i + 1}" for i in range(n))
-    scales = scale_box(plant, uncertainty)
-    spec = spec if spec is not None else SimpleNamespace(coordinates=tuple(plant.names), path=None)
-    if slices is not None:
-        cut = split and scales is not None
-        box = sliced(n, names + (tuple(f"s{b + 1}" for b in range(n)) if cut else ()), slices, scales if cut else None)
-        return RobotEnclosures(spec, plant, estimate, box, None if split else scales)
+    if slices is not None:        # the box of the slices' hull, then its slices (`over_slices`)
+        q_box, qd_box = (np.stack([v[..., 0].min(axis=0), v[..., 1].max(axis=0)], axis=-1)
+                         for v in (np.asarray(slices.q, float), np.asarray(slices.qd, float)))
     lo = np.concatenate([np.asarray(q_box, float)[:, 0], np.asarray(qd_box, float)[:, 0]])
     hi = np.concatenate([np.asarray(q_box, float)[:, 1], np.asarray(qd_box, float)[:, 1]])
+    scales = scale_box(plant, uncertainty)
     if split and scales is not None:
         names += tuple(f"s{b + 1}" for b in range(n))
         lo, hi = np.concatenate([lo, scales[0]]), np.concatenate([hi, scales[1]])
     box = RobotBox(n, names, lo, hi, None if u_box is None else np.asarray(u_box, float), n if split and scales is not None else 0)
-    return RobotEnclosures(spec, plant, estimate, box, None if split else scales)
+    spec = spec if spec is not None else SimpleNamespace(coordinates=tuple(plant.names), path=None)
+    enc = RobotEnclosures(spec, plant, estimate, box, None if split else scales)
+    return enc if slices is None else over_slices(enc, slices)
 
 
 def over_slices(enc, slices):
