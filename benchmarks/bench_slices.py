@@ -8,7 +8,8 @@ with the spec's operating range; slice 0 takes the spec's whole u range (the sta
 nominal plant and for the spec's stated uncertainty, `verdicts.proved` proves M ≻ 0 and M̂ ≻ 0 (λ_min),
 cond₂(M̂) <= COND_LIMIT and max_i W_i/k_i < 1 with the spec's gains over the union of the slices, each
 condition with its own ``--budget`` CPU seconds; the table gives each one's status, bound and CPU seconds.
-``--hull`` adds the row of the spec's whole operating range (one box) for comparison.
+``--hull`` adds the row of the spec's whole operating range (one box) for comparison; ``--no-reaching`` leaves
+the reaching condition out.
 """
 from __future__ import annotations
 
@@ -60,8 +61,9 @@ def tube_slices(path, count, margin_q, margin_qd):
     return spec, Slices(edges, float(span), *(np.array(out[key]) for key in ("q", "qd", "u")))
 
 
-def prove(spec, slices, uncertainty, budget):
-    """{condition: (status, bound, CPU s)} of M ≻ 0, M̂ ≻ 0, cond(M̂), reaching over the slices (None: the range)."""
+def prove(spec, slices, uncertainty, budget, reaching=True):
+    """{condition: (status, bound, CPU s)} of M ≻ 0, M̂ ≻ 0, cond(M̂), reaching (unless not ``reaching``) over the
+    slices (None: the range)."""
     robot, g = spec.dynamics, spec.gains
     enc = renc.from_models(robot.robot, robot.robot_model, spec.ranges["q"], spec.ranges["qd"], spec.ranges["u"],
                            uncertainty, spec, slices=slices)
@@ -72,11 +74,12 @@ def prove(spec, slices, uncertainty, budget):
         t0 = time.process_time()
         c = run(proved.Budget(budget, 1))
         out[key] = (c.status, c.value, time.process_time() - t0)
-    first = {}
-    timed("M", lambda b: first.setdefault("M", proved.sign(enc, b)[0]))
-    out["M"] = out["M"]
+    timed("M", lambda b: proved.sign(enc, b)[0])
     timed("cond", lambda b: proved.conditioning(enc, b))
-    timed("reaching", lambda b: proved.reaching(enc, b, c2, k, D))
+    if reaching:
+        timed("reaching", lambda b: proved.reaching(enc, b, c2, k, D))
+    else:
+        out["reaching"] = ("not run", None, 0.0)
     return out
 
 
@@ -89,6 +92,7 @@ def main(argv=None):
     parser.add_argument("--budget", type=float, default=300.0, help="CPU seconds per condition")
     parser.add_argument("--plants", default="nominal,stated")
     parser.add_argument("--hull", action="store_true")
+    parser.add_argument("--no-reaching", action="store_true", help="only the definiteness and conditioning")
     args = parser.parse_args(argv)
     print("| plant | slices | M, M̂ ≻ 0 | CPU s | cond₂(M̂) | CPU s | max W_i/k_i < 1 | CPU s |")
     print("|---|---|---|---|---|---|---|---|")
@@ -97,7 +101,7 @@ def main(argv=None):
         for count in counts:
             spec, slices = tube_slices(args.spec, max(count, 1), args.q, args.qd)
             unc = NOMINAL if plant == "nominal" else stated_uncertainty(spec)
-            found = prove(spec, slices if count else None, unc, args.budget)
+            found = prove(spec, slices if count else None, unc, args.budget, not args.no_reaching)
             cells = [f"{s} ({v:.4g})" if v is not None else s for s, v, _ in found.values()]
             row = [plant, str(count) if count else "hull"] + [x for c, (*_, t) in zip(cells, found.values()) for x in (c, f"{t:.0f}")]
             print("| " + " | ".join(row) + " |", flush=True)

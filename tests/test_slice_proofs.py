@@ -162,3 +162,26 @@ def test_the_conditions_over_slices(arm3):
     assert bad.status == "fails", bad.detail
     u = np.asarray(bad.point["u"])
     assert any(np.all((s.u[j, :, 0] <= u) & (u <= s.u[j, :, 1])) for j in range(2))
+
+
+def test_prove_all_over_slices_of_an_imported_spec(tmp_path):
+    """`prove_all` with slices: every robot condition is proved over them and says "over 2 slices of the
+    tube" (the sampling condition, not a set's, does not), each estimate's point named in its slice; the slices
+    are the two halves of the operating range along q1, each at the range's u box."""
+    from psmc_cosim.cli import main
+    from psmc_cosim.plants.load import load
+
+    out = tmp_path / "arm3.toml"
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--sampled-k"]) == 0
+    spec = load(out)
+    q, qd, u = (np.asarray(spec.ranges[key], float) for key in ("q", "qd", "u"))
+    middle = 0.5 * q[0, 0] + 0.5 * q[0, 1]
+    halves = np.stack([q, q])
+    halves[0, 0, 1], halves[1, 0, 0] = middle, middle
+    s = Slices(np.array([0.0, 1.0, 2.0]), 2.0, halves, np.stack([qd, qd]), np.stack([u, u]))
+    g = {key: np.asarray(spec.gains[key], float) for key in ("c2", "k", "D", "P")}
+    found = {c.key: c for c in proved.prove_all(spec, **g, step=1e-3, budget=20.0, slices=s)}
+    for key in ("sign", "dfhat1_dx4", "conditioning"):
+        assert found[key].status == "proved" and found[key].detail.endswith("[over 2 slices of the tube]"), found[key].detail
+    assert "in slice" in found["sign"].detail and "over" not in found["sampling"].detail
+    assert found["reaching"].detail.endswith("[over 2 slices of the tube]")
