@@ -30,6 +30,11 @@ The conditions:
   `plant_conditions.reaching`, never "proved";
 * sampling: h <= D_i/P_i (exact arithmetic on the gains).
 
+Over slices (``prove_all(..., slices=)``, `plants.slices.Slices`): a robot spec's conditions are proved over
+the union of the slices' boxes, each at its own u box (`robot_enclosures.build`; the branch and bound starts
+from the m boxes), every witness in one slice, and each detail ends "[over m slices of the tube]". A spec
+of sympy forms is still proved over its operating range (its detail says so).
+
 ``budget`` seconds (DEFAULT_BUDGET; CPU seconds of this thread, `intervals.clock`) are shared by
 the bounds: each takes the time left over the bounds left, so a quick proof leaves more to the next.
 """

@@ -27,6 +27,10 @@ sampled value.)
 * sup over u of |w_i|: |w_i| is convex in u, so at a corner of the u box, where the affine forms of
   p' and Q are combined before taking magnitudes (`sup_over_u`; u is never branched on).
 
+Over the slices of a tube (``slices``, `plants.slices.Slices`): X is the union of the slices' boxes, each
+with the scale factors' whole range and a slice coordinate j that the objectives read their u box from
+(`robot_box.sliced`, `RobotBox.rows`); the corners of each box's own u box (`robot_box.per_u_box`).
+
 `RobotEnclosures` answers what `proved` asks of an `Enclosures` (kind "manipulator": ``fn["M"]``,
 ``fn["Mh"]``, ``slice_for``, ``reaching_terms``, ``box``), with its own ``least_eigenvalue`` and
 ``condition`` objectives (`affine_definite`) and, as the fourth item of ``reaching_terms``, the
