@@ -10,6 +10,24 @@ cond₂(M̂) <= COND_LIMIT and max_i W_i/k_i < 1 with the spec's gains over the 
 condition with its own ``--budget`` CPU seconds; the table gives each one's status, bound and CPU seconds.
 ``--hull`` adds the row of the spec's whole operating range (one box) for comparison; ``--no-reaching`` leaves
 the reaching condition out.
+
+Measured (2 cores shared with other jobs; CPU seconds of the proving thread; each condition its own budget):
+``python benchmarks/bench_slices.py /tmp/robodocs/ur5_h0.001.toml --budget 300`` on the UR5 at h = 1 ms (the
+import's spec, model masses 20 % high, its k), the bound of max_i W_i/k_i:
+
+| plant | slices | M, M̂ ≻ 0 (λ_min ≥) | CPU s | cond₂(M̂) ≤ | CPU s | max W_i/k_i | CPU s |
+|---|---|---|---|---|---|---|---|
+| nominal | 16 | proved (0.00792) | 3 | proved (617) | 2 | not proved (1.99) | 306 |
+| nominal | 32 | proved (0.00792) | 1 | proved (601) | 1 | proved (0.496) | 13 |
+| nominal | 64 | proved (0.00791) | 1 | proved (594) | 1 | proved (0.482) | 16 |
+| ±10 % | 16 | proved (0.00713) | 2 | proved (617) | 2 | not proved (3.09) | 301 |
+| ±10 % | 32 | proved (0.00712) | 2 | proved (601) | 2 | not proved (1.51) | 303 |
+| ±10 % | 64 | proved (0.00712) | 2 | proved (594) | 1 | proved (0.998) | 196 |
+
+``--budget 120 --no-reaching --counts 16,64 --hull`` on the Panda (tip panda_link7, fingers locked, model
+masses 20 % high, ``psmc plant import --sampled-k``): over 16 slices M, M̂ ≻ 0 proved (λ_min ≥ 0.00298
+nominal, 0.00268 ±10 %) in 37 s and cond₂(M̂) ≤ 1473 in 9 s; over 64 in 6 s and 2 s; over the whole range
+(one box) neither in 120 s each (λ_min ≥ −5.53, cond unbounded).
 """
 from __future__ import annotations
 
