@@ -193,10 +193,11 @@ class Expansion:
         return {"p": _cat(ps), "Q": _cat(qs), "aq": aq, "tq": _cat([x[:, None] for x in tq]), "Y": inv, "d": d,
                 "t": _cat([x[:, None] for x in ts]), "P": _cat([x[:, None] for x in pm])}
 
-    def enclose(self, lo, hi, c2, D, u_c):
-        """(Interval (K, n) holding g_i(x) = sup over the u box and every plant of |w_i| for the x of each box, the
-        same at each box's centre: the same forms at ε = 0, without their spread over the box)."""
-        u = self.enc.box.u
+    def enclose(self, lo, hi, c2, D, u_c, u=None):
+        """(Interval (K, n) holding g_i(x) = sup over the u box ``u`` ((n, 2); None: the box's) and every plant of
+        |w_i| for the x of each box, the same at each box's centre: the same forms at ε = 0, without their spread
+        over the box)."""
+        u = self.enc.box.u if u is None else u
         got = self.parts(lo, hi, c2, D, u_c)
         with affine.quiet():
             terms = corner_terms(got["p"], got["Q"], u - u_c[:, None], got["d"])
@@ -248,12 +249,33 @@ class Expansion:
             seen = last.get("centres")
             if seen is not None and lo is hi and seen[0].shape == lo.shape and np.array_equal(seen[0], lo):
                 return seen[1]                                # the centres of the boxes enclosed last
-            parts = [self.enclose(lo[j:j + CHUNK], hi[j:j + CHUNK], c2, D, u_c) for j in range(0, len(lo), CHUNK)]
-            out, at_centres = (iv.Interval(*(np.concatenate([getattr(x[i], e) for x in parts]) for e in ("lo", "hi")))
-                               for i in range(2))
+            out, at_centres = self.by_u_box(lo, hi, c2, D, u_c)
             last["centres"] = (0.5 * lo + 0.5 * hi, at_centres)
             return out
         return ("affine", p, q, value)
+
+    def by_u_box(self, lo, hi, c2, D, u_c):
+        """`enclose` of K boxes in chunks of CHUNK, each at its u box: the box's, or over slices its slice's
+        (`RobotBox.rows`, the slice coordinate dropped), one group of boxes per distinct u box."""
+        box = self.enc.box
+        if box.starts is None:
+            groups = [(np.arange(len(lo)), lo, hi, u_c, None)]
+        else:
+            a, b, rows = box.rows(lo, hi)
+            keys, inverse = np.unique(rows.reshape(len(rows), -1), axis=0, return_inverse=True)
+            inverse = np.asarray(inverse).reshape(-1)
+            groups = []
+            for g in range(len(keys)):
+                idx = np.flatnonzero(inverse == g)
+                u = rows[idx[0]]
+                groups.append((idx, a[idx], b[idx], 0.5 * u[:, 0] + 0.5 * u[:, 1], u))
+        out = [np.empty((len(lo), self.enc.n)) for _ in range(4)]
+        for idx, a, b, centre, u in groups:
+            for j in range(0, len(idx), CHUNK):
+                got = self.enclose(a[j:j + CHUNK], b[j:j + CHUNK], c2, D, centre, u)
+                for x, v in zip(out, (got[0].lo, got[0].hi, got[1].lo, got[1].hi)):
+                    x[idx[j:j + CHUNK]] = v
+        return iv.Interval(out[0], out[1]), iv.Interval(out[2], out[3])
 
 
 def remainder_bound(aq, tq, inv, v_box, radius, rho, kappa):
