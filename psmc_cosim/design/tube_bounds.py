@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import PsmcError
 from ..plants import tube
+from ..plants.slices import robot_inverse
 from ..verdicts.robot_uncertainty import RANGES
 from ..robots import recordings
 from ..robots.model import Body
@@ -80,11 +81,8 @@ def model_terms(model, q, qd):
 
 
 def inverse(model):
-    """τ(q, q̇, q̈) on (n, m) arrays -> (n, m): the torque along a trajectory."""
-    def tau(q, qd, qdd):
-        out = replay(recordings.inverse_dynamics(model), _inputs(q=q, qd=qd, qdd=qdd), NUMPY_OPS)
-        return np.stack([_full(out[f"tau[{i}]"], np.shape(q)[1]) for i in range(model.n)])
-    return tau
+    """τ(q, q̇, q̈) on (n, m) arrays -> (n, m): the torque along a trajectory (`plants.slices.robot_inverse`)."""
+    return robot_inverse(model)
 
 
 def scaled(model, factors, payload=0.0):

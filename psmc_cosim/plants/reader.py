@@ -231,10 +231,40 @@ class SpecReader(SpecFile):
             SpecError: The table is missing or an entry refused.
         """
         table = self.table("operating_range", required=True)
-        self.only_keys(table, "operating_range", {"q", "qd", "u"})
+        self.only_keys(table, "operating_range", {"q", "qd", "u", "slices"})
         out = {k: self.intervals(f"operating_range.{k}", table.get(k), n) for k in ("q", "qd")}
         out["u"] = None if table.get("u") is None else self.intervals("operating_range.u", table["u"], n)
         return out
+
+    def slice_count(self) -> int | None:
+        """``[operating_range] slices``: a whole number in [1, `slices.MAX_SLICES`], or None when absent.
+
+        Raises:
+            SpecError: Not a whole number in that range.
+        """
+        from .slices import MAX_SLICES
+
+        value = self.table("operating_range").get("slices")
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_SLICES:
+            self.fail("operating_range.slices", f"must be a whole number in [1, {MAX_SLICES}] (the time slices of the "
+                                                f"reference's tube), got {value!r}")
+        return value
+
+    def check_slices(self, spec) -> None:
+        """The spec's slices can be cut (`slices.slices_of`): a periodic reference inside the range.
+
+        Raises:
+            SpecError: naming ``operating_range.slices`` and the problem.
+        """
+        from .slices import slices_of
+        from .tube import TubeError
+
+        try:
+            slices_of(spec)
+        except TubeError as exc:
+            self.fail("operating_range.slices", str(exc))
 
     def vector_units(self, n: int) -> dict[str, list]:
         """The [units] table.

@@ -174,6 +174,9 @@ class PlantSpec:
     """Plant ``q0``, ``qd0``."""
     controller: dict = field(default_factory=dict)
     """PSMC parameter defaults, as the spec writes them."""
+    slices: int | None = None
+    """``[operating_range] slices``: the reference's tube cut into this many time slices, the operating
+    set the union of their boxes (`slices.slices_of`), or None (the box alone)."""
 
     @property
     def n(self) -> int:

@@ -78,8 +78,9 @@ class UrdfReader(SpecReader):
             dynamics=dynamics, ranges=ranges, actuator_limits=limits, units=units,
             gains=numeric_gains(per["controller"]), sample_time=sample_time,
             reference=as_written(per["reference"], n), initial=as_written(per["initial"], n),
-            controller=as_written(per["controller"], n))
+            controller=as_written(per["controller"], n), slices=self.slice_count())
         self.check_robot_on_range(spec)
+        self.check_slices(spec)
         return spec
 
     # ------------------------------------------------------------ the URDF and the chain

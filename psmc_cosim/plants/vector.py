@@ -103,8 +103,9 @@ class VectorReader(SpecReader):
             coordinates=tuple(self.coords), dynamics=Expressions(forms), ranges=ranges, actuator_limits=limits,
             units=units, gains=numeric_gains(per["controller"]), parameters=params, model_parameters=model_params,
             texts=texts, outputs=self.outputs(plant, psym), reference=as_written(per["reference"], n),
-            initial=as_written(per["initial"], n), controller=as_written(per["controller"], n))
+            initial=as_written(per["initial"], n), controller=as_written(per["controller"], n), slices=self.slice_count())
         range_checks.check_on_range(self, spec)
+        self.check_slices(spec)
         return spec
 
     def coordinates(self, parameters: Collection[str]) -> list[str]:

@@ -49,11 +49,13 @@ from ..cosim import scenarios
 from ..cosim.system import with_monitor
 from ..errors import ParameterError
 from ..plants.numeric import box_points, gain, view
+from ..plants.slices import slices_of
 from ..plants.tube import stated_margins
 from ..sweep import runner
 from ..sweep.columns import box_exit_text, decode_box_exit_signal
 from .gains import declared_defaults, effective_gains, element_gains, element_name
 from ..plants.symbols import prefix
+from . import slice_premises
 from .plant_conditions import PlantCheck, coordinate_rows, evaluate_all
 
 if TYPE_CHECKING:
@@ -128,14 +130,19 @@ def divergence_limit(spec, i=0):
     return max(abs(lo), abs(hi)) + 10.0 * (hi - lo)
 
 
-def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=None):
-    """One run of the loop: (the runner's row: the Monitor's NEEDED outputs, reason; PSMC values)."""
+def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=None, slices=None):
+    """One run of the loop: (the runner's row: the Monitor's NEEDED outputs, reason; PSMC values). With
+    ``slices`` (the spec's `plants.slices.Slices`) the run is traced at every step and the row also holds
+    each coordinate's first exit from its slice's box (``slice_exit_<x>[i]``: `slice_premises.exits`)."""
     step, horizon = _positive("step", step), _positive("horizon", horizon)
     if step > horizon:
         raise ParameterError(f"step {step:g} s must be <= the horizon {horizon:g} s")
     system, psmc = loop_system(spec, names, gains, monitor)
     loop = runner.make_loop(system, horizon, step, (), NEEDED, fmu_dir)
-    return runner.run(loop, 0, {}), psmc
+    if slices is None:
+        return runner.run(loop, 0, {}), psmc
+    row, samples, times = slice_premises.traced_run(loop)
+    return {"run": 0} | row | slice_premises.exits(slices, samples, times, view(spec).n), psmc
 
 
 def verify(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], step: float, horizon: float,
@@ -154,8 +161,9 @@ def verify(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], step
     Returns:
         One `PlantCheck` per premise, in PREMISES order.
     """
-    row, psmc = run_premise_loop(spec, names, gains, step, horizon, fmu_dir)
-    found = premise_checks(spec, row, psmc, step)
+    slices = slices_of(spec)
+    row, psmc = run_premise_loop(spec, names, gains, step, horizon, fmu_dir, slices=slices)
+    found = premise_checks(spec, row, psmc, step, slices)
     bound = found[PREMISES.index("sampled_bound")]
     if bound.holds is False and bound.value is not None and bound.key == "sampled_bound":
         n = view(spec).n
@@ -167,12 +175,13 @@ def verify(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], step
 
 
 # ---------------------------------------------------------------- the checks, from a run's row
-def premise_checks(spec, row, psmc, step):
-    """PREMISES from a runner row (the Monitor's needed(n) outputs and ``reason``)."""
+def premise_checks(spec, row, psmc, step, slices=None):
+    """PREMISES from a runner row (the Monitor's needed(n) outputs and ``reason``; with the spec's
+    ``slices``, also each coordinate's ``slice_exit_<x>[i]``: `run_premise_loop`)."""
     n = view(spec).n
     needed_here = (element_name("min_q", 0, n), element_name("max_q", 0, n), "box_exit_time")
     failed = not all(math.isfinite(row.get(m, math.nan)) for m in needed_here)
-    return [*(range_premise(spec, row, signal, failed) for signal in ("q", "qd", "u")),
+    return [*(range_premise(spec, row, signal, failed, slices) for signal in ("q", "qd", "u")),
             sampled_bound_premise(spec, row, psmc, step, failed), divergence_premise(row)]
 
 
@@ -191,10 +200,11 @@ def _combine(nv, name, key, found):
     return PlantCheck(name, holds, value, detail, key, min(times) if times else None, coordinate_rows(nv.n, rows))
 
 
-def range_premise(spec, row, signal, failed=False):
+def range_premise(spec, row, signal, failed=False, slices=None):
     """``signal`` stayed inside ``operating_range.<signal>`` on every sample of the run, for every
     coordinate: the Monitor's ``box_exit_<signal>[i]`` (its first sample outside, -1 while none)
-    and min/max of it; the detail says whether it was the first signal to leave the box."""
+    and min/max of it; the detail says whether it was the first signal to leave the box. With the
+    spec's ``slices``, every sample also lies in its time's slice box (the row's ``slice_exit_<signal>[i]``)."""
     nv = view(spec)
     name = f"premise: {signal} stayed in operating_range.{signal}"
     key = f"range_{signal}"
@@ -204,7 +214,12 @@ def range_premise(spec, row, signal, failed=False):
     if failed:
         return PlantCheck(name, None, None, f"not measured: the run failed ({row.get('reason', '')})", key)
     hint = widen_hint(stated_margins(getattr(spec, "path", None)), signal)
-    return _combine(nv, name, key, [_range_one(row, signal, name, key, r[i], i, nv.n, hint) for i in range(nv.n)])
+    found = [_range_one(row, signal, name, key, r[i], i, nv.n, hint) for i in range(nv.n)]
+    if slices is not None:
+        found = [slice_premises.with_slices(c, row.get(element_name(f"slice_exit_{signal}", i, nv.n)), signal, slices, hint)
+                 for i, c in enumerate(found)]
+    return _combine(nv, name, key, found)
+
 
 
 def widen_hint(margins, signal):
