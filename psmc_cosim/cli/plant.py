@@ -81,7 +81,7 @@ def run_import(args):
     step = number("--step", args.step, 0.0)
     gravity = None if args.gravity is None else [number("--gravity", g) for g in args.gravity]
     changes = spec_writer.parse_model_set(args.model_set)
-    margins = tube.parse_margins(args.margin) if args.margin is not None else tube.Margins()
+    margins = tube.parse_margins(args.margin, base=spec_writer.ROBOT_MARGINS) if args.margin is not None else spec_writer.ROBOT_MARGINS
     uncertainty = (tube_bounds.parse_uncertainty(args.uncertainty) if args.uncertainty is not None
                    else tube_bounds.Uncertainty())
     if args.sampled_k and (args.budget is not None or args.prove_k):

@@ -28,6 +28,7 @@ proved W on the widened box is 0.80-0.91 k; docs/guides/urdf.md), and ``psmc che
 """
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
@@ -157,12 +158,20 @@ def prove_gains(data, inputs, budget=DEFAULT_BUDGET, floor=None):
     u_box, sampled, least, _, covered = box_floor(data, inputs) if floor is None else floor
     unc = ProvedUncertainty(inputs.uncertainty.mass, inputs.uncertainty.payload)
     proved = np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],
-                                           uncertainty=unc, budget=budget), float)
+                                           uncertainty=unc, budget=budget, **slice_keyword(inputs, u_box)), float)
     finite = usable(proved, sampled)
     raised = np.asarray(switching_gains(np.maximum(np.where(finite, proved, 0.0), sampled)), float)
     k = np.where(finite, np.maximum(raised, ctrl["k"]), least)
     fits = fits_with(data, inputs, k)
     return ProvedPass(list(data["q"]), sampled, proved, write_k(data, inputs, k), fits, budget, covered)
+
+
+def slice_keyword(inputs, u_box):
+    """{"slices": the tube's `plants.slices.Slices` with the u box ``u_box``} when the import cuts its tube
+    (``inputs.slicing``) and `proved_reaching_on` takes slices; else {} (the proof over the whole box)."""
+    if inputs.slicing is None or "slices" not in inspect.signature(proved_reaching_on).parameters:
+        return {}
+    return {"slices": inputs.slicing.boxes(u_box)}
 
 
 def sampled_gains(data, inputs):

@@ -50,6 +50,17 @@ DEFAULT_SPEED = {False: 3.0, True: 1.0}
 MAX_AMPLITUDE = {False: 0.3, True: 0.05}
 UNITS = {False: ("rad", "rad/s", "N.m"), True: ("m", "m/s", "N")}
 FIXED_POINT, SETTLED = 16, 0.02   # at most 16 rounds of (k, u box) in settle, until k grows by < 2 %
+ROBOT_MARGINS = tube.Margins(q=0.01, qd=0.05, u=0.3)
+"""The import's default margins (``--margin``): MEASURED below."""
+SLICES = 64
+"""The time slices the import cuts its tube into (``[operating_range] slices``, `plants.slices`): the operating
+set is the union of their boxes, each the reference's hull over its slice widened by the margins, where the
+box hull of the whole window holds every combination of the joints' extremes that the loop never visits.
+Measured on the UR5 at h = 1 ms (1.2x link masses, margins q = 0.01 rad, qd = 0.05 rad/s, the nominal plant):
+over 64 slices of the 2 s period the proved reaching enclosure is within 5 % of its sampled estimate in 10 s,
+over the whole hull it stays 3-10x above k after 60 s. A slice is 31 ms, 1/64 of the period: its hull moves
+q_d by at most 2π·a/64 = 0.03 rad (a = 0.3 rad), the same order as the margins, so finer slices hardly thin
+them, and each slice is one more proof."""
 _SET = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)\.(mass)=(.+)$")
 
 
@@ -130,6 +141,7 @@ class TubeInputs:
     boxes: tuple = ()           # the tube's q and q̇ boxes, (n, 2) each
     uncertainty: tube_bounds.Uncertainty = tube_bounds.Uncertainty()
     reaching: object = tube_bounds.sampled_need
+    slicing: tube_bounds.Slicing | None = None   # the tube's slices (``[operating_range] slices``), or None
 
 
 def tube_inputs(data, model, estimate, uncertainty, margins, limits, reaching=tube_bounds.sampled_need):
@@ -142,8 +154,15 @@ def tube_inputs(data, model, estimate, uncertainty, margins, limits, reaching=tu
     points = np.stack([gravity(m, Data(m), q0) for m in [estimate, *plants]], axis=1)
     spread = tube_bounds.torque_spread(estimate, plants, q_d, qd_d, qdd_d)
     boxes = (data["operating_range"]["q"], data["operating_range"]["qd"])
-    states = tube_bounds.tube_states(*boxes, (q_d, qd_d))
-    return TubeInputs(estimate, plants, margins, limits, points, spread, states, boxes, uncertainty, reaching)
+    count = data["operating_range"].get("slices")
+    if count is None:
+        return TubeInputs(estimate, plants, margins, limits, points, spread, tube_bounds.tube_states(*boxes, (q_d, qd_d)),
+                          boxes, uncertainty, reaching)
+    slicing = tube_bounds.Slicing(count, data["reference"], tube_bounds.inverse(estimate), points[:, :2],
+                                  *(np.asarray(b, float) for b in boxes))
+    states, index = tube_bounds.slice_states(slicing)
+    return TubeInputs(estimate, plants, margins, limits, points, spread, states, boxes, uncertainty, reaching,
+                      replace(slicing, index=index))
 
 
 def u_tube(data, inputs, swing, relative=None):
@@ -254,7 +273,7 @@ def spec_data(model: Model, urdf_text: str, *, step: float, model_model: Model |
         model_set: The parsed --model-set (`parse_model_set`), or None.
         model_urdf: The path written into ``[model] urdf`` (None: ``urdf_text``).
         lock_branches: Whether the plant holds the joints off the base-to-tip chain at q = 0 (`urdf.load`).
-        margins: The tube's margins (None: `tube.Margins` defaults).
+        margins: The tube's margins (None: ROBOT_MARGINS).
 
     Returns:
         The spec's tables as nested dicts and lists (`to_toml` writes it).
@@ -282,9 +301,10 @@ def spec_data(model: Model, urdf_text: str, *, step: float, model_model: Model |
                   **({"lock_branches": True} if lock_branches else {})},
         "model": {"urdf": model_urdf or urdf_text,
                   "set": {f"{link}.{key}": value for link, changes in (model_set or {}).items() for key, value in changes.items()}},
-        "operating_range": {k: [list(map(float, r)) for r in box] for k, box in
-                            tube.operating_set(reference, model.n, margins=margins or tube.Margins(), limits={"q": q_r, "qd": qd_r}).items()
-                            if k in ("q", "qd")},
+        "operating_range": {**{k: [list(map(float, r)) for r in box] for k, box in
+                               tube.operating_set(reference, model.n, margins=margins or ROBOT_MARGINS,
+                                                  limits={"q": q_r, "qd": qd_r}).items() if k in ("q", "qd")},
+                            "slices": SLICES},
         "reference": reference,
         "initial": initial_state(reference, model.names, q_r),
         "controller": {"sample_time": step},

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import PsmcError
 from ..plants import tube
-from ..plants.slices import robot_inverse
+from ..plants.slices import robot_inverse, slice_boxes, slice_times
 from ..verdicts.robot_uncertainty import RANGES
 from ..robots import recordings
 from ..robots.model import Body
@@ -31,6 +31,7 @@ from ..robots.tape import NUMPY_OPS, replay
 
 SET_SAMPLES = 6      # random vertices of the uncertainty set besides the nominal and the two uniform ones
 STATE_SAMPLES = 400  # random states of the tube's box besides the reference's own and the box's centre
+SLICE_STATE_SAMPLES = 48  # random states of each slice's box besides the reference's own there and the box's centre
 UNCERTAINTY_FORM = "--uncertainty mass=FRACTION,payload=KG (each optional; mass in [0, 1), payload >= 0)"
 
 
@@ -135,18 +136,22 @@ def loop_terms(estimate, q, qd, c2, D):
 
 def reaching_need(estimate, plants, q, qd, u_box, c2, D):
     """W (n,): sup |((C2 + J2)·d)_i| over the states (q, q̇) (n, m), the ``plants`` and the u box
-    ``u_box`` (n, 2), for the gains c2, D (module docstring)."""
+    ``u_box`` (n, 2), or one u box per state (m, n, 2) (the state's slice's), for the gains c2, D
+    (module docstring)."""
     A, f_hat, M_hat = loop_terms(estimate, q, qd, c2, D)
     B_hat = np.linalg.inv(M_hat)
     u_box = np.asarray(u_box, float)
-    c, r = u_box.mean(axis=1), 0.5 * (u_box[:, 1] - u_box[:, 0])
+    c, r = u_box.mean(axis=-1), 0.5 * (u_box[..., 1] - u_box[..., 0])
     need = np.zeros(estimate.n)
     for plant in plants:
         M, h = mass_and_bias(plant, q, qd)
         B = np.linalg.inv(M)
         a = -np.einsum("mij,mj->mi", B, h) - f_hat
         AG = A @ (B - B_hat)
-        w = np.abs(np.einsum("mij,mj->mi", A, a) + AG @ c) + np.abs(AG) @ r
+        if u_box.ndim == 2:
+            w = np.abs(np.einsum("mij,mj->mi", A, a) + AG @ c) + np.abs(AG) @ r
+        else:   # one u box per state
+            w = np.abs(np.einsum("mij,mj->mi", A, a) + np.einsum("mij,mj->mi", AG, c)) + np.einsum("mij,mj->mi", np.abs(AG), r)
         need = np.maximum(need, w.max(axis=0))
     return need
 
@@ -171,8 +176,54 @@ def chatter_coupling(estimate, plants, q, qd, c2, D):
 
 def sampled_need(inputs, u_box, c2, D):
     """`reaching_need` on the tube's sampled states ``inputs.states`` over ``inputs.plants``: the
-    gain rule's default need (a lower estimate of the supremum; `spec_writer.TubeInputs`)."""
+    gain rule's default need (a lower estimate of the supremum; `spec_writer.TubeInputs`). With
+    ``inputs.slicing`` (`Slicing`) each state's u box is its slice's box of ``u_box`` (`Slicing.boxes`):
+    the need is the largest over the slices."""
+    slicing = getattr(inputs, "slicing", None)
+    if slicing is not None:
+        u_box = slicing.boxes(u_box).u[slicing.index]
     return reaching_need(inputs.estimate, inputs.plants, *inputs.states, u_box, c2, D)
+
+
+@dataclass(frozen=True)
+class Slicing:
+    """How the import cuts its tube (`plants.slices`): ``count`` slices of the ``reference``'s window, u_ref
+    from ``inverse``, slice 0 holding ``points`` (n, p) (the model's and the nominal plant's holds at q0, as
+    `plants.slices.slices_of` reads them back from the spec), the tube's q and q̇ boxes; ``index`` (m,) the
+    slice of each sampled state (`slice_states`)."""
+    count: int
+    reference: dict
+    inverse: object
+    points: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    index: np.ndarray = None
+
+    def boxes(self, u_box=None):
+        """The `plants.slices.Slices` of the tube with the u box ``u_box`` (n, 2) (None: no u boxes)."""
+        box = {"q": self.q, "qd": self.qd, "u": None if u_box is None else np.asarray(u_box, float)}
+        return slice_boxes(self.reference, len(self.q), box, self.count, self.inverse, self.points)
+
+
+def slice_states(slicing, samples=SLICE_STATE_SAMPLES, seed=0):
+    """(q, q̇), each (n, m), and the slice of each state (m,): per slice its box's centre, ``samples``
+    uniform random states of its q and q̇ boxes, and the reference's own states at the slice's times
+    (`plants.slices.slice_times`)."""
+    found = slicing.boxes()
+    par = tube.parameters(slicing.reference, len(slicing.q))
+    t, starts = slice_times(par, found.edges)
+    q_d, qd_d, _ = tube.evaluate(par, t)
+    ends = [*starts[1:], len(t)]
+    rng = np.random.default_rng(seed)
+    parts, index = [], []
+    for j in range(found.count):
+        box = np.vstack([found.q[j], found.qd[j]])
+        pts = np.hstack([box.mean(axis=1, keepdims=True), box[:, :1] + (box[:, 1:] - box[:, :1]) * rng.random((box.shape[0], samples)),
+                         np.vstack([q_d[:, starts[j]:ends[j]], qd_d[:, starts[j]:ends[j]]])])
+        parts.append(pts)
+        index.append(np.full(pts.shape[1], j))
+    states, n = np.hstack(parts), len(slicing.q)
+    return (states[:n], states[n:]), np.concatenate(index)
 
 
 def sampled_coupling(inputs, c2, D):

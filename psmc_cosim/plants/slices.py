@@ -97,7 +97,8 @@ def slice_boxes(reference, n, box, count, inverse=None, points=None, horizon=tub
     never below 0: nothing new is stated), within ``box[x]``. u is the model's torque along the reference,
     ``inverse(q, qd, qdd)`` on (n, m) arrays (as `tube.operating_set` takes it); ``points`` (n, p) are
     the torques the box holds at the start beyond it (the holds at t = 0): they enter the window's hull
-    and slice 0's. So every slice lies in the box, and the box is (where its margins are >= 0 and it is
+    and slice 0's, which also holds u = 0 where the box does (the PSMC's output before its first step is 0:
+    the premise run's first sample) without widening the others. So every slice lies in the box, and the box is (where its margins are >= 0 and it is
     not clipped) the hull of the slices.
 
     Args:
@@ -138,7 +139,11 @@ def slice_boxes(reference, n, box, count, inverse=None, points=None, horizon=tub
             held = _hull(np.asarray(points, float).reshape(n, -1))
             whole = np.stack([np.minimum(whole[:, 0], held[:, 0]), np.maximum(whole[:, 1], held[:, 1])], axis=1)
             hulls[0] = np.stack([np.minimum(hulls[0, :, 0], held[:, 0]), np.maximum(hulls[0, :, 1], held[:, 1])], axis=1)
-        u = _widened(hulls, whole, np.asarray(box["u"], float), "u")
+        u_box = np.asarray(box["u"], float)
+        u = _widened(hulls, whole, u_box, "u")
+        held = (u_box[:, 0] <= 0.0) & (0.0 <= u_box[:, 1])     # u = 0 at t = 0, where the box holds it
+        u[0, :, 0] = np.where(held, np.minimum(u[0, :, 0], 0.0), u[0, :, 0])
+        u[0, :, 1] = np.where(held, np.maximum(u[0, :, 1], 0.0), u[0, :, 1])
     return Slices(edges, window, found["q"], found["qd"], u)
 
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -104,10 +104,10 @@ def parse_keyed(text, flag, allowed, form, error=None):
     return values
 
 
-def parse_margins(text, flag="--margin"):
-    """"q=0.05,qd=0.2,u=0.3" (any of them; the rest the defaults) -> Margins; TubeError naming
+def parse_margins(text, flag="--margin", base=Margins()):
+    """"q=0.05,qd=0.2,u=0.3" (any of them; the rest ``base``'s) -> Margins; TubeError naming
     ``flag``, the allowed range and the form otherwise (`parse_keyed`)."""
-    return Margins(**parse_keyed(text, flag, {f.name: Allowed() for f in fields(Margins)}, MARGIN_FORM))
+    return replace(base, **parse_keyed(text, flag, {f.name: Allowed() for f in fields(Margins)}, MARGIN_FORM))
 
 
 def margins_line(margins):
