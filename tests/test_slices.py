@@ -164,3 +164,22 @@ def test_a_sample_outside_its_slice_fails_the_premise_naming_the_slice_time_and_
     assert "slice 2 of 4" in p.detail and "t = 0.75 s" in p.detail and "widen operating_range.q" in p.detail
     held = premises.range_premise(spec, row | {"slice_exit_q": None}, "q", slices=s)
     assert held.holds is True and "in its slices' boxes" in held.detail
+
+
+# ---------------------------------------------------------------- the import
+def test_the_import_writes_slices_its_need_is_taken_slice_by_slice_and_its_premise_run_holds(tmp_path, capsys):
+    from psmc_cosim.design import spec_writer
+    from psmc_cosim.plants import generate
+
+    out = tmp_path / "arm3.toml"
+    assert main(["plant", "import", str(ROOT / "tests" / "robots" / "arm3.urdf"), "--out", str(out), "--sampled-k"]) == 0
+    assert f"slices = {spec_writer.SLICES}" in out.read_text()
+    spec = load(out)
+    s = slices_of(spec)
+    assert spec.slices == s.count == spec_writer.SLICES
+    q_width = spec.ranges["q"][:, 1] - spec.ranges["q"][:, 0]
+    assert np.all(s.q[..., 1] - s.q[..., 0] < 0.25 * q_width)        # thin: 2πa/64 + 2·δq against 2a + 2·δq
+    names = generate.register(spec)
+    found = {p.key: p for p in premises.verify(spec, names, {}, spec.sample_time, 4.0)}
+    for key in ("range_q", "range_qd", "range_u"):
+        assert found[key].holds is True and "in its slices' boxes" in found[key].detail, found[key].detail

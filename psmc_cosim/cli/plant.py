@@ -51,7 +51,7 @@ def add(sub):
     p.add_argument("--step", default="1e-3", metavar="H",
                    help="the sample time h [s] the default gains are chosen for (default 1e-3)")
     p.add_argument("--margin", default=None, metavar="q=RAD,qd=RAD_PER_S,u=FRACTION",
-                   help="the operating set's margins about the reference's tube (default q=0.05,qd=0.2,u=0.3): q and "
+                   help="the operating set's margins about the reference's tube (default q=0.01,qd=0.1,u=0.1): q and "
                         "qd absolute (rad or m, rad/s or m/s), u relative to the largest torque along the reference "
                         "(besides the uncertain plants' extra torque and the switching's step of k)")
     p.add_argument("--uncertainty", default=None, metavar="mass=FRACTION,payload=KG",

@@ -50,8 +50,18 @@ DEFAULT_SPEED = {False: 3.0, True: 1.0}
 MAX_AMPLITUDE = {False: 0.3, True: 0.05}
 UNITS = {False: ("rad", "rad/s", "N.m"), True: ("m", "m/s", "N")}
 FIXED_POINT, SETTLED = 16, 0.02   # at most 16 rounds of (k, u box) in settle, until k grows by < 2 %
-ROBOT_MARGINS = tube.Margins(q=0.01, qd=0.05, u=0.3)
-"""The import's default margins (``--margin``): MEASURED below."""
+ROBOT_MARGINS = tube.Margins(q=0.01, qd=0.1, u=0.1)
+"""The import's default margins (``--margin``), thin enough for the slices (`SLICES`) to be thin, wide enough
+for the premise run to hold. The rule: each margin at least 1.35 times the largest deviation the premise runs
+of default imports showed (example-robot-data's UR5, double pendulum and TwoDofs, h = 1 ms and 0.1 ms, the
+model's link masses 1.2x; ``--sampled-k``; 10 s): max |q − q_d| = 0.0036 rad (the double pendulum; UR5 0.0023,
+TwoDofs 1e-4), so q = 0.01; max |q̇ − q̇_d| = 0.074 rad/s (the double pendulum's start at 1 ms; 0.062 at
+0.1 ms, UR5 0.045, TwoDofs 0.004), so qd = 0.1; max |u − u_ref| after the first slice against the u margin
+without its relative part (the uncertain plants' torque and the switching's step, which grow with the
+error and k): within 1.43x of it on the double pendulum at 0.1 ms (0.129 N·m of 0.185) and 1.48x on the
+UR5's wrist 1 at 0.1 ms (2.19 of 3.24), so u = 0.1 (of max |u_ref|) brings the least ratio to 1.6. At t = 0
+u is the start's hold, which slice 0 holds. The earlier defaults q = 0.05, qd = 0.2, u = 0.3 made each slice
+several times thicker than what the loop visits."""
 SLICES = 64
 """The time slices the import cuts its tube into (``[operating_range] slices``, `plants.slices`): the operating
 set is the union of their boxes, each the reference's hull over its slice widened by the margins, where the

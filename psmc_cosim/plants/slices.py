@@ -97,9 +97,10 @@ def slice_boxes(reference, n, box, count, inverse=None, points=None, horizon=tub
     never below 0: nothing new is stated), within ``box[x]``. u is the model's torque along the reference,
     ``inverse(q, qd, qdd)`` on (n, m) arrays (as `tube.operating_set` takes it); ``points`` (n, p) are
     the torques the box holds at the start beyond it (the holds at t = 0): they enter the window's hull
-    and slice 0's, which also holds u = 0 where the box does (the PSMC's output before its first step is 0:
-    the premise run's first sample) without widening the others. So every slice lies in the box, and the box is (where its margins are >= 0 and it is
-    not clipped) the hull of the slices.
+    and slice 0's, which also holds u = 0 where the box does (the first sample's u when the proxy starts
+    at the plant, p0 = q0; a robot's import starts it holding the arm, u = ĝ(q0), one of its points),
+    without widening the others. So every slice lies in the box, and the box is (where its margins are
+    >= 0 and it is not clipped) the hull of the slices.
 
     Args:
         reference: The spec's [reference] (`tube.parameters`).

@@ -131,18 +131,14 @@ def divergence_limit(spec, i=0):
 
 
 def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=None, slices=None):
-    """One run of the loop: (the runner's row: the Monitor's NEEDED outputs, reason; PSMC values). With
-    ``slices`` (the spec's `plants.slices.Slices`) the run is traced at every step and the row also holds
-    each coordinate's first exit from its slice's box (``slice_exit_<x>[i]``: `slice_premises.exits`)."""
+    """One run of the loop: (the runner's row: the Monitor's NEEDED outputs, reason; PSMC values); with the
+    spec's ``slices``, traced, with each coordinate's exit from its slices (`slice_premises.traced_row`)."""
     step, horizon = _positive("step", step), _positive("horizon", horizon)
     if step > horizon:
         raise ParameterError(f"step {step:g} s must be <= the horizon {horizon:g} s")
     system, psmc = loop_system(spec, names, gains, monitor)
     loop = runner.make_loop(system, horizon, step, (), NEEDED, fmu_dir)
-    if slices is None:
-        return runner.run(loop, 0, {}), psmc
-    row, samples, times = slice_premises.traced_run(loop)
-    return {"run": 0} | row | slice_premises.exits(slices, samples, times, view(spec).n), psmc
+    return (runner.run(loop, 0, {}) if slices is None else slice_premises.traced_row(loop, slices)), psmc
 
 
 def verify(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], step: float, horizon: float,
@@ -400,7 +396,8 @@ def verdicts(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], st
         conditions = evaluate_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon)
     else:
         from .proved import prove_all
-        conditions = prove_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon, budget=budget)
+        conditions = prove_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon, budget=budget,
+                               **slice_premises.slice_keyword(prove_all, spec))
     if not run:
         return conditions, [], not_verified(conditions)
     premises = verify(spec, names, gains, step, horizon, fmu_dir)

@@ -10,6 +10,7 @@ coordinate, the time, the slice and the margin to widen.
 """
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, replace
 
@@ -56,6 +57,12 @@ def traced_run(loop):
     return row, samples, frame.index.to_numpy(float)
 
 
+def traced_row(loop, slices):
+    """`traced_run`'s row with every coordinate's first exit from its slice's box (`exits`)."""
+    row, samples, times = traced_run(loop)
+    return {"run": 0} | row | exits(slices, samples, times, loop.n)
+
+
 def slice_exit(slices, signal, times, values, i):
     """The first sample of coordinate ``i`` of ``signal`` outside the box of its time's slice, or None.
 
@@ -96,3 +103,13 @@ def with_slices(check, exit_, signal, slices, hint):
     if check.holds is False:
         return replace(check, detail=f"{check.detail}; {text}")
     return PlantCheck(check.name, False, exit_.t, f"{text}: {hint}; {check.detail}", check.key, exit_.t)
+
+
+def slice_keyword(prove, spec):
+    """{"slices": the spec's `plants.slices.Slices`} when it states slices and ``prove`` (`proved.prove_all`)
+    takes them; else {} (the proofs over the operating range)."""
+    from ..plants.slices import slices_of
+
+    if getattr(spec, "slices", None) is None or "slices" not in inspect.signature(prove).parameters:
+        return {}
+    return {"slices": slices_of(spec)}
