@@ -179,6 +179,17 @@ def test_the_import_writes_slices_its_need_is_taken_slice_by_slice_and_its_premi
     assert spec.slices == s.count == spec_writer.SLICES
     q_width = spec.ranges["q"][:, 1] - spec.ranges["q"][:, 0]
     assert np.all(s.q[..., 1] - s.q[..., 0] < 0.25 * q_width)        # thin: 2πa/64 + 2·δq against 2a + 2·δq
+    import tomllib
+
+    from psmc_cosim.design import tube_bounds
+    data = tomllib.loads(out.read_text())
+    limits = {"u": np.stack([data["actuator"]["u_min"], data["actuator"]["u_max"]], axis=1)}
+    inputs = spec_writer.tube_inputs(data, spec.dynamics.robot, spec.dynamics.robot_model, tube_bounds.Uncertainty(),
+                                     spec_writer.ROBOT_MARGINS, limits)
+    cut = inputs.slicing.boxes(np.asarray(data["operating_range"]["u"], float))    # the slices the import's need took
+    for key in ("q", "qd", "u"):
+        np.testing.assert_array_equal(getattr(cut, key), getattr(s, key))          # are the ones the check reads back
+    assert set(np.unique(inputs.slicing.index)) == set(range(s.count))
     names = generate.register(spec)
     found = {p.key: p for p in premises.verify(spec, names, {}, spec.sample_time, 4.0)}
     for key in ("range_q", "range_qd", "range_u"):
