@@ -177,8 +177,9 @@ def test_the_import_writes_slices_its_need_is_taken_slice_by_slice_and_its_premi
     spec = load(out)
     s = slices_of(spec)
     assert spec.slices == s.count == spec_writer.SLICES
-    q_width = spec.ranges["q"][:, 1] - spec.ranges["q"][:, 0]
-    assert np.all(s.q[..., 1] - s.q[..., 0] < 0.25 * q_width)        # thin: 2πa/64 + 2·δq against 2a + 2·δq
+    a, dq = np.asarray(spec.reference["amplitude"], float), spec_writer.ROBOT_MARGINS.q
+    widths = s.q[..., 1] - s.q[..., 0]           # q_d moves by at most 2πa/64 in a slice: thin against 2a + 2·δq
+    assert np.all(widths <= 2 * math.pi * a / s.count + 2 * dq + 1e-12) and np.all(widths >= 2 * dq - 1e-12)
     import tomllib
 
     from psmc_cosim.design import tube_bounds
