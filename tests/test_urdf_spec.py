@@ -334,8 +334,8 @@ UR5_SET = [f"{link}.mass={mass * 1.2!r}" for link, mass in (
 def _conditions_hold(loaded, summed=True):
     """Every analytic condition of the check holds; ``summed`` False leaves out its reaching row
     (today the summed bound Σ_j sup|(C2 + J2)_ij|·sup|d_j|, the fallback of issue 29) and asks
-    instead k_i > W_i = sup|((C2 + J2)·d)_i| sampled afresh (200 states of the spec's own tube,
-    seed 7, not the rule's 400 of seed 0) over the stated uncertainty's plants."""
+    instead k_i > W_i = sup|((C2 + J2)·d)_i| sampled afresh (200 states of the spec's own tube or its
+    slices, seed 7, not the rule's of seed 0: `_fresh_states`) over the stated uncertainty's plants."""
     from psmc_cosim.design import tube_bounds
     from psmc_cosim.verdicts import plant_conditions
 
@@ -344,9 +344,25 @@ def _conditions_hold(loaded, summed=True):
     if summed:
         return all(c.holds for c in found)
     plants = tube_bounds.plant_set(loaded.dynamics.robot, tube_bounds.Uncertainty())
-    states = tube_bounds.tube_states(loaded.ranges["q"], loaded.ranges["qd"], samples=200, seed=7)
-    W = tube_bounds.reaching_need(loaded.dynamics.robot_model, plants, *states, loaded.ranges["u"], g["c2"], g["D"])
+    W = tube_bounds.reaching_need(loaded.dynamics.robot_model, plants, *_fresh_states(loaded), g["c2"], g["D"])
     return all(c.holds for c in found if c.key != "reaching") and bool(np.all(np.array(g["k"]) > W))
+
+
+def _fresh_states(loaded, samples=200, seed=7):
+    """(q, q̇, u box) of 200 states: uniform in the spec's tube, or, for a spec with slices, each in the box of
+    a random slice with that slice's u box (the set the import's k covers: plants.slices)."""
+    from psmc_cosim.design import tube_bounds
+    from psmc_cosim.plants.slices import slices_of
+
+    cut = slices_of(loaded)
+    if cut is None:
+        return (*tube_bounds.tube_states(loaded.ranges["q"], loaded.ranges["qd"], samples=samples, seed=seed),
+                loaded.ranges["u"])
+    rng = np.random.default_rng(seed)
+    j = rng.integers(0, cut.count, samples)
+    lo, hi = (np.concatenate([cut.q[j, :, e], cut.qd[j, :, e]], axis=1) for e in (0, 1))
+    x = (lo + (hi - lo) * rng.random(lo.shape)).T
+    return x[:loaded.n], x[loaded.n:], cut.u[j]
 
 
 def test_ur5_with_a_20_percent_mass_error_tracks(tmp_path, monkeypatch):
@@ -368,7 +384,7 @@ def test_ur5_with_a_20_percent_mass_error_tracks(tmp_path, monkeypatch):
     frame = _simulate(spec_path, tmp_path / "fmus", 1e-3, 2.5, monkeypatch, tmp_path)
     assert np.all(_tracking(frame, 6, 2.0) < 1e-2), _tracking(frame, 6, 2.0)
     fine_path = _import(tmp_path, urdf, *options, "--step", "1e-4", name="ur5_h1e-4.toml")
-    assert _conditions_hold(load(fine_path))
+    assert _conditions_hold(load(fine_path), summed=False)     # k covers the slices, not the whole box
     fine = _simulate(fine_path, tmp_path / "fmus", 1e-4, 0.5, monkeypatch, tmp_path)
     assert np.all(_tracking(fine, 6, 0.0) < 1e-2 * 0.3), _tracking(fine, 6, 0.0)
     fmus = sorted((tmp_path / "fmus").rglob("Ur5*.fmu"))
