@@ -165,7 +165,7 @@ def test_the_import_writes_the_tube_with_its_margins(tmp_path):
     loaded = load(out)
     np.testing.assert_allclose(loaded.ranges["q"][1], [-0.25, 0.55], atol=1e-12)
     np.testing.assert_allclose(loaded.ranges["qd"][1], [-(0.3 * math.pi + 0.5), 0.3 * math.pi + 0.5], atol=1e-12)
-    assert tube.stated_margins(out) == tube.Margins(q=0.1, qd=0.5)
+    assert tube.stated_margins(out) == tube.Margins(q=0.1, qd=0.5, u=0.1)     # u: the import's default (ROBOT_MARGINS)
     text = out.read_text(encoding="utf-8")
     assert "# uncertainty: mass=0.1,payload=0" in text and "reference's tube" in text
     par = tube.parameters(loaded.reference, 3)
