@@ -315,9 +315,11 @@ def test_spec_data_from_limits_and_the_gain_rule():
     assert data["q"] == ["joint1", "joint2", "joint3"]
     assert data["units"]["q"] == ["rad", "rad", "m"] and data["units"]["u"] == ["N.m", "N.m", "N"]
     limits_q, limits_qd = [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]], [[-2.0, 2.0], [-2.5, 2.5], [-0.5, 0.5]]
-    # the operating set is the reference's tube: span ± 0.05, speed 2π·a/T ± 0.2 (the default margins)
-    np.testing.assert_allclose(data["operating_range"]["q"], [[-0.35, 0.35], [-0.2, 0.5], [0.05, 0.2]], atol=1e-12)
-    speed = np.array([0.3, 0.3, 0.025]) * np.pi + 0.2
+    # the operating set is the reference's tube: span ± 0.01, speed 2π·a/T ± 0.1 (the robot import's default
+    # margins, spec_writer.ROBOT_MARGINS), cut in 64 slices
+    np.testing.assert_allclose(data["operating_range"]["q"], [[-0.31, 0.31], [-0.16, 0.46], [0.09, 0.16]], atol=1e-12)
+    assert data["operating_range"]["slices"] == 64
+    speed = np.array([0.3, 0.3, 0.025]) * np.pi + 0.1
     np.testing.assert_allclose(data["operating_range"]["qd"], np.stack([-speed, speed], 1), atol=1e-12)
     assert data["actuator"] == {"u_min": [-80.0, -40.0, -100.0], "u_max": [80.0, 40.0, 100.0]}
     assert data["plant"]["urdf"] == "arm3.urdf" and data["model"]["set"] == {"link3.mass": 1.08}
