@@ -20,7 +20,9 @@ dynamics and $\gamma$ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` i
   plant of the stated uncertainty set (each body's mass and inertia $\pm 10\,\%$ by default, a payload;
   `tube_bounds.Uncertainty`), so $k > 0$ even for an exact model. The sampled supremum is over STATE_SAMPLES
   random states of the tube, the reference's own and the centre, and exact over the u box (d is affine in u);
-  K_MARGIN covers the sampling;
+  K_MARGIN covers the sampling. The import cuts the tube in `spec_writer.SLICES` time slices (`plants.slices`):
+  then W is the largest over the slices of the need on each slice's states (SLICE_STATE_SAMPLES random ones of
+  its box, the reference's own there and the centre) with that slice's u box (`tube_bounds.sampled_need`);
 - the price of k is the torque's chatter. Per sample the switching terms of $f_{SMC}$ move $\dot p$ by
   $-h D^{-1} \hat M (k \circ \operatorname{sgn} s + \lambda \circ s)$, so $u = P(p - q) + D(\dot p - \dot q)$ by
   $-h \hat M (k \circ \operatorname{sgn} s + \lambda \circ s)$: the proxy does not filter it. The switching part alone
