@@ -29,6 +29,8 @@ from .symbols import wording
 if TYPE_CHECKING:
     import sympy
 
+    from .spec import PlantSpec
+
 PER_COORDINATE = ("reference", "initial", "controller")
 
 
@@ -239,6 +241,9 @@ class SpecReader(SpecFile):
     def slice_count(self) -> int | None:
         """``[operating_range] slices``: a whole number in [1, `slices.MAX_SLICES`], or None when absent.
 
+        Returns:
+            The number of time slices of the reference's tube, or None.
+
         Raises:
             SpecError: Not a whole number in that range.
         """
@@ -252,8 +257,11 @@ class SpecReader(SpecFile):
                                                 f"reference's tube), got {value!r}")
         return value
 
-    def check_slices(self, spec) -> None:
+    def check_slices(self, spec: PlantSpec) -> None:
         """The spec's slices can be cut (`slices.slices_of`): a periodic reference inside the range.
+
+        Args:
+            spec: The spec read so far (its ``slices`` None: nothing to check).
 
         Raises:
             SpecError: naming ``operating_range.slices`` and the problem.

@@ -172,8 +172,7 @@ def verify(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], step
 
 # ---------------------------------------------------------------- the checks, from a run's row
 def premise_checks(spec, row, psmc, step, slices=None):
-    """PREMISES from a runner row (the Monitor's needed(n) outputs and ``reason``; with the spec's
-    ``slices``, also each coordinate's ``slice_exit_<x>[i]``: `run_premise_loop`)."""
+    """PREMISES from a runner row (the Monitor's needed(n) outputs, ``reason``; ``slices``: `range_premise`)."""
     n = view(spec).n
     needed_here = (element_name("min_q", 0, n), element_name("max_q", 0, n), "box_exit_time")
     failed = not all(math.isfinite(row.get(m, math.nan)) for m in needed_here)
@@ -199,8 +198,8 @@ def _combine(nv, name, key, found):
 def range_premise(spec, row, signal, failed=False, slices=None):
     """``signal`` stayed inside ``operating_range.<signal>`` on every sample of the run, for every
     coordinate: the Monitor's ``box_exit_<signal>[i]`` (its first sample outside, -1 while none)
-    and min/max of it; the detail says whether it was the first signal to leave the box. With the
-    spec's ``slices``, every sample also lies in its time's slice box (the row's ``slice_exit_<signal>[i]``)."""
+    and min/max of it; the detail says whether it was the first signal to leave the box. With the spec's
+    ``slices``, each sample also in its slice's box (the row's ``slice_exit_<signal>[i]``)."""
     nv = view(spec)
     name = f"premise: {signal} stayed in operating_range.{signal}"
     key = f"range_{signal}"
@@ -211,10 +210,7 @@ def range_premise(spec, row, signal, failed=False, slices=None):
         return PlantCheck(name, None, None, f"not measured: the run failed ({row.get('reason', '')})", key)
     hint = widen_hint(stated_margins(getattr(spec, "path", None)), signal)
     found = [_range_one(row, signal, name, key, r[i], i, nv.n, hint) for i in range(nv.n)]
-    if slices is not None:
-        found = [slice_premises.with_slices(c, row.get(element_name(f"slice_exit_{signal}", i, nv.n)), signal, slices, hint)
-                 for i, c in enumerate(found)]
-    return _combine(nv, name, key, found)
+    return _combine(nv, name, key, slice_premises.in_slices(found, row, signal, slices, hint))
 
 
 

@@ -95,6 +95,15 @@ def exits(slices, samples, times, n):
             for key in SIGNALS for i in range(n)}
 
 
+def in_slices(found, row, signal, slices, hint):
+    """The coordinates' box checks ``found`` of ``signal`` with their slice checks (`with_slices`, from the row's
+    ``slice_exit_<signal>[i]``); unchanged without ``slices``."""
+    if slices is None:
+        return found
+    n = len(found)
+    return [with_slices(c, row.get(element_name(f"slice_exit_{signal}", i, n)), signal, slices, hint) for i, c in enumerate(found)]
+
+
 def with_slices(check, exit_, signal, slices, hint):
     """A coordinate's box check with its slice check: failed where the box held but a sample left its slice."""
     if exit_ is None:
