@@ -10,6 +10,7 @@ q_d is [c−A, c+A/2], [c+A/2, c+A], [c−A, c+A/2] and q̇_d [0, πA] (the peak
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -195,3 +196,26 @@ def test_the_import_writes_slices_its_need_is_taken_slice_by_slice_and_its_premi
     found = {p.key: p for p in premises.verify(spec, names, {}, spec.sample_time, 4.0)}
     for key in ("range_q", "range_qd", "range_u"):
         assert found[key].holds is True and "in its slices' boxes" in found[key].detail, found[key].detail
+    # the traced run (one step at a time) gives the Monitor's numbers of the untraced one, bit for bit
+    from psmc_cosim.sweep import runner
+
+    loop = runner.make_loop(premises.loop_system(spec, names, {})[0], 1.0, spec.sample_time, (), premises.NEEDED)
+    plain, (traced, samples, times) = runner.run(loop, 0, {}), slice_premises.traced_run(loop)
+    assert all(plain[m] == traced[m] or (math.isnan(plain[m]) and math.isnan(traced[m])) for m in loop.metrics)
+    assert samples["q"].shape == (3, 1001) and times[-1] == pytest.approx(1.0)
+
+
+def test_a_run_that_leaves_its_slices_names_the_slice_the_time_and_the_margin(tmp_path):
+    """arm3 imported with its model's link3 20 % heavy and a q̇ margin of 5e-4 rad/s: the run leaves its slice;
+    the premise names the slice, the time and the import's margin to widen."""
+    from psmc_cosim.plants import generate
+
+    out = tmp_path / "arm3.toml"
+    assert main(["plant", "import", str(ROOT / "tests" / "robots" / "arm3.urdf"), "--out", str(out), "--sampled-k",
+                 "--model-set", "link3.mass=1.08", "--margin", "qd=0.0005"]) == 0
+    spec = load(out)
+    found = {p.key: p for p in premises.verify(spec, generate.register(spec), {}, spec.sample_time, 1.0)}
+    p = found["range_qd"]
+    assert p.holds is False and p.at is not None and p.at < 0.1      # the slice's exit, before the box's
+    assert re.search(r"of slice \d+ of 64 \(t mod 2 s in \[", p.detail), p.detail
+    assert "widen --margin qd of psmc plant import (now 0.0005, absolute)" in p.detail

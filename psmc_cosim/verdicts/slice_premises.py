@@ -109,8 +109,9 @@ def with_slices(check, exit_, signal, slices, hint):
     if exit_ is None:
         return check if check.holds is False else replace(check, detail=f"{check.detail}; in its slices' boxes")
     text = exit_.text(signal, slices)
-    if check.holds is False:
-        return replace(check, detail=f"{check.detail}; {text}")
+    if check.holds is False:     # left the box too: the earlier of the two exits is the premise's time
+        at = exit_.t if check.at is None else min(check.at, exit_.t)
+        return replace(check, value=at, at=at, detail=f"{check.detail}; {text}")
     return PlantCheck(check.name, False, exit_.t, f"{text}: {hint}; {check.detail}", check.key, exit_.t)
 
 
