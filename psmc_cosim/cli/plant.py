@@ -7,7 +7,8 @@ name (an existing different file of that name is refused, never overwritten), si
 must not point outside its folder. Meshes are never read nor copied.
 
 The spec's defaults (a sine per joint within the URDF's limits, the operating set the reference's
-tube with ``--margin``, the gain rule for the sample time ``--step`` and the plant's stated
+tube with ``--margin`` cut in 64 time slices (``slices = 64``, `plants.slices`), the gain rule for the
+sample time ``--step`` and the plant's stated
 ``--uncertainty``) are `design.spec_writer`'s; ``--model-set LINK.mass=KG`` gives the
 controller's model its mismatch. k is proved by default: after the sampled rule, one proved pass
 (`design.proved_gains`, ``--budget SECONDS`` of branch and bound, default 60) takes k from a
