@@ -41,7 +41,8 @@ def deviations(path, step, horizon=10.0):
     u_ref = cut.model_inverse(spec)(q_d, qd_d, qdd_d)
     late = t >= 2.0 / cut.slices_of(spec).count
     held = np.hstack([u_ref, cut.start_points(spec)])
-    box, relative = spec.ranges["u"], tube.stated_margins(path).u * np.abs(u_ref).max(axis=1)
+    stated = tube.stated_margins(path)      # None for the σ = 1, k = 1 copy (no header)
+    box, relative = spec.ranges["u"], (stated.u if stated else 0.0) * np.abs(u_ref).max(axis=1)
     margin = np.minimum(held.min(axis=1) - box[:, 0], box[:, 1] - held.max(axis=1)) - relative
     found = slice_premises.exits(cut.slices_of(spec), samples, t, spec.n)
     return {"q": np.abs(samples["q"] - q_d).max(axis=1), "qd": np.abs(samples["qd"] - qd_d).max(axis=1),
@@ -61,8 +62,9 @@ def measure(folder, robot, step, quick):
     np.set_printoptions(precision=4, linewidth=160)
     print(f"== {robot}, h = {step:g} s (import {seconds:.0f} s): k = {np.round(found['k'], 1)}")
     print(f"   premises: {held}")
-    for key in ("q", "qd", "u", "u late", "margin"):
-        print(f"   max |{key}|: {found[key]}" if key != "margin" else f"   u margin without its relative part: {found[key]}")
+    for key, label in (("q", "|q - q_d|"), ("qd", "|qd - qd_d|"), ("u", "|u - u_ref|"), ("u late", "|u - u_ref| after slice 1")):
+        print(f"   max {label}: {found[key]}")
+    print(f"   u margin without its relative part: {found['margin']}")
     print(f"   outside their slice: {found['outside'] or 'none'}")
     print(f"   max |q - q_d|: {found['q'].max():.4g} default, {k1['q'].max():.4g} at sigma = 1, k = 1 "
           f"(ratio {found['q'].max() / k1['q'].max():.2f})", flush=True)
