@@ -7,7 +7,8 @@ name (an existing different file of that name is refused, never overwritten), si
 must not point outside its folder. Meshes are never read nor copied.
 
 The spec's defaults (a sine per joint within the URDF's limits, the operating set the reference's
-tube with ``--margin``, the gain rule for the sample time ``--step`` and the plant's stated
+tube with ``--margin`` cut in 64 time slices (``slices = 64``, `plants.slices`), the gain rule for the
+sample time ``--step`` and the plant's stated
 ``--uncertainty``) are `design.spec_writer`'s; ``--model-set LINK.mass=KG`` gives the
 controller's model its mismatch. k is proved by default: after the sampled rule, one proved pass
 (`design.proved_gains`, ``--budget SECONDS`` of branch and bound, default 60) takes k from a
@@ -51,7 +52,7 @@ def add(sub):
     p.add_argument("--step", default="1e-3", metavar="H",
                    help="the sample time h [s] the default gains are chosen for (default 1e-3)")
     p.add_argument("--margin", default=None, metavar="q=RAD,qd=RAD_PER_S,u=FRACTION",
-                   help="the operating set's margins about the reference's tube (default q=0.05,qd=0.2,u=0.3): q and "
+                   help="the operating set's margins about the reference's tube (default q=0.01,qd=0.1,u=0.1): q and "
                         "qd absolute (rad or m, rad/s or m/s), u relative to the largest torque along the reference "
                         "(besides the uncertain plants' extra torque and the switching's step of k)")
     p.add_argument("--uncertainty", default=None, metavar="mass=FRACTION,payload=KG",
@@ -81,7 +82,7 @@ def run_import(args):
     step = number("--step", args.step, 0.0)
     gravity = None if args.gravity is None else [number("--gravity", g) for g in args.gravity]
     changes = spec_writer.parse_model_set(args.model_set)
-    margins = tube.parse_margins(args.margin) if args.margin is not None else tube.Margins()
+    margins = tube.parse_margins(args.margin, base=spec_writer.ROBOT_MARGINS) if args.margin is not None else spec_writer.ROBOT_MARGINS
     uncertainty = (tube_bounds.parse_uncertainty(args.uncertainty) if args.uncertainty is not None
                    else tube_bounds.Uncertainty())
     if args.sampled_k and (args.budget is not None or args.prove_k):

@@ -11,7 +11,8 @@ Per joint i (coordinate = the joint's name; units rad, rad/s, N m or m, m/s, N f
   $[-\pi, \pi]$ (revolute) or [-1, 1] m (prismatic); of $\dot q$: $\pm$velocity; none given: $\pm 3$ rad/s or $\pm 1$ m/s;
 - actuator limits: $\pm$effort; none given: no limit;
 - the operating range: the reference's tube (`plants.tube`) within those limits: q and $\dot q$ in
-  `spec_data` with the margins, u in `choose_gains` (it holds the chatter of k);
+  `spec_data` with the margins (ROBOT_MARGINS by default), u in `choose_gains` (it holds the chatter of k),
+  cut in SLICES time slices (``slices``, `plants.slices`: the need W is taken slice by slice);
 - reference: a sine of period T = 2 s about the range's centre, with amplitude
   $\min(0.2 \cdot \text{half-width}, 0.3\ \mathrm{rad} \text{ or } 0.05\ \mathrm{m}, 0.5\, v_{\max} T / (2\pi))$: inside
   the range, at most half the velocity limit, starting at its bottom (phase $-\pi/2$: $q_d = c - a$,
@@ -50,6 +51,30 @@ DEFAULT_SPEED = {False: 3.0, True: 1.0}
 MAX_AMPLITUDE = {False: 0.3, True: 0.05}
 UNITS = {False: ("rad", "rad/s", "N.m"), True: ("m", "m/s", "N")}
 FIXED_POINT, SETTLED = 16, 0.02   # at most 16 rounds of (k, u box) in settle, until k grows by < 2 %
+ROBOT_MARGINS = tube.Margins(q=0.01, qd=0.1, u=0.1)
+"""The import's default margins (``--margin``), thin enough for the slices (`SLICES`) to be thin, wide enough
+for the premise run to hold. The rule: each margin at least 1.3 times the largest deviation the premise runs
+of default imports showed (example-robot-data's UR5, double pendulum and TwoDofs, h = 1 ms and 0.1 ms, the
+model's link masses 1.2x; ``--sampled-k``; 10 s): max |q − q_d| = 0.0036 rad (the double pendulum; UR5 0.0023,
+TwoDofs 1e-4), so q = 0.01; max |q̇ − q̇_d| = 0.074 rad/s (the double pendulum's start at 1 ms; 0.062 at
+0.1 ms, UR5 0.045, TwoDofs 0.004), so qd = 0.1; max |u − u_ref| after the first slice against the u margin
+without its relative part (the uncertain plants' torque and the switching's step, which grow with the
+error and k): within 1.43x of it on the double pendulum at 0.1 ms (0.129 N·m of 0.185) and 1.48x on the
+UR5's wrist 1 at 0.1 ms (2.19 of 3.24), so u = 0.1 (of max |u_ref|) brings the least ratio to 1.6. At t = 0
+u is the start's hold, which slice 0 holds. The earlier defaults q = 0.05, qd = 0.2, u = 0.3 made each slice
+several times thicker than what the loop visits. Measured again with these defaults and the proved pass
+(benchmarks/bench_margins.py): every premise held, slices included, on the three arms at both steps; the
+largest |q̇ − q̇_d| was 0.075 rad/s (the double pendulum at 1 ms: 1.33x below qd), and the u margin was at
+least 1.6 times max |u − u_ref| after the first slice (the double pendulum at 1 ms)."""
+SLICES = 64
+"""The time slices the import cuts its tube into (``[operating_range] slices``, `plants.slices`): the operating
+set is the union of their boxes, each the reference's hull over its slice widened by the margins, where the
+box hull of the whole window holds every combination of the joints' extremes that the loop never visits.
+Measured on the UR5 at h = 1 ms (1.2x link masses, margins q = 0.01 rad, qd = 0.05 rad/s, the nominal plant):
+over 64 slices of the 2 s period the proved reaching enclosure is within 5 % of its sampled estimate in 10 s,
+over the whole hull it stays 3-10x above k after 60 s. A slice is 31 ms, 1/64 of the period: its hull moves
+q_d by at most 2π·a/64 = 0.03 rad (a = 0.3 rad), the same order as the margins, so finer slices hardly thin
+them, and each slice is one more proof."""
 _SET = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)\.(mass)=(.+)$")
 
 
@@ -130,6 +155,7 @@ class TubeInputs:
     boxes: tuple = ()           # the tube's q and q̇ boxes, (n, 2) each
     uncertainty: tube_bounds.Uncertainty = tube_bounds.Uncertainty()
     reaching: object = tube_bounds.sampled_need
+    slicing: tube_bounds.Slicing | None = None   # the tube's slices (``[operating_range] slices``), or None
 
 
 def tube_inputs(data, model, estimate, uncertainty, margins, limits, reaching=tube_bounds.sampled_need):
@@ -142,8 +168,15 @@ def tube_inputs(data, model, estimate, uncertainty, margins, limits, reaching=tu
     points = np.stack([gravity(m, Data(m), q0) for m in [estimate, *plants]], axis=1)
     spread = tube_bounds.torque_spread(estimate, plants, q_d, qd_d, qdd_d)
     boxes = (data["operating_range"]["q"], data["operating_range"]["qd"])
-    states = tube_bounds.tube_states(*boxes, (q_d, qd_d))
-    return TubeInputs(estimate, plants, margins, limits, points, spread, states, boxes, uncertainty, reaching)
+    count = data["operating_range"].get("slices")
+    if count is None:
+        return TubeInputs(estimate, plants, margins, limits, points, spread, tube_bounds.tube_states(*boxes, (q_d, qd_d)),
+                          boxes, uncertainty, reaching)
+    slicing = tube_bounds.Slicing(count, data["reference"], tube_bounds.inverse(estimate), points[:, :2],
+                                  *(np.asarray(b, float) for b in boxes))
+    states, index = tube_bounds.slice_states(slicing)
+    return TubeInputs(estimate, plants, margins, limits, points, spread, states, boxes, uncertainty, reaching,
+                      replace(slicing, index=index))
 
 
 def u_tube(data, inputs, swing, relative=None):
@@ -226,7 +259,8 @@ def tube_comment(margins, uncertainty):
     return ("[operating_range] is the reference's tube (psmc_cosim/plants/tube.py): q = the span of q_d ± q,\n"
             "qd = the span of qd_d ± qd, u = the hull of the model's torque along the reference ± (u·max|u_ref|\n"
             "+ the uncertain plants' extra torque + the switching's step h·Σ|M̂|k), with the start's hold; within\n"
-            "the limits.\n"
+            "the limits. slices = N cuts it in N time slices of the period: the operating set is the union of their\n"
+            "boxes, each the reference's hull over its slice ± the same margins (psmc_cosim/plants/slices.py).\n"
             f"{tube.margins_line(margins)}\n"
             f"uncertainty: {uncertainty.text()}   (the plant's body masses and inertias ± mass, a payload of 0..payload kg\n"
             "on the last body: the rule's k covers every plant of that set; the spec itself holds the nominal plant)")
@@ -254,7 +288,7 @@ def spec_data(model: Model, urdf_text: str, *, step: float, model_model: Model |
         model_set: The parsed --model-set (`parse_model_set`), or None.
         model_urdf: The path written into ``[model] urdf`` (None: ``urdf_text``).
         lock_branches: Whether the plant holds the joints off the base-to-tip chain at q = 0 (`urdf.load`).
-        margins: The tube's margins (None: `tube.Margins` defaults).
+        margins: The tube's margins (None: ROBOT_MARGINS).
 
     Returns:
         The spec's tables as nested dicts and lists (`to_toml` writes it).
@@ -282,9 +316,10 @@ def spec_data(model: Model, urdf_text: str, *, step: float, model_model: Model |
                   **({"lock_branches": True} if lock_branches else {})},
         "model": {"urdf": model_urdf or urdf_text,
                   "set": {f"{link}.{key}": value for link, changes in (model_set or {}).items() for key, value in changes.items()}},
-        "operating_range": {k: [list(map(float, r)) for r in box] for k, box in
-                            tube.operating_set(reference, model.n, margins=margins or tube.Margins(), limits={"q": q_r, "qd": qd_r}).items()
-                            if k in ("q", "qd")},
+        "operating_range": {**{k: [list(map(float, r)) for r in box] for k, box in
+                               tube.operating_set(reference, model.n, margins=margins or ROBOT_MARGINS,
+                                                  limits={"q": q_r, "qd": qd_r}).items() if k in ("q", "qd")},
+                            "slices": SLICES},
         "reference": reference,
         "initial": initial_state(reference, model.names, q_r),
         "controller": {"sample_time": step},
