@@ -5,6 +5,7 @@ On arm3 at h = 1 ms the sampled rule's k (``--sampled-k``) is not proved by ``ps
 default, it is (exit 0)."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -53,7 +54,7 @@ def _reaching_samples(model, q_box, qd_box, u_box, c2, D, states=150, seed=7, sl
 
 def test_the_default_k_is_one_the_check_proves(tmp_path, capsys):
     """arm3 by default (the proved pass with a 15 s budget, ~20 s): no warning, every proved coordinate
-    named in the header, its k ≥ 1.25 × an independent sampled W on the spec's own tube, and
+    named in the header, its k ≥ 1.25 × an independent sampled W on the spec's own slices of the tube, and
     ``psmc check --no-run`` proves every condition (exit 0)."""
     out = tmp_path / "arm3.toml"
     assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3", "--budget", "15"]) == 0
@@ -65,7 +66,7 @@ def test_the_default_k_is_one_the_check_proves(tmp_path, capsys):
     ctrl = spec.gains
     k = np.asarray(ctrl["k"], float)
     need = _reaching_samples(urdf.load(ARM3), spec.ranges["q"], spec.ranges["qd"], spec.ranges["u"],
-                             np.asarray(ctrl["c2"], float), np.asarray(ctrl["D"], float))
+                             np.asarray(ctrl["c2"], float), np.asarray(ctrl["D"], float), slices=slices_of(spec))
     assert np.all(need > 0)
     assert np.all(k >= 1.25 * need), (k, need)
     # the check's budget is wall time: 60 s (not the default 20) keeps a loaded machine from turning the
@@ -183,7 +184,7 @@ def test_the_checks_witness_is_the_imports_sampled_need_at_that_point(tmp_path, 
     """The floor is sampled with `tube_bounds.reaching_need`; psmc check refutes with its own enclosures'
     value at its witness. Both must be the same quantity: with k = 1 on arm3's spec the check fails at a
     point (q, q̇, the bodies' scales, u), and reaching_need at that one state, for the plant with those
-    scales, gives the check's W there (to rounding): over the spec's u box for every coordinate, and at the
+    scales, gives the check's W there (to rounding): over the u box of the witness's slice for every coordinate, and at the
     printed u (the corner where the worst coordinate peaks) for the worst one."""
     from psmc_cosim.design import tube_bounds
 
@@ -200,7 +201,8 @@ def test_the_checks_witness_is_the_imports_sampled_need_at_that_point(tmp_path, 
     def need(u_box):
         return tube_bounds.reaching_need(robot, [scaled(robot, scale)], q[:, None], qd[:, None], u_box,
                                          np.asarray(ctrl["c2"], float), np.asarray(ctrl["D"], float))
-    np.testing.assert_allclose(need(np.asarray(spec.ranges["u"], float)), at, rtol=1e-5)
+    j = int(re.search(r"in slice (\d+)", line).group(1))      # the witness's slice: W there is over its u box
+    np.testing.assert_allclose(need(np.asarray(slices_of(spec).u[j], float)), at, rtol=1e-5)
     worst = int(np.argmax(at))      # k = 1 for every coordinate
     np.testing.assert_allclose(need(np.stack([u, u], axis=1))[worst], at[worst], rtol=1e-5)
 

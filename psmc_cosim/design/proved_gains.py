@@ -28,7 +28,6 @@ proved W on the widened box is 0.80-0.91 k; docs/guides/urdf.md), and ``psmc che
 """
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,8 +167,8 @@ def prove_gains(data, inputs, budget=DEFAULT_BUDGET, floor=None):
 
 def slice_keyword(inputs, u_box):
     """{"slices": the tube's `plants.slices.Slices` with the u box ``u_box``} when the import cuts its tube
-    (``inputs.slicing``) and `proved_reaching_on` takes slices; else {} (the proof over the whole box)."""
-    if inputs.slicing is None or "slices" not in inspect.signature(proved_reaching_on).parameters:
+    (``inputs.slicing``); else {} (the proof over the whole box)."""
+    if inputs.slicing is None:
         return {}
     return {"slices": inputs.slicing.boxes(u_box)}
 

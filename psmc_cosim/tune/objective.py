@@ -117,8 +117,9 @@ def rejection(tune: Tune, params: Mapping[str, float]) -> str:
         spec, _ = plant_spec(tune.plant)
         at = {name: np.asarray(g[name], float) if vector else g[name] for name in ("c2", "k", "P", "D")}
         if vector:   # several coordinates: the proofs (verdicts.proved), a trial rejected where a condition fails at a point
+            from ..plants.slices import slices_of
             from ..verdicts.proved import prove_all
-            found = prove_all(spec, **at, step=tune.step, budget=TUNE_BUDGET)
+            found = prove_all(spec, **at, step=tune.step, budget=TUNE_BUDGET, slices=slices_of(spec))
         else:
             found = evaluate_all(spec, **at, step=tune.step)
         for check in found:

@@ -393,7 +393,7 @@ def verdicts(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], st
     else:
         from .proved import prove_all
         conditions = prove_all(spec, c2=c2, k=k, D=D, P=P, step=step, horizon=horizon, budget=budget,
-                               **slice_premises.slice_keyword(prove_all, spec))
+                               slices=slices_of(spec))
     if not run:
         return conditions, [], not_verified(conditions)
     premises = verify(spec, names, gains, step, horizon, fmu_dir)

@@ -10,7 +10,6 @@ coordinate, the time, the slice and the margin to widen.
 """
 from __future__ import annotations
 
-import inspect
 import math
 from dataclasses import dataclass, replace
 
@@ -113,13 +112,3 @@ def with_slices(check, exit_, signal, slices, hint):
         at = exit_.t if check.at is None else min(check.at, exit_.t)
         return replace(check, value=at, at=at, detail=f"{check.detail}; {text}")
     return PlantCheck(check.name, False, exit_.t, f"{text}: {hint}; {check.detail}", check.key, exit_.t)
-
-
-def slice_keyword(prove, spec):
-    """{"slices": the spec's `plants.slices.Slices`} when it states slices and ``prove`` (`proved.prove_all`)
-    takes them; else {} (the proofs over the operating range)."""
-    from ..plants.slices import slices_of
-
-    if getattr(spec, "slices", None) is None or "slices" not in inspect.signature(prove).parameters:
-        return {}
-    return {"slices": slices_of(spec)}
