@@ -222,15 +222,6 @@ def _double_pendulum():
     return path, sets
 
 
-def _check_proves_over_slices():
-    import inspect
-
-    from psmc_cosim.verdicts.proved import prove_all
-    return "slices" in inspect.signature(prove_all).parameters
-
-
-@pytest.mark.skipif(not _check_proves_over_slices(), reason="the import's k covers the spec's slices; psmc check "
-                    "searches them once verdicts.proved.prove_all takes slices= (before that it searches the whole box)")
 def test_a_box_whose_need_outgrows_k_is_skipped(tmp_path, capsys, monkeypatch):
     """Without effort limits nothing stopped the first bandwidth pair: on the double pendulum (1.2x link
     masses, 1 ms) the switching's step grew the need over the u box about 3x per round, the box never
