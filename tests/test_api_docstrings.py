@@ -261,10 +261,7 @@ def test_the_maths_finder_sees_unicode_outside_latex_and_code():
 # Files whose shown docstrings still hold ASCII maths, for their owners to convert (the helpers of this
 # round do not edit them): a file listed here whose ASCII maths is gone makes the test fail, so the list
 # only shrinks. `python tests/test_api_docstrings.py --ascii` prints what is left.
-ASCII_PENDING = {
-    "psmc_cosim/design/gain_rule.py", "psmc_cosim/design/spec_writer.py", "psmc_cosim/intervals/bnb.py",
-    "psmc_cosim/plants/reader.py", "psmc_cosim/plants/spec.py", "psmc_cosim/verdicts/premises.py",
-}
+ASCII_PENDING: set[str] = set()
 
 
 def prose_of(docstring):

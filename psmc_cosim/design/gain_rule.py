@@ -5,7 +5,7 @@ and the premise run of `psmc check` verifies the rest). Two bandwidth scales, $\
 dynamics and $\gamma$ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` is the order tried):
 
 - error dynamics $\ddot e + c_2 \dot e + c_1 e = 0$ critically damped at
-  $\omega_n = \sigma \min(50\ \mathrm{rad/s}, 0.05/h)$: $c_1 = \omega_n^2$, $c_2 = 2 \omega_n$ (both > 0, so M of (11)
+  $\omega_n = \sigma \min(50\ \mathrm{rad/s}, 0.05/h)$: $c_1 = \omega_n^2$, $c_2 = 2 \omega_n$ (both $> 0$, so M of (11)
   is Hurwitz; $\omega_n h \le 0.05$);
 - PD coupling: a critically damped spring-damper at $\omega_c = \gamma \sigma \min(100\ \mathrm{rad/s}, 0.1/h)$ on the
   joint's smallest effective inertia $m_i = \min_q 1/(\hat M(q)^{-1})_{ii}$ over the q range (sampled):
@@ -34,7 +34,7 @@ dynamics and $\gamma$ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` i
   $h = 1$ ms (k up to $1.9 \cdot 10^4$): $\max \lvert u - u_{k=1} \rvert = 0.60$–$0.73\,\Delta$ on every joint
   ($u_{k=1}$ the same run's torque with $k = 1$), the tracking identical; so the chatter costs nothing as long
   as the torque stays off the effort limits, where the plant clips it and $J_4$ of the clipped joint vanishes
-  (measured: 4.4x the error);
+  (measured: $4.4\times$ the error);
 - the chatter's own need. The switching moves u by $\hat M z$ with $\lvert z_j \rvert \le h k_j$, and its part
   of d is $(M^{-1} - \hat M^{-1}) \hat M z = (M^{-1} \hat M - I) z$, so it adds at most $h (X k)_i$ to $W_i$,
   $X_{ij} = \max \lvert ((C_2 + J_2)(M^{-1} \hat M - I))_{ij} \rvert$ over the tube's states and the plant set
@@ -44,14 +44,14 @@ dynamics and $\gamma$ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` i
   holds $\Delta$ (`spec_writer.u_tube`), the premise run's set. Taking W over that box instead, as the earlier
   rule did, treats the step as any vector of $\pm \Delta$ per joint and loses that it is $\hat M$ times a vector:
   measured on the Panda at 1 ms, it multiplied W by 3 in one round and never settled at $\sigma = 1$, so the
-  rule fell to $\sigma = 1/4$ and tracked 19.8x worse than $\sigma = 1$, $k = 1$; with $h X k$ k settles at
+  rule fell to $\sigma = 1/4$ and tracked $19.8\times$ worse than $\sigma = 1$, $k = 1$; with $h X k$ k settles at
   $\sigma = 1$, $\gamma = 1/4$. But ``psmc check`` takes W over the written box, and there the settled k was
   refuted (the Panda and the Z1 at 1 ms: its witness at a corner of the u box, W 1.8-2.1 times k), so the
   import writes no k below 1.25 times the sampled need over that box (`proved_gains.box_floor`): where that
   floor's chatter leaves the effort limits the pair is skipped, and the Panda at 1 ms is back at
-  $\sigma = \gamma = 1/4$ (19.8x), the Z1 at $\sigma = 1$, $\gamma = 1/4$ (1.83x). A pair whose box need does not
+  $\sigma = \gamma = 1/4$ ($19.8\times$), the Z1 at $\sigma = 1$, $\gamma = 1/4$ ($1.83\times$). A pair whose box need does not
   settle (`proved_gains.proof_box`: without effort limits nothing else stops it; the double pendulum at 1 ms
-  with 1.2x link masses grew W 3x a round and its k was refuted at $W \ge 3.6 k$) is skipped too, and
+  with $1.2\times$ link masses grew W $3\times$ a round and its k was refuted at $W \ge 3.6 k$) is skipped too, and
   when no pair settles the import says so (`proved_gains.UNCOVERED`);
 - the bandwidth is the first $(\sigma, \gamma)$ of BANDWIDTHS whose settled torque tube, the model's torque
   along the reference and the start's holds $\pm$ (the uncertain plants' extra torque $+\ a$), and the
@@ -59,7 +59,7 @@ dynamics and $\gamma$ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` i
   otherwise). $\gamma$ shrinks before $\sigma$: W, k and $\Delta$ grow with $\lvert C_2 + J_2 \rvert$, whose $-\hat M^{-1} D$ part is
   $\approx 2 \omega_c$ on the diagonal, while the tracking error follows $\omega_n$ ($e \approx d/\omega_n^2$) and
   hardly $\omega_c$ (measured, UR5 at 1 ms, $k = 1$: $1.3 \cdot 10^{-3}$ rad at $\omega_c = 100$ rad/s,
-  $2.2 \cdot 10^{-3}$ at 30 rad/s, and 23x at $\sigma = 1/4$). $\gamma$ stops at COUPLING_MIN ($\omega_c = \omega_n/2$):
+  $2.2 \cdot 10^{-3}$ at 30 rad/s, and $23\times$ at $\sigma = 1/4$). $\gamma$ stops at COUPLING_MIN ($\omega_c = \omega_n/2$):
   below $\omega_c \approx \omega_n$ the diagonal of $C_2 + J_2$ grows again with $c_2$, and so does W.
 
 `spec_writer.choose_gains` applies the rule to a spec's data. The bandwidths (50 and 100 rad/s)
@@ -129,12 +129,12 @@ def effective_inertias(model: Model, q_ranges: ArrayLike) -> np.ndarray:
 
 
 def gains(model: Model, q_ranges: ArrayLike, step: float, scale: float = 1.0, coupling: float = 1.0) -> dict[str, list[float]]:
-    r"""The default controller gains per joint, with k = K (module docstring; `switching_gains` gives k).
+    r"""The default controller gains per joint, with $k = K$ (module docstring; `switching_gains` gives k).
 
     Args:
         model: The robot's model.
         q_ranges: The joints' (low, high) rows of operating_range.q, (n, 2).
-        step: The sample time h [s], > 0.
+        step: The sample time h [s], $> 0$.
         scale: The bandwidth scale $\sigma$.
         coupling: The coupling scale $\gamma$.
 
@@ -142,7 +142,7 @@ def gains(model: Model, q_ranges: ArrayLike, step: float, scale: float = 1.0, co
         {"P", "D", "c1", "c2", "lambda", "k", "m_p": one value per joint}.
 
     Raises:
-        GainRuleError: ``step`` is not a finite number > 0.
+        GainRuleError: ``step`` is not a finite number $> 0$.
     """
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
         raise GainRuleError(f"the sample time h must be a finite number > 0, got {step!r}")
@@ -203,7 +203,7 @@ def chatter(model: Model, q_ranges: ArrayLike, k: ArrayLike, step: float, lam: A
 def holding_proxy(model: Model, q0: ArrayLike, P: ArrayLike) -> list[float]:
     r"""$p_0 = q_0 + \hat g(q_0)/P$ per joint: the proxy starts where the PD coupling holds the arm.
 
-    With $u = P(p - q)$ against the model's gravity, at t = 0 $\hat f_1 = \hat M^{-1}(u - \hat g) = 0$ (without it the
+    With $u = P(p - q)$ against the model's gravity, at $t = 0$ $\hat f_1 = \hat M^{-1}(u - \hat g) = 0$ (without it the
     first samples see $\hat f_1 = -\hat M^{-1} \hat g$, s of order $\lvert \hat g \rvert / \hat M$, and the actuators saturate).
 
     Args:

@@ -7,16 +7,16 @@ elsewhere beside the spec), with ``base``, ``tip``, ``gravity`` (and ``lock_bran
 another URDF). The coordinates are ``q = [joint names]`` as in any vector spec.
 
 Per joint i (coordinate = the joint's name; units rad, rad/s, N m or m, m/s, N for prismatic):
-- the limits of q: the URDF's [lower, upper]; none given (continuous, or lower = upper):
+- the limits of q: the URDF's [lower, upper]; none given (continuous, or $\mathrm{lower} = \mathrm{upper}$):
   $[-\pi, \pi]$ (revolute) or [-1, 1] m (prismatic); of $\dot q$: $\pm$velocity; none given: $\pm 3$ rad/s or $\pm 1$ m/s;
 - actuator limits: $\pm$effort; none given: no limit;
 - the operating range: the reference's tube (`plants.tube`) within those limits: q and $\dot q$ in
   `spec_data` with the margins (ROBOT_MARGINS by default), u in `choose_gains` (it holds the chatter of k),
   cut in SLICES time slices (``slices``, `plants.slices`: the need W is taken slice by slice);
-- reference: a sine of period T = 2 s about the range's centre, with amplitude
+- reference: a sine of period $T = 2$ s about the range's centre, with amplitude
   $\min(0.2 \cdot \text{half-width}, 0.3\ \mathrm{rad} \text{ or } 0.05\ \mathrm{m}, 0.5\, v_{\max} T / (2\pi))$: inside
   the range, at most half the velocity limit, starting at its bottom (phase $-\pi/2$: $q_d = c - a$,
-  $\dot q_d = 0$ at t = 0); the initial state is there, at rest: $q_0$ = the reference at t = 0 ($= c - a$),
+  $\dot q_d = 0$ at $t = 0$); the initial state is there, at rest: $q_0$ = the reference at $t = 0$ ($= c - a$),
   $\dot q_0 = 0$, checked to lie
   within the joint's limits (`initial_state`).
 
@@ -92,7 +92,7 @@ def parse_model_set(items: Iterable[str] | None) -> dict[str, dict[str, float]]:
         {link: {"mass": value}}.
 
     Raises:
-        SpecWriteError: An item is malformed or its mass is not a finite number > 0 (naming the item).
+        SpecWriteError: An item is malformed or its mass is not a finite number $> 0$ (naming the item).
     """
     out = {}
     for item in items or ():
@@ -287,7 +287,7 @@ def spec_data(model: Model, urdf_text: str, *, step: float, model_model: Model |
         model_model: The controller's model (None: ``model``); the gains are computed from it.
         model_set: The parsed --model-set (`parse_model_set`), or None.
         model_urdf: The path written into ``[model] urdf`` (None: ``urdf_text``).
-        lock_branches: Whether the plant holds the joints off the base-to-tip chain at q = 0 (`urdf.load`).
+        lock_branches: Whether the plant holds the joints off the base-to-tip chain at $q = 0$ (`urdf.load`).
         margins: The tube's margins (None: ROBOT_MARGINS).
 
     Returns:

@@ -128,7 +128,7 @@ class Bound:
         return {n: float(v) for n, v in zip(names, self.witness)}
 
     def holds(self, threshold: float) -> bool:
-        """True if the condition is proved: sup g < threshold (sense sup) or inf g > threshold (inf).
+        r"""True if the condition is proved: $\sup g < \mathrm{threshold}$ (sense sup) or $\inf g > \mathrm{threshold}$ (inf).
 
         Args:
             threshold: The condition's threshold.
@@ -150,7 +150,7 @@ class Bound:
         return self.estimate >= threshold if self.sense == "sup" else self.estimate <= threshold
 
     def verdict(self, threshold: float, what: str = "g") -> Verdict:
-        """`Verdict` of "sup g < threshold" (or "inf g > threshold"): proved / fails at POINT / not proved.
+        r"""`Verdict` of $\sup g < \mathrm{threshold}$ (or $\inf g > \mathrm{threshold}$): proved / fails at POINT / not proved.
 
         Args:
             threshold: The condition's threshold.
@@ -309,19 +309,19 @@ def maximize(enclose: Enclosure, lo: ArrayLike, hi: ArrayLike, *, budget: float 
              atol: float = 0.0, threshold: float | None = None, batch: int = BATCH, samples: int = SAMPLES,
              max_boxes: int = 2_000_000, seed: int = 0, names: tuple = (), split: str = "sensitivity",
              overshoot_width: float = OVERSHOOT_WIDTH) -> Bound:
-    """sup over the box [lo, hi] (or the union of m boxes) of the scalar g enclosed by ``enclose`` (the
+    r"""sup over the box [lo, hi] (or the union of m boxes) of the scalar g enclosed by ``enclose`` (the
     module docstring says how).
 
     Args:
         enclose: ``enclose(lo, hi) -> Interval (K,)``, g's values on K boxes (rigorous).
         lo: The box's lower ends, (d,); or (m, d), the lower ends of m start boxes, X their union.
         hi: Its upper ends, of lo's shape.
-        budget: CPU seconds (`clock`) to spend, > 0.
+        budget: CPU seconds (`clock`) to spend, $> 0$.
         rtol: The relative gap at which to stop.
         atol: The absolute gap at which to stop.
         threshold: Stop once it is decided (sup below it, or a point at or above it); None: no threshold.
-        batch: The live boxes split per round, >= 1.
-        samples: The uniform points of the first lower estimate, >= 1.
+        batch: The live boxes split per round, $\ge 1$.
+        samples: The uniform points of the first lower estimate, $\ge 1$.
         max_boxes: The live boxes at which to stop.
         seed: The sampling's random seed.
         names: The coordinates' names, for `Bound.point`.

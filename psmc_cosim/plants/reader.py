@@ -8,7 +8,7 @@ coordinate (one value for every coordinate or a list of n). A problem raises the
 error ``file: key: problem`` (`SpecFile.fail`) at the first one.
 
 A ``[controller]`` entry that sets a PSMC parameter is held to the range the PSMC declares
-(``fmus/PSMC/component.toml``: k, lambda, u_max >= 0; P, D, m_p > 0; surface 0 or 1; c1, c2
+(``fmus/PSMC/component.toml``: k, lambda, u_max $\ge 0$; P, D, m_p $> 0$; surface 0 or 1; c1, c2
 any finite number), as ``psmc check --k`` holds its flag: ``controller.k[2]: must be a finite
 number >= 0, got -5``. Other entries (sample_time, ...) are left to their readers.
 """

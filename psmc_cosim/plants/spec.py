@@ -17,7 +17,7 @@ spec is the same object, a `PlantSpec` of n coordinates (n-DOF contract, section
 ``sample_time``, and its ``dynamics``, a strategy: `dynamics.Expressions` (the sympy forms
 $A \ddot q = f + B u + d$, ``forms``) or `robot_dynamics.Robot` (a URDF's chains). The numeric API
 ``plant_numeric``, ``model_numeric``, ``model_jacobians`` asks the dynamics. A scalar spec is
-n = 1; the scalar attributes (f, b, d, f_hat, b_hat, q_range, qd_range, u_range, actuator) are
+$n = 1$; the scalar attributes (f, b, d, f_hat, b_hat, q_range, qd_range, u_range, actuator) are
 a one-coordinate spec's, read from the n-coordinate form (None for several coordinates or a robot).
 
 Example (examples/plants/maglev.toml, shortened):
@@ -169,7 +169,7 @@ class PlantSpec:
     outputs: tuple = ()
     """Extra Plant outputs (`Output`)."""
     reference: dict = field(default_factory=dict)
-    """Reference parameter defaults (n = 1: numbers, else lists)."""
+    """Reference parameter defaults ($n = 1$: numbers, else lists)."""
     initial: dict = field(default_factory=dict)
     """Plant ``q0``, ``qd0``."""
     controller: dict = field(default_factory=dict)
@@ -248,10 +248,10 @@ class PlantSpec:
     def _first(self, values):
         return None if values is None or self.n != 1 else tuple(float(x) for x in values[0])
 
-    q_range = property(lambda self: self._first(self.ranges["q"]), doc="n = 1: (low, high) of q")
-    qd_range = property(lambda self: self._first(self.ranges["qd"]), doc="n = 1: (low, high) of q̇")
-    u_range = property(lambda self: self._first(self.ranges["u"]), doc="n = 1: (low, high) of u, or None")
-    actuator = property(lambda self: self._first(self.actuator_limits), doc="n = 1: (u_min, u_max)")
+    q_range = property(lambda self: self._first(self.ranges["q"]), doc="$n = 1$: (low, high) of q")
+    qd_range = property(lambda self: self._first(self.ranges["qd"]), doc=r"$n = 1$: (low, high) of $\dot q$")
+    u_range = property(lambda self: self._first(self.ranges["u"]), doc="$n = 1$: (low, high) of u, or None")
+    actuator = property(lambda self: self._first(self.actuator_limits), doc="$n = 1$: (u_min, u_max)")
 
     def with_scalars(self, **exprs: sympy.Expr) -> PlantSpec:
         """A copy of this one-coordinate spec with some of its expressions replaced.

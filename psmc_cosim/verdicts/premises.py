@@ -14,18 +14,18 @@ checks, from the Monitor's outputs:
   `analysis.bounds` ($B$ = ``sampled_bound(h, k, lam, W)``, $W$ = ``step_perturbation(...)`` from the
   Monitor's sup_gd, sup_g, sup_acc, sup_slip, sup_qdd, and $\hat b = \sup \lvert \hat b \rvert$ over the box
   [min_q, max_q] x [min_qd, max_qd] the run visited), as the report's s_bound_rows; when it
-  fails, a second run with the Monitor's s_limit = B gives the first time $\lvert s \rvert > B$ (s_exit_time);
+  fails, a second run with the Monitor's ``s_limit`` = $B$ gives the first time $\lvert s \rvert > B$ (s_exit_time);
 * ``no_divergence``: $\lvert q \rvert \le$ q_limit (ten widths of operating_range.q past its farther end,
   `divergence_limit`) held and no FMU failed.
 
 Per coordinate: each premise holds when it holds for every coordinate i, read from the
 Monitor's per-coordinate outputs ``<metric>[i]`` (n-DOF contract section 4; plain ``<metric>``
-for n = 1, `gains.element_name`): $q_i$, $\dot q_i$, $u_i$ within operating_range row i, and
+for $n = 1$, `gains.element_name`): $q_i$, $\dot q_i$, $u_i$ within operating_range row i, and
 $\sup \lvert s_i \rvert \le B_i$, the sampled bound of coordinate i from its own Monitor numbers, gains
 ($c_{1,i}, k_i, \lambda_i, P_i, D_i$) and $\hat b_i = \sup \sum_j \lvert \hat B_{ij} \rvert$ over the visited box
-(n = 1: $\sup \lvert \hat b \rvert$). A failed premise names the
+($n = 1$: $\sup \lvert \hat b \rvert$). A failed premise names the
 coordinates that failed and, in ``at``, the earliest time; ``coordinates`` has each one's row.
-For n = 1 every text and number is the scalar one.
+For $n = 1$ every text and number is the scalar one.
 
 `verify` (for ``psmc check --plant`` and ``psmc tune``) returns one `PlantCheck` per premise, in PREMISES
 order: ``holds`` True / False / None (not measured: e.g. no operating_range.u, or a run that stopped
@@ -144,7 +144,7 @@ def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=No
 def verify(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], step: float, horizon: float,
            fmu_dir: str | Path | None = None) -> list[PlantCheck]:
     r"""The premise checks (PREMISES order) on one run of the spec's reference loop; when $\sup \lvert s \rvert$
-    exceeds $B$, a second run with the Monitor's s_limit = B finds the first time it did.
+    exceeds $B$, a second run with the Monitor's ``s_limit`` = $B$ finds the first time it did.
 
     Args:
         spec: the plant spec (`plants.load.load`).
@@ -374,8 +374,8 @@ def verdicts(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], st
         spec: the plant spec (`plants.load.load`).
         names: the spec's component names (`plants.generate.register`).
         gains: PSMC parameter values by name (`gains.effective_gains` fills in the rest).
-        step: the communication step $h$ [s], > 0.
-        horizon: the horizon $T$ [s], > 0: the conditions' t range $[0, T]$ and the run's length.
+        step: the communication step $h$ [s], $> 0$.
+        horizon: the horizon $T$ [s], $> 0$: the conditions' t range $[0, T]$ and the run's length.
         fmu_dir: the folder the FMUs are built into (None: the default build folder).
         run: whether to run the loop and verify the premises (False: every premise not verified).
         budget: seconds for `proved.prove_all` to prove the conditions (None: sampled by `plant_conditions.evaluate_all`).
