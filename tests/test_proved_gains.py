@@ -9,7 +9,6 @@ import re
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from psmc_cosim.cli import main
 from psmc_cosim.design.tube_bounds import scaled
