@@ -44,34 +44,9 @@ A payload range (the last body's α up to 1 + m + P/m_last) is handled by the sa
 sound, with ρ = r/α_c larger (0.33 for arm3 with 0.6 kg, about 0.75 for 1 kg on the UR5's 0.19 kg wrist), so the
 remainder is large (on arm3 the point enclosures 2.1x the sampled W, against 1.03x without the payload).
 
-Measured (`benchmarks/bench_scales.py`: the UR5 at h = 1 ms, model masses 1.2x, ±10 %; bound/k of the six joints
-after the CPU budget, the witnessed estimate/k in brackets of the worst joint):
-| slice | budget s | mode | bound/k per joint | estimate/k per joint |
-|---|---|---|---|---|
-| 16/64 | 10 | split | 0.339 1.149 1.344 0.937 0.419 1.255 | 0.108 0.535 0.602 0.588 0.128 0.537 |
-| 16/64 | 10 | expand | 0.244 0.728 0.767 0.702 0.282 0.658 | 0.155 0.551 0.564 0.556 0.116 0.480 |
-| 16/64 | 10 | nominal | 0.125 0.376 0.388 0.373 0.106 0.331 | 0.121 0.367 0.377 0.368 0.094 0.326 |
-| 16/64 | 30 | split | 0.328 1.093 1.282 0.911 0.389 1.213 | 0.171 0.538 0.602 0.588 0.128 0.537 |
-| 16/64 | 30 | expand | 0.233 0.655 0.687 0.647 0.227 0.598 | 0.174 0.551 0.564 0.556 0.116 0.480 |
-| 16/64 | 30 | nominal | 0.125 0.374 0.385 0.373 0.102 0.331 | 0.122 0.367 0.377 0.368 0.095 0.326 |
-| 40/64 | 10 | split | 0.716 1.388 1.546 0.990 0.707 1.339 | 0.374 0.566 0.479 0.529 0.196 0.544 |
-| 40/64 | 10 | expand | 0.568 0.801 0.690 0.666 0.448 0.704 | 0.375 0.586 0.472 0.507 0.177 0.495 |
-| 40/64 | 10 | nominal | 0.269 0.404 0.333 0.343 0.159 0.339 | 0.258 0.393 0.316 0.337 0.138 0.331 |
-| 40/64 | 30 | split | 0.659 1.240 1.353 0.924 0.630 1.266 | 0.379 0.573 0.481 0.529 0.202 0.544 |
-| 40/64 | 30 | expand | 0.491 0.713 0.589 0.602 0.333 0.645 | 0.375 0.586 0.472 0.507 0.177 0.495 |
-| 40/64 | 30 | nominal | 0.266 0.401 0.327 0.343 0.152 0.337 | 0.259 0.393 0.316 0.337 0.138 0.331 |
-| whole | 60 | split | 239 213 276 110 364 132 | 0.658 0.673 0.755 0.756 0.610 0.757 |
-| whole | 60 | expand | 176 146 180 81 283 226 | 0.693 0.704 0.722 0.729 0.681 0.715 |
-| whole | 60 | nominal | 7.01 5.72 7.22 3.20 10.5 3.54 | 0.473 0.477 0.483 0.481 0.465 0.482 |
-k = (211, 951, 2015, 4377, 259, 2812), the spec's. After 30 s the expansion's bound is 1.1-1.8x the best estimate
-of either mode on the slices (split: 1.5-3.0x; joint 5 the widest in both) and 1.7-2.2x the nominal plant's bound
-(split: 2.4-4.1x); after 10 s it is below split's after 30 s on every joint of both slices.
-Its estimates are rigorous lower bounds of the sup over α (the affine part's worst δ minus the remainders), a little
-below split's, which are exact at α's corners (slice 16, joint 3: 0.564 vs 0.602). "whole" is `proved_reaching`'s box
-(the spec's whole operating range, the same `reaching_bounds`): both far above the nominal plant's bound there,
-the expansion 1.3-1.5x below split on five joints, above it on joint 6 (226 vs 132; an earlier revision, without the
-per-pair second order, measured 109 there: the shares of the one budget per joint vary run to run). CPU ms per box
-(UR5 slice 16, 64 boxes of 1/16 of it per axis): expand 7.3, split 3.7 (which also splits the six α axes).
+Measured by `benchmarks/bench_scales.py` (its docstring holds the table): on two slices of the UR5's tube
+(h = 1 ms, model masses 1.2x, ±10 %), after 30 s CPU the expansion's bound is 1.1-1.8x the best estimate, the
+split scale factors' 1.5-3.0x; it costs 7.3 ms a box against 3.7 ms.
 """
 from __future__ import annotations
 
