@@ -44,6 +44,7 @@ from bench_ur5 import MASSES, timed  # noqa: E402
 
 from psmc_cosim.plants.load import load  # noqa: E402
 from psmc_cosim.verdicts import robot_enclosures  # noqa: E402
+from psmc_cosim.verdicts import robot_sets  # noqa: E402
 
 
 def spec_and_gains(folder):
@@ -66,7 +67,7 @@ def sampled_floor(spec, c2, D, k, lo, hi, rng, points=8):
     best = np.zeros(len(lo))
     for _ in range(points):
         x = lo + rng.uniform(size=lo.shape) * (hi - lo)
-        best = np.maximum(best, ratio(robot_enclosures.build(spec)[0], c2, D, k, x, x, "lo"))
+        best = np.maximum(best, ratio(robot_sets.build(spec)[0], c2, D, k, x, x, "lo"))
     return best
 
 
@@ -134,7 +135,7 @@ def table(spec, c2, k, D, args):
           "| min second-order bound / sampled value |")
     print("|---|---|---|---|---|---|")
     for frac in (1.0 / float(x) for x in args.fractions.split(",")):
-        enc, _ = robot_enclosures.build(spec)
+        enc, _ = robot_sets.build(spec)
         assert enc.box.scales, "the spec states no uncertainty"
         lo, hi = boxes(enc.box, frac, args.boxes, rng)
         mid = 0.5 * lo + 0.5 * hi
@@ -143,7 +144,7 @@ def table(spec, c2, k, D, args):
         row = [f"1/{round(1 / frac)}"]
         times = []
         for order in ("affine", "quadratic"):
-            enc, _ = robot_enclosures.build(spec)
+            enc, _ = robot_sets.build(spec)
             enc.order = 1 if order == "affine" else 2
             start = time.process_time()
             up = ratio(enc, c2, D, k, lo, hi)

@@ -6,7 +6,7 @@
 The spec is the default import of example-robot-data's UR5 at h = 1 ms with the model's masses 1.2x (``bench_ur5.py``'s
 import; made in a temporary folder unless ``--spec`` names one), its stated uncertainty ±10 % on every body. For each
 time slice j of 64 of the reference (its states at 9 times, q ± 0.01 rad, q̇ ± 0.05 rad/s, u the model's torque ± the
-spec's own u margin), and each budget (CPU s shared by the 6 joints, `robot_enclosures.reaching_bounds`), it prints the
+spec's own u margin), and each budget (CPU s shared by the 6 joints, `robot_sets.reaching_bounds`), it prints the
 proved bound and the witnessed estimate of W_i over k_i (the spec's k) for: ``split`` (α coordinates of the box,
 `robot_enclosures.SCALES = "split"`), ``expand`` (`robot_scales`) and ``nominal`` (the nominal plant alone: the floor
 either can reach). ``--whole S``: the same over the spec's whole operating range (`proved_reaching`'s box) with S s.
@@ -56,6 +56,7 @@ from psmc_cosim.design import tube_bounds  # noqa: E402
 from psmc_cosim.plants import tube  # noqa: E402
 from psmc_cosim.plants.load import load  # noqa: E402
 from psmc_cosim.verdicts import robot_enclosures as renc  # noqa: E402
+from psmc_cosim.verdicts import robot_sets  # noqa: E402
 from psmc_cosim.verdicts.robot_uncertainty import NOMINAL, stated_uncertainty  # noqa: E402
 
 SLICES = 64
@@ -97,8 +98,8 @@ def run(spec, boxes, mode, budget):
     renc.SCALES = "expand" if mode == "expand" else "split"
     unc = NOMINAL if mode == "nominal" else stated_uncertainty(spec)
     start = time.process_time()
-    enc = renc.from_models(robot.robot, robot.robot_model, boxes["q"], boxes["qd"], boxes["u"], unc, spec)
-    bounds = renc.reaching_bounds(enc, c2, D, budget)
+    enc = robot_sets.from_models(robot.robot, robot.robot_model, boxes["q"], boxes["qd"], boxes["u"], unc, spec)
+    bounds = robot_sets.reaching_bounds(enc, c2, D, budget)
     seconds = time.process_time() - start
     return np.array([b.bound for b in bounds]) / k, np.array([b.estimate for b in bounds]) / k, seconds
 

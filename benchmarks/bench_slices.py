@@ -44,7 +44,8 @@ from psmc_cosim.design import tube_bounds  # noqa: E402
 from psmc_cosim.plants import tube  # noqa: E402
 from psmc_cosim.plants.load import load  # noqa: E402
 from psmc_cosim.plants.slices import Slices  # noqa: E402
-from psmc_cosim.verdicts import proved, robot_enclosures as renc  # noqa: E402
+from psmc_cosim.verdicts import proved  # noqa: E402
+from psmc_cosim.verdicts import robot_sets  # noqa: E402
 from psmc_cosim.verdicts.robot_uncertainty import NOMINAL, stated_uncertainty  # noqa: E402
 
 POINTS = 9   # reference times per slice
@@ -83,7 +84,7 @@ def prove(spec, slices, uncertainty, budget, reaching=True):
     """{condition: (status, bound, CPU s)} of M ≻ 0, M̂ ≻ 0, cond(M̂), reaching (unless not ``reaching``) over the
     slices (None: the range)."""
     robot, g = spec.dynamics, spec.gains
-    enc = renc.from_models(robot.robot, robot.robot_model, spec.ranges["q"], spec.ranges["qd"], spec.ranges["u"],
+    enc = robot_sets.from_models(robot.robot, robot.robot_model, spec.ranges["q"], spec.ranges["qd"], spec.ranges["u"],
                            uncertainty, spec, slices=slices)
     c2, k, D = (np.asarray(g[key], float) for key in ("c2", "k", "D"))
     out = {}

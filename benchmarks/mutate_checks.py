@@ -56,6 +56,7 @@ MODULES = {
     "psmc_cosim/intervals/arith.py": (None, INTERVAL_TESTS),
     "psmc_cosim/intervals/definite.py": (None, ["tests/test_intervals_cases.py", "tests/test_intervals_bnb.py"]),
     "psmc_cosim/intervals/bnb.py": (None, ["tests/test_intervals_cases.py", "tests/test_intervals_bnb.py"]),
+    "psmc_cosim/intervals/bound.py": (None, ["tests/test_intervals_cases.py", "tests/test_intervals_bnb.py"]),
 }
 ROUNDING = {"down", "up"}    # intervals.arith's outward rounding: a call of either is removed
 BOUNDARY = {"<": "<=", "<=": "<", ">": ">=", ">=": ">"}

@@ -11,7 +11,8 @@ import numpy as np
 
 from psmc_cosim.design import tube_bounds
 from psmc_cosim.robots import urdf
-from psmc_cosim.verdicts import affine, quadratic, robot_enclosures as renc
+from psmc_cosim.verdicts import affine, quadratic
+from psmc_cosim.verdicts import robot_sets
 from psmc_cosim.verdicts.robot_uncertainty import Uncertainty
 
 ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
@@ -100,7 +101,7 @@ def test_order_two_holds_w_on_arm3_and_narrows_it():
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
     u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
     c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
-    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
+    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
     rng = np.random.default_rng(5)
     span = enc.box.hi - enc.box.lo
     lo = enc.box.lo + rng.random((8, 9)) * 0.75 * span

@@ -12,7 +12,8 @@ import pytest
 
 from psmc_cosim.design import tube_bounds
 from psmc_cosim.robots import urdf
-from psmc_cosim.verdicts import affine, proved, robot_enclosures as renc
+from psmc_cosim.verdicts import affine, proved
+from psmc_cosim.verdicts import robot_sets
 from psmc_cosim.verdicts.robot_uncertainty import Uncertainty
 
 ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
@@ -60,7 +61,7 @@ def test_enclosures_hold_pinocchio(arm3):
     plant, estimate = arm3
     rng = np.random.default_rng(5)
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
-    enc = renc.from_models(plant, estimate, q_box, qd_box, None, Uncertainty(mass=0.1), split=True)
+    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, None, Uncertainty(mass=0.1), split=True)
     for _ in range(6):
         x = np.concatenate([rng.uniform(*q_box.T), rng.uniform(*qd_box.T), rng.uniform(0.9, 1.1, 3)])
         width = np.concatenate([np.full(6, 0.02), np.full(3, 0.01)])
@@ -133,8 +134,8 @@ def test_one_link_reaching_bound_holds_the_hand_worked_supremum(tmp_path):
                for c in (np.cos(0.5), 1.0)]
     true = max(corners)
     for split in (False, True):      # α affine symbols over the set, or box coordinates (the default)
-        enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1), split=split)
-        (bound,) = renc.reaching_bounds(enc, [c2], [D], budget=4.0, rtol=1e-3)
+        enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1), split=split)
+        (bound,) = robot_sets.reaching_bounds(enc, [c2], [D], budget=4.0, rtol=1e-3)
         assert bound.estimate <= true * (1 + 1e-9) and true * (1 - 1e-12) <= bound.bound <= true * 1.01
         # the estimate: exact at a corner α with split, within α's second-order remainder without
         assert bound.estimate >= true * (0.99 if split else 0.9)
@@ -153,7 +154,7 @@ def test_a_sampled_supremum_below_the_true_one_is_not_proved(arm3):
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0], [-1.0, 1.0], [-0.3, 0.3]])
     u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
     c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
-    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty())
+    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty())
     w = enc.reaching_terms(c2, D)[3]
     rng = np.random.default_rng(1)
     pts = enc.box.lo + rng.random((2000, 6)) * (enc.box.hi - enc.box.lo)
@@ -204,7 +205,7 @@ def test_the_stated_uncertainty_and_definiteness_for_every_plant(arm3, tmp_path)
     with pytest.raises(UncertaintyLineError, match="s.toml.*mass in \\[0, 1\\)"):
         stated_uncertainty(SimpleNamespace(path=spec))
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
-    enc = renc.from_models(plant, estimate, q_box, qd_box, None, found)
+    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, None, found)
     sign, model = proved.sign(enc, proved.Budget(6.0, 2))
     assert sign.status == "proved" and model.status == "proved", sign.detail
     assert proved.conditioning(enc, proved.Budget(3.0, 1)).status == "proved"
@@ -222,7 +223,7 @@ def test_the_enclosure_over_the_set_holds_its_members_and_shrinks_when_alpha_is_
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
     u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
     c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
-    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
+    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
     assert enc.box.names[6:] == ("s1", "s2", "s3") and np.allclose(enc.box.lo[6:], 0.9) and np.allclose(enc.box.hi[6:], 1.1)
     w = enc.reaching_terms(c2, D)[3]
     rng = np.random.default_rng(3)
@@ -318,7 +319,7 @@ def test_the_one_program_error_holds_w_and_is_narrower_than_the_difference_of_th
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
     u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
     c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
-    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
+    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
     assert enc.mismatch
     w = enc.reaching_terms(c2, D)[3]
     rng = np.random.default_rng(4)
@@ -347,7 +348,7 @@ def test_chains_of_different_kinematics_keep_the_difference_of_their_enclosures(
     assert robot_mismatch.same_kinematics(plant, estimate)
     tilted = urdf.load(ARM3, gravity=[0.0, 1.0, -9.8])
     assert not robot_mismatch.same_kinematics(plant, tilted)
-    enc = renc.from_models(plant, tilted, np.array([[-0.3, 0.3]] * 3), np.array([[-1.0, 1.0]] * 3), None)
+    enc = robot_sets.from_models(plant, tilted, np.array([[-0.3, 0.3]] * 3), np.array([[-1.0, 1.0]] * 3), None)
     assert not enc.mismatch
 
 

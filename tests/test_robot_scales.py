@@ -13,6 +13,7 @@ from psmc_cosim.design import tube_bounds
 from psmc_cosim.intervals import Interval
 from psmc_cosim.robots import urdf
 from psmc_cosim.verdicts import proved, robot_enclosures as renc, robot_scales
+from psmc_cosim.verdicts import robot_sets
 from psmc_cosim.verdicts.robot_uncertainty import Uncertainty
 
 ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
@@ -126,7 +127,7 @@ def test_the_enclosure_of_w_holds_dense_samples_on_arm3(arm3, expand, payload):
     u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
     c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
     unc = Uncertainty(mass=0.1, payload=payload)
-    enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, unc)
+    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, unc)
     assert enc.box.names == ("q1", "q2", "q3", "qd1", "qd2", "qd3") and enc.expansion is not None
     lo, hi = enc.scales
     assert (hi[2] > 1.2) == (payload > 0)
@@ -156,8 +157,8 @@ def test_expand_bounds_at_most_split_at_equal_budget(arm3, monkeypatch):
     out = {}
     for mode in ("split", "expand"):
         monkeypatch.setattr(renc, "SCALES", mode)
-        enc = renc.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
-        out[mode] = renc.reaching_bounds(enc, c2, D, 6.0)
+        enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
+        out[mode] = robot_sets.reaching_bounds(enc, c2, D, 6.0)
     for s, e in zip(out["split"], out["expand"]):
         assert e.estimate <= e.bound <= s.bound and s.estimate <= e.bound
 
@@ -189,8 +190,8 @@ def test_one_link_through_the_reaching_check(tmp_path, expand):
     a = c2 - D / big_hat
     k = g * length * (mass / big - 1.25 * mass / big_hat)
     true = max(abs(a * ((1 / (s * big) - 1 / big_hat) * u + k * c)) for s in (0.9, 1.1) for u in u_box[0] for c in (np.cos(0.5), 1.0))
-    enc = renc.from_models(*files, q_box, qd_box, u_box, Uncertainty(mass=0.1))
-    (bound,) = renc.reaching_bounds(enc, [c2], [D], budget=4.0, rtol=1e-4)
+    enc = robot_sets.from_models(*files, q_box, qd_box, u_box, Uncertainty(mass=0.1))
+    (bound,) = robot_sets.reaching_bounds(enc, [c2], [D], budget=4.0, rtol=1e-4)
     slack = abs(a) * 9.0 / big * 0.1 ** 2 / 0.9
     assert bound.estimate <= true * (1 + 1e-9) and true <= bound.bound <= true + 2 * slack
     assert bound.estimate >= true * 0.9            # the affine part's worst δ minus the remainder (7 % below here)

@@ -14,7 +14,8 @@ from psmc_cosim.design import tube_bounds
 from psmc_cosim.intervals.arith import Interval
 from psmc_cosim.plants.slices import Slices
 from psmc_cosim.robots import urdf
-from psmc_cosim.verdicts import proved, robot_enclosures as renc
+from psmc_cosim.verdicts import proved
+from psmc_cosim.verdicts import robot_sets
 from psmc_cosim.verdicts.robot_uncertainty import Uncertainty
 
 ARM3 = Path(__file__).parent / "robots" / "arm3.urdf"
@@ -116,8 +117,8 @@ def test_each_slice_is_bounded_at_its_own_u_box(arm3):
     plant, estimate = arm3
     c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
     s = _slices()
-    enc = renc.from_models(plant, estimate, None, None, None, Uncertainty(), slices=s)
-    bounds = renc.reaching_bounds(enc, c2, D, budget=12.0, rtol=0.01)
+    enc = robot_sets.from_models(plant, estimate, None, None, None, Uncertainty(), slices=s)
+    bounds = robot_sets.reaching_bounds(enc, c2, D, budget=12.0, rtol=0.01)
     rng = np.random.default_rng(2)
     dense, at_hull = np.zeros(3), np.zeros(3)
     hull = np.stack([s.u[:, :, 0].min(axis=0), s.u[:, :, 1].max(axis=0)], axis=-1)
@@ -147,14 +148,14 @@ def test_the_conditions_over_slices(arm3):
     plant, estimate = arm3
     c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
     s = _slices()
-    enc = renc.from_models(plant, estimate, None, None, None, Uncertainty(mass=0.1), slices=s)
+    enc = robot_sets.from_models(plant, estimate, None, None, None, Uncertainty(mass=0.1), slices=s)
     assert enc.box.names[-1] == "slice" and enc.box.starts[0].shape == (2, 10)
     sign, _ = proved.sign(enc, proved.Budget(6.0, 2))
     assert sign.status == "proved" and "in slice" in sign.detail
     assert proved.conditioning(enc, proved.Budget(4.0, 1)).status == "proved"
     ok = proved.reaching(enc, proved.Budget(10.0, 1), c2, np.full(3, 1e4), D)
     assert ok.status == "proved", ok.detail
-    need = np.array([b.estimate for b in renc.reaching_bounds(enc, c2, D, budget=6.0)])
+    need = np.array([b.estimate for b in robot_sets.reaching_bounds(enc, c2, D, budget=6.0)])
     i = int(np.argmax(need))
     k = np.full(3, 1e4)
     k[i] = 0.9 * need[i]

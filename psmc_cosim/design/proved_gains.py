@@ -11,7 +11,7 @@ point), with the same sampled need (``inputs.reaching``); a (σ, γ) where that 
 the effort limits is skipped (`floor_gains`). `prove_gains` then takes one proved pass at that u box:
 $W_i^{\mathrm{proved}}$, a rigorous upper bound of $\sup \lvert ((C_2 + J_2) d)_i \rvert$ over the tube's q and
 $\dot q$ boxes, that u box and every plant of the stated uncertainty
-(`verdicts.robot_enclosures.proved_reaching_on`, branch and bound within ``budget`` seconds), and per coordinate
+(`verdicts.robot_sets.proved_reaching_on`, branch and bound within ``budget`` seconds), and per coordinate
 
 - $k_i = K_{\mathrm{MARGIN}} \max(W_i^{\mathrm{proved}}, W_i^{\mathrm{sampled}})$ where the proof gave a finite bound
   within LOOSE times the sample,
@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..verdicts.robot_enclosures import proved_reaching_on
+from ..verdicts.robot_sets import proved_reaching_on
 from ..verdicts.robot_uncertainty import Uncertainty as ProvedUncertainty
 from .gain_rule import BANDWIDTHS, K_MARGIN, swing, switching_gains
 from .spec_writer import FIXED_POINT, SETTLED, choose_gains, torque_fits, u_tube

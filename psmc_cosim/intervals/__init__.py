@@ -24,7 +24,8 @@ given as an Interval (not split: enclosed, more loosely, as one interval).
 """
 from . import jets, splits, taylor
 from .arith import Interval, absolute, box, maximum, minimum, sign, sqrt, stack
-from .bnb import Bound, Verdict, clock, maximize, minimize
+from .bnb import clock, maximize, minimize
+from .bound import Bound, Verdict
 from .definite import (condition_upper, largest_eigenvalue_upper, least_eigenvalue_lower, least_eigenvalue_upper,
                        positive_stable_lower)
 from .elementary import atan, cos, exp, log, power, sin, tanh

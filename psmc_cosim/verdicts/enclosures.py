@@ -14,7 +14,7 @@ when an expression depends on it) and u in operating_range.u:
 
 General-form quantities are single sympy expressions (`intervals.IntervalFunction`: natural ∩
 mean-value form); the manipulator form's inverses are adj(M)/det(M) (n <= 4) or interval inverses, and the products interval matrices.
-A robot spec (kind "urdf") has no sympy forms: `build` returns `robot_enclosures.build`'s enclosures
+A robot spec (kind "urdf") has no sympy forms: `build` returns `robot_sets.build`'s enclosures
 of its chains' recordings (the same interface, kind "manipulator").
 """
 from __future__ import annotations
@@ -29,7 +29,7 @@ from ..intervals.bnb import OVERSHOOT_WIDTH
 from ..plants.spec import T
 from ..plants.naming import elements
 from ..plants.symbols import state_symbols
-from . import robot_enclosures
+from . import robot_sets
 
 ADJUGATE_LIMIT = 4   # n up to which M⁻¹ is enclosed as adj(M)/det(M) (see Enclosures.inverse)
 TAYLOR_OVERSHOOT_WIDTH = 0.25   # Enclosures.overshoot_width with the Taylor form
@@ -239,7 +239,7 @@ def build(spec, horizon):
         return None, "no interval enclosure: the spec gives its numeric functions only, no sympy forms"
     plant, model = forms["plant"], forms["model"]
     if plant.kind == "urdf" and hasattr(spec.dynamics, "robot"):
-        return robot_enclosures.build(spec, horizon)
+        return robot_sets.build(spec, horizon)
     if plant.kind not in ("general", "manipulator") or model.kind != plant.kind:
         return None, (f"no interval enclosure of a {plant.kind} spec's dynamics (a robot's chains are not sympy "
                       "expressions here)")

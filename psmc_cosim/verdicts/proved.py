@@ -31,7 +31,7 @@ The conditions:
 * sampling: h <= D_i/P_i (exact arithmetic on the gains).
 
 Over slices (``prove_all(..., slices=)``, `plants.slices.Slices`): a robot spec's conditions are proved over
-the union of the slices' boxes, each at its own u box (`robot_enclosures.build`; the branch and bound starts
+the union of the slices' boxes, each at its own u box (`robot_sets.build`; the branch and bound starts
 from the m boxes), every witness in one slice, and each detail ends "[over m slices of the tube]". A spec
 of sympy forms is still proved over its operating range (its detail says so).
 
@@ -48,7 +48,7 @@ from .. import intervals as iv
 from . import plant_conditions as sampled
 from ..intervals.bnb import OVERSHOOT_WIDTH
 from ..plants.symbols import label
-from . import robot_enclosures
+from . import robot_sets
 from .enclosures import build
 from ..plants.symbols import element
 from .plant_conditions import COND_LIMIT, HORIZON, PlantCheck, keys, name, quantity
@@ -284,7 +284,7 @@ def _encode(spec, horizon, slices):
         return (*build(spec, horizon), "")
     forms = getattr(spec, "forms", None)
     if forms is not None and forms["plant"].kind == "urdf" and hasattr(spec.dynamics, "robot"):
-        return (*robot_enclosures.build(spec, horizon, slices=slices), f" [over {slices.count} slices of the tube]")
+        return (*robot_sets.build(spec, horizon, slices=slices), f" [over {slices.count} slices of the tube]")
     return (*build(spec, horizon), " [over the operating range: the proofs over slices are for robot specs]")
 
 
