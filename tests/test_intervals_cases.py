@@ -210,7 +210,7 @@ def test_an_axis_collapsed_to_a_point_is_not_split():
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(lo=[], hi=[]), "at least one coordinate"),
-    (dict(lo=[[0.0]], hi=[[1.0]]), "1-D arrays"),
+    (dict(lo=[[[0.0]]], hi=[[[1.0]]]), r"arrays \(d,\) or \(m, d\)"),      # (m, d) is several start boxes
     (dict(batch=True), "batch must be an integer >= 1"),
     (dict(samples=2.5), "samples must be an integer >= 1"),
 ])
