@@ -232,14 +232,15 @@ def _has_t(*matrices):
     return any(m is not None and any(sympy.sympify(e).has(T) for e in m) for m in matrices)
 
 
-def build(spec, horizon):
-    """(Enclosures, None) for a spec with sympy forms, or (None, the reason) for one without."""
+def build(spec, horizon, slices=None):
+    """(Enclosures, None) for a spec with sympy forms, or (None, the reason) for one without; a robot spec's
+    over the union of ``slices``' boxes when given (`robot_sets.build`; the sympy forms ignore them)."""
     forms = getattr(spec, "forms", None)
     if forms is None:
         return None, "no interval enclosure: the spec gives its numeric functions only, no sympy forms"
     plant, model = forms["plant"], forms["model"]
     if plant.kind == "urdf" and hasattr(spec.dynamics, "robot"):
-        return robot_sets.build(spec, horizon)
+        return robot_sets.build(spec, horizon, slices=slices)
     if plant.kind not in ("general", "manipulator") or model.kind != plant.kind:
         return None, (f"no interval enclosure of a {plant.kind} spec's dynamics (a robot's chains are not sympy "
                       "expressions here)")

@@ -48,7 +48,6 @@ from .. import intervals as iv
 from . import plant_conditions as sampled
 from ..intervals.bnb import OVERSHOOT_WIDTH
 from ..plants.symbols import label
-from . import robot_sets
 from .enclosures import build
 from ..plants.symbols import element
 from .plant_conditions import COND_LIMIT, HORIZON, PlantCheck, keys, name, quantity
@@ -280,12 +279,12 @@ def unproved(check, reason):
 def _encode(spec, horizon, slices):
     """`enclosures.build`, or a robot spec's enclosures over the union of ``slices``' boxes (the text to add to its
     conditions); a spec of sympy forms is proved over its operating range with any slices (the text says so)."""
+    enc, reason = build(spec, horizon, slices)
     if slices is None:
-        return (*build(spec, horizon), "")
-    forms = getattr(spec, "forms", None)
-    if forms is not None and forms["plant"].kind == "urdf" and hasattr(spec.dynamics, "robot"):
-        return (*robot_sets.build(spec, horizon, slices=slices), f" [over {slices.count} slices of the tube]")
-    return (*build(spec, horizon), " [over the operating range: the proofs over slices are for robot specs]")
+        return enc, reason, ""
+    if enc is not None and getattr(enc.box, "starts", None) is not None:      # a robot's box over the slices
+        return enc, reason, f" [over {slices.count} slices of the tube]"
+    return enc, reason, " [over the operating range: the proofs over slices are for robot specs]"
 
 
 def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET, slices=None):
