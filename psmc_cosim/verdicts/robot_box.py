@@ -113,12 +113,18 @@ def per_u_box(corners, p, q, u, dx):
     per distinct u box, the same floats as a call over those boxes alone; u (n, 2): one call, every box at it."""
     if u.ndim == 2:
         return corners(p, q, u, dx, at_centres=True)
-    keys, inverse = np.unique(u.reshape(len(u), -1), axis=0, return_inverse=True)
-    inverse = np.asarray(inverse).reshape(-1)
     out = [np.empty(p.c.shape) for _ in range(4)]
-    for g in range(len(keys)):
-        rows = np.flatnonzero(inverse == g)
-        box_w, centre_w = corners(p[rows], q[rows], u[rows[0]], dx, at_centres=True)
+    for rows, one in u_groups(u):
+        box_w, centre_w = corners(p[rows], q[rows], one, dx, at_centres=True)
         for x, v in zip(out, (box_w.lo, box_w.hi, centre_w.lo, centre_w.hi)):
             x[rows] = v
     return iv.Interval(out[0], out[1]), iv.Interval(out[2], out[3])
+
+
+def u_groups(u):
+    """[(rows, u box (n, 2))]: the indices of K boxes grouped by their distinct u box (``u`` (K, n, 2)), in the
+    order of `numpy.unique`."""
+    keys, inverse = np.unique(u.reshape(len(u), -1), axis=0, return_inverse=True)
+    inverse = np.asarray(inverse).reshape(-1)
+    groups = [np.flatnonzero(inverse == g) for g in range(len(keys))]
+    return [(rows, u[rows[0]]) for rows in groups]

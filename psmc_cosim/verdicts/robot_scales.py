@@ -58,7 +58,7 @@ from ..robots import recordings
 from ..robots.tape import replay
 from . import affine
 from .corners import corner_terms, vertices
-from .robot_box import RobotBox, as_form
+from .robot_box import RobotBox, as_form, u_groups
 
 U = affine.U
 CHUNK = 512          # boxes per call of `Expansion.enclose` (its corner arrays: K·2^n·n·(1 + m)·d floats)
@@ -237,13 +237,7 @@ class Expansion:
             groups = [(np.arange(len(lo)), lo, hi, u_c, None)]
         else:
             a, b, rows = box.rows(lo, hi)
-            keys, inverse = np.unique(rows.reshape(len(rows), -1), axis=0, return_inverse=True)
-            inverse = np.asarray(inverse).reshape(-1)
-            groups = []
-            for g in range(len(keys)):
-                idx = np.flatnonzero(inverse == g)
-                u = rows[idx[0]]
-                groups.append((idx, a[idx], b[idx], 0.5 * u[:, 0] + 0.5 * u[:, 1], u))
+            groups = [(idx, a[idx], b[idx], 0.5 * u[:, 0] + 0.5 * u[:, 1], u) for idx, u in u_groups(rows)]
         out = [np.empty((len(lo), self.enc.n)) for _ in range(4)]
         for idx, a, b, centre, u in groups:
             for j in range(0, len(idx), CHUNK):
