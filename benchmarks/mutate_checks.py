@@ -32,6 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TESTS = ["tests/test_verdicts.py", "tests/test_verdicts_ndof.py", "tests/test_verdicts_generic.py",
          "tests/test_premise_rows.py", "tests/test_proofs.py"]
 PROOF_TESTS = ["tests/test_proof_cases.py", "tests/test_proofs.py"]
+SLICE_TESTS = ["tests/test_slice_edges.py", "tests/test_slices.py", "tests/test_slice_proofs.py"]
 INTERVAL_TESTS = ["tests/test_intervals_cases.py", "tests/test_intervals.py"]
 # module: (the functions whose comparisons decide a verdict (None: every function of the module), its tests)
 MODULES = {
@@ -57,6 +58,10 @@ MODULES = {
     "psmc_cosim/intervals/definite.py": (None, ["tests/test_intervals_cases.py", "tests/test_intervals_bnb.py"]),
     "psmc_cosim/intervals/bnb.py": (None, ["tests/test_intervals_cases.py", "tests/test_intervals_bnb.py"]),
     "psmc_cosim/intervals/bound.py": (None, ["tests/test_intervals_cases.py", "tests/test_intervals_bnb.py"]),
+    # the tube cut in time: its slices, their boxes and the premise run's check of them
+    "psmc_cosim/plants/slices.py": (None, SLICE_TESTS),
+    "psmc_cosim/verdicts/slice_premises.py": (None, SLICE_TESTS),
+    "psmc_cosim/verdicts/robot_box.py": (None, SLICE_TESTS),
 }
 ROUNDING = {"down", "up"}    # intervals.arith's outward rounding: a call of either is removed
 BOUNDARY = {"<": "<=", "<=": "<", ">": ">=", ">=": ">"}
