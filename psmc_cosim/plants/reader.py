@@ -36,6 +36,8 @@ PER_COORDINATE = ("reference", "initial", "controller")
 
 class SpecReader(SpecFile):
     """Reads one spec's tables, raising SpecError(file: key: problem) at the first problem."""
+    SWITCHING = False
+    """Whether the spec kind supports ``[operating_range] switching`` (`switching_entry`): a robot's (`urdf_spec`)."""
 
     def spec_name(self, example: str) -> str:
         """The spec's ``name``: a capitalised identifier.
@@ -233,7 +235,8 @@ class SpecReader(SpecFile):
             SpecError: The table is missing or an entry refused.
         """
         table = self.table("operating_range", required=True)
-        self.only_keys(table, "operating_range", {"q", "qd", "u", "slices"})
+        self.only_keys(table, "operating_range", {"q", "qd", "u", "slices", "switching"})
+        self.switching_entry()
         out = {k: self.intervals(f"operating_range.{k}", table.get(k), n) for k in ("q", "qd")}
         out["u"] = None if table.get("u") is None else self.intervals("operating_range.u", table["u"], n)
         return out
@@ -255,6 +258,31 @@ class SpecReader(SpecFile):
         if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_SLICES:
             self.fail("operating_range.slices", f"must be a whole number in [1, {MAX_SLICES}] (the time slices of the "
                                                 f"reference's tube), got {value!r}")
+        return value
+
+    def switching_entry(self) -> bool:
+        r"""``[operating_range] switching``: whether the input set is $U_j + \hat M(q) Z$ (`plants.slices`), False when absent.
+
+        Returns:
+            The entry's value.
+
+        Raises:
+            SpecError: Not true or false, stated by a spec kind that does not support it (``SWITCHING``), or
+                true without ``slices`` (naming ``operating_range.switching``).
+        """
+        table = self.table("operating_range")
+        value = table.get("switching")
+        if value is None:
+            return False
+        if not isinstance(value, bool):
+            self.fail("operating_range.switching", f"must be true or false (u = the box of u plus the switching's step "
+                                                   f"M̂(q)·z, |z_j| <= h·k_j), got {value!r}")
+        if value and not self.SWITCHING:
+            self.fail("operating_range.switching", "is for robot specs ([plant] urdf): the proofs over u + M̂(q)·z are "
+                                                   "taken on a robot's chains; here write the step into operating_range.u")
+        if value and table.get("slices") is None:
+            self.fail("operating_range.switching", "needs slices = N: the premise run checks each sample against its "
+                                                   "slice's set")
         return value
 
     def check_slices(self, spec: PlantSpec) -> None:

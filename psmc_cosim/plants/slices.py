@@ -1,4 +1,4 @@
-"""The reference's tube cut in time: one box of (q, q̇, u) per slice of the window (issue 29).
+r"""The reference's tube cut in time: one box of (q, q̇, u) per slice of the window (issue 29).
 
 The box hull of `tube` holds every state the loop visits, but also every combination of the
 coordinates' extremes, which it never visits (on an arm whose joints follow one sine, the hull of
@@ -6,6 +6,11 @@ q is a cube where the tube is a thin curve along its diagonal). A verdict needs 
 the states the loop is in at each time, so the set may be the union of the slices' boxes: slice j
 holds the reference over t in [edges[j], edges[j + 1]] (times taken modulo ``window``), widened by
 the margins. The premise run verifies that the state at each time lies in the box of its slice.
+
+The switching set (``[operating_range] switching = true``, a robot spec's, with slices): the input set of
+slice j is not its u box U_j but $U_j + \hat M(q) Z$, $Z = \{\lvert z_l \rvert \le h k_l\}$ with the
+controller's step h and gains k: the switching terms move the torque by $\hat M(q)$ times a vector of at most
+$h k$ per joint, so U_j holds the smooth torque only (`robot_mass` gives $\hat M(q)$ at the run's samples).
 """
 from __future__ import annotations
 
@@ -175,6 +180,28 @@ def robot_inverse(model):
         out = replay(recordings.inverse_dynamics(model), replay_inputs(q=q, qd=qd, qdd=qdd), NUMPY_OPS)
         return np.stack([_full(out[f"tau[{i}]"], np.shape(q)[1]) for i in range(model.n)])
     return tau
+
+
+def robot_mass(model):
+    """M(q) of the chain ``model`` on (n, m) arrays -> (m, n, n): its mass matrix recording replayed on numpy arrays."""
+    from ..robots import recordings
+    from ..robots.tape import NUMPY_OPS, replay
+
+    def mass(q):
+        n, m = model.n, np.shape(q)[1]
+        names = [f"out->A[{a}]" for a in range(n * n)]
+        out = replay(recordings.plant_dynamics(model), replay_inputs(q=q, qd=np.zeros_like(np.asarray(q, float))),
+                     NUMPY_OPS, names)
+        return np.stack([_full(out[name], m) for name in names], axis=-1).reshape(m, n, n)
+    return mass
+
+
+def switching_mass(spec):
+    r"""$\hat M(q)$ on (n, m) arrays of a spec with ``[operating_range] switching`` (`robot_mass` of its model's
+    chain; module docstring), or None without the entry."""
+    if not getattr(spec, "switching", False):
+        return None
+    return robot_mass(spec.dynamics.robot_model)
 
 
 def model_inverse(spec):

@@ -177,6 +177,9 @@ class PlantSpec:
     slices: int | None = None
     """``[operating_range] slices``: the reference's tube cut into this many time slices, the operating
     set the union of their boxes (`slices.slices_of`), or None (the box alone)."""
+    switching: bool = False
+    r"""``[operating_range] switching``: the input set is each slice's u box plus $\hat M(q) Z$,
+    $Z = \{\lvert z_j \rvert \le h k_j\}$ (`slices.switching_steps`), not the u box alone."""
 
     @property
     def n(self) -> int:

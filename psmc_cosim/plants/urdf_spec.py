@@ -49,6 +49,7 @@ TOP = {"name", "description", "q", "units", "plant", "model", "operating_range",
 
 class UrdfReader(SpecReader):
     """Reads a spec in the URDF form; see the module docstring."""
+    SWITCHING = True
 
     def spec(self):
         self.only_keys(self.data, "", TOP)
@@ -78,7 +79,7 @@ class UrdfReader(SpecReader):
             dynamics=dynamics, ranges=ranges, actuator_limits=limits, units=units,
             gains=numeric_gains(per["controller"]), sample_time=sample_time,
             reference=as_written(per["reference"], n), initial=as_written(per["initial"], n),
-            controller=as_written(per["controller"], n), slices=self.slice_count())
+            controller=as_written(per["controller"], n), slices=self.slice_count(), switching=self.switching_entry())
         self.check_robot_on_range(spec)
         self.check_slices(spec)
         return spec

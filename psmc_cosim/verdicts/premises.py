@@ -118,7 +118,8 @@ def loop_system(spec: PlantSpec, names: dict[str, str], gains: dict[str, float],
     psmc = {v.name: system.get(f"controller.{v.name}") for v in load(names["PSMC"]).of("parameter")}
     nv = view(spec)
     box = {element_name(f"box_{x}_{side}", c, nv.n): float(r[c][i]) for x in ("q", "qd", "u")
-           if (r := nv.ranges[x]) is not None for c in range(nv.n) for i, side in enumerate(("low", "high"))}
+           if (r := nv.ranges[x]) is not None and not (x == "u" and getattr(spec, "switching", False))   # its set: slice_premises
+           for c in range(nv.n) for i, side in enumerate(("low", "high"))}
     limits = {element_name("q_limit", c, nv.n): divergence_limit(spec, c) for c in range(nv.n)}
     return with_monitor(system, box | limits | dict(monitor or {})), psmc
 
@@ -138,7 +139,8 @@ def run_premise_loop(spec, names, gains, step, horizon, fmu_dir=None, monitor=No
         raise ParameterError(f"step {step:g} s must be <= the horizon {horizon:g} s")
     system, psmc = loop_system(spec, names, gains, monitor)
     loop = runner.make_loop(system, horizon, step, (), NEEDED, fmu_dir)
-    return (runner.run(loop, 0, {}) if slices is None else slice_premises.traced_row(loop, slices)), psmc
+    return (runner.run(loop, 0, {}) if slices is None else
+            slice_premises.traced_row(loop, slices, slice_premises.switching_of(spec, psmc, step))), psmc
 
 
 def verify(spec: PlantSpec, names: dict[str, str], gains: dict[str, float], step: float, horizon: float,

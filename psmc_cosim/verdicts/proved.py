@@ -181,9 +181,10 @@ def conditioning(enc, budget, limit=COND_LIMIT):
     return _check(title, "conditioning", b, limit * limit, "cond₂(B̂ᵀB̂) = cond₂(B̂)²", box)
 
 
-def reaching(enc, budget, c2, k, D):
+def reaching(enc, budget, c2, k, D, step=None):
     """k_i > W_i = sup |((C2 + J2)·d)_i| for every i, as one branch and bound of max_i W_i/k_i < 1
-    (the enclosures of w are shared by the coordinates; see the module docstring)."""
+    (the enclosures of w are shared by the coordinates; see the module docstring). A robot spec with
+    ``[operating_range] switching`` takes u over U + M̂(q)·Z, |z_j| <= h·k_j, h = ``step`` (`switching_set`)."""
     box, n = enc.box, enc.n
     k = np.broadcast_to(np.asarray(k, float), (n,))
     title = name("reaching proved", n)
@@ -192,6 +193,9 @@ def reaching(enc, budget, c2, k, D):
                           "reaching", status="not proved")
     if not np.all(k > 0):
         return PlantCheck(title, False, 0.0, f"k = {k.min():g} is not > 0 (W >= 0)", "reaching", status="fails")
+    switching = bool(getattr(enc.spec, "switching", False)) and step is not None and hasattr(enc, "switching")
+    if hasattr(enc, "switching"):           # a robot's enclosures: the set of this check
+        enc.switching = float(step) * k if switching else None
     terms = enc.reaching_terms(c2, D)
     centre, radius = box.u.mean(axis=1), 0.5 * (box.u[:, 1] - box.u[:, 0])
     if terms[0] == "affine":
@@ -213,6 +217,8 @@ def reaching(enc, budget, c2, k, D):
     check = _check(title, "reaching", b, 1.0, quantity("reaching proved", n), box, u_at)
     method = ("one supremum, u taken exactly (affine in u)" if terms[0] == "affine" else
               "one supremum, u branched on (J2 depends on u)") + (", p and Q in the Taylor form" if split == "excess" else "")
+    if switching:
+        method += f", u over U + M̂(q)·Z, |z_j| <= h·k_j (h = {float(step):g} s; the u printed is U's corner)"
     at = np.atleast_1d(w(b.witness[None], b.witness[None]).lo[0])
     values = ", ".join(f"{x:.6g}" for x in at)
     bound = ", ".join(f"{b.bound * x:.6g}" for x in k)
@@ -318,7 +324,7 @@ def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET
     first, model = sign(enc, share)
     model = model if enc.kind == "manipulator" else b_hat(enc, share)
     checks = {"sign": lambda: first, "b_hat": lambda: model, "dfhat1_dx4": lambda: invertible(model, D, enc.kind),
-              "conditioning": lambda: conditioning(enc, share), "reaching": lambda: reaching(enc, share, c2, k, D),
+              "conditioning": lambda: conditioning(enc, share), "reaching": lambda: reaching(enc, share, c2, k, D, step),
               "sampling": lambda: sampling(step, P, D)}
     return [replace(c, detail=c.detail + over) if over and key != "sampling" else c
             for key, c in ((key, checks[key]()) for key in listed)]

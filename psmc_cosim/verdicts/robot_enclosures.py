@@ -45,7 +45,7 @@ import numpy as np
 from .. import intervals as iv
 from ..robots import recordings
 from ..robots.tape import replay
-from . import affine, affine_definite, quadratic, robot_mismatch, robot_scales
+from . import affine, affine_definite, quadratic, robot_mismatch, robot_scales, switching_set
 from .corners import sup_over_u
 from .robot_mismatch import first_joint_invariant
 from .robot_box import MatrixFunction, as_form, per_u_box
@@ -93,6 +93,7 @@ class RobotEnclosures:
         self.values = (recordings.parameter_values(plant), recordings.parameter_values(estimate))
         self.order, self.forms = ORDER, affine      # the reaching products' forms (`products`); the rest affine
         self.expansion = robot_scales.expansion(self, RobotEnclosures) if SCALES == "expand" else None
+        self.switching = None       # h·k (n,): the input set is u's box + M̂(q)·Z (`switching_set`); None: the box
 
     @property
     def n(self):
@@ -242,24 +243,24 @@ class RobotEnclosures:
         with affine.quiet():
             return tuple(x.hull() for x in self._model(*self.box.rows(lo, hi)[:2]))
 
-    def products(self, lo, hi, c2, D, u_c, order=None):
+    def products(self, lo, hi, c2, D, u_c, order=None, switching=False):
         """(p', Q) over the boxes as forms of ``order`` (None: ``self.order``): w = p' + Q·(u − u_c) (module
-        docstring); the rest stays affine."""
+        docstring); the rest stays affine. With ``switching`` also S = Q·M̂ = A·M⁻¹·ΔM (`switching_set`)."""
         lo, hi = _boxes(lo, hi)
         self.forms = quadratic if (self.order if order is None else order) == 2 else affine
         try:
             with affine.quiet():
-                return self._products(lo, hi, c2, D, u_c)
+                return self._products(lo, hi, c2, D, u_c, switching)
         finally:
             self.forms = affine
 
-    def _products(self, lo, hi, c2, D, u_c):
+    def _products(self, lo, hi, c2, D, u_c, switching=False):
         """d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + M⁻¹·ΔM·M̂⁻¹·(u − u_c), Δf = f − f̂, ΔM = M̂ − M: the
         model's error as the plant's response to the torque error at the model's acceleration, each
         M⁻¹ a solve (`affine.solve`); centred at u_c, where f̂ + u_c is small (the held gravity). Where the
         chains share their kinematics, the torque error and ΔM are one replay (`robot_mismatch`)."""
         if self.mismatch:
-            return self._products_one_program(lo, hi, c2, D, u_c)
+            return self._products_one_program(lo, hi, c2, D, u_c, switching)
         mh, fh, dfh = self._model(lo, hi)
         m, f = self._plant(lo, hi)
         dm = mh - m
@@ -267,11 +268,12 @@ class RobotEnclosures:
         rhs = self.forms.columns([(fh + np.broadcast_to(u_c, (k, n)))[:, :, None], dm, dfh - np.diag(D)])
         model = self.forms.solve(mh, rhs)                      # M̂⁻¹ of [f̂ + u_c | ΔM | ∂f̂/∂q̇ − D], one residual
         accel, shift, amat = model[:, :, :1], self.forms.transpose(model[:, :, 1:n + 1]), model[:, :, n + 1:] + np.diag(c2)
-        plant = self.forms.solve(m, self.forms.columns([(f - fh)[:, :, None] + self.forms.matmul(dm, accel), shift]))
-        a, g = plant[:, :, 0], plant[:, :, 1:]          # ΔM·M̂⁻¹ = (M̂⁻¹ΔM)ᵀ (both symmetric)
-        return self.forms.matvec(amat, a), self.forms.matmul(amat, g)
+        plant = self.forms.solve(m, self.forms.columns([(f - fh)[:, :, None] + self.forms.matmul(dm, accel), shift]
+                                                       + ([dm] if switching else [])))
+        a, g = plant[:, :, 0], plant[:, :, 1:n + 1]          # ΔM·M̂⁻¹ = (M̂⁻¹ΔM)ᵀ (both symmetric)
+        return self.forms.matvec(amat, a), self.forms.matmul(amat, g), *switched(self.forms, amat, plant, n, switching)
 
-    def _products_one_program(self, lo, hi, c2, D, u_c):
+    def _products_one_program(self, lo, hi, c2, D, u_c, switching=False):
         """`_products` with r = Δf + ΔM·â = (1 − κ)·u_c + τ_δ(â) and ΔM = (1 − κ)·M̂ + M_δ (`robot_mismatch`);
         M̂, f̂, M(α), τ_δ and M_δ from the one parametric program (∂f̂/∂q̇ from the model's recording)."""
         dfh = self._model(lo, hi)[2]
@@ -294,20 +296,24 @@ class RobotEnclosures:
         shift = self.forms.transpose(z) + rest[:, :, None] * np.eye(n)          # ΔM·M̂⁻¹ = (1 − κ)I + (M̂⁻¹M_δ)ᵀ
         held = self.forms.constant(u_c, k, dim) if np.ndim(u_c) == 1 else self.forms.constant(u_c, 1, dim)[0]   # per box: (K, n)
         rhs = tau + held.scale(rest)
-        plant = self.forms.solve(m, self.forms.columns([rhs[:, :, None], shift]))
-        a, g = plant[:, :, 0], plant[:, :, 1:]
-        return self.forms.matvec(amat, a), self.forms.matmul(amat, g)
+        dm = [mh.scale(rest[:, :, None]) + md] if switching else []           # ΔM = (1 − κ)·M̂ + M_δ
+        plant = self.forms.solve(m, self.forms.columns([rhs[:, :, None], shift] + dm))
+        a, g = plant[:, :, 0], plant[:, :, 1:n + 1]
+        return self.forms.matvec(amat, a), self.forms.matmul(amat, g), *switched(self.forms, amat, plant, n, switching)
 
     def _terms(self, lo, hi, c2, D, u_c, order, u=None):
         """(p, Q, sup_U |w_i| over each box, the same at each box's centre) as Intervals of the boxes, with forms
         of ``order`` (`reaching_terms`); ``u``: each box's u box (K, n, 2) and ``u_c`` their centres (K, n), or
         None: ``box.u`` for every box."""
-        p, q = self.products(lo, hi, c2, D, u_c, order)
+        p, q, *s = self.products(lo, hi, c2, D, u_c, order, switching=self.switching is not None)
         with affine.quiet():
             forms, corners = (quadratic, quadratic.sup_over_u) if order == 2 else (affine, sup_over_u)
             offset = p - forms.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
             centred = self.box.u - u_c[:, None] if u is None else u - u_c[:, :, None]
-            box_w, centre_w = per_u_box(corners, p, q, centred, len(affine.symbols(*self.pin(lo, hi))))
+            dx = len(affine.symbols(*self.pin(lo, hi)))
+            box_w, centre_w = per_u_box(corners, p, q, centred, dx)
+        if s:           # the switching set: + h·Σ_l |(Q·M̂)_il|·k_l (`switching_set`)
+            box_w, centre_w = switching_set.widen(box_w, centre_w, s[0], self.switching, dx)
         return offset.hull(), q.hull(), box_w, centre_w
 
     def reaching_terms(self, c2, D):
@@ -317,8 +323,11 @@ class RobotEnclosures:
         its new boxes), w answers with the enclosures at their centres that the same forms give
         (`sup_over_u`'s ``at_centres``: rigorous, wider by the boxes' remainders) instead of a second pass."""
         if self.expansion is not None:
+            if self.switching is not None:
+                raise NotImplementedError("the switching set's term is on the split scale factors only (SCALES = 'split')")
             return self.expansion.reaching_terms(c2, D)
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
+        self._last = None           # its enclosures are of these gains and this switching set
         u = self.box.u
         u_c = 0.5 * u[:, 0] + 0.5 * u[:, 1]
         centres = {}
@@ -348,6 +357,11 @@ class RobotEnclosures:
                 return last[1]
             return found(lo, hi)[2]
         return ("affine", (lambda lo, hi: found(lo, hi)[0]), (lambda lo, hi: found(lo, hi)[1]), value)
+
+
+def switched(forms, amat, plant, n, switching):
+    """(S,) = (A·M⁻¹ΔM,) from the plant's solve's last n columns (M⁻¹ΔM) with ``switching``; else ()."""
+    return (forms.matmul(amat, plant[:, :, n + 1:]),) if switching else ()
 
 
 def _boxes(lo, hi):

@@ -1,4 +1,4 @@
-"""The slices' premise: on the premise run, q, q̇ and u at every sample lie in the box of that time's slice.
+r"""The slices' premise: on the premise run, q, q̇ and u at every sample lie in the box of that time's slice.
 
 A spec with ``[operating_range] slices = N`` (`plants.slices`) states the operating set as the union of
 the tube's slice boxes, slice j holding the states of the times t with t mod window in
@@ -7,6 +7,13 @@ slices runs the premise loop traced at every step (`traced_run`: the same contai
 communication step at a time; the Monitor's numbers come from the same run) and `slice_exit` finds,
 per coordinate, the first sample outside its slice's box. `premises.range_premise` reports it: the
 coordinate, the time, the slice and the margin to widen.
+
+With ``[operating_range] switching`` (`plants.slices`) u's premise is the switching set instead: every sample's
+u in $U_j + \hat M(q) Z$, $Z = \{\lvert z_l \rvert \le h k_l\}$ (the run's h and k; `switching_exit`):
+first a sufficient test (v = u clipped to U_j, $z = \hat M^{-1}(u - v)$ within Z), then, for the samples it
+leaves undecided, the exact test, a linear program's feasibility (``scipy.optimize.linprog``) of
+$v = u - \hat M z \in U_j$, $z \in Z$ (with a relative slack of TOLERANCE). A sample outside is named by its
+joint (the one furthest outside $U_j \pm \sum_l \lvert \hat M_{il} \rvert h k_l$), time and slice.
 """
 from __future__ import annotations
 
@@ -16,6 +23,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..sweep import runner
+from ..plants.numeric import gain
+from ..plants.slices import switching_mass
 from .gains import element_name
 from .plant_conditions import PlantCheck
 
@@ -56,10 +65,14 @@ def traced_run(loop):
     return row, samples, frame.index.to_numpy(float)
 
 
-def traced_row(loop, slices):
-    """`traced_run`'s row with every coordinate's first exit from its slice's box (`exits`)."""
+def traced_row(loop, slices, switching=None):
+    """`traced_run`'s row with every coordinate's first exit from its slice's box (`exits`); with ``switching``
+    (`Switching`) also u's first exit from its slice's switching set (`switching_row`)."""
     row, samples, times = traced_run(loop)
-    return {"run": 0} | row | exits(slices, samples, times, loop.n)
+    out = {"run": 0} | row | exits(slices, samples, times, loop.n)
+    if switching is not None:
+        out |= switching_row(slices, switching, times, samples, loop.n)
+    return out
 
 
 def slice_exit(slices, signal, times, values, i):
@@ -96,10 +109,13 @@ def exits(slices, samples, times, n):
 
 def in_slices(found, row, signal, slices, hint):
     """The coordinates' box checks ``found`` of ``signal`` with their slice checks (`with_slices`, from the row's
-    ``slice_exit_<signal>[i]``); unchanged without ``slices``."""
+    ``slice_exit_<signal>[i]``); unchanged without ``slices``. u with the switching set (the row's
+    ``switching_exit_u[i]``): its checks instead (`switching_check`), the box of u alone not being the set."""
     if slices is None:
         return found
     n = len(found)
+    if signal == "u" and element_name("switching_exit_u", 0, n) in row:
+        return [switching_check(c, row[element_name("switching_exit_u", i, n)], slices, hint) for c in found]
     return [with_slices(c, row.get(element_name(f"slice_exit_{signal}", i, n)), signal, slices, hint) for i, c in enumerate(found)]
 
 
@@ -112,3 +128,110 @@ def with_slices(check, exit_, signal, slices, hint):
         at = exit_.t if check.at is None else min(check.at, exit_.t)
         return replace(check, value=at, at=at, detail=f"{check.detail}; {text}")
     return PlantCheck(check.name, False, exit_.t, f"{text}: {hint}; {check.detail}", check.key, exit_.t)
+
+
+TOLERANCE = 1e-9
+"""The switching set's tests accept z within (1 + TOLERANCE)·h·k, and v within U_j widened by TOLERANCE·(|u| + 1)
+(the floats of the solve and of the linear program)."""
+LP_LIMIT = 20000
+"""The most samples the exact test (a linear program each) is run on; beyond, the premise is not decided."""
+
+
+@dataclass(frozen=True)
+class Switching:
+    r"""The switching set's Z and $\hat M$: ``hk`` = h·k (n,), ``mass``(q (n, m)) -> (m, n, n)."""
+    hk: np.ndarray
+    mass: object
+
+
+def switching_of(spec, psmc, step):
+    """The `Switching` of a run of ``spec`` with the PSMC values ``psmc`` at the step ``step`` (h·k of the run's
+    k), or None when the spec states no ``[operating_range] switching``."""
+    mass = switching_mass(spec)
+    if mass is None:
+        return None
+    return Switching(float(step) * np.asarray(gain(psmc, "k", spec.n), float), mass)
+
+
+@dataclass(frozen=True)
+class SwitchExit:
+    r"""The first sample whose u is outside its slice's switching set: the time, the slice (0-based), the joint
+    ``i`` named, its u, its box [lo, hi] in U_j and reach $\sum_l \lvert \hat M_{il} \rvert h k_l$; ``i`` = −1: not
+    decided (more than LP_LIMIT samples needed the exact test)."""
+    t: float
+    slice: int
+    i: int
+    value: float
+    lo: float
+    hi: float
+    reach: float
+
+    def text(self, slices):
+        if self.i < 0:
+            return f"not decided: more than {LP_LIMIT} samples needed the exact test of u in U_j + M̂(q)·Z (up to t = {self.t:.6g} s)"
+        a, b = slices.edges[self.slice], slices.edges[self.slice + 1]
+        return (f"u left U_j + M̂(q)·Z (|z_l| <= h·k_l) of slice {self.slice + 1} of {slices.count} (t mod {slices.window:g} s "
+                f"in [{a:.6g}, {b:.6g}]) at t = {self.t:.6g} s: u[{self.i + 1}] = {self.value:.6g}, its box [{self.lo:.6g}, "
+                f"{self.hi:.6g}] ± the step's reach {self.reach:.6g}")
+
+
+def feasible(mass, u, lo, hi, hk):
+    """Whether u = v + M̂z with v in [lo, hi] and |z| <= hk: a linear program's feasibility (scipy's HiGHS)."""
+    from scipy.optimize import linprog
+
+    slack = TOLERANCE * (np.abs(u) + 1.0)
+    res = linprog(np.zeros(len(u)), A_ub=np.vstack([mass, -mass]), b_ub=np.concatenate([u - lo + slack, hi - u + slack]),
+                  bounds=[(-b * (1 + TOLERANCE), b * (1 + TOLERANCE)) for b in hk], method="highs")
+    return res.status == 0
+
+
+def switching_exit(slices, switching, times, q, u):
+    """The first sample whose u is outside its slice's U_j + M̂(q)·Z (module docstring), or None.
+
+    Args:
+        slices: The spec's `plants.slices.Slices` (its u boxes U_j).
+        switching: The run's `Switching`.
+        times: (m,) sample times [s].
+        q: (n, m) samples of q (M̂ is taken there).
+        u: (n, m) samples of u.
+
+    Returns:
+        A `SwitchExit`, or None (every sample inside).
+    """
+    j = slices.index(times)
+    lo, hi = slices.u[j, :, 0], slices.u[j, :, 1]                  # (m, n)
+    u = np.asarray(u, float).T
+    hk = np.asarray(switching.hk, float)
+    mass = np.asarray(switching.mass(np.asarray(q, float)), float)
+    finite = np.all(np.isfinite(u), axis=1) & np.all(np.isfinite(mass), axis=(1, 2))
+    clipped = np.clip(u, lo, hi)
+    with np.errstate(all="ignore"):
+        z = np.linalg.solve(np.where(finite[:, None, None], mass, np.eye(len(hk))), np.where(finite[:, None], u - clipped, 0.0)[..., None])[..., 0]
+    sure = finite & np.all(np.abs(z) <= hk * (1 + TOLERANCE), axis=1)
+    for count, k in enumerate(np.flatnonzero(~sure)):
+        if count >= LP_LIMIT:
+            return SwitchExit(float(times[k]), int(j[k]), -1, float("nan"), float("nan"), float("nan"), float("nan"))
+        if finite[k] and feasible(mass[k], u[k], lo[k], hi[k], hk):
+            continue
+        reach = np.abs(mass[k]) @ hk if finite[k] else np.zeros(len(hk))
+        with np.errstate(all="ignore"):
+            excess = np.maximum(lo[k] - reach - u[k], u[k] - hi[k] - reach) / np.maximum(reach, 1e-300)
+        i = int(np.nanargmax(np.where(np.isfinite(u[k]), excess, np.inf)))
+        return SwitchExit(float(times[k]), int(j[k]), i, float(u[k, i]), float(lo[k, i]), float(hi[k, i]), float(reach[i]))
+    return None
+
+
+def switching_row(slices, switching, times, samples, n):
+    """{element name of ``switching_exit_u``: the `SwitchExit` on its joint, None on the others}."""
+    found = switching_exit(slices, switching, times, samples["q"], samples["u"])
+    return {element_name("switching_exit_u", i, n): found if found is not None and found.i in (i, -1) else None
+            for i in range(n)}
+
+
+def switching_check(check, exit_, slices, hint):
+    """A coordinate's u premise over the switching set: held, failed at the exit's time, or not decided."""
+    if exit_ is None:
+        return PlantCheck(check.name, True, None, "every sample's u in its slice's U_j + M̂(q)·Z (|z_l| <= h·k_l)", check.key)
+    if exit_.i < 0:
+        return PlantCheck(check.name, None, None, exit_.text(slices), check.key)
+    return PlantCheck(check.name, False, exit_.t, f"{exit_.text(slices)}: {hint}", check.key, exit_.t)

@@ -1,0 +1,114 @@
+"""The switching set (``[operating_range] switching = true``): the reaching proof over U + M̂(q)·Z holds a
+hand-worked supremum (verdicts.switching_set, robot_enclosures), the premise run's membership test
+(verdicts.slice_premises) decides samples worked out by hand, and the reader reads and refuses the entry."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from psmc_cosim.verdicts import proved, robot_sets, slice_premises
+from psmc_cosim.verdicts.robot_uncertainty import Uncertainty
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_robot_proofs import G, IYY, L, MASS, _one_link  # noqa: E402
+
+
+def test_one_link_reaching_over_the_switching_set_holds_the_hand_worked_supremum(tmp_path):
+    """One link (M = I_yy + m·l², M̂ = M·m̂/m, A = c2 − D/M̂; test_robot_proofs): over u = v + M̂·z, v in the
+    u box, |z| <= h·k, w = A·((1/(αM) − 1/M̂)·(v + M̂z) + g·l·cos q·(m/M − m̂/M̂)), so its supremum adds
+    h·k·|A|·|M̂/(αM) − 1| to the box's at the same α (both convex in 1/α: a corner of α)."""
+    m_hat = 2.5
+    plant, estimate = _one_link(tmp_path, m_hat)
+    q_box, qd_box, u_box = np.array([[-0.5, 0.3]]), np.array([[-1.0, 1.0]]), np.array([[-4.0, 9.0]])
+    c2, D, h, k = 20.0, 3.0, 1e-3, 4000.0
+    M = IYY + MASS * L ** 2
+    Mh = M * m_hat / MASS
+    A = c2 - D / Mh
+    K = G * L * (MASS / M - m_hat / Mh)
+
+    def need(hk):
+        return max(abs(A * ((1 / (a * M) - 1 / Mh) * u + K * c)) + hk * abs(A) * abs(Mh / (a * M) - 1)
+                   for a in (0.9, 1.1) for u in u_box[0] for c in (np.cos(0.5), 1.0))
+    true, box_only = need(h * k), need(0.0)
+    assert true > 1.15 * box_only            # the term matters here: the box's bound alone is below it
+    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1), split=True)
+    enc.switching = np.array([h * k])
+    (bound,) = robot_sets.reaching_bounds(enc, [c2], [D], budget=4.0, rtol=1e-3)
+    assert bound.estimate <= true * (1 + 1e-9) and true * (1 - 1e-12) <= bound.bound <= true * 1.01
+    assert bound.estimate >= true * 0.99
+    # the spec-level check with the entry, h = 10 ms: Z = |z| <= h·k_check, so W = need(h·k_check) is
+    # box_only + c·k_check (the worst α, u, q the same: α = 0.9 both ways); k_check = 1.02·k* (k* = the fixed
+    # point box_only/(1 − c)) proves, k_check halfway between box_only and k* (proved without the term) fails
+    h = 0.01
+    c = (need(1.0) - box_only)
+    star = box_only / (1 - h * c)
+    enc.spec = SimpleNamespace(coordinates=("swing",), path=None, switching=True)
+    for k_check, status in ((1.02 * star, "proved"), (0.5 * (box_only + star), "fails")):
+        assert (need(h * k_check) < k_check) == (status == "proved")
+        check = proved.reaching(enc, proved.Budget(5.0, 1), [c2], [k_check], [D], step=h)
+        assert check.status == status, check.detail
+        assert "U + M̂(q)·Z" in check.detail
+    enc.spec.switching = False       # without the entry the same k_check between them proves: the box alone
+    assert proved.reaching(enc, proved.Budget(5.0, 1), [c2], [0.5 * (box_only + star)], [D], step=h).status == "proved"
+
+
+def test_without_the_entry_the_bound_is_the_box_alone(tmp_path):
+    """The same enclosures without ``switching`` stay those of the u box (the term is not added)."""
+    plant, estimate = _one_link(tmp_path, 2.5)
+    enc = robot_sets.from_models(plant, estimate, np.array([[-0.5, 0.3]]), np.array([[-1.0, 1.0]]),
+                                 np.array([[-4.0, 9.0]]), Uncertainty(mass=0.1), split=True)
+    lo, hi = enc.box.lo[None], enc.box.hi[None]
+    plain = enc.reaching_terms([20.0], [3.0])[3](lo, hi)
+    enc.switching = np.array([0.4])
+    widened = enc.reaching_terms([20.0], [3.0])[3](lo, hi)
+    assert np.all(widened.hi > plain.hi) and np.all(widened.lo >= plain.lo)
+
+
+def _slices(u_box):
+    """Two slices of a 1 s window, each with the u box ``u_box`` (2, n, 2)."""
+    n = u_box.shape[1]
+    big = np.zeros((2, n, 2))
+    return SimpleNamespace(edges=np.array([0.0, 0.5, 1.0]), window=1.0, count=2, q=big, qd=big, u=np.asarray(u_box, float),
+                           index=lambda t: np.clip(np.searchsorted([0.0, 0.5, 1.0], np.mod(t, 1.0), side="right") - 1, 0, 1))
+
+
+def test_membership_decides_hand_worked_samples():
+    """n = 2, M̂ = [[2, 1], [1, 2]], h·k = (0.1, 0.1), U = [0, 1]² in both slices. Then U + M̂Z holds
+    u = (1.3, 1.3) (v = (1, 1), z = (0.1, 0.1)); u = (1.25, 0.95): clipped v = (1, 0.95) gives z = M̂⁻¹(0.25, 0)
+    = (1/6, −1/12), outside Z, yet v = (1, 0.75), z = (0.1, 0.05) lies in: the LP must find it; u = (1.35, 1.0)
+    needs 2z₁ + z₂ >= 0.35, beyond 0.3: outside, joint 1 named (joint 1's reach is 0.3, its excess 0.35)."""
+    mass = np.array([[2.0, 1.0], [1.0, 2.0]])
+    sw = slice_premises.Switching(np.array([0.1, 0.1]), lambda q: np.broadcast_to(mass, (q.shape[1], 2, 2)))
+    slices = _slices(np.array([[[0.0, 1.0], [0.0, 1.0]]] * 2))
+    times = np.array([0.0, 0.25, 0.6, 0.7])
+    q = np.zeros((2, 4))
+    inside = np.array([[0.5, 1.3, 1.25, 0.0], [0.5, 1.3, 0.95, 1.0]])
+    assert slice_premises.switching_exit(slices, sw, times, q, inside) is None
+    outside = inside.copy()
+    outside[:, 3] = (1.35, 1.0)
+    found = slice_premises.switching_exit(slices, sw, times, q, outside)
+    assert found is not None and found.i == 0 and found.t == 0.7 and found.slice == 1
+    assert "slice 2 of 2" in found.text(slices)
+
+
+def test_the_reader_reads_and_refuses_the_entry(tmp_path):
+    """``switching`` must be a boolean, needs slices, and is refused by the sympy form's reader (exit 2)."""
+    from psmc_cosim.plants.reader import SpecReader
+    from psmc_cosim.plants.spec import SpecError
+
+    def reader(table, supported=True):
+        r = SpecReader(tmp_path / "x.toml", {"operating_range": table}, SpecError)
+        r.SWITCHING = supported
+        return r
+    assert reader({"slices": 8, "switching": True}).switching_entry() is True
+    assert reader({}).switching_entry() is False
+    for table, supported, words in (({"slices": 8, "switching": 1}, True, "true or false"),
+                                    ({"switching": True}, True, "needs slices"),
+                                    ({"slices": 8, "switching": True}, False, "robot specs")):
+        with pytest.raises(SpecError, match="operating_range.switching") as err:
+            reader(table, supported).switching_entry()
+        assert words in str(err.value)
