@@ -115,7 +115,7 @@ def in_slices(found, row, signal, slices, hint):
         return found
     n = len(found)
     if signal == "u" and element_name("switching_exit_u", 0, n) in row:
-        return [switching_check(c, row[element_name("switching_exit_u", i, n)], slices, hint) for c in found]
+        return [switching_check(c, row[element_name("switching_exit_u", i, n)], slices, hint) for i, c in enumerate(found)]
     return [with_slices(c, row.get(element_name(f"slice_exit_{signal}", i, n)), signal, slices, hint) for i, c in enumerate(found)]
 
 
@@ -206,7 +206,8 @@ def switching_exit(slices, switching, times, q, u):
     finite = np.all(np.isfinite(u), axis=1) & np.all(np.isfinite(mass), axis=(1, 2))
     clipped = np.clip(u, lo, hi)
     with np.errstate(all="ignore"):
-        z = np.linalg.solve(np.where(finite[:, None, None], mass, np.eye(len(hk))), np.where(finite[:, None], u - clipped, 0.0)[..., None])[..., 0]
+        rest = np.where(finite[:, None], u - clipped, 0.0)[..., None]
+        z = np.linalg.solve(np.where(finite[:, None, None], mass, np.eye(len(hk))), rest)[..., 0]
     sure = finite & np.all(np.abs(z) <= hk * (1 + TOLERANCE), axis=1)
     for count, k in enumerate(np.flatnonzero(~sure)):
         if count >= LP_LIMIT:
