@@ -32,10 +32,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..verdicts.robot_sets import proved_reaching_on
+from ..verdicts.robot_sets import from_models, proved_reaching_on, reaching_bounds
 from ..verdicts.robot_uncertainty import Uncertainty as ProvedUncertainty
 from .gain_rule import BANDWIDTHS, K_MARGIN, swing, switching_gains
-from .spec_writer import FIXED_POINT, SETTLED, choose_gains, torque_fits, u_tube
+from .spec_writer import FIXED_POINT, SETTLED, choose_gains, torque_fits, u_tube, written_step
+from .tube_bounds import sampled_coupling
 
 PROOF_TRIES = 3
 """The most proved passes `choose_proved_gains` takes (one per bandwidth pair tried)."""
@@ -107,6 +108,8 @@ def proof_box(data, inputs):
     Returns (box, whether it settled)."""
     ctrl, ranges = data["controller"], data["operating_range"]
     settled = np.asarray(ranges["u"], float)
+    if inputs.switching:          # the smooth box: the step is M̂(q)·z beside it (`box_floor`)
+        return settled, True
     k = np.asarray(ctrl["k"], float)
     for _ in range(FIXED_POINT):
         box = u_tube(data, inputs, swing(inputs.estimate, ranges["q"], k, ctrl["sample_time"]))
@@ -125,6 +128,8 @@ def box_floor(data, inputs):
     ctrl = data["controller"]
     u_box, settled = proof_box(data, inputs)
     sampled = np.asarray(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"]), float)
+    if inputs.switching:          # the need over the smooth box + M̂(q)·Z: + h·X·k (the settled k's own)
+        sampled = sampled + step_coupling(data, inputs) @ np.asarray(ctrl["k"], float)
     k = np.maximum(np.asarray(ctrl["k"], float), switching_gains(sampled))
     return u_box, sampled, k, fits_with(data, inputs, k), settled
 
@@ -155,14 +160,43 @@ def prove_gains(data, inputs, budget=DEFAULT_BUDGET, floor=None):
     elsewhere (module docstring); set [operating_range] u to hold the new chatter. Returns the `ProvedPass`."""
     ctrl = data["controller"]
     u_box, sampled, least, _, covered = box_floor(data, inputs) if floor is None else floor
-    unc = ProvedUncertainty(inputs.uncertainty.mass, inputs.uncertainty.payload)
-    proved = np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],
-                                           uncertainty=unc, budget=budget, **slice_keyword(inputs, u_box)), float)
+    proved = proved_need(inputs, u_box, ctrl, budget, least)
     finite = usable(proved, sampled)
     raised = np.asarray(switching_gains(np.maximum(np.where(finite, proved, 0.0), sampled)), float)
+    if inputs.switching:          # the k above ``least`` needs h·X·(k − least) more (`raise_for_step`)
+        raised = raise_for_step(raised, least, step_coupling(data, inputs))
     k = np.where(finite, np.maximum(raised, ctrl["k"]), least)
     fits = fits_with(data, inputs, k)
     return ProvedPass(list(data["q"]), sampled, proved, write_k(data, inputs, k), fits, budget, covered)
+
+
+def proved_need(inputs, u_box, ctrl, budget, k):
+    """The proved upper bounds of W_i (n,) over the tube, ``u_box`` (its slices') and the plant set; with
+    ``inputs.switching`` over u_box + M̂(q)·Z, |z_j| <= h·``k``_j (`verdicts.switching_set`)."""
+    unc = ProvedUncertainty(inputs.uncertainty.mass, inputs.uncertainty.payload)
+    if not inputs.switching:
+        return np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],
+                                             uncertainty=unc, budget=budget, **slice_keyword(inputs, u_box)), float)
+    enc = from_models(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, unc, **slice_keyword(inputs, u_box))
+    enc.switching = ctrl["sample_time"] * np.asarray(k, float)
+    return np.array([b.bound for b in reaching_bounds(enc, ctrl["c2"], ctrl["D"], budget)], float)
+
+
+def step_coupling(data, inputs):
+    """h·X (n, n): the need of the switching's step per unit of k (`tube_bounds.chatter_coupling`, sampled)."""
+    ctrl = data["controller"]
+    return ctrl["sample_time"] * sampled_coupling(inputs, ctrl["c2"], ctrl["D"])
+
+
+def raise_for_step(raised, least, coupling):
+    r"""k with $k = \max(\text{raised}, K_{\mathrm{MARGIN}} (\text{raised}/K_{\mathrm{MARGIN}} + h X (k - \text{least})))$ to a
+    fixed point (FIXED_POINT rounds): ``raised`` covers the need at the step of ``least``, and each unit of k above
+    it needs ``coupling`` = h·X more (sampled)."""
+    raised, least = np.asarray(raised, float), np.asarray(least, float)
+    k = raised
+    for _ in range(FIXED_POINT):
+        k = np.maximum(raised, raised + K_MARGIN * coupling @ np.maximum(k - least, 0.0))
+    return k
 
 
 def slice_keyword(inputs, u_box):
@@ -186,7 +220,7 @@ def write_k(data, inputs, k):
     ctrl = data["controller"]
     ctrl["k"] = [float(x) for x in k]
     step = swing(inputs.estimate, data["operating_range"]["q"], k, ctrl["sample_time"])
-    data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
+    data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, written_step(inputs, step))]
     return ctrl["k"]
 
 

@@ -75,6 +75,11 @@ over 64 slices of the 2 s period the proved reaching enclosure is within 5 % of 
 over the whole hull it stays 3-10x above k after 60 s. A slice is 31 ms, 1/64 of the period: its hull moves
 q_d by at most 2π·a/64 = 0.03 rad (a = 0.3 rad), the same order as the margins, so finer slices hardly thin
 them, and each slice is one more proof."""
+SWITCHING = True
+r"""Whether the import writes ``[operating_range] switching = true`` (`plants.slices`): u's set is each slice's
+smooth torque box plus $\hat M(q) Z$, $\lvert z_j \rvert \le h k_j$, the switching's step as the rule takes it
+(`gain_rule`), so the k that settles there is the k ``psmc check`` proves; without it the written box holds the step
+$\Delta$ as a box, whose need is larger (measured on the Panda at 1 ms: 3x, `proved_gains`)."""
 _SET = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)\.(mass)=(.+)$")
 
 
@@ -156,6 +161,7 @@ class TubeInputs:
     uncertainty: tube_bounds.Uncertainty = tube_bounds.Uncertainty()
     reaching: object = tube_bounds.sampled_need
     slicing: tube_bounds.Slicing | None = None   # the tube's slices (``[operating_range] slices``), or None
+    switching: bool = False     # ``[operating_range] switching``: u's set is the smooth box + M̂(q)·Z (`written_step`)
 
 
 def tube_inputs(data, model, estimate, uncertainty, margins, limits, reaching=tube_bounds.sampled_need):
@@ -169,14 +175,22 @@ def tube_inputs(data, model, estimate, uncertainty, margins, limits, reaching=tu
     spread = tube_bounds.torque_spread(estimate, plants, q_d, qd_d, qdd_d)
     boxes = (data["operating_range"]["q"], data["operating_range"]["qd"])
     count = data["operating_range"].get("slices")
+    switching = bool(data["operating_range"].get("switching", False))
     if count is None:
         return TubeInputs(estimate, plants, margins, limits, points, spread, tube_bounds.tube_states(*boxes, (q_d, qd_d)),
-                          boxes, uncertainty, reaching)
+                          boxes, uncertainty, reaching, switching=switching)
     slicing = tube_bounds.Slicing(count, data["reference"], tube_bounds.inverse(estimate), points[:, :2],
                                   *(np.asarray(b, float) for b in boxes))
     states, index = tube_bounds.slice_states(slicing)
     return TubeInputs(estimate, plants, margins, limits, points, spread, states, boxes, uncertainty, reaching,
-                      replace(slicing, index=index))
+                      replace(slicing, index=index), switching)
+
+
+def written_step(inputs, swing):
+    r"""The step the written u box holds: ``swing`` ($\Delta$, gain_rule.swing), or 0 with ``inputs.switching``,
+    where the spec's ``[operating_range] switching = true`` states the step as $\hat M(q) z$, $\lvert z_j \rvert
+    \le h k_j$, beside the smooth box (`plants.slices`)."""
+    return np.zeros_like(np.asarray(swing, float)) if inputs.switching else swing
 
 
 def u_tube(data, inputs, swing, relative=None):
@@ -248,7 +262,7 @@ def choose_gains(data: dict[str, Any], inputs: TubeInputs, start: int = 0) -> in
         set_bandwidth(data, inputs.estimate, *BANDWIDTHS[index])
         k, step, fits = settle(data, inputs)
         ctrl["k"] = [float(x) for x in k]
-        data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
+        data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, written_step(inputs, step))]
         if fits:
             break
     return index
@@ -256,11 +270,13 @@ def choose_gains(data: dict[str, Any], inputs: TubeInputs, start: int = 0) -> in
 
 def tube_comment(margins, uncertainty):
     """The spec's header lines that state the operating set's rule, its margins and the uncertainty."""
+    step = ("), with the start's hold; within the limits. switching = true: u's set is\n"
+            "that box + M̂(q)·z with |z_j| <= h·k_j, the switching's step (psmc_cosim/plants/slices.py).\n" if SWITCHING else
+            " + the switching's step h·Σ|M̂|k), with the start's hold; within\nthe limits. ")
     return ("[operating_range] is the reference's tube (psmc_cosim/plants/tube.py): q = the span of q_d ± q,\n"
             "qd = the span of qd_d ± qd, u = the hull of the model's torque along the reference ± (u·max|u_ref|\n"
-            "+ the uncertain plants' extra torque + the switching's step h·Σ|M̂|k), with the start's hold; within\n"
-            "the limits. slices = N cuts it in N time slices of the period: the operating set is the union of their\n"
-            "boxes, each the reference's hull over its slice ± the same margins (psmc_cosim/plants/slices.py).\n"
+            f"+ the uncertain plants' extra torque{step}slices = N cuts it in N time slices of the period: the operating\n"
+            "set is the union of their boxes, each the reference's hull over its slice ± the same margins.\n"
             f"{tube.margins_line(margins)}\n"
             f"uncertainty: {uncertainty.text()}   (the plant's body masses and inertias ± mass, a payload of 0..payload kg\n"
             "on the last body: the rule's k covers every plant of that set; the spec itself holds the nominal plant)")
@@ -319,7 +335,7 @@ def spec_data(model: Model, urdf_text: str, *, step: float, model_model: Model |
         "operating_range": {**{k: [list(map(float, r)) for r in box] for k, box in
                                tube.operating_set(reference, model.n, margins=margins or ROBOT_MARGINS,
                                                   limits={"q": q_r, "qd": qd_r}).items() if k in ("q", "qd")},
-                            "slices": SLICES},
+                            "slices": SLICES, "switching": SWITCHING},
         "reference": reference,
         "initial": initial_state(reference, model.names, q_r),
         "controller": {"sample_time": step},
