@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..verdicts.robot_sets import from_models, proved_reaching_on, reaching_bounds
+from ..verdicts.robot_sets import proved_reaching_on
 from ..verdicts.robot_uncertainty import Uncertainty as ProvedUncertainty
 from .gain_rule import BANDWIDTHS, K_MARGIN, swing, switching_gains
 from .spec_writer import FIXED_POINT, SETTLED, choose_gains, torque_fits, u_tube, written_step
@@ -174,12 +174,9 @@ def proved_need(inputs, u_box, ctrl, budget, k):
     """The proved upper bounds of W_i (n,) over the tube, ``u_box`` (its slices') and the plant set; with
     ``inputs.switching`` over u_box + M̂(q)·Z, |z_j| <= h·``k``_j (`verdicts.switching_set`)."""
     unc = ProvedUncertainty(inputs.uncertainty.mass, inputs.uncertainty.payload)
-    if not inputs.switching:
-        return np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],
-                                             uncertainty=unc, budget=budget, **slice_keyword(inputs, u_box)), float)
-    enc = from_models(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, unc, **slice_keyword(inputs, u_box))
-    enc.switching = ctrl["sample_time"] * np.asarray(k, float)
-    return np.array([b.bound for b in reaching_bounds(enc, ctrl["c2"], ctrl["D"], budget)], float)
+    step = {"switching": ctrl["sample_time"] * np.asarray(k, float)} if inputs.switching else {}
+    return np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],
+                                         uncertainty=unc, budget=budget, **slice_keyword(inputs, u_box), **step), float)
 
 
 def step_coupling(data, inputs):

@@ -94,8 +94,11 @@ def proved_reaching(spec, c2, D, budget=60.0, uncertainty=None, slices=None):
     return np.array([b.bound for b in reaching_bounds(enc, c2, D, budget)])
 
 
-def proved_reaching_on(plant, estimate, q_box, qd_box, u_box, c2, D, uncertainty=NOMINAL, budget=60.0, slices=None):
+def proved_reaching_on(plant, estimate, q_box, qd_box, u_box, c2, D, uncertainty=NOMINAL, budget=60.0, slices=None,
+                       switching=None):
     """`proved_reaching` from the chains and boxes themselves (what the import has before it writes a spec;
-    with ``slices`` over the union of their boxes, the boxes not used)."""
+    with ``slices`` over the union of their boxes, the boxes not used; ``switching`` = h·k: u over the u box
+    + M̂(q)·Z, `switching_set`)."""
     enc = from_models(plant, estimate, q_box, qd_box, u_box, uncertainty, slices=slices)
+    enc.switching = None if switching is None else np.asarray(switching, float)
     return np.array([b.bound for b in reaching_bounds(enc, c2, D, budget)])
