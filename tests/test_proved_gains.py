@@ -108,12 +108,14 @@ def test_no_finite_proof_falls_back_with_a_warning(tmp_path, capsys, monkeypatch
 def test_an_unbounded_coordinate_keeps_the_sampled_k(monkeypatch):
     """Where the proof gives inf (as on the UR5 within its budget) that coordinate keeps the sampled k,
     the larger of the settled k and 1.25 times the sampled W at the proof's u box (the box floor), and
-    the lines say so; a finite proved W above the sample raises its k to 1.25·W."""
+    the lines say so; a finite proved W above the sample raises its k to 1.25·W. Without the switching set
+    (a spec whose u box holds the step; test_switching_set has the import's default)."""
     from psmc_cosim.design import gain_rule, proved_gains, spec_writer, tube_bounds
     from psmc_cosim.plants import tube
 
     robot = urdf.load(ARM3)
     data = spec_writer.spec_data(robot, "arm3.urdf", step=1e-3)
+    del data["operating_range"]["switching"]
     limits = {"u": np.stack([data["actuator"]["u_min"], data["actuator"]["u_max"]], axis=1)}
     inputs = spec_writer.tube_inputs(data, robot, robot, tube_bounds.Uncertainty(), tube.Margins(), limits)
     spec_writer.choose_gains(data, inputs)
@@ -184,7 +186,8 @@ def test_the_checks_witness_is_the_imports_sampled_need_at_that_point(tmp_path, 
     value at its witness. Both must be the same quantity: with k = 1 on arm3's spec the check fails at a
     point (q, q̇, the bodies' scales, u), and reaching_need at that one state, for the plant with those
     scales, gives the check's W there (to rounding): over the u box of the witness's slice for every coordinate, and at the
-    printed u (the corner where the worst coordinate peaks) for the worst one."""
+    printed u (the corner where the worst coordinate peaks) for the worst one. The spec states the switching
+    set, so both are that plus the step's need h·X·k there (`tube_bounds.chatter_coupling` at that state, k = 1)."""
     from psmc_cosim.design import tube_bounds
 
     out = tmp_path / "a.toml"
@@ -197,9 +200,12 @@ def test_the_checks_witness_is_the_imports_sampled_need_at_that_point(tmp_path, 
     spec, robot = load(out), urdf.load(ARM3)
     ctrl = spec.gains
 
+    c2, D = np.asarray(ctrl["c2"], float), np.asarray(ctrl["D"], float)
+    assert spec.switching
+    step = 1e-3 * tube_bounds.chatter_coupling(robot, [scaled(robot, scale)], q[:, None], qd[:, None], c2, D) @ np.ones(3)
+
     def need(u_box):
-        return tube_bounds.reaching_need(robot, [scaled(robot, scale)], q[:, None], qd[:, None], u_box,
-                                         np.asarray(ctrl["c2"], float), np.asarray(ctrl["D"], float))
+        return tube_bounds.reaching_need(robot, [scaled(robot, scale)], q[:, None], qd[:, None], u_box, c2, D) + step
     j = int(re.search(r"in slice (\d+)", line).group(1))      # the witness's slice: W there is over its u box
     np.testing.assert_allclose(need(np.asarray(slices_of(spec).u[j], float)), at, rtol=1e-5)
     worst = int(np.argmax(at))      # k = 1 for every coordinate

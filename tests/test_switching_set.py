@@ -112,3 +112,40 @@ def test_the_reader_reads_and_refuses_the_entry(tmp_path):
         with pytest.raises(SpecError, match="operating_range.switching") as err:
             reader(table, supported).switching_entry()
         assert words in str(err.value)
+
+
+def test_the_import_writes_the_smooth_box_and_proves_over_the_switching_set(monkeypatch):
+    """arm3 at 1 ms: the import's data states switching = true and writes the u box without the step; the box
+    floor is 1.25·(the smooth box's need + h·X·k) at the settled k; the proved pass is asked over U + M̂(q)·Z
+    with Z of the floor's k, and a proved W above the floor raises k to the fixed point of
+    k = 1.25·(max(W, sampled) + h·X·(k − floor)), solved here as a linear system."""
+    from psmc_cosim.design import proved_gains, spec_writer, tube_bounds
+    from psmc_cosim.plants import tube
+    from psmc_cosim.robots import urdf
+
+    arm3 = Path(__file__).parent / "robots" / "arm3.urdf"
+    robot = urdf.load(arm3)
+    data = spec_writer.spec_data(robot, "arm3.urdf", step=1e-3)
+    assert data["operating_range"]["switching"] is True
+    limits = {"u": np.stack([data["actuator"]["u_min"], data["actuator"]["u_max"]], axis=1)}
+    inputs = spec_writer.tube_inputs(data, robot, robot, tube_bounds.Uncertainty(), tube.Margins(), limits)
+    assert inputs.switching
+    spec_writer.choose_gains(data, inputs)
+    ctrl = data["controller"]
+    smooth = spec_writer.u_tube(data, inputs, np.zeros(3))
+    np.testing.assert_array_equal(np.asarray(data["operating_range"]["u"]), smooth)
+    settled = np.asarray(ctrl["k"], float)
+    X = 1e-3 * tube_bounds.sampled_coupling(inputs, ctrl["c2"], ctrl["D"])
+    sampled = tube_bounds.sampled_need(inputs, smooth, ctrl["c2"], ctrl["D"]) + X @ settled
+    least = np.maximum(settled, 1.25 * sampled)
+    fake, seen = np.array([np.inf, 3.0 * sampled[1], 0.5 * sampled[2]]), {}
+    monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: (seen.update(kwargs), fake)[1])
+    proved_gains.prove_gains(data, inputs, budget=1.0)
+    np.testing.assert_allclose(seen["switching"], 1e-3 * least, rtol=1e-12)
+    k = np.asarray(ctrl["k"], float)
+    assert k[0] == least[0]                              # no bound: the floor
+    raised = 1.25 * np.array([sampled[0], 3.0 * sampled[1], sampled[2]])
+    expected = np.linalg.solve(np.eye(3) - 1.25 * X, raised - 1.25 * X @ least)
+    np.testing.assert_allclose(k[1:], expected[1:], rtol=1e-9)
+    assert np.all(k[1:] > raised[1:])                    # the step of the larger k needs more
+    np.testing.assert_array_equal(np.asarray(data["operating_range"]["u"]), smooth)
