@@ -40,19 +40,19 @@ dynamics and $\gamma$ for the PD coupling (each 1, 1/2, 1/4, …; `BANDWIDTHS` i
   $X_{ij} = \max \lvert ((C_2 + J_2)(M^{-1} \hat M - I))_{ij} \rvert$ over the tube's states and the plant set
   (`tube_bounds.chatter_coupling`). k is the fixed point of $k = K_{\mathrm{MARGIN}} (W^{\mathrm{smooth}} + h X k)$,
   $W^{\mathrm{smooth}}$ the need on the u box without $\Delta$ (`spec_writer.settle`); a pair $(\sigma, \gamma)$ where it does
-  not settle (the spectral radius of $K_{\mathrm{MARGIN}} h X$ is not below 1) is refused. The written u box
-  holds $\Delta$ (`spec_writer.u_tube`), the premise run's set. Taking W over that box instead, as the earlier
-  rule did, treats the step as any vector of $\pm \Delta$ per joint and loses that it is $\hat M$ times a vector:
-  measured on the Panda at 1 ms, it multiplied W by 3 in one round and never settled at $\sigma = 1$, so the
-  rule fell to $\sigma = 1/4$ and tracked $19.8\times$ worse than $\sigma = 1$, $k = 1$; with $h X k$ k settles at
-  $\sigma = 1$, $\gamma = 1/4$. But ``psmc check`` takes W over the written box, and there the settled k was
-  refuted (the Panda and the Z1 at 1 ms: its witness at a corner of the u box, W 1.8-2.1 times k), so the
-  import writes no k below 1.25 times the sampled need over that box (`proved_gains.box_floor`): where that
-  floor's chatter leaves the effort limits the pair is skipped, and the Panda at 1 ms is back at
-  $\sigma = \gamma = 1/4$ ($19.8\times$), the Z1 at $\sigma = 1$, $\gamma = 1/4$ ($1.83\times$). A pair whose box need does not
-  settle (`proved_gains.proof_box`: without effort limits nothing else stops it; the double pendulum at 1 ms
-  with $1.2\times$ link masses grew W $3\times$ a round and its k was refuted at $W \ge 3.6 k$) is skipped too, and
-  when no pair settles the import says so (`proved_gains.UNCOVERED`);
+  not settle (the spectral radius of $K_{\mathrm{MARGIN}} h X$ is not below 1) is refused. The spec states that
+  set: ``[operating_range] switching = true`` (`spec_writer.SWITCHING`, `plants.slices`), the written u box the
+  smooth one (`spec_writer.written_step`) and the input set each slice's box $+ \hat M(q) Z$,
+  $Z = \{\lvert z_j \rvert \le h k_j\}$, which ``psmc check`` proves reaching over (`verdicts.switching_set`) and
+  the premise run checks sample by sample. So the box floor (`proved_gains.box_floor`) is the settled k's own
+  need, $K_{\mathrm{MARGIN}} (W^{\mathrm{smooth}} + h X k)$. The earlier rule wrote the step into the u box,
+  $\pm \Delta$ per joint, and took W over that box: that treats the step as any vector of $\pm \Delta$ and loses
+  that it is $\hat M$ times a vector. Measured on the Panda at 1 ms, it multiplied W by 3 in one round and never
+  settled at $\sigma = 1$, and since ``psmc check`` took W over the written box, the floor of 1.25 times the need
+  there left the effort limits: the rule fell to $\sigma = \gamma = 1/4$ and tracked $19.8\times$ worse than
+  $\sigma = 1$, $k = 1$. A pair whose need does not settle (`proved_gains.proof_box`, without the entry: the
+  double pendulum at 1 ms with $1.2\times$ link masses grew W $3\times$ a round) is skipped, and when no pair
+  settles the import says so (`proved_gains.UNCOVERED`);
 - the bandwidth is the first $(\sigma, \gamma)$ of BANDWIDTHS whose settled torque tube, the model's torque
   along the reference and the start's holds $\pm$ (the uncertain plants' extra torque $+\ a$), and the
   first step $\hat g(q_0) \pm \Delta$ lie within the effort limits (`spec_writer.torque_fits`; the last pair

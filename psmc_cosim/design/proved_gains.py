@@ -1,30 +1,30 @@
 r"""The import's proved pass (``psmc plant import``'s default; ``--sampled-k`` skips it): k from a proved reaching bound.
 
 `spec_writer.choose_gains` settles $k = K_{\mathrm{MARGIN}} (W^{\mathrm{smooth}} + h X k)$: the need on the u box
-without the switching's step, plus that step's own need taken as $\hat M z$ (`gain_rule`). The spec, though,
-writes the u box that holds the step as a box, and ``psmc check`` takes its condition over that box: on the
-Panda and the Z1 at 1 ms the sampled need there was 3.2-3.4 times the settled k's W (the box treats the step
-$\pm \Delta_j$ of every joint as independent), so the check refuted the settled k ("fails at POINT", the
-witness at a corner of that u box). So no k below the `box_floor` is written: $k_i \ge K_{\mathrm{MARGIN}}
-W_i^{\mathrm{sampled}}$ over the `proof_box`, the u box that holds its own switching step Δ (to the fixed
-point), with the same sampled need (``inputs.reaching``); a (σ, γ) where that floor's chatter does not fit
-the effort limits is skipped (`floor_gains`). `prove_gains` then takes one proved pass at that u box:
+without the switching's step, plus that step's own need taken as $\hat M z$ (`gain_rule`). The spec the import
+writes states that set (``[operating_range] switching = true``: the smooth box, the step $\hat M(q) z$,
+$\lvert z_j \rvert \le h k_j$ beside it), and ``psmc check`` proves over it. No k below the `box_floor` is
+written: $k_i \ge K_{\mathrm{MARGIN}} W_i^{\mathrm{sampled}}$ over the `proof_box` (the smooth box, the step's
+need $h X k$ added; without the entry the u box that holds its own step Δ as a box, to the fixed point, whose
+need was 3.2-3.4 times the settled k's W on the Panda and the Z1 at 1 ms); a (σ, γ) where that floor's chatter
+does not fit the effort limits is skipped (`floor_gains`). `prove_gains` then takes one proved pass there:
 $W_i^{\mathrm{proved}}$, a rigorous upper bound of $\sup \lvert ((C_2 + J_2) d)_i \rvert$ over the tube's q and
-$\dot q$ boxes, that u box and every plant of the stated uncertainty
-(`verdicts.robot_sets.proved_reaching_on`, branch and bound within ``budget`` seconds), and per coordinate
+$\dot q$ boxes, that u box (with the entry: plus $\hat M(q) Z$ at the floor's k) and every plant of the stated
+uncertainty (`verdicts.robot_sets.proved_reaching_on`, branch and bound within ``budget`` seconds), and per coordinate
 
 - $k_i = K_{\mathrm{MARGIN}} \max(W_i^{\mathrm{proved}}, W_i^{\mathrm{sampled}})$ where the proof gave a finite bound
-  within LOOSE times the sample,
+  within LOOSE times the sample (with the entry raised by $K_{\mathrm{MARGIN}} h X (k - k^{\mathrm{floor}})$ to a fixed
+  point, `raise_for_step`: the larger k's step needs more),
 - $k_i$ = the floor's $k_i$ where it gave $\infty$ (not bounded in the budget) or a bound above
   LOOSE times the sample (too loose to follow): the fallback, which the import reports with a one-line
   warning (`ProvedPass.warnings`).
 
-In both cases k is at least the settled k. The u box is then widened to hold the new switching step Δ
-(`gain_rule.swing`) and the torque fit is checked once (`spec_writer.torque_fits`); the result says which
-coordinates used which bound (`ProvedPass.lines`, the spec's header). W over the widened box is larger than
-the proved W over the fixed point's box; K_MARGIN's 25 % covers that step (measured on arm3 at 1 ms: the
-proved W on the widened box is 0.80-0.91 k; docs/guides/urdf.md), and ``psmc check`` proves it or says
-"not proved".
+In both cases k is at least the settled k. Without the entry the u box is then widened to hold the new
+switching step Δ (`gain_rule.swing`); the torque fit is checked once (`spec_writer.torque_fits`); the result
+says which coordinates used which bound (`ProvedPass.lines`, the spec's header). W over the widened box is
+larger than the proved W over the fixed point's box; K_MARGIN's 25 % covers that step (measured on arm3 at
+1 ms: the proved W on the widened box is 0.80-0.91 k; docs/guides/urdf.md), and ``psmc check`` proves it or
+says "not proved".
 """
 from __future__ import annotations
 
