@@ -209,7 +209,8 @@ def test_the_checks_witness_is_the_imports_sampled_need_at_that_point(tmp_path, 
     j = int(re.search(r"in slice (\d+)", line).group(1))      # the witness's slice: W there is over its u box
     np.testing.assert_allclose(need(np.asarray(slices_of(spec).u[j], float)), at, rtol=1e-5)
     worst = int(np.argmax(at))      # k = 1 for every coordinate
-    np.testing.assert_allclose(need(np.stack([u, u], axis=1))[worst], at[worst], rtol=1e-5)
+    # the printed u is U's corner plus M̂(q)·z at the worst z: there w_worst is W_worst, without the step's term
+    np.testing.assert_allclose((need(np.stack([u, u], axis=1)) - step)[worst], at[worst], rtol=1e-5)
 
 
 def _double_pendulum():

@@ -211,6 +211,8 @@ def reaching(enc, budget, c2, k, D, step=None):
         def u_at(x):
             return x[len(box.lo):]
 
+    if switching:           # the worst u of U + M̂(q)·Z at the point, not U's corner alone
+        u_at = _u_switched(u_at, terms, enc, float(step) * k, k)
     split = getattr(enc, "split", "sensitivity")      # a robot's: where its enclosure is loose; excess: the Taylor form's
     b = iv.maximize(_ratio(w, k, split == "excess"), lo, hi, budget=budget.take(), rtol=RTOL, threshold=1.0, names=names,
                     split=split, overshoot_width=getattr(enc, "overshoot_width", OVERSHOOT_WIDTH))
@@ -218,7 +220,7 @@ def reaching(enc, budget, c2, k, D, step=None):
     method = ("one supremum, u taken exactly (affine in u)" if terms[0] == "affine" else
               "one supremum, u branched on (J2 depends on u)") + (", p and Q in the Taylor form" if split == "excess" else "")
     if switching:
-        method += f", u over U + M̂(q)·Z, |z_j| <= h·k_j (h = {float(step):g} s; the u printed is U's corner)"
+        method += f", u over U + M̂(q)·Z, |z_j| <= h·k_j (h = {float(step):g} s)"
     at = np.atleast_1d(w(b.witness[None], b.witness[None]).lo[0])
     values = ", ".join(f"{x:.6g}" for x in at)
     bound = ", ".join(f"{b.bound * x:.6g}" for x in k)
@@ -257,6 +259,21 @@ def _u_worst(terms, centre, radius, k):
             if value > best:
                 best, u = value, cand
         return u
+    return at
+
+
+def _u_switched(u_at, terms, enc, hk, k):
+    """``u_at`` (U's corner where max_i |w_i|/k_i peaks at a point x) plus M̂(q)·z, z_l = h·k_l·sgn(S_il·w_i) with
+    S = Q·M̂ at x and i the worst (|w_i| + Σ_l |S_il|·h·k_l)/k_i: the point of U + M̂(q)·Z where w_i is largest."""
+    def at(x):
+        u = u_at(x)
+        p = np.asarray(terms[1](x[None], x[None]).mid(), float)[0]
+        q = np.asarray(terms[2](x[None], x[None]).mid(), float)[0]
+        mh = np.asarray(enc.fn["Mh"](x[None], x[None]).mid(), float)[0]
+        s, w = q @ mh, p + q @ u
+        i = int(np.argmax((np.abs(w) + np.abs(s) @ hk) / k))
+        z = hk * np.where(s[i] * w[i] >= 0, 1.0, -1.0)
+        return u + mh @ z
     return at
 
 
