@@ -149,3 +149,18 @@ def test_the_import_writes_the_smooth_box_and_proves_over_the_switching_set(monk
     np.testing.assert_allclose(k[1:], expected[1:], rtol=1e-9)
     assert np.all(k[1:] > raised[1:])                    # the step of the larger k needs more
     np.testing.assert_array_equal(np.asarray(data["operating_range"]["u"]), smooth)
+
+
+def test_the_u_premise_over_the_switching_set_replaces_the_box_check():
+    """With the row's switching exits, u's premise is theirs: held where no sample left U_j + M̂(q)·Z, even
+    where u left the smooth box (the box check failed); failed on the named joint with its time and the hint."""
+    from psmc_cosim.verdicts.plant_conditions import PlantCheck
+
+    slices = _slices(np.array([[[0.0, 1.0], [0.0, 1.0]]] * 2))
+    box = [PlantCheck("premise: u", False, 0.7, "u left [0, 1] at t = 0.7 s", "range_u", 0.7)] * 2
+    held = slice_premises.in_slices(box, {"switching_exit_u[1]": None, "switching_exit_u[2]": None}, "u", slices, "widen u")
+    assert [c.holds for c in held] == [True, True] and "U_j + M̂(q)·Z" in held[0].detail
+    out = slice_premises.SwitchExit(0.7, 1, 1, 1.6, 0.0, 1.0, 0.3)
+    failed = slice_premises.in_slices(box, {"switching_exit_u[1]": None, "switching_exit_u[2]": out}, "u", slices, "widen u")
+    assert [c.holds for c in failed] == [True, False] and failed[1].at == 0.7
+    assert "u[2] = 1.6" in failed[1].detail and "slice 2 of 2" in failed[1].detail and failed[1].detail.endswith("widen u")
