@@ -10,14 +10,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from psmc_cosim.verdicts import proved, robot_sets, slice_premises
+from psmc_cosim.verdicts import proved, robot_enclosures, robot_sets, slice_premises
 from psmc_cosim.verdicts.robot_uncertainty import Uncertainty
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_robot_proofs import G, IYY, L, MASS, _one_link  # noqa: E402
 
 
-def test_one_link_reaching_over_the_switching_set_holds_the_hand_worked_supremum(tmp_path):
+def test_one_link_reaching_over_the_switching_set_holds_the_hand_worked_supremum(tmp_path, monkeypatch):
     """One link (M = I_yy + m·l², M̂ = M·m̂/m, A = c2 − D/M̂; test_robot_proofs): over u = v + M̂·z, v in the
     u box, |z| <= h·k, w = A·((1/(αM) − 1/M̂)·(v + M̂z) + g·l·cos q·(m/M − m̂/M̂)), so its supremum adds
     h·k·|A|·|M̂/(αM) − 1| to the box's at the same α (both convex in 1/α: a corner of α)."""
@@ -35,11 +35,14 @@ def test_one_link_reaching_over_the_switching_set_holds_the_hand_worked_supremum
                    for a in (0.9, 1.1) for u in u_box[0] for c in (np.cos(0.5), 1.0))
     true, box_only = need(h * k), need(0.0)
     assert true > 1.15 * box_only            # the term matters here: the box's bound alone is below it
-    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1), split=True)
-    enc.switching = np.array([h * k])
-    (bound,) = robot_sets.reaching_bounds(enc, [c2], [D], budget=4.0, rtol=1e-3)
-    assert bound.estimate <= true * (1 + 1e-9) and true * (1 - 1e-12) <= bound.bound <= true * 1.01
-    assert bound.estimate >= true * 0.99
+    for one_program in (False, True):       # the difference of the two chains' enclosures, then the one program
+        monkeypatch.setattr(robot_enclosures, "ONE_PROGRAM", one_program)
+        enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1), split=True)
+        assert enc.mismatch == one_program
+        enc.switching = np.array([h * k])
+        (bound,) = robot_sets.reaching_bounds(enc, [c2], [D], budget=4.0, rtol=1e-3)
+        assert bound.estimate <= true * (1 + 1e-9) and true * (1 - 1e-12) <= bound.bound <= true * 1.01
+        assert bound.estimate >= true * 0.99
     # the spec-level check with the entry, h = 10 ms: Z = |z| <= h·k_check, so W = need(h·k_check) is
     # box_only + c·k_check (the worst α, u, q the same: α = 0.9 both ways); k_check = 1.02·k* (k* = the fixed
     # point box_only/(1 − c)) proves, k_check halfway between box_only and k* (proved without the term) fails
