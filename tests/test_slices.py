@@ -194,8 +194,10 @@ def test_the_import_writes_slices_its_need_is_taken_slice_by_slice_and_its_premi
     assert set(np.unique(inputs.slicing.index)) == set(range(s.count))
     names = generate.register(spec)
     found = {p.key: p for p in premises.verify(spec, names, {}, spec.sample_time, 4.0)}
-    for key in ("range_q", "range_qd", "range_u"):
+    for key in ("range_q", "range_qd"):
         assert found[key].holds is True and "in its slices' boxes" in found[key].detail, found[key].detail
+    assert spec.switching         # the import's u set: each slice's box + M̂(q)·Z (tests/test_switching_set.py)
+    assert found["range_u"].holds is True and "in its slice's U_j + M̂(q)·Z" in found["range_u"].detail, found["range_u"].detail
     # the traced run (one step at a time) gives the Monitor's numbers of the untraced one, bit for bit
     from psmc_cosim.sweep import runner
 
