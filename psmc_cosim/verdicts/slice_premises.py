@@ -10,9 +10,11 @@ coordinate, the time, the slice and the margin to widen.
 
 With ``[operating_range] switching`` (`plants.slices`) u's premise is the switching set instead: every sample's
 u in $U_j + \hat M(q) Z$, $Z = \{\lvert z_l \rvert \le h k_l\}$ (the run's h and k; `switching_exit`):
-first a sufficient test (v = u clipped to U_j, $z = \hat M^{-1}(u - v)$ within Z), then, for the samples it
-leaves undecided, the exact test, a linear program's feasibility (``scipy.optimize.linprog``) of
-$v = u - \hat M z \in U_j$, $z \in Z$ (with a relative slack of TOLERANCE). A sample outside is named by its
+first a sufficient test (v = u clipped to U_j, $z = \hat M^{-1}(u - v)$ within Z), a second one (`alternating`:
+ROUNDS rounds of z and v, each clipped to its set), then, for the samples both leave undecided, the exact
+test, a linear program's feasibility (``scipy.optimize.linprog``) of $v = u - \hat M z \in U_j$, $z \in Z$
+(with a relative slack of TOLERANCE; about 4 ms each on the Panda, at most LP_LIMIT of them: on a run whose
+smooth torque fills U_j and whose steps point anywhere, most samples need it). A sample outside is named by its
 joint (the one furthest outside $U_j \pm \sum_l \lvert \hat M_{il} \rvert h k_l$), time and slice.
 """
 from __future__ import annotations
@@ -133,6 +135,8 @@ def with_slices(check, exit_, signal, slices, hint):
 TOLERANCE = 1e-9
 """The switching set's tests accept z within (1 + TOLERANCE)·h·k, and v within U_j widened by TOLERANCE·(|u| + 1)
 (the floats of the solve and of the linear program)."""
+ROUNDS = 40
+"""The rounds of the second quick test (`alternating`), before the exact one."""
 LP_LIMIT = 20000
 """The most samples the exact test (a linear program each) is run on; beyond, the premise is not decided."""
 
@@ -185,6 +189,20 @@ def feasible(mass, u, lo, hi, hk):
     return res.status == 0
 
 
+def alternating(mass, u, lo, hi, hk, rounds=ROUNDS):
+    """(m,) bool: the samples shown in U + M̂·Z by alternating between the two parts (all at once): z = M̂⁻¹(u − v)
+    clipped to Z, then v = u − M̂z clipped to U, from v = U's centre; shown where u − v − M̂z is within
+    TOLERANCE·(|u| + 1) (v and z always lie in their sets)."""
+    if not len(u):
+        return np.zeros(0, bool)
+    v = 0.5 * lo + 0.5 * hi
+    for _ in range(rounds):
+        z = np.clip(np.linalg.solve(mass, (u - v)[..., None])[..., 0], -hk, hk)
+        v = np.clip(u - np.einsum("mij,mj->mi", mass, z), lo, hi)
+    gap = u - v - np.einsum("mij,mj->mi", mass, z)
+    return np.all(np.abs(gap) <= TOLERANCE * (np.abs(u) + 1.0), axis=1)
+
+
 def switching_exit(slices, switching, times, q, u):
     """The first sample whose u is outside its slice's U_j + M̂(q)·Z (module docstring), or None.
 
@@ -209,6 +227,8 @@ def switching_exit(slices, switching, times, q, u):
         rest = np.where(finite[:, None], u - clipped, 0.0)[..., None]
         z = np.linalg.solve(np.where(finite[:, None, None], mass, np.eye(len(hk))), rest)[..., 0]
     sure = finite & np.all(np.abs(z) <= hk * (1 + TOLERANCE), axis=1)
+    rest = np.flatnonzero(finite & ~sure)
+    sure[rest] = alternating(mass[rest], u[rest], lo[rest], hi[rest], hk)
     for count, k in enumerate(np.flatnonzero(~sure)):
         if count >= LP_LIMIT:
             return SwitchExit(float(times[k]), int(j[k]), -1, float("nan"), float("nan"), float("nan"), float("nan"))
