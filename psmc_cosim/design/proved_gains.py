@@ -1,30 +1,30 @@
 r"""The import's proved pass (``psmc plant import``'s default; ``--sampled-k`` skips it): k from a proved reaching bound.
 
 `spec_writer.choose_gains` settles $k = K_{\mathrm{MARGIN}} (W^{\mathrm{smooth}} + h X k)$: the need on the u box
-without the switching's step, plus that step's own need taken as $\hat M z$ (`gain_rule`). The spec, though,
-writes the u box that holds the step as a box, and ``psmc check`` takes its condition over that box: on the
-Panda and the Z1 at 1 ms the sampled need there was 3.2-3.4 times the settled k's W (the box treats the step
-$\pm \Delta_j$ of every joint as independent), so the check refuted the settled k ("fails at POINT", the
-witness at a corner of that u box). So no k below the `box_floor` is written: $k_i \ge K_{\mathrm{MARGIN}}
-W_i^{\mathrm{sampled}}$ over the `proof_box`, the u box that holds its own switching step Δ (to the fixed
-point), with the same sampled need (``inputs.reaching``); a (σ, γ) where that floor's chatter does not fit
-the effort limits is skipped (`floor_gains`). `prove_gains` then takes one proved pass at that u box:
+without the switching's step, plus that step's own need taken as $\hat M z$ (`gain_rule`). The spec the import
+writes states that set (``[operating_range] switching = true``: the smooth box, the step $\hat M(q) z$,
+$\lvert z_j \rvert \le h k_j$ beside it), and ``psmc check`` proves over it. No k below the `box_floor` is
+written: $k_i \ge K_{\mathrm{MARGIN}} W_i^{\mathrm{sampled}}$ over the `proof_box` (the smooth box, the step's
+need $h X k$ added; without the entry the u box that holds its own step Δ as a box, to the fixed point, whose
+need was 3.2-3.4 times the settled k's W on the Panda and the Z1 at 1 ms); a (σ, γ) where that floor's chatter
+does not fit the effort limits is skipped (`floor_gains`). `prove_gains` then takes one proved pass there:
 $W_i^{\mathrm{proved}}$, a rigorous upper bound of $\sup \lvert ((C_2 + J_2) d)_i \rvert$ over the tube's q and
-$\dot q$ boxes, that u box and every plant of the stated uncertainty
-(`verdicts.robot_sets.proved_reaching_on`, branch and bound within ``budget`` seconds), and per coordinate
+$\dot q$ boxes, that u box (with the entry: plus $\hat M(q) Z$ at the floor's k) and every plant of the stated
+uncertainty (`verdicts.robot_sets.proved_reaching_on`, branch and bound within ``budget`` seconds), and per coordinate
 
 - $k_i = K_{\mathrm{MARGIN}} \max(W_i^{\mathrm{proved}}, W_i^{\mathrm{sampled}})$ where the proof gave a finite bound
-  within LOOSE times the sample,
+  within LOOSE times the sample (with the entry raised by $K_{\mathrm{MARGIN}} h X (k - k^{\mathrm{floor}})$ to a fixed
+  point, `raise_for_step`: the larger k's step needs more),
 - $k_i$ = the floor's $k_i$ where it gave $\infty$ (not bounded in the budget) or a bound above
   LOOSE times the sample (too loose to follow): the fallback, which the import reports with a one-line
   warning (`ProvedPass.warnings`).
 
-In both cases k is at least the settled k. The u box is then widened to hold the new switching step Δ
-(`gain_rule.swing`) and the torque fit is checked once (`spec_writer.torque_fits`); the result says which
-coordinates used which bound (`ProvedPass.lines`, the spec's header). W over the widened box is larger than
-the proved W over the fixed point's box; K_MARGIN's 25 % covers that step (measured on arm3 at 1 ms: the
-proved W on the widened box is 0.80-0.91 k; docs/guides/urdf.md), and ``psmc check`` proves it or says
-"not proved".
+In both cases k is at least the settled k. Without the entry the u box is then widened to hold the new
+switching step Δ (`gain_rule.swing`); the torque fit is checked once (`spec_writer.torque_fits`); the result
+says which coordinates used which bound (`ProvedPass.lines`, the spec's header). W over the widened box is
+larger than the proved W over the fixed point's box; K_MARGIN's 25 % covers that step (measured on arm3 at
+1 ms: the proved W on the widened box is 0.80-0.91 k; docs/guides/urdf.md), and ``psmc check`` proves it or
+says "not proved".
 """
 from __future__ import annotations
 
@@ -35,7 +35,8 @@ import numpy as np
 from ..verdicts.robot_sets import proved_reaching_on
 from ..verdicts.robot_uncertainty import Uncertainty as ProvedUncertainty
 from .gain_rule import BANDWIDTHS, K_MARGIN, swing, switching_gains
-from .spec_writer import FIXED_POINT, SETTLED, choose_gains, torque_fits, u_tube
+from .spec_writer import FIXED_POINT, SETTLED, choose_gains, torque_fits, u_tube, written_step
+from .tube_bounds import sampled_coupling
 
 PROOF_TRIES = 3
 """The most proved passes `choose_proved_gains` takes (one per bandwidth pair tried)."""
@@ -107,6 +108,8 @@ def proof_box(data, inputs):
     Returns (box, whether it settled)."""
     ctrl, ranges = data["controller"], data["operating_range"]
     settled = np.asarray(ranges["u"], float)
+    if inputs.switching:          # the smooth box: the step is M̂(q)·z beside it (`box_floor`)
+        return settled, True
     k = np.asarray(ctrl["k"], float)
     for _ in range(FIXED_POINT):
         box = u_tube(data, inputs, swing(inputs.estimate, ranges["q"], k, ctrl["sample_time"]))
@@ -125,6 +128,8 @@ def box_floor(data, inputs):
     ctrl = data["controller"]
     u_box, settled = proof_box(data, inputs)
     sampled = np.asarray(inputs.reaching(inputs, u_box, ctrl["c2"], ctrl["D"]), float)
+    if inputs.switching:          # the need over the smooth box + M̂(q)·Z: + h·X·k (the settled k's own)
+        sampled = sampled + step_coupling(data, inputs) @ np.asarray(ctrl["k"], float)
     k = np.maximum(np.asarray(ctrl["k"], float), switching_gains(sampled))
     return u_box, sampled, k, fits_with(data, inputs, k), settled
 
@@ -155,14 +160,40 @@ def prove_gains(data, inputs, budget=DEFAULT_BUDGET, floor=None):
     elsewhere (module docstring); set [operating_range] u to hold the new chatter. Returns the `ProvedPass`."""
     ctrl = data["controller"]
     u_box, sampled, least, _, covered = box_floor(data, inputs) if floor is None else floor
-    unc = ProvedUncertainty(inputs.uncertainty.mass, inputs.uncertainty.payload)
-    proved = np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],
-                                           uncertainty=unc, budget=budget, **slice_keyword(inputs, u_box)), float)
+    proved = proved_need(inputs, u_box, ctrl, budget, least)
     finite = usable(proved, sampled)
     raised = np.asarray(switching_gains(np.maximum(np.where(finite, proved, 0.0), sampled)), float)
+    if inputs.switching:          # the k above ``least`` needs h·X·(k − least) more (`raise_for_step`)
+        raised = raise_for_step(raised, least, step_coupling(data, inputs))
     k = np.where(finite, np.maximum(raised, ctrl["k"]), least)
     fits = fits_with(data, inputs, k)
     return ProvedPass(list(data["q"]), sampled, proved, write_k(data, inputs, k), fits, budget, covered)
+
+
+def proved_need(inputs, u_box, ctrl, budget, k):
+    """The proved upper bounds of W_i (n,) over the tube, ``u_box`` (its slices') and the plant set; with
+    ``inputs.switching`` over u_box + M̂(q)·Z, |z_j| <= h·``k``_j (`verdicts.switching_set`)."""
+    unc = ProvedUncertainty(inputs.uncertainty.mass, inputs.uncertainty.payload)
+    step = {"switching": ctrl["sample_time"] * np.asarray(k, float)} if inputs.switching else {}
+    return np.asarray(proved_reaching_on(inputs.plants[0], inputs.estimate, *inputs.boxes, u_box, ctrl["c2"], ctrl["D"],
+                                         uncertainty=unc, budget=budget, **slice_keyword(inputs, u_box), **step), float)
+
+
+def step_coupling(data, inputs):
+    """h·X (n, n): the need of the switching's step per unit of k (`tube_bounds.chatter_coupling`, sampled)."""
+    ctrl = data["controller"]
+    return ctrl["sample_time"] * sampled_coupling(inputs, ctrl["c2"], ctrl["D"])
+
+
+def raise_for_step(raised, least, coupling):
+    r"""k with $k = \max(\text{raised}, K_{\mathrm{MARGIN}} (\text{raised}/K_{\mathrm{MARGIN}} + h X (k - \text{least})))$ to a
+    fixed point (FIXED_POINT rounds): ``raised`` covers the need at the step of ``least``, and each unit of k above
+    it needs ``coupling`` = h·X more (sampled)."""
+    raised, least = np.asarray(raised, float), np.asarray(least, float)
+    k = raised
+    for _ in range(FIXED_POINT):
+        k = np.maximum(raised, raised + K_MARGIN * coupling @ np.maximum(k - least, 0.0))
+    return k
 
 
 def slice_keyword(inputs, u_box):
@@ -186,7 +217,7 @@ def write_k(data, inputs, k):
     ctrl = data["controller"]
     ctrl["k"] = [float(x) for x in k]
     step = swing(inputs.estimate, data["operating_range"]["q"], k, ctrl["sample_time"])
-    data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, step)]
+    data["operating_range"]["u"] = [list(map(float, r)) for r in u_tube(data, inputs, written_step(inputs, step))]
     return ctrl["k"]
 
 
