@@ -14,6 +14,9 @@ when an expression depends on it) and u in operating_range.u:
 
 General-form quantities are single sympy expressions (`intervals.IntervalFunction`: natural ∩
 mean-value form); the manipulator form's inverses are adj(M)/det(M) (n <= 4) or interval inverses, and the products interval matrices.
+Over the slices of a tube (`build(..., slices=)`), X is the union of the slices' boxes (q, q̇[, t]), each with
+its own u box, and one more coordinate, the slice's index (`expression_box`, which also says what t range
+each slice gets).
 A robot spec (kind "urdf") has no sympy forms: `build` returns `robot_sets.build`'s enclosures
 of its chains' recordings (the same interface, kind "manipulator").
 """
@@ -30,28 +33,10 @@ from ..plants.spec import T
 from ..plants.naming import elements
 from ..plants.symbols import state_symbols
 from . import robot_sets
+from .expression_box import Box, SlicedAffine, over_state, sliced
 
 ADJUGATE_LIMIT = 4   # n up to which M⁻¹ is enclosed as adj(M)/det(M) (see Enclosures.inverse)
 TAYLOR_OVERSHOOT_WIDTH = 0.25   # Enclosures.overshoot_width with the Taylor form
-
-
-@dataclass
-class Box:
-    """X = [lo, hi] over ``names`` (q…, qd…, [t]), and U = operating_range.u ((n, 2) or None)."""
-    n: int
-    names: tuple
-    lo: np.ndarray
-    hi: np.ndarray
-    u: np.ndarray | None
-    has_t: bool
-
-    def split(self, x):
-        """{"q": [...], "qd": [...], "t": float} of a point x of X."""
-        n = self.n
-        out = {"q": [float(v) for v in x[:n]], "qd": [float(v) for v in x[n:2 * n]]}
-        if self.has_t:
-            out["t"] = float(x[2 * n])
-        return out
 
 
 def _u_symbols(n):
@@ -60,7 +45,11 @@ def _u_symbols(n):
 
 @dataclass
 class Enclosures:
-    """A spec's interval functions (see the module docstring); ``kind`` "general" or "manipulator"."""
+    """A spec's interval functions (see the module docstring); ``kind`` "general" or "manipulator".
+
+    ``raw``: the IntervalFunctions over the state's boxes (q, q̇[, t]); ``fn``: the same over boxes of X, what
+    the objectives take (over slices each a `expression_box.StateFunction`, which drops the slice coordinate;
+    else the same objects)."""
     spec: object
     kind: str
     box: Box
@@ -68,6 +57,7 @@ class Enclosures:
     constants: dict
     fn: dict = field(default_factory=dict)
     sym: dict = field(default_factory=dict)
+    raw: dict = field(default_factory=dict)
 
     @property
     def n(self):
@@ -80,11 +70,18 @@ class Enclosures:
         for key in keys:
             used |= set().union(*(sympy.sympify(e).free_symbols for e in self.fn[key].exprs))
         keep = np.array([s in used for s in self.symbols])
+        if self.box.starts is not None:         # over slices: each slice's start boxes, (S, d) each
+            return self.box.collapse(keep)
         centre = 0.5 * self.box.lo + 0.5 * self.box.hi
         return np.where(keep, self.box.lo, centre), np.where(keep, self.box.hi, centre)
 
-    def make(self, exprs, extra=()):
+    def compile(self, exprs, extra=()):
+        """The IntervalFunction of ``exprs`` over the state's boxes (then ``extra``'s axes)."""
         return iv.IntervalFunction(exprs, self.symbols + tuple(extra), self.constants)
+
+    def make(self, exprs, extra=()):
+        """The IntervalFunction of ``exprs`` over boxes of X (`compile`, over slices without their coordinate)."""
+        return over_state(self.compile(exprs, extra), self.box)
 
     # ------------------------------------------------------------ matrices
     def model_matrix(self):
@@ -95,19 +92,20 @@ class Enclosures:
         return self.fn["M"] if self.kind == "manipulator" else self.fn["B"]
 
     def ratio(self):
-        """B·B̂⁻¹ over boxes (general form): an enclosure function (K, n, n)."""
-        b, bh = self.fn["B"], self.fn["Bh"]
+        """B·B̂⁻¹ over boxes of X (general form): an enclosure function (K, n, n)."""
+        b, bh = self.raw["B"], self.raw["Bh"]
 
         def enclose(lo, hi):
+            lo, hi = self.box.drop(lo, hi)
             inv = iv.inverse_mean_value(bh, bh.gradient(), lo, hi) if bh.gradient() is not None else iv.inverse(bh(lo, hi))
             return iv.matmul(b.enclose(lo, hi), inv)
         return enclose
 
     def inverse(self, key, lo, hi):
-        """M⁻¹ (key "M") or M̂⁻¹ ("Mh") over boxes: adj(M)/det(M), each enclosed in the mean-value form
+        """M⁻¹ (key "M") or M̂⁻¹ ("Mh") over boxes of the state: adj(M)/det(M), each enclosed in the mean-value form
         (n <= ADJUGATE_LIMIT: measured on a 3-link arm, 100x narrower than `intervals.inverse_mean_value`
         on boxes of 3 % of the range), else `intervals.inverse_mean_value`."""
-        fn = self.fn
+        fn = self.raw
         if f"adj_{key}" not in fn:
             return iv.inverse_mean_value(fn[key], fn[key].gradient(), lo, hi)
         adj, det = fn[f"adj_{key}"].enclose(lo, hi), fn[f"det_{key}"].enclose(lo, hi)
@@ -115,13 +113,14 @@ class Enclosures:
 
     # ------------------------------------------------------------ the model error and w
     def error_parts(self):
-        """(a(lo, hi) (K, n), G(lo, hi) (K, n, n)): d = a + G·u."""
+        """(a(lo, hi) (K, n), G(lo, hi) (K, n, n)) over boxes of X: d = a + G·u."""
         if self.kind == "general":
             a, g = self.fn["a"], self.fn["G"]
             return (lambda lo, hi: a.enclose(lo, hi)[..., 0]), g.enclose
-        fn = self.fn
+        fn = self.raw
 
         def parts(lo, hi):
+            lo, hi = self.box.drop(lo, hi)
             m_inv, mh_inv = self.inverse("M", lo, hi), self.inverse("Mh", lo, hi)
             g = iv.matmul(iv.matmul(m_inv, fn["dM"].enclose(lo, hi)), mh_inv)
             df, fh = (fn[k].enclose(lo, hi)[..., 0] for k in ("df", "fh"))
@@ -133,7 +132,7 @@ class Enclosures:
         """Whether reaching's p and Q take the second-order Taylor form (`reaching_terms`): the manipulator
         form with M⁻¹ and M̂⁻¹ as adj/det (n <= ADJUGATE_LIMIT), whose pieces are sympy expressions with
         Hessians. The general form keeps its first-order (natural ∩ mean-value) enclosures."""
-        return self.kind == "manipulator" and "adj_M" in self.fn
+        return self.kind == "manipulator" and "adj_M" in self.raw
 
     @property
     def split(self):
@@ -153,18 +152,20 @@ class Enclosures:
         term exact at the centre, the excess in the Hessian's: measured on arm3, 3x narrower than ``centred`` on
         boxes of 3 %), returned as ("affine", p, Q, w) with w an `ExcessAffine` over operating_range.u (its
         ``shares`` for ``split="excess"``; without a u range, the 3-tuple). ``centred`` (manipulator form,
-        n <= ADJUGATE_LIMIT, taylor False): p and Q in `intervals.jets.centred` form (excess second order)."""
+        n <= ADJUGATE_LIMIT, taylor False): p and Q in `intervals.jets.centred` form (excess second order).
+        Over slices (with a u range) always the 4-tuple, w an `expression_box.SlicedAffine` (each box at its slice's
+        u box); every function takes boxes of X."""
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
         if self.kind == "general":
             return self._general_terms(c2, D)
-        fn = self.fn
+        fn = self.raw
         taylor = self.taylor if taylor is None else bool(taylor and self.taylor)
         last = []           # AffineInU asks for Q, then p (then the shares), of the same boxes: compute them once
 
         def pq(lo, hi):
             if last and last[0] is lo and last[1] is hi:
                 return last[2]
-            last[:] = [lo, hi, products(lo, hi)]
+            last[:] = [lo, hi, products(*self.box.drop(lo, hi))]
             return last[2]
 
         def products(lo, hi):
@@ -181,6 +182,8 @@ class Enclosures:
             return iv.matvec(amat, a), iv.matmul(amat, g)
         p_fn, q_fn = (lambda lo, hi: pq(lo, hi)[0]), (lambda lo, hi: pq(lo, hi)[1])
         u = self.box.u
+        if self.box.starts is not None and u is not None:      # over slices: each box at its slice's u box
+            return "affine", p_fn, q_fn, SlicedAffine(p_fn, q_fn, self.box, (lambda lo, hi: pq(lo, hi)[2]) if taylor else None)
         if not taylor or u is None:
             return "affine", p_fn, q_fn
         w = ExcessAffine(p_fn, q_fn, u.mean(axis=1), 0.5 * (u[:, 1] - u[:, 0]), lambda lo, hi: pq(lo, hi)[2])
@@ -195,8 +198,12 @@ class Enclosures:
         amat = sympy.diag(*[sympy.Float(x) for x in c2]) + j2
         if not any(e.has(*us) for e in amat):
             p, q = self.make(amat * s["a"]), self.make(amat * s["G"])
-            return "affine", (lambda lo, hi: p.enclose(lo, hi)[..., 0]), q.enclose
-        w = self.make(amat * (s["a"] + s["G"] * sympy.Matrix(us)), us)
+            def p_fn(lo, hi):
+                return p.enclose(lo, hi)[..., 0]
+            if self.box.starts is not None and self.box.u is not None:     # over slices: each box at its slice's u box
+                return "affine", p_fn, q.enclose, SlicedAffine(p_fn, q.enclose, self.box)
+            return "affine", p_fn, q.enclose
+        w = self.make(amat * (s["a"] + s["G"] * sympy.Matrix(us)), us)      # over slices: (x, slice, u), the slice dropped
         return "joint", (lambda lo, hi: w.enclose(lo, hi)[..., 0])
 
 
@@ -233,8 +240,9 @@ def _has_t(*matrices):
 
 
 def build(spec, horizon, slices=None):
-    """(Enclosures, None) for a spec with sympy forms, or (None, the reason) for one without; a robot spec's
-    over the union of ``slices``' boxes when given (`robot_sets.build`; the sympy forms ignore them)."""
+    """(Enclosures, None) for a spec with sympy forms, or (None, the reason) for one without; with ``slices``
+    (`plants.slices.Slices`) over the union of the slices' boxes, each with its own u box (a robot spec's:
+    `robot_sets.build`; the sympy forms': `expression_box.sliced`, t per slice as its docstring says)."""
     forms = getattr(spec, "forms", None)
     if forms is None:
         return None, "no interval enclosure: the spec gives its numeric functions only, no sympy forms"
@@ -256,7 +264,8 @@ def build(spec, horizon, slices=None):
                         + ([[float(horizon)]] if has_t else []))
     u = None if r.get("u") is None else np.asarray(r["u"], float)
     constants = dict(spec.values("plant")) | dict(spec.values("model"))
-    enc = Enclosures(spec, plant.kind, Box(n, names, lo, hi, u, has_t), symbols, constants)
+    box = Box(n, names, lo, hi, u, has_t) if slices is None else sliced(n, names, slices, has_t, horizon)
+    enc = Enclosures(spec, plant.kind, box, symbols, constants)
     try:
         _functions(enc, plant, model, sympy.Matrix(qds))
     except iv.UnsupportedExpression as exc:
@@ -271,17 +280,19 @@ def _functions(enc, plant, model, qd):
         a = plant.f + d - model.f
         g = plant.B - model.B
         enc.sym = {"B": plant.B, "fh": model.f, "Bh": model.B, "a": a, "G": g, "qd": qd}
-        enc.fn = {"B": enc.make(plant.B), "Bh": enc.make(model.B), "a": enc.make(a), "G": enc.make(g),
-                  "fh": enc.make(model.f)}
+        enc.raw = {"B": enc.compile(plant.B), "Bh": enc.compile(model.B), "a": enc.compile(a), "G": enc.compile(g),
+                   "fh": enc.compile(model.f)}
+        enc.fn = {key: over_state(fn, enc.box) for key, fn in enc.raw.items()}
         return
     if plant.B != sympy.eye(enc.n) or model.B != sympy.eye(enc.n):
         raise iv.UnsupportedExpression("a manipulator form with B other than the identity")
     enc.sym = {}
-    enc.fn = {"M": enc.make(plant.A), "Mh": enc.make(model.A), "dM": enc.make(model.A - plant.A),
-              "df": enc.make(plant.f + d - model.f), "fh": enc.make(model.f),
-              "dfh_dqd": enc.make(model.f.jacobian(qd))}
+    enc.raw = {"M": enc.compile(plant.A), "Mh": enc.compile(model.A), "dM": enc.compile(model.A - plant.A),
+               "df": enc.compile(plant.f + d - model.f), "fh": enc.compile(model.f),
+               "dfh_dqd": enc.compile(model.f.jacobian(qd))}
     if enc.n <= ADJUGATE_LIMIT:
         for key, m in (("M", plant.A), ("Mh", model.A)):
-            enc.fn[f"adj_{key}"], enc.fn[f"det_{key}"] = enc.make(m.adjugate()), enc.make(m.det())
+            enc.raw[f"adj_{key}"], enc.raw[f"det_{key}"] = enc.compile(m.adjugate()), enc.compile(m.det())
+    enc.fn = {key: over_state(fn, enc.box) for key, fn in enc.raw.items()}
     if any(e.has(*qd) for e in model.A):
         raise iv.UnsupportedExpression("a model M̂ that depends on q̇")

@@ -30,10 +30,10 @@ The conditions:
   `plant_conditions.reaching`, never "proved";
 * sampling: h <= D_i/P_i (exact arithmetic on the gains).
 
-Over slices (``prove_all(..., slices=)``, `plants.slices.Slices`): a robot spec's conditions are proved over
-the union of the slices' boxes, each at its own u box (`robot_sets.build`; the branch and bound starts
-from the m boxes), every witness in one slice, and each detail ends "[over m slices of the tube]". A spec
-of sympy forms is still proved over its operating range (its detail says so).
+Over slices (``prove_all(..., slices=)``, `plants.slices.Slices`): the conditions are proved over the union of
+the slices' boxes, each at its own u box (a robot's: `robot_sets.build`; sympy forms': `expression_box`, t per
+slice the times of the horizon in its phase; the branch and bound starts from the slices' boxes), every
+witness in one slice, and each detail ends "[over m slices of the tube]".
 
 ``budget`` seconds (DEFAULT_BUDGET; CPU seconds of this thread, `intervals.clock`) are shared by
 the bounds: each takes the time left over the bounds left, so a quick proof leaves more to the next.
@@ -201,7 +201,7 @@ def reaching(enc, budget, c2, k, D):
             (lo, hi), u_at = box.start(), _u_worst_of_slice(terms, box, k)
     else:
         w = (lambda fn: lambda a, z: iv.absolute(fn(a, z)))(terms[1])
-        lo, hi = np.concatenate([box.lo, box.u[:, 0]]), np.concatenate([box.hi, box.u[:, 1]])
+        lo, hi = box.with_u()           # the box, or over slices each start box, with its u box as more axes
         names = box.names + tuple(element("u", j, n, "plain") for j in range(n))
 
         def u_at(x):
@@ -277,14 +277,13 @@ def unproved(check, reason):
 
 
 def _encode(spec, horizon, slices):
-    """`enclosures.build`, or a robot spec's enclosures over the union of ``slices``' boxes (the text to add to its
-    conditions); a spec of sympy forms is proved over its operating range with any slices (the text says so)."""
+    """`enclosures.build`, over the union of ``slices``' boxes when given, and the text to add to its conditions."""
     enc, reason = build(spec, horizon, slices)
     if slices is None:
         return enc, reason, ""
-    if enc is not None and getattr(enc.box, "starts", None) is not None:      # a robot's box over the slices
+    if enc is not None and getattr(enc.box, "starts", None) is not None:      # the box over the slices
         return enc, reason, f" [over {slices.count} slices of the tube]"
-    return enc, reason, " [over the operating range: the proofs over slices are for robot specs]"
+    return enc, reason, " [over the operating range, not its slices]"
 
 
 def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET, slices=None):
@@ -302,8 +301,8 @@ def prove_all(spec, *, c2, k, D, P, step, horizon=HORIZON, budget=DEFAULT_BUDGET
         step: the controller's sample time $h$ [s].
         horizon: t ranges over $[0, T]$, T = ``horizon`` [s], where the plant depends on time.
         budget: the seconds shared by the conditions' branch and bound.
-        slices: a robot spec's conditions over the union of these slices' boxes (`plants.slices.Slices`), each
-            with its own u box, and their details say "over N slices of the tube"; None: over the operating range.
+        slices: the conditions over the union of these slices' boxes (`plants.slices.Slices`), each with its own
+            u box, and their details say "over N slices of the tube"; None: over the operating range.
 
     Returns:
         One PlantCheck per condition, in the order of `plant_conditions.evaluate_all`.
