@@ -28,7 +28,6 @@ import re
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from psmc_cosim import intervals as iv
 from psmc_cosim.plants.load import load
@@ -79,6 +78,11 @@ def _grid(j, u, count=41):
 
 def _sup(objective, box, rtol=1e-7):
     return iv.maximize(objective, *box, budget=10.0, rtol=rtol, atol=1e-9)
+
+
+def _first(w):
+    """The objective w_1 (component 0) of an affine-in-u objective over boxes."""
+    return lambda lo, hi: w(lo, hi)[:, 0]
 
 
 def test_affine_reaching_over_slices_is_the_unions_sup_each_at_its_own_u(tmp_path):
@@ -147,8 +151,7 @@ def test_a_spec_of_t_takes_each_slices_own_times(tmp_path, monkeypatch):
     for horizon, expected in ((9.0, 24.0), (7.0, 21.0), (10.0, 30.0)):
         enc, _ = build(spec, horizon, slices=slices)
         assert enc.box.names == ("q", "qd", "t", "slice")
-        w = enc.reaching_terms(2.0, 1.0)[3]
-        b = _sup(lambda lo, hi: w(lo, hi)[:, 0], enc.box.start())
+        b = _sup(_first(enc.reaching_terms(2.0, 1.0)[3]), enc.box.start())
         assert expected <= b.bound <= expected + 1e-5          # the t ranges' pads: a few ulps above the estimate
         assert expected - 1e-5 <= b.estimate <= expected + 1e-12
     monkeypatch.setattr(expression_box, "MAX_STARTS", 1)          # too many periods: every slice's t is [0, horizon]

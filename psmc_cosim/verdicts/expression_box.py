@@ -93,9 +93,10 @@ class Box:
         return np.concatenate([lo, u[:, :, 0]], axis=1), np.concatenate([hi, u[:, :, 1]], axis=1)
 
     def collapse(self, keep):
-        """The start boxes (S', d) with every axis not in ``keep`` (bools over the state's axes) at the centre of
-        its slice's first start box, the copies that leaves removed (in their first order): the same supremum of a
-        function that does not read those axes, each witness still in its slice."""
+        """The start boxes (S', d) for a function of the state's axes ``keep`` (bools) alone, which reads no u:
+        every other axis at the centre of its slice's first start box, and each box whose ``keep`` axes lie in
+        another's removed (of equal ones the first stays): the same supremum, fewer boxes, each witness in a
+        slice (measured: 48 of arm2's 64 slices hold no q2 another does not)."""
         lo, hi = self.starts
         tags = np.rint(lo[:, -1]).astype(int)
         first = np.unique(tags, return_index=True)[1]
@@ -104,8 +105,22 @@ class Box:
         centre = centre[tags]
         keep = np.append(np.asarray(keep, bool), True)
         lo, hi = np.where(keep, lo, centre), np.where(keep, hi, centre)
-        index = np.sort(np.unique(np.hstack([lo, hi]), axis=0, return_index=True)[1])
+        index = _outermost(lo[:, keep[:-1].nonzero()[0]], hi[:, keep[:-1].nonzero()[0]])
         return lo[index], hi[index]
+
+
+def _outermost(lo, hi, chunk=256):
+    """The indices, increasing, of the boxes (S, e) that lie in no other (of equal boxes, the first)."""
+    count = len(lo)
+    out = []
+    for a in range(0, count, chunk):
+        inside = np.all((lo[a:a + chunk, None] >= lo[None]) & (hi[a:a + chunk, None] <= hi[None]), axis=-1)
+        same = np.all((lo[a:a + chunk, None] == lo[None]) & (hi[a:a + chunk, None] == hi[None]), axis=-1)
+        rows = np.arange(a, min(a + chunk, count))[:, None]
+        others = np.arange(count)[None]
+        covered = inside & (others != rows) & (~same | (others < rows))
+        out.extend(rows[~covered.any(axis=1), 0].tolist())
+    return np.array(out, int)
 
 
 def slice_hulls(us, first, last):
