@@ -34,6 +34,9 @@ products) and any underflow. sin and cos of numpy are taken as accurate to ULPS 
 """
 from __future__ import annotations
 
+import contextlib
+import sys
+
 import numpy as np
 
 from .. import intervals as iv
@@ -196,6 +199,8 @@ def reciprocal(x):
     return Affine(inv, a, _inflate(r, x.d))
 
 
+_SELF = sys.modules[__name__]
+
 AFFINE_OPS = Ops(sin=sin, cos=cos, const=float)
 """How `robots.tape.replay` computes on Affine forms (constants stay exact doubles)."""
 
@@ -294,26 +299,93 @@ def scaled_inverse(m):
     return s, ms, np.where(ok[:, None, None], y, 0.0), ok
 
 
-def solve(m, b, terms=6):
-    """X = M⁻¹·B for Affine matrices M (K, n, n) and B (K, n, l) (module docstring); unbounded where
-    M is not proved nonsingular on the box.
+BASIS = "cholesky"
+"""The basis `solve` bounds its residual in: "cholesky", the centre's Cholesky factor (P = L⁻¹ with L·Lᵀ = S·M_c·S,
+so P·S·M·S·Pᵀ is near I: the residual E is the relative variation of M in its own energy norm, symmetric), or
+"diagonal", the powers of two S alone. Measured on the Panda's tube (h = 1 ms, slices of 0.03 rad in q): the
+weighted norm of |Ê| for M̂ on 4 slices 0.52-1.72 in the diagonal basis, 0.14-0.33 in the Cholesky one (the
+sampled spectral norm of the variation 0.1-0.3); the diagonal one did not prove M̂ nonsingular on 2 of the 4."""
 
-    M is scaled by powers of two (exact) to S·M·S with a diagonal near 1, Y is the float inverse of
-    its centre and E = I − Y·S·M·S (an Affine). Then X' = (S·M·S)⁻¹·S·B solves (I − E)·X' = X₀ = Y·S·B,
-    so X' = X₀ + E·X₀ + E²·X' exactly, and E²·X' is enclosed through |X'| ≤ Σ_{k<K} |Ê|^k·|X₀| +
-    e^K/(1 − e)·‖X₀‖_v·v (per column; e = ‖Ê‖_v < 1 in the norm weighted by |Ê|'s Perron vector v,
-    which proves S·M·S nonsingular): a second-order term of the size of the solution, not of |M⁻¹|·|B|.
-    """
+
+def whitened(m, forms=None):
+    """The preparation of a solve (`solve`): (S (K, n) powers of two, P (K, n, n) floats, N = P·S·M·S·Pᵀ (a form),
+    the float inverse Y of N's centre, (K,) ok). P = L⁻¹ for the Cholesky factor L of the centre of S·M·S where
+    it has one (`BASIS`), else I. Any float P serves: N nonsingular proves P and M nonsingular."""
     n = m.c.shape[-1]
     s, ms, y, ok = scaled_inverse(m)
-    e = matmul(y, ms).scale(-1.0) + np.eye(n)
-    x0 = matmul(y, b.scale(s[:, :, None]))
+    k = len(s)
+    p = np.broadcast_to(np.eye(n), (k, n, n)).copy()
+    if BASIS == "cholesky":
+        centre = np.where(ok[:, None, None], 0.5 * (ms.c + np.swapaxes(ms.c, 1, 2)), np.eye(n))
+        try:
+            p = np.linalg.inv(np.linalg.cholesky(centre)) if k else p
+        except np.linalg.LinAlgError:              # some centre not positive definite: those boxes keep I
+            for j in range(k):
+                with contextlib.suppress(np.linalg.LinAlgError):
+                    p[j] = np.linalg.inv(np.linalg.cholesky(centre[j]))
+        good = np.all(np.isfinite(p), axis=(-2, -1))
+        p = np.where(good[:, None, None], p, np.eye(n))
+        ms = (forms or _SELF).matmul((forms or _SELF).matmul(p, ms), np.swapaxes(p, 1, 2))
+        c = np.where(np.all(np.isfinite(ms.c), axis=(-2, -1))[:, None, None], ms.c, np.eye(n))
+        with contextlib.suppress(np.linalg.LinAlgError):
+            y = np.where(ok[:, None, None], np.linalg.inv(c), 0.0)
+        ok = ok & np.all(np.isfinite(y), axis=(-2, -1))
+    return s, p, ms, np.where(ok[:, None, None], y, 0.0), ok
+
+
+def solve(m, b, terms=6, forms=None, depth=1):
+    """X = M⁻¹·B for form matrices M (K, n, n) and B (K, n, l) (module docstring; ``forms`` the forms' module,
+    this one or `quadratic`); unbounded where M is not proved nonsingular on the box.
+
+    M is scaled by powers of two (exact) to S·M·S with a diagonal near 1 and brought near I by P (`whitened`:
+    N = P·S·M·S·Pᵀ), Y is the float inverse of N's centre and E = I − Y·N (a form). B's form is split into
+    its exact part B₁ (the form without its remainder) and the remainder ρ (|ρ| ≤ r). For B₁, X' = N⁻¹·P·S·B₁
+    solves (I − E)·X' = X₀ = Y·P·S·B₁, so X' = X₀ + E·X₀ + … + E^depth·X₀ + E^(depth+1)·X' exactly (depth 1 here,
+    2 for `quadratic`: its tail is third order), and E^(depth+1)·X' is enclosed through |X'| ≤ Σ_{k<K} |Ê|^k·|X₀|
+    + e^K/(1 − e)·‖X₀‖_v·v (per column; e = ‖Ê‖_v < 1 in the norm weighted by |Ê|'s Perron vector v, which
+    proves N, so M, nonsingular): a term of the size of the solution, not of |M⁻¹|·|B|; then S·Pᵀ·X'. The
+    remainder's image (S·M·S)⁻¹·S·ρ is bounded in the scaled basis (`remainder_image`), where it does not pass
+    through |Pᵀ|·|P|.
+    """
+    forms = forms or _SELF
+    n = m.c.shape[-1]
+    s, p, ns, y, ok = whitened(m, forms)
+    e = forms.matmul(y, ns).scale(-1.0) + np.eye(n)
+    bs = b.scale(s[:, :, None])
+    linear = forms.exact(bs)
+    x0 = forms.matmul(y, forms.matmul(p, linear) if BASIS == "cholesky" else linear)
     eh = e.hull()
     bound, ok = neumann_bound(eh, x0.hull(), ok, terms)
-    tail = iv.matmul(iv.matmul(eh, eh), bound)
-    out = add_interval(x0 + matmul(e, x0), tail).scale(s[:, :, None])
+    out = x0
+    for _ in range(depth):
+        out = x0 + forms.matmul(e, out)
+        bound = iv.matmul(eh, bound)
+    out = forms.add_interval(out, iv.matmul(eh, bound))
+    if BASIS == "cholesky":
+        out = forms.matmul(np.swapaxes(p, 1, 2), out)
+    rest = remainder_image(p, y, eh, ok, bs.r, terms)
+    out = forms.add_interval(out, Interval(-rest, rest)).scale(s[:, :, None])
     out.r = np.where(ok[:, None, None], out.r, np.inf)
     return out
+
+
+def exact(x):
+    """The form x without its remainder (c + a·ε exactly)."""
+    return Affine(x.c, x.a, np.zeros_like(x.r), x._s)
+
+
+def remainder_image(p, y, eh, ok, r, terms):
+    """G ≥ |(S·M·S)⁻¹·ρ| entrywise for every |ρ| ≤ r (K, n, l) (`solve`; infinite where not ``ok``): with
+    (S·M·S)⁻¹ = Pᵀ·Y·P + Pᵀ·E·N⁻¹·P, G = |Pᵀ·Y·P|·r + |Pᵀ|·|Ê|·Z, Z ≥ |N⁻¹·P·ρ| the Neumann bound from
+    |Y·P|·r (every product rounded up)."""
+    pt, r = Interval(np.swapaxes(p, 1, 2)), Interval(r)
+    yp = iv.matmul(Interval(y), Interval(p))
+    centre = iv.matmul(Interval(iv.matmul(pt, yp).mag()), r).hi
+    z0 = iv.matmul(Interval(yp.mag()), r).hi
+    z = neumann_bound(eh, Interval(-z0, z0), ok, terms)[0].hi
+    spread = iv.matmul(Interval(pt.mag()), iv.matmul(Interval(eh.mag()), Interval(z))).hi
+    g = up(centre + spread)
+    return np.where(ok[:, None, None] & np.isfinite(g), g, np.inf)
 
 
 def perron_weights(e_abs, rounds=16):

@@ -1,4 +1,5 @@
-"""sup over the u box of |w_i| for w = p + Q·u with p, Q `affine.Affine` forms over boxes (`robot_enclosures`).
+"""sup over the u box of |w_i| for w = p + Q·u with p, Q `affine.Affine` (or `quadratic.Quadratic`) forms over boxes
+(`robot_enclosures`).
 
 |w_i| is convex in u, so its supremum over the box is at one of its 2^m corners; at each corner the
 affine forms of p and Q are combined before taking magnitudes (their correlations kept), so u is
@@ -9,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import intervals as iv
-from . import affine
+from . import affine, quadratic
 
 
 def vertices(u_box):
@@ -52,6 +53,10 @@ def sup_over_u(p, q, u_box, dx, at_centres=False):
     box (the point enclosure of the centre, for free). The float sums' rounding is bounded by
     γ·(the magnitudes summed), γ = (m + d + 32)·2u.
     """
+    if isinstance(p, quadratic.Quadratic):
+        upper, lower, upper_c, lower_c = (x.max(axis=1) for x in corner_bounds(p, q, u_box, dx))
+        out = _nonnegative(lower, upper)
+        return (out, _nonnegative(lower_c, upper_c)) if at_centres else out
     centre, spread_x, spread_a, rem, gamma = corner_terms(p, q, u_box, dx)
     upper = ((centre + spread_x + spread_a + rem) * (1 + gamma)).max(axis=1)
     lower = ((centre + spread_a * (1 - gamma) - spread_x - rem) * (1 - gamma)).max(axis=1)
@@ -61,6 +66,30 @@ def sup_over_u(p, q, u_box, dx, at_centres=False):
     upper_c = ((centre + spread_a + rem) * (1 + gamma)).max(axis=1)
     lower_c = ((centre + spread_a * (1 - gamma) - rem) * (1 - gamma)).max(axis=1)
     return out, _nonnegative(lower_c, upper_c)
+
+
+def corner_bounds(p, q, u_box, dx):
+    """(upper, lower, upper at the centres, lower at the centres), each (K, V, n): at each corner v of the u box,
+    bounds of |w_i| for w = p + Q·v over each box (the upper end of sup |w_i|, the lower end of inf |w_i|) and at its
+    centre (ε = 0), rounded outward, for affine forms (`corner_terms`, the box's symbols 0..dx−1 and no α symbols
+    counted in the spread) or `quadratic` ones (each corner's form bounded by its own hull)."""
+    if isinstance(p, affine.Affine):
+        centre, spread, _, rem, gamma = corner_terms(p, q, u_box, dx)
+        out = []
+        for s in (spread, 0.0 * spread):
+            out += [(centre + s + rem) * (1 + gamma), np.maximum((centre - s - rem) * (1 - gamma), 0.0)]
+        return tuple(out)
+    if dx != p.d:
+        raise ValueError("corners: quadratic forms need every symbol a box coordinate (split scale factors)")
+    corners = vertices(np.asarray(u_box, float))
+    out = [np.empty((len(p.c), len(corners)) + p.c.shape[1:]) for _ in range(4)]
+    for j, v in enumerate(corners):
+        w = p + quadratic.matvec(q, np.broadcast_to(v, q.c.shape[:1] + q.c.shape[2:]))
+        h = w.hull()
+        rc = quadratic.centre_radius(w)
+        out[0][:, j], out[1][:, j] = np.maximum(np.abs(h.lo), np.abs(h.hi)), np.maximum(np.maximum(h.lo, -h.hi), 0.0)
+        out[2][:, j], out[3][:, j] = iv.arith.up(np.abs(w.c) + rc), np.maximum(iv.arith.down(np.abs(w.c) - rc), 0.0)
+    return tuple(out)
 
 
 def _nonnegative(lower, upper):

@@ -31,6 +31,8 @@ increased by TINY (the roundings of computing r, sums of at most d² + 12 nonneg
 """
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from .. import intervals as iv
@@ -273,45 +275,16 @@ def transpose(x):
 
 
 def solve(m, b, terms=6):
-    """X = M⁻¹·B for Quadratic matrices (K, n, n), (K, n, l): `affine.solve`'s scaling, float inverse Y of the
-    centre and E = I − Y·S·M·S, with X' = X₀ + E·(X₀ + E·X₀) + E³·X' (the last term by intervals, third order)."""
-    n = m.c.shape[-1]
-    s, ms, y, ok = affine.scaled_inverse(m)
-    e = matmul(y, ms).scale(-1.0) + np.eye(n)
-    x0 = matmul(y, b.scale(s[:, :, None]))
-    eh = e.hull()
-    bound, ok = neumann_bound(eh, x0.hull(), ok, terms)
-    tail = iv.matmul(eh, iv.matmul(eh, iv.matmul(eh, bound)))
-    out = add_interval(x0 + matmul(e, x0 + matmul(e, x0)), tail).scale(s[:, :, None])
-    out.r = np.where(ok[:, None, None], out.r, np.inf)
-    return out
+    """X = M⁻¹·B for Quadratic matrices (K, n, n), (K, n, l): `affine.solve` on these forms with one more Neumann
+    term, X' = X₀ + E·(X₀ + E·X₀) + E³·X' (the last term by intervals, third order)."""
+    return affine.solve(m, b, terms, forms=sys.modules[__name__], depth=2)
 
 
-def sup_over_u(p, q, u_box, dx, at_centres=False):
-    """`corners.sup_over_u` for Quadratic p (K, n), Q (K, n, m): at each corner v of the u box, w = p + Q·v is
-    a Quadratic whose hull [lo, hi] gives sup |w_i| ≤ max(|lo|, |hi|) and, for every x of the box,
-    |w_i| ≥ max(lo, −hi, 0); at the centre (ε = 0) w_i lies in c ± r. Every symbol must be a box coordinate
-    (dx = d: the scale factors split, `robot_enclosures.SPLIT_SCALES`)."""
-    from .corners import vertices
-
-    if dx != p.d:
-        raise ValueError("quadratic.sup_over_u needs every symbol a box coordinate (split scale factors)")
-    upper = lower = upper_c = lower_c = None
-    for v in vertices(np.asarray(u_box, float)):
-        w = p + matvec(q, np.broadcast_to(v, p.c.shape))
-        h = w.hull()
-        hi, lo = np.maximum(np.abs(h.lo), np.abs(h.hi)), np.maximum(np.maximum(h.lo, -h.hi), 0.0)
-        rc = _inflate(w.r + 4 * U * np.abs(w.c), w.d)
-        hc, lc = up(np.abs(w.c) + rc), np.maximum(down(np.abs(w.c) - rc), 0.0)
-        if upper is None:
-            upper, lower, upper_c, lower_c = hi, lo, hc, lc
-        else:
-            upper, lower = np.maximum(upper, hi), np.maximum(lower, lo)
-            upper_c, lower_c = np.maximum(upper_c, hc), np.maximum(lower_c, lc)
-    out = _interval(lower, upper)
-    return (out, _interval(lower_c, upper_c)) if at_centres else out
+def exact(x):
+    """The form x without its remainder."""
+    return Quadratic(x.c, x.a, np.zeros_like(x.r), x.q)
 
 
-def _interval(lower, upper):
-    bad = ~np.isfinite(upper)
-    return Interval(np.where(bad, 0.0, lower), np.where(bad, np.inf, upper))
+def centre_radius(w):
+    """t with w's values at ε = 0 (every box's centre) within c ± t: its remainder and the rounding of c, rounded up."""
+    return _inflate(w.r + 4 * U * np.abs(w.c), w.d)

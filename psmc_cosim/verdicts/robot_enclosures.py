@@ -304,10 +304,10 @@ class RobotEnclosures:
         None: ``box.u`` for every box."""
         p, q = self.products(lo, hi, c2, D, u_c, order)
         with affine.quiet():
-            forms, corners = (quadratic, quadratic.sup_over_u) if order == 2 else (affine, sup_over_u)
+            forms = quadratic if order == 2 else affine
             offset = p - forms.matvec(q, np.broadcast_to(u_c, p.c.shape))         # p = p' − Q·u_c
             centred = self.box.u - u_c[:, None] if u is None else u - u_c[:, :, None]
-            box_w, centre_w = per_u_box(corners, p, q, centred, len(affine.symbols(*self.pin(lo, hi))))
+            box_w, centre_w = per_u_box(sup_over_u, p, q, centred, len(affine.symbols(*self.pin(lo, hi))))
         return offset.hull(), q.hull(), box_w, centre_w
 
     def reaching_terms(self, c2, D):

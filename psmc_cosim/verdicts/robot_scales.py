@@ -56,8 +56,8 @@ from .. import intervals as iv
 from ..errors import PsmcError
 from ..robots import recordings
 from ..robots.tape import replay
-from . import affine
-from .corners import corner_terms, vertices
+from . import affine, quadratic
+from .corners import corner_bounds, vertices
 from .robot_box import RobotBox, as_form, u_groups
 
 U = affine.U
@@ -122,47 +122,53 @@ class Expansion:
         lo, hi = (np.asarray(v, float) for v in enc.scales)         # the lower ends: δ within the stated set only
         self.inner = np.maximum(np.minimum(iv.arith.down(hi - self.alpha), iv.arith.down(self.alpha - lo)), 0.0)
 
+    @property
+    def forms(self):
+        """The forms' module of the expansion: `quadratic` where the enclosures' ORDER is 2, else `affine`."""
+        return quadratic if self.enc.order == 2 else affine
+
     def _replays(self, lo, hi, c2, D):
-        """(A, M_b list, f_b list, symbols' count) as affine forms of the pinned boxes (K boxes)."""
-        enc, n = self.enc, self.enc.n
+        """(A, M_b list, f_b list, symbols' count) as forms (`forms`) of the pinned boxes (K boxes)."""
+        enc, n, fm = self.enc, self.enc.n, self.forms
         plo, phi = enc.pin(lo, hi)
         where = affine.symbols(plo, phi)
-        x, k, d = affine.inputs(plo, phi, range(2 * n), where), plo.shape[0], len(where)
+        x, k, d = fm.inputs(plo, phi, range(2 * n), where), plo.shape[0], len(where)
         names = [f"out->A[{a}]" for a in range(n * n)] + [f"out->df_dx2[{a}]" for a in range(n * n)]
-        out = replay(recordings.plant_model(enc.estimate), recordings.inputs(x1=x[:n], x2=x[n:]), affine.AFFINE_OPS, names)
-        mh = affine.stack([as_form(out[f"out->A[{a}]"], k, d) for a in range(n * n)], (n, n))
-        dfh = affine.stack([as_form(out[f"out->df_dx2[{a}]"], k, d) for a in range(n * n)], (n, n))
-        amat = affine.solve(mh, dfh - np.diag(D)) + np.diag(c2)
+        out = replay(recordings.plant_model(enc.estimate), recordings.inputs(x1=x[:n], x2=x[n:]), fm.AFFINE_OPS, names)
+        mh = fm.stack([as_form(out[f"out->A[{a}]"], k, d, fm) for a in range(n * n)], (n, n))
+        dfh = fm.stack([as_form(out[f"out->df_dx2[{a}]"], k, d, fm) for a in range(n * n)], (n, n))
+        amat = fm.solve(mh, dfh - np.diag(D)) + np.diag(c2)
         names = [f"out->A{b}[{a}]" for b in range(n) for a in range(n * n)] + [f"out->f{b}[{i}]" for b in range(n) for i in range(n)]
-        out = replay(recordings.body_contributions(enc.plant), recordings.inputs(q=x[:n], qd=x[n:]), affine.AFFINE_OPS, names)
-        mb = [affine.stack([as_form(out[f"out->A{b}[{a}]"], k, d) for a in range(n * n)], (n, n)) for b in range(n)]
-        fb = [affine.stack([as_form(out[f"out->f{b}[{i}]"], k, d) for i in range(n)], (n,)) for b in range(n)]
+        out = replay(recordings.body_contributions(enc.plant), recordings.inputs(q=x[:n], qd=x[n:]), fm.AFFINE_OPS, names)
+        mb = [fm.stack([as_form(out[f"out->A{b}[{a}]"], k, d, fm) for a in range(n * n)], (n, n)) for b in range(n)]
+        fb = [fm.stack([as_form(out[f"out->f{b}[{i}]"], k, d, fm) for i in range(n)], (n,)) for b in range(n)]
         return amat, mb, fb, d
 
     def parts(self, lo, hi, c2, D, u_c):
-        """{name: affine forms of the boxes}: "p" (K, n·(1 + m)) and "Q" (K, n·(1 + m), n) those of w₀ and of the m
+        """{name: forms of the boxes}: "p" (K, n·(1 + m)) and "Q" (K, n·(1 + m), n) those of w₀ and of the m
         scaled bodies' g_b (w₀ = p[:, :n] + Q[:, :n]·(u − u_c), g_b the next n each: Q's blocks are the F_b),
         "aq" (K, n) of a_iᵀM_c⁻¹a_i, "tq" (K, m) of t_bᵀM_c⁻¹t_b, "Y" (K, n, n) of M_c⁻¹, "t" (K, m, n) of the
-        t_b, "P" (K, m, n, n) of the P_b = M_b·M_c⁻¹; "d" the symbols' count."""
-        n, k = self.enc.n, lo.shape[0]
-        p0, q0 = self.centre.products(lo, hi, c2, D, u_c, order=1)
+        t_b, "P" (K, m, n, n) of the P_b = M_b·M_c⁻¹; "d" the symbols' count. The forms are `forms`' (second
+        order where ORDER is 2)."""
+        n, k, fm = self.enc.n, lo.shape[0], self.forms
+        p0, q0 = self.centre.products(lo, hi, c2, D, u_c, order=self.enc.order)
         amat, mb, fb, d = self._replays(lo, hi, c2, D)
         mc = fc = None
         for b in range(n):
             s = self.alpha[b]
             m_b, f_b = (mb[b], fb[b]) if s == 1.0 else (mb[b].scale(s), fb[b].scale(s))
             mc, fc = (m_b, f_b) if mc is None else (mc + m_b, fc + f_b)
-        eye = affine.constant(np.eye(n), k, d)
-        rhs = affine.columns([(fc + np.broadcast_to(u_c, (k, n)))[:, :, None], affine.transpose(amat), eye])
-        sol = affine.solve(mc, rhs)
-        y0, bt, inv = sol[:, :, 0], affine.transpose(sol[:, :, 1:n + 1]), sol[:, :, n + 1:]    # bt = A·M_c⁻¹
+        eye = fm.constant(np.eye(n), k, d)
+        rhs = fm.columns([(fc + np.broadcast_to(u_c, (k, n)))[:, :, None], fm.transpose(amat), eye])
+        sol = fm.solve(mc, rhs)
+        y0, bt, inv = sol[:, :, 0], fm.transpose(sol[:, :, 1:n + 1]), sol[:, :, n + 1:]    # bt = A·M_c⁻¹
         ps, qs, tq, ts, pm = [p0], [q0], [], [], []
         for b in self.bodies:
-            t = affine.matvec(mb[b], y0) - fb[b]
-            pm.append(affine.matmul(mb[b], inv))
-            ps.append(affine.matvec(bt, t))
-            qs.append(affine.matmul(bt, pm[-1]))
-            tq.append(_dot(t, affine.matvec(inv, t)))
+            t = fm.matvec(mb[b], y0) - fb[b]
+            pm.append(fm.matmul(mb[b], inv))
+            ps.append(fm.matvec(bt, t))
+            qs.append(fm.matmul(bt, pm[-1]))
+            tq.append(_dot(t, fm.matvec(inv, t)))
             ts.append(t)
         aq = _rowsum(amat * bt)                      # (A·M_c⁻¹·Aᵀ)_ii = Σ_j A_ij·(A M_c⁻¹)_ij
         return {"p": _cat(ps), "Q": _cat(qs), "aq": aq, "tq": _cat([x[:, None] for x in tq]), "Y": inv, "d": d,
@@ -175,18 +181,17 @@ class Expansion:
         u = self.enc.box.u if u is None else u
         got = self.parts(lo, hi, c2, D, u_c)
         with affine.quiet():
-            terms = corner_terms(got["p"], got["Q"], u - u_c[:, None], got["d"])
-            return tuple(self._combine(terms, got, u - u_c[:, None], centred) for centred in (False, True))
+            bounds = corner_bounds(got["p"], got["Q"], u - u_c[:, None], got["d"])
+            return tuple(self._combine(bounds[2 * j:2 * j + 2], got, u - u_c[:, None], centred) for j, centred in enumerate((False, True)))
 
-    def _combine(self, terms, got, v_box, centred):
-        """Interval (K, n) of g_i over the boxes (or at their centres, ``centred``) from the corners' terms
-        (`corners.corner_terms`) and the forms of `parts` (module docstring), rounded outward."""
-        centre, spread, _, rem, gamma = terms
-        spread = 0.0 * spread if centred else spread
-        k, v = centre.shape[:2]
+    def _combine(self, bounds, got, v_box, centred):
+        """Interval (K, n) of g_i over the boxes (or at their centres, ``centred``) from the corners' upper and lower
+        bounds of |w₀,i| and |g_b,i| (`corners.corner_bounds`, (K, V, n·(1 + m)) each) and the forms of `parts`
+        (module docstring), rounded outward."""
+        upper, lower = bounds
+        k, v = upper.shape[:2]
         n = self.enc.n
-        upper = ((centre + spread + rem) * (1 + gamma)).reshape(k, v, -1, n)
-        lower = np.maximum((centre - spread - rem) * (1 - gamma), 0.0).reshape(k, v, -1, n)
+        upper, lower = upper.reshape(k, v, -1, n), lower.reshape(k, v, -1, n)
         r, inner = self.radius[self.bodies], self.inner[self.bodies]
         slack = 1 + (len(r) + 8) * 2 * U
         hi_aff = (upper[:, :, 0] + np.einsum("kvbi,b->kvi", upper[:, :, 1:], r)) * slack
@@ -287,27 +292,42 @@ def second_bound(f, t, p, radius, half):
 
 
 def _cat(forms):
-    """One Affine from Affines (K, l_j, …) side by side along axis 1."""
-    return affine.Affine(*(np.concatenate([getattr(x, e) for x in forms], axis=1) for e in ("c", "a", "r")))
+    """One form (affine or quadratic) from forms (K, l_j, …) side by side along axis 1."""
+    x = forms[0]
+    if isinstance(x, quadratic.Quadratic):
+        return quadratic.Quadratic(*(np.concatenate([getattr(f, e) for f in forms], axis=1) for e in ("c", "a", "r", "q")))
+    return affine.Affine(*(np.concatenate([getattr(f, e) for f in forms], axis=1) for e in ("c", "a", "r")))
+
+
+def _centred_radius(x):
+    """r rounded up as the form's module does (``d`` or d² roundings): the values at ε = 0 lie in c ± it."""
+    d = x.d * x.d if isinstance(x, quadratic.Quadratic) else x.d
+    return affine.TINY + x.r * (1 + (d + 24) * 2 * U)
+
+
+def _centred(x):
+    """The Interval of a form's values at its boxes' centres (ε = 0: c ± r), rounded outward."""
+    t = _centred_radius(x)
+    return iv.Interval(iv.arith.down(x.c - t), iv.arith.up(x.c + t))
 
 
 def _upper(x, centred):
-    """The upper end of an Affine's values over its boxes (or at their centres, ε = 0), rounded up."""
-    t = affine.TINY + (x.r if centred else x.s + x.r) * (1 + (x.d + 24) * 2 * U)
-    return iv.arith.up(x.c + t)
+    """The upper end of a form's values over its boxes (or at their centres, ε = 0), rounded up."""
+    return (_centred(x) if centred else x.hull()).hi
 
 
 def _pair(x, centred):
-    """(centres, radii) of an Affine over its boxes (or at their centres): x ∈ c ± radius, the radius rounded up."""
-    return x.c, iv.arith.up(affine.TINY + (x.r if centred else x.s + x.r) * (1 + (x.d + 24) * 2 * U))
+    """(centres, radii) of a form over its boxes (or at their centres): x ∈ centre ± radius, the radius rounded up."""
+    if centred or isinstance(x, affine.Affine):
+        return x.c, iv.arith.up(_centred_radius(x) if centred else affine.TINY + (x.s + x.r) * (1 + (x.d + 24) * 2 * U))
+    h = x.hull()
+    mid = 0.5 * h.lo + 0.5 * h.hi
+    return mid, iv.arith.up(np.maximum(h.hi - mid, mid - h.lo))
 
 
 def _hull(x, centred):
-    """The Interval of an Affine's values over its boxes (or at their centres)."""
-    if not centred:
-        return x.hull()
-    t = affine.TINY + x.r * (1 + (x.d + 24) * 2 * U)
-    return iv.Interval(iv.arith.down(x.c - t), iv.arith.up(x.c + t))
+    """The Interval of a form's values over its boxes (or at their centres)."""
+    return _centred(x) if centred else x.hull()
 
 
 def _dot(x, y):
