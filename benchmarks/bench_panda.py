@@ -7,9 +7,9 @@ SPEC is an import of example-robot-data's Panda (``bench_robots.import_spec(fold
 1.2x in the model, ±10 % mass set, 64 time slices of the reference's tube); made in a temporary folder at h = 1e-4 s
 (with ``--sampled-k``) unless ``--spec`` names one. For each mode and each slice j of ``--slices`` (alone), and with
 ``--whole S`` for the union of every slice (S CPU s), it runs the branch and bound of `verdicts.proved`'s reaching
-condition, max_i W_i/k_i with the spec's k (``threshold`` none: it tightens until the budget), and prints the proved
+condition, max_i W_i/k_i with the spec's k (without ``--threshold``, it tightens until the budget), and prints the proved
 bound, the witnessed estimate, their ratio, the boxes and the stop. A mode is ``+``-joined words: ``diag`` / ``chol``
-(`affine.BASIS`), ``expand`` (`robot_enclosures.SCALES = "expand"`), ``order2`` (`robot_enclosures.ORDER = 2`),
+(`solves.BASIS`), ``expand`` (`robot_enclosures.SCALES = "expand"`), ``order2`` (`robot_enclosures.ORDER = 2`),
 ``nominal`` (the nominal plant alone, the floor an enclosure of the set can reach), ``sens`` (the split rule
 "sensitivity" instead of the robot's "overshoot"), ``qwidth=F``, ``qdwidth=F`` (every slice's q or q̇ box shrunk
 about its centre to F of its width: what smaller margins would give).
@@ -30,18 +30,18 @@ sys.path[:0] = [str(Path(__file__).parent), str(Path(__file__).resolve().parents
 from psmc_cosim import intervals as iv  # noqa: E402
 from psmc_cosim.plants.load import load  # noqa: E402
 from psmc_cosim.plants.slices import slices_of  # noqa: E402
-from psmc_cosim.verdicts import affine, robot_enclosures, robot_sets  # noqa: E402
+from psmc_cosim.verdicts import robot_enclosures, robot_sets, solves  # noqa: E402
 from psmc_cosim.verdicts.proved import RTOL  # noqa: E402
 from psmc_cosim.verdicts.robot_uncertainty import NOMINAL  # noqa: E402
 
-DEFAULTS = {"basis": affine.BASIS, "scales": robot_enclosures.SCALES, "order": robot_enclosures.ORDER,
+DEFAULTS = {"basis": solves.BASIS, "scales": robot_enclosures.SCALES, "order": robot_enclosures.ORDER,
             "split": robot_enclosures.RobotEnclosures.split}
 
 
 def configure(mode):
     """Set the modules' switches for ``mode`` (module docstring); returns the q and q̇ width factors."""
     words = mode.split("+")
-    affine.BASIS = "diagonal" if "diag" in words else ("cholesky" if "chol" in words else DEFAULTS["basis"])
+    solves.BASIS = "diagonal" if "diag" in words else ("cholesky" if "chol" in words else DEFAULTS["basis"])
     robot_enclosures.SCALES = "expand" if "expand" in words else DEFAULTS["scales"]
     robot_enclosures.ORDER = 2 if "order2" in words else DEFAULTS["order"]
     robot_enclosures.RobotEnclosures.split = "sensitivity" if "sens" in words else DEFAULTS["split"]
@@ -67,7 +67,7 @@ def narrowed(slices, factors):
     return replace(slices, **out)
 
 
-def run(spec, path, mode, rows, budget):
+def run(spec, path, mode, rows, budget, threshold=None):
     """(bound, estimate, boxes, CPU s, stop) of max_i W_i/k_i over the slices ``rows`` (None: every one)."""
     factor = configure(mode)
     slices = narrowed(slices_of(spec), factor)
@@ -84,7 +84,7 @@ def run(spec, path, mode, rows, budget):
     if rows is not None:
         lo, hi = lo[rows], hi[rows]
     start = time.process_time()
-    b = iv.maximize(ratio(w, k), lo, hi, budget=budget, rtol=RTOL, names=enc.box.names, split=enc.split)
+    b = iv.maximize(ratio(w, k), lo, hi, budget=budget, rtol=RTOL, names=enc.box.names, split=enc.split, threshold=threshold)
     return b.bound, b.estimate, b.boxes, time.process_time() - start, b.reason
 
 
@@ -94,6 +94,8 @@ def main(argv=None):
     parser.add_argument("--slices", default="3,16,32,48", help="comma list of slice indices (each alone); '' for none")
     parser.add_argument("--budget", type=float, default=20.0, help="CPU s per slice")
     parser.add_argument("--whole", type=float, default=0.0, help="CPU s over the union of every slice (0: skip)")
+    parser.add_argument("--threshold", type=float, default=None, help="stop once max_i W_i/k_i is decided against it "
+                        "(1: the check's stop; default none, tighten until the budget)")
     parser.add_argument("--modes", default="diag,chol", help="comma list of modes (module docstring)")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
@@ -109,7 +111,7 @@ def main(argv=None):
         jobs += [("all", None, args.whole)] if args.whole > 0 else []
         for label, rows, budget in jobs:
             for mode in args.modes.split(","):
-                bound, estimate, boxes, seconds, reason = run(spec, path, mode, rows, budget)
+                bound, estimate, boxes, seconds, reason = run(spec, path, mode, rows, budget, args.threshold)
                 print(f"| {label} | {mode} | {seconds:.0f} | {bound:.4g} | {estimate:.4g} | {bound / estimate:.3g} | "
                       f"{boxes} | {reason} |", flush=True)
         configure("")

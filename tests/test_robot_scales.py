@@ -116,9 +116,11 @@ def test_the_bounds_are_attained_by_one_body():
     assert np.all(rest1 * (1 - rho) < np.abs(exact - affine_part))        # without 1/(1 − ρ): violated
 
 
+@pytest.mark.parametrize("order", [1, 2])
 @pytest.mark.parametrize("payload", [0.0, 0.6])
-def test_the_enclosure_of_w_holds_dense_samples_on_arm3(arm3, expand, payload):
-    """arm3 with ±10 % (and a 0.6 kg payload on link3): over a small box, the enclosure of sup_U |w_i| holds W_i of
+def test_the_enclosure_of_w_holds_dense_samples_on_arm3(arm3, expand, payload, order, monkeypatch):
+    """arm3 with ±10 % (and a 0.6 kg payload on link3), the forms affine or quadratic (``order``, renc.ORDER):
+    over a small box, the enclosure of sup_U |w_i| holds W_i of
     the scaled chains at 48 states × (the α box's 8 corners and 4 inside), u over its box exactly
     (design.tube_bounds); at each state the point enclosure holds them, its lower end at most their corners'
     largest (the affine part's worst δ is a corner)."""
@@ -127,8 +129,10 @@ def test_the_enclosure_of_w_holds_dense_samples_on_arm3(arm3, expand, payload):
     u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
     c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
     unc = Uncertainty(mass=0.1, payload=payload)
+    monkeypatch.setattr(renc, "ORDER", order)
     enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, unc)
     assert enc.box.names == ("q1", "q2", "q3", "qd1", "qd2", "qd3") and enc.expansion is not None
+    assert enc.expansion.forms.__name__.endswith("quadratic" if order == 2 else "affine")
     lo, hi = enc.scales
     assert (hi[2] > 1.2) == (payload > 0)
     w = enc.reaching_terms(c2, D)[3]

@@ -39,8 +39,8 @@ from .. import intervals as iv
 from ..intervals.arith import Interval, down, up
 from ..intervals.elementary import ULPS
 from ..robots.tape import Ops
-from . import affine
-from .affine import TINY, U, neumann_bound, quiet, symbols  # noqa: F401  (quiet, symbols: the same as affine's)
+from . import affine, solves
+from .affine import TINY, U, quiet, symbols  # noqa: F401  (quiet, symbols: the same as affine's)
 
 
 def _inflate(r, d):
@@ -277,7 +277,7 @@ def transpose(x):
 def solve(m, b, terms=6):
     """X = M⁻¹·B for Quadratic matrices (K, n, n), (K, n, l): `affine.solve` on these forms with one more Neumann
     term, X' = X₀ + E·(X₀ + E·X₀) + E³·X' (the last term by intervals, third order)."""
-    return affine.solve(m, b, terms, forms=sys.modules[__name__], depth=2)
+    return solves.solve(m, b, terms, forms=sys.modules[__name__], depth=2)
 
 
 def exact(x):

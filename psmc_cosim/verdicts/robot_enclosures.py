@@ -91,7 +91,7 @@ class RobotEnclosures:
         self._last = None
         self.mismatch = ONE_PROGRAM and robot_mismatch.same_kinematics(plant, estimate)
         self.values = (recordings.parameter_values(plant), recordings.parameter_values(estimate))
-        self.order, self.forms = ORDER, affine      # the reaching products' forms (`products`); the rest affine
+        self.order = ORDER          # the reaching products' forms (`products`); the rest affine
         self.expansion = robot_scales.expansion(self, RobotEnclosures) if SCALES == "expand" else None
 
     @property
@@ -119,33 +119,33 @@ class RobotEnclosures:
         lo[:, 0] = hi[:, 0] = 0.5 * lo[:, 0] + 0.5 * hi[:, 0]
         return lo, hi
 
-    def _state(self, lo, hi):
-        """(the state's Affine inputs (2n), their symbols' count, every symbol's count) of the boxes: the
+    def _state(self, lo, hi, forms=affine):
+        """(the state's inputs (2n) as ``forms``' forms, their symbols' count, every symbol's count) of the boxes: the
         state's symbols first, then one per uncertain scale factor α_b (over its whole range, never split)."""
-        where = self.forms.symbols(lo, hi)
+        where = forms.symbols(lo, hi)
         state = {e: j for e, j in where.items() if e < 2 * self.n}
         extra = 0 if self.scales is None else int(np.sum(self.scales[1] > self.scales[0]))
-        return self.forms.inputs(lo, hi, range(2 * self.n), state), len(state), len(where) + extra
+        return forms.inputs(lo, hi, range(2 * self.n), state), len(state), len(where) + extra
 
-    def _alphas(self, lo, hi, dx, dim):
+    def _alphas(self, lo, hi, dx, dim, forms=affine):
         """The scale factors α_b as Affines of K boxes (symbols dx.. of dim), or None (the nominal plant):
         box coordinates (``box.scales``) or, unsplit, over their whole range (``scales``)."""
         n, k = self.n, lo.shape[0]
         if self.box.scales:
-            where = self.forms.symbols(lo, hi)
-            return self.forms.inputs(lo, hi, range(2 * n, 3 * n), {e: j for e, j in where.items() if e >= 2 * n}, dim)
+            where = forms.symbols(lo, hi)
+            return forms.inputs(lo, hi, range(2 * n, 3 * n), {e: j for e, j in where.items() if e >= 2 * n}, dim)
         if self.scales is None:
             return [None] * n
         alo, ahi = (np.broadcast_to(v, (k, n)) for v in self.scales)
         wide = np.flatnonzero(self.scales[1] > self.scales[0])
-        return self.forms.inputs(alo, ahi, range(n), {int(b): dx + j for j, b in enumerate(wide)}, dim)
+        return forms.inputs(alo, ahi, range(n), {int(b): dx + j for j, b in enumerate(wide)}, dim)
 
-    def _replay(self, recording, lo, hi, names, inputs):
+    def _replay(self, recording, lo, hi, names, inputs, forms=affine):
         """({output: Affine (K, …)}, the state's symbols' count, every symbol's count) of the recording's
         ``names`` replayed on the boxes' (q, q̇) forms (inputs named ``inputs``), once per distinct (q, q̇)
         box: boxes split along α only have the same state, the same forms and the same outputs."""
         n, k = self.n, lo.shape[0]
-        x, dx, dim = self._state(lo, hi)
+        x, dx, dim = self._state(lo, hi, forms)
         first = inverse = None
         if k > 1:
             _, first, inverse = np.unique(np.hstack([lo[:, :2 * n], hi[:, :2 * n]]), axis=0, return_index=True,
@@ -154,44 +154,44 @@ class RobotEnclosures:
                 x, k = [v[first] for v in x], len(first)
             else:
                 first = None
-        out = replay(recording, recordings.inputs(**{inputs[0]: x[:n], inputs[1]: x[n:]}), self.forms.AFFINE_OPS, names)
-        out = {key: as_form(v, k, dx, self.forms) for key, v in out.items()}
+        out = replay(recording, recordings.inputs(**{inputs[0]: x[:n], inputs[1]: x[n:]}), forms.AFFINE_OPS, names)
+        out = {key: as_form(v, k, dx, forms) for key, v in out.items()}
         if first is not None:
             rows = np.asarray(inverse).reshape(-1)
             out = {key: v[rows] for key, v in out.items()}
         return out, dx, dim
 
-    def _model(self, lo, hi, derivatives=True):
+    def _model(self, lo, hi, derivatives=True, forms=affine):
         """M̂ (K, n, n), f̂ (K, n), ∂f̂/∂q̇ (K, n, n) as Affines (the last two None unless ``derivatives``)."""
         lo, hi = self.pin(lo, hi)
         n = self.n
         names = [f"out->A[{a}]" for a in range(n * n)]
         if derivatives:
             names += [f"out->f[{i}]" for i in range(n)] + [f"out->df_dx2[{a}]" for a in range(n * n)]
-        out, dx, dim = self._replay(recordings.plant_model(self.estimate), lo, hi, names, ("x1", "x2"))
-        mh = self.forms.stack([out[f"out->A[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
+        out, dx, dim = self._replay(recordings.plant_model(self.estimate), lo, hi, names, ("x1", "x2"), forms)
+        mh = forms.stack([out[f"out->A[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
         if not derivatives:
             return mh, None, None
-        fh = self.forms.stack([out[f"out->f[{i}]"] for i in range(n)], (n,)).pad(dim)
-        dfh = self.forms.stack([out[f"out->df_dx2[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
+        fh = forms.stack([out[f"out->f[{i}]"] for i in range(n)], (n,)).pad(dim)
+        dfh = forms.stack([out[f"out->df_dx2[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
         return mh, fh, dfh
 
-    def _plant(self, lo, hi, bias=True):
+    def _plant(self, lo, hi, bias=True, forms=affine):
         """M (K, n, n) and f (K, n) of the plant at the boxes' scale factors α (f None unless ``bias``)."""
         lo, hi = self.pin(lo, hi)
         n = self.n
         names = [f"out->A{b}[{a}]" for b in range(n) for a in range(n * n)]
         names += [f"out->f{b}[{i}]" for b in range(n) for i in range(n)] if bias else []
-        out, dx, dim = self._replay(recordings.body_contributions(self.plant), lo, hi, names, ("q", "qd"))
-        scales = self._alphas(lo, hi, dx, dim)
+        out, dx, dim = self._replay(recordings.body_contributions(self.plant), lo, hi, names, ("q", "qd"), forms)
+        scales = self._alphas(lo, hi, dx, dim, forms)
         m = f = None
         for b in range(n):
-            mb = self.forms.stack([out[f"out->A{b}[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
-            fb = self.forms.stack([out[f"out->f{b}[{i}]"] for i in range(n)], (n,)).pad(dim) if bias else None
+            mb = forms.stack([out[f"out->A{b}[{a}]"] for a in range(n * n)], (n, n)).pad(dim)
+            fb = forms.stack([out[f"out->f{b}[{i}]"] for i in range(n)], (n,)).pad(dim) if bias else None
             if scales[b] is not None:
                 s = scales[b]
-                mb = mb * self.forms.Affine(s.c[:, None, None], s.a[:, None, None, :], s.r[:, None, None])
-                fb = fb * self.forms.Affine(s.c[:, None], s.a[:, None, :], s.r[:, None]) if bias else None
+                mb = mb * forms.Affine(s.c[:, None, None], s.a[:, None, None, :], s.r[:, None, None])
+                fb = fb * forms.Affine(s.c[:, None], s.a[:, None, :], s.r[:, None]) if bias else None
             m = mb if m is None else m + mb
             f = fb if f is None else (f + fb if bias else None)
         return m, f
@@ -246,57 +246,54 @@ class RobotEnclosures:
         """(p', Q) over the boxes as forms of ``order`` (None: ``self.order``): w = p' + Q·(u − u_c) (module
         docstring); the rest stays affine."""
         lo, hi = _boxes(lo, hi)
-        self.forms = quadratic if (self.order if order is None else order) == 2 else affine
-        try:
-            with affine.quiet():
-                return self._products(lo, hi, c2, D, u_c)
-        finally:
-            self.forms = affine
+        forms = quadratic if (self.order if order is None else order) == 2 else affine
+        with affine.quiet():
+            return self._products(lo, hi, c2, D, u_c, forms)
 
-    def _products(self, lo, hi, c2, D, u_c):
+    def _products(self, lo, hi, c2, D, u_c, forms):
         """d = M⁻¹·[Δf + ΔM·M̂⁻¹(f̂ + u_c)] + M⁻¹·ΔM·M̂⁻¹·(u − u_c), Δf = f − f̂, ΔM = M̂ − M: the
         model's error as the plant's response to the torque error at the model's acceleration, each
         M⁻¹ a solve (`affine.solve`); centred at u_c, where f̂ + u_c is small (the held gravity). Where the
         chains share their kinematics, the torque error and ΔM are one replay (`robot_mismatch`)."""
         if self.mismatch:
-            return self._products_one_program(lo, hi, c2, D, u_c)
-        mh, fh, dfh = self._model(lo, hi)
-        m, f = self._plant(lo, hi)
+            return self._products_one_program(lo, hi, c2, D, u_c, forms)
+        mh, fh, dfh = self._model(lo, hi, forms=forms)
+        m, f = self._plant(lo, hi, forms=forms)
         dm = mh - m
         k, n = lo.shape[0], self.n
-        rhs = self.forms.columns([(fh + np.broadcast_to(u_c, (k, n)))[:, :, None], dm, dfh - np.diag(D)])
-        model = self.forms.solve(mh, rhs)                      # M̂⁻¹ of [f̂ + u_c | ΔM | ∂f̂/∂q̇ − D], one residual
-        accel, shift, amat = model[:, :, :1], self.forms.transpose(model[:, :, 1:n + 1]), model[:, :, n + 1:] + np.diag(c2)
-        plant = self.forms.solve(m, self.forms.columns([(f - fh)[:, :, None] + self.forms.matmul(dm, accel), shift]))
+        rhs = forms.columns([(fh + np.broadcast_to(u_c, (k, n)))[:, :, None], dm, dfh - np.diag(D)])
+        model = forms.solve(mh, rhs)                      # M̂⁻¹ of [f̂ + u_c | ΔM | ∂f̂/∂q̇ − D], one residual
+        accel, shift, amat = model[:, :, :1], forms.transpose(model[:, :, 1:n + 1]), model[:, :, n + 1:] + np.diag(c2)
+        plant = forms.solve(m, forms.columns([(f - fh)[:, :, None] + forms.matmul(dm, accel), shift]))
         a, g = plant[:, :, 0], plant[:, :, 1:]          # ΔM·M̂⁻¹ = (M̂⁻¹ΔM)ᵀ (both symmetric)
-        return self.forms.matvec(amat, a), self.forms.matmul(amat, g)
+        return forms.matvec(amat, a), forms.matmul(amat, g)
 
-    def _products_one_program(self, lo, hi, c2, D, u_c):
+    def _products_one_program(self, lo, hi, c2, D, u_c, forms):
         """`_products` with r = Δf + ΔM·â = (1 − κ)·u_c + τ_δ(â) and ΔM = (1 − κ)·M̂ + M_δ (`robot_mismatch`);
         M̂, f̂, M(α), τ_δ and M_δ from the one parametric program (∂f̂/∂q̇ from the model's recording)."""
-        dfh = self._model(lo, hi)[2]
+        dfh = self._model(lo, hi, forms=forms)[2]
         k, n = lo.shape[0], self.n
         plo, phi = self.pin(lo, hi)
-        x, dx, dim = self._state(plo, phi)
+        x, dx, dim = self._state(plo, phi, forms)
         x = [v.pad(dim) for v in x]
-        alphas = self._alphas(plo, phi, dx, dim)
-        own = (robot_mismatch.own_parameters(v, a, k, dim, self.forms) for v, a in zip(self.values[::-1], (None, alphas)))
-        tau_h, mh = robot_mismatch.replay_parametric(self.plant, x, next(own), forms=self.forms)
-        m = robot_mismatch.replay_parametric(self.plant, x, next(own), torque=False, forms=self.forms)[1]
-        model = self.forms.solve(mh, self.forms.columns([(-tau_h + np.broadcast_to(u_c, (k, n)))[:, :, None], dfh - np.diag(D)]))
+        alphas = self._alphas(plo, phi, dx, dim, forms)
+        own = (robot_mismatch.own_parameters(v, a, k, dim, forms) for v, a in zip(self.values[::-1], (None, alphas)))
+        tau_h, mh = robot_mismatch.replay_parametric(self.plant, x, next(own), forms=forms)
+        m = robot_mismatch.replay_parametric(self.plant, x, next(own), torque=False, forms=forms)[1]
+        model = forms.solve(mh, forms.columns([(-tau_h + np.broadcast_to(u_c, (k, n)))[:, :, None], dfh - np.diag(D)]))
         accel, amat = model[:, :, 0], model[:, :, 1:] + np.diag(c2)          # â = M̂⁻¹(f̂ + u_c), f̂ = −τ̂(0)
         centre = np.ones((k, n)) if alphas[0] is None else np.stack([v.c for v in alphas], axis=1)
         kap = robot_mismatch.kappa(self.values[0], self.values[1], centre)
-        params = robot_mismatch.parameters(self.values[0], self.values[1], alphas, kap, dim, self.forms)
-        tau, md = robot_mismatch.replay_parametric(self.plant, x, params, accel, forms=self.forms)
-        z = self.forms.solve(mh, md)                               # M̂⁻¹·M_δ
+        params = robot_mismatch.parameters(self.values[0], self.values[1], alphas, kap, dim, forms)
+        tau, md = robot_mismatch.replay_parametric(self.plant, x, params, accel, forms=forms)
+        z = forms.solve(mh, md)                               # M̂⁻¹·M_δ
         rest = (1.0 - kap)[:, None]
-        shift = self.forms.transpose(z) + rest[:, :, None] * np.eye(n)          # ΔM·M̂⁻¹ = (1 − κ)I + (M̂⁻¹M_δ)ᵀ
-        held = self.forms.constant(u_c, k, dim) if np.ndim(u_c) == 1 else self.forms.constant(u_c, 1, dim)[0]   # per box: (K, n)
+        shift = forms.transpose(z) + rest[:, :, None] * np.eye(n)          # ΔM·M̂⁻¹ = (1 − κ)I + (M̂⁻¹M_δ)ᵀ
+        held = forms.constant(u_c, k, dim) if np.ndim(u_c) == 1 else forms.constant(u_c, 1, dim)[0]   # per box: (K, n)
         rhs = tau + held.scale(rest)
-        plant = self.forms.solve(m, self.forms.columns([rhs[:, :, None], shift]))
+        plant = forms.solve(m, forms.columns([rhs[:, :, None], shift]))
         a, g = plant[:, :, 0], plant[:, :, 1:]
-        return self.forms.matvec(amat, a), self.forms.matmul(amat, g)
+        return forms.matvec(amat, a), forms.matmul(amat, g)
 
     def _terms(self, lo, hi, c2, D, u_c, order, u=None):
         """(p, Q, sup_U |w_i| over each box, the same at each box's centre) as Intervals of the boxes, with forms
