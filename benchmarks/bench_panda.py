@@ -13,6 +13,17 @@ bound, the witnessed estimate, their ratio, the boxes and the stop. A mode is ``
 ``nominal`` (the nominal plant alone, the floor an enclosure of the set can reach), ``sens`` (the split rule
 "sensitivity" instead of the robot's "overshoot"), ``qwidth=F``, ``qdwidth=F`` (every slice's q or q̇ box shrunk
 about its centre to F of its width: what smaller margins would give).
+
+Measured (Dec 2026, this 2-core machine under load; CPU s; the bound and the estimate of max_i W_i/k_i over the union;
+SPEC the h = 1e-4 import, "narrow128" the same spec edited by hand to margins q = 0.004, q̇ = 0.03 and slices = 128):
+
+    --whole 120 --modes chol,chol+order2, h = 1e-4:  chol 124 s: 180 (est. 0.71); chol+order2 130 s: 7.53 (0.71)
+    --whole 300 --modes chol+order2, h = 1e-4:       357 s: 7.57 (est. 0.81), 2980 boxes
+    --whole 300 --modes chol+order2, narrow128:      395 s: 1.14 (est. 0.80), 3000 boxes
+    --whole 120 --modes chol,chol+order2, h = 1e-3:  chol 122 s: 1655 (est. 0.71); chol+order2 196 s: 35.0 (0.71)
+    before (`affine.solve` in the diagonal basis): unbounded (`psmc check --budget 150` on the 1 ms spec, 37 824 boxes)
+    the UR5's 1 ms import, --whole 60 --threshold 1: diag proved in 24 s, chol 26 s, chol+order2 23 s (bound 0.63
+    on the 64 start boxes)
 """
 from __future__ import annotations
 
