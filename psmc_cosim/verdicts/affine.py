@@ -17,10 +17,10 @@ the box's width squared. The rules (x = c_x + L_x + ρ_x, |L_x| ≤ S_x = Σ|a_x
   centred at ½ (the squares of one coordinate's terms, most of a chain's second order, at half the cost);
 * sin, cos: Taylor at c_x with the Lagrange remainder ½f''(ξ)·τ², |τ| ≤ t = S_x + r_x, f'' enclosed over
   [c_x − t, c_x + t] (`_elementary`);
-* a linear solve M⁻¹·B (`solve`): with the centre's float inverse Y, E = I − Y·M (an affine form)
-  and X₀ = Y·B, M⁻¹B = X₀ + E·X₀ + E²·M⁻¹B, the last term enclosed by interval arithmetic (second
-  order, of the size of the solution); ‖Ê‖_v < 1 (Ê the hull of E, v the Perron weights of |Ê|) proves M
-  nonsingular on the box.
+* a linear solve M⁻¹·B (`solve`, `solves`): in the basis P of the centre's Cholesky factor, with Y the float
+  inverse of the centre of N = P·M·Pᵀ and E = I − Y·N (an affine form), X₀ = Y·P·B, N⁻¹PB = X₀ + E·X₀ + E²·N⁻¹PB,
+  the last term enclosed by interval arithmetic (second order, of the size of the solution); ‖Ê‖_v < 1 (Ê the
+  hull of E, v the Perron weights of |Ê|) proves M nonsingular on the box.
   No inverse is formed: |M⁻¹|·|B| of an ill-conditioned M is much larger than |M⁻¹B|, and the
   remainders would carry it.
 
@@ -34,12 +34,16 @@ products) and any underflow. sin and cos of numpy are taken as accurate to ULPS 
 """
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from .. import intervals as iv
 from ..intervals.arith import Interval, down, up
 from ..intervals.elementary import ULPS
 from ..robots.tape import Ops
+from . import solves
+from .solves import neumann_bound, perron_weights, remainder_image, scaled_inverse, weighted_norm, whitened  # noqa: F401
 
 U = 2.0 ** -53
 TINY = 1e-300
@@ -200,6 +204,9 @@ AFFINE_OPS = Ops(sin=sin, cos=cos, const=float)
 """How `robots.tape.replay` computes on Affine forms (constants stay exact doubles)."""
 
 
+_SELF = sys.modules[__name__]
+
+
 def symbols(lo, hi):
     """{box coordinate: symbol index} of the coordinates some box of (K, D) lo, hi is wide along
     (a coordinate every box pins to a point needs no symbol)."""
@@ -276,85 +283,12 @@ def transpose(x):
     return Affine(np.swapaxes(x.c, 1, 2), np.swapaxes(x.a, 1, 2), np.swapaxes(x.r, 1, 2))
 
 
-def scaled_inverse(m):
-    """The preparation of a solve with the form matrices ``m`` (K, n, n), Affine or `quadratic.Quadratic`: the
-    powers of two s (K, n) with diag(S·M·S) near 1 (exact), S·M·S, the float inverse Y of its centre (0 where
-    it is not finite) and (K,) ok where it is."""
-    n = m.c.shape[-1]
-    diag = np.diagonal(m.c, axis1=-2, axis2=-1)
-    s = np.where(diag > 0, np.exp2(np.round(-0.5 * np.log2(np.where(diag > 0, diag, 1.0)))), 1.0)
-    ms = m.scale(s[:, :, None] * s[:, None, :])
-    ok = np.all(np.isfinite(ms.c), axis=(-2, -1))
-    centre = np.where(ok[:, None, None], ms.c, np.eye(n))
-    try:
-        y = np.linalg.inv(centre)
-    except np.linalg.LinAlgError:
-        y = np.linalg.pinv(centre)
-    ok &= np.all(np.isfinite(y), axis=(-2, -1))
-    return s, ms, np.where(ok[:, None, None], y, 0.0), ok
-
-
 def solve(m, b, terms=6):
-    """X = M⁻¹·B for Affine matrices M (K, n, n) and B (K, n, l) (module docstring); unbounded where
-    M is not proved nonsingular on the box.
-
-    M is scaled by powers of two (exact) to S·M·S with a diagonal near 1, Y is the float inverse of
-    its centre and E = I − Y·S·M·S (an Affine). Then X' = (S·M·S)⁻¹·S·B solves (I − E)·X' = X₀ = Y·S·B,
-    so X' = X₀ + E·X₀ + E²·X' exactly, and E²·X' is enclosed through |X'| ≤ Σ_{k<K} |Ê|^k·|X₀| +
-    e^K/(1 − e)·‖X₀‖_v·v (per column; e = ‖Ê‖_v < 1 in the norm weighted by |Ê|'s Perron vector v,
-    which proves S·M·S nonsingular): a second-order term of the size of the solution, not of |M⁻¹|·|B|.
-    """
-    n = m.c.shape[-1]
-    s, ms, y, ok = scaled_inverse(m)
-    e = matmul(y, ms).scale(-1.0) + np.eye(n)
-    x0 = matmul(y, b.scale(s[:, :, None]))
-    eh = e.hull()
-    bound, ok = neumann_bound(eh, x0.hull(), ok, terms)
-    tail = iv.matmul(iv.matmul(eh, eh), bound)
-    out = add_interval(x0 + matmul(e, x0), tail).scale(s[:, :, None])
-    out.r = np.where(ok[:, None, None], out.r, np.inf)
-    return out
+    """X = M⁻¹·B for Affine matrices M (K, n, n) and B (K, n, l): `solves.solve` on these forms (X₀ + E·X₀ and a
+    second-order tail); unbounded where M is not proved nonsingular on the box."""
+    return solves.solve(m, b, terms, forms=_SELF, depth=1)
 
 
-def perron_weights(e_abs, rounds=16):
-    """Positive weights v (K, n) with |Ê|·v ≈ ρ(|Ê|)·v: power iterations of v ↦ |Ê|v/‖|Ê|v‖∞ + v/‖v‖∞ from
-    ones (the shift keeps a cyclic |Ê|, such as [[0, a], [b, 0]], from oscillating), floored at 1e-6 of the
-    largest entry (floats only; `weighted_norm` bounds what they give rigorously)."""
-    v = np.ones(e_abs.shape[:-1])
-    for _ in range(rounds):
-        step = np.einsum("kij,kj->ki", e_abs, v)
-        top = np.max(step, axis=-1, keepdims=True)
-        v = step / np.where(top > 0, top, 1.0) + v / np.max(v, axis=-1, keepdims=True)
-        v = np.maximum(v / np.max(v, axis=-1, keepdims=True), 1e-6)
-    return np.where(np.isfinite(v), v, 1.0)
-
-
-def weighted_norm(e_abs, v):
-    r"""An upper bound of $\|\hat E\|_v = \max_i (|\hat E|\,v)_i / v_i$ (rounded up) for magnitudes
-    ``e_abs`` ≥ 0 (K, n, n) and weights v > 0 (K, n): the norm of $x \mapsto \max_i |x_i|/v_i$. It bounds
-    $\rho(|\hat E|) \ge \rho(E)$ for every member E, so $\|\hat E\|_v < 1$ proves I − E nonsingular."""
-    prod = iv.matmul(Interval(e_abs), Interval(v[..., None])).hi[..., 0]
-    return np.max(up(prod / v), axis=-1)
-
-
-def neumann_bound(eh, x0, ok, terms):
-    r"""(Interval ±X ⊇ (I − E)⁻¹·X₀ entrywise, whether $e = \|\hat E\|_v < 1$ proved I − E nonsingular), v the
-    Perron weights of |Ê| (`perron_weights`): X = Σ_{k<K} |Ê|^k·|X₀| + e^K/(1 − e)·‖X₀‖_v·v per column (the
-    Neumann series Σ E^k·X₀; K = ``terms``). From $|\hat E|\,v \le e\,v$: $|\hat E|^k x \le e^k \|x\|_v\,v$ for
-    x ≥ 0, so the tail $\sum_{k \ge K} |\hat E|^k |X_0|$ is at most $e^K/(1 - e)\,\|X_0\|_v\,v$. The weights
-    make e the spectral radius of |Ê| nearly (on the UR5's tube half of ‖Ê‖∞), where ‖Ê‖∞ ≥ 1 proved nothing."""
-    e_abs = Interval(eh.mag())
-    weights = perron_weights(e_abs.hi)
-    enorm = weighted_norm(e_abs.hi, weights)
-    ok = ok & (enorm < 1.0)
-    cols = Interval(x0.mag())
-    xnorm = np.max(up(cols.hi / weights[..., None]), axis=-2)               # (K, l): ‖column‖_v
-    factor = up(up(enorm ** terms * (1 + 4 * terms * U)) / down(1.0 - enorm))
-    beta = up(up(np.where(ok, factor, np.inf)[:, None] * xnorm)[:, None, :] * weights[..., None])
-    power = total = cols
-    for _ in range(terms - 1):
-        power = Interval(iv.matmul(e_abs, power).hi)
-        total = Interval((total + power).hi)
-    bound = up(total.hi + beta)
-    bound = np.where(ok[:, None, None] & np.isfinite(bound), bound, np.inf)
-    return Interval(-bound, bound), ok
+def exact(x):
+    """The form x without its remainder (c + a·ε exactly)."""
+    return Affine(x.c, x.a, np.zeros_like(x.r), x._s)
