@@ -21,6 +21,7 @@ by the spec reader (the same checks as ``--plant``) before the command reports s
 from __future__ import annotations
 
 import argparse
+import copy
 import filecmp
 import os
 import shutil
@@ -65,6 +66,9 @@ def add(sub):
                    help="seconds > 0 of branch and bound for the proved reaching bound of k (default 60; not with "
                         "--sampled-k)")
     p.add_argument("--prove-k", dest="prove_k", action="store_true", help=argparse.SUPPRESS)   # the default now
+    p.add_argument("--no-premise-run", dest="no_premise_run", action="store_true",
+                   help="write the spec without running its premise run (psmc check --plant's loop) and without widening "
+                        "the margins where the loop leaves the tube's slices (quicker; the premise is then not verified)")
     p.add_argument("--lock-branches", action="store_true",
                    help="hold moving joints off the chain at q = 0 (e.g. a gripper) instead of refusing them")
     p.set_defaults(func=run_import)
@@ -76,7 +80,7 @@ def run_import(args):
 
     from ..plants import tube
     from ..plants.load import load
-    from ..design import spec_writer, tube_bounds
+    from ..design import premise_margins, spec_writer, tube_bounds
     from ..robots import urdf
 
     step = number("--step", args.step, 0.0)
@@ -98,42 +102,67 @@ def run_import(args):
     estimate = urdf.load(source, overrides=changes, **options) if changes else robot
     out.parent.mkdir(parents=True, exist_ok=True)
     relative = _place(source, out)
-    data = spec_writer.spec_data(robot, relative, step=step, model_model=estimate, model_set=changes,
+    base = spec_writer.spec_data(robot, relative, step=step, model_model=estimate, model_set=changes,
                                  lock_branches=args.lock_branches, margins=margins)
-    limits = {"u": np.stack([data["actuator"]["u_min"], data["actuator"]["u_max"]], axis=1)}
-    inputs = spec_writer.tube_inputs(data, robot, estimate, uncertainty, margins, limits)
-    proof = _sampled_lines(data, inputs) if args.sampled_k else _prove(data, inputs, budget)
-    header = (f"Written by psmc plant import from {source.name}: {robot.n} joints, {robot.base} -> {robot.tip}.\n"
-              "Every value below may be edited; the reader checks them (see docs/guides/urdf.md).\n"
-              f"The default gains are the rule of psmc_cosim/design/gain_rule.py for h = {step:g} s.\n"
-              + spec_writer.tube_comment(margins, uncertainty) + "".join("\n" + line for line in proof))
-    out.write_text(spec_writer.to_toml(data, header), encoding="utf-8")
+    limits = spec_writer.joint_limits(robot) | {"u": np.stack([base["actuator"]["u_min"], base["actuator"]["u_max"]], axis=1)}
+
+    warned = []
+
+    def derive(widening):       # the set of ``widening`` and the gains for it; the last one's warnings in ``warned``
+        data = widening.apply(copy.deepcopy(base), limits)
+        inputs = spec_writer.tube_inputs(data, robot, estimate, uncertainty, widening.margins, {"u": limits["u"]})
+        lines, warned[:] = _sampled_lines(data, inputs) if args.sampled_k else _prove(data, inputs, budget)
+        return data, inputs, lines
+
+    def write(data, widening, lines):
+        header = (f"Written by psmc plant import from {source.name}: {robot.n} joints, {robot.base} -> {robot.tip}.\n"
+                  "Every value below may be edited; the reader checks them (see docs/guides/urdf.md).\n"
+                  f"The default gains are the rule of psmc_cosim/design/gain_rule.py for h = {step:g} s.\n"
+                  + spec_writer.tube_comment(widening.margins, uncertainty) + "".join("\n" + line for line in lines))
+        out.write_text(spec_writer.to_toml(data, header), encoding="utf-8")
+
+    widening = premise_margins.Widening(margins)
+    if args.no_premise_run:
+        data, _, lines = derive(widening)
+        write(data, widening, lines)
+    else:
+        _premise_runs(widening, derive, write, out, limits)
+    for line in warned:
+        print(line, file=sys.stderr)
     spec = load(out)
     print(f"{out}: plant {spec.name}, {spec.n} joints ({', '.join(spec.coordinates)}), URDF {relative}")
     print(f"try: psmc simulate sine --plant {out} --step {step:g} --stop 4 --out {out.with_suffix('.csv').name}")
     return EXIT_OK
 
 
+def _premise_runs(widening, derive, write, out, limits):
+    """`design.premise_margins.settle`: the widenings on stdout as they are made, the outcome's last line, and the
+    warning on stderr when the last run still left its slices."""
+    from ..design import premise_margins
+
+    outcome = premise_margins.settle(widening, derive, write, out, limits)
+    print(outcome.lines()[-1].strip())
+    if outcome.warning():
+        print(outcome.warning(), file=sys.stderr)
+
+
 def _prove(data, inputs, budget):
-    """`design.proved_gains.choose_proved_gains`; the header's lines, its warnings on stderr."""
+    """`design.proved_gains.choose_proved_gains`: (the header's lines, the warnings for stderr)."""
     from ..design import proved_gains
 
     found = proved_gains.choose_proved_gains(data, inputs, proved_gains.DEFAULT_BUDGET if budget is None else budget)
-    for line in found.warnings():
-        print(line, file=sys.stderr)
-    return found.lines()
+    return found.lines(), found.warnings()
 
 
 def _sampled_lines(data, inputs):
-    """`design.proved_gains.sampled_gains` (``--sampled-k``: the sampled rule, no proof); the header's line."""
+    """`design.proved_gains.sampled_gains` (``--sampled-k``: the sampled rule, no proof): (the header's lines, the
+    warnings for stderr)."""
     from ..design import gain_rule, proved_gains
 
     _, covered = proved_gains.sampled_gains(data, inputs)
     warned = [] if covered else [proved_gains.UNCOVERED]
-    for line in warned:
-        print(line, file=sys.stderr)
     return [f"k (--sampled-k): k_i = {gain_rule.K_MARGIN:g}*(the sampled reaching need W_i on the u box that holds k's own "
-            "chatter), a lower estimate of the supremum: no proved pass"] + ["  " + line for line in warned]
+            "chatter), a lower estimate of the supremum: no proved pass"] + ["  " + line for line in warned], warned
 
 
 def _place(source, out):

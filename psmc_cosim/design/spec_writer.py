@@ -116,6 +116,12 @@ def _ranges(joint):
     return (lo, hi), (-speed, speed), ((-joint.effort, joint.effort) if joint.effort else None)
 
 
+def joint_limits(model):
+    """{"q", "qd"}: the hard limits (n, 2) of ``model``'s joints that the operating set lies within (module docstring)."""
+    ranges = [_ranges(j) for j in model.joints]
+    return {key: np.array([r[k] for r in ranges], float) for k, key in enumerate(("q", "qd"))}
+
+
 def initial_state(reference, names, q_limits):
     r"""[initial]: q0 = the reference at t = 0 (the Reference FMU's formulas, `tube.evaluate`), at
     rest ($\dot q_0 = 0$); SpecWriteError naming the joint when q0 lies outside its limits ``q_limits``

@@ -112,3 +112,34 @@ def with_slices(check, exit_, signal, slices, hint):
         at = exit_.t if check.at is None else min(check.at, exit_.t)
         return replace(check, value=at, at=at, detail=f"{check.detail}; {text}")
     return PlantCheck(check.name, False, exit_.t, f"{text}: {hint}; {check.detail}", check.key, exit_.t)
+
+
+def beyond(slices, signal, times, values):
+    """How far ``signal``'s samples went outside the boxes of their time's slices, per coordinate and side
+    (`design.premise_margins` widens the import's margins by it).
+
+    Args:
+        slices: The spec's `plants.slices.Slices`.
+        signal: ``"q"``, ``"qd"`` or ``"u"``.
+        times: (m,) sample times [s].
+        values: (n, m) samples of the signal.
+
+    Returns:
+        (amount, at), each (n, 2): amount[i, 0] the most a sample of coordinate i lay below its slice's low end
+        (0 where none did), amount[i, 1] above its high end, and the time of that sample (nan where none);
+        None without a box of that signal. A non-finite sample counts as no excursion (the divergence premise
+        reports it).
+    """
+    boxes = getattr(slices, signal)
+    if boxes is None:
+        return None
+    times = np.asarray(times, float)
+    j = slices.index(times)
+    x = np.asarray(values, float)
+    if not times.size:
+        return np.zeros((x.shape[0], 2)), np.full((x.shape[0], 2), np.nan)
+    gone = np.stack([boxes[j, :, 0].T - x, x - boxes[j, :, 1].T], axis=1)      # (n, 2, m)
+    gone = np.where(np.isfinite(gone), gone, -np.inf)
+    k = np.argmax(gone, axis=2)
+    worst = np.take_along_axis(gone, k[..., None], axis=2)[..., 0]
+    return np.maximum(worst, 0.0), np.where(worst > 0.0, times[k], np.nan)

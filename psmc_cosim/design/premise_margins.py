@@ -1,0 +1,245 @@
+r"""The import's own premise run: where the loop leaves its tube's slices, the margins widened.
+
+``psmc plant import`` writes the operating set from its margins (`spec_writer.ROBOT_MARGINS` or ``--margin``) and
+gains for it; ``psmc check --plant`` then runs the loop and verifies that the state stayed in the set. At a small
+h the rule's reduced bandwidth lets the start transient leave the slices (the Panda at 1 ms: q̇ of joint 6 went
+0.042 rad/s below its slice's box at t = 0.032 s), so the import's own spec failed its check. Unless
+``--no-premise-run``, the import therefore runs that same premise run itself (`premise_run`: the spec written,
+loaded and registered as ``psmc check --plant`` does it, `verdicts.premises.loop_system` with the spec's gains
+and sample time, traced at every step by `verdicts.slice_premises.traced_run`, over `premises.DEFAULT_HORIZON`,
+the checks by `premises.premise_checks`), measures per coordinate and side how far the state went beyond its
+slice's box (`slice_premises.beyond`), and widens (`widen`):
+
+- q and q̇ per joint and side: a slice's margins are the written box's per-side distances to the reference's
+  hull (`plants.slices`), so that side of the box moves out until its margin is WIDEN times the state's
+  deviation from the reference's slice hull (the margin in effect plus the excursion), within the joint's hard
+  limits (`spec_writer.joint_limits`; a side already there is reported as limited);
+- u through the global relative margin u (the u box is the model's torque $\pm$ (u·max|u_ref| + the plants'
+  spread + the switching's step), `spec_writer.u_tube`, one u for every joint): u grows until every side that
+  left holds WIDEN times its deviation, each joint's deviation measured in its own max|u_ref|.
+
+The import then re-derives the tube's gains on the widened set (the rule's need is taken over the set: a wider
+box raises W and so k) and runs again, at most ROUNDS widenings (`settle`). `Outcome.lines` is what the spec's
+header and the terminal say: each widening (coordinate, side, time, excursion, margin before and after) and
+whether the last run verified the premises.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..plants import tube
+from ..plants.generate import from_file
+from ..plants.slices import slices_of
+from ..sweep import runner
+from ..verdicts import premises, slice_premises
+from ..verdicts.premises import DEFAULT_HORIZON
+from . import tube_bounds
+
+WIDEN = 1.5
+"""A widened side's margin is WIDEN times the deviation the run showed (margin + excursion): the rule of
+`spec_writer.ROBOT_MARGINS` (at least 1.3 times) with room for the larger k the wider set brings."""
+ROUNDS = 3
+"""The most widenings the import makes (each one re-derives the gains and runs the loop once more)."""
+SIDES = ("low", "high")
+ABSOLUTE = ("q", "qd")
+SIGNALS = ("q", "qd", "u")
+
+
+@dataclass(frozen=True)
+class Excursion:
+    """A coordinate's side that left its slices' boxes on a run, and the margin widened for it.
+
+    Attributes:
+        signal: ``"q"``, ``"qd"`` or ``"u"``.
+        coordinate: The joint's name.
+        side: 0 (below the low ends) or 1 (above the high ends).
+        t: The time of the farthest sample [s].
+        amount: How far that sample lay outside its slice's box.
+        before: The margin in effect: that side's distance of the box to the reference's hull (q, q̇), or
+            the global relative u.
+        after: The widened margin (same kind).
+        limited: Whether a hard limit stopped the widening short of WIDEN times the deviation.
+    """
+    signal: str
+    coordinate: str
+    side: int
+    t: float
+    amount: float
+    before: float
+    after: float
+    limited: bool = False
+
+    def text(self):
+        where = ("below", "above")[self.side]
+        what = "the relative margin u" if self.signal == "u" else f"its {SIDES[self.side]} margin"
+        return (f"{self.signal}[{self.coordinate}] went {self.amount:.4g} {where} its slice's box at t = {self.t:.4g} s: "
+                f"{what} {self.before:.4g} -> {self.after:.4g}" + (" (held by its hard limit)" if self.limited else ""))
+
+
+@dataclass
+class Widening:
+    """The margins in effect: the global ones (u widened there) and, per (signal, joint, side) of q and q̇, an
+    absolute margin that replaces the written box's side; ``rounds`` the excursions each widening answered."""
+    margins: tube.Margins
+    sides: dict = field(default_factory=dict)
+    rounds: list = field(default_factory=list)
+
+    def apply(self, data, limits):
+        """``data`` (the spec's data before its gains) with the widened sides of [operating_range] q and qd: the
+        reference's hull $\\mp$ the side's margin, within the hard ``limits`` (`spec_writer.joint_limits`)."""
+        hulls = reference_hulls(data)
+        for (signal, i, side), margin in self.sides.items():
+            edge = hulls[signal][i, side] + (margin if side else -margin)
+            hard = limits[signal][i, side]
+            data["operating_range"][signal][i][side] = float(min(edge, hard) if side else max(edge, hard))
+        return data
+
+
+@dataclass
+class Run:
+    """One premise run: the checks (`premises.PREMISES` order) and {signal: `slice_premises.beyond`}."""
+    checks: list
+    beyond: dict
+
+    def left(self):
+        """Whether some coordinate left its slices' boxes."""
+        return any(found is not None and np.any(found[0] > 0.0) for found in self.beyond.values())
+
+    def summary(self):
+        mark = {True: "held", False: "FAILED", None: "not measured"}
+        return ", ".join(f"{c.key} {mark[c.holds]}" for c in self.checks)
+
+
+@dataclass
+class Outcome:
+    """What the import's premise runs found: the widening and the last run."""
+    widening: Widening
+    last: Run
+    horizon: float
+
+    def held(self):
+        """Whether the last run stayed in the slices (range_q, range_qd, range_u did not fail)."""
+        return not self.last.left()
+
+    def lines(self):
+        """The spec's header lines (and the terminal's)."""
+        out = [f"premise run (psmc check --plant's: the spec's loop for T = {self.horizon:g} s, traced, every sample "
+               f"against its slice's box), widening a side that left to {WIDEN:g}x its deviation, at most {ROUNDS} rounds:"]
+        for number, found in enumerate(self.widening.rounds, 1):
+            out += [f"  round {number}: {x.text()}" for x in found]
+        count = len(self.widening.rounds)
+        state = "verified" if self.held() else "NOT verified"
+        out.append(f"  premise {state} after {count} widening{'' if count == 1 else 's'}: {self.last.summary()}")
+        return out
+
+    def warning(self):
+        """The one-line warning when the last run still left its slices, else None."""
+        if self.held():
+            return None
+        gone = [f"{signal}[{i + 1}]" for signal, found in self.last.beyond.items() if found is not None
+                for i in np.nonzero(np.any(found[0] > 0.0, axis=1))[0]]
+        return (f"warning: after {len(self.widening.rounds)} widenings the premise run still leaves its slices "
+                f"({', '.join(gone)}): psmc check --plant will fail its premise; widen --margin by hand")
+
+
+def reference_hulls(data):
+    """{"q", "qd"}: the hulls (n, 2) of the reference's q_d and q̇_d over the tube's window (`tube.operating_set`
+    without margins or limits)."""
+    found = tube.operating_set(data["reference"], len(data["q"]), margins=tube.Margins(0.0, 0.0, 0.0))
+    return {key: found[key] for key in ABSOLUTE}
+
+
+def premise_run(path, horizon=DEFAULT_HORIZON, fmu_dir=None):
+    """The premise run of ``psmc check --plant PATH`` (its loop, gains, step and horizon; traced): a `Run`."""
+    spec, names = from_file(path)
+    slices = slices_of(spec)
+    system, psmc = premises.loop_system(spec, names, {})
+    loop = runner.make_loop(system, horizon, spec.sample_time, (), premises.NEEDED, fmu_dir)
+    row, samples, times = slice_premises.traced_run(loop)
+    row = {"run": 0} | row | slice_premises.exits(slices, samples, times, spec.n)
+    checks = premises.premise_checks(spec, row, psmc, spec.sample_time, slices)
+    return Run(checks, {key: slice_premises.beyond(slices, key, times, samples[key]) for key in SIGNALS})
+
+
+def widen(widening, data, inputs, run, limits, factor=WIDEN):
+    """Widen ``widening`` where ``run`` left its slices (module docstring), from the set of ``data`` (the spec's
+    data the run was on) and its ``inputs`` (`spec_writer.TubeInputs`); ``limits`` the hard limits {"q", "qd",
+    "u"} (n, 2). Returns the `Excursion`s (also appended to ``widening.rounds``)."""
+    names, hulls, found = list(data["q"]), reference_hulls(data), []
+    for signal in ABSOLUTE:
+        if run.beyond.get(signal) is None:
+            continue
+        amount, at = run.beyond[signal]
+        box = np.asarray(data["operating_range"][signal], float)
+        for i, side in np.argwhere(amount > 0.0):
+            before = float(box[i, 1] - hulls[signal][i, 1] if side else hulls[signal][i, 0] - box[i, 0])
+            want = factor * (before + float(amount[i, side]))
+            room = float(limits[signal][i, 1] - hulls[signal][i, 1] if side else hulls[signal][i, 0] - limits[signal][i, 0])
+            after = max(before, min(want, room))
+            widening.sides[(signal, int(i), int(side))] = after
+            found.append(Excursion(signal, names[i], int(side), float(at[i, side]), float(amount[i, side]), before, after,
+                                   after < want))
+    found += _widen_u(widening, data, inputs, run, limits, factor)
+    widening.rounds.append(found)
+    return found
+
+
+def _widen_u(widening, data, inputs, run, limits, factor):
+    """The u part of `widen`: the global relative margin u raised so that every side that left holds ``factor``
+    times its deviation (each joint's in its own max|u_ref|; the written box's δ = its distance to the hull)."""
+    if run.beyond.get("u") is None or not np.any(run.beyond["u"][0] > 0.0):
+        return []
+    amount, at = run.beyond["u"]
+    found = tube.operating_set(data["reference"], len(data["q"]), tube_bounds.inverse(inputs.estimate),
+                               replace(widening.margins, u=0.0), points=inputs.points)
+    hull, box = found["u_ref"], np.asarray(data["operating_range"]["u"], float)
+    scale = np.max(np.abs(hull), axis=1)
+    delta = np.stack([hull[:, 0] - box[:, 0], box[:, 1] - hull[:, 1]], axis=1)
+    left = np.argwhere(amount > 0.0)
+    raise_by = [((factor * (delta[i, s] + amount[i, s]) - delta[i, s]) / scale[i]) if scale[i] > 0.0 else 0.0 for i, s in left]
+    before = widening.margins.u
+    widening.margins = replace(widening.margins, u=before + max(raise_by))
+    hard = np.asarray(limits["u"], float)
+    return [Excursion("u", data["q"][i], int(s), float(at[i, s]), float(amount[i, s]), before, widening.margins.u,
+                      bool(scale[i] == 0.0 or box[i, s] == hard[i, s])) for i, s in left]
+
+
+def settle(widening, derive, write, path, limits, rounds=ROUNDS, horizon=DEFAULT_HORIZON, log=print):
+    """The import's premise runs.
+
+    ``derive(widening)`` -> (data, inputs, header lines) derives the set and its gains for ``widening``,
+    ``write(data, widening, lines)`` writes the spec to ``path``; then the premise run (`premise_run`) and, while
+    it leaves the slices, at most ``rounds`` widenings (`widen`, each excursion logged by ``log``), each followed
+    by a new derivation and run. The spec is written last with the outcome's lines (`Outcome.lines`; its data
+    is the last run's, bit for bit).
+
+    Args:
+        widening: The margins to start from (`Widening`), changed in place.
+        derive: The set and gains of a widening.
+        write: Writes the spec.
+        path: The spec's file.
+        limits: The hard limits {"q", "qd", "u"} (n, 2) the set lies within.
+        rounds: The most widenings.
+        horizon: The premise run's T [s].
+        log: Called with each widening's line.
+
+    Returns:
+        The `Outcome`.
+    """
+    data, inputs, lines = derive(widening)
+    for number in range(rounds + 1):
+        write(data, widening, lines)
+        run = premise_run(path, horizon)
+        if not run.left() or number == rounds:
+            break
+        before = (widening.margins, dict(widening.sides))
+        for x in widen(widening, data, inputs, run, limits):
+            log(f"premise run: widened {x.text()}")
+        if (widening.margins, widening.sides) == before:     # every side that left is held by its hard limit
+            break
+        data, inputs, lines = derive(widening)
+    outcome = Outcome(widening, run, horizon)
+    write(data, widening, lines + outcome.lines())
+    return outcome

@@ -1,0 +1,150 @@
+"""design.premise_margins: the import's own premise run, and the margins widened where the loop leaves its slices.
+
+Hand-worked: a sine q_d = c + a·sin(πt − π/2) (period 2 s) has the hull [c − a, c + a] and q̇_d the hull [−πa, πa];
+u_ref = 2·q̈_d + U0 (a stand-in for the robot's torque) has the hull [U0 − 2π²a, U0 + 2π²a], so max|u_ref| = U0 + 2π²a.
+A side that left by x with the margin m in effect is widened to WIDEN·(m + x), within its hard limit.
+"""
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from psmc_cosim.cli import main
+from psmc_cosim.design import premise_margins
+from psmc_cosim.plants import generate, tube
+from psmc_cosim.plants.load import load
+from psmc_cosim.plants.slices import Slices, slices_of
+from psmc_cosim.verdicts import premises, slice_premises
+
+ROOT = Path(__file__).resolve().parents[1]
+ARM3 = ROOT / "tests" / "robots" / "arm3.urdf"
+C, A, U0 = 0.2, 0.3, 10.0
+WIDEN = premise_margins.WIDEN
+
+
+# ---------------------------------------------------------------- how far a run left its slices
+def test_beyond_is_the_farthest_sample_outside_its_slices_box_per_side():
+    """Two slices of 1 s (window 2 s): slice 0's box [0, 1], slice 1's [2, 3] for coordinate 0, [-5, 5] for 1.
+    Samples at t = 0.5, 1.5, 2.5, 3.5 (slices 0, 1, 0, 1): 1.2 (0.2 above), 1.9 (0.1 below), -0.3 (0.3 below),
+    3.4 (0.4 above): the farthest below is 0.3 at 2.5 s, above 0.4 at 3.5 s; coordinate 1 stays inside
+    but for a nan sample, which is no excursion."""
+    box = np.array([[[0.0, 1.0], [-5.0, 5.0]], [[2.0, 3.0], [-5.0, 5.0]]])
+    s = Slices(np.array([0.0, 1.0, 2.0]), 2.0, box, box, None)
+    times = np.array([0.5, 1.5, 2.5, 3.5])
+    values = np.array([[1.2, 1.9, -0.3, 3.4], [0.0, 4.9, math.nan, -4.9]])
+    amount, at = slice_premises.beyond(s, "q", times, values)
+    np.testing.assert_allclose(amount, [[0.3, 0.4], [0.0, 0.0]], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(at[0], [2.5, 3.5])
+    assert np.all(np.isnan(at[1]))
+    assert slice_premises.beyond(s, "u", times, values) is None           # no u boxes
+
+
+# ---------------------------------------------------------------- the widening rule
+def _data(u_box=None):
+    ref = {"shape": "sine", "amplitude": [A], "offset": [C], "period": [2.0], "phase": [-math.pi / 2]}
+    w = math.pi * A
+    ranges = {"q": [[C - A - 0.01, C + A + 0.01]], "qd": [[-w - 0.1, w + 0.1]]}
+    if u_box is not None:
+        ranges["u"] = u_box
+    return {"q": ["joint1"], "reference": ref, "operating_range": ranges}
+
+
+def _run(**beyond):
+    found = {key: None for key in premise_margins.SIGNALS}
+    for key, (amount, at) in beyond.items():
+        found[key] = (np.array(amount, float), np.array(at, float))
+    return premise_margins.Run([], found)
+
+
+def test_q_and_qd_widen_per_side_to_widen_times_the_deviation_within_the_hard_limits():
+    """q went 0.005 above (margin 0.01): its high margin becomes 1.5·0.015 = 0.0225; q̇ went 0.04 below (margin 0.1):
+    1.5·0.14 = 0.21 wanted, but the velocity limit lies 0.2 below the hull, so 0.2 and held there."""
+    w = math.pi * A
+    limits = {"q": np.array([[-10.0, 10.0]]), "qd": np.array([[-w - 0.2, 10.0]]), "u": np.array([[-100.0, 100.0]])}
+    widening = premise_margins.Widening(tube.Margins(0.01, 0.1, 0.1))
+    data = _data()
+    found = premise_margins.widen(widening, data, None, _run(q=([[0.0, 0.005]], [[math.nan, 0.4]]),
+                                                             qd=([[0.04, 0.0]], [[0.03, math.nan]])), limits)
+    q, qd = found
+    assert (q.signal, q.side, q.t) == ("q", 1, 0.4) and q.before == pytest.approx(0.01) and q.after == pytest.approx(0.0225)
+    assert not q.limited
+    assert (qd.signal, qd.side, qd.t) == ("qd", 0, 0.03) and qd.before == pytest.approx(0.1) and qd.after == pytest.approx(0.2)
+    assert qd.limited and "held by its hard limit" in qd.text()
+    assert widening.margins == tube.Margins(0.01, 0.1, 0.1) and widening.rounds == [found]
+    out = widening.apply(_data(), limits)["operating_range"]
+    assert out["q"][0] == pytest.approx([C - A - 0.01, C + A + 0.0225])          # the low side as written
+    assert out["q"][0][0] == _data()["operating_range"]["q"][0][0]
+    assert out["qd"][0] == pytest.approx([-w - 0.2, w + 0.1])
+
+
+def test_u_widens_the_global_relative_margin_by_the_deviation_in_max_u_ref(monkeypatch):
+    """u box = hull ± δ, δ = 0.1·max|u_ref| + 0.5; u went 0.3 above: the margin u' with u'·max|u_ref| + 0.5 =
+    1.5·(δ + 0.3), so the box's side then holds 1.5 times the deviation."""
+    monkeypatch.setattr(premise_margins.tube_bounds, "inverse", lambda model: lambda q, qd, qdd: 2.0 * qdd + U0)
+    scale = U0 + 2 * math.pi ** 2 * A
+    delta = 0.1 * scale + 0.5
+    box = [[U0 - 2 * math.pi ** 2 * A - delta, U0 + 2 * math.pi ** 2 * A + delta]]
+    widening = premise_margins.Widening(tube.Margins(0.01, 0.1, 0.1))
+    limits = {"u": np.array([[-100.0, 100.0]])}
+    (x,) = premise_margins.widen(widening, _data(box), SimpleNamespace(estimate=None, points=None),
+                                 _run(u=([[0.0, 0.3]], [[math.nan, 0.001]])), limits)
+    assert (x.signal, x.side, x.before) == ("u", 1, 0.1) and not x.limited
+    assert widening.margins.u * scale + 0.5 == pytest.approx(WIDEN * (delta + 0.3))
+    assert x.after == widening.margins.u and widening.margins.q == 0.01 and not widening.sides
+
+
+# ---------------------------------------------------------------- the import
+def _import(out, *options):
+    return main(["plant", "import", str(ARM3), "--out", str(out), "--sampled-k", "--model-set", "link3.mass=1.08", *options])
+
+
+def test_the_import_widens_a_margin_its_start_transient_leaves_and_its_spec_then_holds(tmp_path, capsys):
+    """arm3 (link3 20 % heavy in the model) with a q̇ margin of 5e-4 rad/s: the start transient leaves the slices
+    (as psmc check's premise run of the --no-premise-run spec shows); the import widens the sides that left
+    to at least 1.5 times what that run showed, says so on stdout and in the header, and psmc check's premise run of
+    its spec holds."""
+    old, new = tmp_path / "old" / "arm3.toml", tmp_path / "new" / "arm3.toml"
+    assert _import(old, "--margin", "qd=0.0005", "--no-premise-run") == 0
+    capsys.readouterr()
+    before = premise_margins.premise_run(old)
+    assert before.left()
+    amount, _ = before.beyond["qd"]
+    assert _import(new, "--margin", "qd=0.0005") == 0
+    printed = capsys.readouterr()
+    assert "premise run: widened qd[" in printed.out and "premise verified after" in printed.out
+    assert "warning" not in printed.err
+    text = new.read_text(encoding="utf-8")
+    assert re.search(r"^#   round 1: qd\[joint\d\] went \S+ (below|above) its slice's box at t = ", text, re.MULTILINE), text
+    assert re.search(r"^#   premise verified after \d widenings?: range_q held, range_qd held, range_u held", text, re.MULTILINE)
+    hull = premise_margins.reference_hulls(tomllib.loads(text))["qd"]
+    box = np.asarray(load(new).ranges["qd"], float)
+    margin = np.stack([hull[:, 0] - box[:, 0], box[:, 1] - hull[:, 1]], axis=1)
+    left = amount > 0.0
+    assert np.all(margin[left] >= WIDEN * (0.0005 + amount[left]) * (1 - 1e-12)), (margin, amount)
+    spec = load(new)
+    found = {p.key: p for p in premises.verify(spec, generate.register(spec), {}, spec.sample_time, premises.DEFAULT_HORIZON)}
+    for key in ("range_q", "range_qd", "range_u"):
+        assert found[key].holds is True, found[key].detail
+    assert slices_of(spec).count == spec.slices
+
+
+def test_the_off_flag_writes_the_spec_without_the_premise_lines(tmp_path, capsys, monkeypatch):
+    """Where the premise holds with the default margins (arm3), the import's spec is the --no-premise-run one plus
+    its premise lines, bit for bit; with the flag no premise run is made."""
+    on, off = tmp_path / "on" / "arm3.toml", tmp_path / "off" / "arm3.toml"
+    assert _import(on) == 0
+    with monkeypatch.context() as patch:
+        patch.setattr(premise_margins, "premise_run", lambda *args, **kwargs: pytest.fail("a premise run"))
+        assert _import(off, "--no-premise-run") == 0
+    printed = capsys.readouterr().out
+    assert "widened" not in printed and "premise verified after 0 widenings" in printed
+    lines = on.read_text(encoding="utf-8").splitlines(keepends=True)
+    start = next(i for i, line in enumerate(lines) if line.startswith("# premise run (psmc check --plant's"))
+    end = next(i for i, line in enumerate(lines) if line.startswith("#   premise verified after 0 widenings"))
+    assert "".join(lines[:start] + lines[end + 1:]) == off.read_text(encoding="utf-8")
