@@ -60,7 +60,7 @@ def link_masses(urdf):
             if (m := link.find("inertial/mass")) is not None and float(m.get("value")) > 0}
 
 
-def import_spec(folder, robot, step, quick=False):
+def import_spec(folder, robot, step, quick=False, more=()):
     from psmc_cosim.robots import urdf
 
     path, options = CHAINS[ROBOTS[robot]], OPTIONS.get(ROBOTS[robot], {})
@@ -71,7 +71,7 @@ def import_spec(folder, robot, step, quick=False):
     extra += ["--lock-branches"] if options.get("lock_branches") else []
     spec = folder / f"{robot.lower()}_h{step:g}.toml"
     code, _, _ = timed(["plant", "import", path, "--out", spec, *sets, *extra, "--step", f"{step:g}",
-                         *(["--sampled-k"] if quick else [])])
+                         *(["--sampled-k"] if quick else []), *more])
     assert code == 0, f"psmc plant import exited {code}"
     return spec
 

@@ -56,7 +56,7 @@ def _data(u_box=None):
 
 
 def _run(**beyond):
-    found = {key: None for key in premise_margins.SIGNALS}
+    found = dict.fromkeys(premise_margins.SIGNALS)
     for key, (amount, at) in beyond.items():
         found[key] = (np.array(amount, float), np.array(at, float))
     return premise_margins.Run([], found)
@@ -104,30 +104,31 @@ def _import(out, *options):
     return main(["plant", "import", str(ARM3), "--out", str(out), "--sampled-k", "--model-set", "link3.mass=1.08", *options])
 
 
-def test_the_import_widens_a_margin_its_start_transient_leaves_and_its_spec_then_holds(tmp_path, capsys):
-    """arm3 (link3 20 % heavy in the model) with a q̇ margin of 5e-4 rad/s: the start transient leaves the slices
-    (as psmc check's premise run of the --no-premise-run spec shows); the import widens the sides that left
-    to at least 1.5 times what that run showed, says so on stdout and in the header, and psmc check's premise run of
-    its spec holds."""
-    old, new = tmp_path / "old" / "arm3.toml", tmp_path / "new" / "arm3.toml"
-    assert _import(old, "--margin", "qd=0.0005", "--no-premise-run") == 0
-    capsys.readouterr()
-    before = premise_margins.premise_run(old)
-    assert before.left()
-    amount, _ = before.beyond["qd"]
+def test_the_import_widens_a_margin_its_start_transient_leaves_and_its_spec_then_holds(tmp_path, capsys, monkeypatch):
+    """arm3 (link3 20 % heavy in the model) with a q̇ margin of 5e-4 rad/s: the start transient leaves the slices on
+    the import's first premise run (on the spec --no-premise-run writes: the next test); the import widens the sides
+    that left to at least 1.5 times what that run showed, says so on stdout and in the header, and psmc check's
+    premise run of its spec holds."""
+    runs, real = [], premise_margins.premise_run
+    monkeypatch.setattr(premise_margins, "premise_run", lambda *args, **kwargs: runs.append(real(*args, **kwargs)) or runs[-1])
+    new = tmp_path / "arm3.toml"
     assert _import(new, "--margin", "qd=0.0005") == 0
     printed = capsys.readouterr()
     assert "premise run: widened qd[" in printed.out and "premise verified after" in printed.out
     assert "warning" not in printed.err
+    assert runs[0].left() and not runs[-1].left() and len(runs) >= 2
+    amount, _ = runs[0].beyond["qd"]
     text = new.read_text(encoding="utf-8")
     assert re.search(r"^#   round 1: qd\[joint\d\] went \S+ (below|above) its slice's box at t = ", text, re.MULTILINE), text
     assert re.search(r"^#   premise verified after \d widenings?: range_q held, range_qd held, range_u held", text, re.MULTILINE)
     hull = premise_margins.reference_hulls(tomllib.loads(text))["qd"]
-    box = np.asarray(load(new).ranges["qd"], float)
+    spec = load(new)
+    box = np.asarray(spec.ranges["qd"], float)
     margin = np.stack([hull[:, 0] - box[:, 0], box[:, 1] - hull[:, 1]], axis=1)
     left = amount > 0.0
     assert np.all(margin[left] >= WIDEN * (0.0005 + amount[left]) * (1 - 1e-12)), (margin, amount)
-    spec = load(new)
+    stayed = ~np.any([r.beyond["qd"][0] > 0.0 for r in runs[:-1]], axis=0)
+    assert np.allclose(margin[stayed], 0.0005, rtol=0, atol=1e-12)               # the sides that never left: as written
     found = {p.key: p for p in premises.verify(spec, generate.register(spec), {}, spec.sample_time, premises.DEFAULT_HORIZON)}
     for key in ("range_q", "range_qd", "range_u"):
         assert found[key].holds is True, found[key].detail

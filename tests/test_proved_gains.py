@@ -56,7 +56,7 @@ def test_the_default_k_is_one_the_check_proves(tmp_path, capsys):
     named in the header, its k ≥ 1.25 × an independent sampled W on the spec's own slices of the tube, and
     ``psmc check --no-run`` proves every condition (exit 0)."""
     out = tmp_path / "arm3.toml"
-    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3", "--budget", "15"]) == 0
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3", "--budget", "15", "--no-premise-run"]) == 0
     assert "warning" not in capsys.readouterr().err
     text = out.read_text(encoding="utf-8")
     assert "# k (proved, budget 15 s)" in text
@@ -78,7 +78,7 @@ def test_sampled_k_skips_the_proof_and_refuses_a_budget(tmp_path, capsys):
     """--sampled-k: no proved pass (the header says so); --budget or --prove-k with it, and a budget
     of 0, exit 2 naming the flag."""
     out = tmp_path / "a.toml"
-    assert main(["plant", "import", str(ARM3), "--out", str(out), "--sampled-k"]) == 0
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--sampled-k", "--no-premise-run"]) == 0
     text = out.read_text(encoding="utf-8")
     assert "# k (--sampled-k)" in text and "proved bound" not in text
     assert main(["plant", "import", str(ARM3), "--out", str(out), "--sampled-k", "--budget", "5"]) == 2
@@ -95,9 +95,9 @@ def test_no_finite_proof_falls_back_with_a_warning(tmp_path, capsys, monkeypatch
 
     monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: np.full(3, np.inf))
     quick, out = tmp_path / "quick.toml", tmp_path / "a.toml"
-    assert main(["plant", "import", str(ARM3), "--out", str(quick), "--sampled-k"]) == 0
+    assert main(["plant", "import", str(ARM3), "--out", str(quick), "--sampled-k", "--no-premise-run"]) == 0
     capsys.readouterr()
-    assert main(["plant", "import", str(ARM3), "--out", str(out)]) == 0
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--no-premise-run"]) == 0
     warnings = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
     assert warnings == ["warning: no proved reaching bound within 10x the sampled need in the budget 60 s for joint1, joint2, joint3: k "
                         "from the sampled need there (a lower estimate; a larger --budget may prove it)"]
@@ -161,7 +161,7 @@ def test_the_fallback_k_is_not_refuted_on_the_tube_it_writes(tmp_path, monkeypat
 
     monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: np.full(3, np.inf))
     out = tmp_path / "a.toml"
-    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3"]) == 0
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3", "--no-premise-run"]) == 0
     spec = load(out)
     ctrl = spec.gains
     k = np.asarray(ctrl["k"], float)
@@ -188,7 +188,7 @@ def test_the_checks_witness_is_the_imports_sampled_need_at_that_point(tmp_path, 
     from psmc_cosim.design import tube_bounds
 
     out = tmp_path / "a.toml"
-    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3", "--sampled-k"]) == 0
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3", "--sampled-k", "--no-premise-run"]) == 0
     capsys.readouterr()
     assert main(["check", "--plant", str(out), "--no-run", "--k", "1,1,1"]) == 1
     line = next(x for x in capsys.readouterr().out.splitlines() if x.strip().startswith("FAILS") and "reaching" in x)
@@ -232,7 +232,7 @@ def test_a_box_whose_need_outgrows_k_is_skipped(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(proved_gains, "proved_reaching_on", lambda *args, **kwargs: np.full(2, np.inf))
     path, sets = _double_pendulum()
     out = tmp_path / "dp.toml"
-    assert main(["plant", "import", str(path), "--out", str(out), *sets, "--step", "1e-3"]) == 0
+    assert main(["plant", "import", str(path), "--out", str(out), *sets, "--step", "1e-3", "--no-premise-run"]) == 0
     assert proved_gains.UNCOVERED not in capsys.readouterr().err
     main(["check", "--plant", str(out), "--no-run"])
     reaching = next(line for line in capsys.readouterr().out.splitlines() if "reaching: k_i" in line)
@@ -247,6 +247,6 @@ def test_no_pair_settles_warns(tmp_path, capsys, monkeypatch):
     real = proved_gains.proof_box
     monkeypatch.setattr(proved_gains, "proof_box", lambda data, inputs: (real(data, inputs)[0], False))
     out = tmp_path / "a.toml"
-    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3"]) == 0
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--step", "1e-3", "--no-premise-run"]) == 0
     assert proved_gains.UNCOVERED in capsys.readouterr().err
     assert "#   " + proved_gains.UNCOVERED in out.read_text(encoding="utf-8")

@@ -173,7 +173,7 @@ def test_prove_all_over_slices_of_an_imported_spec(tmp_path):
     from psmc_cosim.plants.load import load
 
     out = tmp_path / "arm3.toml"
-    assert main(["plant", "import", str(ARM3), "--out", str(out), "--sampled-k"]) == 0
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--sampled-k", "--no-premise-run"]) == 0
     spec = load(out)
     q, qd, u = (np.asarray(spec.ranges[key], float) for key in ("q", "qd", "u"))
     middle = 0.5 * q[0, 0] + 0.5 * q[0, 1]

@@ -173,7 +173,8 @@ def test_the_import_writes_slices_its_need_is_taken_slice_by_slice_and_its_premi
     from psmc_cosim.plants import generate
 
     out = tmp_path / "arm3.toml"
-    assert main(["plant", "import", str(ROOT / "tests" / "robots" / "arm3.urdf"), "--out", str(out), "--sampled-k"]) == 0
+    assert main(["plant", "import", str(ROOT / "tests" / "robots" / "arm3.urdf"), "--out", str(out), "--sampled-k",
+                 "--no-premise-run"]) == 0
     assert f"slices = {spec_writer.SLICES}" in out.read_text()
     spec = load(out)
     s = slices_of(spec)
@@ -211,7 +212,7 @@ def test_a_run_that_leaves_its_slices_names_the_slice_the_time_and_the_margin(tm
     from psmc_cosim.plants import generate
 
     out = tmp_path / "arm3.toml"
-    assert main(["plant", "import", str(ROOT / "tests" / "robots" / "arm3.urdf"), "--out", str(out), "--sampled-k",
+    assert main(["plant", "import", str(ROOT / "tests" / "robots" / "arm3.urdf"), "--out", str(out), "--sampled-k", "--no-premise-run",
                  "--model-set", "link3.mass=1.08", "--margin", "qd=0.0005"]) == 0
     spec = load(out)
     found = {p.key: p for p in premises.verify(spec, generate.register(spec), {}, spec.sample_time, 1.0)}

@@ -91,7 +91,7 @@ def standalone(fmus, step, steps):
 @pytest.fixture(scope="module")
 def urdf_arm(tmp_path_factory):
     out = tmp_path_factory.mktemp("urdf") / "arm3.toml"
-    assert main(["plant", "import", str(ARM3_URDF), "--out", str(out), "--step", "1e-3", "--sampled-k"]) == 0
+    assert main(["plant", "import", str(ARM3_URDF), "--out", str(out), "--step", "1e-3", "--sampled-k", "--no-premise-run"]) == 0
     return out
 
 

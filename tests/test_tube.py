@@ -159,7 +159,7 @@ def test_the_import_writes_the_tube_with_its_margins(tmp_path):
     q=0.1,qd=0.5 its q range is [-0.25, 0.55] and its qd range ±(0.3π + 0.5); the u range holds
     the model's torque along the reference and the effort limits clip it."""
     out = tmp_path / "arm3.toml"
-    assert main(["plant", "import", str(ARM3), "--out", str(out), "--margin", "q=0.1,qd=0.5", "--sampled-k"]) == 0
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--margin", "q=0.1,qd=0.5", "--sampled-k", "--no-premise-run"]) == 0
     from psmc_cosim.plants.load import load
 
     loaded = load(out)
@@ -186,7 +186,7 @@ def test_reaching_need_matches_the_spec_api_on_its_states(tmp_path):
     from psmc_cosim.plants.load import load
 
     out = tmp_path / "arm3.toml"
-    assert main(["plant", "import", str(ARM3), "--out", str(out), "--model-set", "link3.mass=1.08", "--sampled-k"]) == 0
+    assert main(["plant", "import", str(ARM3), "--out", str(out), "--model-set", "link3.mass=1.08", "--sampled-k", "--no-premise-run"]) == 0
     loaded = load(out)
     g = loaded.gains
     q, qd = tube_bounds.tube_states(loaded.ranges["q"], loaded.ranges["qd"], samples=12)

@@ -30,7 +30,7 @@ def _arm3(tmp_path, old, new, name="robot.urdf"):
 
 
 def _import(path, capsys):
-    code = main(["plant", "import", str(path), "--out", str(path.with_suffix(".toml")), "--sampled-k"])
+    code = main(["plant", "import", str(path), "--out", str(path.with_suffix(".toml")), "--sampled-k", "--no-premise-run"])
     return code, capsys.readouterr()
 
 

@@ -42,7 +42,7 @@ def _ur5():
 
 def _import(tmp_path, urdf, *options, name="arm3.toml"):
     out = tmp_path / name
-    assert main(["plant", "import", str(urdf), "--out", str(out), "--sampled-k", *options]) == 0
+    assert main(["plant", "import", str(urdf), "--out", str(out), "--sampled-k", "--no-premise-run", *options]) == 0
     return out
 
 

@@ -17,6 +17,12 @@ warning naming those joints; the header says which rule gave each k. Either way 
 times the sampled need over the u box the spec writes (the set psmc check takes it over). ``--sampled-k``
 skips the proved pass (a quick import whose k is a lower estimate). The written spec is read back
 by the spec reader (the same checks as ``--plant``) before the command reports success.
+
+Then the import runs its spec's premise run, the one of ``psmc check --plant`` (`design.premise_margins`): where
+a coordinate leaves its slices, it widens that side's margin (q, q̇ per joint and side; u the global relative
+margin), re-derives the tube and the gains, and runs again, at most `premise_margins.ROUNDS` widenings; each
+widening is printed and written into the header with the premise's state, and a warning says when the last
+run still leaves. ``--no-premise-run`` skips it (the spec as without it, bit for bit).
 """
 from __future__ import annotations
 

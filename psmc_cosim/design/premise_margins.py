@@ -120,8 +120,9 @@ class Outcome:
     horizon: float
 
     def held(self):
-        """Whether the last run stayed in the slices (range_q, range_qd, range_u did not fail)."""
-        return not self.last.left()
+        """Whether the last run verified every premise (`premises.PREMISES`: the slices, the sampled bound, no
+        divergence)."""
+        return all(c.holds is True for c in self.last.checks)
 
     def lines(self):
         """The spec's header lines (and the terminal's)."""
@@ -135,12 +136,16 @@ class Outcome:
         return out
 
     def warning(self):
-        """The one-line warning when the last run still left its slices, else None."""
+        """The one-line warning when the last run did not verify the premises, else None."""
         if self.held():
             return None
+        count = len(self.widening.rounds)
+        if not self.last.left():
+            return (f"warning: the premise run after {count} widening{'' if count == 1 else 's'} does not verify every "
+                    f"premise ({self.last.summary()}): psmc check --plant will say which and why")
         gone = [f"{signal}[{i + 1}]" for signal, found in self.last.beyond.items() if found is not None
                 for i in np.nonzero(np.any(found[0] > 0.0, axis=1))[0]]
-        return (f"warning: after {len(self.widening.rounds)} widenings the premise run still leaves its slices "
+        return (f"warning: after {count} widening{'' if count == 1 else 's'} the premise run still leaves its slices "
                 f"({', '.join(gone)}): psmc check --plant will fail its premise; widen --margin by hand")
 
 
