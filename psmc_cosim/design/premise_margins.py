@@ -4,10 +4,11 @@ r"""The import's own premise run: where the loop leaves its tube's slices, the m
 gains for it; ``psmc check --plant`` then runs the loop and verifies that the state stayed in the set. At a small
 h the rule's reduced bandwidth lets the start transient leave the slices (the Panda at 1 ms: q̇ of joint 6 went
 0.042 rad/s below its slice's box at t = 0.032 s), so the import's own spec failed its check. Unless
-``--no-premise-run``, the import therefore runs that same premise run itself (`premise_run`: the spec written,
-loaded and registered as ``psmc check --plant`` does it, `verdicts.premises.loop_system` with the spec's gains
-and sample time, traced at every step by `verdicts.slice_premises.traced_run`, over `premises.DEFAULT_HORIZON`,
-the checks by `premises.premise_checks`), measures per coordinate and side how far the state went beyond its
+``--no-premise-run``, the import therefore runs that same premise run itself (`premise_run`, by
+`verdicts.premise_trace.traced_premises`: the spec written, loaded and registered as ``psmc check --plant`` does
+it, `verdicts.premises.loop_system` with the spec's gains and sample time, traced at every step by
+`verdicts.slice_premises.traced_run`, over `premises.DEFAULT_HORIZON`, the checks by `premises.premise_checks`),
+measures per coordinate and side how far the state went beyond its
 slice's box (`slice_premises.beyond`), and widens (`widen`):
 
 - q and q̇ per joint and side: a slice's margins are the written box's per-side distances to the reference's
@@ -30,10 +31,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..plants import tube
-from ..plants.generate import from_file
-from ..plants.slices import slices_of
-from ..sweep import runner
-from ..verdicts import premises, slice_premises
+from ..verdicts.premise_trace import traced_premises
 from ..verdicts.premises import DEFAULT_HORIZON
 from . import tube_bounds
 
@@ -157,15 +155,9 @@ def reference_hulls(data):
 
 
 def premise_run(path, horizon=DEFAULT_HORIZON, fmu_dir=None):
-    """The premise run of ``psmc check --plant PATH`` (its loop, gains, step and horizon; traced): a `Run`."""
-    spec, names = from_file(path)
-    slices = slices_of(spec)
-    system, psmc = premises.loop_system(spec, names, {})
-    loop = runner.make_loop(system, horizon, spec.sample_time, (), premises.NEEDED, fmu_dir)
-    row, samples, times = slice_premises.traced_run(loop)
-    row = {"run": 0} | row | slice_premises.exits(slices, samples, times, spec.n)
-    checks = premises.premise_checks(spec, row, psmc, spec.sample_time, slices)
-    return Run(checks, {key: slice_premises.beyond(slices, key, times, samples[key]) for key in SIGNALS})
+    """The premise run of ``psmc check --plant PATH`` (its loop, gains, step and horizon; traced): a `Run`
+    (`verdicts.premise_trace.traced_premises`)."""
+    return Run(*traced_premises(path, horizon, fmu_dir))
 
 
 def widen(widening, data, inputs, run, limits, factor=WIDEN):

@@ -1,0 +1,37 @@
+"""The premise run of ``psmc check --plant`` with its samples: what the import's own premise run reads
+(`design.premise_margins`).
+
+`premises.verify` runs a spec's reference loop and returns the premise checks; the import also needs how far
+each coordinate went outside its slices' boxes, which takes the run's samples. `traced_premises` makes the same
+run (`premises.loop_system` with the spec's own gains, `sweep.runner.make_loop` with `premises.NEEDED`, traced
+at every step by `slice_premises.traced_run`), the same checks (`premises.premise_checks`) and, per signal,
+`slice_premises.beyond`.
+"""
+from __future__ import annotations
+
+from ..plants.generate import from_file
+from ..plants.slices import slices_of
+from ..sweep import runner
+from . import premises, slice_premises
+
+
+def traced_premises(path, horizon=premises.DEFAULT_HORIZON, fmu_dir=None):
+    """The premise run of ``psmc check --plant PATH`` (the spec's loop, gains and sample time; ``horizon`` [s]),
+    traced at every step.
+
+    Args:
+        path: The plant spec (a TOML file with ``[operating_range] slices``).
+        horizon: The run's length T [s].
+        fmu_dir: The folder the FMUs are built into (None: the default build folder).
+
+    Returns:
+        (the premise checks in `premises.PREMISES` order, {signal: `slice_premises.beyond` of the run}).
+    """
+    spec, names = from_file(path)
+    slices = slices_of(spec)
+    system, psmc = premises.loop_system(spec, names, {})
+    loop = runner.make_loop(system, horizon, spec.sample_time, (), premises.NEEDED, fmu_dir)
+    row, samples, times = slice_premises.traced_run(loop)
+    row = {"run": 0} | row | slice_premises.exits(slices, samples, times, spec.n)
+    checks = premises.premise_checks(spec, row, psmc, spec.sample_time, slices)
+    return checks, {key: slice_premises.beyond(slices, key, times, samples[key]) for key in slice_premises.SIGNALS}
