@@ -99,6 +99,26 @@ def test_u_widens_the_global_relative_margin_by_the_deviation_in_max_u_ref(monke
     assert x.after == widening.margins.u and widening.margins.q == 0.01 and not widening.sides
 
 
+def test_the_outcome_says_not_verified_and_warns_when_the_last_run_still_leaves():
+    """After one widening the last run still has q̇ of joint 2 above its slices, or (another run) left nothing
+    but failed its sampled bound: NOT verified, with a warning naming the coordinate or the premise."""
+    from psmc_cosim.verdicts.plant_conditions import PlantCheck
+
+    checks = [PlantCheck(key, key != "range_qd", None, "", key) for key in premises.PREMISES]
+    widening = premise_margins.Widening(tube.Margins(), rounds=[[]])
+    gone = premise_margins.Outcome(widening, premise_margins.Run(checks, _run(qd=([[0.0, 0.0], [0.0, 0.02]],
+                                                                                  [[math.nan] * 2, [math.nan, 0.1]])).beyond), 10.0)
+    assert not gone.held() and gone.lines()[-1] == ("  premise NOT verified after 1 widening: range_q held, range_qd FAILED, "
+                                                    "range_u held, sampled_bound held, no_divergence held")
+    assert "still leaves its slices (qd[2])" in gone.warning()
+    bound = [PlantCheck(key, key != "sampled_bound", None, "", key) for key in premises.PREMISES]
+    other = premise_margins.Outcome(widening, premise_margins.Run(bound, _run().beyond), 10.0)
+    assert "sampled_bound FAILED" in other.warning() and "still leaves" not in other.warning()
+    held = premise_margins.Outcome(widening, premise_margins.Run([PlantCheck(k, True, None, "", k) for k in premises.PREMISES],
+                                                                _run().beyond), 10.0)
+    assert held.held() and held.warning() is None
+
+
 # ---------------------------------------------------------------- the import
 def _import(out, *options):
     return main(["plant", "import", str(ARM3), "--out", str(out), "--sampled-k", "--model-set", "link3.mass=1.08", *options])
