@@ -121,10 +121,7 @@ def run_import(args):
         return data, inputs, lines
 
     def write(data, widening, lines):
-        header = (f"Written by psmc plant import from {source.name}: {robot.n} joints, {robot.base} -> {robot.tip}.\n"
-                  "Every value below may be edited; the reader checks them (see docs/guides/urdf.md).\n"
-                  f"The default gains are the rule of psmc_cosim/design/gain_rule.py for h = {step:g} s.\n"
-                  + spec_writer.tube_comment(widening.margins, uncertainty) + "".join("\n" + line for line in lines))
+        header = _header(source, robot, step, spec_writer.tube_comment(widening.margins, uncertainty), lines)
         out.write_text(spec_writer.to_toml(data, header), encoding="utf-8")
 
     widening = premise_margins.Widening(margins)
@@ -139,6 +136,14 @@ def run_import(args):
     print(f"{out}: plant {spec.name}, {spec.n} joints ({', '.join(spec.coordinates)}), URDF {relative}")
     print(f"try: psmc simulate sine --plant {out} --step {step:g} --stop 4 --out {out.with_suffix('.csv').name}")
     return EXIT_OK
+
+
+def _header(source, robot, step, tube_text, lines):
+    """The spec's header: the source, the rule, the tube's comment ``tube_text`` and the gains' (and premise run's) ``lines``."""
+    return (f"Written by psmc plant import from {source.name}: {robot.n} joints, {robot.base} -> {robot.tip}.\n"
+            "Every value below may be edited; the reader checks them (see docs/guides/urdf.md).\n"
+            f"The default gains are the rule of psmc_cosim/design/gain_rule.py for h = {step:g} s.\n"
+            + tube_text + "".join("\n" + line for line in lines))
 
 
 def _premise_runs(widening, derive, write, out, limits):
