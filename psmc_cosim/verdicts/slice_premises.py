@@ -256,3 +256,44 @@ def switching_check(check, exit_, slices, hint):
     if exit_.i < 0:
         return PlantCheck(check.name, None, None, exit_.text(slices), check.key)
     return PlantCheck(check.name, False, exit_.t, f"{exit_.text(slices)}: {hint}", check.key, exit_.t)
+
+
+def beyond(slices, signal, times, values, reach=None):
+    r"""How far ``signal``'s samples went outside the boxes of their time's slices, per coordinate and side
+    (`design.premise_margins` widens the import's margins by it).
+
+    Args:
+        slices: The spec's `plants.slices.Slices`.
+        signal: ``"q"``, ``"qd"`` or ``"u"``.
+        times: (m,) sample times [s].
+        values: (n, m) samples of the signal.
+        reach: (n, m) or None: each box widened by it per sample (u with the switching set: the step's reach
+            $\sum_l \lvert \hat M_{il} \rvert h k_l$, so the box is the hull of $U_j + \hat M(q) Z$, `switching_reach`).
+
+    Returns:
+        (amount, at), each (n, 2): amount[i, 0] the most a sample of coordinate i lay below its slice's low end
+        (0 where none did), amount[i, 1] above its high end, and the time of that sample (nan where none);
+        None without a box of that signal. A non-finite sample counts as no excursion (the divergence premise
+        reports it).
+    """
+    boxes = getattr(slices, signal)
+    if boxes is None:
+        return None
+    times = np.asarray(times, float)
+    j = slices.index(times)
+    x = np.asarray(values, float)
+    if not times.size:
+        return np.zeros((x.shape[0], 2)), np.full((x.shape[0], 2), np.nan)
+    wide = 0.0 if reach is None else np.asarray(reach, float)
+    gone = np.stack([boxes[j, :, 0].T - wide - x, x - boxes[j, :, 1].T - wide], axis=1)      # (n, 2, m)
+    gone = np.where(np.isfinite(gone), gone, -np.inf)
+    k = np.argmax(gone, axis=2)
+    worst = np.take_along_axis(gone, k[..., None], axis=2)[..., 0]
+    return np.maximum(worst, 0.0), np.where(worst > 0.0, times[k], np.nan)
+
+
+def switching_reach(switching, q):
+    r"""(n, m): the switching step's reach $\sum_l \lvert \hat M_{il}(q) \rvert h k_l$ at each sample of q (n, m), the
+    half-width the switching set adds to U_j per joint (the hull of $\hat M(q) Z$)."""
+    mass = np.asarray(switching.mass(np.asarray(q, float)), float)        # (m, n, n)
+    return (np.abs(mass) @ np.asarray(switching.hk, float)).T
