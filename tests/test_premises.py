@@ -11,7 +11,7 @@ import pytest
 from psmc_cosim.analysis import bounds
 from psmc_cosim.cli import main
 from psmc_cosim.plants import generate, spec
-from psmc_cosim.verdicts import plant_conditions, premises
+from psmc_cosim.verdicts import plant_conditions, premises, visited
 from psmc_cosim.plants.load import load as load_spec
 
 PENDULUM = Path(__file__).resolve().parent / "plants" / "pendulum.toml"
@@ -129,7 +129,7 @@ PSMC = {"P": 1e4, "D": 1.0, "c1": 1e4, "k": 1e5, "lambda": 1.0}
 
 
 def _B(loaded, row, h=1e-5):
-    b_hat = premises.sup_b_hat(loaded, {"m_hat": 1.1, "l_hat": 0.5, "g_hat": 9.81} | PSMC, row)
+    b_hat = visited.sup_b_hat(loaded, {"m_hat": 1.1, "l_hat": 0.5, "g_hat": 9.81} | PSMC, row)
     W = bounds.step_perturbation(h, row["sup_gd"], row["sup_g"], 1e4, 1.0, 1e4, b_hat, row["sup_acc"], row["sup_slip"],
                                  row["sup_qdd"])
     return bounds.sampled_bound(h, 1e5, 1.0, W)

@@ -89,7 +89,7 @@ class Context:
         if self.spec is None:
             return 1.0 / run_param(o.run, self.quick, "controller.m_hat")
         if coords.n_of(self) > 1:
-            from ..verdicts.premises import sup_b_hat
+            from ..verdicts.visited import sup_b_hat
 
             return sup_b_hat(self.spec, {}, o.monitor, i=i)
         from ..plants import spec as plant_spec

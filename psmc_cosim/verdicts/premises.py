@@ -41,14 +41,13 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-import numpy as np
 
 from ..analysis import bounds
 from ..building.components import load
 from ..cosim import scenarios
 from ..cosim.system import with_monitor
 from ..errors import ParameterError
-from ..plants.numeric import box_points, gain, view
+from ..plants.numeric import gain, view
 from ..plants.slices import slices_of
 from ..plants.tube import stated_margins
 from ..sweep import runner
@@ -57,6 +56,7 @@ from .gains import declared_defaults, effective_gains, element_gains, element_na
 from ..plants.symbols import prefix
 from . import slice_premises
 from .plant_conditions import PlantCheck, coordinate_rows, evaluate_all
+from .visited import b_hat_abs, sup_b_hat
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -117,8 +117,8 @@ def loop_system(spec: PlantSpec, names: dict[str, str], gains: dict[str, float],
     system = scenario.system({f"controller.{k}": v for k, v in element_gains(gains, view(spec).n).items()})
     psmc = {v.name: system.get(f"controller.{v.name}") for v in load(names["PSMC"]).of("parameter")}
     nv = view(spec)
-    box = {element_name(f"box_{x}_{side}", c, nv.n): float(r[c][i]) for x in ("q", "qd", "u")
-           if (r := nv.ranges[x]) is not None and not (x == "u" and getattr(spec, "switching", False))   # its set: slice_premises
+    boxed = ("q", "qd") if getattr(spec, "switching", False) else ("q", "qd", "u")      # u's switching set: slice_premises
+    box = {element_name(f"box_{x}_{side}", c, nv.n): float(r[c][i]) for x in boxed if (r := nv.ranges[x]) is not None
            for c in range(nv.n) for i, side in enumerate(("low", "high"))}
     limits = {element_name("q_limit", c, nv.n): divergence_limit(spec, c) for c in range(nv.n)}
     return with_monitor(system, box | limits | dict(monitor or {})), psmc
@@ -238,27 +238,6 @@ def _range_one(row, signal, name, key, r, i, n, hint="widen the range"):
         return PlantCheck(name, False, at, f"{signal} left [{r[0]:g}, {r[1]:g}] at t = {exit_t:.6g} s, {order}: "
                                            f"{hint}; {seen}", key, at)
     return PlantCheck(name, True, None, seen, key)
-
-
-def _visited_b_hat(spec, psmc, row, n):
-    """|B̂| at the points of the box of (q, q̇) the run visited (its min..max of each), (n_c, n_c, points)."""
-    nv = view(spec, psmc)
-    lo = [(row[element_name("min_q", i, nv.n)], row[element_name("min_qd", i, nv.n)]) for i in range(nv.n)]
-    hi = [(row[element_name("max_q", i, nv.n)], row[element_name("max_qd", i, nv.n)]) for i in range(nv.n)]
-    q, qd = box_points(nv, np.array(lo), np.array(hi), n)
-    return np.abs(nv.model(q, qd)[1]).reshape(nv.n, nv.n, -1)
-
-
-def sup_b_hat(spec, psmc, row, n=21, i=0):
-    """b̂_i = sup Σ_j |B̂_ij| of coordinate i over the box of (q, q̇) the run visited (its min..max
-    of each; n = 1: sup |b̂|), the model at the PSMC's values."""
-    return float(np.max(_visited_b_hat(spec, psmc, row, n)[i].sum(axis=0)))
-
-
-def b_hat_abs(spec, psmc, row, n=21):
-    r"""$\bar B_{lj} = \sup \lvert \hat B_{lj} \rvert$ entry by entry over the box of `sup_b_hat`, (n, n): the
-    coupled $W_i$ of several coordinates (`analysis.bounds.coupled_step_perturbation`), as the report's."""
-    return _visited_b_hat(spec, psmc, row, n).max(axis=2)
 
 
 def sampled_bounds(spec, row, psmc, step):
