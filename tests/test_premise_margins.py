@@ -164,8 +164,8 @@ def test_the_off_flag_writes_the_spec_without_the_premise_lines(tmp_path, capsys
         patch.setattr(premise_margins, "premise_run", lambda *args, **kwargs: pytest.fail("a premise run"))
         assert _import(off, "--no-premise-run") == 0
     printed = capsys.readouterr().out
-    assert "widened" not in printed and "premise verified after 0 widenings" in printed
+    assert "widened" not in printed and "premise verified with no widening" in printed
     lines = on.read_text(encoding="utf-8").splitlines(keepends=True)
     start = next(i for i, line in enumerate(lines) if line.startswith("# premise run (psmc check --plant's"))
-    end = next(i for i, line in enumerate(lines) if line.startswith("#   premise verified after 0 widenings"))
+    end = next(i for i, line in enumerate(lines) if line.startswith("#   premise verified with no widening"))
     assert "".join(lines[:start] + lines[end + 1:]) == off.read_text(encoding="utf-8")

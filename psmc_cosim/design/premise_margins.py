@@ -130,7 +130,7 @@ class Outcome:
             out += [f"  round {number}: {x.text()}" for x in found]
         count = len(self.widening.rounds)
         state = "verified" if self.held() else "NOT verified"
-        out.append(f"  premise {state} after {count} widening{'' if count == 1 else 's'}: {self.last.summary()}")
+        out.append(f"  premise {state} {after(count)}: {self.last.summary()}")
         return out
 
     def warning(self):
@@ -139,12 +139,17 @@ class Outcome:
             return None
         count = len(self.widening.rounds)
         if not self.last.left():
-            return (f"warning: the premise run after {count} widening{'' if count == 1 else 's'} does not verify every "
+            return (f"warning: the premise run {after(count)} does not verify every "
                     f"premise ({self.last.summary()}): psmc check --plant will say which and why")
         gone = [f"{signal}[{i + 1}]" for signal, found in self.last.beyond.items() if found is not None
                 for i in np.nonzero(np.any(found[0] > 0.0, axis=1))[0]]
-        return (f"warning: after {count} widening{'' if count == 1 else 's'} the premise run still leaves its slices "
+        return (f"warning: {after(count)} the premise run still leaves its slices "
                 f"({', '.join(gone)}): psmc check --plant will fail its premise; widen --margin by hand")
+
+
+def after(count):
+    """'with no widening', 'after 1 widening' or 'after N widenings'."""
+    return "with no widening" if count == 0 else f"after {count} widening{'' if count == 1 else 's'}"
 
 
 def reference_hulls(data):
