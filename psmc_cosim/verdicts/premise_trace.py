@@ -4,9 +4,9 @@
 `premises.verify` runs a spec's reference loop and returns the premise checks; the import also needs how far
 each coordinate went outside its slices' boxes, which takes the run's samples. `traced_premises` makes the same
 run (`premises.loop_system` with the spec's own gains, `sweep.runner.make_loop` with `premises.NEEDED`, traced
-at every step by `slice_premises.traced_run`, with u's switching set where the spec states one,
-`slice_premises.switching_row`), the same checks (`premises.premise_checks`) and, per signal,
-`slice_premises.beyond` (u's boxes widened by the switching step's reach there: the hull of the set).
+at every step by `slice_premises.traced`, with u's switching set where the spec states one), the same checks
+(`premises.premise_checks`) and, per signal, `slice_premises.beyond` (u's boxes widened by the switching step's
+reach there: the hull of the set).
 """
 from __future__ import annotations
 
@@ -32,12 +32,10 @@ def traced_premises(path, horizon=premises.DEFAULT_HORIZON, fmu_dir=None):
     slices = slices_of(spec)
     system, psmc = premises.loop_system(spec, names, {})
     loop = runner.make_loop(system, horizon, spec.sample_time, (), premises.NEEDED, fmu_dir)
-    row, samples, times = slice_premises.traced_run(loop)
-    row = {"run": 0} | row | slice_premises.exits(slices, samples, times, spec.n)
     switching = slice_premises.switching_of(spec, psmc, spec.sample_time)
+    row, samples, times = slice_premises.traced(loop, slices, switching)
     reach = {}
-    if switching is not None:       # u's set is U_j + M̂(q)·Z: its premise and the hull of the set for the excursion
-        row |= slice_premises.switching_row(slices, switching, times, samples, spec.n)
+    if switching is not None:       # u's set is U_j + M̂(q)·Z: the hull of the set for the excursion
         reach["u"] = slice_premises.switching_reach(switching, samples["q"])
     checks = premises.premise_checks(spec, row, psmc, spec.sample_time, slices)
     return checks, {key: slice_premises.beyond(slices, key, times, samples[key], reach.get(key)) for key in slice_premises.SIGNALS}

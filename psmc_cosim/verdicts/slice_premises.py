@@ -70,11 +70,17 @@ def traced_run(loop):
 def traced_row(loop, slices, switching=None):
     """`traced_run`'s row with every coordinate's first exit from its slice's box (`exits`); with ``switching``
     (`Switching`) also u's first exit from its slice's switching set (`switching_row`)."""
+    return traced(loop, slices, switching)[0]
+
+
+def traced(loop, slices, switching=None):
+    """(`traced_row`'s row, the run's samples {signal: (n, m)}, its times (m,)): for a caller that also reads the
+    samples (the import's premise run, `premise_trace`)."""
     row, samples, times = traced_run(loop)
     out = {"run": 0} | row | exits(slices, samples, times, loop.n)
     if switching is not None:
         out |= switching_row(slices, switching, times, samples, loop.n)
-    return out
+    return out, samples, times
 
 
 def slice_exit(slices, signal, times, values, i):

@@ -21,18 +21,10 @@ from .. import intervals as iv
 from . import affine
 
 
-def magnitudes(s):
-    """(mig, mag) (K, n, n) of the Interval ``s``: min and max of |s| over it (mig 0 where it holds 0)."""
-    lo, hi = np.asarray(s.lo, float), np.asarray(s.hi, float)
-    mag = np.maximum(np.abs(lo), np.abs(hi))
-    mig = np.where(lo > 0, lo, np.where(hi < 0, -hi, 0.0))
-    return mig, mag
-
-
 def weighted_sums(s, hk):
     """Interval (K, n) holding $\\sum_l \\lvert S_{il} \\rvert h k_l$ for every S in the Interval ``s`` (K, n, n),
     ``hk`` (n,) = h·k >= 0; the float sums rounded outward (n + 4 roundings of nonnegative terms)."""
-    mig, mag = magnitudes(s)
+    mig, mag = s.mig(), s.mag()          # min and max of |S| over each entry's interval
     gamma = (len(hk) + 4) * 2.0 * affine.U
     hk = np.asarray(hk, float)
     upper = iv.arith.up((mag @ hk) * (1.0 + gamma) + affine.TINY)
