@@ -153,8 +153,9 @@ def _premise_runs(widening, derive, write, out, limits):
 
     outcome = premise_margins.settle(widening, derive, write, out, limits)
     print(outcome.lines()[-1].strip())
-    if outcome.warning():
-        print(outcome.warning(), file=sys.stderr)
+    warning = outcome.warning()
+    if warning:
+        print(warning, file=sys.stderr)
 
 
 def _prove(data, inputs, budget):

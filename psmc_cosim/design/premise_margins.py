@@ -7,7 +7,7 @@ h the rule's reduced bandwidth lets the start transient leave the slices (the Pa
 ``--no-premise-run``, the import therefore runs that same premise run itself (`premise_run`, by
 `verdicts.premise_trace.traced_premises`: the spec written, loaded and registered as ``psmc check --plant`` does
 it, `verdicts.premises.loop_system` with the spec's gains and sample time, traced at every step by
-`verdicts.slice_premises.traced_run`, over `premises.DEFAULT_HORIZON`, the checks by `premises.premise_checks`),
+`verdicts.slice_premises.traced`, over `premises.DEFAULT_HORIZON`, the checks by `premises.premise_checks`),
 measures per coordinate and side how far the state went beyond its
 slice's box (`slice_premises.beyond`), and widens (`widen`):
 
