@@ -95,7 +95,8 @@ def view(spec: PlantSpec, model_values: Mapping[str, float] | None = None) -> Nu
     """
     ranges = {k: None if spec.ranges.get(k) is None else np.asarray(spec.ranges[k], float) for k in ("q", "qd", "u")}
     gains = {k: np.asarray(v, float) for k, v in spec.gains.items()}
-    evaluators, grid = (_arrays(spec, model_values), ScalarGrid) if spec.n == 1 else (_points(spec), FactorialGrid)
+    scalar = spec.n == 1 and bool(spec.scalars)       # a robot's one joint has no expressions: its API, point by point
+    evaluators, grid = (_arrays(spec, model_values), ScalarGrid) if scalar else (_points(spec), FactorialGrid)
     return Numeric(spec.n, tuple(spec.coordinates), ranges, *evaluators, gains, grid)
 
 
