@@ -167,3 +167,89 @@ def test_the_u_premise_over_the_switching_set_replaces_the_box_check():
     failed = slice_premises.in_slices(box, {"switching_exit_u[1]": None, "switching_exit_u[2]": out}, "u", slices, "widen u")
     assert [c.holds for c in failed] == [True, False] and failed[1].at == 0.7
     assert "u[2] = 1.6" in failed[1].detail and "slice 2 of 2" in failed[1].detail and failed[1].detail.endswith("widen u")
+
+
+# ---------------------------------------------------------------- the sampled check (plant_conditions.reaching)
+SWING_SPEC = """name = "Swing"
+q = ["swing"]
+
+[plant]
+urdf = "pendulum.urdf"
+
+[model]
+set = {{ "arm.mass" = 2.5 }}
+
+[operating_range]
+slices = 1
+switching = {switching}
+q = [-0.5, 0.3]
+qd = [-1.0, 1.0]
+u = [-4.0, 9.0]
+
+[reference]
+shape = "sine"
+amplitude = 0.2
+offset = -0.1
+period = 2.0
+"""
+
+
+def _swing(tmp_path, switching):
+    from psmc_cosim.plants.load import load
+    from test_robot_proofs import ONE_LINK
+
+    (tmp_path / "pendulum.urdf").write_text(ONE_LINK, encoding="utf-8")
+    path = tmp_path / f"swing_{switching}.toml"
+    path.write_text(SWING_SPEC.format(switching=str(switching).lower()), encoding="utf-8")
+    return load(path)
+
+
+def test_the_sampled_reaching_adds_the_switching_step_by_the_hand_worked_amount(tmp_path):
+    """One link (test_robot_proofs), the model's mass and inertia scaled by m̂/m = 1.25 alike: M̂ = 1.25·M, so the
+    gravity terms cancel in d (m/M = m̂/M̂) and d = (1/M − 1/M̂)·u, g = c2 − D/M̂ (no Coriolis term); u = v + M̂z,
+    |z| <= h·k moves d by (1/M − 1/M̂)·M̂·z = (M̂/M − 1)·z. So sup|g|·sup|d| = |c2 − D/M̂|·(1/M − 1/M̂)·9 over the
+    box (u = 9 its corner), and the entry adds |c2 − D/M̂|·(M̂/M − 1)·h·k = 13.51·0.25·0.4 = 1.351: the estimate
+    rises by that, and stays below the proved bound W over the same set (one slice: the box)."""
+    from psmc_cosim.plants.slices import slices_of
+    from psmc_cosim.verdicts import plant_conditions
+
+    c2, D, h, k = 20.0, 3.0, 1e-3, 400.0
+    M = IYY + MASS * L ** 2
+    Mh = 1.25 * M
+    A = c2 - D / Mh
+    box_only, rise = A * (1 / M - 1 / Mh) * 9.0, A * (Mh / M - 1) * h * k
+    plain, switched = _swing(tmp_path, False), _swing(tmp_path, True)
+    before = plant_conditions.reaching(plain, c2, k, D, step=h)
+    after = plant_conditions.reaching(switched, c2, k, D, step=h)
+    assert before.value == pytest.approx(box_only, rel=1e-12) and "Z" not in before.detail
+    assert after.value == pytest.approx(box_only + rise, rel=1e-12)
+    assert after.value - before.value == pytest.approx(rise, rel=1e-9) and rise == pytest.approx(1.3514, rel=1e-4)
+    assert "U + M̂(q)·Z" in after.detail and "h = 0.001 s" in after.detail
+    by_all = {c.key: c for c in plant_conditions.evaluate_all(switched, c2=c2, k=k, D=D, P=1.0, step=h)}
+    assert by_all["reaching"].value == after.value                  # evaluate_all passes its step on
+    found = {c.key: c for c in proved.prove_all(switched, c2=c2, k=k, D=D, P=1.0, step=h, budget=4.0,
+                                                slices=slices_of(switched))}
+    assert found["reaching"].status == "proved"
+    assert after.value <= found["reaching"].value * k * (1 + 1e-12)        # the proof's sup W/k, times k
+    assert found["reaching"].value * k <= (box_only + rise) * 1.01
+    with pytest.raises(ValueError, match="step: a spec with .operating_range. switching needs the step h > 0"):
+        plant_conditions.reaching(switched, c2, k, D)
+
+
+def test_sampled_reach_is_the_worst_vertex_of_z():
+    """n = 3, random B, B̂ at 5 points: |d_j(v)| + sampled_reach_j equals the largest |d_j| over the 8 vertices of
+    Z with u = v + B̂⁻¹·z and d = a + (B − B̂)·u evaluated directly (a linear function takes its sup at a vertex)."""
+    import itertools
+
+    from psmc_cosim.verdicts.switching_set import sampled_reach
+
+    rng = np.random.default_rng(3)
+    n, m = 3, 5
+    B = rng.normal(size=(n, n, m)) + 3 * np.eye(n)[..., None]
+    Bh = rng.normal(size=(n, n, m)) + 3 * np.eye(n)[..., None]
+    a, v, hk = rng.normal(size=(n, m)), rng.normal(size=(n, m)), np.array([0.2, 0.05, 0.7])
+    reach = sampled_reach(B, Bh, hk)
+    for p in range(m):
+        Mh, G = np.linalg.inv(Bh[:, :, p]), B[:, :, p] - Bh[:, :, p]
+        at = [np.abs(a[:, p] + G @ (v[:, p] + Mh @ (hk * np.array(s)))) for s in itertools.product((-1, 1), repeat=n)]
+        np.testing.assert_allclose(np.abs(a[:, p] + G @ v[:, p]) + reach[:, p], np.max(at, axis=0), rtol=1e-12)

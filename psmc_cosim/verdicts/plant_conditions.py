@@ -21,7 +21,8 @@ $x_2 = \dot q$, $\hat f_1 = \hat f + \hat B f_{PD}$ and the working surface (Con
   $d = \ddot q - \hat f_1 = (f - \hat f) + (B - \hat B) u + d_{true}$, so $s_i$ reaches 0 where
   $k_i > \sum_j \sup \lvert (C_2 + J_2)_{ij} \rvert \sup \lvert d_j \rvert$
   ($n = 1$: $k > \sup \lvert g \rvert \sup \lvert d \rvert$), suprema over q, $\dot q$ in the
-  range, u in operating_range.u and t in $[0, T]$;
+  range, u in operating_range.u and t in $[0, T]$; with ``[operating_range] switching`` (a robot's) u over
+  $U + \hat M(q) Z$, $\lvert z_l \rvert \le h k_l$: $\sup_z \lvert d_j \rvert$ adds `switching_set.sampled_reach` at each sample;
 * sampling: $h \le D_i / P_i$ for every coordinate.
 
 Gains are scalars (every coordinate) or (n,) arrays. Each check returns one `PlantCheck`
@@ -280,10 +281,14 @@ def _matvec(M, v):
     return np.einsum("ij...,j...->i...", M, v)
 
 
-def reaching(spec: PlantSpec, c2: ArrayLike, k: ArrayLike, D: ArrayLike, horizon: float = HORIZON) -> PlantCheck:
+def reaching(spec: PlantSpec, c2: ArrayLike, k: ArrayLike, D: ArrayLike, horizon: float = HORIZON,
+             step: float | None = None) -> PlantCheck:
     r"""Per coordinate i: $k_i > \sum_j \sup \lvert (C_2 + J_2)_{ij} \rvert \sup \lvert d_j \rvert$.
 
     For one coordinate: $k > \sup |g| \sup |d|$. Not checked (holds None) without an operating_range.u.
+    The samples' (q, q̇, u) are those of the operating range's box, slices or not. With ``[operating_range]
+    switching`` u is $v + \hat M(q) z$, v a sample of the u box and $\lvert z_l \rvert \le h k_l$: each sample's $\lvert d_j \rvert$
+    is its worst over z (`switching_set.sampled_reach`; $J_2$ of a robot does not depend on u).
 
     Args:
         spec: The plant spec (its model, plant and operating range).
@@ -291,9 +296,13 @@ def reaching(spec: PlantSpec, c2: ArrayLike, k: ArrayLike, D: ArrayLike, horizon
         k: The switching gain, a scalar or an (n,) array.
         D: The PD coupling's damping, a scalar or an (n,) array.
         horizon: The span [s] of t sampled where the plant depends on time.
+        step: The controller's step h [s] of the switching set; required with ``switching`` (unused without).
 
     Returns:
         The "reaching" check; its value is the worst coordinate's needed k.
+
+    Raises:
+        ValueError: A spec with ``switching`` and no step h > 0.
     """
     nv = view(spec)
     title = name("reaching", nv.n)
@@ -311,6 +320,11 @@ def reaching(spec: PlantSpec, c2: ArrayLike, k: ArrayLike, D: ArrayLike, horizon
     f, B, d_true = nv.plant(t, q, qd)
     d = f + _matvec(B, u) + d_true - (f_hat + _matvec(B_hat, u))
     sup_g = np.max(np.abs(g).reshape(n, n, -1), axis=2)
+    hk = None
+    if getattr(spec, "switching", False):
+        from .switching_set import sampled_reach, sampled_step    # here: the intervals stay out of a check without it
+        hk = sampled_step(k, step)
+        d = np.abs(d) + sampled_reach(B, B_hat, hk)
     sup_d = _sup_abs_rows(d)
     need = (sup_g * sup_d[None, :]).sum(axis=1)
     holds = k > need
@@ -319,7 +333,8 @@ def reaching(spec: PlantSpec, c2: ArrayLike, k: ArrayLike, D: ArrayLike, horizon
     sums = "; ".join(f"{nv.label(i)}: Σ_j sup|(C2+J2)_ij|·sup|d_j| = {need[i]:.4g} vs k = {k[i]:g}"
                      f"{'' if holds[i] else ' FAILS'}" for i in range(n)) + f" (sup|d| = [{', '.join(f'{x:.4g}' for x in sup_d)}])"
     product = f"sup|g| = {sup_g[0, 0]:.4g}, sup|d| = {sup_d[0]:.4g}, product {need[0]:.4g}, k = {k[0]:g}"
-    return PlantCheck(title, bool(np.all(holds)), float(need[worst]), wording(n, product, sums), "reaching",
+    over = "" if hk is None else f" [u over U + M̂(q)·Z, |z_j| <= h·k_j (h = {float(step):g} s)]"
+    return PlantCheck(title, bool(np.all(holds)), float(need[worst]), wording(n, product, sums) + over, "reaching",
                       coordinates=coordinate_rows(n, rows))
 
 
@@ -360,7 +375,7 @@ def evaluate_all(spec: PlantSpec, *, c2: ArrayLike, k: ArrayLike, D: ArrayLike, 
     """
     checks = {"sign": lambda: same_sign(spec, horizon), "b_hat": lambda: b_hat_away_from_zero(spec),
               "dfhat1_dx4": lambda: dfhat1_dx4_invertible(spec, D), "conditioning": lambda: conditioning(spec),
-              "reaching": lambda: reaching(spec, c2, k, D, horizon), "sampling": lambda: sampling(step, P, D)}
+              "reaching": lambda: reaching(spec, c2, k, D, horizon, step), "sampling": lambda: sampling(step, P, D)}
     return [checks[key]() for key in keys(spec.n)]
 
 

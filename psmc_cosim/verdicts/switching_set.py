@@ -12,6 +12,9 @@ at a point x (both parts' suprema are reached together: v and z are independent 
 plant's solve, ``M^{-1} \Delta M``), and `widen` adds its term to the enclosures of the first part: the upper
 end from $\max \lvert S_{il} \rvert$ over the box, the lower from $\min \lvert S_{il} \rvert$ (valid at every
 point of the box and every plant of the set, so the sum of the two lower ends stays a lower bound).
+
+The sampled check (`plant_conditions.reaching`, the summed form) takes the same set at each sample:
+$\sup_z \lvert d_j \rvert$ is `sampled_reach` above $\lvert d_j(v) \rvert$, h and k those of the check (`sampled_step`).
 """
 from __future__ import annotations
 
@@ -58,3 +61,36 @@ def _plus(a, b):
     lo = np.maximum(iv.arith.down(a.lo + b.lo), 0.0)
     hi = iv.arith.up(a.hi + b.hi)
     return iv.Interval(lo, np.where(np.isnan(hi), np.inf, hi))
+
+
+def sampled_step(k, step):
+    """h·k (n,) of the switching set Z for the gains ``k`` checked (a k below 0 taken as 0: Z = {0}).
+
+    Raises:
+        ValueError: ``step`` is not a number h > 0.
+    """
+    if step is None or not float(step) > 0:
+        raise ValueError(f"step: a spec with [operating_range] switching needs the step h > 0 of its set "
+                         f"U + M̂(q)·Z, |z_j| <= h·k_j; got {step!r}")
+    return float(step) * np.maximum(np.asarray(k, float), 0.0)
+
+
+def sampled_reach(B, B_hat, hk):
+    r"""How far the switching's step moves each $d_j$ at each point: $\sum_l \lvert S_{jl} \rvert h k_l$, (n, *shape).
+
+    $d = a + (B - \hat B) u$ with $u = v + \hat M z$, $\hat M = \hat B^{-1}$ (a robot's), so $d = d(v) + S z$ with
+    $S = (B - \hat B) \hat B^{-1} = B \hat B^{-1} - I$, and over $\lvert z_l \rvert \le h k_l$ (each $z_l$ at $\pm h k_l$
+    by the sign of $S_{jl} d_j(v)$) $\sup_z \lvert d_j \rvert = \lvert d_j(v) \rvert + \sum_l \lvert S_{jl} \rvert h k_l$.
+
+    Args:
+        B: The plant's B at the points, (n, n, *shape).
+        B_hat: The model's $\hat B$ there, (n, n, *shape).
+        hk: $h k$, (n,), >= 0.
+
+    Returns:
+        The sums, (n, *shape).
+    """
+    n = B.shape[0]
+    Bs, Hs = np.moveaxis(B, (0, 1), (-2, -1)), np.moveaxis(B_hat, (0, 1), (-2, -1))
+    S = np.swapaxes(np.linalg.solve(np.swapaxes(Hs, -1, -2), np.swapaxes(Bs, -1, -2)), -1, -2) - np.eye(n)   # B·B̂⁻¹ − I
+    return np.moveaxis(np.abs(S) @ np.asarray(hk, float), -1, 0)
