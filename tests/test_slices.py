@@ -222,3 +222,39 @@ def test_a_run_that_leaves_its_slices_names_the_slice_the_time_and_the_margin(tm
     assert p.holds is False and p.at is not None and p.at < 0.1      # the slice's exit, before the box's
     assert re.search(r"of slice \d+ of 64 \(t mod 2 s in \[", p.detail), p.detail
     assert "widen --margin qd of psmc plant import (now 0.0005, absolute)" in p.detail
+
+
+# ---------------------------------------------------------------- the scalar form
+def _with_slices(tmp_path, name, entry="slices = 8"):
+    text = (ROOT / "tests" / "plants" / f"{name}.toml").read_text()
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text.replace("[operating_range]", f"[operating_range]\n{entry}", 1))
+    return path
+
+
+def test_a_scalar_spec_with_slices_checks_as_its_vector_twin(tmp_path, capsys):
+    """tests/plants/pendulum.toml and its one-coordinate vector twin, each with slices = 8: the same slices, and
+    `psmc check --no-run --json` prints the same verdicts, over the 8 slices (the scalar form refused the entry)."""
+    import json
+
+    scalar, vector = (_with_slices(tmp_path, name) for name in ("pendulum", "pendulum_vector"))
+    a, b = load(scalar), load(vector)
+    assert a.slices == b.slices == 8
+    sa, sb = slices_of(a), slices_of(b)
+    for key in ("q", "qd", "u"):
+        np.testing.assert_array_equal(getattr(sa, key), getattr(sb, key))
+    printed = []
+    for path in (scalar, vector):
+        assert main(["check", "--plant", str(path), "--no-run", "--json", "--k", "200", "--D", "1", "--P", "100"]) == 0
+        printed.append(json.loads(capsys.readouterr().out))
+    assert printed[0] == printed[1]
+    conditions = printed[0]["plant_conditions"]
+    assert [c["status"] for c in conditions] == ["proved"] * 5
+    assert all(c["detail"].endswith("[over 8 slices of the tube]") for c in conditions if c["key"] != "sampling")
+
+
+@pytest.mark.parametrize("entry, words", [("slices = 0", "operating_range.slices: must be a whole number in"),
+                                          ("slices = 8\nswitching = true", "operating_range.switching: is for robot specs")])
+def test_the_scalar_form_refuses_what_the_vector_form_refuses(tmp_path, entry, words):
+    with pytest.raises(plant_spec.SpecError, match=words):
+        load(_with_slices(tmp_path, "pendulum", entry))

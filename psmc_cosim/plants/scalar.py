@@ -1,7 +1,7 @@
 """The reader of the scalar form (one coordinate q, the module docstring of `spec`).
 
 ``[plant]`` f, b, d and ``[model]`` f, b are expressions of q, qd (and t in the plant's);
-``[operating_range]`` q, qd (and u) one [low, high] each; ``[actuator]`` u_min, u_max;
+``[operating_range]`` q, qd (and u) one [low, high] each, and ``slices`` (`plants.slices`); ``[actuator]`` u_min, u_max;
 ``[units]`` q, qd, u one string each; ``[reference]``, ``[initial]``, ``[controller]`` numbers
 (or a controller's named choice; a PSMC parameter's within its declared range, `reader`).
 The spec it returns is the n-coordinate `PlantSpec` with n = 1 (coordinate ``q``).
@@ -54,20 +54,15 @@ class ScalarReader(SpecReader):
             units={k: [units.get(k)] for k in ("q", "qd", "u")},
             gains=numeric_gains({k: [v] for k, v in controller.items()}),
             parameters=params, model_parameters=model_params, texts=texts, outputs=outputs,
-            reference=reference, initial=initial, controller=controller)
+            reference=reference, initial=initial, controller=controller, slices=self.slice_count())
         range_checks.check_on_range(self, spec)
+        self.check_slices(spec)
         return spec
 
     def ranges(self):
-        """[operating_range] q, qd (and u: optional, psmc check then skips the reaching condition), as (1, 2)."""
-        table = self.table("operating_range", required=True)
-        self.only_keys(table, "operating_range", {"q", "qd", "u"})
-        out = {}
-        for name in ("q", "qd", "u"):
-            value = table.get(name)
-            out[name] = None if name == "u" and value is None else \
-                np.array([self.interval(f"operating_range.{name}", value)], float)
-        return out
+        """[operating_range] q, qd (and u: optional, psmc check then skips the reaching condition), as (1, 2), and
+        ``slices``: the vector form's reader (`range_entries.RangeEntries.vector_ranges`) with one coordinate."""
+        return self.vector_ranges(1)
 
     def actuator(self):
         """[actuator] u_min, u_max: the physical limits of the input (each optional, finite, u_min < u_max)."""
