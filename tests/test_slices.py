@@ -258,3 +258,26 @@ def test_a_scalar_spec_with_slices_checks_as_its_vector_twin(tmp_path, capsys):
 def test_the_scalar_form_refuses_what_the_vector_form_refuses(tmp_path, entry, words):
     with pytest.raises(plant_spec.SpecError, match=words):
         load(_with_slices(tmp_path, "pendulum", entry))
+
+
+def test_one_check_cuts_the_slices_once(tmp_path, monkeypatch, capsys):
+    """`psmc check --plant` with its premise run: the reader's check, the proofs and the premise run share one
+    `slices_of` (slice_boxes called once; three times before), and a copy of the spec cuts its own."""
+    import dataclasses
+
+    from psmc_cosim.plants import slices
+
+    calls = []
+    cut = slices.slice_boxes
+    monkeypatch.setattr(slices, "slice_boxes", lambda *a, **k: (calls.append(1), cut(*a, **k))[1])
+    path = _with_slices(tmp_path, "pendulum")
+    assert main(["check", "--plant", str(path), "--horizon", "2"]) == 0
+    assert "over 8 slices of the tube" in capsys.readouterr().out
+    assert len(calls) == 1
+    spec = load(path)
+    assert len(calls) == 2 and slices_of(spec) is slices_of(spec) and len(calls) == 2
+    with pytest.raises(ValueError, match="read-only"):
+        slices_of(spec).u[0, 0, 0] = 0.0
+    copy = dataclasses.replace(spec, reference=spec.reference | {"amplitude": 0.2})
+    assert slices_of(copy) is not slices_of(spec) and len(calls) == 3       # not the original's memo
+    assert not np.array_equal(slices_of(copy).q, slices_of(spec).q)                 # cut from its own reference

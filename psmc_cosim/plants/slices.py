@@ -239,12 +239,24 @@ def slices_of(spec) -> Slices | None:
     """The spec's `Slices` (``[operating_range] slices = N``; `slice_boxes` over its operating range with
     the model's u_ref and the start's holds), or None when the spec states none.
 
+    Computed once per spec object and kept in its ``memo`` (`spec.PlantSpec.memo`): the reader's check, the
+    proofs and the premise run of one ``psmc check`` share it (its arrays read-only). A failure is not kept.
+
     Raises:
         TubeError: The reference is not periodic, or a slice of it lies outside the range.
     """
     count = getattr(spec, "slices", None)
     if count is None:
         return None
+    memo = getattr(spec, "memo", None)
+    if memo is not None and "slices" in memo:
+        return memo["slices"]
     box = {key: spec.ranges[key] for key in ("q", "qd")} | {"u": spec.ranges.get("u")}
     inverse = model_inverse(spec) if box["u"] is not None else None
-    return slice_boxes(spec.reference, spec.n, box, count, inverse, start_points(spec))
+    found = slice_boxes(spec.reference, spec.n, box, count, inverse, start_points(spec))
+    if memo is not None:
+        for boxes in (found.edges, found.q, found.qd, found.u):
+            if boxes is not None:
+                boxes.flags.writeable = False          # shared by every caller: none may change it in place
+        memo["slices"] = found
+    return found

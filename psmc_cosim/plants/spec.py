@@ -179,7 +179,10 @@ class PlantSpec:
     set the union of their boxes (`slices.slices_of`), or None (the box alone)."""
     switching: bool = False
     r"""``[operating_range] switching``: the input set is each slice's u box plus $\hat M(q) Z$,
-    $Z = \{\lvert z_j \rvert \le h k_j\}$ (`slices.switching_steps`), not the u box alone."""
+    $Z = \{\lvert z_j \rvert \le h k_j\}$ (`slices.switching_mass`), not the u box alone."""
+    memo: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    """What is derived from the spec and costly, computed once per spec object by the module that owns it
+    (``"slices"``: `slices.slices_of`). Not an init field: `dataclasses.replace` starts a copy with an empty one."""
 
     @property
     def n(self) -> int:
