@@ -236,6 +236,17 @@ def test_the_sampled_reaching_adds_the_switching_step_by_the_hand_worked_amount(
         plant_conditions.reaching(switched, c2, k, D)
 
 
+def test_a_one_joint_robot_spec_checks(tmp_path, capsys):
+    """`psmc check --plant` on a one-joint URDF spec: exit 0, every condition proved (it was an internal error:
+    the numeric view took the scalar expressions a robot has not)."""
+    from psmc_cosim.cli import main
+
+    path = _swing(tmp_path, True).path
+    assert main(["check", "--plant", str(path), "--no-run", "--k", "400", "--D", "3", "--c2", "20", "--P", "1", "--step", "1e-3"]) == 0
+    out = capsys.readouterr().out
+    assert "every plant condition is proved" in out and "U + M̂(q)·Z" in out
+
+
 def test_sampled_reach_is_the_worst_vertex_of_z():
     """n = 3, random B, B̂ at 5 points: |d_j(v)| + sampled_reach_j equals the largest |d_j| over the 8 vertices of
     Z with u = v + B̂⁻¹·z and d = a + (B − B̂)·u evaluated directly (a linear function takes its sup at a vertex)."""

@@ -17,7 +17,7 @@ own API, on `FactorialGrid`. A spec of one coordinate is evaluated on whole arra
 $\hat f$, $\hat b$ with `symbols.evaluate`, on `ScalarGrid`, the grid the scalar checks always used ($41 \times 41$
 values of $q$ and $\dot q$, $t$ and $u$ on 11 or 41 values): the numbers of `psmc check` on a scalar spec
 (docs/measured/check*.txt) are those of that grid, and a different sampling would change them.
-`view` makes that choice once.
+`view` makes that choice once (a robot's one joint, with no expressions, takes the factorial grid).
 
 `FactorialGrid` is a full factorial grid with the same number m of values on each of the 2n state axes, m the
 largest (at least 2: the corners of the box) with at most `BUDGET` points; t on 3 values
@@ -95,7 +95,7 @@ def view(spec: PlantSpec, model_values: Mapping[str, float] | None = None) -> Nu
     """
     ranges = {k: None if spec.ranges.get(k) is None else np.asarray(spec.ranges[k], float) for k in ("q", "qd", "u")}
     gains = {k: np.asarray(v, float) for k, v in spec.gains.items()}
-    scalar = spec.n == 1 and bool(spec.scalars)       # a robot's one joint has no expressions: its API, point by point
+    scalar = spec.n == 1 and spec.f is not None       # a robot's one joint has no expressions: its API, point by point
     evaluators, grid = (_arrays(spec, model_values), ScalarGrid) if scalar else (_points(spec), FactorialGrid)
     return Numeric(spec.n, tuple(spec.coordinates), ranges, *evaluators, gains, grid)
 
