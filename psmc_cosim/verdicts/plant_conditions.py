@@ -286,7 +286,7 @@ def reaching(spec: PlantSpec, c2: ArrayLike, k: ArrayLike, D: ArrayLike, horizon
     r"""Per coordinate i: $k_i > \sum_j \sup \lvert (C_2 + J_2)_{ij} \rvert \sup \lvert d_j \rvert$.
 
     For one coordinate: $k > \sup |g| \sup |d|$. Not checked (holds None) without an operating_range.u.
-    The samples' (q, q̇, u) are those of the operating range's box, slices or not. With ``[operating_range]
+    The samples' $(q, \dot q, u)$ are those of the operating range's box, slices or not. With ``[operating_range]
     switching`` u is $v + \hat M(q) z$, v a sample of the u box and $\lvert z_l \rvert \le h k_l$: each sample's $\lvert d_j \rvert$
     is its worst over z (`switching_set.sampled_reach`; $J_2$ of a robot does not depend on u).
 
@@ -302,7 +302,7 @@ def reaching(spec: PlantSpec, c2: ArrayLike, k: ArrayLike, D: ArrayLike, horizon
         The "reaching" check; its value is the worst coordinate's needed k.
 
     Raises:
-        ValueError: A spec with ``switching`` and no step h > 0.
+        ValueError: A spec with ``switching`` and no step $h > 0$.
     """
     nv = view(spec)
     title = name("reaching", nv.n)
