@@ -9,10 +9,11 @@ SPEC is an import of example-robot-data's Panda (``bench_robots.import_spec(fold
 ``--whole S`` for the union of every slice (S CPU s), it runs the branch and bound of `verdicts.proved`'s reaching
 condition, max_i W_i/k_i with the spec's k (without ``--threshold``, it tightens until the budget), and prints the proved
 bound, the witnessed estimate, their ratio, the boxes and the stop. A mode is ``+``-joined words: ``diag`` / ``chol``
-(`solves.BASIS`), ``expand`` (`robot_enclosures.SCALES = "expand"`), ``order2`` (`robot_enclosures.ORDER = 2`),
-``nominal`` (the nominal plant alone, the floor an enclosure of the set can reach), ``sens`` (the split rule
-"sensitivity" instead of the robot's "overshoot"), ``qwidth=F``, ``qdwidth=F`` (every slice's q or q̇ box shrunk
-about its centre to F of its width: what smaller margins would give).
+(`solves.BASIS`), ``expand`` (`robot_enclosures.SCALES = "expand"`), ``order1`` / ``order2``
+(`robot_enclosures.ORDER`; the default's otherwise), ``smooth`` (u over the smooth box only, without a switching spec's
+M̂(q)·Z, which the check adds), ``nominal`` (the nominal plant alone, the floor an enclosure of the set can reach),
+``sens`` (the split rule "sensitivity" instead of the robot's "overshoot"), ``qwidth=F``, ``qdwidth=F`` (every slice's
+q or q̇ box shrunk about its centre to F of its width: what smaller margins would give).
 
 Measured (Dec 2026, this 2-core machine under load; CPU s; the bound and the estimate of max_i W_i/k_i over the union;
 SPEC the h = 1e-4 import, "narrow128" the same spec edited by hand to margins q = 0.004, q̇ = 0.03 and slices = 128):
@@ -54,7 +55,7 @@ def configure(mode):
     words = mode.split("+")
     solves.BASIS = "diagonal" if "diag" in words else ("cholesky" if "chol" in words else DEFAULTS["basis"])
     robot_enclosures.SCALES = "expand" if "expand" in words else DEFAULTS["scales"]
-    robot_enclosures.ORDER = 2 if "order2" in words else DEFAULTS["order"]
+    robot_enclosures.ORDER = 2 if "order2" in words else (1 if "order1" in words else DEFAULTS["order"])
     robot_enclosures.RobotEnclosures.split = "sensitivity" if "sens" in words else DEFAULTS["split"]
     widths = {key: float(w.split("=")[1]) for w in words for key in ("qwidth", "qdwidth") if w.startswith(key + "=")}
     return widths.get("qwidth", 1.0), widths.get("qdwidth", 1.0)
@@ -90,6 +91,8 @@ def run(spec, path, mode, rows, budget, threshold=None):
         enc, _ = robot_sets.build(spec, slices=slices)
     gains = spec.gains
     c2, D, k = (np.broadcast_to(np.asarray(gains[key], float), (spec.n,)) for key in ("c2", "D", "k"))
+    if spec.switching and "smooth" not in mode.split("+"):      # u over U + M̂(q)·Z, as psmc check takes it
+        enc.switching = float(spec.sample_time) * k
     w = enc.reaching_terms(c2, D)[3]
     lo, hi = enc.box.start()
     if rows is not None:

@@ -43,6 +43,26 @@ def test_beyond_is_the_farthest_sample_outside_its_slices_box_per_side():
     np.testing.assert_array_equal(at[0], [2.5, 3.5])
     assert np.all(np.isnan(at[1]))
     assert slice_premises.beyond(s, "u", times, values) is None           # no u boxes
+    signed, at = slice_premises.beyond(s, "q", times, values, signed=True)
+    np.testing.assert_allclose(signed, [[0.3, 0.4], [-0.1, -0.1]], rtol=0, atol=1e-15)   # 4.9 of ±5: 0.1 inside
+    np.testing.assert_array_equal(at, [[2.5, 3.5], [3.5, 1.5]])            # -4.9 at 3.5 s, 4.9 at 1.5 s
+
+
+def test_the_fit_narrows_each_side_to_widen_times_the_deviation_never_below_its_floor_nor_above_before():
+    """The box is the hull ± 0.01 (q) and ± 0.1 (q̇). q's run came 0.008 inside the low end (deviation 0.002 beyond the
+    hull: margin 1.5·0.002 = 0.003) and 0.0099 inside the high end (0.0001: the floor 0.001); q̇'s went 0.02 above
+    its high end (deviation 0.12: 0.18 wanted, more than before, so kept) and 0.06 inside its low end (0.04 -> 0.06)."""
+    w = math.pi * A
+    widening = premise_margins.Widening(tube.Margins(0.01, 0.1, 0.1))
+    run = premise_margins.Run([], {}, {"q": (np.array([[-0.008, -0.0099]]), None), "qd": (np.array([[-0.06, 0.02]]), None)})
+    found = premise_margins.fit(widening, _data(), run, tube.Margins(0.001, 0.01, 0.0))
+    assert [(x[0], x[2]) for x in found] == [("q", 0), ("q", 1), ("qd", 0)]
+    assert [x[3] for x in found] == pytest.approx([0.01, 0.01, 0.1])
+    assert [x[4] for x in found] == pytest.approx([0.003, 0.001, 0.06])
+    out = widening.apply(_data(), {"q": np.array([[-10.0, 10.0]]), "qd": np.array([[-10.0, 10.0]])})["operating_range"]
+    assert out["q"][0] == pytest.approx([C - A - 0.003, C + A + 0.001])
+    assert out["qd"][0] == pytest.approx([-w - 0.06, w + 0.1])
+    assert premise_margins.fit_lines(found)[0].startswith("  fit: q margins narrowed to 1.5x a first run's deviation on 2 sides")
 
 
 # ---------------------------------------------------------------- the widening rule
@@ -155,14 +175,39 @@ def test_the_import_widens_a_margin_its_start_transient_leaves_and_its_spec_then
     assert slices_of(spec).count == spec.slices
 
 
+def test_the_default_margins_are_fitted_to_a_first_run_and_the_spec_then_holds(tmp_path, capsys, monkeypatch):
+    """arm3 with the default margins: the first premise run (on the sampled gains) shows each side's deviation from
+    the reference's slice hull (margin + signed amount); the spec's q and q̇ margins are 1.5 times it, at least the
+    floors, where that is below the default, and the spec's premise then holds."""
+    runs, real = [], premise_margins.premise_run
+    monkeypatch.setattr(premise_margins, "premise_run", lambda *args, **kwargs: runs.append(real(*args, **kwargs)) or runs[-1])
+    new = tmp_path / "arm3.toml"
+    assert _import(new) == 0
+    assert "premise run: fit: q margins narrowed" in capsys.readouterr().out
+    text = new.read_text(encoding="utf-8")
+    hulls = premise_margins.reference_hulls(tomllib.loads(text))
+    spec = load(new)
+    default = {"q": 0.01, "qd": 0.1}
+    for signal in ("q", "qd"):
+        box, hull = np.asarray(spec.ranges[signal], float), hulls[signal]
+        margin = np.stack([hull[:, 0] - box[:, 0], box[:, 1] - hull[:, 1]], axis=1)
+        deviation = default[signal] + runs[0].signed[signal][0]
+        want = np.minimum(np.maximum(getattr(premise_margins.FIT_FLOORS, signal), WIDEN * deviation), default[signal])
+        np.testing.assert_allclose(margin, want, rtol=1e-9, atol=1e-12)
+        assert np.any(margin < default[signal])
+    assert re.search(r"^#   fit: q margins narrowed to 1.5x a first run's deviation on \d+ sides", text, re.MULTILINE)
+    assert not runs[-1].left() and "#   premise verified" in text
+
+
 def test_the_off_flag_writes_the_spec_without_the_premise_lines(tmp_path, capsys, monkeypatch):
-    """Where the premise holds with the default margins (arm3), the import's spec is the --no-premise-run one plus
-    its premise lines, bit for bit; with the flag no premise run is made."""
+    """Where the premise holds with margins given (arm3, the defaults given by --margin: no fit), the import's spec is
+    the --no-premise-run one plus its premise lines, bit for bit; with the flag no premise run is made."""
     on, off = tmp_path / "on" / "arm3.toml", tmp_path / "off" / "arm3.toml"
-    assert _import(on) == 0
+    given = ("--margin", "q=0.01,qd=0.1,u=0.1")
+    assert _import(on, *given) == 0
     with monkeypatch.context() as patch:
         patch.setattr(premise_margins, "premise_run", lambda *args, **kwargs: pytest.fail("a premise run"))
-        assert _import(off, "--no-premise-run") == 0
+        assert _import(off, "--no-premise-run", *given) == 0
     printed = capsys.readouterr().out
     assert "widened" not in printed and "premise verified with no widening" in printed
     lines = on.read_text(encoding="utf-8").splitlines(keepends=True)

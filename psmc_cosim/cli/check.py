@@ -8,7 +8,7 @@ defaults (`verdicts.gains.effective_gains`). For each coordinate i, `verdicts.su
 checks M = [[0, 1], [-c1_i, -c2_i]] (and the scalar conditions its flags ask for);
 `verdicts.premises.verdicts` gives the spec's conditions and the premise run, and
 `verdicts.overall.overall` the last line. With ``--plant`` the spec's conditions are proofs
-(`verdicts.proved`, ``--budget`` seconds, default 20): the exit code is 0 when every condition is
+(`verdicts.proved`, ``--budget`` seconds, default 20, a robot's spec 300): the exit code is 0 when every condition is
 proved and no premise failed, 1 otherwise. ``--at POINT`` prints the conditions' quantities at one
 point (`verdicts.at_point`) instead, exit 0.
 
@@ -65,8 +65,8 @@ def add(sub):
                         "plant conditions (default 10 s)")
     p.add_argument("--budget", metavar="SECONDS",
                    help="with --plant: CPU seconds > 0 of branch and bound shared by the proofs of the spec's "
-                        "conditions (default 20; CPU time, so a loaded machine decides the same); a condition not decided "
-                        "in its share is 'not proved (gap ...)'")
+                        "conditions (default 20, a robot's spec 300: a proof stops once decided; CPU time, so a loaded machine "
+                        "decides the same); a condition not decided in its share is 'not proved (gap ...)'")
     p.add_argument("--at", metavar="POINT",
                    help="with --plant: print the conditions' quantities at POINT = q=...,qd=...,u=...,t=... "
                         "(u and t optional; comma lists of n numbers, as a 'fails at' verdict prints them) in floats, "
@@ -134,8 +134,8 @@ def _inputs(args):
         raise ParameterError("--horizon and --no-run apply to --plant SPEC only (the premise run of a spec), "
                              "and so do --budget and --at (its proofs)")
     if loaded is not None:
-        from ..verdicts.proved import DEFAULT_BUDGET
-        args.budget_seconds = DEFAULT_BUDGET if scalars_plant is None else scalars_plant
+        from ..verdicts.proved import default_budget
+        args.budget_seconds = default_budget(loaded) if scalars_plant is None else scalars_plant
     gains = dict(given)
     if loaded is not None:
         gains = in_effect(loaded, names, n, given)

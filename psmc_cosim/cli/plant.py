@@ -7,7 +7,7 @@ name (an existing different file of that name is refused, never overwritten), si
 must not point outside its folder. Meshes are never read nor copied.
 
 The spec's defaults (a sine per joint within the URDF's limits, the operating set the reference's
-tube with ``--margin`` cut in 64 time slices (``slices = 64``, `plants.slices`), the gain rule for the
+tube with ``--margin`` cut in time slices (``slices = N``, `plants.slices`), the gain rule for the
 sample time ``--step`` and the plant's stated
 ``--uncertainty``) are `design.spec_writer`'s; ``--model-set LINK.mass=KG`` gives the
 controller's model its mismatch. k is proved by default: after the sampled rule, one proved pass
@@ -18,7 +18,9 @@ times the sampled need over the u box the spec writes (the set psmc check takes 
 skips the proved pass (a quick import whose k is a lower estimate). The written spec is read back
 by the spec reader (the same checks as ``--plant``) before the command reports success.
 
-Then the import runs its spec's premise run, the one of ``psmc check --plant`` (`design.premise_margins`): where
+Then the import runs its spec's premise run, the one of ``psmc check --plant`` (`design.premise_margins`). Without
+``--margin``, the default margins are first fitted to the loop: a first run with the sampled gains, then each q
+and q̇ side's margin narrowed to 1.5 times the deviation that run showed (at least a tenth of the default). Where
 a coordinate leaves its slices, it widens that side's margin (q, q̇ per joint and side; u the global relative
 margin), re-derives the tube and the gains, and runs again, at most `premise_margins.ROUNDS` widenings; each
 widening is printed and written into the header with the premise's state, and a warning says when the last
@@ -61,7 +63,9 @@ def add(sub):
     p.add_argument("--margin", default=None, metavar="q=RAD,qd=RAD_PER_S,u=FRACTION",
                    help="the operating set's margins about the reference's tube (default q=0.01,qd=0.1,u=0.1): q and "
                         "qd absolute (rad or m, rad/s or m/s), u relative to the largest torque along the reference "
-                        "(besides the uncertain plants' extra torque and the switching's step of k)")
+                        "(besides the uncertain plants' extra torque and the switching's step of k); given, they are "
+                        "kept (widened only where the premise run leaves them); by default q and qd are fitted to a "
+                        "first run (1.5x its deviation)")
     p.add_argument("--uncertainty", default=None, metavar="mass=FRACTION,payload=KG",
                    help="the plant's stated uncertainty the default k covers (default mass=0.1,payload=0): each "
                         "body's mass and inertia within ±mass, a payload of 0..payload kg on the last body")
@@ -114,10 +118,10 @@ def run_import(args):
 
     warned = []
 
-    def derive(widening):       # the set of ``widening`` and the gains for it; the last one's warnings in ``warned``
+    def derive(widening, sampled=args.sampled_k):   # the set of ``widening`` and its gains; the last one's warnings in ``warned``
         data = widening.apply(copy.deepcopy(base), limits)
         inputs = spec_writer.tube_inputs(data, robot, estimate, uncertainty, widening.margins, {"u": limits["u"]})
-        lines, warned[:] = _sampled_lines(data, inputs) if args.sampled_k else _prove(data, inputs, budget)
+        lines, warned[:] = _sampled_lines(data, inputs) if sampled else _prove(data, inputs, budget)
         return data, inputs, lines
 
     def write(data, widening, lines):
@@ -129,7 +133,8 @@ def run_import(args):
         data, _, lines = derive(widening)
         write(data, widening, lines)
     else:
-        _premise_runs(widening, derive, write, out, limits)
+        first = None if args.margin is not None else (lambda w: derive(w, sampled=True))   # default margins: fitted
+        _premise_runs(widening, derive, write, out, limits, first)
     for line in warned:
         print(line, file=sys.stderr)
     spec = load(out)
@@ -146,12 +151,13 @@ def _header(source, robot, step, tube_text, lines):
             + tube_text + "".join("\n" + line for line in lines))
 
 
-def _premise_runs(widening, derive, write, out, limits):
-    """`design.premise_margins.settle`: the widenings on stdout as they are made, the outcome's last line, and the
-    warning on stderr when the last run still left its slices."""
+def _premise_runs(widening, derive, write, out, limits, first=None):
+    """`design.premise_margins.settle` (with ``first``: the default margins fitted to a first run first): the
+    widenings on stdout as they are made, the outcome's last line, and the warning on stderr when the last run still
+    left its slices."""
     from ..design import premise_margins
 
-    outcome = premise_margins.settle(widening, derive, write, out, limits)
+    outcome = premise_margins.settle(widening, derive, write, out, limits, first=first)
     print(outcome.lines()[-1].strip())
     warning = outcome.warning()
     if warning:

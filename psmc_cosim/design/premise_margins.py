@@ -19,6 +19,14 @@ slice's box (`slice_premises.beyond`), and widens (`widen`):
   spread + the switching's step), `spec_writer.u_tube`, one u for every joint): u grows until every side that
   left holds WIDEN times its deviation, each joint's deviation measured in its own max|u_ref|.
 
+The fit (``settle``'s ``first``: the import's default margins, not a ``--margin`` the user gave): the default margins
+are a guess made once for every robot and step (`spec_writer.ROBOT_MARGINS`, 1.3 times the largest deviation seen on
+three arms), several times what one arm's loop visits (the Panda at 1 ms: q 0.01 rad against a deviation of 0.0023),
+and the proofs' enclosures grow with the slices' widths. So a first run with the sampled gains measures, per joint
+and side of q and q̇, the deviation from the reference's slice hull (the side's margin plus `slice_premises.beyond`'s
+signed amount), and each side's margin becomes WIDEN times it, at least FIT_FLOORS, never more than before (`fit`).
+Measured on the Panda at 1 ms, 256 slices, order-2 forms: the proved bound of max_i W_i/k_i ... (`bench_panda.py`).
+
 The import then re-derives the tube's gains on the widened set (the rule's need is taken over the set: a wider
 box raises W and so k) and runs again, at most ROUNDS widenings (`settle`). `Outcome.lines` is what the spec's
 header and the terminal say: each widening (coordinate, side, time, excursion, margin before and after) and
@@ -39,6 +47,8 @@ WIDEN = 1.5
 """A widened side's margin is WIDEN times the deviation the run showed (margin + excursion): the rule of
 `spec_writer.ROBOT_MARGINS` (at least 1.3 times) with room for the larger k the wider set brings."""
 ROUNDS = 3
+FIT_FLOORS = tube.Margins(q=1e-3, qd=1e-2, u=0.0)
+"""The least q and q̇ margins the fit narrows to (`fit`): a tenth of `spec_writer.ROBOT_MARGINS`' q and q̇."""
 """The most widenings the import makes (each one re-derives the gains and runs the loop once more)."""
 SIDES = ("low", "high")
 ABSOLUTE = ("q", "qd")
@@ -83,6 +93,7 @@ class Widening:
     margins: tube.Margins
     sides: dict = field(default_factory=dict)
     rounds: list = field(default_factory=list)
+    fitted: list = field(default_factory=list)      # `fit`'s (signal, joint, side, before, after), if it ran
 
     def apply(self, data, limits):
         """``data`` (the spec's data before its gains) with the widened sides of [operating_range] q and qd: the
@@ -97,9 +108,11 @@ class Widening:
 
 @dataclass
 class Run:
-    """One premise run: the checks (`premises.PREMISES` order) and {signal: `slice_premises.beyond`}."""
+    """One premise run: the checks (`premises.PREMISES` order), {signal: `slice_premises.beyond`} and {"q", "qd": the
+    same, signed}."""
     checks: list
     beyond: dict
+    signed: dict = field(default_factory=dict)
 
     def left(self):
         """Whether some coordinate left its slices' boxes."""
@@ -126,6 +139,7 @@ class Outcome:
         """The spec's header lines (and the terminal's)."""
         out = [f"premise run (psmc check --plant's: the spec's loop for T = {self.horizon:g} s, traced, every sample "
                f"against its slice's box), widening a side that left to {WIDEN:g}x its deviation, at most {ROUNDS} rounds:"]
+        out += fit_lines(self.widening.fitted)
         for number, found in enumerate(self.widening.rounds, 1):
             out += [f"  round {number}: {x.text()}" for x in found]
         count = len(self.widening.rounds)
@@ -147,6 +161,18 @@ class Outcome:
                 f"({', '.join(gone)}): psmc check --plant will fail its premise; widen --margin by hand")
 
 
+def fit_lines(fitted):
+    """The header's lines of `fit`: per signal, how many sides were narrowed and the range of their margins."""
+    out = []
+    for signal in ABSOLUTE:
+        rows = [x for x in fitted if x[0] == signal]
+        if rows:
+            after_ = [x[4] for x in rows]
+            out.append(f"  fit: {signal} margins narrowed to {WIDEN:g}x a first run's deviation on {len(rows)} sides "
+                       f"(now {min(after_):.4g}..{max(after_):.4g}, floor {getattr(FIT_FLOORS, signal):g})")
+    return out
+
+
 def after(count):
     """'with no widening', 'after 1 widening' or 'after N widenings'."""
     return "with no widening" if count == 0 else f"after {count} widening{'' if count == 1 else 's'}"
@@ -163,6 +189,30 @@ def premise_run(path, horizon=DEFAULT_HORIZON, fmu_dir=None):
     """The premise run of ``psmc check --plant PATH`` (its loop, gains, step and horizon; traced): a `Run`
     (`verdicts.premise_trace.traced_premises`)."""
     return Run(*traced_premises(path, horizon, fmu_dir))
+
+
+def fit(widening, data, run, floors, factor=WIDEN):
+    """Narrow ``widening``'s q and q̇ sides to ``factor`` times the deviation ``run`` showed (module docstring:
+    the fit): each side's margin becomes max(floor, ``factor``·deviation), where the deviation is the side's margin
+    in effect plus ``run``'s signed amount there (how far the state went beyond the reference's slice hull on that
+    side, negative inside it), and ``floors`` (`tube.Margins`) the least absolute q and q̇ margins. A side is only
+    narrowed, never widened (`widen` does that). Returns the `Excursion`-like lines' (signal, joint, side, before,
+    after) tuples of the sides narrowed."""
+    hulls, found = reference_hulls(data), []
+    for signal in ABSOLUTE:
+        if run.signed.get(signal) is None:
+            continue
+        amount = run.signed[signal][0]
+        box = np.asarray(data["operating_range"][signal], float)
+        floor = getattr(floors, signal)
+        for i in range(box.shape[0]):
+            for side in (0, 1):
+                before = float(box[i, 1] - hulls[signal][i, 1] if side else hulls[signal][i, 0] - box[i, 0])
+                want = max(floor, factor * (before + float(amount[i, side])))
+                if want < before:
+                    widening.sides[(signal, i, side)] = want
+                    found.append((signal, i, side, before, want))
+    return found
 
 
 def widen(widening, data, inputs, run, limits, factor=WIDEN):
@@ -208,14 +258,16 @@ def _widen_u(widening, data, inputs, run, limits, factor):
                       bool(scale[i] == 0.0 or box[i, s] == hard[i, s])) for i, s in left]
 
 
-def settle(widening, derive, write, path, limits, rounds=ROUNDS, horizon=DEFAULT_HORIZON, log=print):
+def settle(widening, derive, write, path, limits, rounds=ROUNDS, horizon=DEFAULT_HORIZON, log=print, first=None):
     """The import's premise runs.
 
     ``derive(widening)`` -> (data, inputs, header lines) derives the set and its gains for ``widening``,
     ``write(data, widening, lines)`` writes the spec to ``path``; then the premise run (`premise_run`) and, while
     it leaves the slices, at most ``rounds`` widenings (`widen`, each excursion logged by ``log``), each followed
     by a new derivation and run. The spec is written last with the outcome's lines (`Outcome.lines`; its data
-    is the last run's, bit for bit).
+    is the last run's, bit for bit). With ``first`` (a quick ``derive``, the sampled gains), the fit comes
+    before: the spec of ``first(widening)`` is run once and its q and q̇ margins are narrowed to what that run
+    visited (`fit`), then the rounds above start from the narrowed set.
 
     Args:
         widening: The margins to start from (`Widening`), changed in place.
@@ -230,6 +282,12 @@ def settle(widening, derive, write, path, limits, rounds=ROUNDS, horizon=DEFAULT
     Returns:
         The `Outcome`.
     """
+    if first is not None:
+        data, _, lines = first(widening)
+        write(data, widening, lines)
+        widening.fitted = fit(widening, data, premise_run(path, horizon), FIT_FLOORS)
+        if widening.fitted:
+            log("premise run: " + "; ".join(line.strip() for line in fit_lines(widening.fitted)))
     data, inputs, lines = derive(widening)
     for number in range(rounds + 1):
         write(data, widening, lines)

@@ -66,7 +66,7 @@ several times thicker than what the loop visits. Measured again with these defau
 (benchmarks/bench_margins.py): every premise held, slices included, on the three arms at both steps; the
 largest |q̇ − q̇_d| was 0.075 rad/s (the double pendulum at 1 ms: 1.33x below qd), and the u margin was at
 least 1.6 times max |u − u_ref| after the first slice (the double pendulum at 1 ms)."""
-SLICES = 64
+SLICES = 256
 """The time slices the import cuts its tube into (``[operating_range] slices``, `plants.slices`): the operating
 set is the union of their boxes, each the reference's hull over its slice widened by the margins, where the
 box hull of the whole window holds every combination of the joints' extremes that the loop never visits.

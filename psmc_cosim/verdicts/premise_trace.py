@@ -26,7 +26,8 @@ def traced_premises(path, horizon=premises.DEFAULT_HORIZON, fmu_dir=None):
         fmu_dir: The folder the FMUs are built into (None: the default build folder).
 
     Returns:
-        (the premise checks in `premises.PREMISES` order, {signal: `slice_premises.beyond` of the run}).
+        (the premise checks in `premises.PREMISES` order, {signal: `slice_premises.beyond` of the run}, {"q", "qd":
+        its signed amounts, ``signed=True``}).
     """
     spec, names = from_file(path)
     slices = slices_of(spec)
@@ -38,4 +39,6 @@ def traced_premises(path, horizon=premises.DEFAULT_HORIZON, fmu_dir=None):
     if switching is not None:       # u's set is U_j + M̂(q)·Z: the hull of the set for the excursion
         reach["u"] = slice_premises.switching_reach(switching, samples["q"])
     checks = premises.premise_checks(spec, row, psmc, spec.sample_time, slices)
-    return checks, {key: slice_premises.beyond(slices, key, times, samples[key], reach.get(key)) for key in slice_premises.SIGNALS}
+    found = {key: slice_premises.beyond(slices, key, times, samples[key], reach.get(key)) for key in slice_premises.SIGNALS}
+    signed = {key: slice_premises.beyond(slices, key, times, samples[key], signed=True) for key in ("q", "qd")}
+    return checks, found, signed

@@ -53,6 +53,15 @@ from ..plants.symbols import element
 from .plant_conditions import COND_LIMIT, HORIZON, PlantCheck, keys, name, quantity
 
 DEFAULT_BUDGET = 20.0   # [s] for every bound of one spec
+ROBOT_BUDGET = 300.0
+"""[s] the default for a robot's spec (kind "urdf"): its reaching proof runs over hundreds of slices with second-order
+forms of 2n + n symbols, and a proof stops as soon as every box is decided, so the budget is spent in full only where
+a condition stays open (the issue's limit for a 6-joint arm: 5 minutes)."""
+
+
+def default_budget(spec):
+    """The default ``--budget`` [s] of ``spec``: ROBOT_BUDGET for a robot's (kind "urdf"), else DEFAULT_BUDGET."""
+    return ROBOT_BUDGET if getattr(spec, "kind", None) == "urdf" else DEFAULT_BUDGET
 RTOL = 1e-3
 
 

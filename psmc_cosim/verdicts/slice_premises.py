@@ -264,7 +264,7 @@ def switching_check(check, exit_, slices, hint):
     return PlantCheck(check.name, False, exit_.t, f"{exit_.text(slices)}: {hint}", check.key, exit_.t)
 
 
-def beyond(slices, signal, times, values, reach=None):
+def beyond(slices, signal, times, values, reach=None, signed=False):
     r"""How far ``signal``'s samples went outside the boxes of their time's slices, per coordinate and side
     (`design.premise_margins` widens the import's margins by it).
 
@@ -275,6 +275,8 @@ def beyond(slices, signal, times, values, reach=None):
         values: (n, m) samples of the signal.
         reach: (n, m) or None: each box widened by it per sample (u with the switching set: the step's reach
             $\sum_l \lvert \hat M_{il} \rvert h k_l$, so the box is the hull of $U_j + \hat M(q) Z$, `switching_reach`).
+        signed: Whether the amounts are the signed ones: the largest of (low end − sample) and of (sample −
+            high end), negative where every sample stayed that far inside (`design.premise_margins.fit` narrows by it).
 
     Returns:
         (amount, at), each (n, 2): amount[i, 0] the most a sample of coordinate i lay below its slice's low end
@@ -295,6 +297,8 @@ def beyond(slices, signal, times, values, reach=None):
     gone = np.where(np.isfinite(gone), gone, -np.inf)
     k = np.argmax(gone, axis=2)
     worst = np.take_along_axis(gone, k[..., None], axis=2)[..., 0]
+    if signed:
+        return worst, times[k]
     return np.maximum(worst, 0.0), np.where(worst > 0.0, times[k], np.nan)
 
 
