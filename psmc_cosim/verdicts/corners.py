@@ -54,7 +54,7 @@ def sup_over_u(p, q, u_box, dx, at_centres=False):
     γ·(the magnitudes summed), γ = (m + d + 32)·2u.
     """
     if isinstance(p, quadratic.Quadratic):
-        upper, lower, upper_c, lower_c = (x.max(axis=1) for x in corner_bounds(p, q, u_box, dx))
+        upper, lower, upper_c, lower_c = (x.max(axis=1) for x in corner_bounds(p, q, u_box, dx, prune=True))
         out = _nonnegative(lower, upper)
         return (out, _nonnegative(lower_c, upper_c)) if at_centres else out
     centre, spread_x, spread_a, rem, gamma = corner_terms(p, q, u_box, dx)
@@ -68,7 +68,7 @@ def sup_over_u(p, q, u_box, dx, at_centres=False):
     return out, _nonnegative(lower_c, upper_c)
 
 
-def corner_bounds(p, q, u_box, dx):
+def corner_bounds(p, q, u_box, dx, prune=False):
     """(upper, lower, upper at the centres, lower at the centres), each (K, V, n): at each corner v of the u box,
     bounds of |w_i| for w = p + Q·v over each box (the upper end of sup |w_i|, the lower end of inf |w_i|) and at its
     centre (ε = 0), rounded outward, for affine forms (`corner_terms`, the box's symbols 0..dx−1 and no α symbols
@@ -81,15 +81,50 @@ def corner_bounds(p, q, u_box, dx):
         return tuple(out)
     if dx != p.d:
         raise ValueError("corners: quadratic forms need every symbol a box coordinate (split scale factors)")
-    corners = vertices(np.asarray(u_box, float))
-    out = [np.empty((len(p.c), len(corners)) + p.c.shape[1:]) for _ in range(4)]
-    for j, v in enumerate(corners):
-        w = p + quadratic.matvec(q, np.broadcast_to(v, q.c.shape[:1] + q.c.shape[2:]))
-        h = w.hull()
-        rc = quadratic.centre_radius(w)
-        out[0][:, j], out[1][:, j] = np.maximum(np.abs(h.lo), np.abs(h.hi)), np.maximum(np.maximum(h.lo, -h.hi), 0.0)
-        out[2][:, j], out[3][:, j] = iv.arith.up(np.abs(w.c) + rc), np.maximum(iv.arith.down(np.abs(w.c) - rc), 0.0)
-    return tuple(out)
+    return quadratic_corners(p, q, vertices(np.asarray(u_box, float)), prune)
+
+
+def quadratic_corners(p, q, v, prune=False):
+    """`corner_bounds` of `quadratic` forms at the corners v (V, m): each corner's form (`quadratic.at_corners`)
+    bounded by its own hull (`Quadratic.hull`), ENTRIES of them at a time. With ``prune`` only where it can be the
+    largest: with B = |c| + S + (a bound of A) + r ≥ sup |w_i| rounded up (cheap: no quadratic parts), the corners of
+    each i whose B is below the lower bound L of the corner with the largest |c| − S − r are not the supremum, and
+    get the upper bound B and the lower bound 0; so the largest upper end over the corners is at most the one over
+    all hulls (smaller where a pruned hull's end was above B) and the largest lower end is the same (each pruned
+    corner's lower end is below its B < L)."""
+    parts = quadratic.at_corners(p, q, v)
+    c, a, r, big = parts
+    k, corners, n = c.shape
+    d = q.d
+    rc = quadratic.centre_radius(c, r, d)
+    centre = (iv.arith.up(np.abs(c) + rc), np.maximum(iv.arith.down(np.abs(c) - rc), 0.0))
+    spread = np.add.reduce(np.abs(a), axis=-1)
+    top = iv.arith.up(quadratic.inflate(np.abs(c) + spread + big + r, d))
+    top = np.where(np.isfinite(top), top, np.inf)
+    upper, lower = top.copy(), np.zeros_like(top)
+    if prune:
+        box, i = np.repeat(np.arange(k), n), np.tile(np.arange(n), k)
+        first = np.argmax(np.abs(c) - spread - r, axis=1).reshape(-1)
+        _fill(upper, lower, p, q, v, parts, (box, first, i))
+        keep = top >= lower[box, first, i].reshape(k, 1, n)
+        keep[box, first, i] = False
+    else:
+        keep = np.ones(top.shape, bool)
+    _fill(upper, lower, p, q, v, parts, np.nonzero(keep))
+    return upper, lower, *centre
+
+
+ENTRIES = 512
+"""Corner forms per hull in `quadratic_corners` (their quadratic parts (ENTRIES, d, d) formed at once)."""
+
+
+def _fill(upper, lower, p, q, v, parts, rows):
+    """upper, lower (K, V, n) at ``rows`` (index arrays) from the hulls of those corners' forms."""
+    for j in range(0, len(rows[0]), ENTRIES):
+        part = tuple(x[j:j + ENTRIES] for x in rows)
+        h = quadratic.corner_forms(p, q, v, parts, part).hull()
+        upper[part] = np.maximum(np.abs(h.lo), np.abs(h.hi))
+        lower[part] = np.maximum(np.maximum(h.lo, -h.hi), 0.0)
 
 
 def _nonnegative(lower, upper):

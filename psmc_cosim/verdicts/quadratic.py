@@ -43,8 +43,16 @@ from . import affine, solves
 from .affine import TINY, U, quiet, symbols  # noqa: F401  (quiet, symbols: the same as affine's)
 
 
-def _inflate(r, d):
-    return r * (1.0 + (d * d + 24) * 2.0 * U) + TINY
+def inflate(r, d, extra=0):
+    """r rounded up: times 1 + (d² + 24 + extra)·2u, plus TINY (module docstring)."""
+    return r * (1.0 + (d * d + 24 + extra) * 2.0 * U) + TINY
+
+
+def gamma(k):
+    """γ_k = k·u/(1 − k·u), the bound of the relative error of a term rounded k times (|∏(1 + δ) − 1| with |δ| ≤ u,
+    k products and sums), as the float k·u·(1 + 2k·u) ≥ γ_k (k·u < 1/4)."""
+    k = np.asarray(k, float)
+    return k * U * (1 + 2 * k * U)
 
 
 def _abs1(a):
@@ -88,10 +96,10 @@ class Quadratic:
         if isinstance(o, Quadratic):
             c, a, q = self.c + sign * o.c, self.a + sign * o.a, self.q + sign * o.q
             r = self.r + o.r + 2 * U * (np.abs(c) + self.s + o.s + self.qs + o.qs)
-            return Quadratic(c, a, _inflate(r, self.d), q)
+            return Quadratic(c, a, inflate(r, self.d), q)
         c = self.c + sign * np.asarray(o, float)
         r = self.r + 2 * U * np.abs(c)
-        out = Quadratic(c, np.broadcast_to(self.a, c.shape + (self.d,)), _inflate(r, self.d),
+        out = Quadratic(c, np.broadcast_to(self.a, c.shape + (self.d,)), inflate(r, self.d),
                         np.broadcast_to(self.q, c.shape + (self.d, self.d)))
         out._s, out._qs = np.broadcast_to(self.s, c.shape), np.broadcast_to(self.qs, c.shape)
         return out
@@ -121,7 +129,7 @@ class Quadratic:
         a = self.c[..., None] * o.a + o.c[..., None] * self.a
         q = self.c[..., None, None] * o.q + o.c[..., None, None] * self.q + self.a[..., :, None] * o.a[..., None, :]
         r = (sx * ay + ax * sy + ax * ay + self.r * (ty + o.r) + o.r * tx + 4 * U * tx * ty)
-        return Quadratic(c, a, _inflate(r, self.d), q)
+        return Quadratic(c, a, inflate(r, self.d), q)
 
     __rmul__ = __mul__
 
@@ -130,7 +138,7 @@ class Quadratic:
         c, a, q = k * self.c, k[..., None] * self.a, k[..., None, None] * self.q
         mag = np.abs(k)
         r = mag * self.r + 2 * U * (np.abs(c) + mag * (self.s + self.qs))
-        return Quadratic(c, a, _inflate(r, self.d), q)
+        return Quadratic(c, a, inflate(r, self.d), q)
 
     def __getitem__(self, index):
         index = index if isinstance(index, tuple) else (index,)
@@ -151,41 +159,51 @@ class Quadratic:
         """(lo, hi) of the non-constant part L + P over the box, before the remainder (`parabola_bounds`), with
         the symbols the form is monotone in pinned first: where |a_e| > Σ_f |q_ef + q_fe| (≥ |∂P/∂ε_e| on the
         whole box) the form's maximum is on the face ε_e = sign(a_e) and its minimum on ε_e = −sign(a_e), so
-        those symbols contribute exactly and only the others are bounded."""
-        sym = self.q + np.swapaxes(self.q, -1, -2)
-        pinned = np.abs(self.a) * (1 - 4 * self.d * U) > _abs1(sym)
+        those symbols contribute exactly and only the others are bounded. The minimum's pinned point is the
+        maximum's negated, so the sums over it are the maximum's negated (the same floats: negation is exact) and
+        are formed once, as is the cross terms' bound."""
+        q, a = self.q, self.a
+        sym = q + np.swapaxes(q, -1, -2)
+        mag = np.abs(sym)
+        pinned = np.abs(a) * (1 - 4 * self.d * U) > np.add.reduce(mag, axis=-1)
         free = ~pinned
-        cut = self.q * (free[..., :, None] & free[..., None, :])
-        out = []
-        for sign in (1.0, -1.0):
-            z = np.where(pinned, sign * np.sign(self.a), 0.0)
-            shift = np.einsum("...e,...e->...", self.a, z) + np.einsum("...e,...ef,...f->...", z, self.q, z)
-            lin = np.where(free, self.a + np.einsum("...ef,...f->...e", sym, z), 0.0)
-            lo, hi = parabola_bounds(lin, cut)
-            out.append(shift + (hi if sign > 0 else lo))
-        return out[1], out[0]
+        z = np.where(pinned, np.sign(a), 0.0)
+        linear, square = np.einsum("...e,...e->...", a, z), np.einsum("...e,...ef,...f->...", z, q, z)
+        turn = np.einsum("...ef,...f->...e", sym, z)
+        diag = np.diagonal(q, axis1=-2, axis2=-1) * free
+        off = cross_bound(mag * (free[..., :, None] & free[..., None, :]))
+        hi = own_bounds(np.where(free, a + turn, 0.0), diag, np.maximum) + off
+        lo = own_bounds(np.where(free, a - turn, 0.0), diag, np.minimum) - off
+        return -linear + square + lo, linear + square + hi
 
     def hull(self):
         """The interval over the box rounded outward (unbounded where anything is not finite)."""
         lo, hi = self.bounds()
-        slack = _inflate(self.r + (self.d * self.d + 16) * 2 * U * (np.abs(self.c) + 2 * self.s + 4 * self.qs), self.d)
+        slack = inflate(self.r + (self.d * self.d + 16) * 2 * U * (np.abs(self.c) + 2 * self.s + 4 * self.qs), self.d)
         lo, hi = down(down(self.c + lo) - slack), up(up(self.c + hi) + slack)
         bad = ~(np.isfinite(lo) & np.isfinite(hi))
         return Interval(np.where(bad, -np.inf, lo), np.where(bad, np.inf, hi))
 
 
+def own_bounds(a, diag, pick):
+    """Σ_e of the maximum (``pick`` np.maximum) or minimum (np.minimum) of a_e·ε + diag_e·ε² over ε ∈ [−1, 1]:
+    at the ends ±1 or at the vertex −a_e/(2·diag_e) where it is inside (floats, before rounding)."""
+    ends = pick(diag - a, diag + a)
+    inside = np.abs(a) < 2 * np.abs(diag)
+    vertex = np.where(inside, -a * a / np.where(inside, 4 * diag, 1.0), 0.0)
+    return np.add.reduce(pick(ends, np.where(inside, vertex, ends)), axis=-1)
+
+
+def cross_bound(mag):
+    """Σ_{e<f} |q_ef + q_fe| from ``mag`` = |q + qᵀ| (…, d, d) (floats)."""
+    return 0.5 * (_abs2(mag) - _abs1(np.diagonal(mag, axis1=-2, axis2=-1)))
+
+
 def parabola_bounds(a, q):
     """(lo, hi) of Σ_e a_e·ε_e + Σ_{e,f} q_ef·ε_e·ε_f over ε ∈ [−1, 1]^d (floats, before rounding): each
     symbol's own a_e·ε + q_ee·ε² exactly (ends and vertex), the cross terms by ±Σ_{e<f}|q_ef + q_fe|."""
-    diag = np.diagonal(q, axis1=-2, axis2=-1)
-    ends_lo, ends_hi = np.minimum(diag - a, diag + a), np.maximum(diag - a, diag + a)
-    inside = np.abs(a) < 2 * np.abs(diag)
-    vertex = np.where(inside, -a * a / np.where(inside, 4 * diag, 1.0), 0.0)
-    lo = np.add.reduce(np.minimum(ends_lo, np.where(inside, vertex, ends_lo)), axis=-1)
-    hi = np.add.reduce(np.maximum(ends_hi, np.where(inside, vertex, ends_hi)), axis=-1)
-    sym = q + np.swapaxes(q, -1, -2)
-    off = 0.5 * (_abs2(sym) - _abs1(np.diagonal(sym, axis1=-2, axis2=-1)))
-    return lo - off, hi + off
+    diag, off = np.diagonal(q, axis1=-2, axis2=-1), cross_bound(np.abs(q + np.swapaxes(q, -1, -2)))
+    return own_bounds(a, diag, np.minimum) - off, own_bounds(a, diag, np.maximum) + off
 
 
 Affine = Quadratic
@@ -198,7 +216,7 @@ def _elementary(x, value, slope, third):
     fv, fs = value(x.c), slope(x.c)
     ev, es = ULPS * np.abs(np.spacing(fv)) + TINY, ULPS * np.abs(np.spacing(fs)) + TINY
     s, qs, d = x.s, x.qs, x.d
-    t = _inflate(s + qs + x.r, d)
+    t = inflate(s + qs + x.r, d)
     m3 = third(Interval(down(x.c - t), up(x.c + t))).mag()
     half = -0.5 * fv
     a = fs[..., None] * x.a
@@ -207,7 +225,7 @@ def _elementary(x, value, slope, third):
     r = (ev + np.abs(fs) * x.r + np.abs(half) * (2 * s * tail + tail * tail) + m3 * t * t * t / 6.0
          + es * t + 0.5 * ev * t * t + 4 * U * (np.abs(fv) + np.abs(fs) * (s + qs) + np.abs(half) * s * s))
     r = np.where(np.isfinite(t), r, np.inf)
-    return Quadratic(fv, a, _inflate(r, d), q)
+    return Quadratic(fv, a, inflate(r, d), q)
 
 
 def sin(x):
@@ -246,14 +264,58 @@ def stack(items, shape):
 
 
 def matmul(x, y):
-    """X·Y for Quadratic matrices (K, n, m) and (K, m, l) (either may be a float array)."""
-    m = (x.c if isinstance(x, Quadratic) else x).shape[-1]
-    total = None
-    for j in range(m):
-        left, right = x[:, :, j:j + 1], y[:, j:j + 1, :]
-        term = left * right if isinstance(left, Quadratic) else right.scale(left)
-        total = term if total is None else total + term
-    return total
+    """X·Y for Quadratic matrices (K, n, m) and (K, m, l) (either may be a float array (K, …, …)), summed over j
+    at once (`products`: batched matrix products; the module docstring's rounding of a sum of m products)."""
+    if not isinstance(x, Quadratic):
+        return _float_times(np.asarray(x, float), y)
+    if not isinstance(y, Quadratic):
+        return transpose(_float_times(np.swapaxes(np.asarray(y, float), -1, -2), transpose(x)))
+    return products(x, y)
+
+
+def _float_times(x, y):
+    """X·Y for floats X (K, n, m) and a Quadratic Y (K, m, l). An entry of c, a, q is a sum over j of the x_ij·y_jl
+    with x_ij ≠ 0 (adding a zero product is exact), rounded at most z_i times (z_i those x_ij's count): 2u·Σ_j z_i·|x_ij|·
+    (|c| + S + A)_jl bounds them all. A square X is split into its diagonal D and the rest O (exact), X·Y = O·Y + D·Y:
+    D's terms rounded twice (the product and the sum), O's at most z_i + 1 times (the solves' X near I, or
+    triangular: their largest terms rounded twice, not m times)."""
+    k, m, l, d = *y.c.shape, y.d
+    n = x.shape[-2]
+    square = n == m
+    diag = np.diagonal(x, axis1=-2, axis2=-1) if square else None
+    rest = x - diag[..., :, None] * np.eye(m) if square else x
+    c = rest @ y.c
+    a = (rest @ y.a.reshape(k, m, l * d)).reshape(k, n, l, d)
+    q = (rest @ y.q.reshape(k, m, l * d * d)).reshape(k, n, l, d, d)
+    charge = gamma(np.count_nonzero(rest, axis=-1)[..., None] + square) * np.abs(rest)
+    if square:
+        c, a, q = c + diag[..., None] * y.c, a + diag[..., None, None] * y.a, q + diag[..., None, None, None] * y.q
+        charge = charge + gamma(2) * np.abs(diag)[..., None] * np.eye(m)
+    r = np.abs(x) @ y.r + charge @ (np.abs(y.c) + y.s + y.qs)
+    return Quadratic(c, a, inflate(r, d, m), q)
+
+
+def products(x, y):
+    """X·Y for Quadratic matrices X (K, n, m), Y (K, m, l): Σ_j of the products' forms (module docstring), the sums
+    over j batched matrix products. Their remainders add, Σ_j (S_x·A_y + A_x·S_y + A_x·A_y + r_x·(T_y + r_y) + r_y·T_x);
+    an entry of c is rounded at most m times, of a m + 1, of q m + 2 (the sums of the c_x·a_y, c_y·a_x (c_x·q_y,
+    c_y·q_x, a_x⊗a_y) parts added), so 2(m + 2)·u·Σ_j (|c_x|·T_y + (S_x + A_x)·|c_y| + S_x·S_y) bounds them all."""
+    k, n, m = x.c.shape
+    l, d = y.c.shape[-1], x.d
+    c = x.c @ y.c
+    a = (x.c @ y.a.reshape(k, m, l * d)).reshape(k, n, l, d)
+    a += np.swapaxes(np.swapaxes(x.a, 2, 3) @ y.c[:, None], 2, 3)
+    q = (x.c @ y.q.reshape(k, m, l * d * d)).reshape(k, n, l, d, d)
+    xq = np.moveaxis(x.q, 2, -1).reshape(k, n, d * d, m)
+    q += np.swapaxes(xq @ y.c[:, None], 2, 3).reshape(k, n, l, d, d)
+    outer = np.swapaxes(x.a, 2, 3).reshape(k, n * d, m) @ y.a.reshape(k, m, l * d)
+    q += np.swapaxes(outer.reshape(k, n, d, l, d), 2, 3)
+    sx, sy, ax, ay = x.s, y.s, x.qs, y.qs
+    cx, cy = np.abs(x.c), np.abs(y.c)
+    tx, ty = cx + sx + ax, cy + sy + ay
+    rem = sx @ ay + ax @ (sy + ay) + x.r @ (ty + y.r) + tx @ y.r
+    r = rem + gamma(m) * (cx @ cy) + gamma(m + 1) * (cx @ sy + sx @ cy) + gamma(m + 2) * (cx @ ay + ax @ cy + sx @ sy)
+    return Quadratic(c, a, inflate(r, d, m), q)
 
 
 def matvec(x, v):
@@ -263,7 +325,7 @@ def matvec(x, v):
 def add_interval(x, t):
     mag = np.maximum(np.abs(t.lo), np.abs(t.hi))
     r = x.r + mag
-    return Quadratic(x.c, x.a, _inflate(np.where(np.isnan(r), np.inf, r), x.d), x.q)
+    return Quadratic(x.c, x.a, inflate(np.where(np.isnan(r), np.inf, r), x.d), x.q)
 
 
 def columns(items):
@@ -285,6 +347,36 @@ def exact(x):
     return Quadratic(x.c, x.a, np.zeros_like(x.r), x.q)
 
 
-def centre_radius(w):
-    """t with w's values at ε = 0 (every box's centre) within c ± t: its remainder and the rounding of c, rounded up."""
-    return _inflate(w.r + 4 * U * np.abs(w.c), w.d)
+def centre_radius(c, r, d):
+    """t with the values at ε = 0 (every box's centre) of a form with centre c, remainder r and d symbols within
+    c ± t: its remainder and the rounding of c, rounded up."""
+    return inflate(r + 4 * U * np.abs(c), d)
+
+
+def at_corners(p, q, v):
+    """The forms w = p + Q·v of a Quadratic vector p (K, n) and matrix Q (K, n, m) at the rows of the floats v (V, m),
+    all but their quadratic parts (`corner_forms`): (c, a, r, B), c, r and B (K, V, n), a (K, V, n, d), B ≥ Σ|q_w|.
+    Each float of c, a and q_w is a sum of m products and p's term, rounded at most m + 1 times, so
+    r = p.r + Σ_j |v_j|·Q.r_j + 2(m + 1)·u·(T_p + Σ_j |v_j|·T_Qj) (T = |c| + S + A), and Σ|q_w| ≤ (A_p + Σ_j |v_j|·A_Qj)
+    times 1 + 2(m + 1)·u."""
+    m, d = q.c.shape[-1], q.d
+    vt, mag = v.T, np.abs(v.T)
+    c = np.swapaxes(q.c @ vt, 1, 2) + p.c[:, None]
+    a = np.moveaxis(np.swapaxes(q.a, 2, 3) @ vt, 3, 1) + p.a[:, None]
+    spread = np.abs(p.c) + p.s + p.qs
+    r = p.r[:, None] + np.swapaxes(q.r @ mag, 1, 2)
+    r = r + gamma(m + 1) * (spread[:, None] + np.swapaxes((np.abs(q.c) + q.s + q.qs) @ mag, 1, 2))
+    big = (p.qs[:, None] + np.swapaxes(q.qs @ mag, 1, 2)) * (1 + gamma(m + 1))
+    return c, a, inflate(r, d, m), inflate(big, d, m)
+
+
+def corner_forms(p, q, v, parts, rows):
+    """The forms w = p + Q·v of `at_corners` (``parts`` its c, a, r) at the entries ``rows`` = (box, corner, i) index
+    arrays (N,), with their quadratic parts q_w = p.q + Σ_j v_j·Q.q_j: one Quadratic (N,)."""
+    box, corner, i = rows
+    k, n, m = q.c.shape
+    d = q.d
+    stacked = q.q.reshape(k * n, m, d * d)[box * n + i]
+    w = (v[corner][:, None, :] @ stacked)[:, 0].reshape(len(box), d, d) + p.q[box, i]
+    c, a, r = parts[:3]
+    return Quadratic(c[box, corner, i], a[box, corner, i], r[box, corner, i], w)
