@@ -16,6 +16,8 @@ S = Σ|a|, A = Σ|q| (so |L| ≤ S, |P| ≤ A), T = |c| + S + A:
 * sin, cos: f(c) + f'(c)·τ + ½f''(c)·τ² + f'''(ξ)·τ³/6 with τ = L + P + ρ, |τ| ≤ t = S + A + r:
   ½f''(c)·L² = ½f''(c)·a⊗a is kept, ½|f''(c)|·(2S(A + r) + (A + r)²) and t³·max|f'''|/6 (f''' enclosed
   over [c − t, c + t]) go to the remainder;
+* X·Y for matrices (`matmul`): Σ_j of the products' forms, the sums over j batched matrix products (one pass,
+  not m products and m − 1 sums of forms);
 * M⁻¹·B (`solve`): as `affine.solve` with one more Neumann term, X = X₀ + E·(X₀ + E·X₀) + E³·X, so the
   interval tail is third order.
 
@@ -27,7 +29,11 @@ own terms a_e·ε_e + q_ee·ε_e² exactly (the range of a parabola over [−1, 
 
 Rounding as in `affine`: each operation adds 2u times the magnitudes of the products summed into
 its floats (at most 2u·T_x·T_y for a product) to r, and every r is multiplied by 1 + (d² + 24)·2u and
-increased by TINY (the roundings of computing r, sums of at most d² + 12 nonnegative terms).
+increased by TINY (the roundings of computing r, sums of at most d² + 12 nonnegative terms). The sums of m terms
+(`matmul`, `at_corners`) are bounded term by term instead, in any order of summation (a matrix product's): a term
+rounded at most k times (its product and the sums on its way to the result) is off by at most γ_k = k·u/(1 − k·u)
+of its magnitude (`gamma`), a zero term is exact (adding it is exact), so the rounding of an entry of c, a or q is
+at most Σ_j γ_{k_j}·|term_j|; their r are multiplied by 1 + (d² + 24 + m)·2u (m more roundings in r's sums).
 """
 from __future__ import annotations
 
@@ -94,7 +100,8 @@ class Quadratic:
         """x ± y; each float's rounding is at most u times its magnitude, which the operands' magnitudes bound
         (|a_x ± a_y| ≤ |a_x| + |a_y| entrywise): 2u·(|c| + S_x + S_y + A_x + A_y) bounds them all."""
         if isinstance(o, Quadratic):
-            c, a, q = self.c + sign * o.c, self.a + sign * o.a, self.q + sign * o.q
+            op = np.add if sign > 0 else np.subtract           # x + (−1)·y is x − y: the same floats
+            c, a, q = op(self.c, o.c), op(self.a, o.a), op(self.q, o.q)
             r = self.r + o.r + 2 * U * (np.abs(c) + self.s + o.s + self.qs + o.qs)
             return Quadratic(c, a, inflate(r, self.d), q)
         c = self.c + sign * np.asarray(o, float)
@@ -127,7 +134,10 @@ class Quadratic:
         tx, ty = np.abs(self.c) + sx + ax, np.abs(o.c) + sy + ay
         c = self.c * o.c
         a = self.c[..., None] * o.a + o.c[..., None] * self.a
-        q = self.c[..., None, None] * o.q + o.c[..., None, None] * self.q + self.a[..., :, None] * o.a[..., None, :]
+        q = np.empty(np.broadcast_shapes(self.q.shape, o.q.shape))         # (c_x·q_y + c_y·q_x) + a_x⊗a_y in place
+        np.multiply(self.c[..., None, None], o.q, out=q)
+        q += o.c[..., None, None] * self.q
+        q += self.a[..., :, None] * o.a[..., None, :]
         r = (sx * ay + ax * sy + ax * ay + self.r * (ty + o.r) + o.r * tx + 4 * U * tx * ty)
         return Quadratic(c, a, inflate(r, self.d), q)
 
@@ -275,18 +285,18 @@ def matmul(x, y):
 
 def _float_times(x, y):
     """X·Y for floats X (K, n, m) and a Quadratic Y (K, m, l). An entry of c, a, q is a sum over j of the x_ij·y_jl
-    with x_ij ≠ 0 (adding a zero product is exact), rounded at most z_i times (z_i those x_ij's count): 2u·Σ_j z_i·|x_ij|·
-    (|c| + S + A)_jl bounds them all. A square X is split into its diagonal D and the rest O (exact), X·Y = O·Y + D·Y:
-    D's terms rounded twice (the product and the sum), O's at most z_i + 1 times (the solves' X near I, or
-    triangular: their largest terms rounded twice, not m times)."""
-    k, m, l, d = *y.c.shape, y.d
+    with x_ij ≠ 0 (adding a zero product is exact), each rounded at most z_i times (z_i those x_ij's count), so
+    Σ_j γ_{z_i}·|x_ij|·(|c| + S + A)_jl bounds their roundings (module docstring). A square X is split into its
+    diagonal D and the rest O (exact), X·Y = O·Y + D·Y: D's terms are rounded twice (the product and the sum), O's
+    at most z_i + 1 times (the solves' X are near I or triangular: their largest terms rounded twice, not m times)."""
+    m, cols, d = *y.c.shape[-2:], y.d
     n = x.shape[-2]
     square = n == m
     diag = np.diagonal(x, axis1=-2, axis2=-1) if square else None
     rest = x - diag[..., :, None] * np.eye(m) if square else x
     c = rest @ y.c
-    a = (rest @ y.a.reshape(k, m, l * d)).reshape(k, n, l, d)
-    q = (rest @ y.q.reshape(k, m, l * d * d)).reshape(k, n, l, d, d)
+    a = (rest @ y.a.reshape(-1, m, cols * d)).reshape(-1, n, cols, d)
+    q = (rest @ y.q.reshape(-1, m, cols * d * d)).reshape(-1, n, cols, d, d)
     charge = gamma(np.count_nonzero(rest, axis=-1)[..., None] + square) * np.abs(rest)
     if square:
         c, a, q = c + diag[..., None] * y.c, a + diag[..., None, None] * y.a, q + diag[..., None, None, None] * y.q
@@ -297,19 +307,20 @@ def _float_times(x, y):
 
 def products(x, y):
     """X·Y for Quadratic matrices X (K, n, m), Y (K, m, l): Σ_j of the products' forms (module docstring), the sums
-    over j batched matrix products. Their remainders add, Σ_j (S_x·A_y + A_x·S_y + A_x·A_y + r_x·(T_y + r_y) + r_y·T_x);
-    an entry of c is rounded at most m times, of a m + 1, of q m + 2 (the sums of the c_x·a_y, c_y·a_x (c_x·q_y,
-    c_y·q_x, a_x⊗a_y) parts added), so 2(m + 2)·u·Σ_j (|c_x|·T_y + (S_x + A_x)·|c_y| + S_x·S_y) bounds them all."""
-    k, n, m = x.c.shape
-    l, d = y.c.shape[-1], x.d
+    over j batched matrix products. Their remainders add, Σ_j (S_x·A_y + A_x·S_y + A_x·A_y + r_x·(T_y + r_y) + r_y·T_x).
+    An entry of c is a sum of m products (each rounded at most m times), of a two such sums added (m + 1), of q
+    three (m + 2: the c_x·q_y, the c_y·q_x and the a_x⊗a_y parts), so their roundings are at most
+    Σ_j γ_m·|c_x||c_y| + γ_{m+1}·(|c_x|·S_y + S_x·|c_y|) + γ_{m+2}·(|c_x|·A_y + A_x·|c_y| + S_x·S_y)."""
+    n, m = x.c.shape[-2:]
+    cols, d = y.c.shape[-1], x.d
     c = x.c @ y.c
-    a = (x.c @ y.a.reshape(k, m, l * d)).reshape(k, n, l, d)
-    a += np.swapaxes(np.swapaxes(x.a, 2, 3) @ y.c[:, None], 2, 3)
-    q = (x.c @ y.q.reshape(k, m, l * d * d)).reshape(k, n, l, d, d)
-    xq = np.moveaxis(x.q, 2, -1).reshape(k, n, d * d, m)
-    q += np.swapaxes(xq @ y.c[:, None], 2, 3).reshape(k, n, l, d, d)
-    outer = np.swapaxes(x.a, 2, 3).reshape(k, n * d, m) @ y.a.reshape(k, m, l * d)
-    q += np.swapaxes(outer.reshape(k, n, d, l, d), 2, 3)
+    a = (x.c @ y.a.reshape(-1, m, cols * d)).reshape(-1, n, cols, d)
+    a = a + np.swapaxes(np.swapaxes(x.a, 2, 3) @ y.c[:, None], 2, 3)
+    q = (x.c @ y.q.reshape(-1, m, cols * d * d)).reshape(-1, n, cols, d, d)
+    xq = np.moveaxis(x.q, 2, -1).reshape(-1, n, d * d, m)
+    q = q + np.swapaxes(xq @ y.c[:, None], 2, 3).reshape(-1, n, cols, d, d)
+    outer = np.swapaxes(x.a, 2, 3).reshape(-1, n * d, m) @ y.a.reshape(-1, m, cols * d)
+    q += np.swapaxes(outer.reshape(-1, n, d, cols, d), 2, 3)
     sx, sy, ax, ay = x.s, y.s, x.qs, y.qs
     cx, cy = np.abs(x.c), np.abs(y.c)
     tx, ty = cx + sx + ax, cy + sy + ay
