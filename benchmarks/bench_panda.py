@@ -102,6 +102,29 @@ def run(spec, path, mode, rows, budget, threshold=None):
     return b.bound, b.estimate, b.boxes, time.process_time() - start, b.reason
 
 
+def per_box(spec, count, order=2, seed=0):
+    """(CPU ms per box, boxes) of one call of the reaching objective at ``order`` on ``count`` boxes: each half the width
+    of a random slice's start box on every axis, at a random place inside it (in CHUNK batches at order 2)."""
+    robot_enclosures.ORDER = order
+    try:
+        enc, _ = robot_sets.build(spec, slices=slices_of(spec))
+        c2, D = (np.broadcast_to(np.asarray(spec.gains[key], float), (spec.n,)) for key in ("c2", "D"))
+        w = enc.reaching_terms(c2, D)[3]
+        lo, hi = enc.box.start()
+        rng = np.random.default_rng(seed)
+        rows = rng.integers(0, len(lo), count)
+        span = hi[rows] - lo[rows]
+        a = lo[rows] + rng.random(span.shape) * 0.5 * span
+        b = a + 0.5 * span
+        a[:, -1] = b[:, -1] = lo[rows, -1]                      # the slice coordinate
+        w(a[:2], b[:2])                                         # the recordings' first use (not timed)
+        start = time.process_time()
+        w(a, b)
+        return 1e3 * (time.process_time() - start) / count, count
+    finally:
+        robot_enclosures.ORDER = DEFAULTS["order"]
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--spec", type=Path, help="the Panda's spec (default: imported at h = 1e-4 s, --sampled-k)")
@@ -111,6 +134,8 @@ def main(argv=None):
     parser.add_argument("--threshold", type=float, default=None, help="stop once max_i W_i/k_i is decided against it "
                         "(1: the check's stop; default none, tighten until the budget)")
     parser.add_argument("--modes", default="diag,chol", help="comma list of modes (module docstring)")
+    parser.add_argument("--per-box", type=int, default=0, help="instead: CPU ms per box of one batch of this many boxes "
+                        "at order 2 (`per_box`)")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         path = args.spec
@@ -118,6 +143,10 @@ def main(argv=None):
             import bench_robots
             path = bench_robots.import_spec(Path(tmp), "Panda", 1e-4, quick=True)
         spec = load(path)
+        if args.per_box:
+            ms, count = per_box(spec, args.per_box)
+            print(f"order 2: {ms:.1f} ms CPU per box ({count} boxes of half a slice's width)")
+            return 0
         print(f"spec {path}; k = ({', '.join(f'{x:.4g}' for x in np.ravel(spec.gains['k']))})")
         print("| slice | mode | CPU s | bound | estimate | bound/estimate | boxes | stop |")
         print("|---|---|---|---|---|---|---|---|")

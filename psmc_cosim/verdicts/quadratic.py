@@ -295,8 +295,9 @@ def _float_times(x, y):
     diag = np.diagonal(x, axis1=-2, axis2=-1) if square else None
     rest = x - diag[..., :, None] * np.eye(m) if square else x
     c = rest @ y.c
-    a = (rest @ y.a.reshape(-1, m, cols * d)).reshape(-1, n, cols, d)
-    q = (rest @ y.q.reshape(-1, m, cols * d * d)).reshape(-1, n, cols, d, d)
+    k, ky = c.shape[0], y.c.shape[0]
+    a = (rest @ y.a.reshape(ky, m, cols * d)).reshape(k, n, cols, d)
+    q = (rest @ y.q.reshape(ky, m, cols * d * d)).reshape(k, n, cols, d, d)
     charge = gamma(np.count_nonzero(rest, axis=-1)[..., None] + square) * np.abs(rest)
     if square:
         c, a, q = c + diag[..., None] * y.c, a + diag[..., None, None] * y.a, q + diag[..., None, None, None] * y.q
@@ -314,13 +315,14 @@ def products(x, y):
     n, m = x.c.shape[-2:]
     cols, d = y.c.shape[-1], x.d
     c = x.c @ y.c
-    a = (x.c @ y.a.reshape(-1, m, cols * d)).reshape(-1, n, cols, d)
+    k, kx, ky = c.shape[0], x.c.shape[0], y.c.shape[0]
+    a = (x.c @ y.a.reshape(ky, m, cols * d)).reshape(k, n, cols, d)
     a = a + np.swapaxes(np.swapaxes(x.a, 2, 3) @ y.c[:, None], 2, 3)
-    q = (x.c @ y.q.reshape(-1, m, cols * d * d)).reshape(-1, n, cols, d, d)
-    xq = np.moveaxis(x.q, 2, -1).reshape(-1, n, d * d, m)
-    q = q + np.swapaxes(xq @ y.c[:, None], 2, 3).reshape(-1, n, cols, d, d)
-    outer = np.swapaxes(x.a, 2, 3).reshape(-1, n * d, m) @ y.a.reshape(-1, m, cols * d)
-    q += np.swapaxes(outer.reshape(-1, n, d, cols, d), 2, 3)
+    q = (x.c @ y.q.reshape(ky, m, cols * d * d)).reshape(k, n, cols, d, d)
+    xq = np.moveaxis(x.q, 2, -1).reshape(kx, n, d * d, m)
+    q = q + np.swapaxes(xq @ y.c[:, None], 2, 3).reshape(k, n, cols, d, d)
+    outer = np.swapaxes(x.a, 2, 3).reshape(kx, n * d, m) @ y.a.reshape(ky, m, cols * d)
+    q += np.swapaxes(outer.reshape(k, n, d, cols, d), 2, 3)
     sx, sy, ax, ay = x.s, y.s, x.qs, y.qs
     cx, cy = np.abs(x.c), np.abs(y.c)
     tx, ty = cx + sx + ax, cy + sy + ay
