@@ -1,7 +1,7 @@
 """The reaching proof on the Panda's tube: the bound/estimate of max_i W_i/k_i after a fixed CPU time, per method.
 
     PYTHONPATH=$PWD python benchmarks/bench_panda.py --spec SPEC [--slices 3,16,32,48] [--budget 20] [--whole 60]
-        [--modes diag,chol,chol+expand]
+        [--modes diag,chol,chol+expand] [--per-box N]
 
 SPEC is an import of example-robot-data's Panda (``bench_robots.import_spec(folder, "Panda", h)``: every link's mass
 1.2x in the model, ±10 % mass set, 64 time slices of the reference's tube); made in a temporary folder at h = 1e-4 s
@@ -25,6 +25,10 @@ SPEC the h = 1e-4 import, "narrow128" the same spec edited by hand to margins q 
     before (`affine.solve` in the diagonal basis): unbounded (`psmc check --budget 150` on the 1 ms spec, 37 824 boxes)
     the UR5's 1 ms import, --whole 60 --threshold 1: diag proved in 24 s, chol 26 s, chol+order2 23 s (bound 0.63
     on the 64 start boxes)
+    --per-box 128, h = 1e-4 (order 2, one batch of 128 boxes of half a slice's width; load 1.5): 22.4 ms CPU per box
+    with the batched products (`quadratic.matmul`) and pruned corners (`corners.quadratic_corners`), 68.4 ms before
+
+``--per-box N`` prints that figure instead of the table.
 """
 from __future__ import annotations
 
