@@ -83,11 +83,11 @@ def test_matmul_holds_the_exact_product_at_points(kind):
         z = quadratic.matmul(x, y)
     for _ in range(3):
         eps = [Fraction(int(v), 64) for v in rng.integers(-64, 65, 3)]
-        for k, i, l in np.ndindex(2, 3, 2):
+        for k, i, col in np.ndindex(2, 3, 2):
             xi = [exact_value(x, (k, i, j), eps) if kind != "float-form" else Fraction(float(x[k, i, j])) for j in range(4)]
-            yl = [exact_value(y, (k, j, l), eps) if kind != "form-float" else Fraction(float(y[k, j, l])) for j in range(4)]
+            yl = [exact_value(y, (k, j, col), eps) if kind != "form-float" else Fraction(float(y[k, j, col])) for j in range(4)]
             true = sum(p * s for p, s in zip(xi, yl))
-            assert abs(exact_value(z, (k, i, l), eps) - true) <= Fraction(float(z.r[k, i, l])), (kind, k, i, l)
+            assert abs(exact_value(z, (k, i, col), eps) - true) <= Fraction(float(z.r[k, i, col])), (kind, k, i, col)
 
 
 def test_the_products_rounding_terms_are_needed(monkeypatch):
@@ -95,15 +95,15 @@ def test_the_products_rounding_terms_are_needed(monkeypatch):
     entry holds the exact rational product, and with u = 0 some entry does not."""
     rng = np.random.default_rng(4)
     x, cy = rng.normal(size=(3, 5, 6)), rng.normal(size=(3, 6, 4))
-    exact = [[[sum(Fraction(float(x[k, i, j])) * Fraction(float(cy[k, j, l])) for j in range(6)) for l in range(4)]
+    exact = [[[sum(Fraction(float(x[k, i, j])) * Fraction(float(cy[k, j, col])) for j in range(6)) for col in range(4)]
               for i in range(5)] for k in range(3)]
 
     def held():
         for left, right in ((x, quadratic.constant(cy, 1, 2)[0]), (quadratic.constant(x, 1, 2)[0], cy),
                             (quadratic.constant(x, 1, 2)[0], quadratic.constant(cy, 1, 2)[0])):
             z = quadratic.matmul(left, right)
-            yield all(abs(Fraction(float(z.c[k, i, l])) - exact[k][i][l]) <= Fraction(float(z.r[k, i, l]))
-                      for k, i, l in np.ndindex(3, 5, 4))
+            yield all(abs(Fraction(float(z.c[k, i, col])) - exact[k][i][col]) <= Fraction(float(z.r[k, i, col]))
+                      for k, i, col in np.ndindex(3, 5, 4))
     assert all(held())
     monkeypatch.setattr(quadratic, "U", 0.0)
     monkeypatch.setattr(quadratic, "TINY", 0.0)
