@@ -214,10 +214,13 @@ def cos(x):
 @dataclass(frozen=True)
 class Ops:
     """How a replay computes on one scalar type (module docstring): ``sin`` and ``cos`` of a
-    value, and ``const``, the value of a recorded constant (a float)."""
+    value, and ``const``, the value of a recorded constant (a float); ``enter`` and ``leave`` (None: as they are)
+    convert the inputs and the outputs (to and from the type the steps compute on)."""
     sin: Callable
     cos: Callable
     const: Callable = float
+    enter: Callable | None = None
+    leave: Callable | None = None
 
 
 FLOAT_OPS = Ops(math.sin, math.cos)
@@ -290,10 +293,12 @@ def replay(recording, inputs, ops=FLOAT_OPS, names=None):
     """{output name: value} of ``recording`` (or of its outputs ``names``) run on ``inputs``
     ({input text: value}) with the scalar type of ``ops`` (module docstring)."""
     program = recording.program(names)
-    values = [ops.const(c) for c in program.constants] + [inputs[text] for text in program.inputs]
+    enter = ops.enter or (lambda v: v)
+    values = [ops.const(c) for c in program.constants] + [enter(inputs[text]) for text in program.inputs]
     binary = (operator.add, operator.sub, operator.mul)
     unary = (None, None, None, ops.sin, ops.cos)
     append = values.append
     for code, a, b in program.steps:
         append(binary[code](values[a], values[b]) if b is not None else unary[code](values[a]))
-    return {name: values[slot] for name, slot in program.outputs}
+    leave = ops.leave or (lambda v: v)
+    return {name: leave(values[slot]) for name, slot in program.outputs}

@@ -45,7 +45,7 @@ from .. import intervals as iv
 from ..intervals.arith import Interval, down, up
 from ..intervals.elementary import ULPS
 from ..robots.tape import Ops
-from . import affine, solves
+from . import affine, solves, supports
 from .affine import TINY, U, quiet, symbols  # noqa: F401  (quiet, symbols: the same as affine's)
 
 
@@ -83,6 +83,9 @@ class Quadratic:
     @property
     def d(self):
         return self.a.shape[-1]
+
+    def like(self, c, a, r, q):
+        return Quadratic(c, a, r, q)
 
     @property
     def s(self):
@@ -235,7 +238,7 @@ def _elementary(x, value, slope, third):
     r = (ev + np.abs(fs) * x.r + np.abs(half) * (2 * s * tail + tail * tail) + m3 * t * t * t / 6.0
          + es * t + 0.5 * ev * t * t + 4 * U * (np.abs(fv) + np.abs(fs) * (s + qs) + np.abs(half) * s * s))
     r = np.where(np.isfinite(t), r, np.inf)
-    return Quadratic(fv, a, inflate(r, d), q)
+    return x.like(fv, a, inflate(r, d), q)
 
 
 def sin(x):
@@ -246,8 +249,17 @@ def cos(x):
     return _elementary(x, np.cos, lambda v: -np.sin(v), iv.elementary.sin)
 
 
-QUADRATIC_OPS = Ops(sin=sin, cos=cos, const=float)
-"""How `robots.tape.replay` computes on Quadratic forms."""
+def _leave(x):
+    if not isinstance(x, supports.Sparse):
+        return x
+    c, a, r, q, s, qs = supports.dense(x)
+    out = Quadratic(c, a, r, q)
+    out._s, out._qs = s, qs
+    return out
+
+
+QUADRATIC_OPS = Ops(sin=sin, cos=cos, const=float, enter=supports.enter, leave=_leave)
+"""How `robots.tape.replay` computes on Quadratic forms: on their supports (`supports.Sparse`), dense at its ends."""
 AFFINE_OPS = QUADRATIC_OPS
 
 
