@@ -2,11 +2,12 @@
 
 A replay of a chain's recording (`robots.tape.replay`) computes on scalar forms (K,) most of which depend on a few
 of the d symbols (sin q_j on q_j's alone, a link's velocity on the joints before it), and a form on s of them needs
-s² of the d² floats of a quadratic part. A `Sparse` form holds the floats of `quadratic.Quadratic` on its support only, c (K,), a (K, s), q (K, s, s) and
-r (K,) over the symbols ``support`` (s of them, ascending; the others' coefficients are zero) of ``dim``; the
-operations are `quadratic.Quadratic`'s on the union of the operands' supports, the same floats for every
-coefficient and the same remainder rule with the same d (``dim``), except that Σ|a| and Σ|q| are summed over the
-support (the zeros left out, which can change their last bits). `enter` and `leave` convert at the replay's ends.
+s² of the d² floats of a quadratic part. A `Sparse` form holds the floats of `quadratic.Quadratic` on its support
+only, c (K,), a (K, s), q (K, s, s) and r (K,) over the symbols ``support`` (s of them, ascending; the others'
+coefficients are zero) of ``dim``. The operations are `quadratic.Quadratic`'s on the union of the operands' supports:
+the same floats for every coefficient and the same remainder rule with the same d (``dim``), except that Σ|a| and
+Σ|q| are summed over the support (the zeros left out, which can change their last bits). `enter` and `leave` convert
+at the replay's ends.
 """
 from __future__ import annotations
 
