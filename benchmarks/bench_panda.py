@@ -115,7 +115,9 @@ def per_box(spec, count, order=2, seed=0):
     robot_enclosures.ORDER = order
     try:
         enc, _ = robot_sets.build(spec, slices=slices_of(spec))
-        c2, D = (np.broadcast_to(np.asarray(spec.gains[key], float), (spec.n,)) for key in ("c2", "D"))
+        c2, D, k = (np.broadcast_to(np.asarray(spec.gains[key], float), (spec.n,)) for key in ("c2", "D", "k"))
+        if spec.switching:                                      # u over U + M̂(q)·Z, as `run` and psmc check take it
+            enc.switching = float(spec.sample_time) * k
         w = enc.reaching_terms(c2, D)[3]
         lo, hi = enc.box.start()
         rng = np.random.default_rng(seed)
