@@ -114,7 +114,7 @@ def test_matmul_is_no_wider_than_the_elementwise_sums():
     """Random forms with remainders (K = 8, 5 × 5 times 5 × 3, d = 9) and dense random float factors: the batched
     product of two forms has at most the elementwise sums' remainder (their r is inflated once, not 2m − 1 times);
     with a float factor its rounding term, γ_k per term, can exceed the one the sums' partial magnitudes give where
-    they cancel, by at most 1e-8 of r here (measured 5e-10); the hulls are within theirs to 4 ulps (the centres'
+    they cancel, by at most 1e-8 of r here (measured 5e-10 to 1e-9); the hulls are within theirs to 4 ulps (the centres'
     floats are summed in another order)."""
     rng = np.random.default_rng(8)
     x, y, f = random_form(rng, (8, 5, 5), 9, 1e-6), random_form(rng, (8, 5, 3), 9, 1e-6), rng.normal(size=(8, 5, 5))

@@ -299,8 +299,10 @@ def _float_times(x, y):
     """X·Y for floats X (K, n, m) and a Quadratic Y (K, m, l). An entry of c, a, q is a sum over j of the x_ij·y_jl
     with x_ij ≠ 0 (adding a zero product is exact), each rounded at most z_i times (z_i those x_ij's count), so
     Σ_j γ_{z_i}·|x_ij|·(|c| + S + A)_jl bounds their roundings (module docstring). A square X is split into its
-    diagonal D and the rest O (exact), X·Y = O·Y + D·Y: D's terms are rounded twice (the product and the sum), O's
-    at most z_i + 1 times (the solves' X are near I or triangular: their largest terms rounded twice, not m times)."""
+    diagonal D and the rest O (exact), X·Y = O·Y + D·Y: O's terms rounded at most z_i times in their sum, D's once
+    (the product), and the sum of the two at most u times the result's magnitude: 2u·(|c| + S + A) of the result
+    (the solves' X are near I or triangular: their largest terms, and the cancellation between them, not counted
+    m times)."""
     m, cols, d = *y.c.shape[-2:], y.d
     n = x.shape[-2]
     square = n == m
@@ -310,12 +312,16 @@ def _float_times(x, y):
     k, ky = c.shape[0], y.c.shape[0]
     a = (rest @ y.a.reshape(ky, m, cols * d)).reshape(k, n, cols, d)
     q = (rest @ y.q.reshape(ky, m, cols * d * d)).reshape(k, n, cols, d, d)
-    charge = gamma(np.count_nonzero(rest, axis=-1)[..., None] + square) * np.abs(rest)
+    charge = gamma(np.count_nonzero(rest, axis=-1)[..., None]) * np.abs(rest)
     if square:
         c, a, q = c + diag[..., None] * y.c, a + diag[..., None, None] * y.a, q + diag[..., None, None, None] * y.q
-        charge = charge + gamma(2) * np.abs(diag)[..., None] * np.eye(m)
+        charge = charge + gamma(1) * np.abs(diag)[..., None] * np.eye(m)
+    out = Quadratic(c, a, None, q)
     r = np.abs(x) @ y.r + charge @ (np.abs(y.c) + y.s + y.qs)
-    return Quadratic(c, a, inflate(r, d, m), q)
+    if square:
+        r = r + 2 * U * (np.abs(c) + out.s + out.qs)
+    out.r = inflate(r, d, m)
+    return out
 
 
 def products(x, y):
