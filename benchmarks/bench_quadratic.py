@@ -8,16 +8,16 @@ forms (`verdicts.affine`) and the quadratic ones (`verdicts.quadratic`, ``RobotE
 ``--robots``: instead, ``psmc check --plant --no-run`` of the default import of arm3 (tests/robots/arm3.urdf, link3's
 mass 1.08 kg in the model) and of the double pendulum (model masses 1.2x) at ORDER 1 and 2: the reaching line and CPU s.
 
-Measured (Dec 2026, ``--boxes 32``, the machine's 2 cores under load 2-3.5; ratio: median (max); CPU ms per box;
+Measured (Dec 2026, ``--boxes 32``, the machine's 2 cores under load 2.6-3; ratio: median (max); CPU ms per box;
 "before": the same run just after on the code before `quadratic.matmul`'s batched products, `corners.quadratic_corners`'
 pruned corners and the replays on `supports.Sparse` forms, whose ratios were the same to the digits printed):
 
 | width | first order | second order | ms first | ms second | ms first, before | ms second, before |
 |---|---|---|---|---|---|---|
-| 1/2 | 65.8 (109) | 15.5 (25) | 4.9 | 15.4 | 5.8 | 26.7 |
-| 1/4 | 5.88 (8.79) | 2.26 (2.69) | 4.8 | 14.0 | 4.4 | 22.5 |
-| 1/8 | 1.85 (2.76) | 1.34 (1.49) | 4.9 | 13.4 | 4.6 | 21.7 |
-| 1/16 | 1.24 (1.39) | 1.13 (1.19) | 4.7 | 12.8 | 7.7 | 31.9 |
+| 1/2 | 52.6 (84.1) | 12.7 (19.6) | 4.3 | 17.4 | 4.6 | 22.0 |
+| 1/4 | 5.25 (7.52) | 2.17 (2.51) | 4.2 | 11.3 | 4.2 | 19.9 |
+| 1/8 | 1.79 (2.51) | 1.33 (1.47) | 4.2 | 11.5 | 4.3 | 19.6 |
+| 1/16 | 1.23 (1.36) | 1.13 (1.19) | 4.0 | 11.3 | 4.0 | 18.9 |
 
 The branch and bound (``bench_ur5.py --parts proof --proof-import sampled --proof-budgets B --proof-order 1|2``),
 max_i W_i/k_i's bound (boxes): after 60 s CPU 281 (26623) at order 1, 446 (2047) at order 2 (570 with the split
