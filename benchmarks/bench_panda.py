@@ -26,9 +26,9 @@ SPEC the h = 1e-4 import, "narrow128" the same spec edited by hand to margins q 
     the UR5's 1 ms import, --whole 60 --threshold 1: diag proved in 24 s, chol 26 s, chol+order2 23 s (bound 0.63
     on the 64 start boxes)
     --per-box 128, h = 1e-4 (order 2, one batch of 128 boxes of half a slice's width, u over U + M̂(q)·Z; load 2.5-3.2):
-    21.2-22.0 ms CPU per box with the batched products (`quadratic.matmul`), pruned corners (`corners.quadratic_corners`)
-    and replays on supports (`supports.Sparse`), 73.1-79.5 ms before (two pairs of runs)
-    --whole 60 --modes chol+order2, h = 1e-4, the same change (load 2.5-3.0): 3008 boxes, bound 8.41 (est. 0.70),
+    20.6-22.0 ms CPU per box with the batched products (`quadratic.matmul`), pruned corners (`corners.quadratic_corners`)
+    and replays on supports (`supports.Sparse`), 73.1-79.5 ms before (three pairs of runs; the third 76.8)
+    --whole 60 --modes chol+order2, h = 1e-4, the same change (load 2.5-3.4): 3008 boxes, bound 8.41 (est. 0.70),
     against 960 boxes, bound 9.60 (est. 0.70) before
 
 ``--per-box N`` prints that figure instead of the table.

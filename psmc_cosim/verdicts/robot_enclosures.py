@@ -73,9 +73,9 @@ tube 4x less excess per box of 1/4 of the range at 4.6x the time; bound 446 vs 2
 the Cholesky solve (`solves.BASIS`), over the UR5's 64 slices at 1 ms: proved in 23 s of CPU (bound 0.63 on the start boxes)
 against 26 s at order 1; on the Panda's (0.1 ms) bound 7.6 after 357 s where order 1 stays far above (`bench_panda.py`).
 The Expansion (SCALES "expand") runs on the same order's forms. CPU per box at order 2 on the Panda's slices (d = 20), one
-batch of 128 boxes of half a slice's width: 21-22 ms with `quadratic.matmul`'s batched products, the pruned corners of
+batch of 128 boxes of half a slice's width: 21 ms (20.6-22.0) with `quadratic.matmul`'s batched products, the pruned corners of
 `corners.quadratic_corners` and the replays on `supports.Sparse` forms, 73-80 ms before (`bench_panda.py --per-box 128`,
-two pairs of runs, Dec 2026, load 2.5-3.2 on 2 cores)."""
+three pairs of runs, Dec 2026, load 2.5-3.2 on 2 cores)."""
 CHUNK = 64            # boxes per batch of the quadratic forms (their arrays of d² per entry)
 
 
