@@ -85,14 +85,14 @@ def corner_bounds(p, q, u_box, dx, prune=False):
 
 
 def quadratic_corners(p, q, v, prune=False):
-    """`corner_bounds` of `quadratic` forms at the corners v (V, m): each corner's form (`quadratic.at_corners`)
+    """`corner_bounds` of `quadratic` forms at the corners v (V, m): each corner's form (`at_corners`)
     bounded by its own hull (`Quadratic.hull`), ENTRIES of them at a time. With ``prune`` only where it can be the
     largest: with B = |c| + S + (a bound of A) + r ≥ sup |w_i| rounded up (cheap: no quadratic parts), the corners of
     each i whose B is below the lower bound L of the corner with the largest |c| − S − r are not the supremum, and
     get the upper bound B and the lower bound 0; so the largest upper end over the corners is at most the one over
     all hulls (smaller where a pruned hull's end was above B) and the largest lower end is the same (each pruned
     corner's lower end is below its B < L)."""
-    parts = quadratic.at_corners(p, q, v)
+    parts = at_corners(p, q, v)
     c, a, r, big = parts
     k, corners, n = c.shape
     d = q.d
@@ -114,6 +114,35 @@ def quadratic_corners(p, q, v, prune=False):
     return upper, lower, *centre
 
 
+def at_corners(p, q, v):
+    """The forms w = p + Q·v of a Quadratic vector p (K, n) and matrix Q (K, n, m) at the rows of the floats v (V, m),
+    all but their quadratic parts (`corner_forms`): (c, a, r, B), c, r and B (K, V, n), a (K, V, n, d), B ≥ Σ|q_w|.
+    Each float of c, a and q_w is a sum of m products and p's term, each rounded at most m + 1 times, so
+    r = p.r + Σ_j |v_j|·Q.r_j + γ_{m+1}·(T_p + Σ_j |v_j|·T_Qj) (T = |c| + S + A; `quadratic.gamma`), and
+    Σ|q_w| ≤ (A_p + Σ_j |v_j|·A_Qj)·(1 + γ_{m+1})."""
+    m, d = q.c.shape[-1], q.d
+    vt, mag = v.T, np.abs(v.T)
+    c = np.swapaxes(q.c @ vt, 1, 2) + p.c[:, None]
+    a = np.moveaxis(np.swapaxes(q.a, 2, 3) @ vt, 3, 1) + p.a[:, None]
+    spread = np.abs(p.c) + p.s + p.qs
+    r = p.r[:, None] + np.swapaxes(q.r @ mag, 1, 2)
+    r = r + quadratic.gamma(m + 1) * (spread[:, None] + np.swapaxes((np.abs(q.c) + q.s + q.qs) @ mag, 1, 2))
+    big = (p.qs[:, None] + np.swapaxes(q.qs @ mag, 1, 2)) * (1 + quadratic.gamma(m + 1))
+    return c, a, quadratic.inflate(r, d, m), quadratic.inflate(big, d, m)
+
+
+def corner_forms(p, q, v, parts, rows):
+    """The forms w = p + Q·v of `at_corners` (``parts`` its c, a, r) at the entries ``rows`` = (box, corner, i) index
+    arrays (N,), with their quadratic parts q_w = p.q + Σ_j v_j·Q.q_j: one Quadratic (N,)."""
+    box, corner, i = rows
+    k, n, m = q.c.shape
+    d = q.d
+    stacked = q.q.reshape(k * n, m, d * d)[box * n + i]
+    w = (v[corner][:, None, :] @ stacked)[:, 0].reshape(len(box), d, d) + p.q[box, i]
+    c, a, r = parts[:3]
+    return quadratic.Quadratic(c[box, corner, i], a[box, corner, i], r[box, corner, i], w)
+
+
 ENTRIES = 512
 """Corner forms per hull in `quadratic_corners` (their quadratic parts (ENTRIES, d, d) formed at once)."""
 
@@ -122,7 +151,7 @@ def _fill(upper, lower, p, q, v, parts, rows):
     """upper, lower (K, V, n) at ``rows`` (index arrays) from the hulls of those corners' forms."""
     for j in range(0, len(rows[0]), ENTRIES):
         part = tuple(x[j:j + ENTRIES] for x in rows)
-        h = quadratic.corner_forms(p, q, v, parts, part).hull()
+        h = corner_forms(p, q, v, parts, part).hull()
         upper[part] = np.maximum(np.abs(h.lo), np.abs(h.hi))
         lower[part] = np.maximum(np.maximum(h.lo, -h.hi), 0.0)
 

@@ -30,7 +30,7 @@ own terms a_e·ε_e + q_ee·ε_e² exactly (the range of a parabola over [−1, 
 Rounding as in `affine`: each operation adds 2u times the magnitudes of the products summed into
 its floats (at most 2u·T_x·T_y for a product) to r, and every r is multiplied by 1 + (d² + 24)·2u and
 increased by TINY (the roundings of computing r, sums of at most d² + 12 nonnegative terms). The sums of m terms
-(`matmul`, `at_corners`) are bounded term by term instead, in any order of summation (a matrix product's): a term
+(`matmul`, `corners.at_corners`) are bounded term by term instead, in any order of summation (a matrix product's): a term
 rounded at most k times (its product and the sums on its way to the result) is off by at most γ_k = k·u/(1 − k·u)
 of its magnitude (`gamma`), a zero term is exact (adding it is exact), so the rounding of an entry of c, a or q is
 at most Σ_j γ_{k_j}·|term_j|; their r are multiplied by 1 + (d² + 24 + m)·2u (m more roundings in r's sums).
@@ -382,32 +382,3 @@ def centre_radius(c, r, d):
     """t with the values at ε = 0 (every box's centre) of a form with centre c, remainder r and d symbols within
     c ± t: its remainder and the rounding of c, rounded up."""
     return inflate(r + 4 * U * np.abs(c), d)
-
-
-def at_corners(p, q, v):
-    """The forms w = p + Q·v of a Quadratic vector p (K, n) and matrix Q (K, n, m) at the rows of the floats v (V, m),
-    all but their quadratic parts (`corner_forms`): (c, a, r, B), c, r and B (K, V, n), a (K, V, n, d), B ≥ Σ|q_w|.
-    Each float of c, a and q_w is a sum of m products and p's term, rounded at most m + 1 times, so
-    r = p.r + Σ_j |v_j|·Q.r_j + 2(m + 1)·u·(T_p + Σ_j |v_j|·T_Qj) (T = |c| + S + A), and Σ|q_w| ≤ (A_p + Σ_j |v_j|·A_Qj)
-    times 1 + 2(m + 1)·u."""
-    m, d = q.c.shape[-1], q.d
-    vt, mag = v.T, np.abs(v.T)
-    c = np.swapaxes(q.c @ vt, 1, 2) + p.c[:, None]
-    a = np.moveaxis(np.swapaxes(q.a, 2, 3) @ vt, 3, 1) + p.a[:, None]
-    spread = np.abs(p.c) + p.s + p.qs
-    r = p.r[:, None] + np.swapaxes(q.r @ mag, 1, 2)
-    r = r + gamma(m + 1) * (spread[:, None] + np.swapaxes((np.abs(q.c) + q.s + q.qs) @ mag, 1, 2))
-    big = (p.qs[:, None] + np.swapaxes(q.qs @ mag, 1, 2)) * (1 + gamma(m + 1))
-    return c, a, inflate(r, d, m), inflate(big, d, m)
-
-
-def corner_forms(p, q, v, parts, rows):
-    """The forms w = p + Q·v of `at_corners` (``parts`` its c, a, r) at the entries ``rows`` = (box, corner, i) index
-    arrays (N,), with their quadratic parts q_w = p.q + Σ_j v_j·Q.q_j: one Quadratic (N,)."""
-    box, corner, i = rows
-    k, n, m = q.c.shape
-    d = q.d
-    stacked = q.q.reshape(k * n, m, d * d)[box * n + i]
-    w = (v[corner][:, None, :] @ stacked)[:, 0].reshape(len(box), d, d) + p.q[box, i]
-    c, a, r = parts[:3]
-    return Quadratic(c[box, corner, i], a[box, corner, i], r[box, corner, i], w)
