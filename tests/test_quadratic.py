@@ -106,6 +106,7 @@ def test_order_two_holds_w_on_arm3_and_narrows_it():
     span = enc.box.hi - enc.box.lo
     lo = enc.box.lo + rng.random((8, 9)) * 0.75 * span
     hi = lo + 0.25 * span
+    enc.order = 1                   # affine forms (the default is ORDER = 2)
     old = enc.reaching_terms(c2, D)[3](lo, hi)
     enc.order, enc._last = 2, None
     new = enc.reaching_terms(c2, D)[3](lo, hi)

@@ -316,9 +316,9 @@ def test_spec_data_from_limits_and_the_gain_rule():
     assert data["units"]["q"] == ["rad", "rad", "m"] and data["units"]["u"] == ["N.m", "N.m", "N"]
     limits_q, limits_qd = [[-2.5, 2.5], [-1.5, 1.8], [0.0, 0.25]], [[-2.0, 2.0], [-2.5, 2.5], [-0.5, 0.5]]
     # the operating set is the reference's tube: span ± 0.01, speed 2π·a/T ± 0.1 (the robot import's default
-    # margins, spec_writer.ROBOT_MARGINS), cut in 64 slices
+    # margins, spec_writer.ROBOT_MARGINS), cut in spec_writer.SLICES slices
     np.testing.assert_allclose(data["operating_range"]["q"], [[-0.31, 0.31], [-0.16, 0.46], [0.09, 0.16]], atol=1e-12)
-    assert data["operating_range"]["slices"] == 64
+    assert data["operating_range"]["slices"] == spec_writer.SLICES == 256
     speed = np.array([0.3, 0.3, 0.025]) * np.pi + 0.1
     np.testing.assert_allclose(data["operating_range"]["qd"], np.stack([-speed, speed], 1), atol=1e-12)
     assert data["actuator"] == {"u_min": [-80.0, -40.0, -100.0], "u_max": [80.0, 40.0, 100.0]}

@@ -220,7 +220,7 @@ def test_a_run_that_leaves_its_slices_names_the_slice_the_time_and_the_margin(tm
     found = {p.key: p for p in premises.verify(spec, generate.register(spec), {}, spec.sample_time, 1.0)}
     p = found["range_qd"]
     assert p.holds is False and p.at is not None and p.at < 0.1      # the slice's exit, before the box's
-    assert re.search(r"of slice \d+ of 64 \(t mod 2 s in \[", p.detail), p.detail
+    assert re.search(rf"of slice \d+ of {spec.slices} \(t mod 2 s in \[", p.detail) and spec.slices == 256, p.detail
     assert "widen --margin qd of psmc plant import (now 0.0005, absolute)" in p.detail
 
 

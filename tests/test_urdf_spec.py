@@ -18,6 +18,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from psmc_cosim.cli import main
+from psmc_cosim.design import spec_writer
 from psmc_cosim.plants import generate, spec
 from psmc_cosim.plants.load import load
 from psmc_cosim.plants.robot_dynamics import Robot
@@ -63,9 +64,10 @@ def test_import_writes_a_spec_the_reader_takes(arm3_spec, capsys):
     assert loaded.sample_time == 1e-3 and "sample_time" not in loaded.controller
     np.testing.assert_array_equal(loaded.actuator_limits, [[-80, 80], [-40, 40], [-100, 100]])
     # the operating set is the reference's tube: each sine's span (amplitude 0.3 rad, 0.3 rad and
-    # 0.025 m about the limits' centres 0, 0.15 and 0.125) ± 0.01, the default --margin q, cut in 64 slices
+    # 0.025 m about the limits' centres 0, 0.15 and 0.125) ± 0.01, the default --margin q (the fixture: no premise
+    # run, so no fit), cut in spec_writer.SLICES slices
     np.testing.assert_allclose(loaded.ranges["q"], [[-0.31, 0.31], [-0.16, 0.46], [0.09, 0.16]], rtol=0, atol=1e-12)
-    assert loaded.slices == 64
+    assert loaded.slices == spec_writer.SLICES == 256
     assert set(loaded.gains) == {"P", "D", "c1", "c2", "lambda", "k", "m_p", "p0"}
     # the same PlantSpec as every form, its dynamics the robot strategy: no sympy forms, no scalars,
     # and a digest over the spec and the one URDF it reads

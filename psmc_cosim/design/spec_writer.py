@@ -65,16 +65,21 @@ u is the start's hold, which slice 0 holds. The earlier defaults q = 0.05, qd = 
 several times thicker than what the loop visits. Measured again with these defaults and the proved pass
 (benchmarks/bench_margins.py): every premise held, slices included, on the three arms at both steps; the
 largest |q̇ − q̇_d| was 0.075 rad/s (the double pendulum at 1 ms: 1.33x below qd), and the u margin was at
-least 1.6 times max |u − u_ref| after the first slice (the double pendulum at 1 ms)."""
+least 1.6 times max |u − u_ref| after the first slice (the double pendulum at 1 ms). They are the start: unless
+``--margin`` is given, the import fits q and qd to a first run of each arm (`premise_margins.fit`)."""
 SLICES = 256
 """The time slices the import cuts its tube into (``[operating_range] slices``, `plants.slices`): the operating
 set is the union of their boxes, each the reference's hull over its slice widened by the margins, where the
 box hull of the whole window holds every combination of the joints' extremes that the loop never visits.
-Measured on the UR5 at h = 1 ms (1.2x link masses, margins q = 0.01 rad, qd = 0.05 rad/s, the nominal plant):
+256, not 64: with the fitted margins (`premise_margins.fit`: q about 0.001-0.003 rad) the reference's own motion
+over a slice is what widens it, and on the Panda at 1 ms (order-2 forms, the switching set; `python
+benchmarks/bench_panda.py --spec SPEC --slices '' --whole 150`, margins q 0.004, qd 0.03) the bound of max_i W_i/k_i
+after 150-220 s of CPU was 2.42 over 64 slices, 1.07 over 128 and 0.88 over 256 (1.00 with the switching set's
+term), its estimate 0.72-0.77. The earlier measurement at 64, before the fit: on the UR5 at h = 1 ms (1.2x link masses, margins q = 0.01 rad, qd = 0.05 rad/s, the nominal plant):
 over 64 slices of the 2 s period the proved reaching enclosure is within 5 % of its sampled estimate in 10 s,
 over the whole hull it stays 3-10x above k after 60 s. A slice is 31 ms, 1/64 of the period: its hull moves
-q_d by at most 2π·a/64 = 0.03 rad (a = 0.3 rad), the same order as the margins, so finer slices hardly thin
-them, and each slice is one more proof."""
+q_d by at most 2π·a/64 = 0.03 rad (a = 0.3 rad), the same order as those margins, so finer slices hardly thinned
+them then."""
 SWITCHING = True
 r"""Whether the import writes ``[operating_range] switching = true`` (`plants.slices`): u's set is each slice's
 smooth torque box plus $\hat M(q) Z$, $\lvert z_j \rvert \le h k_j$, the switching's step as the rule takes it

@@ -68,10 +68,12 @@ on 64 random boxes of 1/16 of the range per axis, went from 2.61 to 1.40 (1/8: 9
 curvature-aware sin/cos of `affine` to 1.33 (1/8: 2.67), at about 35 % more time per box (3.3 ms); the excess
 along q5 alone over its whole range from 203 to 22, then 5."""
 ORDER = 2
-"""The reaching products' forms: 1, `affine` (the default), or 2, `quadratic` (cross terms ε_e·ε_f kept: on the UR5's
+"""The reaching products' forms: 1, `affine`, or 2, `quadratic` (the default; cross terms ε_e·ε_f kept: on the UR5's
 tube 4x less excess per box of 1/4 of the range at 4.6x the time; bound 446 vs 281 after 60 s, 79 vs 204 after 300 s). With
 the Cholesky solve (`solves.BASIS`), over the UR5's 64 slices at 1 ms: proved in 23 s of CPU (bound 0.63 on the start boxes)
 against 26 s at order 1; on the Panda's (0.1 ms) bound 7.6 after 357 s where order 1 stays far above (`bench_panda.py`).
+The Panda at 1 ms over 256 slices with the fitted margins (`design.premise_margins.fit`), the switching set included: at
+order 2 proved, max_i W_i/k_i ≤ 0.80 in 82 s of CPU for the whole check (`psmc check --plant`, docs/measured/robots.md).
 The Expansion (SCALES "expand") runs on the same order's forms."""
 CHUNK = 64            # boxes per batch of the quadratic forms (their arrays of d² per entry stay in cache)
 
