@@ -4,6 +4,7 @@ body, and the enclosure of W_i on arm3 against dense samples computed by design.
 scaled chains; with robot_enclosures.SCALES = "expand" through the spec-level reaching check."""
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -201,3 +202,97 @@ def test_one_link_through_the_reaching_check(tmp_path, expand):
     assert bound.estimate >= true * 0.9            # the affine part's worst δ minus the remainder (7 % below here)
     for gain, status in ((true * 1.05, "proved"), (true * 0.85, "fails")):
         assert proved.reaching(enc, proved.Budget(5.0, 1), [c2], [gain], [D]).status == status
+
+
+# ---------------------------------------------------------------- the switching set (u over U + M̂(q)·Z)
+def _direct_sup(plant, estimate, states, alpha, u_box, c2, D, hk):
+    """max |w_i| (m, n) at the states (m, 2n) for the plant scaled by ``alpha`` over the vertices u = v + M̂·z of
+    U + M̂Z (v a corner of the u box, z_l = ±hk_l): d = M⁻¹(u − h) − M̂⁻¹(u − ĥ) evaluated directly from the chains'
+    float dynamics (design.tube_bounds), w = (c2 − M̂⁻¹(∂ĥ/∂q̇ + D))·d. A linear function of u on the polytope
+    U + M̂Z takes its largest magnitude at one of these vertices."""
+    n = plant.n
+    q, qd = states[:, :n].T, states[:, n:].T
+    mh, hh, dh = tube_bounds.model_terms(estimate, q, qd)
+    a = np.diag(c2) - np.linalg.solve(mh, dh + np.diag(D))
+    m, h = tube_bounds.mass_and_bias(tube_bounds.scaled(plant, alpha), q, qd)
+    best = np.zeros((len(states), n))
+    for v in itertools.product(*u_box):
+        for signs in itertools.product((-1.0, 1.0), repeat=n):
+            u = np.asarray(v) + mh @ (hk * np.asarray(signs))                       # (m, n)
+            d = np.linalg.solve(m, (u - h)[..., None])[..., 0] - np.linalg.solve(mh, (u - hh)[..., None])[..., 0]
+            best = np.maximum(best, np.abs(np.einsum("mij,mj->mi", a, d)))
+    return best
+
+
+def test_over_the_switching_set_the_enclosure_holds_direct_vertices_on_arm3(arm3, expand):
+    """arm3 with ±10 %, u over U + M̂(q)·Z (h·k = (3, 6, 2)): the expansion's enclosure of sup |w_i| holds the direct
+    vertex values (`_direct_sup`) at 16 states × (the α box's 8 corners, its centre and 4 inside), over the box and at
+    each state; at each state its lower end is at most their largest (it is a bound at the worst corner or at the
+    centre plant) and its upper end within 5 % of it (1.3 % measured). Without the switching's term the same point
+    enclosures fall below the direct values (71-91 % of them at the worst state per joint)."""
+    plant, estimate = arm3
+    q_box, qd_box = np.array([[0.1, 0.16], [0.2, 0.25], [0.1, 0.14]]), np.array([[-0.6, -0.5], [0.3, 0.4], [0.1, 0.2]])
+    u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
+    c2, D, hk = np.full(3, 25.0), np.array([10.0, 6.0, 20.0]), np.array([3.0, 6.0, 2.0])
+    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
+    enc.switching = hk
+    w = enc.reaching_terms(c2, D)[3]
+    rng = np.random.default_rng(5)
+    states = enc.box.lo + rng.random((16, 6)) * (enc.box.hi - enc.box.lo)
+    lo, hi = enc.scales
+    corners = np.array(list(itertools.product(*zip(lo, hi))))
+    alphas = np.vstack([corners, 0.5 * (lo + hi), lo + rng.random((4, 3)) * (hi - lo)])
+    members = np.stack([_direct_sup(plant, estimate, states, s, u_box, c2, D, hk) for s in alphas], axis=1)   # (16, 13, 3)
+    whole = w(enc.box.lo[None], enc.box.hi[None])
+    assert np.all(members.max(axis=(0, 1)) <= whole.hi[0])
+    at = w(states, states.copy())
+    top = members.max(axis=1)
+    assert np.all(top <= at.hi * (1 + 1e-12)) and np.all(at.hi <= top * 1.05)
+    assert np.all(at.lo <= members[:, :9].max(axis=1) * (1 + 1e-9))
+    enc.switching = None
+    assert np.all(np.any(w(states, states.copy()).hi < top, axis=0))
+
+
+TWO_LINK = """<?xml version="1.0"?>
+<robot name="double"><link name="base"/>
+  <link name="upper"><inertial><origin xyz="0.25 0 0"/><mass value="{m1}"/>
+    <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial></link>
+  <link name="lower"><inertial><origin xyz="0.2 0 0"/><mass value="{m2}"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.012" iyz="0" izz="0.012"/></inertial></link>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" velocity="3" effort="60"/></joint>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="lower"/><origin xyz="0.5 0 0"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="2" velocity="3" effort="30"/></joint>
+</robot>
+"""
+
+
+def test_expand_and_split_over_the_switching_set_hold_the_same_sampled_sup(tmp_path, monkeypatch):
+    """A double pendulum (the model 10 % heavier on the upper link, 8 % on the lower), ±10 %, u over U + M̂(q)·Z with
+    h·k = (300, 200) (the step's term about 2/3 of W here): both modes' proved W_i hold the direct vertex values
+    (`_direct_sup`) at 300 states × the α box's corners, and agree within a factor 2 (measured at 3 s CPU each: expand
+    1.32x and 1.61x split's, 1.28x and 1.47x at 6 s; without the switching set 1.03x and 1.04x: on two strongly coupled
+    bodies the expansion's bound on Σ_l|S_il|·h·k_l is the wider part: at q = (0.1, 0.5), q̇ = (0.1, −0.1) 5289 on the
+    elbow against 4118 at the worst of the α box's 9 corners and centre)."""
+    files = []
+    for name, masses in (("plant", (2.0, 1.2)), ("model", (2.2, 1.3))):
+        (tmp_path / f"{name}.urdf").write_text(TWO_LINK.format(m1=masses[0], m2=masses[1]), encoding="utf-8")
+        files.append(urdf.load(tmp_path / f"{name}.urdf"))
+    plant, estimate = files
+    q_box, qd_box = np.array([[-0.3, 0.3], [0.2, 0.8]]), np.array([[-0.3, 0.3], [-0.3, 0.3]])
+    u_box = np.array([[-2.0, 14.0], [-1.0, 6.0]])
+    c2, D, hk = np.full(2, 10.0), np.ones(2), np.array([300.0, 200.0])
+    rng = np.random.default_rng(1)
+    box_lo, box_hi = np.concatenate([q_box[:, 0], qd_box[:, 0]]), np.concatenate([q_box[:, 1], qd_box[:, 1]])
+    states = box_lo + rng.random((300, 4)) * (box_hi - box_lo)
+    sampled = np.max([_direct_sup(plant, estimate, states, s, u_box, c2, D, hk).max(axis=0)
+                      for s in itertools.product((0.9, 1.1), repeat=2)], axis=0)
+    bounds = {}
+    for mode in ("split", "expand"):
+        monkeypatch.setattr(renc, "SCALES", mode)
+        enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
+        enc.switching = hk
+        bounds[mode] = np.array([b.bound for b in robot_sets.reaching_bounds(enc, c2, D, 3.0, rtol=0.01)])
+        assert np.all(sampled <= bounds[mode])
+    ratio = bounds["expand"] / bounds["split"]
+    assert np.all(ratio <= 2.0) and np.all(ratio >= 0.5)

@@ -264,3 +264,46 @@ def test_sampled_reach_is_the_worst_vertex_of_z():
         Mh, G = np.linalg.inv(Bh[:, :, p]), B[:, :, p] - Bh[:, :, p]
         at = [np.abs(a[:, p] + G @ (v[:, p] + Mh @ (hk * np.array(s)))) for s in itertools.product((-1, 1), repeat=n)]
         np.testing.assert_allclose(np.abs(a[:, p] + G @ v[:, p]) + reach[:, p], np.max(at, axis=0), rtol=1e-12)
+
+
+def test_one_link_expansion_over_the_switching_set_holds_the_hand_worked_supremum(tmp_path, monkeypatch):
+    """The one link of the first test with SCALES = "expand" (α never a box coordinate, `robot_scales`): W over
+    U + M̂·Z is the hand-worked need(h·k), 1.15x the box's alone, so a bound without the switching's term
+    h·k·|A|·|M̂/(αM) − 1| (at α = 0.9: 0.389·h·k·|A| here) is below it. The expansion's bound holds it and is within 1 %
+    plus the box part's remainder ρ²/(1 − ρ)·|A|·9/M; it exceeds the bound without the term by at least the term at
+    the centre plant, h·k·|A|·(M̂/M − 1). The spec-level check proves 1.02·k* (k* the fixed point of the first test) and
+    fails at 0.9x the box's need: the expansion's lower estimate is W less its remainders' bounds (at h·k = 1.05:
+    100.1 against W = 107.8), so k halfway between the box's need and k* (W − 2.5 %) is "not proved" here, not "fails"."""
+    monkeypatch.setattr(robot_enclosures, "SCALES", "expand")
+    m_hat = 2.5
+    plant, estimate = _one_link(tmp_path, m_hat)
+    q_box, qd_box, u_box = np.array([[-0.5, 0.3]]), np.array([[-1.0, 1.0]]), np.array([[-4.0, 9.0]])
+    c2, D, h, k = 20.0, 3.0, 1e-3, 4000.0
+    M = IYY + MASS * L ** 2
+    Mh = M * m_hat / MASS
+    A = c2 - D / Mh
+    K = G * L * (MASS / M - m_hat / Mh)
+
+    def need(hk):
+        return max(abs(A * ((1 / (a * M) - 1 / Mh) * u + K * c)) + hk * abs(A) * abs(Mh / (a * M) - 1)
+                   for a in (0.9, 1.1) for u in u_box[0] for c in (np.cos(0.5), 1.0))
+    true, box_only = need(h * k), need(0.0)
+    slack = abs(A) * 9.0 / M * 0.1 ** 2 / 0.9
+    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
+    assert enc.expansion is not None and not enc.box.scales
+    (without,) = robot_sets.reaching_bounds(enc, [c2], [D], budget=3.0, rtol=1e-4)
+    assert true > 1.15 * box_only and without.bound < true        # the term is needed
+    enc.switching = np.array([h * k])
+    (bound,) = robot_sets.reaching_bounds(enc, [c2], [D], budget=3.0, rtol=1e-4)
+    assert true * (1 - 1e-12) <= bound.bound <= true * 1.01 + 2 * slack
+    assert bound.bound - without.bound >= h * k * abs(A) * (Mh / M - 1) * (1 - 1e-9)
+    assert bound.estimate <= true * (1 + 1e-9)
+    h = 0.01
+    c = need(1.0) - box_only
+    star = box_only / (1 - h * c)
+    enc.spec = SimpleNamespace(coordinates=("swing",), path=None, switching=True)
+    for k_check, status in ((1.02 * star, "proved"), (0.9 * box_only, "fails")):
+        assert (need(h * k_check) < k_check) == (status == "proved")
+        check = proved.reaching(enc, proved.Budget(5.0, 1), [c2], [k_check], [D], step=h)
+        assert check.status == status, check.detail
+        assert "U + M̂(q)·Z" in check.detail

@@ -321,9 +321,7 @@ class RobotEnclosures:
         Asked for at the centres of the boxes it enclosed last (the branch and bound's lower estimates at
         its new boxes), w answers with the enclosures at their centres that the same forms give
         (`sup_over_u`'s ``at_centres``: rigorous, wider by the boxes' remainders) instead of a second pass."""
-        if self.expansion is not None:
-            if self.switching is not None:
-                raise NotImplementedError("the switching set's term is on the split scale factors only (SCALES = 'split')")
+        if self.expansion is not None:          # every plant by expansion, the switching set's term too (`robot_scales`)
             return self.expansion.reaching_terms(c2, D)
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
         self._last = None           # its enclosures are of these gains and this switching set

@@ -50,13 +50,15 @@ split scale factors' 1.5-3.0x; it costs 7.3 ms a box against 3.7 ms.
 """
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
 from .. import intervals as iv
 from ..errors import PsmcError
 from ..robots import recordings
 from ..robots.tape import replay
-from . import affine, quadratic
+from . import affine, quadratic, scales_switching
 from .corners import corner_bounds, vertices
 from .robot_box import RobotBox, as_form, u_groups
 
@@ -128,7 +130,7 @@ class Expansion:
         return quadratic if self.enc.order == 2 else affine
 
     def _replays(self, lo, hi, c2, D):
-        """(A, M_b list, f_b list, symbols' count) as forms (`forms`) of the pinned boxes (K boxes)."""
+        """(A, M̂, M_b list, f_b list, symbols' count) as forms (`forms`) of the pinned boxes (K boxes)."""
         enc, n, fm = self.enc, self.enc.n, self.forms
         plo, phi = enc.pin(lo, hi)
         where = affine.symbols(plo, phi)
@@ -142,26 +144,28 @@ class Expansion:
         out = replay(recordings.body_contributions(enc.plant), recordings.inputs(q=x[:n], qd=x[n:]), fm.AFFINE_OPS, names)
         mb = [fm.stack([as_form(out[f"out->A{b}[{a}]"], k, d, fm) for a in range(n * n)], (n, n)) for b in range(n)]
         fb = [fm.stack([as_form(out[f"out->f{b}[{i}]"], k, d, fm) for i in range(n)], (n,)) for b in range(n)]
-        return amat, mb, fb, d
+        return amat, mh, mb, fb, d
 
     def parts(self, lo, hi, c2, D, u_c):
         """{name: forms of the boxes}: "p" (K, n·(1 + m)) and "Q" (K, n·(1 + m), n) those of w₀ and of the m
         scaled bodies' g_b (w₀ = p[:, :n] + Q[:, :n]·(u − u_c), g_b the next n each: Q's blocks are the F_b),
         "aq" (K, n) of a_iᵀM_c⁻¹a_i, "tq" (K, m) of t_bᵀM_c⁻¹t_b, "Y" (K, n, n) of M_c⁻¹, "t" (K, m, n) of the
-        t_b, "P" (K, m, n, n) of the P_b = M_b·M_c⁻¹; "d" the symbols' count. The forms are `forms`' (second
-        order where ORDER is 2)."""
+        t_b, "P" (K, m, n, n) of the P_b = M_b·M_c⁻¹; "d" the symbols' count; with the switching set (``enc.switching``)
+        also "S" (K, n, n), the centre plant's S = A·M_c⁻¹ΔM_c, and `scales_switching.forms`' "PM", "G" and "H". The forms
+        are `forms`' (second order where ORDER is 2)."""
         n, k, fm = self.enc.n, lo.shape[0], self.forms
-        p0, q0 = self.centre.products(lo, hi, c2, D, u_c, order=self.enc.order)
-        amat, mb, fb, d = self._replays(lo, hi, c2, D)
+        switching = self.enc.switching is not None
+        p0, q0, *s0 = self.centre.products(lo, hi, c2, D, u_c, order=self.enc.order, switching=switching)
+        amat, mh, mb, fb, d = self._replays(lo, hi, c2, D)
         mc = fc = None
         for b in range(n):
             s = self.alpha[b]
             m_b, f_b = (mb[b], fb[b]) if s == 1.0 else (mb[b].scale(s), fb[b].scale(s))
             mc, fc = (m_b, f_b) if mc is None else (mc + m_b, fc + f_b)
         eye = fm.constant(np.eye(n), k, d)
-        rhs = fm.columns([(fc + np.broadcast_to(u_c, (k, n)))[:, :, None], fm.transpose(amat), eye])
+        rhs = fm.columns([(fc + np.broadcast_to(u_c, (k, n)))[:, :, None], fm.transpose(amat), eye] + [mh] * switching)
         sol = fm.solve(mc, rhs)
-        y0, bt, inv = sol[:, :, 0], fm.transpose(sol[:, :, 1:n + 1]), sol[:, :, n + 1:]    # bt = A·M_c⁻¹
+        y0, bt, inv = sol[:, :, 0], fm.transpose(sol[:, :, 1:n + 1]), sol[:, :, n + 1:2 * n + 1]    # bt = A·M_c⁻¹
         ps, qs, tq, ts, pm = [p0], [q0], [], [], []
         for b in self.bodies:
             t = fm.matvec(mb[b], y0) - fb[b]
@@ -171,23 +175,40 @@ class Expansion:
             tq.append(_dot(t, fm.matvec(inv, t)))
             ts.append(t)
         aq = _rowsum(amat * bt)                      # (A·M_c⁻¹·Aᵀ)_ii = Σ_j A_ij·(A M_c⁻¹)_ij
-        return {"p": _cat(ps), "Q": _cat(qs), "aq": aq, "tq": _cat([x[:, None] for x in tq]), "Y": inv, "d": d,
-                "t": _cat([x[:, None] for x in ts]), "P": _cat([x[:, None] for x in pm])}
+        out = {"p": _cat(ps), "Q": _cat(qs), "aq": aq, "tq": _cat([x[:, None] for x in tq]), "Y": inv, "d": d,
+               "t": _cat([x[:, None] for x in ts]), "P": _cat([x[:, None] for x in pm])}
+        if switching:                                # M_c⁻¹M̂: the solve's last n columns
+            out.update(scales_switching.forms(fm, mh, sol[:, :, 2 * n + 1:], mb, self.bodies, bt), S=s0[0])
+        return out
 
     def enclose(self, lo, hi, c2, D, u_c, u=None):
         """(Interval (K, n) holding g_i(x) = sup over the u box ``u`` ((n, 2); None: the box's) and every plant of
         |w_i| for the x of each box, the same at each box's centre: the same forms at ε = 0, without their spread
-        over the box)."""
+        over the box). With the switching set (``enc.switching`` = h·k) u is over that box + M̂(q)·Z: plus the term
+        of `scales_switching.switched`."""
         u = self.enc.box.u if u is None else u
         got = self.parts(lo, hi, c2, D, u_c)
+        v_box = u - u_c[:, None]
         with affine.quiet():
-            bounds = corner_bounds(got["p"], got["Q"], u - u_c[:, None], got["d"])
-            return tuple(self._combine(bounds[2 * j:2 * j + 2], got, u - u_c[:, None], centred) for j, centred in enumerate((False, True)))
+            bounds = corner_bounds(got["p"], got["Q"], v_box, got["d"])
+            rests = [self.remainder(got, v_box, centred) for centred in (False, True)]
+            out = tuple(self._combine(bounds[2 * j:2 * j + 2], rests[j]) for j in range(2))
+            if self.enc.switching is None:
+                return out
+            return scales_switching.switched(self, out, bounds, got, v_box, rests, TOOLS, SECOND)
 
-    def _combine(self, bounds, got, v_box, centred):
-        """Interval (K, n) of g_i over the boxes (or at their centres, ``centred``) from the corners' upper and lower
-        bounds of |w₀,i| and |g_b,i| (`corners.corner_bounds`, (K, V, n·(1 + m)) each) and the forms of `parts`
-        (module docstring), rounded outward."""
+    def remainder(self, got, v_box, centred):
+        """(K, n) ≥ |a_iᵀR| over the boxes (or at their centres) and every plant of the set: `remainder_bound` and, with
+        SECOND, the second order's bound (`second`) (module docstring)."""
+        r, rho = self.radius[self.bodies], self.rho
+        rest = remainder_bound(_upper(got["aq"], centred), _upper(got["tq"], centred), _hull(got["Y"], centred), v_box,
+                               r, rho * rho if SECOND else rho, self.kappa * (rho if SECOND else 1.0))
+        return rest + self.second(got, v_box, centred) if SECOND else rest
+
+    def _combine(self, bounds, rest):
+        """Interval (K, n) of g_i over the boxes (or at their centres) from the corners' upper and lower bounds of
+        |w₀,i| and |g_b,i| (`corners.corner_bounds`, (K, V, n·(1 + m)) each) and the bound ``rest`` (K, n) on the
+        remainder (`remainder`), rounded outward."""
         upper, lower = bounds
         k, v = upper.shape[:2]
         n = self.enc.n
@@ -196,11 +217,6 @@ class Expansion:
         slack = 1 + (len(r) + 8) * 2 * U
         hi_aff = (upper[:, :, 0] + np.einsum("kvbi,b->kvi", upper[:, :, 1:], r)) * slack
         lo_aff = (lower[:, :, 0] + np.einsum("kvbi,b->kvi", lower[:, :, 1:], inner)) / slack
-        rho = self.rho
-        rest = remainder_bound(_upper(got["aq"], centred), _upper(got["tq"], centred), _hull(got["Y"], centred), v_box,
-                               r, rho * rho if SECOND else rho, self.kappa * (rho if SECOND else 1.0))
-        if SECOND:
-            rest = rest + self.second(got, v_box, centred)
         top = iv.arith.up(hi_aff.max(axis=1) + rest)
         bottom = np.maximum(iv.arith.down(lo_aff.max(axis=1) - rest), 0.0)
         bad = ~np.isfinite(top)
@@ -341,3 +357,7 @@ def _rowsum(x):
     for j in range(1, x.c.shape[-1]):
         total = total + x[:, :, j]
     return total
+
+
+TOOLS = SimpleNamespace(hull=_hull, upper=_upper, pair=_pair, remainder=remainder_bound)
+"""The forms' bounds `scales_switching` takes from this module (passed in: it is imported here)."""

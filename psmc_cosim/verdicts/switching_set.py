@@ -54,10 +54,11 @@ def widen(box_w, centre_w, s, hk, dx):
     with affine.quiet():
         over_box = weighted_sums(s.hull(), hk)
         at_centre = weighted_sums(at_centres(s, dx), hk)
-    return _plus(box_w, over_box), _plus(centre_w, at_centre)
+    return plus(box_w, over_box), plus(centre_w, at_centre)
 
 
-def _plus(a, b):
+def plus(a, b):
+    """a + b of nonnegative bounds (Intervals), rounded outward and kept >= 0; NaN upper ends unbounded."""
     lo = np.maximum(iv.arith.down(a.lo + b.lo), 0.0)
     hi = iv.arith.up(a.hi + b.hi)
     return iv.Interval(lo, np.where(np.isnan(hi), np.inf, hi))
