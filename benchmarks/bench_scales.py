@@ -1,7 +1,7 @@
 """The plants' scale factors split by the branch and bound vs expanded (`verdicts.robot_scales`), on the UR5's tube.
 
     PYTHONPATH=$PWD python benchmarks/bench_scales.py [--spec ur5_h0.001.toml] [--slices 16,40] [--budgets 10,30]
-        [--whole 60]
+        [--whole 60] [--modes split,expand,nominal] [--switching]
 
 The spec is the default import of example-robot-data's UR5 at h = 1 ms with the model's masses 1.2x (``bench_ur5.py``'s
 import; made in a temporary folder unless ``--spec`` names one), its stated uncertainty ±10 % on every body. For each
@@ -10,6 +10,8 @@ spec's own u margin), and each budget (CPU s shared by the 6 joints, `robot_sets
 proved bound and the witnessed estimate of W_i over k_i (the spec's k) for: ``split`` (α coordinates of the box,
 `robot_enclosures.SCALES = "split"`), ``expand`` (`robot_scales`) and ``nominal`` (the nominal plant alone: the floor
 either can reach). ``--whole S``: the same over the spec's whole operating range (`proved_reaching`'s box) with S s.
+``--switching``: u over the u box + M̂(q)·Z, |z_j| <= h·k_j with the spec's h and k (`verdicts.switching_set`; its
+figures on arm3 are in `verdicts.robot_scales`' docstring).
 
 Measured (Dec 2026, this 2-core machine, `python benchmarks/bench_scales.py --spec /tmp/robodocs/ur5_h0.001.toml`):
 | slice | budget s | mode | bound/k per joint | estimate/k per joint |
@@ -91,14 +93,17 @@ def slice_boxes(path, spec, j):
     return out
 
 
-def run(spec, boxes, mode, budget):
-    """(bound/k, estimate/k, CPU s) of W over the boxes with the scale factors' ``mode``."""
+def run(spec, boxes, mode, budget, switching=False):
+    """(bound/k, estimate/k, CPU s) of W over the boxes with the scale factors' ``mode``; with ``switching`` u over the
+    u box + M̂(q)·Z, |z_j| <= h·k_j (h the spec's sample time, k its gains: `verdicts.switching_set`)."""
     robot, gains = spec.dynamics, spec.gains
     c2, D, k = (np.asarray(gains[key], float) for key in ("c2", "D", "k"))
     renc.SCALES = "expand" if mode == "expand" else "split"
     unc = NOMINAL if mode == "nominal" else stated_uncertainty(spec)
     start = time.process_time()
     enc = robot_sets.from_models(robot.robot, robot.robot_model, boxes["q"], boxes["qd"], boxes["u"], unc, spec)
+    if switching:
+        enc.switching = float(spec.sample_time) * k
     bounds = robot_sets.reaching_bounds(enc, c2, D, budget)
     seconds = time.process_time() - start
     return np.array([b.bound for b in bounds]) / k, np.array([b.estimate for b in bounds]) / k, seconds
@@ -120,6 +125,7 @@ def main(argv=None):
     parser.add_argument("--budgets", default="10,30")
     parser.add_argument("--whole", type=float, default=60.0, help="budget of the whole range (0: skip)")
     parser.add_argument("--modes", default="split,expand,nominal")
+    parser.add_argument("--switching", action="store_true", help="u over the u box + M̂(q)·Z (h·k of the spec)")
     args = parser.parse_args(argv)
     path = args.spec
     if path is None:
@@ -133,11 +139,11 @@ def main(argv=None):
         boxes = slice_boxes(path, spec, j)
         for budget in (float(x) for x in args.budgets.split(",")):
             for mode in modes:
-                print(row(f"{j}/{SLICES}", budget, mode, run(spec, boxes, mode, budget)), flush=True)
+                print(row(f"{j}/{SLICES}", budget, mode, run(spec, boxes, mode, budget, args.switching)), flush=True)
     if args.whole > 0:
         boxes = {key: np.asarray(spec.ranges[key], float) for key in ("q", "qd", "u")}
         for mode in modes:
-            print(row("whole", args.whole, mode, run(spec, boxes, mode, args.whole)), flush=True)
+            print(row("whole", args.whole, mode, run(spec, boxes, mode, args.whole, args.switching)), flush=True)
 
 
 if __name__ == "__main__":

@@ -59,7 +59,8 @@ after 126 000 boxes; split, it is proved (0.998 < 1) in 16 s. On arm3's tube the
 was 1.08 split, 1.20 unsplit."""
 SCALES = "split"
 """The plants' scale factors α: "split" (box coordinates or symbols: `from_models`' ``split``) or "expand" (never box
-coordinates; W_i by `robot_scales.Expansion`, whose docstring states the measurement)."""
+coordinates; W_i by `robot_scales.Expansion`, whose docstring states the measurement; with the switching set its term by
+`scales_switching`)."""
 ONE_PROGRAM = True
 """Whether the model's torque error and ΔM are one replay of the difference of the chains' parameters
 (`robot_mismatch`; needs the same kinematics) rather than the difference of the two chains' enclosures. On

@@ -47,6 +47,18 @@ remainder is large (on arm3 the point enclosures 2.1x the sampled W, against 1.0
 Measured by `benchmarks/bench_scales.py` (its docstring holds the table): on two slices of the UR5's tube
 (h = 1 ms, model masses 1.2x, ±10 %), after 30 s CPU the expansion's bound is 1.1-1.8x the best estimate, the
 split scale factors' 1.5-3.0x; it costs 7.3 ms a box against 3.7 ms.
+
+With the switching set (``[operating_range] switching``, ``enc.switching`` = h·k) u is over the u box + M̂(q)·Z, and
+W_i gains Σ_l |S_il(α)|·h·k_l, S(α) = A·M(α)⁻¹·ΔM(α): `scales_switching` expands S about the same centre, as the u part
+of w above at v = M̂·z (`Expansion.enclose`; lower ends at the centre plant and at one plant per row). Measured on
+arm3's default import at h = 1 ms (link3's model mass 1.08 for 0.9, ±10 %; made by ``psmc plant import
+tests/robots/arm3.urdf --out arm3_h0.001.toml --model-set link3.mass=1.08 --step 1e-3``), with
+``python benchmarks/bench_scales.py --spec arm3_h0.001.toml --slices 16,40 --budgets 10 --whole 0 --modes split,expand
+--switching``, bound/k per joint after 10 s CPU: slice 16/64 expand 0.661 0.652 0.460, split 0.665 0.655 0.459; slice 40/64
+expand 0.744 0.704 0.598, split 0.749 0.709 0.595 (without ``--switching``: 0.619 0.606 0.411 and 0.623 0.610 0.409;
+0.695 0.655 0.556 and 0.700 0.660 0.553), so the two modes agree within 0.7 % with the term as without it. Where the
+term dominates W and two bodies' M_b·M_c⁻¹ nearly cancel, the expansion's bound of S is the looser: on the double
+pendulum of tests/test_robot_scales.py (h·k = (300, 200)) expand's bound was 1.32x and 1.61x split's after 3 s each.
 """
 from __future__ import annotations
 
