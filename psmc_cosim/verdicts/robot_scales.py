@@ -55,10 +55,12 @@ arm3's default import at h = 1 ms (link3's model mass 1.08 for 0.9, ±10 %; made
 tests/robots/arm3.urdf --out arm3_h0.001.toml --model-set link3.mass=1.08 --step 1e-3``), with
 ``python benchmarks/bench_scales.py --spec arm3_h0.001.toml --slices 16,40 --budgets 10 --whole 0 --modes split,expand
 --switching``, bound/k per joint after 10 s CPU: slice 16/64 expand 0.661 0.652 0.460, split 0.665 0.655 0.459; slice 40/64
-expand 0.744 0.704 0.598, split 0.749 0.709 0.595 (without ``--switching``: 0.619 0.606 0.411 and 0.623 0.610 0.409;
-0.695 0.655 0.556 and 0.700 0.660 0.553), so the two modes agree within 0.7 % with the term as without it. Where the
-term dominates W and two bodies' M_b·M_c⁻¹ nearly cancel, the expansion's bound of S is the looser: on the double
-pendulum of tests/test_robot_scales.py (h·k = (300, 200)) expand's bound was 1.32x and 1.61x split's after 3 s each.
+expand 0.744 0.704 0.598, split 0.749 0.709 0.595 (without ``--switching``, expand then split: 0.619 0.606
+0.411, 0.623 0.610 0.409; 0.695 0.655 0.556, 0.700 0.660 0.553), so the two modes agree within 0.7 % with the term as without it. Over all
+64 slices, ``psmc check --plant arm3_h0.001.toml --no-run --budget 20`` (SCALES set before ``cli.main``) proved reaching
+over U + M̂(q)·Z with sup max_i W_i/k_i ≤ 0.871 expanded, 0.952 split. Where the term is most of W the expansion is
+the looser: on the double pendulum of tests/test_robot_scales.py (h·k = (300, 200)) its bound was 1.32x and 1.61x
+split's after 3 s each, its bound of Σ_l |S_il|·h·k_l at one state 28 % above the largest at the α box's corners.
 """
 from __future__ import annotations
 
