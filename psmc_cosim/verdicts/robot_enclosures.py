@@ -59,7 +59,8 @@ after 126 000 boxes; split, it is proved (0.998 < 1) in 16 s. On arm3's tube the
 was 1.08 split, 1.20 unsplit."""
 SCALES = "split"
 """The plants' scale factors α: "split" (box coordinates or symbols: `from_models`' ``split``) or "expand" (never box
-coordinates; W_i by `robot_scales.Expansion`, whose docstring states the measurement)."""
+coordinates; W_i by `robot_scales.Expansion`, whose docstring states the measurement; with the switching set its term by
+`scales_switching`)."""
 ONE_PROGRAM = True
 """Whether the model's torque error and ΔM are one replay of the difference of the chains' parameters
 (`robot_mismatch`; needs the same kinematics) rather than the difference of the two chains' enclosures. On
@@ -323,9 +324,7 @@ class RobotEnclosures:
         Asked for at the centres of the boxes it enclosed last (the branch and bound's lower estimates at
         its new boxes), w answers with the enclosures at their centres that the same forms give
         (`sup_over_u`'s ``at_centres``: rigorous, wider by the boxes' remainders) instead of a second pass."""
-        if self.expansion is not None:
-            if self.switching is not None:
-                raise NotImplementedError("the switching set's term is on the split scale factors only (SCALES = 'split')")
+        if self.expansion is not None:          # every plant by expansion, the switching set's term too (`robot_scales`)
             return self.expansion.reaching_terms(c2, D)
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
         self._last = None           # its enclosures are of these gains and this switching set
