@@ -25,7 +25,11 @@ three arms), several times what one arm's loop visits (the Panda at 1 ms: q 0.01
 and the proofs' enclosures grow with the slices' widths. So a first run with the sampled gains measures, per joint
 and side of q and q̇, the deviation from the reference's slice hull (the side's margin plus `slice_premises.beyond`'s
 signed amount), and each side's margin becomes WIDEN times it, at least FIT_FLOORS, never more than before (`fit`).
-Measured on the Panda at 1 ms, 256 slices, order-2 forms: the proved bound of max_i W_i/k_i ... (`bench_panda.py`).
+Measured on the Panda at 1 ms (link masses 1.2x in the model, ±10 %; order-2 forms; `python benchmarks/bench_panda.py
+--spec SPEC --slices '' --whole 150`): the bound of max_i W_i/k_i after 150-200 s of CPU was 11.9 with the default
+margins over 64 slices (estimate 0.72), 2.42 with q 0.004, qd 0.03 over 64 and 0.88 over 256. The fit gave q
+0.001-0.0034 rad and qd 0.01-0.061 rad/s, its premise held with no widening, and ``psmc check --plant`` proved
+every condition (max_i W_i/k_i ≤ 0.80, the switching set included).
 
 The import then re-derives the tube's gains on the widened set (the rule's need is taken over the set: a wider
 box raises W and so k) and runs again, at most ROUNDS widenings (`settle`). `Outcome.lines` is what the spec's
