@@ -75,7 +75,8 @@ box hull of the whole window holds every combination of the joints' extremes tha
 over a slice is what widens it, and on the Panda at 1 ms (order-2 forms, the switching set; `python
 benchmarks/bench_panda.py --spec SPEC --slices '' --whole 150`, margins q 0.004, qd 0.03) the bound of max_i W_i/k_i
 after 150-220 s of CPU was 2.42 over 64 slices, 1.07 over 128 and 0.88 over 256 (1.00 with the switching set's
-term), its estimate 0.72-0.77. The earlier measurement at 64, before the fit: on the UR5 at h = 1 ms (1.2x link masses, margins q = 0.01 rad, qd = 0.05 rad/s, the nominal plant):
+term), its estimate 0.72-0.77. The earlier measurement at 64, before the fit: on the UR5 at h = 1 ms (1.2x link
+masses, margins q = 0.01 rad, qd = 0.05 rad/s, the nominal plant):
 over 64 slices of the 2 s period the proved reaching enclosure is within 5 % of its sampled estimate in 10 s,
 over the whole hull it stays 3-10x above k after 60 s. A slice is 31 ms, 1/64 of the period: its hull moves
 q_d by at most 2π·a/64 = 0.03 rad (a = 0.3 rad), the same order as those margins, so finer slices hardly thinned
