@@ -59,7 +59,8 @@ after 126 000 boxes; split, it is proved (0.998 < 1) in 16 s. On arm3's tube the
 was 1.08 split, 1.20 unsplit."""
 SCALES = "split"
 """The plants' scale factors α: "split" (box coordinates or symbols: `from_models`' ``split``) or "expand" (never box
-coordinates; W_i by `robot_scales.Expansion`, whose docstring states the measurement)."""
+coordinates; W_i by `robot_scales.Expansion`, whose docstring states the measurement; with the switching set its term by
+`scales_switching`)."""
 ONE_PROGRAM = True
 """Whether the model's torque error and ΔM are one replay of the difference of the chains' parameters
 (`robot_mismatch`; needs the same kinematics) rather than the difference of the two chains' enclosures. On
@@ -72,10 +73,12 @@ ORDER = 2
 tube 4x less excess per box of 1/4 of the range at 4.6x the time; bound 446 vs 281 after 60 s, 79 vs 204 after 300 s). With
 the Cholesky solve (`solves.BASIS`), over the UR5's 64 slices at 1 ms: proved in 23 s of CPU (bound 0.63 on the start boxes)
 against 26 s at order 1; on the Panda's (0.1 ms) bound 7.6 after 357 s where order 1 stays far above (`bench_panda.py`).
+The Panda at 1 ms over 256 slices with the fitted margins (`design.premise_margins.fit`), the switching set included: at
+order 2 proved, max_i W_i/k_i ≤ 0.80 in 82 s of CPU for the whole check (`psmc check --plant`, docs/measured/robots.md).
 The Expansion (SCALES "expand") runs on the same order's forms. CPU per box at order 2 on the Panda's slices (d = 20), one
-batch of 128 boxes of half a slice's width: 21 ms (20.6-22.0) with `quadratic.matmul`'s batched products, the pruned corners of
-`corners.quadratic_corners` and the replays on `supports.Sparse` forms, 73-80 ms before (`bench_panda.py --per-box 128`,
-three pairs of runs, Dec 2026, load 2.5-3.2 on 2 cores)."""
+batch of 128 boxes of half a slice's width: 21 ms (20.6-22.0) with `quadratic.matmul`'s batched products, the pruned
+corners of `corners.quadratic_corners` and the replays on `supports.Sparse` forms, 73-80 ms before (`bench_panda.py
+--per-box 128` on the h = 1e-4 import, three pairs of runs, Dec 2026, load 2.5-3.2 on 2 cores)."""
 CHUNK = 64            # boxes per batch of the quadratic forms (their arrays of d² per entry)
 
 
@@ -324,9 +327,7 @@ class RobotEnclosures:
         Asked for at the centres of the boxes it enclosed last (the branch and bound's lower estimates at
         its new boxes), w answers with the enclosures at their centres that the same forms give
         (`sup_over_u`'s ``at_centres``: rigorous, wider by the boxes' remainders) instead of a second pass."""
-        if self.expansion is not None:
-            if self.switching is not None:
-                raise NotImplementedError("the switching set's term is on the split scale factors only (SCALES = 'split')")
+        if self.expansion is not None:          # every plant by expansion, the switching set's term too (`robot_scales`)
             return self.expansion.reaching_terms(c2, D)
         c2, D = (np.broadcast_to(np.asarray(v, float), (self.n,)) for v in (c2, D))
         self._last = None           # its enclosures are of these gains and this switching set
