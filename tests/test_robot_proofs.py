@@ -314,30 +314,32 @@ def test_the_one_program_error_holds_w_and_is_narrower_than_the_difference_of_th
     of the range per axis), computed by design.tube_bounds' float code, lie in the enclosure whose model
     error is one replay (`robot_mismatch`), and that enclosure's upper ends are below those of the
     difference of the two chains' enclosures (ONE_PROGRAM False) on every box, by at least 20 % of the
-    excess over the members' largest value on the widest."""
+    excess over the members' largest value on the widest with the affine forms (order 1; with the quadratic ones,
+    the default, both are tighter and the one replay is no wider)."""
     plant, estimate = arm3
     q_box, qd_box = np.array([[-0.3, 0.3], [-0.2, 0.4], [0.05, 0.2]]), np.array([[-1.0, 1.0]] * 3)
     u_box = np.array([[-10.0, 10.0], [-5.0, 25.0], [-3.0, 7.0]])
     c2, D = np.full(3, 25.0), np.array([10.0, 6.0, 20.0])
-    enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
-    assert enc.mismatch
-    w = enc.reaching_terms(c2, D)[3]
     rng = np.random.default_rng(4)
-    span = enc.box.hi - enc.box.lo
-    lo = enc.box.lo + rng.random((12, 9)) * 0.875 * span
-    hi = lo + 0.125 * span
-    new = w(lo, hi)
-    enc.mismatch, enc._last = False, None
-    old = enc.reaching_terms(c2, D)[3](lo, hi)
-    for b in range(len(lo)):
-        corners = np.array(np.meshgrid(*[[0.0, 1.0]] * 9)).reshape(9, -1).T[::37]
-        points = lo[b] + np.vstack([corners, rng.random((6, 9))]) * (hi[b] - lo[b])
-        members = np.array([tube_bounds.reaching_need(estimate, [tube_bounds.scaled(plant, x[6:])], x[:3, None],
-                                                      x[3:6, None], u_box, c2, D) for x in points])
-        assert np.all(new.lo[b] <= members.min(axis=0) * (1 + 1e-9)) and np.all(members.max(axis=0) <= new.hi[b] * (1 + 1e-9))
-        assert np.all(new.hi[b] <= old.hi[b] * (1 + 1e-12))
-    excess_new, excess_old = (new.hi - new.lo).max(), (old.hi - old.lo).max()
-    assert excess_new < 0.8 * excess_old, (excess_new, excess_old)
+    for order in (1, 2):            # the affine forms (the rule's 20 %), and the quadratic ones (the default): held, no wider
+        enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
+        assert enc.mismatch
+        enc.order = order
+        span = enc.box.hi - enc.box.lo
+        lo = enc.box.lo + rng.random((12, 9)) * 0.875 * span
+        hi = lo + 0.125 * span
+        new = enc.reaching_terms(c2, D)[3](lo, hi)
+        enc.mismatch, enc._last = False, None
+        old = enc.reaching_terms(c2, D)[3](lo, hi)
+        for b in range(len(lo)):
+            corners = np.array(np.meshgrid(*[[0.0, 1.0]] * 9)).reshape(9, -1).T[::37]
+            points = lo[b] + np.vstack([corners, rng.random((6, 9))]) * (hi[b] - lo[b])
+            members = np.array([tube_bounds.reaching_need(estimate, [tube_bounds.scaled(plant, x[6:])], x[:3, None],
+                                                          x[3:6, None], u_box, c2, D) for x in points])
+            assert np.all(new.lo[b] <= members.min(axis=0) * (1 + 1e-9)) and np.all(members.max(axis=0) <= new.hi[b] * (1 + 1e-9))
+            assert np.all(new.hi[b] <= old.hi[b] * (1 + 1e-12))
+        excess_new, excess_old = (new.hi - new.lo).max(), (old.hi - old.lo).max()
+        assert excess_new < (0.8 if order == 1 else 1.0 + 1e-12) * excess_old, (order, excess_new, excess_old)
 
 
 def test_chains_of_different_kinematics_keep_the_difference_of_their_enclosures(arm3, tmp_path):
