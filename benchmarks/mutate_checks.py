@@ -62,6 +62,13 @@ MODULES = {
     "psmc_cosim/plants/slices.py": (None, SLICE_TESTS),
     "psmc_cosim/verdicts/slice_premises.py": (None, SLICE_TESTS),
     "psmc_cosim/verdicts/robot_box.py": (None, SLICE_TESTS),
+    # the second-order path's corners (their pruning decides which corners are bounded) and its sparse replay
+    "psmc_cosim/verdicts/corners.py": (None, ["tests/test_quadratic_batched.py", "tests/test_quadratic.py"]),
+    "psmc_cosim/verdicts/supports.py": (None, ["tests/test_supports.py", "tests/test_quadratic_batched.py"]),
+    # the import's fit of its margins (its unit tests; the import's own tests run whole imports)
+    "psmc_cosim/design/premise_margins.py": ({"fit", "fit_lines"}, [
+        "tests/test_premise_margins.py::test_the_fit_narrows_each_side_to_widen_times_the_deviation_never_below_its_floor_nor_above_before",
+        "tests/test_premise_margins.py::test_beyond_is_the_farthest_sample_outside_its_slices_box_per_side"]),
 }
 ROUNDING = {"down", "up"}    # intervals.arith's outward rounding: a call of either is removed
 BOUNDARY = {"<": "<=", "<=": "<", ">": ">=", ">=": ">"}
