@@ -58,7 +58,24 @@ def _absum(a):
     return np.add.reduce(np.abs(a), axis=-1)
 
 
-class Affine:
+class Sums:
+    """x + y, y + x, x − y and y − x of a form class from its ``_add(o, sign)`` (x + sign·y) and its negation:
+    the one spelling `Affine`, `quadratic.Quadratic` and `supports.Sparse` share."""
+    __slots__ = ()
+
+    def __add__(self, o):
+        return self._add(o, 1.0)
+
+    __radd__ = __add__
+
+    def __sub__(self, o):
+        return self._add(o, -1.0)
+
+    def __rsub__(self, o):
+        return (-self)._add(o, 1.0)
+
+
+class Affine(Sums):
     """c + a·ε + [−r, r] over K boxes (module docstring). Callers run it under
     ``np.errstate(all="ignore")`` (`quiet`): an overflow becomes an infinite remainder."""
     __slots__ = ("c", "a", "r", "_s")
@@ -88,17 +105,6 @@ class Affine:
             c, a = self.c + sign * o, self.a
             r = self.r + 2 * U * np.abs(c)
             return Affine(c, a, _inflate(r, self.d), self._s)
-
-    def __add__(self, o):
-        return self._add(o, 1.0)
-
-    __radd__ = __add__
-
-    def __sub__(self, o):
-        return self._add(o, -1.0)
-
-    def __rsub__(self, o):
-        return (-self)._add(o, 1.0)
 
     def __neg__(self):
         return Affine(-self.c, -self.a, self.r, self._s)

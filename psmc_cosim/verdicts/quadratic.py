@@ -46,7 +46,7 @@ from ..intervals.arith import Interval, down, up
 from ..intervals.elementary import ULPS
 from ..robots.tape import Ops
 from . import affine, solves, supports
-from .affine import TINY, U, quiet, symbols  # noqa: F401  (quiet, symbols: the same as affine's)
+from .affine import TINY, U, Sums, quiet, symbols  # noqa: F401  (quiet, symbols: the same as affine's)
 
 
 def inflate(r, d, extra=0):
@@ -69,7 +69,7 @@ def _abs2(q):
     return np.add.reduce(np.abs(q).reshape(q.shape[:-2] + (-1,)), axis=-1)
 
 
-class Quadratic:
+class Quadratic(Sums):
     """c + a·ε + εᵀqε + [−r, r] over K boxes (module docstring); ``q`` None is zero. Σ|a| and Σ|q| are computed
     once (``s``, ``qs``)."""
     __slots__ = ("c", "a", "q", "r", "_s", "_qs")
@@ -113,17 +113,6 @@ class Quadratic:
                         np.broadcast_to(self.q, c.shape + (self.d, self.d)))
         out._s, out._qs = np.broadcast_to(self.s, c.shape), np.broadcast_to(self.qs, c.shape)
         return out
-
-    def __add__(self, o):
-        return self._add(o, 1.0)
-
-    __radd__ = __add__
-
-    def __sub__(self, o):
-        return self._add(o, -1.0)
-
-    def __rsub__(self, o):
-        return (-self)._add(o, 1.0)
 
     def __neg__(self):
         out = Quadratic(-self.c, -self.a, self.r, -self.q)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .affine import TINY, U
+from .affine import TINY, U, Sums
 
 _UNIONS = {}
 
@@ -44,7 +44,7 @@ def _embed(x, support, where):
     return a, q
 
 
-class Sparse:
+class Sparse(Sums):
     """c + a·ε_support + ε_supportᵀ q ε_support + [−r, r] over K boxes (module docstring)."""
     __slots__ = ("c", "a", "q", "r", "support", "dim", "_s", "_qs")
 
@@ -88,17 +88,6 @@ class Sparse:
         out = self.like(c, self.a, inflate(self.r + 2 * U * np.abs(c), self.dim), self.q)
         out._s, out._qs = self._s, self._qs
         return out
-
-    def __add__(self, o):
-        return self._add(o, 1.0)
-
-    __radd__ = __add__
-
-    def __sub__(self, o):
-        return self._add(o, -1.0)
-
-    def __rsub__(self, o):
-        return (-self)._add(o, 1.0)
 
     def __neg__(self):
         out = self.like(-self.c, -self.a, self.r, -self.q)
