@@ -79,3 +79,15 @@ def test_forms_over_different_symbol_counts_are_refused():
     (x,), (y,) = scalar_forms(rng, 2, 4, [(1,)]), scalar_forms(rng, 2, 5, [(1,)])
     with pytest.raises(ValueError, match="4 and 5 symbols"):
         supports.enter(x) * supports.enter(y)
+
+
+def test_enter_passes_floats_and_non_scalar_forms_through_unchanged():
+    """Only a scalar form (c of shape (K,)) is made sparse: a float, and a form of shape (K, 2), come back as they are
+    (the replay's constants, and forms the caller stacks)."""
+    assert supports.enter(2.5) == 2.5
+    rng = np.random.default_rng(1)
+    vector = quadratic.Quadratic(rng.normal(size=(3, 2)), rng.normal(size=(3, 2, 4)), np.zeros((3, 2)))
+    assert supports.enter(vector) is vector
+    (scalar,) = scalar_forms(rng, 3, 4, [(0, 2)])
+    sparse = supports.enter(scalar)
+    assert isinstance(sparse, supports.Sparse) and sparse.support == (0, 2)
