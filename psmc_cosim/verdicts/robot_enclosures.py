@@ -101,8 +101,9 @@ class RobotEnclosures:
         self.mismatch = ONE_PROGRAM and robot_mismatch.same_kinematics(plant, estimate)
         self.values = (recordings.parameter_values(plant), recordings.parameter_values(estimate))
         # the reaching products' forms (`products`); the rest affine. Order 2 needs every symbol a box coordinate
-        # (`corners.corner_bounds`): with the scale factors unsplit (α affine symbols, ``split=False``) order 1
-        self.order = ORDER if (box.scales or scales is None) else 1
+        # (`corners.corner_bounds`): with the scale factors affine symbols (``split=False``, not expanded) order 1
+        symbols = scales is not None and not box.scales and SCALES != "expand"
+        self.order = 1 if symbols else ORDER
         self.expansion = robot_scales.expansion(self, RobotEnclosures) if SCALES == "expand" else None
         self.switching = None       # h·k (n,): the input set is u's box + M̂(q)·Z (`switching_set`); None: the box
 
