@@ -51,9 +51,9 @@ WIDEN = 1.5
 """A widened side's margin is WIDEN times the deviation the run showed (margin + excursion): the rule of
 `spec_writer.ROBOT_MARGINS` (at least 1.3 times) with room for the larger k the wider set brings."""
 ROUNDS = 3
+"""The most widenings the import makes (each one re-derives the gains and runs the loop once more)."""
 FIT_FLOORS = tube.Margins(q=1e-3, qd=1e-2, u=0.0)
 """The least q and q̇ margins the fit narrows to (`fit`): a tenth of `spec_writer.ROBOT_MARGINS`' q and q̇."""
-"""The most widenings the import makes (each one re-derives the gains and runs the loop once more)."""
 SIDES = ("low", "high")
 ABSOLUTE = ("q", "qd")
 SIGNALS = ("q", "qd", "u")
@@ -200,8 +200,7 @@ def fit(widening, data, run, floors, factor=WIDEN):
     the fit): each side's margin becomes max(floor, ``factor``·deviation), where the deviation is the side's margin
     in effect plus ``run``'s signed amount there (how far the state went beyond the reference's slice hull on that
     side, negative inside it), and ``floors`` (`tube.Margins`) the least absolute q and q̇ margins. A side is only
-    narrowed, never widened (`widen` does that). Returns the `Excursion`-like lines' (signal, joint, side, before,
-    after) tuples of the sides narrowed."""
+    narrowed, never widened (`widen` does that). Returns (signal, joint, side, before, after) of each side narrowed."""
     hulls, found = reference_hulls(data), []
     for signal in ABSOLUTE:
         if run.signed.get(signal) is None:
