@@ -136,10 +136,7 @@ class Quadratic(Sums):
     __rmul__ = __mul__
 
     def scale(self, k):
-        k = np.asarray(k, float)
-        c, a, q = k * self.c, k[..., None] * self.a, k[..., None, None] * self.q
-        mag = np.abs(k)
-        r = mag * self.r + 2 * U * (np.abs(c) + mag * (self.s + self.qs))
+        c, a, r, q = supports.scaled(self, k)
         return Quadratic(c, a, inflate(r, self.d), q)
 
     def __getitem__(self, index):

@@ -110,11 +110,17 @@ class Sparse(Sums):
     __rmul__ = __mul__
 
     def scale(self, k):
-        k = np.asarray(k, float)
-        c, a, q = k * self.c, k[..., None] * self.a, k[..., None, None] * self.q
-        mag = np.abs(k)
-        r = mag * self.r + 2 * U * (np.abs(c) + mag * (self.s + self.qs))
+        c, a, r, q = scaled(self, k)
         return self.like(c, a, inflate(r, self.dim), q)
+
+
+def scaled(x, k):
+    """(c, a, r, q) of k·x for a second-order form x (`quadratic.Quadratic` or `Sparse`) and floats k, r not yet
+    inflated: each float's rounding is at most u times its magnitude, 2u·(|k·c| + |k|·(Σ|a| + Σ|q|)) for them all."""
+    k = np.asarray(k, float)
+    c, a, q = k * x.c, k[..., None] * x.a, k[..., None, None] * x.q
+    mag = np.abs(k)
+    return c, a, mag * x.r + 2 * U * (np.abs(c) + mag * (x.s + x.qs)), q
 
 
 def enter(x):
