@@ -17,10 +17,9 @@ sys.path.insert(0, str(Path(__file__).parent))
 from test_robot_proofs import G, IYY, L, MASS, _one_link  # noqa: E402
 
 
-def test_one_link_reaching_over_the_switching_set_holds_the_hand_worked_supremum(tmp_path, monkeypatch):
-    """One link (M = I_yy + m·l², M̂ = M·m̂/m, A = c2 − D/M̂; test_robot_proofs): over u = v + M̂·z, v in the
-    u box, |z| <= h·k, w = A·((1/(αM) − 1/M̂)·(v + M̂z) + g·l·cos q·(m/M − m̂/M̂)), so its supremum adds
-    h·k·|A|·|M̂/(αM) − 1| to the box's at the same α (both convex in 1/α: a corner of α)."""
+def _one_link_case(tmp_path):
+    """The one link both tests work by hand (module's first test): the chains, boxes and gains, M, M̂, A = c2 − D/M̂,
+    and need(h·k), the supremum of |w| over U + M̂·Z at the corners of α, u and cos q."""
     m_hat = 2.5
     plant, estimate = _one_link(tmp_path, m_hat)
     q_box, qd_box, u_box = np.array([[-0.5, 0.3]]), np.array([[-1.0, 1.0]]), np.array([[-4.0, 9.0]])
@@ -33,6 +32,14 @@ def test_one_link_reaching_over_the_switching_set_holds_the_hand_worked_supremum
     def need(hk):
         return max(abs(A * ((1 / (a * M) - 1 / Mh) * u + K * c)) + hk * abs(A) * abs(Mh / (a * M) - 1)
                    for a in (0.9, 1.1) for u in u_box[0] for c in (np.cos(0.5), 1.0))
+    return plant, estimate, q_box, qd_box, u_box, c2, D, h, k, M, Mh, A, need
+
+
+def test_one_link_reaching_over_the_switching_set_holds_the_hand_worked_supremum(tmp_path, monkeypatch):
+    """One link (M = I_yy + m·l², M̂ = M·m̂/m, A = c2 − D/M̂; test_robot_proofs): over u = v + M̂·z, v in the
+    u box, |z| <= h·k, w = A·((1/(αM) − 1/M̂)·(v + M̂z) + g·l·cos q·(m/M − m̂/M̂)), so its supremum adds
+    h·k·|A|·|M̂/(αM) − 1| to the box's at the same α (both convex in 1/α: a corner of α)."""
+    plant, estimate, q_box, qd_box, u_box, c2, D, h, k, M, Mh, A, need = _one_link_case(tmp_path)
     true, box_only = need(h * k), need(0.0)
     assert true > 1.15 * box_only            # the term matters here: the box's bound alone is below it
     for one_program in (False, True):       # the difference of the two chains' enclosures, then the one program
@@ -275,18 +282,7 @@ def test_one_link_expansion_over_the_switching_set_holds_the_hand_worked_supremu
     fails at 0.9x the box's need: the expansion's lower estimate is W less its remainders' bounds (at h·k = 1.05:
     100.1 against W = 107.8), so k halfway between the box's need and k* (W − 2.5 %) is "not proved" here, not "fails"."""
     monkeypatch.setattr(robot_enclosures, "SCALES", "expand")
-    m_hat = 2.5
-    plant, estimate = _one_link(tmp_path, m_hat)
-    q_box, qd_box, u_box = np.array([[-0.5, 0.3]]), np.array([[-1.0, 1.0]]), np.array([[-4.0, 9.0]])
-    c2, D, h, k = 20.0, 3.0, 1e-3, 4000.0
-    M = IYY + MASS * L ** 2
-    Mh = M * m_hat / MASS
-    A = c2 - D / Mh
-    K = G * L * (MASS / M - m_hat / Mh)
-
-    def need(hk):
-        return max(abs(A * ((1 / (a * M) - 1 / Mh) * u + K * c)) + hk * abs(A) * abs(Mh / (a * M) - 1)
-                   for a in (0.9, 1.1) for u in u_box[0] for c in (np.cos(0.5), 1.0))
+    plant, estimate, q_box, qd_box, u_box, c2, D, h, k, M, Mh, A, need = _one_link_case(tmp_path)
     true, box_only = need(h * k), need(0.0)
     slack = abs(A) * 9.0 / M * 0.1 ** 2 / 0.9
     enc = robot_sets.from_models(plant, estimate, q_box, qd_box, u_box, Uncertainty(mass=0.1))
