@@ -39,6 +39,7 @@ def traced_premises(path, horizon=premises.DEFAULT_HORIZON, fmu_dir=None):
     if switching is not None:       # u's set is U_j + M̂(q)·Z: the hull of the set for the excursion
         reach["u"] = slice_premises.switching_reach(switching, samples["q"])
     checks = premises.premise_checks(spec, row, psmc, spec.sample_time, slices)
-    found = {key: slice_premises.beyond(slices, key, times, samples[key], reach.get(key)) for key in slice_premises.SIGNALS}
     signed = {key: slice_premises.beyond(slices, key, times, samples[key], signed=True) for key in ("q", "qd")}
+    found = {key: slice_premises.clipped(signed[key]) if key in signed else
+             slice_premises.beyond(slices, key, times, samples[key], reach.get(key)) for key in slice_premises.SIGNALS}
     return checks, found, signed

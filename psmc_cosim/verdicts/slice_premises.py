@@ -297,9 +297,16 @@ def beyond(slices, signal, times, values, reach=None, signed=False):
     gone = np.where(np.isfinite(gone), gone, -np.inf)
     k = np.argmax(gone, axis=2)
     worst = np.take_along_axis(gone, k[..., None], axis=2)[..., 0]
-    if signed:
-        return worst, times[k]
-    return np.maximum(worst, 0.0), np.where(worst > 0.0, times[k], np.nan)
+    return (worst, times[k]) if signed else clipped((worst, times[k]))
+
+
+def clipped(signed):
+    """`beyond`'s amounts from its signed ones (``signed=True``): (the amounts, 0 where every sample stayed inside;
+    their times, nan there); None stays None."""
+    if signed is None:
+        return None
+    worst, at = signed
+    return np.maximum(worst, 0.0), np.where(worst > 0.0, at, np.nan)
 
 
 def switching_reach(switching, q):
